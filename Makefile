@@ -1,0 +1,65 @@
+# vkparallax: the common jobs. `make demo` and `make test` do all setup themselves.
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+APT_PACKAGES := mesa-vulkan-drivers libvulkan1 glslang-tools spirv-tools vulkan-validationlayers \
+	vulkan-tools xvfb xdotool libegl1 libegl-mesa0 libgl1-mesa-dri
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+GLSL_SRC := $(wildcard glsl/*.comp)
+GLSL_INC := $(wildcard glsl/*.glsl)
+SPIRV := $(patsubst glsl/%.comp,spirv/%.spv,$(GLSL_SRC))
+OUT ?= out
+
+.PHONY: setup system venv demo test lint format shaders spirv-val bench bench-quick clean
+
+setup: system venv
+
+# Debian packages, installed only when one is missing (apt-get update once).
+system:
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+		echo "installing system packages:$$missing"; \
+		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	fi
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+venv: $(VENV)/.installed
+
+# The default render and the seed's 2x2 mode grid, as PNGs in $(OUT)/.
+demo: setup
+	@mkdir -p $(OUT)
+	$(VENV)/bin/vkparallax render -o $(OUT)/default.png
+	$(VENV)/bin/vkparallax render --grid -o $(OUT)/grid.png
+	@echo "wrote $(OUT)/default.png and $(OUT)/grid.png"
+
+# The whole suite on lavapipe with the Khronos validation layer on.
+test: setup
+	VKPARALLAX_VALIDATE=1 $(PY) -m pytest -q tests
+
+lint: venv
+	$(VENV)/bin/ruff check vkparallax tests
+	$(VENV)/bin/ruff format --check vkparallax tests
+
+format: venv
+	$(VENV)/bin/ruff format vkparallax tests
+	$(VENV)/bin/ruff check --fix vkparallax tests
+
+# GLSL -> SPIR-V (committed, shipped in the package).
+shaders: $(SPIRV)
+
+spirv/%.spv: glsl/%.comp $(GLSL_INC)
+	glslangValidator -V --target-env vulkan1.1 -Iglsl -o $@ $<
+
+spirv-val: $(SPIRV)
+	for f in $(SPIRV); do spirv-val --target-env vulkan1.1 $$f || exit 1; done
+
+bench-quick: setup
+	$(VENV)/bin/vkparallax bench --quick
+
+clean:
+	rm -rf $(OUT) build dist *.egg-info tests/_failures

@@ -1,0 +1,73 @@
+"""Command line: `vkparallax SUBCOMMAND ...`. Each subcommand is one module in this package
+exposing NAME, HELP, add_arguments(parser) and run(args) -> int. Errors become one line on
+stderr and an exit code (2 usage, 1 otherwise); --debug shows the traceback instead."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from ..errors import UsageError, VkParallaxError
+
+SUBCOMMANDS = ["render", "devices", "compare", "bench", "view", "bake", "materials"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises UsageError (one line, exit 2) instead of printing usage."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full parser, one sub-parser per available subcommand module."""
+    from .. import __version__
+
+    p = _Parser(prog="vkparallax", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"vkparallax {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in SUBCOMMANDS:
+        try:
+            mod = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as e:
+            if e.name == f"{__name__}.{name}":
+                continue  # subcommand not built yet
+            raise
+        sp = sub.add_parser(
+            mod.NAME,
+            help=mod.HELP,
+            description=mod.HELP,
+            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        )
+        sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+        mod.add_arguments(sp)
+        sp.set_defaults(_run=mod.run)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "_run", None):
+            parser.print_help()
+            return 2
+        return int(args._run(args) or 0)
+    except VkParallaxError as e:
+        if debug:
+            raise
+        print(f"vkparallax: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("vkparallax: interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # a bug: still one line unless --debug
+        if debug:
+            raise
+        print(f"vkparallax: internal error: {type(e).__name__}: {e} (run with --debug for "
+              "the traceback)", file=sys.stderr)
+        return 1

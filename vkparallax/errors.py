@@ -1,0 +1,32 @@
+"""The exception tree. Every message is for a person: what was given, what was expected,
+and what to do. The CLI turns these into one line on stderr and an exit code."""
+
+from __future__ import annotations
+
+
+class VkParallaxError(Exception):
+    """Base of every error vkparallax raises on purpose. Exit code 1 by default."""
+
+    exit_code = 1
+
+
+class UsageError(VkParallaxError):
+    """A bad flag or value given by the user (exit code 2)."""
+
+    exit_code = 2
+
+
+class InputError(VkParallaxError):
+    """An input file that is missing, unreadable or not what was expected (exit code 1)."""
+
+
+class DeviceError(VkParallaxError):
+    """No usable Vulkan driver or device, or a device that cannot do what was asked."""
+
+
+class VulkanError(VkParallaxError):
+    """A Vulkan call failed; the message names the call."""
+
+
+class ValidationError(VulkanError):
+    """The Khronos validation layer reported an error."""
