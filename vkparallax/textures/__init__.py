@@ -20,7 +20,5 @@ def load_material(name: str) -> Material:
     from .procedural import BUILTIN
 
     if name not in BUILTIN:
-        raise UsageError(
-            f"unknown material {name!r}: expected one of {', '.join(BUILTIN)}"
-        )
+        raise UsageError(f"unknown material {name!r}: expected one of {', '.join(BUILTIN)}")
     return BUILTIN[name]()

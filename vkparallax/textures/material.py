@@ -58,10 +58,14 @@ class Material:
         """The three textures as uploaded (cached): 'color', 'normal', 'height'."""
         if self._levels is None:
             self._levels = {
-                "color": TextureData("R8G8B8A8_UNORM", _quantise_levels(
-                    mip_chain(self.color.astype(np.float32) / 255.0), np.uint8)),
-                "normal": TextureData("R8G8B8A8_UNORM", _quantise_levels(
-                    mip_chain(_encode_normal(self.normal)), np.uint8)),
+                "color": TextureData(
+                    "R8G8B8A8_UNORM",
+                    _quantise_levels(mip_chain(self.color.astype(np.float32) / 255.0), np.uint8),
+                ),
+                "normal": TextureData(
+                    "R8G8B8A8_UNORM",
+                    _quantise_levels(mip_chain(_encode_normal(self.normal)), np.uint8),
+                ),
                 "height": TextureData(
                     "R16_UNORM" if self.height_bits > 8 else "R8_UNORM",
                     _quantise_levels(
