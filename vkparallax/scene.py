@@ -116,16 +116,28 @@ class Scene:
                 f"--{name.replace('_', '-')} {v}",
                 "a finite number >= 0",
             )
-        _check(self.specular_model in SPECULAR_MODELS, f"--specular-model {self.specular_model!r}",
-               "blinn or phong")
-        _check(self.shading_normal in SHADING_NORMALS, f"--shading-normal {self.shading_normal!r}",
-               "bumped or surface")
+        _check(
+            self.specular_model in SPECULAR_MODELS,
+            f"--specular-model {self.specular_model!r}",
+            "blinn or phong",
+        )
+        _check(
+            self.shading_normal in SHADING_NORMALS,
+            f"--shading-normal {self.shading_normal!r}",
+            "bumped or surface",
+        )
         _check(self.shadows in SHADOWS, f"--shadows {self.shadows!r}", "off, hard or soft")
-        _check(self.samples_from in SAMPLES_FROM, f"--samples-from {self.samples_from!r}",
-               "angle or footprint")
+        _check(
+            self.samples_from in SAMPLES_FROM,
+            f"--samples-from {self.samples_from!r}",
+            "angle or footprint",
+        )
         _check(0 <= self.refine_steps <= 64, f"--refine-steps {self.refine_steps}", "0..64")
-        _check(math.isfinite(self.lod_threshold), f"--lod-threshold {self.lod_threshold}",
-               "a finite number")
+        _check(
+            math.isfinite(self.lod_threshold),
+            f"--lod-threshold {self.lod_threshold}",
+            "a finite number",
+        )
         return self
 
 

@@ -75,95 +75,228 @@ def positive_int(text: str) -> int:
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     """The scene flags of SPEC §1-3 plus material and device selection."""
     g = p.add_argument_group("scene (SPEC §1)")
-    g.add_argument("--size", type=size, default=(D.width, D.height), metavar="WxH",
-                   help="image size in pixels")
+    g.add_argument(
+        "--size", type=size, default=(D.width, D.height), metavar="WxH", help="image size in pixels"
+    )
     g.add_argument("--eye", type=vec3, default=D.eye, metavar="X,Y,Z", help="camera position")
-    g.add_argument("--target", type=vec3, default=D.target, metavar="X,Y,Z",
-                   help="point the camera looks at")
-    g.add_argument("--fov", type=finite_float, default=D.fov, metavar="DEG",
-                   help="vertical field of view in degrees")
-    g.add_argument("--light", type=vec3, default=D.light, metavar="X,Y,Z",
-                   help="world direction from the surface toward the light")
-    g.add_argument("--background", type=color3, default=D.background, metavar="R,G,B",
-                   help="colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)")
+    g.add_argument(
+        "--target", type=vec3, default=D.target, metavar="X,Y,Z", help="point the camera looks at"
+    )
+    g.add_argument(
+        "--fov",
+        type=finite_float,
+        default=D.fov,
+        metavar="DEG",
+        help="vertical field of view in degrees",
+    )
+    g.add_argument(
+        "--light",
+        type=vec3,
+        default=D.light,
+        metavar="X,Y,Z",
+        help="world direction from the surface toward the light",
+    )
+    g.add_argument(
+        "--background",
+        type=color3,
+        default=D.background,
+        metavar="R,G,B",
+        help="colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
+    )
     g = p.add_argument_group("material and textures")
-    g.add_argument("--material", default=None, metavar="NAME|PATH",
-                   help="built-in material name or a material folder/manifest "
-                        "(default: the first built-in)")
+    g.add_argument(
+        "--material",
+        default=None,
+        metavar="NAME|PATH",
+        help="built-in material name or a material folder/manifest (default: the first built-in)",
+    )
     g.add_argument("--color", type=Path, default=None, metavar="FILE", help="colour map file")
-    g.add_argument("--normal", type=Path, default=None, metavar="FILE",
-                   help="normal map file (its alpha is the height unless --height is given)")
-    g.add_argument("--height", type=Path, default=None, metavar="FILE",
-                   help="height map file (alone: the normal map is derived from it)")
-    g.add_argument("--normal-convention", choices=("directx", "opengl"), default="directx",
-                   help="normal map green axis: directx (G along +v) or opengl (flipped)")
-    g.add_argument("--invert-height", action="store_true",
-                   help="the height input is a depth map (1 = deepest)")
-    g.add_argument("--height-scale", type=finite_float, default=None, metavar="F",
-                   help="depth of height 0 below the polygon, in UV units "
-                        "(default: the material's, 0.05 for user files)")
-    g.add_argument("--tiling", type=finite_float, default=D.tiling, metavar="F",
-                   help="texture repeats across the quad")
+    g.add_argument(
+        "--normal",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="normal map file (its alpha is the height unless --height is given)",
+    )
+    g.add_argument(
+        "--height",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="height map file (alone: the normal map is derived from it)",
+    )
+    g.add_argument(
+        "--normal-convention",
+        choices=("directx", "opengl"),
+        default="directx",
+        help="normal map green axis: directx (G along +v) or opengl (flipped)",
+    )
+    g.add_argument(
+        "--invert-height", action="store_true", help="the height input is a depth map (1 = deepest)"
+    )
+    g.add_argument(
+        "--height-scale",
+        type=finite_float,
+        default=None,
+        metavar="F",
+        help="depth of height 0 below the polygon, in UV units "
+        "(default: the material's, 0.05 for user files)",
+    )
+    g.add_argument(
+        "--tiling",
+        type=finite_float,
+        default=D.tiling,
+        metavar="F",
+        help="texture repeats across the quad",
+    )
     g = p.add_argument_group("modes and shading (SPEC §2)")
-    g.add_argument("--mode", type=int, choices=(0, 1, 2, 3), default=D.mode,
-                   help="0 flat, 1 parallax only, 2 bump only, 3 bump + parallax")
-    g.add_argument("--shading-normal", choices=SHADING_NORMALS, default=D.shading_normal,
-                   help="shade with the bumped normal or the surface normal (0,0,1)")
-    g.add_argument("--no-specular", dest="specular", action="store_false",
-                   help="turn the specular term off")
-    g.add_argument("--specular-model", choices=SPECULAR_MODELS, default=D.specular_model,
-                   help="Blinn-Phong (N.H) or Phong (R.E)")
-    g.add_argument("--specular-strength", type=finite_float, default=D.specular_strength,
-                   metavar="KS", help="specular weight ks")
-    g.add_argument("--shininess", type=finite_float, default=D.shininess, metavar="P",
-                   help="specular exponent")
-    g.add_argument("--ambient", type=finite_float, default=D.ambient, metavar="W",
-                   help="ambient weight")
-    g.add_argument("--diffuse", type=finite_float, default=D.diffuse, metavar="W",
-                   help="diffuse weight")
+    g.add_argument(
+        "--mode",
+        type=int,
+        choices=(0, 1, 2, 3),
+        default=D.mode,
+        help="0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
+    )
+    g.add_argument(
+        "--shading-normal",
+        choices=SHADING_NORMALS,
+        default=D.shading_normal,
+        help="shade with the bumped normal or the surface normal (0,0,1)",
+    )
+    g.add_argument(
+        "--no-specular", dest="specular", action="store_false", help="turn the specular term off"
+    )
+    g.add_argument(
+        "--specular-model",
+        choices=SPECULAR_MODELS,
+        default=D.specular_model,
+        help="Blinn-Phong (N.H) or Phong (R.E)",
+    )
+    g.add_argument(
+        "--specular-strength",
+        type=finite_float,
+        default=D.specular_strength,
+        metavar="KS",
+        help="specular weight ks",
+    )
+    g.add_argument(
+        "--shininess", type=finite_float, default=D.shininess, metavar="P", help="specular exponent"
+    )
+    g.add_argument(
+        "--ambient", type=finite_float, default=D.ambient, metavar="W", help="ambient weight"
+    )
+    g.add_argument(
+        "--diffuse", type=finite_float, default=D.diffuse, metavar="W", help="diffuse weight"
+    )
     g = p.add_argument_group("marching (SPEC §3)")
-    g.add_argument("--method", choices=METHODS, default=D.method, help="marching method")
-    g.add_argument("--min-samples", type=positive_int, default=D.min_samples, metavar="N",
-                   help="samples when looking straight down")
-    g.add_argument("--max-samples", type=positive_int, default=D.max_samples, metavar="N",
-                   help="samples at grazing angles")
-    g.add_argument("--step-size", type=finite_float, default=None, metavar="S",
-                   help="fixed step (n = ceil(1/S)) instead of the view-angle sample count")
-    g.add_argument("--refine-steps", type=int, default=D.refine_steps, metavar="N",
-                   help="refinement steps of relief/secant methods")
+    g.add_argument(
+        "--method",
+        choices=tuple(dict.fromkeys(METHODS + ("exact",))),
+        default=D.method,
+        help="marching method (exact: the exact hit of SPEC §1, reference backend)",
+    )
+    g.add_argument(
+        "--min-samples",
+        type=positive_int,
+        default=D.min_samples,
+        metavar="N",
+        help="samples when looking straight down",
+    )
+    g.add_argument(
+        "--max-samples",
+        type=positive_int,
+        default=D.max_samples,
+        metavar="N",
+        help="samples at grazing angles",
+    )
+    g.add_argument(
+        "--step-size",
+        type=finite_float,
+        default=None,
+        metavar="S",
+        help="fixed step (n = ceil(1/S)) instead of the view-angle sample count",
+    )
+    g.add_argument(
+        "--refine-steps",
+        type=int,
+        default=D.refine_steps,
+        metavar="N",
+        help="refinement steps of relief/secant methods",
+    )
     g.add_argument("--shadows", choices=SHADOWS, default=D.shadows, help="self-shadowing")
-    g.add_argument("--shadow-softening", type=finite_float, default=D.shadow_softening,
-                   metavar="F", help="softness of --shadows soft")
-    g.add_argument("--lod-threshold", type=finite_float, default=D.lod_threshold, metavar="L",
-                   help="mip level beyond which parallax fades to bump mapping")
-    g.add_argument("--samples-from", choices=SAMPLES_FROM, default=D.samples_from,
-                   help="sample count from the view angle or the screen-space footprint")
-    g.add_argument("--silhouette", action="store_true",
-                   help="discard rays leaving the [0,1]^2 texture (non-tiling materials)")
+    g.add_argument(
+        "--shadow-softening",
+        type=finite_float,
+        default=D.shadow_softening,
+        metavar="F",
+        help="softness of --shadows soft",
+    )
+    g.add_argument(
+        "--lod-threshold",
+        type=finite_float,
+        default=D.lod_threshold,
+        metavar="L",
+        help="mip level beyond which parallax fades to bump mapping",
+    )
+    g.add_argument(
+        "--samples-from",
+        choices=SAMPLES_FROM,
+        default=D.samples_from,
+        help="sample count from the view angle or the screen-space footprint",
+    )
+    g.add_argument(
+        "--silhouette",
+        action="store_true",
+        help="discard rays leaving the [0,1]^2 texture (non-tiling materials)",
+    )
 
 
 def add_device_arguments(p: argparse.ArgumentParser) -> None:
     """--device and --validate, for subcommands that open a Vulkan device."""
-    p.add_argument("--device", default="auto", metavar="auto|cpu|gpu|INDEX",
-                   help="Vulkan device: auto prefers discrete > integrated > CPU")
-    p.add_argument("--validate", action="store_true",
-                   default=os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0"),
-                   help="enable the Khronos validation layer (also VKPARALLAX_VALIDATE=1)")
+    p.add_argument(
+        "--device",
+        default="auto",
+        metavar="auto|cpu|gpu|INDEX",
+        help="Vulkan device: auto prefers discrete > integrated > CPU",
+    )
+    p.add_argument(
+        "--validate",
+        action="store_true",
+        default=os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0"),
+        help="enable the Khronos validation layer (also VKPARALLAX_VALIDATE=1)",
+    )
 
 
 def scene_from_args(args: argparse.Namespace, material_defaults: dict | None = None) -> Scene:
     """A validated Scene from parsed flags. Material defaults fill flags left at default."""
     fields = {
-        "width": args.size[0], "height": args.size[1], "eye": args.eye, "target": args.target,
-        "fov": args.fov, "light": args.light, "background": args.background, "mode": args.mode,
-        "method": args.method, "min_samples": args.min_samples, "max_samples": args.max_samples,
-        "step_size": args.step_size, "height_scale": args.height_scale, "tiling": args.tiling,
-        "specular": args.specular, "specular_model": args.specular_model,
-        "specular_strength": args.specular_strength, "shininess": args.shininess,
-        "ambient": args.ambient, "diffuse": args.diffuse, "shading_normal": args.shading_normal,
-        "shadows": args.shadows, "shadow_softening": args.shadow_softening,
-        "refine_steps": args.refine_steps, "lod_threshold": args.lod_threshold,
-        "samples_from": args.samples_from, "silhouette": args.silhouette,
+        "width": args.size[0],
+        "height": args.size[1],
+        "eye": args.eye,
+        "target": args.target,
+        "fov": args.fov,
+        "light": args.light,
+        "background": args.background,
+        "mode": args.mode,
+        "method": args.method if args.method in METHODS else D.method,
+        "min_samples": args.min_samples,
+        "max_samples": args.max_samples,
+        "step_size": args.step_size,
+        "height_scale": args.height_scale,
+        "tiling": args.tiling,
+        "specular": args.specular,
+        "specular_model": args.specular_model,
+        "specular_strength": args.specular_strength,
+        "shininess": args.shininess,
+        "ambient": args.ambient,
+        "diffuse": args.diffuse,
+        "shading_normal": args.shading_normal,
+        "shadows": args.shadows,
+        "shadow_softening": args.shadow_softening,
+        "refine_steps": args.refine_steps,
+        "lod_threshold": args.lod_threshold,
+        "samples_from": args.samples_from,
+        "silhouette": args.silhouette,
     }
     for k, v in (material_defaults or {}).items():
         if k in fields and fields[k] == getattr(D, k):
@@ -182,9 +315,13 @@ def material_from_args(args: argparse.Namespace) -> object:
         loader = getattr(textures, "material_from_files", None)
         if loader is None:
             raise UsageError("loading texture files is not available in this build")
-        return loader(color=args.color, normal=args.normal, height=args.height,
-                      normal_convention=args.normal_convention,
-                      invert_height=args.invert_height)
+        return loader(
+            color=args.color,
+            normal=args.normal,
+            height=args.height,
+            normal_convention=args.normal_convention,
+            invert_height=args.invert_height,
+        )
     name = args.material or textures.builtin_names()[0]
     return textures.load_material(name)
 

@@ -1,0 +1,15 @@
+// Ambient + diffuse + specular of SPEC §2, in tangent space.
+vec3 shade(vec3 albedo, vec3 ns, vec3 l, vec3 e) {
+    float nl = dot(ns, l);
+    vec3 c = albedo * (P.ambient + P.diffuse * max(0.0, nl));
+    if (has(F_SPECULAR) && nl > 0.0) {
+        float s;
+        if (has(F_PHONG)) {
+            s = max(0.0, dot(reflect(-l, ns), e));
+        } else {
+            s = max(0.0, dot(ns, normalize(l + e)));
+        }
+        c += vec3(P.specular_strength * pow(s, P.shininess));
+    }
+    return c;
+}

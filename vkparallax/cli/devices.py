@@ -1,0 +1,30 @@
+"""`vkparallax devices`: the Vulkan devices seen, which one `auto` picks, and why."""
+
+from __future__ import annotations
+
+import argparse
+
+NAME = "devices"
+HELP = "list the Vulkan devices and say which one --device auto picks"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    pass
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..vk.context import list_devices
+
+    infos, best, why = list_devices()
+    if not infos:
+        print(why)
+        return 1
+    for d in infos:
+        mark = "*" if best is not None and d.index == best.index else " "
+        ts = f"timestamps {d.timestamp_period:g} ns" if d.timestamps else "no timestamps"
+        print(
+            f"{mark} {d.index}: {d.name}  [{d.type}, Vulkan {d.api_version}, "
+            f"vendor {d.vendor_id:#06x}, {ts}, max image {d.max_image_dim}]"
+        )
+    print(f"auto -> {best.index}: {best.name} ({why})")
+    return 0

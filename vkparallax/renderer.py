@@ -1,0 +1,340 @@
+"""The renderer: scene + material -> one dispatch of the compute kernel -> pixels.
+
+Per material the three textures are uploaded once (with their mip chains); per image size
+a storage image and readback buffers are made once; per (material, size) a descriptor set
+and a command buffer are recorded once and then resubmitted. A frame writes the parameter
+block into mapped memory, submits, waits on the fence and copies the pixels out: nothing is
+allocated per frame."""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import UsageError
+from .hits import Hits
+from .params import PARAMS_DTYPE, pack
+from .scene import Scene
+from .textures import Material
+from .vk.binding import calling
+from .vk.context import Context
+from .vk.kernel import ComputeKernel
+from .vk.resources import Buffer, Image, create_sampler, upload_texture
+
+LOCAL_SIZE = 16  # glsl/render.comp local_size_x/y
+_MAX_FRAMES = 24
+_MAX_MATERIALS = 8
+
+
+@dataclass
+class FrameTiming:
+    """GPU time from timestamp queries (None where unsupported) and the host wall time of
+    param write -> submit -> fence -> readback, both in milliseconds."""
+
+    gpu_ms: float | None
+    wall_ms: float
+
+
+class _GpuMaterial:
+    def __init__(self, ctx: Context, material: Material) -> None:
+        self.material = material  # keeps id(material) from being reused while cached
+        levels = material.texture_levels()
+        self.images = {k: upload_texture(ctx, t.format, t.levels) for k, t in levels.items()}
+        self.sizes = {k: t.size for k, t in levels.items()}
+
+    def destroy(self) -> None:
+        for img in self.images.values():
+            img.destroy()
+
+
+class _Target:
+    """Storage image(s) and readback buffers for one image size."""
+
+    def __init__(self, ctx: Context, w: int, h: int, aux: bool) -> None:
+        vk = ctx.vk
+        usage = vk.VK_IMAGE_USAGE_STORAGE_BIT | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT
+        self.w, self.h, self.aux = w, h, aux
+        self.image = Image(ctx, w, h, "R8G8B8A8_UNORM", usage)
+        self.readback = Buffer(ctx, w * h * 4, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
+        aw, ah = (w, h) if aux else (1, 1)
+        self.aux_image = Image(ctx, aw, ah, "R32G32B32A32_SFLOAT", usage)
+        self.aux_readback = (
+            Buffer(ctx, w * h * 16, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT) if aux else None
+        )
+
+
+class _Frame:
+    """A descriptor set and a command buffer recorded for one (material, target)."""
+
+    def __init__(self, r: Renderer, mat: _GpuMaterial, tgt: _Target) -> None:
+        ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
+        self.mat, self.tgt = mat, tgt
+        self.dset = k.allocate_set()
+        k.write_set(
+            self.dset,
+            {
+                0: r.params,
+                1: (mat.images["color"], r.sampler),
+                2: (mat.images["normal"], r.sampler),
+                3: (mat.images["height"], r.sampler),
+                4: tgt.image,
+                5: tgt.aux_image,
+            },
+        )
+        self.cb = vk.vkAllocateCommandBuffers(
+            ctx.device,
+            vk.VkCommandBufferAllocateInfo(
+                commandPool=ctx.command_pool,
+                level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+                commandBufferCount=1,
+            ),
+        )[0]
+        self._record(r)
+        self.submit = vk.ffi.new("VkSubmitInfo[1]")
+        self._cbs = vk.ffi.new("VkCommandBuffer[1]", [self.cb])
+        self.submit[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+        self.submit[0].commandBufferCount = 1
+        self.submit[0].pCommandBuffers = self._cbs
+
+    def _record(self, r: Renderer) -> None:
+        vk, cb, tgt = r.ctx.vk, self.cb, self.tgt
+        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
+        if r.query_pool is not None:
+            vk.vkCmdResetQueryPool(cb, r.query_pool, 0, 2)
+        images = [tgt.image, tgt.aux_image]
+        to_general = [
+            im.barrier(
+                vk.VK_IMAGE_LAYOUT_UNDEFINED,
+                vk.VK_IMAGE_LAYOUT_GENERAL,
+                0,
+                vk.VK_ACCESS_SHADER_WRITE_BIT,
+            )
+            for im in images
+        ]
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            len(to_general),
+            to_general,
+        )
+        if r.query_pool is not None:
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, r.query_pool, 0)
+        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, r.kernel.pipeline)
+        vk.vkCmdBindDescriptorSets(
+            cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, r.kernel.layout, 0, 1, [self.dset], 0, None
+        )
+        vk.vkCmdDispatch(cb, -(-tgt.w // LOCAL_SIZE), -(-tgt.h // LOCAL_SIZE), 1)
+        if r.query_pool is not None:
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, r.query_pool, 1)
+        copies = [(tgt.image, tgt.readback)]
+        if tgt.aux:
+            copies.append((tgt.aux_image, tgt.aux_readback))
+        to_src = [
+            im.barrier(
+                vk.VK_IMAGE_LAYOUT_GENERAL,
+                vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                vk.VK_ACCESS_SHADER_WRITE_BIT,
+                vk.VK_ACCESS_TRANSFER_READ_BIT,
+            )
+            for im, _ in copies
+        ]
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            len(to_src),
+            to_src,
+        )
+        for im, buf in copies:
+            region = vk.VkBufferImageCopy(
+                bufferOffset=0,
+                bufferRowLength=0,
+                bufferImageHeight=0,
+                imageSubresource=vk.VkImageSubresourceLayers(
+                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                    mipLevel=0,
+                    baseArrayLayer=0,
+                    layerCount=1,
+                ),
+                imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
+                imageExtent=vk.VkExtent3D(width=tgt.w, height=tgt.h, depth=1),
+            )
+            vk.vkCmdCopyImageToBuffer(
+                cb, im.image, vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buf.buffer, 1, [region]
+            )
+        host = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
+        )
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            vk.VK_PIPELINE_STAGE_HOST_BIT,
+            0,
+            1,
+            [host],
+            0,
+            None,
+            0,
+            None,
+        )
+        vk.vkEndCommandBuffer(cb)
+
+    def destroy(self, r: Renderer) -> None:
+        vk = r.ctx.vk
+        vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
+        r.kernel.free_set(self.dset)
+
+
+class Renderer:
+    """Render scenes on one Vulkan device. A context manager; `close()` frees everything.
+
+    >>> with Renderer() as r:
+    ...     rgba = r.render(Scene(), load_material("bricks"))   # (H, W, 4) uint8
+    """
+
+    def __init__(self, device: str = "auto", *, validate: bool | None = None) -> None:
+        self.ctx = Context(device, validate=validate)
+        try:
+            self._setup()
+        except BaseException:
+            self.ctx.close()
+            raise
+
+    def _setup(self) -> None:
+        ctx, vk = self.ctx, self.ctx.vk
+        self.kernel = ComputeKernel(ctx, "render", max_sets=_MAX_FRAMES + 2)
+        self.sampler = create_sampler(ctx)
+        self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+        self._params = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
+        self.fence = ctx.create_fence()
+        self._fences = vk.ffi.new("VkFence[1]", [self.fence])
+        self.query_pool = None
+        if ctx.info.timestamps and ctx.timestamp_bits > 0:
+            self.query_pool = vk.vkCreateQueryPool(
+                ctx.device,
+                vk.VkQueryPoolCreateInfo(queryType=vk.VK_QUERY_TYPE_TIMESTAMP, queryCount=2),
+                None,
+            )
+            pool, dev = self.query_pool, ctx.device
+            ctx.own(lambda: vk.vkDestroyQueryPool(dev, pool, None))
+            self._stamps = vk.ffi.new("uint64_t[2]")
+        self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
+        self._targets: dict[tuple[int, int, bool], _Target] = {}
+        self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
+        self.last_timing: FrameTiming | None = None
+
+    # -- lifetime --------------------------------------------------------------------------
+    def close(self) -> None:
+        """Wait for the device and destroy every Vulkan object (idempotent)."""
+        self.ctx.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def device_name(self) -> str:
+        return self.ctx.info.name
+
+    # -- rendering ---------------------------------------------------------------------------
+    def render(self, scene: Scene, material: Material) -> np.ndarray:
+        """The frame as (H, W, 4) uint8 RGBA (a fresh array)."""
+        frame = self._run(scene, material, aux=False)
+        t = frame.tgt
+        return t.readback.array.reshape(t.h, t.w, 4).copy()
+
+    def render_hits(self, scene: Scene, material: Material) -> Hits:
+        """The frame plus the hit's texture coordinates and depth per pixel."""
+        frame = self._run(scene, material, aux=True)
+        t = frame.tgt
+        image = t.readback.array.reshape(t.h, t.w, 4).copy()
+        aux = t.aux_readback.array.view(np.float32).reshape(t.h, t.w, 4).copy()
+        mask = aux[..., 3] > 0
+        uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
+        depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
+        return Hits(image=image, uv=uv, depth=depth, mask=mask)
+
+    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+        t0 = time.perf_counter()
+        frame = self._frame(scene, material, aux)
+        hs = material.height_scale if scene.height_scale is None else scene.height_scale
+        pack(self._params, scene, height_scale=hs, sizes=frame.mat.sizes, max_lod=16.0, aux=aux)
+        vk, lib = self.ctx.vk, self.ctx.vk.lib
+        with calling("vkQueueSubmit"):
+            res = lib.vkQueueSubmit(self.ctx.queue, 1, frame.submit, self.fence)
+            if res != vk.VK_SUCCESS:
+                raise vk.exception_codes[res]
+            res = lib.vkWaitForFences(self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000)
+            if res != vk.VK_SUCCESS:
+                raise vk.exception_codes[res]
+            lib.vkResetFences(self.ctx.device, 1, self._fences)
+        gpu_ms = None
+        if self.query_pool is not None:
+            lib.vkGetQueryPoolResults(
+                self.ctx.device,
+                self.query_pool,
+                0,
+                2,
+                16,
+                self._stamps,
+                8,
+                vk.VK_QUERY_RESULT_64_BIT | vk.VK_QUERY_RESULT_WAIT_BIT,
+            )
+            mask = (1 << self.ctx.timestamp_bits) - 1 if self.ctx.timestamp_bits < 64 else -1
+            ticks = (self._stamps[1] - self._stamps[0]) & mask
+            gpu_ms = ticks * self.ctx.info.timestamp_period * 1e-6
+        self.last_timing = FrameTiming(gpu_ms, (time.perf_counter() - t0) * 1e3)
+        if self.ctx.validate:
+            self.ctx.check_validation()
+        return frame
+
+    def _frame(self, scene: Scene, material: Material, aux: bool) -> _Frame:
+        key = (id(material), scene.width, scene.height, aux)
+        frame = self._frames.get(key)
+        if frame is not None:
+            self._frames.move_to_end(key)
+            return frame
+        lim = self.ctx.max_image_dim
+        if scene.width > lim or scene.height > lim:
+            raise UsageError(
+                f"bad value --size {scene.width}x{scene.height}: expected at most "
+                f"{lim}x{lim} on {self.device_name}"
+            )
+        mat = self._material(material)
+        tkey = (scene.width, scene.height, aux)
+        tgt = self._targets.get(tkey)
+        if tgt is None:
+            tgt = self._targets[tkey] = _Target(self.ctx, scene.width, scene.height, aux)
+        frame = self._frames[key] = _Frame(self, mat, tgt)
+        while len(self._frames) > _MAX_FRAMES:
+            self._frames.popitem(last=False)[1].destroy(self)
+        return frame
+
+    def _material(self, material: Material) -> _GpuMaterial:
+        m = self._materials.get(id(material))
+        if m is None:
+            m = self._materials[id(material)] = _GpuMaterial(self.ctx, material)
+            while len(self._materials) > _MAX_MATERIALS:
+                mid, old = self._materials.popitem(last=False)
+                for k in [k for k in self._frames if k[0] == mid]:
+                    self._frames.pop(k).destroy(self)
+                old.destroy()
+        else:
+            self._materials.move_to_end(id(material))
+        return m

@@ -1,0 +1,159 @@
+"""A compute kernel: shader module, descriptor-set layout derived from the SPIR-V, pipeline
+layout, pipeline, and a descriptor pool to allocate its sets from."""
+
+from __future__ import annotations
+
+from .binding import calling
+from .context import Context
+from .spirv import Reflection, load_spirv, reflect
+
+
+class ComputeKernel:
+    """One compute pipeline built from spirv/<name>.spv (entry point `main`).
+
+    specialization: {constant_id: int32 value} for the shader's specialization constants.
+    """
+
+    def __init__(
+        self,
+        ctx: Context,
+        name: str,
+        *,
+        max_sets: int = 64,
+        specialization: dict[int, int] | None = None,
+    ) -> None:
+        vk = ctx.vk
+        self.ctx, self.name = ctx, name
+        code = load_spirv(name)
+        self.reflection: Reflection = reflect(code)
+        dev = ctx.device
+        module = vk.vkCreateShaderModule(
+            dev, vk.VkShaderModuleCreateInfo(codeSize=len(code), pCode=code), None
+        )
+        ctx.own(lambda: vk.vkDestroyShaderModule(dev, module, None))
+        kinds = {
+            "uniform_buffer": vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,
+            "storage_buffer": vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+            "combined_image_sampler": vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+            "storage_image": vk.VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,
+            "sampled_image": vk.VK_DESCRIPTOR_TYPE_SAMPLED_IMAGE,
+            "sampler": vk.VK_DESCRIPTOR_TYPE_SAMPLER,
+        }
+        self.types = {b.binding: kinds[b.kind] for b in self.reflection.bindings}
+        layout_bindings = [
+            vk.VkDescriptorSetLayoutBinding(
+                binding=b,
+                descriptorType=t,
+                descriptorCount=1,
+                stageFlags=vk.VK_SHADER_STAGE_COMPUTE_BIT,
+            )
+            for b, t in self.types.items()
+        ]
+        self.set_layout = vk.vkCreateDescriptorSetLayout(
+            dev,
+            vk.VkDescriptorSetLayoutCreateInfo(
+                bindingCount=len(layout_bindings), pBindings=layout_bindings
+            ),
+            None,
+        )
+        set_layout = self.set_layout
+        ctx.own(lambda: vk.vkDestroyDescriptorSetLayout(dev, set_layout, None))
+        layouts = [self.set_layout]
+        self.layout = vk.vkCreatePipelineLayout(
+            dev, vk.VkPipelineLayoutCreateInfo(setLayoutCount=1, pSetLayouts=layouts), None
+        )
+        layout = self.layout
+        ctx.own(lambda: vk.vkDestroyPipelineLayout(dev, layout, None))
+
+        spec_info = None
+        if specialization:
+            import numpy as np
+
+            data = np.array(list(specialization.values()), dtype=np.int32)
+            entries = [
+                vk.VkSpecializationMapEntry(constantID=cid, offset=4 * i, size=4)
+                for i, cid in enumerate(specialization)
+            ]
+            self._spec_data = data
+            spec_info = vk.VkSpecializationInfo(
+                mapEntryCount=len(entries),
+                pMapEntries=entries,
+                dataSize=data.nbytes,
+                pData=vk.ffi.from_buffer(data),
+            )
+        stage = vk.VkPipelineShaderStageCreateInfo(
+            stage=vk.VK_SHADER_STAGE_COMPUTE_BIT,
+            module=module,
+            pName="main",
+            pSpecializationInfo=spec_info,
+        )
+        info = vk.VkComputePipelineCreateInfo(stage=stage, layout=self.layout)
+        with calling(f"vkCreateComputePipelines({name})"):
+            self.pipeline = vk.vkCreateComputePipelines(dev, None, 1, [info], None)[0]
+        pipeline = self.pipeline
+        ctx.own(lambda: vk.vkDestroyPipeline(dev, pipeline, None))
+
+        counts: dict[int, int] = {}
+        for t in self.types.values():
+            counts[t] = counts.get(t, 0) + max_sets
+        sizes = [vk.VkDescriptorPoolSize(type=t, descriptorCount=c) for t, c in counts.items()]
+        self.pool = vk.vkCreateDescriptorPool(
+            dev,
+            vk.VkDescriptorPoolCreateInfo(
+                flags=vk.VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT,
+                maxSets=max_sets,
+                poolSizeCount=len(sizes),
+                pPoolSizes=sizes,
+            ),
+            None,
+        )
+        pool = self.pool
+        ctx.own(lambda: vk.vkDestroyDescriptorPool(dev, pool, None))
+
+    def allocate_set(self) -> object:
+        """A descriptor set of this kernel's layout (freed with the pool)."""
+        vk = self.ctx.vk
+        layouts = [self.set_layout]
+        with calling("vkAllocateDescriptorSets"):
+            return vk.vkAllocateDescriptorSets(
+                self.ctx.device,
+                vk.VkDescriptorSetAllocateInfo(
+                    descriptorPool=self.pool, descriptorSetCount=1, pSetLayouts=layouts
+                ),
+            )[0]
+
+    def free_set(self, dset: object) -> None:
+        """Return a set to the pool."""
+        self.ctx.vk.vkFreeDescriptorSets(self.ctx.device, self.pool, 1, [dset])
+
+    def write_set(self, dset: object, resources: dict[int, object]) -> None:
+        """Point bindings at resources: a Buffer (whole), an Image (storage, GENERAL layout),
+        or (Image, sampler) for a combined image sampler (SHADER_READ_ONLY layout)."""
+        vk = self.ctx.vk
+        keep, writes = [], []
+        for binding, res in resources.items():
+            t = self.types[binding]
+            w = {"dstSet": dset, "dstBinding": binding, "descriptorCount": 1, "descriptorType": t}
+            if t in (vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER):
+                info = [vk.VkDescriptorBufferInfo(buffer=res.buffer, offset=0, range=res.size)]
+                w["pBufferInfo"] = info
+            elif t == vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER:
+                img, sampler = res
+                info = [
+                    vk.VkDescriptorImageInfo(
+                        sampler=sampler,
+                        imageView=img.view,
+                        imageLayout=vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+                    )
+                ]
+                w["pImageInfo"] = info
+            else:
+                info = [
+                    vk.VkDescriptorImageInfo(
+                        imageView=res.view, imageLayout=vk.VK_IMAGE_LAYOUT_GENERAL
+                    )
+                ]
+                w["pImageInfo"] = info
+            keep.append(info)
+            writes.append(vk.VkWriteDescriptorSet(**w))
+        vk.vkUpdateDescriptorSets(self.ctx.device, len(writes), writes, 0, None)

@@ -1,0 +1,293 @@
+"""Buffers, images, samplers and uploads. Each resource registers its own idempotent
+`destroy` with the Context (the single owner), so closing the context releases it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .binding import calling
+from .context import Context
+
+_FORMAT_BYTES = {
+    "R8G8B8A8_UNORM": 4,
+    "R8_UNORM": 1,
+    "R16_UNORM": 2,
+    "R16G16B16A16_UNORM": 8,
+    "R32_SFLOAT": 4,
+    "R32G32_SFLOAT": 8,
+    "R32G32B32A32_SFLOAT": 16,
+}
+
+
+def vk_format(ctx: Context, name: str) -> int:
+    """VK_FORMAT_<name>."""
+    return getattr(ctx.vk, f"VK_FORMAT_{name}")
+
+
+class Buffer:
+    """A host-visible, coherent buffer, mapped for its whole life (`array` is a byte view)."""
+
+    def __init__(self, ctx: Context, size: int, usage: int) -> None:
+        vk = ctx.vk
+        self.ctx, self.size = ctx, int(size)
+        self.buffer = vk.vkCreateBuffer(
+            ctx.device,
+            vk.VkBufferCreateInfo(
+                size=self.size, usage=usage, sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE
+            ),
+            None,
+        )
+        req = vk.vkGetBufferMemoryRequirements(ctx.device, self.buffer)
+        want = vk.VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | vk.VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
+        try:  # cached memory reads back much faster on discrete GPUs
+            mtype = ctx.memory_type(
+                req.memoryTypeBits, want | vk.VK_MEMORY_PROPERTY_HOST_CACHED_BIT
+            )
+        except Exception:
+            mtype = ctx.memory_type(req.memoryTypeBits, want)
+        with calling(f"vkAllocateMemory({req.size} bytes)"):
+            self.memory = vk.vkAllocateMemory(
+                ctx.device,
+                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
+                None,
+            )
+        vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
+        self._map = vk.vkMapMemory(ctx.device, self.memory, 0, self.size, 0)
+        self.array = np.frombuffer(self._map, dtype=np.uint8, count=self.size)
+        ctx.own(self.destroy)
+
+    def destroy(self) -> None:
+        """Unmap and free (idempotent)."""
+        if self.buffer is None:
+            return
+        vk, dev = self.ctx.vk, self.ctx.device
+        self.array = None
+        vk.vkUnmapMemory(dev, self.memory)
+        vk.vkDestroyBuffer(dev, self.buffer, None)
+        vk.vkFreeMemory(dev, self.memory, None)
+        self.buffer = None
+
+
+class Image:
+    """A 2D device image with an image view; `levels` mip levels."""
+
+    def __init__(
+        self, ctx: Context, width: int, height: int, fmt: str, usage: int, levels: int = 1
+    ) -> None:
+        vk = ctx.vk
+        self.ctx, self.width, self.height, self.format, self.levels = (
+            ctx,
+            width,
+            height,
+            fmt,
+            levels,
+        )
+        info = vk.VkImageCreateInfo(
+            imageType=vk.VK_IMAGE_TYPE_2D,
+            format=vk_format(ctx, fmt),
+            extent=vk.VkExtent3D(width=width, height=height, depth=1),
+            mipLevels=levels,
+            arrayLayers=1,
+            samples=vk.VK_SAMPLE_COUNT_1_BIT,
+            tiling=vk.VK_IMAGE_TILING_OPTIMAL,
+            usage=usage,
+            sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+            initialLayout=vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        )
+        with calling(f"vkCreateImage({width}x{height} {fmt})"):
+            self.image = vk.vkCreateImage(ctx.device, info, None)
+        req = vk.vkGetImageMemoryRequirements(ctx.device, self.image)
+        mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
+        with calling(f"vkAllocateMemory({req.size} bytes)"):
+            self.memory = vk.vkAllocateMemory(
+                ctx.device,
+                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
+                None,
+            )
+        vk.vkBindImageMemory(ctx.device, self.image, self.memory, 0)
+        self.subresource = vk.VkImageSubresourceRange(
+            aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+            baseMipLevel=0,
+            levelCount=levels,
+            baseArrayLayer=0,
+            layerCount=1,
+        )
+        self.view = vk.vkCreateImageView(
+            ctx.device,
+            vk.VkImageViewCreateInfo(
+                image=self.image,
+                viewType=vk.VK_IMAGE_VIEW_TYPE_2D,
+                format=vk_format(ctx, fmt),
+                subresourceRange=self.subresource,
+            ),
+            None,
+        )
+        ctx.own(self.destroy)
+
+    def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
+        """A VkImageMemoryBarrier over the whole image (record it with vkCmdPipelineBarrier)."""
+        vk = self.ctx.vk
+        return vk.VkImageMemoryBarrier(
+            srcAccessMask=src_access,
+            dstAccessMask=dst_access,
+            oldLayout=old,
+            newLayout=new,
+            srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+            dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+            image=self.image,
+            subresourceRange=self.subresource,
+        )
+
+    def destroy(self) -> None:
+        """Idempotent."""
+        if self.image is None:
+            return
+        vk, dev = self.ctx.vk, self.ctx.device
+        vk.vkDestroyImageView(dev, self.view, None)
+        vk.vkDestroyImage(dev, self.image, None)
+        vk.vkFreeMemory(dev, self.memory, None)
+        self.image = None
+
+
+def create_sampler(ctx: Context) -> object:
+    """Linear, trilinear-mipmapped, repeat addressing (SPEC §1), no anisotropy."""
+    vk = ctx.vk
+    s = vk.vkCreateSampler(
+        ctx.device,
+        vk.VkSamplerCreateInfo(
+            magFilter=vk.VK_FILTER_LINEAR,
+            minFilter=vk.VK_FILTER_LINEAR,
+            mipmapMode=vk.VK_SAMPLER_MIPMAP_MODE_LINEAR,
+            addressModeU=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT,
+            addressModeV=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT,
+            addressModeW=vk.VK_SAMPLER_ADDRESS_MODE_REPEAT,
+            mipLodBias=0.0,
+            anisotropyEnable=vk.VK_FALSE,
+            maxAnisotropy=1.0,
+            compareEnable=vk.VK_FALSE,
+            minLod=0.0,
+            maxLod=1000.0,
+            borderColor=vk.VK_BORDER_COLOR_FLOAT_OPAQUE_BLACK,
+            unnormalizedCoordinates=vk.VK_FALSE,
+        ),
+        None,
+    )
+    dev = ctx.device
+    ctx.own(lambda: vk.vkDestroySampler(dev, s, None))
+    return s
+
+
+def submit_once(ctx: Context, record: object) -> None:
+    """Record a one-shot command buffer with record(cb), submit it and wait."""
+    vk = ctx.vk
+    cb = vk.vkAllocateCommandBuffers(
+        ctx.device,
+        vk.VkCommandBufferAllocateInfo(
+            commandPool=ctx.command_pool,
+            level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
+            commandBufferCount=1,
+        ),
+    )[0]
+    fence = vk.vkCreateFence(ctx.device, vk.VkFenceCreateInfo(), None)
+    try:
+        vk.vkBeginCommandBuffer(
+            cb, vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT)
+        )
+        record(cb)  # type: ignore[operator]
+        vk.vkEndCommandBuffer(cb)
+        cbs = [cb]
+        with calling("vkQueueSubmit(upload)"):
+            vk.vkQueueSubmit(
+                ctx.queue, 1, [vk.VkSubmitInfo(commandBufferCount=1, pCommandBuffers=cbs)], fence
+            )
+            vk.vkWaitForFences(ctx.device, 1, [fence], vk.VK_TRUE, 60_000_000_000)
+    finally:
+        vk.vkDestroyFence(ctx.device, fence, None)
+        vk.vkFreeCommandBuffers(ctx.device, ctx.command_pool, 1, [cb])
+
+
+def upload_texture(ctx: Context, fmt: str, levels: list[np.ndarray]) -> Image:
+    """A sampled image holding `levels` (level 0 first), left in SHADER_READ_ONLY layout."""
+    vk = ctx.vk
+    h, w = levels[0].shape[:2]
+    img = Image(
+        ctx,
+        w,
+        h,
+        fmt,
+        vk.VK_IMAGE_USAGE_SAMPLED_BIT | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+        len(levels),
+    )
+    offsets, total = [], 0
+    for lv in levels:
+        offsets.append(total)
+        total += (lv.nbytes + 15) // 16 * 16
+    staging = Buffer(ctx, total, vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT)
+    regions = []
+    for i, (lv, off) in enumerate(zip(levels, offsets, strict=True)):
+        staging.array[off : off + lv.nbytes] = np.ascontiguousarray(lv).view(np.uint8).ravel()
+        regions.append(
+            vk.VkBufferImageCopy(
+                bufferOffset=off,
+                bufferRowLength=0,
+                bufferImageHeight=0,
+                imageSubresource=vk.VkImageSubresourceLayers(
+                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                    mipLevel=i,
+                    baseArrayLayer=0,
+                    layerCount=1,
+                ),
+                imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
+                imageExtent=vk.VkExtent3D(width=lv.shape[1], height=lv.shape[0], depth=1),
+            )
+        )
+    to_dst = img.barrier(
+        vk.VK_IMAGE_LAYOUT_UNDEFINED,
+        vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+        0,
+        vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+    )
+    to_read = img.barrier(
+        vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+        vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+        vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+        vk.VK_ACCESS_SHADER_READ_BIT,
+    )
+
+    def record(cb: object) -> None:
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            1,
+            [to_dst],
+        )
+        vk.vkCmdCopyBufferToImage(
+            cb,
+            staging.buffer,
+            img.image,
+            vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+            len(regions),
+            regions,
+        )
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            1,
+            [to_read],
+        )
+
+    submit_once(ctx, record)
+    staging.destroy()
+    return img
