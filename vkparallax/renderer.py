@@ -102,39 +102,7 @@ class _Frame:
     def _record(self, r: Renderer) -> None:
         vk, cb, tgt = r.ctx.vk, self.cb, self.tgt
         vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
-        if r.query_pool is not None:
-            vk.vkCmdResetQueryPool(cb, r.query_pool, 0, 2)
-        images = [tgt.image, tgt.aux_image]
-        to_general = [
-            im.barrier(
-                vk.VK_IMAGE_LAYOUT_UNDEFINED,
-                vk.VK_IMAGE_LAYOUT_GENERAL,
-                0,
-                vk.VK_ACCESS_SHADER_WRITE_BIT,
-            )
-            for im in images
-        ]
-        vk.vkCmdPipelineBarrier(
-            cb,
-            vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
-            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            len(to_general),
-            to_general,
-        )
-        if r.query_pool is not None:
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, r.query_pool, 0)
-        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, r.kernel.pipeline)
-        vk.vkCmdBindDescriptorSets(
-            cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, r.kernel.layout, 0, 1, [self.dset], 0, None
-        )
-        vk.vkCmdDispatch(cb, -(-tgt.w // LOCAL_SIZE), -(-tgt.h // LOCAL_SIZE), 1)
-        if r.query_pool is not None:
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, r.query_pool, 1)
+        r.record_compute(cb, self)
         copies = [(tgt.image, tgt.readback)]
         if tgt.aux:
             copies.append((tgt.aux_image, tgt.aux_readback))
@@ -270,11 +238,77 @@ class Renderer:
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
         return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
-    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
-        t0 = time.perf_counter()
+    def prepare(self, scene: Scene, material: Material, *, aux: bool = False) -> _Frame:
+        """Get (or build) the frame for this material and size and write the scene into the
+        parameter block. For presenters that record their own command buffers: see
+        `record_compute`; the frame's storage image is `frame.tgt.image`."""
         frame = self._frame(scene, material, aux)
         hs = material.height_scale if scene.height_scale is None else scene.height_scale
         pack(self._params, scene, height_scale=hs, sizes=frame.mat.sizes, max_lod=16.0, aux=aux)
+        return frame
+
+    def record_compute(self, cb: object, frame: _Frame) -> None:
+        """Record the dispatch for `frame` into `cb`: storage image(s) UNDEFINED -> GENERAL,
+        timestamps around the dispatch (query 0 and 1). Afterwards the image is in GENERAL
+        layout with shader writes pending: the caller adds its own barrier."""
+        vk, tgt = self.ctx.vk, frame.tgt
+        if self.query_pool is not None:
+            vk.vkCmdResetQueryPool(cb, self.query_pool, 0, 2)
+        images = [tgt.image, tgt.aux_image]
+        to_general = [
+            im.barrier(
+                vk.VK_IMAGE_LAYOUT_UNDEFINED,
+                vk.VK_IMAGE_LAYOUT_GENERAL,
+                0,
+                vk.VK_ACCESS_SHADER_WRITE_BIT,
+            )
+            for im in images
+        ]
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            len(to_general),
+            to_general,
+        )
+        if self.query_pool is not None:
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, 0)
+        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.pipeline)
+        vk.vkCmdBindDescriptorSets(
+            cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.layout, 0, 1, [frame.dset], 0, None
+        )
+        vk.vkCmdDispatch(cb, -(-tgt.w // LOCAL_SIZE), -(-tgt.h // LOCAL_SIZE), 1)
+        if self.query_pool is not None:
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, self.query_pool, 1)
+
+    def gpu_time_ms(self) -> float | None:
+        """GPU time of the last completed dispatch from the timestamp queries (or None)."""
+        if self.query_pool is None:
+            return None
+        vk = self.ctx.vk
+        vk.lib.vkGetQueryPoolResults(
+            self.ctx.device,
+            self.query_pool,
+            0,
+            2,
+            16,
+            self._stamps,
+            8,
+            vk.VK_QUERY_RESULT_64_BIT | vk.VK_QUERY_RESULT_WAIT_BIT,
+        )
+        bits = self.ctx.timestamp_bits
+        mask = (1 << bits) - 1 if bits < 64 else (1 << 64) - 1
+        ticks = (self._stamps[1] - self._stamps[0]) & mask
+        return ticks * self.ctx.info.timestamp_period * 1e-6
+
+    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+        t0 = time.perf_counter()
+        frame = self.prepare(scene, material, aux=aux)
         vk, lib = self.ctx.vk, self.ctx.vk.lib
         with calling("vkQueueSubmit"):
             res = lib.vkQueueSubmit(self.ctx.queue, 1, frame.submit, self.fence)
@@ -284,21 +318,7 @@ class Renderer:
             if res != vk.VK_SUCCESS:
                 raise vk.exception_codes[res]
             lib.vkResetFences(self.ctx.device, 1, self._fences)
-        gpu_ms = None
-        if self.query_pool is not None:
-            lib.vkGetQueryPoolResults(
-                self.ctx.device,
-                self.query_pool,
-                0,
-                2,
-                16,
-                self._stamps,
-                8,
-                vk.VK_QUERY_RESULT_64_BIT | vk.VK_QUERY_RESULT_WAIT_BIT,
-            )
-            mask = (1 << self.ctx.timestamp_bits) - 1 if self.ctx.timestamp_bits < 64 else -1
-            ticks = (self._stamps[1] - self._stamps[0]) & mask
-            gpu_ms = ticks * self.ctx.info.timestamp_period * 1e-6
+        gpu_ms = self.gpu_time_ms()
         self.last_timing = FrameTiming(gpu_ms, (time.perf_counter() - t0) * 1e3)
         if self.ctx.validate:
             self.ctx.check_validation()
