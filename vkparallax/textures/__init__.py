@@ -1,10 +1,31 @@
-"""Textures: materials (built-in procedural sets, user files, manifests), loading, mips, baking."""
+"""Textures: materials (built-in procedural sets, user files, manifests), loading, mips, baking.
+
+Public entry points: `load_material(name_or_path)`, `material_from_files(...)`,
+`builtin_names()`, `list_materials()`; `Material` and `TextureData` are what the renderers use.
+"""
 
 from __future__ import annotations
 
 from .material import Material, TextureData
+from .sets import load_material as _load
+from .sets import (
+    material_from_files,
+    material_from_folder,
+    material_from_manifest,
+    user_materials,
+)
 
-__all__ = ["Material", "TextureData", "builtin_names", "load_material"]
+__all__ = [
+    "Material",
+    "TextureData",
+    "builtin_names",
+    "list_materials",
+    "load_material",
+    "material_from_files",
+    "material_from_folder",
+    "material_from_manifest",
+    "user_materials",
+]
 
 
 def builtin_names() -> list[str]:
@@ -15,10 +36,24 @@ def builtin_names() -> list[str]:
 
 
 def load_material(name: str) -> Material:
-    """A built-in material by name (UsageError naming the choices if unknown)."""
-    from ..errors import UsageError
+    """A built-in material by name, a named user material ($VKPARALLAX_MATERIAL_PATH), or a
+    material folder / .toml / .json manifest path (UsageError naming the choices if unknown).
+
+    Built-ins are cached: treat the returned Material as read-only."""
+    return _load(name)
+
+
+def list_materials() -> list[tuple[str, Material | Exception]]:
+    """Every named material, built-ins first: (name, Material) or (name, the load error)."""
+    from ..errors import VkParallaxError
     from .procedural import BUILTIN
 
-    if name not in BUILTIN:
-        raise UsageError(f"unknown material {name!r}: expected one of {', '.join(BUILTIN)}")
-    return BUILTIN[name]()
+    out: list[tuple[str, Material | Exception]] = [(n, f()) for n, f in BUILTIN.items()]
+    for name, path in user_materials().items():
+        if name in BUILTIN:
+            continue
+        try:
+            out.append((name, _load(path)))
+        except VkParallaxError as e:
+            out.append((name, e))
+    return out

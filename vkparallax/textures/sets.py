@@ -1,0 +1,333 @@
+"""Materials from files: loose colour/normal/height files, material folders and manifests.
+
+A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named directly)::
+
+    name = "old-bricks"                 # default: the folder / file stem
+    description = "what it shows"
+    color = "bricks_color.png"          # paths relative to the manifest
+    normal = "bricks_normal.png"        # its alpha is the height unless `height` is given
+    height = "bricks_height.png"        # optional; alone, the normals are derived from it
+    normal_convention = "directx"       # or "opengl" (G flipped on load)
+    invert_height = false               # true: the height file is a depth map (1 = deepest)
+
+    [defaults]                          # Scene fields (SPEC §1-3 flag names, '_' for '-')
+    height_scale = 0.08
+    tiling = 2
+    min_samples = 8
+    max_samples = 48
+    specular_strength = 0.3
+    shininess = 30
+
+A folder without a manifest is searched for files by name: *color*/*colour*/*albedo*/
+*diffuse*/*basecolor*, *normal*/*nrm*, *height*/*disp*/*bump* (the seed's
+`*_colormap.dds` + `*_normalmap.dds` pair works as is).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, UsageError
+from .bake import luminance, normals_from_height, renormalise
+from .io import FORMATS, LoadedImage, read_image
+from .material import Material
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: JSON manifests only
+    tomllib = None  # type: ignore[assignment]
+
+USER_HEIGHT_SCALE = 0.05
+"""Default height scale of user files (SPEC §4)."""
+
+CONVENTIONS = ("directx", "opengl")
+MANIFEST_NAMES = ("material.toml", "material.json")
+PATH_ENV = "VKPARALLAX_MATERIAL_PATH"
+"""os.pathsep-separated folders whose material folders/manifests are named materials too."""
+
+_NEUTRAL_GREY = 180
+
+
+def _scene_fields() -> set[str]:
+    from ..scene import Scene
+
+    return {f.name for f in dataclasses.fields(Scene)} - {"width", "height", "extra"}
+
+
+def material_from_files(
+    color: str | Path | None = None,
+    normal: str | Path | None = None,
+    height: str | Path | None = None,
+    normal_convention: str = "directx",
+    invert_height: bool = False,
+    *,
+    name: str | None = None,
+    height_scale: float = USER_HEIGHT_SCALE,
+    description: str = "",
+) -> Material:
+    """A Material from user files (SPEC §1, §4). Any of the three may be missing:
+
+    no colour -> neutral grey albedo; normal without height -> its alpha is the height (no
+    alpha, or all opaque: flat at h = 1); height without normal -> normals derived from it at
+    `height_scale`; neither -> flat. Normals are renormalised; 'opengl' flips G on load."""
+    if normal_convention not in CONVENTIONS:
+        raise UsageError(
+            f"bad value --normal-convention {normal_convention!r}: expected directx or opengl"
+        )
+    if color is None and normal is None and height is None:
+        raise UsageError("no texture files given: expected --color, --normal and/or --height")
+    col_img = read_image(color, "colour map") if color is not None else None
+    nrm_img = read_image(normal, "normal map") if normal is not None else None
+    hgt_img = read_image(height, "height map") if height is not None else None
+
+    h_bits = 8
+    if hgt_img is not None:
+        # Grey: the value itself; colour: its luminance (= R for a grey image stored as RGB).
+        px = hgt_img.pixels
+        h = px[..., 0] if hgt_img.mode in ("L", "LA") else luminance(px[..., :3])
+        h = h.astype(np.float32)
+        h_bits = hgt_img.bits
+    elif nrm_img is not None and nrm_img.has_alpha:
+        h = nrm_img.pixels[..., -1]
+        h_bits = nrm_img.bits
+    else:
+        h = None
+    if h is not None and invert_height:
+        h = 1.0 - h
+
+    if nrm_img is not None:
+        n = _normals(nrm_img, normal_convention)
+    elif h is not None:
+        n = normals_from_height(h, height_scale, kernel="sobel", wrap=True)
+    else:
+        n = np.array([[[0.0, 0.0, 1.0]]], np.float32)
+    if h is None:
+        h = np.ones((1, 1), np.float32)
+
+    if col_img is not None:
+        c = _rgba8(col_img)
+    else:
+        c = np.full((1, 1, 4), _NEUTRAL_GREY, np.uint8)
+        c[..., 3] = 255
+    first = next(p for p in (color, normal, height) if p is not None)
+    return Material(
+        name=name or Path(first).stem,
+        color=c,
+        normal=n,
+        height=np.clip(h, 0.0, 1.0).astype(np.float32),
+        height_scale=float(height_scale),
+        height_bits=16 if h_bits > 8 else 8,
+        description=description
+        or "user files: "
+        + ", ".join(
+            f"{k} {p}"
+            for k, p in (("colour", color), ("normal", normal), ("height", height))
+            if p is not None
+        ),
+    )
+
+
+def _normals(img: LoadedImage, convention: str) -> np.ndarray:
+    if img.mode in ("L", "LA"):
+        raise InputError(
+            f"cannot use normal map {img.path}: it is greyscale (expected RGB normals; "
+            "for a height map use --height)"
+        )
+    n = img.pixels[..., :3] * 2.0 - 1.0
+    if float(img.pixels[..., 2].max()) < 1.5 / 255:
+        # Two-channel (BC5-style) normal map: blue is empty, rebuild z from x and y.
+        n[..., 2] = np.sqrt(np.clip(1.0 - n[..., 0] ** 2 - n[..., 1] ** 2, 0.0, 1.0))
+    if convention == "opengl":
+        n[..., 1] = -n[..., 1]
+    return renormalise(n)
+
+
+def _rgba8(img: LoadedImage) -> np.ndarray:
+    a = img.pixels
+    if img.mode in ("L", "LA"):
+        a = np.concatenate([a[..., :1]] * 3 + ([a[..., 1:2]] if img.has_alpha else []), -1)
+    if a.shape[2] == 3:
+        a = np.concatenate([a, np.ones(a.shape[:2] + (1,), np.float32)], -1)
+    return np.clip(np.rint(a * 255), 0, 255).astype(np.uint8)
+
+
+# --- folders and manifests -------------------------------------------------------------
+
+_ROLE_WORDS = {
+    "color": ("basecolor", "albedo", "diffuse", "colour", "color", "_col", "_diff"),
+    "normal": ("normal", "nrm", "_nor"),
+    "height": ("height", "disp", "bump", "_hgt"),
+}
+
+
+def _guess_files(folder: Path) -> dict[str, Path]:
+    files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in FORMATS)
+    found: dict[str, Path] = {}
+    for role, words in _ROLE_WORDS.items():
+        for p in files:
+            stem = p.stem.lower()
+            if any(w in stem for w in words) and p not in found.values():
+                found.setdefault(role, p)
+    return found
+
+
+def _read_manifest(path: Path) -> dict:
+    try:
+        text = path.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read material manifest {path}: {e.strerror or e}") from None
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        elif tomllib is None:
+            raise InputError(
+                f"cannot read material manifest {path}: TOML needs Python 3.11+ "
+                "(write the manifest as JSON instead)"
+            )
+        else:
+            data = tomllib.loads(text.decode("utf-8"))
+    except (ValueError, UnicodeDecodeError) as e:
+        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
+        raise InputError(f"cannot read material manifest {path}: not valid {kind} ({e})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"cannot read material manifest {path}: expected a table of keys")
+    return data
+
+
+_MANIFEST_KEYS = {
+    "name",
+    "description",
+    "color",
+    "colour",
+    "normal",
+    "height",
+    "normal_convention",
+    "invert_height",
+    "defaults",
+}
+
+
+def material_from_manifest(path: str | Path) -> Material:
+    """Load the material a manifest describes (module docstring); paths are relative to it."""
+    path = Path(path)
+    data = _read_manifest(path)
+    where = f"material manifest {path}"
+    unknown = set(data) - _MANIFEST_KEYS
+    if unknown:
+        raise InputError(
+            f"bad {where}: unknown key {sorted(unknown)[0]!r} (expected "
+            f"{', '.join(sorted(_MANIFEST_KEYS))})"
+        )
+    files: dict[str, Path | None] = {}
+    for role in ("color", "normal", "height"):
+        v = data.get(role, data.get("colour") if role == "color" else None)
+        if v is not None and not isinstance(v, str):
+            raise InputError(f"bad {where}: {role} must be a file name, got {v!r}")
+        files[role] = (path.parent / v) if v else None
+    if not any(files.values()):
+        raise InputError(f"bad {where}: expected at least one of color, normal, height")
+    defaults = data.get("defaults", {})
+    if not isinstance(defaults, dict):
+        raise InputError(f"bad {where}: [defaults] must be a table")
+    allowed = _scene_fields()
+    for k, v in defaults.items():
+        if k not in allowed:
+            raise InputError(
+                f"bad {where}: unknown default {k!r} (expected Scene fields such "
+                "as height_scale, tiling, min_samples, max_samples, "
+                "specular_strength, shininess)"
+            )
+        if isinstance(v, bool) or not isinstance(v, (int, float, str, list)):
+            raise InputError(f"bad {where}: default {k} = {v!r} is not a number or name")
+    hs = defaults.get("height_scale", USER_HEIGHT_SCALE)
+    if not isinstance(hs, (int, float)) or not 0 <= hs <= 10:
+        raise InputError(f"bad {where}: height_scale {hs!r} (expected a number in 0..10)")
+    conv = data.get("normal_convention", "directx")
+    if conv not in CONVENTIONS:
+        raise InputError(f"bad {where}: normal_convention {conv!r} (expected directx or opengl)")
+    m = material_from_files(
+        color=files["color"],
+        normal=files["normal"],
+        height=files["height"],
+        normal_convention=conv,
+        invert_height=bool(data.get("invert_height", False)),
+        name=str(
+            data.get("name") or (path.parent.name if path.name in MANIFEST_NAMES else path.stem)
+        ),
+        height_scale=float(hs),
+        description=str(data.get("description", "")),
+    )
+    m.tiling = float(defaults.get("tiling", 1.0))
+    m.defaults = {k: (tuple(v) if isinstance(v, list) else v) for k, v in defaults.items()}
+    return m
+
+
+def material_from_folder(folder: str | Path) -> Material:
+    """A folder with a manifest, or with files recognisable by name."""
+    folder = Path(folder)
+    for name in MANIFEST_NAMES:
+        if (folder / name).is_file():
+            return material_from_manifest(folder / name)
+    found = _guess_files(folder)
+    if not found:
+        raise InputError(
+            f"cannot use material folder {folder}: no material.toml/material.json and no "
+            "image named like *color*, *normal* or *height* (PNG, JPEG, TGA, BMP, DDS)"
+        )
+    return material_from_files(
+        color=found.get("color"),
+        normal=found.get("normal"),
+        height=found.get("height"),
+        name=folder.name,
+    )
+
+
+def _search_path() -> list[Path]:
+    return [Path(p) for p in os.environ.get(PATH_ENV, "").split(os.pathsep) if p]
+
+
+def user_materials() -> dict[str, Path]:
+    """Named materials found in $VKPARALLAX_MATERIAL_PATH folders: name -> folder/manifest."""
+    out: dict[str, Path] = {}
+    for root in _search_path():
+        if not root.is_dir():
+            continue
+        for p in sorted(root.iterdir()):
+            if p.is_dir() and (any((p / n).is_file() for n in MANIFEST_NAMES) or _guess_files(p)):
+                out.setdefault(p.name, p)
+            elif p.is_file() and p.suffix.lower() in (".toml", ".json"):
+                out.setdefault(p.stem, p)
+    return out
+
+
+def load_material(name_or_path: str | Path) -> Material:
+    """A built-in by name, a named material on $VKPARALLAX_MATERIAL_PATH, or a path to a
+    material folder or manifest. UsageError naming the choices if it is none of these."""
+    from .procedural import BUILTIN
+
+    key = str(name_or_path)
+    if key in BUILTIN:
+        return BUILTIN[key]()
+    p = Path(key)
+    if p.is_dir():
+        return material_from_folder(p)
+    if p.is_file():
+        if p.suffix.lower() in (".toml", ".json"):
+            return material_from_manifest(p)
+        raise UsageError(
+            f"bad value --material {key}: a single image is not a material "
+            "(use --color/--normal/--height, or a folder or .toml manifest)"
+        )
+    user = user_materials()
+    if key in user:
+        return load_material(user[key])
+    choices = ", ".join([*BUILTIN, *user])
+    raise UsageError(
+        f"unknown material {key!r}: expected one of {choices}, or a path to a "
+        "material folder or .toml/.json manifest"
+    )
