@@ -1,0 +1,20 @@
+"""The numpy reference renderer: SPEC §1-3 computed on the CPU without Vulkan, to check the
+shader against (`render`, method 'pom' step for step) and to measure every marching method
+against the exact hit of the height field (method 'exact'; `metrics.hit_metrics`).
+See docs/reference.md."""
+
+from __future__ import annotations
+
+from .march import method_names
+from .metrics import HitMetrics, ImageMetrics, hit_metrics, image_metrics, write_diff_image
+from .render import render
+
+__all__ = [
+    "HitMetrics",
+    "ImageMetrics",
+    "hit_metrics",
+    "image_metrics",
+    "method_names",
+    "render",
+    "write_diff_image",
+]

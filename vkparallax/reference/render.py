@@ -1,0 +1,124 @@
+"""The reference renderer: SPEC §1-3 in numpy, one frame -> `Hits`, independent of Vulkan.
+
+Pipeline: pixel geometry (geometry.py) -> march (the method's module, via march.py's
+registry) -> colour/normal lookups at the final uv with their own LODs (sampling.py) ->
+shading and 8-bit output (shade.py)."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from collections.abc import Iterator
+
+import numpy as np
+
+from ..errors import UsageError
+from ..hits import Hits
+from ..scene import Scene
+from ..textures.material import Material
+from .geometry import pixel_frame
+from .march import MarchInput, get_method
+from .sampling import samplers
+from .shade import shade, shading_normal, to_unorm8
+
+PROGRESS_DELAY_S = 1.5
+"""An automatic progress bar appears only once a render has run this long."""
+
+
+def height_scale_of(scene: Scene, material: Material) -> float:
+    """The scene's --height-scale if given, else the material's default."""
+    return float(material.height_scale if scene.height_scale is None else scene.height_scale)
+
+
+def render(
+    scene: Scene,
+    material: Material,
+    *,
+    method: str | None = None,
+    progress: bool | None = None,
+) -> Hits:
+    """Render `scene` with `material` on the CPU: image, final uv, depth and mask per pixel.
+
+    method: 'exact' (the exact hit of SPEC §1) or an emulated marching method ('pom', ...);
+        default `scene.method`. Passed separately because Scene only lists the shader's methods.
+    progress: True always shows a tqdm bar (pixels resolved), False never, None (default)
+        shows one on a terminal once the render has run PROGRESS_DELAY_S seconds.
+    """
+    method = scene.method if method is None else method
+    march = get_method(method)
+    _check_supported(scene)
+    tex = samplers(material.texture_levels())
+    frame = pixel_frame(scene)
+    hs = height_scale_of(scene, material)
+
+    uv, depth = frame.uv0, np.zeros(frame.count)
+    if scene.parallax and frame.count:
+        with _progress_bar(frame.count, f"reference {method}", progress) as advance:
+            res = march(
+                MarchInput(
+                    uv0=frame.uv0,
+                    e_ts=frame.e_ts,
+                    height=tex["height"],
+                    height_lod=tex["height"].lod(frame.duv_dx, frame.duv_dy, frame.far),
+                    height_scale=hs,
+                    scene=scene,
+                    advance=advance,
+                )
+            )
+        uv, depth = res.uv, res.depth
+
+    lod_c = tex["color"].lod(frame.duv_dx, frame.duv_dy, frame.far)
+    lod_n = tex["normal"].lod(frame.duv_dx, frame.duv_dy, frame.far)
+    albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
+    ns = shading_normal(scene, tex["normal"], uv, lod_n)
+    colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
+
+    h, w = scene.height, scene.width
+    image = np.empty((h, w, 4), np.uint8)
+    image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
+    image[..., 3] = 255
+    image[frame.mask, :3] = to_unorm8(colour)
+    uv_img = np.full((h, w, 2), np.nan, np.float32)
+    uv_img[frame.mask] = uv
+    depth_img = np.full((h, w), np.nan, np.float32)
+    depth_img[frame.mask] = depth
+    return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask)
+
+
+def _check_supported(scene: Scene) -> None:
+    """Refuse, in one line, scene features the reference does not model yet."""
+    unsupported = []
+    if scene.shadows != "off":
+        unsupported.append(f"--shadows {scene.shadows}")
+    if scene.silhouette:
+        unsupported.append("--silhouette")
+    if scene.samples_from != "angle":
+        unsupported.append(f"--samples-from {scene.samples_from}")
+    if unsupported:
+        raise UsageError(
+            "the reference renderer does not implement "
+            + ", ".join(unsupported)
+            + " yet: expected the defaults (--shadows off, no --silhouette, "
+            "--samples-from angle)"
+        )
+
+
+@contextlib.contextmanager
+def _progress_bar(total: int, desc: str, progress: bool | None) -> Iterator:
+    """Yield advance(n); a tqdm bar over `total` pixels when `progress` asks for one."""
+    if progress is False or (progress is None and not sys.stderr.isatty()):
+        yield lambda n: None
+        return
+    from tqdm import tqdm
+
+    delay = 0.0 if progress else PROGRESS_DELAY_S
+    with tqdm(
+        total=total,
+        desc=desc,
+        unit="px",
+        unit_scale=True,
+        delay=delay,
+        leave=False,
+        file=sys.stderr,
+    ) as bar:
+        yield bar.update

@@ -1,0 +1,83 @@
+"""Texture filtering exactly as SPEC §1 fixes it for the shader: repeat addressing, texel
+centres at (i + 0.5)/W, bilinear within a level, trilinear between levels floor(lod) and
+floor(lod) + 1 with weight frac(lod), lod clamped to [0, levels - 1].
+
+The texels are the *uploaded* ones (`Material.texture_levels()`, UNORM-decoded), so the
+reference filters the same numbers the GPU does; only the filtering arithmetic differs
+(float64 here, whatever precision the device's sampler has there)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..textures.material import TextureData
+
+
+class Sampler:
+    """Vectorised sampling of one texture: every level concatenated into one flat array so a
+    batch of lookups with *per-lookup* levels is a single gather (no Python loop per level)."""
+
+    def __init__(self, texture: TextureData) -> None:
+        levels = [texture.as_float(i) for i in range(len(texture.levels))]
+        self.channels = levels[0].shape[2]
+        self.nlevels = len(levels)
+        self.size = texture.size  # (width, height) of level 0
+        self.widths = np.array([lv.shape[1] for lv in levels], np.int64)
+        self.heights = np.array([lv.shape[0] for lv in levels], np.int64)
+        counts = self.widths * self.heights
+        self.offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self.texels = np.concatenate([lv.reshape(-1, self.channels) for lv in levels])
+        self.level0 = levels[0]
+
+    def bilinear(self, uv: np.ndarray, level: np.ndarray | int = 0) -> np.ndarray:
+        """(N, C) float64: bilinear lookups at uv (N, 2) in mip level `level` (scalar or (N,))."""
+        level = np.broadcast_to(np.asarray(level, np.int64), uv.shape[:1])
+        w = self.widths[level]
+        h = self.heights[level]
+        x = uv[:, 0] * w - 0.5
+        y = uv[:, 1] * h - 0.5
+        x0 = np.floor(x)
+        y0 = np.floor(y)
+        fx = (x - x0)[:, None]
+        fy = (y - y0)[:, None]
+        i0 = np.mod(x0, w).astype(np.int64)
+        j0 = np.mod(y0, h).astype(np.int64)
+        i1 = i0 + 1
+        i1[i1 == w] = 0
+        j1 = j0 + 1
+        j1[j1 == h] = 0
+        base = self.offsets[level]
+        t = self.texels
+        r0 = base + j0 * w
+        r1 = base + j1 * w
+        top = t[r0 + i0] * (1.0 - fx) + t[r0 + i1] * fx
+        bottom = t[r1 + i0] * (1.0 - fx) + t[r1 + i1] * fx
+        return top * (1.0 - fy) + bottom * fy
+
+    def trilinear(self, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
+        """(N, C) float64: trilinear lookups at uv (N, 2) with per-lookup lod (N,)."""
+        lod = np.clip(np.nan_to_num(lod, nan=0.0, neginf=0.0), 0.0, self.nlevels - 1)
+        lo = np.floor(lod).astype(np.int64)
+        frac = lod - lo
+        out = self.bilinear(uv, lo)
+        blend = frac > 0
+        if blend.any():
+            hi = np.minimum(lo[blend] + 1, self.nlevels - 1)
+            f = frac[blend][:, None]
+            out[blend] = out[blend] * (1.0 - f) + self.bilinear(uv[blend], hi) * f
+        return out
+
+    def lod(self, duv_dx: np.ndarray, duv_dy: np.ndarray, far: np.ndarray) -> np.ndarray:
+        """Per-pixel LOD from the texture-coordinate differentials (N, 2) of SPEC's ray
+        differentials: log2 of the longer footprint axis in this texture's texels; the
+        maximum level where a neighbour ray does not reach the plane (`far`)."""
+        size = np.asarray(self.size, np.float64)
+        rho2 = np.maximum(((duv_dx * size) ** 2).sum(-1), ((duv_dy * size) ** 2).sum(-1))
+        with np.errstate(divide="ignore"):
+            lod = 0.5 * np.log2(rho2)
+        return np.where(far, float(self.nlevels - 1), lod)
+
+
+def samplers(textures: dict[str, TextureData]) -> dict[str, Sampler]:
+    """One Sampler per texture name ('color', 'normal', 'height')."""
+    return {name: Sampler(tex) for name, tex in textures.items()}
