@@ -1,0 +1,94 @@
+"""`vkparallax compare A.png B.png`: how different two renders are (PSNR, max and mean
+absolute error, share of pixels over a threshold), with an optional magnified diff image."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, UsageError
+from .common import finite_float
+
+NAME = "compare"
+HELP = "compare two images: PSNR, max/mean absolute error, share of differing pixels"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("a", type=Path, metavar="A.png", help="first image")
+    p.add_argument("b", type=Path, metavar="B.png", help="second image (same size)")
+    p.add_argument(
+        "--diff",
+        type=Path,
+        default=None,
+        metavar="OUT.png",
+        help="write |A - B| magnified to this PNG (atomically)",
+    )
+    p.add_argument(
+        "--threshold",
+        type=_threshold,
+        default=8,
+        metavar="N",
+        help="a pixel differs when its largest channel error (0..255) exceeds N",
+    )
+    p.add_argument(
+        "--magnify",
+        type=positive_float,
+        default=8.0,
+        metavar="K",
+        help="scale of the differences in the --diff image",
+    )
+
+
+def _threshold(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer 0..255") from None
+    if not 0 <= v <= 255:
+        raise argparse.ArgumentTypeError(f"{text!r} is not in 0..255")
+    return v
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    v = finite_float(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return v
+
+
+def read_rgba(path: Path) -> np.ndarray:
+    """(H, W, 4) uint8 of an image file; InputError naming the file otherwise."""
+    from PIL import Image, UnidentifiedImageError
+
+    if not path.is_file():
+        raise InputError(f"cannot read {path}: no such file")
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGBA"))
+    except (UnidentifiedImageError, OSError, ValueError) as e:
+        raise InputError(f"cannot read {path}: not an image Pillow can decode ({e})") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..reference.metrics import image_metrics, write_diff_image
+
+    a, b = read_rgba(args.a), read_rgba(args.b)
+    if a.shape != b.shape:
+        raise UsageError(
+            f"cannot compare {args.a} ({a.shape[1]}x{a.shape[0]}) with {args.b} "
+            f"({b.shape[1]}x{b.shape[0]}): expected images of the same size"
+        )
+    m = image_metrics(a, b, threshold=args.threshold)
+    over = round(m.share_over * m.pixels)
+    print(f"{args.a} vs {args.b} ({a.shape[1]}x{a.shape[0]})")
+    print(f"PSNR       {m.psnr:.2f} dB")
+    print(f"max abs    {m.max_abs} (of 255)")
+    print(f"mean abs   {m.mean_abs:.4f}")
+    print(f"over {m.threshold:<5} {100 * m.share_over:.3f}% of pixels ({over})")
+    if args.diff is not None:
+        write_diff_image(a, b, args.diff, args.magnify)
+        print(f"wrote {args.diff} (differences x{args.magnify:g})")
+    return 0
