@@ -43,13 +43,14 @@ def load_material(name: str) -> Material:
     return _load(name)
 
 
-def list_materials() -> list[tuple[str, Material | Exception]]:
-    """Every named material, built-ins first: (name, Material) or (name, the load error)."""
+def list_materials(extra: list | None = None) -> list[tuple[str, Material | Exception]]:
+    """Every named material, built-ins first, then those in the folders `extra` and
+    $VKPARALLAX_MATERIAL_PATH: (name, Material) or (name, the error loading it)."""
     from ..errors import VkParallaxError
     from .procedural import BUILTIN
 
     out: list[tuple[str, Material | Exception]] = [(n, f()) for n, f in BUILTIN.items()]
-    for name, path in user_materials().items():
+    for name, path in user_materials(extra).items():
         if name in BUILTIN:
             continue
         try:

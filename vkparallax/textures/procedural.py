@@ -104,7 +104,7 @@ def bricks() -> Material:
         height,
         0.06,
         "running-bond red bricks with deep grey mortar joints: occlusion and the steep "
-        "joint walls POM is for (the default)",
+        "joint walls POM is for",
     )
 
 

@@ -101,7 +101,7 @@ def material_from_files(
         h = 1.0 - h
 
     if nrm_img is not None:
-        n = _normals(nrm_img, normal_convention)
+        n = decode_normals(nrm_img, normal_convention)
     elif h is not None:
         n = normals_from_height(h, height_scale, kernel="sobel", wrap=True)
     else:
@@ -132,7 +132,8 @@ def material_from_files(
     )
 
 
-def _normals(img: LoadedImage, convention: str) -> np.ndarray:
+def decode_normals(img: LoadedImage, convention: str = "directx") -> np.ndarray:
+    """Unit DirectX-convention normals (H, W, 3) from a decoded RGB(A) normal map."""
     if img.mode in ("L", "LA"):
         raise InputError(
             f"cannot use normal map {img.path}: it is greyscale (expected RGB normals; "
@@ -291,10 +292,11 @@ def _search_path() -> list[Path]:
     return [Path(p) for p in os.environ.get(PATH_ENV, "").split(os.pathsep) if p]
 
 
-def user_materials() -> dict[str, Path]:
-    """Named materials found in $VKPARALLAX_MATERIAL_PATH folders: name -> folder/manifest."""
+def user_materials(extra: list[Path] | None = None) -> dict[str, Path]:
+    """Named materials in the folders `extra` and $VKPARALLAX_MATERIAL_PATH (each material
+    folder or manifest inside one is a material named after it): name -> folder/manifest."""
     out: dict[str, Path] = {}
-    for root in _search_path():
+    for root in [*(extra or []), *_search_path()]:
         if not root.is_dir():
             continue
         for p in sorted(root.iterdir()):
