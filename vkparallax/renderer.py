@@ -174,8 +174,21 @@ class Renderer:
     ...     rgba = r.render(Scene(), load_material("bricks"))   # (H, W, 4) uint8
     """
 
-    def __init__(self, device: str = "auto", *, validate: bool | None = None) -> None:
-        self.ctx = Context(device, validate=validate)
+    def __init__(
+        self,
+        device: str = "auto",
+        *,
+        validate: bool | None = None,
+        instance_extensions: tuple[str, ...] = (),
+        device_extensions: tuple[str, ...] = (),
+    ) -> None:
+        # Extra extensions: the window (`vkparallax view`) needs surface + swapchain ones.
+        self.ctx = Context(
+            device,
+            validate=validate,
+            instance_extensions=tuple(instance_extensions),
+            device_extensions=tuple(device_extensions),
+        )
         try:
             self._setup()
         except BaseException:
