@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import UsageError
-from ..scene import METHODS, SAMPLES_FROM, SHADING_NORMALS, SHADOWS, SPECULAR_MODELS, Scene
+from ..scene import METHODS, SHADING_NORMALS, SPECULAR_MODELS, Scene
 
 D = Scene()
 
@@ -72,15 +72,28 @@ def positive_int(text: str) -> int:
     return v
 
 
+def _csv(v: tuple) -> str:
+    """A default as the user would type it (argparse applies `type` to string defaults)."""
+    return ",".join(f"{c:g}" for c in v)
+
+
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     """The scene flags of SPEC §1-3 plus material and device selection."""
     g = p.add_argument_group("scene (SPEC §1)")
     g.add_argument(
-        "--size", type=size, default=(D.width, D.height), metavar="WxH", help="image size in pixels"
+        "--size",
+        type=size,
+        default=f"{D.width}x{D.height}",
+        metavar="WxH",
+        help="image size in pixels",
     )
-    g.add_argument("--eye", type=vec3, default=D.eye, metavar="X,Y,Z", help="camera position")
+    g.add_argument("--eye", type=vec3, default=_csv(D.eye), metavar="X,Y,Z", help="camera position")
     g.add_argument(
-        "--target", type=vec3, default=D.target, metavar="X,Y,Z", help="point the camera looks at"
+        "--target",
+        type=vec3,
+        default=_csv(D.target),
+        metavar="X,Y,Z",
+        help="point the camera looks at",
     )
     g.add_argument(
         "--fov",
@@ -92,14 +105,14 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--light",
         type=vec3,
-        default=D.light,
+        default=_csv(D.light),
         metavar="X,Y,Z",
         help="world direction from the surface toward the light",
     )
     g.add_argument(
         "--background",
         type=color3,
-        default=D.background,
+        default=_csv(D.background),
         metavar="R,G,B",
         help="colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
     )
@@ -216,39 +229,6 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="fixed step (n = ceil(1/S)) instead of the view-angle sample count",
     )
-    g.add_argument(
-        "--refine-steps",
-        type=int,
-        default=D.refine_steps,
-        metavar="N",
-        help="refinement steps of relief/secant methods",
-    )
-    g.add_argument("--shadows", choices=SHADOWS, default=D.shadows, help="self-shadowing")
-    g.add_argument(
-        "--shadow-softening",
-        type=finite_float,
-        default=D.shadow_softening,
-        metavar="F",
-        help="softness of --shadows soft",
-    )
-    g.add_argument(
-        "--lod-threshold",
-        type=finite_float,
-        default=D.lod_threshold,
-        metavar="L",
-        help="mip level beyond which parallax fades to bump mapping",
-    )
-    g.add_argument(
-        "--samples-from",
-        choices=SAMPLES_FROM,
-        default=D.samples_from,
-        help="sample count from the view angle or the screen-space footprint",
-    )
-    g.add_argument(
-        "--silhouette",
-        action="store_true",
-        help="discard rays leaving the [0,1]^2 texture (non-tiling materials)",
-    )
 
 
 def add_device_arguments(p: argparse.ArgumentParser) -> None:
@@ -291,12 +271,6 @@ def scene_from_args(args: argparse.Namespace, material_defaults: dict | None = N
         "ambient": args.ambient,
         "diffuse": args.diffuse,
         "shading_normal": args.shading_normal,
-        "shadows": args.shadows,
-        "shadow_softening": args.shadow_softening,
-        "refine_steps": args.refine_steps,
-        "lod_threshold": args.lod_threshold,
-        "samples_from": args.samples_from,
-        "silhouette": args.silhouette,
     }
     for k, v in (material_defaults or {}).items():
         if k in fields and fields[k] == getattr(D, k):

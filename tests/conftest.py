@@ -1,0 +1,38 @@
+"""Shared fixtures: one Renderer for the session (validation on under `make test`), and an
+autouse check that fails any test after which the validation layer reported an error."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from vkparallax.vk.context import VALIDATION_LOG
+
+
+@pytest.fixture(scope="session")
+def renderer():
+    from vkparallax.renderer import Renderer
+
+    with Renderer("auto") as r:
+        yield r
+
+
+@pytest.fixture(autouse=True)
+def _no_validation_errors():
+    start = len(VALIDATION_LOG)
+    yield
+    errors = [m for s, m in VALIDATION_LOG[start:] if s == "error"]
+    if errors:
+        pytest.fail(f"{len(errors)} validation error(s), first: {errors[0]}", pytrace=False)
+
+
+@pytest.fixture(scope="session")
+def materials():
+    from vkparallax.textures import builtin_names, load_material
+
+    return {n: load_material(n) for n in builtin_names()}
+
+
+def validation_on() -> bool:
+    return os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0")
