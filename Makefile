@@ -9,6 +9,10 @@ GLSL_SRC := $(wildcard glsl/*.comp)
 GLSL_INC := $(wildcard glsl/*.glsl)
 SPIRV := $(patsubst glsl/%.comp,spirv/%.spv,$(GLSL_SRC))
 OUT ?= out
+# The suite runs on lavapipe (CI has no GPU; a test asserts the device is llvmpipe).
+LVP_ICD := $(firstword $(wildcard /usr/share/vulkan/icd.d/lvp_icd.*.json))
+TEST_ENV := VKPARALLAX_VALIDATE=1 VKPARALLAX_EXPECT_DEVICE=llvmpipe \
+	$(if $(LVP_ICD),VK_DRIVER_FILES=$(LVP_ICD) VK_ICD_FILENAMES=$(LVP_ICD))
 
 .PHONY: setup system venv demo test lint format shaders spirv-val bench bench-quick clean
 
@@ -39,7 +43,7 @@ demo: setup
 
 # The whole suite on lavapipe with the Khronos validation layer on.
 test: setup
-	VKPARALLAX_VALIDATE=1 $(PY) -m pytest -q tests
+	$(TEST_ENV) $(PY) -m pytest -q tests
 
 lint: venv
 	$(VENV)/bin/ruff check vkparallax tests
