@@ -36,6 +36,7 @@ def render(
     *,
     method: str | None = None,
     progress: bool | None = None,
+    filtering: str = "exact",
 ) -> Hits:
     """Render `scene` with `material` on the CPU: image, final uv, depth and mask per pixel.
 
@@ -43,11 +44,14 @@ def render(
         default `scene.method`. Passed separately because Scene only lists the shader's methods.
     progress: True always shows a tqdm bar (pixels resolved), False never, None (default)
         shows one on a terminal once the render has run PROGRESS_DELAY_S seconds.
+    filtering: 'exact' (float64, SPEC's maths) or 'unorm8' (lavapipe's 8-bit fixed-point
+        filtering of 8-bit textures, for step-for-step comparisons with that device); the
+        exact hit always uses exact bilinear filtering of level 0.
     """
     method = scene.method if method is None else method
     march = get_method(method)
     _check_supported(scene)
-    tex = samplers(material.texture_levels())
+    tex = samplers(material.texture_levels(), filtering)
     frame = pixel_frame(scene)
     hs = height_scale_of(scene, material)
 

@@ -4,7 +4,9 @@ floor(lod) + 1 with weight frac(lod), lod clamped to [0, levels - 1].
 
 The texels are the *uploaded* ones (`Material.texture_levels()`, UNORM-decoded), so the
 reference filters the same numbers the GPU does; only the filtering arithmetic differs
-(float64 here, whatever precision the device's sampler has there)."""
+(float64 here, whatever precision the device's sampler has there) -- or, with
+filtering="unorm8", the 8-bit fixed-point arithmetic that lavapipe (llvmpipe) uses for 8-bit
+textures, so a step-for-step emulation takes the same decisions as the device."""
 
 from __future__ import annotations
 
@@ -12,13 +14,22 @@ import numpy as np
 
 from ..textures.material import TextureData
 
+FILTERINGS = ("exact", "unorm8")
+"""exact: float64 filtering of the UNORM-decoded texels (SPEC's maths). unorm8: for 8-bit
+textures, filter like llvmpipe: weights rounded to 1/256, every lerp (x, y, then between mip
+levels) rounded to 8 bits as floor((a*(256 - w) + b*w + 128)/256). Measured on lavapipe
+(Mesa 22.3): it cuts the pixels where pom's step decisions differ from the device ~10x."""
+
 
 class Sampler:
     """Vectorised sampling of one texture: every level concatenated into one flat array so a
     batch of lookups with *per-lookup* levels is a single gather (no Python loop per level)."""
 
-    def __init__(self, texture: TextureData) -> None:
+    def __init__(self, texture: TextureData, filtering: str = "exact") -> None:
+        if filtering not in FILTERINGS:
+            raise ValueError(f"filtering {filtering!r}: expected one of {FILTERINGS}")
         levels = [texture.as_float(i) for i in range(len(texture.levels))]
+        self.fixed = filtering == "unorm8" and texture.levels[0].dtype == np.uint8
         self.channels = levels[0].shape[2]
         self.nlevels = len(levels)
         self.size = texture.size  # (width, height) of level 0
@@ -27,6 +38,10 @@ class Sampler:
         counts = self.widths * self.heights
         self.offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self.texels = np.concatenate([lv.reshape(-1, self.channels) for lv in levels])
+        if self.fixed:  # 0..255 integers (as float64) for the fixed-point lerps
+            self.texels = np.concatenate(
+                [lv.reshape(-1, self.channels) for lv in texture.levels]
+            ).astype(np.float64)
         self.level0 = levels[0]
 
     def bilinear(self, uv: np.ndarray, level: np.ndarray | int = 0) -> np.ndarray:
@@ -40,6 +55,9 @@ class Sampler:
         y0 = np.floor(y)
         fx = (x - x0)[:, None]
         fy = (y - y0)[:, None]
+        if self.fixed:
+            fx = np.round(fx * 256)
+            fy = np.round(fy * 256)
         i0 = np.mod(x0, w).astype(np.int64)
         j0 = np.mod(y0, h).astype(np.int64)
         i1 = i0 + 1
@@ -50,6 +68,10 @@ class Sampler:
         t = self.texels
         r0 = base + j0 * w
         r1 = base + j1 * w
+        if self.fixed:
+            top = _lerp8(t[r0 + i0], t[r0 + i1], fx)
+            bottom = _lerp8(t[r1 + i0], t[r1 + i1], fx)
+            return _lerp8(top, bottom, fy) / 255.0
         top = t[r0 + i0] * (1.0 - fx) + t[r0 + i1] * fx
         bottom = t[r1 + i0] * (1.0 - fx) + t[r1 + i1] * fx
         return top * (1.0 - fy) + bottom * fy
@@ -64,7 +86,11 @@ class Sampler:
         if blend.any():
             hi = np.minimum(lo[blend] + 1, self.nlevels - 1)
             f = frac[blend][:, None]
-            out[blend] = out[blend] * (1.0 - f) + self.bilinear(uv[blend], hi) * f
+            upper = self.bilinear(uv[blend], hi)
+            if self.fixed:
+                out[blend] = _lerp8(out[blend] * 255.0, upper * 255.0, np.round(f * 256)) / 255.0
+            else:
+                out[blend] = out[blend] * (1.0 - f) + upper * f
         return out
 
     def lod(self, duv_dx: np.ndarray, duv_dy: np.ndarray, far: np.ndarray) -> np.ndarray:
@@ -78,6 +104,11 @@ class Sampler:
         return np.where(far, float(self.nlevels - 1), lod)
 
 
-def samplers(textures: dict[str, TextureData]) -> dict[str, Sampler]:
+def _lerp8(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """8-bit fixed-point lerp of 0..255 values with weight w in 0..256 (rounded)."""
+    return np.floor((a * (256.0 - w) + b * w + 128.0) / 256.0)
+
+
+def samplers(textures: dict[str, TextureData], filtering: str = "exact") -> dict[str, Sampler]:
     """One Sampler per texture name ('color', 'normal', 'height')."""
-    return {name: Sampler(tex) for name, tex in textures.items()}
+    return {name: Sampler(tex, filtering) for name, tex in textures.items()}
