@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..textures import bake
-from ..textures.io import DDS_FORMATS, LoadedImage, read_image, write_image
+from ..textures.io import LoadedImage, read_image, write_image
 from ..textures.sets import CONVENTIONS, USER_HEIGHT_SCALE, decode_normals
 from .common import atomic_write, finite_float
 
@@ -112,9 +112,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--dds-format",
-        choices=DDS_FORMATS,
+        choices=("raw", "bc3"),
         default="raw",
-        help="DDS output encoding: uncompressed or BC1/BC2/BC3 (Pillow's encoder)",
+        help="DDS output encoding: uncompressed, or BC3/DXT5 (Pillow's encoder; lossy, "
+        "keeps an 8-level interpolated alpha height)",
     )
     p.add_argument(
         "--height-out",

@@ -25,6 +25,9 @@ KERNELS = ("sobel", "scharr", "central")
 """Derivative kernels: central difference [-1, 0, 1]/2, smoothed across by [1,2,1]/4 (Sobel)
 or [3,10,3]/16 (Scharr). All are exact on planes (the smoothing weights sum to 1)."""
 
+SOBEL_DAMPING = 0.01
+"""Tikhonov weight of the Sobel integration (see height_from_normals)."""
+
 _SMOOTH = {"sobel": (1 / 4, 2 / 4, 1 / 4), "scharr": (3 / 16, 10 / 16, 3 / 16), "central": None}
 
 
@@ -176,6 +179,12 @@ def height_from_normals(normal: np.ndarray, *, kernel: str = "central") -> tuple
     gy = -n[..., 1] / nz / hgt
     dx, dy = _derivative_symbols((hgt, wid), kernel)
     den = np.abs(dx) ** 2 + np.abs(dy) ** 2
+    if kernel == "sobel":
+        # Sobel's [1,2,1] smoothing is zero at the Nyquist frequency, so its inverse blows up
+        # 8-bit quantisation noise there. Damp only what the smoothing removed: the penalty
+        # (central - sobel) vanishes like w^4 at low frequencies, leaving them exact.
+        cx, cy = _derivative_symbols((hgt, wid), "central")
+        den = den + SOBEL_DAMPING * (np.abs(cx) ** 2 + np.abs(cy) ** 2 - den)
     num = np.conj(dx) * np.fft.fft2(gx) + np.conj(dy) * np.fft.fft2(gy)
     zf = np.where(den > 1e-12, num / np.where(den > 1e-12, den, 1.0), 0.0)
     z = np.real(np.fft.ifft2(zf))

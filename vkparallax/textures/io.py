@@ -217,14 +217,16 @@ def encode_png(pixels: np.ndarray) -> bytes:
     )
 
 
-DDS_FORMATS = ("raw", "bc1", "bc2", "bc3")
-_DDS_PILLOW = {"bc1": "DXT1", "bc2": "DXT3", "bc3": "DXT5"}
+DDS_FORMATS = ("raw", "bc1", "bc3")
+"""DDS encodings we write. Not BC2: Pillow 13's DXT3 encoder scrambles the alpha nibbles
+(a constant alpha 100 comes back as 68/102 alternating); BC2 files load fine."""
+_DDS_PILLOW = {"bc1": "DXT1", "bc3": "DXT5"}
 
 
 def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw") -> None:
     """Write (H, W[, C]) uint8/uint16 pixels; the format follows the extension.
 
-    PNG keeps 16 bits; other formats are written at 8 bits. DDS: uncompressed, or BC1/BC2/BC3
+    PNG keeps 16 bits; other formats are written at 8 bits. DDS: uncompressed, or BC1/BC3
     (Pillow's encoder). Not atomic: wrap in cli.common.atomic_write."""
     path = Path(path)
     a = np.asarray(pixels)
@@ -246,6 +248,8 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
     if fmt == "JPEG" and mode in ("LA", "RGBA"):
         im = im.convert("L" if mode == "LA" else "RGB")
     kw: dict = {}
+    if dds_format not in DDS_FORMATS:
+        raise ValueError(f"write_image: dds_format {dds_format!r} not in {DDS_FORMATS}")
     if fmt == "DDS" and dds_format != "raw":
         kw["pixel_format"] = _DDS_PILLOW[dds_format]
         if im.mode != "RGBA":
