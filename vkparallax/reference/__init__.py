@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from .march import method_names
 from .metrics import HitMetrics, ImageMetrics, hit_metrics, image_metrics, write_diff_image
-from .render import render
+from .render import render, texture_lod
 
 __all__ = [
     "HitMetrics",
@@ -16,5 +16,6 @@ __all__ = [
     "image_metrics",
     "method_names",
     "render",
+    "texture_lod",
     "write_diff_image",
 ]

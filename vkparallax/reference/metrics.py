@@ -137,12 +137,18 @@ def hit_metrics(
     *,
     height_scale: float | None = None,
     tolerance: float = LAYER_TOLERANCE,
+    where: np.ndarray | None = None,
 ) -> HitMetrics:
     """A method's hits against the exact hits of the same scene (see HitMetrics).
 
-    height_scale: the one both renders used (default the material's)."""
+    height_scale: the one both renders used (default the material's).
+    where: optional (H, W) bool, restrict the hit statistics to these pixels (e.g.
+        `texture_lod(...) <= 0`, where marching samples level 0 like the exact hit).
+        The PSNR is always over the whole image."""
     hs = float(material.height_scale if height_scale is None else height_scale)
     both = _both(hits, exact_hits)
+    if where is not None:
+        both = both & np.asarray(where, bool)
     n = int(both.sum())
     wh = np.asarray(material.texture_levels()["height"].size, np.float64)
     if n:
@@ -150,6 +156,7 @@ def hit_metrics(
         err = np.sqrt((duv**2).sum(-1))
         derr = np.abs(hits.depth[both].astype(np.float64) - exact_hits.depth[both])
         layer = wrong_layer(hits, exact_hits, material, height_scale=hs, tolerance=tolerance)
+        # (wrong_layer looks at every pixel hit in both; `both` may be narrower)
         stats = (
             float(err.mean()),
             float(np.percentile(err, 95)),

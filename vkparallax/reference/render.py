@@ -18,7 +18,7 @@ from ..scene import Scene
 from ..textures.material import Material
 from .geometry import pixel_frame
 from .march import MarchInput, get_method
-from .sampling import samplers
+from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
 
 PROGRESS_DELAY_S = 1.5
@@ -87,6 +87,19 @@ def render(
     depth_img = np.full((h, w), np.nan, np.float32)
     depth_img[frame.mask] = depth
     return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask)
+
+
+def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:
+    """(H, W) the LOD at which `texture` ('color', 'normal', 'height') is sampled per pixel
+    (unclamped log2 of the footprint in texels; NaN where the ray misses). Pixels with a height
+    LOD <= 0 sample level 0, the level the exact hit uses: `hit_metrics(where=lod <= 0)`
+    compares a method with the exact hit free of mip smoothing."""
+    frame = pixel_frame(scene)
+    tex = material.texture_levels()[texture]
+    lod = Sampler(tex).lod(frame.duv_dx, frame.duv_dy, frame.far)
+    out = np.full(frame.mask.shape, np.nan)
+    out[frame.mask] = lod
+    return out
 
 
 def _check_supported(scene: Scene) -> None:
