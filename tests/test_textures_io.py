@@ -147,6 +147,7 @@ def _png_header_only(w: int, h: int) -> bytes:
         ("text.png", b"this is not an image at all", "not a valid PNG"),
         ("notes.txt", b"hello", "unsupported extension"),
         ("huge.png", _png_header_only(20000, 4), "out of range"),
+        ("bomb.png", _png_header_only(16000, 16000), "too many pixels"),
         ("jpeg.png", "jpeg", "holds JPEG data"),
         ("truncated.png", "truncated", "truncated"),
         ("garbage.dds", b"DDS " + b"\xff" * 40, "DDS"),

@@ -96,12 +96,14 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
 def _open(fp: object, fmt: str, where: str) -> Image.Image:
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            # Pillow warns above MAX_IMAGE_PIXELS and refuses above twice that; the
+            # per-side MAX_SIZE check follows, so only the refusal matters here.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             return Image.open(fp, formats=[fmt])
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+    except Image.DecompressionBombError:
         raise InputError(
             f"cannot read {where}: too many pixels (expected at most "
-            f"{Image.MAX_IMAGE_PIXELS} pixels, the decompression-bomb guard)"
+            f"{2 * (Image.MAX_IMAGE_PIXELS or 0)}, Pillow's decompression-bomb guard)"
         ) from None
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError, struct.error) as e:
         actual = _sniff(fp)
