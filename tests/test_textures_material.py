@@ -228,3 +228,11 @@ def test_shapes_geometry():
     assert h[128, 384] == pytest.approx(1.0, abs=0.02)  # pyramid apex
     assert h[384, 128] == pytest.approx(0.0, abs=0.01)  # hole bottom
     assert h[384, 384] == pytest.approx(0.5)  # ring centre: the plane
+
+
+def test_two_channel_normal_map_rebuilds_z(tmp_path):
+    n = normals_from_height(_bump(), 0.1)
+    rg = np.rint((n[..., :2] * 0.5 + 0.5) * 255).astype(np.uint8)
+    Image.fromarray(np.dstack([rg, np.zeros((20, 30), np.uint8)])).save(tmp_path / "bc5.png")
+    m = material_from_files(normal=tmp_path / "bc5.png")
+    assert np.abs(m.normal - n).max() < 0.02
