@@ -173,7 +173,7 @@ def test_pom_converges_to_the_exact_hit():
         pom = render(scene.replace(step_size=1 / steps), m, method="pom")
         errs.append(hit_metrics(pom, exact, m))
     means = [e.uv_err_mean for e in errs]
-    assert all(a > b for a, b in zip(means, means[1:])), means
+    assert all(np.diff(means) < 0), means
     assert means[-1] < 1e-3 and errs[-1].uv_err_max < 0.05  # height-map texels
     assert errs[-1].wrong_layer_share == 0.0
     assert errs[-1].psnr > 45
