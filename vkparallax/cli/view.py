@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import UsageError, VkParallaxError
+from ..errors import DeviceError, UsageError, VkParallaxError
 from .common import (
     add_device_arguments,
     add_scene_arguments,
@@ -54,6 +54,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=Path("."),
         metavar="DIR",
         help="folder for the screenshots P saves (vkparallax-view-NNN.png)",
+    )
+    p.add_argument(
+        "--screenshot-source",
+        choices=("auto", "swapchain", "storage"),
+        default="auto",
+        help="read screenshots back from the swapchain image (auto: where the surface allows "
+        "it) or from the storage image(s) blitted into it",
     )
     p.add_argument(
         "--grid",
@@ -195,7 +202,13 @@ class _View:
             try:
                 surface = window.create_surface(ctx)
                 self.sc = Swapchain(ctx, surface, vsync=args.vsync)
-                self.presenter = Presenter(renderer, self.sc)
+                source = "" if args.screenshot_source == "auto" else args.screenshot_source
+                if source == "swapchain" and not self.sc.can_read:
+                    raise DeviceError(
+                        f"--screenshot-source swapchain: {ctx.info.name} does not allow reading "
+                        "swapchain images back here (use storage)"
+                    )
+                self.presenter = Presenter(renderer, self.sc, read_from=source)
                 self._loop()
                 failed = False
             finally:
@@ -240,8 +253,10 @@ class _View:
                         window.wait(0.1)
                         continue
                     recreate = False
+                tw = time.perf_counter()
                 self._finish()
                 t0 = time.perf_counter()
+                self.stats.add("wait", (t0 - tw) * 1e3)
                 index, suboptimal = sc.acquire()
                 t1 = time.perf_counter()
                 if index is None:
@@ -320,14 +335,22 @@ class _View:
         return None
 
     def _summary(self) -> None:
+        """One line of medians. `present` is the vkQueuePresentKHR call, which on lavapipe
+        also waits for the frame's dispatch (the compute runs on the queue's thread); `wait`
+        is the fence wait before the next frame; frame - GPU is what presenting costs."""
         st = self.stats
 
-        def fmt(name: str) -> str:
-            m = st.median(name, skip=1 if name == "gpu" else 0)
-            return "-" if m is None else f"{m:.2f}"
+        def med(name: str) -> float | None:
+            return st.median(name, skip=1 if name == "gpu" else 0)
 
+        def fmt(v: float | None) -> str:
+            return "-" if v is None else f"{v:.2f}"
+
+        frame, gpu = med("frame"), med("gpu")
+        over = None if frame is None or gpu is None else frame - gpu
         _say(
-            f"view: {self.frames} frames; median ms: GPU {fmt('gpu')}, frame {fmt('frame')}, "
-            f"acquire {fmt('acquire')}, record {fmt('record')}, present {fmt('present')}"
+            f"view: {self.frames} frames; median ms: frame {fmt(frame)}, GPU {fmt(gpu)} "
+            f"(frame - GPU {fmt(over)}); acquire {fmt(med('acquire'))}, record "
+            f"{fmt(med('record'))}, present {fmt(med('present'))}, wait {fmt(med('wait'))}"
         )
         sys.stdout.flush()
