@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from vkparallax.errors import UsageError
-from vkparallax.reference import hit_metrics, render
+from vkparallax.reference import hit_metrics, render, texture_lod
 from vkparallax.reference.geometry import pixel_frame
 from vkparallax.reference.sampling import Sampler
 from vkparallax.reference.synthetic import block_heights, make_material
@@ -163,10 +163,11 @@ def test_specular_peak_sits_at_the_mirror_point(model):
 
 
 def test_pom_converges_to_the_exact_hit():
-    # 32x32 map on a 160x120 image: every pixel's height LOD is < 0, so pom samples level 0,
+    # 32x32 map on a 200x150 image: every pixel's height LOD is < 0, so pom samples level 0,
     # the same field the exact hit solves: only the step size separates them.
     m = make_material(_bumps(32, 2), color=_checker(32), height_scale=0.1)
-    scene = Scene(width=160, height=120).validated()
+    scene = Scene(width=200, height=150).validated()
+    assert np.nanmax(texture_lod(scene, m)) < 0
     exact = render(scene, m, method="exact")
     errs = []
     for steps in (8, 32, 128, 512):
