@@ -1,0 +1,204 @@
+"""What a benchmark sweeps: the parameter lists, the view presets, the --quick defaults and
+the expansion into points. One point is one scene rendered on every backend."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import asdict, dataclass, field
+
+from ..errors import UsageError
+from ..scene import MODES, Scene
+
+VIEWS: dict[str, dict] = {
+    "default": {},  # the scene flags' camera (--eye/--target/--fov, SPEC's by default)
+    "down": {"eye": (0.0, 1.3, 0.0), "target": (0.0, 0.0, 0.0), "fov": 45.0},
+    "grazing": {"eye": (0.0, 0.25, 1.3), "target": (0.0, 0.0, -0.4), "fov": 30.0},
+}
+"""Camera presets. 'down' looks straight down (about 20 degrees from the normal on average,
+the quad fills the image); 'grazing' skims the surface (about 75 degrees, ~57% of the
+pixels on the quad); 'default' is SPEC's camera (about 57 degrees, ~43% on the quad)."""
+
+STEP_MODES = ("fixed", "max")
+"""fixed: --steps N means step size 1/N for every pixel (the seed's arrow key);
+max: --steps N means --max-samples N (the view-angle sample count of SPEC §3)."""
+
+
+@dataclass
+class SweepConfig:
+    """Everything that decides which points are measured and how (stored in the JSON)."""
+
+    sizes: list[tuple[int, int]]
+    steps: list[int]
+    modes: list[int]
+    methods: list[str]
+    materials: list[str]
+    views: list[str]
+    step_mode: str = "fixed"
+    repeat: int = 10
+    warmup: int = 2
+    reference_repeat: int = 1
+    device: str = "auto"
+    peer: bool = True
+    reference: bool = True
+    quality: bool = True
+    quality_max_pixels: int = 640 * 480
+    targets: bool = True
+    quick: bool = False
+    extra: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["sizes"] = [f"{w}x{h}" for w, h in self.sizes]
+        return d
+
+
+QUICK = {
+    "sizes": [(160, 120), (320, 240), (640, 480)],
+    "steps": [4, 8, 16, 32, 64],
+    "modes": [2, 3],
+    "views": ["default", "down", "grazing"],
+    "repeat": 5,
+    "warmup": 2,
+    "reference_repeat": 1,
+}
+"""--quick: small sizes, few steps, few repeats (under two minutes on 2 cores)."""
+
+FULL = {
+    "sizes": [(640, 480), (1280, 720), (1920, 1080)],
+    "steps": [4, 8, 16, 32, 64, 128, 256],
+    "modes": [0, 1, 2, 3],
+    "views": ["default", "down", "grazing"],
+    "repeat": 10,
+    "warmup": 2,
+    "reference_repeat": 1,
+}
+
+
+@dataclass(frozen=True)
+class Point:
+    """One measured configuration. samples is None for modes without parallax (0 and 2),
+    where the step size changes nothing."""
+
+    width: int
+    height: int
+    material: str
+    view: str
+    mode: int
+    method: str
+    samples: int | None
+    step_mode: str = "fixed"
+
+    @property
+    def size(self) -> str:
+        return f"{self.width}x{self.height}"
+
+    @property
+    def step_size(self) -> float | None:
+        return None if self.samples is None else 1.0 / self.samples
+
+    @property
+    def parallax(self) -> bool:
+        return MODES[self.mode][1]
+
+    def scene(self, base: Scene) -> Scene:
+        """The base scene (the shared scene flags) with this point's settings."""
+        changes: dict = dict(VIEWS[self.view])
+        changes.update(width=self.width, height=self.height, mode=self.mode, method=self.method)
+        if self.samples is not None:
+            if self.step_mode == "fixed":
+                changes["step_size"] = 1.0 / self.samples
+            else:
+                changes.update(
+                    step_size=None,
+                    max_samples=self.samples,
+                    min_samples=min(base.min_samples, self.samples),
+                )
+        return base.replace(**changes)
+
+    def key(self) -> tuple:
+        return (
+            self.width,
+            self.height,
+            self.material,
+            self.view,
+            self.mode,
+            self.method,
+            self.samples,
+        )
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["size"] = self.size
+        d["step_size"] = self.step_size
+        return d
+
+
+def expand(cfg: SweepConfig) -> list[Point]:
+    """All points in measuring order: material, view, size, mode, method, steps (so that one
+    series -- everything but the step count -- is measured back to back)."""
+    points = []
+    for mat, view, (w, h), mode, method in itertools.product(
+        cfg.materials, cfg.views, cfg.sizes, cfg.modes, cfg.methods
+    ):
+        if MODES[mode][1]:
+            for n in cfg.steps:
+                points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode))
+        elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
+            points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode))
+    return points
+
+
+# -- parsing of the list flags (argparse types: errors become SPEC §4 one-liners) -----------
+def parse_list(text: str, flag: str, item: object) -> list:
+    """Comma-separated values of `item(str)`; UsageError naming the flag on a bad one."""
+    parts = [p.strip() for p in str(text).split(",") if p.strip()]
+    if not parts:
+        raise UsageError(f"bad value {flag} {text!r}: expected a comma-separated list")
+    out = []
+    for p in parts:
+        try:
+            out.append(item(p))  # type: ignore[operator]
+        except (ValueError, ZeroDivisionError) as e:
+            raise UsageError(f"bad value {flag} {text!r}: {e}") from None
+    return list(dict.fromkeys(out))
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(p) for p in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"{text!r} is not WxH (e.g. 640x480)") from None
+    if not (1 <= w <= 16384 and 1 <= h <= 16384):
+        raise ValueError(f"{text!r}: width and height must be 1..16384")
+    return w, h
+
+
+def parse_steps(text: str) -> int:
+    """A sample count N (4, 32, ...) or a step size 1/N or 0.03125 (-> N = ceil(1/S))."""
+    t = text.strip()
+    if "/" in t:
+        num, den = t.split("/", 1)
+        s = float(num) / float(den)
+    elif any(c in t for c in ".eE"):
+        s = float(t)
+    else:
+        n = int(t)
+        if not 1 <= n <= 4096:
+            raise ValueError(f"{t!r}: a sample count must be 1..4096")
+        return n
+    if not (math.isfinite(s) and 1 / 4096 <= s <= 1):
+        raise ValueError(f"{t!r}: a step size must be between 1/4096 and 1")
+    return max(1, math.ceil(1.0 / s - 1e-4))
+
+
+def parse_mode(text: str) -> int:
+    m = int(text)
+    if m not in MODES:
+        raise ValueError(f"{text!r} is not a mode (0, 1, 2 or 3)")
+    return m
+
+
+def step_label(n: int | None) -> str:
+    """'1/32' for 32 samples, '-' for no march."""
+    return "-" if n is None else f"1/{n}"

@@ -1,0 +1,314 @@
+"""Measuring a group of points (one material, view and size; every mode and step count):
+warm-up, then `repeat` rounds that render each point once on Vulkan and once on the OpenGL
+peer, so a load change on this shared machine hits every ratio alike; then per point the
+numpy reference and the quality of the Vulkan hits against the exact hit.
+
+Times are milliseconds. Vulkan: `gpu` from the timestamp queries around the dispatch, `wall`
+from just before the parameter write to the pixels copied into a numpy array (submit ->
+fence -> readback), `host` = wall - gpu per frame. Peer: the same wall span (parameter
+write -> draw -> readback) and GL timer queries where they time the work."""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..scene import Scene
+from ..textures import Material
+from .config import Point, SweepConfig
+
+PEER_EQUAL_PSNR = 40.0
+"""Peer and Vulkan images at or above this PSNR (dB) count as equal image quality."""
+
+
+@dataclass
+class Stats:
+    """Median, min and max of a list of times (ms) and how many there were."""
+
+    median: float
+    min: float
+    max: float
+    n: int
+
+    @classmethod
+    def of(cls, values: list[float | None]) -> Stats | None:
+        v = [float(x) for x in values if x is not None and math.isfinite(x)]
+        if not v:
+            return None
+        return cls(statistics.median(v), min(v), max(v), len(v))
+
+
+@dataclass
+class PointResult:
+    """Everything measured at one point (see the module doc for the time definitions)."""
+
+    point: Point
+    vk_wall: Stats | None = None
+    vk_gpu: Stats | None = None
+    vk_host: Stats | None = None
+    coverage: float | None = None  # share of pixels on the quad
+    quality: dict | None = None  # HitMetrics vs the exact hit (+ quality_size)
+    peer: dict = field(default_factory=lambda: {"status": "off"})
+    reference: dict = field(default_factory=lambda: {"status": "off"})
+
+    def as_dict(self) -> dict:
+        d = {"point": self.point.as_dict()}
+        for k in ("vk_wall", "vk_gpu", "vk_host"):
+            s = getattr(self, k)
+            d[k] = asdict(s) if s is not None else None
+        d["coverage"] = self.coverage
+        d["quality"] = self.quality
+        d["peer"] = _stats_dicts(self.peer)
+        d["reference"] = _stats_dicts(self.reference)
+        return d
+
+
+def _stats_dicts(d: dict) -> dict:
+    return {k: (asdict(v) if isinstance(v, Stats) else v) for k, v in d.items()}
+
+
+def speedup(other: Stats | None, ours: Stats | None) -> float | None:
+    """How many times faster ours is than other (median wall times)."""
+    if other is None or ours is None or ours.median <= 0:
+        return None
+    return other.median / ours.median
+
+
+def height_scale(scene: Scene, material: Material) -> float:
+    return float(material.height_scale if scene.height_scale is None else scene.height_scale)
+
+
+def quality_scene(scene: Scene, max_pixels: int) -> Scene:
+    """The scene itself, or a smaller one of the same aspect when it has over max_pixels
+    (the exact reference is numpy: quality is a property of the method, not of the size)."""
+    px = scene.width * scene.height
+    if max_pixels <= 0 or px <= max_pixels:
+        return scene
+    s = math.sqrt(max_pixels / px)
+    return scene.replace(
+        width=max(1, round(scene.width * s)), height=max(1, round(scene.height * s))
+    )
+
+
+def exact_scene(scene: Scene) -> Scene:
+    """The scene the exact hit is computed for: parallax on (mode 0 -> 1, 2 -> 3) so a mode
+    without parallax is measured against the surface it leaves out; march settings reset
+    (the exact hit has none), so one exact render serves a whole series."""
+    d = Scene()
+    mode = {0: 1, 2: 3}.get(scene.mode, scene.mode)
+    return scene.replace(
+        mode=mode,
+        method=d.method,
+        step_size=None,
+        min_samples=d.min_samples,
+        max_samples=d.max_samples,
+    )
+
+
+@dataclass
+class _Run:
+    """One point's frames while its group is being measured."""
+
+    point: Point
+    scene: Scene
+    mat: Material
+    res: PointResult
+    walls: list = field(default_factory=list)
+    gpus: list = field(default_factory=list)
+    pwalls: list = field(default_factory=list)
+    pgpus: list = field(default_factory=list)
+    image: np.ndarray | None = None
+    peer_image: np.ndarray | None = None
+
+    @property
+    def use_peer(self) -> bool:
+        return self.res.peer.get("status") == "ok"
+
+    def finish_timing(self) -> None:
+        res = self.res
+        res.vk_wall, res.vk_gpu = Stats.of(self.walls), Stats.of(self.gpus)
+        res.vk_host = Stats.of(
+            [w - g for w, g in zip(self.walls, self.gpus, strict=True) if g is not None]
+        )
+        if self.use_peer and self.peer_image is not None and self.image is not None:
+            from ..reference import image_metrics
+
+            pw = Stats.of(self.pwalls)
+            psnr = image_metrics(self.peer_image, self.image).psnr
+            res.peer.update(
+                wall=pw,
+                gpu=Stats.of(self.pgpus),
+                psnr_vs_vulkan=psnr,
+                equal_quality=psnr >= PEER_EQUAL_PSNR,
+                speedup=speedup(pw, res.vk_wall),
+            )
+
+
+def groups(points: list[Point]) -> list[list[Point]]:
+    """Consecutive points sharing material, view and size (expand() orders them so)."""
+    out: list[list[Point]] = []
+    for p in points:
+        key = (p.material, p.view, p.width, p.height)
+        if (
+            out
+            and (out[-1][0].material, out[-1][0].view, out[-1][0].width, out[-1][0].height) == key
+        ):
+            out[-1].append(p)
+        else:
+            out.append([p])
+    return out
+
+
+class Bench:
+    """The backends of one benchmark run and the caches they share."""
+
+    def __init__(
+        self,
+        cfg: SweepConfig,
+        base: Scene,
+        materials: dict[str, Material],
+        renderer: object,
+        peer: object | None,
+        peer_reason: str,
+    ) -> None:
+        self.cfg, self.base, self.materials = cfg, base, materials
+        self.renderer, self.peer, self.peer_reason = renderer, peer, peer_reason
+        self._exact: dict[tuple, object] = {}
+        self._reference_methods: list[str] | None = None
+
+    # -- one Vulkan / peer frame -----------------------------------------------------------
+    def vk_frame(self, scene: Scene, material: Material) -> tuple[np.ndarray, float, float | None]:
+        """(image, wall ms, gpu ms) of one Vulkan frame."""
+        r = self.renderer
+        t0 = time.perf_counter()
+        img = r.render(scene, material)  # type: ignore[attr-defined]
+        wall = (time.perf_counter() - t0) * 1e3
+        return img, wall, r.last_timing.gpu_ms  # type: ignore[attr-defined]
+
+    def peer_frame(
+        self, scene: Scene, material: Material
+    ) -> tuple[np.ndarray, float, float | None]:
+        p = self.peer
+        img = p.render(scene, material)  # type: ignore[union-attr]
+        return img, p.last_wall_ms, p.gpu_ms_if_reliable()  # type: ignore[union-attr]
+
+    def peer_status(self, scene: Scene) -> str:
+        """'ok' when the peer can draw this scene, else why not."""
+        if not self.cfg.peer:
+            return "off"
+        if self.peer is None:
+            return self.peer_reason
+        from .peer_glsl import unsupported
+
+        why = unsupported(scene)
+        return f"n/a ({why})" if why else "ok"
+
+    # -- the reference ------------------------------------------------------------------------
+    def reference_methods(self) -> list[str]:
+        if self._reference_methods is None:
+            from .. import reference
+
+            self._reference_methods = list(reference.method_names())
+        return self._reference_methods
+
+    def exact_hits(self, scene: Scene, material: Material) -> object:
+        """The exact hits of SPEC §1 for `scene` (cached per series)."""
+        from .. import reference
+
+        es = exact_scene(scene)
+        key = (id(material), es)
+        hits = self._exact.get(key)
+        if hits is None:
+            hits = self._exact[key] = reference.render(es, material, method="exact", progress=False)
+            while len(self._exact) > 8:
+                self._exact.pop(next(iter(self._exact)))
+        return hits
+
+    # -- a group of points ---------------------------------------------------------------------
+    def measure_group(
+        self,
+        points: list[Point],
+        out: list[PointResult],
+        tick: Callable[[int], None] = lambda n: None,
+    ) -> None:
+        """Measure points that share material, view and size, frame by frame interleaved:
+        each round renders every point once (Vulkan, then the peer), so all their ratios
+        (step vs step, mode vs mode, Vulkan vs peer) see the same machine load. Results are
+        appended to `out`; on Ctrl-C the frames timed so far are kept (without quality) and
+        KeyboardInterrupt is raised again. tick(n): n more units of work done."""
+        cfg = self.cfg
+        runs = []
+        for p in points:
+            scene = p.scene(self.base)
+            res = PointResult(p)
+            res.peer = {"status": self.peer_status(scene)}
+            runs.append(_Run(p, scene, self.materials[p.material], res))
+        try:
+            for _ in range(cfg.warmup):  # the first dispatch JIT-compiles on lavapipe
+                for r in runs:
+                    self.vk_frame(r.scene, r.mat)
+                    if r.use_peer:
+                        self.peer_frame(r.scene, r.mat)
+                    tick(1)
+            for _ in range(cfg.repeat):
+                for r in runs:
+                    r.image, w, g = self.vk_frame(r.scene, r.mat)
+                    r.walls.append(w)
+                    r.gpus.append(g)
+                    if r.use_peer:
+                        r.peer_image, pw, pg = self.peer_frame(r.scene, r.mat)
+                        r.pwalls.append(pw)
+                        r.pgpus.append(pg)
+                    tick(1)
+        except KeyboardInterrupt:
+            for r in runs:
+                if r.walls:
+                    r.finish_timing()
+                    r.res.reference = {"status": "interrupted"}
+                    out.append(r.res)
+            raise
+        for r in runs:
+            r.finish_timing()
+        for r in runs:
+            r.res.reference = {"status": "interrupted"}
+            out.append(r.res)
+        for r in runs:
+            if cfg.reference:
+                r.res.reference = self.measure_reference(r.scene, r.mat, r.image)
+            else:
+                r.res.reference = {"status": "off"}
+            if cfg.quality:
+                r.res.quality, r.res.coverage = self.measure_quality(r.scene, r.mat)
+            tick(1)
+
+    def measure_reference(self, scene: Scene, mat: Material, vk_image: np.ndarray | None) -> dict:
+        """Wall time of the numpy reference rendering the same scene and method."""
+        from .. import reference
+
+        if scene.method not in self.reference_methods():
+            return {"status": f"n/a (no reference {scene.method})"}
+        times, hits = [], None
+        for _ in range(max(1, self.cfg.reference_repeat)):
+            t0 = time.perf_counter()
+            hits = reference.render(scene, mat, method=scene.method, progress=False)
+            times.append((time.perf_counter() - t0) * 1e3)
+        out: dict = {"status": "ok", "method": scene.method, "wall": Stats.of(times)}
+        if vk_image is not None and hits is not None:
+            out["psnr_vs_vulkan"] = reference.image_metrics(hits.image, vk_image).psnr
+        return out
+
+    def measure_quality(self, scene: Scene, mat: Material) -> tuple[dict, float]:
+        """Hit metrics of the Vulkan render against the exact hit, and the quad coverage."""
+        from .. import reference
+
+        qs = quality_scene(scene, self.cfg.quality_max_pixels)
+        hits = self.renderer.render_hits(qs, mat)  # type: ignore[attr-defined]
+        exact = self.exact_hits(qs, mat)
+        m = reference.hit_metrics(hits, exact, mat, height_scale=height_scale(qs, mat)).as_dict()
+        m["quality_size"] = f"{qs.width}x{qs.height}"
+        return m, float(np.mean(hits.mask))

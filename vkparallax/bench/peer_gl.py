@@ -1,0 +1,161 @@
+"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on a full-screen
+triangle through moderngl, in a headless EGL context on the same device (llvmpipe with
+Mesa). It is the alternative a user would reach for; the benchmark times it exactly like the
+Vulkan path (wall time of parameter write -> draw -> readback, GPU time from GL timer queries)
+and compares its image with the Vulkan one, so speed is compared at equal image quality.
+
+moderngl is an optional extra (`pip install vkparallax[bench]`): `open_peer()` returns None
+and a reason when it is missing or no context can be made, and the benchmark says so."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..scene import Scene
+from ..textures import Material
+from . import peer_glsl
+
+_FORMATS = {"R8G8B8A8_UNORM": (4, "f1"), "R8_UNORM": (1, "f1"), "R16_UNORM": (1, "nu2")}
+"""Vulkan format name -> (components, moderngl dtype): the same UNORM texel formats."""
+
+
+class GLPeer:
+    """A moderngl context, the peer program and per-(material, size) resources."""
+
+    def __init__(self, ctx: object) -> None:
+        import moderngl
+
+        self.mgl = moderngl
+        self.ctx = ctx
+        self.renderer = ctx.info.get("GL_RENDERER", "?")
+        self.version = ctx.info.get("GL_VERSION", "?")
+        self.module_version = getattr(moderngl, "__version__", "?")
+        self._programs: dict[int, tuple[object, object]] = {}
+        self.program(peer_glsl.F_PARALLAX | peer_glsl.F_BUMP)  # fail early if it cannot build
+        self.params = np.zeros((), peer_glsl.PEER_DTYPE)
+        self.ubo = ctx.buffer(reserve=peer_glsl.PEER_DTYPE.itemsize)
+        self.query = None
+        try:
+            self.query = ctx.query(time=True)
+        except Exception:  # no timer queries: GPU time is reported as None
+            self.query = None
+        self._textures: dict[int, tuple[Material, dict, dict]] = {}
+        self._fbos: dict[tuple[int, int], tuple[object, np.ndarray]] = {}
+        self.last_gpu_ms: float | None = None
+        self.last_wall_ms: float = 0.0
+
+    def program(self, flag_bits: int) -> tuple[object, object]:
+        """(program, vertex array) for one set of feature bits, compiled on first use."""
+        entry = self._programs.get(flag_bits)
+        if entry is None:
+            prog = self.ctx.program(
+                vertex_shader=peer_glsl.VERTEX,
+                fragment_shader=peer_glsl.fragment_source(flag_bits),
+            )
+            size = prog["Params"].size
+            if size != peer_glsl.PEER_DTYPE.itemsize:
+                raise RuntimeError(
+                    f"peer uniform block is {size} bytes, PEER_DTYPE "
+                    f"{peer_glsl.PEER_DTYPE.itemsize}: fix vkparallax/bench/peer_glsl.py"
+                )
+            entry = self._programs[flag_bits] = (prog, self.ctx.vertex_array(prog, []))
+        return entry
+
+    @property
+    def timer_reliable(self) -> bool:
+        """GL timer queries time the draw on a GPU; llvmpipe bins the draw at the call and
+        rasterises at the readback, outside the query (measured: ~3 ms of a 200 ms frame),
+        so its timer value is not the work and is not reported."""
+        sw = any(s in self.renderer.lower() for s in ("llvmpipe", "softpipe", "swrast"))
+        return self.query is not None and not sw
+
+    def gpu_ms_if_reliable(self) -> float | None:
+        return self.last_gpu_ms if self.timer_reliable else None
+
+    def _material(self, material: Material) -> tuple[dict, dict]:
+        entry = self._textures.get(id(material))
+        if entry is None:
+            texs, sizes = {}, {}
+            for key, t in material.texture_levels().items():
+                comps, dtype = _FORMATS[t.format]
+                w, h = t.size
+                tex = self.ctx.texture((w, h), comps, dtype=dtype)
+                tex.repeat_x = tex.repeat_y = True
+                tex.build_mipmaps(0, len(t.levels) - 1)
+                for i, lv in enumerate(t.levels):
+                    lh, lw = lv.shape[:2]
+                    tex.write(np.ascontiguousarray(lv).tobytes(), viewport=(0, 0, lw, lh), level=i)
+                tex.filter = (self.mgl.LINEAR_MIPMAP_LINEAR, self.mgl.LINEAR)
+                tex.anisotropy = 1.0
+                texs[key], sizes[key] = tex, t.size
+            entry = self._textures[id(material)] = (material, texs, sizes)
+        return entry[1], entry[2]
+
+    def _target(self, w: int, h: int) -> tuple[object, np.ndarray]:
+        t = self._fbos.get((w, h))
+        if t is None:
+            fbo = self.ctx.simple_framebuffer((w, h), components=4)
+            t = self._fbos[(w, h)] = (fbo, np.empty((h, w, 4), np.uint8))
+        return t
+
+    def render(self, scene: Scene, material: Material) -> np.ndarray:
+        """One frame as (H, W, 4) uint8 RGBA (a fresh array); sets last_wall_ms/last_gpu_ms."""
+        why = peer_glsl.unsupported(scene)
+        if why:
+            raise ValueError(f"the GL peer cannot draw this scene: {why}")
+        texs, sizes = self._material(material)
+        fbo, buf = self._target(scene.width, scene.height)
+        _, vao = self.program(peer_glsl.flags(scene))
+        t0 = time.perf_counter()
+        hs = material.height_scale if scene.height_scale is None else scene.height_scale
+        peer_glsl.pack(self.params, scene, height_scale=hs, sizes=sizes)
+        self.ubo.write(self.params.tobytes())
+        self.ubo.bind_to_uniform_block(0)
+        texs["color"].use(1)
+        texs["normal"].use(2)
+        texs["height"].use(3)
+        fbo.use()
+        fbo.viewport = (0, 0, scene.width, scene.height)
+        if self.query is not None:
+            with self.query:
+                vao.render(self.mgl.TRIANGLES, vertices=3)
+        else:
+            vao.render(self.mgl.TRIANGLES, vertices=3)
+        fbo.read_into(buf, components=4)
+        out = buf.copy()
+        self.last_wall_ms = (time.perf_counter() - t0) * 1e3
+        self.last_gpu_ms = self.query.elapsed * 1e-6 if self.query is not None else None
+        return out
+
+    def close(self) -> None:
+        for _, texs, _ in self._textures.values():
+            for t in texs.values():
+                t.release()
+        for fbo, _ in self._fbos.values():
+            fbo.release()
+        for prog, vao in self._programs.values():
+            vao.release()
+            prog.release()
+        self._textures.clear()
+        self._fbos.clear()
+        self._programs.clear()
+        self.ctx.release()
+
+
+def open_peer() -> tuple[GLPeer | None, str]:
+    """The peer, or None and why not ('not installed' when moderngl is missing)."""
+    try:
+        import moderngl
+    except ImportError:
+        return None, "not installed"
+    try:
+        ctx = moderngl.create_standalone_context(backend="egl", require=450)
+    except Exception as e:
+        return None, f"no EGL context ({type(e).__name__}: {str(e).splitlines()[0][:80]})"
+    try:
+        return GLPeer(ctx), ""
+    except Exception as e:
+        ctx.release()
+        return None, f"peer failed ({type(e).__name__}: {str(e).splitlines()[0][:80]})"

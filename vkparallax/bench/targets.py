@@ -1,0 +1,317 @@
+"""The performance targets of the benchmark issue, each measured and judged PASS/MISS.
+
+Frame time is the Vulkan wall time (parameter write -> submit -> fence -> readback), median
+after warm-up; every ratio is of two things measured in this run, frame by frame interleaved.
+Targets 1-5 get their own measurements (5 a log-log fit over sizes, interleaved); 6 is a
+log-log fit over the sweep's points at its largest size."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ..scene import Scene
+from .measure import PEER_EQUAL_PSNR, Bench, PointResult, Stats, speedup
+
+HOST_OVERHEAD_MS = 0.3
+POM_OVER_BUMP = 1.5
+PEER_SPEEDUP = 1.5
+REFERENCE_SPEEDUP = 30.0
+PIXEL_EXPONENT_MAX = 1.1
+STEPS_EXPONENT_MAX = 1.0
+
+
+@dataclass
+class Target:
+    """One target: what is asked, what was measured, and the verdict (None: not measured)."""
+
+    name: str
+    goal: str
+    measured: str
+    value: float | None
+    passed: bool | None
+    detail: dict = field(default_factory=dict)
+
+    @property
+    def verdict(self) -> str:
+        return "n/a" if self.passed is None else "PASS" if self.passed else "MISS"
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["verdict"] = self.verdict
+        d["detail"] = {
+            k: (asdict(v) if isinstance(v, Stats) else v) for k, v in d["detail"].items()
+        }
+        return d
+
+
+def loglog_exponent(x: list[float], y: list[float]) -> float | None:
+    """Slope of log y over log x (least squares); None with fewer than 2 distinct x."""
+    pts = [(a, b) for a, b in zip(x, y, strict=True) if a > 0 and b is not None and b > 0]
+    if len({a for a, _ in pts}) < 2:
+        return None
+    lx = np.log([a for a, _ in pts])
+    ly = np.log([b for _, b in pts])
+    return float(np.polyfit(lx, ly, 1)[0])
+
+
+# -- targets 1-4: dedicated measurements -------------------------------------------------------
+def host_overhead(bench: Bench, material: object, frames: int) -> Target:
+    """Wall - GPU per frame at 64x64, with where the host time goes."""
+    r = bench.renderer
+    scene = bench.base.replace(width=64, height=64)
+    for _ in range(3):
+        bench.vk_frame(scene, material)
+    walls, gpus, inner = [], [], []
+    for _ in range(frames):
+        _, w, g = bench.vk_frame(scene, material)
+        walls.append(w)
+        gpus.append(g)
+        inner.append(r.last_timing.wall_ms)  # type: ignore[attr-defined]
+    packs = []
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        r.prepare(scene, material)  # type: ignore[attr-defined]
+        packs.append((time.perf_counter() - t0) * 1e3)
+    if any(g is None for g in gpus):
+        return Target(
+            "host overhead (64x64)",
+            f"wall - GPU <= {HOST_OVERHEAD_MS} ms",
+            "n/a: no timestamps",
+            None,
+            None,
+        )
+    host = Stats.of([w - g for w, g in zip(walls, gpus, strict=True)])
+    pack = Stats.of(packs)
+    copy = Stats.of([w - i for w, i in zip(walls, inner, strict=True)])
+    submit = Stats.of([i - g for i, g in zip(inner, gpus, strict=True)])
+    return Target(
+        "host overhead (64x64)",
+        f"wall - GPU <= {HOST_OVERHEAD_MS} ms",
+        f"{host.median:.3f} ms (params {pack.median:.3f}, submit+fence+query "
+        f"{submit.median - pack.median:.3f}, readback copy {copy.median:.3f})",
+        host.median,
+        host.median <= HOST_OVERHEAD_MS,
+        {
+            "host": host,
+            "param_write": pack,
+            "renderer_wall_minus_gpu": submit,
+            "readback_copy": copy,
+            "wall": Stats.of(walls),
+            "gpu": Stats.of(gpus),
+        },
+    )
+
+
+def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[Target]:
+    """POM (32 max samples) vs bump only, vs the GL peer, vs the numpy reference."""
+    cfg = bench.cfg
+    w, h = size
+    label = f"{w}x{h}"
+    pom = _target_scene(bench.base, w, h)
+    bump = pom.replace(mode=2)
+    peer_ok = bench.peer_status(pom) == "ok"
+    for _ in range(cfg.warmup):
+        bench.vk_frame(pom, material)
+        bench.vk_frame(bump, material)
+        if peer_ok:
+            bench.peer_frame(pom, material)
+    t_pom, t_bump, t_peer = [], [], []
+    img = pimg = None
+    for _ in range(cfg.repeat):
+        img, wp, _ = bench.vk_frame(pom, material)
+        _, wb, _ = bench.vk_frame(bump, material)
+        t_pom.append(wp)
+        t_bump.append(wb)
+        if peer_ok:
+            pimg, pw, _ = bench.peer_frame(pom, material)
+            t_peer.append(pw)
+    s_pom, s_bump = Stats.of(t_pom), Stats.of(t_bump)
+    ratio = s_pom.median / s_bump.median
+    out = [
+        Target(
+            f"pom@32 vs bump only ({label})",
+            f"frame(mode 3) <= {POM_OVER_BUMP}x frame(mode 2)",
+            f"{ratio:.2f}x ({s_pom.median:.1f} vs {s_bump.median:.1f} ms)",
+            ratio,
+            ratio <= POM_OVER_BUMP,
+            {"pom": s_pom, "bump": s_bump},
+        )
+    ]
+    goal = f"Vulkan >= {PEER_SPEEDUP}x faster than the GL peer at equal quality"
+    if peer_ok and pimg is not None:
+        from ..reference import image_metrics
+
+        s_peer = Stats.of(t_peer)
+        sp = speedup(s_peer, s_pom)
+        psnr = image_metrics(pimg, img).psnr
+        equal = psnr >= PEER_EQUAL_PSNR
+        out.append(
+            Target(
+                f"vs OpenGL peer ({label})",
+                goal,
+                f"{sp:.2f}x ({s_peer.median:.1f} vs {s_pom.median:.1f} ms, PSNR {psnr:.1f} dB"
+                + ("" if equal else f" < {PEER_EQUAL_PSNR:g}: images differ")
+                + ")",
+                sp,
+                bool(sp >= PEER_SPEEDUP and equal),
+                {"peer": s_peer, "vulkan": s_pom, "psnr": psnr},
+            )
+        )
+    else:
+        out.append(Target(f"vs OpenGL peer ({label})", goal, bench.peer_status(pom), None, None))
+    goal = f"Vulkan >= {REFERENCE_SPEEDUP:g}x faster than the numpy reference"
+    if cfg.reference:
+        from .. import reference
+
+        times = []
+        for _ in range(max(1, cfg.reference_repeat)):
+            t0 = time.perf_counter()
+            reference.render(pom, material, method="pom", progress=False)
+            times.append((time.perf_counter() - t0) * 1e3)
+        s_ref = Stats.of(times)
+        sp = speedup(s_ref, s_pom)
+        out.append(
+            Target(
+                f"vs numpy reference ({label})",
+                goal,
+                f"{sp:.1f}x ({s_ref.median:.0f} vs {s_pom.median:.1f} ms)",
+                sp,
+                sp >= REFERENCE_SPEEDUP,
+                {"reference": s_ref, "vulkan": s_pom},
+            )
+        )
+    else:
+        out.append(Target(f"vs numpy reference ({label})", goal, "off", None, None))
+    return out
+
+
+# -- targets 5-6: fits over the sweep -----------------------------------------------------------
+def _series(results: list[PointResult]) -> list[PointResult]:
+    """The points of the representative series: first parallax mode, first method, first
+    material, the 'default' view if swept."""
+    done = [r for r in results if r.vk_wall is not None]
+    par = [r for r in done if r.point.parallax]
+    if not par:
+        return []
+    modes = {r.point.mode for r in par}
+    mode = 3 if 3 in modes else par[0].point.mode
+    first = next(r.point for r in par if r.point.mode == mode)
+    views = {r.point.view for r in par}
+    view = "default" if "default" in views else first.view
+    return [
+        r
+        for r in par
+        if r.point.mode == first.mode
+        and r.point.method == first.method
+        and r.point.material == first.material
+        and r.point.view == view
+    ]
+
+
+def pixel_scaling(bench: Bench, material: object, sizes: list[tuple[int, int]]) -> Target:
+    """Frame time of the target scene (pom, 32 max samples, mode 3) at every size, frame by
+    frame interleaved across sizes, and the exponent of a log-log fit over pixel count."""
+    goal = f"frame time ~ pixels^k, k <= {PIXEL_EXPONENT_MAX}"
+    sizes = sorted(set(sizes), key=lambda s: s[0] * s[1])
+    if len({w * h for w, h in sizes}) < 2:
+        return Target("linear in pixel count", goal, "n/a: needs >= 2 sizes", None, None)
+    scenes = [_target_scene(bench.base, w, h) for w, h in sizes]
+    for _ in range(bench.cfg.warmup):
+        for sc in scenes:
+            bench.vk_frame(sc, material)
+    times: list[list[float]] = [[] for _ in scenes]
+    for _ in range(bench.cfg.repeat):
+        for sc, t in zip(scenes, times, strict=True):
+            t.append(bench.vk_frame(sc, material)[1])
+    med = [Stats.of(t).median for t in times]  # type: ignore[union-attr]
+    px = [w * h for w, h in sizes]
+    k = loglog_exponent(px, med)
+    per_mpx = ", ".join(
+        f"{w}x{h} {m:.1f} ms ({m / (w * h / 1e6):.0f} ms/Mpx)"
+        for (w, h), m in zip(sizes, med, strict=True)
+    )
+    return Target(
+        "linear in pixel count",
+        goal,
+        f"k = {k:.2f} (pom@32 mode 3, {per_mpx})",
+        k,
+        k is not None and k <= PIXEL_EXPONENT_MAX,
+        {"sizes": [f"{w}x{h}" for w, h in sizes], "frame_ms": med},
+    )
+
+
+def _target_scene(base: Scene, w: int, h: int) -> Scene:
+    """SPEC's default POM at size w x h: mode 3, pom, 8..32 samples by view angle."""
+    return base.replace(
+        width=w,
+        height=h,
+        mode=3,
+        method="pom",
+        step_size=None,
+        max_samples=32,
+        min_samples=min(Scene().min_samples, 32),
+    )
+
+
+def steps_scaling(results: list[PointResult]) -> Target:
+    goal = f"frame time ~ samples^k, k < {STEPS_EXPONENT_MAX:g} (early exit)"
+    series = _series(results)
+    if not series:
+        return Target("sub-linear in sample count", goal, "n/a: no parallax points", None, None)
+    big = max(r.point.width * r.point.height for r in series)
+    pts = sorted(
+        (r for r in series if r.point.width * r.point.height == big), key=lambda r: r.point.samples
+    )
+    n = [r.point.samples for r in pts]
+    t = [r.vk_wall.median for r in pts]  # type: ignore[union-attr]
+    k = loglog_exponent(n, t)
+    if k is None:
+        return Target("sub-linear in sample count", goal, "n/a: needs >= 2 --steps", None, None)
+    p0 = pts[0].point
+    # The march's own cost: minus the same view's frame without parallax, where measured.
+    flat_mode = {1: 0, 3: 2}[p0.mode]
+    flat = [
+        r
+        for r in results
+        if r.vk_wall is not None
+        and r.point.mode == flat_mode
+        and (r.point.width, r.point.height, r.point.view, r.point.material)
+        == (p0.width, p0.height, p0.view, p0.material)
+    ]
+    march_k = None
+    if flat:
+        base = flat[0].vk_wall.median  # type: ignore[union-attr]
+        march_k = loglog_exponent(n, [x - base for x in t])
+    extra = ""
+    if march_k is not None:
+        extra = f"; march cost alone (minus mode {flat_mode}) k = {march_k:.2f}"
+    return Target(
+        "sub-linear in sample count",
+        goal,
+        f"k = {k:.2f} ({p0.step_mode} steps {n[0]}..{n[-1]}, {p0.size} {p0.view}{extra})",
+        k,
+        k < STEPS_EXPONENT_MAX,
+        {"samples": n, "frame_ms": t, "march_exponent": march_k, "step_mode": p0.step_mode},
+    )
+
+
+def measure_targets(
+    bench: Bench,
+    material: object,
+    size: tuple[int, int],
+    results: list[PointResult],
+    tick: Callable[[str], None] = lambda s: None,
+) -> list[Target]:
+    """All six targets; `tick(label)` is called before each measured part (progress)."""
+    tick("target: host overhead")
+    out = [host_overhead(bench, material, max(30, bench.cfg.repeat))]
+    tick(f"target: {size[0]}x{size[1]}")
+    out += full_hd_targets(bench, material, size)
+    tick("target: pixel scaling")
+    out.append(pixel_scaling(bench, material, list(bench.cfg.sizes) + [size]))
+    out.append(steps_scaling(results))
+    return out

@@ -1,0 +1,352 @@
+"""`vkparallax bench`: frame time vs step size / sample count, per mode, method, size,
+material and view, with the quality of each point against the exact hit, the OpenGL peer
+and the numpy reference side by side, and the performance targets. See docs/bench.md."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import UsageError
+from .common import D, add_device_arguments, add_scene_arguments, scene_from_args
+
+if TYPE_CHECKING:
+    from ..bench.config import SweepConfig
+    from ..scene import Scene
+
+NAME = "bench"
+HELP = "benchmark frame time vs step size (and vs quality), with the GL and numpy baselines"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("sweep (lists are comma-separated; default: the full sweep)")
+    g.add_argument(
+        "--quick",
+        action="store_true",
+        help="small sizes, few steps, few repeats: under two minutes on 2 cores",
+    )
+    g.add_argument(
+        "--sizes",
+        metavar="WxH,...",
+        help="image sizes (default 640x480,1280x720,1920x1080; --quick 160x120,320x240,640x480)",
+    )
+    g.add_argument(
+        "--steps",
+        metavar="N,...",
+        help="sample counts N (step 1/N), or step sizes 1/N (default 4,8,...,256; --quick 4..64)",
+    )
+    g.add_argument(
+        "--step-mode",
+        choices=("fixed", "max"),
+        default=None,
+        help="fixed: step 1/N for every pixel; max: N is --max-samples (view-angle count)",
+    )
+    g.add_argument("--modes", metavar="M,...", help="modes 0-3 (default 0,1,2,3; --quick 2,3)")
+    g.add_argument("--methods", metavar="NAME,...", help="marching methods (default: all)")
+    g.add_argument(
+        "--materials",
+        metavar="NAME,...|all",
+        help="built-in or user materials (default: --material, else the first built-in)",
+    )
+    g.add_argument(
+        "--views",
+        metavar="NAME,...|all",
+        help="camera presets: default (the --eye/--target/--fov camera), down, grazing "
+        "(default: all)",
+    )
+    g = p.add_argument_group("measuring")
+    g.add_argument(
+        "--repeat", type=int, metavar="N", help="timed frames per point (default 10; --quick 5)"
+    )
+    g.add_argument("--warmup", type=int, metavar="N", help="untimed frames first (default 2)")
+    g.add_argument(
+        "--reference-repeat",
+        type=int,
+        metavar="N",
+        help="timed frames of the numpy reference per point (default 1)",
+    )
+    g.add_argument("--no-peer", action="store_true", help="skip the moderngl fragment-shader peer")
+    g.add_argument("--no-reference", action="store_true", help="skip timing the numpy reference")
+    g.add_argument("--no-quality", action="store_true", help="skip the error vs the exact hit")
+    g.add_argument("--no-targets", action="store_true", help="skip the performance targets")
+    g.add_argument(
+        "--quality-max-pixels",
+        type=int,
+        default=640 * 480,
+        metavar="N",
+        help="measure quality on a same-aspect image of at most N pixels (0: full size)",
+    )
+    g.add_argument(
+        "--target-size",
+        default="1920x1080",
+        metavar="WxH",
+        help="image size of the pom-vs-bump, peer and reference targets",
+    )
+    g = p.add_argument_group("output")
+    g.add_argument(
+        "--out",
+        type=Path,
+        default=Path("bench-out"),
+        metavar="DIR",
+        help="folder for the files not named below (created if missing)",
+    )
+    g.add_argument("--csv", type=Path, metavar="FILE", help="CSV, one row per point")
+    g.add_argument("--json", type=Path, metavar="FILE", help="JSON with machine and parameters")
+    g.add_argument("--plot", type=Path, metavar="FILE.png", help="frame time and quality plot")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_device_arguments(p)
+    add_scene_arguments(p)
+
+
+def _positive(v: int | None, flag: str, default: int, minimum: int = 1) -> int:
+    if v is None:
+        return default
+    if v < minimum:
+        raise UsageError(f"bad value {flag} {v}: expected an integer >= {minimum}")
+    return v
+
+
+def build_config(args: argparse.Namespace) -> tuple:
+    """(SweepConfig, {name: Material}) from the flags: plural sweep flags first, then a
+    singular scene flag given alone (--size, --mode, --method, --material, --step-size,
+    --max-samples) as a one-value list, then the preset (--quick or full)."""
+    from .. import textures
+    from ..bench.config import (
+        FULL,
+        QUICK,
+        STEP_MODES,
+        VIEWS,
+        SweepConfig,
+        parse_list,
+        parse_mode,
+        parse_size,
+        parse_steps,
+    )
+    from ..scene import METHODS
+
+    pre = QUICK if args.quick else FULL
+    if args.sizes:
+        sizes = parse_list(args.sizes, "--sizes", parse_size)
+    elif tuple(args.size) != (D.width, D.height):
+        sizes = [tuple(args.size)]
+    else:
+        sizes = list(pre["sizes"])
+    step_mode = args.step_mode
+    if args.steps:
+        steps = parse_list(args.steps, "--steps", parse_steps)
+    elif args.step_size is not None:
+        if not (math.isfinite(args.step_size) and 1 / 4096 <= args.step_size <= 1):
+            raise UsageError(f"bad value --step-size {args.step_size}: expected 1/4096..1")
+        steps, step_mode = [math.ceil(1 / args.step_size - 1e-4)], step_mode or "fixed"
+    elif args.max_samples != D.max_samples:
+        steps, step_mode = [args.max_samples], step_mode or "max"
+    else:
+        steps = list(pre["steps"])
+    step_mode = step_mode or "fixed"
+    assert step_mode in STEP_MODES
+    if args.modes:
+        modes = parse_list(args.modes, "--modes", parse_mode)
+    elif args.mode != D.mode:
+        modes = [args.mode]
+    else:
+        modes = list(pre["modes"])
+    if args.methods:
+        methods = parse_list(args.methods, "--methods", str)
+    elif args.method != D.method:
+        methods = [args.method]
+    else:
+        methods = list(METHODS)
+    for m in methods:
+        if m == "exact":
+            raise UsageError(
+                "bad value --methods exact: the exact hit has no shader; it is the quality "
+                "baseline of every point (expected one of " + ", ".join(METHODS) + ")"
+            )
+        if m not in METHODS:
+            raise UsageError(f"bad value --methods {m!r}: expected one of " + ", ".join(METHODS))
+    if args.views:
+        views = (
+            list(VIEWS) if args.views.strip() == "all" else parse_list(args.views, "--views", str)
+        )
+    else:
+        views = list(pre["views"])
+    for v in views:
+        if v not in VIEWS:
+            raise UsageError(f"bad value --views {v!r}: expected some of " + ", ".join(VIEWS))
+    files = [args.color, args.normal, args.height]
+    if any(f is not None for f in files):
+        if args.materials or args.material:
+            raise UsageError("give either --materials/--material or --color/--normal/--height")
+        from .common import material_from_args
+
+        m = material_from_args(args)
+        mats = {m.name or "files": m}
+    else:
+        if args.materials:
+            names = (
+                textures.builtin_names()
+                if args.materials.strip() == "all"
+                else parse_list(args.materials, "--materials", str)
+            )
+        else:
+            names = [args.material or textures.builtin_names()[0]]
+        mats = {n: textures.load_material(n) for n in names}
+    if args.quality_max_pixels < 0:
+        raise UsageError(f"bad value --quality-max-pixels {args.quality_max_pixels}: expected >= 0")
+    cfg = SweepConfig(
+        sizes=sizes,
+        steps=steps,
+        modes=modes,
+        methods=methods,
+        materials=list(mats),
+        views=views,
+        step_mode=step_mode,
+        repeat=_positive(args.repeat, "--repeat", pre["repeat"]),
+        warmup=_positive(args.warmup, "--warmup", pre["warmup"], 0),
+        reference_repeat=_positive(
+            args.reference_repeat, "--reference-repeat", pre["reference_repeat"]
+        ),
+        device=args.device,
+        peer=not args.no_peer,
+        reference=not args.no_reference,
+        quality=not args.no_quality,
+        quality_max_pixels=args.quality_max_pixels,
+        targets=not args.no_targets,
+        quick=args.quick,
+    )
+    return cfg, mats
+
+
+def output_paths(args: argparse.Namespace) -> dict[str, Path]:
+    """csv/json/plot paths (given, or in --out); checked before anything is measured."""
+    out = {
+        "csv": args.csv or args.out / "bench.csv",
+        "json": args.json or args.out / "bench.json",
+        "plot": args.plot or args.out / "bench.png",
+    }
+    if out["plot"].suffix.lower() != ".png":
+        raise UsageError(f"bad value --plot {out['plot']}: expected a .png file name")
+    if not (args.csv and args.json and args.plot):
+        if args.out.exists() and not args.out.is_dir():
+            raise UsageError(f"bad value --out {args.out}: it is a file, expected a folder")
+        args.out.mkdir(parents=True, exist_ok=True)
+    for kind, path in out.items():
+        parent = path.parent if str(path.parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"cannot write --{kind} {path}: folder {parent} does not exist")
+        if path.is_dir():
+            raise UsageError(f"bad value --{kind} {path}: it is a folder, expected a file name")
+    return out
+
+
+def canonical_command(cfg: SweepConfig, base: Scene) -> str:
+    """A command line that repeats this sweep exactly (every list spelled out)."""
+    from ..scene import Scene as SceneT
+
+    c = cfg
+    parts = [
+        "vkparallax bench",
+        "--sizes " + ",".join(f"{w}x{h}" for w, h in c.sizes),
+        "--steps " + ",".join(str(n) for n in c.steps),
+        f"--step-mode {c.step_mode}",
+        "--modes " + ",".join(str(m) for m in c.modes),
+        "--methods " + ",".join(c.methods),
+        "--materials " + ",".join(c.materials),
+        "--views " + ",".join(c.views),
+        f"--repeat {c.repeat} --warmup {c.warmup} --reference-repeat {c.reference_repeat}",
+        f"--device {c.device}",
+    ]
+    switches = {
+        "--no-peer": c.peer,
+        "--no-reference": c.reference,
+        "--no-quality": c.quality,
+        "--no-targets": c.targets,
+    }
+    parts += [flag for flag, on in switches.items() if not on]
+    if c.quality_max_pixels != 640 * 480:
+        parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
+    d = SceneT()
+    skip = {"width", "height", "mode", "method", "step_size", "max_samples", "min_samples", "extra"}
+    for k, v in vars(base).items():
+        if k in skip or v == getattr(d, k):
+            continue
+        flag = "--" + k.replace("_", "-")
+        if isinstance(v, bool):
+            parts.append(flag if v else f"--no-{k.replace('_', '-')}")
+        elif isinstance(v, tuple):
+            parts.append(f"{flag} {','.join(f'{x:g}' for x in v)}")
+        else:
+            parts.append(f"{flag} {v}")
+    return " ".join(parts)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..bench import files, plot, report, sweep
+    from ..bench.config import expand, parse_size
+
+    cfg, mats = build_config(args)
+    try:
+        target_size = parse_size(args.target_size)
+    except ValueError as e:
+        raise UsageError(f"bad value --target-size {args.target_size!r}: {e}") from None
+    paths = output_paths(args)
+    first = next(iter(mats.values()))
+    base = scene_from_args(args, first.defaults)
+    from .. import textures
+
+    tmat = mats.get(textures.builtin_names()[0]) or textures.load_material(
+        textures.builtin_names()[0]
+    )
+    command = canonical_command(cfg, base)
+    progress = False if args.no_progress else None
+
+    from tqdm import tqdm
+
+    def show(line: str) -> None:
+        tqdm.write(line, file=sys.stdout)
+
+    print(f"vkparallax bench: {len(expand(cfg))} points on --device {cfg.device}")
+    print(report.header())
+    res = sweep.run(
+        cfg,
+        base,
+        mats,
+        target_material=tmat,
+        target_size=target_size,
+        validate=args.validate,
+        on_row=lambda r, rs: show(report.row(r, rs)),
+        progress=progress,
+        command=command,
+    )
+    print()
+    dev = res.device
+    print(
+        f"device: {dev.get('name')} ({dev.get('driver_info') or dev.get('driver_version')}), "
+        f"{res.machine.get('threads')} threads, CPU {res.machine.get('cpu')}"
+    )
+    print(report.legend())
+    halving = report.halving_summary(res.results)
+    if halving:
+        print("\nwhat each halving of the step size costs and buys:")
+        print("\n".join(halving))
+    print("\nbaselines (same points, same run):")
+    print("\n".join(report.baseline_summary(res.results)))
+    if res.targets:
+        print("\ntargets:")
+        print("\n".join(report.targets_table(res.targets)))
+    for w in res.warnings:
+        print(f"note: {w}")
+    if res.interrupted:
+        print(
+            f"interrupted: {len(res.results)} of {len(res.points)} points measured", file=sys.stderr
+        )
+    files.write_csv(paths["csv"], res.results)
+    files.write_json(paths["json"], res.document())
+    why = plot.write_plot(paths["plot"], res.results, title=f"{dev.get('name')} - {command[:140]}")
+    written = [paths["csv"], paths["json"]] + ([] if why else [paths["plot"]])
+    skipped = f" (plot skipped: {why})" if why else ""
+    print("wrote " + ", ".join(str(p) for p in written) + skipped)
+    return 130 if res.interrupted else 0
