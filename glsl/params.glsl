@@ -1,20 +1,25 @@
 // The parameter block shared with Python (vkparallax/params.py mirrors it: PARAMS_DTYPE).
 // std140; a test checks every member offset against the SPIR-V reflection.
 layout(std140, set = 0, binding = 0) uniform Params {
-    vec3 eye;           float tan_half_fov;
-    vec3 cam_forward;   float aspect;
-    vec3 cam_right;     float height_scale;   // UV units
-    vec3 cam_up;        float tiling;
-    vec3 light;         float ambient;        // light: tangent space, normalised
-    vec3 background;    float diffuse;
+    vec3 eye;           float height_scale;     // height_scale in UV units
+    vec3 hom_u;         float tiling;           // homography rows, see camera.glsl
+    vec3 hom_v;         float ambient;
+    vec3 hom_w;         float diffuse;
+    vec3 light;         float specular_strength;  // light: tangent space, normalised
+    vec3 background;    float shininess;
     vec2 color_size;    vec2 normal_size;
-    vec2 height_size;   float specular_strength; float shininess;
-    float step_size;    float lod_threshold;  float shadow_softening; float max_lod;
-    int width;          int height;           int flags;          int method;
-    int min_samples;    int max_samples;      int refine_steps;   int pad0;
+    vec2 height_size;   float step_size;        float lod_threshold;
+    float shadow_softening; float max_lod;      int width;          int height;
+    int min_samples;    int max_samples;        int refine_steps;   int flags;
 } P;
 
-// flags bits
+// Feature switches are specialization constants, not uniforms: lavapipe executes both sides
+// of every branch under a lane mask, so only code removed at pipeline creation is free.
+// (Measured at 1920x1080 on llvmpipe: mode 0 with uniform flags 178 CPU-ms per frame, with
+// the same flags as constants 102.) `P.flags` carries the same bits for reference only.
+layout(constant_id = 0) const int FLAGS = 0;
+layout(constant_id = 1) const int METHOD = 0;
+
 const int F_BUMP = 1;
 const int F_PARALLAX = 2;
 const int F_SPECULAR = 4;
@@ -26,4 +31,4 @@ const int F_SHADOW_SOFT = 128;
 const int F_SILHOUETTE = 256;
 const int F_SAMPLES_FOOTPRINT = 512;
 
-bool has(int f) { return (P.flags & f) != 0; }
+bool has(int f) { return (FLAGS & f) != 0; }

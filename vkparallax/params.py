@@ -25,38 +25,42 @@ _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))
 # (name, type) in the block's member order; offsets follow std140 (checked by a test).
 _MEMBERS = [
-    ("eye", _V3F),
-    ("tan_half_fov", "<f4"),
-    ("cam_forward", _V3F),
-    ("aspect", "<f4"),
-    ("cam_right", _V3F),
-    ("height_scale", "<f4"),
-    ("cam_up", _V3F),
-    ("tiling", "<f4"),
-    ("light", _V3F),
-    ("ambient", "<f4"),
-    ("background", _V3F),
-    ("diffuse", "<f4"),
-    ("color_size", _V2F),
-    ("normal_size", _V2F),
-    ("height_size", _V2F),
-    ("specular_strength", "<f4"),
-    ("shininess", "<f4"),
-    ("step_size", "<f4"),
-    ("lod_threshold", "<f4"),
-    ("shadow_softening", "<f4"),
-    ("max_lod", "<f4"),
-    ("width", "<i4"),
-    ("height", "<i4"),
-    ("flags", "<i4"),
-    ("method", "<i4"),
-    ("min_samples", "<i4"),
-    ("max_samples", "<i4"),
-    ("refine_steps", "<i4"),
-    ("pad0", "<i4"),
-]
+    ("eye", _V3F), ("height_scale", "<f4"),
+    ("hom_u", _V3F), ("tiling", "<f4"),
+    ("hom_v", _V3F), ("ambient", "<f4"),
+    ("hom_w", _V3F), ("diffuse", "<f4"),
+    ("light", _V3F), ("specular_strength", "<f4"),
+    ("background", _V3F), ("shininess", "<f4"),
+    ("color_size", _V2F), ("normal_size", _V2F),
+    ("height_size", _V2F), ("step_size", "<f4"), ("lod_threshold", "<f4"),
+    ("shadow_softening", "<f4"), ("max_lod", "<f4"), ("width", "<i4"), ("height", "<i4"),
+    ("min_samples", "<i4"), ("max_samples", "<i4"), ("refine_steps", "<i4"), ("flags", "<i4"),
+]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` block (std140, tightly packed here)."""
+
+SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_W, SPEC_TILE_H = 0, 1, 2, 3
+"""Specialization constant ids of glsl/params.glsl and render.comp."""
+
+
+def homography(scene: Scene) -> np.ndarray:
+    """3x3 matrix M with q = M @ (x, y, 1) for pixel-space point (x, y) (pixel centre i+0.5):
+    uv = q[:2] / q[2] is where that point's ray meets the plane y = 0, and q[2] > 0 exactly
+    when the ray goes down to it (q[2] = -dir.y for the unnormalised ray direction)."""
+    cam = camera(scene)
+    t, a = cam.tan_half_fov, cam.aspect
+    w, h = scene.width, scene.height
+    # dir(x, y) = d0 + x * dx + y * dy (unnormalised), SPEC §1's image-plane point
+    dx = cam.right * (2 * a * t / w)
+    dy = -cam.up * (2 * t / h)
+    d0 = cam.forward - a * t * cam.right + t * cam.up
+    rows = np.stack([dx, dy, d0], axis=1)  # rows[k] = (dx[k], dy[k], d0[k])
+    e = cam.eye
+    hw = -rows[1]
+    half = scene.tiling / 2
+    hu = half * ((e[0] + 1) * hw + e[1] * rows[0])
+    hv = half * ((e[2] + 1) * hw + e[1] * rows[2])
+    return np.stack([hu, hv, hw])
 
 
 def flags(scene: Scene, *, aux: bool = False) -> int:
@@ -85,6 +89,11 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
     return f
 
 
+def specialization(scene: Scene, *, aux: bool = False) -> tuple[int, int]:
+    """(flags, method id): the pipeline variant a scene needs (specialization constants)."""
+    return flags(scene, aux=aux), METHOD_IDS[scene.method]
+
+
 def pack(
     out: np.ndarray,
     scene: Scene,
@@ -95,34 +104,28 @@ def pack(
     aux: bool = False,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory)."""
-    cam = camera(scene)
     lw = light_dir(scene)
-    out["eye"] = cam.eye
-    out["tan_half_fov"] = cam.tan_half_fov
-    out["cam_forward"] = cam.forward
-    out["aspect"] = cam.aspect
-    out["cam_right"] = cam.right
+    m = homography(scene)
+    out["eye"] = scene.eye
     out["height_scale"] = height_scale
-    out["cam_up"] = cam.up
+    out["hom_u"], out["hom_v"], out["hom_w"] = m[0], m[1], m[2]
     out["tiling"] = scene.tiling
     out["light"] = (lw[0], lw[2], lw[1])  # tangent space: T = +x, B = +z, N = +y
     out["ambient"] = scene.ambient
-    out["background"] = scene.background
     out["diffuse"] = scene.diffuse
+    out["specular_strength"] = scene.specular_strength
+    out["background"] = scene.background
+    out["shininess"] = scene.shininess
     out["color_size"] = sizes["color"]
     out["normal_size"] = sizes["normal"]
     out["height_size"] = sizes["height"]
-    out["specular_strength"] = scene.specular_strength
-    out["shininess"] = scene.shininess
     out["step_size"] = scene.step_size or 0.0
     out["lod_threshold"] = scene.lod_threshold
     out["shadow_softening"] = scene.shadow_softening
     out["max_lod"] = max_lod
     out["width"] = scene.width
     out["height"] = scene.height
-    out["flags"] = flags(scene, aux=aux)
-    out["method"] = METHOD_IDS[scene.method]
     out["min_samples"] = scene.min_samples
     out["max_samples"] = scene.max_samples
     out["refine_steps"] = scene.refine_steps
-    out["pad0"] = 0
+    out["flags"] = flags(scene, aux=aux)

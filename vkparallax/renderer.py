@@ -14,9 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .coverage import tiles
 from .errors import UsageError
 from .hits import Hits
-from .params import PARAMS_DTYPE, pack
+from .params import (
+    PARAMS_DTYPE,
+    SPEC_FLAGS,
+    SPEC_METHOD,
+    SPEC_TILE_H,
+    SPEC_TILE_W,
+    homography,
+    pack,
+    specialization,
+)
 from .scene import Scene
 from .textures import Material
 from .vk.binding import calling
@@ -24,7 +34,9 @@ from .vk.context import Context
 from .vk.kernel import ComputeKernel
 from .vk.resources import Buffer, Image, create_sampler, upload_texture
 
-LOCAL_SIZE = 16  # glsl/render.comp local_size_x/y
+TILE = (16, 4)
+"""Work-group tile (local size) of glsl/render.comp, a specialization constant. Measured on
+llvmpipe at 1920x1080 (docs/performance.md)."""
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 
@@ -51,11 +63,15 @@ class _GpuMaterial:
 
 
 class _Target:
-    """Storage image(s) and readback buffers for one image size."""
+    """Storage image(s), readback buffers and the tile list for one image size."""
 
     def __init__(self, ctx: Context, w: int, h: int, aux: bool) -> None:
         vk = ctx.vk
-        usage = vk.VK_IMAGE_USAGE_STORAGE_BIT | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT
+        usage = (
+            vk.VK_IMAGE_USAGE_STORAGE_BIT
+            | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT
+            | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT
+        )
         self.w, self.h, self.aux = w, h, aux
         self.image = Image(ctx, w, h, "R8G8B8A8_UNORM", usage)
         self.readback = Buffer(ctx, w * h * 4, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
@@ -64,14 +80,30 @@ class _Target:
         self.aux_readback = (
             Buffer(ctx, w * h * 16, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT) if aux else None
         )
+        max_tiles = -(-w // TILE[0]) * -(-h // TILE[1])
+        self.tile_buffer = Buffer(ctx, max_tiles * 8, vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)
+        self.tile_origins = self.tile_buffer.array.view(np.int32).reshape(max_tiles, 2)
+        self.indirect = Buffer(ctx, 16, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT)
+        self.group_count = self.indirect.array.view(np.uint32)
+        self.group_count[:] = (0, 1, 1, 0)
 
 
 class _Frame:
     """A descriptor set and a command buffer recorded for one (material, target)."""
 
-    def __init__(self, r: Renderer, mat: _GpuMaterial, tgt: _Target) -> None:
+    def __init__(
+        self,
+        r: Renderer,
+        mat: _GpuMaterial,
+        tgt: _Target,
+        spec: tuple[int, int],
+        background: tuple[float, float, float],
+    ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
-        self.mat, self.tgt = mat, tgt
+        self.mat, self.tgt, self.background = mat, tgt, background
+        self.pipeline = k.pipeline_for(
+            {SPEC_FLAGS: spec[0], SPEC_METHOD: spec[1], SPEC_TILE_W: TILE[0], SPEC_TILE_H: TILE[1]}
+        )
         self.dset = k.allocate_set()
         k.write_set(
             self.dset,
@@ -82,6 +114,7 @@ class _Frame:
                 3: (mat.images["height"], r.sampler),
                 4: tgt.image,
                 5: tgt.aux_image,
+                6: tgt.tile_buffer,
             },
         )
         self.cb = vk.vkAllocateCommandBuffers(
@@ -197,7 +230,7 @@ class Renderer:
 
     def _setup(self) -> None:
         ctx, vk = self.ctx, self.ctx.vk
-        self.kernel = ComputeKernel(ctx, "render", max_sets=_MAX_FRAMES + 2)
+        self.kernel = ComputeKernel(ctx, "render", max_sets=_MAX_FRAMES + 8)
         self.sampler = create_sampler(ctx)
         self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
         self._params = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
@@ -252,35 +285,47 @@ class Renderer:
         return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
     def prepare(self, scene: Scene, material: Material, *, aux: bool = False) -> _Frame:
-        """Get (or build) the frame for this material and size and write the scene into the
-        parameter block. For presenters that record their own command buffers: see
-        `record_compute`; the frame's storage image is `frame.tgt.image`."""
+        """Get (or build) the frame for this material, size and variant, write the scene into
+        the parameter block and the covered tiles into the tile list. For presenters that
+        record their own command buffers: see `record_compute`; the frame's storage image is
+        `frame.tgt.image`."""
         frame = self._frame(scene, material, aux)
         hs = material.height_scale if scene.height_scale is None else scene.height_scale
         pack(self._params, scene, height_scale=hs, sizes=frame.mat.sizes, max_lod=16.0, aux=aux)
+        tgt = frame.tgt
+        if scene.eye[1] > 0:
+            n = tiles(
+                homography(scene),
+                scene.width,
+                scene.height,
+                scene.tiling,
+                TILE,
+                out=tgt.tile_origins,
+            )
+        else:  # seen from below (or edge-on) the quad shows nothing: background only
+            n = 0
+        tgt.group_count[0] = n
         return frame
 
     def record_compute(self, cb: object, frame: _Frame) -> None:
-        """Record the dispatch for `frame` into `cb`: storage image(s) UNDEFINED -> GENERAL,
-        timestamps around the dispatch (query 0 and 1). Afterwards the image is in GENERAL
-        layout with shader writes pending: the caller adds its own barrier."""
+        """Record the frame into `cb`: clear the storage image(s) to the background, then the
+        indirect dispatch over the tile list, with timestamps around both (queries 0 and 1).
+        Afterwards the image is in GENERAL layout with shader writes pending: the caller adds
+        its own barrier. The clear colour is recorded: frames are keyed by background."""
         vk, tgt = self.ctx.vk, frame.tgt
         if self.query_pool is not None:
             vk.vkCmdResetQueryPool(cb, self.query_pool, 0, 2)
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, 0)
         images = [tgt.image, tgt.aux_image]
+        general = vk.VK_IMAGE_LAYOUT_GENERAL
         to_general = [
-            im.barrier(
-                vk.VK_IMAGE_LAYOUT_UNDEFINED,
-                vk.VK_IMAGE_LAYOUT_GENERAL,
-                0,
-                vk.VK_ACCESS_SHADER_WRITE_BIT,
-            )
+            im.barrier(vk.VK_IMAGE_LAYOUT_UNDEFINED, general, 0, vk.VK_ACCESS_TRANSFER_WRITE_BIT)
             for im in images
         ]
         vk.vkCmdPipelineBarrier(
             cb,
             vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
-            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
             0,
             0,
             None,
@@ -289,13 +334,37 @@ class Renderer:
             len(to_general),
             to_general,
         )
-        if self.query_pool is not None:
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, 0)
-        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.pipeline)
+        bg = frame.background
+        for im, colour in (
+            (tgt.image, [bg[0], bg[1], bg[2], 1.0]),
+            (tgt.aux_image, [0.0, 0.0, 0.0, -1.0]),
+        ):
+            vk.vkCmdClearColorImage(
+                cb, im.image, general, vk.VkClearColorValue(float32=colour), 1, [im.subresource]
+            )
+        to_shader = [
+            im.barrier(
+                general, general, vk.VK_ACCESS_TRANSFER_WRITE_BIT, vk.VK_ACCESS_SHADER_WRITE_BIT
+            )
+            for im in images
+        ]
+        vk.vkCmdPipelineBarrier(
+            cb,
+            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            0,
+            0,
+            None,
+            0,
+            None,
+            len(to_shader),
+            to_shader,
+        )
+        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, frame.pipeline)
         vk.vkCmdBindDescriptorSets(
             cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.layout, 0, 1, [frame.dset], 0, None
         )
-        vk.vkCmdDispatch(cb, -(-tgt.w // LOCAL_SIZE), -(-tgt.h // LOCAL_SIZE), 1)
+        vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 0)
         if self.query_pool is not None:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, self.query_pool, 1)
 
@@ -338,7 +407,8 @@ class Renderer:
         return frame
 
     def _frame(self, scene: Scene, material: Material, aux: bool) -> _Frame:
-        key = (id(material), scene.width, scene.height, aux)
+        spec = specialization(scene, aux=aux)
+        key = (id(material), scene.width, scene.height, aux, spec, scene.background)
         frame = self._frames.get(key)
         if frame is not None:
             self._frames.move_to_end(key)
@@ -354,7 +424,7 @@ class Renderer:
         tgt = self._targets.get(tkey)
         if tgt is None:
             tgt = self._targets[tkey] = _Target(self.ctx, scene.width, scene.height, aux)
-        frame = self._frames[key] = _Frame(self, mat, tgt)
+        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame

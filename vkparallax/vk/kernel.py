@@ -11,7 +11,8 @@ from .spirv import Reflection, load_spirv, reflect
 class ComputeKernel:
     """One compute pipeline built from spirv/<name>.spv (entry point `main`).
 
-    specialization: {constant_id: int32 value} for the shader's specialization constants.
+    specialization: {constant_id: int32 value}: build that pipeline now (`self.pipeline`);
+    other variants come from `pipeline_for`.
     """
 
     def __init__(
@@ -65,33 +66,10 @@ class ComputeKernel:
         layout = self.layout
         ctx.own(lambda: vk.vkDestroyPipelineLayout(dev, layout, None))
 
-        spec_info = None
-        if specialization:
-            import numpy as np
-
-            data = np.array(list(specialization.values()), dtype=np.int32)
-            entries = [
-                vk.VkSpecializationMapEntry(constantID=cid, offset=4 * i, size=4)
-                for i, cid in enumerate(specialization)
-            ]
-            self._spec_data = data
-            spec_info = vk.VkSpecializationInfo(
-                mapEntryCount=len(entries),
-                pMapEntries=entries,
-                dataSize=data.nbytes,
-                pData=vk.ffi.from_buffer(data),
-            )
-        stage = vk.VkPipelineShaderStageCreateInfo(
-            stage=vk.VK_SHADER_STAGE_COMPUTE_BIT,
-            module=module,
-            pName="main",
-            pSpecializationInfo=spec_info,
-        )
-        info = vk.VkComputePipelineCreateInfo(stage=stage, layout=self.layout)
-        with calling(f"vkCreateComputePipelines({name})"):
-            self.pipeline = vk.vkCreateComputePipelines(dev, None, 1, [info], None)[0]
-        pipeline = self.pipeline
-        ctx.own(lambda: vk.vkDestroyPipeline(dev, pipeline, None))
+        self._module = module
+        self._pipelines: dict[tuple, object] = {}
+        if specialization is not None:
+            self.pipeline = self.pipeline_for(specialization)
 
         counts: dict[int, int] = {}
         for t in self.types.values():
@@ -109,6 +87,44 @@ class ComputeKernel:
         )
         pool = self.pool
         ctx.own(lambda: vk.vkDestroyDescriptorPool(dev, pool, None))
+
+    def pipeline_for(self, specialization: dict[int, int]) -> object:
+        """The pipeline for these int32 specialization constants {constant_id: value},
+        created on first use and cached (lavapipe JIT-compiles it at its first dispatch)."""
+        key = tuple(sorted(specialization.items()))
+        pipe = self._pipelines.get(key)
+        if pipe is not None:
+            return pipe
+        import numpy as np
+
+        vk, dev = self.ctx.vk, self.ctx.device
+        data = np.array([v for _, v in key], dtype=np.int32)
+        entries = [
+            vk.VkSpecializationMapEntry(constantID=cid, offset=4 * i, size=4)
+            for i, (cid, _) in enumerate(key)
+        ]
+        spec_info = (
+            vk.VkSpecializationInfo(
+                mapEntryCount=len(entries),
+                pMapEntries=entries,
+                dataSize=data.nbytes,
+                pData=vk.ffi.from_buffer(data),
+            )
+            if key
+            else None
+        )
+        stage = vk.VkPipelineShaderStageCreateInfo(
+            stage=vk.VK_SHADER_STAGE_COMPUTE_BIT,
+            module=self._module,
+            pName="main",
+            pSpecializationInfo=spec_info,
+        )
+        info = vk.VkComputePipelineCreateInfo(stage=stage, layout=self.layout)
+        with calling(f"vkCreateComputePipelines({self.name}, {dict(key)})"):
+            pipe = vk.vkCreateComputePipelines(dev, None, 1, [info], None)[0]
+        self.ctx.own(lambda: vk.vkDestroyPipeline(dev, pipe, None))
+        self._pipelines[key] = pipe
+        return pipe
 
     def allocate_set(self) -> object:
         """A descriptor set of this kernel's layout (freed with the pool)."""
