@@ -11,6 +11,7 @@ from pathlib import Path
 
 from ..errors import UsageError
 from ..scene import METHODS, SHADING_NORMALS, SPECULAR_MODELS, Scene
+from ..textures.sets import USER_HEIGHT_SCALE
 
 D = Scene()
 
@@ -286,15 +287,17 @@ def material_from_args(args: argparse.Namespace) -> object:
     if any(f is not None for f in files):
         if args.material is not None:
             raise UsageError("give either --material or --color/--normal/--height, not both")
-        loader = getattr(textures, "material_from_files", None)
-        if loader is None:
-            raise UsageError("loading texture files is not available in this build")
-        return loader(
+        # The height scale also shapes a normal map derived from --height alone.
+        hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
+        if not (math.isfinite(hs) and 0 <= hs <= 10):
+            raise UsageError(f"bad value --height-scale {hs}: expected a number between 0 and 10")
+        return textures.material_from_files(
             color=args.color,
             normal=args.normal,
             height=args.height,
             normal_convention=args.normal_convention,
             invert_height=args.invert_height,
+            height_scale=hs,
         )
     name = args.material or textures.builtin_names()[0]
     return textures.load_material(name)
