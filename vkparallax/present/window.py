@@ -7,6 +7,7 @@ changes the scene and a later `P` are seen in the order they were pressed."""
 from __future__ import annotations
 
 import os
+import time
 from collections import deque
 
 from ..errors import DeviceError
@@ -28,6 +29,16 @@ def _import_glfw() -> object:
     return glfw
 
 
+def _init_with_retries(glfw: object, tries: int = 5) -> bool:
+    """glfw.init(), retried: an X server (Xvfb seen) sometimes drops a new connection at once
+    when another client just left, and XOpenDisplay then fails although the display is up."""
+    for i in range(tries):
+        if glfw.init():
+            return True
+        time.sleep(0.05 * (i + 1))
+    return False
+
+
 class Window:
     """A resizable GLFW window with no client API; `events` collects input in order:
 
@@ -47,7 +58,7 @@ class Window:
             text.decode("utf-8", "replace") if isinstance(text, bytes) else str(text)
         )
         glfw.set_error_callback(self._error_cb)
-        if not glfw.init():
+        if not _init_with_retries(glfw):
             raise DeviceError(
                 f"cannot open the display {os.environ.get('DISPLAY', '')!r} "
                 f"({self._last_error()}); {NO_DISPLAY_HINT}"
@@ -70,6 +81,7 @@ class Window:
             raise
         self.events: deque[tuple] = deque()
         self.resized = False
+        self._cursor: tuple[float, float] | None = None
         self._keys = {
             getattr(glfw, n): n[4:] for n in dir(glfw) if n.startswith("KEY_") and n != "KEY_LAST"
         }
@@ -100,12 +112,17 @@ class Window:
             self.events.append(("key", name, "repeat" if action == glfw.REPEAT else "press", mods))
 
     def _on_button(self, _w: object, button: int, action: int, mods: int) -> None:
-        x, y = self.glfw.get_cursor_pos(self.window)
+        # Where the pointer was when the button went down: the last motion event, not the
+        # pointer now (events can be handled in a batch, after the pointer moved on).
+        if self._cursor is None:
+            self._cursor = self.glfw.get_cursor_pos(self.window)
+        x, y = self._cursor
         name = self._buttons.get(button)
         if name is not None:
             self.events.append(("button", name, action == self.glfw.PRESS, mods, x, y))
 
     def _on_cursor(self, _w: object, x: float, y: float) -> None:
+        self._cursor = (x, y)
         self.events.append(("cursor", x, y))
 
     def _on_scroll(self, _w: object, _dx: float, dy: float) -> None:

@@ -1,0 +1,277 @@
+"""`vkparallax view` in a real window under an Xvfb started here, on lavapipe, validation on.
+
+The view runs in-process (GLFW wants the main thread) so the autouse fixture of conftest.py
+sees every validation message, including those of vkDestroyDevice (objects left alive); a
+driver thread sends input through the X server with xdotool and waits for the screenshots
+that `P` saves. Screenshots are compared with `vkparallax render` of the same scene."""
+
+from __future__ import annotations
+
+import os
+import random
+import re
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from imagecheck import assert_close
+from PIL import Image
+
+from vkparallax.cli import build_parser, main
+from vkparallax.vk.context import VALIDATION_LOG
+
+SHOT = re.compile(r"vkparallax-view-(\d+)\.png$")
+TIMEOUT_S = 40
+
+
+def _start_xvfb() -> tuple[subprocess.Popen, str]:
+    """Xvfb on a free display number, up once a client sees its 1280x720 screen. Numbers are
+    random and high: a display of another session sharing this host's abstract socket
+    namespace may hold a low one without a lock file visible here."""
+    rng = random.Random()
+    for _ in range(10):
+        n = rng.randrange(200, 2000)
+        if Path(f"/tmp/.X{n}-lock").exists() or Path(f"/tmp/.X11-unix/X{n}").exists():
+            continue
+        proc = subprocess.Popen(
+            ["Xvfb", f":{n}", "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        env = dict(os.environ, DISPLAY=f":{n}")
+        deadline = time.monotonic() + 10
+        while proc.poll() is None and time.monotonic() < deadline:
+            r = subprocess.run(
+                ["xdotool", "getdisplaygeometry"], env=env, capture_output=True, text=True
+            )
+            if r.returncode == 0 and r.stdout.split() == ["1280", "720"]:
+                return proc, f":{n}"
+            time.sleep(0.05)
+        _stop(proc)
+    pytest.fail("could not start Xvfb on a free display")
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.fixture(scope="module")
+def xvfb():
+    """A fresh Xvfb for this module's tests, killed afterwards."""
+    if not (shutil.which("Xvfb") and shutil.which("xdotool")):
+        pytest.skip("needs Xvfb and xdotool (apt-get install xvfb xdotool)")
+    proc, name = _start_xvfb()
+    try:
+        yield name
+    finally:
+        _stop(proc)
+
+
+@pytest.fixture
+def display(xvfb, monkeypatch):
+    monkeypatch.setenv("DISPLAY", xvfb)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    return xvfb
+
+
+def load(path: Path) -> np.ndarray:
+    return np.asarray(Image.open(path).convert("RGBA"))
+
+
+def render(tmp_path: Path, name: str, *flags: str) -> np.ndarray:
+    """`vkparallax render` (in-process) of the same flags."""
+    out = tmp_path / f"render-{name}.png"
+    assert main(["render", "-o", str(out), *flags]) == 0
+    return load(out)
+
+
+def same(got: np.ndarray, want: np.ndarray, name: str) -> None:
+    assert got.shape == want.shape, (name, got.shape, want.shape)
+    assert_close(got, want, f"view-{name}", max_share=0.001, threshold=2, min_psnr=45)
+
+
+class Driver(threading.Thread):
+    """Sends input to the view's window and waits for each screenshot (`P`) to be saved."""
+
+    def __init__(self, display: str, shots: Path, steps: list[tuple]) -> None:
+        super().__init__(daemon=True)
+        self.env = dict(os.environ, DISPLAY=display)
+        self.shots, self.steps = shots, steps
+        self.error: BaseException | None = None
+        self.wid = ""
+
+    def xdo(self, *args: str) -> str:
+        for i in range(5):  # a new X connection is sometimes dropped at once (see window.py)
+            r = subprocess.run(
+                ["xdotool", *args], env=self.env, capture_output=True, text=True, timeout=20
+            )
+            if "open display" not in r.stderr:
+                break
+            time.sleep(0.05 * (i + 1))
+        return r.stdout.strip()
+
+    def saved(self) -> int:
+        return sum(1 for p in self.shots.iterdir() if SHOT.match(p.name))
+
+    def run(self) -> None:
+        try:
+            deadline = time.monotonic() + 20
+            while not self.wid and time.monotonic() < deadline:
+                self.wid = self.xdo("search", "--name", "^vkparallax view").split("\n")[0]
+                time.sleep(0.05)
+            assert self.wid, "the window did not appear"
+            self.xdo("windowfocus", "--sync", self.wid)
+            for kind, *args in self.steps:
+                if kind == "keys":  # the last of them is P: wait for its screenshot(s)
+                    want = self.saved() + args.count("p")
+                    self.xdo("key", "--delay", "20", *args)
+                    deadline = time.monotonic() + 20
+                    while self.saved() < want:
+                        assert time.monotonic() < deadline, f"no screenshot after {args}"
+                        time.sleep(0.02)
+                elif kind == "resize":
+                    self.xdo("windowsize", "--sync", self.wid, *map(str, args))
+                elif kind == "drag":  # left-drag from (x0, y0) to (x1, y1), window pixels
+                    x0, y0, x1, y1 = map(str, args)
+                    self.xdo("mousemove", "--window", self.wid, x0, y0, "mousedown", "1")
+                    self.xdo("mousemove", "--window", self.wid, x1, y1, "mouseup", "1")
+        except BaseException as e:
+            self.error = e
+        finally:
+            if self.wid:
+                self.xdo("key", "Escape")
+
+
+def run_view(display: str, shots: Path, steps: list[tuple], *flags: str) -> tuple[int, list]:
+    """Run `vkparallax view` here in the main thread while a Driver sends `steps`."""
+    shots.mkdir(exist_ok=True)
+    driver = Driver(display, shots, steps)
+
+    def too_long(*_: object) -> None:
+        raise TimeoutError(f"view still running after {TIMEOUT_S} s")
+
+    old = signal.signal(signal.SIGALRM, too_long)
+    signal.alarm(TIMEOUT_S)
+    try:
+        driver.start()
+        rc = main(["view", "--validate", "--no-vsync", "--screenshot-dir", str(shots), *flags])
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+        driver.join(10)
+    if driver.error:
+        raise driver.error
+    return rc, sorted(
+        (p for p in shots.iterdir() if SHOT.match(p.name)), key=lambda p: int(SHOT.match(p.name)[1])
+    )
+
+
+def test_view_takes_every_scene_flag_of_render():
+    sub = build_parser()._subparsers._group_actions[0].choices
+    render = {a.dest: a for a in sub["render"]._actions}
+    view = {a.dest: a for a in sub["view"]._actions}
+    for dest, a in render.items():
+        if dest in ("output", "grid", "backend", "help"):
+            continue
+        assert dest in view, dest
+        assert view[dest].option_strings == a.option_strings and view[dest].default == a.default
+
+
+def test_no_display_is_one_clean_line(monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", "--max-frames", "1"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert "vkparallax render" in err and "xvfb-run" in err
+
+
+def test_first_frame_equals_render(display, tmp_path, capsys):
+    flags = ["--size", "120x90", "--mode", "2", "--material", "cobbles", "--eye", "0.3,1,1.8"]
+    shot = tmp_path / "first.png"
+    assert main(["view", "--validate", "--screenshot", str(shot), *flags]) == 0
+    assert "wrote" in capsys.readouterr().out
+    same(load(shot), render(tmp_path, "first", *flags), "first-frame")
+
+
+def test_grid_screenshot_from_the_storage_images_equals_render_grid(display, tmp_path):
+    shot = tmp_path / "grid.png"
+    rc = main(
+        ["view", "--validate", "--grid", "--size", "161x121", "--max-frames", "2"]
+        + ["--screenshot", str(shot), "--screenshot-source", "storage", "--no-specular"]
+    )
+    assert rc == 0
+    got = load(shot)
+    want = render(tmp_path, "grid", "--grid", "--size", "80x60", "--no-specular")
+    same(got[:120, :160], want, "grid-storage")
+    assert (got[120:, :, :3] == 0).all() and (got[:, 160:, :3] == 0).all()  # background
+
+
+def test_a_leaked_object_is_reported_at_close():
+    """The control for "validation stays silent after close": a leak is not silent."""
+    from vkparallax.vk.context import Context
+
+    start = len(VALIDATION_LOG)
+    ctx = Context("auto", validate=True)
+    vk = ctx.vk
+    vk.vkCreateSemaphore(ctx.device, vk.VkSemaphoreCreateInfo(), None)
+    ctx.close()
+    leaks = [m for s, m in VALIDATION_LOG[start:] if s == "error"]
+    del VALIDATION_LOG[start:]  # expected here: keep the autouse check quiet
+    assert any("vkDestroyDevice" in m and "SEMAPHORE" in m for m in leaks), leaks
+
+
+def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
+    from vkparallax.textures import load_material
+
+    hs = load_material("bricks").height_scale
+    up, down = round(round(hs + 0.01, 6) + 0.01, 6), round(hs - 0.02 + 1e-12, 6)
+    steps = [
+        ("keys", "p"),  # 1: the start
+        ("keys", "1", "p", "3", "p"),  # 2, 3: one burst; each P sees only the keys before it
+        ("keys", "Up", "Up", "p"),  # 4
+        ("keys", *["Down"] * 4, "p"),  # 5
+        ("keys", *["Down"] * 12, "p"),  # 6: height exactly 0 (the lab's question 2)
+        ("keys", "g", "p"),  # 7: the grid
+        ("resize", 260, 180),
+        ("keys", "p"),  # 8: the grid at the new size
+        ("keys", "g", "r", "p"),  # 9: reset, new size
+        ("drag", 100, 100, 160, 80),
+        ("keys", "p"),  # 10: orbited
+        ("keys", "h"),
+    ]
+    start = len(VALIDATION_LOG)
+    rc, shots = run_view(display, tmp_path / "shots", steps, "--size", "200x150")
+    # The window is closed and every Vulkan object destroyed: nothing was reported, leaks at
+    # vkDestroyDevice included.
+    assert [m for s, m in VALIDATION_LOG[start:] if s == "error"] == []
+    out, err = capsys.readouterr()
+    assert rc == 0 and len(shots) == 10, (rc, shots, out, err)
+    assert "Up / Down" in out  # H printed the key table
+    assert re.search(r"view: \d+ frames; median ms: frame [\d.]+, GPU [\d.]+", out), out
+    img = [load(p) for p in shots]
+    size = ["--size", "200x150"]
+    same(img[0], render(tmp_path, "start", *size), "start")
+    same(img[1], render(tmp_path, "mode1", *size, "--mode", "1"), "mode-1")
+    same(img[2], img[0], "mode-3")
+    assert not np.array_equal(img[1], img[2])
+    same(img[3], render(tmp_path, "up", *size, "--height-scale", str(up)), "up")
+    same(img[4], render(tmp_path, "down", *size, "--height-scale", str(down)), "down")
+    assert not np.array_equal(img[3], img[4])
+    zero = render(tmp_path, "zero", *size, "--height-scale", "0")
+    same(img[5], zero, "height-0")
+    grid = ["--grid", "--height-scale", "0"]
+    same(img[6], render(tmp_path, "grid", "--size", "100x75", *grid), "grid")
+    same(img[7], render(tmp_path, "grid2", "--size", "130x90", *grid), "grid-resized")
+    same(img[8], render(tmp_path, "reset", "--size", "260x180"), "reset-resized")
+    assert img[9].shape == img[8].shape and not np.array_equal(img[9], img[8])  # orbited
