@@ -9,7 +9,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from ..errors import UsageError
+from ..errors import UsageError, VkParallaxError
 from ..scene import METHODS, SHADING_NORMALS, SPECULAR_MODELS, Scene
 from ..textures.sets import USER_HEIGHT_SCALE
 
@@ -309,10 +309,16 @@ def atomic_write(path: Path, write: object) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"cannot write {path}: folder {parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=parent)
+    except OSError as e:
+        raise VkParallaxError(f"cannot write {path}: {e.strerror}") from None
     os.close(fd)
     try:
         write(Path(tmp))  # type: ignore[operator]
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
