@@ -101,6 +101,35 @@ def vulkan_device(renderer: object) -> dict:
     return out
 
 
+def source_state() -> dict:
+    """Which code was measured: the SPIR-V kernel's hash, and the git commit (with 'dirty'
+    when glsl/, spirv/ or vkparallax/ have uncommitted changes) when run from a checkout."""
+    import hashlib
+    import subprocess
+
+    out: dict = {"render_spv_sha256": None, "git_commit": None, "git_dirty": None}
+    try:
+        from ..vk.spirv import load_spirv
+
+        out["render_spv_sha256"] = hashlib.sha256(load_spirv("render")).hexdigest()[:16]
+    except Exception:
+        pass
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    if os.path.isdir(os.path.join(root, ".git")):
+        try:
+            run = {"cwd": root, "capture_output": True, "text": True, "timeout": 10}
+            head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], **run)
+            dirty = subprocess.run(
+                ["git", "status", "--porcelain", "--", "glsl", "spirv", "vkparallax"], **run
+            )
+            if head.returncode == 0:
+                out["git_commit"] = head.stdout.strip()
+                out["git_dirty"] = bool(dirty.stdout.strip())
+        except (OSError, subprocess.SubprocessError):
+            pass
+    return out
+
+
 def environment() -> dict:
     """Everything about the host that is not the Vulkan device."""
     from .. import __version__
@@ -116,4 +145,5 @@ def environment() -> dict:
         "vulkan_binding": _version("vulkan"),
         "moderngl": _version("moderngl"),
         "env": {k: os.environ[k] for k in PERF_ENV if k in os.environ},
+        **source_state(),
     }

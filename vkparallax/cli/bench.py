@@ -327,6 +327,10 @@ def run(args: argparse.Namespace) -> int:
         f"device: {dev.get('name')} ({dev.get('driver_info') or dev.get('driver_version')}), "
         f"{res.machine.get('threads')} threads, CPU {res.machine.get('cpu')}"
     )
+    m = res.machine
+    if m.get("git_commit") or m.get("render_spv_sha256"):
+        dirty = " + uncommitted changes" if m.get("git_dirty") else ""
+        print(f"code: commit {m.get('git_commit')}{dirty}, render.spv {m.get('render_spv_sha256')}")
     print(report.legend())
     halving = report.halving_summary(res.results)
     if halving:
