@@ -24,7 +24,11 @@ def build_parser() -> argparse.ArgumentParser:
     """The full parser, one sub-parser per available subcommand module."""
     from .. import __version__
 
-    p = _Parser(prog="vkparallax", description=__doc__.splitlines()[0])
+    p = _Parser(
+        prog="vkparallax",
+        description="Bump and parallax occlusion mapping as a Vulkan compute shader, on "
+        "lavapipe (CPU) or any GPU. `vkparallax COMMAND --help` lists a command's flags.",
+    )
     p.add_argument("--version", action="version", version=f"vkparallax {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in SUBCOMMANDS:
