@@ -55,3 +55,13 @@ def test_bindings_reflected():
     assert kinds[0] == "uniform_buffer"
     assert kinds[1] == kinds[2] == kinds[3] == "combined_image_sampler"
     assert kinds[4] == "storage_image"
+
+
+def test_spirv_ships_inside_the_package():
+    """Installed (`pip install .` or the editable install of `make test`), every module is
+    found through the package, so users need no shader compiler."""
+    from importlib import resources
+
+    pkg = resources.files("vkparallax.spirv")
+    for src in SOURCES:
+        assert pkg.joinpath(src.stem + ".spv").is_file(), src.stem
