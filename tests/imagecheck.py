@@ -16,8 +16,15 @@ GOLDEN = HERE / "golden"
 FAILURES = HERE / "_failures"
 
 
-def assert_close(got: np.ndarray, want: np.ndarray, name: str, *, max_share: float = 0.005,
-                 threshold: int = 8, min_psnr: float = 40.0) -> object:
+def assert_close(
+    got: np.ndarray,
+    want: np.ndarray,
+    name: str,
+    *,
+    max_share: float = 0.005,
+    threshold: int = 8,
+    min_psnr: float = 40.0,
+) -> object:
     """Fail (writing a diff image) unless at most `max_share` of pixels differ by more than
     `threshold` in some channel and the PSNR is at least `min_psnr`."""
     m = image_metrics(got, want, threshold=threshold)
@@ -25,9 +32,11 @@ def assert_close(got: np.ndarray, want: np.ndarray, name: str, *, max_share: flo
     if share > max_share or m.psnr < min_psnr:
         FAILURES.mkdir(exist_ok=True)
         path = write_diff_image(got, want, FAILURES / f"{name}.png", panels=True)
-        raise AssertionError(f"{name}: {share:.2%} of pixels differ by > {threshold} "
-                             f"(allowed {max_share:.2%}), PSNR {m.psnr:.1f} dB "
-                             f"(min {min_psnr}); diff written to {path}")
+        raise AssertionError(
+            f"{name}: {share:.2%} of pixels differ by > {threshold} "
+            f"(allowed {max_share:.2%}), PSNR {m.psnr:.1f} dB "
+            f"(min {min_psnr}); diff written to {path}"
+        )
     return m
 
 

@@ -7,17 +7,26 @@ import numpy as np
 from vkparallax.textures import Material
 
 
-def material(height: np.ndarray, color: np.ndarray | None = None,
-             normal: np.ndarray | None = None, height_scale: float = 0.1,
-             name: str = "synthetic") -> Material:
+def material(
+    height: np.ndarray,
+    color: np.ndarray | None = None,
+    normal: np.ndarray | None = None,
+    height_scale: float = 0.1,
+    name: str = "synthetic",
+) -> Material:
     h, w = height.shape
     if color is None:
         color = np.full((h, w, 4), 200, np.uint8)
     if normal is None:
         normal = np.zeros((h, w, 3), np.float32)
         normal[..., 2] = 1.0
-    return Material(name=name, color=color, normal=normal, height=height.astype(np.float32),
-                    height_scale=height_scale)
+    return Material(
+        name=name,
+        color=color,
+        normal=normal,
+        height=height.astype(np.float32),
+        height_scale=height_scale,
+    )
 
 
 def raised_block(n: int = 64, lo: int = 24, hi: int = 40, height_scale: float = 0.1) -> Material:

@@ -18,8 +18,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def vkp(*args: str, env: dict | None = None, cwd: Path | None = None):
     e = dict(os.environ, PYTHONPATH=str(ROOT))
     e.update(env or {})
-    return subprocess.run([sys.executable, "-m", "vkparallax", *args], capture_output=True,
-                          text=True, env=e, cwd=cwd, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "vkparallax", *args],
+        capture_output=True,
+        text=True,
+        env=e,
+        cwd=cwd,
+        timeout=120,
+    )
 
 
 def test_render_writes_png(tmp_path):
@@ -45,14 +51,45 @@ def test_render_grid(tmp_path):
 def test_help_lists_flags_with_defaults():
     r = vkp("render", "--help")
     assert r.returncode == 0
-    for flag in ["--eye", "--target", "--fov", "--light", "--background", "--mode", "--method",
-                 "--min-samples", "--max-samples", "--step-size", "--height-scale", "--tiling",
-                 "--size", "--device", "--grid", "--material", "--color", "--normal",
-                 "--height", "--no-specular", "--specular-model", "--shininess", "--ambient",
-                 "--diffuse", "--shading-normal", "--normal-convention", "--invert-height"]:
+    for flag in [
+        "--eye",
+        "--target",
+        "--fov",
+        "--light",
+        "--background",
+        "--mode",
+        "--method",
+        "--min-samples",
+        "--max-samples",
+        "--step-size",
+        "--height-scale",
+        "--tiling",
+        "--size",
+        "--device",
+        "--grid",
+        "--material",
+        "--color",
+        "--normal",
+        "--height",
+        "--no-specular",
+        "--specular-model",
+        "--shininess",
+        "--ambient",
+        "--diffuse",
+        "--shading-normal",
+        "--normal-convention",
+        "--invert-height",
+    ]:
         assert flag in r.stdout, flag
-    for default in ["default: 0,1.2,2.2", "default: 0.5,1,0.7", "default: 800x600",
-                    "default: 45", "default: pom", "default: 32", "default: 8"]:
+    for default in [
+        "default: 0,1.2,2.2",
+        "default: 0.5,1,0.7",
+        "default: 800x600",
+        "default: 45",
+        "default: pom",
+        "default: 32",
+        "default: 8",
+    ]:
         assert default in " ".join(r.stdout.split()), default
 
 
@@ -93,8 +130,15 @@ def test_bad_flags(tmp_path, args, code, needle):
 
 def test_missing_texture_file(tmp_path):
     out = tmp_path / "x.png"
-    r = vkp("render", "-o", str(out), "--color", str(tmp_path / "missing.png"),
-            "--normal", str(tmp_path / "missing_n.png"))
+    r = vkp(
+        "render",
+        "-o",
+        str(out),
+        "--color",
+        str(tmp_path / "missing.png"),
+        "--normal",
+        str(tmp_path / "missing_n.png"),
+    )
     _assert_clean_error(r, 1, "missing", out=out)
 
 
@@ -102,8 +146,9 @@ def test_not_an_image(tmp_path):
     bad = tmp_path / "notes.png"
     bad.write_text("this is not a PNG")
     out = tmp_path / "x.png"
-    _assert_clean_error(vkp("render", "-o", str(out), "--height", str(bad)), 1, "notes.png",
-                        out=out)
+    _assert_clean_error(
+        vkp("render", "-o", str(out), "--height", str(bad)), 1, "notes.png", out=out
+    )
 
 
 def test_unreadable_texture(tmp_path):
@@ -116,8 +161,7 @@ def test_unreadable_texture(tmp_path):
         Image.new("L", (4, 4)).save(bad)
         bad.chmod(0)
     out = tmp_path / "x.png"
-    _assert_clean_error(vkp("render", "-o", str(out), "--height", str(bad)), 1, bad.name,
-                        out=out)
+    _assert_clean_error(vkp("render", "-o", str(out), "--height", str(bad)), 1, bad.name, out=out)
 
 
 def test_output_folder_missing(tmp_path):
@@ -127,12 +171,21 @@ def test_output_folder_missing(tmp_path):
 
 def test_no_vulkan_driver(tmp_path):
     fake = tmp_path / "none.json"
-    fake.write_text('{"file_format_version": "1.0.0", "ICD": {"library_path": '
-                    '"/nonexistent/libnothing.so", "api_version": "1.3.0"}}')
+    fake.write_text(
+        '{"file_format_version": "1.0.0", "ICD": {"library_path": '
+        '"/nonexistent/libnothing.so", "api_version": "1.3.0"}}'
+    )
     out = tmp_path / "x.png"
-    r = vkp("render", "-o", str(out), env={"VK_DRIVER_FILES": str(fake),
-                                           "VK_ICD_FILENAMES": str(fake),
-                                           "VKPARALLAX_VALIDATE": "0"})
+    r = vkp(
+        "render",
+        "-o",
+        str(out),
+        env={
+            "VK_DRIVER_FILES": str(fake),
+            "VK_ICD_FILENAMES": str(fake),
+            "VKPARALLAX_VALIDATE": "0",
+        },
+    )
     _assert_clean_error(r, 1, "mesa-vulkan-drivers", out=out)
 
 
@@ -146,6 +199,7 @@ def test_python_api_matches_cli(tmp_path, renderer, materials):
 
     out = tmp_path / "a.png"
     assert vkp("render", "-o", str(out), "--size", "96x64", "--mode", "1").returncode == 0
-    api = renderer.render(Scene(width=96, height=64, mode=1, **materials["bricks"].defaults),
-                          materials["bricks"])
+    api = renderer.render(
+        Scene(width=96, height=64, mode=1, **materials["bricks"].defaults), materials["bricks"]
+    )
     assert np.array_equal(np.asarray(Image.open(out)), api)

@@ -12,11 +12,11 @@ from vkparallax.scene import Scene, pixel_rays
 
 CAMERAS = [
     dict(),
-    dict(eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0)),          # straight down
-    dict(eye=(0.0, 0.05, 3.0), target=(0.0, 0.0, 0.0)),         # grazing
+    dict(eye=(0.0, 3.0, 0.0), target=(0.0, 0.0, 0.0)),  # straight down
+    dict(eye=(0.0, 0.05, 3.0), target=(0.0, 0.0, 0.0)),  # grazing
     dict(eye=(2.5, 0.7, -1.5), target=(-0.3, 0.0, 0.2), fov=70.0),
     dict(eye=(0.2, 0.3, 0.1), target=(0.5, 0.0, -0.4), fov=100.0),  # eye above the quad
-    dict(eye=(0.0, 1.0, 2.0), target=(0.0, 2.0, -3.0)),         # looking up: quad at the bottom
+    dict(eye=(0.0, 1.0, 2.0), target=(0.0, 2.0, -3.0)),  # looking up: quad at the bottom
     dict(eye=(0.0, 1.0, 2.0), tiling=3.0, width=97, height=61),
 ]
 

@@ -35,9 +35,15 @@ def test_validation_errors_are_caught():
     with Context(validate=True) as ctx:
         vk = ctx.vk
         try:  # size 0 is invalid usage (VUID-VkBufferCreateInfo-size-00912)
-            buf = vk.vkCreateBuffer(ctx.device, vk.VkBufferCreateInfo(
-                size=0, usage=vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
-                sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE), None)
+            buf = vk.vkCreateBuffer(
+                ctx.device,
+                vk.VkBufferCreateInfo(
+                    size=0,
+                    usage=vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+                    sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+                ),
+                None,
+            )
             vk.vkDestroyBuffer(ctx.device, buf, None)
         except vk.VkException:
             pass

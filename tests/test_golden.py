@@ -17,11 +17,17 @@ def test_golden(renderer, materials, name, mode):
     m = materials[name]
     scene = Scene(width=160, height=120, mode=mode, **m.defaults)
     # 0.5% of pixels may differ by more than 8/255 (filtering across driver versions).
-    check_golden(renderer.render(scene, m), f"{name}-mode{mode}", max_share=0.005,
-                 threshold=8, min_psnr=38.0)
+    check_golden(
+        renderer.render(scene, m), f"{name}-mode{mode}", max_share=0.005, threshold=8, min_psnr=38.0
+    )
 
 
 def test_golden_grazing(renderer, materials):
     scene = Scene(width=200, height=100, eye=(0.0, 0.25, 2.0), target=(0.0, 0.0, -0.5))
-    check_golden(renderer.render(scene, materials["bricks"]), "bricks-grazing",
-                 max_share=0.005, threshold=8, min_psnr=38.0)
+    check_golden(
+        renderer.render(scene, materials["bricks"]),
+        "bricks-grazing",
+        max_share=0.005,
+        threshold=8,
+        min_psnr=38.0,
+    )

@@ -38,8 +38,9 @@ def test_parallax_changes_the_image(renderer, materials):
     assert (np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 16).mean() > 0.05
 
 
-@pytest.mark.parametrize("eye,axis", [((0.0, 1.2, 1.6), 1), ((1.6, 1.2, 0.0), 0)],
-                         ids=["from+z", "from+x"])
+@pytest.mark.parametrize(
+    "eye,axis", [((0.0, 1.2, 1.6), 1), ((1.6, 1.2, 0.0), 0)], ids=["from+z", "from+x"]
+)
 def test_raised_block_shifts_toward_the_viewer(renderer, eye, axis):
     """Block of height 1 on a floor at depth hs. A ray entering the polygon in front of the
     block descends away from the viewer (SPEC §1: uv(d) = uv(p) - (ex, ey)/ez * d) and meets
@@ -48,8 +49,16 @@ def test_raised_block_shifts_toward_the_viewer(renderer, eye, axis):
     block's bilinear edge (texel centre 40.5/64, where the height reaches 0)."""
     hs, n, hi = 0.1, 64, 40
     m = raised_block(n=n, hi=hi, height_scale=hs)
-    s = Scene(width=240, height=240, eye=eye, fov=40.0, mode=1, max_samples=512,
-              min_samples=512, specular=False)
+    s = Scene(
+        width=240,
+        height=240,
+        eye=eye,
+        fov=40.0,
+        mode=1,
+        max_samples=512,
+        min_samples=512,
+        specular=False,
+    )
     par = renderer.render_hits(s, m)
     plane = renderer.render_hits(s.replace(mode=0), m).uv  # where each pixel meets the polygon
     cut = np.abs(plane[..., 1 - axis] - 0.5) < 0.05  # a strip through the block's middle
@@ -71,8 +80,9 @@ def test_raised_block_shifts_toward_the_viewer(renderer, eye, axis):
 
 def test_render_is_deterministic(renderer, materials):
     s = Scene(**SMALL)
-    assert np.array_equal(renderer.render(s, materials["bricks"]),
-                          renderer.render(s, materials["bricks"]))
+    assert np.array_equal(
+        renderer.render(s, materials["bricks"]), renderer.render(s, materials["bricks"])
+    )
 
 
 def test_background_for_rays_that_miss(renderer, materials):

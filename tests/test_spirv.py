@@ -22,10 +22,24 @@ def test_there_are_shaders():
 
 @pytest.mark.parametrize("src", SOURCES, ids=lambda p: p.name)
 def test_spirv_is_not_stale(src, tmp_path):
-    assert shutil.which("glslangValidator"), "glslangValidator missing: apt-get install glslang-tools"
+    assert shutil.which("glslangValidator"), (
+        "glslangValidator missing: apt-get install glslang-tools"
+    )
     out = tmp_path / "x.spv"
-    subprocess.run(["glslangValidator", "-V", "--target-env", "vulkan1.1", f"-I{ROOT / 'glsl'}",
-                    "-o", str(out), str(src)], check=True, capture_output=True)
+    subprocess.run(
+        [
+            "glslangValidator",
+            "-V",
+            "--target-env",
+            "vulkan1.1",
+            f"-I{ROOT / 'glsl'}",
+            "-o",
+            str(out),
+            str(src),
+        ],
+        check=True,
+        capture_output=True,
+    )
     committed = ROOT / "spirv" / (src.stem + ".spv")
     assert committed.exists(), f"{committed} missing: run `make shaders`"
     assert out.read_bytes() == committed.read_bytes(), f"{committed.name} is stale: `make shaders`"
@@ -34,8 +48,9 @@ def test_spirv_is_not_stale(src, tmp_path):
 @pytest.mark.parametrize("src", SOURCES, ids=lambda p: p.name)
 def test_spirv_val(src):
     spv = ROOT / "spirv" / (src.stem + ".spv")
-    r = subprocess.run(["spirv-val", "--target-env", "vulkan1.1", str(spv)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        ["spirv-val", "--target-env", "vulkan1.1", str(spv)], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
 
 
