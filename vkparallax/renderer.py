@@ -39,6 +39,7 @@ TILE = (16, 4)
 llvmpipe at 1920x1080 (docs/performance.md)."""
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
+_MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
 
 
 @dataclass
@@ -86,6 +87,14 @@ class _Target:
         self.indirect = Buffer(ctx, 16, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT)
         self.group_count = self.indirect.array.view(np.uint32)
         self.group_count[:] = (0, 1, 1, 0)
+
+    def destroy(self) -> None:
+        """Free the images and buffers (each destroy is idempotent)."""
+        for res in (self.image, self.readback, self.aux_image, self.aux_readback):
+            if res is not None:
+                res.destroy()
+        self.tile_buffer.destroy()
+        self.indirect.destroy()
 
 
 class _Frame:
@@ -421,13 +430,24 @@ class Renderer:
             )
         mat = self._material(material)
         tkey = (scene.width, scene.height, aux)
-        tgt = self._targets.get(tkey)
+        tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
-            tgt = self._targets[tkey] = _Target(self.ctx, scene.width, scene.height, aux)
+            tgt = _Target(self.ctx, scene.width, scene.height, aux)
+        self._targets[tkey] = tgt
+        while len(self._targets) > _MAX_TARGETS:
+            self._drop_target(next(iter(self._targets)))
         frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
+
+    def _drop_target(self, tkey: tuple[int, int, bool]) -> None:
+        """Free the least recently used size's target and the frames recorded for it (the
+        caller has waited for the GPU: frames are synchronous or waited on before prepare)."""
+        tgt = self._targets.pop(tkey)
+        for k in [k for k, f in self._frames.items() if f.tgt is tgt]:
+            self._frames.pop(k).destroy(self)
+        tgt.destroy()
 
     def _material(self, material: Material) -> _GpuMaterial:
         m = self._materials.get(id(material))
