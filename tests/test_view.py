@@ -109,6 +109,7 @@ class Driver(threading.Thread):
         self.shots, self.steps = shots, steps
         self.error: BaseException | None = None
         self.wid = ""
+        self.titles: list[str] = []  # the window title after each screenshot step
 
     def xdo(self, *args: str) -> str:
         for i in range(5):  # a new X connection is sometimes dropped at once (see window.py)
@@ -139,6 +140,7 @@ class Driver(threading.Thread):
                     while self.saved() < want:
                         assert time.monotonic() < deadline, f"no screenshot after {args}"
                         time.sleep(0.02)
+                    self.titles.append(self.xdo("getwindowname", self.wid))
                 elif kind == "resize":
                     self.xdo("windowsize", "--sync", self.wid, *map(str, args))
                 elif kind == "drag":  # left-drag from (x0, y0) to (x1, y1), window pixels
@@ -152,8 +154,9 @@ class Driver(threading.Thread):
                 self.xdo("key", "Escape")
 
 
-def run_view(display: str, shots: Path, steps: list[tuple], *flags: str) -> tuple[int, list]:
-    """Run `vkparallax view` here in the main thread while a Driver sends `steps`."""
+def run_view(display: str, shots: Path, steps: list[tuple], *flags: str) -> tuple:
+    """Run `vkparallax view` here in the main thread while a Driver sends `steps`: the exit
+    code, the screenshots in order and the window titles seen after each of them."""
     shots.mkdir(exist_ok=True)
     driver = Driver(display, shots, steps)
 
@@ -171,9 +174,8 @@ def run_view(display: str, shots: Path, steps: list[tuple], *flags: str) -> tupl
         driver.join(10)
     if driver.error:
         raise driver.error
-    return rc, sorted(
-        (p for p in shots.iterdir() if SHOT.match(p.name)), key=lambda p: int(SHOT.match(p.name)[1])
-    )
+    saved = (p for p in shots.iterdir() if SHOT.match(p.name))
+    return rc, sorted(saved, key=lambda p: int(SHOT.match(p.name)[1])), driver.titles
 
 
 def test_view_takes_every_scene_flag_of_render():
@@ -243,6 +245,8 @@ def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
         ("keys", *["Down"] * 4, "p"),  # 5
         ("keys", *["Down"] * 12, "p"),  # 6: height exactly 0 (the lab's question 2)
         ("keys", "g", "p"),  # 7: the grid
+        ("resize", 230, 170),  # three resizes in a row, no frame waited for in between
+        ("resize", 320, 200),
         ("resize", 260, 180),
         ("keys", "p"),  # 8: the grid at the new size
         ("keys", "g", "r", "p"),  # 9: reset, new size
@@ -251,13 +255,21 @@ def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
         ("keys", "h"),
     ]
     start = len(VALIDATION_LOG)
-    rc, shots = run_view(display, tmp_path / "shots", steps, "--size", "200x150")
+    rc, shots, titles = run_view(display, tmp_path / "shots", steps, "--size", "200x150")
     # The window is closed and every Vulkan object destroyed: nothing was reported, leaks at
     # vkDestroyDevice included.
     assert [m for s, m in VALIDATION_LOG[start:] if s == "error"] == []
     out, err = capsys.readouterr()
     assert rc == 0 and len(shots) == 10, (rc, shots, out, err)
     assert "Up / Down" in out  # H printed the key table
+    for i, parts in {
+        0: ("mode 3 bump+parallax", "pom", "step auto 1/8..1/32", "height 0.060", "bricks"),
+        1: ("mode 3", "GPU", "ms / frame"),
+        2: (f"height {up:.3f}",),
+        4: ("height 0.000",),
+        5: ("grid 0-3",),
+    }.items():
+        assert all(p in titles[i] for p in parts), (titles[i], parts)
     assert re.search(r"view: \d+ frames; median ms: frame [\d.]+, GPU [\d.]+", out), out
     img = [load(p) for p in shots]
     size = ["--size", "200x150"]
