@@ -18,7 +18,15 @@ from ..errors import UsageError
 from ..scene import Scene
 from .sampling import Sampler
 
-METHOD_MODULES = {"exact": ".exact", "pom": ".pom"}
+METHOD_MODULES = {
+    "exact": ".exact",
+    "pom": ".pom",
+    "offset": ".offset",
+    "steep": ".steep",
+    "relief": ".relief",
+    "secant": ".secant",
+    "cone": ".cone",
+}
 """method name -> module (relative to this package) that registers it."""
 
 _REGISTRY: dict[str, Callable[[MarchInput], MarchResult]] = {}
