@@ -5,7 +5,7 @@ exact hit, and the mode/flag table of SPEC §2. A failing comparison writes
 
 On lavapipe the reference emulates its 8-bit fixed-point texture filtering
 (filtering="unorm8"), which is what makes pom's per-step decisions agree with the device; on
-other devices it filters exactly, with the looser thresholds measured for that."""
+other devices (measured: an NVIDIA H100) it filters exactly."""
 
 from __future__ import annotations
 
@@ -21,16 +21,16 @@ from vkparallax.textures import builtin_names
 
 FAILURES = Path(__file__).parent / "_failures"
 
-# Thresholds, from measurement (tests/test_reference_vulkan.py cases, 400x300):
-#   lavapipe (Mesa 22.3.6, LLVM 15), filtering="unorm8": worst case over 4 materials x 7
-#   cameras: PSNR 49.0 dB, 0.082% of pixels with a channel off by > 8, 0.21% of pixels with a
-#   depth off by > 1% of height_scale (all from step decisions at near-ties, h within ~1/255 of
-#   the ray height), masks identical. Limits: ~4x that share, 5 dB below that PSNR.
-#   Other devices, filtering="exact" (measured on lavapipe with exact filtering, 800x600:
-#   worst PSNR 36.9 dB, 0.62% pixels over 8, depth > 1% on 0.67%): limits again with margin.
+# Thresholds, from measurement (the cases below, 400x300; worst case over 4 materials x 7
+# cameras; the misses are step decisions at near-ties, where h is within ~1/255 of the ray):
+#   lavapipe (Mesa 22.3.6, LLVM 15), filtering="unorm8": PSNR 49.0 dB, 0.082% of pixels with
+#   a channel off by > 8, 0.21% with a depth off by > 1% of height_scale, masks identical.
+#   NVIDIA H100 (80GB HBM3), filtering="exact": PSNR 44.7 dB, 0.094% over 8, depth 0.25%,
+#   masks identical (its filtering is not 8-bit: with "unorm8" it is worse, 38.7 dB / 0.49%).
+# Limits: ~4x those shares and ~5-7 dB below those PSNRs, for other drivers and versions.
 TOLERANCE = {
     "unorm8": dict(min_psnr=44.0, max_share=0.003, max_depth_share=0.01),
-    "exact": dict(min_psnr=32.0, max_share=0.02, max_depth_share=0.03),
+    "exact": dict(min_psnr=38.0, max_share=0.004, max_depth_share=0.012),
 }
 
 BASE = Scene(width=400, height=300).validated()
