@@ -246,7 +246,7 @@ def test_pom_emulation_matches_a_plain_loop():
 
 def test_unknown_method_and_unsupported_features_are_one_line_errors():
     m = make_material(np.ones((4, 4)))
-    with pytest.raises(UsageError, match="no method 'steep'"):
-        render(SMALL, m, method="steep")
+    with pytest.raises(UsageError, match="no method 'no-such-method'"):
+        render(SMALL, m, method="no-such-method")
     with pytest.raises(UsageError, match="--shadows hard"):
         render(SMALL.replace(shadows="hard"), m)
