@@ -3,6 +3,7 @@ member offsets read from the module itself, so layouts are derived from the shad
 
 from __future__ import annotations
 
+import os
 import struct
 from dataclasses import dataclass
 from importlib import resources
@@ -19,7 +20,14 @@ _SC_UNIFORM_CONSTANT, _SC_UNIFORM, _SC_STORAGE_BUFFER = 0, 2, 12
 
 
 def load_spirv(name: str) -> bytes:
-    """Bytes of spirv/<name>.spv as shipped in the package (vkparallax.spirv)."""
+    """Bytes of spirv/<name>.spv as shipped in the package (vkparallax.spirv), or from the
+    folder in VKPARALLAX_SPIRV_DIR (shader development, tools/mutants.py)."""
+    override = os.environ.get("VKPARALLAX_SPIRV_DIR")
+    if override:
+        try:
+            return (Path(override) / f"{name}.spv").read_bytes()
+        except OSError as e:
+            raise InputError(f"VKPARALLAX_SPIRV_DIR: cannot read {name}.spv: {e}") from None
     try:
         return resources.files("vkparallax.spirv").joinpath(f"{name}.spv").read_bytes()
     except (FileNotFoundError, ModuleNotFoundError):
