@@ -287,3 +287,35 @@ def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
     same(img[7], render(tmp_path, "grid2", "--size", "130x90", *grid), "grid-resized")
     same(img[8], render(tmp_path, "reset", "--size", "260x180"), "reset-resized")
     assert img[9].shape == img[8].shape and not np.array_equal(img[9], img[8])  # orbited
+
+
+def test_auto_device_that_cannot_present_gives_way_to_the_cpu(
+    display, tmp_path, monkeypatch, capsys
+):
+    """A GPU under Xvfb usually cannot present: `--device auto` then uses lavapipe."""
+    import dataclasses
+
+    import vkparallax.present.swapchain as swapchain
+    import vkparallax.vk.context as context
+    from vkparallax.errors import DeviceError
+
+    real_choose, real_init = context.choose_device, swapchain.Swapchain.__init__
+
+    def choose(infos, want):  # pretend `auto` and device 0 are a GPU
+        info, why = real_choose(infos, want)
+        gpu = want in ("auto", "0")
+        return (dataclasses.replace(info, type="discrete") if gpu else info), why
+
+    def init(self, ctx, surface, *, vsync):
+        if ctx.info.type == "discrete":
+            raise DeviceError(f"{ctx.info.name} cannot present to this window")
+        real_init(self, ctx, surface, vsync=vsync)
+
+    monkeypatch.setattr(context, "choose_device", choose)
+    monkeypatch.setattr(swapchain.Swapchain, "__init__", init)
+    shot = tmp_path / "s.png"
+    assert main(["view", "--validate", "--size", "64x48", "--screenshot", str(shot)]) == 0
+    assert load(shot).shape == (48, 64, 4)
+    assert "cannot present here" in capsys.readouterr().out
+    # A device asked for by name is not replaced.
+    assert main(["view", "--device", "0", "--size", "64x48", "--max-frames", "1"]) == 1

@@ -182,33 +182,15 @@ class _View:
         self.shot_paths: list[Path] = []  # P presses waiting for their frame
 
     def run(self) -> int:
-        from ..present.presenter import Presenter
-        from ..present.swapchain import SWAPCHAIN_EXTENSION, Swapchain
-        from ..present.window import Window
-        from ..renderer import Renderer
-
         args = self.args
         w, h = args.size
+        from ..present.window import Window
+
         self.window = window = Window(w, h, self.controls.title())
-        failed = True
         try:
-            renderer = Renderer(
-                args.device,
-                validate=args.validate,
-                instance_extensions=window.required_instance_extensions(),
-                device_extensions=(SWAPCHAIN_EXTENSION,),
-            )
-            self.ctx = ctx = renderer.ctx
+            renderer = self._open(window)
+            ctx, failed = renderer.ctx, True
             try:
-                surface = window.create_surface(ctx)
-                self.sc = Swapchain(ctx, surface, vsync=args.vsync)
-                source = "" if args.screenshot_source == "auto" else args.screenshot_source
-                if source == "swapchain" and not self.sc.can_read:
-                    raise DeviceError(
-                        f"--screenshot-source swapchain: {ctx.info.name} does not allow reading "
-                        "swapchain images back here (use storage)"
-                    )
-                self.presenter = Presenter(renderer, self.sc, read_from=source)
                 self._loop()
                 failed = False
             finally:
@@ -227,6 +209,45 @@ class _View:
         self._summary()
         return 0
 
+    def _open(self, window: object) -> object:
+        """Renderer, surface, swapchain and presenter on --device. With `auto`, a device that
+        cannot present to this display (a GPU under Xvfb, say) gives way to the CPU one."""
+        from ..errors import VulkanError
+        from ..present.presenter import Presenter
+        from ..present.swapchain import SWAPCHAIN_EXTENSION, Swapchain
+        from ..renderer import Renderer
+
+        args = self.args
+        source = "" if args.screenshot_source == "auto" else args.screenshot_source
+        device = args.device
+        while True:
+            renderer = Renderer(
+                device,
+                validate=args.validate,
+                instance_extensions=window.required_instance_extensions(),
+                device_extensions=(SWAPCHAIN_EXTENSION,),
+            )
+            self.ctx = ctx = renderer.ctx
+            try:
+                surface = window.create_surface(ctx)
+                self.sc = Swapchain(ctx, surface, vsync=args.vsync)
+                if source == "swapchain" and not self.sc.can_read:
+                    raise DeviceError(
+                        f"--screenshot-source swapchain: {ctx.info.name} does not allow reading "
+                        "swapchain images back here (use storage)"
+                    )
+                if not self.sc.create(*window.framebuffer_size()):
+                    window.wait(0.1)  # minimised from the start: the loop creates it later
+                self.presenter = Presenter(renderer, self.sc, read_from=source)
+                return renderer
+            except (DeviceError, VulkanError) as e:
+                renderer.close()
+                has_cpu = any(d.type == "cpu" for d in ctx.infos)
+                if device != "auto" or ctx.info.type == "cpu" or not has_cpu:
+                    raise
+                _say(f"note: {ctx.info.name} cannot present here ({e}); using --device cpu")
+                device = "cpu"
+
     # -- the loop --------------------------------------------------------------------------------
     def _loop(self) -> None:
         args, window, sc, pr = self.args, self.window, self.sc, self.presenter
@@ -235,7 +256,7 @@ class _View:
             f"vkparallax view: {ctx.info.name}, {sc.format_name}, present {sc.present_mode_name},"
             f" screenshots from the {pr.read_from} image; press H or F1 for the keys"
         )
-        recreate, title_at, t_prev = True, 0.0, None
+        recreate, title_at, t_prev = self.sc.swapchain is None, 0.0, None
         try:
             while True:
                 window.poll()
