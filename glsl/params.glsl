@@ -11,6 +11,7 @@ layout(std140, set = 0, binding = 0) uniform Params {
     vec2 height_size;   float step_size;        float lod_threshold;
     float shadow_softening; float max_lod;      int width;          int height;
     int min_samples;    int max_samples;        int refine_steps;   int flags;
+    int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
 } P;
 
 // Feature switches are specialization constants, not uniforms: lavapipe executes both sides
@@ -30,5 +31,14 @@ const int F_SHADOW_HARD = 64;
 const int F_SHADOW_SOFT = 128;
 const int F_SILHOUETTE = 256;
 const int F_SAMPLES_FOOTPRINT = 512;
+
+// METHOD values (vkparallax/params.py METHOD_IDS)
+const int M_POM = 0;
+const int M_OFFSET = 1;
+const int M_STEEP = 2;
+const int M_RELIEF = 3;
+const int M_SECANT = 4;
+const int M_CONE = 5;
+const int M_EXACT = 6;
 
 bool has(int f) { return (FLAGS & f) != 0; }

@@ -18,8 +18,8 @@ F_SHADOW_SOFT = 128
 F_SILHOUETTE = 256
 F_SAMPLES_FOOTPRINT = 512
 
-METHOD_IDS = {"pom": 0}
-"""--method name -> the shader's method switch value."""
+METHOD_IDS = {"pom": 0, "offset": 1, "steep": 2, "relief": 3, "secant": 4, "cone": 5, "exact": 6}
+"""--method name -> the shader's METHOD specialization constant (glsl/params.glsl M_*)."""
 
 _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))
@@ -35,6 +35,7 @@ _MEMBERS = [
     ("height_size", _V2F), ("step_size", "<f4"), ("lod_threshold", "<f4"),
     ("shadow_softening", "<f4"), ("max_lod", "<f4"), ("width", "<i4"), ("height", "<i4"),
     ("min_samples", "<i4"), ("max_samples", "<i4"), ("refine_steps", "<i4"), ("flags", "<i4"),
+    ("mip_levels", "<i4"), ("pad0", "<i4"), ("pad1", "<i4"), ("pad2", "<i4"),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` block (std140, tightly packed here)."""
@@ -102,8 +103,10 @@ def pack(
     sizes: dict[str, tuple[int, int]],
     max_lod: float,
     aux: bool = False,
+    mip_levels: int = 1,
 ) -> None:
-    """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory)."""
+    """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).
+    mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`."""
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye
@@ -129,3 +132,4 @@ def pack(
     out["max_samples"] = scene.max_samples
     out["refine_steps"] = scene.refine_steps
     out["flags"] = flags(scene, aux=aux)
+    out["mip_levels"] = mip_levels

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .cone import HeightFields
 from .coverage import tiles
 from .errors import UsageError
 from .hits import Hits
@@ -52,15 +53,21 @@ class FrameTiming:
 
 
 class _GpuMaterial:
-    def __init__(self, ctx: Context, material: Material) -> None:
+    def __init__(self, ctx: Context, material: Material, fields: HeightFields) -> None:
         self.material = material  # keeps id(material) from being reused while cached
         levels = material.texture_levels()
         self.images = {k: upload_texture(ctx, t.format, t.levels) for k, t in levels.items()}
         self.sizes = {k: t.size for k, t in levels.items()}
+        # the height map as bilinear cells + max-mip (cone, exact), shared by content
+        self.fields = fields
+        self.field = fields.acquire(levels["height"])
 
     def destroy(self) -> None:
         for img in self.images.values():
             img.destroy()
+        if self.field is not None:
+            self.fields.release(self.field)
+            self.field = None
 
 
 class _Target:
@@ -124,6 +131,8 @@ class _Frame:
                 4: tgt.image,
                 5: tgt.aux_image,
                 6: tgt.tile_buffer,
+                7: mat.field.cells,
+                8: mat.field.nodes,
             },
         )
         self.cb = vk.vkAllocateCommandBuffers(
@@ -241,6 +250,7 @@ class Renderer:
         ctx, vk = self.ctx, self.ctx.vk
         self.kernel = ComputeKernel(ctx, "render", max_sets=_MAX_FRAMES + 8)
         self.sampler = create_sampler(ctx)
+        self.fields = HeightFields(ctx)
         self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
         self._params = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
         self.fence = ctx.create_fence()
@@ -299,8 +309,19 @@ class Renderer:
         record their own command buffers: see `record_compute`; the frame's storage image is
         `frame.tgt.image`."""
         frame = self._frame(scene, material, aux)
+        field = frame.mat.field
+        if scene.method == "cone" and scene.parallax:
+            self.fields.ensure_cones(field)  # once per height map, on first use
         hs = material.height_scale if scene.height_scale is None else scene.height_scale
-        pack(self._params, scene, height_scale=hs, sizes=frame.mat.sizes, max_lod=16.0, aux=aux)
+        pack(
+            self._params,
+            scene,
+            height_scale=hs,
+            sizes=frame.mat.sizes,
+            max_lod=16.0,
+            aux=aux,
+            mip_levels=field.levels,
+        )
         tgt = frame.tgt
         if scene.eye[1] > 0:
             n = tiles(
@@ -452,7 +473,7 @@ class Renderer:
     def _material(self, material: Material) -> _GpuMaterial:
         m = self._materials.get(id(material))
         if m is None:
-            m = self._materials[id(material)] = _GpuMaterial(self.ctx, material)
+            m = self._materials[id(material)] = _GpuMaterial(self.ctx, material, self.fields)
             while len(self._materials) > _MAX_MATERIALS:
                 mid, old = self._materials.popitem(last=False)
                 for k in [k for k in self._frames if k[0] == mid]:

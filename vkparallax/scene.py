@@ -17,8 +17,8 @@ Vec3 = tuple[float, float, float]
 MODES = {0: (False, False), 1: (False, True), 2: (True, False), 3: (True, True)}
 """mode -> (bump, parallax), the seed's table."""
 
-METHODS = ("pom",)
-"""Marching methods the Vulkan shader implements (extended by the methods issue)."""
+METHODS = ("pom", "offset", "steep", "relief", "secant", "cone", "exact")
+"""Marching methods the Vulkan shader implements (docs/methods.md); `pom` is SPEC's default."""
 
 SPECULAR_MODELS = ("blinn", "phong")
 SHADING_NORMALS = ("bumped", "surface")

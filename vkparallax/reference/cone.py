@@ -10,13 +10,17 @@ Cone map. Per cell C, a ratio c (texels of horizontal distance per unit of heigh
 in [0, 1]) such that the height field lies below the cone with its apex plateau at C:
 h(y) <= top_C + dist(C, y) / c for every point y (dist to the cell's square). The bound is
 assembled from three sound pieces, each an upper bound on the rise per distance:
-  * the 8 neighbours: from the shared edge or corner (whose heights are C's corners, so
-    <= top_C) the patch rises at most by its positive corner-difference slopes
-    (Sx+, Sy+): rise/dist <= Sx+ (edge neighbour along x), <= |(Sx+, Sy+)| (diagonal);
+  * the 8 neighbours whose top exceeds top_C: from the shared edge or corner (whose heights
+    are C's corners, so <= top_C) the patch rises at most by its positive corner-difference
+    slopes (Sx+, Sy+) away from C: rise/dist <= Sx+ (edge neighbour along x), <= |(Sx+, Sy+)|
+    (diagonal neighbour);
   * farther cells, then coarser max-mip nodes in rings: rise/dist <= (top' - top_C) / gap,
     gap the distance between C's square and the cell's / node's square;
   * beyond the last ring: rise/dist <= (global max - top_C) / (distance to the ring's edge).
-c = min(CONE_MAX, 1 / max(those)). The rings stop as soon as nothing outside can lower c.
+c = min(CONE_MAX, 1 / max(those)). A cell's rings stop as soon as nothing outside its window
+can lower c: every point not yet covered lies at least the window's inner distance away, and
+no height exceeds the global max. (A node straddling the window's edge is bounded by its whole
+square, so it may narrow the cone more than needed, never less.)
 
 March. At depth fraction f the ray is at p0 + f*D (texels, D = offset_max * size) with
 height 1 - f. Per iteration, in the ray's current cell: if the ray dips to the cell's top
@@ -74,6 +78,13 @@ def _slopes(h: np.ndarray) -> tuple[np.ndarray, ...]:
     )
 
 
+def _out_gap(ii: np.ndarray, jj: np.ndarray, lo: tuple, hi: tuple) -> np.ndarray:
+    """Distance from each cell's square to the outside of its window [lo, hi) (in cells)."""
+    return np.minimum(
+        np.minimum(ii - lo[0], hi[0] - (ii + 1)), np.minimum(jj - lo[1], hi[1] - (jj + 1))
+    ).astype(np.float64)
+
+
 def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MAX) -> np.ndarray:
     """(H, W, 2) float32: per cell (top, cone ratio), see the module docstring."""
     h = np.asarray(heights, np.float32)
@@ -93,14 +104,18 @@ def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MA
         for dj in (-1, 0, 1):
             if di == dj == 0:
                 continue
-            sl = [np.roll(np.roll(s, -dj, 0), -di, 1) for s in (px, nx, py, ny)]
+            sl = [np.roll(np.roll(s, -dj, 0), -di, 1) for s in (px, nx, py, ny, tc)]
             sx = sl[0] if di > 0 else sl[1] if di < 0 else 0.0
             sy = sl[2] if dj > 0 else sl[3] if dj < 0 else 0.0
-            k = np.maximum(k, np.hypot(sx, sy))
+            k = np.where(sl[4] > tc, np.maximum(k, np.hypot(sx, sy)), k)
 
     # rings of cells (level 0) then nodes (level >= 1), skipping what the finer ring covered
     lo_prev = hi_prev = None  # the previous level's window, in cells, per axis: [lo, hi)
+    done = np.zeros((th, tw), bool)
     for lev, a in enumerate(levels):
+        if lo_prev is not None:
+            # early exit: nothing outside the covered window can narrow the cone any more
+            done |= np.maximum(hglob - tc, 0.0) <= k * _out_gap(ii, jj, lo_prev, hi_prev)
         size = 1 << lev
         ni, nj = ii // size, jj // size
         nh, nw = a.shape
@@ -127,16 +142,14 @@ def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MA
                 node = a[np.mod(nj + dj, nh), np.mod(ni + di, nw)].astype(np.float64)
                 rise = node - tc
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    kk = np.where((rise > 0) & ~inside, rise / gap, 0.0)
+                    kk = np.where((rise > 0) & ~inside & ~done, rise / gap, 0.0)
                 k = np.maximum(k, kk)
         lo_prev = (win_lo_i, win_lo_j)
         hi_prev = (win_hi_i, win_hi_j)
     # beyond the last window
-    out_gap = np.minimum(
-        np.minimum(ii - lo_prev[0], hi_prev[0] - (ii + 1)),
-        np.minimum(jj - lo_prev[1], hi_prev[1] - (jj + 1)),
-    ).astype(np.float64)
-    k = np.maximum(k, np.maximum(hglob - tc, 0.0) / np.maximum(out_gap, 1e-9))
+    out_gap = _out_gap(ii, jj, lo_prev, hi_prev)
+    beyond = np.maximum(hglob - tc, 0.0) / np.maximum(out_gap, 1e-9)
+    k = np.where(done, k, np.maximum(k, beyond))
     # a hair narrower than computed, so float32 rounding (here and on the device) never
     # widens a cone
     ratio = (1.0 - SAFETY) / k

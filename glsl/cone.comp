@@ -1,0 +1,96 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// The cone map of a height field, once per height map (vkparallax/cone.py caches it): per
+// bilinear cell C a ratio c (texels per unit height) with h(y) <= top_C + dist(C, y) / c for
+// every point y, written into cells[].z. The numpy twin is vkparallax/reference/cone.py
+// (cone_map), whose docstring proves each bound; this is the same sum, ring by ring, with an
+// early exit once nothing farther away can narrow the cone.
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(std140, set = 0, binding = 0) uniform ConeParams {
+    ivec2 size;      // height map (= cell grid) size
+    int levels;      // max-mip levels, level 0 = the cells
+    int ring;        // nodes on each side examined per level
+    float cone_max;  // widest stored cone
+    float safety;    // relative narrowing against float rounding
+    float global_top;
+    float pad;
+} C;
+
+layout(std430, set = 0, binding = 1) buffer HeightCells { uvec4 cells[]; };
+layout(std430, set = 0, binding = 2) readonly buffer MaxMip { float nodes[]; };
+
+vec4 corners(uvec4 c) {
+    return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;
+}
+
+uvec4 cell_at(ivec2 c) {
+    ivec2 w = ivec2(mod(vec2(c), vec2(C.size)));
+    return cells[w.y * C.size.x + w.x];
+}
+
+float node_top(int k, ivec2 n) {
+    if (k == 0) return uintBitsToFloat(cell_at(n).w);
+    ivec2 dims = C.size >> k;
+    ivec2 w = ivec2(mod(vec2(n), vec2(dims)));
+    int all = C.size.x * C.size.y;
+    int off = (all - (C.size.x >> (k - 1)) * (C.size.y >> (k - 1))) / 3;
+    return nodes[off + w.y * dims.x + w.x];
+}
+
+void main() {
+    ivec2 id = ivec2(gl_GlobalInvocationID.xy);
+    if (id.x >= C.size.x || id.y >= C.size.y) return;
+    float top = uintBitsToFloat(cells[id.y * C.size.x + id.x].w);
+    float k = 1.0 / C.cone_max;  // rise per unit distance: the inverse ratio
+
+    // The 8 neighbours: the patch rises from the shared edge/corner (<= top) by at most its
+    // positive corner differences away from this cell.
+    for (int dj = -1; dj <= 1; ++dj) {
+        for (int di = -1; di <= 1; ++di) {
+            if (di == 0 && dj == 0) continue;
+            uvec4 c = cell_at(id + ivec2(di, dj));
+            if (uintBitsToFloat(c.w) <= top) continue;
+            vec4 h = corners(c);  // h00, h10, h01, h11
+            float sx = 0.0, sy = 0.0;
+            if (di > 0) sx = max(h.y - h.x, h.w - h.z);
+            if (di < 0) sx = max(h.x - h.y, h.z - h.w);
+            if (dj > 0) sy = max(h.z - h.x, h.w - h.y);
+            if (dj < 0) sy = max(h.x - h.z, h.y - h.w);
+            k = max(k, length(max(vec2(sx, sy), vec2(0.0))));
+        }
+    }
+
+    // Rings of cells, then of coarser nodes, each skipping the nodes the finer ring covered.
+    ivec2 lo_prev = ivec2(0), hi_prev = ivec2(0);  // the covered window, in cells: [lo, hi)
+    bool done = false;
+    for (int lev = 0; lev < C.levels; ++lev) {
+        if (lev > 0) {
+            ivec2 a = id - lo_prev, b = hi_prev - (id + 1);
+            float out_gap = float(min(min(a.x, a.y), min(b.x, b.y)));
+            if ((C.global_top - top) <= k * out_gap) { done = true; break; }
+        }
+        int s = 1 << lev;
+        ivec2 n = id >> lev;
+        for (int dj = -C.ring; dj <= C.ring; ++dj) {
+            for (int di = -C.ring; di <= C.ring; ++di) {
+                if (lev == 0 && max(abs(di), abs(dj)) <= 1) continue;
+                ivec2 c0 = (n + ivec2(di, dj)) * s, c1 = c0 + s;
+                if (lev > 0 && all(greaterThanEqual(c0, lo_prev)) && all(lessThanEqual(c1, hi_prev)))
+                    continue;
+                float rise = node_top(lev, n + ivec2(di, dj)) - top;
+                if (rise <= 0.0) continue;
+                ivec2 g = max(ivec2(0), max(c0 - (id + 1), id - c1));
+                k = max(k, rise / length(vec2(g)));
+            }
+        }
+        lo_prev = (n - C.ring) * s;
+        hi_prev = (n + C.ring + 1) * s;
+    }
+    if (!done) {
+        ivec2 a = id - lo_prev, b = hi_prev - (id + 1);
+        float out_gap = float(min(min(a.x, a.y), min(b.x, b.y)));
+        k = max(k, max(C.global_top - top, 0.0) / max(out_gap, 1e-9));
+    }
+    cells[id.y * C.size.x + id.x].z = floatBitsToUint((1.0 - C.safety) / k);
+}

@@ -1,0 +1,222 @@
+"""The height field as device buffers for the methods that never skip a hit (`cone`,
+`exact`): per bilinear cell its four corner heights, its max (`top`) and its cone ratio, plus
+the max-mip pyramid of the tops. glsl/march_cells.glsl documents the layout.
+
+Corners, tops and the pyramid are exact copies of the uploaded texels, built here with numpy
+in milliseconds; the cone ratios (the expensive part: a search around every cell) are
+computed on the device by glsl/cone.comp, once per height map and only when a cone render
+first needs them (`HeightFields.ensure_cones`). `HeightFields` shares both by the height map's
+content, so materials with the same height map, and every frame after the first, reuse them."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference.cone import CONE_MAX, RING, SAFETY, max_pyramid
+from .textures.material import TextureData
+from .vk.binding import calling
+from .vk.context import Context
+from .vk.kernel import ComputeKernel
+from .vk.resources import Buffer, submit_once
+
+_CONE_LOCAL = 8  # glsl/cone.comp local_size_x/y
+
+
+def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
+    """(cells (H*W, 4) uint32, nodes (n,) float32, levels) of a height texture's level 0:
+    the host half of the layout in glsl/march_cells.glsl (cone ratios left 0)."""
+    t = texture.levels[0][..., 0]
+    h16 = t.astype(np.uint32) * (257 if t.dtype == np.uint8 else 1)  # k/255 == 257k/65535
+    right = np.roll(h16, -1, axis=1)
+    down = np.roll(h16, -1, axis=0)
+    diag = np.roll(right, -1, axis=0)
+    top16 = np.maximum(np.maximum(h16, right), np.maximum(down, diag))
+    top = (top16.astype(np.float64) / 65535.0).astype(np.float32)
+    cells = np.zeros(t.shape + (4,), np.uint32)
+    cells[..., 0] = h16 | (right << 16)
+    cells[..., 1] = down | (diag << 16)
+    cells[..., 3] = top.view(np.uint32)
+    levels = max_pyramid(top)
+    nodes = np.concatenate([lv.ravel() for lv in levels[1:]] + [np.zeros(4, np.float32)])
+    return cells.reshape(-1, 4), nodes.astype(np.float32), len(levels)
+
+
+class DeviceBuffer:
+    """A device-local storage buffer, filled from the host through a staging copy."""
+
+    def __init__(self, ctx: Context, data: np.ndarray) -> None:
+        vk = ctx.vk
+        self.ctx, self.size = ctx, int(max(16, data.nbytes))
+        self.buffer = vk.vkCreateBuffer(
+            ctx.device,
+            vk.VkBufferCreateInfo(
+                size=self.size,
+                usage=vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
+                | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
+                | vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+            ),
+            None,
+        )
+        req = vk.vkGetBufferMemoryRequirements(ctx.device, self.buffer)
+        mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
+        with calling(f"vkAllocateMemory({req.size} bytes)"):
+            self.memory = vk.vkAllocateMemory(
+                ctx.device,
+                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
+                None,
+            )
+        vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
+        ctx.own(self.destroy)
+        self.write(data)
+
+    def write(self, data: np.ndarray) -> None:
+        """Replace the contents (waits for the copy)."""
+        vk = self.ctx.vk
+        staging = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT)
+        raw = np.ascontiguousarray(data).view(np.uint8).ravel()
+        staging.array[: raw.size] = raw
+        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
+        submit_once(
+            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, staging.buffer, self.buffer, 1, [region])
+        )
+        staging.destroy()
+
+    def read(self) -> np.ndarray:
+        """The contents as bytes (uint8 array), for tests."""
+        vk = self.ctx.vk
+        host = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
+        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
+        submit_once(
+            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, self.buffer, host.buffer, 1, [region])
+        )
+        out = host.array.copy()
+        host.destroy()
+        return out
+
+    def destroy(self) -> None:
+        """Idempotent."""
+        if self.buffer is None:
+            return
+        vk, dev = self.ctx.vk, self.ctx.device
+        vk.vkDestroyBuffer(dev, self.buffer, None)
+        vk.vkFreeMemory(dev, self.memory, None)
+        self.buffer = None
+
+
+@dataclass
+class HeightField:
+    """One height map on the device: `cells` and `nodes` (march_cells.glsl), `levels` of
+    max-mip including level 0, and whether the cone ratios in `cells` are computed yet."""
+
+    key: str
+    size: tuple[int, int]  # (width, height)
+    levels: int
+    global_top: float
+    cells: DeviceBuffer
+    nodes: DeviceBuffer
+    cones_ready: bool = False
+
+    def destroy(self) -> None:
+        self.cells.destroy()
+        self.nodes.destroy()
+
+
+def height_key(texture: TextureData) -> str:
+    """Content hash of a height texture's level 0 (the cache key)."""
+    t = np.ascontiguousarray(texture.levels[0])
+    return hashlib.sha1(t.tobytes() + str((t.shape, t.dtype)).encode()).hexdigest()
+
+
+class HeightFields:
+    """Per Context: the device height fields, shared by content (reference counted: a field
+    lives while a material on the device uses it), and the cone kernel."""
+
+    def __init__(self, ctx: Context) -> None:
+        self.ctx = ctx
+        self._fields: dict[str, HeightField] = {}
+        self._refs: dict[str, int] = {}
+        self._kernel: ComputeKernel | None = None
+        self._params: Buffer | None = None
+        self._dset = None
+
+    def acquire(self, texture: TextureData) -> HeightField:
+        """The height field of `texture` (cells, tops, max-mip; cones computed on demand by
+        `ensure_cones`); call `release` when done with it."""
+        key = height_key(texture)
+        f = self._fields.get(key)
+        if f is None:
+            cells, nodes, levels = cell_arrays(texture)
+            top = cells[:, 3].view(np.float32)
+            f = self._fields[key] = HeightField(
+                key=key,
+                size=texture.size,
+                levels=levels,
+                global_top=float(top.max()),
+                cells=DeviceBuffer(self.ctx, cells),
+                nodes=DeviceBuffer(self.ctx, nodes),
+            )
+        self._refs[key] = self._refs.get(key, 0) + 1
+        return f
+
+    def release(self, f: HeightField) -> None:
+        """Drop one use of `f`; the last one frees its buffers (the caller waited for the
+        device)."""
+        n = self._refs.get(f.key, 0) - 1
+        if n > 0:
+            self._refs[f.key] = n
+            return
+        self._refs.pop(f.key, None)
+        if self._fields.pop(f.key, None) is not None:
+            f.destroy()
+
+    def ensure_cones(self, f: HeightField) -> None:
+        """Compute `f`'s cone ratios on the device (glsl/cone.comp) unless done already."""
+        if f.cones_ready:
+            return
+        ctx, vk = self.ctx, self.ctx.vk
+        if self._kernel is None:
+            self._kernel = ComputeKernel(ctx, "cone", max_sets=2, specialization={})
+            self._params = Buffer(ctx, 32, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+            self._dset = self._kernel.allocate_set()
+        w, h = f.size
+        p = self._params.array
+        p[0:16] = np.array([w, h, f.levels, RING], np.int32).view(np.uint8)
+        p[16:32] = np.array([CONE_MAX, SAFETY, f.global_top, 0.0], np.float32).view(np.uint8)
+        k = self._kernel
+        k.write_set(self._dset, {0: self._params, 1: f.cells, 2: f.nodes})
+        after = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT
+        )
+
+        def record(cb: object) -> None:
+            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline)
+            vk.vkCmdBindDescriptorSets(
+                cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [self._dset], 0, None
+            )
+            vk.vkCmdDispatch(cb, -(-w // _CONE_LOCAL), -(-h // _CONE_LOCAL), 1)
+            vk.vkCmdPipelineBarrier(
+                cb,
+                vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                0,
+                1,
+                [after],
+                0,
+                None,
+                0,
+                None,
+            )
+
+        with calling("cone map (glsl/cone.comp)"):
+            submit_once(ctx, record)
+        f.cones_ready = True
+
+    def cone_map(self, f: HeightField) -> np.ndarray:
+        """(H, W, 2) float32 (top, cone ratio) read back from the device, for tests."""
+        w, h = f.size
+        raw = f.cells.read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
+        return np.dstack([raw[..., 3].view(np.float32), raw[..., 2].view(np.float32)])
