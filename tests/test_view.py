@@ -179,14 +179,21 @@ def run_view(display: str, shots: Path, steps: list[tuple], *flags: str) -> tupl
 
 
 def test_view_takes_every_scene_flag_of_render():
+    import argparse
+
+    from vkparallax.cli.common import add_device_arguments, add_scene_arguments
+
+    shared = argparse.ArgumentParser(add_help=False)
+    add_scene_arguments(shared)
+    add_device_arguments(shared)
     sub = build_parser()._subparsers._group_actions[0].choices
     render = {a.dest: a for a in sub["render"]._actions}
     view = {a.dest: a for a in sub["view"]._actions}
-    for dest, a in render.items():
-        if dest in ("output", "grid", "backend", "help"):
-            continue
-        assert dest in view, dest
-        assert view[dest].option_strings == a.option_strings and view[dest].default == a.default
+    for a in shared._actions:
+        for cmd in (render, view):
+            assert a.dest in cmd, a.dest
+            assert cmd[a.dest].option_strings == a.option_strings, a.dest
+            assert cmd[a.dest].default == a.default, a.dest
 
 
 def test_no_display_is_one_clean_line(monkeypatch, capsys):
