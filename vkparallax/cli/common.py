@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 from ..errors import UsageError, VkParallaxError
-from ..scene import METHODS, SHADING_NORMALS, SPECULAR_MODELS, Scene
+from ..scene import METHODS, SAMPLES_FROM, SHADING_NORMALS, SHADOWS, SPECULAR_MODELS, Scene
 from ..textures.sets import USER_HEIGHT_SCALE
 
 D = Scene()
@@ -205,9 +205,12 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("marching (SPEC §3)")
     g.add_argument(
         "--method",
-        choices=tuple(dict.fromkeys(METHODS + ("exact",))),
+        choices=METHODS,
         default=D.method,
-        help="marching method (exact: the exact hit of SPEC §1, reference backend)",
+        help="marching method (docs/methods.md): pom (SPEC's default), offset (one tap, "
+        "offset limiting), steep (layers, no refinement), relief (layers + binary "
+        "refinement), secant (layers + secant refinement), cone (cone stepping, never skips a "
+        "hit), exact (max-mip traversal: the exact hit of SPEC §1)",
     )
     g.add_argument(
         "--min-samples",
@@ -229,6 +232,49 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="S",
         help="fixed step (n = ceil(1/S)) instead of the view-angle sample count",
+    )
+    g.add_argument(
+        "--refine-steps",
+        type=int,
+        default=D.refine_steps,
+        metavar="N",
+        help="relief: binary refinement steps; secant: at most N secant steps (early exit)",
+    )
+    g.add_argument(
+        "--samples-from",
+        choices=SAMPLES_FROM,
+        default=D.samples_from,
+        help="sample count from the view angle (SPEC §3) or from the screen-space footprint "
+        "(one sample per pixel the ray's path covers, within --min/--max-samples)",
+    )
+    g.add_argument(
+        "--lod-threshold",
+        type=finite_float,
+        default=D.lod_threshold,
+        metavar="L",
+        help="height-map mip level past which parallax fades to bump mapping (over the last "
+        "level before it, as in Tatarchuk's POM)",
+    )
+    g.add_argument(
+        "--silhouette",
+        action="store_true",
+        help="rays that leave the quad's texture before their hit show the background "
+        "(for materials that do not tile: the quad's edge shows the relief's profile)",
+    )
+    g = p.add_argument_group("self-shadowing")
+    g.add_argument(
+        "--shadows",
+        choices=SHADOWS,
+        default=D.shadows,
+        help="march from the hit toward the light: hard (binary) or soft (Tatarchuk's "
+        "penumbra); shadows darken diffuse and specular only",
+    )
+    g.add_argument(
+        "--shadow-softening",
+        type=finite_float,
+        default=D.shadow_softening,
+        metavar="F",
+        help="soft shadows: how fast an occluder darkens (larger is harder)",
     )
 
 
@@ -259,7 +305,7 @@ def scene_from_args(args: argparse.Namespace, material_defaults: dict | None = N
         "light": args.light,
         "background": args.background,
         "mode": args.mode,
-        "method": args.method if args.method in METHODS else D.method,
+        "method": args.method,
         "min_samples": args.min_samples,
         "max_samples": args.max_samples,
         "step_size": args.step_size,
@@ -272,6 +318,12 @@ def scene_from_args(args: argparse.Namespace, material_defaults: dict | None = N
         "ambient": args.ambient,
         "diffuse": args.diffuse,
         "shading_normal": args.shading_normal,
+        "refine_steps": args.refine_steps,
+        "samples_from": args.samples_from,
+        "lod_threshold": args.lod_threshold,
+        "silhouette": args.silhouette,
+        "shadows": args.shadows,
+        "shadow_softening": args.shadow_softening,
     }
     for k, v in (material_defaults or {}).items():
         if k in fields and fields[k] == getattr(D, k):
