@@ -296,6 +296,37 @@ def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
     assert img[9].shape == img[8].shape and not np.array_equal(img[9], img[8])  # orbited
 
 
+def test_method_specular_normal_material_and_step_keys(display, tmp_path):
+    from vkparallax.present.controls import STEP_COUNTS
+    from vkparallax.scene import METHODS
+    from vkparallax.textures import load_material
+
+    others = list(METHODS[1:])
+    steps = [("keys", "m", "p") for _ in others]  # M walks every method, P after each
+    steps += [("keys", "m", "s", "p"), ("keys", "n", "p"), ("keys", "w", "p")]
+    steps += [("keys", "Right", "p"), ("keys", "Left", "Left", "p")]
+    rc, shots, titles = run_view(display, tmp_path / "shots", steps, "--size", "160x120")
+    assert rc == 0 and len(shots) == len(steps)
+    img = [load(p) for p in shots]
+    size = ["--size", "160x120"]
+    for i, m in enumerate(others):
+        assert m in titles[i]
+        same(img[i], render(tmp_path, m, *size, "--method", m), f"method-{m}")
+    k = len(others)
+    flat = [*size, "--no-specular"]
+    same(img[k], render(tmp_path, "nospec", *flat), "no-specular")
+    flat += ["--shading-normal", "surface"]
+    same(img[k + 1], render(tmp_path, "surface", *flat), "surface-normal")
+    flat += ["--material", "cobbles"]
+    same(img[k + 2], render(tmp_path, "cobbles", *flat), "material-w")
+    n = load_material("cobbles").defaults.get("max_samples", 32)
+    n1 = min(c for c in STEP_COUNTS if c > n)
+    n2 = max(c for c in STEP_COUNTS if c < max(c for c in STEP_COUNTS if c < n1))
+    assert f"step 1/{n1}" in titles[k + 3] and "cobbles" in titles[k + 3]
+    same(img[k + 3], render(tmp_path, "right", *flat, "--step-size", repr(1 / n1)), "step-right")
+    same(img[k + 4], render(tmp_path, "left", *flat, "--step-size", repr(1 / n2)), "step-left")
+
+
 def test_auto_device_that_cannot_present_gives_way_to_the_cpu(
     display, tmp_path, monkeypatch, capsys
 ):
