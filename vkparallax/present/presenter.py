@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from ..errors import VulkanError
 from ..imageio import grid as grid_image
 from ..renderer import Renderer
 from ..scene import Scene
@@ -167,7 +168,7 @@ class Presenter:
         vk, lib = self.vk, self.vk.lib
         res = lib.vkWaitForFences(self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000)
         if res != vk.VK_SUCCESS:
-            raise vk.exception_codes[res]("vkWaitForFences(frame) failed")
+            raise VulkanError(f"vkWaitForFences(view frame) failed: VkResult {res}")
         lib.vkResetFences(self.ctx.device, 1, self._fences)
         self.in_flight = False
         g = self.r.gpu_time_ms()
@@ -376,5 +377,5 @@ class Presenter:
             s.signalSemaphoreCount, s.pSignalSemaphores = 0, vk.ffi.NULL
         res = vk.lib.vkQueueSubmit(self.ctx.queue, 1, self._submit, self.fence)
         if res != vk.VK_SUCCESS:
-            raise vk.exception_codes[res]("vkQueueSubmit(view frame) failed")
+            raise VulkanError(f"vkQueueSubmit(view frame) failed: VkResult {res}")
         self.in_flight = True

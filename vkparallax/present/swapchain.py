@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import DeviceError
+from ..errors import DeviceError, VulkanError
 from ..vk.binding import calling
 from ..vk.context import Context
 
@@ -21,6 +21,12 @@ UNORM_FORMATS = ("B8G8R8A8_UNORM", "R8G8B8A8_UNORM")
 swapchain would re-encode it; llvmpipe cannot write sRGB storage images anyway."""
 
 SWAPCHAIN_EXTENSION = "VK_KHR_swapchain"
+
+
+def _result_name(vk: object, res: int) -> str:
+    """VkResult as its exception class name (VkErrorSurfaceLostKhr, ...)."""
+    exc = vk.exception_codes.get(res)
+    return exc.__name__ if exc is not None else f"VkResult {res}"
 
 
 @dataclass
@@ -219,7 +225,7 @@ class Swapchain:
             return int(self._index[0]), True
         if res == vk.VK_ERROR_OUT_OF_DATE_KHR:
             return None, True
-        raise vk.exception_codes[res]("vkAcquireNextImageKHR failed")
+        raise VulkanError(f"vkAcquireNextImageKHR failed: {_result_name(vk, res)}")
 
     def present(self, index: int) -> bool:
         """Queue image `index` for display after its `rendered` semaphore; False when the
@@ -232,7 +238,7 @@ class Swapchain:
             return True
         if res in (vk.VK_SUBOPTIMAL_KHR, vk.VK_ERROR_OUT_OF_DATE_KHR):
             return False
-        raise vk.exception_codes[res]("vkQueuePresentKHR failed")
+        raise VulkanError(f"vkQueuePresentKHR failed: {_result_name(vk, res)}")
 
     # -- lifetime ------------------------------------------------------------------------------
     def _destroy_semaphores(self, sems: list[object]) -> None:
