@@ -19,11 +19,11 @@ int node_offset(int k, ivec2 size) {  // k >= 1; sum of the sizes of levels 1 ..
     return (all - (size.x >> (k - 1)) * (size.y >> (k - 1))) / 3;
 }
 
-// Where the ray p0 + f * dir leaves the box [lo, lo + extent]^2 (from the ray's origin, so
-// nothing drifts along long walks); +inf along an axis it does not move on.
-float box_exit(vec2 lo, float extent, vec2 p0, vec2 dir, vec2 inv_dir) {
-    vec2 e = (lo + extent * vec2(greaterThan(dir, vec2(0.0))) - p0) * inv_dir;
-    e = mix(e, vec2(1e30), equal(dir, vec2(0.0)));
+// Where the ray p0 + f * dir leaves the box [lo, lo + extent]^2, from the ray's origin (so
+// nothing drifts along long walks). side = step(0, dir), inv_dir = 1 / dir with dir = 0
+// replaced by a tiny number: an axis the ray does not move on gives a huge exit.
+float box_exit(vec2 lo, float extent, vec2 p0, vec2 side, vec2 inv_dir) {
+    vec2 e = (lo + extent * side - p0) * inv_dir;
     return min(e.x, e.y);
 }
 

@@ -10,7 +10,9 @@ float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
     vec2 size = P.height_size;
     vec2 p0 = uv0 * size - 0.5;
     vec2 dir = offset_max * size;
-    vec2 inv_dir = 1.0 / dir;
+    vec2 dir_s = mix(dir, vec2(1e-30), lessThan(abs(dir), vec2(1e-20)));  // no 1/0, no NaN
+    vec2 side = vec2(greaterThanEqual(dir_s, vec2(0.0)));
+    vec2 inv_dir = 1.0 / dir_s;
     float dlen = length(dir);
     float nudge = 1e-4 / max(dlen, 1.0);
     int cap = live ? 2 * (int(abs(dir.x) + abs(dir.y)) + 4) + 4 * levels : 0;
@@ -22,7 +24,7 @@ float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
         vec2 node = floor((p0 + (f + nudge) * dir) / extent);
         ivec2 dims = isize >> k;
         ivec2 ni = ivec2(mod(node, vec2(dims)));
-        float f_exit = box_exit(node * extent, extent, p0, dir, inv_dir);
+        float f_exit = box_exit(node * extent, extent, p0, side, inv_dir);
         uvec4 c;
         float top;
         if (k == 0) {
