@@ -181,7 +181,6 @@ def test_peer_draws_the_vulkan_image():
         (["--steps", "1/9000"], "--steps"),
         (["--sizes", "640"], "--sizes"),
         (["--modes", "5"], "--modes"),
-        (["--methods", "exact"], "--methods"),
         (["--methods", "nope"], "--methods"),
         (["--views", "sideways"], "--views"),
         (["--materials", "no-such-material"], "no-such-material"),

@@ -40,7 +40,8 @@ class SweepConfig:
     reference_repeat: int = 1
     device: str = "auto"
     peer: bool = True
-    reference: bool = True
+    reference: bool = True  # the numpy baseline at all (False: the target is n/a too)
+    reference_points: bool = True  # ... at every point (False: for the targets only)
     quality: bool = True
     quality_max_pixels: int = 640 * 480
     targets: bool = True
@@ -57,6 +58,7 @@ QUICK = {
     "sizes": [(160, 120), (320, 240), (640, 480)],
     "steps": [4, 8, 16, 32, 64],
     "modes": [2, 3],
+    "methods": ["pom"],  # SPEC's default method; --methods adds the others
     "views": ["default", "down", "grazing"],
     "repeat": 5,
     "warmup": 2,

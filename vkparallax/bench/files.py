@@ -92,8 +92,7 @@ def csv_row(r: PointResult, results: list[PointResult]) -> dict:
     for s in _STATS:
         out[f"reference_wall_{s}"] = _st(rf.get("wall"), s)
     out["reference_psnr_vs_vulkan"] = rf.get("psnr_vs_vulkan")
-    rw, vw = rf.get("wall"), r.vk_wall
-    out["reference_speedup"] = rw.median / vw.median if rw and vw and vw.median > 0 else None
+    out["reference_speedup"] = rf.get("speedup")
     return out
 
 

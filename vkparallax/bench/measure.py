@@ -278,7 +278,7 @@ class Bench:
             r.res.reference = {"status": "interrupted"}
             out.append(r.res)
         for r in runs:
-            if cfg.reference:
+            if cfg.reference and cfg.reference_points:
                 r.res.reference = self.measure_reference(r.scene, r.mat, r.image)
             else:
                 r.res.reference = {"status": "off"}
@@ -287,17 +287,27 @@ class Bench:
             tick(1)
 
     def measure_reference(self, scene: Scene, mat: Material, vk_image: np.ndarray | None) -> dict:
-        """Wall time of the numpy reference rendering the same scene and method."""
+        """Wall time of the numpy reference rendering the same scene and method; each of its
+        frames sits between two Vulkan frames, whose median the speed-up is taken against."""
         from .. import reference
 
         if scene.method not in self.reference_methods():
             return {"status": f"n/a (no reference {scene.method})"}
-        times, hits = [], None
+        times, adjacent, hits = [], [], None
         for _ in range(max(1, self.cfg.reference_repeat)):
+            adjacent.append(self.vk_frame(scene, mat)[1])
             t0 = time.perf_counter()
             hits = reference.render(scene, mat, method=scene.method, progress=False)
             times.append((time.perf_counter() - t0) * 1e3)
-        out: dict = {"status": "ok", "method": scene.method, "wall": Stats.of(times)}
+            adjacent.append(self.vk_frame(scene, mat)[1])
+        wall, vk = Stats.of(times), Stats.of(adjacent)
+        out: dict = {
+            "status": "ok",
+            "method": scene.method,
+            "wall": wall,
+            "vulkan_adjacent": vk,
+            "speedup": speedup(wall, vk),
+        }
         if vk_image is not None and hits is not None:
             out["psnr_vs_vulkan"] = reference.image_metrics(hits.image, vk_image).psnr
         return out

@@ -99,7 +99,7 @@ def row(r: PointResult, results: list[PointResult]) -> str:
     rw = ref.get("wall")
     if ref.get("status") == "ok":
         np_ms = _ms(rw.median if rw else None)
-        np_x = _num(_speed(rw, r.vk_wall), ".1f")
+        np_x = _num(ref.get("speedup"), ".1f")
     else:
         np_ms, np_x = _short(ref.get("status", "-")), ""
     layer = q.get("wrong_layer_share")
@@ -129,12 +129,6 @@ def row(r: PointResult, results: list[PointResult]) -> str:
 
 def _short(status: str) -> str:
     return {"not installed": "n/inst", "off": "off"}.get(status, status.split(" ")[0][:8])
-
-
-def _speed(other: Stats | None, ours: Stats | None) -> float | None:
-    if other is None or ours is None or ours.median <= 0:
-        return None
-    return other.median / ours.median
 
 
 def legend() -> str:
@@ -202,8 +196,7 @@ def baseline_summary(results: list[PointResult]) -> list[str]:
         lines.append(f"  GL peer: {', '.join(sorted(st))}")
     ref = [r for r in results if r.reference.get("status") == "ok" and r.reference.get("wall")]
     if ref:
-        sp = [_speed(r.reference["wall"], r.vk_wall) for r in ref]
-        sp = [s for s in sp if s is not None]
+        sp = [r.reference["speedup"] for r in ref if r.reference.get("speedup")]
         if sp:
             lines.append(
                 f"  numpy reference: numpy time / Vulkan time = x{statistics.median(sp):.1f} "

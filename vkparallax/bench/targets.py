@@ -167,21 +167,24 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
     if cfg.reference:
         from .. import reference
 
-        times = []
+        # Each numpy frame between two Vulkan frames: a load change hits both alike.
+        times, adjacent = [], []
         for _ in range(max(1, cfg.reference_repeat)):
+            adjacent.append(bench.vk_frame(pom, material)[1])
             t0 = time.perf_counter()
             reference.render(pom, material, method="pom", progress=False)
             times.append((time.perf_counter() - t0) * 1e3)
-        s_ref = Stats.of(times)
-        sp = speedup(s_ref, s_pom)
+            adjacent.append(bench.vk_frame(pom, material)[1])
+        s_ref, s_adj = Stats.of(times), Stats.of(adjacent)
+        sp = speedup(s_ref, s_adj)
         out.append(
             Target(
                 f"vs numpy reference ({label})",
                 goal,
-                f"{sp:.1f}x ({s_ref.median:.0f} vs {s_pom.median:.1f} ms)",
+                f"{sp:.1f}x ({s_ref.median:.0f} vs {s_adj.median:.1f} ms)",
                 sp,
                 sp >= REFERENCE_SPEEDUP,
-                {"reference": s_ref, "vulkan": s_pom},
+                {"reference": s_ref, "vulkan": s_adj},
             )
         )
     else:

@@ -45,7 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="fixed: step 1/N for every pixel; max: N is --max-samples (view-angle count)",
     )
     g.add_argument("--modes", metavar="M,...", help="modes 0-3 (default 0,1,2,3; --quick 2,3)")
-    g.add_argument("--methods", metavar="NAME,...", help="marching methods (default: all)")
+    g.add_argument(
+        "--methods", metavar="NAME,...", help="marching methods (default: all; --quick pom)"
+    )
     g.add_argument(
         "--materials",
         metavar="NAME,...|all",
@@ -69,7 +71,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="timed frames of the numpy reference per point (default 1)",
     )
     g.add_argument("--no-peer", action="store_true", help="skip the moderngl fragment-shader peer")
-    g.add_argument("--no-reference", action="store_true", help="skip timing the numpy reference")
+    g.add_argument(
+        "--reference",
+        choices=("all", "targets", "off"),
+        default="all",
+        help="time the numpy reference at every point, only for the targets, or never",
+    )
+    g.add_argument(
+        "--no-reference",
+        dest="reference",
+        action="store_const",
+        const="off",
+        help="same as --reference off",
+    )
     g.add_argument("--no-quality", action="store_true", help="skip the error vs the exact hit")
     g.add_argument("--no-targets", action="store_true", help="skip the performance targets")
     g.add_argument(
@@ -158,13 +172,8 @@ def build_config(args: argparse.Namespace) -> tuple:
     elif args.method != D.method:
         methods = [args.method]
     else:
-        methods = list(METHODS)
+        methods = list(pre.get("methods", METHODS))
     for m in methods:
-        if m == "exact":
-            raise UsageError(
-                "bad value --methods exact: the exact hit has no shader; it is the quality "
-                "baseline of every point (expected one of " + ", ".join(METHODS) + ")"
-            )
         if m not in METHODS:
             raise UsageError(f"bad value --methods {m!r}: expected one of " + ", ".join(METHODS))
     if args.views:
@@ -211,7 +220,8 @@ def build_config(args: argparse.Namespace) -> tuple:
         ),
         device=args.device,
         peer=not args.no_peer,
-        reference=not args.no_reference,
+        reference=args.reference != "off",
+        reference_points=args.reference == "all",
         quality=not args.no_quality,
         quality_max_pixels=args.quality_max_pixels,
         targets=not args.no_targets,
@@ -262,6 +272,7 @@ def canonical_command(cfg: SweepConfig, base: Scene) -> str:
     switches = {
         "--no-peer": c.peer,
         "--no-reference": c.reference,
+        "--reference targets": not c.reference or c.reference_points,
         "--no-quality": c.quality,
         "--no-targets": c.targets,
     }
