@@ -19,7 +19,7 @@ from vkparallax.errors import UsageError
 from vkparallax.scene import Scene
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["--sizes", "64x48", "--steps", "4,8", "--repeat", "2", "--warmup", "1"]
+TINY = ["--sizes", "64x48", "--steps", "4,8", "--repeat", "2", "--warmup", "1", "--methods", "pom"]
 FAST = ["--target-size", "64x48", "--no-progress"]
 
 
@@ -269,3 +269,15 @@ def test_peer_block_and_flags():
     assert rec["width"] == 30 and rec["aspect"] == pytest.approx(1.5)
     assert peer_glsl.flags(Scene(mode=2)) == peer_glsl.F_BUMP | peer_glsl.F_SPECULAR
     assert peer_glsl.unsupported(Scene(shadows="hard"))
+
+
+def test_reference_for_targets_only(tmp_path):
+    flags, paths = _outputs(tmp_path)
+    args = [*TINY, "--modes", "3", "--views", "down", *FAST, "--no-peer", "--no-quality"]
+    assert main(["bench", *args, "--reference", "targets", *flags]) == 0
+    with open(paths["csv"], newline="") as f:
+        assert {r["reference_status"] for r in csv.DictReader(f)} == {"off"}
+    doc = _strict_json(paths["json"])
+    numpy_target = next(t for t in doc["targets"] if "numpy" in t["name"])
+    assert numpy_target["verdict"] in ("PASS", "MISS") and numpy_target["value"] > 0
+    assert "--reference targets" in doc["command"]
