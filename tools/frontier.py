@@ -55,6 +55,9 @@ def points(quick: bool) -> list[tuple[str, dict]]:
     for n in samples[:4]:
         for method in ("relief", "secant"):
             out.append((method, {"max_samples": n, "min_samples": min(8, n), "refine_steps": 5}))
+    for n in samples[:3]:  # cheaper refinement (lavapipe runs all its steps for every lane)
+        for method in ("relief", "secant"):
+            out.append((method, {"max_samples": n, "min_samples": min(8, n), "refine_steps": 2}))
     out.append(("offset", {}))
     out.append(("cone", {}))
     out.append(("exact", {}))
@@ -97,7 +100,9 @@ def measure(
     for _ in range(2):  # warm-up: JIT every variant, cone map
         for _, _, s in pts:
             renderer.render(s, m)
-    times: dict[int, dict[str, list]] = {i: {"cpu": [], "gpu": [], "wall": []} for i in range(len(pts))}
+    times: dict[int, dict[str, list]] = {
+        i: {"cpu": [], "gpu": [], "wall": []} for i in range(len(pts))
+    }
     for _ in range(repeat):
         for i, (_, _, s) in enumerate(pts):
             c0, w0 = _cpu(), time.perf_counter()
@@ -116,7 +121,9 @@ def measure(
                 material=material_name,
                 view=view,
                 method=meth,
-                max_samples=ch.get("max_samples") if meth in ("pom", "steep", "relief", "secant") else None,
+                max_samples=ch.get("max_samples")
+                if meth in ("pom", "steep", "relief", "secant")
+                else None,
                 refine_steps=ch.get("refine_steps"),
                 cpu_ms=statistics.median(times[i]["cpu"]),
                 gpu_ms=statistics.median(gpu) if gpu else None,
@@ -137,7 +144,9 @@ def measure(
 
 
 def _label(r: dict) -> str:
-    if r["method"] in ("pom", "steep", "relief", "secant"):
+    if r["method"] in ("relief", "secant"):
+        return f"{r['method']}@{r['max_samples']}/{r['refine_steps']}"
+    if r["method"] in ("pom", "steep"):
         return f"{r['method']}@{r['max_samples']}"
     return r["method"]
 
@@ -173,11 +182,75 @@ def goal(results: list[dict]) -> list[dict]:
     return out
 
 
+def markdown(doc: dict) -> str:
+    """The tables of BENCHMARKS.md's "Methods frontier" section: the 1/4 goal per group, and
+    every method at SPEC's default quality (8..32 samples, 5 refine steps)."""
+    rows = doc["results"]
+    groups = sorted({(r["material"], r["view"]) for r in rows}, key=lambda g: (g[1], g[0]))
+
+    def find(g: list[dict], method: str, n: int | None = None, refine: int | None = None):
+        for r in g:
+            if r["method"] == method and (n is None or r["max_samples"] == n):
+                if refine is None or r["refine_steps"] == refine:
+                    return r
+        return None
+
+    out = [
+        "| material, view | bump only | pom@128 | 1/4 of it | fastest point with error <= "
+        "pom@128's | its time vs pom@128 | goal |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for mat, view in groups:
+        g = [r for r in rows if r["material"] == mat and r["view"] == view]
+        ref, bump = find(g, "pom", 128), find(g, "bump")
+        ok = [r for r in g if r["method"] != "bump" and r["uv_err_mean"] <= ref["uv_err_mean"]
+              and r is not ref]  # fmt: skip
+        best = min(ok, key=lambda r: r["cpu_ms"]) if ok else None
+        quarter = ref["cpu_ms"] / 4
+        verdict = (
+            "met"
+            if best and best["cpu_ms"] <= quarter
+            else ("unreachable: bump alone is over 1/4" if bump["cpu_ms"] > quarter else "missed")
+        )
+        out.append(
+            f"| {mat}, {view} | {bump['cpu_ms']:.1f} ms | {ref['cpu_ms']:.1f} ms, "
+            f"{ref['uv_err_mean']:.3f} tx | {quarter:.1f} ms | "
+            + (f"{_label(best)}: {best['cpu_ms']:.1f} ms, {best['uv_err_mean']:.4f} tx | "
+               f"{best['cpu_ms'] / ref['cpu_ms']:.2f}x (march only "
+               f"{(best['cpu_ms'] - bump['cpu_ms']) / (ref['cpu_ms'] - bump['cpu_ms']):.2f}x)"
+               if best else "none | -")
+            + f" | {verdict} |"
+        )  # fmt: skip
+    out += [
+        "",
+        "At SPEC's default quality (8..32 samples, 5 refine steps): CPU ms / mean uv error "
+        "in texels / share of pixels that skipped a wall.",
+        "",
+        "| material, view | bump only | offset | steep | pom (default) | relief | secant | "
+        "cone | exact |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for mat, view in groups:
+        g = [r for r in rows if r["material"] == mat and r["view"] == view]
+        cells = []
+        for method, n, refine in (("bump", None, None), ("offset", None, None),
+                                  ("steep", 32, None), ("pom", 32, None), ("relief", 32, 5),
+                                  ("secant", 32, 5), ("cone", None, None),
+                                  ("exact", None, None)):  # fmt: skip
+            r = find(g, method, n, refine)
+            cells.append(
+                f"{r['cpu_ms']:.1f} / {r['uv_err_mean']:.3f} / {r['wrong_layer']:.1%}" if r else "-"
+            )
+        out.append(f"| {mat}, {view} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
 def plot(results: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     groups = sorted({(r["material"], r["view"]) for r in results})
     mats = sorted({g[0] for g in groups})
@@ -188,29 +261,41 @@ def plot(results: list[dict], path: Path) -> None:
         "pom": ("C0", "o-"), "steep": ("C1", "v-"), "relief": ("C2", "s-"),
         "secant": ("C3", "D-"), "offset": ("C4", "*"), "cone": ("C5", "P"), "exact": ("C6", "X"),
     }  # fmt: skip
-    for (mat, view) in groups:
+    for mat, view in groups:
         ax = axes[views.index(view)][mats.index(mat)]
         g = [r for r in results if r["material"] == mat and r["view"] == view]
         bump = next(r for r in g if r["method"] == "bump")
         for meth, (c, mk) in style.items():
-            rs = sorted((r for r in g if r["method"] == meth), key=lambda r: r["cpu_ms"])
-            if not rs:
-                continue
-            ax.plot([r["cpu_ms"] for r in rs], [max(r["uv_err_mean"], 1e-4) for r in rs], mk,
-                    color=c, label=meth, ms=7 if len(rs) == 1 else 4)  # fmt: skip
+            for refine in (None, 5, 2):
+                rs = sorted(
+                    (r for r in g if r["method"] == meth and r["refine_steps"] == refine),
+                    key=lambda r: r["max_samples"] or 0,
+                )
+                if not rs:
+                    continue
+                label = meth if refine in (None, 5) else f"{meth} (refine 2)"
+                ax.plot([r["cpu_ms"] for r in rs], [max(r["uv_err_mean"], 1e-4) for r in rs],
+                        mk if refine != 2 else mk[0] + "--", color=c, label=label,
+                        ms=7 if len(rs) == 1 else 4, mfc="none" if refine == 2 else c)  # fmt: skip
         ref = next(r for r in g if r["method"] == "pom" and r["max_samples"] == 128)
         ax.axhline(max(ref["uv_err_mean"], 1e-4), color="grey", lw=0.8, ls=":")
         ax.axvline(ref["cpu_ms"] / 4, color="grey", lw=0.8, ls="--")
         ax.axvline(bump["cpu_ms"], color="k", lw=0.6, ls="-.")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.set_xticks(
+            [t for t in (10, 20, 30, 50, 100, 200, 300, 500) if t < 2 * bump["cpu_ms"] * 30]
+        )
         ax.set_title(f"{mat}, {view}", fontsize=10)
         ax.set_xlabel("frame CPU ms (lavapipe)")
         ax.set_ylabel("mean uv error vs exact (texels)")
         ax.grid(True, which="both", lw=0.3, alpha=0.5)
     axes[0][0].legend(fontsize=7, loc="lower left")
-    fig.suptitle("Methods frontier: dotted = pom@128's error, dashed = 1/4 of its time, "
-                 "dash-dot = bump mapping (no march)", fontsize=10)  # fmt: skip
+    fig.suptitle("Methods frontier (lavapipe). Dotted: pom@128's error; dashed: 1/4 of its "
+                 "frame time; dash-dot: bump mapping alone (no march). cone and exact are "
+                 "exact (< 1e-3 texel): drawn at 1e-4", fontsize=9)  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
@@ -225,7 +310,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--device", default="auto")
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--plot", type=Path, default=None)
+    p.add_argument("--replot", type=Path, default=None, help="only plot this JSON's results")
+    p.add_argument("--markdown", action="store_true", help="print the BENCHMARKS.md tables")
     args = p.parse_args(argv)
+    if args.replot:
+        doc = json.loads(args.replot.read_text())
+        if args.plot:
+            plot(doc["results"], args.plot)
+        if args.markdown:
+            print(markdown(doc))
+        return 0
     size = tuple(int(v) for v in (args.size or ("320x240" if args.quick else "800x600")).split("x"))
     mats = args.materials.split(",") if args.materials else (
         builtin_names()[:2] if args.quick else builtin_names())  # fmt: skip
@@ -243,13 +337,15 @@ def main(argv: list[str] | None = None) -> int:
            "goal": goal(rows)}  # fmt: skip
     for g in doc["goal"]:
         first = g["reaching"][0] if g["reaching"] else None
+        reach = f"{first['point']} at {first['cpu_ratio']:.2f}x" if first else "none"
         print(f"{g['material']:8s} {g['view']:8s} pom@128 err {g['pom128_err']:.4f} "
-              f"cpu {g['pom128_cpu']:.1f} ms; fastest reaching it: "
-              + (f"{first['point']} at {first['cpu_ratio']:.2f}x" if first else "none"))  # fmt: skip
+              f"cpu {g['pom128_cpu']:.1f} ms; fastest reaching it: {reach}")  # fmt: skip
     if args.json:
         args.json.write_text(json.dumps(doc, indent=1))
     if args.plot:
         plot(rows, args.plot)
+    if args.markdown:
+        print(markdown(doc))
     return 0
 
 
