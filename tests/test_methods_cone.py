@@ -170,3 +170,17 @@ def test_cone_emulation_is_the_exact_hit():
     cone = render(scene, m, method="cone")
     hm = hit_metrics(cone, exact, m)
     assert hm.uv_err_max < 1e-6 and hm.wrong_layer_share == 0
+
+
+@pytest.mark.parametrize("shape", [(23, 37), (48, 16), (9, 15)])
+@pytest.mark.parametrize("method", ["cone", "exact"])
+def test_cone_and_exact_on_odd_and_non_square_maps(renderer, method, shape):
+    # max-mip levels stop at the first odd side (37x23: level 0 only; 16x48: 5 levels)
+    rng = np.random.default_rng(sum(shape))
+    m = make_material(rng.uniform(0, 1, shape), height_scale=0.08)
+    scene = Scene(width=120, height=90, eye=(0.9, 0.7, 1.5), method=method, tiling=2.0)
+    exact = render(scene, m, method="exact")
+    hits = renderer.render_hits(scene, m)
+    hm = hit_metrics(hits, exact, m)
+    assert hm.pixels > 5000
+    assert hm.uv_err_max < 0.02 and hm.wrong_layer_share == 0.0, hm
