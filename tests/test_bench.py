@@ -281,3 +281,17 @@ def test_reference_for_targets_only(tmp_path):
     numpy_target = next(t for t in doc["targets"] if "numpy" in t["name"])
     assert numpy_target["verdict"] in ("PASS", "MISS") and numpy_target["value"] > 0
     assert "--reference targets" in doc["command"]
+
+
+def test_scene_features_the_baselines_lack_are_na_not_errors(tmp_path):
+    """--shadows hard: the shader draws it, the peer and the numpy reference say n/a."""
+    flags, paths = _outputs(tmp_path)
+    args = [*TINY, "--modes", "3", "--views", "down", *FAST, "--shadows", "hard"]
+    assert main(["bench", *args, *flags]) == 0
+    doc = _strict_json(paths["json"])
+    p = doc["points"][0]
+    assert p["vk_wall"]["n"] == 2
+    assert p["peer"]["status"].startswith("n/a") or p["peer"]["status"] == "not installed"
+    assert p["reference"]["status"] == "n/a" and p["quality"]["status"] == "n/a"
+    numpy_target = next(t for t in doc["targets"] if "numpy" in t["name"])
+    assert numpy_target["verdict"] == "n/a"

@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import UsageError
 from ..scene import Scene
 from ..textures import Material
 from .config import Point, SweepConfig
@@ -279,11 +280,17 @@ class Bench:
             out.append(r.res)
         for r in runs:
             if cfg.reference and cfg.reference_points:
-                r.res.reference = self.measure_reference(r.scene, r.mat, r.image)
+                try:
+                    r.res.reference = self.measure_reference(r.scene, r.mat, r.image)
+                except UsageError as e:  # a scene feature the reference does not model
+                    r.res.reference = {"status": "n/a", "reason": str(e)}
             else:
                 r.res.reference = {"status": "off"}
             if cfg.quality:
-                r.res.quality, r.res.coverage = self.measure_quality(r.scene, r.mat)
+                try:
+                    r.res.quality, r.res.coverage = self.measure_quality(r.scene, r.mat)
+                except UsageError as e:
+                    r.res.quality = {"status": "n/a", "reason": str(e)}
             tick(1)
 
     def measure_reference(self, scene: Scene, mat: Material, vk_image: np.ndarray | None) -> dict:

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import UsageError
 from ..scene import Scene
 from .measure import PEER_EQUAL_PSNR, Bench, PointResult, Stats, speedup
 
@@ -165,31 +166,37 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
         out.append(Target(f"vs OpenGL peer ({label})", goal, bench.peer_status(pom), None, None))
     goal = f"Vulkan >= {REFERENCE_SPEEDUP:g}x faster than the numpy reference"
     if cfg.reference:
-        from .. import reference
-
-        # Each numpy frame between two Vulkan frames: a load change hits both alike.
-        times, adjacent = [], []
-        for _ in range(max(1, cfg.reference_repeat)):
-            adjacent.append(bench.vk_frame(pom, material)[1])
-            t0 = time.perf_counter()
-            reference.render(pom, material, method="pom", progress=False)
-            times.append((time.perf_counter() - t0) * 1e3)
-            adjacent.append(bench.vk_frame(pom, material)[1])
-        s_ref, s_adj = Stats.of(times), Stats.of(adjacent)
-        sp = speedup(s_ref, s_adj)
-        out.append(
-            Target(
-                f"vs numpy reference ({label})",
-                goal,
-                f"{sp:.1f}x ({s_ref.median:.0f} vs {s_adj.median:.1f} ms)",
-                sp,
-                sp >= REFERENCE_SPEEDUP,
-                {"reference": s_ref, "vulkan": s_adj},
-            )
-        )
+        try:
+            out.append(_reference_target(bench, material, pom, label, goal))
+        except UsageError as e:  # a scene feature the reference does not model
+            out.append(Target(f"vs numpy reference ({label})", goal, f"n/a: {e}", None, None))
     else:
         out.append(Target(f"vs numpy reference ({label})", goal, "off", None, None))
     return out
+
+
+def _reference_target(bench: Bench, material: object, pom: Scene, label: str, goal: str) -> Target:
+    """The numpy reference on the target scene, each frame between two Vulkan frames."""
+    from .. import reference
+
+    # Each numpy frame between two Vulkan frames: a load change hits both alike.
+    times, adjacent = [], []
+    for _ in range(max(1, bench.cfg.reference_repeat)):
+        adjacent.append(bench.vk_frame(pom, material)[1])
+        t0 = time.perf_counter()
+        reference.render(pom, material, method="pom", progress=False)
+        times.append((time.perf_counter() - t0) * 1e3)
+        adjacent.append(bench.vk_frame(pom, material)[1])
+    s_ref, s_adj = Stats.of(times), Stats.of(adjacent)
+    sp = speedup(s_ref, s_adj)
+    return Target(
+        f"vs numpy reference ({label})",
+        goal,
+        f"{sp:.1f}x ({s_ref.median:.0f} vs {s_adj.median:.1f} ms)",
+        sp,
+        sp >= REFERENCE_SPEEDUP,
+        {"reference": s_ref, "vulkan": s_adj},
+    )
 
 
 # -- targets 5-6: fits over the sweep -----------------------------------------------------------
