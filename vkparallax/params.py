@@ -3,6 +3,8 @@ structured dtype with std140 offsets, and the packing of a Scene into it."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .scene import Scene, camera, light_dir
@@ -44,6 +46,7 @@ SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_W, SPEC_TILE_H = 0, 1, 2, 3
 """Specialization constant ids of glsl/params.glsl and render.comp."""
 
 
+@functools.lru_cache(maxsize=16)
 def homography(scene: Scene) -> np.ndarray:
     """3x3 matrix M with q = M @ (x, y, 1) for pixel-space point (x, y) (pixel centre i+0.5):
     uv = q[:2] / q[2] is where that point's ray meets the plane y = 0, and q[2] > 0 exactly

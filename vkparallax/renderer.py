@@ -94,6 +94,7 @@ class _Target:
         self.indirect = Buffer(ctx, 16, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT)
         self.group_count = self.indirect.array.view(np.uint32)
         self.group_count[:] = (0, 1, 1, 0)
+        self.tiles_view: tuple | None = None  # the camera the tile list was made for
 
     def destroy(self) -> None:
         """Free the images and buffers (each destroy is idempotent)."""
@@ -269,6 +270,7 @@ class Renderer:
         self._targets: dict[tuple[int, int, bool], _Target] = {}
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
+        self._packed: tuple | None = None  # (scene, frame) whose parameters are in the block
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
@@ -288,12 +290,16 @@ class Renderer:
     # -- rendering ---------------------------------------------------------------------------
     def render(self, scene: Scene, material: Material) -> np.ndarray:
         """The frame as (H, W, 4) uint8 RGBA (a fresh array)."""
+        t0 = time.perf_counter()
         frame = self._run(scene, material, aux=False)
         t = frame.tgt
-        return t.readback.array.reshape(t.h, t.w, 4).copy()
+        image = t.readback.array.reshape(t.h, t.w, 4).copy()
+        self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
+        return image
 
     def render_hits(self, scene: Scene, material: Material) -> Hits:
         """The frame plus the hit's texture coordinates and depth per pixel."""
+        t0 = time.perf_counter()
         frame = self._run(scene, material, aux=True)
         t = frame.tgt
         image = t.readback.array.reshape(t.h, t.w, 4).copy()
@@ -301,6 +307,7 @@ class Renderer:
         mask = aux[..., 3] > 0
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
+        self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
     def prepare(self, scene: Scene, material: Material, *, aux: bool = False) -> _Frame:
@@ -312,29 +319,36 @@ class Renderer:
         field = frame.mat.field
         if scene.method == "cone" and scene.parallax:
             self.fields.ensure_cones(field)  # once per height map, on first use
-        hs = material.height_scale if scene.height_scale is None else scene.height_scale
-        pack(
-            self._params,
-            scene,
-            height_scale=hs,
-            sizes=frame.mat.sizes,
-            max_lod=16.0,
-            aux=aux,
-            mip_levels=field.levels,
-        )
-        tgt = frame.tgt
-        if scene.eye[1] > 0:
-            n = tiles(
-                homography(scene),
-                scene.width,
-                scene.height,
-                scene.tiling,
-                TILE,
-                out=tgt.tile_origins,
+        # A frame repeated with the same scene rewrites nothing (host overhead per frame).
+        key = (scene, frame)  # the frame stands for material, size, variant
+        if self._packed is None or self._packed[0] != scene or self._packed[1] is not frame:
+            hs = material.height_scale if scene.height_scale is None else scene.height_scale
+            pack(
+                self._params,
+                scene,
+                height_scale=hs,
+                sizes=frame.mat.sizes,
+                max_lod=16.0,
+                aux=aux,
+                mip_levels=field.levels,
             )
-        else:  # seen from below (or edge-on) the quad shows nothing: background only
-            n = 0
-        tgt.group_count[0] = n
+            self._packed = key
+        tgt = frame.tgt
+        view = (scene.eye, scene.target, scene.fov, scene.tiling)
+        if view != tgt.tiles_view:
+            if scene.eye[1] > 0:
+                n = tiles(
+                    homography(scene),
+                    scene.width,
+                    scene.height,
+                    scene.tiling,
+                    TILE,
+                    out=tgt.tile_origins,
+                )
+            else:  # seen from below (or edge-on) the quad shows nothing: background only
+                n = 0
+            tgt.group_count[0] = n
+            tgt.tiles_view = view
         return frame
 
     def record_compute(self, cb: object, frame: _Frame) -> None:
@@ -419,6 +433,8 @@ class Renderer:
         return ticks * self.ctx.info.timestamp_period * 1e-6
 
     def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+        """Prepare, submit, wait. `last_timing.wall_ms` is refined by the caller to include
+        the copy of the pixels out of the mapped readback buffer."""
         t0 = time.perf_counter()
         frame = self.prepare(scene, material, aux=aux)
         vk, lib = self.ctx.vk, self.ctx.vk.lib
