@@ -62,6 +62,10 @@ spirv/%.spv: glsl/%.comp $(GLSL_INC)
 spirv-val: $(SPIRV)
 	for f in $(SPIRV); do spirv-val --target-env vulkan1.1 $$f || exit 1; done
 
+# The full sweep behind BENCHMARKS.md (long on lavapipe) and the two-minute one.
+bench: setup
+	$(VENV)/bin/vkparallax bench --methods pom --modes 2,3
+
 bench-quick: setup
 	$(VENV)/bin/vkparallax bench --quick
 
