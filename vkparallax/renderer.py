@@ -8,6 +8,7 @@ allocated per frame."""
 
 from __future__ import annotations
 
+import os
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -38,6 +39,7 @@ from .vk.resources import Buffer, Image, create_sampler, upload_texture
 TILE = (16, 4)
 """Work-group tile (local size) of glsl/render.comp, a specialization constant. Measured on
 llvmpipe at 1920x1080 (docs/performance.md)."""
+_POLLS = 200  # fence polls (with a yield between) before a blocking wait
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
@@ -442,7 +444,19 @@ class Renderer:
             res = lib.vkQueueSubmit(self.ctx.queue, 1, frame.submit, self.fence)
             if res != vk.VK_SUCCESS:
                 raise vk.exception_codes[res]
-            res = lib.vkWaitForFences(self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000)
+            # Poll briefly before blocking: a small frame is done before a sleeping thread
+            # would be woken (lavapipe signals from its queue thread), and yielding keeps
+            # the poll from starving the driver's worker threads on a small machine.
+            res = vk.VK_NOT_READY
+            for _ in range(_POLLS):
+                res = lib.vkGetFenceStatus(self.ctx.device, self.fence)
+                if res != vk.VK_NOT_READY:
+                    break
+                os.sched_yield()
+            if res == vk.VK_NOT_READY:
+                res = lib.vkWaitForFences(
+                    self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000
+                )
             if res != vk.VK_SUCCESS:
                 raise vk.exception_codes[res]
             lib.vkResetFences(self.ctx.device, 1, self._fences)
