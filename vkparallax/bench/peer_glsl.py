@@ -128,7 +128,8 @@ _GLSL_TYPES = {
     ("<f4", (3,)): "vec3",
 }
 
-# Ported from glsl/camera.glsl, sampling.glsl, march_pom.glsl, shade.glsl, render.comp.
+# Ported from glsl/camera.glsl, sampling.glsl and render.comp; the march and the shading are
+# the compute shader's own files (glsl/march_pom.glsl, glsl/shade.glsl), included verbatim.
 _BODY = """
 layout(binding = 1) uniform sampler2D color_map;
 layout(binding = 2) uniform sampler2D normal_map;
@@ -159,42 +160,7 @@ float lod_for(vec2 duvdx, vec2 duvdy, vec2 size) {
 
 float height_at(vec2 uv, float lod) { return textureLod(height_map, uv, lod).r; }
 
-float march_pom(vec2 uv0, vec2 offset_max, int n, float lod) {
-    float step = 1.0 / float(n);
-    vec2 duv = offset_max * step;
-    float prev_r = 1.0;
-    float prev_h = height_at(uv0, lod);
-    if (prev_h >= 1.0) return 0.0;
-    vec2 uv = uv0;
-    for (int k = 1; k <= n; ++k) {
-        uv += duv;
-        float r = 1.0 - float(k) * step;
-        float h = height_at(uv, lod);
-        if (h >= r) {
-            float d2 = prev_r - prev_h;
-            float t = d2 / (d2 + (h - r));
-            return (float(k - 1) + t) * step;
-        }
-        prev_r = r;
-        prev_h = h;
-    }
-    return 1.0;
-}
-
-vec3 shade(vec3 albedo, vec3 ns, vec3 l, vec3 e) {
-    float nl = dot(ns, l);
-    vec3 c = albedo * (P.ambient + P.diffuse * max(0.0, nl));
-    if (has(F_SPECULAR) && nl > 0.0) {
-        float s;
-        if (has(F_PHONG)) {
-            s = max(0.0, dot(reflect(-l, ns), e));
-        } else {
-            s = max(0.0, dot(ns, normalize(l + e)));
-        }
-        c += vec3(P.specular_strength * pow(s, P.shininess));
-    }
-    return c;
-}
+#include_shared
 
 void main() {
     // Framebuffer row y holds image row j = y (top row first in memory), so the readback
@@ -238,7 +204,7 @@ void main() {
     vec3 albedo = textureLod(color_map, uv, lod_c).rgb;
     vec3 ns = vec3(0.0, 0.0, 1.0);
     if (has(F_BUMP)) ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
-    vec3 c = shade(albedo, ns, P.light, e);
+    vec3 c = shade(albedo, ns, P.light, e, 1.0);
     frag = vec4(clamp(c, 0.0, 1.0), 1.0);
 }
 """
@@ -267,11 +233,23 @@ def fragment_source(flag_bits: int) -> str:
             ("F_FIXED_STEP", F_FIXED_STEP),
         )
     )
+    shared = "\n".join(shared_glsl(name) for name in ("march_pom.glsl", "shade.glsl"))
     return (
         f"#version 450 core\n#define FLAGS {int(flag_bits)}\n"
         + uniform_block()
         + "\n"
         + consts
         + "\n"
-        + _BODY
+        + _BODY.replace("#include_shared\n", shared)
     )
+
+
+def shared_glsl(name: str) -> str:
+    """A GLSL include of the compute shader (glsl/NAME), as shipped in the package."""
+    from importlib import resources
+    from pathlib import Path
+
+    try:
+        return resources.files("vkparallax.glsl").joinpath(name).read_text()
+    except (FileNotFoundError, ModuleNotFoundError):
+        return (Path(__file__).resolve().parents[2] / "glsl" / name).read_text()
