@@ -31,11 +31,17 @@ LAYOUTS = {  # Pillow mode -> the channels of RGBA it holds
 }
 
 
-@pytest.mark.parametrize("ext", [".png", ".tga", ".bmp", ".dds"])
-@pytest.mark.parametrize("mode", list(LAYOUTS))
+# Every (format, layout) pair the format can hold; BMP has no grey+alpha layout.
+FORMAT_LAYOUTS = [
+    (ext, mode)
+    for ext in (".png", ".tga", ".bmp", ".dds")
+    for mode in LAYOUTS
+    if not (ext == ".bmp" and mode == "LA")
+]
+
+
+@pytest.mark.parametrize("ext,mode", FORMAT_LAYOUTS)
 def test_lossless_formats_load_exact_pixels(tmp_path, ext, mode):
-    if ext == ".bmp" and mode == "LA":
-        pytest.skip("BMP has no grey+alpha layout")
     src = RGBA[..., list(LAYOUTS[mode])]
     path = tmp_path / f"t{ext}"
     Image.fromarray(src[..., 0] if mode == "L" else src, mode).save(path)
