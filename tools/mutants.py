@@ -50,6 +50,30 @@ MUTANTS = {
 }
 TESTS = ["tests/test_reference_vulkan.py", "tests/test_properties.py"]
 
+# The numbers behind the checks, for one scene: Vulkan pom vs reference pom (the same
+# algorithm), and Vulkan pom at 256 samples vs the exact hit (the method's own error).
+MEASURE = """
+import sys
+from vkparallax.reference import hit_metrics, image_metrics, render
+from vkparallax.renderer import Renderer
+from vkparallax.scene import Scene
+from vkparallax.textures import load_material
+m = load_material("bricks")
+s = Scene(width=400, height=300, eye=(0.0, 0.6, 2.2))
+with Renderer() as r:
+    filtering = "unorm8" if "llvmpipe" in r.device_name.lower() else "exact"
+    vk = r.render_hits(s, m)
+    fine = s.replace(min_samples=256, max_samples=256)
+    vk_fine = r.render_hits(fine, m)
+ref = render(s, m, method="pom", filtering=filtering)
+exact = render(s, m, method="exact", filtering=filtering)
+im = image_metrics(vk.image, ref.image)
+hm = hit_metrics(vk_fine, exact, m)
+print(f"vs reference pom: PSNR {im.psnr:.1f} dB, {im.share_over:.2%} of pixels off by > 8; "
+      f"pom@256 vs exact hit: uv error {hm.uv_err_mean:.2f} texels mean, "
+      f"wrong layer {hm.wrong_layer_share:.2%}")
+"""
+
 
 def build(mutant: str, out: Path) -> None:
     src = out / "glsl"
@@ -82,6 +106,7 @@ def build(mutant: str, out: Path) -> None:
 
 
 def run(mutant: str) -> tuple[int, int, str]:
+    """(tests passed, tests failed, the measured numbers) for one mutant."""
     with tempfile.TemporaryDirectory() as tmp:
         build(mutant, Path(tmp))
         env = dict(os.environ, VKPARALLAX_SPIRV_DIR=str(Path(tmp) / "spirv"))
@@ -92,19 +117,22 @@ def run(mutant: str) -> tuple[int, int, str]:
             capture_output=True,
             text=True,
         )
+        m = subprocess.run(
+            [sys.executable, "-c", MEASURE], cwd=ROOT, env=env, capture_output=True, text=True
+        )
+    numbers = m.stdout.strip() or m.stderr.strip().splitlines()[-1]
     failed = [ln for ln in r.stdout.splitlines() if ln.startswith("FAILED")]
     m = re.search(r"(\d+) passed", r.stdout)
     passed = int(m.group(1)) if m else 0
-    return passed, len(failed), failed[0][7:300] if failed else ""
+    return passed, len(failed), numbers
 
 
 def main() -> None:
     names = sys.argv[1:] or list(MUTANTS)
     for name in names:
-        passed, failed, first = run(name)
+        passed, failed, numbers = run(name)
         print(f"{name:24s} passed {passed:3d}  failed {failed:3d}  ({MUTANTS[name][3]})")
-        if first:
-            print(f"    first failure: {first}")
+        print(f"    {numbers}")
 
 
 if __name__ == "__main__":
