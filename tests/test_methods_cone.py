@@ -123,10 +123,18 @@ def test_cells_layout():
 
 def test_cone_map_is_computed_once_and_shared_by_content(renderer, monkeypatch):
     import vkparallax.cone as cone_mod
+    import vkparallax.vk.resources as resources_mod
 
     calls = []
-    real = cone_mod.submit_once
-    monkeypatch.setattr(cone_mod, "submit_once", lambda ctx, rec: (calls.append(1), real(ctx, rec)))
+    real = resources_mod.submit_once
+
+    def counted(ctx, rec):
+        calls.append(1)
+        return real(ctx, rec)
+
+    # uploads go through resources (DeviceBuffer), the cone dispatch through cone
+    monkeypatch.setattr(resources_mod, "submit_once", counted)
+    monkeypatch.setattr(cone_mod, "submit_once", counted)
     rng = np.random.default_rng(11)
     h = rng.uniform(0, 1, (32, 32))
     a, b = make_material(h, name="a"), make_material(h.copy(), name="b")  # same heights

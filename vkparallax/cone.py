@@ -20,7 +20,7 @@ from .textures.material import TextureData
 from .vk.binding import calling
 from .vk.context import Context
 from .vk.kernel import ComputeKernel
-from .vk.resources import Buffer, submit_once
+from .vk.resources import Buffer, DeviceBuffer, submit_once
 
 _CONE_LOCAL = 8  # glsl/cone.comp local_size_x/y
 
@@ -42,69 +42,6 @@ def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
     levels = max_pyramid(top)
     nodes = np.concatenate([lv.ravel() for lv in levels[1:]] + [np.zeros(4, np.float32)])
     return cells.reshape(-1, 4), nodes.astype(np.float32), len(levels)
-
-
-class DeviceBuffer:
-    """A device-local storage buffer, filled from the host through a staging copy."""
-
-    def __init__(self, ctx: Context, data: np.ndarray) -> None:
-        vk = ctx.vk
-        self.ctx, self.size = ctx, int(max(16, data.nbytes))
-        self.buffer = vk.vkCreateBuffer(
-            ctx.device,
-            vk.VkBufferCreateInfo(
-                size=self.size,
-                usage=vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
-                | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
-                | vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
-                sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
-            ),
-            None,
-        )
-        req = vk.vkGetBufferMemoryRequirements(ctx.device, self.buffer)
-        mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
-        with calling(f"vkAllocateMemory({req.size} bytes)"):
-            self.memory = vk.vkAllocateMemory(
-                ctx.device,
-                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
-                None,
-            )
-        vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
-        ctx.own(self.destroy)
-        self.write(data)
-
-    def write(self, data: np.ndarray) -> None:
-        """Replace the contents (waits for the copy)."""
-        vk = self.ctx.vk
-        staging = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT)
-        raw = np.ascontiguousarray(data).view(np.uint8).ravel()
-        staging.array[: raw.size] = raw
-        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
-        submit_once(
-            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, staging.buffer, self.buffer, 1, [region])
-        )
-        staging.destroy()
-
-    def read(self) -> np.ndarray:
-        """The contents as bytes (uint8 array), for tests."""
-        vk = self.ctx.vk
-        host = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
-        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
-        submit_once(
-            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, self.buffer, host.buffer, 1, [region])
-        )
-        out = host.array.copy()
-        host.destroy()
-        return out
-
-    def destroy(self) -> None:
-        """Idempotent."""
-        if self.buffer is None:
-            return
-        vk, dev = self.ctx.vk, self.ctx.device
-        vk.vkDestroyBuffer(dev, self.buffer, None)
-        vk.vkFreeMemory(dev, self.memory, None)
-        self.buffer = None
 
 
 @dataclass

@@ -138,14 +138,7 @@ class _Frame:
                 8: mat.field.nodes,
             },
         )
-        self.cb = vk.vkAllocateCommandBuffers(
-            ctx.device,
-            vk.VkCommandBufferAllocateInfo(
-                commandPool=ctx.command_pool,
-                level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
-                commandBufferCount=1,
-            ),
-        )[0]
+        self.cb = ctx.allocate_command_buffer(owned=False)  # freed by destroy()
         self._record(r)
         self.submit = vk.ffi.new("VkSubmitInfo[1]")
         self._cbs = vk.ffi.new("VkCommandBuffer[1]", [self.cb])

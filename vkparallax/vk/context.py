@@ -296,8 +296,9 @@ class Context:
                 return i
         raise DeviceError(f"{self.info.name}: no memory type with flags {want:#x}")
 
-    def allocate_command_buffer(self) -> object:
-        """A primary command buffer from the context's pool, freed on close."""
+    def allocate_command_buffer(self, *, owned: bool = True) -> object:
+        """A primary command buffer from the context's pool: freed on close when `owned`,
+        else by the caller (vkFreeCommandBuffers), e.g. a cache that evicts entries."""
         vk = self.vk
         cb = vk.vkAllocateCommandBuffers(
             self.device,
@@ -307,8 +308,9 @@ class Context:
                 commandBufferCount=1,
             ),
         )[0]
-        device, pool = self.device, self.command_pool
-        self.own(lambda: vk.vkFreeCommandBuffers(device, pool, 1, [cb]))
+        if owned:
+            device, pool = self.device, self.command_pool
+            self.own(lambda: vk.vkFreeCommandBuffers(device, pool, 1, [cb]))
         return cb
 
     def create_fence(self) -> object:

@@ -19,6 +19,17 @@ _FORMAT_BYTES = {
 }
 
 
+def allocate_memory(ctx: Context, req: object, mtype: int) -> object:
+    """Device memory for a VkMemoryRequirements `req` from memory type `mtype`."""
+    vk = ctx.vk
+    with calling(f"vkAllocateMemory({req.size} bytes)"):
+        return vk.vkAllocateMemory(
+            ctx.device,
+            vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
+            None,
+        )
+
+
 def vk_format(ctx: Context, name: str) -> int:
     """VK_FORMAT_<name>."""
     return getattr(ctx.vk, f"VK_FORMAT_{name}")
@@ -45,12 +56,7 @@ class Buffer:
             )
         except Exception:
             mtype = ctx.memory_type(req.memoryTypeBits, want)
-        with calling(f"vkAllocateMemory({req.size} bytes)"):
-            self.memory = vk.vkAllocateMemory(
-                ctx.device,
-                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
-                None,
-            )
+        self.memory = allocate_memory(ctx, req, mtype)
         vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
         self._map = vk.vkMapMemory(ctx.device, self.memory, 0, self.size, 0)
         self.array = np.frombuffer(self._map, dtype=np.uint8, count=self.size)
@@ -98,12 +104,7 @@ class Image:
             self.image = vk.vkCreateImage(ctx.device, info, None)
         req = vk.vkGetImageMemoryRequirements(ctx.device, self.image)
         mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
-        with calling(f"vkAllocateMemory({req.size} bytes)"):
-            self.memory = vk.vkAllocateMemory(
-                ctx.device,
-                vk.VkMemoryAllocateInfo(allocationSize=req.size, memoryTypeIndex=mtype),
-                None,
-            )
+        self.memory = allocate_memory(ctx, req, mtype)
         vk.vkBindImageMemory(ctx.device, self.image, self.memory, 0)
         self.subresource = vk.VkImageSubresourceRange(
             aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
@@ -149,6 +150,64 @@ class Image:
         self.image = None
 
 
+class DeviceBuffer:
+    """A device-local storage buffer, filled from the host through a staging copy."""
+
+    def __init__(self, ctx: Context, data: np.ndarray) -> None:
+        vk = ctx.vk
+        self.ctx, self.size = ctx, int(max(16, data.nbytes))
+        self.buffer = vk.vkCreateBuffer(
+            ctx.device,
+            vk.VkBufferCreateInfo(
+                size=self.size,
+                usage=vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
+                | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
+                | vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
+                sharingMode=vk.VK_SHARING_MODE_EXCLUSIVE,
+            ),
+            None,
+        )
+        req = vk.vkGetBufferMemoryRequirements(ctx.device, self.buffer)
+        mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
+        self.memory = allocate_memory(ctx, req, mtype)
+        vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
+        ctx.own(self.destroy)
+        self.write(data)
+
+    def write(self, data: np.ndarray) -> None:
+        """Replace the contents (waits for the copy)."""
+        vk = self.ctx.vk
+        staging = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT)
+        raw = np.ascontiguousarray(data).view(np.uint8).ravel()
+        staging.array[: raw.size] = raw
+        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
+        submit_once(
+            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, staging.buffer, self.buffer, 1, [region])
+        )
+        staging.destroy()
+
+    def read(self) -> np.ndarray:
+        """The contents as bytes (uint8 array), for tests."""
+        vk = self.ctx.vk
+        host = Buffer(self.ctx, self.size, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
+        region = vk.VkBufferCopy(srcOffset=0, dstOffset=0, size=self.size)
+        submit_once(
+            self.ctx, lambda cb: vk.vkCmdCopyBuffer(cb, self.buffer, host.buffer, 1, [region])
+        )
+        out = host.array.copy()
+        host.destroy()
+        return out
+
+    def destroy(self) -> None:
+        """Idempotent."""
+        if self.buffer is None:
+            return
+        vk, dev = self.ctx.vk, self.ctx.device
+        vk.vkDestroyBuffer(dev, self.buffer, None)
+        vk.vkFreeMemory(dev, self.memory, None)
+        self.buffer = None
+
+
 def create_sampler(ctx: Context) -> object:
     """Linear, trilinear-mipmapped, repeat addressing (SPEC §1), no anisotropy."""
     vk = ctx.vk
@@ -180,14 +239,7 @@ def create_sampler(ctx: Context) -> object:
 def submit_once(ctx: Context, record: object) -> None:
     """Record a one-shot command buffer with record(cb), submit it and wait."""
     vk = ctx.vk
-    cb = vk.vkAllocateCommandBuffers(
-        ctx.device,
-        vk.VkCommandBufferAllocateInfo(
-            commandPool=ctx.command_pool,
-            level=vk.VK_COMMAND_BUFFER_LEVEL_PRIMARY,
-            commandBufferCount=1,
-        ),
-    )[0]
+    cb = ctx.allocate_command_buffer(owned=False)
     fence = vk.vkCreateFence(ctx.device, vk.VkFenceCreateInfo(), None)
     try:
         vk.vkBeginCommandBuffer(
