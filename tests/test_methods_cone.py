@@ -123,18 +123,21 @@ def test_cells_layout():
 
 def test_cone_map_is_computed_once_and_shared_by_content(renderer, monkeypatch):
     import vkparallax.cone as cone_mod
-    import vkparallax.vk.resources as resources_mod
+    from vkparallax.vk.resources import DeviceBuffer
 
     calls = []
-    real = resources_mod.submit_once
+    real_submit, real_write = cone_mod.submit_once, DeviceBuffer.write
 
-    def counted(ctx, rec):
-        calls.append(1)
-        return real(ctx, rec)
+    def counted_submit(ctx, rec):
+        calls.append("cone dispatch")
+        return real_submit(ctx, rec)
 
-    # uploads go through resources (DeviceBuffer), the cone dispatch through cone
-    monkeypatch.setattr(resources_mod, "submit_once", counted)
-    monkeypatch.setattr(cone_mod, "submit_once", counted)
+    def counted_write(self, data):
+        calls.append("upload")
+        return real_write(self, data)
+
+    monkeypatch.setattr(cone_mod, "submit_once", counted_submit)
+    monkeypatch.setattr(DeviceBuffer, "write", counted_write)
     rng = np.random.default_rng(11)
     h = rng.uniform(0, 1, (32, 32))
     a, b = make_material(h, name="a"), make_material(h.copy(), name="b")  # same heights
