@@ -18,9 +18,11 @@ TEST_ENV := VKPARALLAX_VALIDATE=1 VKPARALLAX_EXPECT_DEVICE=llvmpipe \
 
 setup: system venv
 
-# Debian packages, installed only when one is missing (apt-get update once).
+# Debian packages, installed only when one is missing (apt-get update once); Debian's own
+# python3 needs python3-venv for the virtual environment.
 system:
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	python3 -c "import ensurepip, venv" 2>/dev/null || missing="$$missing python3-venv"; \
 	if [ -n "$$missing" ]; then \
 		echo "installing system packages:$$missing"; \
 		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
