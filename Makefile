@@ -11,7 +11,7 @@ SPIRV := $(patsubst glsl/%.comp,spirv/%.spv,$(GLSL_SRC))
 OUT ?= out
 # The suite runs on lavapipe (CI has no GPU; a test asserts the device is llvmpipe).
 LVP_ICD := $(firstword $(wildcard /usr/share/vulkan/icd.d/lvp_icd.*.json))
-TEST_ENV := VKPARALLAX_VALIDATE=1 VKPARALLAX_EXPECT_DEVICE=llvmpipe \
+TEST_ENV := VKPARALLAX_VALIDATE=1 VKPARALLAX_EXPECT_DEVICE=llvmpipe VKPARALLAX_STRICT=1 \
 	$(if $(LVP_ICD),VK_DRIVER_FILES=$(LVP_ICD) VK_ICD_FILENAMES=$(LVP_ICD))
 
 .PHONY: setup system venv demo test lint format shaders spirv-val bench bench-quick clean

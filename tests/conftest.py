@@ -36,3 +36,11 @@ def materials():
 
 def validation_on() -> bool:
     return os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0")
+
+
+def skip_or_fail(reason: str) -> None:
+    """Skip a test whose tool is missing, except under `make test` (VKPARALLAX_STRICT=1),
+    which installs every tool: there a missing one is a failure, not a quiet skip."""
+    if os.environ.get("VKPARALLAX_STRICT", "") not in ("", "0"):
+        pytest.fail(f"{reason} (VKPARALLAX_STRICT: `make test` installs it)", pytrace=False)
+    pytest.skip(reason)

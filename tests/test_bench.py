@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import skip_or_fail
 
 from vkparallax.bench import config, files, targets
 from vkparallax.bench.measure import Bench, exact_scene, quality_scene
@@ -160,7 +161,7 @@ def test_peer_draws_the_vulkan_image():
 
     peer, why = open_peer()
     if peer is None:
-        pytest.skip(f"GL peer unavailable: {why}")
+        skip_or_fail(f"GL peer unavailable: {why}")
     mat = load_material("bricks")
     try:
         with Renderer() as r:

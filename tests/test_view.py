@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import skip_or_fail
 from imagecheck import assert_close
 from PIL import Image
 
@@ -69,7 +70,7 @@ def _stop(proc: subprocess.Popen) -> None:
 def xvfb():
     """A fresh Xvfb for this module's tests, killed afterwards."""
     if not (shutil.which("Xvfb") and shutil.which("xdotool")):
-        pytest.skip("needs Xvfb and xdotool (apt-get install xvfb xdotool)")
+        skip_or_fail("needs Xvfb and xdotool (apt-get install xvfb xdotool)")
     proc, name = _start_xvfb()
     try:
         yield name
