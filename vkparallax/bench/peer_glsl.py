@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..params import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR
+from ..params import flags as shader_flags
 from ..scene import Scene, camera, light_dir
-
-F_BUMP, F_PARALLAX, F_SPECULAR, F_PHONG, F_FIXED_STEP = 1, 2, 4, 8, 16
-"""Feature bits (the same meaning and values as glsl/params.glsl)."""
 
 _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))
@@ -67,18 +66,8 @@ def unsupported(scene: Scene) -> str:
 
 
 def flags(scene: Scene) -> int:
-    f = 0
-    if scene.bump and scene.shading_normal == "bumped":
-        f |= F_BUMP
-    if scene.parallax:
-        f |= F_PARALLAX
-    if scene.specular:
-        f |= F_SPECULAR
-    if scene.specular_model == "phong":
-        f |= F_PHONG
-    if scene.step_size is not None:
-        f |= F_FIXED_STEP
-    return f
+    """The compute shader's feature bits, restricted to the ones the peer implements."""
+    return shader_flags(scene) & (F_BUMP | F_PARALLAX | F_SPECULAR | F_PHONG | F_FIXED_STEP)
 
 
 def pack(
