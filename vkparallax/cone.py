@@ -20,7 +20,7 @@ from .textures.material import TextureData
 from .vk.binding import calling
 from .vk.context import Context
 from .vk.kernel import ComputeKernel
-from .vk.resources import Buffer, DeviceBuffer, submit_once
+from .vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
 
 _CONE_LOCAL = 8  # glsl/cone.comp local_size_x/y
 
@@ -135,17 +135,12 @@ class HeightFields:
                 cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [self._dset], 0, None
             )
             vk.vkCmdDispatch(cb, -(-w // _CONE_LOCAL), -(-h // _CONE_LOCAL), 1)
-            vk.vkCmdPipelineBarrier(
+            pipeline_barrier(
+                vk,
                 cb,
                 vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
                 vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                0,
-                1,
-                [after],
-                0,
-                None,
-                0,
-                None,
+                memory=[after],
             )
 
         with calling("cone map (glsl/cone.comp)"):

@@ -34,7 +34,7 @@ from .textures import Material
 from .vk.binding import calling
 from .vk.context import Context
 from .vk.kernel import ComputeKernel
-from .vk.resources import Buffer, Image, create_sampler, upload_texture
+from .vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
 
 TILE = (16, 4)
 """Work-group tile (local size) of glsl/render.comp, a specialization constant. Measured on
@@ -162,17 +162,12 @@ class _Frame:
             )
             for im, _ in copies
         ]
-        vk.vkCmdPipelineBarrier(
+        pipeline_barrier(
+            vk,
             cb,
             vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
             vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            len(to_src),
-            to_src,
+            images=to_src,
         )
         for im, buf in copies:
             region = vk.VkBufferImageCopy(
@@ -194,17 +189,8 @@ class _Frame:
         host = vk.VkMemoryBarrier(
             srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
         )
-        vk.vkCmdPipelineBarrier(
-            cb,
-            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            vk.VK_PIPELINE_STAGE_HOST_BIT,
-            0,
-            1,
-            [host],
-            0,
-            None,
-            0,
-            None,
+        pipeline_barrier(
+            vk, cb, vk.VK_PIPELINE_STAGE_TRANSFER_BIT, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host]
         )
         vk.vkEndCommandBuffer(cb)
 
@@ -361,17 +347,12 @@ class Renderer:
             im.barrier(vk.VK_IMAGE_LAYOUT_UNDEFINED, general, 0, vk.VK_ACCESS_TRANSFER_WRITE_BIT)
             for im in images
         ]
-        vk.vkCmdPipelineBarrier(
+        pipeline_barrier(
+            vk,
             cb,
             vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
             vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            len(to_general),
-            to_general,
+            images=to_general,
         )
         bg = frame.background
         for im, colour in (
@@ -387,17 +368,12 @@ class Renderer:
             )
             for im in images
         ]
-        vk.vkCmdPipelineBarrier(
+        pipeline_barrier(
+            vk,
             cb,
             vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
             vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            len(to_shader),
-            to_shader,
+            images=to_shader,
         )
         vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, frame.pipeline)
         vk.vkCmdBindDescriptorSets(

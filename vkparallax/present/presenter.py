@@ -23,7 +23,7 @@ from ..errors import VulkanError
 from ..imageio import grid as grid_image
 from ..renderer import Renderer
 from ..scene import Scene
-from ..vk.resources import Buffer
+from ..vk.resources import Buffer, pipeline_barrier
 from .swapchain import Swapchain
 
 
@@ -113,9 +113,7 @@ class Presenter:
         )
 
     def _pipeline_barrier(self, cb: object, src_stage: int, dst_stage: int, images: list) -> None:
-        self.vk.vkCmdPipelineBarrier(
-            cb, src_stage, dst_stage, 0, 0, None, 0, None, len(images), images
-        )
+        pipeline_barrier(self.vk, cb, src_stage, dst_stage, images=images)
 
     def _buffer(self, size: tuple[int, int]) -> Buffer:
         if self._readback is None or self._readback_size != size:
@@ -305,9 +303,7 @@ class Presenter:
                 )
             if readback and (last or source == "storage"):
                 host = vk.VkMemoryBarrier(srcAccessMask=W, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT)
-                vk.vkCmdPipelineBarrier(
-                    cb, TRANSFER, vk.VK_PIPELINE_STAGE_HOST_BIT, 0, 1, [host], 0, None, 0, None
-                )
+                pipeline_barrier(vk, cb, TRANSFER, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host])
             vk.vkEndCommandBuffer(cb)
             record_s += time.perf_counter() - tk
             self._queue(cb, wait=first, signal=self.sc.rendered[index] if last else None)

@@ -236,6 +236,25 @@ def create_sampler(ctx: Context) -> object:
     return s
 
 
+def pipeline_barrier(
+    vk: object, cb: object, src_stage: int, dst_stage: int, *, images: list = (), memory: list = ()
+) -> None:
+    """Record vkCmdPipelineBarrier with image and/or global memory barriers."""
+    images, memory = list(images), list(memory)
+    vk.vkCmdPipelineBarrier(
+        cb,
+        src_stage,
+        dst_stage,
+        0,
+        len(memory),
+        memory or None,
+        0,
+        None,
+        len(images),
+        images or None,
+    )
+
+
 def submit_once(ctx: Context, record: object) -> None:
     """Record a one-shot command buffer with record(cb), submit it and wait."""
     vk = ctx.vk
@@ -307,17 +326,12 @@ def upload_texture(ctx: Context, fmt: str, levels: list[np.ndarray]) -> Image:
     )
 
     def record(cb: object) -> None:
-        vk.vkCmdPipelineBarrier(
+        pipeline_barrier(
+            vk,
             cb,
             vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
             vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            1,
-            [to_dst],
+            images=[to_dst],
         )
         vk.vkCmdCopyBufferToImage(
             cb,
@@ -327,17 +341,12 @@ def upload_texture(ctx: Context, fmt: str, levels: list[np.ndarray]) -> Image:
             len(regions),
             regions,
         )
-        vk.vkCmdPipelineBarrier(
+        pipeline_barrier(
+            vk,
             cb,
             vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
             vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            0,
-            0,
-            None,
-            0,
-            None,
-            1,
-            [to_read],
+            images=[to_read],
         )
 
     submit_once(ctx, record)
