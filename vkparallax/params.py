@@ -98,6 +98,25 @@ def specialization(scene: Scene, *, aux: bool = False) -> tuple[int, int]:
     return flags(scene, aux=aux), METHOD_IDS[scene.method]
 
 
+def pack_shared(
+    out: np.ndarray, scene: Scene, *, height_scale: float, sizes: dict, light: np.ndarray
+) -> None:
+    """The members this block shares with the bench's OpenGL peer block (same names, same
+    meaning): shading weights, light in tangent space, texture sizes, step, tiling."""
+    out["height_scale"] = height_scale
+    out["tiling"] = scene.tiling
+    out["light"] = (light[0], light[2], light[1])  # tangent space: T = +x, B = +z, N = +y
+    out["ambient"] = scene.ambient
+    out["diffuse"] = scene.diffuse
+    out["specular_strength"] = scene.specular_strength
+    out["background"] = scene.background
+    out["shininess"] = scene.shininess
+    out["color_size"] = sizes["color"]
+    out["normal_size"] = sizes["normal"]
+    out["height_size"] = sizes["height"]
+    out["step_size"] = scene.step_size or 0.0
+
+
 def pack(
     out: np.ndarray,
     scene: Scene,
@@ -113,19 +132,8 @@ def pack(
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye
-    out["height_scale"] = height_scale
     out["hom_u"], out["hom_v"], out["hom_w"] = m[0], m[1], m[2]
-    out["tiling"] = scene.tiling
-    out["light"] = (lw[0], lw[2], lw[1])  # tangent space: T = +x, B = +z, N = +y
-    out["ambient"] = scene.ambient
-    out["diffuse"] = scene.diffuse
-    out["specular_strength"] = scene.specular_strength
-    out["background"] = scene.background
-    out["shininess"] = scene.shininess
-    out["color_size"] = sizes["color"]
-    out["normal_size"] = sizes["normal"]
-    out["height_size"] = sizes["height"]
-    out["step_size"] = scene.step_size or 0.0
+    pack_shared(out, scene, height_scale=height_scale, sizes=sizes, light=lw)
     out["lod_threshold"] = scene.lod_threshold
     out["shadow_softening"] = scene.shadow_softening
     out["max_lod"] = max_lod

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR
+from ..params import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR, pack_shared
 from ..params import flags as shader_flags
 from ..scene import Scene, camera, light_dir
 
@@ -81,19 +81,8 @@ def pack(
     out["cam_forward"] = cam.forward
     out["aspect"] = cam.aspect
     out["cam_right"] = cam.right
-    out["height_scale"] = height_scale
     out["cam_up"] = cam.up
-    out["tiling"] = scene.tiling
-    out["light"] = (lw[0], lw[2], lw[1])  # tangent space: T = +x, B = +z, N = +y
-    out["ambient"] = scene.ambient
-    out["background"] = scene.background
-    out["diffuse"] = scene.diffuse
-    out["color_size"] = sizes["color"]
-    out["normal_size"] = sizes["normal"]
-    out["height_size"] = sizes["height"]
-    out["specular_strength"] = scene.specular_strength
-    out["shininess"] = scene.shininess
-    out["step_size"] = scene.step_size or 0.0
+    pack_shared(out, scene, height_scale=height_scale, sizes=sizes, light=lw)
     out["max_lod"] = max_lod
     out["width"] = scene.width
     out["height"] = scene.height

@@ -23,7 +23,7 @@ from ..errors import VulkanError
 from ..imageio import grid as grid_image
 from ..renderer import Renderer
 from ..scene import Scene
-from ..vk.resources import Buffer, pipeline_barrier
+from ..vk.resources import Buffer, image_barrier, pipeline_barrier
 from .swapchain import Swapchain
 
 
@@ -100,17 +100,7 @@ class Presenter:
         )
 
     def _barrier(self, image: object, old: int, new: int, src: int, dst: int) -> object:
-        vk = self.vk
-        return vk.VkImageMemoryBarrier(
-            srcAccessMask=src,
-            dstAccessMask=dst,
-            oldLayout=old,
-            newLayout=new,
-            srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-            dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-            image=image,
-            subresourceRange=self._color_range(),
-        )
+        return image_barrier(self.vk, image, self._color_range(), old, new, src, dst)
 
     def _pipeline_barrier(self, cb: object, src_stage: int, dst_stage: int, images: list) -> None:
         pipeline_barrier(self.vk, cb, src_stage, dst_stage, images=images)

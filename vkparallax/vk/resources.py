@@ -126,17 +126,9 @@ class Image:
         ctx.own(self.destroy)
 
     def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
-        """A VkImageMemoryBarrier over the whole image (record it with vkCmdPipelineBarrier)."""
-        vk = self.ctx.vk
-        return vk.VkImageMemoryBarrier(
-            srcAccessMask=src_access,
-            dstAccessMask=dst_access,
-            oldLayout=old,
-            newLayout=new,
-            srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-            dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
-            image=self.image,
-            subresourceRange=self.subresource,
+        """A VkImageMemoryBarrier over the whole image (record it with pipeline_barrier)."""
+        return image_barrier(
+            self.ctx.vk, self.image, self.subresource, old, new, src_access, dst_access
         )
 
     def destroy(self) -> None:
@@ -234,6 +226,28 @@ def create_sampler(ctx: Context) -> object:
     dev = ctx.device
     ctx.own(lambda: vk.vkDestroySampler(dev, s, None))
     return s
+
+
+def image_barrier(
+    vk: object,
+    image: object,
+    subresource: object,
+    old: int,
+    new: int,
+    src_access: int,
+    dst_access: int,
+) -> object:
+    """A VkImageMemoryBarrier for a raw VkImage (ours or a swapchain's), no queue transfer."""
+    return vk.VkImageMemoryBarrier(
+        srcAccessMask=src_access,
+        dstAccessMask=dst_access,
+        oldLayout=old,
+        newLayout=new,
+        srcQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        dstQueueFamilyIndex=vk.VK_QUEUE_FAMILY_IGNORED,
+        image=image,
+        subresourceRange=subresource,
+    )
 
 
 def pipeline_barrier(
