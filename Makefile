@@ -6,7 +6,7 @@ APT_PACKAGES := mesa-vulkan-drivers libvulkan1 glslang-tools spirv-tools vulkan-
 	vulkan-tools xvfb xdotool libegl1 libegl-mesa0 libgl1-mesa-dri
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 GLSL_SRC := $(wildcard glsl/*.comp)
-GLSL_INC := $(wildcard glsl/*.glsl)
+GLSL_INC := $(filter-out glsl/abi.glsl,$(wildcard glsl/*.glsl))
 SPIRV := $(patsubst glsl/%.comp,spirv/%.spv,$(GLSL_SRC))
 OUT ?= out
 # The suite runs on lavapipe (CI has no GPU; a test asserts the device is llvmpipe).
@@ -55,10 +55,14 @@ format: venv
 	$(VENV)/bin/ruff format vkparallax tests
 	$(VENV)/bin/ruff check --fix vkparallax tests
 
-# GLSL -> SPIR-V (committed, shipped in the package).
-shaders: $(SPIRV)
+# GLSL -> SPIR-V (committed, shipped in the package). glsl/abi.glsl (constants shared with
+# Python) is generated from vkparallax/render/abi.py first.
+shaders: glsl/abi.glsl $(SPIRV)
 
-spirv/%.spv: glsl/%.comp $(GLSL_INC)
+glsl/abi.glsl: vkparallax/render/abi.py vkparallax/scene.py | venv
+	$(PY) -m vkparallax.render.abi > $@.tmp && mv $@.tmp $@
+
+spirv/%.spv: glsl/%.comp $(GLSL_INC) glsl/abi.glsl
 	glslangValidator -V --target-env vulkan1.1 -Iglsl -o $@ $<
 
 spirv-val: $(SPIRV)

@@ -5,7 +5,8 @@
 // every point y, written into cells[].z. The numpy twin is vkparallax/reference/cone.py
 // (cone_map), whose docstring proves each bound; this is the same sum, ring by ring, with an
 // early exit once nothing farther away can narrow the cone.
-layout(local_size_x = 8, local_size_y = 8) in;
+#include "abi.glsl"
+layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
 layout(std140, set = 0, binding = 0) uniform ConeParams {
     ivec2 size;      // height map (= cell grid) size

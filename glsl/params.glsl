@@ -18,27 +18,8 @@ layout(std140, set = 0, binding = 0) uniform Params {
 // of every branch under a lane mask, so only code removed at pipeline creation is free.
 // (Measured at 1920x1080 on llvmpipe: mode 0 with uniform flags 178 CPU-ms per frame, with
 // the same flags as constants 102.) `P.flags` carries the same bits for reference only.
-layout(constant_id = 0) const int FLAGS = 0;
-layout(constant_id = 1) const int METHOD = 0;
-
-const int F_BUMP = 1;
-const int F_PARALLAX = 2;
-const int F_SPECULAR = 4;
-const int F_PHONG = 8;
-const int F_FIXED_STEP = 16;
-const int F_AUX = 32;          // write hit uv/depth to the aux image
-const int F_SHADOW_HARD = 64;
-const int F_SHADOW_SOFT = 128;
-const int F_SILHOUETTE = 256;
-const int F_SAMPLES_FOOTPRINT = 512;
-
-// METHOD values (vkparallax/params.py METHOD_IDS)
-const int M_POM = 0;
-const int M_OFFSET = 1;
-const int M_STEEP = 2;
-const int M_RELIEF = 3;
-const int M_SECANT = 4;
-const int M_CONE = 5;
-const int M_EXACT = 6;
+#include "abi.glsl"
+layout(constant_id = SPEC_FLAGS) const int FLAGS = 0;
+layout(constant_id = SPEC_METHOD) const int METHOD = 0;
 
 bool has(int f) { return (FLAGS & f) != 0; }

@@ -5,7 +5,6 @@
 // the quad cost nothing: lavapipe runs every line of a shader for every lane, an early return
 // saves nothing. Each work group is one tile; the tile shape is a specialization constant, and
 // so are the feature flags and the marching method (dead code is removed before the JIT).
-layout(local_size_x_id = 2, local_size_y_id = 3) in;
 
 #include "params.glsl"
 #include "sampling.glsl"
@@ -21,6 +20,8 @@ layout(local_size_x_id = 2, local_size_y_id = 3) in;
 #include "march_exact.glsl"
 #include "march_shadow.glsl"
 #include "shade.glsl"
+
+layout(local_size_x_id = SPEC_TILE_W, local_size_y_id = SPEC_TILE_H) in;
 
 layout(set = 0, binding = 4, rgba8) uniform writeonly image2D out_image;
 layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D aux_image;

@@ -12,7 +12,7 @@ from vkparallax.vk.context import VALIDATION_LOG
 
 @pytest.fixture(scope="session")
 def renderer():
-    from vkparallax.renderer import Renderer
+    from vkparallax.render import Renderer
 
     with Renderer("auto") as r:
         yield r

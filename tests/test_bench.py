@@ -156,7 +156,7 @@ def test_peer_draws_the_vulkan_image():
     """The GL port renders what the compute shader renders (all modes, both step modes)."""
     from vkparallax.bench.peer_gl import open_peer
     from vkparallax.reference import image_metrics
-    from vkparallax.renderer import Renderer
+    from vkparallax.render import Renderer
     from vkparallax.textures import load_material
 
     peer, why = open_peer()
@@ -254,14 +254,14 @@ def test_json_is_strict_about_non_finite_numbers():
 
 
 def test_peer_block_and_flags():
-    """The peer's own block packs a scene; its flag bits mean what glsl/params.glsl says."""
+    """The peer's own block packs a scene; its flag bits mean what glsl/abi.glsl says."""
     import numpy as np
 
     from vkparallax.bench import peer_glsl
 
-    src = (ROOT / "glsl" / "params.glsl").read_text()
+    src = (ROOT / "glsl" / "abi.glsl").read_text()
     for name in ("F_BUMP", "F_PARALLAX", "F_SPECULAR", "F_PHONG", "F_FIXED_STEP"):
-        assert f"const int {name} = {getattr(peer_glsl, name)};" in src
+        assert f"#define {name} {getattr(peer_glsl, name)}\n" in src
     names = re.findall(r"\b(?:vec[234]|float|int)\s+(\w+)\s*;", peer_glsl.uniform_block())
     assert names == list(peer_glsl.PEER_DTYPE.names)
     rec = np.zeros((), peer_glsl.PEER_DTYPE)

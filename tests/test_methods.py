@@ -21,7 +21,7 @@ from vkparallax.reference.synthetic import block_heights, make_material
 from vkparallax.scene import METHODS, Scene
 
 N = 64
-BASE = Scene(width=240, height=180).validated()
+BASE = Scene(width=240, height=180)
 VIEWS = {
     "default": BASE,
     "grazing": BASE.replace(eye=(0.4, 0.35, 2.0), target=(0.0, 0.0, -0.3)),

@@ -10,15 +10,15 @@ import pytest
 from PIL import Image
 
 from vkparallax.cli import main
-from vkparallax.cli.common import add_scene_arguments, scene_from_args
-from vkparallax.cli.render import DEPTH_PNG_MAX
-from vkparallax.scene import METHODS, Scene
+from vkparallax.cli.common import add_scene_arguments, given_scene
+from vkparallax.output import DEPTH_PNG_MAX
+from vkparallax.scene import METHODS, Scene, resolve
 
 
 def _scene(*argv: str) -> Scene:
     p = argparse.ArgumentParser()
     add_scene_arguments(p)
-    return scene_from_args(p.parse_args(list(argv)))
+    return resolve(given_scene(p.parse_args(list(argv))))
 
 
 def test_flags_reach_the_scene():

@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vkparallax.cone import HeightFields, cell_arrays
 from vkparallax.reference import hit_metrics, image_metrics, render
 from vkparallax.reference.cone import cell_tops, cone_map, max_pyramid
 from vkparallax.reference.synthetic import make_material
+from vkparallax.render.fields import HeightFields, cell_arrays
 from vkparallax.scene import Scene
 
 
@@ -122,15 +122,15 @@ def test_cells_layout():
 
 
 def test_cone_map_is_computed_once_and_shared_by_content(renderer, monkeypatch):
-    import vkparallax.cone as cone_mod
+    import vkparallax.render.fields as cone_mod
     from vkparallax.vk.resources import DeviceBuffer
 
     calls = []
     real_submit, real_write = cone_mod.submit_once, DeviceBuffer.write
 
-    def counted_submit(ctx, rec):
+    def counted_submit(ctx, rec, **kw):
         calls.append("cone dispatch")
-        return real_submit(ctx, rec)
+        return real_submit(ctx, rec, **kw)
 
     def counted_write(self, data):
         calls.append("upload")

@@ -55,7 +55,7 @@ def _block_scene() -> tuple[Scene, object]:
         specular=False,
         light=(-math.cos(ALPHA), math.sin(ALPHA), 0.0),
         method="cone",
-    ).validated()
+    )
     return scene, m
 
 
@@ -128,7 +128,7 @@ def test_lod_fade_is_continuous(renderer, method):
     scene = Scene(
         width=240, height=180, eye=(0.0, 0.45, 2.2), target=(0.0, 0.0, -0.6), method=method,
         lod_threshold=threshold,
-    ).validated()  # fmt: skip
+    )  # fmt: skip
     hits = renderer.render_hits(scene, m)
     lod = texture_lod(scene, m)
     d0 = (1.0 - 128 / 255) * hs
@@ -144,7 +144,7 @@ def test_lod_fade_is_continuous(renderer, method):
 def test_lod_fade_skips_the_march_past_the_threshold(renderer, materials):
     # Past the threshold the frame is bump mapping: same image as mode 2 where lod >= T.
     m = materials["bricks"]
-    scene = Scene(width=200, height=150, lod_threshold=-0.5).validated()
+    scene = Scene(width=200, height=150, lod_threshold=-0.5)
     lod = texture_lod(scene, m)
     far = lod >= -0.5
     assert far.sum() > 1000
@@ -155,7 +155,7 @@ def test_lod_fade_skips_the_march_past_the_threshold(renderer, materials):
 @pytest.mark.parametrize("method", ["pom", "cone"])
 def test_silhouette_discards_rays_that_leave_the_texture(renderer, method):
     m = make_material(block_heights(N, 0.0, 0.4), height_scale=0.15)  # block at the corner
-    scene = Scene(width=200, height=150, eye=(1.6, 0.7, 1.9), method=method).validated()
+    scene = Scene(width=200, height=150, eye=(1.6, 0.7, 1.9), method=method)
     plain = renderer.render_hits(scene, m)
     sil = renderer.render_hits(scene.replace(silhouette=True), m)
     with np.errstate(invalid="ignore"):

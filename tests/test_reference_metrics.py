@@ -119,11 +119,11 @@ def test_wrong_layer_needs_air_between_the_hits():
 
 def test_texture_lod_marks_level_zero_pixels():
     m = make_material(np.ones((32, 32)))
-    lod = texture_lod(Scene(width=200, height=150).validated(), m)
-    hits = render(Scene(width=200, height=150).validated(), m)
+    lod = texture_lod(Scene(width=200, height=150), m)
+    hits = render(Scene(width=200, height=150), m)
     assert np.isfinite(lod[hits.mask]).all() and np.isnan(lod[~hits.mask]).all()
     assert (lod[hits.mask] <= 0).all()
-    lod = texture_lod(Scene(width=40, height=30).validated(), m)
+    lod = texture_lod(Scene(width=40, height=30), m)
     assert (lod[np.isfinite(lod)] > 0).any()
 
 

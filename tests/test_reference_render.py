@@ -10,14 +10,15 @@ import math
 import numpy as np
 import pytest
 
+from vkparallax.camera import camera, light_dir
 from vkparallax.errors import UsageError
 from vkparallax.reference import hit_metrics, render, texture_lod
 from vkparallax.reference.geometry import pixel_frame
 from vkparallax.reference.sampling import Sampler
 from vkparallax.reference.synthetic import block_heights, make_material
-from vkparallax.scene import Scene, camera, light_dir
+from vkparallax.scene import Scene
 
-SMALL = Scene(width=96, height=72).validated()
+SMALL = Scene(width=96, height=72)
 
 
 def _checker(n: int = 64) -> np.ndarray:
@@ -68,7 +69,7 @@ def test_raised_block_wall_spans_height_scale_times_tan_view_angle(method, tol):
     # beyond that the floor at depth hs shifted by hs*tan(theta). Rows 0.5 apart in texels.
     hs = 0.1
     m = make_material(block_heights(64), height_scale=hs)
-    scene = Scene(width=3, height=600, eye=(0, 1.2, 2.2), step_size=1 / 4096).validated()
+    scene = Scene(width=3, height=600, eye=(0, 1.2, 2.2), step_size=1 / 4096)
     f = pixel_frame(scene)
     hits = render(scene, m, method=method)
     col = hits.mask[:, 1]
@@ -145,7 +146,7 @@ def test_specular_peak_sits_at_the_mirror_point(model):
         shininess=5000.0,
         specular_model=model,
         mode=0,
-    ).validated()
+    )
     m = make_material(np.ones((8, 8)))  # mode 0: Ns = (0, 0, 1) exactly, not an 8-bit normal
     img = render(scene, m).image[..., 0].astype(float)
     lw = light_dir(scene)
@@ -166,7 +167,7 @@ def test_pom_converges_to_the_exact_hit():
     # 32x32 map on a 200x150 image: every pixel's height LOD is < 0, so pom samples level 0,
     # the same field the exact hit solves: only the step size separates them.
     m = make_material(_bumps(32, 2), color=_checker(32), height_scale=0.1)
-    scene = Scene(width=200, height=150).validated()
+    scene = Scene(width=200, height=150)
     assert np.nanmax(texture_lod(scene, m)) < 0
     exact = render(scene, m, method="exact")
     errs = []
@@ -229,9 +230,7 @@ def _pom_scalar(uv0, e, hs, lod, height, n):
 def test_pom_emulation_matches_a_plain_loop():
     rng = np.random.default_rng(5)
     m = make_material(rng.uniform(0, 1, (32, 32)), height_scale=0.07)
-    scene = Scene(
-        width=40, height=30, eye=(0.6, 0.5, 1.8), min_samples=5, max_samples=23
-    ).validated()
+    scene = Scene(width=40, height=30, eye=(0.6, 0.5, 1.8), min_samples=5, max_samples=23)
     f = pixel_frame(scene)
     hits = render(scene, m, method="pom")
     height = Sampler(m.texture_levels()["height"])

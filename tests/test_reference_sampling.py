@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vkparallax.camera import pixel_rays
 from vkparallax.reference.exact import _first_root, first_crossing
 from vkparallax.reference.geometry import grid_dirs, pixel_frame
 from vkparallax.reference.sampling import Sampler
 from vkparallax.reference.synthetic import make_material
-from vkparallax.scene import Scene, pixel_rays
+from vkparallax.scene import Scene
 from vkparallax.textures.material import TextureData
 
 
@@ -70,7 +71,7 @@ def test_lod_is_log2_of_the_footprint_in_texels():
 
 
 def test_grid_dirs_is_the_scene_camera():
-    scene = Scene(width=13, height=7, eye=(0.3, 1.1, 1.7), fov=60).validated()
+    scene = Scene(width=13, height=7, eye=(0.3, 1.1, 1.7), fov=60)
     eye, dirs = pixel_rays(scene)
     got = grid_dirs(scene, np.arange(13.0), np.arange(7.0))
     np.testing.assert_allclose(got, dirs, atol=1e-15)
@@ -79,7 +80,7 @@ def test_grid_dirs_is_the_scene_camera():
 def test_top_down_camera_footprint_and_eye_direction():
     # Looking straight down from y = 1 with fov 90 on a 64x64 image: the image is the quad,
     # the plane is parallel to it, one pixel spans 2/64 world = 1/64 UV = 2 texels of 128.
-    scene = Scene(width=64, height=64, eye=(0, 1, 0), fov=90).validated()
+    scene = Scene(width=64, height=64, eye=(0, 1, 0), fov=90)
     f = pixel_frame(scene)
     s = Sampler(make_material(np.ones((128, 128))).texture_levels()["height"])
     np.testing.assert_allclose(s.lod(f.duv_dx, f.duv_dy, f.far), 1.0, atol=1e-9)

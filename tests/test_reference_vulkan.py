@@ -33,7 +33,7 @@ TOLERANCE = {
     "exact": dict(min_psnr=38.0, max_share=0.004, max_depth_share=0.012),
 }
 
-BASE = Scene(width=400, height=300).validated()
+BASE = Scene(width=400, height=300)
 CAMERAS = {
     "default": {},
     "grazing": dict(eye=(0.0, 0.25, 2.8)),

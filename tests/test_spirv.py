@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from vkparallax.params import PARAMS_DTYPE
+from vkparallax.render.params import PARAMS_DTYPE
 from vkparallax.vk.spirv import load_spirv, reflect
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -140,7 +140,7 @@ def test_manifest_sets_files_and_defaults(tmp_path, kind):
         (d / "material.toml").write_text(toml)
     m = load_material(str(d))
     assert m.name == "old-rocks" and m.description == "rocks for a test"
-    assert m.height_scale == 0.08 and m.tiling == 2
+    assert m.height_scale == 0.08 and m.defaults["tiling"] == 2
     assert m.defaults["max_samples"] == 48 and m.defaults["shininess"] == 20
     assert np.allclose(m.height, 1 - 100 / 255)
     assert load_material(d / f"material.{kind}").name == "old-rocks"
@@ -149,7 +149,7 @@ def test_manifest_sets_files_and_defaults(tmp_path, kind):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("color = 3", "file name"),
+        ("color = 3", "expected a string"),
         ("colr = 'x.png'", "unknown key"),
         ("[[[", "not valid TOML"),
         ("color = 'missing.png'", "no such file"),

@@ -11,7 +11,7 @@ from vkparallax.scene import Scene
 from vkparallax.textures import Material, material_from_files
 from vkparallax.textures.io import encode_png
 
-pytest.importorskip("vkparallax.renderer")
+pytest.importorskip("vkparallax.render")
 
 N = 256
 SCALE = 0.3

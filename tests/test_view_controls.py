@@ -24,7 +24,7 @@ BASES = {
 
 
 def make(**kw) -> Controls:
-    return Controls(BASES.__getitem__, ["a", "b", "c"], ("pom", "other"), **kw)
+    return Controls(BASES.__getitem__, ["a", "b", "c"], ("pom", "cone"), **kw)
 
 
 def test_no_input_is_the_base_scene():
@@ -56,7 +56,6 @@ def test_step_size_walks_one_over_n():
     for _ in range(len(STEP_COUNTS) + 2):
         c.key("RIGHT")
     assert c.scene.step_size == 1 / STEP_COUNTS[-1]
-    c.scene.validated()
 
 
 def test_height_goes_down_to_exactly_zero_and_back():
@@ -86,14 +85,13 @@ def test_material_keys_keep_touched_fields_and_take_the_rest_from_the_new_base()
     assert c.material == 2
 
 
-def test_toggles_method_grid_reset_and_actions(monkeypatch):
-    monkeypatch.setattr("vkparallax.scene.METHODS", ("pom", "other"))  # as when more come
+def test_toggles_method_grid_reset_and_actions():
     c = make()
     c.key("S")
     c.key("N")
     assert not c.scene.specular and c.scene.shading_normal == "surface"
     c.key("M")
-    assert c.scene.method == "other"
+    assert c.scene.method == "cone"
     c.key("M")
     assert c.scene.method == "pom"
     c.key("G")
@@ -137,7 +135,6 @@ def test_orbit_keeps_distance_and_target_zoom_changes_it():
     assert math.dist(c.scene.eye, s0.target) == pytest.approx(r0 * 0.9**3)
     c.scroll(-1000)
     assert math.dist(c.scene.eye, s0.target) == pytest.approx(50.0)
-    c.scene.validated()
 
 
 def test_light_drag_right_button_or_shift():

@@ -94,7 +94,7 @@ def measure(
     quick: bool,
 ) -> list[Result]:
     m = load_material(material_name)
-    base = Scene(width=size[0], height=size[1], **VIEWS[view]).validated()
+    base = Scene(width=size[0], height=size[1], **VIEWS[view])
     pts = [(meth, ch, base.replace(method=meth if meth != "bump" else "pom", **ch))
            for meth, ch in points(quick)]  # fmt: skip
     for _ in range(2):  # warm-up: JIT every variant, cone map
@@ -324,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     mats = args.materials.split(",") if args.materials else (
         builtin_names()[:2] if args.quick else builtin_names())  # fmt: skip
     repeat = args.repeat or (3 if args.quick else 7)
-    from vkparallax.renderer import Renderer
+    from vkparallax.render import Renderer
 
     results: list[Result] = []
     with Renderer(args.device) as r:

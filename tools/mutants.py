@@ -55,7 +55,7 @@ TESTS = ["tests/test_reference_vulkan.py", "tests/test_properties.py"]
 MEASURE = """
 import sys
 from vkparallax.reference import hit_metrics, image_metrics, render
-from vkparallax.renderer import Renderer
+from vkparallax.render import Renderer
 from vkparallax.scene import Scene
 from vkparallax.textures import load_material
 m = load_material("bricks")

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .errors import VkParallaxError  # noqa: E402
+from .errors import SceneError, VkParallaxError  # noqa: E402
 from .scene import Scene  # noqa: E402
 
-__all__ = ["Scene", "VkParallaxError", "Renderer", "__version__"]
+__all__ = ["Renderer", "Scene", "SceneError", "VkParallaxError", "__version__"]
 
 
 def __getattr__(name: str) -> object:
     # Renderer imports the Vulkan binding; keep `import vkparallax` cheap without it.
     if name == "Renderer":
-        from .renderer import Renderer
+        from .render import Renderer
 
         return Renderer
     raise AttributeError(name)

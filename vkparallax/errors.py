@@ -25,8 +25,18 @@ class DeviceError(VkParallaxError):
 
 
 class VulkanError(VkParallaxError):
-    """A Vulkan call failed; the message names the call."""
+    """A Vulkan call failed; the message names the call. `result` is the VkResult's name
+    (e.g. "VkErrorOutOfDateKhr") where the failure came from the driver."""
+
+    result: str | None = None
+    named: bool = False
 
 
 class ValidationError(VulkanError):
     """The Khronos validation layer reported an error."""
+
+
+class SceneError(UsageError, ValueError):
+    """A Scene (or material default) value out of range, of the wrong type or not finite.
+    Raised by `Scene(...)`, `Scene.replace` and `scene.resolve`; one line naming the field,
+    its command-line flag and what it accepts. A ValueError too, for API users."""

@@ -1,16 +1,18 @@
-"""The scene of SPEC.md §1-3 as one frozen dataclass, and the camera maths that both the
-Vulkan renderer and the numpy reference use (so they cannot disagree on where a pixel looks).
-"""
+"""The scene of SPEC.md §1-3 as one frozen dataclass that validates itself, and the one merge
+of values every command uses: a value the user gave > the material's default > SPEC's default.
+
+A Scene can only exist with valid values: `Scene(...)` and `scene.replace(...)` raise
+`SceneError` (one line naming the field and what it accepts) for anything out of range, of
+the wrong type or not finite, exactly the checks the command line applies."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
-import numpy as np
-
-from .errors import UsageError
+from .errors import SceneError
 
 Vec3 = tuple[float, float, float]
 
@@ -25,10 +27,18 @@ SHADING_NORMALS = ("bumped", "surface")
 SHADOWS = ("off", "hard", "soft")
 SAMPLES_FROM = ("angle", "footprint")
 
+MAX_SIZE = 16384
+"""Largest image side (the Vulkan limit of most devices; a device may allow less)."""
+HEIGHT_SCALE_MAX = 10.0
+TILING_MAX = 1e4
+SAMPLES_MAX = 4096
+
 
 @dataclass(frozen=True)
 class Scene:
-    """Everything that decides a frame except the textures. Defaults are SPEC.md's."""
+    """Everything that decides a frame except the textures. Defaults are SPEC.md's.
+
+    height_scale None means the material's (`resolve` fills it in)."""
 
     width: int = 800
     height: int = 600
@@ -42,7 +52,7 @@ class Scene:
     min_samples: int = 8
     max_samples: int = 32
     step_size: float | None = None
-    height_scale: float | None = None  # None: the material's default
+    height_scale: float | None = None
     tiling: float = 1.0
     specular: bool = True
     specular_model: str = "blinn"
@@ -57,7 +67,23 @@ class Scene:
     lod_threshold: float = 8.0
     samples_from: str = "angle"
     silhouette: bool = False
-    extra: dict = field(default_factory=dict, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = check_field(f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, v)
+        if self.min_samples > self.max_samples:
+            raise SceneError(
+                f"bad value min_samples {self.min_samples} > max_samples {self.max_samples} "
+                "(--min-samples, --max-samples): expected min-samples <= max-samples"
+            )
+        if tuple(self.eye) == tuple(self.target):
+            raise SceneError(
+                f"bad value eye {self.eye} equals target (--eye, --target): expected distinct "
+                "points"
+            )
+        if not any(self.light):
+            raise SceneError(f"bad value light {self.light} (--light): expected a non-zero vector")
 
     @property
     def bump(self) -> bool:
@@ -68,128 +94,197 @@ class Scene:
         return MODES[self.mode][1]
 
     def replace(self, **changes: object) -> Scene:
-        """A copy with some fields changed, validated again."""
-        return dataclasses.replace(self, **changes).validated()
-
-    def validated(self) -> Scene:
-        """Raise UsageError naming the first field that is out of range; return self."""
-        _check(1 <= self.width <= 16384, f"--size width {self.width}", "1..16384 pixels")
-        _check(1 <= self.height <= 16384, f"--size height {self.height}", "1..16384 pixels")
-        for name in ("eye", "target", "light", "background"):
-            v = getattr(self, name)
-            _check(
-                len(v) == 3 and all(math.isfinite(c) for c in v),
-                f"--{name} {v}",
-                "three finite numbers X,Y,Z",
-            )
-        _check(0.0 < self.fov < 180.0, f"--fov {self.fov}", "an angle strictly between 0 and 180")
-        _check(self.mode in MODES, f"--mode {self.mode}", "0, 1, 2 or 3")
-        _check(self.method in METHODS, f"--method {self.method!r}", "one of " + ", ".join(METHODS))
-        _check(1 <= self.min_samples <= 4096, f"--min-samples {self.min_samples}", "1..4096")
-        _check(1 <= self.max_samples <= 4096, f"--max-samples {self.max_samples}", "1..4096")
-        _check(
-            self.min_samples <= self.max_samples,
-            f"--min-samples {self.min_samples} > --max-samples {self.max_samples}",
-            "min-samples <= max-samples",
-        )
-        if self.step_size is not None:
-            _check(
-                math.isfinite(self.step_size) and 1 / 4096 <= self.step_size <= 1,
-                f"--step-size {self.step_size}",
-                "a step between 1/4096 and 1",
-            )
-        if self.height_scale is not None:
-            _check(
-                math.isfinite(self.height_scale) and 0 <= self.height_scale <= 10,
-                f"--height-scale {self.height_scale}",
-                "a number between 0 and 10",
-            )
-        _check(
-            math.isfinite(self.tiling) and 0 < self.tiling <= 1e4,
-            f"--tiling {self.tiling}",
-            "a positive number",
-        )
-        for name in ("specular_strength", "shininess", "ambient", "diffuse", "shadow_softening"):
-            v = getattr(self, name)
-            _check(
-                math.isfinite(v) and 0 <= v <= 1e4,
-                f"--{name.replace('_', '-')} {v}",
-                "a finite number >= 0",
-            )
-        _check(
-            self.specular_model in SPECULAR_MODELS,
-            f"--specular-model {self.specular_model!r}",
-            "blinn or phong",
-        )
-        _check(
-            self.shading_normal in SHADING_NORMALS,
-            f"--shading-normal {self.shading_normal!r}",
-            "bumped or surface",
-        )
-        _check(self.shadows in SHADOWS, f"--shadows {self.shadows!r}", "off, hard or soft")
-        _check(
-            self.samples_from in SAMPLES_FROM,
-            f"--samples-from {self.samples_from!r}",
-            "angle or footprint",
-        )
-        _check(0 <= self.refine_steps <= 64, f"--refine-steps {self.refine_steps}", "0..64")
-        _check(
-            math.isfinite(self.lod_threshold),
-            f"--lod-threshold {self.lod_threshold}",
-            "a finite number",
-        )
-        return self
+        """A copy with some fields changed (validated like any Scene)."""
+        unknown = set(changes) - FIELD_NAMES
+        if unknown:
+            raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
+        return dataclasses.replace(self, **changes)
 
 
-def _check(ok: bool, given: str, expected: str) -> None:
+FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(Scene))
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
+"""SPEC's default of every field."""
+
+
+# -- validation: one rule per field -----------------------------------------------------------
+def _flag(name: str) -> str:
+    return {"width": "--size", "height": "--size"}.get(name, "--" + name.replace("_", "-"))
+
+
+def _bad(name: str, value: object, expected: str) -> SceneError:
+    return SceneError(f"bad value {name} {value!r} ({_flag(name)}): expected {expected}")
+
+
+def _int(lo: int, hi: int) -> Callable[[str, object], int]:
+    def check(name: str, v: object) -> int:
+        if isinstance(v, bool) or not isinstance(v, int | float) or v != v or v % 1 != 0:
+            raise _bad(name, v, f"an integer {lo}..{hi}")
+        if not lo <= v <= hi:
+            raise _bad(name, v, f"an integer {lo}..{hi}")
+        return int(v)
+
+    return check
+
+
+def _float(
+    lo: float, hi: float, expected: str, *, open_lo: bool = False, open_hi: bool = False
+) -> Callable:
+    def check(name: str, v: object) -> float:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise _bad(name, v, expected)
+        if v < lo or v > hi or (open_lo and v == lo) or (open_hi and v == hi):
+            raise _bad(name, v, expected)
+        return float(v)
+
+    return check
+
+
+def _vec3(name: str, v: object) -> Vec3:
+    try:
+        items = tuple(v)  # type: ignore[arg-type]
+    except TypeError:
+        raise _bad(name, v, "three finite numbers X,Y,Z") from None
+    ok = len(items) == 3 and all(
+        not isinstance(c, bool) and isinstance(c, int | float) and math.isfinite(c) for c in items
+    )
     if not ok:
-        raise UsageError(f"bad value {given}: expected {expected}")
+        raise _bad(name, v, "three finite numbers X,Y,Z")
+    return tuple(float(c) for c in items)  # type: ignore[return-value]
 
 
-@dataclass(frozen=True)
-class Camera:
-    """Pinhole camera of SPEC §1: world-space basis and the image-plane scale."""
-
-    eye: np.ndarray  # (3,)
-    forward: np.ndarray
-    right: np.ndarray
-    up: np.ndarray
-    tan_half_fov: float
-    aspect: float
+def _colour(name: str, v: object) -> Vec3:
+    c = _vec3(name, v)
+    if min(c) < 0 or max(c) > 1:
+        raise _bad(name, v, "R,G,B components in 0..1")
+    return c
 
 
-def camera(scene: Scene) -> Camera:
-    """The camera basis: forward toward the target, right = forward x up(0,1,0)."""
-    eye = np.asarray(scene.eye, dtype=np.float64)
-    f = np.asarray(scene.target, dtype=np.float64) - eye
-    if np.linalg.norm(f) < 1e-9:
-        raise UsageError(f"bad value --eye {scene.eye} equals --target: expected distinct points")
-    f /= np.linalg.norm(f)
-    r = np.cross(f, [0.0, 1.0, 0.0])
-    if np.linalg.norm(r) < 1e-6:
-        # Looking straight up or down: SPEC's up (0,1,0) is degenerate; use -Z as up instead,
-        # so that image rows still run toward +z (texture v) as from the default camera.
-        r = np.cross(f, [0.0, 0.0, -1.0])
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    return Camera(eye, f, r, u, math.tan(math.radians(scene.fov) / 2), scene.width / scene.height)
+def _choice(options: tuple[str, ...]) -> Callable[[str, object], str]:
+    def check(name: str, v: object) -> str:
+        if not isinstance(v, str) or v not in options:
+            raise _bad(name, v, "one of " + ", ".join(options))
+        return v
+
+    return check
 
 
-def light_dir(scene: Scene) -> np.ndarray:
-    """World direction toward the light, normalised (SPEC §1)."""
-    v = np.asarray(scene.light, dtype=np.float64)
-    n = np.linalg.norm(v)
-    if n < 1e-12:
-        raise UsageError(f"bad value --light {scene.light}: expected a non-zero direction")
-    return v / n
+def _bool(name: str, v: object) -> bool:
+    if not isinstance(v, bool):
+        raise _bad(name, v, "true or false")
+    return v
 
 
-def pixel_rays(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-    """Origins (3,) and unit directions (H, W, 3) of every pixel's ray, SPEC §1."""
-    cam = camera(scene)
-    w, h = scene.width, scene.height
-    x = (2 * (np.arange(w) + 0.5) / w - 1) * cam.aspect * cam.tan_half_fov
-    y = (1 - 2 * (np.arange(h) + 0.5) / h) * cam.tan_half_fov
-    d = cam.forward + x[None, :, None] * cam.right + y[:, None, None] * cam.up
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
-    return cam.eye, d
+def _mode(name: str, v: object) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or v not in MODES:
+        raise _bad(name, v, "0, 1, 2 or 3")
+    return v
+
+
+def _optional(check: Callable) -> Callable:
+    def inner(name: str, v: object) -> object:
+        return None if v is None else check(name, v)
+
+    return inner
+
+
+_GE0 = "a finite number >= 0"
+RULES: dict[str, Callable[[str, object], object]] = {
+    "width": _int(1, MAX_SIZE),
+    "height": _int(1, MAX_SIZE),
+    "eye": _vec3,
+    "target": _vec3,
+    "fov": _float(0.0, 180.0, "an angle strictly between 0 and 180", open_lo=True, open_hi=True),
+    "light": _vec3,
+    "background": _colour,
+    "mode": _mode,
+    "method": _choice(METHODS),
+    "min_samples": _int(1, SAMPLES_MAX),
+    "max_samples": _int(1, SAMPLES_MAX),
+    "step_size": _optional(_float(1 / SAMPLES_MAX, 1.0, "a step between 1/4096 and 1")),
+    "height_scale": _optional(
+        _float(0.0, HEIGHT_SCALE_MAX, f"a number between 0 and {HEIGHT_SCALE_MAX:g}")
+    ),
+    "tiling": _float(0.0, TILING_MAX, f"a number > 0 and <= {TILING_MAX:g}", open_lo=True),
+    "specular": _bool,
+    "specular_model": _choice(SPECULAR_MODELS),
+    "specular_strength": _float(0.0, 1e4, _GE0),
+    "shininess": _float(0.0, 1e4, _GE0),
+    "ambient": _float(0.0, 1e4, _GE0),
+    "diffuse": _float(0.0, 1e4, _GE0),
+    "shading_normal": _choice(SHADING_NORMALS),
+    "shadows": _choice(SHADOWS),
+    "shadow_softening": _float(0.0, 1e4, _GE0),
+    "refine_steps": _int(0, 64),
+    "lod_threshold": _float(-1e4, 1e4, "a finite number"),
+    "samples_from": _choice(SAMPLES_FROM),
+    "silhouette": _bool,
+}
+"""Field -> check(name, value) returning the normalised value or raising SceneError."""
+
+
+def check_field(name: str, value: object) -> object:
+    """The normalised value of one Scene field, or SceneError naming it (the rule every
+    command and the API share: also used for flags that feed a Material, e.g. bake's
+    --height-scale)."""
+    rule = RULES.get(name)
+    if rule is None:
+        raise SceneError(f"unknown scene field {name!r}")
+    return rule(name, value)
+
+
+# -- the merge -----------------------------------------------------------------------------------
+def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
+    """The scene a command renders: each field is the value the user gave, else the
+    material's default (its manifest's [defaults], and its height scale), else SPEC's.
+
+    A given value always wins, even when it equals a default. `material` is a
+    textures.Material or anything with `defaults` (dict) and `height_scale`."""
+    values: dict[str, object] = {}
+    if material is not None:
+        values.update(getattr(material, "defaults", {}) or {})
+    values.update({k: v for k, v in given.items() if v is not None})
+    unknown = set(values) - FIELD_NAMES
+    if unknown:
+        raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
+    if values.get("height_scale") is None and material is not None:
+        values["height_scale"] = material.height_scale  # type: ignore[attr-defined]
+    return Scene(**values)  # type: ignore[arg-type]
+
+
+def height_scale_of(scene: Scene, material: object) -> float:
+    """The depth scale a render uses: the scene's, or the material's when it has none."""
+    hs = scene.height_scale
+    return float(material.height_scale if hs is None else hs)  # type: ignore[attr-defined]
+
+
+# -- back to flags --------------------------------------------------------------------------------
+def _text(v: object) -> str:
+    if isinstance(v, float):
+        short = format(v, "g")
+        return short if float(short) == v else repr(v)
+    return str(v)
+
+
+def field_flags(name: str, value: object) -> list[str]:
+    """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
+    flag = _flag(name)
+    if isinstance(value, bool):
+        return [flag if value else "--no-" + flag[2:]]
+    if isinstance(value, tuple):
+        return [flag, ",".join(_text(c) for c in value)]
+    return [flag, _text(value)]
+
+
+def command_flags(scene: Scene, base: Scene | None = None) -> list[str]:
+    """The command-line flags that turn `base` (default: SPEC's scene) into `scene`, as a
+    user would type them (`vkparallax render` accepts every one of them)."""
+    base = base or Scene()
+    out: list[str] = []
+    if (scene.width, scene.height) != (base.width, base.height):
+        out += ["--size", f"{scene.width}x{scene.height}"]
+    for name in DEFAULTS:
+        v = getattr(scene, name)
+        if name in ("width", "height") or v is None or v == getattr(base, name):
+            continue
+        out += field_flags(name, v)
+    return out

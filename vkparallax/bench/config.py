@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
-from ..errors import UsageError
-from ..scene import MODES, Scene
+from ..errors import SceneError, UsageError
+from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
 
 VIEWS: dict[str, dict] = {
     "default": {},  # the scene flags' camera (--eye/--target/--fov, SPEC's by default)
@@ -46,7 +46,6 @@ class SweepConfig:
     quality_max_pixels: int = 640 * 480
     targets: bool = True
     quick: bool = False
-    extra: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -171,27 +170,27 @@ def parse_size(text: str) -> tuple[int, int]:
         w, h = (int(p) for p in text.lower().split("x"))
     except ValueError:
         raise ValueError(f"{text!r} is not WxH (e.g. 640x480)") from None
-    if not (1 <= w <= 16384 and 1 <= h <= 16384):
-        raise ValueError(f"{text!r}: width and height must be 1..16384")
+    if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+        raise ValueError(f"{text!r}: width and height must be 1..{MAX_SIZE}")
     return w, h
 
 
 def parse_steps(text: str) -> int:
     """A sample count N (4, 32, ...) or a step size 1/N or 0.03125 (-> N = ceil(1/S))."""
     t = text.strip()
-    if "/" in t:
-        num, den = t.split("/", 1)
-        s = float(num) / float(den)
-    elif any(c in t for c in ".eE"):
-        s = float(t)
-    else:
-        n = int(t)
-        if not 1 <= n <= 4096:
-            raise ValueError(f"{t!r}: a sample count must be 1..4096")
-        return n
-    if not (math.isfinite(s) and 1 / 4096 <= s <= 1):
-        raise ValueError(f"{t!r}: a step size must be between 1/4096 and 1")
-    return max(1, math.ceil(1.0 / s - 1e-4))
+    try:
+        if "/" in t:
+            num, den = t.split("/", 1)
+            s = check_field("step_size", float(num) / float(den))
+        elif any(c in t for c in ".eE"):
+            s = check_field("step_size", float(t))
+        else:
+            return check_field("max_samples", int(t))  # type: ignore[return-value]
+    except SceneError:
+        raise ValueError(
+            f"{t!r}: expected a sample count 1..{SAMPLES_MAX} or a step 1/{SAMPLES_MAX}..1"
+        ) from None
+    return max(1, math.ceil(1.0 / s - 1e-4))  # type: ignore[operator]
 
 
 def parse_mode(text: str) -> int:

@@ -9,7 +9,7 @@ import math
 import os
 from pathlib import Path
 
-from ..cli.common import atomic_write
+from ..output import atomic_write
 from .measure import PointResult, Stats
 from .report import previous_in_series
 

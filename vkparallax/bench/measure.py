@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import UsageError
-from ..scene import Scene
+from ..scene import Scene, height_scale_of, resolve
 from ..textures import Material
 from .config import Point, SweepConfig
 
@@ -78,10 +78,6 @@ def speedup(other: Stats | None, ours: Stats | None) -> float | None:
     if other is None or ours is None or ours.median <= 0:
         return None
     return other.median / ours.median
-
-
-def height_scale(scene: Scene, material: Material) -> float:
-    return float(material.height_scale if scene.height_scale is None else scene.height_scale)
 
 
 def quality_scene(scene: Scene, max_pixels: int) -> Scene:
@@ -171,16 +167,24 @@ class Bench:
     def __init__(
         self,
         cfg: SweepConfig,
-        base: Scene,
+        given: dict,
         materials: dict[str, Material],
         renderer: object,
         peer: object | None,
         peer_reason: str,
     ) -> None:
-        self.cfg, self.base, self.materials = cfg, base, materials
+        self.cfg, self.given, self.materials = cfg, given, materials
         self.renderer, self.peer, self.peer_reason = renderer, peer, peer_reason
         self._exact: dict[tuple, object] = {}
+        self._bases: dict[int, Scene] = {}
         self._reference_methods: list[str] | None = None
+
+    def base(self, material: Material) -> Scene:
+        """The scene the user's flags describe for `material` (flags > its defaults > SPEC)."""
+        b = self._bases.get(id(material))
+        if b is None:
+            b = self._bases[id(material)] = resolve(self.given, material)
+        return b
 
     # -- one Vulkan / peer frame -----------------------------------------------------------
     def vk_frame(self, scene: Scene, material: Material) -> tuple[np.ndarray, float, float | None]:
@@ -245,7 +249,7 @@ class Bench:
         cfg = self.cfg
         runs = []
         for p in points:
-            scene = p.scene(self.base)
+            scene = p.scene(self.base(self.materials[p.material]))
             res = PointResult(p)
             res.peer = {"status": self.peer_status(scene)}
             runs.append(_Run(p, scene, self.materials[p.material], res))
@@ -326,6 +330,6 @@ class Bench:
         qs = quality_scene(scene, self.cfg.quality_max_pixels)
         hits = self.renderer.render_hits(qs, mat)  # type: ignore[attr-defined]
         exact = self.exact_hits(qs, mat)
-        m = reference.hit_metrics(hits, exact, mat, height_scale=height_scale(qs, mat)).as_dict()
+        m = reference.hit_metrics(hits, exact, mat, height_scale=height_scale_of(qs, mat)).as_dict()
         m["quality_size"] = f"{qs.width}x{qs.height}"
         return m, float(np.mean(hits.mask))

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR, pack_shared
-from ..params import flags as shader_flags
-from ..scene import Scene, camera, light_dir
+from ..camera import camera, light_dir
+from ..render.abi import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR
+from ..render.params import flags as shader_flags
+from ..render.params import pack_shared
+from ..scene import Scene
 
 _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cli.common import atomic_write
+from ..output import atomic_write
 from .config import step_label
 from .files import readable
 from .measure import PointResult

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..scene import Scene
+from ..scene import Scene, resolve
 from ..textures import Material
 from . import system
 from .config import VIEWS, Point, SweepConfig, expand
@@ -21,7 +21,8 @@ class BenchRun:
     """Everything one `vkparallax bench` measured and where."""
 
     cfg: SweepConfig
-    base: Scene
+    given: dict
+    base: Scene  # the scene of the first material (the JSON's base_scene)
     points: list[Point]
     results: list[PointResult] = field(default_factory=list)
     targets: list[Target] = field(default_factory=list)
@@ -36,7 +37,7 @@ class BenchRun:
         """The JSON document (see docs/bench.md for the fields)."""
         from .files import SCHEMA
 
-        base = {k: v for k, v in vars(self.base).items() if k != "extra"}
+        base = dict(vars(self.base))
         return {
             "schema": SCHEMA,
             "command": self.command,
@@ -48,6 +49,7 @@ class BenchRun:
             "peer": self.peer,
             "parameters": {
                 "sweep": self.cfg.as_dict(),
+                "given": self.given,
                 "base_scene": base,
                 "views": {v: {**_camera(self.base), **VIEWS[v]} for v in self.cfg.views},
             },
@@ -63,7 +65,7 @@ def _camera(s: Scene) -> dict:
 
 def run(
     cfg: SweepConfig,
-    base: Scene,
+    given: dict,
     materials: dict[str, Material],
     *,
     target_material: Material,
@@ -77,10 +79,11 @@ def run(
     an interrupted run comes back with `interrupted` set and the points measured so far."""
     from tqdm import tqdm
 
-    from ..renderer import Renderer
+    from ..render import Renderer
     from .peer_gl import open_peer
 
-    run = BenchRun(cfg, base, expand(cfg), machine=system.environment(), command=command)
+    base = resolve(given, next(iter(materials.values())))
+    run = BenchRun(cfg, given, base, expand(cfg), machine=system.environment(), command=command)
     renderer = Renderer(cfg.device, validate=validate)
     peer = None
     try:
@@ -107,7 +110,7 @@ def run(
         else:
             reason = "off"
             run.peer = {"status": "off"}
-        bench = Bench(cfg, base, materials, renderer, peer, reason)
+        bench = Bench(cfg, given, materials, renderer, peer, reason)
         per_point = cfg.warmup + cfg.repeat + 1
         total = len(run.points) * per_point + (1 if cfg.targets else 0)
         bar = tqdm(

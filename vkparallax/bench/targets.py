@@ -63,7 +63,7 @@ def loglog_exponent(x: list[float], y: list[float]) -> float | None:
 def host_overhead(bench: Bench, material: object, frames: int) -> Target:
     """Wall - GPU per frame at 64x64, with where the host time goes."""
     r = bench.renderer
-    scene = bench.base.replace(width=64, height=64)
+    scene = bench.base(material).replace(width=64, height=64)
     for _ in range(3):
         bench.vk_frame(scene, material)
     walls, gpus, inner = [], [], []
@@ -112,7 +112,7 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
     cfg = bench.cfg
     w, h = size
     label = f"{w}x{h}"
-    pom = _target_scene(bench.base, w, h)
+    pom = _target_scene(bench.base(material), w, h)
     bump = pom.replace(mode=2)
     peer_ok = bench.peer_status(pom) == "ok"
     for _ in range(cfg.warmup):
@@ -229,7 +229,7 @@ def pixel_scaling(bench: Bench, material: object, sizes: list[tuple[int, int]]) 
     sizes = sorted(set(sizes), key=lambda s: s[0] * s[1])
     if len({w * h for w, h in sizes}) < 2:
         return Target("linear in pixel count", goal, "n/a: needs >= 2 sizes", None, None)
-    scenes = [_target_scene(bench.base, w, h) for w, h in sizes]
+    scenes = [_target_scene(bench.base(material), w, h) for w, h in sizes]
     for _ in range(bench.cfg.warmup):
         for sc in scenes:
             bench.vk_frame(sc, material)

@@ -6,18 +6,40 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
 
+from .. import signals
 from ..errors import UsageError, VkParallaxError
 
 SUBCOMMANDS = ["render", "devices", "compare", "bench", "view", "bake", "materials"]
 
+_NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
+"""A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
+misses the last two and reads them as options)."""
+
 
 class _Parser(argparse.ArgumentParser):
-    """argparse that raises UsageError (one line, exit 2) instead of printing usage."""
+    """argparse that raises UsageError (one line, exit 2) instead of printing usage, and takes
+    negative numbers and vectors after a space (`--light -1,1,0`)."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._negative_number_matcher = _NEGATIVE
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: {message}")
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows a default only where there is one to show (scene flags say theirs in the text:
+    their argparse default is None, 'not given')."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default is None or action.default is False or "(default" in (action.help or ""):
+            return action.help or ""
+        return super()._get_help_string(action)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
             mod.NAME,
             help=mod.HELP,
             description=mod.HELP,
-            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+            formatter_class=_Help,
         )
         sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
         mod.add_arguments(sp)
@@ -54,6 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    signals.install()
     try:
         parser = build_parser()
         args = parser.parse_args(argv)
@@ -64,14 +87,33 @@ def main(argv: list[str] | None = None) -> int:
     except VkParallaxError as e:
         if debug:
             raise
-        print(f"vkparallax: error: {e}", file=sys.stderr)
+        print(f"vkparallax: error: {_message(e)}", file=sys.stderr)
         return e.exit_code
-    except KeyboardInterrupt:
-        print("vkparallax: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        print(f"vkparallax: {signals.name(e)}", file=sys.stderr)
+        return signals.exit_code(e)
+    except BrokenPipeError:
+        # `vkparallax bench | head -1`: the reader left; stop quietly, as Unix tools do.
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return 141
     except Exception as e:  # a bug: still one line unless --debug
         if debug:
             raise
-        print(f"vkparallax: internal error: {type(e).__name__}: {e} (run with --debug for "
-              "the traceback)", file=sys.stderr)
+        print(
+            f"vkparallax: internal error: {type(e).__name__}: {e} (run with --debug for "
+            "the traceback)",
+            file=sys.stderr,
+        )
         return 1
+
+
+def _message(e: Exception) -> str:
+    """One line: a message that already starts with our prefix loses it (no doubling)."""
+    text = " ".join(str(e).split())
+    for prefix in ("vkparallax: error: ", "vkparallax: "):
+        if text.startswith(prefix):
+            text = text[len(prefix) :]
+    return text

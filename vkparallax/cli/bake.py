@@ -16,15 +16,17 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
+from ..output import Outputs
+from ..scene import check_field
 from ..textures import bake
-from ..textures.io import LoadedImage, read_image, write_image
-from ..textures.sets import CONVENTIONS, USER_HEIGHT_SCALE, decode_normals
-from .common import atomic_write, finite_float
+from ..textures.io import read_image, write_image
+from ..textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
+from .common import finite_float
 
 NAME = "bake"
 HELP = "bake a normal+height map (RGBA) from a height, colour or normal image"
 
-SOURCES = ("auto", "height", "color", "normal")
+SOURCES = ("auto", *bake.SOURCES)
 OUT_EXTS = (".png", ".dds", ".tga")
 
 
@@ -129,8 +131,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _check(args: argparse.Namespace) -> None:
     if not (args.strength > 0 and math.isfinite(args.strength)):
         raise UsageError(f"bad value --strength {args.strength}: expected a number > 0")
-    if args.height_scale is not None and not 0 < args.height_scale <= 10:
-        raise UsageError(f"bad value --height-scale {args.height_scale}: expected 0 < F <= 10")
+    if args.height_scale is not None:
+        check_field("height_scale", args.height_scale)
     if args.blur < 0 or args.blur > 256:
         raise UsageError(f"bad value --blur {args.blur}: expected 0..256 texels")
     for flag, path, exts in (
@@ -149,28 +151,25 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f"--dds-format {args.dds_format} needs a .dds --output")
 
 
-def _detect(img: LoadedImage) -> tuple[str, str]:
-    if img.mode in ("L", "LA"):
-        return "height", "greyscale"
-    rgb = img.pixels[..., :3].astype(np.float64) * 2 - 1
-    length = np.linalg.norm(rgb, axis=-1)
-    if np.median(np.abs(length - 1)) < 0.06 and np.mean(rgb[..., 2] > 0.2) > 0.95:
-        return "normal", "its RGB decodes to unit vectors pointing up"
-    if np.ptp(img.pixels[..., :3], axis=-1).max() < 1.5 / 255:
-        return "height", "grey stored as RGB"
-    return "color", "colour that does not decode to normals"
-
-
 def run(args: argparse.Namespace) -> int:
     _check(args)
     out = args.output or args.input.with_name(f"{args.input.stem}_normal_height.png")
     if out.suffix.lower() not in OUT_EXTS:
         raise UsageError(f"bad value --output {out}: expected .png, .dds or .tga")
-    for path in (out, args.height_out):
-        if path is not None and not (path.parent if str(path.parent) else Path(".")).is_dir():
-            raise UsageError(f"cannot write {path}: folder {path.parent} does not exist")
+    with Outputs() as files:
+        files.add(out, "--output")
+        files.add(args.height_out, "--height-out")
+        _bake(args, out, files)
+    return 0
+
+
+def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
     img = read_image(args.input, "input image")
-    source, why = (args.source, "--from") if args.source != "auto" else _detect(img)
+    source, why = (
+        (args.source, "--from")
+        if args.source != "auto"
+        else bake.detect_source(img.mode, img.pixels)
+    )
     if source != "normal" and args.input_convention != "directx":
         raise UsageError("--input-convention applies to --from normal only")
     if source == "normal" and args.height_scale is not None:
@@ -179,46 +178,31 @@ def run(args: argparse.Namespace) -> int:
             "follows from the normals and is printed"
         )
     scale = USER_HEIGHT_SCALE if args.height_scale is None else args.height_scale
-    kernel = args.kernel or ("central" if source == "normal" else "sobel")
     what = {"height": "height map", "color": "colour image", "normal": "normal map"}[source]
     print(f"bake: reading {args.input} as a {what} ({why})")
 
-    precise = img.bits > 8
-    if source == "normal":
-        n = decode_normals(img, args.input_convention)
-        h, scale = bake.height_from_normals(n, kernel=kernel)
-        precise = True
-        how = f"normals from the input, height integrated (Poisson, {kernel} operator)"
-    else:
-        if source == "height":
-            px = img.pixels
-            h = px[..., 0] if img.mode in ("L", "LA") else bake.luminance(px[..., :3])
-            h = 1.0 - h if args.invert else h
-        else:
-            h = bake.height_from_color(
-                img.pixels[..., :3] if img.pixels.shape[2] >= 3 else img.pixels[..., 0],
-                blur=args.blur,
-                invert=args.invert,
-            )
-            precise = precise or args.blur > 0
-        n = bake.normals_from_height(
-            h, scale, strength=args.strength, kernel=kernel, wrap=args.wrap
-        )
-        how = (
-            f"normals {kernel}, strength {args.strength:g}, "
-            f"{'wrap-around' if args.wrap else 'extrapolated'} borders"
-        )
-
-    bits = 16 if (args.bits == "16" or (args.bits == "auto" and precise)) else 8
-    if out.suffix.lower() != ".png":
-        bits = 8
-    enc = np.empty(h.shape + (4,), np.float64)
-    enc[..., :3] = np.clip(n * 0.5 + 0.5, 0, 1)
-    if args.normal_convention == "opengl":
-        enc[..., 1] = 1.0 - enc[..., 1]
-    enc[..., 3] = np.clip(h, 0, 1)
-    pixels = _quantise(enc, bits)
-    atomic_write(out, lambda p: write_image(p, pixels, dds_format=args.dds_format))
+    baked = bake.bake_maps(
+        img,
+        source,
+        height_scale=scale,
+        kernel=args.kernel,
+        strength=args.strength,
+        wrap=args.wrap,
+        invert=args.invert,
+        blur=args.blur,
+        input_convention=args.input_convention,
+    )
+    n, h, scale, precise, how = (
+        baked.normals,
+        baked.height,
+        baked.height_scale,
+        baked.precise,
+        baked.how,
+    )
+    deep = args.bits == "16" or (args.bits == "auto" and precise)
+    bits = 16 if deep and out.suffix.lower() == ".png" else 8
+    pixels = bake.encode_normal_height(n, h, convention=args.normal_convention, bits=bits)
+    files.write(out, lambda p: write_image(p, pixels, dds_format=args.dds_format))
     hgt, wid = h.shape
     print(
         f"wrote {out}: RGBA normal+height map, {wid}x{hgt}, {bits}-bit, normals "
@@ -226,17 +210,10 @@ def run(args: argparse.Namespace) -> int:
         f"render with --normal {out} --height-scale {scale:.6g}"
     )
     if args.height_out is not None:
-        deep = args.bits == "16" or (args.bits == "auto" and precise)
         hb = 16 if deep and args.height_out.suffix.lower() == ".png" else 8
-        hpix = _quantise(np.clip(h, 0, 1)[..., None], hb)
-        atomic_write(args.height_out, lambda p: write_image(p, hpix))
+        hpix = bake.quantise(np.clip(h, 0, 1)[..., None], hb)
+        files.write(args.height_out, lambda p: write_image(p, hpix))
         print(
             f"wrote {args.height_out}: height map, {wid}x{hgt}, {hb}-bit grey (1 = top, "
             f"depth (1-h)*{scale:.6g} UV units)"
         )
-    return 0
-
-
-def _quantise(a: np.ndarray, bits: int) -> np.ndarray:
-    top = 65535 if bits == 16 else 255
-    return np.clip(np.rint(a * top), 0, top).astype(np.uint16 if bits == 16 else np.uint8)

@@ -11,11 +11,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
-from .common import D, add_device_arguments, add_scene_arguments, scene_from_args
+from .common import add_device_arguments, add_scene_arguments, given_scene
 
 if TYPE_CHECKING:
     from ..bench.config import SweepConfig
-    from ..scene import Scene
 
 NAME = "bench"
 HELP = "benchmark frame time vs step size (and vs quality), with the GL and numpy baselines"
@@ -125,13 +124,13 @@ def _positive(v: int | None, flag: str, default: int, minimum: int = 1) -> int:
 
 def build_config(args: argparse.Namespace) -> tuple:
     """(SweepConfig, {name: Material}) from the flags: plural sweep flags first, then a
-    singular scene flag given alone (--size, --mode, --method, --material, --step-size,
-    --max-samples) as a one-value list, then the preset (--quick or full)."""
+    singular scene flag the user gave (--size, --mode, --method, --material, --step-size,
+    --max-samples; --eye/--target/--fov: the 'default' view only) as a one-value list, then
+    the preset (--quick or full). A given flag counts even when it equals its default."""
     from .. import textures
     from ..bench.config import (
         FULL,
         QUICK,
-        STEP_MODES,
         VIEWS,
         SweepConfig,
         parse_list,
@@ -139,12 +138,13 @@ def build_config(args: argparse.Namespace) -> tuple:
         parse_size,
         parse_steps,
     )
-    from ..scene import METHODS
+    from ..scene import METHODS, check_field
 
+    given = given_scene(args)
     pre = QUICK if args.quick else FULL
     if args.sizes:
         sizes = parse_list(args.sizes, "--sizes", parse_size)
-    elif tuple(args.size) != (D.width, D.height):
+    elif args.size is not None:
         sizes = [tuple(args.size)]
     else:
         sizes = list(pre["sizes"])
@@ -152,24 +152,22 @@ def build_config(args: argparse.Namespace) -> tuple:
     if args.steps:
         steps = parse_list(args.steps, "--steps", parse_steps)
     elif args.step_size is not None:
-        if not (math.isfinite(args.step_size) and 1 / 4096 <= args.step_size <= 1):
-            raise UsageError(f"bad value --step-size {args.step_size}: expected 1/4096..1")
-        steps, step_mode = [math.ceil(1 / args.step_size - 1e-4)], step_mode or "fixed"
-    elif args.max_samples != D.max_samples:
-        steps, step_mode = [args.max_samples], step_mode or "max"
+        s = check_field("step_size", args.step_size)
+        steps, step_mode = [math.ceil(1 / s - 1e-4)], step_mode or "fixed"
+    elif args.max_samples is not None:
+        steps, step_mode = [check_field("max_samples", args.max_samples)], step_mode or "max"
     else:
         steps = list(pre["steps"])
     step_mode = step_mode or "fixed"
-    assert step_mode in STEP_MODES
     if args.modes:
         modes = parse_list(args.modes, "--modes", parse_mode)
-    elif args.mode != D.mode:
+    elif args.mode is not None:
         modes = [args.mode]
     else:
         modes = list(pre["modes"])
     if args.methods:
         methods = parse_list(args.methods, "--methods", str)
-    elif args.method != D.method:
+    elif args.method is not None:
         methods = [args.method]
     else:
         methods = list(pre.get("methods", METHODS))
@@ -180,6 +178,8 @@ def build_config(args: argparse.Namespace) -> tuple:
         views = (
             list(VIEWS) if args.views.strip() == "all" else parse_list(args.views, "--views", str)
         )
+    elif any(k in given for k in ("eye", "target", "fov")):
+        views = ["default"]  # the camera the user gave
     else:
         views = list(pre["views"])
     for v in views:
@@ -231,7 +231,9 @@ def build_config(args: argparse.Namespace) -> tuple:
 
 
 def output_paths(args: argparse.Namespace) -> dict[str, Path]:
-    """csv/json/plot paths (given, or in --out); checked before anything is measured."""
+    """csv/json/plot paths (given, or in --out), checked before anything is measured. The
+    --out folder is made only when the files are written, so a run that fails first leaves
+    no empty folder behind."""
     out = {
         "csv": args.csv or args.out / "bench.csv",
         "json": args.json or args.out / "bench.json",
@@ -242,19 +244,27 @@ def output_paths(args: argparse.Namespace) -> dict[str, Path]:
     if not (args.csv and args.json and args.plot):
         if args.out.exists() and not args.out.is_dir():
             raise UsageError(f"bad value --out {args.out}: it is a file, expected a folder")
-        args.out.mkdir(parents=True, exist_ok=True)
+        parent = args.out.parent if str(args.out.parent) else Path(".")
+        if not args.out.exists() and not parent.is_dir():
+            raise UsageError(f"bad value --out {args.out}: folder {parent} does not exist")
+    seen: dict[Path, str] = {}
     for kind, path in out.items():
         parent = path.parent if str(path.parent) else Path(".")
-        if not parent.is_dir():
+        if parent != args.out and not parent.is_dir():
             raise UsageError(f"cannot write --{kind} {path}: folder {parent} does not exist")
         if path.is_dir():
             raise UsageError(f"bad value --{kind} {path}: it is a folder, expected a file name")
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(f"bad value --{kind} {path}: the same file as --{seen[key]}")
+        seen[key] = kind
     return out
 
 
-def canonical_command(cfg: SweepConfig, base: Scene) -> str:
-    """A command line that repeats this sweep exactly (every list spelled out)."""
-    from ..scene import Scene as SceneT
+def canonical_command(cfg: SweepConfig, given: dict) -> str:
+    """A command line that repeats this sweep exactly (every list spelled out, and every
+    scene flag the user gave)."""
+    from ..scene import field_flags
 
     c = cfg
     parts = [
@@ -279,18 +289,12 @@ def canonical_command(cfg: SweepConfig, base: Scene) -> str:
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
-    d = SceneT()
-    skip = {"width", "height", "mode", "method", "step_size", "max_samples", "min_samples", "extra"}
-    for k, v in vars(base).items():
-        if k in skip or v == getattr(d, k):
-            continue
-        flag = "--" + k.replace("_", "-")
-        if isinstance(v, bool):
-            parts.append(flag if v else f"--no-{k.replace('_', '-')}")
-        elif isinstance(v, tuple):
-            parts.append(f"{flag} {','.join(f'{x:g}' for x in v)}")
-        else:
-            parts.append(f"{flag} {v}")
+    swept = {"width", "height", "mode", "method", "step_size", "max_samples"}
+    # Every scene flag the user gave, also one equal to a default (it may override a
+    # material's default).
+    for k, v in given.items():
+        if k not in swept:
+            parts += field_flags(k, v)
     return " ".join(parts)
 
 
@@ -304,14 +308,13 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise UsageError(f"bad value --target-size {args.target_size!r}: {e}") from None
     paths = output_paths(args)
-    first = next(iter(mats.values()))
-    base = scene_from_args(args, first.defaults)
+    given = given_scene(args)
     from .. import textures
 
     tmat = mats.get(textures.builtin_names()[0]) or textures.load_material(
         textures.builtin_names()[0]
     )
-    command = canonical_command(cfg, base)
+    command = canonical_command(cfg, given)
     progress = False if args.no_progress else None
 
     from tqdm import tqdm
@@ -323,7 +326,7 @@ def run(args: argparse.Namespace) -> int:
     print(report.header())
     res = sweep.run(
         cfg,
-        base,
+        given,
         mats,
         target_material=tmat,
         target_size=target_size,
@@ -358,6 +361,8 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"interrupted: {len(res.results)} of {len(res.points)} points measured", file=sys.stderr
         )
+    if not (args.csv and args.json and args.plot):
+        args.out.mkdir(exist_ok=True)
     files.write_csv(paths["csv"], res.results)
     files.write_json(paths["json"], res.document())
     why = plot.write_plot(paths["plot"], res.results, title=f"{dev.get('name')} - {command[:140]}")

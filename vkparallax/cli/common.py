@@ -1,19 +1,30 @@
-"""Flags shared by every subcommand that draws a scene (render, view, bench, compare):
-one definition, so names and defaults cannot drift between them (SPEC §1-4)."""
+"""Flags shared by every subcommand that draws a scene (render, view, bench, animate, batch,
+serve): one table, so names and defaults cannot drift between them (SPEC §1-4).
+
+Every scene flag defaults to None ("not given"); `given_scene(args)` collects the values the
+user gave and `vkparallax.scene.resolve` merges them over the material's defaults and SPEC's,
+so a given value wins even when it equals a default. Range checks are the Scene's own."""
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
-import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import UsageError, VkParallaxError
-from ..scene import METHODS, SAMPLES_FROM, SHADING_NORMALS, SHADOWS, SPECULAR_MODELS, Scene
+from ..errors import UsageError
+from ..scene import (
+    DEFAULTS,
+    METHODS,
+    SAMPLES_FROM,
+    SHADING_NORMALS,
+    SHADOWS,
+    SPECULAR_MODELS,
+    check_field,
+)
 from ..textures.sets import USER_HEIGHT_SCALE
-
-D = Scene()
+from ..vk.context import validation_requested
 
 
 def finite_float(text: str) -> float:
@@ -62,62 +73,202 @@ def size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+def integer(text: str) -> int:
+    """argparse type: an integer (its range is the Scene's to check)."""
     try:
-        v = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    v = integer(text)
     if v < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
     return v
 
 
 def _csv(v: tuple) -> str:
-    """A default as the user would type it (argparse applies `type` to string defaults)."""
     return ",".join(f"{c:g}" for c in v)
 
 
+@dataclass(frozen=True)
+class SceneFlag:
+    """One scene flag: the Scene field it sets (size sets width and height), its parser and
+    its help; `choices` for names, `boolean` for --x/--no-x switches."""
+
+    field: str
+    group: str
+    help: str
+    type: Callable[[str], object] | None = None
+    metavar: str | None = None
+    choices: tuple | None = None
+    boolean: bool = False
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.field.replace("_", "-")
+
+    def default_text(self) -> str:
+        if self.field == "size":
+            return f"{DEFAULTS['width']}x{DEFAULTS['height']}"
+        d = DEFAULTS[self.field]
+        if self.field == "height_scale":
+            return f"the material's, {USER_HEIGHT_SCALE} for user files"
+        if d is None:
+            return "none"
+        if isinstance(d, bool):
+            return "on" if d else "off"
+        return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
+
+
+_CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
+    "scene (SPEC §1)",
+    "material and textures",
+    "modes and shading (SPEC §2)",
+    "marching (SPEC §3)",
+    "self-shadowing",
+)
+
+SCENE_FLAGS: tuple[SceneFlag, ...] = (
+    SceneFlag("size", _CAM, "image size in pixels", size, "WxH"),
+    SceneFlag("eye", _CAM, "camera position", vec3, "X,Y,Z"),
+    SceneFlag("target", _CAM, "point the camera looks at", vec3, "X,Y,Z"),
+    SceneFlag("fov", _CAM, "vertical field of view in degrees", finite_float, "DEG"),
+    SceneFlag("light", _CAM, "world direction from the surface toward the light", vec3, "X,Y,Z"),
+    SceneFlag(
+        "background",
+        _CAM,
+        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
+        color3,
+        "R,G,B",
+    ),
+    SceneFlag(
+        "height_scale",
+        _MAT,
+        "depth of height 0 below the polygon, in UV units",
+        finite_float,
+        "F",
+    ),
+    SceneFlag("tiling", _MAT, "texture repeats across the quad", finite_float, "F"),
+    SceneFlag(
+        "mode",
+        _SHADE,
+        "0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
+        integer,
+        choices=(0, 1, 2, 3),
+    ),
+    SceneFlag(
+        "shading_normal",
+        _SHADE,
+        "shade with the bumped normal or the surface normal (0,0,1)",
+        choices=SHADING_NORMALS,
+    ),
+    SceneFlag("specular", _SHADE, "the specular term", boolean=True),
+    SceneFlag(
+        "specular_model", _SHADE, "Blinn-Phong (N.H) or Phong (R.E)", choices=SPECULAR_MODELS
+    ),
+    SceneFlag("specular_strength", _SHADE, "specular weight ks", finite_float, "KS"),
+    SceneFlag("shininess", _SHADE, "specular exponent", finite_float, "P"),
+    SceneFlag("ambient", _SHADE, "ambient weight", finite_float, "W"),
+    SceneFlag("diffuse", _SHADE, "diffuse weight", finite_float, "W"),
+    SceneFlag(
+        "method",
+        _MARCH,
+        "marching method (docs/methods.md): pom (SPEC's default), offset (one tap, offset "
+        "limiting), steep (layers, no refinement), relief (layers + binary refinement), "
+        "secant (layers + secant refinement), cone (cone stepping, never skips a hit), "
+        "exact (max-mip traversal: the exact hit of SPEC §1)",
+        choices=METHODS,
+    ),
+    SceneFlag("min_samples", _MARCH, "samples when looking straight down", integer, "N"),
+    SceneFlag("max_samples", _MARCH, "samples at grazing angles", integer, "N"),
+    SceneFlag(
+        "step_size",
+        _MARCH,
+        "fixed step (n = ceil(1/S)) instead of the view-angle sample count",
+        finite_float,
+        "S",
+    ),
+    SceneFlag(
+        "refine_steps",
+        _MARCH,
+        "relief: binary refinement steps; secant: at most N secant steps (early exit)",
+        integer,
+        "N",
+    ),
+    SceneFlag(
+        "samples_from",
+        _MARCH,
+        "sample count from the view angle (SPEC §3) or from the screen-space footprint (one "
+        "sample per pixel the ray's path covers, within --min/--max-samples)",
+        choices=SAMPLES_FROM,
+    ),
+    SceneFlag(
+        "lod_threshold",
+        _MARCH,
+        "height-map mip level past which parallax fades to bump mapping (over the last level "
+        "before it, as in Tatarchuk's POM)",
+        finite_float,
+        "L",
+    ),
+    SceneFlag(
+        "silhouette",
+        _MARCH,
+        "rays that leave the quad's texture before their hit show the background (for "
+        "materials that do not tile: the quad's edge shows the relief's profile)",
+        boolean=True,
+    ),
+    SceneFlag(
+        "shadows",
+        _SHADOW,
+        "march from the hit toward the light: hard (binary) or soft (Tatarchuk's penumbra); "
+        "shadows darken diffuse and specular only",
+        choices=SHADOWS,
+    ),
+    SceneFlag(
+        "shadow_softening",
+        _SHADOW,
+        "soft shadows: how fast an occluder darkens (larger is harder)",
+        finite_float,
+        "F",
+    ),
+)
+"""Every scene flag, in --help order (one per Scene field; --size sets width and height)."""
+
+
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
-    """The scene flags of SPEC §1-3 plus material and device selection."""
-    g = p.add_argument_group("scene (SPEC §1)")
-    g.add_argument(
-        "--size",
-        type=size,
-        default=f"{D.width}x{D.height}",
-        metavar="WxH",
-        help="image size in pixels",
-    )
-    g.add_argument("--eye", type=vec3, default=_csv(D.eye), metavar="X,Y,Z", help="camera position")
-    g.add_argument(
-        "--target",
-        type=vec3,
-        default=_csv(D.target),
-        metavar="X,Y,Z",
-        help="point the camera looks at",
-    )
-    g.add_argument(
-        "--fov",
-        type=finite_float,
-        default=D.fov,
-        metavar="DEG",
-        help="vertical field of view in degrees",
-    )
-    g.add_argument(
-        "--light",
-        type=vec3,
-        default=_csv(D.light),
-        metavar="X,Y,Z",
-        help="world direction from the surface toward the light",
-    )
-    g.add_argument(
-        "--background",
-        type=color3,
-        default=_csv(D.background),
-        metavar="R,G,B",
-        help="colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
-    )
-    g = p.add_argument_group("material and textures")
+    """The scene flags of SPEC §1-3 (defaults None: not given) plus material selection."""
+    groups: dict[str, argparse._ArgumentGroup] = {}
+
+    def group(name: str) -> argparse._ArgumentGroup:
+        if name not in groups:
+            groups[name] = p.add_argument_group(name)
+        return groups[name]
+
+    for f in SCENE_FLAGS:
+        g = group(f.group)
+        text = f"{f.help} (default: {f.default_text()})"
+        if f.boolean:
+            g.add_argument(
+                f.flag, dest=f.field, action=argparse.BooleanOptionalAction, default=None, help=text
+            )
+        else:
+            g.add_argument(
+                f.flag,
+                dest=f.field,
+                type=f.type,
+                choices=f.choices,
+                metavar=f.metavar,
+                default=None,
+                help=text,
+            )
+        if f.field == "tiling":
+            _add_material_arguments(group(_MAT))
+
+
+def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
     g.add_argument(
         "--material",
         default=None,
@@ -148,134 +299,6 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--invert-height", action="store_true", help="the height input is a depth map (1 = deepest)"
     )
-    g.add_argument(
-        "--height-scale",
-        type=finite_float,
-        default=None,
-        metavar="F",
-        help="depth of height 0 below the polygon, in UV units "
-        "(default: the material's, 0.05 for user files)",
-    )
-    g.add_argument(
-        "--tiling",
-        type=finite_float,
-        default=D.tiling,
-        metavar="F",
-        help="texture repeats across the quad",
-    )
-    g = p.add_argument_group("modes and shading (SPEC §2)")
-    g.add_argument(
-        "--mode",
-        type=int,
-        choices=(0, 1, 2, 3),
-        default=D.mode,
-        help="0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
-    )
-    g.add_argument(
-        "--shading-normal",
-        choices=SHADING_NORMALS,
-        default=D.shading_normal,
-        help="shade with the bumped normal or the surface normal (0,0,1)",
-    )
-    g.add_argument(
-        "--no-specular", dest="specular", action="store_false", help="turn the specular term off"
-    )
-    g.add_argument(
-        "--specular-model",
-        choices=SPECULAR_MODELS,
-        default=D.specular_model,
-        help="Blinn-Phong (N.H) or Phong (R.E)",
-    )
-    g.add_argument(
-        "--specular-strength",
-        type=finite_float,
-        default=D.specular_strength,
-        metavar="KS",
-        help="specular weight ks",
-    )
-    g.add_argument(
-        "--shininess", type=finite_float, default=D.shininess, metavar="P", help="specular exponent"
-    )
-    g.add_argument(
-        "--ambient", type=finite_float, default=D.ambient, metavar="W", help="ambient weight"
-    )
-    g.add_argument(
-        "--diffuse", type=finite_float, default=D.diffuse, metavar="W", help="diffuse weight"
-    )
-    g = p.add_argument_group("marching (SPEC §3)")
-    g.add_argument(
-        "--method",
-        choices=METHODS,
-        default=D.method,
-        help="marching method (docs/methods.md): pom (SPEC's default), offset (one tap, "
-        "offset limiting), steep (layers, no refinement), relief (layers + binary "
-        "refinement), secant (layers + secant refinement), cone (cone stepping, never skips a "
-        "hit), exact (max-mip traversal: the exact hit of SPEC §1)",
-    )
-    g.add_argument(
-        "--min-samples",
-        type=positive_int,
-        default=D.min_samples,
-        metavar="N",
-        help="samples when looking straight down",
-    )
-    g.add_argument(
-        "--max-samples",
-        type=positive_int,
-        default=D.max_samples,
-        metavar="N",
-        help="samples at grazing angles",
-    )
-    g.add_argument(
-        "--step-size",
-        type=finite_float,
-        default=None,
-        metavar="S",
-        help="fixed step (n = ceil(1/S)) instead of the view-angle sample count",
-    )
-    g.add_argument(
-        "--refine-steps",
-        type=int,
-        default=D.refine_steps,
-        metavar="N",
-        help="relief: binary refinement steps; secant: at most N secant steps (early exit)",
-    )
-    g.add_argument(
-        "--samples-from",
-        choices=SAMPLES_FROM,
-        default=D.samples_from,
-        help="sample count from the view angle (SPEC §3) or from the screen-space footprint "
-        "(one sample per pixel the ray's path covers, within --min/--max-samples)",
-    )
-    g.add_argument(
-        "--lod-threshold",
-        type=finite_float,
-        default=D.lod_threshold,
-        metavar="L",
-        help="height-map mip level past which parallax fades to bump mapping (over the last "
-        "level before it, as in Tatarchuk's POM)",
-    )
-    g.add_argument(
-        "--silhouette",
-        action="store_true",
-        help="rays that leave the quad's texture before their hit show the background "
-        "(for materials that do not tile: the quad's edge shows the relief's profile)",
-    )
-    g = p.add_argument_group("self-shadowing")
-    g.add_argument(
-        "--shadows",
-        choices=SHADOWS,
-        default=D.shadows,
-        help="march from the hit toward the light: hard (binary) or soft (Tatarchuk's "
-        "penumbra); shadows darken diffuse and specular only",
-    )
-    g.add_argument(
-        "--shadow-softening",
-        type=finite_float,
-        default=D.shadow_softening,
-        metavar="F",
-        help="soft shadows: how fast an occluder darkens (larger is harder)",
-    )
 
 
 def add_device_arguments(p: argparse.ArgumentParser) -> None:
@@ -289,46 +312,23 @@ def add_device_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--validate",
         action="store_true",
-        default=os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0"),
+        default=validation_requested(),
         help="enable the Khronos validation layer (also VKPARALLAX_VALIDATE=1)",
     )
 
 
-def scene_from_args(args: argparse.Namespace, material_defaults: dict | None = None) -> Scene:
-    """A validated Scene from parsed flags. Material defaults fill flags left at default."""
-    fields = {
-        "width": args.size[0],
-        "height": args.size[1],
-        "eye": args.eye,
-        "target": args.target,
-        "fov": args.fov,
-        "light": args.light,
-        "background": args.background,
-        "mode": args.mode,
-        "method": args.method,
-        "min_samples": args.min_samples,
-        "max_samples": args.max_samples,
-        "step_size": args.step_size,
-        "height_scale": args.height_scale,
-        "tiling": args.tiling,
-        "specular": args.specular,
-        "specular_model": args.specular_model,
-        "specular_strength": args.specular_strength,
-        "shininess": args.shininess,
-        "ambient": args.ambient,
-        "diffuse": args.diffuse,
-        "shading_normal": args.shading_normal,
-        "refine_steps": args.refine_steps,
-        "samples_from": args.samples_from,
-        "lod_threshold": args.lod_threshold,
-        "silhouette": args.silhouette,
-        "shadows": args.shadows,
-        "shadow_softening": args.shadow_softening,
-    }
-    for k, v in (material_defaults or {}).items():
-        if k in fields and fields[k] == getattr(D, k):
-            fields[k] = v
-    return Scene(**fields).validated()
+def given_scene(args: argparse.Namespace) -> dict[str, object]:
+    """The Scene fields the user gave on the command line (flags left out are absent)."""
+    out: dict[str, object] = {}
+    for f in SCENE_FLAGS:
+        v = getattr(args, f.field, None)
+        if v is None:
+            continue
+        if f.field == "size":
+            out["width"], out["height"] = v
+        else:
+            out[f.field] = v
+    return out
 
 
 def material_from_args(args: argparse.Namespace) -> object:
@@ -341,37 +341,13 @@ def material_from_args(args: argparse.Namespace) -> object:
             raise UsageError("give either --material or --color/--normal/--height, not both")
         # The height scale also shapes a normal map derived from --height alone.
         hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
-        if not (math.isfinite(hs) and 0 <= hs <= 10):
-            raise UsageError(f"bad value --height-scale {hs}: expected a number between 0 and 10")
         return textures.material_from_files(
             color=args.color,
             normal=args.normal,
             height=args.height,
             normal_convention=args.normal_convention,
             invert_height=args.invert_height,
-            height_scale=hs,
+            height_scale=check_field("height_scale", hs),
         )
     name = args.material or textures.builtin_names()[0]
     return textures.load_material(name)
-
-
-def atomic_write(path: Path, write: object) -> None:
-    """Call write(tmp_path) then rename onto `path`: nothing half-written is left behind."""
-    path = Path(path)
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"cannot write {path}: folder {parent} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=parent)
-    except OSError as e:
-        raise VkParallaxError(f"cannot write {path}: {e.strerror}") from None
-    os.close(fd)
-    try:
-        write(Path(tmp))  # type: ignore[operator]
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

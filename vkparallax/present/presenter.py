@@ -2,7 +2,7 @@
 
 A frame is one submit per scene: the single view (one scene at the window size) or the 2x2
 grid (the four modes at half size, each blitted into its quadrant, then the mode labels of
-`imageio.grid` copied on top, so a grid frame equals `vkparallax render --grid`). Each submit
+`output.grid` copied on top, so a grid frame equals `vkparallax render --grid`). Each submit
 records the Renderer's own dispatch (`record_compute`) followed by a blit into the acquired
 swapchain image; the first waits on the `acquired` semaphore, the last signals the image's
 `rendered` semaphore for the present. The Renderer has a single parameter block, so the host
@@ -19,16 +19,15 @@ import time
 
 import numpy as np
 
-from ..errors import VulkanError
-from ..imageio import grid as grid_image
-from ..renderer import Renderer
+from ..output import grid as grid_image
+from ..render import Renderer
 from ..scene import Scene
 from ..vk.resources import Buffer, image_barrier, pipeline_barrier
 from .swapchain import Swapchain
 
 
 def label_patches(cell_w: int, cell_h: int) -> list[tuple[int, int, np.ndarray]]:
-    """The opaque label boxes `imageio.grid` draws on each cell: (x, y, RGBA patch) in grid
+    """The opaque label boxes `output.grid` draws on each cell: (x, y, RGBA patch) in grid
     pixels. Found by drawing the grid over black and over white cells: the box covers what is
     under it, so its pixels are the same in both."""
     black = np.zeros((cell_h, cell_w, 4), np.uint8)
@@ -153,11 +152,7 @@ class Presenter:
         """Wait for the submit in flight (if any) and add its GPU time to the frame's."""
         if not self.in_flight:
             return
-        vk, lib = self.vk, self.vk.lib
-        res = lib.vkWaitForFences(self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000)
-        if res != vk.VK_SUCCESS:
-            raise VulkanError(f"vkWaitForFences(view frame) failed: VkResult {res}")
-        lib.vkResetFences(self.ctx.device, 1, self._fences)
+        self.ctx.wait(self._fences, "view frame")
         self.in_flight = False
         g = self.r.gpu_time_ms()
         self._gpu_ms = None if g is None or self._gpu_ms is None else self._gpu_ms + g
@@ -361,7 +356,5 @@ class Presenter:
             s.signalSemaphoreCount, s.pSignalSemaphores = 1, self._p_signal
         else:
             s.signalSemaphoreCount, s.pSignalSemaphores = 0, vk.ffi.NULL
-        res = vk.lib.vkQueueSubmit(self.ctx.queue, 1, self._submit, self.fence)
-        if res != vk.VK_SUCCESS:
-            raise VulkanError(f"vkQueueSubmit(view frame) failed: VkResult {res}")
+        self.ctx.submit(self._submit, self.fence, "view frame")
         self.in_flight = True

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..scene import Scene, camera, light_dir, pixel_rays
+from ..camera import camera, light_dir, pixel_rays
+from ..scene import Scene
 
 DOWN_EPS = 1e-6
 """A ray reaches the plane only if dir.y < -DOWN_EPS (the shader's test)."""
@@ -49,7 +50,7 @@ def to_tangent(v: np.ndarray) -> np.ndarray:
 def grid_dirs(scene: Scene, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Unit ray directions (len(rows), len(cols), 3) for pixel indices that may lie outside
     the image (the neighbours i = W or j = H that the ray differentials need). Same formula as
-    `scene.pixel_rays`, which a test checks."""
+    `camera.pixel_rays`, which a test checks."""
     cam = camera(scene)
     x = (2 * (cols + 0.5) / scene.width - 1) * cam.aspect * cam.tan_half_fov
     y = (1 - 2 * (rows + 0.5) / scene.height) * cam.tan_half_fov

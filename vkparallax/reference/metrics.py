@@ -202,7 +202,7 @@ def write_diff_image(
     image is [a | b | diff] side by side, for reading a failed test at a glance."""
     from PIL import Image
 
-    from ..cli.common import atomic_write
+    from ..output import atomic_write
 
     img = diff_image(a, b, magnify)
     if panels:

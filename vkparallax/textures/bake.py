@@ -17,9 +17,12 @@ disagree, as in any normal-map workflow). `strength` multiplies the slope on top
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..errors import UsageError
+from ..errors import InputError, UsageError
+from .io import LoadedImage
 
 KERNELS = ("sobel", "scharr", "central")
 """Derivative kernels: central difference [-1, 0, 1]/2, smoothed across by [1,2,1]/4 (Sobel)
@@ -192,3 +195,119 @@ def height_from_normals(normal: np.ndarray, *, kernel: str = "central") -> tuple
     if hi - lo < 1e-9:
         return np.ones((hgt, wid), np.float32), 0.0
     return ((z - lo) / (hi - lo)).astype(np.float32), hi - lo
+
+
+# --- a whole bake: what the input is, the missing maps, the seed's RGBA encoding -------------
+
+SOURCES = ("height", "color", "normal")
+
+
+def encode_normals(n: np.ndarray) -> np.ndarray:
+    """Unit normals -> RGB in [0, 1] as n * 0.5 + 0.5 (the texel encoding every normal map
+    here uses: built-in materials, uploads and `bake` output)."""
+    return np.clip(np.asarray(n) * 0.5 + 0.5, 0.0, 1.0)
+
+
+def detect_source(mode: str, pixels: np.ndarray) -> tuple[str, str]:
+    """(what a decoded image is -- height, normal or color -- and why): grey is a height,
+    RGB that decodes to unit vectors pointing up is a normal map, grey stored as RGB is a
+    height, anything else a colour image."""
+    if mode in ("L", "LA"):
+        return "height", "greyscale"
+    rgb = pixels[..., :3].astype(np.float64) * 2 - 1
+    length = np.linalg.norm(rgb, axis=-1)
+    if np.median(np.abs(length - 1)) < 0.06 and np.mean(rgb[..., 2] > 0.2) > 0.95:
+        return "normal", "its RGB decodes to unit vectors pointing up"
+    if np.ptp(pixels[..., :3], axis=-1).max() < 1.5 / 255:
+        return "height", "grey stored as RGB"
+    return "color", "colour that does not decode to normals"
+
+
+def quantise(a: np.ndarray, bits: int) -> np.ndarray:
+    """[0, 1] floats -> uint8 (bits 8) or uint16 (bits 16) texels, rounded."""
+    top = 65535 if bits == 16 else 255
+    return np.clip(np.rint(a * top), 0, top).astype(np.uint16 if bits == 16 else np.uint8)
+
+
+def encode_normal_height(
+    normals: np.ndarray, height: np.ndarray, *, convention: str = "directx", bits: int = 8
+) -> np.ndarray:
+    """The seed's normal+height texture: (H, W, 4) texels, normals in RGB (`convention`'s
+    green axis), height in A (1 = top)."""
+    enc = np.empty(height.shape + (4,), np.float64)
+    enc[..., :3] = encode_normals(normals)
+    if convention == "opengl":
+        enc[..., 1] = 1.0 - enc[..., 1]
+    enc[..., 3] = np.clip(height, 0, 1)
+    return quantise(enc, bits)
+
+
+def decode_normals(img: LoadedImage, convention: str = "directx") -> np.ndarray:
+    """Unit DirectX-convention normals (H, W, 3) from a decoded RGB(A) normal map."""
+    if img.mode in ("L", "LA"):
+        raise InputError(
+            f"cannot use normal map {img.path}: it is greyscale (expected RGB normals; "
+            "for a height map use --height)"
+        )
+    n = img.pixels[..., :3] * 2.0 - 1.0
+    if float(img.pixels[..., 2].max()) < 1.5 / 255:
+        # Two-channel (BC5-style) normal map: blue is empty, rebuild z from x and y.
+        n[..., 2] = np.sqrt(np.clip(1.0 - n[..., 0] ** 2 - n[..., 1] ** 2, 0.0, 1.0))
+    if convention == "opengl":
+        n[..., 1] = -n[..., 1]
+    return renormalise(n)
+
+
+@dataclass
+class Baked:
+    """The maps one bake made: unit normals (H, W, 3), height (H, W) in [0, 1], the height
+    scale they belong together at, whether the height has more than 8 bits of information,
+    and how it was done (for the user)."""
+
+    normals: np.ndarray
+    height: np.ndarray
+    height_scale: float
+    precise: bool
+    how: str
+
+
+def bake_maps(
+    img: LoadedImage,
+    source: str,
+    *,
+    height_scale: float = 0.05,
+    kernel: str | None = None,
+    strength: float = 1.0,
+    wrap: bool = True,
+    invert: bool = False,
+    blur: float = 1.0,
+    input_convention: str = "directx",
+) -> Baked:
+    """Normals and height from one decoded image that is a `source` (SOURCES): a height map
+    gives normals (kernel, default sobel), a colour image a guessed height first, a normal map
+    an integrated height (kernel: the one it was made with, default central) whose height
+    scale comes out of the integration."""
+    if source not in SOURCES:
+        raise UsageError(f"bad bake source {source!r}: expected one of {', '.join(SOURCES)}")
+    kernel = kernel or ("central" if source == "normal" else "sobel")
+    precise = img.bits > 8
+    if source == "normal":
+        n = decode_normals(img, input_convention)
+        h, height_scale = height_from_normals(n, kernel=kernel)
+        how = f"normals from the input, height integrated (Poisson, {kernel} operator)"
+        return Baked(n, h, height_scale, True, how)
+    px = img.pixels
+    if source == "height":
+        h = px[..., 0] if img.mode in ("L", "LA") else luminance(px[..., :3])
+        h = 1.0 - h if invert else h
+    else:
+        h = height_from_color(
+            px[..., :3] if px.shape[2] >= 3 else px[..., 0], blur=blur, invert=invert
+        )
+        precise = precise or blur > 0
+    n = normals_from_height(h, height_scale, strength=strength, kernel=kernel, wrap=wrap)
+    how = (
+        f"normals {kernel}, strength {strength:g}, "
+        f"{'wrap-around' if wrap else 'extrapolated'} borders"
+    )
+    return Baked(n, np.asarray(h, np.float32), height_scale, precise, how)

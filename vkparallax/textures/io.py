@@ -229,7 +229,7 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
     """Write (H, W[, C]) uint8/uint16 pixels; the format follows the extension.
 
     PNG keeps 16 bits; other formats are written at 8 bits. DDS: uncompressed, or BC1/BC3
-    (Pillow's encoder). Not atomic: wrap in cli.common.atomic_write."""
+    (Pillow's encoder). Not atomic: wrap in vkparallax.output.atomic_write."""
     path = Path(path)
     a = np.asarray(pixels)
     if a.ndim == 2:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bake import encode_normals
 from .mips import mip_chain
 
 
@@ -49,7 +50,6 @@ class Material:
     height: np.ndarray
     height_scale: float = 0.05
     height_bits: int = 8
-    tiling: float = 1.0
     description: str = ""
     defaults: dict = field(default_factory=dict)  # scene field -> default (e.g. max_samples)
     _levels: dict | None = field(default=None, repr=False, compare=False)
@@ -78,9 +78,9 @@ class Material:
 
 
 def _encode_normal(n: np.ndarray) -> np.ndarray:
-    """Unit normals -> RGBA in [0,1] as n*0.5+0.5 (alpha 1); the shader renormalises."""
+    """Unit normals -> RGBA in [0,1] (alpha 1); the shader renormalises."""
     out = np.ones(n.shape[:2] + (4,), np.float32)
-    out[..., :3] = np.clip(n * 0.5 + 0.5, 0.0, 1.0)
+    out[..., :3] = encode_normals(n)
     return out
 
 

@@ -25,7 +25,6 @@ A folder without a manifest is searched for files by name: *color*/*colour*/*alb
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -33,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, UsageError
-from .bake import luminance, normals_from_height, renormalise
+from .bake import decode_normals, luminance, normals_from_height
 from .io import FORMATS, LoadedImage, read_image
 from .material import Material
 
@@ -54,9 +53,9 @@ _NEUTRAL_GREY = 180
 
 
 def _scene_fields() -> set[str]:
-    from ..scene import Scene
+    from ..scene import FIELD_NAMES
 
-    return {f.name for f in dataclasses.fields(Scene)} - {"width", "height", "extra"}
+    return set(FIELD_NAMES) - {"width", "height"}
 
 
 def material_from_files(
@@ -132,22 +131,6 @@ def material_from_files(
     )
 
 
-def decode_normals(img: LoadedImage, convention: str = "directx") -> np.ndarray:
-    """Unit DirectX-convention normals (H, W, 3) from a decoded RGB(A) normal map."""
-    if img.mode in ("L", "LA"):
-        raise InputError(
-            f"cannot use normal map {img.path}: it is greyscale (expected RGB normals; "
-            "for a height map use --height)"
-        )
-    n = img.pixels[..., :3] * 2.0 - 1.0
-    if float(img.pixels[..., 2].max()) < 1.5 / 255:
-        # Two-channel (BC5-style) normal map: blue is empty, rebuild z from x and y.
-        n[..., 2] = np.sqrt(np.clip(1.0 - n[..., 0] ** 2 - n[..., 1] ** 2, 0.0, 1.0))
-    if convention == "opengl":
-        n[..., 1] = -n[..., 1]
-    return renormalise(n)
-
-
 def _rgba8(img: LoadedImage) -> np.ndarray:
     a = img.pixels
     if img.mode in ("L", "LA"):
@@ -213,8 +196,47 @@ _MANIFEST_KEYS = {
 }
 
 
+def manifest_defaults(defaults: object, where: str) -> dict:
+    """A manifest's [defaults] table, each value checked by the Scene's own rule (lists
+    become vectors); InputError naming the manifest and the key otherwise."""
+    from ..errors import SceneError
+    from ..scene import check_field
+
+    if not isinstance(defaults, dict):
+        raise InputError(f"bad {where}: [defaults] must be a table")
+    allowed = _scene_fields()
+    out = {}
+    for k, v in defaults.items():
+        if k not in allowed:
+            raise InputError(
+                f"bad {where}: unknown default {k!r} (expected Scene fields such "
+                "as height_scale, tiling, min_samples, max_samples, "
+                "specular_strength, shininess)"
+            )
+        try:
+            out[k] = check_field(k, tuple(v) if isinstance(v, list) else v)
+        except SceneError as e:
+            raise InputError(f"bad {where}: [defaults] {k} = {v!r}: {_expected(e)}") from None
+    if out.get("height_scale") is None:
+        out.pop("height_scale", None)
+    return out
+
+
+def _expected(e: Exception) -> str:
+    text = str(e)
+    return text[text.index("expected") :] if "expected" in text else text
+
+
+def _string(data: dict, key: str, where: str) -> str | None:
+    v = data.get(key)
+    if v is not None and not isinstance(v, str):
+        raise InputError(f"bad {where}: {key} = {v!r}: expected a string")
+    return v
+
+
 def material_from_manifest(path: str | Path) -> Material:
-    """Load the material a manifest describes (module docstring); paths are relative to it."""
+    """Load the material a manifest describes (module docstring); paths are relative to it.
+    Strict: an unknown key, a value of the wrong type or out of range is an InputError."""
     path = Path(path)
     data = _read_manifest(path)
     where = f"material manifest {path}"
@@ -224,47 +246,35 @@ def material_from_manifest(path: str | Path) -> Material:
             f"bad {where}: unknown key {sorted(unknown)[0]!r} (expected "
             f"{', '.join(sorted(_MANIFEST_KEYS))})"
         )
+    if "color" in data and "colour" in data:
+        raise InputError(f"bad {where}: both color and colour given (one colour map, please)")
     files: dict[str, Path | None] = {}
     for role in ("color", "normal", "height"):
-        v = data.get(role, data.get("colour") if role == "color" else None)
-        if v is not None and not isinstance(v, str):
-            raise InputError(f"bad {where}: {role} must be a file name, got {v!r}")
+        key = "colour" if role == "color" and "colour" in data else role
+        v = _string(data, key, where)
         files[role] = (path.parent / v) if v else None
     if not any(files.values()):
         raise InputError(f"bad {where}: expected at least one of color, normal, height")
-    defaults = data.get("defaults", {})
-    if not isinstance(defaults, dict):
-        raise InputError(f"bad {where}: [defaults] must be a table")
-    allowed = _scene_fields()
-    for k, v in defaults.items():
-        if k not in allowed:
-            raise InputError(
-                f"bad {where}: unknown default {k!r} (expected Scene fields such "
-                "as height_scale, tiling, min_samples, max_samples, "
-                "specular_strength, shininess)"
-            )
-        if isinstance(v, bool) or not isinstance(v, (int, float, str, list)):
-            raise InputError(f"bad {where}: default {k} = {v!r} is not a number or name")
+    defaults = manifest_defaults(data.get("defaults", {}), where)
     hs = defaults.get("height_scale", USER_HEIGHT_SCALE)
-    if not isinstance(hs, (int, float)) or not 0 <= hs <= 10:
-        raise InputError(f"bad {where}: height_scale {hs!r} (expected a number in 0..10)")
-    conv = data.get("normal_convention", "directx")
+    conv = _string(data, "normal_convention", where) or "directx"
     if conv not in CONVENTIONS:
         raise InputError(f"bad {where}: normal_convention {conv!r} (expected directx or opengl)")
+    invert = data.get("invert_height", False)
+    if not isinstance(invert, bool):
+        raise InputError(f"bad {where}: invert_height = {invert!r}: expected true or false")
+    name = _string(data, "name", where)
     m = material_from_files(
         color=files["color"],
         normal=files["normal"],
         height=files["height"],
         normal_convention=conv,
-        invert_height=bool(data.get("invert_height", False)),
-        name=str(
-            data.get("name") or (path.parent.name if path.name in MANIFEST_NAMES else path.stem)
-        ),
+        invert_height=invert,
+        name=name or (path.parent.name if path.name in MANIFEST_NAMES else path.stem),
         height_scale=float(hs),
-        description=str(data.get("description", "")),
+        description=_string(data, "description", where) or "",
     )
-    m.tiling = float(defaults.get("tiling", 1.0))
-    m.defaults = {k: (tuple(v) if isinstance(v, list) else v) for k, v in defaults.items()}
+    m.defaults = defaults
     return m
 
 

@@ -1,19 +1,26 @@
-"""The one place that imports the `vulkan` binding and turns its failures into our errors."""
+"""The one place that imports the `vulkan` binding and turns its failures into our errors.
+
+`require()` returns the binding behind a checking proxy: every `vk*` function (and every
+function got through vkGetInstanceProcAddr / vkGetDeviceProcAddr) raises `VulkanError`
+naming the call when it fails, so no failure surfaces as a bare binding exception. Structs,
+constants, `ffi` and `lib` pass through unchanged; hot paths that call `lib` directly check
+the VkResult themselves (`check`)."""
 
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+import functools
+from collections.abc import Callable, Iterator
 
 from ..errors import DeviceError, VulkanError
 
 try:
-    import vulkan as vk
+    import vulkan as _vk
 except OSError as _e:  # the binding is installed but libvulkan.so.1 is not
-    vk = None
+    _vk = None
     _IMPORT_ERROR: Exception | None = _e
 except ImportError as _e:
-    vk = None
+    _vk = None
     _IMPORT_ERROR = _e
 else:
     _IMPORT_ERROR = None
@@ -23,20 +30,76 @@ NO_DRIVER_HINT = (
     "(lavapipe, CPU) or your GPU vendor's driver"
 )
 
+_PROC_ADDR = ("vkGetInstanceProcAddr", "vkGetDeviceProcAddr")
+
+
+def _failure(call: str, exc: BaseException) -> VulkanError:
+    name = type(exc).__name__
+    err = VulkanError(f"{call} failed: {name}")
+    err.result = name
+    return err
+
+
+def _checked(name: str, fn: Callable) -> Callable:
+    exc_type = (_vk.VkException, _vk.VkError)  # status codes and error codes alike
+
+    @functools.wraps(fn)
+    def call(*args: object, **kwargs: object) -> object:
+        try:
+            out = fn(*args, **kwargs)
+        except exc_type as e:
+            raise _failure(name, e) from e
+        if name in _PROC_ADDR and callable(out):
+            proc = args[1] if len(args) > 1 else kwargs.get("pName", "extension function")
+            return _checked(str(proc), out)
+        return out
+
+    return call
+
+
+class _Checked:
+    """Attribute access to the binding with every vk* function wrapped (cached on first use)."""
+
+    def __init__(self, module: object) -> None:
+        self._module = module
+
+    def __getattr__(self, name: str) -> object:
+        attr = getattr(self._module, name)
+        if name.startswith("vk") and callable(attr):
+            attr = _checked(name, attr)
+        setattr(self, name, attr)
+        return attr
+
+
+_CHECKED = _Checked(_vk) if _vk is not None else None
+
 
 def require() -> object:
-    """The `vulkan` module, or DeviceError saying what to install."""
-    if vk is None:
+    """The checked `vulkan` binding, or DeviceError saying what to install."""
+    if _CHECKED is None:
         raise DeviceError(f"no Vulkan loader found ({_IMPORT_ERROR}): {NO_DRIVER_HINT}")
-    return vk
+    return _CHECKED
+
+
+def check(res: int, call: str) -> None:
+    """Raise VulkanError naming `call` unless the raw VkResult `res` is VK_SUCCESS."""
+    if res != 0:
+        exc = _vk.exception_codes.get(res)
+        name = exc.__name__ if exc is not None else f"VkResult {res}"
+        err = VulkanError(f"{call} failed: {name}")
+        err.result = name
+        raise err
 
 
 @contextlib.contextmanager
 def calling(what: str) -> Iterator[None]:
-    """Turn a binding exception into VulkanError naming the call that failed."""
+    """Name a group of calls in the error: a failure inside becomes '<what> failed: ...'."""
     try:
         yield
-    except Exception as e:
-        if vk is not None and isinstance(e, vk.VkException):
-            raise VulkanError(f"{what} failed: {type(e).__name__}") from e
-        raise
+    except VulkanError as e:
+        if getattr(e, "named", False):
+            raise
+        err = VulkanError(f"{what} failed: {getattr(e, 'result', e)}")
+        err.result = getattr(e, "result", None)
+        err.named = True
+        raise err from e

@@ -8,13 +8,16 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..errors import DeviceError, UsageError, ValidationError
-from .binding import NO_DRIVER_HINT, calling, require
+from ..errors import DeviceError, UsageError, ValidationError, VulkanError
+from .binding import NO_DRIVER_HINT, calling, check, require
 
 VALIDATION_LAYER = "VK_LAYER_KHRONOS_validation"
 
 # Every validation message of this process, in order: (severity, text). Tests fail on errors.
 VALIDATION_LOG: list[tuple[str, str]] = []
+
+WAIT_TIMEOUT_NS = 120_000_000_000
+"""Longest wait for one submit (a 4K frame with shadows on lavapipe stays far below)."""
 
 _TYPE_RANK = {"discrete": 0, "integrated": 1, "virtual": 2, "cpu": 3, "other": 4}
 
@@ -35,9 +38,12 @@ class DeviceInfo:
     max_image_dim: int
 
 
+VALIDATE_ENV = "VKPARALLAX_VALIDATE"
+
+
 def validation_requested() -> bool:
     """VKPARALLAX_VALIDATE=1 turns validation on everywhere (the test suite uses it)."""
-    return os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0")
+    return os.environ.get(VALIDATE_ENV, "") not in ("", "0")
 
 
 def _type_name(vk: object, t: int) -> str:
@@ -99,7 +105,8 @@ class Context:
         device_extensions: tuple[str, ...] = (),
     ) -> None:
         self.vk = vk = require()
-        self._destroyers: list[Callable[[], None]] = []
+        self._destroyers: dict[int, Callable[[], None]] = {}
+        self._next_key = 0
         self._closed = False
         self.validate = validation_requested() if validate is None else validate
         self.messages: list[tuple[str, str]] = []
@@ -114,14 +121,30 @@ class Context:
             raise
         self.properties = vk.vkGetPhysicalDeviceProperties(self.physical_device)
         self.max_image_dim = int(self.properties.limits.maxImageDimension2D)
-        self.max_group_count = tuple(
-            int(c) for c in self.properties.limits.maxComputeWorkGroupCount
-        )
 
     # -- ownership -------------------------------------------------------------------------
-    def own(self, destroy: Callable[[], None]) -> None:
-        """Register a destroy callback; called in reverse registration order on close()."""
-        self._destroyers.append(destroy)
+    def own(self, destroy: Callable[[], None]) -> int:
+        """Register a destroy callback, called in reverse registration order on close();
+        returns a key for `release`, which destroys the object early."""
+        key = self._next_key
+        self._next_key += 1
+        self._destroyers[key] = destroy
+        return key
+
+    def release(self, key: int) -> None:
+        """Destroy the object registered under `key` now (a second release is a no-op)."""
+        destroy = self._destroyers.pop(key, None)
+        if destroy is not None:
+            destroy()
+
+    @property
+    def owned(self) -> int:
+        """How many objects the context currently owns (bounded: released ones leave)."""
+        return len(self._destroyers)
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
 
     def close(self) -> None:
         """Wait for the device, destroy everything in reverse order. Idempotent."""
@@ -129,9 +152,12 @@ class Context:
             return
         self._closed = True
         if getattr(self, "device", None) is not None:
-            self.vk.vkDeviceWaitIdle(self.device)
+            try:
+                self.vk.vkDeviceWaitIdle(self.device)
+            except Exception:  # a lost device: destroy what we can anyway
+                pass
         while self._destroyers:
-            self._destroyers.pop()()
+            self._destroyers.pop(next(reversed(self._destroyers)))()
 
     def __enter__(self) -> Context:
         return self
@@ -202,15 +228,17 @@ class Context:
         )
         try:
             self.instance = vk.vkCreateInstance(info, None)
-        except vk.VkErrorIncompatibleDriver:
-            raise DeviceError(f"no Vulkan driver found: {NO_DRIVER_HINT}") from None
-        except vk.VkErrorExtensionNotPresent:
+        except VulkanError as e:
+            if e.result == "VkErrorIncompatibleDriver":
+                raise DeviceError(f"no Vulkan driver found: {NO_DRIVER_HINT}") from None
+            if e.result == "VkErrorExtensionNotPresent":
+                raise DeviceError(
+                    f"the Vulkan loader lacks instance extensions {', '.join(exts)}"
+                ) from None
             raise DeviceError(
-                f"the Vulkan loader lacks instance extensions {', '.join(exts)}"
-            ) from None
-        except vk.VkException as e:
-            raise DeviceError(
-                f"vkCreateInstance failed ({type(e).__name__}): {NO_DRIVER_HINT}"
+                f"the Vulkan driver setup is broken: vkCreateInstance failed ({e.result}); "
+                "check VK_DRIVER_FILES / VK_ICD_FILENAMES and the driver's ICD json, or "
+                + NO_DRIVER_HINT
             ) from None
         instance = self.instance
         self.own(lambda: vk.vkDestroyInstance(instance, None))
@@ -226,7 +254,7 @@ class Context:
         vk = self.vk
         try:
             self._physical = list(vk.vkEnumeratePhysicalDevices(self.instance))
-        except vk.VkException:
+        except VulkanError:
             self._physical = []
         infos = []
         for i, pd in enumerate(self._physical):
@@ -313,6 +341,31 @@ class Context:
             self.own(lambda: vk.vkFreeCommandBuffers(device, pool, 1, [cb]))
         return cb
 
+    def submit(self, submit: object, fence: object, what: str) -> None:
+        """vkQueueSubmit of a prepared `VkSubmitInfo[1]` (cffi) signalling `fence`."""
+        check(self.vk.lib.vkQueueSubmit(self.queue, 1, submit, fence), f"vkQueueSubmit({what})")
+
+    def wait(self, fences: object, what: str, *, polls: int = 0) -> None:
+        """Wait for a `VkFence[1]` (cffi) and reset it. `polls`: fence polls (each followed by
+        a yield) before a blocking wait -- a small frame is done before a sleeping thread
+        would be woken, and yielding keeps the poll from starving the driver's threads."""
+        vk, lib, dev = self.vk, self.vk.lib, self.device
+        res = vk.VK_NOT_READY
+        for _ in range(polls):
+            res = lib.vkGetFenceStatus(dev, fences[0])
+            if res != vk.VK_NOT_READY:
+                break
+            os.sched_yield()
+        if res == vk.VK_NOT_READY:
+            res = lib.vkWaitForFences(dev, 1, fences, vk.VK_TRUE, WAIT_TIMEOUT_NS)
+        check(res, f"vkWaitForFences({what})")
+        check(lib.vkResetFences(dev, 1, fences), f"vkResetFences({what})")
+
+    def submit_and_wait(self, submit: object, fences: object, what: str, *, polls: int = 0) -> None:
+        """Submit and wait for it: the one synchronous submit of vkparallax."""
+        self.submit(submit, fences[0], what)
+        self.wait(fences, what, polls=polls)
+
     def create_fence(self) -> object:
         """A fence owned by the context."""
         vk = self.vk
@@ -326,7 +379,8 @@ def list_devices() -> tuple[list[DeviceInfo], DeviceInfo | None, str]:
     """All devices, the one `auto` picks, and why (for `vkparallax devices`)."""
     ctx = Context.__new__(Context)
     ctx.vk = vk = require()
-    ctx._destroyers = []
+    ctx._destroyers = {}
+    ctx._next_key = 0
     ctx._closed = False
     ctx.validate = False
     ctx.device = None

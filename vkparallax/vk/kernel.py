@@ -3,6 +3,9 @@ layout, pipeline, and a descriptor pool to allocate its sets from."""
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..errors import VulkanError
 from .binding import calling
 from .context import Context
 from .spirv import Reflection, load_spirv, reflect
@@ -41,6 +44,8 @@ class ComputeKernel:
             "sampler": vk.VK_DESCRIPTOR_TYPE_SAMPLER,
         }
         self.types = {b.binding: kinds[b.kind] for b in self.reflection.bindings}
+        self.binding_of = {b.name: b.binding for b in self.reflection.bindings}
+        """Reflected name -> binding number (write_set binds by name)."""
         layout_bindings = [
             vk.VkDescriptorSetLayoutBinding(
                 binding=b,
@@ -95,8 +100,6 @@ class ComputeKernel:
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
-        import numpy as np
-
         vk, dev = self.ctx.vk, self.ctx.device
         data = np.array([v for _, v in key], dtype=np.int32)
         entries = [
@@ -142,12 +145,20 @@ class ComputeKernel:
         """Return a set to the pool."""
         self.ctx.vk.vkFreeDescriptorSets(self.ctx.device, self.pool, 1, [dset])
 
-    def write_set(self, dset: object, resources: dict[int, object]) -> None:
-        """Point bindings at resources: a Buffer (whole), an Image (storage, GENERAL layout),
-        or (Image, sampler) for a combined image sampler (SHADER_READ_ONLY layout)."""
+    def write_set(self, dset: object, resources: dict[str, object]) -> None:
+        """Point bindings, by their reflected names (see vk/spirv.py), at resources: a Buffer
+        (whole), an Image (storage, GENERAL layout), or (Image, sampler) for a combined image
+        sampler (SHADER_READ_ONLY layout)."""
         vk = self.ctx.vk
         keep, writes = [], []
-        for binding, res in resources.items():
+        for name, res in resources.items():
+            binding = self.binding_of.get(name)
+            if binding is None:
+                raise VulkanError(
+                    f"{self.name}.spv has no binding named {name!r} (it has "
+                    + ", ".join(sorted(self.binding_of))
+                    + ")"
+                )
             t = self.types[binding]
             w = {"dstSet": dset, "dstBinding": binding, "descriptorCount": 1, "descriptorType": t}
             if t in (vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER):

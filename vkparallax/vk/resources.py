@@ -8,16 +8,6 @@ import numpy as np
 from .binding import calling
 from .context import Context
 
-_FORMAT_BYTES = {
-    "R8G8B8A8_UNORM": 4,
-    "R8_UNORM": 1,
-    "R16_UNORM": 2,
-    "R16G16B16A16_UNORM": 8,
-    "R32_SFLOAT": 4,
-    "R32G32_SFLOAT": 8,
-    "R32G32B32A32_SFLOAT": 16,
-}
-
 
 def allocate_memory(ctx: Context, req: object, mtype: int) -> object:
     """Device memory for a VkMemoryRequirements `req` from memory type `mtype`."""
@@ -60,12 +50,13 @@ class Buffer:
         vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
         self._map = vk.vkMapMemory(ctx.device, self.memory, 0, self.size, 0)
         self.array = np.frombuffer(self._map, dtype=np.uint8, count=self.size)
-        ctx.own(self.destroy)
+        self._key = ctx.own(self._free)
 
     def destroy(self) -> None:
-        """Unmap and free (idempotent)."""
-        if self.buffer is None:
-            return
+        """Unmap and free now (idempotent; the context frees it on close otherwise)."""
+        self.ctx.release(self._key)
+
+    def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
         self.array = None
         vk.vkUnmapMemory(dev, self.memory)
@@ -123,7 +114,7 @@ class Image:
             ),
             None,
         )
-        ctx.own(self.destroy)
+        self._key = ctx.own(self._free)
 
     def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
         """A VkImageMemoryBarrier over the whole image (record it with pipeline_barrier)."""
@@ -132,9 +123,10 @@ class Image:
         )
 
     def destroy(self) -> None:
-        """Idempotent."""
-        if self.image is None:
-            return
+        """Free now (idempotent; the context frees it on close otherwise)."""
+        self.ctx.release(self._key)
+
+    def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
         vk.vkDestroyImageView(dev, self.view, None)
         vk.vkDestroyImage(dev, self.image, None)
@@ -163,7 +155,7 @@ class DeviceBuffer:
         mtype = ctx.memory_type(req.memoryTypeBits, vk.VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT)
         self.memory = allocate_memory(ctx, req, mtype)
         vk.vkBindBufferMemory(ctx.device, self.buffer, self.memory, 0)
-        ctx.own(self.destroy)
+        self._key = ctx.own(self._free)
         self.write(data)
 
     def write(self, data: np.ndarray) -> None:
@@ -191,9 +183,10 @@ class DeviceBuffer:
         return out
 
     def destroy(self) -> None:
-        """Idempotent."""
-        if self.buffer is None:
-            return
+        """Free now (idempotent; the context frees it on close otherwise)."""
+        self.ctx.release(self._key)
+
+    def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
         vk.vkDestroyBuffer(dev, self.buffer, None)
         vk.vkFreeMemory(dev, self.memory, None)
@@ -269,7 +262,7 @@ def pipeline_barrier(
     )
 
 
-def submit_once(ctx: Context, record: object) -> None:
+def submit_once(ctx: Context, record: object, *, what: str = "upload") -> None:
     """Record a one-shot command buffer with record(cb), submit it and wait."""
     vk = ctx.vk
     cb = ctx.allocate_command_buffer(owned=False)
@@ -280,12 +273,12 @@ def submit_once(ctx: Context, record: object) -> None:
         )
         record(cb)  # type: ignore[operator]
         vk.vkEndCommandBuffer(cb)
-        cbs = [cb]
-        with calling("vkQueueSubmit(upload)"):
-            vk.vkQueueSubmit(
-                ctx.queue, 1, [vk.VkSubmitInfo(commandBufferCount=1, pCommandBuffers=cbs)], fence
-            )
-            vk.vkWaitForFences(ctx.device, 1, [fence], vk.VK_TRUE, 60_000_000_000)
+        cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
+        submit = vk.ffi.new("VkSubmitInfo[1]")
+        submit[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+        submit[0].commandBufferCount = 1
+        submit[0].pCommandBuffers = cbs
+        ctx.submit_and_wait(submit, vk.ffi.new("VkFence[1]", [fence]), what)
     finally:
         vk.vkDestroyFence(ctx.device, fence, None)
         vk.vkFreeCommandBuffers(ctx.device, ctx.command_pool, 1, [cb])

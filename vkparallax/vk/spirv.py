@@ -47,7 +47,7 @@ class Binding:
     set: int
     binding: int
     kind: str  # uniform_buffer | storage_buffer | combined_image_sampler | storage_image | ...
-    name: str
+    name: str  # a block's type name (Params, Tiles), an image's or sampler's variable name
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,11 @@ def reflect(code: bytes) -> Reflection:
             kind = "storage_buffer"
         else:
             kind = "uniform_buffer"
-        bindings.append(Binding(d.get(_DEC_SET, 0), d[_DEC_BINDING], kind, names.get(var, "")))
+        # Blocks are named by their type (`buffer Tiles { ... }`, instance often anonymous),
+        # images and samplers by their variable.
+        block = kind in ("uniform_buffer", "storage_buffer")
+        name = (names.get(pointee) if block else None) or names.get(var, "")
+        bindings.append(Binding(d.get(_DEC_SET, 0), d[_DEC_BINDING], kind, name))
     blocks = {}
     for tid, offs in offsets.items():
         blocks[names.get(tid, str(tid))] = [

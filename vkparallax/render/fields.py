@@ -15,14 +15,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reference.cone import CONE_MAX, RING, SAFETY, max_pyramid
-from .textures.material import TextureData
-from .vk.binding import calling
-from .vk.context import Context
-from .vk.kernel import ComputeKernel
-from .vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
+from ..heightfield import CONE_MAX, RING, SAFETY, max_pyramid
+from ..textures.material import TextureData
+from ..vk.context import Context
+from ..vk.kernel import ComputeKernel
+from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
+from .abi import CONE_LOCAL
 
-_CONE_LOCAL = 8  # glsl/cone.comp local_size_x/y
+CONE_DTYPE = np.dtype(
+    [
+        ("size", "<i4", (2,)),
+        ("levels", "<i4"),
+        ("ring", "<i4"),
+        ("cone_max", "<f4"),
+        ("safety", "<f4"),
+        ("global_top", "<f4"),
+        ("pad", "<f4"),
+    ]
+)
+"""glsl/cone.comp's `ConeParams` block (std140; a test checks the offsets against the SPIR-V)."""
 
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
@@ -117,14 +128,16 @@ class HeightFields:
         ctx, vk = self.ctx, self.ctx.vk
         if self._kernel is None:
             self._kernel = ComputeKernel(ctx, "cone", max_sets=2, specialization={})
-            self._params = Buffer(ctx, 32, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+            self._params = Buffer(ctx, CONE_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
             self._dset = self._kernel.allocate_set()
         w, h = f.size
-        p = self._params.array
-        p[0:16] = np.array([w, h, f.levels, RING], np.int32).view(np.uint8)
-        p[16:32] = np.array([CONE_MAX, SAFETY, f.global_top, 0.0], np.float32).view(np.uint8)
+        p = np.ndarray((), CONE_DTYPE, buffer=self._params.array)
+        p["size"], p["levels"], p["ring"] = (w, h), f.levels, RING
+        p["cone_max"], p["safety"], p["global_top"], p["pad"] = CONE_MAX, SAFETY, f.global_top, 0
         k = self._kernel
-        k.write_set(self._dset, {0: self._params, 1: f.cells, 2: f.nodes})
+        k.write_set(
+            self._dset, {"ConeParams": self._params, "HeightCells": f.cells, "MaxMip": f.nodes}
+        )
         after = vk.VkMemoryBarrier(
             srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT
         )
@@ -134,7 +147,7 @@ class HeightFields:
             vk.vkCmdBindDescriptorSets(
                 cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [self._dset], 0, None
             )
-            vk.vkCmdDispatch(cb, -(-w // _CONE_LOCAL), -(-h // _CONE_LOCAL), 1)
+            vk.vkCmdDispatch(cb, -(-w // CONE_LOCAL), -(-h // CONE_LOCAL), 1)
             pipeline_barrier(
                 vk,
                 cb,
@@ -143,8 +156,7 @@ class HeightFields:
                 memory=[after],
             )
 
-        with calling("cone map (glsl/cone.comp)"):
-            submit_once(ctx, record)
+        submit_once(ctx, record, what="cone map (glsl/cone.comp)")
         f.cones_ready = True
 
     def cone_map(self, f: HeightField) -> np.ndarray:

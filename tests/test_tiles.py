@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vkparallax.coverage import tiles
-from vkparallax.params import homography
-from vkparallax.scene import Scene, pixel_rays
+from vkparallax.camera import homography, pixel_rays
+from vkparallax.render.tiles import tiles
+from vkparallax.scene import Scene
 
 CAMERAS = [
     dict(),

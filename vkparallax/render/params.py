@@ -1,27 +1,26 @@
-"""The shader's parameter block (glsl/params.glsl), described once in Python as a numpy
-structured dtype with std140 offsets, and the packing of a Scene into it."""
+"""The render kernel's parameter block (glsl/params.glsl), described once in Python as a numpy
+structured dtype with std140 offsets (a test checks them against the SPIR-V), and the packing
+of a Scene into it."""
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
-from .scene import Scene, camera, light_dir
-
-F_BUMP = 1
-F_PARALLAX = 2
-F_SPECULAR = 4
-F_PHONG = 8
-F_FIXED_STEP = 16
-F_AUX = 32
-F_SHADOW_HARD = 64
-F_SHADOW_SOFT = 128
-F_SILHOUETTE = 256
-F_SAMPLES_FOOTPRINT = 512
-
-METHOD_IDS = {"pom": 0, "offset": 1, "steep": 2, "relief": 3, "secant": 4, "cone": 5, "exact": 6}
-"""--method name -> the shader's METHOD specialization constant (glsl/params.glsl M_*)."""
+from ..camera import homography, light_dir
+from ..scene import Scene
+from .abi import (
+    F_AUX,
+    F_BUMP,
+    F_FIXED_STEP,
+    F_PARALLAX,
+    F_PHONG,
+    F_SAMPLES_FOOTPRINT,
+    F_SHADOW_HARD,
+    F_SHADOW_SOFT,
+    F_SILHOUETTE,
+    F_SPECULAR,
+    METHOD_IDS,
+)
 
 _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))
@@ -41,30 +40,6 @@ _MEMBERS = [
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` block (std140, tightly packed here)."""
-
-SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_W, SPEC_TILE_H = 0, 1, 2, 3
-"""Specialization constant ids of glsl/params.glsl and render.comp."""
-
-
-@functools.lru_cache(maxsize=16)
-def homography(scene: Scene) -> np.ndarray:
-    """3x3 matrix M with q = M @ (x, y, 1) for pixel-space point (x, y) (pixel centre i+0.5):
-    uv = q[:2] / q[2] is where that point's ray meets the plane y = 0, and q[2] > 0 exactly
-    when the ray goes down to it (q[2] = -dir.y for the unnormalised ray direction)."""
-    cam = camera(scene)
-    t, a = cam.tan_half_fov, cam.aspect
-    w, h = scene.width, scene.height
-    # dir(x, y) = d0 + x * dx + y * dy (unnormalised), SPEC §1's image-plane point
-    dx = cam.right * (2 * a * t / w)
-    dy = -cam.up * (2 * t / h)
-    d0 = cam.forward - a * t * cam.right + t * cam.up
-    rows = np.stack([dx, dy, d0], axis=1)  # rows[k] = (dx[k], dy[k], d0[k])
-    e = cam.eye
-    hw = -rows[1]
-    half = scene.tiling / 2
-    hu = half * ((e[0] + 1) * hw + e[1] * rows[0])
-    hv = half * ((e[2] + 1) * hw + e[1] * rows[2])
-    return np.stack([hu, hv, hw])
 
 
 def flags(scene: Scene, *, aux: bool = False) -> int:

@@ -8,38 +8,30 @@ allocated per frame."""
 
 from __future__ import annotations
 
-import os
 import time
+import weakref
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
-from .cone import HeightFields
-from .coverage import tiles
-from .errors import UsageError
-from .hits import Hits
-from .params import (
-    PARAMS_DTYPE,
-    SPEC_FLAGS,
-    SPEC_METHOD,
-    SPEC_TILE_H,
-    SPEC_TILE_W,
-    homography,
-    pack,
-    specialization,
-)
-from .scene import Scene
-from .textures import Material
-from .vk.binding import calling
-from .vk.context import Context
-from .vk.kernel import ComputeKernel
-from .vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
+from ..camera import homography
+from ..errors import UsageError
+from ..hits import Hits
+from ..scene import Scene, height_scale_of
+from ..textures import Material
+from ..vk.context import Context
+from ..vk.kernel import ComputeKernel
+from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
+from .abi import SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_H, SPEC_TILE_W
+from .fields import HeightFields
+from .params import PARAMS_DTYPE, pack, specialization
+from .tiles import tiles
 
 TILE = (16, 4)
 """Work-group tile (local size) of glsl/render.comp, a specialization constant. Measured on
 llvmpipe at 1920x1080 (docs/performance.md)."""
-_POLLS = 200  # fence polls (with a yield between) before a blocking wait
+_POLLS = 200  # fence polls (with a yield between) before a blocking wait (Context.wait)
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
@@ -127,15 +119,15 @@ class _Frame:
         k.write_set(
             self.dset,
             {
-                0: r.params,
-                1: (mat.images["color"], r.sampler),
-                2: (mat.images["normal"], r.sampler),
-                3: (mat.images["height"], r.sampler),
-                4: tgt.image,
-                5: tgt.aux_image,
-                6: tgt.tile_buffer,
-                7: mat.field.cells,
-                8: mat.field.nodes,
+                "Params": r.params,
+                "color_map": (mat.images["color"], r.sampler),
+                "normal_map": (mat.images["normal"], r.sampler),
+                "height_map": (mat.images["height"], r.sampler),
+                "out_image": tgt.image,
+                "aux_image": tgt.aux_image,
+                "Tiles": tgt.tile_buffer,
+                "HeightCells": mat.field.cells,
+                "MaxMip": mat.field.nodes,
             },
         )
         self.cb = ctx.allocate_command_buffer(owned=False)  # freed by destroy()
@@ -227,6 +219,8 @@ class Renderer:
         except BaseException:
             self.ctx.close()
             raise
+        # A Renderer dropped without close() or `with` still frees its device memory.
+        self._finalizer = weakref.finalize(self, self.ctx.close)
 
     def _setup(self) -> None:
         ctx, vk = self.ctx, self.ctx.vk
@@ -256,7 +250,7 @@ class Renderer:
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
         """Wait for the device and destroy every Vulkan object (idempotent)."""
-        self.ctx.close()
+        self._finalizer()
 
     def __enter__(self) -> Renderer:
         return self
@@ -303,11 +297,10 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant
         if self._packed is None or self._packed[0] != scene or self._packed[1] is not frame:
-            hs = material.height_scale if scene.height_scale is None else scene.height_scale
             pack(
                 self._params,
                 scene,
-                height_scale=hs,
+                height_scale=height_scale_of(scene, material),
                 sizes=frame.mat.sizes,
                 max_lod=16.0,
                 aux=aux,
@@ -408,27 +401,9 @@ class Renderer:
         the copy of the pixels out of the mapped readback buffer."""
         t0 = time.perf_counter()
         frame = self.prepare(scene, material, aux=aux)
-        vk, lib = self.ctx.vk, self.ctx.vk.lib
-        with calling("vkQueueSubmit"):
-            res = lib.vkQueueSubmit(self.ctx.queue, 1, frame.submit, self.fence)
-            if res != vk.VK_SUCCESS:
-                raise vk.exception_codes[res]
-            # Poll briefly before blocking: a small frame is done before a sleeping thread
-            # would be woken (lavapipe signals from its queue thread), and yielding keeps
-            # the poll from starving the driver's worker threads on a small machine.
-            res = vk.VK_NOT_READY
-            for _ in range(_POLLS):
-                res = lib.vkGetFenceStatus(self.ctx.device, self.fence)
-                if res != vk.VK_NOT_READY:
-                    break
-                os.sched_yield()
-            if res == vk.VK_NOT_READY:
-                res = lib.vkWaitForFences(
-                    self.ctx.device, 1, self._fences, vk.VK_TRUE, 120_000_000_000
-                )
-            if res != vk.VK_SUCCESS:
-                raise vk.exception_codes[res]
-            lib.vkResetFences(self.ctx.device, 1, self._fences)
+        # Polls first: lavapipe signals from its queue thread, a small frame is done before
+        # a sleeping thread would be woken.
+        self.ctx.submit_and_wait(frame.submit, self._fences, "frame", polls=_POLLS)
         gpu_ms = self.gpu_time_ms()
         self.last_timing = FrameTiming(gpu_ms, (time.perf_counter() - t0) * 1e3)
         if self.ctx.validate:

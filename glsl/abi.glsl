@@ -1,0 +1,27 @@
+// Generated from vkparallax/render/abi.py by `make shaders`: do not edit.
+// Feature bits (FLAGS), method ids (METHOD), specialization constant ids.
+#ifndef VKPARALLAX_ABI
+#define VKPARALLAX_ABI
+#define F_BUMP 1
+#define F_PARALLAX 2
+#define F_SPECULAR 4
+#define F_PHONG 8
+#define F_FIXED_STEP 16
+#define F_AUX 32
+#define F_SHADOW_HARD 64
+#define F_SHADOW_SOFT 128
+#define F_SILHOUETTE 256
+#define F_SAMPLES_FOOTPRINT 512
+#define M_POM 0
+#define M_OFFSET 1
+#define M_STEEP 2
+#define M_RELIEF 3
+#define M_SECANT 4
+#define M_CONE 5
+#define M_EXACT 6
+#define SPEC_FLAGS 0
+#define SPEC_METHOD 1
+#define SPEC_TILE_W 2
+#define SPEC_TILE_H 3
+#define CONE_LOCAL 8
+#endif

@@ -1,0 +1,233 @@
+"""Writing outputs, the one low module every command and library part writes files through:
+atomically (temp file beside the target + rename, so a failed or interrupted run leaves
+nothing half-written), all outputs of a command checked before any work and committed
+together (`Outputs`), a symlinked output written to its target (as editors do), and OS
+failures (no space, permission, a folder in the way) as one clear line.
+
+Also the image savers: PNG/JPEG/... by extension, the hit depth (.npy / 16-bit .png) and the
+labelled 2x2 grid of the seed's figure 4."""
+
+from __future__ import annotations
+
+import errno
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from .errors import UsageError, VkParallaxError
+
+MODE_LABELS = {
+    0: "0: no bump, no parallax",
+    1: "1: parallax only",
+    2: "2: bump only",
+    3: "3: bump + parallax",
+}
+
+DEPTH_PNG_MAX = 65534
+"""16-bit depth PNG: depth / height_scale * DEPTH_PNG_MAX; 65535 marks pixels off the quad."""
+
+
+def _os_reason(e: OSError) -> str:
+    if e.errno == errno.ENOSPC:
+        return "no space left on the device"
+    if e.errno in (errno.EACCES, errno.EPERM):
+        return "permission denied"
+    if e.errno == errno.EISDIR:
+        return "it is a folder"
+    if e.errno == errno.EROFS:
+        return "read-only file system"
+    return e.strerror or str(e)
+
+
+def target_of(path: Path) -> Path:
+    """Where writing `path` lands: a symlink's (final) target, so that the link survives."""
+    path = Path(path)
+    if path.is_symlink():
+        return Path(os.path.realpath(path))
+    return path
+
+
+def check_writable(path: Path, flag: str = "--output") -> Path:
+    """UsageError unless `path` can be written as a file: its folder exists and it is not a
+    folder itself. Returns the path that will actually be written (a symlink's target)."""
+    path = Path(path)
+    real = target_of(path)
+    parent = real.parent if str(real.parent) else Path(".")
+    if real.is_dir():
+        raise UsageError(f"bad value {flag} {path}: it is a folder, expected a file name")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {flag} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot write {flag} {path}: folder {parent} is not writable")
+    return real
+
+
+def _temp_beside(real: Path) -> Path:
+    parent = real.parent if str(real.parent) else Path(".")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{real.stem}-", suffix=real.suffix, dir=parent)
+    except OSError as e:
+        raise VkParallaxError(f"cannot write {real}: {_os_reason(e)}") from None
+    os.close(fd)
+    return Path(tmp)
+
+
+def _publish(tmp: Path, real: Path, shown: Path) -> None:
+    umask = os.umask(0)
+    os.umask(umask)
+    try:
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
+        os.replace(tmp, real)
+    except OSError as e:
+        raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
+
+
+def _write_temp(tmp: Path, write: Callable[[Path], object], shown: Path) -> None:
+    try:
+        write(tmp)
+    except OSError as e:
+        raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
+
+
+def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
+    """Call write(tmp_path) then rename onto `path` (a symlink's target): nothing
+    half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM)."""
+    path = Path(path)
+    real = check_writable(path, "output")
+    tmp = _temp_beside(real)
+    try:
+        _write_temp(tmp, write, path)
+        _publish(tmp, real, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+class Outputs:
+    """Every file one command writes, checked before any work (`add`), written to temp files
+    as the work produces them (`write`) and renamed into place together (`commit`) -- or all
+    removed if the command fails or is stopped (use as a context manager)."""
+
+    def __init__(self) -> None:
+        self._planned: dict[Path, tuple[str, Path]] = {}  # real path -> (flag, shown path)
+        self._temps: dict[Path, Path] = {}  # real path -> temp file
+
+    def add(self, path: Path | None, flag: str) -> Path | None:
+        """Plan an output (None: not asked for). UsageError when it cannot be written or is
+        the same file as another output of the command."""
+        if path is None:
+            return None
+        path = Path(path)
+        real = check_writable(path, flag)
+        key = Path(os.path.abspath(real))
+        if key in self._planned:
+            other = self._planned[key][0]
+            raise UsageError(f"bad value {flag} {path}: the same file as {other}")
+        self._planned[key] = (flag, path)
+        return path
+
+    def write(self, path: Path, write: Callable[[Path], object]) -> None:
+        """Write a planned output into its temp file (renamed by `commit`)."""
+        key = Path(os.path.abspath(target_of(Path(path))))
+        if key not in self._planned:
+            raise ValueError(f"Outputs.write: {path} was not planned with add()")
+        tmp = self._temps.get(key) or _temp_beside(key)
+        self._temps[key] = tmp
+        _write_temp(tmp, write, self._planned[key][1])
+
+    def commit(self) -> None:
+        """Rename every written temp file onto its target."""
+        for key, tmp in list(self._temps.items()):
+            _publish(tmp, key, self._planned[key][1])
+            del self._temps[key]
+
+    def abort(self) -> None:
+        """Remove every temp file (nothing of this command is left)."""
+        for tmp in self._temps.values():
+            tmp.unlink(missing_ok=True)
+        self._temps.clear()
+
+    def __enter__(self) -> Outputs:
+        return self
+
+    def __exit__(self, exc_type: object, *rest: object) -> None:
+        if exc_type is None:
+            try:
+                self.commit()
+            except BaseException:
+                self.abort()
+                raise
+        else:
+            self.abort()
+
+
+def image_format(path: Path, flag: str = "--output") -> str:
+    """The Pillow format for an output name (UsageError for an unknown extension)."""
+    fmt = Image.registered_extensions().get(Path(path).suffix.lower())
+    if fmt is None:
+        raise UsageError(
+            f"bad value {flag} {path}: expected an image name with an extension such as .png"
+        )
+    return fmt
+
+
+def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path], None]:
+    """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names."""
+    fmt = image_format(path)
+    img = Image.fromarray(np.ascontiguousarray(rgba), "RGBA")
+    if fmt in ("JPEG", "BMP"):
+        img = img.convert("RGB")
+    return lambda tmp: img.save(tmp, format=fmt)
+
+
+def save_image(rgba: np.ndarray, path: Path) -> None:
+    """Save (H, W, 4) uint8 to `path` (format from the extension), atomically."""
+    atomic_write(Path(path), image_writer(rgba, path))
+
+
+def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable[[Path], None]:
+    """A write(tmp) for per-pixel depth (H, W) float, UV units, NaN off the quad: .npy as is
+    (float32), .png as 16-bit grey normalised by height_scale (DEPTH_PNG_MAX)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        d = depth.astype(np.float32)
+
+        def write_npy(tmp: Path) -> None:
+            with open(tmp, "wb") as f:
+                np.save(f, d)
+
+        return write_npy
+    if suffix != ".png":
+        raise UsageError(f"bad value --depth-out {path}: expected a .png or .npy file name")
+    scale = DEPTH_PNG_MAX / height_scale if height_scale > 0 else 0.0
+    with np.errstate(invalid="ignore"):
+        q = np.clip(np.rint(np.nan_to_num(depth, nan=0.0) * scale), 0, DEPTH_PNG_MAX)
+    q = np.where(np.isfinite(depth), q, 65535).astype(np.uint16)
+    return lambda tmp: Image.fromarray(q).save(tmp, format="PNG")
+
+
+def grid(images: dict[int, np.ndarray], labels: dict[int, str] | None = None) -> np.ndarray:
+    """Four (H, W, 4) images in a labelled 2x2 grid (mode 0 top left, 3 bottom right)."""
+    labels = labels or MODE_LABELS
+    h, w = images[0].shape[:2]
+    out = Image.new("RGBA", (2 * w, 2 * h))
+    try:
+        font = ImageFont.load_default(size=max(12, h // 24))
+    except TypeError:  # Pillow < 10.1
+        font = ImageFont.load_default()
+    for k, im in images.items():
+        tile = Image.fromarray(im, "RGBA")
+        d = ImageDraw.Draw(tile)
+        pad = max(4, h // 60)
+        box = d.textbbox((pad, pad), labels[k], font=font)
+        d.rectangle(
+            (box[0] - pad // 2, box[1] - pad // 2, box[2] + pad // 2, box[3] + pad // 2),
+            fill=(0, 0, 0, 255),
+        )
+        d.text((pad, pad), labels[k], fill=(255, 255, 255, 255), font=font)
+        out.paste(tile, ((k % 2) * w, (k // 2) * h))
+    return np.asarray(out)

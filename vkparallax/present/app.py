@@ -1,0 +1,305 @@
+"""The interactive window of `vkparallax view` (GLFW + a Vulkan swapchain) running the same
+compute shader as `render` on the same device. Keys and mouse: `controls.py` (H or F1 in the
+window prints them). With no input the first frame equals `vkparallax render` with the same
+flags; `max_frames` and `screenshot` make it scriptable. cli/view.py parses the flags."""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import DeviceError, UsageError, VkParallaxError
+from ..scene import Scene, resolve
+
+TITLE_PERIOD_S = 0.25
+SMOOTHING = 0.1  # weight of the newest frame in the title's moving averages
+
+
+@dataclass
+class ViewOptions:
+    """How the window runs (everything but the scene): see `vkparallax view --help`."""
+
+    size: tuple[int, int] = (800, 600)
+    device: str = "auto"
+    validate: bool | None = None
+    vsync: bool = True
+    max_frames: int | None = None
+    screenshot: Path | None = None
+    screenshot_dir: Path = Path(".")
+    screenshot_source: str = "auto"
+    grid: bool = False
+
+
+class Materials:
+    """The texture sets the keys choose from (`names`, loaded once each: the Renderer caches
+    GPU copies by identity), starting at `start`, whose material is already loaded; the
+    scene of material i is `resolve(given, material i)`, what `render` would draw."""
+
+    def __init__(self, names: list[str], start: int, first: object, given: dict) -> None:
+        self.names, self.start, self.given = list(names), start, dict(given)
+        self._loaded: dict[int, object] = {start: first}
+
+    def __getitem__(self, i: int) -> object:
+        m = self._loaded.get(i)
+        if m is None:
+            from .. import textures
+
+            m = self._loaded[i] = textures.load_material(self.names[i])
+        return m
+
+    def base_scene(self, i: int) -> Scene:
+        """What `render` would draw with these flags and material i (size aside)."""
+        return resolve(self.given, self[i])
+
+
+class _Stats:
+    """Per-frame times (ms): smoothed for the title, all kept for the exit summary."""
+
+    def __init__(self) -> None:
+        self.samples: dict[str, list[float]] = {}
+        self.smooth: dict[str, float] = {}
+
+    def add(self, name: str, value: float | None) -> None:
+        if value is None:
+            return
+        self.samples.setdefault(name, []).append(value)
+        old = self.smooth.get(name)
+        self.smooth[name] = value if old is None else old + SMOOTHING * (value - old)
+
+    def median(self, name: str, skip: int = 0) -> float | None:
+        v = self.samples.get(name, [])[skip:]
+        return statistics.median(v) if v else None
+
+
+def next_shot(folder: Path) -> Path:
+    """The next free vkparallax-view-NNN.png in `folder`."""
+    if not folder.is_dir():
+        raise UsageError(f"bad value --screenshot-dir {folder}: expected an existing folder")
+    for n in range(1, 100_000):
+        p = folder / f"vkparallax-view-{n:03d}.png"
+        if not p.exists():
+            return p
+    raise UsageError(f"--screenshot-dir {folder} is full of screenshots")
+
+
+def _say(text: str) -> None:
+    print(text, flush=True)
+
+
+def run_view(opts: ViewOptions, mats: Materials) -> int:
+    """Open the window and run until Esc (or `max_frames`); returns the exit code."""
+    mats.base_scene(mats.start)  # scene errors before a window opens
+    return _View(opts, mats).run()
+
+
+class _View:
+    def __init__(self, opts: ViewOptions, mats: Materials) -> None:
+        from ..scene import METHODS
+        from .controls import Controls
+
+        self.opts, self.mats = opts, mats
+        self.controls = Controls(
+            mats.base_scene, mats.names, METHODS, material=mats.start, grid=opts.grid
+        )
+        self.stats = _Stats()
+        self.frames = 0
+        self.last_image = None
+        self.shot_paths: list[Path] = []  # P presses waiting for their frame
+
+    def run(self) -> int:
+        opts = self.opts
+        w, h = opts.size
+        from .window import Window
+
+        self.window = window = Window(w, h, self.controls.title())
+        try:
+            renderer = self._open(window)
+            ctx, failed = renderer.ctx, True
+            try:
+                self._loop()
+                failed = False
+            finally:
+                renderer.close()
+            if ctx.validate and not failed:
+                ctx.check_validation()  # e.g. objects left alive at vkDestroyDevice
+        finally:
+            window.close()
+        if opts.screenshot is not None:
+            from ..output import save_image
+
+            if self.last_image is None:
+                raise VkParallaxError("no frame was presented: nothing to save to --screenshot")
+            save_image(self.last_image, opts.screenshot)
+            _say(f"wrote {opts.screenshot}")
+        self._summary()
+        return 0
+
+    def _open(self, window: object) -> object:
+        """Renderer, surface, swapchain and presenter on --device. With `auto`, a device that
+        cannot present to this display (a GPU under Xvfb, say) gives way to the CPU one."""
+        from ..errors import VulkanError
+        from ..render import Renderer
+        from .presenter import Presenter
+        from .swapchain import SWAPCHAIN_EXTENSION, Swapchain
+
+        opts = self.opts
+        source = "" if opts.screenshot_source == "auto" else opts.screenshot_source
+        device = opts.device
+        while True:
+            renderer = Renderer(
+                device,
+                validate=opts.validate,
+                instance_extensions=window.required_instance_extensions(),
+                device_extensions=(SWAPCHAIN_EXTENSION,),
+            )
+            self.ctx = ctx = renderer.ctx
+            try:
+                surface = window.create_surface(ctx)
+                self.sc = Swapchain(ctx, surface, vsync=opts.vsync)
+                if source == "swapchain" and not self.sc.can_read:
+                    raise DeviceError(
+                        f"--screenshot-source swapchain: {ctx.info.name} does not allow reading "
+                        "swapchain images back here (use storage)"
+                    )
+                if not self.sc.create(*window.framebuffer_size()):
+                    window.wait(0.1)  # minimised from the start: the loop creates it later
+                self.presenter = Presenter(renderer, self.sc, read_from=source)
+                return renderer
+            except (DeviceError, VulkanError) as e:
+                renderer.close()
+                has_cpu = any(d.type == "cpu" for d in ctx.infos)
+                if device != "auto" or ctx.info.type == "cpu" or not has_cpu:
+                    raise
+                _say(f"note: {ctx.info.name} cannot present here ({e}); using --device cpu")
+                device = "cpu"
+
+    # -- the loop --------------------------------------------------------------------------------
+    def _loop(self) -> None:
+        opts, window, sc, pr = self.opts, self.window, self.sc, self.presenter
+        ctx = self.ctx
+        _say(
+            f"vkparallax view: {ctx.info.name}, {sc.format_name}, present {sc.present_mode_name},"
+            f" screenshots from the {pr.read_from} image; press H or F1 for the keys"
+        )
+        recreate, title_at, t_prev = self.sc.swapchain is None, 0.0, None
+        try:
+            while True:
+                window.poll()
+                action = self._events()
+                if action == "quit" or window.should_close():
+                    break
+                fb = window.framebuffer_size()
+                if fb[0] == 0 or fb[1] == 0:  # minimised: nothing to draw into
+                    window.wait(0.1)
+                    continue
+                if recreate or window.resized or sc.extent != fb:
+                    self._finish()
+                    window.resized = False
+                    if not sc.create(*fb):
+                        window.wait(0.1)
+                        continue
+                    recreate = False
+                tw = time.perf_counter()
+                self._finish()
+                t0 = time.perf_counter()
+                self.stats.add("wait", (t0 - tw) * 1e3)
+                index, suboptimal = sc.acquire()
+                t1 = time.perf_counter()
+                if index is None:
+                    recreate = True
+                    continue
+                shot = action == "screenshot"
+                if shot:
+                    self.shot_paths.append(next_shot(opts.screenshot_dir))
+                material = self.mats[self.controls.material]
+                pr.draw(
+                    index,
+                    self.controls.scenes(*sc.extent),
+                    material,
+                    readback=shot or opts.screenshot is not None,
+                )
+                t2 = time.perf_counter()
+                if not sc.present(index) or suboptimal:
+                    recreate = True
+                t3 = time.perf_counter()
+                self.frames += 1
+                self.stats.add("acquire", (t1 - t0) * 1e3)
+                self.stats.add("record", pr.record_ms)
+                self.stats.add("present", (t3 - t2) * 1e3)
+                if t_prev is not None:
+                    self.stats.add("frame", (t3 - t_prev) * 1e3)
+                t_prev = t3
+                if t3 - title_at > TITLE_PERIOD_S or shot:
+                    title_at = t3
+                    sm = self.stats.smooth
+                    window.set_title(self.controls.title(sm.get("gpu"), sm.get("frame")))
+                if opts.max_frames is not None and self.frames >= opts.max_frames:
+                    break
+        finally:
+            self._finish()
+
+    def _finish(self) -> None:
+        """Collect the frame in flight: its GPU time and any screenshot it was asked for."""
+        gpu, image = self.presenter.finish()
+        self.stats.add("gpu", gpu)
+        if self.ctx.validate:
+            self.ctx.check_validation()
+        if image is None:
+            return
+        self.last_image = image
+        if self.shot_paths:
+            from ..output import save_image
+
+            path = self.shot_paths.pop(0)
+            save_image(image, path)
+            _say(f"saved {path}")
+
+    def _events(self) -> str | None:
+        """Apply queued input in order; stop at a screenshot so that it shows exactly the
+        state of the keys pressed before it (the rest waits for the next frame)."""
+        from .controls import help_text
+
+        c, window, q = self.controls, self.window, self.window.events
+        while q:
+            ev = q.popleft()
+            kind = ev[0]
+            act = None
+            if kind == "key":
+                _, name, how, mods = ev
+                act = c.key(name, shift=window.shift_down(mods), repeat=how == "repeat")
+            elif kind == "button":
+                _, name, pressed, mods, x, y = ev
+                act = c.mouse_button(name, pressed, x, y, shift=window.shift_down(mods))
+            elif kind == "cursor":
+                act = c.cursor(ev[1], ev[2])
+            elif kind == "scroll":
+                act = c.scroll(ev[1])
+            if act == "help":
+                _say("vkparallax view keys:\n" + help_text())
+            elif act in ("quit", "screenshot"):
+                return act
+        return None
+
+    def _summary(self) -> None:
+        """One line of medians. `present` is the vkQueuePresentKHR call, which on lavapipe
+        also waits for the frame's dispatch (the compute runs on the queue's thread); `wait`
+        is the fence wait before the next frame; frame - GPU is what presenting costs."""
+        st = self.stats
+
+        def med(name: str) -> float | None:
+            return st.median(name, skip=1 if name == "gpu" else 0)
+
+        def fmt(v: float | None) -> str:
+            return "-" if v is None else f"{v:.2f}"
+
+        frame, gpu = med("frame"), med("gpu")
+        over = None if frame is None or gpu is None else frame - gpu
+        _say(
+            f"view: {self.frames} frames; median ms: frame {fmt(frame)}, GPU {fmt(gpu)} "
+            f"(frame - GPU {fmt(over)}); acquire {fmt(med('acquire'))}, record "
+            f"{fmt(med('record'))}, present {fmt(med('present'))}, wait {fmt(med('wait'))}"
+        )
+        sys.stdout.flush()

@@ -1,0 +1,60 @@
+"""The constants the compute shaders and Python share, defined once, here.
+
+`make shaders` writes them into glsl/abi.glsl (`python -m vkparallax.render.abi`) before
+compiling, and a test fails when the committed header differs from `glsl_header()`. The
+uniform blocks are numpy dtypes (params.py, fields.py) whose offsets a test checks against
+the SPIR-V; descriptors are bound by their reflected names (vk/kernel.py)."""
+
+from __future__ import annotations
+
+import sys
+
+from ..scene import METHODS
+
+F_BUMP = 1
+F_PARALLAX = 2
+F_SPECULAR = 4
+F_PHONG = 8
+F_FIXED_STEP = 16
+F_AUX = 32  # write hit uv/depth to the aux image
+F_SHADOW_HARD = 64
+F_SHADOW_SOFT = 128
+F_SILHOUETTE = 256
+F_SAMPLES_FOOTPRINT = 512
+
+SPEC_FLAGS = 0
+SPEC_METHOD = 1
+SPEC_TILE_W = 2
+SPEC_TILE_H = 3
+
+CONE_LOCAL = 8
+"""glsl/cone.comp's work-group side (local_size_x = local_size_y)."""
+
+FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
+"""Feature bits of the render kernel's FLAGS specialization constant."""
+
+SPEC_IDS = {k: v for k, v in globals().items() if k.startswith("SPEC_")}
+"""Specialization constant ids of glsl/render.comp."""
+
+METHOD_IDS = {name: i for i, name in enumerate(METHODS)}
+"""--method name -> the render kernel's METHOD specialization constant."""
+
+
+def glsl_header() -> str:
+    """The text of glsl/abi.glsl."""
+    lines = [
+        "// Generated from vkparallax/render/abi.py by `make shaders`: do not edit.",
+        "// Feature bits (FLAGS), method ids (METHOD), specialization constant ids.",
+        "#ifndef VKPARALLAX_ABI",
+        "#define VKPARALLAX_ABI",
+    ]
+    lines += [f"#define {k} {v}" for k, v in FLAGS.items()]
+    lines += [f"#define M_{name.upper()} {i}" for name, i in METHOD_IDS.items()]
+    lines += [f"#define {k} {v}" for k, v in SPEC_IDS.items()]
+    lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
+    lines.append("#endif")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.stdout.write(glsl_header())
