@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 import weakref
 from collections import OrderedDict
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +36,8 @@ _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Conte
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
+SLOTS = 2
+"""Frames in flight at most (`Renderer.frames`): one renders while the other is read back."""
 
 
 @dataclass
@@ -99,8 +102,26 @@ class _Target:
         self.indirect.destroy()
 
 
+class _Slot:
+    """One frame in flight: its parameter block, fence and timestamp queries. A frame's
+    targets (images, readback, tile list) and recorded command buffers belong to one slot, so
+    slot k+1 can render while slot k is read back (`Renderer.frames`)."""
+
+    def __init__(self, ctx: Context, index: int, query_pool: object | None) -> None:
+        vk = ctx.vk
+        self.index = index
+        self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+        self.block = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
+        self.fence = ctx.create_fence()
+        self.fences = vk.ffi.new("VkFence[1]", [self.fence])
+        self.query_pool, self.first_query = query_pool, 2 * index
+        self.packed: tuple | None = None  # (scene, frame) whose parameters are in the block
+        self.pending: _Frame | None = None  # submitted, not yet waited for
+        self.submitted_at = 0.0
+
+
 class _Frame:
-    """A descriptor set and a command buffer recorded for one (material, target)."""
+    """A descriptor set and a command buffer recorded for one (material, target, slot)."""
 
     def __init__(
         self,
@@ -109,9 +130,10 @@ class _Frame:
         tgt: _Target,
         spec: tuple[int, int],
         background: tuple[float, float, float],
+        slot: _Slot,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
-        self.mat, self.tgt, self.background = mat, tgt, background
+        self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
         self.pipeline = k.pipeline_for(
             {SPEC_FLAGS: spec[0], SPEC_METHOD: spec[1], SPEC_TILE_W: TILE[0], SPEC_TILE_H: TILE[1]}
         )
@@ -119,7 +141,7 @@ class _Frame:
         k.write_set(
             self.dset,
             {
-                "Params": r.params,
+                "Params": slot.params,
                 "color_map": (mat.images["color"], r.sampler),
                 "normal_map": (mat.images["normal"], r.sampler),
                 "height_map": (mat.images["height"], r.sampler),
@@ -224,28 +246,26 @@ class Renderer:
 
     def _setup(self) -> None:
         ctx, vk = self.ctx, self.ctx.vk
-        self.kernel = ComputeKernel(ctx, "render", max_sets=_MAX_FRAMES + 8)
+        self.kernel = ComputeKernel(ctx, "render", max_sets=SLOTS * _MAX_FRAMES + 8)
         self.sampler = create_sampler(ctx)
         self.fields = HeightFields(ctx)
-        self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
-        self._params = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
-        self.fence = ctx.create_fence()
-        self._fences = vk.ffi.new("VkFence[1]", [self.fence])
         self.query_pool = None
         if ctx.info.timestamps and ctx.timestamp_bits > 0:
             self.query_pool = vk.vkCreateQueryPool(
                 ctx.device,
-                vk.VkQueryPoolCreateInfo(queryType=vk.VK_QUERY_TYPE_TIMESTAMP, queryCount=2),
+                vk.VkQueryPoolCreateInfo(
+                    queryType=vk.VK_QUERY_TYPE_TIMESTAMP, queryCount=2 * SLOTS
+                ),
                 None,
             )
             pool, dev = self.query_pool, ctx.device
             ctx.own(lambda: vk.vkDestroyQueryPool(dev, pool, None))
             self._stamps = vk.ffi.new("uint64_t[2]")
+        self._slots: list[_Slot | None] = [None] * SLOTS
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
-        self._targets: dict[tuple[int, int, bool], _Target] = {}
+        self._targets: dict[tuple[int, int, bool, int], _Target] = {}
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
-        self._packed: tuple | None = None  # (scene, frame) whose parameters are in the block
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
@@ -267,8 +287,7 @@ class Renderer:
         """The frame as (H, W, 4) uint8 RGBA (a fresh array)."""
         t0 = time.perf_counter()
         frame = self._run(scene, material, aux=False)
-        t = frame.tgt
-        image = t.readback.array.reshape(t.h, t.w, 4).copy()
+        image = self._pixels(frame)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
@@ -277,7 +296,7 @@ class Renderer:
         t0 = time.perf_counter()
         frame = self._run(scene, material, aux=True)
         t = frame.tgt
-        image = t.readback.array.reshape(t.h, t.w, 4).copy()
+        image = self._pixels(frame)
         aux = t.aux_readback.array.view(np.float32).reshape(t.h, t.w, 4).copy()
         mask = aux[..., 3] > 0
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
@@ -285,20 +304,61 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
-    def prepare(self, scene: Scene, material: Material, *, aux: bool = False) -> _Frame:
-        """Get (or build) the frame for this material, size and variant, write the scene into
-        the parameter block and the covered tiles into the tile list. For presenters that
-        record their own command buffers: see `record_compute`; the frame's storage image is
-        `frame.tgt.image`."""
-        frame = self._frame(scene, material, aux)
+    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[np.ndarray]:
+        """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
+        uint8 array, in order, with the next frame already rendering on the device while the
+        caller handles this one (SLOTS in flight). `last_timing` is the yielded frame's."""
+        pending: list[tuple[_Frame, float]] = []
+        try:
+            for k, scene in enumerate(scenes):
+                slot = k % SLOTS
+                if len(pending) == SLOTS:
+                    yield self._collect(*pending.pop(0))
+                t0 = time.perf_counter()
+                frame = self.prepare(scene, material, slot=slot)
+                self._submit(frame)
+                pending.append((frame, t0))
+            while pending:
+                yield self._collect(*pending.pop(0))
+        finally:
+            for frame, _ in pending:  # a consumer that stopped early: let the device finish
+                self._wait(frame)
+
+    def _collect(self, frame: _Frame, t0: float) -> np.ndarray:
+        self._wait(frame)
+        image = self._pixels(frame)
+        self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
+        return image
+
+    def _pixels(self, frame: _Frame) -> np.ndarray:
+        t = frame.tgt
+        return t.readback.array.reshape(t.h, t.w, 4).copy()
+
+    def _slot(self, index: int) -> _Slot:
+        slot = self._slots[index]
+        if slot is None:
+            slot = self._slots[index] = _Slot(self.ctx, index, self.query_pool)
+        return slot
+
+    def prepare(
+        self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
+    ) -> _Frame:
+        """Get (or build) the frame for this material, size, variant and slot, write the scene
+        into the slot's parameter block and the covered tiles into the tile list. For
+        presenters that record their own command buffers: see `record_compute`; the frame's
+        storage image is `frame.tgt.image`."""
+        frame = self._frame(scene, material, aux, self._slot(slot))
+        s = frame.slot
+        if s.pending is not None:
+            raise RuntimeError(f"Renderer: slot {slot} still has a frame in flight")
         field = frame.mat.field
         if scene.method == "cone" and scene.parallax:
             self.fields.ensure_cones(field)  # once per height map, on first use
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
-        key = (scene, frame)  # the frame stands for material, size, variant
-        if self._packed is None or self._packed[0] != scene or self._packed[1] is not frame:
+        key = (scene, frame)  # the frame stands for material, size, variant, slot
+        if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
             pack(
-                self._params,
+                s.block,
                 scene,
                 height_scale=height_scale_of(scene, material),
                 sizes=frame.mat.sizes,
@@ -306,7 +366,7 @@ class Renderer:
                 aux=aux,
                 mip_levels=field.levels,
             )
-            self._packed = key
+            s.packed = key
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
         if view != tgt.tiles_view:
@@ -331,9 +391,10 @@ class Renderer:
         Afterwards the image is in GENERAL layout with shader writes pending: the caller adds
         its own barrier. The clear colour is recorded: frames are keyed by background."""
         vk, tgt = self.ctx.vk, frame.tgt
+        q = frame.slot.first_query
         if self.query_pool is not None:
-            vk.vkCmdResetQueryPool(cb, self.query_pool, 0, 2)
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, 0)
+            vk.vkCmdResetQueryPool(cb, self.query_pool, q, 2)
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, q)
         images = [tgt.image, tgt.aux_image]
         general = vk.VK_IMAGE_LAYOUT_GENERAL
         to_general = [
@@ -374,17 +435,20 @@ class Renderer:
         )
         vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 0)
         if self.query_pool is not None:
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, self.query_pool, 1)
+            vk.vkCmdWriteTimestamp(
+                cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, self.query_pool, q + 1
+            )
 
-    def gpu_time_ms(self) -> float | None:
-        """GPU time of the last completed dispatch from the timestamp queries (or None)."""
+    def gpu_time_ms(self, slot: int = 0) -> float | None:
+        """GPU time of the slot's last completed dispatch from the timestamp queries (or
+        None without timestamps)."""
         if self.query_pool is None:
             return None
         vk = self.ctx.vk
         vk.lib.vkGetQueryPoolResults(
             self.ctx.device,
             self.query_pool,
-            0,
+            2 * slot,
             2,
             16,
             self._stamps,
@@ -396,23 +460,36 @@ class Renderer:
         ticks = (self._stamps[1] - self._stamps[0]) & mask
         return ticks * self.ctx.info.timestamp_period * 1e-6
 
-    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
-        """Prepare, submit, wait. `last_timing.wall_ms` is refined by the caller to include
-        the copy of the pixels out of the mapped readback buffer."""
-        t0 = time.perf_counter()
-        frame = self.prepare(scene, material, aux=aux)
+    def _submit(self, frame: _Frame) -> None:
+        frame.slot.pending = frame
+        self.ctx.submit(frame.submit, frame.slot.fence, "frame")
+
+    def _wait(self, frame: _Frame) -> None:
+        """Wait for the slot's frame; sets last_timing (GPU time, wall from prepare)."""
+        s = frame.slot
+        if s.pending is None:
+            return
         # Polls first: lavapipe signals from its queue thread, a small frame is done before
         # a sleeping thread would be woken.
-        self.ctx.submit_and_wait(frame.submit, self._fences, "frame", polls=_POLLS)
-        gpu_ms = self.gpu_time_ms()
-        self.last_timing = FrameTiming(gpu_ms, (time.perf_counter() - t0) * 1e3)
+        try:
+            self.ctx.wait(s.fences, "frame", polls=_POLLS)
+        finally:
+            s.pending = None
+        self.last_timing = FrameTiming(self.gpu_time_ms(s.index), 0.0)
         if self.ctx.validate:
             self.ctx.check_validation()
+
+    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+        """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
+        include the copy of the pixels out of the mapped readback buffer."""
+        frame = self.prepare(scene, material, aux=aux)
+        self._submit(frame)
+        self._wait(frame)
         return frame
 
-    def _frame(self, scene: Scene, material: Material, aux: bool) -> _Frame:
+    def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> _Frame:
         spec = specialization(scene, aux=aux)
-        key = (id(material), scene.width, scene.height, aux, spec, scene.background)
+        key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         frame = self._frames.get(key)
         if frame is not None:
             self._frames.move_to_end(key)
@@ -424,19 +501,19 @@ class Renderer:
                 f"{lim}x{lim} on {self.device_name}"
             )
         mat = self._material(material)
-        tkey = (scene.width, scene.height, aux)
+        tkey = (scene.width, scene.height, aux, slot.index)
         tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
             tgt = _Target(self.ctx, scene.width, scene.height, aux)
         self._targets[tkey] = tgt
-        while len(self._targets) > _MAX_TARGETS:
+        while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background)
+        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
 
-    def _drop_target(self, tkey: tuple[int, int, bool]) -> None:
+    def _drop_target(self, tkey: tuple[int, int, bool, int]) -> None:
         """Free the least recently used size's target and the frames recorded for it (the
         caller has waited for the GPU: frames are synchronous or waited on before prepare)."""
         tgt = self._targets.pop(tkey)
