@@ -3,7 +3,7 @@ SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
 APT_PACKAGES := mesa-vulkan-drivers libvulkan1 glslang-tools spirv-tools vulkan-validationlayers \
-	vulkan-tools xvfb xdotool libegl1 libegl-mesa0 libgl1-mesa-dri
+	vulkan-tools xvfb xdotool libegl1 libegl-mesa0 libgl1-mesa-dri chromium chromium-driver
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 GLSL_SRC := $(wildcard glsl/*.comp)
 GLSL_INC := $(filter-out glsl/abi.glsl,$(wildcard glsl/*.glsl))
@@ -31,7 +31,7 @@ system:
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -m pip install -q -e '.[dev,cluster]'
 	touch $@
 
 venv: $(VENV)/.installed

@@ -13,7 +13,18 @@ import sys
 from .. import signals
 from ..errors import UsageError, VkParallaxError
 
-SUBCOMMANDS = ["render", "devices", "compare", "bench", "view", "bake", "materials"]
+SUBCOMMANDS = [
+    "render",
+    "animate",
+    "batch",
+    "serve",
+    "view",
+    "bench",
+    "bake",
+    "compare",
+    "devices",
+    "materials",
+]
 
 _NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
 """A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
