@@ -7,11 +7,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import re
 import sys
 
 from .. import signals
-from ..errors import UsageError, VkParallaxError
+from ..errors import VkParallaxError
+from ..flags import ArgumentParser
 
 SUBCOMMANDS = [
     "render",
@@ -26,21 +26,8 @@ SUBCOMMANDS = [
     "materials",
 ]
 
-_NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
-"""A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
-misses the last two and reads them as options)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that raises UsageError (one line, exit 2) instead of printing usage, and takes
-    negative numbers and vectors after a space (`--light -1,1,0`)."""
-
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
-        self._negative_number_matcher = _NEGATIVE
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise UsageError(f"{self.prog}: {message}")
+_Parser = ArgumentParser
+"""argparse raising UsageError, taking negative numbers after a space (vkparallax.flags)."""
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter):

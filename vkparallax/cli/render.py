@@ -8,6 +8,7 @@ from pathlib import Path
 from ..errors import UsageError
 from .common import (
     add_device_arguments,
+    add_render_options,
     add_scene_arguments,
     given_scene,
     material_from_args,
@@ -26,25 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="OUT.png",
         help="output image (written atomically)",
     )
-    p.add_argument(
-        "--grid",
-        action="store_true",
-        help="the four modes 0-3 in one labelled 2x2 image (each cell --size)",
-    )
-    p.add_argument(
-        "--backend",
-        choices=("vulkan", "reference"),
-        default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md",
-    )
-    p.add_argument(
-        "--depth-out",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="also write the hit's depth per pixel: FILE.npy (float32, UV units, NaN off the "
-        "quad) or FILE.png (16-bit grey, depth / height_scale * 65534, 65535 off the quad)",
-    )
+    add_render_options(p)
     add_device_arguments(p)
     add_scene_arguments(p)
 

@@ -1,0 +1,381 @@
+"""The scene flags of SPEC §1-4 as one table, and the argparse pieces that read them: shared by
+every subcommand that draws a scene (render, view, bench, animate, batch, serve) and by batch
+job files, whose jobs are `render` flags parsed with this same table -- so names, defaults
+and checks cannot drift between them. A low module (no import of vkparallax.cli): the CLI's
+cli/common re-exports it.
+
+Every scene flag defaults to None ("not given"); `given_scene(args)` collects the values the
+user gave and `vkparallax.scene.resolve` merges them over the material's defaults and SPEC's,
+so a given value wins even when it equals a default. Range checks are the Scene's own."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import UsageError
+from .scene import (
+    DEFAULTS,
+    METHODS,
+    SAMPLES_FROM,
+    SHADING_NORMALS,
+    SHADOWS,
+    SPECULAR_MODELS,
+    check_field,
+)
+from .textures.sets import USER_HEIGHT_SCALE
+
+NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
+"""A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
+misses the last two and reads them as options)."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse that raises UsageError (one line, exit 2) instead of printing usage and
+    exiting, and takes negative numbers and vectors after a space (`--light -1,1,0`). The
+    CLI's parsers and the parser of a batch job's flags are both this class."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        self._negative_number_matcher = NEGATIVE
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite number."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def vec3(text: str) -> tuple[float, float, float]:
+    """argparse type: X,Y,Z (three finite numbers)."""
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three comma-separated numbers)")
+    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+
+
+def color3(text: str) -> tuple[float, float, float]:
+    """argparse type: R,G,B in 0..1, or 0..255 when any component is above 1, or #RRGGBB."""
+    t = text.strip()
+    if t.startswith("#") and len(t) == 7:
+        try:
+            return tuple(int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))  # type: ignore[return-value]
+        except ValueError:
+            pass
+        raise argparse.ArgumentTypeError(f"{text!r} is not #RRGGBB")
+    v = vec3(t)
+    scale = 255.0 if max(v) > 1 else 1.0
+    if min(v) < 0 or max(v) > 255:
+        raise argparse.ArgumentTypeError(f"{text!r}: components must be in 0..1 or 0..255")
+    return tuple(c / scale for c in v)  # type: ignore[return-value]
+
+
+def size(text: str) -> tuple[int, int]:
+    """argparse type: WxH, both positive integers."""
+    try:
+        w, h = (int(p) for p in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 800x600)") from None
+    if w <= 0 or h <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be positive")
+    return w, h
+
+
+def integer(text: str) -> int:
+    """argparse type: an integer (its range is the Scene's to check)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    v = integer(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return v
+
+
+def _csv(v: tuple) -> str:
+    return ",".join(f"{c:g}" for c in v)
+
+
+@dataclass(frozen=True)
+class SceneFlag:
+    """One scene flag: the Scene field it sets (size sets width and height), its parser and
+    its help; `choices` for names, `boolean` for --x/--no-x switches."""
+
+    field: str
+    group: str
+    help: str
+    type: Callable[[str], object] | None = None
+    metavar: str | None = None
+    choices: tuple | None = None
+    boolean: bool = False
+
+    @property
+    def flag(self) -> str:
+        return "--" + self.field.replace("_", "-")
+
+    def default_text(self) -> str:
+        if self.field == "size":
+            return f"{DEFAULTS['width']}x{DEFAULTS['height']}"
+        d = DEFAULTS[self.field]
+        if self.field == "height_scale":
+            return f"the material's, {USER_HEIGHT_SCALE} for user files"
+        if d is None:
+            return "none"
+        if isinstance(d, bool):
+            return "on" if d else "off"
+        return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
+
+
+_CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
+    "scene (SPEC §1)",
+    "material and textures",
+    "modes and shading (SPEC §2)",
+    "marching (SPEC §3)",
+    "self-shadowing",
+)
+
+SCENE_FLAGS: tuple[SceneFlag, ...] = (
+    SceneFlag("size", _CAM, "image size in pixels", size, "WxH"),
+    SceneFlag("eye", _CAM, "camera position", vec3, "X,Y,Z"),
+    SceneFlag("target", _CAM, "point the camera looks at", vec3, "X,Y,Z"),
+    SceneFlag("fov", _CAM, "vertical field of view in degrees", finite_float, "DEG"),
+    SceneFlag("light", _CAM, "world direction from the surface toward the light", vec3, "X,Y,Z"),
+    SceneFlag(
+        "background",
+        _CAM,
+        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
+        color3,
+        "R,G,B",
+    ),
+    SceneFlag(
+        "height_scale",
+        _MAT,
+        "depth of height 0 below the polygon, in UV units",
+        finite_float,
+        "F",
+    ),
+    SceneFlag("tiling", _MAT, "texture repeats across the quad", finite_float, "F"),
+    SceneFlag(
+        "mode",
+        _SHADE,
+        "0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
+        integer,
+        choices=(0, 1, 2, 3),
+    ),
+    SceneFlag(
+        "shading_normal",
+        _SHADE,
+        "shade with the bumped normal or the surface normal (0,0,1)",
+        choices=SHADING_NORMALS,
+    ),
+    SceneFlag("specular", _SHADE, "the specular term", boolean=True),
+    SceneFlag(
+        "specular_model", _SHADE, "Blinn-Phong (N.H) or Phong (R.E)", choices=SPECULAR_MODELS
+    ),
+    SceneFlag("specular_strength", _SHADE, "specular weight ks", finite_float, "KS"),
+    SceneFlag("shininess", _SHADE, "specular exponent", finite_float, "P"),
+    SceneFlag("ambient", _SHADE, "ambient weight", finite_float, "W"),
+    SceneFlag("diffuse", _SHADE, "diffuse weight", finite_float, "W"),
+    SceneFlag(
+        "method",
+        _MARCH,
+        "marching method (docs/methods.md): pom (SPEC's default), offset (one tap, offset "
+        "limiting), steep (layers, no refinement), relief (layers + binary refinement), "
+        "secant (layers + secant refinement), cone (cone stepping, never skips a hit), "
+        "exact (max-mip traversal: the exact hit of SPEC §1)",
+        choices=METHODS,
+    ),
+    SceneFlag("min_samples", _MARCH, "samples when looking straight down", integer, "N"),
+    SceneFlag("max_samples", _MARCH, "samples at grazing angles", integer, "N"),
+    SceneFlag(
+        "step_size",
+        _MARCH,
+        "fixed step (n = ceil(1/S)) instead of the view-angle sample count",
+        finite_float,
+        "S",
+    ),
+    SceneFlag(
+        "refine_steps",
+        _MARCH,
+        "relief: binary refinement steps; secant: at most N secant steps (early exit)",
+        integer,
+        "N",
+    ),
+    SceneFlag(
+        "samples_from",
+        _MARCH,
+        "sample count from the view angle (SPEC §3) or from the screen-space footprint (one "
+        "sample per pixel the ray's path covers, within --min/--max-samples)",
+        choices=SAMPLES_FROM,
+    ),
+    SceneFlag(
+        "lod_threshold",
+        _MARCH,
+        "height-map mip level past which parallax fades to bump mapping (over the last level "
+        "before it, as in Tatarchuk's POM)",
+        finite_float,
+        "L",
+    ),
+    SceneFlag(
+        "silhouette",
+        _MARCH,
+        "rays that leave the quad's texture before their hit show the background (for "
+        "materials that do not tile: the quad's edge shows the relief's profile)",
+        boolean=True,
+    ),
+    SceneFlag(
+        "shadows",
+        _SHADOW,
+        "march from the hit toward the light: hard (binary) or soft (Tatarchuk's penumbra); "
+        "shadows darken diffuse and specular only",
+        choices=SHADOWS,
+    ),
+    SceneFlag(
+        "shadow_softening",
+        _SHADOW,
+        "soft shadows: how fast an occluder darkens (larger is harder)",
+        finite_float,
+        "F",
+    ),
+)
+"""Every scene flag, in --help order (one per Scene field; --size sets width and height)."""
+
+
+def add_scene_arguments(p: argparse.ArgumentParser) -> None:
+    """The scene flags of SPEC §1-3 (defaults None: not given) plus material selection."""
+    groups: dict[str, argparse._ArgumentGroup] = {}
+
+    def group(name: str) -> argparse._ArgumentGroup:
+        if name not in groups:
+            groups[name] = p.add_argument_group(name)
+        return groups[name]
+
+    for f in SCENE_FLAGS:
+        g = group(f.group)
+        text = f"{f.help} (default: {f.default_text()})"
+        if f.boolean:
+            g.add_argument(
+                f.flag, dest=f.field, action=argparse.BooleanOptionalAction, default=None, help=text
+            )
+        else:
+            g.add_argument(
+                f.flag,
+                dest=f.field,
+                type=f.type,
+                choices=f.choices,
+                metavar=f.metavar,
+                default=None,
+                help=text,
+            )
+        if f.field == "tiling":
+            _add_material_arguments(group(_MAT))
+
+
+def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
+    g.add_argument(
+        "--material",
+        default=None,
+        metavar="NAME|PATH",
+        help="built-in material name or a material folder/manifest (default: the first built-in)",
+    )
+    g.add_argument("--color", type=Path, default=None, metavar="FILE", help="colour map file")
+    g.add_argument(
+        "--normal",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="normal map file (its alpha is the height unless --height is given)",
+    )
+    g.add_argument(
+        "--height",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="height map file (alone: the normal map is derived from it)",
+    )
+    g.add_argument(
+        "--normal-convention",
+        choices=("directx", "opengl"),
+        default="directx",
+        help="normal map green axis: directx (G along +v) or opengl (flipped)",
+    )
+    g.add_argument(
+        "--invert-height", action="store_true", help="the height input is a depth map (1 = deepest)"
+    )
+
+
+def add_render_options(p: argparse.ArgumentParser) -> None:
+    """`render`'s own flags besides the scene, the output and the device: --grid, --backend,
+    --depth-out (a batch job takes them too)."""
+    p.add_argument(
+        "--grid",
+        action="store_true",
+        help="the four modes 0-3 in one labelled 2x2 image (each cell --size)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("vulkan", "reference"),
+        default="vulkan",
+        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md",
+    )
+    p.add_argument(
+        "--depth-out",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write the hit's depth per pixel: FILE.npy (float32, UV units, NaN off the "
+        "quad) or FILE.png (16-bit grey, depth / height_scale * 65534, 65535 off the quad)",
+    )
+
+
+def given_scene(args: argparse.Namespace) -> dict[str, object]:
+    """The Scene fields the user gave on the command line (flags left out are absent)."""
+    out: dict[str, object] = {}
+    for f in SCENE_FLAGS:
+        v = getattr(args, f.field, None)
+        if v is None:
+            continue
+        if f.field == "size":
+            out["width"], out["height"] = v
+        else:
+            out[f.field] = v
+    return out
+
+
+def material_from_args(args: argparse.Namespace) -> object:
+    """The Material named by --material or by --color/--normal/--height."""
+    from . import textures
+
+    files = [args.color, args.normal, args.height]
+    if any(f is not None for f in files):
+        if args.material is not None:
+            raise UsageError("give either --material or --color/--normal/--height, not both")
+        # The height scale also shapes a normal map derived from --height alone.
+        hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
+        return textures.material_from_files(
+            color=args.color,
+            normal=args.normal,
+            height=args.height,
+            normal_convention=args.normal_convention,
+            invert_height=args.invert_height,
+            height_scale=check_field("height_scale", hs),
+        )
+    name = args.material or textures.builtin_names()[0]
+    return textures.load_material(name)
