@@ -23,9 +23,11 @@ def render_scenes(
     device: str = "auto",
     validate: bool | None = None,
     hits: bool = False,
+    renderer: object | None = None,
 ) -> list:
     """Render each scene: (H, W, 4) uint8 images, or Hits (image, uv, depth, mask) when
-    `hits`. Vulkan scenes share one Renderer (one device context)."""
+    `hits`. Vulkan scenes share one Renderer (one device context): `renderer`, an open one
+    to reuse (a batch worker keeps one for all its jobs), else a new one for this call."""
     if backend == "reference":
         from . import reference
 
@@ -33,12 +35,18 @@ def render_scenes(
         return out if hits else [h.image for h in out]
     if backend != "vulkan":
         raise UsageError(f"bad value --backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    if renderer is not None:
+        return _render_all(renderer, scenes, material, hits)
     from .render import Renderer
 
     with Renderer(device, validate=validate) as r:
-        if hits:
-            return [r.render_hits(s, material) for s in scenes]
-        return [r.render(s, material) for s in scenes]
+        return _render_all(r, scenes, material, hits)
+
+
+def _render_all(r: object, scenes: Sequence[Scene], material: object, hits: bool) -> list:
+    if hits:
+        return [r.render_hits(s, material) for s in scenes]  # type: ignore[attr-defined]
+    return [r.render(s, material) for s in scenes]  # type: ignore[attr-defined]
 
 
 def image_of(result: np.ndarray | Hits) -> np.ndarray:

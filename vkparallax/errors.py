@@ -40,3 +40,14 @@ class SceneError(UsageError, ValueError):
     """A Scene (or material default) value out of range, of the wrong type or not finite.
     Raised by `Scene(...)`, `Scene.replace` and `scene.resolve`; one line naming the field,
     its command-line flag and what it accepts. A ValueError too, for API users."""
+
+
+def one_line(e: BaseException) -> str:
+    """An error as the one line a person reads (whitespace collapsed, no doubled prefix):
+    what the CLI prints, and what a batch summary records per job."""
+    text = " ".join(str(e).split()) or type(e).__name__
+    for prefix in ("vkparallax: error: ", "vkparallax: "):
+        text = text.removeprefix(prefix)
+    if not isinstance(e, VkParallaxError):
+        text = f"internal error: {type(e).__name__}: {text}"
+    return text

@@ -1,0 +1,171 @@
+"""A Job (flags from a file) becomes a WorkItem (what a worker needs, nothing it must guess):
+the job's flags parsed with `render`'s table, relative paths made absolute, the scene fields
+the job gave (merged in the worker by `scene.resolve`, exactly as `render` merges them, once
+the material is loaded), the material's arguments, the input files it reads, and a digest of
+all of it for `--resume`. A job whose flags are bad raises JobError and fails alone."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import __version__
+from ..flags import given_scene
+from ..scene import check_field
+from .jobflags import JobError, parse
+from .spec import Job, output_name
+
+MATERIAL_ARGS = ("material", "color", "normal", "height", "normal_convention", "invert_height")
+
+
+@dataclass
+class WorkItem:
+    """One job as sent to a worker (picklable). `outputs` are absolute: the image, then the
+    depth file if any. `files` is filled per dispatch with the bytes (or Ray object refs) of
+    shipped inputs the worker does not hold yet."""
+
+    job: int
+    name: str
+    outputs: tuple[str, ...]
+    given: dict
+    material: dict
+    grid: bool = False
+    backend: str = "vulkan"
+    depth: bool = False
+    inputs: tuple[str, ...] = ()
+    params: str = ""
+    ship: bool = False
+    attempt: int = 1
+    files: dict = field(default_factory=dict)
+
+
+def _absolute(p: Path | str, base: Path) -> str:
+    p = Path(p)
+    return str((p if p.is_absolute() else base / p).resolve())
+
+
+def _material_path(name: str, base: Path) -> str:
+    """A --material value as workers should see it: built-in names and named user materials
+    ($VKPARALLAX_MATERIAL_PATH) resolved to what they are, paths made absolute."""
+    from ..textures import builtin_names
+    from ..textures.sets import user_materials
+
+    if name in builtin_names():
+        return name
+    p = Path(name)
+    cand = p if p.is_absolute() else base / p
+    if cand.exists():
+        return str(cand.resolve())
+    user = user_materials()
+    if name in user:
+        return str(Path(user[name]).resolve())
+    return name  # unknown: the worker's load_material says so, naming the choices
+
+
+def _manifest_files(manifest: Path) -> list[Path]:
+    """The texture files a manifest names (best effort: a bad manifest is the worker's to
+    report; shipping it alone is enough for that)."""
+    try:
+        text = manifest.read_bytes().decode("utf-8")
+        if manifest.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            import tomllib
+
+            data = tomllib.loads(text)
+    except Exception:
+        return []
+    if not isinstance(data, dict):
+        return []
+    names = [data.get(k) for k in ("color", "colour", "normal", "height")]
+    return [manifest.parent / n for n in names if isinstance(n, str) and n]
+
+
+def input_files(material: dict) -> list[str]:
+    """Every file loading this material reads: the --color/--normal/--height files, a
+    manifest and the files it names, or a material folder's files."""
+    from ..textures.sets import MANIFEST_NAMES
+
+    files: list[Path] = [Path(material[k]) for k in ("color", "normal", "height") if material[k]]
+    m = material.get("material")
+    if m and os.path.isabs(m):
+        p = Path(m)
+        if p.is_dir():
+            files += sorted(f for f in p.iterdir() if f.is_file())
+            for name in MANIFEST_NAMES:
+                if (p / name).is_file():
+                    files += _manifest_files(p / name)
+        elif p.is_file():
+            files += [p, *_manifest_files(p)]
+    seen: dict[str, None] = {}
+    for f in files:
+        seen.setdefault(str(Path(f).resolve()), None)
+    return list(seen)
+
+
+def _fingerprint(path: str) -> list:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return [path, None, None]
+    return [path, st.st_size, st.st_mtime_ns]
+
+
+def _plain(v: object) -> object:
+    if isinstance(v, Path):
+        return str(v)
+    if isinstance(v, tuple):
+        return [_plain(c) for c in v]
+    return v
+
+
+def prepare(job: Job, outdir: Path) -> WorkItem:
+    """The WorkItem of one job (JobError when its flags are bad)."""
+    if job.error:
+        raise JobError(job.error)
+    args = parse(job.argv)
+    base = job.base
+    if args.material is not None:
+        args.material = _material_path(args.material, base)
+    for k in ("color", "normal", "height"):
+        if getattr(args, k) is not None:
+            setattr(args, k, _absolute(getattr(args, k), base))
+    given = given_scene(args)
+    for name, value in given.items():
+        check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+    outputs = [str((outdir / job.output).resolve())]
+    if args.depth_out is not None:
+        if args.grid:
+            raise JobError("--depth-out writes one render's depth: expected no --grid")
+        depth = output_name(str(args.depth_out), f"job {job.name} (--depth-out)")
+        if Path(depth).suffix.lower() not in (".png", ".npy"):
+            raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
+        outputs.append(str((outdir / depth).resolve()))
+    material = {k: _plain(getattr(args, k)) for k in MATERIAL_ARGS}
+    material["height_scale"] = args.height_scale  # shapes normals derived from --height
+    inputs = input_files(material)
+    record = {
+        "version": __version__,
+        "given": {k: _plain(v) for k, v in sorted(given.items())},
+        "material": material,
+        "grid": args.grid,
+        "backend": args.backend,
+        "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],
+        "inputs": [_fingerprint(p) for p in inputs],
+    }
+    digest = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
+    return WorkItem(
+        job=job.index,
+        name=job.name,
+        outputs=tuple(outputs),
+        given=given,
+        material=material,
+        grid=bool(args.grid),
+        backend=args.backend,
+        depth=args.depth_out is not None,
+        inputs=tuple(inputs),
+        params=digest,
+    )

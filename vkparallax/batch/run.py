@@ -1,0 +1,271 @@
+"""`run_batch`: a jobs file to outputs, a summary and a contact sheet, on local processes or
+Ray actors. Order of work: every job is prepared and every output planned first (a duplicate
+or unwritable output is a usage error before anything runs), `--resume` drops the jobs that
+are done, the executor starts its workers, the scheduler runs the rest, and the summary is
+written whatever happened -- also after Ctrl-C, with what finished."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .. import __version__, signals
+from ..errors import UsageError, one_line
+from ..output import check_writable, image_format, save_image
+from . import summary as summary_mod
+from .executor import Executor, cores, remove_temps
+from .jobflags import JobError
+from .prepare import WorkItem, prepare
+from .progress import Progress
+from .schedule import Scheduler
+from .sheet import THUMB, contact_sheet
+from .spec import RESERVED, JobsFile
+from .summary import Journal, Record
+
+CORES_PER_WORKER = 4
+"""Default on lavapipe: one worker per ~4 cores (lavapipe's own threads scale well to about
+4; past that, more processes beat more threads: docs/batch.md)."""
+
+
+@dataclass
+class Options:
+    """What `vkparallax batch` takes besides the jobs file (see its --help)."""
+
+    outdir: Path
+    workers: int | None = None
+    ray: str | None = None  # None: local processes; "" : Ray's default address; else ADDRESS
+    device: str = "auto"
+    validate: bool = False
+    retries: int = 2
+    fail_fast: bool = False
+    resume: bool = False
+    ship_inputs: bool = False
+    contact_sheet: Path | None = None
+    sheet_columns: int | None = None
+    thumb: int = THUMB
+    progress: bool | None = None
+    on_event: Callable[..., None] | None = field(default=None, repr=False)
+
+
+@dataclass
+class BatchResult:
+    records: list[Record]
+    summary: Path
+    exit_code: int
+    interrupted: bool = False
+    executor: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+# -- planning --------------------------------------------------------------------------------
+def _plan(jobs: JobsFile, opts: Options) -> tuple[list[Record], list[WorkItem]]:
+    outdir = opts.outdir
+    if outdir.exists() and not outdir.is_dir():
+        raise UsageError(f"bad value -o {outdir}: it is a file, expected a folder")
+    records, items, planned = [], [], {}
+    reserved = {str((outdir / n).resolve()): n for n in RESERVED}
+    if opts.contact_sheet is not None:
+        image_format(opts.contact_sheet, "--contact-sheet")
+        reserved[str(opts.contact_sheet.resolve())] = "--contact-sheet"
+    for job in jobs.jobs:
+        rec = Record(job.index, job.name, job.output, flags=list(job.argv))
+        records.append(rec)
+        try:
+            item = prepare(job, outdir)
+        except JobError as e:
+            rec.status, rec.error = "failed", one_line(e)
+            item = None
+        paths = item.outputs if item is not None else (str((outdir / job.output).resolve()),)
+        for p in paths:
+            other = planned.get(p) or reserved.get(p)
+            if other is not None:
+                raise UsageError(f"duplicate output {p}: job {job.name} and {other}")
+            planned[p] = f"job {job.name}"
+        if item is not None:
+            rec.params = item.params
+            items.append(item)
+    return records, items
+
+
+def _make_folders(outdir: Path, items: list[WorkItem], sheet: Path | None) -> None:
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        for it in items:
+            for p in it.outputs:
+                Path(p).parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"cannot make the output folder {outdir}: {e.strerror or e}") from None
+    check_writable(outdir / summary_mod.SUMMARY_JSON, "-o")
+    if sheet is not None:
+        check_writable(sheet, "--contact-sheet")
+
+
+# -- executors -------------------------------------------------------------------------------
+def _thread_env(n: int, total: int) -> tuple[dict[str, str], str]:
+    """LP_NUM_THREADS = cores / workers, unless the user set it."""
+    if "LP_NUM_THREADS" in os.environ:
+        return {}, os.environ["LP_NUM_THREADS"]
+    t = str(max(1, total // n))
+    return {"LP_NUM_THREADS": t}, t
+
+
+def _local(opts: Options, todo: int) -> tuple[Executor, int, dict]:
+    from ..vk.context import choose_device, list_devices
+    from .local import LocalExecutor
+
+    infos, _, _ = list_devices()
+    chosen, _ = choose_device(infos, opts.device)
+    if chosen.type == "cpu":
+        devices = [opts.device]
+        n = opts.workers or max(1, round(cores() / CORES_PER_WORKER))
+    else:
+        same = [d for d in infos if d.type == chosen.type]
+        pick = opts.device.strip().lower() in ("auto", "gpu")
+        devices = [str(d.index) for d in same] if pick else [str(chosen.index)]
+        n = opts.workers or len(devices)
+    n = max(1, min(n, todo))
+    env, threads = _thread_env(n, cores())
+    ex = LocalExecutor(devices=devices, validate=opts.validate, env=env, ship=opts.ship_inputs)
+    desc = {"executor": "local", "workers": n, "threads": threads, "devices": devices}
+    desc["device"] = chosen.name
+    return ex, n, desc
+
+
+def _ray(opts: Options, todo: int) -> tuple[Executor, int, dict, str | None]:
+    from .cluster import RayExecutor, connect, forwarded_env, ray_module
+
+    started = connect(opts.ray or None)
+    ray = ray_module()
+    res = ray.cluster_resources()
+    gpus, cpus = int(res.get("GPU", 0)), max(1, int(res.get("CPU", 1)))
+    want_gpu = gpus > 0 and opts.device.strip().lower() in ("auto", "gpu")
+    if want_gpu:
+        n = max(1, min(opts.workers or gpus, todo))
+        resources = {"num_gpus": min(1.0, gpus / n), "num_cpus": 0}
+        device, threads, env = "ray-gpu", None, {}
+    else:
+        n = max(1, min(opts.workers or max(1, round(cpus / CORES_PER_WORKER)), todo))
+        env, threads = _thread_env(n, cpus)
+        t = int(threads) if threads.isdigit() else 1
+        resources = {"num_cpus": min(float(t), cpus / n)}
+        device = opts.device
+    env = {**forwarded_env(), **env, "VKPARALLAX_VALIDATE": "1" if opts.validate else "0"}
+    ex = RayExecutor(
+        device=device, validate=opts.validate, env=env, resources=resources, ship=opts.ship_inputs
+    )
+    desc = {"executor": "ray", "workers": n, "threads": threads, "resources": resources}
+    desc.update(cluster={"CPU": cpus, "GPU": gpus}, connection=started or "existing ray.init")
+    return ex, n, desc, started
+
+
+# -- the run ---------------------------------------------------------------------------------
+def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
+    """Run every job of `jobs` into opts.outdir; never raises for a job's failure (those
+    are in the records and the exit code), raises UsageError/DeviceError for the batch."""
+    t0 = time.time()
+    outdir = opts.outdir
+    records, items = _plan(jobs, opts)
+    by_index = {r.index: r for r in records}
+    todo = items
+    if opts.resume:
+        prev = summary_mod.previous(outdir)
+        todo = []
+        for it in items:
+            rec = by_index[it.job]
+            if summary_mod.is_current(prev, rec.output, it.params, list(it.outputs)):
+                rec.status = "skipped"
+            else:
+                todo.append(it)
+    _make_folders(outdir, todo, opts.contact_sheet)
+    failed_early = [r for r in records if r.status == "failed"]
+    meta = {
+        "vkparallax": __version__,
+        "jobs_file": str(jobs.path),
+        "outdir": str(outdir),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(t0)),
+    }
+    journal = Journal(outdir, keep=opts.resume)
+    progress = Progress(len(todo), 0, enabled=False)
+    desc: dict = {"executor": "ray" if opts.ray is not None else "local", "workers": 0}
+    interrupted: BaseException | None = None
+    executor, started, sched = None, None, None
+    try:
+        for r in failed_early:
+            journal.add(r)
+        if todo and not (opts.fail_fast and failed_early):
+            if opts.ray is not None:
+                executor, n, desc, started = _ray(opts, len(todo))
+            else:
+                executor, n, desc = _local(opts, len(todo))
+            progress = Progress(len(todo), n, enabled=opts.progress)
+            sched = Scheduler(
+                executor,
+                todo,
+                by_index,
+                retries=opts.retries,
+                fail_fast=opts.fail_fast,
+                progress=progress,
+                journal=journal,
+                on_event=opts.on_event,
+            )
+            sched.run(n)
+    except KeyboardInterrupt as e:
+        interrupted = e
+    finally:
+        progress.close()
+        if executor is not None:
+            executor.close(kill=interrupted is not None)
+        if sched is not None:
+            for item in sched.inflight.values():
+                for p in item.outputs:
+                    remove_temps(p)
+        if started is not None:
+            from .cluster import disconnect
+
+            disconnect(started)
+    return _finish(jobs, opts, records, meta, desc, sched, journal, interrupted, t0)
+
+
+def _finish(
+    jobs: JobsFile,
+    opts: Options,
+    records: list[Record],
+    meta: dict,
+    desc: dict,
+    sched: Scheduler | None,
+    journal: Journal,
+    interrupted: BaseException | None,
+    t0: float,
+) -> BatchResult:
+    why = "interrupted" if interrupted is not None else (sched.stopped if sched else None)
+    if opts.fail_fast and why is None and any(r.status == "failed" for r in records):
+        why = "--fail-fast: a job failed before the batch started"
+    for r in records:
+        if r.status == "not run" and why:
+            r.error = r.error or why
+    if sched is not None:
+        desc["validate"] = opts.validate
+        desc["validation_errors"] = sched.validation_errors
+        desc["worker_info"] = [
+            {"slot": s, **vars(i)} for s, i in sorted(sched.infos.items()) if i is not None
+        ]
+    seconds = time.time() - t0
+    meta = {**meta, "seconds": round(seconds, 3), "interrupted": interrupted is not None}
+    meta["executor"] = desc
+    jpath, _ = summary_mod.write(opts.outdir, meta, records)
+    journal.close(remove=True)
+    if opts.contact_sheet is not None and interrupted is None:
+        entries = [
+            (r.job, opts.outdir / r.output if r.status in summary_mod.DONE else None)
+            for r in records
+        ]
+        columns = opts.sheet_columns or jobs.columns
+        save_image(contact_sheet(entries, columns=columns, thumb=opts.thumb), opts.contact_sheet)
+    if interrupted is not None:
+        code = signals.exit_code(interrupted)
+    else:
+        code = 0 if all(r.status in summary_mod.DONE for r in records) else 1
+    return BatchResult(records, jpath, code, interrupted is not None, desc, seconds)

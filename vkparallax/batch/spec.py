@@ -1,0 +1,414 @@
+"""Jobs files: TOML, JSON or CSV lists of render jobs, and products that expand into jobs.
+
+TOML (JSON has the same keys)::
+
+    template = "{material}_{view}_m{mode}_{method}.png"   # products' default output names
+    [defaults]                  # render flags for every job of the file
+    size = "640x480"
+    [[job]]                     # one render: any render flags plus an output name
+    output = "bricks-bump.png"  # inside the batch's -o folder (or name = "x" -> x.png)
+    material = "bricks"
+    mode = 2
+    eye = [0, 0.3, 2]
+    flags = "--no-specular"     # raw flags, read after the keys
+    [[product]]                 # every combination, in this order (the last varies fastest)
+    materials = ["bricks", "lib/*/", "stone.toml"]   # built-ins, folders, manifests, globs
+    views = ["default", "down", "grazing", {name = "low", eye = [0, 0.4, 2]}]
+    modes = [0, 1, 2, 3]
+    methods = ["pom", "cone"]
+    sizes = ["320x240"]
+    output = "{material}/{view}_m{mode}_{method}.png"   # this product's template
+    max_samples = 48            # and any render flags, for each of its jobs
+
+CSV: a header of render flag names (plus output, name, flags), one job per row; an empty cell
+is a flag not given. Relative paths in a file are read from the file's folder (as in material
+manifests). What goes wrong in the file's structure (an unknown key, a bad axis value, a
+template field that does not exist, two jobs with one output) is a usage error before anything
+runs; a job whose own flags are bad fails alone (vkparallax.batch.prepare)."""
+
+from __future__ import annotations
+
+import csv
+import glob
+import json
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+
+from ..bench.config import VIEWS
+from ..errors import InputError, UsageError
+from ..flags import size as parse_size
+from ..scene import DEFAULTS, METHODS, MODES
+from .jobflags import JobError, parse, table_argv, value_argv
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: JSON or CSV jobs files
+    tomllib = None  # type: ignore[assignment]
+
+TEMPLATE = "{material}_{view}_m{mode}_{method}.png"
+"""Default output name of a product's jobs."""
+TEMPLATE_FIELDS = ("material", "view", "mode", "method", "size", "width", "height", "index")
+AXES = ("materials", "views", "modes", "methods", "sizes")
+VIEW_KEYS = ("name", "eye", "target", "fov")
+RESERVED = ("summary.json", "summary.csv", ".batch-journal.jsonl")
+"""Names in the output folder that batch writes itself."""
+_TOP_KEYS = ("template", "defaults", "job", "jobs", "product", "products")
+_GLOB = set("*?[")
+
+
+@dataclass
+class Job:
+    """One render of the batch. `argv` is its `vkparallax render` flags (without -o), paths
+    relative to `base`; `output` a relative path inside the output folder; `error` is set
+    when the job's own keys are bad (it is recorded as failed and never runs)."""
+
+    index: int
+    name: str
+    output: str
+    argv: tuple[str, ...]
+    base: Path
+    labels: dict[str, str] = field(default_factory=dict)
+    error: str | None = None
+
+
+@dataclass
+class JobsFile:
+    """The jobs of a file, in order, and a column count for the contact sheet (a product's
+    modes x methods x sizes, else None)."""
+
+    path: Path
+    jobs: list[Job]
+    columns: int | None = None
+
+
+# -- reading ---------------------------------------------------------------------------------
+def _read(path: Path) -> dict | list:
+    suffix = path.suffix.lower()
+    if suffix not in (".toml", ".json", ".csv"):
+        raise UsageError(f"bad jobs file {path}: expected a .toml, .json or .csv file")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except FileNotFoundError:
+        raise UsageError(f"cannot read jobs file {path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(f"cannot read jobs file {path}: {getattr(e, 'strerror', e)}") from None
+    try:
+        if suffix == ".json":
+            data = json.loads(text)
+        elif suffix == ".csv":
+            return _csv_rows(text, path)
+        elif tomllib is None:
+            raise UsageError(f"cannot read jobs file {path}: TOML needs Python 3.11+ (use JSON)")
+        else:
+            data = tomllib.loads(text)
+    except ValueError as e:
+        kind = "JSON" if suffix == ".json" else "TOML"
+        msg = " ".join(str(e).split())
+        raise UsageError(f"bad jobs file {path}: not valid {kind} ({msg})") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"bad jobs file {path}: expected a table with job / product entries")
+    return data
+
+
+def _csv_rows(text: str, path: Path) -> list[dict]:
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise UsageError(f"bad jobs file {path}: no header row")
+    reader = csv.reader(lines)
+    header = [h.strip() for h in next(reader)]
+    if len(set(header)) != len(header) or "" in header:
+        raise UsageError(f"bad jobs file {path}: the header has empty or repeated columns")
+    rows = []
+    for n, row in enumerate(reader, start=2):
+        if len(row) > len(header):
+            raise UsageError(f"bad jobs file {path}: row {n} has more cells than the header")
+        rows.append({h: c.strip() for h, c in zip(header, row, strict=False)})
+    return rows
+
+
+def _tables(data: dict, keys: tuple[str, str], path: Path) -> list[dict]:
+    present = [k for k in keys if k in data]
+    if len(present) > 1:
+        raise UsageError(f"bad jobs file {path}: both {present[0]} and {present[1]} given")
+    if not present:
+        return []
+    v = data[present[0]]
+    items = [v] if isinstance(v, dict) else v
+    if not isinstance(items, list) or not all(isinstance(t, dict) for t in items):
+        raise UsageError(f"bad jobs file {path}: {present[0]} must be a list of tables")
+    return items
+
+
+# -- output names ---------------------------------------------------------------------------
+def output_name(text: object, where: str) -> str:
+    """A job's output as a clean relative path inside the output folder (UsageError if it is
+    absolute, leaves the folder, has no image extension or is one of batch's own files)."""
+    from ..output import image_format
+
+    if not isinstance(text, str) or not text.strip():
+        raise UsageError(f"bad output in {where}: expected a file name such as x.png")
+    p = PurePosixPath(text.strip().replace("\\", "/"))
+    if p.is_absolute() or ".." in p.parts:
+        raise UsageError(f"bad output {text!r} in {where}: expected a name inside the -o folder")
+    name = str(p)
+    if name in RESERVED:
+        raise UsageError(f"bad output {text!r} in {where}: batch writes {name} itself")
+    image_format(Path(name), f"output of {where}")
+    return name
+
+
+def fill(template: str, labels: dict[str, str], where: str) -> str:
+    """A template with the job's labels ({material}, {view}, ...) filled in."""
+    try:
+        return template.format_map(labels)
+    except KeyError as e:
+        raise UsageError(
+            f"bad template {template!r} in {where}: unknown field {{{e.args[0]}}} (expected "
+            + ", ".join("{" + f + "}" for f in TEMPLATE_FIELDS)
+            + ")"
+        ) from None
+    except (ValueError, IndexError) as e:
+        raise UsageError(f"bad template {template!r} in {where}: {e}") from None
+
+
+# -- products --------------------------------------------------------------------------------
+def _list(product: dict, axis: str, where: str) -> list | None:
+    v = product.get(axis)
+    if v is None:
+        return None
+    items = v if isinstance(v, list) else [v]
+    if not items:
+        raise UsageError(f"bad {axis} in {where}: an empty list")
+    return items
+
+
+def material_label(key: str) -> str:
+    """{material} of a built-in name, a folder (its name) or a manifest (its stem, or its
+    folder's name for material.toml/json)."""
+    p = Path(key)
+    if p.suffix.lower() in (".toml", ".json"):
+        return p.parent.name if p.stem == "material" else p.stem
+    return p.name or key
+
+
+def _materials(items: list, base: Path, where: str) -> list[tuple[str, str]]:
+    from ..textures import builtin_names
+
+    out: list[tuple[str, str]] = []
+    for m in items:
+        if not isinstance(m, str) or not m.strip():
+            raise UsageError(f"bad materials entry {m!r} in {where}: expected a name or a path")
+        m = m.strip()
+        if m in builtin_names():
+            out.append((m, m))
+        elif _GLOB & set(m):
+            pattern = m if Path(m).is_absolute() else str(base / m)
+            found = sorted(
+                Path(p)
+                for p in glob.glob(pattern)
+                if Path(p).is_dir() or Path(p).suffix.lower() in (".toml", ".json")
+            )
+            if not found:
+                raise UsageError(f"materials glob {m!r} in {where} matches no folder or manifest")
+            out += [(str(p.resolve()), material_label(str(p))) for p in found]
+        else:
+            p = Path(m) if Path(m).is_absolute() else base / m
+            out.append((str(p.resolve()) if p.exists() else m, material_label(m)))
+    return out
+
+
+def _views(items: list, where: str) -> list[tuple[str, dict]]:
+    out = []
+    for v in items:
+        if isinstance(v, str):
+            if v not in VIEWS:
+                raise UsageError(
+                    f"unknown view {v!r} in {where}: expected {', '.join(VIEWS)} or a table "
+                    "{name, eye, target, fov}"
+                )
+            out.append((v, dict(VIEWS[v])))
+        elif isinstance(v, dict):
+            bad = set(v) - set(VIEW_KEYS)
+            if bad or not isinstance(v.get("name"), str):
+                raise UsageError(
+                    f"bad view {v!r} in {where}: expected a table with a name and any of eye, "
+                    "target, fov"
+                )
+            out.append((v["name"], {k: x for k, x in v.items() if k != "name"}))
+        else:
+            raise UsageError(f"bad view {v!r} in {where}: expected a name or a table")
+    return out
+
+
+def _check_axis(axis: str, values: list, where: str) -> list:
+    out = []
+    for v in values:
+        if axis == "modes" and (isinstance(v, bool) or v not in MODES):
+            raise UsageError(f"bad modes entry {v!r} in {where}: expected 0, 1, 2 or 3")
+        if axis == "methods" and v not in METHODS:
+            raise UsageError(
+                f"bad methods entry {v!r} in {where}: expected one of {', '.join(METHODS)}"
+            )
+        if axis == "sizes":
+            text = "x".join(str(c) for c in v) if isinstance(v, list) else str(v)
+            try:
+                w, h = parse_size(text)
+            except Exception as e:
+                raise UsageError(f"bad sizes entry {v!r} in {where}: {e}") from None
+            v = f"{w}x{h}"
+        out.append(v)
+    return out
+
+
+def _base_labels(argv: list[str], where: str) -> dict[str, str]:
+    """Labels of what a product does not vary: the value its flags give, else SPEC's."""
+    try:
+        a = parse(argv)
+    except JobError as e:
+        raise UsageError(f"bad flags in {where}: {e}") from None
+    files = [f for f in (a.color, a.normal, a.height) if f is not None]
+    size = a.size or (DEFAULTS["width"], DEFAULTS["height"])
+    return {
+        "material": Path(files[0]).stem if files else material_label(a.material or "default"),
+        "view": "default",
+        "mode": str(a.mode if a.mode is not None else DEFAULTS["mode"]),
+        "method": a.method or DEFAULTS["method"],
+        "size": f"{size[0]}x{size[1]}",
+    }
+
+
+def _expand(product: dict, defaults: list[str], base: Path, where: str) -> tuple[list, int]:
+    """A product's jobs: (labels, argv) for every combination, the last axis fastest."""
+    own = table_argv(product, skip=frozenset({*AXES, "output"}))
+    argv0 = defaults + own
+    labels0 = _base_labels(argv0, where)
+    materials = _list(product, "materials", where)
+    mats = _materials(materials, base, where) if materials else [(None, labels0["material"])]
+    views = _list(product, "views", where)
+    cams = _views(views, where) if views else [("default", {})]
+    axes = {
+        a: _check_axis(a, _list(product, a, where) or [None], where)
+        for a in ("modes", "methods", "sizes")
+        if _list(product, a, where)
+    }
+    combos = [{}]
+    for axis in ("modes", "methods", "sizes"):
+        if axis in axes:
+            combos = [{**c, axis: v} for c in combos for v in axes[axis]]
+    out = []
+    for mat, mlabel in mats:
+        for vname, cam in cams:
+            for c in combos:
+                argv = list(argv0)
+                if mat is not None:
+                    argv += ["--material", mat]
+                for k, x in cam.items():
+                    argv += value_argv(k, x)
+                labels = {**labels0, "material": mlabel, "view": vname}
+                for axis, key in (("modes", "mode"), ("methods", "method"), ("sizes", "size")):
+                    if axis in c:
+                        argv += ["--" + key, str(c[axis])]
+                        labels[key] = str(c[axis])
+                out.append((labels, argv))
+    return out, max(1, len(combos))
+
+
+# -- the whole file --------------------------------------------------------------------------
+def load(path: Path | str, template: str | None = None) -> JobsFile:
+    """Every job of a jobs file, checked for structure (UsageError) and expanded."""
+    path = Path(path)
+    data = _read(path)
+    base = path.resolve().parent
+    if isinstance(data, list):  # CSV rows
+        tables, products, defaults, default_template = data, [], [], template or TEMPLATE
+    else:
+        unknown = set(data) - set(_TOP_KEYS)
+        if unknown:
+            raise UsageError(
+                f"bad jobs file {path}: unknown key {sorted(unknown)[0]!r} (expected "
+                + ", ".join(_TOP_KEYS)
+                + ")"
+            )
+        if not isinstance(data.get("defaults", {}), dict):
+            raise UsageError(f"bad jobs file {path}: defaults must be a table of render flags")
+        try:
+            defaults = table_argv(data.get("defaults", {}))
+            parse(defaults)
+        except JobError as e:
+            raise UsageError(f"bad defaults in jobs file {path}: {e}") from None
+        default_template = template or data.get("template") or TEMPLATE
+        if not isinstance(default_template, str):
+            raise UsageError(f"bad jobs file {path}: template must be a string")
+        tables = _tables(data, ("job", "jobs"), path)
+        products = _tables(data, ("product", "products"), path)
+    jobs: list[Job] = []
+    for n, t in enumerate(tables, start=1):
+        jobs.append(_explicit(t, n, defaults, base, path, csv_file=isinstance(data, list)))
+    columns = None
+    for n, prod in enumerate(products, start=1):
+        where = f"product {n} of {path}"
+        for axis in AXES:
+            if isinstance(prod.get(axis[:-1]), list):
+                raise UsageError(
+                    f"bad key {axis[:-1]!r} in {where}: a list of values is the axis {axis}"
+                )
+        try:
+            expanded, cols = _expand(prod, defaults, base, where)
+        except JobError as e:
+            raise UsageError(f"bad flags in {where}: {e}") from None
+        columns = cols if len(products) == 1 and not tables else None
+        tmpl = prod.get("output", default_template)
+        if not isinstance(tmpl, str):
+            raise UsageError(f"bad output in {where}: expected a template string")
+        for labels, argv in expanded:
+            index = len(jobs) + 1
+            w, h = labels["size"].split("x")
+            labels = {**labels, "width": w, "height": h, "index": str(index)}
+            out = output_name(fill(tmpl, labels, where), where)
+            name = str(PurePosixPath(out).with_suffix(""))
+            jobs.append(Job(index, name, out, tuple(argv), base, labels))
+    if not jobs:
+        raise UsageError(f"jobs file {path} has no jobs (expected job or product entries)")
+    _check_unique(jobs, path)
+    return JobsFile(path, jobs, columns)
+
+
+def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_file: bool) -> Job:
+    where = f"{'row' if csv_file else 'job'} {n + (1 if csv_file else 0)} of {path}"
+    name = t.get("name")
+    if name is not None and (not isinstance(name, str) or not name.strip()):
+        raise UsageError(f"bad name in {where}: expected a non-empty string")
+    if t.get("output") in (None, ""):
+        if not name:
+            raise UsageError(f"{where} has neither output nor name")
+        out = output_name(f"{name.strip()}.png", where)
+    else:
+        out = output_name(t["output"], where)
+    job_name = name.strip() if name else str(PurePosixPath(out).with_suffix(""))
+    error = None
+    argv: list[str] = list(defaults)
+    try:
+        argv += table_argv(t, skip=frozenset({"output", "name"}))
+    except JobError as e:
+        error = str(e)
+    return Job(n, job_name, out, tuple(argv), base, {"index": str(n)}, error)
+
+
+def _check_unique(jobs: list[Job], path: Path) -> None:
+    outputs: dict[str, Job] = {}
+    names: dict[str, Job] = {}
+    for j in jobs:
+        other = outputs.get(j.output)
+        if other is not None:
+            raise UsageError(
+                f"duplicate output {j.output} in {path}: jobs {other.index} ({other.name}) and "
+                f"{j.index} ({j.name}) (give each job its own output, e.g. add {{size}} or "
+                "{index} to the template)"
+            )
+        outputs[j.output] = j
+        other = names.get(j.name)
+        if other is not None:
+            raise UsageError(
+                f"duplicate job name {j.name!r} in {path}: jobs {other.index} and {j.index}"
+            )
+        names[j.name] = j

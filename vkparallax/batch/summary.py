@@ -1,0 +1,140 @@
+"""What a batch did, per job: summary.json and summary.csv in the output folder, and the
+journal behind `--resume`.
+
+The journal (.batch-journal.jsonl) gets one line per finished job as it finishes, flushed at
+once, so even a batch killed with SIGKILL leaves a record of what it finished; summary.json
+and summary.csv are written at the end (also after Ctrl-C), together and atomically, and then
+the journal goes. `--resume` reads both: a job is skipped when its output exists and its
+recorded parameters (prepare.WorkItem.params: flags, material, input files' sizes and
+times, version) are the job's."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..output import Outputs
+
+SUMMARY_JSON = "summary.json"
+SUMMARY_CSV = "summary.csv"
+JOURNAL = ".batch-journal.jsonl"
+CSV_FIELDS = (
+    "job",
+    "status",
+    "output",
+    "gpu_ms",
+    "wall_ms",
+    "job_ms",
+    "attempts",
+    "worker",
+    "error",
+    "retried",
+)
+DONE = ("ok", "skipped")
+"""Statuses whose output is there and current."""
+
+
+@dataclass
+class Record:
+    """One job's line. status: ok, failed, skipped (--resume: already done), not run
+    (interrupted, or --fail-fast stopped the batch). gpu_ms / wall_ms: the render's GPU
+    (timestamp queries) and host frame time; job_ms: the whole job in the worker (material
+    load, render, encode, write). retried: why earlier attempts were lost."""
+
+    index: int
+    job: str
+    output: str
+    status: str = "not run"
+    gpu_ms: float | None = None
+    wall_ms: float | None = None
+    job_ms: float | None = None
+    attempts: int = 0
+    worker: str = ""
+    error: str = ""
+    retried: list[str] = field(default_factory=list)
+    params: str = ""
+    flags: list[str] = field(default_factory=list)
+
+    def row(self) -> dict:
+        d = {k: getattr(self, k) for k in CSV_FIELDS}
+        for k in ("gpu_ms", "wall_ms", "job_ms"):
+            d[k] = "" if d[k] is None else f"{d[k]:.3f}"
+        d["retried"] = "; ".join(self.retried)
+        return d
+
+
+class Journal:
+    """Append-only record of finished jobs (one JSON line each, flushed)."""
+
+    def __init__(self, outdir: Path, *, keep: bool) -> None:
+        self.path = outdir / JOURNAL
+        self._f = open(self.path, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
+
+    def add(self, rec: Record) -> None:
+        self._f.write(
+            json.dumps({"output": rec.output, "status": rec.status, "params": rec.params})
+        )
+        self._f.write("\n")
+        self._f.flush()
+
+    def close(self, *, remove: bool) -> None:
+        self._f.close()
+        if remove:
+            self.path.unlink(missing_ok=True)
+
+
+def previous(outdir: Path) -> dict[str, tuple[str, str]]:
+    """output -> (status, params) of earlier runs into this folder: summary.json, then the
+    journal of a run that did not get to write it (later lines win)."""
+    out: dict[str, tuple[str, str]] = {}
+    try:
+        data = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8"))
+        for j in data.get("jobs", []):
+            out[j["output"]] = (j["status"], j.get("params", ""))
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    try:
+        lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        try:
+            j = json.loads(line)
+            out[j["output"]] = (j["status"], j["params"])
+        except (ValueError, KeyError, TypeError):
+            continue  # a line cut short by a kill
+    return out
+
+
+def is_current(prev: dict[str, tuple[str, str]], output: str, params: str, paths: list) -> bool:
+    """The job's output exists and was made from these parameters."""
+    status, recorded = prev.get(output, ("", ""))
+    return status in DONE and recorded == params and all(os.path.isfile(p) for p in paths)
+
+
+def counts(records: list[Record]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for r in records:
+        out[r.status] = out.get(r.status, 0) + 1
+    return out
+
+
+def write(outdir: Path, meta: dict, records: list[Record]) -> tuple[Path, Path]:
+    """summary.json and summary.csv, committed together."""
+    jpath, cpath = outdir / SUMMARY_JSON, outdir / SUMMARY_CSV
+    data = {**meta, "counts": counts(records), "jobs": [asdict(r) for r in records]}
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_FIELDS, lineterminator="\n")
+    w.writeheader()
+    for r in records:
+        w.writerow(r.row())
+    with Outputs() as out:
+        out.add(jpath, "summary")
+        out.add(cpath, "summary")
+        out.write(jpath, lambda tmp: Path(tmp).write_text(json.dumps(data, indent=1) + "\n"))
+        out.write(cpath, lambda tmp: Path(tmp).write_text(buf.getvalue()))
+    return jpath, cpath

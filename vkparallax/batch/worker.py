@@ -1,0 +1,212 @@
+"""The one worker every executor runs (a local process or a Ray actor): one Vulkan context
+for its life, materials loaded and uploaded once and reused across its jobs, and each job
+rendered exactly as `vkparallax render` renders it -- `scene.resolve(given, material)`,
+`backends.render_scenes`, `output.grid`, `output.image_writer` -- then encoded here.
+
+Encoding in the worker (not shipping pixels back) keeps the parent out of the hot path (a
+1080p PNG costs about as much CPU as its render) and makes every executor's files the same
+bytes: the same code, the same Pillow, whatever carried the job. The file is written into the
+output folder atomically (`output.Outputs`), or, with shipped inputs (no shared file system),
+encoded into a local temp file and its bytes returned for the parent to write."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
+from .prepare import WorkItem
+
+MAX_MATERIALS = 8
+"""Materials a worker keeps loaded (the Renderer keeps as many uploaded)."""
+DEVICE_LOST = ("VkErrorDeviceLost",)
+
+
+@dataclass
+class Result:
+    """A job's outcome: ok, failed (its one-line error), or lost (the device was lost: the
+    worker exits and the job is retried elsewhere). `files`: output bytes when shipped."""
+
+    job: int
+    status: str
+    error: str | None = None
+    gpu_ms: float | None = None
+    wall_ms: float | None = None
+    job_ms: float | None = None
+    files: dict[str, bytes] | None = None
+    validation_errors: int = 0
+
+
+@dataclass
+class WorkerInfo:
+    """What a worker reports once started (the summary's executor section)."""
+
+    pid: int
+    host: str
+    device: str
+    threads: str | None
+    validate: bool
+
+
+class Worker:
+    """Renders WorkItems on one device. `fetch` turns a shipped file's handle into bytes
+    (identity for bytes; `ray.get` for object refs)."""
+
+    def __init__(
+        self,
+        device: str = "auto",
+        *,
+        validate: bool | None = None,
+        fetch: Callable[[object], bytes] | None = None,
+    ) -> None:
+        from ..render import Renderer
+
+        self.renderer = Renderer(device, validate=validate)
+        self._fetch = fetch or (lambda x: x)  # type: ignore[assignment,return-value]
+        self._materials: OrderedDict[tuple, object] = OrderedDict()
+        self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
+        self._tmp: Path | None = None
+
+    def info(self) -> WorkerInfo:
+        import os
+        import socket
+
+        return WorkerInfo(
+            pid=os.getpid(),
+            host=socket.gethostname(),
+            device=self.renderer.device_name,
+            threads=os.environ.get("LP_NUM_THREADS"),
+            validate=bool(self.renderer.ctx.validate),
+        )
+
+    def close(self) -> None:
+        self.renderer.close()
+        for d in (self._store, self._tmp):
+            if d is not None:
+                shutil.rmtree(d, ignore_errors=True)
+
+    # -- one job ---------------------------------------------------------------------------
+    def run(self, item: WorkItem) -> Result:
+        """Render one WorkItem; never raises for a job's own failure (KeyboardInterrupt and
+        SIGTERM's Stopped do propagate: the temp files are removed on the way out)."""
+        t0 = time.perf_counter()
+        res = Result(job=item.job, status="ok")
+        try:
+            self._receive(item.files)
+            res.gpu_ms, res.wall_ms, res.files = self._render(item)
+        except VulkanError as e:
+            res.status = "lost" if e.result in DEVICE_LOST else "failed"
+            res.error = one_line(e)
+            res.validation_errors += isinstance(e, ValidationError)
+        except VkParallaxError as e:
+            res.status, res.error = "failed", one_line(e)
+        except (Exception, MemoryError) as e:
+            res.status, res.error = "failed", one_line(e)
+        res.validation_errors += self._validation_errors()
+        if res.validation_errors and res.status == "ok":
+            res.status = "failed"
+            res.error = f"validation layer: {res.validation_errors} error(s) in this job"
+        res.job_ms = (time.perf_counter() - t0) * 1e3
+        return res
+
+    def _validation_errors(self) -> int:
+        msgs = self.renderer.ctx.messages
+        n = sum(1 for s, _ in msgs if s == "error")
+        msgs.clear()
+        return n
+
+    def _render(self, item: WorkItem) -> tuple[float | None, float | None, dict | None]:
+        from ..backends import image_of, render_scenes
+        from ..output import Outputs, depth_writer, grid, image_writer
+        from ..scene import height_scale_of, resolve
+
+        material = self._material(item.material, item.ship)
+        scene = resolve(item.given, material)
+        scenes = [scene.replace(mode=m) for m in range(4)] if item.grid else [scene]
+        results, gpu, wall = [], 0.0, 0.0
+        for s in scenes:
+            results += render_scenes(
+                [s],
+                material,
+                backend=item.backend,
+                hits=item.depth,
+                renderer=self.renderer,
+            )
+            t = self.renderer.last_timing if item.backend == "vulkan" else None
+            gpu = gpu + t.gpu_ms if t is not None and t.gpu_ms is not None else None
+            wall += t.wall_ms if t is not None else 0.0
+        images = [image_of(r) for r in results]
+        image = grid(dict(enumerate(images))) if item.grid else images[0]
+        paths = [Path(p) for p in item.outputs]
+        writers = [image_writer(image, paths[0])]
+        if item.depth:
+            hs = height_scale_of(scene, material)
+            writers.append(depth_writer(results[0].depth, hs, paths[1]))
+        timing = (gpu if item.backend == "vulkan" else None, wall or None)
+        if item.ship:
+            return (*timing, self._encode(paths, writers))
+        with Outputs() as out:
+            for p in paths:
+                out.add(p, "output")
+            for p, w in zip(paths, writers, strict=True):
+                out.write(p, w)
+        return (*timing, None)
+
+    def _encode(self, paths: list[Path], writers: list) -> dict[str, bytes]:
+        """Outputs as bytes, through the same writers (so the same bytes as on disk)."""
+        if self._tmp is None:
+            self._tmp = Path(tempfile.mkdtemp(prefix="vkparallax-batch-out-"))
+        out = {}
+        for p, w in zip(paths, writers, strict=True):
+            tmp = self._tmp / f"out{p.suffix}"
+            w(tmp)
+            out[str(p)] = tmp.read_bytes()
+            tmp.unlink()
+        return out
+
+    # -- inputs and materials --------------------------------------------------------------
+    def _local(self, path: str) -> Path:
+        assert self._store is not None
+        return self._store / Path(path).relative_to(Path(path).anchor)
+
+    def _receive(self, files: dict) -> None:
+        """Write shipped input files under the store, mirroring their absolute paths, so a
+        manifest's relative paths still find their textures."""
+        if not files:
+            return
+        if self._store is None:
+            self._store = Path(tempfile.mkdtemp(prefix="vkparallax-batch-in-"))
+        for path, handle in files.items():
+            local = self._local(path)
+            if not local.exists():
+                local.parent.mkdir(parents=True, exist_ok=True)
+                local.write_bytes(self._fetch(handle))
+
+    def _material(self, spec: dict, shipped: bool) -> object:
+        from ..flags import material_from_args
+
+        key = tuple(sorted(spec.items()))
+        m = self._materials.get(key)
+        if m is not None:
+            self._materials.move_to_end(key)
+            return m
+        args = dict(spec)
+        if shipped and self._store is not None:
+            for k in ("material", "color", "normal", "height"):
+                v = args.get(k)
+                if isinstance(v, str) and Path(v).is_absolute() and self._local(v).exists():
+                    args[k] = str(self._local(v))
+        for k in ("color", "normal", "height"):
+            if args.get(k) is not None:
+                args[k] = Path(args[k])
+        m = material_from_args(argparse.Namespace(**args))
+        self._materials[key] = m
+        while len(self._materials) > MAX_MATERIALS:
+            self._materials.popitem(last=False)
+        return m
