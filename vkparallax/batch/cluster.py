@@ -220,6 +220,7 @@ class RayExecutor(Executor):
         self._refs: dict[object, tuple[str, int]] = {}  # ref -> (what, slot)
         self._sent: dict[int, set[str]] = {}
         self._objects: dict[str, object] = {}
+        self._begun: list[Event] = []
         self._cls = self.ray.remote(BatchActor)
 
     def start(self, n: int) -> None:
@@ -263,6 +264,7 @@ class RayExecutor(Executor):
             item.ship = True  # type: ignore[attr-defined]
         self._busy[slot] = item.job  # type: ignore[attr-defined]
         self._refs[self._actors[slot].run.remote(item)] = ("run", slot)
+        self._begun.append(Event("begun", slot, job=item.job))  # type: ignore[attr-defined]
 
     def _object(self, path: str) -> object:
         ref = self._objects.get(path)
@@ -275,13 +277,16 @@ class RayExecutor(Executor):
         return ref
 
     def poll(self, timeout: float) -> list[Event]:
+        """Events of finished calls. A job is 'begun' once submitted (an actor call runs as
+        soon as the actor is free, and the scheduler gives it only one at a time)."""
+        events, self._begun = self._begun, []
         if not self._refs:
-            return []
-        ready, _ = self.ray.wait(list(self._refs), num_returns=1, timeout=timeout)
+            return events
+        wait = 0 if events else timeout
+        ready, _ = self.ray.wait(list(self._refs), num_returns=1, timeout=wait)
         if ready:
             more, _ = self.ray.wait(list(self._refs), num_returns=len(self._refs), timeout=0)
             ready = list(dict.fromkeys([*ready, *more]))
-        events = []
         for ref in ready:
             what, slot = self._refs.pop(ref)
             try:

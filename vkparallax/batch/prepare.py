@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
+from ..errors import UsageError
 from ..flags import given_scene
 from ..scene import check_field
 from .jobflags import JobError, parse
@@ -140,7 +141,10 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     if args.depth_out is not None:
         if args.grid:
             raise JobError("--depth-out writes one render's depth: expected no --grid")
-        depth = output_name(str(args.depth_out), f"job {job.name} (--depth-out)")
+        try:
+            depth = output_name(str(args.depth_out), f"job {job.name}", image=False)
+        except UsageError as e:
+            raise JobError(str(e).replace("bad output", "bad value --depth-out")) from None
         if Path(depth).suffix.lower() not in (".png", ".npy"):
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
         outputs.append(str((outdir / depth).resolve()))

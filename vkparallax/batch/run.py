@@ -167,6 +167,10 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
     are in the records and the exit code), raises UsageError/DeviceError for the batch."""
     t0 = time.time()
     outdir = opts.outdir
+    if opts.ray is not None:
+        from .cluster import ray_module
+
+        ray_module()  # without Ray: say how to install it before anything is made
     records, items = _plan(jobs, opts)
     by_index = {r.index: r for r in records}
     todo = items
@@ -214,6 +218,11 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
             sched.run(n)
     except KeyboardInterrupt as e:
         interrupted = e
+    except BaseException:
+        # a batch-level error (no worker could start, a cluster unreachable): no summary; the
+        # journal stays only if it holds finished jobs (for --resume)
+        journal.close(remove=not any(r.status == "ok" for r in records))
+        raise
     finally:
         progress.close()
         if executor is not None:

@@ -31,6 +31,7 @@ from __future__ import annotations
 import csv
 import glob
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
@@ -140,7 +141,7 @@ def _tables(data: dict, keys: tuple[str, str], path: Path) -> list[dict]:
 
 
 # -- output names ---------------------------------------------------------------------------
-def output_name(text: object, where: str) -> str:
+def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
     from ..output import image_format
@@ -153,7 +154,8 @@ def output_name(text: object, where: str) -> str:
     name = str(p)
     if name in RESERVED:
         raise UsageError(f"bad output {text!r} in {where}: batch writes {name} itself")
-    image_format(Path(name), f"output of {where}")
+    if image:
+        image_format(Path(name), f"output of {where}")
     return name
 
 
@@ -202,7 +204,7 @@ def _materials(items: list, base: Path, where: str) -> list[tuple[str, str]]:
         if m in builtin_names():
             out.append((m, m))
         elif _GLOB & set(m):
-            pattern = m if Path(m).is_absolute() else str(base / m)
+            pattern = os.path.join(str(base), m)  # keeps a trailing / (folders only)
             found = sorted(
                 Path(p)
                 for p in glob.glob(pattern)
