@@ -220,7 +220,7 @@ class Scheduler:
         rec.status, rec.error = "ok", ""
         self.journal.add(rec)
         self.progress.done(True)
-        self.on_event("done", job=rec.job, index=rec.index, status="ok", error="")
+        self.on_event("done", job=rec.job, index=rec.index, status="ok", error="", slot=slot)
 
 
 def _write_files(files: dict[str, bytes]) -> None:
