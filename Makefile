@@ -47,13 +47,16 @@ demo: setup
 test: setup
 	$(TEST_ENV) $(PY) -m pytest -q tests
 
+LINT_PATHS := vkparallax tests tools
+
+# ruff is pinned in the dev extra, so the check cannot drift with versions.
 lint: venv
-	$(VENV)/bin/ruff check vkparallax tests
-	$(VENV)/bin/ruff format --check vkparallax tests
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
 
 format: venv
-	$(VENV)/bin/ruff format vkparallax tests
-	$(VENV)/bin/ruff check --fix vkparallax tests
+	$(VENV)/bin/ruff format $(LINT_PATHS)
+	$(VENV)/bin/ruff check --fix $(LINT_PATHS)
 
 # GLSL -> SPIR-V (committed, shipped in the package). glsl/abi.glsl (constants shared with
 # Python) is generated from vkparallax/render/abi.py first.

@@ -9,7 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from vkparallax.render import abi
+from vkparallax.render.fields import CONE_DTYPE
 from vkparallax.render.params import PARAMS_DTYPE
+from vkparallax.scene import METHODS
 from vkparallax.vk.spirv import load_spirv, reflect
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,22 +57,64 @@ def test_spirv_val(src):
     assert r.returncode == 0, r.stderr
 
 
-def test_params_dtype_matches_shader_block():
-    refl = reflect(load_spirv("render"))
-    members = refl.blocks["Params"]
-    assert [n for n, _ in members] == list(PARAMS_DTYPE.names)
+@pytest.mark.parametrize(
+    "kernel, block, dtype",
+    [("render", "Params", PARAMS_DTYPE), ("cone", "ConeParams", CONE_DTYPE)],
+    ids=["render.Params", "cone.ConeParams"],
+)
+def test_block_dtype_matches_shader_block(kernel, block, dtype):
+    """Each uniform block has one definition in Python (a numpy dtype) checked here member by
+    member against the SPIR-V."""
+    refl = reflect(load_spirv(kernel))
+    members = refl.blocks[block]
+    assert [n for n, _ in members] == list(dtype.names)
     for name, offset in members:
-        assert PARAMS_DTYPE.fields[name][1] == offset, name
+        assert dtype.fields[name][1] == offset, name
     last, last_off = members[-1]
-    assert PARAMS_DTYPE.itemsize == last_off + PARAMS_DTYPE.fields[last][0].itemsize
-    assert PARAMS_DTYPE.itemsize % 16 == 0
+    assert dtype.itemsize == last_off + dtype.fields[last][0].itemsize
+    assert dtype.itemsize % 16 == 0
 
 
-def test_bindings_reflected():
-    kinds = {b.binding: b.kind for b in reflect(load_spirv("render")).bindings}
-    assert kinds[0] == "uniform_buffer"
-    assert kinds[1] == kinds[2] == kinds[3] == "combined_image_sampler"
-    assert kinds[4] == "storage_image"
+def test_bindings_reflected_by_name():
+    """Descriptors are bound by the names the shader gives them (kernel.write_set)."""
+    by_name = {b.name: b.kind for b in reflect(load_spirv("render")).bindings}
+    assert by_name["Params"] == "uniform_buffer"
+    for name in ("color_map", "normal_map", "height_map"):
+        assert by_name[name] == "combined_image_sampler"
+    assert by_name["out_image"] == by_name["aux_image"] == "storage_image"
+    assert by_name["Tiles"] == by_name["HeightCells"] == by_name["MaxMip"] == "storage_buffer"
+    cone = {b.name: b.kind for b in reflect(load_spirv("cone")).bindings}
+    assert cone == {
+        "ConeParams": "uniform_buffer",
+        "HeightCells": "storage_buffer",
+        "MaxMip": "storage_buffer",
+    }
+
+
+def test_abi_header_is_generated_from_python():
+    """glsl/abi.glsl (flags, method ids, specialization constant ids, the cone kernel's local
+    size) is what vkparallax/render/abi.py generates: one definition of each constant."""
+    committed = (ROOT / "glsl" / "abi.glsl").read_text()
+    assert committed == abi.glsl_header(), "glsl/abi.glsl is stale: run `make shaders`"
+    bits = list(abi.FLAGS.values())
+    assert len(set(bits)) == len(bits) and all(b & (b - 1) == 0 for b in bits)
+    assert abi.METHOD_IDS == {m: i for i, m in enumerate(METHODS)}
+    for name in abi.FLAGS:
+        assert f"#define {name} {abi.FLAGS[name]}\n" in committed
+    for name, i in abi.METHOD_IDS.items():
+        assert f"#define M_{name.upper()} {i}\n" in committed
+
+
+def test_shaders_use_the_generated_constants():
+    """No GLSL source spells a constant of the header by value: the ids and bits appear only
+    through their names."""
+    for src in (ROOT / "glsl").glob("*"):
+        if src.name == "abi.glsl" or src.suffix not in (".glsl", ".comp"):
+            continue
+        text = src.read_text()
+        assert "constant_id = 0" not in text and "local_size_x_id = 2" not in text, src.name
+        for name in (*abi.FLAGS, *(f"M_{m.upper()}" for m in abi.METHOD_IDS)):
+            assert f"const int {name} =" not in text, (src.name, name)
 
 
 def test_spirv_ships_inside_the_package():
