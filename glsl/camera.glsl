@@ -1,7 +1,7 @@
 // Where pixel rays meet the quad's plane y = 0 (SPEC §1), as a homography: for the pixel-space
 // point (x, y) (pixel centre = (i + 0.5, j + 0.5)), q = (hom_u, hom_v, hom_w) . (x, y, 1) and
 // uv = q.xy / q.z, where q.z is proportional to -dir.y (> 0: the ray goes down to the plane).
-// The host builds the rows from the camera (vkparallax/params.py: homography). Cheaper than
+// The host builds the rows from the camera (vkparallax/camera.py: homography). Cheaper than
 // normalising and intersecting three rays per pixel for the centre and its ray differentials.
 vec3 plane_q(vec2 xy) {
     vec3 p = vec3(xy, 1.0);

@@ -1,6 +1,6 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// The cone map of a height field, once per height map (vkparallax/cone.py caches it): per
+// The cone map of a height field, once per height map (vkparallax/render/fields.py caches it): per
 // bilinear cell C a ratio c (texels per unit height) with h(y) <= top_C + dist(C, y) / c for
 // every point y, written into cells[].z. The numpy twin is vkparallax/reference/cone.py
 // (cone_map), whose docstring proves each bound; this is the same sum, ring by ring, with an

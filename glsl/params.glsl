@@ -1,4 +1,4 @@
-// The parameter block shared with Python (vkparallax/params.py mirrors it: PARAMS_DTYPE).
+// The parameter block shared with Python (vkparallax/render/params.py mirrors it: PARAMS_DTYPE).
 // std140; a test checks every member offset against the SPIR-V reflection.
 layout(std140, set = 0, binding = 0) uniform Params {
     vec3 eye;           float height_scale;     // height_scale in UV units

@@ -1,5 +1,5 @@
 """Which pixels can see the quad: per image row, the exact interval of columns whose rays meet
-it (four linear inequalities in the homography of params.py), grouped into the work-group
+it (four linear inequalities in the homography of vkparallax/camera.py), grouped into the work-group
 tiles that the shader is dispatched over. Pixels outside every tile are background: the
 renderer clears them instead of running the shader for them."""
 
