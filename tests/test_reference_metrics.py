@@ -38,14 +38,15 @@ def test_image_metrics_identical_and_known_difference():
     b[3, 4, 1] += 20  # one channel of one pixel
     b[5, 6, :3] += 5  # below the threshold
     m = image_metrics(a, b, threshold=8)
-    mse = (20**2 + 3 * 5**2) / (20 * 30 * 3)
+    mse = (20**2 + 3 * 5**2) / (20 * 30 * 4)  # R, G, B and alpha
     assert m.psnr == pytest.approx(10 * math.log10(255**2 / mse))
     assert m.max_abs == 20
-    assert m.mean_abs == pytest.approx((20 + 15) / (20 * 30 * 3))
+    assert m.mean_abs == pytest.approx((20 + 15) / (20 * 30 * 4))
     assert m.share_over == pytest.approx(1 / 600)
     assert image_metrics(a, b, threshold=4).share_over == pytest.approx(2 / 600)
-    b[..., 3] = 0  # alpha is not compared
-    assert image_metrics(a, b).max_abs == 20
+    b[..., 3] = 200  # alpha is compared too
+    assert image_metrics(a, b).max_abs == 55 and image_metrics(a, b).share_over == 1.0
+    assert image_metrics(a[..., :3], a).psnr == math.inf  # no alpha = opaque
 
 
 def test_image_metrics_size_mismatch_is_a_usage_error():

@@ -128,7 +128,8 @@ def row(r: PointResult, results: list[PointResult]) -> str:
 
 
 def _short(status: str) -> str:
-    return {"not installed": "n/inst", "off": "off"}.get(status, status.split(" ")[0][:8])
+    short = {"not installed": "n/inst", "off": "off", "interrupted": "stopped"}
+    return short.get(status, status.split(" ")[0][:8])
 
 
 def legend() -> str:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from ..scene import Scene, resolve
 from ..textures import Material
+from .. import signals
 from . import system
 from .config import VIEWS, Point, SweepConfig, expand
 from .measure import Bench, PointResult, groups
@@ -31,6 +32,7 @@ class BenchRun:
     peer: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     interrupted: bool = False
+    exit_code: int = 0  # 130/143/129 when a signal stopped the sweep (signals.exit_code)
     command: str = ""
 
     def document(self) -> dict:
@@ -138,8 +140,9 @@ def run(
                         bench, target_material, target_size, run.results, bar.set_description
                     )
                     bar.update()
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as e:
             run.interrupted = True
+            run.exit_code = signals.exit_code(e)
     finally:
         if peer is not None:
             peer.close()

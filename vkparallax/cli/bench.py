@@ -369,4 +369,4 @@ def run(args: argparse.Namespace) -> int:
     written = [paths["csv"], paths["json"]] + ([] if why else [paths["plot"]])
     skipped = f" (plot skipped: {why})" if why else ""
     print("wrote " + ", ".join(str(p) for p in written) + skipped)
-    return 130 if res.interrupted else 0
+    return res.exit_code if res.interrupted else 0

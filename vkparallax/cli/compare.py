@@ -12,7 +12,7 @@ from ..errors import InputError, UsageError
 from .common import finite_float
 
 NAME = "compare"
-HELP = "compare two images: PSNR, max/mean absolute error, share of differing pixels"
+HELP = "compare two images (all of R, G, B, alpha): PSNR, max/mean error, share of differing pixels"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -73,8 +73,11 @@ def read_rgba(path: Path) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..output import check_writable
     from ..reference.metrics import image_metrics, write_diff_image
 
+    if args.diff is not None:
+        check_writable(args.diff, "--diff")
     a, b = read_rgba(args.a), read_rgba(args.b)
     if a.shape != b.shape:
         raise UsageError(
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         )
     m = image_metrics(a, b, threshold=args.threshold)
     over = round(m.share_over * m.pixels)
-    print(f"{args.a} vs {args.b} ({a.shape[1]}x{a.shape[0]})")
+    print(f"{args.a} vs {args.b} ({a.shape[1]}x{a.shape[0]}, channels R G B A)")
     print(f"PSNR       {m.psnr:.2f} dB")
     print(f"max abs    {m.max_abs} (of 255)")
     print(f"mean abs   {m.mean_abs:.4f}")

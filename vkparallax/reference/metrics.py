@@ -25,7 +25,7 @@ LAYER_TOLERANCE = 0.005
 
 @dataclass
 class ImageMetrics:
-    """a vs b over the RGB channels of all pixels (errors in 0..255 units)."""
+    """a vs b over the R, G, B and alpha channels of all pixels (errors in 0..255 units)."""
 
     psnr: float  # dB, 10*log10(255^2 / MSE); inf when identical
     max_abs: int
@@ -61,19 +61,22 @@ class HitMetrics:
         return asdict(self)
 
 
-def _rgb(img: np.ndarray, what: str) -> np.ndarray:
+def _rgba(img: np.ndarray, what: str) -> np.ndarray:
+    """(H, W, 4) int32 of an 8-bit RGB or RGBA image; no alpha counts as opaque (255)."""
     a = np.asarray(img)
     if a.ndim != 3 or a.shape[2] not in (3, 4):
         raise UsageError(f"{what} has shape {a.shape}: expected an (H, W, 3|4) image")
-    return a[..., :3].astype(np.int32)
+    if a.shape[2] == 3:
+        a = np.dstack([a, np.full(a.shape[:2], 255, a.dtype)])
+    return a.astype(np.int32)
 
 
 def image_metrics(
     a: np.ndarray, b: np.ndarray, *, threshold: int = DEFAULT_THRESHOLD
 ) -> ImageMetrics:
     """PSNR, max/mean absolute error and share of pixels over `threshold` of two 8-bit images
-    of the same size (alpha ignored)."""
-    x, y = _rgb(a, "image A"), _rgb(b, "image B")
+    of the same size, over all four channels (RGBA; an image without alpha is opaque)."""
+    x, y = _rgba(a, "image A"), _rgba(b, "image B")
     if x.shape != y.shape:
         raise UsageError(
             f"images differ in size: {x.shape[1]}x{x.shape[0]} vs {y.shape[1]}x{y.shape[0]}"
@@ -186,12 +189,15 @@ def _both(a: Hits, b: Hits) -> np.ndarray:
 
 
 def diff_image(a: np.ndarray, b: np.ndarray, magnify: float = 8.0) -> np.ndarray:
-    """(H, W, 4) uint8: |a - b| per RGB channel times `magnify`, clipped, alpha 255."""
-    x, y = _rgb(a, "image A"), _rgb(b, "image B")
+    """(H, W, 4) uint8, opaque: |a - b| per colour channel times `magnify`, clipped; an alpha
+    difference lifts all three channels (shows grey), so it is never invisible."""
+    x, y = _rgba(a, "image A"), _rgba(b, "image B")
     if x.shape != y.shape:
         raise UsageError(f"images differ in size: {x.shape} vs {y.shape}")
+    err = np.abs(x - y)
     out = np.full(x.shape[:2] + (4,), 255, np.uint8)
-    out[..., :3] = np.clip(np.abs(x - y) * float(magnify), 0, 255).astype(np.uint8)
+    rgb = np.maximum(err[..., :3], err[..., 3:4])
+    out[..., :3] = np.clip(rgb * float(magnify), 0, 255).astype(np.uint8)
     return out
 
 
