@@ -1,6 +1,12 @@
 // The parameter block shared with Python (vkparallax/render/params.py mirrors it: PARAMS_DTYPE).
 // std140; a test checks every member offset against the SPIR-V reflection.
-layout(std140, set = 0, binding = 0) uniform Params {
+// A readonly STORAGE buffer, not a uniform buffer, on purpose: Mesa 22.3's lavapipe inlines
+// uniform-buffer values that branch conditions depend on, recompiles the shader at every
+// submit and never frees it (native memory +110-420 KB per frame, +1-115 ms per frame;
+// docs/performance.md, "The leak"). It never inlines storage-buffer loads. main() copies the
+// block into `P` before any branch: llvmpipe loads a storage buffer with one scalar load only
+// outside control flow (inside, one lane at a time).
+struct Params {
     vec3 eye;           float height_scale;     // height_scale in UV units
     vec3 hom_u;         float tiling;           // homography rows, see camera.glsl
     vec3 hom_v;         float ambient;
@@ -12,7 +18,9 @@ layout(std140, set = 0, binding = 0) uniform Params {
     float shadow_softening; float max_lod;      int width;          int height;
     int min_samples;    int max_samples;        int refine_steps;   int flags;
     int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
-} P;
+};
+layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { Params params; } params_block;
+Params P;  // = params_block.params, copied first thing in main()
 
 // Feature switches are specialization constants, not uniforms: lavapipe executes both sides
 // of every branch under a lane mask, so only code removed at pipeline creation is free.

@@ -57,6 +57,7 @@ float march(vec2 uv0, vec2 offset_max, float ez, int n, float lod, bool live) {
 }
 
 void main() {
+    P = params_block.params;  // before any branch: see params.glsl
     ivec2 pix = tile_origin[gl_WorkGroupID.x] + ivec2(gl_LocalInvocationID.xy);
     vec2 xy = vec2(pix) + 0.5;
     vec2 uv0;

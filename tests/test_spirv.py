@@ -78,7 +78,7 @@ def test_block_dtype_matches_shader_block(kernel, block, dtype):
 def test_bindings_reflected_by_name():
     """Descriptors are bound by the names the shader gives them (kernel.write_set)."""
     by_name = {b.name: b.kind for b in reflect(load_spirv("render")).bindings}
-    assert by_name["Params"] == "uniform_buffer"
+    assert by_name["ParamsBlock"] == "storage_buffer"
     for name in ("color_map", "normal_map", "height_map"):
         assert by_name[name] == "combined_image_sampler"
     assert by_name["out_image"] == by_name["aux_image"] == "storage_image"
@@ -125,3 +125,11 @@ def test_spirv_ships_inside_the_package():
     pkg = resources.files("vkparallax.spirv")
     for src in SOURCES:
         assert pkg.joinpath(src.stem + ".spv").is_file(), src.stem
+
+
+def test_render_shader_has_no_uniform_buffer():
+    """Mesa 22.3's lavapipe recompiles, at every submit and without freeing it, a shader whose
+    branches depend on uniform-buffer values only (glsl/params.glsl): the render kernel reads
+    its parameters from a storage buffer, and nothing from a uniform buffer."""
+    refl = reflect(load_spirv("render"))
+    assert all(b.kind != "uniform_buffer" for b in refl.bindings), refl.bindings

@@ -21,18 +21,25 @@ class Stopped(KeyboardInterrupt):
         self.signum = signum
 
 
+_SILENCED: set[int] = set()  # ignored by us after a first stop (install() re-arms them)
+
+
 def _raise(signum: int, frame: FrameType | None) -> None:
     for s in HANDLED:  # one stop is enough: let the clean-up run to its end
         signal.signal(s, signal.SIG_IGN)
+        _SILENCED.add(s)
     raise Stopped(signum)
 
 
 def install() -> None:
-    """Route SIGTERM and SIGHUP like SIGINT (main thread only; idempotent)."""
+    """Route SIGTERM and SIGHUP like SIGINT (main thread only; idempotent). A signal the
+    parent set to be ignored stays ignored (`nohup` ignores SIGHUP, a background job SIGINT)."""
     if threading.current_thread() is not threading.main_thread():
         return
     for s in HANDLED:
-        signal.signal(s, _raise)
+        if signal.getsignal(s) is not signal.SIG_IGN or s in _SILENCED:
+            signal.signal(s, _raise)
+            _SILENCED.discard(s)
 
 
 def exit_code(exc: BaseException) -> int:

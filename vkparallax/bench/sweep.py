@@ -8,9 +8,9 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from .. import signals
 from ..scene import Scene, resolve
 from ..textures import Material
-from .. import signals
 from . import system
 from .config import VIEWS, Point, SweepConfig, expand
 from .measure import Bench, PointResult, groups

@@ -39,7 +39,10 @@ _MEMBERS = [
     ("mip_levels", "<i4"), ("pad0", "<i4"), ("pad1", "<i4"), ("pad2", "<i4"),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
-"""Member order and offsets of the GLSL `Params` block (std140, tightly packed here)."""
+"""Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
+
+PARAMS_BINDING = "ParamsBlock"
+"""The reflected name of the storage buffer holding `Params` (glsl/params.glsl)."""
 
 
 def flags(scene: Scene, *, aux: bool = False) -> int:

@@ -26,7 +26,7 @@ from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
 from .abi import SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_H, SPEC_TILE_W
 from .fields import HeightFields
-from .params import PARAMS_DTYPE, pack, specialization
+from .params import PARAMS_BINDING, PARAMS_DTYPE, pack, specialization
 from .tiles import tiles
 
 TILE = (16, 4)
@@ -107,10 +107,10 @@ class _Slot:
     targets (images, readback, tile list) and recorded command buffers belong to one slot, so
     slot k+1 can render while slot k is read back (`Renderer.frames`)."""
 
-    def __init__(self, ctx: Context, index: int, query_pool: object | None) -> None:
+    def __init__(self, ctx: Context, index: int, query_pool: object | None, usage: int) -> None:
         vk = ctx.vk
         self.index = index
-        self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+        self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, usage)
         self.block = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
         self.fence = ctx.create_fence()
         self.fences = vk.ffi.new("VkFence[1]", [self.fence])
@@ -141,7 +141,7 @@ class _Frame:
         k.write_set(
             self.dset,
             {
-                "Params": slot.params,
+                PARAMS_BINDING: slot.params,
                 "color_map": (mat.images["color"], r.sampler),
                 "normal_map": (mat.images["normal"], r.sampler),
                 "height_map": (mat.images["height"], r.sampler),
@@ -262,6 +262,14 @@ class Renderer:
             ctx.own(lambda: vk.vkDestroyQueryPool(dev, pool, None))
             self._stamps = vk.ffi.new("uint64_t[2]")
         self._slots: list[_Slot | None] = [None] * SLOTS
+        # The parameter block is a storage buffer (glsl/params.glsl says why: lavapipe's
+        # uniform inlining leaks); the buffer's usage follows the reflected binding.
+        kind = self.kernel.types[self.kernel.binding_of[PARAMS_BINDING]]
+        self._params_usage = (
+            vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
+            if kind == vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER
+            else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
+        )
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
         self._targets: dict[tuple[int, int, bool, int], _Target] = {}
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
@@ -337,7 +345,7 @@ class Renderer:
     def _slot(self, index: int) -> _Slot:
         slot = self._slots[index]
         if slot is None:
-            slot = self._slots[index] = _Slot(self.ctx, index, self.query_pool)
+            slot = self._slots[index] = _Slot(self.ctx, index, self.query_pool, self._params_usage)
         return slot
 
     def prepare(

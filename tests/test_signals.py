@@ -1,0 +1,132 @@
+"""SIGINT, SIGTERM and SIGHUP -- Ctrl-C, `timeout`, `kill`, systemd, `docker stop` -- stop every
+long-running command cleanly (SPEC §4): exit 128 + the signal (130, 143, 129), nothing partial
+left (no hidden temp file, no half-written output), and bench keeps the points it measured.
+Each command runs in a subprocess and gets the signal at a chosen moment: while it starts,
+and while it writes its output (the moment its temp file appears)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+SIGNALS = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
+IDS = [s.name for s in SIGNALS]
+
+
+def _start(args: list[str], cwd: Path) -> subprocess.Popen:
+    # SIGINT may be inherited as ignored (a background job in CI): give the child the default.
+    return subprocess.Popen(
+        [sys.executable, "-m", "vkparallax", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+
+def _wait_for(pred, timeout: float = 60.0, proc: subprocess.Popen | None = None) -> bool:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if pred():
+            return True
+        if proc is not None and proc.poll() is not None:
+            return False
+        time.sleep(0.002)
+    return False
+
+
+def _temps(folder: Path) -> list[Path]:
+    return [p for p in folder.iterdir() if p.name.startswith(".")]
+
+
+def _finish(proc: subprocess.Popen, sig: int) -> tuple[int, str]:
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+BIG_RENDER = ["render", "--size", "2400x2400", "--material", "noise", "-o", "big.png"]
+
+
+@pytest.mark.parametrize("sig", SIGNALS, ids=IDS)
+def test_render_stopped_while_writing_leaves_nothing(sig, tmp_path):
+    proc = _start(BIG_RENDER, tmp_path)
+    assert _wait_for(lambda: _temps(tmp_path), proc=proc), "the PNG write never started"
+    code, err = _finish(proc, sig)
+    assert code == 128 + sig, err  # the PNG write of this size takes ~1 s
+    assert err.strip().splitlines()[-1].startswith("vkparallax: "), err
+    assert "Traceback" not in err
+    assert not (tmp_path / "big.png").exists() and not _temps(tmp_path), list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("sig", SIGNALS, ids=IDS)
+def test_render_stopped_while_starting(sig, tmp_path):
+    proc = _start(BIG_RENDER, tmp_path)
+    time.sleep(0.3)  # importing, opening the device
+    code, err = _finish(proc, sig)
+    assert code == 128 + sig, err
+    assert "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+def test_bake_stopped_while_writing_leaves_nothing(sig, tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    rng = np.random.default_rng(3)
+    Image.fromarray(rng.integers(0, 65535, (1536, 1536), dtype=np.uint16)).save(tmp_path / "h.png")
+    proc = _start(["bake", "h.png", "-o", "nh.png", "--height-out", "hh.png"], tmp_path)
+    assert _wait_for(lambda: _temps(tmp_path), proc=proc), "the bake never started writing"
+    code, err = _finish(proc, sig)
+    assert code == 128 + sig, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.png"]  # both outputs or neither
+
+
+@pytest.mark.parametrize("sig", SIGNALS, ids=IDS)
+def test_bench_stopped_keeps_its_points(sig, tmp_path):
+    args = [
+        "bench", "--sizes", "64x48,1600x1200", "--steps", "4,8,16,32", "--methods", "pom",
+        "--modes", "3", "--views", "down", "--repeat", "30", "--warmup", "1", "--no-peer",
+        "--no-reference", "--no-quality", "--no-targets", "--no-progress", "--out", "bo",
+    ]  # fmt: skip
+    proc = _start(args, tmp_path)
+    first_row = []
+
+    def a_row_printed() -> bool:
+        line = proc.stdout.readline()
+        first_row.append(line)
+        return line.startswith("64x48")
+
+    assert _wait_for(a_row_printed, proc=proc), "".join(first_row)
+    code, err = _finish(proc, sig)
+    assert code == 128 + sig, err
+    doc = json.loads((tmp_path / "bo" / "bench.json").read_text())
+    assert doc["interrupted"] and 1 <= doc["points_measured"] < doc["points_planned"]
+    rows = (tmp_path / "bo" / "bench.csv").read_text().splitlines()
+    assert len(rows) == 1 + doc["points_measured"]
+    assert not [p for p in (tmp_path / "bo").iterdir() if p.name.startswith(".")]
+
+
+def test_nohup_keeps_sighup_ignored(tmp_path):
+    """A parent that ignores SIGHUP (nohup) is obeyed: the hang-up does not stop the render."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vkparallax", "render", "--size", "64x48", "-o", "a.png"],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN),
+    )
+    time.sleep(0.3)
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGHUP)
+    assert proc.wait(timeout=60) == 0, proc.stderr.read()
+    assert (tmp_path / "a.png").exists()
