@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import homography
-from ..errors import UsageError
+from ..errors import SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures import Material
@@ -355,6 +355,13 @@ class Renderer:
         into the slot's parameter block and the covered tiles into the tile list. For
         presenters that record their own command buffers: see `record_compute`; the frame's
         storage image is `frame.tgt.image`."""
+        if not isinstance(scene, Scene):
+            raise SceneError(f"bad scene {type(scene).__name__}: expected a vkparallax.Scene")
+        if not isinstance(material, Material):
+            raise SceneError(
+                f"bad material {type(material).__name__}: expected a vkparallax.textures."
+                "Material (load_material, material_from_files)"
+            )
         frame = self._frame(scene, material, aux, self._slot(slot))
         s = frame.slot
         if s.pending is not None:
