@@ -169,7 +169,7 @@ def test_one_broken_manifest_does_not_break_the_listing(tmp_path, monkeypatch, c
     assert "good" in out and "bad" in out and "cannot load" in out and "tiling" in out
 
 
-# -- 8. OS failures and other "internal errors" are one clean line ----------------------------------
+# -- 8. OS failures and other "internal errors" are one clean line --------------------------------
 def test_output_that_is_a_folder(tmp_path):
     (tmp_path / "out.png").mkdir()
     r = _run("render", *SMALL, "-o", "out.png", cwd=tmp_path)
@@ -290,7 +290,7 @@ def test_the_bench_table_says_stopped_not_interrup():
     assert _short("interrupted") == "stopped"
 
 
-# -- 9. compare sees alpha; a symlinked output keeps its link ---------------------------------------
+# -- 9. compare sees alpha; a symlinked output keeps its link -------------------------------------
 def test_compare_sees_an_alpha_only_difference(tmp_path, capsys):
     a = np.full((10, 12, 4), 90, np.uint8)
     a[..., 3] = 255

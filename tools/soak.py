@@ -63,7 +63,8 @@ def view(frames: int) -> tuple[float, float, float]:
     cmd += ["--no-vsync", "--max-frames", str(frames)]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True)
     try:
-        start = rss_mb(proc.pid)
+        time.sleep(1.0)
+        start = rss_mb(proc.pid)  # the window is up, nothing compiled yet
         time.sleep(8)  # every pipeline of the grid built and JIT-compiled
         warm = end = rss_mb(proc.pid)
         rng = random.Random(7)
@@ -87,7 +88,7 @@ def view(frames: int) -> tuple[float, float, float]:
             except (OSError, RuntimeError):
                 break
             print(f"  RSS {end:7.1f} MB", flush=True)
-            time.sleep(1.0)
+            time.sleep(0.3)
         proc.wait(60)
         print(proc.stdout.read().strip().splitlines()[-1])
         return start, warm, end
