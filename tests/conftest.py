@@ -35,7 +35,9 @@ def materials():
 
 
 def validation_on() -> bool:
-    return os.environ.get("VKPARALLAX_VALIDATE", "") not in ("", "0")
+    from vkparallax.vk.context import validation_requested
+
+    return validation_requested()
 
 
 def skip_or_fail(reason: str) -> None:

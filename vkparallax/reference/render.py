@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..hits import Hits
-from ..scene import Scene
+from ..scene import Scene, height_scale_of
 from ..textures.material import Material
 from .geometry import pixel_frame
 from .march import MarchInput, get_method
@@ -23,11 +23,6 @@ from .shade import shade, shading_normal, to_unorm8
 
 PROGRESS_DELAY_S = 1.5
 """An automatic progress bar appears only once a render has run this long."""
-
-
-def height_scale_of(scene: Scene, material: Material) -> float:
-    """The scene's --height-scale if given, else the material's default."""
-    return float(material.height_scale if scene.height_scale is None else scene.height_scale)
 
 
 def render(
