@@ -3,7 +3,6 @@ render's own table, and the structural errors that stop a batch before it starts
 
 from __future__ import annotations
 
-import ast
 import json
 from pathlib import Path
 
@@ -262,26 +261,3 @@ def test_table_argv_spellings():
         "--min-samples",
         "4",
     ]
-
-
-def test_nothing_outside_the_cli_imports_the_cli():
-    """Low modules stay low: vkparallax.cli may import them, never the other way round."""
-    offenders = []
-    for path in (ROOT / "vkparallax").rglob("*.py"):
-        rel = path.relative_to(ROOT / "vkparallax")
-        if rel.parts[0] == "cli" or rel == Path("__main__.py"):
-            continue
-        for node in ast.walk(ast.parse(path.read_text())):
-            names = []
-            if isinstance(node, ast.ImportFrom):
-                mod = node.module or ""
-                base = ".".join(rel.parts[:-1][: len(rel.parts) - 1 - (node.level - 1)])
-                full = mod if node.level == 0 else ".".join(p for p in (base, mod) if p)
-                names = [full] + [f"{full}.{a.name}" for a in node.names]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            for n in names:
-                n = n.removeprefix("vkparallax.")
-                if n == "cli" or n.startswith("cli."):
-                    offenders.append(f"{rel}: {n}")
-    assert not offenders

@@ -7,6 +7,7 @@ its sweep). And numbers and vectors may start with a minus sign after a space.""
 from __future__ import annotations
 
 import argparse
+import json
 
 import pytest
 
@@ -175,7 +176,27 @@ def _bench_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     return [p.scene(b.base(mats[p.material])) for p in expand(cfg)]
 
 
-COMMANDS = {"render": _render_scenes, "view": _view_scenes, "bench": _bench_scenes}
+def _batch_scenes(argv: list[str], monkeypatch) -> list[Scene]:
+    """The scenes a batch worker would render for a job with these flags (a jobs file read,
+    the job prepared and its material and scenes made by the worker's own functions)."""
+    import shlex
+
+    from vkparallax.batch import load_jobs
+    from vkparallax.batch.prepare import prepare
+    from vkparallax.batch.worker import job_material, job_scenes
+
+    jobs = monkeypatch.tmp / "jobs.toml"
+    jobs.write_text(f'[[job]]\noutput = "x.png"\nflags = {json.dumps(shlex.join(argv))}\n')
+    item = prepare(load_jobs(jobs).jobs[0], monkeypatch.tmp / "out")
+    return job_scenes(item, job_material(item.material))
+
+
+COMMANDS = {
+    "render": _render_scenes,
+    "view": _view_scenes,
+    "bench": _bench_scenes,
+    "batch": _batch_scenes,
+}
 """Command -> (argv, monkeypatch) -> the scenes it would render. New commands that take
 scene flags add themselves here."""
 

@@ -124,11 +124,11 @@ class Worker:
     def _render(self, item: WorkItem) -> tuple[float | None, float | None, dict | None]:
         from ..backends import image_of, render_scenes
         from ..output import Outputs, depth_writer, grid, image_writer
-        from ..scene import height_scale_of, resolve
+        from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
-        scene = resolve(item.given, material)
-        scenes = [scene.replace(mode=m) for m in range(4)] if item.grid else [scene]
+        scenes = job_scenes(item, material)
+        scene = scenes[0]
         results, gpu, wall = [], 0.0, 0.0
         for s in scenes:
             results += render_scenes(
@@ -189,24 +189,45 @@ class Worker:
                 local.write_bytes(self._fetch(handle))
 
     def _material(self, spec: dict, shipped: bool) -> object:
-        from ..flags import material_from_args
-
         key = tuple(sorted(spec.items()))
         m = self._materials.get(key)
         if m is not None:
             self._materials.move_to_end(key)
             return m
-        args = dict(spec)
+        local = None
         if shipped and self._store is not None:
-            for k in ("material", "color", "normal", "height"):
-                v = args.get(k)
-                if isinstance(v, str) and Path(v).is_absolute() and self._local(v).exists():
-                    args[k] = str(self._local(v))
-        for k in ("color", "normal", "height"):
-            if args.get(k) is not None:
-                args[k] = Path(args[k])
-        m = material_from_args(argparse.Namespace(**args))
+
+            def local(path: str) -> str | None:
+                p = self._local(path)
+                return str(p) if p.exists() else None
+
+        m = job_material(spec, local)
         self._materials[key] = m
         while len(self._materials) > MAX_MATERIALS:
             self._materials.popitem(last=False)
         return m
+
+
+def job_material(spec: dict, local: Callable[[str], str | None] | None = None) -> object:
+    """The Material of a job's material arguments, loaded as `render` loads it
+    (flags.material_from_args); `local` maps a shipped input's path to its local copy."""
+    from ..flags import material_from_args
+
+    args = dict(spec)
+    for k in ("material", "color", "normal", "height"):
+        v = args.get(k)
+        if local is not None and isinstance(v, str) and Path(v).is_absolute():
+            args[k] = local(v) or v
+    for k in ("color", "normal", "height"):
+        if args.get(k) is not None:
+            args[k] = Path(args[k])
+    return material_from_args(argparse.Namespace(**args))
+
+
+def job_scenes(item: WorkItem, material: object) -> list:
+    """The scenes a job renders, merged as `render` merges them: scene.resolve(given,
+    material), then the four modes for --grid."""
+    from ..scene import resolve
+
+    scene = resolve(item.given, material)
+    return [scene.replace(mode=m) for m in range(4)] if item.grid else [scene]
