@@ -20,6 +20,7 @@ from batchkit import JOBS, files, jobs_of, no_temps, run, write
 from conftest import validation_on
 from PIL import Image
 
+from vkparallax.batch import load_jobs
 from vkparallax.cli import main
 from vkparallax.textures.io import write_image
 
@@ -318,3 +319,51 @@ def test_cli_ctrl_c_keeps_what_finished(tmp_path):
     for w in data["executor"]["worker_info"]:
         with pytest.raises(ProcessLookupError):
             os.kill(w["pid"], 0)
+
+
+# -- workers that cannot start ------------------------------------------------------------
+def _schedule(tmp_path: Path, executor) -> None:
+    from vkparallax.batch.prepare import prepare
+    from vkparallax.batch.progress import Progress
+    from vkparallax.batch.schedule import Scheduler
+    from vkparallax.batch.summary import Journal, Record
+
+    jobs = load_jobs(write(tmp_path / "jobs.toml", '[[job]]\noutput = "a.png"\nsize = "16x16"\n'))
+    (tmp_path / "out").mkdir()
+    items = [prepare(j, tmp_path / "out") for j in jobs.jobs]
+    records = {j.index: Record(j.index, j.name, j.output) for j in jobs.jobs}
+    journal = Journal(tmp_path / "out", keep=False)
+    try:
+        Scheduler(
+            executor,
+            items,
+            records,
+            retries=2,
+            fail_fast=False,
+            progress=Progress(1, 1, enabled=False),
+            journal=journal,
+        ).run(1)
+    finally:
+        executor.close(kill=True)
+        journal.close(remove=True)
+
+
+def test_a_worker_that_cannot_open_its_device_stops_the_batch(tmp_path):
+    from vkparallax.batch.local import LocalExecutor
+    from vkparallax.errors import DeviceError
+
+    ex = LocalExecutor(devices=["9"], validate=False, env={})
+    with pytest.raises(DeviceError, match=r"no worker could start: bad value --device 9"):
+        _schedule(tmp_path, ex)
+
+
+def test_a_worker_that_dies_while_starting_is_not_restarted_forever(tmp_path):
+    from vkparallax.batch.local import LocalExecutor
+    from vkparallax.errors import DeviceError
+
+    ex = LocalExecutor(devices=["auto"], validate=False, env={"PYTHONHOME": str(tmp_path)})
+    t0 = time.monotonic()
+    with pytest.raises(DeviceError, match=r"no worker could start: worker 0 \(pid \d+\) exited"):
+        _schedule(tmp_path, ex)
+    assert time.monotonic() - t0 < 30
+    assert ex._spawned == 2  # the first try and one restart

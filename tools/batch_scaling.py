@@ -95,12 +95,19 @@ def measure(jobs: Path, workers: int, threads: int, ray: bool, device: str) -> d
     return {"jobs_per_s": steady, "wall_s": wall, "jobs": len(done), "steady_jobs": len(after)}
 
 
+def _paired(results: dict, a: tuple, b: tuple) -> float:
+    """Median over rounds of a's jobs/s / b's jobs/s, each ratio from one round (the two ran
+    back to back, so a load change between rounds cancels)."""
+    return statistics.median(
+        x["jobs_per_s"] / y["jobs_per_s"] for x, y in zip(results[a], results[b], strict=True)
+    )
+
+
 def report(fmt: str, runs: list, results: dict, args: argparse.Namespace, c: int) -> None:
     med = {r: statistics.median(x["jobs_per_s"] for x in results[r]) for r in runs}
-    base = med[runs[0]]
     print(
         f"\n{args.jobs} jobs of {args.size} pom to .{fmt} on {c} cores, {args.rounds} rounds "
-        "(median jobs/s; range over rounds)"
+        "(jobs/s: median and range over rounds; ratio: median of the per-round ratios)"
     )
     print(f"{'executor':8} {'workers x threads':>18} {'jobs/s':>8} {'range':>15} {'vs first':>9}")
     for r in runs:
@@ -108,16 +115,16 @@ def report(fmt: str, runs: list, results: dict, args: argparse.Namespace, c: int
         lo, hi = min(x["jobs_per_s"] for x in results[r]), max(x["jobs_per_s"] for x in results[r])
         print(
             f"{'ray' if ray else 'local':8} {f'{w} x {t}':>18} {med[r]:8.2f} "
-            f"{f'{lo:.2f}-{hi:.2f}':>15} {med[r] / base:8.2f}x"
+            f"{f'{lo:.2f}-{hi:.2f}':>15} {_paired(results, r, runs[0]):8.2f}x"
         )
-    best = max((r for r in runs if not r[3]), key=lambda r: med[r])
+    best = max((r for r in runs if not r[3]), key=lambda r: _paired(results, r, runs[0]))
     print(
-        f"best local split {best[1]}x{best[2]}: {med[best] / base:.2f}x the single-process "
-        f"throughput ({runs[0][1]}x{runs[0][2]}); target >= 1.6x at 16 cores"
+        f"best local split {best[1]}x{best[2]}: {_paired(results, best, runs[0]):.2f}x the "
+        f"single-process throughput ({runs[0][1]}x{runs[0][2]}); target >= 1.6x at 16 cores"
     )
     for r in runs:
         if r[3]:
-            over = med[(r[0], r[1], r[2], False)] / med[r] - 1
+            over = _paired(results, (r[0], r[1], r[2], False), r) - 1
             print(
                 f"ray {r[1]}x{r[2]} vs local {r[1]}x{r[2]}: overhead {over * 100:+.1f}% "
                 "(target <= 10%)"

@@ -317,6 +317,23 @@ class RayExecutor(Executor):
         pid = self._pids.get(slot)
         return Event("died", slot, job=job, error=f"worker {slot} (pid {pid}) died: {text}")
 
+    def drain(self) -> list[Event]:
+        """The results already back (actors are killed by close, with SIGKILL)."""
+        runs = [r for r, (what, _) in self._refs.items() if what == "run"]
+        if not runs:
+            return []
+        ready, _ = self.ray.wait(runs, num_returns=len(runs), timeout=0)
+        events = []
+        for ref in ready:
+            _, slot = self._refs.pop(ref)
+            try:
+                value = self.ray.get(ref, timeout=0)
+            except Exception:
+                continue
+            self._busy.pop(slot, None)
+            events.append(Event("done", slot, job=value.job, result=value))
+        return events
+
     def close(self, *, kill: bool = False) -> None:
         if not kill:
             closing = [a.close.remote() for a in self._actors.values()]

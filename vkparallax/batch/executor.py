@@ -55,6 +55,11 @@ class Executor:
     def pid(self, slot: int) -> int | None:
         raise NotImplementedError
 
+    def drain(self) -> list[Event]:
+        """After an interrupt: stop every worker now and return the 'done' events of jobs
+        that finished before they stopped (their files are in place: record them)."""
+        return []
+
     def close(self, *, kill: bool = False) -> None:
         raise NotImplementedError
 

@@ -190,6 +190,30 @@ class LocalExecutor(Executor):
         p.popen.wait()
         p.conn.close()
 
+    def drain(self) -> list[Event]:
+        """SIGTERM every worker (a worker holds it while it commits a job's files and reports
+        it), wait for them, then read what they sent before they went."""
+        live = [p for p in self._procs.values() if p.popen.poll() is None]
+        for p in live:
+            p.popen.terminate()
+        for p in live:
+            try:
+                p.popen.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.popen.kill()
+                p.popen.wait()
+        events = []
+        for p in self._procs.values():
+            try:
+                while p.conn.poll(0):
+                    kind, value = p.conn.recv()
+                    if kind == "done":
+                        p.job = None
+                        events.append(Event("done", p.slot, job=value.job, result=value))
+            except Exception:  # a message cut short by the SIGKILL after the grace period
+                pass
+        return events
+
     def close(self, *, kill: bool = False) -> None:
         """Stop every worker: a polite None (let it finish and close its device), or with
         kill=True SIGTERM (its job's temp files removed); SIGKILL after a grace period."""

@@ -10,6 +10,7 @@ as the socket closing."""
 
 from __future__ import annotations
 
+import signal
 import sys
 from multiprocessing.connection import Connection
 
@@ -20,6 +21,8 @@ def serve(conn: Connection, device: str, validate: bool) -> int:
     from ..errors import VkParallaxError, one_line
     from .worker import Worker
 
+    # SIGTERM is how the parent stops a worker: make sure it is not inherited as ignored
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signals.install()
     try:
         worker = Worker(device, validate=validate)
@@ -36,8 +39,7 @@ def serve(conn: Connection, device: str, validate: bool) -> int:
             if item is None:
                 return 0
             conn.send(("begun", item.job))
-            result = worker.run(item)
-            conn.send(("done", result))
+            result = worker.run(item, deliver=lambda r: conn.send(("done", r)))
             if result.status == "lost":
                 return 1  # the device is gone: a fresh worker takes over
     except KeyboardInterrupt as e:

@@ -218,6 +218,11 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
             sched.run(n)
     except KeyboardInterrupt as e:
         interrupted = e
+        if executor is not None and sched is not None:
+            try:
+                sched.late(executor.drain())
+            except KeyboardInterrupt:
+                pass
     except BaseException:
         # a batch-level error (no worker could start, a cluster unreachable): no summary; the
         # journal stays only if it holds finished jobs (for --resume)

@@ -9,6 +9,7 @@ the records and the journal, and `inflight` says what was cut off."""
 from __future__ import annotations
 
 import json
+import time
 from collections import Counter, OrderedDict, deque
 from collections.abc import Callable
 from pathlib import Path
@@ -22,6 +23,11 @@ from .summary import Journal, Record
 from .worker import Result, WorkerInfo
 
 POLL_S = 0.2
+START_TIMEOUT_S = 300.0
+"""No worker ready after this long: the batch stops (a Ray cluster with no free resources for
+the actors, a device that hangs while opening)."""
+EARLY_DEATHS = 2
+"""A slot whose worker dies this many times before it is ready is not restarted again."""
 
 
 def material_key(item: WorkItem) -> str:
@@ -93,18 +99,34 @@ class Scheduler:
         self._ever_ready = False
         self._last_error = ""
         self._restart_budget = (retries + 1) * max(1, len(items)) + executor.slots
+        self._starting: set[int] = set()
+        self._early_deaths: Counter = Counter()
+        self._t0 = time.monotonic()
 
     # -- the loop --------------------------------------------------------------------------
     def run(self, slots: int) -> None:
         self.executor.start(slots)
         self._alive = set(range(slots))
+        self._starting = set(range(slots))
         while self.inflight or (len(self.queue) and not self.stopped):
             if not self._alive:
                 self._no_workers()
                 break
+            if not self._ever_ready and time.monotonic() - self._t0 > START_TIMEOUT_S:
+                raise DeviceError(
+                    f"no worker started in {START_TIMEOUT_S:.0f} s ({self.executor.name}: "
+                    "are the resources the workers ask for free?)"
+                )
             if not self.stopped:
                 self._dispatch()
             for ev in self.executor.poll(POLL_S):
+                self._handle(ev)
+
+    def late(self, events: list[Event]) -> None:
+        """Record jobs an interrupt cut short after they finished (Executor.drain)."""
+        self.on_event = lambda kind, **kw: None
+        for ev in events:
+            if ev.kind == "done" and ev.slot in self.inflight:
                 self._handle(ev)
 
     def _no_workers(self) -> None:
@@ -134,6 +156,8 @@ class Scheduler:
     def _handle(self, ev: Event) -> None:
         slot = ev.slot
         if ev.kind == "ready":
+            self._starting.discard(slot)
+            self._early_deaths[slot] = 0
             self.infos[slot] = ev.info
             self._ever_ready = True
             self.progress.worker(slot, f"pid {ev.info.pid}: ready")
@@ -166,6 +190,8 @@ class Scheduler:
         elif ev.kind == "died":
             self._alive.discard(slot)
             self._last_error = ev.error or "a worker died"
+            if slot in self._starting:
+                self._early_deaths[slot] += 1
             item = self.inflight.pop(slot, None)
             self.progress.worker(slot, "died")
             self.on_event("died", slot=slot, job=item.name if item else None, error=ev.error)
@@ -173,10 +199,12 @@ class Scheduler:
                 for p in item.outputs:
                     remove_temps(p)
                 self._lost(item, ev.error or "its worker died")
-            if len(self.queue) and not self.stopped and self._restart_budget > 0:
+            again = self._early_deaths[slot] < EARLY_DEATHS and self._restart_budget > 0
+            if len(self.queue) and not self.stopped and again:
                 self._restart_budget -= 1
                 self.executor.restart(slot)
                 self._alive.add(slot)
+                self._starting.add(slot)
                 self.progress.worker(slot, "restarting")
 
     # -- outcomes --------------------------------------------------------------------------

@@ -12,11 +12,14 @@ encoded into a local temp file and its bytes returned for the parent to write.""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shutil
+import signal
 import tempfile
+import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -92,27 +95,48 @@ class Worker:
                 shutil.rmtree(d, ignore_errors=True)
 
     # -- one job ---------------------------------------------------------------------------
-    def run(self, item: WorkItem) -> Result:
+    def run(self, item: WorkItem, deliver: Callable[[Result], None] | None = None) -> Result:
         """Render one WorkItem; never raises for a job's own failure (KeyboardInterrupt and
-        SIGTERM's Stopped do propagate: the temp files are removed on the way out)."""
+        SIGTERM's Stopped do propagate: the temp files are removed on the way out).
+
+        The outputs are committed only when the job is ok (validation clean too), and the
+        commit and `deliver(result)` happen with stop signals held: a worker stopped there
+        has both renamed its files and told its parent, or neither."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status="ok")
+        out = None
         try:
-            self._receive(item.files)
-            res.gpu_ms, res.wall_ms, res.files = self._render(item)
-        except VulkanError as e:
-            res.status = "lost" if e.result in DEVICE_LOST else "failed"
-            res.error = one_line(e)
-            res.validation_errors += isinstance(e, ValidationError)
-        except VkParallaxError as e:
-            res.status, res.error = "failed", one_line(e)
-        except (Exception, MemoryError) as e:
-            res.status, res.error = "failed", one_line(e)
-        res.validation_errors += self._validation_errors()
-        if res.validation_errors and res.status == "ok":
-            res.status = "failed"
-            res.error = f"validation layer: {res.validation_errors} error(s) in this job"
-        res.job_ms = (time.perf_counter() - t0) * 1e3
+            try:
+                self._receive(item.files)
+                res.gpu_ms, res.wall_ms, res.files, out = self._render(item)
+            except VulkanError as e:
+                res.status = "lost" if e.result in DEVICE_LOST else "failed"
+                res.error = one_line(e)
+                res.validation_errors += isinstance(e, ValidationError)
+            except VkParallaxError as e:
+                res.status, res.error = "failed", one_line(e)
+            except (Exception, MemoryError) as e:
+                res.status, res.error = "failed", one_line(e)
+            res.validation_errors += self._validation_errors()
+            if res.validation_errors and res.status == "ok":
+                res.status = "failed"
+                res.error = f"validation layer: {res.validation_errors} error(s) in this job"
+                res.files = None
+            with _stops_held():
+                if out is not None:
+                    if res.status == "ok":
+                        try:
+                            out.commit()
+                        except VkParallaxError as e:
+                            res.status, res.error = "failed", one_line(e)
+                    out.abort()  # nothing left to remove after a commit
+                    out = None
+                res.job_ms = (time.perf_counter() - t0) * 1e3
+                if deliver is not None:
+                    deliver(res)
+        finally:
+            if out is not None:
+                out.abort()
         return res
 
     def _validation_errors(self) -> int:
@@ -121,7 +145,8 @@ class Worker:
         msgs.clear()
         return n
 
-    def _render(self, item: WorkItem) -> tuple[float | None, float | None, dict | None]:
+    def _render(self, item: WorkItem) -> tuple:
+        """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
         from ..output import Outputs, depth_writer, grid, image_writer
         from ..scene import height_scale_of
@@ -150,13 +175,17 @@ class Worker:
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
         timing = (gpu if item.backend == "vulkan" else None, wall or None)
         if item.ship:
-            return (*timing, self._encode(paths, writers))
-        with Outputs() as out:
+            return (*timing, self._encode(paths, writers), None)
+        out = Outputs()
+        try:
             for p in paths:
                 out.add(p, "output")
             for p, w in zip(paths, writers, strict=True):
                 out.write(p, w)
-        return (*timing, None)
+        except BaseException:
+            out.abort()
+            raise
+        return (*timing, None, out)
 
     def _encode(self, paths: list[Path], writers: list) -> dict[str, bytes]:
         """Outputs as bytes, through the same writers (so the same bytes as on disk)."""
@@ -206,6 +235,21 @@ class Worker:
         while len(self._materials) > MAX_MATERIALS:
             self._materials.popitem(last=False)
         return m
+
+
+@contextlib.contextmanager
+def _stops_held() -> Iterator[None]:
+    """SIGTERM, SIGHUP and SIGINT wait until the block ends (main thread of a process; a
+    no-op elsewhere, e.g. in a Ray actor's thread, where the parent stops with SIGKILL)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    stops = {signal.SIGTERM, signal.SIGHUP, signal.SIGINT}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, stops)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def job_material(spec: dict, local: Callable[[str], str | None] | None = None) -> object:
