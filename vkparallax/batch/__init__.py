@@ -5,7 +5,7 @@ bytes out of every executor.
     from vkparallax.batch import Options, load_jobs, run_batch
     result = run_batch(load_jobs("library.toml"), Options(outdir=Path("previews")))
 
-Modules: spec (jobs files, products, output templates), jobflags (a job's render flags),
+Modules: spec (jobs files, output templates), product (products), jobflags (a job's render flags),
 prepare (job -> WorkItem), worker (the renderer every executor runs), proc + local (local
 processes), cluster (Ray actors), schedule (dispatch, retries), summary (summary.json/csv,
 the --resume journal), sheet (contact sheet), progress, run (run_batch). docs/batch.md."""

@@ -134,10 +134,9 @@ def _local(opts: Options, todo: int) -> tuple[Executor, int, dict]:
     return ex, n, desc
 
 
-def _ray(opts: Options, todo: int) -> tuple[Executor, int, dict, str | None]:
-    from .cluster import RayExecutor, connect, forwarded_env, ray_module
+def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, dict]:
+    from .cluster import RayExecutor, forwarded_env, ray_module
 
-    started = connect(opts.ray or None)
     ray = ray_module()
     res = ray.cluster_resources()
     gpus, cpus = int(res.get("GPU", 0)), max(1, int(res.get("CPU", 1)))
@@ -158,7 +157,7 @@ def _ray(opts: Options, todo: int) -> tuple[Executor, int, dict, str | None]:
     )
     desc = {"executor": "ray", "workers": n, "threads": threads, "resources": resources}
     desc.update(cluster={"CPU": cpus, "GPU": gpus}, connection=started or "existing ray.init")
-    return ex, n, desc, started
+    return ex, n, desc
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -201,7 +200,10 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
             journal.add(r)
         if todo and not (opts.fail_fast and failed_early):
             if opts.ray is not None:
-                executor, n, desc, started = _ray(opts, len(todo))
+                from .cluster import connect
+
+                started = connect(opts.ray or None)
+                executor, n, desc = _ray(opts, len(todo), started)
             else:
                 executor, n, desc = _local(opts, len(todo))
             progress = Progress(len(todo), n, enabled=opts.progress)
