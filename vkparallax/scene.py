@@ -115,6 +115,14 @@ def _bad(name: str, value: object, expected: str) -> SceneError:
     return SceneError(f"bad value {name} {value!r} ({_flag(name)}): expected {expected}")
 
 
+def _finite(v: int | float) -> bool:
+    """math.isfinite that says False (not OverflowError) for an int too big for a float."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _int(lo: int, hi: int) -> Callable[[str, object], int]:
     def check(name: str, v: object) -> int:
         if isinstance(v, bool) or not isinstance(v, int | float) or v != v or v % 1 != 0:
@@ -130,7 +138,7 @@ def _float(
     lo: float, hi: float, expected: str, *, open_lo: bool = False, open_hi: bool = False
 ) -> Callable:
     def check(name: str, v: object) -> float:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
             raise _bad(name, v, expected)
         if v < lo or v > hi or (open_lo and v == lo) or (open_hi and v == hi):
             raise _bad(name, v, expected)
@@ -145,7 +153,7 @@ def _vec3(name: str, v: object) -> Vec3:
     except TypeError:
         raise _bad(name, v, "three finite numbers X,Y,Z") from None
     ok = len(items) == 3 and all(
-        not isinstance(c, bool) and isinstance(c, int | float) and math.isfinite(c) for c in items
+        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) for c in items
     )
     if not ok:
         raise _bad(name, v, "three finite numbers X,Y,Z")

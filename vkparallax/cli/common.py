@@ -351,3 +351,22 @@ def material_from_args(args: argparse.Namespace) -> object:
         )
     name = args.material or textures.builtin_names()[0]
     return textures.load_material(name)
+
+
+def material_choices(args: argparse.Namespace) -> tuple[list[str], int, object]:
+    """The materials a key can choose (view's Q/W/E..., serve's picker): the built-ins, then
+    the material given by flags when it is not one of them; the index to start at and that
+    material, loaded. (names, start, first)"""
+    from .. import textures
+
+    names = list(textures.builtin_names())
+    first = material_from_args(args)
+    files = (args.color, args.normal, args.height)
+    if args.material in names:
+        start = names.index(args.material)
+    elif args.material is None and all(f is None for f in files):
+        start = 0
+    else:
+        names.append(getattr(first, "name", None) or "user")
+        start = len(names) - 1
+    return names, start, first

@@ -11,7 +11,7 @@ from .common import (
     add_device_arguments,
     add_scene_arguments,
     given_scene,
-    material_from_args,
+    material_choices,
     positive_int,
 )
 
@@ -65,7 +65,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .. import textures
     from ..output import check_writable, image_format
     from ..present.app import Materials, ViewOptions, run_view
 
@@ -76,15 +75,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(
             f"bad value --screenshot-dir {args.screenshot_dir}: expected an existing folder"
         )
-    names = list(textures.builtin_names())
-    first = material_from_args(args)
-    if args.material in names:
-        start = names.index(args.material)
-    elif args.material is None and all(f is None for f in (args.color, args.normal, args.height)):
-        start = 0
-    else:
-        names.append(getattr(first, "name", None) or "user")
-        start = len(names) - 1
+    names, start, first = material_choices(args)
     opts = ViewOptions(
         size=tuple(args.size) if args.size is not None else (800, 600),
         device=args.device,

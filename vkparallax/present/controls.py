@@ -134,6 +134,21 @@ class Controls:
         self.scene = self.base.replace(**self.overrides)
         return "changed"
 
+    def set(self, **fields: object) -> str:
+        """Change scene fields as the user would (kept across material switches), e.g. from
+        the sliders of `vkparallax serve`'s page. SceneError, with nothing changed, when the
+        result is not a valid scene."""
+        scene = self.base.replace(**{**self.overrides, **fields})
+        self.overrides.update(fields)
+        self.scene = scene
+        return "changed"
+
+    def choose(self, index: int) -> str | None:
+        """Switch to material `index` (what Q/W/E... do): "material", or None if it is the
+        current one or there is none. SceneError, with nothing changed, if what the user
+        touched does not fit the new material's defaults (say min samples over its max)."""
+        return self._choose(index)
+
     @property
     def material_name(self) -> str:
         return self.materials[self.material]
@@ -200,10 +215,11 @@ class Controls:
         return self._set(step_size=1.0 / n)
 
     def _choose(self, index: int) -> str | None:
-        if index >= len(self.materials) or index == self.material:
+        if not 0 <= index < len(self.materials) or index == self.material:
             return None
-        self.material = index
-        self._rebase()
+        base = self._base_for(index)
+        scene = base.replace(**self.overrides) if self.overrides else base
+        self.material, self.base, self.scene = index, base, scene
         return "material"
 
     # -- mouse ---------------------------------------------------------------------------------

@@ -1,0 +1,212 @@
+"""`vkparallax serve`: the interactive lab in a browser (vkparallax.serve), with every scene,
+material, method and device flag of `render` as the starting scene. This module only parses
+the flags, builds the material catalog and runs the server until a signal stops it."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import re
+import signal
+import sys
+
+from ..errors import UsageError
+from .common import (
+    add_device_arguments,
+    add_scene_arguments,
+    given_scene,
+    material_choices,
+    positive_int,
+)
+
+NAME = "serve"
+HELP = "the interactive lab in a browser: a web page rendered on this machine (no display)"
+
+_TOKEN = re.compile(r"^[A-Za-z0-9._~-]{8,200}$")
+
+
+def _port(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
+    if not 0 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 0..65535 (0: any free port)")
+    return v
+
+
+def _token(text: str) -> str:
+    if not _TOKEN.match(text):
+        raise argparse.ArgumentTypeError(
+            "expected 8-200 characters of A-Z a-z 0-9 . _ ~ - (it goes into the URL)"
+        )
+    return text
+
+
+def _settle_ms(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= v <= 60_000:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected 0..60000 milliseconds")
+    return v
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on; anything but loopback warns and needs the token",
+    )
+    p.add_argument("--port", type=_port, default=8000, help="TCP port (0: any free port)")
+    p.add_argument(
+        "--token",
+        type=_token,
+        default=None,
+        help="require ?token=TOKEN on the page and the WebSocket (default: none on loopback, "
+        "a random one printed in the URL otherwise)",
+    )
+    p.add_argument(
+        "--max-clients",
+        type=positive_int,
+        default=4,
+        metavar="N",
+        help="browser pages served at once, each with its own scene; the next one is told so",
+    )
+    p.add_argument(
+        "--settle-ms",
+        type=_settle_ms,
+        default=150.0,
+        metavar="MS",
+        help="frames are JPEG/WebP while the scene changes and lossless PNG once it has not "
+        "changed for this long",
+    )
+    p.add_argument(
+        "--live-format",
+        choices=("jpeg", "webp"),
+        default="jpeg",
+        help="encoding of frames while the scene changes",
+    )
+    p.add_argument(
+        "--grid", action="store_true", help="start in the 2x2 mode grid (each cell half --size)"
+    )
+    add_device_arguments(p)
+    add_scene_arguments(p)
+    p.epilog = "--size is the frame size the page starts with."
+
+
+def catalog_from_args(args: argparse.Namespace) -> object:
+    """The Catalog of materials a client may pick, from the material flags."""
+    from .. import textures
+    from ..serve import Catalog
+
+    names, start, first = material_choices(args)
+    builtin = textures.builtin_names()
+    flags = [["--material", n] for n in names]
+    derive = None
+    if start >= len(builtin):  # the material given by flags
+        if names[start] in builtin:  # a folder named like a built-in: keep names unique
+            names[start] += "-user"
+        if args.material is not None:
+            flags[start] = ["--material", os.path.abspath(args.material)]
+        else:
+            f: list[str] = []
+            for flag, path in (
+                ("--color", args.color),
+                ("--normal", args.normal),
+                ("--height", args.height),
+            ):
+                if path is not None:
+                    f += [flag, os.path.abspath(path)]
+            if args.normal_convention != "directx":
+                f += ["--normal-convention", args.normal_convention]
+            if args.invert_height:
+                f.append("--invert-height")
+            flags[start] = f
+            if args.height is not None and args.normal is None:
+
+                def derive(height_scale: float) -> object:  # normals follow the height scale
+                    return textures.material_from_files(
+                        color=args.color,
+                        height=args.height,
+                        normal_convention=args.normal_convention,
+                        invert_height=args.invert_height,
+                        height_scale=height_scale,
+                        name=first.name,
+                    )
+
+    return Catalog(names, start, first, given_scene(args), flags, derive=derive)
+
+
+def options_from_args(args: argparse.Namespace) -> object:
+    """ServeOptions from the flags (the frame size checked against the server's cap)."""
+    from ..serve import ServeOptions
+    from ..serve.protocol import ProtocolError, check_pixels
+
+    size = tuple(args.size) if args.size is not None else (800, 600)
+    try:
+        check_pixels(*size)
+    except ProtocolError as e:
+        raise UsageError(f"bad value --size: {e}") from None
+    return ServeOptions(
+        host=args.host,
+        port=args.port,
+        token=args.token,
+        max_clients=args.max_clients,
+        settle_s=args.settle_ms / 1e3,
+        live_format=args.live_format,
+        size=size,
+        grid=args.grid,
+        device=args.device,
+        validate=args.validate,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    options = options_from_args(args)
+    catalog = catalog_from_args(args)
+    catalog.base_scene(catalog.start)  # scene errors before anything listens
+    return asyncio.run(_serve(options, catalog))
+
+
+def _say(text: str, err: bool = False) -> None:
+    print(f"vkparallax serve: {text}", file=sys.stderr if err else sys.stdout, flush=True)
+
+
+async def _serve(options: object, catalog: object) -> int:
+    """Listen until SIGINT/SIGTERM/SIGHUP; close every client and the device; 128 + signal."""
+    from ..serve import Server
+
+    server = Server(options, catalog)  # type: ignore[arg-type]
+    await server.start()
+    loop = asyncio.get_running_loop()
+    stop = asyncio.Event()
+    got: list[int] = []
+    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    for s in signals:
+        loop.add_signal_handler(s, lambda s=s: (got.append(s), stop.set()))
+    try:
+        if server.warning:
+            _say(server.warning, err=True)
+        _say(f"open {server.url}")
+        o = server.options
+        _say(
+            f"{server.renderloop.device_name}; at most {o.max_clients} client(s); Ctrl-C stops",
+            err=True,
+        )
+        if not server.access.public:
+            _say(
+                f"from another machine: ssh -L {server.port}:localhost:{server.port} THIS-HOST, "
+                f"then open http://localhost:{server.port}/ there",
+                err=True,
+            )
+        await stop.wait()
+    finally:
+        for s in signals:
+            loop.remove_signal_handler(s)
+        await server.stop()
+    signum = got[0] if got else signal.SIGINT
+    _say(f"stopped by {signal.Signals(signum).name}", err=True)
+    return 128 + int(signum)
