@@ -493,3 +493,72 @@ def test_a_height_map_alone_derives_its_normals_at_the_shown_height_scale(tmp_pa
         assert f"--height {path}" in cmd and "--height-scale" in cmd
         assert np.array_equal(pixels(item[2]), pixels(_render(cmd, tmp_path, f"{n}.png")))
     assert moved[1]["state"]["scene"]["height_scale"] == pytest.approx(0.1)
+
+
+# -- the command -------------------------------------------------------------------------------
+def _serve_cli(*flags: str):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root))
+    return subprocess.Popen(
+        [sys.executable, "-m", "vkparallax", "serve", *flags],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+
+
+def test_cli_prints_the_url_serves_and_stops_on_sigterm():
+    import signal
+
+    p = _serve_cli("--port", "0", "--size", "64x48", "--token", "tok-12345678")
+    try:
+        line = p.stdout.readline()
+        assert line.startswith("vkparallax serve: open http://127.0.0.1:"), line
+        url = line.split("open ", 1)[1].strip()
+        assert url.endswith("/?token=tok-12345678")
+        assert _get(url) == 200 and _get(url.split("?")[0]) == 403
+        p.send_signal(signal.SIGTERM)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+    assert p.returncode == 143, err
+    assert "stopped by SIGTERM" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "flags, code, expected",
+    [
+        (["--size", "4096x4096"], 2, "pixels"),
+        (["--token", "short"], 2, "--token"),
+        (["--max-clients", "0"], 2, "--max-clients"),
+        (["--port", "70000"], 2, "--port"),
+        (["--material", "/nonexistent/material"], 2, "material"),
+        (["--fov", "0"], 2, "fov"),
+    ],
+)
+def test_cli_bad_flags_are_one_line(flags, code, expected):
+    p = _serve_cli("--port", "0", *flags)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == code, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("vkparallax: error:") and expected in lines[0]
+    assert out == ""
+
+
+def test_cli_port_in_use_is_one_line():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        p = _serve_cli("--port", str(port), "--size", "32x24")
+        out, err = p.communicate(timeout=60)
+    assert p.returncode == 1, err
+    assert f"cannot listen on 127.0.0.1:{port}" in err and "--port" in err
+    assert len(err.strip().splitlines()) == 1 and out == ""

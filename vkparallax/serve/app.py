@@ -81,14 +81,16 @@ class Server:
         )
         self._files = {"index.html": _static("index.html"), **{n: _static(n) for n in STATIC}}
         self._runner: web.AppRunner | None = None
+        self._ready: asyncio.Event | None = None
         self.url = ""
         self.port = 0
 
     # -- lifetime ------------------------------------------------------------------------------
     async def start(self) -> None:
+        """Listen first (a port in use fails at once), then load the materials and open the
+        device; clients that connect meanwhile wait for that (`_ready`)."""
         loop = asyncio.get_running_loop()
-        await loop.run_in_executor(None, self.catalog.preload)
-        await loop.run_in_executor(None, self.renderloop.start)
+        self._ready = asyncio.Event()
         try:
             app = web.Application()
             app.router.add_get("/", self._page)
@@ -107,6 +109,9 @@ class Server:
                 ) from None
             self.port = site._server.sockets[0].getsockname()[1]  # type: ignore[union-attr]
             self.url = page_url(self.options.host, self.port, self.access.token)
+            await loop.run_in_executor(None, self.catalog.preload)
+            await loop.run_in_executor(None, self.renderloop.start)
+            self._ready.set()
         except BaseException:
             await self.stop()
             raise
@@ -155,6 +160,7 @@ class Server:
         reason = self.access.refuse(request, websocket=True)
         if reason:
             return self._refused(reason)
+        await self._ready.wait()  # the device is open
         ws = web.WebSocketResponse(
             max_msg_size=protocol.HARD_MESSAGE_BYTES, heartbeat=HEARTBEAT_S, compress=False
         )

@@ -2,13 +2,15 @@
 
 - `jpeg` (or `webp`) while the scene is moving: a few ms for 800x600 (measured on this
   2-core machine: JPEG q90 2-4 ms, 37-44 dB on the built-in sets; WebP q90 27-117 ms);
-- `png` once it settles: lossless, so the canvas holds exactly the rendered pixels. zlib
-  level 1 (22-54 ms at 800x600) instead of Pillow's 6 (54-420 ms) -- the same pixels;
+- `png` once it settles: lossless, so the canvas holds exactly the rendered pixels. RGB (the
+  frames are opaque), zlib level 1 with the RLE strategy: 40-45 ms at 800x600 against 54-81
+  ms for RGBA at level 1 and 54-420 ms at Pillow's default 6 -- the same pixels;
 - `download`: the bytes `vkparallax render -o out.png` writes (its own image writer)."""
 
 from __future__ import annotations
 
 import io
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +29,9 @@ def encode(rgba: np.ndarray, fmt: str) -> bytes:
     img = Image.fromarray(np.ascontiguousarray(rgba), "RGBA")
     buf = io.BytesIO()
     if fmt == "png":
-        img.save(buf, format="PNG", compress_level=PNG_LEVEL)
+        if rgba[..., 3].min() == 255:  # opaque (every frame of ours): RGB is 1/4 less to pack
+            img = img.convert("RGB")
+        img.save(buf, format="PNG", compress_level=PNG_LEVEL, compress_type=zlib.Z_RLE)
     elif fmt == "jpeg":
         img.convert("RGB").save(buf, format="JPEG", quality=JPEG_QUALITY)
     elif fmt == "webp":
