@@ -164,17 +164,23 @@ def test_two_browsers_keep_separate_scenes(server, browser, tmp_path):
 
 def test_page_screenshot(server, browser, tmp_path):
     """The page as docs/serve.md shows it (written there with VKPARALLAX_UPDATE_DOCS=1): the
-    grid, with the help table closed, at a size the panel fits beside."""
-    browser.driver.set_window_size(1100, 720)
+    2x2 grid at 640x480 (picked in the size menu)."""
+    from selenium.webdriver.support.ui import Select
+
+    browser.driver.set_window_size(1000, 860)
     try:
         browser.open(server.url)
+        Select(browser.driver.find_element(By.ID, "size")).select_by_value("640x480")
+        browser.wait_frame(lambda h: h["settled"] and h["width"] == 640)
         press(browser, "G")
         header = browser.wait_frame(lambda h: h["settled"] and h["state"]["grid"])
-        assert (header["width"], header["height"]) == (320, 240)
+        assert (header["width"], header["height"]) == (640, 480)
+        assert header["state"]["command"].endswith("--size 320x240 --grid -o out.png")
         shot = tmp_path / "serve.png"
+        browser.js("window.scrollTo(0, 0)")
         browser.driver.save_screenshot(str(shot))
         img = pixels(shot.read_bytes())
-        assert img.shape[1] == 1100
+        assert img.shape[1] == 1000
         canvas = browser.canvas()
         assert canvas.std() > 10  # a picture, not a blank canvas
         if os.environ.get("VKPARALLAX_UPDATE_DOCS") == "1":

@@ -371,6 +371,13 @@
     e.target.blur();
   });
   $("help").addEventListener("click", () => ($("help").hidden = true));
+  // After a pick, keys go back to the lab (a focused menu or checkbox would take them).
+  for (const id of ["method", "material", "size", "grid", "specular", "surface"]) {
+    $(id).addEventListener("change", (e) => e.target.blur());
+  }
+  document.addEventListener("keydown", (e) => {
+    if (e.key === "Escape") $("help").hidden = true;
+  });
   $("copy").addEventListener("click", async () => {
     const cmd = $("command");
     try {
