@@ -286,12 +286,6 @@ def test_max_clients_turns_the_next_one_away_with_a_message(server):
     _wait_sessions(server, 0)
 
 
-def _render_kernel_has_uniform_buffer() -> bool:
-    from vkparallax.vk.spirv import load_spirv, reflect
-
-    return any(b.kind == "uniform_buffer" for b in reflect(load_spirv("render")).bindings)
-
-
 def test_memory_stays_flat_over_1000_scene_changes(server):
     """1,000 changes of scene, size, material and grid from one client, reading frames as they
     come: the process's resident memory after them is within a few MB of what it was after a
@@ -306,20 +300,14 @@ def test_memory_stays_flat_over_1000_scene_changes(server):
 
     sizes = [(160, 120), (200, 150), (96, 64)]
     materials = ["bricks", "cobbles", "shapes", "noise"]
-    modes, grids = (0, 1, 2, 3), True
-    if _render_kernel_has_uniform_buffer():
-        # Mesa 22.3's lavapipe leaks ~220 KB per submit of modes 0/1 while the parameters are a
-        # uniform buffer (notes/leak.md; the storage-buffer fix is on branch leak-research):
-        # a driver leak, not the server's. Until that fix is here, modes 2/3 only, no grid.
-        modes, grids = (2, 3, 2, 3), False
 
     def change(k: int) -> dict:
         if k % 97 == 0:
             return {"type": "material", "name": materials[(k // 97) % 4]}
-        if k % 89 == 0 and grids:
+        if k % 89 == 0:
             return {"type": "grid", "on": (k // 89) % 2 == 1}
         w, h = sizes[k % 3] if k % 7 == 0 else (None, None)
-        fields = {"height_scale": round(0.01 + 0.0001 * (k % 500), 4), "mode": modes[k % 4]}
+        fields = {"height_scale": round(0.01 + 0.0001 * (k % 500), 4), "mode": k % 4}
         if w:
             fields.update(width=w, height=h)
         return {"type": "set", "fields": fields}
