@@ -6,6 +6,7 @@ two-clients test)."""
 
 from __future__ import annotations
 
+import asyncio
 import os
 import shlex
 from pathlib import Path
@@ -160,6 +161,42 @@ def test_two_browsers_keep_separate_scenes(server, browser, tmp_path):
     want_b = render(tmp_path, "--size", SIZE, "--material", "cobbles", "--mode", "0", name="b.png")
     assert np.array_equal(got_b, pixels(want_b))
     assert b["state"]["command"].endswith("--material cobbles --size 320x240 --mode 0 -o out.png")
+
+
+def test_through_a_tunnel_on_another_local_port(server, browser, tmp_path):
+    """What `ssh -L 9000:localhost:8000 server` does: a TCP forwarder on another port; the
+    browser opens http://localhost:9000/ (Host and Origin name the tunnel's end) and gets
+    the lab, keys included."""
+
+    async def pipe(reader, writer):
+        try:
+            while data := await reader.read(65536):
+                writer.write(data)
+                await writer.drain()
+        except ConnectionError:
+            pass
+        finally:
+            writer.close()
+
+    async def forward(reader, writer):
+        r2, w2 = await asyncio.open_connection("127.0.0.1", server.server.port)
+        await asyncio.gather(pipe(reader, w2), pipe(r2, writer))
+
+    async def start():
+        return await asyncio.start_server(forward, "127.0.0.1", 0)
+
+    tunnel = server.run(start())
+    try:
+        port = tunnel.sockets[0].getsockname()[1]
+        assert port != server.server.port
+        browser.open(f"http://localhost:{port}/")
+        press(browser, "2")
+        browser.wait_frame(lambda h: h["settled"] and h["state"]["scene"]["mode"] == 2)
+        want = pixels(render(tmp_path, "--size", SIZE, "--mode", "2"))
+        assert np.array_equal(browser.canvas(), want)
+    finally:
+        tunnel.close()
+        browser.driver.get("about:blank")
 
 
 def test_page_screenshot(server, browser, tmp_path):
