@@ -281,6 +281,7 @@ class Session:
             try:
                 r = await self.renderloop.render((self.id, "frame"), snap.job)
             except Exception as e:  # the device refused this scene: tell the client, go on
+                self._shown = None  # asking for the same scene again tries again
                 await self._send(protocol.error(_reason(e), seq=snap.input))
                 return
             fmt = self.live_format if (snap.interacting or self._wanted) else "png"
