@@ -175,7 +175,20 @@ def _bench_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     return [p.scene(b.base(mats[p.material])) for p in expand(cfg)]
 
 
-COMMANDS = {"render": _render_scenes, "view": _view_scenes, "bench": _bench_scenes}
+def _serve_scenes(argv: list[str], monkeypatch) -> list[Scene]:
+    """The scene a new page of `vkparallax serve` starts from."""
+    from vkparallax.cli import serve
+
+    catalog = serve.catalog_from_args(_parse("serve", argv))
+    return [catalog.base_scene(catalog.start)]
+
+
+COMMANDS = {
+    "render": _render_scenes,
+    "view": _view_scenes,
+    "bench": _bench_scenes,
+    "serve": _serve_scenes,
+}
 """Command -> (argv, monkeypatch) -> the scenes it would render. New commands that take
 scene flags add themselves here."""
 
@@ -252,7 +265,7 @@ NEGATIVE = [
 ]
 
 
-@pytest.mark.parametrize("cmd", ["render", "view", "bench"])
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
 @pytest.mark.parametrize("flag, text, want", NEGATIVE, ids=[f"{f} {t}" for f, t, _ in NEGATIVE])
 def test_negative_numbers_after_a_space(cmd, flag, text, want):
     extra = ["-o", "x.png"] if cmd == "render" else []
