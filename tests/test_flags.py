@@ -191,11 +191,20 @@ def _batch_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     return job_scenes(item, job_material(item.material))
 
 
+def _serve_scenes(argv: list[str], monkeypatch) -> list[Scene]:
+    """The scene a new page of `vkparallax serve` starts from."""
+    from vkparallax.cli import serve
+
+    catalog = serve.catalog_from_args(_parse("serve", argv))
+    return [catalog.base_scene(catalog.start)]
+
+
 COMMANDS = {
     "render": _render_scenes,
     "view": _view_scenes,
     "bench": _bench_scenes,
     "batch": _batch_scenes,
+    "serve": _serve_scenes,
 }
 """Command -> (argv, monkeypatch) -> the scenes it would render. New commands that take
 scene flags add themselves here."""
@@ -273,7 +282,7 @@ NEGATIVE = [
 ]
 
 
-@pytest.mark.parametrize("cmd", ["render", "view", "bench"])
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
 @pytest.mark.parametrize("flag, text, want", NEGATIVE, ids=[f"{f} {t}" for f, t, _ in NEGATIVE])
 def test_negative_numbers_after_a_space(cmd, flag, text, want):
     extra = ["-o", "x.png"] if cmd == "render" else []

@@ -37,6 +37,7 @@ __all__ = [
     "finite_float",
     "given_scene",
     "integer",
+    "material_choices",
     "material_from_args",
     "positive_int",
     "size",
@@ -58,3 +59,22 @@ def add_device_arguments(p: argparse.ArgumentParser) -> None:
         default=validation_requested(),
         help="enable the Khronos validation layer (also VKPARALLAX_VALIDATE=1)",
     )
+
+
+def material_choices(args: argparse.Namespace) -> tuple[list[str], int, object]:
+    """The materials a key can choose (view's Q/W/E..., serve's picker): the built-ins, then
+    the material given by flags when it is not one of them; the index to start at and that
+    material, loaded. (names, start, first)"""
+    from .. import textures
+
+    names = list(textures.builtin_names())
+    first = material_from_args(args)
+    files = (args.color, args.normal, args.height)
+    if args.material in names:
+        start = names.index(args.material)
+    elif args.material is None and all(f is None for f in files):
+        start = 0
+    else:
+        names.append(getattr(first, "name", None) or "user")
+        start = len(names) - 1
+    return names, start, first
