@@ -285,8 +285,13 @@ NEGATIVE = [
 @pytest.mark.parametrize("cmd", sorted(COMMANDS))
 @pytest.mark.parametrize("flag, text, want", NEGATIVE, ids=[f"{f} {t}" for f, t, _ in NEGATIVE])
 def test_negative_numbers_after_a_space(cmd, flag, text, want):
-    extra = ["-o", "x.png"] if cmd == "render" else []
-    args = _parse(cmd, [*extra, flag, text])
+    if cmd == "batch":  # batch's scene flags are its jobs' flags
+        from vkparallax.batch.jobflags import parse
+
+        args = parse([flag, text])
+    else:
+        extra = ["-o", "x.png"] if cmd == "render" else []
+        args = _parse(cmd, [*extra, flag, text])
     field, value = want
     assert getattr(args, field) == pytest.approx(value)
 

@@ -11,7 +11,6 @@ import sys
 
 from .. import signals
 from ..errors import VkParallaxError
-from ..flags import ArgumentParser
 
 SUBCOMMANDS = [
     "render",
@@ -26,10 +25,6 @@ SUBCOMMANDS = [
     "materials",
 ]
 
-_Parser = ArgumentParser
-"""argparse raising UsageError, taking negative numbers after a space (vkparallax.flags)."""
-
-
 class _Help(argparse.ArgumentDefaultsHelpFormatter):
     """Shows a default only where there is one to show (scene flags say theirs in the text:
     their argparse default is None, 'not given')."""
@@ -43,6 +38,7 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
 def build_parser() -> argparse.ArgumentParser:
     """The full parser, one sub-parser per available subcommand module."""
     from .. import __version__
+    from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
 
     p = _Parser(
         prog="vkparallax",
