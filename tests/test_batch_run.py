@@ -286,6 +286,10 @@ def test_cli_ray_without_ray_says_how_to_install(tmp_path, capsys, monkeypatch):
     jobs = write(tmp_path / "jobs.toml", '[[job]]\noutput = "a.png"\nsize = "16x16"\n')
     assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "--ray"]) == 2
     assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
+    assert main(["batch", "--ray", str(jobs), "-o", str(tmp_path / "out")]) == 2  # --ray FILE
+    assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
+    assert main(["batch", "-o", str(tmp_path / "out")]) == 2
+    assert "required: JOBS" in capsys.readouterr().err
 
 
 def test_cli_ctrl_c_keeps_what_finished(tmp_path):

@@ -25,6 +25,7 @@ SUBCOMMANDS = [
     "materials",
 ]
 
+
 class _Help(argparse.ArgumentDefaultsHelpFormatter):
     """Shows a default only where there is one to show (scene flags say theirs in the text:
     their argparse default is None, 'not given')."""

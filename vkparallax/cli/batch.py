@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..errors import UsageError
 from .common import add_device_arguments, positive_int
 
 NAME = "batch"
@@ -21,7 +22,9 @@ def _count(text: str) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("jobs", type=Path, metavar="JOBS", help="jobs file: .toml, .json or .csv")
+    p.add_argument(
+        "jobs", type=Path, nargs="?", metavar="JOBS", help="jobs file: .toml, .json or .csv"
+    )
     p.add_argument(
         "-o",
         "--output",
@@ -108,6 +111,11 @@ def run(args: argparse.Namespace) -> int:
     from ..batch import Options, load_jobs, run_batch
     from ..batch.summary import counts
 
+    if args.jobs is None:  # `batch --ray jobs.toml`: argparse gave the file to --ray
+        if args.ray and Path(args.ray).suffix.lower() in (".toml", ".json", ".csv"):
+            args.jobs, args.ray = Path(args.ray), ""
+        else:
+            raise UsageError("vkparallax batch: the following arguments are required: JOBS")
     jobs = load_jobs(args.jobs, template=args.template)
     opts = Options(
         outdir=args.output,
