@@ -219,12 +219,12 @@ class Scheduler:
             return
         self._failed(rec, f"{why} (gave up after {item.attempt} attempts)")
 
-    def _failed(self, rec: Record, error: str) -> None:
+    def _failed(self, rec: Record, error: str, slot: int | None = None) -> None:
         rec.status, rec.error = "failed", error
         self.journal.add(rec)
         self.progress.done(False)
         self.progress.note(f"failed: {rec.job}: {error}")
-        self.on_event("done", job=rec.job, index=rec.index, status="failed", error=error)
+        self.on_event("done", job=rec.job, index=rec.index, status="failed", error=error, slot=slot)
         if self.fail_fast and not self.stopped:
             self.stopped = f"--fail-fast stopped the batch after job {rec.job} failed"
 
@@ -243,7 +243,7 @@ class Scheduler:
         if res.status != "ok":
             for p in item.outputs:
                 remove_temps(p)
-            self._failed(rec, res.error or "failed")
+            self._failed(rec, res.error or "failed", slot)
             return
         rec.status, rec.error = "ok", ""
         self.journal.add(rec)
