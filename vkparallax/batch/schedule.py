@@ -179,14 +179,16 @@ class Scheduler:
                     attempt=item.attempt,
                 )
         elif ev.kind == "done":
-            item = self.inflight.pop(slot)
+            # recorded before it leaves `inflight`: an interrupt in between loses nothing
+            item = self.inflight[slot]
             res = ev.result
             self.validation_errors += res.validation_errors
-            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: idle")
             if res.status == "lost":
                 self._lost(item, f"worker {slot} lost its device: {res.error}")
             else:
                 self._finish(item, res, slot)
+            del self.inflight[slot]
+            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: idle")
         elif ev.kind == "died":
             self._alive.discard(slot)
             self._last_error = ev.error or "a worker died"
