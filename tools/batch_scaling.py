@@ -152,6 +152,12 @@ def main() -> int:
     args = ap.parse_args()
     local = [split(x) for x in args.configs.split(",") if x]
     rays = [split(x) for x in args.ray_configs.split(",") if x]
+    if rays:
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            print("ray is not installed here: the Ray rows are skipped", file=sys.stderr)
+            rays = []
     for w, t in rays:
         if (w, t) not in local:
             local.append((w, t))
