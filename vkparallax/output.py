@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import errno
 import os
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -93,17 +96,36 @@ def _write_temp(tmp: Path, write: Callable[[Path], object], shown: Path) -> None
         raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
 
 
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM/SIGHUP for a few statements (a temp file's creation and its
+    record for clean-up, the renames of a commit): one arriving meanwhile is delivered right
+    after, when the clean-up knows every temp file."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call write(tmp_path) then rename onto `path` (a symlink's target): nothing
     half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM)."""
     path = Path(path)
     real = check_writable(path, "output")
-    tmp = _temp_beside(real)
+    tmp = None
     try:
+        with _signals_held():
+            tmp = _temp_beside(real)
         _write_temp(tmp, write, path)
         _publish(tmp, real, path)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
         raise
 
 
@@ -135,15 +157,18 @@ class Outputs:
         key = Path(os.path.abspath(target_of(Path(path))))
         if key not in self._planned:
             raise ValueError(f"Outputs.write: {path} was not planned with add()")
-        tmp = self._temps.get(key) or _temp_beside(key)
-        self._temps[key] = tmp
+        with _signals_held():
+            tmp = self._temps.get(key) or _temp_beside(key)
+            self._temps[key] = tmp
         _write_temp(tmp, write, self._planned[key][1])
 
     def commit(self) -> None:
-        """Rename every written temp file onto its target."""
-        for key, tmp in list(self._temps.items()):
-            _publish(tmp, key, self._planned[key][1])
-            del self._temps[key]
+        """Rename every written temp file onto its target (signals held meanwhile, so that
+        a command's outputs appear together)."""
+        with _signals_held():
+            for key, tmp in list(self._temps.items()):
+                _publish(tmp, key, self._planned[key][1])
+                del self._temps[key]
 
     def abort(self) -> None:
         """Remove every temp file (nothing of this command is left)."""
