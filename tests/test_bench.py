@@ -169,7 +169,7 @@ def test_peer_draws_the_vulkan_image():
                 for extra in ({}, {"step_size": 1 / 16}):
                     s = Scene(width=96, height=64, mode=mode, **extra)
                     a, b = r.render(s, mat), peer.render(s, mat)
-                    assert image_metrics(a, b).psnr >= 40.0, (mode, extra)
+                    assert image_metrics(a, b).psnr >= 45.0, (mode, extra)
     finally:
         peer.close()
 
@@ -262,12 +262,17 @@ def test_peer_block_and_flags():
     src = (ROOT / "glsl" / "params.glsl").read_text()
     for name in ("F_BUMP", "F_PARALLAX", "F_SPECULAR", "F_PHONG", "F_FIXED_STEP"):
         assert f"const int {name} = {getattr(peer_glsl, name)};" in src
-    names = re.findall(r"\b(?:vec[234]|float|int)\s+(\w+)\s*;", peer_glsl.uniform_block())
+    names = re.findall(r"\b(?:vec[234]|mat4|float|int)\s+(\w+)\s*;", peer_glsl.uniform_block())
     assert names == list(peer_glsl.PEER_DTYPE.names)
     rec = np.zeros((), peer_glsl.PEER_DTYPE)
     sizes = {"color": (8, 8), "normal": (8, 8), "height": (4, 4)}
     peer_glsl.pack(rec, Scene(width=30, height=20), height_scale=0.05, sizes=sizes)
-    assert rec["width"] == 30 and rec["aspect"] == pytest.approx(1.5)
+    assert rec["eye"][1] == pytest.approx(1.2) and rec["min_samples"] == 8
+    # the matrix maps SPEC's pixel rays: the quad's centre seen from the default camera lands
+    # on the image's centre column (x = 0 in clip space), below the middle row (y_ndc > 0 in
+    # the flipped clip space: image rows run down)
+    clip = rec["mvp"].T @ np.array([0.0, 0.0, 0.0, 1.0])
+    assert abs(clip[0]) < 1e-6 and clip[1] / clip[3] > 0
     assert peer_glsl.flags(Scene(mode=2)) == peer_glsl.F_BUMP | peer_glsl.F_SPECULAR
     assert peer_glsl.unsupported(Scene(shadows="hard"))
 

@@ -1,8 +1,10 @@
-"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on a full-screen
-triangle through moderngl, in a headless EGL context on the same device (llvmpipe with
-Mesa). It is the alternative a user would reach for; the benchmark times it exactly like the
-Vulkan path (wall time of parameter write -> draw -> readback, GPU time from GL timer queries)
-and compares its image with the Vulkan one, so speed is compared at equal image quality.
+"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on the SPEC quad
+drawn as two triangles through moderngl, in a headless EGL context on the same device
+(llvmpipe with Mesa). It is the alternative a user would reach for, written to be fast
+(peer_glsl.py says how); the benchmark times it exactly like the Vulkan path (wall time of
+parameter write -> clear + draw -> readback into a preallocated array, GPU time from GL timer
+queries) and compares its image with the Vulkan one, so speed is compared at equal image
+quality.
 
 moderngl is an optional extra (`pip install vkparallax[bench]`): `open_peer()` returns None
 and a reason when it is missing or no context can be made, and the benchmark says so."""
@@ -32,7 +34,9 @@ class GLPeer:
         self.renderer = ctx.info.get("GL_RENDERER", "?")
         self.version = ctx.info.get("GL_VERSION", "?")
         self.module_version = getattr(moderngl, "__version__", "?")
-        self._programs: dict[int, tuple[object, object]] = {}
+        self._programs: dict[tuple[int, bool], tuple[object, object]] = {}
+        self.quad = ctx.buffer(peer_glsl.QUAD.tobytes())
+        ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
         self.program(peer_glsl.F_PARALLAX | peer_glsl.F_BUMP)  # fail early if it cannot build
         self.params = np.zeros((), peer_glsl.PEER_DTYPE)
         self.ubo = ctx.buffer(reserve=peer_glsl.PEER_DTYPE.itemsize)
@@ -46,13 +50,14 @@ class GLPeer:
         self.last_gpu_ms: float | None = None
         self.last_wall_ms: float = 0.0
 
-    def program(self, flag_bits: int) -> tuple[object, object]:
-        """(program, vertex array) for one set of feature bits, compiled on first use."""
-        entry = self._programs.get(flag_bits)
+    def program(self, flag_bits: int, shared_lod: bool = True) -> tuple[object, object]:
+        """(program, vertex array) for one set of feature bits (and whether one LOD serves
+        all three maps), compiled on first use."""
+        entry = self._programs.get((flag_bits, shared_lod))
         if entry is None:
             prog = self.ctx.program(
-                vertex_shader=peer_glsl.VERTEX,
-                fragment_shader=peer_glsl.fragment_source(flag_bits),
+                vertex_shader=peer_glsl.vertex_source(flag_bits),
+                fragment_shader=peer_glsl.fragment_source(flag_bits, shared_lod),
             )
             size = prog["Params"].size
             if size != peer_glsl.PEER_DTYPE.itemsize:
@@ -60,7 +65,8 @@ class GLPeer:
                     f"peer uniform block is {size} bytes, PEER_DTYPE "
                     f"{peer_glsl.PEER_DTYPE.itemsize}: fix vkparallax/bench/peer_glsl.py"
                 )
-            entry = self._programs[flag_bits] = (prog, self.ctx.vertex_array(prog, []))
+            vao = self.ctx.vertex_array(prog, [(self.quad, "2f", "xz")])
+            entry = self._programs[(flag_bits, shared_lod)] = (prog, vao)
         return entry
 
     @property
@@ -96,18 +102,24 @@ class GLPeer:
     def _target(self, w: int, h: int) -> tuple[object, np.ndarray]:
         t = self._fbos.get((w, h))
         if t is None:
-            fbo = self.ctx.simple_framebuffer((w, h), components=4)
+            # colour only: no depth buffer to clear (depth test is off)
+            fbo = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer((w, h), 4)])
             t = self._fbos[(w, h)] = (fbo, np.empty((h, w, 4), np.uint8))
         return t
 
-    def render(self, scene: Scene, material: Material) -> np.ndarray:
-        """One frame as (H, W, 4) uint8 RGBA (a fresh array); sets last_wall_ms/last_gpu_ms."""
+    def render(
+        self, scene: Scene, material: Material, *, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """One frame as (H, W, 4) uint8 RGBA; sets last_wall_ms/last_gpu_ms. The timed span
+        (like the Vulkan frame's) ends with the pixels read into a preallocated array: `out`
+        when given (C-contiguous (H, W, 4) uint8), else the peer's own, which is then copied
+        into the fresh array returned (after the timed span)."""
         why = peer_glsl.unsupported(scene)
         if why:
             raise ValueError(f"the GL peer cannot draw this scene: {why}")
         texs, sizes = self._material(material)
         fbo, buf = self._target(scene.width, scene.height)
-        _, vao = self.program(peer_glsl.flags(scene))
+        _, vao = self.program(peer_glsl.flags(scene), peer_glsl.shared_lod(sizes))
         t0 = time.perf_counter()
         hs = material.height_scale if scene.height_scale is None else scene.height_scale
         peer_glsl.pack(self.params, scene, height_scale=hs, sizes=sizes)
@@ -118,26 +130,34 @@ class GLPeer:
         texs["height"].use(3)
         fbo.use()
         fbo.viewport = (0, 0, scene.width, scene.height)
+        bg = scene.background
+        fbo.clear(bg[0], bg[1], bg[2], 1.0)
+        # Seen from below (or edge-on) the quad shows nothing: background only (SPEC §1).
+        draw = scene.eye[1] > 0
         if self.query is not None:
             with self.query:
-                vao.render(self.mgl.TRIANGLES, vertices=3)
-        else:
-            vao.render(self.mgl.TRIANGLES, vertices=3)
-        fbo.read_into(buf, components=4)
-        out = buf.copy()
+                if draw:
+                    vao.render(self.mgl.TRIANGLE_STRIP, vertices=4)
+        elif draw:
+            vao.render(self.mgl.TRIANGLE_STRIP, vertices=4)
+        dst = buf if out is None else out
+        fbo.read_into(dst, components=4)
         self.last_wall_ms = (time.perf_counter() - t0) * 1e3
         self.last_gpu_ms = self.query.elapsed * 1e-6 if self.query is not None else None
-        return out
+        return buf.copy() if out is None else out
 
     def close(self) -> None:
         for _, texs, _ in self._textures.values():
             for t in texs.values():
                 t.release()
         for fbo, _ in self._fbos.values():
+            for rb in fbo.color_attachments:
+                rb.release()
             fbo.release()
         for prog, vao in self._programs.values():
             vao.release()
             prog.release()
+        self.quad.release()
         self._textures.clear()
         self._fbos.clear()
         self._programs.clear()

@@ -1,16 +1,25 @@
-"""The OpenGL peer's shaders: glsl/render.comp and its includes (as of the first POM shader)
-ported to a fragment shader on a full-screen triangle, the version a user would write. Same
-camera (SPEC §1 pinhole), same analytic ray-differential LOD, same POM loop and shading; one
-fragment per pixel instead of one invocation. Like the compute shader's specialization
-constants, the feature switches are compile-time (#define FLAGS, one program per flag set), so
-neither side pays for code a frame does not use.
+"""The OpenGL peer's shaders: parallax occlusion mapping as a good GL programmer writes it.
 
-The peer has its own parameter block and packing (`PEER_DTYPE`, `pack`) from the public scene
-maths (vkparallax.scene.camera, light_dir), so it does not move when the compute shader's
-block is reorganised. The benchmark compares the two images (PSNR) on every point and a test
-fails when they drift apart."""
+The SPEC quad is drawn as real geometry (four vertices, two triangles, depth test off), so only
+the pixels it covers are shaded; the rasteriser's pixel-centre coverage is the compute
+shader's "the ray meets the quad" test. Everything affine in the world position is computed
+per vertex and interpolated (perspective-correct interpolation is exact for those): the
+tangent-space eye vector E = eye - p (its z is eye.y, constant over the plane y = 0), and from
+it uv = uv(eye) - E.xy * tiling / 2 and the parallax offset at full depth -E.xy / E.z *
+height_scale. Per fragment only what is not affine: normalize(E), the sample count
+mix(max, min, E.z) (Tatarchuk/Zink), and the texture footprint, from the hardware's uv
+derivatives (dFdx/dFdy of the interpolated uv, per 2x2 quad). The march and the shading are the
+compute shader's own files (glsl/march_pom.glsl, glsl/shade.glsl), included verbatim.
+
+Feature switches are compile-time (#define FLAGS, one program per flag set), like the compute
+shader's specialization constants. The peer has its own parameter block (`PEER_DTYPE`, `pack`)
+from the public scene maths (vkparallax.scene.camera, light_dir), so it does not move when the
+compute shader's block is reorganised. The benchmark compares the two images (PSNR) on every
+point, and a test fails when they drift apart. How it was made fast: docs/bench.md."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -22,27 +31,21 @@ _V3F = ("<f4", (3,))
 _V2F = ("<f4", (2,))
 PEER_DTYPE = np.dtype(
     [
+        ("mvp", ("<f4", (4, 4))),  # column-major (std140 mat4)
         ("eye", _V3F),
-        ("tan_half_fov", "<f4"),
-        ("cam_forward", _V3F),
-        ("aspect", "<f4"),
-        ("cam_right", _V3F),
-        ("height_scale", "<f4"),
-        ("cam_up", _V3F),
         ("tiling", "<f4"),
         ("light", _V3F),
-        ("ambient", "<f4"),
+        ("height_scale", "<f4"),
         ("background", _V3F),
-        ("diffuse", "<f4"),
+        ("ambient", "<f4"),
         ("color_size", _V2F),
         ("normal_size", _V2F),
         ("height_size", _V2F),
+        ("uv_eye", _V2F),  # uv of the point under the eye: uv = uv_eye - E.xy * tiling / 2
+        ("diffuse", "<f4"),
         ("specular_strength", "<f4"),
         ("shininess", "<f4"),
         ("step_size", "<f4"),
-        ("max_lod", "<f4"),
-        ("width", "<i4"),
-        ("height", "<i4"),
         ("min_samples", "<i4"),
         ("max_samples", "<i4"),
         ("pad0", "<i4"),
@@ -50,6 +53,9 @@ PEER_DTYPE = np.dtype(
     ]
 )
 """The peer's std140 block, tightly packed (vec3 + float and vec2 + vec2 share 16 bytes)."""
+
+QUAD = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]], np.float32)
+"""The SPEC quad's corners (x, z) on y = 0, drawn as a triangle strip (two triangles)."""
 
 
 def unsupported(scene: Scene) -> str:
@@ -70,65 +76,76 @@ def flags(scene: Scene) -> int:
     return shader_flags(scene) & (F_BUMP | F_PARALLAX | F_SPECULAR | F_PHONG | F_FIXED_STEP)
 
 
-def pack(
-    out: np.ndarray, scene: Scene, *, height_scale: float, sizes: dict, max_lod: float = 16.0
-) -> None:
-    """Write `scene` into `out`, a PEER_DTYPE record."""
+def mvp(scene: Scene) -> np.ndarray:
+    """4x4 world -> clip matrix of SPEC §1's pinhole camera: pixel (i, j)'s centre is the ray
+    through ((2(i+0.5)/W - 1)·a·t, (1 - 2(j+0.5)/H)·t). Clip y is flipped so that image row j
+    is framebuffer row j (row 0 first in memory): the readback needs no flip. The near plane
+    is nearer than any visible point of the plane y = 0 (depth >= eye.y / |ray| for the
+    steepest pixel ray) and the far plane farther than every corner."""
     cam = camera(scene)
+    t, a = cam.tan_half_fov, cam.aspect
+    e = cam.eye
+    view = np.eye(4)
+    view[0, :3], view[1, :3], view[2, :3] = cam.right, cam.up, -cam.forward
+    view[:3, 3] = -view[:3, :3] @ e
+    corners = np.array([[x, 0.0, z] for x in (-1, 1) for z in (-1, 1)])
+    far = 2.0 * float(np.max(np.linalg.norm(corners - e, axis=1))) + 1.0
+    near = 0.5 * abs(float(e[1])) / math.sqrt(1.0 + t * t * (1.0 + a * a))
+    near = max(min(near, far * 1e-3), 1e-6)
+    proj = np.zeros((4, 4))
+    proj[0, 0] = 1.0 / (a * t)
+    proj[1, 1] = -1.0 / t  # flipped: image row 0 = framebuffer row 0
+    proj[2, 2] = (far + near) / (near - far)
+    proj[2, 3] = 2.0 * far * near / (near - far)
+    proj[3, 2] = -1.0
+    return proj @ view
+
+
+def pack(out: np.ndarray, scene: Scene, *, height_scale: float, sizes: dict) -> None:
+    """Write `scene` into `out`, a PEER_DTYPE record."""
     lw = light_dir(scene)
-    out["eye"] = cam.eye
-    out["tan_half_fov"] = cam.tan_half_fov
-    out["cam_forward"] = cam.forward
-    out["aspect"] = cam.aspect
-    out["cam_right"] = cam.right
-    out["cam_up"] = cam.up
+    out["mvp"] = mvp(scene).T  # column-major
     pack_shared(out, scene, height_scale=height_scale, sizes=sizes, light=lw)
-    out["max_lod"] = max_lod
-    out["width"] = scene.width
-    out["height"] = scene.height
+    ex, _, ez = scene.eye
+    out["eye"] = scene.eye
+    out["uv_eye"] = ((ex + 1.0) * 0.5 * scene.tiling, (ez + 1.0) * 0.5 * scene.tiling)
     out["min_samples"] = scene.min_samples
     out["max_samples"] = scene.max_samples
     out["pad0"] = out["pad1"] = 0
 
-
-VERTEX = """#version 450 core
-// A single triangle covering the viewport; no vertex buffer.
-void main() {
-    vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-    gl_Position = vec4(p, 0.0, 1.0);
-}
-"""
 
 _GLSL_TYPES = {
     ("<f4", ()): "float",
     ("<i4", ()): "int",
     ("<f4", (2,)): "vec2",
     ("<f4", (3,)): "vec3",
+    ("<f4", (4, 4)): "mat4",
 }
 
-# Ported from glsl/camera.glsl, sampling.glsl and render.comp; the march and the shading are
-# the compute shader's own files (glsl/march_pom.glsl, glsl/shade.glsl), included verbatim.
-_BODY = """
+_VERTEX = """
+layout(location = 0) in vec2 xz;
+out vec3 v_e;  // tangent-space eye vector eye - p (T = +x, B = +z, N = +y), unnormalised
+void main() {
+    gl_Position = P.mvp * vec4(xz.x, 0.0, xz.y, 1.0);
+    v_e = vec3(P.eye.x - xz.x, P.eye.z - xz.y, P.eye.y);
+}
+"""
+
+# Texture footprint: without parallax the final uv is the interpolated one, so plain texture()
+# with the hardware's implicit derivatives is exact, and it is llvmpipe's cheapest path (one LOD
+# per 2x2 quad; an explicit LOD or gradient is taken per pixel: measured 20 vs 30 ms per 1080p
+# frame). With parallax the samples sit at shifted uvs in non-uniform control flow, where
+# implicit derivatives are undefined and would see the shift: the footprint is that of uv0
+# (Tatarchuk), from dFdx/dFdy, as an explicit LOD computed once per distinct texture size
+# (SHARED_LOD: all three maps the same size, one log2 per pixel instead of three).
+_FRAGMENT = """
 layout(binding = 1) uniform sampler2D color_map;
 layout(binding = 2) uniform sampler2D normal_map;
 layout(binding = 3) uniform sampler2D height_map;
+in vec3 v_e;
 out vec4 frag;
 
 bool has(int f) { return (FLAGS & f) != 0; }
-
-vec3 pixel_dir(vec2 ij) {
-    vec2 ndc = vec2((2.0 * (ij.x + 0.5) / float(P.width) - 1.0) * P.aspect,
-                    1.0 - 2.0 * (ij.y + 0.5) / float(P.height)) * P.tan_half_fov;
-    return normalize(P.cam_forward + ndc.x * P.cam_right + ndc.y * P.cam_up);
-}
-
-bool plane_uv(vec3 dir, out vec2 uv, out vec3 p) {
-    if (P.eye.y <= 0.0 || dir.y >= -1e-6) return false;
-    float s = -P.eye.y / dir.y;
-    p = P.eye + s * dir;
-    uv = (p.xz + 1.0) * 0.5 * P.tiling;
-    return true;
-}
 
 float lod_for(vec2 duvdx, vec2 duvdy, vec2 size) {
     vec2 a = duvdx * size;
@@ -141,47 +158,31 @@ float height_at(vec2 uv, float lod) { return textureLod(height_map, uv, lod).r; 
 #include_shared
 
 void main() {
-    // Framebuffer row y holds image row j = y (top row first in memory), so the readback
-    // needs no flip: pixel (i, j) is at gl_FragCoord = (i + 0.5, j + 0.5).
-    vec2 ij = gl_FragCoord.xy - 0.5;
-    vec3 dir = pixel_dir(ij);
-    vec2 uv0;
-    vec3 p;
-    bool hit = plane_uv(dir, uv0, p) && all(lessThanEqual(abs(p.xz), vec2(1.0)));
-    if (!hit) {
-        frag = vec4(P.background, 1.0);
-        return;
-    }
-    vec2 uvx, uvy;
-    vec3 px;
-    bool okx = plane_uv(pixel_dir(ij + vec2(1.0, 0.0)), uvx, px);
-    bool oky = plane_uv(pixel_dir(ij + vec2(0.0, 1.0)), uvy, px);
-    float lod_c = P.max_lod, lod_n = P.max_lod, lod_h = P.max_lod;
-    if (okx && oky) {
-        vec2 dx = uvx - uv0, dy = uvy - uv0;
-        lod_c = lod_for(dx, dy, P.color_size);
-        lod_n = lod_for(dx, dy, P.normal_size);
-        lod_h = lod_for(dx, dy, P.height_size);
-    }
-    vec3 ew = normalize(P.eye - p);
-    vec3 e = vec3(ew.x, ew.z, ew.y);
-    float f = 0.0;
-    vec2 uv = uv0;
+    vec2 uv0 = P.uv_eye - v_e.xy * (0.5 * P.tiling);
+    vec3 e = normalize(v_e);
+    vec3 albedo, ns = vec3(0.0, 0.0, 1.0);
     if (has(F_PARALLAX)) {
-        vec2 offset_max = -e.xy / e.z * P.height_scale;
+        vec2 dx = dFdx(uv0), dy = dFdy(uv0);
+        float lod_h = lod_for(dx, dy, P.height_size);
+#ifdef SHARED_LOD
+        float lod_c = lod_h, lod_n = lod_h;
+#else
+        float lod_c = lod_for(dx, dy, P.color_size), lod_n = lod_for(dx, dy, P.normal_size);
+#endif
+        vec2 offset_max = v_e.xy * (-P.height_scale / P.eye.y);  // -E.xy / E.z * scale
         int n;
         if (has(F_FIXED_STEP)) {
             n = int(ceil(1.0 / P.step_size - 1e-4));
         } else {
             n = int(floor(mix(float(P.max_samples), float(P.min_samples), e.z) + 0.5));
         }
-        n = max(n, 1);
-        f = march_pom(uv0, offset_max, n, lod_h);
-        uv = uv0 + f * offset_max;
+        vec2 uv = uv0 + march_pom(uv0, offset_max, max(n, 1), lod_h) * offset_max;
+        albedo = textureLod(color_map, uv, lod_c).rgb;
+        if (has(F_BUMP)) ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
+    } else {
+        albedo = texture(color_map, uv0).rgb;
+        if (has(F_BUMP)) ns = normalize(texture(normal_map, uv0).xyz * 2.0 - 1.0);
     }
-    vec3 albedo = textureLod(color_map, uv, lod_c).rgb;
-    vec3 ns = vec3(0.0, 0.0, 1.0);
-    if (has(F_BUMP)) ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
     vec3 c = shade(albedo, ns, P.light, e, 1.0);
     frag = vec4(clamp(c, 0.0, 1.0), 1.0);
 }
@@ -199,8 +200,7 @@ def uniform_block(dtype: np.dtype = PEER_DTYPE) -> str:
     return "\n".join(lines)
 
 
-def fragment_source(flag_bits: int) -> str:
-    """The fragment shader for one set of feature bits."""
+def _header(flag_bits: int, shared_lod: bool = False) -> str:
     consts = "\n".join(
         f"const int {n} = {v};"
         for n, v in (
@@ -211,15 +211,27 @@ def fragment_source(flag_bits: int) -> str:
             ("F_FIXED_STEP", F_FIXED_STEP),
         )
     )
+    head = f"#version 450 core\n#define FLAGS {int(flag_bits)}\n"
+    if shared_lod:
+        head += "#define SHARED_LOD\n"
+    return f"{head}{uniform_block()}\n{consts}\n"
+
+
+def vertex_source(flag_bits: int = 0) -> str:
+    """The vertex shader (the same for every flag set)."""
+    return _header(flag_bits) + _VERTEX
+
+
+def fragment_source(flag_bits: int, shared_lod: bool = False) -> str:
+    """The fragment shader for one set of feature bits; shared_lod: the three maps have one
+    size, so one LOD serves them all."""
     shared = "\n".join(shared_glsl(name) for name in ("march_pom.glsl", "shade.glsl"))
-    return (
-        f"#version 450 core\n#define FLAGS {int(flag_bits)}\n"
-        + uniform_block()
-        + "\n"
-        + consts
-        + "\n"
-        + _BODY.replace("#include_shared\n", shared)
-    )
+    return _header(flag_bits, shared_lod) + _FRAGMENT.replace("#include_shared\n", shared)
+
+
+def shared_lod(sizes: dict) -> bool:
+    """True when colour, normal and height maps have one size (one LOD serves all three)."""
+    return len({tuple(sizes[k]) for k in ("color", "normal", "height")}) == 1
 
 
 def shared_glsl(name: str) -> str:
