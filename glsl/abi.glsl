@@ -23,5 +23,6 @@
 #define SPEC_METHOD 1
 #define SPEC_TILE_W 2
 #define SPEC_TILE_H 3
+#define SEG_WIDTH 8u
 #define CONE_LOCAL 8
 #endif

@@ -1,10 +1,12 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// vkparallax: one invocation per pixel. The host lists the tiles that the quad covers (rows of
-// pixels whose rays can meet it) and clears the image to the background first, so pixels off
-// the quad cost nothing: lavapipe runs every line of a shader for every lane, an early return
-// saves nothing. Each work group is one tile; the tile shape is a specialization constant, and
-// so are the feature flags and the marching method (dead code is removed before the JIT).
+// vkparallax: one invocation per pixel. The host lists the row segments of SEG_WIDTH pixels
+// that cover the quad (per row, the exact interval of pixels whose rays can meet it) and fills
+// the output with the background where it must, so pixels off the quad cost nothing: lavapipe
+// runs every line of a shader for every lane, an early return saves nothing. A segment is one
+// 8-lane subgroup on lavapipe; a work group runs local_size / SEG_WIDTH segments. Pixels go as
+// packed RGBA8 straight into the buffer the host reads (no image, no copy). The feature flags
+// and the marching method are specialization constants (dead code is removed before the JIT).
 
 #include "params.glsl"
 #include "sampling.glsl"
@@ -23,9 +25,9 @@
 
 layout(local_size_x_id = SPEC_TILE_W, local_size_y_id = SPEC_TILE_H) in;
 
-layout(set = 0, binding = 4, rgba8) uniform writeonly image2D out_image;
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D aux_image;
-layout(std430, set = 0, binding = 6) readonly buffer Tiles { ivec2 tile_origin[]; };
+layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
+layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+layout(std430, set = 0, binding = 6) readonly buffer Segments { ivec2 seg_origin[]; };
 
 // SPEC §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
 // over the full depth: n = ceil(1 / step_size) with a fixed step; else, with --samples-from
@@ -57,12 +59,15 @@ float march(vec2 uv0, vec2 offset_max, float ez, int n, float lod, bool live) {
 }
 
 void main() {
-    ivec2 pix = tile_origin[gl_WorkGroupID.x] + ivec2(gl_LocalInvocationID.xy);
+    uint i = gl_LocalInvocationIndex;
+    uint segs = gl_WorkGroupSize.x * gl_WorkGroupSize.y / SEG_WIDTH;
+    ivec2 pix = seg_origin[gl_WorkGroupID.x * segs + i / SEG_WIDTH] + ivec2(i % SEG_WIDTH, 0);
     vec2 xy = vec2(pix) + 0.5;
     vec2 uv0;
     bool hit = plane_uv(xy, uv0) && all(greaterThanEqual(uv0, vec2(0.0)))
         && all(lessThanEqual(uv0, vec2(P.tiling))) && pix.x < P.width && pix.y < P.height;
-    if (!hit) return;  // the background was cleared in
+    if (!hit) return;  // the background is there already
+    uint idx = uint(pix.y * P.width + pix.x);
 
     // Ray differentials: where the neighbouring pixels' rays meet the plane.
     vec2 uvx, uvy;
@@ -94,8 +99,13 @@ void main() {
             vis = mix(shadow_visibility(uv, h0, l, nl, lod_h, has(F_SHADOW_SOFT)), 1.0, fade);
         }
         // --silhouette: a ray that leaves the quad's texture range before its hit is a miss.
+        // (Written as background: the host fills only pixels off the quad.)
         if (has(F_SILHOUETTE)
-            && (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(P.tiling))))) return;
+            && (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(P.tiling))))) {
+            pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
+            if (has(F_AUX)) aux[idx] = vec4(0.0);
+            return;
+        }
     }
 
     float lod_c = ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
@@ -106,6 +116,6 @@ void main() {
         ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
     }
     vec3 c = shade(albedo, ns, P.light, e, vis);
-    imageStore(out_image, pix, vec4(clamp(c, 0.0, 1.0), 1.0));
-    if (has(F_AUX)) imageStore(aux_image, pix, vec4(uv, f * P.height_scale, 1.0));
+    pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
+    if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0);
 }

@@ -69,7 +69,8 @@ def test_bindings_reflected():
     kinds = {b.binding: b.kind for b in reflect(load_spirv("render")).bindings}
     assert kinds[0] == "uniform_buffer"
     assert kinds[1] == kinds[2] == kinds[3] == "combined_image_sampler"
-    assert kinds[4] == "storage_image"
+    # the pixels, the hit output and the segment list are storage buffers (no image, no copy)
+    assert kinds[4] == kinds[5] == kinds[6] == "storage_buffer"
 
 
 def test_spirv_ships_inside_the_package():

@@ -220,14 +220,15 @@ class Presenter:
                 cb,
                 vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT),
             )
-            self.r.record_compute(cb, frame)
+            # the dispatch, then its pixel buffer copied into the frame's RGBA8 image
+            layout, access, stage = self.r.record_compute(cb, frame, to_image=True)
             to_src = src.barrier(
-                vk.VK_IMAGE_LAYOUT_GENERAL,
+                layout,
                 vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                vk.VK_ACCESS_SHADER_WRITE_BIT,
+                access,
                 vk.VK_ACCESS_TRANSFER_READ_BIT,
             )
-            self._pipeline_barrier(cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, TRANSFER, [to_src])
+            self._pipeline_barrier(cb, stage, TRANSFER, [to_src])
             if first:
                 # The semaphore wait is at the transfer stage: the layout change follows it.
                 old = vk.VK_IMAGE_LAYOUT_UNDEFINED

@@ -27,6 +27,10 @@ SPEC_METHOD = 1
 SPEC_TILE_W = 2
 SPEC_TILE_H = 3
 
+SEG_WIDTH = 8
+"""Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):
+lavapipe's subgroup width (8 lanes of 32 bits, AVX2), so one segment is one SIMD vector."""
+
 CONE_LOCAL = 8
 """glsl/cone.comp's work-group side (local_size_x = local_size_y)."""
 
@@ -51,6 +55,7 @@ def glsl_header() -> str:
     lines += [f"#define {k} {v}" for k, v in FLAGS.items()]
     lines += [f"#define M_{name.upper()} {i}" for name, i in METHOD_IDS.items()]
     lines += [f"#define {k} {v}" for k, v in SPEC_IDS.items()]
+    lines.append(f"#define SEG_WIDTH {SEG_WIDTH}u")
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append("#endif")
     return "\n".join(lines) + "\n"

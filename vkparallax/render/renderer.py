@@ -1,10 +1,11 @@
 """The renderer: scene + material -> one dispatch of the compute kernel -> pixels.
 
 Per material the three textures are uploaded once (with their mip chains); per image size
-a storage image and readback buffers are made once; per (material, size) a descriptor set
-and a command buffer are recorded once and then resubmitted. A frame writes the parameter
-block into mapped memory, submits, waits on the fence and copies the pixels out: nothing is
-allocated per frame."""
+a pixel buffer (host-visible: the shader writes packed RGBA8 straight into the memory the host
+reads) and a segment list are made once; per (material, size) a descriptor set and command
+buffers are recorded once and then resubmitted. A frame writes the parameter block into mapped
+memory, submits, waits on the fence and copies the pixels out (or hands out a view of them):
+nothing is allocated per frame."""
 
 from __future__ import annotations
 
@@ -24,14 +25,16 @@ from ..textures import Material
 from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
-from .abi import SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_H, SPEC_TILE_W
+from .abi import SEG_WIDTH, SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_H, SPEC_TILE_W
 from .fields import HeightFields
 from .params import PARAMS_DTYPE, pack, specialization
-from .tiles import tiles
+from .tiles import segments
 
-TILE = (16, 4)
-"""Work-group tile (local size) of glsl/render.comp, a specialization constant. Measured on
-llvmpipe at 1920x1080 (docs/performance.md)."""
+GROUP = (64, 1)
+"""Local size of glsl/render.comp (specialization constants): 8 row segments of SEG_WIDTH
+pixels per work group (docs/performance.md)."""
+SEGS_PER_GROUP = GROUP[0] * GROUP[1] // SEG_WIDTH
+_QUERIES = 4  # per slot: start, dispatch begin, dispatch end, end
 _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Context.wait)
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
@@ -42,11 +45,14 @@ SLOTS = 2
 
 @dataclass
 class FrameTiming:
-    """GPU time from timestamp queries (None where unsupported) and the host wall time of
-    param write -> submit -> fence -> readback, both in milliseconds."""
+    """GPU time from timestamp queries (None where unsupported): the whole command buffer
+    (`gpu_ms`: background fill, dispatch and any copy) and the dispatch alone
+    (`dispatch_ms`), and the host wall time of param write -> submit -> fence -> readback,
+    all in milliseconds."""
 
     gpu_ms: float | None
     wall_ms: float
+    dispatch_ms: float | None = None
 
 
 class _GpuMaterial:
@@ -68,38 +74,54 @@ class _GpuMaterial:
 
 
 class _Target:
-    """Storage image(s), readback buffers and the tile list for one image size."""
+    """The pixel buffers the shader writes (host-visible: the host reads them in place) and
+    the segment list for one image size; an RGBA8 image for presenters, made on first use."""
 
     def __init__(self, ctx: Context, w: int, h: int, aux: bool) -> None:
         vk = ctx.vk
+        self.ctx, self.w, self.h, self.aux = ctx, w, h, aux
         usage = (
-            vk.VK_IMAGE_USAGE_STORAGE_BIT
-            | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT
-            | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT
+            vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
+            | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
+            | vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT
         )
-        self.w, self.h, self.aux = w, h, aux
-        self.image = Image(ctx, w, h, "R8G8B8A8_UNORM", usage)
-        self.readback = Buffer(ctx, w * h * 4, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
-        aw, ah = (w, h) if aux else (1, 1)
-        self.aux_image = Image(ctx, aw, ah, "R32G32B32A32_SFLOAT", usage)
-        self.aux_readback = (
-            Buffer(ctx, w * h * 16, vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT) if aux else None
-        )
-        max_tiles = -(-w // TILE[0]) * -(-h // TILE[1])
-        self.tile_buffer = Buffer(ctx, max_tiles * 8, vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)
-        self.tile_origins = self.tile_buffer.array.view(np.int32).reshape(max_tiles, 2)
+        self.pixels = Buffer(ctx, w * h * 4, usage)
+        self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
+        max_segs = h * -(-w // SEG_WIDTH) + SEGS_PER_GROUP
+        self.seg_buffer = Buffer(ctx, max_segs * 8, vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)
+        self.seg_origins = self.seg_buffer.array.view(np.int32).reshape(max_segs, 2)
         self.indirect = Buffer(ctx, 16, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT)
         self.group_count = self.indirect.array.view(np.uint32)
         self.group_count[:] = (0, 1, 1, 0)
-        self.tiles_view: tuple | None = None  # the camera the tile list was made for
+        self.tiles_view: tuple | None = None  # the camera the segment list was made for
+        # (view, background) the pixels off the quad hold: the shader writes only pixels on
+        # the quad, so the buffers are filled with the background only when this changes.
+        self.filled: tuple | None = None
+        self._image: Image | None = None
+
+    @property
+    def image(self) -> Image:
+        """An RGBA8 image of the frame for presenters (`Renderer.record_compute(...,
+        to_image=True)` copies the pixels into it)."""
+        if self._image is None:
+            vk = self.ctx.vk
+            usage = (  # (SAMPLED: an image view needs one usage that allows it)
+                vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT
+                | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT
+                | vk.VK_IMAGE_USAGE_SAMPLED_BIT
+            )
+            self._image = Image(self.ctx, self.w, self.h, "R8G8B8A8_UNORM", usage)
+        return self._image
+
+    def rgba(self) -> np.ndarray:
+        """The pixel buffer as an (H, W, 4) uint8 view of the mapped memory."""
+        return self.pixels.array[: self.w * self.h * 4].reshape(self.h, self.w, 4)
 
     def destroy(self) -> None:
-        """Free the images and buffers (each destroy is idempotent)."""
-        for res in (self.image, self.readback, self.aux_image, self.aux_readback):
+        """Free the buffers and image (each destroy is idempotent)."""
+        for res in (self._image, self.pixels, self.aux_pixels, self.seg_buffer, self.indirect):
             if res is not None:
                 res.destroy()
-        self.tile_buffer.destroy()
-        self.indirect.destroy()
 
 
 class _Slot:
@@ -114,14 +136,15 @@ class _Slot:
         self.block = np.ndarray((), PARAMS_DTYPE, buffer=self.params.array)
         self.fence = ctx.create_fence()
         self.fences = vk.ffi.new("VkFence[1]", [self.fence])
-        self.query_pool, self.first_query = query_pool, 2 * index
+        self.query_pool, self.first_query = query_pool, _QUERIES * index
         self.packed: tuple | None = None  # (scene, frame) whose parameters are in the block
         self.pending: _Frame | None = None  # submitted, not yet waited for
         self.submitted_at = 0.0
 
 
 class _Frame:
-    """A descriptor set and a command buffer recorded for one (material, target, slot)."""
+    """A descriptor set and two command buffers (with and without the background fill)
+    recorded for one (material, target, slot)."""
 
     def __init__(
         self,
@@ -135,7 +158,12 @@ class _Frame:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
         self.pipeline = k.pipeline_for(
-            {SPEC_FLAGS: spec[0], SPEC_METHOD: spec[1], SPEC_TILE_W: TILE[0], SPEC_TILE_H: TILE[1]}
+            {
+                SPEC_FLAGS: spec[0],
+                SPEC_METHOD: spec[1],
+                SPEC_TILE_W: GROUP[0],
+                SPEC_TILE_H: GROUP[1],
+            }
         )
         self.dset = k.allocate_set()
         k.write_set(
@@ -145,72 +173,51 @@ class _Frame:
                 "color_map": (mat.images["color"], r.sampler),
                 "normal_map": (mat.images["normal"], r.sampler),
                 "height_map": (mat.images["height"], r.sampler),
-                "out_image": tgt.image,
-                "aux_image": tgt.aux_image,
-                "Tiles": tgt.tile_buffer,
+                "Pixels": tgt.pixels,
+                "Aux": tgt.aux_pixels,
+                "Segments": tgt.seg_buffer,
                 "HeightCells": mat.field.cells,
                 "MaxMip": mat.field.nodes,
             },
         )
-        self.cb = ctx.allocate_command_buffer(owned=False)  # freed by destroy()
-        self._record(r)
-        self.submit = vk.ffi.new("VkSubmitInfo[1]")
-        self._cbs = vk.ffi.new("VkCommandBuffer[1]", [self.cb])
-        self.submit[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
-        self.submit[0].commandBufferCount = 1
-        self.submit[0].pCommandBuffers = self._cbs
+        self.fill = True  # this submission fills the background first (set by prepare)
+        self.cbs, self.submits, self._keep = {}, {}, []
+        for fill in (True, False):
+            cb = self.cbs[fill] = ctx.allocate_command_buffer(owned=False)  # see destroy()
+            self._record(r, cb, fill)
+            sub = vk.ffi.new("VkSubmitInfo[1]")
+            cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
+            sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+            sub[0].commandBufferCount = 1
+            sub[0].pCommandBuffers = cbs
+            self.submits[fill] = sub
+            self._keep.append(cbs)
 
-    def _record(self, r: Renderer) -> None:
-        vk, cb, tgt = r.ctx.vk, self.cb, self.tgt
+    @property
+    def submit(self) -> object:
+        """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
+        return self.submits[self.fill]
+
+    def _record(self, r: Renderer, cb: object, fill: bool) -> None:
+        vk = r.ctx.vk
         vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
-        r.record_compute(cb, self)
-        copies = [(tgt.image, tgt.readback)]
-        if tgt.aux:
-            copies.append((tgt.aux_image, tgt.aux_readback))
-        to_src = [
-            im.barrier(
-                vk.VK_IMAGE_LAYOUT_GENERAL,
-                vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                vk.VK_ACCESS_SHADER_WRITE_BIT,
-                vk.VK_ACCESS_TRANSFER_READ_BIT,
-            )
-            for im, _ in copies
-        ]
+        r.record_compute(cb, self, fill=fill)
+        host = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
+        )
         pipeline_barrier(
             vk,
             cb,
             vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            images=to_src,
-        )
-        for im, buf in copies:
-            region = vk.VkBufferImageCopy(
-                bufferOffset=0,
-                bufferRowLength=0,
-                bufferImageHeight=0,
-                imageSubresource=vk.VkImageSubresourceLayers(
-                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
-                    mipLevel=0,
-                    baseArrayLayer=0,
-                    layerCount=1,
-                ),
-                imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-                imageExtent=vk.VkExtent3D(width=tgt.w, height=tgt.h, depth=1),
-            )
-            vk.vkCmdCopyImageToBuffer(
-                cb, im.image, vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buf.buffer, 1, [region]
-            )
-        host = vk.VkMemoryBarrier(
-            srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
-        )
-        pipeline_barrier(
-            vk, cb, vk.VK_PIPELINE_STAGE_TRANSFER_BIT, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host]
+            vk.VK_PIPELINE_STAGE_HOST_BIT,
+            memory=[host],
         )
         vk.vkEndCommandBuffer(cb)
 
     def destroy(self, r: Renderer) -> None:
         vk = r.ctx.vk
-        vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
+        for cb in self.cbs.values():
+            vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [cb])
         r.kernel.free_set(self.dset)
 
 
@@ -254,13 +261,13 @@ class Renderer:
             self.query_pool = vk.vkCreateQueryPool(
                 ctx.device,
                 vk.VkQueryPoolCreateInfo(
-                    queryType=vk.VK_QUERY_TYPE_TIMESTAMP, queryCount=2 * SLOTS
+                    queryType=vk.VK_QUERY_TYPE_TIMESTAMP, queryCount=_QUERIES * SLOTS
                 ),
                 None,
             )
             pool, dev = self.query_pool, ctx.device
             ctx.own(lambda: vk.vkDestroyQueryPool(dev, pool, None))
-            self._stamps = vk.ffi.new("uint64_t[2]")
+            self._stamps = vk.ffi.new(f"uint64_t[{_QUERIES}]")
         self._slots: list[_Slot | None] = [None] * SLOTS
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
         self._targets: dict[tuple[int, int, bool, int], _Target] = {}
@@ -283,13 +290,27 @@ class Renderer:
         return self.ctx.info.name
 
     # -- rendering ---------------------------------------------------------------------------
-    def render(self, scene: Scene, material: Material) -> np.ndarray:
-        """The frame as (H, W, 4) uint8 RGBA (a fresh array)."""
+    def render(
+        self, scene: Scene, material: Material, *, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The frame as (H, W, 4) uint8 RGBA: a fresh array, or written into `out` (a
+        C-contiguous (H, W, 4) uint8 array the caller keeps, e.g. one per size in a loop),
+        which is returned. `last_timing.wall_ms` includes the copy."""
         t0 = time.perf_counter()
         frame = self._run(scene, material, aux=False)
-        image = self._pixels(frame)
+        image = self._pixels(frame, out)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
+
+    def render_view(self, scene: Scene, material: Material) -> np.ndarray:
+        """The frame as a read-only (H, W, 4) uint8 view of the mapped pixel buffer: no copy
+        at all, valid until the next frame of this size is rendered (copy it to keep it)."""
+        t0 = time.perf_counter()
+        frame = self._run(scene, material, aux=False)
+        view = frame.tgt.rgba().view()
+        view.flags.writeable = False
+        self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
+        return view
 
     def render_hits(self, scene: Scene, material: Material) -> Hits:
         """The frame plus the hit's texture coordinates and depth per pixel."""
@@ -297,7 +318,7 @@ class Renderer:
         frame = self._run(scene, material, aux=True)
         t = frame.tgt
         image = self._pixels(frame)
-        aux = t.aux_readback.array.view(np.float32).reshape(t.h, t.w, 4).copy()
+        aux = t.aux_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
         mask = aux[..., 3] > 0
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
@@ -330,9 +351,17 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
-    def _pixels(self, frame: _Frame) -> np.ndarray:
-        t = frame.tgt
-        return t.readback.array.reshape(t.h, t.w, 4).copy()
+    def _pixels(self, frame: _Frame, out: np.ndarray | None = None) -> np.ndarray:
+        src = frame.tgt.rgba()
+        if out is None:
+            return src.copy()
+        if out.shape != src.shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+            raise UsageError(
+                f"render(out=...): expected a C-contiguous {src.shape} uint8 array, got "
+                f"{out.shape} {out.dtype}"
+            )
+        np.copyto(out, src)
+        return out
 
     def _slot(self, index: int) -> _Slot:
         slot = self._slots[index]
@@ -344,9 +373,8 @@ class Renderer:
         self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
     ) -> _Frame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
-        into the slot's parameter block and the covered tiles into the tile list. For
-        presenters that record their own command buffers: see `record_compute`; the frame's
-        storage image is `frame.tgt.image`."""
+        into the slot's parameter block and the covered row segments into the segment list.
+        For presenters that record their own command buffers: see `record_compute`."""
         frame = self._frame(scene, material, aux, self._slot(slot))
         s = frame.slot
         if s.pending is not None:
@@ -371,94 +399,119 @@ class Renderer:
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
         if view != tgt.tiles_view:
             if scene.eye[1] > 0:
-                n = tiles(
+                n = segments(
                     homography(scene),
                     scene.width,
                     scene.height,
                     scene.tiling,
-                    TILE,
-                    out=tgt.tile_origins,
+                    SEG_WIDTH,
+                    SEGS_PER_GROUP,
+                    out=tgt.seg_origins,
                 )
             else:  # seen from below (or edge-on) the quad shows nothing: background only
                 n = 0
-            tgt.group_count[0] = n
+            tgt.group_count[0] = n // SEGS_PER_GROUP
             tgt.tiles_view = view
+        filled = (view, scene.background)
+        frame.fill = tgt.filled != filled
+        tgt.filled = filled
         return frame
 
-    def record_compute(self, cb: object, frame: _Frame) -> None:
-        """Record the frame into `cb`: clear the storage image(s) to the background, then the
-        indirect dispatch over the tile list, with timestamps around both (queries 0 and 1).
-        Afterwards the image is in GENERAL layout with shader writes pending: the caller adds
-        its own barrier. The clear colour is recorded: frames are keyed by background."""
+    def record_compute(
+        self, cb: object, frame: _Frame, *, fill: bool | None = None, to_image: bool = False
+    ) -> tuple[int, int, int] | None:
+        """Record the frame into `cb`: fill the pixel buffer(s) with the background (when
+        `fill`, default: whether prepare() found it needed), then the indirect dispatch over
+        the segment list, with timestamps (the slot's queries: start, dispatch begin, dispatch
+        end, end). Afterwards the shader's writes are pending: the caller adds its barrier.
+        With `to_image` the pixels are then copied into `frame.tgt.image` (for presenters), and
+        (layout, access, stage) of that copy is returned for the caller's barrier. The
+        background is recorded: frames are keyed by background."""
         vk, tgt = self.ctx.vk, frame.tgt
-        q = frame.slot.first_query
-        if self.query_pool is not None:
-            vk.vkCmdResetQueryPool(cb, self.query_pool, q, 2)
-            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, self.query_pool, q)
-        images = [tgt.image, tgt.aux_image]
-        general = vk.VK_IMAGE_LAYOUT_GENERAL
-        to_general = [
-            im.barrier(vk.VK_IMAGE_LAYOUT_UNDEFINED, general, 0, vk.VK_ACCESS_TRANSFER_WRITE_BIT)
-            for im in images
-        ]
-        pipeline_barrier(
-            vk,
-            cb,
-            vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT,
-            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            images=to_general,
-        )
-        bg = frame.background
-        for im, colour in (
-            (tgt.image, [bg[0], bg[1], bg[2], 1.0]),
-            (tgt.aux_image, [0.0, 0.0, 0.0, -1.0]),
-        ):
-            vk.vkCmdClearColorImage(
-                cb, im.image, general, vk.VkClearColorValue(float32=colour), 1, [im.subresource]
+        fill = frame.fill if fill is None else fill
+        q, pool = frame.slot.first_query, self.query_pool
+        if pool is not None:
+            vk.vkCmdResetQueryPool(cb, pool, q, _QUERIES)
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, pool, q)
+        compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
+        transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
+        if fill:
+            bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
+            word = int(bg.astype(np.uint8).view("<u4")[0])
+            vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+            if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
+                vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+            done = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
             )
-        to_shader = [
-            im.barrier(
-                general, general, vk.VK_ACCESS_TRANSFER_WRITE_BIT, vk.VK_ACCESS_SHADER_WRITE_BIT
-            )
-            for im in images
-        ]
-        pipeline_barrier(
-            vk,
-            cb,
-            vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
-            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            images=to_shader,
-        )
+            pipeline_barrier(vk, cb, transfer, compute, memory=[done])
+        if pool is not None:
+            vk.vkCmdWriteTimestamp(cb, transfer, pool, q + 1)
         vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, frame.pipeline)
         vk.vkCmdBindDescriptorSets(
             cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.layout, 0, 1, [frame.dset], 0, None
         )
         vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 0)
-        if self.query_pool is not None:
-            vk.vkCmdWriteTimestamp(
-                cb, vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, self.query_pool, q + 1
+        if pool is not None:
+            vk.vkCmdWriteTimestamp(cb, compute, pool, q + 2)
+        result = None
+        if to_image:
+            img, dst = tgt.image, vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL
+            written = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,
             )
+            to_dst = img.barrier(
+                vk.VK_IMAGE_LAYOUT_UNDEFINED, dst, 0, vk.VK_ACCESS_TRANSFER_WRITE_BIT
+            )
+            pipeline_barrier(vk, cb, compute, transfer, memory=[written], images=[to_dst])
+            region = vk.VkBufferImageCopy(
+                bufferOffset=0,
+                bufferRowLength=0,
+                bufferImageHeight=0,
+                imageSubresource=vk.VkImageSubresourceLayers(
+                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                    mipLevel=0,
+                    baseArrayLayer=0,
+                    layerCount=1,
+                ),
+                imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
+                imageExtent=vk.VkExtent3D(width=tgt.w, height=tgt.h, depth=1),
+            )
+            vk.vkCmdCopyBufferToImage(cb, tgt.pixels.buffer, img.image, dst, 1, [region])
+            result = (dst, vk.VK_ACCESS_TRANSFER_WRITE_BIT, transfer)
+        if pool is not None:
+            vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, pool, q + 3)
+        return result
 
     def gpu_time_ms(self, slot: int = 0) -> float | None:
-        """GPU time of the slot's last completed dispatch from the timestamp queries (or
-        None without timestamps)."""
+        """GPU time of the slot's last completed frame (fill, dispatch and copies) from the
+        timestamp queries (or None without timestamps)."""
+        times = self.gpu_times_ms(slot)
+        return None if times is None else times[0]
+
+    def gpu_times_ms(self, slot: int = 0) -> tuple[float, float] | None:
+        """(whole frame, dispatch alone) GPU milliseconds of the slot's last completed frame,
+        or None without timestamps."""
         if self.query_pool is None:
             return None
         vk = self.ctx.vk
         vk.lib.vkGetQueryPoolResults(
             self.ctx.device,
             self.query_pool,
-            2 * slot,
-            2,
-            16,
+            _QUERIES * slot,
+            _QUERIES,
+            8 * _QUERIES,
             self._stamps,
             8,
             vk.VK_QUERY_RESULT_64_BIT | vk.VK_QUERY_RESULT_WAIT_BIT,
         )
         bits = self.ctx.timestamp_bits
         mask = (1 << bits) - 1 if bits < 64 else (1 << 64) - 1
-        ticks = (self._stamps[1] - self._stamps[0]) & mask
-        return ticks * self.ctx.info.timestamp_period * 1e-6
+        scale = self.ctx.info.timestamp_period * 1e-6
+        st = self._stamps
+        return ((st[3] - st[0]) & mask) * scale, ((st[2] - st[1]) & mask) * scale
 
     def _submit(self, frame: _Frame) -> None:
         frame.slot.pending = frame
@@ -475,7 +528,10 @@ class Renderer:
             self.ctx.wait(s.fences, "frame", polls=_POLLS)
         finally:
             s.pending = None
-        self.last_timing = FrameTiming(self.gpu_time_ms(s.index), 0.0)
+        times = self.gpu_times_ms(s.index)
+        self.last_timing = FrameTiming(
+            None if times is None else times[0], 0.0, None if times is None else times[1]
+        )
         if self.ctx.validate:
             self.ctx.check_validation()
 

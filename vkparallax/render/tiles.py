@@ -79,3 +79,38 @@ def tiles(
     out[:total, 0] = xs
     out[:total, 1] = ys
     return total
+
+
+def segments(
+    m: np.ndarray,
+    width: int,
+    height: int,
+    tiling: float,
+    seg: int,
+    group: int,
+    out: np.ndarray | None = None,
+) -> int | np.ndarray:
+    """Origins (x, y) of `seg`-pixel row segments covering every row span exactly (one
+    segment = one subgroup of the shader on lavapipe: 8 lanes of one row), padded with
+    segments at y = height (no pixel) to a multiple of `group` segments (one work group).
+    Written into `out` (int32 (N, 2) view of the segment buffer) when given, returning the
+    count, else returned. Against work-group tiles this shades only the span's pixels plus at
+    most seg - 1 per row: at 1920x1080 from SPEC's camera 33% of the pixels instead of the
+    45% that 16x4 tiles cover (the quad: 32%)."""
+    first, last = row_spans(m, width, height, tiling)
+    counts = np.where(last >= first, (last - first) // seg + 1, 0)
+    total = int(counts.sum())
+    padded = -(-total // group) * group
+    row = np.repeat(np.arange(height), counts)
+    start = np.cumsum(counts) - counts
+    k = np.arange(total) - np.repeat(start, counts)
+    xs = first[row] + k * seg
+    if out is None:
+        res = np.empty((padded, 2), np.int32)
+    else:
+        res = out
+    res[:total, 0] = xs
+    res[:total, 1] = row
+    res[total:padded, 0] = 0
+    res[total:padded, 1] = height
+    return res[:padded] if out is None else padded
