@@ -12,6 +12,8 @@
 #define F_SHADOW_SOFT 128
 #define F_SILHOUETTE 256
 #define F_SAMPLES_FOOTPRINT 512
+#define F_MAG 1024
+#define F_SHARED_LOD 2048
 #define M_POM 0
 #define M_OFFSET 1
 #define M_STEEP 2
@@ -21,8 +23,9 @@
 #define M_EXACT 6
 #define SPEC_FLAGS 0
 #define SPEC_METHOD 1
-#define SPEC_TILE_W 2
-#define SPEC_TILE_H 3
+#define SPEC_FINALIZE 2
 #define SEG_WIDTH 8u
+#define RENDER_LOCAL 64u
+#define CLASSIFY_LOCAL 64
 #define CONE_LOCAL 8
 #endif

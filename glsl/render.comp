@@ -23,11 +23,19 @@
 #include "march_shadow.glsl"
 #include "shade.glsl"
 
-layout(local_size_x_id = SPEC_TILE_W, local_size_y_id = SPEC_TILE_H) in;
+layout(local_size_x = RENDER_LOCAL) in;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
-layout(std430, set = 0, binding = 6) readonly buffer Segments { ivec2 seg_origin[]; };
+// The two dispatch lists of glsl/classify.comp: F_MAG's from the front, the other's from the
+// back of seg[].
+layout(std430, set = 0, binding = 6) readonly buffer Lists {
+    uint n_mag;
+    uint n_rest;
+    uint total;
+    uint lists_pad;
+    ivec2 seg[];
+};
 
 // SPEC §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
 // over the full depth: n = ceil(1 / step_size) with a fixed step; else, with --samples-from
@@ -60,8 +68,11 @@ float march(vec2 uv0, vec2 offset_max, float ez, int n, float lod, bool live) {
 
 void main() {
     uint i = gl_LocalInvocationIndex;
-    uint segs = gl_WorkGroupSize.x * gl_WorkGroupSize.y / SEG_WIDTH;
-    ivec2 pix = seg_origin[gl_WorkGroupID.x * segs + i / SEG_WIDTH] + ivec2(i % SEG_WIDTH, 0);
+    uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
+    ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
+    if (has(F_MAG) && k < n_mag) s = seg[k];
+    if (!has(F_MAG) && k < n_rest) s = seg[total - 1u - k];
+    ivec2 pix = s + ivec2(i % SEG_WIDTH, 0);
     vec2 xy = vec2(pix) + 0.5;
     vec2 uv0;
     bool hit = plane_uv(xy, uv0) && all(greaterThanEqual(uv0, vec2(0.0)))
@@ -82,8 +93,8 @@ void main() {
     float f = 0.0;
     vec2 uv = uv0;
     float vis = 1.0;
+    float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
     if (has(F_PARALLAX)) {
-        float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
         vec2 offset_max = -e.xy / e.z * P.height_scale;
         // LOD fade (Tatarchuk): full parallax up to lod_threshold - 1, then a linear blend to
         // the plane point (bump mapping) at lod_threshold; past it no march at all.
@@ -108,12 +119,12 @@ void main() {
         }
     }
 
-    float lod_c = ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
-    vec3 albedo = textureLod(color_map, uv, lod_c).rgb;
+    float lod_c = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
+    vec3 albedo = color_at(uv, lod_c);
     vec3 ns = vec3(0.0, 0.0, 1.0);
     if (has(F_BUMP)) {
-        float lod_n = ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
-        ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
+        float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
+        ns = normal_at(uv, lod_n);
     }
     vec3 c = shade(albedo, ns, P.light, e, vis);
     pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));

@@ -21,15 +21,23 @@ F_SHADOW_HARD = 64
 F_SHADOW_SOFT = 128
 F_SILHOUETTE = 256
 F_SAMPLES_FOOTPRINT = 512
+# set by the renderer, not the scene:
+F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
+F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three
 
 SPEC_FLAGS = 0
 SPEC_METHOD = 1
-SPEC_TILE_W = 2
-SPEC_TILE_H = 3
+SPEC_FINALIZE = 2  # glsl/classify.comp: 1 = write the dispatch group counts
 
 SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):
 lavapipe's subgroup width (8 lanes of 32 bits, AVX2), so one segment is one SIMD vector."""
+
+RENDER_LOCAL = 64
+"""glsl/render.comp's work-group size (1D): RENDER_LOCAL / SEG_WIDTH segments per group."""
+
+CLASSIFY_LOCAL = 64
+"""glsl/classify.comp's work-group size."""
 
 CONE_LOCAL = 8
 """glsl/cone.comp's work-group side (local_size_x = local_size_y)."""
@@ -56,6 +64,8 @@ def glsl_header() -> str:
     lines += [f"#define M_{name.upper()} {i}" for name, i in METHOD_IDS.items()]
     lines += [f"#define {k} {v}" for k, v in SPEC_IDS.items()]
     lines.append(f"#define SEG_WIDTH {SEG_WIDTH}u")
+    lines.append(f"#define RENDER_LOCAL {RENDER_LOCAL}u")
+    lines.append(f"#define CLASSIFY_LOCAL {CLASSIFY_LOCAL}")
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append("#endif")
     return "\n".join(lines) + "\n"

@@ -25,15 +25,22 @@ from ..textures import Material
 from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
-from .abi import SEG_WIDTH, SPEC_FLAGS, SPEC_METHOD, SPEC_TILE_H, SPEC_TILE_W
+from .abi import (
+    CLASSIFY_LOCAL,
+    F_MAG,
+    F_SHARED_LOD,
+    RENDER_LOCAL,
+    SEG_WIDTH,
+    SPEC_FINALIZE,
+    SPEC_FLAGS,
+    SPEC_METHOD,
+)
 from .fields import HeightFields
 from .params import PARAMS_DTYPE, pack, specialization
 from .tiles import segments
 
-GROUP = (64, 1)
-"""Local size of glsl/render.comp (specialization constants): 8 row segments of SEG_WIDTH
-pixels per work group (docs/performance.md)."""
-SEGS_PER_GROUP = GROUP[0] * GROUP[1] // SEG_WIDTH
+SEGS_PER_GROUP = RENDER_LOCAL // SEG_WIDTH
+"""Row segments per work group of glsl/render.comp (docs/performance.md)."""
 _QUERIES = 4  # per slot: start, dispatch begin, dispatch end, end
 _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Context.wait)
 _MAX_FRAMES = 24
@@ -59,8 +66,11 @@ class _GpuMaterial:
     def __init__(self, ctx: Context, material: Material, fields: HeightFields) -> None:
         self.material = material  # keeps id(material) from being reused while cached
         levels = material.texture_levels()
-        self.images = {k: upload_texture(ctx, t.format, t.levels) for k, t in levels.items()}
+        self.images = {
+            k: upload_texture(ctx, t.format, t.levels).with_level0_view() for k, t in levels.items()
+        }
         self.sizes = {k: t.size for k, t in levels.items()}
+        self.shared_lod = len(set(self.sizes.values())) == 1
         # the height map as bilinear cells + max-mip (cone, exact), shared by content
         self.fields = fields
         self.field = fields.acquire(levels["height"])
@@ -87,15 +97,24 @@ class _Target:
         )
         self.pixels = Buffer(ctx, w * h * 4, usage)
         self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
-        max_segs = h * -(-w // SEG_WIDTH) + SEGS_PER_GROUP
-        self.seg_buffer = Buffer(ctx, max_segs * 8, vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT)
-        self.seg_origins = self.seg_buffer.array.view(np.int32).reshape(max_segs, 2)
-        self.indirect = Buffer(ctx, 16, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT)
+        # the host's segment list (header: count, split; glsl/classify.comp) and the two
+        # dispatch lists classify.comp makes of it (header: counts)
+        max_segs = h * -(-w // SEG_WIDTH)
+        storage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
+        self.seg_in = Buffer(ctx, 16 + max_segs * 8, storage)
+        words = self.seg_in.array.view(np.int32)
+        self.seg_header = words[:4]
+        self.seg_origins = words[4 : 4 + 2 * max_segs].reshape(max_segs, 2)
+        self.lists = Buffer(ctx, 16 + max_segs * 8, storage | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
+        # VkDispatchIndirectCommand at 0 (F_MAG), 16 (the rest; both written by classify.comp)
+        # and 32 (classify.comp itself, written here)
+        self.indirect = Buffer(ctx, 48, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | storage)
         self.group_count = self.indirect.array.view(np.uint32)
-        self.group_count[:] = (0, 1, 1, 0)
+        self.group_count[:] = (0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0)
         self.tiles_view: tuple | None = None  # the camera the segment list was made for
-        # (view, background) the pixels off the quad hold: the shader writes only pixels on
-        # the quad, so the buffers are filled with the background only when this changes.
+        # (view, background, texture sizes) the buffers were last filled for: the shader
+        # writes only pixels on the quad, so the pixels off it are filled with the background
+        # (and the dispatch lists made again) only when this changes.
         self.filled: tuple | None = None
         self._image: Image | None = None
 
@@ -119,7 +138,14 @@ class _Target:
 
     def destroy(self) -> None:
         """Free the buffers and image (each destroy is idempotent)."""
-        for res in (self._image, self.pixels, self.aux_pixels, self.seg_buffer, self.indirect):
+        for res in (
+            self._image,
+            self.pixels,
+            self.aux_pixels,
+            self.seg_in,
+            self.lists,
+            self.indirect,
+        ):
             if res is not None:
                 res.destroy()
 
@@ -157,14 +183,11 @@ class _Frame:
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
-        self.pipeline = k.pipeline_for(
-            {
-                SPEC_FLAGS: spec[0],
-                SPEC_METHOD: spec[1],
-                SPEC_TILE_W: GROUP[0],
-                SPEC_TILE_H: GROUP[1],
-            }
-        )
+        flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        # (F_MAG pipeline for the magnified segments, the other for the rest)
+        self.pipelines = [
+            k.pipeline_for({SPEC_FLAGS: f, SPEC_METHOD: spec[1]}) for f in (flags | F_MAG, flags)
+        ]
         self.dset = k.allocate_set()
         k.write_set(
             self.dset,
@@ -173,14 +196,28 @@ class _Frame:
                 "color_map": (mat.images["color"], r.sampler),
                 "normal_map": (mat.images["normal"], r.sampler),
                 "height_map": (mat.images["height"], r.sampler),
+                "color_l0": (mat.images["color"].level0, r.sampler),
+                "normal_l0": (mat.images["normal"].level0, r.sampler),
+                "height_l0": (mat.images["height"].level0, r.sampler),
                 "Pixels": tgt.pixels,
                 "Aux": tgt.aux_pixels,
-                "Segments": tgt.seg_buffer,
+                "Lists": tgt.lists,
                 "HeightCells": mat.field.cells,
                 "MaxMip": mat.field.nodes,
             },
         )
-        self.fill = True  # this submission fills the background first (set by prepare)
+        self.classify_set = r.classifier.allocate_set()
+        r.classifier.write_set(
+            self.classify_set,
+            {
+                "Params": slot.params,
+                "AllSegments": tgt.seg_in,
+                "Lists": tgt.lists,
+                "Indirect": tgt.indirect,
+            },
+        )
+        # this submission fills the background and makes the dispatch lists first (prepare)
+        self.fill = True
         self.cbs, self.submits, self._keep = {}, {}, []
         for fill in (True, False):
             cb = self.cbs[fill] = ctx.allocate_command_buffer(owned=False)  # see destroy()
@@ -219,6 +256,7 @@ class _Frame:
         for cb in self.cbs.values():
             vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [cb])
         r.kernel.free_set(self.dset)
+        r.classifier.free_set(self.classify_set)
 
 
 class Renderer:
@@ -254,6 +292,8 @@ class Renderer:
     def _setup(self) -> None:
         ctx, vk = self.ctx, self.ctx.vk
         self.kernel = ComputeKernel(ctx, "render", max_sets=SLOTS * _MAX_FRAMES + 8)
+        self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * _MAX_FRAMES + 8)
+        self._classify = [self.classifier.pipeline_for({SPEC_FINALIZE: f}) for f in (0, 1)]
         self.sampler = create_sampler(ctx)
         self.fields = HeightFields(ctx)
         self.query_pool = None
@@ -273,6 +313,9 @@ class Renderer:
         self._targets: dict[tuple[int, int, bool, int], _Target] = {}
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
+        # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
+        # samples the level-0 views (F_MAG); a GPU's texture units gain nothing from it.
+        self.split_magnified = ctx.info.type == "cpu"
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
@@ -398,21 +441,16 @@ class Renderer:
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
         if view != tgt.tiles_view:
-            if scene.eye[1] > 0:
+            n = 0
+            if scene.eye[1] > 0:  # (seen from below the quad shows nothing: background only)
+                m = homography(scene)
                 n = segments(
-                    homography(scene),
-                    scene.width,
-                    scene.height,
-                    scene.tiling,
-                    SEG_WIDTH,
-                    SEGS_PER_GROUP,
-                    out=tgt.seg_origins,
+                    m, scene.width, scene.height, scene.tiling, SEG_WIDTH, 1, out=tgt.seg_origins
                 )
-            else:  # seen from below (or edge-on) the quad shows nothing: background only
-                n = 0
-            tgt.group_count[0] = n // SEGS_PER_GROUP
+            tgt.seg_header[:] = (n, int(self.split_magnified), 0, 0)
+            tgt.group_count[8] = -(-n // CLASSIFY_LOCAL)
             tgt.tiles_view = view
-        filled = (view, scene.background)
+        filled = (view, scene.background, tuple(frame.mat.sizes.values()))
         frame.fill = tgt.filled != filled
         tgt.filled = filled
         return frame
@@ -435,24 +473,42 @@ class Renderer:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, pool, q)
         compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
+        bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
+        read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
         if fill:
             bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
             word = int(bg.astype(np.uint8).view("<u4")[0])
             vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
             if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
                 vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
-            done = vk.VkMemoryBarrier(
-                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT,
-                dstAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+            vk.vkCmdFillBuffer(cb, tgt.lists.buffer, 0, 16, 0)  # the list counts
+            filled = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
             )
-            pipeline_barrier(vk, cb, transfer, compute, memory=[done])
+            pipeline_barrier(vk, cb, transfer, compute, memory=[filled])
+            # the two dispatch lists (glsl/classify.comp), then their group counts
+            layout = self.classifier.layout
+            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.classify_set], 0, None)
+            vk.vkCmdBindPipeline(cb, bind, self._classify[0])
+            vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 32)
+            listed = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=read_write
+            )
+            pipeline_barrier(vk, cb, compute, compute, memory=[listed])
+            vk.vkCmdBindPipeline(cb, bind, self._classify[1])
+            vk.vkCmdDispatch(cb, 1, 1, 1)
+            counted = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
+            )
+            indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
+            pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
         if pool is not None:
-            vk.vkCmdWriteTimestamp(cb, transfer, pool, q + 1)
-        vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, frame.pipeline)
-        vk.vkCmdBindDescriptorSets(
-            cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, self.kernel.layout, 0, 1, [frame.dset], 0, None
-        )
-        vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 0)
+            vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
+        vk.vkCmdBindDescriptorSets(cb, bind, self.kernel.layout, 0, 1, [frame.dset], 0, None)
+        for k, pipeline in enumerate(frame.pipelines):  # magnified segments, then the rest
+            vk.vkCmdBindPipeline(cb, bind, pipeline)
+            vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 16 * k)
         if pool is not None:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 2)
         result = None

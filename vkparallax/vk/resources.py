@@ -65,6 +65,13 @@ class Buffer:
         self.buffer = None
 
 
+class _View:
+    """A second image view of an Image (what a descriptor write needs of it: `view`)."""
+
+    def __init__(self, view: object) -> None:
+        self.view = view
+
+
 class Image:
     """A 2D device image with an image view; `levels` mip levels."""
 
@@ -104,17 +111,38 @@ class Image:
             baseArrayLayer=0,
             layerCount=1,
         )
-        self.view = vk.vkCreateImageView(
-            ctx.device,
+        self.view = self._make_view(self.subresource)
+        self.level0: Image | _View = self  # see with_level0_view()
+        self._key = ctx.own(self._free)
+
+    def _make_view(self, subresource: object) -> object:
+        vk = self.ctx.vk
+        return vk.vkCreateImageView(
+            self.ctx.device,
             vk.VkImageViewCreateInfo(
                 image=self.image,
                 viewType=vk.VK_IMAGE_VIEW_TYPE_2D,
-                format=vk_format(ctx, fmt),
-                subresourceRange=self.subresource,
+                format=vk_format(self.ctx, self.format),
+                subresourceRange=subresource,
             ),
             None,
         )
-        self._key = ctx.own(self._free)
+
+    def with_level0_view(self) -> Image:
+        """Give the image a second view of level 0 alone (`self.level0.view`): a texture
+        without mips, which lavapipe samples with inlined code (render/renderer.py, F_MAG).
+        Returns self."""
+        if self.level0 is self and self.levels > 1:
+            vk = self.ctx.vk
+            sub = vk.VkImageSubresourceRange(
+                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                baseMipLevel=0,
+                levelCount=1,
+                baseArrayLayer=0,
+                layerCount=1,
+            )
+            self.level0 = _View(self._make_view(sub))
+        return self
 
     def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
         """A VkImageMemoryBarrier over the whole image (record it with pipeline_barrier)."""
@@ -128,6 +156,9 @@ class Image:
 
     def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
+        if self.level0 is not self:
+            vk.vkDestroyImageView(dev, self.level0.view, None)
+            self.level0 = self
         vk.vkDestroyImageView(dev, self.view, None)
         vk.vkDestroyImage(dev, self.image, None)
         vk.vkFreeMemory(dev, self.memory, None)
