@@ -21,3 +21,18 @@ vec3 plane_point(vec2 uv) {
     vec2 xz = uv * (2.0 / P.tiling) - 1.0;
     return vec3(xz.x, 0.0, xz.y);
 }
+
+// The texture-coordinate steps to the next pixel right and down, per 2x2 pixel quad (pixels
+// (2i, 2j) .. (2i+1, 2j+1)) as a GPU's derivatives are: those of the quad's first pixel, for
+// all four (vkparallax/reference/geometry.py does the same). False where a ray does not go
+// down to the plane (the LOD is then the maximum).
+bool quad_differentials(ivec2 pix, out vec2 dx, out vec2 dy) {
+    vec2 xy = vec2(pix & ~1) + 0.5;
+    vec2 uvq, uvx, uvy;
+    bool ok = plane_uv(xy, uvq);
+    ok = plane_uv(xy + vec2(1.0, 0.0), uvx) && ok;
+    ok = plane_uv(xy + vec2(0.0, 1.0), uvy) && ok;
+    dx = uvx - uvq;
+    dy = uvy - uvq;
+    return ok;
+}

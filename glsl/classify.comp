@@ -38,12 +38,10 @@ const float MAG_MARGIN = 0.05;  // log2 units
 bool magnified(ivec2 s) {
     vec2 size = max(P.color_size, max(P.normal_size, P.height_size));
     bool mag = true;
-    for (int k = 0; k < 3; ++k) {
-        vec2 xy = vec2(s) + vec2(0.5 + float(k) * 0.5 * float(SEG_WIDTH - 1u), 0.5);
-        vec2 uv0, uvx, uvy;
-        bool ok = plane_uv(xy, uv0) && plane_uv(xy + vec2(1.0, 0.0), uvx)
-            && plane_uv(xy + vec2(0.0, 1.0), uvy);
-        mag = mag && ok && lod_for(uvx - uv0, uvy - uv0, size) <= -MAG_MARGIN;
+    for (int k = 0; k < 3; ++k) {  // first, middle and last pixel's quads
+        vec2 dx, dy;
+        bool ok = quad_differentials(s + ivec2(k * int(SEG_WIDTH - 1u) / 2, 0), dx, dy);
+        mag = mag && ok && lod_for(dx, dy, size) <= -MAG_MARGIN;
     }
     return mag;
 }
@@ -59,7 +57,8 @@ void main() {
     uint i = gl_GlobalInvocationID.x;
     bool live = i < n_all;
     ivec2 s = live ? all_seg[i] : ivec2(0);
-    bool mag = live && split != 0u && magnified(s);
+    // (with lod_threshold < 1 render.comp's LOD fade could start at a magnified pixel)
+    bool mag = live && split != 0u && P.lod_threshold >= 1.0 && magnified(s);
     // one atomic per subgroup and list: lanes take consecutive slots
     uvec4 bm = subgroupBallot(mag), br = subgroupBallot(live && !mag);
     uint base_m = 0u, base_r = 0u;

@@ -80,12 +80,10 @@ void main() {
     if (!hit) return;  // the background is there already
     uint idx = uint(pix.y * P.width + pix.x);
 
-    // Ray differentials: where the neighbouring pixels' rays meet the plane.
-    vec2 uvx, uvy;
-    bool okx = plane_uv(xy + vec2(1.0, 0.0), uvx);
-    bool oky = plane_uv(xy + vec2(0.0, 1.0), uvy);
-    vec2 dx = uvx - uv0, dy = uvy - uv0;
-    bool ok = okx && oky;
+    // Ray differentials per 2x2 quad, as GPUs take derivatives: where the rays of the quad's
+    // first pixel and of its neighbours right and down meet the plane (lod.glsl).
+    vec2 dx, dy;
+    bool ok = quad_differentials(pix, dx, dy);
 
     vec3 ew = normalize(P.eye - plane_point(uv0));
     vec3 e = vec3(ew.x, ew.z, ew.y);  // tangent space: T = +x, B = +z, N = +y
@@ -93,7 +91,11 @@ void main() {
     float f = 0.0;
     vec2 uv = uv0;
     float vis = 1.0;
-    float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
+    // F_MAG: every pixel's LOD is <= 0 (classify.comp, which also needs lod_threshold >= 1):
+    // the level-0 views ignore it and the LOD fade is 0, so only --samples-from footprint
+    // still needs it.
+    bool need_lod = !has(F_MAG) || has(F_SAMPLES_FOOTPRINT);
+    float lod_h = !need_lod ? -1.0 : ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
     if (has(F_PARALLAX)) {
         vec2 offset_max = -e.xy / e.z * P.height_scale;
         // LOD fade (Tatarchuk): full parallax up to lod_threshold - 1, then a linear blend to

@@ -89,8 +89,11 @@ def test_tiny_sweep_writes_csv_json_plot(tmp_path, capsys):
     p = doc["points"][0]
     assert set(p) >= {"point", "vk_wall", "vk_gpu", "vk_host", "quality", "peer", "reference"}
     assert set(p["vk_wall"]) == {"median", "min", "max", "n"}
-    assert len(doc["targets"]) == 6
-    assert {t["verdict"] for t in doc["targets"]} <= {"PASS", "MISS", "n/a"}
+    # host overhead, pom vs bump, the six peer cases, numpy, pixels, samples, threads
+    assert len(doc["targets"]) == 12
+    assert {t["verdict"] for t in doc["targets"]} <= {"PASS", "MISS", "n/a", "info"}
+    peer = [t for t in doc["targets"] if t["name"].startswith("vs OpenGL peer")]
+    assert len(peer) == 6 and all("PSNR" in t["measured"] or "not" in t["measured"] for t in peer)
 
     from PIL import Image
 

@@ -138,7 +138,9 @@ def test_lod_fade_is_continuous(renderer, method):
     np.testing.assert_allclose(hits.depth[hits.mask], want[hits.mask], atol=0.02 * d0)
     rows = hits.mask[1:] & hits.mask[:-1]
     step = np.abs(np.diff(hits.depth, axis=0))[rows]
-    assert step.max() < 0.1 * d0, step.max()  # no seam: the band spans ~20 pixel rows
+    # no seam: the band spans ~20 pixel rows, and the LOD (per 2x2 quad, as GPUs take it)
+    # moves once every two rows, so a step is ~1/10 of d0, far from a jump by d0
+    assert step.max() < 0.2 * d0, step.max()
 
 
 def test_lod_fade_skips_the_march_past_the_threshold(renderer, materials):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass
+import os
+from dataclasses import asdict, dataclass, field
 
 from ..errors import SceneError, UsageError
 from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
@@ -46,11 +47,23 @@ class SweepConfig:
     quality_max_pixels: int = 640 * 480
     targets: bool = True
     quick: bool = False
+    threads: list[int] = field(default_factory=list)  # LP_NUM_THREADS values (targets)
 
     def as_dict(self) -> dict:
         d = asdict(self)
         d["sizes"] = [f"{w}x{h}" for w, h in self.sizes]
         return d
+
+
+def default_threads() -> list[int]:
+    """lavapipe thread counts the thread-scaling target measures: 1, 2, 4, ... up to the
+    CPUs this process may use, and that count itself."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n = os.cpu_count() or 1
+    out = [1 << k for k in range(n.bit_length()) if 1 << k <= n]
+    return sorted(set(out + [n]))
 
 
 QUICK = {

@@ -38,12 +38,13 @@ _QUALITY = (
 CSV_COLUMNS = (
     ["size", "width", "height", "material", "view", "mode", "method", "step_mode", "samples"]
     + ["step_size"]
-    + [f"vk_{k}_{s}" for k in ("gpu", "wall", "host") for s in _STATS]
+    + [f"vk_{k}_{s}" for k in ("gpu", "wall", "host", "dispatch", "cpu") for s in _STATS]
     + ["frames", "cost_vs_coarser_step", "coverage"]
     + [("quality_" + q) for q in _QUALITY]
     + ["peer_status"]
     + [f"peer_wall_{s}" for s in _STATS]
     + ["peer_gpu_median", "peer_psnr_vs_vulkan", "peer_speedup"]
+    + ["peer_cpu_median", "peer_cpu_speedup"]
     + ["reference_status", "reference_method"]
     + [f"reference_wall_{s}" for s in _STATS]
     + ["reference_psnr_vs_vulkan", "reference_speedup"]
@@ -68,7 +69,7 @@ def csv_row(r: PointResult, results: list[PointResult]) -> dict:
         "samples": p.samples,
         "step_size": p.step_size,
     }
-    for k in ("gpu", "wall", "host"):
+    for k in ("gpu", "wall", "host", "dispatch", "cpu"):
         for s in _STATS:
             out[f"vk_{k}_{s}"] = _st(getattr(r, f"vk_{k}"), s)
     out["frames"] = r.vk_wall.n if r.vk_wall else 0
@@ -86,6 +87,8 @@ def csv_row(r: PointResult, results: list[PointResult]) -> dict:
     out["peer_gpu_median"] = _st(pe.get("gpu"), "median")
     out["peer_psnr_vs_vulkan"] = pe.get("psnr_vs_vulkan")
     out["peer_speedup"] = pe.get("speedup")
+    out["peer_cpu_median"] = _st(pe.get("cpu"), "median")
+    out["peer_cpu_speedup"] = pe.get("cpu_speedup")
     rf = r.reference
     out["reference_status"] = rf.get("status")
     out["reference_method"] = rf.get("method")

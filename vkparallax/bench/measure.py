@@ -3,14 +3,18 @@ warm-up, then `repeat` rounds that render each point once on Vulkan and once on 
 peer, so a load change on this shared machine hits every ratio alike; then per point the
 numpy reference and the quality of the Vulkan hits against the exact hit.
 
-Times are milliseconds. Vulkan: `gpu` from the timestamp queries around the dispatch, `wall`
-from just before the parameter write to the pixels copied into a numpy array (submit ->
-fence -> readback), `host` = wall - gpu per frame. Peer: the same wall span (parameter
-write -> draw -> readback) and GL timer queries where they time the work."""
+Times are milliseconds. Vulkan: `gpu` from the timestamp queries around the frame's command
+buffer (background fill, dispatch), `dispatch` around the dispatch alone, `wall` from just
+before the parameter write to the pixels copied into a preallocated numpy array (submit ->
+fence -> readback), `host` = wall - gpu per frame, `cpu` the process's CPU time over the same
+span (all threads: lavapipe's workers included; steadier than wall time on a shared
+machine). Peer: the same wall and CPU spans (parameter write -> clear + draw -> read_into a
+preallocated array) and GL timer queries where they time the work."""
 
 from __future__ import annotations
 
 import math
+import resource
 import statistics
 import time
 from collections.abc import Callable
@@ -23,7 +27,7 @@ from ..scene import Scene, height_scale_of, resolve
 from ..textures import Material
 from .config import Point, SweepConfig
 
-PEER_EQUAL_PSNR = 40.0
+PEER_EQUAL_PSNR = 45.0
 """Peer and Vulkan images at or above this PSNR (dB) count as equal image quality."""
 
 
@@ -52,6 +56,8 @@ class PointResult:
     vk_wall: Stats | None = None
     vk_gpu: Stats | None = None
     vk_host: Stats | None = None
+    vk_dispatch: Stats | None = None
+    vk_cpu: Stats | None = None
     coverage: float | None = None  # share of pixels on the quad
     quality: dict | None = None  # HitMetrics vs the exact hit (+ quality_size)
     peer: dict = field(default_factory=lambda: {"status": "off"})
@@ -59,7 +65,7 @@ class PointResult:
 
     def as_dict(self) -> dict:
         d = {"point": self.point.as_dict()}
-        for k in ("vk_wall", "vk_gpu", "vk_host"):
+        for k in ("vk_wall", "vk_gpu", "vk_host", "vk_dispatch", "vk_cpu"):
             s = getattr(self, k)
             d[k] = asdict(s) if s is not None else None
         d["coverage"] = self.coverage
@@ -78,6 +84,12 @@ def speedup(other: Stats | None, ours: Stats | None) -> float | None:
     if other is None or ours is None or ours.median <= 0:
         return None
     return other.median / ours.median
+
+
+def cpu_ms() -> float:
+    """CPU time of this process so far (all threads), in milliseconds."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return (r.ru_utime + r.ru_stime) * 1e3
 
 
 def quality_scene(scene: Scene, max_pixels: int) -> Scene:
@@ -117,8 +129,11 @@ class _Run:
     res: PointResult
     walls: list = field(default_factory=list)
     gpus: list = field(default_factory=list)
+    dispatches: list = field(default_factory=list)
+    cpus: list = field(default_factory=list)
     pwalls: list = field(default_factory=list)
     pgpus: list = field(default_factory=list)
+    pcpus: list = field(default_factory=list)
     image: np.ndarray | None = None
     peer_image: np.ndarray | None = None
 
@@ -129,6 +144,7 @@ class _Run:
     def finish_timing(self) -> None:
         res = self.res
         res.vk_wall, res.vk_gpu = Stats.of(self.walls), Stats.of(self.gpus)
+        res.vk_dispatch, res.vk_cpu = Stats.of(self.dispatches), Stats.of(self.cpus)
         res.vk_host = Stats.of(
             [w - g for w, g in zip(self.walls, self.gpus, strict=True) if g is not None]
         )
@@ -137,8 +153,11 @@ class _Run:
 
             pw = Stats.of(self.pwalls)
             psnr = image_metrics(self.peer_image, self.image).psnr
+            pc = Stats.of(self.pcpus)
             res.peer.update(
                 wall=pw,
+                cpu=pc,
+                cpu_speedup=speedup(pc, res.vk_cpu),
                 gpu=Stats.of(self.pgpus),
                 psnr_vs_vulkan=psnr,
                 equal_quality=psnr >= PEER_EQUAL_PSNR,
@@ -178,6 +197,17 @@ class Bench:
         self._exact: dict[tuple, object] = {}
         self._bases: dict[int, Scene] = {}
         self._reference_methods: list[str] | None = None
+        self._out: dict[tuple[str, int, int], np.ndarray] = {}
+        self.last_cpu_ms = 0.0  # CPU time of the last vk_frame / peer_frame
+        self.last_dispatch_ms: float | None = None  # dispatch GPU time of the last vk_frame
+
+    def _buffer(self, who: str, w: int, h: int) -> np.ndarray:
+        """A preallocated (h, w, 4) uint8 array each side reads its pixels into."""
+        key = (who, w, h)
+        buf = self._out.get(key)
+        if buf is None:
+            buf = self._out[key] = np.empty((h, w, 4), np.uint8)
+        return buf
 
     def base(self, material: Material) -> Scene:
         """The scene the user's flags describe for `material` (flags > its defaults > SPEC)."""
@@ -188,19 +218,29 @@ class Bench:
 
     # -- one Vulkan / peer frame -----------------------------------------------------------
     def vk_frame(self, scene: Scene, material: Material) -> tuple[np.ndarray, float, float | None]:
-        """(image, wall ms, gpu ms) of one Vulkan frame."""
+        """(image, wall ms, gpu ms) of one Vulkan frame: parameter write to the pixels in a
+        preallocated array (`render(out=...)`, as the peer's `read_into`), then copied out of
+        the timed span. Sets last_cpu_ms and last_dispatch_ms."""
         r = self.renderer
-        t0 = time.perf_counter()
-        img = r.render(scene, material)  # type: ignore[attr-defined]
+        buf = self._buffer("vk", scene.width, scene.height)
+        c0, t0 = cpu_ms(), time.perf_counter()
+        r.render(scene, material, out=buf)  # type: ignore[attr-defined]
         wall = (time.perf_counter() - t0) * 1e3
-        return img, wall, r.last_timing.gpu_ms  # type: ignore[attr-defined]
+        self.last_cpu_ms = cpu_ms() - c0
+        timing = r.last_timing  # type: ignore[attr-defined]
+        self.last_dispatch_ms = timing.dispatch_ms
+        return buf.copy(), wall, timing.gpu_ms
 
     def peer_frame(
         self, scene: Scene, material: Material
     ) -> tuple[np.ndarray, float, float | None]:
+        """(image, wall ms, gpu ms) of one peer frame, timed like vk_frame; sets last_cpu_ms."""
         p = self.peer
-        img = p.render(scene, material)  # type: ignore[union-attr]
-        return img, p.last_wall_ms, p.gpu_ms_if_reliable()  # type: ignore[union-attr]
+        buf = self._buffer("gl", scene.width, scene.height)
+        c0 = cpu_ms()
+        p.render(scene, material, out=buf)  # type: ignore[union-attr]
+        self.last_cpu_ms = cpu_ms() - c0
+        return buf.copy(), p.last_wall_ms, p.gpu_ms_if_reliable()  # type: ignore[union-attr]
 
     def peer_status(self, scene: Scene) -> str:
         """'ok' when the peer can draw this scene, else why not."""
@@ -265,10 +305,13 @@ class Bench:
                     r.image, w, g = self.vk_frame(r.scene, r.mat)
                     r.walls.append(w)
                     r.gpus.append(g)
+                    r.cpus.append(self.last_cpu_ms)
+                    r.dispatches.append(self.last_dispatch_ms)
                     if r.use_peer:
                         r.peer_image, pw, pg = self.peer_frame(r.scene, r.mat)
                         r.pwalls.append(pw)
                         r.pgpus.append(pg)
+                        r.pcpus.append(self.last_cpu_ms)
                     tick(1)
         except KeyboardInterrupt:
             for r in runs:

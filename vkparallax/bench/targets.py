@@ -35,9 +35,12 @@ class Target:
     value: float | None
     passed: bool | None
     detail: dict = field(default_factory=dict)
+    info: bool = False  # reported, not judged
 
     @property
     def verdict(self) -> str:
+        if self.info:
+            return "info" if self.value is not None else "n/a"
         return "n/a" if self.passed is None else "PASS" if self.passed else "MISS"
 
     def as_dict(self) -> dict:
@@ -108,28 +111,20 @@ def host_overhead(bench: Bench, material: object, frames: int) -> Target:
 
 
 def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[Target]:
-    """POM (32 max samples) vs bump only, vs the GL peer, vs the numpy reference."""
+    """POM (32 max samples) vs bump only, vs the GL peer (peer_targets), vs the numpy
+    reference."""
     cfg = bench.cfg
     w, h = size
     label = f"{w}x{h}"
     pom = _target_scene(bench.base(material), w, h)
     bump = pom.replace(mode=2)
-    peer_ok = bench.peer_status(pom) == "ok"
     for _ in range(cfg.warmup):
         bench.vk_frame(pom, material)
         bench.vk_frame(bump, material)
-        if peer_ok:
-            bench.peer_frame(pom, material)
-    t_pom, t_bump, t_peer = [], [], []
-    img = pimg = None
+    t_pom, t_bump = [], []
     for _ in range(cfg.repeat):
-        img, wp, _ = bench.vk_frame(pom, material)
-        _, wb, _ = bench.vk_frame(bump, material)
-        t_pom.append(wp)
-        t_bump.append(wb)
-        if peer_ok:
-            pimg, pw, _ = bench.peer_frame(pom, material)
-            t_peer.append(pw)
+        t_pom.append(bench.vk_frame(pom, material)[1])
+        t_bump.append(bench.vk_frame(bump, material)[1])
     s_pom, s_bump = Stats.of(t_pom), Stats.of(t_bump)
     ratio = s_pom.median / s_bump.median
     out = [
@@ -142,28 +137,7 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
             {"pom": s_pom, "bump": s_bump},
         )
     ]
-    goal = f"Vulkan >= {PEER_SPEEDUP}x faster than the GL peer at equal quality"
-    if peer_ok and pimg is not None:
-        from ..reference import image_metrics
-
-        s_peer = Stats.of(t_peer)
-        sp = speedup(s_peer, s_pom)
-        psnr = image_metrics(pimg, img).psnr
-        equal = psnr >= PEER_EQUAL_PSNR
-        out.append(
-            Target(
-                f"vs OpenGL peer ({label})",
-                goal,
-                f"{sp:.2f}x ({s_peer.median:.1f} vs {s_pom.median:.1f} ms, PSNR {psnr:.1f} dB"
-                + ("" if equal else f" < {PEER_EQUAL_PSNR:g}: images differ")
-                + ")",
-                sp,
-                bool(sp >= PEER_SPEEDUP and equal),
-                {"peer": s_peer, "vulkan": s_pom, "psnr": psnr},
-            )
-        )
-    else:
-        out.append(Target(f"vs OpenGL peer ({label})", goal, bench.peer_status(pom), None, None))
+    out += peer_targets(bench, material, size)
     goal = f"Vulkan >= {REFERENCE_SPEEDUP:g}x faster than the numpy reference"
     if cfg.reference:
         try:
@@ -173,6 +147,149 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
     else:
         out.append(Target(f"vs numpy reference ({label})", goal, "off", None, None))
     return out
+
+
+GRAZING_EYE = (0.0, 0.35, 2.2)
+"""The grazing camera of the peer targets (issue #10): SPEC's camera lowered to ~81 degrees."""
+
+
+def peer_cases(base: Scene, w: int, h: int) -> list[tuple[str, Scene]]:
+    """The peer comparison's scenes: bump only (mode 2), pom at SPEC's 8..32 samples and at
+    8..128, each from SPEC's camera and from the grazing one."""
+    pom = _target_scene(base, w, h)
+    out = []
+    for cam, eye in (("default camera", pom.eye), ("grazing camera", GRAZING_EYE)):
+        sc = pom.replace(eye=eye)
+        out.append((f"mode 2, {cam}", sc.replace(mode=2)))
+        out.append((f"pom 8..32, {cam}", sc))
+        out.append((f"pom 8..128, {cam}", sc.replace(max_samples=128)))
+    return out
+
+
+def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[Target]:
+    """Vulkan vs the OpenGL peer in each of `peer_cases`: per case a warm-up, then `repeat`
+    rounds of one Vulkan frame and one peer frame (the same readback into a preallocated
+    array on both sides). PASS: wall-time ratio >= PEER_SPEEDUP and images >= PEER_EQUAL_PSNR
+    dB apart. CPU-time ratios (all threads of the process) are reported beside the wall ratio:
+    on a shared machine they move less."""
+    from ..reference import image_metrics
+
+    cfg = bench.cfg
+    w, h = size
+    goal = f"Vulkan >= {PEER_SPEEDUP}x faster, PSNR >= {PEER_EQUAL_PSNR:g} dB"
+    out = []
+    for label, sc in peer_cases(bench.base(material), w, h):
+        name = f"vs OpenGL peer: {label} ({w}x{h})"
+        status = bench.peer_status(sc)
+        if status != "ok":
+            out.append(Target(name, goal, status, None, None))
+            continue
+        for _ in range(cfg.warmup):
+            bench.vk_frame(sc, material)
+            bench.peer_frame(sc, material)
+        vw, vc, pw, pc = [], [], [], []
+        img = pimg = None
+        for _ in range(cfg.repeat):
+            img, t, _ = bench.vk_frame(sc, material)
+            vw.append(t)
+            vc.append(bench.last_cpu_ms)
+            pimg, t, _ = bench.peer_frame(sc, material)
+            pw.append(t)
+            pc.append(bench.last_cpu_ms)
+        s_vw, s_pw, s_vc, s_pc = (Stats.of(v) for v in (vw, pw, vc, pc))
+        sp, sp_cpu = speedup(s_pw, s_vw), speedup(s_pc, s_vc)
+        psnr = image_metrics(pimg, img).psnr
+        equal = psnr >= PEER_EQUAL_PSNR
+        out.append(
+            Target(
+                name,
+                goal,
+                f"{sp:.2f}x wall, {sp_cpu:.2f}x CPU (GL {s_pw.median:.1f} vs {s_vw.median:.1f}"
+                f" ms; CPU {s_pc.median:.1f} vs {s_vc.median:.1f} ms; PSNR {psnr:.1f} dB"
+                + ("" if equal else f" < {PEER_EQUAL_PSNR:g}: images differ")
+                + ")",
+                sp,
+                bool(sp >= PEER_SPEEDUP and equal),
+                {
+                    "peer": s_pw,
+                    "vulkan": s_vw,
+                    "peer_cpu": s_pc,
+                    "vulkan_cpu": s_vc,
+                    "cpu_speedup": sp_cpu,
+                    "psnr": psnr,
+                    "eye": list(sc.eye),
+                    "mode": sc.mode,
+                    "max_samples": sc.max_samples,
+                },
+            )
+        )
+    return out
+
+
+def thread_scaling(
+    bench: Bench, material: object, size: tuple[int, int], threads: list[int]
+) -> Target:
+    """lavapipe's frame time (pom 8..32, SPEC's camera) per LP_NUM_THREADS: one Renderer per
+    thread count (llvmpipe reads it when a device is made), frames interleaved across them.
+    Reported, not judged."""
+    import os
+
+    from ..render import Renderer
+
+    name = "lavapipe thread scaling"
+    goal = "frame time per LP_NUM_THREADS (reported)"
+    dev = getattr(bench.renderer, "device_name", "")
+    if "llvmpipe" not in dev:
+        return Target(name, goal, f"n/a: not lavapipe ({dev})", None, None, info=True)
+    threads = sorted(set(threads))
+    if not threads:
+        return Target(name, goal, "n/a: no thread counts", None, None, info=True)
+    w, h = size
+    sc = _target_scene(bench.base(material), w, h)
+    old = os.environ.get("LP_NUM_THREADS")
+    rs = {}
+    try:
+        for n in threads:
+            os.environ["LP_NUM_THREADS"] = str(n)
+            rs[n] = Renderer(bench.cfg.device)
+    finally:
+        if old is None:
+            os.environ.pop("LP_NUM_THREADS", None)
+        else:
+            os.environ["LP_NUM_THREADS"] = old
+    buf = np.empty((h, w, 4), np.uint8)
+    times: dict[int, list[float]] = {n: [] for n in threads}
+    disp: dict[int, list[float | None]] = {n: [] for n in threads}
+    try:
+        for _ in range(max(1, bench.cfg.warmup)):
+            for r in rs.values():
+                r.render(sc, material, out=buf)
+        for _ in range(bench.cfg.repeat):
+            for n, r in rs.items():
+                t0 = time.perf_counter()
+                r.render(sc, material, out=buf)
+                times[n].append((time.perf_counter() - t0) * 1e3)
+                disp[n].append(r.last_timing.dispatch_ms)
+    finally:
+        for r in rs.values():
+            r.close()
+    med = {n: Stats.of(times[n]).median for n in threads}
+    dmed = {n: (Stats.of(disp[n]).median if Stats.of(disp[n]) else None) for n in threads}
+    one = med[threads[0]]
+    text = ", ".join(f"{n}: {med[n]:.1f} ms (x{one / med[n]:.2f})" for n in threads)
+    return Target(
+        name,
+        goal,
+        f"pom@32 {w}x{h} wall per frame, speed-up vs {threads[0]} thread(s): {text}",
+        one / med[threads[-1]],
+        None,
+        {
+            "threads": threads,
+            "frame_ms": [med[n] for n in threads],
+            "dispatch_ms": [dmed[n] for n in threads],
+        },
+        info=True,
+    )
 
 
 def _reference_target(bench: Bench, material: object, pom: Scene, label: str, goal: str) -> Target:
@@ -316,7 +433,7 @@ def measure_targets(
     results: list[PointResult],
     tick: Callable[[str], None] = lambda s: None,
 ) -> list[Target]:
-    """All six targets; `tick(label)` is called before each measured part (progress)."""
+    """All targets; `tick(label)` is called before each measured part (progress)."""
     tick("target: host overhead")
     out = [host_overhead(bench, material, max(30, bench.cfg.repeat))]
     tick(f"target: {size[0]}x{size[1]}")
@@ -324,4 +441,7 @@ def measure_targets(
     tick("target: pixel scaling")
     out.append(pixel_scaling(bench, material, list(bench.cfg.sizes) + [size]))
     out.append(steps_scaling(results))
+    if bench.cfg.threads:
+        tick("target: thread scaling")
+        out.append(thread_scaling(bench, material, size, list(bench.cfg.threads)))
     return out

@@ -93,6 +93,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="measure quality on a same-aspect image of at most N pixels (0: full size)",
     )
     g.add_argument(
+        "--threads",
+        metavar="N,...",
+        help="LP_NUM_THREADS values of the lavapipe thread-scaling target (default 1, 2, 4, "
+        "... up to the usable CPUs; 'off' skips it)",
+    )
+    g.add_argument(
         "--target-size",
         default="1920x1080",
         metavar="WxH",
@@ -205,6 +211,16 @@ def build_config(args: argparse.Namespace) -> tuple:
         mats = {n: textures.load_material(n) for n in names}
     if args.quality_max_pixels < 0:
         raise UsageError(f"bad value --quality-max-pixels {args.quality_max_pixels}: expected >= 0")
+    if args.threads is None:
+        from ..bench.config import default_threads
+
+        threads = default_threads()
+    elif args.threads.strip() in ("", "0", "off"):
+        threads = []
+    else:
+        threads = parse_list(args.threads, "--threads", int)
+        if any(n < 1 or n > 1024 for n in threads):
+            raise UsageError(f"bad value --threads {args.threads}: expected counts 1..1024")
     cfg = SweepConfig(
         sizes=sizes,
         steps=steps,
@@ -226,6 +242,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         quality_max_pixels=args.quality_max_pixels,
         targets=not args.no_targets,
         quick=args.quick,
+        threads=threads,
     )
     return cfg, mats
 

@@ -24,8 +24,10 @@ class PixelFrame:
     uv0:    (N, 2) texture coordinates where the ray meets the plane (unwrapped).
     e_ts:   (N, 3) unit direction from the plane point toward the eye, tangent space
             (x = +u, y = +v, z = N), so e_ts[:, 2] > 0.
-    duv_dx, duv_dy: (N, 2) uv_plane(i+1, j) - uv0 and uv_plane(i, j+1) - uv0.
-    far:    (N,) bool, a neighbour ray does not go down to the plane: LOD is the maximum.
+    duv_dx, duv_dy: (N, 2) the ray differentials per 2x2 pixel quad, as GPUs take
+            derivatives: with (qi, qj) = (i & ~1, j & ~1) the quad's first pixel,
+            uv_plane(qi+1, qj) - uv_plane(qi, qj) and uv_plane(qi, qj+1) - uv_plane(qi, qj).
+    far:    (N,) bool, one of those rays does not go down to the plane: LOD is the maximum.
     l_ts:   (3,) unit direction toward the light, tangent space.
     """
 
@@ -78,25 +80,28 @@ def pixel_frame(scene: Scene) -> PixelFrame:
         mask = ok & (np.abs(p[..., 0]) <= 1.0) & (np.abs(p[..., 2]) <= 1.0)
     jj, ii = np.nonzero(mask)
 
-    # Neighbour rays (i+1, j) and (i, j+1): the image's own rays, plus one extra column/row.
+    # Ray differentials per 2x2 quad: the quad's first pixel (qi, qj) and its neighbours
+    # (qi+1, qj), (qi, qj+1) -- the image's own rays, plus one extra column/row for odd sizes.
     extra_col = grid_dirs(scene, np.array([float(w)]), np.arange(h, dtype=np.float64))
     extra_row = grid_dirs(scene, np.arange(w, dtype=np.float64), np.array([float(h)]))
     dirs_x = np.concatenate([dirs[:, 1:], extra_col], axis=1)
     dirs_y = np.concatenate([dirs[1:], extra_row], axis=0)
-    uvx, _, okx = plane_uv(scene, eye, dirs_x[jj, ii])
-    uvy, _, oky = plane_uv(scene, eye, dirs_y[jj, ii])
+    qj, qi = jj & ~1, ii & ~1
+    uvq, _, okq = plane_uv(scene, eye, dirs[qj, qi])
+    uvx, _, okx = plane_uv(scene, eye, dirs_x[qj, qi])
+    uvy, _, oky = plane_uv(scene, eye, dirs_y[qj, qi])
 
     uv0 = uv[jj, ii]
     pts = p[jj, ii]
     ew = eye - pts
     ew /= np.linalg.norm(ew, axis=-1, keepdims=True)
-    far = ~(okx & oky)
+    far = ~(okq & okx & oky)
     return PixelFrame(
         mask=mask,
         uv0=uv0,
         e_ts=to_tangent(ew),
-        duv_dx=np.where(far[:, None], 0.0, uvx - uv0),
-        duv_dy=np.where(far[:, None], 0.0, uvy - uv0),
+        duv_dx=np.where(far[:, None], 0.0, uvx - uvq),
+        duv_dy=np.where(far[:, None], 0.0, uvy - uvq),
         far=far,
         l_ts=to_tangent(light_dir(scene)),
     )

@@ -114,4 +114,3 @@ def segments(
     res[total:padded, 0] = 0
     res[total:padded, 1] = height
     return res[:padded] if out is None else padded
-
