@@ -24,6 +24,8 @@
 #define SPEC_FLAGS 0
 #define SPEC_METHOD 1
 #define SPEC_FINALIZE 2
+#define SPEC_LOCAL 3
+#define SPEC_PIXELS 4
 #define SEG_WIDTH 8u
 #define RENDER_LOCAL 64u
 #define CLASSIFY_LOCAL 64

@@ -23,7 +23,8 @@
 #include "march_shadow.glsl"
 #include "shade.glsl"
 
-layout(local_size_x = RENDER_LOCAL) in;
+layout(local_size_x_id = SPEC_LOCAL) in;  // RENDER_LOCAL / PIXELS
+layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
@@ -66,24 +67,14 @@ float march(vec2 uv0, vec2 offset_max, float ez, int n, float lod, bool live) {
     return march_pom(uv0, offset_max, n, lod);
 }
 
-void main() {
-    uint i = gl_LocalInvocationIndex;
-    uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
-    ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
-    if (has(F_MAG) && k < n_mag) s = seg[k];
-    if (!has(F_MAG) && k < n_rest) s = seg[total - 1u - k];
-    ivec2 pix = s + ivec2(i % SEG_WIDTH, 0);
+// One pixel: dx, dy and ok are its quad's ray differentials (camera.glsl).
+void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
     vec2 xy = vec2(pix) + 0.5;
     vec2 uv0;
     bool hit = plane_uv(xy, uv0) && all(greaterThanEqual(uv0, vec2(0.0)))
         && all(lessThanEqual(uv0, vec2(P.tiling))) && pix.x < P.width && pix.y < P.height;
     if (!hit) return;  // the background is there already
     uint idx = uint(pix.y * P.width + pix.x);
-
-    // Ray differentials per 2x2 quad, as GPUs take derivatives: where the rays of the quad's
-    // first pixel and of its neighbours right and down meet the plane (lod.glsl).
-    vec2 dx, dy;
-    bool ok = quad_differentials(pix, dx, dy);
 
     vec3 ew = normalize(P.eye - plane_point(uv0));
     vec3 e = vec3(ew.x, ew.z, ew.y);  // tangent space: T = +x, B = +z, N = +y
@@ -131,4 +122,20 @@ void main() {
     vec3 c = shade(albedo, ns, P.light, e, vis);
     pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
     if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0);
+}
+
+// PIXELS pixels per invocation, side by side in one 2x2 quad (segments start at even x), so
+// they share the ray differentials and, without a march, the invocation's fixed cost:
+// PIXELS = 2 for modes without parallax (the renderer's choice, docs/performance.md).
+void main() {
+    uint i = gl_LocalInvocationIndex * uint(PIXELS);  // the group's pixel, 0..RENDER_LOCAL-1
+    uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
+    ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
+    if (has(F_MAG) && k < n_mag) s = seg[k];
+    if (!has(F_MAG) && k < n_rest) s = seg[total - 1u - k];
+    ivec2 pix = s + ivec2(i % SEG_WIDTH, 0);
+    vec2 dx, dy;
+    bool ok = quad_differentials(pix, dx, dy);
+    shade_pixel(pix, dx, dy, ok);
+    if (PIXELS == 2) shade_pixel(pix + ivec2(1, 0), dx, dy, ok);
 }

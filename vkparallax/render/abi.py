@@ -28,6 +28,8 @@ F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for
 SPEC_FLAGS = 0
 SPEC_METHOD = 1
 SPEC_FINALIZE = 2  # glsl/classify.comp: 1 = write the dispatch group counts
+SPEC_LOCAL = 3  # glsl/render.comp: work-group size, RENDER_LOCAL / PIXELS
+SPEC_PIXELS = 4  # glsl/render.comp: pixels per invocation (1 or 2)
 
 SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):

@@ -28,12 +28,15 @@ from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, uplo
 from .abi import (
     CLASSIFY_LOCAL,
     F_MAG,
+    F_PARALLAX,
     F_SHARED_LOD,
     RENDER_LOCAL,
     SEG_WIDTH,
     SPEC_FINALIZE,
     SPEC_FLAGS,
+    SPEC_LOCAL,
     SPEC_METHOD,
+    SPEC_PIXELS,
 )
 from .fields import HeightFields
 from .params import PARAMS_DTYPE, pack, specialization
@@ -184,9 +187,19 @@ class _Frame:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
+        pixels = r.pixels_per_invocation(flags)
         # (F_MAG pipeline for the magnified segments, the other for the rest)
         self.pipelines = [
-            k.pipeline_for({SPEC_FLAGS: f, SPEC_METHOD: spec[1]}) for f in (flags | F_MAG, flags)
+            k.pipeline_for(
+                {
+                    SPEC_FLAGS: f,
+                    SPEC_METHOD: spec[1],
+                    SPEC_LOCAL: RENDER_LOCAL // pixels,
+                    SPEC_PIXELS: pixels,
+                }
+            )
+            for f in (flags | F_MAG, flags)
         ]
         self.dset = k.allocate_set()
         k.write_set(
@@ -316,6 +329,11 @@ class Renderer:
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
         # samples the level-0 views (F_MAG); a GPU's texture units gain nothing from it.
         self.split_magnified = ctx.info.type == "cpu"
+        self.pair_pixels = True  # pixels_per_invocation: 2 without a march
+
+    def pixels_per_invocation(self, flags: int) -> int:
+        """Pixels per render.comp invocation for a variant (measured: docs/performance.md)."""
+        return 2 if self.pair_pixels and not flags & F_PARALLAX else 1
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:

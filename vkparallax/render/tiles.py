@@ -98,6 +98,7 @@ def segments(
     most seg - 1 per row: at 1920x1080 from SPEC's camera 33% of the pixels instead of the
     45% that 16x4 tiles cover (the quad: 32%)."""
     first, last = row_spans(m, width, height, tiling)
+    first = first & ~1  # even: the pixel pairs of a 2-pixel invocation share a 2x2 quad
     counts = np.where(last >= first, (last - first) // seg + 1, 0)
     total = int(counts.sum())
     padded = -(-total // group) * group
