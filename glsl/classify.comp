@@ -47,6 +47,7 @@ bool magnified(ivec2 s) {
 }
 
 void main() {
+    P = params_block.params;  // before any branch: see params.glsl
     if (FINALIZE != 0) {
         uint per_group = RENDER_LOCAL / SEG_WIDTH;
         dispatch[0] = uvec4((n_mag + per_group - 1u) / per_group, 1u, 1u, 0u);

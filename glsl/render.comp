@@ -128,6 +128,7 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
 // they share the ray differentials and, without a march, the invocation's fixed cost:
 // PIXELS = 2 for modes without parallax (the renderer's choice, docs/performance.md).
 void main() {
+    P = params_block.params;  // before any branch: see params.glsl
     uint i = gl_LocalInvocationIndex * uint(PIXELS);  // the group's pixel, 0..RENDER_LOCAL-1
     uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
     ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
