@@ -156,7 +156,9 @@ def test_missing_moderngl_says_not_installed(tmp_path, monkeypatch):
 
 
 def test_peer_draws_the_vulkan_image():
-    """The GL port renders what the compute shader renders (all modes, both step modes)."""
+    """The GL peer (the quad as two triangles, implicit derivatives without parallax) renders
+    what the compute shader renders: all modes, both step modes, three cameras."""
+    import numpy as np
     from vkparallax.bench.peer_gl import open_peer
     from vkparallax.reference import image_metrics
     from vkparallax.render import Renderer
@@ -169,10 +171,17 @@ def test_peer_draws_the_vulkan_image():
     try:
         with Renderer() as r:
             for mode in range(4):
-                for extra in ({}, {"step_size": 1 / 16}):
+                for extra in (
+                    {},
+                    {"step_size": 1 / 16},
+                    {"eye": (0.0, 0.35, 2.2)},  # the bench's grazing peer camera
+                    {"max_samples": 128, "eye": (0.7, 0.9, -1.6)},
+                ):
                     s = Scene(width=96, height=64, mode=mode, **extra)
                     a, b = r.render(s, mat), peer.render(s, mat)
                     assert image_metrics(a, b).psnr >= 45.0, (mode, extra)
+                    out = np.empty_like(b)  # read_into a preallocated array
+                    assert peer.render(s, mat, out=out) is out and np.array_equal(out, b)
     finally:
         peer.close()
 
