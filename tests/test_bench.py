@@ -159,6 +159,7 @@ def test_peer_draws_the_vulkan_image():
     """The GL peer (the quad as two triangles, implicit derivatives without parallax) renders
     what the compute shader renders: all modes, both step modes, three cameras."""
     import numpy as np
+
     from vkparallax.bench.peer_gl import open_peer
     from vkparallax.reference import image_metrics
     from vkparallax.render import Renderer
