@@ -187,17 +187,25 @@ def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[
         for _ in range(cfg.warmup):
             bench.vk_frame(sc, material)
             bench.peer_frame(sc, material)
-        vw, vc, pw, pc = [], [], [], []
+        vw, vc, pw, pc, vg, vd, pg = [], [], [], [], [], [], []
         img = pimg = None
         for _ in range(cfg.repeat):
-            img, t, _ = bench.vk_frame(sc, material)
+            img, t, g = bench.vk_frame(sc, material)
             vw.append(t)
             vc.append(bench.last_cpu_ms)
-            pimg, t, _ = bench.peer_frame(sc, material)
+            vg.append(g)
+            vd.append(bench.last_dispatch_ms)
+            pimg, t, g = bench.peer_frame(sc, material)
             pw.append(t)
             pc.append(bench.last_cpu_ms)
+            pg.append(g)
         s_vw, s_pw, s_vc, s_pc = (Stats.of(v) for v in (vw, pw, vc, pc))
+        s_vg, s_vd, s_pg = Stats.of(vg), Stats.of(vd), Stats.of(pg)
         sp, sp_cpu = speedup(s_pw, s_vw), speedup(s_pc, s_vc)
+        # On a GPU (GL timer queries time the draw): the dispatch alone vs the GL draw
+        gpu = ""
+        if s_pg is not None and s_vd is not None:
+            gpu = f"; GPU: GL draw {s_pg.median:.3f} vs dispatch {s_vd.median:.3f} ms"
         psnr = image_metrics(pimg, img).psnr
         equal = psnr >= PEER_EQUAL_PSNR
         out.append(
@@ -205,7 +213,7 @@ def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[
                 name,
                 goal,
                 f"{sp:.2f}x wall, {sp_cpu:.2f}x CPU (GL {s_pw.median:.1f} vs {s_vw.median:.1f}"
-                f" ms; CPU {s_pc.median:.1f} vs {s_vc.median:.1f} ms; PSNR {psnr:.1f} dB"
+                f" ms; CPU {s_pc.median:.1f} vs {s_vc.median:.1f} ms{gpu}; PSNR {psnr:.1f} dB"
                 + ("" if equal else f" < {PEER_EQUAL_PSNR:g}: images differ")
                 + ")",
                 sp,
@@ -216,6 +224,10 @@ def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[
                     "peer_cpu": s_pc,
                     "vulkan_cpu": s_vc,
                     "cpu_speedup": sp_cpu,
+                    "vulkan_gpu": s_vg,
+                    "vulkan_dispatch": s_vd,
+                    "peer_gpu": s_pg,
+                    "gpu_speedup": speedup(s_pg, s_vd),
                     "psnr": psnr,
                     "eye": list(sc.eye),
                     "mode": sc.mode,

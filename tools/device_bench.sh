@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# The device run of issue #10 (BENCHMARKS.md, "NVIDIA GPU" and "lavapipe on 16 cores"):
+#
+#   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
+#   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
+#
+# `run` does, each step skipped with a note when its driver is missing:
+#   1. NVIDIA Vulkan + the GL peer through NVIDIA's EGL: the peer cases (mode 2, pom 8..32 and
+#      8..128 at SPEC's and the grazing camera, 1920x1080) with wall, CPU and GPU times; the
+#      GPU split per frame: `gpu` = the whole command buffer (background fill, list making,
+#      dispatch), `dispatch` = the march dispatch alone (its own timestamps; the figure to
+#      report), GL draw from timer queries;
+#   2. lavapipe (the carried Mesa 22.3.6, or the system's) on all CPUs: the same peer cases
+#      against llvmpipe GL, and thread scaling LP_NUM_THREADS = 1, 2, 4, 8, 16;
+#   3. a summary table from the JSON files (tools/device_bench.sh summary OUT reprints it).
+# It needs the checkout's venv (`make venv`, or carry .venv) and, for step 2 without a system
+# Mesa, .gl/lvp from `fetch` (ignored by git: carry it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PY:-.venv/bin/python}
+VKP=${VKP:-.venv/bin/vkparallax}
+LVP_DEBS=.gl/lvp
+LVP_ROOT=${LVP_ROOT:-/tmp/lvp}
+SIZE=${SIZE:-1920x1080}
+REPEAT=${REPEAT:-15}
+
+fetch() {
+    # Debian 12's lavapipe and what it links that a bare GPU machine may lack (VULKAN_NOTES.md).
+    mkdir -p "$LVP_DEBS"
+    (cd "$LVP_DEBS" && apt-get download mesa-vulkan-drivers libllvm15 libdrm2 libdrm-amdgpu1 \
+        libxcb-dri3-0 libxcb-present0 libxcb-sync1 libxcb-xfixes0 libxcb-randr0 libxcb-shm0 \
+        libxshmfence1 libwayland-client0 libx11-xcb1 libz3-4 libedit2 libxml2 libicu72 \
+        libsensors5 libelf1 libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 \
+        libglapi-mesa libwayland-server0 libxcb-xfixes0 libexpat1)
+    ls -la "$LVP_DEBS"
+}
+
+lavapipe_env() {
+    # Prints the env assignments that select lavapipe (and llvmpipe EGL for the GL peer).
+    local sys=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json
+    if [ -f "$sys" ]; then
+        echo "VK_DRIVER_FILES=$sys"
+        echo "__EGL_VENDOR_LIBRARY_FILENAMES=/usr/share/glvnd/egl_vendor.d/50_mesa.json"
+        return
+    fi
+    if ! ls "$LVP_DEBS"/*.deb >/dev/null 2>&1; then
+        return 1
+    fi
+    mkdir -p "$LVP_ROOT"
+    for d in "$LVP_DEBS"/*.deb; do dpkg -x "$d" "$LVP_ROOT"; done
+    local lib="$LVP_ROOT/usr/lib/x86_64-linux-gnu"
+    sed "s|/usr/lib/x86_64-linux-gnu|$lib|" \
+        "$LVP_ROOT/usr/share/vulkan/icd.d/lvp_icd.x86_64.json" > "$LVP_ROOT/lvp_icd.json"
+    local egl="$LVP_ROOT/usr/share/glvnd/egl_vendor.d/50_mesa.json"
+    if [ -f "$egl" ]; then
+        sed "s|libEGL_mesa.so.0|$lib/libEGL_mesa.so.0|" "$egl" > "$LVP_ROOT/50_mesa.json"
+        echo "__EGL_VENDOR_LIBRARY_FILENAMES=$LVP_ROOT/50_mesa.json"
+        echo "LIBGL_DRIVERS_PATH=$lib/dri"
+    fi
+    echo "VK_DRIVER_FILES=$LVP_ROOT/lvp_icd.json"
+    echo "LD_LIBRARY_PATH=$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+}
+
+nvidia_env() {
+    local icd
+    for icd in /usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json \
+        /usr/share/vulkan/icd.d/nvidia_icd.json /etc/vulkan/icd.d/nvidia_icd.json; do
+        [ -f "$icd" ] && break
+    done
+    [ -f "$icd" ] || return 1
+    echo "VK_DRIVER_FILES=$icd"
+    local egl
+    for egl in /usr/local/nvidia/share/glvnd/egl_vendor.d/10_nvidia.json \
+        /usr/share/glvnd/egl_vendor.d/10_nvidia.json; do
+        [ -f "$egl" ] && { echo "__EGL_VENDOR_LIBRARY_FILENAMES=$egl"; break; }
+    done
+}
+
+bench() {  # bench NAME ENVFILE DEVICE THREADS
+    local name=$1 envfile=$2 device=$3 threads=$4
+    mkdir -p "$OUT/$name"
+    # A tiny sweep (the targets are what this run is for): one point, no quality/numpy.
+    env $(cat "$envfile") "$VKP" bench --device "$device" --sizes 320x240 --steps 32 \
+        --step-mode max --modes 3 --views default --repeat "$REPEAT" --warmup 3 \
+        --no-quality --reference off --target-size "$SIZE" --threads "$threads" \
+        --out "$OUT/$name" --no-progress 2>&1 | tee "$OUT/$name/bench.txt"
+}
+
+summary() {
+    "$PY" - "$OUT" <<'EOF'
+import json, pathlib, sys
+out = pathlib.Path(sys.argv[1])
+for j in sorted(out.glob("*/bench.json")):
+    doc = json.loads(j.read_text())
+    dev = doc.get("device", {}).get("name", "?")
+    print(f"\n== {j.parent.name}: {dev} (peer: {doc.get('peer', {}).get('renderer', '-')})")
+    print(f"{'case':44} {'xGL wall':>8} {'xGL cpu':>8} {'xGL gpu':>8} {'VK gpu':>8} {'dispatch':>9} {'GL gpu':>8} {'PSNR':>6}")
+    for t in doc.get("targets", []):
+        d = t.get("detail", {})
+        med = lambda k: (d.get(k) or {}).get("median") if isinstance(d.get(k), dict) else None
+        f = lambda v, p=".2f": "-" if v is None else format(v, p)
+        if t["name"].startswith("vs OpenGL peer"):
+            print(f"{t['name'][16:60]:44} {f(t.get('value')):>8} {f(d.get('cpu_speedup')):>8} "
+                  f"{f(d.get('gpu_speedup')):>8} {f(med('vulkan_gpu'), '.3f'):>8} "
+                  f"{f(med('vulkan_dispatch'), '.3f'):>9} {f(med('peer_gpu'), '.3f'):>8} "
+                  f"{f(d.get('psnr'), '.1f'):>6}")
+        elif t["verdict"] in ("info", "PASS", "MISS"):
+            print(f"  {t['verdict']:4} {t['name']}: {t['measured']}")
+EOF
+}
+
+case "${1:-}" in
+fetch) fetch ;;
+summary) OUT=${2:-device-bench}; summary ;;
+run)
+    OUT=${2:-device-bench}
+    mkdir -p "$OUT"
+    nproc > "$OUT/nproc.txt"
+    (nvidia-smi || true) > "$OUT/nvidia-smi.txt" 2>&1
+    if nvidia_env > "$OUT/nvidia.env"; then
+        bench nvidia "$OUT/nvidia.env" gpu off
+    else
+        echo "no NVIDIA Vulkan ICD found: skipping the GPU run" | tee "$OUT/nvidia.txt"
+    fi
+    if lavapipe_env > "$OUT/lavapipe.env"; then
+        n=$(nproc)
+        threads=$("$PY" -c "n=$n; print(','.join(str(1 << k) for k in range(n.bit_length()) if 1 << k <= n) + ('' if n & (n - 1) == 0 else f',{n}'))")
+        bench lavapipe "$OUT/lavapipe.env" cpu "$threads"
+    else
+        echo "no lavapipe (run 'tools/device_bench.sh fetch' on a Debian 12 machine and carry .gl/lvp)" \
+            | tee "$OUT/lavapipe.txt"
+    fi
+    summary | tee "$OUT/summary.txt"
+    ;;
+*)
+    sed -n '2,20p' "$0"
+    exit 2
+    ;;
+esac
