@@ -27,7 +27,7 @@
 #define SPEC_LOCAL 3
 #define SPEC_PIXELS 4
 #define SEG_WIDTH 8u
-#define RENDER_LOCAL 64u
+#define RENDER_LOCAL 128u
 #define CLASSIFY_LOCAL 64
 #define CONE_LOCAL 8
 #endif

@@ -35,8 +35,9 @@ SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):
 lavapipe's subgroup width (8 lanes of 32 bits, AVX2), so one segment is one SIMD vector."""
 
-RENDER_LOCAL = 64
-"""glsl/render.comp's work-group size (1D): RENDER_LOCAL / SEG_WIDTH segments per group."""
+RENDER_LOCAL = 128
+"""glsl/render.comp's pixels per work group: RENDER_LOCAL / SEG_WIDTH row segments (16; 8
+were 2-5% slower in mode 2 on lavapipe, 32 no faster)."""
 
 CLASSIFY_LOCAL = 64
 """glsl/classify.comp's work-group size."""

@@ -1,7 +1,9 @@
 """Which pixels can see the quad: per image row, the exact interval of columns whose rays meet
-it (four linear inequalities in the homography of vkparallax/camera.py), grouped into the work-group
-tiles that the shader is dispatched over. Pixels outside every tile are background: the
-renderer clears them instead of running the shader for them."""
+it (four linear inequalities in the homography of vkparallax/camera.py), cut into the 8-pixel
+row segments the render kernel is dispatched over (`segments`; glsl/classify.comp sorts them
+into magnified ones and the rest on the device). Pixels outside every segment are background:
+the renderer fills them instead of running the shader for them. `tiles` is the 16x4
+work-group tiling of 0.1, kept for its tests and for comparison."""
 
 from __future__ import annotations
 
