@@ -1,7 +1,9 @@
 """Which pixels can see the quad: per image row, the exact interval of columns whose rays meet
-it (four linear inequalities in the homography of vkparallax/camera.py), grouped into the work-group
-tiles that the shader is dispatched over. Pixels outside every tile are background: the
-renderer clears them instead of running the shader for them."""
+it (four linear inequalities in the homography of vkparallax/camera.py), cut into the 8-pixel
+row segments the render kernel is dispatched over (`segments`; glsl/classify.comp sorts them
+into magnified ones and the rest on the device). Pixels outside every segment are background:
+the renderer fills them instead of running the shader for them. `tiles` is the 16x4
+work-group tiling of 0.1, kept for its tests and for comparison."""
 
 from __future__ import annotations
 
@@ -79,3 +81,39 @@ def tiles(
     out[:total, 0] = xs
     out[:total, 1] = ys
     return total
+
+
+def segments(
+    m: np.ndarray,
+    width: int,
+    height: int,
+    tiling: float,
+    seg: int,
+    group: int,
+    out: np.ndarray | None = None,
+) -> int | np.ndarray:
+    """Origins (x, y) of `seg`-pixel row segments covering every row span exactly (one
+    segment = one subgroup of the shader on lavapipe: 8 lanes of one row), padded with
+    segments at y = height (no pixel) to a multiple of `group` segments (one work group).
+    Written into `out` (int32 (N, 2) view of the segment buffer) when given, returning the
+    count, else returned. Against work-group tiles this shades only the span's pixels plus at
+    most seg - 1 per row: at 1920x1080 from SPEC's camera 33% of the pixels instead of the
+    45% that 16x4 tiles cover (the quad: 32%)."""
+    first, last = row_spans(m, width, height, tiling)
+    first = first & ~1  # even: the pixel pairs of a 2-pixel invocation share a 2x2 quad
+    counts = np.where(last >= first, (last - first) // seg + 1, 0)
+    total = int(counts.sum())
+    padded = -(-total // group) * group
+    row = np.repeat(np.arange(height), counts)
+    start = np.cumsum(counts) - counts
+    k = np.arange(total) - np.repeat(start, counts)
+    xs = first[row] + k * seg
+    if out is None:
+        res = np.empty((padded, 2), np.int32)
+    else:
+        res = out
+    res[:total, 0] = xs
+    res[:total, 1] = row
+    res[total:padded, 0] = 0
+    res[total:padded, 1] = height
+    return res[:padded] if out is None else padded
