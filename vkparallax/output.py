@@ -112,6 +112,11 @@ def _signals_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+signals_held = _signals_held
+"""The same, for callers that must make a commit and what follows it one step (a batch worker
+renames a job's files and reports them to its parent inside one hold)."""
+
+
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call write(tmp_path) then rename onto `path` (a symlink's target): nothing
     half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM)."""

@@ -12,18 +12,16 @@ encoded into a local temp file and its bytes returned for the parent to write.""
 from __future__ import annotations
 
 import argparse
-import contextlib
 import shutil
-import signal
 import tempfile
-import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
+from ..output import signals_held
 from .prepare import WorkItem
 
 MAX_MATERIALS = 8
@@ -122,7 +120,7 @@ class Worker:
                 res.status = "failed"
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
-            with _stops_held():
+            with signals_held():
                 if out is not None:
                     if res.status == "ok":
                         try:
@@ -235,21 +233,6 @@ class Worker:
         while len(self._materials) > MAX_MATERIALS:
             self._materials.popitem(last=False)
         return m
-
-
-@contextlib.contextmanager
-def _stops_held() -> Iterator[None]:
-    """SIGTERM, SIGHUP and SIGINT wait until the block ends (main thread of a process; a
-    no-op elsewhere, e.g. in a Ray actor's thread, where the parent stops with SIGKILL)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    stops = {signal.SIGTERM, signal.SIGHUP, signal.SIGINT}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, stops)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def job_material(spec: dict, local: Callable[[str], str | None] | None = None) -> object:
