@@ -13,8 +13,6 @@ import argparse
 import math
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import UsageError
 from ..output import Outputs
 from ..scene import check_field
@@ -163,13 +161,26 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def check_size(args: argparse.Namespace, out: Path, source: str | None) -> None:
+    """Refuse a bake that will not fit in memory before doing it (vkparallax.budget);
+    `source` None: what auto-detection leads to is not known yet, count the cheaper bake."""
+    from .. import budget
+
+    est = budget.Estimate(f"bake {args.input}" + (f" --from {source}" if source else ""))
+    est.add("base", budget.BASE)
+    png = out.suffix.lower() == ".png"
+    budget.bake_estimate(est, args.input, source, bits=args.bits, png=png, blur=args.blur)
+    budget.check(est)
+
+
 def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
+    check_size(args, out, None if args.source == "auto" else args.source)
     img = read_image(args.input, "input image")
     source, why = (
-        (args.source, "--from")
-        if args.source != "auto"
-        else bake.detect_source(img.mode, img.pixels)
+        (args.source, "--from") if args.source != "auto" else bake.detect_source(img.mode, img)
     )
+    if args.source == "auto" and source == "normal":
+        check_size(args, out, source)  # the integration needs whole-image floats
     if source != "normal" and args.input_convention != "directx":
         raise UsageError("--input-convention applies to --from normal only")
     if source == "normal" and args.height_scale is not None:
@@ -192,18 +203,12 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
         blur=args.blur,
         input_convention=args.input_convention,
     )
-    n, h, scale, precise, how = (
-        baked.normals,
-        baked.height,
-        baked.height_scale,
-        baked.precise,
-        baked.how,
-    )
+    scale, precise, how = baked.height_scale, baked.precise, baked.how
     deep = args.bits == "16" or (args.bits == "auto" and precise)
     bits = 16 if deep and out.suffix.lower() == ".png" else 8
-    pixels = bake.encode_normal_height(n, h, convention=args.normal_convention, bits=bits)
+    pixels = baked.encode(args.normal_convention, bits)
     files.write(out, lambda p: write_image(p, pixels, dds_format=args.dds_format))
-    hgt, wid = h.shape
+    hgt, wid = baked.height_map.height, baked.height_map.width
     print(
         f"wrote {out}: RGBA normal+height map, {wid}x{hgt}, {bits}-bit, normals "
         f"{args.normal_convention} convention in RGB ({how}), height in A (1 = top); "
@@ -211,7 +216,7 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
     )
     if args.height_out is not None:
         hb = 16 if deep and args.height_out.suffix.lower() == ".png" else 8
-        hpix = bake.quantise(np.clip(h, 0, 1)[..., None], hb)
+        hpix = baked.height_texels(hb)
         files.write(args.height_out, lambda p: write_image(p, hpix))
         print(
             f"wrote {args.height_out}: height map, {wid}x{hgt}, {hb}-bit grey (1 = top, "

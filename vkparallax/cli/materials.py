@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _size(m: Material) -> str:
-    h, w = m.height.shape[:2]
+    w, h = m.map_sizes()["height"]
     return f"{w}x{h}"
 
 

@@ -65,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
                     f"bad value --depth-out {args.depth_out}: expected a .png or .npy file name"
                 )
             out.add(args.depth_out, "--depth-out")
+        check_size(args)
         material = material_from_args(args)
         scene = resolve(given_scene(args), material)
         scenes = [scene.replace(mode=m) for m in range(4)] if args.grid else [scene]
@@ -86,3 +87,39 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {args.depth_out}")
     print(f"wrote {args.output}")
     return 0
+
+
+def check_size(args: argparse.Namespace) -> None:
+    """Refuse, before loading or rendering anything, a render that cannot fit: a --grid
+    image over MAX_SIZE pixels a side, or more memory than is available (vkparallax.budget;
+    docs/textures.md, "Large textures and memory")."""
+    from .. import budget
+    from ..scene import DEFAULTS, MAX_SIZE
+    from ..textures.sets import material_files
+
+    w, h = args.size or (DEFAULTS["width"], DEFAULTS["height"])
+    files = {"color": args.color, "normal": args.normal, "height": args.height}
+    named = " ".join(f"--{k} {v}" for k, v in files.items() if v is not None)
+    if not named and args.material is not None:
+        files, named = material_files(args.material), f"--material {args.material}"
+    grid = " --grid" if args.grid else ""
+    est = budget.Estimate(f"render --size {w}x{h}{grid} {named}".strip())
+    est.add("base", budget.BASE)
+    budget.material_estimate(
+        est,
+        files.get("color"),
+        files.get("normal"),
+        files.get("height"),
+        device=args.backend == "vulkan",
+    )
+    hits = args.depth_out is not None
+    budget.render_estimate(est, w, h, grid=args.grid, backend=args.backend, hits=hits)
+    if args.grid and 2 * max(w, h) > MAX_SIZE:
+        have, where = budget.available()
+        raise UsageError(
+            f"bad value --size {w}x{h} with --grid: the grid image would be {2 * w}x{2 * h} "
+            f"pixels, more than {MAX_SIZE} a side (--size up to {MAX_SIZE // 2}x"
+            f"{MAX_SIZE // 2} with --grid), and need {est.describe()} "
+            f"({budget.gb(have)} available, {where})"
+        )
+    budget.check(est)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import homography
-from ..errors import UsageError
+from ..errors import DeviceError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures import Material
@@ -52,6 +52,13 @@ class FrameTiming:
 class _GpuMaterial:
     def __init__(self, ctx: Context, material: Material, fields: HeightFields) -> None:
         self.material = material  # keeps id(material) from being reused while cached
+        lim = ctx.max_image_dim  # refused before any texel is made
+        for k, (w, h) in material.map_sizes().items():
+            if max(w, h) > lim:
+                raise DeviceError(
+                    f"cannot upload material {material.name}: its {k} map is {w}x{h} "
+                    f"texels, more than the {lim} a side {ctx.info.name} takes"
+                )
         levels = material.texture_levels()
         self.images = {k: upload_texture(ctx, t.format, t.levels) for k, t in levels.items()}
         self.sizes = {k: t.size for k, t in levels.items()}

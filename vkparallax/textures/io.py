@@ -1,9 +1,11 @@
 """Reading and writing texture image files (Pillow), with errors a person can act on.
 
-Every reader returns float32 pixels in [0, 1] plus the bit depth the file really had, so a
-16-bit height map keeps its precision all the way to the GPU (R16_UNORM). Pillow decodes
-16-bit PNG colour (RGB, RGBA) and grey+alpha to 8 bits; `_png16` works around that by letting
-Pillow's own decoder unfilter the rows with a raw mode that keeps both bytes.
+Every reader returns the pixels in their storage type (uint8, or uint16 when the file stored
+more than 8 bits, so a 16-bit height map keeps its precision all the way to the GPU:
+R16_UNORM) -- never a float copy of the whole image: a 16384x8192 RGB file is 384 MB as
+uint8 and would be 1.5 GB as float32. Consumers convert row bands (`LoadedImage.float_rows`).
+Pillow decodes 16-bit PNG colour (RGB, RGBA) and grey+alpha to 8 bits; `_png16` works around
+that by letting Pillow's own decoder unfilter the rows with a raw mode that keeps both bytes.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import struct
 import warnings
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,24 +38,50 @@ FORMATS = {
 _EXPECTED = "a PNG, JPEG, TGA, BMP or DDS image"
 
 
+BAND_BYTES = 8 << 20
+"""Size of the row bands that whole-image work is done in (float32 bytes per band)."""
+
+
+def band_rows(width: int, channels: int, itemsize: int = 4) -> int:
+    """Rows per band so that one band of `channels` values of `itemsize` bytes is about
+    BAND_BYTES."""
+    return max(1, BAND_BYTES // max(1, width * channels * itemsize))
+
+
 @dataclass
 class LoadedImage:
-    """A decoded image: float32 (H, W, C) in [0, 1], C = len(mode) ('L', 'LA', 'RGB', 'RGBA');
-    bits = 16 when the file stored more than 8 bits per channel."""
+    """A decoded image: `data` (H, W, C), C = len(mode) ('L', 'LA', 'RGB', 'RGBA'), uint8, or
+    uint16 when the file stored more than 8 bits per channel (bits = 16), or float32 in [0, 1]
+    for a float file (bits = 16 too). UNORM: the value is data / top."""
 
     path: Path
-    pixels: np.ndarray
+    data: np.ndarray
     mode: str
     bits: int
 
     @property
     def size(self) -> tuple[int, int]:
         """(width, height)."""
-        return self.pixels.shape[1], self.pixels.shape[0]
+        return self.data.shape[1], self.data.shape[0]
 
     @property
     def has_alpha(self) -> bool:
         return self.mode.endswith("A")
+
+    @property
+    def top(self) -> float:
+        """The stored value that means 1.0 (255, 65535, or 1 for float data)."""
+        return float(np.iinfo(self.data.dtype).max) if self.data.dtype.kind == "u" else 1.0
+
+    def float_rows(self, r0: int, r1: int) -> np.ndarray:
+        """Rows r0..r1 as float32 in [0, 1] (the same values for any band split)."""
+        return self.data[r0:r1].astype(np.float32) / self.top
+
+    @property
+    def pixels(self) -> np.ndarray:
+        """The whole image as float32 in [0, 1]: a new array of 4 bytes per value each time
+        (for small images and tests; large-image code works on `float_rows` bands)."""
+        return self.float_rows(0, self.data.shape[0])
 
 
 def read_image(path: str | Path, what: str = "image") -> LoadedImage:
@@ -128,6 +157,68 @@ def _sniff(fp: object) -> str | None:
         return None
 
 
+@dataclass
+class ImageInfo:
+    """What a file's header says: size, the mode read_image will give, bits, and the bytes
+    per pixel of Pillow's own decoded image (for memory estimates)."""
+
+    path: Path
+    width: int
+    height: int
+    mode: str
+    bits: int
+    pillow_bpp: int
+
+    @property
+    def channels(self) -> int:
+        return len(self.mode)
+
+
+def probe(path: str | Path) -> ImageInfo | None:
+    """The header of an image file without decoding it (milliseconds, any size); None when
+    it cannot be read (read_image then says why)."""
+    path = Path(path)
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None or not path.is_file():
+        return None
+    try:
+        with path.open("rb") as fp, warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            im = Image.open(fp, formats=[fmt])
+            w, h, mode = im.size[0], im.size[1], im.mode
+            raw = im.tile[0].args if len(im.tile) == 1 and fmt == "PNG" else None
+    except Exception:
+        return None
+    if fmt == "JPEG" and mode not in ("L", "RGB"):
+        mode = "RGB"
+    deep = raw in _PNG16
+    bits = 16 if deep or mode.startswith("I") or mode == "F" else 8
+    out = {"1": "L", "P": "RGBA", "PA": "RGBA", "La": "LA", "RGBa": "RGBA"}.get(mode, mode)
+    out = _PNG16[raw][0] if deep else out
+    if out.startswith("I") or out == "F":
+        out = "L"
+    elif out not in ("L", "LA", "RGB", "RGBA"):
+        out = "RGB"
+    # Pillow's image while it is copied out: 1, 2 or 4 bytes a pixel, plus the converted
+    # copy of a palette / bilevel image and the turned copy of a JPEG (EXIF orientation).
+    bpp = {"1": 2, "L": 1, "P": 5, "PA": 6, "I;16": 2, "I;16B": 2, "I;16L": 2, "I;16N": 2}
+    return ImageInfo(path, w, h, out, bits, bpp.get(mode, 4) * (2 if fmt == "JPEG" else 1))
+
+
+def _array(im: Image.Image, dtype: type | None = None) -> np.ndarray:
+    """`im` as a numpy array, copied in row bands: np.asarray of a whole image goes through
+    tobytes(), which holds the encoded chunks and their join (two more image copies)."""
+    w, h = im.size
+    first = np.asarray(im.crop((0, 0, w, 1)))
+    shape = (h, w) + first.shape[2:]
+    out = np.empty(shape, dtype or first.dtype)
+    step = band_rows(w, int(np.prod(shape[2:], dtype=np.int64)), first.itemsize)
+    for r0 in range(0, h, step):
+        r1 = min(h, r0 + step)
+        out[r0:r1] = np.asarray(im.crop((0, r0, w, r1)))
+    return out
+
+
 def _decode(im: Image.Image, fp: object, fmt: str, path: Path) -> LoadedImage:
     if fmt == "PNG":
         deep = _png16(im, fp)
@@ -138,12 +229,14 @@ def _decode(im: Image.Image, fp: object, fmt: str, path: Path) -> LoadedImage:
         im = ImageOps.exif_transpose(im)
     mode = im.mode
     if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
-        a = np.asarray(im).astype(np.float32) / 65535.0
-        return LoadedImage(path, a[..., None], "L", 16)
+        return LoadedImage(path, _array(im, np.uint16)[..., None], "L", 16)
     if mode in ("I", "F"):
-        a = np.asarray(im).astype(np.float64)
-        a = a / 65535.0 if mode == "I" else a
-        return LoadedImage(path, np.clip(a, 0, 1).astype(np.float32)[..., None], "L", 16)
+        a = _array(im)
+        if mode == "I":  # 32-bit integers, 65535 = 1 (x / 65535 rounds as in float32)
+            a = np.clip(a, 0, 65535).astype(np.uint16)
+        else:
+            a = np.clip(a, 0, 1).astype(np.float32)
+        return LoadedImage(path, a[..., None], "L", 16)
     if mode == "1":
         im, mode = im.convert("L"), "L"
     elif mode in ("P", "PA"):
@@ -155,10 +248,10 @@ def _decode(im: Image.Image, fp: object, fmt: str, path: Path) -> LoadedImage:
         im = im.convert(mode)
     elif mode not in ("L", "LA", "RGB", "RGBA"):
         im, mode = im.convert("RGB"), "RGB"  # CMYK, YCbCr, ...
-    a = np.asarray(im, dtype=np.float32) / 255.0
+    a = _array(im)
     if a.ndim == 2:
         a = a[..., None]
-    return LoadedImage(path, np.ascontiguousarray(a), mode, 8)
+    return LoadedImage(path, a, mode, 8)
 
 
 # Pillow's raw modes for a 16-bit PNG: decoding once with the big-endian and once with the
@@ -167,37 +260,52 @@ _PNG16 = {"RGBA;16B": ("RGBA", 4), "RGB;16B": ("RGB", 3), "LA;16B": ("LA", 2)}
 
 
 def _png16(im: Image.Image, fp: object) -> tuple[np.ndarray, str] | None:
-    """16-bit RGB/RGBA/LA PNG at full precision, or None for any other PNG."""
+    """16-bit RGB/RGBA/LA PNG at full precision (uint16), or None for any other PNG."""
     if len(im.tile) != 1 or im.tile[0].args not in _PNG16:
         return None
     tile = im.tile[0]
     mode, channels = _PNG16[tile.args]
+    w, h = im.size
+    out = np.empty((h, w, channels), np.uint16)
 
-    def decode(rawmode: str, as_mode: str | None = None) -> np.ndarray:
+    def decode(rawmode: str) -> Image.Image:
         fp.seek(0)  # type: ignore[attr-defined]
         again = Image.open(fp, formats=["PNG"])  # type: ignore[arg-type]
         again.tile = [tile._replace(args=rawmode)]
-        return np.asarray(again).astype(np.uint16)
+        again.load()
+        return again
 
+    step = band_rows(w, 4, 2)
     if mode == "LA":
         # 4 bytes a pixel, like 8-bit RGBA: unfilter as RGBA and pair the bytes up.
         b = decode("RGBA")
-        v = np.stack([b[..., 0] << 8 | b[..., 1], b[..., 2] << 8 | b[..., 3]], -1)
-    else:
-        hi = decode(tile.args)[..., :channels]
-        lo = decode(tile.args.replace("16B", "16L"))[..., :channels]
-        v = hi << 8 | lo
-    return (v.astype(np.float32) / 65535.0), mode
+        for r0 in range(0, h, step):
+            r1 = min(h, r0 + step)
+            x = np.asarray(b.crop((0, r0, w, r1))).astype(np.uint16)
+            out[r0:r1, :, 0] = x[..., 0] << 8 | x[..., 1]
+            out[r0:r1, :, 1] = x[..., 2] << 8 | x[..., 3]
+        del b  # (not close(): that closes the caller's file)
+        return out, mode
+    for rawmode, shift in ((tile.args, 8), (tile.args.replace("16B", "16L"), 0)):
+        b = decode(rawmode)
+        for r0 in range(0, h, step):
+            r1 = min(h, r0 + step)
+            x = np.asarray(b.crop((0, r0, w, r1)))[..., :channels].astype(np.uint16) << shift
+            if shift:
+                out[r0:r1] = x
+            else:
+                out[r0:r1] |= x
+        del b  # (not close(): that closes the caller's file)
+    return out, mode
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
-def encode_png(pixels: np.ndarray) -> bytes:
-    """PNG bytes of (H, W[, C]) uint8 or uint16 pixels, C in 1..4 (L, LA, RGB, RGBA).
-
-    Pillow cannot write 16-bit RGB(A) or grey+alpha PNGs; this writer can (Up filter)."""
+def _png_parts(pixels: np.ndarray) -> Iterator[bytes]:
+    """The PNG of (H, W[, C]) uint8/uint16 pixels as a sequence of byte strings, the rows
+    filtered and compressed in bands (no whole-image copy beyond the compressed data)."""
     a = np.asarray(pixels)
     if a.ndim == 2:
         a = a[..., None]
@@ -206,17 +314,38 @@ def encode_png(pixels: np.ndarray) -> bytes:
     h, w, c = a.shape
     depth = 8 if a.dtype == np.uint8 else 16
     ctype = {1: 0, 2: 4, 3: 2, 4: 6}[c]
-    rows = np.frombuffer(a.astype(">u2" if depth == 16 else np.uint8).tobytes(), np.uint8)
-    rows = rows.reshape(h, -1)
-    up = rows.copy()
-    up[1:] = rows[1:] - rows[:-1]  # filter 2 (Up), modulo 256 by uint8 wrap-around
-    raw = np.concatenate([np.full((h, 1), 2, np.uint8), up], axis=1).tobytes()
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + _png_chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, ctype, 0, 0, 0))
-        + _png_chunk(b"IDAT", zlib.compress(raw, 6))
-        + _png_chunk(b"IEND", b"")
-    )
+    yield b"\x89PNG\r\n\x1a\n"
+    yield _png_chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, ctype, 0, 0, 0))
+    z = zlib.compressobj(6)
+    step = band_rows(w, c, a.itemsize)
+    prev = None
+    for r0 in range(0, h, step):
+        band = np.ascontiguousarray(a[r0 : r0 + step], ">u2" if depth == 16 else np.uint8)
+        rows = band.view(np.uint8).reshape(band.shape[0], -1)
+        up = np.empty((rows.shape[0], rows.shape[1] + 1), np.uint8)
+        up[:, 0] = 2  # filter 2 (Up), modulo 256 by uint8 wrap-around
+        up[0, 1:] = rows[0] if prev is None else rows[0] - prev
+        np.subtract(rows[1:], rows[:-1], out=up[1:, 1:])
+        prev = rows[-1].copy()
+        data = z.compress(up.tobytes())
+        if data:
+            yield _png_chunk(b"IDAT", data)
+    yield _png_chunk(b"IDAT", z.flush())
+    yield _png_chunk(b"IEND", b"")
+
+
+def encode_png(pixels: np.ndarray) -> bytes:
+    """PNG bytes of (H, W[, C]) uint8 or uint16 pixels, C in 1..4 (L, LA, RGB, RGBA).
+
+    Pillow cannot write 16-bit RGB(A) or grey+alpha PNGs; this writer can (Up filter)."""
+    return b"".join(_png_parts(pixels))
+
+
+def write_png(path: str | Path, pixels: np.ndarray) -> None:
+    """encode_png straight into a file, band by band (a large image never exists twice)."""
+    with open(path, "wb") as f:
+        for part in _png_parts(pixels):
+            f.write(part)
 
 
 DDS_FORMATS = ("raw", "bc1", "bc3")
@@ -240,10 +369,14 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
             f"cannot write {path}: unsupported extension (expected one of {', '.join(FORMATS)})"
         )
     if ext == ".png":
-        path.write_bytes(encode_png(a))
+        write_png(path, a)
         return
     if a.dtype == np.uint16:
-        a = np.rint(a / 257.0).astype(np.uint8)
+        a8 = np.empty(a.shape, np.uint8)
+        step = band_rows(a.shape[1], a.shape[2], 8)
+        for r0 in range(0, a.shape[0], step):
+            a8[r0 : r0 + step] = np.rint(a[r0 : r0 + step] / 257.0)
+        a = a8
     mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[a.shape[2]]
     im = Image.fromarray(a[..., 0] if a.shape[2] == 1 else a, mode)
     fmt = FORMATS[ext]

@@ -2,16 +2,22 @@
 
 The arrays here are the *source of truth* for both renderers: `texture_levels()` gives the
 exact texels (and mip levels) that the Vulkan path uploads and the numpy reference samples.
+
+The normal and height maps are either arrays (the built-in sets) or row-band maps
+(`maps.RowMap`: a file material keeps the decoded file and computes the floats a band at a
+time). `texture_levels()` streams either through `mips.texel_levels`, so level 0 never
+exists as a float image and the texels are the same bits either way.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .bake import encode_normals
-from .mips import mip_chain
+from .maps import RowMap, array_map
+from .mips import level_sizes, quantise_rows, texel_levels
 
 
 @dataclass
@@ -28,62 +34,127 @@ class TextureData:
         """(width, height) of level 0."""
         return self.levels[0].shape[1], self.levels[0].shape[0]
 
+    @property
+    def nbytes(self) -> int:
+        return sum(lv.nbytes for lv in self.levels)
+
     def as_float(self, level: int) -> np.ndarray:
         """Level `level` as the shader sees it: float32 in [0, 1] (UNORM decode)."""
         a = self.levels[level]
         return a.astype(np.float32) / float(np.iinfo(a.dtype).max)
 
 
-@dataclass
+def _rows_of(m: np.ndarray | RowMap) -> RowMap:
+    return m if isinstance(m, RowMap) else array_map(m)
+
+
+_U8 = np.arange(256, dtype=np.uint8)
+_U8_EXACT = bool(np.array_equal(quantise_rows(_U8.astype(np.float32) / 255.0, np.uint8), _U8))
+"""True when uint8 -> float32 / 255 -> texel gives the uint8 back (it does, for every value,
+with IEEE float32): the colour map is then its own level 0, not a copy."""
+
+
 class Material:
     """Colour + tangent-space normal (DirectX convention, SPEC §1) + height (1 = top).
 
     color:  (H, W, 4) uint8 RGBA, no gamma.
     normal: (H, W, 3) float32 unit vectors, x along +u, y along +v (image down), z = N.
     height: (H, W) float32 in [0, 1]; `height_bits` (8 or 16) is the precision kept on the GPU.
-    Maps may have different sizes.
+    Maps may have different sizes. `normal` and `height` may be given as RowMaps (3 and 1
+    channels); reading the attribute then computes the whole float array on each access
+    (12 / 4 bytes a texel), which renderers never do: they use `texture_levels()`.
     """
 
-    name: str
-    color: np.ndarray
-    normal: np.ndarray
-    height: np.ndarray
-    height_scale: float = 0.05
-    height_bits: int = 8
-    description: str = ""
-    defaults: dict = field(default_factory=dict)  # scene field -> default (e.g. max_samples)
-    _levels: dict | None = field(default=None, repr=False, compare=False)
+    def __init__(
+        self,
+        name: str,
+        color: np.ndarray,
+        normal: np.ndarray | RowMap,
+        height: np.ndarray | RowMap,
+        height_scale: float = 0.05,
+        height_bits: int = 8,
+        description: str = "",
+        defaults: dict | None = None,
+    ) -> None:
+        self.name = name
+        self.color = color
+        self._normal = normal
+        self._height = height
+        self.height_scale = height_scale
+        self.height_bits = height_bits
+        self.description = description
+        self.defaults = {} if defaults is None else defaults  # scene field -> default
+        self._levels: dict[str, TextureData] | None = None
+
+    def __repr__(self) -> str:
+        sizes = ", ".join(f"{k} {w}x{h}" for k, (w, h) in self.map_sizes().items())
+        return f"Material({self.name!r}, {sizes}, height_scale={self.height_scale})"
+
+    @property
+    def normal(self) -> np.ndarray:
+        n = self._normal
+        return n.full() if isinstance(n, RowMap) else n
+
+    @normal.setter
+    def normal(self, value: np.ndarray | RowMap) -> None:
+        self._normal, self._levels = value, None
+
+    @property
+    def height(self) -> np.ndarray:
+        h = self._height
+        return h.full()[..., 0] if isinstance(h, RowMap) else h
+
+    @height.setter
+    def height(self, value: np.ndarray | RowMap) -> None:
+        self._height, self._levels = value, None
+
+    def map_sizes(self) -> dict[str, tuple[int, int]]:
+        """(width, height) of each map, without computing any of them."""
+        n, h = _rows_of(self._normal), _rows_of(self._height)
+        return {
+            "color": (self.color.shape[1], self.color.shape[0]),
+            "normal": (n.width, n.height),
+            "height": (h.width, h.height),
+        }
 
     def texture_levels(self) -> dict[str, TextureData]:
         """The three textures as uploaded (cached): 'color', 'normal', 'height'."""
         if self._levels is None:
+            c = array_map(self.color)
+            color = texel_levels(
+                c.map(lambda a: a.astype(np.float32) / 255.0).bands(),
+                c.width,
+                c.height,
+                4,
+                np.uint8,
+                level0=self.color if _U8_EXACT and self.color.dtype == np.uint8 else None,
+            )
+            n = _rows_of(self._normal).map(_encode_normal, 4)
+            h = _rows_of(self._height).map(lambda a: a.astype(np.float32))
+            hdtype = np.uint16 if self.height_bits > 8 else np.uint8
             self._levels = {
-                "color": TextureData(
-                    "R8G8B8A8_UNORM",
-                    _quantise_levels(mip_chain(self.color.astype(np.float32) / 255.0), np.uint8),
-                ),
+                "color": TextureData("R8G8B8A8_UNORM", color),
                 "normal": TextureData(
-                    "R8G8B8A8_UNORM",
-                    _quantise_levels(mip_chain(_encode_normal(self.normal)), np.uint8),
+                    "R8G8B8A8_UNORM", texel_levels(n.bands(), n.width, n.height, 4, np.uint8)
                 ),
                 "height": TextureData(
                     "R16_UNORM" if self.height_bits > 8 else "R8_UNORM",
-                    _quantise_levels(
-                        mip_chain(self.height.astype(np.float32)[..., None]),
-                        np.uint16 if self.height_bits > 8 else np.uint8,
-                    ),
+                    texel_levels(h.bands(), h.width, h.height, 1, hdtype),
                 ),
             }
         return self._levels
 
+    def texture_bytes(self) -> int:
+        """Bytes of all three textures with their mips, from the map sizes alone."""
+        per = {"color": 4, "normal": 4, "height": 2 if self.height_bits > 8 else 1}
+        return sum(
+            per[k] * sum(w * h for w, h in level_sizes(*size))
+            for k, size in self.map_sizes().items()
+        )
+
 
 def _encode_normal(n: np.ndarray) -> np.ndarray:
     """Unit normals -> RGBA in [0,1] (alpha 1); the shader renormalises."""
-    out = np.ones(n.shape[:2] + (4,), np.float32)
+    out = np.ones(n.shape[:-1] + (4,), np.float32)
     out[..., :3] = encode_normals(n)
     return out
-
-
-def _quantise_levels(levels: list[np.ndarray], dtype: type) -> list[np.ndarray]:
-    top = float(np.iinfo(dtype).max)
-    return [np.clip(np.rint(lv * top), 0, top).astype(dtype) for lv in levels]

@@ -32,8 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, UsageError
-from .bake import decode_normals, luminance, normals_from_height
-from .io import FORMATS, LoadedImage, read_image
+from .bake import height_of_image, normals_map, normals_of_image
+from .io import FORMATS, LoadedImage, band_rows, read_image
+from .maps import RowMap, image_map
 from .material import Material
 
 try:
@@ -81,36 +82,37 @@ def material_from_files(
     if color is None and normal is None and height is None:
         raise UsageError("no texture files given: expected --color, --normal and/or --height")
     col_img = read_image(color, "colour map") if color is not None else None
+    c = _rgba8(col_img) if col_img is not None else None
+    del col_img  # the decoded colour file is not kept: `c` is its texels
     nrm_img = read_image(normal, "normal map") if normal is not None else None
     hgt_img = read_image(height, "height map") if height is not None else None
 
+    # The maps stay row-band recipes over the decoded files (maps.RowMap): no float image
+    # of a whole map is made here, and texture_levels() streams them into texels.
     h_bits = 8
+    h: RowMap | None = None
     if hgt_img is not None:
         # Grey: the value itself; colour: its luminance (= R for a grey image stored as RGB).
-        px = hgt_img.pixels
-        h = px[..., 0] if hgt_img.mode in ("L", "LA") else luminance(px[..., :3])
-        h = h.astype(np.float32)
+        h = height_of_image(hgt_img).map(lambda a: a.astype(np.float32))
         h_bits = hgt_img.bits
     elif nrm_img is not None and nrm_img.has_alpha:
-        h = nrm_img.pixels[..., -1]
+        h = image_map(nrm_img, slice(-1, None))
         h_bits = nrm_img.bits
-    else:
-        h = None
     if h is not None and invert_height:
-        h = 1.0 - h
+        h = h.map(lambda a: 1.0 - a)
 
     if nrm_img is not None:
-        n = decode_normals(nrm_img, normal_convention)
+        n: RowMap | np.ndarray = normals_of_image(nrm_img, normal_convention)
     elif h is not None:
-        n = normals_from_height(h, height_scale, kernel="sobel", wrap=True)
+        n = normals_map(h, height_scale, kernel="sobel", wrap=True)
     else:
         n = np.array([[[0.0, 0.0, 1.0]]], np.float32)
     if h is None:
-        h = np.ones((1, 1), np.float32)
-
-    if col_img is not None:
-        c = _rgba8(col_img)
+        hmap: RowMap | np.ndarray = np.ones((1, 1), np.float32)
     else:
+        hmap = h.map(lambda a: np.clip(a, 0.0, 1.0).astype(np.float32))
+
+    if c is None:
         c = np.full((1, 1, 4), _NEUTRAL_GREY, np.uint8)
         c[..., 3] = 255
     first = next(p for p in (color, normal, height) if p is not None)
@@ -118,7 +120,7 @@ def material_from_files(
         name=name or Path(first).stem,
         color=c,
         normal=n,
-        height=np.clip(h, 0.0, 1.0).astype(np.float32),
+        height=hmap,
         height_scale=float(height_scale),
         height_bits=16 if h_bits > 8 else 8,
         description=description
@@ -132,12 +134,25 @@ def material_from_files(
 
 
 def _rgba8(img: LoadedImage) -> np.ndarray:
-    a = img.pixels
-    if img.mode in ("L", "LA"):
-        a = np.concatenate([a[..., :1]] * 3 + ([a[..., 1:2]] if img.has_alpha else []), -1)
-    if a.shape[2] == 3:
-        a = np.concatenate([a, np.ones(a.shape[:2] + (1,), np.float32)], -1)
-    return np.clip(np.rint(a * 255), 0, 255).astype(np.uint8)
+    """(H, W, 4) uint8 RGBA of any decoded image, a band at a time: grey is replicated,
+    a missing alpha is opaque; 16-bit values are rounded to 8 as float32 x/65535*255."""
+    hgt, wid, ch = img.data.shape
+    out = np.empty((hgt, wid, 4), np.uint8)
+    grey = img.mode in ("L", "LA")
+    src = [0, 0, 0] if grey else [0, 1, 2]
+    if img.has_alpha:
+        src.append(ch - 1)
+    step = band_rows(wid, 4)
+    for r0 in range(0, hgt, step):
+        r1 = min(hgt, r0 + step)
+        if img.data.dtype == np.uint8:
+            a = img.data[r0:r1]
+        else:
+            a = np.clip(np.rint(img.float_rows(r0, r1) * 255), 0, 255).astype(np.uint8)
+        out[r0:r1, :, : len(src)] = a[..., src]
+        if len(src) == 3:
+            out[r0:r1, :, 3] = 255
+    return out
 
 
 # --- folders and manifests -------------------------------------------------------------
@@ -315,6 +330,34 @@ def user_materials(extra: list[Path] | None = None) -> dict[str, Path]:
             elif p.is_file() and p.suffix.lower() in (".toml", ".json"):
                 out.setdefault(p.stem, p)
     return out
+
+
+def material_files(name_or_path: str | Path) -> dict[str, Path]:
+    """The image files (role -> path) the material `load_material` would load, found without
+    decoding anything; {} for a built-in, and for anything that does not resolve (loading
+    it then says why). For estimating memory before a job starts."""
+    from ..errors import VkParallaxError
+    from .procedural import BUILTIN
+
+    key = str(name_or_path)
+    try:
+        p = Path(key)
+        if key in BUILTIN:
+            return {}
+        if p.is_dir():
+            for name in MANIFEST_NAMES:
+                if (p / name).is_file():
+                    return material_files(p / name)
+            return _guess_files(p)
+        if p.is_file() and p.suffix.lower() in (".toml", ".json"):
+            data = _read_manifest(p)
+            roles = {"color": data.get("color", data.get("colour"))}
+            roles.update(normal=data.get("normal"), height=data.get("height"))
+            return {k: p.parent / v for k, v in roles.items() if isinstance(v, str) and v}
+        user = user_materials()
+        return material_files(user[key]) if key in user else {}
+    except (VkParallaxError, OSError):
+        return {}
 
 
 def load_material(name_or_path: str | Path) -> Material:
