@@ -21,17 +21,32 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 
-def peak_of(argv: list[str], env: dict | None = None) -> tuple[float, int, int, str]:
-    """(wall s, peak RSS bytes, exit code, stderr) of one child process."""
+_CHILD = """import sys
+from vkparallax.cli import main
+rc = main(sys.argv[1:])
+hwm = next(ln for ln in open("/proc/self/status") if ln.startswith("VmHWM:"))
+sys.stderr.write("\\n" + hwm)
+sys.exit(rc)
+"""
+
+
+def peak_of(cmd: list[str]) -> tuple[float, int, int, str]:
+    """(wall s, peak RSS bytes, exit code, last stderr line) of `vkparallax cmd` in a child
+    process. The peak is the child's own VmHWM: its rusage would include the forked copy
+    of the parent (Linux keeps the pre-exec high-water mark)."""
     t0 = time.perf_counter()
-    p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-    _, status, usage = os.wait4(p.pid, 0)
-    err = p.stderr.read().decode() if p.stderr else ""
-    p.returncode = os.waitstatus_to_exitcode(status)
-    return time.perf_counter() - t0, usage.ru_maxrss * 1024, p.returncode, err
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run(
+        [sys.executable, "-c", _CHILD, *cmd], capture_output=True, text=True, env=env
+    )
+    lines = r.stderr.strip().splitlines() or ["VmHWM: 0 kB"]
+    hwm = int(lines[-1].split()[1]) * 1024 if lines[-1].startswith("VmHWM") else 0
+    msg = next((ln for ln in reversed(lines) if not ln.startswith("VmHWM")), "")
+    return time.perf_counter() - t0, hwm, r.returncode, msg
 
 
 def noise_png(path: Path, w: int, h: int, channels: int, seed: int = 1) -> None:
@@ -97,10 +112,10 @@ def main() -> int:
     for s in args.grid:
         jobs.append(["render", "--grid", "--size", s, "-o", str(folder / "g.png")])
     for cmd in jobs:
-        wall, peak, rc, err = peak_of([*py, *cmd])
+        wall, peak, rc, err = peak_of(cmd)
         est = estimate_of(cmd)
         shown = " ".join(Path(a).name if "/" in a else a for a in cmd)
-        status = "" if rc == 0 else f"  exit {rc}: {err.strip().splitlines()[-1]}"
+        status = "" if rc == 0 else f"  exit {rc}: {err}"
         print(
             f"{shown:70s} {wall:7.1f} {peak / 1e9:7.2f}GB {est / 1e9:7.2f}GB "
             f"{est / peak:8.2f}{status}",

@@ -107,15 +107,20 @@ def _stat(path: Path, key: str) -> int:
     return 0
 
 
+def _own_cgroups() -> list[str]:
+    """This process's cgroup paths (/proc/self/cgroup)."""
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+        return [ln.split(":", 2)[2] for ln in lines if ln.count(":") >= 2]
+    except OSError:
+        return []
+
+
 def _cgroup_headroom(root: Path = Path("/sys/fs/cgroup")) -> int | None:
     """The memory the cgroup limit still allows (v2 memory.max up the tree, or v1
     memory.limit_in_bytes), or None when there is no limit."""
     best = None
-    try:
-        own = [ln.split(":", 2)[2] for ln in Path("/proc/self/cgroup").read_text().splitlines()]
-    except (OSError, IndexError):
-        own = []
-    v2 = [root / p.lstrip("/") for p in own if p.startswith("/")] + [root]
+    v2 = [root / p.lstrip("/") for p in _own_cgroups() if p.startswith("/")] + [root]
     for d in v2:
         while True:
             limit, used = _read_int(d / "memory.max"), _read_int(d / "memory.current")
@@ -275,5 +280,5 @@ def bake_estimate(
     precise = i.bits > 8 or kind == "normal" or (kind == "color" and blur > 0)
     deep = png and (bits == "16" or (bits == "auto" and precise))
     out = t * 5 * (2 if deep else 1) + (0 if png else 8 * t)  # RGBA + --height-out
-    work = INTEGRATE_BPT * t if kind == "normal" else _bands(t)
+    work = _bands(t) + (INTEGRATE_BPT * t if kind == "normal" else 0)
     return est.add("bake", max(_pillow(i) + _data(i), _data(i) + work + out))
