@@ -364,6 +364,30 @@ def test_a_texture_over_the_device_limit_is_refused_before_its_texels_are_made(
     assert m._levels is None  # nothing was built, nothing uploaded
 
 
+def test_a_height_field_over_the_storage_buffer_range_is_refused_for_cone_only(
+    tmp_path, renderer, monkeypatch
+):
+    # lavapipe binds at most 128 MB of storage buffer (8 M cells of 16 bytes): a 4096x4096
+    # height map used to be bound anyway (a validation error; 16384x8192 crashed lavapipe).
+    from vkparallax.errors import DeviceError
+    from vkparallax.scene import Scene
+    from vkparallax.textures import material_from_files
+
+    h = (np.arange(8 * 40, dtype=np.uint8).reshape(8, 40, 1) * 7) % 255
+    m = material_from_files(height=_png(tmp_path / "h.png", h))
+    limits = renderer.ctx.properties.limits
+    monkeypatch.setattr(limits, "maxStorageBufferRange", 16 * 8 * 40 - 16)
+    scene = Scene(width=24, height=16, eye=(0.0, 1.2, 1.2))
+    pom = renderer.render(scene, m)  # the validation layer is on: nothing oversized is bound
+    for method in ("cone", "exact"):
+        with pytest.raises(DeviceError, match=r"40x8 height map .* storage-buffer range"):
+            renderer.render(scene.replace(method=method), m)
+    monkeypatch.undo()
+    m2 = material_from_files(height=_png(tmp_path / "h2.png", h))
+    assert np.array_equal(renderer.render(scene, m2), pom)  # the stand-in changes no pixel
+    renderer.render(scene.replace(method="cone"), m2)
+
+
 # --- peaks, measured --------------------------------------------------------------------
 
 

@@ -116,9 +116,9 @@ def main() -> int:
         est = estimate_of(cmd)
         shown = " ".join(Path(a).name if "/" in a else a for a in cmd)
         status = "" if rc == 0 else f"  exit {rc}: {err}"
+        ratio = est / peak if peak else float("nan")
         print(
-            f"{shown:70s} {wall:7.1f} {peak / 1e9:7.2f}GB {est / 1e9:7.2f}GB "
-            f"{est / peak:8.2f}{status}",
+            f"{shown:70s} {wall:7.1f} {peak / 1e9:7.2f}GB {est / 1e9:7.2f}GB {ratio:8.2f}{status}",
             flush=True,
         )
     return 0

@@ -20,7 +20,7 @@ from ..camera import homography
 from ..errors import DeviceError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
-from ..textures import Material
+from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
@@ -49,6 +49,14 @@ class FrameTiming:
     wall_ms: float
 
 
+_ONE_CELL = TextureData("R8_UNORM", [np.zeros((1, 1, 1), np.uint8)])
+
+
+def _field_fits(ctx: Context, w: int, h: int) -> bool:
+    """Whether a w x h height field (16 bytes a cell) fits one storage-buffer binding."""
+    return 16 * w * h <= ctx.properties.limits.maxStorageBufferRange
+
+
 class _GpuMaterial:
     def __init__(self, ctx: Context, material: Material, fields: HeightFields) -> None:
         self.material = material  # keeps id(material) from being reused while cached
@@ -62,9 +70,12 @@ class _GpuMaterial:
         levels = material.texture_levels()
         self.images = {k: upload_texture(ctx, t.format, t.levels) for k, t in levels.items()}
         self.sizes = {k: t.size for k, t in levels.items()}
-        # the height map as bilinear cells + max-mip (cone, exact), shared by content
+        # the height map as bilinear cells + max-mip (cone, exact), shared by content; a
+        # field over the device's storage-buffer range (lavapipe: 128 MB = 8 M texels)
+        # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)
         self.fields = fields
-        self.field = fields.acquire(levels["height"])
+        fits = _field_fits(ctx, *self.sizes["height"])
+        self.field = fields.acquire(levels["height"] if fits else _ONE_CELL)
 
     def destroy(self) -> None:
         for img in self.images.values():
@@ -506,6 +517,14 @@ class Renderer:
             raise UsageError(
                 f"bad value --size {scene.width}x{scene.height}: expected at most "
                 f"{lim}x{lim} on {self.device_name}"
+            )
+        hw, hh = material.map_sizes()["height"]
+        if scene.method in ("cone", "exact") and not _field_fits(self.ctx, hw, hh):
+            raise DeviceError(
+                f"--method {scene.method} cannot use the {hw}x{hh} height map of "
+                f"{material.name} on {self.device_name}: its cell field ({16 * hw * hh / 1e6:.0f}"
+                " MB) is over the device's storage-buffer range (use a smaller height map or "
+                "another --method)"
             )
         mat = self._material(material)
         tkey = (scene.width, scene.height, aux, slot.index)
