@@ -89,8 +89,11 @@ def test_tiny_sweep_writes_csv_json_plot(tmp_path, capsys):
     p = doc["points"][0]
     assert set(p) >= {"point", "vk_wall", "vk_gpu", "vk_host", "quality", "peer", "reference"}
     assert set(p["vk_wall"]) == {"median", "min", "max", "n"}
-    assert len(doc["targets"]) == 6
-    assert {t["verdict"] for t in doc["targets"]} <= {"PASS", "MISS", "n/a"}
+    # host overhead, pom vs bump, the six peer cases, numpy, pixels, samples, threads
+    assert len(doc["targets"]) == 12
+    assert {t["verdict"] for t in doc["targets"]} <= {"PASS", "MISS", "n/a", "info"}
+    peer = [t for t in doc["targets"] if t["name"].startswith("vs OpenGL peer")]
+    assert len(peer) == 6 and all("PSNR" in t["measured"] or "not" in t["measured"] for t in peer)
 
     from PIL import Image
 
@@ -153,7 +156,10 @@ def test_missing_moderngl_says_not_installed(tmp_path, monkeypatch):
 
 
 def test_peer_draws_the_vulkan_image():
-    """The GL port renders what the compute shader renders (all modes, both step modes)."""
+    """The GL peer (the quad as two triangles, implicit derivatives without parallax) renders
+    what the compute shader renders: all modes, both step modes, three cameras."""
+    import numpy as np
+
     from vkparallax.bench.peer_gl import open_peer
     from vkparallax.reference import image_metrics
     from vkparallax.render import Renderer
@@ -166,10 +172,17 @@ def test_peer_draws_the_vulkan_image():
     try:
         with Renderer() as r:
             for mode in range(4):
-                for extra in ({}, {"step_size": 1 / 16}):
+                for extra in (
+                    {},
+                    {"step_size": 1 / 16},
+                    {"eye": (0.0, 0.35, 2.2)},  # the bench's grazing peer camera
+                    {"max_samples": 128, "eye": (0.7, 0.9, -1.6)},
+                ):
                     s = Scene(width=96, height=64, mode=mode, **extra)
                     a, b = r.render(s, mat), peer.render(s, mat)
-                    assert image_metrics(a, b).psnr >= 40.0, (mode, extra)
+                    assert image_metrics(a, b).psnr >= 45.0, (mode, extra)
+                    out = np.empty_like(b)  # read_into a preallocated array
+                    assert peer.render(s, mat, out=out) is out and np.array_equal(out, b)
     finally:
         peer.close()
 
@@ -262,12 +275,17 @@ def test_peer_block_and_flags():
     src = (ROOT / "glsl" / "abi.glsl").read_text()
     for name in ("F_BUMP", "F_PARALLAX", "F_SPECULAR", "F_PHONG", "F_FIXED_STEP"):
         assert f"#define {name} {getattr(peer_glsl, name)}\n" in src
-    names = re.findall(r"\b(?:vec[234]|float|int)\s+(\w+)\s*;", peer_glsl.uniform_block())
+    names = re.findall(r"\b(?:vec[234]|mat4|float|int)\s+(\w+)\s*;", peer_glsl.uniform_block())
     assert names == list(peer_glsl.PEER_DTYPE.names)
     rec = np.zeros((), peer_glsl.PEER_DTYPE)
     sizes = {"color": (8, 8), "normal": (8, 8), "height": (4, 4)}
     peer_glsl.pack(rec, Scene(width=30, height=20), height_scale=0.05, sizes=sizes)
-    assert rec["width"] == 30 and rec["aspect"] == pytest.approx(1.5)
+    assert rec["eye"][1] == pytest.approx(1.2) and rec["min_samples"] == 8
+    # the matrix maps SPEC's pixel rays: the quad's centre seen from the default camera lands
+    # on the image's centre column (x = 0 in clip space), below the middle row (y_ndc > 0 in
+    # the flipped clip space: image rows run down)
+    clip = rec["mvp"].T @ np.array([0.0, 0.0, 0.0, 1.0])
+    assert abs(clip[0]) < 1e-6 and clip[1] / clip[3] > 0
     assert peer_glsl.flags(Scene(mode=2)) == peer_glsl.F_BUMP | peer_glsl.F_SPECULAR
     assert peer_glsl.unsupported(Scene(shadows="hard"))
 

@@ -78,11 +78,21 @@ def test_block_dtype_matches_shader_block(kernel, block, dtype):
 def test_bindings_reflected_by_name():
     """Descriptors are bound by the names the shader gives them (kernel.write_set)."""
     by_name = {b.name: b.kind for b in reflect(load_spirv("render")).bindings}
-    assert by_name["Params"] == "uniform_buffer"
+    assert by_name["ParamsBlock"] == "storage_buffer"
     for name in ("color_map", "normal_map", "height_map"):
         assert by_name[name] == "combined_image_sampler"
-    assert by_name["out_image"] == by_name["aux_image"] == "storage_image"
-    assert by_name["Tiles"] == by_name["HeightCells"] == by_name["MaxMip"] == "storage_buffer"
+    for name in ("color_l0", "normal_l0", "height_l0"):  # level 0 alone (F_MAG)
+        assert by_name[name] == "combined_image_sampler"
+    # the pixels, the hit output and the dispatch lists are storage buffers (no image, no copy)
+    for name in ("Pixels", "Aux", "Lists", "HeightCells", "MaxMip"):
+        assert by_name[name] == "storage_buffer", name
+    classify = {b.name: b.kind for b in reflect(load_spirv("classify")).bindings}
+    assert classify == {
+        "ParamsBlock": "storage_buffer",
+        "AllSegments": "storage_buffer",
+        "Lists": "storage_buffer",
+        "Indirect": "storage_buffer",
+    }
     cone = {b.name: b.kind for b in reflect(load_spirv("cone")).bindings}
     assert cone == {
         "ConeParams": "uniform_buffer",
@@ -125,3 +135,11 @@ def test_spirv_ships_inside_the_package():
     pkg = resources.files("vkparallax.spirv")
     for src in SOURCES:
         assert pkg.joinpath(src.stem + ".spv").is_file(), src.stem
+
+
+def test_render_shader_has_no_uniform_buffer():
+    """Mesa 22.3's lavapipe recompiles, at every submit and without freeing it, a shader whose
+    branches depend on uniform-buffer values only (glsl/params.glsl): the render kernel reads
+    its parameters from a storage buffer, and nothing from a uniform buffer."""
+    refl = reflect(load_spirv("render"))
+    assert all(b.kind != "uniform_buffer" for b in refl.bindings), refl.bindings
