@@ -377,3 +377,32 @@ def test_fuzz_manifests_raise_only_documented_errors(tmp_path):
             assert "\n" not in str(e), str(e)
             failures += 1
     assert failures > 100
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        ({"color": np.zeros((4, 4, 3), np.uint8)}, "color"),
+        ({"color": np.zeros((4, 4, 4), np.float32)}, "color"),
+        ({"normal": np.zeros((4, 4), np.float32)}, "normal"),
+        ({"height": np.full((4, 4), 2.0, np.float32)}, "height values"),
+        ({"height": np.full((4, 4), math.nan, np.float32)}, "height values"),
+        ({"height_scale": -1.0}, "height_scale"),
+        ({"height_bits": 12}, "height_bits"),
+        ({"defaults": {"tiling": 0}}, "tiling"),
+        ({"defaults": {"width": 10}}, "width"),
+    ],
+)
+def test_a_bad_material_built_by_hand_is_a_scene_error(change, needle):
+    from vkparallax.textures import Material
+
+    args = {
+        "name": "hand",
+        "color": np.zeros((4, 4, 4), np.uint8),
+        "normal": np.dstack([np.zeros((4, 4, 2)), np.ones((4, 4))]).astype(np.float32),
+        "height": np.ones((4, 4), np.float32),
+    }
+    Material(**args)  # the good one
+    with pytest.raises(SceneError, match=needle) as e:
+        Material(**{**args, **change})
+    assert "\n" not in str(e.value)

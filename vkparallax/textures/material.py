@@ -85,6 +85,51 @@ class Material:
         self.description = description
         self.defaults = {} if defaults is None else defaults  # scene field -> default
         self._levels: dict[str, TextureData] | None = None
+        self._validate()
+
+    def _validate(self) -> None:
+        """SceneError (one line) for what the API would otherwise hand the GPU: the checks
+        the command line's loaders make, for Materials built by hand."""
+        from ..errors import SceneError
+        from ..scene import MAX_SIZE, check_field
+
+        def bad(what: str) -> SceneError:
+            return SceneError(f"bad material {self.name!r}: {what}")
+
+        if not isinstance(self.name, str):
+            raise SceneError(f"bad material name {self.name!r}: expected a string")
+        c = self.color
+        if not (
+            isinstance(c, np.ndarray) and c.dtype == np.uint8 and c.ndim == 3 and c.shape[2] == 4
+        ):
+            got = f"{getattr(c, 'shape', type(c).__name__)} {getattr(c, 'dtype', '')}".strip()
+            raise bad(f"color is {got}: expected an (H, W, 4) uint8 array")
+        for key, m, channels in (("normal", self._normal, 3), ("height", self._height, 1)):
+            if isinstance(m, RowMap):
+                ok = m.channels == channels
+            else:
+                ok = (
+                    isinstance(m, np.ndarray)
+                    and np.issubdtype(m.dtype, np.floating)
+                    and (m.ndim == 3 and m.shape[2] == 3 if channels == 3 else m.ndim == 2)
+                )
+            if not ok:
+                shape = "(H, W, 3)" if channels == 3 else "(H, W)"
+                raise bad(f"{key} map: expected a float {shape} array (or a RowMap)")
+        for key, (w, h) in self.map_sizes().items():
+            if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+                raise bad(f"{key} map is {w}x{h}: expected 1..{MAX_SIZE} texels a side")
+        if isinstance(self._height, np.ndarray):
+            lo, hi = float(self._height.min()), float(self._height.max())
+            if not (0.0 <= lo and hi <= 1.0):  # also catches NaN
+                raise bad(f"height values {lo:g}..{hi:g}: expected 0..1")
+        if self.height_bits not in (8, 16):
+            raise bad(f"height_bits {self.height_bits!r}: expected 8 or 16")
+        check_field("height_scale", self.height_scale)
+        for k, v in self.defaults.items():
+            if k in ("width", "height"):
+                raise bad(f"default {k}: the image size is not a material default")
+            check_field(k, v)
 
     def __repr__(self) -> str:
         sizes = ", ".join(f"{k} {w}x{h}" for k, (w, h) in self.map_sizes().items())
