@@ -130,3 +130,19 @@ def test_nohup_keeps_sighup_ignored(tmp_path):
         os.kill(proc.pid, signal.SIGHUP)
     assert proc.wait(timeout=60) == 0, proc.stderr.read()
     assert (tmp_path / "a.png").exists()
+
+
+def test_a_signal_inside_held_is_raised_at_its_end():
+    """signals.held() defers a stop to the end of its block (a Python-level deferral: the
+    kernel may deliver the signal to any thread, see signals.py)."""
+    from vkparallax import signals
+
+    signals.install()
+    order = []
+    with pytest.raises(signals.Stopped) as e:
+        with signals.held():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)  # the handler has run by now: it only recorded the signal
+            order.append("block finished")
+    assert order == ["block finished"] and e.value.signum == signal.SIGTERM
+    signals.install()  # re-arm (one stop silences further TERM/HUP)

@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import errno
 import os
-import signal
 import tempfile
-import threading
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from . import signals
 from .errors import UsageError, VkParallaxError
 
 MODE_LABELS = {
@@ -96,27 +94,6 @@ def _write_temp(tmp: Path, write: Callable[[Path], object], shown: Path) -> None
         raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
 
 
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """Hold SIGINT/SIGTERM/SIGHUP for a few statements (a temp file's creation and its
-    record for clean-up, the renames of a commit): one arriving meanwhile is delivered right
-    after, when the clean-up knows every temp file."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held = {signal.SIGINT, signal.SIGTERM, signal.SIGHUP}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
-signals_held = _signals_held
-"""The same, for callers that must make a commit and what follows it one step (a batch worker
-renames a job's files and reports them to its parent inside one hold)."""
-
-
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call write(tmp_path) then rename onto `path` (a symlink's target): nothing
     half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM)."""
@@ -124,7 +101,7 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     real = check_writable(path, "output")
     tmp = None
     try:
-        with _signals_held():
+        with signals.held():
             tmp = _temp_beside(real)
         _write_temp(tmp, write, path)
         _publish(tmp, real, path)
@@ -162,7 +139,7 @@ class Outputs:
         key = Path(os.path.abspath(target_of(Path(path))))
         if key not in self._planned:
             raise ValueError(f"Outputs.write: {path} was not planned with add()")
-        with _signals_held():
+        with signals.held():
             tmp = self._temps.get(key) or _temp_beside(key)
             self._temps[key] = tmp
         _write_temp(tmp, write, self._planned[key][1])
@@ -170,7 +147,7 @@ class Outputs:
     def commit(self) -> None:
         """Rename every written temp file onto its target (signals held meanwhile, so that
         a command's outputs appear together)."""
-        with _signals_held():
+        with signals.held():
             for key, tmp in list(self._temps.items()):
                 _publish(tmp, key, self._planned[key][1])
                 del self._temps[key]

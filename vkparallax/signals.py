@@ -2,15 +2,25 @@
 `timeout`, `kill`, systemd and `docker stop` send -- all become a KeyboardInterrupt in the main
 thread, so every command's existing clean-up runs (temp files removed, bench points and
 animate frames kept), and the exit code says which signal it was: 128 + its number (130, 143,
-129). A second SIGTERM/SIGHUP while that clean-up runs is ignored so it can finish."""
+129). A second SIGTERM/SIGHUP while that clean-up runs is ignored so it can finish.
+
+`held()` defers them for a few statements (a temp file's creation and its record for clean-up,
+the renames that publish a command's outputs): one arriving meanwhile is raised at the end of
+the block. It is a Python-level deferral, not a signal mask: with other threads alive
+(lavapipe's, the encoder's) the kernel may deliver a signal to any of them, and CPython then
+runs the handler in the main thread at its next bytecode, whatever the main thread masked."""
 
 from __future__ import annotations
 
 import signal
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from types import FrameType
 
 HANDLED = (signal.SIGTERM, signal.SIGHUP)
+_DEFER = 0  # depth of held() blocks in the main thread
+_PENDING: int | None = None  # the first stop signal that arrived inside them
 
 
 class Stopped(KeyboardInterrupt):
@@ -24,11 +34,22 @@ class Stopped(KeyboardInterrupt):
 _SILENCED: set[int] = set()  # ignored by us after a first stop (install() re-arms them)
 
 
-def _raise(signum: int, frame: FrameType | None) -> None:
+def _stop(signum: int) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     for s in HANDLED:  # one stop is enough: let the clean-up run to its end
         signal.signal(s, signal.SIG_IGN)
         _SILENCED.add(s)
     raise Stopped(signum)
+
+
+def _handler(signum: int, frame: FrameType | None) -> None:
+    global _PENDING
+    if _DEFER:
+        if _PENDING is None:
+            _PENDING = signum
+        return
+    _stop(signum)
 
 
 def install() -> None:
@@ -38,8 +59,27 @@ def install() -> None:
         return
     for s in HANDLED:
         if signal.getsignal(s) is not signal.SIG_IGN or s in _SILENCED:
-            signal.signal(s, _raise)
+            signal.signal(s, _handler)
             _SILENCED.discard(s)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _handler)  # Ctrl-C as before, but deferrable by held()
+
+
+@contextmanager
+def held() -> Iterator[None]:
+    """Defer SIGINT/SIGTERM/SIGHUP until the block ends (see the module doc)."""
+    global _DEFER, _PENDING
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _DEFER += 1
+    try:
+        yield
+    finally:
+        _DEFER -= 1
+        if _DEFER == 0 and _PENDING is not None:
+            signum, _PENDING = _PENDING, None
+            _stop(signum)
 
 
 def exit_code(exc: BaseException) -> int:

@@ -20,8 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
-from ..output import signals_held
 from .prepare import WorkItem
 
 MAX_MATERIALS = 8
@@ -120,7 +120,7 @@ class Worker:
                 res.status = "failed"
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
-            with signals_held():
+            with signals.held():
                 if out is not None:
                     if res.status == "ok":
                         try:
