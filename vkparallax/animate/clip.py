@@ -1,0 +1,108 @@
+"""A Timeline rendered into an output: the Renderer's frames (two in flight) fed to a sink
+(writers.py) through the threaded pipeline (pipeline.py), with the frame's measured time for
+its caption, a progress bar, and --resume for folders of frames."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UsageError
+from .pipeline import Result, progress_bar, run
+from .timeline import Timeline
+from .writers import Encoding, FolderSink, Sink, make_sink
+
+
+def plan(
+    timeline: Timeline,
+    output: str | Path,
+    encoding: Encoding | None = None,
+    *,
+    resume: bool = False,
+) -> tuple[Sink, list[int]]:
+    """The sink for `output` and the frames still to render (all, or with `resume` those a
+    frames folder lacks), every setting checked before any work."""
+    sink = make_sink(output, timeline.size, timeline.fps, encoding, total=len(timeline))
+    todo = list(range(len(timeline)))
+    if resume:
+        if not isinstance(sink, FolderSink):
+            raise UsageError(f"--resume continues a folder of frames, not a {sink.kind} file")
+        have = sink.existing(len(timeline))
+        todo = [k for k in todo if k not in have]
+    return sink, todo
+
+
+def _vulkan_frames(
+    timeline: Timeline, todo: list[int], material: object, renderer: object
+) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
+    scenes = [timeline[k] for k in todo]
+    with contextlib.closing(renderer.frames(scenes, material)) as frames:  # type: ignore[attr-defined]
+        for k, rgba in zip(todo, frames, strict=True):
+            timing = renderer.last_timing  # type: ignore[attr-defined]
+            ms = None if timing is None else (timing.gpu_ms if timing.gpu_ms else timing.wall_ms)
+            yield k, rgba, timeline.caption(k, ms), None
+
+
+def _reference_frames(
+    timeline: Timeline, todo: list[int], material: object
+) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
+    from .. import reference
+
+    for k in todo:
+        s = timeline[k]
+        t0 = time.perf_counter()
+        rgba = reference.render(s, material, method=s.method, progress=None).image
+        yield k, rgba, timeline.caption(k, (time.perf_counter() - t0) * 1e3), None
+
+
+def animate(
+    timeline: Timeline,
+    material: object,
+    output: str | Path,
+    *,
+    encoding: Encoding | None = None,
+    renderer: object | None = None,
+    device: str = "auto",
+    validate: bool | None = None,
+    backend: str = "vulkan",
+    resume: bool = False,
+    quiet: bool = True,
+    workers: int | None = None,
+    planned: tuple[Sink, list[int]] | None = None,
+) -> Result:
+    """Render `timeline` with `material` into `output`. Uses `renderer` if given, else opens
+    one on `device` (backend 'reference': the numpy renderer, no Vulkan). A stop signal
+    finishes the file with the frames done (Result.stopped says which)."""
+    sink, todo = planned or plan(timeline, output, encoding, resume=resume)
+    bar = progress_bar(len(timeline), quiet=quiet)
+    if bar is not None and len(todo) < len(timeline):
+        bar.update(len(timeline) - len(todo))
+    update = bar.update if bar is not None else None
+    try:
+        if not todo:
+            return Result(0, len(timeline), None, 0.0, 0)
+        if backend == "reference":
+            return run(
+                _reference_frames(timeline, todo, material),
+                sink,
+                total=len(timeline),
+                progress=update,
+                workers=workers,
+            )
+        if backend != "vulkan":
+            raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
+        if renderer is not None:
+            frames = _vulkan_frames(timeline, todo, material, renderer)
+            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
+        from ..render import Renderer
+
+        with Renderer(device, validate=validate) as r:
+            frames = _vulkan_frames(timeline, todo, material, r)
+            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
+    finally:
+        if bar is not None:
+            bar.close()
