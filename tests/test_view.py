@@ -358,3 +358,34 @@ def test_auto_device_that_cannot_present_gives_way_to_the_cpu(
     assert "cannot present here" in capsys.readouterr().out
     # A device asked for by name is not replaced.
     assert main(["view", "--device", "0", "--size", "64x48", "--max-frames", "1"]) == 1
+
+
+def test_v_records_what_is_shown_to_an_mp4(display, tmp_path, capsys):
+    import av
+
+    steps = [("keys", "v", "p"), ("keys", "1", "p"), ("keys", "v", "p")]
+    shots = tmp_path / "shots"
+    rc, _, titles = run_view(display, shots, steps, "--size", "200x150")
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "REC" in titles[0] and "REC" in titles[1] and "REC" not in titles[2]
+    clips = sorted(shots.glob("*.mp4"))
+    assert [p.name for p in clips] == ["vkparallax-view-001.mp4"]
+    with av.open(str(clips[0])) as c:
+        decoded = list(c.decode(video=0))
+    frames = [f.to_ndarray(format="rgb24") for f in decoded]
+    times = [f.time for f in decoded]
+    assert re.search(rf"saved .*vkparallax-view-001\.mp4: {len(frames)} frames", out), out
+    assert len(frames) >= 2 and all(
+        a < b for a, b in zip(times, times[1:], strict=False)
+    )  # shown times
+
+    def psnr(a, b):
+        d = np.mean((a.astype(float) - b[..., :3].astype(float)) ** 2)
+        return 10 * np.log10(255**2 / d) if d else float("inf")
+
+    size = ["--size", "200x150"]
+    mode3, mode1 = render(tmp_path, "m3", *size), render(tmp_path, "m1", *size, "--mode", "1")
+    assert frames[0].shape == (150, 200, 3)
+    assert psnr(frames[0], mode3) >= 30 and psnr(frames[0], mode3) > psnr(frames[0], mode1)
+    assert psnr(frames[-1], mode1) >= 30 and psnr(frames[-1], mode1) > psnr(frames[-1], mode3)

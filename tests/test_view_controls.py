@@ -169,3 +169,14 @@ def test_help_lists_every_key_of_the_issue():
         assert k in text
     assert "F1" in text and "Esc" in text and len(KEY_HELP) >= 15
     assert "pom" in METHODS
+
+
+def test_v_asks_to_record_and_the_title_shows_rec():
+    c = make()
+    scene = c.scene
+    assert c.key("V") == "record" and c.key("v") == "record"
+    assert c.scene == scene  # recording changes nothing that is shown
+    assert c.key("V", repeat=True) is None  # held down: one toggle, not many
+    assert c.title(recording=True).startswith("vkparallax view | REC | mode 3")
+    assert "REC" not in c.title()
+    assert "V" in help_text() and "MP4" in help_text()

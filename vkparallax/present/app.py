@@ -74,12 +74,12 @@ class _Stats:
         return statistics.median(v) if v else None
 
 
-def next_shot(folder: Path) -> Path:
-    """The next free vkparallax-view-NNN.png in `folder`."""
+def next_shot(folder: Path, suffix: str = ".png") -> Path:
+    """The next free vkparallax-view-NNN.png (or .mp4: recordings) in `folder`."""
     if not folder.is_dir():
         raise UsageError(f"bad value --screenshot-dir {folder}: expected an existing folder")
     for n in range(1, 100_000):
-        p = folder / f"vkparallax-view-{n:03d}.png"
+        p = folder / f"vkparallax-view-{n:03d}{suffix}"
         if not p.exists():
             return p
     raise UsageError(f"--screenshot-dir {folder} is full of screenshots")
@@ -108,6 +108,8 @@ class _View:
         self.frames = 0
         self.last_image = None
         self.shot_paths: list[Path] = []  # P presses waiting for their frame
+        self.recorder = None  # V: vkparallax.animate.record.Recorder while recording
+        self.presented_at = 0.0
 
     def run(self) -> int:
         opts = self.opts
@@ -122,6 +124,7 @@ class _View:
                 self._loop()
                 failed = False
             finally:
+                self._stop_recording(keep=not failed)
                 renderer.close()
             if ctx.validate and not failed:
                 ctx.check_validation()  # e.g. objects left alive at vkDestroyDevice
@@ -215,16 +218,18 @@ class _View:
                 if shot:
                     self.shot_paths.append(next_shot(opts.screenshot_dir))
                 material = self.mats[self.controls.material]
+                recording = self.recorder is not None
                 pr.draw(
                     index,
                     self.controls.scenes(*sc.extent),
                     material,
-                    readback=shot or opts.screenshot is not None,
+                    readback=shot or recording or opts.screenshot is not None,
                 )
                 t2 = time.perf_counter()
                 if not sc.present(index) or suboptimal:
                     recreate = True
                 t3 = time.perf_counter()
+                self.presented_at = t3  # the recording's time of this frame
                 self.frames += 1
                 self.stats.add("acquire", (t1 - t0) * 1e3)
                 self.stats.add("record", pr.record_ms)
@@ -234,8 +239,7 @@ class _View:
                 t_prev = t3
                 if t3 - title_at > TITLE_PERIOD_S or shot:
                     title_at = t3
-                    sm = self.stats.smooth
-                    window.set_title(self.controls.title(sm.get("gpu"), sm.get("frame")))
+                    window.set_title(self._title())
                 if opts.max_frames is not None and self.frames >= opts.max_frames:
                     break
         finally:
@@ -250,6 +254,11 @@ class _View:
         if image is None:
             return
         self.last_image = image
+        if self.recorder is not None:
+            if image.shape[1::-1] != self.recorder.window_size:
+                self._stop_recording(why="the window was resized")
+            else:
+                self.recorder.add(image, self.presented_at)
         if self.shot_paths:
             from ..output import save_image
 
@@ -279,9 +288,46 @@ class _View:
                 act = c.scroll(ev[1])
             if act == "help":
                 _say("vkparallax view keys:\n" + help_text())
+            elif act == "record":
+                self._toggle_recording()
             elif act in ("quit", "screenshot"):
                 return act
         return None
+
+    # -- recording (V) -----------------------------------------------------------------------
+    def _title(self) -> str:
+        sm = self.stats.smooth
+        return self.controls.title(
+            sm.get("gpu"), sm.get("frame"), recording=self.recorder is not None
+        )
+
+    def _toggle_recording(self) -> None:
+        """V: start recording what is shown (each frame read back and encoded on a thread) to
+        the next vkparallax-view-NNN.mp4 in --screenshot-dir, or stop and finish the file."""
+        if self.recorder is not None:
+            self._stop_recording()
+        else:
+            from ..animate.record import Recorder
+
+            path = next_shot(self.opts.screenshot_dir, ".mp4")
+            self.recorder = Recorder(path, self.sc.extent)
+            w, h = self.recorder.size
+            _say(f"recording {path} ({w}x{h}); V stops")
+        self.window.set_title(self._title())
+
+    def _stop_recording(self, *, keep: bool = True, why: str = "") -> None:
+        rec, self.recorder = self.recorder, None
+        if rec is None:
+            return
+        if not keep:
+            rec.abort()
+            return
+        n = rec.close()
+        note = f" (stopped: {why})" if why else ""
+        if n:
+            _say(f"saved {rec.path}: {n} frames, {rec.seconds:.1f} s{note}")
+        else:
+            _say(f"recording stopped before a frame was shown: no {rec.path}{note}")
 
     def _summary(self) -> None:
         """One line of medians. `present` is the vkQueuePresentKHR call, which on lavapipe

@@ -44,6 +44,7 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("M", "next marching method"),
     ("G", "2x2 grid of the four modes"),
     ("P", "save a screenshot PNG of what is shown"),
+    ("V", "start / stop recording what is shown to an MP4 (title shows REC)"),
     ("R", "reset everything to the start (flags)"),
     ("H / F1", "print this help"),
     ("Esc", "quit"),
@@ -99,7 +100,8 @@ class Controls:
     window size); `methods` the marching methods M cycles through.
 
     key()/mouse_button()/cursor()/scroll() return an action: None (nothing to do), "changed"
-    (the scene changed), "material" (the material changed), "screenshot", "help", "quit".
+    (the scene changed), "material" (the material changed), "screenshot", "record" (start or
+    stop recording), "help", "quit".
     """
 
     def __init__(
@@ -181,6 +183,8 @@ class Controls:
             return "material"
         if name == "P":
             return "screenshot"
+        if name == "V":
+            return "record"
         if name in ("H", "F1"):
             return "help"
         if name == "ESCAPE":
@@ -256,11 +260,15 @@ class Controls:
             return f"step 1/{math.ceil(1 / s.step_size - 1e-9)}"
         return f"step auto 1/{s.min_samples}..1/{s.max_samples}"
 
-    def title(self, gpu_ms: float | None = None, frame_ms: float | None = None) -> str:
-        """The window title: mode, method, step size, height scale, material, frame time."""
+    def title(
+        self, gpu_ms: float | None = None, frame_ms: float | None = None, *, recording: bool = False
+    ) -> str:
+        """The window title: REC while recording, mode, method, step size, height scale,
+        material, frame time."""
         s = self.scene
         mode = "grid 0-3" if self.grid else f"mode {s.mode} {MODE_NAMES[s.mode]}"
-        parts = [
+        parts = ["REC"] if recording else []
+        parts += [
             mode,
             s.method,
             self.step_label(),
