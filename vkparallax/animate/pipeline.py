@@ -35,9 +35,14 @@ class _Aborted(Exception):
     """The main thread gave up (a failure): the writer drops the output."""
 
 
-def default_workers() -> int:
-    """Preparing threads: half the cores (the renderer and the encoder want the rest), 1-8."""
-    return max(1, min(8, (os.cpu_count() or 2) // 2))
+def default_workers(sink: Sink | None = None) -> int:
+    """Preparing threads. Video: half the cores, 1-8 (the encoder runs its own threads and
+    the renderer wants the rest); PNG folders, where compression is all the work: all cores
+    but one, 1-16."""
+    cores = os.cpu_count() or 2
+    if sink is not None and sink.kind == "folder":
+        return max(1, min(16, cores - 1))
+    return max(1, min(8, cores // 2))
 
 
 class FrameStream:
@@ -48,7 +53,7 @@ class FrameStream:
 
     def __init__(self, sink: Sink, *, workers: int | None = None) -> None:
         self.sink = sink
-        n = workers or default_workers()
+        n = workers or default_workers(sink)
         self._pool = ThreadPoolExecutor(n, thread_name_prefix="vkparallax-prepare")
         self._queue: queue.Queue = queue.Queue(maxsize=n + 2)
         self.error: BaseException | None = None
