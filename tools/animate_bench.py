@@ -13,8 +13,8 @@ rounds, each ratio the median of the per-round ratios:
 - `render() loop`: one `renderer.render(scene)` after another (what a script did before).
 - `animate FORMAT`: vkparallax.animate.animate(clip, material, file, renderer=...) -- what
   the command runs, minus process start and device creation; FORMAT in mp4 (H.264
-  veryfast, the default), frames (a PNG folder), webp, null (the threads and queues with a
-  sink that drops each frame: the pipeline's own cost).
+  ultrafast, the default; mp4@medium etc. for another x264 preset), frames (a PNG folder),
+  webp, null (the threads and queues with a sink that drops each frame: their own cost).
 - `encode-only FORMAT`: the same sink fed frames rendered beforehand (8 distinct, cycled):
   the encoder's ceiling without the renderer.
 
@@ -24,7 +24,7 @@ encoder's cost shows.
 
     PYTHONPATH=. python tools/animate_bench.py           # lavapipe: 800x600 and 1920x1080
     PYTHONPATH=. python tools/animate_bench.py --device gpu --sizes 1920x1080,3840x2160 --frames 240
-    ... --formats mp4,mp4@ultrafast,frames,null --rounds 5 --json animate_bench.json
+    ... --formats mp4,mp4@veryfast,frames,null --rounds 5 --json animate_bench.json
 """
 
 from __future__ import annotations

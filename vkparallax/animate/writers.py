@@ -56,7 +56,12 @@ ENCODER_PRESETS = (
 """--encoder-preset: x264's speed/size trade-off names; VP9 maps them to cpu-used 8..0."""
 DEFAULT_CRF = {"mp4": 18, "webm": 24}
 CRF_MAX = {"mp4": 51, "webm": 63}
-DEFAULT_ENCODER_PRESET = "veryfast"
+DEFAULT_ENCODER_PRESET = "ultrafast"
+"""The encoder competes with lavapipe for the same cores: measured on the 2-core machine
+(800x600 and 1920x1080, tools/animate_bench.py), x264 costs ~13% of the renderer's CPU time
+per frame at ultrafast, ~35% at veryfast, ~60% at medium; ultrafast files are ~2.5x larger
+at the same crf (and no worse: a little higher PSNR). --encoder-preset medium for small
+files."""
 GIF_FPS_MAX = 50.0
 PNG_LEVEL = 1
 """zlib level of folder frames and APNG: level 1 is about twice as fast as Pillow's default

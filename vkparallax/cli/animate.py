@@ -98,7 +98,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=ENCODER_PRESETS,
         default=None,
         metavar="NAME",
-        help="x264 speed vs size: " + ", ".join(ENCODER_PRESETS) + " (default veryfast; VP9: "
+        help="x264 speed vs size: "
+        + ", ".join(ENCODER_PRESETS)
+        + " (default ultrafast: the fastest, ~2.5x the size of medium; VP9: "
         "cpu-used 8..0)",
     )
     e.add_argument(
