@@ -280,3 +280,12 @@ def test_unreadable_and_invalid_files(tmp_path):
         load(other)
     with pytest.raises(UsageError, match="end at time 0"):
         kt({"keyframes": [{"time": 0, "mode": 1}]}, fps=30, frames=None)
+
+
+def test_caption_fields_that_may_be_none_format_as_a_dash():
+    tl = Timeline.still(BASE, 2, 30.0, "step {step_size:.3f} h {height_scale:.2f} n {step}")
+    assert tl.caption(0) == "step - h 0.06 n auto"
+    tl = Timeline.still(BASE.replace(step_size=0.125), 1, 30.0, "{step_size:.3f} 1/{step}")
+    assert tl.caption(0) == "0.125 1/8"
+    with pytest.raises(UsageError, match="Unknown format code 's'"):
+        Timeline.still(BASE, 1, 30.0, "{mode:s}")  # an int with a text format: before frame 0

@@ -31,6 +31,9 @@ def caption_fields(scene: Scene, k: int, count: int, fps: float, ms: float | Non
     """The names a caption template may use: frame (0-based), frames, time (s), ms (the
     frame's measured time), step (1/n as n, or 'auto'), and every Scene field."""
     fields: dict[str, object] = {name: getattr(scene, name) for name in DEFAULTS}
+    for name, v in fields.items():
+        if v is None:  # step_size of the view-angle count: '-' whatever the format spec
+            fields[name] = _Missing()
     fields.update(
         frame=k,
         frames=count,
@@ -125,6 +128,12 @@ class Timeline:
                 )
         for c in set(caps) - {None}:
             check_template(c)
+        for k, c in enumerate(caps):  # every frame's text, before any frame is rendered
+            if c is not None:
+                try:
+                    self.caption(k, 1.0)
+                except (ValueError, TypeError, IndexError, AttributeError, KeyError) as e:
+                    raise UsageError(f"bad value caption {c!r}: frame {k}: {e}") from None
 
     @classmethod
     def still(cls, scene: Scene, count: int, fps: float, caption: str | None = None) -> Timeline:
