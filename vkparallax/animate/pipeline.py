@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import captions
-from .writers import Sink, _NoFrames
+from .sink import NoFrames, Sink
 
 _END, _ABORT = object(), object()
 
@@ -76,7 +76,7 @@ class FrameStream:
     def _write(self) -> None:
         try:
             self.sink.run(self._items())
-        except _NoFrames:
+        except NoFrames:
             self.no_frames = True
         except _Aborted:
             pass
