@@ -108,16 +108,17 @@ class FrameStream:
     def put(
         self, index: int, rgba: np.ndarray, caption: str | None = None, t: float | None = None
     ) -> None:
-        """Queue frame `index` (caption drawn on the pool; `t`: its time, for sinks that
-        take timestamps). Blocks while the queue is full; raises the writer's error."""
+        """Queue frame `index` (caption drawn into it on the pool: the array is the stream's
+        from now on; `t`: its time, for sinks that take timestamps). Blocks while the queue is
+        full; raises the writer's error."""
         fut: Future = self._pool.submit(self._prepare, rgba, index, caption, t)
         self._put((index, fut))
 
     def _prepare(
         self, rgba: np.ndarray, index: int, caption: str | None, t: float | None
     ) -> object:
-        if caption:
-            rgba = captions.draw(rgba, caption)
+        if caption:  # into the frame itself: put() hands the frame over to the stream
+            rgba = captions.draw(rgba, caption, inplace=True)
         return self.sink.prepare(rgba, index, t)
 
     def close(self) -> int:

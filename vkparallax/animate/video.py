@@ -93,7 +93,8 @@ class VideoSink(Sink):
         if self.kind == "gif":
             frame = _pal8_frame(a)
         else:
-            frame = _frame_of(as_rgba(a))
+            # no copy: the frame reads the array (it lives until reformat returns)
+            frame = av.VideoFrame.from_numpy_buffer(np.ascontiguousarray(as_rgba(a)), "rgba")
             if self.kind == "webp":
                 frame = frame.reformat(format="bgra")
             else:
@@ -159,19 +160,6 @@ class VideoSink(Sink):
         if not self.count:
             # PyAV writes nothing before the first packet: an empty clip is no file
             raise NoFrames
-
-
-def _frame_of(rgba: np.ndarray) -> object:
-    """An rgba VideoFrame holding a copy of `rgba`: one copy into the plane (from_ndarray is
-    several times slower, measured at 1920x1080)."""
-    import av
-
-    h, w = rgba.shape[:2]
-    frame = av.VideoFrame(w, h, "rgba")
-    plane = frame.planes[0]
-    view = np.frombuffer(plane, np.uint8).reshape(h, plane.line_size)
-    view[:, : w * 4] = rgba.reshape(h, w * 4)
-    return frame
 
 
 def _pal8_frame(a: np.ndarray) -> object:
