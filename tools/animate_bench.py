@@ -20,7 +20,9 @@ rounds, each ratio the median of the per-round ratios:
 
 CPU ms/frame is the process's CPU time (getrusage: lavapipe's threads, the encoder's and
 ours) per frame: on lavapipe renderer and encoder share the same cores, so that is where an
-encoder's cost shows.
+encoder's cost shows, and "x render-only by CPU" (render-only's CPU per frame over the
+mode's) is the frames/s ratio a machine would see whose cores the renderer alone already
+fills -- unlike wall-clock ratios it holds still while other jobs load a shared machine.
 
     PYTHONPATH=. python tools/animate_bench.py           # lavapipe: 800x600 and 1920x1080
     PYTHONPATH=. python tools/animate_bench.py --device gpu --sizes 1920x1080,3840x2160 --frames 240
@@ -142,6 +144,9 @@ def bench_size(
             "fps": statistics.median(x[m]["fps"] for x in rounds),
             "cpu_ms": statistics.median(x[m]["cpu_ms"] for x in rounds),
             "ratio": statistics.median(x[m]["fps"] / x["render-only"]["fps"] for x in rounds),
+            "cpu_ratio": statistics.median(
+                x["render-only"]["cpu_ms"] / x[m]["cpu_ms"] for x in rounds
+            ),
             "fps_all": [round(x[m]["fps"], 2) for x in rounds],
         }
     t = r.last_timing
@@ -175,9 +180,15 @@ def main() -> int:
             res = bench_size(r, material, size, args)
             results.append(res)
             print(f"\n{res['size']}  (GPU ms/frame, last: {res['gpu_ms_last'] or 0:.2f})")
-            print(f"  {'mode':<26} {'frames/s':>9} {'x render-only':>14} {'CPU ms/frame':>13}")
+            print(
+                f"  {'mode':<26} {'frames/s':>9} {'x render-only':>14} {'CPU ms/frame':>13} "
+                f"{'x render-only by CPU':>21}"
+            )
             for m, v in res["modes"].items():
-                print(f"  {m:<26} {v['fps']:>9.2f} {v['ratio']:>14.2f} {v['cpu_ms']:>13.1f}")
+                print(
+                    f"  {m:<26} {v['fps']:>9.2f} {v['ratio']:>14.2f} {v['cpu_ms']:>13.1f} "
+                    f"{v['cpu_ratio']:>21.2f}"
+                )
             sys.stdout.flush()
         device = r.device_name
     if args.json is not None:

@@ -58,8 +58,7 @@ class FrameStream:
         self._queue: queue.Queue = queue.Queue(maxsize=n + 2)
         self.error: BaseException | None = None
         self.no_frames = False
-        self._ended = False  # no more frames will be put
-        self._end_sent = False
+        self._end_sent = False  # _END (or _ABORT) is in the queue
         self._thread = threading.Thread(target=self._write, name="vkparallax-writer", daemon=True)
         self._thread.start()
 
@@ -125,7 +124,6 @@ class FrameStream:
         """No more frames: wait until the sink has written them and finished the file.
         Returns the frames stored; raises the writer's error. Safe to call again (after an
         interrupt hit the wait)."""
-        self._ended = True
         if not self._end_sent:
             self._put(_END)
             self._end_sent = True
