@@ -1,10 +1,12 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// vkparallax: one invocation per pixel. The host lists the tiles that the quad covers (rows of
-// pixels whose rays can meet it) and clears the image to the background first, so pixels off
-// the quad cost nothing: lavapipe runs every line of a shader for every lane, an early return
-// saves nothing. Each work group is one tile; the tile shape is a specialization constant, and
-// so are the feature flags and the marching method (dead code is removed before the JIT).
+// vkparallax: one invocation per pixel. The host lists the row segments of SEG_WIDTH pixels
+// that cover the quad (per row, the exact interval of pixels whose rays can meet it) and fills
+// the output with the background where it must, so pixels off the quad cost nothing: lavapipe
+// runs every line of a shader for every lane, an early return saves nothing. A segment is one
+// 8-lane subgroup on lavapipe; a work group runs local_size / SEG_WIDTH segments. Pixels go as
+// packed RGBA8 straight into the buffer the host reads (no image, no copy). The feature flags
+// and the marching method are specialization constants (dead code is removed before the JIT).
 
 #include "params.glsl"
 #include "sampling.glsl"
@@ -21,11 +23,20 @@
 #include "march_shadow.glsl"
 #include "shade.glsl"
 
-layout(local_size_x_id = SPEC_TILE_W, local_size_y_id = SPEC_TILE_H) in;
+layout(local_size_x_id = SPEC_LOCAL) in;  // RENDER_LOCAL / PIXELS
+layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
-layout(set = 0, binding = 4, rgba8) uniform writeonly image2D out_image;
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D aux_image;
-layout(std430, set = 0, binding = 6) readonly buffer Tiles { ivec2 tile_origin[]; };
+layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
+layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+// The two dispatch lists of glsl/classify.comp: F_MAG's from the front, the other's from the
+// back of seg[].
+layout(std430, set = 0, binding = 6) readonly buffer Lists {
+    uint n_mag;
+    uint n_rest;
+    uint total;
+    uint lists_pad;
+    ivec2 seg[];
+};
 
 // SPEC §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
 // over the full depth: n = ceil(1 / step_size) with a fixed step; else, with --samples-from
@@ -56,21 +67,14 @@ float march(vec2 uv0, vec2 offset_max, float ez, int n, float lod, bool live) {
     return march_pom(uv0, offset_max, n, lod);
 }
 
-void main() {
-    P = params_block.params;  // before any branch: see params.glsl
-    ivec2 pix = tile_origin[gl_WorkGroupID.x] + ivec2(gl_LocalInvocationID.xy);
+// One pixel: dx, dy and ok are its quad's ray differentials (camera.glsl).
+void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
     vec2 xy = vec2(pix) + 0.5;
     vec2 uv0;
     bool hit = plane_uv(xy, uv0) && all(greaterThanEqual(uv0, vec2(0.0)))
         && all(lessThanEqual(uv0, vec2(P.tiling))) && pix.x < P.width && pix.y < P.height;
-    if (!hit) return;  // the background was cleared in
-
-    // Ray differentials: where the neighbouring pixels' rays meet the plane.
-    vec2 uvx, uvy;
-    bool okx = plane_uv(xy + vec2(1.0, 0.0), uvx);
-    bool oky = plane_uv(xy + vec2(0.0, 1.0), uvy);
-    vec2 dx = uvx - uv0, dy = uvy - uv0;
-    bool ok = okx && oky;
+    if (!hit) return;  // the background is there already
+    uint idx = uint(pix.y * P.width + pix.x);
 
     vec3 ew = normalize(P.eye - plane_point(uv0));
     vec3 e = vec3(ew.x, ew.z, ew.y);  // tangent space: T = +x, B = +z, N = +y
@@ -78,8 +82,12 @@ void main() {
     float f = 0.0;
     vec2 uv = uv0;
     float vis = 1.0;
+    // F_MAG: every pixel's LOD is <= 0 (classify.comp, which also needs lod_threshold >= 1):
+    // the level-0 views ignore it and the LOD fade is 0, so only --samples-from footprint
+    // still needs it.
+    bool need_lod = !has(F_MAG) || has(F_SAMPLES_FOOTPRINT);
+    float lod_h = !need_lod ? -1.0 : ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
     if (has(F_PARALLAX)) {
-        float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
         vec2 offset_max = -e.xy / e.z * P.height_scale;
         // LOD fade (Tatarchuk): full parallax up to lod_threshold - 1, then a linear blend to
         // the plane point (bump mapping) at lod_threshold; past it no march at all.
@@ -95,18 +103,40 @@ void main() {
             vis = mix(shadow_visibility(uv, h0, l, nl, lod_h, has(F_SHADOW_SOFT)), 1.0, fade);
         }
         // --silhouette: a ray that leaves the quad's texture range before its hit is a miss.
+        // (Written as background: the host fills only pixels off the quad.)
         if (has(F_SILHOUETTE)
-            && (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(P.tiling))))) return;
+            && (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(P.tiling))))) {
+            pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
+            if (has(F_AUX)) aux[idx] = vec4(0.0);
+            return;
+        }
     }
 
-    float lod_c = ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
-    vec3 albedo = textureLod(color_map, uv, lod_c).rgb;
+    float lod_c = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
+    vec3 albedo = color_at(uv, lod_c);
     vec3 ns = vec3(0.0, 0.0, 1.0);
     if (has(F_BUMP)) {
-        float lod_n = ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
-        ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
+        float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
+        ns = normal_at(uv, lod_n);
     }
     vec3 c = shade(albedo, ns, P.light, e, vis);
-    imageStore(out_image, pix, vec4(clamp(c, 0.0, 1.0), 1.0));
-    if (has(F_AUX)) imageStore(aux_image, pix, vec4(uv, f * P.height_scale, 1.0));
+    pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
+    if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0);
+}
+
+// PIXELS pixels per invocation, side by side in one 2x2 quad (segments start at even x), so
+// they share the ray differentials and, without a march, the invocation's fixed cost:
+// PIXELS = 2 for modes without parallax (the renderer's choice, docs/performance.md).
+void main() {
+    P = params_block.params;  // before any branch: see params.glsl
+    uint i = gl_LocalInvocationIndex * uint(PIXELS);  // the group's pixel, 0..RENDER_LOCAL-1
+    uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
+    ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
+    if (has(F_MAG) && k < n_mag) s = seg[k];
+    if (!has(F_MAG) && k < n_rest) s = seg[total - 1u - k];
+    ivec2 pix = s + ivec2(i % SEG_WIDTH, 0);
+    vec2 dx, dy;
+    bool ok = quad_differentials(pix, dx, dy);
+    shade_pixel(pix, dx, dy, ok);
+    if (PIXELS == 2) shade_pixel(pix + ivec2(1, 0), dx, dy, ok);
 }
