@@ -133,7 +133,9 @@ class FrameStream:
         return self.sink.count
 
     def abort(self) -> None:
-        """Failure: the writer drops the output; waits for it."""
+        """Failure: the writer drops the output; waits for it (a stop signal meanwhile waits
+        too: a writer left running would leave its temp file behind)."""
+        stopped: BaseException | None = None
         with sigint_ignored():
             for fut in self._pending_futures():
                 fut.cancel()
@@ -141,8 +143,14 @@ class FrameStream:
                 self._end_sent = True
                 with contextlib.suppress(Exception):
                     self._put(_ABORT)
-            self._thread.join()
+            while self._thread.is_alive():
+                try:
+                    self._thread.join()
+                except KeyboardInterrupt as e:  # SIGTERM/SIGHUP: removed first, then raised
+                    stopped = stopped or e
             self._pool.shutdown(wait=True, cancel_futures=True)
+        if stopped is not None:
+            raise stopped
 
     def _pending_futures(self) -> list[Future]:
         out = []
