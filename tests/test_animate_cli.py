@@ -366,16 +366,3 @@ def test_animate_takes_every_scene_and_device_flag_of_render():
         assert animate[a.dest].option_strings == a.option_strings, a.dest
         assert animate[a.dest].default == a.default, a.dest
     assert os.environ.get("VKPARALLAX_NO_SUCH") is None
-
-
-def test_on_lavapipe_the_encoder_keeps_to_one_thread(tmp_path, renderer, materials):
-    from vkparallax.animate import animate, plan, preset
-    from vkparallax.scene import resolve
-
-    m = materials["bricks"]
-    clip = preset("orbit", resolve({"width": 64, "height": 48}, m), frames=3)
-    sink, todo = plan(clip, tmp_path / "a.mp4")
-    assert sink.encoder_threads is None  # FFmpeg's choice until it is known where we render
-    result = animate(clip, m, tmp_path / "a.mp4", renderer=renderer, planned=(sink, todo))
-    assert result.frames == 3 and len(decoded(tmp_path / "a.mp4")) == 3
-    assert sink.encoder_threads == (1 if renderer.ctx.info.type == "cpu" else None)

@@ -134,8 +134,6 @@ def bench_size(
                     )
             with tempfile.TemporaryDirectory(dir=args.tmp) as d:
                 sink = sink_for(fmt, Path(d), size, clip.fps, n)
-                if r.ctx.info.type == "cpu":
-                    sink.share_cpu()  # as animate does on lavapipe
                 cycled = ((k, stills[k % len(stills)], clip.caption(k), None) for k in range(n))
                 one[f"encode-only {fmt}"] = timed(lambda s=sink, c=cycled: run(c, s, total=n), n)
         rounds.append(one)

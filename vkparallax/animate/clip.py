@@ -59,21 +59,6 @@ def _reference_frames(
         yield k, rgba, timeline.caption(k, (time.perf_counter() - t0) * 1e3), None
 
 
-def _render(
-    timeline: Timeline,
-    todo: list[int],
-    material: object,
-    renderer: object,
-    sink: Sink,
-    progress: object,
-    workers: int | None,
-) -> Result:
-    if renderer.ctx.info.type == "cpu":  # type: ignore[attr-defined]
-        sink.share_cpu()  # lavapipe: the encoder's threads would take the renderer's cores
-    frames = _vulkan_frames(timeline, todo, material, renderer)
-    return run(frames, sink, total=len(timeline), progress=progress, workers=workers)
-
-
 def animate(
     timeline: Timeline,
     material: object,
@@ -101,7 +86,6 @@ def animate(
         if not todo:
             return Result(0, len(timeline), None, 0.0, 0)
         if backend == "reference":
-            sink.share_cpu()  # numpy renders on these cores too
             return run(
                 _reference_frames(timeline, todo, material),
                 sink,
@@ -112,11 +96,13 @@ def animate(
         if backend != "vulkan":
             raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
         if renderer is not None:
-            return _render(timeline, todo, material, renderer, sink, update, workers)
+            frames = _vulkan_frames(timeline, todo, material, renderer)
+            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
         from ..render import Renderer
 
         with Renderer(device, validate=validate) as r:
-            return _render(timeline, todo, material, r, sink, update, workers)
+            frames = _vulkan_frames(timeline, todo, material, r)
+            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
     finally:
         if bar is not None:
             bar.close()

@@ -19,17 +19,14 @@ NOMINAL_FPS = 60.0
 
 
 class Recorder:
-    """Frames of one size to `path` (.mp4) with their presentation times; `share_cpu`: the
-    renderer runs on the CPU (lavapipe)."""
+    """Frames of one size to `path` (.mp4) with their presentation times."""
 
-    def __init__(self, path: Path, size: tuple[int, int], *, share_cpu: bool = False) -> None:
+    def __init__(self, path: Path, size: tuple[int, int]) -> None:
         w, h = size[0] - size[0] % 2, size[1] - size[1] % 2
         if w < 2 or h < 2:
             raise ValueError(f"Recorder: a {size[0]}x{size[1]} window is too small to record")
         self.path, self.window_size, self.size = Path(path), tuple(size), (w, h)
         self.sink = make_sink(path, (w, h), NOMINAL_FPS, timestamps=True)
-        if share_cpu:  # the window renders on lavapipe: one encoder thread (Sink.share_cpu)
-            self.sink.share_cpu()
         self._stream = FrameStream(self.sink, workers=1)
         self._t0: float | None = None
         self.frames = 0

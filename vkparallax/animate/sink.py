@@ -35,10 +35,6 @@ class Sink:
     def description(self) -> str:
         return self.kind
 
-    def share_cpu(self) -> None:
-        """The renderer runs on these same cores (lavapipe): spend no CPU on encoder
-        threads that would only take it from the renderer (a no-op for most sinks)."""
-
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
         raise NotImplementedError
 

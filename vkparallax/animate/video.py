@@ -69,13 +69,6 @@ class VideoSink(Sink):
                 kind, 1 / rate
             )
         self._last_pts = -1
-        self.encoder_threads: int | None = None  # None: FFmpeg's choice (one per core)
-
-    def share_cpu(self) -> None:
-        """One encoder thread: x264's frame threads cost CPU of their own (1080p ultrafast
-        on 2 cores: 15.6 ms per frame with its 3 threads, 9.7 with one), and on lavapipe
-        every core is already rendering."""
-        self.encoder_threads = 1
 
     @property
     def description(self) -> str:
@@ -127,8 +120,6 @@ class VideoSink(Sink):
             opts = {}
         s = container.add_stream(CODECS[kind], rate=self.rate, options=opts)  # type: ignore[attr-defined]
         s.width, s.height = w, h
-        if self.encoder_threads is not None:
-            s.codec_context.thread_count = self.encoder_threads
         s.pix_fmt = {"gif": "pal8", "webp": "bgra"}.get(kind, "yuv420p")
         s.codec_context.time_base = self.time_base
         if kind in ("gif", "webp") or self.timestamps:

@@ -310,7 +310,7 @@ class _View:
             from ..animate.record import Recorder
 
             path = next_shot(self.opts.screenshot_dir, ".mp4")
-            self.recorder = Recorder(path, self.sc.extent, share_cpu=self.ctx.info.type == "cpu")
+            self.recorder = Recorder(path, self.sc.extent)
             w, h = self.recorder.size
             _say(f"recording {path} ({w}x{h}); V stops")
         self.window.set_title(self._title())
