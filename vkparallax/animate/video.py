@@ -34,10 +34,10 @@ ENCODER_PRESETS = (
 DEFAULT_CRF = {"mp4": 18, "webm": 24}
 CRF_MAX = {"mp4": 51, "webm": 63}
 DEFAULT_ENCODER_PRESET = "ultrafast"
-"""The encoder competes with lavapipe for the same cores: measured on the 2-core machine
-(800x600 and 1920x1080, tools/animate_bench.py), x264 costs ~13% of the renderer's CPU time
-per frame at ultrafast, ~35% at veryfast, ~60% at medium; ultrafast files are ~2.5x larger
-at the same crf (and no worse: a little higher PSNR). --encoder-preset medium for small
+"""On lavapipe the encoder competes with the renderer for the same cores: its CPU per frame
+(tools/animate_bench.py, encode-only) is 16% of the renderer's at 800x600 and 24% at 1080p
+with ultrafast, 47% and 70% with veryfast. ultrafast files are ~2.5x larger than veryfast's
+at the same crf (and no worse: a little higher PSNR); --encoder-preset medium for small
 files."""
 
 
