@@ -7,6 +7,7 @@ its sweep). And numbers and vectors may start with a minus sign after a space.""
 from __future__ import annotations
 
 import argparse
+import json
 
 import pytest
 
@@ -175,6 +176,21 @@ def _bench_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     return [p.scene(b.base(mats[p.material])) for p in expand(cfg)]
 
 
+def _batch_scenes(argv: list[str], monkeypatch) -> list[Scene]:
+    """The scenes a batch worker would render for a job with these flags (a jobs file read,
+    the job prepared and its material and scenes made by the worker's own functions)."""
+    import shlex
+
+    from vkparallax.batch import load_jobs
+    from vkparallax.batch.prepare import prepare
+    from vkparallax.batch.worker import job_material, job_scenes
+
+    jobs = monkeypatch.tmp / "jobs.toml"
+    jobs.write_text(f'[[job]]\noutput = "x.png"\nflags = {json.dumps(shlex.join(argv))}\n')
+    item = prepare(load_jobs(jobs).jobs[0], monkeypatch.tmp / "out")
+    return job_scenes(item, job_material(item.material))
+
+
 def _serve_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     """The scene a new page of `vkparallax serve` starts from."""
     from vkparallax.cli import serve
@@ -187,6 +203,7 @@ COMMANDS = {
     "render": _render_scenes,
     "view": _view_scenes,
     "bench": _bench_scenes,
+    "batch": _batch_scenes,
     "serve": _serve_scenes,
 }
 """Command -> (argv, monkeypatch) -> the scenes it would render. New commands that take
@@ -268,8 +285,13 @@ NEGATIVE = [
 @pytest.mark.parametrize("cmd", sorted(COMMANDS))
 @pytest.mark.parametrize("flag, text, want", NEGATIVE, ids=[f"{f} {t}" for f, t, _ in NEGATIVE])
 def test_negative_numbers_after_a_space(cmd, flag, text, want):
-    extra = ["-o", "x.png"] if cmd == "render" else []
-    args = _parse(cmd, [*extra, flag, text])
+    if cmd == "batch":  # batch's scene flags are its jobs' flags
+        from vkparallax.batch.jobflags import parse
+
+        args = parse([flag, text])
+    else:
+        extra = ["-o", "x.png"] if cmd == "render" else []
+        args = _parse(cmd, [*extra, flag, text])
     field, value = want
     assert getattr(args, field) == pytest.approx(value)
 
