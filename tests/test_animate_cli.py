@@ -287,7 +287,13 @@ def start(tmp_path: Path, out: str, *extra: str) -> subprocess.Popen:
     # validation off here: the in-process tests check it; this is about the process and files
     env = {k: v for k, v in os.environ.items() if k != "VKPARALLAX_VALIDATE"}
     return subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        # SIGINT may be inherited as ignored (a background job in CI): give the child the default
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
