@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import UsageError
 from .pipeline import Result, progress_bar, run
-from .timeline import Timeline
+from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, Sink, make_sink
 
 
@@ -36,19 +36,38 @@ def plan(
     return sink, todo
 
 
+class _Times:
+    """The rendered frames' GPU and host times, summed (Result.gpu_ms / frame_ms)."""
+
+    def __init__(self) -> None:
+        self.gpu: float | None = 0.0
+        self.wall = 0.0
+
+    def add(self, gpu: float | None, wall: float) -> None:
+        self.gpu = None if gpu is None or self.gpu is None else self.gpu + gpu
+        self.wall += wall
+
+    def fill(self, result: Result) -> Result:
+        result.gpu_ms = self.gpu if result.rendered else None
+        result.frame_ms = self.wall if result.rendered else None
+        return result
+
+
 def _vulkan_frames(
-    timeline: Timeline, todo: list[int], material: object, renderer: object
+    timeline: Timeline, todo: list[int], material: object, renderer: object, times: _Times
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     scenes = [timeline[k] for k in todo]
     with contextlib.closing(renderer.frames(scenes, material)) as frames:  # type: ignore[attr-defined]
         for k, rgba in zip(todo, frames, strict=True):
             timing = renderer.last_timing  # type: ignore[attr-defined]
             ms = None if timing is None else (timing.gpu_ms if timing.gpu_ms else timing.wall_ms)
+            if timing is not None:
+                times.add(timing.gpu_ms, timing.wall_ms)
             yield k, rgba, timeline.caption(k, ms), None
 
 
 def _reference_frames(
-    timeline: Timeline, todo: list[int], material: object
+    timeline: Timeline, todo: list[int], material: object, times: _Times
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     from .. import reference
 
@@ -56,11 +75,13 @@ def _reference_frames(
         s = timeline[k]
         t0 = time.perf_counter()
         rgba = reference.render(s, material, method=s.method, progress=None).image
-        yield k, rgba, timeline.caption(k, (time.perf_counter() - t0) * 1e3), None
+        ms = (time.perf_counter() - t0) * 1e3
+        times.add(None, ms)
+        yield k, rgba, timeline.caption(k, ms), None
 
 
 def animate(
-    timeline: Timeline,
+    timeline: Timeline | TimelinePart,
     material: object,
     output: str | Path,
     *,
@@ -76,33 +97,39 @@ def animate(
 ) -> Result:
     """Render `timeline` with `material` into `output`. Uses `renderer` if given, else opens
     one on `device` (backend 'reference': the numpy renderer, no Vulkan). A stop signal
-    finishes the file with the frames done (Result.stopped says which)."""
+    finishes the file with the frames done (Result.stopped says which). A TimelinePart with
+    `planned` renders frames of a clip that lie in the part (a batch chunk)."""
     sink, todo = planned or plan(timeline, output, encoding, resume=resume)
     bar = progress_bar(len(timeline), quiet=quiet)
     if bar is not None and len(todo) < len(timeline):
         bar.update(len(timeline) - len(todo))
     update = bar.update if bar is not None else None
+    times = _Times()
     try:
         if not todo:
             return Result(0, len(timeline), None, 0.0, 0)
         if backend == "reference":
-            return run(
-                _reference_frames(timeline, todo, material),
-                sink,
-                total=len(timeline),
-                progress=update,
-                workers=workers,
+            return times.fill(
+                run(
+                    _reference_frames(timeline, todo, material, times),
+                    sink,
+                    total=len(timeline),
+                    progress=update,
+                    workers=workers,
+                )
             )
         if backend != "vulkan":
             raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
         if renderer is not None:
-            frames = _vulkan_frames(timeline, todo, material, renderer)
-            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
+            frames = _vulkan_frames(timeline, todo, material, renderer, times)
+            res = run(frames, sink, total=len(timeline), progress=update, workers=workers)
+            return times.fill(res)
         from ..render import Renderer
 
         with Renderer(device, validate=validate) as r:
-            frames = _vulkan_frames(timeline, todo, material, r)
-            return run(frames, sink, total=len(timeline), progress=update, workers=workers)
+            frames = _vulkan_frames(timeline, todo, material, r, times)
+            res = run(frames, sink, total=len(timeline), progress=update, workers=workers)
+            return times.fill(res)
     finally:
         if bar is not None:
             bar.close()

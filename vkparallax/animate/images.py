@@ -64,6 +64,16 @@ class ApngSink(Sink):
         atomic_write(self.path, save)
 
 
+def frame_digits(total: int) -> int:
+    """Digits of a folder's frame numbers: 5, or more for clips of 100000 frames or more."""
+    return max(5, len(str(max(0, total - 1))))
+
+
+def frame_name(index: int, total: int) -> str:
+    """The file name of frame `index` of a clip of `total` frames: frame_00042.png."""
+    return f"frame_{index:0{frame_digits(total)}d}.png"
+
+
 class FolderSink(Sink):
     """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist)."""
 
@@ -79,7 +89,8 @@ class FolderSink(Sink):
         target = folder if folder.exists() else parent
         if not os.access(target, os.W_OK | os.X_OK):
             raise UsageError(f"cannot write --output {folder}: folder {target} is not writable")
-        self.digits = max(5, len(str(max(0, total - 1))))
+        self.total = total
+        self.digits = frame_digits(total)
         self.written: list[Path] = []
         self.created = False
 
@@ -88,7 +99,7 @@ class FolderSink(Sink):
         return "PNG frames"
 
     def frame_path(self, index: int) -> Path:
-        return self.path / f"frame_{index:0{self.digits}d}.png"
+        return self.path / frame_name(index, self.total)
 
     def existing(self, total: int) -> set[int]:
         """Frames already in the folder (for --resume): files that open as PNGs of the

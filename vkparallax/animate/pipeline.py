@@ -197,6 +197,10 @@ class Result:
     seconds: float
     rendered: int
     no_file: bool = False
+    gpu_ms: float | None = None
+    """Sum of the rendered frames' GPU times (timestamp queries; None where unmeasured)."""
+    frame_ms: float | None = None
+    """Sum of the rendered frames' host frame times (animate.animate fills both)."""
 
     @property
     def fps(self) -> float:

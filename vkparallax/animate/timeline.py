@@ -172,12 +172,76 @@ class Timeline:
 
     def caption(self, k: int, ms: float | None = None) -> str | None:
         """Frame k's caption text, its template filled in (ms: the frame's measured time)."""
-        template = self.captions[k]
-        if template is None:
-            return None
-        fields = caption_fields(self.scenes[k], k, len(self.scenes), self.fps, ms)
-        return template.format(**fields)
+        return _caption(self.captions[k], self.scenes[k], k, len(self.scenes), self.fps, ms)
 
     @property
     def has_captions(self) -> bool:
         return any(c is not None for c in self.captions)
+
+    def part(self, start: int, stop: int) -> TimelinePart:
+        """Frames [start, stop) of the clip, keeping their place in it (see TimelinePart)."""
+        if not 0 <= start < stop <= len(self.scenes):
+            raise ValueError(f"Timeline.part({start}, {stop}) of a clip of {len(self)} frames")
+        return TimelinePart(
+            self.scenes[start:stop],
+            self.captions[start:stop],
+            self.fps,
+            start,
+            len(self),
+            self.name,
+        )
+
+
+def _caption(
+    template: str | None, scene: Scene, k: int, count: int, fps: float, ms: float | None
+) -> str | None:
+    if template is None:
+        return None
+    return template.format(**caption_fields(scene, k, count, fps, ms))
+
+
+@dataclass(frozen=True)
+class TimelinePart:
+    """Frames [start, start + len(scenes)) of a clip of `total` frames: what one chunk of a
+    batch animate job renders (vkparallax.batch), small to ship to a worker. It answers as
+    the whole Timeline does for its own frames -- `part[k]` and `part.caption(k, ms)` take
+    the clip's frame number k, `len(part)` is the clip's length, so a caption's {frame} and
+    {frames} are the clip's -- so `animate.animate(part, ..., planned=(sink, ks))` renders
+    exactly the frames ks of the whole clip."""
+
+    scenes: tuple[Scene, ...]
+    captions: tuple[str | None, ...]
+    fps: float
+    start: int
+    total: int
+    name: str = ""
+
+    @property
+    def stop(self) -> int:
+        return self.start + len(self.scenes)
+
+    def __len__(self) -> int:
+        return self.total
+
+    def __getitem__(self, k: int) -> Scene:
+        if not self.start <= k < self.stop:
+            raise IndexError(
+                f"frame {k} is not in this part (frames {self.start}..{self.stop - 1})"
+            )
+        return self.scenes[k - self.start]
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.scenes[0].width, self.scenes[0].height
+
+    @property
+    def duration(self) -> float:
+        return self.total / self.fps
+
+    def caption(self, k: int, ms: float | None = None) -> str | None:
+        i = k - self.start
+        if not 0 <= i < len(self.scenes):
+            raise IndexError(
+                f"frame {k} is not in this part (frames {self.start}..{self.stop - 1})"
+            )
+        return _caption(self.captions[i], self.scenes[i], k, self.total, self.fps, ms)

@@ -52,6 +52,7 @@ __all__ = [
     "NoFrames",
     "Sink",
     "VideoSink",
+    "check_encoding",
     "kind_of",
     "make_sink",
 ]
@@ -105,7 +106,7 @@ def make_sink(
     own time (variable frame rate, mp4 only: the view window's recording)."""
     kind = kind_of(path)
     encoding = encoding or Encoding()
-    _check_encoding(kind, encoding, size, fps)
+    check_encoding(kind, encoding, size, fps)
     if kind == "folder":
         return FolderSink(Path(path), size, total or 1)
     real = check_writable(Path(path), "--output")
@@ -114,7 +115,9 @@ def make_sink(
     return VideoSink(kind, real, size, fps, encoding, timestamps=timestamps)
 
 
-def _check_encoding(kind: str, enc: Encoding, size: tuple[int, int], fps: float) -> None:
+def check_encoding(kind: str, enc: Encoding, size: tuple[int, int], fps: float) -> None:
+    """UsageError unless the settings fit the output kind, size and rate (what `make_sink`
+    checks, without touching the file system: batch checks its clips before folders exist)."""
     w, h = size
     if enc.crf is not None:
         if kind not in CRF_MAX:

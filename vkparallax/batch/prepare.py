@@ -6,6 +6,7 @@ all of it for `--resume`. A job whose flags are bad raises JobError and fails al
 
 from __future__ import annotations
 
+import argparse
 import hashlib
 import json
 import os
@@ -42,8 +43,20 @@ class WorkItem:
     attempt: int = 1
     files: dict = field(default_factory=dict)
 
+    @property
+    def label(self) -> str:
+        return self.name
 
-def _absolute(p: Path | str, base: Path) -> str:
+    def remove_temps(self) -> None:
+        """Remove what a killed worker left of this job: its outputs' temp files."""
+        from .executor import remove_temps
+
+        for p in self.outputs:
+            remove_temps(p)
+
+
+def absolute(p: Path | str, base: Path) -> str:
+    """A path of a jobs file, read from the file's folder, made absolute."""
     p = Path(p)
     return str((p if p.is_absolute() else base / p).resolve())
 
@@ -115,12 +128,40 @@ def _fingerprint(path: str) -> list:
     return [path, st.st_size, st.st_mtime_ns]
 
 
-def _plain(v: object) -> object:
+def plain(v: object) -> object:
+    """A flag value as JSON (paths as text, tuples as lists)."""
     if isinstance(v, Path):
         return str(v)
     if isinstance(v, tuple):
-        return [_plain(c) for c in v]
+        return [plain(c) for c in v]
     return v
+
+
+def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict, list[str]]:
+    """A job's parsed flags -> (the scene fields it gave, each checked by the Scene's rule;
+    its material arguments, paths made absolute; the input files loading it reads). Shared
+    by render and animate jobs."""
+    if args.material is not None:
+        args.material = _material_path(args.material, base)
+    for k in ("color", "normal", "height"):
+        if getattr(args, k) is not None:
+            setattr(args, k, absolute(getattr(args, k), base))
+    given = given_scene(args)
+    for name, value in given.items():
+        check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+    material = {k: plain(getattr(args, k)) for k in MATERIAL_ARGS}
+    material["height_scale"] = args.height_scale  # shapes normals derived from --height
+    return given, material, input_files(material)
+
+
+def digest(record: dict) -> str:
+    """The --resume parameter digest of a job's record (version added)."""
+    data = {"version": __version__, **record}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def fingerprints(inputs: list[str] | tuple[str, ...]) -> list:
+    return [_fingerprint(p) for p in inputs]
 
 
 def prepare(job: Job, outdir: Path) -> WorkItem:
@@ -128,15 +169,7 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     if job.error:
         raise JobError(job.error)
     args = parse(job.argv)
-    base = job.base
-    if args.material is not None:
-        args.material = _material_path(args.material, base)
-    for k in ("color", "normal", "height"):
-        if getattr(args, k) is not None:
-            setattr(args, k, _absolute(getattr(args, k), base))
-    given = given_scene(args)
-    for name, value in given.items():
-        check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+    given, material, inputs = scene_and_material(args, job.base)
     outputs = [str((outdir / job.output).resolve())]
     if args.depth_out is not None:
         if args.grid:
@@ -148,19 +181,14 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         if Path(depth).suffix.lower() not in (".png", ".npy"):
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
         outputs.append(str((outdir / depth).resolve()))
-    material = {k: _plain(getattr(args, k)) for k in MATERIAL_ARGS}
-    material["height_scale"] = args.height_scale  # shapes normals derived from --height
-    inputs = input_files(material)
     record = {
-        "version": __version__,
-        "given": {k: _plain(v) for k, v in sorted(given.items())},
+        "given": {k: plain(v) for k, v in sorted(given.items())},
         "material": material,
         "grid": args.grid,
         "backend": args.backend,
         "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],
-        "inputs": [_fingerprint(p) for p in inputs],
+        "inputs": fingerprints(inputs),
     }
-    digest = hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()[:16]
     return WorkItem(
         job=job.index,
         name=job.name,
@@ -171,5 +199,5 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         backend=args.backend,
         depth=args.depth_out is not None,
         inputs=tuple(inputs),
-        params=digest,
+        params=digest(record),
     )

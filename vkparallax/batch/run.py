@@ -16,7 +16,8 @@ from .. import __version__, signals
 from ..errors import UsageError, one_line
 from ..output import check_writable, image_format, save_image
 from . import summary as summary_mod
-from .executor import Executor, cores, remove_temps
+from .clips import Clip, chunk_size, first_frame, frames_in_folder, frames_of, prepare_clip
+from .executor import Executor, cores
 from .jobflags import JobError
 from .prepare import WorkItem, prepare
 from .progress import Progress
@@ -24,6 +25,7 @@ from .schedule import Scheduler
 from .sheet import THUMB, contact_sheet
 from .spec import RESERVED, JobsFile
 from .summary import Journal, Record
+from .worker import job_material
 
 CORES_PER_WORKER = 4
 """Default on lavapipe: one worker per ~4 cores (lavapipe's own threads scale well to about
@@ -47,6 +49,7 @@ class Options:
     sheet_columns: int | None = None
     thumb: int = THUMB
     progress: bool | None = None
+    frames_per_chunk: int | None = None  # animate jobs; None: clips.chunk_size
     on_event: Callable[..., None] | None = field(default=None, repr=False)
 
 
@@ -61,44 +64,89 @@ class BatchResult:
 
 
 # -- planning --------------------------------------------------------------------------------
-def _plan(jobs: JobsFile, opts: Options) -> tuple[list[Record], list[WorkItem]]:
+def _plan(jobs: JobsFile, opts: Options) -> tuple[list[Record], list[WorkItem], list[Clip]]:
     outdir = opts.outdir
     if outdir.exists() and not outdir.is_dir():
         raise UsageError(f"bad value -o {outdir}: it is a file, expected a folder")
-    records, items, planned = [], [], {}
+    records, items, clips, planned = [], [], [], {}
     reserved = {str((outdir / n).resolve()): n for n in RESERVED}
     if opts.contact_sheet is not None:
         image_format(opts.contact_sheet, "--contact-sheet")
         reserved[str(opts.contact_sheet.resolve())] = "--contact-sheet"
+    materials: dict[tuple, object] = {}  # the clips' materials, loaded once while planning
+
+    def load(spec: dict) -> object:
+        key = tuple(sorted(spec.items()))
+        if key not in materials:
+            materials[key] = job_material(spec)
+        return materials[key]
+
     for job in jobs.jobs:
-        rec = Record(job.index, job.name, job.output, flags=list(job.argv))
+        rec = Record(job.index, job.name, job.output, flags=list(job.argv), command=job.command)
         records.append(rec)
+        item: WorkItem | Clip | None = None
         try:
-            item = prepare(job, outdir)
+            item = (
+                prepare_clip(job, outdir, load)
+                if job.command == "animate"
+                else prepare(job, outdir)
+            )
         except JobError as e:
             rec.status, rec.error = "failed", one_line(e)
-            item = None
-        paths = item.outputs if item is not None else (str((outdir / job.output).resolve()),)
+        if isinstance(item, Clip):
+            paths: tuple = (str(item.path),)
+        elif item is not None:
+            paths = item.outputs
+        else:
+            paths = (str((outdir / job.output).resolve()),)
         for p in paths:
             other = planned.get(p) or reserved.get(p)
             if other is not None:
                 raise UsageError(f"duplicate output {p}: job {job.name} and {other}")
             planned[p] = f"job {job.name}"
-        if item is not None:
+        if isinstance(item, Clip):
+            rec.params, rec.frames = item.params, item.total
+            clips.append(item)
+        elif item is not None:
             rec.params = item.params
             items.append(item)
-    return records, items
+    return records, items, clips
 
 
-def _make_folders(outdir: Path, items: list[WorkItem], sheet: Path | None) -> None:
+def _resume_clip(clip: Clip, rec: Record, prev: dict, prev_frames: dict) -> bool:
+    """--resume of an animate job: True when it is done (skipped). A frames folder made by a
+    run of the same parameters keeps the frames that run recorded and that are still whole
+    (clip.kept); a video is done only as a whole."""
+    if not clip.folder:
+        return summary_mod.is_current(prev, rec.output, clip.params, [str(clip.path)])
+    have = frames_in_folder(clip)
+    status, params = prev.get(rec.output, ("", ""))
+    if status in summary_mod.DONE and params == clip.params and len(have) == clip.total:
+        clip.kept = frozenset(have)
+    else:
+        params, ranges = prev_frames.get(rec.output, ("", []))
+        if params == clip.params:
+            clip.kept = frozenset(have & frames_of(ranges))
+    if len(clip.kept) == clip.total:
+        rec.frames_done = clip.ranges()
+        return True
+    return False
+
+
+def _make_folders(outdir: Path, items: list, clips: list[Clip], sheet: Path | None) -> None:
     try:
         outdir.mkdir(parents=True, exist_ok=True)
         for it in items:
             for p in it.outputs:
                 Path(p).parent.mkdir(parents=True, exist_ok=True)
+        for c in clips:  # a frames folder is made here: its chunks all write into it
+            (c.path if c.folder else c.path.parent).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UsageError(f"cannot make the output folder {outdir}: {e.strerror or e}") from None
     check_writable(outdir / summary_mod.SUMMARY_JSON, "-o")
+    for c in clips:
+        if not c.folder:
+            check_writable(c.path, f"output of job {c.name}")
     if sheet is not None:
         check_writable(sheet, "--contact-sheet")
 
@@ -170,19 +218,26 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
         from .cluster import ray_module
 
         ray_module()  # without Ray: say how to install it before anything is made
-    records, items = _plan(jobs, opts)
+    records, items, clips = _plan(jobs, opts)
     by_index = {r.index: r for r in records}
-    todo = items
+    todo, clips_todo = items, clips
     if opts.resume:
         prev = summary_mod.previous(outdir)
-        todo = []
+        prev_frames = summary_mod.previous_frames(outdir)
+        todo, clips_todo = [], []
         for it in items:
             rec = by_index[it.job]
             if summary_mod.is_current(prev, rec.output, it.params, list(it.outputs)):
                 rec.status = "skipped"
             else:
                 todo.append(it)
-    _make_folders(outdir, todo, opts.contact_sheet)
+        for c in clips:
+            if _resume_clip(c, by_index[c.index], prev, prev_frames):
+                by_index[c.index].status = "skipped"
+            else:
+                clips_todo.append(c)
+    _make_folders(outdir, todo, clips_todo, opts.contact_sheet)
+    units = len(todo) + sum(len(c.todo()) for c in clips_todo)  # most items there can be
     failed_early = [r for r in records if r.status == "failed"]
     meta = {
         "vkparallax": __version__,
@@ -198,24 +253,26 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
     try:
         for r in failed_early:
             journal.add(r)
-        if todo and not (opts.fail_fast and failed_early):
+        if units and not (opts.fail_fast and failed_early):
             if opts.ray is not None:
                 from .cluster import connect
 
                 started = connect(opts.ray or None)
-                executor, n, desc = _ray(opts, len(todo), started)
+                executor, n, desc = _ray(opts, units, started)
             else:
-                executor, n, desc = _local(opts, len(todo))
-            progress = Progress(len(todo), n, enabled=opts.progress)
+                executor, n, desc = _local(opts, units)
+            work = _work_items(todo, clips_todo, n, opts.frames_per_chunk)
+            progress = Progress(len(todo) + len(clips_todo), n, enabled=opts.progress)
             sched = Scheduler(
                 executor,
-                todo,
+                work,
                 by_index,
                 retries=opts.retries,
                 fail_fast=opts.fail_fast,
                 progress=progress,
                 journal=journal,
                 on_event=opts.on_event,
+                clips={c.index: c for c in clips_todo},
             )
             sched.run(n)
     except KeyboardInterrupt as e:
@@ -236,13 +293,41 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
             executor.close(kill=interrupted is not None)
         if sched is not None:
             for item in sched.inflight.values():
-                for p in item.outputs:
-                    remove_temps(p)
+                item.remove_temps()
         if started is not None:
             from .cluster import disconnect
 
             disconnect(started)
-    return _finish(jobs, opts, records, meta, desc, sched, journal, interrupted, t0)
+        _end_clips(clips_todo, by_index, journal)
+    return _finish(jobs, opts, records, meta, desc, sched, journal, interrupted, t0, clips)
+
+
+def _work_items(items: list[WorkItem], clips: list[Clip], workers: int, per_chunk: int | None):
+    """Render jobs and clips' chunks, in job order; a video clip gets its temp folder."""
+    by_job: dict[int, list] = {it.job: [it] for it in items}
+    for c in clips:
+        if not c.folder:
+            c.make_temp()
+        by_job[c.index] = c.chunks(chunk_size(len(c.todo()), workers, per_chunk))
+    return [it for job in sorted(by_job) for it in by_job[job]]
+
+
+def _end_clips(clips: list[Clip], records: dict[int, Record], journal: Journal) -> None:
+    """Whatever stopped the batch: a clip whose join finished is ok; an unfinished video
+    leaves nothing (its join and temp folder go); an unfinished frames folder keeps the
+    frames done, recorded for --resume; a failed clip's frames of this run go."""
+    for c in clips:
+        rec = records[c.index]
+        if c.joiner is not None and not c.recorded:
+            c.stop_joiner()
+            if c.joiner.ok:
+                rec.status, rec.error, c.recorded = "ok", "", True
+                journal.add(rec)
+        if c.failed and not c.settled:
+            c.discard()
+        c.remove_temp()
+        if c.folder and not c.recorded:
+            rec.frames_done = c.ranges()
 
 
 def _finish(
@@ -255,6 +340,7 @@ def _finish(
     journal: Journal,
     interrupted: BaseException | None,
     t0: float,
+    clips: list[Clip],
 ) -> BatchResult:
     why = "interrupted" if interrupted is not None else (sched.stopped if sched else None)
     if opts.fail_fast and why is None and any(r.status == "failed" for r in records):
@@ -274,8 +360,16 @@ def _finish(
     jpath, _ = summary_mod.write(opts.outdir, meta, records)
     journal.close(remove=True)
     if opts.contact_sheet is not None and interrupted is None:
+        by_clip = {c.index: c for c in clips}
         entries = [
-            (r.job, opts.outdir / r.output if r.status in summary_mod.DONE else None)
+            (
+                r.job,
+                None
+                if r.status not in summary_mod.DONE
+                else first_frame(by_clip[r.index])
+                if r.index in by_clip
+                else opts.outdir / r.output,
+            )
             for r in records
         ]
         columns = opts.sheet_columns or jobs.columns

@@ -16,7 +16,9 @@ from pathlib import Path
 
 from ..errors import DeviceError, VkParallaxError, one_line
 from ..output import Outputs
-from .executor import Event, Executor, remove_temps
+from .clips import ChunkItem, Clip, runs
+from .executor import Event, Executor
+from .join import Joiner
 from .prepare import WorkItem
 from .progress import Progress
 from .summary import Journal, Record
@@ -68,6 +70,15 @@ class Queue:
         self._groups.clear()
         return out
 
+    def remove(self, job: int) -> None:
+        """Drop every pending item of a job (the chunks of a clip that failed)."""
+        for key in list(self._groups):
+            g = deque(it for it in self._groups[key] if it.job != job)
+            if g:
+                self._groups[key] = g
+            else:
+                del self._groups[key]
+
 
 class Scheduler:
     def __init__(
@@ -81,10 +92,13 @@ class Scheduler:
         progress: Progress,
         journal: Journal,
         on_event: Callable[..., None] | None = None,
+        clips: dict[int, Clip] | None = None,
     ) -> None:
         self.executor = executor
         self.queue = Queue(items)
         self.records = records
+        self.clips = clips or {}
+        self.interrupted = False
         self.retries = retries
         self.fail_fast = fail_fast
         self.progress = progress
@@ -108,10 +122,17 @@ class Scheduler:
         self.executor.start(slots)
         self._alive = set(range(slots))
         self._starting = set(range(slots))
-        while self.inflight or (len(self.queue) and not self.stopped):
+        while True:
+            self._poll_joins()
+            working = self.inflight or (len(self.queue) and not self.stopped)
+            if not working:
+                if not self._joining():
+                    break
+                self._wait_joins(POLL_S)  # only clips' joins left: they run in this process
+                continue
             if not self._alive:
                 self._no_workers()
-                break
+                continue
             if not self._ever_ready and time.monotonic() - self._t0 > START_TIMEOUT_S:
                 raise DeviceError(
                     f"no worker started in {START_TIMEOUT_S:.0f} s ({self.executor.name}: "
@@ -125,6 +146,7 @@ class Scheduler:
     def late(self, events: list[Event]) -> None:
         """Record jobs an interrupt cut short after they finished (Executor.drain)."""
         self.on_event = lambda kind, **kw: None
+        self.interrupted = True
         for ev in events:
             if ev.kind == "done" and ev.slot in self.inflight:
                 self._handle(ev)
@@ -132,9 +154,15 @@ class Scheduler:
     def _no_workers(self) -> None:
         if not self._ever_ready:
             raise DeviceError(f"no worker could start: {self._last_error}")
+        why = f"no worker left ({self._last_error})"
         for item in self.queue.drain():
+            clip = self.clips.get(item.job) if isinstance(item, ChunkItem) else None
+            if clip is not None:
+                if not clip.recorded:
+                    self._clip_failed(clip, why)
+                continue
             rec = self.records[item.job]
-            rec.status, rec.error = "failed", f"no worker left ({self._last_error})"
+            rec.status, rec.error = "failed", why
             self.journal.add(rec)
 
     def _dispatch(self) -> None:
@@ -149,9 +177,11 @@ class Scheduler:
             self._last_key[slot] = key
             busy[key] += 1
             self.inflight[slot] = item
+            if isinstance(item, ChunkItem):
+                self.clips[item.job].running += 1
             self.executor.submit(slot, item)
             attempt = f" (attempt {item.attempt})" if item.attempt > 1 else ""
-            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: {item.name}{attempt}")
+            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: {item.label}{attempt}")
 
     def _handle(self, ev: Event) -> None:
         slot = ev.slot
@@ -170,6 +200,7 @@ class Scheduler:
         elif ev.kind == "begun":
             item = self.inflight.get(slot)
             if item is not None:
+                chunk = {"chunk": item.chunk, "frames": item.span} if self._is_chunk(item) else {}
                 self.on_event(
                     "begun",
                     job=item.name,
@@ -177,14 +208,19 @@ class Scheduler:
                     slot=slot,
                     pid=self.executor.pid(slot),
                     attempt=item.attempt,
+                    **chunk,
                 )
         elif ev.kind == "done":
             # recorded before it leaves `inflight`: an interrupt in between loses nothing
             item = self.inflight[slot]
             res = ev.result
             self.validation_errors += res.validation_errors
+            if self._is_chunk(item):
+                self.clips[item.job].running -= 1
             if res.status == "lost":
                 self._lost(item, f"worker {slot} lost its device: {res.error}")
+            elif self._is_chunk(item):
+                self._chunk_done(item, res, slot)
             else:
                 self._finish(item, res, slot)
             del self.inflight[slot]
@@ -198,8 +234,9 @@ class Scheduler:
             self.progress.worker(slot, "died")
             self.on_event("died", slot=slot, job=item.name if item else None, error=ev.error)
             if item is not None:
-                for p in item.outputs:
-                    remove_temps(p)
+                if self._is_chunk(item):
+                    self.clips[item.job].running -= 1
+                item.remove_temps()
                 self._lost(item, ev.error or "its worker died")
             again = self._early_deaths[slot] < EARLY_DEATHS and self._restart_budget > 0
             if len(self.queue) and not self.stopped and again:
@@ -210,16 +247,26 @@ class Scheduler:
                 self.progress.worker(slot, "restarting")
 
     # -- outcomes --------------------------------------------------------------------------
-    def _lost(self, item: WorkItem, why: str) -> None:
+    def _lost(self, item: WorkItem | ChunkItem, why: str) -> None:
         rec = self.records[item.job]
+        clip = self.clips[item.job] if self._is_chunk(item) else None
+        if clip is not None:
+            why = f"frames {item.span}: {why}"  # type: ignore[union-attr]
         rec.retried.append(why)
-        rec.attempts = item.attempt
+        rec.attempts = max(rec.attempts, item.attempt)
+        if clip is not None and clip.failed:  # the clip failed meanwhile: no retry
+            self._settle(clip)
+            return
         if item.attempt <= self.retries:
             item.attempt += 1
             self.queue.push_front(item)
-            self.progress.note(f"retrying {item.name}: {why}")
+            self.progress.note(f"retrying {item.label}: {why}")
             return
-        self._failed(rec, f"{why} (gave up after {item.attempt} attempts)")
+        error = f"{why} (gave up after {item.attempt} attempts)"
+        if clip is not None:
+            self._clip_failed(clip, error)
+        else:
+            self._failed(rec, error)
 
     def _failed(self, rec: Record, error: str, slot: int | None = None) -> None:
         rec.status, rec.error = "failed", error
@@ -243,14 +290,109 @@ class Scheduler:
             except (VkParallaxError, OSError) as e:
                 res.status, res.error = "failed", one_line(e)
         if res.status != "ok":
-            for p in item.outputs:
-                remove_temps(p)
+            item.remove_temps()
             self._failed(rec, res.error or "failed", slot)
             return
         rec.status, rec.error = "ok", ""
         self.journal.add(rec)
         self.progress.done(True)
         self.on_event("done", job=rec.job, index=rec.index, status="ok", error="", slot=slot)
+
+    # -- clips (animate jobs: chunks of frames, joined in order) ----------------------------
+    @staticmethod
+    def _is_chunk(item: object) -> bool:
+        return isinstance(item, ChunkItem)
+
+    def _chunk_done(self, item: ChunkItem, res: Result, slot: int) -> None:
+        clip, rec = self.clips[item.job], self.records[item.job]
+        rec.attempts = max(rec.attempts, item.attempt)
+        clip.add_timing(res.gpu_ms, res.wall_ms, res.job_ms)
+        worker = f"{self.executor.name} {slot} pid {self.executor.pid(slot)}"
+        if worker not in clip.workers:
+            clip.workers.append(worker)
+        rec.worker = ", ".join(clip.workers)
+        rec.gpu_ms, rec.wall_ms, rec.job_ms = clip.gpu_ms, clip.wall_ms, clip.job_ms
+        if res.status == "ok" and res.files:
+            try:
+                _write_files(res.files)
+            except (VkParallaxError, OSError) as e:
+                res.status, res.error = "failed", one_line(e)
+        if clip.failed:  # another chunk failed the clip: this one's frames go with the rest
+            if res.status == "ok":
+                clip.done.update(item.frames)
+            item.remove_temps()
+            self._settle(clip)
+            return
+        if res.status != "ok":
+            item.remove_temps()
+            self._clip_failed(clip, f"frames {item.span}: {res.error or 'failed'}", slot)
+            return
+        clip.done.update(item.frames)
+        clip.chunks_done += 1
+        if clip.folder:
+            rec.frames_done = clip.ranges()
+            if clip.complete:
+                self._clip_ok(clip, slot)
+            else:
+                self.journal.add(rec, status="partial")
+            return
+        if self.interrupted:
+            return  # the batch is stopping: no join is started now
+        try:
+            if clip.joiner is None:
+                clip.joiner = Joiner(clip)
+            clip.joiner.add(item.frames)
+        except VkParallaxError as e:
+            self._clip_failed(clip, one_line(e), slot)
+
+    def _clip_failed(self, clip: Clip, error: str, slot: int | None = None) -> None:
+        """A chunk failed for good: the clip fails (one line), its other chunks are dropped
+        and what this run wrote goes once no chunk of it is on a worker."""
+        clip.failed = error
+        clip.recorded = True
+        self.queue.remove(clip.index)
+        if clip.joiner is not None:
+            clip.joiner.cancel()
+        rec = self.records[clip.index]
+        if clip.folder:
+            rec.frames_done = runs(clip.kept)
+        self._failed(rec, error, slot)
+        self._settle(clip)
+
+    def _settle(self, clip: Clip) -> None:
+        if clip.failed and not clip.running and not clip.settled:
+            clip.discard()
+
+    def _clip_ok(self, clip: Clip, slot: int | None = None) -> None:
+        rec = self.records[clip.index]
+        clip.recorded = True
+        clip.remove_temp()
+        rec.status, rec.error = "ok", ""
+        if clip.folder:
+            rec.frames_done = clip.ranges()
+        self.journal.add(rec)
+        self.progress.done(True)
+        self.on_event("done", job=rec.job, index=rec.index, status="ok", error="", slot=slot)
+
+    def _joining(self) -> bool:
+        """A clip whose frames are all rendered is still being encoded."""
+        return any(c.complete and not c.recorded and c.joiner for c in self.clips.values())
+
+    def _wait_joins(self, timeout: float) -> None:
+        for c in self.clips.values():
+            if c.complete and not c.recorded and c.joiner is not None:
+                c.joiner.wait(timeout)
+                return
+
+    def _poll_joins(self) -> None:
+        for clip in self.clips.values():
+            j = clip.joiner
+            if j is None or clip.recorded or j.running:
+                continue
+            if j.error is not None:
+                self._clip_failed(clip, f"writing {clip.output}: {one_line(j.error)}")
+            elif j.ok:
+                self._clip_ok(clip)
 
 
 def _write_files(files: dict[str, bytes]) -> None:

@@ -1,7 +1,8 @@
-"""The contact sheet (`--contact-sheet sheet.png`): every job's output as a thumbnail with its
-name under it, in job order, in a grid -- for a product, one row per material x view and one
-column per mode x method x size, so the sheet reads like the seed's figure. A job that failed
-gets a grey cell with its name, so a gap is visible rather than silently closed up."""
+"""The contact sheet (`--contact-sheet sheet.png`): every job's output (a clip's first frame)
+as a thumbnail with its name under it, in job order, in a grid -- for a product, one row per
+material x view and one column per mode x method x size, so the sheet reads like the seed's
+figure. A job that failed gets a grey cell with its name, so a gap is visible rather than
+silently closed up."""
 
 from __future__ import annotations
 
@@ -33,15 +34,22 @@ def _fit(text: str, font: ImageFont.ImageFont, width: int, draw: ImageDraw.Image
 
 
 def contact_sheet(
-    entries: list[tuple[str, Path | None]], *, columns: int | None = None, thumb: int = THUMB
+    entries: list[tuple[str, Path | np.ndarray | None]],
+    *,
+    columns: int | None = None,
+    thumb: int = THUMB,
 ) -> np.ndarray:
-    """(label, image path or None for a missing one) -> (H, W, 4) uint8 sheet."""
+    """(label, image path, an (H, W, 4) image -- a clip's first frame -- or None for a
+    missing one) -> (H, W, 4) uint8 sheet."""
     if not entries:
         raise ValueError("contact_sheet: no entries")
     images: list[Image.Image | None] = []
     for _, path in entries:
         if path is None:
             images.append(None)
+            continue
+        if isinstance(path, np.ndarray):
+            images.append(Image.fromarray(np.ascontiguousarray(path), "RGBA"))
             continue
         try:
             with Image.open(path) as im:

@@ -11,6 +11,10 @@ TOML (JSON has the same keys)::
     mode = 2
     eye = [0, 0.3, 2]
     flags = "--no-specular"     # raw flags, read after the keys
+    [[animate]]                 # a clip: any animate flags plus an output name
+    output = "orbit.mp4"        # .mp4/.webm/.gif/.webp/.png/.apng, or a folder "frames/"
+    preset = "orbit"
+    frames = 90
     [[product]]                 # every combination, in this order (the last varies fastest)
     materials = ["bricks", "lib/*/", "stone.toml"]   # built-ins, folders, manifests, globs
     views = ["default", "down", "grazing", {name = "low", eye = [0, 0.4, 2]}]
@@ -20,11 +24,12 @@ TOML (JSON has the same keys)::
     output = "{material}/{view}_m{mode}_{method}.png"   # this product's template
     max_samples = 48            # and any render flags, for each of its jobs
 
-CSV: a header of render flag names (plus output, name, flags), one job per row; an empty cell
-is a flag not given. Relative paths in a file are read from the file's folder (as in material
-manifests). What goes wrong in the file's structure (an unknown key, a bad axis value, a
-template field that does not exist, two jobs with one output) is a usage error before anything
-runs; a job whose own flags are bad fails alone (vkparallax.batch.prepare)."""
+CSV: a header of flag names (plus output, name, flags, command), one job per row; an empty
+cell is a flag not given; a `command` cell `animate` makes the row a clip (else a render).
+Relative paths in a file are read from the file's folder (as in material manifests). What
+goes wrong in the file's structure (an unknown key, a bad axis value, a template field that
+does not exist, two jobs with one output) is a usage error before anything runs; a job whose
+own flags are bad fails alone (vkparallax.batch.prepare)."""
 
 from __future__ import annotations
 
@@ -34,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
 from ..errors import InputError, UsageError
-from .jobflags import JobError, parse, table_argv
+from .jobflags import COMMANDS, JobError, parse, shared_flags, table_argv
 from .product import AXES, expand
 
 try:
@@ -47,14 +52,15 @@ TEMPLATE = "{material}_{view}_m{mode}_{method}.png"
 TEMPLATE_FIELDS = ("material", "view", "mode", "method", "size", "width", "height", "index")
 RESERVED = ("summary.json", "summary.csv", ".batch-journal.jsonl")
 """Names in the output folder that batch writes itself."""
-_TOP_KEYS = ("template", "defaults", "job", "jobs", "product", "products")
+_TOP_KEYS = ("template", "defaults", "job", "jobs", "product", "products", "animate")
 
 
 @dataclass
 class Job:
-    """One render of the batch. `argv` is its `vkparallax render` flags (without -o), paths
-    relative to `base`; `output` a relative path inside the output folder; `error` is set
-    when the job's own keys are bad (it is recorded as failed and never runs)."""
+    """One job of the batch. `argv` is its `vkparallax render` flags (or, with `command`
+    "animate", its `vkparallax animate` flags), without -o, paths relative to `base`;
+    `output` a relative path inside the output folder (a clip's frames folder ends in '/');
+    `error` is set when the job's own keys are bad (it is recorded as failed, never runs)."""
 
     index: int
     name: str
@@ -63,6 +69,7 @@ class Job:
     base: Path
     labels: dict[str, str] = field(default_factory=dict)
     error: str | None = None
+    command: str = "render"
 
 
 @dataclass
@@ -120,7 +127,7 @@ def _csv_rows(text: str, path: Path) -> list[dict]:
     return rows
 
 
-def _tables(data: dict, keys: tuple[str, str], path: Path) -> list[dict]:
+def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
     present = [k for k in keys if k in data]
     if len(present) > 1:
         raise UsageError(f"bad jobs file {path}: both {present[0]} and {present[1]} given")
@@ -149,6 +156,27 @@ def output_name(text: object, where: str, *, image: bool = True) -> str:
         raise UsageError(f"bad output {text!r} in {where}: batch writes {name} itself")
     if image:
         image_format(Path(name), f"output of {where}")
+    return name
+
+
+def clip_output(text: object, where: str) -> str:
+    """An animate job's output: a video or animated image name, or a frames folder (a name
+    ending in '/' or without extension), returned with its '/' (UsageError otherwise)."""
+    from ..animate.writers import kind_of
+
+    name = output_name(text, where, image=False)
+    folder = str(text).strip().replace("\\", "/").endswith("/") or not PurePosixPath(name).suffix
+    if folder:
+        if name in (".", ""):
+            raise UsageError(f"bad output {text!r} in {where}: expected a folder inside -o")
+        return name + "/"
+    try:
+        kind_of(name)
+    except UsageError:
+        raise UsageError(
+            f"bad output {text!r} in {where}: expected .mp4, .webm, .gif, .webp, .png/.apng, "
+            "or a folder (a name ending in / or without extension) for numbered PNGs"
+        ) from None
     return name
 
 
@@ -193,6 +221,7 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
         if not isinstance(default_template, str):
             raise UsageError(f"bad jobs file {path}: template must be a string")
         tables = _tables(data, ("job", "jobs"), path)
+        tables += [{**t, _COMMAND: "animate"} for t in _tables(data, ("animate",), path)]
         products = _tables(data, ("product", "products"), path)
     jobs: list[Job] = []
     for n, t in enumerate(tables, start=1):
@@ -226,31 +255,62 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
     return JobsFile(path, jobs, columns)
 
 
+_COMMAND = object()
+"""The key under which an [[animate]] table is marked as one (no file can spell it)."""
+
+
+def _command(t: dict, where: str, csv_file: bool) -> str:
+    if t.get(_COMMAND):
+        return "animate"
+    if not csv_file:
+        return "render"
+    c = (t.get("command") or "render").strip().lower()
+    if c not in COMMANDS:
+        raise UsageError(f"bad command {c!r} in {where}: expected render or animate")
+    return c
+
+
 def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_file: bool) -> Job:
-    where = f"{'row' if csv_file else 'job'} {n + (1 if csv_file else 0)} of {path}"
+    command = _command(t, f"row {n + 1} of {path}" if csv_file else f"job {n} of {path}", csv_file)
+    kind = "job" if command == "render" else "animate job"
+    where = f"row {n + 1} of {path}" if csv_file else f"{kind} {n} of {path}"
     name = t.get("name")
     if name is not None and (not isinstance(name, str) or not name.strip()):
         raise UsageError(f"bad name in {where}: expected a non-empty string")
-    if t.get("output") in (None, ""):
-        if not name:
-            raise UsageError(f"{where} has neither output nor name")
-        out = output_name(f"{name.strip()}.png", where)
+    if command == "animate":
+        if t.get("output") in (None, ""):
+            raise UsageError(f"{where} has no output (a clip such as orbit.mp4, or frames/)")
+        out = clip_output(t["output"], where)
+        job_name = name.strip() if name else str(PurePosixPath(out.rstrip("/")).with_suffix(""))
     else:
-        out = output_name(t["output"], where)
-    job_name = name.strip() if name else str(PurePosixPath(out).with_suffix(""))
+        if t.get("output") in (None, ""):
+            if not name:
+                raise UsageError(f"{where} has neither output nor name")
+            out = output_name(f"{name.strip()}.png", where)
+        else:
+            out = output_name(t["output"], where)
+        job_name = name.strip() if name else str(PurePosixPath(out).with_suffix(""))
     error = None
-    argv: list[str] = list(defaults)
+    argv: list[str] = shared_flags(defaults, command)
+    skip = frozenset({"output", "name", *(["command"] if csv_file else []), _COMMAND})
     try:
-        argv += table_argv(t, skip=frozenset({"output", "name"}))
+        argv += table_argv(t, skip=skip, command=command)
     except JobError as e:
         error = str(e)
-    return Job(n, job_name, out, tuple(argv), base, {"index": str(n)}, error)
+    return Job(n, job_name, out, tuple(argv), base, {"index": str(n)}, error, command)
 
 
 def _check_unique(jobs: list[Job], path: Path) -> None:
     outputs: dict[str, Job] = {}
     names: dict[str, Job] = {}
+    folders = [j for j in jobs if j.output.endswith("/")]
     for j in jobs:
+        for f in folders:
+            if f is not j and (j.output + "/").startswith(f.output):
+                raise UsageError(
+                    f"output {j.output} of job {j.index} ({j.name}) in {path} is inside the "
+                    f"frames folder {f.output} of job {f.index} ({f.name})"
+                )
         other = outputs.get(j.output)
         if other is not None:
             raise UsageError(

@@ -43,7 +43,8 @@ class Record:
     """One job's line. status: ok, failed, skipped (--resume: already done), not run
     (interrupted, or --fail-fast stopped the batch). gpu_ms / wall_ms: the render's GPU
     (timestamp queries) and host frame time; job_ms: the whole job in the worker (material
-    load, render, encode, write). retried: why earlier attempts were lost."""
+    load, render, encode, write; for an animate job each is summed over its frames and
+    chunks). retried: why earlier attempts were lost."""
 
     index: int
     job: str
@@ -58,6 +59,12 @@ class Record:
     retried: list[str] = field(default_factory=list)
     params: str = ""
     flags: list[str] = field(default_factory=list)
+    command: str = "render"
+    frames: int | None = None
+    """An animate job: the clip's frame count."""
+    frames_done: list[list[int]] | None = None
+    """An animate job into a frames folder: the frames in place, as [start, stop) runs (what
+    --resume keeps of an unfinished one)."""
 
     def row(self) -> dict:
         d = {k: getattr(self, k) for k in CSV_FIELDS}
@@ -74,10 +81,14 @@ class Journal:
         self.path = outdir / JOURNAL
         self._f = open(self.path, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
 
-    def add(self, rec: Record) -> None:
-        self._f.write(
-            json.dumps({"output": rec.output, "status": rec.status, "params": rec.params})
-        )
+    def add(self, rec: Record, status: str | None = None) -> None:
+        """A finished job (or, with status "partial", a clip's chunk: its frames so far)."""
+        if self._f.closed:  # after a batch-level error: the journal is closed and kept
+            return
+        line = {"output": rec.output, "status": status or rec.status, "params": rec.params}
+        if rec.frames_done is not None:
+            line["frames_done"] = rec.frames_done
+        self._f.write(json.dumps(line))
         self._f.write("\n")
         self._f.flush()
 
@@ -107,6 +118,31 @@ def previous(outdir: Path) -> dict[str, tuple[str, str]]:
             out[j["output"]] = (j["status"], j["params"])
         except (ValueError, KeyError, TypeError):
             continue  # a line cut short by a kill
+    return out
+
+
+def previous_frames(outdir: Path) -> dict[str, tuple[str, list]]:
+    """output -> (params, frames_done) of the frames folders earlier runs recorded: the
+    frames a run of those parameters left in place (later records win)."""
+    out: dict[str, tuple[str, list]] = {}
+    try:
+        data = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8"))
+        for j in data.get("jobs", []):
+            if isinstance(j.get("frames_done"), list):
+                out[j["output"]] = (j.get("params", ""), j["frames_done"])
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    try:
+        lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        try:
+            j = json.loads(line)
+            if isinstance(j.get("frames_done"), list):
+                out[j["output"]] = (j["params"], j["frames_done"])
+        except (ValueError, KeyError, TypeError, AttributeError):
+            continue
     return out
 
 

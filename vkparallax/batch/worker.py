@@ -22,6 +22,7 @@ from pathlib import Path
 
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
+from .clips import ChunkItem
 from .prepare import WorkItem
 
 MAX_MATERIALS = 8
@@ -106,7 +107,8 @@ class Worker:
         try:
             try:
                 self._receive(item.files)
-                res.gpu_ms, res.wall_ms, res.files, out = self._render(item)
+                render = self._render_chunk if isinstance(item, ChunkItem) else self._render
+                res.gpu_ms, res.wall_ms, res.files, out = render(item)
             except VulkanError as e:
                 res.status = "lost" if e.result in DEVICE_LOST else "failed"
                 res.error = one_line(e)
@@ -185,6 +187,50 @@ class Worker:
             raise
         return (*timing, None, out)
 
+    def _render_chunk(self, item: ChunkItem) -> tuple:
+        """A clip's frames, rendered and written as `vkparallax animate` renders and writes a
+        frames folder (`animate.animate`: frames in flight, captions, each PNG atomic) --
+        into the clip's folder, or with shipped inputs into a local one, their bytes sent
+        back. A stop signal keeps the frames done and propagates."""
+        from ..animate import animate
+        from ..animate.writers import make_sink
+
+        material = self._material(item.material, item.ship)
+        part = item.part
+        folder = Path(item.folder)
+        if item.ship:
+            if self._tmp is None:
+                self._tmp = Path(tempfile.mkdtemp(prefix="vkparallax-batch-out-"))
+            folder = Path(tempfile.mkdtemp(prefix="chunk-", dir=self._tmp))
+        sink = make_sink(f"{folder}/", part.size, part.fps, total=len(part))
+        out = _ChunkFrames(sink)
+        try:
+            result = animate(
+                part,
+                material,
+                folder,
+                planned=(sink, list(item.frames)),
+                renderer=self.renderer,
+                backend=item.backend,
+                workers=_threads(),
+            )
+            if result.stopped is not None:
+                raise result.stopped
+            if result.frames != len(item.frames):
+                raise VkParallaxError(f"{result.frames} of {len(item.frames)} frames written")
+            files = None
+            if item.ship:
+                files = {str(Path(item.folder) / p.name): p.read_bytes() for p in sink.written}
+                out.abort()  # the local copies: the parent writes the frames
+                shutil.rmtree(folder, ignore_errors=True)
+        except BaseException as e:
+            if item.ship:
+                shutil.rmtree(folder, ignore_errors=True)
+            elif not isinstance(e, KeyboardInterrupt):
+                out.abort()
+            raise
+        return result.gpu_ms, result.frame_ms, files, out
+
     def _encode(self, paths: list[Path], writers: list) -> dict[str, bytes]:
         """Outputs as bytes, through the same writers (so the same bytes as on disk)."""
         if self._tmp is None:
@@ -233,6 +279,33 @@ class Worker:
         while len(self._materials) > MAX_MATERIALS:
             self._materials.popitem(last=False)
         return m
+
+
+class _ChunkFrames:
+    """A chunk's frames as the Outputs of a job: already in place (each frame is atomic);
+    `abort` before `commit` removes them (the chunk failed, e.g. a validation error)."""
+
+    def __init__(self, sink: object) -> None:
+        self.sink = sink
+        self.committed = False
+
+    def commit(self) -> None:
+        self.committed = True
+
+    def abort(self) -> None:
+        if not self.committed:
+            for p in self.sink.written:  # type: ignore[attr-defined]
+                p.unlink(missing_ok=True)
+            self.sink.written.clear()  # type: ignore[attr-defined]
+
+
+def _threads() -> int | None:
+    """Threads preparing a chunk's frames (PNG compression): this worker's share of the
+    cores (LP_NUM_THREADS, set per worker), else animate's default."""
+    import os
+
+    t = os.environ.get("LP_NUM_THREADS", "")
+    return max(1, int(t)) if t.isdigit() else None
 
 
 def job_material(spec: dict, local: Callable[[str], str | None] | None = None) -> object:

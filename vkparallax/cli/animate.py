@@ -1,34 +1,30 @@
 """`vkparallax animate -o OUT`: a clip (a preset or keyframes) rendered to MP4/WebM/GIF/WebP/
 APNG or a folder of PNGs, with every scene, material, method and device flag of `render`.
-This module only parses and calls vkparallax.animate; docs/animate.md tells the whole story."""
+This module only parses and calls vkparallax.animate (its flags and Timeline are
+vkparallax.animate.args, shared with batch animate jobs); docs/animate.md tells the whole story."""
 
 from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from .. import signals
-from ..errors import UsageError
-from .common import (
-    add_device_arguments,
-    add_scene_arguments,
-    finite_float,
-    given_scene,
-    integer,
-    material_from_args,
-    positive_int,
+from ..animate.args import (
+    DEFAULT_PRESET,
+    add_backend_argument,
+    add_clip_arguments,
+    add_encoding_arguments,
+    build_timeline,
+    encoding_of,
 )
+from .common import add_device_arguments, add_scene_arguments, material_from_args
 
 NAME = "animate"
 HELP = "render a clip (presets: modes, orbit, light, height, steps, methods; or keyframes) to video"
-DEFAULT_PRESET = "orbit"
+__all__ = ["DEFAULT_PRESET", "HELP", "NAME", "add_arguments", "build_timeline", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..animate.presets import PRESETS
-    from ..animate.writers import ENCODER_PRESETS
-
     p.add_argument(
         "-o",
         "--output",
@@ -37,121 +33,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="clip.mp4 (H.264), .webm (VP9), .gif, .webp, .png/.apng (animated), or a folder "
         "(frames/ or a name without extension) of numbered PNGs",
     )
-    g = p.add_argument_group("clip")
-    g.add_argument(
-        "--preset",
-        choices=tuple(PRESETS),
-        default=None,
-        help="what moves: "
-        + "; ".join(f"{n}: {pr.help}" for n, pr in PRESETS.items())
-        + f" (default: {DEFAULT_PRESET}, unless --keyframes)",
-    )
-    g.add_argument(
-        "--keyframes",
-        type=Path,
-        default=None,
-        metavar="FILE",
-        help="a TOML/JSON keyframe file: scene fields at times (docs/animate.md)",
-    )
-    g.add_argument("--fps", type=finite_float, default=30.0, metavar="F", help="frames per second")
-    g.add_argument(
-        "--duration",
-        type=finite_float,
-        default=None,
-        metavar="SECONDS",
-        help="clip length (default: the preset's, or up to the last keyframe)",
-    )
-    g.add_argument("--frames", type=positive_int, default=None, metavar="N", help="frame count")
-    g.add_argument(
-        "--turns",
-        type=finite_float,
-        default=None,
-        metavar="T",
-        help="orbit/light: turns over the clip (default 1); modes: the camera's (0.25); "
-        "height: up-and-down cycles (1)",
-    )
-    g.add_argument(
-        "--caption",
-        default="auto",
-        metavar="TEXT|auto|none",
-        help="auto: the preset's or keyframes' captions; none; or TEXT on every frame, with "
-        "{frame} {time} {ms} {step} and scene fields ({mode}, {method}, {height_scale:.3f})",
-    )
-    e = p.add_argument_group("encoding")
-    e.add_argument(
-        "--crf",
-        type=integer,
-        default=None,
-        metavar="N",
-        help=".mp4/.webm constant rate factor: lower is better and larger (default 18 for "
-        "H.264, 24 for VP9)",
-    )
-    e.add_argument(
-        "--quality",
-        type=finite_float,
-        default=None,
-        metavar="Q",
-        help=".webp: lossy WebP of quality 0..100 (default: lossless, exact)",
-    )
-    e.add_argument(
-        "--encoder-preset",
-        choices=ENCODER_PRESETS,
-        default=None,
-        metavar="NAME",
-        help="x264 speed vs size: "
-        + ", ".join(ENCODER_PRESETS)
-        + " (default ultrafast: the fastest, ~2.5x the size of medium; VP9: "
-        "cpu-used 8..0)",
-    )
+    add_clip_arguments(p)
+    e = add_encoding_arguments(p)
     e.add_argument(
         "--resume",
         action="store_true",
         help="a frames folder: keep the frames already there, render the rest",
     )
     e.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
-    p.add_argument(
-        "--backend",
-        choices=("vulkan", "reference"),
-        default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md (slow)",
-    )
+    add_backend_argument(p)
     add_device_arguments(p)
     add_scene_arguments(p)
 
 
-def build_timeline(args: argparse.Namespace, material: object) -> object:
-    """The clip the flags ask for, captions applied, every frame validated."""
-    from ..animate import keyframe_timeline, load_keyframes, preset
-    from ..animate.timeline import check_template
-    from ..scene import resolve
-
-    base = resolve(given_scene(args), material)
-    timing = {"fps": args.fps, "frames": args.frames, "duration": args.duration}
-    if args.keyframes is not None:
-        if args.preset is not None:
-            raise UsageError("give --preset or --keyframes, not both")
-        if args.turns is not None:
-            raise UsageError("--turns belongs to a preset; keyframes say where the camera goes")
-        tl = keyframe_timeline(load_keyframes(args.keyframes), base, **timing)
-    else:
-        name = args.preset or DEFAULT_PRESET
-        tl = preset(name, base, turns=args.turns, material=material, **timing)
-    cap = args.caption
-    if cap == "none":
-        return tl.with_captions(None)
-    if cap != "auto":
-        return tl.with_captions(check_template(cap))
-    return tl
-
-
 def run(args: argparse.Namespace) -> int:
-    from ..animate import Encoding, animate, plan
+    from ..animate import animate, plan
     from ..animate.timeline import check_fps
     from ..animate.writers import kind_of
 
     kind_of(args.output)  # an unknown extension fails before anything loads
     check_fps(args.fps)
-    encoding = Encoding(args.crf, args.quality, args.encoder_preset)
+    encoding = encoding_of(args)
     material = material_from_args(args)
     tl = build_timeline(args, material)
     sink, todo = plan(tl, args.output, encoding, resume=args.resume)

@@ -1,6 +1,7 @@
-"""`vkparallax batch JOBS -o OUTDIR`: many renders (a jobs file: a list of render jobs or a
-product of materials x views x modes x methods x sizes) over local worker processes or Ray
-actors. This module only parses the flags and calls vkparallax.batch (docs/batch.md)."""
+"""`vkparallax batch JOBS -o OUTDIR`: many renders (a jobs file: a list of render jobs, a
+product of materials x views x modes x methods x sizes, animate jobs split into chunks of
+frames) over local worker processes or Ray actors. This module only parses the flags and
+calls vkparallax.batch (docs/batch.md)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,10 @@ from ..errors import UsageError
 from .common import add_device_arguments, positive_int
 
 NAME = "batch"
-HELP = "render a jobs file (a list, or materials x views x modes x methods) on all cores or Ray"
+HELP = (
+    "render a jobs file (renders, products of materials x views x modes x methods, and clips) "
+    "on all cores or Ray"
+)
 
 
 def _count(text: str) -> int:
@@ -69,6 +73,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--resume",
         action="store_true",
         help="skip jobs whose output exists and was made with the same parameters",
+    )
+    p.add_argument(
+        "--frames-per-chunk",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="animate jobs: most frames of one work item (default 30, fewer for a short clip "
+        "so that it spreads over every worker)",
     )
     p.add_argument(
         "--template",
@@ -131,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         sheet_columns=args.sheet_columns,
         thumb=args.thumb_size,
         progress=args.progress,
+        frames_per_chunk=args.frames_per_chunk,
     )
     result = run_batch(jobs, opts)
     c = counts(result.records)

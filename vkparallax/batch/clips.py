@@ -1,0 +1,335 @@
+"""Animate jobs of a batch: a clip's frames split into chunks that run as ordinary work items
+on any worker, and joined in order.
+
+Planning happens in the parent, before anything runs: the job's keys are parsed with
+`animate`'s own table and its Timeline is built by `animate`'s own `build_timeline`
+(vkparallax.animate.args) over its material -- every frame's scene validated, so an unknown
+preset or a bad keyframe fails the job alone, with animate's one line -- and its encoder
+settings are checked against the output's kind, size and rate. The frames still to render
+are then split into chunks (`split`); a ChunkItem carries only its frames' scenes and
+captions (a TimelinePart) to a worker, which renders them with animate's own path
+(`animate.animate`: Renderer.frames with frames in flight, the captions, the PNG folder
+writer), so every frame is the frame `vkparallax animate` makes. The frames go to
+- a frames folder output: the numbered PNGs themselves, each written atomically;
+- a video or animated image output: a temp folder beside it, whose frames the parent's
+  Joiner (join.py) encodes in order as soon as the chunks before them are done -- deleting
+  each frame file once read, so memory and disk stay bounded -- with animate's writers,
+  committing the file atomically once every frame is in.
+
+A chunk lost with its worker is retried like any job; one that fails for good fails the
+whole clip (its other chunks are dropped, the frames this run wrote removed)."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import VkParallaxError, one_line
+from .jobflags import JobError, parse
+from .prepare import absolute, digest, fingerprints, plain, scene_and_material
+from .spec import Job
+
+FRAMES_PER_CHUNK = 30
+"""Most frames of a chunk by default (--frames-per-chunk): small enough that a clip spreads
+over the workers and its join can start early, large enough that a chunk's start (pipeline
+threads, the first frame not overlapped) is noise. Short clips get smaller chunks, one per
+worker (`chunk_size`)."""
+
+
+def split(frames: list[int], per_chunk: int) -> list[tuple[int, ...]]:
+    """The frames to render, in order, cut into chunks of at most `per_chunk`: each frame in
+    exactly one chunk, the chunks in order."""
+    if per_chunk < 1:
+        raise ValueError(f"split: per_chunk {per_chunk} < 1")
+    return [tuple(frames[i : i + per_chunk]) for i in range(0, len(frames), per_chunk)]
+
+
+def chunk_size(frames: int, workers: int, asked: int | None = None) -> int:
+    """`asked`, else FRAMES_PER_CHUNK, or fewer so that a short clip still has one chunk per
+    worker."""
+    if asked is not None:
+        return asked
+    return max(1, min(FRAMES_PER_CHUNK, -(-frames // max(1, workers))))
+
+
+def runs(frames: set[int] | frozenset[int]) -> list[list[int]]:
+    """Frame numbers as [start, stop) runs: {0, 1, 2, 7} -> [[0, 3], [7, 8]]."""
+    out: list[list[int]] = []
+    for k in sorted(frames):
+        if out and out[-1][1] == k:
+            out[-1][1] = k + 1
+        else:
+            out.append([k, k + 1])
+    return out
+
+
+def frames_of(ranges: list) -> set[int]:
+    """The frames of [start, stop) runs (a bad entry is ignored: it came from a file)."""
+    out: set[int] = set()
+    for r in ranges or []:
+        if isinstance(r, list | tuple) and len(r) == 2 and all(isinstance(v, int) for v in r):
+            out.update(range(max(0, r[0]), r[1]))
+    return out
+
+
+def span(frames: tuple[int, ...]) -> str:
+    a, b = frames[0], frames[-1]
+    return f"{a}-{b}" if b > a else str(a)
+
+
+@dataclass
+class ChunkItem:
+    """Frames of one clip as sent to a worker (picklable): render `frames` of `part` into
+    `folder` as numbered PNGs. The fields a scheduler and executor read are a WorkItem's."""
+
+    job: int
+    name: str
+    chunk: int
+    frames: tuple[int, ...]
+    part: object  # animate.timeline.TimelinePart
+    folder: str
+    material: dict
+    backend: str = "vulkan"
+    inputs: tuple[str, ...] = ()
+    params: str = ""
+    ship: bool = False
+    attempt: int = 1
+    files: dict = field(default_factory=dict)
+    outputs: tuple[str, ...] = ()
+
+    @property
+    def span(self) -> str:
+        return span(self.frames)
+
+    @property
+    def label(self) -> str:
+        return f"{self.name} frames {self.span}"
+
+    def paths(self) -> list[Path]:
+        from ..animate.images import frame_name
+
+        total = len(self.part)  # type: ignore[arg-type]
+        return [Path(self.folder) / frame_name(k, total) for k in self.frames]
+
+    def remove_temps(self) -> None:
+        """Remove the temp files a killed worker left of this chunk's frames (atomic_write's
+        .frame_NNNNN-XXXXXXXX.png beside each); its finished frames stay."""
+        stems = {p.stem for p in self.paths()}
+        pattern = re.compile(r"\.(frame_\d+)-[a-z0-9_]{8}\.png")
+        try:
+            for t in Path(self.folder).iterdir():
+                m = pattern.fullmatch(t.name)
+                if m and m.group(1) in stems and t.is_file():
+                    t.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
+@dataclass
+class Clip:
+    """One animate job, planned (`prepare_clip`), and its progress while the batch runs."""
+
+    index: int
+    name: str
+    output: str  # inside -o; a frames folder ends in '/'
+    path: Path
+    kind: str  # animate.writers.KINDS
+    timeline: object  # animate.Timeline
+    encoding: object  # animate.Encoding
+    material: dict
+    backend: str
+    inputs: tuple[str, ...]
+    params: str
+    kept: frozenset[int] = frozenset()  # frames a previous run left (folder, --resume)
+    temp: Path | None = None  # video: the chunks' frames, until joined
+    done: set[int] = field(default_factory=set)  # frames this run rendered
+    chunks_total: int = 0
+    chunks_done: int = 0
+    running: int = 0  # its chunks on workers now
+    failed: str | None = None
+    recorded: bool = False  # its record is final (ok or failed)
+    settled: bool = False  # after a failure: what this run wrote is gone
+    joiner: object | None = None  # join.Joiner
+    gpu_ms: float | None = 0.0
+    wall_ms: float = 0.0
+    job_ms: float = 0.0
+    workers: list[str] = field(default_factory=list)
+
+    @property
+    def folder(self) -> bool:
+        return self.kind == "folder"
+
+    @property
+    def total(self) -> int:
+        return len(self.timeline)  # type: ignore[arg-type]
+
+    @property
+    def complete(self) -> bool:
+        return self.failed is None and self.chunks_done == self.chunks_total
+
+    def todo(self) -> list[int]:
+        return [k for k in range(self.total) if k not in self.kept]
+
+    def frames_dir(self) -> Path:
+        if self.folder:
+            return self.path
+        assert self.temp is not None
+        return self.temp
+
+    def ranges(self) -> list[list[int]]:
+        """The frames in place: kept from before and rendered now, as runs."""
+        return runs(self.done | self.kept)
+
+    def chunks(self, per_chunk: int) -> list[ChunkItem]:
+        """The ChunkItems of the frames still to render."""
+        out = []
+        for n, frames in enumerate(split(self.todo(), per_chunk)):
+            part = self.timeline.part(frames[0], frames[-1] + 1)  # type: ignore[attr-defined]
+            out.append(
+                ChunkItem(
+                    job=self.index,
+                    name=self.name,
+                    chunk=n,
+                    frames=frames,
+                    part=part,
+                    folder=str(self.frames_dir()),
+                    material=self.material,
+                    backend=self.backend,
+                    inputs=self.inputs,
+                    params=self.params,
+                )
+            )
+        self.chunks_total = len(out)
+        return out
+
+    def make_temp(self) -> None:
+        """The private folder of a video's chunk frames, beside the output."""
+        self.temp = Path(
+            tempfile.mkdtemp(prefix=f".{self.path.name}-chunks-", dir=self.path.parent)
+        )
+
+    def add_timing(self, gpu: float | None, wall: float | None, job: float | None) -> None:
+        self.gpu_ms = None if gpu is None or self.gpu_ms is None else self.gpu_ms + gpu
+        self.wall_ms += wall or 0.0
+        self.job_ms += job or 0.0
+
+    def discard(self) -> None:
+        """After a failure: the frames this run wrote and the temp folder go (a frames
+        folder keeps the frames of earlier runs, and the folder)."""
+        self.stop_joiner()
+        if self.folder:
+            from ..animate.images import frame_name
+
+            for k in self.done:
+                (self.path / frame_name(k, self.total)).unlink(missing_ok=True)
+            self.done.clear()
+        self.remove_temp()
+        self.settled = True
+
+    def stop_joiner(self) -> None:
+        if self.joiner is not None:
+            self.joiner.cancel()  # type: ignore[attr-defined]
+            self.joiner.wait()  # type: ignore[attr-defined]
+
+    def remove_temp(self) -> None:
+        if self.temp is not None:
+            shutil.rmtree(self.temp, ignore_errors=True)
+
+
+def timeline_digest(timeline: object) -> str:
+    """What every frame shows: the scenes, the captions and the rate."""
+    tl = timeline
+    text = repr((tl.scenes, tl.captions, tl.fps))  # type: ignore[attr-defined]
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def prepare_clip(job: Job, outdir: Path, load: Callable[[dict], object]) -> Clip:
+    """The Clip of an animate job: flags parsed and Timeline built as `vkparallax animate`
+    does (its material through `load`), settings checked; JobError (one line) otherwise."""
+    from ..animate.args import build_timeline, encoding_of
+    from ..animate.timeline import check_fps
+    from ..animate.writers import check_encoding, kind_of
+
+    if job.error:
+        raise JobError(job.error)
+    args = parse(job.argv, "animate")
+    given, material, inputs = scene_and_material(args, job.base)
+    if args.keyframes is not None:
+        args.keyframes = Path(absolute(args.keyframes, job.base))
+    path = (outdir / job.output).resolve()
+    try:
+        kind = "folder" if job.output.endswith("/") else kind_of(path)
+        if kind == "folder" and not job.output.endswith("/"):
+            raise JobError(f"bad output {job.output}: {path} is a folder, expected a file")
+        check_fps(args.fps)
+        encoding = encoding_of(args)
+        timeline = build_timeline(args, load(material))
+        check_encoding(kind, encoding, timeline.size, timeline.fps)
+    except JobError:
+        raise
+    except VkParallaxError as e:
+        raise JobError(one_line(e)) from None
+    record = {
+        "command": "animate",
+        "given": {k: plain(v) for k, v in sorted(given.items())},
+        "timeline": timeline_digest(timeline),
+        "encoding": [kind, encoding.crf, encoding.quality, encoding.encoder_preset],
+        "material": material,
+        "backend": args.backend,
+        "output": job.output,
+        "inputs": fingerprints(inputs),
+    }
+    return Clip(
+        index=job.index,
+        name=job.name,
+        output=job.output,
+        path=path,
+        kind=kind,
+        timeline=timeline,
+        encoding=encoding,
+        material=material,
+        backend=args.backend,
+        inputs=tuple(inputs),
+        params=digest(record),
+    )
+
+
+def frames_in_folder(clip: Clip) -> set[int]:
+    """Frames of the clip that a frames folder holds whole (PNGs of the clip's size)."""
+    from ..animate.images import FolderSink
+
+    if not clip.path.is_dir():
+        return set()
+    sink = FolderSink(clip.path, clip.timeline.size, clip.total)  # type: ignore[attr-defined]
+    return sink.existing(clip.total)
+
+
+def first_frame(clip: Clip) -> object | None:
+    """Frame 0 of a finished clip as (H, W, 4) uint8, for the contact sheet (None if it
+    cannot be read)."""
+    import numpy as np
+    from PIL import Image
+
+    try:
+        if clip.folder:
+            from ..animate.images import frame_name
+
+            src: Path = clip.path / frame_name(0, clip.total)
+        elif clip.kind in ("mp4", "webm"):
+            import av
+
+            with av.open(str(clip.path)) as c:
+                for f in c.decode(video=0):
+                    return f.to_ndarray(format="rgba")
+            return None
+        else:
+            src = clip.path
+        with Image.open(src) as im:
+            return np.asarray(im.convert("RGBA"))
+    except Exception:
+        return None
