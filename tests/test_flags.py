@@ -191,6 +191,24 @@ def _batch_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     return job_scenes(item, job_material(item.material))
 
 
+def _batch_animate_scenes(argv: list[str], monkeypatch) -> list[Scene]:
+    """The scenes of a batch animate job with these flags: frame 0 of its clip (an orbit:
+    the flags' scene), planned by batch's own functions, as its chunks get them."""
+    import shlex
+
+    from vkparallax.batch import load_jobs
+    from vkparallax.batch.clips import prepare_clip
+    from vkparallax.batch.worker import job_material
+
+    jobs = monkeypatch.tmp / "jobs.toml"
+    jobs.write_text(
+        f'[[animate]]\noutput = "x/"\nframes = 1\nflags = {json.dumps(shlex.join(argv))}\n'
+    )
+    clip = prepare_clip(load_jobs(jobs).jobs[0], monkeypatch.tmp / "out", job_material)
+    (chunk,) = clip.chunks(30)
+    return [chunk.part[k] for k in chunk.frames]
+
+
 def _serve_scenes(argv: list[str], monkeypatch) -> list[Scene]:
     """The scene a new page of `vkparallax serve` starts from."""
     from vkparallax.cli import serve
@@ -204,6 +222,7 @@ COMMANDS = {
     "view": _view_scenes,
     "bench": _bench_scenes,
     "batch": _batch_scenes,
+    "batch-animate": _batch_animate_scenes,
     "serve": _serve_scenes,
 }
 """Command -> (argv, monkeypatch) -> the scenes it would render. New commands that take
@@ -285,10 +304,10 @@ NEGATIVE = [
 @pytest.mark.parametrize("cmd", sorted(COMMANDS))
 @pytest.mark.parametrize("flag, text, want", NEGATIVE, ids=[f"{f} {t}" for f, t, _ in NEGATIVE])
 def test_negative_numbers_after_a_space(cmd, flag, text, want):
-    if cmd == "batch":  # batch's scene flags are its jobs' flags
+    if cmd.startswith("batch"):  # batch's scene flags are its jobs' flags
         from vkparallax.batch.jobflags import parse
 
-        args = parse([flag, text])
+        args = parse([flag, text], "animate" if cmd == "batch-animate" else "render")
     else:
         extra = ["-o", "x.png"] if cmd == "render" else []
         args = _parse(cmd, [*extra, flag, text])

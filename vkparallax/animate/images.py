@@ -69,18 +69,26 @@ def frame_digits(total: int) -> int:
     return max(5, len(str(max(0, total - 1))))
 
 
-def frame_name(index: int, total: int) -> str:
+def frame_name(index: int, total: int, suffix: str = ".png") -> str:
     """The file name of frame `index` of a clip of `total` frames: frame_00042.png."""
-    return f"frame_{index:0{frame_digits(total)}d}.png"
+    return f"frame_{index:0{frame_digits(total)}d}{suffix}"
 
 
 class FolderSink(Sink):
-    """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist)."""
+    """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist). With
+    suffix ".npy", each frame is its RGBA array as numpy stores it, uncompressed: a batch
+    clip's frames on their way to the parent's encoder (~1 ms a frame each way at 800x600,
+    against ~30 ms to compress a PNG and ~15 ms to read it back)."""
 
     kind = "folder"
 
-    def __init__(self, folder: Path, size: tuple[int, int], total: int) -> None:
+    def __init__(
+        self, folder: Path, size: tuple[int, int], total: int, *, suffix: str = ".png"
+    ) -> None:
         super().__init__(folder, size)
+        if suffix not in (".png", ".npy"):
+            raise ValueError(f"FolderSink: suffix {suffix!r}, expected .png or .npy")
+        self.suffix = suffix
         if folder.exists() and not folder.is_dir():
             raise UsageError(f"bad value --output {folder}: a file, expected a folder for frames")
         parent = folder.parent if str(folder.parent) else Path(".")
@@ -99,7 +107,7 @@ class FolderSink(Sink):
         return "PNG frames"
 
     def frame_path(self, index: int) -> Path:
-        return self.path / frame_name(index, self.total)
+        return self.path / frame_name(index, self.total, self.suffix)
 
     def existing(self, total: int) -> set[int]:
         """Frames already in the folder (for --resume): files that open as PNGs of the
@@ -120,9 +128,12 @@ class FolderSink(Sink):
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
         a = as_rgba(self.check_frame(rgba, index))
         buf = io.BytesIO()
-        Image.fromarray(np.ascontiguousarray(a), "RGBA").save(
-            buf, format="PNG", compress_level=PNG_LEVEL
-        )
+        if self.suffix == ".npy":
+            np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
+        else:
+            Image.fromarray(np.ascontiguousarray(a), "RGBA").save(
+                buf, format="PNG", compress_level=PNG_LEVEL
+            )
         return buf.getvalue()
 
     def run(self, items: Iterator[tuple[int, object]]) -> None:

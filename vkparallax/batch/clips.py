@@ -101,6 +101,11 @@ class ChunkItem:
     attempt: int = 1
     files: dict = field(default_factory=dict)
     outputs: tuple[str, ...] = ()
+    raw: bool = False  # frames as .npy (a video's, for the join), else the clip's PNGs
+
+    @property
+    def suffix(self) -> str:
+        return ".npy" if self.raw else ".png"
 
     @property
     def span(self) -> str:
@@ -114,13 +119,13 @@ class ChunkItem:
         from ..animate.images import frame_name
 
         total = len(self.part)  # type: ignore[arg-type]
-        return [Path(self.folder) / frame_name(k, total) for k in self.frames]
+        return [Path(self.folder) / frame_name(k, total, self.suffix) for k in self.frames]
 
     def remove_temps(self) -> None:
         """Remove the temp files a killed worker left of this chunk's frames (atomic_write's
         .frame_NNNNN-XXXXXXXX.png beside each); its finished frames stay."""
         stems = {p.stem for p in self.paths()}
-        pattern = re.compile(r"\.(frame_\d+)-[a-z0-9_]{8}\.png")
+        pattern = re.compile(rf"\.(frame_\d+)-[a-z0-9_]{{8}}{re.escape(self.suffix)}")
         try:
             for t in Path(self.folder).iterdir():
                 m = pattern.fullmatch(t.name)
@@ -147,9 +152,11 @@ class Clip:
     params: str
     kept: frozenset[int] = frozenset()  # frames a previous run left (folder, --resume)
     temp: Path | None = None  # video: the chunks' frames, until joined
+    made_folder: bool = False  # the batch made the frames folder (a failure removes it)
     done: set[int] = field(default_factory=set)  # frames this run rendered
     chunks_total: int = 0
     chunks_done: int = 0
+    per_chunk: int = 0
     running: int = 0  # its chunks on workers now
     failed: str | None = None
     recorded: bool = False  # its record is final (ok or failed)
@@ -188,6 +195,7 @@ class Clip:
     def chunks(self, per_chunk: int) -> list[ChunkItem]:
         """The ChunkItems of the frames still to render."""
         out = []
+        self.per_chunk = per_chunk
         for n, frames in enumerate(split(self.todo(), per_chunk)):
             part = self.timeline.part(frames[0], frames[-1] + 1)  # type: ignore[attr-defined]
             out.append(
@@ -202,6 +210,7 @@ class Clip:
                     backend=self.backend,
                     inputs=self.inputs,
                     params=self.params,
+                    raw=not self.folder,
                 )
             )
         self.chunks_total = len(out)
@@ -228,6 +237,11 @@ class Clip:
             for k in self.done:
                 (self.path / frame_name(k, self.total)).unlink(missing_ok=True)
             self.done.clear()
+            if self.made_folder:
+                try:
+                    self.path.rmdir()  # only if empty: never a file this run did not write
+                except OSError:
+                    pass
         self.remove_temp()
         self.settled = True
 

@@ -4,12 +4,14 @@ the parent that feeds the clip's frames, in order, to animate's own writers
 in flight as `vkparallax animate`), so the file is the one the command makes from the same
 frames.
 
-The chunks write their frames as numbered PNGs into the clip's temp folder (exact: RGBA as
-rendered, captions drawn); the joiner waits for frame k, reads it, deletes the file and
-hands it on, so it encodes chunk 0 while later chunks still render, and the temp folder
-holds only frames not yet joined. The output is written to a temp file and renamed when the
-last frame is in (the writers' atomic_write); `cancel()` (the clip failed, or the batch was
-stopped) drops it, leaving nothing."""
+The chunks write their frames as numbered .npy files into the clip's temp folder (exact: the
+RGBA arrays as rendered, captions drawn; uncompressed, as PNG compression would cost more CPU
+than H.264 itself); the joiner waits for frame k, reads it, deletes the file and hands it
+on, so it encodes chunk 0 while later chunks still render, and the temp folder holds only
+frames not yet joined (the scheduler starts a video's chunks only a few ahead of its join:
+schedule.JOIN_AHEAD). The output is written to a temp file and renamed when the last frame
+is in (the writers' atomic_write); `cancel()` (the clip failed, or the batch was stopped)
+drops it, leaving nothing."""
 
 from __future__ import annotations
 
@@ -51,6 +53,7 @@ class Joiner:
         self._cancelled = False
         self.error: BaseException | None = None
         self.frames = 0  # frames stored in the committed file
+        self.position = 0  # frames read from the temp folder so far
         self.seconds = 0.0
         self._thread = threading.Thread(
             target=self._run,
@@ -99,18 +102,16 @@ class Joiner:
 
     # -- the thread ------------------------------------------------------------------------
     def _frames(self) -> Iterator[tuple[int, np.ndarray, None, None]]:
-        from PIL import Image
-
         for k in range(self.total):
             with self._cond:
                 while not self._ready[k] and not self._cancelled:
                     self._cond.wait()
                 if self._cancelled:
                     raise Cancelled
-            p = self.folder / self._name(k, self.total)
-            with Image.open(p) as im:
-                rgba = np.asarray(im.convert("RGBA"))
+            p = self.folder / self._name(k, self.total, ".npy")
+            rgba = np.load(p, allow_pickle=False)
             p.unlink()
+            self.position = k + 1
             yield k, rgba, None, None
 
     def _run(self) -> None:

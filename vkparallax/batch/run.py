@@ -140,6 +140,7 @@ def _make_folders(outdir: Path, items: list, clips: list[Clip], sheet: Path | No
             for p in it.outputs:
                 Path(p).parent.mkdir(parents=True, exist_ok=True)
         for c in clips:  # a frames folder is made here: its chunks all write into it
+            c.made_folder = c.folder and not c.path.exists()
             (c.path if c.folder else c.path.parent).mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise UsageError(f"cannot make the output folder {outdir}: {e.strerror or e}") from None

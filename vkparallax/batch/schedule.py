@@ -29,6 +29,9 @@ START_TIMEOUT_S = 300.0
 """No worker ready after this long: the batch stops (a Ray cluster with no free resources for
 the actors, a device that hangs while opening)."""
 EARLY_DEATHS = 2
+JOIN_AHEAD = 2
+"""A video clip's chunks start at most this many chunks per worker ahead of the frame its
+join has reached (its temp folder holds about that many chunks' frames at most)."""
 """A slot whose worker dies this many times before it is ready is not restarted again."""
 
 
@@ -53,15 +56,28 @@ class Queue:
         self._groups.setdefault(key, deque()).appendleft(item)
         self._groups.move_to_end(key, last=False)
 
-    def take(self, prefer: str | None, busy: Counter) -> WorkItem | None:
+    def take(
+        self,
+        prefer: str | None,
+        busy: Counter,
+        allowed: Callable[[WorkItem], bool] = lambda item: True,
+    ) -> WorkItem | None:
         """The next job for a worker that last rendered material `prefer`: more of it, else
-        the material the fewest other workers are on (ties: file order)."""
-        groups = {k: g for k, g in self._groups.items() if g}
-        if not groups:
+        the material the fewest other workers are on (ties: file order); items not
+        `allowed` now (a clip's chunks too far ahead of its join) wait their turn."""
+        firsts: dict[str, int] = {}
+        for key, g in self._groups.items():
+            for i, item in enumerate(g):
+                if allowed(item):
+                    firsts[key] = i
+                    break
+        if not firsts:
             return None
-        key = prefer if prefer in groups else min(groups, key=lambda k: busy[k])
-        item = groups[key].popleft()
-        if not self._groups[key]:
+        key = prefer if prefer in firsts else min(firsts, key=lambda k: busy[k])
+        g = self._groups[key]
+        item = g[firsts[key]]
+        del g[firsts[key]]
+        if not g:
             del self._groups[key]
         return item
 
@@ -170,7 +186,7 @@ class Scheduler:
         for slot in self.executor.idle():
             if slot in self.inflight:
                 continue
-            item = self.queue.take(self._last_key.get(slot), busy)
+            item = self.queue.take(self._last_key.get(slot), busy, self._may_run)
             if item is None:
                 return
             key = material_key(item)
@@ -302,6 +318,16 @@ class Scheduler:
     @staticmethod
     def _is_chunk(item: object) -> bool:
         return isinstance(item, ChunkItem)
+
+    def _may_run(self, item: WorkItem | ChunkItem) -> bool:
+        """A video's chunk runs only within JOIN_AHEAD chunks per worker of its join, so the
+        frames waiting on disk stay bounded when the encoder is the slow part."""
+        if not isinstance(item, ChunkItem) or not item.raw:
+            return True
+        clip = self.clips[item.job]
+        joined = clip.joiner.position if clip.joiner is not None else 0
+        window = JOIN_AHEAD * max(1, self.executor.slots) * max(1, clip.per_chunk)
+        return item.frames[0] - joined < window
 
     def _chunk_done(self, item: ChunkItem, res: Result, slot: int) -> None:
         clip, rec = self.clips[item.job], self.records[item.job]

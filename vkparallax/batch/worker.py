@@ -189,11 +189,12 @@ class Worker:
 
     def _render_chunk(self, item: ChunkItem) -> tuple:
         """A clip's frames, rendered and written as `vkparallax animate` renders and writes a
-        frames folder (`animate.animate`: frames in flight, captions, each PNG atomic) --
-        into the clip's folder, or with shipped inputs into a local one, their bytes sent
-        back. A stop signal keeps the frames done and propagates."""
+        frames folder (`animate.animate`: frames in flight, captions, each file atomic) --
+        the clip's PNGs, or for a video raw .npy frames for the parent's join -- into the
+        clip's folder, or with shipped inputs into a local one, their bytes sent back. A
+        stop signal keeps the frames done and propagates."""
         from ..animate import animate
-        from ..animate.writers import make_sink
+        from ..animate.images import FolderSink
 
         material = self._material(item.material, item.ship)
         part = item.part
@@ -202,7 +203,7 @@ class Worker:
             if self._tmp is None:
                 self._tmp = Path(tempfile.mkdtemp(prefix="vkparallax-batch-out-"))
             folder = Path(tempfile.mkdtemp(prefix="chunk-", dir=self._tmp))
-        sink = make_sink(f"{folder}/", part.size, part.fps, total=len(part))
+        sink = FolderSink(folder, part.size, len(part), suffix=item.suffix)
         out = _ChunkFrames(sink)
         try:
             result = animate(
