@@ -478,3 +478,36 @@ def test_the_documented_clips_file(tmp_path):
     ]
     assert [s.mode for s in clips[0].timeline][::60] == [0, 1, 2, 3]
     assert clips[1].timeline.caption(7) == "frame 7 of 240"
+
+
+def test_a_slow_join_holds_back_the_chunks_ahead_of_it(tmp_path, reference, monkeypatch):
+    """While the encoder is the slow part, a video's chunks start only JOIN_AHEAD chunks per
+    worker ahead of its join: the frames waiting in the temp folder stay bounded."""
+    import time as _time
+
+    from vkparallax.batch import join, schedule
+
+    load = join.np.load
+
+    def slow_load(*a, **kw):
+        _time.sleep(0.1)
+        return load(*a, **kw)
+
+    monkeypatch.setattr(join.np, "load", slow_load)
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[defaults]\nsize = "64x48"\nmax_samples = 24\n'
+        '[[animate]]\noutput = "modes.mp4"\npreset = "modes"\nframes = 12\n',
+    )
+    out = tmp_path / "out"
+    waiting = []
+
+    def count(kind, **kw):
+        if kind == "begun":
+            waiting.append(sum(len(list(d.glob("*.npy"))) for d in out.glob(".modes.mp4-*")))
+
+    res = run(jobs, out, workers=1, frames_per_chunk=2, on_event=count)
+    assert res.exit_code == 0
+    window = schedule.JOIN_AHEAD * 1 * 2
+    assert len(waiting) == 6 and max(waiting) <= window, waiting
+    assert_same_as_cli(out, reference, ["modes.mp4"])
