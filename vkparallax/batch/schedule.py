@@ -29,10 +29,10 @@ START_TIMEOUT_S = 300.0
 """No worker ready after this long: the batch stops (a Ray cluster with no free resources for
 the actors, a device that hangs while opening)."""
 EARLY_DEATHS = 2
+"""A slot whose worker dies this many times before it is ready is not restarted again."""
 JOIN_AHEAD = 2
 """A video clip's chunks start at most this many chunks per worker ahead of the frame its
 join has reached (its temp folder holds about that many chunks' frames at most)."""
-"""A slot whose worker dies this many times before it is ready is not restarted again."""
 
 
 def material_key(item: WorkItem) -> str:
@@ -415,10 +415,11 @@ class Scheduler:
             j = clip.joiner
             if j is None or clip.recorded or j.running:
                 continue
-            if j.error is not None:
-                self._clip_failed(clip, f"writing {clip.output}: {one_line(j.error)}")
-            elif j.ok:
+            if j.ok:
                 self._clip_ok(clip)
+            else:  # an error, or a join that ended short of the last frame
+                why = one_line(j.error) if j.error is not None else "the join stopped early"
+                self._clip_failed(clip, f"writing {clip.output}: {why}")
 
 
 def _write_files(files: dict[str, bytes]) -> None:
