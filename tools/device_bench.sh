@@ -3,6 +3,10 @@
 #
 #   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
 #   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
+#   tools/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
+# PY and VKP name the interpreter and the command (default: the checkout's .venv; on a machine
+# whose Python differs, e.g. PY=python3 VKP="python3 -m vkparallax" with carried wheels on
+# PYTHONPATH); LVP_DEBS the folder of carried debs (default .gl/lvp).
 #
 # `run` does, each step skipped with a note when its driver is missing:
 #   1. NVIDIA Vulkan + the GL peer through NVIDIA's EGL: the peer cases (mode 2, pom 8..32 and
@@ -19,7 +23,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-.venv/bin/python}
 VKP=${VKP:-.venv/bin/vkparallax}
-LVP_DEBS=.gl/lvp
+LVP_DEBS=${LVP_DEBS:-.gl/lvp}
 LVP_ROOT=${LVP_ROOT:-/tmp/lvp}
 SIZE=${SIZE:-1920x1080}
 REPEAT=${REPEAT:-15}
@@ -80,7 +84,7 @@ bench() {  # bench NAME ENVFILE DEVICE THREADS
     local name=$1 envfile=$2 device=$3 threads=$4
     mkdir -p "$OUT/$name"
     # A tiny sweep (the targets are what this run is for): one point, no quality/numpy.
-    env $(cat "$envfile") "$VKP" bench --device "$device" --sizes 320x240 --steps 32 \
+    env $(cat "$envfile") $VKP bench --device "$device" --sizes 320x240 --steps 32 \
         --step-mode max --modes 3 --views default --repeat "$REPEAT" --warmup 3 \
         --no-quality --reference off --target-size "$SIZE" --threads "$threads" \
         --out "$OUT/$name" --no-progress 2>&1 | tee "$OUT/$name/bench.txt"
@@ -112,17 +116,21 @@ EOF
 case "${1:-}" in
 fetch) fetch ;;
 summary) OUT=${2:-device-bench}; summary ;;
-run)
+run | run-gpu | run-cpu)
     OUT=${2:-device-bench}
     mkdir -p "$OUT"
     nproc > "$OUT/nproc.txt"
     (nvidia-smi || true) > "$OUT/nvidia-smi.txt" 2>&1
-    if nvidia_env > "$OUT/nvidia.env"; then
+    if [ "$1" = run-cpu ]; then
+        :
+    elif nvidia_env > "$OUT/nvidia.env"; then
         bench nvidia "$OUT/nvidia.env" gpu off
     else
         echo "no NVIDIA Vulkan ICD found: skipping the GPU run" | tee "$OUT/nvidia.txt"
     fi
-    if lavapipe_env > "$OUT/lavapipe.env"; then
+    if [ "$1" = run-gpu ]; then
+        :
+    elif lavapipe_env > "$OUT/lavapipe.env"; then
         n=$(nproc)
         threads=$("$PY" -c "n=$n; print(','.join(str(1 << k) for k in range(n.bit_length()) if 1 << k <= n) + ('' if n & (n - 1) == 0 else f',{n}'))")
         bench lavapipe "$OUT/lavapipe.env" cpu "$threads"
