@@ -109,6 +109,26 @@ def positive_int(text: str) -> int:
     return v
 
 
+def number_in(
+    lo: float, hi: float, *, integer: bool = False, what: str = ""
+) -> Callable[[str], float | int]:
+    """An argparse type: a number (an integer with `integer`) in lo..hi; `what` names the
+    unit or meaning in the message ("milliseconds", "0: any free port")."""
+    kind = "an integer" if integer else "a number"
+
+    def parse(text: str) -> float | int:
+        try:
+            v = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
+        if not (lo <= v <= hi):  # also refuses NaN
+            extra = f" ({what})" if what else ""
+            raise argparse.ArgumentTypeError(f"{text!r}: expected {lo:g}..{hi:g}{extra}")
+        return v
+
+    return parse
+
+
 def _csv(v: tuple) -> str:
     return ",".join(f"{c:g}" for c in v)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, UsageError
-from .common import finite_float
+from .common import finite_float, number_in
 
 NAME = "compare"
 HELP = "compare two images (all of R, G, B, alpha): PSNR, max/mean error, share of differing pixels"
@@ -41,14 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _threshold(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer 0..255") from None
-    if not 0 <= v <= 255:
-        raise argparse.ArgumentTypeError(f"{text!r} is not in 0..255")
-    return v
+_threshold = number_in(0, 255, integer=True)
 
 
 def positive_float(text: str) -> float:

@@ -17,6 +17,7 @@ from .common import (
     add_scene_arguments,
     given_scene,
     material_choices,
+    number_in,
     positive_int,
 )
 
@@ -26,14 +27,7 @@ HELP = "the interactive lab in a browser: a web page rendered on this machine (n
 _TOKEN = re.compile(r"^[A-Za-z0-9._~-]{8,200}$")
 
 
-def _port(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number") from None
-    if not 0 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected 0..65535 (0: any free port)")
-    return v
+_port = number_in(0, 65535, integer=True, what="0: any free port")
 
 
 def _token(text: str) -> str:
@@ -44,14 +38,7 @@ def _token(text: str) -> str:
     return text
 
 
-def _settle_ms(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 <= v <= 60_000:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected 0..60000 milliseconds")
-    return v
+_settle_ms = number_in(0, 60_000, what="milliseconds")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
