@@ -11,15 +11,7 @@ import pytest
 
 from vkparallax.errors import VulkanError
 from vkparallax.scene import Scene
-
-
-def rss_mb() -> float:
-    """Resident set size of this process (MB), from /proc."""
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    raise RuntimeError("no VmRSS")
+from vkparallax.soak import rss_mb
 
 
 def test_owner_list_stays_bounded_over_200_sizes(materials):

@@ -291,12 +291,7 @@ def test_memory_stays_flat_over_1000_scene_changes(server):
     come: the process's resident memory after them is within a few MB of what it was after a
     warm-up of the same changes (every size and material already seen)."""
 
-    def rss_mb() -> float:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-        raise AssertionError("no VmRSS")
+    from vkparallax.soak import rss_mb
 
     sizes = [(160, 120), (200, 150), (96, 64)]
     materials = ["bricks", "cobbles", "shapes", "noise"]
