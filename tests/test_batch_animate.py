@@ -511,3 +511,67 @@ def test_a_slow_join_holds_back_the_chunks_ahead_of_it(tmp_path, reference, monk
     window = schedule.JOIN_AHEAD * 1 * 2
     assert len(waiting) == 6 and max(waiting) <= window, waiting
     assert_same_as_cli(out, reference, ["modes.mp4"])
+
+
+def test_json_jobs_files_hold_clips_too(tmp_path):
+    data = {
+        "defaults": {"size": [64, 48], "grid": True},
+        "job": [{"output": "a.png"}],
+        "animate": [{"output": "b.mp4", "preset": "light", "turns": 0.5}],
+    }
+    a, b = load_jobs(write(tmp_path / "jobs.json", json.dumps(data))).jobs
+    assert (a.command, b.command, b.output) == ("render", "animate", "b.mp4")
+    assert parse(a.argv).grid is True
+    args = parse(b.argv, "animate")
+    assert (args.preset, args.turns, args.size) == ("light", 0.5, (64, 48))
+
+
+def test_cli_ctrl_c_mid_clip(tmp_path):
+    """A real SIGINT: the workers are stopped mid-chunk; the video leaves nothing, the frames
+    folder keeps whole frames and records them; `--resume` finishes it."""
+    import subprocess
+    import sys
+    import time
+
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[defaults]\nsize = "96x72"\n'
+        '[[animate]]\noutput = "clip.mp4"\npreset = "modes"\nframes = 300\n'
+        '[[animate]]\noutput = "frames/"\nframes = 100\n',
+    )
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "vkparallax", "batch", str(jobs), "-o", str(out)]
+    argv += ["--workers", "2", "--frames-per-chunk", "5"]
+    p = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.time() + 60  # the video held back by its join, the folder's chunks run
+    while time.time() < deadline and not (
+        list(out.glob(".clip.mp4-chunks-*")) and len(list(out.glob("frames/frame_*.png"))) >= 5
+    ):
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == 130, stderr
+    assert stdout.startswith("interrupted: 2 jobs:"), stdout
+    data = json.loads((out / "summary.json").read_text())
+    clip, frames = data["jobs"]
+    assert clip["status"] == frames["status"] == "not run"
+    assert not (out / "clip.mp4").exists()
+    assert not [q for q in out.iterdir() if q.name.startswith(".")]
+    no_temps(out)
+    done = {k for a, b in frames["frames_done"] for k in range(a, b)}
+    assert len(done) % 5 == 0  # whole chunks
+    have = {int(q.stem.split("_")[1]) for q in (out / "frames").glob("frame_*.png")}
+    assert done <= have
+    for w in data["executor"]["worker_info"]:
+        with pytest.raises(ProcessLookupError):
+            os.kill(w["pid"], 0)
+    p2 = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=120)
+    assert p2.returncode == 0, p2.stderr
+    assert len(list((out / "frames").glob("frame_*.png"))) == 100
+    assert (out / "clip.mp4").is_file()
