@@ -72,7 +72,10 @@ def test_render_stopped_while_starting(sig, tmp_path):
     proc = _start(BIG_RENDER, tmp_path)
     time.sleep(0.3)  # importing, opening the device
     code, err = _finish(proc, sig)
-    assert code == 128 + sig, err
+    # A Ctrl-C this early can also end as death by SIGINT (CPython re-raises SIGINT at exit
+    # when a KeyboardInterrupt left its runner; seen ~1 in 40 runs): a shell reports both as
+    # $? = 130.
+    assert code == 128 + sig or (sig == signal.SIGINT and code == -sig), err
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
 
