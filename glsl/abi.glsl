@@ -14,6 +14,8 @@
 #define F_SAMPLES_FOOTPRINT 512
 #define F_MAG 1024
 #define F_SHARED_LOD 2048
+#define F_BAND 4096
+#define F_HEIGHT16 8192
 #define M_POM 0
 #define M_OFFSET 1
 #define M_STEEP 2
@@ -23,11 +25,19 @@
 #define M_EXACT 6
 #define SPEC_FLAGS 0
 #define SPEC_METHOD 1
-#define SPEC_FINALIZE 2
+#define SPEC_PASS 2
 #define SPEC_LOCAL 3
 #define SPEC_PIXELS 4
 #define SEG_WIDTH 8u
 #define RENDER_LOCAL 128u
 #define CLASSIFY_LOCAL 64
+#define PASS_COUNT 0
+#define PASS_FINALIZE 1
+#define PASS_SCATTER 2
+#define MAX_BANDS 16u
+#define CAT_MAG 16u
+#define CAT_GENERAL 17u
+#define N_CATS 18u
+#define REC_STRIDE 256u
 #define CONE_LOCAL 8
 #endif

@@ -1,77 +1,122 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_ballot : require
-// The render kernel's two dispatch lists, made on the device whenever the view changes (with
-// the background fill): the host lists the row segments of SEG_WIDTH pixels that cover the
-// quad (render/tiles.py); here each invocation takes one and puts it on the F_MAG list when
-// every one of its pixels is magnified for all three maps (render.comp's LOD <= 0), else on
-// the other list. The F_MAG list grows from the front of
-// seg[], the other from the back; counts in the header, group counts written by the
-// FINALIZE variant into the indirect commands (docs/performance.md §"magnified segments").
+#extension GL_KHR_shader_subgroup_arithmetic : require
+// The render kernel's dispatch lists, made on the device whenever the view changes (with the
+// background fill): the host lists the row segments of SEG_WIDTH pixels that cover the quad
+// (render/tiles.py); here each segment gets a category (docs/performance.md §4):
+//  - CAT_MAG: every one of its 2x2 quads is magnified (LOD <= 0 for the largest map, so for
+//    all three): trilinear filtering is bilinear filtering of level 0 (F_MAG);
+//  - band b < MAX_BANDS: every quad's clamp(lod, 0, levels - 1) has floor b: trilinear
+//    filtering reads levels b and b + 1 only (F_BAND, two single-level views blended);
+//    bands >= 1 only where the three maps have one size (then one LOD serves all three);
+//  - CAT_GENERAL: the rest (a segment straddling an integer LOD, ...): mipmapped sampling.
+// Three passes: PASS_COUNT gives each segment its category and its rank in it (one atomic
+// per category and subgroup), PASS_FINALIZE each category's start in seg[] and group count
+// (the indirect dispatch commands), PASS_SCATTER puts each segment at start + rank.
 #include "params.glsl"
 #include "lod.glsl"
 #include "camera.glsl"
 
 layout(local_size_x = CLASSIFY_LOCAL) in;
-layout(constant_id = SPEC_FINALIZE) const int FINALIZE = 0;  // 1: write the group counts
+layout(constant_id = SPEC_PASS) const int PASS = PASS_COUNT;
 
 layout(std430, set = 0, binding = 4) readonly buffer AllSegments {
     uint n_all;
-    uint split;  // 0: everything on the second list (no F_MAG dispatch)
-    uint all_pad0, all_pad1;
+    uint split;    // bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)
+    uint n_bands;  // bands in use (levels of the maps where they have one size, else 1)
+    uint levels;   // mip levels of the largest map
     ivec2 all_seg[];
 };
-layout(std430, set = 0, binding = 5) buffer Lists {
-    uint n_mag;
-    uint n_rest;
-    uint total;
-    uint lists_pad;
-    ivec2 seg[];
+layout(std430, set = 0, binding = 5) writeonly buffer Lists { ivec2 seg[]; };
+// One record per category, REC_STRIDE bytes apart (render.comp binds its own one at an
+// offset; the indirect dispatch reads `dispatch`). `count` is zeroed by the host's fill.
+struct Record {
+    uvec4 dispatch;  // VkDispatchIndirectCommand (x, 1, 1) + pad
+    uint band;       // the category's band (its LOD floor), for render.comp's blend weight
+    uint start;      // first entry in seg[]
+    uint count;      // entries
+    uint rec_pad;
+    uint unused[REC_STRIDE / 4u - 8u];
 };
-layout(std430, set = 0, binding = 6) writeonly buffer Indirect { uvec4 dispatch[2]; };
+layout(std430, set = 0, binding = 6) buffer Records { Record rec[N_CATS]; };
+layout(std430, set = 0, binding = 7) buffer Ranks { uint rank[]; };  // category << 27 | rank
 
-// The LOD is tested at the segment's two ends and middle, for the largest map size on each
-// axis (its LOD is >= every map's), with a margin: along a row the LOD changes smoothly and
-// slowly (a few % of a level over 8 pixels), so the margin covers the pixels between.
-const float MAG_MARGIN = 0.05;  // log2 units
+const uint NONE = 0xffffffffu;
+const uint RANK_BITS = 27u;
 
-bool magnified(ivec2 s) {
+// The category of the segment at s, from the LOD of each of its SEG_WIDTH / 2 quads exactly
+// as render.comp computes it (camera.glsl quad_differentials, lod.glsl lod_for; a ray that
+// misses the plane has P.max_lod), for the largest map size on each axis (its LOD is >= every
+// map's). A float difference from render.comp at an integer LOD cannot pick a wrong level:
+// render.comp clamps the blend weight to the band (continuous), it never takes floor again.
+uint category(ivec2 s, uint mode, uint nb, uint nlev) {
+    if (mode == 0u) return CAT_GENERAL;
     vec2 size = max(P.color_size, max(P.normal_size, P.height_size));
-    bool mag = true;
-    for (int k = 0; k < 3; ++k) {  // first, middle and last pixel's quads
+    float top = float(nlev) - 1.0;
+    bool mag = true, same = true;
+    float b0 = 0.0;
+    for (int q = 0; q < int(SEG_WIDTH / 2u); ++q) {
         vec2 dx, dy;
-        bool ok = quad_differentials(s + ivec2(k * int(SEG_WIDTH - 1u) / 2, 0), dx, dy);
-        mag = mag && ok && lod_for(dx, dy, size) <= -MAG_MARGIN;
+        bool ok = quad_differentials(s + ivec2(2 * q, 0), dx, dy);
+        float lod = ok ? lod_for(dx, dy, size) : P.max_lod;
+        mag = mag && lod <= 0.0;
+        float b = floor(min(max(lod, 0.0), top));
+        if (q == 0) b0 = b;
+        same = same && b == b0 && !isnan(lod);
     }
-    return mag;
+    // (with lod_threshold < 1 render.comp's LOD fade could start at a magnified pixel, and
+    // F_MAG does not compute the LOD: band 0 does)
+    if ((mode & 1u) != 0u && mag && P.lod_threshold >= 1.0) return CAT_MAG;
+    if ((mode & 2u) != 0u && same && b0 < float(nb)) return uint(b0);
+    return CAT_GENERAL;
+}
+
+void finalize() {
+    uint per_group = RENDER_LOCAL / SEG_WIDTH;
+    uint start = 0u;
+    for (uint c = 0u; c < N_CATS; ++c) {
+        uint n = rec[c].count;
+        rec[c].dispatch = uvec4((n + per_group - 1u) / per_group, 1u, 1u, 0u);
+        rec[c].band = c < MAX_BANDS ? c : 0u;
+        rec[c].start = start;
+        start += n;
+    }
 }
 
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
-    if (FINALIZE != 0) {
-        uint per_group = RENDER_LOCAL / SEG_WIDTH;
-        dispatch[0] = uvec4((n_mag + per_group - 1u) / per_group, 1u, 1u, 0u);
-        dispatch[1] = uvec4((n_rest + per_group - 1u) / per_group, 1u, 1u, 0u);
-        total = n_all;
+    uint n = n_all, mode = split, nb = n_bands, nlev = levels;
+    if (PASS == PASS_FINALIZE) {
+        finalize();
         return;
     }
     uint i = gl_GlobalInvocationID.x;
-    bool live = i < n_all;
+    bool live = i < n;
     ivec2 s = live ? all_seg[i] : ivec2(0);
-    // (with lod_threshold < 1 render.comp's LOD fade could start at a magnified pixel)
-    bool mag = live && split != 0u && P.lod_threshold >= 1.0 && magnified(s);
-    // one atomic per subgroup and list: lanes take consecutive slots
-    uvec4 bm = subgroupBallot(mag), br = subgroupBallot(live && !mag);
-    uint base_m = 0u, base_r = 0u;
-    if (subgroupElect()) {
-        base_m = atomicAdd(n_mag, subgroupBallotBitCount(bm));
-        base_r = atomicAdd(n_rest, subgroupBallotBitCount(br));
+    if (PASS == PASS_SCATTER) {
+        if (live) {
+            uint r = rank[i];
+            seg[rec[r >> RANK_BITS].start + (r & ((1u << RANK_BITS) - 1u))] = s;
+        }
+        return;
     }
-    base_m = subgroupBroadcastFirst(base_m);
-    base_r = subgroupBroadcastFirst(base_r);
-    if (mag) {
-        seg[base_m + subgroupBallotExclusiveBitCount(bm)] = s;
-    } else if (live) {
-        seg[n_all - 1u - (base_r + subgroupBallotExclusiveBitCount(br))] = s;
+    uint cat = live ? category(s, mode, nb, nlev) : NONE;
+    // one atomic per category present in the subgroup (lavapipe: 8 lanes, mostly one or two
+    // categories): its lanes take consecutive ranks
+    uint pending = cat, mine_rank = 0u;
+    for (;;) {
+        uint c = subgroupMin(pending);
+        if (c == NONE) break;
+        bool mine = pending == c;
+        uvec4 m = subgroupBallot(mine);
+        uint base = 0u;
+        if (subgroupElect()) base = atomicAdd(rec[c].count, subgroupBallotBitCount(m));
+        base = subgroupBroadcastFirst(base);
+        if (mine) {
+            mine_rank = base + subgroupBallotExclusiveBitCount(m);
+            pending = NONE;
+        }
     }
+    if (live) rank[i] = (cat << RANK_BITS) | mine_rank;
 }

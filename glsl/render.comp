@@ -28,14 +28,15 @@ layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
-// The two dispatch lists of glsl/classify.comp: F_MAG's from the front, the other's from the
-// back of seg[].
-layout(std430, set = 0, binding = 6) readonly buffer Lists {
-    uint n_mag;
-    uint n_rest;
-    uint total;
-    uint lists_pad;
-    ivec2 seg[];
+// The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
+// own record (its category's band, start and count) is bound at its offset in the records.
+layout(std430, set = 0, binding = 6) readonly buffer Lists { ivec2 seg[]; };
+layout(std430, set = 0, binding = 12) readonly buffer Band {
+    uvec4 band_dispatch;
+    uint band_index;
+    uint band_start;
+    uint band_count;
+    uint band_pad;
 };
 
 // SPEC §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
@@ -84,7 +85,7 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
     float vis = 1.0;
     // F_MAG: every pixel's LOD is <= 0 (classify.comp, which also needs lod_threshold >= 1):
     // the level-0 views ignore it and the LOD fade is 0, so only --samples-from footprint
-    // still needs it.
+    // still needs it. (F_BAND needs it: the blend weight.)
     bool need_lod = !has(F_MAG) || has(F_SAMPLES_FOOTPRINT);
     float lod_h = !need_lod ? -1.0 : ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
     if (has(F_PARALLAX)) {
@@ -129,11 +130,12 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
 // PIXELS = 2 for modes without parallax (the renderer's choice, docs/performance.md).
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
+    uint start = band_start, count = band_count;
+    BAND = float(band_index);
     uint i = gl_LocalInvocationIndex * uint(PIXELS);  // the group's pixel, 0..RENDER_LOCAL-1
     uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
     ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)
-    if (has(F_MAG) && k < n_mag) s = seg[k];
-    if (!has(F_MAG) && k < n_rest) s = seg[total - 1u - k];
+    if (k < count) s = seg[start + k];
     ivec2 pix = s + ivec2(i % SEG_WIDTH, 0);
     vec2 dx, dy;
     bool ok = quad_differentials(pix, dx, dy);

@@ -14,6 +14,7 @@ from vkparallax import reference
 from vkparallax.errors import UsageError
 from vkparallax.reference.synthetic import make_material
 from vkparallax.render import Renderer
+from vkparallax.render.abi import CAT_MAG, N_CATS
 from vkparallax.scene import Scene
 
 # Level k of the colour map is one solid colour: the rendered colour names the LOD.
@@ -100,12 +101,12 @@ def test_magnified_segments_change_nothing(renderer, materials, mode):
     s = Scene(width=320, height=240, eye=(0.0, 0.3, 0.5), target=(0.0, 0.0, 0.2), mode=mode)
     m = materials["bricks"]
     with Renderer() as plain:
-        plain.split_magnified = False
+        plain.split_magnified = plain.split_bands = False
         want = plain.render(s, m)
     got = renderer.render(s, m)
     tgt = renderer._targets[(320, 240, False, 0)]
-    n_mag, n_rest, total = (int(v) for v in tgt.lists.array.view(np.uint32)[:3])
-    assert n_mag > 0.3 * total and n_mag + n_rest == total == int(tgt.seg_header[0])
+    counts = [tgt.record(c)[2] for c in range(N_CATS)]
+    assert counts[CAT_MAG] > 0.3 * sum(counts) and sum(counts) == int(tgt.seg_header[0])
     assert np.array_equal(got, want)
 
 

@@ -81,17 +81,19 @@ def test_bindings_reflected_by_name():
     assert by_name["ParamsBlock"] == "storage_buffer"
     for name in ("color_map", "normal_map", "height_map"):
         assert by_name[name] == "combined_image_sampler"
-    for name in ("color_l0", "normal_l0", "height_l0"):  # level 0 alone (F_MAG)
-        assert by_name[name] == "combined_image_sampler"
-    # the pixels, the hit output and the dispatch lists are storage buffers (no image, no copy)
-    for name in ("Pixels", "Aux", "Lists", "HeightCells", "MaxMip"):
+    for m in ("color", "normal", "height"):  # single-level textures (F_MAG, F_BAND)
+        assert by_name[f"{m}_lo"] == by_name[f"{m}_hi"] == "combined_image_sampler"
+    # the pixels, the hit output, the dispatch lists and the dispatch's own record are storage
+    # buffers (no image, no copy)
+    for name in ("Pixels", "Aux", "Lists", "Band", "HeightCells", "MaxMip"):
         assert by_name[name] == "storage_buffer", name
     classify = {b.name: b.kind for b in reflect(load_spirv("classify")).bindings}
     assert classify == {
         "ParamsBlock": "storage_buffer",
         "AllSegments": "storage_buffer",
         "Lists": "storage_buffer",
-        "Indirect": "storage_buffer",
+        "Records": "storage_buffer",
+        "Ranks": "storage_buffer",
     }
     cone = {b.name: b.kind for b in reflect(load_spirv("cone")).bindings}
     assert cone == {

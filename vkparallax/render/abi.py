@@ -24,10 +24,12 @@ F_SAMPLES_FOOTPRINT = 512
 # set by the renderer, not the scene:
 F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
 F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three
+F_BAND = 4096  # every quad's LOD is in one band [b, b + 1): blend two single-level views
+F_HEIGHT16 = 8192  # the height map is R16 (F_BAND blends it in float, not in 8 bits)
 
 SPEC_FLAGS = 0
 SPEC_METHOD = 1
-SPEC_FINALIZE = 2  # glsl/classify.comp: 1 = write the dispatch group counts
+SPEC_PASS = 2  # glsl/classify.comp: PASS_COUNT, PASS_FINALIZE, PASS_SCATTER
 SPEC_LOCAL = 3  # glsl/render.comp: work-group size, RENDER_LOCAL / PIXELS
 SPEC_PIXELS = 4  # glsl/render.comp: pixels per invocation (1 or 2)
 
@@ -41,6 +43,28 @@ were 2-5% slower in mode 2 on lavapipe, 32 no faster)."""
 
 CLASSIFY_LOCAL = 64
 """glsl/classify.comp's work-group size."""
+
+PASS_COUNT, PASS_FINALIZE, PASS_SCATTER = 0, 1, 2
+"""glsl/classify.comp's passes: category and rank per segment, then each category's start
+and group count, then the segments into their category's list."""
+
+MAX_BANDS = 16
+"""LOD bands at most (a 16384-texel map has 15 levels): band b holds the row segments whose
+every 2x2 quad has clamp(lod, 0, levels - 1) in [b, b + 1) (glsl/classify.comp)."""
+
+CAT_MAG = MAX_BANDS
+"""The category of the segments whose every quad is magnified (LOD <= 0: F_MAG)."""
+
+CAT_GENERAL = MAX_BANDS + 1
+"""The category of every other segment (the mipmapped, trilinear path)."""
+
+N_CATS = MAX_BANDS + 2
+"""Dispatch lists made by glsl/classify.comp: the bands, CAT_MAG, CAT_GENERAL."""
+
+REC_STRIDE = 256
+"""Bytes per category record (indirect command, band, start, count) in the records buffer:
+the largest minStorageBufferOffsetAlignment Vulkan allows, so each dispatch can bind its own
+record at an offset."""
 
 CONE_LOCAL = 8
 """glsl/cone.comp's work-group side (local_size_x = local_size_y)."""
@@ -69,6 +93,14 @@ def glsl_header() -> str:
     lines.append(f"#define SEG_WIDTH {SEG_WIDTH}u")
     lines.append(f"#define RENDER_LOCAL {RENDER_LOCAL}u")
     lines.append(f"#define CLASSIFY_LOCAL {CLASSIFY_LOCAL}")
+    lines.append(f"#define PASS_COUNT {PASS_COUNT}")
+    lines.append(f"#define PASS_FINALIZE {PASS_FINALIZE}")
+    lines.append(f"#define PASS_SCATTER {PASS_SCATTER}")
+    lines.append(f"#define MAX_BANDS {MAX_BANDS}u")
+    lines.append(f"#define CAT_MAG {CAT_MAG}u")
+    lines.append(f"#define CAT_GENERAL {CAT_GENERAL}u")
+    lines.append(f"#define N_CATS {N_CATS}u")
+    lines.append(f"#define REC_STRIDE {REC_STRIDE}u")
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append("#endif")
     return "\n".join(lines) + "\n"

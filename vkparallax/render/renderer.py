@@ -26,16 +26,26 @@ from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
 from .abi import (
+    CAT_GENERAL,
+    CAT_MAG,
     CLASSIFY_LOCAL,
+    F_BAND,
+    F_HEIGHT16,
     F_MAG,
     F_PARALLAX,
     F_SHARED_LOD,
+    MAX_BANDS,
+    N_CATS,
+    PASS_COUNT,
+    PASS_FINALIZE,
+    PASS_SCATTER,
+    REC_STRIDE,
     RENDER_LOCAL,
     SEG_WIDTH,
-    SPEC_FINALIZE,
     SPEC_FLAGS,
     SPEC_LOCAL,
     SPEC_METHOD,
+    SPEC_PASS,
     SPEC_PIXELS,
 )
 from .fields import HeightFields
@@ -74,7 +84,7 @@ def _field_fits(ctx: Context, w: int, h: int) -> bool:
 
 
 class _GpuMaterial:
-    def __init__(self, ctx: Context, material: Material, fields: HeightFields) -> None:
+    def __init__(self, ctx: Context, material: Material, fields: HeightFields, bands: bool) -> None:
         self.material = material  # keeps id(material) from being reused while cached
         lim = ctx.max_image_dim  # refused before any texel is made
         for k, (w, h) in material.map_sizes().items():
@@ -84,11 +94,20 @@ class _GpuMaterial:
                     f"texels, more than the {lim} a side {ctx.info.name} takes"
                 )
         levels = material.texture_levels()
+        # single-level textures (F_MAG: level 0; with `bands`, F_BAND: every level)
         self.images = {
-            k: upload_texture(ctx, t.format, t.levels).with_level0_view() for k, t in levels.items()
+            k: upload_texture(ctx, t.format, t.levels).with_single_levels(
+                t.levels if bands else None
+            )
+            for k, t in levels.items()
         }
         self.sizes = {k: t.size for k, t in levels.items()}
         self.shared_lod = len(set(self.sizes.values())) == 1
+        self.height16 = levels["height"].format == "R16_UNORM"
+        # LOD bands (glsl/classify.comp): one per level of the largest map where the three
+        # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
+        self.levels = max(len(t.levels) for t in levels.values())
+        self.n_bands = (min(self.levels, MAX_BANDS) if self.shared_lod else 1) if bands else 0
         # the height map as bilinear cells + max-mip (cone, exact), shared by content; a
         # field over the device's storage-buffer range (lavapipe: 128 MB = 8 M texels)
         # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)
@@ -118,20 +137,26 @@ class _Target:
         )
         self.pixels = Buffer(ctx, w * h * 4, usage)
         self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
-        # the host's segment list (header: count, split; glsl/classify.comp) and the two
-        # dispatch lists classify.comp makes of it (header: counts)
+        # the host's segment list (header: count, split, bands, levels; glsl/classify.comp),
+        # the dispatch lists classify.comp makes of it (one after the other), its category
+        # and rank per segment, and one record per category (REC_STRIDE bytes each: the
+        # indirect command, band, start, count; written by classify.comp) followed by
+        # classify.comp's own indirect command (written here)
         max_segs = h * -(-w // SEG_WIDTH)
         storage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
         self.seg_in = Buffer(ctx, 16 + max_segs * 8, storage)
         words = self.seg_in.array.view(np.int32)
         self.seg_header = words[:4]
         self.seg_origins = words[4 : 4 + 2 * max_segs].reshape(max_segs, 2)
-        self.lists = Buffer(ctx, 16 + max_segs * 8, storage | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT)
-        # VkDispatchIndirectCommand at 0 (F_MAG), 16 (the rest; both written by classify.comp)
-        # and 32 (classify.comp itself, written here)
-        self.indirect = Buffer(ctx, 48, vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | storage)
-        self.group_count = self.indirect.array.view(np.uint32)
-        self.group_count[:] = (0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0)
+        self.lists = Buffer(ctx, max(16, max_segs * 8), storage)
+        self.ranks = Buffer(ctx, max(16, max_segs * 4), storage)
+        self.records = Buffer(
+            ctx,
+            N_CATS * REC_STRIDE + 16,
+            vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | storage | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+        )
+        self.classify_groups = self.records.array.view(np.uint32)[N_CATS * REC_STRIDE // 4 :]
+        self.classify_groups[:] = (0, 1, 1, 0)
         self.tiles_view: tuple | None = None  # the camera the segment list was made for
         # (view, background, texture sizes) the buffers were last filled for: the shader
         # writes only pixels on the quad, so the pixels off it are filled with the background
@@ -157,6 +182,22 @@ class _Target:
         """The pixel buffer as an (H, W, 4) uint8 view of the mapped memory."""
         return self.pixels.array[: self.w * self.h * 4].reshape(self.h, self.w, 4)
 
+    def record(self, cat: int) -> tuple[int, int, int]:
+        """(band, start, count) of a category's dispatch list (glsl/classify.comp), as the
+        last classification left it (for tests and measurements)."""
+        words = self.records.array.view(np.uint32)[cat * REC_STRIDE // 4 :]
+        return int(words[4]), int(words[5]), int(words[6])
+
+    def lists_of(self) -> dict[int, np.ndarray]:
+        """Each non-empty category's list of segment origins ((N, 2) int32 copies)."""
+        seg = self.lists.array.view(np.int32).reshape(-1, 2)
+        out = {}
+        for cat in range(N_CATS):
+            _, start, count = self.record(cat)
+            if count:
+                out[cat] = seg[start : start + count].copy()
+        return out
+
     def destroy(self) -> None:
         """Free the buffers and image (each destroy is idempotent)."""
         for res in (
@@ -165,7 +206,8 @@ class _Target:
             self.aux_pixels,
             self.seg_in,
             self.lists,
-            self.indirect,
+            self.ranks,
+            self.records,
         ):
             if res is not None:
                 res.destroy()
@@ -207,36 +249,41 @@ class _Frame:
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
         pixels = r.pixels_per_invocation(flags)
-        # (F_MAG pipeline for the magnified segments, the other for the rest)
-        self.pipelines = [
-            k.pipeline_for(
-                {
-                    SPEC_FLAGS: f,
-                    SPEC_METHOD: spec[1],
-                    SPEC_LOCAL: RENDER_LOCAL // pixels,
-                    SPEC_PIXELS: pixels,
-                }
+
+        def pipeline(f: int) -> object:
+            return k.pipeline_for(
+                {SPEC_FLAGS: f, SPEC_METHOD: spec[1], SPEC_LOCAL: RENDER_LOCAL // pixels}
+                | {SPEC_PIXELS: pixels}
             )
-            for f in (flags | F_MAG, flags)
-        ]
-        self.dset = k.allocate_set()
-        k.write_set(
-            self.dset,
-            {
-                PARAMS_BINDING: slot.params,
-                "color_map": (mat.images["color"], r.sampler),
-                "normal_map": (mat.images["normal"], r.sampler),
-                "height_map": (mat.images["height"], r.sampler),
-                "color_l0": (mat.images["color"].level0, r.sampler),
-                "normal_l0": (mat.images["normal"].level0, r.sampler),
-                "height_l0": (mat.images["height"].level0, r.sampler),
-                "Pixels": tgt.pixels,
-                "Aux": tgt.aux_pixels,
-                "Lists": tgt.lists,
-                "HeightCells": mat.field.cells,
-                "MaxMip": mat.field.nodes,
-            },
-        )
+
+        # (pipeline, category, descriptor set) per dispatch: the general (mipmapped) path,
+        # the magnified segments (F_MAG), one per LOD band (F_BAND; only the views differ)
+        cats = [(pipeline(flags), CAT_GENERAL), (pipeline(flags | F_MAG), CAT_MAG)]
+        if mat.n_bands:
+            band = pipeline(flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0))
+            cats += [(band, b) for b in range(mat.n_bands)]
+        common = {
+            PARAMS_BINDING: slot.params,
+            "color_map": (mat.images["color"], r.sampler),
+            "normal_map": (mat.images["normal"], r.sampler),
+            "height_map": (mat.images["height"], r.sampler),
+            "Pixels": tgt.pixels,
+            "Aux": tgt.aux_pixels,
+            "Lists": tgt.lists,
+            "HeightCells": mat.field.cells,
+            "MaxMip": mat.field.nodes,
+        }
+        self.dispatches = []
+        for pipe, cat in cats:
+            b = cat if cat < MAX_BANDS else 0
+            views = {}
+            for name, img in mat.images.items():  # levels b and b + 1 (clamped per map)
+                top = len(img.single) - 1
+                views[f"{name}_lo"] = (img.single[min(b, top)], r.sampler)
+                views[f"{name}_hi"] = (img.single[min(b + 1, top)], r.sampler)
+            dset = k.allocate_set()
+            k.write_set(dset, common | views | {"Band": (tgt.records, cat * REC_STRIDE, 32)})
+            self.dispatches.append((pipe, cat, dset))
         self.classify_set = r.classifier.allocate_set()
         r.classifier.write_set(
             self.classify_set,
@@ -244,7 +291,8 @@ class _Frame:
                 PARAMS_BINDING: slot.params,
                 "AllSegments": tgt.seg_in,
                 "Lists": tgt.lists,
-                "Indirect": tgt.indirect,
+                "Records": tgt.records,
+                "Ranks": tgt.ranks,
             },
         )
         # this submission fills the background and makes the dispatch lists first (prepare)
@@ -286,7 +334,8 @@ class _Frame:
         vk = r.ctx.vk
         for cb in self.cbs.values():
             vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [cb])
-        r.kernel.free_set(self.dset)
+        for _, _, dset in self.dispatches:
+            r.kernel.free_set(dset)
         r.classifier.free_set(self.classify_set)
 
 
@@ -322,9 +371,14 @@ class Renderer:
 
     def _setup(self) -> None:
         ctx, vk = self.ctx, self.ctx.vk
-        self.kernel = ComputeKernel(ctx, "render", max_sets=SLOTS * _MAX_FRAMES + 8)
+        # a descriptor set per dispatch of a frame: general, F_MAG, up to MAX_BANDS bands
+        sets = SLOTS * _MAX_FRAMES * (MAX_BANDS + 2) + 8
+        self.kernel = ComputeKernel(ctx, "render", max_sets=sets)
         self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * _MAX_FRAMES + 8)
-        self._classify = [self.classifier.pipeline_for({SPEC_FINALIZE: f}) for f in (0, 1)]
+        self._classify = {
+            p: self.classifier.pipeline_for({SPEC_PASS: p})
+            for p in (PASS_COUNT, PASS_FINALIZE, PASS_SCATTER)
+        }
         self.sampler = create_sampler(ctx)
         self.fields = HeightFields(ctx)
         self.query_pool = None
@@ -353,8 +407,11 @@ class Renderer:
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
-        # samples the level-0 views (F_MAG); a GPU's texture units gain nothing from it.
+        # samples the level-0 views (F_MAG), and the segments within one LOD band theirs that
+        # blend two single-level textures (F_BAND; a copy of every mip level is made for it);
+        # a GPU's texture units gain nothing from either.
         self.split_magnified = ctx.info.type == "cpu"
+        self.split_bands = ctx.info.type == "cpu"
         self.pair_pixels = True  # pixels_per_invocation: 2 without a march
 
     def pixels_per_invocation(self, flags: int) -> int:
@@ -498,10 +555,13 @@ class Renderer:
                 n = segments(
                     m, scene.width, scene.height, scene.tiling, SEG_WIDTH, 1, out=tgt.seg_origins
                 )
-            tgt.seg_header[:] = (n, int(self.split_magnified), 0, 0)
-            tgt.group_count[8] = -(-n // CLASSIFY_LOCAL)
+            tgt.seg_header[0] = n
+            tgt.classify_groups[0] = -(-n // CLASSIFY_LOCAL)
             tgt.tiles_view = view
-        filled = (view, scene.background, tuple(frame.mat.sizes.values()))
+        mat = frame.mat
+        split = int(self.split_magnified) | (2 if self.split_bands and mat.n_bands else 0)
+        tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
+        filled = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
         frame.fill = tgt.filled != filled
         tgt.filled = filled
         return frame
@@ -532,22 +592,27 @@ class Renderer:
             vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
             if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
                 vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
-            vk.vkCmdFillBuffer(cb, tgt.lists.buffer, 0, 16, 0)  # the list counts
+            # the category records (counts 0)
+            vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
             filled = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
             )
             pipeline_barrier(vk, cb, transfer, compute, memory=[filled])
-            # the two dispatch lists (glsl/classify.comp), then their group counts
-            layout = self.classifier.layout
-            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.classify_set], 0, None)
-            vk.vkCmdBindPipeline(cb, bind, self._classify[0])
-            vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 32)
-            listed = vk.VkMemoryBarrier(
+            # the dispatch lists (glsl/classify.comp): category and rank per segment, each
+            # category's start and group count, the segments into their lists
+            step = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=read_write
             )
-            pipeline_barrier(vk, cb, compute, compute, memory=[listed])
-            vk.vkCmdBindPipeline(cb, bind, self._classify[1])
+            layout, groups = self.classifier.layout, N_CATS * REC_STRIDE
+            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.classify_set], 0, None)
+            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_COUNT])
+            vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
+            pipeline_barrier(vk, cb, compute, compute, memory=[step])
+            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_FINALIZE])
             vk.vkCmdDispatch(cb, 1, 1, 1)
+            pipeline_barrier(vk, cb, compute, compute, memory=[step])
+            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_SCATTER])
+            vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
             counted = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
                 dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
@@ -556,10 +621,13 @@ class Renderer:
             pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
         if pool is not None:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
-        vk.vkCmdBindDescriptorSets(cb, bind, self.kernel.layout, 0, 1, [frame.dset], 0, None)
-        for k, pipeline in enumerate(frame.pipelines):  # magnified segments, then the rest
-            vk.vkCmdBindPipeline(cb, bind, pipeline)
-            vk.vkCmdDispatchIndirect(cb, tgt.indirect.buffer, 16 * k)
+        bound = None
+        for pipeline, cat, dset in frame.dispatches:  # general, magnified, the bands
+            if pipeline is not bound:
+                vk.vkCmdBindPipeline(cb, bind, pipeline)
+                bound = pipeline
+            vk.vkCmdBindDescriptorSets(cb, bind, self.kernel.layout, 0, 1, [dset], 0, None)
+            vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, cat * REC_STRIDE)
         if pool is not None:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 2)
         result = None
@@ -695,7 +763,9 @@ class Renderer:
     def _material(self, material: Material) -> _GpuMaterial:
         m = self._materials.get(id(material))
         if m is None:
-            m = self._materials[id(material)] = _GpuMaterial(self.ctx, material, self.fields)
+            m = self._materials[id(material)] = _GpuMaterial(
+                self.ctx, material, self.fields, self.split_bands
+            )
             while len(self._materials) > _MAX_MATERIALS:
                 mid, old = self._materials.popitem(last=False)
                 for k in [k for k in self._frames if k[0] == mid]:

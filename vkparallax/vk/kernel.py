@@ -147,8 +147,9 @@ class ComputeKernel:
 
     def write_set(self, dset: object, resources: dict[str, object]) -> None:
         """Point bindings, by their reflected names (see vk/spirv.py), at resources: a Buffer
-        (whole), an Image (storage, GENERAL layout), or (Image, sampler) for a combined image
-        sampler (SHADER_READ_ONLY layout)."""
+        (whole) or (Buffer, offset, size) (a range of it), an Image (storage, GENERAL
+        layout), or (Image, sampler) for a combined image sampler (SHADER_READ_ONLY
+        layout)."""
         vk = self.ctx.vk
         keep, writes = [], []
         for name, res in resources.items():
@@ -162,7 +163,8 @@ class ComputeKernel:
             t = self.types[binding]
             w = {"dstSet": dset, "dstBinding": binding, "descriptorCount": 1, "descriptorType": t}
             if t in (vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER):
-                info = [vk.VkDescriptorBufferInfo(buffer=res.buffer, offset=0, range=res.size)]
+                buf, offset, size = res if isinstance(res, tuple) else (res, 0, res.size)
+                info = [vk.VkDescriptorBufferInfo(buffer=buf.buffer, offset=offset, range=size)]
                 w["pBufferInfo"] = info
             elif t == vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER:
                 img, sampler = res

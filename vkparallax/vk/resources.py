@@ -112,7 +112,8 @@ class Image:
             layerCount=1,
         )
         self.view = self._make_view(self.subresource)
-        self.level0: Image | _View = self  # see with_level0_view()
+        self.level0: Image | _View = self  # see with_single_levels()
+        self.single: list[Image | _View] = []  # see with_single_levels()
         self._key = ctx.own(self._free)
 
     def _make_view(self, subresource: object) -> object:
@@ -128,20 +129,30 @@ class Image:
             None,
         )
 
-    def with_level0_view(self) -> Image:
-        """Give the image a second view of level 0 alone (`self.level0.view`): a texture
-        without mips, which lavapipe samples with inlined code (render/renderer.py, F_MAG).
-        Returns self."""
-        if self.level0 is self and self.levels > 1:
-            vk = self.ctx.vk
-            sub = vk.VkImageSubresourceRange(
-                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
-                baseMipLevel=0,
-                levelCount=1,
-                baseArrayLayer=0,
-                layerCount=1,
-            )
-            self.level0 = _View(self._make_view(sub))
+    def with_single_levels(self, levels: list[np.ndarray] | None = None) -> Image:
+        """Give the image single-level textures (`self.single[i].view`, `self.level0` is
+        single[0]): lavapipe samples a texture whose view ends at level 0 with inlined code,
+        one with mips through a call that selects levels lane by lane (render/renderer.py,
+        F_MAG, F_BAND). Level 0 is a second view of this image; with `levels` (the texels
+        this image was uploaded from, level 0 first) every further level i becomes a
+        one-level image of its own, a copy: a view of level i alone still ends at level i,
+        which lavapipe samples as a mipmapped texture (Mesa 22.3.6 lp_bld_sample.c:
+        level_zero_only = !last_level). Owned and freed by this image. Returns self."""
+        if not self.single:
+            if self.levels > 1:
+                vk = self.ctx.vk
+                sub = vk.VkImageSubresourceRange(
+                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                    baseMipLevel=0,
+                    levelCount=1,
+                    baseArrayLayer=0,
+                    layerCount=1,
+                )
+                self.level0 = _View(self._make_view(sub))
+            self.single = [self.level0]
+        if levels is not None:
+            for lv in levels[len(self.single) : self.levels]:
+                self.single.append(upload_texture(self.ctx, self.format, [lv]))
         return self
 
     def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
@@ -156,9 +167,12 @@ class Image:
 
     def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
+        for img in self.single[1:]:
+            img.destroy()
         if self.level0 is not self:
             vk.vkDestroyImageView(dev, self.level0.view, None)
             self.level0 = self
+        self.single = []
         vk.vkDestroyImageView(dev, self.view, None)
         vk.vkDestroyImage(dev, self.image, None)
         vk.vkFreeMemory(dev, self.memory, None)
