@@ -247,7 +247,10 @@ def material_estimate(
     steps.append(host + _bands(max([i.width * i.height for i in (c, n, h) if i] + [1])))
     if device:  # device images, one staging buffer at a time, then the height field
         texels = hmap.width * hmap.height if hmap else 1
-        steps.append(host + sum(tex.values()) + max(max(tex.values()), FIELD_BPT * texels))
+        # (+ a quarter: on a CPU device the renderer copies every level >= 1 into an image of
+        # its own, for the LOD-band dispatches: docs/performance.md §4)
+        images = sum(tex.values()) * 5 // 4
+        steps.append(host + images + max(max(tex.values()), FIELD_BPT * texels))
     return est.add("textures", max(steps))
 
 

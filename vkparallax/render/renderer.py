@@ -96,9 +96,7 @@ class _GpuMaterial:
         levels = material.texture_levels()
         # single-level textures (F_MAG: level 0; with `bands`, F_BAND: every level)
         self.images = {
-            k: upload_texture(ctx, t.format, t.levels).with_single_levels(
-                t.levels if bands else None
-            )
+            k: upload_texture(ctx, t.format, t.levels).with_single_levels(copies=bands)
             for k, t in levels.items()
         }
         self.sizes = {k: t.size for k, t in levels.items()}

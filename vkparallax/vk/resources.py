@@ -129,30 +129,67 @@ class Image:
             None,
         )
 
-    def with_single_levels(self, levels: list[np.ndarray] | None = None) -> Image:
-        """Give the image single-level textures (`self.single[i].view`, `self.level0` is
+    def with_single_levels(self, copies: bool = False) -> Image:
+        """Give the image single-level textures (`self.single[i].view`; `self.level0` is
         single[0]): lavapipe samples a texture whose view ends at level 0 with inlined code,
-        one with mips through a call that selects levels lane by lane (render/renderer.py,
-        F_MAG, F_BAND). Level 0 is a second view of this image; with `levels` (the texels
-        this image was uploaded from, level 0 first) every further level i becomes a
-        one-level image of its own, a copy: a view of level i alone still ends at level i,
-        which lavapipe samples as a mipmapped texture (Mesa 22.3.6 lp_bld_sample.c:
-        level_zero_only = !last_level). Owned and freed by this image. Returns self."""
+        one with mips through a call that selects levels lane by lane (render/renderer.py:
+        F_MAG, F_BAND). Level 0 is a second view of this image; with `copies` every further
+        level i becomes a one-level image of its own, copied on the device: a view of level
+        i alone still ends at level i, which lavapipe samples as a mipmapped texture (Mesa
+        22.3.6 lp_bld_sample.c: level_zero_only = !last_level). The copies cost a third of
+        level 0 more memory; they are owned and freed by this image. Returns self."""
+        ctx, vk = self.ctx, self.ctx.vk
         if not self.single:
             if self.levels > 1:
-                vk = self.ctx.vk
-                sub = vk.VkImageSubresourceRange(
-                    aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
-                    baseMipLevel=0,
-                    levelCount=1,
-                    baseArrayLayer=0,
-                    layerCount=1,
-                )
-                self.level0 = _View(self._make_view(sub))
+                self.level0 = _View(self._make_view(_levels(vk, 0, 1)))
             self.single = [self.level0]
-        if levels is not None:
-            for lv in levels[len(self.single) : self.levels]:
-                self.single.append(upload_texture(self.ctx, self.format, [lv]))
+        if not copies or len(self.single) == self.levels:
+            return self
+        first = len(self.single)
+        usage = vk.VK_IMAGE_USAGE_SAMPLED_BIT | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT
+        new = [
+            Image(ctx, max(1, self.width >> i), max(1, self.height >> i), self.format, usage)
+            for i in range(first, self.levels)
+        ]
+        read, src, dst = (
+            vk.VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL,
+            vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+            vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+        )
+        acc_r, acc_w = vk.VK_ACCESS_TRANSFER_READ_BIT, vk.VK_ACCESS_TRANSFER_WRITE_BIT
+        shader = vk.VK_ACCESS_SHADER_READ_BIT
+        mips = _levels(vk, first, self.levels - first)
+        before = [image_barrier(vk, self.image, mips, read, src, shader, acc_r)]
+        before += [img.barrier(vk.VK_IMAGE_LAYOUT_UNDEFINED, dst, 0, acc_w) for img in new]
+        after = [image_barrier(vk, self.image, mips, src, read, acc_r, shader)]
+        after += [img.barrier(dst, read, acc_w, shader) for img in new]
+
+        def layers(level: int) -> object:
+            return vk.VkImageSubresourceLayers(
+                aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+                mipLevel=level,
+                baseArrayLayer=0,
+                layerCount=1,
+            )
+
+        def record(cb: object) -> None:
+            compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
+            transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
+            pipeline_barrier(vk, cb, compute, transfer, images=before)
+            for i, img in enumerate(new, start=first):
+                zero = vk.VkOffset3D(x=0, y=0, z=0)
+                region = vk.VkImageCopy(
+                    srcSubresource=layers(i),
+                    srcOffset=zero,
+                    dstSubresource=layers(0),
+                    dstOffset=zero,
+                    extent=vk.VkExtent3D(width=img.width, height=img.height, depth=1),
+                )
+                vk.vkCmdCopyImage(cb, self.image, src, img.image, dst, 1, [region])
+            pipeline_barrier(vk, cb, transfer, compute, images=after)
+
+        submit_once(ctx, record)
+        self.single += new
         return self
 
     def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
@@ -236,6 +273,17 @@ class DeviceBuffer:
         vk.vkDestroyBuffer(dev, self.buffer, None)
         vk.vkFreeMemory(dev, self.memory, None)
         self.buffer = None
+
+
+def _levels(vk: object, base: int, count: int) -> object:
+    """The colour subresource range of mip levels base .. base + count - 1."""
+    return vk.VkImageSubresourceRange(
+        aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
+        baseMipLevel=base,
+        levelCount=count,
+        baseArrayLayer=0,
+        layerCount=1,
+    )
 
 
 def create_sampler(ctx: Context) -> object:
@@ -338,7 +386,10 @@ def upload_texture(ctx: Context, fmt: str, levels: list[np.ndarray]) -> Image:
         w,
         h,
         fmt,
-        vk.VK_IMAGE_USAGE_SAMPLED_BIT | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT,
+        # (TRANSFER_SRC: Image.with_single_levels copies levels out of it)
+        vk.VK_IMAGE_USAGE_SAMPLED_BIT
+        | vk.VK_IMAGE_USAGE_TRANSFER_DST_BIT
+        | vk.VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
         len(levels),
     )
     offsets, total = [], 0
