@@ -1,11 +1,12 @@
-"""The renderer: scene + material -> one dispatch of the compute kernel -> pixels.
+"""The renderer: scene + material -> the compute kernel's dispatches -> pixels.
 
-Per material the three textures are uploaded once (with their mip chains); per image size
-a pixel buffer (host-visible: the shader writes packed RGBA8 straight into the memory the host
-reads) and a segment list are made once; per (material, size) a descriptor set and command
-buffers are recorded once and then resubmitted. A frame writes the parameter block into mapped
-memory, submits, waits on the fence and copies the pixels out (or hands out a view of them):
-nothing is allocated per frame."""
+Per material the three textures are uploaded once (with their mip chains, and on CPU devices
+single-level copies of every level); per image size a pixel buffer (host-visible: the shader
+writes packed RGBA8 straight into the memory the host reads) and a segment list are made
+once; per (material, size) descriptor sets (one per dispatch: general, magnified, one per LOD
+band; docs/performance.md §4) and command buffers are recorded once and then resubmitted. A
+frame writes the parameter block into mapped memory, submits, waits on the fence and copies
+the pixels out (or hands out a view of them): nothing is allocated per frame."""
 
 from __future__ import annotations
 
@@ -230,8 +231,9 @@ class _Slot:
 
 
 class _Frame:
-    """A descriptor set and two command buffers (with and without the background fill)
-    recorded for one (material, target, slot)."""
+    """The dispatches (pipeline, category, descriptor set) and two command buffers (with and
+    without the background fill and classification) recorded for one (material, target,
+    slot)."""
 
     def __init__(
         self,
