@@ -16,8 +16,9 @@ from ..textures.material import TextureData
 
 FILTERINGS = ("exact", "unorm8")
 """exact: float64 filtering of the UNORM-decoded texels (SPEC's maths). unorm8: for 8-bit
-textures, filter like llvmpipe: weights rounded to 1/256, every lerp (x, y, then between mip
-levels) rounded to 8 bits as floor((a*(256 - w) + b*w + 128)/256). Measured on lavapipe
+textures, filter like llvmpipe: bilinear weights rounded to 1/256, the mip weight truncated to
+1/256 (llvmpipe converts it with a float-to-int truncation), every lerp (x, y, then between
+mip levels) rounded to 8 bits as floor((a*(256 - w) + b*w + 128)/256). Measured on lavapipe
 (Mesa 22.3): it cuts the pixels where pom's step decisions differ from the device ~10x."""
 
 
@@ -88,7 +89,7 @@ class Sampler:
             f = frac[blend][:, None]
             upper = self.bilinear(uv[blend], hi)
             if self.fixed:
-                out[blend] = _lerp8(out[blend] * 255.0, upper * 255.0, np.round(f * 256)) / 255.0
+                out[blend] = _lerp8(out[blend] * 255.0, upper * 255.0, np.floor(f * 256)) / 255.0
             else:
                 out[blend] = out[blend] * (1.0 - f) + upper * f
         return out
