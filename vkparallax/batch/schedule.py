@@ -300,11 +300,7 @@ class Scheduler:
         host = f" on {info.host}" if info is not None and self.executor.name == "ray" else ""
         rec.worker = f"{self.executor.name} {slot} pid {self.executor.pid(slot)}{host}"
         rec.gpu_ms, rec.wall_ms, rec.job_ms = res.gpu_ms, res.wall_ms, res.job_ms
-        if res.status == "ok" and res.files:
-            try:
-                _write_files(res.files)
-            except (VkParallaxError, OSError) as e:
-                res.status, res.error = "failed", one_line(e)
+        _commit_shipped(res)
         if res.status != "ok":
             item.remove_temps()
             self._failed(rec, res.error or "failed", slot)
@@ -338,11 +334,7 @@ class Scheduler:
             clip.workers.append(worker)
         rec.worker = ", ".join(clip.workers)
         rec.gpu_ms, rec.wall_ms, rec.job_ms = clip.gpu_ms, clip.wall_ms, clip.job_ms
-        if res.status == "ok" and res.files:
-            try:
-                _write_files(res.files)
-            except (VkParallaxError, OSError) as e:
-                res.status, res.error = "failed", one_line(e)
+        _commit_shipped(res)
         if clip.failed:  # another chunk failed the clip: this one's frames go with the rest
             if res.status == "ok":
                 clip.done.update(item.frames)
@@ -420,6 +412,15 @@ class Scheduler:
             else:  # an error, or a join that ended short of the last frame
                 why = one_line(j.error) if j.error is not None else "the join stopped early"
                 self._clip_failed(clip, f"writing {clip.output}: {why}")
+
+
+def _commit_shipped(res: Result) -> None:
+    """Writes an ok result's shipped files; a failure to write them fails the result."""
+    if res.status == "ok" and res.files:
+        try:
+            _write_files(res.files)
+        except (VkParallaxError, OSError) as e:
+            res.status, res.error = "failed", one_line(e)
 
 
 def _write_files(files: dict[str, bytes]) -> None:

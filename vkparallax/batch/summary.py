@@ -14,6 +14,7 @@ import csv
 import io
 import json
 import os
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -98,26 +99,37 @@ class Journal:
             self.path.unlink(missing_ok=True)
 
 
-def previous(outdir: Path) -> dict[str, tuple[str, str]]:
-    """output -> (status, params) of earlier runs into this folder: summary.json, then the
-    journal of a run that did not get to write it (later lines win)."""
-    out: dict[str, tuple[str, str]] = {}
+def _earlier_records(outdir: Path) -> Iterator[dict]:
+    """The job records earlier runs into this folder left: summary.json's, then the lines of
+    the journal of a run that did not get to write it (later records win). A file that is
+    missing or unreadable, or a line cut short by a kill, is skipped."""
     try:
-        data = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8"))
-        for j in data.get("jobs", []):
-            out[j["output"]] = (j["status"], j.get("params", ""))
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        jobs = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8")).get("jobs", [])
+        yield from (j for j in jobs if isinstance(j, dict))
+    except (OSError, ValueError, TypeError, AttributeError):
         pass
     try:
         lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
     except OSError:
-        lines = []
+        return
     for line in lines:
         try:
             j = json.loads(line)
-            out[j["output"]] = (j["status"], j["params"])
-        except (ValueError, KeyError, TypeError):
-            continue  # a line cut short by a kill
+        except ValueError:
+            continue
+        if isinstance(j, dict):
+            yield j
+
+
+def previous(outdir: Path) -> dict[str, tuple[str, str]]:
+    """output -> (status, params) of earlier runs into this folder: summary.json, then the
+    journal of a run that did not get to write it (later records win)."""
+    out: dict[str, tuple[str, str]] = {}
+    for j in _earlier_records(outdir):
+        try:
+            out[j["output"]] = (j["status"], j.get("params", ""))
+        except (KeyError, TypeError):
+            continue
     return out
 
 
@@ -125,23 +137,11 @@ def previous_frames(outdir: Path) -> dict[str, tuple[str, list]]:
     """output -> (params, frames_done) of the frames folders earlier runs recorded: the
     frames a run of those parameters left in place (later records win)."""
     out: dict[str, tuple[str, list]] = {}
-    try:
-        data = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8"))
-        for j in data.get("jobs", []):
+    for j in _earlier_records(outdir):
+        try:
             if isinstance(j.get("frames_done"), list):
                 out[j["output"]] = (j.get("params", ""), j["frames_done"])
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        pass
-    try:
-        lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
-    except OSError:
-        lines = []
-    for line in lines:
-        try:
-            j = json.loads(line)
-            if isinstance(j.get("frames_done"), list):
-                out[j["output"]] = (j["params"], j["frames_done"])
-        except (ValueError, KeyError, TypeError, AttributeError):
+        except (KeyError, TypeError):
             continue
     return out
 
