@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from .errors import SceneError, VkParallaxError  # noqa: E402
 from .scene import Scene  # noqa: E402
