@@ -149,3 +149,36 @@ def test_a_signal_inside_held_is_raised_at_its_end():
             order.append("block finished")
     assert order == ["block finished"] and e.value.signum == signal.SIGTERM
     signals.install()  # re-arm (one stop silences further TERM/HUP)
+
+
+# A Ctrl-C while the subcommands' modules are imported: numpy's C import turns the
+# KeyboardInterrupt into an ImportError (seen as exit 1, "internal error: ImportError ...
+# PyCapsule_Import could not import module 'datetime'", in 1 of 60 runs). The stand-in below
+# does what such an import does, deterministically.
+_IMPORT_SWALLOWS_INTERRUPT = """
+import os, signal, sys
+import vkparallax.cli as cli
+real = cli.build_parser
+def build_parser():
+    try:
+        os.kill(os.getpid(), signal.SIGINT)  # the handler's exception lands in here
+    except KeyboardInterrupt:
+        raise ImportError("could not import module 'datetime'") from None
+    return real()
+cli.build_parser = build_parser
+sys.exit(cli.main(["materials"]))
+"""
+
+
+def test_interrupt_while_importing_is_an_interrupt(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-c", _IMPORT_SWALLOWS_INTERRUPT],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip() == "vkparallax: interrupted", proc.stderr
+    assert proc.stdout == ""  # the command did not run

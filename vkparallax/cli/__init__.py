@@ -73,7 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv
     signals.install()
     try:
-        parser = build_parser()
+        # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
+        # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
+        # import module 'datetime'"), an internal error instead of "interrupted".
+        with signals.held():
+            parser = build_parser()
         args = parser.parse_args(argv)
         if not getattr(args, "_run", None):
             parser.print_help()
