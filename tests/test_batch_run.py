@@ -50,6 +50,26 @@ def test_two_workers_give_the_same_bytes_and_summary(one_worker, tmp_path):
     no_temps(tmp_path / "out")
 
 
+def test_default_on_lavapipe_is_one_worker_per_core(one_worker, tmp_path, monkeypatch):
+    # 2 x 1 thread beat 1 x 2 by 1.3-1.7x on 2 cores (BENCHMARKS.md, "Batch"); 0.1 ran one
+    # worker per 4 cores, so 1 x 2 here.
+    from vkparallax.batch import run as batch_run
+    from vkparallax.batch.executor import cores
+
+    jobs, out1, _ = one_worker
+    res = run(jobs, tmp_path / "out")
+    want = min(batch_run.cpu_workers(cores()), len(res.records))
+    assert res.executor["workers"] == want
+    assert want == min(cores(), len(res.records))  # this machine has the memory for them
+    assert res.executor["threads"] == str(max(1, cores() // res.executor["workers"]))
+    assert files(out1) == files(tmp_path / "out")
+    # memory bounds the default: room for one worker -> one worker with every core
+    monkeypatch.setenv("VKPARALLAX_MEMORY_LIMIT_MB", "1500")
+    assert batch_run.cpu_workers(16) == 1
+    monkeypatch.setenv("VKPARALLAX_MEMORY_LIMIT_MB", "100000")
+    assert batch_run.cpu_workers(16) == 16 and batch_run.cpu_workers(2) == 2
+
+
 def test_a_batch_job_is_byte_for_byte_vkparallax_render(one_worker, tmp_path):
     _, out, res = one_worker
     for rec in res.records:
@@ -309,7 +329,8 @@ def test_cli_ctrl_c_keeps_what_finished(tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 60
-    while time.time() < deadline and not any(out.glob("*.png")):
+    # a finished job's file (pathlib's * also matches a job's hidden temp file)
+    while time.time() < deadline and not [f for f in out.glob("*.png") if f.name[0] != "."]:
         time.sleep(0.05)
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)

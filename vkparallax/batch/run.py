@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__, signals
+from ..budget import available
 from ..errors import UsageError, one_line
 from ..output import check_writable, image_format, save_image
 from . import summary as summary_mod
@@ -27,9 +28,20 @@ from .spec import RESERVED, JobsFile
 from .summary import Journal, Record
 from .worker import job_material
 
-CORES_PER_WORKER = 4
-"""Default on lavapipe: one worker per ~4 cores (lavapipe's own threads scale well to about
-4; past that, more processes beat more threads: docs/batch.md)."""
+WORKER_MEMORY = 1 << 30
+"""Room a default lavapipe worker is given: its peak at 1080p with a built-in material is
+~0.25 GB (a process of its own: device, JIT code, material, frame), 4x that for larger
+textures."""
+
+
+def cpu_workers(cpus: int, memory: float | None = None) -> int:
+    """Default on lavapipe: one single-threaded worker per core, as many as memory has room
+    for. On 2 cores 2 x 1 thread is 1.3-1.7x 1 x 2 threads (BENCHMARKS.md, "Batch"): a
+    frame's host work (PNG encoding, the copy out) runs in parallel in separate processes,
+    and lavapipe's split of one frame over threads is itself below linear. `memory`: the
+    bytes the workers may use (default: what this machine has available)."""
+    room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
+    return max(1, min(cpus, room))
 
 
 @dataclass
@@ -169,7 +181,7 @@ def _local(opts: Options, todo: int) -> tuple[Executor, int, dict]:
     chosen, _ = choose_device(infos, opts.device)
     if chosen.type == "cpu":
         devices = [opts.device]
-        n = opts.workers or max(1, round(cores() / CORES_PER_WORKER))
+        n = opts.workers or cpu_workers(cores())
     else:
         same = [d for d in infos if d.type == chosen.type]
         pick = opts.device.strip().lower() in ("auto", "gpu")
@@ -195,7 +207,7 @@ def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, 
         resources = {"num_gpus": min(1.0, gpus / n), "num_cpus": 0}
         device, threads, env = "ray-gpu", None, {}
     else:
-        n = max(1, min(opts.workers or max(1, round(cpus / CORES_PER_WORKER)), todo))
+        n = max(1, min(opts.workers or cpu_workers(cpus, res.get("memory")), todo))
         env, threads = _thread_env(n, cpus)
         t = int(threads) if threads.isdigit() else 1
         resources = {"num_cpus": min(float(t), cpus / n)}

@@ -42,7 +42,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=None,
         metavar="N",
-        help="worker processes (default: one per ~4 cores on lavapipe, one per GPU on GPUs); "
+        help="worker processes (default: one per core on lavapipe, as memory allows, one per "
+        "GPU on GPUs); "
         "each gets LP_NUM_THREADS = cores / N unless LP_NUM_THREADS is set",
     )
     p.add_argument(
