@@ -27,7 +27,7 @@ from .scene import (
     SPECULAR_MODELS,
     check_field,
 )
-from .textures.sets import USER_HEIGHT_SCALE
+from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
 """A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
@@ -332,7 +332,7 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
     )
     g.add_argument(
         "--normal-convention",
-        choices=("directx", "opengl"),
+        choices=CONVENTIONS,
         default="directx",
         help="normal map green axis: directx (G along +v) or opengl (flipped)",
     )
