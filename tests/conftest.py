@@ -46,3 +46,19 @@ def skip_or_fail(reason: str) -> None:
     if os.environ.get("VKPARALLAX_STRICT", "") not in ("", "0"):
         pytest.fail(f"{reason} (VKPARALLAX_STRICT: `make test` installs it)", pytrace=False)
     pytest.skip(reason)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A real local Ray cluster (2 CPUs, loopback only) for one test module, started by the
+    same `connect` the command uses."""
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        skip_or_fail("ray is not installed (pip install 'vkparallax[cluster]')")
+    from vkparallax.batch.cluster import connect, disconnect
+
+    connection = connect("local", num_cpus=2)
+    assert connection == "local"
+    yield
+    disconnect(connection)

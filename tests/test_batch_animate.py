@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from batchkit import files, jobs_of, no_temps, run, write
-from conftest import skip_or_fail, validation_on
+from conftest import validation_on
 
 from vkparallax.batch import load_jobs
 from vkparallax.batch.clips import Clip, chunk_size, split
@@ -193,20 +193,6 @@ def test_two_workers_make_the_same_files(one_worker, tmp_path, how):
     cells = np.asarray(Image.open(sheet).convert("RGBA"))
     grey = np.all(cells == (70, 70, 70, 255), axis=-1).sum()
     assert grey < 500, "a clip's cell on the contact sheet is the grey of a failed job"
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        skip_or_fail("ray is not installed (pip install 'vkparallax[cluster]')")
-    from vkparallax.batch.cluster import connect, disconnect
-
-    connection = connect("local", num_cpus=2)
-    assert connection == "local"
-    yield
-    disconnect(connection)
 
 
 def test_ray_actors_make_the_same_files(cluster, one_worker, tmp_path):

@@ -9,21 +9,7 @@ import signal
 
 import pytest
 from batchkit import JOBS, files, jobs_of, no_temps, run, write
-from conftest import skip_or_fail, validation_on
-
-
-@pytest.fixture(scope="module")
-def cluster():
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        skip_or_fail("ray is not installed (pip install 'vkparallax[cluster]')")
-    from vkparallax.batch.cluster import connect, disconnect
-
-    connection = connect("local", num_cpus=2)
-    assert connection == "local"
-    yield
-    disconnect(connection)
+from conftest import validation_on
 
 
 @pytest.fixture(scope="module")
