@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import UsageError, VkParallaxError, one_line
-from .executor import Event, Executor, cores
+from .executor import Event, Executor, cores, input_bytes
 from .worker import Worker
 
 INSTALL_HINT = "--ray needs Ray: pip install 'vkparallax[cluster]' (or pip install ray)"
@@ -269,11 +269,7 @@ class RayExecutor(Executor):
     def _object(self, path: str) -> object:
         ref = self._objects.get(path)
         if ref is None:
-            try:
-                data = Path(path).read_bytes()
-            except OSError:
-                data = b""  # the worker's loader reports the bad file
-            ref = self._objects[path] = self.ray.put(data)
+            ref = self._objects[path] = self.ray.put(input_bytes(path))
         return ref
 
     def poll(self, timeout: float) -> list[Event]:

@@ -90,6 +90,15 @@ def remove_temps(path: str) -> None:
         pass
 
 
+def input_bytes(path: str) -> bytes:
+    """An input file's bytes to ship to a worker; b"" for one that cannot be read (the
+    worker's loader then reports the bad file, as `render` would)."""
+    try:
+        return Path(path).read_bytes()
+    except OSError:
+        return b""
+
+
 def cores() -> int:
     """CPUs this process may run on (a cgroup/affinity mask counts, not the host's total)."""
     try:

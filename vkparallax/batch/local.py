@@ -18,7 +18,7 @@ import tempfile
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
-from .executor import Event, Executor, died_how
+from .executor import Event, Executor, died_how, input_bytes
 
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
 
@@ -133,11 +133,7 @@ class LocalExecutor(Executor):
     def _read(self, path: str) -> bytes:
         data = self._bytes.get(path)
         if data is None:
-            try:
-                data = Path(path).read_bytes()
-            except OSError:
-                data = b""  # the worker's loader reports the bad file, as `render` would
-            self._bytes[path] = data
+            data = self._bytes[path] = input_bytes(path)
         return data
 
     def poll(self, timeout: float) -> list[Event]:
