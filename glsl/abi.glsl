@@ -28,6 +28,12 @@
 #define SPEC_PASS 2
 #define SPEC_LOCAL 3
 #define SPEC_PIXELS 4
+#define SPEC_SHAPE 5
+#define SHAPE_QUAD 0
+#define SHAPE_SPHERE 1
+#define SHAPE_CUBE 2
+#define SHAPE_CYLINDER 3
+#define SHAPE_TORUS 4
 #define SEG_WIDTH 8u
 #define RENDER_LOCAL 128u
 #define CLASSIFY_LOCAL 64

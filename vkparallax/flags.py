@@ -27,6 +27,7 @@ from .scene import (
     SPECULAR_MODELS,
     check_field,
 )
+from .shapes import SHAPES
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
@@ -173,6 +174,13 @@ _CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
 
 SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag("size", _CAM, "image size in pixels", size, "WxH"),
+    SceneFlag(
+        "shape",
+        _CAM,
+        "the surface (spec §6): the quad, or a closed shape marched with true displaced "
+        "silhouettes and seen by a preview camera unless --eye/--target/--fov is given",
+        choices=SHAPES,
+    ),
     SceneFlag("eye", _CAM, "camera position", vec3, "X,Y,Z"),
     SceneFlag("target", _CAM, "point the camera looks at", vec3, "X,Y,Z"),
     SceneFlag("fov", _CAM, "vertical field of view in degrees", finite_float, "DEG"),

@@ -13,6 +13,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from .errors import SceneError
+from .shapes import CLOSED, SHAPES, preview_camera, shape_problem
 
 Vec3 = tuple[float, float, float]
 
@@ -67,6 +68,7 @@ class Scene:
     lod_threshold: float = 8.0
     samples_from: str = "angle"
     silhouette: bool = False
+    shape: str = "quad"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -84,6 +86,14 @@ class Scene:
             )
         if not any(self.light):
             raise SceneError(f"bad value light {self.light} (--light): expected a non-zero vector")
+        problem = shape_problem(
+            self.shape,
+            tiling=self.tiling,
+            silhouette=self.silhouette,
+            height_scale=self.height_scale,
+        )
+        if problem:
+            raise SceneError(problem)
 
     @property
     def bump(self) -> bool:
@@ -226,6 +236,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "lod_threshold": _float(-1e4, 1e4, "a finite number"),
     "samples_from": _choice(SAMPLES_FROM),
     "silhouette": _bool,
+    "shape": _choice(SHAPES),
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 
@@ -246,11 +257,20 @@ def resolve(given: Mapping[str, object], material: object | None = None) -> Scen
     material's default (its manifest's [defaults], and its height scale), else SPEC's.
 
     A given value always wins, even when it equals a default. `material` is a
-    textures.Material or anything with `defaults` (dict) and `height_scale`."""
+    textures.Material or anything with `defaults` (dict) and `height_scale`.
+
+    A closed shape (spec §6) is seen by its preview camera: eye, target and fov that were
+    not given are the preview's (not the material's, which frame the quad), and a material's
+    --silhouette, meaningless there, is dropped (a given one is an error)."""
     values: dict[str, object] = {}
     if material is not None:
         values.update(getattr(material, "defaults", {}) or {})
-    values.update({k: v for k, v in given.items() if v is not None})
+    given = {k: v for k, v in given.items() if v is not None}
+    shape = given.get("shape", values.get("shape", "quad"))
+    if shape in CLOSED:
+        values.pop("silhouette", None)
+        values.update(preview_camera(shape))  # type: ignore[arg-type]
+    values.update(given)
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 from ..scene import METHODS
+from ..shapes import SHAPE_IDS
 
 F_BUMP = 1
 F_PARALLAX = 2
@@ -32,6 +33,7 @@ SPEC_METHOD = 1
 SPEC_PASS = 2  # glsl/classify.comp: PASS_COUNT, PASS_FINALIZE, PASS_SCATTER
 SPEC_LOCAL = 3  # glsl/render.comp: work-group size, RENDER_LOCAL / PIXELS
 SPEC_PIXELS = 4  # glsl/render.comp: pixels per invocation (1 or 2)
+SPEC_SHAPE = 5  # glsl/shape.comp: the closed shape (SHAPE_IDS)
 
 SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):
@@ -73,7 +75,7 @@ FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""
 
 SPEC_IDS = {k: v for k, v in globals().items() if k.startswith("SPEC_")}
-"""Specialization constant ids of glsl/render.comp."""
+"""Specialization constant ids of glsl/render.comp (and glsl/shape.comp)."""
 
 METHOD_IDS = {name: i for i, name in enumerate(METHODS)}
 """--method name -> the render kernel's METHOD specialization constant."""
@@ -90,6 +92,7 @@ def glsl_header() -> str:
     lines += [f"#define {k} {v}" for k, v in FLAGS.items()]
     lines += [f"#define M_{name.upper()} {i}" for name, i in METHOD_IDS.items()]
     lines += [f"#define {k} {v}" for k, v in SPEC_IDS.items()]
+    lines += [f"#define SHAPE_{name.upper()} {i}" for name, i in SHAPE_IDS.items()]
     lines.append(f"#define SEG_WIDTH {SEG_WIDTH}u")
     lines.append(f"#define RENDER_LOCAL {RENDER_LOCAL}u")
     lines.append(f"#define CLASSIFY_LOCAL {CLASSIFY_LOCAL}")

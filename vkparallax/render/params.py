@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..camera import homography, light_dir
+from ..camera import camera, homography, light_dir
 from ..scene import Scene
 from .abi import (
     F_AUX,
@@ -122,3 +122,24 @@ def pack(
     out["refine_steps"] = scene.refine_steps
     out["flags"] = flags(scene, aux=aux)
     out["mip_levels"] = mip_levels
+
+
+def ray_rows(scene: Scene) -> np.ndarray:
+    """3x3 rows (dx, dy, d0) with the unnormalised world ray direction of pixel-space point
+    (x, y) = d0 + x dx + y dy (spec §1's image-plane point; the shape kernel's camera)."""
+    cam = camera(scene)
+    t, a = cam.tan_half_fov, cam.aspect
+    dx = cam.right * (2 * a * t / scene.width)
+    dy = -cam.up * (2 * t / scene.height)
+    d0 = cam.forward - a * t * cam.right + t * cam.up
+    return np.stack([dx, dy, d0])
+
+
+def pack_shape(out: np.ndarray, scene: Scene, **kwargs: object) -> None:
+    """`pack` for a closed shape (glsl/shape.comp): the same block, but hom_u, hom_v, hom_w
+    hold the camera's ray rows (`ray_rows`) and light the world direction to the light (the
+    shader turns it into each hit's tangent frame)."""
+    pack(out, scene, **kwargs)  # type: ignore[arg-type]
+    rows = ray_rows(scene)
+    out["hom_u"], out["hom_v"], out["hom_w"] = rows[0], rows[1], rows[2]
+    out["light"] = light_dir(scene)

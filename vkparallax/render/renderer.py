@@ -22,6 +22,7 @@ from ..camera import homography
 from ..errors import DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
+from ..shapes import SHAPE_IDS, shape_problem
 from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
@@ -48,9 +49,10 @@ from .abi import (
     SPEC_METHOD,
     SPEC_PASS,
     SPEC_PIXELS,
+    SPEC_SHAPE,
 )
 from .fields import HeightFields
-from .params import PARAMS_BINDING, PARAMS_DTYPE, pack, specialization
+from .params import PARAMS_BINDING, PARAMS_DTYPE, pack, pack_shape, specialization
 from .tiles import segments
 
 SEGS_PER_GROUP = RENDER_LOCAL // SEG_WIDTH
@@ -60,6 +62,8 @@ _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Conte
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
+SHAPE_LOCAL = 8
+"""glsl/shape.comp's work-group side (8 x 8 pixels)."""
 SLOTS = 2
 """Frames in flight at most (`Renderer.frames`): one renders while the other is read back."""
 
@@ -339,6 +343,60 @@ class _Frame:
         r.classifier.free_set(self.classify_set)
 
 
+class _ShapeFrame:
+    """The one dispatch of glsl/shape.comp over the whole image (a closed shape, spec §6)
+    and its command buffer, recorded for one (material, target, variant, slot). The kernel
+    writes every pixel, the background included: nothing to fill or classify."""
+
+    def __init__(
+        self, r: Renderer, mat: _GpuMaterial, tgt: _Target, spec: tuple[int, int, int], slot: _Slot
+    ) -> None:
+        ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
+        self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, False
+        flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        self.pipeline = k.pipeline_for(
+            {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
+        )
+        views = {}
+        for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
+            views[f"{name}_lo"] = (img.single[0], r.sampler)
+            views[f"{name}_hi"] = (img.single[min(1, len(img.single) - 1)], r.sampler)
+        self.dset = k.allocate_set()
+        k.write_set(
+            self.dset,
+            {
+                PARAMS_BINDING: slot.params,
+                "color_map": (mat.images["color"], r.sampler),
+                "normal_map": (mat.images["normal"], r.sampler),
+                "height_map": (mat.images["height"], r.sampler),
+                "Pixels": tgt.pixels,
+                "Aux": tgt.aux_pixels,
+                "HeightCells": mat.field.cells,
+                "MaxMip": mat.field.nodes,
+            }
+            | {n: v for n, v in views.items() if n in k.binding_of},
+        )
+        self.groups = (-(-tgt.w // SHAPE_LOCAL), -(-tgt.h // SHAPE_LOCAL), 1)
+        cb = self.cb = ctx.allocate_command_buffer(owned=False)  # see destroy()
+        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
+        r.record_compute(cb, self)
+        host = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
+        )
+        compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
+        pipeline_barrier(vk, cb, compute, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host])
+        vk.vkEndCommandBuffer(cb)
+        sub = self.submit = vk.ffi.new("VkSubmitInfo[1]")
+        self._cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
+        sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+        sub[0].commandBufferCount = 1
+        sub[0].pCommandBuffers = self._cbs
+
+    def destroy(self, r: Renderer) -> None:
+        r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
+        r.shape_kernel.free_set(self.dset)
+
+
 class Renderer:
     """Render scenes on one Vulkan device. A context manager; `close()` frees everything.
 
@@ -374,6 +432,7 @@ class Renderer:
         # a descriptor set per dispatch of a frame: general, F_MAG, up to MAX_BANDS bands
         sets = SLOTS * _MAX_FRAMES * (MAX_BANDS + 2) + 8
         self.kernel = ComputeKernel(ctx, "render", max_sets=sets)
+        self.shape_kernel = ComputeKernel(ctx, "shape", max_sets=SLOTS * _MAX_FRAMES + 8)
         self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * _MAX_FRAMES + 8)
         self._classify = {
             p: self.classifier.pipeline_for({SPEC_PASS: p})
@@ -526,6 +585,12 @@ class Renderer:
                 f"bad material {type(material).__name__}: expected a vkparallax.textures."
                 "Material (load_material, material_from_files)"
             )
+        hs = height_scale_of(scene, material)
+        problem = shape_problem(
+            scene.shape, tiling=scene.tiling, silhouette=scene.silhouette, height_scale=hs
+        )
+        if problem:  # (the material's height scale: the scene's own is checked by Scene)
+            raise SceneError(problem)
         frame = self._frame(scene, material, aux, self._slot(slot))
         s = frame.slot
         if s.pending is not None:
@@ -536,16 +601,18 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant, slot
         if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
-            pack(
+            (pack_shape if isinstance(frame, _ShapeFrame) else pack)(
                 s.block,
                 scene,
-                height_scale=height_scale_of(scene, material),
+                height_scale=hs,
                 sizes=frame.mat.sizes,
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
             )
             s.packed = key
+        if isinstance(frame, _ShapeFrame):
+            return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
         if view != tgt.tiles_view:
@@ -586,6 +653,17 @@ class Renderer:
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
+        if isinstance(frame, _ShapeFrame):  # one dispatch over the image, no fill
+            if pool is not None:
+                vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
+            vk.vkCmdBindPipeline(cb, bind, frame.pipeline)
+            layout = self.shape_kernel.layout
+            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
+            vk.vkCmdDispatch(cb, *frame.groups)
+            fill = False
+            frame_dispatches: list = []
+        else:
+            frame_dispatches = frame.dispatches
         if fill:
             bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
             word = int(bg.astype(np.uint8).view("<u4")[0])
@@ -619,10 +697,10 @@ class Renderer:
             )
             indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
             pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
-        if pool is not None:
+        if pool is not None and frame_dispatches:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
         bound = None
-        for pipeline, cat, dset in frame.dispatches:  # general, magnified, the bands
+        for pipeline, cat, dset in frame_dispatches:  # general, magnified, the bands
             if pipeline is not bound:
                 vk.vkCmdBindPipeline(cb, bind, pipeline)
                 bound = pipeline
@@ -720,7 +798,9 @@ class Renderer:
 
     def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> _Frame:
         spec = specialization(scene, aux=aux)
+        shape = SHAPE_IDS[scene.shape]
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
+        key += (shape,) if shape else ()
         frame = self._frames.get(key)
         if frame is not None:
             self._frames.move_to_end(key)
@@ -747,7 +827,10 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
+        if shape:
+            frame = self._frames[key] = _ShapeFrame(self, mat, tgt, (*spec, shape), slot)
+        else:
+            frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame

@@ -1,0 +1,140 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// vkparallax: the closed preview shapes of spec §6, one invocation per pixel over the whole
+// image (8 x 8 work groups: one 8-lane lavapipe subgroup per row). Each pixel's world ray is
+// intersected analytically with the shape and, with parallax, marched in the shell between
+// the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
+// crosses the shell without entering the displaced solid shows the background. Shares the
+// parameter block, the texture sampling and the lab shading with glsl/render.comp; the host
+// packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
+// world light into light (vkparallax/render/params.py: pack_shape). Every pixel is written,
+// the background included.
+
+#include "params.glsl"
+#include "sampling.glsl"
+#include "march_layers.glsl"
+#include "march_secant.glsl"
+#include "march_cells.glsl"
+#include "march_shadow.glsl"
+#include "shade.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
+
+layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
+layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+
+const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
+
+#include "shape_geom.glsl"
+#include "shape_march.glsl"
+
+vec3 pixel_dir(vec2 xy) {
+    return normalize(P.hom_u * xy.x + P.hom_v * xy.y + P.hom_w);
+}
+
+// The uv steps to the next pixel right and down at the base-shape point p (normal N, frame
+// T, B, metric w): the neighbouring pixels' rays meet the tangent plane at p (ray
+// differentials), the offsets are taken along T and B in uv units of the shape's mapping.
+bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
+                         out vec2 dx, out vec2 dy) {
+    vec3 rx = pixel_dir(xy + vec2(1.0, 0.0)), ry = pixel_dir(xy + vec2(0.0, 1.0));
+    float pn = dot(p - P.eye, N), ax = dot(rx, N), ay = dot(ry, N);
+    dx = vec2(0.0); dy = vec2(0.0);
+    if (ax >= 0.0 || ay >= 0.0) return false;
+    vec3 px = P.eye + rx * (pn / ax) - p, py = P.eye + ry * (pn / ay) - p;
+    dx = vec2(dot(px, T), dot(px, B)) / w;
+    dy = vec2(dot(py, T), dot(py, B)) / w;
+    return true;
+}
+
+int sample_count(float cos_angle, float path, float lod) {
+    if (has(F_FIXED_STEP)) return max(int(ceil(1.0 / P.step_size - 1e-4)), 1);
+    float n;
+    if (has(F_SAMPLES_FOOTPRINT)) {
+        n = ceil(path * max(P.height_size.x, P.height_size.y) / repeat_length() * exp2(-lod));
+        n = clamp(n, float(P.min_samples), float(P.max_samples));
+    } else {
+        n = floor(mix(float(P.max_samples), float(P.min_samples), clamp(cos_angle, 0.0, 1.0)) + 0.5);
+    }
+    return max(int(n), 1);
+}
+
+void main() {
+    P = params_block.params;  // before any branch: see params.glsl
+    ivec2 pix = ivec2(gl_GlobalInvocationID.xy);
+    if (pix.x >= P.width || pix.y >= P.height) return;
+    uint idx = uint(pix.y * P.width + pix.x);
+    vec2 xy = vec2(pix) + 0.5;
+    vec3 ro = P.eye, rd = pixel_dir(xy);
+    float R = repeat_length();
+    D_WORLD = max(P.height_scale * R, 1e-7);
+
+    float t0, t1;
+    bool hit = shape_interval(ro, rd, 0.0, 0.0, t0, t1);
+    vec3 T, B, N;
+    vec2 dx, dy;
+    bool ok = false;
+    float t = t0;
+    if (hit) {
+        vec3 p0 = ro + t0 * rd;
+        int r0 = shape_region(p0);
+        shape_frame(p0, r0, T, B, N);
+        ok = shape_differentials(xy, p0, T, B, N, shape_metric(p0, r0), dx, dy);
+    }
+    float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
+    float vis = 1.0;
+    if (hit && has(F_PARALLAX)) {
+        float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);
+        if (fade < 1.0) {
+            // the shell segments: one on a convex shape, up to two on the torus
+            float ta = t0, tb_base = t1, tm = -1.0;
+            int segments = SHAPE == SHAPE_TORUS ? 2 : 1;
+            for (int s = 0; s < segments && tm < 0.0; ++s) {
+                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + 1e-5, ta, tb_base)) break;
+                float i0, i1;
+                bool floor_hit = shape_interval(ro, rd, D_WORLD, ta, i0, i1) && i0 <= tb_base;
+                float tb = floor_hit ? i0 : tb_base;
+                vec3 pa = ro + ta * rd;
+                vec3 Ta, Ba, Na;
+                shape_frame(pa, shape_region(pa), Ta, Ba, Na);
+                int n = sample_count(dot(-rd, Na), tb - ta, lod_h);
+                tm = shell_march(ro, rd, ta, tb, floor_hit, n, lod_h);
+            }
+            if (tm < 0.0) {
+                hit = false;
+            } else {
+                t = mix(tm, t0, fade);
+            }
+        }
+        if (hit && (has(F_SHADOW_HARD) || has(F_SHADOW_SOFT))) {
+            vec3 ph = ro + t * rd;
+            vec3 Th, Bh, Nh;
+            shape_frame(ph, shape_region(ph), Th, Bh, Nh);
+            int nl = fade < 1.0 ? sample_count(dot(P.light, Nh), 0.0, lod_h) : 0;
+            float v = nl > 0 ? shape_shadow(ph, P.light, Nh, nl, lod_h, has(F_SHADOW_SOFT)) : 1.0;
+            vis = mix(v, 1.0, fade);
+        }
+    }
+    if (!hit) {
+        pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
+        if (has(F_AUX)) aux[idx] = vec4(0.0);
+        return;
+    }
+    vec3 p = ro + t * rd;
+    int region = shape_region(p);
+    vec2 uv = shape_uv(p, region);
+    shape_frame(p, region, T, B, N);
+    vec3 e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
+    vec3 l = vec3(dot(P.light, T), dot(P.light, B), dot(P.light, N));
+    float lod_c = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
+    vec3 albedo = color_at(uv, lod_c);
+    vec3 ns = vec3(0.0, 0.0, 1.0);
+    if (has(F_BUMP)) {
+        float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
+        ns = normal_at(uv, lod_n);
+    }
+    vec3 c = shade(albedo, ns, l, e, vis);
+    pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
+    if (has(F_AUX)) aux[idx] = vec4(uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
+}

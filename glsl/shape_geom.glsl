@@ -1,0 +1,204 @@
+// The closed shapes of spec §6, analytic: ray-shape intersection (the base shape and its
+// inset share one parametrised function: the inset by depth a of each shape is the same
+// kind of shape, a smaller sphere, cube or cylinder, a thinner torus), the inverse mapping
+// (point -> region, uv, depth below the base surface) and each region's tangent frame
+// (T = +u, B = +v = T x N, N outward) with the world length of one uv unit along T and B
+// (the local footprint: mip selection and the never-skipping steps). SHAPE is the shape
+// kernel's specialization constant (glsl/shape.comp).
+
+const float PI = 3.14159265358979;
+const float TORUS_TUBE = 0.4;
+
+// R: the world length of one texture repeat along u on the reference line (spec §6).
+float repeat_length() {
+    float t = P.tiling;
+    if (SHAPE == SHAPE_SPHERE) return PI / t;
+    if (SHAPE == SHAPE_CUBE) return 2.0 / t;
+    if (SHAPE == SHAPE_CYLINDER) return 2.0 * PI / (3.0 * t);
+    return TORUS_TUBE * PI / t;
+}
+
+float bounding_radius() {
+    if (SHAPE == SHAPE_SPHERE) return 1.0;
+    if (SHAPE == SHAPE_CUBE) return 1.7320508;
+    if (SHAPE == SHAPE_CYLINDER) return 1.4142136;
+    return 1.0 + TORUS_TUBE;
+}
+
+// The torus' signed distance for the tube radius 0.4 - a (exact: the tube is round).
+float torus_sdf(vec3 p, float a) {
+    return length(vec2(length(p.xz) - 1.0, p.y)) - (TORUS_TUBE - a);
+}
+
+// Where the ray ro + t rd (rd unit) first enters the shape inset by a, at t >= t_min, and
+// where it leaves it again: false if it does not. A start inside gives t_in = t_min.
+// The torus is sphere-traced on its exact distance (SDF_ITERS steps at most, to SDF_EPS).
+const int SDF_ITERS = 96;
+const float SDF_EPS = 2e-6;
+
+bool bounded(vec3 ro, vec3 rd, float r, float t_min, out float t0, out float t1) {
+    float b = dot(ro, rd), c = dot(ro, ro) - r * r, disc = b * b - c;
+    if (disc < 0.0) return false;
+    float s = sqrt(disc);
+    t0 = max(-b - s, t_min);
+    t1 = -b + s;
+    return t1 >= t0;
+}
+
+bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
+    t = t_min;
+    for (int i = 0; i < SDF_ITERS; ++i) {
+        float d = torus_sdf(ro + t * rd, a);
+        if (d < SDF_EPS) return true;
+        t += d;
+        if (t > t_max) return false;
+    }
+    return false;
+}
+
+float torus_leave(vec3 ro, vec3 rd, float a, float t_in, float t_max) {
+    float t = t_in;
+    for (int i = 0; i < SDF_ITERS; ++i) {
+        float d = -torus_sdf(ro + t * rd, a);
+        if (d < SDF_EPS) break;
+        t += d;
+        if (t > t_max) return t_max;
+    }
+    return t + SDF_EPS;
+}
+
+bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out float t1) {
+    t0 = 0.0; t1 = -1.0;
+    float s = 1.0 - a;
+    if (SHAPE == SHAPE_SPHERE) return bounded(ro, rd, s, t_min, t0, t1);
+    if (SHAPE == SHAPE_CUBE || SHAPE == SHAPE_CYLINDER) {
+        // slabs: y for both, x and z for the cube, the infinite cylinder for the cylinder
+        vec3 inv = 1.0 / mix(rd, vec3(1e-30), lessThan(abs(rd), vec3(1e-30)));
+        vec3 lo = (-s - ro) * inv, hi = (s - ro) * inv;
+        vec3 n3 = min(lo, hi), f3 = max(lo, hi);
+        float tn = n3.y, tf = f3.y;
+        if (SHAPE == SHAPE_CUBE) {
+            tn = max(tn, max(n3.x, n3.z));
+            tf = min(tf, min(f3.x, f3.z));
+        } else {
+            vec2 o = ro.xz, d = rd.xz;
+            float qa = dot(d, d), qb = dot(o, d), qc = dot(o, o) - s * s;
+            if (qa < 1e-20) {
+                if (qc > 0.0) return false;
+            } else {
+                float disc = qb * qb - qa * qc;
+                if (disc < 0.0) return false;
+                float r = sqrt(disc);
+                tn = max(tn, (-qb - r) / qa);
+                tf = min(tf, (-qb + r) / qa);
+            }
+        }
+        t0 = max(tn, t_min);
+        t1 = tf;
+        return t1 >= t0;
+    }
+    // torus: within its bounding sphere, enter and leave by sphere tracing
+    float b0, b1;
+    if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
+    if (!torus_enter(ro, rd, a, b0, b1, t0)) return false;
+    t1 = torus_leave(ro, rd, a, t0, b1);
+    return true;
+}
+
+// The inverse mapping: region, uv and depth of a point near the surface (spec §6). Regions:
+// cube 0 +y, 1 -y, 2 +z, 3 -z, 4 +x, 5 -x (the tie order); cylinder 0 side, 1 top, 2 bottom;
+// sphere and torus 0.
+int shape_region(vec3 p) {
+    if (SHAPE == SHAPE_CUBE) {
+        vec3 a = abs(p);
+        if (a.y >= a.x && a.y >= a.z) return p.y >= 0.0 ? 0 : 1;
+        if (a.x >= a.z) return p.x >= 0.0 ? 4 : 5;
+        return p.z >= 0.0 ? 2 : 3;
+    }
+    if (SHAPE == SHAPE_CYLINDER) {
+        float side = 1.0 - length(p.xz);
+        if (side <= 1.0 - abs(p.y)) return 0;
+        return p.y >= 0.0 ? 1 : 2;
+    }
+    return 0;
+}
+
+float shape_depth(vec3 p) {
+    if (SHAPE == SHAPE_SPHERE) return 1.0 - length(p);
+    if (SHAPE == SHAPE_CUBE) return 1.0 - max(abs(p.x), max(abs(p.y), abs(p.z)));
+    if (SHAPE == SHAPE_CYLINDER) return min(1.0 - length(p.xz), 1.0 - abs(p.y));
+    return -torus_sdf(p, 0.0);
+}
+
+vec2 shape_uv(vec3 p, int region) {
+    float t = P.tiling;
+    if (SHAPE == SHAPE_SPHERE) {
+        float phi = atan(p.x, p.z);
+        float theta = acos(clamp(p.y / length(p), -1.0, 1.0));
+        return vec2(t * (phi + PI) / PI, t * theta / PI);
+    }
+    if (SHAPE == SHAPE_CUBE) {
+        vec3 q = 0.5 * t * (p + 1.0), r = 0.5 * t * (1.0 - p);
+        if (region == 0) return vec2(q.x, q.z);
+        if (region == 1) return vec2(q.x, r.z);
+        if (region == 2) return vec2(q.x, r.y);
+        if (region == 3) return vec2(r.x, r.y);
+        if (region == 4) return vec2(r.z, r.y);
+        return vec2(q.z, r.y);
+    }
+    if (SHAPE == SHAPE_CYLINDER) {
+        float R = repeat_length();
+        if (region == 0) {
+            float phi = atan(p.x, p.z);
+            return vec2(3.0 * t * (phi + PI) / (2.0 * PI), (1.0 - p.y) / R);
+        }
+        if (region == 1) return vec2(p.x + 1.0, p.z + 1.0) / R;
+        return vec2(p.x + 1.0, 1.0 - p.z) / R;
+    }
+    float phi = atan(p.x, p.z);
+    float psi = atan(p.y, length(p.xz) - 1.0);
+    return vec2(7.0 * t * (phi + PI) / (2.0 * PI), 2.0 * t * mod(0.5 * PI - psi, 2.0 * PI) / (2.0 * PI));
+}
+
+// The region's tangent frame at p: T (+u), B (+v, = T x N), N (outward).
+void shape_frame(vec3 p, int region, out vec3 T, out vec3 B, out vec3 N) {
+    if (SHAPE == SHAPE_CUBE) {
+        if (region == 0) { T = vec3(1, 0, 0); B = vec3(0, 0, 1); N = vec3(0, 1, 0); }
+        else if (region == 1) { T = vec3(1, 0, 0); B = vec3(0, 0, -1); N = vec3(0, -1, 0); }
+        else if (region == 2) { T = vec3(1, 0, 0); B = vec3(0, -1, 0); N = vec3(0, 0, 1); }
+        else if (region == 3) { T = vec3(-1, 0, 0); B = vec3(0, -1, 0); N = vec3(0, 0, -1); }
+        else if (region == 4) { T = vec3(0, 0, -1); B = vec3(0, -1, 0); N = vec3(1, 0, 0); }
+        else { T = vec3(0, 0, 1); B = vec3(0, -1, 0); N = vec3(-1, 0, 0); }
+        return;
+    }
+    if (SHAPE == SHAPE_CYLINDER && region != 0) {
+        T = vec3(1, 0, 0);
+        B = region == 1 ? vec3(0, 0, 1) : vec3(0, 0, -1);
+        N = region == 1 ? vec3(0, 1, 0) : vec3(0, -1, 0);
+        return;
+    }
+    float phi = atan(p.x, p.z);
+    T = vec3(cos(phi), 0.0, -sin(phi));
+    if (SHAPE == SHAPE_SPHERE) {
+        N = normalize(p);
+    } else if (SHAPE == SHAPE_CYLINDER) {
+        N = vec3(sin(phi), 0.0, cos(phi));
+    } else {
+        float psi = atan(p.y, length(p.xz) - 1.0);
+        N = vec3(cos(psi) * sin(phi), sin(psi), cos(psi) * cos(phi));
+    }
+    B = cross(T, N);
+}
+
+// World length of one uv unit along T and along B at p (the mapping's local scale): R times
+// the horizontal radius on the sphere, R on every cube face, ...
+vec2 shape_metric(vec3 p, int region) {
+    float R = repeat_length();
+    if (SHAPE == SHAPE_SPHERE) return R * vec2(length(p.xz), length(p));
+    if (SHAPE == SHAPE_CYLINDER && region == 0) return R * vec2(length(p.xz), 1.0);
+    if (SHAPE == SHAPE_TORUS) {
+        float rho = length(p.xz);
+        return R * vec2(rho / (1.0 + TORUS_TUBE), length(vec2(rho - 1.0, p.y)) / TORUS_TUBE);
+    }
+    return vec2(R);
+}
