@@ -279,6 +279,15 @@ def resolve(given: Mapping[str, object], material: object | None = None) -> Scen
     return Scene(**values)  # type: ignore[arg-type]
 
 
+def with_shape(scene: Scene, shape: str) -> Scene:
+    """`scene` on another shape, seen by that shape's camera: a closed shape's preview
+    camera, the quad's SPEC camera (for a scene whose camera nobody gave)."""
+    if shape in CLOSED:
+        return scene.replace(shape=shape, silhouette=False, **preview_camera(shape))
+    cam = {k: DEFAULTS[k] for k in ("eye", "target", "fov")}
+    return scene.replace(shape=shape, **cam)
+
+
 def height_scale_of(scene: Scene, material: object) -> float:
     """The depth scale a render uses: the scene's, or the material's when it has none."""
     hs = scene.height_scale

@@ -5,7 +5,8 @@ flag (`--preset orbit --material cobbles --method cone`).
 Frame k of an N-frame clip is at phase p = k / N (0 <= p < 1; a loop's last frame is one step
 before its first). Frame 0 is always the flags' scene, except the field a sweep starts from its
 own first value (modes: mode 0; height: height scale 0; steps: the coarsest step); an orbit
-starts at --eye, the light circle at --light, `methods` at --method.
+starts at --eye, the light circle at --light, `methods` at --method, `shapes` at --shape (the
+flags' scene; each later shape is seen by its own preview camera).
 
 | preset  | sweeps                                                                      |
 |---------|-----------------------------------------------------------------------------|
@@ -16,6 +17,9 @@ starts at --eye, the light circle at --light, `methods` at --method.
 | height  | height scale 0 -> the scene's -> 0 (linear), `turns` (1) times: question 2  |
 | steps   | fixed step 1/n for n in STEP_COUNTS, coarse to fine, one segment each       |
 | methods | each marching method in turn (METHODS, from --method on), one segment each  |
+| shapes  | the five shapes of spec §6 in turn (from --shape on), one segment each, the |
+|         | later ones by their preview camera (the quad by SPEC's), orbiting `turns`   |
+|         | (0.25) of a turn over the clip                                              |
 
 Rotations are about +Y, right-handed (a positive angle turns +z toward +x): the default eye
 (0, 1.2, 2.2) is at (2.2, 1.2, 0) a quarter turn later."""
@@ -28,7 +32,8 @@ from dataclasses import dataclass
 
 from ..errors import UsageError
 from ..output import MODE_LABELS
-from ..scene import METHODS, Scene, Vec3, height_scale_of
+from ..scene import METHODS, Scene, Vec3, height_scale_of, with_shape
+from ..shapes import SHAPES
 from .timeline import Timeline, frame_count
 
 STEP_COUNTS = (2, 4, 8, 16, 32, 64, 128)
@@ -129,6 +134,23 @@ def _methods(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
     return scenes, caps
 
 
+def shape_order(first: str) -> tuple[str, ...]:
+    """SHAPES starting at `first` (the flags' shape), then the rest in their order."""
+    i = SHAPES.index(first)
+    return SHAPES[i:] + SHAPES[:i]
+
+
+def _shapes(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
+    order = shape_order(base.shape)
+    scenes, caps = [], []
+    for k in range(n):
+        shape = order[segment(k, n, len(order))]
+        view = base if shape == base.shape else with_shape(base, shape)
+        scenes.append(view.replace(eye=orbit_eye(view, 2 * math.pi * turns * k / n)))
+        caps.append(f"shape {shape}")
+    return scenes, caps
+
+
 @dataclass(frozen=True)
 class Preset:
     """A preset: its sweep, default duration (s) and default turns (None: takes none)."""
@@ -155,6 +177,7 @@ PRESETS: dict[str, Preset] = {
             _steps,
         ),
         Preset("methods", "each marching method in turn", float(len(METHODS)), None, _methods),
+        Preset("shapes", "the five shapes in turn, orbiting", float(len(SHAPES)), 0.25, _shapes),
     )
 }
 
@@ -177,7 +200,8 @@ def preset(
         raise UsageError(f"bad value --preset {name!r}: expected one of {', '.join(PRESETS)}")
     if turns is not None and p.turns is None:
         raise UsageError(
-            f"--turns: preset {name} sweeps no angle (it applies to modes, orbit, light and height)"
+            f"--turns: preset {name} sweeps no angle (it applies to modes, orbit, light, height "
+            "and shapes)"
         )
     t = p.turns if turns is None else turns
     if t is not None and not (isinstance(t, int | float) and math.isfinite(t)):

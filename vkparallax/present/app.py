@@ -50,9 +50,11 @@ class Materials:
             m = self._loaded[i] = textures.load_material(self.names[i])
         return m
 
-    def base_scene(self, i: int) -> Scene:
-        """What `render` would draw with these flags and material i (size aside)."""
-        return resolve(self.given, self[i])
+    def base_scene(self, i: int, shape: str | None = None) -> Scene:
+        """What `render` would draw with these flags and material i (size aside), with
+        --shape `shape` when given."""
+        given = self.given if shape is None else {**self.given, "shape": shape}
+        return resolve(given, self[i])
 
 
 class _Stats:
@@ -102,7 +104,12 @@ class _View:
 
         self.opts, self.mats = opts, mats
         self.controls = Controls(
-            mats.base_scene, mats.names, METHODS, material=mats.start, grid=opts.grid
+            mats.base_scene,
+            mats.names,
+            METHODS,
+            material=mats.start,
+            grid=opts.grid,
+            base_for_shape=mats.base_scene,
         )
         self.stats = _Stats()
         self.frames = 0

@@ -15,7 +15,8 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from ..scene import MODES, Scene
+from ..scene import MODES, Scene, check_field, with_shape
+from ..shapes import SHAPES
 
 MATERIAL_KEYS = ("Q", "W", "E", "T", "Y", "U", "I", "O")
 """Texture set keys: the seed's Q/W/E first, then the next letters of that row (R resets,
@@ -42,6 +43,7 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("S", "specular on / off"),
     ("N", "shading normal: bumped / surface (0,0,1)"),
     ("M", "next marching method"),
+    ("K", "next shape: " + ", ".join(SHAPES) + " (each with its preview camera)"),
     ("G", "2x2 grid of the four modes"),
     ("P", "save a screenshot PNG of what is shown"),
     ("V", "start / stop recording what is shown to an MP4 (title shows REC)"),
@@ -97,7 +99,10 @@ class Drag:
 
 class Controls:
     """The interactive state. `base_for(i)` is the render scene for material i (without the
-    window size); `methods` the marching methods M cycles through.
+    window size); `base_for_shape(i, shape)` the same with --shape `shape` (the camera flags
+    not given become that shape's preview camera: `scene.resolve`; without it, K shows a
+    shape by its preview camera: `scene.with_shape`); `methods` the marching methods M
+    cycles through.
 
     key()/mouse_button()/cursor()/scroll() return an action: None (nothing to do), "changed"
     (the scene changed), "material" (the material changed), "screenshot", "record" (start or
@@ -112,8 +117,10 @@ class Controls:
         *,
         material: int = 0,
         grid: bool = False,
+        base_for_shape: Callable[[int, str], Scene] | None = None,
     ) -> None:
         self._base_for = base_for
+        self._base_for_shape = base_for_shape
         self.materials = list(materials)
         self.methods = list(methods)
         self._start = (material, grid)
@@ -125,11 +132,35 @@ class Controls:
         self.material, self.grid = self._start
         self.overrides: dict[str, object] = {}
         self.drag: Drag | None = None
+        self.shape: str | None = None  # None: the flags' shape
         self._rebase()
 
+    def _base_of(self, index: int, shape: str | None = None) -> Scene:
+        shape = shape or self.shape
+        if shape is None:
+            return self._base_for(index)
+        if self._base_for_shape is not None:
+            return self._base_for_shape(index, shape)
+        return with_shape(self._base_for(index), shape)
+
     def _rebase(self) -> None:
-        self.base = self._base_for(self.material)
+        self.base = self._base_of(self.material)
         self.scene = self.base.replace(**self.overrides) if self.overrides else self.base
+
+    def set_shape(self, shape: str) -> str | None:
+        """Show `shape` (what K does): the camera the user moved goes back to the one the
+        flags give for that shape (their camera, else its preview camera). "changed", or None
+        if it is the current one; SceneError, with nothing changed, if the scene cannot take
+        it (a non-integer tiling, a shell too deep)."""
+        shape = str(check_field("shape", shape))
+        if shape == self.scene.shape:
+            return None
+        base = self._base_of(self.material, shape)
+        moved = ("eye", "target", "fov", "silhouette", "shape")
+        overrides = {k: v for k, v in self.overrides.items() if k not in moved}
+        scene = base.replace(**overrides) if overrides else base
+        self.shape, self.base, self.overrides, self.scene = shape, base, overrides, scene
+        return "changed"
 
     def _set(self, **fields: object) -> str:
         self.overrides.update(fields)
@@ -140,6 +171,15 @@ class Controls:
         """Change scene fields as the user would (kept across material switches), e.g. from
         the sliders of `vkparallax serve`'s page. SceneError, with nothing changed, when the
         result is not a valid scene."""
+        if "shape" in fields:
+            fields = dict(fields)
+            old = (self.shape, self.base, dict(self.overrides), self.scene)
+            self.set_shape(fields.pop("shape"))  # type: ignore[arg-type]
+            try:
+                return self.set(**fields) if fields else "changed"
+            except Exception:
+                self.shape, self.base, self.overrides, self.scene = old
+                raise
         scene = self.base.replace(**{**self.overrides, **fields})
         self.overrides.update(fields)
         self.scene = scene
@@ -190,6 +230,8 @@ class Controls:
         if name == "M":
             i = self.methods.index(s.method) if s.method in self.methods else -1
             return self._set(method=self.methods[(i + 1) % len(self.methods)])
+        if name == "K":
+            return self.set_shape(SHAPES[(SHAPES.index(s.shape) + 1) % len(SHAPES)])
         if name == "G":
             self.grid = not self.grid
             return "changed"
@@ -221,7 +263,7 @@ class Controls:
     def _choose(self, index: int) -> str | None:
         if not 0 <= index < len(self.materials) or index == self.material:
             return None
-        base = self._base_for(index)
+        base = self._base_of(index)
         scene = base.replace(**self.overrides) if self.overrides else base
         self.material, self.base, self.scene = index, base, scene
         return "material"
@@ -286,6 +328,7 @@ class Controls:
         parts = ["REC"] if recording else []
         parts += [
             mode,
+            *([s.shape] if s.shape != "quad" else []),
             s.method,
             self.step_label(),
             f"height {s.height_scale or 0.0:.3f}",

@@ -49,7 +49,7 @@ class Catalog:
         self._derive = derive
         self._derived: OrderedDict[float, object] = OrderedDict()
         self.user = start if names[start] not in _builtins() else None
-        self._bases: dict[int, Scene] = {}
+        self._bases: dict[tuple[int, str | None], Scene] = {}
 
     def preload(self) -> None:
         """Load every material now (the server does this before it listens, so that no
@@ -61,11 +61,12 @@ class Catalog:
         """The index of a listed material name, else None (paths are never looked up)."""
         return self.names.index(name) if name in self.names else None
 
-    def base_scene(self, i: int) -> Scene:
-        """What `render` would draw with the server's flags and material i."""
-        s = self._bases.get(i)
+    def base_scene(self, i: int, shape: str | None = None) -> Scene:
+        """What `render` would draw with the server's flags and material i (and --shape
+        `shape` when given)."""
+        s = self._bases.get((i, shape))
         if s is None:
-            s = self._bases[i] = self.materials.base_scene(i)
+            s = self._bases[(i, shape)] = self.materials.base_scene(i, shape)
         return s
 
     def material(self, i: int, scene: Scene) -> object:

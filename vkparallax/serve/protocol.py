@@ -62,6 +62,7 @@ KEYS = frozenset(
         "S",
         "N",
         "M",
+        "K",
         "G",
         "R",
         "P",

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import SceneError, VkParallaxError
 from ..present.controls import HEIGHT_MAX, KEY_HELP, MODE_NAMES, STEP_COUNTS, Controls
 from ..scene import METHODS
+from ..shapes import SHAPES
 from . import encode as enc
 from . import protocol
 from .catalog import Catalog
@@ -88,7 +89,12 @@ class Session:
         self._send, self._encoder = send, encoder
         self.size, self.settle_s, self.live_format = tuple(size), settle_s, live_format
         self.controls = Controls(
-            catalog.base_scene, catalog.names, METHODS, material=catalog.start, grid=grid
+            catalog.base_scene,
+            catalog.names,
+            METHODS,
+            material=catalog.start,
+            grid=grid,
+            base_for_shape=catalog.base_scene,
         )
         self.closed = False
         self.input: int | None = None  # seq of the last client message applied
@@ -113,6 +119,7 @@ class Session:
                 "device": device,
                 "materials": self.catalog.names,
                 "methods": list(METHODS),
+                "shapes": list(SHAPES),
                 "modes": {str(k): v for k, v in MODE_NAMES.items()},
                 "keys": [list(kv) for kv in PAGE_KEYS],
                 "key_names": sorted(protocol.KEYS),

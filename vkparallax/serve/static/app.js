@@ -209,6 +209,7 @@
     setValue(h, hs);
     $("height-label").textContent = hs.toFixed(3);
     setValue($("method"), s.method);
+    setValue($("shape"), s.shape);
     setValue($("material"), state.material);
     $("specular").checked = s.specular;
     $("surface").checked = s.shading_normal === "surface";
@@ -226,6 +227,7 @@
     };
     fill($("material"), hello.materials);
     fill($("method"), hello.methods);
+    fill($("shape"), hello.shapes);
     const sizes = ["320x240", "640x480", "800x600", "1024x768", "1280x720", "1920x1080"];
     fill($("size"), sizes);
     $("step").max = String(hello.limits.step_counts.length);
@@ -345,6 +347,10 @@
     touch(e.target);
     set({ method: e.target.value });
   });
+  $("shape").addEventListener("change", (e) => {
+    touch(e.target);
+    set({ shape: e.target.value });
+  });
   $("material").addEventListener("change", (e) => {
     touch(e.target);
     send({ type: "material", name: e.target.value });
@@ -372,7 +378,7 @@
   });
   $("help").addEventListener("click", () => ($("help").hidden = true));
   // After a pick, keys go back to the lab (a focused menu or checkbox would take them).
-  for (const id of ["method", "material", "size", "grid", "specular", "surface"]) {
+  for (const id of ["method", "shape", "material", "size", "grid", "specular", "surface"]) {
     $(id).addEventListener("change", (e) => e.target.blur());
   }
   document.addEventListener("keydown", (e) => {
