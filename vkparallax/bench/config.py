@@ -9,7 +9,8 @@ import os
 from dataclasses import asdict, dataclass, field
 
 from ..errors import SceneError, UsageError
-from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
+from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field, with_shape
+from ..shapes import CLOSED
 
 VIEWS: dict[str, dict] = {
     "default": {},  # the scene flags' camera (--eye/--target/--fov, SPEC's by default)
@@ -19,6 +20,10 @@ VIEWS: dict[str, dict] = {
 """Camera presets. 'down' looks straight down (about 20 degrees from the normal on average,
 the quad fills the image); 'grazing' skims the surface (about 75 degrees, ~57% of the
 pixels on the quad); 'default' is SPEC's camera (about 57 degrees, ~43% on the quad)."""
+
+PREVIEW_VIEW = "preview"
+"""The view of every closed-shape point (spec §6's preview camera, or the camera flags given
+with --shape): the presets above frame the quad."""
 
 STEP_MODES = ("fixed", "max")
 """fixed: --steps N means step size 1/N for every pixel (the seed's arrow key);
@@ -48,6 +53,7 @@ class SweepConfig:
     targets: bool = True
     quick: bool = False
     threads: list[int] = field(default_factory=list)  # LP_NUM_THREADS values (targets)
+    shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -102,6 +108,7 @@ class Point:
     method: str
     samples: int | None
     step_mode: str = "fixed"
+    shape: str = "quad"
 
     @property
     def size(self) -> str:
@@ -116,8 +123,12 @@ class Point:
         return MODES[self.mode][1]
 
     def scene(self, base: Scene) -> Scene:
-        """The base scene (the shared scene flags) with this point's settings."""
-        changes: dict = dict(VIEWS[self.view])
+        """The base scene (the shared scene flags) with this point's settings. A closed
+        shape keeps the base's camera when the base is that shape (the flags gave --shape),
+        else takes its preview camera (`scene.with_shape`)."""
+        if self.shape != base.shape:
+            base = with_shape(base, self.shape)
+        changes: dict = {} if self.shape in CLOSED else dict(VIEWS[self.view])
         changes.update(width=self.width, height=self.height, mode=self.mode, method=self.method)
         if self.samples is not None:
             if self.step_mode == "fixed":
@@ -135,6 +146,7 @@ class Point:
             self.width,
             self.height,
             self.material,
+            self.shape,
             self.view,
             self.mode,
             self.method,
@@ -149,17 +161,20 @@ class Point:
 
 
 def expand(cfg: SweepConfig) -> list[Point]:
-    """All points in measuring order: material, view, size, mode, method, steps (so that one
-    series -- everything but the step count -- is measured back to back)."""
+    """All points in measuring order: material, shape, view, size, mode, method, steps (so
+    that one series -- everything but the step count -- is measured back to back). A closed
+    shape is measured once, in its PREVIEW_VIEW, not once per view."""
     points = []
-    for mat, view, (w, h), mode, method in itertools.product(
-        cfg.materials, cfg.views, cfg.sizes, cfg.modes, cfg.methods
-    ):
-        if MODES[mode][1]:
-            for n in cfg.steps:
-                points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode))
-        elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
-            points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode))
+    for mat, shape in itertools.product(cfg.materials, cfg.shapes):
+        views = [PREVIEW_VIEW] if shape in CLOSED else cfg.views
+        for view, (w, h), mode, method in itertools.product(
+            views, cfg.sizes, cfg.modes, cfg.methods
+        ):
+            if MODES[mode][1]:
+                for n in cfg.steps:
+                    points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, shape))
+            elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
+                points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, shape))
     return points
 
 

@@ -36,7 +36,8 @@ _QUALITY = (
 )
 
 CSV_COLUMNS = (
-    ["size", "width", "height", "material", "view", "mode", "method", "step_mode", "samples"]
+    ["size", "width", "height", "material", "shape", "view", "mode", "method", "step_mode"]
+    + ["samples"]
     + ["step_size"]
     + [f"vk_{k}_{s}" for k in ("gpu", "wall", "host", "dispatch", "cpu") for s in _STATS]
     + ["frames", "cost_vs_coarser_step", "coverage"]
@@ -62,6 +63,7 @@ def csv_row(r: PointResult, results: list[PointResult]) -> dict:
         "width": p.width,
         "height": p.height,
         "material": p.material,
+        "shape": p.shape,
         "view": p.view,
         "mode": p.mode,
         "method": p.method,

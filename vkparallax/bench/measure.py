@@ -165,15 +165,24 @@ class _Run:
             )
 
 
+def reference_shapes(scene: Scene) -> None:
+    """UsageError (the point's reference/quality: n/a) when the numpy reference does not
+    model the scene's shape (it lists the shapes it renders in `reference.SHAPES`)."""
+    from .. import reference
+
+    if scene.shape not in getattr(reference, "SHAPES", ("quad",)):
+        raise UsageError(f"the reference renders no --shape {scene.shape}")
+
+
 def groups(points: list[Point]) -> list[list[Point]]:
-    """Consecutive points sharing material, view and size (expand() orders them so)."""
+    """Consecutive points sharing material, shape, view and size (expand() orders them so)."""
     out: list[list[Point]] = []
+
+    def key(p: Point) -> tuple:
+        return (p.material, p.shape, p.view, p.width, p.height)
+
     for p in points:
-        key = (p.material, p.view, p.width, p.height)
-        if (
-            out
-            and (out[-1][0].material, out[-1][0].view, out[-1][0].width, out[-1][0].height) == key
-        ):
+        if out and key(out[-1][0]) == key(p):
             out[-1].append(p)
         else:
             out.append([p])
@@ -248,6 +257,8 @@ class Bench:
             return "off"
         if self.peer is None:
             return self.peer_reason
+        if scene.shape != "quad":
+            return f"n/a (--shape {scene.shape})"
         from .peer_glsl import unsupported
 
         why = unsupported(scene)
@@ -347,6 +358,7 @@ class Bench:
 
         if scene.method not in self.reference_methods():
             return {"status": f"n/a (no reference {scene.method})"}
+        reference_shapes(scene)
         times, adjacent, hits = [], [], None
         for _ in range(max(1, self.cfg.reference_repeat)):
             adjacent.append(self.vk_frame(scene, mat)[1])
@@ -370,6 +382,7 @@ class Bench:
         """Hit metrics of the Vulkan render against the exact hit, and the quad coverage."""
         from .. import reference
 
+        reference_shapes(scene)
         qs = quality_scene(scene, self.cfg.quality_max_pixels)
         hits = self.renderer.render_hits(qs, mat)  # type: ignore[attr-defined]
         exact = self.exact_hits(qs, mat)

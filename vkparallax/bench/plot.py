@@ -14,8 +14,10 @@ from .report import series_key
 
 
 def _label(key: tuple, multi: dict[str, bool]) -> str:
-    mat, view, w, h, mode, method = key
+    mat, shape, view, w, h, mode, method = key
     parts = [method, f"{w}x{h}"]
+    if multi["shape"]:
+        parts.append(shape)
     if multi["view"]:
         parts.append(view)
     if multi["material"]:
@@ -45,6 +47,7 @@ def write_plot(path: Path, results: list[PointResult], title: str = "") -> str:
             series.setdefault(series_key(r.point), []).append(r)
     multi = {
         "view": len({r.point.view for r in done}) > 1,
+        "shape": len({r.point.shape for r in done}) > 1,
         "material": len({r.point.material for r in done}) > 1,
         "mode": len({r.point.mode for r in done if r.point.samples is not None}) > 1,
     }

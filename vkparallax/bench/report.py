@@ -14,6 +14,7 @@ _COLUMNS = [
     # (header, width, align)
     ("size", 9, "<"),
     ("material", 8, "<"),
+    ("shape", 8, "<"),
     ("view", 7, "<"),
     ("mode", 4, ">"),
     ("method", 6, "<"),
@@ -36,7 +37,7 @@ _COLUMNS = [
 
 def series_key(p: Point) -> tuple:
     """Everything but the step count: the points of one line on the plot."""
-    return (p.material, p.view, p.width, p.height, p.mode, p.method)
+    return (p.material, p.shape, p.view, p.width, p.height, p.mode, p.method)
 
 
 def previous_in_series(results: list[PointResult], r: PointResult) -> PointResult | None:
@@ -106,6 +107,7 @@ def row(r: PointResult, results: list[PointResult]) -> str:
     cells = [
         p.size,
         p.material[:8],
+        p.shape[:8],
         p.view[:7],
         str(p.mode),
         p.method[:6] if p.samples is not None else "-",
@@ -161,7 +163,7 @@ def halving_summary(results: list[PointResult]) -> list[str]:
             eb = (b.quality or {}).get("uv_err_mean")
             if ea and eb is not None and ea > 0:
                 errs.append(eb / ea)
-        mat, view, w, h, mode, method = key
+        mat, shape, view, w, h, mode, method = key
         steps = " ".join(
             f"{step_label(r.point.samples)}:{_ms(r.vk_wall.median)}ms"  # type: ignore[union-attr]
             + (
@@ -173,7 +175,7 @@ def halving_summary(results: list[PointResult]) -> list[str]:
         )
         buy = f", uv error x{statistics.median(errs):.2f}" if errs else ""
         lines.append(
-            f"  {w}x{h} {mat} {view} mode {mode} {method}: each halving costs "
+            f"  {w}x{h} {mat} {shape} {view} mode {mode} {method}: each halving costs "
             f"x{statistics.median(costs):.2f} frame time{buy}  [{steps}]"
         )
     return lines

@@ -331,7 +331,7 @@ def _reference_target(bench: Bench, material: object, pom: Scene, label: str, go
 # -- targets 5-6: fits over the sweep -----------------------------------------------------------
 def _series(results: list[PointResult]) -> list[PointResult]:
     """The points of the representative series: first parallax mode, first method, first
-    material, the 'default' view if swept."""
+    material, first shape, the 'default' view if swept."""
     done = [r for r in results if r.vk_wall is not None]
     par = [r for r in done if r.point.parallax]
     if not par:
@@ -347,6 +347,7 @@ def _series(results: list[PointResult]) -> list[PointResult]:
         if r.point.mode == first.mode
         and r.point.method == first.method
         and r.point.material == first.material
+        and r.point.shape == first.shape
         and r.point.view == view
     ]
 
@@ -418,8 +419,8 @@ def steps_scaling(results: list[PointResult]) -> Target:
         for r in results
         if r.vk_wall is not None
         and r.point.mode == flat_mode
-        and (r.point.width, r.point.height, r.point.view, r.point.material)
-        == (p0.width, p0.height, p0.view, p0.material)
+        and (r.point.width, r.point.height, r.point.view, r.point.material, r.point.shape)
+        == (p0.width, p0.height, p0.view, p0.material, p0.shape)
     ]
     march_k = None
     if flat:

@@ -48,6 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--methods", metavar="NAME,...", help="marching methods (default: all; --quick pom)"
     )
     g.add_argument(
+        "--shapes",
+        metavar="NAME,...|all",
+        help="shapes of spec §6 (quad, sphere, cube, cylinder, torus; default: --shape, else "
+        "quad); a closed shape is measured in its preview camera (view 'preview')",
+    )
+    g.add_argument(
         "--materials",
         metavar="NAME,...|all",
         help="built-in or user materials (default: --material, else the first built-in)",
@@ -180,6 +186,19 @@ def build_config(args: argparse.Namespace) -> tuple:
     for m in methods:
         if m not in METHODS:
             raise UsageError(f"bad value --methods {m!r}: expected one of " + ", ".join(METHODS))
+    from ..shapes import SHAPES
+
+    if args.shapes:
+        shapes = (
+            list(SHAPES)
+            if args.shapes.strip() == "all"
+            else parse_list(args.shapes, "--shapes", str)
+        )
+    else:
+        shapes = [args.shape or "quad"]
+    for sh in shapes:
+        if sh not in SHAPES:
+            raise UsageError(f"bad value --shapes {sh!r}: expected some of " + ", ".join(SHAPES))
     if args.views:
         views = (
             list(VIEWS) if args.views.strip() == "all" else parse_list(args.views, "--views", str)
@@ -228,6 +247,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         methods=methods,
         materials=list(mats),
         views=views,
+        shapes=shapes,
         step_mode=step_mode,
         repeat=_positive(args.repeat, "--repeat", pre["repeat"]),
         warmup=_positive(args.warmup, "--warmup", pre["warmup"], 0),
@@ -293,6 +313,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         "--methods " + ",".join(c.methods),
         "--materials " + ",".join(c.materials),
         "--views " + ",".join(c.views),
+        "--shapes " + ",".join(c.shapes),
         f"--repeat {c.repeat} --warmup {c.warmup} --reference-repeat {c.reference_repeat}",
         f"--device {c.device}",
     ]
@@ -306,7 +327,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
-    swept = {"width", "height", "mode", "method", "step_size", "max_samples"}
+    swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shape"}
     # Every scene flag the user gave, also one equal to a default (it may override a
     # material's default).
     for k, v in given.items():
