@@ -1,5 +1,5 @@
 """Products: every combination of a product's axes as jobs, in a fixed order (materials x
-views x modes x methods x sizes, the last fastest), each with the labels its output
+views x shapes x modes x methods x sizes, the last fastest), each with the labels its output
 template is filled with. Axis values are checked here, so a bad one stops the batch before
 it starts (vkparallax.batch.spec); the views are the benchmark's camera presets
 (vkparallax.bench.config.VIEWS), not a second table."""
@@ -14,9 +14,10 @@ from ..bench.config import VIEWS
 from ..errors import UsageError
 from ..flags import size as parse_size
 from ..scene import DEFAULTS, METHODS, MODES
+from ..shapes import SHAPES
 from .jobflags import JobError, parse, table_argv, value_argv
 
-AXES = ("materials", "views", "modes", "methods", "sizes")
+AXES = ("materials", "views", "shapes", "modes", "methods", "sizes")
 VIEW_KEYS = ("name", "eye", "target", "fov")
 _GLOB = set("*?[")
 
@@ -94,6 +95,10 @@ def _check_axis(axis: str, values: list, where: str) -> list:
     for v in values:
         if axis == "modes" and (isinstance(v, bool) or v not in MODES):
             raise UsageError(f"bad modes entry {v!r} in {where}: expected 0, 1, 2 or 3")
+        if axis == "shapes" and v not in SHAPES:
+            raise UsageError(
+                f"bad shapes entry {v!r} in {where}: expected one of {', '.join(SHAPES)}"
+            )
         if axis == "methods" and v not in METHODS:
             raise UsageError(
                 f"bad methods entry {v!r} in {where}: expected one of {', '.join(METHODS)}"
@@ -120,6 +125,7 @@ def _base_labels(argv: list[str], where: str) -> dict[str, str]:
     return {
         "material": Path(files[0]).stem if files else material_label(a.material or "default"),
         "view": "default",
+        "shape": a.shape or DEFAULTS["shape"],
         "mode": str(a.mode if a.mode is not None else DEFAULTS["mode"]),
         "method": a.method or DEFAULTS["method"],
         "size": f"{size[0]}x{size[1]}",
@@ -137,11 +143,11 @@ def expand(product: dict, defaults: list[str], base: Path, where: str) -> tuple[
     cams = _views(views, where) if views else [("default", {})]
     axes = {
         a: _check_axis(a, _list(product, a, where) or [None], where)
-        for a in ("modes", "methods", "sizes")
+        for a in ("shapes", "modes", "methods", "sizes")
         if _list(product, a, where)
     }
     combos = [{}]
-    for axis in ("modes", "methods", "sizes"):
+    for axis in ("shapes", "modes", "methods", "sizes"):
         if axis in axes:
             combos = [{**c, axis: v} for c in combos for v in axes[axis]]
     out = []
@@ -154,7 +160,12 @@ def expand(product: dict, defaults: list[str], base: Path, where: str) -> tuple[
                 for k, x in cam.items():
                     argv += value_argv(k, x)
                 labels = {**labels0, "material": mlabel, "view": vname}
-                for axis, key in (("modes", "mode"), ("methods", "method"), ("sizes", "size")):
+                for axis, key in (
+                    ("shapes", "shape"),
+                    ("modes", "mode"),
+                    ("methods", "method"),
+                    ("sizes", "size"),
+                ):
                     if axis in c:
                         argv += ["--" + key, str(c[axis])]
                         labels[key] = str(c[axis])
