@@ -31,6 +31,14 @@ def render_scenes(
     if backend == "reference":
         from . import reference
 
+        drawn = getattr(reference, "SHAPES", ("quad",))  # the shapes the reference models
+        for s in scenes:
+            if s.shape not in drawn:
+                raise UsageError(
+                    f"--backend reference renders no --shape {s.shape} (it has "
+                    + ", ".join(drawn)
+                    + "); use --backend vulkan"
+                )
         out = [reference.render(s, material, method=s.method, progress=None) for s in scenes]
         return out if hits else [h.image for h in out]
     if backend != "vulkan":

@@ -217,24 +217,44 @@ def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable
     return lambda tmp: Image.fromarray(q).save(tmp, format="PNG")
 
 
+def _font(h: int) -> ImageFont.ImageFont:
+    try:
+        return ImageFont.load_default(size=max(12, h // 24))
+    except TypeError:  # Pillow < 10.1
+        return ImageFont.load_default()
+
+
+def _labelled(im: np.ndarray, text: str, font: ImageFont.ImageFont) -> Image.Image:
+    """One tile with `text` in white on a black box at its top left."""
+    h = im.shape[0]
+    tile = Image.fromarray(im, "RGBA")
+    d = ImageDraw.Draw(tile)
+    pad = max(4, h // 60)
+    box = d.textbbox((pad, pad), text, font=font)
+    d.rectangle(
+        (box[0] - pad // 2, box[1] - pad // 2, box[2] + pad // 2, box[3] + pad // 2),
+        fill=(0, 0, 0, 255),
+    )
+    d.text((pad, pad), text, fill=(255, 255, 255, 255), font=font)
+    return tile
+
+
 def grid(images: dict[int, np.ndarray], labels: dict[int, str] | None = None) -> np.ndarray:
     """Four (H, W, 4) images in a labelled 2x2 grid (mode 0 top left, 3 bottom right)."""
     labels = labels or MODE_LABELS
     h, w = images[0].shape[:2]
     out = Image.new("RGBA", (2 * w, 2 * h))
-    try:
-        font = ImageFont.load_default(size=max(12, h // 24))
-    except TypeError:  # Pillow < 10.1
-        font = ImageFont.load_default()
+    font = _font(h)
     for k, im in images.items():
-        tile = Image.fromarray(im, "RGBA")
-        d = ImageDraw.Draw(tile)
-        pad = max(4, h // 60)
-        box = d.textbbox((pad, pad), labels[k], font=font)
-        d.rectangle(
-            (box[0] - pad // 2, box[1] - pad // 2, box[2] + pad // 2, box[3] + pad // 2),
-            fill=(0, 0, 0, 255),
-        )
-        d.text((pad, pad), labels[k], fill=(255, 255, 255, 255), font=font)
-        out.paste(tile, ((k % 2) * w, (k // 2) * h))
+        out.paste(_labelled(im, labels[k], font), ((k % 2) * w, (k // 2) * h))
+    return np.asarray(out)
+
+
+def row(images: list[np.ndarray], labels: list[str]) -> np.ndarray:
+    """(H, W, 4) images side by side, each labelled as the --grid cells are."""
+    h, w = images[0].shape[:2]
+    out = Image.new("RGBA", (len(images) * w, h))
+    font = _font(h)
+    for k, (im, text) in enumerate(zip(images, labels, strict=True)):
+        out.paste(_labelled(im, text, font), (k * w, 0))
     return np.asarray(out)

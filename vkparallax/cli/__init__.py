@@ -14,6 +14,7 @@ from ..errors import VkParallaxError
 
 SUBCOMMANDS = [
     "render",
+    "preview",
     "animate",
     "batch",
     "serve",

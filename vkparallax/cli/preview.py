@@ -1,0 +1,87 @@
+"""`vkparallax preview`: one thumbnail per material (sphere, cube, flat swatch, labelled),
+for texture libraries and material CI: one material to a file, several (or a folder of
+materials) to one PNG each in a folder."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import UsageError
+from .common import add_device_arguments, add_scene_arguments, given_scene
+
+NAME = "preview"
+HELP = "material thumbnails: each material on a sphere, a cube and a flat swatch, labelled"
+
+_FIXED = ("shape", "eye", "target", "fov", "silhouette")
+"""Scene flags a preview sets itself (each tile has its own shape and camera)."""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "materials",
+        nargs="+",
+        metavar="MATERIAL|DIR",
+        help="built-in names, material folders or manifests, or folders of materials",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        metavar="OUT.png|DIR",
+        help="the thumbnail (one material), else a folder: DIR/NAME.png per material",
+    )
+    add_device_arguments(p)
+    add_scene_arguments(p)
+
+
+def _expand(items: list[str]) -> list[str]:
+    """Each argument, or the materials inside a folder that is not itself a material."""
+    from ..textures.sets import MANIFEST_NAMES, user_materials
+
+    out: list[str] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir() and not any((p / n).is_file() for n in MANIFEST_NAMES):
+            inside = [str(m) for m in user_materials([p]).values() if m.parent == p]
+            if inside:
+                out += inside
+                continue
+        out.append(item)
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import textures
+    from ..output import Outputs, image_format, image_writer, row
+    from ..preview import TILE, labels, preview_scenes
+    from ..render import Renderer
+    from ..scene import resolve
+
+    given = given_scene(args)
+    for k in _FIXED:
+        if k in given:
+            flag = "--" + k.replace("_", "-")
+            raise UsageError(f"{flag} cannot apply to preview: each tile has its own")
+    given.setdefault("width", TILE)
+    given.setdefault("height", TILE)
+    names = _expand(args.materials)
+    single = len(names) == 1 and args.output.suffix != ""
+    if single:
+        image_format(args.output)
+    elif args.output.exists() and not args.output.is_dir():
+        raise UsageError(f"bad value --output {args.output}: several materials need a folder")
+    mats = [textures.load_material(n) for n in names]  # every one loads before any render
+    scenes = [preview_scenes(resolve(given, m)) for m in mats]  # and every scene is valid
+    if not single:
+        args.output.mkdir(parents=True, exist_ok=True)
+    with Outputs() as out, Renderer(args.device, validate=args.validate) as r:
+        for name, m, tiles in zip(names, mats, scenes, strict=True):
+            label = getattr(m, "name", None) or Path(name).stem
+            path = args.output if single else args.output / f"{label}.png"
+            out.add(path, "--output")
+            images = [r.render(s, m) for s in tiles]
+            out.write(path, image_writer(row(images, labels(label)), path))
+            print(f"wrote {path}")
+    return 0
