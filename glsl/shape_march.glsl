@@ -14,19 +14,22 @@
 //   secant  the layers, then at most `refine_steps` false-position steps (early exit).
 //   offset  one tap at the entry: the point (1 - h0) * D further along the ray (the quad's
 //           offset limiting: the depth it reaches is the tap's), a hit if within the segment.
-//   exact   steps of at most one level-0 texel (the local metric's smaller side), heights
+//   exact   steps of half a level-0 texel (the local metric's smaller side), heights
 //           bilinear at level 0 from the cells (spec §6's solid), the first crossing then
 //           bisected to float precision.
 //   cone    exact's march, but each step the larger of the texel step and the cone map's
-//           safe step s = (r - top) c / (c / D + K) (c: the cell's cone ratio in texels per
-//           unit height, K: texels per world unit the ray may cross, bounded over the step):
-//           depth is 1-Lipschitz on every shape, so r falls by at most s / D while h can
-//           rise by at most K s / c above the cell's top; no crossing is skipped that exact
-//           would see. A step that would change region (a cube edge, a cylinder rim) is the
-//           texel step.
+//           safe step s = (r - top) c / (c rate_n / D + K rate_t) (c: the cell's cone ratio
+//           in texels per unit height; rate_n, rate_t: bounds over the step on how fast the
+//           ray's depth and its footprint along the surface change per unit of t, from the
+//           ray's angle to the local normal and the shape's curvature; K: texels per world
+//           unit along the surface): over s, r falls by at most s rate_n / D while h can rise
+//           by at most K rate_t s / c above the cell's top, so no crossing is skipped that
+//           exact would see. A step that would change region (a cube edge, a cylinder rim)
+//           is the texel step.
 struct Sample { float g; vec2 uv; };
 
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
+const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
 
 float g_at(vec3 p, float lod, out vec2 uv) {
     int region = shape_region(p);
@@ -74,10 +77,14 @@ bool shell_layers(vec3 ro, vec3 rd, float ta, float tb, int n, float lod,
     return false;
 }
 
-// The smallest world length of one level-0 texel around p (along T or B).
+// exact's step: FINE_STEP of the smallest world length of one level-0 texel around p
+// (along T or B): a crossing of the bilinear field is bracketed unless the ray enters and
+// leaves the solid within half a texel.
+const float FINE_STEP = 0.5;
+
 float texel_step(vec3 p, int region) {
     vec2 w = shape_metric(p, region) / P.height_size;
-    return max(min(w.x, w.y), 1e-5 * repeat_length());
+    return max(FINE_STEP * min(w.x, w.y), 1e-5 * repeat_length());
 }
 
 // exact and cone: the first crossing in [ta, tb], or -1.
@@ -94,20 +101,32 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
         vec3 p = ro + t * rd;
         float s = texel_step(p, region);
         if (cone && ratio > 0.0) {
-            // K: the texel density bound over the step; on the sphere and the cylinder side
-            // the metric along T is the horizontal radius, kept above half its value here
-            // by capping the step at half of it.
+            // Over a step of length s <= CONE_CAP the normal turns by at most kappa * s
+            // (kappa: the largest curvature of the region's depth levels in the shell), so
+            // depth changes at most at rate_n = |rd.N| + kappa * CONE_CAP and the ray's
+            // footprint at rate_t = |rd x N| + kappa * CONE_CAP; K bounds texels per world
+            // unit along the surface over the step (on the sphere and the cylinder side the
+            // metric along T is the horizontal radius, kept above half its value by capping
+            // the step at half of it).
             float rho = length(p.xz);
-            float m = 1.0, cap = 1e30;
+            float m = 1.0, cap = CONE_CAP, kappa = 0.0;
             if (SHAPE == SHAPE_SPHERE || (SHAPE == SHAPE_CYLINDER && region == 0)) {
-                m = 0.5 * rho; cap = 0.5 * rho;
+                m = 0.5 * rho; cap = min(cap, 0.5 * rho);
                 if (SHAPE == SHAPE_SPHERE) m = min(m, 1.0 - D_WORLD);
+                kappa = 1.0 / (1.0 - D_WORLD);
             } else if (SHAPE == SHAPE_TORUS) {
                 m = min(0.6 / 1.4, (TORUS_TUBE - D_WORLD) / TORUS_TUBE);
+                kappa = 1.0 / (TORUS_TUBE - D_WORLD);
             }
+            vec3 Tn, Bn, Nn;
+            shape_frame(p, region, Tn, Bn, Nn);
+            float cn = abs(dot(rd, Nn));
+            float rate_n = min(1.0, cn + kappa * cap);
+            float rate_t = min(1.0, sqrt(max(1.0 - cn * cn, 0.0)) + kappa * cap);
             float K = kmax / max(m, 1e-6);
             float r = 1.0 - shape_depth(p) / D_WORLD;
-            float sc = min(max(r - top, 0.0) * ratio / (ratio / D_WORLD + K), cap);
+            float sc = max(r - top, 0.0) * ratio / (ratio * rate_n / D_WORLD + K * rate_t);
+            sc = min(sc, cap);
             if (sc > s) {
                 int r2 = shape_region(ro + min(t + sc, tb) * rd);
                 if (r2 == region) s = sc;
