@@ -26,15 +26,15 @@
 //           by at most K rate_t s / c above the cell's top, so no crossing is skipped that
 //           exact would see. A step that would change region (a cube edge, a cylinder rim)
 //           is the texel step.
-struct Sample { float g; vec2 uv; };
-
+// Samples lie within a segment of the base shape, so depth < 0 there is rounding: it is
+// clamped to 0 (a height of 1 is then the base surface itself, as in mode 2).
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
 const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
 
 float g_at(vec3 p, float lod, out vec2 uv) {
     int region = shape_region(p);
     uv = shape_uv(p, region);
-    return height_at(uv, lod) - (1.0 - shape_depth(p) / D_WORLD);
+    return height_at(uv, lod) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
 }
 
 // The level-0 bilinear height at uv from the cells (march_cells.glsl), with the cell's top
@@ -53,7 +53,7 @@ float height_exact(vec2 uv, out float top, out float ratio) {
 float g_exact(vec3 p, out float top, out float ratio, out int region) {
     region = shape_region(p);
     vec2 uv = shape_uv(p, region);
-    return height_exact(uv, top, ratio) - (1.0 - shape_depth(p) / D_WORLD);
+    return height_exact(uv, top, ratio) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
 }
 
 // Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
@@ -87,8 +87,9 @@ float texel_step(vec3 p, int region) {
     return max(FINE_STEP * min(w.x, w.y), 1e-5 * repeat_length());
 }
 
-// exact and cone: the first crossing in [ta, tb], or -1.
-float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
+// exact and cone: the first crossing in [ta, tb]; else tb on a segment that ends on the
+// inset (where g >= 0 up to rounding), else -1.
+float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, bool cone) {
     float top, ratio;
     int region;
     float t = ta;
@@ -136,9 +137,9 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
         t = min(t + s, tb);
         g = g_exact(ro + t * rd, top, ratio, region);
         if (g >= 0.0) break;
-        if (t >= tb) return -1.0;
+        if (t >= tb) return floor_hit ? tb : -1.0;
     }
-    if (g < 0.0) return -1.0;
+    if (g < 0.0) return floor_hit ? tb : -1.0;
     // bisection of [t_prev, t] to float precision
     float lo = t_prev, hi = t;
     for (int i = 0; i < 24; ++i) {
@@ -153,7 +154,9 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
 
 // The method's hit in the segment, or -1.
 float shell_march(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, float lod) {
-    if (METHOD == M_EXACT || METHOD == M_CONE) return shell_fine(ro, rd, ta, tb, METHOD == M_CONE);
+    if (METHOD == M_EXACT || METHOD == M_CONE) {
+        return shell_fine(ro, rd, ta, tb, floor_hit, METHOD == M_CONE);
+    }
     vec2 uv;
     if (METHOD == M_OFFSET) {
         float h0 = height_at(shape_uv(ro + ta * rd, shape_region(ro + ta * rd)), lod);
@@ -163,7 +166,10 @@ float shell_march(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, f
     }
     float lo, hi, g_lo, g_hi;
     bool first;
-    if (!shell_layers(ro, rd, ta, tb, n, lod, lo, hi, g_lo, g_hi, first)) return -1.0;
+    // no layer inside: the floor (the quad's f = 1), where g >= 0 but for rounding
+    if (!shell_layers(ro, rd, ta, tb, n, lod, lo, hi, g_lo, g_hi, first)) {
+        return floor_hit ? tb : -1.0;
+    }
     if (first) return ta;
     if (METHOD == M_STEEP) return hi;
     if (METHOD == M_RELIEF) {
