@@ -1,14 +1,14 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// vkparallax: the closed preview shapes of spec §6, one invocation per pixel over the whole
-// image (8 x 8 work groups: one 8-lane lavapipe subgroup per row). Each pixel's world ray is
+// vkparallax: the closed preview shapes of spec §6, one invocation per pixel of the shape's
+// screen rectangle (8 x 8 work groups: one 8-lane lavapipe subgroup per row). Each pixel's world ray is
 // intersected analytically with the shape and, with parallax, marched in the shell between
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
 // parameter block, the texture sampling and the lab shading with glsl/render.comp; the host
 // packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
-// world light into light (vkparallax/render/params.py: pack_shape). Every pixel is written,
-// the background included.
+// world light into light (vkparallax/render/params.py: pack_shape). Every pixel of the
+// rectangle is written, the background included.
 
 #include "params.glsl"
 #include "sampling.glsl"
@@ -23,6 +23,12 @@ layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+// The dispatch covers the pixels whose rays can meet the shape's bounding sphere (the host's
+// vkparallax.shapes.screen_rect); the host filled the rest with the background.
+layout(std430, set = 0, binding = 16) readonly buffer ShapeRect {
+    uvec4 rect_groups;  // the indirect dispatch
+    ivec4 rect_origin;  // its first pixel
+};
 
 const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
 
@@ -62,7 +68,7 @@ int sample_count(float cos_angle, float path, float lod) {
 
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
-    ivec2 pix = ivec2(gl_GlobalInvocationID.xy);
+    ivec2 pix = ivec2(gl_GlobalInvocationID.xy) + rect_origin.xy;
     if (pix.x >= P.width || pix.y >= P.height) return;
     uint idx = uint(pix.y * P.width + pix.x);
     vec2 xy = vec2(pix) + 0.5;

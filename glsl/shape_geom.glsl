@@ -177,15 +177,18 @@ void shape_frame(vec3 p, int region, out vec3 T, out vec3 B, out vec3 N) {
         N = region == 1 ? vec3(0, 1, 0) : vec3(0, -1, 0);
         return;
     }
-    float phi = atan(p.x, p.z);
-    T = vec3(cos(phi), 0.0, -sin(phi));
+    // (no trigonometry: cos phi = z / rho, sin phi = x / rho; cos psi, sin psi likewise)
+    float rho = length(p.xz);
+    vec2 cs = rho > 1e-20 ? p.zx / rho : vec2(1.0, 0.0);  // (cos phi, sin phi)
+    T = vec3(cs.x, 0.0, -cs.y);
     if (SHAPE == SHAPE_SPHERE) {
         N = normalize(p);
     } else if (SHAPE == SHAPE_CYLINDER) {
-        N = vec3(sin(phi), 0.0, cos(phi));
+        N = vec3(cs.y, 0.0, cs.x);
     } else {
-        float psi = atan(p.y, length(p.xz) - 1.0);
-        N = vec3(cos(psi) * sin(phi), sin(psi), cos(psi) * cos(phi));
+        vec2 q = vec2(rho - 1.0, p.y);
+        vec2 c = normalize(q);  // (cos psi, sin psi)
+        N = vec3(c.x * cs.y, c.y, c.x * cs.x);
     }
     B = cross(T, N);
 }

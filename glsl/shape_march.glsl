@@ -31,10 +31,17 @@
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
 const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
 
+// The march's height: level 0 (the solid of spec §6 is defined there), through the level-0
+// view, which lavapipe samples with inlined code (a mipmapped fetch selects the level lane
+// by lane; docs/shapes.md, speed). Colour and normal are mipmapped at the pixel's LOD.
+float height_march(vec2 uv) {
+    return textureLod(height_lo, uv, 0.0).r;
+}
+
 float g_at(vec3 p, float lod, out vec2 uv) {
     int region = shape_region(p);
     uv = shape_uv(p, region);
-    return height_at(uv, lod) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
+    return height_march(uv) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
 }
 
 // The level-0 bilinear height at uv from the cells (march_cells.glsl), with the cell's top

@@ -78,3 +78,49 @@ def shape_problem(
                 f"the shape's half thickness {limit:g} (height_scale < {most:g})"
             )
     return None
+
+
+def screen_rect(
+    eye: tuple[float, float, float],
+    basis: tuple,
+    tan_half_fov: float,
+    width: int,
+    height: int,
+    radius: float,
+) -> tuple[int, int, int, int]:
+    """Pixels (x0, y0, x1, y1), end exclusive, holding every pixel whose ray can meet the
+    origin-centred sphere of `radius` (the shape's bounding sphere), seen by the pinhole
+    camera at `eye` with basis (forward, right, up) (vkparallax.camera): its tangent planes
+    through the eye that contain the up (right) axis give the extent along right (up). The
+    whole image where the eye is too close to tell; (0, 0, 0, 0) when it is behind."""
+    forward, right, up = (tuple(float(c) for c in v) for v in basis)
+
+    def dot(a: tuple, b: tuple) -> float:
+        return sum(x * y for x, y in zip(a, b, strict=True))
+
+    c = tuple(-e for e in eye)  # the origin in camera terms
+    cx, cy, cz = dot(c, right), dot(c, up), dot(c, forward)
+    full = (0, 0, width, height)
+    aspect = width / height
+    extent = []
+    for lateral in (cx, cy):
+        d = math.hypot(lateral, cz)
+        if d <= radius * 1.0001:
+            return full
+        mid, half = math.atan2(lateral, cz), math.asin(radius / d)
+        lo, hi = mid - half, mid + half
+        if hi <= -math.pi / 2 or lo >= math.pi / 2:
+            return (0, 0, 0, 0)
+        if lo <= -math.pi / 2 or hi >= math.pi / 2:
+            return full
+        extent.append((math.tan(lo), math.tan(hi)))
+    (xl, xh), (yl, yh) = extent
+    x0 = (xl / (aspect * tan_half_fov) + 1) * width / 2
+    x1 = (xh / (aspect * tan_half_fov) + 1) * width / 2
+    y0 = (1 - yh / tan_half_fov) * height / 2
+    y1 = (1 - yl / tan_half_fov) * height / 2
+    ix0, iy0 = max(0, math.floor(x0) - 1), max(0, math.floor(y0) - 1)
+    ix1, iy1 = min(width, math.ceil(x1) + 1), min(height, math.ceil(y1) + 1)
+    if ix0 >= ix1 or iy0 >= iy1:
+        return (0, 0, 0, 0)
+    return (ix0, iy0, ix1, iy1)

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import homography
+from ..camera import camera, homography
 from ..errors import DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
-from ..shapes import SHAPE_IDS, shape_problem
+from ..shapes import BOUNDING_RADIUS, SHAPE_IDS, screen_rect, shape_problem
 from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.kernel import ComputeKernel
@@ -344,15 +344,29 @@ class _Frame:
 
 
 class _ShapeFrame:
-    """The one dispatch of glsl/shape.comp over the whole image (a closed shape, spec §6)
-    and its command buffer, recorded for one (material, target, variant, slot). The kernel
-    writes every pixel, the background included: nothing to fill or classify."""
+    """The one dispatch of glsl/shape.comp (a closed shape, spec §6) and its command buffer,
+    recorded for one (material, target, variant, slot): the buffers are filled with the
+    background, then an indirect dispatch covers the pixels whose rays can meet the shape's
+    bounding sphere (`rect`: the group counts and the origin, written by prepare() for each
+    camera; lavapipe runs every line of the shader for a pixel that misses, so the others
+    are never dispatched)."""
 
     def __init__(
-        self, r: Renderer, mat: _GpuMaterial, tgt: _Target, spec: tuple[int, int, int], slot: _Slot
+        self,
+        r: Renderer,
+        mat: _GpuMaterial,
+        tgt: _Target,
+        spec: tuple[int, int, int],
+        background: tuple[float, float, float],
+        slot: _Slot,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
-        self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, False
+        self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
+        usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
+        self.rect = Buffer(ctx, 32, usage)
+        self.rect_words = self.rect.array.view(np.uint32)
+        self.rect_words[:] = 0
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         self.pipeline = k.pipeline_for(
             {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
@@ -373,10 +387,11 @@ class _ShapeFrame:
                 "Aux": tgt.aux_pixels,
                 "HeightCells": mat.field.cells,
                 "MaxMip": mat.field.nodes,
+                "ShapeRect": self.rect,
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
-        self.groups = (-(-tgt.w // SHAPE_LOCAL), -(-tgt.h // SHAPE_LOCAL), 1)
+        self.background = background
         cb = self.cb = ctx.allocate_command_buffer(owned=False)  # see destroy()
         vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
         r.record_compute(cb, self)
@@ -392,9 +407,24 @@ class _ShapeFrame:
         sub[0].commandBufferCount = 1
         sub[0].pCommandBuffers = self._cbs
 
+    def aim(self, scene: Scene) -> None:
+        """Point the dispatch at the pixels that can see the shape from this camera."""
+        cam = camera(scene)
+        x0, y0, x1, y1 = screen_rect(
+            scene.eye,
+            (cam.forward, cam.right, cam.up),
+            cam.tan_half_fov,
+            scene.width,
+            scene.height,
+            BOUNDING_RADIUS[scene.shape],
+        )
+        gx, gy = -(-(x1 - x0) // SHAPE_LOCAL), -(-(y1 - y0) // SHAPE_LOCAL)
+        self.rect_words[:] = (gx, gy, 1, 0, x0, y0, 0, 0)
+
     def destroy(self, r: Renderer) -> None:
         r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
         r.shape_kernel.free_set(self.dset)
+        self.rect.destroy()
 
 
 class Renderer:
@@ -612,6 +642,7 @@ class Renderer:
             )
             s.packed = key
         if isinstance(frame, _ShapeFrame):
+            frame.aim(scene)
             return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
@@ -653,23 +684,24 @@ class Renderer:
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
-        if isinstance(frame, _ShapeFrame):  # one dispatch over the image, no fill
+        if isinstance(frame, _ShapeFrame):  # the background, then the shape's rectangle
+            self._fill(cb, frame.tgt, frame.background)
+            barrier = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
+            )
+            pipeline_barrier(vk, cb, transfer, compute, memory=[barrier])
             if pool is not None:
                 vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
             vk.vkCmdBindPipeline(cb, bind, frame.pipeline)
             layout = self.shape_kernel.layout
             vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
-            vk.vkCmdDispatch(cb, *frame.groups)
+            vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
             fill = False
             frame_dispatches: list = []
         else:
             frame_dispatches = frame.dispatches
         if fill:
-            bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
-            word = int(bg.astype(np.uint8).view("<u4")[0])
-            vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
-            if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
-                vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+            self._fill(cb, tgt, frame.background)
             # the category records (counts 0)
             vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
             filled = vk.VkMemoryBarrier(
@@ -737,6 +769,15 @@ class Renderer:
         if pool is not None:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, pool, q + 3)
         return result
+
+    def _fill(self, cb: object, tgt: _Target, background: tuple) -> None:
+        """Record the fill of a target's pixels with the background, its aux with 0."""
+        vk = self.ctx.vk
+        bg = np.clip(np.rint(np.array([*background, 1.0]) * 255), 0, 255)
+        word = int(bg.astype(np.uint8).view("<u4")[0])
+        vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+        if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
+            vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
 
     def gpu_time_ms(self, slot: int = 0) -> float | None:
         """GPU time of the slot's last completed frame (fill, dispatch and copies) from the
@@ -828,7 +869,9 @@ class Renderer:
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
         if shape:
-            frame = self._frames[key] = _ShapeFrame(self, mat, tgt, (*spec, shape), slot)
+            frame = self._frames[key] = _ShapeFrame(
+                self, mat, tgt, (*spec, shape), scene.background, slot
+            )
         else:
             frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
         while len(self._frames) > _MAX_FRAMES:
