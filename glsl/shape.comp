@@ -98,8 +98,8 @@ void main() {
             int segments = SHAPE == SHAPE_TORUS ? 2 : 1;
             for (int s = 0; s < segments && tm < 0.0; ++s) {
                 if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + 1e-5, ta, tb_base)) break;
-                float i0, i1;
-                bool floor_hit = shape_interval(ro, rd, D_WORLD, ta, i0, i1) && i0 <= tb_base;
+                float i0;
+                bool floor_hit = shape_enter(ro, rd, D_WORLD, ta, tb_base, i0);
                 float tb = floor_hit ? i0 : tb_base;
                 vec3 pa = ro + ta * rd;
                 vec3 Ta, Ba, Na;

@@ -105,6 +105,18 @@ bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out fl
     return true;
 }
 
+// Where the ray first enters the shape inset by a within [t_min, t_max] (false: it does not):
+// the torus traces only the entry.
+bool shape_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
+    if (SHAPE != SHAPE_TORUS) {
+        float t1;
+        return shape_interval(ro, rd, a, t_min, t, t1) && t <= t_max;
+    }
+    float b0, b1;
+    if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
+    return torus_enter(ro, rd, a, b0, min(b1, t_max), t);
+}
+
 // The inverse mapping: region, uv and depth of a point near the surface (spec §6). Regions:
 // cube 0 +y, 1 -y, 2 +z, 3 -z, 4 +x, 5 -x (the tie order); cylinder 0 side, 1 top, 2 bottom;
 // sphere and torus 0.
