@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 from serveclient import Client, parts, pixels, run
+from test_view import xvfb  # noqa: F401  (the module's Xvfb fixture)
 
 from vkparallax.batch.product import expand as expand_product
 from vkparallax.bench.config import PREVIEW_VIEW, SweepConfig, expand
@@ -220,3 +221,16 @@ def test_preview_command(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--shape" in err
     assert not (tmp_path / "x.png").exists()
+
+
+def test_view_first_frame_of_a_shape_equals_render(xvfb, monkeypatch, tmp_path, capsys):  # noqa: F811
+    from test_view import load, same
+
+    monkeypatch.setenv("DISPLAY", xvfb)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    flags = ["--size", "64x48", "--shape", "cube", "--method", "cone"]
+    shot = tmp_path / "first.png"
+    assert main(["view", "--validate", "--screenshot", str(shot), *flags]) == 0
+    assert main(["render", "-o", str(tmp_path / "r.png"), *flags]) == 0
+    capsys.readouterr()
+    same(load(shot), load(tmp_path / "r.png"), "shape-first-frame")
