@@ -40,6 +40,8 @@
 #define PASS_COUNT 0
 #define PASS_FINALIZE 1
 #define PASS_SCATTER 2
+#define SHAPE_CLASSIFY 0
+#define SHAPE_SHADE 1
 #define MAX_BANDS 16u
 #define CAT_MAG 16u
 #define CAT_GENERAL 17u

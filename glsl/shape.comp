@@ -29,6 +29,18 @@ layout(std430, set = 0, binding = 16) readonly buffer ShapeRect {
     uvec4 rect_groups;  // the indirect dispatch
     ivec4 rect_origin;  // its first pixel
 };
+// SHAPE_CLASSIFY sorts the rectangle's 8 x 8 tiles that show the shape into two lists, as
+// glsl/classify.comp does the quad's segments: those whose every pixel is magnified (LOD <= 0
+// for every map: F_MAG samples the level-0 views, inlined code on lavapipe, the same texels
+// as trilinear filtering) and the others; each list is then shaded by its own indirect
+// dispatch (SHAPE_SHADE). tile_dispatch[c] is list c's indirect command (the host writes
+// (0, 1, 1); classification counts x), its tiles at tiles[c * max_tiles ...].
+layout(std430, set = 0, binding = 17) buffer ShapeTiles {
+    uvec4 tile_dispatch[2];
+    ivec2 tiles[];
+};
+layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;
+shared uint tile_hit, tile_general;
 
 const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
 
@@ -66,29 +78,78 @@ int sample_count(float cos_angle, float path, float lod) {
     return max(int(n), 1);
 }
 
+// What both passes compute for a pixel: its ray, where it meets the base shape (t0, t1),
+// the frame there and the LOD of the height map from the ray differentials.
+struct Setup {
+    vec3 ro, rd;
+    float t0, t1, lod_h;
+    bool hit, ok;
+    vec2 dx, dy;
+};
+
+Setup setup_pixel(ivec2 pix) {
+    Setup s;
+    vec2 xy = vec2(pix) + 0.5;
+    s.ro = P.eye;
+    s.rd = pixel_dir(xy);
+    s.hit = shape_interval(s.ro, s.rd, 0.0, 0.0, s.t0, s.t1);
+    s.ok = false;
+    s.dx = vec2(0.0); s.dy = vec2(0.0);
+    if (s.hit) {
+        vec3 p0 = s.ro + s.t0 * s.rd;
+        int r0 = shape_region(p0);
+        vec3 T, B, N;
+        shape_frame(p0, r0, T, B, N);
+        s.ok = shape_differentials(xy, p0, T, B, N, shape_metric(p0, r0), s.dx, s.dy);
+    }
+    s.lod_h = s.ok ? lod_for(s.dx, s.dy, P.height_size) : P.max_lod;
+    return s;
+}
+
+int max_tiles() {
+    return ((P.width + 7) / 8) * ((P.height + 7) / 8);
+}
+
+void classify() {
+    if (gl_LocalInvocationIndex == 0u) { tile_hit = 0u; tile_general = 0u; }
+    barrier();
+    ivec2 tile = ivec2(gl_WorkGroupID.xy) * 8 + rect_origin.xy;
+    ivec2 pix = tile + ivec2(gl_LocalInvocationID.xy);
+    Setup s = setup_pixel(pix);
+    if (s.hit && pix.x < P.width && pix.y < P.height) {
+        atomicOr(tile_hit, 1u);
+        float lod = max(s.lod_h, s.ok ? max(lod_for(s.dx, s.dy, P.color_size),
+                                            lod_for(s.dx, s.dy, P.normal_size)) : P.max_lod);
+        if (lod > 0.0) atomicOr(tile_general, 1u);
+    }
+    barrier();
+    if (gl_LocalInvocationIndex == 0u && tile_hit != 0u) {
+        uint c = tile_general != 0u ? 1u : 0u;
+        uint k = atomicAdd(tile_dispatch[c].x, 1u);
+        tiles[int(c) * max_tiles() + int(k)] = tile;
+    }
+}
+
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
-    ivec2 pix = ivec2(gl_GlobalInvocationID.xy) + rect_origin.xy;
+    if (PASS == SHAPE_CLASSIFY) {
+        classify();
+        return;
+    }
+    int list = has(F_MAG) ? 0 : 1;
+    ivec2 pix = tiles[list * max_tiles() + int(gl_WorkGroupID.x)] + ivec2(gl_LocalInvocationID.xy);
     if (pix.x >= P.width || pix.y >= P.height) return;
     uint idx = uint(pix.y * P.width + pix.x);
-    vec2 xy = vec2(pix) + 0.5;
-    vec3 ro = P.eye, rd = pixel_dir(xy);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
-
-    float t0, t1;
-    bool hit = shape_interval(ro, rd, 0.0, 0.0, t0, t1);
-    vec3 T, B, N;
-    vec2 dx, dy;
-    bool ok = false;
+    Setup su = setup_pixel(pix);
+    vec3 ro = su.ro, rd = su.rd;
+    float t0 = su.t0, t1 = su.t1;
+    bool hit = su.hit, ok = su.ok;
+    vec2 dx = su.dx, dy = su.dy;
     float t = t0;
-    if (hit) {
-        vec3 p0 = ro + t0 * rd;
-        int r0 = shape_region(p0);
-        shape_frame(p0, r0, T, B, N);
-        ok = shape_differentials(xy, p0, T, B, N, shape_metric(p0, r0), dx, dy);
-    }
-    float lod_h = ok ? lod_for(dx, dy, P.height_size) : P.max_lod;
+    vec3 T, B, N;
+    float lod_h = su.lod_h;
     float vis = 1.0;
     if (hit && has(F_PARALLAX)) {
         float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);

@@ -50,6 +50,10 @@ PASS_COUNT, PASS_FINALIZE, PASS_SCATTER = 0, 1, 2
 """glsl/classify.comp's passes: category and rank per segment, then each category's start
 and group count, then the segments into their category's list."""
 
+SHAPE_CLASSIFY, SHAPE_SHADE = 0, 1
+"""glsl/shape.comp's passes (its SPEC_PASS): the tiles into the magnified and the general
+list, then each list shaded."""
+
 MAX_BANDS = 16
 """LOD bands at most (a 16384-texel map has 15 levels): band b holds the row segments whose
 every 2x2 quad has clamp(lod, 0, levels - 1) in [b, b + 1) (glsl/classify.comp)."""
@@ -99,6 +103,8 @@ def glsl_header() -> str:
     lines.append(f"#define PASS_COUNT {PASS_COUNT}")
     lines.append(f"#define PASS_FINALIZE {PASS_FINALIZE}")
     lines.append(f"#define PASS_SCATTER {PASS_SCATTER}")
+    lines.append(f"#define SHAPE_CLASSIFY {SHAPE_CLASSIFY}")
+    lines.append(f"#define SHAPE_SHADE {SHAPE_SHADE}")
     lines.append(f"#define MAX_BANDS {MAX_BANDS}u")
     lines.append(f"#define CAT_MAG {CAT_MAG}u")
     lines.append(f"#define CAT_GENERAL {CAT_GENERAL}u")

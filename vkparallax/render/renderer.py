@@ -44,6 +44,8 @@ from .abi import (
     REC_STRIDE,
     RENDER_LOCAL,
     SEG_WIDTH,
+    SHAPE_CLASSIFY,
+    SHAPE_SHADE,
     SPEC_FLAGS,
     SPEC_LOCAL,
     SPEC_METHOD,
@@ -344,12 +346,14 @@ class _Frame:
 
 
 class _ShapeFrame:
-    """The one dispatch of glsl/shape.comp (a closed shape, spec §6) and its command buffer,
+    """The dispatches of glsl/shape.comp (a closed shape, spec §6) and their command buffer,
     recorded for one (material, target, variant, slot): the buffers are filled with the
-    background, then an indirect dispatch covers the pixels whose rays can meet the shape's
+    background; a classification pass over the pixels whose rays can meet the shape's
     bounding sphere (`rect`: the group counts and the origin, written by prepare() for each
     camera; lavapipe runs every line of the shader for a pixel that misses, so the others
-    are never dispatched)."""
+    are never dispatched) lists the 8 x 8 tiles that show the shape, magnified ones apart;
+    each list is shaded by its own indirect dispatch (`tiles`), the magnified one sampling
+    the level-0 views (F_MAG, as the quad's magnified segments)."""
 
     def __init__(
         self,
@@ -368,9 +372,15 @@ class _ShapeFrame:
         self.rect_words = self.rect.array.view(np.uint32)
         self.rect_words[:] = 0
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
-        self.pipeline = k.pipeline_for(
-            {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
-        )
+        base = {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
+        self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
+        self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
+            k.pipeline_for(base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}),
+            k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),
+        ]
+        max_tiles = -(-tgt.w // SHAPE_LOCAL) * -(-tgt.h // SHAPE_LOCAL)
+        self.tiles = Buffer(ctx, 32 + 2 * 8 * max_tiles, usage)
+        self.tile_words = self.tiles.array.view(np.uint32)
         views = {}
         for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
             views[f"{name}_lo"] = (img.single[0], r.sampler)
@@ -388,6 +398,7 @@ class _ShapeFrame:
                 "HeightCells": mat.field.cells,
                 "MaxMip": mat.field.nodes,
                 "ShapeRect": self.rect,
+                "ShapeTiles": self.tiles,
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
@@ -420,11 +431,13 @@ class _ShapeFrame:
         )
         gx, gy = -(-(x1 - x0) // SHAPE_LOCAL), -(-(y1 - y0) // SHAPE_LOCAL)
         self.rect_words[:] = (gx, gy, 1, 0, x0, y0, 0, 0)
+        self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches, counted
 
     def destroy(self, r: Renderer) -> None:
         r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
         r.shape_kernel.free_set(self.dset)
         self.rect.destroy()
+        self.tiles.destroy()
 
 
 class Renderer:
@@ -692,10 +705,19 @@ class Renderer:
             pipeline_barrier(vk, cb, transfer, compute, memory=[barrier])
             if pool is not None:
                 vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
-            vk.vkCmdBindPipeline(cb, bind, frame.pipeline)
             layout = self.shape_kernel.layout
             vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
+            vk.vkCmdBindPipeline(cb, bind, frame.classify)
             vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
+            listed = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
+            )
+            indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
+            pipeline_barrier(vk, cb, compute, indirect | compute, memory=[listed])
+            for i, pipe in enumerate(frame.shade):
+                vk.vkCmdBindPipeline(cb, bind, pipe)
+                vk.vkCmdDispatchIndirect(cb, frame.tiles.buffer, 16 * i)
             fill = False
             frame_dispatches: list = []
         else:
