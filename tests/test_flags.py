@@ -41,6 +41,7 @@ OTHER = {
     "samples_from": "footprint",
     "lod_threshold": 5.0,
     "silhouette": True,
+    "shape": "sphere",
     "shadows": "hard",
     "shadow_softening": 2.0,
 }
@@ -285,7 +286,8 @@ def test_command_flags_reproduce_a_scene():
     from vkparallax.cli.common import given_scene
 
     material = load_material("bricks")
-    scene = resolve({k: v for k, v in OTHER.items() if k != "size"}, material)
+    # (a closed shape takes no --silhouette: tests/test_shapes_cli.py round-trips a shape)
+    scene = resolve({k: v for k, v in OTHER.items() if k not in ("size", "shape")}, material)
     args = _parse("render", ["-o", "x.png", *command_flags(scene, Scene())])
     assert resolve(given_scene(args), material) == scene
 

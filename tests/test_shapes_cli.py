@@ -43,6 +43,15 @@ def test_the_preview_camera_and_a_given_camera_winning():
     assert _scene().eye == (0.0, 1.2, 2.2) and _scene().shape == "quad"
 
 
+def test_command_flags_reproduce_a_shape_scene():
+    from vkparallax.scene import command_flags
+
+    scene = resolve({"shape": "torus", "tiling": 2, "method": "cone", "fov": 30.0})
+    flags = [*command_flags(scene, Scene())]
+    assert "--shape" in flags
+    assert _scene(*flags) == scene
+
+
 @pytest.mark.parametrize(
     "flags, needle",
     [
