@@ -101,6 +101,17 @@ def test_the_quad_is_untouched_by_the_shape_field(renderer, materials):
     np.testing.assert_array_equal(a, b)
 
 
+def test_a_quad_after_a_shape_on_the_same_target_is_the_quad(renderer, materials):
+    m = materials["bricks"]
+    quad = Scene(width=W, height=H)
+    first = renderer.render(quad, m)
+    renderer.render(resolve({"shape": "sphere", "width": W, "height": H}, m), m)
+    np.testing.assert_array_equal(renderer.render(quad, m), first)
+    hits = renderer.render_hits(quad, m)
+    renderer.render_hits(resolve({"shape": "cube", "width": W, "height": H}, m), m)
+    np.testing.assert_array_equal(renderer.render_hits(quad, m).mask, hits.mask)
+
+
 def test_closed_shape_rules():
     with pytest.raises(SceneError, match="silhouette"):
         Scene(shape="cube", silhouette=True)

@@ -656,6 +656,7 @@ class Renderer:
             s.packed = key
         if isinstance(frame, _ShapeFrame):
             frame.aim(scene)
+            frame.tgt.filled = None  # its pixels are this frame's now: a quad frame refills
             return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
