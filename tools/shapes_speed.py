@@ -62,18 +62,24 @@ def main() -> None:
             return
         print("\nerror vs time per shape (error: mean |depth - exact's| in units of R, on pixels")
         print("both hit; miss: pixels hit by one of the two only)")
+        methods = args.methods.split(",")
         for s in shapes[1:]:
             base = scenes[s]
             ex = r.render_hits(base.replace(method="exact"), m)
+            runs = {meth: base.replace(method=meth) for meth in methods}
+            for sc in runs.values():
+                r.render(sc, m)  # warm-up
+            ms: dict[str, list[float]] = {meth: [] for meth in methods}
+            for _ in range(args.repeat):  # interleaved, as the shapes above
+                for meth, sc in runs.items():
+                    ms[meth] += _ms(r, sc, m, 1)
             row = []
-            for meth in args.methods.split(","):
-                sc = base.replace(method=meth)
-                r.render(sc, m)
-                t = statistics.median(_ms(r, sc, m, args.repeat))
+            for meth, sc in runs.items():
                 hits = r.render_hits(sc, m)
                 both = hits.mask & ex.mask
                 err = float(np.mean(np.abs(hits.depth[both] - ex.depth[both])))
                 miss = int((hits.mask != ex.mask).sum())
+                t = statistics.median(ms[meth])
                 row.append(f"{meth} {t:.1f}ms err {err:.2e} miss {miss}")
             print(f"  {s}: " + "; ".join(row))
 
