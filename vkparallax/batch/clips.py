@@ -68,12 +68,22 @@ def runs(frames: set[int] | frozenset[int]) -> list[list[int]]:
     return out
 
 
-def frames_of(ranges: list) -> set[int]:
-    """The frames of [start, stop) runs (a bad entry is ignored: it came from a file)."""
+def frames_of(ranges: object, total: int) -> set[int]:
+    """The frames of [start, stop) runs, clamped to a clip's `total` frames: what a journal
+    line claims is never more than the clip has (a bad entry is ignored: it came from a
+    file)."""
     out: set[int] = set()
-    for r in ranges or []:
-        if isinstance(r, list | tuple) and len(r) == 2 and all(isinstance(v, int) for v in r):
-            out.update(range(max(0, r[0]), r[1]))
+    if not isinstance(ranges, list | tuple):
+        return out
+    for r in ranges:
+        if len(out) >= total:
+            break
+        if (
+            isinstance(r, list | tuple)
+            and len(r) == 2
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in r)
+        ):
+            out.update(range(max(0, r[0]), min(r[1], total)))
     return out
 
 

@@ -7,6 +7,7 @@ written whatever happened -- also after Ctrl-C, with what finished."""
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -125,20 +126,20 @@ def _plan(jobs: JobsFile, opts: Options) -> tuple[list[Record], list[WorkItem], 
     return records, items, clips
 
 
-def _resume_clip(clip: Clip, rec: Record, prev: dict, prev_frames: dict) -> bool:
+def _resume_clip(clip: Clip, rec: Record, prev: summary_mod.Previous) -> bool:
     """--resume of an animate job: True when it is done (skipped). A frames folder made by a
     run of the same parameters keeps the frames that run recorded and that are still whole
     (clip.kept); a video is done only as a whole."""
     if not clip.folder:
-        return summary_mod.is_current(prev, rec.output, clip.params, [str(clip.path)])
+        return summary_mod.is_current(prev.status, rec.output, clip.params, [str(clip.path)])
     have = frames_in_folder(clip)
-    status, params = prev.get(rec.output, ("", ""))
+    status, params = prev.status.get(rec.output, ("", ""))
     if status in summary_mod.DONE and params == clip.params and len(have) == clip.total:
         clip.kept = frozenset(have)
     else:
-        params, ranges = prev_frames.get(rec.output, ("", []))
+        params, ranges = prev.frames.get(rec.output, ("", []))
         if params == clip.params:
-            clip.kept = frozenset(have & frames_of(ranges))
+            clip.kept = frozenset(have & frames_of(ranges, clip.total))
     if len(clip.kept) == clip.total:
         rec.frames_done = clip.ranges()
         return True
@@ -236,16 +237,22 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
     todo, clips_todo = items, clips
     if opts.resume:
         prev = summary_mod.previous(outdir)
-        prev_frames = summary_mod.previous_frames(outdir)
+        if prev.skipped:
+            print(
+                f"vkparallax batch: --resume skipped {prev.skipped} unreadable line(s) of "
+                f"{outdir / summary_mod.JOURNAL}",
+                file=sys.stderr,
+                flush=True,
+            )
         todo, clips_todo = [], []
         for it in items:
             rec = by_index[it.job]
-            if summary_mod.is_current(prev, rec.output, it.params, list(it.outputs)):
+            if summary_mod.is_current(prev.status, rec.output, it.params, list(it.outputs)):
                 rec.status = "skipped"
             else:
                 todo.append(it)
         for c in clips:
-            if _resume_clip(c, by_index[c.index], prev, prev_frames):
+            if _resume_clip(c, by_index[c.index], prev):
                 by_index[c.index].status = "skipped"
             else:
                 clips_todo.append(c)

@@ -14,7 +14,6 @@ import csv
 import io
 import json
 import os
-from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -76,11 +75,17 @@ class Record:
 
 
 class Journal:
-    """Append-only record of finished jobs (one JSON line each, flushed)."""
+    """Append-only record of finished jobs (one JSON line each, flushed). Kept (`--resume`),
+    a file whose last line a kill cut short gets a newline first, so the next record is a
+    line of its own rather than the torn line's tail."""
 
     def __init__(self, outdir: Path, *, keep: bool) -> None:
         self.path = outdir / JOURNAL
+        torn = keep and _ends_torn(self.path)
         self._f = open(self.path, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
+        if torn:
+            self._f.write("\n")
+            self._f.flush()
 
     def add(self, rec: Record, status: str | None = None) -> None:
         """A finished job (or, with status "partial", a clip's chunk: its frames so far)."""
@@ -99,51 +104,77 @@ class Journal:
             self.path.unlink(missing_ok=True)
 
 
-def _earlier_records(outdir: Path) -> Iterator[dict]:
-    """The job records earlier runs into this folder left: summary.json's, then the lines of
-    the journal of a run that did not get to write it (later records win). A file that is
-    missing or unreadable, or a line cut short by a kill, is skipped."""
+def _ends_torn(path: Path) -> bool:
+    """The file exists, is not empty and does not end in a newline."""
     try:
-        jobs = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8")).get("jobs", [])
-        yield from (j for j in jobs if isinstance(j, dict))
-    except (OSError, ValueError, TypeError, AttributeError):
-        pass
-    try:
-        lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) != b"\n"
     except OSError:
-        return
-    for line in lines:
+        return False
+
+
+@dataclass
+class Previous:
+    """What earlier runs into a folder recorded (summary.json, then the journal of a run that
+    did not get to write it; later records win). `status`: output -> (status, params);
+    `frames`: output -> (params, frames_done) of frames folders; `skipped`: journal lines
+    that could not be read (cut short by a kill, not UTF-8, not a JSON object)."""
+
+    status: dict[str, tuple[str, str]] = field(default_factory=dict)
+    frames: dict[str, tuple[str, list]] = field(default_factory=dict)
+    skipped: int = 0
+
+
+def _summary_records(outdir: Path) -> list[dict]:
+    try:
+        data = json.loads((outdir / SUMMARY_JSON).read_bytes().decode("utf-8"))
+        jobs = data.get("jobs", []) if isinstance(data, dict) else []
+        return [j for j in jobs if isinstance(j, dict)] if isinstance(jobs, list) else []
+    except (OSError, ValueError):  # missing, unreadable, not UTF-8, not JSON
+        return []
+
+
+def _journal_records(outdir: Path) -> tuple[list[dict], int]:
+    """The journal's records and the count of lines skipped: each line is decoded on its
+    own, so one bad line costs only itself."""
+    try:
+        raw = (outdir / JOURNAL).read_bytes()
+    except OSError:
+        return [], 0
+    out, bad = [], 0
+    for line in raw.split(b"\n"):
+        if not line.strip():
+            continue
         try:
-            j = json.loads(line)
-        except ValueError:
+            j = json.loads(line.decode("utf-8"))
+        except (ValueError, RecursionError):  # torn, not UTF-8, not JSON, nested too deep
+            bad += 1
             continue
         if isinstance(j, dict):
-            yield j
+            out.append(j)
+        else:
+            bad += 1
+    return out, bad
 
 
-def previous(outdir: Path) -> dict[str, tuple[str, str]]:
-    """output -> (status, params) of earlier runs into this folder: summary.json, then the
-    journal of a run that did not get to write it (later records win)."""
-    out: dict[str, tuple[str, str]] = {}
-    for j in _earlier_records(outdir):
-        try:
-            out[j["output"]] = (j["status"], j.get("params", ""))
-        except (KeyError, TypeError):
+def previous(outdir: Path) -> Previous:
+    """The records earlier runs into `outdir` left (a missing or unreadable file, or a bad
+    line of the journal, is skipped)."""
+    journal, bad = _journal_records(outdir)
+    prev = Previous(skipped=bad)
+    for j in [*_summary_records(outdir), *journal]:
+        output, status, params = j.get("output"), j.get("status"), j.get("params", "")
+        if not isinstance(output, str) or not isinstance(params, str):
             continue
-    return out
-
-
-def previous_frames(outdir: Path) -> dict[str, tuple[str, list]]:
-    """output -> (params, frames_done) of the frames folders earlier runs recorded: the
-    frames a run of those parameters left in place (later records win)."""
-    out: dict[str, tuple[str, list]] = {}
-    for j in _earlier_records(outdir):
-        try:
-            if isinstance(j.get("frames_done"), list):
-                out[j["output"]] = (j.get("params", ""), j["frames_done"])
-        except (KeyError, TypeError):
-            continue
-    return out
+        if isinstance(status, str):
+            prev.status[output] = (status, params)
+        if isinstance(j.get("frames_done"), list):
+            prev.frames[output] = (params, j["frames_done"])
+    return prev
 
 
 def is_current(prev: dict[str, tuple[str, str]], output: str, params: str, paths: list) -> bool:
