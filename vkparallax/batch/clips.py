@@ -31,7 +31,7 @@ from pathlib import Path
 
 from ..errors import VkParallaxError, one_line
 from .jobflags import JobError, parse
-from .prepare import absolute, digest, fingerprints, plain, scene_and_material
+from .prepare import absolute, digest, fingerprints, output_path, plain, scene_and_material
 from .spec import Job
 
 FRAMES_PER_CHUNK = 30
@@ -285,7 +285,7 @@ def prepare_clip(job: Job, outdir: Path, load: Callable[[dict], object]) -> Clip
     given, material, inputs = scene_and_material(args, job.base)
     if args.keyframes is not None:
         args.keyframes = Path(absolute(args.keyframes, job.base))
-    path = (outdir / job.output).resolve()
+    path = Path(output_path(outdir, job.output))
     try:
         kind = "folder" if job.output.endswith("/") else kind_of(path)
         if kind == "folder" and not job.output.endswith("/"):

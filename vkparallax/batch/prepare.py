@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
-from ..errors import UsageError
+from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..scene import check_field
 from .jobflags import JobError, parse
-from .spec import Job, output_name
+from .spec import Job, depth_output
 
 MATERIAL_ARGS = ("material", "color", "normal", "height", "normal_convention", "invert_height")
 
@@ -148,10 +148,32 @@ def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict
             setattr(args, k, absolute(getattr(args, k), base))
     given = given_scene(args)
     for name, value in given.items():
-        check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+        try:
+            check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+        except UsageError as e:
+            raise JobError(one_line(e)) from None  # this job fails alone (fov = 0)
     material = {k: plain(getattr(args, k)) for k in MATERIAL_ARGS}
     material["height_scale"] = args.height_scale  # shapes normals derived from --height
     return given, material, input_files(material)
+
+
+def output_path(outdir: Path, name: str) -> str:
+    """The absolute path of output `name` (clean, inside -o: spec.output_name), JobError if
+    a link already in the -o folder would take it out of the folder: batch follows no link
+    out of it."""
+    root = outdir.resolve()
+    path = (outdir / name).resolve()
+    if path == root or root in path.parents:
+        return str(path)
+    here = outdir
+    for part in Path(name).parts:
+        here = here / part
+        if here.is_symlink():
+            break
+    raise JobError(
+        f"bad output {name}: {here} is a link out of the -o folder (to {path}); batch "
+        "follows no link out of it"
+    )
 
 
 def digest(record: dict) -> str:
@@ -170,17 +192,14 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         raise JobError(job.error)
     args = parse(job.argv)
     given, material, inputs = scene_and_material(args, job.base)
-    outputs = [str((outdir / job.output).resolve())]
-    if args.depth_out is not None:
+    outputs = [output_path(outdir, job.output)]
+    depth = depth_output(job.argv, f"job {job.name}")
+    if depth is not None:
         if args.grid:
             raise JobError("--depth-out writes one render's depth: expected no --grid")
-        try:
-            depth = output_name(str(args.depth_out), f"job {job.name}", image=False)
-        except UsageError as e:
-            raise JobError(str(e).replace("bad output", "bad value --depth-out")) from None
         if Path(depth).suffix.lower() not in (".png", ".npy"):
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
-        outputs.append(str((outdir / depth).resolve()))
+        outputs.append(output_path(outdir, depth))
     record = {
         "given": {k: plain(v) for k, v in sorted(given.items())},
         "material": material,

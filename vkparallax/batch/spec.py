@@ -28,8 +28,9 @@ CSV: a header of flag names (plus output, name, flags, command), one job per row
 cell is a flag not given; a `command` cell `animate` makes the row a clip (else a render).
 Relative paths in a file are read from the file's folder (as in material manifests). What
 goes wrong in the file's structure (an unknown key, a bad axis value, a template field that
-does not exist, two jobs with one output) is a usage error before anything runs; a job whose
-own flags are bad fails alone (vkparallax.batch.prepare)."""
+does not exist, two jobs with one output, an `output` or `depth_out` outside the -o folder:
+one rule for both) is a usage error before anything runs; a job whose own flags or scene
+values are bad fails alone (vkparallax.batch.prepare)."""
 
 from __future__ import annotations
 
@@ -70,6 +71,7 @@ class Job:
     labels: dict[str, str] = field(default_factory=dict)
     error: str | None = None
     command: str = "render"
+    named: bool = False  # `name` given in the file (else derived from the output)
 
 
 @dataclass
@@ -247,10 +249,14 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
             w, h = labels["size"].split("x")
             labels = {**labels, "width": w, "height": h, "index": str(index)}
             out = output_name(fill(tmpl, labels, where), where)
-            name = str(PurePosixPath(out).with_suffix(""))
-            jobs.append(Job(index, name, out, tuple(argv), base, labels))
+            try:
+                depth_output(argv, where)
+            except JobError as e:
+                raise UsageError(f"bad flags in {where}: {e}") from None
+            jobs.append(Job(index, stem(out), out, tuple(argv), base, labels))
     if not jobs:
         raise UsageError(f"jobs file {path} has no jobs (expected job or product entries)")
+    _keep_extensions(jobs)
     _check_unique(jobs, path)
     return JobsFile(path, jobs, columns)
 
@@ -281,7 +287,7 @@ def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_
         if t.get("output") in (None, ""):
             raise UsageError(f"{where} has no output (a clip such as orbit.mp4, or frames/)")
         out = clip_output(t["output"], where)
-        job_name = name.strip() if name else str(PurePosixPath(out.rstrip("/")).with_suffix(""))
+        job_name = name.strip() if name else stem(out)
     else:
         if t.get("output") in (None, ""):
             if not name:
@@ -289,15 +295,48 @@ def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_
             out = output_name(f"{name.strip()}.png", where)
         else:
             out = output_name(t["output"], where)
-        job_name = name.strip() if name else str(PurePosixPath(out).with_suffix(""))
+        job_name = name.strip() if name else stem(out)
     error = None
     argv: list[str] = shared_flags(defaults, command)
     skip = frozenset({"output", "name", *(["command"] if csv_file else []), _COMMAND})
     try:
         argv += table_argv(t, skip=skip, command=command)
+        if command == "render":
+            depth_output(argv, where)
     except JobError as e:
         error = str(e)
-    return Job(n, job_name, out, tuple(argv), base, {"index": str(n)}, error, command)
+    return Job(n, job_name, out, tuple(argv), base, {"index": str(n)}, error, command, bool(name))
+
+
+def stem(output: str) -> str:
+    """A job's name when the file gives none: its output without the extension (a frames
+    folder without its '/'); `load` keeps the extension where two outputs share a stem."""
+    return str(PurePosixPath(output.rstrip("/")).with_suffix(""))
+
+
+def depth_output(argv: list[str] | tuple[str, ...], where: str) -> str | None:
+    """A render job's --depth-out as a clean name inside the -o folder, checked by the rule
+    of `output` (UsageError: where a job writes is the file's structure); JobError when the
+    job's flags do not parse (that job fails alone)."""
+    depth = parse(argv).depth_out
+    if depth is None:
+        return None
+    try:
+        return output_name(str(depth), where, image=False)
+    except UsageError as e:
+        raise UsageError(str(e).replace("bad output", "bad value --depth-out", 1)) from None
+
+
+def _keep_extensions(jobs: list[Job]) -> None:
+    """Names are per file: jobs whose outputs share a stem (clip.mp4 and clip.gif) are named
+    by their whole output, extension and all, rather than clashing as one name."""
+    stems: dict[str, int] = {}
+    for j in jobs:
+        if not j.named:
+            stems[j.name] = stems.get(j.name, 0) + 1
+    for j in jobs:
+        if not j.named and stems[j.name] > 1:
+            j.name = j.output.rstrip("/")
 
 
 def _check_unique(jobs: list[Job], path: Path) -> None:
