@@ -381,21 +381,44 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
 
 def material_from_args(args: argparse.Namespace) -> object:
     """The Material named by --material or by --color/--normal/--height."""
+    return material_of(
+        material=args.material,
+        color=args.color,
+        normal=args.normal,
+        height=args.height,
+        normal_convention=args.normal_convention,
+        invert_height=args.invert_height,
+        height_scale=args.height_scale,
+    )
+
+
+def material_of(
+    *,
+    material: str | None = None,
+    color: str | Path | None = None,
+    normal: str | Path | None = None,
+    height: str | Path | None = None,
+    normal_convention: str | None = None,
+    invert_height: bool = False,
+    height_scale: float | None = None,
+) -> object:
+    """The Material of --material or of --color/--normal/--height, from values (what
+    material_from_args reads from parsed flags; batch workers call it with a job's)."""
     from . import textures
 
-    files = [args.color, args.normal, args.height]
+    files = [color, normal, height]
     if any(f is not None for f in files):
-        if args.material is not None:
+        if material is not None:
             raise UsageError("give either --material or --color/--normal/--height, not both")
         # The height scale also shapes a normal map derived from --height alone.
-        hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
+        hs = height_scale if height_scale is not None else USER_HEIGHT_SCALE
         return textures.material_from_files(
-            color=args.color,
-            normal=args.normal,
-            height=args.height,
-            normal_convention=args.normal_convention,
-            invert_height=args.invert_height,
+            color=None if color is None else Path(color),
+            normal=None if normal is None else Path(normal),
+            height=None if height is None else Path(height),
+            normal_convention=normal_convention,
+            invert_height=invert_height,
             height_scale=check_field("height_scale", hs),
         )
-    name = args.material or textures.builtin_names()[0]
+    name = material or textures.builtin_names()[0]
     return textures.load_material(name)

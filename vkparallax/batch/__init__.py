@@ -5,10 +5,16 @@ bytes out of every executor.
     from vkparallax.batch import Options, load_jobs, run_batch
     result = run_batch(load_jobs("library.toml"), Options(outdir=Path("previews")))
 
-Modules: spec (jobs files, output templates), product (products), jobflags (a job's render flags),
-prepare (job -> WorkItem), worker (the renderer every executor runs), proc + local (local
-processes), cluster (Ray actors), schedule (dispatch, retries), summary (summary.json/csv,
-the --resume journal), sheet (contact sheet), progress, run (run_batch). docs/batch.md."""
+The stages, in order (vkparallax.batch.run runs them):
+- plan: spec (jobs files, output names), product (products), jobflags (a job's flags), prepare
+  (a render job -> WorkItem), clips (an animate job -> Clip and its chunks), plan (every job
+  planned, --resume, the folders);
+- schedule: schedule (dispatch by material, retries, clips' joins), join (a video's frames
+  encoded in order), progress;
+- execute: executor (the Executor protocol), local + proc (local processes), cluster (Ray
+  actors), worker (the renderer every executor runs);
+- record: summary (summary.json/csv, the --resume journal), sheet (contact sheet).
+items holds the values they pass each other (items, results, events, states). docs/batch.md."""
 
 from __future__ import annotations
 

@@ -22,7 +22,6 @@ whole clip (its other chunks are dropped, the frames this run wrote removed)."""
 from __future__ import annotations
 
 import hashlib
-import re
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -30,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import VkParallaxError, one_line
+from .items import ChunkItem, MaterialSpec
 from .jobflags import JobError, parse
 from .prepare import absolute, digest, fingerprints, output_path, plain, scene_and_material
 from .spec import Job
@@ -87,64 +87,6 @@ def frames_of(ranges: object, total: int) -> set[int]:
     return out
 
 
-def span(frames: tuple[int, ...]) -> str:
-    a, b = frames[0], frames[-1]
-    return f"{a}-{b}" if b > a else str(a)
-
-
-@dataclass
-class ChunkItem:
-    """Frames of one clip as sent to a worker (picklable): render `frames` of `part` into
-    `folder` as numbered PNGs. The fields a scheduler and executor read are a WorkItem's."""
-
-    job: int
-    name: str
-    chunk: int
-    frames: tuple[int, ...]
-    part: object  # animate.timeline.TimelinePart
-    folder: str
-    material: dict
-    backend: str = "vulkan"
-    inputs: tuple[str, ...] = ()
-    params: str = ""
-    ship: bool = False
-    attempt: int = 1
-    files: dict = field(default_factory=dict)
-    outputs: tuple[str, ...] = ()
-    raw: bool = False  # frames as .npy (a video's, for the join), else the clip's PNGs
-
-    @property
-    def suffix(self) -> str:
-        return ".npy" if self.raw else ".png"
-
-    @property
-    def span(self) -> str:
-        return span(self.frames)
-
-    @property
-    def label(self) -> str:
-        return f"{self.name} frames {self.span}"
-
-    def paths(self) -> list[Path]:
-        from ..animate.images import frame_name
-
-        total = len(self.part)  # type: ignore[arg-type]
-        return [Path(self.folder) / frame_name(k, total, self.suffix) for k in self.frames]
-
-    def remove_temps(self) -> None:
-        """Remove the temp files a killed worker left of this chunk's frames (atomic_write's
-        .frame_NNNNN-XXXXXXXX.png beside each); its finished frames stay."""
-        stems = {p.stem for p in self.paths()}
-        pattern = re.compile(rf"\.(frame_\d+)-[a-z0-9_]{{8}}{re.escape(self.suffix)}")
-        try:
-            for t in Path(self.folder).iterdir():
-                m = pattern.fullmatch(t.name)
-                if m and m.group(1) in stems and t.is_file():
-                    t.unlink(missing_ok=True)
-        except OSError:
-            pass
-
-
 @dataclass
 class Clip:
     """One animate job, planned (`prepare_clip`), and its progress while the batch runs."""
@@ -156,7 +98,7 @@ class Clip:
     kind: str  # animate.writers.KINDS
     timeline: object  # animate.Timeline
     encoding: object  # animate.Encoding
-    material: dict
+    material: MaterialSpec
     backend: str
     inputs: tuple[str, ...]
     params: str
@@ -272,7 +214,7 @@ def timeline_digest(timeline: object) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def prepare_clip(job: Job, outdir: Path, load: Callable[[dict], object]) -> Clip:
+def prepare_clip(job: Job, outdir: Path, load: Callable[[MaterialSpec], object]) -> Clip:
     """The Clip of an animate job: flags parsed and Timeline built as `vkparallax animate`
     does (its material through `load`), settings checked; JobError (one line) otherwise."""
     from ..animate.args import build_timeline, encoding_of
@@ -303,7 +245,7 @@ def prepare_clip(job: Job, outdir: Path, load: Callable[[dict], object]) -> Clip
         "given": {k: plain(v) for k, v in sorted(given.items())},
         "timeline": timeline_digest(timeline),
         "encoding": [kind, encoding.crf, encoding.quality, encoding.encoder_preset],
-        "material": material,
+        "material": material.record(),
         "backend": args.backend,
         "output": job.output,
         "inputs": fingerprints(inputs),

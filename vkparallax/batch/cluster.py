@@ -21,7 +21,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import UsageError, VkParallaxError, one_line
-from .executor import Event, Executor, cores, input_bytes
+from .executor import cores, input_bytes
+from .items import Event, EventKind, Item
 from .worker import Worker
 
 INSTALL_HINT = "--ray needs Ray: pip install 'vkparallax[cluster]' (or pip install ray)"
@@ -181,8 +182,8 @@ class BatchActor:
 
     def info(self) -> tuple:
         if self.worker is None:
-            return ("fatal", self.fatal)
-        return ("ready", self.worker.info())
+            return (EventKind.FATAL, self.fatal)
+        return (EventKind.READY, self.worker.info())
 
     def run(self, item: object) -> object:
         return self.worker.run(item)
@@ -192,11 +193,12 @@ class BatchActor:
             self.worker.close()
 
 
-class RayExecutor(Executor):
+class RayExecutor:
     """N BatchActors on a Ray cluster; resources per actor: {"num_gpus": g} or
     {"num_cpus": c} (fractions allowed, so N actors always fit the cluster)."""
 
     name = "ray"
+    slots = 0
 
     def __init__(
         self,
@@ -253,18 +255,18 @@ class RayExecutor(Executor):
     def idle(self) -> list[int]:
         return [s for s in sorted(self._ready) if s not in self._busy]
 
-    def submit(self, slot: int, item: object) -> None:
+    def submit(self, slot: int, item: Item) -> None:
         if self.ship:
             files = {}
-            for path in item.inputs:  # type: ignore[attr-defined]
+            for path in item.inputs:
                 if path not in self._sent[slot]:
                     files[path] = self._object(path)
                     self._sent[slot].add(path)
-            item.files = files  # type: ignore[attr-defined]
-            item.ship = True  # type: ignore[attr-defined]
-        self._busy[slot] = item.job  # type: ignore[attr-defined]
+            item.files = files
+            item.ship = True
+        self._busy[slot] = item.job
         self._refs[self._actors[slot].run.remote(item)] = ("run", slot)
-        self._begun.append(Event("begun", slot, job=item.job))  # type: ignore[attr-defined]
+        self._begun.append(Event(EventKind.BEGUN, slot, job=item.job))
 
     def _object(self, path: str) -> object:
         ref = self._objects.get(path)
@@ -292,15 +294,15 @@ class RayExecutor(Executor):
                 continue
             if what == "info":
                 kind, payload = value
-                if kind == "ready":
+                if kind == EventKind.READY:
                     self._ready.add(slot)
                     self._pids[slot] = payload.pid
-                    events.append(Event("ready", slot, info=payload))
+                    events.append(Event(EventKind.READY, slot, info=payload))
                 else:
-                    events.append(Event("fatal", slot, error=payload))
+                    events.append(Event(EventKind.FATAL, slot, error=payload))
             else:
                 self._busy.pop(slot, None)
-                events.append(Event("done", slot, job=value.job, result=value))
+                events.append(Event(EventKind.DONE, slot, job=value.job, result=value))
         return events
 
     def _died(self, slot: int, e: Exception) -> Event:
@@ -311,7 +313,7 @@ class RayExecutor(Executor):
                 del self._refs[ref]
         text = " ".join(str(getattr(e, "error_msg", e)).split())[:200]
         pid = self._pids.get(slot)
-        return Event("died", slot, job=job, error=f"worker {slot} (pid {pid}) died: {text}")
+        return Event(EventKind.DIED, slot, job=job, error=f"worker {slot} (pid {pid}) died: {text}")
 
     def drain(self) -> list[Event]:
         """The results already back (actors are killed by close, with SIGKILL)."""
@@ -327,7 +329,7 @@ class RayExecutor(Executor):
             except Exception:
                 continue
             self._busy.pop(slot, None)
-            events.append(Event("done", slot, job=value.job, result=value))
+            events.append(Event(EventKind.DONE, slot, job=value.job, result=value))
         return events
 
     def close(self, *, kill: bool = False) -> None:

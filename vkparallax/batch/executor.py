@@ -1,67 +1,53 @@
-"""What the scheduler (vkparallax.batch.run) needs of an executor, and the events it reads.
+"""The execute stage's one interface: what the scheduler (vkparallax.batch.schedule) needs of
+an executor, a typing.Protocol that the local pool and Ray both implement, and the helpers
+they share.
 
 An executor owns N worker slots. Each slot holds one worker (a local process or a Ray actor)
 running vkparallax.batch.worker.Worker; a slot whose worker died can be restarted with a
-fresh one. The scheduler submits one job at a time to an idle slot and polls for events."""
+fresh one. The scheduler submits one item at a time to an idle slot and polls for Events
+(vkparallax.batch.items)."""
 
 from __future__ import annotations
 
 import os
-import re
 import signal
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
-from .worker import Result, WorkerInfo
-
-
-@dataclass
-class Event:
-    """ready: a slot's worker started (info); fatal: it could not start (error); begun: it
-    started a job; done: a job's Result; died: the worker is gone (error says how), with the
-    job it held, if any."""
-
-    kind: str
-    slot: int
-    job: int | None = None
-    result: Result | None = None
-    info: WorkerInfo | None = None
-    error: str | None = None
+from .items import Event, Item
 
 
-class Executor:
-    """The interface (see the module docstring); `name` goes into the summary."""
+class Executor(Protocol):
+    """The one interface of the local pool (local.LocalExecutor) and Ray
+    (cluster.RayExecutor); `name` goes into the summary, `slots` is set by `start`."""
 
-    name = "executor"
-    slots: int = 0
+    name: str
+    slots: int
 
     def start(self, n: int) -> None:
-        raise NotImplementedError
+        """Start n workers, one per slot (each reports ready or fatal through `poll`)."""
 
     def idle(self) -> list[int]:
         """Slots with a started worker and no job."""
-        raise NotImplementedError
 
-    def submit(self, slot: int, item: object) -> None:
-        raise NotImplementedError
+    def submit(self, slot: int, item: Item) -> None:
+        """Send one item to an idle slot's worker."""
 
     def poll(self, timeout: float) -> list[Event]:
-        raise NotImplementedError
+        """What happened since the last poll, waiting up to `timeout` s for something."""
 
     def restart(self, slot: int) -> None:
         """Start a fresh worker in a slot whose worker died."""
-        raise NotImplementedError
 
     def pid(self, slot: int) -> int | None:
-        raise NotImplementedError
+        """The process id of a slot's worker, once known."""
 
     def drain(self) -> list[Event]:
-        """After an interrupt: stop every worker now and return the 'done' events of jobs
+        """After an interrupt: stop every worker now and return the done events of jobs
         that finished before they stopped (their files are in place: record them)."""
-        return []
 
     def close(self, *, kill: bool = False) -> None:
-        raise NotImplementedError
+        """Stop every worker: politely, or with kill=True at once."""
 
 
 def died_how(returncode: int | None) -> str:
@@ -74,20 +60,6 @@ def died_how(returncode: int | None) -> str:
         except ValueError:
             return f"killed by signal {-returncode}"
     return f"exited with status {returncode}"
-
-
-def remove_temps(path: str) -> None:
-    """Remove the temp files a killed worker left beside an output: output's temp files are
-    .STEM-XXXXXXXX.SUFFIX (tempfile's 8 random characters) in the output's folder, a pattern
-    no other output's temp file matches. The output itself is untouched."""
-    p = Path(path)
-    pattern = re.compile(rf"\.{re.escape(p.stem)}-[a-z0-9_]{{8}}{re.escape(p.suffix)}")
-    try:
-        for t in p.parent.iterdir():
-            if pattern.fullmatch(t.name) and t.is_file():
-                t.unlink(missing_ok=True)
-    except OSError:
-        pass
 
 
 def input_bytes(path: str) -> bytes:

@@ -6,7 +6,23 @@ created) and the device it should open -- and a socket to the parent.
 Processes rather than threads: a lavapipe device is a pool of threads plus single-threaded
 host work (readback, PNG encoding) that holds the GIL; independent processes run those in
 parallel. Each runs in its own session, so a Ctrl-C on the terminal reaches only the parent,
-which then stops the workers with SIGTERM (their temp files removed) and writes the summary."""
+which then stops the workers with SIGTERM (their temp files removed) and writes the summary.
+
+A hand-written pool rather than concurrent.futures.ProcessPoolExecutor or multiprocessing.Pool,
+for needs those pools do not meet:
+- isolation from a worker that dies: one SIGKILLed worker (a crash in the driver, the OOM
+  killer, a lost device) breaks a ProcessPoolExecutor as a whole -- checked: 2 workers, 6
+  jobs, job 1 SIGKILLs its process, and all 6 futures fail with BrokenProcessPool, the
+  innocent ones too, and nothing says which job did it; multiprocessing.Pool waits forever
+  for the lost task. Here only that slot's job is retried (`--retries`) and only that slot
+  restarts (tests/test_batch_run.py: a worker killed mid-job, a job that kills every worker);
+- each worker's own environment from its first instruction: LP_NUM_THREADS, which lavapipe
+  reads when the device is created, and its own GPU; a pool's workers share one;
+- Vulkan context reuse under the scheduler's control: a worker keeps one context and its
+  uploaded materials for its life, and the scheduler picks the worker (more jobs of the
+  material it holds), where a pool picks for itself;
+- stopping: SIGTERM to each worker's session, after which a worker has committed a job's
+  files and reported it, or neither, and the reports still in its socket are read (`drain`)."""
 
 from __future__ import annotations
 
@@ -18,7 +34,8 @@ import tempfile
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
-from .executor import Event, Executor, died_how, input_bytes
+from .executor import died_how, input_bytes
+from .items import Event, EventKind, Item
 
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
 
@@ -42,11 +59,12 @@ class _Proc:
         return lines[-1][:200] if lines else ""
 
 
-class LocalExecutor(Executor):
+class LocalExecutor:
     """N local worker processes. devices[k % len] is slot k's --device; env holds what every
     worker's environment gets on top of ours (LP_NUM_THREADS among it)."""
 
     name = "local"
+    slots = 0
 
     def __init__(
         self,
@@ -114,17 +132,17 @@ class LocalExecutor(Executor):
         return [s for s, p in self._procs.items() if p.ready and p.job is None]
 
     # -- jobs ------------------------------------------------------------------------------
-    def submit(self, slot: int, item: object) -> None:
+    def submit(self, slot: int, item: Item) -> None:
         p = self._procs[slot]
         if self.ship:
             files = {}
-            for path in item.inputs:  # type: ignore[attr-defined]
+            for path in item.inputs:
                 if path not in p.sent:
                     files[path] = self._read(path)
                     p.sent.add(path)
-            item.files = files  # type: ignore[attr-defined]
-            item.ship = True  # type: ignore[attr-defined]
-        p.job = item.job  # type: ignore[attr-defined]
+            item.files = files
+            item.ship = True
+        p.job = item.job
         try:
             p.conn.send(item)
         except OSError:
@@ -148,18 +166,18 @@ class LocalExecutor(Executor):
             except (EOFError, OSError):
                 events.append(self._died(p))
                 continue
-            if kind == "ready":
+            if kind == EventKind.READY:
                 p.ready = True
-                events.append(Event("ready", p.slot, info=value))
-            elif kind == "fatal":
-                events.append(Event("fatal", p.slot, error=value))
+                events.append(Event(EventKind.READY, p.slot, info=value))
+            elif kind == EventKind.FATAL:
+                events.append(Event(EventKind.FATAL, p.slot, error=value))
                 self._reap(p.slot)
                 self._dead.add(p.slot)
-            elif kind == "begun":
-                events.append(Event("begun", p.slot, job=value))
-            elif kind == "done":
+            elif kind == EventKind.BEGUN:
+                events.append(Event(EventKind.BEGUN, p.slot, job=value))
+            elif kind == EventKind.DONE:
                 p.job = None
-                events.append(Event("done", p.slot, job=value.job, result=value))
+                events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
         return events
 
     def _died(self, p: _Proc) -> Event:
@@ -175,7 +193,7 @@ class LocalExecutor(Executor):
         self._dead.add(p.slot)
         p.conn.close()
         text = f"worker {p.slot} (pid {p.popen.pid}) {how}" + (f": {last}" if last else "")
-        return Event("died", p.slot, job=job, error=text)
+        return Event(EventKind.DIED, p.slot, job=job, error=text)
 
     def _reap(self, slot: int) -> None:
         p = self._procs.get(slot)
@@ -203,9 +221,9 @@ class LocalExecutor(Executor):
             try:
                 while p.conn.poll(0):
                     kind, value = p.conn.recv()
-                    if kind == "done":
+                    if kind == EventKind.DONE:
                         p.job = None
-                        events.append(Event("done", p.slot, job=value.job, result=value))
+                        events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
             except Exception:  # a message cut short by the SIGKILL after the grace period
                 pass
         return events

@@ -10,49 +10,15 @@ import argparse
 import hashlib
 import json
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..scene import check_field
+from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
 from .spec import Job, depth_output
-
-MATERIAL_ARGS = ("material", "color", "normal", "height", "normal_convention", "invert_height")
-
-
-@dataclass
-class WorkItem:
-    """One job as sent to a worker (picklable). `outputs` are absolute: the image, then the
-    depth file if any. `files` is filled per dispatch with the bytes (or Ray object refs) of
-    shipped inputs the worker does not hold yet."""
-
-    job: int
-    name: str
-    outputs: tuple[str, ...]
-    given: dict
-    material: dict
-    grid: bool = False
-    backend: str = "vulkan"
-    depth: bool = False
-    inputs: tuple[str, ...] = ()
-    params: str = ""
-    ship: bool = False
-    attempt: int = 1
-    files: dict = field(default_factory=dict)
-
-    @property
-    def label(self) -> str:
-        return self.name
-
-    def remove_temps(self) -> None:
-        """Remove what a killed worker left of this job: its outputs' temp files."""
-        from .executor import remove_temps
-
-        for p in self.outputs:
-            remove_temps(p)
 
 
 def absolute(p: Path | str, base: Path) -> str:
@@ -98,13 +64,14 @@ def _manifest_files(manifest: Path) -> list[Path]:
     return [manifest.parent / n for n in names if isinstance(n, str) and n]
 
 
-def input_files(material: dict) -> list[str]:
+def input_files(material: MaterialSpec) -> list[str]:
     """Every file loading this material reads: the --color/--normal/--height files, a
     manifest and the files it names, or a material folder's files."""
     from ..textures.sets import MANIFEST_NAMES
 
-    files: list[Path] = [Path(material[k]) for k in ("color", "normal", "height") if material[k]]
-    m = material.get("material")
+    texture_files = (material.color, material.normal, material.height)
+    files: list[Path] = [Path(f) for f in texture_files if f]
+    m = material.material
     if m and os.path.isabs(m):
         p = Path(m)
         if p.is_dir():
@@ -137,7 +104,9 @@ def plain(v: object) -> object:
     return v
 
 
-def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict, list[str]]:
+def scene_and_material(
+    args: argparse.Namespace, base: Path
+) -> tuple[dict[str, object], MaterialSpec, list[str]]:
     """A job's parsed flags -> (the scene fields it gave, each checked by the Scene's rule;
     its material arguments, paths made absolute; the input files loading it reads). Shared
     by render and animate jobs."""
@@ -152,8 +121,15 @@ def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict
             check_field(name, value)  # the Scene's own rule: a bad value fails here, early
         except UsageError as e:
             raise JobError(one_line(e)) from None  # this job fails alone (fov = 0)
-    material = {k: plain(getattr(args, k)) for k in MATERIAL_ARGS}
-    material["height_scale"] = args.height_scale  # shapes normals derived from --height
+    material = MaterialSpec(
+        material=plain(args.material),
+        color=plain(args.color),
+        normal=plain(args.normal),
+        height=plain(args.height),
+        normal_convention=args.normal_convention,
+        invert_height=bool(args.invert_height),
+        height_scale=args.height_scale,  # shapes normals derived from --height
+    )
     return given, material, input_files(material)
 
 
@@ -202,7 +178,7 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         outputs.append(output_path(outdir, depth))
     record = {
         "given": {k: plain(v) for k, v in sorted(given.items())},
-        "material": material,
+        "material": material.record(),
         "grid": args.grid,
         "backend": args.backend,
         "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],

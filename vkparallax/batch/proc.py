@@ -19,6 +19,7 @@ def serve(conn: Connection, device: str, validate: bool) -> int:
     """The worker loop; returns the process exit code."""
     from .. import signals
     from ..errors import VkParallaxError, one_line
+    from .items import EventKind, Outcome
     from .worker import Worker
 
     # SIGTERM is how the parent stops a worker: make sure it is not inherited as ignored
@@ -27,10 +28,10 @@ def serve(conn: Connection, device: str, validate: bool) -> int:
     try:
         worker = Worker(device, validate=validate)
     except VkParallaxError as e:
-        conn.send(("fatal", one_line(e)))
+        conn.send((EventKind.FATAL, one_line(e)))
         return 1
     try:
-        conn.send(("ready", worker.info()))
+        conn.send((EventKind.READY, worker.info()))
         while True:
             try:
                 item = conn.recv()
@@ -38,9 +39,9 @@ def serve(conn: Connection, device: str, validate: bool) -> int:
                 return 0  # the parent is gone
             if item is None:
                 return 0
-            conn.send(("begun", item.job))
-            result = worker.run(item, deliver=lambda r: conn.send(("done", r)))
-            if result.status == "lost":
+            conn.send((EventKind.BEGUN, item.job))
+            result = worker.run(item, deliver=lambda r: conn.send((EventKind.DONE, r)))
+            if result.status == Outcome.LOST:
                 return 1  # the device is gone: a fresh worker takes over
     except KeyboardInterrupt as e:
         return signals.exit_code(e)

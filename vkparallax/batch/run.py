@@ -1,33 +1,33 @@
 """`run_batch`: a jobs file to outputs, a summary and a contact sheet, on local processes or
-Ray actors. Order of work: every job is prepared and every output planned first (a duplicate
-or unwritable output is a usage error before anything runs), `--resume` drops the jobs that
-are done, the executor starts its workers, the scheduler runs the rest, and the summary is
-written whatever happened -- also after Ctrl-C, with what finished."""
+Ray actors, in four stages -- plan (vkparallax.batch.plan: every job prepared and every
+output planned first, a duplicate or unwritable output a usage error before anything runs;
+`--resume` drops the jobs that are done), schedule (schedule.Scheduler), execute (an
+executor.Executor: the local pool or Ray, chosen here from Options), record (summary, the
+journal, sheet) -- the summary written whatever happened, also after Ctrl-C, with what
+finished. Below the command line everything is values: Options, Plan, typed items and
+results (vkparallax.batch.items), no argparse Namespace."""
 
 from __future__ import annotations
 
 import os
-import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__, signals
 from ..budget import available
-from ..errors import UsageError, one_line
-from ..output import check_writable, image_format, save_image
+from ..output import save_image
 from . import summary as summary_mod
-from .clips import Clip, chunk_size, first_frame, frames_in_folder, frames_of, prepare_clip
+from .clips import Clip, chunk_size, first_frame
 from .executor import Executor, cores
-from .jobflags import JobError
-from .prepare import WorkItem, prepare
+from .items import Item, Status
+from .plan import Plan, make_folders, plan, resume
 from .progress import Progress
 from .schedule import Scheduler
 from .sheet import THUMB, contact_sheet
-from .spec import RESERVED, JobsFile
+from .spec import JobsFile
 from .summary import Journal, Record
-from .worker import job_material
 
 WORKER_MEMORY = 1 << 30
 """Room a default lavapipe worker is given: its peak at 1080p with a built-in material is
@@ -67,102 +67,41 @@ class Options:
 
 
 @dataclass
+class ExecutorInfo:
+    """The executor a batch ran on (summary.json's `executor`, `BatchResult.executor`)."""
+
+    executor: str  # "local" or "ray"
+    workers: int = 0
+    threads: str | None = None
+    devices: list[str] | None = None  # local: each slot's --device, round robin
+    device: str | None = None  # local: the device's name
+    resources: dict[str, float] | None = None  # ray: what each actor asks for
+    cluster: dict[str, int] | None = None  # ray: the cluster's CPUs and GPUs
+    connection: str | None = None  # ray: how it was reached
+    validate: bool | None = None
+    validation_errors: int | None = None
+    worker_info: list[dict] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """As summary.json writes it: the fields of its kind of executor, and the run's
+        (validation, each worker's info) once workers ran."""
+        other = ("resources", "cluster", "connection") if self.executor == "local" else ()
+        other += ("devices", "device") if self.executor == "ray" else ()
+        if self.validate is None:
+            other += ("validate", "validation_errors", "worker_info")
+        return {k: v for k, v in asdict(self).items() if k not in other}
+
+
+@dataclass
 class BatchResult:
+    """What a batch did. `executor`: summary.json's executor section (ExecutorInfo.summary)."""
+
     records: list[Record]
     summary: Path
     exit_code: int
     interrupted: bool = False
     executor: dict = field(default_factory=dict)
     seconds: float = 0.0
-
-
-# -- planning --------------------------------------------------------------------------------
-def _plan(jobs: JobsFile, opts: Options) -> tuple[list[Record], list[WorkItem], list[Clip]]:
-    outdir = opts.outdir
-    if outdir.exists() and not outdir.is_dir():
-        raise UsageError(f"bad value -o {outdir}: it is a file, expected a folder")
-    records, items, clips, planned = [], [], [], {}
-    reserved = {str((outdir / n).resolve()): n for n in RESERVED}
-    if opts.contact_sheet is not None:
-        image_format(opts.contact_sheet, "--contact-sheet")
-        reserved[str(opts.contact_sheet.resolve())] = "--contact-sheet"
-    materials: dict[tuple, object] = {}  # the clips' materials, loaded once while planning
-
-    def load(spec: dict) -> object:
-        key = tuple(sorted(spec.items()))
-        if key not in materials:
-            materials[key] = job_material(spec)
-        return materials[key]
-
-    for job in jobs.jobs:
-        rec = Record(job.index, job.name, job.output, flags=list(job.argv), command=job.command)
-        records.append(rec)
-        item: WorkItem | Clip | None = None
-        try:
-            item = (
-                prepare_clip(job, outdir, load)
-                if job.command == "animate"
-                else prepare(job, outdir)
-            )
-        except JobError as e:
-            rec.status, rec.error = "failed", one_line(e)
-        if isinstance(item, Clip):
-            paths: tuple = (str(item.path),)
-        elif item is not None:
-            paths = item.outputs
-        else:
-            paths = (str((outdir / job.output).resolve()),)
-        for p in paths:
-            other = planned.get(p) or reserved.get(p)
-            if other is not None:
-                raise UsageError(f"duplicate output {p}: job {job.name} and {other}")
-            planned[p] = f"job {job.name}"
-        if isinstance(item, Clip):
-            rec.params, rec.frames = item.params, item.total
-            clips.append(item)
-        elif item is not None:
-            rec.params = item.params
-            items.append(item)
-    return records, items, clips
-
-
-def _resume_clip(clip: Clip, rec: Record, prev: summary_mod.Previous) -> bool:
-    """--resume of an animate job: True when it is done (skipped). A frames folder made by a
-    run of the same parameters keeps the frames that run recorded and that are still whole
-    (clip.kept); a video is done only as a whole."""
-    if not clip.folder:
-        return summary_mod.is_current(prev.status, rec.output, clip.params, [str(clip.path)])
-    have = frames_in_folder(clip)
-    status, params = prev.status.get(rec.output, ("", ""))
-    if status in summary_mod.DONE and params == clip.params and len(have) == clip.total:
-        clip.kept = frozenset(have)
-    else:
-        params, ranges = prev.frames.get(rec.output, ("", []))
-        if params == clip.params:
-            clip.kept = frozenset(have & frames_of(ranges, clip.total))
-    if len(clip.kept) == clip.total:
-        rec.frames_done = clip.ranges()
-        return True
-    return False
-
-
-def _make_folders(outdir: Path, items: list, clips: list[Clip], sheet: Path | None) -> None:
-    try:
-        outdir.mkdir(parents=True, exist_ok=True)
-        for it in items:
-            for p in it.outputs:
-                Path(p).parent.mkdir(parents=True, exist_ok=True)
-        for c in clips:  # a frames folder is made here: its chunks all write into it
-            c.made_folder = c.folder and not c.path.exists()
-            (c.path if c.folder else c.path.parent).mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise UsageError(f"cannot make the output folder {outdir}: {e.strerror or e}") from None
-    check_writable(outdir / summary_mod.SUMMARY_JSON, "-o")
-    for c in clips:
-        if not c.folder:
-            check_writable(c.path, f"output of job {c.name}")
-    if sheet is not None:
-        check_writable(sheet, "--contact-sheet")
 
 
 # -- executors -------------------------------------------------------------------------------
@@ -174,7 +113,7 @@ def _thread_env(n: int, total: int) -> tuple[dict[str, str], str]:
     return {"LP_NUM_THREADS": t}, t
 
 
-def _local(opts: Options, todo: int) -> tuple[Executor, int, dict]:
+def _local(opts: Options, todo: int) -> tuple[Executor, int, ExecutorInfo]:
     from ..vk.context import choose_device, list_devices
     from .local import LocalExecutor
 
@@ -191,12 +130,11 @@ def _local(opts: Options, todo: int) -> tuple[Executor, int, dict]:
     n = max(1, min(n, todo))
     env, threads = _thread_env(n, cores())
     ex = LocalExecutor(devices=devices, validate=opts.validate, env=env, ship=opts.ship_inputs)
-    desc = {"executor": "local", "workers": n, "threads": threads, "devices": devices}
-    desc["device"] = chosen.name
-    return ex, n, desc
+    info = ExecutorInfo("local", n, threads, devices=devices, device=chosen.name)
+    return ex, n, info
 
 
-def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, dict]:
+def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, ExecutorInfo]:
     from .cluster import RayExecutor, forwarded_env, ray_module
 
     ray = ray_module()
@@ -217,9 +155,9 @@ def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, 
     ex = RayExecutor(
         device=device, validate=opts.validate, env=env, resources=resources, ship=opts.ship_inputs
     )
-    desc = {"executor": "ray", "workers": n, "threads": threads, "resources": resources}
-    desc.update(cluster={"CPU": cpus, "GPU": gpus}, connection=started or "existing ray.init")
-    return ex, n, desc
+    info = ExecutorInfo("ray", n, threads, resources=resources, cluster={"CPU": cpus, "GPU": gpus})
+    info.connection = started or "existing ray.init"
+    return ex, n, info
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -232,33 +170,13 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
         from .cluster import ray_module
 
         ray_module()  # without Ray: say how to install it before anything is made
-    records, items, clips = _plan(jobs, opts)
+    everything = plan(jobs, outdir, contact_sheet=opts.contact_sheet)
+    records = everything.records
     by_index = {r.index: r for r in records}
-    todo, clips_todo = items, clips
-    if opts.resume:
-        prev = summary_mod.previous(outdir)
-        if prev.skipped:
-            print(
-                f"vkparallax batch: --resume skipped {prev.skipped} unreadable line(s) of "
-                f"{outdir / summary_mod.JOURNAL}",
-                file=sys.stderr,
-                flush=True,
-            )
-        todo, clips_todo = [], []
-        for it in items:
-            rec = by_index[it.job]
-            if summary_mod.is_current(prev.status, rec.output, it.params, list(it.outputs)):
-                rec.status = "skipped"
-            else:
-                todo.append(it)
-        for c in clips:
-            if _resume_clip(c, by_index[c.index], prev):
-                by_index[c.index].status = "skipped"
-            else:
-                clips_todo.append(c)
-    _make_folders(outdir, todo, clips_todo, opts.contact_sheet)
-    units = len(todo) + sum(len(c.todo()) for c in clips_todo)  # most items there can be
-    failed_early = [r for r in records if r.status == "failed"]
+    todo = resume(everything, outdir) if opts.resume else everything
+    make_folders(outdir, todo, opts.contact_sheet)
+    units = len(todo.items) + sum(len(c.todo()) for c in todo.clips)  # most items there can be
+    failed_early = [r for r in records if r.status == Status.FAILED]
     meta = {
         "vkparallax": __version__,
         "jobs_file": str(jobs.path),
@@ -266,8 +184,8 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z", time.localtime(t0)),
     }
     journal = Journal(outdir, keep=opts.resume)
-    progress = Progress(len(todo), 0, enabled=False)
-    desc: dict = {"executor": "ray" if opts.ray is not None else "local", "workers": 0}
+    progress = Progress(len(todo.items), 0, enabled=False)
+    info = ExecutorInfo("ray" if opts.ray is not None else "local")
     interrupted: BaseException | None = None
     executor, started, sched = None, None, None
     try:
@@ -278,11 +196,11 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
                 from .cluster import connect
 
                 started = connect(opts.ray or None)
-                executor, n, desc = _ray(opts, units, started)
+                executor, n, info = _ray(opts, units, started)
             else:
-                executor, n, desc = _local(opts, units)
-            work = _work_items(todo, clips_todo, n, opts.frames_per_chunk)
-            progress = Progress(len(todo) + len(clips_todo), n, enabled=opts.progress)
+                executor, n, info = _local(opts, units)
+            work = _work_items(todo, n, opts.frames_per_chunk)
+            progress = Progress(len(todo.items) + len(todo.clips), n, enabled=opts.progress)
             sched = Scheduler(
                 executor,
                 work,
@@ -292,7 +210,7 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
                 progress=progress,
                 journal=journal,
                 on_event=opts.on_event,
-                clips={c.index: c for c in clips_todo},
+                clips={c.index: c for c in todo.clips},
             )
             sched.run(n)
     except KeyboardInterrupt as e:
@@ -305,7 +223,7 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
     except BaseException:
         # a batch-level error (no worker could start, a cluster unreachable): no summary; the
         # journal stays only if it holds finished jobs (for --resume)
-        journal.close(remove=not any(r.status == "ok" for r in records))
+        journal.close(remove=not any(r.status == Status.OK for r in records))
         raise
     finally:
         progress.close()
@@ -318,17 +236,17 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
             from .cluster import disconnect
 
             disconnect(started)
-        _end_clips(clips_todo, by_index, journal)
-    return _finish(jobs, opts, records, meta, desc, sched, journal, interrupted, t0, clips)
+        _end_clips(todo.clips, by_index, journal)
+    return _finish(jobs, opts, everything, meta, info, sched, journal, interrupted, t0)
 
 
-def _work_items(items: list[WorkItem], clips: list[Clip], workers: int, per_chunk: int | None):
+def _work_items(todo: Plan, workers: int, per_chunk: int | None) -> list[Item]:
     """Render jobs and clips' chunks, in job order; a video clip gets its temp folder."""
-    by_job: dict[int, list] = {it.job: [it] for it in items}
-    for c in clips:
+    by_job: dict[int, list[Item]] = {it.job: [it] for it in todo.items}
+    for c in todo.clips:
         if not c.folder:
             c.make_temp()
-        by_job[c.index] = c.chunks(chunk_size(len(c.todo()), workers, per_chunk))
+        by_job[c.index] = list(c.chunks(chunk_size(len(c.todo()), workers, per_chunk)))
     return [it for job in sorted(by_job) for it in by_job[job]]
 
 
@@ -341,7 +259,7 @@ def _end_clips(clips: list[Clip], records: dict[int, Record], journal: Journal) 
         if c.joiner is not None and not c.recorded:
             c.stop_joiner()
             if c.joiner.ok:
-                rec.status, rec.error, c.recorded = "ok", "", True
+                rec.status, rec.error, c.recorded = Status.OK, "", True
                 journal.add(rec)
         if c.failed and not c.settled:
             c.discard()
@@ -353,34 +271,34 @@ def _end_clips(clips: list[Clip], records: dict[int, Record], journal: Journal) 
 def _finish(
     jobs: JobsFile,
     opts: Options,
-    records: list[Record],
+    everything: Plan,
     meta: dict,
-    desc: dict,
+    info: ExecutorInfo,
     sched: Scheduler | None,
     journal: Journal,
     interrupted: BaseException | None,
     t0: float,
-    clips: list[Clip],
 ) -> BatchResult:
+    records = everything.records
     why = "interrupted" if interrupted is not None else (sched.stopped if sched else None)
-    if opts.fail_fast and why is None and any(r.status == "failed" for r in records):
+    if opts.fail_fast and why is None and any(r.status == Status.FAILED for r in records):
         why = "--fail-fast: a job failed before the batch started"
     for r in records:
-        if r.status == "not run" and why:
+        if r.status == Status.NOT_RUN and why:
             r.error = r.error or why
     if sched is not None:
-        desc["validate"] = opts.validate
-        desc["validation_errors"] = sched.validation_errors
-        desc["worker_info"] = [
-            {"slot": s, **vars(i)} for s, i in sorted(sched.infos.items()) if i is not None
+        info.validate = opts.validate
+        info.validation_errors = sched.validation_errors
+        info.worker_info = [
+            {"slot": s, **asdict(i)} for s, i in sorted(sched.infos.items()) if i is not None
         ]
     seconds = time.time() - t0
+    desc = info.summary() if info.workers else {"executor": info.executor, "workers": 0}
     meta = {**meta, "seconds": round(seconds, 3), "interrupted": interrupted is not None}
-    meta["executor"] = desc
-    jpath, _ = summary_mod.write(opts.outdir, meta, records)
+    jpath, _ = summary_mod.write(opts.outdir, {**meta, "executor": desc}, records)
     journal.close(remove=True)
     if opts.contact_sheet is not None and interrupted is None:
-        by_clip = {c.index: c for c in clips}
+        by_clip = {c.index: c for c in everything.clips}
         entries = [
             (
                 r.job,

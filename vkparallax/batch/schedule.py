@@ -8,7 +8,6 @@ the records and the journal, and `inflight` says what was cut off."""
 
 from __future__ import annotations
 
-import json
 import time
 from collections import Counter, OrderedDict, deque
 from collections.abc import Callable
@@ -16,13 +15,22 @@ from pathlib import Path
 
 from ..errors import DeviceError, VkParallaxError, one_line
 from ..output import Outputs
-from .clips import ChunkItem, Clip, runs
-from .executor import Event, Executor
+from .clips import Clip, runs
+from .executor import Executor
+from .items import (
+    ChunkItem,
+    Event,
+    EventKind,
+    Item,
+    MaterialSpec,
+    Outcome,
+    Result,
+    Status,
+    WorkerInfo,
+)
 from .join import Joiner
-from .prepare import WorkItem
 from .progress import Progress
 from .summary import Journal, Record
-from .worker import Result, WorkerInfo
 
 POLL_S = 0.2
 START_TIMEOUT_S = 300.0
@@ -35,22 +43,22 @@ JOIN_AHEAD = 2
 join has reached (its temp folder holds about that many chunks' frames at most)."""
 
 
-def material_key(item: WorkItem) -> str:
-    return json.dumps(item.material, sort_keys=True)
+def material_key(item: Item) -> MaterialSpec:
+    return item.material
 
 
 class Queue:
     """Pending jobs grouped by material, each group in file order."""
 
-    def __init__(self, items: list[WorkItem]) -> None:
-        self._groups: OrderedDict[str, deque[WorkItem]] = OrderedDict()
+    def __init__(self, items: list[Item]) -> None:
+        self._groups: OrderedDict[MaterialSpec, deque[Item]] = OrderedDict()
         for it in items:
             self._groups.setdefault(material_key(it), deque()).append(it)
 
     def __len__(self) -> int:
         return sum(len(g) for g in self._groups.values())
 
-    def push_front(self, item: WorkItem) -> None:
+    def push_front(self, item: Item) -> None:
         """A retried job goes first (of its material)."""
         key = material_key(item)
         self._groups.setdefault(key, deque()).appendleft(item)
@@ -58,14 +66,14 @@ class Queue:
 
     def take(
         self,
-        prefer: str | None,
+        prefer: MaterialSpec | None,
         busy: Counter,
-        allowed: Callable[[WorkItem], bool] = lambda item: True,
-    ) -> WorkItem | None:
+        allowed: Callable[[Item], bool] = lambda item: True,
+    ) -> Item | None:
         """The next job for a worker that last rendered material `prefer`: more of it, else
         the material the fewest other workers are on (ties: file order); items not
         `allowed` now (a clip's chunks too far ahead of its join) wait their turn."""
-        firsts: dict[str, int] = {}
+        firsts: dict[MaterialSpec, int] = {}
         for key, g in self._groups.items():
             for i, item in enumerate(g):
                 if allowed(item):
@@ -81,7 +89,7 @@ class Queue:
             del self._groups[key]
         return item
 
-    def drain(self) -> list[WorkItem]:
+    def drain(self) -> list[Item]:
         out = [it for g in self._groups.values() for it in g]
         self._groups.clear()
         return out
@@ -100,7 +108,7 @@ class Scheduler:
     def __init__(
         self,
         executor: Executor,
-        items: list[WorkItem],
+        items: list[Item],
         records: dict[int, Record],
         *,
         retries: int,
@@ -120,11 +128,11 @@ class Scheduler:
         self.progress = progress
         self.journal = journal
         self.on_event = on_event or (lambda kind, **kw: None)
-        self.inflight: dict[int, WorkItem] = {}
+        self.inflight: dict[int, Item] = {}
         self.infos: dict[int, WorkerInfo] = {}
         self.validation_errors = 0
         self.stopped: str | None = None  # why no more jobs are dispatched
-        self._last_key: dict[int, str] = {}
+        self._last_key: dict[int, MaterialSpec] = {}
         self._alive: set[int] = set()
         self._ever_ready = False
         self._last_error = ""
@@ -164,7 +172,7 @@ class Scheduler:
         self.on_event = lambda kind, **kw: None
         self.interrupted = True
         for ev in events:
-            if ev.kind == "done" and ev.slot in self.inflight:
+            if ev.kind == EventKind.DONE and ev.slot in self.inflight:
                 self._handle(ev)
 
     def _no_workers(self) -> None:
@@ -178,7 +186,7 @@ class Scheduler:
                     self._clip_failed(clip, why)
                 continue
             rec = self.records[item.job]
-            rec.status, rec.error = "failed", why
+            rec.status, rec.error = Status.FAILED, why
             self.journal.add(rec)
 
     def _dispatch(self) -> None:
@@ -201,19 +209,19 @@ class Scheduler:
 
     def _handle(self, ev: Event) -> None:
         slot = ev.slot
-        if ev.kind == "ready":
+        if ev.kind == EventKind.READY:
             self._starting.discard(slot)
             self._early_deaths[slot] = 0
             self.infos[slot] = ev.info
             self._ever_ready = True
             self.progress.worker(slot, f"pid {ev.info.pid}: ready")
             self.on_event("ready", slot=slot, pid=ev.info.pid)
-        elif ev.kind == "fatal":
+        elif ev.kind == EventKind.FATAL:
             self._alive.discard(slot)
             self._last_error = ev.error or "unknown error"
             self.progress.note(f"worker {slot} could not start: {ev.error}")
             self.progress.worker(slot, "could not start")
-        elif ev.kind == "begun":
+        elif ev.kind == EventKind.BEGUN:
             item = self.inflight.get(slot)
             if item is not None:
                 chunk = {"chunk": item.chunk, "frames": item.span} if self._is_chunk(item) else {}
@@ -226,14 +234,14 @@ class Scheduler:
                     attempt=item.attempt,
                     **chunk,
                 )
-        elif ev.kind == "done":
+        elif ev.kind == EventKind.DONE:
             # recorded before it leaves `inflight`: an interrupt in between loses nothing
             item = self.inflight[slot]
             res = ev.result
             self.validation_errors += res.validation_errors
             if self._is_chunk(item):
                 self.clips[item.job].running -= 1
-            if res.status == "lost":
+            if res.status == Outcome.LOST:
                 self._lost(item, f"worker {slot} lost its device: {res.error}")
             elif self._is_chunk(item):
                 self._chunk_done(item, res, slot)
@@ -241,7 +249,7 @@ class Scheduler:
                 self._finish(item, res, slot)
             del self.inflight[slot]
             self.progress.worker(slot, f"pid {self.executor.pid(slot)}: idle")
-        elif ev.kind == "died":
+        elif ev.kind == EventKind.DIED:
             self._alive.discard(slot)
             self._last_error = ev.error or "a worker died"
             if slot in self._starting:
@@ -263,7 +271,7 @@ class Scheduler:
                 self.progress.worker(slot, "restarting")
 
     # -- outcomes --------------------------------------------------------------------------
-    def _lost(self, item: WorkItem | ChunkItem, why: str) -> None:
+    def _lost(self, item: Item | ChunkItem, why: str) -> None:
         rec = self.records[item.job]
         clip = self.clips[item.job] if self._is_chunk(item) else None
         if clip is not None:
@@ -285,7 +293,7 @@ class Scheduler:
             self._failed(rec, error)
 
     def _failed(self, rec: Record, error: str, slot: int | None = None) -> None:
-        rec.status, rec.error = "failed", error
+        rec.status, rec.error = Status.FAILED, error
         self.journal.add(rec)
         self.progress.done(False)
         self.progress.note(f"failed: {rec.job}: {error}")
@@ -293,7 +301,7 @@ class Scheduler:
         if self.fail_fast and not self.stopped:
             self.stopped = f"--fail-fast stopped the batch after job {rec.job} failed"
 
-    def _finish(self, item: WorkItem, res: Result, slot: int) -> None:
+    def _finish(self, item: Item, res: Result, slot: int) -> None:
         rec = self.records[item.job]
         rec.attempts = item.attempt
         info = self.infos.get(slot)
@@ -301,11 +309,11 @@ class Scheduler:
         rec.worker = f"{self.executor.name} {slot} pid {self.executor.pid(slot)}{host}"
         rec.gpu_ms, rec.wall_ms, rec.job_ms = res.gpu_ms, res.wall_ms, res.job_ms
         _commit_shipped(res)
-        if res.status != "ok":
+        if res.status != Outcome.OK:
             item.remove_temps()
             self._failed(rec, res.error or "failed", slot)
             return
-        rec.status, rec.error = "ok", ""
+        rec.status, rec.error = Status.OK, ""
         self.journal.add(rec)
         self.progress.done(True)
         self.on_event("done", job=rec.job, index=rec.index, status="ok", error="", slot=slot)
@@ -315,7 +323,7 @@ class Scheduler:
     def _is_chunk(item: object) -> bool:
         return isinstance(item, ChunkItem)
 
-    def _may_run(self, item: WorkItem | ChunkItem) -> bool:
+    def _may_run(self, item: Item | ChunkItem) -> bool:
         """A video's chunk runs only within JOIN_AHEAD chunks per worker of its join, so the
         frames waiting on disk stay bounded when the encoder is the slow part."""
         if not isinstance(item, ChunkItem) or not item.raw:
@@ -336,12 +344,12 @@ class Scheduler:
         rec.gpu_ms, rec.wall_ms, rec.job_ms = clip.gpu_ms, clip.wall_ms, clip.job_ms
         _commit_shipped(res)
         if clip.failed:  # another chunk failed the clip: this one's frames go with the rest
-            if res.status == "ok":
+            if res.status == Outcome.OK:
                 clip.done.update(item.frames)
             item.remove_temps()
             self._settle(clip)
             return
-        if res.status != "ok":
+        if res.status != Outcome.OK:
             item.remove_temps()
             self._clip_failed(clip, f"frames {item.span}: {res.error or 'failed'}", slot)
             return
@@ -352,7 +360,7 @@ class Scheduler:
             if clip.complete:
                 self._clip_ok(clip, slot)
             else:
-                self.journal.add(rec, status="partial")
+                self.journal.add(rec, status=Status.PARTIAL)
             return
         if self.interrupted:
             return  # the batch is stopping: no join is started now
@@ -385,7 +393,7 @@ class Scheduler:
         rec = self.records[clip.index]
         clip.recorded = True
         clip.remove_temp()
-        rec.status, rec.error = "ok", ""
+        rec.status, rec.error = Status.OK, ""
         if clip.folder:
             rec.frames_done = clip.ranges()
         self.journal.add(rec)
@@ -416,11 +424,11 @@ class Scheduler:
 
 def _commit_shipped(res: Result) -> None:
     """Writes an ok result's shipped files; a failure to write them fails the result."""
-    if res.status == "ok" and res.files:
+    if res.status == Outcome.OK and res.files:
         try:
             _write_files(res.files)
         except (VkParallaxError, OSError) as e:
-            res.status, res.error = "failed", one_line(e)
+            res.status, res.error = Outcome.FAILED, one_line(e)
 
 
 def _write_files(files: dict[str, bytes]) -> None:

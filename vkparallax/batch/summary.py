@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from ..output import Outputs
+from .items import DONE, Status
 
 SUMMARY_JSON = "summary.json"
 SUMMARY_CSV = "summary.csv"
@@ -34,8 +35,6 @@ CSV_FIELDS = (
     "error",
     "retried",
 )
-DONE = ("ok", "skipped")
-"""Statuses whose output is there and current."""
 
 
 @dataclass
@@ -49,7 +48,7 @@ class Record:
     index: int
     job: str
     output: str
-    status: str = "not run"
+    status: Status = Status.NOT_RUN
     gpu_ms: float | None = None
     wall_ms: float | None = None
     job_ms: float | None = None
@@ -87,7 +86,7 @@ class Journal:
             self._f.write("\n")
             self._f.flush()
 
-    def add(self, rec: Record, status: str | None = None) -> None:
+    def add(self, rec: Record, status: Status | None = None) -> None:
         """A finished job (or, with status "partial", a clip's chunk: its frames so far)."""
         if self._f.closed:  # after a batch-level error: the journal is closed and kept
             return
@@ -186,7 +185,7 @@ def is_current(prev: dict[str, tuple[str, str]], output: str, params: str, paths
 def counts(records: list[Record]) -> dict[str, int]:
     out: dict[str, int] = {}
     for r in records:
-        out[r.status] = out.get(r.status, 0) + 1
+        out[str(r.status)] = out.get(str(r.status), 0) + 1
     return out
 
 

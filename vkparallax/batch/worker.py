@@ -11,49 +11,21 @@ encoded into a local temp file and its bytes returned for the parent to write.""
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import shutil
 import tempfile
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
-from .clips import ChunkItem
-from .prepare import WorkItem
+from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, WorkerInfo, WorkItem
 
 MAX_MATERIALS = 8
 """Materials a worker keeps loaded (the Renderer keeps as many uploaded)."""
 DEVICE_LOST = ("VkErrorDeviceLost",)
-
-
-@dataclass
-class Result:
-    """A job's outcome: ok, failed (its one-line error), or lost (the device was lost: the
-    worker exits and the job is retried elsewhere). `files`: output bytes when shipped."""
-
-    job: int
-    status: str
-    error: str | None = None
-    gpu_ms: float | None = None
-    wall_ms: float | None = None
-    job_ms: float | None = None
-    files: dict[str, bytes] | None = None
-    validation_errors: int = 0
-
-
-@dataclass
-class WorkerInfo:
-    """What a worker reports once started (the summary's executor section)."""
-
-    pid: int
-    host: str
-    device: str
-    threads: str | None
-    validate: bool
 
 
 class Worker:
@@ -71,7 +43,7 @@ class Worker:
 
         self.renderer = Renderer(device, validate=validate)
         self._fetch = fetch or (lambda x: x)  # type: ignore[assignment,return-value]
-        self._materials: OrderedDict[tuple, object] = OrderedDict()
+        self._materials: OrderedDict[MaterialSpec, object] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
 
@@ -94,7 +66,7 @@ class Worker:
                 shutil.rmtree(d, ignore_errors=True)
 
     # -- one job ---------------------------------------------------------------------------
-    def run(self, item: WorkItem, deliver: Callable[[Result], None] | None = None) -> Result:
+    def run(self, item: Item, deliver: Callable[[Result], None] | None = None) -> Result:
         """Render one WorkItem; never raises for a job's own failure (KeyboardInterrupt and
         SIGTERM's Stopped do propagate: the temp files are removed on the way out).
 
@@ -102,7 +74,7 @@ class Worker:
         commit and `deliver(result)` happen with stop signals held: a worker stopped there
         has both renamed its files and told its parent, or neither."""
         t0 = time.perf_counter()
-        res = Result(job=item.job, status="ok")
+        res = Result(job=item.job, status=Outcome.OK)
         out = None
         try:
             try:
@@ -110,25 +82,25 @@ class Worker:
                 render = self._render_chunk if isinstance(item, ChunkItem) else self._render
                 res.gpu_ms, res.wall_ms, res.files, out = render(item)
             except VulkanError as e:
-                res.status = "lost" if e.result in DEVICE_LOST else "failed"
+                res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
                 res.error = one_line(e)
                 res.validation_errors += isinstance(e, ValidationError)
             except VkParallaxError as e:
-                res.status, res.error = "failed", one_line(e)
+                res.status, res.error = Outcome.FAILED, one_line(e)
             except (Exception, MemoryError) as e:
-                res.status, res.error = "failed", one_line(e)
+                res.status, res.error = Outcome.FAILED, one_line(e)
             res.validation_errors += self._validation_errors()
-            if res.validation_errors and res.status == "ok":
-                res.status = "failed"
+            if res.validation_errors and res.status == Outcome.OK:
+                res.status = Outcome.FAILED
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
             with signals.held():
                 if out is not None:
-                    if res.status == "ok":
+                    if res.status == Outcome.OK:
                         try:
                             out.commit()
                         except VkParallaxError as e:
-                            res.status, res.error = "failed", one_line(e)
+                            res.status, res.error = Outcome.FAILED, one_line(e)
                     out.abort()  # nothing left to remove after a commit
                     out = None
                 res.job_ms = (time.perf_counter() - t0) * 1e3
@@ -262,8 +234,8 @@ class Worker:
                 local.parent.mkdir(parents=True, exist_ok=True)
                 local.write_bytes(self._fetch(handle))
 
-    def _material(self, spec: dict, shipped: bool) -> object:
-        key = tuple(sorted(spec.items()))
+    def _material(self, spec: MaterialSpec, shipped: bool) -> object:
+        key = spec
         m = self._materials.get(key)
         if m is not None:
             self._materials.move_to_end(key)
@@ -309,20 +281,20 @@ def _threads() -> int | None:
     return max(1, int(t)) if t.isdigit() else None
 
 
-def job_material(spec: dict, local: Callable[[str], str | None] | None = None) -> object:
+def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None = None) -> object:
     """The Material of a job's material arguments, loaded as `render` loads it
-    (flags.material_from_args); `local` maps a shipped input's path to its local copy."""
-    from ..flags import material_from_args
+    (flags.material_of, what flags.material_from_args calls); `local` maps a shipped
+    input's path to its local copy."""
+    from ..flags import material_of
 
-    args = dict(spec)
-    for k in ("material", "color", "normal", "height"):
-        v = args.get(k)
-        if local is not None and isinstance(v, str) and Path(v).is_absolute():
-            args[k] = local(v) or v
-    for k in ("color", "normal", "height"):
-        if args.get(k) is not None:
-            args[k] = Path(args[k])
-    return material_from_args(argparse.Namespace(**args))
+    if local is not None:
+        moved = {}
+        for k in ("material", "color", "normal", "height"):
+            v = getattr(spec, k)
+            if isinstance(v, str) and Path(v).is_absolute():
+                moved[k] = local(v) or v
+        spec = dataclasses.replace(spec, **moved)
+    return material_of(**dataclasses.asdict(spec))
 
 
 def job_scenes(item: WorkItem, material: object) -> list:
