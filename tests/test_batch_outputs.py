@@ -103,3 +103,12 @@ def test_cli_a_bad_scene_fails_its_job_with_exit_1(tmp_path, capsys):
     assert "Traceback" not in capsys.readouterr().err
     job = json.loads((tmp_path / "out" / "summary.json").read_text())["jobs"][0]
     assert job["status"] == "failed" and "fov" in job["error"] and "\n" not in job["error"]
+
+
+def test_a_jobs_file_that_is_not_utf8_is_a_usage_error(tmp_path, capsys):
+    """Found by the fuzzer: bad bytes are a bad file (exit 2), as invalid TOML is."""
+    p = tmp_path / "jobs.toml"
+    p.write_bytes(b'[[job]]\nname = "\x80"\n')
+    assert main(["batch", str(p), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not UTF-8 text (byte 16" in err

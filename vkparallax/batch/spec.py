@@ -93,8 +93,12 @@ def _read(path: Path) -> dict | list:
         text = path.read_bytes().decode("utf-8-sig")
     except FileNotFoundError:
         raise UsageError(f"cannot read jobs file {path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(f"cannot read jobs file {path}: {getattr(e, 'strerror', e)}") from None
+    except UnicodeDecodeError as e:  # its content is bad, as invalid TOML is: a usage error
+        raise UsageError(
+            f"bad jobs file {path}: not UTF-8 text (byte {e.start}: {e.reason})"
+        ) from None
+    except OSError as e:
+        raise InputError(f"cannot read jobs file {path}: {e.strerror or e}") from None
     try:
         if suffix == ".json":
             data = json.loads(text)
