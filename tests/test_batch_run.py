@@ -53,7 +53,7 @@ def test_two_workers_give_the_same_bytes_and_summary(one_worker, tmp_path):
 def test_default_on_lavapipe_is_one_worker_per_core(one_worker, tmp_path, monkeypatch):
     # 2 x 1 thread beat 1 x 2 by 1.3-1.7x on 2 cores (BENCHMARKS.md, "Batch"); 0.1 ran one
     # worker per 4 cores, so 1 x 2 here.
-    from vkparallax.batch import run as batch_run
+    from vkparallax.batch import choose as batch_run
     from vkparallax.batch.executor import cores
 
     jobs, out1, _ = one_worker

@@ -11,8 +11,9 @@ The stages, in order (vkparallax.batch.run runs them):
   planned, --resume, the folders);
 - schedule: schedule (dispatch by material, retries, clips' joins), join (a video's frames
   encoded in order), progress;
-- execute: executor (the Executor protocol), local + proc (local processes), cluster (Ray
-  actors), worker (the renderer every executor runs);
+- execute: executor (the Executor protocol), choose (which executor, how many workers),
+  local + proc (local processes), cluster (Ray actors), worker (the renderer every executor
+  runs);
 - record: summary (summary.json/csv, the --resume journal), sheet (contact sheet).
 items holds the values they pass each other (items, results, events, states). docs/batch.md."""
 

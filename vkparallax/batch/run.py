@@ -9,18 +9,17 @@ results (vkparallax.batch.items), no argparse Namespace."""
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from .. import __version__, signals
-from ..budget import available
 from ..output import save_image
+from . import choose
 from . import summary as summary_mod
+from .choose import ExecutorInfo
 from .clips import Clip, chunk_size, first_frame
-from .executor import Executor, cores
 from .items import Item, Status
 from .plan import Plan, make_folders, plan, resume
 from .progress import Progress
@@ -28,21 +27,6 @@ from .schedule import Scheduler
 from .sheet import THUMB, contact_sheet
 from .spec import JobsFile
 from .summary import Journal, Record
-
-WORKER_MEMORY = 1 << 30
-"""Room a default lavapipe worker is given: its peak at 1080p with a built-in material is
-~0.25 GB (a process of its own: device, JIT code, material, frame), 4x that for larger
-textures."""
-
-
-def cpu_workers(cpus: int, memory: float | None = None) -> int:
-    """Default on lavapipe: one single-threaded worker per core, as many as memory has room
-    for. On 2 cores 2 x 1 thread is 1.3-1.7x 1 x 2 threads (BENCHMARKS.md, "Batch"): a
-    frame's host work (PNG encoding, the copy out) runs in parallel in separate processes,
-    and lavapipe's split of one frame over threads is itself below linear. `memory`: the
-    bytes the workers may use (default: what this machine has available)."""
-    room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
-    return max(1, min(cpus, room))
 
 
 @dataclass
@@ -67,32 +51,6 @@ class Options:
 
 
 @dataclass
-class ExecutorInfo:
-    """The executor a batch ran on (summary.json's `executor`, `BatchResult.executor`)."""
-
-    executor: str  # "local" or "ray"
-    workers: int = 0
-    threads: str | None = None
-    devices: list[str] | None = None  # local: each slot's --device, round robin
-    device: str | None = None  # local: the device's name
-    resources: dict[str, float] | None = None  # ray: what each actor asks for
-    cluster: dict[str, int] | None = None  # ray: the cluster's CPUs and GPUs
-    connection: str | None = None  # ray: how it was reached
-    validate: bool | None = None
-    validation_errors: int | None = None
-    worker_info: list[dict] = field(default_factory=list)
-
-    def summary(self) -> dict:
-        """As summary.json writes it: the fields of its kind of executor, and the run's
-        (validation, each worker's info) once workers ran."""
-        other = ("resources", "cluster", "connection") if self.executor == "local" else ()
-        other += ("devices", "device") if self.executor == "ray" else ()
-        if self.validate is None:
-            other += ("validate", "validation_errors", "worker_info")
-        return {k: v for k, v in asdict(self).items() if k not in other}
-
-
-@dataclass
 class BatchResult:
     """What a batch did. `executor`: summary.json's executor section (ExecutorInfo.summary)."""
 
@@ -102,62 +60,6 @@ class BatchResult:
     interrupted: bool = False
     executor: dict = field(default_factory=dict)
     seconds: float = 0.0
-
-
-# -- executors -------------------------------------------------------------------------------
-def _thread_env(n: int, total: int) -> tuple[dict[str, str], str]:
-    """LP_NUM_THREADS = cores / workers, unless the user set it."""
-    if "LP_NUM_THREADS" in os.environ:
-        return {}, os.environ["LP_NUM_THREADS"]
-    t = str(max(1, total // n))
-    return {"LP_NUM_THREADS": t}, t
-
-
-def _local(opts: Options, todo: int) -> tuple[Executor, int, ExecutorInfo]:
-    from ..vk.context import choose_device, list_devices
-    from .local import LocalExecutor
-
-    infos, _, _ = list_devices()
-    chosen, _ = choose_device(infos, opts.device)
-    if chosen.type == "cpu":
-        devices = [opts.device]
-        n = opts.workers or cpu_workers(cores())
-    else:
-        same = [d for d in infos if d.type == chosen.type]
-        pick = opts.device.strip().lower() in ("auto", "gpu")
-        devices = [str(d.index) for d in same] if pick else [str(chosen.index)]
-        n = opts.workers or len(devices)
-    n = max(1, min(n, todo))
-    env, threads = _thread_env(n, cores())
-    ex = LocalExecutor(devices=devices, validate=opts.validate, env=env, ship=opts.ship_inputs)
-    info = ExecutorInfo("local", n, threads, devices=devices, device=chosen.name)
-    return ex, n, info
-
-
-def _ray(opts: Options, todo: int, started: str | None) -> tuple[Executor, int, ExecutorInfo]:
-    from .cluster import RayExecutor, forwarded_env, ray_module
-
-    ray = ray_module()
-    res = ray.cluster_resources()
-    gpus, cpus = int(res.get("GPU", 0)), max(1, int(res.get("CPU", 1)))
-    want_gpu = gpus > 0 and opts.device.strip().lower() in ("auto", "gpu")
-    if want_gpu:
-        n = max(1, min(opts.workers or gpus, todo))
-        resources = {"num_gpus": min(1.0, gpus / n), "num_cpus": 0}
-        device, threads, env = "ray-gpu", None, {}
-    else:
-        n = max(1, min(opts.workers or cpu_workers(cpus, res.get("memory")), todo))
-        env, threads = _thread_env(n, cpus)
-        t = int(threads) if threads.isdigit() else 1
-        resources = {"num_cpus": min(float(t), cpus / n)}
-        device = opts.device
-    env = {**forwarded_env(), **env, "VKPARALLAX_VALIDATE": "1" if opts.validate else "0"}
-    ex = RayExecutor(
-        device=device, validate=opts.validate, env=env, resources=resources, ship=opts.ship_inputs
-    )
-    info = ExecutorInfo("ray", n, threads, resources=resources, cluster={"CPU": cpus, "GPU": gpus})
-    info.connection = started or "existing ray.init"
-    return ex, n, info
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -192,13 +94,16 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
         for r in failed_early:
             journal.add(r)
         if units and not (opts.fail_fast and failed_early):
+            how = {"validate": opts.validate, "ship": opts.ship_inputs}
             if opts.ray is not None:
                 from .cluster import connect
 
                 started = connect(opts.ray or None)
-                executor, n, info = _ray(opts, units, started)
+                executor, n, info = choose.ray(
+                    opts.device, opts.workers, started=started, todo=units, **how
+                )
             else:
-                executor, n, info = _local(opts, units)
+                executor, n, info = choose.local(opts.device, opts.workers, todo=units, **how)
             work = _work_items(todo, n, opts.frames_per_chunk)
             progress = Progress(len(todo.items) + len(todo.clips), n, enabled=opts.progress)
             sched = Scheduler(

@@ -5,7 +5,7 @@ The journal (.batch-journal.jsonl) gets one line per finished job as it finishes
 once, so even a batch killed with SIGKILL leaves a record of what it finished; summary.json
 and summary.csv are written at the end (also after Ctrl-C), together and atomically, and then
 the journal goes. `--resume` reads both: a job is skipped when its output exists and its
-recorded parameters (prepare.WorkItem.params: flags, material, input files' sizes and
+recorded parameters (items.WorkItem.params: flags, material, input files' sizes and
 times, version) are the job's."""
 
 from __future__ import annotations

@@ -1,0 +1,117 @@
+"""The execute stage's choice, from the batch's options (plain values): which executor (the
+local pool or Ray), how many workers, each one's threads (LP_NUM_THREADS) and device, and
+the ExecutorInfo that summary.json records of it."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, field
+
+from ..budget import available
+from .executor import Executor, cores
+
+WORKER_MEMORY = 1 << 30
+"""Room a default lavapipe worker is given: its peak at 1080p with a built-in material is
+~0.25 GB (a process of its own: device, JIT code, material, frame), 4x that for larger
+textures."""
+
+
+def cpu_workers(cpus: int, memory: float | None = None) -> int:
+    """Default on lavapipe: one single-threaded worker per core, as many as memory has room
+    for. On 2 cores 2 x 1 thread is 1.3-1.7x 1 x 2 threads (BENCHMARKS.md, "Batch"): a
+    frame's host work (PNG encoding, the copy out) runs in parallel in separate processes,
+    and lavapipe's split of one frame over threads is itself below linear. `memory`: the
+    bytes the workers may use (default: what this machine has available)."""
+    room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
+    return max(1, min(cpus, room))
+
+
+@dataclass
+class ExecutorInfo:
+    """The executor a batch ran on (summary.json's `executor`, `BatchResult.executor`)."""
+
+    executor: str  # "local" or "ray"
+    workers: int = 0
+    threads: str | None = None
+    devices: list[str] | None = None  # local: each slot's --device, round robin
+    device: str | None = None  # local: the device's name
+    resources: dict[str, float] | None = None  # ray: what each actor asks for
+    cluster: dict[str, int] | None = None  # ray: the cluster's CPUs and GPUs
+    connection: str | None = None  # ray: how it was reached
+    validate: bool | None = None
+    validation_errors: int | None = None
+    worker_info: list[dict] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """As summary.json writes it: the fields of its kind of executor, and the run's
+        (validation, each worker's info) once workers ran."""
+        other = ("resources", "cluster", "connection") if self.executor == "local" else ()
+        other += ("devices", "device") if self.executor == "ray" else ()
+        if self.validate is None:
+            other += ("validate", "validation_errors", "worker_info")
+        return {k: v for k, v in asdict(self).items() if k not in other}
+
+
+def _thread_env(n: int, total: int) -> tuple[dict[str, str], str]:
+    """LP_NUM_THREADS = cores / workers, unless the user set it."""
+    if "LP_NUM_THREADS" in os.environ:
+        return {}, os.environ["LP_NUM_THREADS"]
+    t = str(max(1, total // n))
+    return {"LP_NUM_THREADS": t}, t
+
+
+def local(
+    device: str, workers: int | None, *, validate: bool, ship: bool, todo: int
+) -> tuple[Executor, int, ExecutorInfo]:
+    """The local pool for `todo` items on `device` (--device), `workers` (--workers) or the
+    default count; its slots and their description."""
+    from ..vk.context import choose_device, list_devices
+    from .local import LocalExecutor
+
+    infos, _, _ = list_devices()
+    chosen, _ = choose_device(infos, device)
+    if chosen.type == "cpu":
+        devices = [device]
+        n = workers or cpu_workers(cores())
+    else:
+        same = [d for d in infos if d.type == chosen.type]
+        pick = device.strip().lower() in ("auto", "gpu")
+        devices = [str(d.index) for d in same] if pick else [str(chosen.index)]
+        n = workers or len(devices)
+    n = max(1, min(n, todo))
+    env, threads = _thread_env(n, cores())
+    ex = LocalExecutor(devices=devices, validate=validate, env=env, ship=ship)
+    info = ExecutorInfo("local", n, threads, devices=devices, device=chosen.name)
+    return ex, n, info
+
+
+def ray(
+    device: str,
+    workers: int | None,
+    *,
+    validate: bool,
+    ship: bool,
+    todo: int,
+    started: str | None,
+) -> tuple[Executor, int, ExecutorInfo]:
+    """Ray actors for `todo` items on the connected cluster (`started`: how, for the
+    summary): per actor a GPU, or the CPUs of its threads."""
+    from .cluster import RayExecutor, forwarded_env, ray_module
+
+    res = ray_module().cluster_resources()
+    gpus, cpus = int(res.get("GPU", 0)), max(1, int(res.get("CPU", 1)))
+    want_gpu = gpus > 0 and device.strip().lower() in ("auto", "gpu")
+    if want_gpu:
+        n = max(1, min(workers or gpus, todo))
+        resources = {"num_gpus": min(1.0, gpus / n), "num_cpus": 0}
+        device, threads, env = "ray-gpu", None, {}
+    else:
+        n = max(1, min(workers or cpu_workers(cpus, res.get("memory")), todo))
+        env, threads = _thread_env(n, cpus)
+        t = int(threads) if threads.isdigit() else 1
+        resources = {"num_cpus": min(float(t), cpus / n)}
+    env = {**forwarded_env(), **env, "VKPARALLAX_VALIDATE": "1" if validate else "0"}
+    ex = RayExecutor(device=device, validate=validate, env=env, resources=resources, ship=ship)
+    info = ExecutorInfo("ray", n, threads, resources=resources, cluster={"CPU": cpus, "GPU": gpus})
+    info.connection = started or "existing ray.init"
+    return ex, n, info
