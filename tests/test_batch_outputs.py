@@ -112,3 +112,16 @@ def test_a_jobs_file_that_is_not_utf8_is_a_usage_error(tmp_path, capsys):
     assert main(["batch", str(p), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not UTF-8 text (byte 16" in err
+
+
+def test_a_journal_link_planted_in_the_output_folder_is_refused(tmp_path, capsys):
+    out, target = tmp_path / "out", tmp_path / "victim.txt"
+    out.mkdir()
+    target.write_text("keep me\n")
+    (out / ".batch-journal.jsonl").symlink_to(target)
+    p = write(tmp_path / "jobs.toml", TINY + '[[job]]\nname = "a"\n')
+    for resume in ([], ["--resume"]):
+        assert main(["batch", str(p), "-o", str(out), "--no-progress", *resume]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and ".batch-journal.jsonl is a link" in err
+    assert target.read_text() == "keep me\n"

@@ -11,12 +11,14 @@ times, version) are the job's."""
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..errors import UsageError
 from ..output import Outputs
 from .items import DONE, Status
 
@@ -81,7 +83,17 @@ class Journal:
     def __init__(self, outdir: Path, *, keep: bool) -> None:
         self.path = outdir / JOURNAL
         torn = keep and _ends_torn(self.path)
-        self._f = open(self.path, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
+        mode = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_APPEND if keep else os.O_TRUNC)
+        try:
+            fd = os.open(self.path, mode, 0o666)
+        except OSError as e:
+            if e.errno == errno.ELOOP:  # a link planted in -o: batch writes only inside it
+                raise UsageError(
+                    f"bad output folder {outdir}: {JOURNAL} is a link, and batch follows no "
+                    "link out of -o (remove it)"
+                ) from None
+            raise UsageError(f"cannot write {self.path}: {e.strerror or e}") from None
+        self._f = open(fd, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
         if torn:
             self._f.write("\n")
             self._f.flush()
@@ -140,8 +152,11 @@ def _summary_records(outdir: Path) -> list[dict]:
 def _journal_records(outdir: Path) -> tuple[list[dict], int]:
     """The journal's records and the count of lines skipped: each line is decoded on its
     own, so one bad line costs only itself."""
+    path = outdir / JOURNAL
+    if path.is_symlink():  # not read through: Journal refuses it before anything runs
+        return [], 0
     try:
-        raw = (outdir / JOURNAL).read_bytes()
+        raw = path.read_bytes()
     except OSError:
         return [], 0
     out, bad = [], 0
