@@ -28,6 +28,7 @@
 #define SPEC_PASS 2
 #define SPEC_LOCAL 3
 #define SPEC_PIXELS 4
+#define SPEC_LEVEL0 5
 #define SEG_WIDTH 8u
 #define RENDER_LOCAL 128u
 #define CLASSIFY_LOCAL 64

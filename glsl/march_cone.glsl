@@ -23,6 +23,7 @@ float march_cone(vec2 uv0, vec2 offset_max, bool live) {
         vec2 cell = floor(p0 + (f + nudge) * dir);
         ivec2 ci = ivec2(mod(cell, size));
         uvec4 c = cells[ci.y * isize.x + ci.x];
+        TAPS += 1;  // one cell: the four texels of a bilinear tap
         float top = uintBitsToFloat(c.w), ratio = uintBitsToFloat(c.z);
         float f_exit = box_exit(cell, 1.0, p0, side, inv_dir);
         float f_end = min(f_exit, 1.0);

@@ -20,6 +20,7 @@ float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
     int k = top_level;
     float f = 0.0;
     for (int it = 0; it < cap; ++it) {
+        TAPS += 1;  // one cell or node fetch
         float extent = float(1 << k);
         vec2 node = floor((p0 + (f + nudge) * dir) / extent);
         ivec2 dims = isize >> k;

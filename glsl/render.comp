@@ -27,7 +27,7 @@ layout(local_size_x_id = SPEC_LOCAL) in;  // RENDER_LOCAL / PIXELS
 layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
-layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1 + taps
 // The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
 // own record (its category's band, start and count) is bound at its offset in the records.
 layout(std430, set = 0, binding = 6) readonly buffer Lists { ivec2 seg[]; };
@@ -122,7 +122,7 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
     }
     vec3 c = shade(albedo, ns, P.light, e, vis);
     pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
-    if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0);
+    if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0 + float(TAPS));  // w > 0: a hit
 }
 
 // PIXELS pixels per invocation, side by side in one 2x2 quad (segments start at even x), so

@@ -20,6 +20,7 @@ layout(set = 0, binding = 14) uniform sampler2D normal_hi;
 layout(set = 0, binding = 15) uniform sampler2D height_hi;
 
 float BAND = 0.0;  // F_BAND: this dispatch's band b (render.comp main() sets it)
+int TAPS = 0;  // height taps of this pixel's march (F_AUX reports them: the bench's tap ceiling)
 
 #include "lod.glsl"
 
@@ -40,6 +41,7 @@ vec4 blend8(vec4 a, vec4 b, float f) {
 }
 
 float height_at(vec2 uv, float lod) {
+    TAPS += 1;
     if (has(F_MAG)) return textureLod(height_lo, uv, 0.0).r;
     if (has(F_BAND)) {
         float a = textureLod(height_lo, uv, 0.0).r, b = textureLod(height_hi, uv, 0.0).r;

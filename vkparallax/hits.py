@@ -18,9 +18,12 @@ class Hits:
     depth: (H, W) float32, depth of the hit below the polygon in UV units (0 without parallax),
            NaN where the ray missed.
     mask:  (H, W) bool, True where the ray hit the quad from above.
+    taps:  (H, W) int32 or None, height-map taps of each pixel's march (a cell fetch of cone
+           and exact counts as one tap; the Vulkan renderer's, for the tap ceiling).
     """
 
     image: np.ndarray
     uv: np.ndarray
     depth: np.ndarray
     mask: np.ndarray
+    taps: np.ndarray | None = None

@@ -48,6 +48,8 @@ class SweepConfig:
     targets: bool = True
     quick: bool = False
     threads: list[int] = field(default_factory=list)  # LP_NUM_THREADS values (targets)
+    race: bool = False  # the quality-matched race against the GL peer (bench/race.py)
+    ceiling: bool = False  # the march's taps/s against the tap ceiling (bench/ceiling.py)
 
     def as_dict(self) -> dict:
         d = asdict(self)

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from ..hits import Hits
 from ..scene import Scene
 from ..textures import Material
 from . import peer_glsl
@@ -34,7 +35,7 @@ class GLPeer:
         self.renderer = ctx.info.get("GL_RENDERER", "?")
         self.version = ctx.info.get("GL_VERSION", "?")
         self.module_version = getattr(moderngl, "__version__", "?")
-        self._programs: dict[tuple[int, bool], tuple[object, object]] = {}
+        self._programs: dict[tuple[int, bool, str, bool], tuple[object, object]] = {}
         self.quad = ctx.buffer(peer_glsl.QUAD.tobytes())
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
         self.program(peer_glsl.F_PARALLAX | peer_glsl.F_BUMP)  # fail early if it cannot build
@@ -46,18 +47,21 @@ class GLPeer:
         except Exception:  # no timer queries: GPU time is reported as None
             self.query = None
         self._textures: dict[int, tuple[Material, dict, dict]] = {}
-        self._fbos: dict[tuple[int, int], tuple[object, np.ndarray]] = {}
+        self._fbos: dict[tuple[int, int, bool], tuple[object, np.ndarray]] = {}
         self.last_gpu_ms: float | None = None
         self.last_wall_ms: float = 0.0
 
-    def program(self, flag_bits: int, shared_lod: bool = True) -> tuple[object, object]:
+    def program(
+        self, flag_bits: int, shared_lod: bool = True, method: str = "pom", hits: bool = False
+    ) -> tuple[object, object]:
         """(program, vertex array) for one set of feature bits (and whether one LOD serves
-        all three maps), compiled on first use."""
-        entry = self._programs.get((flag_bits, shared_lod))
+        all three maps, the marching method, hit output), compiled on first use."""
+        key = (flag_bits, shared_lod, method, hits)
+        entry = self._programs.get(key)
         if entry is None:
             prog = self.ctx.program(
                 vertex_shader=peer_glsl.vertex_source(flag_bits),
-                fragment_shader=peer_glsl.fragment_source(flag_bits, shared_lod),
+                fragment_shader=peer_glsl.fragment_source(flag_bits, shared_lod, method, hits),
             )
             size = prog["Params"].size
             if size != peer_glsl.PEER_DTYPE.itemsize:
@@ -66,7 +70,7 @@ class GLPeer:
                     f"{peer_glsl.PEER_DTYPE.itemsize}: fix vkparallax/bench/peer_glsl.py"
                 )
             vao = self.ctx.vertex_array(prog, [(self.quad, "2f", "xz")])
-            entry = self._programs[(flag_bits, shared_lod)] = (prog, vao)
+            entry = self._programs[key] = (prog, vao)
         return entry
 
     @property
@@ -99,27 +103,24 @@ class GLPeer:
             entry = self._textures[id(material)] = (material, texs, sizes)
         return entry[1], entry[2]
 
-    def _target(self, w: int, h: int) -> tuple[object, np.ndarray]:
-        t = self._fbos.get((w, h))
+    def _target(self, w: int, h: int, hits: bool = False) -> tuple[object, np.ndarray]:
+        t = self._fbos.get((w, h, hits))
         if t is None:
-            # colour only: no depth buffer to clear (depth test is off)
-            fbo = self.ctx.framebuffer(color_attachments=[self.ctx.renderbuffer((w, h), 4)])
-            t = self._fbos[(w, h)] = (fbo, np.empty((h, w, 4), np.uint8))
+            # colour only: no depth buffer to clear (depth test is off); hits: RGBA32F
+            rb = self.ctx.renderbuffer((w, h), 4, dtype="f4" if hits else "f1")
+            fbo = self.ctx.framebuffer(color_attachments=[rb])
+            buf = np.empty((h, w, 4), np.float32 if hits else np.uint8)
+            t = self._fbos[(w, h, hits)] = (fbo, buf)
         return t
 
-    def render(
-        self, scene: Scene, material: Material, *, out: np.ndarray | None = None
-    ) -> np.ndarray:
-        """One frame as (H, W, 4) uint8 RGBA; sets last_wall_ms/last_gpu_ms. The timed span
-        (like the Vulkan frame's) ends with the pixels read into a preallocated array: `out`
-        when given (C-contiguous (H, W, 4) uint8), else the peer's own, which is then copied
-        into the fresh array returned (after the timed span)."""
+    def _draw(self, scene: Scene, material: Material, dst: np.ndarray, hits: bool) -> None:
         why = peer_glsl.unsupported(scene)
         if why:
             raise ValueError(f"the GL peer cannot draw this scene: {why}")
         texs, sizes = self._material(material)
-        fbo, buf = self._target(scene.width, scene.height)
-        _, vao = self.program(peer_glsl.flags(scene), peer_glsl.shared_lod(sizes))
+        fbo, _ = self._target(scene.width, scene.height, hits)
+        flag_bits, shared = peer_glsl.flags(scene), peer_glsl.shared_lod(sizes)
+        _, vao = self.program(flag_bits, shared, scene.method, hits)
         t0 = time.perf_counter()
         hs = material.height_scale if scene.height_scale is None else scene.height_scale
         peer_glsl.pack(self.params, scene, height_scale=hs, sizes=sizes)
@@ -130,9 +131,9 @@ class GLPeer:
         texs["height"].use(3)
         fbo.use()
         fbo.viewport = (0, 0, scene.width, scene.height)
-        bg = scene.background
-        fbo.clear(bg[0], bg[1], bg[2], 1.0)
-        # Seen from below (or edge-on) the quad shows nothing: background only (SPEC §1).
+        bg = (0.0, 0.0, 0.0) if hits else scene.background
+        fbo.clear(bg[0], bg[1], bg[2], 0.0 if hits else 1.0)
+        # Seen from below (or edge-on) the quad shows nothing: background only (spec §1).
         draw = scene.eye[1] > 0
         if self.query is not None:
             with self.query:
@@ -140,11 +141,32 @@ class GLPeer:
                     vao.render(self.mgl.TRIANGLE_STRIP, vertices=4)
         elif draw:
             vao.render(self.mgl.TRIANGLE_STRIP, vertices=4)
-        dst = buf if out is None else out
-        fbo.read_into(dst, components=4)
+        fbo.read_into(dst, components=4, dtype="f4" if hits else "f1")
         self.last_wall_ms = (time.perf_counter() - t0) * 1e3
         self.last_gpu_ms = self.query.elapsed * 1e-6 if self.query is not None else None
+
+    def render(
+        self, scene: Scene, material: Material, *, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """One frame as (H, W, 4) uint8 RGBA; sets last_wall_ms/last_gpu_ms. The timed span
+        (like the Vulkan frame's) ends with the pixels read into a preallocated array: `out`
+        when given (C-contiguous (H, W, 4) uint8), else the peer's own, which is then copied
+        into the fresh array returned (after the timed span)."""
+        _, buf = self._target(scene.width, scene.height)
+        dst = buf if out is None else out
+        self._draw(scene, material, dst, hits=False)
         return buf.copy() if out is None else out
+
+    def render_hits(self, scene: Scene, material: Material) -> Hits:
+        """The frame's hits (uv, depth; image = the colour frame), as the Vulkan renderer's
+        render_hits, so the peer's error against the exact hit is measured the same way."""
+        image = self.render(scene, material)
+        _, buf = self._target(scene.width, scene.height, hits=True)
+        self._draw(scene, material, buf, hits=True)
+        mask = buf[..., 3] > 0
+        uv = np.where(mask[..., None], buf[..., :2], np.nan).astype(np.float32)
+        depth = np.where(mask, buf[..., 2], np.nan).astype(np.float32)
+        return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
     def close(self) -> None:
         for _, texs, _ in self._textures.values():

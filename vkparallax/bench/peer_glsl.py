@@ -50,7 +50,7 @@ PEER_DTYPE = np.dtype(
         ("step_size", "<f4"),
         ("min_samples", "<i4"),
         ("max_samples", "<i4"),
-        ("pad0", "<i4"),
+        ("refine_steps", "<i4"),  # relief: bisections after the layer search
         ("pad1", "<i4"),
     ]
 )
@@ -60,10 +60,15 @@ QUAD = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]], np.float32
 """The SPEC quad's corners (x, z) on y = 0, drawn as a triangle strip (two triangles)."""
 
 
+METHODS = ("pom", "relief")
+"""The peer's marching methods: POM, and relief-style binary refinement after the same layer
+search (what a good GL programmer adds when POM's linear intersection is not close enough)."""
+
+
 def unsupported(scene: Scene) -> str:
-    """'' when the peer draws `scene`, else what it lacks (the peer is plain POM)."""
-    if scene.method != "pom":
-        return "pom only"
+    """'' when the peer draws `scene`, else what it lacks (the peer is POM or relief)."""
+    if scene.method not in METHODS:
+        return "pom or relief only"
     if scene.shadows != "off":
         return "no --shadows"
     if scene.silhouette:
@@ -113,7 +118,8 @@ def pack(out: np.ndarray, scene: Scene, *, height_scale: float, sizes: dict) -> 
     out["uv_eye"] = ((ex + 1.0) * 0.5 * scene.tiling, (ez + 1.0) * 0.5 * scene.tiling)
     out["min_samples"] = scene.min_samples
     out["max_samples"] = scene.max_samples
-    out["pad0"] = out["pad1"] = 0
+    out["refine_steps"] = scene.refine_steps
+    out["pad1"] = 0
 
 
 _GLSL_TYPES = {
@@ -178,10 +184,23 @@ void main() {
         } else {
             n = int(floor(mix(float(P.max_samples), float(P.min_samples), e.z) + 0.5));
         }
-        vec2 uv = uv0 + march_pom(uv0, offset_max, max(n, 1), lod_h) * offset_max;
+#ifdef RELIEF
+        float f = march_relief(uv0, offset_max, max(n, 1), P.refine_steps, lod_h);
+#else
+        float f = march_pom(uv0, offset_max, max(n, 1), lod_h);
+#endif
+        vec2 uv = uv0 + f * offset_max;
+#ifdef OUT_HITS
+        frag = vec4(uv, f * P.height_scale, 1.0);
+        return;
+#endif
         albedo = textureLod(color_map, uv, lod_c).rgb;
         if (has(F_BUMP)) ns = normalize(textureLod(normal_map, uv, lod_n).xyz * 2.0 - 1.0);
     } else {
+#ifdef OUT_HITS
+        frag = vec4(uv0, 0.0, 1.0);
+        return;
+#endif
         albedo = texture(color_map, uv0).rgb;
         if (has(F_BUMP)) ns = normalize(texture(normal_map, uv0).xyz * 2.0 - 1.0);
     }
@@ -202,7 +221,9 @@ def uniform_block(dtype: np.dtype = PEER_DTYPE) -> str:
     return "\n".join(lines)
 
 
-def _header(flag_bits: int, shared_lod: bool = False) -> str:
+def _header(
+    flag_bits: int, shared_lod: bool = False, method: str = "pom", hits: bool = False
+) -> str:
     consts = "\n".join(
         f"const int {n} = {v};"
         for n, v in (
@@ -216,6 +237,10 @@ def _header(flag_bits: int, shared_lod: bool = False) -> str:
     head = f"#version 450 core\n#define FLAGS {int(flag_bits)}\n"
     if shared_lod:
         head += "#define SHARED_LOD\n"
+    if method == "relief":
+        head += "#define RELIEF\n"
+    if hits:  # the hit's uv and depth instead of the colour (a float target), for quality
+        head += "#define OUT_HITS\n"
     return f"{head}{uniform_block()}\n{consts}\n"
 
 
@@ -224,11 +249,16 @@ def vertex_source(flag_bits: int = 0) -> str:
     return _header(flag_bits) + _VERTEX
 
 
-def fragment_source(flag_bits: int, shared_lod: bool = False) -> str:
+def fragment_source(
+    flag_bits: int, shared_lod: bool = False, method: str = "pom", hits: bool = False
+) -> str:
     """The fragment shader for one set of feature bits; shared_lod: the three maps have one
-    size, so one LOD serves them all."""
-    shared = "\n".join(shared_glsl(name) for name in ("march_pom.glsl", "shade.glsl"))
-    return _header(flag_bits, shared_lod) + _FRAGMENT.replace("#include_shared\n", shared)
+    size, so one LOD serves them all; method: pom or relief; hits: write the hit (uv, depth)
+    instead of the colour."""
+    files = ["march_pom.glsl", "march_layers.glsl", "march_relief.glsl", "shade.glsl"]
+    shared = "\n".join(shared_glsl(name) for name in files)
+    head = _header(flag_bits, shared_lod, method, hits)
+    return head + _FRAGMENT.replace("#include_shared\n", shared)
 
 
 def shared_lod(sizes: dict) -> bool:

@@ -456,4 +456,12 @@ def measure_targets(
     if bench.cfg.threads:
         tick("target: thread scaling")
         out.append(thread_scaling(bench, material, size, list(bench.cfg.threads)))
+    from .race import ceiling_targets, race_targets  # (race.py builds on this module)
+
+    if bench.cfg.ceiling:
+        tick("target: tap ceiling")
+        out += ceiling_targets(bench, material, size)
+    if bench.cfg.race:
+        tick("target: quality-matched race")
+        out += race_targets(bench, material, size)
     return out

@@ -99,6 +99,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "... up to the usable CPUs; 'off' skips it)",
     )
     g.add_argument(
+        "--race",
+        action="store_true",
+        help="also run the quality-matched race: the least time to each error level, "
+        "vkparallax vs the GL peer (docs/bench.md)",
+    )
+    g.add_argument(
+        "--ceiling",
+        action="store_true",
+        help="also measure the march's taps/s against a tap-only microbenchmark",
+    )
+    g.add_argument(
         "--target-size",
         default="1920x1080",
         metavar="WxH",
@@ -243,6 +254,8 @@ def build_config(args: argparse.Namespace) -> tuple:
         targets=not args.no_targets,
         quick=args.quick,
         threads=threads,
+        race=args.race,
+        ceiling=args.ceiling,
     )
     return cfg, mats
 
@@ -302,6 +315,8 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         "--reference targets": not c.reference or c.reference_points,
         "--no-quality": c.quality,
         "--no-targets": c.targets,
+        "--race": not c.race,
+        "--ceiling": not c.ceiling,
     }
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:

@@ -32,6 +32,7 @@ SPEC_METHOD = 1
 SPEC_PASS = 2  # glsl/classify.comp: PASS_COUNT, PASS_FINALIZE, PASS_SCATTER
 SPEC_LOCAL = 3  # glsl/render.comp: work-group size, RENDER_LOCAL / PIXELS
 SPEC_PIXELS = 4  # glsl/render.comp: pixels per invocation (1 or 2)
+SPEC_LEVEL0 = 5  # glsl/ceiling.comp: tap the level-0 view (1) or the mip chain (0)
 
 SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):

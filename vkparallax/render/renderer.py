@@ -466,8 +466,9 @@ class Renderer:
         mask = aux[..., 3] > 0
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
+        taps = np.where(mask, aux[..., 3] - 1.0, 0.0).astype(np.int32)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
-        return Hits(image=image, uv=uv, depth=depth, mask=mask)
+        return Hits(image=image, uv=uv, depth=depth, mask=mask, taps=taps)
 
     def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[np.ndarray]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
