@@ -14,7 +14,8 @@ from ..textures import Material
 from . import system
 from .config import VIEWS, Point, SweepConfig, expand
 from .measure import Bench, PointResult, groups
-from .targets import Target, measure_targets
+from .suite import measure_targets
+from .targets import Target
 
 
 @dataclass

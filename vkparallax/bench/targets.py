@@ -8,7 +8,6 @@ log-log fit over the sweep's points at its largest size."""
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -436,32 +435,3 @@ def steps_scaling(results: list[PointResult]) -> Target:
         k < STEPS_EXPONENT_MAX,
         {"samples": n, "frame_ms": t, "march_exponent": march_k, "step_mode": p0.step_mode},
     )
-
-
-def measure_targets(
-    bench: Bench,
-    material: object,
-    size: tuple[int, int],
-    results: list[PointResult],
-    tick: Callable[[str], None] = lambda s: None,
-) -> list[Target]:
-    """All targets; `tick(label)` is called before each measured part (progress)."""
-    tick("target: host overhead")
-    out = [host_overhead(bench, material, max(30, bench.cfg.repeat))]
-    tick(f"target: {size[0]}x{size[1]}")
-    out += full_hd_targets(bench, material, size)
-    tick("target: pixel scaling")
-    out.append(pixel_scaling(bench, material, list(bench.cfg.sizes) + [size]))
-    out.append(steps_scaling(results))
-    if bench.cfg.threads:
-        tick("target: thread scaling")
-        out.append(thread_scaling(bench, material, size, list(bench.cfg.threads)))
-    from .race import ceiling_targets, race_targets  # (race.py builds on this module)
-
-    if bench.cfg.ceiling:
-        tick("target: tap ceiling")
-        out += ceiling_targets(bench, material, size)
-    if bench.cfg.race:
-        tick("target: quality-matched race")
-        out += race_targets(bench, material, size)
-    return out
