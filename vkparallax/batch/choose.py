@@ -44,7 +44,9 @@ class ExecutorInfo:
 
     def summary(self) -> dict:
         """As summary.json writes it: the fields of its kind of executor, and the run's
-        (validation, each worker's info) once workers ran."""
+        (validation, each worker's info) once workers ran; none started: only its kind."""
+        if not self.workers:
+            return {"executor": self.executor, "workers": 0}
         other = ("resources", "cluster", "connection") if self.executor == "local" else ()
         other += ("devices", "device") if self.executor == "ray" else ()
         if self.validate is None:

@@ -52,14 +52,20 @@ class Options:
 
 @dataclass
 class BatchResult:
-    """What a batch did. `executor`: summary.json's executor section (ExecutorInfo.summary)."""
+    """What a batch did: every job's Record, the summary's path, the exit code, and the
+    executor it ran on."""
 
     records: list[Record]
     summary: Path
     exit_code: int
     interrupted: bool = False
-    executor: dict = field(default_factory=dict)
+    info: ExecutorInfo = field(default_factory=lambda: ExecutorInfo("local"))
     seconds: float = 0.0
+
+    @property
+    def executor(self) -> dict:
+        """summary.json's executor section (ExecutorInfo.summary)."""
+        return self.info.summary()
 
 
 # -- the run ---------------------------------------------------------------------------------
@@ -198,9 +204,8 @@ def _finish(
             {"slot": s, **asdict(i)} for s, i in sorted(sched.infos.items()) if i is not None
         ]
     seconds = time.time() - t0
-    desc = info.summary() if info.workers else {"executor": info.executor, "workers": 0}
     meta = {**meta, "seconds": round(seconds, 3), "interrupted": interrupted is not None}
-    jpath, _ = summary_mod.write(opts.outdir, {**meta, "executor": desc}, records)
+    jpath, _ = summary_mod.write(opts.outdir, {**meta, "executor": info.summary()}, records)
     journal.close(remove=True)
     if opts.contact_sheet is not None and interrupted is None:
         by_clip = {c.index: c for c in everything.clips}
@@ -221,4 +226,4 @@ def _finish(
         code = signals.exit_code(interrupted)
     else:
         code = 0 if all(r.status in summary_mod.DONE for r in records) else 1
-    return BatchResult(records, jpath, code, interrupted is not None, desc, seconds)
+    return BatchResult(records, jpath, code, interrupted is not None, info, seconds)

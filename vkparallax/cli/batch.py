@@ -148,10 +148,10 @@ def run(args: argparse.Namespace) -> int:
     )
     result = run_batch(jobs, opts)
     c = counts(result.records)
-    ex = result.executor
-    how = f"{ex.get('executor')}, {ex.get('workers')} worker(s)"
-    if ex.get("threads"):
-        how += f" x {ex['threads']} thread(s)"
+    ex = result.info
+    how = f"{ex.executor}, {ex.workers} worker(s)"
+    if ex.workers and ex.threads:
+        how += f" x {ex.threads} thread(s)"
     parts = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
     state = "interrupted: " if result.interrupted else ""
     print(f"{state}{len(result.records)} jobs: {parts} in {result.seconds:.1f} s ({how})")
