@@ -1,54 +1,93 @@
 """The two renderers behind one call: `vulkan` (the compute shader, vkparallax.render) and
-`reference` (the independent numpy renderer of SPEC.md, vkparallax.reference). Commands pick
-one with --backend; the GPU path itself never imports the reference."""
+`reference` (the independent numpy renderer of spec §1-3, vkparallax.reference). Commands pick
+one with --backend; the GPU path itself never imports the reference. `Backend` is what both
+renderers offer (`render.Renderer`, `reference.ReferenceRenderer`), declared so callers that
+take either (bench, batch workers) are typed against it rather than `object`."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol, TypeVar, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .errors import UsageError
 from .hits import Hits
 from .scene import Scene
+from .textures.material import Material
 
 BACKENDS = ("vulkan", "reference")
+
+BackendT = TypeVar("BackendT", bound="Backend")
+
+
+@runtime_checkable
+class Backend(Protocol):
+    """A renderer of scenes: the Vulkan `Renderer` or the numpy `ReferenceRenderer`.
+
+    `render` gives the (H, W, 4) uint8 RGBA frame (fresh, or written into `out` and
+    returned), `render_hits` the frame with the hit's uv and depth per pixel; `device_name`
+    says what renders; `close` (or leaving the `with` block) frees what the renderer holds."""
+
+    @property
+    def device_name(self) -> str: ...
+
+    def render(
+        self, scene: Scene, material: Material, *, out: NDArray[np.uint8] | None = None
+    ) -> NDArray[np.uint8]: ...
+
+    def render_hits(self, scene: Scene, material: Material) -> Hits: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self: BackendT) -> BackendT: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+def open_backend(
+    backend: str = "vulkan", *, device: str = "auto", validate: bool | None = None
+) -> Backend:
+    """A new renderer for a --backend value (the caller closes it)."""
+    if backend == "reference":
+        from .reference import ReferenceRenderer
+
+        return ReferenceRenderer()
+    if backend != "vulkan":
+        raise UsageError(f"bad value --backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    from .render import Renderer
+
+    return Renderer(device, validate=validate)
 
 
 def render_scenes(
     scenes: Sequence[Scene],
-    material: object,
+    material: Material,
     *,
     backend: str = "vulkan",
     device: str = "auto",
     validate: bool | None = None,
     hits: bool = False,
-    renderer: object | None = None,
-) -> list:
+    renderer: Backend | None = None,
+) -> list[NDArray[np.uint8] | Hits]:
     """Render each scene: (H, W, 4) uint8 images, or Hits (image, uv, depth, mask) when
     `hits`. Vulkan scenes share one Renderer (one device context): `renderer`, an open one
     to reuse (a batch worker keeps one for all its jobs), else a new one for this call."""
-    if backend == "reference":
-        from . import reference
-
-        out = [reference.render(s, material, method=s.method, progress=None) for s in scenes]
-        return out if hits else [h.image for h in out]
-    if backend != "vulkan":
-        raise UsageError(f"bad value --backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-    if renderer is not None:
+    if renderer is not None and backend == "vulkan":
         return _render_all(renderer, scenes, material, hits)
-    from .render import Renderer
-
-    with Renderer(device, validate=validate) as r:
+    with open_backend(backend, device=device, validate=validate) as r:
         return _render_all(r, scenes, material, hits)
 
 
-def _render_all(r: object, scenes: Sequence[Scene], material: object, hits: bool) -> list:
+def _render_all(
+    r: Backend, scenes: Sequence[Scene], material: Material, hits: bool
+) -> list[NDArray[np.uint8] | Hits]:
     if hits:
-        return [r.render_hits(s, material) for s in scenes]  # type: ignore[attr-defined]
-    return [r.render(s, material) for s in scenes]  # type: ignore[attr-defined]
+        return [r.render_hits(s, material) for s in scenes]
+    return [r.render(s, material) for s in scenes]
 
 
-def image_of(result: np.ndarray | Hits) -> np.ndarray:
+def image_of(result: NDArray[np.uint8] | Hits) -> NDArray[np.uint8]:
     """The RGBA image of a render_scenes result."""
     return result.image if isinstance(result, Hits) else result

@@ -214,7 +214,7 @@ class Presenter:
             tk = time.perf_counter()
             first, last = k == 0, k == len(scenes) - 1
             frame = self.r.prepare(scene, material)
-            src = frame.tgt.image
+            src = frame.image
             cb = self.cbs[k]
             vk.vkBeginCommandBuffer(
                 cb,

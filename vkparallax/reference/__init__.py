@@ -8,10 +8,12 @@ from __future__ import annotations
 from .march import method_names
 from .metrics import HitMetrics, ImageMetrics, hit_metrics, image_metrics, write_diff_image
 from .render import render, texture_lod
+from .renderer import ReferenceRenderer
 
 __all__ = [
     "HitMetrics",
     "ImageMetrics",
+    "ReferenceRenderer",
     "hit_metrics",
     "image_metrics",
     "method_names",

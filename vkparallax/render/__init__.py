@@ -6,6 +6,6 @@ device for `cone`/`exact`), `abi.py` (constants shared with the GLSL)."""
 
 from __future__ import annotations
 
-from .renderer import FrameTiming, Renderer
+from .renderer import FrameTiming, PreparedFrame, Renderer
 
-__all__ = ["FrameTiming", "Renderer"]
+__all__ = ["FrameTiming", "PreparedFrame", "Renderer"]

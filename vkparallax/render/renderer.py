@@ -17,6 +17,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..camera import homography
 from ..errors import DeviceError, SceneError, UsageError
@@ -24,6 +25,7 @@ from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures import Material, TextureData
 from ..vk.context import Context
+from ..vk.handles import CommandBuffer, Pipeline, QueryPool, Struct
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
 from .abi import (
@@ -177,7 +179,7 @@ class _Target:
             self._image = Image(self.ctx, self.w, self.h, "R8G8B8A8_UNORM", usage)
         return self._image
 
-    def rgba(self) -> np.ndarray:
+    def rgba(self) -> NDArray[np.uint8]:
         """The pixel buffer as an (H, W, 4) uint8 view of the mapped memory."""
         return self.pixels.array[: self.w * self.h * 4].reshape(self.h, self.w, 4)
 
@@ -187,7 +189,7 @@ class _Target:
         words = self.records.array.view(np.uint32)[cat * REC_STRIDE // 4 :]
         return int(words[4]), int(words[5]), int(words[6])
 
-    def lists_of(self) -> dict[int, np.ndarray]:
+    def lists_of(self) -> dict[int, NDArray[np.int32]]:
         """Each non-empty category's list of segment origins ((N, 2) int32 copies)."""
         seg = self.lists.array.view(np.int32).reshape(-1, 2)
         out = {}
@@ -217,7 +219,7 @@ class _Slot:
     targets (images, readback, tile list) and recorded command buffers belong to one slot, so
     slot k+1 can render while slot k is read back (`Renderer.frames`)."""
 
-    def __init__(self, ctx: Context, index: int, query_pool: object | None, usage: int) -> None:
+    def __init__(self, ctx: Context, index: int, query_pool: QueryPool | None, usage: int) -> None:
         vk = ctx.vk
         self.index = index
         self.params = Buffer(ctx, PARAMS_DTYPE.itemsize, usage)
@@ -226,14 +228,17 @@ class _Slot:
         self.fences = vk.ffi.new("VkFence[1]", [self.fence])
         self.query_pool, self.first_query = query_pool, _QUERIES * index
         self.packed: tuple | None = None  # (scene, frame) whose parameters are in the block
-        self.pending: _Frame | None = None  # submitted, not yet waited for
+        self.pending: PreparedFrame | None = None  # submitted, not yet waited for
         self.submitted_at = 0.0
 
 
-class _Frame:
-    """The dispatches (pipeline, category, descriptor set) and two command buffers (with and
-    without the background fill and classification) recorded for one (material, target,
-    slot)."""
+class PreparedFrame:
+    """A frame `Renderer.prepare` made ready to record (`Renderer.record_compute`), for
+    presenters that record their own command buffers. Made by the Renderer only, reused for
+    the same (material, size, variant, background, slot) and valid until the Renderer drops
+    or closes it; its API is `image`, `width`, `height`, `slot_index` and `fill`. Inside: the
+    dispatches (pipeline, category, descriptor set) and two command buffers (with and without
+    the background fill and classification) recorded for one (material, target, slot)."""
 
     def __init__(
         self,
@@ -250,7 +255,7 @@ class _Frame:
         # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
         pixels = r.pixels_per_invocation(flags)
 
-        def pipeline(f: int) -> object:
+        def pipeline(f: int) -> Pipeline:
             return k.pipeline_for(
                 {SPEC_FLAGS: f, SPEC_METHOD: spec[1], SPEC_LOCAL: RENDER_LOCAL // pixels}
                 | {SPEC_PIXELS: pixels}
@@ -310,11 +315,30 @@ class _Frame:
             self._keep.append(cbs)
 
     @property
-    def submit(self) -> object:
+    def image(self) -> Image:
+        """The RGBA8 image `record_compute(..., to_image=True)` copies the pixels into (made
+        on first use; in TRANSFER_DST layout after that copy)."""
+        return self.tgt.image
+
+    @property
+    def width(self) -> int:
+        return self.tgt.w
+
+    @property
+    def height(self) -> int:
+        return self.tgt.h
+
+    @property
+    def slot_index(self) -> int:
+        """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
+        return self.slot.index
+
+    @property
+    def submit(self) -> Struct:
         """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
         return self.submits[self.fill]
 
-    def _record(self, r: Renderer, cb: object, fill: bool) -> None:
+    def _record(self, r: Renderer, cb: CommandBuffer, fill: bool) -> None:
         vk = r.ctx.vk
         vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
         r.record_compute(cb, self, fill=fill)
@@ -404,7 +428,7 @@ class Renderer:
         )
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
         self._targets: dict[tuple[int, int, bool, int], _Target] = {}
-        self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
+        self._frames: OrderedDict[tuple, PreparedFrame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
         # samples the level-0 views (F_MAG), and the segments within one LOD band theirs that
@@ -435,8 +459,8 @@ class Renderer:
 
     # -- rendering ---------------------------------------------------------------------------
     def render(
-        self, scene: Scene, material: Material, *, out: np.ndarray | None = None
-    ) -> np.ndarray:
+        self, scene: Scene, material: Material, *, out: NDArray[np.uint8] | None = None
+    ) -> NDArray[np.uint8]:
         """The frame as (H, W, 4) uint8 RGBA: a fresh array, or written into `out` (a
         C-contiguous (H, W, 4) uint8 array the caller keeps, e.g. one per size in a loop),
         which is returned. `last_timing.wall_ms` includes the copy."""
@@ -446,7 +470,7 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
-    def render_view(self, scene: Scene, material: Material) -> np.ndarray:
+    def render_view(self, scene: Scene, material: Material) -> NDArray[np.uint8]:
         """The frame as a read-only (H, W, 4) uint8 view of the mapped pixel buffer: no copy
         at all, valid until the next frame of this size is rendered (copy it to keep it)."""
         t0 = time.perf_counter()
@@ -469,11 +493,11 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return Hits(image=image, uv=uv, depth=depth, mask=mask)
 
-    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[np.ndarray]:
+    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
         uint8 array, in order, with the next frame already rendering on the device while the
         caller handles this one (SLOTS in flight). `last_timing` is the yielded frame's."""
-        pending: list[tuple[_Frame, float]] = []
+        pending: list[tuple[PreparedFrame, float]] = []
         try:
             for k, scene in enumerate(scenes):
                 slot = k % SLOTS
@@ -489,13 +513,15 @@ class Renderer:
             for frame, _ in pending:  # a consumer that stopped early: let the device finish
                 self._wait(frame)
 
-    def _collect(self, frame: _Frame, t0: float) -> np.ndarray:
+    def _collect(self, frame: PreparedFrame, t0: float) -> NDArray[np.uint8]:
         self._wait(frame)
         image = self._pixels(frame)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
-    def _pixels(self, frame: _Frame, out: np.ndarray | None = None) -> np.ndarray:
+    def _pixels(
+        self, frame: PreparedFrame, out: NDArray[np.uint8] | None = None
+    ) -> NDArray[np.uint8]:
         src = frame.tgt.rgba()
         if out is None:
             return src.copy()
@@ -515,7 +541,7 @@ class Renderer:
 
     def prepare(
         self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
-    ) -> _Frame:
+    ) -> PreparedFrame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
         into the slot's parameter block and the covered row segments into the segment list.
         For presenters that record their own command buffers: see `record_compute`."""
@@ -567,13 +593,18 @@ class Renderer:
         return frame
 
     def record_compute(
-        self, cb: object, frame: _Frame, *, fill: bool | None = None, to_image: bool = False
+        self,
+        cb: CommandBuffer,
+        frame: PreparedFrame,
+        *,
+        fill: bool | None = None,
+        to_image: bool = False,
     ) -> tuple[int, int, int] | None:
         """Record the frame into `cb`: fill the pixel buffer(s) with the background (when
         `fill`, default: whether prepare() found it needed), then the indirect dispatch over
         the segment list, with timestamps (the slot's queries: start, dispatch begin, dispatch
         end, end). Afterwards the shader's writes are pending: the caller adds its barrier.
-        With `to_image` the pixels are then copied into `frame.tgt.image` (for presenters), and
+        With `to_image` the pixels are then copied into `frame.image` (for presenters), and
         (layout, access, stage) of that copy is returned for the caller's barrier. The
         background is recorded: frames are keyed by background."""
         vk, tgt = self.ctx.vk, frame.tgt
@@ -688,11 +719,11 @@ class Renderer:
         st = self._stamps
         return ((st[3] - st[0]) & mask) * scale, ((st[2] - st[1]) & mask) * scale
 
-    def _submit(self, frame: _Frame) -> None:
+    def _submit(self, frame: PreparedFrame) -> None:
         frame.slot.pending = frame
         self.ctx.submit(frame.submit, frame.slot.fence, "frame")
 
-    def _wait(self, frame: _Frame) -> None:
+    def _wait(self, frame: PreparedFrame) -> None:
         """Wait for the slot's frame; sets last_timing (GPU time, wall from prepare)."""
         s = frame.slot
         if s.pending is None:
@@ -710,7 +741,7 @@ class Renderer:
         if self.ctx.validate:
             self.ctx.check_validation()
 
-    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+    def _run(self, scene: Scene, material: Material, *, aux: bool) -> PreparedFrame:
         """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
         include the copy of the pixels out of the mapped readback buffer."""
         frame = self.prepare(scene, material, aux=aux)
@@ -718,7 +749,7 @@ class Renderer:
         self._wait(frame)
         return frame
 
-    def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> _Frame:
+    def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> PreparedFrame:
         spec = specialization(scene, aux=aux)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         frame = self._frames.get(key)
@@ -747,7 +778,7 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
+        frame = self._frames[key] = PreparedFrame(self, mat, tgt, spec, scene.background, slot)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
