@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from .errors import SceneError
 
@@ -148,8 +149,10 @@ def _float(
 
 
 def _vec3(name: str, v: object) -> Vec3:
+    if not isinstance(v, Iterable):
+        raise _bad(name, v, "three finite numbers X,Y,Z")
     try:
-        items = tuple(v)  # type: ignore[arg-type]
+        items = tuple(v)
     except TypeError:
         raise _bad(name, v, "three finite numbers X,Y,Z") from None
     ok = len(items) == 3 and all(
@@ -157,7 +160,8 @@ def _vec3(name: str, v: object) -> Vec3:
     )
     if not ok:
         raise _bad(name, v, "three finite numbers X,Y,Z")
-    return tuple(float(c) for c in items)  # type: ignore[return-value]
+    x, y, z = items
+    return float(x), float(y), float(z)
 
 
 def _colour(name: str, v: object) -> Vec3:
@@ -241,13 +245,24 @@ def check_field(name: str, value: object) -> object:
 
 
 # -- the merge -----------------------------------------------------------------------------------
-def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
+class MaterialDefaults(Protocol):
+    """What the merge reads of a material (a textures.Material; declared here because the
+    scene sits below the textures): its depth scale and its manifest's scene defaults."""
+
+    @property
+    def height_scale(self) -> float: ...
+
+    @property
+    def defaults(self) -> Mapping[str, object]: ...
+
+
+def resolve(given: Mapping[str, object], material: MaterialDefaults | None = None) -> Scene:
     """The scene a command renders: each field is the value the user gave, else the
     material's default (its manifest's [defaults], and its height scale), else SPEC's.
 
     A given value always wins, even when it equals a default. `material` is a
     textures.Material or anything with `defaults` (dict) and `height_scale`."""
-    values: dict[str, object] = {}
+    values: dict[str, Any] = {}  # checked by Scene itself
     if material is not None:
         values.update(getattr(material, "defaults", {}) or {})
     values.update({k: v for k, v in given.items() if v is not None})
@@ -255,14 +270,14 @@ def resolve(given: Mapping[str, object], material: object | None = None) -> Scen
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
-        values["height_scale"] = material.height_scale  # type: ignore[attr-defined]
-    return Scene(**values)  # type: ignore[arg-type]
+        values["height_scale"] = material.height_scale
+    return Scene(**values)
 
 
-def height_scale_of(scene: Scene, material: object) -> float:
+def height_scale_of(scene: Scene, material: MaterialDefaults) -> float:
     """The depth scale a render uses: the scene's, or the material's when it has none."""
     hs = scene.height_scale
-    return float(material.height_scale if hs is None else hs)  # type: ignore[attr-defined]
+    return float(material.height_scale if hs is None else hs)
 
 
 # -- back to flags --------------------------------------------------------------------------------

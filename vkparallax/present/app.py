@@ -10,9 +10,15 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import DeviceError, UsageError, VkParallaxError
 from ..scene import Scene, resolve
+
+if TYPE_CHECKING:
+    from ..render import Renderer
+    from ..textures.material import Material
+    from .window import Window
 
 TITLE_PERIOD_S = 0.25
 SMOOTHING = 0.1  # weight of the newest frame in the title's moving averages
@@ -38,11 +44,11 @@ class Materials:
     GPU copies by identity), starting at `start`, whose material is already loaded; the
     scene of material i is `resolve(given, material i)`, what `render` would draw."""
 
-    def __init__(self, names: list[str], start: int, first: object, given: dict) -> None:
+    def __init__(self, names: list[str], start: int, first: Material, given: dict) -> None:
         self.names, self.start, self.given = list(names), start, dict(given)
-        self._loaded: dict[int, object] = {start: first}
+        self._loaded: dict[int, Material] = {start: first}
 
-    def __getitem__(self, i: int) -> object:
+    def __getitem__(self, i: int) -> Material:
         m = self._loaded.get(i)
         if m is None:
             from .. import textures
@@ -140,7 +146,7 @@ class _View:
         self._summary()
         return 0
 
-    def _open(self, window: object) -> object:
+    def _open(self, window: Window) -> Renderer:
         """Renderer, surface, swapchain and presenter on --device. With `auto`, a device that
         cannot present to this display (a GPU under Xvfb, say) gives way to the CPU one."""
         from ..errors import VulkanError

@@ -22,6 +22,8 @@ import numpy as np
 from ..output import grid as grid_image
 from ..render import Renderer
 from ..scene import Scene
+from ..textures.material import Material
+from ..vk.handles import CommandBuffer, Handle, Struct
 from ..vk.resources import Buffer, image_barrier, pipeline_barrier
 from .swapchain import Swapchain
 
@@ -82,7 +84,7 @@ class Presenter:
         self.record_ms = 0.0  # host time spent recording the last frame
 
     # -- helpers -------------------------------------------------------------------------------
-    def _color_range(self) -> object:
+    def _color_range(self) -> Struct:
         vk = self.vk
         return vk.VkImageSubresourceRange(
             aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
@@ -92,16 +94,18 @@ class Presenter:
             layerCount=1,
         )
 
-    def _layers(self) -> object:
+    def _layers(self) -> Struct:
         vk = self.vk
         return vk.VkImageSubresourceLayers(
             aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT, mipLevel=0, baseArrayLayer=0, layerCount=1
         )
 
-    def _barrier(self, image: object, old: int, new: int, src: int, dst: int) -> object:
+    def _barrier(self, image: Handle, old: int, new: int, src: int, dst: int) -> Struct:
         return image_barrier(self.vk, image, self._color_range(), old, new, src, dst)
 
-    def _pipeline_barrier(self, cb: object, src_stage: int, dst_stage: int, images: list) -> None:
+    def _pipeline_barrier(
+        self, cb: CommandBuffer, src_stage: int, dst_stage: int, images: list[Struct]
+    ) -> None:
         pipeline_barrier(self.vk, cb, src_stage, dst_stage, images=images)
 
     def _buffer(self, size: tuple[int, int]) -> Buffer:
@@ -190,7 +194,7 @@ class Presenter:
         return img
 
     def draw(
-        self, index: int, scenes: list[Scene], material: object, *, readback: bool = False
+        self, index: int, scenes: list[Scene], material: Material, *, readback: bool = False
     ) -> None:
         """Record and submit the frame for swapchain image `index`: one scene at the swapchain
         size, or four half-size scenes (the grid). Returns once the last submit is queued; call
@@ -302,7 +306,9 @@ class Presenter:
         }
         self.record_ms = record_s * 1e3
 
-    def _blit(self, cb: object, src: object, dst: object, w: int, h: int, x: int, y: int) -> None:
+    def _blit(
+        self, cb: CommandBuffer, src: Handle, dst: Handle, w: int, h: int, x: int, y: int
+    ) -> None:
         vk = self.vk
         if self.sc.can_blit:
             region = vk.VkImageBlit(
@@ -339,7 +345,7 @@ class Presenter:
             [region],
         )
 
-    def _queue(self, cb: object, *, wait: bool, signal: object | None) -> None:
+    def _queue(self, cb: CommandBuffer, *, wait: bool, signal: Handle | None) -> None:
         vk, s = self.vk, self._submit[0]
         self._p_cb[0] = cb
         s.sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO

@@ -10,11 +10,14 @@ image (a present may still wait on an image's semaphore when another image is ac
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from ..errors import DeviceError, VulkanError
 from ..vk.binding import calling
 from ..vk.context import Context
+from ..vk.handles import Binding, Handle
 
 UNORM_FORMATS = ("B8G8R8A8_UNORM", "R8G8B8A8_UNORM")
 """Preferred, in order: the shader's output is 8-bit with no gamma (SPEC §2), so an sRGB
@@ -23,7 +26,7 @@ swapchain would re-encode it; llvmpipe cannot write sRGB storage images anyway."
 SWAPCHAIN_EXTENSION = "VK_KHR_swapchain"
 
 
-def _result_name(vk: object, res: int) -> str:
+def _result_name(vk: Binding, res: int) -> str:
     """VkResult as its exception class name (VkErrorSurfaceLostKhr, ...)."""
     exc = vk.exception_codes.get(res)
     return exc.__name__ if exc is not None else f"VkResult {res}"
@@ -43,12 +46,12 @@ class Swapchain:
     index or None when the swapchain is out of date; `present(index)` returns False when it
     should be rebuilt. `destroy()` is idempotent and owned by the Context."""
 
-    def __init__(self, ctx: Context, surface: object, *, vsync: bool) -> None:
+    def __init__(self, ctx: Context, surface: Handle, *, vsync: bool) -> None:
         vk = ctx.vk
         self.ctx, self.vk, self.surface, self.vsync = ctx, vk, surface, vsync
         inst, dev = ctx.instance, ctx.device
 
-        def ifn(name: str) -> object:
+        def ifn(name: str) -> Callable[..., Any]:  # an extension function of the binding
             return vk.vkGetInstanceProcAddr(inst, name)
 
         supported = ifn("vkGetPhysicalDeviceSurfaceSupportKHR")(
@@ -96,8 +99,8 @@ class Swapchain:
         )
         self._index = ffi.new("uint32_t*")
         self.swapchain = None
-        self.images: list[object] = []
-        self.rendered: list[object] = []
+        self.images: list[Handle] = []
+        self.rendered: list[Handle] = []
         self.extent = (0, 0)
         self.acquired = self._semaphore()
         self.generation = 0  # bumped on every (re)creation
@@ -142,7 +145,7 @@ class Swapchain:
         return self.format_name.startswith("B8G8R8A8")
 
     # -- creation ------------------------------------------------------------------------------
-    def _semaphore(self) -> object:
+    def _semaphore(self) -> Handle:
         vk, dev = self.vk, self.ctx.device
         return vk.vkCreateSemaphore(dev, vk.VkSemaphoreCreateInfo(), None)
 
@@ -241,7 +244,7 @@ class Swapchain:
         raise VulkanError(f"vkQueuePresentKHR failed: {_result_name(vk, res)}")
 
     # -- lifetime ------------------------------------------------------------------------------
-    def _destroy_semaphores(self, sems: list[object]) -> None:
+    def _destroy_semaphores(self, sems: list[Handle]) -> None:
         for s in sems:
             self.vk.vkDestroySemaphore(self.ctx.device, s, None)
         sems.clear()

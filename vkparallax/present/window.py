@@ -9,8 +9,14 @@ from __future__ import annotations
 import os
 import time
 from collections import deque
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 from ..errors import DeviceError
+
+if TYPE_CHECKING:
+    from ..vk.context import Context
+    from ..vk.handles import Handle
 
 NO_DISPLAY_HINT = (
     "use `vkparallax render -o OUT.png` for an image without a window, "
@@ -18,7 +24,7 @@ NO_DISPLAY_HINT = (
 )
 
 
-def _import_glfw() -> object:
+def _import_glfw() -> ModuleType:
     try:
         import glfw
     except ImportError as e:  # the package is there but no GLFW shared library was found
@@ -29,7 +35,7 @@ def _import_glfw() -> object:
     return glfw
 
 
-def _init_with_retries(glfw: object, tries: int = 5) -> bool:
+def _init_with_retries(glfw: ModuleType, tries: int = 5) -> bool:
     """glfw.init(), retried: an X server (Xvfb seen) sometimes drops a new connection at once
     when another client just left, and XOpenDisplay then fails although the display is up."""
     for i in range(tries):
@@ -163,7 +169,7 @@ class Window:
         self.glfw.set_window_title(self.window, title)
 
     # -- Vulkan --------------------------------------------------------------------------------
-    def create_surface(self, ctx: object) -> object:
+    def create_surface(self, ctx: Context) -> Handle:
         """A VkSurfaceKHR for this window, owned by `ctx` (destroyed before the instance)."""
         vk = ctx.vk
         p = vk.ffi.new("VkSurfaceKHR*")

@@ -18,6 +18,7 @@ import numpy as np
 from ..heightfield import CONE_MAX, RING, SAFETY, max_pyramid
 from ..textures.material import TextureData
 from ..vk.context import Context
+from ..vk.handles import CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
 from .abi import CONE_LOCAL
@@ -142,7 +143,7 @@ class HeightFields:
             srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT
         )
 
-        def record(cb: object) -> None:
+        def record(cb: CommandBuffer) -> None:
             vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline)
             vk.vkCmdBindDescriptorSets(
                 cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [self._dset], 0, None

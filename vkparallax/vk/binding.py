@@ -11,8 +11,11 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
+from types import ModuleType
+from typing import Any
 
 from ..errors import DeviceError, VulkanError
+from .handles import Binding
 
 try:
     import vulkan as _vk
@@ -44,7 +47,7 @@ def _checked(name: str, fn: Callable) -> Callable:
     exc_type = (_vk.VkException, _vk.VkError)  # status codes and error codes alike
 
     @functools.wraps(fn)
-    def call(*args: object, **kwargs: object) -> object:
+    def call(*args: Any, **kwargs: Any) -> Any:  # a C function of the binding: untyped
         try:
             out = fn(*args, **kwargs)
         except exc_type as e:
@@ -60,10 +63,10 @@ def _checked(name: str, fn: Callable) -> Callable:
 class _Checked:
     """Attribute access to the binding with every vk* function wrapped (cached on first use)."""
 
-    def __init__(self, module: object) -> None:
+    def __init__(self, module: ModuleType) -> None:
         self._module = module
 
-    def __getattr__(self, name: str) -> object:
+    def __getattr__(self, name: str) -> Any:
         attr = getattr(self._module, name)
         if name.startswith("vk") and callable(attr):
             attr = _checked(name, attr)
@@ -74,7 +77,7 @@ class _Checked:
 _CHECKED = _Checked(_vk) if _vk is not None else None
 
 
-def require() -> object:
+def require() -> Binding:
     """The checked `vulkan` binding, or DeviceError saying what to install."""
     if _CHECKED is None:
         raise DeviceError(f"no Vulkan loader found ({_IMPORT_ERROR}): {NO_DRIVER_HINT}")

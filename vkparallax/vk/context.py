@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from ..errors import DeviceError, UsageError, ValidationError, VulkanError
 from .binding import NO_DRIVER_HINT, calling, check, require
+from .handles import Binding, CData, CommandBuffer, Fence, Struct
 
 VALIDATION_LAYER = "VK_LAYER_KHRONOS_validation"
 
@@ -46,7 +47,7 @@ def validation_requested() -> bool:
     return os.environ.get(VALIDATE_ENV, "") not in ("", "0")
 
 
-def _type_name(vk: object, t: int) -> str:
+def _type_name(vk: Binding, t: int) -> str:
     return {
         vk.VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: "discrete",
         vk.VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: "integrated",
@@ -173,7 +174,7 @@ class Context:
         if errors:
             raise ValidationError(f"validation layer: {errors[0]}")
 
-    def _on_message(self, severity: int, types: int, data: object, user: object) -> int:
+    def _on_message(self, severity: int, types: int, data: Struct, user: CData) -> int:
         vk = self.vk
         sev = (
             "error"
@@ -324,7 +325,7 @@ class Context:
                 return i
         raise DeviceError(f"{self.info.name}: no memory type with flags {want:#x}")
 
-    def allocate_command_buffer(self, *, owned: bool = True) -> object:
+    def allocate_command_buffer(self, *, owned: bool = True) -> CommandBuffer:
         """A primary command buffer from the context's pool: freed on close when `owned`,
         else by the caller (vkFreeCommandBuffers), e.g. a cache that evicts entries."""
         vk = self.vk
@@ -341,11 +342,11 @@ class Context:
             self.own(lambda: vk.vkFreeCommandBuffers(device, pool, 1, [cb]))
         return cb
 
-    def submit(self, submit: object, fence: object, what: str) -> None:
+    def submit(self, submit: Struct, fence: Fence, what: str) -> None:
         """vkQueueSubmit of a prepared `VkSubmitInfo[1]` (cffi) signalling `fence`."""
         check(self.vk.lib.vkQueueSubmit(self.queue, 1, submit, fence), f"vkQueueSubmit({what})")
 
-    def wait(self, fences: object, what: str, *, polls: int = 0) -> None:
+    def wait(self, fences: CData, what: str, *, polls: int = 0) -> None:
         """Wait for a `VkFence[1]` (cffi) and reset it. `polls`: fence polls (each followed by
         a yield) before a blocking wait -- a small frame is done before a sleeping thread
         would be woken, and yielding keeps the poll from starving the driver's threads."""
@@ -361,12 +362,12 @@ class Context:
         check(res, f"vkWaitForFences({what})")
         check(lib.vkResetFences(dev, 1, fences), f"vkResetFences({what})")
 
-    def submit_and_wait(self, submit: object, fences: object, what: str, *, polls: int = 0) -> None:
+    def submit_and_wait(self, submit: Struct, fences: CData, what: str, *, polls: int = 0) -> None:
         """Submit and wait for it: the one synchronous submit of vkparallax."""
         self.submit(submit, fences[0], what)
         self.wait(fences, what, polls=polls)
 
-    def create_fence(self) -> object:
+    def create_fence(self) -> Fence:
         """A fence owned by the context."""
         vk = self.vk
         fence = vk.vkCreateFence(self.device, vk.VkFenceCreateInfo(), None)

@@ -3,12 +3,22 @@ layout, pipeline, and a descriptor pool to allocate its sets from."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, TypeAlias
+
 import numpy as np
 
 from ..errors import VulkanError
 from .binding import calling
 from .context import Context
+from .handles import DescriptorSet, Pipeline
 from .spirv import Reflection, load_spirv, reflect
+
+if TYPE_CHECKING:
+    from .handles import Sampler
+    from .resources import Buffer, Image, View
+
+    Bound: TypeAlias = "Buffer | tuple[Buffer, int, int] | Image | tuple[Image | View, Sampler]"
+    """What `write_set` points a binding at."""
 
 
 class ComputeKernel:
@@ -72,7 +82,7 @@ class ComputeKernel:
         ctx.own(lambda: vk.vkDestroyPipelineLayout(dev, layout, None))
 
         self._module = module
-        self._pipelines: dict[tuple, object] = {}
+        self._pipelines: dict[tuple, Pipeline] = {}
         if specialization is not None:
             self.pipeline = self.pipeline_for(specialization)
 
@@ -93,7 +103,7 @@ class ComputeKernel:
         pool = self.pool
         ctx.own(lambda: vk.vkDestroyDescriptorPool(dev, pool, None))
 
-    def pipeline_for(self, specialization: dict[int, int]) -> object:
+    def pipeline_for(self, specialization: dict[int, int]) -> Pipeline:
         """The pipeline for these int32 specialization constants {constant_id: value},
         created on first use and cached (lavapipe JIT-compiles it at its first dispatch)."""
         key = tuple(sorted(specialization.items()))
@@ -129,7 +139,7 @@ class ComputeKernel:
         self._pipelines[key] = pipe
         return pipe
 
-    def allocate_set(self) -> object:
+    def allocate_set(self) -> DescriptorSet:
         """A descriptor set of this kernel's layout (freed with the pool)."""
         vk = self.ctx.vk
         layouts = [self.set_layout]
@@ -141,11 +151,11 @@ class ComputeKernel:
                 ),
             )[0]
 
-    def free_set(self, dset: object) -> None:
+    def free_set(self, dset: DescriptorSet) -> None:
         """Return a set to the pool."""
         self.ctx.vk.vkFreeDescriptorSets(self.ctx.device, self.pool, 1, [dset])
 
-    def write_set(self, dset: object, resources: dict[str, object]) -> None:
+    def write_set(self, dset: DescriptorSet, resources: dict[str, Bound]) -> None:
         """Point bindings, by their reflected names (see vk/spirv.py), at resources: a Buffer
         (whole) or (Buffer, offset, size) (a range of it), an Image (storage, GENERAL
         layout), or (Image, sampler) for a combined image sampler (SHADER_READ_ONLY

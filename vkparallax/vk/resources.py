@@ -3,13 +3,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .binding import calling
 from .context import Context
+from .handles import Binding, CommandBuffer, DeviceMemory, Handle, Sampler, Struct
 
 
-def allocate_memory(ctx: Context, req: object, mtype: int) -> object:
+def allocate_memory(ctx: Context, req: Struct, mtype: int) -> DeviceMemory:
     """Device memory for a VkMemoryRequirements `req` from memory type `mtype`."""
     vk = ctx.vk
     with calling(f"vkAllocateMemory({req.size} bytes)"):
@@ -65,10 +68,10 @@ class Buffer:
         self.buffer = None
 
 
-class _View:
+class View:
     """A second image view of an Image (what a descriptor write needs of it: `view`)."""
 
-    def __init__(self, view: object) -> None:
+    def __init__(self, view: Handle) -> None:
         self.view = view
 
 
@@ -112,11 +115,11 @@ class Image:
             layerCount=1,
         )
         self.view = self._make_view(self.subresource)
-        self.level0: Image | _View = self  # see with_single_levels()
-        self.single: list[Image | _View] = []  # see with_single_levels()
+        self.level0: Image | View = self  # see with_single_levels()
+        self.single: list[Image | View] = []  # see with_single_levels()
         self._key = ctx.own(self._free)
 
-    def _make_view(self, subresource: object) -> object:
+    def _make_view(self, subresource: Struct) -> Handle:
         vk = self.ctx.vk
         return vk.vkCreateImageView(
             self.ctx.device,
@@ -141,7 +144,7 @@ class Image:
         ctx, vk = self.ctx, self.ctx.vk
         if not self.single:
             if self.levels > 1:
-                self.level0 = _View(self._make_view(_levels(vk, 0, 1)))
+                self.level0 = View(self._make_view(_levels(vk, 0, 1)))
             self.single = [self.level0]
         if not copies or len(self.single) == self.levels:
             return self
@@ -164,7 +167,7 @@ class Image:
         after = [image_barrier(vk, self.image, mips, src, read, acc_r, shader)]
         after += [img.barrier(dst, read, acc_w, shader) for img in new]
 
-        def layers(level: int) -> object:
+        def layers(level: int) -> Struct:
             return vk.VkImageSubresourceLayers(
                 aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
                 mipLevel=level,
@@ -172,7 +175,7 @@ class Image:
                 layerCount=1,
             )
 
-        def record(cb: object) -> None:
+        def record(cb: CommandBuffer) -> None:
             compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
             transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
             pipeline_barrier(vk, cb, compute, transfer, images=before)
@@ -192,7 +195,7 @@ class Image:
         self.single += new
         return self
 
-    def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> object:
+    def barrier(self, old: int, new: int, src_access: int, dst_access: int) -> Struct:
         """A VkImageMemoryBarrier over the whole image (record it with pipeline_barrier)."""
         return image_barrier(
             self.ctx.vk, self.image, self.subresource, old, new, src_access, dst_access
@@ -275,7 +278,7 @@ class DeviceBuffer:
         self.buffer = None
 
 
-def _levels(vk: object, base: int, count: int) -> object:
+def _levels(vk: Binding, base: int, count: int) -> Struct:
     """The colour subresource range of mip levels base .. base + count - 1."""
     return vk.VkImageSubresourceRange(
         aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT,
@@ -286,7 +289,7 @@ def _levels(vk: object, base: int, count: int) -> object:
     )
 
 
-def create_sampler(ctx: Context) -> object:
+def create_sampler(ctx: Context) -> Sampler:
     """Linear, trilinear-mipmapped, repeat addressing (SPEC §1), no anisotropy."""
     vk = ctx.vk
     s = vk.vkCreateSampler(
@@ -315,14 +318,14 @@ def create_sampler(ctx: Context) -> object:
 
 
 def image_barrier(
-    vk: object,
-    image: object,
-    subresource: object,
+    vk: Binding,
+    image: Handle,
+    subresource: Struct,
     old: int,
     new: int,
     src_access: int,
     dst_access: int,
-) -> object:
+) -> Struct:
     """A VkImageMemoryBarrier for a raw VkImage (ours or a swapchain's), no queue transfer."""
     return vk.VkImageMemoryBarrier(
         srcAccessMask=src_access,
@@ -337,7 +340,13 @@ def image_barrier(
 
 
 def pipeline_barrier(
-    vk: object, cb: object, src_stage: int, dst_stage: int, *, images: list = (), memory: list = ()
+    vk: Binding,
+    cb: CommandBuffer,
+    src_stage: int,
+    dst_stage: int,
+    *,
+    images: list[Struct] | tuple[()] = (),
+    memory: list[Struct] | tuple[()] = (),
 ) -> None:
     """Record vkCmdPipelineBarrier with image and/or global memory barriers."""
     images, memory = list(images), list(memory)
@@ -355,7 +364,9 @@ def pipeline_barrier(
     )
 
 
-def submit_once(ctx: Context, record: object, *, what: str = "upload") -> None:
+def submit_once(
+    ctx: Context, record: Callable[[CommandBuffer], None], *, what: str = "upload"
+) -> None:
     """Record a one-shot command buffer with record(cb), submit it and wait."""
     vk = ctx.vk
     cb = ctx.allocate_command_buffer(owned=False)
@@ -364,7 +375,7 @@ def submit_once(ctx: Context, record: object, *, what: str = "upload") -> None:
         vk.vkBeginCommandBuffer(
             cb, vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT)
         )
-        record(cb)  # type: ignore[operator]
+        record(cb)
         vk.vkEndCommandBuffer(cb)
         cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
         submit = vk.ffi.new("VkSubmitInfo[1]")
@@ -428,7 +439,7 @@ def upload_texture(ctx: Context, fmt: str, levels: list[np.ndarray]) -> Image:
         vk.VK_ACCESS_SHADER_READ_BIT,
     )
 
-    def record(cb: object) -> None:
+    def record(cb: CommandBuffer) -> None:
         pipeline_barrier(
             vk,
             cb,
