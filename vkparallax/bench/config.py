@@ -6,10 +6,14 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import TypeVar
 
 from ..errors import SceneError, UsageError
 from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
+
+T = TypeVar("T")
 
 VIEWS: dict[str, dict] = {
     "default": {},  # the scene flags' camera (--eye/--target/--fov, SPEC's by default)
@@ -164,7 +168,7 @@ def expand(cfg: SweepConfig) -> list[Point]:
 
 
 # -- parsing of the list flags (argparse types: errors become SPEC §4 one-liners) -----------
-def parse_list(text: str, flag: str, item: object) -> list:
+def parse_list(text: str, flag: str, item: Callable[[str], T]) -> list[T]:
     """Comma-separated values of `item(str)`; UsageError naming the flag on a bad one."""
     parts = [p.strip() for p in str(text).split(",") if p.strip()]
     if not parts:
@@ -172,7 +176,7 @@ def parse_list(text: str, flag: str, item: object) -> list:
     out = []
     for p in parts:
         try:
-            out.append(item(p))  # type: ignore[operator]
+            out.append(item(p))
         except (ValueError, ZeroDivisionError) as e:
             raise UsageError(f"bad value {flag} {text!r}: {e}") from None
     return list(dict.fromkeys(out))
@@ -194,16 +198,19 @@ def parse_steps(text: str) -> int:
     try:
         if "/" in t:
             num, den = t.split("/", 1)
-            s = check_field("step_size", float(num) / float(den))
+            s = float(num) / float(den)
         elif any(c in t for c in ".eE"):
-            s = check_field("step_size", float(t))
+            s = float(t)
         else:
-            return check_field("max_samples", int(t))  # type: ignore[return-value]
+            n = int(t)
+            check_field("max_samples", n)
+            return n
+        check_field("step_size", s)
     except SceneError:
         raise ValueError(
             f"{t!r}: expected a sample count 1..{SAMPLES_MAX} or a step 1/{SAMPLES_MAX}..1"
         ) from None
-    return max(1, math.ceil(1.0 / s - 1e-4))  # type: ignore[operator]
+    return max(1, math.ceil(1.0 / s - 1e-4))
 
 
 def parse_mode(text: str) -> int:

@@ -19,13 +19,19 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import UsageError
+from ..hits import Hits
 from ..scene import Scene, height_scale_of, resolve
 from ..textures import Material
 from .config import Point, SweepConfig
+
+if TYPE_CHECKING:
+    from ..render import Renderer
+    from .peer_gl import GLPeer
 
 PEER_EQUAL_PSNR = 45.0
 """Peer and Vulkan images at or above this PSNR (dB) count as equal image quality."""
@@ -77,6 +83,13 @@ class PointResult:
 
 def _stats_dicts(d: dict) -> dict:
     return {k: (asdict(v) if isinstance(v, Stats) else v) for k, v in d.items()}
+
+
+def median(stats: Stats | None) -> float:
+    """The median of a measured series (ValueError for one where nothing was measured)."""
+    if stats is None:
+        raise ValueError("no finite time was measured")
+    return stats.median
 
 
 def speedup(other: Stats | None, ours: Stats | None) -> float | None:
@@ -188,13 +201,13 @@ class Bench:
         cfg: SweepConfig,
         given: dict,
         materials: dict[str, Material],
-        renderer: object,
-        peer: object | None,
+        renderer: Renderer,
+        peer: GLPeer | None,
         peer_reason: str,
     ) -> None:
         self.cfg, self.given, self.materials = cfg, given, materials
         self.renderer, self.peer, self.peer_reason = renderer, peer, peer_reason
-        self._exact: dict[tuple, object] = {}
+        self._exact: dict[tuple, Hits] = {}
         self._bases: dict[int, Scene] = {}
         self._reference_methods: list[str] | None = None
         self._out: dict[tuple[str, int, int], np.ndarray] = {}
@@ -224,10 +237,10 @@ class Bench:
         r = self.renderer
         buf = self._buffer("vk", scene.width, scene.height)
         c0, t0 = cpu_ms(), time.perf_counter()
-        r.render(scene, material, out=buf)  # type: ignore[attr-defined]
+        r.render(scene, material, out=buf)
         wall = (time.perf_counter() - t0) * 1e3
         self.last_cpu_ms = cpu_ms() - c0
-        timing = r.last_timing  # type: ignore[attr-defined]
+        timing = r.last_timing
         self.last_dispatch_ms = timing.dispatch_ms
         return buf.copy(), wall, timing.gpu_ms
 
@@ -261,7 +274,7 @@ class Bench:
             self._reference_methods = list(reference.method_names())
         return self._reference_methods
 
-    def exact_hits(self, scene: Scene, material: Material) -> object:
+    def exact_hits(self, scene: Scene, material: Material) -> Hits:
         """The exact hits of SPEC §1 for `scene` (cached per series)."""
         from .. import reference
 
@@ -371,7 +384,7 @@ class Bench:
         from .. import reference
 
         qs = quality_scene(scene, self.cfg.quality_max_pixels)
-        hits = self.renderer.render_hits(qs, mat)  # type: ignore[attr-defined]
+        hits = self.renderer.render_hits(qs, mat)
         exact = self.exact_hits(qs, mat)
         m = reference.hit_metrics(hits, exact, mat, height_scale=height_scale_of(qs, mat)).as_dict()
         m["quality_size"] = f"{qs.width}x{qs.height}"

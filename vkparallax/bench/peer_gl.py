@@ -12,12 +12,16 @@ and a reason when it is missing or no context can be made, and the benchmark say
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..scene import Scene
 from ..textures import Material
 from . import peer_glsl
+
+if TYPE_CHECKING:
+    import moderngl
 
 _FORMATS = {"R8G8B8A8_UNORM": (4, "f1"), "R8_UNORM": (1, "f1"), "R16_UNORM": (1, "nu2")}
 """Vulkan format name -> (components, moderngl dtype): the same UNORM texel formats."""
@@ -26,7 +30,7 @@ _FORMATS = {"R8G8B8A8_UNORM": (4, "f1"), "R8_UNORM": (1, "f1"), "R16_UNORM": (1,
 class GLPeer:
     """A moderngl context, the peer program and per-(material, size) resources."""
 
-    def __init__(self, ctx: object) -> None:
+    def __init__(self, ctx: moderngl.Context) -> None:
         import moderngl
 
         self.mgl = moderngl
@@ -34,7 +38,7 @@ class GLPeer:
         self.renderer = ctx.info.get("GL_RENDERER", "?")
         self.version = ctx.info.get("GL_VERSION", "?")
         self.module_version = getattr(moderngl, "__version__", "?")
-        self._programs: dict[tuple[int, bool], tuple[object, object]] = {}
+        self._programs: dict[tuple[int, bool], tuple[moderngl.Program, moderngl.VertexArray]] = {}
         self.quad = ctx.buffer(peer_glsl.QUAD.tobytes())
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
         self.program(peer_glsl.F_PARALLAX | peer_glsl.F_BUMP)  # fail early if it cannot build
@@ -46,11 +50,13 @@ class GLPeer:
         except Exception:  # no timer queries: GPU time is reported as None
             self.query = None
         self._textures: dict[int, tuple[Material, dict, dict]] = {}
-        self._fbos: dict[tuple[int, int], tuple[object, np.ndarray]] = {}
+        self._fbos: dict[tuple[int, int], tuple[moderngl.Framebuffer, np.ndarray]] = {}
         self.last_gpu_ms: float | None = None
         self.last_wall_ms: float = 0.0
 
-    def program(self, flag_bits: int, shared_lod: bool = True) -> tuple[object, object]:
+    def program(
+        self, flag_bits: int, shared_lod: bool = True
+    ) -> tuple[moderngl.Program, moderngl.VertexArray]:
         """(program, vertex array) for one set of feature bits (and whether one LOD serves
         all three maps), compiled on first use."""
         entry = self._programs.get((flag_bits, shared_lod))
@@ -99,7 +105,7 @@ class GLPeer:
             entry = self._textures[id(material)] = (material, texs, sizes)
         return entry[1], entry[2]
 
-    def _target(self, w: int, h: int) -> tuple[object, np.ndarray]:
+    def _target(self, w: int, h: int) -> tuple[moderngl.Framebuffer, np.ndarray]:
         t = self._fbos.get((w, h))
         if t is None:
             # colour only: no depth buffer to clear (depth test is off)

@@ -9,7 +9,7 @@ from pathlib import Path
 from ..output import atomic_write
 from .config import step_label
 from .files import readable
-from .measure import PointResult
+from .measure import PointResult, median
 from .report import series_key
 
 
@@ -58,7 +58,7 @@ def write_plot(path: Path, results: list[PointResult], title: str = "") -> str:
         pts.sort(key=lambda r: r.point.samples)
         x = [1.0 / r.point.samples for r in pts]
         all_steps.update(r.point.samples for r in pts)
-        t = [r.vk_wall.median for r in pts]  # type: ignore[union-attr]
+        t = [median(r.vk_wall) for r in pts]
         lab = _label(key, multi)
         ax_t.plot(x, t, "o-", color=c, label=lab)
         peer = [
@@ -68,7 +68,7 @@ def write_plot(path: Path, results: list[PointResult], title: str = "") -> str:
             ax_t.plot(*zip(*peer, strict=True), "s--", color=c, alpha=0.5)
             has_peer = True
         q = [
-            (r.vk_wall.median, r.quality["uv_err_mean"], r.point.samples)  # type: ignore[union-attr]
+            (median(r.vk_wall), r.quality["uv_err_mean"], r.point.samples)
             for r in pts
             if r.quality and r.quality.get("uv_err_mean") is not None
         ]

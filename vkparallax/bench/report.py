@@ -7,7 +7,7 @@ import math
 import statistics
 
 from .config import Point, step_label
-from .measure import PEER_EQUAL_PSNR, PointResult, Stats
+from .measure import PEER_EQUAL_PSNR, PointResult, Stats, median
 from .targets import Target
 
 _COLUMNS = [
@@ -156,14 +156,14 @@ def halving_summary(results: list[PointResult]) -> list[str]:
             continue
         costs, errs = [], []
         for a, b in zip(pts, pts[1:], strict=False):
-            costs.append(b.vk_wall.median / a.vk_wall.median)  # type: ignore[union-attr]
+            costs.append(median(b.vk_wall) / median(a.vk_wall))
             ea = (a.quality or {}).get("uv_err_mean")
             eb = (b.quality or {}).get("uv_err_mean")
             if ea and eb is not None and ea > 0:
                 errs.append(eb / ea)
         mat, view, w, h, mode, method = key
         steps = " ".join(
-            f"{step_label(r.point.samples)}:{_ms(r.vk_wall.median)}ms"  # type: ignore[union-attr]
+            f"{step_label(r.point.samples)}:{_ms(median(r.vk_wall))}ms"
             + (
                 f"/{r.quality['uv_err_mean']:.2f}tx"
                 if r.quality and r.quality.get("uv_err_mean") is not None

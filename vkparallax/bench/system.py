@@ -8,6 +8,10 @@ import os
 import platform
 import sys
 from importlib import metadata
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..render import Renderer
 
 PERF_ENV = (
     "LP_NUM_THREADS",
@@ -68,10 +72,10 @@ def decode_driver_version(version: int, vendor_id: int) -> str:
     return f"{v >> 22}.{(v >> 12) & 0x3FF}.{v & 0xFFF}"
 
 
-def vulkan_device(renderer: object) -> dict:
+def vulkan_device(renderer: Renderer) -> dict:
     """Name, type, API and driver of the renderer's device (driverName/driverInfo from
     VkPhysicalDeviceDriverProperties where the device reports them)."""
-    ctx = renderer.ctx  # type: ignore[attr-defined]
+    ctx = renderer.ctx
     info = ctx.info
     out = {
         "name": info.name,

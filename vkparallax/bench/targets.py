@@ -15,7 +15,8 @@ import numpy as np
 
 from ..errors import UsageError
 from ..scene import Scene
-from .measure import PEER_EQUAL_PSNR, Bench, PointResult, Stats, speedup
+from ..textures import Material
+from .measure import PEER_EQUAL_PSNR, Bench, PointResult, Stats, median, speedup
 
 HOST_OVERHEAD_MS = 0.3
 POM_OVER_BUMP = 1.5
@@ -63,7 +64,7 @@ def loglog_exponent(x: list[float], y: list[float]) -> float | None:
 
 
 # -- targets 1-4: dedicated measurements -------------------------------------------------------
-def host_overhead(bench: Bench, material: object, frames: int) -> Target:
+def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
     """Wall - GPU per frame at 64x64, with where the host time goes."""
     r = bench.renderer
     scene = bench.base(material).replace(width=64, height=64)
@@ -74,11 +75,11 @@ def host_overhead(bench: Bench, material: object, frames: int) -> Target:
         _, w, g = bench.vk_frame(scene, material)
         walls.append(w)
         gpus.append(g)
-        inner.append(r.last_timing.wall_ms)  # type: ignore[attr-defined]
+        inner.append(r.last_timing.wall_ms)
     packs = []
     for _ in range(frames):
         t0 = time.perf_counter()
-        r.prepare(scene, material)  # type: ignore[attr-defined]
+        r.prepare(scene, material)
         packs.append((time.perf_counter() - t0) * 1e3)
     if any(g is None for g in gpus):
         return Target(
@@ -110,7 +111,7 @@ def host_overhead(bench: Bench, material: object, frames: int) -> Target:
     )
 
 
-def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[Target]:
+def full_hd_targets(bench: Bench, material: Material, size: tuple[int, int]) -> list[Target]:
     """POM (32 max samples) vs bump only, vs the GL peer (peer_targets), vs the numpy
     reference."""
     cfg = bench.cfg
@@ -166,7 +167,7 @@ def peer_cases(base: Scene, w: int, h: int) -> list[tuple[str, Scene]]:
     return out
 
 
-def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[Target]:
+def peer_targets(bench: Bench, material: Material, size: tuple[int, int]) -> list[Target]:
     """Vulkan vs the OpenGL peer in each of `peer_cases`: per case a warm-up, then `repeat`
     rounds of one Vulkan frame and one peer frame (the same readback into a preallocated
     array on both sides). PASS: wall-time ratio >= PEER_SPEEDUP and images >= PEER_EQUAL_PSNR
@@ -239,7 +240,7 @@ def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[
 
 
 def thread_scaling(
-    bench: Bench, material: object, size: tuple[int, int], threads: list[int]
+    bench: Bench, material: Material, size: tuple[int, int], threads: list[int]
 ) -> Target:
     """lavapipe's frame time (pom 8..32, SPEC's camera) per LP_NUM_THREADS: one Renderer per
     thread count (llvmpipe reads it when a device is made), frames interleaved across them.
@@ -304,7 +305,9 @@ def thread_scaling(
     )
 
 
-def _reference_target(bench: Bench, material: object, pom: Scene, label: str, goal: str) -> Target:
+def _reference_target(
+    bench: Bench, material: Material, pom: Scene, label: str, goal: str
+) -> Target:
     """The numpy reference on the target scene, each frame between two Vulkan frames."""
     from .. import reference
 
@@ -351,7 +354,7 @@ def _series(results: list[PointResult]) -> list[PointResult]:
     ]
 
 
-def pixel_scaling(bench: Bench, material: object, sizes: list[tuple[int, int]]) -> Target:
+def pixel_scaling(bench: Bench, material: Material, sizes: list[tuple[int, int]]) -> Target:
     """Frame time of the target scene (pom, 32 max samples, mode 3) at every size, frame by
     frame interleaved across sizes, and the exponent of a log-log fit over pixel count."""
     goal = f"frame time ~ pixels^k, k <= {PIXEL_EXPONENT_MAX}"
@@ -366,7 +369,7 @@ def pixel_scaling(bench: Bench, material: object, sizes: list[tuple[int, int]]) 
     for _ in range(bench.cfg.repeat):
         for sc, t in zip(scenes, times, strict=True):
             t.append(bench.vk_frame(sc, material)[1])
-    med = [Stats.of(t).median for t in times]  # type: ignore[union-attr]
+    med = [median(Stats.of(t)) for t in times]
     px = [w * h for w, h in sizes]
     k = loglog_exponent(px, med)
     per_mpx = ", ".join(
@@ -406,7 +409,7 @@ def steps_scaling(results: list[PointResult]) -> Target:
         (r for r in series if r.point.width * r.point.height == big), key=lambda r: r.point.samples
     )
     n = [r.point.samples for r in pts]
-    t = [r.vk_wall.median for r in pts]  # type: ignore[union-attr]
+    t = [median(r.vk_wall) for r in pts]
     k = loglog_exponent(n, t)
     if k is None:
         return Target("sub-linear in sample count", goal, "n/a: needs >= 2 --steps", None, None)
@@ -423,7 +426,7 @@ def steps_scaling(results: list[PointResult]) -> Target:
     ]
     march_k = None
     if flat:
-        base = flat[0].vk_wall.median  # type: ignore[union-attr]
+        base = median(flat[0].vk_wall)
         march_k = loglog_exponent(n, [x - base for x in t])
     extra = ""
     if march_k is not None:
@@ -440,7 +443,7 @@ def steps_scaling(results: list[PointResult]) -> Target:
 
 def measure_targets(
     bench: Bench,
-    material: object,
+    material: Material,
     size: tuple[int, int],
     results: list[PointResult],
     tick: Callable[[str], None] = lambda s: None,
