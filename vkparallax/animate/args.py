@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from ..flags import add_scene_arguments, finite_float, given_scene, integer, positive_int
 from .sink import Encoding
 from .timeline import Timeline
+
+if TYPE_CHECKING:
+    from ..textures.material import Material
 
 DEFAULT_PRESET = "orbit"
 
@@ -120,7 +124,7 @@ def encoding_of(args: argparse.Namespace) -> Encoding:
     return Encoding(args.crf, args.quality, args.encoder_preset)
 
 
-def build_timeline(args: argparse.Namespace, material: object) -> Timeline:
+def build_timeline(args: argparse.Namespace, material: Material) -> Timeline:
     """The clip the flags ask for, captions applied, every frame validated."""
     from ..scene import resolve
     from . import keyframe_timeline, load_keyframes, preset

@@ -8,6 +8,7 @@ import contextlib
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +16,10 @@ from ..errors import UsageError
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, Sink, make_sink
+
+if TYPE_CHECKING:
+    from ..render import Renderer
+    from ..textures.material import Material
 
 
 def plan(
@@ -54,12 +59,12 @@ class _Times:
 
 
 def _vulkan_frames(
-    timeline: Timeline, todo: list[int], material: object, renderer: object, times: _Times
+    timeline: Timeline, todo: list[int], material: Material, renderer: Renderer, times: _Times
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     scenes = [timeline[k] for k in todo]
-    with contextlib.closing(renderer.frames(scenes, material)) as frames:  # type: ignore[attr-defined]
+    with contextlib.closing(renderer.frames(scenes, material)) as frames:
         for k, rgba in zip(todo, frames, strict=True):
-            timing = renderer.last_timing  # type: ignore[attr-defined]
+            timing = renderer.last_timing
             ms = None if timing is None else (timing.gpu_ms if timing.gpu_ms else timing.wall_ms)
             if timing is not None:
                 times.add(timing.gpu_ms, timing.wall_ms)
@@ -67,7 +72,7 @@ def _vulkan_frames(
 
 
 def _reference_frames(
-    timeline: Timeline, todo: list[int], material: object, times: _Times
+    timeline: Timeline, todo: list[int], material: Material, times: _Times
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     from .. import reference
 
@@ -82,11 +87,11 @@ def _reference_frames(
 
 def animate(
     timeline: Timeline | TimelinePart,
-    material: object,
+    material: Material,
     output: str | Path,
     *,
     encoding: Encoding | None = None,
-    renderer: object | None = None,
+    renderer: Renderer | None = None,
     device: str = "auto",
     validate: bool | None = None,
     backend: str = "vulkan",

@@ -19,7 +19,7 @@ PNG_LEVEL = 1
 6 for ~25% larger files (measured on a 800x600 render: 37 vs 72 ms)."""
 
 
-class ApngSink(Sink):
+class ApngSink(Sink[Image.Image]):
     """Animated PNG through Pillow (exact). Pillow writes an APNG only once it has every frame,
     so they are held (as RGB) until the end: for short clips."""
 
@@ -33,10 +33,10 @@ class ApngSink(Sink):
     def description(self) -> str:
         return "APNG"
 
-    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> Image.Image:
         return Image.fromarray(np.ascontiguousarray(self.check_frame(rgba, index)[..., :3]), "RGB")
 
-    def run(self, items: Iterator[tuple[int, object]]) -> None:
+    def run(self, items: Iterator[tuple[int, Image.Image]]) -> None:
         frames = []
         for _, im in items:
             frames.append(im)
@@ -74,7 +74,7 @@ def frame_name(index: int, total: int, suffix: str = ".png") -> str:
     return f"frame_{index:0{frame_digits(total)}d}{suffix}"
 
 
-class FolderSink(Sink):
+class FolderSink(Sink[bytes]):
     """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist). With
     suffix ".npy", each frame is its RGBA array as numpy stores it, uncompressed: a batch
     clip's frames on their way to the parent's encoder (~1 ms a frame each way at 800x600,
@@ -125,7 +125,7 @@ class FolderSink(Sink):
                 continue
         return found
 
-    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> bytes:
         a = as_rgba(self.check_frame(rgba, index))
         buf = io.BytesIO()
         if self.suffix == ".npy":
@@ -136,7 +136,7 @@ class FolderSink(Sink):
             )
         return buf.getvalue()
 
-    def run(self, items: Iterator[tuple[int, object]]) -> None:
+    def run(self, items: Iterator[tuple[int, bytes]]) -> None:
         try:
             for index, data in items:
                 if not self.path.is_dir():

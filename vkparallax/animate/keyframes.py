@@ -185,12 +185,12 @@ def _suggest(key: str, options: tuple[str, ...]) -> str:
 
 
 def _interpolation(value: object, where: str) -> str:
-    if value not in INTERPOLATIONS:
+    if not isinstance(value, str) or value not in INTERPOLATIONS:
         raise UsageError(
             f"{where}: bad value interpolation {value!r}: expected one of "
             + ", ".join(INTERPOLATIONS)
         )
-    return value  # type: ignore[return-value]
+    return value
 
 
 def parse(data: object, source: str = "keyframes") -> Keyframes:

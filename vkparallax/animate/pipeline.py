@@ -19,14 +19,19 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sized
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import captions
 from .sink import NoFrames, Sink
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 _END, _ABORT = object(), object()
 
@@ -247,7 +252,7 @@ def run(
 
 
 def write(
-    path: object,
+    path: str | Path,
     frames: Iterable[np.ndarray],
     fps: float = 30.0,
     *,
@@ -273,7 +278,7 @@ def write(
     if a.ndim != 3:
         raise ValueError(f"animate.write: frame 0 has shape {a.shape}, expected (H, W, 3|4)")
     size = (a.shape[1], a.shape[0])
-    total = len(frames) if hasattr(frames, "__len__") else None  # type: ignore[arg-type]
+    total = len(frames) if isinstance(frames, Sized) else None
     sink = make_sink(path, size, fps, Encoding(crf, quality, encoder_preset), total=total)
 
     def numbered() -> Iterator[tuple[int, np.ndarray, None, None]]:
@@ -289,7 +294,7 @@ def write(
     return result.frames
 
 
-def progress_bar(total: int, *, quiet: bool = False, desc: str = "") -> object | None:
+def progress_bar(total: int, *, quiet: bool = False, desc: str = "") -> tqdm | None:
     """A tqdm bar (frames, frames/s, ETA) on stderr when it is a terminal and not `quiet`."""
     if quiet or not sys.stderr.isatty():
         return None

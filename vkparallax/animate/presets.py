@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from ..errors import UsageError
 from ..output import MODE_LABELS
-from ..scene import METHODS, Scene, Vec3, height_scale_of
+from ..scene import METHODS, MaterialDefaults, Scene, Vec3, height_scale_of
 from .timeline import Timeline, frame_count
 
 STEP_COUNTS = (2, 4, 8, 16, 32, 64, 128)
@@ -48,8 +48,8 @@ def orbit_eye(scene: Scene, angle: float) -> Vec3:
     if angle == 0:
         return scene.eye
     t = scene.target
-    rel = tuple(e - c for e, c in zip(scene.eye, t, strict=True))
-    r = rotate_y(rel, angle)  # type: ignore[arg-type]
+    e = scene.eye
+    r = rotate_y((e[0] - t[0], e[1] - t[1], e[2] - t[2]), angle)
     return (t[0] + r[0], t[1] + r[1], t[2] + r[2])
 
 
@@ -167,7 +167,7 @@ def preset(
     frames: int | None = None,
     duration: float | None = None,
     turns: float | None = None,
-    material: object | None = None,
+    material: MaterialDefaults | None = None,
 ) -> Timeline:
     """The Timeline of preset `name` over `base` (the flags' scene: `scene.resolve`), its
     captions the preset's own (`Timeline.with_captions` changes them). `material` gives the

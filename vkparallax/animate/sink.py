@@ -8,10 +8,14 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from ..errors import UsageError
+
+T = TypeVar("T")
+"""What a sink's `prepare` makes of a frame (encoded bytes, a PIL image, a video frame)."""
 
 
 @dataclass(frozen=True)
@@ -23,7 +27,7 @@ class Encoding:
     encoder_preset: str | None = None
 
 
-class Sink:
+class Sink(Generic[T]):
     """Base of the sinks: `path`, `kind`, `count` (frames stored), `description`."""
 
     kind = ""
@@ -35,10 +39,10 @@ class Sink:
     def description(self) -> str:
         return self.kind
 
-    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> T:
         raise NotImplementedError
 
-    def run(self, items: Iterator[tuple[int, object]]) -> None:
+    def run(self, items: Iterator[tuple[int, T]]) -> None:
         raise NotImplementedError
 
     def check_frame(self, rgba: np.ndarray, index: int) -> np.ndarray:

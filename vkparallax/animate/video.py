@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image
@@ -17,6 +18,11 @@ from PIL import Image
 from ..errors import VkParallaxError
 from ..output import atomic_write
 from .sink import Encoding, NoFrames, Sink, as_rgba
+
+if TYPE_CHECKING:
+    import av
+    import av.container
+    import av.video.stream
 
 CODECS = {"mp4": "libx264", "webm": "libvpx-vp9", "gif": "gif", "webp": "libwebp"}
 ENCODER_PRESETS = (
@@ -41,7 +47,7 @@ at the same crf (and no worse: a little higher PSNR); --encoder-preset medium fo
 files."""
 
 
-class VideoSink(Sink):
+class VideoSink(Sink["av.VideoFrame"]):
     """mp4 / webm / gif / webp through PyAV (FFmpeg in its wheel)."""
 
     def __init__(
@@ -86,7 +92,7 @@ class VideoSink(Sink):
             return round(t * 1000)
         return round(index * self.rate.denominator / self.rate.numerator / self.time_base)
 
-    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> av.VideoFrame:
         import av
 
         a = self.check_frame(rgba, index)
@@ -106,7 +112,7 @@ class VideoSink(Sink):
         frame.time_base = self.time_base
         return frame
 
-    def _stream(self, container: object) -> object:
+    def _stream(self, container: av.container.OutputContainer) -> av.video.stream.VideoStream:
         kind, w, h = self.kind, *self.size
         if kind == "mp4":
             opts = {"crf": str(self.crf), "preset": self.speed}
@@ -118,7 +124,7 @@ class VideoSink(Sink):
             opts = {"lossless": "1"} if q is None else {"lossless": "0", "quality": f"{q:g}"}
         else:
             opts = {}
-        s = container.add_stream(CODECS[kind], rate=self.rate, options=opts)  # type: ignore[attr-defined]
+        s = container.add_stream(CODECS[kind], rate=self.rate, options=opts)
         s.width, s.height = w, h
         s.pix_fmt = {"gif": "pal8", "webp": "bgra"}.get(kind, "yuv420p")
         s.codec_context.time_base = self.time_base
@@ -130,10 +136,10 @@ class VideoSink(Sink):
             cc.colorspace, cc.color_primaries, cc.color_trc, cc.color_range = 1, 1, 13, 1
         return s
 
-    def run(self, items: Iterator[tuple[int, object]]) -> None:
+    def run(self, items: Iterator[tuple[int, av.VideoFrame]]) -> None:
         atomic_write(self.path, lambda tmp: self._encode(tmp, items))
 
-    def _encode(self, tmp: Path, items: Iterator[tuple[int, object]]) -> None:
+    def _encode(self, tmp: Path, items: Iterator[tuple[int, av.VideoFrame]]) -> None:
         import av
 
         options = {"movflags": "+faststart"} if self.kind == "mp4" else {"loop": "0"}
@@ -146,9 +152,9 @@ class VideoSink(Sink):
         try:
             stream = self._stream(container)
             for _, frame in items:
-                if frame.pts <= self._last_pts:  # type: ignore[attr-defined]
-                    frame.pts = self._last_pts + 1  # type: ignore[attr-defined]
-                self._last_pts = frame.pts  # type: ignore[attr-defined]
+                if frame.pts <= self._last_pts:
+                    frame.pts = self._last_pts + 1
+                self._last_pts = frame.pts
                 container.mux(stream.encode(frame))
                 self.count += 1
             if self.count:
@@ -162,7 +168,7 @@ class VideoSink(Sink):
             raise NoFrames
 
 
-def _pal8_frame(a: np.ndarray) -> object:
+def _pal8_frame(a: np.ndarray) -> av.VideoFrame:
     """The frame in 256 colours of its own (Pillow's fast octree), as FFmpeg's pal8."""
     import av
 
