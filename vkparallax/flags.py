@@ -27,6 +27,7 @@ from .scene import (
     SPECULAR_MODELS,
     check_field,
 )
+from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
@@ -379,7 +380,7 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
-def material_from_args(args: argparse.Namespace) -> object:
+def material_from_args(args: argparse.Namespace) -> Material:
     """The Material named by --material or by --color/--normal/--height."""
     from . import textures
 

@@ -14,6 +14,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -182,7 +183,7 @@ def image_format(path: Path, flag: str = "--output") -> str:
     return fmt
 
 
-def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path], None]:
+def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path | BinaryIO], None]:
     """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names."""
     fmt = image_format(path)
     img = Image.fromarray(np.ascontiguousarray(rgba), "RGBA")

@@ -8,8 +8,12 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from .scene import METHODS, Scene
+
+if TYPE_CHECKING:
+    from .render import Renderer
 
 SIZES = ((32, 24), (48, 36), (64, 40))
 VARIANTS: tuple[dict, ...] = (
@@ -68,7 +72,7 @@ class SoakResult:
 def soak(
     frames: int,
     *,
-    renderer: object | None = None,
+    renderer: Renderer | None = None,
     materials: list[str] | None = None,
     every: int = 500,
     tick: Callable[[int, float], None] = lambda k, mb: None,

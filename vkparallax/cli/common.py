@@ -6,6 +6,7 @@ re-exports them and adds the device flags, which only commands that open a devic
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from ..flags import (
     NEGATIVE,
@@ -25,6 +26,9 @@ from ..flags import (
     vec3,
 )
 from ..vk.context import validation_requested
+
+if TYPE_CHECKING:
+    from ..textures.material import Material
 
 __all__ = [
     "NEGATIVE",
@@ -63,7 +67,7 @@ def add_device_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def material_choices(args: argparse.Namespace) -> tuple[list[str], int, object]:
+def material_choices(args: argparse.Namespace) -> tuple[list[str], int, Material]:
     """The materials a key can choose (view's Q/W/E..., serve's picker): the built-ins, then
     the material given by flags when it is not one of them; the index to start at and that
     material, loaded. (names, start, first)"""

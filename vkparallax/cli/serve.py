@@ -10,6 +10,7 @@ import os
 import re
 import signal
 import sys
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from .common import (
@@ -20,6 +21,10 @@ from .common import (
     number_in,
     positive_int,
 )
+
+if TYPE_CHECKING:
+    from ..serve import Catalog, ServeOptions
+    from ..textures.material import Material
 
 NAME = "serve"
 HELP = "the interactive lab in a browser: a web page rendered on this machine (no display)"
@@ -84,7 +89,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.epilog = "--size is the frame size the page starts with."
 
 
-def catalog_from_args(args: argparse.Namespace) -> object:
+def catalog_from_args(args: argparse.Namespace) -> Catalog:
     """The Catalog of materials a client may pick, from the material flags."""
     from .. import textures
     from ..serve import Catalog
@@ -114,7 +119,7 @@ def catalog_from_args(args: argparse.Namespace) -> object:
             flags[start] = f
             if args.height is not None and args.normal is None:
 
-                def derive(height_scale: float) -> object:  # normals follow the height scale
+                def derive(height_scale: float) -> Material:  # normals follow the height scale
                     return textures.material_from_files(
                         color=args.color,
                         height=args.height,
@@ -127,7 +132,7 @@ def catalog_from_args(args: argparse.Namespace) -> object:
     return Catalog(names, start, first, given_scene(args), flags, derive=derive)
 
 
-def options_from_args(args: argparse.Namespace) -> object:
+def options_from_args(args: argparse.Namespace) -> ServeOptions:
     """ServeOptions from the flags (the frame size checked against the server's cap)."""
     from ..serve import ServeOptions
     from ..serve.protocol import ProtocolError, check_pixels
@@ -162,11 +167,11 @@ def _say(text: str, err: bool = False) -> None:
     print(f"vkparallax serve: {text}", file=sys.stderr if err else sys.stdout, flush=True)
 
 
-async def _serve(options: object, catalog: object) -> int:
+async def _serve(options: ServeOptions, catalog: Catalog) -> int:
     """Listen until SIGINT/SIGTERM/SIGHUP; close every client and the device; 128 + signal."""
     from ..serve import Server
 
-    server = Server(options, catalog)  # type: ignore[arg-type]
+    server = Server(options, catalog)
     await server.start()
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()

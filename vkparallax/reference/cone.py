@@ -35,6 +35,7 @@ import numpy as np
 
 from ..heightfield import CONE_MAX, RING, SAFETY, cell_tops, max_pyramid
 from .march import MarchInput, MarchResult, register
+from .sampling import Sampler
 
 
 def _slopes(h: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -223,10 +224,10 @@ def march_cone(inp: MarchInput) -> MarchResult:
     return MarchResult(uv=inp.uv0 + f_all[:, None] * inp.offset_max, depth=f_all * inp.height_scale)
 
 
-_CACHE: dict[int, tuple[object, np.ndarray]] = {}
+_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def cone_map_cached(sampler: object) -> np.ndarray:
+def cone_map_cached(sampler: Sampler) -> np.ndarray:
     """cone_map of a Sampler's level 0, computed once per sampler's texel array."""
     key = id(sampler.level0)
     hit = _CACHE.get(key)

@@ -19,8 +19,12 @@ import ipaddress
 import secrets
 import socket
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from yarl import URL
+
+if TYPE_CHECKING:
+    from aiohttp import web
 
 LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost", "ip6-loopback"})
 TOKEN_BYTES = 16
@@ -44,9 +48,9 @@ class Access:
     token: str | None
     public: bool
 
-    def refuse(self, request: object, *, websocket: bool = False) -> str | None:
+    def refuse(self, request: web.Request, *, websocket: bool = False) -> str | None:
         """Why `request` (an aiohttp Request) is refused, or None to serve it."""
-        url = request.url  # type: ignore[attr-defined]
+        url = request.url
         if self.token is not None:
             given = url.query.get("token", "")
             if not hmac.compare_digest(given.encode(), self.token.encode()):
@@ -60,7 +64,7 @@ class Access:
                 "(open http://localhost:PORT/, or start it with --token)"
             )
         if websocket:
-            origin = request.headers.get("Origin")  # type: ignore[attr-defined]
+            origin = request.headers.get("Origin")
             if origin is not None and not _same_origin(origin, url):
                 return f"403: WebSocket from another site ({origin[:80]}) refused"
         return None

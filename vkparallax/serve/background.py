@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import asyncio
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Coroutine
+from typing import Any, TypeVar
 
 from .app import ServeOptions, Server
 from .catalog import Catalog
+
+T = TypeVar("T")
 
 
 class BackgroundServer:
@@ -30,15 +33,15 @@ class BackgroundServer:
     def url(self) -> str:
         return self.server.url if self.server else ""
 
-    def run(self, coro: object, timeout: float | None = 60) -> object:
+    def run(self, coro: Coroutine[Any, Any, T], timeout: float | None = 60) -> T:
         """Run a coroutine on the server's loop and return its result."""
-        fut = asyncio.run_coroutine_threadsafe(coro, self.loop)  # type: ignore[arg-type]
+        fut = asyncio.run_coroutine_threadsafe(coro, self.loop)
         return fut.result(timeout)
 
-    def call(self, fn: Callable[[], object], timeout: float | None = 10) -> object:
+    def call(self, fn: Callable[[], T], timeout: float | None = 10) -> T:
         """Run a plain function on the server's loop (to look at sessions safely)."""
 
-        async def wrap() -> object:
+        async def wrap() -> T:
             return fn()
 
         return self.run(wrap(), timeout)
@@ -52,7 +55,7 @@ class BackgroundServer:
             return server
 
         try:
-            self.server = self.run(start(), timeout=120)  # type: ignore[assignment]
+            self.server = self.run(start(), timeout=120)
         except BaseException:
             self._finish()
             raise

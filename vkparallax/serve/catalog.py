@@ -18,9 +18,13 @@ from __future__ import annotations
 import shlex
 from collections import OrderedDict
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from ..present.app import Materials
 from ..scene import Scene, command_flags, field_flags, height_scale_of, resolve
+
+if TYPE_CHECKING:
+    from ..textures.material import Material
 
 DERIVED_KEPT = 3
 """Rebuilt derived-normal materials kept (one per height scale, most recent)."""
@@ -35,11 +39,11 @@ class Catalog:
         self,
         names: list[str],
         start: int,
-        first: object,
+        first: Material,
         given: dict,
         flags: list[list[str]],
         *,
-        derive: Callable[[float], object] | None = None,
+        derive: Callable[[float], Material] | None = None,
     ) -> None:
         if len(flags) != len(names):
             raise ValueError("Catalog: one flag list per material")
@@ -47,7 +51,7 @@ class Catalog:
         self.names, self.start, self.flags = list(names), start, [list(f) for f in flags]
         self.given = dict(given)
         self._derive = derive
-        self._derived: OrderedDict[float, object] = OrderedDict()
+        self._derived: OrderedDict[float, Material] = OrderedDict()
         self.user = start if names[start] not in _builtins() else None
         self._bases: dict[int, Scene] = {}
 
@@ -68,13 +72,13 @@ class Catalog:
             s = self._bases[i] = self.materials.base_scene(i)
         return s
 
-    def material(self, i: int, scene: Scene) -> object:
+    def material(self, i: int, scene: Scene) -> Material:
         """The Material that frame `scene` of material i is rendered with."""
         m = self.materials[i]
         if i != self.user or self._derive is None:
             return m
         hs = height_scale_of(scene, m)
-        if hs == m.height_scale:  # type: ignore[attr-defined]
+        if hs == m.height_scale:
             return m
         d = self._derived.get(hs)
         if d is None:

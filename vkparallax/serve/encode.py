@@ -46,5 +46,5 @@ def render_png(rgba: np.ndarray) -> bytes:
     from ..output import image_writer
 
     buf = io.BytesIO()
-    image_writer(rgba, Path("x.png"))(buf)  # type: ignore[arg-type]
+    image_writer(rgba, Path("x.png"))(buf)
     return buf.getvalue()

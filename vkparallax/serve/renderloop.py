@@ -16,11 +16,17 @@ import concurrent.futures
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..scene import Scene
+
+if TYPE_CHECKING:
+    from ..render import Renderer
+    from ..textures.material import Material
 
 
 @dataclass(frozen=True)
@@ -30,7 +36,7 @@ class Job:
     scale is made there, off the event loop)."""
 
     scenes: tuple[Scene, ...]
-    material: object
+    material: Material | Callable[[], Material]
     grid: bool = False
 
 
@@ -103,7 +109,7 @@ class RenderLoop:
         """`submit` for the event loop: an awaitable of the Rendered frame."""
         return asyncio.wrap_future(self.submit(key, job))
 
-    def forget(self, session: object) -> None:
+    def forget(self, session: Hashable) -> None:
         """Cancel every waiting job of `session` (keys whose first item it is)."""
         with self._cond:
             for key in [k for k in self._jobs if k[0] == session]:
@@ -147,7 +153,7 @@ class RenderLoop:
             _, item = self._jobs.popitem(last=False)
             return item
 
-    def _loop(self, renderer: object) -> None:
+    def _loop(self, renderer: Renderer) -> None:
         while True:
             item = self._next()
             if item is None:
@@ -162,15 +168,15 @@ class RenderLoop:
             self.rendered += 1
 
     @staticmethod
-    def _draw(renderer: object, job: Job) -> Rendered:
+    def _draw(renderer: Renderer, job: Job) -> Rendered:
         from ..output import grid
 
         t0 = time.perf_counter()
         material = job.material() if callable(job.material) else job.material
         images, gpu = [], 0.0
         for scene in job.scenes:
-            images.append(renderer.render(scene, material))  # type: ignore[attr-defined]
-            g = renderer.last_timing.gpu_ms  # type: ignore[attr-defined]
+            images.append(renderer.render(scene, material))
+            g = renderer.last_timing.gpu_ms
             gpu = None if g is None or gpu is None else gpu + g
         rgba = grid(dict(enumerate(images))) if job.grid else images[0]
         return Rendered(rgba, gpu, (time.perf_counter() - t0) * 1e3)

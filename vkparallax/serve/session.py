@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import SceneError, VkParallaxError
 from ..present.controls import HEIGHT_MAX, KEY_HELP, MODE_NAMES, STEP_COUNTS, Controls
-from ..scene import METHODS
+from ..scene import METHODS, Scene
 from . import encode as enc
 from . import protocol
 from .catalog import Catalog
@@ -62,7 +62,7 @@ class _Last:
     render_ms: float
 
 
-def scene_json(scene: object) -> dict:
+def scene_json(scene: Scene) -> dict:
     """A Scene as JSON-ready fields (tuples become lists; None stays null)."""
     return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(scene).items()}
 
