@@ -64,7 +64,8 @@ def vec3(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three comma-separated numbers)")
-    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+    x, y, z = (finite_float(p) for p in parts)
+    return x, y, z
 
 
 def color3(text: str) -> tuple[float, float, float]:
@@ -72,7 +73,8 @@ def color3(text: str) -> tuple[float, float, float]:
     t = text.strip()
     if t.startswith("#") and len(t) == 7:
         try:
-            return tuple(int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))  # type: ignore[return-value]
+            r, g, b = (int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))
+            return r, g, b
         except ValueError:
             pass
         raise argparse.ArgumentTypeError(f"{text!r} is not #RRGGBB")
@@ -80,7 +82,7 @@ def color3(text: str) -> tuple[float, float, float]:
     scale = 255.0 if max(v) > 1 else 1.0
     if min(v) < 0 or max(v) > 255:
         raise argparse.ArgumentTypeError(f"{text!r}: components must be in 0..1 or 0..255")
-    return tuple(c / scale for c in v)  # type: ignore[return-value]
+    return v[0] / scale, v[1] / scale, v[2] / scale
 
 
 def size(text: str) -> tuple[int, int]:

@@ -14,6 +14,8 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -87,19 +89,19 @@ class Browser:
         self.driver.get(url)
         return self.wait_frame(lambda h: h["settled"], timeout)
 
-    def js(self, script: str, *args: object) -> object:
+    def js(self, script: str, *args: object) -> Any:  # what the script returns, as JSON
         return self.driver.execute_script(script, *args)
 
     def last(self) -> dict | None:
         """The header of the last frame the page drew (None before the first)."""
-        return self.js("return window.vkp ? window.vkp.last : null")  # type: ignore[return-value]
+        return self.js("return window.vkp ? window.vkp.last : null")
 
-    def wait_frame(self, pred: object, timeout: float = 60) -> dict:
+    def wait_frame(self, pred: Callable[[dict], bool], timeout: float = 60) -> dict:
         """Wait until the last drawn frame's header satisfies pred(header)."""
         deadline = time.monotonic() + timeout
         while True:
             h = self.last()
-            if h is not None and pred(h):  # type: ignore[operator]
+            if h is not None and pred(h):
                 return h
             if time.monotonic() > deadline:
                 errors = self.js("return window.vkp ? window.vkp.errors : null")
@@ -118,7 +120,7 @@ class Browser:
             return [c.width, c.height, btoa(s)];
             """
         )
-        w, h, data = b64  # type: ignore[misc]
+        w, h, data = b64
         return np.frombuffer(base64.b64decode(data), np.uint8).reshape(h, w, 4).copy()
 
     def download(self, timeout: float = 60) -> bytes:
@@ -138,4 +140,4 @@ class Browser:
             r.readAsDataURL(window.vkp.lastDownload);
             """
         )
-        return base64.b64decode(data)  # type: ignore[arg-type]
+        return base64.b64decode(data)

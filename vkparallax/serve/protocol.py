@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..errors import SceneError
@@ -95,7 +96,7 @@ def _bool(v: object) -> bool:
     return v
 
 
-def _number(limit: float) -> object:
+def _number(limit: float) -> Callable[[object], float]:
     def check(v: object) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ProtocolError("expected a finite number")
@@ -147,7 +148,7 @@ def _scene_fields(v: object) -> dict:
 
 
 _REQUIRED, _OPTIONAL = True, False
-SCHEMA: dict[str, dict[str, tuple[object, bool]]] = {
+SCHEMA: dict[str, dict[str, tuple[Callable[[object], object], bool]]] = {
     "key": {"key": (_key, _REQUIRED), "shift": (_bool, _OPTIONAL), "repeat": (_bool, _OPTIONAL)},
     "button": {
         "button": (_button, _REQUIRED),
@@ -213,7 +214,7 @@ def parse(text: str | bytes) -> Message:
                 raise ProtocolError(f"a {kind} message needs {name!r}")
             continue
         try:
-            fields[name] = check(data[name])  # type: ignore[operator]
+            fields[name] = check(data[name])
         except ProtocolError as e:
             raise ProtocolError(f"bad {name} in a {kind} message: {e}") from None
     return Message(kind, seq, fields)

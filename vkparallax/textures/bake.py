@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError, UsageError
 from .io import LoadedImage
@@ -104,7 +105,7 @@ def _check_kernel(kernel: str) -> None:
         raise UsageError(f"unknown kernel {kernel!r}: expected one of {', '.join(KERNELS)}")
 
 
-def _as_float(a: object) -> np.ndarray:
+def _as_float(a: ArrayLike) -> np.ndarray:
     a = np.asarray(a)
     return a if a.dtype.kind == "f" else a.astype(np.float64)
 
@@ -347,7 +348,7 @@ def detect_source(mode: str, img: LoadedImage | np.ndarray) -> tuple[str, str]:
     if mode in ("L", "LA"):
         return "height", "greyscale"
     if isinstance(img, np.ndarray):
-        img = LoadedImage(None, np.asarray(img, np.float32), mode, 16)  # type: ignore[arg-type]
+        img = LoadedImage(None, np.asarray(img, np.float32), mode, 16)
     px = image_map(img, slice(0, 3))
     total, near, up, ptp = px.height * px.width, 0, 0, 0.0
     below, above = -np.inf, np.inf  # largest deviation < T, smallest >= T

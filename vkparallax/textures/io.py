@@ -16,6 +16,7 @@ import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
@@ -54,7 +55,7 @@ class LoadedImage:
     uint16 when the file stored more than 8 bits per channel (bits = 16), or float32 in [0, 1]
     for a float file (bits = 16 too). UNORM: the value is data / top."""
 
-    path: Path
+    path: Path | None  # None: pixels made in memory, no file
     data: np.ndarray
     mode: str
     bits: int
@@ -122,7 +123,7 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
             raise InputError(f"cannot read {where}: broken or truncated {fmt} data ({e})") from None
 
 
-def _open(fp: object, fmt: str, where: str) -> Image.Image:
+def _open(fp: BinaryIO, fmt: str, where: str) -> Image.Image:
     try:
         with warnings.catch_warnings():
             # Pillow warns above MAX_IMAGE_PIXELS and refuses above twice that; the
@@ -147,11 +148,11 @@ def _open(fp: object, fmt: str, where: str) -> Image.Image:
         ) from None
 
 
-def _sniff(fp: object) -> str | None:
+def _sniff(fp: BinaryIO) -> str | None:
     """The format Pillow recognises the bytes as, if any (for the error message)."""
     try:
-        fp.seek(0)  # type: ignore[attr-defined]
-        with Image.open(fp) as im:  # type: ignore[arg-type]
+        fp.seek(0)
+        with Image.open(fp) as im:
             return im.format
     except Exception:
         return None
@@ -219,7 +220,7 @@ def _array(im: Image.Image, dtype: type | None = None) -> np.ndarray:
     return out
 
 
-def _decode(im: Image.Image, fp: object, fmt: str, path: Path) -> LoadedImage:
+def _decode(im: Image.Image, fp: BinaryIO, fmt: str, path: Path) -> LoadedImage:
     if fmt == "PNG":
         deep = _png16(im, fp)
         if deep is not None:
@@ -259,7 +260,7 @@ def _decode(im: Image.Image, fp: object, fmt: str, path: Path) -> LoadedImage:
 _PNG16 = {"RGBA;16B": ("RGBA", 4), "RGB;16B": ("RGB", 3), "LA;16B": ("LA", 2)}
 
 
-def _png16(im: Image.Image, fp: object) -> tuple[np.ndarray, str] | None:
+def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
     """16-bit RGB/RGBA/LA PNG at full precision (uint16), or None for any other PNG."""
     if len(im.tile) != 1 or im.tile[0].args not in _PNG16:
         return None
@@ -269,8 +270,8 @@ def _png16(im: Image.Image, fp: object) -> tuple[np.ndarray, str] | None:
     out = np.empty((h, w, channels), np.uint16)
 
     def decode(rawmode: str) -> Image.Image:
-        fp.seek(0)  # type: ignore[attr-defined]
-        again = Image.open(fp, formats=["PNG"])  # type: ignore[arg-type]
+        fp.seek(0)
+        again = Image.open(fp, formats=["PNG"])
         again.tile = [tile._replace(args=rawmode)]
         again.load()
         return again
