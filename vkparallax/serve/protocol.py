@@ -29,6 +29,7 @@ import math
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 from ..errors import SceneError
 from ..present.controls import MATERIAL_KEYS
@@ -168,7 +169,7 @@ SCHEMA: dict[str, dict[str, tuple[Callable[[object], object], bool]]] = {
 """type -> field -> (check, required)."""
 
 
-def _no_constants(name: str) -> object:
+def _no_constants(name: str) -> NoReturn:
     raise ProtocolError(f"{name} is not a number this server accepts")
 
 

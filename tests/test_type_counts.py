@@ -1,0 +1,86 @@
+"""The count of `object` annotations and `type: ignore` comments in the package may only go
+down. What remains is where `object` is the exact type (a value checked at run time: scene
+fields, JSON/TOML input; ignored arguments such as `*exc` of __exit__; callables whose result
+is ignored; the animate pipeline's sentinels) or an ignore a checker genuinely needs (the
+Python 3.10 tomllib fallback, argparse overrides, attributes added to a KeyboardInterrupt, an
+aiohttp private, the GL peer narrowed by its caller). docs/api.md lists them.
+vkparallax/batch/ is left out: it is being restructured on its own."""
+
+from __future__ import annotations
+
+import ast
+import io
+import tokenize
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parents[1] / "vkparallax"
+SKIP = ("batch",)
+MAX_OBJECT_ANNOTATIONS = 70
+MAX_TYPE_IGNORES = 10
+
+
+def _annotations(tree: ast.AST) -> list[ast.expr]:
+    out: list[ast.expr] = []
+    for n in ast.walk(tree):
+        if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef):
+            a = n.args
+            args = [*a.posonlyargs, *a.args, *a.kwonlyargs, a.vararg, a.kwarg]
+            out += [x.annotation for x in args if x is not None and x.annotation is not None]
+            if n.returns is not None:
+                out.append(n.returns)
+        elif isinstance(n, ast.AnnAssign):
+            out.append(n.annotation)
+    return out
+
+
+def _names_object(node: ast.expr) -> bool:
+    if isinstance(node, ast.Constant) and isinstance(node.value, str):  # "quoted" hints
+        node = ast.parse(node.value, mode="eval").body
+    return any(isinstance(x, ast.Name) and x.id == "object" for x in ast.walk(node))
+
+
+def object_annotations(source: str, where: str = "<source>") -> list[str]:
+    """'where:line' of every annotation that names `object` (also inside list[...] etc.)."""
+    return [f"{where}:{a.lineno}" for a in _annotations(ast.parse(source)) if _names_object(a)]
+
+
+def type_ignores(source: str, where: str = "<source>") -> list[str]:
+    toks = tokenize.generate_tokens(io.StringIO(source).readline)
+    return [
+        f"{where}:{t.start[0]}"
+        for t in toks
+        if t.type == tokenize.COMMENT and "type: ignore" in t.string
+    ]
+
+
+def _sources() -> list[tuple[str, str]]:
+    out = []
+    for p in sorted(PKG.rglob("*.py")):
+        rel = p.relative_to(PKG)
+        if rel.parts[0] in SKIP or "__pycache__" in rel.parts:
+            continue
+        out.append((str(rel), p.read_text()))
+    return out
+
+
+def test_object_annotations_do_not_creep_back():
+    found = [x for rel, src in _sources() for x in object_annotations(src, rel)]
+    assert len(found) <= MAX_OBJECT_ANNOTATIONS, "\n".join(found)
+
+
+def test_type_ignores_do_not_creep_back():
+    found = [x for rel, src in _sources() for x in type_ignores(src, rel)]
+    assert len(found) <= MAX_TYPE_IGNORES, "\n".join(found)
+
+
+def test_the_counters_see_every_form():
+    src = """
+def f(a: object, *rest: object, b: list[object] = [], c: "dict[str, object]" = {}) -> object:
+    x: tuple[int, object] = (1, 2)  # type: ignore[assignment]
+    y: int = 3
+    return x  # a comment naming object and type checkers is not counted
+def g(v: int) -> int:  # type: ignore
+    return v
+"""
+    assert object_annotations(src) == [f"<source>:{n}" for n in (2, 2, 2, 2, 2, 3)]
+    assert type_ignores(src) == ["<source>:3", "<source>:6"]
