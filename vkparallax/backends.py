@@ -17,6 +17,8 @@ from .hits import Hits
 from .scene import Scene
 from .textures.material import Material
 
+__all__ = ["BACKENDS", "Backend", "BackendT", "image_of", "open_backend", "render_scenes"]
+
 BACKENDS = ("vulkan", "reference")
 
 BackendT = TypeVar("BackendT", bound="Backend")
