@@ -1,8 +1,6 @@
 """The two renderers behind one call: `vulkan` (the compute shader, vkparallax.render) and
-`reference` (the independent numpy renderer of spec §1-3, vkparallax.reference). Commands pick
-one with --backend; the GPU path itself never imports the reference. `Backend` is what both
-renderers offer (`render.Renderer`, `reference.ReferenceRenderer`), declared so callers that
-take either (bench, batch workers) are typed against it rather than `object`."""
+`reference` (the independent numpy renderer of SPEC.md, vkparallax.reference). Commands pick
+one with --backend; the GPU path itself never imports the reference."""
 
 from __future__ import annotations
 
@@ -24,6 +22,8 @@ BACKENDS = ("vulkan", "reference")
 BackendT = TypeVar("BackendT", bound="Backend")
 
 
+# What both renderers offer (`render.Renderer`, `reference.ReferenceRenderer`), declared so
+# callers that take either are typed against it (docs/api.md).
 @runtime_checkable
 class Backend(Protocol):
     """A renderer of scenes: the Vulkan `Renderer` or the numpy `ReferenceRenderer`.
