@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import typing
 
+import numpy as np
 import pytest
 
 from vkparallax import Scene, reference, textures
@@ -93,13 +94,14 @@ def test_open_backend_gives_either_renderer():
         assert isinstance(r, ReferenceRenderer)
 
 
-def test_reference_renderer_renders_like_reference_render(materials):
-    mat = materials["bricks"] if isinstance(materials, dict) else textures.load_material("bricks")
+def test_reference_renderer_renders_like_reference_render():
+    mat = textures.load_material("bricks")
     scene = Scene(width=24, height=16)
     want = reference.render(scene, mat).image
     with ReferenceRenderer() as r:
-        out = r.render(scene, mat, out=want.copy() * 0)
-        assert (out == want).all()
+        buf = np.zeros_like(want)
+        assert r.render(scene, mat, out=buf) is buf
+        assert (buf == want).all()
         assert (r.render(scene, mat) == want).all()
         assert (r.render_hits(scene, mat).image == want).all()
     [img] = render_scenes([scene], mat, backend="reference")
@@ -209,3 +211,22 @@ def test_prepared_frame_exposes_what_presenters_use(renderer):
     assert frame.image is frame.image
     assert isinstance(frame.fill, bool)
     assert isinstance(frame.image, Image)
+
+
+def test_reference_renderer_refuses_a_wrong_out_array():
+    from vkparallax.errors import UsageError
+
+    with pytest.raises(UsageError, match="C-contiguous"):
+        ReferenceRenderer().render(
+            Scene(width=8, height=4),
+            textures.load_material("bricks"),
+            out=np.zeros((4, 8, 3), np.uint8),
+        )
+
+
+def test_median_of_a_series_with_nothing_measured_says_so():
+    from vkparallax.bench.measure import Stats, median
+
+    assert median(Stats.of([3.0, 1.0, 2.0])) == 2.0
+    with pytest.raises(ValueError, match="no finite time"):
+        median(Stats.of([None, float("nan")]))
