@@ -1,4 +1,4 @@
-// Where pixel rays meet the quad's plane y = 0 (SPEC §1), as a homography: for the pixel-space
+// Where pixel rays meet the quad's plane y = 0 (spec §1), as a homography: for the pixel-space
 // point (x, y) (pixel centre = (i + 0.5, j + 0.5)), q = (hom_u, hom_v, hom_w) . (x, y, 1) and
 // uv = q.xy / q.z, where q.z is proportional to -dir.y (> 0: the ray goes down to the plane).
 // The host builds the rows from the camera (vkparallax/camera.py: homography). Cheaper than

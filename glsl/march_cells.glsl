@@ -1,7 +1,7 @@
 // The height field as bilinear cells, for the methods that never skip a hit (cone, exact).
 // In texel-centre coordinates p = uv * size - 0.5 cell (i, j) spans [i, i+1] x [j, j+1]; the
 // height there is the bilinear patch of its four corner texels (level 0: the field the exact
-// hit of SPEC §1 is defined on), and never exceeds their maximum, the cell's `top`.
+// hit of spec §1 is defined on), and never exceeds their maximum, the cell's `top`.
 // Built once per height map (vkparallax/render/fields.py): cells[j * W + i] =
 //   x: h00 | h10 << 16, y: h01 | h11 << 16 (16-bit UNORM corners, h10 = texel (i+1, j)),
 //   z: the cone ratio (float bits; glsl/cone.comp), w: top (float bits).

@@ -1,4 +1,4 @@
-// The exact hit of SPEC §1 on the GPU: a maximum-mipmap (quadtree) traversal of the height
+// The exact hit of spec §1 on the GPU: a maximum-mipmap (quadtree) traversal of the height
 // field (Tevs, Ihrke & Seidel 2008), ending in the exact bilinear cell test. A node whose max
 // the ray passes above (its height at the node's exit, the lowest point it has there, is above
 // the node's max) is skipped whole and the walk goes up a level; otherwise it skips to where

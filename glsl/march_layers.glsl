@@ -1,4 +1,4 @@
-// The linear layer search that relief and secant share with pom (SPEC §3): n equal steps
+// The linear layer search that relief and secant share with pom (spec §3): n equal steps
 // from ray height 1 down. Brackets the first hit between the last layer outside (lo, where
 // g = h - r < 0) and the first inside (hi, g >= 0). Returns false when no refinement is
 // needed: then f is the answer (0: the plane point is inside; 1: no layer hit).

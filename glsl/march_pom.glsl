@@ -1,4 +1,4 @@
-// The seed's / Zink's parallax occlusion mapping (SPEC §3): march from ray height 1 down in
+// The seed's / Zink's parallax occlusion mapping (spec §3): march from ray height 1 down in
 // n equal steps; at the first sample whose height >= the ray height, intersect the last two
 // samples linearly. Returns the depth fraction f in [0, 1] (depth = f * height_scale).
 float march_pom(vec2 uv0, vec2 offset_max, int n, float lod) {

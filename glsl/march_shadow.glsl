@@ -2,12 +2,12 @@
 // relief-mapping shadows; soft as in Tatarchuk's POM sample). The light ray leaves the hit at
 // height h0 and climbs to the polygon (height 1) while its uv moves by l.xy / l.z *
 // height_scale per unit of height; m samples, m = ceil(n * (1 - h0)) with n the sample count
-// of SPEC §3 taken at the light's angle (a steep light needs few, a grazing one many).
+// of spec §3 taken at the light's angle (a steep light needs few, a grazing one many).
 //   hard: visibility 0 if any sample's height exceeds the ray's by more than SHADOW_BIAS;
 //   soft: 1 - clamp(softening * max_i (h_i - r_i) * (1 - t_i)), t_i the height climbed so
 //         far: an occluder close to the point casts a sharp shadow, a distant one a soft
 //         penumbra (Tatarchuk's weights, which fall linearly along the light ray).
-// Returns the visibility in [0, 1]; it scales diffuse and specular only (SPEC §2).
+// Returns the visibility in [0, 1]; it scales diffuse and specular only (spec §2).
 const float SHADOW_BIAS = 1.0 / 255.0;  // one 8-bit height step: no self-shadow acne
 
 float shadow_visibility(vec2 uv, float h0, vec3 l, int n, float lod, bool soft) {

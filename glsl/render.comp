@@ -39,7 +39,7 @@ layout(std430, set = 0, binding = 12) readonly buffer Band {
     uint band_pad;
 };
 
-// SPEC §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
+// spec §3's sample count for a ray at cos_angle to the normal that shifts uv by `offset`
 // over the full depth: n = ceil(1 / step_size) with a fixed step; else, with --samples-from
 // footprint, one sample per pixel its path covers on screen (its length in height-map texels
 // over the pixel's footprint, 2^lod texels), else the view-angle rule mix(max, min, cos);

@@ -1,4 +1,4 @@
-// Ambient + diffuse + specular of SPEC §2, in tangent space. `vis` is the light's visibility
+// Ambient + diffuse + specular of spec §2, in tangent space. `vis` is the light's visibility
 // from the self-shadowing march (1 without --shadows): it darkens diffuse and specular only.
 vec3 shade(vec3 albedo, vec3 ns, vec3 l, vec3 e, float vis) {
     float nl = dot(ns, l);

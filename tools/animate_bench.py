@@ -1,6 +1,6 @@
 """Animate throughput: frames/s of `vkparallax animate` (render + readback + encode, frames in
 flight) against the render-only loop on the same scene, side by side in one run
-(BENCHMARKS.md, "Animate throughput"; issue #12's target: animate >= 0.9x render-only).
+(BENCHMARKS.md, "Animate throughput"; the target: animate >= 0.9x render-only).
 
 Per size, one Renderer and one clip: the orbit preset (every frame a new camera, so nothing
 is cached between frames), `--frames N` frames, captions off unless --caption auto. After a

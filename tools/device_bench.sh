@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The device run of issue #10 (BENCHMARKS.md, "NVIDIA GPU" and "lavapipe on 16 cores"):
+# The device run (BENCHMARKS.md, "NVIDIA GPU" and "lavapipe on 16 cores"):
 #
 #   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
 #   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
@@ -10,7 +10,7 @@
 #
 # `run` does, each step skipped with a note when its driver is missing:
 #   1. NVIDIA Vulkan + the GL peer through NVIDIA's EGL: the peer cases (mode 2, pom 8..32 and
-#      8..128 at SPEC's and the grazing camera, 1920x1080) with wall, CPU and GPU times; the
+#      8..128 at the default and the grazing camera, 1920x1080) with wall, CPU and GPU times; the
 #      GPU split per frame: `gpu` = the whole command buffer (background fill, list making,
 #      dispatch), `dispatch` = the march dispatch alone (its own timestamps; the figure to
 #      report), GL draw from timer queries;

@@ -46,7 +46,7 @@ SAMPLES = (8, 16, 32, 64, 128, 256)
 
 
 def points(quick: bool) -> list[tuple[str, dict]]:
-    """(method, scene changes) of every point; the SPEC default quality is max 32, refine 5."""
+    """(method, scene changes) of every point; the default quality is max 32, refine 5."""
     out: list[tuple[str, dict]] = [("bump", {"mode": 2})]  # no march: the floor of every time
     samples = SAMPLES[:5] if quick else SAMPLES
     for n in samples:
@@ -184,7 +184,7 @@ def goal(results: list[dict]) -> list[dict]:
 
 def markdown(doc: dict) -> str:
     """The tables of BENCHMARKS.md's "Methods frontier" section: the 1/4 goal per group, and
-    every method at SPEC's default quality (8..32 samples, 5 refine steps)."""
+    every method at the spec's default quality (8..32 samples, 5 refine steps)."""
     rows = doc["results"]
     groups = sorted({(r["material"], r["view"]) for r in rows}, key=lambda g: (g[1], g[0]))
 
@@ -223,7 +223,7 @@ def markdown(doc: dict) -> str:
         )  # fmt: skip
     out += [
         "",
-        "At SPEC's default quality (8..32 samples, 5 refine steps): CPU ms / mean uv error "
+        "At the spec's default quality (8..32 samples, 5 refine steps): CPU ms / mean uv error "
         "in texels / share of pixels that skipped a wall.",
         "",
         "| material, view | bump only | offset | steep | pom (default) | relief | secant | "

@@ -1,4 +1,4 @@
-"""Break the shader on purpose and show that the checks notice (issue 3's "done when").
+"""Break the shader on purpose and show that the checks notice (the mutation check).
 
 For each mutant: copy glsl/, apply one textual change, compile it to SPIR-V in a temporary
 folder, then run the Vulkan-vs-reference tests and the property tests against it

@@ -1,8 +1,8 @@
 """CPU ms per frame against the OpenGL peer, with and without the LOD-band dispatches, side by
-side in one run (issue #10; docs/performance.md §4, BENCHMARKS.md "vs the OpenGL peer").
+side in one run (docs/performance.md §4, BENCHMARKS.md "vs the OpenGL peer").
 
 Per case (the six of `vkparallax bench`'s peer targets: mode 2, pom 8..32 and pom 8..128, at
-SPEC's camera and at the grazing eye 0,0.35,2.2): a warm-up, then `--repeat` rounds of one
+the default camera and at the grazing eye 0,0.35,2.2): a warm-up, then `--repeat` rounds of one
 frame each of Vulkan with bands, Vulkan without (`split_bands = False`: the magnified
 dispatch and the general one, the renderer before the bands) and the GL peer, interleaved so
 that a load change on a shared machine hits all three alike. Figures are medians of the CPU

@@ -1,5 +1,5 @@
 """The two renderers behind one call: `vulkan` (the compute shader, vkparallax.render) and
-`reference` (the independent numpy renderer of SPEC.md, vkparallax.reference). Commands pick
+`reference` (the independent numpy renderer of docs/spec.md, vkparallax.reference). Commands pick
 one with --backend; the GPU path itself never imports the reference."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Camera maths of SPEC §1, shared by the Vulkan renderer, the numpy reference and the GL peer
+"""Camera maths of spec §1, shared by the Vulkan renderer, the numpy reference and the GL peer
 (so they cannot disagree on where a pixel looks): the pinhole basis, the light direction, the
 pixel rays, and the pixel -> plane homography the compute shader evaluates."""
 
@@ -16,7 +16,7 @@ from .scene import Scene
 
 @dataclass(frozen=True)
 class Camera:
-    """Pinhole camera of SPEC §1: world-space basis and the image-plane scale."""
+    """Pinhole camera of spec §1: world-space basis and the image-plane scale."""
 
     eye: np.ndarray  # (3,)
     forward: np.ndarray
@@ -37,7 +37,7 @@ def camera(scene: Scene) -> Camera:
     f /= np.linalg.norm(f)
     r = np.cross(f, [0.0, 1.0, 0.0])
     if np.linalg.norm(r) < 1e-6:
-        # Looking straight up or down: SPEC's up (0,1,0) is degenerate; use -Z as up instead,
+        # Looking straight up or down: the up (0,1,0) of spec §1.5 fails; use -Z as up instead,
         # so that image rows still run toward +z (texture v) as from the default camera.
         r = np.cross(f, [0.0, 0.0, -1.0])
     r /= np.linalg.norm(r)
@@ -46,7 +46,7 @@ def camera(scene: Scene) -> Camera:
 
 
 def light_dir(scene: Scene) -> np.ndarray:
-    """World direction toward the light, normalised (SPEC §1)."""
+    """World direction toward the light, normalised (spec §1)."""
     v = np.asarray(scene.light, dtype=np.float64)
     n = np.linalg.norm(v)
     if n < 1e-12:
@@ -55,7 +55,7 @@ def light_dir(scene: Scene) -> np.ndarray:
 
 
 def pixel_rays(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-    """Origins (3,) and unit directions (H, W, 3) of every pixel's ray, SPEC §1."""
+    """Origins (3,) and unit directions (H, W, 3) of every pixel's ray, spec §1."""
     cam = camera(scene)
     w, h = scene.width, scene.height
     x = (2 * (np.arange(w) + 0.5) / w - 1) * cam.aspect * cam.tan_half_fov
@@ -73,7 +73,7 @@ def homography(scene: Scene) -> np.ndarray:
     cam = camera(scene)
     t, a = cam.tan_half_fov, cam.aspect
     w, h = scene.width, scene.height
-    # dir(x, y) = d0 + x * dx + y * dy (unnormalised), SPEC §1's image-plane point
+    # dir(x, y) = d0 + x * dx + y * dy (unnormalised), spec §1's image-plane point
     dx = cam.right * (2 * a * t / w)
     dy = -cam.up * (2 * t / h)
     d0 = cam.forward - a * t * cam.right + t * cam.up

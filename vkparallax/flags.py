@@ -1,11 +1,11 @@
-"""The scene flags of SPEC §1-4 as one table, and the argparse pieces that read them: shared by
+"""The scene flags of spec §1-4 as one table, and the argparse pieces that read them: shared by
 every subcommand that draws a scene (render, view, bench, animate, batch, serve) and by batch
 job files, whose jobs are `render` flags parsed with this same table -- so names, defaults
 and checks cannot drift between them. A low module (no import of vkparallax.cli): the CLI's
 cli/common re-exports it.
 
 Every scene flag defaults to None ("not given"); `given_scene(args)` collects the values the
-user gave and `vkparallax.scene.resolve` merges them over the material's defaults and SPEC's,
+user gave and `vkparallax.scene.resolve` merges them over the material's defaults and the spec's,
 so a given value wins even when it equals a default. Range checks are the Scene's own."""
 
 from __future__ import annotations
@@ -164,10 +164,10 @@ class SceneFlag:
 
 
 _CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
-    "scene (SPEC §1)",
+    "scene (spec §1)",
     "material and textures",
-    "modes and shading (SPEC §2)",
-    "marching (SPEC §3)",
+    "modes and shading (spec §2)",
+    "marching (spec §3)",
     "self-shadowing",
 )
 
@@ -216,10 +216,10 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "method",
         _MARCH,
-        "marching method (docs/methods.md): pom (SPEC's default), offset (one tap, offset "
+        "marching method (docs/methods.md): pom (the spec's default), offset (one tap, offset "
         "limiting), steep (layers, no refinement), relief (layers + binary refinement), "
         "secant (layers + secant refinement), cone (cone stepping, never skips a hit), "
-        "exact (max-mip traversal: the exact hit of SPEC §1)",
+        "exact (max-mip traversal: the exact hit of spec §1)",
         choices=METHODS,
     ),
     SceneFlag("min_samples", _MARCH, "samples when looking straight down", integer, "N"),
@@ -241,7 +241,7 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "samples_from",
         _MARCH,
-        "sample count from the view angle (SPEC §3) or from the screen-space footprint (one "
+        "sample count from the view angle (spec §3) or from the screen-space footprint (one "
         "sample per pixel the ray's path covers, within --min/--max-samples)",
         choices=SAMPLES_FROM,
     ),
@@ -279,7 +279,7 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
 
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
-    """The scene flags of SPEC §1-3 (defaults None: not given) plus material selection."""
+    """The scene flags of spec §1-3 (defaults None: not given) plus material selection."""
     groups: dict[str, argparse._ArgumentGroup] = {}
 
     def group(name: str) -> argparse._ArgumentGroup:
@@ -353,7 +353,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("vulkan", "reference"),
         default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md",
+        help="vulkan: the compute shader; reference: the numpy renderer of docs/spec.md",
     )
     p.add_argument(
         "--depth-out",

@@ -1,5 +1,5 @@
-"""The scene of SPEC.md §1-3 as one frozen dataclass that validates itself, and the one merge
-of values every command uses: a value the user gave > the material's default > SPEC's default.
+"""The scene of spec §1-3 as one frozen dataclass that validates itself, and the one merge
+of values every command uses: a value the user gave > the material's default > the spec's default.
 
 A Scene can only exist with valid values: `Scene(...)` and `scene.replace(...)` raise
 `SceneError` (one line naming the field and what it accepts) for anything out of range, of
@@ -20,7 +20,7 @@ MODES = {0: (False, False), 1: (False, True), 2: (True, False), 3: (True, True)}
 """mode -> (bump, parallax), the seed's table."""
 
 METHODS = ("pom", "offset", "steep", "relief", "secant", "cone", "exact")
-"""Marching methods the Vulkan shader implements (docs/methods.md); `pom` is SPEC's default."""
+"""Marching methods the Vulkan shader implements (docs/methods.md); `pom` is the spec's default."""
 
 SPECULAR_MODELS = ("blinn", "phong")
 SHADING_NORMALS = ("bumped", "surface")
@@ -36,7 +36,7 @@ SAMPLES_MAX = 4096
 
 @dataclass(frozen=True)
 class Scene:
-    """Everything that decides a frame except the textures. Defaults are SPEC.md's.
+    """Everything that decides a frame except the textures. Defaults are those of spec §1-3.
 
     height_scale None means the material's (`resolve` fills it in)."""
 
@@ -103,7 +103,7 @@ class Scene:
 
 FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(Scene))
 DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
-"""SPEC's default of every field."""
+"""The spec's default of every field."""
 
 
 # -- validation: one rule per field -----------------------------------------------------------
@@ -243,7 +243,7 @@ def check_field(name: str, value: object) -> object:
 # -- the merge -----------------------------------------------------------------------------------
 def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
     """The scene a command renders: each field is the value the user gave, else the
-    material's default (its manifest's [defaults], and its height scale), else SPEC's.
+    material's default (its manifest's [defaults], and its height scale), else the spec's.
 
     A given value always wins, even when it equals a default. `material` is a
     textures.Material or anything with `defaults` (dict) and `height_scale`."""
@@ -284,7 +284,7 @@ def field_flags(name: str, value: object) -> list[str]:
 
 
 def command_flags(scene: Scene, base: Scene | None = None) -> list[str]:
-    """The command-line flags that turn `base` (default: SPEC's scene) into `scene`, as a
+    """The command-line flags that turn `base` (default: the spec's scene) into `scene`, as a
     user would type them (`vkparallax render` accepts every one of them)."""
     base = base or Scene()
     out: list[str] = []

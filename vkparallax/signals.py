@@ -1,4 +1,4 @@
-"""Stopping cleanly on a signal (SPEC §4): SIGINT, SIGTERM and SIGHUP -- what Ctrl-C,
+"""Stopping cleanly on a signal (spec §4.5): SIGINT, SIGTERM and SIGHUP -- what Ctrl-C,
 `timeout`, `kill`, systemd and `docker stop` send -- all become a KeyboardInterrupt in the main
 thread, so every command's existing clean-up runs (temp files removed, bench points and
 animate frames kept), and the exit code says which signal it was: 128 + its number (130, 143,

@@ -103,7 +103,7 @@ def add_backend_argument(p: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("vulkan", "reference"),
         default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md (slow)",
+        help="vulkan: the compute shader; reference: the numpy renderer of docs/spec.md (slow)",
     )
 
 

@@ -126,7 +126,7 @@ class VideoSink(Sink):
             s.time_base = self.time_base
         if kind in ("mp4", "webm"):
             cc = s.codec_context
-            # sRGB pixels (SPEC: 8-bit, no gamma curve applied) in BT.709 YUV, limited range
+            # sRGB pixels (spec §2.3: 8-bit, no gamma curve applied) in BT.709 YUV, limited range
             cc.colorspace, cc.color_primaries, cc.color_trc, cc.color_range = 1, 1, 13, 1
         return s
 

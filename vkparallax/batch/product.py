@@ -110,7 +110,7 @@ def _check_axis(axis: str, values: list, where: str) -> list:
 
 
 def _base_labels(argv: list[str], where: str) -> dict[str, str]:
-    """Labels of what a product does not vary: the value its flags give, else SPEC's."""
+    """Labels of what a product does not vary: the value its flags give, else the spec's."""
     try:
         a = parse(argv)
     except JobError as e:

@@ -12,17 +12,17 @@ from ..errors import SceneError, UsageError
 from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
 
 VIEWS: dict[str, dict] = {
-    "default": {},  # the scene flags' camera (--eye/--target/--fov, SPEC's by default)
+    "default": {},  # the scene flags' camera (--eye/--target/--fov, spec §1.5 by default)
     "down": {"eye": (0.0, 1.3, 0.0), "target": (0.0, 0.0, 0.0), "fov": 45.0},
     "grazing": {"eye": (0.0, 0.25, 1.3), "target": (0.0, 0.0, -0.4), "fov": 30.0},
 }
 """Camera presets. 'down' looks straight down (about 20 degrees from the normal on average,
 the quad fills the image); 'grazing' skims the surface (about 75 degrees, ~57% of the
-pixels on the quad); 'default' is SPEC's camera (about 57 degrees, ~43% on the quad)."""
+pixels on the quad); 'default' is spec §1.5's camera (about 57 degrees, ~43% on the quad)."""
 
 STEP_MODES = ("fixed", "max")
 """fixed: --steps N means step size 1/N for every pixel (the seed's arrow key);
-max: --steps N means --max-samples N (the view-angle sample count of SPEC §3)."""
+max: --steps N means --max-samples N (the view-angle sample count of spec §3)."""
 
 
 @dataclass
@@ -70,7 +70,7 @@ QUICK = {
     "sizes": [(160, 120), (320, 240), (640, 480)],
     "steps": [4, 8, 16, 32, 64],
     "modes": [2, 3],
-    "methods": ["pom"],  # SPEC's default method; --methods adds the others
+    "methods": ["pom"],  # the spec's default method; --methods adds the others
     "views": ["default", "down", "grazing"],
     "repeat": 5,
     "warmup": 2,
@@ -163,7 +163,7 @@ def expand(cfg: SweepConfig) -> list[Point]:
     return points
 
 
-# -- parsing of the list flags (argparse types: errors become SPEC §4 one-liners) -----------
+# -- parsing of the list flags (argparse types: errors become spec §4 one-liners) -----------
 def parse_list(text: str, flag: str, item: object) -> list:
     """Comma-separated values of `item(str)`; UsageError naming the flag on a bad one."""
     parts = [p.strip() for p in str(text).split(",") if p.strip()]

@@ -210,7 +210,7 @@ class Bench:
         return buf
 
     def base(self, material: Material) -> Scene:
-        """The scene the user's flags describe for `material` (flags > its defaults > SPEC)."""
+        """The scene the user's flags describe for `material` (flags > its defaults > spec)."""
         b = self._bases.get(id(material))
         if b is None:
             b = self._bases[id(material)] = resolve(self.given, material)
@@ -262,7 +262,7 @@ class Bench:
         return self._reference_methods
 
     def exact_hits(self, scene: Scene, material: Material) -> object:
-        """The exact hits of SPEC §1 for `scene` (cached per series)."""
+        """The exact hits of spec §1 for `scene` (cached per series)."""
         from .. import reference
 
         es = exact_scene(scene)

@@ -1,4 +1,4 @@
-"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on the SPEC quad
+"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on the quad of spec §1
 drawn as two triangles through moderngl, in a headless EGL context on the same device
 (llvmpipe with Mesa). It is the alternative a user would reach for, written to be fast
 (peer_glsl.py says how); the benchmark times it exactly like the Vulkan path (wall time of
@@ -132,7 +132,7 @@ class GLPeer:
         fbo.viewport = (0, 0, scene.width, scene.height)
         bg = scene.background
         fbo.clear(bg[0], bg[1], bg[2], 1.0)
-        # Seen from below (or edge-on) the quad shows nothing: background only (SPEC §1).
+        # Seen from below (or edge-on) the quad shows nothing: background only (spec §1).
         draw = scene.eye[1] > 0
         if self.query is not None:
             with self.query:

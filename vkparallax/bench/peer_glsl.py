@@ -1,6 +1,6 @@
 """The OpenGL peer's shaders: parallax occlusion mapping as a good GL programmer writes it.
 
-The SPEC quad is drawn as real geometry (four vertices, two triangles, depth test off), so only
+The quad (spec §1) is drawn as real geometry (four vertices, two triangles, depth test off), so only
 the pixels it covers are shaded; the rasteriser's pixel-centre coverage is the compute
 shader's "the ray meets the quad" test. Everything affine in the world position is computed
 per vertex and interpolated (perspective-correct interpolation is exact for those): the
@@ -57,7 +57,7 @@ PEER_DTYPE = np.dtype(
 """The peer's std140 block, tightly packed (vec3 + float and vec2 + vec2 share 16 bytes)."""
 
 QUAD = np.array([[-1.0, -1.0], [1.0, -1.0], [-1.0, 1.0], [1.0, 1.0]], np.float32)
-"""The SPEC quad's corners (x, z) on y = 0, drawn as a triangle strip (two triangles)."""
+"""The corners (x, z) of spec §1's quad on y = 0, drawn as a triangle strip (two triangles)."""
 
 
 def unsupported(scene: Scene) -> str:
@@ -79,7 +79,7 @@ def flags(scene: Scene) -> int:
 
 
 def mvp(scene: Scene) -> np.ndarray:
-    """4x4 world -> clip matrix of SPEC §1's pinhole camera: pixel (i, j)'s centre is the ray
+    """4x4 world -> clip matrix of spec §1's pinhole camera: pixel (i, j)'s centre is the ray
     through ((2(i+0.5)/W - 1)·a·t, (1 - 2(j+0.5)/H)·t). Clip y is flipped so that image row j
     is framebuffer row j (row 0 first in memory): the readback needs no flip. The near plane
     is nearer than any visible point of the plane y = 0 (depth >= eye.y / |ray| for the

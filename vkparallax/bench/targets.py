@@ -150,12 +150,12 @@ def full_hd_targets(bench: Bench, material: object, size: tuple[int, int]) -> li
 
 
 GRAZING_EYE = (0.0, 0.35, 2.2)
-"""The grazing camera of the peer targets (issue #10): SPEC's camera lowered to ~81 degrees."""
+"""The grazing camera of the peer targets: the default camera (spec §1.5) lowered to ~81 degrees."""
 
 
 def peer_cases(base: Scene, w: int, h: int) -> list[tuple[str, Scene]]:
-    """The peer comparison's scenes: bump only (mode 2), pom at SPEC's 8..32 samples and at
-    8..128, each from SPEC's camera and from the grazing one."""
+    """The peer comparison's scenes: bump only (mode 2), pom at the default 8..32 samples and at
+    8..128, each from the default camera (spec §1.5) and from the grazing one."""
     pom = _target_scene(base, w, h)
     out = []
     for cam, eye in (("default camera", pom.eye), ("grazing camera", GRAZING_EYE)):
@@ -241,7 +241,7 @@ def peer_targets(bench: Bench, material: object, size: tuple[int, int]) -> list[
 def thread_scaling(
     bench: Bench, material: object, size: tuple[int, int], threads: list[int]
 ) -> Target:
-    """lavapipe's frame time (pom 8..32, SPEC's camera) per LP_NUM_THREADS: one Renderer per
+    """lavapipe's frame time (pom 8..32, the default camera) per LP_NUM_THREADS: one Renderer per
     thread count (llvmpipe reads it when a device is made), frames interleaved across them.
     Reported, not judged."""
     import os
@@ -384,7 +384,7 @@ def pixel_scaling(bench: Bench, material: object, sizes: list[tuple[int, int]]) 
 
 
 def _target_scene(base: Scene, w: int, h: int) -> Scene:
-    """SPEC's default POM at size w x h: mode 3, pom, 8..32 samples by view angle."""
+    """The spec's default POM at size w x h: mode 3, pom, 8..32 samples by view angle."""
     return base.replace(
         width=w,
         height=h,

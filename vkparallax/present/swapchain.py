@@ -17,7 +17,7 @@ from ..vk.binding import calling
 from ..vk.context import Context
 
 UNORM_FORMATS = ("B8G8R8A8_UNORM", "R8G8B8A8_UNORM")
-"""Preferred, in order: the shader's output is 8-bit with no gamma (SPEC §2), so an sRGB
+"""Preferred, in order: the shader's output is 8-bit with no gamma (spec §2), so an sRGB
 swapchain would re-encode it; llvmpipe cannot write sRGB storage images anyway."""
 
 SWAPCHAIN_EXTENSION = "VK_KHR_swapchain"

@@ -1,4 +1,4 @@
-"""The numpy reference renderer: SPEC §1-3 computed on the CPU without Vulkan, to check the
+"""The numpy reference renderer: spec §1-3 computed on the CPU without Vulkan, to check the
 shader against (`render`, method 'pom' step for step) and to measure every marching method
 against the exact hit of the height field (method 'exact'; `metrics.hit_metrics`).
 See docs/reference.md."""

@@ -1,4 +1,4 @@
-"""`exact`: the exact hit of SPEC §1, the point every marching method approximates.
+"""`exact`: the exact hit of spec §1, the point every marching method approximates.
 
 The smallest d >= 0 with d >= (1 - h(uv(d))) * height_scale, uv(d) = uv0 - (ex, ey)/ez * d,
 h the bilinear filter of the height map's level 0 (no mip). It is found without sampling

@@ -1,4 +1,4 @@
-"""Per-pixel geometry of SPEC §1 for the pixels whose ray lands on the quad: the plane
+"""Per-pixel geometry of spec §1 for the pixels whose ray lands on the quad: the plane
 texture coordinate uv0, the tangent-space eye direction there, and the ray differentials that
 choose each texture's mip level. Camera maths comes from `vkparallax.scene` (shared with the
 Vulkan host), so the two renderers cannot disagree on where a pixel looks."""
@@ -20,7 +20,7 @@ DOWN_EPS = 1e-6
 class PixelFrame:
     """Geometry of the N pixels that hit the quad, flattened in row-major pixel order.
 
-    mask:   (H, W) bool, the pixels that hit (SPEC: from above, inside |x|,|z| <= 1).
+    mask:   (H, W) bool, the pixels that hit (spec §1.5: from above, inside |x|,|z| <= 1).
     uv0:    (N, 2) texture coordinates where the ray meets the plane (unwrapped).
     e_ts:   (N, 3) unit direction from the plane point toward the eye, tangent space
             (x = +u, y = +v, z = N), so e_ts[:, 2] > 0.

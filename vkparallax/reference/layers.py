@@ -1,4 +1,4 @@
-"""The linear layer search that `steep`, `relief` and `secant` share with `pom` (SPEC §3's
+"""The linear layer search that `steep`, `relief` and `secant` share with `pom` (spec §3's
 sample count, ray heights r_k = 1 - k/n, samples at uv0 + (k/n)*offset_max), emulated as the
 shaders do it: float32 decisions h_k >= r_k, trilinear lookups at the pixel's height LOD."""
 

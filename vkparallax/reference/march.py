@@ -59,7 +59,7 @@ class MarchInput:
 
     @property
     def offset_max(self) -> np.ndarray:
-        """(N, 2) uv shift at the full depth: -(ex, ey)/ez * height_scale (SPEC §3)."""
+        """(N, 2) uv shift at the full depth: -(ex, ey)/ez * height_scale (spec §3)."""
         return -self.e_ts[:, :2] / self.e_ts[:, 2:3] * self.height_scale
 
 
@@ -101,7 +101,7 @@ def get_method(name: str) -> Callable[[MarchInput], MarchResult]:
 
 
 def angle_sample_count(scene: Scene, ez: np.ndarray) -> np.ndarray:
-    """(N,) int: SPEC §3's sample count, as the shader computes it (float32):
+    """(N,) int: spec §3's sample count, as the shader computes it (float32):
     n = ceil(1/step_size - 1e-4) with a fixed step, else floor(mix(max, min, ez) + 0.5)."""
     if scene.step_size is not None:
         s = np.float32(scene.step_size)

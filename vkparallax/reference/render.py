@@ -1,4 +1,4 @@
-"""The reference renderer: SPEC §1-3 in numpy, one frame -> `Hits`, independent of Vulkan.
+"""The reference renderer: spec §1-3 in numpy, one frame -> `Hits`, independent of Vulkan.
 
 Pipeline: pixel geometry (geometry.py) -> march (the method's module, via march.py's
 registry) -> colour/normal lookups at the final uv with their own LODs (sampling.py) ->
@@ -35,11 +35,11 @@ def render(
 ) -> Hits:
     """Render `scene` with `material` on the CPU: image, final uv, depth and mask per pixel.
 
-    method: 'exact' (the exact hit of SPEC §1) or an emulated marching method ('pom', ...);
+    method: 'exact' (the exact hit of spec §1) or an emulated marching method ('pom', ...);
         default `scene.method`. Passed separately because Scene only lists the shader's methods.
     progress: True always shows a tqdm bar (pixels resolved), False never, None (default)
         shows one on a terminal once the render has run PROGRESS_DELAY_S seconds.
-    filtering: 'exact' (float64, SPEC's maths) or 'unorm8' (lavapipe's 8-bit fixed-point
+    filtering: 'exact' (float64, the maths of spec §1.7) or 'unorm8' (lavapipe's 8-bit fixed-point
         filtering of 8-bit textures, for step-for-step comparisons with that device); the
         exact hit always uses exact bilinear filtering of level 0.
     """

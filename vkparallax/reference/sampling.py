@@ -1,4 +1,4 @@
-"""Texture filtering exactly as SPEC §1 fixes it for the shader: repeat addressing, texel
+"""Texture filtering exactly as spec §1 fixes it for the shader: repeat addressing, texel
 centres at (i + 0.5)/W, bilinear within a level, trilinear between levels floor(lod) and
 floor(lod) + 1 with weight frac(lod), lod clamped to [0, levels - 1].
 
@@ -15,7 +15,7 @@ import numpy as np
 from ..textures.material import TextureData
 
 FILTERINGS = ("exact", "unorm8")
-"""exact: float64 filtering of the UNORM-decoded texels (SPEC's maths). unorm8: for 8-bit
+"""exact: float64 filtering of the UNORM-decoded texels (spec §1.7). unorm8: for 8-bit
 textures, filter like llvmpipe: bilinear weights rounded to 1/256, the mip weight truncated to
 1/256 (llvmpipe converts it with a float-to-int truncation), every lerp (x, y, then between
 mip levels) rounded to 8 bits as floor((a*(256 - w) + b*w + 128)/256). Measured on lavapipe
@@ -95,7 +95,7 @@ class Sampler:
         return out
 
     def lod(self, duv_dx: np.ndarray, duv_dy: np.ndarray, far: np.ndarray) -> np.ndarray:
-        """Per-pixel LOD from the texture-coordinate differentials (N, 2) of SPEC's ray
+        """Per-pixel LOD from the texture-coordinate differentials (N, 2) of the ray of spec §1.5
         differentials: log2 of the longer footprint axis in this texture's texels; the
         maximum level where a neighbour ray does not reach the plane (`far`)."""
         size = np.asarray(self.size, np.float64)

@@ -1,4 +1,4 @@
-"""Shading and output of SPEC §2, as glsl/shade.glsl: ambient + diffuse + white specular in
+"""Shading and output of spec §2, as glsl/shade.glsl: ambient + diffuse + white specular in
 tangent space, with the eye direction of the plane point (not of the hit), then clamp,
 x255, round half up, alpha 255."""
 
@@ -12,7 +12,7 @@ from .sampling import Sampler
 
 def shading_normal(scene: Scene, normal: Sampler, uv: np.ndarray, lod: np.ndarray) -> np.ndarray:
     """(N, 3) Ns: normalize(2*rgb - 1) of the filtered normal map when bump is on and the
-    shading normal is 'bumped'; the surface normal (0, 0, 1) otherwise (SPEC §2 table)."""
+    shading normal is 'bumped'; the surface normal (0, 0, 1) otherwise (spec §2 table)."""
     if not (scene.bump and scene.shading_normal == "bumped"):
         return np.broadcast_to(np.array([0.0, 0.0, 1.0]), (len(uv), 3))
     n = normal.trilinear(uv, lod)[:, :3] * 2.0 - 1.0

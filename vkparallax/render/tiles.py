@@ -97,7 +97,7 @@ def segments(
     segments at y = height (no pixel) to a multiple of `group` segments (one work group).
     Written into `out` (int32 (N, 2) view of the segment buffer) when given, returning the
     count, else returned. Against work-group tiles this shades only the span's pixels plus at
-    most seg - 1 per row: at 1920x1080 from SPEC's camera 33% of the pixels instead of the
+    most seg - 1 per row: at 1920x1080 from the default camera 33% of the pixels instead of the
     45% that 16x4 tiles cover (the quad: 32%)."""
     first, last = row_spans(m, width, height, tiling)
     first = first & ~1  # even: the pixel pairs of a 2-pixel invocation share a 2x2 quad

@@ -3,7 +3,7 @@
 One implementation shared by the procedural sets and `vkparallax bake`, so a built-in
 material and a baked user file agree on what a normal map means.
 
-Units (SPEC §1): a texel of height h lies (1 - h) * height_scale below the polygon, in UV
+Units (spec §1): a texel of height h lies (1 - h) * height_scale below the polygon, in UV
 units. The surface is therefore z(u, v) = h(u, v) * height_scale + const, and its normal is
 n ∝ (-dz/du, -dz/dv, 1), with u along image columns (x̂ = image right) and v along image rows
 (ŷ = image down): the DirectX convention. One texel is 1/W in u and 1/H in v, so

@@ -55,7 +55,7 @@ with IEEE float32): the colour map is then its own level 0, not a copy."""
 
 
 class Material:
-    """Colour + tangent-space normal (DirectX convention, SPEC §1) + height (1 = top).
+    """Colour + tangent-space normal (DirectX convention, spec §1) + height (1 = top).
 
     color:  (H, W, 4) uint8 RGBA, no gamma.
     normal: (H, W, 3) float32 unit vectors, x along +u, y along +v (image down), z = N.

@@ -2,7 +2,7 @@
 
 Each set's normal map is derived from its height with `bake.normals_from_height` at the set's
 own default height_scale, so the shading normals match the geometry the march sees (the same
-function `vkparallax bake` uses). Heights are in [0, 1], 1 = the polygon plane (SPEC §1).
+function `vkparallax bake` uses). Heights are in [0, 1], 1 = the polygon plane (spec §1).
 """
 
 from __future__ import annotations

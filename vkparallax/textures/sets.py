@@ -10,7 +10,7 @@ A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named
     normal_convention = "directx"       # or "opengl" (G flipped on load)
     invert_height = false               # true: the height file is a depth map (1 = deepest)
 
-    [defaults]                          # Scene fields (SPEC §1-3 flag names, '_' for '-')
+    [defaults]                          # Scene fields (spec §1-3 flag names, '_' for '-')
     height_scale = 0.08
     tiling = 2
     min_samples = 8
@@ -43,7 +43,7 @@ except ModuleNotFoundError:  # Python 3.10: JSON manifests only
     tomllib = None  # type: ignore[assignment]
 
 USER_HEIGHT_SCALE = 0.05
-"""Default height scale of user files (SPEC §4)."""
+"""Default height scale of user files (spec §4)."""
 
 CONVENTIONS = ("directx", "opengl")
 MANIFEST_NAMES = ("material.toml", "material.json")
@@ -70,7 +70,7 @@ def material_from_files(
     height_scale: float = USER_HEIGHT_SCALE,
     description: str = "",
 ) -> Material:
-    """A Material from user files (SPEC §1, §4). Any of the three may be missing:
+    """A Material from user files (spec §1, §4). Any of the three may be missing:
 
     no colour -> neutral grey albedo; normal without height -> its alpha is the height (no
     alpha, or all opaque: flat at h = 1); height without normal -> normals derived from it at

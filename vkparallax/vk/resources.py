@@ -287,7 +287,7 @@ def _levels(vk: object, base: int, count: int) -> object:
 
 
 def create_sampler(ctx: Context) -> object:
-    """Linear, trilinear-mipmapped, repeat addressing (SPEC §1), no anisotropy."""
+    """Linear, trilinear-mipmapped, repeat addressing (spec §1), no anisotropy."""
     vk = ctx.vk
     s = vk.vkCreateSampler(
         ctx.device,
