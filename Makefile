@@ -2,7 +2,10 @@
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
-APT_PACKAGES := mesa-vulkan-drivers libvulkan1 glslang-tools spirv-tools vulkan-validationlayers \
+# Debian packages: the Vulkan runtime and lavapipe for everything; compilers, the validation
+# layer, a virtual display and a browser for the tests.
+APT_CORE := mesa-vulkan-drivers libvulkan1
+APT_PACKAGES := $(APT_CORE) glslang-tools spirv-tools vulkan-validationlayers \
 	vulkan-tools xvfb xdotool libegl1 libegl-mesa0 libgl1-mesa-dri chromium chromium-driver
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 GLSL_SRC := $(wildcard glsl/*.comp)
@@ -14,30 +17,48 @@ LVP_ICD := $(firstword $(wildcard /usr/share/vulkan/icd.d/lvp_icd.*.json))
 TEST_ENV := VKPARALLAX_VALIDATE=1 VKPARALLAX_EXPECT_DEVICE=llvmpipe VKPARALLAX_STRICT=1 \
 	$(if $(LVP_ICD),VK_DRIVER_FILES=$(LVP_ICD) VK_ICD_FILENAMES=$(LVP_ICD))
 
-.PHONY: setup system venv demo test lint format shaders spirv-val bench bench-quick clean
+.PHONY: setup system system-core venv venv-core demo test lint format shaders spirv-val bench \
+	bench-quick clean
 
 setup: system venv
 
 # Debian packages, installed only when one is missing (apt-get update once); Debian's own
 # python3 needs python3-venv for the virtual environment.
-system:
-	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+define apt_install
+	@missing=""; for p in $(1); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	python3 -c "import ensurepip, venv" 2>/dev/null || missing="$$missing python3-venv"; \
 	if [ -n "$$missing" ]; then \
 		echo "installing system packages:$$missing"; \
 		$(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
 	fi
+endef
+
+system:
+	$(call apt_install,$(APT_PACKAGES))
+
+system-core:
+	$(call apt_install,$(APT_CORE))
+
+# Two markers: .installed-core is the package alone (what `make demo` needs), .installed is
+# the dev extra, which holds every other extra too (what `make test` needs).
+$(VENV)/.installed-core: pyproject.toml
+	[ -x $(PY) ] || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e .
+	touch $@
 
 $(VENV)/.installed: pyproject.toml
-	python3 -m venv $(VENV)
+	[ -x $(PY) ] || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,cluster]'
-	touch $@
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@ $(VENV)/.installed-core
 
 venv: $(VENV)/.installed
 
-# The default render and the seed's 2x2 mode grid, as PNGs in $(OUT)/.
-demo: setup
+venv-core: $(VENV)/.installed-core
+
+# The default render and the seed's 2x2 mode grid, as PNGs in $(OUT)/: the core install only.
+demo: system-core venv-core
 	@mkdir -p $(OUT)
 	$(VENV)/bin/vkparallax render -o $(OUT)/default.png
 	$(VENV)/bin/vkparallax render --grid -o $(OUT)/grid.png
@@ -62,7 +83,7 @@ format: venv
 # Python) is generated from vkparallax/render/abi.py first.
 shaders: glsl/abi.glsl $(SPIRV)
 
-glsl/abi.glsl: vkparallax/render/abi.py vkparallax/scene.py | venv
+glsl/abi.glsl: vkparallax/render/abi.py vkparallax/scene.py | venv-core
 	$(PY) -m vkparallax.render.abi > $@.tmp && mv $@.tmp $@
 
 spirv/%.spv: glsl/%.comp $(GLSL_INC) glsl/abi.glsl

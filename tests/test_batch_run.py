@@ -304,9 +304,9 @@ def test_cli_usage_errors(tmp_path, capsys):
 def test_cli_ray_without_ray_says_how_to_install(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     jobs = write(tmp_path / "jobs.toml", '[[job]]\noutput = "a.png"\nsize = "16x16"\n')
-    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "--ray"]) == 2
+    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "--ray"]) == 1  # an extra
     assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
-    assert main(["batch", "--ray", str(jobs), "-o", str(tmp_path / "out")]) == 2  # --ray FILE
+    assert main(["batch", "--ray", str(jobs), "-o", str(tmp_path / "out")]) == 1  # --ray FILE
     assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
     assert main(["batch", "-o", str(tmp_path / "out")]) == 2
     assert "required: JOBS" in capsys.readouterr().err

@@ -41,8 +41,8 @@ from .timeline import Timeline, check_template, frame_count
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: JSON keyframe files only
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
 
 INTERPOLATIONS = ("linear", "smoothstep")
 SPHERE_FIELDS = ("eye", "light")
@@ -169,8 +169,6 @@ def load(path: Path) -> Keyframes:
     try:
         if suffix == ".json":
             data = json.loads(text)
-        elif tomllib is None:
-            raise InputError(f"cannot read keyframes {path}: TOML needs Python 3.11+ (use JSON)")
         else:
             data = tomllib.loads(text.decode("utf-8"))
     except (ValueError, UnicodeDecodeError) as e:

@@ -15,8 +15,12 @@ import numpy as np
 from PIL import Image
 
 from ..errors import VkParallaxError
+from ..extras import require
 from ..output import atomic_write
 from .sink import Encoding, NoFrames, Sink, as_rgba
+
+NEEDS_AV = "video output (.mp4, .webm, .gif, .webp)"
+"""What needs PyAV, the 'video' extra (.apng and PNG folders do not)."""
 
 CODECS = {"mp4": "libx264", "webm": "libvpx-vp9", "gif": "gif", "webp": "libwebp"}
 ENCODER_PRESETS = (
@@ -87,7 +91,7 @@ class VideoSink(Sink):
         return round(index * self.rate.denominator / self.rate.numerator / self.time_base)
 
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> object:
-        import av
+        av = require("av", NEEDS_AV)
 
         a = self.check_frame(rgba, index)
         if self.kind == "gif":
@@ -134,7 +138,7 @@ class VideoSink(Sink):
         atomic_write(self.path, lambda tmp: self._encode(tmp, items))
 
     def _encode(self, tmp: Path, items: Iterator[tuple[int, object]]) -> None:
-        import av
+        av = require("av", NEEDS_AV)
 
         options = {"movflags": "+faststart"} if self.kind == "mp4" else {"loop": "0"}
         if self.kind == "webm":
@@ -164,7 +168,7 @@ class VideoSink(Sink):
 
 def _pal8_frame(a: np.ndarray) -> object:
     """The frame in 256 colours of its own (Pillow's fast octree), as FFmpeg's pal8."""
-    import av
+    av = require("av", NEEDS_AV)
 
     q = Image.fromarray(np.ascontiguousarray(a[..., :3]), "RGB").quantize(
         256, method=Image.Quantize.FASTOCTREE

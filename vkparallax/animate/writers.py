@@ -27,6 +27,7 @@ import os
 from pathlib import Path
 
 from ..errors import UsageError
+from ..extras import require
 from ..output import check_writable
 from .images import PNG_LEVEL, ApngSink, FolderSink
 from .sink import Encoding, NoFrames, Sink
@@ -36,6 +37,7 @@ from .video import (
     DEFAULT_CRF,
     DEFAULT_ENCODER_PRESET,
     ENCODER_PRESETS,
+    NEEDS_AV,
     VideoSink,
 )
 
@@ -83,7 +85,7 @@ def kind_of(path: str | Path) -> str:
 
 
 def codec_available(name: str) -> bool:
-    import av
+    av = require("av", NEEDS_AV)
 
     try:
         av.codec.Codec(name, "w")
@@ -161,6 +163,6 @@ def check_encoding(kind: str, enc: Encoding, size: tuple[int, int], fps: float) 
 
 
 def _av_version() -> str:
-    import av
+    av = require("av", NEEDS_AV)
 
     return av.__version__

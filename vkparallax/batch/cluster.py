@@ -20,22 +20,18 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import UsageError, VkParallaxError, one_line
+from ..errors import VkParallaxError, one_line
+from ..extras import require
 from .executor import Event, Executor, cores, input_bytes
 from .worker import Worker
 
-INSTALL_HINT = "--ray needs Ray: pip install 'vkparallax[cluster]' (or pip install ray)"
 FORWARDED_ENV = ("VK_", "LP_", "MESA_", "GALLIVM_", "VKPARALLAX_", "LD_LIBRARY_PATH")
 """Environment variables of this process that actors get too (a `ray start` cluster's
 workers inherit the environment of `ray start`, not ours)."""
 
 
 def ray_module() -> object:
-    try:
-        import ray
-    except ImportError:
-        raise UsageError(INSTALL_HINT) from None
-    return ray
+    return require("ray", "vkparallax batch --ray")
 
 
 def forwarded_env() -> dict[str, str]:

@@ -13,6 +13,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
+
 from .. import __version__
 from ..errors import UsageError
 from ..flags import given_scene
@@ -87,8 +92,6 @@ def _manifest_files(manifest: Path) -> list[Path]:
         if manifest.suffix.lower() == ".json":
             data = json.loads(text)
         else:
-            import tomllib
-
             data = tomllib.loads(text)
     except Exception:
         return []

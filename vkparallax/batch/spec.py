@@ -44,8 +44,8 @@ from .product import AXES, expand
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: JSON or CSV jobs files
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
 
 TEMPLATE = "{material}_{view}_m{mode}_{method}.png"
 """Default output name of a product's jobs."""
@@ -98,8 +98,6 @@ def _read(path: Path) -> dict | list:
             data = json.loads(text)
         elif suffix == ".csv":
             return _csv_rows(text, path)
-        elif tomllib is None:
-            raise UsageError(f"cannot read jobs file {path}: TOML needs Python 3.11+ (use JSON)")
         else:
             data = tomllib.loads(text)
     except ValueError as e:

@@ -6,7 +6,7 @@ parameter write -> clear + draw -> readback into a preallocated array, GPU time 
 queries) and compares its image with the Vulkan one, so speed is compared at equal image
 quality.
 
-moderngl is an optional extra (`pip install vkparallax[bench]`): `open_peer()` returns None
+moderngl comes with the `bench` extra: `open_peer()` returns None
 and a reason when it is missing or no context can be made, and the benchmark says so."""
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from ..extras import ExtraMissing, require
 from ..scene import Scene
 from ..textures import Material
 from . import peer_glsl
@@ -167,8 +168,8 @@ class GLPeer:
 def open_peer() -> tuple[GLPeer | None, str]:
     """The peer, or None and why not ('not installed' when moderngl is missing)."""
     try:
-        import moderngl
-    except ImportError:
+        moderngl = require("moderngl", "the GL peer")
+    except ExtraMissing:
         return None, "not installed"
     try:
         ctx = moderngl.create_standalone_context(backend="egl", require=450)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..extras import ExtraMissing, require
 from ..output import atomic_write
 from .config import step_label
 from .files import readable
@@ -28,12 +29,11 @@ def _label(key: tuple, multi: dict[str, bool]) -> str:
 def write_plot(path: Path, results: list[PointResult], title: str = "") -> str:
     """Draw the figure to `path` (PNG, atomically); returns '' or why nothing was drawn."""
     try:
-        import matplotlib
-
-        matplotlib.use("Agg", force=True)
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return "matplotlib not installed (pip install vkparallax[bench])"
+        matplotlib = require("matplotlib", "the plot")
+    except ExtraMissing as e:
+        return str(e)
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
 
     done = [r for r in results if r.vk_wall is not None]
     series: dict[tuple, list[PointResult]] = {}

@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .. import signals
+from ..extras import hint
 from ..scene import Scene, resolve
 from ..textures import Material
 from . import system
@@ -97,6 +98,8 @@ def run(
         if cfg.peer:
             peer, reason = open_peer()
             run.peer = {"status": "ok" if peer else reason}
+            if reason == "not installed":
+                run.warnings.append(hint("moderngl", "the GL peer"))
             if peer is not None:
                 run.peer.update(
                     renderer=peer.renderer,

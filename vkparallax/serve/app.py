@@ -14,9 +14,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 
-from aiohttp import WSCloseCode, WSMsgType, web
-
 from ..errors import VkParallaxError
+from ..extras import missing
+
+try:
+    from aiohttp import WSCloseCode, WSMsgType, web
+except ModuleNotFoundError as e:
+    raise missing(e, "aiohttp", "vkparallax serve") from None
 from . import protocol
 from .access import page_url, plan
 from .catalog import Catalog

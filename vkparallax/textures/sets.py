@@ -39,8 +39,8 @@ from .material import Material
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: JSON manifests only
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
 
 USER_HEIGHT_SCALE = 0.05
 """Default height scale of user files (spec §4)."""
@@ -183,11 +183,6 @@ def _read_manifest(path: Path) -> dict:
     try:
         if path.suffix.lower() == ".json":
             data = json.loads(text)
-        elif tomllib is None:
-            raise InputError(
-                f"cannot read material manifest {path}: TOML needs Python 3.11+ "
-                "(write the manifest as JSON instead)"
-            )
         else:
             data = tomllib.loads(text.decode("utf-8"))
     except (ValueError, UnicodeDecodeError) as e:
