@@ -11,6 +11,7 @@ so a given value wins even when it equals a default. Range checks are the Scene'
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 import re
 from collections.abc import Callable
@@ -36,15 +37,75 @@ misses the last two and reads them as options)."""
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse that raises UsageError (one line, exit 2) instead of printing usage and
-    exiting, and takes negative numbers and vectors after a space (`--light -1,1,0`). The
-    CLI's parsers and the parser of a batch job's flags are both this class."""
+    exiting, takes negative numbers and vectors after a space (`--light -1,1,0`), never
+    matches a flag by a prefix of its name (a new flag must not change what an old command
+    line means: `--shading` is not `--shading-normal`; subparsers made through
+    `add_subparsers(parser_class=ArgumentParser)` get the same rule, as they are built by
+    this class), and says "did you mean" for a mistyped flag or choice. The CLI's parsers
+    and the parser of a batch job's flags are all this class."""
 
     def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self._negative_number_matcher = NEGATIVE
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        raise UsageError(f"{self.prog}: {message}")
+        raise UsageError(f"{self.prog}: {with_suggestion(self, message)}")
+
+    def unrecognized(self, extras: list[str]) -> None:
+        """The error for arguments no flag of this parser takes (with suggestions)."""
+        self.error("unrecognized arguments: " + " ".join(extras))
+
+
+def option_strings(p: argparse.ArgumentParser) -> list[str]:
+    """Every flag `p` takes (--x and --no-x alike)."""
+    return [s for a in p._actions for s in a.option_strings]
+
+
+def _closest(word: str, candidates: list[str]) -> str | None:
+    found = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+_CHOICE = re.compile(r"^argument (\S+): invalid choice: '(.*)' \(choose from ")
+
+
+def with_suggestion(p: argparse.ArgumentParser, message: str) -> str:
+    """argparse's `message` with "(did you mean X?)" appended where a mistyped flag
+    (unrecognized arguments) or choice value (invalid choice) is close to a real one."""
+    if message.startswith("unrecognized arguments: "):
+        flags = option_strings(p)
+        words = message[len("unrecognized arguments: ") :].split()
+        close = [_closest(w.split("=", 1)[0], flags) for w in words if w.startswith("-")]
+        close = [c for c in close if c]
+        return f"{message} (did you mean {', '.join(close)}?)" if close else message
+    m = _CHOICE.match(message)
+    if m:
+        name, value = m.groups()
+        for a in p._actions:
+            if argparse._get_action_name(a) == name and a.choices is not None:
+                close = _closest(value, [str(c) for c in a.choices])
+                if close:
+                    return f"{message}; did you mean '{close}'?"
+    return message
+
+
+def add_verbosity_arguments(p: argparse.ArgumentParser) -> None:
+    """-q/--quiet and -v/--verbose, the one definition every subcommand takes (status lines
+    on stderr: -q drops them, -v adds detail; vkparallax.cli.status prints them)."""
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no status lines or progress bars on stderr (results and errors still appear)",
+    )
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more detail on stderr: the device chosen, timings (repeatable)",
+    )
 
 
 def finite_float(text: str) -> float:

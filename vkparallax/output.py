@@ -172,12 +172,41 @@ class Outputs:
             self.abort()
 
 
+IMAGE_FORMATS: dict[str, str] = {
+    ".png": "PNG",
+    ".jpg": "JPEG",
+    ".jpeg": "JPEG",
+    ".bmp": "BMP",
+    ".tga": "TGA",
+    ".webp": "WEBP",
+}
+"""The image files a render can write: extension -> Pillow format (the one table every
+command's image outputs and their error message come from; JPEG and BMP drop alpha)."""
+
+STDOUT = Path("-")
+"""The output name `-`: the image goes to stdout (as PNG), nothing else does."""
+
+
+def is_stdout(path: Path | str | None) -> bool:
+    """True for the output name `-` (write to stdout)."""
+    return path is not None and str(path) == "-"
+
+
+def accepted_extensions() -> str:
+    """The accepted image extensions as an error message lists them."""
+    return ", ".join(IMAGE_FORMATS)
+
+
 def image_format(path: Path, flag: str = "--output") -> str:
-    """The Pillow format for an output name (UsageError for an unknown extension)."""
-    fmt = Image.registered_extensions().get(Path(path).suffix.lower())
+    """The Pillow format for an output name (UsageError listing IMAGE_FORMATS for any
+    other extension); `-` (stdout) is PNG."""
+    if is_stdout(path):
+        return "PNG"
+    fmt = IMAGE_FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
         raise UsageError(
-            f"bad value {flag} {path}: expected an image name with an extension such as .png"
+            f"bad value {flag} {path}: expected an image name ending in one of "
+            f"{accepted_extensions()} (or - for PNG on stdout)"
         )
     return fmt
 
@@ -189,6 +218,21 @@ def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path], None]:
     if fmt in ("JPEG", "BMP"):
         img = img.convert("RGB")
     return lambda tmp: img.save(tmp, format=fmt)
+
+
+def write_stdout(write: Callable[[Path], object]) -> None:
+    """Run write(tmp) into a temporary file and copy its bytes to stdout (for `-o -`): the
+    same bytes the file output would hold, and nothing on stdout if the write fails."""
+    import shutil
+    import sys
+
+    with tempfile.TemporaryDirectory(prefix="vkparallax-") as d:
+        tmp = Path(d) / "out"
+        _write_temp(tmp, write, STDOUT)
+        sys.stdout.flush()
+        with open(tmp, "rb") as f:
+            shutil.copyfileobj(f, sys.stdout.buffer)
+        sys.stdout.buffer.flush()
 
 
 def save_image(rgba: np.ndarray, path: Path) -> None:

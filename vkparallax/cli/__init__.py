@@ -7,10 +7,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import sys
 
 from .. import signals
 from ..errors import VkParallaxError
+from . import status
 
 SUBCOMMANDS = [
     "render",
@@ -27,12 +29,21 @@ SUBCOMMANDS = [
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows a default only where there is one to show (scene flags say theirs in the text:
-    their argparse default is None, 'not given')."""
+    """Shows a default only where there is one to show and in words that are true: none for
+    a switch (store_true/store_false/count: the default is leaving it out), `(default: --x)`
+    or `(default: --no-x)` for an --x/--no-x pair, none where the help says its own (scene
+    flags: their argparse default is None, 'not given')."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default is None or action.default is False or "(default" in (action.help or ""):
-            return action.help or ""
+        text = action.help or ""
+        if isinstance(action, argparse.BooleanOptionalAction):
+            text = text.replace(" (default: %(default)s)", "")
+            if isinstance(action.default, bool) and "(default" not in text:
+                on, off = action.option_strings[0], action.option_strings[-1]
+                text += f" (default: {on if action.default else off})"
+            return text
+        if action.nargs == 0 or action.default is None or "(default" in text:
+            return text
         return super()._get_help_string(action)
 
 
@@ -40,11 +51,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The full parser, one sub-parser per available subcommand module."""
     from .. import __version__
     from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
+    from ..flags import add_verbosity_arguments
 
     p = _Parser(
         prog="vkparallax",
         description="Bump and parallax occlusion mapping as a Vulkan compute shader, on "
         "lavapipe (CPU) or any GPU. `vkparallax COMMAND --help` lists a command's flags.",
+        epilog=CONVENTIONS,
+        formatter_class=_Help,
     )
     p.add_argument("--version", action="version", version=f"vkparallax {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -59,12 +73,29 @@ def build_parser() -> argparse.ArgumentParser:
             mod.NAME,
             help=mod.HELP,
             description=mod.HELP,
+            epilog=getattr(mod, "OUTPUT", None),
             formatter_class=_Help,
         )
         sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+        add_verbosity_arguments(sp)
         mod.add_arguments(sp)
         sp.set_defaults(_run=mod.run)
     return p
+
+
+CONVENTIONS = (
+    "Every command: results on stdout, status (wrote FILE, progress) on stderr; -q drops "
+    "the status, -v adds detail; errors are one line 'vkparallax: error: ...' with exit "
+    "code 2 (usage) or 1; flags are never matched by a prefix of their name. See docs/cli.md."
+)
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str | None) -> argparse.ArgumentParser:
+    """The parser of `command` (the top-level parser when there is none)."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction) and command in a.choices:
+            return a.choices[command]
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,10 +109,13 @@ def main(argv: list[str] | None = None) -> int:
         # import module 'datetime'"), an internal error instead of "interrupted".
         with signals.held():
             parser = build_parser()
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:  # named by the subcommand's parser, which knows its flags' names
+            _subparser(parser, getattr(args, "command", None)).unrecognized(extras)
         if not getattr(args, "_run", None):
-            parser.print_help()
+            parser.print_help(sys.stderr)
             return 2
+        status.configure(args.quiet, args.verbose)
         return int(args._run(args) or 0)
     except VkParallaxError as e:
         if debug:
@@ -102,17 +136,17 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         print(
-            f"vkparallax: internal error: {type(e).__name__}: {e} (run with --debug for "
-            "the traceback)",
+            f"vkparallax: error: internal error: {type(e).__name__}: {_message(e)} (run "
+            "with --debug for the traceback)",
             file=sys.stderr,
         )
         return 1
 
 
+_OWN_PREFIX = re.compile(r"^vkparallax(?: [a-z]+)?: (?:error: )?")
+
+
 def _message(e: Exception) -> str:
-    """One line: a message that already starts with our prefix loses it (no doubling)."""
-    text = " ".join(str(e).split())
-    for prefix in ("vkparallax: error: ", "vkparallax: "):
-        if text.startswith(prefix):
-            text = text[len(prefix) :]
-    return text
+    """One line, without a prefix of ours it already carries (an argparse error names its
+    parser: "vkparallax render: ..."), so every error reads "vkparallax: error: ..."."""
+    return _OWN_PREFIX.sub("", " ".join(str(e).split()), count=1)

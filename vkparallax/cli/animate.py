@@ -40,7 +40,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a frames folder: keep the frames already there, render the rest",
     )
-    e.add_argument("--quiet", action="store_true", help="no progress bar and no summary line")
     add_backend_argument(p)
     add_device_arguments(p)
     add_scene_arguments(p)

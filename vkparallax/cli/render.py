@@ -16,6 +16,10 @@ from .common import (
 
 NAME = "render"
 HELP = "render a scene to a PNG (Vulkan compute, or the numpy reference)"
+OUTPUT = (
+    "Output: the image goes to --output (with -o -, to stdout as PNG and nothing else goes "
+    "there); 'wrote FILE' lines go to stderr (-q: none; -v: also the device and the time)."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,8 +28,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--output",
         type=Path,
         required=True,
-        metavar="OUT.png",
-        help="output image (written atomically)",
+        metavar="OUT.png|-",
+        help="output image, written atomically; its extension picks the format "
+        "(.png, .jpg, .webp, ...); - writes the PNG to stdout",
     )
     add_render_options(p)
     add_device_arguments(p)
@@ -33,12 +38,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..backends import image_of, render_scenes
-    from ..output import Outputs, depth_writer, grid, image_format, image_writer
-    from ..scene import height_scale_of, resolve
+    import contextlib
+    import time
 
+    from ..backends import image_of, render_scenes
+    from ..output import (
+        Outputs,
+        depth_writer,
+        grid,
+        image_format,
+        image_writer,
+        is_stdout,
+        write_stdout,
+    )
+    from ..scene import height_scale_of, resolve
+    from . import status
+
+    to_stdout = is_stdout(args.output)
     with Outputs() as out:
-        out.add(args.output, "--output")
+        if not to_stdout:
+            out.add(args.output, "--output")
         image_format(args.output)
         if args.depth_out is not None:
             if args.grid:
@@ -50,26 +69,55 @@ def run(args: argparse.Namespace) -> int:
             out.add(args.depth_out, "--depth-out")
         check_size(args)
         material = material_from_args(args)
-        scene = resolve(given_scene(args), material)
+        # The numpy reference does not model the silhouette: a non-tiling material renders
+        # there with repeat, as before (a given --silhouette is still refused by it).
+        scene = resolve(given_scene(args), material, by_tiling=args.backend != "reference")
+        status.detail(describe(scene, material))
         scenes = [scene.replace(mode=m) for m in range(4)] if args.grid else [scene]
-        results = render_scenes(
-            scenes,
-            material,
-            backend=args.backend,
-            device=args.device,
-            validate=args.validate,
-            hits=args.depth_out is not None,
+        t0 = time.perf_counter()
+        with contextlib.ExitStack() as stack:
+            renderer, where = None, "the numpy reference"
+            if args.backend == "vulkan":
+                from ..render import Renderer
+
+                renderer = stack.enter_context(Renderer(args.device, validate=args.validate))
+                where = f"device {renderer.device_name} (--device {args.device})"
+                status.detail(f"{where}, opened in {time.perf_counter() - t0:.3f} s")
+            t1 = time.perf_counter()
+            results = render_scenes(
+                scenes,
+                material,
+                backend=args.backend,
+                hits=args.depth_out is not None,
+                renderer=renderer,
+            )
+        status.detail(
+            f"rendered {len(scenes)} image(s) of {scene.width}x{scene.height} on {where} in "
+            f"{time.perf_counter() - t1:.3f} s"
         )
         images = [image_of(h) for h in results]
         image = grid(dict(enumerate(images))) if args.grid else images[0]
-        out.write(args.output, image_writer(image, args.output))
+        if not to_stdout:
+            out.write(args.output, image_writer(image, args.output))
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
+    if to_stdout:
+        write_stdout(image_writer(image, args.output))
     if args.depth_out is not None:
-        print(f"wrote {args.depth_out}")
-    print(f"wrote {args.output}")
+        status.status(f"wrote {args.depth_out}")
+    if not to_stdout:
+        status.status(f"wrote {args.output}")
     return 0
+
+
+def describe(scene: object, material: object) -> str:
+    """The -v line naming what is drawn: the material, whether it tiles, the silhouette."""
+    tiles = getattr(material, "tiles", True)
+    return (
+        f"material {getattr(material, 'name', '?')!r} ({'tiles' if tiles else 'does not tile'}), "
+        f"silhouette {'on' if getattr(scene, 'silhouette', False) else 'off'}"
+    )
 
 
 def check_size(args: argparse.Namespace) -> None:

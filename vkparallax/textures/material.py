@@ -75,6 +75,7 @@ class Material:
         height_bits: int = 8,
         description: str = "",
         defaults: dict | None = None,
+        tiles: bool = True,
     ) -> None:
         self.name = name
         self.color = color
@@ -84,6 +85,10 @@ class Material:
         self.height_bits = height_bits
         self.description = description
         self.defaults = {} if defaults is None else defaults  # scene field -> default
+        # Whether the maps repeat seamlessly: False (user photos, a manifest's tiles = false)
+        # makes --silhouette the material's default (scene.resolve), so that the quad's edge
+        # does not show the opposite edge wrapped round.
+        self.tiles = bool(tiles)
         self._levels: dict[str, TextureData] | None = None
         self._validate()
 

@@ -9,6 +9,8 @@ A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named
     height = "bricks_height.png"        # optional; alone, the normals are derived from it
     normal_convention = "directx"       # or "opengl" (G flipped on load)
     invert_height = false               # true: the height file is a depth map (1 = deepest)
+    tiles = true                        # the maps repeat seamlessly (default true); false:
+                                        # rendered with --silhouette unless a flag says
 
     [defaults]                          # Scene fields (SPEC §1-3 flag names, '_' for '-')
     height_scale = 0.08
@@ -21,6 +23,10 @@ A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named
 A folder without a manifest is searched for files by name: *color*/*colour*/*albedo*/
 *diffuse*/*basecolor*, *normal*/*nrm*, *height*/*disp*/*bump* (the seed's
 `*_colormap.dds` + `*_normalmap.dds` pair works as is).
+
+Loose files and a folder without a manifest are not known to tile (a photo, a scan): their
+Material says `tiles = False`, which makes --silhouette their default (scene.resolve); a
+manifest says `tiles = true` (its default) or `false`.
 """
 
 from __future__ import annotations
@@ -69,6 +75,7 @@ def material_from_files(
     name: str | None = None,
     height_scale: float = USER_HEIGHT_SCALE,
     description: str = "",
+    tiles: bool = False,
 ) -> Material:
     """A Material from user files (SPEC §1, §4). Any of the three may be missing:
 
@@ -130,6 +137,7 @@ def material_from_files(
             for k, p in (("colour", color), ("normal", normal), ("height", height))
             if p is not None
         ),
+        tiles=tiles,
     )
 
 
@@ -207,6 +215,7 @@ _MANIFEST_KEYS = {
     "height",
     "normal_convention",
     "invert_height",
+    "tiles",
     "defaults",
 }
 
@@ -278,6 +287,9 @@ def material_from_manifest(path: str | Path) -> Material:
     invert = data.get("invert_height", False)
     if not isinstance(invert, bool):
         raise InputError(f"bad {where}: invert_height = {invert!r}: expected true or false")
+    tiles = data.get("tiles", True)
+    if not isinstance(tiles, bool):
+        raise InputError(f"bad {where}: tiles = {tiles!r}: expected true or false")
     name = _string(data, "name", where)
     m = material_from_files(
         color=files["color"],
@@ -288,6 +300,7 @@ def material_from_manifest(path: str | Path) -> Material:
         name=name or (path.parent.name if path.name in MANIFEST_NAMES else path.stem),
         height_scale=float(hs),
         description=_string(data, "description", where) or "",
+        tiles=tiles,
     )
     m.defaults = defaults
     return m
@@ -381,8 +394,12 @@ def load_material(name_or_path: str | Path) -> Material:
     user = user_materials()
     if key in user:
         return load_material(user[key])
-    choices = ", ".join([*BUILTIN, *user])
+    import difflib
+
+    names = [*BUILTIN, *user]
+    close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
     raise UsageError(
-        f"unknown material {key!r}: expected one of {choices}, or a path to a "
+        f"unknown material {key!r}{hint}: expected one of {', '.join(names)}, or a path to a "
         "material folder or .toml/.json manifest"
     )
