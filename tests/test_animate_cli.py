@@ -82,7 +82,7 @@ def test_frame_k_of_every_format_equals_render(tmp_path, modes_clip, name, capsy
     tl, want = modes_clip
     out = tmp_path / name
     assert main(["animate", "-o", str(out) + ("/" if name.endswith("/") else ""), *FLAGS]) == 0
-    said = capsys.readouterr().out
+    said = capsys.readouterr().err
     assert re.match(rf"wrote .*{name.rstrip('/')}/?: 8 frames, 0\.27 s at 30 fps, 96x72", said)
     got = decoded(out)
     assert len(got) == len(want) == 8
@@ -228,7 +228,7 @@ def test_resume_renders_only_the_missing_frames(tmp_path, capsys):
     mtime = (out / "frame_00000.png").stat().st_mtime_ns
     capsys.readouterr()
     assert main([*argv, "--resume"]) == 0
-    assert "6 frames (4 kept, 2 new)" in capsys.readouterr().out
+    assert "6 frames (4 kept, 2 new)" in capsys.readouterr().err
     assert (out / "frame_00000.png").stat().st_mtime_ns == mtime  # kept, not rewritten
     assert {p.name: load(p) for p in out.iterdir()}.keys() == first.keys()
     for name, img in first.items():
@@ -341,7 +341,7 @@ def test_sigterm_keeps_the_frames_done_and_resume_continues(tmp_path, capsys):
     assert err.strip().endswith("--resume continues)")
     argv = ["animate", "-o", str(folder), "--resume", "--preset", "orbit", "--frames", str(n + 2)]
     assert main([*argv, "--size", "64x48", "--caption", "none"]) == 0
-    assert f"{n + 2} frames ({n} kept, 2 new)" in capsys.readouterr().out
+    assert f"{n + 2} frames ({n} kept, 2 new)" in capsys.readouterr().err
 
 
 def test_sighup_finishes_an_animated_webp(tmp_path):

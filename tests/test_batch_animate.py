@@ -543,7 +543,8 @@ def test_cli_ctrl_c_mid_clip(tmp_path):
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
-    assert stdout.startswith("interrupted: 2 jobs:"), stdout
+    said = stderr.splitlines()  # the summary line is status: stderr
+    assert any(ln.startswith("interrupted: 2 jobs:") for ln in said), stderr
     data = json.loads((out / "summary.json").read_text())
     clip, frames = data["jobs"]
     assert clip["status"] == frames["status"] == "not run"

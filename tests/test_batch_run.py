@@ -335,7 +335,8 @@ def test_cli_ctrl_c_keeps_what_finished(tmp_path):
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
-    assert stdout.startswith("interrupted: 48 jobs:"), stdout
+    said = stderr.splitlines()  # the summary line is status: stderr
+    assert any(ln.startswith("interrupted: 48 jobs:") for ln in said), stderr
     data = json.loads((out / "summary.json").read_text())
     assert data["interrupted"] is True
     ok = [j for j in data["jobs"] if j["status"] == "ok"]

@@ -215,6 +215,6 @@ def test_reference_refuses_what_only_the_shader_does():
     from vkparallax.errors import UsageError
 
     m = make_material(block_heights(N), height_scale=0.1)
-    for changes in (dict(shadows="hard"), dict(silhouette=True)):
+    for changes in (dict(shadows="hard"), dict(samples_from="footprint")):
         with pytest.raises(UsageError):
             render(Scene(width=20, height=15, **changes), m)

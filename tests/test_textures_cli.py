@@ -29,7 +29,7 @@ def test_bake_height_writes_16_bit_normal_height_png(tmp_path, height16, capsys)
     src, h = height16
     out = tmp_path / "nh.png"
     assert main(["bake", str(src), "-o", str(out), "--kernel", "scharr"]) == 0
-    said = capsys.readouterr().out
+    said = capsys.readouterr().err
     assert "height map" in said and "RGBA normal+height" in said and str(out) in said
     img = read_image(out)
     assert img.mode == "RGBA" and img.bits == 16
@@ -107,7 +107,7 @@ def test_bake_from_normal_integrates_a_seamless_height(tmp_path, height16, capsy
         )
         == 0
     )
-    said = capsys.readouterr().out
+    said = capsys.readouterr().err
     assert "as a normal map" in said and "--height-scale" in said
     back = read_image(tmp_path / "back.png").pixels[..., 3]
     z0 = (h - h.mean()) / np.ptp(h)

@@ -210,7 +210,7 @@ def test_first_frame_equals_render(display, tmp_path, capsys):
     flags = ["--size", "120x90", "--mode", "2", "--material", "cobbles", "--eye", "0.3,1,1.8"]
     shot = tmp_path / "first.png"
     assert main(["view", "--validate", "--screenshot", str(shot), *flags]) == 0
-    assert "wrote" in capsys.readouterr().out
+    assert "wrote" in capsys.readouterr().err
     same(load(shot), render(tmp_path, "first", *flags), "first-frame")
 
 
@@ -355,7 +355,7 @@ def test_auto_device_that_cannot_present_gives_way_to_the_cpu(
     shot = tmp_path / "s.png"
     assert main(["view", "--validate", "--size", "64x48", "--screenshot", str(shot)]) == 0
     assert load(shot).shape == (48, 64, 4)
-    assert "cannot present here" in capsys.readouterr().out
+    assert "cannot present here" in capsys.readouterr().err
     # A device asked for by name is not replaced.
     assert main(["view", "--device", "0", "--size", "64x48", "--max-frames", "1"]) == 1
 
@@ -366,7 +366,7 @@ def test_v_records_what_is_shown_to_an_mp4(display, tmp_path, capsys):
     steps = [("keys", "v", "p"), ("keys", "1", "p"), ("keys", "v", "p")]
     shots = tmp_path / "shots"
     rc, _, titles = run_view(display, shots, steps, "--size", "200x150")
-    out = capsys.readouterr().out
+    out = capsys.readouterr().err
     assert rc == 0
     assert "REC" in titles[0] and "REC" in titles[1] and "REC" not in titles[2]
     clips = sorted(shots.glob("*.mp4"))

@@ -217,6 +217,9 @@ class SceneFlag:
         d = DEFAULTS[self.field]
         if self.field == "height_scale":
             return f"the material's, {USER_HEIGHT_SCALE} for user files"
+        if self.field == "silhouette":
+            return "the material's: on for one that does not tile (user files, a manifest's "
+            "tiles = false), else off"
         if d is None:
             return "none"
         if isinstance(d, bool):
@@ -317,8 +320,8 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "silhouette",
         _MARCH,
-        "rays that leave the quad's texture before their hit show the background (for "
-        "materials that do not tile: the quad's edge shows the relief's profile)",
+        "rays that leave the quad's texture before their hit show the background instead of "
+        "the opposite edge wrapped round (the quad's edge shows the relief's profile)",
         boolean=True,
     ),
     SceneFlag(

@@ -220,14 +220,14 @@ def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path], None]:
     return lambda tmp: img.save(tmp, format=fmt)
 
 
-def write_stdout(write: Callable[[Path], object]) -> None:
-    """Run write(tmp) into a temporary file and copy its bytes to stdout (for `-o -`): the
-    same bytes the file output would hold, and nothing on stdout if the write fails."""
+def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
+    """Run write(tmp) into a temporary file named *suffix and copy its bytes to stdout (for
+    `-o -`): the same bytes the file output would hold, nothing on stdout if the write fails."""
     import shutil
     import sys
 
     with tempfile.TemporaryDirectory(prefix="vkparallax-") as d:
-        tmp = Path(d) / "out"
+        tmp = Path(d) / f"out{suffix}"
         _write_temp(tmp, write, STDOUT)
         sys.stdout.flush()
         with open(tmp, "rb") as f:

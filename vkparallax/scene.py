@@ -241,24 +241,21 @@ def check_field(name: str, value: object) -> object:
 
 
 # -- the merge -----------------------------------------------------------------------------------
-def material_defaults(material: object | None, *, by_tiling: bool = True) -> dict[str, object]:
+def material_defaults(material: object | None) -> dict[str, object]:
     """The scene fields a material supplies when the user gives none: its manifest's
     [defaults] and, for a material that does not tile (`tiles` False: user files, a manifest
     saying `tiles = false`), silhouette on -- so that the quad's edge shows the background
-    instead of the opposite edge wrapped round (spec §4). `by_tiling` False leaves that
-    rule out (for a renderer that does not model the silhouette)."""
+    instead of the opposite edge wrapped round (spec §4)."""
     values: dict[str, object] = {}
     if material is None:
         return values
-    if by_tiling and not getattr(material, "tiles", True):
+    if not getattr(material, "tiles", True):
         values["silhouette"] = True
     values.update(getattr(material, "defaults", {}) or {})
     return values
 
 
-def resolve(
-    given: Mapping[str, object], material: object | None = None, *, by_tiling: bool = True
-) -> Scene:
+def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
     """The scene a command renders: each field is the value the user gave, else the
     material's default (`material_defaults`: its manifest's [defaults], silhouette for a
     material that does not tile, and its height scale), else the spec's.
@@ -267,7 +264,7 @@ def resolve(
     "given" (a check that refuses a given flag does not see it: only `given` holds those).
     `material` is a textures.Material or anything with `defaults` (dict) and
     `height_scale`."""
-    values = material_defaults(material, by_tiling=by_tiling)
+    values = material_defaults(material)
     values.update({k: v for k, v in given.items() if v is not None})
     unknown = set(values) - FIELD_NAMES
     if unknown:

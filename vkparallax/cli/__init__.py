@@ -1,6 +1,10 @@
 """Command line: `vkparallax SUBCOMMAND ...`. Each subcommand is one module in this package
-exposing NAME, HELP, add_arguments(parser) and run(args) -> int. Errors become one line on
-stderr and an exit code (2 usage, 1 otherwise); --debug shows the traceback instead."""
+exposing NAME, HELP, OUTPUT (its --help epilog: what goes to stdout, what to stderr, its exit
+codes), add_arguments(parser) and run(args) -> int. Every parser is built here, through
+vkparallax.flags.ArgumentParser, so the conventions of docs/cli.md hold for every flag any
+module adds: no prefix matching, "did you mean", -q/-v, one error prefix. Errors become one
+line on stderr, `vkparallax: error: ...`, and an exit code (2 usage, 1 otherwise); --debug
+shows the traceback instead."""
 
 from __future__ import annotations
 
@@ -10,9 +14,8 @@ import os
 import re
 import sys
 
-from .. import signals
+from .. import signals, status
 from ..errors import VkParallaxError
-from . import status
 
 SUBCOMMANDS = [
     "render",
@@ -73,12 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
             mod.NAME,
             help=mod.HELP,
             description=mod.HELP,
-            epilog=getattr(mod, "OUTPUT", None),
             formatter_class=_Help,
         )
         sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
         add_verbosity_arguments(sp)
         mod.add_arguments(sp)
+        sp.epilog = " ".join(t for t in (sp.epilog, getattr(mod, "OUTPUT", None)) if t)
         sp.set_defaults(_run=mod.run)
     return p
 

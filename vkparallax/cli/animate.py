@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .. import signals
+from .. import signals, status
 from ..animate.args import (
     DEFAULT_PRESET,
     add_backend_argument,
@@ -21,7 +21,11 @@ from .common import add_device_arguments, add_scene_arguments, material_from_arg
 
 NAME = "animate"
 HELP = "render a clip (presets: modes, orbit, light, height, steps, methods; or keyframes) to video"
-__all__ = ["DEFAULT_PRESET", "HELP", "NAME", "add_arguments", "build_timeline", "run"]
+OUTPUT = (
+    "Output: the clip or frames folder named by -o, nothing on stdout; the progress bar and "
+    "the summary line ('wrote OUT: ...') go to stderr (-q: neither)."
+)
+__all__ = ["DEFAULT_PRESET", "HELP", "NAME", "OUTPUT", "add_arguments", "build_timeline", "run"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -85,11 +89,11 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
         return signals.exit_code(result.stopped)
-    if not args.quiet:
+    if not status.quiet():
         w, h = tl.size
         done = f"{total} frames" if not kept else f"{total} frames ({kept} kept, {len(todo)} new)"
         rate = f", {result.fps:.1f} frames/s" if result.rendered else ""
-        print(
+        status.status(
             f"wrote {out}: {done}, {tl.duration:.2f} s at {tl.fps:g} fps, {w}x{h}, "
             f"{sink.description}{rate}"
         )

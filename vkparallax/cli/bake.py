@@ -13,8 +13,9 @@ import argparse
 import math
 from pathlib import Path
 
+from .. import status
 from ..errors import UsageError
-from ..output import Outputs
+from ..output import STDOUT, Outputs, is_stdout, write_stdout
 from ..scene import check_field
 from ..textures import bake
 from ..textures.io import read_image, write_image
@@ -23,6 +24,10 @@ from .common import finite_float
 
 NAME = "bake"
 HELP = "bake a normal+height map (RGBA) from a height, colour or normal image"
+OUTPUT = (
+    "Output: the maps go to the files named (with -o -, the normal+height PNG goes to stdout "
+    "and nothing else does); what was read and 'wrote FILE' lines go to stderr (-q: none)."
+)
 
 SOURCES = ("auto", *bake.SOURCES)
 OUT_EXTS = (".png", ".dds", ".tga")
@@ -41,8 +46,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="OUT",
-        help="RGBA normal+height file (.png, .dds or .tga); default "
-        "INPUT_normal_height.png beside the input",
+        help="RGBA normal+height file (.png, .dds or .tga; - writes the PNG to stdout); "
+        "default INPUT_normal_height.png beside the input",
     )
     p.add_argument(
         "--from",
@@ -78,7 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--no-wrap",
         dest="wrap",
         action="store_false",
-        help="do not treat the map as tiling: extrapolate the borders instead",
+        help="do not treat the map as tiling: extrapolate the borders instead (default: the "
+        "map tiles)",
     )
     p.add_argument(
         "--invert",
@@ -134,7 +140,7 @@ def _check(args: argparse.Namespace) -> None:
     if args.blur < 0 or args.blur > 256:
         raise UsageError(f"bad value --blur {args.blur}: expected 0..256 texels")
     for flag, path, exts in (
-        ("--output", args.output, OUT_EXTS),
+        ("--output", None if is_stdout(args.output) else args.output, OUT_EXTS),
         ("--height-out", args.height_out, (".png", ".dds", ".tga", ".bmp")),
     ):
         if path is not None and path.suffix.lower() not in exts:
@@ -143,7 +149,7 @@ def _check(args: argparse.Namespace) -> None:
             )
     if (
         args.output is not None
-        and args.output.suffix.lower() != ".dds"
+        and (is_stdout(args.output) or args.output.suffix.lower() != ".dds")
         and args.dds_format != "raw"
     ):
         raise UsageError(f"--dds-format {args.dds_format} needs a .dds --output")
@@ -152,6 +158,11 @@ def _check(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     out = args.output or args.input.with_name(f"{args.input.stem}_normal_height.png")
+    if is_stdout(out):
+        with Outputs() as files:
+            files.add(args.height_out, "--height-out")
+            _bake(args, STDOUT, files)
+        return 0
     if out.suffix.lower() not in OUT_EXTS:
         raise UsageError(f"bad value --output {out}: expected .png, .dds or .tga")
     with Outputs() as files:
@@ -168,7 +179,7 @@ def check_size(args: argparse.Namespace, out: Path, source: str | None) -> None:
 
     est = budget.Estimate(f"bake {args.input}" + (f" --from {source}" if source else ""))
     est.add("base", budget.BASE)
-    png = out.suffix.lower() == ".png"
+    png = is_stdout(out) or out.suffix.lower() == ".png"
     budget.bake_estimate(est, args.input, source, bits=args.bits, png=png, blur=args.blur)
     budget.check(est)
 
@@ -190,7 +201,7 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
         )
     scale = USER_HEIGHT_SCALE if args.height_scale is None else args.height_scale
     what = {"height": "height map", "color": "colour image", "normal": "normal map"}[source]
-    print(f"bake: reading {args.input} as a {what} ({why})")
+    status.status(f"bake: reading {args.input} as a {what} ({why})")
 
     baked = bake.bake_maps(
         img,
@@ -205,20 +216,27 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
     )
     scale, precise, how = baked.height_scale, baked.precise, baked.how
     deep = args.bits == "16" or (args.bits == "auto" and precise)
-    bits = 16 if deep and out.suffix.lower() == ".png" else 8
+    bits = 16 if deep and (is_stdout(out) or out.suffix.lower() == ".png") else 8
     pixels = baked.encode(args.normal_convention, bits)
-    files.write(out, lambda p: write_image(p, pixels, dds_format=args.dds_format))
     hgt, wid = baked.height_map.height, baked.height_map.width
-    print(
-        f"wrote {out}: RGBA normal+height map, {wid}x{hgt}, {bits}-bit, normals "
-        f"{args.normal_convention} convention in RGB ({how}), height in A (1 = top); "
-        f"render with --normal {out} --height-scale {scale:.6g}"
-    )
+    if is_stdout(out):
+        write_stdout(lambda p: write_image(p, pixels))
+        status.status(
+            f"wrote the RGBA normal+height map to stdout: {wid}x{hgt}, {bits}-bit PNG; render "
+            f"with --height-scale {scale:.6g}"
+        )
+    else:
+        files.write(out, lambda p: write_image(p, pixels, dds_format=args.dds_format))
+        status.status(
+            f"wrote {out}: RGBA normal+height map, {wid}x{hgt}, {bits}-bit, normals "
+            f"{args.normal_convention} convention in RGB ({how}), height in A (1 = top); "
+            f"render with --normal {out} --height-scale {scale:.6g}"
+        )
     if args.height_out is not None:
         hb = 16 if deep and args.height_out.suffix.lower() == ".png" else 8
         hpix = baked.height_texels(hb)
         files.write(args.height_out, lambda p: write_image(p, hpix))
-        print(
+        status.status(
             f"wrote {args.height_out}: height map, {wid}x{hgt}, {hb}-bit grey (1 = top, "
             f"depth (1-h)*{scale:.6g} UV units)"
         )

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .. import status
 from ..errors import UsageError
 from .common import add_device_arguments, positive_int
 
@@ -15,6 +16,10 @@ NAME = "batch"
 HELP = (
     "render a jobs file (renders, products of materials x views x modes x methods, and clips) "
     "on all cores or Ray"
+)
+OUTPUT = (
+    "Output: the jobs' files, the summary JSON/CSV and the contact sheet, nothing on stdout; "
+    "progress, the summary line and 'wrote FILE' go to stderr (-q: none, no progress bar)."
 )
 
 
@@ -143,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         contact_sheet=args.contact_sheet,
         sheet_columns=args.sheet_columns,
         thumb=args.thumb_size,
-        progress=args.progress,
+        progress=False if args.quiet else args.progress,
         frames_per_chunk=args.frames_per_chunk,
     )
     result = run_batch(jobs, opts)
@@ -154,8 +159,9 @@ def run(args: argparse.Namespace) -> int:
         how += f" x {ex['threads']} thread(s)"
     parts = ", ".join(f"{v} {k}" for k, v in sorted(c.items()))
     state = "interrupted: " if result.interrupted else ""
-    print(f"{state}{len(result.records)} jobs: {parts} in {result.seconds:.1f} s ({how})")
-    print(f"wrote {result.summary} and {result.summary.with_suffix('.csv')}")
+    say = status.status
+    say(f"{state}{len(result.records)} jobs: {parts} in {result.seconds:.1f} s ({how})")
+    say(f"wrote {result.summary} and {result.summary.with_suffix('.csv')}")
     if opts.contact_sheet is not None and not result.interrupted:
-        print(f"wrote {opts.contact_sheet}")
+        say(f"wrote {opts.contact_sheet}")
     return result.exit_code

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import status
 from ..errors import UsageError
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
@@ -18,6 +19,13 @@ if TYPE_CHECKING:
 
 NAME = "bench"
 HELP = "benchmark frame time vs step size (and vs quality), with the GL and numpy baselines"
+OUTPUT = (
+    "Output: the table, the summaries and the targets go to stdout (pipe them); the point "
+    "count, the target size, notes, the progress bar and 'wrote FILE' go to stderr (-q: none). "
+    "The targets run with the preset sweeps, or when --targets, --target-size or --check is "
+    "given: a sweep narrowed with --sizes/--size does not also time the target size unasked. "
+    "Exit code: 0; with --check, 1 when any target is MISS (each named on stderr)."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -84,7 +92,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="same as --reference off",
     )
     g.add_argument("--no-quality", action="store_true", help="skip the error vs the exact hit")
-    g.add_argument("--no-targets", action="store_true", help="skip the performance targets")
+    g.add_argument(
+        "--targets",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="measure the performance targets (default: with the preset sweeps; not when "
+        "--sizes or --size narrows the sweep, unless --target-size or --check asks)",
+    )
+    g.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 when any performance target is MISS (implies --targets)",
+    )
     g.add_argument(
         "--quality-max-pixels",
         type=int,
@@ -100,9 +119,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--target-size",
-        default="1920x1080",
+        default=None,
         metavar="WxH",
-        help="image size of the pom-vs-bump, peer and reference targets",
+        help=f"image size of the pom-vs-bump, peer and reference targets (default: "
+        f"{TARGET_SIZE}; given: the targets run)",
     )
     g = p.add_argument_group("output")
     g.add_argument(
@@ -115,9 +135,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--csv", type=Path, metavar="FILE", help="CSV, one row per point")
     g.add_argument("--json", type=Path, metavar="FILE", help="JSON with machine and parameters")
     g.add_argument("--plot", type=Path, metavar="FILE.png", help="frame time and quality plot")
-    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar (-q too)")
     add_device_arguments(p)
     add_scene_arguments(p)
+
+
+TARGET_SIZE = "1920x1080"
+
+
+def targets_wanted(args: argparse.Namespace) -> bool:
+    """Whether the targets run: --targets/--no-targets as given; else --check or
+    --target-size ask for them; else they run unless --sizes/--size narrowed the sweep."""
+    if args.targets is not None:
+        if args.check and not args.targets:
+            raise UsageError("--check judges the targets: expected no --no-targets")
+        return args.targets
+    if args.check or args.target_size is not None:
+        return True
+    return not (args.sizes or args.size is not None)
 
 
 def _positive(v: int | None, flag: str, default: int, minimum: int = 1) -> int:
@@ -240,7 +275,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         reference_points=args.reference == "all",
         quality=not args.no_quality,
         quality_max_pixels=args.quality_max_pixels,
-        targets=not args.no_targets,
+        targets=targets_wanted(args),
         quick=args.quick,
         threads=threads,
     )
@@ -321,7 +356,7 @@ def run(args: argparse.Namespace) -> int:
 
     cfg, mats = build_config(args)
     try:
-        target_size = parse_size(args.target_size)
+        target_size = parse_size(args.target_size or TARGET_SIZE)
     except ValueError as e:
         raise UsageError(f"bad value --target-size {args.target_size!r}: {e}") from None
     paths = output_paths(args)
@@ -332,14 +367,17 @@ def run(args: argparse.Namespace) -> int:
         textures.builtin_names()[0]
     )
     command = canonical_command(cfg, given)
-    progress = False if args.no_progress else None
+    progress = False if args.no_progress or status.quiet() else None
 
     from tqdm import tqdm
 
     def show(line: str) -> None:
         tqdm.write(line, file=sys.stdout)
 
-    print(f"vkparallax bench: {len(expand(cfg))} points on --device {cfg.device}")
+    status.status(f"vkparallax bench: {len(expand(cfg))} points on --device {cfg.device}")
+    if cfg.targets:
+        tw, th = target_size
+        status.status(f"vkparallax bench: the targets are measured at {tw}x{th} (--target-size)")
     print(report.header())
     res = sweep.run(
         cfg,
@@ -373,7 +411,7 @@ def run(args: argparse.Namespace) -> int:
         print("\ntargets:")
         print("\n".join(report.targets_table(res.targets)))
     for w in res.warnings:
-        print(f"note: {w}")
+        status.status(f"note: {w}")
     if res.interrupted:
         print(
             f"interrupted: {len(res.results)} of {len(res.points)} points measured", file=sys.stderr
@@ -385,5 +423,12 @@ def run(args: argparse.Namespace) -> int:
     why = plot.write_plot(paths["plot"], res.results, title=f"{dev.get('name')} - {command[:140]}")
     written = [paths["csv"], paths["json"]] + ([] if why else [paths["plot"]])
     skipped = f" (plot skipped: {why})" if why else ""
-    print("wrote " + ", ".join(str(p) for p in written) + skipped)
-    return res.exit_code if res.interrupted else 0
+    status.status("wrote " + ", ".join(str(p) for p in written) + skipped)
+    if res.interrupted:
+        return res.exit_code
+    if args.check:
+        missed = [t for t in res.targets if t.verdict == "MISS"]
+        for t in missed:
+            print(f"bench --check: MISS {t.name}: {t.goal} ({t.measured})", file=sys.stderr)
+        return 1 if missed else 0
+    return 0

@@ -1,5 +1,9 @@
 """`vkparallax compare A.png B.png`: how different two renders are (PSNR, max and mean
-absolute error, share of pixels over a threshold), with an optional magnified diff image."""
+absolute error, share of pixels over a threshold), with an optional magnified diff image.
+
+A gate for CI, as ImageMagick's `compare`: with --fail-under-psnr or --max-diff the exit code
+is 0 when the images are within the limits, 1 when they differ beyond them, 2 when they
+cannot be compared (a missing file, different sizes, a bad flag)."""
 
 from __future__ import annotations
 
@@ -8,11 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, UsageError
+from .. import status
+from ..errors import InputError, UsageError, VkParallaxError
 from .common import finite_float, number_in
 
 NAME = "compare"
 HELP = "compare two images (all of R, G, B, alpha): PSNR, max/mean error, share of differing pixels"
+OUTPUT = (
+    "Output: the figures go to stdout (to stderr with --diff -, which writes the diff PNG to "
+    "stdout); 'wrote FILE' to stderr. Exit code: 0, or 1 when --fail-under-psnr/--max-diff "
+    "are given and the images differ beyond them (a line on stderr says which), 2 when they "
+    "cannot be compared."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,7 +34,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         default=None,
         metavar="OUT.png",
-        help="write |A - B| magnified to this PNG (atomically)",
+        help="write |A - B| magnified to this PNG (atomically; - writes it to stdout)",
+    )
+    g = p.add_argument_group("CI gate (exit 1 when the images differ beyond a limit)")
+    g.add_argument(
+        "--fail-under-psnr",
+        type=finite_float,
+        default=None,
+        metavar="DB",
+        help="exit 1 when the PSNR is below DB decibels (identical images: inf)",
+    )
+    g.add_argument(
+        "--max-diff",
+        type=_threshold,
+        default=None,
+        metavar="N",
+        help="exit 1 when any channel of any pixel differs by more than N (0..255)",
     )
     p.add_argument(
         "--threshold",
@@ -66,10 +92,19 @@ def read_rgba(path: Path) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import check_writable
+    try:
+        return _compare(args)
+    except VkParallaxError as e:
+        e.exit_code = 2  # 1 means "the images differ" here (ImageMagick's convention)
+        raise
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from ..output import check_writable, is_stdout, write_stdout
     from ..reference.metrics import image_metrics, write_diff_image
 
-    if args.diff is not None:
+    to_stdout = is_stdout(args.diff)
+    if args.diff is not None and not to_stdout:
         check_writable(args.diff, "--diff")
     a, b = read_rgba(args.a), read_rgba(args.b)
     if a.shape != b.shape:
@@ -79,12 +114,23 @@ def run(args: argparse.Namespace) -> int:
         )
     m = image_metrics(a, b, threshold=args.threshold)
     over = round(m.share_over * m.pixels)
-    print(f"{args.a} vs {args.b} ({a.shape[1]}x{a.shape[0]}, channels R G B A)")
-    print(f"PSNR       {m.psnr:.2f} dB")
-    print(f"max abs    {m.max_abs} (of 255)")
-    print(f"mean abs   {m.mean_abs:.4f}")
-    print(f"over {m.threshold:<5} {100 * m.share_over:.3f}% of pixels ({over})")
-    if args.diff is not None:
+    say = status.status if to_stdout else status.result
+    say(f"{args.a} vs {args.b} ({a.shape[1]}x{a.shape[0]}, channels R G B A)")
+    say(f"PSNR       {m.psnr:.2f} dB")
+    say(f"max abs    {m.max_abs} (of 255)")
+    say(f"mean abs   {m.mean_abs:.4f}")
+    say(f"over {m.threshold:<5} {100 * m.share_over:.3f}% of pixels ({over})")
+    if to_stdout:
+        write_stdout(lambda tmp: write_diff_image(a, b, tmp, args.magnify))
+    elif args.diff is not None:
         write_diff_image(a, b, args.diff, args.magnify)
-        print(f"wrote {args.diff} (differences x{args.magnify:g})")
+        status.status(f"wrote {args.diff} (differences x{args.magnify:g})")
+    failed = []
+    if args.fail_under_psnr is not None and m.psnr < args.fail_under_psnr:
+        failed.append(f"PSNR {m.psnr:.2f} dB < --fail-under-psnr {args.fail_under_psnr:g}")
+    if args.max_diff is not None and m.max_abs > args.max_diff:
+        failed.append(f"max abs {m.max_abs} > --max-diff {args.max_diff}")
+    if failed:
+        status.status(f"compare: images differ: {'; '.join(failed)}")
+        return 1
     return 0

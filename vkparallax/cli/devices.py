@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import DeviceError
+
 NAME = "devices"
 HELP = "list the Vulkan devices and say which one --device auto picks"
+OUTPUT = "Output: the list goes to stdout; no device at all is an error (stderr, exit 1)."
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -17,8 +20,7 @@ def run(args: argparse.Namespace) -> int:
 
     infos, best, why = list_devices()
     if not infos:
-        print(why)
-        return 1
+        raise DeviceError(why)
     for d in infos:
         mark = "*" if best is not None and d.index == best.index else " "
         ts = f"timestamps {d.timestamp_period:g} ns" if d.timestamps else "no timestamps"

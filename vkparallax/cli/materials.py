@@ -11,6 +11,7 @@ from ..textures.sets import PATH_ENV
 
 NAME = "materials"
 HELP = "list the built-in and user materials (--material NAME), with their default height scale"
+OUTPUT = "Output: the table (or --json) goes to stdout; nothing goes to stderr unless an error."
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

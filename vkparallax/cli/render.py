@@ -41,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     import contextlib
     import time
 
+    from .. import status
     from ..backends import image_of, render_scenes
     from ..output import (
         Outputs,
@@ -52,7 +53,6 @@ def run(args: argparse.Namespace) -> int:
         write_stdout,
     )
     from ..scene import height_scale_of, resolve
-    from . import status
 
     to_stdout = is_stdout(args.output)
     with Outputs() as out:
@@ -69,9 +69,7 @@ def run(args: argparse.Namespace) -> int:
             out.add(args.depth_out, "--depth-out")
         check_size(args)
         material = material_from_args(args)
-        # The numpy reference does not model the silhouette: a non-tiling material renders
-        # there with repeat, as before (a given --silhouette is still refused by it).
-        scene = resolve(given_scene(args), material, by_tiling=args.backend != "reference")
+        scene = resolve(given_scene(args), material)
         status.detail(describe(scene, material))
         scenes = [scene.replace(mode=m) for m in range(4)] if args.grid else [scene]
         t0 = time.perf_counter()

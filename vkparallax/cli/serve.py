@@ -23,6 +23,10 @@ from .common import (
 
 NAME = "serve"
 HELP = "the interactive lab in a browser: a web page rendered on this machine (no display)"
+OUTPUT = (
+    "Output: the address to open ('open URL') goes to stdout; the device, notes and 'stopped "
+    "by' go to stderr (-q: none)."
+)
 
 _TOKEN = re.compile(r"^[A-Za-z0-9._~-]{8,200}$")
 
@@ -159,6 +163,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _say(text: str, err: bool = False) -> None:
+    from .. import status
+
+    if err and status.quiet():
+        return
     print(f"vkparallax serve: {text}", file=sys.stderr if err else sys.stdout, flush=True)
 
 

@@ -17,6 +17,10 @@ from .common import (
 
 NAME = "view"
 HELP = "interactive window: modes, step size, height, materials, camera and light"
+OUTPUT = (
+    "Output: the window; 'wrote FILE', 'saved FILE' and notes go to stderr (-q: none); the "
+    "key list (H) goes to stdout."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -86,7 +86,10 @@ def next_shot(folder: Path, suffix: str = ".png") -> Path:
 
 
 def _say(text: str) -> None:
-    print(text, flush=True)
+    """A status line: stderr, silenced by -q (docs/cli.md)."""
+    from .. import status
+
+    status.status(text)
 
 
 def run_view(opts: ViewOptions, mats: Materials) -> int:
@@ -287,7 +290,7 @@ class _View:
             elif kind == "scroll":
                 act = c.scroll(ev[1])
             if act == "help":
-                _say("vkparallax view keys:\n" + help_text())
+                print("vkparallax view keys:\n" + help_text(), flush=True)  # asked for: stdout
             elif act == "record":
                 self._toggle_recording()
             elif act in ("quit", "screenshot"):

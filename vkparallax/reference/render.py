@@ -72,16 +72,25 @@ def render(
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
     colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
 
+    mask = frame.mask
+    if scene.silhouette and scene.parallax:
+        # A ray that leaves the quad's texture range before its hit is a miss (the shader's
+        # rule): those pixels show the background.
+        inside = np.all((uv >= 0.0) & (uv <= scene.tiling), axis=1)
+        mask = frame.mask.copy()
+        mask[frame.mask] = inside
+        uv, depth, colour = uv[inside], depth[inside], colour[inside]
+
     h, w = scene.height, scene.width
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    image[frame.mask, :3] = to_unorm8(colour)
+    image[mask, :3] = to_unorm8(colour)
     uv_img = np.full((h, w, 2), np.nan, np.float32)
-    uv_img[frame.mask] = uv
+    uv_img[mask] = uv
     depth_img = np.full((h, w), np.nan, np.float32)
-    depth_img[frame.mask] = depth
-    return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask)
+    depth_img[mask] = depth
+    return Hits(image=image, uv=uv_img, depth=depth_img, mask=mask)
 
 
 def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:
@@ -102,16 +111,13 @@ def _check_supported(scene: Scene) -> None:
     unsupported = []
     if scene.shadows != "off":
         unsupported.append(f"--shadows {scene.shadows}")
-    if scene.silhouette:
-        unsupported.append("--silhouette")
     if scene.samples_from != "angle":
         unsupported.append(f"--samples-from {scene.samples_from}")
     if unsupported:
         raise UsageError(
             "the reference renderer does not implement "
             + ", ".join(unsupported)
-            + " yet: expected the defaults (--shadows off, no --silhouette, "
-            "--samples-from angle)"
+            + " yet: expected the defaults (--shadows off, --samples-from angle)"
         )
 
 

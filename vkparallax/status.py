@@ -4,7 +4,8 @@
 so that `vkparallax render -o - | display` and `vkparallax compare a b > figures.txt` stay
 clean. -q drops the status lines, -v adds detail lines (the device chosen, timings).
 
-One process runs one command, so the level is module state, set once by the CLI's main."""
+One process runs one command, so the level is module state, set once by the CLI's main (a
+low module: the view and the library parts that print status use it too)."""
 
 from __future__ import annotations
 
