@@ -289,7 +289,7 @@ def test_every_accepted_extension_writes(tmp_path, capsys):
             assert im.format == fmt
 
 
-# -- 9. help texts state the real default ------------------------------------------------------------
+# -- 9. help texts state the real default ---------------------------------------------------
 def test_help_defaults_are_true():
     for name, sp in _subparsers().items():
         text = " ".join(sp.format_help().split())
