@@ -48,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
                         "height_scale": m.height_scale,
                         "height_bits": m.height_bits,
                         "size": _size(m),
+                        "tiles": m.tiles,
                         "defaults": m.defaults,
                     }
                 )
