@@ -146,7 +146,7 @@ def test_results_go_to_stdout_status_to_stderr(tmp_path, capsys):
     Image.fromarray(np.tile(np.arange(16, dtype=np.uint8) * 16, (16, 1))).save(h)
     assert main(["bake", str(h), "-o", str(tmp_path / "nh.png")]) == 0
     got = capsys.readouterr()
-    assert got.out == "" and "wrote" in got.err and "reading" in got.err
+    assert got.out == "" and "wrote" in got.err and "bake: read " in got.err
 
 
 def test_devices_list_goes_to_stdout(capsys):

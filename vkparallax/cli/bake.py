@@ -201,8 +201,6 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
         )
     scale = USER_HEIGHT_SCALE if args.height_scale is None else args.height_scale
     what = {"height": "height map", "color": "colour image", "normal": "normal map"}[source]
-    status.status(f"bake: reading {args.input} as a {what} ({why})")
-
     baked = bake.bake_maps(
         img,
         source,
@@ -214,6 +212,8 @@ def _bake(args: argparse.Namespace, out: Path, files: Outputs) -> None:
         blur=args.blur,
         input_convention=args.input_convention,
     )
+    # Said once the bake worked: a bad input is one error line, nothing before it.
+    status.status(f"bake: read {args.input} as a {what} ({why})")
     scale, precise, how = baked.height_scale, baked.precise, baked.how
     deep = args.bits == "16" or (args.bits == "auto" and precise)
     bits = 16 if deep and (is_stdout(out) or out.suffix.lower() == ".png") else 8
