@@ -104,6 +104,24 @@ def test_every_error_has_one_prefix(tmp_path, capsys, monkeypatch, argv, code):
     assert line.count("vkparallax") == 1 and "error: error" not in line, line
 
 
+def test_a_bug_has_the_same_prefix(capsys, monkeypatch):
+    from vkparallax.cli import devices
+
+    def boom(args):
+        raise RuntimeError("vkparallax: boom")
+
+    monkeypatch.setattr(devices, "run", boom)
+    line = _one_error(capsys, ["devices"], 1)
+    assert line.startswith("vkparallax: error: internal error: RuntimeError: boom"), line
+
+
+def test_q_does_not_outlive_its_command(tmp_path, capsys):
+    assert main(["render", "-q", "-o", str(tmp_path / "a.png"), *SMALL]) == 0
+    from vkparallax import status
+
+    assert status.level() == 1
+
+
 # -- 2, 3. status on stderr, -q and -v on every command ----------------------------------------
 def test_every_command_takes_q_and_v():
     for name, sp in _subparsers().items():

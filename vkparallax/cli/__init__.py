@@ -107,6 +107,13 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv
     signals.install()
     try:
+        return _main(argv, debug)
+    finally:
+        status.configure()  # the level is this command's: a later call in-process starts afresh
+
+
+def _main(argv: list[str], debug: bool) -> int:
+    try:
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
