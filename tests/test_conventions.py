@@ -187,6 +187,22 @@ def test_render_to_stdout_is_the_png_of_the_file(tmp_path, capsysbinary):
     assert list(tmp_path.iterdir()) == [f]
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["render", "-o", "-", *SMALL],
+        ["bake", "h.png", "-o", "-"],
+        ["compare", "a", "b", "--diff", "-"],
+    ],
+)
+def test_an_image_is_not_written_to_a_terminal(tmp_path, monkeypatch, capsys, argv):
+    monkeypatch.chdir(tmp_path)
+    Image.fromarray(np.zeros((8, 8), np.uint8)).save(tmp_path / "h.png")
+    monkeypatch.setattr("sys.stdout.isatty", lambda: True)
+    line = _one_error(capsys, argv)
+    assert "stdout is a terminal" in line, line
+
+
 def test_bake_and_compare_write_images_to_stdout(tmp_path, capsysbinary):
     h = tmp_path / "h.png"
     Image.fromarray(np.tile(np.arange(16, dtype=np.uint8) * 16, (16, 1))).save(h)

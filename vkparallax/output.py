@@ -192,6 +192,17 @@ def is_stdout(path: Path | str | None) -> bool:
     return path is not None and str(path) == "-"
 
 
+def check_stdout(flag: str = "--output") -> None:
+    """UsageError for `FLAG -` when stdout is a terminal (binary there helps nobody)."""
+    import sys
+
+    if sys.stdout.isatty():
+        raise UsageError(
+            f"bad value {flag} -: stdout is a terminal; redirect it (> out.png, | display) or "
+            "give a file name"
+        )
+
+
 def accepted_extensions() -> str:
     """The accepted image extensions as an error message lists them."""
     return ", ".join(IMAGE_FORMATS)

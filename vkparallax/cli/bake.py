@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .. import status
 from ..errors import UsageError
-from ..output import STDOUT, Outputs, is_stdout, write_stdout
+from ..output import STDOUT, Outputs, check_stdout, is_stdout, write_stdout
 from ..scene import check_field
 from ..textures import bake
 from ..textures.io import read_image, write_image
@@ -159,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     out = args.output or args.input.with_name(f"{args.input.stem}_normal_height.png")
     if is_stdout(out):
+        check_stdout()
         with Outputs() as files:
             files.add(args.height_out, "--height-out")
             _bake(args, STDOUT, files)

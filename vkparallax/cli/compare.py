@@ -100,11 +100,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from ..output import check_writable, is_stdout, write_stdout
+    from ..output import check_stdout, check_writable, is_stdout, write_stdout
     from ..reference.metrics import image_metrics, write_diff_image
 
     to_stdout = is_stdout(args.diff)
-    if args.diff is not None and not to_stdout:
+    if to_stdout:
+        check_stdout("--diff")
+    elif args.diff is not None:
         check_writable(args.diff, "--diff")
     a, b = read_rgba(args.a), read_rgba(args.b)
     if a.shape != b.shape:

@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from ..backends import image_of, render_scenes
     from ..output import (
         Outputs,
+        check_stdout,
         depth_writer,
         grid,
         image_format,
@@ -56,7 +57,9 @@ def run(args: argparse.Namespace) -> int:
 
     to_stdout = is_stdout(args.output)
     with Outputs() as out:
-        if not to_stdout:
+        if to_stdout:
+            check_stdout()
+        else:
             out.add(args.output, "--output")
         image_format(args.output)
         if args.depth_out is not None:
