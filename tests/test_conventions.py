@@ -91,7 +91,7 @@ def test_nothing_close_suggests_nothing(capsys):
         (["render"], 2),  # argparse: a required flag
         (["render", "-o", "x.png", "--fov", "0"], 2),  # the Scene's check
         (["render", "-o", "x.png", "--mode", "7"], 2),  # argparse: a choice
-        (["compare", "no-a.png", "no-b.png"], 2),
+        (["compare", "no-a.png", "no-b.png"], 1),
         (["bake", "no-such.png"], 1),
         (["materials", "--json", "--bogus"], 2),
         (["bench", "--repeat", "0"], 2),
@@ -256,11 +256,13 @@ def test_compare_identical_images_pass_any_gate(pair, capsys):
     assert main(["compare", a, a, "--fail-under-psnr", "1000", "--max-diff", "0"]) == 0
 
 
-def test_compare_cannot_compare_is_2_not_1(pair, tmp_path, capsys):
+def test_compare_that_cannot_compare_is_an_error_not_a_difference(pair, tmp_path, capsys):
     big = tmp_path / "big.png"
     Image.fromarray(np.zeros((8, 9, 4), np.uint8)).save(big)
-    assert main(["compare", pair[0], str(big), "--max-diff", "0"]) == 2
-    assert main(["compare", pair[0], str(tmp_path / "none.png"), "--max-diff", "0"]) == 2
+    line = _one_error(capsys, ["compare", pair[0], str(big), "--max-diff", "0"], 2)
+    assert line.startswith("vkparallax: error: ") and "same size" in line
+    line = _one_error(capsys, ["compare", pair[0], str(tmp_path / "no.png"), "--max-diff", "0"], 1)
+    assert line.startswith("vkparallax: error: ") and "no such file" in line
 
 
 def _fake_targets(monkeypatch, verdicts: list[bool]) -> None:

@@ -155,9 +155,8 @@ def test_compare_cli_errors_are_one_line(tmp_path, capsys):
     junk.write_bytes(b"not a png")
     cases = [
         ([pa, pb], 2, "expected images of the same size"),
-        # 2, as ImageMagick's compare: 1 means "the images differ" (docs/cli.md)
-        ([pa, str(tmp_path / "missing.png")], 2, "no such file"),
-        ([pa, str(junk)], 2, "cannot read"),
+        ([pa, str(tmp_path / "missing.png")], 1, "no such file"),
+        ([pa, str(junk)], 1, "cannot read"),
         ([pa, pa, "--threshold", "300"], 2, "0..255"),
         ([pa, pa, "--diff", str(tmp_path / "nodir" / "d.png")], 2, "does not exist"),
     ]

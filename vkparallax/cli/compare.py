@@ -1,9 +1,10 @@
 """`vkparallax compare A.png B.png`: how different two renders are (PSNR, max and mean
 absolute error, share of pixels over a threshold), with an optional magnified diff image.
 
-A gate for CI, as ImageMagick's `compare`: with --fail-under-psnr or --max-diff the exit code
-is 0 when the images are within the limits, 1 when they differ beyond them, 2 when they
-cannot be compared (a missing file, different sizes, a bad flag)."""
+A gate for CI, like ImageMagick's `compare`: with --fail-under-psnr or --max-diff the exit
+code is 0 when the images are within the limits and 1 when they differ beyond them (a status
+line says which limit); the errors keep the spec §4 codes (2 usage -- different sizes, a bad
+flag --, 1 an unreadable file), each one error line."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import status
-from ..errors import InputError, UsageError, VkParallaxError
+from ..errors import InputError, UsageError
 from .common import finite_float, number_in
 
 NAME = "compare"
@@ -21,8 +22,8 @@ HELP = "compare two images (all of R, G, B, alpha): PSNR, max/mean error, share 
 OUTPUT = (
     "Output: the figures go to stdout (to stderr with --diff -, which writes the diff PNG to "
     "stdout); 'wrote FILE' to stderr. Exit code: 0, or 1 when --fail-under-psnr/--max-diff "
-    "are given and the images differ beyond them (a line on stderr says which), 2 when they "
-    "cannot be compared."
+    "are given and the images differ beyond them (a line on stderr says which); errors: "
+    "2 usage (different sizes, a bad flag), 1 an unreadable file."
 )
 
 
@@ -92,14 +93,6 @@ def read_rgba(path: Path) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    try:
-        return _compare(args)
-    except VkParallaxError as e:
-        e.exit_code = 2  # 1 means "the images differ" here (ImageMagick's convention)
-        raise
-
-
-def _compare(args: argparse.Namespace) -> int:
     from ..output import check_stdout, check_writable, is_stdout, write_stdout
     from ..reference.metrics import image_metrics, write_diff_image
 
