@@ -44,10 +44,40 @@ def test_every_parser_refuses_abbreviations():
     assert all(sp.allow_abbrev is False for sp in parsers.values())
 
 
+REQUIRED = {"render": ["-o", "x.png"], "animate": ["-o", "x.mp4"], "compare": ["a", "b"]}
+REQUIRED.update(bake=["in.png"], batch=["-o", "out"])
+
+
+def test_no_prefix_of_any_flag_is_taken_for_it():
+    """Every long flag of every subcommand, shortened by one letter (where that is not a flag
+    itself), is left unrecognized -- never read as the flag it abbreviates."""
+    checked = 0
+    for name, sp in _subparsers().items():
+        flags = {s for a in sp._actions for s in a.option_strings}
+        for flag in sorted(f for f in flags if f.startswith("--")):
+            prefix = flag[:-1]
+            if len(prefix) < 4 or prefix in flags:
+                continue
+            args, extras = sp.parse_known_args([*REQUIRED.get(name, []), prefix, "1"])
+            assert prefix in extras, (name, prefix)
+            checked += 1
+    assert checked > 100
+
+
+def test_shading_is_not_shading_normal(capsys):
+    """`render --shading pbr` is never `--shading-normal pbr`: an unknown flag until a
+    --shading flag exists, then that flag."""
+    sp = _subparsers()["render"]
+    if "--shading" in {s for a in sp._actions for s in a.option_strings}:
+        assert sp.parse_args(["-o", "x.png", "--shading", "pbr"]).shading_normal is None
+    else:
+        line = _one_error(capsys, ["render", "-o", "x.png", "--shading", "pbr"])
+        assert "unrecognized arguments: --shading pbr" in line
+
+
 @pytest.mark.parametrize(
     "argv, unknown",
     [
-        (["render", "-o", "x.png", "--shading", "pbr"], "--shading"),
         (["render", "-o", "x.png", "--mat", "bricks"], "--mat"),
         (["bake", "in.png", "--no-wr"], "--no-wr"),
         (["bench", "--quic"], "--quic"),
@@ -145,6 +175,8 @@ def test_render_status_goes_to_stderr_and_q_silences_it(tmp_path, capsys):
     err = capsys.readouterr().err
     assert re.search(r"device .*llvmpipe|device .*\(--device auto\)", err), err
     assert re.search(r"rendered 1 image\(s\) of 40x30 .* in \d+\.\d+ s", err), err
+    assert main(["materials", "-v"]) == 0
+    assert re.search(r"^materials: exit 0 after \d+\.\d+ s$", capsys.readouterr().err, re.M)
 
 
 def test_results_go_to_stdout_status_to_stderr(tmp_path, capsys):

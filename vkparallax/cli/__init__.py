@@ -13,6 +13,7 @@ import importlib
 import os
 import re
 import sys
+import time
 
 from .. import signals, status
 from ..errors import VkParallaxError
@@ -126,7 +127,10 @@ def _main(argv: list[str], debug: bool) -> int:
             parser.print_help(sys.stderr)
             return 2
         status.configure(args.quiet, args.verbose)
-        return int(args._run(args) or 0)
+        t0 = time.perf_counter()
+        code = int(args._run(args) or 0)
+        status.detail(f"{args.command}: exit {code} after {time.perf_counter() - t0:.3f} s")
+        return code
     except VkParallaxError as e:
         if debug:
             raise
