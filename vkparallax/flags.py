@@ -92,7 +92,7 @@ def with_suggestion(p: argparse.ArgumentParser, message: str) -> str:
 
 def add_verbosity_arguments(p: argparse.ArgumentParser) -> None:
     """-q/--quiet and -v/--verbose, the one definition every subcommand takes (status lines
-    on stderr: -q drops them, -v adds detail; vkparallax.cli.status prints them)."""
+    on stderr: -q drops them, -v adds detail; vkparallax.status prints them)."""
     p.add_argument(
         "-q",
         "--quiet",
