@@ -16,6 +16,7 @@ import numpy as np
 from PIL import Image
 
 from ..errors import VkParallaxError
+from ..extras import require
 from ..output import atomic_write
 from .sink import Encoding, NoFrames, Sink, as_rgba
 
@@ -23,6 +24,9 @@ if TYPE_CHECKING:
     import av
     import av.container
     import av.video.stream
+
+NEEDS_AV = "video output (.mp4, .webm, .gif, .webp)"
+"""What needs PyAV, the 'video' extra (.apng and PNG folders do not)."""
 
 CODECS = {"mp4": "libx264", "webm": "libvpx-vp9", "gif": "gif", "webp": "libwebp"}
 ENCODER_PRESETS = (
@@ -93,7 +97,7 @@ class VideoSink(Sink["av.VideoFrame"]):
         return round(index * self.rate.denominator / self.rate.numerator / self.time_base)
 
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> av.VideoFrame:
-        import av
+        av = require("av", NEEDS_AV)
 
         a = self.check_frame(rgba, index)
         if self.kind == "gif":
@@ -132,7 +136,7 @@ class VideoSink(Sink["av.VideoFrame"]):
             s.time_base = self.time_base
         if kind in ("mp4", "webm"):
             cc = s.codec_context
-            # sRGB pixels (SPEC: 8-bit, no gamma curve applied) in BT.709 YUV, limited range
+            # sRGB pixels (spec §2.3: 8-bit, no gamma curve applied) in BT.709 YUV, limited range
             cc.colorspace, cc.color_primaries, cc.color_trc, cc.color_range = 1, 1, 13, 1
         return s
 
@@ -140,7 +144,7 @@ class VideoSink(Sink["av.VideoFrame"]):
         atomic_write(self.path, lambda tmp: self._encode(tmp, items))
 
     def _encode(self, tmp: Path, items: Iterator[tuple[int, av.VideoFrame]]) -> None:
-        import av
+        av = require("av", NEEDS_AV)
 
         options = {"movflags": "+faststart"} if self.kind == "mp4" else {"loop": "0"}
         if self.kind == "webm":
@@ -170,7 +174,7 @@ class VideoSink(Sink["av.VideoFrame"]):
 
 def _pal8_frame(a: np.ndarray) -> av.VideoFrame:
     """The frame in 256 colours of its own (Pillow's fast octree), as FFmpeg's pal8."""
-    import av
+    av = require("av", NEEDS_AV)
 
     q = Image.fromarray(np.ascontiguousarray(a[..., :3]), "RGB").quantize(
         256, method=Image.Quantize.FASTOCTREE

@@ -1,4 +1,4 @@
-"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on the SPEC quad
+"""The OpenGL peer: the same parallax occlusion mapping as a fragment shader on the quad of spec §1
 drawn as two triangles through moderngl, in a headless EGL context on the same device
 (llvmpipe with Mesa). It is the alternative a user would reach for, written to be fast
 (peer_glsl.py says how); the benchmark times it exactly like the Vulkan path (wall time of
@@ -6,7 +6,7 @@ parameter write -> clear + draw -> readback into a preallocated array, GPU time 
 queries) and compares its image with the Vulkan one, so speed is compared at equal image
 quality.
 
-moderngl is an optional extra (`pip install vkparallax[bench]`): `open_peer()` returns None
+moderngl comes with the `bench` extra: `open_peer()` returns None
 and a reason when it is missing or no context can be made, and the benchmark says so."""
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..extras import ExtraMissing, require
 from ..hits import Hits
 from ..scene import Scene
 from ..textures import Material
@@ -197,8 +198,8 @@ class GLPeer:
 def open_peer() -> tuple[GLPeer | None, str]:
     """The peer, or None and why not ('not installed' when moderngl is missing)."""
     try:
-        import moderngl
-    except ImportError:
+        moderngl = require("moderngl", "the GL peer")
+    except ExtraMissing:
         return None, "not installed"
     try:
         ctx = moderngl.create_standalone_context(backend="egl", require=450)

@@ -9,8 +9,10 @@ A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named
     height = "bricks_height.png"        # optional; alone, the normals are derived from it
     normal_convention = "directx"       # or "opengl" (G flipped on load)
     invert_height = false               # true: the height file is a depth map (1 = deepest)
+    tiles = true                        # the maps repeat seamlessly (default true); false:
+                                        # rendered with --silhouette unless a flag says
 
-    [defaults]                          # Scene fields (SPEC §1-3 flag names, '_' for '-')
+    [defaults]                          # Scene fields (spec §1-3 flag names, '_' for '-')
     height_scale = 0.08
     tiling = 2
     min_samples = 8
@@ -21,6 +23,10 @@ A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named
 A folder without a manifest is searched for files by name: *color*/*colour*/*albedo*/
 *diffuse*/*basecolor*, *normal*/*nrm*, *height*/*disp*/*bump* (the seed's
 `*_colormap.dds` + `*_normalmap.dds` pair works as is).
+
+Loose files and a folder without a manifest are not known to tile (a photo, a scan): their
+Material says `tiles = False`, which makes --silhouette their default (scene.resolve); a
+manifest says `tiles = true` (its default) or `false`.
 """
 
 from __future__ import annotations
@@ -39,11 +45,11 @@ from .material import Material
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: JSON manifests only
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
 
 USER_HEIGHT_SCALE = 0.05
-"""Default height scale of user files (SPEC §4)."""
+"""Default height scale of user files (spec §4)."""
 
 CONVENTIONS = ("directx", "opengl")
 MANIFEST_NAMES = ("material.toml", "material.json")
@@ -69,8 +75,9 @@ def material_from_files(
     name: str | None = None,
     height_scale: float = USER_HEIGHT_SCALE,
     description: str = "",
+    tiles: bool = False,
 ) -> Material:
-    """A Material from user files (SPEC §1, §4). Any of the three may be missing:
+    """A Material from user files (spec §1, §4). Any of the three may be missing:
 
     no colour -> neutral grey albedo; normal without height -> its alpha is the height (no
     alpha, or all opaque: flat at h = 1); height without normal -> normals derived from it at
@@ -130,6 +137,7 @@ def material_from_files(
             for k, p in (("colour", color), ("normal", normal), ("height", height))
             if p is not None
         ),
+        tiles=tiles,
     )
 
 
@@ -183,11 +191,6 @@ def _read_manifest(path: Path) -> dict:
     try:
         if path.suffix.lower() == ".json":
             data = json.loads(text)
-        elif tomllib is None:
-            raise InputError(
-                f"cannot read material manifest {path}: TOML needs Python 3.11+ "
-                "(write the manifest as JSON instead)"
-            )
         else:
             data = tomllib.loads(text.decode("utf-8"))
     except (ValueError, UnicodeDecodeError) as e:
@@ -207,6 +210,7 @@ _MANIFEST_KEYS = {
     "height",
     "normal_convention",
     "invert_height",
+    "tiles",
     "defaults",
 }
 
@@ -278,6 +282,9 @@ def material_from_manifest(path: str | Path) -> Material:
     invert = data.get("invert_height", False)
     if not isinstance(invert, bool):
         raise InputError(f"bad {where}: invert_height = {invert!r}: expected true or false")
+    tiles = data.get("tiles", True)
+    if not isinstance(tiles, bool):
+        raise InputError(f"bad {where}: tiles = {tiles!r}: expected true or false")
     name = _string(data, "name", where)
     m = material_from_files(
         color=files["color"],
@@ -288,6 +295,7 @@ def material_from_manifest(path: str | Path) -> Material:
         name=name or (path.parent.name if path.name in MANIFEST_NAMES else path.stem),
         height_scale=float(hs),
         description=_string(data, "description", where) or "",
+        tiles=tiles,
     )
     m.defaults = defaults
     return m
@@ -381,8 +389,12 @@ def load_material(name_or_path: str | Path) -> Material:
     user = user_materials()
     if key in user:
         return load_material(user[key])
-    choices = ", ".join([*BUILTIN, *user])
+    import difflib
+
+    names = [*BUILTIN, *user]
+    close = difflib.get_close_matches(key, names, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
     raise UsageError(
-        f"unknown material {key!r}: expected one of {choices}, or a path to a "
+        f"unknown material {key!r}{hint}: expected one of {', '.join(names)}, or a path to a "
         "material folder or .toml/.json manifest"
     )

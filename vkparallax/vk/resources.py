@@ -290,7 +290,7 @@ def _levels(vk: Binding, base: int, count: int) -> Struct:
 
 
 def create_sampler(ctx: Context) -> Sampler:
-    """Linear, trilinear-mipmapped, repeat addressing (SPEC §1), no anisotropy."""
+    """Linear, trilinear-mipmapped, repeat addressing (spec §1), no anisotropy."""
     vk = ctx.vk
     s = vk.vkCreateSampler(
         ctx.device,
