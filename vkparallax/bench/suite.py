@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from ..textures import Material
 from .measure import Bench, PointResult
 from .race import ceiling_targets, race_targets
 from .targets import (
@@ -20,7 +21,7 @@ from .targets import (
 
 def measure_targets(
     bench: Bench,
-    material: object,
+    material: Material,
     size: tuple[int, int],
     results: list[PointResult],
     tick: Callable[[str], None] = lambda s: None,
