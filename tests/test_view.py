@@ -278,7 +278,8 @@ def test_keys_resize_and_mouse_change_what_is_shown(display, tmp_path, capsys):
         5: ("grid 0-3",),
     }.items():
         assert all(p in titles[i] for p in parts), (titles[i], parts)
-    assert re.search(r"view: \d+ frames; median ms: frame [\d.]+, GPU [\d.]+", out), out
+    summary = r"view: \d+ frames; median ms: frame [\d.]+, GPU [\d.]+"
+    assert re.search(summary, err), err  # a status line: stderr (spec §4)
     img = [load(p) for p in shots]
     size = ["--size", "200x150"]
     same(img[0], render(tmp_path, "start", *size), "start")
