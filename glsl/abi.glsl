@@ -28,7 +28,8 @@
 #define SPEC_PASS 2
 #define SPEC_LOCAL 3
 #define SPEC_PIXELS 4
-#define SPEC_SHAPE 5
+#define SPEC_LEVEL0 5
+#define SPEC_SHAPE 6
 #define SHAPE_QUAD 0
 #define SHAPE_SPHERE 1
 #define SHAPE_CUBE 2

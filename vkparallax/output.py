@@ -14,6 +14,7 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -172,23 +173,78 @@ class Outputs:
             self.abort()
 
 
+IMAGE_FORMATS: dict[str, str] = {
+    ".png": "PNG",
+    ".jpg": "JPEG",
+    ".jpeg": "JPEG",
+    ".bmp": "BMP",
+    ".tga": "TGA",
+    ".webp": "WEBP",
+}
+"""The image files a render can write: extension -> Pillow format (the one table every
+command's image outputs and their error message come from; JPEG and BMP drop alpha)."""
+
+STDOUT = Path("-")
+"""The output name `-`: the image goes to stdout (as PNG), nothing else does."""
+
+
+def is_stdout(path: Path | str | None) -> bool:
+    """True for the output name `-` (write to stdout)."""
+    return path is not None and str(path) == "-"
+
+
+def check_stdout(flag: str = "--output") -> None:
+    """UsageError for `FLAG -` when stdout is a terminal (binary there helps nobody)."""
+    import sys
+
+    if sys.stdout.isatty():
+        raise UsageError(
+            f"bad value {flag} -: stdout is a terminal; redirect it (> out.png, | display) or "
+            "give a file name"
+        )
+
+
+def accepted_extensions() -> str:
+    """The accepted image extensions as an error message lists them."""
+    return ", ".join(IMAGE_FORMATS)
+
+
 def image_format(path: Path, flag: str = "--output") -> str:
-    """The Pillow format for an output name (UsageError for an unknown extension)."""
-    fmt = Image.registered_extensions().get(Path(path).suffix.lower())
+    """The Pillow format for an output name (UsageError listing IMAGE_FORMATS for any
+    other extension); `-` (stdout) is PNG."""
+    if is_stdout(path):
+        return "PNG"
+    fmt = IMAGE_FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
         raise UsageError(
-            f"bad value {flag} {path}: expected an image name with an extension such as .png"
+            f"bad value {flag} {path}: expected an image name ending in one of "
+            f"{accepted_extensions()} (or - for PNG on stdout)"
         )
     return fmt
 
 
-def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path], None]:
+def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path | BinaryIO], None]:
     """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names."""
     fmt = image_format(path)
     img = Image.fromarray(np.ascontiguousarray(rgba), "RGBA")
     if fmt in ("JPEG", "BMP"):
         img = img.convert("RGB")
     return lambda tmp: img.save(tmp, format=fmt)
+
+
+def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
+    """Run write(tmp) into a temporary file named *suffix and copy its bytes to stdout (for
+    `-o -`): the same bytes the file output would hold, nothing on stdout if the write fails."""
+    import shutil
+    import sys
+
+    with tempfile.TemporaryDirectory(prefix="vkparallax-") as d:
+        tmp = Path(d) / f"out{suffix}"
+        _write_temp(tmp, write, STDOUT)
+        sys.stdout.flush()
+        with open(tmp, "rb") as f:
+            shutil.copyfileobj(f, sys.stdout.buffer)
+        sys.stdout.buffer.flush()
 
 
 def save_image(rgba: np.ndarray, path: Path) -> None:

@@ -5,20 +5,22 @@ The journal (.batch-journal.jsonl) gets one line per finished job as it finishes
 once, so even a batch killed with SIGKILL leaves a record of what it finished; summary.json
 and summary.csv are written at the end (also after Ctrl-C), together and atomically, and then
 the journal goes. `--resume` reads both: a job is skipped when its output exists and its
-recorded parameters (prepare.WorkItem.params: flags, material, input files' sizes and
+recorded parameters (items.WorkItem.params: flags, material, input files' sizes and
 times, version) are the job's."""
 
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
-from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..errors import UsageError
 from ..output import Outputs
+from .items import DONE, Status
 
 SUMMARY_JSON = "summary.json"
 SUMMARY_CSV = "summary.csv"
@@ -35,8 +37,6 @@ CSV_FIELDS = (
     "error",
     "retried",
 )
-DONE = ("ok", "skipped")
-"""Statuses whose output is there and current."""
 
 
 @dataclass
@@ -50,7 +50,7 @@ class Record:
     index: int
     job: str
     output: str
-    status: str = "not run"
+    status: Status = Status.NOT_RUN
     gpu_ms: float | None = None
     wall_ms: float | None = None
     job_ms: float | None = None
@@ -76,13 +76,29 @@ class Record:
 
 
 class Journal:
-    """Append-only record of finished jobs (one JSON line each, flushed)."""
+    """Append-only record of finished jobs (one JSON line each, flushed). Kept (`--resume`),
+    a file whose last line a kill cut short gets a newline first, so the next record is a
+    line of its own rather than the torn line's tail."""
 
     def __init__(self, outdir: Path, *, keep: bool) -> None:
         self.path = outdir / JOURNAL
-        self._f = open(self.path, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
+        torn = keep and _ends_torn(self.path)
+        mode = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_APPEND if keep else os.O_TRUNC)
+        try:
+            fd = os.open(self.path, mode, 0o666)
+        except OSError as e:
+            if e.errno == errno.ELOOP:  # a link planted in -o: batch writes only inside it
+                raise UsageError(
+                    f"bad output folder {outdir}: {JOURNAL} is a link, and batch follows no "
+                    "link out of -o (remove it)"
+                ) from None
+            raise UsageError(f"cannot write {self.path}: {e.strerror or e}") from None
+        self._f = open(fd, "a" if keep else "w", encoding="utf-8")  # noqa: SIM115
+        if torn:
+            self._f.write("\n")
+            self._f.flush()
 
-    def add(self, rec: Record, status: str | None = None) -> None:
+    def add(self, rec: Record, status: Status | None = None) -> None:
         """A finished job (or, with status "partial", a clip's chunk: its frames so far)."""
         if self._f.closed:  # after a batch-level error: the journal is closed and kept
             return
@@ -99,51 +115,80 @@ class Journal:
             self.path.unlink(missing_ok=True)
 
 
-def _earlier_records(outdir: Path) -> Iterator[dict]:
-    """The job records earlier runs into this folder left: summary.json's, then the lines of
-    the journal of a run that did not get to write it (later records win). A file that is
-    missing or unreadable, or a line cut short by a kill, is skipped."""
+def _ends_torn(path: Path) -> bool:
+    """The file exists, is not empty and does not end in a newline."""
     try:
-        jobs = json.loads((outdir / SUMMARY_JSON).read_text(encoding="utf-8")).get("jobs", [])
-        yield from (j for j in jobs if isinstance(j, dict))
-    except (OSError, ValueError, TypeError, AttributeError):
-        pass
-    try:
-        lines = (outdir / JOURNAL).read_text(encoding="utf-8").splitlines()
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            if f.tell() == 0:
+                return False
+            f.seek(-1, os.SEEK_END)
+            return f.read(1) != b"\n"
     except OSError:
-        return
-    for line in lines:
+        return False
+
+
+@dataclass
+class Previous:
+    """What earlier runs into a folder recorded (summary.json, then the journal of a run that
+    did not get to write it; later records win). `status`: output -> (status, params);
+    `frames`: output -> (params, frames_done) of frames folders; `skipped`: journal lines
+    that could not be read (cut short by a kill, not UTF-8, not a JSON object)."""
+
+    status: dict[str, tuple[str, str]] = field(default_factory=dict)
+    frames: dict[str, tuple[str, list]] = field(default_factory=dict)
+    skipped: int = 0
+
+
+def _summary_records(outdir: Path) -> list[dict]:
+    try:
+        data = json.loads((outdir / SUMMARY_JSON).read_bytes().decode("utf-8"))
+        jobs = data.get("jobs", []) if isinstance(data, dict) else []
+        return [j for j in jobs if isinstance(j, dict)] if isinstance(jobs, list) else []
+    except (OSError, ValueError):  # missing, unreadable, not UTF-8, not JSON
+        return []
+
+
+def _journal_records(outdir: Path) -> tuple[list[dict], int]:
+    """The journal's records and the count of lines skipped: each line is decoded on its
+    own, so one bad line costs only itself."""
+    path = outdir / JOURNAL
+    if path.is_symlink():  # not read through: Journal refuses it before anything runs
+        return [], 0
+    try:
+        raw = path.read_bytes()
+    except OSError:
+        return [], 0
+    out, bad = [], 0
+    for line in raw.split(b"\n"):
+        if not line.strip():
+            continue
         try:
-            j = json.loads(line)
-        except ValueError:
+            j = json.loads(line.decode("utf-8"))
+        except (ValueError, RecursionError):  # torn, not UTF-8, not JSON, nested too deep
+            bad += 1
             continue
         if isinstance(j, dict):
-            yield j
+            out.append(j)
+        else:
+            bad += 1
+    return out, bad
 
 
-def previous(outdir: Path) -> dict[str, tuple[str, str]]:
-    """output -> (status, params) of earlier runs into this folder: summary.json, then the
-    journal of a run that did not get to write it (later records win)."""
-    out: dict[str, tuple[str, str]] = {}
-    for j in _earlier_records(outdir):
-        try:
-            out[j["output"]] = (j["status"], j.get("params", ""))
-        except (KeyError, TypeError):
+def previous(outdir: Path) -> Previous:
+    """The records earlier runs into `outdir` left (a missing or unreadable file, or a bad
+    line of the journal, is skipped)."""
+    journal, bad = _journal_records(outdir)
+    prev = Previous(skipped=bad)
+    for j in [*_summary_records(outdir), *journal]:
+        output, status, params = j.get("output"), j.get("status"), j.get("params", "")
+        if not isinstance(output, str) or not isinstance(params, str):
             continue
-    return out
-
-
-def previous_frames(outdir: Path) -> dict[str, tuple[str, list]]:
-    """output -> (params, frames_done) of the frames folders earlier runs recorded: the
-    frames a run of those parameters left in place (later records win)."""
-    out: dict[str, tuple[str, list]] = {}
-    for j in _earlier_records(outdir):
-        try:
-            if isinstance(j.get("frames_done"), list):
-                out[j["output"]] = (j.get("params", ""), j["frames_done"])
-        except (KeyError, TypeError):
-            continue
-    return out
+        if isinstance(status, str):
+            prev.status[output] = (status, params)
+        if isinstance(j.get("frames_done"), list):
+            prev.frames[output] = (params, j["frames_done"])
+    return prev
 
 
 def is_current(prev: dict[str, tuple[str, str]], output: str, params: str, paths: list) -> bool:
@@ -155,7 +200,7 @@ def is_current(prev: dict[str, tuple[str, str]], output: str, params: str, paths
 def counts(records: list[Record]) -> dict[str, int]:
     out: dict[str, int] = {}
     for r in records:
-        out[r.status] = out.get(r.status, 0) + 1
+        out[str(r.status)] = out.get(str(r.status), 0) + 1
     return out
 
 
