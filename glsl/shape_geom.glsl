@@ -32,9 +32,17 @@ float torus_sdf(vec3 p, float a) {
 
 // Where the ray ro + t rd (rd unit) first enters the shape inset by a, at t >= t_min, and
 // where it leaves it again: false if it does not. A start inside gives t_in = t_min.
-// The torus is sphere-traced on its exact distance (SDF_ITERS steps at most, to SDF_EPS).
-const int SDF_ITERS = 96;
+// The torus is sphere-traced on its exact distance with a step floor SDF_FLOOR (a ray that
+// grazes the tube would otherwise crawl: each step shrinks the distance by only about
+// 1 - sin(angle)); a step that lands on the other side is bisected back to the surface. A
+// chord shorter than the floor can be stepped over: it lies under 2e-6 deep.
+const int SDF_ITERS = 256;
 const float SDF_EPS = 2e-6;
+const float SDF_FLOOR = 2e-3;
+// (the inset is sought from inside the shell, where a ray may run beside it for a long way:
+// a coarser floor; a chord of it under 1e-2 lies under 4e-5 deep, and the march still finds
+// the solid there)
+const float SDF_FLOOR_SHELL = 1e-2;
 
 bool bounded(vec3 ro, vec3 rd, float r, float t_min, out float t0, out float t1) {
     float b = dot(ro, rd), c = dot(ro, ro) - r * r, disc = b * b - c;
@@ -45,26 +53,45 @@ bool bounded(vec3 ro, vec3 rd, float r, float t_min, out float t0, out float t1)
     return t1 >= t0;
 }
 
-bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
+// The crossing of the torus surface between lo (on the `outside` side) and hi (not).
+float torus_bisect(vec3 ro, vec3 rd, float a, float lo, float hi, float side) {
+    for (int i = 0; i < 24; ++i) {
+        float mid = 0.5 * (lo + hi);
+        if (side * torus_sdf(ro + mid * rd, a) > 0.0) lo = mid; else hi = mid;
+    }
+    return hi;
+}
+
+bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, float step_floor,
+                 out float t) {
     t = t_min;
+    float prev = t_min;
     for (int i = 0; i < SDF_ITERS; ++i) {
         float d = torus_sdf(ro + t * rd, a);
-        if (d < SDF_EPS) return true;
-        t += d;
+        if (d < SDF_EPS) {
+            if (d < 0.0 && t > t_min) t = torus_bisect(ro, rd, a, prev, t, 1.0);
+            return true;
+        }
+        prev = t;
+        t += max(d, step_floor);
         if (t > t_max) return false;
     }
     return false;
 }
 
 float torus_leave(vec3 ro, vec3 rd, float a, float t_in, float t_max) {
-    float t = t_in;
+    float t = t_in, prev = t_in;
     for (int i = 0; i < SDF_ITERS; ++i) {
         float d = -torus_sdf(ro + t * rd, a);
-        if (d < SDF_EPS) break;
-        t += d;
+        if (d < SDF_EPS) {
+            if (d < 0.0 && t > t_in) t = torus_bisect(ro, rd, a, prev, t, -1.0);
+            return t;
+        }
+        prev = t;
+        t += max(d, SDF_FLOOR);
         if (t > t_max) return t_max;
     }
-    return t + SDF_EPS;
+    return t;
 }
 
 bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out float t1) {
@@ -100,13 +127,13 @@ bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out fl
     // torus: within its bounding sphere, enter and leave by sphere tracing
     float b0, b1;
     if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
-    if (!torus_enter(ro, rd, a, b0, b1, t0)) return false;
+    if (!torus_enter(ro, rd, a, b0, b1, SDF_FLOOR, t0)) return false;
     t1 = torus_leave(ro, rd, a, t0, b1);
     return true;
 }
 
 // Where the ray first enters the shape inset by a within [t_min, t_max] (false: it does not):
-// the torus traces only the entry.
+// the torus traces only the entry (from inside the shell).
 bool shape_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
     if (SHAPE != SHAPE_TORUS) {
         float t1;
@@ -114,7 +141,7 @@ bool shape_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float 
     }
     float b0, b1;
     if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
-    return torus_enter(ro, rd, a, b0, min(b1, t_max), t);
+    return torus_enter(ro, rd, a, b0, min(b1, t_max), SDF_FLOOR_SHELL, t);
 }
 
 // The inverse mapping: region, uv and depth of a point near the surface (spec §6). Regions:
