@@ -154,11 +154,12 @@ void main() {
     if (hit && has(F_PARALLAX)) {
         float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);
         if (fade < 1.0) {
-            // the shell segments: one on a convex shape, up to two on the torus
+            // the shell segments: one on a convex shape, up to two on the torus (the second
+            // sought a floor step past the first one's exit, where the distance is 0)
             float ta = t0, tb_base = t1, tm = -1.0;
             int segments = SHAPE == SHAPE_TORUS ? 2 : 1;
             for (int s = 0; s < segments && tm < 0.0; ++s) {
-                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + 1e-5, ta, tb_base)) break;
+                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + SDF_FLOOR, ta, tb_base)) break;
                 float i0;
                 bool floor_hit = shape_enter(ro, rd, D_WORLD, ta, tb_base, i0);
                 float tb = floor_hit ? i0 : tb_base;

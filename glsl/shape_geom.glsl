@@ -39,10 +39,6 @@ float torus_sdf(vec3 p, float a) {
 const int SDF_ITERS = 256;
 const float SDF_EPS = 2e-6;
 const float SDF_FLOOR = 2e-3;
-// (the inset is sought from inside the shell, where a ray may run beside it for a long way:
-// a coarser floor; a chord of it under 1e-2 lies under 4e-5 deep, and the march still finds
-// the solid there)
-const float SDF_FLOOR_SHELL = 1e-2;
 
 bool bounded(vec3 ro, vec3 rd, float r, float t_min, out float t0, out float t1) {
     float b = dot(ro, rd), c = dot(ro, ro) - r * r, disc = b * b - c;
@@ -62,8 +58,7 @@ float torus_bisect(vec3 ro, vec3 rd, float a, float lo, float hi, float side) {
     return hi;
 }
 
-bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, float step_floor,
-                 out float t) {
+bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
     t = t_min;
     float prev = t_min;
     for (int i = 0; i < SDF_ITERS; ++i) {
@@ -73,19 +68,20 @@ bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, float step
             return true;
         }
         prev = t;
-        t += max(d, step_floor);
+        t += max(d, SDF_FLOOR);
         if (t > t_max) return false;
     }
     return false;
 }
 
+// (it starts a floor step in: at t_in itself, on the surface, the distance is 0)
 float torus_leave(vec3 ro, vec3 rd, float a, float t_in, float t_max) {
-    float t = t_in, prev = t_in;
+    float t = t_in + SDF_FLOOR, prev = t_in;
     for (int i = 0; i < SDF_ITERS; ++i) {
         float d = -torus_sdf(ro + t * rd, a);
         if (d < SDF_EPS) {
-            if (d < 0.0 && t > t_in) t = torus_bisect(ro, rd, a, prev, t, -1.0);
-            return t;
+            if (d < 0.0) t = torus_bisect(ro, rd, a, prev, t, -1.0);
+            return min(t, t_max);
         }
         prev = t;
         t += max(d, SDF_FLOOR);
@@ -127,7 +123,7 @@ bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out fl
     // torus: within its bounding sphere, enter and leave by sphere tracing
     float b0, b1;
     if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
-    if (!torus_enter(ro, rd, a, b0, b1, SDF_FLOOR, t0)) return false;
+    if (!torus_enter(ro, rd, a, b0, b1, t0)) return false;
     t1 = torus_leave(ro, rd, a, t0, b1);
     return true;
 }
@@ -141,7 +137,7 @@ bool shape_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float 
     }
     float b0, b1;
     if (!bounded(ro, rd, 1.0 + TORUS_TUBE - a + 1e-4, t_min, b0, b1)) return false;
-    return torus_enter(ro, rd, a, b0, min(b1, t_max), SDF_FLOOR_SHELL, t);
+    return torus_enter(ro, rd, a, b0, min(b1, t_max), t);
 }
 
 // The inverse mapping: region, uv and depth of a point near the surface (spec §6). Regions:
