@@ -87,12 +87,17 @@ struct Setup {
     vec2 dx, dy;
 };
 
-Setup setup_pixel(ivec2 pix) {
+Setup setup_pixel(ivec2 pix, bool exit) {
     Setup s;
     vec2 xy = vec2(pix) + 0.5;
     s.ro = P.eye;
     s.rd = pixel_dir(xy);
-    s.hit = shape_interval(s.ro, s.rd, 0.0, 0.0, s.t0, s.t1);
+    s.t1 = 0.0;
+    if (exit) {
+        s.hit = shape_interval(s.ro, s.rd, 0.0, 0.0, s.t0, s.t1);
+    } else {  // (classification needs only the entry: the torus traces one surface less)
+        s.hit = shape_enter(s.ro, s.rd, 0.0, 0.0, 1e30, s.t0);
+    }
     s.ok = false;
     s.dx = vec2(0.0); s.dy = vec2(0.0);
     if (s.hit) {
@@ -115,7 +120,7 @@ void classify() {
     barrier();
     ivec2 tile = ivec2(gl_WorkGroupID.xy) * 8 + rect_origin.xy;
     ivec2 pix = tile + ivec2(gl_LocalInvocationID.xy);
-    Setup s = setup_pixel(pix);
+    Setup s = setup_pixel(pix, false);
     if (s.hit && pix.x < P.width && pix.y < P.height) {
         atomicOr(tile_hit, 1u);
         float lod = max(s.lod_h, s.ok ? max(lod_for(s.dx, s.dy, P.color_size),
@@ -142,7 +147,7 @@ void main() {
     uint idx = uint(pix.y * P.width + pix.x);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
-    Setup su = setup_pixel(pix);
+    Setup su = setup_pixel(pix, true);
     vec3 ro = su.ro, rd = su.rd;
     float t0 = su.t0, t1 = su.t1;
     bool hit = su.hit, ok = su.ok;
