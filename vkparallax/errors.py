@@ -32,6 +32,10 @@ class VulkanError(VkParallaxError):
     named: bool = False
 
 
+class ClosedError(VkParallaxError):
+    """A Renderer (or its Vulkan context) used after `close()`: nothing of it is left to use."""
+
+
 class ValidationError(VulkanError):
     """The Khronos validation layer reported an error."""
 

@@ -10,16 +10,18 @@ the pixels out (or hands out a view of them): nothing is allocated per frame."""
 
 from __future__ import annotations
 
+import functools
+import threading
 import time
 import weakref
 from collections import OrderedDict
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..camera import homography
-from ..errors import DeviceError, SceneError, UsageError
+from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures import Material, TextureData
@@ -94,7 +96,7 @@ class _GpuMaterial:
                     f"cannot upload material {material.name}: its {k} map is {w}x{h} "
                     f"texels, more than the {lim} a side {ctx.info.name} takes"
                 )
-        levels = material.texture_levels()
+        self.source = levels = material.texture_levels()  # (a map assigned later: another)
         # single-level textures (F_MAG: level 0; with `bands`, F_BAND: every level)
         self.images = {
             k: upload_texture(ctx, t.format, t.levels).with_single_levels(copies=bands)
@@ -339,11 +341,31 @@ class _Frame:
         r.classifier.free_set(self.classify_set)
 
 
+def _guarded(method: Callable) -> Callable:
+    """A public Renderer method: ClosedError after close(), and one call at a time (the
+    Renderer's lock: calls from several threads run one after the other)."""
+
+    @functools.wraps(method)
+    def call(self: Renderer, *args: object, **kwargs: object) -> object:
+        with self._lock:
+            self._check_open()
+            return method(self, *args, **kwargs)
+
+    return call
+
+
 class Renderer:
     """Render scenes on one Vulkan device. A context manager; `close()` frees everything.
 
     >>> with Renderer() as r:
     ...     rgba = r.render(Scene(), load_material("bricks"))   # (H, W, 4) uint8
+
+    After `close()` every method (render, frames, render_hits, prepare, gpu_time_ms...)
+    raises ClosedError. Thread-safe by serialising: a lock lets one call at a time use the
+    device, so calls from several threads wait for each other (a `frames()` iteration holds
+    it until the iteration ends or is closed: another thread's render waits for the whole
+    sequence). A Material's arrays are frozen (read-only) once it is made, so what was
+    uploaded is what the Material holds; assigning a new map makes the next render upload it.
     """
 
     def __init__(
@@ -355,6 +377,7 @@ class Renderer:
         device_extensions: tuple[str, ...] = (),
     ) -> None:
         # Extra extensions: the window (`vkparallax view`) needs surface + swapchain ones.
+        self._lock = threading.RLock()
         self.ctx = Context(
             device,
             validate=validate,
@@ -421,7 +444,12 @@ class Renderer:
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
         """Wait for the device and destroy every Vulkan object (idempotent)."""
-        self._finalizer()
+        with self._lock:
+            self._finalizer()
+
+    def _check_open(self) -> None:
+        if not self._finalizer.alive:
+            raise ClosedError("Renderer is closed: make a new one (close() freed its device)")
 
     def __enter__(self) -> Renderer:
         return self
@@ -434,6 +462,7 @@ class Renderer:
         return self.ctx.info.name
 
     # -- rendering ---------------------------------------------------------------------------
+    @_guarded
     def render(
         self, scene: Scene, material: Material, *, out: np.ndarray | None = None
     ) -> np.ndarray:
@@ -446,6 +475,7 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
+    @_guarded
     def render_view(self, scene: Scene, material: Material) -> np.ndarray:
         """The frame as a read-only (H, W, 4) uint8 view of the mapped pixel buffer: no copy
         at all, valid until the next frame of this size is rendered (copy it to keep it)."""
@@ -456,6 +486,7 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return view
 
+    @_guarded
     def render_hits(self, scene: Scene, material: Material) -> Hits:
         """The frame plus the hit's texture coordinates and depth per pixel."""
         t0 = time.perf_counter()
@@ -474,20 +505,24 @@ class Renderer:
         uint8 array, in order, with the next frame already rendering on the device while the
         caller handles this one (SLOTS in flight). `last_timing` is the yielded frame's."""
         pending: list[tuple[_Frame, float]] = []
-        try:
-            for k, scene in enumerate(scenes):
-                slot = k % SLOTS
-                if len(pending) == SLOTS:
+        with self._lock:
+            self._check_open()
+            try:
+                for k, scene in enumerate(scenes):
+                    slot = k % SLOTS
+                    if len(pending) == SLOTS:
+                        yield self._collect(*pending.pop(0))
+                    t0 = time.perf_counter()
+                    frame = self.prepare(scene, material, slot=slot)
+                    self._submit(frame)
+                    pending.append((frame, t0))
+                while pending:
+                    self._check_open()
                     yield self._collect(*pending.pop(0))
-                t0 = time.perf_counter()
-                frame = self.prepare(scene, material, slot=slot)
-                self._submit(frame)
-                pending.append((frame, t0))
-            while pending:
-                yield self._collect(*pending.pop(0))
-        finally:
-            for frame, _ in pending:  # a consumer that stopped early: let the device finish
-                self._wait(frame)
+            finally:
+                for frame, _ in pending:  # a consumer that stopped early: let it finish
+                    if self._finalizer.alive:
+                        self._wait(frame)
 
     def _collect(self, frame: _Frame, t0: float) -> np.ndarray:
         self._wait(frame)
@@ -513,6 +548,7 @@ class Renderer:
             slot = self._slots[index] = _Slot(self.ctx, index, self.query_pool, self._params_usage)
         return slot
 
+    @_guarded
     def prepare(
         self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
     ) -> _Frame:
@@ -566,6 +602,7 @@ class Renderer:
         tgt.filled = filled
         return frame
 
+    @_guarded
     def record_compute(
         self, cb: object, frame: _Frame, *, fill: bool | None = None, to_image: bool = False
     ) -> tuple[int, int, int] | None:
@@ -666,6 +703,7 @@ class Renderer:
         times = self.gpu_times_ms(slot)
         return None if times is None else times[0]
 
+    @_guarded
     def gpu_times_ms(self, slot: int = 0) -> tuple[float, float] | None:
         """(whole frame, dispatch alone) GPU milliseconds of the slot's last completed frame,
         or None without timestamps."""
@@ -722,7 +760,7 @@ class Renderer:
         spec = specialization(scene, aux=aux)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         frame = self._frames.get(key)
-        if frame is not None:
+        if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
             return frame
         lim = self.ctx.max_image_dim
@@ -762,15 +800,22 @@ class Renderer:
 
     def _material(self, material: Material) -> _GpuMaterial:
         m = self._materials.get(id(material))
+        if m is not None and m.source is not material.texture_levels():
+            self._drop_material(id(material))  # a map was assigned since the upload
+            m = None
         if m is None:
             m = self._materials[id(material)] = _GpuMaterial(
                 self.ctx, material, self.fields, self.split_bands
             )
             while len(self._materials) > _MAX_MATERIALS:
-                mid, old = self._materials.popitem(last=False)
-                for k in [k for k in self._frames if k[0] == mid]:
-                    self._frames.pop(k).destroy(self)
-                old.destroy()
+                self._drop_material(next(iter(self._materials)))
         else:
             self._materials.move_to_end(id(material))
         return m
+
+    def _drop_material(self, mid: int) -> None:
+        """Free a material's textures and the frames recorded for it (the GPU is idle)."""
+        old = self._materials.pop(mid)
+        for k in [k for k in self._frames if k[0] == mid]:
+            self._frames.pop(k).destroy(self)
+        old.destroy()

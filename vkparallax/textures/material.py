@@ -77,9 +77,9 @@ class Material:
         defaults: dict | None = None,
     ) -> None:
         self.name = name
-        self.color = color
-        self._normal = normal
-        self._height = height
+        self._color = frozen(color)
+        self._normal = frozen(normal)
+        self._height = frozen(height)
         self.height_scale = height_scale
         self.height_bits = height_bits
         self.description = description
@@ -136,13 +136,21 @@ class Material:
         return f"Material({self.name!r}, {sizes}, height_scale={self.height_scale})"
 
     @property
+    def color(self) -> np.ndarray:
+        return self._color
+
+    @color.setter
+    def color(self, value: np.ndarray) -> None:
+        self._color, self._levels = frozen(value), None
+
+    @property
     def normal(self) -> np.ndarray:
         n = self._normal
         return n.full() if isinstance(n, RowMap) else n
 
     @normal.setter
     def normal(self, value: np.ndarray | RowMap) -> None:
-        self._normal, self._levels = value, None
+        self._normal, self._levels = frozen(value), None
 
     @property
     def height(self) -> np.ndarray:
@@ -151,7 +159,7 @@ class Material:
 
     @height.setter
     def height(self, value: np.ndarray | RowMap) -> None:
-        self._height, self._levels = value, None
+        self._height, self._levels = frozen(value), None
 
     def map_sizes(self) -> dict[str, tuple[int, int]]:
         """(width, height) of each map, without computing any of them."""
@@ -196,6 +204,34 @@ class Material:
             per[k] * sum(w * h for w, h in level_sizes(*size))
             for k, size in self.map_sizes().items()
         )
+
+
+def frozen(a: object) -> object:
+    """An array made read-only (anything else as is): what a Material holds is what the GPU
+    got, so `m.color[...] = 0` after a render raises instead of being silently ignored. An
+    array that does not own its memory is copied first (freezing a view would leave its
+    base writeable); one that does is frozen in place."""
+    if not isinstance(a, np.ndarray):
+        return a
+    if not a.flags.owndata and (a.flags.writeable or _writeable_base(a)):
+        a = a.copy()
+    a.flags.writeable = False
+    return a
+
+
+def _writeable_base(a: np.ndarray) -> bool:
+    """Whether the memory under a view can still be written through another name."""
+    base = a
+    while isinstance(base, np.ndarray) and base.base is not None:
+        if base.flags.writeable:
+            return True
+        base = base.base
+    if isinstance(base, np.ndarray):
+        return bool(base.flags.writeable)
+    try:
+        return not memoryview(base).readonly
+    except TypeError:
+        return True
 
 
 def _encode_normal(n: np.ndarray) -> np.ndarray:

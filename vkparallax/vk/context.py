@@ -8,7 +8,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..errors import DeviceError, UsageError, ValidationError, VulkanError
+from ..errors import ClosedError, DeviceError, UsageError, ValidationError, VulkanError
 from .binding import NO_DRIVER_HINT, calling, check, require
 
 VALIDATION_LAYER = "VK_LAYER_KHRONOS_validation"
@@ -327,6 +327,7 @@ class Context:
     def allocate_command_buffer(self, *, owned: bool = True) -> object:
         """A primary command buffer from the context's pool: freed on close when `owned`,
         else by the caller (vkFreeCommandBuffers), e.g. a cache that evicts entries."""
+        self.check_open()
         vk = self.vk
         cb = vk.vkAllocateCommandBuffers(
             self.device,
@@ -341,14 +342,21 @@ class Context:
             self.own(lambda: vk.vkFreeCommandBuffers(device, pool, 1, [cb]))
         return cb
 
+    def check_open(self, what: str = "Vulkan context") -> None:
+        """ClosedError once `close()` ran: a call on destroyed handles would abort the process."""
+        if self._closed:
+            raise ClosedError(f"{what} is closed: make a new one (close() freed its device)")
+
     def submit(self, submit: object, fence: object, what: str) -> None:
         """vkQueueSubmit of a prepared `VkSubmitInfo[1]` (cffi) signalling `fence`."""
+        self.check_open()
         check(self.vk.lib.vkQueueSubmit(self.queue, 1, submit, fence), f"vkQueueSubmit({what})")
 
     def wait(self, fences: object, what: str, *, polls: int = 0) -> None:
         """Wait for a `VkFence[1]` (cffi) and reset it. `polls`: fence polls (each followed by
         a yield) before a blocking wait -- a small frame is done before a sleeping thread
         would be woken, and yielding keeps the poll from starving the driver's threads."""
+        self.check_open()
         vk, lib, dev = self.vk, self.vk.lib, self.device
         res = vk.VK_NOT_READY
         for _ in range(polls):
