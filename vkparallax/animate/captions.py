@@ -1,11 +1,17 @@
 """Captions burnt into frames: white text on an opaque black box at the bottom left, in the
 font Pillow ships (Aileron, embedded: no font file needed), sized to the frame. Only the
 strip under the caption is touched, so a caption costs little even at 4K; tests compare
-frames made with `--caption none`, so captions never stand between a frame and `render`."""
+frames made with `--caption none`, so captions never stand between a frame and `render`.
+
+Templates (`fill_template`) allow the documented fields with plain, bounded format specs only:
+they come from the command line and from keyframe files."""
 
 from __future__ import annotations
 
+import re
+import string
 import threading
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -52,3 +58,66 @@ def draw(rgba: np.ndarray, text: str | None, *, inplace: bool = False) -> np.nda
     d.text((2 * pad - left, pad - top), text, fill=(255, 255, 255, 255), font=font)
     strip[...] = np.asarray(img)
     return out
+
+
+# -- templates ------------------------------------------------------------------------------
+# A caption template is a format string over the documented fields only: `{name}` or
+# `{name:spec}` with a plain format spec ([[fill]align][sign][z][#][0][width][,|_][.prec][type])
+# whose width and precision are bounded. No attribute or index lookups, no conversions, no
+# nested fields: a template from the command line or a keyframe file must not be able to
+# reach into Python objects ({mode.__class__.__mro__}) or ask for a 10 MB string.
+MAX_WIDTH = 200
+"""The widest a field may be padded to (characters)."""
+MAX_PRECISION = 20
+"""The most digits after the point a field may ask for."""
+_SPEC = re.compile(
+    r"(?:(?P<fill>[^{}])?(?P<align>[<>=^]))?(?P<sign>[-+ ])?z?#?0?(?P<width>\d+)?[,_]?"
+    r"(?:\.(?P<precision>\d+))?[bcdeEfFgGnosxX%]?"
+)
+
+
+def parse_template(text: str, known: Iterable[str]) -> list[tuple[str, str | None, str]]:
+    """(literal text, field name or None, format spec) parts of a caption template, or
+    ValueError (one line) naming what is not allowed."""
+    names = set(known)
+    try:
+        raw = list(string.Formatter().parse(text))
+    except ValueError as e:
+        raise ValueError(f"{e} (write {{{{ and }}}} for braces)") from None
+    parts = []
+    for literal, name, spec, conversion in raw:
+        if name is None:
+            parts.append((literal, None, ""))
+            continue
+        if name not in names:
+            if name == "" or not name.isidentifier() or name.split(".")[0] in names:
+                raise ValueError(
+                    f"field {{{name}}}: expected a plain field name (no attribute, index or "
+                    "positional fields)"
+                )
+            raise ValueError(f"unknown field {{{name}}}")
+        if conversion is not None:
+            raise ValueError(f"field {{{name}!{conversion}}}: conversions are not allowed")
+        m = _SPEC.fullmatch(spec or "")
+        if m is None:
+            raise ValueError(f"field {{{name}:{spec}}}: not a plain format spec")
+        if int(m["width"] or 0) > MAX_WIDTH:
+            raise ValueError(f"field {{{name}:{spec}}}: width over {MAX_WIDTH}")
+        if int(m["precision"] or 0) > MAX_PRECISION:
+            raise ValueError(f"field {{{name}:{spec}}}: precision over {MAX_PRECISION}")
+        parts.append((literal, name, spec or ""))
+    return parts
+
+
+def fill_template(text: str, fields: Mapping[str, object]) -> str:
+    """The template with its fields filled in (ValueError, one line, for anything
+    `parse_template` refuses or a spec that does not suit the field's value)."""
+    out = []
+    for literal, name, spec in parse_template(text, fields):
+        out.append(literal)
+        if name is not None:
+            try:
+                out.append(format(fields[name], spec))
+            except (ValueError, TypeError) as e:
+                raise ValueError(f"field {{{name}:{spec}}}: {e}") from None
+    return "".join(out)

@@ -9,7 +9,6 @@ Frame k shows time k / fps; a clip of N frames lasts N / fps seconds."""
 from __future__ import annotations
 
 import math
-import string
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
@@ -45,25 +44,16 @@ def caption_fields(scene: Scene, k: int, count: int, fps: float, ms: float | Non
 
 
 def check_template(text: str, flag: str = "--caption") -> str:
-    """The caption template, or UsageError naming an unknown {field} or a bad format."""
+    """The caption template, or UsageError naming an unknown {field} or a bad format
+    (captions.fill_template: the documented fields, plain bounded format specs only)."""
+    from .captions import fill_template
+
     try:
-        parts = list(string.Formatter().parse(text))
+        fill_template(text, caption_fields(Scene(), 0, 1, 30.0, 1.0))
     except ValueError as e:
-        raise UsageError(
-            f"bad value {flag} {text!r}: {e} (write {{{{ and }}}} for braces)"
-        ) from None
-    probe = caption_fields(Scene(), 0, 1, 30.0, 1.0)
-    for _, name, _, _ in parts:
-        if name is None:
-            continue
-        key = name.split(".")[0].split("[")[0]
-        if key not in probe:
-            known = "frame, frames, time, ms, step and the scene fields (mode, method, ...)"
-            raise UsageError(f"bad value {flag} {text!r}: unknown field {{{key}}}; known: {known}")
-    try:
-        text.format(**probe)
-    except (ValueError, TypeError, IndexError, AttributeError, KeyError) as e:
-        raise UsageError(f"bad value {flag} {text!r}: {e}") from None
+        known = "frame, frames, time, ms, step and the scene fields (mode, method, ...)"
+        hint = f"; known: {known}" if "unknown field" in str(e) else ""
+        raise UsageError(f"bad value {flag} {text!r}: {e}{hint}") from None
     return text
 
 
@@ -197,7 +187,9 @@ def _caption(
 ) -> str | None:
     if template is None:
         return None
-    return template.format(**caption_fields(scene, k, count, fps, ms))
+    from .captions import fill_template
+
+    return fill_template(template, caption_fields(scene, k, count, fps, ms))
 
 
 @dataclass(frozen=True)
