@@ -39,6 +39,8 @@ def _token(text: str) -> str:
 
 
 _settle_ms = number_in(0, 60_000, what="milliseconds")
+_budget = number_in(1, 10**12, integer=True, what="sample-pixels per frame")
+_idle_s = number_in(0.01, 3600, what="seconds")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -75,6 +77,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("jpeg", "webp"),
         default="jpeg",
         help="encoding of frames while the scene changes",
+    )
+    p.add_argument(
+        "--frame-budget",
+        type=_budget,
+        default=None,
+        metavar="N",
+        help="the most one client's frame may cost: width x height x samples a pixel (x2 "
+        "with shadows); a frame over it is refused with a message to that client "
+        "(default: 2048x2048 at 128 samples, 536870912)",
+    )
+    p.add_argument(
+        "--idle-timeout",
+        type=_idle_s,
+        default=10.0,
+        metavar="S",
+        help="close an HTTP connection that has not sent a whole request within this many "
+        "seconds (half-open or trickling connections), or sits idle between requests",
     )
     p.add_argument(
         "--grid", action="store_true", help="start in the 2x2 mode grid (each cell half --size)"
@@ -130,7 +149,7 @@ def catalog_from_args(args: argparse.Namespace) -> object:
 def options_from_args(args: argparse.Namespace) -> object:
     """ServeOptions from the flags (the frame size checked against the server's cap)."""
     from ..serve import ServeOptions
-    from ..serve.protocol import ProtocolError, check_pixels
+    from ..serve.protocol import FRAME_BUDGET, ProtocolError, check_pixels
 
     size = tuple(args.size) if args.size is not None else (800, 600)
     try:
@@ -148,14 +167,29 @@ def options_from_args(args: argparse.Namespace) -> object:
         grid=args.grid,
         device=args.device,
         validate=args.validate,
+        frame_budget=FRAME_BUDGET if args.frame_budget is None else args.frame_budget,
+        idle_timeout_s=args.idle_timeout,
     )
 
 
 def run(args: argparse.Namespace) -> int:
     options = options_from_args(args)
     catalog = catalog_from_args(args)
-    catalog.base_scene(catalog.start)  # scene errors before anything listens
+    scene = catalog.base_scene(catalog.start)  # scene errors before anything listens
+    _check_budget(scene, options)
     return asyncio.run(_serve(options, catalog))
+
+
+def _check_budget(scene: object, options: object) -> None:
+    """UsageError when the starting frame alone is over --frame-budget."""
+    from ..serve.protocol import ProtocolError, check_budget
+
+    w, h = options.size  # type: ignore[attr-defined]
+    scenes = [scene.replace(width=w, height=h)]  # type: ignore[attr-defined]
+    try:
+        check_budget(scenes, options.frame_budget)  # type: ignore[attr-defined]
+    except ProtocolError as e:
+        raise UsageError(f"bad starting scene: {e}") from None
 
 
 def _say(text: str, err: bool = False) -> None:

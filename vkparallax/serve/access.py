@@ -10,7 +10,8 @@
   loopback name is refused (DNS rebinding: a web page that makes its own name resolve to
   127.0.0.1 must not reach the lab).
 - A WebSocket whose Origin is another site than the page's is refused (cross-site WebSocket
-  hijacking: any page the user visits could otherwise connect to localhost)."""
+  hijacking: any page the user visits could otherwise connect to localhost). Same site
+  means the same scheme, host and port: https://localhost:PORT is not this http page."""
 
 from __future__ import annotations
 
@@ -71,7 +72,11 @@ def _same_origin(origin: str, url: URL) -> bool:
         o = URL(origin)
     except ValueError:
         return False
-    return (o.host or "").lower() == (url.host or "").lower() and o.port == url.port
+    return (
+        o.scheme.lower() == url.scheme.lower()
+        and (o.host or "").lower() == (url.host or "").lower()
+        and o.port == url.port
+    )
 
 
 def plan(host: str, token: str | None) -> tuple[Access, str | None]:

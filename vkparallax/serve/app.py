@@ -8,19 +8,22 @@ one gets an error saying so and is closed) and the listening socket."""
 from __future__ import annotations
 
 import asyncio
+import errno
 import json
 import secrets
+import socket
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 
 from aiohttp import WSCloseCode, WSMsgType, web
 
-from ..errors import VkParallaxError
+from ..errors import UsageError, VkParallaxError
 from . import protocol
 from .access import page_url, plan
 from .catalog import Catalog
 from .encode import LIVE_FORMATS
+from .httplog import http_logger
 from .renderloop import RenderLoop
 from .session import Session
 
@@ -57,6 +60,22 @@ class ServeOptions:
     grid: bool = False
     device: str = "auto"
     validate: bool | None = None
+    frame_budget: int = protocol.FRAME_BUDGET
+    idle_timeout_s: float = 10.0
+
+
+def _listen_error(e: OSError, host: str, port: int) -> VkParallaxError:
+    """Why the socket could not listen, blaming the flag at fault: a host that is no
+    address (or not one of this machine's) is --host's, a port in use or not allowed --port's."""
+    if isinstance(e, socket.gaierror) or e.errno in (errno.EADDRNOTAVAIL, errno.EAFNOSUPPORT):
+        return UsageError(
+            f"bad value --host {host!r}: not an address of this machine ({e.strerror or e}); "
+            "expected e.g. 127.0.0.1 (the default), ::1, 0.0.0.0 or one of its own addresses"
+        )
+    return VkParallaxError(
+        f"cannot listen on {host}:{port}: {e.strerror or e} (pick another --port, or "
+        "--port 0 for any free one)"
+    )
 
 
 def _static(name: str) -> bytes:
@@ -97,16 +116,21 @@ class Server:
             app.router.add_get("/ws", self._websocket)
             app.router.add_get("/static/{name}", self._file)
             app.on_shutdown.append(self._close_clients)
-            self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
+            # keepalive_timeout also closes a connection whose request never completes (a
+            # half-open or trickling one): aiohttp arms it when the connection is made
+            self._runner = web.AppRunner(
+                app,
+                access_log=None,
+                handle_signals=False,
+                keepalive_timeout=self.options.idle_timeout_s,
+                logger=http_logger(),
+            )
             await self._runner.setup()
             site = web.TCPSite(self._runner, self.options.host, self.options.port)
             try:
                 await site.start()
             except OSError as e:
-                raise VkParallaxError(
-                    f"cannot listen on {self.options.host}:{self.options.port}: "
-                    f"{e.strerror or e} (pick another --port, or --port 0 for any free one)"
-                ) from None
+                raise _listen_error(e, self.options.host, self.options.port) from None
             self.port = site._server.sockets[0].getsockname()[1]  # type: ignore[union-attr]
             self.url = page_url(self.options.host, self.port, self.access.token)
             await loop.run_in_executor(None, self.catalog.preload)
@@ -203,6 +227,7 @@ class Server:
             grid=o.grid,
             settle_s=o.settle_s,
             live_format=o.live_format,
+            budget=o.frame_budget,
         )
         self.sessions[sid] = session
         self._sockets.add(ws)

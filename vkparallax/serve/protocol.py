@@ -228,6 +228,36 @@ def check_pixels(width: int, height: int) -> None:
         )
 
 
+FRAME_BUDGET = 2048 * 2048 * 128
+"""The most one client's frame may cost, in sample-pixels (`frame_cost`): 2048x2048 at 128
+samples a pixel, about half a second on lavapipe. A frame over it is refused with an error to
+that client (the scene stays as it was), so no client holds the one render thread for long:
+another client's next frame waits at most one such frame (`serve --frame-budget`)."""
+
+
+def frame_cost(scenes: object) -> int:
+    """Sample-pixels of one frame (a grid: its four cells together): width x height x the
+    march's samples a pixel (the fixed step's count, else max_samples) plus its refine steps,
+    doubled when shadows march a second ray toward the light."""
+    total = 0
+    for s in scenes:  # type: ignore[attr-defined]
+        n = math.ceil(1 / s.step_size - 1e-9) if s.step_size else s.max_samples
+        per_pixel = (n + s.refine_steps) * (2 if s.shadows != "off" else 1)
+        total += s.width * s.height * per_pixel
+    return total
+
+
+def check_budget(scenes: object, budget: int = FRAME_BUDGET) -> None:
+    """ProtocolError for a frame that costs more than `budget` (`frame_cost`)."""
+    cost = frame_cost(scenes)
+    if cost > budget:
+        raise ProtocolError(
+            f"frame refused: it costs {cost:,} sample-pixels (width x height x samples, x2 "
+            f"with shadows), over this server's budget of {budget:,} per frame; lower the "
+            "size, the samples or turn shadows off (serve --frame-budget sets the budget)"
+        )
+
+
 # -- server -> client ------------------------------------------------------------------------
 def pack_frame(header: dict, payload: bytes) -> bytes:
     """One binary message: 4-byte big-endian header length, JSON header, image bytes."""

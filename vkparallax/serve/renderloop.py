@@ -3,8 +3,11 @@ objects are not thread-safe, and one device queue is what there is to share.
 
 Sessions hand in jobs under a key ((session id, "frame") or (session id, "download")); each
 key holds at most one waiting job and a newer one replaces it (latest wins: the older job's
-future is cancelled, nothing queues up behind a slow client). Waiting jobs are taken in the
-order their keys first arrived, so clients take turns. The render thread renders a job's
+future is cancelled, nothing queues up behind a slow client). Clients take turns: the next job
+is the oldest waiting one of the session served least recently, so one client's backlog (a
+frame and a download) never puts more than one of its jobs before another client's next
+frame; with each frame's cost bounded (protocol.FRAME_BUDGET) that bounds the wait. The
+render thread renders a job's
 scenes (four for the grid, composed by `output.grid` like `render --grid`) and resolves the
 job's future with the pixels and their timings; `forget(session)` drops what a vanished
 client left waiting."""
@@ -59,6 +62,8 @@ class RenderLoop:
         self.rendered = 0  # jobs rendered (for tests and stats)
         self.replaced = 0  # jobs dropped because a newer one of the same key came
         self._error: BaseException | None = None
+        self._served: dict[object, int] = {}  # session -> the turn it was last served in
+        self._turn = 0
 
     # -- lifetime ------------------------------------------------------------------------------
     def start(self) -> None:
@@ -108,6 +113,7 @@ class RenderLoop:
         with self._cond:
             for key in [k for k in self._jobs if k[0] == session]:
                 self._jobs.pop(key)[1].cancel()
+            self._served.pop(session, None)
 
     def waiting(self) -> int:
         """Jobs waiting now (bounded by two per session)."""
@@ -144,8 +150,11 @@ class RenderLoop:
                 self._cond.wait()
             if self._stop:
                 return None
-            _, item = self._jobs.popitem(last=False)
-            return item
+            # the session served least recently (never: first), its oldest job
+            key = min(self._jobs, key=lambda k: self._served.get(k[0], -1))
+            self._turn += 1
+            self._served[key[0]] = self._turn
+            return self._jobs.pop(key)
 
     def _loop(self, renderer: object) -> None:
         while True:

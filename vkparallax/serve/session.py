@@ -83,8 +83,10 @@ class Session:
         grid: bool = False,
         settle_s: float = 0.15,
         live_format: str = "jpeg",
+        budget: int = protocol.FRAME_BUDGET,
     ) -> None:
         self.id, self.catalog, self.renderloop = sid, catalog, renderloop
+        self.budget = budget
         self._send, self._encoder = send, encoder
         self.size, self.settle_s, self.live_format = tuple(size), settle_s, live_format
         self.controls = Controls(
@@ -142,14 +144,19 @@ class Session:
     def receive(self, text: str | bytes) -> None:
         """Apply one client message, or answer it with an error and change nothing."""
         seq = None
+        before = self._state_of()
         try:
             msg = protocol.parse(text)
             seq = msg.seq
             action = self._apply(msg)
+            if action in ("changed", "material"):
+                protocol.check_budget(self._view()[0], self.budget)
         except (ProtocolError, SceneError) as e:
+            self._restore(before)
             self._spawn(self._send(protocol.error(str(e), seq=seq)))
             return
         except Exception as e:  # a bug: say so to this client and the log, keep serving
+            self._restore(before)
             print(f"vkparallax serve: session {self.id}: {type(e).__name__}: {e}", file=sys.stderr)
             self._spawn(self._send(protocol.error(_reason(e), seq=seq)))
             return
@@ -161,6 +168,16 @@ class Session:
             self._spawn(self._send({"type": "help", "keys": [list(kv) for kv in PAGE_KEYS]}))
         elif action == "screenshot":
             self._start_download(seq)
+
+    def _state_of(self) -> tuple[dict, tuple[int, int]]:
+        """What a message may change (the controls' fields, the size), to put back."""
+        state = dict(vars(self.controls))
+        state["overrides"] = dict(state["overrides"])
+        return state, self.size
+
+    def _restore(self, state: tuple[dict, tuple[int, int]]) -> None:
+        vars(self.controls).update(state[0])
+        self.size = state[1]
 
     def _apply(self, msg: Message) -> str | None:
         c, t = self.controls, msg.type
