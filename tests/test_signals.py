@@ -43,6 +43,24 @@ def _wait_for(pred, timeout: float = 60.0, proc: subprocess.Popen | None = None)
     return False
 
 
+def _status_bit(pid: int, field: str, sig: int) -> bool:
+    """Whether signal `sig` is in the process's SigCgt/SigIgn/SigBlk mask (/proc/PID/status)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return bool(int(line.split()[1], 16) >> (sig - 1) & 1)
+    except OSError:
+        pass
+    return False
+
+
+def _handling(proc: subprocess.Popen, sig: int) -> bool:
+    """True once the child catches `sig` (vkparallax installed its handler), however slowly a
+    loaded machine starts Python. (Not for SIGINT: Python catches it from its start-up on.)"""
+    return _wait_for(lambda: _status_bit(proc.pid, "SigCgt", sig), proc=proc)
+
+
 def _temps(folder: Path) -> list[Path]:
     return [p for p in folder.iterdir() if p.name.startswith(".")]
 
@@ -70,12 +88,13 @@ def test_render_stopped_while_writing_leaves_nothing(sig, tmp_path):
 @pytest.mark.parametrize("sig", SIGNALS, ids=IDS)
 def test_render_stopped_while_starting(sig, tmp_path):
     proc = _start(BIG_RENDER, tmp_path)
-    time.sleep(0.3)  # importing, opening the device
+    # Once its handlers are installed (SIGHUP's is the second of three, SIGINT's follows at
+    # once) it is importing and opening the device. Not after a fixed sleep: on a loaded
+    # machine Python itself may not have started by then, and the kernel's default ends it.
+    assert _handling(proc, signal.SIGHUP), proc.communicate()
+    time.sleep(0.05)
     code, err = _finish(proc, sig)
-    # A Ctrl-C this early can also end as death by SIGINT (CPython re-raises SIGINT at exit
-    # when a KeyboardInterrupt left its runner; seen ~1 in 40 runs): a shell reports both as
-    # $? = 130.
-    assert code == 128 + sig or (sig == signal.SIGINT and code == -sig), err
+    assert code == 128 + sig, err
     assert "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
 
@@ -133,6 +152,78 @@ def test_nohup_keeps_sighup_ignored(tmp_path):
         os.kill(proc.pid, signal.SIGHUP)
     assert proc.wait(timeout=60) == 0, proc.stderr.read()
     assert (tmp_path / "a.png").exists()
+
+
+def test_a_sigterm_inherited_as_ignored_still_stops_the_command(tmp_path):
+    """A parent that ignores SIGTERM (say one that was itself stopped once, ignoring further
+    stops during its clean-up) must not make the command unstoppable by `kill`."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vkparallax", *BIG_RENDER],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_IGN),
+    )
+    try:
+        assert _handling(proc, signal.SIGTERM), "SIGTERM stayed ignored"
+        code, err = _finish(proc, signal.SIGTERM)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert code == 143, err
+    assert list(tmp_path.iterdir()) == []
+
+
+_DISPOSITION = "import signal as s; print(int(s.getsignal(s.SIGTERM)), int(s.getsignal(s.SIGHUP)))"
+
+
+def test_after_a_stop_children_get_the_default_signals():
+    """A first stop silences further ones with a Python handler, not SIG_IGN, which a child
+    started during the clean-up would inherit (and keep: it could not be stopped)."""
+    from vkparallax import signals
+
+    signals.install()
+    try:
+        with pytest.raises(signals.Stopped):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1)
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_IGN
+        os.kill(os.getpid(), signal.SIGTERM)  # a second stop: ignored
+        time.sleep(0.05)
+        child = subprocess.run(
+            [sys.executable, "-c", _DISPOSITION], capture_output=True, text=True, timeout=60
+        )
+        assert child.stdout.split() == [str(int(signal.SIG_DFL))] * 2, child.stdout
+    finally:
+        signals.install()  # re-arm
+
+
+def test_a_stop_lost_in_a_callback_is_raised_by_the_next_held_block():
+    """CPython cannot raise a handler's exception inside a C callback (or a __del__): it
+    reports it as unraisable and goes on. That stop is kept and raised before any output."""
+    cffi = pytest.importorskip("cffi")
+    from vkparallax import signals
+
+    ffi = cffi.FFI()
+
+    @ffi.callback("int(int)")
+    def callback(x: int) -> int:
+        os.kill(os.getpid(), signal.SIGTERM)
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 1:  # the handler runs in here; its raise is swallowed
+            pass
+        return x
+
+    signals.install()
+    try:
+        assert callback(7) == 0  # cffi's default result: the exception did not get out
+        with pytest.raises(signals.Stopped) as e:
+            with signals.held():
+                pytest.fail("the block ran after a stop")
+        assert e.value.signum == signal.SIGTERM
+    finally:
+        signals.install()
 
 
 def test_a_signal_inside_held_is_raised_at_its_end():

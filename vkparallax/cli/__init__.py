@@ -71,8 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
-    signals.install()
     try:
+        signals.install()  # in the try: a stop landing in it is a stop like any other
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
@@ -82,7 +82,9 @@ def main(argv: list[str] | None = None) -> int:
         if not getattr(args, "_run", None):
             parser.print_help()
             return 2
-        return int(args._run(args) or 0)
+        code = int(args._run(args) or 0)
+        signals.check()  # a stop CPython could not raise where it landed: still a stop
+        return code
     except VkParallaxError as e:
         if debug:
             raise

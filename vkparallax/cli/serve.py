@@ -205,7 +205,9 @@ async def _serve(options: object, catalog: object) -> int:
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     got: list[int] = []
-    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    # an ignored SIGHUP (nohup) or SIGINT (a background job) stays ignored, as elsewhere
+    signals = [s for s, h in previous.items() if h is not signal.SIG_IGN or s == signal.SIGTERM]
     for s in signals:
         loop.add_signal_handler(s, lambda s=s: (got.append(s), stop.set()))
     try:
@@ -225,9 +227,13 @@ async def _serve(options: object, catalog: object) -> int:
             )
         await stop.wait()
     finally:
-        for s in signals:
-            loop.remove_signal_handler(s)
-        await server.stop()
+        try:
+            await server.stop()  # (a second signal meanwhile only sets `stop` again)
+        finally:
+            for s in signals:  # asyncio leaves SIG_DFL behind: put back what was there
+                loop.remove_signal_handler(s)
+                if previous[s] is not None:
+                    signal.signal(s, previous[s])
     signum = got[0] if got else signal.SIGINT
     _say(f"stopped by {signal.Signals(signum).name}", err=True)
     return 128 + int(signum)
