@@ -64,6 +64,7 @@ def test_a_frame_over_the_budget_is_an_error_and_others_are_not_delayed():
             async with Client(bg.url) as greedy, Client(bg.url) as other:
                 await greedy.settled()
                 await other.settled()
+                assert greedy.hello["limits"]["frame_budget"] == FRAME_BUDGET
                 seq = await greedy.send(type="set", fields=GREEDY)
                 item = await greedy.until(lambda it: it[0] != "frame", timeout=20)
                 assert item[0] == "text" and item[1]["type"] == "error", item

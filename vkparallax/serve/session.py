@@ -120,6 +120,7 @@ class Session:
                 "key_names": sorted(protocol.KEYS),
                 "limits": {
                     "max_pixels": protocol.MAX_PIXELS,
+                    "frame_budget": self.budget,
                     "max_message_bytes": protocol.MAX_MESSAGE_BYTES,
                     "height_max": HEIGHT_MAX,
                     "step_counts": list(STEP_COUNTS),

@@ -63,6 +63,8 @@ class Material:
     Maps may have different sizes. `normal` and `height` may be given as RowMaps (3 and 1
     channels); reading the attribute then computes the whole float array on each access
     (12 / 4 bytes a texel), which renderers never do: they use `texture_levels()`.
+    The arrays are frozen when given (`frozen`: read-only, a view copied first), so a render
+    never shows a stale upload; assign a new map instead of writing into one.
     """
 
     def __init__(
