@@ -6,6 +6,7 @@ the port), and the Origin check compares the scheme too."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -140,10 +141,19 @@ def test_half_open_connections_are_closed_after_the_idle_timeout():
             finally:
                 s.close()
         assert time.monotonic() - t0 < 8
-        # whole requests are still served
+        # whole requests are still served, and a WebSocket idle for longer stays open
         with socket.create_connection(("127.0.0.1", port), timeout=10) as s:
             s.sendall(f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n\r\n".encode())
             assert s.recv(64).startswith(b"HTTP/1.1 200")
+
+        async def idle_page():
+            async with Client(bg.url) as c:
+                await c.settled()
+                await asyncio.sleep(2.0)
+                k = await c.send(type="key", key="2")
+                await c.until(lambda it: it[0] == "frame" and it[1]["input"] == k, 20)
+
+        run(idle_page())
 
 
 def test_a_malformed_request_is_one_line_on_stderr_and_rate_limited():
