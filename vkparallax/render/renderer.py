@@ -505,25 +505,27 @@ class Renderer:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
         uint8 array, in order, with the next frame already rendering on the device while the
         caller handles this one (SLOTS in flight). `last_timing` is the yielded frame's."""
-        pending: list[tuple[_Frame, float]] = []
         with self._lock:
             self._check_open()
-            try:
-                for k, scene in enumerate(scenes):
-                    slot = k % SLOTS
-                    if len(pending) == SLOTS:
-                        yield self._collect(*pending.pop(0))
-                    t0 = time.perf_counter()
-                    frame = self.prepare(scene, material, slot=slot)
-                    self._submit(frame)
-                    pending.append((frame, t0))
-                while pending:
-                    self._check_open()
+            yield from self._pipelined(scenes, material)
+
+    def _pipelined(self, scenes: Iterable[Scene], material: Material) -> Iterator[np.ndarray]:
+        pending: list[tuple[_Frame, float]] = []
+        try:
+            for k, scene in enumerate(scenes):
+                slot = k % SLOTS
+                if len(pending) == SLOTS:
                     yield self._collect(*pending.pop(0))
-            finally:
-                for frame, _ in pending:  # a consumer that stopped early: let it finish
-                    if self._finalizer.alive:
-                        self._wait(frame)
+                t0 = time.perf_counter()
+                frame = self.prepare(scene, material, slot=slot)
+                self._submit(frame)
+                pending.append((frame, t0))
+            while pending:
+                yield self._collect(*pending.pop(0))
+        finally:
+            for frame, _ in pending:  # a consumer that stopped early: let the device finish
+                if self._finalizer.alive:  # (not after close(): nothing is left to wait for)
+                    self._wait(frame)
 
     def _collect(self, frame: _Frame, t0: float) -> np.ndarray:
         self._wait(frame)
