@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 from fuzzprofile import fuzz_settings
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from vkparallax.cli import build_parser
@@ -48,6 +48,7 @@ fields = st.fixed_dictionaries(
 
 @given(fields)
 @fuzz_settings(80)
+@example({"eye": (0.0, 0.0, 3.4028235677973366e38)})  # finite, but infinite as float32
 def test_any_fields_make_a_scene_or_one_scene_error(values):
     try:
         scene = Scene(**values)

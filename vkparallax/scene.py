@@ -32,6 +32,9 @@ MAX_SIZE = 16384
 HEIGHT_SCALE_MAX = 10.0
 TILING_MAX = 1e4
 SAMPLES_MAX = 4096
+VEC_MAX = 1e6
+"""Largest coordinate of a vector field (eye, target, light): the GPU takes float32, and a
+finite float64 such as 3e38 would be infinite there (found by tests/test_fuzz_scene.py)."""
 
 
 @dataclass(frozen=True)
@@ -148,15 +151,17 @@ def _float(
 
 
 def _vec3(name: str, v: object) -> Vec3:
+    expected = f"three finite numbers X,Y,Z within +-{VEC_MAX:g}"
     try:
         items = tuple(v)  # type: ignore[arg-type]
     except TypeError:
-        raise _bad(name, v, "three finite numbers X,Y,Z") from None
+        raise _bad(name, v, expected) from None
     ok = len(items) == 3 and all(
-        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) for c in items
+        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) and abs(c) <= VEC_MAX
+        for c in items
     )
     if not ok:
-        raise _bad(name, v, "three finite numbers X,Y,Z")
+        raise _bad(name, v, expected)
     return tuple(float(c) for c in items)  # type: ignore[return-value]
 
 
