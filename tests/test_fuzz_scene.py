@@ -49,6 +49,8 @@ fields = st.fixed_dictionaries(
 @given(fields)
 @fuzz_settings(80)
 @example({"eye": (0.0, 0.0, 3.4028235677973366e38)})  # finite, but infinite as float32
+@example({"eye": (0.0, 0.0, 3.229667542691013e-268)})  # not the target, but no direction
+@example({"light": (1e-300, 0.0, 0.0)})
 def test_any_fields_make_a_scene_or_one_scene_error(values):
     try:
         scene = Scene(**values)

@@ -35,6 +35,9 @@ SAMPLES_MAX = 4096
 VEC_MAX = 1e6
 """Largest coordinate of a vector field (eye, target, light): the GPU takes float32, and a
 finite float64 such as 3e38 would be infinite there (found by tests/test_fuzz_scene.py)."""
+MIN_LENGTH = 1e-6
+"""Shortest eye-to-target distance and light vector: shorter ones have no direction the
+camera or float32 can use (eye 3e-268 from the target was a Scene the camera refused)."""
 
 
 @dataclass(frozen=True)
@@ -80,13 +83,16 @@ class Scene:
                 f"bad value min_samples {self.min_samples} > max_samples {self.max_samples} "
                 "(--min-samples, --max-samples): expected min-samples <= max-samples"
             )
-        if tuple(self.eye) == tuple(self.target):
+        if math.dist(self.eye, self.target) < MIN_LENGTH:
             raise SceneError(
                 f"bad value eye {self.eye} equals target (--eye, --target): expected distinct "
-                "points"
+                f"points (at least {MIN_LENGTH:g} apart)"
             )
-        if not any(self.light):
-            raise SceneError(f"bad value light {self.light} (--light): expected a non-zero vector")
+        if math.hypot(*self.light) < MIN_LENGTH:
+            raise SceneError(
+                f"bad value light {self.light} (--light): expected a non-zero vector (of length "
+                f"at least {MIN_LENGTH:g})"
+            )
 
     @property
     def bump(self) -> bool:
