@@ -28,6 +28,7 @@ from .scene import (
     SPECULAR_MODELS,
     check_field,
 )
+from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
@@ -124,7 +125,8 @@ def vec3(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three comma-separated numbers)")
-    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+    x, y, z = (finite_float(p) for p in parts)
+    return x, y, z
 
 
 def color3(text: str) -> tuple[float, float, float]:
@@ -132,7 +134,8 @@ def color3(text: str) -> tuple[float, float, float]:
     t = text.strip()
     if t.startswith("#") and len(t) == 7:
         try:
-            return tuple(int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))  # type: ignore[return-value]
+            r, g, b = (int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))
+            return r, g, b
         except ValueError:
             pass
         raise argparse.ArgumentTypeError(f"{text!r} is not #RRGGBB")
@@ -140,7 +143,7 @@ def color3(text: str) -> tuple[float, float, float]:
     scale = 255.0 if max(v) > 1 else 1.0
     if min(v) < 0 or max(v) > 255:
         raise argparse.ArgumentTypeError(f"{text!r}: components must be in 0..1 or 0..255")
-    return tuple(c / scale for c in v)  # type: ignore[return-value]
+    return v[0] / scale, v[1] / scale, v[2] / scale
 
 
 def size(text: str) -> tuple[int, int]:
@@ -443,23 +446,46 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
-def material_from_args(args: argparse.Namespace) -> object:
+def material_from_args(args: argparse.Namespace) -> Material:
     """The Material named by --material or by --color/--normal/--height."""
+    return material_of(
+        material=args.material,
+        color=args.color,
+        normal=args.normal,
+        height=args.height,
+        normal_convention=args.normal_convention,
+        invert_height=args.invert_height,
+        height_scale=args.height_scale,
+    )
+
+
+def material_of(
+    *,
+    material: str | None = None,
+    color: str | Path | None = None,
+    normal: str | Path | None = None,
+    height: str | Path | None = None,
+    normal_convention: str | None = None,
+    invert_height: bool = False,
+    height_scale: float | None = None,
+) -> Material:
+    """The Material of --material or of --color/--normal/--height, from values (what
+    material_from_args reads from parsed flags; batch workers call it with a job's)."""
     from . import textures
 
-    files = [args.color, args.normal, args.height]
+    files = [color, normal, height]
     if any(f is not None for f in files):
-        if args.material is not None:
+        if material is not None:
             raise UsageError("give either --material or --color/--normal/--height, not both")
         # The height scale also shapes a normal map derived from --height alone.
-        hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
+        hs = height_scale if height_scale is not None else USER_HEIGHT_SCALE
         return textures.material_from_files(
-            color=args.color,
-            normal=args.normal,
-            height=args.height,
-            normal_convention=args.normal_convention,
-            invert_height=args.invert_height,
+            color=None if color is None else Path(color),
+            normal=None if normal is None else Path(normal),
+            height=None if height is None else Path(height),
+            normal_convention=normal_convention,
+            invert_height=invert_height,
             height_scale=check_field("height_scale", hs),
         )
-    name = args.material or textures.builtin_names()[0]
+    name = material or textures.builtin_names()[0]
     return textures.load_material(name)

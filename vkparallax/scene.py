@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from .errors import SceneError
 
@@ -158,8 +159,10 @@ def _float(
 
 def _vec3(name: str, v: object) -> Vec3:
     expected = f"three finite numbers X,Y,Z within +-{VEC_MAX:g}"
+    if not isinstance(v, Iterable):
+        raise _bad(name, v, expected)
     try:
-        items = tuple(v)  # type: ignore[arg-type]
+        items = tuple(v)
     except TypeError:
         raise _bad(name, v, expected) from None
     ok = len(items) == 3 and all(
@@ -168,7 +171,8 @@ def _vec3(name: str, v: object) -> Vec3:
     )
     if not ok:
         raise _bad(name, v, expected)
-    return tuple(float(c) for c in items)  # type: ignore[return-value]
+    x, y, z = items
+    return float(x), float(y), float(z)
 
 
 def _colour(name: str, v: object) -> Vec3:
@@ -252,6 +256,17 @@ def check_field(name: str, value: object) -> object:
 
 
 # -- the merge -----------------------------------------------------------------------------------
+class MaterialDefaults(Protocol):
+    """What the merge reads of a material (a textures.Material; declared here because the
+    scene sits below the textures): its depth scale and its manifest's scene defaults."""
+
+    @property
+    def height_scale(self) -> float: ...
+
+    @property
+    def defaults(self) -> Mapping[str, object]: ...
+
+
 def material_defaults(material: object | None) -> dict[str, object]:
     """The scene fields a material supplies when the user gives none: its manifest's
     [defaults] and, for a material that does not tile (`tiles` False: user files, a manifest
@@ -266,7 +281,7 @@ def material_defaults(material: object | None) -> dict[str, object]:
     return values
 
 
-def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
+def resolve(given: Mapping[str, object], material: MaterialDefaults | None = None) -> Scene:
     """The scene a command renders: each field is the value the user gave, else the
     material's default (`material_defaults`: its manifest's [defaults], silhouette for a
     material that does not tile, and its height scale), else the spec's.
@@ -275,20 +290,20 @@ def resolve(given: Mapping[str, object], material: object | None = None) -> Scen
     "given" (a check that refuses a given flag does not see it: only `given` holds those).
     `material` is a textures.Material or anything with `defaults` (dict) and
     `height_scale`."""
-    values = material_defaults(material)
+    values: dict[str, Any] = material_defaults(material)  # checked by Scene itself
     values.update({k: v for k, v in given.items() if v is not None})
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
-        values["height_scale"] = material.height_scale  # type: ignore[attr-defined]
-    return Scene(**values)  # type: ignore[arg-type]
+        values["height_scale"] = material.height_scale
+    return Scene(**values)
 
 
-def height_scale_of(scene: Scene, material: object) -> float:
+def height_scale_of(scene: Scene, material: MaterialDefaults) -> float:
     """The depth scale a render uses: the scene's, or the material's when it has none."""
     hs = scene.height_scale
-    return float(material.height_scale if hs is None else hs)  # type: ignore[attr-defined]
+    return float(material.height_scale if hs is None else hs)
 
 
 # -- back to flags --------------------------------------------------------------------------------

@@ -19,13 +19,18 @@ from __future__ import annotations
 import statistics
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..render.abi import RENDER_LOCAL, SPEC_LEVEL0
 from ..textures import Material
+from ..vk.handles import CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, create_sampler, submit_once, upload_texture
+
+if TYPE_CHECKING:
+    from ..render import Renderer
 
 CEILING_DTYPE = np.dtype(
     [
@@ -63,7 +68,7 @@ class Ceiling:
 class TapCeiling:
     """The microbenchmark on a renderer's device, for one material's height map."""
 
-    def __init__(self, renderer: object, material: Material) -> None:
+    def __init__(self, renderer: Renderer, material: Material) -> None:
         ctx = renderer.ctx  # the renderer owns the context: everything here is owned by it
         vk = ctx.vk
         self.ctx = ctx
@@ -107,7 +112,7 @@ class TapCeiling:
         k, groups = self.kernel, -(-(w * h) // RENDER_LOCAL)
         pipeline = self.pipelines[level0]
 
-        def record(cb: object) -> None:
+        def record(cb: CommandBuffer) -> None:
             vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, pipeline)
             vk.vkCmdBindDescriptorSets(
                 cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [self.dset], 0, None

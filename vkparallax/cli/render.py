@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from .common import (
@@ -13,6 +14,10 @@ from .common import (
     given_scene,
     material_from_args,
 )
+
+if TYPE_CHECKING:
+    from ..scene import Scene
+    from ..textures.material import Material
 
 NAME = "render"
 HELP = "render a scene to a PNG (Vulkan compute, or the numpy reference)"
@@ -112,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def describe(scene: object, material: object) -> str:
+def describe(scene: Scene, material: Material) -> str:
     """The -v line naming what is drawn: the material, whether it tiles, the silhouette."""
     tiles = getattr(material, "tiles", True)
     return (
