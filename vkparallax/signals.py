@@ -63,10 +63,10 @@ def _stop(signum: int) -> None:
     raise Stopped(signum)
 
 
-def _unraisable(info: object) -> None:
+def _unraisable(info: sys.UnraisableHookArgs) -> None:
     """sys.unraisablehook: a stop raised where CPython could not raise it is kept pending."""
     global _PENDING
-    exc = getattr(info, "exc_value", None)
+    exc = info.exc_value
     if isinstance(exc, KeyboardInterrupt):
         if _PENDING is None:
             _PENDING = int(getattr(exc, "signum", signal.SIGINT))

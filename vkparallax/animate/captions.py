@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 import string
 import threading
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -109,7 +109,7 @@ def parse_template(text: str, known: Iterable[str]) -> list[tuple[str, str | Non
     return parts
 
 
-def fill_template(text: str, fields: Mapping[str, object]) -> str:
+def fill_template(text: str, fields: dict) -> str:
     """The template with its fields filled in (ValueError, one line, for anything
     `parse_template` refuses or a spec that does not suit the field's value)."""
     out = []

@@ -23,6 +23,7 @@ from .common import (
 )
 
 if TYPE_CHECKING:
+    from ..scene import Scene
     from ..serve import Catalog, ServeOptions
     from ..textures.material import Material
 
@@ -189,14 +190,13 @@ def run(args: argparse.Namespace) -> int:
     return asyncio.run(_serve(options, catalog))
 
 
-def _check_budget(scene: object, options: object) -> None:
+def _check_budget(scene: Scene, options: ServeOptions) -> None:
     """UsageError when the starting frame alone is over --frame-budget."""
     from ..serve.protocol import ProtocolError, check_budget
 
-    w, h = options.size  # type: ignore[attr-defined]
-    scenes = [scene.replace(width=w, height=h)]  # type: ignore[attr-defined]
+    w, h = options.size
     try:
-        check_budget(scenes, options.frame_budget)  # type: ignore[attr-defined]
+        check_budget([scene.replace(width=w, height=h)], options.frame_budget)
     except ProtocolError as e:
         raise UsageError(f"bad starting scene: {e}") from None
 

@@ -17,6 +17,7 @@ import weakref
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from typing import Concatenate, ParamSpec, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -365,12 +366,18 @@ class PreparedFrame:
         r.classifier.free_set(self.classify_set)
 
 
-def _guarded(method: Callable) -> Callable:
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def _guarded(
+    method: Callable[Concatenate[Renderer, _P], _R],
+) -> Callable[Concatenate[Renderer, _P], _R]:
     """A public Renderer method: ClosedError after close(), and one call at a time (the
     Renderer's lock: calls from several threads run one after the other)."""
 
     @functools.wraps(method)
-    def call(self: Renderer, *args: object, **kwargs: object) -> object:
+    def call(self: Renderer, /, *args: _P.args, **kwargs: _P.kwargs) -> _R:
         with self._lock:
             self._check_open()
             return method(self, *args, **kwargs)

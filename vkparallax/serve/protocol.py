@@ -27,13 +27,13 @@ from __future__ import annotations
 import json
 import math
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import NoReturn
 
 from ..errors import SceneError
 from ..present.controls import MATERIAL_KEYS
-from ..scene import FIELD_NAMES, check_field
+from ..scene import FIELD_NAMES, Scene, check_field
 
 MAX_MESSAGE_BYTES = 8192
 """Longest client message the server reads (a `set` of every scene field is under 2 KB);
@@ -237,19 +237,19 @@ that client (the scene stays as it was), so no client holds the one render threa
 another client's next frame waits at most one such frame (`serve --frame-budget`)."""
 
 
-def frame_cost(scenes: object) -> int:
+def frame_cost(scenes: Iterable[Scene]) -> int:
     """Sample-pixels of one frame (a grid: its four cells together): width x height x the
     march's samples a pixel (the fixed step's count, else max_samples) plus its refine steps,
     doubled when shadows march a second ray toward the light."""
     total = 0
-    for s in scenes:  # type: ignore[attr-defined]
+    for s in scenes:
         n = math.ceil(1 / s.step_size - 1e-9) if s.step_size else s.max_samples
         per_pixel = (n + s.refine_steps) * (2 if s.shadows != "off" else 1)
         total += s.width * s.height * per_pixel
     return total
 
 
-def check_budget(scenes: object, budget: int = FRAME_BUDGET) -> None:
+def check_budget(scenes: Iterable[Scene], budget: int = FRAME_BUDGET) -> None:
     """ProtocolError for a frame that costs more than `budget` (`frame_cost`)."""
     cost = frame_cost(scenes)
     if cost > budget:

@@ -68,7 +68,7 @@ class RenderLoop:
         self.rendered = 0  # jobs rendered (for tests and stats)
         self.replaced = 0  # jobs dropped because a newer one of the same key came
         self._error: BaseException | None = None
-        self._served: dict[object, int] = {}  # session -> the turn it was last served in
+        self._served: dict[Hashable, int] = {}  # session -> the turn it was last served in
         self._turn = 0
 
     # -- lifetime ------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ exists as a float image and the texels are the same bits either way.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
@@ -213,7 +214,7 @@ class Material:
         )
 
 
-def frozen(a: object) -> object:
+def frozen(a: _T) -> _T:
     """An array made read-only (anything else as is): what a Material holds is what the GPU
     got, so `m.color[...] = 0` after a render raises instead of being silently ignored. An
     array that does not own its memory is copied first (freezing a view would leave its
@@ -224,6 +225,9 @@ def frozen(a: object) -> object:
         a = a.copy()
     a.flags.writeable = False
     return a
+
+
+_T = TypeVar("_T")
 
 
 def _writeable_base(a: np.ndarray) -> bool:
