@@ -468,7 +468,7 @@ def material_of(
     normal_convention: str | None = None,
     invert_height: bool = False,
     height_scale: float | None = None,
-) -> object:
+) -> Material:
     """The Material of --material or of --color/--normal/--height, from values (what
     material_from_args reads from parsed flags; batch workers call it with a job's)."""
     from . import textures

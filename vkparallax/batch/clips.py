@@ -24,15 +24,24 @@ from __future__ import annotations
 import hashlib
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 from ..errors import VkParallaxError, one_line
 from .items import ChunkItem, MaterialSpec
 from .jobflags import JobError, parse
 from .prepare import absolute, digest, fingerprints, output_path, plain, scene_and_material
 from .spec import Job
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
+    from ..animate.sink import Encoding
+    from ..animate.timeline import Timeline
+    from ..textures.material import Material
 
 FRAMES_PER_CHUNK = 30
 """Most frames of a chunk by default (--frames-per-chunk): small enough that a clip spreads
@@ -87,6 +96,29 @@ def frames_of(ranges: object, total: int) -> set[int]:
     return out
 
 
+class Join(Protocol):
+    """What a clip and the scheduler use of the clip's join (join.Joiner, which imports this
+    module: the join is declared here, at the clip, so the two do not import each other)."""
+
+    @property
+    def position(self) -> int: ...  # frames read from the temp folder so far
+
+    @property
+    def running(self) -> bool: ...
+
+    @property
+    def ok(self) -> bool: ...  # the file is complete and in place
+
+    @property
+    def error(self) -> BaseException | None: ...
+
+    def add(self, frames: Iterable[int]) -> None: ...
+
+    def cancel(self) -> None: ...
+
+    def wait(self, timeout: float | None = None) -> None: ...
+
+
 @dataclass
 class Clip:
     """One animate job, planned (`prepare_clip`), and its progress while the batch runs."""
@@ -96,8 +128,8 @@ class Clip:
     output: str  # inside -o; a frames folder ends in '/'
     path: Path
     kind: str  # animate.writers.KINDS
-    timeline: object  # animate.Timeline
-    encoding: object  # animate.Encoding
+    timeline: Timeline
+    encoding: Encoding
     material: MaterialSpec
     backend: str
     inputs: tuple[str, ...]
@@ -113,7 +145,7 @@ class Clip:
     failed: str | None = None
     recorded: bool = False  # its record is final (ok or failed)
     settled: bool = False  # after a failure: what this run wrote is gone
-    joiner: object | None = None  # join.Joiner
+    joiner: Join | None = None
     gpu_ms: float | None = 0.0
     wall_ms: float = 0.0
     job_ms: float = 0.0
@@ -125,7 +157,7 @@ class Clip:
 
     @property
     def total(self) -> int:
-        return len(self.timeline)  # type: ignore[arg-type]
+        return len(self.timeline)
 
     @property
     def complete(self) -> bool:
@@ -149,7 +181,7 @@ class Clip:
         out = []
         self.per_chunk = per_chunk
         for n, frames in enumerate(split(self.todo(), per_chunk)):
-            part = self.timeline.part(frames[0], frames[-1] + 1)  # type: ignore[attr-defined]
+            part = self.timeline.part(frames[0], frames[-1] + 1)
             out.append(
                 ChunkItem(
                     job=self.index,
@@ -199,22 +231,22 @@ class Clip:
 
     def stop_joiner(self) -> None:
         if self.joiner is not None:
-            self.joiner.cancel()  # type: ignore[attr-defined]
-            self.joiner.wait()  # type: ignore[attr-defined]
+            self.joiner.cancel()
+            self.joiner.wait()
 
     def remove_temp(self) -> None:
         if self.temp is not None:
             shutil.rmtree(self.temp, ignore_errors=True)
 
 
-def timeline_digest(timeline: object) -> str:
+def timeline_digest(timeline: Timeline) -> str:
     """What every frame shows: the scenes, the captions and the rate."""
     tl = timeline
-    text = repr((tl.scenes, tl.captions, tl.fps))  # type: ignore[attr-defined]
+    text = repr((tl.scenes, tl.captions, tl.fps))
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def prepare_clip(job: Job, outdir: Path, load: Callable[[MaterialSpec], object]) -> Clip:
+def prepare_clip(job: Job, outdir: Path, load: Callable[[MaterialSpec], Material]) -> Clip:
     """The Clip of an animate job: flags parsed and Timeline built as `vkparallax animate`
     does (its material through `load`), settings checked; JobError (one line) otherwise."""
     from ..animate.args import build_timeline, encoding_of
@@ -271,11 +303,11 @@ def frames_in_folder(clip: Clip) -> set[int]:
 
     if not clip.path.is_dir():
         return set()
-    sink = FolderSink(clip.path, clip.timeline.size, clip.total)  # type: ignore[attr-defined]
+    sink = FolderSink(clip.path, clip.timeline.size, clip.total)
     return sink.existing(clip.total)
 
 
-def first_frame(clip: Clip) -> object | None:
+def first_frame(clip: Clip) -> NDArray[np.uint8] | None:
     """Frame 0 of a finished clip as (H, W, 4) uint8, for the contact sheet (None if it
     cannot be read)."""
     import numpy as np
@@ -296,6 +328,6 @@ def first_frame(clip: Clip) -> object | None:
         else:
             src = clip.path
         with Image.open(src) as im:
-            return np.asarray(im.convert("RGBA"))
+            return np.asarray(im.convert("RGBA"), dtype=np.uint8)
     except Exception:
         return None

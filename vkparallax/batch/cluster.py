@@ -19,19 +19,25 @@ import logging
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, TypeAlias
 
 from ..errors import VkParallaxError, one_line
 from ..extras import require
 from .executor import cores, input_bytes
-from .items import Event, EventKind, Item
+from .items import Event, EventKind, Item, Result, Shipped, WorkerInfo
 from .worker import Worker
+
+if TYPE_CHECKING:
+    from ray import ObjectRef
+    from ray.actor import ActorHandle
 
 FORWARDED_ENV = ("VK_", "LP_", "MESA_", "GALLIVM_", "VKPARALLAX_", "LD_LIBRARY_PATH")
 """Environment variables of this process that actors get too (a `ray start` cluster's
 workers inherit the environment of `ray start`, not ours)."""
 
 
-def ray_module() -> object:
+def ray_module() -> ModuleType:
     return require("ray", "vkparallax batch --ray")
 
 
@@ -159,6 +165,10 @@ def gpu_device(k: int) -> str:
     return str(gpus[k % len(gpus)].index) if gpus else "auto"
 
 
+ActorInfo: TypeAlias = "tuple[EventKind, WorkerInfo | str | None]"
+"""What `BatchActor.info` answers: (READY, the WorkerInfo), or (FATAL, the start-up error)."""
+
+
 class BatchActor:
     """The actor: a Worker whose start-up error is reported by `info()`, not by a dead actor."""
 
@@ -166,8 +176,8 @@ class BatchActor:
         os.environ.update(env)  # runtime_env set them at process start; this is a no-op then
         import ray
 
-        self.worker = None
-        self.fatal = None
+        self.worker: Worker | None = None
+        self.fatal: str | None = None
         try:
             if device == "ray-gpu":
                 ids = ray.get_gpu_ids()
@@ -176,12 +186,12 @@ class BatchActor:
         except VkParallaxError as e:
             self.fatal = one_line(e)
 
-    def info(self) -> tuple:
+    def info(self) -> ActorInfo:
         if self.worker is None:
             return (EventKind.FATAL, self.fatal)
         return (EventKind.READY, self.worker.info())
 
-    def run(self, item: object) -> object:
+    def run(self, item: Item) -> Result:
         return self.worker.run(item)
 
     def close(self) -> None:
@@ -211,13 +221,14 @@ class RayExecutor:
         self.env = env
         self.resources = resources
         self.ship = ship
-        self._actors: dict[int, object] = {}
+        self._actors: dict[int, ActorHandle[BatchActor]] = {}
         self._pids: dict[int, int] = {}
         self._ready: set[int] = set()
         self._busy: dict[int, int] = {}
-        self._refs: dict[object, tuple[str, int]] = {}  # ref -> (what, slot)
+        # ref -> (what, slot)
+        self._refs: dict[ObjectRef[ActorInfo] | ObjectRef[Result], tuple[str, int]] = {}
         self._sent: dict[int, set[str]] = {}
-        self._objects: dict[str, object] = {}
+        self._objects: dict[str, ObjectRef[bytes]] = {}
         self._begun: list[Event] = []
         self._cls = self.ray.remote(BatchActor)
 
@@ -253,7 +264,7 @@ class RayExecutor:
 
     def submit(self, slot: int, item: Item) -> None:
         if self.ship:
-            files = {}
+            files: dict[str, Shipped] = {}
             for path in item.inputs:
                 if path not in self._sent[slot]:
                     files[path] = self._object(path)
@@ -264,7 +275,7 @@ class RayExecutor:
         self._refs[self._actors[slot].run.remote(item)] = ("run", slot)
         self._begun.append(Event(EventKind.BEGUN, slot, job=item.job))
 
-    def _object(self, path: str) -> object:
+    def _object(self, path: str) -> ObjectRef[bytes]:
         ref = self._objects.get(path)
         if ref is None:
             ref = self._objects[path] = self.ray.put(input_bytes(path))

@@ -11,6 +11,12 @@ import re
 from dataclasses import asdict, dataclass, field
 from enum import Enum
 from pathlib import Path
+from typing import TYPE_CHECKING, TypeAlias
+
+if TYPE_CHECKING:  # types only: the batch package's items import no stage and no renderer
+    from ray import ObjectRef
+
+    from ..animate.timeline import TimelinePart
 
 
 class _Text(str, Enum):
@@ -22,6 +28,11 @@ class _Text(str, Enum):
 
     def __format__(self, spec: str) -> str:
         return format(str(self.value), spec)
+
+
+Shipped: TypeAlias = "bytes | ObjectRef[bytes]"
+"""A shipped input file as an item carries it: its bytes (the local pool), or the Ray object
+ref of its bytes (`ray.put` once per file; the actor's `ray.get` reads it)."""
 
 
 class Status(_Text):
@@ -78,7 +89,7 @@ class MaterialSpec:
         """As JSON, for the --resume digest."""
         return asdict(self)
 
-    def __getitem__(self, key: str) -> object:
+    def __getitem__(self, key: str) -> str | bool | float | None:
         """Read by argument name too (`spec["color"]`), as the dict it replaced was."""
         if key not in self.__dataclass_fields__:
             raise KeyError(key)
@@ -103,7 +114,7 @@ class WorkItem:
     params: str = ""
     ship: bool = False
     attempt: int = 1
-    files: dict[str, object] = field(default_factory=dict)
+    files: dict[str, Shipped] = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -125,7 +136,7 @@ class ChunkItem:
     name: str
     chunk: int
     frames: tuple[int, ...]
-    part: object  # animate.timeline.TimelinePart
+    part: TimelinePart
     folder: str
     material: MaterialSpec
     backend: str = "vulkan"
@@ -133,7 +144,7 @@ class ChunkItem:
     params: str = ""
     ship: bool = False
     attempt: int = 1
-    files: dict[str, object] = field(default_factory=dict)
+    files: dict[str, Shipped] = field(default_factory=dict)
     outputs: tuple[str, ...] = ()
     raw: bool = False
 
@@ -152,7 +163,7 @@ class ChunkItem:
     def paths(self) -> list[Path]:
         from ..animate.images import frame_name
 
-        total = len(self.part)  # type: ignore[arg-type]
+        total = len(self.part)
         return [Path(self.folder) / frame_name(k, total, self.suffix) for k in self.frames]
 
     def remove_temps(self) -> None:

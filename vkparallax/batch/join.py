@@ -41,13 +41,7 @@ class Joiner:
         self.folder = clip.frames_dir()
         self._name = frame_name
         tl = clip.timeline
-        self.sink = make_sink(
-            clip.path,
-            tl.size,  # type: ignore[attr-defined]
-            tl.fps,  # type: ignore[attr-defined]
-            clip.encoding,  # type: ignore[arg-type]
-            total=self.total,
-        )
+        self.sink = make_sink(clip.path, tl.size, tl.fps, clip.encoding, total=self.total)
         self._ready = bytearray(self.total)
         self._cond = threading.Condition()
         self._cancelled = False

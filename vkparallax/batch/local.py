@@ -35,7 +35,7 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
 from .executor import died_how, input_bytes
-from .items import Event, EventKind, Item
+from .items import Event, EventKind, Item, Shipped
 
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
 
@@ -135,7 +135,7 @@ class LocalExecutor:
     def submit(self, slot: int, item: Item) -> None:
         p = self._procs[slot]
         if self.ship:
-            files = {}
+            files: dict[str, Shipped] = {}
             for path in item.inputs:
                 if path not in p.sent:
                     files[path] = self._read(path)

@@ -13,6 +13,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError, one_line
 from ..output import check_writable, image_format
@@ -24,6 +25,9 @@ from .prepare import prepare
 from .spec import RESERVED, JobsFile
 from .summary import Record
 from .worker import job_material
+
+if TYPE_CHECKING:
+    from ..textures.material import Material
 
 
 @dataclass
@@ -41,7 +45,7 @@ def plan(
     outdir: Path,
     *,
     contact_sheet: Path | None = None,
-    load: Callable[[MaterialSpec], object] | None = None,
+    load: Callable[[MaterialSpec], Material] | None = None,
 ) -> Plan:
     """Every job prepared and every output planned (UsageError for the whole file); `load`
     loads a clip's material (default: as a worker does), each once."""
@@ -54,9 +58,9 @@ def plan(
     if contact_sheet is not None:
         image_format(contact_sheet, "--contact-sheet")
         reserved[str(contact_sheet.resolve())] = "--contact-sheet"
-    materials: dict[MaterialSpec, object] = {}  # the clips' materials, loaded once
+    materials: dict[MaterialSpec, Material] = {}  # the clips' materials, loaded once
 
-    def material(spec: MaterialSpec) -> object:
+    def material(spec: MaterialSpec) -> Material:
         if spec not in materials:
             materials[spec] = load(spec)
         return materials[spec]

@@ -12,6 +12,7 @@ import time
 from collections import Counter, OrderedDict, deque
 from collections.abc import Callable
 from pathlib import Path
+from typing import TypeGuard
 
 from ..errors import DeviceError, VkParallaxError, one_line
 from ..output import Outputs
@@ -273,9 +274,10 @@ class Scheduler:
     # -- outcomes --------------------------------------------------------------------------
     def _lost(self, item: Item | ChunkItem, why: str) -> None:
         rec = self.records[item.job]
-        clip = self.clips[item.job] if self._is_chunk(item) else None
-        if clip is not None:
-            why = f"frames {item.span}: {why}"  # type: ignore[union-attr]
+        clip = None
+        if self._is_chunk(item):
+            clip = self.clips[item.job]
+            why = f"frames {item.span}: {why}"
         rec.retried.append(why)
         rec.attempts = max(rec.attempts, item.attempt)
         if clip is not None and clip.failed:  # the clip failed meanwhile: no retry
@@ -320,7 +322,7 @@ class Scheduler:
 
     # -- clips (animate jobs: chunks of frames, joined in order) ----------------------------
     @staticmethod
-    def _is_chunk(item: object) -> bool:
+    def _is_chunk(item: Item) -> TypeGuard[ChunkItem]:
         return isinstance(item, ChunkItem)
 
     def _may_run(self, item: Item | ChunkItem) -> bool:

@@ -18,10 +18,16 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
-from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, WorkerInfo, WorkItem
+from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
+
+if TYPE_CHECKING:
+    from ..animate.images import FolderSink
+    from ..scene import Scene
+    from ..textures.material import Material
 
 MAX_MATERIALS = 8
 """Materials a worker keeps loaded (the Renderer keeps as many uploaded)."""
@@ -37,13 +43,13 @@ class Worker:
         device: str = "auto",
         *,
         validate: bool | None = None,
-        fetch: Callable[[object], bytes] | None = None,
+        fetch: Callable[[Shipped], bytes] | None = None,
     ) -> None:
         from ..render import Renderer
 
         self.renderer = Renderer(device, validate=validate)
-        self._fetch = fetch or (lambda x: x)  # type: ignore[assignment,return-value]
-        self._materials: OrderedDict[MaterialSpec, object] = OrderedDict()
+        self._fetch = fetch or _held
+        self._materials: OrderedDict[MaterialSpec, Material] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
 
@@ -221,7 +227,7 @@ class Worker:
         assert self._store is not None
         return self._store / Path(path).relative_to(Path(path).anchor)
 
-    def _receive(self, files: dict) -> None:
+    def _receive(self, files: dict[str, Shipped]) -> None:
         """Write shipped input files under the store, mirroring their absolute paths, so a
         manifest's relative paths still find their textures."""
         if not files:
@@ -234,7 +240,7 @@ class Worker:
                 local.parent.mkdir(parents=True, exist_ok=True)
                 local.write_bytes(self._fetch(handle))
 
-    def _material(self, spec: MaterialSpec, shipped: bool) -> object:
+    def _material(self, spec: MaterialSpec, shipped: bool) -> Material:
         key = spec
         m = self._materials.get(key)
         if m is not None:
@@ -258,7 +264,7 @@ class _ChunkFrames:
     """A chunk's frames as the Outputs of a job: already in place (each frame is atomic);
     `abort` before `commit` removes them (the chunk failed, e.g. a validation error)."""
 
-    def __init__(self, sink: object) -> None:
+    def __init__(self, sink: FolderSink) -> None:
         self.sink = sink
         self.committed = False
 
@@ -267,9 +273,17 @@ class _ChunkFrames:
 
     def abort(self) -> None:
         if not self.committed:
-            for p in self.sink.written:  # type: ignore[attr-defined]
+            for p in self.sink.written:
                 p.unlink(missing_ok=True)
-            self.sink.written.clear()  # type: ignore[attr-defined]
+            self.sink.written.clear()
+
+
+def _held(handle: Shipped) -> bytes:
+    """A shipped file's bytes as the local pool sends them (a Ray ref needs the actor's
+    `ray.get`, its `fetch`)."""
+    if not isinstance(handle, bytes):
+        raise TypeError(f"a shipped input is {type(handle).__name__}, expected bytes")
+    return handle
 
 
 def _threads() -> int | None:
@@ -281,7 +295,7 @@ def _threads() -> int | None:
     return max(1, int(t)) if t.isdigit() else None
 
 
-def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None = None) -> object:
+def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None = None) -> Material:
     """The Material of a job's material arguments, loaded as `render` loads it
     (flags.material_of, what flags.material_from_args calls); `local` maps a shipped
     input's path to its local copy."""
@@ -297,7 +311,7 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
     return material_of(**dataclasses.asdict(spec))
 
 
-def job_scenes(item: WorkItem, material: object) -> list:
+def job_scenes(item: WorkItem, material: Material) -> list[Scene]:
     """The scenes a job renders, merged as `render` merges them: scene.resolve(given,
     material), then the four modes for --grid."""
     from ..scene import resolve
