@@ -1,10 +1,10 @@
-"""The count of `object` annotations and `type: ignore` comments in the package may only go
-down. What remains is where `object` is the exact type (a value checked at run time: scene
-fields, JSON/TOML input; ignored arguments such as `*exc` of __exit__; callables whose result
-is ignored; the animate pipeline's sentinels) or an ignore a checker genuinely needs
-(argparse overrides, attributes added to a KeyboardInterrupt, an aiohttp private, the GL peer
-narrowed by its caller, a keyframe track's value). docs/api.md lists them.
-vkparallax/batch/ is left out: it is being restructured on its own."""
+"""The count of `object` annotations and `type: ignore` comments in the whole package may only
+go down. What remains is where `object` is the exact type (a value checked at run time: scene
+fields, JSON/TOML input -- a jobs file's values, a journal's lines --, flag values written as
+JSON; ignored arguments such as `*exc` of __exit__; callables whose result is ignored; the
+animate pipeline's sentinels) or an ignore a checker genuinely needs (argparse overrides,
+attributes added to a KeyboardInterrupt, an aiohttp private, the GL peer narrowed by its
+caller, a keyframe track's value). docs/api.md lists them."""
 
 from __future__ import annotations
 
@@ -14,8 +14,7 @@ import tokenize
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-SKIP = ("batch",)
-MAX_OBJECT_ANNOTATIONS = 74
+MAX_OBJECT_ANNOTATIONS = 84
 MAX_TYPE_IGNORES = 8
 
 
@@ -57,7 +56,7 @@ def _sources() -> list[tuple[str, str]]:
     out = []
     for p in sorted(PKG.rglob("*.py")):
         rel = p.relative_to(PKG)
-        if rel.parts[0] in SKIP or "__pycache__" in rel.parts:
+        if "__pycache__" in rel.parts:
             continue
         out.append((str(rel), p.read_text()))
     return out
