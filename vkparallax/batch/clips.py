@@ -323,7 +323,7 @@ def first_frame(clip: Clip) -> NDArray[np.uint8] | None:
 
             with av.open(str(clip.path)) as c:
                 for f in c.decode(video=0):
-                    return f.to_ndarray(format="rgba")
+                    return np.asarray(f.to_ndarray(format="rgba"), dtype=np.uint8)
             return None
         else:
             src = clip.path

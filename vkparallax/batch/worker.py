@@ -18,7 +18,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol, TypeAlias
 
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
@@ -32,6 +32,18 @@ if TYPE_CHECKING:
 MAX_MATERIALS = 8
 """Materials a worker keeps loaded (the Renderer keeps as many uploaded)."""
 DEVICE_LOST = ("VkErrorDeviceLost",)
+
+
+class _Pending(Protocol):
+    """A job's files written but not in place yet: its Outputs, or a chunk's _ChunkFrames."""
+
+    def commit(self) -> None: ...
+
+    def abort(self) -> None: ...
+
+
+_Rendered: TypeAlias = "tuple[float | None, float | None, dict[str, bytes] | None, _Pending | None]"
+"""(gpu ms, wall ms, the shipped outputs' bytes or None, what is written but not committed)."""
 
 
 class Worker:
@@ -81,12 +93,14 @@ class Worker:
         has both renamed its files and told its parent, or neither."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
-        out = None
+        out: _Pending | None = None
         try:
             try:
                 self._receive(item.files)
-                render = self._render_chunk if isinstance(item, ChunkItem) else self._render
-                res.gpu_ms, res.wall_ms, res.files, out = render(item)
+                if isinstance(item, ChunkItem):
+                    res.gpu_ms, res.wall_ms, res.files, out = self._render_chunk(item)
+                else:
+                    res.gpu_ms, res.wall_ms, res.files, out = self._render(item)
             except VulkanError as e:
                 res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
                 res.error = one_line(e)
@@ -123,7 +137,7 @@ class Worker:
         msgs.clear()
         return n
 
-    def _render(self, item: WorkItem) -> tuple:
+    def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
         from ..output import Outputs, depth_writer, grid, image_writer
@@ -132,7 +146,8 @@ class Worker:
         material = self._material(item.material, item.ship)
         scenes = job_scenes(item, material)
         scene = scenes[0]
-        results, gpu, wall = [], 0.0, 0.0
+        results, wall = [], 0.0
+        gpu: float | None = 0.0
         for s in scenes:
             results += render_scenes(
                 [s],
@@ -142,12 +157,15 @@ class Worker:
                 renderer=self.renderer,
             )
             t = self.renderer.last_timing if item.backend == "vulkan" else None
-            gpu = gpu + t.gpu_ms if t is not None and t.gpu_ms is not None else None
+            if gpu is not None and t is not None and t.gpu_ms is not None:
+                gpu += t.gpu_ms
+            else:
+                gpu = None
             wall += t.wall_ms if t is not None else 0.0
         images = [image_of(r) for r in results]
         image = grid(dict(enumerate(images))) if item.grid else images[0]
         paths = [Path(p) for p in item.outputs]
-        writers = [image_writer(image, paths[0])]
+        writers: list[Callable[[Path], None]] = [image_writer(image, paths[0])]
         if item.depth:
             hs = height_scale_of(scene, material)
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
@@ -165,7 +183,7 @@ class Worker:
             raise
         return (*timing, None, out)
 
-    def _render_chunk(self, item: ChunkItem) -> tuple:
+    def _render_chunk(self, item: ChunkItem) -> _Rendered:
         """A clip's frames, rendered and written as `vkparallax animate` renders and writes a
         frames folder (`animate.animate`: frames in flight, captions, each file atomic) --
         the clip's PNGs, or for a video raw .npy frames for the parent's join -- into the
@@ -210,7 +228,7 @@ class Worker:
             raise
         return result.gpu_ms, result.frame_ms, files, out
 
-    def _encode(self, paths: list[Path], writers: list) -> dict[str, bytes]:
+    def _encode(self, paths: list[Path], writers: list[Callable[[Path], None]]) -> dict[str, bytes]:
         """Outputs as bytes, through the same writers (so the same bytes as on disk)."""
         if self._tmp is None:
             self._tmp = Path(tempfile.mkdtemp(prefix="vkparallax-batch-out-"))
