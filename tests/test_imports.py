@@ -1,6 +1,7 @@
 """The package's import graph has no circle: every import of every module of vkparallax
-(at module level and inside functions alike -- an import moved into a function hides a
-circle from Python, not from a reader), read statically with ast, module by module. A
+(at module level, inside functions and under `if TYPE_CHECKING:` alike -- an import moved
+into a function or kept for a hint hides a circle from Python, not from a reader or a type
+checker), read statically with ast, module by module. A
 circle means two modules that cannot be understood, tested or moved one without the other;
 the layering test (tests/test_layers.py) checks the direction of the arrows between rooms,
 this one that no arrows close a loop at any depth."""
@@ -104,6 +105,7 @@ def test_the_graph_sees_relative_function_level_and_from_imports():
     assert "vkparallax.batch.worker" in g["vkparallax.batch.proc"]  # inside serve()
     assert "vkparallax.errors" in g["vkparallax.batch.spec"]  # from ..errors import ...
     assert "vkparallax.textures" in g["vkparallax.batch.product"]  # from ..textures import
+    assert "vkparallax.animate.timeline" in g["vkparallax.batch.items"]  # if TYPE_CHECKING:
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert cycles({"a": {"b"}, "b": set()}) == []
 

@@ -27,7 +27,7 @@ import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ..errors import VkParallaxError, one_line
 from .items import ChunkItem, MaterialSpec
@@ -96,6 +96,7 @@ def frames_of(ranges: object, total: int) -> set[int]:
     return out
 
 
+@runtime_checkable
 class Join(Protocol):
     """What a clip and the scheduler use of the clip's join (join.Joiner, which imports this
     module: the join is declared here, at the clip, so the two do not import each other)."""
