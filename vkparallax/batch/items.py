@@ -13,7 +13,7 @@ from enum import Enum
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeAlias
 
-if TYPE_CHECKING:  # types only: the batch package's items import no stage and no renderer
+if TYPE_CHECKING:  # for the hints only, never imported at run time
     from ray import ObjectRef
 
     from ..animate.timeline import TimelinePart
@@ -28,11 +28,6 @@ class _Text(str, Enum):
 
     def __format__(self, spec: str) -> str:
         return format(str(self.value), spec)
-
-
-Shipped: TypeAlias = "bytes | ObjectRef[bytes]"
-"""A shipped input file as an item carries it: its bytes (the local pool), or the Ray object
-ref of its bytes (`ray.put` once per file; the actor's `ray.get` reads it)."""
 
 
 class Status(_Text):
@@ -94,6 +89,11 @@ class MaterialSpec:
         if key not in self.__dataclass_fields__:
             raise KeyError(key)
         return getattr(self, key)
+
+
+Shipped: TypeAlias = "bytes | ObjectRef[bytes]"
+"""A shipped input file as an item carries it: its bytes (the local pool), or the Ray object
+ref of its bytes (`ray.put` once per file; the actor's `ray.get` reads it)."""
 
 
 @dataclass
