@@ -18,14 +18,32 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol, TypeAlias
 
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
-from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, WorkerInfo, WorkItem
+from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
+
+if TYPE_CHECKING:
+    from ..animate.images import FolderSink
+    from ..scene import Scene
+    from ..textures.material import Material
 
 MAX_MATERIALS = 8
 """Materials a worker keeps loaded (the Renderer keeps as many uploaded)."""
 DEVICE_LOST = ("VkErrorDeviceLost",)
+
+
+class _Pending(Protocol):
+    """A job's files written but not in place yet: its Outputs, or a chunk's _ChunkFrames."""
+
+    def commit(self) -> None: ...
+
+    def abort(self) -> None: ...
+
+
+_Rendered: TypeAlias = "tuple[float | None, float | None, dict[str, bytes] | None, _Pending | None]"
+"""(gpu ms, wall ms, the shipped outputs' bytes or None, what is written but not committed)."""
 
 
 class Worker:
@@ -37,13 +55,13 @@ class Worker:
         device: str = "auto",
         *,
         validate: bool | None = None,
-        fetch: Callable[[object], bytes] | None = None,
+        fetch: Callable[[Shipped], bytes] | None = None,
     ) -> None:
         from ..render import Renderer
 
         self.renderer = Renderer(device, validate=validate)
-        self._fetch = fetch or (lambda x: x)  # type: ignore[assignment,return-value]
-        self._materials: OrderedDict[MaterialSpec, object] = OrderedDict()
+        self._fetch = fetch or _held
+        self._materials: OrderedDict[MaterialSpec, Material] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
 
@@ -75,12 +93,14 @@ class Worker:
         has both renamed its files and told its parent, or neither."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
-        out = None
+        out: _Pending | None = None
         try:
             try:
                 self._receive(item.files)
-                render = self._render_chunk if isinstance(item, ChunkItem) else self._render
-                res.gpu_ms, res.wall_ms, res.files, out = render(item)
+                if isinstance(item, ChunkItem):
+                    res.gpu_ms, res.wall_ms, res.files, out = self._render_chunk(item)
+                else:
+                    res.gpu_ms, res.wall_ms, res.files, out = self._render(item)
             except VulkanError as e:
                 res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
                 res.error = one_line(e)
@@ -117,7 +137,7 @@ class Worker:
         msgs.clear()
         return n
 
-    def _render(self, item: WorkItem) -> tuple:
+    def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
         from ..output import Outputs, depth_writer, grid, image_writer
@@ -126,7 +146,8 @@ class Worker:
         material = self._material(item.material, item.ship)
         scenes = job_scenes(item, material)
         scene = scenes[0]
-        results, gpu, wall = [], 0.0, 0.0
+        results, wall = [], 0.0
+        gpu: float | None = 0.0
         for s in scenes:
             results += render_scenes(
                 [s],
@@ -136,12 +157,15 @@ class Worker:
                 renderer=self.renderer,
             )
             t = self.renderer.last_timing if item.backend == "vulkan" else None
-            gpu = gpu + t.gpu_ms if t is not None and t.gpu_ms is not None else None
+            if gpu is not None and t is not None and t.gpu_ms is not None:
+                gpu += t.gpu_ms
+            else:
+                gpu = None
             wall += t.wall_ms if t is not None else 0.0
         images = [image_of(r) for r in results]
         image = grid(dict(enumerate(images))) if item.grid else images[0]
         paths = [Path(p) for p in item.outputs]
-        writers = [image_writer(image, paths[0])]
+        writers: list[Callable[[Path], None]] = [image_writer(image, paths[0])]
         if item.depth:
             hs = height_scale_of(scene, material)
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
@@ -159,7 +183,7 @@ class Worker:
             raise
         return (*timing, None, out)
 
-    def _render_chunk(self, item: ChunkItem) -> tuple:
+    def _render_chunk(self, item: ChunkItem) -> _Rendered:
         """A clip's frames, rendered and written as `vkparallax animate` renders and writes a
         frames folder (`animate.animate`: frames in flight, captions, each file atomic) --
         the clip's PNGs, or for a video raw .npy frames for the parent's join -- into the
@@ -204,7 +228,7 @@ class Worker:
             raise
         return result.gpu_ms, result.frame_ms, files, out
 
-    def _encode(self, paths: list[Path], writers: list) -> dict[str, bytes]:
+    def _encode(self, paths: list[Path], writers: list[Callable[[Path], None]]) -> dict[str, bytes]:
         """Outputs as bytes, through the same writers (so the same bytes as on disk)."""
         if self._tmp is None:
             self._tmp = Path(tempfile.mkdtemp(prefix="vkparallax-batch-out-"))
@@ -221,7 +245,7 @@ class Worker:
         assert self._store is not None
         return self._store / Path(path).relative_to(Path(path).anchor)
 
-    def _receive(self, files: dict) -> None:
+    def _receive(self, files: dict[str, Shipped]) -> None:
         """Write shipped input files under the store, mirroring their absolute paths, so a
         manifest's relative paths still find their textures."""
         if not files:
@@ -234,7 +258,7 @@ class Worker:
                 local.parent.mkdir(parents=True, exist_ok=True)
                 local.write_bytes(self._fetch(handle))
 
-    def _material(self, spec: MaterialSpec, shipped: bool) -> object:
+    def _material(self, spec: MaterialSpec, shipped: bool) -> Material:
         key = spec
         m = self._materials.get(key)
         if m is not None:
@@ -258,7 +282,7 @@ class _ChunkFrames:
     """A chunk's frames as the Outputs of a job: already in place (each frame is atomic);
     `abort` before `commit` removes them (the chunk failed, e.g. a validation error)."""
 
-    def __init__(self, sink: object) -> None:
+    def __init__(self, sink: FolderSink) -> None:
         self.sink = sink
         self.committed = False
 
@@ -267,9 +291,17 @@ class _ChunkFrames:
 
     def abort(self) -> None:
         if not self.committed:
-            for p in self.sink.written:  # type: ignore[attr-defined]
+            for p in self.sink.written:
                 p.unlink(missing_ok=True)
-            self.sink.written.clear()  # type: ignore[attr-defined]
+            self.sink.written.clear()
+
+
+def _held(handle: Shipped) -> bytes:
+    """A shipped file's bytes as the local pool sends them (a Ray ref needs the actor's
+    `ray.get`, its `fetch`)."""
+    if not isinstance(handle, bytes):
+        raise TypeError(f"a shipped input is {type(handle).__name__}, expected bytes")
+    return handle
 
 
 def _threads() -> int | None:
@@ -281,7 +313,7 @@ def _threads() -> int | None:
     return max(1, int(t)) if t.isdigit() else None
 
 
-def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None = None) -> object:
+def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None = None) -> Material:
     """The Material of a job's material arguments, loaded as `render` loads it
     (flags.material_of, what flags.material_from_args calls); `local` maps a shipped
     input's path to its local copy."""
@@ -297,7 +329,7 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
     return material_of(**dataclasses.asdict(spec))
 
 
-def job_scenes(item: WorkItem, material: object) -> list:
+def job_scenes(item: WorkItem, material: Material) -> list[Scene]:
     """The scenes a job renders, merged as `render` merges them: scene.resolve(given,
     material), then the four modes for --grid."""
     from ..scene import resolve
