@@ -58,36 +58,36 @@ float torus_bisect(vec3 ro, vec3 rd, float a, float lo, float hi, float side) {
     return hi;
 }
 
+// (the bisection runs once, after the loop: lavapipe runs a loop's whole body for every
+// lane, so a bisection inside it would cost every step)
 bool torus_enter(vec3 ro, vec3 rd, float a, float t_min, float t_max, out float t) {
     t = t_min;
-    float prev = t_min;
+    float prev = t_min, d = 1.0;
+    bool found = false;
     for (int i = 0; i < SDF_ITERS; ++i) {
-        float d = torus_sdf(ro + t * rd, a);
-        if (d < SDF_EPS) {
-            if (d < 0.0 && t > t_min) t = torus_bisect(ro, rd, a, prev, t, 1.0);
-            return true;
-        }
+        d = torus_sdf(ro + t * rd, a);
+        if (d < SDF_EPS) { found = true; break; }
         prev = t;
         t += max(d, SDF_FLOOR);
-        if (t > t_max) return false;
+        if (t > t_max) break;
     }
-    return false;
+    if (!found) return false;
+    if (d < 0.0 && t > t_min) t = torus_bisect(ro, rd, a, prev, t, 1.0);
+    return true;
 }
 
 // (it starts a floor step in: at t_in itself, on the surface, the distance is 0)
 float torus_leave(vec3 ro, vec3 rd, float a, float t_in, float t_max) {
-    float t = t_in + SDF_FLOOR, prev = t_in;
+    float t = t_in + SDF_FLOOR, prev = t_in, d = 1.0;
     for (int i = 0; i < SDF_ITERS; ++i) {
-        float d = -torus_sdf(ro + t * rd, a);
-        if (d < SDF_EPS) {
-            if (d < 0.0) t = torus_bisect(ro, rd, a, prev, t, -1.0);
-            return min(t, t_max);
-        }
+        d = -torus_sdf(ro + t * rd, a);
+        if (d < SDF_EPS) break;
         prev = t;
         t += max(d, SDF_FLOOR);
         if (t > t_max) return t_max;
     }
-    return t;
+    if (d < 0.0) t = torus_bisect(ro, rd, a, prev, t, -1.0);
+    return min(t, t_max);
 }
 
 bool shape_interval(vec3 ro, vec3 rd, float a, float t_min, out float t0, out float t1) {
