@@ -12,10 +12,12 @@
 #define F_SHADOW_SOFT 128
 #define F_SILHOUETTE 256
 #define F_SAMPLES_FOOTPRINT 512
+#define F_PBR 16384
 #define F_MAG 1024
 #define F_SHARED_LOD 2048
 #define F_BAND 4096
 #define F_HEIGHT16 8192
+#define F_RADIANCE 32768
 #define M_POM 0
 #define M_OFFSET 1
 #define M_STEEP 2

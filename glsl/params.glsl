@@ -18,6 +18,12 @@ struct Params {
     float shadow_softening; float max_lod;      int width;          int height;
     int min_samples;    int max_samples;        int refine_steps;   int flags;
     int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
+    // --shading pbr (glsl/pbr.glsl): light irradiance, roughness/metallic factors, exposure
+    // as a factor 2^EV; the environment's intensity, rotation (cos, sin) and specular layers
+    // (0: no environment); tone curve (0 none, 1 aces, 2 neutral); the ORM map's size
+    float light_intensity; float roughness;     float metallic;     float exposure_scale;
+    float env_intensity; float env_cos;         float env_sin;      float env_levels;
+    vec2 orm_size;      int tonemap;            int pad3;
 };
 layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { Params params; } params_block;
 Params P;  // = params_block.params, copied first thing in main()

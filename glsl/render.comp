@@ -27,6 +27,7 @@ layout(local_size_x_id = SPEC_LOCAL) in;  // RENDER_LOCAL / PIXELS
 layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
+#include "pbr.glsl"
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
 // The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
 // own record (its category's band, start and count) is bound at its offset in the records.
@@ -120,8 +121,16 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
         float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
         ns = normal_at(uv, lod_n);
     }
-    vec3 c = shade(albedo, ns, P.light, e, vis);
-    pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
+    vec3 c;
+    if (has(F_PBR)) {
+        float lod_o = ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
+        // the quad's tangent frame in world space: T = +x, B = +z, N = +y
+        mat3 tbn = mat3(vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 1.0, 0.0));
+        c = shade_pbr(albedo, orm_at(uv, lod_o), ns, P.light, e, vis, tbn);
+    } else {
+        c = shade(albedo, ns, P.light, e, vis);
+    }
+    store_pixel(idx, c);
     if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0);
 }
 

@@ -43,6 +43,15 @@ OTHER = {
     "silhouette": True,
     "shadows": "hard",
     "shadow_softening": 2.0,
+    "shading": "pbr",
+    "light_intensity": 2.0,
+    "roughness": 0.3,
+    "metallic": 1.0,
+    "environment": "sky",
+    "environment_rotation": 30.0,
+    "environment_intensity": 0.5,
+    "exposure": 1.0,
+    "tonemap": "aces",
 }
 """A valid value of each flag, different from SPEC's default and from the manifest's."""
 

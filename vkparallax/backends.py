@@ -24,10 +24,13 @@ def render_scenes(
     validate: bool | None = None,
     hits: bool = False,
     renderer: object | None = None,
+    radiance: bool = False,
 ) -> list:
     """Render each scene: (H, W, 4) uint8 images, or Hits (image, uv, depth, mask) when
-    `hits`. Vulkan scenes share one Renderer (one device context): `renderer`, an open one
-    to reuse (a batch worker keeps one for all its jobs), else a new one for this call."""
+    `hits`, with the linear radiance too when `radiance` (.exr and 16-bit outputs).
+    Vulkan scenes share one Renderer (one device context): `renderer`, an open one to reuse
+    (a batch worker keeps one for all its jobs), else a new one for this call."""
+    hits = hits or radiance
     if backend == "reference":
         from . import reference
 
@@ -36,14 +39,18 @@ def render_scenes(
     if backend != "vulkan":
         raise UsageError(f"bad value --backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     if renderer is not None:
-        return _render_all(renderer, scenes, material, hits)
+        return _render_all(renderer, scenes, material, hits, radiance)
     from .render import Renderer
 
     with Renderer(device, validate=validate) as r:
-        return _render_all(r, scenes, material, hits)
+        return _render_all(r, scenes, material, hits, radiance)
 
 
-def _render_all(r: object, scenes: Sequence[Scene], material: object, hits: bool) -> list:
+def _render_all(
+    r: object, scenes: Sequence[Scene], material: object, hits: bool, radiance: bool = False
+) -> list:
+    if radiance:
+        return [r.render_hits(s, material, radiance=True) for s in scenes]  # type: ignore[attr-defined]
     if hits:
         return [r.render_hits(s, material) for s in scenes]  # type: ignore[attr-defined]
     return [r.render(s, material) for s in scenes]  # type: ignore[attr-defined]

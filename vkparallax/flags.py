@@ -23,8 +23,10 @@ from .scene import (
     METHODS,
     SAMPLES_FROM,
     SHADING_NORMALS,
+    SHADINGS,
     SHADOWS,
     SPECULAR_MODELS,
+    TONEMAPS,
     check_field,
 )
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
@@ -158,17 +160,20 @@ class SceneFlag:
             return f"the material's, {USER_HEIGHT_SCALE} for user files"
         if d is None:
             return "none"
+        if self.field == "light_intensity":
+            return "pi"
         if isinstance(d, bool):
             return "on" if d else "off"
         return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
 
 
-_CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
+_CAM, _MAT, _SHADE, _MARCH, _SHADOW, _PBR = (
     "scene (SPEC §1)",
     "material and textures",
     "modes and shading (SPEC §2)",
     "marching (SPEC §3)",
     "self-shadowing",
+    "physically based shading (spec §7, docs/pbr.md)",
 )
 
 SCENE_FLAGS: tuple[SceneFlag, ...] = (
@@ -274,6 +279,64 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         finite_float,
         "F",
     ),
+    SceneFlag(
+        "shading",
+        _PBR,
+        "lab: the ambient/diffuse/specular model of spec §2; pbr: the glTF 2.0 "
+        "metallic-roughness BRDF under --light and --environment",
+        choices=SHADINGS,
+    ),
+    SceneFlag(
+        "light_intensity",
+        _PBR,
+        "pbr: the directional light's irradiance (pi: a white diffuse surface facing it "
+        "reflects radiance 1)",
+        finite_float,
+        "E",
+    ),
+    SceneFlag(
+        "roughness",
+        _PBR,
+        "pbr: perceptual roughness 0..1 (a factor on the material's roughness map; 0.5 "
+        "without one)",
+        finite_float,
+        "F",
+    ),
+    SceneFlag(
+        "metallic",
+        _PBR,
+        "pbr: metalness 0..1 (a factor on the material's metal map; 0 without one)",
+        finite_float,
+        "F",
+    ),
+    SceneFlag(
+        "environment",
+        _PBR,
+        "pbr: image-based light: studio, sky, uniform (radiance 1), none, or an "
+        "equirectangular .hdr / .exr file (2:1)",
+        str,
+        "FILE|NAME",
+    ),
+    SceneFlag(
+        "environment_rotation",
+        _PBR,
+        "pbr: turn the environment about +Y by DEG degrees",
+        finite_float,
+        "DEG",
+    ),
+    SceneFlag(
+        "environment_intensity", _PBR, "pbr: scale the environment's radiance", finite_float, "F"
+    ),
+    SceneFlag(
+        "exposure", _PBR, "pbr: scale radiance by 2^EV before tone mapping", finite_float, "EV"
+    ),
+    SceneFlag(
+        "tonemap",
+        _PBR,
+        "pbr: tone curve before sRGB encoding: none (clamp), aces (Narkowicz's fit), "
+        "neutral (Khronos PBR Neutral)",
+        choices=TONEMAPS,
+    ),
 )
 """Every scene flag, in --help order (one per Scene field; --size sets width and height)."""
 
@@ -343,7 +406,7 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """`render`'s own flags besides the scene, the output and the device: --grid, --backend,
-    --depth-out (a batch job takes them too)."""
+    --bit-depth, --exr-type, --depth-out (a batch job takes them too)."""
     p.add_argument(
         "--grid",
         action="store_true",
@@ -354,6 +417,19 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         choices=("vulkan", "reference"),
         default="vulkan",
         help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md",
+    )
+    p.add_argument(
+        "--bit-depth",
+        type=int,
+        choices=(8, 16),
+        default=8,
+        help="bits per channel of a PNG output (16: the display transform kept at 16 bits)",
+    )
+    p.add_argument(
+        "--exr-type",
+        choices=("half", "float"),
+        default="half",
+        help="an .exr output's channels: half (16-bit) or float (32-bit) linear radiance",
     )
     p.add_argument(
         "--depth-out",

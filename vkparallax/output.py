@@ -4,8 +4,15 @@ nothing half-written), all outputs of a command checked before any work and comm
 together (`Outputs`), a symlinked output written to its target (as editors do), and OS
 failures (no space, permission, a folder in the way) as one clear line.
 
-Also the image savers: PNG/JPEG/... by extension, the hit depth (.npy / 16-bit .png) and the
-labelled 2x2 grid of the seed's figure 4."""
+Also the image savers: PNG/JPEG/... by extension, linear-radiance OpenEXR (.exr, half or float,
+spec §7) and 16-bit PNG, the hit depth (.npy / 16-bit .png) and the labelled 2x2 grid of the
+seed's figure 4.
+
+16-bit PNG: Pillow writes 16-bit greyscale PNGs but not 16-bit RGB(A) ones (it has no 16-bit
+RGB image mode to save), and no other PNG library is installed; the texture module's own PNG
+encoder (textures.io.encode_png: rows Up-filtered and zlib-compressed by hand) writes them.
+OpenEXR is optional (the `exr` extra): its bindings are imported only when an .exr is asked
+for, and their absence is one line naming the extra (exit 2) before any work."""
 
 from __future__ import annotations
 
@@ -170,6 +177,121 @@ class Outputs:
                 raise
         else:
             self.abort()
+
+
+EXR_TYPES = ("half", "float")
+BIT_DEPTHS = (8, 16)
+HDR_SUFFIXES = (".exr",)
+"""Output extensions written as linear radiance (not through Pillow)."""
+
+
+def is_hdr(path: Path) -> bool:
+    """Whether an output name asks for linear radiance (.exr)."""
+    return Path(path).suffix.lower() in HDR_SUFFIXES
+
+
+def openexr() -> object:
+    """The OpenEXR module, or UsageError naming the extra that installs it."""
+    try:
+        import OpenEXR
+    except ImportError:
+        raise UsageError(
+            "cannot write or read .exr: the OpenEXR Python bindings are not installed "
+            "(pip install 'vkparallax[exr]')"
+        ) from None
+    return OpenEXR
+
+
+def exr_writer(radiance: np.ndarray, exr_type: str = "half") -> Callable[[Path], None]:
+    """A write(tmp) saving (H, W, 4) linear radiance (alpha: coverage) as an RGBA OpenEXR,
+    16-bit half or 32-bit float channels, ZIP compression."""
+    if exr_type not in EXR_TYPES:
+        raise UsageError(f"bad value --exr-type {exr_type}: expected half or float")
+    exr = openexr()
+    data = np.ascontiguousarray(radiance, np.float16 if exr_type == "half" else np.float32)
+    header = {"compression": exr.ZIP_COMPRESSION, "type": exr.scanlineimage}
+
+    def write(tmp: Path) -> None:
+        with exr.File(header, {"RGBA": data}) as f:
+            f.write(str(tmp))
+
+    return write
+
+
+def read_exr(path: Path) -> np.ndarray:
+    """(H, W, C) float array of an OpenEXR's RGB(A) channels, in their stored type."""
+    exr = openexr()
+    with exr.File(str(path)) as f:
+        channels = f.channels()
+        for name in ("RGBA", "RGB"):
+            if name in channels:
+                return np.asarray(channels[name].pixels)
+        if {"R", "G", "B"} <= set(channels):
+            return np.stack([np.asarray(channels[c].pixels) for c in "RGB"], axis=-1)
+    raise UsageError(f"cannot read {path}: it has no R, G, B channels")
+
+
+def png16_writer(rgba16: np.ndarray) -> Callable[[Path], None]:
+    """A write(tmp) saving (H, W, 3|4) uint16 as a 16-bit PNG (see the module docstring)."""
+    from .textures.io import write_png
+
+    data = np.ascontiguousarray(rgba16, np.uint16)
+    return lambda tmp: write_png(tmp, data)
+
+
+def check_output(path: Path, bit_depth: int = 8, flag: str = "--output") -> None:
+    """UsageError, before any work, for an output name the writers cannot write: an unknown
+    extension, .exr without the OpenEXR bindings, 16 bits to anything but .png."""
+    if is_hdr(path):
+        openexr()
+        return
+    fmt = image_format(path, flag)
+    if bit_depth not in BIT_DEPTHS:
+        raise UsageError(f"bad value --bit-depth {bit_depth}: expected 8 or 16")
+    if bit_depth == 16 and fmt != "PNG":
+        raise UsageError(f"bad value {flag} {path}: --bit-depth 16 writes PNG, expected a .png")
+
+
+def needs_radiance(path: Path, bit_depth: int = 8) -> bool:
+    """Whether writing `path` needs the render's linear radiance (.exr, 16-bit PNG)."""
+    return is_hdr(path) or bit_depth == 16
+
+
+def display16(radiance: np.ndarray, scene: object) -> np.ndarray:
+    """(H, W, 4) uint16 of a render's radiance: pbr through its display transform (spec
+    §7), lab's colour clamped (spec §2), alpha 65535."""
+    from .tonemap import display, quantise
+
+    c = radiance[..., :3]
+    if scene.shading == "pbr":  # type: ignore[attr-defined]
+        shown = display(c, scene.exposure, scene.tonemap)  # type: ignore[attr-defined]
+    else:
+        shown = np.clip(c, 0.0, 1.0)
+    out = np.full(radiance.shape[:2] + (4,), 65535, np.uint16)
+    out[..., :3] = quantise(shown, 16)
+    return out
+
+
+def frame_writer(
+    result: object,
+    scene: object,
+    path: Path,
+    *,
+    bit_depth: int = 8,
+    exr_type: str = "half",
+) -> Callable[[Path], None]:
+    """The write(tmp) of one rendered frame to `path` by its extension: .exr the linear
+    radiance, 16-bit PNG the display transform at 16 bits, else the 8-bit image. `result`
+    is an (H, W, 4) uint8 image or Hits (with radiance where `needs_radiance`)."""
+    if needs_radiance(path, bit_depth):
+        radiance = getattr(result, "radiance", None)
+        if radiance is None:
+            raise ValueError(f"frame_writer: {path} needs the render's radiance")
+        if is_hdr(path):
+            return exr_writer(radiance, exr_type)
+        return png16_writer(display16(radiance, scene))
+    image = getattr(result, "image", result)
+    return image_writer(image, path)  # type: ignore[arg-type]
 
 
 def image_format(path: Path, flag: str = "--output") -> str:

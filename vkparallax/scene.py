@@ -26,6 +26,10 @@ SPECULAR_MODELS = ("blinn", "phong")
 SHADING_NORMALS = ("bumped", "surface")
 SHADOWS = ("off", "hard", "soft")
 SAMPLES_FROM = ("angle", "footprint")
+SHADINGS = ("lab", "pbr")
+TONEMAPS = ("none", "aces", "neutral")
+ENVIRONMENTS = ("studio", "sky", "uniform", "none")
+"""Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
 
 MAX_SIZE = 16384
 """Largest image side (the Vulkan limit of most devices; a device may allow less)."""
@@ -67,6 +71,15 @@ class Scene:
     lod_threshold: float = 8.0
     samples_from: str = "angle"
     silhouette: bool = False
+    shading: str = "lab"
+    light_intensity: float = math.pi
+    roughness: float | None = None
+    metallic: float | None = None
+    environment: str = "studio"
+    environment_rotation: float = 0.0
+    environment_intensity: float = 1.0
+    exposure: float = 0.0
+    tonemap: str = "none"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -196,6 +209,15 @@ def _optional(check: Callable) -> Callable:
 
 
 _GE0 = "a finite number >= 0"
+
+
+def _environment(name: str, v: object) -> str:
+    """A built-in environment's name or a .hdr / .exr file name (read when rendering)."""
+    if not isinstance(v, str) or not (v in ENVIRONMENTS or v.lower().endswith((".hdr", ".exr"))):
+        raise _bad(name, v, "studio, sky, uniform, none or an .hdr / .exr file")
+    return v
+
+
 RULES: dict[str, Callable[[str, object], object]] = {
     "width": _int(1, MAX_SIZE),
     "height": _int(1, MAX_SIZE),
@@ -226,6 +248,15 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "lod_threshold": _float(-1e4, 1e4, "a finite number"),
     "samples_from": _choice(SAMPLES_FROM),
     "silhouette": _bool,
+    "shading": _choice(SHADINGS),
+    "light_intensity": _float(0.0, 1e6, _GE0),
+    "roughness": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
+    "metallic": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
+    "environment": _environment,
+    "environment_rotation": _float(-1e6, 1e6, "a finite angle in degrees"),
+    "environment_intensity": _float(0.0, 1e6, _GE0),
+    "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
+    "tonemap": _choice(TONEMAPS),
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 

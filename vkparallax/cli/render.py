@@ -15,7 +15,7 @@ from .common import (
 )
 
 NAME = "render"
-HELP = "render a scene to a PNG (Vulkan compute, or the numpy reference)"
+HELP = "render a scene to a PNG or EXR (Vulkan compute, or the numpy reference)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -25,7 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=Path,
         required=True,
         metavar="OUT.png",
-        help="output image (written atomically)",
+        help="output image (written atomically): .png, .jpg, ... or .exr (linear radiance, "
+        "before --exposure and --tonemap)",
     )
     add_render_options(p)
     add_device_arguments(p)
@@ -34,12 +35,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..backends import image_of, render_scenes
-    from ..output import Outputs, depth_writer, grid, image_format, image_writer
+    from ..output import (
+        Outputs,
+        check_output,
+        depth_writer,
+        frame_writer,
+        grid,
+        image_writer,
+        needs_radiance,
+    )
     from ..scene import height_scale_of, resolve
 
     with Outputs() as out:
         out.add(args.output, "--output")
-        image_format(args.output)
+        check_output(args.output, args.bit_depth)
+        radiance = needs_radiance(args.output, args.bit_depth)
+        if radiance and args.grid:
+            raise UsageError(
+                f"--grid writes an 8-bit labelled image: expected no --grid with {args.output}"
+                + (" (.exr)" if args.bit_depth == 8 else " and --bit-depth 16")
+            )
         if args.depth_out is not None:
             if args.grid:
                 raise UsageError("--depth-out writes one render's depth: expected no --grid")
@@ -59,10 +74,16 @@ def run(args: argparse.Namespace) -> int:
             device=args.device,
             validate=args.validate,
             hits=args.depth_out is not None,
+            radiance=radiance,
         )
-        images = [image_of(h) for h in results]
-        image = grid(dict(enumerate(images))) if args.grid else images[0]
-        out.write(args.output, image_writer(image, args.output))
+        if args.grid:
+            image = grid(dict(enumerate(image_of(h) for h in results)))
+            out.write(args.output, image_writer(image, args.output))
+        else:
+            write = frame_writer(
+                results[0], scene, args.output, bit_depth=args.bit_depth, exr_type=args.exr_type
+            )
+            out.write(args.output, write)
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))

@@ -13,9 +13,10 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..errors import UsageError
-from ..hits import Hits
+from ..hits import Hits, with_background
 from ..scene import Scene, height_scale_of
 from ..textures.material import Material
+from . import pbr
 from .geometry import pixel_frame
 from .march import MarchInput, get_method
 from .sampling import Sampler, samplers
@@ -70,18 +71,48 @@ def render(
     lod_n = tex["normal"].lod(frame.duv_dx, frame.duv_dy, frame.far)
     albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
-    colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
+    if scene.shading == "pbr":
+        colour = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
+        shown = pbr.to_display8(scene, colour)
+    else:
+        colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
+        shown = to_unorm8(colour)
 
     h, w = scene.height, scene.width
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    image[frame.mask, :3] = to_unorm8(colour)
+    image[frame.mask, :3] = shown
+    radiance = np.zeros((h, w, 4), np.float32)
+    radiance[frame.mask, :3] = colour
+    radiance[frame.mask, 3] = 1.0
     uv_img = np.full((h, w, 2), np.nan, np.float32)
     uv_img[frame.mask] = uv
     depth_img = np.full((h, w), np.nan, np.float32)
     depth_img[frame.mask] = depth
-    return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask)
+    radiance = with_background(radiance, scene)
+    return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask, radiance=radiance)
+
+
+def _shade_pbr(
+    scene: Scene,
+    material: Material,
+    tex: dict[str, Sampler],
+    frame: object,
+    albedo: np.ndarray,
+    ns: np.ndarray,
+    uv: np.ndarray,
+    filtering: str,
+) -> np.ndarray:
+    """(N, 3) linear radiance of spec §7 (reference/pbr.py), the ORM map sampled at the
+    hit with its own LOD (a 1x1 white stand-in without one)."""
+    orm_tex = material.orm_texture()
+    if orm_tex is None:
+        orm = np.ones((len(uv), 3))
+    else:
+        s = Sampler(orm_tex, filtering)
+        orm = s.trilinear(uv, s.lod(frame.duv_dx, frame.duv_dy, frame.far))[:, :3]
+    return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts)
 
 
 def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:

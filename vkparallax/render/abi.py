@@ -21,11 +21,13 @@ F_SHADOW_HARD = 64
 F_SHADOW_SOFT = 128
 F_SILHOUETTE = 256
 F_SAMPLES_FOOTPRINT = 512
+F_PBR = 16384  # --shading pbr: glsl/pbr.glsl's BRDF, the display transform in the shader
 # set by the renderer, not the scene:
 F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
 F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three
 F_BAND = 4096  # every quad's LOD is in one band [b, b + 1): blend two single-level views
 F_HEIGHT16 = 8192  # the height map is R16 (F_BAND blends it in float, not in 8 bits)
+F_RADIANCE = 32768  # also write the linear radiance (float RGBA) of every pixel on the quad
 
 SPEC_FLAGS = 0
 SPEC_METHOD = 1

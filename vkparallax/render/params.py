@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import shading
 from ..camera import homography, light_dir
 from ..scene import Scene
 from .abi import (
@@ -13,6 +14,7 @@ from .abi import (
     F_BUMP,
     F_FIXED_STEP,
     F_PARALLAX,
+    F_PBR,
     F_PHONG,
     F_SAMPLES_FOOTPRINT,
     F_SHADOW_HARD,
@@ -37,6 +39,10 @@ _MEMBERS = [
     ("shadow_softening", "<f4"), ("max_lod", "<f4"), ("width", "<i4"), ("height", "<i4"),
     ("min_samples", "<i4"), ("max_samples", "<i4"), ("refine_steps", "<i4"), ("flags", "<i4"),
     ("mip_levels", "<i4"), ("pad0", "<i4"), ("pad1", "<i4"), ("pad2", "<i4"),
+    ("light_intensity", "<f4"), ("roughness", "<f4"), ("metallic", "<f4"),
+    ("exposure_scale", "<f4"),
+    ("env_intensity", "<f4"), ("env_cos", "<f4"), ("env_sin", "<f4"), ("env_levels", "<f4"),
+    ("orm_size", _V2F), ("tonemap", "<i4"), ("pad3", "<i4"),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
@@ -68,6 +74,8 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
         f |= F_SILHOUETTE
     if scene.samples_from == "footprint":
         f |= F_SAMPLES_FOOTPRINT
+    if scene.shading == "pbr":
+        f |= F_PBR
     return f
 
 
@@ -104,9 +112,13 @@ def pack(
     max_lod: float,
     aux: bool = False,
     mip_levels: int = 1,
+    material: object | None = None,
+    env_levels: int = 0,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).
-    mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`."""
+    mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`.
+    sizes may hold 'orm' (the ORM map's size); env_levels: the environment's specular layers
+    (0: none)."""
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye
@@ -122,3 +134,12 @@ def pack(
     out["refine_steps"] = scene.refine_steps
     out["flags"] = flags(scene, aux=aux)
     out["mip_levels"] = mip_levels
+    rough, metal = shading.factors(scene, material)
+    out["light_intensity"] = scene.light_intensity
+    out["roughness"], out["metallic"] = rough, metal
+    out["exposure_scale"] = 2.0**scene.exposure
+    out["env_intensity"] = scene.environment_intensity
+    out["env_cos"], out["env_sin"] = shading.rotation(scene)
+    out["env_levels"] = env_levels
+    out["orm_size"] = sizes.get("orm", (1, 1))
+    out["tonemap"] = shading.tonemap_id(scene)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..camera import homography
 from ..errors import DeviceError, SceneError, UsageError
-from ..hits import Hits
+from ..hits import Hits, with_background
 from ..scene import Scene, height_scale_of
 from ..textures import Material, TextureData
 from ..vk.context import Context
@@ -34,6 +34,8 @@ from .abi import (
     F_HEIGHT16,
     F_MAG,
     F_PARALLAX,
+    F_PBR,
+    F_RADIANCE,
     F_SHARED_LOD,
     MAX_BANDS,
     N_CATS,
@@ -103,6 +105,10 @@ class _GpuMaterial:
         self.sizes = {k: t.size for k, t in levels.items()}
         self.shared_lod = len(set(self.sizes.values())) == 1
         self.height16 = levels["height"].format == "R16_UNORM"
+        # --shading pbr: the ORM map (mipmapped; None: the renderer's 1x1 white stands in)
+        orm = material.orm_texture()
+        self.orm = None if orm is None else upload_texture(ctx, orm.format, orm.levels)
+        self.orm_size = (1, 1) if orm is None else orm.size
         # LOD bands (glsl/classify.comp): one per level of the largest map where the three
         # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
         self.levels = max(len(t.levels) for t in levels.values())
@@ -117,6 +123,8 @@ class _GpuMaterial:
     def destroy(self) -> None:
         for img in self.images.values():
             img.destroy()
+        if self.orm is not None:
+            self.orm.destroy()
         if self.field is not None:
             self.fields.release(self.field)
             self.field = None
@@ -126,9 +134,9 @@ class _Target:
     """The pixel buffers the shader writes (host-visible: the host reads them in place) and
     the segment list for one image size; an RGBA8 image for presenters, made on first use."""
 
-    def __init__(self, ctx: Context, w: int, h: int, aux: bool) -> None:
+    def __init__(self, ctx: Context, w: int, h: int, aux: bool, radiance: bool = False) -> None:
         vk = ctx.vk
-        self.ctx, self.w, self.h, self.aux = ctx, w, h, aux
+        self.ctx, self.w, self.h, self.aux, self.radiance = ctx, w, h, aux, radiance
         usage = (
             vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
             | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
@@ -136,6 +144,8 @@ class _Target:
         )
         self.pixels = Buffer(ctx, w * h * 4, usage)
         self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
+        # F_RADIANCE: linear RGBA float per pixel (alpha 0: off the surface, filled with 0)
+        self.radiance_pixels = Buffer(ctx, w * h * 16 if radiance else 16, usage)
         # the host's segment list (header: count, split, bands, levels; glsl/classify.comp),
         # the dispatch lists classify.comp makes of it (one after the other), its category
         # and rank per segment, and one record per category (REC_STRIDE bytes each: the
@@ -203,6 +213,7 @@ class _Target:
             self._image,
             self.pixels,
             self.aux_pixels,
+            self.radiance_pixels,
             self.seg_in,
             self.lists,
             self.ranks,
@@ -243,10 +254,13 @@ class _Frame:
         spec: tuple[int, int],
         background: tuple[float, float, float],
         slot: _Slot,
+        env: tuple[Image, int] | None = None,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
+        self.env_levels = 0 if env is None else env[1]
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        flags |= F_RADIANCE if tgt.radiance else 0
         # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
         pixels = r.pixels_per_invocation(flags)
 
@@ -272,6 +286,10 @@ class _Frame:
             "Lists": tgt.lists,
             "HeightCells": mat.field.cells,
             "MaxMip": mat.field.nodes,
+            "env_map": (r.blank_float if env is None else env[0], r.sampler),
+            "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
+            "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
+            "Radiance": tgt.radiance_pixels,
         }
         self.dispatches = []
         for pipe, cat in cats:
@@ -403,7 +421,7 @@ class Renderer:
             else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
         )
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
-        self._targets: dict[tuple[int, int, bool, int], _Target] = {}
+        self._targets: dict[tuple[int, int, bool, int, bool], _Target] = {}
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
@@ -413,6 +431,41 @@ class Renderer:
         self.split_magnified = ctx.info.type == "cpu"
         self.split_bands = ctx.info.type == "cpu"
         self.pair_pixels = True  # pixels_per_invocation: 2 without a march
+        # --shading pbr: 1x1 stand-ins for lab frames and materials without an ORM map, the
+        # split-sum table (made on first use) and the environments' stacks by cache key
+        self.white = upload_texture(ctx, "R8G8B8A8_UNORM", [np.full((1, 1, 4), 255, np.uint8)])
+        self.blank_float = upload_texture(
+            ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
+        )
+        self._dfg: Image | None = None
+        self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
+
+    def dfg_image(self) -> Image:
+        """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
+        if self._dfg is None:
+            from ..environment import dfg_table
+
+            self._dfg = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [dfg_table()])
+        return self._dfg
+
+    def _environment(self, scene: Scene) -> tuple[Image, int] | None:
+        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
+        if scene.shading != "pbr" or scene.environment == "none":
+            return None
+        from ..environment import ENV_LEVELS, environment_stack
+
+        name = scene.environment
+        hit = self._envs.get(name)
+        if hit is None:
+            stack = environment_stack(name)
+            img = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [stack.texels])
+            hit = self._envs[name] = (img, ENV_LEVELS)
+            while len(self._envs) > _MAX_MATERIALS:
+                key = next(iter(self._envs))
+                for k in [k for k, f in self._frames.items() if k[-1] == key]:
+                    self._frames.pop(k).destroy(self)
+                self._envs.pop(key)[0].destroy()
+        return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
         """Pixels per render.comp invocation for a variant (measured: docs/performance.md)."""
@@ -456,18 +509,23 @@ class Renderer:
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return view
 
-    def render_hits(self, scene: Scene, material: Material) -> Hits:
-        """The frame plus the hit's texture coordinates and depth per pixel."""
+    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
+        """The frame plus the hit's texture coordinates and depth per pixel; with `radiance`
+        also the linear radiance (Hits.radiance: see vkparallax.hits)."""
         t0 = time.perf_counter()
-        frame = self._run(scene, material, aux=True)
+        frame = self._run(scene, material, aux=True, radiance=radiance)
         t = frame.tgt
         image = self._pixels(frame)
         aux = t.aux_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
         mask = aux[..., 3] > 0
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
+        rad = None
+        if radiance:
+            rad = t.radiance_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
+            rad = with_background(rad, scene)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
-        return Hits(image=image, uv=uv, depth=depth, mask=mask)
+        return Hits(image=image, uv=uv, depth=depth, mask=mask, radiance=rad)
 
     def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[np.ndarray]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
@@ -514,7 +572,13 @@ class Renderer:
         return slot
 
     def prepare(
-        self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
+        self,
+        scene: Scene,
+        material: Material,
+        *,
+        aux: bool = False,
+        slot: int = 0,
+        radiance: bool = False,
     ) -> _Frame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
         into the slot's parameter block and the covered row segments into the segment list.
@@ -526,7 +590,7 @@ class Renderer:
                 f"bad material {type(material).__name__}: expected a vkparallax.textures."
                 "Material (load_material, material_from_files)"
             )
-        frame = self._frame(scene, material, aux, self._slot(slot))
+        frame = self._frame(scene, material, aux, self._slot(slot), radiance)
         s = frame.slot
         if s.pending is not None:
             raise RuntimeError(f"Renderer: slot {slot} still has a frame in flight")
@@ -540,10 +604,12 @@ class Renderer:
                 s.block,
                 scene,
                 height_scale=height_scale_of(scene, material),
-                sizes=frame.mat.sizes,
+                sizes=frame.mat.sizes | {"orm": frame.mat.orm_size},
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
+                material=material,
+                env_levels=frame.env_levels,
             )
             s.packed = key
         tgt = frame.tgt
@@ -592,6 +658,8 @@ class Renderer:
             vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
             if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
                 vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+            if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
+                vk.vkCmdFillBuffer(cb, tgt.radiance_pixels.buffer, 0, tgt.radiance_pixels.size, 0)
             # the category records (counts 0)
             vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
             filled = vk.VkMemoryBarrier(
@@ -710,17 +778,23 @@ class Renderer:
         if self.ctx.validate:
             self.ctx.check_validation()
 
-    def _run(self, scene: Scene, material: Material, *, aux: bool) -> _Frame:
+    def _run(
+        self, scene: Scene, material: Material, *, aux: bool, radiance: bool = False
+    ) -> _Frame:
         """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
         include the copy of the pixels out of the mapped readback buffer."""
-        frame = self.prepare(scene, material, aux=aux)
+        frame = self.prepare(scene, material, aux=aux, radiance=radiance)
         self._submit(frame)
         self._wait(frame)
         return frame
 
-    def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> _Frame:
+    def _frame(
+        self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
+    ) -> _Frame:
         spec = specialization(scene, aux=aux)
+        env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
+        key += (radiance, scene.environment if env is not None else None)
         frame = self._frames.get(key)
         if frame is not None:
             self._frames.move_to_end(key)
@@ -740,19 +814,19 @@ class Renderer:
                 "another --method)"
             )
         mat = self._material(material)
-        tkey = (scene.width, scene.height, aux, slot.index)
+        tkey = (scene.width, scene.height, aux, slot.index, radiance)
         tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
-            tgt = _Target(self.ctx, scene.width, scene.height, aux)
+            tgt = _Target(self.ctx, scene.width, scene.height, aux, radiance)
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot)
+        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot, env)
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
 
-    def _drop_target(self, tkey: tuple[int, int, bool, int]) -> None:
+    def _drop_target(self, tkey: tuple[int, int, bool, int, bool]) -> None:
         """Free the least recently used size's target and the frames recorded for it (the
         caller has waited for the GPU: frames are synchronous or waited on before prepare)."""
         tgt = self._targets.pop(tkey)

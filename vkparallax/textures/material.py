@@ -44,6 +44,10 @@ class TextureData:
         return a.astype(np.float32) / float(np.iinfo(a.dtype).max)
 
 
+ORM_MAPS = ("occlusion", "roughness", "metallic")
+"""The channels of a material's packed ORM map, in order (R, G, B)."""
+
+
 def _rows_of(m: np.ndarray | RowMap) -> RowMap:
     return m if isinstance(m, RowMap) else array_map(m)
 
@@ -75,8 +79,16 @@ class Material:
         height_bits: int = 8,
         description: str = "",
         defaults: dict | None = None,
+        orm: np.ndarray | None = None,
+        orm_maps: tuple[str, ...] = (),
     ) -> None:
         self.name = name
+        # --shading pbr (spec §7): packed (H, W, 3) occlusion, roughness, metallic (uint8 or
+        # uint16 UNORM, or float in 0..1) and which of them the material really has (a
+        # missing one is 1 in the map; the scene's constant applies: docs/pbr.md)
+        self.orm = orm
+        self.orm_maps = tuple(orm_maps)
+        self._orm_levels: TextureData | None = None
         self.color = color
         self._normal = normal
         self._height = height
@@ -126,6 +138,15 @@ class Material:
         if self.height_bits not in (8, 16):
             raise bad(f"height_bits {self.height_bits!r}: expected 8 or 16")
         check_field("height_scale", self.height_scale)
+        if self.orm is not None:
+            o = self.orm
+            if not (isinstance(o, np.ndarray) and o.ndim == 3 and o.shape[2] == 3):
+                raise bad("orm map: expected an (H, W, 3) array (occlusion, roughness, metallic)")
+            if o.dtype not in (np.uint8, np.uint16) and not np.issubdtype(o.dtype, np.floating):
+                raise bad(f"orm map is {o.dtype}: expected uint8, uint16 or float")
+        bad_maps = set(self.orm_maps) - set(ORM_MAPS)
+        if bad_maps or (self.orm_maps and self.orm is None):
+            raise bad(f"orm_maps {self.orm_maps}: expected some of {ORM_MAPS} with an orm map")
         for k, v in self.defaults.items():
             if k in ("width", "height"):
                 raise bad(f"default {k}: the image size is not a material default")
@@ -188,6 +209,23 @@ class Material:
                 ),
             }
         return self._levels
+
+    def orm_texture(self) -> TextureData | None:
+        """The ORM map as uploaded (RGBA8, or RGBA16 for a 16-bit or float map; alpha 1), with
+        its mips; None without one (cached)."""
+        if self.orm is None:
+            return None
+        if self._orm_levels is None:
+            o = self.orm
+            dtype = np.uint8 if o.dtype == np.uint8 else np.uint16
+            scale = 1.0 if np.issubdtype(o.dtype, np.floating) else float(np.iinfo(o.dtype).max)
+            rgba = np.ones(o.shape[:2] + (4,), np.float32)
+            rgba[..., :3] = np.clip(o.astype(np.float32) / scale, 0.0, 1.0)
+            m = array_map(rgba)
+            fmt = "R8G8B8A8_UNORM" if dtype == np.uint8 else "R16G16B16A16_UNORM"
+            levels = texel_levels(m.bands(), m.width, m.height, 4, dtype)
+            self._orm_levels = TextureData(fmt, levels)
+        return self._orm_levels
 
     def texture_bytes(self) -> int:
         """Bytes of all three textures with their mips, from the map sizes alone."""

@@ -1,0 +1,126 @@
+// --shading pbr (spec §7): the glTF 2.0 metallic-roughness BRDF (Appendix B) for the
+// directional light and the environment, and the output of a pixel (display transform,
+// packed RGBA8, and with F_RADIANCE the linear radiance). vkparallax/reference/pbr.py is the
+// same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
+//
+// Environment: one RGBA32F texture of ENV_LEVELS specular layers (the environment convolved
+// with the GGX lobe for roughness k / (levels - 1)) and one diffuse layer (irradiance / pi),
+// one above the other (vkparallax/environment/prefilter.py); the split-sum table (A, B, C)
+// over (n.v, roughness) (environment/dfg.py).
+layout(set = 0, binding = 16) uniform sampler2D env_map;
+layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
+layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
+layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[]; };
+
+const float PI = 3.14159265358979;
+const float ALPHA_MIN = 0.002;
+
+vec3 srgb_decode(vec3 c) {
+    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), greaterThan(c, vec3(0.04045)));
+}
+
+vec3 srgb_encode(vec3 c) {
+    c = clamp(c, 0.0, 1.0);
+    return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, greaterThan(c, vec3(0.0031308)));
+}
+
+// Narkowicz's ACES fit (with his 0.6 pre-exposure) and Khronos PBR Neutral: vkparallax/tonemap.py.
+vec3 tone_aces(vec3 x) {
+    x *= 0.6;
+    return clamp((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0);
+}
+
+vec3 tone_neutral(vec3 c) {
+    const float start = 0.8 - 0.04;
+    const float desat = 0.15;
+    float x = min(c.r, min(c.g, c.b));
+    float offset = x < 0.08 ? x - 6.25 * x * x : 0.04;
+    c -= offset;
+    float peak = max(c.r, max(c.g, c.b));
+    if (peak < start) return c;
+    const float d = 1.0 - start;
+    float new_peak = 1.0 - d * d / (peak + d - start);
+    c *= new_peak / peak;
+    float g = 1.0 - 1.0 / (desat * (peak - new_peak) + 1.0);
+    return mix(c, vec3(new_peak), g);
+}
+
+vec3 display(vec3 c) {
+    c = max(c, vec3(0.0)) * P.exposure_scale;
+    if (P.tonemap == 1) c = tone_aces(c);
+    else if (P.tonemap == 2) c = tone_neutral(c);
+    return srgb_encode(c);
+}
+
+// Equirectangular lookup of layer k: u = 0.5 + atan(x, -z) / 2pi, v = acos(y) / pi, the
+// direction first turned about +Y by --environment-rotation; rows clamped inside the layer.
+vec3 env_layer(vec3 d, float k) {
+    vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
+    float u = 0.5 + atan(r.x, -r.z) * (0.5 / PI);
+    float h = float(textureSize(env_map, 0).y) / (P.env_levels + 1.0);  // rows per layer
+    float v = clamp(acos(clamp(r.y, -1.0, 1.0)) / PI, 0.5 / h, 1.0 - 0.5 / h);
+    return textureLod(env_map, vec2(u, (k + v) / (P.env_levels + 1.0)), 0.0).rgb;
+}
+
+vec3 env_specular(vec3 d, float rough) {
+    float x = rough * (P.env_levels - 1.0);
+    float k0 = min(floor(x), P.env_levels - 2.0);
+    return mix(env_layer(d, k0), env_layer(d, k0 + 1.0), x - k0);
+}
+
+vec3 dfg(float nv, float rough) {
+    float n = float(textureSize(dfg_lut, 0).x);  // texel i holds the value at i / (n - 1)
+    vec2 c = (clamp(vec2(nv, rough), 0.0, 1.0) * (n - 1.0) + 0.5) / n;
+    return textureLod(dfg_lut, c, 0.0).rgb;
+}
+
+// The ORM texel at uv (R occlusion, G roughness, B metallic; a material without the map has
+// a 1x1 white one) and its LOD.
+vec3 orm_at(vec2 uv, float lod) {
+    return textureLod(orm_map, uv, lod).rgb;
+}
+
+// Outgoing radiance in tangent space: base colour as stored (sRGB), the ORM texel, shading
+// normal ns, unit directions to the light l and to the eye e, the light's visibility `vis`
+// (self-shadowing, direct light only) and the tangent frame in world space (for the
+// environment lookups). AO scales the environment term only.
+vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat3 tbn) {
+    vec3 base = srgb_decode(base_srgb);
+    float rough = clamp(orm.g * P.roughness, 0.0, 1.0);
+    float metal = clamp(orm.b * P.metallic, 0.0, 1.0);
+    float a = max(rough * rough, ALPHA_MIN);
+    float a2 = a * a;
+    vec3 f0 = mix(vec3(0.04), base, metal);
+    vec3 cdiff = base * (1.0 - metal);
+    float nv = max(dot(ns, e), 1e-4);
+    vec3 c = vec3(0.0);
+    float nl = dot(ns, l);
+    if (nl > 0.0 && P.light_intensity > 0.0) {
+        vec3 h = normalize(l + e);
+        float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
+        vec3 F = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+        float q = nh * nh * (a2 - 1.0) + 1.0;
+        float D = a2 / (PI * q * q);
+        float V = 0.5 / (nl * sqrt(nv * nv * (1.0 - a2) + a2) + nv * sqrt(nl * nl * (1.0 - a2) + a2));
+        c += vis * P.light_intensity * nl * ((1.0 - F) * cdiff / PI + F * D * V);
+    }
+    if (P.env_levels > 0.0) {
+        vec3 nw = normalize(tbn * ns), ew = tbn * e;
+        vec3 abc = dfg(nv, rough);
+        // Frostbite's dominant direction: rough lobes lean from the mirror direction toward
+        // the normal (halves the split sum's error on rough metals, docs/pbr.md)
+        vec3 r = normalize(mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a)));
+        vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
+        vec3 diff = env_layer(nw, P.env_levels) * cdiff * (1.0 - f0) * abc.z;
+        c += orm.r * P.env_intensity * (spec + diff);
+    }
+    return c;
+}
+
+// Store pixel idx's colour c: lab writes it clamped (spec §2), pbr through the display
+// transform; with F_RADIANCE also c itself (alpha 1 marks a pixel on the surface).
+void store_pixel(uint idx, vec3 c) {
+    vec3 shown = has(F_PBR) ? display(c) : clamp(c, 0.0, 1.0);
+    pixels[idx] = packUnorm4x8(vec4(shown, 1.0));
+    if (has(F_RADIANCE)) radiance[idx] = vec4(c, 1.0);
+}

@@ -1,0 +1,171 @@
+"""`--shading pbr` (spec §7): the furnace, a metal under a uniform environment, the split-sum
+table and the environment term against brute-force integration of the same BRDF, AO on the
+environment term only, self-shadows on the direct term only, and the Vulkan shader against
+the numpy reference (linear radiance, >= 45 dB) for every method, lab and pbr."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vkparallax import reference
+from vkparallax.environment.dfg import alpha_of, lookup, smith_v
+from vkparallax.environment.load import load_environment
+from vkparallax.environment.prefilter import SRC_H, SRC_W, reduce, texel_directions
+from vkparallax.reference.pbr import Environment, brdf_direct
+from vkparallax.reference.synthetic import make_material
+from vkparallax.scene import METHODS, Scene
+from vkparallax.textures.material import Material
+
+WHITE = make_material(np.ones((16, 16)), color=(255, 255, 255))
+FURNACE = Scene(
+    width=48, height=32, mode=0, shading="pbr", environment="uniform", light_intensity=0.0
+)
+TOP = FURNACE.replace(eye=(0.0, 2.6, 0.05))  # n.v >= 0.92 on every pixel of the quad
+
+
+def _on_quad(h) -> np.ndarray:
+    return h.radiance[h.mask][:, :3]
+
+
+@pytest.mark.parametrize("backend", ["vulkan", "reference"])
+def test_furnace_white_rough_dielectric_reflects_nearly_one(renderer, backend):
+    s = FURNACE.replace(roughness=1.0)
+    h = (
+        renderer.render_hits(s, WHITE, radiance=True)
+        if backend == "vulkan"
+        else (reference.render(s, WHITE))
+    )
+    c = _on_quad(h)
+    # single-scattering GGX loses 2.3-2.7 % here (docs/pbr.md), nothing else may
+    assert 0.97 <= c.min() and c.max() <= 1.0, (c.min(), c.max())
+
+
+@pytest.mark.parametrize("backend", ["vulkan", "reference"])
+def test_metal_under_uniform_environment(renderer, backend):
+    s = TOP.replace(roughness=0.5, metallic=1.0)
+    h = (
+        renderer.render_hits(s, WHITE, radiance=True)
+        if backend == "vulkan"
+        else (reference.render(s, WHITE))
+    )
+    c = _on_quad(h)
+    assert 0.9 <= c.min() and c.max() <= 1.0, (c.min(), c.max())
+
+
+def _brute_dfg(nv: float, rough: float, n: int = 1200) -> np.ndarray:
+    """A, B, C of environment/dfg.py by a midpoint rule over the hemisphere."""
+    a = float(alpha_of(rough))
+    t = (np.arange(n) + 0.5) / n * np.pi / 2
+    p = (np.arange(2 * n) + 0.5) / (2 * n) * 2 * np.pi
+    th, ph = np.meshgrid(t, p, indexing="ij")
+    li = np.stack([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)], -1)
+    v = np.array([np.sqrt(1 - nv * nv), 0, nv])
+    h = li + v
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    nl, nh, vh = li[..., 2], h[..., 2], (h * v).sum(-1)
+    d = a * a / (np.pi * (nh * nh * (a * a - 1) + 1) ** 2)
+    fc = (1 - vh) ** 5
+    dw = np.sin(th) * (np.pi / 2 / n) * (np.pi / n)
+    g = d * smith_v(nl, nv, a) * nl * dw
+    return np.array([((1 - fc) * g).sum(), (fc * g).sum(), ((1 - fc) * nl / np.pi * dw).sum()])
+
+
+def test_dfg_table_against_brute_force():
+    """The measured error of the table (32x32 cells, 1024 Hammersley samples, bilinear):
+    < 0.015 on A, B, C for n.v >= 0.1 and roughness >= 0.2 (docs/pbr.md)."""
+    pts = [(0.5, 0.2), (0.2, 0.3), (0.9, 0.5), (0.1, 0.8), (0.7, 1.0), (0.3, 0.5), (1.0, 1.0)]
+    for nv, r in pts:
+        got = lookup(np.array([nv]), np.array([r]))[0]
+        assert np.abs(got - _brute_dfg(nv, r)).max() < 0.015, (nv, r)
+
+
+@pytest.mark.parametrize("name", ["studio", "sky"])
+def test_environment_term_against_brute_force(name):
+    """The split sum (prefiltered layers x DFG table, dominant direction) against the sum of
+    L(l) f(v, l) n.l over every source texel: dielectrics within 2 % of the brightest
+    channel, metals (where the split sum is known to err most) a median within 10 % and no
+    point beyond 25 % (docs/pbr.md has the measured table)."""
+    img = reduce(load_environment(name)).reshape(-1, 3)
+    sd, sw = texel_directions(SRC_W, SRC_H)
+    env = Environment(Scene(shading="pbr", environment=name))
+    rng = np.random.default_rng(3)
+    base = np.array([[0.8, 0.6, 0.4]])
+    for metal in (0.0, 1.0):
+        errs = []
+        for rough in (0.2, 0.4, 0.6, 0.8, 1.0):
+            for _ in range(6):
+                n = rng.normal(size=3)
+                n[1] = abs(n[1]) + 0.5
+                n /= np.linalg.norm(n)
+                v = n
+                while v @ n <= 0.5 or v is n:
+                    v = rng.normal(size=3)
+                    v /= np.linalg.norm(v)
+                up = sd @ n > 0
+                k = int(up.sum())
+                f = brdf_direct(
+                    np.repeat(base, k, 0), np.full(k, rough), np.full(k, metal),
+                    np.repeat(n[None], k, 0), sd[up], np.repeat(v[None], k, 0),
+                )  # fmt: skip
+                brute = (f * img[up] * sw[up, None]).sum(0)
+                f0 = 0.04 * (1 - metal) + base * metal
+                abc = lookup(np.array([n @ v]), np.array([rough]))
+                r = 2 * (n @ v) * n - v
+                a = float(alpha_of(rough))
+                r = n + (r - n) * (1 - a) * (np.sqrt(1 - a) + a)
+                r /= np.linalg.norm(r)
+                split = env.specular(r[None], np.array([rough])) * (f0 * abc[:, :1] + abc[:, 1:2])
+                split += env.diffuse(n[None]) * base * (1 - metal) * (1 - f0) * abc[:, 2:3]
+                errs.append(np.abs(split[0] - brute).max() / brute.max())
+        if metal == 0.0:
+            assert max(errs) < 0.02, max(errs)
+        else:
+            assert np.median(errs) < 0.10 and max(errs) < 0.25, (np.median(errs), max(errs))
+
+
+def _orm_material(occlusion: float) -> Material:
+    m = make_material(np.ones((16, 16)), color=(200, 150, 100))
+    orm = np.empty((16, 16, 3), np.float32)
+    orm[..., 0], orm[..., 1], orm[..., 2] = occlusion, 0.6, 0.0
+    return Material(
+        "orm", m.color, m.normal, m.height, orm=orm, orm_maps=("occlusion", "roughness")
+    )
+
+
+def test_ao_darkens_the_environment_only(renderer):
+    s = Scene(width=48, height=32, shading="pbr", environment="studio")
+    lit_only = renderer.render_hits(
+        s.replace(environment="none"), _orm_material(1.0), radiance=True
+    )
+    dark = renderer.render_hits(s, _orm_material(0.0), radiance=True)
+    np.testing.assert_allclose(_on_quad(dark), _on_quad(lit_only), atol=2e-3)
+    full = renderer.render_hits(s, _orm_material(1.0), radiance=True)
+    assert (_on_quad(full) - _on_quad(lit_only)).mean() > 0.02  # the environment is there
+
+
+def test_self_shadows_darken_the_direct_light_only(renderer, materials):
+    s = Scene(width=64, height=48, shading="pbr", environment="studio", light=(1.0, 0.3, 0.0))
+    m = materials["bricks"]
+    env_only = s.replace(light_intensity=0.0)
+    a = renderer.render_hits(env_only, m, radiance=True).radiance
+    b = renderer.render_hits(env_only.replace(shadows="hard"), m, radiance=True).radiance
+    assert np.array_equal(a, b)
+    lit = renderer.render_hits(s, m, radiance=True).radiance
+    shadowed = renderer.render_hits(s.replace(shadows="hard"), m, radiance=True).radiance
+    assert (shadowed < lit - 1e-3).any() and (shadowed <= lit + 1e-4).all()
+
+
+def _psnr(a: np.ndarray, b: np.ndarray) -> float:
+    mse = float(((a[..., :3].astype(np.float64) - b[..., :3]) ** 2).mean())
+    return float("inf") if mse == 0 else 10 * np.log10(1.0 / mse)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("shading", ["lab", "pbr"])
+def test_vulkan_matches_the_reference_in_linear_radiance(renderer, materials, method, shading):
+    s = Scene(width=48, height=32, method=method, shading=shading, environment="sky")
+    m = materials["bricks"]
+    got = renderer.render_hits(s, m, radiance=True).radiance
+    want = reference.render(s, m, filtering="unorm8").radiance
+    assert _psnr(got, want) >= 45.0, (method, shading, _psnr(got, want))

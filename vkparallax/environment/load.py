@@ -1,0 +1,164 @@
+"""Reading environments and caching their prefiltered stacks.
+
+`.exr` files are read with OpenEXR's Python bindings (the `exr` extra). `.hdr` (Radiance
+RGBE) files are decoded here: Pillow cannot read them, and the maintained readers that can
+(imageio's FreeImage plugin, OpenCV) are large native dependencies this project does not
+otherwise need; the format is small (a text header, then scanlines of RGBE pixels, flat or
+in the "new" run-length encoding, both handled below).
+
+A stack is prefiltered once per environment: kept in memory for the process and on disk
+under the cache folder ($VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax, else
+~/.cache/vkparallax), keyed by the SHA-256 of the file's bytes (or of a built-in's name and
+the prefilter's version), so a second process reads it back instead of convolving again."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UsageError
+from .prefilter import ENV_H, ENV_LEVELS, ENV_W, EnvStack, prefilter
+from .procedural import BUILTIN
+
+VERSION = f"1-{ENV_W}x{ENV_H}x{ENV_LEVELS}"
+"""Part of every cache key: a change of the prefilter makes new files."""
+_MEMORY: dict[str, EnvStack] = {}
+
+
+def cache_dir() -> Path:
+    """Where prefiltered stacks are kept between processes."""
+    env = os.environ.get("VKPARALLAX_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "vkparallax"
+
+
+def _bad(path: Path, why: str) -> UsageError:
+    return UsageError(f"bad value --environment {path}: {why}")
+
+
+def read_hdr(path: Path) -> np.ndarray:
+    """(H, W, 3) float32 radiance of a Radiance .hdr (RGBE) file."""
+    data = Path(path).read_bytes()
+    if not data.startswith((b"#?RADIANCE", b"#?RGBE")):
+        raise _bad(path, "not a Radiance .hdr file (no #?RADIANCE header)")
+    end = data.find(b"\n\n")
+    if end < 0:
+        raise _bad(path, "truncated header")
+    header = data[:end].decode("latin-1")
+    if "FORMAT=" in header and "32-bit_rle_rgbe" not in header:
+        raise _bad(path, "only the RGBE format is supported, not XYZE")
+    line_end = data.find(b"\n", end + 2)
+    m = re.fullmatch(r"-Y (\d+) \+X (\d+)", data[end + 2 : line_end].decode("latin-1").strip())
+    if not m:
+        raise _bad(path, "expected the standard '-Y H +X W' orientation line")
+    h, w = int(m.group(1)), int(m.group(2))
+    body = np.frombuffer(data, np.uint8, offset=line_end + 1)
+    rgbe = np.empty((h, w, 4), np.uint8)
+    pos = 0
+    try:
+        for y in range(h):
+            head = body[pos : pos + 4]
+            if 8 <= w < 32768 and head[0] == 2 and head[1] == 2 and not head[2] & 0x80:
+                pos += 4
+                for c in range(4):
+                    x = 0
+                    while x < w:
+                        n = int(body[pos])
+                        pos += 1
+                        if n > 128:
+                            rgbe[y, x : x + n - 128, c] = body[pos]
+                            x, pos = x + n - 128, pos + 1
+                        else:
+                            rgbe[y, x : x + n, c] = body[pos : pos + n]
+                            x, pos = x + n, pos + n
+                        if n == 0 or x > w:
+                            raise ValueError
+            else:
+                rgbe[y] = body[pos : pos + 4 * w].reshape(w, 4)
+                pos += 4 * w
+    except (ValueError, IndexError):
+        raise _bad(path, "corrupt or truncated pixel data") from None
+    e = rgbe[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
+    return (rgbe[..., :3] * scale[..., None]).astype(np.float32)
+
+
+def read_environment_file(path: Path) -> np.ndarray:
+    """(H, W, 3) radiance of an .hdr / .exr file; UsageError (one line) if unreadable or not
+    equirectangular (2:1)."""
+    path = Path(path)
+    if not path.is_file():
+        raise _bad(path, "no such file")
+    if path.suffix.lower() == ".exr":
+        from ..output import read_exr
+
+        try:
+            img = read_exr(path)[..., :3].astype(np.float32)
+        except UsageError:
+            raise
+        except Exception as e:  # the bindings raise plain RuntimeErrors for bad files
+            raise _bad(path, f"cannot read it as OpenEXR ({e})") from None
+    elif path.suffix.lower() == ".hdr":
+        img = read_hdr(path)
+    else:
+        raise _bad(path, "expected an .hdr or .exr file")
+    h, w = img.shape[:2]
+    if w != 2 * h:
+        raise _bad(path, f"it is {w}x{h}: an equirectangular map is twice as wide as high")
+    if not np.isfinite(img).all() or img.min() < 0:
+        raise _bad(path, "it holds negative or non-finite radiance")
+    return img
+
+
+def load_environment(name: str) -> np.ndarray:
+    """The equirect radiance image of a built-in name or a file."""
+    if name in BUILTIN:
+        return BUILTIN[name]()
+    return read_environment_file(Path(name))
+
+
+def _key(name: str) -> str:
+    if name in BUILTIN:
+        raw = f"builtin:{name}".encode()
+    else:
+        raw = Path(name).read_bytes()
+    return hashlib.sha256(raw + VERSION.encode()).hexdigest()[:32]
+
+
+def environment_stack(name: str) -> EnvStack | None:
+    """The prefiltered stack of an environment (None for `none`), cached in memory and on
+    disk."""
+    if name == "none":
+        return None
+    if name not in BUILTIN and not Path(name).is_file():
+        raise _bad(Path(name), "no such file")
+    key = _key(name)
+    hit = _MEMORY.get(key)
+    if hit is not None:
+        return hit
+    file = cache_dir() / "environments" / f"{key}.npy"
+    texels = None
+    try:
+        texels = np.load(file)
+        if texels.shape != ((ENV_LEVELS + 1) * ENV_H, ENV_W, 4) or texels.dtype != np.float32:
+            texels = None
+    except (OSError, ValueError):
+        texels = None
+    if texels is None:
+        texels = prefilter(load_environment(name))
+        try:
+            file.parent.mkdir(parents=True, exist_ok=True)
+            tmp = file.with_name(f".{key}-{os.getpid()}.npy")
+            np.save(tmp, texels)
+            os.replace(tmp, file)
+        except OSError:
+            pass  # a read-only cache only costs the prefilter next time
+    texels.setflags(write=False)
+    stack = _MEMORY[key] = EnvStack(texels, name, key)
+    return stack

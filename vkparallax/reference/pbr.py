@@ -1,0 +1,133 @@
+"""`--shading pbr` in numpy (spec §7), the same maths as glsl/pbr.glsl: the glTF 2.0
+metallic-roughness BRDF for the directional light, the split-sum environment light (the
+prefiltered stack and DFG table of vkparallax.environment, sampled as the shader samples
+them), AO on the environment term only, and the display transform of vkparallax.tonemap."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import shading
+from ..environment import ENV_LEVELS, environment_stack
+from ..environment.dfg import alpha_of, lookup
+from ..scene import Scene
+from ..tonemap import display, srgb_decode
+
+
+def _bilinear_repeat(tex: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(N, C) bilinear lookups of (H, W, C) at texel coordinates (x, y) (texel centres at
+    i + 0.5), repeat addressing."""
+    h, w = tex.shape[:2]
+    x, y = x - 0.5, y - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    i0, j0 = np.mod(x0, w).astype(int), np.mod(y0, h).astype(int)
+    i1, j1 = (i0 + 1) % w, (j0 + 1) % h
+    top = tex[j0, i0] * (1 - fx) + tex[j0, i1] * fx
+    bottom = tex[j1, i0] * (1 - fx) + tex[j1, i1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+class Environment:
+    """An environment's stack as the shader samples it (rotation applied to directions)."""
+
+    def __init__(self, scene: Scene) -> None:
+        stack = environment_stack(scene.environment)
+        self.texels = stack.texels[..., :3].astype(np.float64)
+        self.cos, self.sin = shading.rotation(scene)
+        self.intensity = scene.environment_intensity
+
+    def layer(self, d: np.ndarray, k: np.ndarray | float) -> np.ndarray:
+        c, s = self.cos, self.sin
+        r = np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], -1)
+        u = 0.5 + np.arctan2(r[:, 0], -r[:, 2]) / (2 * np.pi)
+        rows = self.texels.shape[0] / (ENV_LEVELS + 1)
+        v = np.clip(np.arccos(np.clip(r[:, 1], -1, 1)) / np.pi, 0.5 / rows, 1 - 0.5 / rows)
+        w = self.texels.shape[1]
+        return _bilinear_repeat(self.texels, u * w, (k + v) * rows)
+
+    def specular(self, d: np.ndarray, rough: np.ndarray) -> np.ndarray:
+        x = rough * (ENV_LEVELS - 1)
+        k0 = np.minimum(np.floor(x), ENV_LEVELS - 2)
+        f = (x - k0)[:, None]
+        return self.layer(d, k0) * (1 - f) + self.layer(d, k0 + 1) * f
+
+    def diffuse(self, n: np.ndarray) -> np.ndarray:
+        return self.layer(n, float(ENV_LEVELS))
+
+
+def tangent_to_world(v: np.ndarray) -> np.ndarray:
+    """The quad's tangent frame: T = +x, B = +z, N = +y."""
+    return v[..., [0, 2, 1]]
+
+
+def brdf_direct(
+    base: np.ndarray,
+    rough: np.ndarray,
+    metal: np.ndarray,
+    ns: np.ndarray,
+    l_ts: np.ndarray,
+    e_ts: np.ndarray,
+) -> np.ndarray:
+    """(N, 3) f(v, l) * n.l of glTF Appendix B (0 where n.l <= 0), linear base colour."""
+    a = alpha_of(rough)
+    a2 = a * a
+    f0 = 0.04 * (1 - metal[:, None]) + base * metal[:, None]
+    cdiff = base * (1 - metal[:, None])
+    nv = np.maximum((ns * e_ts).sum(-1), 1e-4)
+    nl = ns @ l_ts if l_ts.ndim == 1 else (ns * l_ts).sum(-1)
+    h = l_ts + e_ts
+    h = h / np.linalg.norm(h, axis=-1, keepdims=True)
+    nh = np.maximum((ns * h).sum(-1), 0)
+    vh = np.maximum((e_ts * h).sum(-1), 0)
+    fres = f0 + (1 - f0) * ((1 - vh) ** 5)[:, None]
+    q = nh * nh * (a2 - 1) + 1
+    d = a2 / (np.pi * q * q)
+    nlc = np.maximum(nl, 0)
+    vis = 0.5 / (nlc * np.sqrt(nv * nv * (1 - a2) + a2) + nv * np.sqrt(nlc * nlc * (1 - a2) + a2))
+    f = (1 - fres) * cdiff / np.pi + fres * (d * vis)[:, None]
+    return np.where((nl > 0)[:, None], f * nlc[:, None], 0.0)
+
+
+def shade_pbr(
+    scene: Scene,
+    material: object,
+    base_srgb: np.ndarray,
+    orm: np.ndarray,
+    ns: np.ndarray,
+    l_ts: np.ndarray,
+    e_ts: np.ndarray,
+    vis: np.ndarray | float = 1.0,
+) -> np.ndarray:
+    """(N, 3) outgoing radiance (linear) of N surface points."""
+    base = srgb_decode(base_srgb)
+    rf, mf = shading.factors(scene, material)
+    rough = np.clip(orm[:, 1] * rf, 0, 1)
+    metal = np.clip(orm[:, 2] * mf, 0, 1)
+    c = np.zeros_like(base)
+    if scene.light_intensity > 0:
+        vis = np.broadcast_to(np.asarray(vis, np.float64), rough.shape)[:, None]
+        c += vis * scene.light_intensity * brdf_direct(base, rough, metal, ns, l_ts, e_ts)
+    if scene.environment != "none":
+        env = Environment(scene)
+        f0 = 0.04 * (1 - metal[:, None]) + base * metal[:, None]
+        cdiff = base * (1 - metal[:, None])
+        nv = np.maximum((ns * e_ts).sum(-1), 1e-4)
+        abc = lookup(nv, rough)
+        nw = tangent_to_world(ns)
+        nw = nw / np.linalg.norm(nw, axis=-1, keepdims=True)
+        ew = tangent_to_world(e_ts)
+        r = 2 * (nw * ew).sum(-1, keepdims=True) * nw - ew
+        a = alpha_of(rough)[:, None]
+        r = nw + (r - nw) * ((1 - a) * (np.sqrt(1 - a) + a))  # the dominant direction
+        r = r / np.linalg.norm(r, axis=-1, keepdims=True)
+        spec = env.specular(r, rough) * (f0 * abc[:, :1] + abc[:, 1:2])
+        diff = env.diffuse(nw) * cdiff * (1 - f0) * abc[:, 2:3]
+        c += orm[:, :1] * env.intensity * (spec + diff)
+    return c
+
+
+def to_display8(scene: Scene, radiance: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8 of the shader's store: display transform, x255, rounded half up."""
+    shown = display(radiance, scene.exposure, scene.tonemap)
+    return np.floor(np.clip(shown, 0, 1) * 255.0 + 0.5).astype(np.uint8)
