@@ -24,6 +24,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         f"${PATH_ENV} is searched too)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON list instead of a table")
+    p.add_argument(
+        "--inspect",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="say what each file of a material folder is taken as (base colour, normal GL/DX, "
+        "displacement, roughness, metal, AO, packed ARM/ORM, glTF metallicRoughness) and "
+        "what is missing",
+    )
 
 
 def _size(m: Material) -> str:
@@ -32,6 +41,8 @@ def _size(m: Material) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.inspect is not None:
+        return _inspect(args.inspect)
     entries = list_materials(args.path)
     if args.json:
         rows = []
@@ -60,4 +71,18 @@ def run(args: argparse.Namespace) -> int:
             continue
         tag = " (default)" if i == 0 else ""
         print(f"{name:<{width}}  {m.height_scale:>6.3g}  {_size(m):>9}  {m.description}{tag}")
+    return 0
+
+
+def _inspect(folder: Path) -> int:
+    """Print what each file of `folder` is taken as; exit 2 when it is not a material."""
+    from ..errors import UsageError
+    from ..textures.library import check, describe, inspect_folder
+
+    if not folder.is_dir():
+        raise UsageError(f"bad value --inspect {folder}: not a folder")
+    ins = inspect_folder(folder)
+    print("\n".join(describe(ins)))
+    if ins.is_library:
+        check(ins)
     return 0

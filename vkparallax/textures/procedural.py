@@ -53,6 +53,8 @@ def _finish(
     height_scale: float,
     description: str,
     wrap: bool = True,
+    roughness: np.ndarray | float = 0.6,
+    metallic: np.ndarray | float = 0.0,
     **defaults: object,
 ) -> Material:
     height = np.clip(height, 0.0, 1.0).astype(np.float32)
@@ -66,7 +68,19 @@ def _finish(
         height_bits=8,
         description=description,
         defaults=dict(defaults),
+        orm=_orm(height, roughness, metallic),
+        orm_maps=("occlusion", "roughness", "metallic"),
     )
+
+
+def _orm(height: np.ndarray, roughness: np.ndarray | float, metallic: np.ndarray | float):
+    """(H, W, 3) uint8 packed occlusion, roughness, metallic for --shading pbr: occlusion
+    from the height (the deepest texels get 45 % of the environment light)."""
+    out = np.empty(height.shape + (3,), np.float64)
+    out[..., 0] = 0.45 + 0.55 * np.sqrt(height)
+    out[..., 1] = roughness
+    out[..., 2] = metallic
+    return np.clip(np.rint(out * 255), 0, 255).astype(np.uint8)
 
 
 @functools.cache
@@ -105,6 +119,7 @@ def bricks() -> Material:
         0.06,
         "running-bond red bricks with deep grey mortar joints: occlusion and the steep "
         "joint walls POM is for",
+        roughness=0.95 - 0.2 * t[..., 0] + 0.05 * (grain - 0.5),
     )
 
 
@@ -159,6 +174,7 @@ def cobbles() -> Material:
         0.08,
         "rounded cobblestones with sandy gaps: smooth curved silhouettes and self-occlusion "
         "on round shapes",
+        roughness=0.9 - 0.45 * t[..., 0],
     )
 
 
@@ -201,6 +217,9 @@ def shapes() -> Material:
         "the classic four on a flat plane at h=0.5: a dome, a pyramid (top row), a hole and "
         "a ring: known geometry to judge each marching method",
         wrap=True,
+        # the four shapes are metals, each tinted by its colour; the plane is not
+        roughness=np.where(on_shape[..., 0], 0.3, 0.55) + 0.05 * check[..., 0],
+        metallic=np.where(on_shape[..., 0], 1.0, 0.0),
     )
 
 
@@ -222,6 +241,7 @@ def noise() -> Material:
         0.03,
         "fine tiling fractal noise with detail down to one texel: shows mip filtering and "
         "aliasing at distance and grazing angles",
+        roughness=0.35 + 0.5 * speck,
     )
 
 

@@ -299,6 +299,11 @@ def material_from_folder(folder: str | Path) -> Material:
     for name in MANIFEST_NAMES:
         if (folder / name).is_file():
             return material_from_manifest(folder / name)
+    from .library import inspect_folder, load_library_folder
+
+    ins = inspect_folder(folder)
+    if ins.is_library:  # maps named as material libraries name them (textures/library.py)
+        return load_library_folder(folder, ins)
     found = _guess_files(folder)
     if not found:
         raise InputError(
