@@ -21,6 +21,12 @@ COLOR = RNG.integers(0, 256, (16, 16, 3), dtype=np.uint8)
 GREY = RNG.integers(0, 256, (16, 16), dtype=np.uint8)
 
 
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    """Prefiltered environments go to a temporary cache, not the user's."""
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+
+
 def _normals_dx() -> np.ndarray:
     n = RNG.normal(size=(16, 16, 3)) * [0.4, 0.4, 0.0] + [0, 0, 1]
     n /= np.linalg.norm(n, axis=-1, keepdims=True)

@@ -16,6 +16,12 @@ from vkparallax.scene import Scene
 from vkparallax.textures.io import read_image
 
 
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    """Prefiltered environments go to a temporary cache, not the user's."""
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+
+
 def _aces_published(x: float) -> float:
     """Narkowicz 2015, 'ACES Filmic Tone Mapping Curve' (x pre-exposed by 0.6)."""
     x *= 0.6

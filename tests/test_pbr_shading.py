@@ -24,6 +24,12 @@ FURNACE = Scene(
 TOP = FURNACE.replace(eye=(0.0, 2.6, 0.05))  # n.v >= 0.92 on every pixel of the quad
 
 
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    """Prefiltered environments go to a temporary cache, not the user's."""
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+
+
 def _on_quad(h) -> np.ndarray:
     return h.radiance[h.mask][:, :3]
 

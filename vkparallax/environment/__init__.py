@@ -3,6 +3,7 @@ procedural ones, Radiance .hdr and OpenEXR files), prefiltered once per environm
 stack of maps the shader and the numpy reference both sample, and the split-sum DFG table.
 docs/pbr.md describes the choices and their measured error."""
 
+from . import load
 from .dfg import DFG_SIZE, dfg_table
 from .load import environment_stack, load_environment
 from .prefilter import ENV_H, ENV_LEVELS, ENV_W, EnvStack, direction_uv, uv_direction
@@ -16,6 +17,7 @@ __all__ = [
     "dfg_table",
     "direction_uv",
     "environment_stack",
+    "load",
     "load_environment",
     "uv_direction",
 ]

@@ -1,0 +1,149 @@
+"""Environments of spec §7: Radiance .hdr (flat and run-length encoded) and OpenEXR files,
+the 2:1 rule, the built-ins, the prefiltered stack cached in memory and on disk by content,
+rotation and intensity, and the errors (one line, exit 2, nothing written)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vkparallax.cli import main
+from vkparallax.environment import ENV_H, ENV_LEVELS, ENV_W, environment_stack, load
+from vkparallax.environment.load import read_environment_file, read_hdr
+from vkparallax.environment.prefilter import direction_uv, uv_direction
+from vkparallax.output import exr_writer
+from vkparallax.scene import Scene
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(load, "_MEMORY", {})
+
+
+def _rgbe(rgb: np.ndarray) -> np.ndarray:
+    """(H, W, 4) uint8 RGBE of positive radiance (Ward's encoding)."""
+    m = rgb.max(-1)
+    e = np.ceil(np.log2(np.maximum(m, 1e-30)))
+    e = np.where(m * 2.0**-e >= 1.0, e + 1, e)  # mantissa < 1
+    mant = rgb * (256.0 / 2.0**e)[..., None]
+    out = np.zeros(rgb.shape[:2] + (4,), np.uint8)
+    ok = m > 1e-30
+    out[ok, :3] = np.floor(mant[ok]).astype(np.uint8)
+    out[ok, 3] = (e[ok] + 128).astype(np.uint8)
+    return out
+
+
+def _decode_rgbe(q: np.ndarray) -> np.ndarray:
+    e = q[..., 3].astype(np.int32)
+    return np.where(e[..., None] > 0, q[..., :3] * np.ldexp(1.0, e - 136)[..., None], 0.0)
+
+
+def _write_hdr(path, rgbe: np.ndarray, rle: bool) -> None:
+    h, w = rgbe.shape[:2]
+    out = bytearray(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + f"-Y {h} +X {w}\n".encode())
+    for y in range(h):
+        if not rle:
+            out += rgbe[y].tobytes()
+            continue
+        out += bytes([2, 2, w >> 8, w & 255])
+        for c in range(4):
+            row = rgbe[y, :, c]
+            x = 0
+            while x < w:  # runs of equal bytes as runs, the rest as literals (<= 128)
+                run = 1
+                while x + run < w and run < 127 and row[x + run] == row[x]:
+                    run += 1
+                if run >= 3:
+                    out += bytes([128 + run, row[x]])
+                    x += run
+                else:
+                    n = min(128, w - x)
+                    out += bytes([n]) + row[x : x + n].tobytes()
+                    x += n
+    path.write_bytes(bytes(out))
+
+
+@pytest.mark.parametrize("rle", [False, True])
+def test_hdr_files_decode_exactly(tmp_path, rle):
+    rng = np.random.default_rng(7)
+    rgb = rng.uniform(0, 50, (16, 32, 3)) * (rng.uniform(0, 1, (16, 32, 1)) > 0.3)
+    rgb[:, 5:20] = [3.0, 2.0, 1.0]  # long runs for the encoder
+    q = _rgbe(rgb)
+    _write_hdr(tmp_path / "e.hdr", q, rle)
+    got = read_hdr(tmp_path / "e.hdr")
+    np.testing.assert_array_equal(got, _decode_rgbe(q).astype(np.float32))
+    assert (np.abs(got - rgb) <= rgb.max(-1, keepdims=True) / 128 + 1e-6).all()  # RGBE's step
+
+
+def test_exr_environment_and_the_2_to_1_rule(tmp_path, capsys):
+    rad = np.ones((8, 16, 4), np.float32) * [2.0, 1.0, 0.5, 1.0]
+    exr_writer(rad, "float")(tmp_path / "e.exr")
+    assert np.array_equal(read_environment_file(tmp_path / "e.exr"), rad[..., :3])
+    exr_writer(np.ones((8, 8, 4), np.float32), "half")(tmp_path / "square.exr")
+    out = tmp_path / "x.png"
+    for env, needle in [
+        ("square.exr", "twice as wide"),
+        ("missing.hdr", "no such file"),
+        ("junk.hdr", "not a Radiance"),
+    ]:
+        (tmp_path / "junk.hdr").write_bytes(b"not an image")
+        argv = ["render", "--shading", "pbr", "--size", "32x24", "-o", str(out)]
+        assert main([*argv, "--environment", str(tmp_path / env)]) == 2
+        err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+        assert len(err) == 1 and needle in err[0] and "--environment" in err[0], err
+        assert not out.exists() and not list(tmp_path.glob(".x-*"))
+    assert main(["render", "--environment", "x.png", "-o", str(out)]) == 2
+    assert "--environment" in capsys.readouterr().err
+
+
+def test_uniform_environment_is_uniform_in_every_layer():
+    t = environment_stack("uniform").texels
+    assert t.shape == ((ENV_LEVELS + 1) * ENV_H, ENV_W, 4) and np.allclose(t, 1.0, atol=1e-6)
+
+
+def test_builtins_have_a_bright_sun_and_soft_boxes():
+    sky = load.load_environment("sky")
+    u, v = direction_uv(np.array([0.4, 0.55, -0.7]) / np.linalg.norm([0.4, 0.55, -0.7]))
+    h, w = sky.shape[:2]
+    assert sky[int(v * h), int(u * w)].min() > 20 * np.median(sky)  # the sun
+    studio = load.load_environment("studio")
+    assert studio.max() > 5 and studio.min() > 0.02
+
+
+def test_directions_round_trip():
+    d = uv_direction(np.array([0.1, 0.5, 0.9]), np.array([0.3, 0.5, 0.8]))
+    u, v = direction_uv(d)
+    np.testing.assert_allclose(u, [0.1, 0.5, 0.9]) and np.testing.assert_allclose(
+        v, [0.3, 0.5, 0.8]
+    )
+    assert np.allclose(uv_direction(np.array(0.5), np.array(0.5)), [0, 0, -1])
+
+
+def test_prefiltered_once_and_cached_on_disk_by_content(tmp_path, monkeypatch):
+    rad = np.random.default_rng(1).uniform(0, 4, (32, 64, 4)).astype(np.float32)
+    exr_writer(rad, "float")(tmp_path / "a.exr")
+    calls = []
+    real = load.prefilter
+    monkeypatch.setattr(load, "prefilter", lambda img: calls.append(1) or real(img))
+    first = environment_stack(str(tmp_path / "a.exr"))
+    assert environment_stack(str(tmp_path / "a.exr")) is first and len(calls) == 1  # memory
+    monkeypatch.setattr(load, "_MEMORY", {})
+    again = environment_stack(str(tmp_path / "a.exr"))  # a new process: from the disk cache
+    assert len(calls) == 1 and np.array_equal(again.texels, first.texels)
+    assert list((tmp_path / "cache" / "environments").glob("*.npy"))
+    exr_writer(rad * 2, "float")(tmp_path / "a.exr")  # new content: a new key, a new prefilter
+    assert environment_stack(str(tmp_path / "a.exr")).key != first.key and len(calls) == 2
+
+
+def test_rotation_and_intensity(renderer, materials):
+    s = Scene(width=48, height=32, shading="pbr", environment="sky", light_intensity=0.0)
+    m = materials["bricks"]
+    base = renderer.render_hits(s, m, radiance=True)
+    twice = renderer.render_hits(s.replace(environment_intensity=2.0), m, radiance=True)
+    on = base.mask
+    np.testing.assert_allclose(twice.radiance[on, :3], 2 * base.radiance[on, :3], rtol=1e-5)
+    turned = renderer.render_hits(s.replace(environment_rotation=120.0), m, radiance=True)
+    assert np.abs(turned.radiance - base.radiance).max() > 0.01
+    full = renderer.render_hits(s.replace(environment_rotation=360.0), m, radiance=True)
+    np.testing.assert_allclose(full.radiance, base.radiance, atol=1e-4)
