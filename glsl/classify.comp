@@ -52,7 +52,7 @@ const uint RANK_BITS = 27u;
 // render.comp clamps the blend weight to the band (continuous), it never takes floor again.
 uint category(ivec2 s, uint mode, uint nb, uint nlev) {
     if (mode == 0u) return CAT_GENERAL;
-    vec2 size = max(P.color_size, max(P.normal_size, P.height_size));
+    vec2 size = max(max(P.color_size, P.orm_size), max(P.normal_size, P.height_size));
     float top = float(nlev) - 1.0;
     bool mag = true, same = true;
     float b0 = 0.0;

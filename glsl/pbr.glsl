@@ -10,6 +10,8 @@
 layout(set = 0, binding = 16) uniform sampler2D env_map;
 layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
 layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
+layout(set = 0, binding = 20) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
+layout(set = 0, binding = 21) uniform sampler2D orm_hi;
 layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[]; };
 
 const float PI = 3.14159265358979;
@@ -54,18 +56,23 @@ vec3 display(vec3 c) {
 
 // Equirectangular lookup of layer k: u = 0.5 + atan(x, -z) / 2pi, v = acos(y) / pi, the
 // direction first turned about +Y by --environment-rotation; rows clamped inside the layer.
-vec3 env_layer(vec3 d, float k) {
+vec2 env_uv(vec3 d) {
     vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
     float u = 0.5 + atan(r.x, -r.z) * (0.5 / PI);
     float h = float(textureSize(env_map, 0).y) / (P.env_levels + 1.0);  // rows per layer
     float v = clamp(acos(clamp(r.y, -1.0, 1.0)) / PI, 0.5 / h, 1.0 - 0.5 / h);
-    return textureLod(env_map, vec2(u, (k + v) / (P.env_levels + 1.0)), 0.0).rgb;
+    return vec2(u, v);
+}
+
+vec3 env_layer(vec2 uv, float k) {
+    return textureLod(env_map, vec2(uv.x, (k + uv.y) / (P.env_levels + 1.0)), 0.0).rgb;
 }
 
 vec3 env_specular(vec3 d, float rough) {
     float x = rough * (P.env_levels - 1.0);
     float k0 = min(floor(x), P.env_levels - 2.0);
-    return mix(env_layer(d, k0), env_layer(d, k0 + 1.0), x - k0);
+    vec2 uv = env_uv(d);  // one mapping for both layers
+    return mix(env_layer(uv, k0), env_layer(uv, k0 + 1.0), x - k0);
 }
 
 vec3 dfg(float nv, float rough) {
@@ -75,8 +82,14 @@ vec3 dfg(float nv, float rough) {
 }
 
 // The ORM texel at uv (R occlusion, G roughness, B metallic; a material without the map has
-// a 1x1 white one) and its LOD.
+// a 1x1 white one) at its LOD, through the single-level views as sampling.glsl's maps.
 vec3 orm_at(vec2 uv, float lod) {
+    if (has(F_MAG)) return textureLod(orm_lo, uv, 0.0).rgb;
+    if (has(F_BAND)) {
+        vec4 a = textureLod(orm_lo, uv, 0.0), b = textureLod(orm_hi, uv, 0.0);
+        float f = band_weight(lod);
+        return has(F_ORM16) ? mix(a.rgb, b.rgb, f) : blend8(a, b, f).rgb;
+    }
     return textureLod(orm_map, uv, lod).rgb;
 }
 
@@ -98,7 +111,8 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     if (nl > 0.0 && P.light_intensity > 0.0) {
         vec3 h = normalize(l + e);
         float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
-        vec3 F = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+        float m = 1.0 - vh, m2 = m * m;
+        vec3 F = f0 + (1.0 - f0) * (m2 * m2 * m);
         float q = nh * nh * (a2 - 1.0) + 1.0;
         float D = a2 / (PI * q * q);
         float V = 0.5 / (nl * sqrt(nv * nv * (1.0 - a2) + a2) + nv * sqrt(nl * nl * (1.0 - a2) + a2));
@@ -111,7 +125,7 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
         // the normal (halves the split sum's error on rough metals, docs/pbr.md)
         vec3 r = normalize(mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a)));
         vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
-        vec3 diff = env_layer(nw, P.env_levels) * cdiff * (1.0 - f0) * abc.z;
+        vec3 diff = env_layer(env_uv(nw), P.env_levels) * cdiff * (1.0 - f0) * abc.z;
         c += orm.r * P.env_intensity * (spec + diff);
     }
     return c;

@@ -123,7 +123,7 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
     }
     vec3 c;
     if (has(F_PBR)) {
-        float lod_o = ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
+        float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
         // the quad's tangent frame in world space: T = +x, B = +z, N = +y
         mat3 tbn = mat3(vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 1.0, 0.0));
         c = shade_pbr(albedo, orm_at(uv, lod_o), ns, P.light, e, vis, tbn);

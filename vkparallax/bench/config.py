@@ -48,6 +48,7 @@ class SweepConfig:
     targets: bool = True
     quick: bool = False
     threads: list[int] = field(default_factory=list)  # LP_NUM_THREADS values (targets)
+    shadings: list[str] = field(default_factory=lambda: ["lab"])  # --shadings lab,pbr
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -102,6 +103,7 @@ class Point:
     method: str
     samples: int | None
     step_mode: str = "fixed"
+    shading: str = "lab"
 
     @property
     def size(self) -> str:
@@ -119,6 +121,7 @@ class Point:
         """The base scene (the shared scene flags) with this point's settings."""
         changes: dict = dict(VIEWS[self.view])
         changes.update(width=self.width, height=self.height, mode=self.mode, method=self.method)
+        changes["shading"] = self.shading
         if self.samples is not None:
             if self.step_mode == "fixed":
                 changes["step_size"] = 1.0 / self.samples
@@ -139,6 +142,7 @@ class Point:
             self.mode,
             self.method,
             self.samples,
+            self.shading,
         )
 
     def as_dict(self) -> dict:
@@ -152,14 +156,14 @@ def expand(cfg: SweepConfig) -> list[Point]:
     """All points in measuring order: material, view, size, mode, method, steps (so that one
     series -- everything but the step count -- is measured back to back)."""
     points = []
-    for mat, view, (w, h), mode, method in itertools.product(
-        cfg.materials, cfg.views, cfg.sizes, cfg.modes, cfg.methods
+    for mat, view, (w, h), mode, method, sh in itertools.product(
+        cfg.materials, cfg.views, cfg.sizes, cfg.modes, cfg.methods, cfg.shadings
     ):
         if MODES[mode][1]:
             for n in cfg.steps:
-                points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode))
+                points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, sh))
         elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
-            points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode))
+            points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, sh))
     return points
 
 

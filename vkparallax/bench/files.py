@@ -36,7 +36,8 @@ _QUALITY = (
 )
 
 CSV_COLUMNS = (
-    ["size", "width", "height", "material", "view", "mode", "method", "step_mode", "samples"]
+    ["size", "width", "height", "material", "view", "mode", "method", "shading", "step_mode"]
+    + ["samples"]
     + ["step_size"]
     + [f"vk_{k}_{s}" for k in ("gpu", "wall", "host", "dispatch", "cpu") for s in _STATS]
     + ["frames", "cost_vs_coarser_step", "coverage"]
@@ -65,6 +66,7 @@ def csv_row(r: PointResult, results: list[PointResult]) -> dict:
         "view": p.view,
         "mode": p.mode,
         "method": p.method,
+        "shading": p.shading,
         "step_mode": p.step_mode,
         "samples": p.samples,
         "step_size": p.step_size,

@@ -64,6 +64,8 @@ def unsupported(scene: Scene) -> str:
     """'' when the peer draws `scene`, else what it lacks (the peer is plain POM)."""
     if scene.method != "pom":
         return "pom only"
+    if scene.shading != "lab":
+        return "lab shading only"
     if scene.shadows != "off":
         return "no --shadows"
     if scene.silhouette:

@@ -16,7 +16,7 @@ _COLUMNS = [
     ("material", 8, "<"),
     ("view", 7, "<"),
     ("mode", 4, ">"),
-    ("method", 6, "<"),
+    ("method", 10, "<"),
     ("step", 5, ">"),
     ("gpu ms (min-max)", 20, ">"),
     ("wall ms", 8, ">"),
@@ -35,8 +35,10 @@ _COLUMNS = [
 
 
 def series_key(p: Point) -> tuple:
-    """Everything but the step count: the points of one line on the plot."""
-    return (p.material, p.view, p.width, p.height, p.mode, p.method)
+    """Everything but the step count: the points of one line on the plot (a pbr series is
+    named method/pbr)."""
+    method = p.method if p.shading == "lab" else f"{p.method}/{p.shading}"
+    return (p.material, p.view, p.width, p.height, p.mode, method)
 
 
 def previous_in_series(results: list[PointResult], r: PointResult) -> PointResult | None:
@@ -108,7 +110,7 @@ def row(r: PointResult, results: list[PointResult]) -> str:
         p.material[:8],
         p.view[:7],
         str(p.mode),
-        p.method[:6] if p.samples is not None else "-",
+        series_key(p)[5][:10] if p.samples is not None else "-",
         step_label(p.samples),
         _range(r.vk_gpu),
         _ms(r.vk_wall.median if r.vk_wall else None),

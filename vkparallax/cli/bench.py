@@ -48,6 +48,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--methods", metavar="NAME,...", help="marching methods (default: all; --quick pom)"
     )
     g.add_argument(
+        "--shadings",
+        metavar="lab,pbr",
+        help="shading models to measure side by side (default: --shading, else lab): what "
+        "pbr costs against lab",
+    )
+    g.add_argument(
         "--materials",
         metavar="NAME,...|all",
         help="built-in or user materials (default: --material, else the first built-in)",
@@ -180,6 +186,15 @@ def build_config(args: argparse.Namespace) -> tuple:
     for m in methods:
         if m not in METHODS:
             raise UsageError(f"bad value --methods {m!r}: expected one of " + ", ".join(METHODS))
+    from ..scene import SHADINGS
+
+    if args.shadings:
+        shadings = parse_list(args.shadings, "--shadings", str)
+    else:
+        shadings = [args.shading or "lab"]
+    for sh in shadings:
+        if sh not in SHADINGS:
+            raise UsageError(f"bad value --shadings {sh!r}: expected some of lab, pbr")
     if args.views:
         views = (
             list(VIEWS) if args.views.strip() == "all" else parse_list(args.views, "--views", str)
@@ -243,6 +258,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         targets=not args.no_targets,
         quick=args.quick,
         threads=threads,
+        shadings=shadings,
     )
     return cfg, mats
 
@@ -291,6 +307,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         f"--step-mode {c.step_mode}",
         "--modes " + ",".join(str(m) for m in c.modes),
         "--methods " + ",".join(c.methods),
+        "--shadings " + ",".join(c.shadings),
         "--materials " + ",".join(c.materials),
         "--views " + ",".join(c.views),
         f"--repeat {c.repeat} --warmup {c.warmup} --reference-repeat {c.reference_repeat}",
@@ -306,7 +323,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
-    swept = {"width", "height", "mode", "method", "step_size", "max_samples"}
+    swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shading"}
     # Every scene flag the user gave, also one equal to a default (it may override a
     # material's default).
     for k, v in given.items():

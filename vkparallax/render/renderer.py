@@ -33,6 +33,7 @@ from .abi import (
     F_BAND,
     F_HEIGHT16,
     F_MAG,
+    F_ORM16,
     F_PARALLAX,
     F_PBR,
     F_RADIANCE,
@@ -96,7 +97,13 @@ class _GpuMaterial:
                     f"cannot upload material {material.name}: its {k} map is {w}x{h} "
                     f"texels, more than the {lim} a side {ctx.info.name} takes"
                 )
-        levels = material.texture_levels()
+        levels = dict(material.texture_levels())
+        # --shading pbr: the ORM map, mipmapped and with single levels as the other maps (a
+        # material without one binds the renderer's 1x1 white instead)
+        orm = material.orm_texture()
+        if orm is not None:
+            levels["orm"] = orm
+        self.orm16 = orm is not None and orm.format == "R16G16B16A16_UNORM"
         # single-level textures (F_MAG: level 0; with `bands`, F_BAND: every level)
         self.images = {
             k: upload_texture(ctx, t.format, t.levels).with_single_levels(copies=bands)
@@ -105,9 +112,7 @@ class _GpuMaterial:
         self.sizes = {k: t.size for k, t in levels.items()}
         self.shared_lod = len(set(self.sizes.values())) == 1
         self.height16 = levels["height"].format == "R16_UNORM"
-        # --shading pbr: the ORM map (mipmapped; None: the renderer's 1x1 white stands in)
-        orm = material.orm_texture()
-        self.orm = None if orm is None else upload_texture(ctx, orm.format, orm.levels)
+        self.orm = self.images.get("orm")
         self.orm_size = (1, 1) if orm is None else orm.size
         # LOD bands (glsl/classify.comp): one per level of the largest map where the three
         # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
@@ -123,8 +128,6 @@ class _GpuMaterial:
     def destroy(self) -> None:
         for img in self.images.values():
             img.destroy()
-        if self.orm is not None:
-            self.orm.destroy()
         if self.field is not None:
             self.fields.release(self.field)
             self.field = None
@@ -274,7 +277,9 @@ class _Frame:
         # the magnified segments (F_MAG), one per LOD band (F_BAND; only the views differ)
         cats = [(pipeline(flags), CAT_GENERAL), (pipeline(flags | F_MAG), CAT_MAG)]
         if mat.n_bands:
-            band = pipeline(flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0))
+            band = pipeline(
+                flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0) | (F_ORM16 if mat.orm16 else 0)
+            )
             cats += [(band, b) for b in range(mat.n_bands)]
         common = {
             PARAMS_BINDING: slot.params,
@@ -299,6 +304,8 @@ class _Frame:
                 top = len(img.single) - 1
                 views[f"{name}_lo"] = (img.single[min(b, top)], r.sampler)
                 views[f"{name}_hi"] = (img.single[min(b + 1, top)], r.sampler)
+            if mat.orm is None:
+                views |= {"orm_lo": (r.white, r.sampler), "orm_hi": (r.white, r.sampler)}
             dset = k.allocate_set()
             k.write_set(dset, common | views | {"Band": (tgt.records, cat * REC_STRIDE, 32)})
             self.dispatches.append((pipe, cat, dset))
