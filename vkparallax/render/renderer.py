@@ -428,7 +428,7 @@ class Renderer:
             else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
         )
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
-        self._targets: dict[tuple[int, int, bool, int, bool], _Target] = {}
+        self._targets: dict[tuple, _Target] = {}  # (w, h, aux, slot[, "radiance"])
         self._frames: OrderedDict[tuple, _Frame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
@@ -821,7 +821,8 @@ class Renderer:
                 "another --method)"
             )
         mat = self._material(material)
-        tkey = (scene.width, scene.height, aux, slot.index, radiance)
+        tkey: tuple = (scene.width, scene.height, aux, slot.index)
+        tkey += ("radiance",) if radiance else ()
         tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
             tgt = _Target(self.ctx, scene.width, scene.height, aux, radiance)
@@ -833,7 +834,7 @@ class Renderer:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
 
-    def _drop_target(self, tkey: tuple[int, int, bool, int, bool]) -> None:
+    def _drop_target(self, tkey: tuple) -> None:
         """Free the least recently used size's target and the frames recorded for it (the
         caller has waited for the GPU: frames are synchronous or waited on before prepare)."""
         tgt = self._targets.pop(tkey)
