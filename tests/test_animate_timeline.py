@@ -125,7 +125,9 @@ def test_methods_each_in_turn_from_the_flags_method():
 def test_frame_0_is_the_flags_scene_but_the_swept_field(name):
     base = BASE.replace(mode=2, method="cone", eye=(0.3, 1.0, 1.9), light=(-1.0, 1.0, 0.2))
     tl = preset(name, base, fps=10, frames=9)
-    swept = {"modes": {"mode"}, "height": {"height_scale"}, "steps": {"step_size"}}.get(name, set())
+    swept = {"modes": {"mode"}, "height": {"height_scale"}, "steps": {"step_size"}}
+    swept = swept | {"environment": {"shading"}}  # (the environment lights pbr shading only)
+    swept = swept.get(name, set())
     for field in DEFAULTS:
         if field not in swept:
             assert getattr(tl[0], field) == getattr(base, field), (name, field)

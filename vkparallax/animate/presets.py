@@ -16,6 +16,8 @@ starts at --eye, the light circle at --light, `methods` at --method.
 | height  | height scale 0 -> the scene's -> 0 (linear), `turns` (1) times: question 2  |
 | steps   | fixed step 1/n for n in STEP_COUNTS, coarse to fine, one segment each       |
 | methods | each marching method in turn (METHODS, from --method on), one segment each  |
+| environment | the environment `turns` (1) times about +Y (--shading pbr: spec §7; a lab |
+|         | scene is shaded pbr, where the environment lights it)                        |
 
 Rotations are about +Y, right-handed (a positive angle turns +z toward +x): the default eye
 (0, 1.2, 2.2) is at (2.2, 1.2, 0) a quarter turn later."""
@@ -113,6 +115,16 @@ def _steps(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
     return scenes, caps
 
 
+def _environment(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
+    scenes, caps = [], []
+    start = base.environment_rotation
+    for k in range(n):
+        deg = start + 360.0 * turns * k / n
+        scenes.append(base.replace(shading="pbr", environment_rotation=deg))
+        caps.append(f"environment {deg % 360:.0f}\N{DEGREE SIGN}")
+    return scenes, caps
+
+
 def method_order(first: str) -> tuple[str, ...]:
     """METHODS starting at `first` (the flags' method), then the rest in their order."""
     i = METHODS.index(first)
@@ -155,6 +167,13 @@ PRESETS: dict[str, Preset] = {
             _steps,
         ),
         Preset("methods", "each marching method in turn", float(len(METHODS)), None, _methods),
+        Preset(
+            "environment",
+            "the environment turning about +Y (pbr shading)",
+            6.0,
+            1.0,
+            _environment,
+        ),
     )
 }
 
@@ -177,7 +196,8 @@ def preset(
         raise UsageError(f"bad value --preset {name!r}: expected one of {', '.join(PRESETS)}")
     if turns is not None and p.turns is None:
         raise UsageError(
-            f"--turns: preset {name} sweeps no angle (it applies to modes, orbit, light and height)"
+            f"--turns: preset {name} sweeps no angle (it applies to modes, orbit, light, height "
+            "and environment)"
         )
     t = p.turns if turns is None else turns
     if t is not None and not (isinstance(t, int | float) and math.isfinite(t)):

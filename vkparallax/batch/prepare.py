@@ -16,6 +16,7 @@ from pathlib import Path
 from .. import __version__
 from ..errors import UsageError
 from ..flags import given_scene
+from ..output import is_hdr, needs_radiance
 from ..scene import check_field
 from .jobflags import JobError, parse
 from .spec import Job, output_name
@@ -37,6 +38,8 @@ class WorkItem:
     grid: bool = False
     backend: str = "vulkan"
     depth: bool = False
+    bit_depth: int = 8  # --bit-depth 16: a 16-bit PNG (spec §7)
+    exr_type: str = "half"  # an .exr output's channels
     inputs: tuple[str, ...] = ()
     params: str = ""
     ship: bool = False
@@ -171,6 +174,17 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     args = parse(job.argv)
     given, material, inputs = scene_and_material(args, job.base)
     outputs = [str((outdir / job.output).resolve())]
+    if needs_radiance(Path(job.output), args.bit_depth):
+        if args.grid:
+            raise JobError(
+                f"--grid writes an 8-bit labelled image: expected no --grid with {job.output}"
+            )
+        if (
+            args.bit_depth == 16
+            and not is_hdr(Path(job.output))
+            and Path(job.output).suffix.lower() != ".png"
+        ):
+            raise JobError(f"bad value --bit-depth 16 for {job.output}: expected a .png")
     if args.depth_out is not None:
         if args.grid:
             raise JobError("--depth-out writes one render's depth: expected no --grid")
@@ -189,6 +203,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],
         "inputs": fingerprints(inputs),
     }
+    if args.bit_depth != 8 or args.exr_type != "half":  # (older jobs keep their digests)
+        record |= {"bit_depth": args.bit_depth, "exr_type": args.exr_type}
     return WorkItem(
         job=job.index,
         name=job.name,
@@ -198,6 +214,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         grid=bool(args.grid),
         backend=args.backend,
         depth=args.depth_out is not None,
+        bit_depth=args.bit_depth,
+        exr_type=args.exr_type,
         inputs=tuple(inputs),
         params=digest(record),
     )

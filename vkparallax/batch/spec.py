@@ -144,7 +144,7 @@ def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
 def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
-    from ..output import image_format
+    from ..output import image_format, is_hdr
 
     if not isinstance(text, str) or not text.strip():
         raise UsageError(f"bad output in {where}: expected a file name such as x.png")
@@ -154,7 +154,7 @@ def output_name(text: object, where: str, *, image: bool = True) -> str:
     name = str(p)
     if name in RESERVED:
         raise UsageError(f"bad output {text!r} in {where}: batch writes {name} itself")
-    if image:
+    if image and not is_hdr(Path(name)):  # (.exr: linear radiance, spec §7)
         image_format(Path(name), f"output of {where}")
     return name
 

@@ -148,12 +148,14 @@ class Worker:
     def _render(self, item: WorkItem) -> tuple:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
-        from ..output import Outputs, depth_writer, grid, image_writer
+        from ..output import Outputs, depth_writer, frame_writer, grid, image_writer, needs_radiance
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
         scenes = job_scenes(item, material)
         scene = scenes[0]
+        paths = [Path(p) for p in item.outputs]
+        radiance = needs_radiance(paths[0], item.bit_depth)
         results, gpu, wall = [], 0.0, 0.0
         for s in scenes:
             results += render_scenes(
@@ -162,14 +164,16 @@ class Worker:
                 backend=item.backend,
                 hits=item.depth,
                 renderer=self.renderer,
+                radiance=radiance,
             )
             t = self.renderer.last_timing if item.backend == "vulkan" else None
             gpu = gpu + t.gpu_ms if t is not None and t.gpu_ms is not None else None
             wall += t.wall_ms if t is not None else 0.0
-        images = [image_of(r) for r in results]
-        image = grid(dict(enumerate(images))) if item.grid else images[0]
-        paths = [Path(p) for p in item.outputs]
-        writers = [image_writer(image, paths[0])]
+        if item.grid:
+            writers = [image_writer(grid(dict(enumerate(image_of(r) for r in results))), paths[0])]
+        else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits
+            bits, exr = item.bit_depth, item.exr_type
+            writers = [frame_writer(results[0], scene, paths[0], bit_depth=bits, exr_type=exr)]
         if item.depth:
             hs = height_scale_of(scene, material)
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
