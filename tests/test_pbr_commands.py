@@ -72,3 +72,47 @@ def test_batch_writes_exr_and_16_bit_png_by_extension(tmp_path):
     assert main([*argv, "-o", str(tmp_path / "plain.png")]) == 0
     assert (out / "plain.png").read_bytes() == (tmp_path / "plain.png").read_bytes()
     no_temps(out)
+
+
+def _controls(base: Scene | None = None):
+    from vkparallax.present.controls import Controls
+    from vkparallax.scene import METHODS
+
+    base = base or Scene(height_scale=0.05)
+    return Controls(lambda i: base, ["bricks"], METHODS)
+
+
+def test_view_keys_switch_shading_environment_exposure_roughness_metal():
+    c = _controls(Scene(height_scale=0.05, environment="/data/hall.hdr"))
+    assert c.key("L") == "changed" and c.scene.shading == "pbr"
+    assert "pbr /data/hall.hdr +0 EV" in c.title()
+    seen = [c.scene.environment]
+    for _ in range(len(c.environments())):
+        c.key("K")
+        seen.append(c.scene.environment)
+    assert seen[1:4] == ["studio", "sky", "uniform"] and seen[-1] == "/data/hall.hdr"
+    c.key("X"), c.key("X"), c.key("Z")
+    assert c.scene.exposure == 0.5
+    c.key("D")  # from the constant's 0.5
+    assert c.scene.roughness == 0.6
+    for _ in range(12):
+        c.key("F")
+    assert c.scene.metallic == 1.0  # clamped
+    c.key("A")
+    assert "rough 0.5 metal 1" in c.title()
+    assert c.key("L") == "changed" and c.scene.shading == "lab"
+
+
+def test_serve_page_keys_and_environment_choices():
+    from vkparallax.errors import SceneError
+    from vkparallax.serve import protocol
+    from vkparallax.serve.session import Session
+
+    assert set("LKZXADCF") <= protocol.KEYS
+    s = object.__new__(Session)  # only the field checks of a "set" message, no server
+    s.controls, s.size = _controls(), (64, 48)
+    assert s._set({"environment": "sky", "exposure": 1.0}) == "changed"
+    assert s.controls.scene.environment == "sky" and s.controls.scene.exposure == 1.0
+    with pytest.raises(SceneError, match="environment"):
+        s._set({"environment": "/etc/secret.hdr"})  # a page may not name server files
+    assert s.controls.scene.environment == "sky"

@@ -15,7 +15,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from ..scene import MODES, Scene
+from ..scene import ENVIRONMENTS, MODES, Scene
 
 MATERIAL_KEYS = ("Q", "W", "E", "T", "Y", "U", "I", "O")
 """Texture set keys: the seed's Q/W/E first, then the next letters of that row (R resets,
@@ -33,6 +33,10 @@ PITCH_LIMITS = (math.radians(1.0), math.radians(89.0))
 ZOOM_PER_NOTCH = 0.9
 DISTANCE_LIMITS = (0.2, 50.0)
 LIGHT_ELEVATION_LIMITS = (0.0, math.radians(90.0))
+EXPOSURE_STEP = 0.5
+"""Z / X change --exposure by this many stops (pbr shading)."""
+PBR_STEP = 0.1
+"""A / D change --roughness, C / F --metallic by this (pbr shading), within 0..1."""
 
 KEY_HELP: tuple[tuple[str, str], ...] = (
     ("0 1 2 3", "mode: 0 flat, 1 parallax only, 2 bump only, 3 bump + parallax"),
@@ -43,6 +47,11 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("N", "shading normal: bumped / surface (0,0,1)"),
     ("M", "next marching method"),
     ("G", "2x2 grid of the four modes"),
+    ("L", "shading: lab (spec §2) / pbr (metallic-roughness BRDF, spec §7)"),
+    ("K", "pbr: next environment (" + ", ".join(ENVIRONMENTS) + ", and the flags' file)"),
+    ("Z / X", f"pbr: exposure -/+ {EXPOSURE_STEP:g} EV"),
+    ("A / D", f"pbr: roughness -/+ {PBR_STEP:g}"),
+    ("C / F", f"pbr: metallic -/+ {PBR_STEP:g}"),
     ("P", "save a screenshot PNG of what is shown"),
     ("V", "start / stop recording what is shown to an MP4 (title shows REC)"),
     ("R", "reset everything to the start (flags)"),
@@ -193,6 +202,8 @@ class Controls:
         if name == "G":
             self.grid = not self.grid
             return "changed"
+        if name in ("L", "K", "Z", "X", "A", "D", "C", "F"):
+            return self._pbr_key(name)
         if name == "R":
             self.reset()
             return "material"
@@ -205,6 +216,31 @@ class Controls:
         if name == "ESCAPE":
             return "quit"
         return None
+
+    def environments(self) -> list[str]:
+        """What K cycles through: the built-ins, and the flags' environment file if any."""
+        out = list(ENVIRONMENTS)
+        if self.base.environment not in out:
+            out.append(self.base.environment)
+        return out
+
+    def _pbr_key(self, name: str) -> str:
+        s = self.scene
+        if name == "L":
+            return self._set(shading="lab" if s.shading == "pbr" else "pbr")
+        if name == "K":
+            envs = self.environments()
+            i = envs.index(s.environment) if s.environment in envs else -1
+            return self._set(environment=envs[(i + 1) % len(envs)])
+        if name in ("Z", "X"):
+            ev = s.exposure + (EXPOSURE_STEP if name == "X" else -EXPOSURE_STEP)
+            return self._set(exposure=max(-64.0, min(64.0, ev)))
+        field = "roughness" if name in ("A", "D") else "metallic"
+        value = getattr(s, field)
+        if value is None:  # the material's map, or the constant, until the user touches it
+            value = 0.5 if field == "roughness" else 0.0
+        value += PBR_STEP if name in ("D", "F") else -PBR_STEP
+        return self._set(**{field: round(max(0.0, min(1.0, value)), 6)})
 
     def _step(self, direction: int) -> str:
         """Right: more samples (smaller step), Left: fewer. From auto, start at max_samples."""
@@ -295,6 +331,13 @@ class Controls:
             parts.append("no specular")
         if s.shading_normal != "bumped":
             parts.append(f"{s.shading_normal} normal")
+        if s.shading == "pbr":
+            pbr = f"pbr {s.environment} {s.exposure:+g} EV"
+            if s.roughness is not None:
+                pbr += f" rough {s.roughness:g}"
+            if s.metallic is not None:
+                pbr += f" metal {s.metallic:g}"
+            parts.append(pbr)
         if frame_ms is not None:
             gpu = "-" if gpu_ms is None else f"{gpu_ms:.1f}"
             parts.append(f"GPU {gpu} ms / frame {frame_ms:.1f} ms")

@@ -113,6 +113,7 @@ class Session:
                 "device": device,
                 "materials": self.catalog.names,
                 "methods": list(METHODS),
+                "environments": self.controls.environments(),
                 "modes": {str(k): v for k, v in MODE_NAMES.items()},
                 "keys": [list(kv) for kv in PAGE_KEYS],
                 "key_names": sorted(protocol.KEYS),
@@ -208,6 +209,14 @@ class Session:
         w = fields.pop("width", self.size[0])
         h = fields.pop("height", self.size[1])
         protocol.check_pixels(w, h)
+        env = fields.get("environment")
+        if env is not None and env not in self.controls.environments():
+            # a page may not make the server read a file it names: the built-ins and the
+            # server's own --environment only
+            raise SceneError(
+                f"bad value environment {env!r}: expected one of "
+                + ", ".join(self.controls.environments())
+            )
         if fields:
             self.controls.set(**fields)  # SceneError: nothing changed
         elif (w, h) == self.size:

@@ -212,6 +212,19 @@
     setValue($("material"), state.material);
     $("specular").checked = s.specular;
     $("surface").checked = s.shading_normal === "surface";
+    $("pbr").checked = s.shading === "pbr";
+    const envSel = $("environment");
+    if (![...envSel.options].some((o) => o.value === s.environment)) {
+      envSel.add(new Option(s.environment, s.environment));
+    }
+    setValue(envSel, s.environment);
+    setValue($("exposure"), s.exposure);
+    $("exposure-label").textContent = (s.exposure >= 0 ? "+" : "") + s.exposure.toFixed(2);
+    // roughness / metallic: null means the material's maps (or the constant) until touched
+    for (const f of ["roughness", "metallic"]) {
+      if (s[f] != null) setValue($(f), s[f]);
+      $(`${f}-label`).textContent = s[f] == null ? "map" : s[f].toFixed(2);
+    }
     const size = `${s.width}x${s.height}`;
     const sel = $("size");
     if (![...sel.options].some((o) => o.value === size)) sel.add(new Option(size, size));
@@ -226,6 +239,7 @@
     };
     fill($("material"), hello.materials);
     fill($("method"), hello.methods);
+    fill($("environment"), hello.environments || []);
     const sizes = ["320x240", "640x480", "800x600", "1024x768", "1280x720", "1920x1080"];
     fill($("size"), sizes);
     $("step").max = String(hello.limits.step_counts.length);
@@ -353,6 +367,17 @@
   $("surface").addEventListener("change", (e) =>
     set({ shading_normal: e.target.checked ? "surface" : "bumped" }),
   );
+  $("pbr").addEventListener("change", (e) => set({ shading: e.target.checked ? "pbr" : "lab" }));
+  $("environment").addEventListener("change", (e) => {
+    touch(e.target);
+    set({ environment: e.target.value });
+  });
+  for (const f of ["exposure", "roughness", "metallic"]) {
+    $(f).addEventListener("input", (e) => {
+      touch(e.target);
+      set({ [f]: Number(e.target.value) });
+    });
+  }
   $("size").addEventListener("change", (e) => {
     touch(e.target);
     const [w, h] = e.target.value.split("x").map(Number);
@@ -372,7 +397,7 @@
   });
   $("help").addEventListener("click", () => ($("help").hidden = true));
   // After a pick, keys go back to the lab (a focused menu or checkbox would take them).
-  for (const id of ["method", "material", "size", "grid", "specular", "surface"]) {
+  for (const id of ["method", "material", "size", "grid", "specular", "surface", "pbr", "environment"]) {
     $(id).addEventListener("change", (e) => e.target.blur());
   }
   document.addEventListener("keydown", (e) => {
