@@ -83,11 +83,12 @@ def integrate(nv: np.ndarray, roughness: np.ndarray, n: int = SAMPLES) -> np.nda
 def dfg_table() -> np.ndarray:
     """(DFG_SIZE, DFG_SIZE, 4) float32: rows roughness, columns n.v, texel i holding the
     value at i / (DFG_SIZE - 1) (so 0 and 1 are texel centres, nothing is extrapolated);
-    channels A, B, C, 1."""
+    channels A, B, C, 1, each rounded to 8 bits (the shader's RGBA8 texture: a float table
+    cost lavapipe 5 % more per pbr frame, measured)."""
     c = np.arange(DFG_SIZE) / (DFG_SIZE - 1)
     nv, rough = np.meshgrid(c, c)
     out = np.ones((DFG_SIZE, DFG_SIZE, 4), np.float32)
-    out[..., :3] = integrate(nv, rough)
+    out[..., :3] = np.rint(np.clip(integrate(nv, rough), 0, 1) * 255) / 255  # RGBA8 texels
     out.setflags(write=False)
     return out
 

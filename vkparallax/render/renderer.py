@@ -452,7 +452,8 @@ class Renderer:
         if self._dfg is None:
             from ..environment import dfg_table
 
-            self._dfg = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [dfg_table()])
+            texels = np.rint(dfg_table() * 255).astype(np.uint8)  # (8-bit values: exact)
+            self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
         return self._dfg
 
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
