@@ -83,6 +83,7 @@ def _controls(base: Scene | None = None):
 
 
 def test_view_keys_switch_shading_environment_exposure_roughness_metal():
+    """L shading, K environment, Z/X exposure, C/D roughness, B/F metallic."""
     c = _controls(Scene(height_scale=0.05, environment="/data/hall.hdr"))
     assert c.key("L") == "changed" and c.scene.shading == "pbr"
     assert "pbr /data/hall.hdr +0 EV" in c.title()
@@ -98,7 +99,7 @@ def test_view_keys_switch_shading_environment_exposure_roughness_metal():
     for _ in range(12):
         c.key("F")
     assert c.scene.metallic == 1.0  # clamped
-    c.key("A")
+    c.key("C")
     assert "rough 0.5 metal 1" in c.title()
     assert c.key("L") == "changed" and c.scene.shading == "lab"
 
@@ -108,7 +109,7 @@ def test_serve_page_keys_and_environment_choices():
     from vkparallax.serve import protocol
     from vkparallax.serve.session import Session
 
-    assert set("LKZXADCF") <= protocol.KEYS
+    assert set("LKZXCDBF") <= protocol.KEYS
     s = object.__new__(Session)  # only the field checks of a "set" message, no server
     s.controls, s.size = _controls(), (64, 48)
     assert s._set({"environment": "sky", "exposure": 1.0}) == "changed"

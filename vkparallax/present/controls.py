@@ -36,7 +36,7 @@ LIGHT_ELEVATION_LIMITS = (0.0, math.radians(90.0))
 EXPOSURE_STEP = 0.5
 """Z / X change --exposure by this many stops (pbr shading)."""
 PBR_STEP = 0.1
-"""A / D change --roughness, C / F --metallic by this (pbr shading), within 0..1."""
+"""C / D change --roughness, B / F --metallic by this (pbr shading), within 0..1."""
 
 KEY_HELP: tuple[tuple[str, str], ...] = (
     ("0 1 2 3", "mode: 0 flat, 1 parallax only, 2 bump only, 3 bump + parallax"),
@@ -50,8 +50,8 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("L", "shading: lab (spec §2) / pbr (metallic-roughness BRDF, spec §7)"),
     ("K", "pbr: next environment (" + ", ".join(ENVIRONMENTS) + ", and the flags' file)"),
     ("Z / X", f"pbr: exposure -/+ {EXPOSURE_STEP:g} EV"),
-    ("A / D", f"pbr: roughness -/+ {PBR_STEP:g}"),
-    ("C / F", f"pbr: metallic -/+ {PBR_STEP:g}"),
+    ("C / D", f"pbr: roughness -/+ {PBR_STEP:g}"),
+    ("B / F", f"pbr: metallic -/+ {PBR_STEP:g}"),
     ("P", "save a screenshot PNG of what is shown"),
     ("V", "start / stop recording what is shown to an MP4 (title shows REC)"),
     ("R", "reset everything to the start (flags)"),
@@ -202,7 +202,7 @@ class Controls:
         if name == "G":
             self.grid = not self.grid
             return "changed"
-        if name in ("L", "K", "Z", "X", "A", "D", "C", "F"):
+        if name in ("L", "K", "Z", "X", "C", "D", "B", "F"):
             return self._pbr_key(name)
         if name == "R":
             self.reset()
@@ -235,7 +235,7 @@ class Controls:
         if name in ("Z", "X"):
             ev = s.exposure + (EXPOSURE_STEP if name == "X" else -EXPOSURE_STEP)
             return self._set(exposure=max(-64.0, min(64.0, ev)))
-        field = "roughness" if name in ("A", "D") else "metallic"
+        field = "roughness" if name in ("C", "D") else "metallic"
         value = getattr(s, field)
         if value is None:  # the material's map, or the constant, until the user touches it
             value = 0.5 if field == "roughness" else 0.0

@@ -67,7 +67,7 @@ KEYS = frozenset(
         "P",
         "H",
         "F1",
-        *"LKZXADCF",  # --shading pbr: shading, environment, exposure, roughness, metallic
+        *"LKZXCDBF",  # --shading pbr: shading, environment, exposure, roughness, metallic
     ]
 )
 """The key names a client may send: those of `view` (present/controls.py), minus Esc (a page
