@@ -147,3 +147,37 @@ def test_rotation_and_intensity(renderer, materials):
     assert np.abs(turned.radiance - base.radiance).max() > 0.01
     full = renderer.render_hits(s.replace(environment_rotation=360.0), m, radiance=True)
     np.testing.assert_allclose(full.radiance, base.radiance, atol=1e-4)
+
+
+def test_background_environment(renderer, materials, tmp_path):
+    from vkparallax import reference
+    from vkparallax.environment.background import background_radiance, background_rgba8
+    from vkparallax.scene import command_flags
+
+    s = Scene(
+        width=48, height=40, shading="pbr", environment="sky", environment_rotation=40.0,
+        eye=(0.0, 0.6, 2.4), tonemap="aces", background_environment=True,
+    )  # fmt: skip
+    m = materials["bricks"]
+    h = renderer.render_hits(s, m, radiance=True)
+    off = ~h.mask
+    assert off.sum() > 100
+    bg = background_rgba8(s)
+    assert np.array_equal(h.image[off], bg[off])  # the host's background, as shown
+    np.testing.assert_array_equal(h.radiance[off, :3], background_radiance(s)[off])
+    assert h.image[off][:, :3].std() > 5  # a sky, not one colour
+    ref = reference.render(s, m, filtering="unorm8")
+    assert np.array_equal(ref.image[off], bg[off])
+    # a colour background again afterwards: the GPU fill comes back
+    plain = renderer.render(s.replace(background_environment=False, background=(1, 0, 0)), m)
+    assert (plain[off] == [255, 0, 0, 255]).all()
+    # the flag: `--background environment`, and back to it from a scene
+    flags = command_flags(s)
+    assert flags[flags.index("--background") + 1] == "environment"
+    out = tmp_path / "e.png"
+    argv = ["render", "--size", "48x40", "--shading", "pbr", "--environment", "sky"]
+    argv += ["--environment-rotation", "40", "--eye", "0,0.6,2.4", "--tonemap", "aces"]
+    assert main([*argv, "--background", "environment", "-o", str(out)]) == 0
+    from PIL import Image
+
+    assert np.array_equal(np.asarray(Image.open(out))[off], bg[off])

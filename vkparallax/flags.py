@@ -84,6 +84,11 @@ def color3(text: str) -> tuple[float, float, float]:
     return tuple(c / scale for c in v)  # type: ignore[return-value]
 
 
+def background(text: str) -> tuple[float, float, float] | str:
+    """argparse type of --background: `environment` (spec §7), or a colour (color3)."""
+    return "environment" if text.strip() == "environment" else color3(text)
+
+
 def size(text: str) -> tuple[int, int]:
     """argparse type: WxH, both positive integers."""
     try:
@@ -185,8 +190,9 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "background",
         _CAM,
-        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
-        color3,
+        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
+        "with --shading pbr, the environment seen along each ray",
+        background,
         "R,G,B",
     ),
     SceneFlag(
@@ -450,6 +456,8 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
             continue
         if f.field == "size":
             out["width"], out["height"] = v
+        elif f.field == "background" and v == "environment":
+            out["background_environment"] = True
         else:
             out[f.field] = v
     return out

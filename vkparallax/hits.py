@@ -43,6 +43,13 @@ def with_background(radiance: np.ndarray, scene: object) -> np.ndarray:
     """(H, W, 4) float32: pixels with alpha 0 (off the surface) get the background's
     radiance; alpha 1 everywhere."""
     off = radiance[..., 3] <= 0
-    radiance[off, :3] = background_radiance(scene).astype(np.float32)
+    from .environment.background import shows_environment
+
+    if shows_environment(scene):  # type: ignore[arg-type]
+        from .environment.background import background_radiance as env_radiance
+
+        radiance[off, :3] = env_radiance(scene)[off]  # type: ignore[arg-type]
+    else:
+        radiance[off, :3] = background_radiance(scene).astype(np.float32)
     radiance[..., 3] = 1.0
     return radiance

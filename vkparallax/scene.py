@@ -80,6 +80,7 @@ class Scene:
     environment_intensity: float = 1.0
     exposure: float = 0.0
     tonemap: str = "none"
+    background_environment: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -121,7 +122,8 @@ DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 
 # -- validation: one rule per field -----------------------------------------------------------
 def _flag(name: str) -> str:
-    return {"width": "--size", "height": "--size"}.get(name, "--" + name.replace("_", "-"))
+    special = {"width": "--size", "height": "--size", "background_environment": "--background"}
+    return special.get(name, "--" + name.replace("_", "-"))
 
 
 def _bad(name: str, value: object, expected: str) -> SceneError:
@@ -257,6 +259,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "environment_intensity": _float(0.0, 1e6, _GE0),
     "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
     "tonemap": _choice(TONEMAPS),
+    "background_environment": _bool,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 
@@ -306,6 +309,8 @@ def _text(v: object) -> str:
 
 def field_flags(name: str, value: object) -> list[str]:
     """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
+    if name == "background_environment":  # `--background environment` (spec §7)
+        return ["--background", "environment"] if value else []
     flag = _flag(name)
     if isinstance(value, bool):
         return [flag if value else "--no-" + flag[2:]]

@@ -24,12 +24,12 @@ def _lobe(d: np.ndarray, toward: tuple[float, float, float], width_deg: float) -
     return np.exp((c - 1.0) / (1.0 - np.cos(width)))
 
 
-def uniform() -> np.ndarray:
-    return np.ones((SRC_H, SRC_W, 3))
+def uniform(w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
+    return np.ones((h, w, 3))
 
 
-def studio() -> np.ndarray:
-    d = _dirs()
+def studio(w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
+    d = _dirs(w, h)
     y = d[..., 1:2]
     room = 0.18 + 0.12 * np.clip(y, -1, 1)  # a lighter ceiling, a darker floor
     img = np.broadcast_to(room, d.shape).copy()
@@ -39,8 +39,8 @@ def studio() -> np.ndarray:
     return img
 
 
-def sky() -> np.ndarray:
-    d = _dirs()
+def sky(w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
+    d = _dirs(w, h)
     y = d[..., 1]
     up = np.clip(y, 0, 1)[..., None] ** 0.5
     horizon = np.array([0.85, 0.9, 1.0]) * 1.1

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ..environment.background import background_rgba8, shows_environment
 from ..errors import UsageError
 from ..hits import Hits, with_background
 from ..scene import Scene, height_scale_of
@@ -82,6 +83,8 @@ def render(
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
+    if shows_environment(scene):
+        image[...] = background_rgba8(scene)
     image[frame.mask, :3] = shown
     radiance = np.zeros((h, w, 4), np.float32)
     radiance[frame.mask, :3] = colour

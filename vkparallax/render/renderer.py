@@ -258,9 +258,12 @@ class _Frame:
         background: tuple[float, float, float],
         slot: _Slot,
         env: tuple[Image, int] | None = None,
+        host_background: bool = False,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
+        # --background environment: the host writes the pixels off the surface (prepare)
+        self.host_background = host_background
         self.env_levels = 0 if env is None else env[1]
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         flags |= F_RADIANCE if tgt.radiance else 0
@@ -470,7 +473,7 @@ class Renderer:
             hit = self._envs[name] = (img, ENV_LEVELS)
             while len(self._envs) > _MAX_MATERIALS:
                 key = next(iter(self._envs))
-                for k in [k for k, f in self._frames.items() if k[-1] == key]:
+                for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
                     self._frames.pop(k).destroy(self)
                 self._envs.pop(key)[0].destroy()
         return hit
@@ -635,9 +638,16 @@ class Renderer:
         mat = frame.mat
         split = int(self.split_magnified) | (2 if self.split_bands and mat.n_bands else 0)
         tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
-        filled = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
+        filled: tuple = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
+        if frame.host_background:
+            filled += (scene.width, scene.height, scene.environment, scene.environment_rotation)
+            filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
         frame.fill = tgt.filled != filled
         tgt.filled = filled
+        if frame.fill and frame.host_background:  # before the submit: the shader overwrites
+            from ..environment.background import background_rgba8
+
+            tgt.rgba()[...] = background_rgba8(scene)
         return frame
 
     def record_compute(
@@ -663,7 +673,8 @@ class Renderer:
         if fill:
             bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
             word = int(bg.astype(np.uint8).view("<u4")[0])
-            vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+            if not frame.host_background:
+                vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
             if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
                 vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
             if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
@@ -802,7 +813,10 @@ class Renderer:
         spec = specialization(scene, aux=aux)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
-        key += (radiance, scene.environment if env is not None else None)
+        from ..environment.background import shows_environment
+
+        host_bg = shows_environment(scene)
+        key += (radiance, scene.environment if env is not None else None, host_bg)
         frame = self._frames.get(key)
         if frame is not None:
             self._frames.move_to_end(key)
@@ -830,7 +844,9 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = _Frame(self, mat, tgt, spec, scene.background, slot, env)
+        frame = self._frames[key] = _Frame(
+            self, mat, tgt, spec, scene.background, slot, env, host_bg
+        )
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame

@@ -1,0 +1,71 @@
+"""`--background environment` (spec §7): the environment itself behind the surface, for pbr
+scenes -- the radiance seen along each pixel's ray, computed on the host (numpy) for the
+pixels whose rays miss the surface, identically for both renderers. The environment is kept
+at up to BG_W x BG_H (box-filtered from the file; the built-ins drawn at that size), sampled
+bilinearly with repeat addressing across the seam, the rotation applied as in the shader."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ..camera import pixel_rays
+from ..scene import Scene
+from ..tonemap import display, quantise
+from .load import read_environment_file
+from .prefilter import direction_uv, reduce
+from .procedural import BUILTIN
+
+BG_W, BG_H = 1024, 512
+
+
+def shows_environment(scene: Scene) -> bool:
+    """Whether the scene's background is its environment (pbr, an environment, the flag)."""
+    return scene.background_environment and scene.shading == "pbr" and scene.environment != "none"
+
+
+@functools.lru_cache(maxsize=4)
+def _image(name: str) -> np.ndarray:
+    if name in BUILTIN:
+        return BUILTIN[name](BG_W, BG_H).astype(np.float32)
+    img = read_environment_file(name)
+    h = img.shape[0]
+    if h > BG_H:
+        img = reduce(img, BG_W, BG_H) if h % BG_H == 0 else img
+    return np.asarray(img[..., :3], np.float32)
+
+
+def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    h, w = img.shape[:2]
+    x = u * w - 0.5
+    y = np.clip(v * h - 0.5, 0, h - 1)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    i0 = np.mod(x0, w).astype(int)
+    i1 = (i0 + 1) % w
+    j0 = y0.astype(int)
+    j1 = np.minimum(j0 + 1, h - 1)
+    top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
+    bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+def background_radiance(scene: Scene) -> np.ndarray:
+    """(H, W, 3) float32: the environment's radiance along every pixel's ray (times
+    --environment-intensity; before exposure and tone curve)."""
+    _, d = pixel_rays(scene)
+    a = np.radians(scene.environment_rotation)
+    c, s = np.cos(a), np.sin(a)
+    r = np.stack([c * d[..., 0] + s * d[..., 2], d[..., 1], -s * d[..., 0] + c * d[..., 2]], -1)
+    u, v = direction_uv(r)
+    rad = _bilinear(_image(scene.environment), u, v) * scene.environment_intensity
+    return rad.astype(np.float32)
+
+
+def background_rgba8(scene: Scene, radiance: np.ndarray | None = None) -> np.ndarray:
+    """(H, W, 4) uint8: the background as shown (the display transform of spec §7)."""
+    rad = background_radiance(scene) if radiance is None else radiance
+    out = np.full(rad.shape[:2] + (4,), 255, np.uint8)
+    out[..., :3] = quantise(display(rad, scene.exposure, scene.tonemap))
+    return out
