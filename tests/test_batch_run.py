@@ -53,7 +53,7 @@ def test_two_workers_give_the_same_bytes_and_summary(one_worker, tmp_path):
 def test_default_on_lavapipe_is_one_worker_per_core(one_worker, tmp_path, monkeypatch):
     # 2 x 1 thread beat 1 x 2 by 1.3-1.7x on 2 cores (BENCHMARKS.md, "Batch"); 0.1 ran one
     # worker per 4 cores, so 1 x 2 here.
-    from vkparallax.batch import run as batch_run
+    from vkparallax.batch import choose as batch_run
     from vkparallax.batch.executor import cores
 
     jobs, out1, _ = one_worker
@@ -304,9 +304,9 @@ def test_cli_usage_errors(tmp_path, capsys):
 def test_cli_ray_without_ray_says_how_to_install(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     jobs = write(tmp_path / "jobs.toml", '[[job]]\noutput = "a.png"\nsize = "16x16"\n')
-    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "--ray"]) == 2
+    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "--ray"]) == 1  # an extra
     assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
-    assert main(["batch", "--ray", str(jobs), "-o", str(tmp_path / "out")]) == 2  # --ray FILE
+    assert main(["batch", "--ray", str(jobs), "-o", str(tmp_path / "out")]) == 1  # --ray FILE
     assert "pip install 'vkparallax[cluster]'" in capsys.readouterr().err
     assert main(["batch", "-o", str(tmp_path / "out")]) == 2
     assert "required: JOBS" in capsys.readouterr().err
@@ -335,7 +335,8 @@ def test_cli_ctrl_c_keeps_what_finished(tmp_path):
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
-    assert stdout.startswith("interrupted: 48 jobs:"), stdout
+    said = stderr.splitlines()  # the summary line is status: stderr
+    assert any(ln.startswith("interrupted: 48 jobs:") for ln in said), stderr
     data = json.loads((out / "summary.json").read_text())
     assert data["interrupted"] is True
     ok = [j for j in data["jobs"] if j["status"] == "ok"]

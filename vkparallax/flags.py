@@ -1,16 +1,17 @@
-"""The scene flags of SPEC §1-4 as one table, and the argparse pieces that read them: shared by
+"""The scene flags of spec §1-4 as one table, and the argparse pieces that read them: shared by
 every subcommand that draws a scene (render, view, bench, animate, batch, serve) and by batch
 job files, whose jobs are `render` flags parsed with this same table -- so names, defaults
 and checks cannot drift between them. A low module (no import of vkparallax.cli): the CLI's
 cli/common re-exports it.
 
 Every scene flag defaults to None ("not given"); `given_scene(args)` collects the values the
-user gave and `vkparallax.scene.resolve` merges them over the material's defaults and SPEC's,
+user gave and `vkparallax.scene.resolve` merges them over the material's defaults and the spec's,
 so a given value wins even when it equals a default. Range checks are the Scene's own."""
 
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 import re
 from collections.abc import Callable
@@ -29,6 +30,7 @@ from .scene import (
     TONEMAPS,
     check_field,
 )
+from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
@@ -38,15 +40,75 @@ misses the last two and reads them as options)."""
 
 class ArgumentParser(argparse.ArgumentParser):
     """argparse that raises UsageError (one line, exit 2) instead of printing usage and
-    exiting, and takes negative numbers and vectors after a space (`--light -1,1,0`). The
-    CLI's parsers and the parser of a batch job's flags are both this class."""
+    exiting, takes negative numbers and vectors after a space (`--light -1,1,0`), never
+    matches a flag by a prefix of its name (a new flag must not change what an old command
+    line means: `--shading` is not `--shading-normal`; subparsers made through
+    `add_subparsers(parser_class=ArgumentParser)` get the same rule, as they are built by
+    this class), and says "did you mean" for a mistyped flag or choice. The CLI's parsers
+    and the parser of a batch job's flags are all this class."""
 
     def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)  # type: ignore[arg-type]
         self._negative_number_matcher = NEGATIVE
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        raise UsageError(f"{self.prog}: {message}")
+        raise UsageError(f"{self.prog}: {with_suggestion(self, message)}")
+
+    def unrecognized(self, extras: list[str]) -> None:
+        """The error for arguments no flag of this parser takes (with suggestions)."""
+        self.error("unrecognized arguments: " + " ".join(extras))
+
+
+def option_strings(p: argparse.ArgumentParser) -> list[str]:
+    """Every flag `p` takes (--x and --no-x alike)."""
+    return [s for a in p._actions for s in a.option_strings]
+
+
+def _closest(word: str, candidates: list[str]) -> str | None:
+    found = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+_CHOICE = re.compile(r"^argument (\S+): invalid choice: '(.*)' \(choose from ")
+
+
+def with_suggestion(p: argparse.ArgumentParser, message: str) -> str:
+    """argparse's `message` with "(did you mean X?)" appended where a mistyped flag
+    (unrecognized arguments) or choice value (invalid choice) is close to a real one."""
+    if message.startswith("unrecognized arguments: "):
+        flags = option_strings(p)
+        words = message[len("unrecognized arguments: ") :].split()
+        close = [_closest(w.split("=", 1)[0], flags) for w in words if w.startswith("-")]
+        close = [c for c in close if c]
+        return f"{message} (did you mean {', '.join(close)}?)" if close else message
+    m = _CHOICE.match(message)
+    if m:
+        name, value = m.groups()
+        for a in p._actions:
+            if argparse._get_action_name(a) == name and a.choices is not None:
+                close = _closest(value, [str(c) for c in a.choices])
+                if close:
+                    return f"{message}; did you mean '{close}'?"
+    return message
+
+
+def add_verbosity_arguments(p: argparse.ArgumentParser) -> None:
+    """-q/--quiet and -v/--verbose, the one definition every subcommand takes (status lines
+    on stderr: -q drops them, -v adds detail; vkparallax.status prints them)."""
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no status lines or progress bars on stderr (results and errors still appear)",
+    )
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more detail on stderr: the device chosen, timings (repeatable)",
+    )
 
 
 def finite_float(text: str) -> float:
@@ -65,7 +127,8 @@ def vec3(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     if len(parts) != 3:
         raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three comma-separated numbers)")
-    return tuple(finite_float(p) for p in parts)  # type: ignore[return-value]
+    x, y, z = (finite_float(p) for p in parts)
+    return x, y, z
 
 
 def color3(text: str) -> tuple[float, float, float]:
@@ -73,7 +136,8 @@ def color3(text: str) -> tuple[float, float, float]:
     t = text.strip()
     if t.startswith("#") and len(t) == 7:
         try:
-            return tuple(int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))  # type: ignore[return-value]
+            r, g, b = (int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))
+            return r, g, b
         except ValueError:
             pass
         raise argparse.ArgumentTypeError(f"{text!r} is not #RRGGBB")
@@ -81,7 +145,7 @@ def color3(text: str) -> tuple[float, float, float]:
     scale = 255.0 if max(v) > 1 else 1.0
     if min(v) < 0 or max(v) > 255:
         raise argparse.ArgumentTypeError(f"{text!r}: components must be in 0..1 or 0..255")
-    return tuple(c / scale for c in v)  # type: ignore[return-value]
+    return v[0] / scale, v[1] / scale, v[2] / scale
 
 
 def background(text: str) -> tuple[float, float, float] | str:
@@ -163,6 +227,9 @@ class SceneFlag:
         d = DEFAULTS[self.field]
         if self.field == "height_scale":
             return f"the material's, {USER_HEIGHT_SCALE} for user files"
+        if self.field == "silhouette":
+            return "the material's: on for one that does not tile (user files, a manifest's "
+            "tiles = false), else off"
         if d is None:
             return "none"
         if self.field == "light_intensity":
@@ -173,10 +240,10 @@ class SceneFlag:
 
 
 _CAM, _MAT, _SHADE, _MARCH, _SHADOW, _PBR = (
-    "scene (SPEC §1)",
+    "scene (spec §1)",
     "material and textures",
-    "modes and shading (SPEC §2)",
-    "marching (SPEC §3)",
+    "modes and shading (spec §2)",
+    "marching (spec §3)",
     "self-shadowing",
     "physically based shading (spec §7, docs/pbr.md)",
 )
@@ -227,10 +294,10 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "method",
         _MARCH,
-        "marching method (docs/methods.md): pom (SPEC's default), offset (one tap, offset "
+        "marching method (docs/methods.md): pom (the spec's default), offset (one tap, offset "
         "limiting), steep (layers, no refinement), relief (layers + binary refinement), "
         "secant (layers + secant refinement), cone (cone stepping, never skips a hit), "
-        "exact (max-mip traversal: the exact hit of SPEC §1)",
+        "exact (max-mip traversal: the exact hit of spec §1)",
         choices=METHODS,
     ),
     SceneFlag("min_samples", _MARCH, "samples when looking straight down", integer, "N"),
@@ -252,7 +319,7 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "samples_from",
         _MARCH,
-        "sample count from the view angle (SPEC §3) or from the screen-space footprint (one "
+        "sample count from the view angle (spec §3) or from the screen-space footprint (one "
         "sample per pixel the ray's path covers, within --min/--max-samples)",
         choices=SAMPLES_FROM,
     ),
@@ -267,8 +334,8 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "silhouette",
         _MARCH,
-        "rays that leave the quad's texture before their hit show the background (for "
-        "materials that do not tile: the quad's edge shows the relief's profile)",
+        "rays that leave the quad's texture before their hit show the background instead of "
+        "the opposite edge wrapped round (the quad's edge shows the relief's profile)",
         boolean=True,
     ),
     SceneFlag(
@@ -348,7 +415,7 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
 
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
-    """The scene flags of SPEC §1-3 (defaults None: not given) plus material selection."""
+    """The scene flags of spec §1-3 (defaults None: not given) plus material selection."""
     groups: dict[str, argparse._ArgumentGroup] = {}
 
     def group(name: str) -> argparse._ArgumentGroup:
@@ -422,7 +489,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("vulkan", "reference"),
         default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md",
+        help="vulkan: the compute shader; reference: the numpy renderer of docs/spec.md",
     )
     p.add_argument(
         "--bit-depth",
@@ -463,23 +530,46 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
     return out
 
 
-def material_from_args(args: argparse.Namespace) -> object:
+def material_from_args(args: argparse.Namespace) -> Material:
     """The Material named by --material or by --color/--normal/--height."""
+    return material_of(
+        material=args.material,
+        color=args.color,
+        normal=args.normal,
+        height=args.height,
+        normal_convention=args.normal_convention,
+        invert_height=args.invert_height,
+        height_scale=args.height_scale,
+    )
+
+
+def material_of(
+    *,
+    material: str | None = None,
+    color: str | Path | None = None,
+    normal: str | Path | None = None,
+    height: str | Path | None = None,
+    normal_convention: str | None = None,
+    invert_height: bool = False,
+    height_scale: float | None = None,
+) -> object:
+    """The Material of --material or of --color/--normal/--height, from values (what
+    material_from_args reads from parsed flags; batch workers call it with a job's)."""
     from . import textures
 
-    files = [args.color, args.normal, args.height]
+    files = [color, normal, height]
     if any(f is not None for f in files):
-        if args.material is not None:
+        if material is not None:
             raise UsageError("give either --material or --color/--normal/--height, not both")
         # The height scale also shapes a normal map derived from --height alone.
-        hs = args.height_scale if args.height_scale is not None else USER_HEIGHT_SCALE
+        hs = height_scale if height_scale is not None else USER_HEIGHT_SCALE
         return textures.material_from_files(
-            color=args.color,
-            normal=args.normal,
-            height=args.height,
-            normal_convention=args.normal_convention,
-            invert_height=args.invert_height,
+            color=None if color is None else Path(color),
+            normal=None if normal is None else Path(normal),
+            height=None if height is None else Path(height),
+            normal_convention=normal_convention,
+            invert_height=invert_height,
             height_scale=check_field("height_scale", hs),
         )
-    name = args.material or textures.builtin_names()[0]
+    name = material or textures.builtin_names()[0]
     return textures.load_material(name)

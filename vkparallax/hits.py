@@ -18,6 +18,8 @@ class Hits:
     depth: (H, W) float32, depth of the hit below the polygon in UV units (0 without parallax),
            NaN where the ray missed.
     mask:  (H, W) bool, True where the ray hit the quad from above.
+    taps:  (H, W) int32 or None, height-map taps of each pixel's march (a cell fetch of cone
+           and exact counts as one tap; the Vulkan renderer's, for the tap ceiling).
     radiance: (H, W, 4) float32 or None (asked for by .exr and 16-bit outputs): the colour
            before any display transform -- lab's unclamped colour, pbr's linear radiance --
            with the background (`with_background`) where the ray missed, alpha 1 everywhere.
@@ -27,6 +29,7 @@ class Hits:
     uv: np.ndarray
     depth: np.ndarray
     mask: np.ndarray
+    taps: np.ndarray | None = None
     radiance: np.ndarray | None = None
 
 

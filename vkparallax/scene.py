@@ -1,5 +1,5 @@
-"""The scene of SPEC.md §1-3 as one frozen dataclass that validates itself, and the one merge
-of values every command uses: a value the user gave > the material's default > SPEC's default.
+"""The scene of spec §1-3 as one frozen dataclass that validates itself, and the one merge
+of values every command uses: a value the user gave > the material's default > the spec's default.
 
 A Scene can only exist with valid values: `Scene(...)` and `scene.replace(...)` raise
 `SceneError` (one line naming the field and what it accepts) for anything out of range, of
@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from .errors import SceneError
 
@@ -20,7 +21,7 @@ MODES = {0: (False, False), 1: (False, True), 2: (True, False), 3: (True, True)}
 """mode -> (bump, parallax), the seed's table."""
 
 METHODS = ("pom", "offset", "steep", "relief", "secant", "cone", "exact")
-"""Marching methods the Vulkan shader implements (docs/methods.md); `pom` is SPEC's default."""
+"""Marching methods the Vulkan shader implements (docs/methods.md); `pom` is the spec's default."""
 
 SPECULAR_MODELS = ("blinn", "phong")
 SHADING_NORMALS = ("bumped", "surface")
@@ -40,7 +41,7 @@ SAMPLES_MAX = 4096
 
 @dataclass(frozen=True)
 class Scene:
-    """Everything that decides a frame except the textures. Defaults are SPEC.md's.
+    """Everything that decides a frame except the textures. Defaults are those of spec §1-3.
 
     height_scale None means the material's (`resolve` fills it in)."""
 
@@ -117,7 +118,7 @@ class Scene:
 
 FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(Scene))
 DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
-"""SPEC's default of every field."""
+"""The spec's default of every field."""
 
 
 # -- validation: one rule per field -----------------------------------------------------------
@@ -163,8 +164,10 @@ def _float(
 
 
 def _vec3(name: str, v: object) -> Vec3:
+    if not isinstance(v, Iterable):
+        raise _bad(name, v, "three finite numbers X,Y,Z")
     try:
-        items = tuple(v)  # type: ignore[arg-type]
+        items = tuple(v)
     except TypeError:
         raise _bad(name, v, "three finite numbers X,Y,Z") from None
     ok = len(items) == 3 and all(
@@ -172,7 +175,8 @@ def _vec3(name: str, v: object) -> Vec3:
     )
     if not ok:
         raise _bad(name, v, "three finite numbers X,Y,Z")
-    return tuple(float(c) for c in items)  # type: ignore[return-value]
+    x, y, z = items
+    return float(x), float(y), float(z)
 
 
 def _colour(name: str, v: object) -> Vec3:
@@ -275,28 +279,54 @@ def check_field(name: str, value: object) -> object:
 
 
 # -- the merge -----------------------------------------------------------------------------------
-def resolve(given: Mapping[str, object], material: object | None = None) -> Scene:
-    """The scene a command renders: each field is the value the user gave, else the
-    material's default (its manifest's [defaults], and its height scale), else SPEC's.
+class MaterialDefaults(Protocol):
+    """What the merge reads of a material (a textures.Material; declared here because the
+    scene sits below the textures): its depth scale and its manifest's scene defaults."""
 
-    A given value always wins, even when it equals a default. `material` is a
-    textures.Material or anything with `defaults` (dict) and `height_scale`."""
+    @property
+    def height_scale(self) -> float: ...
+
+    @property
+    def defaults(self) -> Mapping[str, object]: ...
+
+
+def material_defaults(material: object | None) -> dict[str, object]:
+    """The scene fields a material supplies when the user gives none: its manifest's
+    [defaults] and, for a material that does not tile (`tiles` False: user files, a manifest
+    saying `tiles = false`), silhouette on -- so that the quad's edge shows the background
+    instead of the opposite edge wrapped round (spec §4)."""
     values: dict[str, object] = {}
-    if material is not None:
-        values.update(getattr(material, "defaults", {}) or {})
+    if material is None:
+        return values
+    if not getattr(material, "tiles", True):
+        values["silhouette"] = True
+    values.update(getattr(material, "defaults", {}) or {})
+    return values
+
+
+def resolve(given: Mapping[str, object], material: MaterialDefaults | None = None) -> Scene:
+    """The scene a command renders: each field is the value the user gave, else the
+    material's default (`material_defaults`: its manifest's [defaults], silhouette for a
+    material that does not tile, and its height scale), else the spec's.
+
+    A given value always wins, even when it equals a default; a material's default is not
+    "given" (a check that refuses a given flag does not see it: only `given` holds those).
+    `material` is a textures.Material or anything with `defaults` (dict) and
+    `height_scale`."""
+    values: dict[str, Any] = material_defaults(material)  # checked by Scene itself
     values.update({k: v for k, v in given.items() if v is not None})
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
-        values["height_scale"] = material.height_scale  # type: ignore[attr-defined]
-    return Scene(**values)  # type: ignore[arg-type]
+        values["height_scale"] = material.height_scale
+    return Scene(**values)
 
 
-def height_scale_of(scene: Scene, material: object) -> float:
+def height_scale_of(scene: Scene, material: MaterialDefaults) -> float:
     """The depth scale a render uses: the scene's, or the material's when it has none."""
     hs = scene.height_scale
-    return float(material.height_scale if hs is None else hs)  # type: ignore[attr-defined]
+    return float(material.height_scale if hs is None else hs)
 
 
 # -- back to flags --------------------------------------------------------------------------------
@@ -320,7 +350,7 @@ def field_flags(name: str, value: object) -> list[str]:
 
 
 def command_flags(scene: Scene, base: Scene | None = None) -> list[str]:
-    """The command-line flags that turn `base` (default: SPEC's scene) into `scene`, as a
+    """The command-line flags that turn `base` (default: the spec's scene) into `scene`, as a
     user would type them (`vkparallax render` accepts every one of them)."""
     base = base or Scene()
     out: list[str] = []

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from ..flags import add_scene_arguments, finite_float, given_scene, integer, positive_int
 from .sink import Encoding
 from .timeline import Timeline
+
+if TYPE_CHECKING:
+    from ..textures.material import Material
 
 DEFAULT_PRESET = "orbit"
 
@@ -103,7 +107,7 @@ def add_backend_argument(p: argparse.ArgumentParser) -> None:
         "--backend",
         choices=("vulkan", "reference"),
         default="vulkan",
-        help="vulkan: the compute shader; reference: the numpy renderer of SPEC.md (slow)",
+        help="vulkan: the compute shader; reference: the numpy renderer of docs/spec.md (slow)",
     )
 
 
@@ -120,7 +124,7 @@ def encoding_of(args: argparse.Namespace) -> Encoding:
     return Encoding(args.crf, args.quality, args.encoder_preset)
 
 
-def build_timeline(args: argparse.Namespace, material: object) -> Timeline:
+def build_timeline(args: argparse.Namespace, material: Material) -> Timeline:
     """The clip the flags ask for, captions applied, every frame validated."""
     from ..scene import resolve
     from . import keyframe_timeline, load_keyframes, preset

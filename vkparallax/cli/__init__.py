@@ -1,15 +1,21 @@
 """Command line: `vkparallax SUBCOMMAND ...`. Each subcommand is one module in this package
-exposing NAME, HELP, add_arguments(parser) and run(args) -> int. Errors become one line on
-stderr and an exit code (2 usage, 1 otherwise); --debug shows the traceback instead."""
+exposing NAME, HELP, OUTPUT (its --help epilog: what goes to stdout, what to stderr, its exit
+codes), add_arguments(parser) and run(args) -> int. Every parser is built here, through
+vkparallax.flags.ArgumentParser, so the conventions of docs/cli.md hold for every flag any
+module adds: no prefix matching, "did you mean", -q/-v, one error prefix. Errors become one
+line on stderr, `vkparallax: error: ...`, and an exit code (2 usage, 1 otherwise); --debug
+shows the traceback instead."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
 import os
+import re
 import sys
+import time
 
-from .. import signals
+from .. import signals, status
 from ..errors import VkParallaxError
 
 SUBCOMMANDS = [
@@ -27,12 +33,21 @@ SUBCOMMANDS = [
 
 
 class _Help(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows a default only where there is one to show (scene flags say theirs in the text:
-    their argparse default is None, 'not given')."""
+    """Shows a default only where there is one to show and in words that are true: none for
+    a switch (store_true/store_false/count: the default is leaving it out), `(default: --x)`
+    or `(default: --no-x)` for an --x/--no-x pair, none where the help says its own (scene
+    flags: their argparse default is None, 'not given')."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        if action.default is None or action.default is False or "(default" in (action.help or ""):
-            return action.help or ""
+        text = action.help or ""
+        if isinstance(action, argparse.BooleanOptionalAction):
+            text = text.replace(" (default: %(default)s)", "")
+            if isinstance(action.default, bool) and "(default" not in text:
+                on, off = action.option_strings[0], action.option_strings[-1]
+                text += f" (default: {on if action.default else off})"
+            return text
+        if action.nargs == 0 or action.default is None or "(default" in text:
+            return text
         return super()._get_help_string(action)
 
 
@@ -40,11 +55,14 @@ def build_parser() -> argparse.ArgumentParser:
     """The full parser, one sub-parser per available subcommand module."""
     from .. import __version__
     from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
+    from ..flags import add_verbosity_arguments
 
     p = _Parser(
         prog="vkparallax",
         description="Bump and parallax occlusion mapping as a Vulkan compute shader, on "
         "lavapipe (CPU) or any GPU. `vkparallax COMMAND --help` lists a command's flags.",
+        epilog=CONVENTIONS,
+        formatter_class=_Help,
     )
     p.add_argument("--version", action="version", version=f"vkparallax {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -62,9 +80,26 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=_Help,
         )
         sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+        add_verbosity_arguments(sp)
         mod.add_arguments(sp)
+        sp.epilog = " ".join(t for t in (sp.epilog, getattr(mod, "OUTPUT", None)) if t)
         sp.set_defaults(_run=mod.run)
     return p
+
+
+CONVENTIONS = (
+    "Every command: results on stdout, status (wrote FILE, progress) on stderr; -q drops "
+    "the status, -v adds detail; errors are one line 'vkparallax: error: ...' with exit "
+    "code 2 (usage) or 1; flags are never matched by a prefix of their name. See docs/cli.md."
+)
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str | None) -> argparse.ArgumentParser:
+    """The parser of `command` (the top-level parser when there is none)."""
+    for a in parser._actions:
+        if isinstance(a, argparse._SubParsersAction) and command in a.choices:
+            return a.choices[command]
+    return parser
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,16 +108,29 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv
     signals.install()
     try:
+        return _main(argv, debug)
+    finally:
+        status.configure()  # the level is this command's: a later call in-process starts afresh
+
+
+def _main(argv: list[str], debug: bool) -> int:
+    try:
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
         with signals.held():
             parser = build_parser()
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:  # named by the subcommand's parser, which knows its flags' names
+            _subparser(parser, getattr(args, "command", None)).unrecognized(extras)
         if not getattr(args, "_run", None):
-            parser.print_help()
+            parser.print_help(sys.stderr)
             return 2
-        return int(args._run(args) or 0)
+        status.configure(args.quiet, args.verbose)
+        t0 = time.perf_counter()
+        code = int(args._run(args) or 0)
+        status.detail(f"{args.command}: exit {code} after {time.perf_counter() - t0:.3f} s")
+        return code
     except VkParallaxError as e:
         if debug:
             raise
@@ -102,17 +150,17 @@ def main(argv: list[str] | None = None) -> int:
         if debug:
             raise
         print(
-            f"vkparallax: internal error: {type(e).__name__}: {e} (run with --debug for "
-            "the traceback)",
+            f"vkparallax: error: internal error: {type(e).__name__}: {_message(e)} (run "
+            "with --debug for the traceback)",
             file=sys.stderr,
         )
         return 1
 
 
+_OWN_PREFIX = re.compile(r"^vkparallax(?: [a-z]+)?: (?:error: )?")
+
+
 def _message(e: Exception) -> str:
-    """One line: a message that already starts with our prefix loses it (no doubling)."""
-    text = " ".join(str(e).split())
-    for prefix in ("vkparallax: error: ", "vkparallax: "):
-        if text.startswith(prefix):
-            text = text[len(prefix) :]
-    return text
+    """One line, without a prefix of ours it already carries (an argparse error names its
+    parser: "vkparallax render: ..."), so every error reads "vkparallax: error: ..."."""
+    return _OWN_PREFIX.sub("", " ".join(str(e).split()), count=1)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from .common import (
@@ -14,8 +15,16 @@ from .common import (
     material_from_args,
 )
 
+if TYPE_CHECKING:
+    from ..scene import Scene
+    from ..textures.material import Material
+
 NAME = "render"
 HELP = "render a scene to a PNG or EXR (Vulkan compute, or the numpy reference)"
+OUTPUT = (
+    "Output: the image goes to --output (with -o -, to stdout as PNG and nothing else goes "
+    "there); 'wrote FILE' lines go to stderr (-q: none; -v: also the device and the time)."
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -24,9 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--output",
         type=Path,
         required=True,
-        metavar="OUT.png",
-        help="output image (written atomically): .png, .jpg, ... or .exr (linear radiance, "
-        "before --exposure and --tonemap)",
+        metavar="OUT.png|-",
+        help="output image, written atomically; its extension picks the format "
+        "(.png, .jpg, .webp, ..., .exr: linear radiance before --exposure and --tonemap); - "
+        "writes the PNG to stdout",
     )
     add_render_options(p)
     add_device_arguments(p)
@@ -34,20 +44,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import contextlib
+    import time
+
+    from .. import status
     from ..backends import image_of, render_scenes
     from ..output import (
         Outputs,
         check_output,
+        check_stdout,
         depth_writer,
         frame_writer,
         grid,
         image_writer,
+        is_stdout,
         needs_radiance,
+        write_stdout,
     )
     from ..scene import height_scale_of, resolve
 
+    to_stdout = is_stdout(args.output)
     with Outputs() as out:
-        out.add(args.output, "--output")
+        if to_stdout:
+            check_stdout()
+        else:
+            out.add(args.output, "--output")
         check_output(args.output, args.bit_depth)
         radiance = needs_radiance(args.output, args.bit_depth)
         if radiance and args.grid:
@@ -66,31 +87,56 @@ def run(args: argparse.Namespace) -> int:
         check_size(args)
         material = material_from_args(args)
         scene = resolve(given_scene(args), material)
+        status.detail(describe(scene, material))
         scenes = [scene.replace(mode=m) for m in range(4)] if args.grid else [scene]
-        results = render_scenes(
-            scenes,
-            material,
-            backend=args.backend,
-            device=args.device,
-            validate=args.validate,
-            hits=args.depth_out is not None,
-            radiance=radiance,
+        t0 = time.perf_counter()
+        with contextlib.ExitStack() as stack:
+            renderer, where = None, "the numpy reference"
+            if args.backend == "vulkan":
+                from ..render import Renderer
+
+                renderer = stack.enter_context(Renderer(args.device, validate=args.validate))
+                where = f"device {renderer.device_name} (--device {args.device})"
+                status.detail(f"{where}, opened in {time.perf_counter() - t0:.3f} s")
+            t1 = time.perf_counter()
+            results = render_scenes(
+                scenes,
+                material,
+                backend=args.backend,
+                hits=args.depth_out is not None,
+                renderer=renderer,
+                radiance=radiance,
+            )
+        status.detail(
+            f"rendered {len(scenes)} image(s) of {scene.width}x{scene.height} on {where} in "
+            f"{time.perf_counter() - t1:.3f} s"
         )
         if args.grid:
-            image = grid(dict(enumerate(image_of(h) for h in results)))
-            out.write(args.output, image_writer(image, args.output))
-        else:
-            write = frame_writer(
-                results[0], scene, args.output, bit_depth=args.bit_depth, exr_type=args.exr_type
-            )
+            write = image_writer(grid(dict(enumerate(image_of(h) for h in results))), args.output)
+        else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits (spec §7)
+            bits, exr = args.bit_depth, args.exr_type
+            write = frame_writer(results[0], scene, args.output, bit_depth=bits, exr_type=exr)
+        if not to_stdout:
             out.write(args.output, write)
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
+    if to_stdout:
+        write_stdout(write)
     if args.depth_out is not None:
-        print(f"wrote {args.depth_out}")
-    print(f"wrote {args.output}")
+        status.status(f"wrote {args.depth_out}")
+    if not to_stdout:
+        status.status(f"wrote {args.output}")
     return 0
+
+
+def describe(scene: Scene, material: Material) -> str:
+    """The -v line naming what is drawn: the material, whether it tiles, the silhouette."""
+    tiles = getattr(material, "tiles", True)
+    return (
+        f"material {getattr(material, 'name', '?')!r} ({'tiles' if tiles else 'does not tile'}), "
+        f"silhouette {'on' if getattr(scene, 'silhouette', False) else 'off'}"
+    )
 
 
 def check_size(args: argparse.Namespace) -> None:

@@ -1,4 +1,4 @@
-"""The reference renderer: SPEC §1-3 in numpy, one frame -> `Hits`, independent of Vulkan.
+"""The reference renderer: spec §1-3 in numpy, one frame -> `Hits`, independent of Vulkan.
 
 Pipeline: pixel geometry (geometry.py) -> march (the method's module, via march.py's
 registry) -> colour/normal lookups at the final uv with their own LODs (sampling.py) ->
@@ -37,11 +37,11 @@ def render(
 ) -> Hits:
     """Render `scene` with `material` on the CPU: image, final uv, depth and mask per pixel.
 
-    method: 'exact' (the exact hit of SPEC §1) or an emulated marching method ('pom', ...);
+    method: 'exact' (the exact hit of spec §1) or an emulated marching method ('pom', ...);
         default `scene.method`. Passed separately because Scene only lists the shader's methods.
     progress: True always shows a tqdm bar (pixels resolved), False never, None (default)
         shows one on a terminal once the render has run PROGRESS_DELAY_S seconds.
-    filtering: 'exact' (float64, SPEC's maths) or 'unorm8' (lavapipe's 8-bit fixed-point
+    filtering: 'exact' (float64, the maths of spec §1.7) or 'unorm8' (lavapipe's 8-bit fixed-point
         filtering of 8-bit textures, for step-for-step comparisons with that device); the
         exact hit always uses exact bilinear filtering of level 0.
     """
@@ -74,10 +74,17 @@ def render(
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
     if scene.shading == "pbr":
         colour = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
-        shown = pbr.to_display8(scene, colour)
     else:
         colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
-        shown = to_unorm8(colour)
+
+    mask = frame.mask
+    if scene.silhouette and scene.parallax:
+        # A ray that leaves the quad's texture range before its hit is a miss (the shader's
+        # rule): those pixels show the background.
+        inside = np.all((uv >= 0.0) & (uv <= scene.tiling), axis=1)
+        mask = frame.mask.copy()
+        mask[frame.mask] = inside
+        uv, depth, colour = uv[inside], depth[inside], colour[inside]
 
     h, w = scene.height, scene.width
     image = np.empty((h, w, 4), np.uint8)
@@ -85,16 +92,18 @@ def render(
     image[..., 3] = 255
     if shows_environment(scene):
         image[...] = background_rgba8(scene)
-    image[frame.mask, :3] = shown
+    image[mask, :3] = (
+        pbr.to_display8(scene, colour) if scene.shading == "pbr" else (to_unorm8(colour))
+    )
     radiance = np.zeros((h, w, 4), np.float32)
-    radiance[frame.mask, :3] = colour
-    radiance[frame.mask, 3] = 1.0
+    radiance[mask, :3] = colour
+    radiance[mask, 3] = 1.0
     uv_img = np.full((h, w, 2), np.nan, np.float32)
-    uv_img[frame.mask] = uv
+    uv_img[mask] = uv
     depth_img = np.full((h, w), np.nan, np.float32)
-    depth_img[frame.mask] = depth
+    depth_img[mask] = depth
     radiance = with_background(radiance, scene)
-    return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask, radiance=radiance)
+    return Hits(image=image, uv=uv_img, depth=depth_img, mask=mask, radiance=radiance)
 
 
 def _shade_pbr(
@@ -136,16 +145,13 @@ def _check_supported(scene: Scene) -> None:
     unsupported = []
     if scene.shadows != "off":
         unsupported.append(f"--shadows {scene.shadows}")
-    if scene.silhouette:
-        unsupported.append("--silhouette")
     if scene.samples_from != "angle":
         unsupported.append(f"--samples-from {scene.samples_from}")
     if unsupported:
         raise UsageError(
             "the reference renderer does not implement "
             + ", ".join(unsupported)
-            + " yet: expected the defaults (--shadows off, no --silhouette, "
-            "--samples-from angle)"
+            + " yet: expected the defaults (--shadows off, --samples-from angle)"
         )
 
 
