@@ -20,10 +20,11 @@ struct Params {
     int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
     // --shading pbr (glsl/pbr.glsl): light irradiance, roughness/metallic factors, exposure
     // as a factor 2^EV; the environment's intensity, rotation (cos, sin) and specular layers
-    // (0: no environment); tone curve (0 none, 1 aces, 2 neutral); the ORM map's size
+    // (0: no environment); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), rows
+    // per environment layer (not textureSize: a query per pixel costs lavapipe ~15 %)
     float light_intensity; float roughness;     float metallic;     float exposure_scale;
     float env_intensity; float env_cos;         float env_sin;      float env_levels;
-    vec2 orm_size;      int tonemap;            int pad3;
+    vec2 orm_size;      int tonemap;            float env_rows;
 };
 layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { Params params; } params_block;
 Params P;  // = params_block.params, copied first thing in main()

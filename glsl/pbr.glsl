@@ -16,6 +16,7 @@ layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[
 
 const float PI = 3.14159265358979;
 const float ALPHA_MIN = 0.002;
+const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shading.py checks)
 
 vec3 srgb_decode(vec3 c) {
     return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), greaterThan(c, vec3(0.04045)));
@@ -59,7 +60,7 @@ vec3 display(vec3 c) {
 vec2 env_uv(vec3 d) {
     vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
     float u = 0.5 + atan(r.x, -r.z) * (0.5 / PI);
-    float h = float(textureSize(env_map, 0).y) / (P.env_levels + 1.0);  // rows per layer
+    float h = P.env_rows;  // rows per layer
     float v = clamp(acos(clamp(r.y, -1.0, 1.0)) / PI, 0.5 / h, 1.0 - 0.5 / h);
     return vec2(u, v);
 }
@@ -76,8 +77,8 @@ vec3 env_specular(vec3 d, float rough) {
 }
 
 vec3 dfg(float nv, float rough) {
-    float n = float(textureSize(dfg_lut, 0).x);  // texel i holds the value at i / (n - 1)
-    vec2 c = (clamp(vec2(nv, rough), 0.0, 1.0) * (n - 1.0) + 0.5) / n;
+    // texel i holds the value at i / (n - 1)
+    vec2 c = (clamp(vec2(nv, rough), 0.0, 1.0) * (DFG_N - 1.0) + 0.5) / DFG_N;
     return textureLod(dfg_lut, c, 0.0).rgb;
 }
 

@@ -175,3 +175,12 @@ def test_vulkan_matches_the_reference_in_linear_radiance(renderer, materials, me
     got = renderer.render_hits(s, m, radiance=True).radiance
     want = reference.render(s, m, filtering="unorm8").radiance
     assert _psnr(got, want) >= 45.0, (method, shading, _psnr(got, want))
+
+
+def test_the_shader_knows_the_table_size():
+    from pathlib import Path
+
+    from vkparallax.environment.dfg import DFG_SIZE
+
+    src = (Path(__file__).parents[1] / "glsl" / "pbr.glsl").read_text()
+    assert f"const float DFG_N = {DFG_SIZE:.1f};" in src

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import shading
 from ..camera import homography, light_dir
+from ..environment.prefilter import ENV_H
 from ..scene import Scene
 from .abi import (
     F_AUX,
@@ -42,7 +43,7 @@ _MEMBERS = [
     ("light_intensity", "<f4"), ("roughness", "<f4"), ("metallic", "<f4"),
     ("exposure_scale", "<f4"),
     ("env_intensity", "<f4"), ("env_cos", "<f4"), ("env_sin", "<f4"), ("env_levels", "<f4"),
-    ("orm_size", _V2F), ("tonemap", "<i4"), ("pad3", "<i4"),
+    ("orm_size", _V2F), ("tonemap", "<i4"), ("env_rows", "<f4"),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
@@ -143,3 +144,4 @@ def pack(
     out["env_levels"] = env_levels
     out["orm_size"] = sizes.get("orm", (1, 1))
     out["tonemap"] = shading.tonemap_id(scene)
+    out["env_rows"] = ENV_H
