@@ -22,7 +22,8 @@ class Hits:
            and exact counts as one tap; the Vulkan renderer's, for the tap ceiling).
     radiance: (H, W, 4) float32 or None (asked for by .exr and 16-bit outputs): the colour
            before any display transform -- lab's unclamped colour, pbr's linear radiance --
-           with the background (`with_background`) where the ray missed, alpha 1 everywhere.
+           with the background (environment.background.with_background) where the ray
+           missed, alpha 1 everywhere.
     """
 
     image: np.ndarray
@@ -31,28 +32,3 @@ class Hits:
     mask: np.ndarray
     taps: np.ndarray | None = None
     radiance: np.ndarray | None = None
-
-
-def background_radiance(scene: object) -> np.ndarray:
-    """(3,) the radiance of the background colour: `--background` is a display colour, so
-    pbr's is its sRGB decoding (it shows as given), lab's the colour itself."""
-    from .tonemap import srgb_decode
-
-    bg = np.asarray(scene.background, np.float64)  # type: ignore[attr-defined]
-    return srgb_decode(bg) if scene.shading == "pbr" else bg  # type: ignore[attr-defined]
-
-
-def with_background(radiance: np.ndarray, scene: object) -> np.ndarray:
-    """(H, W, 4) float32: pixels with alpha 0 (off the surface) get the background's
-    radiance; alpha 1 everywhere."""
-    off = radiance[..., 3] <= 0
-    from .environment.background import shows_environment
-
-    if shows_environment(scene):  # type: ignore[arg-type]
-        from .environment.background import background_radiance as env_radiance
-
-        radiance[off, :3] = env_radiance(scene)[off]  # type: ignore[arg-type]
-    else:
-        radiance[off, :3] = background_radiance(scene).astype(np.float32)
-    radiance[..., 3] = 1.0
-    return radiance

@@ -21,13 +21,18 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
+from types import ModuleType
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from . import signals
 from .errors import UsageError, VkParallaxError
+from .hits import Hits
+
+if TYPE_CHECKING:
+    from .scene import Scene
 
 MODE_LABELS = {
     0: "0: no bump, no parallax",
@@ -230,7 +235,7 @@ def is_hdr(path: Path) -> bool:
     return Path(path).suffix.lower() in HDR_SUFFIXES
 
 
-def openexr() -> object:
+def openexr() -> ModuleType:
     """The OpenEXR module, or UsageError naming the extra that installs it."""
     try:
         import OpenEXR
@@ -297,14 +302,14 @@ def needs_radiance(path: Path, bit_depth: int = 8) -> bool:
     return is_hdr(path) or bit_depth == 16
 
 
-def display16(radiance: np.ndarray, scene: object) -> np.ndarray:
+def display16(radiance: np.ndarray, scene: Scene) -> np.ndarray:
     """(H, W, 4) uint16 of a render's radiance: pbr through its display transform (spec
     §7), lab's colour clamped (spec §2), alpha 65535."""
     from .tonemap import display, quantise
 
     c = radiance[..., :3]
-    if scene.shading == "pbr":  # type: ignore[attr-defined]
-        shown = display(c, scene.exposure, scene.tonemap)  # type: ignore[attr-defined]
+    if scene.shading == "pbr":
+        shown = display(c, scene.exposure, scene.tonemap)
     else:
         shown = np.clip(c, 0.0, 1.0)
     out = np.full(radiance.shape[:2] + (4,), 65535, np.uint16)
@@ -313,8 +318,8 @@ def display16(radiance: np.ndarray, scene: object) -> np.ndarray:
 
 
 def frame_writer(
-    result: object,
-    scene: object,
+    result: np.ndarray | Hits,
+    scene: Scene,
     path: Path,
     *,
     bit_depth: int = 8,
@@ -324,14 +329,14 @@ def frame_writer(
     radiance, 16-bit PNG the display transform at 16 bits, else the 8-bit image. `result`
     is an (H, W, 4) uint8 image or Hits (with radiance where `needs_radiance`)."""
     if needs_radiance(path, bit_depth):
-        radiance = getattr(result, "radiance", None)
+        radiance = result.radiance if isinstance(result, Hits) else None
         if radiance is None:
             raise ValueError(f"frame_writer: {path} needs the render's radiance")
         if is_hdr(path):
             return exr_writer(radiance, exr_type)
         return png16_writer(display16(radiance, scene))
-    image = getattr(result, "image", result)
-    return image_writer(image, path)  # type: ignore[arg-type]
+    image = result.image if isinstance(result, Hits) else result
+    return image_writer(image, path)
 
 
 def image_format(path: Path, flag: str = "--output") -> str:

@@ -186,10 +186,13 @@ def _colour(name: str, v: object) -> Vec3:
     return c
 
 
-def _choice(options: tuple[str, ...]) -> Callable[[str, object], str]:
+def _choice(options: tuple[str, ...], files: tuple[str, ...] = ()) -> Callable[[str, object], str]:
+    """One of `options`, or (when `files` lists extensions) a file name ending in one."""
+
     def check(name: str, v: object) -> str:
-        if not isinstance(v, str) or v not in options:
-            raise _bad(name, v, "one of " + ", ".join(options))
+        if not isinstance(v, str) or not (v in options or (files and v.lower().endswith(files))):
+            also = f" or a {' / '.join(files)} file" if files else ""
+            raise _bad(name, v, "one of " + ", ".join(options) + also)
         return v
 
     return check
@@ -215,13 +218,6 @@ def _optional(check: Callable) -> Callable:
 
 
 _GE0 = "a finite number >= 0"
-
-
-def _environment(name: str, v: object) -> str:
-    """A built-in environment's name or a .hdr / .exr file name (read when rendering)."""
-    if not isinstance(v, str) or not (v in ENVIRONMENTS or v.lower().endswith((".hdr", ".exr"))):
-        raise _bad(name, v, "studio, sky, uniform, none or an .hdr / .exr file")
-    return v
 
 
 RULES: dict[str, Callable[[str, object], object]] = {
@@ -258,7 +254,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "light_intensity": _float(0.0, 1e6, _GE0),
     "roughness": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
     "metallic": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
-    "environment": _environment,
+    "environment": _choice(ENVIRONMENTS, (".hdr", ".exr")),  # a file: read when rendering
     "environment_rotation": _float(-1e6, 1e6, "a finite angle in degrees"),
     "environment_intensity": _float(0.0, 1e6, _GE0),
     "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),

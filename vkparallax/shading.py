@@ -9,16 +9,20 @@ in its place, so the flag is the constant (default roughness 0.5, metallic 0).""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from .scene import TONEMAPS, Scene
+
+if TYPE_CHECKING:
+    from .textures.material import Material
 
 DEFAULT_ROUGHNESS = 0.5
 DEFAULT_METALLIC = 0.0
 
 
-def factors(scene: Scene, material: object) -> tuple[float, float]:
+def factors(scene: Scene, material: Material | None) -> tuple[float, float]:
     """(roughness, metallic) factors of a pbr render."""
-    maps = getattr(material, "orm_maps", ())
+    maps = () if material is None else material.orm_maps
     r = scene.roughness
     m = scene.metallic
     if r is None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..camera import pixel_rays
 from ..scene import Scene
-from ..tonemap import display, quantise
+from ..tonemap import display, quantise, srgb_decode
 from .load import read_environment_file
 from .prefilter import direction_uv, reduce
 from .procedural import BUILTIN
@@ -69,3 +69,23 @@ def background_rgba8(scene: Scene, radiance: np.ndarray | None = None) -> np.nda
     out = np.full(rad.shape[:2] + (4,), 255, np.uint8)
     out[..., :3] = quantise(display(rad, scene.exposure, scene.tonemap))
     return out
+
+
+def colour_radiance(scene: Scene) -> np.ndarray:
+    """(3,) the radiance of the background colour: `--background` is a display colour, so
+    pbr's is its sRGB decoding (it shows as given), lab's the colour itself."""
+    bg = np.asarray(scene.background, np.float64)
+    return srgb_decode(bg) if scene.shading == "pbr" else bg
+
+
+def with_background(radiance: np.ndarray, scene: Scene) -> np.ndarray:
+    """(H, W, 4) float32 radiance of a render: pixels with alpha 0 (off the surface) get the
+    background's radiance (the environment's with `--background environment`); alpha 1
+    everywhere."""
+    off = radiance[..., 3] <= 0
+    if shows_environment(scene):
+        radiance[off, :3] = background_radiance(scene)[off]
+    else:
+        radiance[off, :3] = colour_radiance(scene).astype(np.float32)
+    radiance[..., 3] = 1.0
+    return radiance

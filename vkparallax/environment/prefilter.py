@@ -15,6 +15,7 @@ lobes (roughness >= 0.6, diffuse) sum over a further reduced ENV_W x ENV_H copy.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,7 +80,7 @@ def reduce(image: np.ndarray, w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
     return a[rows][:, cols]
 
 
-def _convolve(src: np.ndarray, weight_of: object) -> np.ndarray:
+def _convolve(src: np.ndarray, weight_of: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     sd, sw = texel_directions(src.shape[1], src.shape[0])
     od, _ = texel_directions(ENV_W, ENV_H)
     sd, sw, od = sd.astype(np.float32), sw.astype(np.float32), od.astype(np.float32)

@@ -11,6 +11,7 @@ from .. import shading
 from ..environment import ENV_LEVELS, environment_stack
 from ..environment.dfg import alpha_of, lookup
 from ..scene import Scene
+from ..textures.material import Material
 from ..tonemap import display, srgb_decode
 
 
@@ -91,7 +92,7 @@ def brdf_direct(
 
 def shade_pbr(
     scene: Scene,
-    material: object,
+    material: Material,
     base_srgb: np.ndarray,
     orm: np.ndarray,
     ns: np.ndarray,

@@ -12,13 +12,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..environment.background import background_rgba8, shows_environment
+from ..environment.background import background_rgba8, shows_environment, with_background
 from ..errors import UsageError
-from ..hits import Hits, with_background
+from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures.material import Material
 from . import pbr
-from .geometry import pixel_frame
+from .geometry import PixelFrame, pixel_frame
 from .march import MarchInput, get_method
 from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
@@ -110,7 +110,7 @@ def _shade_pbr(
     scene: Scene,
     material: Material,
     tex: dict[str, Sampler],
-    frame: object,
+    frame: PixelFrame,
     albedo: np.ndarray,
     ns: np.ndarray,
     uv: np.ndarray,

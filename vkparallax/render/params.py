@@ -10,6 +10,7 @@ from .. import shading
 from ..camera import homography, light_dir
 from ..environment.prefilter import ENV_H
 from ..scene import Scene
+from ..textures.material import Material
 from .abi import (
     F_AUX,
     F_BUMP,
@@ -113,7 +114,7 @@ def pack(
     max_lod: float,
     aux: bool = False,
     mip_levels: int = 1,
-    material: object | None = None,
+    material: Material | None = None,
     env_levels: int = 0,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).

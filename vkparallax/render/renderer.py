@@ -20,8 +20,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..camera import homography
+from ..environment.background import with_background
 from ..errors import DeviceError, SceneError, UsageError
-from ..hits import Hits, with_background
+from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures import Material, TextureData
 from ..vk.context import Context

@@ -168,21 +168,21 @@ def _bits(path: Path) -> int:
     return read_image(path, "data map").bits
 
 
-def load_library_folder(folder: str | Path, ins: Inspection | None = None) -> Material:
-    """The Material of a library folder (checked: `check`)."""
-    from .sets import material_from_files
-
-    ins = ins or inspect_folder(folder)
-    check(ins)
+def base_maps(ins: Inspection) -> dict[str, Path | str | None]:
+    """The colour, normal and height files of a (checked) library folder and the normal map's
+    convention: the arguments of textures.sets.material_from_files."""
     r = ins.roles
     normal = r.get("normal_gl") or r.get("normal_dx") or r.get("normal")
     conv = "directx" if normal is not None and normal == r.get("normal_dx") else "opengl"
     if normal is not None and normal == r.get("normal"):
         conv = "directx"  # an unqualified name outside glTF folders: the older rule's default
-    base = material_from_files(
-        color=r["color"], normal=normal, height=r.get("height"), normal_convention=conv,
-        name=Path(folder).name,
-    )  # fmt: skip
+    return {"color": r["color"], "normal": normal, "height": r.get("height"), "convention": conv}
+
+
+def with_orm(base: Material, ins: Inspection) -> Material:
+    """`base` (the folder's colour, normal and height: `base_maps`) with the folder's
+    roughness, metal and AO maps packed into its ORM map."""
+    r, folder = ins.roles, ins.folder
     maps: dict[str, np.ndarray] = {}
     sources = [k for k in ("arm", "metallic_roughness", *ORM_MAPS) if k in r]
     bits = 8

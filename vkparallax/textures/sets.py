@@ -307,11 +307,20 @@ def material_from_folder(folder: str | Path) -> Material:
     for name in MANIFEST_NAMES:
         if (folder / name).is_file():
             return material_from_manifest(folder / name)
-    from .library import inspect_folder, load_library_folder
+    from . import library
 
-    ins = inspect_folder(folder)
+    ins = library.inspect_folder(folder)
     if ins.is_library:  # maps named as material libraries name them (textures/library.py)
-        return load_library_folder(folder, ins)
+        library.check(ins)
+        m = library.base_maps(ins)
+        base = material_from_files(
+            color=m["color"],
+            normal=m["normal"],
+            height=m["height"],
+            normal_convention=str(m["convention"]),
+            name=folder.name,
+        )
+        return library.with_orm(base, ins)
     found = _guess_files(folder)
     if not found:
         raise InputError(
