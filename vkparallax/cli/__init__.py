@@ -106,7 +106,6 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
-    signals.install()
     try:
         return _main(argv, debug)
     finally:
@@ -115,6 +114,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str], debug: bool) -> int:
     try:
+        signals.install()  # in the try: a stop landing in it is a stop like any other
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
@@ -129,6 +129,7 @@ def _main(argv: list[str], debug: bool) -> int:
         status.configure(args.quiet, args.verbose)
         t0 = time.perf_counter()
         code = int(args._run(args) or 0)
+        signals.check()  # a stop CPython could not raise where it landed: still a stop
         status.detail(f"{args.command}: exit {code} after {time.perf_counter() - t0:.3f} s")
         return code
     except VkParallaxError as e:

@@ -23,6 +23,7 @@ from .common import (
 )
 
 if TYPE_CHECKING:
+    from ..scene import Scene
     from ..serve import Catalog, ServeOptions
     from ..textures.material import Material
 
@@ -48,6 +49,8 @@ def _token(text: str) -> str:
 
 
 _settle_ms = number_in(0, 60_000, what="milliseconds")
+_budget = number_in(1, 10**12, integer=True, what="sample-pixels per frame")
+_idle_s = number_in(0.01, 3600, what="seconds")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -84,6 +87,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=("jpeg", "webp"),
         default="jpeg",
         help="encoding of frames while the scene changes",
+    )
+    p.add_argument(
+        "--frame-budget",
+        type=_budget,
+        default=None,
+        metavar="N",
+        help="the most one client's frame may cost: width x height x samples a pixel (x2 "
+        "with shadows); a frame over it is refused with a message to that client "
+        "(default: 2048x2048 at 128 samples, 536870912)",
+    )
+    p.add_argument(
+        "--idle-timeout",
+        type=_idle_s,
+        default=10.0,
+        metavar="S",
+        help="close an HTTP connection that has not sent a whole request within this many "
+        "seconds (half-open or trickling connections), or sits idle between requests",
     )
     p.add_argument(
         "--grid", action="store_true", help="start in the 2x2 mode grid (each cell half --size)"
@@ -139,7 +159,7 @@ def catalog_from_args(args: argparse.Namespace) -> Catalog:
 def options_from_args(args: argparse.Namespace) -> ServeOptions:
     """ServeOptions from the flags (the frame size checked against the server's cap)."""
     from ..serve import ServeOptions
-    from ..serve.protocol import ProtocolError, check_pixels
+    from ..serve.protocol import FRAME_BUDGET, ProtocolError, check_pixels
 
     size = tuple(args.size) if args.size is not None else (800, 600)
     try:
@@ -157,14 +177,28 @@ def options_from_args(args: argparse.Namespace) -> ServeOptions:
         grid=args.grid,
         device=args.device,
         validate=args.validate,
+        frame_budget=FRAME_BUDGET if args.frame_budget is None else args.frame_budget,
+        idle_timeout_s=args.idle_timeout,
     )
 
 
 def run(args: argparse.Namespace) -> int:
     options = options_from_args(args)
     catalog = catalog_from_args(args)
-    catalog.base_scene(catalog.start)  # scene errors before anything listens
+    scene = catalog.base_scene(catalog.start)  # scene errors before anything listens
+    _check_budget(scene, options)
     return asyncio.run(_serve(options, catalog))
+
+
+def _check_budget(scene: Scene, options: ServeOptions) -> None:
+    """UsageError when the starting frame alone is over --frame-budget."""
+    from ..serve.protocol import ProtocolError, check_budget
+
+    w, h = options.size
+    try:
+        check_budget([scene.replace(width=w, height=h)], options.frame_budget)
+    except ProtocolError as e:
+        raise UsageError(f"bad starting scene: {e}") from None
 
 
 def _say(text: str, err: bool = False) -> None:
@@ -184,7 +218,9 @@ async def _serve(options: ServeOptions, catalog: Catalog) -> int:
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
     got: list[int] = []
-    signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    # an ignored SIGHUP (nohup) or SIGINT (a background job) stays ignored, as elsewhere
+    signals = [s for s, h in previous.items() if h is not signal.SIG_IGN or s == signal.SIGTERM]
     for s in signals:
         loop.add_signal_handler(s, lambda s=s: (got.append(s), stop.set()))
     try:
@@ -204,9 +240,13 @@ async def _serve(options: ServeOptions, catalog: Catalog) -> int:
             )
         await stop.wait()
     finally:
-        for s in signals:
-            loop.remove_signal_handler(s)
-        await server.stop()
+        try:
+            await server.stop()  # (a second signal meanwhile only sets `stop` again)
+        finally:
+            for s in signals:  # asyncio leaves SIG_DFL behind: put back what was there
+                loop.remove_signal_handler(s)
+                if previous[s] is not None:
+                    signal.signal(s, previous[s])
     signum = got[0] if got else signal.SIGINT
     _say(f"stopped by {signal.Signals(signum).name}", err=True)
     return 128 + int(signum)
