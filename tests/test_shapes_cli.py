@@ -1,5 +1,5 @@
 """--shape on every command: the flag and its one-line errors, the preview camera (a given
-camera wins, even one equal to a default), view's K key and orbit drag, serve's shape
+camera wins, even one equal to a default), view's J key and orbit drag, serve's shape
 selector, animate's presets, batch's shapes axis, bench --shapes and the preview command."""
 
 from __future__ import annotations
@@ -86,7 +86,7 @@ def test_render_shape_grid_and_depth_out(tmp_path, capsys):
     np.testing.assert_array_equal(g[30:, 40:][22:], img[22:])  # mode 3, below the label
 
 
-def test_view_controls_k_cycles_shapes_and_drag_orbits_the_preview_camera():
+def test_view_controls_j_cycles_shapes_and_drag_orbits_the_preview_camera():
     bases = {0: Scene(height_scale=0.05)}
 
     def shaped(i, shape):
@@ -95,10 +95,10 @@ def test_view_controls_k_cycles_shapes_and_drag_orbits_the_preview_camera():
     c = Controls(bases.__getitem__, ["a"], METHODS, base_for_shape=shaped)
     seen = [c.scene.shape]
     for _ in SHAPES:
-        assert c.key("K") == "changed"
+        assert c.key("J") == "changed"
         seen.append(c.scene.shape)
     assert seen == [*SHAPES, "quad"]
-    c.key("K")
+    c.key("J")
     assert c.scene.shape == "sphere" and c.scene.eye == preview_eye("sphere")
     c.mouse_button("left", True, 10, 10)
     c.cursor(60, 10)
@@ -106,7 +106,7 @@ def test_view_controls_k_cycles_shapes_and_drag_orbits_the_preview_camera():
     assert moved != preview_eye("sphere")
     np.testing.assert_allclose(np.linalg.norm(moved), np.linalg.norm(preview_eye("sphere")))
     assert "sphere" in c.title()
-    c.key("K")  # the next shape starts from its own preview camera
+    c.key("J")  # the next shape starts from its own preview camera
     assert c.scene.shape == "cube" and c.scene.eye == preview_eye("cube")
     plain = Controls(bases.__getitem__, ["a"], METHODS)  # no base_for_shape: the preview
     plain.set(shape="torus", mode=1)
@@ -123,7 +123,7 @@ def test_serve_has_a_shape_selector(tmp_path):
             hello = c.hello
             seq = await c.send(type="set", fields={"shape": "sphere"})
             sphere = await c.settled(seq)
-            seq = await c.send(type="key", key="K")
+            seq = await c.send(type="key", key="J")
             cube = await c.settled(seq)
             return hello, first, sphere, cube
 

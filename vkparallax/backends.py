@@ -29,7 +29,8 @@ class Backend(Protocol):
     """A renderer of scenes: the Vulkan `Renderer` or the numpy `ReferenceRenderer`.
 
     `render` gives the (H, W, 4) uint8 RGBA frame (fresh, or written into `out` and
-    returned), `render_hits` the frame with the hit's uv and depth per pixel; `device_name`
+    returned), `render_hits` the frame with the hit's uv and depth per pixel (and with
+    `radiance` the linear radiance, spec §7); `device_name`
     says what renders; `close` (or leaving the `with` block) frees what the renderer holds."""
 
     @property
@@ -39,7 +40,7 @@ class Backend(Protocol):
         self, scene: Scene, material: Material, *, out: NDArray[np.uint8] | None = None
     ) -> NDArray[np.uint8]: ...
 
-    def render_hits(self, scene: Scene, material: Material) -> Hits: ...
+    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits: ...
 
     def close(self) -> None: ...
 
@@ -72,10 +73,12 @@ def render_scenes(
     validate: bool | None = None,
     hits: bool = False,
     renderer: Backend | None = None,
+    radiance: bool = False,
 ) -> list[NDArray[np.uint8] | Hits]:
     """Render each scene: (H, W, 4) uint8 images, or Hits (image, uv, depth, mask) when
-    `hits`. Vulkan scenes share one Renderer (one device context): `renderer`, an open one
-    to reuse (a batch worker keeps one for all its jobs), else a new one for this call."""
+    `hits`, with the linear radiance too when `radiance` (.exr and 16-bit outputs).
+    Vulkan scenes share one Renderer (one device context): `renderer`, an open one to reuse
+    (a batch worker keeps one for all its jobs), else a new one for this call."""
     if backend == "reference":
         from . import reference
 
@@ -88,14 +91,16 @@ def render_scenes(
                     + "); use --backend vulkan"
                 )
     if renderer is not None and backend == "vulkan":
-        return _render_all(renderer, scenes, material, hits)
+        return _render_all(renderer, scenes, material, hits, radiance)
     with open_backend(backend, device=device, validate=validate) as r:
-        return _render_all(r, scenes, material, hits)
+        return _render_all(r, scenes, material, hits, radiance)
 
 
 def _render_all(
-    r: Backend, scenes: Sequence[Scene], material: Material, hits: bool
+    r: Backend, scenes: Sequence[Scene], material: Material, hits: bool, radiance: bool = False
 ) -> list[NDArray[np.uint8] | Hits]:
+    if radiance:
+        return [r.render_hits(s, material, radiance=True) for s in scenes]
     if hits:
         return [r.render_hits(s, material) for s in scenes]
     return [r.render(s, material) for s in scenes]

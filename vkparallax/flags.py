@@ -24,8 +24,10 @@ from .scene import (
     METHODS,
     SAMPLES_FROM,
     SHADING_NORMALS,
+    SHADINGS,
     SHADOWS,
     SPECULAR_MODELS,
+    TONEMAPS,
     check_field,
 )
 from .shapes import SHAPES
@@ -147,6 +149,11 @@ def color3(text: str) -> tuple[float, float, float]:
     return v[0] / scale, v[1] / scale, v[2] / scale
 
 
+def background(text: str) -> tuple[float, float, float] | str:
+    """argparse type of --background: `environment` (spec §7), or a colour (color3)."""
+    return "environment" if text.strip() == "environment" else color3(text)
+
+
 def size(text: str) -> tuple[int, int]:
     """argparse type: WxH, both positive integers."""
     try:
@@ -226,17 +233,20 @@ class SceneFlag:
             "tiles = false), else off"
         if d is None:
             return "none"
+        if self.field == "light_intensity":
+            return "pi"
         if isinstance(d, bool):
             return "on" if d else "off"
         return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
 
 
-_CAM, _MAT, _SHADE, _MARCH, _SHADOW = (
+_CAM, _MAT, _SHADE, _MARCH, _SHADOW, _PBR = (
     "scene (spec §1)",
     "material and textures",
     "modes and shading (spec §2)",
     "marching (spec §3)",
     "self-shadowing",
+    "physically based shading (spec §7, docs/pbr.md)",
 )
 
 SCENE_FLAGS: tuple[SceneFlag, ...] = (
@@ -255,8 +265,9 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
     SceneFlag(
         "background",
         _CAM,
-        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB)",
-        color3,
+        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
+        "with --shading pbr, the environment seen along each ray",
+        background,
         "R,G,B",
     ),
     SceneFlag(
@@ -349,6 +360,64 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         finite_float,
         "F",
     ),
+    SceneFlag(
+        "shading",
+        _PBR,
+        "lab: the ambient/diffuse/specular model of spec §2; pbr: the glTF 2.0 "
+        "metallic-roughness BRDF under --light and --environment",
+        choices=SHADINGS,
+    ),
+    SceneFlag(
+        "light_intensity",
+        _PBR,
+        "pbr: the directional light's irradiance (pi: a white diffuse surface facing it "
+        "reflects radiance 1)",
+        finite_float,
+        "E",
+    ),
+    SceneFlag(
+        "roughness",
+        _PBR,
+        "pbr: perceptual roughness 0..1 (a factor on the material's roughness map; 0.5 "
+        "without one)",
+        finite_float,
+        "F",
+    ),
+    SceneFlag(
+        "metallic",
+        _PBR,
+        "pbr: metalness 0..1 (a factor on the material's metal map; 0 without one)",
+        finite_float,
+        "F",
+    ),
+    SceneFlag(
+        "environment",
+        _PBR,
+        "pbr: image-based light: studio, sky, uniform (radiance 1), none, or an "
+        "equirectangular .hdr / .exr file (2:1)",
+        str,
+        "FILE|NAME",
+    ),
+    SceneFlag(
+        "environment_rotation",
+        _PBR,
+        "pbr: turn the environment about +Y by DEG degrees",
+        finite_float,
+        "DEG",
+    ),
+    SceneFlag(
+        "environment_intensity", _PBR, "pbr: scale the environment's radiance", finite_float, "F"
+    ),
+    SceneFlag(
+        "exposure", _PBR, "pbr: scale radiance by 2^EV before tone mapping", finite_float, "EV"
+    ),
+    SceneFlag(
+        "tonemap",
+        _PBR,
+        "pbr: tone curve before sRGB encoding: none (clamp), aces (Narkowicz's fit), "
+        "neutral (Khronos PBR Neutral)",
+        choices=TONEMAPS,
+    ),
 )
 """Every scene flag, in --help order (one per Scene field; --size sets width and height)."""
 
@@ -418,7 +487,7 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """`render`'s own flags besides the scene, the output and the device: --grid, --backend,
-    --depth-out (a batch job takes them too)."""
+    --bit-depth, --exr-type, --depth-out (a batch job takes them too)."""
     p.add_argument(
         "--grid",
         action="store_true",
@@ -429,6 +498,19 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         choices=("vulkan", "reference"),
         default="vulkan",
         help="vulkan: the compute shader; reference: the numpy renderer of docs/spec.md",
+    )
+    p.add_argument(
+        "--bit-depth",
+        type=int,
+        choices=(8, 16),
+        default=8,
+        help="bits per channel of a PNG output (16: the display transform kept at 16 bits)",
+    )
+    p.add_argument(
+        "--exr-type",
+        choices=("half", "float"),
+        default="half",
+        help="an .exr output's channels: half (16-bit) or float (32-bit) linear radiance",
     )
     p.add_argument(
         "--depth-out",
@@ -449,6 +531,8 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
             continue
         if f.field == "size":
             out["width"], out["height"] = v
+        elif f.field == "background" and v == "environment":
+            out["background_environment"] = True
         else:
             out[f.field] = v
     return out

@@ -20,6 +20,10 @@ class Hits:
     mask:  (H, W) bool, True where the ray hit the quad from above.
     taps:  (H, W) int32 or None, height-map taps of each pixel's march (a cell fetch of cone
            and exact counts as one tap; the Vulkan renderer's, for the tap ceiling).
+    radiance: (H, W, 4) float32 or None (asked for by .exr and 16-bit outputs): the colour
+           before any display transform -- lab's unclamped colour, pbr's linear radiance --
+           with the background (environment.background.with_background) where the ray
+           missed, alpha 1 everywhere.
     """
 
     image: np.ndarray
@@ -27,3 +31,4 @@ class Hits:
     depth: np.ndarray
     mask: np.ndarray
     taps: np.ndarray | None = None
+    radiance: np.ndarray | None = None

@@ -28,6 +28,10 @@ SPECULAR_MODELS = ("blinn", "phong")
 SHADING_NORMALS = ("bumped", "surface")
 SHADOWS = ("off", "hard", "soft")
 SAMPLES_FROM = ("angle", "footprint")
+SHADINGS = ("lab", "pbr")
+TONEMAPS = ("none", "aces", "neutral")
+ENVIRONMENTS = ("studio", "sky", "uniform", "none")
+"""Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
 
 MAX_SIZE = 16384
 """Largest image side (the Vulkan limit of most devices; a device may allow less)."""
@@ -76,6 +80,16 @@ class Scene:
     samples_from: str = "angle"
     silhouette: bool = False
     shape: str = "quad"
+    shading: str = "lab"
+    light_intensity: float = math.pi
+    roughness: float | None = None
+    metallic: float | None = None
+    environment: str = "studio"
+    environment_rotation: float = 0.0
+    environment_intensity: float = 1.0
+    exposure: float = 0.0
+    tonemap: str = "none"
+    background_environment: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -104,6 +118,11 @@ class Scene:
         )
         if problem:
             raise SceneError(problem)
+        if self.shape in CLOSED and (self.shading != "lab" or self.background_environment):
+            flag = "--shading pbr" if self.shading != "lab" else "--background environment"
+            raise SceneError(
+                f"{flag} cannot apply to --shape {self.shape}: the shapes are shaded lab (spec §2)"
+            )
 
     @property
     def bump(self) -> bool:
@@ -128,7 +147,8 @@ DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 
 # -- validation: one rule per field -----------------------------------------------------------
 def _flag(name: str) -> str:
-    return {"width": "--size", "height": "--size"}.get(name, "--" + name.replace("_", "-"))
+    special = {"width": "--size", "height": "--size", "background_environment": "--background"}
+    return special.get(name, "--" + name.replace("_", "-"))
 
 
 def _bad(name: str, value: object, expected: str) -> SceneError:
@@ -192,10 +212,13 @@ def _colour(name: str, v: object) -> Vec3:
     return c
 
 
-def _choice(options: tuple[str, ...]) -> Callable[[str, object], str]:
+def _choice(options: tuple[str, ...], files: tuple[str, ...] = ()) -> Callable[[str, object], str]:
+    """One of `options`, or (when `files` lists extensions) a file name ending in one."""
+
     def check(name: str, v: object) -> str:
-        if not isinstance(v, str) or v not in options:
-            raise _bad(name, v, "one of " + ", ".join(options))
+        if not isinstance(v, str) or not (v in options or (files and v.lower().endswith(files))):
+            also = f" or a {' / '.join(files)} file" if files else ""
+            raise _bad(name, v, "one of " + ", ".join(options) + also)
         return v
 
     return check
@@ -221,6 +244,8 @@ def _optional(check: Callable) -> Callable:
 
 
 _GE0 = "a finite number >= 0"
+
+
 RULES: dict[str, Callable[[str, object], object]] = {
     "width": _int(1, MAX_SIZE),
     "height": _int(1, MAX_SIZE),
@@ -252,6 +277,16 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "samples_from": _choice(SAMPLES_FROM),
     "silhouette": _bool,
     "shape": _choice(SHAPES),
+    "shading": _choice(SHADINGS),
+    "light_intensity": _float(0.0, 1e6, _GE0),
+    "roughness": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
+    "metallic": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
+    "environment": _choice(ENVIRONMENTS, (".hdr", ".exr")),  # a file: read when rendering
+    "environment_rotation": _float(-1e6, 1e6, "a finite angle in degrees"),
+    "environment_intensity": _float(0.0, 1e6, _GE0),
+    "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
+    "tonemap": _choice(TONEMAPS),
+    "background_environment": _bool,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 
@@ -308,8 +343,9 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     values: dict[str, Any] = material_defaults(material)  # checked by Scene itself
     given = {k: v for k, v in given.items() if v is not None}
     shape = given.get("shape", values.get("shape", "quad"))
-    if shape in CLOSED:
-        values.pop("silhouette", None)
+    if shape in CLOSED:  # (what only the quad takes: dropped unless given)
+        for k in ("silhouette", "shading", "background_environment"):
+            values.pop(k, None)
         values.update(preview_camera(shape))
     values.update(given)
     unknown = set(values) - FIELD_NAMES
@@ -345,6 +381,8 @@ def _text(v: object) -> str:
 
 def field_flags(name: str, value: object) -> list[str]:
     """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
+    if name == "background_environment":  # `--background environment` (spec §7)
+        return ["--background", "environment"] if value else []
     flag = _flag(name)
     if isinstance(value, bool):
         return [flag if value else "--no-" + flag[2:]]

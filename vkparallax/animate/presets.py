@@ -20,6 +20,8 @@ flags' scene; each later shape is seen by its own preview camera).
 | shapes  | the five shapes of spec §6 in turn (from --shape on), one segment each, the |
 |         | later ones by their preview camera (the quad by SPEC's), orbiting `turns`   |
 |         | (0.25) of a turn over the clip                                              |
+| environment | the environment `turns` (1) times about +Y (--shading pbr: spec §7; a lab |
+|         | scene is shaded pbr, where the environment lights it)                        |
 
 Rotations are about +Y, right-handed (a positive angle turns +z toward +x): the default eye
 (0, 1.2, 2.2) is at (2.2, 1.2, 0) a quarter turn later."""
@@ -118,6 +120,16 @@ def _steps(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
     return scenes, caps
 
 
+def _environment(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
+    scenes, caps = [], []
+    start = base.environment_rotation
+    for k in range(n):
+        deg = start + 360.0 * turns * k / n
+        scenes.append(base.replace(shading="pbr", environment_rotation=deg))
+        caps.append(f"environment {deg % 360:.0f}\N{DEGREE SIGN}")
+    return scenes, caps
+
+
 def method_order(first: str) -> tuple[str, ...]:
     """METHODS starting at `first` (the flags' method), then the rest in their order."""
     i = METHODS.index(first)
@@ -178,6 +190,13 @@ PRESETS: dict[str, Preset] = {
         ),
         Preset("methods", "each marching method in turn", float(len(METHODS)), None, _methods),
         Preset("shapes", "the five shapes in turn, orbiting", float(len(SHAPES)), 0.25, _shapes),
+        Preset(
+            "environment",
+            "the environment turning about +Y (pbr shading)",
+            6.0,
+            1.0,
+            _environment,
+        ),
     )
 }
 
@@ -201,7 +220,7 @@ def preset(
     if turns is not None and p.turns is None:
         raise UsageError(
             f"--turns: preset {name} sweeps no angle (it applies to modes, orbit, light, height "
-            "and shapes)"
+            "environment and shapes)"
         )
     t = p.turns if turns is None else turns
     if t is not None and not (isinstance(t, int | float) and math.isfinite(t)):

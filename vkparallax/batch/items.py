@@ -110,6 +110,8 @@ class WorkItem:
     grid: bool = False
     backend: str = "vulkan"
     depth: bool = False
+    bit_depth: int = 8  # --bit-depth 16: a 16-bit PNG (spec §7)
+    exr_type: str = "half"  # an .exr output's channels
     inputs: tuple[str, ...] = ()
     params: str = ""
     ship: bool = False

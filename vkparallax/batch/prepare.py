@@ -20,6 +20,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli packag
 from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
+from ..output import is_hdr, needs_radiance
 from ..scene import check_field
 from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
@@ -172,6 +173,17 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     args = parse(job.argv)
     given, material, inputs = scene_and_material(args, job.base)
     outputs = [output_path(outdir, job.output)]
+    if needs_radiance(Path(job.output), args.bit_depth):
+        if args.grid:
+            raise JobError(
+                f"--grid writes an 8-bit labelled image: expected no --grid with {job.output}"
+            )
+        if (
+            args.bit_depth == 16
+            and not is_hdr(Path(job.output))
+            and Path(job.output).suffix.lower() != ".png"
+        ):
+            raise JobError(f"bad value --bit-depth 16 for {job.output}: expected a .png")
     depth = depth_output(job.argv, f"job {job.name}")
     if depth is not None:
         if args.grid:
@@ -187,6 +199,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],
         "inputs": fingerprints(inputs),
     }
+    if args.bit_depth != 8 or args.exr_type != "half":  # (older jobs keep their digests)
+        record |= {"bit_depth": args.bit_depth, "exr_type": args.exr_type}
     return WorkItem(
         job=job.index,
         name=job.name,
@@ -196,6 +210,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         grid=bool(args.grid),
         backend=args.backend,
         depth=args.depth_out is not None,
+        bit_depth=args.bit_depth,
+        exr_type=args.exr_type,
         inputs=tuple(inputs),
         params=digest(record),
     )

@@ -57,6 +57,7 @@ class SweepConfig:
     targets: bool = True
     quick: bool = False
     threads: list[int] = field(default_factory=list)  # LP_NUM_THREADS values (targets)
+    shadings: list[str] = field(default_factory=lambda: ["lab"])  # --shadings lab,pbr
     race: bool = False  # the quality-matched race against the GL peer (bench/race.py)
     ceiling: bool = False  # the march's taps/s against the tap ceiling (bench/ceiling.py)
     shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
@@ -114,6 +115,7 @@ class Point:
     method: str
     samples: int | None
     step_mode: str = "fixed"
+    shading: str = "lab"
     shape: str = "quad"
 
     @property
@@ -136,6 +138,7 @@ class Point:
             base = with_shape(base, self.shape)
         changes: dict = {} if self.shape in CLOSED else dict(VIEWS[self.view])
         changes.update(width=self.width, height=self.height, mode=self.mode, method=self.method)
+        changes["shading"] = self.shading
         if self.samples is not None:
             if self.step_mode == "fixed":
                 changes["step_size"] = 1.0 / self.samples
@@ -157,6 +160,7 @@ class Point:
             self.mode,
             self.method,
             self.samples,
+            self.shading,
         )
 
     def as_dict(self) -> dict:
@@ -173,14 +177,14 @@ def expand(cfg: SweepConfig) -> list[Point]:
     points = []
     for mat, shape in itertools.product(cfg.materials, cfg.shapes):
         views = [PREVIEW_VIEW] if shape in CLOSED else cfg.views
-        for view, (w, h), mode, method in itertools.product(
-            views, cfg.sizes, cfg.modes, cfg.methods
+        for view, (w, h), mode, method, sh in itertools.product(
+            views, cfg.sizes, cfg.modes, cfg.methods, cfg.shadings
         ):
             if MODES[mode][1]:
                 for n in cfg.steps:
-                    points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, shape))
+                    points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, sh, shape))
             elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
-                points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, shape))
+                points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, sh, shape))
     return points
 
 

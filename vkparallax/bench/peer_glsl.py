@@ -69,6 +69,8 @@ def unsupported(scene: Scene) -> str:
     """'' when the peer draws `scene`, else what it lacks (the peer is POM or relief)."""
     if scene.method not in METHODS:
         return "pom or relief only"
+    if scene.shading != "lab":
+        return "lab shading only"
     if scene.shadows != "off":
         return "no --shadows"
     if scene.silhouette:

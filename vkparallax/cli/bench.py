@@ -62,6 +62,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "quad); a closed shape is measured in its preview camera (view 'preview')",
     )
     g.add_argument(
+        "--shadings",
+        metavar="lab,pbr",
+        help="shading models to measure side by side (default: --shading, else lab): what "
+        "pbr costs against lab",
+    )
+    g.add_argument(
         "--materials",
         metavar="NAME,...|all",
         help="built-in or user materials (default: --material, else the first built-in)",
@@ -245,6 +251,15 @@ def build_config(args: argparse.Namespace) -> tuple:
     for sh in shapes:
         if sh not in SHAPES:
             raise UsageError(f"bad value --shapes {sh!r}: expected some of " + ", ".join(SHAPES))
+    from ..scene import SHADINGS
+
+    if args.shadings:
+        shadings = parse_list(args.shadings, "--shadings", str)
+    else:
+        shadings = [args.shading or "lab"]
+    for sh in shadings:
+        if sh not in SHADINGS:
+            raise UsageError(f"bad value --shadings {sh!r}: expected some of lab, pbr")
     if args.views:
         views = (
             list(VIEWS) if args.views.strip() == "all" else parse_list(args.views, "--views", str)
@@ -309,6 +324,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         targets=targets_wanted(args),
         quick=args.quick,
         threads=threads,
+        shadings=shadings,
         race=args.race,
         ceiling=args.ceiling,
     )
@@ -359,6 +375,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         f"--step-mode {c.step_mode}",
         "--modes " + ",".join(str(m) for m in c.modes),
         "--methods " + ",".join(c.methods),
+        "--shadings " + ",".join(c.shadings),
         "--materials " + ",".join(c.materials),
         "--views " + ",".join(c.views),
         "--shapes " + ",".join(c.shapes),
@@ -377,7 +394,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
-    swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shape"}
+    swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shading", "shape"}
     # Every scene flag the user gave, also one equal to a default (it may override a
     # material's default).
     for k, v in given.items():

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from ..textures.material import Material
 
 NAME = "render"
-HELP = "render a scene to a PNG (Vulkan compute, or the numpy reference)"
+HELP = "render a scene to a PNG or EXR (Vulkan compute, or the numpy reference)"
 OUTPUT = (
     "Output: the image goes to --output (with -o -, to stdout as PNG and nothing else goes "
     "there); 'wrote FILE' lines go to stderr (-q: none; -v: also the device and the time)."
@@ -35,7 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         required=True,
         metavar="OUT.png|-",
         help="output image, written atomically; its extension picks the format "
-        "(.png, .jpg, .webp, ...); - writes the PNG to stdout",
+        "(.png, .jpg, .webp, ..., .exr: linear radiance before --exposure and --tonemap); - "
+        "writes the PNG to stdout",
     )
     add_render_options(p)
     add_device_arguments(p)
@@ -50,12 +51,14 @@ def run(args: argparse.Namespace) -> int:
     from ..backends import image_of, render_scenes
     from ..output import (
         Outputs,
+        check_output,
         check_stdout,
         depth_writer,
+        frame_writer,
         grid,
-        image_format,
         image_writer,
         is_stdout,
+        needs_radiance,
         write_stdout,
     )
     from ..scene import height_scale_of, resolve
@@ -66,7 +69,13 @@ def run(args: argparse.Namespace) -> int:
             check_stdout()
         else:
             out.add(args.output, "--output")
-        image_format(args.output)
+        check_output(args.output, args.bit_depth)
+        radiance = needs_radiance(args.output, args.bit_depth)
+        if radiance and args.grid:
+            raise UsageError(
+                f"--grid writes an 8-bit labelled image: expected no --grid with {args.output}"
+                + (" (.exr)" if args.bit_depth == 8 else " and --bit-depth 16")
+            )
         if args.depth_out is not None:
             if args.grid:
                 raise UsageError("--depth-out writes one render's depth: expected no --grid")
@@ -96,20 +105,24 @@ def run(args: argparse.Namespace) -> int:
                 backend=args.backend,
                 hits=args.depth_out is not None,
                 renderer=renderer,
+                radiance=radiance,
             )
         status.detail(
             f"rendered {len(scenes)} image(s) of {scene.width}x{scene.height} on {where} in "
             f"{time.perf_counter() - t1:.3f} s"
         )
-        images = [image_of(h) for h in results]
-        image = grid(dict(enumerate(images))) if args.grid else images[0]
+        if args.grid:
+            write = image_writer(grid(dict(enumerate(image_of(h) for h in results))), args.output)
+        else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits (spec §7)
+            bits, exr = args.bit_depth, args.exr_type
+            write = frame_writer(results[0], scene, args.output, bit_depth=bits, exr_type=exr)
         if not to_stdout:
-            out.write(args.output, image_writer(image, args.output))
+            out.write(args.output, write)
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
     if to_stdout:
-        write_stdout(image_writer(image, args.output))
+        write_stdout(write)
     if args.depth_out is not None:
         status.status(f"wrote {args.depth_out}")
     if not to_stdout:

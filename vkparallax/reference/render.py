@@ -12,11 +12,13 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from ..environment.background import background_rgba8, shows_environment, with_background
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures.material import Material
-from .geometry import pixel_frame
+from . import pbr
+from .geometry import PixelFrame, pixel_frame
 from .march import MarchInput, get_method
 from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
@@ -70,7 +72,10 @@ def render(
     lod_n = tex["normal"].lod(frame.duv_dx, frame.duv_dy, frame.far)
     albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
-    colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
+    if scene.shading == "pbr":
+        colour = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
+    else:
+        colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
 
     mask = frame.mask
     if scene.silhouette and scene.parallax:
@@ -85,12 +90,41 @@ def render(
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    image[mask, :3] = to_unorm8(colour)
+    if shows_environment(scene):
+        image[...] = background_rgba8(scene)
+    image[mask, :3] = (
+        pbr.to_display8(scene, colour) if scene.shading == "pbr" else (to_unorm8(colour))
+    )
+    radiance = np.zeros((h, w, 4), np.float32)
+    radiance[mask, :3] = colour
+    radiance[mask, 3] = 1.0
     uv_img = np.full((h, w, 2), np.nan, np.float32)
     uv_img[mask] = uv
     depth_img = np.full((h, w), np.nan, np.float32)
     depth_img[mask] = depth
-    return Hits(image=image, uv=uv_img, depth=depth_img, mask=mask)
+    radiance = with_background(radiance, scene)
+    return Hits(image=image, uv=uv_img, depth=depth_img, mask=mask, radiance=radiance)
+
+
+def _shade_pbr(
+    scene: Scene,
+    material: Material,
+    tex: dict[str, Sampler],
+    frame: PixelFrame,
+    albedo: np.ndarray,
+    ns: np.ndarray,
+    uv: np.ndarray,
+    filtering: str,
+) -> np.ndarray:
+    """(N, 3) linear radiance of spec §7 (reference/pbr.py), the ORM map sampled at the
+    hit with its own LOD (a 1x1 white stand-in without one)."""
+    orm_tex = material.orm_texture()
+    if orm_tex is None:
+        orm = np.ones((len(uv), 3))
+    else:
+        s = Sampler(orm_tex, filtering)
+        orm = s.trilinear(uv, s.lod(frame.duv_dx, frame.duv_dy, frame.far))[:, :3]
+    return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts)
 
 
 def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:

@@ -46,7 +46,8 @@ class ReferenceRenderer:
         np.copyto(out, image)
         return out
 
-    def render_hits(self, scene: Scene, material: Material) -> Hits:
+    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
+        """(`radiance`: the reference's Hits always carry it; the flag is the Backend's.)"""
         """The frame plus the hit's texture coordinates and depth per pixel."""
         return render(
             scene, material, method=self.method, progress=self.progress, filtering=self.filtering

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..camera import camera, homography
+from ..environment.background import with_background
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -39,7 +40,10 @@ from .abi import (
     F_BAND,
     F_HEIGHT16,
     F_MAG,
+    F_ORM16,
     F_PARALLAX,
+    F_PBR,
+    F_RADIANCE,
     F_SHARED_LOD,
     MAX_BANDS,
     N_CATS,
@@ -105,7 +109,14 @@ class _GpuMaterial:
                     f"cannot upload material {material.name}: its {k} map is {w}x{h} "
                     f"texels, more than the {lim} a side {ctx.info.name} takes"
                 )
-        self.source = levels = material.texture_levels()  # (a map assigned later: another)
+        self.source = material.texture_levels()  # (a map assigned later: another)
+        levels = dict(self.source)
+        # --shading pbr: the ORM map, mipmapped and with single levels as the other maps (a
+        # material without one binds the renderer's 1x1 white instead)
+        orm = material.orm_texture()
+        if orm is not None:
+            levels["orm"] = orm
+        self.orm16 = orm is not None and orm.format == "R16G16B16A16_UNORM"
         # single-level textures (F_MAG: level 0; with `bands`, F_BAND: every level)
         self.images = {
             k: upload_texture(ctx, t.format, t.levels).with_single_levels(copies=bands)
@@ -114,6 +125,8 @@ class _GpuMaterial:
         self.sizes = {k: t.size for k, t in levels.items()}
         self.shared_lod = len(set(self.sizes.values())) == 1
         self.height16 = levels["height"].format == "R16_UNORM"
+        self.orm = self.images.get("orm")
+        self.orm_size = (1, 1) if orm is None else orm.size
         # LOD bands (glsl/classify.comp): one per level of the largest map where the three
         # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
         self.levels = max(len(t.levels) for t in levels.values())
@@ -137,9 +150,9 @@ class _Target:
     """The pixel buffers the shader writes (host-visible: the host reads them in place) and
     the segment list for one image size; an RGBA8 image for presenters, made on first use."""
 
-    def __init__(self, ctx: Context, w: int, h: int, aux: bool) -> None:
+    def __init__(self, ctx: Context, w: int, h: int, aux: bool, radiance: bool = False) -> None:
         vk = ctx.vk
-        self.ctx, self.w, self.h, self.aux = ctx, w, h, aux
+        self.ctx, self.w, self.h, self.aux, self.radiance = ctx, w, h, aux, radiance
         usage = (
             vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
             | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
@@ -147,6 +160,8 @@ class _Target:
         )
         self.pixels = Buffer(ctx, w * h * 4, usage)
         self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
+        # F_RADIANCE: linear RGBA float per pixel (alpha 0: off the surface, filled with 0)
+        self.radiance_pixels = Buffer(ctx, w * h * 16 if radiance else 16, usage)
         # the host's segment list (header: count, split, bands, levels; glsl/classify.comp),
         # the dispatch lists classify.comp makes of it (one after the other), its category
         # and rank per segment, and one record per category (REC_STRIDE bytes each: the
@@ -214,6 +229,7 @@ class _Target:
             self._image,
             self.pixels,
             self.aux_pixels,
+            self.radiance_pixels,
             self.seg_in,
             self.lists,
             self.ranks,
@@ -257,10 +273,16 @@ class PreparedFrame:
         spec: tuple[int, int],
         background: tuple[float, float, float],
         slot: _Slot,
+        env: tuple[Image, int] | None = None,
+        host_background: bool = False,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
+        # --background environment: the host writes the pixels off the surface (prepare)
+        self.host_background = host_background
+        self.env_levels = 0 if env is None else env[1]
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        flags |= F_RADIANCE if tgt.radiance else 0
         # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
         pixels = r.pixels_per_invocation(flags)
 
@@ -274,7 +296,9 @@ class PreparedFrame:
         # the magnified segments (F_MAG), one per LOD band (F_BAND; only the views differ)
         cats = [(pipeline(flags), CAT_GENERAL), (pipeline(flags | F_MAG), CAT_MAG)]
         if mat.n_bands:
-            band = pipeline(flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0))
+            band = pipeline(
+                flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0) | (F_ORM16 if mat.orm16 else 0)
+            )
             cats += [(band, b) for b in range(mat.n_bands)]
         common = {
             PARAMS_BINDING: slot.params,
@@ -286,6 +310,10 @@ class PreparedFrame:
             "Lists": tgt.lists,
             "HeightCells": mat.field.cells,
             "MaxMip": mat.field.nodes,
+            "env_map": (r.blank_float if env is None else env[0], r.sampler),
+            "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
+            "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
+            "Radiance": tgt.radiance_pixels,
         }
         self.dispatches = []
         for pipe, cat in cats:
@@ -295,6 +323,8 @@ class PreparedFrame:
                 top = len(img.single) - 1
                 views[f"{name}_lo"] = (img.single[min(b, top)], r.sampler)
                 views[f"{name}_hi"] = (img.single[min(b + 1, top)], r.sampler)
+            if mat.orm is None:
+                views |= {"orm_lo": (r.white, r.sampler), "orm_hi": (r.white, r.sampler)}
             dset = k.allocate_set()
             k.write_set(dset, common | views | {"Band": (tgt.records, cat * REC_STRIDE, 32)})
             self.dispatches.append((pipe, cat, dset))
@@ -393,6 +423,7 @@ class _ShapeFrame:
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
         self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        self.env_levels = 0  # (lab shading only: no environment)
         # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
         self.rect = Buffer(ctx, 32, usage)
@@ -581,7 +612,7 @@ class Renderer:
             else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
         )
         self._materials: OrderedDict[int, _GpuMaterial] = OrderedDict()
-        self._targets: dict[tuple[int, int, bool, int], _Target] = {}
+        self._targets: dict[tuple, _Target] = {}  # (w, h, aux, slot[, "radiance"])
         self._frames: OrderedDict[tuple, PreparedFrame] = OrderedDict()
         self.last_timing: FrameTiming | None = None
         # On a CPU device (lavapipe) the magnified row segments get their own dispatch that
@@ -591,6 +622,42 @@ class Renderer:
         self.split_magnified = ctx.info.type == "cpu"
         self.split_bands = ctx.info.type == "cpu"
         self.pair_pixels = True  # pixels_per_invocation: 2 without a march
+        # --shading pbr: 1x1 stand-ins for lab frames and materials without an ORM map, the
+        # split-sum table (made on first use) and the environments' stacks by cache key
+        self.white = upload_texture(ctx, "R8G8B8A8_UNORM", [np.full((1, 1, 4), 255, np.uint8)])
+        self.blank_float = upload_texture(
+            ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
+        )
+        self._dfg: Image | None = None
+        self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
+
+    def dfg_image(self) -> Image:
+        """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
+        if self._dfg is None:
+            from ..environment import dfg_table
+
+            texels = np.rint(dfg_table() * 255).astype(np.uint8)  # (8-bit values: exact)
+            self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
+        return self._dfg
+
+    def _environment(self, scene: Scene) -> tuple[Image, int] | None:
+        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
+        if scene.shading != "pbr" or scene.environment == "none":
+            return None
+        from ..environment import ENV_LEVELS, environment_stack
+
+        name = scene.environment
+        hit = self._envs.get(name)
+        if hit is None:
+            stack = environment_stack(name)
+            img = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [stack.texels])
+            hit = self._envs[name] = (img, ENV_LEVELS)
+            while len(self._envs) > _MAX_MATERIALS:
+                key = next(iter(self._envs))
+                for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
+                    self._frames.pop(k).destroy(self)
+                self._envs.pop(key)[0].destroy()
+        return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
         """Pixels per render.comp invocation for a variant (measured: docs/performance.md)."""
@@ -642,10 +709,11 @@ class Renderer:
         return view
 
     @_guarded
-    def render_hits(self, scene: Scene, material: Material) -> Hits:
-        """The frame plus the hit's texture coordinates and depth per pixel."""
+    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
+        """The frame plus the hit's texture coordinates and depth per pixel; with `radiance`
+        also the linear radiance (Hits.radiance: see vkparallax.hits)."""
         t0 = time.perf_counter()
-        frame = self._run(scene, material, aux=True)
+        frame = self._run(scene, material, aux=True, radiance=radiance)
         t = frame.tgt
         image = self._pixels(frame)
         aux = t.aux_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
@@ -653,8 +721,12 @@ class Renderer:
         uv = np.where(mask[..., None], aux[..., :2], np.nan).astype(np.float32)
         depth = np.where(mask, aux[..., 2], np.nan).astype(np.float32)
         taps = np.where(mask, aux[..., 3] - 1.0, 0.0).astype(np.int32)
+        rad = None
+        if radiance:
+            rad = t.radiance_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
+            rad = with_background(rad, scene)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
-        return Hits(image=image, uv=uv, depth=depth, mask=mask, taps=taps)
+        return Hits(image=image, uv=uv, depth=depth, mask=mask, taps=taps, radiance=rad)
 
     def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
@@ -710,7 +782,13 @@ class Renderer:
 
     @_guarded
     def prepare(
-        self, scene: Scene, material: Material, *, aux: bool = False, slot: int = 0
+        self,
+        scene: Scene,
+        material: Material,
+        *,
+        aux: bool = False,
+        slot: int = 0,
+        radiance: bool = False,
     ) -> AnyFrame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
         into the slot's parameter block and the covered row segments into the segment list.
@@ -728,7 +806,12 @@ class Renderer:
         )
         if problem:  # (the material's height scale: the scene's own is checked by Scene)
             raise SceneError(problem)
-        frame = self._frame(scene, material, aux, self._slot(slot))
+        if radiance and scene.shape != "quad":
+            raise UsageError(
+                f"--shape {scene.shape} renders 8-bit RGBA only: expected a .png, .jpg or "
+                "similar output, not linear radiance (.exr, 16-bit)"
+            )
+        frame = self._frame(scene, material, aux, self._slot(slot), radiance)
         s = frame.slot
         if s.pending is not None:
             raise RuntimeError(f"Renderer: slot {slot} still has a frame in flight")
@@ -742,10 +825,12 @@ class Renderer:
                 s.block,
                 scene,
                 height_scale=hs,
-                sizes=frame.mat.sizes,
+                sizes=frame.mat.sizes | {"orm": frame.mat.orm_size},
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
+                material=material,
+                env_levels=frame.env_levels,
             )
             s.packed = key
         if isinstance(frame, _ShapeFrame):
@@ -767,9 +852,16 @@ class Renderer:
         mat = frame.mat
         split = int(self.split_magnified) | (2 if self.split_bands and mat.n_bands else 0)
         tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
-        filled = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
+        filled: tuple = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
+        if frame.host_background:
+            filled += (scene.width, scene.height, scene.environment, scene.environment_rotation)
+            filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
         frame.fill = tgt.filled != filled
         tgt.filled = filled
+        if frame.fill and frame.host_background:  # before the submit: the shader overwrites
+            from ..environment.background import background_rgba8
+
+            tgt.rgba()[...] = background_rgba8(scene)
         return frame
 
     @_guarded
@@ -824,7 +916,14 @@ class Renderer:
         else:
             frame_dispatches = frame.dispatches
         if fill:
-            self._fill(cb, tgt, frame.background)
+            bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
+            word = int(bg.astype(np.uint8).view("<u4")[0])
+            if not frame.host_background:
+                vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+            if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
+                vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+            if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
+                vk.vkCmdFillBuffer(cb, tgt.radiance_pixels.buffer, 0, tgt.radiance_pixels.size, 0)
             # the category records (counts 0)
             vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
             filled = vk.VkMemoryBarrier(
@@ -953,18 +1052,27 @@ class Renderer:
         if self.ctx.validate:
             self.ctx.check_validation()
 
-    def _run(self, scene: Scene, material: Material, *, aux: bool) -> AnyFrame:
+    def _run(
+        self, scene: Scene, material: Material, *, aux: bool, radiance: bool = False
+    ) -> AnyFrame:
         """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
         include the copy of the pixels out of the mapped readback buffer."""
-        frame = self.prepare(scene, material, aux=aux)
+        frame = self.prepare(scene, material, aux=aux, radiance=radiance)
         self._submit(frame)
         self._wait(frame)
         return frame
 
-    def _frame(self, scene: Scene, material: Material, aux: bool, slot: _Slot) -> AnyFrame:
+    def _frame(
+        self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
+    ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
-        shape = SHAPE_IDS[scene.shape]
+        env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
+        from ..environment.background import shows_environment
+
+        host_bg = shows_environment(scene)
+        key += (radiance, scene.environment if env is not None else None, host_bg)
+        shape = SHAPE_IDS[scene.shape]
         key += (shape,) if shape else ()
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
@@ -985,10 +1093,11 @@ class Renderer:
                 "another --method)"
             )
         mat = self._material(material)
-        tkey = (scene.width, scene.height, aux, slot.index)
+        tkey: tuple = (scene.width, scene.height, aux, slot.index)
+        tkey += ("radiance",) if radiance else ()
         tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
-            tgt = _Target(self.ctx, scene.width, scene.height, aux)
+            tgt = _Target(self.ctx, scene.width, scene.height, aux, radiance)
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
@@ -997,12 +1106,14 @@ class Renderer:
                 self, mat, tgt, (*spec, shape), scene.background, slot
             )
         else:
-            frame = self._frames[key] = PreparedFrame(self, mat, tgt, spec, scene.background, slot)
+            frame = self._frames[key] = PreparedFrame(
+                self, mat, tgt, spec, scene.background, slot, env, host_bg
+            )
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame
 
-    def _drop_target(self, tkey: tuple[int, int, bool, int]) -> None:
+    def _drop_target(self, tkey: tuple) -> None:
         """Free the least recently used size's target and the frames recorded for it (the
         caller has waited for the GPU: frames are synchronous or waited on before prepare)."""
         tgt = self._targets.pop(tkey)

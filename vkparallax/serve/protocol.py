@@ -64,12 +64,13 @@ KEYS = frozenset(
         "S",
         "N",
         "M",
-        "K",
+        "J",
         "G",
         "R",
         "P",
         "H",
         "F1",
+        *"LKZXCDBF",  # --shading pbr: shading, environment, exposure, roughness, metallic
     ]
 )
 """The key names a client may send: those of `view` (present/controls.py), minus Esc (a page
