@@ -37,7 +37,7 @@ def test_the_preview_camera_and_a_given_camera_winning():
     s = _scene("--shape", "cube")
     assert (s.eye, s.target, s.fov) == (preview_eye("cube"), (0.0, 0.0, 0.0), 45.0)
     np.testing.assert_allclose(np.linalg.norm(s.eye), 3 * np.sqrt(3))
-    given = _scene("--shape", "sphere", "--eye", "0,1.2,2.2")  # equal to SPEC's default
+    given = _scene("--shape", "sphere", "--eye", "0,1.2,2.2")  # equal to the spec's default
     assert given.eye == (0.0, 1.2, 2.2) and given.fov == 45.0
     assert _scene("--shape", "torus", "--fov", "30").eye == preview_eye("torus")
     assert _scene().eye == (0.0, 1.2, 2.2) and _scene().shape == "quad"

@@ -358,7 +358,7 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
 
 def with_shape(scene: Scene, shape: str) -> Scene:
     """`scene` on another shape, seen by that shape's camera: a closed shape's preview
-    camera, the quad's SPEC camera (for a scene whose camera nobody gave)."""
+    camera, the quad's spec §1 camera (for a scene whose camera nobody gave)."""
     if shape in CLOSED:
         return scene.replace(shape=shape, silhouette=False, **preview_camera(shape))
     cam = {k: DEFAULTS[k] for k in ("eye", "target", "fov")}
