@@ -18,8 +18,8 @@ flags' scene; each later shape is seen by its own preview camera).
 | steps   | fixed step 1/n for n in STEP_COUNTS, coarse to fine, one segment each       |
 | methods | each marching method in turn (METHODS, from --method on), one segment each  |
 | shapes  | the five shapes of spec §6 in turn (from --shape on), one segment each, the |
-|         | later ones by their preview camera (the quad by the spec's), orbiting `turns`   |
-|         | (0.25) of a turn over the clip                                              |
+|         | later ones by their preview camera (the quad by spec §1's), orbiting        |
+|         | `turns` (0.25) of a turn over the clip                                      |
 | environment | the environment `turns` (1) times about +Y (--shading pbr: spec §7; a lab |
 |         | scene is shaded pbr, where the environment lights it)                        |
 
