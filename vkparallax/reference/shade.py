@@ -24,8 +24,9 @@ def shade(
 ) -> np.ndarray:
     """(N, 3) unclamped colour: albedo*(ambient + diffuse*max(0, Ns.L)) + specular, the
     specular (white) only where Ns.L > 0: ks*max(0, Ns.H)^p (Blinn, H = normalize(L + E)) or
-    ks*max(0, R.E)^p (Phong, R = reflect(-L, Ns))."""
-    nl = ns @ l_ts
+    ks*max(0, R.E)^p (Phong, R = reflect(-L, Ns)). l_ts is (3,), or (N, 3) on a curved
+    shape, whose tangent frame turns from pixel to pixel."""
+    nl = ns @ l_ts if l_ts.ndim == 1 else np.einsum("ni,ni->n", ns, l_ts)
     c = albedo * (scene.ambient + scene.diffuse * np.maximum(0.0, nl))[:, None]
     if scene.specular:
         if scene.specular_model == "phong":

@@ -1,0 +1,135 @@
+"""The reference renderer on a closed shape (spec §6): each pixel's ray meets the base shape
+(shape_rays.py); with parallax it goes on to the exact hit in the displaced solid
+(shape_exact.py), without it stays on the base shape; colour and normal are looked up at the
+hit's uv and shaded as on the quad (spec §2) in the tangent frame of the hit's region.
+
+Texture footprint: the ray differentials of the pixel's neighbours (i+1, j) and (i, j+1),
+each meeting the base surface's tangent plane at the pixel's entry point, mapped to uv by the
+shape's local uv scale (one unit of u and v in world units, shapes.uv_lengths) -- a first
+order footprint of that shape's own mapping, so seams and cube edges cost nothing. A
+neighbour ray that does not meet the tangent plane in front of the eye gives the largest LOD.
+The eye direction is the ray's (the same from any point along it)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..camera import light_dir, pixel_rays
+from ..errors import UsageError
+from ..hits import Hits
+from ..scene import Scene, height_scale_of
+from ..textures.material import Material
+from .geometry import grid_dirs
+from .sampling import samplers
+from .shade import shade, shading_normal, to_unorm8
+from .shape_exact import exact_hits
+from .shape_rays import entry
+from .shapes import HALF_THICKNESS, frame, locate, repeat_length, uv_lengths
+
+GRAZING = 1e-9
+"""A neighbour ray with dir . N above -GRAZING does not meet the tangent plane."""
+
+
+def check_shape_scene(shape: str, scene: Scene, height_scale: float) -> None:
+    """UsageError (one line) for a scene the shape cannot take: a non-integer tiling, a shell
+    as thick as the shape, a silhouette request."""
+    t = scene.tiling
+    if t != int(t):
+        raise UsageError(
+            f"bad value tiling {t:g} (--tiling) on shape {shape}: expected a positive integer "
+            "(the mapping would have a seam)"
+        )
+    shell = height_scale * repeat_length(shape, t)
+    half = HALF_THICKNESS[shape]
+    if shell >= half:
+        raise UsageError(
+            f"bad value height_scale {height_scale:g} (--height-scale) on shape {shape}: "
+            f"height_scale * R = {shell:g} must be < {half:g}, the shape's half thickness"
+        )
+    if scene.silhouette:
+        raise UsageError(f"--silhouette on shape {shape}: a closed shape has no edges to clip")
+
+
+def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str = "exact") -> Hits:
+    """Hits (image, uv at the hit, depth below the base surface in units of R, mask) of
+    `scene` with `material` on the closed `shape`, with the exact hit when parallax is on."""
+    hs = height_scale_of(scene, material)
+    check_shape_scene(shape, scene, hs)
+    t = float(scene.tiling)
+    big_r = repeat_length(shape, t)
+    tex = samplers(material.texture_levels(), filtering)
+    eye, dirs_img = pixel_rays(scene)
+    h, w = scene.height, scene.width
+    dirs = dirs_img.reshape(-1, 3)
+
+    t_base = entry(shape, 0.0, eye, dirs)
+    if scene.parallax:
+        t_hit = exact_hits(shape, eye, dirs, t_base, tex["height"], t, hs * big_r, big_r)
+    else:
+        t_hit = t_base
+    mask = np.isfinite(t_hit)
+    rows = np.flatnonzero(mask)
+    d = dirs[rows]
+    p_hit = eye + t_hit[rows, None] * d
+    loc = locate(shape, p_hit, t)
+    depth = loc.depth / big_r if scene.parallax else np.zeros(len(rows))
+
+    duv_dx, duv_dy, far = _footprint(scene, shape, eye, t_base[rows], rows, d)
+    uv = loc.uv
+    lod_c = tex["color"].lod(duv_dx, duv_dy, far)
+    lod_n = tex["normal"].lod(duv_dx, duv_dy, far)
+    albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
+    ns = shading_normal(scene, tex["normal"], uv, lod_n)
+    tbn = frame(shape, p_hit, loc.region)
+    l_ts = tbn @ light_dir(scene)
+    e_ts = np.einsum("nij,nj->ni", tbn, -d)
+    colour = shade(scene, albedo, ns, l_ts, e_ts)
+
+    image = np.empty((h, w, 4), np.uint8)
+    image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
+    image[..., 3] = 255
+    image.reshape(-1, 4)[rows, :3] = to_unorm8(colour)
+    uv_img = np.full((h * w, 2), np.nan, np.float32)
+    uv_img[rows] = uv
+    depth_img = np.full(h * w, np.nan, np.float32)
+    depth_img[rows] = depth
+    return Hits(
+        image=image,
+        uv=uv_img.reshape(h, w, 2),
+        depth=depth_img.reshape(h, w),
+        mask=mask.reshape(h, w),
+    )
+
+
+def _footprint(
+    scene: Scene,
+    shape: str,
+    eye: np.ndarray,
+    t0: np.ndarray,
+    rows: np.ndarray,
+    d: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(duv_dx, duv_dy, far) per hit pixel: see the module docstring."""
+    w = scene.width
+    jj, ii = np.divmod(rows, w)
+    t = float(scene.tiling)
+    p0 = eye + t0[:, None] * d
+    loc = locate(shape, p0, t)
+    tbn = frame(shape, p0, loc.region)
+    lengths = uv_lengths(shape, p0, loc.region, t)
+    normal = tbn[:, 2]
+    out = []
+    far = np.zeros(len(rows), bool)
+    grid = grid_dirs(scene, np.arange(w + 1, dtype=np.float64), np.arange(scene.height + 1.0))
+    for di, dj in ((1, 0), (0, 1)):
+        dn = grid[jj + dj, ii + di]
+        denom = (dn * normal).sum(-1)
+        ok = denom < -GRAZING
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where(ok, ((p0 - eye) * normal).sum(-1) / np.where(ok, denom, -1.0), 0.0)
+        dp = eye + s[:, None] * dn - p0
+        du = (dp * tbn[:, 0]).sum(-1) / lengths[:, 0]
+        dv = (dp * tbn[:, 1]).sum(-1) / lengths[:, 1]
+        far |= ~ok
+        out.append(np.where(ok[:, None], np.stack([du, dv], -1), 0.0))
+    return out[0], out[1], far
