@@ -46,6 +46,8 @@ def render(
     method = scene.method if method is None else method
     march = get_method(method)
     _check_supported(scene)
+    if scene.shape != "quad":
+        return _render_shape(scene, material, method, filtering)
     tex = samplers(material.texture_levels(), filtering)
     frame = pixel_frame(scene)
     hs = height_scale_of(scene, material)
@@ -82,6 +84,18 @@ def render(
     depth_img = np.full((h, w), np.nan, np.float32)
     depth_img[frame.mask] = depth
     return Hits(image=image, uv=uv_img, depth=depth_img, mask=frame.mask)
+
+
+def _render_shape(scene: Scene, material: Material, method: str, filtering: str) -> Hits:
+    """A closed shape: the exact hit only (the marching methods are emulated on the quad)."""
+    from .shape_render import render_shape
+
+    if scene.parallax and method != "exact":
+        raise UsageError(
+            f"the reference renderer has no method {method!r} on shape {scene.shape}: "
+            "expected exact (the marching methods are emulated on the quad only)"
+        )
+    return render_shape(scene, material, scene.shape, filtering=filtering)
 
 
 def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:
