@@ -141,36 +141,54 @@ def hit_metrics(
     height_scale: float | None = None,
     tolerance: float = LAYER_TOLERANCE,
     where: np.ndarray | None = None,
+    shape: str = "quad",
 ) -> HitMetrics:
     """A method's hits against the exact hits of the same scene (see HitMetrics).
 
     height_scale: the one both renders used (default the material's).
     where: optional (H, W) bool, restrict the hit statistics to these pixels (e.g.
         `texture_lod(...) <= 0`, where marching samples level 0 like the exact hit).
-        The PSNR is always over the whole image."""
+        The PSNR is always over the whole image.
+    shape: the scene's shape. On a closed shape uv differences are taken modulo one repeat
+        (the mapping's uv jumps by whole repeats at its seams, where two renders may land on
+        either side), and wrong_layer_share, defined on the quad's height field, is NaN."""
     hs = float(material.height_scale if height_scale is None else height_scale)
     both = _both(hits, exact_hits)
     if where is not None:
         both = both & np.asarray(where, bool)
     n = int(both.sum())
-    wh = np.asarray(material.texture_levels()["height"].size, np.float64)
     if n:
-        duv = (hits.uv[both].astype(np.float64) - exact_hits.uv[both]) * wh
-        err = np.sqrt((duv**2).sum(-1))
+        err = uv_error(hits, exact_hits, material, shape=shape)[both]
         derr = np.abs(hits.depth[both].astype(np.float64) - exact_hits.depth[both])
-        layer = wrong_layer(hits, exact_hits, material, height_scale=hs, tolerance=tolerance)
-        # (wrong_layer looks at every pixel hit in both; `both` may be narrower)
+        if shape == "quad":
+            layer = wrong_layer(hits, exact_hits, material, height_scale=hs, tolerance=tolerance)
+            # (wrong_layer looks at every pixel hit in both; `both` may be narrower)
+            layer_share = float(layer[both].mean())
+        else:
+            layer_share = math.nan
         stats = (
             float(err.mean()),
             float(np.percentile(err, 95)),
             float(err.max()),
             float(derr.mean() / hs) if hs > 0 else 0.0,
-            float(layer[both].mean()),
+            layer_share,
         )
     else:
         stats = (0.0, 0.0, 0.0, 0.0, 0.0)
     psnr = image_metrics(hits.image, exact_hits.image).psnr
     return HitMetrics(*stats, psnr=psnr, pixels=n)
+
+
+def uv_error(
+    hits: Hits, exact_hits: Hits, material: Material, *, shape: str = "quad"
+) -> np.ndarray:
+    """(H, W) distance between the two final uvs in height-map texels (NaN where either
+    missed); on a closed shape modulo one repeat (see hit_metrics)."""
+    wh = np.asarray(material.texture_levels()["height"].size, np.float64)
+    duv = hits.uv.astype(np.float64) - exact_hits.uv.astype(np.float64)
+    if shape != "quad":
+        duv = duv - np.round(duv)
+    return np.sqrt(((duv * wh) ** 2).sum(-1))
 
 
 def _both(a: Hits, b: Hits) -> np.ndarray:

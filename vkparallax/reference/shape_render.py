@@ -18,43 +18,28 @@ from ..camera import light_dir, pixel_rays
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
+from ..shapes import repeat_length, shape_problem
 from ..textures.material import Material
 from .geometry import grid_dirs
 from .sampling import samplers
 from .shade import shade, shading_normal, to_unorm8
 from .shape_exact import exact_hits
 from .shape_rays import entry
-from .shapes import HALF_THICKNESS, frame, locate, repeat_length, uv_lengths
+from .shapes import frame, locate, uv_lengths
 
 GRAZING = 1e-9
 """A neighbour ray with dir . N above -GRAZING does not meet the tangent plane."""
-
-
-def check_shape_scene(shape: str, scene: Scene, height_scale: float) -> None:
-    """UsageError (one line) for a scene the shape cannot take: a non-integer tiling, a shell
-    as thick as the shape, a silhouette request."""
-    t = scene.tiling
-    if t != int(t):
-        raise UsageError(
-            f"bad value tiling {t:g} (--tiling) on shape {shape}: expected a positive integer "
-            "(the mapping would have a seam)"
-        )
-    shell = height_scale * repeat_length(shape, t)
-    half = HALF_THICKNESS[shape]
-    if shell >= half:
-        raise UsageError(
-            f"bad value height_scale {height_scale:g} (--height-scale) on shape {shape}: "
-            f"height_scale * R = {shell:g} must be < {half:g}, the shape's half thickness"
-        )
-    if scene.silhouette:
-        raise UsageError(f"--silhouette on shape {shape}: a closed shape has no edges to clip")
 
 
 def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str = "exact") -> Hits:
     """Hits (image, uv at the hit, depth below the base surface in units of R, mask) of
     `scene` with `material` on the closed `shape`, with the exact hit when parallax is on."""
     hs = height_scale_of(scene, material)
-    check_shape_scene(shape, scene, hs)
+    problem = shape_problem(
+        shape, tiling=scene.tiling, silhouette=scene.silhouette, height_scale=hs
+    )
+    if problem:
+        raise UsageError(problem)
     t = float(scene.tiling)
     big_r = repeat_length(shape, t)
     tex = samplers(material.texture_levels(), filtering)

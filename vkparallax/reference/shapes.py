@@ -6,7 +6,8 @@ base-surface point, from which the reference derives each shape's texture footpr
 
 Shapes are centred at the origin: sphere radius 1; cube [-1, 1]^3; cylinder radius 1,
 y in [-1, 1], with caps; torus in the y = 0 plane, radii 1 and 0.4. `t` is the tiling, a
-positive integer on a closed shape."""
+positive integer on a closed shape. R and the shell's limit come from vkparallax.shapes,
+shared with the GPU path so both agree on the units of height_scale."""
 
 from __future__ import annotations
 
@@ -15,26 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SHAPES = ("sphere", "cube", "cylinder", "torus")
-"""The closed shapes (the quad is the plane of spec §1, rendered by reference/render.py)."""
+from ..shapes import HALF_THICKNESS, repeat_length
 
-TUBE = 0.4
+TUBE = HALF_THICKNESS["torus"]
 """The torus' tube radius (its major radius is 1)."""
-
-HALF_THICKNESS = {"sphere": 1.0, "cube": 1.0, "cylinder": 1.0, "torus": TUBE}
-"""height_scale * R must stay below this (the inset would vanish)."""
-
-BOUNDING_RADIUS = {"sphere": 1.0, "cube": math.sqrt(3.0), "cylinder": math.sqrt(2.0), "torus": 1.4}
-
-
-def repeat_length(shape: str, t: float) -> float:
-    """R: the world length of one texture repeat along u on the shape's reference line."""
-    return {
-        "sphere": math.pi / t,
-        "cube": 2.0 / t,
-        "cylinder": 2.0 * math.pi / (3.0 * t),
-        "torus": TUBE * math.pi / t,
-    }[shape]
 
 
 @dataclass

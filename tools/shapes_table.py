@@ -1,0 +1,89 @@
+"""Every marching method of the Vulkan shader against the numpy reference's exact hit on
+every closed shape, as the markdown table of docs/shapes.md.
+
+Per shape and method: PSNR of the Vulkan image against the reference's exact image, the share
+of pixels whose uv lies within half a height-map texel of the exact hit's (over the pixels
+either render hits: a pixel only one of them hits counts as a miss), and the pixels on which
+the two outlines disagree. Preview camera, mode 3, the material's height scale.
+
+    PYTHONPATH=. python tools/shapes_table.py [--material bricks] [--size 160x120]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from vkparallax import reference
+from vkparallax.reference.metrics import image_metrics, uv_error
+from vkparallax.scene import METHODS, resolve
+from vkparallax.shapes import CLOSED
+from vkparallax.textures import load_material
+
+
+def measure(renderer: object, material: object, shape: str, method: str, size: tuple) -> dict:
+    """One cell of the table: PSNR (dB), share within half a texel (%), outline pixels."""
+    w, h = size
+    scene = resolve({"shape": shape, "width": w, "height": h, "method": method}, material)
+    exact = reference.render(scene, material, method="exact", progress=False)
+    got = renderer.render_hits(scene, material)  # type: ignore[attr-defined]
+    either = got.mask | exact.mask
+    err = uv_error(got, exact, material, shape=shape)
+    with np.errstate(invalid="ignore"):
+        close = got.mask & exact.mask & (err < 0.5)
+    return {
+        "psnr": image_metrics(got.image, exact.image).psnr,
+        "within": 100.0 * close.sum() / max(int(either.sum()), 1),
+        "outline": int((got.mask != exact.mask).sum()),
+    }
+
+
+def table(results: dict, methods: list[str]) -> str:
+    """Markdown: one row per method, per shape 'PSNR dB / % < 0.5 texel'."""
+    shapes = list(next(iter(results.values())))
+    head = "| method | " + " | ".join(shapes) + " |"
+    rule = "|---|" + "---|" * len(shapes)
+    rows = [head, rule]
+    for m in methods:
+        cells = []
+        for s in shapes:
+            r = results[m][s]
+            cells.append(f"{r['psnr']:.1f} dB / {r['within']:.1f}% ({r['outline']})")
+        rows.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--material", default="bricks")
+    ap.add_argument("--size", default="160x120")
+    ap.add_argument("--shapes", default=",".join(CLOSED))
+    ap.add_argument("--methods", default=",".join(METHODS))
+    args = ap.parse_args(argv)
+    try:
+        w, h = (int(x) for x in args.size.lower().split("x"))
+    except ValueError:
+        print(f"bad value --size {args.size!r}: expected WxH", file=sys.stderr)
+        return 2
+    from vkparallax.render import Renderer
+
+    material = load_material(args.material)
+    methods = args.methods.split(",")
+    results: dict = {m: {} for m in methods}
+    with Renderer("auto") as r:
+        for s in args.shapes.split(","):
+            for m in methods:
+                results[m][s] = measure(r, material, s, m, (w, h))
+    print(table(results, methods))
+    print(
+        f"\n{args.material}, {w}x{h}, preview camera, mode 3; each cell: PSNR of the image vs "
+        "the reference's exact hit / share of pixels hit by either render whose uv is within "
+        "0.5 height-map texel of the exact hit's (outline pixels that differ)."
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
