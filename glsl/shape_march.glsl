@@ -14,24 +14,27 @@
 //   secant  the layers, then at most `refine_steps` false-position steps (early exit).
 //   offset  one tap at the entry: the point (1 - h0) * D further along the ray (the quad's
 //           offset limiting: the depth it reaches is the tap's), a hit if within the segment.
-//   exact   steps of at most one level-0 texel (the local metric's smaller side), heights
+//   exact   steps of half a level-0 texel (the local metric's smaller side), heights
 //           bilinear at level 0 from the cells (spec §6's solid), the first crossing then
 //           bisected to float precision.
 //   cone    exact's march, but each step the larger of the texel step and the cone map's
-//           safe step s = (r - top) c / (c / D + K) (c: the cell's cone ratio in texels per
-//           unit height, K: texels per world unit the ray may cross, bounded over the step):
-//           depth is 1-Lipschitz on every shape, so r falls by at most s / D while h can
-//           rise by at most K s / c above the cell's top; no crossing is skipped that exact
-//           would see. A step that would change region (a cube edge, a cylinder rim) is the
-//           texel step.
-struct Sample { float g; vec2 uv; };
-
+//           safe step s = (r - top) c / (c rate_n / D + K rate_t) (c: the cell's cone ratio
+//           in texels per unit height; rate_n, rate_t: bounds over the step on how fast the
+//           ray's depth and its footprint along the surface change per unit of t, from the
+//           ray's angle to the local normal and the shape's curvature; K: texels per world
+//           unit along the surface): over s, r falls by at most s rate_n / D while h can rise
+//           by at most K rate_t s / c above the cell's top, so no crossing is skipped that
+//           exact would see. A step that would change region (a cube edge, a cylinder rim)
+//           is the texel step.
+// Samples lie within a segment of the base shape, so depth < 0 there is rounding: it is
+// clamped to 0 (a height of 1 is then the base surface itself, as in mode 2).
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
+const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
 
 float g_at(vec3 p, float lod, out vec2 uv) {
     int region = shape_region(p);
     uv = shape_uv(p, region);
-    return height_at(uv, lod) - (1.0 - shape_depth(p) / D_WORLD);
+    return height_at(uv, lod) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
 }
 
 // The level-0 bilinear height at uv from the cells (march_cells.glsl), with the cell's top
@@ -50,7 +53,7 @@ float height_exact(vec2 uv, out float top, out float ratio) {
 float g_exact(vec3 p, out float top, out float ratio, out int region) {
     region = shape_region(p);
     vec2 uv = shape_uv(p, region);
-    return height_exact(uv, top, ratio) - (1.0 - shape_depth(p) / D_WORLD);
+    return height_exact(uv, top, ratio) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
 }
 
 // Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
@@ -74,14 +77,19 @@ bool shell_layers(vec3 ro, vec3 rd, float ta, float tb, int n, float lod,
     return false;
 }
 
-// The smallest world length of one level-0 texel around p (along T or B).
+// exact's step: FINE_STEP of the smallest world length of one level-0 texel around p
+// (along T or B): a crossing of the bilinear field is bracketed unless the ray enters and
+// leaves the solid within half a texel.
+const float FINE_STEP = 0.5;
+
 float texel_step(vec3 p, int region) {
     vec2 w = shape_metric(p, region) / P.height_size;
-    return max(min(w.x, w.y), 1e-5 * repeat_length());
+    return max(FINE_STEP * min(w.x, w.y), 1e-5 * repeat_length());
 }
 
-// exact and cone: the first crossing in [ta, tb], or -1.
-float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
+// exact and cone: the first crossing in [ta, tb]; else tb on a segment that ends on the
+// inset (where g >= 0 up to rounding), else -1.
+float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, bool cone) {
     float top, ratio;
     int region;
     float t = ta;
@@ -94,20 +102,32 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
         vec3 p = ro + t * rd;
         float s = texel_step(p, region);
         if (cone && ratio > 0.0) {
-            // K: the texel density bound over the step; on the sphere and the cylinder side
-            // the metric along T is the horizontal radius, kept above half its value here
-            // by capping the step at half of it.
+            // Over a step of length s <= CONE_CAP the normal turns by at most kappa * s
+            // (kappa: the largest curvature of the region's depth levels in the shell), so
+            // depth changes at most at rate_n = |rd.N| + kappa * CONE_CAP and the ray's
+            // footprint at rate_t = |rd x N| + kappa * CONE_CAP; K bounds texels per world
+            // unit along the surface over the step (on the sphere and the cylinder side the
+            // metric along T is the horizontal radius, kept above half its value by capping
+            // the step at half of it).
             float rho = length(p.xz);
-            float m = 1.0, cap = 1e30;
+            float m = 1.0, cap = CONE_CAP, kappa = 0.0;
             if (SHAPE == SHAPE_SPHERE || (SHAPE == SHAPE_CYLINDER && region == 0)) {
-                m = 0.5 * rho; cap = 0.5 * rho;
+                m = 0.5 * rho; cap = min(cap, 0.5 * rho);
                 if (SHAPE == SHAPE_SPHERE) m = min(m, 1.0 - D_WORLD);
+                kappa = 1.0 / (1.0 - D_WORLD);
             } else if (SHAPE == SHAPE_TORUS) {
                 m = min(0.6 / 1.4, (TORUS_TUBE - D_WORLD) / TORUS_TUBE);
+                kappa = 1.0 / (TORUS_TUBE - D_WORLD);
             }
+            vec3 Tn, Bn, Nn;
+            shape_frame(p, region, Tn, Bn, Nn);
+            float cn = abs(dot(rd, Nn));
+            float rate_n = min(1.0, cn + kappa * cap);
+            float rate_t = min(1.0, sqrt(max(1.0 - cn * cn, 0.0)) + kappa * cap);
             float K = kmax / max(m, 1e-6);
             float r = 1.0 - shape_depth(p) / D_WORLD;
-            float sc = min(max(r - top, 0.0) * ratio / (ratio / D_WORLD + K), cap);
+            float sc = max(r - top, 0.0) * ratio / (ratio * rate_n / D_WORLD + K * rate_t);
+            sc = min(sc, cap);
             if (sc > s) {
                 int r2 = shape_region(ro + min(t + sc, tb) * rd);
                 if (r2 == region) s = sc;
@@ -117,9 +137,9 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
         t = min(t + s, tb);
         g = g_exact(ro + t * rd, top, ratio, region);
         if (g >= 0.0) break;
-        if (t >= tb) return -1.0;
+        if (t >= tb) return floor_hit ? tb : -1.0;
     }
-    if (g < 0.0) return -1.0;
+    if (g < 0.0) return floor_hit ? tb : -1.0;
     // bisection of [t_prev, t] to float precision
     float lo = t_prev, hi = t;
     for (int i = 0; i < 24; ++i) {
@@ -134,7 +154,9 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool cone) {
 
 // The method's hit in the segment, or -1.
 float shell_march(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, float lod) {
-    if (METHOD == M_EXACT || METHOD == M_CONE) return shell_fine(ro, rd, ta, tb, METHOD == M_CONE);
+    if (METHOD == M_EXACT || METHOD == M_CONE) {
+        return shell_fine(ro, rd, ta, tb, floor_hit, METHOD == M_CONE);
+    }
     vec2 uv;
     if (METHOD == M_OFFSET) {
         float h0 = height_at(shape_uv(ro + ta * rd, shape_region(ro + ta * rd)), lod);
@@ -144,7 +166,10 @@ float shell_march(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, f
     }
     float lo, hi, g_lo, g_hi;
     bool first;
-    if (!shell_layers(ro, rd, ta, tb, n, lod, lo, hi, g_lo, g_hi, first)) return -1.0;
+    // no layer inside: the floor (the quad's f = 1), where g >= 0 but for rounding
+    if (!shell_layers(ro, rd, ta, tb, n, lod, lo, hi, g_lo, g_hi, first)) {
+        return floor_hit ? tb : -1.0;
+    }
     if (first) return ta;
     if (METHOD == M_STEEP) return hi;
     if (METHOD == M_RELIEF) {
