@@ -16,25 +16,30 @@ import pytest
 
 from vkparallax import reference
 from vkparallax.reference import image_metrics
-from vkparallax.reference.metrics import uv_error, write_diff_image
+from vkparallax.reference.metrics import shape_errors, write_diff_image
+from vkparallax.reference.synthetic import mip_level
 from vkparallax.scene import METHODS, resolve
 from vkparallax.shapes import CLOSED
 
 FAILURES = Path(__file__).parent / "_failures"
-SIZE = (160, 120)
+SIZE = (320, 240)
+"""With bricks at mip level 2 (128x128) a 320x240 preview samples level 0 over most of each
+shape, so the figures are the methods' own errors, not mip smoothing's."""
 
-# Measured on lavapipe (Mesa 22.3), bricks, 160x120, preview camera, mode 3 (the table of
-# docs/shapes.md): PSNR dB and % of pixels within 0.5 texel, per method and shape. The limits
-# are those figures less 1.5 dB and 5 points.
+# Measured on lavapipe (Mesa 22.3), bricks at mip level 2, 320x240, preview camera, mode 3
+# (the table of docs/shapes.md, tools/shapes_table.py): PSNR dB and % of the pixels within 0.5
+# texel, per method and shape. The limits are those figures less 1.5 dB and 5 points. The
+# torus' approximate methods were measured while the shader still dropped its outer outline
+# (2091 pixels): exact and cone are held to EXACT_MIN_PSNR there as everywhere.
 MEASURED = {
     #           sphere         cube           cylinder       torus
-    "pom": ((26.3, 57.9), (30.0, 21.2), (28.4, 34.7), (26.8, 14.8)),
-    "offset": ((25.5, 42.9), (32.0, 20.4), (27.5, 30.3), (26.9, 14.4)),
-    "steep": ((25.6, 8.2), (29.8, 4.9), (28.0, 8.4), (26.6, 4.2)),
-    "relief": ((26.5, 61.1), (30.1, 21.1), (28.4, 35.5), (26.8, 15.0)),
-    "secant": ((26.5, 62.7), (30.1, 21.4), (28.4, 35.4), (26.8, 15.0)),
-    "cone": ((42.9, 99.5), (49.2, 99.7), (46.4, 99.7), (40.0, 99.0)),
-    "exact": ((42.8, 99.5), (48.8, 99.6), (46.5, 99.7), (40.0, 99.0)),
+    "pom": ((30.7, 92.3), (31.7, 67.9), (31.5, 79.1), (26.9, 58.4)),
+    "offset": ((24.3, 57.8), (28.4, 49.2), (26.7, 54.9), (25.4, 42.4)),
+    "steep": ((27.4, 54.6), (31.2, 57.6), (29.6, 63.5), (26.5, 43.3)),
+    "relief": ((31.7, 94.8), (31.8, 68.6), (31.8, 80.9), (26.9, 59.2)),
+    "secant": ((31.6, 94.8), (31.7, 68.5), (31.5, 80.4), (26.9, 59.4)),
+    "cone": ((43.4, 99.8), (45.1, 99.7), (42.8, 99.6), (40.0, 99.0)),
+    "exact": ((43.4, 99.8), (45.1, 99.7), (42.7, 99.6), (40.0, 99.0)),
 }
 EXACT_MIN_PSNR = 40.0
 """exact and cone reach the exact hit: at least this PSNR on every shape (the quad's bar)."""
@@ -49,13 +54,18 @@ def limits(method: str, shape: str) -> tuple[float, float]:
 
 
 @pytest.fixture(scope="module")
-def exact(materials):
+def bricks(materials):
+    return mip_level(materials["bricks"], 2)
+
+
+@pytest.fixture(scope="module")
+def exact(bricks):
     cache: dict = {}
 
     def get(shape: str, mode: int = 3):
         key = (shape, mode)
         if key not in cache:
-            m = materials["bricks"]
+            m = bricks
             scene = resolve({"shape": shape, "width": SIZE[0], "height": SIZE[1], "mode": mode}, m)
             cache[key] = scene, reference.render(scene, m, method="exact", progress=False)
         return cache[key]
@@ -70,9 +80,9 @@ def _dump(name: str, got: np.ndarray, want: np.ndarray) -> Path:
 
 @pytest.mark.parametrize("shape", CLOSED)
 @pytest.mark.parametrize("mode", [0, 2])
-def test_without_parallax_the_base_shape(renderer, materials, exact, shape, mode):
+def test_without_parallax_the_base_shape(renderer, bricks, exact, shape, mode):
     scene, want = exact(shape, mode)
-    got = renderer.render_hits(scene, materials["bricks"])
+    got = renderer.render_hits(scene, bricks)
     m = image_metrics(got.image, want.image)
     outline = int((got.mask != want.mask).sum())
     ok = m.psnr >= 50.0 and outline <= 2
@@ -83,20 +93,15 @@ def test_without_parallax_the_base_shape(renderer, materials, exact, shape, mode
 
 @pytest.mark.parametrize("shape", CLOSED)
 @pytest.mark.parametrize("method", METHODS)
-def test_method_against_the_exact_hit(renderer, materials, exact, shape, method):
+def test_method_against_the_exact_hit(renderer, bricks, exact, shape, method):
     scene, want = exact(shape)
-    mat = materials["bricks"]
-    got = renderer.render_hits(scene.replace(method=method), mat)
-    psnr = image_metrics(got.image, want.image).psnr
-    err = uv_error(got, want, mat, shape=shape)
-    with np.errstate(invalid="ignore"):
-        close = got.mask & want.mask & (err < 0.5)
-    within = 100.0 * close.sum() / max(int((got.mask | want.mask).sum()), 1)
+    got = renderer.render_hits(scene.replace(method=method), bricks)
+    e = shape_errors(got, want, bricks, shape)
     min_psnr, min_within = limits(method, shape)
-    ok = psnr >= min_psnr and within >= min_within
+    ok = e.psnr >= min_psnr and 100 * e.within >= min_within
     if not ok:
         _dump(f"shape-{shape}-{method}", got.image, want.image)
     assert ok, (
-        f"{method} on {shape}: {psnr:.1f} dB (limit {min_psnr:.1f}), {within:.1f}% within "
-        f"0.5 texel (limit {min_within:.1f}%)"
+        f"{method} on {shape}: {e.psnr:.1f} dB (limit {min_psnr:.1f}), {100 * e.within:.1f}% "
+        f"within 0.5 texel (limit {min_within:.1f}%)"
     )

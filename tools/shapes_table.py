@@ -6,7 +6,7 @@ of pixels whose uv lies within half a height-map texel of the exact hit's (over 
 either render hits: a pixel only one of them hits counts as a miss), and the pixels on which
 the two outlines disagree. Preview camera, mode 3, the material's height scale.
 
-    PYTHONPATH=. python tools/shapes_table.py [--material bricks] [--size 160x120]
+    PYTHONPATH=. python tools/shapes_table.py [--material bricks] [--level 2] [--size 320x240]
 """
 
 from __future__ import annotations
@@ -14,30 +14,24 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
 from vkparallax import reference
-from vkparallax.reference.metrics import image_metrics, uv_error
+from vkparallax.reference.metrics import shape_errors
+from vkparallax.reference.synthetic import mip_level
 from vkparallax.scene import METHODS, resolve
 from vkparallax.shapes import CLOSED
 from vkparallax.textures import load_material
 
 
-def measure(renderer: object, material: object, shape: str, method: str, size: tuple) -> dict:
-    """One cell of the table: PSNR (dB), share within half a texel (%), outline pixels."""
+def measure(renderer: object, material: object, shape: str, methods: list, size: tuple) -> dict:
+    """Per method, the ShapeErrors of the Vulkan render against the reference's exact hit."""
     w, h = size
-    scene = resolve({"shape": shape, "width": w, "height": h, "method": method}, material)
+    scene = resolve({"shape": shape, "width": w, "height": h}, material)
     exact = reference.render(scene, material, method="exact", progress=False)
-    got = renderer.render_hits(scene, material)  # type: ignore[attr-defined]
-    either = got.mask | exact.mask
-    err = uv_error(got, exact, material, shape=shape)
-    with np.errstate(invalid="ignore"):
-        close = got.mask & exact.mask & (err < 0.5)
-    return {
-        "psnr": image_metrics(got.image, exact.image).psnr,
-        "within": 100.0 * close.sum() / max(int(either.sum()), 1),
-        "outline": int((got.mask != exact.mask).sum()),
-    }
+    out = {}
+    for m in methods:
+        got = renderer.render_hits(scene.replace(method=m), material)  # type: ignore[attr-defined]
+        out[m] = shape_errors(got, exact, material, shape)
+    return out
 
 
 def table(results: dict, methods: list[str]) -> str:
@@ -50,7 +44,7 @@ def table(results: dict, methods: list[str]) -> str:
         cells = []
         for s in shapes:
             r = results[m][s]
-            cells.append(f"{r['psnr']:.1f} dB / {r['within']:.1f}% ({r['outline']})")
+            cells.append(f"{r.psnr:.1f} dB / {100 * r.within:.1f}% ({r.outline})")
         rows.append(f"| {m} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -58,7 +52,14 @@ def table(results: dict, methods: list[str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--material", default="bricks")
-    ap.add_argument("--size", default="160x120")
+    ap.add_argument("--size", default="320x240")
+    ap.add_argument(
+        "--level",
+        type=int,
+        default=2,
+        help="use the material's mip LEVEL as its texture (default 2: bricks at 128x128, which "
+        "a 320x240 preview samples at level 0 over most of each shape)",
+    )
     ap.add_argument("--shapes", default=",".join(CLOSED))
     ap.add_argument("--methods", default=",".join(METHODS))
     args = ap.parse_args(argv)
@@ -69,16 +70,17 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from vkparallax.render import Renderer
 
-    material = load_material(args.material)
+    material = mip_level(load_material(args.material), args.level)
     methods = args.methods.split(",")
     results: dict = {m: {} for m in methods}
     with Renderer("auto") as r:
         for s in args.shapes.split(","):
-            for m in methods:
-                results[m][s] = measure(r, material, s, m, (w, h))
+            for m, errors in measure(r, material, s, methods, (w, h)).items():
+                results[m][s] = errors
     print(table(results, methods))
     print(
-        f"\n{args.material}, {w}x{h}, preview camera, mode 3; each cell: PSNR of the image vs "
+        f"\n{material.name} ({args.material} at mip level {args.level}), {w}x{h}, preview "
+        "camera, mode 3; each cell: PSNR of the image vs "
         "the reference's exact hit / share of pixels hit by either render whose uv is within "
         "0.5 height-map texel of the exact hit's (outline pixels that differ)."
     )

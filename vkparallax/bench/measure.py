@@ -386,6 +386,7 @@ class Bench:
         qs = quality_scene(scene, self.cfg.quality_max_pixels)
         hits = self.renderer.render_hits(qs, mat)  # type: ignore[attr-defined]
         exact = self.exact_hits(qs, mat)
-        m = reference.hit_metrics(hits, exact, mat, height_scale=height_scale_of(qs, mat)).as_dict()
+        hs = height_scale_of(qs, mat)
+        m = reference.hit_metrics(hits, exact, mat, height_scale=hs, shape=qs.shape).as_dict()
         m["quality_size"] = f"{qs.width}x{qs.height}"
         return m, float(np.mean(hits.mask))

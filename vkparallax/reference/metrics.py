@@ -191,6 +191,37 @@ def uv_error(
     return np.sqrt(((duv * wh) ** 2).sum(-1))
 
 
+@dataclass
+class ShapeErrors:
+    """A render of a closed shape against the exact hit of the same scene.
+
+    psnr: of the whole image (dB). within: share of the pixels hit by either render whose uv
+    is within `tolerance` height-map texels of the exact hit's (a pixel only one of them hits
+    counts as outside). outline: pixels hit by exactly one of them."""
+
+    psnr: float
+    within: float
+    outline: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def shape_errors(
+    hits: Hits, exact_hits: Hits, material: Material, shape: str, *, tolerance: float = 0.5
+) -> ShapeErrors:
+    """How far `hits` is from the exact hits on a closed shape (see ShapeErrors)."""
+    err = uv_error(hits, exact_hits, material, shape=shape)
+    with np.errstate(invalid="ignore"):
+        close = hits.mask & exact_hits.mask & (err < tolerance)
+    either = int((hits.mask | exact_hits.mask).sum())
+    return ShapeErrors(
+        psnr=image_metrics(hits.image, exact_hits.image).psnr,
+        within=float(close.sum()) / either if either else 1.0,
+        outline=int((hits.mask != exact_hits.mask).sum()),
+    )
+
+
 def _both(a: Hits, b: Hits) -> np.ndarray:
     if a.mask.shape != b.mask.shape:
         raise UsageError(f"hits differ in size: {a.mask.shape} vs {b.mask.shape}")

@@ -43,3 +43,22 @@ def block_heights(size: int = 64, lo: float = 0.25, hi: float = 0.75) -> np.ndar
     c = (np.arange(size) + 0.5) / size
     inside = (c >= lo) & (c <= hi)
     return (inside[:, None] & inside[None, :]).astype(np.float32)
+
+
+def mip_level(material: Material, level: int) -> Material:
+    """`material` at a coarser resolution: its uploaded mip `level` as a new level 0 (colour,
+    normal, height, same height scale and 16-bit height precision). For measurements that
+    want marching methods free of mip smoothing on a small image (a smaller map at the same
+    size on screen samples level 0)."""
+    tex = material.texture_levels()
+    color = tex["color"].levels[level]
+    n = tex["normal"].as_float(level)[..., :3] * 2.0 - 1.0
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return Material(
+        name=f"{material.name}@{level}",
+        color=np.ascontiguousarray(color, np.uint8),
+        normal=np.ascontiguousarray(n, np.float32),
+        height=np.ascontiguousarray(tex["height"].as_float(level)[..., 0], np.float32),
+        height_scale=material.height_scale,
+        height_bits=16,
+    )
