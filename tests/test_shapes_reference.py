@@ -186,3 +186,24 @@ def test_reference_refuses_what_it_cannot_do(materials):
     deep = make_material(np.zeros((8, 8)), height_scale=0.5)  # 0.5 * pi > the radius 1
     with pytest.raises(UsageError, match="height_scale"):
         reference.render(scene, deep, method="exact")
+
+
+def test_uv_errors_wrap_at_seams_on_a_shape():
+    from vkparallax.hits import Hits
+    from vkparallax.reference.metrics import hit_metrics, shape_errors
+
+    mat = make_material(np.zeros((8, 8)))
+    mask = np.ones((1, 2), bool)
+    img = np.zeros((1, 2, 4), np.uint8)
+    depth = np.zeros((1, 2), np.float32)
+    a = Hits(img, np.array([[[0.01, 0.5], [0.3, 0.5]]], np.float32), depth, mask)
+    b = Hits(img, np.array([[[1.99, 0.5], [0.3, 0.5]]], np.float32), depth, mask)
+    quad = hit_metrics(a, b, mat)
+    sphere = hit_metrics(a, b, mat, shape="sphere")
+    assert quad.uv_err_max == pytest.approx(1.98 * 8, rel=1e-5)
+    assert sphere.uv_err_max == pytest.approx(0.02 * 8, rel=1e-4)
+    assert math.isnan(sphere.wrong_layer_share)
+    e = shape_errors(a, b, mat, "sphere")
+    assert e.within == 1.0 and e.outline == 0
+    e = shape_errors(a, b, mat, "sphere", tolerance=0.1)
+    assert e.within == 0.5
