@@ -16,7 +16,7 @@ import pytest
 
 from vkparallax import reference
 from vkparallax.reference import image_metrics
-from vkparallax.reference.metrics import shape_errors, write_diff_image
+from vkparallax.reference.metrics import shape_errors, uv_error, write_diff_image
 from vkparallax.reference.synthetic import mip_level
 from vkparallax.scene import METHODS, resolve
 from vkparallax.shapes import CLOSED
@@ -43,6 +43,9 @@ MEASURED = {
 }
 EXACT_MIN_PSNR = 40.0
 """exact and cone reach the exact hit: at least this PSNR on every shape (the quad's bar)."""
+EXACT_DEPTH_P99 = 0.01
+"""exact and cone: 99% of the pixels whose uv agrees within 0.5 texel have a depth within this
+fraction of height_scale of the reference's (measured: at most 0.0024, on the sphere)."""
 
 
 def limits(method: str, shape: str) -> tuple[float, float]:
@@ -99,6 +102,13 @@ def test_method_against_the_exact_hit(renderer, bricks, exact, shape, method):
     e = shape_errors(got, want, bricks, shape)
     min_psnr, min_within = limits(method, shape)
     ok = e.psnr >= min_psnr and 100 * e.within >= min_within
+    if method in ("exact", "cone"):
+        err = uv_error(got, want, bricks, shape=shape)
+        with np.errstate(invalid="ignore"):
+            agree = got.mask & want.mask & (err < 0.5)
+        dd = np.abs(got.depth - want.depth)[agree] / bricks.height_scale
+        p99 = float(np.percentile(dd, 99))
+        assert p99 < EXACT_DEPTH_P99, f"{method} on {shape}: depth p99 {p99:.4f} of height_scale"
     if not ok:
         _dump(f"shape-{shape}-{method}", got.image, want.image)
     assert ok, (
