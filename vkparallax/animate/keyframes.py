@@ -41,8 +41,8 @@ from .timeline import Timeline, check_template, frame_count
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: JSON keyframe files only
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
 
 INTERPOLATIONS = ("linear", "smoothstep")
 SPHERE_FIELDS = ("eye", "light")
@@ -169,8 +169,6 @@ def load(path: Path) -> Keyframes:
     try:
         if suffix == ".json":
             data = json.loads(text)
-        elif tomllib is None:
-            raise InputError(f"cannot read keyframes {path}: TOML needs Python 3.11+ (use JSON)")
         else:
             data = tomllib.loads(text.decode("utf-8"))
     except (ValueError, UnicodeDecodeError) as e:
@@ -185,12 +183,12 @@ def _suggest(key: str, options: tuple[str, ...]) -> str:
 
 
 def _interpolation(value: object, where: str) -> str:
-    if value not in INTERPOLATIONS:
+    if not isinstance(value, str) or value not in INTERPOLATIONS:
         raise UsageError(
             f"{where}: bad value interpolation {value!r}: expected one of "
             + ", ".join(INTERPOLATIONS)
         )
-    return value  # type: ignore[return-value]
+    return value
 
 
 def parse(data: object, source: str = "keyframes") -> Keyframes:

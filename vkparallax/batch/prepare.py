@@ -10,49 +10,20 @@ import argparse
 import hashlib
 import json
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+    import tomli as tomllib
+
 from .. import __version__
-from ..errors import UsageError
+from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..scene import check_field
+from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
-from .spec import Job, output_name
-
-MATERIAL_ARGS = ("material", "color", "normal", "height", "normal_convention", "invert_height")
-
-
-@dataclass
-class WorkItem:
-    """One job as sent to a worker (picklable). `outputs` are absolute: the image, then the
-    depth file if any. `files` is filled per dispatch with the bytes (or Ray object refs) of
-    shipped inputs the worker does not hold yet."""
-
-    job: int
-    name: str
-    outputs: tuple[str, ...]
-    given: dict
-    material: dict
-    grid: bool = False
-    backend: str = "vulkan"
-    depth: bool = False
-    inputs: tuple[str, ...] = ()
-    params: str = ""
-    ship: bool = False
-    attempt: int = 1
-    files: dict = field(default_factory=dict)
-
-    @property
-    def label(self) -> str:
-        return self.name
-
-    def remove_temps(self) -> None:
-        """Remove what a killed worker left of this job: its outputs' temp files."""
-        from .executor import remove_temps
-
-        for p in self.outputs:
-            remove_temps(p)
+from .spec import Job, depth_output
 
 
 def absolute(p: Path | str, base: Path) -> str:
@@ -87,8 +58,6 @@ def _manifest_files(manifest: Path) -> list[Path]:
         if manifest.suffix.lower() == ".json":
             data = json.loads(text)
         else:
-            import tomllib
-
             data = tomllib.loads(text)
     except Exception:
         return []
@@ -98,13 +67,14 @@ def _manifest_files(manifest: Path) -> list[Path]:
     return [manifest.parent / n for n in names if isinstance(n, str) and n]
 
 
-def input_files(material: dict) -> list[str]:
+def input_files(material: MaterialSpec) -> list[str]:
     """Every file loading this material reads: the --color/--normal/--height files, a
     manifest and the files it names, or a material folder's files."""
     from ..textures.sets import MANIFEST_NAMES
 
-    files: list[Path] = [Path(material[k]) for k in ("color", "normal", "height") if material[k]]
-    m = material.get("material")
+    texture_files = (material.color, material.normal, material.height)
+    files: list[Path] = [Path(f) for f in texture_files if f]
+    m = material.material
     if m and os.path.isabs(m):
         p = Path(m)
         if p.is_dir():
@@ -137,7 +107,9 @@ def plain(v: object) -> object:
     return v
 
 
-def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict, list[str]]:
+def scene_and_material(
+    args: argparse.Namespace, base: Path
+) -> tuple[dict[str, object], MaterialSpec, list[str]]:
     """A job's parsed flags -> (the scene fields it gave, each checked by the Scene's rule;
     its material arguments, paths made absolute; the input files loading it reads). Shared
     by render and animate jobs."""
@@ -148,10 +120,39 @@ def scene_and_material(args: argparse.Namespace, base: Path) -> tuple[dict, dict
             setattr(args, k, absolute(getattr(args, k), base))
     given = given_scene(args)
     for name, value in given.items():
-        check_field(name, value)  # the Scene's own rule: a bad value fails here, early
-    material = {k: plain(getattr(args, k)) for k in MATERIAL_ARGS}
-    material["height_scale"] = args.height_scale  # shapes normals derived from --height
+        try:
+            check_field(name, value)  # the Scene's own rule: a bad value fails here, early
+        except UsageError as e:
+            raise JobError(one_line(e)) from None  # this job fails alone (fov = 0)
+    material = MaterialSpec(
+        material=plain(args.material),
+        color=plain(args.color),
+        normal=plain(args.normal),
+        height=plain(args.height),
+        normal_convention=args.normal_convention,
+        invert_height=bool(args.invert_height),
+        height_scale=args.height_scale,  # shapes normals derived from --height
+    )
     return given, material, input_files(material)
+
+
+def output_path(outdir: Path, name: str) -> str:
+    """The absolute path of output `name` (clean, inside -o: spec.output_name), JobError if
+    a link already in the -o folder would take it out of the folder: batch follows no link
+    out of it."""
+    root = outdir.resolve()
+    path = (outdir / name).resolve()
+    if path == root or root in path.parents:
+        return str(path)
+    here = outdir
+    for part in Path(name).parts:
+        here = here / part
+        if here.is_symlink():
+            break
+    raise JobError(
+        f"bad output {name}: {here} is a link out of the -o folder (to {path}); batch "
+        "follows no link out of it"
+    )
 
 
 def digest(record: dict) -> str:
@@ -170,20 +171,17 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         raise JobError(job.error)
     args = parse(job.argv)
     given, material, inputs = scene_and_material(args, job.base)
-    outputs = [str((outdir / job.output).resolve())]
-    if args.depth_out is not None:
+    outputs = [output_path(outdir, job.output)]
+    depth = depth_output(job.argv, f"job {job.name}")
+    if depth is not None:
         if args.grid:
             raise JobError("--depth-out writes one render's depth: expected no --grid")
-        try:
-            depth = output_name(str(args.depth_out), f"job {job.name}", image=False)
-        except UsageError as e:
-            raise JobError(str(e).replace("bad output", "bad value --depth-out")) from None
         if Path(depth).suffix.lower() not in (".png", ".npy"):
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
-        outputs.append(str((outdir / depth).resolve()))
+        outputs.append(output_path(outdir, depth))
     record = {
         "given": {k: plain(v) for k, v in sorted(given.items())},
-        "material": material,
+        "material": material.record(),
         "grid": args.grid,
         "backend": args.backend,
         "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],

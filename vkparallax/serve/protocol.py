@@ -27,7 +27,9 @@ from __future__ import annotations
 import json
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 from ..errors import SceneError
 from ..present.controls import MATERIAL_KEYS
@@ -96,7 +98,7 @@ def _bool(v: object) -> bool:
     return v
 
 
-def _number(limit: float) -> object:
+def _number(limit: float) -> Callable[[object], float]:
     def check(v: object) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise ProtocolError("expected a finite number")
@@ -148,7 +150,7 @@ def _scene_fields(v: object) -> dict:
 
 
 _REQUIRED, _OPTIONAL = True, False
-SCHEMA: dict[str, dict[str, tuple[object, bool]]] = {
+SCHEMA: dict[str, dict[str, tuple[Callable[[object], object], bool]]] = {
     "key": {"key": (_key, _REQUIRED), "shift": (_bool, _OPTIONAL), "repeat": (_bool, _OPTIONAL)},
     "button": {
         "button": (_button, _REQUIRED),
@@ -168,7 +170,7 @@ SCHEMA: dict[str, dict[str, tuple[object, bool]]] = {
 """type -> field -> (check, required)."""
 
 
-def _no_constants(name: str) -> object:
+def _no_constants(name: str) -> NoReturn:
     raise ProtocolError(f"{name} is not a number this server accepts")
 
 
@@ -214,7 +216,7 @@ def parse(text: str | bytes) -> Message:
                 raise ProtocolError(f"a {kind} message needs {name!r}")
             continue
         try:
-            fields[name] = check(data[name])  # type: ignore[operator]
+            fields[name] = check(data[name])
         except ProtocolError as e:
             raise ProtocolError(f"bad {name} in a {kind} message: {e}") from None
     return Message(kind, seq, fields)
