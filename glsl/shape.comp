@@ -87,12 +87,17 @@ struct Setup {
     vec2 dx, dy;
 };
 
-Setup setup_pixel(ivec2 pix) {
+Setup setup_pixel(ivec2 pix, bool exit) {
     Setup s;
     vec2 xy = vec2(pix) + 0.5;
     s.ro = P.eye;
     s.rd = pixel_dir(xy);
-    s.hit = shape_interval(s.ro, s.rd, 0.0, 0.0, s.t0, s.t1);
+    s.t1 = 0.0;
+    if (exit) {
+        s.hit = shape_interval(s.ro, s.rd, 0.0, 0.0, s.t0, s.t1);
+    } else {  // (classification needs only the entry: the torus traces one surface less)
+        s.hit = shape_enter(s.ro, s.rd, 0.0, 0.0, 1e30, s.t0);
+    }
     s.ok = false;
     s.dx = vec2(0.0); s.dy = vec2(0.0);
     if (s.hit) {
@@ -115,7 +120,7 @@ void classify() {
     barrier();
     ivec2 tile = ivec2(gl_WorkGroupID.xy) * 8 + rect_origin.xy;
     ivec2 pix = tile + ivec2(gl_LocalInvocationID.xy);
-    Setup s = setup_pixel(pix);
+    Setup s = setup_pixel(pix, false);
     if (s.hit && pix.x < P.width && pix.y < P.height) {
         atomicOr(tile_hit, 1u);
         float lod = max(s.lod_h, s.ok ? max(lod_for(s.dx, s.dy, P.color_size),
@@ -142,7 +147,7 @@ void main() {
     uint idx = uint(pix.y * P.width + pix.x);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
-    Setup su = setup_pixel(pix);
+    Setup su = setup_pixel(pix, true);
     vec3 ro = su.ro, rd = su.rd;
     float t0 = su.t0, t1 = su.t1;
     bool hit = su.hit, ok = su.ok;
@@ -154,11 +159,12 @@ void main() {
     if (hit && has(F_PARALLAX)) {
         float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);
         if (fade < 1.0) {
-            // the shell segments: one on a convex shape, up to two on the torus
+            // the shell segments: one on a convex shape, up to two on the torus (the second
+            // sought a floor step past the first one's exit, where the distance is 0)
             float ta = t0, tb_base = t1, tm = -1.0;
             int segments = SHAPE == SHAPE_TORUS ? 2 : 1;
             for (int s = 0; s < segments && tm < 0.0; ++s) {
-                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + 1e-5, ta, tb_base)) break;
+                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + SDF_FLOOR, ta, tb_base)) break;
                 float i0;
                 bool floor_hit = shape_enter(ro, rd, D_WORLD, ta, tb_base, i0);
                 float tb = floor_hit ? i0 : tb_base;

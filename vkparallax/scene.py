@@ -34,6 +34,12 @@ MAX_SIZE = 16384
 HEIGHT_SCALE_MAX = 10.0
 TILING_MAX = 1e4
 SAMPLES_MAX = 4096
+VEC_MAX = 1e6
+"""Largest coordinate of a vector field (eye, target, light): the GPU takes float32, and a
+finite float64 such as 3e38 would be infinite there (found by tests/test_fuzz_scene.py)."""
+MIN_LENGTH = 1e-6
+"""Shortest eye-to-target distance and light vector: shorter ones have no direction the
+camera or float32 can use (eye 3e-268 from the target was a Scene the camera refused)."""
 
 
 @dataclass(frozen=True)
@@ -80,13 +86,16 @@ class Scene:
                 f"bad value min_samples {self.min_samples} > max_samples {self.max_samples} "
                 "(--min-samples, --max-samples): expected min-samples <= max-samples"
             )
-        if tuple(self.eye) == tuple(self.target):
+        if math.dist(self.eye, self.target) < MIN_LENGTH:
             raise SceneError(
                 f"bad value eye {self.eye} equals target (--eye, --target): expected distinct "
-                "points"
+                f"points (at least {MIN_LENGTH:g} apart)"
             )
-        if not any(self.light):
-            raise SceneError(f"bad value light {self.light} (--light): expected a non-zero vector")
+        if math.hypot(*self.light) < MIN_LENGTH:
+            raise SceneError(
+                f"bad value light {self.light} (--light): expected a non-zero vector (of length "
+                f"at least {MIN_LENGTH:g})"
+            )
         problem = shape_problem(
             self.shape,
             tiling=self.tiling,
@@ -159,17 +168,19 @@ def _float(
 
 
 def _vec3(name: str, v: object) -> Vec3:
+    expected = f"three finite numbers X,Y,Z within +-{VEC_MAX:g}"
     if not isinstance(v, Iterable):
-        raise _bad(name, v, "three finite numbers X,Y,Z")
+        raise _bad(name, v, expected)
     try:
         items = tuple(v)
     except TypeError:
-        raise _bad(name, v, "three finite numbers X,Y,Z") from None
+        raise _bad(name, v, expected) from None
     ok = len(items) == 3 and all(
-        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) for c in items
+        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) and abs(c) <= VEC_MAX
+        for c in items
     )
     if not ok:
-        raise _bad(name, v, "three finite numbers X,Y,Z")
+        raise _bad(name, v, expected)
     x, y, z = items
     return float(x), float(y), float(z)
 
