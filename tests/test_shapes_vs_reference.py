@@ -28,18 +28,17 @@ shape, so the figures are the methods' own errors, not mip smoothing's."""
 
 # Measured on lavapipe (Mesa 22.3), bricks at mip level 2, 320x240, preview camera, mode 3
 # (the table of docs/shapes.md, tools/shapes_table.py): PSNR dB and % of the pixels within 0.5
-# texel, per method and shape. The limits are those figures less 1.5 dB and 5 points. The
-# torus was measured while the shader still dropped its outer outline
-# (2091 pixels): exact and cone are held to EXACT_MIN_PSNR there as everywhere.
+# texel, per method and shape. The limits are those figures less 1.5 dB and 5 points, and at
+# least EXACT_MIN_PSNR for exact and cone.
 MEASURED = {
     #           sphere         cube           cylinder       torus
-    "pom": ((34.2, 95.8), (41.6, 98.4), (38.6, 97.3), (27.5, 86.9)),
-    "offset": ((24.3, 57.8), (28.4, 49.2), (26.7, 54.9), (25.4, 42.4)),
-    "steep": ((28.7, 57.2), (38.6, 72.0), (32.8, 71.9), (27.0, 54.0)),
-    "relief": ((36.7, 98.5), (43.2, 99.1), (40.6, 98.8), (27.5, 88.1)),
-    "secant": ((36.6, 98.5), (42.1, 99.0), (38.6, 98.2), (27.5, 88.1)),
-    "cone": ((43.4, 99.8), (45.1, 99.7), (42.8, 99.6), (27.6, 89.0)),
-    "exact": ((43.4, 99.8), (45.1, 99.7), (42.7, 99.6), (27.6, 89.0)),
+    "pom": ((34.2, 95.8), (41.6, 98.4), (38.6, 97.3), (42.6, 97.1)),
+    "offset": ((24.3, 57.8), (28.4, 49.2), (26.7, 54.9), (29.1, 44.0)),
+    "steep": ((28.7, 57.2), (38.6, 72.0), (32.8, 71.9), (36.0, 58.2)),
+    "relief": ((36.7, 98.5), (43.2, 99.1), (40.6, 98.8), (43.4, 98.8)),
+    "secant": ((36.6, 98.5), (42.1, 99.0), (38.6, 98.2), (43.4, 98.8)),
+    "cone": ((43.4, 99.8), (45.1, 99.7), (42.8, 99.6), (51.4, 99.9)),
+    "exact": ((43.4, 99.8), (45.1, 99.7), (42.7, 99.6), (51.4, 99.9)),
 }
 EXACT_MIN_PSNR = 40.0
 """exact and cone reach the exact hit: at least this PSNR on every shape (the quad's bar)."""
