@@ -48,6 +48,8 @@ def render(
     method = scene.method if method is None else method
     march = get_method(method)
     _check_supported(scene)
+    if scene.shape != "quad":
+        return _render_shape(scene, material, method, filtering)
     tex = samplers(material.texture_levels(), filtering)
     frame = pixel_frame(scene)
     hs = height_scale_of(scene, material)
@@ -125,6 +127,25 @@ def _shade_pbr(
         s = Sampler(orm_tex, filtering)
         orm = s.trilinear(uv, s.lod(frame.duv_dx, frame.duv_dy, frame.far))[:, :3]
     return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts)
+
+
+def _render_shape(scene: Scene, material: Material, method: str, filtering: str) -> Hits:
+    """A closed shape: the exact hit only (the marching methods are emulated on the quad)."""
+    from .shape_render import render_shape
+
+    if scene.parallax and method != "exact":
+        raise UsageError(
+            f"the reference renderer has no method {method!r} on shape {scene.shape}: "
+            "expected exact (the marching methods are emulated on the quad only)"
+        )
+    # (a scene without a `shading` field is lab-shaded: the field came with pbr shading)
+    shading = getattr(scene, "shading", "lab")
+    if shading != "lab":
+        raise UsageError(
+            f"the reference renderer shades shape {scene.shape} with --shading lab only, not "
+            f"{shading}"
+        )
+    return render_shape(scene, material, scene.shape, filtering=filtering)
 
 
 def texture_lod(scene: Scene, material: Material, texture: str = "height") -> np.ndarray:
