@@ -99,3 +99,24 @@ def test_bench_race_and_ceiling_targets(tmp_path):
     assert sides == {"vulkan", "peer"}
     pom = next(t for t in doc["targets"] if t["name"].startswith("tap ceiling pom"))
     assert pom["verdict"] in ("PASS", "MISS") and pom["detail"]["taps"] > 0
+
+
+def test_bench_costs_targets(tmp_path):
+    """--costs: each closed shape against the quad per surface pixel (judged for the
+    sphere), pbr against lab; --costs asks for the targets, --no-targets refuses it."""
+    out = tmp_path / "b.json"
+    argv = ["bench", "--sizes", "32x24", "--steps", "8", "--modes", "3", "--methods", "pom"]
+    argv += ["--views", "default", "--repeat", "1", "--warmup", "0", "--no-quality", "--no-peer"]
+    argv += ["--reference", "off", "--threads", "off", "--costs", "--no-progress"]
+    argv += ["--json", str(out), "--out", str(tmp_path)]
+    assert main([*argv, "--target-size", "64x48"]) == 0
+    doc = json.loads(out.read_text())
+    by = {
+        t["name"].split(" vs ")[0]: t for t in doc["targets"] if " vs quad per surface" in t["name"]
+    }
+    assert set(by) == {"sphere", "cube", "cylinder", "torus"}
+    assert by["sphere"]["verdict"] in ("PASS", "MISS") and by["torus"]["verdict"] == "info"
+    assert all(t["detail"]["pixels"] > 0 and t["value"] > 0 for t in by.values())
+    pbr = [t for t in doc["targets"] if t["name"].startswith("pbr (studio environment)")]
+    assert len(pbr) == 1 and pbr[0]["value"] > 0
+    assert main([*argv, "--no-targets"]) == 2

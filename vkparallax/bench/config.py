@@ -60,6 +60,7 @@ class SweepConfig:
     shadings: list[str] = field(default_factory=lambda: ["lab"])  # --shadings lab,pbr
     race: bool = False  # the quality-matched race against the GL peer (bench/race.py)
     ceiling: bool = False  # the march's taps/s against the tap ceiling (bench/ceiling.py)
+    costs: bool = False  # shapes vs the quad per surface pixel, pbr vs lab (bench/costs.py)
     shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
 
     def as_dict(self) -> dict:

@@ -1,12 +1,13 @@
 """Every target of a bench run, in order: the ones of targets.py, then the tap ceiling and
-the quality-matched race of race.py (which builds on targets.py; kept apart from it so that
-neither imports the other both ways)."""
+the quality-matched race of race.py and what the shapes and PBR cost (costs.py), which build
+on targets.py (kept apart from it so that neither imports the other both ways)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
 from ..textures import Material
+from .costs import pbr_target, shape_targets
 from .measure import Bench, PointResult
 from .race import ceiling_targets, race_targets
 from .targets import (
@@ -43,4 +44,8 @@ def measure_targets(
     if bench.cfg.race:
         tick("target: quality-matched race")
         out += race_targets(bench, material, size)
+    if bench.cfg.costs:
+        tick("target: what shapes and pbr cost")
+        out += shape_targets(bench, material, size)
+        out.append(pbr_target(bench, material, size))
     return out

@@ -141,6 +141,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also measure the march's taps/s against a tap-only microbenchmark",
     )
     g.add_argument(
+        "--costs",
+        action="store_true",
+        help="also measure what the shapes and pbr cost: each shape against the quad per "
+        "surface pixel, pbr with an environment against lab shading",
+    )
+    g.add_argument(
         "--target-size",
         default=None,
         metavar="WxH",
@@ -167,13 +173,21 @@ TARGET_SIZE = "1920x1080"
 
 
 def targets_wanted(args: argparse.Namespace) -> bool:
-    """Whether the targets run: --targets/--no-targets as given; else --check or
-    --target-size ask for them; else they run unless --sizes/--size narrowed the sweep."""
+    """Whether the targets run: --targets/--no-targets as given; else --check, --target-size,
+    --race, --ceiling or --costs ask for them; else they run unless --sizes/--size narrowed
+    the sweep."""
+    extra = [
+        f
+        for f, on in (("--race", args.race), ("--ceiling", args.ceiling), ("--costs", args.costs))
+        if on
+    ]
     if args.targets is not None:
         if args.check and not args.targets:
             raise UsageError("--check judges the targets: expected no --no-targets")
+        if extra and not args.targets:
+            raise UsageError(f"{extra[0]} is a target: expected no --no-targets")
         return args.targets
-    if args.check or args.target_size is not None:
+    if args.check or args.target_size is not None or extra:
         return True
     return not (args.sizes or args.size is not None)
 
@@ -327,6 +341,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         shadings=shadings,
         race=args.race,
         ceiling=args.ceiling,
+        costs=args.costs,
     )
     return cfg, mats
 
@@ -390,6 +405,7 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         "--no-targets": c.targets,
         "--race": not c.race,
         "--ceiling": not c.ceiling,
+        "--costs": not c.costs,
     }
     parts += [flag for flag, on in switches.items() if not on]
     if c.quality_max_pixels != 640 * 480:
