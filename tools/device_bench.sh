@@ -14,8 +14,12 @@
 #      GPU split per frame: `gpu` = the whole command buffer (background fill, list making,
 #      dispatch), `dispatch` = the march dispatch alone (its own timestamps; the figure to
 #      report), GL draw from timer queries;
+#      Before it, tools/gpu_frames.py: the dispatch alone and the wall per frame with
+#      render(out=) and render_view at 1920x1080 and 3840x2160. Both steps also run the race,
+#      the tap ceiling and what the shapes and pbr cost (bench --race --ceiling --costs).
 #   2. lavapipe (the carried Mesa 22.3.6, or the system's) on all CPUs: the same peer cases
 #      against llvmpipe GL, and thread scaling LP_NUM_THREADS = 1, 2, 4, 8, 16;
+#   The 16-core batch splits: tools/batch_scaling.py --configs 1x16,4x4,16x1 (its docstring).
 #   3. a summary table from the JSON files (tools/device_bench.sh summary OUT reprints it).
 # It needs the checkout's venv (`make venv`, or carry .venv) and, for step 2 without a system
 # Mesa, .gl/lvp from `fetch` (ignored by git: carry it).
@@ -87,7 +91,7 @@ bench() {  # bench NAME ENVFILE DEVICE THREADS
     env $(cat "$envfile") $VKP bench --device "$device" --sizes 320x240 --steps 32 \
         --step-mode max --modes 3 --views default --repeat "$REPEAT" --warmup 3 \
         --no-quality --reference off --target-size "$SIZE" --threads "$threads" \
-        --out "$OUT/$name" --no-progress 2>&1 | tee "$OUT/$name/bench.txt"
+        --race --ceiling --costs --out "$OUT/$name" --no-progress 2>&1 | tee "$OUT/$name/bench.txt"
 }
 
 summary() {
@@ -124,6 +128,9 @@ run | run-gpu | run-cpu)
     if [ "$1" = run-cpu ]; then
         :
     elif nvidia_env > "$OUT/nvidia.env"; then
+        # the dispatch alone and render(out=) / render_view wall at 1080p and 4K
+        env $(cat "$OUT/nvidia.env") "$PY" tools/gpu_frames.py --device gpu \
+            --sizes 1920x1080,3840x2160 --json "$OUT/gpu_frames.json" | tee "$OUT/gpu_frames.txt"
         bench nvidia "$OUT/nvidia.env" gpu off
     else
         echo "no NVIDIA Vulkan ICD found: skipping the GPU run" | tee "$OUT/nvidia.txt"
