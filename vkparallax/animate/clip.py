@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import UsageError
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
-from .writers import Encoding, FolderSink, Sink, make_sink
+from .writers import Encoding, FolderSink, FrameFormat, Sink, make_sink
 
 if TYPE_CHECKING:
     from ..render import Renderer
@@ -28,10 +28,14 @@ def plan(
     encoding: Encoding | None = None,
     *,
     resume: bool = False,
+    frames: FrameFormat | None = None,
 ) -> tuple[Sink, list[int]]:
     """The sink for `output` and the frames still to render (all, or with `resume` those a
-    frames folder lacks), every setting checked before any work."""
-    sink = make_sink(output, timeline.size, timeline.fps, encoding, total=len(timeline))
+    frames folder lacks), every setting checked before any work. `frames`: a folder's EXR or
+    16-bit PNG frames (FrameFormat)."""
+    sink = make_sink(
+        output, timeline.size, timeline.fps, encoding, total=len(timeline), frames=frames
+    )
     todo = list(range(len(timeline)))
     if resume:
         if not isinstance(sink, FolderSink):
@@ -85,6 +89,41 @@ def _reference_frames(
         yield k, rgba, timeline.caption(k, ms), None
 
 
+def _radiance_frames(
+    timeline: Timeline,
+    todo: list[int],
+    material: Material,
+    renderer: Renderer | None,
+    fmt: FrameFormat,
+    times: _Times,
+) -> Iterator[tuple[int, np.ndarray, None, None]]:
+    """EXR / 16-bit PNG frames: each scene rendered as `render -o x.exr` renders it (its
+    radiance, the background filled in) -- one frame at a time, no caption -- and handed on
+    as the float32 radiance or the uint16 display image (output.display16)."""
+    from .. import reference
+    from ..output import display16
+
+    for k in todo:
+        s = timeline[k]
+        t0 = time.perf_counter()
+        if renderer is None:
+            hits = reference.render(s, material, method=s.method, progress=None)
+            gpu = None
+        else:
+            hits = renderer.render_hits(s, material, radiance=True)
+            timing = renderer.last_timing
+            gpu = None if timing is None else timing.gpu_ms
+        ms = (time.perf_counter() - t0) * 1e3
+        times.add(gpu, ms)
+        radiance = hits.radiance
+        if radiance is None:
+            raise RuntimeError("animate: the render returned no radiance")
+        if fmt.kind == "exr":
+            yield k, np.ascontiguousarray(radiance, np.float32), None, None
+        else:
+            yield k, display16(radiance, s), None, None
+
+
 def animate(
     timeline: Timeline | TimelinePart,
     material: Material,
@@ -99,12 +138,15 @@ def animate(
     quiet: bool = True,
     workers: int | None = None,
     planned: tuple[Sink, list[int]] | None = None,
+    frames: FrameFormat | None = None,
 ) -> Result:
     """Render `timeline` with `material` into `output`. Uses `renderer` if given, else opens
     one on `device` (backend 'reference': the numpy renderer, no Vulkan). A stop signal
     finishes the file with the frames done (Result.stopped says which). A TimelinePart with
-    `planned` renders frames of a clip that lie in the part (a batch chunk)."""
-    sink, todo = planned or plan(timeline, output, encoding, resume=resume)
+    `planned` renders frames of a clip that lie in the part (a batch chunk). `frames`: a
+    folder's EXR or 16-bit PNG frames (FrameFormat; made from each frame's radiance, one
+    frame at a time, without captions)."""
+    sink, todo = planned or plan(timeline, output, encoding, resume=resume, frames=frames)
     bar = progress_bar(len(timeline), quiet=quiet)
     if bar is not None and len(todo) < len(timeline):
         bar.update(len(timeline) - len(todo))
@@ -113,6 +155,24 @@ def animate(
     try:
         if not todo:
             return Result(0, len(timeline), None, 0.0, 0)
+        fmt = sink.frames if isinstance(sink, FolderSink) else FrameFormat()
+        if fmt.radiance:
+            return times.fill(
+                _run_radiance(
+                    timeline,
+                    todo,
+                    material,
+                    sink,
+                    fmt,
+                    times,
+                    update,
+                    workers,
+                    renderer=renderer,
+                    backend=backend,
+                    device=device,
+                    validate=validate,
+                )
+            )
         if backend == "reference":
             return times.fill(
                 run(
@@ -138,3 +198,34 @@ def animate(
     finally:
         if bar is not None:
             bar.close()
+
+
+def _run_radiance(
+    timeline: Timeline,
+    todo: list[int],
+    material: Material,
+    sink: Sink,
+    fmt: FrameFormat,
+    times: _Times,
+    update: Callable[[int], None] | None,
+    workers: int | None,
+    *,
+    renderer: Renderer | None,
+    backend: str,
+    device: str,
+    validate: bool | None,
+) -> Result:
+    total = len(timeline)
+    if backend == "reference":
+        frames = _radiance_frames(timeline, todo, material, None, fmt, times)
+        return run(frames, sink, total=total, progress=update, workers=workers)
+    if backend != "vulkan":
+        raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
+    if renderer is not None:
+        frames = _radiance_frames(timeline, todo, material, renderer, fmt, times)
+        return run(frames, sink, total=total, progress=update, workers=workers)
+    from ..render import Renderer
+
+    with Renderer(device, validate=validate) as r:
+        frames = _radiance_frames(timeline, todo, material, r, fmt, times)
+        return run(frames, sink, total=total, progress=update, workers=workers)

@@ -1,18 +1,80 @@
-"""Animated PNG (Pillow) and folders of numbered PNG frames: the exact formats."""
+"""Animated PNG (Pillow) and folders of numbered frames: the exact formats. A folder holds
+8-bit RGBA PNGs (the image, as `render` writes it), or -- `FrameFormat`, what `render` writes
+for `-o x.exr` and `--bit-depth 16` -- linear-radiance OpenEXRs (half or float) or 16-bit PNGs
+(the display transform kept at 16 bits), through the same writers as `render` (output.py)."""
 
 from __future__ import annotations
 
 import io
 import os
-from collections.abc import Iterator
+import struct
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PIL import Image
 
 from ..errors import UsageError, VkParallaxError
-from ..output import atomic_write
+from ..output import BIT_DEPTHS, EXR_TYPES, atomic_write, exr_writer, openexr, read_exr
 from .sink import NoFrames, Sink, as_rgba
+
+FRAME_FORMATS = ("png", "exr")
+
+
+@dataclass(frozen=True)
+class FrameFormat:
+    """What each frame of a folder holds: `kind` png (8 or 16 `bit_depth`) or exr (linear
+    radiance, `exr_type` half or float). Anything but 8-bit PNG is made from the render's
+    radiance, as `render -o x.exr` / `--bit-depth 16` make it, and carries no caption."""
+
+    kind: str = "png"
+    bit_depth: int = 8
+    exr_type: str = "half"
+
+    def __post_init__(self) -> None:
+        if self.kind not in FRAME_FORMATS:
+            raise UsageError(f"bad value --frame-format {self.kind}: expected png or exr")
+        if self.bit_depth not in BIT_DEPTHS:
+            raise UsageError(f"bad value --bit-depth {self.bit_depth}: expected 8 or 16")
+        if self.exr_type not in EXR_TYPES:
+            raise UsageError(f"bad value --exr-type {self.exr_type}: expected half or float")
+        if self.kind == "exr" and self.bit_depth != 8:
+            raise UsageError(
+                "--bit-depth 16 writes 16-bit PNG frames; EXR frames are half or float "
+                "(--exr-type), expected no --bit-depth with --frame-format exr"
+            )
+        if self.kind == "exr":
+            openexr()  # absent bindings: one line before any work
+
+    @property
+    def suffix(self) -> str:
+        return ".exr" if self.kind == "exr" else ".png"
+
+    @property
+    def radiance(self) -> bool:
+        """Whether the frames are made from the render's radiance (not its 8-bit image)."""
+        return self.kind == "exr" or self.bit_depth == 16
+
+    @property
+    def description(self) -> str:
+        if self.kind == "exr":
+            return f"EXR frames ({self.exr_type}, linear radiance)"
+        return "16-bit PNG frames" if self.bit_depth == 16 else "PNG frames"
+
+
+def png_header(path: Path) -> tuple[int, int, int] | None:
+    """(width, height, bit depth) from a PNG's IHDR, or None for anything else."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(29)
+    except OSError:
+        return None
+    if len(head) < 29 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    w, h, depth = struct.unpack(">IIB", head[16:25])
+    return w, h, depth
+
 
 PNG_LEVEL = 1
 """zlib level of folder frames and APNG: level 1 is about twice as fast as Pillow's default
@@ -74,21 +136,36 @@ def frame_name(index: int, total: int, suffix: str = ".png") -> str:
     return f"frame_{index:0{frame_digits(total)}d}{suffix}"
 
 
-class FolderSink(Sink[bytes]):
-    """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist). With
-    suffix ".npy", each frame is its RGBA array as numpy stores it, uncompressed: a batch
-    clip's frames on their way to the parent's encoder (~1 ms a frame each way at 800x600,
-    against ~30 ms to compress a PNG and ~15 ms to read it back)."""
+Prepared = bytes | Callable[[Path], object]
+"""A folder frame ready to store: its bytes, or a write(tmp) (EXR: OpenEXR writes files)."""
+
+
+class FolderSink(Sink[Prepared]):
+    """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist), or
+    .exr / 16-bit .png frames (`frames`: a FrameFormat; `prepare` then takes the frame's
+    (H, W, 4) float32 radiance or uint16 display image). With suffix ".npy", each frame is
+    its RGBA array as numpy stores it, uncompressed: a batch clip's frames on their way to the
+    parent's encoder (~1 ms a frame each way at 800x600, against ~30 ms to compress a PNG and
+    ~15 ms to read it back)."""
 
     kind = "folder"
 
     def __init__(
-        self, folder: Path, size: tuple[int, int], total: int, *, suffix: str = ".png"
+        self,
+        folder: Path,
+        size: tuple[int, int],
+        total: int,
+        *,
+        suffix: str = ".png",
+        frames: FrameFormat | None = None,
     ) -> None:
         super().__init__(folder, size)
         if suffix not in (".png", ".npy"):
             raise ValueError(f"FolderSink: suffix {suffix!r}, expected .png or .npy")
-        self.suffix = suffix
+        self.frames = frames or FrameFormat()
+        if self.frames != FrameFormat() and suffix != ".png":
+            raise ValueError("FolderSink: a FrameFormat other than 8-bit PNG with .npy")
+        self.suffix = self.frames.suffix if suffix == ".png" else suffix
         if folder.exists() and not folder.is_dir():
             raise UsageError(f"bad value --output {folder}: a file, expected a folder for frames")
         parent = folder.parent if str(folder.parent) else Path(".")
@@ -104,28 +181,59 @@ class FolderSink(Sink[bytes]):
 
     @property
     def description(self) -> str:
-        return "PNG frames"
+        return self.frames.description
 
     def frame_path(self, index: int) -> Path:
         return self.path / frame_name(index, self.total, self.suffix)
 
     def existing(self, total: int) -> set[int]:
-        """Frames already in the folder (for --resume): files that open as PNGs of the
-        clip's size. Each was written atomically, so a file that is there is whole."""
+        """Frames already in the folder (for --resume): PNGs of the clip's size and the
+        format's bit depth, or EXRs of its size. Each was written atomically, so a file that
+        is there is whole."""
         found = set()
         for k in range(total):
             p = self.frame_path(k)
-            if not p.is_file():
-                continue
-            try:
-                with Image.open(p) as im:
-                    if im.format == "PNG" and im.size == self.size:
-                        found.add(k)
-            except OSError:
-                continue
+            if p.is_file() and self._fits(p):
+                found.add(k)
         return found
 
-    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> bytes:
+    def _fits(self, p: Path) -> bool:
+        w, h = self.size
+        if self.suffix == ".exr":
+            try:
+                return read_exr(p).shape[:2] == (h, w)
+            except Exception:  # an unreadable file is a frame to render again
+                return False
+        if self.suffix == ".png":
+            return png_header(p) == (w, h, self.frames.bit_depth)
+        try:
+            with Image.open(p) as im:
+                return im.size == self.size
+        except OSError:
+            return False
+
+    def check_radiance_frame(self, a: np.ndarray, index: int) -> np.ndarray:
+        """(H, W, 4) of the format's type (float32 radiance, uint16 display) and size."""
+        want = np.float32 if self.frames.kind == "exr" else np.uint16
+        a = np.asarray(a)
+        if a.dtype != want or a.ndim != 3 or a.shape[2] != 4:
+            raise UsageError(
+                f"frame {index}: expected an (H, W, 4) {np.dtype(want)} array for "
+                f"{self.description}, got {a.dtype} {a.shape}"
+            )
+        if (a.shape[1], a.shape[0]) != self.size:
+            w, h = self.size
+            raise UsageError(f"frame {index} is {a.shape[1]}x{a.shape[0]}, the clip {w}x{h}")
+        return a
+
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> Prepared:
+        if self.frames.radiance:
+            a = self.check_radiance_frame(rgba, index)
+            if self.frames.kind == "exr":
+                return exr_writer(a, self.frames.exr_type)
+            from ..textures.io import encode_png
+
+            return encode_png(np.ascontiguousarray(a))
         a = as_rgba(self.check_frame(rgba, index))
         buf = io.BytesIO()
         if self.suffix == ".npy":
@@ -136,7 +244,7 @@ class FolderSink(Sink[bytes]):
             )
         return buf.getvalue()
 
-    def run(self, items: Iterator[tuple[int, bytes]]) -> None:
+    def run(self, items: Iterator[tuple[int, Prepared]]) -> None:
         try:
             for index, data in items:
                 if not self.path.is_dir():
@@ -146,7 +254,10 @@ class FolderSink(Sink[bytes]):
                         raise VkParallaxError(f"cannot make folder {self.path}: {e}") from None
                     self.created = True
                 p = self.frame_path(index)
-                atomic_write(p, lambda tmp, d=data: Path(tmp).write_bytes(d))
+                if callable(data):
+                    atomic_write(p, data)
+                else:
+                    atomic_write(p, lambda tmp, d=data: Path(tmp).write_bytes(d))
                 self.written.append(p)
                 self.count += 1
         except BaseException:

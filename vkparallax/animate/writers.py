@@ -10,6 +10,7 @@ in sink.py (prepare on a pool, run on the writer thread), video.py (PyAV), image
 | .gif                | GIF (FFmpeg's muxer), a Pillow palette per frame     | no (256 colours) |
 | .png / .apng        | animated PNG (Pillow)                                | yes |
 | folder (or no ext.) | frame_00000.png, ... (RGBA, as `render` writes)      | yes |
+| folder, FrameFormat | frame_00000.exr (radiance) or 16-bit .png, as render | yes |
 
 Frame counts are exact: Pillow's GIF and WebP writers merge identical consecutive frames and
 have no switch for it, so those go through FFmpeg's muxers (one frame per frame) with Pillow
@@ -29,7 +30,7 @@ from pathlib import Path
 from ..errors import UsageError
 from ..extras import require
 from ..output import check_writable
-from .images import PNG_LEVEL, ApngSink, FolderSink
+from .images import PNG_LEVEL, ApngSink, FolderSink, FrameFormat
 from .sink import Encoding, NoFrames, Sink
 from .video import (
     CODECS,
@@ -51,6 +52,7 @@ __all__ = [
     "ApngSink",
     "Encoding",
     "FolderSink",
+    "FrameFormat",
     "NoFrames",
     "Sink",
     "VideoSink",
@@ -102,19 +104,33 @@ def make_sink(
     *,
     total: int | None = None,
     timestamps: bool = False,
+    frames: FrameFormat | None = None,
 ) -> Sink:
     """The sink for `path`, every setting checked before any frame is made (UsageError).
     `total`: the planned frame count (folder names' digits); `timestamps`: frames carry their
-    own time (variable frame rate, mp4 only: the view window's recording)."""
+    own time (variable frame rate, mp4 only: the view window's recording); `frames`: what a
+    folder's frames hold (EXR, 16-bit PNG; a folder only)."""
     kind = kind_of(path)
     encoding = encoding or Encoding()
     check_encoding(kind, encoding, size, fps)
+    check_frame_format(kind, frames)
     if kind == "folder":
-        return FolderSink(Path(path), size, total or 1)
+        return FolderSink(Path(path), size, total or 1, frames=frames)
     real = check_writable(Path(path), "--output")
     if kind == "apng":
         return ApngSink(real, size, fps)
     return VideoSink(kind, real, size, fps, encoding, timestamps=timestamps)
+
+
+def check_frame_format(kind: str, frames: FrameFormat | None) -> None:
+    """UsageError for EXR or 16-bit frames asked of anything but a folder (a video or an
+    animated image holds 8-bit frames)."""
+    if frames is not None and frames != FrameFormat() and kind != "folder":
+        what = "--frame-format exr" if frames.kind == "exr" else "--bit-depth 16"
+        raise UsageError(
+            f"{what} writes a folder of frames, not a {kind} file: expected an output "
+            "folder (frames/ or a name without extension)"
+        )
 
 
 def check_encoding(kind: str, enc: Encoding, size: tuple[int, int], fps: float) -> None:

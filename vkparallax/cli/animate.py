@@ -17,6 +17,9 @@ from ..animate.args import (
     build_timeline,
     encoding_of,
 )
+from ..animate.images import FRAME_FORMATS, FrameFormat
+from ..errors import UsageError
+from ..output import BIT_DEPTHS, EXR_TYPES
 from .common import add_device_arguments, add_scene_arguments, material_from_args
 
 NAME = "animate"
@@ -35,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         required=True,
         metavar="OUT",
         help="clip.mp4 (H.264), .webm (VP9), .gif, .webp, .png/.apng (animated), or a folder "
-        "(frames/ or a name without extension) of numbered PNGs",
+        "(frames/ or a name without extension) of numbered PNGs (or EXRs: --frame-format)",
     )
     add_clip_arguments(p)
     e = add_encoding_arguments(p)
@@ -44,9 +47,45 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a frames folder: keep the frames already there, render the rest",
     )
+    e.add_argument(
+        "--frame-format",
+        choices=FRAME_FORMATS,
+        default="png",
+        help="a frames folder's files: png (RGBA, 8 or --bit-depth 16) or exr (the linear "
+        "radiance before --exposure and --tonemap, as render -o x.exr); not captioned",
+    )
+    e.add_argument(
+        "--bit-depth",
+        type=int,
+        choices=BIT_DEPTHS,
+        default=8,
+        help="bits per channel of a folder's PNG frames (16: the display transform kept at "
+        "16 bits, as render --bit-depth 16)",
+    )
+    e.add_argument(
+        "--exr-type",
+        choices=EXR_TYPES,
+        default=None,
+        help="EXR frames' channels: half (16-bit, default) or float (32-bit)",
+    )
     add_backend_argument(p)
     add_device_arguments(p)
     add_scene_arguments(p)
+
+
+def frame_format_of(args: argparse.Namespace) -> FrameFormat:
+    """The folder frames' format from --frame-format, --bit-depth, --exr-type (UsageError
+    for a combination that means nothing: --exr-type on PNG frames, a caption text on
+    frames made from the radiance)."""
+    if args.exr_type is not None and args.frame_format != "exr":
+        raise UsageError("--exr-type applies to EXR frames: expected --frame-format exr")
+    fmt = FrameFormat(args.frame_format, args.bit_depth, args.exr_type or "half")
+    if fmt.radiance and args.caption not in ("auto", "none"):
+        raise UsageError(
+            f"{fmt.description} hold the render as `render` writes it, without captions: "
+            "expected no --caption TEXT"
+        )
+    return fmt
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,9 +96,10 @@ def run(args: argparse.Namespace) -> int:
     kind_of(args.output)  # an unknown extension fails before anything loads
     check_fps(args.fps)
     encoding = encoding_of(args)
+    frames = frame_format_of(args)
     material = material_from_args(args)
     tl = build_timeline(args, material)
-    sink, todo = plan(tl, args.output, encoding, resume=args.resume)
+    sink, todo = plan(tl, args.output, encoding, resume=args.resume, frames=frames)
     result = animate(
         tl,
         material,
