@@ -19,6 +19,7 @@
 #define F_HEIGHT16 8192
 #define F_RADIANCE 32768
 #define F_ORM16 65536
+#define F_COLOR16 131072
 #define M_POM 0
 #define M_OFFSET 1
 #define M_STEEP 2

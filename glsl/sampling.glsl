@@ -56,7 +56,8 @@ vec4 color_tex(vec2 uv, float lod) {
     if (has(F_MAG)) return textureLod(color_lo, uv, 0.0);
     if (has(F_BAND)) {
         vec4 a = textureLod(color_lo, uv, 0.0), b = textureLod(color_hi, uv, 0.0);
-        return blend8(a, b, band_weight(lod));
+        // (RGBA16, a 16-bit colour file: lavapipe filters in float)
+        return has(F_COLOR16) ? mix(a, b, band_weight(lod)) : blend8(a, b, band_weight(lod));
     }
     return textureLod(color_map, uv, lod);
 }

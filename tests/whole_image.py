@@ -319,11 +319,14 @@ def encode_png(pixels: np.ndarray) -> bytes:
 
 
 def _rgba8(img: LoadedImage) -> np.ndarray:
+    """RGBA of a colour file: uint8, or uint16 for a 16-bit file (kept at 16 bits)."""
     a = img.pixels
     if img.mode in ("L", "LA"):
         a = np.concatenate([a[..., :1]] * 3 + ([a[..., 1:2]] if img.has_alpha else []), -1)
     if a.shape[2] == 3:
         a = np.concatenate([a, np.ones(a.shape[:2] + (1,), np.float32)], -1)
+    if img.bits == 16:
+        return np.clip(np.rint(a * 65535), 0, 65535).astype(np.uint16)
     return np.clip(np.rint(a * 255), 0, 255).astype(np.uint8)
 
 
@@ -337,7 +340,9 @@ def texture_levels(color: np.ndarray, normal: np.ndarray, height: np.ndarray, bi
     enc = np.ones(normal.shape[:2] + (4,), np.float32)
     enc[..., :3] = encode_normals(normal)
     return {
-        "color": q(mip_chain(color.astype(np.float32) / 255.0), np.uint8),
+        "color": q(
+            mip_chain(color.astype(np.float32) / float(np.iinfo(color.dtype).max)), color.dtype.type
+        ),
         "normal": q(mip_chain(enc), np.uint8),
         "height": q(
             mip_chain(height.astype(np.float32)[..., None]), np.uint16 if bits > 8 else np.uint8

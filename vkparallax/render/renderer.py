@@ -37,6 +37,7 @@ from .abi import (
     CAT_MAG,
     CLASSIFY_LOCAL,
     F_BAND,
+    F_COLOR16,
     F_HEIGHT16,
     F_MAG,
     F_ORM16,
@@ -119,6 +120,7 @@ class _GpuMaterial:
         self.sizes = {k: t.size for k, t in levels.items()}
         self.shared_lod = len(set(self.sizes.values())) == 1
         self.height16 = levels["height"].format == "R16_UNORM"
+        self.color16 = levels["color"].format == "R16G16B16A16_UNORM"
         self.orm = self.images.get("orm")
         self.orm_size = (1, 1) if orm is None else orm.size
         # LOD bands (glsl/classify.comp): one per level of the largest map where the three
@@ -290,9 +292,9 @@ class PreparedFrame:
         # the magnified segments (F_MAG), one per LOD band (F_BAND; only the views differ)
         cats = [(pipeline(flags), CAT_GENERAL), (pipeline(flags | F_MAG), CAT_MAG)]
         if mat.n_bands:
-            band = pipeline(
-                flags | F_BAND | (F_HEIGHT16 if mat.height16 else 0) | (F_ORM16 if mat.orm16 else 0)
-            )
+            wide = (F_HEIGHT16 if mat.height16 else 0) | (F_ORM16 if mat.orm16 else 0)
+            wide |= F_COLOR16 if mat.color16 else 0
+            band = pipeline(flags | F_BAND | wide)
             cats += [(band, b) for b in range(mat.n_bands)]
         common = {
             PARAMS_BINDING: slot.params,

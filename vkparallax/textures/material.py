@@ -62,7 +62,8 @@ with IEEE float32): the colour map is then its own level 0, not a copy."""
 class Material:
     """Colour + tangent-space normal (DirectX convention, spec §1) + height (1 = top).
 
-    color:  (H, W, 4) uint8 RGBA, no gamma.
+    color:  (H, W, 4) uint8 RGBA, or uint16 (a 16-bit colour map, kept at 16 bits on the
+            GPU), no gamma.
     normal: (H, W, 3) float32 unit vectors, x along +u, y along +v (image down), z = N.
     height: (H, W) float32 in [0, 1]; `height_bits` (8 or 16) is the precision kept on the GPU.
     Maps may have different sizes. `normal` and `height` may be given as RowMaps (3 and 1
@@ -120,10 +121,13 @@ class Material:
             raise SceneError(f"bad material name {self.name!r}: expected a string")
         c = self.color
         if not (
-            isinstance(c, np.ndarray) and c.dtype == np.uint8 and c.ndim == 3 and c.shape[2] == 4
+            isinstance(c, np.ndarray)
+            and c.dtype in (np.uint8, np.uint16)
+            and c.ndim == 3
+            and c.shape[2] == 4
         ):
             got = f"{getattr(c, 'shape', type(c).__name__)} {getattr(c, 'dtype', '')}".strip()
-            raise bad(f"color is {got}: expected an (H, W, 4) uint8 array")
+            raise bad(f"color is {got}: expected an (H, W, 4) uint8 or uint16 array")
         for key, m, channels in (("normal", self._normal, 3), ("height", self._height, 1)):
             if isinstance(m, RowMap):
                 ok = m.channels == channels
@@ -212,19 +216,21 @@ class Material:
         """The three textures as uploaded (cached): 'color', 'normal', 'height'."""
         if self._levels is None:
             c = array_map(self.color)
+            wide = self.color.dtype == np.uint16
+            top = 65535.0 if wide else 255.0
             color = texel_levels(
-                c.map(lambda a: a.astype(np.float32) / 255.0).bands(),
+                c.map(lambda a: a.astype(np.float32) / top).bands(),
                 c.width,
                 c.height,
                 4,
-                np.uint8,
-                level0=self.color if _U8_EXACT and self.color.dtype == np.uint8 else None,
+                np.uint16 if wide else np.uint8,
+                level0=self.color if _U8_EXACT and not wide else None,
             )
             n = _rows_of(self._normal).map(_encode_normal, 4)
             h = _rows_of(self._height).map(lambda a: a.astype(np.float32))
             hdtype = np.uint16 if self.height_bits > 8 else np.uint8
             self._levels = {
-                "color": TextureData("R8G8B8A8_UNORM", color),
+                "color": TextureData("R16G16B16A16_UNORM" if wide else "R8G8B8A8_UNORM", color),
                 "normal": TextureData(
                     "R8G8B8A8_UNORM", texel_levels(n.bands(), n.width, n.height, 4, np.uint8)
                 ),
@@ -254,7 +260,11 @@ class Material:
 
     def texture_bytes(self) -> int:
         """Bytes of all three textures with their mips, from the map sizes alone."""
-        per = {"color": 4, "normal": 4, "height": 2 if self.height_bits > 8 else 1}
+        per = {
+            "color": self.color.dtype.itemsize * 4,
+            "normal": 4,
+            "height": 2 if self.height_bits > 8 else 1,
+        }
         return sum(
             per[k] * sum(w * h for w, h in level_sizes(*size))
             for k, size in self.map_sizes().items()

@@ -89,7 +89,7 @@ def material_from_files(
     if color is None and normal is None and height is None:
         raise UsageError("no texture files given: expected --color, --normal and/or --height")
     col_img = read_image(color, "colour map") if color is not None else None
-    c = _rgba8(col_img) if col_img is not None else None
+    c = _rgba_color(col_img) if col_img is not None else None
     del col_img  # the decoded colour file is not kept: `c` is its texels
     nrm_img = read_image(normal, "normal map") if normal is not None else None
     hgt_img = read_image(height, "height map") if height is not None else None
@@ -141,11 +141,14 @@ def material_from_files(
     )
 
 
-def _rgba8(img: LoadedImage) -> np.ndarray:
-    """(H, W, 4) uint8 RGBA of any decoded image, a band at a time: grey is replicated,
-    a missing alpha is opaque; 16-bit values are rounded to 8 as float32 x/65535*255."""
+def _rgba_color(img: LoadedImage) -> np.ndarray:
+    """(H, W, 4) RGBA of a decoded colour map, a band at a time: grey is replicated, a
+    missing alpha is opaque; uint8 for 8-bit files, uint16 for 16-bit ones (kept at 16 bits:
+    Material.texture_levels uploads them as RGBA16); other types rounded to 8 bits as
+    float32 x*255."""
     hgt, wid, ch = img.data.shape
-    out = np.empty((hgt, wid, 4), np.uint8)
+    wide = img.data.dtype == np.uint16
+    out = np.empty((hgt, wid, 4), np.uint16 if wide else np.uint8)
     grey = img.mode in ("L", "LA")
     src = [0, 0, 0] if grey else [0, 1, 2]
     if img.has_alpha:
@@ -153,13 +156,13 @@ def _rgba8(img: LoadedImage) -> np.ndarray:
     step = band_rows(wid, 4)
     for r0 in range(0, hgt, step):
         r1 = min(hgt, r0 + step)
-        if img.data.dtype == np.uint8:
+        if img.data.dtype in (np.uint8, np.uint16):
             a = img.data[r0:r1]
         else:
             a = np.clip(np.rint(img.float_rows(r0, r1) * 255), 0, 255).astype(np.uint8)
         out[r0:r1, :, : len(src)] = a[..., src]
         if len(src) == 3:
-            out[r0:r1, :, 3] = 255
+            out[r0:r1, :, 3] = 65535 if wide else 255
     return out
 
 
