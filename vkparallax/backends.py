@@ -79,6 +79,17 @@ def render_scenes(
     `hits`, with the linear radiance too when `radiance` (.exr and 16-bit outputs).
     Vulkan scenes share one Renderer (one device context): `renderer`, an open one to reuse
     (a batch worker keeps one for all its jobs), else a new one for this call."""
+    if backend == "reference":
+        from . import reference
+
+        drawn = getattr(reference, "SHAPES", ("quad",))  # the shapes the reference models
+        for s in scenes:
+            if s.shape not in drawn:
+                raise UsageError(
+                    f"--backend reference renders no --shape {s.shape} (it has "
+                    + ", ".join(drawn)
+                    + "); use --backend vulkan"
+                )
     if renderer is not None and backend == "vulkan":
         return _render_all(renderer, scenes, material, hits, radiance)
     with open_backend(backend, device=device, validate=validate) as r:

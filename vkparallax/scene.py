@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from .errors import SceneError
+from .shapes import CLOSED, SHAPES, preview_camera, shape_problem
 
 Vec3 = tuple[float, float, float]
 
@@ -78,6 +79,7 @@ class Scene:
     lod_threshold: float = 8.0
     samples_from: str = "angle"
     silhouette: bool = False
+    shape: str = "quad"
     shading: str = "lab"
     light_intensity: float = math.pi
     roughness: float | None = None
@@ -107,6 +109,19 @@ class Scene:
             raise SceneError(
                 f"bad value light {self.light} (--light): expected a non-zero vector (of length "
                 f"at least {MIN_LENGTH:g})"
+            )
+        problem = shape_problem(
+            self.shape,
+            tiling=self.tiling,
+            silhouette=self.silhouette,
+            height_scale=self.height_scale,
+        )
+        if problem:
+            raise SceneError(problem)
+        if self.shape in CLOSED and (self.shading != "lab" or self.background_environment):
+            flag = "--shading pbr" if self.shading != "lab" else "--background environment"
+            raise SceneError(
+                f"{flag} cannot apply to --shape {self.shape}: the shapes are shaded lab (spec §2)"
             )
 
     @property
@@ -261,6 +276,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "lod_threshold": _float(-1e4, 1e4, "a finite number"),
     "samples_from": _choice(SAMPLES_FROM),
     "silhouette": _bool,
+    "shape": _choice(SHAPES),
     "shading": _choice(SHADINGS),
     "light_intensity": _float(0.0, 1e6, _GE0),
     "roughness": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
@@ -319,15 +335,34 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     A given value always wins, even when it equals a default; a material's default is not
     "given" (a check that refuses a given flag does not see it: only `given` holds those).
     `material` is a textures.Material or anything with `defaults` (dict) and
-    `height_scale`."""
+    `height_scale`.
+
+    A closed shape (spec §6) is seen by its preview camera: eye, target and fov that were
+    not given are the preview's (not the material's, which frame the quad), and a material's
+    silhouette, meaningless there, is dropped (a given one is an error)."""
     values: dict[str, Any] = material_defaults(material)  # checked by Scene itself
-    values.update({k: v for k, v in given.items() if v is not None})
+    given = {k: v for k, v in given.items() if v is not None}
+    shape = given.get("shape", values.get("shape", "quad"))
+    if shape in CLOSED:  # (what only the quad takes: dropped unless given)
+        for k in ("silhouette", "shading", "background_environment"):
+            values.pop(k, None)
+        values.update(preview_camera(shape))
+    values.update(given)
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
         values["height_scale"] = material.height_scale
     return Scene(**values)
+
+
+def with_shape(scene: Scene, shape: str) -> Scene:
+    """`scene` on another shape, seen by that shape's camera: a closed shape's preview
+    camera, the quad's spec §1 camera (for a scene whose camera nobody gave)."""
+    if shape in CLOSED:
+        return scene.replace(shape=shape, silhouette=False, **preview_camera(shape))
+    cam = {k: DEFAULTS[k] for k in ("eye", "target", "fov")}
+    return scene.replace(shape=shape, **cam)
 
 
 def height_scale_of(scene: Scene, material: MaterialDefaults) -> float:

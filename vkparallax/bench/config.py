@@ -11,7 +11,8 @@ from dataclasses import asdict, dataclass, field
 from typing import TypeVar
 
 from ..errors import SceneError, UsageError
-from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field
+from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field, with_shape
+from ..shapes import CLOSED
 
 T = TypeVar("T")
 
@@ -23,6 +24,10 @@ VIEWS: dict[str, dict] = {
 """Camera presets. 'down' looks straight down (about 20 degrees from the normal on average,
 the quad fills the image); 'grazing' skims the surface (about 75 degrees, ~57% of the
 pixels on the quad); 'default' is spec §1.5's camera (about 57 degrees, ~43% on the quad)."""
+
+PREVIEW_VIEW = "preview"
+"""The view of every closed-shape point (spec §6's preview camera, or the camera flags given
+with --shape): the presets above frame the quad."""
 
 STEP_MODES = ("fixed", "max")
 """fixed: --steps N means step size 1/N for every pixel (the seed's arrow key);
@@ -55,6 +60,7 @@ class SweepConfig:
     shadings: list[str] = field(default_factory=lambda: ["lab"])  # --shadings lab,pbr
     race: bool = False  # the quality-matched race against the GL peer (bench/race.py)
     ceiling: bool = False  # the march's taps/s against the tap ceiling (bench/ceiling.py)
+    shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -110,6 +116,7 @@ class Point:
     samples: int | None
     step_mode: str = "fixed"
     shading: str = "lab"
+    shape: str = "quad"
 
     @property
     def size(self) -> str:
@@ -124,8 +131,12 @@ class Point:
         return MODES[self.mode][1]
 
     def scene(self, base: Scene) -> Scene:
-        """The base scene (the shared scene flags) with this point's settings."""
-        changes: dict = dict(VIEWS[self.view])
+        """The base scene (the shared scene flags) with this point's settings. A closed
+        shape keeps the base's camera when the base is that shape (the flags gave --shape),
+        else takes its preview camera (`scene.with_shape`)."""
+        if self.shape != base.shape:
+            base = with_shape(base, self.shape)
+        changes: dict = {} if self.shape in CLOSED else dict(VIEWS[self.view])
         changes.update(width=self.width, height=self.height, mode=self.mode, method=self.method)
         changes["shading"] = self.shading
         if self.samples is not None:
@@ -144,6 +155,7 @@ class Point:
             self.width,
             self.height,
             self.material,
+            self.shape,
             self.view,
             self.mode,
             self.method,
@@ -159,17 +171,20 @@ class Point:
 
 
 def expand(cfg: SweepConfig) -> list[Point]:
-    """All points in measuring order: material, view, size, mode, method, steps (so that one
-    series -- everything but the step count -- is measured back to back)."""
+    """All points in measuring order: material, shape, view, size, mode, method, steps (so
+    that one series -- everything but the step count -- is measured back to back). A closed
+    shape is measured once, in its PREVIEW_VIEW, not once per view."""
     points = []
-    for mat, view, (w, h), mode, method, sh in itertools.product(
-        cfg.materials, cfg.views, cfg.sizes, cfg.modes, cfg.methods, cfg.shadings
-    ):
-        if MODES[mode][1]:
-            for n in cfg.steps:
-                points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, sh))
-        elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
-            points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, sh))
+    for mat, shape in itertools.product(cfg.materials, cfg.shapes):
+        views = [PREVIEW_VIEW] if shape in CLOSED else cfg.views
+        for view, (w, h), mode, method, sh in itertools.product(
+            views, cfg.sizes, cfg.modes, cfg.methods, cfg.shadings
+        ):
+            if MODES[mode][1]:
+                for n in cfg.steps:
+                    points.append(Point(w, h, mat, view, mode, method, n, cfg.step_mode, sh, shape))
+            elif method == cfg.methods[0]:  # no march: the method is irrelevant, measure once
+                points.append(Point(w, h, mat, view, mode, method, None, cfg.step_mode, sh, shape))
     return points
 
 

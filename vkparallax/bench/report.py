@@ -14,6 +14,7 @@ _COLUMNS = [
     # (header, width, align)
     ("size", 9, "<"),
     ("material", 8, "<"),
+    ("shape", 8, "<"),
     ("view", 7, "<"),
     ("mode", 4, ">"),
     ("method", 10, "<"),
@@ -38,7 +39,7 @@ def series_key(p: Point) -> tuple:
     """Everything but the step count: the points of one line on the plot (a pbr series is
     named method/pbr)."""
     method = p.method if p.shading == "lab" else f"{p.method}/{p.shading}"
-    return (p.material, p.view, p.width, p.height, p.mode, method)
+    return (p.material, p.shape, p.view, p.width, p.height, p.mode, method)
 
 
 def previous_in_series(results: list[PointResult], r: PointResult) -> PointResult | None:
@@ -108,9 +109,10 @@ def row(r: PointResult, results: list[PointResult]) -> str:
     cells = [
         p.size,
         p.material[:8],
+        p.shape[:8],
         p.view[:7],
         str(p.mode),
-        series_key(p)[5][:10] if p.samples is not None else "-",
+        series_key(p)[6][:10] if p.samples is not None else "-",
         step_label(p.samples),
         _range(r.vk_gpu),
         _ms(r.vk_wall.median if r.vk_wall else None),
@@ -163,7 +165,7 @@ def halving_summary(results: list[PointResult]) -> list[str]:
             eb = (b.quality or {}).get("uv_err_mean")
             if ea and eb is not None and ea > 0:
                 errs.append(eb / ea)
-        mat, view, w, h, mode, method = key
+        mat, shape, view, w, h, mode, method = key
         steps = " ".join(
             f"{step_label(r.point.samples)}:{_ms(median(r.vk_wall))}ms"
             + (
@@ -175,7 +177,7 @@ def halving_summary(results: list[PointResult]) -> list[str]:
         )
         buy = f", uv error x{statistics.median(errs):.2f}" if errs else ""
         lines.append(
-            f"  {w}x{h} {mat} {view} mode {mode} {method}: each halving costs "
+            f"  {w}x{h} {mat} {shape} {view} mode {mode} {method}: each halving costs "
             f"x{statistics.median(costs):.2f} frame time{buy}  [{steps}]"
         )
     return lines

@@ -20,6 +20,7 @@ from ..errors import VkParallaxError
 
 SUBCOMMANDS = [
     "render",
+    "preview",
     "animate",
     "batch",
     "serve",

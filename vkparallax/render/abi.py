@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 
 from ..scene import METHODS
+from ..shapes import SHAPE_IDS
 
 F_BUMP = 1
 F_PARALLAX = 2
@@ -37,6 +38,7 @@ SPEC_PASS = 2  # glsl/classify.comp: PASS_COUNT, PASS_FINALIZE, PASS_SCATTER
 SPEC_LOCAL = 3  # glsl/render.comp: work-group size, RENDER_LOCAL / PIXELS
 SPEC_PIXELS = 4  # glsl/render.comp: pixels per invocation (1 or 2)
 SPEC_LEVEL0 = 5  # glsl/ceiling.comp: tap the level-0 view (1) or the mip chain (0)
+SPEC_SHAPE = 6  # glsl/shape.comp: the closed shape (SHAPE_IDS)
 
 SEG_WIDTH = 8
 """Pixels per row segment of the render kernel's dispatch list (render/tiles.py: segments):
@@ -52,6 +54,10 @@ CLASSIFY_LOCAL = 64
 PASS_COUNT, PASS_FINALIZE, PASS_SCATTER = 0, 1, 2
 """glsl/classify.comp's passes: category and rank per segment, then each category's start
 and group count, then the segments into their category's list."""
+
+SHAPE_CLASSIFY, SHAPE_SHADE = 0, 1
+"""glsl/shape.comp's passes (its SPEC_PASS): the tiles into the magnified and the general
+list, then each list shaded."""
 
 MAX_BANDS = 16
 """LOD bands at most (a 16384-texel map has 15 levels): band b holds the row segments whose
@@ -78,7 +84,7 @@ FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""
 
 SPEC_IDS = {k: v for k, v in globals().items() if k.startswith("SPEC_")}
-"""Specialization constant ids of glsl/render.comp."""
+"""Specialization constant ids of glsl/render.comp (and glsl/shape.comp)."""
 
 METHOD_IDS = {name: i for i, name in enumerate(METHODS)}
 """--method name -> the render kernel's METHOD specialization constant."""
@@ -95,12 +101,15 @@ def glsl_header() -> str:
     lines += [f"#define {k} {v}" for k, v in FLAGS.items()]
     lines += [f"#define M_{name.upper()} {i}" for name, i in METHOD_IDS.items()]
     lines += [f"#define {k} {v}" for k, v in SPEC_IDS.items()]
+    lines += [f"#define SHAPE_{name.upper()} {i}" for name, i in SHAPE_IDS.items()]
     lines.append(f"#define SEG_WIDTH {SEG_WIDTH}u")
     lines.append(f"#define RENDER_LOCAL {RENDER_LOCAL}u")
     lines.append(f"#define CLASSIFY_LOCAL {CLASSIFY_LOCAL}")
     lines.append(f"#define PASS_COUNT {PASS_COUNT}")
     lines.append(f"#define PASS_FINALIZE {PASS_FINALIZE}")
     lines.append(f"#define PASS_SCATTER {PASS_SCATTER}")
+    lines.append(f"#define SHAPE_CLASSIFY {SHAPE_CLASSIFY}")
+    lines.append(f"#define SHAPE_SHADE {SHAPE_SHADE}")
     lines.append(f"#define MAX_BANDS {MAX_BANDS}u")
     lines.append(f"#define CAT_MAG {CAT_MAG}u")
     lines.append(f"#define CAT_GENERAL {CAT_GENERAL}u")

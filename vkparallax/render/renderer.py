@@ -22,11 +22,12 @@ from typing import Concatenate, ParamSpec, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..camera import homography
+from ..camera import camera, homography
 from ..environment.background import with_background
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
+from ..shapes import BOUNDING_RADIUS, SHAPE_IDS, screen_rect, shape_problem
 from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer, Pipeline, QueryPool, Struct
@@ -53,14 +54,17 @@ from .abi import (
     REC_STRIDE,
     RENDER_LOCAL,
     SEG_WIDTH,
+    SHAPE_CLASSIFY,
+    SHAPE_SHADE,
     SPEC_FLAGS,
     SPEC_LOCAL,
     SPEC_METHOD,
     SPEC_PASS,
     SPEC_PIXELS,
+    SPEC_SHAPE,
 )
 from .fields import HeightFields
-from .params import PARAMS_BINDING, PARAMS_DTYPE, pack, specialization
+from .params import PARAMS_BINDING, PARAMS_DTYPE, pack, pack_shape, specialization
 from .tiles import segments
 
 SEGS_PER_GROUP = RENDER_LOCAL // SEG_WIDTH
@@ -70,6 +74,8 @@ _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Conte
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
+SHAPE_LOCAL = 8
+"""glsl/shape.comp's work-group side (8 x 8 pixels)."""
 SLOTS = 2
 """Frames in flight at most (`Renderer.frames`): one renders while the other is read back."""
 
@@ -249,7 +255,7 @@ class _Slot:
         self.fences = vk.ffi.new("VkFence[1]", [self.fence])
         self.query_pool, self.first_query = query_pool, _QUERIES * index
         self.packed: tuple | None = None  # (scene, frame) whose parameters are in the block
-        self.pending: PreparedFrame | None = None  # submitted, not yet waited for
+        self.pending: AnyFrame | None = None  # submitted, not yet waited for
         self.submitted_at = 0.0
 
 
@@ -398,6 +404,124 @@ class PreparedFrame:
         r.classifier.free_set(self.classify_set)
 
 
+class _ShapeFrame:
+    """The dispatches of glsl/shape.comp (a closed shape, spec §6) and their command buffer,
+    recorded for one (material, target, variant, slot): the buffers are filled with the
+    background; a classification pass over the pixels whose rays can meet the shape's
+    bounding sphere (`rect`: the group counts and the origin, written by prepare() for each
+    camera; lavapipe runs every line of the shader for a pixel that misses, so the others
+    are never dispatched) lists the 8 x 8 tiles that show the shape, magnified ones apart;
+    each list is shaded by its own indirect dispatch (`tiles`), the magnified one sampling
+    the level-0 views (F_MAG, as the quad's magnified segments)."""
+
+    def __init__(
+        self,
+        r: Renderer,
+        mat: _GpuMaterial,
+        tgt: _Target,
+        spec: tuple[int, int, int],
+        background: tuple[float, float, float],
+        slot: _Slot,
+    ) -> None:
+        ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
+        self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        self.env_levels = 0  # (lab shading only: no environment)
+        # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
+        usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
+        self.rect = Buffer(ctx, 32, usage)
+        self.rect_words = self.rect.array.view(np.uint32)
+        self.rect_words[:] = 0
+        flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        base = {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
+        self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
+        self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
+            k.pipeline_for(base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}),
+            k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),
+        ]
+        max_tiles = -(-tgt.w // SHAPE_LOCAL) * -(-tgt.h // SHAPE_LOCAL)
+        self.tiles = Buffer(ctx, 32 + 2 * 8 * max_tiles, usage)
+        self.tile_words = self.tiles.array.view(np.uint32)
+        views = {}
+        for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
+            views[f"{name}_lo"] = (img.single[0], r.sampler)
+            views[f"{name}_hi"] = (img.single[min(1, len(img.single) - 1)], r.sampler)
+        self.dset = k.allocate_set()
+        k.write_set(
+            self.dset,
+            {
+                PARAMS_BINDING: slot.params,
+                "color_map": (mat.images["color"], r.sampler),
+                "normal_map": (mat.images["normal"], r.sampler),
+                "height_map": (mat.images["height"], r.sampler),
+                "Pixels": tgt.pixels,
+                "Aux": tgt.aux_pixels,
+                "HeightCells": mat.field.cells,
+                "MaxMip": mat.field.nodes,
+                "ShapeRect": self.rect,
+                "ShapeTiles": self.tiles,
+            }
+            | {n: v for n, v in views.items() if n in k.binding_of},
+        )
+        self.background = background
+        cb = self.cb = ctx.allocate_command_buffer(owned=False)  # see destroy()
+        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
+        r.record_compute(cb, self)
+        host = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
+        )
+        compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
+        pipeline_barrier(vk, cb, compute, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host])
+        vk.vkEndCommandBuffer(cb)
+        sub = self.submit = vk.ffi.new("VkSubmitInfo[1]")
+        self._cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
+        sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+        sub[0].commandBufferCount = 1
+        sub[0].pCommandBuffers = self._cbs
+
+    @property
+    def image(self) -> Image:
+        """As PreparedFrame.image: the RGBA8 image presenters get the pixels in."""
+        return self.tgt.image
+
+    @property
+    def width(self) -> int:
+        return self.tgt.w
+
+    @property
+    def height(self) -> int:
+        return self.tgt.h
+
+    @property
+    def slot_index(self) -> int:
+        """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
+        return self.slot.index
+
+    def aim(self, scene: Scene) -> None:
+        """Point the dispatch at the pixels that can see the shape from this camera."""
+        cam = camera(scene)
+        x0, y0, x1, y1 = screen_rect(
+            scene.eye,
+            (cam.forward, cam.right, cam.up),
+            cam.tan_half_fov,
+            scene.width,
+            scene.height,
+            BOUNDING_RADIUS[scene.shape],
+        )
+        gx, gy = -(-(x1 - x0) // SHAPE_LOCAL), -(-(y1 - y0) // SHAPE_LOCAL)
+        self.rect_words[:] = (gx, gy, 1, 0, x0, y0, 0, 0)
+        self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches, counted
+
+    def destroy(self, r: Renderer) -> None:
+        r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
+        r.shape_kernel.free_set(self.dset)
+        self.rect.destroy()
+        self.tiles.destroy()
+
+
+AnyFrame = PreparedFrame | _ShapeFrame
+"""What prepare() gives: the quad's frame or a closed shape's."""
+
+
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
 
@@ -460,6 +584,7 @@ class Renderer:
         # a descriptor set per dispatch of a frame: general, F_MAG, up to MAX_BANDS bands
         sets = SLOTS * _MAX_FRAMES * (MAX_BANDS + 2) + 8
         self.kernel = ComputeKernel(ctx, "render", max_sets=sets)
+        self.shape_kernel = ComputeKernel(ctx, "shape", max_sets=SLOTS * _MAX_FRAMES + 8)
         self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * _MAX_FRAMES + 8)
         self._classify = {
             p: self.classifier.pipeline_for({SPEC_PASS: p})
@@ -633,15 +758,13 @@ class Renderer:
                 if self._finalizer.alive:  # (not after close(): nothing is left to wait for)
                     self._wait(frame)
 
-    def _collect(self, frame: PreparedFrame, t0: float) -> NDArray[np.uint8]:
+    def _collect(self, frame: AnyFrame, t0: float) -> NDArray[np.uint8]:
         self._wait(frame)
         image = self._pixels(frame)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
-    def _pixels(
-        self, frame: PreparedFrame, out: NDArray[np.uint8] | None = None
-    ) -> NDArray[np.uint8]:
+    def _pixels(self, frame: AnyFrame, out: NDArray[np.uint8] | None = None) -> NDArray[np.uint8]:
         src = frame.tgt.rgba()
         if out is None:
             return src.copy()
@@ -668,7 +791,7 @@ class Renderer:
         aux: bool = False,
         slot: int = 0,
         radiance: bool = False,
-    ) -> PreparedFrame:
+    ) -> AnyFrame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
         into the slot's parameter block and the covered row segments into the segment list.
         For presenters that record their own command buffers: see `record_compute`."""
@@ -678,6 +801,17 @@ class Renderer:
             raise SceneError(
                 f"bad material {type(material).__name__}: expected a vkparallax.textures."
                 "Material (load_material, material_from_files)"
+            )
+        hs = height_scale_of(scene, material)
+        problem = shape_problem(
+            scene.shape, tiling=scene.tiling, silhouette=scene.silhouette, height_scale=hs
+        )
+        if problem:  # (the material's height scale: the scene's own is checked by Scene)
+            raise SceneError(problem)
+        if radiance and scene.shape != "quad":
+            raise UsageError(
+                f"--shape {scene.shape} renders 8-bit RGBA only: expected a .png, .jpg or "
+                "similar output, not linear radiance (.exr, 16-bit)"
             )
         frame = self._frame(scene, material, aux, self._slot(slot), radiance)
         s = frame.slot
@@ -689,10 +823,10 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant, slot
         if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
-            pack(
+            (pack_shape if isinstance(frame, _ShapeFrame) else pack)(
                 s.block,
                 scene,
-                height_scale=height_scale_of(scene, material),
+                height_scale=hs,
                 sizes=frame.mat.sizes | {"orm": frame.mat.orm_size},
                 max_lod=16.0,
                 aux=aux,
@@ -701,6 +835,10 @@ class Renderer:
                 env_levels=frame.env_levels,
             )
             s.packed = key
+        if isinstance(frame, _ShapeFrame):
+            frame.aim(scene)
+            frame.tgt.filled = None  # its pixels are this frame's now: a quad frame refills
+            return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
         if view != tgt.tiles_view:
@@ -732,7 +870,7 @@ class Renderer:
     def record_compute(
         self,
         cb: CommandBuffer,
-        frame: PreparedFrame,
+        frame: AnyFrame,
         *,
         fill: bool | None = None,
         to_image: bool = False,
@@ -754,6 +892,31 @@ class Renderer:
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
+        if isinstance(frame, _ShapeFrame):  # the background, then the shape's rectangle
+            self._fill(cb, frame.tgt, frame.background)
+            barrier = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
+            )
+            pipeline_barrier(vk, cb, transfer, compute, memory=[barrier])
+            if pool is not None:
+                vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
+            layout = self.shape_kernel.layout
+            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
+            vk.vkCmdBindPipeline(cb, bind, frame.classify)
+            vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
+            listed = vk.VkMemoryBarrier(
+                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
+            )
+            indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
+            pipeline_barrier(vk, cb, compute, indirect | compute, memory=[listed])
+            for i, pipe in enumerate(frame.shade):
+                vk.vkCmdBindPipeline(cb, bind, pipe)
+                vk.vkCmdDispatchIndirect(cb, frame.tiles.buffer, 16 * i)
+            fill = False
+            frame_dispatches: list = []
+        else:
+            frame_dispatches = frame.dispatches
         if fill:
             bg = np.clip(np.rint(np.array([*frame.background, 1.0]) * 255), 0, 255)
             word = int(bg.astype(np.uint8).view("<u4")[0])
@@ -790,10 +953,10 @@ class Renderer:
             )
             indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
             pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
-        if pool is not None:
+        if pool is not None and frame_dispatches:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
         bound = None
-        for pipeline, cat, dset in frame.dispatches:  # general, magnified, the bands
+        for pipeline, cat, dset in frame_dispatches:  # general, magnified, the bands
             if pipeline is not bound:
                 vk.vkCmdBindPipeline(cb, bind, pipeline)
                 bound = pipeline
@@ -831,6 +994,15 @@ class Renderer:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, pool, q + 3)
         return result
 
+    def _fill(self, cb: object, tgt: _Target, background: tuple) -> None:
+        """Record the fill of a target's pixels with the background, its aux with 0."""
+        vk = self.ctx.vk
+        bg = np.clip(np.rint(np.array([*background, 1.0]) * 255), 0, 255)
+        word = int(bg.astype(np.uint8).view("<u4")[0])
+        vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+        if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
+            vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+
     def gpu_time_ms(self, slot: int = 0) -> float | None:
         """GPU time of the slot's last completed frame (fill, dispatch and copies) from the
         timestamp queries (or None without timestamps)."""
@@ -860,11 +1032,11 @@ class Renderer:
         st = self._stamps
         return ((st[3] - st[0]) & mask) * scale, ((st[2] - st[1]) & mask) * scale
 
-    def _submit(self, frame: PreparedFrame) -> None:
+    def _submit(self, frame: AnyFrame) -> None:
         frame.slot.pending = frame
         self.ctx.submit(frame.submit, frame.slot.fence, "frame")
 
-    def _wait(self, frame: PreparedFrame) -> None:
+    def _wait(self, frame: AnyFrame) -> None:
         """Wait for the slot's frame; sets last_timing (GPU time, wall from prepare)."""
         s = frame.slot
         if s.pending is None:
@@ -884,7 +1056,7 @@ class Renderer:
 
     def _run(
         self, scene: Scene, material: Material, *, aux: bool, radiance: bool = False
-    ) -> PreparedFrame:
+    ) -> AnyFrame:
         """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
         include the copy of the pixels out of the mapped readback buffer."""
         frame = self.prepare(scene, material, aux=aux, radiance=radiance)
@@ -894,7 +1066,7 @@ class Renderer:
 
     def _frame(
         self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
-    ) -> PreparedFrame:
+    ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
@@ -902,6 +1074,8 @@ class Renderer:
 
         host_bg = shows_environment(scene)
         key += (radiance, scene.environment if env is not None else None, host_bg)
+        shape = SHAPE_IDS[scene.shape]
+        key += (shape,) if shape else ()
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
@@ -929,9 +1103,14 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        frame = self._frames[key] = PreparedFrame(
-            self, mat, tgt, spec, scene.background, slot, env, host_bg
-        )
+        if shape:
+            frame = self._frames[key] = _ShapeFrame(
+                self, mat, tgt, (*spec, shape), scene.background, slot
+            )
+        else:
+            frame = self._frames[key] = PreparedFrame(
+                self, mat, tgt, spec, scene.background, slot, env, host_bg
+            )
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
         return frame

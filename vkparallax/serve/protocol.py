@@ -64,6 +64,7 @@ KEYS = frozenset(
         "S",
         "N",
         "M",
+        "J",
         "G",
         "R",
         "P",
