@@ -73,7 +73,9 @@ def test_the_conformance_check_sees_a_drift():
         def render(self, scene: Scene, material: Material, *, into=None):  # noqa: ANN201
             return super().render(scene, material)
 
-        def render_hits(self, scene: Scene, material: Material) -> int:  # type: ignore[override]
+        def render_hits(  # type: ignore[override]
+            self, scene: Scene, material: Material, *, radiance: bool = False
+        ) -> int:
             return 0
 
     errors = conformance_errors(Drifted)

@@ -17,6 +17,7 @@ from PIL import Image
 
 from vkparallax import output
 from vkparallax.cli import SUBCOMMANDS, build_parser, main
+from vkparallax.errors import UsageError
 
 SMALL = ["--size", "40x30"]
 
@@ -45,7 +46,7 @@ def test_every_parser_refuses_abbreviations():
 
 
 REQUIRED = {"render": ["-o", "x.png"], "animate": ["-o", "x.mp4"], "compare": ["a", "b"]}
-REQUIRED.update(bake=["in.png"], batch=["-o", "out"])
+REQUIRED.update(bake=["in.png"], batch=["-o", "out"], preview=["bricks", "-o", "x.png"])
 
 
 def test_no_prefix_of_any_flag_is_taken_for_it():
@@ -352,6 +353,11 @@ def test_every_accepted_extension_writes(tmp_path, capsys):
     img = np.zeros((4, 4, 4), np.uint8)
     for ext, fmt in output.IMAGE_FORMATS.items():
         p = tmp_path / f"x{ext}"
+        if ext in output.HDR_SUFFIXES:  # a render's linear radiance, not an 8-bit image
+            with pytest.raises(UsageError, match="linear radiance"):
+                output.save_image(img, p)
+            assert not p.exists()
+            continue
         output.save_image(img, p)
         with Image.open(p) as im:
             assert im.format == fmt

@@ -46,7 +46,7 @@ def preview_eye(shape: str) -> tuple[float, float, float]:
     return (r, r, 2.0 * r)
 
 
-def preview_camera(shape: str) -> dict[str, object]:
+def preview_camera(shape: str) -> dict[str, tuple[float, float, float] | float]:
     """eye, target and fov of the preview camera that frames a closed shape whole."""
     return {"eye": preview_eye(shape), "target": PREVIEW_TARGET, "fov": PREVIEW_FOV}
 

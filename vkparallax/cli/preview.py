@@ -12,6 +12,10 @@ from .common import add_device_arguments, add_scene_arguments, given_scene
 
 NAME = "preview"
 HELP = "material thumbnails: each material on a sphere, a cube and a flat swatch, labelled"
+OUTPUT = (
+    "Output: the thumbnails go to --output (a file for one material, a folder for several); "
+    "'wrote FILE' lines go to stderr (-q: none); nothing goes to stdout."
+)
 
 _FIXED = ("shape", "eye", "target", "fov", "silhouette")
 """Scene flags a preview sets itself (each tile has its own shape and camera)."""

@@ -183,7 +183,7 @@ class Controls:
         if "shape" in fields:
             fields = dict(fields)
             old = (self.shape, self.base, dict(self.overrides), self.scene)
-            self.set_shape(fields.pop("shape"))  # type: ignore[arg-type]
+            self.set_shape(str(fields.pop("shape")))  # check_field refuses what is no shape
             try:
                 return self.set(**fields) if fields else "changed"
             except Exception:

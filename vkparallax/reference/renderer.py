@@ -47,8 +47,8 @@ class ReferenceRenderer:
         return out
 
     def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
-        """(`radiance`: the reference's Hits always carry it; the flag is the Backend's.)"""
-        """The frame plus the hit's texture coordinates and depth per pixel."""
+        """The frame plus the hit's texture coordinates and depth per pixel (`radiance`: the
+        reference's Hits always carry it; the flag is the Backend's)."""
         return render(
             scene, material, method=self.method, progress=self.progress, filtering=self.filtering
         )

@@ -6,6 +6,6 @@ device for `cone`/`exact`), `abi.py` (constants shared with the GLSL)."""
 
 from __future__ import annotations
 
-from .renderer import FrameTiming, PreparedFrame, Renderer
+from .renderer import FrameTiming, PreparedFrame, Renderer, ShapeFrame
 
-__all__ = ["FrameTiming", "PreparedFrame", "Renderer"]
+__all__ = ["FrameTiming", "PreparedFrame", "Renderer", "ShapeFrame"]

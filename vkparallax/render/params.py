@@ -159,11 +159,10 @@ def ray_rows(scene: Scene) -> np.ndarray:
     return np.stack([dx, dy, d0])
 
 
-def pack_shape(out: np.ndarray, scene: Scene, **kwargs: object) -> None:
-    """`pack` for a closed shape (glsl/shape.comp): the same block, but hom_u, hom_v, hom_w
-    hold the camera's ray rows (`ray_rows`) and light the world direction to the light (the
-    shader turns it into each hit's tangent frame)."""
-    pack(out, scene, **kwargs)  # type: ignore[arg-type]
+def pack_shape(out: np.ndarray, scene: Scene) -> None:
+    """After `pack`, for a closed shape (glsl/shape.comp): the same block, but hom_u, hom_v,
+    hom_w hold the camera's ray rows (`ray_rows`) and light the world direction to the light
+    (the shader turns it into each hit's tangent frame)."""
     rows = ray_rows(scene)
     out["hom_u"], out["hom_v"], out["hom_w"] = rows[0], rows[1], rows[2]
     out["light"] = light_dir(scene)

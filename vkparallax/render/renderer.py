@@ -404,7 +404,7 @@ class PreparedFrame:
         r.classifier.free_set(self.classify_set)
 
 
-class _ShapeFrame:
+class ShapeFrame:
     """The dispatches of glsl/shape.comp (a closed shape, spec §6) and their command buffer,
     recorded for one (material, target, variant, slot): the buffers are filled with the
     background; a classification pass over the pixels whose rays can meet the shape's
@@ -518,7 +518,7 @@ class _ShapeFrame:
         self.tiles.destroy()
 
 
-AnyFrame = PreparedFrame | _ShapeFrame
+AnyFrame = PreparedFrame | ShapeFrame
 """What prepare() gives: the quad's frame or a closed shape's."""
 
 
@@ -823,7 +823,7 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant, slot
         if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
-            (pack_shape if isinstance(frame, _ShapeFrame) else pack)(
+            pack(
                 s.block,
                 scene,
                 height_scale=hs,
@@ -834,8 +834,10 @@ class Renderer:
                 material=material,
                 env_levels=frame.env_levels,
             )
+            if isinstance(frame, ShapeFrame):
+                pack_shape(s.block, scene)
             s.packed = key
-        if isinstance(frame, _ShapeFrame):
+        if isinstance(frame, ShapeFrame):
             frame.aim(scene)
             frame.tgt.filled = None  # its pixels are this frame's now: a quad frame refills
             return frame
@@ -892,7 +894,7 @@ class Renderer:
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
-        if isinstance(frame, _ShapeFrame):  # the background, then the shape's rectangle
+        if isinstance(frame, ShapeFrame):  # the background, then the shape's rectangle
             self._fill(cb, frame.tgt, frame.background)
             barrier = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
@@ -994,7 +996,7 @@ class Renderer:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, pool, q + 3)
         return result
 
-    def _fill(self, cb: object, tgt: _Target, background: tuple) -> None:
+    def _fill(self, cb: CommandBuffer, tgt: _Target, background: tuple) -> None:
         """Record the fill of a target's pixels with the background, its aux with 0."""
         vk = self.ctx.vk
         bg = np.clip(np.rint(np.array([*background, 1.0]) * 255), 0, 255)
@@ -1104,7 +1106,7 @@ class Renderer:
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
         if shape:
-            frame = self._frames[key] = _ShapeFrame(
+            frame = self._frames[key] = ShapeFrame(
                 self, mat, tgt, (*spec, shape), scene.background, slot
             )
         else:
