@@ -5,7 +5,8 @@
 // intersected analytically with the shape and, with parallax, marched in the shell between
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
-// parameter block, the texture sampling and the lab shading with glsl/render.comp; the host
+// parameter block, the texture sampling and both shadings (shade.glsl, pbr.glsl: its
+// environment is looked up through the hit region's world frame) with glsl/render.comp; the host
 // packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
 // world light into light (vkparallax/render/params.py: pack_shape). Every pixel of the
 // rectangle is written, the background included.
@@ -23,9 +24,10 @@ layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
+#include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
 // The dispatch covers the pixels whose rays can meet the shape's bounding sphere (the host's
 // vkparallax.shapes.screen_rect); the host filled the rest with the background.
-layout(std430, set = 0, binding = 16) readonly buffer ShapeRect {
+layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
     uvec4 rect_groups;  // the indirect dispatch
     ivec4 rect_origin;  // its first pixel
 };
@@ -35,7 +37,7 @@ layout(std430, set = 0, binding = 16) readonly buffer ShapeRect {
 // as trilinear filtering) and the others; each list is then shaded by its own indirect
 // dispatch (SHAPE_SHADE). tile_dispatch[c] is list c's indirect command (the host writes
 // (0, 1, 1); classification counts x), its tiles at tiles[c * max_tiles ...].
-layout(std430, set = 0, binding = 17) buffer ShapeTiles {
+layout(std430, set = 0, binding = 23) buffer ShapeTiles {
     uvec4 tile_dispatch[2];
     ivec2 tiles[];
 };
@@ -125,6 +127,7 @@ void classify() {
         atomicOr(tile_hit, 1u);
         float lod = max(s.lod_h, s.ok ? max(lod_for(s.dx, s.dy, P.color_size),
                                             lod_for(s.dx, s.dy, P.normal_size)) : P.max_lod);
+        if (has(F_PBR)) lod = max(lod, s.ok ? lod_for(s.dx, s.dy, P.orm_size) : P.max_lod);
         if (lod > 0.0) atomicOr(tile_general, 1u);
     }
     barrier();
@@ -192,6 +195,7 @@ void main() {
     if (!hit) {
         pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
         if (has(F_AUX)) aux[idx] = vec4(0.0);
+        if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);  // alpha 0: off the surface
         return;
     }
     vec3 p = ro + t * rd;
@@ -207,7 +211,13 @@ void main() {
         float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
         ns = normal_at(uv, lod_n);
     }
-    vec3 c = shade(albedo, ns, l, e, vis);
-    pixels[idx] = packUnorm4x8(vec4(clamp(c, 0.0, 1.0), 1.0));
+    vec3 c;
+    if (has(F_PBR)) {  // the environment is looked up in world space: the region's frame
+        float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
+        c = shade_pbr(albedo, orm_at(uv, lod_o), ns, l, e, vis, mat3(T, B, N));
+    } else {
+        c = shade(albedo, ns, l, e, vis);
+    }
+    store_pixel(idx, c);
     if (has(F_AUX)) aux[idx] = vec4(uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
 }

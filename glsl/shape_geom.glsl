@@ -6,7 +6,7 @@
 // (the local footprint: mip selection and the never-skipping steps). SHAPE is the shape
 // kernel's specialization constant (glsl/shape.comp).
 
-const float PI = 3.14159265358979;
+// (PI: pbr.glsl, included before this file)
 const float TORUS_TUBE = 0.4;
 
 // R: the world length of one texture repeat along u on the reference line (spec §6).

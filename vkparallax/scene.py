@@ -118,10 +118,10 @@ class Scene:
         )
         if problem:
             raise SceneError(problem)
-        if self.shape in CLOSED and (self.shading != "lab" or self.background_environment):
-            flag = "--shading pbr" if self.shading != "lab" else "--background environment"
+        if self.shape in CLOSED and self.background_environment:
             raise SceneError(
-                f"{flag} cannot apply to --shape {self.shape}: the shapes are shaded lab (spec §2)"
+                f"--background environment cannot apply to --shape {self.shape}: a closed "
+                "shape's background is the flat --background colour"
             )
 
     @property
@@ -344,7 +344,7 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     given = {k: v for k, v in given.items() if v is not None}
     shape = given.get("shape", values.get("shape", "quad"))
     if shape in CLOSED:  # (what only the quad takes: dropped unless given)
-        for k in ("silhouette", "shading", "background_environment"):
+        for k in ("silhouette", "background_environment"):
             values.pop(k, None)
         values.update(preview_camera(shape))
     values.update(given)

@@ -99,8 +99,11 @@ def shade_pbr(
     l_ts: np.ndarray,
     e_ts: np.ndarray,
     vis: np.ndarray | float = 1.0,
+    tbn: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(N, 3) outgoing radiance (linear) of N surface points."""
+    """(N, 3) outgoing radiance (linear) of N surface points. `tbn`: (N, 3, 3) rows T, B, N
+    of each point's tangent frame in world space (a closed shape's region frame), for the
+    environment lookups; None: the quad's (tangent_to_world)."""
     base = srgb_decode(base_srgb)
     rf, mf = shading.factors(scene, material)
     rough = np.clip(orm[:, 1] * rf, 0, 1)
@@ -115,9 +118,11 @@ def shade_pbr(
         cdiff = base * (1 - metal[:, None])
         nv = np.maximum((ns * e_ts).sum(-1), 1e-4)
         abc = lookup(nv, rough)
-        nw = tangent_to_world(ns)
+        if tbn is None:
+            nw, ew = tangent_to_world(ns), tangent_to_world(e_ts)
+        else:  # world = ns.x T + ns.y B + ns.z N
+            nw, ew = np.einsum("nij,ni->nj", tbn, ns), np.einsum("nij,ni->nj", tbn, e_ts)
         nw = nw / np.linalg.norm(nw, axis=-1, keepdims=True)
-        ew = tangent_to_world(e_ts)
         r = 2 * (nw * ew).sum(-1, keepdims=True) * nw - ew
         a = alpha_of(rough)[:, None]
         r = nw + (r - nw) * ((1 - a) * (np.sqrt(1 - a) + a))  # the dominant direction

@@ -138,13 +138,6 @@ def _render_shape(scene: Scene, material: Material, method: str, filtering: str)
             f"the reference renderer has no method {method!r} on shape {scene.shape}: "
             "expected exact (the marching methods are emulated on the quad only)"
         )
-    # (a scene without a `shading` field is lab-shaded: the field came with pbr shading)
-    shading = getattr(scene, "shading", "lab")
-    if shading != "lab":
-        raise UsageError(
-            f"the reference renderer shades shape {scene.shape} with --shading lab only, not "
-            f"{shading}"
-        )
     return render_shape(scene, material, scene.shape, filtering=filtering)
 
 

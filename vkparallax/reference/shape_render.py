@@ -1,7 +1,8 @@
 """The reference renderer on a closed shape (spec §6): each pixel's ray meets the base shape
 (shape_rays.py); with parallax it goes on to the exact hit in the displaced solid
 (shape_exact.py), without it stays on the base shape; colour and normal are looked up at the
-hit's uv and shaded as on the quad (spec §2) in the tangent frame of the hit's region.
+hit's uv and shaded as on the quad (spec §2, or §7 with --shading pbr, the environment looked
+up through the region's world frame) in the tangent frame of the hit's region.
 
 Texture footprint: the ray differentials of the pixel's neighbours (i+1, j) and (i, j+1),
 each meeting the base surface's tangent plane at the pixel's entry point, mapped to uv by the
@@ -15,13 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..camera import light_dir, pixel_rays
+from ..environment.background import with_background
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..shapes import repeat_length, shape_problem
 from ..textures.material import Material
+from . import pbr
 from .geometry import grid_dirs
-from .sampling import samplers
+from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
 from .shape_exact import exact_hits
 from .shape_rays import entry
@@ -68,12 +71,26 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     tbn = frame(shape, p_hit, loc.region)
     l_ts = tbn @ light_dir(scene)
     e_ts = np.einsum("nij,nj->ni", tbn, -d)
-    colour = shade(scene, albedo, ns, l_ts, e_ts)
+    if getattr(scene, "shading", "lab") == "pbr":
+        orm_tex = material.orm_texture()
+        if orm_tex is None:
+            orm = np.ones((len(rows), 3))
+        else:
+            s = Sampler(orm_tex, filtering)
+            orm = s.trilinear(uv, s.lod(duv_dx, duv_dy, far))[:, :3]
+        colour = pbr.shade_pbr(scene, material, albedo, orm, ns, l_ts, e_ts, tbn=tbn)
+        shown = pbr.to_display8(scene, colour)
+    else:
+        colour = shade(scene, albedo, ns, l_ts, e_ts)
+        shown = to_unorm8(colour)
 
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    image.reshape(-1, 4)[rows, :3] = to_unorm8(colour)
+    image.reshape(-1, 4)[rows, :3] = shown
+    radiance = np.zeros((h * w, 4), np.float32)
+    radiance[rows, :3] = colour
+    radiance[rows, 3] = 1.0
     uv_img = np.full((h * w, 2), np.nan, np.float32)
     uv_img[rows] = uv
     depth_img = np.full(h * w, np.nan, np.float32)
@@ -83,6 +100,7 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
         uv=uv_img.reshape(h, w, 2),
         depth=depth_img.reshape(h, w),
         mask=mask.reshape(h, w),
+        radiance=with_background(radiance.reshape(h, w, 4), scene),
     )
 
 

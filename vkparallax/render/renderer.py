@@ -422,16 +422,18 @@ class ShapeFrame:
         spec: tuple[int, int, int],
         background: tuple[float, float, float],
         slot: _Slot,
+        env: tuple[Image, int] | None = None,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
         self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
-        self.env_levels = 0  # (lab shading only: no environment)
+        self.env_levels = 0 if env is None else env[1]  # (pbr: as PreparedFrame's)
         # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
         self.rect = Buffer(ctx, 32, usage)
         self.rect_words = self.rect.array.view(np.uint32)
         self.rect_words[:] = 0
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
+        flags |= F_RADIANCE if tgt.radiance else 0
         base = {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
         self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
         self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
@@ -445,6 +447,8 @@ class ShapeFrame:
         for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
             views[f"{name}_lo"] = (img.single[0], r.sampler)
             views[f"{name}_hi"] = (img.single[min(1, len(img.single) - 1)], r.sampler)
+        if mat.orm is None:
+            views |= {"orm_lo": (r.white, r.sampler), "orm_hi": (r.white, r.sampler)}
         self.dset = k.allocate_set()
         k.write_set(
             self.dset,
@@ -459,6 +463,10 @@ class ShapeFrame:
                 "MaxMip": mat.field.nodes,
                 "ShapeRect": self.rect,
                 "ShapeTiles": self.tiles,
+                "env_map": (r.blank_float if env is None else env[0], r.sampler),
+                "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
+                "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
+                "Radiance": tgt.radiance_pixels,
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
@@ -808,11 +816,6 @@ class Renderer:
         )
         if problem:  # (the material's height scale: the scene's own is checked by Scene)
             raise SceneError(problem)
-        if radiance and scene.shape != "quad":
-            raise UsageError(
-                f"--shape {scene.shape} renders 8-bit RGBA only: expected a .png, .jpg or "
-                "similar output, not linear radiance (.exr, 16-bit)"
-            )
         frame = self._frame(scene, material, aux, self._slot(slot), radiance)
         s = frame.slot
         if s.pending is not None:
@@ -1004,6 +1007,8 @@ class Renderer:
         vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
         if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
             vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
+        if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
+            vk.vkCmdFillBuffer(cb, tgt.radiance_pixels.buffer, 0, tgt.radiance_pixels.size, 0)
 
     def gpu_time_ms(self, slot: int = 0) -> float | None:
         """GPU time of the slot's last completed frame (fill, dispatch and copies) from the
@@ -1075,9 +1080,8 @@ class Renderer:
         from ..environment.background import shows_environment
 
         host_bg = shows_environment(scene)
-        key += (radiance, scene.environment if env is not None else None, host_bg)
         shape = SHAPE_IDS[scene.shape]
-        key += (shape,) if shape else ()
+        key += (shape, radiance, scene.environment if env is not None else None, host_bg)
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
@@ -1107,7 +1111,7 @@ class Renderer:
             self._drop_target(next(iter(self._targets)))
         if shape:
             frame = self._frames[key] = ShapeFrame(
-                self, mat, tgt, (*spec, shape), scene.background, slot
+                self, mat, tgt, (*spec, shape), scene.background, slot, env
             )
         else:
             frame = self._frames[key] = PreparedFrame(
