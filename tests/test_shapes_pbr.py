@@ -11,10 +11,11 @@ import pytest
 
 from vkparallax import reference
 from vkparallax.camera import pixel_rays
+from vkparallax.errors import SceneError
 from vkparallax.reference.shape_rays import entry
 from vkparallax.reference.shapes import frame, locate
 from vkparallax.reference.synthetic import make_material
-from vkparallax.scene import resolve
+from vkparallax.scene import Scene, resolve, with_shape
 from vkparallax.shapes import CLOSED
 
 WHITE = make_material(np.ones((16, 16)), color=(255, 255, 255))
@@ -111,3 +112,13 @@ def test_lab_on_a_shape_stores_its_clamped_colour_as_radiance(renderer, material
     h = renderer.render_hits(s, m, radiance=True)
     shown = np.floor(np.clip(h.radiance[h.mask][:, :3], 0, 1) * 255 + 0.5)
     assert h.mask.any() and np.abs(shown - h.image[h.mask][:, :3]).max() <= 1
+
+
+def test_switching_a_pbr_scene_to_a_shape_keeps_pbr_drops_the_environment_background():
+    quad = Scene(shading="pbr", environment="sky", background_environment=True)
+    for shape in CLOSED:
+        s = with_shape(quad, shape)
+        assert (s.shape, s.shading, s.environment) == (shape, "pbr", "sky")
+        assert not s.background_environment
+    with pytest.raises(SceneError, match="--background environment"):
+        quad.replace(shape="sphere")

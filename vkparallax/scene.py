@@ -358,9 +358,11 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
 
 def with_shape(scene: Scene, shape: str) -> Scene:
     """`scene` on another shape, seen by that shape's camera: a closed shape's preview
-    camera, the quad's spec §1 camera (for a scene whose camera nobody gave)."""
+    camera, the quad's spec §1 camera (for a scene whose camera nobody gave). What only the
+    quad takes (silhouette, the environment as background) is dropped on a closed shape."""
     if shape in CLOSED:
-        return scene.replace(shape=shape, silhouette=False, **preview_camera(shape))
+        flat = {"silhouette": False, "background_environment": False}
+        return scene.replace(shape=shape, **flat, **preview_camera(shape))
     cam = {k: DEFAULTS[k] for k in ("eye", "target", "fov")}
     return scene.replace(shape=shape, **cam)
 
