@@ -8,8 +8,8 @@
 // parameter block, the texture sampling and both shadings (shade.glsl, pbr.glsl: its
 // environment is looked up through the hit region's world frame) with glsl/render.comp; the host
 // packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
-// world light into light (vkparallax/render/params.py: pack_shape). Every pixel of the
-// rectangle is written, the background included.
+// world light into light (vkparallax/render/params.py: pack_shape). The pixels the shape
+// does not cover keep the background the host filled the buffers with.
 
 #include "params.glsl"
 #include "sampling.glsl"
@@ -192,12 +192,9 @@ void main() {
             vis = mix(v, 1.0, fade);
         }
     }
-    if (!hit) {
-        pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
-        if (has(F_AUX)) aux[idx] = vec4(0.0);
-        if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);  // alpha 0: off the surface
-        return;
-    }
+    // a miss keeps what the host's fill wrote: the background (the --background colour, or
+    // with --background environment the environment the host drew), aux 0, radiance alpha 0
+    if (!hit) return;
     vec3 p = ro + t * rd;
     int region = shape_region(p);
     vec2 uv = shape_uv(p, region);

@@ -59,10 +59,6 @@ def test_command_flags_reproduce_a_shape_scene():
         (["--shape", "cube", "--silhouette"], "--silhouette"),
         (["--shape", "sphere", "--tiling", "2.5"], "--tiling"),
         (["--shape", "torus", "--height-scale", "0.4"], "--height-scale"),
-        (
-            ["--shape", "cube", "--shading", "pbr", "--background", "environment"],
-            "--background environment",
-        ),
         (["--shape", "sphere", "--backend", "reference"], "--backend reference"),
     ],
 )

@@ -11,7 +11,7 @@ import pytest
 
 from vkparallax import reference
 from vkparallax.camera import pixel_rays
-from vkparallax.errors import SceneError
+from vkparallax.environment.background import background_rgba8
 from vkparallax.reference.shape_rays import entry
 from vkparallax.reference.shapes import frame, locate
 from vkparallax.reference.synthetic import make_material
@@ -114,11 +114,22 @@ def test_lab_on_a_shape_stores_its_clamped_colour_as_radiance(renderer, material
     assert h.mask.any() and np.abs(shown - h.image[h.mask][:, :3]).max() <= 1
 
 
-def test_switching_a_pbr_scene_to_a_shape_keeps_pbr_drops_the_environment_background():
-    quad = Scene(shading="pbr", environment="sky", background_environment=True)
-    for shape in CLOSED:
-        s = with_shape(quad, shape)
-        assert (s.shape, s.shading, s.environment) == (shape, "pbr", "sky")
-        assert not s.background_environment
-    with pytest.raises(SceneError, match="--background environment"):
-        quad.replace(shape="sphere")
+@pytest.mark.parametrize("shape", CLOSED)
+def test_the_environment_as_background_behind_every_shape(renderer, materials, shape):
+    m = materials["bricks"]
+    quad = Scene(width=40, height=32, shading="pbr", environment="sky", background_environment=True)
+    s = with_shape(quad, shape).replace(method="exact")
+    assert (s.shading, s.background_environment) == ("pbr", True)
+    got = renderer.render_hits(s, m, radiance=True)
+    want = reference.render(s, m, filtering="unorm8")
+    bg = background_rgba8(s)
+    off = ~got.mask & ~want.mask
+    assert off.sum() > 100 and np.array_equal(got.image[off], bg[off])
+    assert np.array_equal(want.image[off], bg[off])
+    assert np.array_equal(got.radiance[off], want.radiance[off])
+    assert (got.mask != want.mask).mean() <= 0.01
+    assert _psnr(got.radiance, want.radiance) >= 40.0
+    # render() (no aux, no radiance) shows the same frame, and again from another camera
+    assert np.array_equal(renderer.render(s, m), got.image)
+    moved = s.replace(eye=(s.eye[0], s.eye[1] + 0.5, s.eye[2]))
+    assert np.array_equal(renderer.render(moved, m), renderer.render_hits(moved, m).image)

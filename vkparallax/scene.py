@@ -118,11 +118,6 @@ class Scene:
         )
         if problem:
             raise SceneError(problem)
-        if self.shape in CLOSED and self.background_environment:
-            raise SceneError(
-                f"--background environment cannot apply to --shape {self.shape}: a closed "
-                "shape's background is the flat --background colour"
-            )
 
     @property
     def bump(self) -> bool:
@@ -344,8 +339,7 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     given = {k: v for k, v in given.items() if v is not None}
     shape = given.get("shape", values.get("shape", "quad"))
     if shape in CLOSED:  # (what only the quad takes: dropped unless given)
-        for k in ("silhouette", "background_environment"):
-            values.pop(k, None)
+        values.pop("silhouette", None)
         values.update(preview_camera(shape))
     values.update(given)
     unknown = set(values) - FIELD_NAMES
@@ -358,11 +352,9 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
 
 def with_shape(scene: Scene, shape: str) -> Scene:
     """`scene` on another shape, seen by that shape's camera: a closed shape's preview
-    camera, the quad's spec §1 camera (for a scene whose camera nobody gave). What only the
-    quad takes (silhouette, the environment as background) is dropped on a closed shape."""
+    camera, the quad's spec §1 camera (for a scene whose camera nobody gave)."""
     if shape in CLOSED:
-        flat = {"silhouette": False, "background_environment": False}
-        return scene.replace(shape=shape, **flat, **preview_camera(shape))
+        return scene.replace(shape=shape, silhouette=False, **preview_camera(shape))
     cam = {k: DEFAULTS[k] for k in ("eye", "target", "fov")}
     return scene.replace(shape=shape, **cam)
 

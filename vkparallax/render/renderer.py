@@ -423,9 +423,13 @@ class ShapeFrame:
         background: tuple[float, float, float],
         slot: _Slot,
         env: tuple[Image, int] | None = None,
+        host_background: bool = False,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
         self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        # --background environment: the host writes every pixel before each submit (prepare)
+        self.host_background = host_background
+        self.drawn: tuple[tuple, np.ndarray] | None = None  # (view, its background pixels)
         self.env_levels = 0 if env is None else env[1]  # (pbr: as PreparedFrame's)
         # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
@@ -843,6 +847,15 @@ class Renderer:
         if isinstance(frame, ShapeFrame):
             frame.aim(scene)
             frame.tgt.filled = None  # its pixels are this frame's now: a quad frame refills
+            if frame.host_background:  # before the submit: the shader draws the shape over it
+                from ..environment.background import background_rgba8
+
+                view = (scene.eye, scene.target, scene.fov, scene.environment)
+                view += (scene.environment_rotation, scene.environment_intensity)
+                view += (scene.exposure, scene.tonemap)
+                if frame.drawn is None or frame.drawn[0] != view:
+                    frame.drawn = (view, background_rgba8(scene))
+                frame.tgt.rgba()[...] = frame.drawn[1]
             return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
@@ -898,7 +911,7 @@ class Renderer:
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
         if isinstance(frame, ShapeFrame):  # the background, then the shape's rectangle
-            self._fill(cb, frame.tgt, frame.background)
+            self._fill(cb, frame.tgt, frame.background, pixels=not frame.host_background)
             barrier = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
             )
@@ -999,12 +1012,16 @@ class Renderer:
             vk.vkCmdWriteTimestamp(cb, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, pool, q + 3)
         return result
 
-    def _fill(self, cb: CommandBuffer, tgt: _Target, background: tuple) -> None:
-        """Record the fill of a target's pixels with the background, its aux with 0."""
+    def _fill(
+        self, cb: CommandBuffer, tgt: _Target, background: tuple, *, pixels: bool = True
+    ) -> None:
+        """Record the fill of a target's pixels with the background (unless the host wrote
+        them: `pixels` False), its aux and radiance with 0."""
         vk = self.ctx.vk
         bg = np.clip(np.rint(np.array([*background, 1.0]) * 255), 0, 255)
         word = int(bg.astype(np.uint8).view("<u4")[0])
-        vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
+        if pixels:
+            vk.vkCmdFillBuffer(cb, tgt.pixels.buffer, 0, tgt.pixels.size, word)
         if tgt.aux:  # (0, 0, 0, 0): w = 0 marks "no hit"
             vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
         if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
@@ -1111,7 +1128,7 @@ class Renderer:
             self._drop_target(next(iter(self._targets)))
         if shape:
             frame = self._frames[key] = ShapeFrame(
-                self, mat, tgt, (*spec, shape), scene.background, slot, env
+                self, mat, tgt, (*spec, shape), scene.background, slot, env, host_bg
             )
         else:
             frame = self._frames[key] = PreparedFrame(
