@@ -112,6 +112,7 @@ class WorkItem:
     depth: bool = False
     bit_depth: int = 8  # --bit-depth 16: a 16-bit PNG (spec §7)
     exr_type: str = "half"  # an .exr output's channels
+    preview: bool = False  # `vkparallax preview`'s thumbnail: three tiles in a labelled row
     inputs: tuple[str, ...] = ()
     params: str = ""
     ship: bool = False

@@ -17,8 +17,9 @@ import shlex
 from ..errors import UsageError
 from ..flags import ArgumentParser, add_render_options, add_scene_arguments
 
-COMMANDS = ("render", "animate")
-"""The commands a job can be: a `[[job]]` renders, an `[[animate]]` table makes a clip."""
+COMMANDS = ("render", "animate", "preview")
+"""The commands a job can be: a `[[job]]` renders, an `[[animate]]` table makes a clip, a
+`[[preview]]` table makes `vkparallax preview` thumbnails (render's flags, minus the camera)."""
 NOT_PER_JOB = {
     "device": "the device is set for the whole batch (vkparallax batch --device)",
     "validate": "validation is set for the whole batch (vkparallax batch --validate)",
@@ -33,6 +34,7 @@ _EXAMPLES = {
     "render": "a render flag such as material, mode, method, eye, size, max-samples",
     "animate": "an animate flag such as preset, keyframes, frames, duration, fps, caption, crf, "
     "or a scene flag such as material, mode, eye, size",
+    "preview": "a scene flag such as material, mode, method, size, max-samples",
 }
 
 _TRUE = {"true", "yes", "on", "1"}

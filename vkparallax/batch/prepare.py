@@ -170,9 +170,11 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     """The WorkItem of one job (JobError when its flags are bad)."""
     if job.error:
         raise JobError(job.error)
-    args = parse(job.argv)
+    args = parse(job.argv, job.command)
     given, material, inputs = scene_and_material(args, job.base)
     outputs = [output_path(outdir, job.output)]
+    if job.command == "preview":
+        _preview_given(args, given, job.output)
     if needs_radiance(Path(job.output), args.bit_depth):
         if args.grid:
             raise JobError(
@@ -201,6 +203,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     }
     if args.bit_depth != 8 or args.exr_type != "half":  # (older jobs keep their digests)
         record |= {"bit_depth": args.bit_depth, "exr_type": args.exr_type}
+    if job.command == "preview":
+        record["command"] = "preview"
     return WorkItem(
         job=job.index,
         name=job.name,
@@ -214,4 +218,22 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         exr_type=args.exr_type,
         inputs=tuple(inputs),
         params=digest(record),
+        preview=job.command == "preview",
     )
+
+
+def _preview_given(args: argparse.Namespace, given: dict[str, object], output: str) -> None:
+    """A preview job's flags checked as `vkparallax preview` checks them (JobError), and its
+    tile size defaulted as there."""
+    from ..cli.preview import FIXED
+    from ..preview import TILE
+
+    for k in FIXED:
+        if k in given:
+            raise JobError(f"--{k.replace('_', '-')} cannot apply to preview: each tile has its own")
+    if args.grid or args.depth_out is not None or args.backend != "vulkan":
+        raise JobError("--grid, --depth-out and --backend are render flags, not preview ones")
+    if needs_radiance(Path(output), args.bit_depth):
+        raise JobError(f"bad output {output}: a preview is an 8-bit labelled image (.png)")
+    given.setdefault("width", TILE)
+    given.setdefault("height", TILE)

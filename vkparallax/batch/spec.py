@@ -15,6 +15,9 @@ TOML (JSON has the same keys)::
     output = "orbit.mp4"        # .mp4/.webm/.gif/.webp/.png/.apng, or a folder "frames/"
     preset = "orbit"
     frames = 90
+    [[preview]]                 # `vkparallax preview`'s thumbnail of each material
+    materials = ["bricks", "lib/"]   # as a product's, and a folder of materials is each one
+    output = "thumbs/{material}_preview.png"   # the default is {material}_preview.png
     [[product]]                 # every combination, in this order (the last varies fastest)
     materials = ["bricks", "lib/*/", "stone.toml"]   # built-ins, folders, manifests, globs
     views = ["default", "down", "grazing", {name = "low", eye = [0, 0.4, 2]}]
@@ -25,7 +28,7 @@ TOML (JSON has the same keys)::
     max_samples = 48            # and any render flags, for each of its jobs
 
 CSV: a header of flag names (plus output, name, flags, command), one job per row; an empty
-cell is a flag not given; a `command` cell `animate` makes the row a clip (else a render).
+cell is a flag not given; a `command` cell `animate` makes the row a clip, `preview` a thumbnail (else a render).
 Relative paths in a file are read from the file's folder (as in material manifests). What
 goes wrong in the file's structure (an unknown key, a bad axis value, a template field that
 does not exist, two jobs with one output, an `output` or `depth_out` outside the -o folder:
@@ -41,7 +44,7 @@ from pathlib import Path, PurePosixPath
 
 from ..errors import InputError, UsageError
 from .jobflags import COMMANDS, JobError, parse, shared_flags, table_argv
-from .product import AXES, expand
+from .product import AXES, expand, material_label
 
 try:
     import tomllib
@@ -53,7 +56,9 @@ TEMPLATE = "{material}_{view}_m{mode}_{method}.png"
 TEMPLATE_FIELDS = ("material", "view", "mode", "method", "size", "width", "height", "index")
 RESERVED = ("summary.json", "summary.csv", ".batch-journal.jsonl")
 """Names in the output folder that batch writes itself."""
-_TOP_KEYS = ("template", "defaults", "job", "jobs", "product", "products", "animate")
+_TOP_KEYS = ("template", "defaults", "job", "jobs", "product", "products", "animate", "preview")
+PREVIEW_TEMPLATE = "{material}_preview.png"
+"""Default output name of a [[preview]] table's thumbnails."""
 
 
 @dataclass
@@ -206,6 +211,7 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
     base = path.resolve().parent
     if isinstance(data, list):  # CSV rows
         tables, products, defaults, default_template = data, [], [], template or TEMPLATE
+        previews = []
     else:
         unknown = set(data) - set(_TOP_KEYS)
         if unknown:
@@ -227,6 +233,7 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
         tables = _tables(data, ("job", "jobs"), path)
         tables += [{**t, _COMMAND: "animate"} for t in _tables(data, ("animate",), path)]
         products = _tables(data, ("product", "products"), path)
+        previews = _tables(data, ("preview",), path)
     jobs: list[Job] = []
     for n, t in enumerate(tables, start=1):
         jobs.append(_explicit(t, n, defaults, base, path, csv_file=isinstance(data, list)))
@@ -256,6 +263,8 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
             except JobError as e:
                 raise UsageError(f"bad flags in {where}: {e}") from None
             jobs.append(Job(index, stem(out), out, tuple(argv), base, labels))
+    for n, t in enumerate(previews, start=1):
+        jobs += _previews(t, f"preview {n} of {path}", defaults, base, len(jobs))
     if not jobs:
         raise UsageError(f"jobs file {path} has no jobs (expected job or product entries)")
     _keep_extensions(jobs)
@@ -267,6 +276,40 @@ _COMMAND = object()
 """The key under which an [[animate]] table is marked as one (no file can spell it)."""
 
 
+def _previews(t: dict, where: str, defaults: list[str], base: Path, first: int) -> list[Job]:
+    """A [[preview]] table's jobs: one thumbnail per material (built-ins, material folders,
+    manifests, globs, and the materials inside a folder that is not one itself)."""
+    from ..cli.preview import expand_materials
+    from ..preview import TILE
+    from .product import _materials, material_label
+
+    items = t.get("materials", t.get("material"))
+    if items in (None, "", []):
+        raise UsageError(f"{where} has no materials (names, folders, manifests or globs)")
+    tmpl = t.get("output", PREVIEW_TEMPLATE)
+    if not isinstance(tmpl, str):
+        raise UsageError(f"bad output in {where}: expected a template string")
+    try:
+        own = table_argv(t, skip=frozenset({"materials", "material", "output"}), command="preview")
+        a = parse(shared_flags(defaults, "preview") + own, "preview")
+    except JobError as e:
+        raise UsageError(f"bad flags in {where}: {e}") from None
+    w, h = a.size or (TILE, TILE)
+    mats = []
+    for m, label in _materials(items if isinstance(items, list) else [items], base, where):
+        inside = expand_materials([m]) if Path(m).is_absolute() else [m]
+        mats += [(m, label)] if inside == [m] else [(i, material_label(i)) for i in inside]
+    jobs = []
+    for m, label in mats:
+        index = first + len(jobs) + 1
+        labels = {"material": label, "size": f"{w}x{h}", "width": str(w), "height": str(h)}
+        labels["index"] = str(index)
+        out = output_name(fill(tmpl, labels, where), where)
+        argv = (*shared_flags(defaults, "preview"), *own, "--material", m)
+        jobs.append(Job(index, stem(out), out, argv, base, labels, command="preview"))
+    return jobs
+
+
 def _command(t: dict, where: str, csv_file: bool) -> str:
     if t.get(_COMMAND):
         return "animate"
@@ -274,13 +317,13 @@ def _command(t: dict, where: str, csv_file: bool) -> str:
         return "render"
     c = (t.get("command") or "render").strip().lower()
     if c not in COMMANDS:
-        raise UsageError(f"bad command {c!r} in {where}: expected render or animate")
+        raise UsageError(f"bad command {c!r} in {where}: expected render, animate or preview")
     return c
 
 
 def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_file: bool) -> Job:
     command = _command(t, f"row {n + 1} of {path}" if csv_file else f"job {n} of {path}", csv_file)
-    kind = "job" if command == "render" else "animate job"
+    kind = "job" if command == "render" else f"{command} job"
     where = f"row {n + 1} of {path}" if csv_file else f"{kind} {n} of {path}"
     name = t.get("name")
     if name is not None and (not isinstance(name, str) or not name.strip()):
@@ -292,6 +335,8 @@ def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_
         job_name = name.strip() if name else stem(out)
     else:
         if t.get("output") in (None, ""):
+            if not name and command == "preview" and t.get("material"):
+                name = material_label(str(t["material"])) + "_preview"
             if not name:
                 raise UsageError(f"{where} has neither output nor name")
             out = output_name(f"{name.strip()}.png", where)

@@ -140,7 +140,15 @@ class Worker:
     def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
-        from ..output import Outputs, depth_writer, frame_writer, grid, image_writer, needs_radiance
+        from ..output import (
+            Outputs,
+            depth_writer,
+            frame_writer,
+            grid,
+            image_writer,
+            needs_radiance,
+            row,
+        )
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
@@ -166,7 +174,13 @@ class Worker:
                 gpu = None
             wall += t.wall_ms if t is not None else 0.0
         writers: list[Callable[[Path], None]]
-        if item.grid:
+        if item.preview:  # `vkparallax preview`'s labelled row
+            from ..preview import labels
+
+            name = getattr(material, "name", None) or Path(str(item.material.material)).stem
+            thumb = row([image_of(r) for r in results], labels(name))
+            writers = [image_writer(thumb, paths[0])]
+        elif item.grid:
             writers = [image_writer(grid(dict(enumerate(image_of(r) for r in results))), paths[0])]
         else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits
             bits, exr = item.bit_depth, item.exr_type
@@ -336,8 +350,11 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
 
 def job_scenes(item: WorkItem, material: Material) -> list[Scene]:
     """The scenes a job renders, merged as `render` merges them: scene.resolve(given,
-    material), then the four modes for --grid."""
+    material), then the four modes for --grid, or `vkparallax preview`'s three tiles."""
+    from ..preview import preview_scenes
     from ..scene import resolve
 
     scene = resolve(item.given, material)
+    if item.preview:
+        return preview_scenes(scene)
     return [scene.replace(mode=m) for m in range(4)] if item.grid else [scene]

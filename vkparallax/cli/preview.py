@@ -17,7 +17,7 @@ OUTPUT = (
     "'wrote FILE' lines go to stderr (-q: none); nothing goes to stdout."
 )
 
-_FIXED = ("shape", "eye", "target", "fov", "silhouette")
+FIXED = ("shape", "eye", "target", "fov", "silhouette")
 """Scene flags a preview sets itself (each tile has its own shape and camera)."""
 
 
@@ -40,7 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_scene_arguments(p)
 
 
-def _expand(items: list[str]) -> list[str]:
+def expand_materials(items: list[str]) -> list[str]:
     """Each argument, or the materials inside a folder that is not itself a material."""
     from ..textures.sets import MANIFEST_NAMES, user_materials
 
@@ -64,13 +64,13 @@ def run(args: argparse.Namespace) -> int:
     from ..scene import resolve
 
     given = given_scene(args)
-    for k in _FIXED:
+    for k in FIXED:
         if k in given:
             flag = "--" + k.replace("_", "-")
             raise UsageError(f"{flag} cannot apply to preview: each tile has its own")
     given.setdefault("width", TILE)
     given.setdefault("height", TILE)
-    names = _expand(args.materials)
+    names = expand_materials(args.materials)
     single = len(names) == 1 and args.output.suffix != ""
     if single:
         image_format(args.output)
