@@ -230,7 +230,8 @@ def _preview_given(args: argparse.Namespace, given: dict[str, object], output: s
 
     for k in FIXED:
         if k in given:
-            raise JobError(f"--{k.replace('_', '-')} cannot apply to preview: each tile has its own")
+            flag = "--" + k.replace("_", "-")
+            raise JobError(f"{flag} cannot apply to preview: each tile has its own")
     if args.grid or args.depth_out is not None or args.backend != "vulkan":
         raise JobError("--grid, --depth-out and --backend are render flags, not preview ones")
     if needs_radiance(Path(output), args.bit_depth):

@@ -28,12 +28,12 @@ TOML (JSON has the same keys)::
     max_samples = 48            # and any render flags, for each of its jobs
 
 CSV: a header of flag names (plus output, name, flags, command), one job per row; an empty
-cell is a flag not given; a `command` cell `animate` makes the row a clip, `preview` a thumbnail (else a render).
-Relative paths in a file are read from the file's folder (as in material manifests). What
-goes wrong in the file's structure (an unknown key, a bad axis value, a template field that
-does not exist, two jobs with one output, an `output` or `depth_out` outside the -o folder:
-one rule for both) is a usage error before anything runs; a job whose own flags or scene
-values are bad fails alone (vkparallax.batch.prepare)."""
+cell is a flag not given; a `command` cell `animate` makes the row a clip, `preview` a
+thumbnail (else a render). Relative paths in a file are read from the file's folder (as in
+material manifests). What goes wrong in the file's structure (an unknown key, a bad axis
+value, a template field that does not exist, two jobs with one output, an `output` or
+`depth_out` outside the -o folder: one rule for both) is a usage error before anything runs;
+a job whose own flags or scene values are bad fails alone (vkparallax.batch.prepare)."""
 
 from __future__ import annotations
 
