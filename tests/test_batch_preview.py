@@ -98,6 +98,27 @@ def test_a_bad_preview_job_fails_alone(tmp_path):
 
 
 @pytest.mark.parametrize(
+    "keys, why",
+    [
+        ('backend = "reference"', "--backend reference cannot apply"),
+        ("grid = true", "--grid cannot apply"),
+        ('depth_out = "d.npy"', "--depth-out cannot apply"),
+        ("bit_depth = 16", "--bit-depth 16 cannot apply"),
+        ('output = "t.exr"', "bad output t.exr"),
+        ("fov = 40", "--fov cannot apply"),
+    ],
+)
+def test_flags_a_preview_cannot_take_fail_its_job(tmp_path, keys, why):
+    from vkparallax.batch.jobflags import JobError
+    from vkparallax.batch.prepare import prepare
+
+    text = f'[[preview]]\nmaterials = "bricks"\n{keys}\n'
+    (job,) = load_jobs(write(tmp_path / "j.toml", text)).jobs
+    with pytest.raises(JobError, match=why):
+        prepare(job, tmp_path / "out")
+
+
+@pytest.mark.parametrize(
     "table, why",
     [
         ('materials = "bricks"\noutput = "../{material}.png"', "inside the -o folder"),

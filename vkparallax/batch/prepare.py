@@ -232,9 +232,15 @@ def _preview_given(args: argparse.Namespace, given: dict[str, object], output: s
         if k in given:
             flag = "--" + k.replace("_", "-")
             raise JobError(f"{flag} cannot apply to preview: each tile has its own")
-    if args.grid or args.depth_out is not None or args.backend != "vulkan":
-        raise JobError("--grid, --depth-out and --backend are render flags, not preview ones")
+    for bad, flag in (
+        (args.grid, "--grid"),
+        (args.depth_out is not None, "--depth-out"),
+        (args.backend != "vulkan", f"--backend {args.backend}"),
+        (args.bit_depth != 8, f"--bit-depth {args.bit_depth}"),
+    ):
+        if bad:
+            raise JobError(f"{flag} cannot apply to preview: it writes one 8-bit labelled row")
     if needs_radiance(Path(output), args.bit_depth):
-        raise JobError(f"bad output {output}: a preview is an 8-bit labelled image (.png)")
+        raise JobError(f"bad output {output}: a preview is an 8-bit labelled image, not radiance")
     given.setdefault("width", TILE)
     given.setdefault("height", TILE)
