@@ -135,3 +135,13 @@ def test_a_bad_preview_table_is_one_usage_line(tmp_path, capsys, table, why):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and why in err
     assert not (tmp_path / "out").exists()
+
+
+def test_shipped_inputs_and_two_workers_give_the_same_thumbnails(tmp_path, library):
+    jobs = write(
+        tmp_path / "jobs.toml", f'[[preview]]\nmaterials = ["bricks", "lib/"]\nsize = "{SIZE}"\n'
+    )
+    out = tmp_path / "out"
+    assert run(jobs, out, workers=2, ship_inputs=True).exit_code == 0
+    want = cli_thumbs(tmp_path, "bricks", str(library))
+    assert {n: (out / f"{n}_preview.png").read_bytes() for n in want} == want
