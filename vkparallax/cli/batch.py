@@ -1,7 +1,7 @@
 """`vkparallax batch JOBS -o OUTDIR`: many renders (a jobs file: a list of render jobs, a
 product of materials x views x modes x methods x sizes, animate jobs split into chunks of
-frames) over local worker processes or Ray actors. This module only parses the flags and
-calls vkparallax.batch (docs/batch.md)."""
+frames, preview jobs' material thumbnails) over local worker processes or Ray actors. This
+module only parses the flags and calls vkparallax.batch (docs/batch.md)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from .common import add_device_arguments, positive_int
 
 NAME = "batch"
 HELP = (
-    "render a jobs file (renders, products of materials x views x modes x methods, and clips) "
-    "on all cores or Ray"
+    "render a jobs file (renders, products of materials x views x modes x methods, clips, "
+    "material thumbnails) on all cores or Ray"
 )
 OUTPUT = (
     "Output: the jobs' files, the summary JSON/CSV and the contact sheet, nothing on stdout; "
