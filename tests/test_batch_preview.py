@@ -67,16 +67,22 @@ def test_a_preview_table_writes_what_vkparallax_preview_writes(tmp_path, library
     assert all(p.stat().st_mtime_ns == t for p, t in kept.items())
 
 
-def test_csv_and_json_preview_jobs(tmp_path):
-    csv = write(tmp_path / "jobs.csv", f"command,material,size\npreview,bricks,{SIZE}\n")
-    (job,) = load_jobs(csv).jobs
-    assert (job.command, job.output) == ("preview", "bricks_preview.png")
+def test_csv_and_json_preview_jobs(tmp_path, library):
+    rows = f"command,material,size,output\npreview,bricks,{SIZE},\npreview,lib/,{SIZE},\n"
+    csv = write(tmp_path / "jobs.csv", rows + "render,cobbles,16x16,c.png\n")
+    jobs = load_jobs(csv).jobs
+    assert [(j.index, j.command, j.output) for j in jobs] == [
+        (1, "preview", "bricks_preview.png"),
+        (2, "preview", "speckle_preview.png"),
+        (3, "render", "c.png"),
+    ]
     doc = {"preview": [{"materials": "bricks", "size": SIZE, "output": "t/{material}.png"}]}
     js = write(tmp_path / "jobs.json", json.dumps(doc))
     assert [j.output for j in load_jobs(js).jobs] == ["t/bricks.png"]
     out = tmp_path / "out"
     assert run(csv, out, workers=1).exit_code == 0
-    assert (out / "bricks_preview.png").read_bytes() == cli_thumbs(tmp_path, "bricks")["bricks"]
+    want = cli_thumbs(tmp_path, "bricks", str(library))
+    assert {n: (out / f"{n}_preview.png").read_bytes() for n in want} == want
 
 
 def test_a_bad_preview_job_fails_alone(tmp_path):

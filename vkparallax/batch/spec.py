@@ -236,7 +236,13 @@ def load(path: Path | str, template: str | None = None) -> JobsFile:
         previews = _tables(data, ("preview",), path)
     jobs: list[Job] = []
     for n, t in enumerate(tables, start=1):
-        jobs.append(_explicit(t, n, defaults, base, path, csv_file=isinstance(data, list)))
+        if isinstance(data, list) and _command(t, f"row {n + 1} of {path}", True) == "preview":
+            jobs += _previews(t, f"row {n + 1} of {path}", defaults, base, len(jobs), csv_file=True)
+            continue
+        job = _explicit(t, n, defaults, base, path, csv_file=isinstance(data, list))
+        job.index = len(jobs) + 1  # (n, unless a preview row made several jobs before it)
+        job.labels["index"] = str(job.index)
+        jobs.append(job)
     columns = None
     for n, prod in enumerate(products, start=1):
         where = f"product {n} of {path}"
@@ -276,21 +282,30 @@ _COMMAND = object()
 """The key under which an [[animate]] table is marked as one (no file can spell it)."""
 
 
-def _previews(t: dict, where: str, defaults: list[str], base: Path, first: int) -> list[Job]:
-    """A [[preview]] table's jobs: one thumbnail per material (built-ins, material folders,
-    manifests, globs, and the materials inside a folder that is not one itself)."""
+def _previews(
+    t: dict, where: str, defaults: list[str], base: Path, first: int, csv_file: bool = False
+) -> list[Job]:
+    """A [[preview]] table's (or a CSV preview row's) jobs: one thumbnail per material
+    (built-ins, material folders, manifests, globs, and the materials inside a folder that is
+    not one itself), named by its `output` template, else NAME.png, else PREVIEW_TEMPLATE."""
     from ..cli.preview import expand_materials
     from ..preview import TILE
-    from .product import _materials, material_label
+    from .product import _materials
 
-    items = t.get("materials", t.get("material"))
+    items = t.get("materials") or t.get("material")
     if items in (None, "", []):
         raise UsageError(f"{where} has no materials (names, folders, manifests or globs)")
-    tmpl = t.get("output", PREVIEW_TEMPLATE)
+    name = t.get("name")
+    if name is not None and (not isinstance(name, str) or not name.strip()):
+        raise UsageError(f"bad name in {where}: expected a non-empty string")
+    tmpl = t.get("output") or (f"{name.strip()}.png" if name else PREVIEW_TEMPLATE)
     if not isinstance(tmpl, str):
         raise UsageError(f"bad output in {where}: expected a template string")
+    skip = frozenset(
+        {"materials", "material", "output", "name", *(["command"] if csv_file else [])}
+    )
     try:
-        own = table_argv(t, skip=frozenset({"materials", "material", "output"}), command="preview")
+        own = table_argv(t, skip=skip, command="preview")
         a = parse(shared_flags(defaults, "preview") + own, "preview")
     except JobError as e:
         raise UsageError(f"bad flags in {where}: {e}") from None
@@ -323,7 +338,7 @@ def _command(t: dict, where: str, csv_file: bool) -> str:
 
 def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_file: bool) -> Job:
     command = _command(t, f"row {n + 1} of {path}" if csv_file else f"job {n} of {path}", csv_file)
-    kind = "job" if command == "render" else f"{command} job"
+    kind = "job" if command == "render" else "animate job"
     where = f"row {n + 1} of {path}" if csv_file else f"{kind} {n} of {path}"
     name = t.get("name")
     if name is not None and (not isinstance(name, str) or not name.strip()):
@@ -335,8 +350,6 @@ def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_
         job_name = name.strip() if name else stem(out)
     else:
         if t.get("output") in (None, ""):
-            if not name and command == "preview" and t.get("material"):
-                name = material_label(str(t["material"])) + "_preview"
             if not name:
                 raise UsageError(f"{where} has neither output nor name")
             out = output_name(f"{name.strip()}.png", where)
