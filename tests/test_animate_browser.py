@@ -69,7 +69,9 @@ fetch(arguments[0]).then(r => r.blob()).then(b => {
 FRAME_AT = """
 const done = arguments[arguments.length - 1];
 const v = document.getElementById('v'), c = document.getElementById('c');
-v.onseeked = () => {
+// A frame drawn at once on 'seeked' can still be the previous one under load: draw after two
+// animation frames (the seeked frame composited).
+const capture = () => {
   c.width = v.videoWidth; c.height = v.videoHeight;
   const g = c.getContext('2d');
   g.drawImage(v, 0, 0);
@@ -79,6 +81,7 @@ v.onseeked = () => {
     s += String.fromCharCode.apply(null, d.subarray(i, i + 0x8000));
   done(btoa(s));
 };
+v.onseeked = () => requestAnimationFrame(() => requestAnimationFrame(capture));
 v.currentTime = arguments[0];
 """
 
@@ -118,10 +121,13 @@ def test_the_mp4_plays_in_chromium_and_shows_the_four_modes(served, browser, tmp
         assert main(["render", "-o", str(out), *command_flags(scene)]) == 0
         renders[scene.mode] = np.asarray(Image.open(out).convert("RGB"))
     for k in (2, 6, 10, 14):
-        data = d.execute_async_script(FRAME_AT, (k + 0.5) / 8)  # within frame k's interval
-        shown = np.frombuffer(base64.b64decode(data), np.uint8).reshape(240, 320, 4)[..., :3]
-        scores = {m: psnr(shown, r) for m, r in renders.items()}
         mode = tl[k].mode
+        for _ in range(3):  # a loaded machine may still hand over the previous frame
+            data = d.execute_async_script(FRAME_AT, (k + 0.5) / 8)  # within frame k's interval
+            shown = np.frombuffer(base64.b64decode(data), np.uint8).reshape(240, 320, 4)[..., :3]
+            scores = {m: psnr(shown, r) for m, r in renders.items()}
+            if max(scores, key=scores.get) == mode:
+                break
         assert max(scores, key=scores.get) == mode, (k, scores)  # this segment's mode
         assert scores[mode] >= 35, (k, scores)  # through the browser's own YUV -> RGB
     played = d.execute_async_script(PLAY)
