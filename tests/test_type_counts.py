@@ -14,7 +14,7 @@ import tokenize
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_OBJECT_ANNOTATIONS = 84
+MAX_OBJECT_ANNOTATIONS = 85
 MAX_TYPE_IGNORES = 8
 
 

@@ -259,7 +259,34 @@ class _Slot:
         self.submitted_at = 0.0
 
 
-class PreparedFrame:
+class _FrameViews:
+    """What presenters read of a prepared frame, the same for the quad's and a shape's:
+    needs `tgt` (the target) and `slot`."""
+
+    tgt: _Target
+    slot: _Slot
+
+    @property
+    def image(self) -> Image:
+        """The RGBA8 image `record_compute(..., to_image=True)` copies the pixels into (made
+        on first use; in TRANSFER_DST layout after that copy)."""
+        return self.tgt.image
+
+    @property
+    def width(self) -> int:
+        return self.tgt.w
+
+    @property
+    def height(self) -> int:
+        return self.tgt.h
+
+    @property
+    def slot_index(self) -> int:
+        """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
+        return self.slot.index
+
+
+class PreparedFrame(_FrameViews):
     """A frame `Renderer.prepare` made ready to record (`Renderer.record_compute`), for
     presenters that record their own command buffers. Made by the Renderer only, reused for
     the same (material, size, variant, background, slot) and valid until the Renderer drops
@@ -356,25 +383,6 @@ class PreparedFrame:
             self._keep.append(cbs)
 
     @property
-    def image(self) -> Image:
-        """The RGBA8 image `record_compute(..., to_image=True)` copies the pixels into (made
-        on first use; in TRANSFER_DST layout after that copy)."""
-        return self.tgt.image
-
-    @property
-    def width(self) -> int:
-        return self.tgt.w
-
-    @property
-    def height(self) -> int:
-        return self.tgt.h
-
-    @property
-    def slot_index(self) -> int:
-        """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
-        return self.slot.index
-
-    @property
     def submit(self) -> Struct:
         """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
         return self.submits[self.fill]
@@ -404,7 +412,7 @@ class PreparedFrame:
         r.classifier.free_set(self.classify_set)
 
 
-class ShapeFrame:
+class ShapeFrame(_FrameViews):
     """The dispatches of glsl/shape.comp (a closed shape, spec §6) and their command buffer,
     recorded for one (material, target, variant, slot): the buffers are filled with the
     background; a classification pass over the pixels whose rays can meet the shape's
@@ -489,24 +497,6 @@ class ShapeFrame:
         sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
         sub[0].commandBufferCount = 1
         sub[0].pCommandBuffers = self._cbs
-
-    @property
-    def image(self) -> Image:
-        """As PreparedFrame.image: the RGBA8 image presenters get the pixels in."""
-        return self.tgt.image
-
-    @property
-    def width(self) -> int:
-        return self.tgt.w
-
-    @property
-    def height(self) -> int:
-        return self.tgt.h
-
-    @property
-    def slot_index(self) -> int:
-        """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
-        return self.slot.index
 
     def aim(self, scene: Scene) -> None:
         """Point the dispatch at the pixels that can see the shape from this camera."""
