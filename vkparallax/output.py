@@ -10,7 +10,7 @@ seed's figure 4.
 
 16-bit PNG: Pillow writes 16-bit greyscale PNGs but not 16-bit RGB(A) ones (it has no 16-bit
 RGB image mode to save), and no other PNG library is installed; the texture module's own PNG
-encoder (textures.io.encode_png: rows Up-filtered and zlib-compressed by hand) writes them.
+encoder (png.encode_png: rows Up-filtered and zlib-compressed by hand) writes them.
 OpenEXR is optional (the `exr` extra): its bindings are imported only when an .exr is asked
 for, and their absence is one line naming the extra (exit 2) before any work."""
 
@@ -278,7 +278,7 @@ def read_exr(path: Path) -> np.ndarray:
 
 def png16_writer(rgba16: np.ndarray) -> Callable[[Path], None]:
     """A write(tmp) saving (H, W, 3|4) uint16 as a 16-bit PNG (see the module docstring)."""
-    from .textures.io import write_png
+    from .png import write_png
 
     data = np.ascontiguousarray(rgba16, np.uint16)
     return lambda tmp: write_png(tmp, data)

@@ -6,6 +6,7 @@ in so that the shape fills the tile, the swatch by the quad seen almost from abo
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from .scene import Scene
 from .shapes import BOUNDING_RADIUS
@@ -46,3 +47,23 @@ def preview_scenes(scene: Scene) -> list[Scene]:
 def labels(name: str) -> list[str]:
     """The tiles' labels: the material's name, then the shape."""
     return [f"{name} \N{MIDDLE DOT} {t}" if i == 0 else t for i, t in enumerate(TILES)]
+
+
+FIXED = ("shape", "eye", "target", "fov", "silhouette")
+"""Scene flags a preview sets itself (each tile has its own shape and camera)."""
+
+
+def expand_materials(items: list[str]) -> list[str]:
+    """Each argument, or the materials inside a folder that is not itself a material."""
+    from .textures.sets import MANIFEST_NAMES, user_materials
+
+    out: list[str] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir() and not any((p / n).is_file() for n in MANIFEST_NAMES):
+            inside = [str(m) for m in user_materials([p]).values() if m.parent == p]
+            if inside:
+                out += inside
+                continue
+        out.append(item)
+    return out

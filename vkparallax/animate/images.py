@@ -231,7 +231,7 @@ class FolderSink(Sink[Prepared]):
             a = self.check_radiance_frame(rgba, index)
             if self.frames.kind == "exr":
                 return exr_writer(a, self.frames.exr_type)
-            from ..textures.io import encode_png
+            from ..png import encode_png
 
             return encode_png(np.ascontiguousarray(a))
         a = as_rgba(self.check_frame(rgba, index))

@@ -225,8 +225,7 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
 def _preview_given(args: argparse.Namespace, given: dict[str, object], output: str) -> None:
     """A preview job's flags checked as `vkparallax preview` checks them (JobError), and its
     tile size defaulted as there."""
-    from ..cli.preview import FIXED
-    from ..preview import TILE
+    from ..preview import FIXED, TILE
 
     for k in FIXED:
         if k in given:

@@ -288,8 +288,7 @@ def _previews(
     """A [[preview]] table's (or a CSV preview row's) jobs: one thumbnail per material
     (built-ins, material folders, manifests, globs, and the materials inside a folder that is
     not one itself), named by its `output` template, else NAME.png, else PREVIEW_TEMPLATE."""
-    from ..cli.preview import expand_materials
-    from ..preview import TILE
+    from ..preview import TILE, expand_materials
     from .product import _materials
 
     items = t.get("materials") or t.get("material")

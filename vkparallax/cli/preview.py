@@ -8,6 +8,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
+from ..preview import FIXED, expand_materials  # noqa: F401 (what batch shares with the command)
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
 NAME = "preview"
@@ -16,9 +17,6 @@ OUTPUT = (
     "Output: the thumbnails go to --output (a file for one material, a folder for several); "
     "'wrote FILE' lines go to stderr (-q: none); nothing goes to stdout."
 )
-
-FIXED = ("shape", "eye", "target", "fov", "silhouette")
-"""Scene flags a preview sets itself (each tile has its own shape and camera)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -38,22 +36,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_device_arguments(p)
     add_scene_arguments(p)
-
-
-def expand_materials(items: list[str]) -> list[str]:
-    """Each argument, or the materials inside a folder that is not itself a material."""
-    from ..textures.sets import MANIFEST_NAMES, user_materials
-
-    out: list[str] = []
-    for item in items:
-        p = Path(item)
-        if p.is_dir() and not any((p / n).is_file() for n in MANIFEST_NAMES):
-            inside = [str(m) for m in user_materials([p]).values() if m.parent == p]
-            if inside:
-                out += inside
-                continue
-        out.append(item)
-    return out
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import struct
 import warnings
 import zlib
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
@@ -22,6 +21,7 @@ import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
+from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
@@ -37,16 +37,6 @@ FORMATS = {
 """File extension -> the Pillow format that must decode it."""
 
 _EXPECTED = "a PNG, JPEG, TGA, BMP or DDS image"
-
-
-BAND_BYTES = 8 << 20
-"""Size of the row bands that whole-image work is done in (float32 bytes per band)."""
-
-
-def band_rows(width: int, channels: int, itemsize: int = 4) -> int:
-    """Rows per band so that one band of `channels` values of `itemsize` bytes is about
-    BAND_BYTES."""
-    return max(1, BAND_BYTES // max(1, width * channels * itemsize))
 
 
 @dataclass
@@ -300,58 +290,11 @@ def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
     return out, mode
 
 
-def _png_chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-
-
-def _png_parts(pixels: np.ndarray) -> Iterator[bytes]:
-    """The PNG of (H, W[, C]) uint8/uint16 pixels as a sequence of byte strings, the rows
-    filtered and compressed in bands (no whole-image copy beyond the compressed data)."""
-    a = np.asarray(pixels)
-    if a.ndim == 2:
-        a = a[..., None]
-    if a.dtype not in (np.uint8, np.uint16) or a.ndim != 3 or not 1 <= a.shape[2] <= 4:
-        raise ValueError(f"encode_png: expected (H, W, 1..4) uint8/uint16, got {a.shape} {a.dtype}")
-    h, w, c = a.shape
-    depth = 8 if a.dtype == np.uint8 else 16
-    ctype = {1: 0, 2: 4, 3: 2, 4: 6}[c]
-    yield b"\x89PNG\r\n\x1a\n"
-    yield _png_chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, ctype, 0, 0, 0))
-    z = zlib.compressobj(6)
-    step = band_rows(w, c, a.itemsize)
-    prev = None
-    for r0 in range(0, h, step):
-        band = np.ascontiguousarray(a[r0 : r0 + step], ">u2" if depth == 16 else np.uint8)
-        rows = band.view(np.uint8).reshape(band.shape[0], -1)
-        up = np.empty((rows.shape[0], rows.shape[1] + 1), np.uint8)
-        up[:, 0] = 2  # filter 2 (Up), modulo 256 by uint8 wrap-around
-        up[0, 1:] = rows[0] if prev is None else rows[0] - prev
-        np.subtract(rows[1:], rows[:-1], out=up[1:, 1:])
-        prev = rows[-1].copy()
-        data = z.compress(up.tobytes())
-        if data:
-            yield _png_chunk(b"IDAT", data)
-    yield _png_chunk(b"IDAT", z.flush())
-    yield _png_chunk(b"IEND", b"")
-
-
-def encode_png(pixels: np.ndarray) -> bytes:
-    """PNG bytes of (H, W[, C]) uint8 or uint16 pixels, C in 1..4 (L, LA, RGB, RGBA).
-
-    Pillow cannot write 16-bit RGB(A) or grey+alpha PNGs; this writer can (Up filter)."""
-    return b"".join(_png_parts(pixels))
-
-
-def write_png(path: str | Path, pixels: np.ndarray) -> None:
-    """encode_png straight into a file, band by band (a large image never exists twice)."""
-    with open(path, "wb") as f:
-        for part in _png_parts(pixels):
-            f.write(part)
-
-
 DDS_FORMATS = ("raw", "bc1", "bc3")
 """DDS encodings we write. Not BC2: Pillow 13's DXT3 encoder scrambles the alpha nibbles
 (a constant alpha 100 comes back as 68/102 alternating); BC2 files load fine."""
+
+
 _DDS_PILLOW = {"bc1": "DXT1", "bc3": "DXT5"}
 
 
