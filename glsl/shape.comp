@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
-// vkparallax: the closed preview shapes of spec §6, one invocation per pixel of the shape's
-// screen rectangle (8 x 8 work groups: one 8-lane lavapipe subgroup per row). Each pixel's world ray is
+// vkparallax: the closed preview shapes of spec §6, one invocation per pixel of the row
+// segments (8 pixels) that show the shape. Each pixel's world ray is
 // intersected analytically with the shape and, with parallax, marched in the shell between
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
@@ -19,30 +19,35 @@
 #include "march_shadow.glsl"
 #include "shade.glsl"
 
-layout(local_size_x = 8, local_size_y = 8) in;
+layout(local_size_x = 64) in;
 layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
 #include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
-// The dispatch covers the pixels whose rays can meet the shape's bounding sphere (the host's
-// vkparallax.shapes.screen_rect); the host filled the rest with the background.
+// The classification covers the row segments of 8 pixels whose rays can meet the shape's
+// bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
+// rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
+// dispatch); the host filled the rest of the image with the background.
 layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
-    uvec4 rect_groups;  // the indirect dispatch
-    ivec4 rect_origin;  // its first pixel
+    uvec4 rect_groups;  // the classification's indirect dispatch
+    ivec4 rect_origin;  // its first pixel (x, y), per_row, rows
 };
-// SHAPE_CLASSIFY sorts the rectangle's 8 x 8 tiles that show the shape into two lists, as
-// glsl/classify.comp does the quad's segments: those whose every pixel is magnified (LOD <= 0
+// SHAPE_CLASSIFY sorts the segments that show the shape into two lists, as
+// glsl/classify.comp does the quad's: those whose every pixel is magnified (LOD <= 0
 // for every map: F_MAG samples the level-0 views, inlined code on lavapipe, the same texels
 // as trilinear filtering) and the others; each list is then shaded by its own indirect
-// dispatch (SHAPE_SHADE). tile_dispatch[c] is list c's indirect command (the host writes
-// (0, 1, 1); classification counts x), its tiles at tiles[c * max_tiles ...].
+// dispatch (SHAPE_SHADE), 8 segments a work group. seg_dispatch[c] is list c's indirect
+// command (the host writes (0, 1, 1, 0)) with its segment count in w, its segments at
+// segs[c * max_segs ...]. One invocation classifies a whole segment (its 8 pixels in turn)
+// and appends it with an atomic: no shared memory and no barrier (a barrier makes llvmpipe
+// run the work group's subgroups as coroutines: 8x8 tiles classified with shared flags and
+// two barriers cost 18 ms of a 100 ms 1080p sphere frame, this pass 2-3 ms).
 layout(std430, set = 0, binding = 23) buffer ShapeTiles {
-    uvec4 tile_dispatch[2];
-    ivec2 tiles[];
+    uvec4 seg_dispatch[2];
+    ivec2 segs[];
 };
 layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;
-shared uint tile_hit, tile_general;
 
 const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
 
@@ -58,7 +63,10 @@ vec3 pixel_dir(vec2 xy) {
 // differentials), the offsets are taken along T and B in uv units of the shape's mapping.
 bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
                          out vec2 dx, out vec2 dy) {
-    vec3 rx = pixel_dir(xy + vec2(1.0, 0.0)), ry = pixel_dir(xy + vec2(0.0, 1.0));
+    // (the neighbours' directions unnormalised: where a ray meets a plane does not
+    // depend on its direction's length)
+    vec3 rx = P.hom_u * (xy.x + 1.0) + P.hom_v * xy.y + P.hom_w;
+    vec3 ry = P.hom_u * xy.x + P.hom_v * (xy.y + 1.0) + P.hom_w;
     float pn = dot(p - P.eye, N), ax = dot(rx, N), ay = dot(ry, N);
     dx = vec2(0.0); dy = vec2(0.0);
     if (ax >= 0.0 || ay >= 0.0) return false;
@@ -89,7 +97,13 @@ struct Setup {
     vec2 dx, dy;
 };
 
-Setup setup_pixel(ivec2 pix, bool exit) {
+// The squared footprint of a pixel in texels of a map of `size`: lod_for's argument.
+float footprint2(vec2 dx, vec2 dy, vec2 size) {
+    vec2 a = dx * size, b = dy * size;
+    return max(dot(a, a), dot(b, b));
+}
+
+Setup setup_pixel(ivec2 pix, bool exit, bool lod) {
     Setup s;
     vec2 xy = vec2(pix) + 0.5;
     s.ro = P.eye;
@@ -109,33 +123,37 @@ Setup setup_pixel(ivec2 pix, bool exit) {
         shape_frame(p0, r0, T, B, N);
         s.ok = shape_differentials(xy, p0, T, B, N, shape_metric(p0, r0), s.dx, s.dy);
     }
-    s.lod_h = s.ok ? lod_for(s.dx, s.dy, P.height_size) : P.max_lod;
+    s.lod_h = !lod ? 0.0 : s.ok ? lod_for(s.dx, s.dy, P.height_size) : P.max_lod;
     return s;
 }
 
-int max_tiles() {
-    return ((P.width + 7) / 8) * ((P.height + 7) / 8);
+int max_segs() {
+    return ((P.width + 7) / 8) * P.height;
 }
 
 void classify() {
-    if (gl_LocalInvocationIndex == 0u) { tile_hit = 0u; tile_general = 0u; }
-    barrier();
-    ivec2 tile = ivec2(gl_WorkGroupID.xy) * 8 + rect_origin.xy;
-    ivec2 pix = tile + ivec2(gl_LocalInvocationID.xy);
-    Setup s = setup_pixel(pix, false);
-    if (s.hit && pix.x < P.width && pix.y < P.height) {
-        atomicOr(tile_hit, 1u);
-        float lod = max(s.lod_h, s.ok ? max(lod_for(s.dx, s.dy, P.color_size),
-                                            lod_for(s.dx, s.dy, P.normal_size)) : P.max_lod);
-        if (has(F_PBR)) lod = max(lod, s.ok ? lod_for(s.dx, s.dy, P.orm_size) : P.max_lod);
-        if (lod > 0.0) atomicOr(tile_general, 1u);
+    int k = int(gl_GlobalInvocationID.x), per_row = rect_origin.z;
+    if (k >= per_row * rect_origin.w) return;
+    ivec2 seg = rect_origin.xy + ivec2((k % per_row) * 8, k / per_row);
+    bool shown = false, general = false;
+    for (int i = 0; i < 8; ++i) {
+        ivec2 pix = seg + ivec2(i, 0);
+        Setup s = setup_pixel(pix, false, false);
+        if (s.hit && pix.x < P.width && pix.y < P.height) {
+            shown = true;
+            // (lod_for > 0 for some map: a footprint over one texel, compared squared)
+            float m = max(footprint2(s.dx, s.dy, P.color_size),
+                          max(footprint2(s.dx, s.dy, P.normal_size),
+                              footprint2(s.dx, s.dy, P.height_size)));
+            if (has(F_PBR)) m = max(m, footprint2(s.dx, s.dy, P.orm_size));
+            if (!s.ok || m > 1.0) general = true;
+        }
     }
-    barrier();
-    if (gl_LocalInvocationIndex == 0u && tile_hit != 0u) {
-        uint c = tile_general != 0u ? 1u : 0u;
-        uint k = atomicAdd(tile_dispatch[c].x, 1u);
-        tiles[int(c) * max_tiles() + int(k)] = tile;
-    }
+    if (!shown) return;
+    uint c = general ? 1u : 0u;
+    uint n = atomicAdd(seg_dispatch[c].w, 1u);
+    if (n % 8u == 0u) atomicAdd(seg_dispatch[c].x, 1u);  // a new work group of 8 segments
+    segs[int(c) * max_segs() + int(n)] = seg;
 }
 
 void main() {
@@ -145,12 +163,14 @@ void main() {
         return;
     }
     int list = has(F_MAG) ? 0 : 1;
-    ivec2 pix = tiles[list * max_tiles() + int(gl_WorkGroupID.x)] + ivec2(gl_LocalInvocationID.xy);
+    uint lane = gl_LocalInvocationIndex, k = gl_WorkGroupID.x * 8u + lane / 8u;
+    if (k >= seg_dispatch[list].w) return;  // (the last group's missing segments)
+    ivec2 pix = segs[list * max_segs() + int(k)] + ivec2(int(lane % 8u), 0);
     if (pix.x >= P.width || pix.y >= P.height) return;
     uint idx = uint(pix.y * P.width + pix.x);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
-    Setup su = setup_pixel(pix, true);
+    Setup su = setup_pixel(pix, true, true);
     vec3 ro = su.ro, rd = su.rd;
     float t0 = su.t0, t1 = su.t1;
     bool hit = su.hit, ok = su.ok;

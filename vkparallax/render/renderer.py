@@ -74,8 +74,10 @@ _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Conte
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
-SHAPE_LOCAL = 8
-"""glsl/shape.comp's work-group side (8 x 8 pixels)."""
+SHAPE_SEGMENT = 8
+"""glsl/shape.comp's row segment (8 pixels): the unit it classifies and shades."""
+_SHAPE_GROUP = 64
+"""glsl/shape.comp's work-group size (classification: 64 segments; shading: 8 segments)."""
 SLOTS = 2
 """Frames in flight at most (`Renderer.frames`): one renders while the other is read back."""
 
@@ -416,10 +418,11 @@ class ShapeFrame(_FrameViews):
     """The dispatches of glsl/shape.comp (a closed shape, spec §6) and their command buffer,
     recorded for one (material, target, variant, slot): the buffers are filled with the
     background; a classification pass over the pixels whose rays can meet the shape's
-    bounding sphere (`rect`: the group counts and the origin, written by prepare() for each
-    camera; lavapipe runs every line of the shader for a pixel that misses, so the others
-    are never dispatched) lists the 8 x 8 tiles that show the shape, magnified ones apart;
-    each list is shaded by its own indirect dispatch (`tiles`), the magnified one sampling
+    bounding sphere (`rect`: the group count, the origin and the row segments per row,
+    written by prepare() for each camera; lavapipe runs every line of the shader for a pixel
+    that misses, so the others are never dispatched) lists the row segments of 8 pixels that
+    show the shape, magnified ones apart; each list is shaded by its own indirect dispatch
+    (`tiles`: the dispatches with their segment counts, then the lists), the magnified one sampling
     the level-0 views (F_MAG, as the quad's magnified segments)."""
 
     def __init__(
@@ -452,8 +455,8 @@ class ShapeFrame(_FrameViews):
             k.pipeline_for(base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}),
             k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),
         ]
-        max_tiles = -(-tgt.w // SHAPE_LOCAL) * -(-tgt.h // SHAPE_LOCAL)
-        self.tiles = Buffer(ctx, 32 + 2 * 8 * max_tiles, usage)
+        max_segs = -(-tgt.w // SHAPE_SEGMENT) * tgt.h
+        self.tiles = Buffer(ctx, 32 + 2 * 8 * max_segs, usage)
         self.tile_words = self.tiles.array.view(np.uint32)
         views = {}
         for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
@@ -509,9 +512,10 @@ class ShapeFrame(_FrameViews):
             scene.height,
             BOUNDING_RADIUS[scene.shape],
         )
-        gx, gy = -(-(x1 - x0) // SHAPE_LOCAL), -(-(y1 - y0) // SHAPE_LOCAL)
-        self.rect_words[:] = (gx, gy, 1, 0, x0, y0, 0, 0)
-        self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches, counted
+        per_row, rows = -(-(x1 - x0) // SHAPE_SEGMENT), y1 - y0
+        groups = -(-(per_row * rows) // _SHAPE_GROUP)
+        self.rect_words[:] = (groups, 1, 1, 0, x0, y0, per_row, rows)
+        self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches and counts
 
     def destroy(self, r: Renderer) -> None:
         r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
