@@ -103,6 +103,9 @@ float footprint2(vec2 dx, vec2 dy, vec2 size) {
     return max(dot(a, a), dot(b, b));
 }
 
+// `lod`: with the differentials and the height map's LOD; without (a magnified segment in
+// the shading pass: classify() saw every LOD <= 0 and the LOD fade 0 there, so the maps'
+// LODs are unread) lod_h is one that gives the fade 0.
 Setup setup_pixel(ivec2 pix, bool exit, bool lod) {
     Setup s;
     vec2 xy = vec2(pix) + 0.5;
@@ -116,14 +119,15 @@ Setup setup_pixel(ivec2 pix, bool exit, bool lod) {
     }
     s.ok = false;
     s.dx = vec2(0.0); s.dy = vec2(0.0);
-    if (s.hit) {
+    if (s.hit && lod) {
         vec3 p0 = s.ro + s.t0 * s.rd;
         int r0 = shape_region(p0);
         vec3 T, B, N;
         shape_frame(p0, r0, T, B, N);
         s.ok = shape_differentials(xy, p0, T, B, N, shape_metric(p0, r0), s.dx, s.dy);
     }
-    s.lod_h = !lod ? 0.0 : s.ok ? lod_for(s.dx, s.dy, P.height_size) : P.max_lod;
+    s.lod_h = !lod ? min(-1.0, P.lod_threshold - 1.0)
+        : s.ok ? lod_for(s.dx, s.dy, P.height_size) : P.max_lod;
     return s;
 }
 
@@ -136,17 +140,20 @@ void classify() {
     if (k >= per_row * rect_origin.w) return;
     ivec2 seg = rect_origin.xy + ivec2((k % per_row) * 8, k / per_row);
     bool shown = false, general = false;
+    // magnified: every map's footprint within one texel (LOD <= 0) and the height map's LOD
+    // at most lod_threshold - 1 (no LOD fade), compared squared
+    float fade_free = min(1.0, exp2(2.0 * (P.lod_threshold - 1.0)));
     for (int i = 0; i < 8; ++i) {
         ivec2 pix = seg + ivec2(i, 0);
-        Setup s = setup_pixel(pix, false, false);
+        Setup s = setup_pixel(pix, false, true);
         if (s.hit && pix.x < P.width && pix.y < P.height) {
             shown = true;
             // (lod_for > 0 for some map: a footprint over one texel, compared squared)
+            float fh = footprint2(s.dx, s.dy, P.height_size);
             float m = max(footprint2(s.dx, s.dy, P.color_size),
-                          max(footprint2(s.dx, s.dy, P.normal_size),
-                              footprint2(s.dx, s.dy, P.height_size)));
+                          footprint2(s.dx, s.dy, P.normal_size));
             if (has(F_PBR)) m = max(m, footprint2(s.dx, s.dy, P.orm_size));
-            if (!s.ok || m > 1.0) general = true;
+            if (!s.ok || m > 1.0 || fh > fade_free) general = true;
         }
     }
     if (!shown) return;
@@ -170,7 +177,8 @@ void main() {
     uint idx = uint(pix.y * P.width + pix.x);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
-    Setup su = setup_pixel(pix, true, true);
+    // (a magnified segment needs no LOD unless its sample count comes from the footprint)
+    Setup su = setup_pixel(pix, true, !has(F_MAG) || has(F_SAMPLES_FOOTPRINT));
     vec3 ro = su.ro, rd = su.rd;
     float t0 = su.t0, t1 = su.t1;
     bool hit = su.hit, ok = su.ok;

@@ -11,6 +11,7 @@ from synthetic import material
 
 from vkparallax.camera import pixel_rays
 from vkparallax.errors import SceneError
+from vkparallax.reference.synthetic import mip_level
 from vkparallax.scene import METHODS, Scene, resolve
 from vkparallax.shapes import CLOSED, repeat_length
 
@@ -136,3 +137,22 @@ def test_depth_is_in_units_of_r(renderer):
     scene = resolve({"shape": "cube", "width": W, "height": H, "mode": 1}, m)
     hits = renderer.render_hits(scene, m)
     np.testing.assert_allclose(hits.depth[hits.mask], 0.05, atol=1e-4)  # the floor
+
+
+@pytest.mark.parametrize("threshold", [-5.0, 0.5])
+def test_the_lod_fade_holds_in_magnified_segments(renderer, materials, threshold):
+    # the shading pass skips the LOD of a magnified segment: classification must send every
+    # segment whose LOD fade is not 0 to the general pass. At a threshold of -5 every pixel
+    # is past it (the fade is 1: mode 3 is the bump-mapped base shape, mode 2's image); at
+    # 0.5 the magnified pixels (LOD <= 0) fade by 0.5 - so neither may march in full
+    m = mip_level(materials["bricks"], 2)  # (128 x 128: most of the sphere is magnified)
+    scene = resolve({"shape": "sphere", "width": 320, "height": 240}, m)
+    full = renderer.render(scene.replace(mode=3), m).astype(int)
+    faded = renderer.render(scene.replace(mode=3, lod_threshold=threshold), m).astype(int)
+    bump = renderer.render(scene.replace(mode=2), m).astype(int)
+    if threshold < 0:
+        assert np.abs(faded - bump).max() <= 1
+    else:
+        moved = np.abs(faded - full).max(axis=-1) > 2
+        assert moved.mean() > 0.05  # the fade reaches the magnified middle of the sphere
+        assert np.abs(faded - bump).max(axis=-1).mean() < np.abs(full - bump).max(axis=-1).mean()
