@@ -53,4 +53,6 @@
 #define N_CATS 18u
 #define REC_STRIDE 256u
 #define CONE_LOCAL 8
+#define ENV_DEGREE 2
+#define ENV_TERMS 9
 #endif

@@ -1,5 +1,6 @@
 // The parameter block shared with Python (vkparallax/render/params.py mirrors it: PARAMS_DTYPE).
 // std140; a test checks every member offset against the SPIR-V reflection.
+#include "abi.glsl"
 // A readonly STORAGE buffer, not a uniform buffer, on purpose: Mesa 22.3's lavapipe inlines
 // uniform-buffer values that branch conditions depend on, recompiles the shader at every
 // submit and never frees it (native memory +110-420 KB per frame, +1-115 ms per frame;
@@ -21,10 +22,13 @@ struct Params {
     // --shading pbr (glsl/pbr.glsl): light irradiance, roughness/metallic factors, exposure
     // as a factor 2^EV; the environment's intensity, rotation (cos, sin) and specular layers
     // (0: no environment); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), rows
-    // per environment layer (not textureSize: a query per pixel costs lavapipe ~15 %)
+    // per environment layer, border included (not textureSize: a query per pixel costs
+    // lavapipe ~15 %); env_irr: irradiance / pi as a polynomial in the world normal
+    // (environment/irradiance.py's TERMS, rotation folded in; rgb)
     float light_intensity; float roughness;     float metallic;     float exposure_scale;
     float env_intensity; float env_cos;         float env_sin;      float env_levels;
     vec2 orm_size;      int tonemap;            float env_rows;
+    vec4 env_irr[ENV_TERMS];
 };
 layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { Params params; } params_block;
 Params P;  // = params_block.params, copied first thing in main()
@@ -33,7 +37,6 @@ Params P;  // = params_block.params, copied first thing in main()
 // of every branch under a lane mask, so only code removed at pipeline creation is free.
 // (Measured at 1920x1080 on llvmpipe: mode 0 with uniform flags 178 CPU-ms per frame, with
 // the same flags as constants 102.) `P.flags` carries the same bits for reference only.
-#include "abi.glsl"
 layout(constant_id = SPEC_FLAGS) const int FLAGS = 0;
 layout(constant_id = SPEC_METHOD) const int METHOD = 0;
 

@@ -4,9 +4,10 @@
 // same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
 //
 // Environment: one RGBA32F texture of ENV_LEVELS specular layers (the environment convolved
-// with the GGX lobe for roughness k / (levels - 1)) and one diffuse layer (irradiance / pi),
-// one above the other (vkparallax/environment/prefilter.py); the split-sum table (A, B, C)
-// over (n.v, roughness) (environment/dfg.py).
+// with the GGX lobe for roughness k / (levels - 1)), each an octahedral map with a one-texel
+// border, one above the other (vkparallax/environment/prefilter.py); the diffuse term
+// (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the
+// split-sum table (A, B, C) over (n.v, roughness) (environment/dfg.py).
 layout(set = 0, binding = 16) uniform sampler2D env_map;
 layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
 layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
@@ -55,18 +56,45 @@ vec3 display(vec3 c) {
     return srgb_encode(c);
 }
 
-// Equirectangular lookup of layer k: u = 0.5 + atan(x, -z) / 2pi, v = acos(y) / pi, the
-// direction first turned about +Y by --environment-rotation; rows clamped inside the layer.
+// Octahedral coordinates in [0, 1]^2 of a direction: (x, z) / (|x| + |y| + |z|), the lower
+// hemisphere folded out over the square's corners (prefilter.py's direction_octa).
+vec2 octa(vec3 d) {
+    vec2 p = d.xz / (abs(d.x) + abs(d.y) + abs(d.z));
+    vec2 f = (1.0 - abs(p.yx)) * (step(0.0, p) * 2.0 - 1.0);
+    return (d.y < 0.0 ? f : p) * 0.5 + 0.5;
+}
+
+// Where a direction is in a layer (in layer units: the border's texel outside [0, 1] of the
+// octahedral square), the direction first turned about +Y by --environment-rotation.
 vec2 env_uv(vec3 d) {
     vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
-    float u = 0.5 + atan(r.x, -r.z) * (0.5 / PI);
-    float h = P.env_rows;  // rows per layer
-    float v = clamp(acos(clamp(r.y, -1.0, 1.0)) / PI, 0.5 / h, 1.0 - 0.5 / h);
-    return vec2(u, v);
+    float b = P.env_rows;  // texels per side of a layer, border included
+    return (1.0 + octa(r) * (b - 2.0)) / b;
 }
 
 vec3 env_layer(vec2 uv, float k) {
-    return textureLod(env_map, vec2(uv.x, (k + uv.y) / (P.env_levels + 1.0)), 0.0).rgb;
+    return textureLod(env_map, vec2(uv.x, (k + uv.y) / P.env_levels), 0.0).rgb;
+}
+
+// Irradiance / pi at the unit world normal n: environment/irradiance.py's TERMS (y at most
+// once: y^2 = 1 - x^2 - z^2), clamped at 0.
+vec3 env_irradiance(vec3 n) {
+    float x = n.x, y = n.y, z = n.z;
+    vec3 e = P.env_irr[0].rgb + x * P.env_irr[1].rgb + z * P.env_irr[2].rgb
+        + y * P.env_irr[3].rgb + (x * x) * P.env_irr[4].rgb + (x * z) * P.env_irr[5].rgb
+        + (z * z) * P.env_irr[6].rgb + (x * y) * P.env_irr[7].rgb + (y * z) * P.env_irr[8].rgb;
+#if ENV_DEGREE >= 4
+    float x2 = x * x, z2 = z * z, xz = x * z;
+    e += (x2 * x) * P.env_irr[9].rgb + (x2 * z) * P.env_irr[10].rgb
+        + (xz * z) * P.env_irr[11].rgb + (z2 * z) * P.env_irr[12].rgb
+        + (x2 * y) * P.env_irr[13].rgb + (xz * y) * P.env_irr[14].rgb
+        + (z2 * y) * P.env_irr[15].rgb + (x2 * x2) * P.env_irr[16].rgb
+        + (x2 * xz) * P.env_irr[17].rgb + (x2 * z2) * P.env_irr[18].rgb
+        + (xz * z2) * P.env_irr[19].rgb + (z2 * z2) * P.env_irr[20].rgb
+        + (x2 * x * y) * P.env_irr[21].rgb + (x2 * z * y) * P.env_irr[22].rgb
+        + (xz * z * y) * P.env_irr[23].rgb + (z2 * z * y) * P.env_irr[24].rgb;
+#endif
+    return max(e, vec3(0.0));
 }
 
 vec3 env_specular(vec3 d, float rough) {
@@ -126,7 +154,7 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
         // the normal (halves the split sum's error on rough metals, docs/pbr.md)
         vec3 r = normalize(mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a)));
         vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
-        vec3 diff = env_layer(env_uv(nw), P.env_levels) * cdiff * (1.0 - f0) * abc.z;
+        vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
         c += orm.r * P.env_intensity * (spec + diff);
     }
     return c;

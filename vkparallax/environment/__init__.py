@@ -6,18 +6,29 @@ docs/pbr.md describes the choices and their measured error."""
 from . import load
 from .dfg import DFG_SIZE, dfg_table
 from .load import environment_stack, load_environment
-from .prefilter import ENV_H, ENV_LEVELS, ENV_W, EnvStack, direction_uv, uv_direction
+from .prefilter import (
+    ENV_B,
+    ENV_LEVELS,
+    ENV_N,
+    EnvStack,
+    direction_octa,
+    direction_uv,
+    octa_direction,
+    uv_direction,
+)
 
 __all__ = [
     "DFG_SIZE",
-    "ENV_H",
+    "ENV_B",
     "ENV_LEVELS",
-    "ENV_W",
+    "ENV_N",
     "EnvStack",
     "dfg_table",
+    "direction_octa",
     "direction_uv",
     "environment_stack",
     "load",
     "load_environment",
+    "octa_direction",
     "uv_direction",
 ]

@@ -21,10 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
-from .prefilter import ENV_H, ENV_LEVELS, ENV_W, EnvStack, prefilter
+from .irradiance import DEGREE, N_TERMS
+from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
 from .procedural import BUILTIN
 
-VERSION = f"1-{ENV_W}x{ENV_H}x{ENV_LEVELS}"
+VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-irr{DEGREE}"
 """Part of every cache key: a change of the prefilter makes new files."""
 _MEMORY: dict[str, EnvStack] = {}
 
@@ -142,23 +143,29 @@ def environment_stack(name: str) -> EnvStack | None:
     hit = _MEMORY.get(key)
     if hit is not None:
         return hit
-    file = cache_dir() / "environments" / f"{key}.npy"
-    texels = None
+    file = cache_dir() / "environments" / f"{key}.npz"
+    texels = irr = None
     try:
-        texels = np.load(file)
-        if texels.shape != ((ENV_LEVELS + 1) * ENV_H, ENV_W, 4) or texels.dtype != np.float32:
+        with np.load(file) as z:
+            texels, irr = z["texels"], z["irradiance"]
+        if texels.shape != (ENV_LEVELS * ENV_B, ENV_B, 4) or texels.dtype != np.float32:
             texels = None
-    except (OSError, ValueError):
+        if irr.shape != (N_TERMS, 3):
+            texels = None
+    except (OSError, ValueError, KeyError):
         texels = None
     if texels is None:
-        texels = prefilter(load_environment(name))
+        texels, irr = prefilter(load_environment(name))
         try:
             file.parent.mkdir(parents=True, exist_ok=True)
-            tmp = file.with_name(f".{key}-{os.getpid()}.npy")
-            np.save(tmp, texels)
+            tmp = file.with_name(f".{key}-{os.getpid()}.npz")
+            with open(tmp, "wb") as f:
+                np.savez(f, texels=texels, irradiance=irr)
             os.replace(tmp, file)
         except OSError:
             pass  # a read-only cache only costs the prefilter next time
     texels.setflags(write=False)
-    stack = _MEMORY[key] = EnvStack(texels, name, key)
+    irr = np.asarray(irr, np.float64)
+    irr.setflags(write=False)
+    stack = _MEMORY[key] = EnvStack(texels, irr, name, key)
     return stack

@@ -1,17 +1,22 @@
 """Prefiltering an equirectangular environment into the stack the shader samples.
 
-Directions and texture coordinates (world +Y up): u = 0.5 + atan2(d.x, -d.z) / 2pi (the
-image's centre column looks along -Z, away from the default camera), v = acos(d.y) / pi
-(row 0 is the zenith). `--environment-rotation` turns the environment about +Y (applied to
-the direction before the lookup, in the shader and the reference alike).
+Equirectangular directions (the input files, the built-ins and `--background environment`;
+world +Y up): u = 0.5 + atan2(d.x, -d.z) / 2pi (the image's centre column looks along -Z, away
+from the default camera), v = acos(d.y) / pi (row 0 is the zenith). `--environment-rotation`
+turns the environment about +Y (applied to the direction before the lookup, in the shader and
+the reference alike).
 
 The stack: ENV_LEVELS specular layers for roughness k / (ENV_LEVELS - 1), each the
 environment convolved with the GGX lobe around the reflection direction (Karis' n = v = r
-assumption: weight D(n.h) * n.l over the source texels' solid angles), then one diffuse layer
-(cosine-weighted mean radiance, i.e. irradiance / pi), every layer ENV_W x ENV_H texels, one
-above the other in one RGBA32F texture. The sums are exact over the source texels (no
-sampling noise); the source is first reduced to SRC_W x SRC_H by box filtering, and the wide
-lobes (roughness >= 0.6, diffuse) sum over a further reduced ENV_W x ENV_H copy."""
+assumption: weight D(n.h) * n.l over the source texels' solid angles), each an octahedral
+map (`direction_octa`: +Y at the centre of the square, -Y at its corners; no trigonometry to
+look up) of ENV_N x ENV_N texels with a one-texel border copied from across the square's
+edges (so bilinear filtering is seamless), ENV_B = ENV_N + 2 texels a side, one above the
+other in one RGBA32F texture. The sums are exact over the source texels (no sampling noise);
+the source is first reduced to SRC_W x SRC_H by box filtering, and the wide lobes
+(roughness >= 0.6) sum over a further reduced 64 x 32 copy. Layer 0 (a mirror) is the source
+sampled bilinearly. The diffuse term is not a layer: a low-degree polynomial in the normal
+(environment/irradiance.py: spherical harmonics), fitted to the same source."""
 
 from __future__ import annotations
 
@@ -21,8 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dfg import alpha_of
+from .irradiance import fit
 
-ENV_W, ENV_H = 64, 32
+ENV_N = 64
+"""Interior texels per side of a layer's octahedral map."""
+ENV_B = ENV_N + 2
+"""Texels per side of a layer with its border (the shader's env_rows)."""
 SRC_W, SRC_H = 128, 64
 ENV_LEVELS = 6
 _CHUNK = 256
@@ -30,15 +39,18 @@ _CHUNK = 256
 
 @dataclass(frozen=True)
 class EnvStack:
-    """A prefiltered environment: (ENV_LEVELS + 1) * ENV_H rows x ENV_W x 4 float32 (alpha 1),
-    the name it came from and the hash it is cached under."""
+    """A prefiltered environment: ENV_LEVELS * ENV_B rows x ENV_B x 4 float32 (alpha 1), the
+    (N_TERMS, 3) coefficients of its irradiance / pi (environment/irradiance.py), the name
+    it came from and the hash it is cached under."""
 
     texels: np.ndarray
+    irradiance: np.ndarray
     name: str
     key: str
 
     def layer(self, k: int) -> np.ndarray:
-        return self.texels[k * ENV_H : (k + 1) * ENV_H]
+        """Layer k with its border (ENV_B x ENV_B x 4)."""
+        return self.texels[k * ENV_B : (k + 1) * ENV_B]
 
 
 def uv_direction(u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -54,6 +66,73 @@ def direction_uv(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     u = 0.5 + np.arctan2(d[..., 0], -d[..., 2]) / (2 * np.pi)
     v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / np.pi
     return u, v
+
+
+def _sign(x: np.ndarray) -> np.ndarray:
+    return np.where(x >= 0, 1.0, -1.0)  # (+1 at 0, as the shader's step)
+
+
+def direction_octa(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Octahedral (u, v) in [0, 1] of unit world directions (..., 3): (x, z) / (|x|+|y|+|z|),
+    the lower hemisphere folded out over the square's corners (glsl/pbr.glsl's octa)."""
+    d = np.asarray(d, np.float64)
+    l1 = np.abs(d).sum(-1)
+    p, q = d[..., 0] / l1, d[..., 2] / l1
+    fp, fq = (1 - np.abs(q)) * _sign(p), (1 - np.abs(p)) * _sign(q)
+    low = d[..., 1] < 0
+    return 0.5 + 0.5 * np.where(low, fp, p), 0.5 + 0.5 * np.where(low, fq, q)
+
+
+def octa_direction(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(..., 3) unit world directions of octahedral coordinates (the inverse)."""
+    p, q = 2 * np.asarray(u, np.float64) - 1, 2 * np.asarray(v, np.float64) - 1
+    y = 1 - np.abs(p) - np.abs(q)
+    low = y < 0
+    x = np.where(low, (1 - np.abs(q)) * _sign(p), p)
+    z = np.where(low, (1 - np.abs(p)) * _sign(q), q)
+    d = np.stack([x, y, z], axis=-1)
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def octa_texel_directions() -> np.ndarray:
+    """(ENV_N * ENV_N, 3) directions of a layer's interior texel centres, row-major."""
+    c = (np.arange(ENV_N) + 0.5) / ENV_N
+    uu, vv = np.meshgrid(c, c)
+    return octa_direction(uu, vv).reshape(-1, 3)
+
+
+def with_border(layer: np.ndarray) -> np.ndarray:
+    """(ENV_B, ENV_B, C) of an (ENV_N, ENV_N, C) octahedral map: across each edge of the
+    square the map continues mirrored (the texel beside (0, j) outside is (0, N-1-j)), and a
+    corner's neighbour is the opposite corner."""
+    n = layer.shape[0]
+    idx = np.arange(-1, n + 1)
+    flip = np.where((idx < 0) | (idx >= n), True, False)
+    i = np.clip(idx, 0, n - 1)
+    rows, cols = np.meshgrid(i, i, indexing="ij")
+    out_r, out_c = np.meshgrid(flip, flip, indexing="ij")
+    # outside in rows: mirror the column; outside in columns: mirror the row
+    cols = np.where(out_r, n - 1 - cols, cols)
+    rows = np.where(out_c, n - 1 - rows, rows)
+    return layer[rows, cols]
+
+
+def sample_equirect(img: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """(N, 3) bilinear samples of an equirect image at unit directions (N, 3) (columns wrap,
+    rows clamp)."""
+    h, w = img.shape[:2]
+    u, v = direction_uv(d)
+    x = u * w - 0.5
+    y = np.clip(v * h - 0.5, 0, h - 1)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    i0 = np.mod(x0, w).astype(int)
+    i1 = (i0 + 1) % w
+    j0 = y0.astype(int)
+    j1 = np.minimum(j0 + 1, h - 1)
+    top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
+    bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
+    return top * (1 - fy) + bottom * fy
 
 
 def texel_directions(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +161,7 @@ def reduce(image: np.ndarray, w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
 
 def _convolve(src: np.ndarray, weight_of: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     sd, sw = texel_directions(src.shape[1], src.shape[0])
-    od, _ = texel_directions(ENV_W, ENV_H)
+    od = octa_texel_directions()
     sd, sw, od = sd.astype(np.float32), sw.astype(np.float32), od.astype(np.float32)
     radiance = src.reshape(-1, 3).astype(np.float32)
     out = np.empty((len(od), 3))
@@ -90,14 +169,15 @@ def _convolve(src: np.ndarray, weight_of: Callable[[np.ndarray], np.ndarray]) ->
         c = od[i : i + _CHUNK] @ sd.T  # cos between output and source directions
         wgt = weight_of(c) * sw
         out[i : i + _CHUNK] = (wgt @ radiance) / wgt.sum(-1, keepdims=True)
-    return out.reshape(ENV_H, ENV_W, 3)
+    return out.reshape(ENV_N, ENV_N, 3)
 
 
-def prefilter(image: np.ndarray) -> np.ndarray:
-    """The stack's texels ((ENV_LEVELS + 1) * ENV_H, ENV_W, 4) float32 of an equirect image."""
+def prefilter(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The stack's texels (ENV_LEVELS * ENV_B, ENV_B, 4) float32 and the
+    (N_TERMS, 3) irradiance coefficients of an equirect image."""
     src = reduce(image)
-    small = reduce(src, ENV_W, ENV_H)  # wide lobes: the layer's own resolution is enough
-    layers = [small]
+    small = reduce(src, 64, 32)  # wide lobes: a coarser source is enough
+    layers = [sample_equirect(src, octa_texel_directions()).reshape(ENV_N, ENV_N, 3)]
     for k in range(1, ENV_LEVELS):
         a2 = float(alpha_of(k / (ENV_LEVELS - 1))) ** 2
 
@@ -108,7 +188,7 @@ def prefilter(image: np.ndarray) -> np.ndarray:
             return np.where(c > 0, d * c, 0.0)
 
         layers.append(_convolve(src if k <= 2 else small, ggx))
-    layers.append(_convolve(small, lambda c: np.maximum(c, 0.0)))
-    out = np.ones(((ENV_LEVELS + 1) * ENV_H, ENV_W, 4), np.float32)
-    out[..., :3] = np.concatenate(layers)
-    return out
+    out = np.ones((ENV_LEVELS * ENV_B, ENV_B, 4), np.float32)
+    out[..., :3] = np.concatenate([with_border(layer) for layer in layers])
+    sd, sw = texel_directions(SRC_W, SRC_H)
+    return out, fit(src.reshape(-1, 3), sd, sw)

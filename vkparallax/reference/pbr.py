@@ -8,8 +8,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import shading
-from ..environment import ENV_LEVELS, environment_stack
+from ..environment import ENV_B, ENV_LEVELS, environment_stack
 from ..environment.dfg import alpha_of, lookup
+from ..environment.irradiance import evaluate, world_coefficients
+from ..environment.prefilter import direction_octa
 from ..scene import Scene
 from ..textures.material import Material
 from ..tonemap import display, srgb_decode
@@ -30,22 +32,26 @@ def _bilinear_repeat(tex: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarra
 
 
 class Environment:
-    """An environment's stack as the shader samples it (rotation applied to directions)."""
+    """An environment's stack and irradiance polynomial as the shader samples them (rotation
+    applied to directions, folded into the polynomial)."""
 
     def __init__(self, scene: Scene) -> None:
         stack = environment_stack(scene.environment)
         self.texels = stack.texels[..., :3].astype(np.float64)
         self.cos, self.sin = shading.rotation(scene)
         self.intensity = scene.environment_intensity
+        # the shader's float32 coefficients
+        poly = world_coefficients(stack.irradiance, self.cos, self.sin)
+        self.irradiance = poly.astype(np.float32).astype(np.float64)
 
     def layer(self, d: np.ndarray, k: np.ndarray | float) -> np.ndarray:
         c, s = self.cos, self.sin
         r = np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], -1)
-        u = 0.5 + np.arctan2(r[:, 0], -r[:, 2]) / (2 * np.pi)
-        rows = self.texels.shape[0] / (ENV_LEVELS + 1)
-        v = np.clip(np.arccos(np.clip(r[:, 1], -1, 1)) / np.pi, 0.5 / rows, 1 - 0.5 / rows)
-        w = self.texels.shape[1]
-        return _bilinear_repeat(self.texels, u * w, (k + v) * rows)
+        u, v = direction_octa(r)
+        # texel coordinates: the layer's border texel, then ENV_B - 2 across the square
+        x = 1.0 + u * (ENV_B - 2)
+        y = 1.0 + v * (ENV_B - 2) + k * ENV_B
+        return _bilinear_repeat(self.texels, x, y)
 
     def specular(self, d: np.ndarray, rough: np.ndarray) -> np.ndarray:
         x = rough * (ENV_LEVELS - 1)
@@ -54,7 +60,8 @@ class Environment:
         return self.layer(d, k0) * (1 - f) + self.layer(d, k0 + 1) * f
 
     def diffuse(self, n: np.ndarray) -> np.ndarray:
-        return self.layer(n, float(ENV_LEVELS))
+        """Irradiance / pi at unit world normals (environment/irradiance.py)."""
+        return evaluate(self.irradiance, n)
 
 
 def tangent_to_world(v: np.ndarray) -> np.ndarray:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import sys
 
+from ..environment.irradiance import DEGREE as ENV_DEGREE
+from ..environment.irradiance import N_TERMS as ENV_TERMS
 from ..scene import METHODS
 from ..shapes import SHAPE_IDS
 
@@ -116,6 +118,8 @@ def glsl_header() -> str:
     lines.append(f"#define N_CATS {N_CATS}u")
     lines.append(f"#define REC_STRIDE {REC_STRIDE}u")
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
+    lines.append(f"#define ENV_DEGREE {ENV_DEGREE}")  # environment/irradiance.py
+    lines.append(f"#define ENV_TERMS {ENV_TERMS}")
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 

@@ -8,7 +8,8 @@ import numpy as np
 
 from .. import shading
 from ..camera import camera, homography, light_dir
-from ..environment.prefilter import ENV_H
+from ..environment.irradiance import N_TERMS, world_coefficients
+from ..environment.prefilter import ENV_B
 from ..scene import Scene
 from ..textures.material import Material
 from .abi import (
@@ -45,6 +46,7 @@ _MEMBERS = [
     ("exposure_scale", "<f4"),
     ("env_intensity", "<f4"), ("env_cos", "<f4"), ("env_sin", "<f4"), ("env_levels", "<f4"),
     ("orm_size", _V2F), ("tonemap", "<i4"), ("env_rows", "<f4"),
+    ("env_irr", ("<f4", (N_TERMS, 4))),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
@@ -116,11 +118,13 @@ def pack(
     mip_levels: int = 1,
     material: Material | None = None,
     env_levels: int = 0,
+    env_irradiance: np.ndarray | None = None,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).
     mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`.
     sizes may hold 'orm' (the ORM map's size); env_levels: the environment's specular layers
-    (0: none)."""
+    (0: none); env_irradiance: its (N_TERMS, 3) irradiance coefficients in its own frame
+    (EnvStack.irradiance; the rotation is folded in here)."""
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye
@@ -145,7 +149,11 @@ def pack(
     out["env_levels"] = env_levels
     out["orm_size"] = sizes.get("orm", (1, 1))
     out["tonemap"] = shading.tonemap_id(scene)
-    out["env_rows"] = ENV_H
+    out["env_rows"] = ENV_B
+    irr = np.zeros((N_TERMS, 4), np.float32)
+    if env_irradiance is not None:
+        irr[:, :3] = world_coefficients(env_irradiance, *shading.rotation(scene))
+    out["env_irr"] = irr
 
 
 def ray_rows(scene: Scene) -> np.ndarray:

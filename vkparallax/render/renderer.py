@@ -634,6 +634,7 @@ class Renderer:
         )
         self._dfg: Image | None = None
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
+        self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
 
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
@@ -656,11 +657,13 @@ class Renderer:
             stack = environment_stack(name)
             img = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [stack.texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
+            self._env_irradiance[name] = stack.irradiance
             while len(self._envs) > _MAX_MATERIALS:
                 key = next(iter(self._envs))
                 for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
                     self._frames.pop(k).destroy(self)
                 self._envs.pop(key)[0].destroy()
+                self._env_irradiance.pop(key, None)
         return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
@@ -830,6 +833,9 @@ class Renderer:
                 mip_levels=field.levels,
                 material=material,
                 env_levels=frame.env_levels,
+                env_irradiance=self._env_irradiance.get(scene.environment)
+                if frame.env_levels
+                else None,
             )
             if isinstance(frame, ShapeFrame):
                 pack_shape(s.block, scene)
