@@ -83,7 +83,7 @@ format: venv
 # Python) is generated from vkparallax/render/abi.py first.
 shaders: glsl/abi.glsl $(SPIRV)
 
-glsl/abi.glsl: vkparallax/render/abi.py vkparallax/scene.py | venv-core
+glsl/abi.glsl: vkparallax/render/abi.py vkparallax/scene.py vkparallax/environment/irradiance.py | venv-core
 	$(PY) -m vkparallax.render.abi > $@.tmp && mv $@.tmp $@
 
 spirv/%.spv: glsl/%.comp $(GLSL_INC) glsl/abi.glsl

@@ -19,13 +19,21 @@ const float PI = 3.14159265358979;
 const float ALPHA_MIN = 0.002;
 const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shading.py checks)
 
+// The sRGB curves as polynomial fits, no pow (a log2 and an exp2 per channel on lavapipe):
+// vkparallax/tonemap.py's DECODE_POLY (relative error <= 3.7e-4) and ENCODE_POLY (in c^(1/4),
+// absolute error <= 3.5e-5), the same coefficients.
 vec3 srgb_decode(vec3 c) {
-    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), greaterThan(c, vec3(0.04045)));
+    vec3 p = ((((0.116615877 * c - 0.369002759) * c + 0.7104038) * c + 0.507544816) * c
+        + 0.0339232758) * c + 0.000883272442;
+    return mix(c / 12.92, p, greaterThan(c, vec3(0.04045)));
 }
 
 vec3 srgb_encode(vec3 c) {
     c = clamp(c, 0.0, 1.0);
-    return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, greaterThan(c, vec3(0.0031308)));
+    vec3 t = sqrt(sqrt(c));
+    vec3 p = (((0.0813289732 * t - 0.335497111) * t + 1.1226759) * t + 0.196138665) * t
+        - 0.0646119863;
+    return mix(12.92 * c, p, greaterThan(c, vec3(0.0031308)));
 }
 
 // Narkowicz's ACES fit (with his 0.6 pre-exposure) and Khronos PBR Neutral: vkparallax/tonemap.py.
@@ -51,8 +59,10 @@ vec3 tone_neutral(vec3 c) {
 
 vec3 display(vec3 c) {
     c = max(c, vec3(0.0)) * P.exposure_scale;
-    if (P.tonemap == 1) c = tone_aces(c);
-    else if (P.tonemap == 2) c = tone_neutral(c);
+    // the curve is a specialization constant (F_TONE_*; P.tonemap the same, for reference):
+    // lavapipe would run both curves for every pixel under a uniform branch
+    if (has(F_TONE_ACES)) c = tone_aces(c);
+    else if (has(F_TONE_NEUTRAL)) c = tone_neutral(c);
     return srgb_encode(c);
 }
 

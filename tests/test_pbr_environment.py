@@ -8,9 +8,18 @@ import numpy as np
 import pytest
 
 from vkparallax.cli import main
-from vkparallax.environment import ENV_H, ENV_LEVELS, ENV_W, environment_stack, load
+from vkparallax.environment import ENV_B, ENV_LEVELS, environment_stack, load
 from vkparallax.environment.load import read_environment_file, read_hdr
-from vkparallax.environment.prefilter import direction_uv, uv_direction
+from vkparallax.environment import irradiance
+from vkparallax.environment.prefilter import (
+    ENV_N,
+    direction_octa,
+    direction_uv,
+    octa_direction,
+    octa_texel_directions,
+    uv_direction,
+    with_border,
+)
 from vkparallax.output import exr_writer
 from vkparallax.scene import Scene
 
@@ -98,8 +107,54 @@ def test_exr_environment_and_the_2_to_1_rule(tmp_path, capsys):
 
 
 def test_uniform_environment_is_uniform_in_every_layer():
-    t = environment_stack("uniform").texels
-    assert t.shape == ((ENV_LEVELS + 1) * ENV_H, ENV_W, 4) and np.allclose(t, 1.0, atol=1e-6)
+    stack = environment_stack("uniform")
+    t = stack.texels
+    assert t.shape == (ENV_LEVELS * ENV_B, ENV_B, 4) and np.allclose(t, 1.0, atol=1e-6)
+    # the irradiance polynomial of a constant is that constant, exactly (the furnace)
+    n = np.random.default_rng(4).normal(size=(500, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    for cs in ((1.0, 0.0), (np.cos(1.0), np.sin(1.0))):
+        got = irradiance.evaluate(irradiance.world_coefficients(stack.irradiance, *cs), n)
+        np.testing.assert_allclose(got, 1.0, atol=1e-12)
+
+
+def test_octahedral_mapping_round_trips_and_its_border_continues_the_sphere():
+    d = np.random.default_rng(6).normal(size=(2000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    u, v = direction_octa(d)
+    assert u.min() >= 0 and u.max() <= 1 and v.min() >= 0 and v.max() <= 1
+    np.testing.assert_allclose(octa_direction(u, v), d, atol=1e-12)
+    assert np.allclose(direction_octa(np.array([0.0, 1.0, 0.0])), 0.5)  # +Y: the centre
+    # every border texel stands for a direction next to its interior neighbour: closer
+    # than interior neighbours are to each other (at most 4.4 degrees at ENV_N 64)
+    dirs = with_border(octa_texel_directions().reshape(ENV_N, ENV_N, 3))
+    step = np.degrees(np.arccos(np.clip((dirs[1:-1, 1:-2] * dirs[1:-1, 2:-1]).sum(-1), -1, 1)))
+
+    def angle(a, b):
+        return np.degrees(np.arccos(np.clip((a * b).sum(-1), -1, 1))).max()
+
+    for edge in (
+        angle(dirs[0], dirs[1]),
+        angle(dirs[-1], dirs[-2]),
+        angle(dirs[:, 0], dirs[:, 1]),
+        angle(dirs[:, -1], dirs[:, -2]),
+    ):
+        assert edge < step.max(), (edge, step.max())
+
+
+def test_irradiance_polynomial_rotates_with_the_environment():
+    """--environment-rotation is folded into the polynomial: the world-frame polynomial at n
+    is the environment-frame one at the turned direction."""
+    coef = environment_stack("studio").irradiance
+    c, s = np.cos(0.7), np.sin(0.7)
+    n = np.random.default_rng(8).normal(size=(300, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    r = np.stack([c * n[:, 0] + s * n[:, 2], n[:, 1], -s * n[:, 0] + c * n[:, 2]], -1)
+    np.testing.assert_allclose(
+        irradiance.evaluate(irradiance.world_coefficients(coef, c, s), n),
+        irradiance.evaluate(coef, r),
+        atol=1e-9,
+    )
 
 
 def test_builtins_have_a_bright_sun_and_soft_boxes():
@@ -131,7 +186,8 @@ def test_prefiltered_once_and_cached_on_disk_by_content(tmp_path, monkeypatch):
     monkeypatch.setattr(load, "_MEMORY", {})
     again = environment_stack(str(tmp_path / "a.exr"))  # a new process: from the disk cache
     assert len(calls) == 1 and np.array_equal(again.texels, first.texels)
-    assert list((tmp_path / "cache" / "environments").glob("*.npy"))
+    assert np.array_equal(again.irradiance, first.irradiance)
+    assert list((tmp_path / "cache" / "environments").glob("*.npz"))
     exr_writer(rad * 2, "float")(tmp_path / "a.exr")  # new content: a new key, a new prefilter
     assert environment_stack(str(tmp_path / "a.exr")).key != first.key and len(calls) == 2
 

@@ -1,6 +1,7 @@
 """The display transform of spec §7, in numpy: linear radiance -> exposure (x 2^EV) -> tone
 curve -> sRGB encoding. glsl/pbr.glsl implements the same curves for the 8-bit frame the
-shader writes; this module is what the reference, 16-bit PNG output and the tests use.
+shader writes (its sRGB curves polynomial fits: `shader_srgb_encode`, `shader_srgb_decode`);
+this module is what the reference, 16-bit PNG output and the tests use.
 
 Curves (published formulas, checked by tests/test_pbr_output.py):
 - none: clamp to [0, 1].
@@ -54,8 +55,41 @@ def srgb_decode(x: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.04045, x / 12.92, np.power((x + 0.055) / 1.055, 2.4))
 
 
-def display(rgb: np.ndarray, exposure: float = 0.0, tonemap: str = "none") -> np.ndarray:
-    """(..., 3) linear radiance -> (..., 3) sRGB-encoded display values in [0, 1]."""
+# The shader's sRGB curves (glsl/pbr.glsl): polynomial fits, no pow (on lavapipe each pow is a
+# log2 and an exp2 per channel, measured 2-3 ms of a 1920x1080 pbr frame each way). Minimax
+# fits, float32 coefficients, lowest power first:
+DECODE_POLY = (0.000883272442, 0.0339232758, 0.507544816, 0.7104038, -0.369002759, 0.116615877)
+"""((c + 0.055) / 1.055)^2.4 on [0.04045, 1] as a polynomial in c: relative error <= 3.7e-4
+(an 8-bit step of the colour map is >= 0.9 %)."""
+ENCODE_POLY = (-0.0646119863, 0.196138665, 1.12267590, -0.335497111, 0.0813289732)
+"""1.055 c^(1/2.4) - 0.055 on [0.0031308, 1] as a polynomial in c^(1/4) (two square roots):
+absolute error <= 3.5e-5 (0.009 of an 8-bit step)."""
+
+
+def _horner(coef: tuple[float, ...], x: np.ndarray) -> np.ndarray:
+    out = np.full_like(x, coef[-1])
+    for k in coef[-2::-1]:
+        out = out * x + k
+    return out
+
+
+def shader_srgb_decode(x: np.ndarray) -> np.ndarray:
+    """The shader's sRGB decoding of the base colour (DECODE_POLY above the linear segment)."""
+    x = np.asarray(x, np.float64)
+    return np.where(x <= 0.04045, x / 12.92, _horner(DECODE_POLY, x))
+
+
+def shader_srgb_encode(x: np.ndarray) -> np.ndarray:
+    """The shader's sRGB encoding of the 8-bit frame (ENCODE_POLY above the linear segment)."""
+    x = np.clip(np.asarray(x, np.float64), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, _horner(ENCODE_POLY, np.sqrt(np.sqrt(x))))
+
+
+def display(
+    rgb: np.ndarray, exposure: float = 0.0, tonemap: str = "none", *, shader: bool = False
+) -> np.ndarray:
+    """(..., 3) linear radiance -> (..., 3) sRGB-encoded display values in [0, 1] (`shader`:
+    with the shader's sRGB fit, for its 8-bit frame; else the standard curve)."""
     c = np.maximum(np.asarray(rgb, np.float64), 0.0) * 2.0**exposure
     if tonemap == "aces":
         c = aces(c)
@@ -63,7 +97,7 @@ def display(rgb: np.ndarray, exposure: float = 0.0, tonemap: str = "none") -> np
         c = neutral(c)
     elif tonemap != "none":
         raise ValueError(f"tonemap {tonemap!r}: expected none, aces or neutral")
-    return srgb_encode(c)
+    return shader_srgb_encode(c) if shader else srgb_encode(c)
 
 
 def quantise(x: np.ndarray, bits: int = 8) -> np.ndarray:

@@ -14,7 +14,7 @@ from ..environment.irradiance import evaluate, world_coefficients
 from ..environment.prefilter import direction_octa
 from ..scene import Scene
 from ..textures.material import Material
-from ..tonemap import display, srgb_decode
+from ..tonemap import display, shader_srgb_decode
 
 
 def _bilinear_repeat(tex: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -111,7 +111,7 @@ def shade_pbr(
     """(N, 3) outgoing radiance (linear) of N surface points. `tbn`: (N, 3, 3) rows T, B, N
     of each point's tangent frame in world space (a closed shape's region frame), for the
     environment lookups; None: the quad's (tangent_to_world)."""
-    base = srgb_decode(base_srgb)
+    base = shader_srgb_decode(base_srgb)
     rf, mf = shading.factors(scene, material)
     rough = np.clip(orm[:, 1] * rf, 0, 1)
     metal = np.clip(orm[:, 2] * mf, 0, 1)
@@ -142,5 +142,5 @@ def shade_pbr(
 
 def to_display8(scene: Scene, radiance: np.ndarray) -> np.ndarray:
     """(N, 3) uint8 of the shader's store: display transform, x255, rounded half up."""
-    shown = display(radiance, scene.exposure, scene.tonemap)
+    shown = display(radiance, scene.exposure, scene.tonemap, shader=True)
     return np.floor(np.clip(shown, 0, 1) * 255.0 + 0.5).astype(np.uint8)

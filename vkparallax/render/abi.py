@@ -25,6 +25,8 @@ F_SHADOW_SOFT = 128
 F_SILHOUETTE = 256
 F_SAMPLES_FOOTPRINT = 512
 F_PBR = 16384  # --shading pbr: glsl/pbr.glsl's BRDF, the display transform in the shader
+F_TONE_ACES = 262144  # pbr --tonemap aces (a constant: lavapipe runs every branch)
+F_TONE_NEUTRAL = 524288  # pbr --tonemap neutral
 # set by the renderer, not the scene:
 F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
 F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three

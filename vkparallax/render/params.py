@@ -24,6 +24,8 @@ from .abi import (
     F_SHADOW_SOFT,
     F_SILHOUETTE,
     F_SPECULAR,
+    F_TONE_ACES,
+    F_TONE_NEUTRAL,
     METHOD_IDS,
 )
 
@@ -80,6 +82,7 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
         f |= F_SAMPLES_FOOTPRINT
     if scene.shading == "pbr":
         f |= F_PBR
+        f |= {"aces": F_TONE_ACES, "neutral": F_TONE_NEUTRAL}.get(scene.tonemap, 0)
     return f
 
 
