@@ -3,7 +3,7 @@
 // packed RGBA8, and with F_RADIANCE the linear radiance). vkparallax/reference/pbr.py is the
 // same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
 //
-// Environment: one RGBA32F texture of ENV_LEVELS specular layers (the environment convolved
+// Environment: one RGB9E5 (shared-exponent) texture of ENV_LEVELS specular layers (the environment convolved
 // with the GGX lobe for roughness k / (levels - 1)), each an octahedral map with a one-texel
 // border, one above the other (vkparallax/environment/prefilter.py); the diffuse term
 // (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the

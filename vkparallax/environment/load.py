@@ -25,7 +25,7 @@ from .irradiance import DEGREE, N_TERMS
 from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
 from .procedural import BUILTIN
 
-VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-irr{DEGREE}"
+VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-rgb9e5-irr{DEGREE}"
 """Part of every cache key: a change of the prefilter makes new files."""
 _MEMORY: dict[str, EnvStack] = {}
 

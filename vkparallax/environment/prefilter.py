@@ -12,7 +12,8 @@ assumption: weight D(n.h) * n.l over the source texels' solid angles), each an o
 map (`direction_octa`: +Y at the centre of the square, -Y at its corners; no trigonometry to
 look up) of ENV_N x ENV_N texels with a one-texel border copied from across the square's
 edges (so bilinear filtering is seamless), ENV_B = ENV_N + 2 texels a side, one above the
-other in one RGBA32F texture. The sums are exact over the source texels (no sampling noise);
+other in one texture (RGB9E5 shared-exponent texels: environment/rgb9e5.py; `texels` holds
+their float values, alpha 1). The sums are exact over the source texels (no sampling noise);
 the source is first reduced to SRC_W x SRC_H by box filtering, and the wide lobes
 (roughness >= 0.6) sum over a further reduced 64 x 32 copy. Layer 0 (a mirror) is the source
 sampled bilinearly. The diffuse term is not a layer: a low-degree polynomial in the normal
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dfg import alpha_of
+from . import rgb9e5
 from .irradiance import fit
 
 ENV_N = 64
@@ -189,6 +191,7 @@ def prefilter(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
         layers.append(_convolve(src if k <= 2 else small, ggx))
     out = np.ones((ENV_LEVELS * ENV_B, ENV_B, 4), np.float32)
-    out[..., :3] = np.concatenate([with_border(layer) for layer in layers])
+    # rounded to the texture's shared-exponent format (environment/rgb9e5.py)
+    out[..., :3] = rgb9e5.round_trip(np.concatenate([with_border(layer) for layer in layers]))
     sd, sw = texel_directions(SRC_W, SRC_H)
     return out, fit(src.reshape(-1, 3), sd, sw)

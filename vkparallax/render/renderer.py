@@ -649,13 +649,14 @@ class Renderer:
         """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
         if scene.shading != "pbr" or scene.environment == "none":
             return None
-        from ..environment import ENV_LEVELS, environment_stack
+        from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 
         name = scene.environment
         hit = self._envs.get(name)
         if hit is None:
             stack = environment_stack(name)
-            img = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [stack.texels])
+            texels = rgb9e5.pack(stack.texels[..., :3])  # (exact: the stack is rounded to it)
+            img = upload_texture(self.ctx, "E5B9G9R9_UFLOAT_PACK32", [texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
             self._env_irradiance[name] = stack.irradiance
             while len(self._envs) > _MAX_MATERIALS:
