@@ -21,7 +21,7 @@ struct Params {
     int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
     // --shading pbr (glsl/pbr.glsl): light irradiance, roughness/metallic factors, exposure
     // as a factor 2^EV; the environment's intensity, rotation (cos, sin) and specular layers
-    // (0: no environment); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), rows
+    // (without an environment its texture is a black stand-in, P.env_irr 0); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), rows
     // per environment layer, border included (not textureSize: a query per pixel costs
     // lavapipe ~15 %); env_irr: irradiance / pi as a polynomial in the world normal
     // (environment/irradiance.py's TERMS, rotation folded in; rgb)

@@ -25,7 +25,7 @@ const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shad
 vec3 srgb_decode(vec3 c) {
     vec3 p = ((((0.116615877 * c - 0.369002759) * c + 0.7104038) * c + 0.507544816) * c
         + 0.0339232758) * c + 0.000883272442;
-    return mix(c / 12.92, p, greaterThan(c, vec3(0.04045)));
+    return mix(c * (1.0 / 12.92), p, greaterThan(c, vec3(0.04045)));
 }
 
 vec3 srgb_encode(vec3 c) {
@@ -69,17 +69,18 @@ vec3 display(vec3 c) {
 // Octahedral coordinates in [0, 1]^2 of a direction: (x, z) / (|x| + |y| + |z|), the lower
 // hemisphere folded out over the square's corners (prefilter.py's direction_octa).
 vec2 octa(vec3 d) {
-    vec2 p = d.xz / (abs(d.x) + abs(d.y) + abs(d.z));
+    vec2 p = d.xz * (1.0 / (abs(d.x) + abs(d.y) + abs(d.z)));
     vec2 f = (1.0 - abs(p.yx)) * (step(0.0, p) * 2.0 - 1.0);
-    return (d.y < 0.0 ? f : p) * 0.5 + 0.5;
+    return d.y < 0.0 ? f : p;  // in [-1, 1]^2
 }
 
-// Where a direction is in a layer (in layer units: the border's texel outside [0, 1] of the
-// octahedral square), the direction first turned about +Y by --environment-rotation.
+// Where a direction (any length) is in a layer (in layer units: the border's texel outside
+// [0, 1] of the octahedral square), the direction first turned about +Y by
+// --environment-rotation.
 vec2 env_uv(vec3 d) {
     vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
-    float b = P.env_rows;  // texels per side of a layer, border included
-    return (1.0 + octa(r) * (b - 2.0)) / b;
+    // texels per side of a layer, border included: (1 + (0.5 p + 0.5) (b - 2)) / b
+    return 0.5 + octa(r) * (0.5 - 1.0 / P.env_rows);
 }
 
 vec3 env_layer(vec2 uv, float k) {
@@ -145,29 +146,28 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     vec3 f0 = mix(vec3(0.04), base, metal);
     vec3 cdiff = base * (1.0 - metal);
     float nv = max(dot(ns, e), 1e-4);
-    vec3 c = vec3(0.0);
-    float nl = dot(ns, l);
-    if (nl > 0.0 && P.light_intensity > 0.0) {
-        vec3 h = normalize(l + e);
-        float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
-        float m = 1.0 - vh, m2 = m * m;
-        vec3 F = f0 + (1.0 - f0) * (m2 * m2 * m);
-        float q = nh * nh * (a2 - 1.0) + 1.0;
-        float D = a2 / (PI * q * q);
-        float V = 0.5 / (nl * sqrt(nv * nv * (1.0 - a2) + a2) + nv * sqrt(nl * nl * (1.0 - a2) + a2));
-        c += vis * P.light_intensity * nl * ((1.0 - F) * cdiff / PI + F * D * V);
-    }
-    if (P.env_levels > 0.0) {
-        vec3 nw = normalize(tbn * ns), ew = tbn * e;
-        vec3 abc = dfg(nv, rough);
-        // Frostbite's dominant direction: rough lobes lean from the mirror direction toward
-        // the normal (halves the split sum's error on rough metals, docs/pbr.md)
-        vec3 r = normalize(mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a)));
-        vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
-        vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
-        c += orm.r * P.env_intensity * (spec + diff);
-    }
-    return c;
+    // No branches (lavapipe runs both sides of one for every pixel anyway): the direct term
+    // is 0 where n.l <= 0 through nl (every factor is finite), and without an environment
+    // its texture is a black stand-in and P.env_irr is 0, so the environment term is 0.
+    float nl = max(dot(ns, l), 0.0);
+    vec3 h = normalize(l + e);
+    float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
+    float m = 1.0 - vh, m2 = m * m;
+    vec3 F = f0 + (1.0 - f0) * (m2 * m2 * m);
+    float q = nh * nh * (a2 - 1.0) + 1.0;
+    // D V in one division: a2 / (pi q^2) times 0.5 / (n.l sqrt(...) + n.v sqrt(...))
+    float DV = (0.5 / PI) * a2 / (q * q * (nl * sqrt(nv * nv * (1.0 - a2) + a2)
+        + nv * sqrt(nl * nl * (1.0 - a2) + a2)));
+    vec3 c = vis * P.light_intensity * nl * ((1.0 - F) * cdiff * (1.0 / PI) + F * DV);
+    vec3 nw = normalize(tbn * ns), ew = tbn * e;
+    vec3 abc = dfg(nv, rough);
+    // Frostbite's dominant direction: rough lobes lean from the mirror direction toward the
+    // normal (halves the split sum's error on rough metals, docs/pbr.md); not normalised:
+    // the octahedral lookup is the same for every positive multiple of a direction
+    vec3 r = mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a));
+    vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
+    vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
+    return c + orm.r * P.env_intensity * (spec + diff);
 }
 
 // Store pixel idx's colour c: lab writes it clamped (spec §2), pbr through the display

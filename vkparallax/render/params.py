@@ -9,7 +9,7 @@ import numpy as np
 from .. import shading
 from ..camera import camera, homography, light_dir
 from ..environment.irradiance import N_TERMS, world_coefficients
-from ..environment.prefilter import ENV_B
+from ..environment.prefilter import ENV_B, ENV_LEVELS
 from ..scene import Scene
 from ..textures.material import Material
 from .abi import (
@@ -149,7 +149,8 @@ def pack(
     out["exposure_scale"] = 2.0**scene.exposure
     out["env_intensity"] = scene.environment_intensity
     out["env_cos"], out["env_sin"] = shading.rotation(scene)
-    out["env_levels"] = env_levels
+    # (no environment: the shader's lookups still divide by it, into a black stand-in)
+    out["env_levels"] = env_levels or ENV_LEVELS
     out["orm_size"] = sizes.get("orm", (1, 1))
     out["tonemap"] = shading.tonemap_id(scene)
     out["env_rows"] = ENV_B
