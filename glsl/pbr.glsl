@@ -84,7 +84,7 @@ vec2 env_uv(vec3 d) {
 }
 
 vec3 env_layer(vec2 uv, float k) {
-    return textureLod(env_map, vec2(uv.x, (k + uv.y) / P.env_levels), 0.0).rgb;
+    return textureLod(env_map, vec2(uv.x, (k + uv.y) * (1.0 / P.env_levels)), 0.0).rgb;
 }
 
 // Irradiance / pi at the unit world normal n: environment/irradiance.py's TERMS (y at most
@@ -117,7 +117,7 @@ vec3 env_specular(vec3 d, float rough) {
 
 vec3 dfg(float nv, float rough) {
     // texel i holds the value at i / (n - 1)
-    vec2 c = (clamp(vec2(nv, rough), 0.0, 1.0) * (DFG_N - 1.0) + 0.5) / DFG_N;
+    vec2 c = (vec2(min(nv, 1.0), rough) * (DFG_N - 1.0) + 0.5) / DFG_N;  // (both >= 0)
     return textureLod(dfg_lut, c, 0.0).rgb;
 }
 

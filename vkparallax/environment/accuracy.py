@@ -1,0 +1,86 @@
+"""The measured error of the environment light against brute force (docs/pbr.md, "Image-based
+lighting"; tests/test_pbr_shading.py holds the bounds, tools/pbr_ibl_error.py prints the
+table): the irradiance polynomial against the exact cosine-weighted sum over the source
+texels, and the whole environment term (split sum: prefiltered layers x DFG table, dominant
+direction, irradiance polynomial) against the sum of L(l) f(v, l) n.l over every source
+texel, at random normals and views."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene import Scene
+from . import irradiance
+from .dfg import alpha_of, lookup
+from .load import environment_stack, load_environment
+from .prefilter import SRC_H, SRC_W, reduce, texel_directions
+
+BASE = np.array([[0.8, 0.6, 0.4]])
+
+
+def _unit(rng: np.random.Generator, n: int) -> np.ndarray:
+    d = rng.normal(size=(n, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def irradiance_error(name: str, n: int = 2000, seed: int = 5) -> dict[str, float]:
+    """The polynomial's irradiance / pi against the exact one at n random normals: the
+    median and maximum of |error| over the normal's brightest channel (`median`, `max`), and
+    the maximum over the environment's brightest irradiance (`max_of_peak`)."""
+    src = reduce(load_environment(name)).reshape(-1, 3)
+    sd, sw = texel_directions(SRC_W, SRC_H)
+    normals = _unit(np.random.default_rng(seed), n)
+    exact = irradiance.exact(src, sd, sw, normals)
+    got = irradiance.evaluate(environment_stack(name).irradiance, normals)
+    err = np.abs(got - exact).max(-1)
+    rel = err / exact.max(-1)
+    return {
+        "median": float(np.median(rel)),
+        "max": float(rel.max()),
+        "max_of_peak": float(err.max() / exact.max()),
+    }
+
+
+def environment_term_errors(
+    name: str, metal: float, roughs=(0.2, 0.4, 0.6, 0.8, 1.0), per: int = 6, seed: int = 3
+) -> dict[float, list[float]]:
+    """Per roughness, `per` errors of the environment term (base colour BASE) relative to the
+    brute force's brightest channel, at random normals (n.y >= 0.5 before normalising) and
+    views (n.v > 0.5)."""
+    from ..reference.pbr import Environment, brdf_direct
+
+    img = reduce(load_environment(name)).reshape(-1, 3)
+    sd, sw = texel_directions(SRC_W, SRC_H)
+    env = Environment(Scene(shading="pbr", environment=name))
+    rng = np.random.default_rng(seed)
+    out: dict[float, list[float]] = {}
+    for rough in roughs:
+        errs = out.setdefault(rough, [])
+        for _ in range(per):
+            n = rng.normal(size=3)
+            n[1] = abs(n[1]) + 0.5
+            n /= np.linalg.norm(n)
+            v = n
+            while v @ n <= 0.5 or v is n:
+                v = rng.normal(size=3)
+                v /= np.linalg.norm(v)
+            up = sd @ n > 0
+            k = int(up.sum())
+            f = brdf_direct(
+                np.repeat(BASE, k, 0),
+                np.full(k, rough),
+                np.full(k, metal),
+                np.repeat(n[None], k, 0),
+                sd[up],
+                np.repeat(v[None], k, 0),
+            )
+            brute = (f * img[up] * sw[up, None]).sum(0)
+            f0 = 0.04 * (1 - metal) + BASE * metal
+            abc = lookup(np.array([n @ v]), np.array([rough]))
+            r = 2 * (n @ v) * n - v
+            a = float(alpha_of(rough))
+            r = n + (r - n) * (1 - a) * (np.sqrt(1 - a) + a)
+            spec = env.specular(r[None], np.array([rough])) * (f0 * abc[:, :1] + abc[:, 1:2])
+            diff = env.diffuse(n[None]) * BASE * (1 - metal) * (1 - f0) * abc[:, 2:3]
+            errs.append(float(np.abs((spec + diff)[0] - brute).max() / brute.max()))
+    return out
