@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from vkparallax.cli import main
-from vkparallax.environment import ENV_B, ENV_LEVELS, environment_stack, load
+from vkparallax.environment import ENV_B, ENV_LEVELS, environment_stack, irradiance, load
 from vkparallax.environment.load import read_environment_file, read_hdr
-from vkparallax.environment import irradiance
 from vkparallax.environment.prefilter import (
     ENV_N,
     direction_octa,

@@ -9,10 +9,8 @@ import numpy as np
 import pytest
 
 from vkparallax import reference
+from vkparallax.environment import accuracy
 from vkparallax.environment.dfg import alpha_of, lookup, smith_v
-from vkparallax.environment.load import load_environment
-from vkparallax.environment.prefilter import SRC_H, SRC_W, reduce, texel_directions
-from vkparallax.reference.pbr import Environment, brdf_direct
 from vkparallax.reference.synthetic import make_material
 from vkparallax.scene import METHODS, Scene
 from vkparallax.textures.material import Material
@@ -88,46 +86,30 @@ def test_dfg_table_against_brute_force():
 
 @pytest.mark.parametrize("name", ["studio", "sky"])
 def test_environment_term_against_brute_force(name):
-    """The split sum (prefiltered layers x DFG table, dominant direction) against the sum of
-    L(l) f(v, l) n.l over every source texel: dielectrics within 2 % of the brightest
-    channel, metals (where the split sum is known to err most) a median within 10 % and no
-    point beyond 25 % (docs/pbr.md has the measured table)."""
-    img = reduce(load_environment(name)).reshape(-1, 3)
-    sd, sw = texel_directions(SRC_W, SRC_H)
-    env = Environment(Scene(shading="pbr", environment=name))
-    rng = np.random.default_rng(3)
-    base = np.array([[0.8, 0.6, 0.4]])
+    """The split sum (prefiltered octahedral layers x DFG table, dominant direction) and the
+    irradiance polynomial against the sum of L(l) f(v, l) n.l over every source texel, error
+    over the brute force's brightest channel (environment/accuracy.py; docs/pbr.md has the
+    measured table): dielectrics, dominated by the L2 irradiance, a median within 3 % and
+    no point beyond 6 % (measured 1.8 % / 4.7 % under studio); metals (where the split sum
+    is known to err most) a median within 10 % and no point beyond 25 %."""
     for metal in (0.0, 1.0):
-        errs = []
-        for rough in (0.2, 0.4, 0.6, 0.8, 1.0):
-            for _ in range(6):
-                n = rng.normal(size=3)
-                n[1] = abs(n[1]) + 0.5
-                n /= np.linalg.norm(n)
-                v = n
-                while v @ n <= 0.5 or v is n:
-                    v = rng.normal(size=3)
-                    v /= np.linalg.norm(v)
-                up = sd @ n > 0
-                k = int(up.sum())
-                f = brdf_direct(
-                    np.repeat(base, k, 0), np.full(k, rough), np.full(k, metal),
-                    np.repeat(n[None], k, 0), sd[up], np.repeat(v[None], k, 0),
-                )  # fmt: skip
-                brute = (f * img[up] * sw[up, None]).sum(0)
-                f0 = 0.04 * (1 - metal) + base * metal
-                abc = lookup(np.array([n @ v]), np.array([rough]))
-                r = 2 * (n @ v) * n - v
-                a = float(alpha_of(rough))
-                r = n + (r - n) * (1 - a) * (np.sqrt(1 - a) + a)
-                r /= np.linalg.norm(r)
-                split = env.specular(r[None], np.array([rough])) * (f0 * abc[:, :1] + abc[:, 1:2])
-                split += env.diffuse(n[None]) * base * (1 - metal) * (1 - f0) * abc[:, 2:3]
-                errs.append(np.abs(split[0] - brute).max() / brute.max())
+        errs = [e for v in accuracy.environment_term_errors(name, metal).values() for e in v]
         if metal == 0.0:
-            assert max(errs) < 0.02, max(errs)
+            assert np.median(errs) < 0.03 and max(errs) < 0.06, (np.median(errs), max(errs))
         else:
             assert np.median(errs) < 0.10 and max(errs) < 0.25, (np.median(errs), max(errs))
+
+
+@pytest.mark.parametrize(
+    "name, median, worst, of_peak",
+    [("uniform", 1e-9, 1e-9, 1e-9), ("studio", 0.03, 0.13, 0.045), ("sky", 0.01, 0.05, 0.015)],
+)
+def test_irradiance_polynomial_against_the_exact_sum(name, median, worst, of_peak):
+    """The L2 irradiance against the cosine-weighted sum over the source texels at random
+    normals (docs/pbr.md: measured studio 2.3 % / 12.3 %, 3.9 % of the brightest irradiance;
+    sky 0.7 % / 4.1 %, 1.3 %); a constant environment exactly (the furnace)."""
+    e = accuracy.irradiance_error(name)
+    assert e["median"] < median and e["max"] < worst and e["max_of_peak"] < of_peak, e
 
 
 def _orm_material(occlusion: float) -> Material:

@@ -23,9 +23,7 @@ def main() -> None:
     for name in ("studio", "sky"):
         for metal in (0.0, 1.0):
             errs = accuracy.environment_term_errors(name, metal)
-            cells = "  ".join(
-                f"r{r:g}: {np.median(v):.1%}/{max(v):.1%}" for r, v in errs.items()
-            )
+            cells = "  ".join(f"r{r:g}: {np.median(v):.1%}/{max(v):.1%}" for r, v in errs.items())
             every = [x for v in errs.values() for x in v]
             print(
                 f"  {name:6s} metal {metal:g}: median {np.median(every):.1%} "

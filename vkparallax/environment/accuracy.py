@@ -42,7 +42,11 @@ def irradiance_error(name: str, n: int = 2000, seed: int = 5) -> dict[str, float
 
 
 def environment_term_errors(
-    name: str, metal: float, roughs=(0.2, 0.4, 0.6, 0.8, 1.0), per: int = 6, seed: int = 3
+    name: str,
+    metal: float,
+    roughs: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0),
+    per: int = 6,
+    seed: int = 3,
 ) -> dict[float, list[float]]:
     """Per roughness, `per` errors of the environment term (base colour BASE) relative to the
     brute force's brightest channel, at random normals (n.y >= 0.5 before normalising) and

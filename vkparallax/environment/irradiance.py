@@ -54,7 +54,9 @@ def _fit_points() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return d, np.sqrt(w), np.linalg.pinv(m)
 
 
-def exact(radiance: np.ndarray, dirs: np.ndarray, solid_angle: np.ndarray, n: np.ndarray):
+def exact(
+    radiance: np.ndarray, dirs: np.ndarray, solid_angle: np.ndarray, n: np.ndarray
+) -> np.ndarray:
     """(N, 3) irradiance / pi at unit normals n (N, 3) by the cosine-weighted mean over the
     source texels (radiance (M, 3) at directions (M, 3) with solid angles (M,))."""
     out = np.empty((len(n), 3))

@@ -26,8 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dfg import alpha_of
 from . import rgb9e5
+from .dfg import alpha_of
 from .irradiance import fit
 
 ENV_N = 64
