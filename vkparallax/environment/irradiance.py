@@ -20,6 +20,8 @@ import functools
 
 import numpy as np
 
+from .equirect import texel_directions
+
 DEGREE = 2
 FIT_W, FIT_H = 64, 32
 
@@ -47,8 +49,6 @@ def monomials(d: np.ndarray) -> np.ndarray:
 
 @functools.cache
 def _fit_points() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    from .prefilter import texel_directions
-
     d, w = texel_directions(FIT_W, FIT_H)
     m = monomials(d) * np.sqrt(w)[:, None]
     return d, np.sqrt(w), np.linalg.pinv(m)

@@ -1,8 +1,9 @@
 """Prefiltering an equirectangular environment into the stack the shader samples.
 
-Equirectangular directions (the input files, the built-ins and `--background environment`;
-world +Y up): u = 0.5 + atan2(d.x, -d.z) / 2pi (the image's centre column looks along -Z, away
-from the default camera), v = acos(d.y) / pi (row 0 is the zenith). `--environment-rotation`
+Equirectangular directions (environment/equirect.py: the input files, the built-ins and
+`--background environment`; world +Y up): u = 0.5 + atan2(d.x, -d.z) / 2pi (the image's
+centre column looks along -Z, away from the default camera), v = acos(d.y) / pi (row 0 is
+the zenith). `--environment-rotation`
 turns the environment about +Y (applied to the direction before the lookup, in the shader and
 the reference alike).
 
@@ -28,6 +29,9 @@ import numpy as np
 
 from . import rgb9e5
 from .dfg import alpha_of
+from .equirect import direction_uv as direction_uv
+from .equirect import texel_directions as texel_directions
+from .equirect import uv_direction as uv_direction
 from .irradiance import fit
 
 ENV_N = 64
@@ -53,21 +57,6 @@ class EnvStack:
     def layer(self, k: int) -> np.ndarray:
         """Layer k with its border (ENV_B x ENV_B x 4)."""
         return self.texels[k * ENV_B : (k + 1) * ENV_B]
-
-
-def uv_direction(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(..., 3) unit world directions of equirectangular coordinates."""
-    phi = (np.asarray(u) - 0.5) * 2 * np.pi
-    theta = np.asarray(v) * np.pi
-    s = np.sin(theta)
-    return np.stack([s * np.sin(phi), np.cos(theta), -s * np.cos(phi)], axis=-1)
-
-
-def direction_uv(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Equirectangular (u, v) of unit world directions (..., 3)."""
-    u = 0.5 + np.arctan2(d[..., 0], -d[..., 2]) / (2 * np.pi)
-    v = np.arccos(np.clip(d[..., 1], -1.0, 1.0)) / np.pi
-    return u, v
 
 
 def _sign(x: np.ndarray) -> np.ndarray:
@@ -135,18 +124,6 @@ def sample_equirect(img: np.ndarray, d: np.ndarray) -> np.ndarray:
     top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
     bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
     return top * (1 - fy) + bottom * fy
-
-
-def texel_directions(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
-    """(h*w, 3) texel-centre directions and (h*w,) solid angles of a w x h equirect map."""
-    u = (np.arange(w) + 0.5) / w
-    v = (np.arange(h) + 0.5) / h
-    uu, vv = np.meshgrid(u, v)
-    d = uv_direction(uu, vv).reshape(-1, 3)
-    dw = (2 * np.pi / w) * (
-        np.cos(np.pi * np.arange(h) / h) - np.cos(np.pi * np.arange(1, h + 1) / h)
-    )
-    return d, np.repeat(dw, w)
 
 
 def reduce(image: np.ndarray, w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
