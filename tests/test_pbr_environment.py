@@ -236,3 +236,16 @@ def test_background_environment(renderer, materials, tmp_path):
     from PIL import Image
 
     assert np.array_equal(np.asarray(Image.open(out))[off], bg[off])
+
+
+def test_the_stack_is_rgb9e5_exactly():
+    """The stack is rounded to the texture's shared-exponent format when made: packing it
+    loses nothing (the shader and the reference filter the same values); the rounding is at
+    most half a mantissa step of a texel's brightest channel."""
+    from vkparallax.environment import rgb9e5
+
+    t = environment_stack("sky").texels[..., :3]
+    np.testing.assert_array_equal(rgb9e5.unpack(rgb9e5.pack(t)), t)
+    x = np.random.default_rng(9).uniform(0, 50, (4000, 3)) ** np.array([1.0, 0.5, 2.0])
+    err = np.abs(rgb9e5.round_trip(x) - x).max(-1) / x.max(-1)
+    assert err.max() <= 2.0**-9 + 1e-7, err.max()

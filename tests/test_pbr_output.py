@@ -130,3 +130,13 @@ def test_bad_output_combinations(tmp_path, capsys):
     _one_line_exit_2(capsys, ["render", "--bit-depth", "16", "-o", str(out)], out, ".png")
     out = tmp_path / "x.exr"
     _one_line_exit_2(capsys, ["render", "--grid", "-o", str(out)], out, "--grid")
+
+
+def test_the_shaders_srgb_fits_are_within_their_stated_error():
+    """glsl/pbr.glsl's polynomial sRGB curves (tonemap.shader_srgb_*): the encoding within
+    3.5e-5 of the standard one, the decoding within 3.7e-4 relative (docs/pbr.md)."""
+    x = np.linspace(0.0, 1.0, 200001)
+    assert np.abs(tonemap.shader_srgb_encode(x) - tonemap.srgb_encode(x)).max() < 3.5e-5
+    want = tonemap.srgb_decode(x)
+    rel = np.abs(tonemap.shader_srgb_decode(x) - want) / np.maximum(want, 1e-12)
+    assert rel.max() < 3.7e-4
