@@ -13,6 +13,8 @@
 #define F_SILHOUETTE 256
 #define F_SAMPLES_FOOTPRINT 512
 #define F_PBR 16384
+#define F_TONE_ACES 262144
+#define F_TONE_NEUTRAL 524288
 #define F_MAG 1024
 #define F_SHARED_LOD 2048
 #define F_BAND 4096
@@ -53,4 +55,6 @@
 #define N_CATS 18u
 #define REC_STRIDE 256u
 #define CONE_LOCAL 8
+#define ENV_DEGREE 2
+#define ENV_TERMS 9
 #endif

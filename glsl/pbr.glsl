@@ -3,10 +3,11 @@
 // packed RGBA8, and with F_RADIANCE the linear radiance). vkparallax/reference/pbr.py is the
 // same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
 //
-// Environment: one RGBA32F texture of ENV_LEVELS specular layers (the environment convolved
-// with the GGX lobe for roughness k / (levels - 1)) and one diffuse layer (irradiance / pi),
-// one above the other (vkparallax/environment/prefilter.py); the split-sum table (A, B, C)
-// over (n.v, roughness) (environment/dfg.py).
+// Environment: one RGB9E5 (shared-exponent) texture of ENV_LEVELS specular layers (the environment convolved
+// with the GGX lobe for roughness k / (levels - 1)), each an octahedral map with a one-texel
+// border, one above the other (vkparallax/environment/prefilter.py); the diffuse term
+// (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the
+// split-sum table (A, B, C) over (n.v, roughness) (environment/dfg.py).
 layout(set = 0, binding = 16) uniform sampler2D env_map;
 layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
 layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
@@ -18,13 +19,21 @@ const float PI = 3.14159265358979;
 const float ALPHA_MIN = 0.002;
 const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shading.py checks)
 
+// The sRGB curves as polynomial fits, no pow (a log2 and an exp2 per channel on lavapipe):
+// vkparallax/tonemap.py's DECODE_POLY (relative error <= 3.7e-4) and ENCODE_POLY (in c^(1/4),
+// absolute error <= 3.5e-5), the same coefficients.
 vec3 srgb_decode(vec3 c) {
-    return mix(c / 12.92, pow((c + 0.055) / 1.055, vec3(2.4)), greaterThan(c, vec3(0.04045)));
+    vec3 p = ((((0.116615877 * c - 0.369002759) * c + 0.7104038) * c + 0.507544816) * c
+        + 0.0339232758) * c + 0.000883272442;
+    return mix(c * (1.0 / 12.92), p, greaterThan(c, vec3(0.04045)));
 }
 
 vec3 srgb_encode(vec3 c) {
     c = clamp(c, 0.0, 1.0);
-    return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, greaterThan(c, vec3(0.0031308)));
+    vec3 t = sqrt(sqrt(c));
+    vec3 p = (((0.0813289732 * t - 0.335497111) * t + 1.1226759) * t + 0.196138665) * t
+        - 0.0646119863;
+    return mix(12.92 * c, p, greaterThan(c, vec3(0.0031308)));
 }
 
 // Narkowicz's ACES fit (with his 0.6 pre-exposure) and Khronos PBR Neutral: vkparallax/tonemap.py.
@@ -50,23 +59,53 @@ vec3 tone_neutral(vec3 c) {
 
 vec3 display(vec3 c) {
     c = max(c, vec3(0.0)) * P.exposure_scale;
-    if (P.tonemap == 1) c = tone_aces(c);
-    else if (P.tonemap == 2) c = tone_neutral(c);
+    // the curve is a specialization constant (F_TONE_*; P.tonemap the same, for reference):
+    // lavapipe would run both curves for every pixel under a uniform branch
+    if (has(F_TONE_ACES)) c = tone_aces(c);
+    else if (has(F_TONE_NEUTRAL)) c = tone_neutral(c);
     return srgb_encode(c);
 }
 
-// Equirectangular lookup of layer k: u = 0.5 + atan(x, -z) / 2pi, v = acos(y) / pi, the
-// direction first turned about +Y by --environment-rotation; rows clamped inside the layer.
+// Octahedral coordinates in [0, 1]^2 of a direction: (x, z) / (|x| + |y| + |z|), the lower
+// hemisphere folded out over the square's corners (prefilter.py's direction_octa).
+vec2 octa(vec3 d) {
+    vec2 p = d.xz * (1.0 / (abs(d.x) + abs(d.y) + abs(d.z)));
+    vec2 f = (1.0 - abs(p.yx)) * (step(0.0, p) * 2.0 - 1.0);
+    return d.y < 0.0 ? f : p;  // in [-1, 1]^2
+}
+
+// Where a direction (any length) is in a layer (in layer units: the border's texel outside
+// [0, 1] of the octahedral square), the direction first turned about +Y by
+// --environment-rotation.
 vec2 env_uv(vec3 d) {
     vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
-    float u = 0.5 + atan(r.x, -r.z) * (0.5 / PI);
-    float h = P.env_rows;  // rows per layer
-    float v = clamp(acos(clamp(r.y, -1.0, 1.0)) / PI, 0.5 / h, 1.0 - 0.5 / h);
-    return vec2(u, v);
+    // texels per side of a layer, border included: (1 + (0.5 p + 0.5) (b - 2)) / b
+    return 0.5 + octa(r) * (0.5 - 1.0 / P.env_rows);
 }
 
 vec3 env_layer(vec2 uv, float k) {
-    return textureLod(env_map, vec2(uv.x, (k + uv.y) / (P.env_levels + 1.0)), 0.0).rgb;
+    return textureLod(env_map, vec2(uv.x, (k + uv.y) * (1.0 / P.env_levels)), 0.0).rgb;
+}
+
+// Irradiance / pi at the unit world normal n: environment/irradiance.py's TERMS (y at most
+// once: y^2 = 1 - x^2 - z^2), clamped at 0.
+vec3 env_irradiance(vec3 n) {
+    float x = n.x, y = n.y, z = n.z;
+    vec3 e = P.env_irr[0].rgb + x * P.env_irr[1].rgb + z * P.env_irr[2].rgb
+        + y * P.env_irr[3].rgb + (x * x) * P.env_irr[4].rgb + (x * z) * P.env_irr[5].rgb
+        + (z * z) * P.env_irr[6].rgb + (x * y) * P.env_irr[7].rgb + (y * z) * P.env_irr[8].rgb;
+#if ENV_DEGREE >= 4
+    float x2 = x * x, z2 = z * z, xz = x * z;
+    e += (x2 * x) * P.env_irr[9].rgb + (x2 * z) * P.env_irr[10].rgb
+        + (xz * z) * P.env_irr[11].rgb + (z2 * z) * P.env_irr[12].rgb
+        + (x2 * y) * P.env_irr[13].rgb + (xz * y) * P.env_irr[14].rgb
+        + (z2 * y) * P.env_irr[15].rgb + (x2 * x2) * P.env_irr[16].rgb
+        + (x2 * xz) * P.env_irr[17].rgb + (x2 * z2) * P.env_irr[18].rgb
+        + (xz * z2) * P.env_irr[19].rgb + (z2 * z2) * P.env_irr[20].rgb
+        + (x2 * x * y) * P.env_irr[21].rgb + (x2 * z * y) * P.env_irr[22].rgb
+        + (xz * z * y) * P.env_irr[23].rgb + (z2 * z * y) * P.env_irr[24].rgb;
+#endif
+    return max(e, vec3(0.0));
 }
 
 vec3 env_specular(vec3 d, float rough) {
@@ -78,7 +117,7 @@ vec3 env_specular(vec3 d, float rough) {
 
 vec3 dfg(float nv, float rough) {
     // texel i holds the value at i / (n - 1)
-    vec2 c = (clamp(vec2(nv, rough), 0.0, 1.0) * (DFG_N - 1.0) + 0.5) / DFG_N;
+    vec2 c = (vec2(min(nv, 1.0), rough) * (DFG_N - 1.0) + 0.5) / DFG_N;  // (both >= 0)
     return textureLod(dfg_lut, c, 0.0).rgb;
 }
 
@@ -107,29 +146,28 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     vec3 f0 = mix(vec3(0.04), base, metal);
     vec3 cdiff = base * (1.0 - metal);
     float nv = max(dot(ns, e), 1e-4);
-    vec3 c = vec3(0.0);
-    float nl = dot(ns, l);
-    if (nl > 0.0 && P.light_intensity > 0.0) {
-        vec3 h = normalize(l + e);
-        float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
-        float m = 1.0 - vh, m2 = m * m;
-        vec3 F = f0 + (1.0 - f0) * (m2 * m2 * m);
-        float q = nh * nh * (a2 - 1.0) + 1.0;
-        float D = a2 / (PI * q * q);
-        float V = 0.5 / (nl * sqrt(nv * nv * (1.0 - a2) + a2) + nv * sqrt(nl * nl * (1.0 - a2) + a2));
-        c += vis * P.light_intensity * nl * ((1.0 - F) * cdiff / PI + F * D * V);
-    }
-    if (P.env_levels > 0.0) {
-        vec3 nw = normalize(tbn * ns), ew = tbn * e;
-        vec3 abc = dfg(nv, rough);
-        // Frostbite's dominant direction: rough lobes lean from the mirror direction toward
-        // the normal (halves the split sum's error on rough metals, docs/pbr.md)
-        vec3 r = normalize(mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a)));
-        vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
-        vec3 diff = env_layer(env_uv(nw), P.env_levels) * cdiff * (1.0 - f0) * abc.z;
-        c += orm.r * P.env_intensity * (spec + diff);
-    }
-    return c;
+    // No branches (lavapipe runs both sides of one for every pixel anyway): the direct term
+    // is 0 where n.l <= 0 through nl (every factor is finite), and without an environment
+    // its texture is a black stand-in and P.env_irr is 0, so the environment term is 0.
+    float nl = max(dot(ns, l), 0.0);
+    vec3 h = normalize(l + e);
+    float nh = max(dot(ns, h), 0.0), vh = max(dot(e, h), 0.0);
+    float m = 1.0 - vh, m2 = m * m;
+    vec3 F = f0 + (1.0 - f0) * (m2 * m2 * m);
+    float q = nh * nh * (a2 - 1.0) + 1.0;
+    // D V in one division: a2 / (pi q^2) times 0.5 / (n.l sqrt(...) + n.v sqrt(...))
+    float DV = (0.5 / PI) * a2 / (q * q * (nl * sqrt(nv * nv * (1.0 - a2) + a2)
+        + nv * sqrt(nl * nl * (1.0 - a2) + a2)));
+    vec3 c = vis * P.light_intensity * nl * ((1.0 - F) * cdiff * (1.0 / PI) + F * DV);
+    vec3 nw = normalize(tbn * ns), ew = tbn * e;
+    vec3 abc = dfg(nv, rough);
+    // Frostbite's dominant direction: rough lobes lean from the mirror direction toward the
+    // normal (halves the split sum's error on rough metals, docs/pbr.md); not normalised:
+    // the octahedral lookup is the same for every positive multiple of a direction
+    vec3 r = mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a));
+    vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
+    vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
+    return c + orm.r * P.env_intensity * (spec + diff);
 }
 
 // Store pixel idx's colour c: lab writes it clamped (spec §2), pbr through the display

@@ -638,6 +638,7 @@ class Renderer:
         )
         self._dfg: Image | None = None
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
+        self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
 
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
@@ -652,19 +653,22 @@ class Renderer:
         """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
         if scene.shading != "pbr" or scene.environment == "none":
             return None
-        from ..environment import ENV_LEVELS, environment_stack
+        from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 
         name = scene.environment
         hit = self._envs.get(name)
         if hit is None:
             stack = environment_stack(name)
-            img = upload_texture(self.ctx, "R32G32B32A32_SFLOAT", [stack.texels])
+            texels = rgb9e5.pack(stack.texels[..., :3])  # (exact: the stack is rounded to it)
+            img = upload_texture(self.ctx, "E5B9G9R9_UFLOAT_PACK32", [texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
+            self._env_irradiance[name] = stack.irradiance
             while len(self._envs) > _MAX_MATERIALS:
                 key = next(iter(self._envs))
                 for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
                     self._frames.pop(k).destroy(self)
                 self._envs.pop(key)[0].destroy()
+                self._env_irradiance.pop(key, None)
         return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
@@ -834,6 +838,9 @@ class Renderer:
                 mip_levels=field.levels,
                 material=material,
                 env_levels=frame.env_levels,
+                env_irradiance=self._env_irradiance.get(scene.environment)
+                if frame.env_levels
+                else None,
             )
             if isinstance(frame, ShapeFrame):
                 pack_shape(s.block, scene)
