@@ -390,3 +390,28 @@ def test_v_records_what_is_shown_to_an_mp4(display, tmp_path, capsys):
     assert frames[0].shape == (150, 200, 3)
     assert psnr(frames[0], mode3) >= 30 and psnr(frames[0], mode3) > psnr(frames[0], mode1)
     assert psnr(frames[-1], mode1) >= 30 and psnr(frames[-1], mode1) > psnr(frames[-1], mode3)
+
+
+def test_a_stop_lost_in_a_callback_ends_the_loop_at_the_next_frame(display, monkeypatch):
+    # a SIGTERM that arrives inside a glfw callback cannot be raised there: signals keeps
+    # it pending. The loop must raise it at its next poll, not run on until the window closes
+    from vkparallax import signals
+    from vkparallax.present.window import Window
+
+    polls = []
+    poll = Window.poll
+
+    def counted(self):
+        poll(self)
+        polls.append(1)
+        if len(polls) == 3:
+            signals._PENDING = signal.SIGTERM  # as signals' callback guard leaves it
+
+    monkeypatch.setattr(Window, "poll", counted)
+    try:
+        code = main(["view", "--size", "64x48", "--mode", "2", "--max-frames", "200"])
+    finally:
+        signals._PENDING = None
+        signals.install()  # re-arm what the stop silenced
+    assert code == 128 + signal.SIGTERM
+    assert len(polls) == 3

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .. import signals
 from ..errors import DeviceError, UsageError, VkParallaxError
 from ..scene import Scene, resolve
 
@@ -207,6 +208,9 @@ class _View:
         try:
             while True:
                 window.poll()
+                # a stop that landed in a glfw callback (CPython cannot raise it there) ends
+                # the loop now, not when the window closes
+                signals.check()
                 action = self._events()
                 if action == "quit" or window.should_close():
                     break
