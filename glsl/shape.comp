@@ -163,6 +163,19 @@ void classify() {
     segs[int(c) * max_segs() + int(n)] = seg;
 }
 
+// The method's hit in the shell segment that starts where the ray enters the base shape at
+// ta and ends where it meets the inset or leaves the base shape again (tb_base), or -1.
+float shell_segment(vec3 ro, vec3 rd, float ta, float tb_base, float lod_h) {
+    float i0;
+    bool floor_hit = shape_enter(ro, rd, D_WORLD, ta, tb_base, i0);
+    float tb = floor_hit ? i0 : tb_base;
+    vec3 pa = ro + ta * rd;
+    vec3 Ta, Ba, Na;
+    shape_frame(pa, shape_region(pa), Ta, Ba, Na);
+    int n = sample_count(dot(-rd, Na), tb - ta, lod_h);
+    return shell_march(ro, rd, ta, tb, floor_hit, n, lod_h);
+}
+
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
     if (PASS == SHAPE_CLASSIFY) {
@@ -191,19 +204,18 @@ void main() {
         float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);
         if (fade < 1.0) {
             // the shell segments: one on a convex shape, up to two on the torus (the second
-            // sought a floor step past the first one's exit, where the distance is 0)
-            float ta = t0, tb_base = t1, tm = -1.0;
-            int segments = SHAPE == SHAPE_TORUS ? 2 : 1;
-            for (int s = 0; s < segments && tm < 0.0; ++s) {
-                if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + SDF_FLOOR, ta, tb_base)) break;
-                float i0;
-                bool floor_hit = shape_enter(ro, rd, D_WORLD, ta, tb_base, i0);
-                float tb = floor_hit ? i0 : tb_base;
-                vec3 pa = ro + ta * rd;
-                vec3 Ta, Ba, Na;
-                shape_frame(pa, shape_region(pa), Ta, Ba, Na);
-                int n = sample_count(dot(-rd, Na), tb - ta, lod_h);
-                tm = shell_march(ro, rd, ta, tb, floor_hit, n, lod_h);
+            // sought a floor step past the first one's exit, where the distance is 0). Only
+            // the torus has the loop: around a convex shape's one segment it cost a sixth of
+            // a 1080p sphere frame on llvmpipe (docs/performance.md §6)
+            float tm = -1.0;
+            if (SHAPE == SHAPE_TORUS) {
+                float ta = t0, tb_base = t1;
+                for (int s = 0; s < 2 && tm < 0.0; ++s) {
+                    if (s > 0 && !shape_interval(ro, rd, 0.0, tb_base + SDF_FLOOR, ta, tb_base)) break;
+                    tm = shell_segment(ro, rd, ta, tb_base, lod_h);
+                }
+            } else {
+                tm = shell_segment(ro, rd, t0, t1, lod_h);
             }
             if (tm < 0.0) {
                 hit = false;
