@@ -232,9 +232,21 @@ void main() {
             vis = mix(v, 1.0, fade);
         }
     }
-    // a miss keeps what the host's fill wrote: the background (the --background colour, or
-    // with --background environment the environment the host drew), aux 0, radiance alpha 0
-    if (!hit) return;
+    // A miss off the base shape keeps what the fill wrote: the background (the --background
+    // colour, or with --background environment the one the host drew), aux 0, radiance alpha
+    // 0. One through the shell is written as a miss here: a frame that reuses the fill and
+    // the lists (the same view, renderer.py: prepare) may have hit it before, with another
+    // height scale, light or sample count.
+    if (!hit) {
+        if (su.hit) {
+            if ((P.flags & F_HOST_BACKGROUND) == 0) {
+                pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
+            }
+            if (has(F_AUX)) aux[idx] = vec4(0.0);
+            if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);
+        }
+        return;
+    }
     vec3 p = ro + t * rd;
     int region = shape_region(p);
     vec2 uv = shape_uv(p, region);

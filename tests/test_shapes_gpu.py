@@ -156,3 +156,24 @@ def test_the_lod_fade_holds_in_magnified_segments(renderer, materials, threshold
         moved = np.abs(faded - full).max(axis=-1) > 2
         assert moved.mean() > 0.05  # the fade reaches the magnified middle of the sphere
         assert np.abs(faded - bump).max(axis=-1).mean() < np.abs(full - bump).max(axis=-1).mean()
+
+
+@pytest.mark.parametrize("background", ["colour", "environment"])
+def test_a_frame_that_reuses_the_fill_and_lists_equals_a_fresh_one(renderer, materials, background):
+    # with the view unchanged a shape frame skips the background fill and the classification
+    # (as the quad's does): a pixel the previous frame hit at the rim but this one's rays pass
+    # through the shell must still show the background, its aux "no hit"
+    m = materials["bricks"]
+    base = {"shape": "sphere", "width": 96, "height": 72, "method": "exact", "mode": 3}
+    if background == "environment":
+        extra = {"shading": "pbr", "environment": "studio", "background_environment": True}
+    else:
+        extra = {"background": (0.2, 0.3, 0.4)}
+    scene = resolve({**base, **extra, "height_scale": 0.08}, m)
+    thin = renderer.render_hits(scene.replace(height_scale=0.02), m)
+    reused = renderer.render_hits(scene, m)  # the same view: no fill, no classification
+    renderer.render(scene.replace(eye=(0.0, 0.5, 3.0)), m)  # another view: the next one refills
+    fresh = renderer.render_hits(scene, m)
+    assert (thin.mask & ~fresh.mask).sum() > 10  # rim pixels that the deeper shell lets pass
+    assert np.array_equal(reused.mask, fresh.mask)
+    assert np.array_equal(reused.image, fresh.image)

@@ -11,13 +11,14 @@ the pixels out (or hands out a view of them): nothing is allocated per frame."""
 from __future__ import annotations
 
 import functools
+import itertools
 import threading
 import time
 import weakref
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Concatenate, ParamSpec, TypeVar
+from typing import Concatenate, ParamSpec, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +41,7 @@ from .abi import (
     F_BAND,
     F_COLOR16,
     F_HEIGHT16,
+    F_HOST_BACKGROUND,
     F_MAG,
     F_ORM16,
     F_PARALLAX,
@@ -76,6 +78,8 @@ _MAX_MATERIALS = 8
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
 SHAPE_SEGMENT = 8
 """glsl/shape.comp's row segment (8 pixels): the unit it classifies and shades."""
+_SHAPE_FRAMES = itertools.count()
+"""Serial numbers of ShapeFrames."""
 _SHAPE_GROUP = 64
 """glsl/shape.comp's work-group size (classification: 64 segments; shading: 8 segments)."""
 SLOTS = 2
@@ -287,6 +291,51 @@ class _FrameViews:
         """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
         return self.slot.index
 
+    def _record_both(self, r: Renderer) -> None:
+        """Record the frame's two command buffers: with the background fill and the
+        classification (`fill`: the first submission, or the target was drawn on since) and
+        without (the view, the target's pixels and the dispatch lists are this frame's)."""
+        vk = r.ctx.vk
+        self.fill = True
+        self.cbs: dict[bool, CommandBuffer] = {}
+        self.submits: dict[bool, Struct] = {}
+        self._keep: list = []
+        for fill in (True, False):
+            cb = self.cbs[fill] = r.ctx.allocate_command_buffer(owned=False)  # see destroy()
+            self._record(r, cb, fill)
+            sub = vk.ffi.new("VkSubmitInfo[1]")
+            cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
+            sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
+            sub[0].commandBufferCount = 1
+            sub[0].pCommandBuffers = cbs
+            self.submits[fill] = sub
+            self._keep.append(cbs)
+
+    @property
+    def submit(self) -> Struct:
+        """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
+        return self.submits[self.fill]
+
+    def _record(self, r: Renderer, cb: CommandBuffer, fill: bool) -> None:
+        vk = r.ctx.vk
+        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
+        r.record_compute(cb, cast("AnyFrame", self), fill=fill)  # (a subclass of this)
+        host = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
+        )
+        pipeline_barrier(
+            vk,
+            cb,
+            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+            vk.VK_PIPELINE_STAGE_HOST_BIT,
+            memory=[host],
+        )
+        vk.vkEndCommandBuffer(cb)
+
+    def _free_command_buffers(self, r: Renderer) -> None:
+        for cb in self.cbs.values():
+            r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [cb])
+
 
 class PreparedFrame(_FrameViews):
     """A frame `Renderer.prepare` made ready to record (`Renderer.record_compute`), for
@@ -307,7 +356,7 @@ class PreparedFrame(_FrameViews):
         env: tuple[Image, int] | None = None,
         host_background: bool = False,
     ) -> None:
-        ctx, vk, k = r.ctx, r.ctx.vk, r.kernel
+        k = r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
         # --background environment: the host writes the pixels off the surface (prepare)
         self.host_background = host_background
@@ -371,44 +420,10 @@ class PreparedFrame(_FrameViews):
             },
         )
         # this submission fills the background and makes the dispatch lists first (prepare)
-        self.fill = True
-        self.cbs, self.submits, self._keep = {}, {}, []
-        for fill in (True, False):
-            cb = self.cbs[fill] = ctx.allocate_command_buffer(owned=False)  # see destroy()
-            self._record(r, cb, fill)
-            sub = vk.ffi.new("VkSubmitInfo[1]")
-            cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
-            sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
-            sub[0].commandBufferCount = 1
-            sub[0].pCommandBuffers = cbs
-            self.submits[fill] = sub
-            self._keep.append(cbs)
-
-    @property
-    def submit(self) -> Struct:
-        """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
-        return self.submits[self.fill]
-
-    def _record(self, r: Renderer, cb: CommandBuffer, fill: bool) -> None:
-        vk = r.ctx.vk
-        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
-        r.record_compute(cb, self, fill=fill)
-        host = vk.VkMemoryBarrier(
-            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
-        )
-        pipeline_barrier(
-            vk,
-            cb,
-            vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-            vk.VK_PIPELINE_STAGE_HOST_BIT,
-            memory=[host],
-        )
-        vk.vkEndCommandBuffer(cb)
+        self._record_both(r)
 
     def destroy(self, r: Renderer) -> None:
-        vk = r.ctx.vk
-        for cb in self.cbs.values():
-            vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [cb])
+        self._free_command_buffers(r)
         for _, _, dset in self.dispatches:
             r.kernel.free_set(dset)
         r.classifier.free_set(self.classify_set)
@@ -438,6 +453,7 @@ class ShapeFrame(_FrameViews):
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
         self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        self.serial = next(_SHAPE_FRAMES)  # (its fill's key: an id() can be reused)
         # --background environment: the host writes every pixel before each submit (prepare)
         self.host_background = host_background
         self.drawn: tuple[tuple, np.ndarray] | None = None  # (view, its background pixels)
@@ -486,20 +502,7 @@ class ShapeFrame(_FrameViews):
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
         self.background = background
-        cb = self.cb = ctx.allocate_command_buffer(owned=False)  # see destroy()
-        vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
-        r.record_compute(cb, self)
-        host = vk.VkMemoryBarrier(
-            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
-        )
-        compute = vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT
-        pipeline_barrier(vk, cb, compute, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host])
-        vk.vkEndCommandBuffer(cb)
-        sub = self.submit = vk.ffi.new("VkSubmitInfo[1]")
-        self._cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
-        sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
-        sub[0].commandBufferCount = 1
-        sub[0].pCommandBuffers = self._cbs
+        self._record_both(r)
 
     def aim(self, scene: Scene) -> None:
         """Point the dispatch at the pixels that can see the shape from this camera."""
@@ -518,7 +521,7 @@ class ShapeFrame(_FrameViews):
         self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches and counts
 
     def destroy(self, r: Renderer) -> None:
-        r.ctx.vk.vkFreeCommandBuffers(r.ctx.device, r.ctx.command_pool, 1, [self.cb])
+        self._free_command_buffers(r)
         r.shape_kernel.free_set(self.dset)
         self.rect.destroy()
         self.tiles.destroy()
@@ -844,10 +847,19 @@ class Renderer:
             )
             if isinstance(frame, ShapeFrame):
                 pack_shape(s.block, scene)
+                if frame.host_background:
+                    s.block["flags"] |= F_HOST_BACKGROUND
             s.packed = key
         if isinstance(frame, ShapeFrame):
-            frame.aim(scene)
-            frame.tgt.filled = None  # its pixels are this frame's now: a quad frame refills
+            # The fill and the segment lists are this frame's while the view and what the
+            # classification reads stay the same and nothing else drew on the target, as the
+            # quad's are (its `filled` below): then only the shading pass runs.
+            filled = ("shape", frame.serial, scene.eye, scene.target, scene.fov, scene.tiling)
+            filled += (scene.lod_threshold,)
+            frame.fill = frame.tgt.filled != filled
+            frame.tgt.filled = filled  # (a quad frame on this target refills)
+            if frame.fill:
+                frame.aim(scene)
             if frame.host_background:  # before the submit: the shader draws the shape over it
                 from ..environment.background import background_rgba8
 
@@ -911,24 +923,26 @@ class Renderer:
         transfer = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
         bind = vk.VK_PIPELINE_BIND_POINT_COMPUTE
         read_write = vk.VK_ACCESS_SHADER_READ_BIT | vk.VK_ACCESS_SHADER_WRITE_BIT
-        if isinstance(frame, ShapeFrame):  # the background, then the shape's rectangle
-            self._fill(cb, frame.tgt, frame.background, pixels=not frame.host_background)
-            barrier = vk.VkMemoryBarrier(
-                srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
-            )
-            pipeline_barrier(vk, cb, transfer, compute, memory=[barrier])
+        if isinstance(frame, ShapeFrame):  # the background, the shape's segments, the shading
+            if fill:
+                self._fill(cb, frame.tgt, frame.background, pixels=not frame.host_background)
+                barrier = vk.VkMemoryBarrier(
+                    srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
+                )
+                pipeline_barrier(vk, cb, transfer, compute, memory=[barrier])
             if pool is not None:
                 vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
             layout = self.shape_kernel.layout
             vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
-            vk.vkCmdBindPipeline(cb, bind, frame.classify)
-            vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
-            listed = vk.VkMemoryBarrier(
-                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
-                dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
-            )
-            indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
-            pipeline_barrier(vk, cb, compute, indirect | compute, memory=[listed])
+            if fill:
+                vk.vkCmdBindPipeline(cb, bind, frame.classify)
+                vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
+                listed = vk.VkMemoryBarrier(
+                    srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                    dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
+                )
+                indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
+                pipeline_barrier(vk, cb, compute, indirect | compute, memory=[listed])
             for i, pipe in enumerate(frame.shade):
                 vk.vkCmdBindPipeline(cb, bind, pipe)
                 vk.vkCmdDispatchIndirect(cb, frame.tiles.buffer, 16 * i)
