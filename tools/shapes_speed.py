@@ -4,7 +4,7 @@ dispatch's GPU time after a warm-up, frames interleaved), and each method's erro
 the exact march against its time, per shape (the frontier: cone should be the fastest way
 to the exact hit).
 
-    python tools/shapes_speed.py [--size 1920x1080] [--repeat 5] [--methods ...]
+    python tools/shapes_speed.py [--size 1920x1080] [--repeat 5] [--methods ...] [--steady]
 """
 
 from __future__ import annotations
@@ -19,11 +19,18 @@ from vkparallax.scene import Scene, resolve
 from vkparallax.shapes import SHAPES
 from vkparallax.textures import load_material
 
+STEADY = False
+"""--steady: time the second of two frames of a scene in a row (the view unchanged: the
+quad's and the shapes' background fill and dispatch lists are kept, docs/performance.md §6);
+else every frame follows another scene's on the same target and makes them again."""
+
 
 def _ms(r: Renderer, scene: Scene, m: object, repeat: int) -> list[float]:
     """GPU ms of whole frames (fill, dispatches; the wall time without timestamps)."""
     out = []
     for _ in range(repeat):
+        if STEADY:
+            r.render(scene, m)  # type: ignore[arg-type]
         r.render(scene, m)  # type: ignore[arg-type]
         t = r.last_timing
         out.append(t.gpu_ms if t.gpu_ms is not None else t.wall_ms)  # type: ignore[union-attr]
@@ -37,7 +44,10 @@ def main() -> None:
     ap.add_argument("--material", default="bricks")
     ap.add_argument("--shapes", default=",".join(SHAPES[1:]))
     ap.add_argument("--methods", default="")
+    ap.add_argument("--steady", action="store_true", help="time a scene's second frame in a row")
     args = ap.parse_args()
+    global STEADY
+    STEADY = args.steady
     w, h = (int(v) for v in args.size.split("x"))
     m = load_material(args.material)
     shapes = ["quad", *args.shapes.split(",")]
@@ -52,7 +62,8 @@ def main() -> None:
             for s, sc in scenes.items():
                 times[s] += _ms(r, sc, m, 1)
         quad = statistics.median(times["quad"]) / pixels["quad"]
-        print(f"{w}x{h} {args.material} pom 8..32, frame GPU ms (median of {args.repeat})")
+        how = "steady: a scene's second frame in a row" if STEADY else "after another scene's"
+        print(f"{w}x{h} {args.material} pom 8..32, frame GPU ms (median of {args.repeat}; {how})")
         print(f"{'shape':9} {'surface px':>10} {'ms':>8} {'ns/px':>7} {'x quad':>7}")
         for s in shapes:
             med = statistics.median(times[s])
