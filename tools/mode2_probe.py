@@ -1,0 +1,62 @@
+"""Why is mode 2 slower than pom on NVIDIA? (BENCHMARKS.md, "NVIDIA GPU": a 1.36 ms
+dispatch for bump mapping against 0.09 ms for pom 8..32 at 1080p on an H200; on lavapipe
+mode 2 is the cheaper one). Times each case's dispatch and whole command buffer (GPU
+timestamps, medians of 15 after 3 warm-up frames) under renderer switches that differ
+between mode 2 and mode 3: two pixels per invocation without a march (`pair_pixels`), the
+magnified split and the LOD bands (`split_magnified`, `split_bands`, off on GPUs).
+
+    VK_DRIVER_FILES=/usr/share/vulkan/icd.d/nvidia_icd.json python tools/mode2_probe.py
+"""
+
+from __future__ import annotations
+
+import statistics
+
+from vkparallax.render import Renderer
+from vkparallax.scene import resolve
+from vkparallax.textures import load_material
+
+BASE = {"width": 1920, "height": 1080, "method": "pom", "min_samples": 8, "max_samples": 32}
+CASES = {
+    "mode 0": {"mode": 0},
+    "mode 1": {"mode": 1},
+    "mode 2": {"mode": 2},
+    "mode 2, no specular": {"mode": 2, "specular": False},
+    "mode 2, shading normal surface": {"mode": 2, "shading_normal": "surface"},
+    "mode 3 offset": {"mode": 3, "method": "offset"},
+    "mode 3 pom": {"mode": 3},
+    "mode 3 pbr": {"mode": 3, "shading": "pbr", "environment": "studio"},
+    "sphere mode 2": {"mode": 2, "shape": "sphere"},
+    "sphere mode 3": {"mode": 3, "shape": "sphere"},
+}
+CONFIGS = [
+    {},
+    {"pair_pixels": False},
+    {"split_magnified": True},
+    {"split_magnified": True, "split_bands": True},
+]
+
+
+def main() -> None:
+    m = load_material("bricks")
+    for config in CONFIGS:
+        with Renderer() as r:
+            for name, value in config.items():
+                setattr(r, name, value)
+            print(f"{r.device_name}: {config or 'defaults'}", flush=True)
+            for name, case in CASES.items():
+                scene = resolve({**BASE, **case}, m)
+                for _ in range(3):
+                    r.render(scene, m)
+                dispatch, gpu = [], []
+                for _ in range(15):
+                    r.render(scene, m)
+                    t = r.last_timing
+                    dispatch.append(t.dispatch_ms or 0.0)
+                    gpu.append(t.gpu_ms or 0.0)
+                d, g = statistics.median(dispatch), statistics.median(gpu)
+                print(f"  {name:32s} dispatch {d:7.3f} ms  command buffer {g:7.3f} ms", flush=True)
+
+
+if __name__ == "__main__":
+    main()
