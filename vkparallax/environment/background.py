@@ -13,6 +13,7 @@ import numpy as np
 from ..camera import pixel_rays
 from ..scene import Scene
 from ..tonemap import display, quantise, srgb_decode
+from .equirect import bilinear
 from .load import read_environment_file
 from .prefilter import direction_uv, reduce
 from .procedural import BUILTIN
@@ -36,21 +37,6 @@ def _image(name: str) -> np.ndarray:
     return np.asarray(img[..., :3], np.float32)
 
 
-def _bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    h, w = img.shape[:2]
-    x = u * w - 0.5
-    y = np.clip(v * h - 0.5, 0, h - 1)
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
-    i0 = np.mod(x0, w).astype(int)
-    i1 = (i0 + 1) % w
-    j0 = y0.astype(int)
-    j1 = np.minimum(j0 + 1, h - 1)
-    top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
-    bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
-    return top * (1 - fy) + bottom * fy
-
-
 def background_radiance(scene: Scene) -> np.ndarray:
     """(H, W, 3) float32: the environment's radiance along every pixel's ray (times
     --environment-intensity; before exposure and tone curve)."""
@@ -59,7 +45,7 @@ def background_radiance(scene: Scene) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     r = np.stack([c * d[..., 0] + s * d[..., 2], d[..., 1], -s * d[..., 0] + c * d[..., 2]], -1)
     u, v = direction_uv(r)
-    rad = _bilinear(_image(scene.environment), u, v) * scene.environment_intensity
+    rad = bilinear(_image(scene.environment), u, v) * scene.environment_intensity
     return rad.astype(np.float32)
 
 

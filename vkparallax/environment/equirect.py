@@ -33,3 +33,20 @@ def texel_directions(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
         np.cos(np.pi * np.arange(h) / h) - np.cos(np.pi * np.arange(1, h + 1) / h)
     )
     return d, np.repeat(dw, w)
+
+
+def bilinear(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear samples of an (H, W, C) equirect image at (u, v) of any shape (columns wrap,
+    rows clamp): the prefilter's source lookups and `--background environment`."""
+    h, w = img.shape[:2]
+    x = u * w - 0.5
+    y = np.clip(v * h - 0.5, 0, h - 1)
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    i0 = np.mod(x0, w).astype(int)
+    i1 = (i0 + 1) % w
+    j0 = y0.astype(int)
+    j1 = np.minimum(j0 + 1, h - 1)
+    top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
+    bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
+    return top * (1 - fy) + bottom * fy

@@ -29,6 +29,7 @@ import numpy as np
 
 from . import rgb9e5
 from .dfg import alpha_of
+from .equirect import bilinear
 from .equirect import direction_uv as direction_uv
 from .equirect import texel_directions as texel_directions
 from .equirect import uv_direction as uv_direction
@@ -111,19 +112,7 @@ def with_border(layer: np.ndarray) -> np.ndarray:
 def sample_equirect(img: np.ndarray, d: np.ndarray) -> np.ndarray:
     """(N, 3) bilinear samples of an equirect image at unit directions (N, 3) (columns wrap,
     rows clamp)."""
-    h, w = img.shape[:2]
-    u, v = direction_uv(d)
-    x = u * w - 0.5
-    y = np.clip(v * h - 0.5, 0, h - 1)
-    x0, y0 = np.floor(x), np.floor(y)
-    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
-    i0 = np.mod(x0, w).astype(int)
-    i1 = (i0 + 1) % w
-    j0 = y0.astype(int)
-    j1 = np.minimum(j0 + 1, h - 1)
-    top = img[j0, i0] * (1 - fx) + img[j0, i1] * fx
-    bottom = img[j1, i0] * (1 - fx) + img[j1, i1] * fx
-    return top * (1 - fy) + bottom * fy
+    return bilinear(img, *direction_uv(d))
 
 
 def reduce(image: np.ndarray, w: int = SRC_W, h: int = SRC_H) -> np.ndarray:
