@@ -108,8 +108,10 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
         // (Written as background: the host fills only pixels off the quad.)
         if (has(F_SILHOUETTE)
             && (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(P.tiling))))) {
-            pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
+            // (with --background environment the host drew this pixel before the submit)
+            if ((P.flags & F_HOST_BACKGROUND) == 0) pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
             if (has(F_AUX)) aux[idx] = vec4(0.0);
+            if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);
             return;
         }
     }

@@ -204,6 +204,29 @@ def test_rotation_and_intensity(renderer, materials):
     np.testing.assert_allclose(full.radiance, base.radiance, atol=1e-4)
 
 
+def test_silhouette_misses_show_the_environment_background(renderer, materials):
+    # a ray that leaves the quad's texture range under --silhouette is a miss: with
+    # --background environment it shows the environment (the host's pixel), not the flat
+    # --background colour, and stays so when only the height scale changes
+    from vkparallax.environment.background import background_radiance, background_rgba8
+
+    s = Scene(
+        width=96, height=72, shading="pbr", environment="studio", background_environment=True,
+        silhouette=True, eye=(0.0, 0.6, 2.2), height_scale=0.15, background=(1.0, 0.0, 0.0),
+    )  # fmt: skip
+    m = materials["bricks"]
+    bg = background_rgba8(s)
+    plain = renderer.render_hits(s.replace(silhouette=False), m)
+    for scene in (s.replace(height_scale=0.02), s):  # the second reuses the first's fill
+        h = renderer.render_hits(scene, m, radiance=True)
+        lost = plain.mask & ~h.mask  # on the quad, lost by the silhouette
+        if scene is s:
+            assert lost.sum() > 50
+        assert np.array_equal(h.image[~h.mask], bg[~h.mask])
+        off = ~h.mask
+        np.testing.assert_array_equal(h.radiance[off, :3], background_radiance(scene)[off])
+
+
 def test_background_environment(renderer, materials, tmp_path):
     from vkparallax import reference
     from vkparallax.environment.background import background_radiance, background_rgba8

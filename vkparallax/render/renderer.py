@@ -291,6 +291,22 @@ class _FrameViews:
         """Which frame-in-flight slot (0 .. SLOTS-1) the frame uses."""
         return self.slot.index
 
+    drawn: tuple[tuple, np.ndarray] | None = None  # (view, its environment background pixels)
+    host_background: bool = False
+
+    def draw_background(self, scene: Scene) -> None:
+        """--background environment: write the environment background into the target's
+        pixels before the submit (the shader draws the surface over it); the image is kept
+        for the view it was drawn for."""
+        from ..environment.background import background_rgba8
+
+        view = (scene.eye, scene.target, scene.fov, scene.width, scene.height)
+        view += (scene.environment, scene.environment_rotation, scene.environment_intensity)
+        view += (scene.exposure, scene.tonemap)
+        if self.drawn is None or self.drawn[0] != view:
+            self.drawn = (view, background_rgba8(scene))
+        self.tgt.rgba()[...] = self.drawn[1]
+
     def _record_both(self, r: Renderer) -> None:
         """Record the frame's two command buffers: with the background fill and the
         classification (`fill`: the first submission, or the target was drawn on since) and
@@ -456,7 +472,6 @@ class ShapeFrame(_FrameViews):
         self.serial = next(_SHAPE_FRAMES)  # (its fill's key: an id() can be reused)
         # --background environment: the host writes every pixel before each submit (prepare)
         self.host_background = host_background
-        self.drawn: tuple[tuple, np.ndarray] | None = None  # (view, its background pixels)
         self.env_levels = 0 if env is None else env[1]  # (pbr: as PreparedFrame's)
         # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
@@ -847,8 +862,8 @@ class Renderer:
             )
             if isinstance(frame, ShapeFrame):
                 pack_shape(s.block, scene)
-                if frame.host_background:
-                    s.block["flags"] |= F_HOST_BACKGROUND
+            if frame.host_background:  # (a miss written by the shader keeps the host's pixel)
+                s.block["flags"] |= F_HOST_BACKGROUND
             s.packed = key
         if isinstance(frame, ShapeFrame):
             # The fill and the segment lists are this frame's while the view and what the
@@ -860,15 +875,8 @@ class Renderer:
             frame.tgt.filled = filled  # (a quad frame on this target refills)
             if frame.fill:
                 frame.aim(scene)
-            if frame.host_background:  # before the submit: the shader draws the shape over it
-                from ..environment.background import background_rgba8
-
-                view = (scene.eye, scene.target, scene.fov, scene.environment)
-                view += (scene.environment_rotation, scene.environment_intensity)
-                view += (scene.exposure, scene.tonemap)
-                if frame.drawn is None or frame.drawn[0] != view:
-                    frame.drawn = (view, background_rgba8(scene))
-                frame.tgt.rgba()[...] = frame.drawn[1]
+            if frame.host_background:  # every frame: a ray through the shell keeps the pixel
+                frame.draw_background(scene)
             return frame
         tgt = frame.tgt
         view = (scene.eye, scene.target, scene.fov, scene.tiling)
@@ -891,10 +899,11 @@ class Renderer:
             filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
         frame.fill = tgt.filled != filled
         tgt.filled = filled
-        if frame.fill and frame.host_background:  # before the submit: the shader overwrites
-            from ..environment.background import background_rgba8
-
-            tgt.rgba()[...] = background_rgba8(scene)
+        # before the submit: the shader draws the quad over it; with --silhouette every frame
+        # (a ray that leaves the texture range keeps the pixel, and which rays do depends on
+        # more than the view)
+        if frame.host_background and (frame.fill or scene.silhouette):
+            frame.draw_background(scene)
         return frame
 
     @_guarded
