@@ -190,6 +190,7 @@ void main() {
     uint idx = uint(pix.y * P.width + pix.x);
     float R = repeat_length();
     D_WORLD = max(P.height_scale * R, 1e-7);
+    INV_D = 1.0 / D_WORLD;
     // (a magnified segment needs no LOD unless its sample count comes from the footprint)
     Setup su = setup_pixel(pix, true, !has(F_MAG) || has(F_SAMPLES_FOOTPRINT));
     vec3 ro = su.ro, rd = su.rd;

@@ -165,12 +165,29 @@ float shape_depth(vec3 p) {
     return -torus_sdf(p, 0.0);
 }
 
+// atan(y, x) with one division: Mesa lowers the built-in to a reciprocal and a second
+// division, and on llvmpipe each is a real one, a long step in the chain of every march
+// sample (docs/performance.md §6). The same odd polynomial of degree 11 for atan on
+// [0, 1] (within 3.3e-6 rad), then the octant and the quadrant.
+float atan2_1div(float y, float x) {
+    float ax = abs(x), ay = abs(y);
+    float a = min(ax, ay) / max(max(ax, ay), 1e-30);
+    float s = a * a;
+    float r = a * (((((-0.0121323213173444 * s + 0.0536813784310406) * s - 0.1173503194786851) * s
+        + 0.1938924977115610) * s - 0.3326756418091246) * s + 0.9999793128310355);
+    r = ay > ax ? 0.5 * PI - r : r;
+    r = x < 0.0 ? PI - r : r;
+    return y < 0.0 ? -r : r;
+}
+
+// (the scales are products: a division by a constant is a real division too)
 vec2 shape_uv(vec3 p, int region) {
     float t = P.tiling;
     if (SHAPE == SHAPE_SPHERE) {
-        float phi = atan(p.x, p.z);
+        float phi = atan2_1div(p.x, p.z);
         float theta = acos(clamp(p.y / length(p), -1.0, 1.0));
-        return vec2(t * (phi + PI) / PI, t * theta / PI);
+        float s = t * (1.0 / PI);
+        return vec2(s * (phi + PI), s * theta);
     }
     if (SHAPE == SHAPE_CUBE) {
         vec3 q = 0.5 * t * (p + 1.0), r = 0.5 * t * (1.0 - p);
@@ -182,17 +199,18 @@ vec2 shape_uv(vec3 p, int region) {
         return vec2(q.z, r.y);
     }
     if (SHAPE == SHAPE_CYLINDER) {
-        float R = repeat_length();
+        float inv_r = 3.0 * t * (1.0 / (2.0 * PI));  // 1 / repeat_length()
         if (region == 0) {
-            float phi = atan(p.x, p.z);
-            return vec2(3.0 * t * (phi + PI) / (2.0 * PI), (1.0 - p.y) / R);
+            float phi = atan2_1div(p.x, p.z);
+            return vec2(inv_r * (phi + PI), (1.0 - p.y) * inv_r);
         }
-        if (region == 1) return vec2(p.x + 1.0, p.z + 1.0) / R;
-        return vec2(p.x + 1.0, 1.0 - p.z) / R;
+        if (region == 1) return vec2(p.x + 1.0, p.z + 1.0) * inv_r;
+        return vec2(p.x + 1.0, 1.0 - p.z) * inv_r;
     }
-    float phi = atan(p.x, p.z);
-    float psi = atan(p.y, length(p.xz) - 1.0);
-    return vec2(7.0 * t * (phi + PI) / (2.0 * PI), 2.0 * t * mod(0.5 * PI - psi, 2.0 * PI) / (2.0 * PI));
+    float phi = atan2_1div(p.x, p.z);
+    float psi = atan2_1div(p.y, length(p.xz) - 1.0);
+    float s = t * (1.0 / (2.0 * PI));
+    return vec2(7.0 * s * (phi + PI), 2.0 * s * mod(0.5 * PI - psi, 2.0 * PI));
 }
 
 // The region's tangent frame at p: T (+u), B (+v, = T x N), N (outward).

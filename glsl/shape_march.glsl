@@ -29,6 +29,7 @@
 // Samples lie within a segment of the base shape, so depth < 0 there is rounding: it is
 // clamped to 0 (a height of 1 is then the base surface itself, as in mode 2).
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
+float INV_D = 0.0;  // 1 / D_WORLD: a division in a loop is a real one on llvmpipe (§6)
 const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
 
 // The march's height: level 0 (the solid of spec §6 is defined there), through the level-0
@@ -41,7 +42,7 @@ float height_march(vec2 uv) {
 float g_at(vec3 p, float lod, out vec2 uv) {
     int region = shape_region(p);
     uv = shape_uv(p, region);
-    return height_march(uv) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
+    return height_march(uv) - (1.0 - max(shape_depth(p), 0.0) * INV_D);
 }
 
 // The level-0 bilinear height at uv from the cells (march_cells.glsl), with the cell's top
@@ -60,23 +61,40 @@ float height_exact(vec2 uv, out float top, out float ratio) {
 float g_exact(vec3 p, out float top, out float ratio, out int region) {
     region = shape_region(p);
     vec2 uv = shape_uv(p, region);
-    return height_exact(uv, top, ratio) - (1.0 - max(shape_depth(p), 0.0) / D_WORLD);
+    return height_exact(uv, top, ratio) - (1.0 - max(shape_depth(p), 0.0) * INV_D);
 }
 
 // Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
 // (false: no sample inside; `first` true when the entry itself is inside).
+// One sample's mapping: the point's uv and ray height r = 1 - depth / D.
+struct Mapped { vec2 uv; float r; };
+
+Mapped map_at(vec3 p) {
+    Mapped m;
+    m.uv = shape_uv(p, shape_region(p));
+    m.r = 1.0 - max(shape_depth(p), 0.0) * INV_D;
+    return m;
+}
+
+// Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
+// (false: no sample inside; `first` true when the entry itself is inside). Sample k is at
+// ta + k dt (k = n: tb). The loop maps sample k + 1 while it fetches sample k's height:
+// the mapping (square roots, divisions, the angles) is a long chain of dependent
+// instructions that would otherwise stall each step; beside the fetch it costs little
+// (1080p sphere on llvmpipe: 60 -> 53 ms; docs/performance.md §6). The extra mapping past
+// the last sample is unused.
 bool shell_layers(vec3 ro, vec3 rd, float ta, float tb, int n, float lod,
                   out float lo, out float hi, out float g_lo, out float g_hi, out bool first) {
-    vec2 uv;
     float dt = (tb - ta) / float(n);
-    float prev = g_at(ro + ta * rd, lod, uv);
-    lo = ta; hi = ta; g_lo = prev; g_hi = prev; first = prev >= 0.0;
-    if (first) return true;
-    for (int k = 1; k <= n; ++k) {
-        float t = k == n ? tb : ta + float(k) * dt;
-        float g = g_at(ro + t * rd, lod, uv);
+    Mapped next = map_at(ro + ta * rd);
+    float prev = -1.0;
+    lo = ta; hi = ta; g_lo = prev; g_hi = prev; first = false;
+    for (int k = 0; k <= n; ++k) {
+        float t = k == 0 ? ta : k == n ? tb : ta + float(k) * dt;
+        float g = height_march(next.uv) - next.r;
+        next = map_at(ro + (k + 1 >= n ? tb : ta + float(k + 1) * dt) * rd);
         if (g >= 0.0) {
-            lo = t - dt; hi = t; g_lo = prev; g_hi = g;
+            lo = t - dt; hi = t; g_lo = prev; g_hi = g; first = k == 0;
             return true;
         }
         prev = g;
@@ -132,8 +150,8 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, bool cone
             float rate_n = min(1.0, cn + kappa * cap);
             float rate_t = min(1.0, sqrt(max(1.0 - cn * cn, 0.0)) + kappa * cap);
             float K = kmax / max(m, 1e-6);
-            float r = 1.0 - shape_depth(p) / D_WORLD;
-            float sc = max(r - top, 0.0) * ratio / (ratio * rate_n / D_WORLD + K * rate_t);
+            float r = 1.0 - shape_depth(p) * INV_D;
+            float sc = max(r - top, 0.0) * ratio / (ratio * rate_n * INV_D + K * rate_t);
             sc = min(sc, cap);
             if (sc > s) {
                 int r2 = shape_region(ro + min(t + sc, tb) * rd);
