@@ -166,3 +166,36 @@ def test_no_bands_on_request_and_the_split_can_change(materials):
         again = r.render(scene, m)
         assert any(c < CAT_MAG for c in _lists(r, scene)[0])
     assert np.array_equal(first, plain) and np.array_equal(first, again)
+
+
+def test_a_new_lod_threshold_makes_the_lists_again(materials):
+    """The magnified list needs lod_threshold >= 1 (classify.comp): with the same view and a
+    threshold below 1 the lists are made again, so the image is a fresh renderer's (0.3.1
+    kept the old lists: 142,746 pixels of a 1080p frame differed)."""
+    m = materials["bricks"]
+    near = Scene(width=320, height=240, eye=(0.0, 0.3, 0.5), target=(0.0, 0.0, 0.2))
+    low = near.replace(lod_threshold=0.5)
+    with Renderer() as r:
+        r.render(near, m)
+        assert CAT_MAG in _lists(r, near)[0]
+        got = r.render(low, m)
+        assert CAT_MAG not in _lists(r, low)[0]
+    with Renderer() as r:
+        want = r.render(low, m)
+    assert np.array_equal(got, want)
+
+
+def test_a_frame_after_another_scene_refills_and_keeps_its_lists(materials):
+    """A shape frame on the same target and view: the fill again (the other scene drew on
+    the target), not the classification; the image is the one before."""
+    m = materials["bricks"]
+    quad = Scene(width=320, height=240, eye=GRAZING)
+    with Renderer() as r:
+        want = r.render(quad, m)
+        r.render(quad.replace(shape="sphere", eye=(0.0, 0.6, 3.0), target=(0.0, 0.0, 0.0)), m)
+        got = r.render(quad, m)
+        frame = next(reversed(r._frames.values()))
+        assert frame.fill and not frame.lists
+        again = r.render(quad, m)
+        assert not frame.fill
+    assert np.array_equal(got, want) and np.array_equal(again, want)

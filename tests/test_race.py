@@ -111,12 +111,14 @@ def test_bench_costs_targets(tmp_path):
     argv += ["--json", str(out), "--out", str(tmp_path)]
     assert main([*argv, "--target-size", "64x48"]) == 0
     doc = json.loads(out.read_text())
-    by = {
-        t["name"].split(" vs ")[0]: t for t in doc["targets"] if " vs quad per surface" in t["name"]
-    }
+    shapes = [t for t in doc["targets"] if " vs quad per surface pixel, pom" in t["name"]]
+    by = {t["name"].split(" vs ")[0]: t for t in shapes}
     assert set(by) == {"sphere", "cube", "cylinder", "torus"}
     assert by["sphere"]["verdict"] in ("PASS", "MISS") and by["torus"]["verdict"] == "info"
     assert all(t["detail"]["pixels"] > 0 and t["value"] > 0 for t in by.values())
+    # what a new view costs (the lists made again every frame): reported beside it
+    moving = [t for t in doc["targets"] if t["name"].endswith("a new view every frame (64x48)")]
+    assert len(moving) == 1 and moving[0]["verdict"] == "info" and moving[0]["value"] > 0
     pbr = [t for t in doc["targets"] if t["name"].startswith("pbr (studio environment)")]
     assert len(pbr) == 1 and pbr[0]["value"] > 0
     assert main([*argv, "--no-targets"]) == 2

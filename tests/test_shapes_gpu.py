@@ -177,3 +177,19 @@ def test_a_frame_that_reuses_the_fill_and_lists_equals_a_fresh_one(renderer, mat
     assert (thin.mask & ~fresh.mask).sum() > 10  # rim pixels that the deeper shell lets pass
     assert np.array_equal(reused.mask, fresh.mask)
     assert np.array_equal(reused.image, fresh.image)
+
+
+def test_a_shape_frame_after_another_scene_refills_and_keeps_its_lists(renderer, materials):
+    # the quad drew on the target: the sphere's next frame fills it again but keeps its
+    # segment lists (the same view), and shows what it showed before
+    m = materials["bricks"]
+    sphere = resolve({"shape": "sphere", "width": 96, "height": 72, "method": "pom"}, m)
+    want = renderer.render(sphere, m).copy()
+    renderer.render(sphere.replace(shape="quad", eye=(0.0, 1.0, 1.5)), m)
+    got = renderer.render(sphere, m)
+    frame = next(reversed(renderer._frames.values()))
+    assert frame.fill and not frame.lists
+    assert np.array_equal(got, want)
+    renderer.render(sphere.replace(eye=(0.4, 0.5, 3.0)), m)  # another view: new lists
+    assert frame.lists
+    assert np.array_equal(renderer.render(sphere, m), want)

@@ -4,7 +4,14 @@ dispatch's GPU time after a warm-up, frames interleaved), and each method's erro
 the exact march against its time, per shape (the frontier: cone should be the fastest way
 to the exact hit).
 
-    python tools/shapes_speed.py [--size 1920x1080] [--repeat 5] [--methods ...] [--steady]
+    python tools/shapes_speed.py [--size 1920x1080] [--repeat 5] [--methods ...]
+        [--steady | --new-view]
+
+Three kinds of frame: by default each follows another scene's on the same target (the view
+unchanged: the target is filled with the background again, the shape keeps its dispatch
+lists, the quad its own); --steady times a scene's second frame in a row (no fill, no
+lists); --new-view moves the eye by 1e-4 of its distance every frame, so every frame makes
+its lists again (the classification: what an orbit or a dragged view costs).
 """
 
 from __future__ import annotations
@@ -19,19 +26,23 @@ from vkparallax.scene import Scene, resolve
 from vkparallax.shapes import SHAPES
 from vkparallax.textures import load_material
 
-STEADY = False
-"""--steady: time the second of two frames of a scene in a row (the view unchanged: the
-quad's and the shapes' background fill and dispatch lists are kept, docs/performance.md §6);
-else every frame follows another scene's on the same target and makes them again."""
+MODE = "after"
+"""after (another scene's frame), steady or new-view: see the module docstring."""
+_TURN: dict[int, bool] = {}  # new-view: per scene, whether its next frame takes the moved eye
 
 
 def _ms(r: Renderer, scene: Scene, m: object, repeat: int) -> list[float]:
     """GPU ms of whole frames (fill, dispatches; the wall time without timestamps)."""
     out = []
     for _ in range(repeat):
-        if STEADY:
+        frame = scene
+        if MODE == "steady":
             r.render(scene, m)  # type: ignore[arg-type]
-        r.render(scene, m)  # type: ignore[arg-type]
+        elif MODE == "new-view":
+            moved = _TURN[id(scene)] = not _TURN.get(id(scene), False)
+            if moved:
+                frame = scene.replace(eye=tuple(e * (1.0 + 1e-4) for e in scene.eye))
+        r.render(frame, m)  # type: ignore[arg-type]
         t = r.last_timing
         out.append(t.gpu_ms if t.gpu_ms is not None else t.wall_ms)  # type: ignore[union-attr]
     return out
@@ -44,10 +55,12 @@ def main() -> None:
     ap.add_argument("--material", default="bricks")
     ap.add_argument("--shapes", default=",".join(SHAPES[1:]))
     ap.add_argument("--methods", default="")
-    ap.add_argument("--steady", action="store_true", help="time a scene's second frame in a row")
+    kind = ap.add_mutually_exclusive_group()
+    kind.add_argument("--steady", action="store_true", help="time a scene's second frame in a row")
+    kind.add_argument("--new-view", action="store_true", help="a new view every frame")
     args = ap.parse_args()
-    global STEADY
-    STEADY = args.steady
+    global MODE
+    MODE = "steady" if args.steady else "new-view" if args.new_view else "after"
     w, h = (int(v) for v in args.size.split("x"))
     m = load_material(args.material)
     shapes = ["quad", *args.shapes.split(",")]
@@ -62,7 +75,11 @@ def main() -> None:
             for s, sc in scenes.items():
                 times[s] += _ms(r, sc, m, 1)
         quad = statistics.median(times["quad"]) / pixels["quad"]
-        how = "steady: a scene's second frame in a row" if STEADY else "after another scene's"
+        how = {
+            "steady": "steady: a scene's second frame in a row",
+            "new-view": "a new view every frame",
+            "after": "after another scene's, the same view",
+        }[MODE]
         print(f"{w}x{h} {args.material} pom 8..32, frame GPU ms (median of {args.repeat}; {how})")
         print(f"{'shape':9} {'surface px':>10} {'ms':>8} {'ns/px':>7} {'x quad':>7}")
         for s in shapes:

@@ -3,7 +3,13 @@ against the quad's per surface pixel (spec §6), and PBR shading with an environ
 the lab's (spec §7), both at pom 8..32 and the target size, all frames interleaved after a
 warm-up. Per surface pixel: each frame's wall time over the pixels its rays hit (render_hits'
 mask), so a shape that covers fewer pixels than the quad is not charged for the ones it does
-not shade; the closed shapes are seen by their preview camera (spec §6)."""
+not shade; the closed shapes are seen by their preview camera (spec §6).
+
+Interleaved, each frame follows another scene's on the same target: with its view unchanged
+it fills the target with the background again and keeps its dispatch lists. What a new view
+costs (the lists made again: the shapes' classification traces every pixel's ray and its
+footprint, the quad's is a homography) is reported beside it for the sphere: the eye moves
+by 1e-4 of its distance and back, frame by frame, as in an orbit."""
 
 from __future__ import annotations
 
@@ -21,16 +27,21 @@ PBR_OVER_LAB = 1.3
 """pbr shading with an environment at most this many times lab shading."""
 
 
-def _interleaved(bench: Bench, material: Material, scenes: dict[str, Scene]) -> dict:
-    """Median wall and CPU ms per scene, frames interleaved."""
-    for _ in range(bench.cfg.warmup):
-        for s in scenes.values():
-            bench.vk_frame(s, material)
+def _interleaved(
+    bench: Bench, material: Material, scenes: dict[str, Scene], new_view: bool = False
+) -> dict:
+    """Median wall and CPU ms per scene, frames interleaved; `new_view`: every other frame
+    of a scene with its eye moved (so each frame's view is new)."""
+    moved = {k: s.replace(eye=tuple(e * (1.0 + 1e-4) for e in s.eye)) for k, s in scenes.items()}
+    for i in range(bench.cfg.warmup):
+        for k, s in scenes.items():
+            bench.vk_frame(moved[k] if new_view and i % 2 else s, material)
     walls: dict[str, list[float]] = {k: [] for k in scenes}
     cpus: dict[str, list[float]] = {k: [] for k in scenes}
-    for _ in range(bench.cfg.repeat):
+    for i in range(bench.cfg.repeat):
         for k, s in scenes.items():
-            walls[k].append(bench.vk_frame(s, material)[1])
+            frame = moved[k] if new_view and (bench.cfg.warmup + i) % 2 else s
+            walls[k].append(bench.vk_frame(frame, material)[1])
             cpus[k].append(bench.last_cpu_ms)
     return {k: (statistics.median(walls[k]), statistics.median(cpus[k])) for k in scenes}
 
@@ -62,6 +73,25 @@ def shape_targets(bench: Bench, material: Material, size: tuple[int, int]) -> li
             out.append(Target(name, goal, measured, ratio, ratio <= SHAPE_OVER_QUAD, detail))
         else:
             out.append(Target(name, "reported", measured, ratio, None, detail, info=True))
+    pair = {"quad": quad, "sphere": scenes["sphere"]}
+    t = _interleaved(bench, material, pair, new_view=True)
+    ratio = t["sphere"][0] / max(pixels["sphere"], 1) / (t["quad"][0] / max(pixels["quad"], 1))
+    cpu = t["sphere"][1] / max(pixels["sphere"], 1) / (t["quad"][1] / max(pixels["quad"], 1))
+    measured = (
+        f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU per surface pixel (sphere "
+        f"{t['sphere'][0]:.1f} ms, quad {t['quad'][0]:.1f} ms)"
+    )
+    out.append(
+        Target(
+            f"sphere vs quad per surface pixel, a new view every frame ({w}x{h})",
+            "reported",
+            measured,
+            ratio,
+            None,
+            {"pixels": pixels["sphere"], "quad_pixels": pixels["quad"], "cpu_ratio": cpu},
+            info=True,
+        )
+    )
     return out
 
 

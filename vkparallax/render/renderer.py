@@ -193,8 +193,11 @@ class _Target:
         self.tiles_view: tuple | None = None  # the camera the segment list was made for
         # (view, background, texture sizes) the buffers were last filled for: the shader
         # writes only pixels on the quad, so the pixels off it are filled with the background
-        # (and the dispatch lists made again) only when this changes.
+        # only when this changes.
         self.filled: tuple | None = None
+        # what the quad's dispatch lists (glsl/classify.comp, in this target's buffers) were
+        # last made for: another frame's fill (a shape's, another background's) keeps them
+        self.listed: tuple | None = None
         self._image: Image | None = None
 
     @property
@@ -293,6 +296,13 @@ class _FrameViews:
 
     drawn: tuple[tuple, np.ndarray] | None = None  # (view, its environment background pixels)
     host_background: bool = False
+    # Whether the next submission fills the target with the background (`fill`) and makes
+    # the dispatch lists (`lists`, only with the fill): prepare() decides both. The lists
+    # depend on the view and what the classification reads, the fill also on who drew on
+    # the target last, so a frame that follows another scene's on its target with the same
+    # view fills it again but keeps its lists.
+    fill: bool = True
+    lists: bool = True
 
     def draw_background(self, scene: Scene) -> None:
         """--background environment: write the environment background into the target's
@@ -308,34 +318,35 @@ class _FrameViews:
         self.tgt.rgba()[...] = self.drawn[1]
 
     def _record_both(self, r: Renderer) -> None:
-        """Record the frame's two command buffers: with the background fill and the
-        classification (`fill`: the first submission, or the target was drawn on since) and
-        without (the view, the target's pixels and the dispatch lists are this frame's)."""
+        """Record the frame's three command buffers, keyed (fill, lists): with the background
+        fill and the classification (the first submission, or the view changed), with the
+        fill alone (another frame drew on the target since, the lists are still this
+        frame's) and with neither."""
         vk = r.ctx.vk
-        self.fill = True
-        self.cbs: dict[bool, CommandBuffer] = {}
-        self.submits: dict[bool, Struct] = {}
+        self.fill = self.lists = True
+        self.cbs: dict[tuple[bool, bool], CommandBuffer] = {}
+        self.submits: dict[tuple[bool, bool], Struct] = {}
         self._keep: list = []
-        for fill in (True, False):
-            cb = self.cbs[fill] = r.ctx.allocate_command_buffer(owned=False)  # see destroy()
-            self._record(r, cb, fill)
+        for key in ((True, True), (True, False), (False, False)):
+            cb = self.cbs[key] = r.ctx.allocate_command_buffer(owned=False)  # see destroy()
+            self._record(r, cb, *key)
             sub = vk.ffi.new("VkSubmitInfo[1]")
             cbs = vk.ffi.new("VkCommandBuffer[1]", [cb])
             sub[0].sType = vk.VK_STRUCTURE_TYPE_SUBMIT_INFO
             sub[0].commandBufferCount = 1
             sub[0].pCommandBuffers = cbs
-            self.submits[fill] = sub
+            self.submits[key] = sub
             self._keep.append(cbs)
 
     @property
     def submit(self) -> Struct:
-        """The VkSubmitInfo[1] for this frame's next submission (with or without the fill)."""
-        return self.submits[self.fill]
+        """The VkSubmitInfo[1] for this frame's next submission (fill and lists as prepared)."""
+        return self.submits[(self.fill, self.fill and self.lists)]
 
-    def _record(self, r: Renderer, cb: CommandBuffer, fill: bool) -> None:
+    def _record(self, r: Renderer, cb: CommandBuffer, fill: bool, lists: bool) -> None:
         vk = r.ctx.vk
         vk.vkBeginCommandBuffer(cb, vk.VkCommandBufferBeginInfo())
-        r.record_compute(cb, cast("AnyFrame", self), fill=fill)  # (a subclass of this)
+        r.record_compute(cb, cast("AnyFrame", self), fill=fill, lists=lists)  # (a subclass)
         host = vk.VkMemoryBarrier(
             srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT
         )
@@ -468,8 +479,9 @@ class ShapeFrame(_FrameViews):
         host_background: bool = False,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
-        self.mat, self.tgt, self.slot, self.fill = mat, tgt, slot, True
+        self.mat, self.tgt, self.slot = mat, tgt, slot
         self.serial = next(_SHAPE_FRAMES)  # (its fill's key: an id() can be reused)
+        self.listed: tuple | None = None  # what its segment lists (`tiles`) were made for
         # --background environment: the host writes every pixel before each submit (prepare)
         self.host_background = host_background
         self.env_levels = 0 if env is None else env[1]  # (pbr: as PreparedFrame's)
@@ -866,14 +878,16 @@ class Renderer:
                 s.block["flags"] |= F_HOST_BACKGROUND
             s.packed = key
         if isinstance(frame, ShapeFrame):
-            # The fill and the segment lists are this frame's while the view and what the
-            # classification reads stay the same and nothing else drew on the target, as the
-            # quad's are (its `filled` below): then only the shading pass runs.
-            filled = ("shape", frame.serial, scene.eye, scene.target, scene.fov, scene.tiling)
-            filled += (scene.lod_threshold,)
-            frame.fill = frame.tgt.filled != filled
+            # The segment lists (in the frame's own buffer) are this frame's while the view
+            # and what the classification reads stay the same; the fill while, besides,
+            # nothing else drew on the target. With both only the shading pass runs.
+            listed = (scene.eye, scene.target, scene.fov, scene.tiling, scene.lod_threshold)
+            filled = ("shape", frame.serial, listed)
+            frame.lists = frame.listed != listed
+            frame.fill = frame.lists or frame.tgt.filled != filled
             frame.tgt.filled = filled  # (a quad frame on this target refills)
-            if frame.fill:
+            frame.listed = listed
+            if frame.lists:
                 frame.aim(scene)
             if frame.host_background:  # every frame: a ray through the shell keeps the pixel
                 frame.draw_background(scene)
@@ -893,12 +907,17 @@ class Renderer:
         mat = frame.mat
         split = int(self.split_magnified) | (2 if self.split_bands and mat.n_bands else 0)
         tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
-        filled: tuple = (view, scene.background, tuple(mat.sizes.values()), split, mat.n_bands)
+        # the lists: what classify.comp reads (the camera, the map sizes, the split and the
+        # LOD threshold, which decides whether magnified segments are apart)
+        listed = (view, tuple(mat.sizes.values()), split, mat.n_bands, mat.levels)
+        listed += (scene.lod_threshold,)
+        filled: tuple = (listed, scene.background)
         if frame.host_background:
             filled += (scene.width, scene.height, scene.environment, scene.environment_rotation)
             filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
-        frame.fill = tgt.filled != filled
-        tgt.filled = filled
+        frame.lists = tgt.listed != listed
+        frame.fill = frame.lists or tgt.filled != filled
+        tgt.filled, tgt.listed = filled, listed
         # before the submit: the shader draws the quad over it; with --silhouette every frame
         # (a ray that leaves the texture range keeps the pixel, and which rays do depends on
         # more than the view)
@@ -913,6 +932,7 @@ class Renderer:
         frame: AnyFrame,
         *,
         fill: bool | None = None,
+        lists: bool | None = None,
         to_image: bool = False,
     ) -> tuple[int, int, int] | None:
         """Record the frame into `cb`: fill the pixel buffer(s) with the background (when
@@ -924,6 +944,7 @@ class Renderer:
         background is recorded: frames are keyed by background."""
         vk, tgt = self.ctx.vk, frame.tgt
         fill = frame.fill if fill is None else fill
+        lists = fill and (frame.lists if lists is None else lists)
         q, pool = frame.slot.first_query, self.query_pool
         if pool is not None:
             vk.vkCmdResetQueryPool(cb, pool, q, _QUERIES)
@@ -943,7 +964,7 @@ class Renderer:
                 vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
             layout = self.shape_kernel.layout
             vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.dset], 0, None)
-            if fill:
+            if lists:
                 vk.vkCmdBindPipeline(cb, bind, frame.classify)
                 vk.vkCmdDispatchIndirect(cb, frame.rect.buffer, 0)
                 listed = vk.VkMemoryBarrier(
@@ -968,33 +989,34 @@ class Renderer:
                 vk.vkCmdFillBuffer(cb, tgt.aux_pixels.buffer, 0, tgt.aux_pixels.size, 0)
             if tgt.radiance:  # alpha 0: off the surface (with_background fills it)
                 vk.vkCmdFillBuffer(cb, tgt.radiance_pixels.buffer, 0, tgt.radiance_pixels.size, 0)
-            # the category records (counts 0)
-            vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
+            if lists:  # the category records (counts 0)
+                vk.vkCmdFillBuffer(cb, tgt.records.buffer, 0, N_CATS * REC_STRIDE, 0)
             filled = vk.VkMemoryBarrier(
                 srcAccessMask=vk.VK_ACCESS_TRANSFER_WRITE_BIT, dstAccessMask=read_write
             )
             pipeline_barrier(vk, cb, transfer, compute, memory=[filled])
-            # the dispatch lists (glsl/classify.comp): category and rank per segment, each
-            # category's start and group count, the segments into their lists
-            step = vk.VkMemoryBarrier(
-                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=read_write
-            )
-            layout, groups = self.classifier.layout, N_CATS * REC_STRIDE
-            vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.classify_set], 0, None)
-            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_COUNT])
-            vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
-            pipeline_barrier(vk, cb, compute, compute, memory=[step])
-            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_FINALIZE])
-            vk.vkCmdDispatch(cb, 1, 1, 1)
-            pipeline_barrier(vk, cb, compute, compute, memory=[step])
-            vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_SCATTER])
-            vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
-            counted = vk.VkMemoryBarrier(
-                srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
-                dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
-            )
-            indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
-            pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
+            if lists:
+                # the dispatch lists (glsl/classify.comp): category and rank per segment, each
+                # category's start and group count, the segments into their lists
+                step = vk.VkMemoryBarrier(
+                    srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=read_write
+                )
+                layout, groups = self.classifier.layout, N_CATS * REC_STRIDE
+                vk.vkCmdBindDescriptorSets(cb, bind, layout, 0, 1, [frame.classify_set], 0, None)
+                vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_COUNT])
+                vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
+                pipeline_barrier(vk, cb, compute, compute, memory=[step])
+                vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_FINALIZE])
+                vk.vkCmdDispatch(cb, 1, 1, 1)
+                pipeline_barrier(vk, cb, compute, compute, memory=[step])
+                vk.vkCmdBindPipeline(cb, bind, self._classify[PASS_SCATTER])
+                vk.vkCmdDispatchIndirect(cb, tgt.records.buffer, groups)
+                counted = vk.VkMemoryBarrier(
+                    srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+                    dstAccessMask=vk.VK_ACCESS_INDIRECT_COMMAND_READ_BIT | read_write,
+                )
+                indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
+                pipeline_barrier(vk, cb, compute, indirect | compute, memory=[counted])
         if pool is not None and frame_dispatches:
             vk.vkCmdWriteTimestamp(cb, compute, pool, q + 1)
         bound = None
