@@ -117,7 +117,8 @@ vec3 env_specular(vec3 d, float rough) {
 
 vec3 dfg(float nv, float rough) {
     // texel i holds the value at i / (n - 1)
-    vec2 c = (vec2(min(nv, 1.0), rough) * (DFG_N - 1.0) + 0.5) / DFG_N;  // (both >= 0)
+    // (a product: on llvmpipe a division by a constant is a real one, docs/performance.md §6)
+    vec2 c = (vec2(min(nv, 1.0), rough) * (DFG_N - 1.0) + 0.5) * (1.0 / DFG_N);  // (both >= 0)
     return textureLod(dfg_lut, c, 0.0).rgb;
 }
 
