@@ -144,7 +144,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--costs",
         action="store_true",
         help="also measure what the shapes and pbr cost: each shape against the quad per "
-        "surface pixel, pbr with an environment against lab shading",
+        "surface pixel (and the sphere with a new view every frame), pbr with an environment "
+        "against lab shading",
     )
     g.add_argument(
         "--target-size",
