@@ -39,10 +39,22 @@ float height_march(vec2 uv) {
     return textureLod(height_lo, uv, 0.0).r;
 }
 
+// The ray height at p: r = 1 - depth / D (1 on the base shape, 0 on the inset).
+float ray_height(vec3 p) {
+    return 1.0 - max(shape_depth(p), 0.0) * INV_D;
+}
+
+// One sample's mapping: the point's uv and ray height.
+struct Mapped { vec2 uv; float r; };
+
+Mapped map_at(vec3 p) {
+    return Mapped(shape_uv(p, shape_region(p)), ray_height(p));
+}
+
 float g_at(vec3 p, float lod, out vec2 uv) {
-    int region = shape_region(p);
-    uv = shape_uv(p, region);
-    return height_march(uv) - (1.0 - max(shape_depth(p), 0.0) * INV_D);
+    Mapped m = map_at(p);
+    uv = m.uv;
+    return height_march(uv) - m.r;
 }
 
 // The level-0 bilinear height at uv from the cells (march_cells.glsl), with the cell's top
@@ -61,19 +73,7 @@ float height_exact(vec2 uv, out float top, out float ratio) {
 float g_exact(vec3 p, out float top, out float ratio, out int region) {
     region = shape_region(p);
     vec2 uv = shape_uv(p, region);
-    return height_exact(uv, top, ratio) - (1.0 - max(shape_depth(p), 0.0) * INV_D);
-}
-
-// Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
-// (false: no sample inside; `first` true when the entry itself is inside).
-// One sample's mapping: the point's uv and ray height r = 1 - depth / D.
-struct Mapped { vec2 uv; float r; };
-
-Mapped map_at(vec3 p) {
-    Mapped m;
-    m.uv = shape_uv(p, shape_region(p));
-    m.r = 1.0 - max(shape_depth(p), 0.0) * INV_D;
-    return m;
+    return height_exact(uv, top, ratio) - ray_height(p);
 }
 
 // Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
@@ -90,7 +90,7 @@ bool shell_layers(vec3 ro, vec3 rd, float ta, float tb, int n, float lod,
     float prev = -1.0;
     lo = ta; hi = ta; g_lo = prev; g_hi = prev; first = false;
     for (int k = 0; k <= n; ++k) {
-        float t = k == 0 ? ta : k == n ? tb : ta + float(k) * dt;
+        float t = k >= n ? tb : ta + float(k) * dt;
         float g = height_march(next.uv) - next.r;
         next = map_at(ro + (k + 1 >= n ? tb : ta + float(k + 1) * dt) * rd);
         if (g >= 0.0) {

@@ -21,6 +21,7 @@ import statistics
 
 import numpy as np
 
+from vkparallax.bench.costs import moved
 from vkparallax.render import Renderer
 from vkparallax.scene import Scene, resolve
 from vkparallax.shapes import SHAPES
@@ -39,9 +40,9 @@ def _ms(r: Renderer, scene: Scene, m: object, repeat: int) -> list[float]:
         if MODE == "steady":
             r.render(scene, m)  # type: ignore[arg-type]
         elif MODE == "new-view":
-            moved = _TURN[id(scene)] = not _TURN.get(id(scene), False)
-            if moved:
-                frame = scene.replace(eye=tuple(e * (1.0 + 1e-4) for e in scene.eye))
+            turn = _TURN[id(scene)] = not _TURN.get(id(scene), False)
+            if turn:
+                frame = moved(scene)
         r.render(frame, m)  # type: ignore[arg-type]
         t = r.last_timing
         out.append(t.gpu_ms if t.gpu_ms is not None else t.wall_ms)  # type: ignore[union-attr]

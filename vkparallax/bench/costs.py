@@ -27,27 +27,47 @@ PBR_OVER_LAB = 1.3
 """pbr shading with an environment at most this many times lab shading."""
 
 
+def moved(scene: Scene) -> Scene:
+    """The scene with its eye moved by 1e-4 of its distance: a new view (the dispatch lists
+    are made again), the same image to the eye."""
+    return scene.replace(eye=tuple(e * (1.0 + 1e-4) for e in scene.eye))
+
+
 def _interleaved(
     bench: Bench, material: Material, scenes: dict[str, Scene], new_view: bool = False
 ) -> dict:
     """Median wall and CPU ms per scene, frames interleaved; `new_view`: every other frame
     of a scene with its eye moved (so each frame's view is new)."""
-    moved = {k: s.replace(eye=tuple(e * (1.0 + 1e-4) for e in s.eye)) for k, s in scenes.items()}
-    for i in range(bench.cfg.warmup):
-        for k, s in scenes.items():
-            bench.vk_frame(moved[k] if new_view and i % 2 else s, material)
+    other = {k: moved(s) for k, s in scenes.items()}
     walls: dict[str, list[float]] = {k: [] for k in scenes}
     cpus: dict[str, list[float]] = {k: [] for k in scenes}
-    for i in range(bench.cfg.repeat):
+    for i in range(bench.cfg.warmup + bench.cfg.repeat):
         for k, s in scenes.items():
-            frame = moved[k] if new_view and (bench.cfg.warmup + i) % 2 else s
-            walls[k].append(bench.vk_frame(frame, material)[1])
-            cpus[k].append(bench.last_cpu_ms)
+            ms = bench.vk_frame(other[k] if new_view and i % 2 else s, material)[1]
+            if i >= bench.cfg.warmup:
+                walls[k].append(ms)
+                cpus[k].append(bench.last_cpu_ms)
     return {k: (statistics.median(walls[k]), statistics.median(cpus[k])) for k in scenes}
 
 
+def _against_quad(shape: str, t: dict, pixels: dict[str, int], name: str, judged: bool) -> Target:
+    """`shape`'s wall and CPU ms per surface pixel over the quad's, as a Target."""
+    per = {k: (t[k][0] / max(pixels[k], 1), t[k][1] / max(pixels[k], 1)) for k in (shape, "quad")}
+    ratio, cpu = per[shape][0] / per["quad"][0], per[shape][1] / per["quad"][1]
+    measured = (
+        f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU per surface pixel ({shape} {t[shape][0]:.1f} "
+        f"ms for {pixels[shape]} px, quad {t['quad'][0]:.1f} ms for {pixels['quad']} px)"
+    )
+    detail = {"pixels": pixels[shape], "quad_pixels": pixels["quad"], "cpu_ratio": cpu}
+    if judged:
+        goal = f"<= {SHAPE_OVER_QUAD:g}x the quad's cost per surface pixel"
+        return Target(name, goal, measured, ratio, ratio <= SHAPE_OVER_QUAD, detail)
+    return Target(name, "reported", measured, ratio, None, detail, info=True)
+
+
 def shape_targets(bench: Bench, material: Material, size: tuple[int, int]) -> list[Target]:
-    """Each closed shape against the quad per surface pixel; judged for the sphere."""
+    """Each closed shape against the quad per surface pixel (judged for the sphere), then
+    the sphere with a new view every frame (reported)."""
     w, h = size
     quad = _target_scene(bench.base(material), w, h)
     scenes = {"quad": quad}
@@ -56,42 +76,16 @@ def shape_targets(bench: Bench, material: Material, size: tuple[int, int]) -> li
             scenes[shape] = quad.replace(shape=shape, **preview_camera(shape))
     pixels = {k: int(bench.renderer.render_hits(s, material).mask.sum()) for k, s in scenes.items()}
     t = _interleaved(bench, material, scenes)
-    per = {k: (t[k][0] / max(pixels[k], 1), t[k][1] / max(pixels[k], 1)) for k in scenes}
-    out = []
-    for shape in scenes:
-        if shape == "quad":
-            continue
-        ratio, cpu = per[shape][0] / per["quad"][0], per[shape][1] / per["quad"][1]
-        measured = (
-            f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU per surface pixel ({shape} {t[shape][0]:.1f} "
-            f"ms for {pixels[shape]} px, quad {t['quad'][0]:.1f} ms for {pixels['quad']} px)"
+    out = [
+        _against_quad(
+            s, t, pixels, f"{s} vs quad per surface pixel, pom 8..32 ({w}x{h})", s == "sphere"
         )
-        detail = {"pixels": pixels[shape], "quad_pixels": pixels["quad"], "cpu_ratio": cpu}
-        name = f"{shape} vs quad per surface pixel, pom 8..32 ({w}x{h})"
-        goal = f"<= {SHAPE_OVER_QUAD:g}x the quad's cost per surface pixel"
-        if shape == "sphere":
-            out.append(Target(name, goal, measured, ratio, ratio <= SHAPE_OVER_QUAD, detail))
-        else:
-            out.append(Target(name, "reported", measured, ratio, None, detail, info=True))
-    pair = {"quad": quad, "sphere": scenes["sphere"]}
-    t = _interleaved(bench, material, pair, new_view=True)
-    ratio = t["sphere"][0] / max(pixels["sphere"], 1) / (t["quad"][0] / max(pixels["quad"], 1))
-    cpu = t["sphere"][1] / max(pixels["sphere"], 1) / (t["quad"][1] / max(pixels["quad"], 1))
-    measured = (
-        f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU per surface pixel (sphere "
-        f"{t['sphere'][0]:.1f} ms, quad {t['quad'][0]:.1f} ms)"
-    )
-    out.append(
-        Target(
-            f"sphere vs quad per surface pixel, a new view every frame ({w}x{h})",
-            "reported",
-            measured,
-            ratio,
-            None,
-            {"pixels": pixels["sphere"], "quad_pixels": pixels["quad"], "cpu_ratio": cpu},
-            info=True,
-        )
-    )
+        for s in scenes
+        if s != "quad"
+    ]
+    t = _interleaved(bench, material, {"quad": quad, "sphere": scenes["sphere"]}, new_view=True)
+    name = f"sphere vs quad per surface pixel, a new view every frame ({w}x{h})"
+    out.append(_against_quad("sphere", t, pixels, name, False))
     return out
 
 

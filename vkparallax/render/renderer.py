@@ -317,7 +317,7 @@ class _FrameViews:
             self.drawn = (view, background_rgba8(scene))
         self.tgt.rgba()[...] = self.drawn[1]
 
-    def _record_both(self, r: Renderer) -> None:
+    def _record_all(self, r: Renderer) -> None:
         """Record the frame's three command buffers, keyed (fill, lists): with the background
         fill and the classification (the first submission, or the view changed), with the
         fill alone (another frame drew on the target since, the lists are still this
@@ -447,7 +447,7 @@ class PreparedFrame(_FrameViews):
             },
         )
         # this submission fills the background and makes the dispatch lists first (prepare)
-        self._record_both(r)
+        self._record_all(r)
 
     def destroy(self, r: Renderer) -> None:
         self._free_command_buffers(r)
@@ -529,7 +529,7 @@ class ShapeFrame(_FrameViews):
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
         self.background = background
-        self._record_both(r)
+        self._record_all(r)
 
     def aim(self, scene: Scene) -> None:
         """Point the dispatch at the pixels that can see the shape from this camera."""
