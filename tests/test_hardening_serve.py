@@ -24,7 +24,8 @@ from synthetic import raised_block
 
 from vkparallax.scene import Scene
 from vkparallax.serve import BackgroundServer
-from vkparallax.serve.protocol import FRAME_BUDGET, frame_cost
+from vkparallax.serve.costs import FRAME_BUDGET_MS, CostModel
+from vkparallax.serve.protocol import frame_cost
 from vkparallax.serve.renderloop import Job, RenderLoop
 
 GREEDY = {
@@ -48,13 +49,14 @@ def _cli(*flags: str) -> subprocess.Popen:
     )
 
 
-def test_the_budget_counts_pixels_samples_and_shadows():
+def test_the_sample_pixel_cap_counts_pixels_samples_and_shadows():
     s = Scene(width=100, height=50, max_samples=32, refine_steps=5)
     assert frame_cost([s]) == 100 * 50 * 37
     assert frame_cost([s.replace(shadows="soft")]) == 2 * 100 * 50 * 37
     assert frame_cost([s.replace(step_size=1 / 64)]) == 100 * 50 * 69
-    assert frame_cost([Scene(**GREEDY)]) > 60 * FRAME_BUDGET
-    assert frame_cost([Scene(width=2048, height=2048)]) <= FRAME_BUDGET  # the defaults fit
+    # before anything is measured, the time budget refuses the greedy frame by far
+    assert CostModel().predict([Scene(**GREEDY)]).seconds * 1e3 > 60 * FRAME_BUDGET_MS
+    assert CostModel().predict([Scene(width=2048, height=2048)]).seconds * 1e3 < FRAME_BUDGET_MS
 
 
 def test_a_frame_over_the_budget_is_an_error_and_others_are_not_delayed():
@@ -65,7 +67,8 @@ def test_a_frame_over_the_budget_is_an_error_and_others_are_not_delayed():
             async with Client(bg.url) as greedy, Client(bg.url) as other:
                 await greedy.settled()
                 await other.settled()
-                assert greedy.hello["limits"]["frame_budget"] == FRAME_BUDGET
+                assert greedy.hello["limits"]["frame_budget_ms"] == FRAME_BUDGET_MS
+                assert greedy.hello["limits"]["frame_budget"] is None
                 seq = await greedy.send(type="set", fields=GREEDY)
                 item = await greedy.until(lambda it: it[0] != "frame", timeout=20)
                 assert item[0] == "text" and item[1]["type"] == "error", item

@@ -50,6 +50,7 @@ def _token(text: str) -> str:
 
 _settle_ms = number_in(0, 60_000, what="milliseconds")
 _budget = number_in(1, 10**12, integer=True, what="sample-pixels per frame")
+_budget_ms = number_in(1, 3_600_000, what="milliseconds of render time per frame")
 _idle_s = number_in(0.01, 3600, what="seconds")
 
 
@@ -89,13 +90,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="encoding of frames while the scene changes",
     )
     p.add_argument(
+        "--frame-budget-ms",
+        type=_budget_ms,
+        default=None,
+        metavar="MS",
+        help="the longest one client's frame may be predicted to take on the render thread, "
+        "from the frames measured on this machine; a frame over it is refused with a message "
+        "to that client (default: 500)",
+    )
+    p.add_argument(
         "--frame-budget",
         type=_budget,
         default=None,
         metavar="N",
-        help="the most one client's frame may cost: width x height x samples a pixel (x2 "
-        "with shadows); a frame over it is refused with a message to that client "
-        "(default: 2048x2048 at 128 samples, 536870912)",
+        help="also cap a frame at N sample-pixels: width x height x samples a pixel (x2 with "
+        "shadows), whatever its measured cost (default: no cap; --frame-budget-ms bounds time)",
     )
     p.add_argument(
         "--idle-timeout",
@@ -159,7 +168,8 @@ def catalog_from_args(args: argparse.Namespace) -> Catalog:
 def options_from_args(args: argparse.Namespace) -> ServeOptions:
     """ServeOptions from the flags (the frame size checked against the server's cap)."""
     from ..serve import ServeOptions
-    from ..serve.protocol import FRAME_BUDGET, ProtocolError, check_pixels
+    from ..serve.costs import FRAME_BUDGET_MS
+    from ..serve.protocol import ProtocolError, check_pixels
 
     size = tuple(args.size) if args.size is not None else (800, 600)
     try:
@@ -177,7 +187,8 @@ def options_from_args(args: argparse.Namespace) -> ServeOptions:
         grid=args.grid,
         device=args.device,
         validate=args.validate,
-        frame_budget=FRAME_BUDGET if args.frame_budget is None else args.frame_budget,
+        frame_budget=args.frame_budget,
+        frame_budget_ms=FRAME_BUDGET_MS if args.frame_budget_ms is None else args.frame_budget_ms,
         idle_timeout_s=args.idle_timeout,
     )
 
@@ -191,12 +202,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_budget(scene: Scene, options: ServeOptions) -> None:
-    """UsageError when the starting frame alone is over --frame-budget."""
-    from ..serve.protocol import ProtocolError, check_budget
+    """UsageError when the starting frame alone is over --frame-budget-ms (predicted before
+    anything was measured: costs.PRIOR_S) or --frame-budget."""
+    from ..serve.costs import CostModel
+    from ..serve.protocol import ProtocolError
 
     w, h = options.size
     try:
-        check_budget([scene.replace(width=w, height=h)], options.frame_budget)
+        CostModel().check(
+            [scene.replace(width=w, height=h)], options.frame_budget_ms, options.frame_budget
+        )
     except ProtocolError as e:
         raise UsageError(f"bad starting scene: {e}") from None
 

@@ -26,6 +26,7 @@ except ModuleNotFoundError as e:
 from . import protocol
 from .access import page_url, plan
 from .catalog import Catalog
+from .costs import FRAME_BUDGET_MS
 from .encode import LIVE_FORMATS
 from .httplog import http_logger
 from .renderloop import RenderLoop
@@ -64,7 +65,8 @@ class ServeOptions:
     grid: bool = False
     device: str = "auto"
     validate: bool | None = None
-    frame_budget: int = protocol.FRAME_BUDGET
+    frame_budget_ms: float = FRAME_BUDGET_MS
+    frame_budget: int | None = None  # sample-pixels (the old budget): a cap only if given
     idle_timeout_s: float = 10.0
 
 
@@ -231,7 +233,8 @@ class Server:
             grid=o.grid,
             settle_s=o.settle_s,
             live_format=o.live_format,
-            budget=o.frame_budget,
+            budget_ms=o.frame_budget_ms,
+            sample_budget=o.frame_budget,
         )
         self.sessions[sid] = session
         self._sockets.add(ws)

@@ -232,15 +232,9 @@ def check_pixels(width: int, height: int) -> None:
         )
 
 
-FRAME_BUDGET = 2048 * 2048 * 128
-"""The most one client's frame may cost, in sample-pixels (`frame_cost`): 2048x2048 at 128
-samples a pixel, about half a second on lavapipe. A frame over it is refused with an error to
-that client (the scene stays as it was), so no client holds the one render thread for long:
-another client's next frame waits at most one such frame (`serve --frame-budget`)."""
-
-
 def frame_cost(scenes: Iterable[Scene]) -> int:
-    """Sample-pixels of one frame (a grid: its four cells together): width x height x the
+    """Sample-pixels of one frame (what `serve --frame-budget` caps; the time budget is
+    `costs.CostModel`'s) (a grid: its four cells together): width x height x the
     march's samples a pixel (the fixed step's count, else max_samples) plus its refine steps,
     doubled when shadows march a second ray toward the light."""
     total = 0
@@ -251,14 +245,14 @@ def frame_cost(scenes: Iterable[Scene]) -> int:
     return total
 
 
-def check_budget(scenes: Iterable[Scene], budget: int = FRAME_BUDGET) -> None:
-    """ProtocolError for a frame that costs more than `budget` (`frame_cost`)."""
+def check_budget(scenes: Iterable[Scene], budget: int) -> None:
+    """ProtocolError for a frame of more than `budget` sample-pixels (`frame_cost`)."""
     cost = frame_cost(scenes)
     if cost > budget:
         raise ProtocolError(
             f"frame refused: it costs {cost:,} sample-pixels (width x height x samples, x2 "
-            f"with shadows), over this server's budget of {budget:,} per frame; lower the "
-            "size, the samples or turn shadows off (serve --frame-budget sets the budget)"
+            f"with shadows), over this server's cap of {budget:,} per frame; lower the "
+            "size, the samples or turn shadows off (serve --frame-budget sets the cap)"
         )
 
 

@@ -3,14 +3,24 @@ objects are not thread-safe, and one device queue is what there is to share.
 
 Sessions hand in jobs under a key ((session id, "frame") or (session id, "download")); each
 key holds at most one waiting job and a newer one replaces it (latest wins: the older job's
-future is cancelled, nothing queues up behind a slow client). Clients take turns: the next job
-is the oldest waiting one of the session served least recently, so one client's backlog (a
-frame and a download) never puts more than one of its jobs before another client's next
-frame; with each frame's cost bounded (protocol.FRAME_BUDGET) that bounds the wait. The
-render thread renders a job's
-scenes (four for the grid, composed by `output.grid` like `render --grid`) and resolves the
-job's future with the pixels and their timings; `forget(session)` drops what a vanished
-client left waiting."""
+future is cancelled, nothing queues up behind a slow client).
+
+**Fair share of the render thread.** Every job's render-thread time (material, pipeline
+compiles, the frames) is charged to its session, and the charges decay with a half-life of
+`HALF_LIFE_S`: a session's *recent render time*. The next job is the one whose session would
+have the least recent render time once it ran: recent time + the job's predicted cost
+(`costs.CostModel`; a variant never rendered here also its expected pipeline compile), ties
+broken by turns (the session served least recently first). So a client whose frames are dear,
+or who keeps asking for new variants, waits while cheaper clients' frames go, and one
+client's backlog (a frame and a download) never puts more than one of its jobs before
+another client's next frame unless that client's own time is larger. With each frame's
+predicted cost bounded (`serve --frame-budget-ms`) that bounds the wait, pipeline compiles
+aside: they cannot be moved off this thread on lavapipe (docs/serve.md says why) and are
+charged, in advance and measured, to the session that caused them.
+
+The render thread renders a job's scenes (four for the grid, composed by `output.grid` like
+`render --grid`), times each one for the cost model and resolves the job's future with the
+pixels and their timings; `forget(session)` drops what a vanished client left waiting."""
 
 from __future__ import annotations
 
@@ -18,7 +28,7 @@ import asyncio
 import concurrent.futures
 import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -26,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..scene import Scene
+from .costs import CostModel
 
 if TYPE_CHECKING:
     from ..render import Renderer
@@ -53,14 +64,41 @@ class Rendered:
     render_ms: float
 
 
+HALF_LIFE_S = 4.0
+"""Half-life of a session's recent render time (what the fair share compares)."""
+TRACE = 512
+"""Jobs the loop remembers in `trace` (for tests, tools and the docs' figures)."""
+
+
+@dataclass(frozen=True)
+class Traced:
+    """One job the render thread ran: whose, when it was submitted, started and ended
+    (perf_counter seconds), whether a scene of it was cold (a variant's first frame)."""
+
+    key: tuple
+    submitted: float
+    started: float
+    ended: float
+    cold: bool
+
+
 class RenderLoop:
     """Start with `start()` (opens the device on the render thread; its errors are raised
     here), submit with `render(key, job)`, stop with `close()`."""
 
-    def __init__(self, device: str = "auto", *, validate: bool | None = None) -> None:
+    def __init__(
+        self,
+        device: str = "auto",
+        *,
+        validate: bool | None = None,
+        costs: CostModel | None = None,
+        half_life_s: float = HALF_LIFE_S,
+    ) -> None:
         self.device, self.validate = device, validate
+        self.costs = CostModel() if costs is None else costs
+        self.half_life_s = half_life_s
         self._cond = threading.Condition()
-        self._jobs: OrderedDict[tuple, tuple[Job, concurrent.futures.Future]] = OrderedDict()
+        self._jobs: OrderedDict[tuple, tuple[Job, concurrent.futures.Future, float]] = OrderedDict()
         self._stop = False
         self._thread: threading.Thread | None = None
         self._ready: concurrent.futures.Future = concurrent.futures.Future()
@@ -70,6 +108,8 @@ class RenderLoop:
         self._error: BaseException | None = None
         self._served: dict[Hashable, int] = {}  # session -> the turn it was last served in
         self._turn = 0
+        self._used: dict[Hashable, tuple[float, float]] = {}  # session -> (seconds, at)
+        self.trace: deque[Traced] = deque(maxlen=TRACE)
 
     # -- lifetime ------------------------------------------------------------------------------
     def start(self) -> None:
@@ -83,7 +123,7 @@ class RenderLoop:
         cancelled. Idempotent."""
         with self._cond:
             self._stop = True
-            for _, fut in self._jobs.values():
+            for _, fut, _ in self._jobs.values():
                 fut.cancel()
             self._jobs.clear()
             self._cond.notify_all()
@@ -106,7 +146,8 @@ class RenderLoop:
             if old is not None:
                 old[1].cancel()
                 self.replaced += 1
-            self._jobs[key] = (job, fut)  # a replaced key keeps its place in the turn order
+            # a replaced key keeps its place in the turn order (and its submission time)
+            self._jobs[key] = (job, fut, time.perf_counter() if old is None else old[2])
             self._cond.notify()
         return fut
 
@@ -120,6 +161,22 @@ class RenderLoop:
             for key in [k for k in self._jobs if k[0] == session]:
                 self._jobs.pop(key)[1].cancel()
             self._served.pop(session, None)
+            self._used.pop(session, None)
+
+    def used(self, session: Hashable) -> float:
+        """`session`'s recent render time: its jobs' seconds, each halved every half-life."""
+        with self._cond:
+            return self._used_now(session, time.perf_counter())
+
+    def _used_now(self, session: Hashable, now: float) -> float:
+        seconds, at = self._used.get(session, (0.0, now))
+        return seconds * 0.5 ** ((now - at) / self.half_life_s)
+
+    def charge(self, job: Job) -> float:
+        """What `job` is expected to cost: its frame's predicted seconds, plus the expected
+        compile when a variant of it was never rendered here."""
+        p = self.costs.predict(job.scenes)
+        return p.seconds + (self.costs.compile_s if p.cold else 0.0)
 
     def waiting(self) -> int:
         """Jobs waiting now (bounded by two per session)."""
@@ -150,41 +207,63 @@ class RenderLoop:
             except BaseException as e:
                 self._error = e
 
-    def _next(self) -> tuple[Job, concurrent.futures.Future] | None:
+    def _next(self) -> tuple[tuple, Job, concurrent.futures.Future, float] | None:
         with self._cond:
             while not self._jobs and not self._stop:
                 self._cond.wait()
             if self._stop:
                 return None
-            # the session served least recently (never: first), its oldest job
-            key = min(self._jobs, key=lambda k: self._served.get(k[0], -1))
+            now = time.perf_counter()
+
+            def after(k: tuple) -> tuple[float, int]:
+                # the least recent render time once the job ran; ties: the session served
+                # least recently (never: first); then the oldest job (min keeps the first)
+                return self._used_now(k[0], now) + self.charge(self._jobs[k][0]), self._served.get(
+                    k[0], -1
+                )
+
+            key = min(self._jobs, key=after)
             self._turn += 1
             self._served[key[0]] = self._turn
-            return self._jobs.pop(key)
+            return (key, *self._jobs.pop(key))
+
+    def _charge(self, session: Hashable, seconds: float) -> None:
+        with self._cond:
+            if session in self._served:  # (not forgotten meanwhile)
+                now = time.perf_counter()
+                self._used[session] = (self._used_now(session, now) + seconds, now)
 
     def _loop(self, renderer: Renderer) -> None:
         while True:
             item = self._next()
             if item is None:
                 return
-            job, fut = item
+            key, job, fut, submitted = item
             if not fut.set_running_or_notify_cancel():
                 continue
+            t0, cold = time.perf_counter(), [False]
             try:
-                fut.set_result(self._draw(renderer, job))
+                fut.set_result(self._draw(renderer, job, cold))
             except Exception as e:  # an error for that client, the server goes on
                 fut.set_exception(e)
+            t1 = time.perf_counter()
+            self._charge(key[0], t1 - t0)
+            self.trace.append(Traced(key, submitted, t0, t1, cold[0]))
             self.rendered += 1
 
-    @staticmethod
-    def _draw(renderer: Renderer, job: Job) -> Rendered:
+    def _draw(self, renderer: Renderer, job: Job, cold: list[bool]) -> Rendered:
+        """Render `job`, timing each scene for the cost model; cold[0]: a scene was cold."""
         from ..output import grid
 
         t0 = time.perf_counter()
         material = job.material() if callable(job.material) else job.material
         images, gpu = [], 0.0
         for scene in job.scenes:
+            first = self.costs.cold(scene)
+            cold[0] |= first
+            ts = time.perf_counter()
             images.append(renderer.render(scene, material))
+            self.costs.record(scene, time.perf_counter() - ts, cold=first)
             g = renderer.last_timing.gpu_ms
             gpu = None if g is None or gpu is None else gpu + g
         rgba = grid(dict(enumerate(images))) if job.grid else images[0]

@@ -32,6 +32,7 @@ from ..shapes import SHAPES
 from . import encode as enc
 from . import protocol
 from .catalog import Catalog
+from .costs import FRAME_BUDGET_MS
 from .protocol import Message, ProtocolError
 from .renderloop import Job, RenderLoop
 
@@ -84,10 +85,11 @@ class Session:
         grid: bool = False,
         settle_s: float = 0.15,
         live_format: str = "jpeg",
-        budget: int = protocol.FRAME_BUDGET,
+        budget_ms: float = FRAME_BUDGET_MS,
+        sample_budget: int | None = None,
     ) -> None:
         self.id, self.catalog, self.renderloop = sid, catalog, renderloop
-        self.budget = budget
+        self.budget_ms, self.sample_budget = budget_ms, sample_budget
         self._send, self._encoder = send, encoder
         self.size, self.settle_s, self.live_format = tuple(size), settle_s, live_format
         self.controls = Controls(
@@ -128,7 +130,8 @@ class Session:
                 "key_names": sorted(protocol.KEYS),
                 "limits": {
                     "max_pixels": protocol.MAX_PIXELS,
-                    "frame_budget": self.budget,
+                    "frame_budget_ms": self.budget_ms,
+                    "frame_budget": self.sample_budget,  # (serve --frame-budget; null: none)
                     "max_message_bytes": protocol.MAX_MESSAGE_BYTES,
                     "height_max": HEIGHT_MAX,
                     "step_counts": list(STEP_COUNTS),
@@ -159,7 +162,8 @@ class Session:
             seq = msg.seq
             action = self._apply(msg)
             if action in ("changed", "material"):
-                protocol.check_budget(self._view()[0], self.budget)
+                scenes = list(self._view()[0])
+                self.renderloop.costs.check(scenes, self.budget_ms, self.sample_budget)
         except (ProtocolError, SceneError) as e:
             self._restore(before)
             self._spawn(self._send(protocol.error(str(e), seq=seq)))
