@@ -55,7 +55,7 @@ def test_the_sample_pixel_cap_counts_pixels_samples_and_shadows():
     assert frame_cost([s.replace(shadows="soft")]) == 2 * 100 * 50 * 37
     assert frame_cost([s.replace(step_size=1 / 64)]) == 100 * 50 * 69
     # before anything is measured, the time budget refuses the greedy frame by far
-    assert CostModel().predict([Scene(**GREEDY)]).seconds * 1e3 > 60 * FRAME_BUDGET_MS
+    assert CostModel().predict([Scene(**GREEDY)]).seconds * 1e3 > 20 * FRAME_BUDGET_MS
     assert CostModel().predict([Scene(width=2048, height=2048)]).seconds * 1e3 < FRAME_BUDGET_MS
 
 

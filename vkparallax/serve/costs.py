@@ -48,20 +48,22 @@ busy machine does not make the variant look 10x dearer at once)."""
 FACTORS: dict[str, dict[str, float]] = {
     "method": {
         "pom": 1.0,
-        "offset": 0.6,
-        "steep": 1.2,
-        "relief": 1.8,
-        "secant": 1.6,
-        "cone": 1.8,
-        "exact": 3.0,
+        "offset": 0.55,
+        "steep": 1.15,
+        "relief": 1.7,
+        "secant": 1.55,
+        "cone": 1.7,
+        "exact": 2.8,
     },
-    "shape": {"quad": 1.0, "sphere": 1.4, "cube": 1.1, "cylinder": 1.0, "torus": 3.3},
-    "shading": {"lab": 1.0, "pbr": 1.3},
-    "shadows": {"off": 1.0, "hard": 1.5, "soft": 1.5},
+    "shape": {"quad": 1.0, "sphere": 1.25, "cube": 1.0, "cylinder": 0.75, "torus": 3.1},
+    "shading": {"lab": 1.0, "pbr": 1.1},
+    "shadows": {"off": 1.0, "hard": 1.1, "soft": 1.1},
 }
-"""Cost of a unit of work relative to pom on the quad, lab shading, no shadows (lavapipe,
-320x240, warm frames, `tools/serve_costs.py`), rounded up; only used for a variant not yet
-measured. Method and shadows matter only with parallax (modes 1 and 3)."""
+"""Cost of a unit of work relative to pom on the quad, lab shading, no shadows: warm frames on
+lavapipe, 320x240, one dimension changed at a time (`tools/serve_costs.py`), rounded up; only
+used for a variant not yet measured (the exact torus with pbr and soft shadows: 10.5 from
+these, 9.0 measured). Method and shadows matter only with parallax (modes 1 and 3). Not
+pessimistic on purpose: a variant refused on its prediction is never measured."""
 
 
 def work(scene: Scene) -> float:

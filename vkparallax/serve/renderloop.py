@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import math
 import threading
 import time
 from collections import OrderedDict, deque
@@ -66,6 +67,11 @@ class Rendered:
 
 HALF_LIFE_S = 4.0
 """Half-life of a session's recent render time (what the fair share compares)."""
+COMPILE_ALLOWANCE_S = 1.5
+"""A session may start a cold job (one that compiles pipelines) only while its recent
+compile time is under this, when another session was active within two half-lives: so a
+client cycling through new variants spends at most about ln 2 x 1.5 / 4 = 26 % of the render
+thread compiling while others are there (each compile whole: one cannot be cut short)."""
 TRACE = 512
 """Jobs the loop remembers in `trace` (for tests, tools and the docs' figures)."""
 
@@ -109,6 +115,10 @@ class RenderLoop:
         self._served: dict[Hashable, int] = {}  # session -> the turn it was last served in
         self._turn = 0
         self._used: dict[Hashable, tuple[float, float]] = {}  # session -> (seconds, at)
+        self._compiled: dict[Hashable, tuple[float, float]] = {}  # the same, cold jobs only
+        self._active: dict[Hashable, float] = {}  # session -> its last submit or job's end
+        self.compile_allowance_s = COMPILE_ALLOWANCE_S
+        self.held = 0  # times a cold job was held back by the compile allowance
         self.trace: deque[Traced] = deque(maxlen=TRACE)
 
     # -- lifetime ------------------------------------------------------------------------------
@@ -147,7 +157,9 @@ class RenderLoop:
                 old[1].cancel()
                 self.replaced += 1
             # a replaced key keeps its place in the turn order (and its submission time)
-            self._jobs[key] = (job, fut, time.perf_counter() if old is None else old[2])
+            now = time.perf_counter()
+            self._jobs[key] = (job, fut, now if old is None else old[2])
+            self._active[key[0]] = now
             self._cond.notify()
         return fut
 
@@ -161,16 +173,38 @@ class RenderLoop:
             for key in [k for k in self._jobs if k[0] == session]:
                 self._jobs.pop(key)[1].cancel()
             self._served.pop(session, None)
-            self._used.pop(session, None)
+            for table in (self._used, self._compiled, self._active):
+                table.pop(session, None)
+            self._cond.notify()  # (a held job may be free to go now)
 
     def used(self, session: Hashable) -> float:
         """`session`'s recent render time: its jobs' seconds, each halved every half-life."""
         with self._cond:
             return self._used_now(session, time.perf_counter())
 
+    def compiled(self, session: Hashable) -> float:
+        """`session`'s recent time in cold jobs (pipeline compiles), decayed as `used`."""
+        with self._cond:
+            return self._decayed(self._compiled, session, time.perf_counter())
+
     def _used_now(self, session: Hashable, now: float) -> float:
-        seconds, at = self._used.get(session, (0.0, now))
+        return self._decayed(self._used, session, now)
+
+    def _decayed(self, table: dict, session: Hashable, now: float) -> float:
+        seconds, at = table.get(session, (0.0, now))
         return seconds * 0.5 ** ((now - at) / self.half_life_s)
+
+    def _hold_for(self, key: tuple, now: float) -> float:
+        """Seconds `key`'s job must still wait: a cold job of a session over its compile
+        allowance while another session is active; 0 to go now."""
+        session = key[0]
+        over = self._decayed(self._compiled, session, now) / self.compile_allowance_s
+        if over <= 1 or not self.costs.predict(self._jobs[key][0].scenes).cold:
+            return 0.0
+        recent = 2 * self.half_life_s
+        if not any(s != session and now - t < recent for s, t in self._active.items()):
+            return 0.0
+        return self.half_life_s * math.log2(over)
 
     def charge(self, job: Job) -> float:
         """What `job` is expected to cost: its frame's predicted seconds, plus the expected
@@ -209,11 +243,18 @@ class RenderLoop:
 
     def _next(self) -> tuple[tuple, Job, concurrent.futures.Future, float] | None:
         with self._cond:
-            while not self._jobs and not self._stop:
-                self._cond.wait()
-            if self._stop:
-                return None
-            now = time.perf_counter()
+            while True:
+                while not self._jobs and not self._stop:
+                    self._cond.wait()
+                if self._stop:
+                    return None
+                now = time.perf_counter()
+                holds = {k: self._hold_for(k, now) for k in self._jobs}
+                free = [k for k, h in holds.items() if h == 0]
+                if free:
+                    break
+                self.held += 1
+                self._cond.wait(min(holds.values()) + 1e-3)
 
             def after(k: tuple) -> tuple[float, int]:
                 # the least recent render time once the job ran; ties: the session served
@@ -222,16 +263,20 @@ class RenderLoop:
                     k[0], -1
                 )
 
-            key = min(self._jobs, key=after)
+            key = min(free, key=after)
             self._turn += 1
             self._served[key[0]] = self._turn
             return (key, *self._jobs.pop(key))
 
-    def _charge(self, session: Hashable, seconds: float) -> None:
+    def _charge(self, session: Hashable, seconds: float, cold: bool) -> None:
         with self._cond:
             if session in self._served:  # (not forgotten meanwhile)
                 now = time.perf_counter()
                 self._used[session] = (self._used_now(session, now) + seconds, now)
+                if cold:
+                    c = self._decayed(self._compiled, session, now)
+                    self._compiled[session] = (c + seconds, now)
+                self._active[session] = now
 
     def _loop(self, renderer: Renderer) -> None:
         while True:
@@ -247,7 +292,7 @@ class RenderLoop:
             except Exception as e:  # an error for that client, the server goes on
                 fut.set_exception(e)
             t1 = time.perf_counter()
-            self._charge(key[0], t1 - t0)
+            self._charge(key[0], t1 - t0, cold[0])
             self.trace.append(Traced(key, submitted, t0, t1, cold[0]))
             self.rendered += 1
 
