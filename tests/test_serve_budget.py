@@ -113,7 +113,7 @@ def test_the_starting_scene_is_checked_by_time():
 
     def check(*flags: str) -> None:
         args = build_parser().parse_args(["serve", *flags])
-        _check_budget(Scene(**dict(width=1, height=1)), options_from_args(args))
+        _check_budget(Scene(), options_from_args(args))
 
     check("--size", "2048x2048")
     with pytest.raises(UsageError, match="frame-budget-ms"):
