@@ -5,7 +5,9 @@ the same compute shader -- for the headless server, reached over SSH.
 - `access`: binding rules, the token, Host/Origin checks.
 - `session`: one client: its `Controls` (view's keys and mouse), latest-wins frames,
   JPEG while moving and PNG once settled, Download PNG.
-- `renderloop`: the one Renderer, on its own thread, taking the sessions' jobs in turn.
+- `renderloop`: the one Renderer, on its own thread, sharing it among the sessions by their
+  recent render time.
+- `costs`: a frame's cost predicted from the frames measured here (the time budget).
 - `protocol`: the client messages and their checks; the binary frame format.
 - `catalog`: the materials a client may pick, and the `render` command line of a frame.
 - `encode`: Pillow encoding of frames.

@@ -15,8 +15,9 @@ or who keeps asking for new variants, waits while cheaper clients' frames go, an
 client's backlog (a frame and a download) never puts more than one of its jobs before
 another client's next frame unless that client's own time is larger. With each frame's
 predicted cost bounded (`serve --frame-budget-ms`) that bounds the wait, pipeline compiles
-aside: they cannot be moved off this thread on lavapipe (docs/serve.md says why) and are
-charged, in advance and measured, to the session that caused them.
+aside: they are not moved off this thread (docs/serve.md says why) but charged, in advance
+and measured, to the session that caused them, and a session past `COMPILE_ALLOWANCE_S` of
+recent compile time starts no new one while another session is active.
 
 The render thread renders a job's scenes (four for the grid, composed by `output.grid` like
 `render --grid`), times each one for the cost model and resolves the job's future with the
