@@ -186,7 +186,7 @@ def test_prefiltered_once_and_cached_on_disk_by_content(tmp_path, monkeypatch):
     again = environment_stack(str(tmp_path / "a.exr"))  # a new process: from the disk cache
     assert len(calls) == 1 and np.array_equal(again.texels, first.texels)
     assert np.array_equal(again.irradiance, first.irradiance)
-    assert list((tmp_path / "cache" / "environments").glob("*.npz"))
+    assert list((tmp_path / "cache" / "environments").glob("*.env"))
     exr_writer(rad * 2, "float")(tmp_path / "a.exr")  # new content: a new key, a new prefilter
     assert environment_stack(str(tmp_path / "a.exr")).key != first.key and len(calls) == 2
 

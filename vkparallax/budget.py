@@ -170,6 +170,7 @@ HINTS = {
     "depth": "use a smaller --size",
     "reference renderer": "use a smaller --size (or --backend vulkan)",
     "bake": "use a smaller image",
+    "environment": "use a smaller environment file",
 }
 
 

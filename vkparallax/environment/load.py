@@ -1,119 +1,119 @@
 """Reading environments and caching their prefiltered stacks.
 
-`.exr` files are read with OpenEXR's Python bindings (the `exr` extra). `.hdr` (Radiance
-RGBE) files are decoded here: Pillow cannot read them, and the maintained readers that can
-(imageio's FreeImage plugin, OpenCV) are large native dependencies this project does not
-otherwise need; the format is small (a text header, then scanlines of RGBE pixels, flat or
-in the "new" run-length encoding, both handled below).
+Files: `.hdr` (Radiance RGBE: hdr.py) and `.exr` (OpenEXR: exr.py); each reader checks the
+size its header declares against the memory budget before it decodes (limits.py). What a
+file holds is then checked here, as HDRIs ship (docs/pbr.md, "Environment files"):
+
+- NaN or infinite values, or values above MAX_RADIANCE (no light is that bright; the
+  prefilter's float32 sums would overflow): an error naming the count;
+- negative values (lossy EXR compression -- DWAA/DWAB, PIZ of half data -- leaves a few tiny
+  ones; some processing leaves larger lobes) are clamped to 0; when they are more than
+  rounding noise -- the most negative one below -NOISE times the image's mean luminance
+  (Rec. 709) -- one warning line says how many and the lowest (not with -q).
 
 A stack is prefiltered once per environment: kept in memory for the process and on disk
-under the cache folder ($VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax, else
-~/.cache/vkparallax), keyed by the SHA-256 of the file's bytes (or of a built-in's name and
-the prefilter's version), so a second process reads it back instead of convolving again."""
+(cache.py), keyed by the SHA-256 of the file's bytes (or of a built-in's name) with the
+prefilter's VERSION and the entry FORMAT, so a second process reads it back instead of
+convolving again. A cache entry that cannot be used (truncated, empty, corrupt, not finite)
+is reported in one line and rebuilt."""
 
 from __future__ import annotations
 
 import hashlib
-import os
-import re
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import UsageError
-from .irradiance import DEGREE, N_TERMS
+from .. import status
+from . import cache
+from .exr import probe as probe_exr
+from .exr import read_exr
+from .hdr import probe as probe_hdr
+from .hdr import read_hdr
+from .irradiance import DEGREE
+from .limits import bad
 from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
 from .procedural import BUILTIN
 
+__all__ = [
+    "cache_dir",
+    "environment_stack",
+    "load_environment",
+    "read_environment_file",
+    "read_exr",
+    "read_hdr",
+]
+
 VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-rgb9e5-irr{DEGREE}"
 """Part of every cache key: a change of the prefilter makes new files."""
+NOISE = 1e-3
+"""Negative values whose lowest is above -NOISE x the mean luminance are rounding noise:
+clamped without a word."""
+MAX_RADIANCE = 1e30
+"""The largest value accepted in a file."""
+_LUMA = np.array([0.2126, 0.7152, 0.0722])
 _MEMORY: dict[str, EnvStack] = {}
+_WARNED: set[str] = set()
+cache_dir = cache.cache_dir
 
 
-def cache_dir() -> Path:
-    """Where prefiltered stacks are kept between processes."""
-    env = os.environ.get("VKPARALLAX_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "vkparallax"
+def _reader(path: Path):  # noqa: ANN202 (the reader and the header probe of a suffix)
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        return read_exr, probe_exr
+    if suffix == ".hdr":
+        return read_hdr, probe_hdr
+    raise bad(path, "expected an .hdr or .exr file")
 
 
-def _bad(path: Path, why: str) -> UsageError:
-    return UsageError(f"bad value --environment {path}: {why}")
-
-
-def read_hdr(path: Path) -> np.ndarray:
-    """(H, W, 3) float32 radiance of a Radiance .hdr (RGBE) file."""
-    data = Path(path).read_bytes()
-    if not data.startswith((b"#?RADIANCE", b"#?RGBE")):
-        raise _bad(path, "not a Radiance .hdr file (no #?RADIANCE header)")
-    end = data.find(b"\n\n")
-    if end < 0:
-        raise _bad(path, "truncated header")
-    header = data[:end].decode("latin-1")
-    if "FORMAT=" in header and "32-bit_rle_rgbe" not in header:
-        raise _bad(path, "only the RGBE format is supported, not XYZE")
-    line_end = data.find(b"\n", end + 2)
-    m = re.fullmatch(r"-Y (\d+) \+X (\d+)", data[end + 2 : line_end].decode("latin-1").strip())
-    if not m:
-        raise _bad(path, "expected the standard '-Y H +X W' orientation line")
-    h, w = int(m.group(1)), int(m.group(2))
-    body = np.frombuffer(data, np.uint8, offset=line_end + 1)
-    rgbe = np.empty((h, w, 4), np.uint8)
-    pos = 0
-    try:
-        for y in range(h):
-            head = body[pos : pos + 4]
-            if 8 <= w < 32768 and head[0] == 2 and head[1] == 2 and not head[2] & 0x80:
-                pos += 4
-                for c in range(4):
-                    x = 0
-                    while x < w:
-                        n = int(body[pos])
-                        pos += 1
-                        if n > 128:
-                            rgbe[y, x : x + n - 128, c] = body[pos]
-                            x, pos = x + n - 128, pos + 1
-                        else:
-                            rgbe[y, x : x + n, c] = body[pos : pos + n]
-                            x, pos = x + n, pos + n
-                        if n == 0 or x > w:
-                            raise ValueError
-            else:
-                rgbe[y] = body[pos : pos + 4 * w].reshape(w, 4)
-                pos += 4 * w
-    except (ValueError, IndexError):
-        raise _bad(path, "corrupt or truncated pixel data") from None
-    e = rgbe[..., 3].astype(np.int32)
-    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0)
-    return (rgbe[..., :3] * scale[..., None]).astype(np.float32)
-
-
-def read_environment_file(path: Path) -> np.ndarray:
-    """(H, W, 3) radiance of an .hdr / .exr file; UsageError (one line) if unreadable or not
-    equirectangular (2:1)."""
-    path = Path(path)
+def _exists(path: Path) -> None:
     if not path.is_file():
-        raise _bad(path, "no such file")
-    if path.suffix.lower() == ".exr":
-        from ..output import read_exr
+        raise bad(path, "not a regular file" if path.exists() else "no such file")
 
-        try:
-            img = read_exr(path)[..., :3].astype(np.float32)
-        except UsageError:
-            raise
-        except Exception as e:  # the bindings raise plain RuntimeErrors for bad files
-            raise _bad(path, f"cannot read it as OpenEXR ({e})") from None
-    elif path.suffix.lower() == ".hdr":
-        img = read_hdr(path)
-    else:
-        raise _bad(path, "expected an .hdr or .exr file")
-    h, w = img.shape[:2]
-    if w != 2 * h:
-        raise _bad(path, f"it is {w}x{h}: an equirectangular map is twice as wide as high")
-    if not np.isfinite(img).all() or img.min() < 0:
-        raise _bad(path, "it holds negative or non-finite radiance")
+
+def _clamp(path: Path, img: np.ndarray) -> tuple[int, float]:
+    """Check the values (in place: negatives to 0); (how many negatives to report, the lowest
+    of them) -- (0, 0.0) when there are none or they are rounding noise."""
+    bad_values = np.count_nonzero(~np.isfinite(img))
+    if bad_values:
+        raise bad(path, f"it holds {bad_values} non-finite radiance values (NaN or infinity)")
+    big = np.count_nonzero(img > MAX_RADIANCE)
+    if big:
+        raise bad(path, f"it holds {big} values above {MAX_RADIANCE:g}, too large for radiance")
+    neg = img < 0
+    count = int(np.count_nonzero(neg))
+    if not count:
+        return 0, 0.0
+    lowest = float(img.min())
+    np.maximum(img, 0, out=img)
+    mean = float(img.reshape(-1, 3).mean(0, dtype=np.float64) @ _LUMA)
+    return (count, lowest) if lowest < -NOISE * mean or mean <= 0 else (0, 0.0)
+
+
+def _report(path: Path | str, negatives: int, lowest: float) -> None:
+    line = (
+        f"vkparallax: warning: --environment {path}: {negatives} negative values clamped to 0 "
+        f"(the lowest {lowest:.3g})"
+    )
+    if negatives and line not in _WARNED:
+        _WARNED.add(line)
+        status.status(line)
+
+
+def _read(path: Path) -> tuple[np.ndarray, int, float]:
+    _exists(path)
+    read, _ = _reader(path)
+    img = read(path)
+    negatives, lowest = _clamp(path, img)
+    return img, negatives, lowest
+
+
+def read_environment_file(path: Path | str) -> np.ndarray:
+    """(H, W, 3) float32 radiance of an .hdr / .exr file, negatives clamped to 0 (a warning
+    when they are more than noise); UsageError (one line) if unreadable, too large for the
+    memory, not equirectangular (2:1) or not finite."""
+    img, negatives, lowest = _read(Path(path))
+    _report(path, negatives, lowest)
     return img
 
 
@@ -125,11 +125,31 @@ def load_environment(name: str) -> np.ndarray:
 
 
 def _key(name: str) -> str:
+    h = hashlib.sha256()
     if name in BUILTIN:
-        raw = f"builtin:{name}".encode()
+        h.update(f"builtin:{name}".encode())
     else:
-        raw = Path(name).read_bytes()
-    return hashlib.sha256(raw + VERSION.encode()).hexdigest()[:32]
+        try:
+            with open(name, "rb") as f:
+                h = hashlib.file_digest(f, "sha256")
+        except OSError as e:
+            raise bad(name, f"cannot read it ({e.strerror or e})") from None
+    h.update(VERSION.encode() + cache.FORMAT.encode())
+    return h.hexdigest()[:32]
+
+
+def _build(name: str) -> cache.Entry:
+    """Read and prefilter an environment; UsageError when the stack is not finite."""
+    if name in BUILTIN:
+        img, negatives, lowest = BUILTIN[name](), 0, 0.0
+    else:
+        img, negatives, lowest = _read(Path(name))
+    with np.errstate(all="ignore"):
+        texels, irr = prefilter(img)
+    entry = cache.Entry(texels, np.asarray(irr, np.float64), negatives, lowest)
+    if not (np.isfinite(entry.texels).all() and np.isfinite(entry.irradiance).all()):
+        raise bad(name, "its radiance cannot be prefiltered (the result is not finite)")
+    return entry
 
 
 def environment_stack(name: str) -> EnvStack | None:
@@ -137,35 +157,30 @@ def environment_stack(name: str) -> EnvStack | None:
     disk."""
     if name == "none":
         return None
-    if name not in BUILTIN and not Path(name).is_file():
-        raise _bad(Path(name), "no such file")
+    if name not in BUILTIN:
+        path = Path(name)
+        _exists(path)
+        _reader(path)[1](path)  # a file that is not one fails on its header, unhashed
     key = _key(name)
     hit = _MEMORY.get(key)
     if hit is not None:
         return hit
-    file = cache_dir() / "environments" / f"{key}.npz"
-    texels = irr = None
-    try:
-        with np.load(file) as z:
-            texels, irr = z["texels"], z["irradiance"]
-        if texels.shape != (ENV_LEVELS * ENV_B, ENV_B, 4) or texels.dtype != np.float32:
-            texels = None
-        if irr.shape != (N_TERMS, 3):
-            texels = None
-    except (OSError, ValueError, KeyError):
-        texels = None
-    if texels is None:
-        texels, irr = prefilter(load_environment(name))
+    file = cache.entry_path(key)
+    entry = None
+    if file is not None:
         try:
-            file.parent.mkdir(parents=True, exist_ok=True)
-            tmp = file.with_name(f".{key}-{os.getpid()}.npz")
-            with open(tmp, "wb") as f:
-                np.savez(f, texels=texels, irradiance=irr)
-            os.replace(tmp, file)
-        except OSError:
-            pass  # a read-only cache only costs the prefilter next time
+            entry = cache.read(file)
+        except cache.Bad as e:
+            status.status(
+                f"vkparallax: warning: environment cache entry {file}: {e}; prefiltering again"
+            )
+    if entry is None:
+        entry = _build(name)
+        if file is not None:
+            cache.write(file, entry)
+    _report(name, entry.negatives, entry.lowest)
+    texels, irr = entry.texels, entry.irradiance
     texels.setflags(write=False)
-    irr = np.asarray(irr, np.float64)
     irr.setflags(write=False)
     stack = _MEMORY[key] = EnvStack(texels, irr, name, key)
     return stack

@@ -1,0 +1,175 @@
+"""The on-disk cache of prefiltered environment stacks (spec §7.4, docs/hardening.md round 4).
+
+Where: $VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparallax, in an
+`environments` folder. A missing $HOME is never created: without VKPARALLAX_CACHE or
+XDG_CACHE_HOME and with a $HOME that is not an existing absolute folder, there is no disk
+cache (each process prefilters again).
+
+An entry is one file `{key}.env` of a fixed size, written here rather than as an .npz so that
+reading it parses nothing (no zip directory, no decompression, no pickle) and its size says
+at once whether it is whole: MAGIC, the SHA-256 of the payload, then the payload -- the
+stack's texels (float32), its irradiance coefficients (float64) and what the reader clamped
+(the count of negative values and the most negative one, float64; so a cached environment
+warns as a decoded one does). On read the size, the checksum and that every value is finite
+are checked; an entry that fails is reported (`Bad`) and rebuilt by the caller.
+
+Writing: a random temp name in the same folder, created with O_CREAT | O_EXCL | O_NOFOLLOW
+(mkstemp; a link planted at any name is never followed or written through), then renamed
+over the entry (a rename replaces a link, never its target). A write that fails (a full
+disk, a read-only folder, a folder where the entry should be) removes its temp file and
+leaves the cache as it was: the render goes on with the stack it computed."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import stat
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .irradiance import N_TERMS
+from .prefilter import ENV_B, ENV_LEVELS
+
+FORMAT = "entry3-sha256"
+"""Part of every cache key beside the prefilter's VERSION (load.py): the entry's layout."""
+MAGIC = b"VKPENV3\n"
+TEXELS = (ENV_LEVELS * ENV_B, ENV_B, 4)
+_T_BYTES = int(np.prod(TEXELS)) * 4
+_I_BYTES = N_TERMS * 3 * 8
+_C_BYTES = 2 * 8
+SIZE = len(MAGIC) + 32 + _T_BYTES + _I_BYTES + _C_BYTES
+"""The size of every entry, in bytes."""
+
+
+@dataclass(frozen=True)
+class Entry:
+    texels: np.ndarray
+    """(ENV_LEVELS * ENV_B, ENV_B, 4) float32."""
+    irradiance: np.ndarray
+    """(N_TERMS, 3) float64."""
+    negatives: int = 0
+    """How many values the reader clamped to 0."""
+    lowest: float = 0.0
+    """The most negative of them (0 when none)."""
+
+
+class Bad(Exception):
+    """An entry that is there but cannot be used (why: the message)."""
+
+
+def cache_dir() -> Path | None:
+    """Where prefiltered stacks are kept between processes (None: no disk cache)."""
+    env = os.environ.get("VKPARALLAX_CACHE")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    if xdg and os.path.isabs(xdg):
+        return Path(xdg) / "vkparallax"
+    home = os.environ.get("HOME")
+    if home is None:
+        try:
+            home = str(Path.home())
+        except RuntimeError:
+            return None
+    if not os.path.isabs(home) or not os.path.isdir(home):
+        return None  # never create $HOME (nor a cache relative to the working directory)
+    return Path(home) / ".cache" / "vkparallax"
+
+
+def entry_path(key: str) -> Path | None:
+    """The file of `key`'s entry (None: no disk cache)."""
+    root = cache_dir()
+    return None if root is None else root / "environments" / f"{key}.env"
+
+
+def encode(entry: Entry) -> bytes:
+    """The bytes of an entry file (no check of its values: `write` checks)."""
+    payload = (
+        np.ascontiguousarray(entry.texels, "<f4").tobytes()
+        + np.ascontiguousarray(entry.irradiance, "<f8").tobytes()
+        + np.array([entry.negatives, entry.lowest], "<f8").tobytes()
+    )
+    return MAGIC + hashlib.sha256(payload).digest() + payload
+
+
+def _finite(entry: Entry) -> bool:
+    return bool(np.isfinite(entry.texels).all() and np.isfinite(entry.irradiance).all())
+
+
+def decode(data: bytes) -> Entry:
+    """The entry of a file's bytes; Bad (why) when it is not a whole, intact, finite one."""
+    if len(data) != SIZE:
+        raise Bad("empty" if not data else f"truncated or wrong size ({len(data)} bytes)")
+    if not data.startswith(MAGIC):
+        raise Bad("not an entry of this version")
+    payload = data[len(MAGIC) + 32 :]
+    if hashlib.sha256(payload).digest() != data[len(MAGIC) : len(MAGIC) + 32]:
+        raise Bad("its checksum does not match its content")
+    texels = np.frombuffer(payload, "<f4", int(np.prod(TEXELS))).reshape(TEXELS)
+    irr = np.frombuffer(payload, "<f8", N_TERMS * 3, _T_BYTES).reshape(N_TERMS, 3)
+    neg, low = np.frombuffer(payload, "<f8", 2, _T_BYTES + _I_BYTES)
+    entry = Entry(texels.astype(np.float32), irr.astype(np.float64), int(neg), float(low))
+    if not _finite(entry) or not np.isfinite(low) or not 0 <= neg < 2**53:
+        raise Bad("it holds non-finite values")
+    return entry
+
+
+def read(file: Path) -> Entry | None:
+    """The entry in `file`, None when there is none; Bad when there is one that cannot be
+    used (not a regular file of this user's, truncated, corrupt, not finite)."""
+    try:
+        fd = os.open(file, os.O_RDONLY | os.O_NOFOLLOW | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        raise Bad(f"cannot open it ({e.strerror or e})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise Bad("not a regular file")
+        if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
+            raise Bad("it belongs to another user")
+        if st.st_size != SIZE:
+            raise Bad(
+                "empty" if not st.st_size else f"truncated or wrong size ({st.st_size} bytes)"
+            )
+        data = b""
+        while len(data) < SIZE:
+            chunk = os.read(fd, SIZE - len(data))
+            if not chunk:
+                break
+            data += chunk
+    except OSError as e:
+        raise Bad(f"cannot read it ({e.strerror or e})") from None
+    finally:
+        os.close(fd)
+    return decode(data)
+
+
+def write(file: Path, entry: Entry) -> bool:
+    """Put `entry` at `file` (atomically; see the module docstring); whether it was written.
+    Never raises for a cache that cannot be written; an entry that is not finite is not
+    written."""
+    if not _finite(entry):
+        return False
+    data = encode(entry)
+    tmp = None
+    try:
+        file.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{file.stem}-", suffix=".tmp", dir=file.parent)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, file)
+        tmp = None
+        return True
+    except OSError:
+        return False  # a read-only or full cache only costs the prefilter next time
+    finally:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
