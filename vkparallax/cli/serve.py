@@ -187,6 +187,7 @@ def run(args: argparse.Namespace) -> int:
     catalog = catalog_from_args(args)
     scene = catalog.base_scene(catalog.start)  # scene errors before anything listens
     _check_budget(scene, options)
+    _check_environment(scene)
     return asyncio.run(_serve(options, catalog))
 
 
@@ -199,6 +200,17 @@ def _check_budget(scene: Scene, options: ServeOptions) -> None:
         check_budget([scene.replace(width=w, height=h)], options.frame_budget)
     except ProtocolError as e:
         raise UsageError(f"bad starting scene: {e}") from None
+
+
+def _check_environment(scene: Scene) -> None:
+    """A file --environment is read and prefiltered (once: the clients then share it) before
+    anything listens, whatever the starting shading (a client may turn pbr on): a missing or
+    broken file is render's one line and exit 2, not an error for every client."""
+    from ..environment import environment_stack
+    from ..environment.procedural import BUILTIN
+
+    if scene.environment != "none" and scene.environment not in BUILTIN:
+        environment_stack(scene.environment)
 
 
 def _say(text: str, err: bool = False) -> None:
