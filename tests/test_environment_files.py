@@ -227,7 +227,11 @@ def test_a_sparse_6_gb_file_is_not_read_before_its_header_is_checked(tmp_path, c
         fp.truncate(6 << 30)
     t0 = time.perf_counter()
     assert read_hdr(g).shape == (4, 8, 3)
+    key = load._key(str(g), load._extent(g))  # the cache key hashes what the reader reads
     assert time.perf_counter() - t0 < 2
+    with open(g, "r+b") as fp:
+        fp.truncate(1 << 20)  # other bytes past what the header lets the reader reach
+    assert load._key(str(g), load._extent(g)) == key
 
 
 @pytest.mark.parametrize("rle", [False, True])

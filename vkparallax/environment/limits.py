@@ -13,11 +13,13 @@ from pathlib import Path
 from .. import budget
 from ..errors import UsageError
 
-ENV_BPP = 64
-"""Bytes per pixel of an environment at its peak: the float32 radiance the reader returns
-(12), the prefilter's float64 copy of it and its box filter's temporaries (environment/
-prefilter.py `reduce`: 24 + 24), a few more of slack. Measured 45-50 (docs/hardening.md,
-round 4) on .hdr and .exr files of 1024x512 to 4096x2048."""
+ENV_BPP = 48
+"""Bytes per pixel of an environment at its peak, beside what the reader holds while it
+decodes (its `decode_bpp`): the float32 radiance the reader returns (12), the prefilter's
+float64 copy of it and its box filter's temporaries (environment/prefilter.py `reduce`).
+Measured (peak RSS of reading and prefiltering, docs/hardening.md round 4): 39-40 B/px at
+4096x2048 for .hdr, half DWAB and float ZIP .exr; 70-71 at 2048x1024, where the
+prefilter's fixed ~60 MB of work arrays (covered by budget.BASE) is a larger share."""
 
 
 def bad(path: Path | str, why: str) -> UsageError:

@@ -28,8 +28,8 @@ from .. import status
 from . import cache
 from .exr import probe as probe_exr
 from .exr import read_exr
+from .hdr import HdrHeader, max_body, read_hdr
 from .hdr import probe as probe_hdr
-from .hdr import read_hdr
 from .irradiance import DEGREE
 from .limits import bad
 from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
@@ -124,14 +124,31 @@ def load_environment(name: str) -> np.ndarray:
     return read_environment_file(Path(name))
 
 
-def _key(name: str) -> str:
+def _extent(path: Path) -> int | None:
+    """How many bytes of the file its reader can use (None: all), from its header: a .hdr
+    is read no further than its scanlines can reach, so bytes after that are not hashed
+    either; a file that is not one fails here, before any hashing."""
+    header = _reader(path)[1](path)
+    if isinstance(header, HdrHeader):
+        return header.offset + max_body(header.width, header.height)
+    return None
+
+
+def _key(name: str, extent: int | None = None) -> str:
+    """The cache key of a built-in or a file (its first `extent` bytes, None: all)."""
     h = hashlib.sha256()
     if name in BUILTIN:
         h.update(f"builtin:{name}".encode())
     else:
         try:
             with open(name, "rb") as f:
-                h = hashlib.file_digest(f, "sha256")
+                left = -1 if extent is None else extent
+                while left:
+                    chunk = f.read(1 << 20 if left < 0 else min(left, 1 << 20))
+                    if not chunk:
+                        break
+                    h.update(chunk)
+                    left = left - len(chunk) if left > 0 else left
         except OSError as e:
             raise bad(name, f"cannot read it ({e.strerror or e})") from None
     h.update(VERSION.encode() + cache.FORMAT.encode())
@@ -157,11 +174,12 @@ def environment_stack(name: str) -> EnvStack | None:
     disk."""
     if name == "none":
         return None
+    extent = None
     if name not in BUILTIN:
         path = Path(name)
         _exists(path)
-        _reader(path)[1](path)  # a file that is not one fails on its header, unhashed
-    key = _key(name)
+        extent = _extent(path)
+    key = _key(name, extent)
     hit = _MEMORY.get(key)
     if hit is not None:
         return hit
