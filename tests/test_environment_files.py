@@ -267,3 +267,24 @@ def test_serve_refuses_a_missing_or_broken_environment_at_start(tmp_path):
         assert p.returncode == 2 and len(lines) == 1, (p.returncode, p.stderr)
         assert re.search(rf"bad value --environment {re.escape(str(f))}: .*{needle}", lines[0])
         assert "open http" not in p.stdout
+
+
+def test_a_corrupt_exr_is_one_line_and_the_library_prints_nothing(tmp_path, capfd):
+    # the bindings write a mipmapped tiled file they cannot read back, and print a warning
+    # on stdout (where `-o -` writes the image) before they raise
+    import OpenEXR
+
+    t = OpenEXR.TileDescription()
+    t.xSize, t.ySize, t.mode = 8, 8, OpenEXR.MIPMAP_LEVELS
+    img = sky(16).astype(np.float16)
+    planes = {c: np.ascontiguousarray(img[..., i]) for i, c in enumerate("RGB")}
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.tiledimage, "tiles": t}
+    OpenEXR.File(header, planes).write(str(tmp_path / "mip.exr"))
+    good = write_exr(tmp_path / "good.exr", img, compression="PIZ").read_bytes()
+    (tmp_path / "cut.exr").write_bytes(good[: len(good) * 2 // 3])
+    for name in ("mip.exr", "cut.exr"):
+        argv = ["render", "--shading", "pbr", "--size", "24x16", "-o", "-"]
+        assert main([*argv, "--environment", str(tmp_path / name)]) == 2
+        out, err = capfd.readouterr()
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert out == "" and len(lines) == 1 and "cannot read" in lines[0], (out, err)

@@ -10,6 +10,7 @@ stack."""
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import warnings
 from contextlib import contextmanager
@@ -78,14 +79,39 @@ def files():
         yield root, _seeds(root)
 
 
+@contextmanager
+def _printed(out: list[str]):
+    """What is written on file descriptors 1 and 2 meanwhile (a library printing there)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile("w+") as sink:
+        for fd in (1, 2):
+            os.dup2(sink.fileno(), fd)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            for fd, old in zip((1, 2), saved, strict=True):
+                os.dup2(old, fd)
+                os.close(old)
+            sink.seek(0)
+            out.append(sink.read())
+
+
 def _read(path: Path) -> None:
-    with _bounded():
+    printed: list[str] = []
+    with _bounded(), _printed(printed):
         try:
             img = load.read_environment_file(path)
         except VkParallaxError as e:
-            msg = str(e)
+            img, msg = None, str(e)
             assert msg and "\n" not in msg and "internal error" not in msg, msg
-            return
+    lines = printed[0].splitlines()
+    assert lines == [] or (len(lines) == 1 and lines[0].startswith("vkparallax: warning: ")), lines
+    if img is None:
+        return
     h, w, c = img.shape
     assert c == 3 and w == 2 * h and h >= 1 and img.dtype == np.float32
     assert np.isfinite(img).all() and img.min() >= 0

@@ -4,10 +4,21 @@ The layouts HDRIs ship in: RGB and RGBA (alpha dropped), Y-only (luminance: grey
 float channels, every compression the library reads (PIZ, DWAA/DWAB, ZIP/ZIPS, PXR24, B44/
 B44A, RLE, ...), scanline and tiled files; the first part of a multi-part file. The header is
 read first (`header_only`), and its data window checked against the memory budget
-(limits.check_size) before a pixel is decoded."""
+(limits.check_size) before a pixel is decoded.
+
+The library prints its own warnings about a corrupt file ("Warning: Exception raised reading
+pixel data ...") on the process's stdout before it raises; while it reads, file descriptors 1
+and 2 go to a temporary file instead (`_quiet`), so that `-o -` stays an image and a bad
+file is still the one line the CLI prints. (A line another thread writes in those milliseconds would go there too: environments
+are read at start-up or between frames, where nothing else prints.)"""
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager, redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,12 +35,37 @@ class ExrHeader:
     """The channels read, in order: R, G, B or Y."""
 
 
+@contextmanager
+def _quiet() -> Iterator[None]:
+    """File descriptors 1 and 2 (and sys.stdout/stderr) to a temporary file, and back, while
+    the library runs: it prints its warnings on stdout, where `-o -` writes an image."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = [os.dup(1), os.dup(2)]
+    except (OSError, ValueError, AttributeError):
+        yield  # no descriptors to keep clean
+        return
+    with tempfile.TemporaryFile("w+") as sink:
+        for fd in (1, 2):
+            os.dup2(sink.fileno(), fd)
+        try:
+            with redirect_stdout(sink), redirect_stderr(sink):
+                yield
+                sys.stdout.flush()
+        finally:
+            for fd, old in zip((1, 2), saved, strict=True):
+                os.dup2(old, fd)
+                os.close(old)
+
+
 def _open(path: Path, header_only: bool):  # noqa: ANN202 (an OpenEXR.File)
     from ..output import openexr
 
     exr = openexr()
     try:
-        return exr.File(str(path), separate_channels=True, header_only=header_only)
+        with _quiet():
+            return exr.File(str(path), separate_channels=True, header_only=header_only)
     except Exception as e:  # the bindings raise plain RuntimeErrors for bad files
         raise bad(path, f"cannot read it as OpenEXR ({' '.join(str(e).split())})") from None
 
@@ -73,8 +109,9 @@ def read_exr(path: Path) -> np.ndarray:
     check_size(path, w, h, decode_bpp=16)  # the library's own channels, float32 at most
     with _open(path, header_only=False) as f:
         try:
-            chans = f.channels()
-            planes = [chans[c].pixels for c in head.channels]
+            with _quiet():
+                chans = f.channels()
+                planes = [chans[c].pixels for c in head.channels]
         except Exception as e:
             raise bad(path, f"cannot read its pixels ({' '.join(str(e).split())})") from None
     out = np.empty((h, w, 3), np.float32)
