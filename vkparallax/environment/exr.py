@@ -9,8 +9,9 @@ read first (`header_only`), and its data window checked against the memory budge
 The library prints its own warnings about a corrupt file ("Warning: Exception raised reading
 pixel data ...") on the process's stdout before it raises; while it reads, file descriptors 1
 and 2 go to a temporary file instead (`_quiet`), so that `-o -` stays an image and a bad
-file is still the one line the CLI prints. (A line another thread writes in those milliseconds would go there too: environments
-are read at start-up or between frames, where nothing else prints.)"""
+file is still the one line the CLI prints. (A line another thread writes in those
+milliseconds would go there too: environments are read at start-up or between frames, where
+nothing else prints.)"""
 
 from __future__ import annotations
 
