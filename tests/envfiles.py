@@ -70,6 +70,7 @@ def write_hdr(path: Path, q: np.ndarray, rle: bool, crlf: bool = False) -> Path:
 
 
 COMPRESSIONS = ["NO", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24", "B44", "B44A", "DWAA", "DWAB"]
+COMPRESSIONS += [c for c in ("ZSTD", "HTJ2K32", "HTJ2K256") if hasattr(OpenEXR, f"{c}_COMPRESSION")]
 LOSSLESS = {"NO", "RLE", "ZIPS", "ZIP", "PIZ"}
 
 
