@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UsageError
+from .output import file_arg
 from .scene import (
     DEFAULTS,
     METHODS,
@@ -514,7 +515,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--depth-out",
-        type=Path,
+        type=file_arg,
         default=None,
         metavar="FILE",
         help="also write the hit's depth per pixel: FILE.npy (float32, UV units, NaN off the "

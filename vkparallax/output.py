@@ -4,6 +4,14 @@ nothing half-written), all outputs of a command checked before any work and comm
 together (`Outputs`), a symlinked output written to its target (as editors do), and OS
 failures (no space, permission, a folder in the way) as one clear line.
 
+An output that is a FIFO or a character device (`/dev/null`, `/dev/stdout`, a named pipe) is
+a stream: the file is made in a private temp file and its bytes are then written into the
+stream (never renamed over it, which would replace the device with a regular file). Any other
+file that is not a regular one (a socket, a block device) is refused before any work
+(spec §4.1). Names that come from data (a manifest's `name`, a jobs file's template fields)
+become one safe file-name component through `safe_name`; names a user writes as paths are
+checked by `check_name` (the same rule, as an error).
+
 Also the image savers: PNG/JPEG/... by extension, linear-radiance OpenEXR (.exr, half or float,
 spec §7) and 16-bit PNG, the hit depth (.npy / 16-bit .png) and the labelled 2x2 grid of the
 seed's figure 4.
@@ -17,8 +25,11 @@ for, and their absence is one line naming the extra (exit 2) before any work."""
 from __future__ import annotations
 
 import errno
+import hashlib
 import os
+import stat
 import tempfile
+import unicodedata
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -65,19 +76,116 @@ def target_of(path: Path) -> Path:
     return path
 
 
+def _stream_kind(real: Path) -> str | None:
+    """'a FIFO' / 'a character device' for an existing stream, None for a regular or missing
+    file; UsageError-worthy kinds come back from `_refused_kind`."""
+    try:
+        mode = os.stat(real).st_mode
+    except OSError:
+        return None
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISCHR(mode):
+        return "a character device"
+    return None
+
+
+def _refused_kind(real: Path) -> str | None:
+    """What an existing non-regular, non-stream, non-folder file is (None otherwise)."""
+    try:
+        mode = os.stat(real).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode) or stat.S_ISFIFO(mode) or stat.S_ISCHR(mode):
+        return None
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISBLK(mode):
+        return "a block device"
+    return "not a regular file"
+
+
+def is_stream(path: Path) -> bool:
+    """Whether writing `path` (a symlink's target) streams into a FIFO or character device."""
+    return _stream_kind(target_of(Path(path))) is not None
+
+
 def check_writable(path: Path, flag: str = "--output") -> Path:
     """UsageError unless `path` can be written as a file: its folder exists and it is not a
-    folder itself. Returns the path that will actually be written (a symlink's target)."""
+    folder itself, nor a socket or block device (a FIFO or character device is written as a
+    stream). Returns the path that will actually be written (a symlink's target)."""
     path = Path(path)
     real = target_of(path)
     parent = real.parent if str(real.parent) else Path(".")
     if real.is_dir():
         raise UsageError(f"bad value {flag} {path}: it is a folder, expected a file name")
+    kind = _refused_kind(real)
+    if kind is not None:
+        raise UsageError(
+            f"cannot write {flag} {path}: it is {kind}; expected a regular file, a FIFO or a "
+            "character device"
+        )
+    if _stream_kind(real) is not None:
+        if not os.access(real, os.W_OK):
+            raise UsageError(f"cannot write {flag} {path}: {_stream_kind(real)} not writable")
+        return real
     if not parent.is_dir():
         raise UsageError(f"cannot write {flag} {path}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"cannot write {flag} {path}: folder {parent} is not writable")
     return real
+
+
+def file_arg(text: str) -> Path:
+    """argparse type of a flag naming one output file: a name ending in `/` names a folder
+    (`-o x.png/` used to write x.png, the slash lost by Path), so it is refused."""
+    if text.endswith("/") and text != "-":
+        import argparse
+
+        raise argparse.ArgumentTypeError(
+            f"{text!r} ends in /, which names a folder: expected a file name (drop the /)"
+        )
+    return Path(text)
+
+
+NAME_BYTES = 200
+"""The longest name (UTF-8 bytes) `safe_name` makes from data: room below the file system's
+255 for an extension, a template's other fields and the temp file's `.NAME-XXXXXXXX`."""
+
+PART_BYTES = 240
+"""The longest component of an output path a user writes (`check_name`): 255 less the 10
+bytes the temp file beside it adds (`.` and `-XXXXXXXX`) and a little."""
+
+
+def safe_name(name: str) -> str:
+    """One file-name component from a name that comes from data (a manifest's `name`, a
+    template field): path separators and control characters become `_`, `.` and `..` become
+    underscores, and a name over NAME_BYTES is cut with 8 hex digits of its hash (so two
+    long names stay two files). Never a path, never empty."""
+    out = "".join(
+        "_" if c in "/\\" or unicodedata.category(c) == "Cc" else c for c in str(name)
+    ).strip()
+    if out in ("", ".", ".."):
+        out = "_" * max(1, len(out))
+    if len(out.encode()) > NAME_BYTES:
+        tag = hashlib.sha256(str(name).encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        cut = out.encode()[: NAME_BYTES - 9].decode("utf-8", "ignore")
+        out = f"{cut}-{tag}"
+    return out
+
+
+def check_name(part: str, where: str) -> str:
+    """UsageError unless `part`, one component of an output path a user wrote, is a plain
+    name: no control characters, not `.`/`..` where it must name a file, at most PART_BYTES."""
+    bad = next((c for c in part if unicodedata.category(c) == "Cc"), None)
+    if bad is not None:
+        raise UsageError(f"bad name {part!r} in {where}: control character {bad!r} in a file name")
+    if len(part.encode("utf-8", "surrogatepass")) > PART_BYTES:
+        raise UsageError(
+            f"bad name {part[:40]!r}... in {where}: {len(part.encode('utf-8', 'surrogatepass'))}"
+            f" bytes, expected a file name of at most {PART_BYTES}"
+        )
+    return part
 
 
 def _temp_beside(real: Path) -> Path:
@@ -90,9 +198,31 @@ def _temp_beside(real: Path) -> Path:
     return Path(tmp)
 
 
+def _temp_for(real: Path, shown: Path) -> Path:
+    """The temp file an output is made in: beside it (renamed onto it), or for a stream in
+    the system's temp folder (copied into it), named *suffix of the name given."""
+    if _stream_kind(real) is None:
+        return _temp_beside(real)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix="vkparallax-", suffix=Path(shown).suffix)
+    except OSError as e:
+        raise VkParallaxError(f"cannot write {shown}: temp folder: {_os_reason(e)}") from None
+    os.close(fd)
+    return Path(tmp)
+
+
 def _publish(tmp: Path, real: Path, shown: Path) -> None:
+    if _stream_kind(real) is not None:
+        _stream_into(tmp, real, shown)
+        return
     umask = os.umask(0)
     os.umask(umask)
+    try:
+        st = os.lstat(real)
+    except FileNotFoundError:
+        st = None
+    if st is not None and not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
+        raise VkParallaxError(f"cannot write {shown}: it is no longer a regular file")
     try:
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp, real)
@@ -100,22 +230,63 @@ def _publish(tmp: Path, real: Path, shown: Path) -> None:
         raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
 
 
+def _stream_into(tmp: Path, real: Path, shown: Path) -> None:
+    """Copy a finished temp file into a FIFO or character device (opened without O_CREAT or
+    O_TRUNC: a stream is written, never made or replaced), then remove the temp file. A FIFO
+    waits here for its reader (a stop signal still ends the wait)."""
+    import shutil
+
+    try:
+        try:
+            fd = os.open(real, os.O_WRONLY | os.O_NOCTTY)
+        except OSError as e:
+            raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
+        with open(fd, "wb") as dst, open(tmp, "rb") as src:
+            try:
+                shutil.copyfileobj(src, dst)
+                dst.flush()
+            except BrokenPipeError:
+                raise VkParallaxError(
+                    f"cannot write {shown}: its reader closed it before the end"
+                ) from None
+            except OSError as e:
+                raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _library_oserror(e: RuntimeError) -> OSError | None:
+    """The OSError behind a library's RuntimeError, where its message ends with the C
+    library's text of one (OpenEXR reports "... No space left on device." so)."""
+    text = str(e).rstrip(". ")
+    for code in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EACCES, errno.EROFS):
+        if text.endswith(os.strerror(code)):
+            return OSError(code, os.strerror(code))
+    return None
+
+
 def _write_temp(tmp: Path, write: Callable[[Path], object], shown: Path) -> None:
     try:
         write(tmp)
     except OSError as e:
         raise VkParallaxError(f"cannot write {shown}: {_os_reason(e)}") from None
+    except RuntimeError as e:
+        oe = _library_oserror(e)
+        if oe is None:
+            raise
+        raise VkParallaxError(f"cannot write {shown}: {_os_reason(oe)}") from None
 
 
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     """Call write(tmp_path) then rename onto `path` (a symlink's target): nothing
-    half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM)."""
+    half-written is left behind, whatever stops the write (an error, Ctrl-C, SIGTERM). A FIFO
+    or character device gets the finished bytes written into it instead."""
     path = Path(path)
     real = check_writable(path, "output")
     tmp = None
     try:
         with signals.held():
-            tmp = _temp_beside(real)
+            tmp = _temp_for(real, path)
         _write_temp(tmp, write, path)
         _publish(tmp, real, path)
     except BaseException:
@@ -153,13 +324,18 @@ class Outputs:
         if key not in self._planned:
             raise ValueError(f"Outputs.write: {path} was not planned with add()")
         with signals.held():
-            tmp = self._temps.get(key) or _temp_beside(key)
+            tmp = self._temps.get(key) or _temp_for(key, self._planned[key][1])
             self._temps[key] = tmp
         _write_temp(tmp, write, self._planned[key][1])
 
     def commit(self) -> None:
         """Rename every written temp file onto its target (signals held meanwhile, so that
-        a command's outputs appear together)."""
+        a command's outputs appear together). Streams (FIFOs, devices) are written first,
+        with signals free: a FIFO waits for its reader, and a stop must still end that."""
+        for key, tmp in list(self._temps.items()):
+            if _stream_kind(key) is not None:
+                _publish(tmp, key, self._planned[key][1])
+                del self._temps[key]
         with signals.held():
             for key, tmp in list(self._temps.items()):
                 _publish(tmp, key, self._planned[key][1])
@@ -286,8 +462,16 @@ def png16_writer(rgba16: np.ndarray) -> Callable[[Path], None]:
 
 def check_output(path: Path, bit_depth: int = 8, flag: str = "--output") -> None:
     """UsageError, before any work, for an output name the writers cannot write: an unknown
-    extension, .exr without the OpenEXR bindings, 16 bits to anything but .png."""
+    extension, .exr without the OpenEXR bindings, 16 bits to anything but .png (an .exr
+    included: its depth is --exr-type)."""
+    if bit_depth not in BIT_DEPTHS:
+        raise UsageError(f"bad value --bit-depth {bit_depth}: expected 8 or 16")
     if is_hdr(path):
+        if bit_depth != 8:
+            raise UsageError(
+                f"bad value --bit-depth {bit_depth}: {path} is an .exr, whose channels are "
+                "floats (--exr-type half or float); --bit-depth 16 writes a .png"
+            )
         openexr()
         return
     fmt = image_format(path, flag)
@@ -376,10 +560,19 @@ def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
     with tempfile.TemporaryDirectory(prefix="vkparallax-") as d:
         tmp = Path(d) / f"out{suffix}"
         _write_temp(tmp, write, STDOUT)
-        sys.stdout.flush()
-        with open(tmp, "rb") as f:
-            shutil.copyfileobj(f, sys.stdout.buffer)
-        sys.stdout.buffer.flush()
+        try:
+            sys.stdout.flush()
+            with open(tmp, "rb") as f:
+                shutil.copyfileobj(f, sys.stdout.buffer)
+            sys.stdout.buffer.flush()
+        except BrokenPipeError:
+            raise  # the reader left: the CLI stops quietly (exit 141), as Unix tools do
+        except OSError as e:
+            try:  # what is left in stdout's buffer must not fail again at exit
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            except OSError:
+                pass
+            raise VkParallaxError(f"cannot write to stdout: {_os_reason(e)}") from None
 
 
 def save_image(rgba: np.ndarray, path: Path) -> None:

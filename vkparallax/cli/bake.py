@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .. import status
 from ..errors import UsageError
-from ..output import STDOUT, Outputs, check_stdout, is_stdout, write_stdout
+from ..output import STDOUT, Outputs, check_stdout, file_arg, is_stdout, write_stdout
 from ..scene import check_field
 from ..textures import bake
 from ..textures.io import read_image, write_image
@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o",
         "--output",
-        type=Path,
+        type=file_arg,
         default=None,
         metavar="OUT",
         help="RGBA normal+height file (.png, .dds or .tga; - writes the PNG to stdout); "
@@ -125,7 +125,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--height-out",
-        type=Path,
+        type=file_arg,
         default=None,
         metavar="FILE",
         help="also write the height alone as a grey image (16-bit PNG when precise)",

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from .. import status
 from ..errors import UsageError
+from ..output import file_arg
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
 if TYPE_CHECKING:
@@ -162,9 +163,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="folder for the files not named below (created if missing)",
     )
-    g.add_argument("--csv", type=Path, metavar="FILE", help="CSV, one row per point")
-    g.add_argument("--json", type=Path, metavar="FILE", help="JSON with machine and parameters")
-    g.add_argument("--plot", type=Path, metavar="FILE.png", help="frame time and quality plot")
+    g.add_argument("--csv", type=file_arg, metavar="FILE", help="CSV, one row per point")
+    g.add_argument("--json", type=file_arg, metavar="FILE", help="JSON with machine and parameters")
+    g.add_argument("--plot", type=file_arg, metavar="FILE.png", help="frame time and quality plot")
     g.add_argument("--no-progress", action="store_true", help="no progress bar (-q too)")
     add_device_arguments(p)
     add_scene_arguments(p)

@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import status
 from ..errors import InputError, UsageError
+from ..output import file_arg
 from .common import finite_float, number_in
 
 NAME = "compare"
@@ -32,7 +33,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("b", type=Path, metavar="B.png", help="second image (same size)")
     p.add_argument(
         "--diff",
-        type=Path,
+        type=file_arg,
         default=None,
         metavar="OUT.png",
         help="write |A - B| magnified to this PNG (atomically; - writes it to stdout)",

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
+from ..output import file_arg
 from .common import (
     add_device_arguments,
     add_render_options,
@@ -31,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o",
         "--output",
-        type=Path,
+        type=file_arg,
         required=True,
         metavar="OUT.png|-",
         help="output image, written atomically; its extension picks the format "

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
+from ..output import file_arg
 from .common import (
     add_device_arguments,
     add_scene_arguments,
@@ -39,7 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--screenshot",
-        type=Path,
+        type=file_arg,
         default=None,
         metavar="PATH",
         help="save the last presented frame to PATH and exit",
