@@ -30,7 +30,8 @@ import os
 import stat
 import tempfile
 import unicodedata
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, BinaryIO
@@ -292,6 +293,34 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
     except BaseException:
         if tmp is not None:
             tmp.unlink(missing_ok=True)
+        raise
+
+
+@contextmanager
+def made_folder(path: Path, flag: str = "--output") -> Iterator[Path]:
+    """Make the folder a command writes its outputs into (and its missing parents); when the
+    command fails or is stopped, the folders this made are removed again where empty (a
+    stopped command leaves no empty folder behind)."""
+    path = Path(path)
+    made: list[Path] = []
+    p = path
+    while not os.path.lexists(p) and p != p.parent:
+        made.append(p)  # deepest first
+        p = p.parent
+    try:
+        with signals.held():
+            path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        reason = "a file is in the way" if isinstance(e, FileExistsError) else _os_reason(e)
+        raise UsageError(f"cannot make folder {flag} {path}: {reason}") from None
+    try:
+        yield path
+    except BaseException:
+        for d in made:
+            try:
+                d.rmdir()
+            except OSError:
+                break  # not empty (or gone): neither are those above it
         raise
 
 

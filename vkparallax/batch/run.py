@@ -220,7 +220,7 @@ def _finish(
             )
             for r in records
         ]
-        columns = opts.sheet_columns or jobs.columns
+        columns = opts.sheet_columns  # (None: near-square, ceil(sqrt(n)) columns)
         save_image(contact_sheet(entries, columns=columns, thumb=opts.thumb), opts.contact_sheet)
     if interrupted is not None:
         code = signals.exit_code(interrupted)

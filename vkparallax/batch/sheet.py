@@ -1,8 +1,8 @@
 """The contact sheet (`--contact-sheet sheet.png`): every job's output (a clip's first frame)
-as a thumbnail with its name under it, in job order, in a grid -- for a product, one row per
-material x view and one column per mode x method x size, so the sheet reads like the seed's
-figure. A job that failed gets a grey cell with its name, so a gap is visible rather than
-silently closed up."""
+as a thumbnail with its name under it, in job order, in a near-square grid (ceil(sqrt(n))
+columns unless given: --sheet-columns with a product's modes x methods x sizes makes one row
+per material x view, so the sheet reads like the seed's figure). A job that failed gets a grey cell with its name, so a gap is visible rather than
+silently closed up. An .exr job's cell shows its radiance sRGB-encoded."""
 
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
+
+from ..errors import VkParallaxError
 
 THUMB = 192
 """Default thumbnail width in pixels (the height keeps the first output's aspect)."""
@@ -33,6 +35,20 @@ def _fit(text: str, font: ImageFont.ImageFont, width: int, draw: ImageDraw.Image
     return "…" + text
 
 
+def _exr_image(path: Path) -> Image.Image:
+    """An .exr job's linear radiance as its thumbnail shows it: sRGB-encoded (spec §7.5,
+    exposure 0, no tone mapping; a sheet has no scene to take them from), alpha kept."""
+    from ..output import read_exr
+    from ..tonemap import display, quantise
+
+    data = np.nan_to_num(np.asarray(read_exr(path), np.float64), nan=0.0)
+    out = np.full(data.shape[:2] + (4,), 255, np.uint8)
+    out[..., :3] = quantise(display(data[..., :3]))
+    if data.shape[2] > 3:
+        out[..., 3] = quantise(data[..., 3])
+    return Image.fromarray(out, "RGBA")
+
+
 def contact_sheet(
     entries: list[tuple[str, Path | np.ndarray | None]],
     *,
@@ -52,9 +68,12 @@ def contact_sheet(
             images.append(Image.fromarray(np.ascontiguousarray(path), "RGBA"))
             continue
         try:
+            if Path(path).suffix.lower() == ".exr":
+                images.append(_exr_image(Path(path)))
+                continue
             with Image.open(path) as im:
                 images.append(im.convert("RGBA"))
-        except OSError:
+        except (OSError, RuntimeError, VkParallaxError):  # (RuntimeError: OpenEXR's)
             images.append(None)
     first = next((im for im in images if im is not None), None)
     aspect = first.height / first.width if first is not None else 0.75

@@ -153,13 +153,15 @@ def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
 def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
-    from ..output import image_format, is_hdr
+    from ..output import check_name, image_format, is_hdr
 
     if not isinstance(text, str) or not text.strip():
         raise UsageError(f"bad output in {where}: expected a file name such as x.png")
     p = PurePosixPath(text.strip().replace("\\", "/"))
     if p.is_absolute() or ".." in p.parts:
         raise UsageError(f"bad output {text!r} in {where}: expected a name inside the -o folder")
+    for part in p.parts:
+        check_name(part, where)  # (no control characters, no over-long names)
     name = str(p)
     if name in RESERVED:
         raise UsageError(f"bad output {text!r} in {where}: batch writes {name} itself")
@@ -190,9 +192,12 @@ def clip_output(text: object, where: str) -> str:
 
 
 def fill(template: str, labels: dict[str, str], where: str) -> str:
-    """A template with the job's labels ({material}, {view}, ...) filled in."""
+    """A template with the job's labels ({material}, {view}, ...) filled in, each one safe
+    (`output.safe_name`: a label from data never adds a folder, `..` or a control character)."""
+    from ..output import safe_name
+
     try:
-        return template.format_map(labels)
+        return template.format_map({k: safe_name(v) for k, v in labels.items()})
     except KeyError as e:
         raise UsageError(
             f"bad template {template!r} in {where}: unknown field {{{e.args[0]}}} (expected "

@@ -107,7 +107,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=positive_int,
         default=None,
         metavar="N",
-        help="columns of the contact sheet (default: a product's modes x methods x sizes)",
+        help="columns of the contact sheet (default: near-square, ceil(sqrt(jobs)))",
     )
     p.add_argument(
         "--thumb-size",

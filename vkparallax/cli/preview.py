@@ -29,18 +29,58 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o",
         "--output",
-        type=Path,
+        type=str,  # (not Path: a trailing / says "a folder", and Path drops it)
         required=True,
-        metavar="OUT.png|DIR",
-        help="the thumbnail (one material), else a folder: DIR/NAME.png per material",
+        metavar="OUT.png|DIR|-",
+        help="the thumbnail (one material; - writes its PNG to stdout), else a folder: "
+        "DIR/NAME.png per material (NAME made safe: no /, no control characters)",
     )
     add_device_arguments(p)
     add_scene_arguments(p)
 
 
+def _single(text: str, count: int) -> bool:
+    """Whether --output names one file (else a folder); UsageError for a name that cannot
+    hold `count` thumbnails."""
+    from ..output import IMAGE_FORMATS, image_format, is_stdout
+
+    out = Path(text)
+    folder = text.endswith("/") or out.is_dir()
+    if is_stdout(text):
+        if count > 1:
+            raise UsageError(
+                f"bad value --output -: {count} materials make {count} thumbnails and - "
+                "writes one; expected a folder"
+            )
+        return True
+    if count == 1 and not folder and out.suffix != "":
+        image_format(out)
+        return True
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"bad value --output {text}: several materials need a folder")
+    if not folder and out.suffix.lower() in IMAGE_FORMATS:
+        raise UsageError(
+            f"bad value --output {text}: {count} materials make {count} thumbnails; expected "
+            "a folder (DIR/NAME.png each), not an image name"
+        )
+    return False
+
+
 def run(args: argparse.Namespace) -> int:
-    from .. import textures
-    from ..output import Outputs, image_format, image_writer, row
+    import contextlib
+
+    from .. import status, textures
+    from ..output import (
+        STDOUT,
+        Outputs,
+        check_stdout,
+        image_writer,
+        is_stdout,
+        made_folder,
+        row,
+        safe_name,
+        write_stdout,
+    )
     from ..preview import TILE, labels, preview_scenes
     from ..render import Renderer
     from ..scene import resolve
@@ -53,21 +93,36 @@ def run(args: argparse.Namespace) -> int:
     given.setdefault("width", TILE)
     given.setdefault("height", TILE)
     names = expand_materials(args.materials)
-    single = len(names) == 1 and args.output.suffix != ""
-    if single:
-        image_format(args.output)
-    elif args.output.exists() and not args.output.is_dir():
-        raise UsageError(f"bad value --output {args.output}: several materials need a folder")
+    single = _single(args.output, len(names))
+    to_stdout = is_stdout(args.output)
+    if to_stdout:
+        check_stdout()
     mats = [textures.load_material(n) for n in names]  # every one loads before any render
     scenes = [preview_scenes(resolve(given, m)) for m in mats]  # and every scene is valid
-    if not single:
-        args.output.mkdir(parents=True, exist_ok=True)
-    with Outputs() as out, Renderer(args.device, validate=args.validate) as r:
-        for name, m, tiles in zip(names, mats, scenes, strict=True):
-            label = getattr(m, "name", None) or Path(name).stem
-            path = args.output if single else args.output / f"{label}.png"
-            out.add(path, "--output")
+    shown = [getattr(m, "name", None) or Path(n).stem for n, m in zip(names, mats, strict=True)]
+    folder = Path(args.output)
+    paths = [folder if single else folder / f"{safe_name(s)}.png" for s in shown]
+    written = []
+    made = contextlib.nullcontext() if single else made_folder(folder)
+    with made, Outputs() as out, Renderer(args.device, validate=args.validate) as r:
+        if not to_stdout:
+            seen: dict[Path, str] = {}
+            for name, path in zip(names, paths, strict=True):
+                if path in seen:
+                    raise UsageError(
+                        f"materials {seen[path]} and {name} both make {path}: give them "
+                        "different names, or preview them into different folders"
+                    )
+                seen[path] = name
+                out.add(path, "--output")  # every output checked before any render
+        for label, tiles, m, path in zip(shown, scenes, mats, paths, strict=True):
             images = [r.render(s, m) for s in tiles]
-            out.write(path, image_writer(row(images, labels(label)), path))
-            print(f"wrote {path}")
+            write = image_writer(row(images, labels(label)), STDOUT if to_stdout else path)
+            if to_stdout:
+                write_stdout(write)
+            else:
+                out.write(path, write)
+                written.append(path)
+    for path in written:  # committed: only now are they there
+        status.status(f"wrote {path}")
     return 0
