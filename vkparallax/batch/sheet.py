@@ -1,8 +1,9 @@
 """The contact sheet (`--contact-sheet sheet.png`): every job's output (a clip's first frame)
 as a thumbnail with its name under it, in job order, in a near-square grid (ceil(sqrt(n))
 columns unless given: --sheet-columns with a product's modes x methods x sizes makes one row
-per material x view, so the sheet reads like the seed's figure). A job that failed gets a grey cell with its name, so a gap is visible rather than
-silently closed up. An .exr job's cell shows its radiance sRGB-encoded."""
+per material x view, so the sheet reads like the seed's figure). A job that failed gets a
+grey cell with its name, so a gap is visible rather than silently closed up. An .exr job's
+cell shows its radiance sRGB-encoded."""
 
 from __future__ import annotations
 
