@@ -465,3 +465,22 @@ def test_a_product_contact_sheet_is_near_square_by_default(tmp_path):
         cols = im.width // (192 + 2 * 6)
     assert cols == 2, "4 jobs: 2 x 2, not one row of 4"
     no_temps(tmp_path / "out")
+
+
+def test_dev_stdout_is_written_as_the_stream_it_names(tmp_path):
+    """/dev/stdout resolves to /proc/self/fd/1 and then to "pipe:[N]", which is no path: the
+    link itself is opened (it used to try a temp file beside "pipe:[N]")."""
+    code = (
+        "from pathlib import Path; from vkparallax.output import atomic_write; "
+        "atomic_write(Path('/dev/stdout'), lambda t: Path(t).write_text('a,b\\n1,2\\n'))"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        capture_output=True,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        timeout=60,
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == b"a,b\n1,2\n"
+    assert list(tmp_path.iterdir()) == []

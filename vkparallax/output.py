@@ -73,7 +73,10 @@ def target_of(path: Path) -> Path:
     """Where writing `path` lands: a symlink's (final) target, so that the link survives."""
     path = Path(path)
     if path.is_symlink():
-        return Path(os.path.realpath(path))
+        real = Path(os.path.realpath(path))
+        if not os.path.lexists(real) and _stream_kind(path) is not None:
+            return path  # /dev/stdout -> /proc/self/fd/1 -> "pipe:[N]": no name, a stream
+        return real
     return path
 
 

@@ -1,6 +1,7 @@
 """`vkparallax preview`: one thumbnail per material (sphere, cube, flat swatch, labelled),
-for texture libraries and material CI: one material to a file, several (or a folder of
-materials) to one PNG each in a folder."""
+for texture libraries and material CI: one material to a file (or stdout), several (or a
+folder of materials) to one PNG each in a folder, named by `output.safe_name` of the
+material's name (a manifest's `name` never leaves the folder)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,8 @@ NAME = "preview"
 HELP = "material thumbnails: each material on a sphere, a cube and a flat swatch, labelled"
 OUTPUT = (
     "Output: the thumbnails go to --output (a file for one material, a folder for several); "
-    "'wrote FILE' lines go to stderr (-q: none); nothing goes to stdout."
+    "'wrote FILE' lines go to stderr once the files are in place (-q: none); with -o - the "
+    "one thumbnail goes to stdout as PNG, else nothing goes there."
 )
 
 
