@@ -109,11 +109,6 @@ def _refused_kind(real: Path) -> str | None:
     return "not a regular file"
 
 
-def is_stream(path: Path) -> bool:
-    """Whether writing `path` (a symlink's target) streams into a FIFO or character device."""
-    return _stream_kind(target_of(Path(path))) is not None
-
-
 def check_writable(path: Path, flag: str = "--output") -> Path:
     """UsageError unless `path` can be written as a file: its folder exists and it is not a
     folder itself, nor a socket or block device (a FIFO or character device is written as a
@@ -129,9 +124,10 @@ def check_writable(path: Path, flag: str = "--output") -> Path:
             f"cannot write {flag} {path}: it is {kind}; expected a regular file, a FIFO or a "
             "character device"
         )
-    if _stream_kind(real) is not None:
+    stream = _stream_kind(real)
+    if stream is not None:
         if not os.access(real, os.W_OK):
-            raise UsageError(f"cannot write {flag} {path}: {_stream_kind(real)} not writable")
+            raise UsageError(f"cannot write {flag} {path}: {stream} not writable")
         return real
     if not parent.is_dir():
         raise UsageError(f"cannot write {flag} {path}: folder {parent} does not exist")
@@ -180,7 +176,8 @@ def safe_name(name: str) -> str:
 
 def check_name(part: str, where: str) -> str:
     """UsageError unless `part`, one component of an output path a user wrote, is a plain
-    name: no control characters, not `.`/`..` where it must name a file, at most PART_BYTES."""
+    name: no control characters, at most PART_BYTES (`..` and absolute paths are the
+    caller's rule: batch refuses them, a command's own -o may use them)."""
     bad = next((c for c in part if unicodedata.category(c) == "Cc"), None)
     if bad is not None:
         raise UsageError(f"bad name {part!r} in {where}: control character {bad!r} in a file name")
