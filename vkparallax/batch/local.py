@@ -6,7 +6,9 @@ created) and the device it should open -- and a socket to the parent.
 Processes rather than threads: a lavapipe device is a pool of threads plus single-threaded
 host work (readback, PNG encoding) that holds the GIL; independent processes run those in
 parallel. Each runs in its own session, so a Ctrl-C on the terminal reaches only the parent,
-which then stops the workers with SIGTERM (their temp files removed) and writes the summary.
+which then stops the workers with SIGTERM (their temp files removed) and writes the summary;
+and each is tied to the parent (vkparallax.batch.lifeline): a parent killed outright (`kill
+-9`) takes its workers with it, and none publishes an output after the parent is gone.
 
 A hand-written pool rather than concurrent.futures.ProcessPoolExecutor or multiprocessing.Pool,
 for needs those pools do not meet:
@@ -34,6 +36,8 @@ import tempfile
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 
+from .. import signals
+from . import lifeline
 from .executor import died_how, input_bytes
 from .items import Event, EventKind, Item, Shipped
 
@@ -99,22 +103,26 @@ class LocalExecutor:
         self._spawned += 1
         log = self._logs / f"worker{slot}-{self._spawned}.log"
         device = self.devices[slot % len(self.devices)]
-        with open(log, "wb") as logf:
-            popen = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "vkparallax.batch.proc",
-                    str(child.fileno()),
-                    device,
-                    "1" if self.validate else "0",
-                ],
-                pass_fds=(child.fileno(),),
-                env=env,
-                stdin=subprocess.DEVNULL,
-                stdout=logf,
-                stderr=logf,
-                start_new_session=True,
+        argv = [
+            sys.executable,
+            "-m",
+            "vkparallax.batch.proc",
+            str(child.fileno()),
+            device,
+            "1" if self.validate else "0",
+            str(os.getpid()),  # the worker dies with this process (lifeline.bind)
+        ]
+        with open(log, "wb") as logf, signals.held():
+            popen = lifeline.spawn(
+                lambda: subprocess.Popen(
+                    argv,
+                    pass_fds=(child.fileno(),),
+                    env=env,
+                    stdin=subprocess.DEVNULL,
+                    stdout=logf,
+                    stderr=logf,
+                    start_new_session=True,
+                )
             )
         child.close()
         self._procs[slot] = _Proc(slot, popen, Connection(parent.detach()), log)

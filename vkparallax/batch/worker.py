@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Protocol, TypeAlias
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
 from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
+from .lifeline import Orphaned
 
 if TYPE_CHECKING:
     from ..animate.images import FolderSink
@@ -56,11 +57,13 @@ class Worker:
         *,
         validate: bool | None = None,
         fetch: Callable[[Shipped], bytes] | None = None,
+        alive: Callable[[], bool] | None = None,
     ) -> None:
         from ..render import Renderer
 
         self.renderer = Renderer(device, validate=validate)
         self._fetch = fetch or _held
+        self._alive = alive  # the batch is still there (a local worker's lifeline)
         self._materials: OrderedDict[MaterialSpec, Material] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
@@ -90,7 +93,8 @@ class Worker:
 
         The outputs are committed only when the job is ok (validation clean too), and the
         commit and `deliver(result)` happen with stop signals held: a worker stopped there
-        has both renamed its files and told its parent, or neither."""
+        has both renamed its files and told its parent, or neither. With `alive` given and
+        saying the batch is gone, nothing is committed and Orphaned is raised."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
         out: _Pending | None = None
@@ -115,6 +119,10 @@ class Worker:
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
             with signals.held():
+                if out is not None and self._alive is not None and not self._alive():
+                    out.abort()  # the batch is gone: publish nothing (lifeline)
+                    out = None
+                    raise Orphaned("the batch that started this worker is gone")
                 if out is not None:
                     if res.status == Outcome.OK:
                         try:

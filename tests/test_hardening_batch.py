@@ -1,0 +1,211 @@
+"""Hardening, round 4 (issue 29): batch workers die with their batch and publish nothing after
+it is gone; --resume keys a job on the content of every file it reads; paths in jobs and
+keyframe files resolve from that file's folder, never from the working directory.
+
+Waits are deadlines (poll until a condition or a time limit), never fixed sleeps: the suite
+must hold with busy loops beside it."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from batchkit import run, write
+
+DEADLINE_S = 8.0
+"""How long a worker may outlive its killed batch (the fix: well under a second)."""
+
+
+def _wait_for(cond, timeout: float, step: float = 0.02) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return bool(cond())
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2 :].split()
+        if int(fields[1]) == pid:
+            out.append(int(d.name))
+    return out
+
+
+def _gone(pid: int) -> bool:
+    """No such process, or a zombie (dead, waiting for whoever adopted it to reap it)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return True
+    return stat[stat.rindex(")") + 2] in "ZX"
+
+
+def _kill_all(pids: list[int]) -> None:
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+# -- 1. workers die with their batch (29.2) ----------------------------------------------------
+LONG = (
+    'size = "3072x3072"\nmethod = "relief"\nmin_samples = 4096\nmax_samples = 4096\n'
+    'shadows = "soft"\neye = [0, 0.3, 2]\n'
+)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_kill_9_of_the_batch_takes_its_workers_and_nothing_is_written_after(tmp_path):
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[[job]]\noutput = "a-first.png"\nsize = "16x16"\n'
+        f'[[job]]\noutput = "b-long.png"\n{LONG}[[job]]\noutput = "c-long.png"\n{LONG}',
+    )
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "vkparallax", "batch", str(jobs), "-o", str(out)]
+    p = subprocess.Popen(
+        [*cmd, "--workers", "2", "-q"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    workers: list[int] = []
+    try:
+        # the first job's file: one worker is now on a long job, the other has started one
+        assert _wait_for(lambda: (out / "a-first.png").exists() or p.poll() is not None, 120)
+        assert p.poll() is None, p.stderr.read().decode()
+        workers = [c for c in _children(p.pid) if "batch.proc" in _cmdline(c)]
+        assert len(workers) == 2, workers
+        p.kill()
+        p.wait(timeout=30)
+        assert _wait_for(lambda: all(_gone(w) for w in workers), DEADLINE_S), (
+            f"workers {[w for w in workers if not _gone(w)]} outlived the batch"
+        )
+        # nothing after the batch: the long jobs' files never appear (their workers are dead)
+        assert not (out / "b-long.png").exists() and not (out / "c-long.png").exists()
+        # a later batch to the same name keeps its file
+        res = run(
+            write(tmp_path / "again.toml", '[[job]]\noutput = "b-long.png"\nsize = "8x8"\n'), out
+        )
+        assert res.exit_code == 0
+        from PIL import Image
+
+        with Image.open(out / "b-long.png") as im:
+            assert im.size == (8, 8)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        _kill_all([w for w in workers if not _gone(w)])
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def test_workers_started_from_a_thread_that_ends_live_on():
+    """PR_SET_PDEATHSIG fires when the parent *thread* ends: workers are started from the one
+    spawning thread, so a batch run from a short-lived thread keeps them."""
+    from vkparallax.batch.items import EventKind
+    from vkparallax.batch.local import LocalExecutor
+
+    ex = LocalExecutor(devices=["auto"], validate=False, env={})
+    release = threading.Event()
+
+    def start_then_end() -> None:
+        ex.start(1)
+        release.wait(60)
+
+    t = threading.Thread(target=start_then_end)
+    t.start()
+    try:
+        events: list = []
+        assert _wait_for(lambda: t.is_alive() and ex.pid(0) is not None, 30)
+        assert _wait_for(
+            lambda: events.extend(ex.poll(0.1)) or any(e.kind == EventKind.READY for e in events),
+            60,
+        ), events
+        pid = ex.pid(0)
+        release.set()
+        t.join()
+        # the thread is gone: the worker must still be there a while later
+        assert not _wait_for(lambda: _gone(pid), 1.5), "the worker died with the thread"
+        assert not [e for e in ex.poll(0.1) if e.kind == EventKind.DIED]
+    finally:
+        release.set()
+        t.join()
+        ex.close()
+
+
+def test_the_watchdog_alone_kills_an_orphan(tmp_path):
+    """Where there is no death signal (not Linux), the parent-pid watchdog does it."""
+    pidfile = tmp_path / "child.pid"
+    child = (
+        "import os, sys, time\n"
+        "import vkparallax.batch.lifeline as l\n"
+        "l.set_death_signal = lambda *a: False\n"
+        "l.bind(os.getppid())\n"
+        f"open({str(pidfile)!r}, 'w').write(str(os.getpid()))\n"
+        "time.sleep(120)\n"
+    )
+    parent = (
+        "import subprocess, sys, time\n"
+        f"subprocess.Popen([sys.executable, '-c', {child!r}], start_new_session=True)\n"
+        "time.sleep(120)\n"
+    )
+    p = subprocess.Popen([sys.executable, "-c", parent])
+    pid = None
+    try:
+        assert _wait_for(lambda: pidfile.exists() and pidfile.read_text().strip(), 60)
+        pid = int(pidfile.read_text())
+        p.kill()
+        p.wait()
+        assert _wait_for(lambda: _gone(pid), DEADLINE_S), "the orphan outlived its parent"
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+        if pid is not None:
+            _kill_all([pid])
+
+
+def test_bind_to_a_parent_already_gone_dies_at_once():
+    code = "import vkparallax.batch.lifeline as l, time; l.bind(1 << 22); time.sleep(60)"
+    p = subprocess.run([sys.executable, "-c", code], timeout=60)
+    assert p.returncode == -signal.SIGKILL
+
+
+def test_a_worker_whose_batch_is_gone_publishes_nothing(tmp_path):
+    from vkparallax.batch.lifeline import Orphaned
+    from vkparallax.batch.prepare import prepare
+    from vkparallax.batch.spec import load
+    from vkparallax.batch.worker import Worker
+
+    jobs = load(write(tmp_path / "jobs.toml", '[[job]]\noutput = "a.png"\nsize = "16x16"\n'))
+    out = tmp_path / "out"
+    out.mkdir()
+    item = prepare(jobs.jobs[0], out)
+    told = []
+    w = Worker("auto", alive=lambda: False)
+    try:
+        with pytest.raises(Orphaned):
+            w.run(item, deliver=told.append)
+    finally:
+        w.close()
+    assert not told and list(out.iterdir()) == []  # no file, no temp file
