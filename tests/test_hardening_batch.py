@@ -209,3 +209,156 @@ def test_a_worker_whose_batch_is_gone_publishes_nothing(tmp_path):
     finally:
         w.close()
     assert not told and list(out.iterdir()) == []  # no file, no temp file
+
+
+# -- 2. --resume keys a job on the content of every file it reads (29.9) ------------------------
+def _hdr(path: Path, value_exponent: int = 129, w: int = 16) -> Path:
+    """A flat equirect .hdr (w x w/2): every texel 2^(exponent - 129), as RGBE."""
+    h = w // 2
+    head = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + f"-Y {h} +X {w}\n".encode()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(head + bytes([128, 128, 128, value_exponent]) * (w * h))
+    return path
+
+
+PBR_JOB = 'shading = "pbr"\nenvironment = "env/e.hdr"\nsize = "24x16"\n'
+
+
+def _begun(events: list) -> set[str]:
+    return {kw["job"] for kw in events if "attempt" in kw}
+
+
+def test_resume_renders_again_a_job_whose_environment_changed(tmp_path):
+    env = _hdr(tmp_path / "env" / "e.hdr")
+    jobs = write(
+        tmp_path / "jobs.toml",
+        f'[[job]]\noutput = "lit.png"\n{PBR_JOB.replace("env/e.hdr", str(env))}'
+        '[[job]]\noutput = "plain.png"\nsize = "24x16"\n',
+    )
+    out = tmp_path / "out"
+    assert run(jobs, out, workers=1).exit_code == 0
+    first = (out / "lit.png").read_bytes()
+    # the same size and the same time, another content: a change all the same
+    st = env.stat()
+    _hdr(env, 127)
+    os.utime(env, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert env.stat().st_size == st.st_size
+    begun: list = []
+    res = run(jobs, out, workers=1, resume=True, on_event=lambda k, **kw: begun.append(kw))
+    assert res.exit_code == 0 and _begun(begun) == {"lit"}
+    assert {r.job: r.status for r in res.records} == {"lit": "ok", "plain": "skipped"}
+    assert (out / "lit.png").read_bytes() != first
+    begun.clear()  # nothing changed since: everything skips
+    res = run(jobs, out, workers=1, resume=True, on_event=lambda k, **kw: begun.append(kw))
+    assert not _begun(begun) and {r.status for r in res.records} == {"skipped"}
+
+
+def test_the_inputs_of_a_job_are_every_file_it_reads(tmp_path):
+    from vkparallax.batch.prepare import prepare
+    from vkparallax.batch.spec import load
+
+    _hdr(tmp_path / "env" / "e.hdr")
+    mat = tmp_path / "mat"
+    mat.mkdir()
+    from PIL import Image
+
+    Image.new("RGB", (8, 8), (200, 100, 50)).save(mat / "c.png")
+    Image.new("L", (8, 8), 128).save(mat / "h.png")
+    write(mat / "m.toml", 'color = "c.png"\nheight = "h.png"\n[defaults]\nmethod = "cone"\n')
+    jobs = load(
+        write(
+            tmp_path / "jobs.toml", f'[[job]]\noutput = "a.png"\nmaterial = "mat/m.toml"\n{PBR_JOB}'
+        )
+    )
+    item = prepare(jobs.jobs[0], tmp_path / "out")
+    names = sorted(Path(p).relative_to(tmp_path).as_posix() for p in item.inputs)
+    assert names == ["env/e.hdr", "mat/c.png", "mat/h.png", "mat/m.toml"]
+
+
+# -- 3. paths resolve from the file that names them (28.3, 29.10) --------------------------------
+@pytest.fixture
+def elsewhere(tmp_path, monkeypatch):
+    """A working directory away from the jobs file, holding same-named decoys that must never
+    be read: a broken env/e.hdr, a material folder and a colour map."""
+    cwd = tmp_path / "cwd"
+    (cwd / "env").mkdir(parents=True)
+    (cwd / "env" / "e.hdr").write_bytes(b"a decoy: not an image")
+    (cwd / "keys").mkdir()
+    (cwd / "keys" / "sky.hdr").write_bytes(b"a decoy: not an image")
+    (cwd / "decoymat").mkdir()
+    (cwd / "c.png").write_bytes(b"a decoy: not an image")
+    monkeypatch.chdir(cwd)
+    return cwd
+
+
+def test_a_jobs_file_environment_is_read_from_its_folder(tmp_path, elsewhere):
+    d = tmp_path / "jobs"
+    _hdr(d / "env" / "e.hdr")
+    jobs = write(d / "jobs.toml", f'[defaults]\n{PBR_JOB}[[job]]\noutput = "a.png"\n')
+    res = run(jobs, tmp_path / "out", workers=1)
+    assert res.exit_code == 0, [r.error for r in res.records]
+    assert (tmp_path / "out" / "a.png").is_file()
+
+
+def test_every_path_of_a_job_is_checked_before_any_work(tmp_path, elsewhere):
+    d = tmp_path / "jobs"  # none of these files is there; each is in the working directory
+    jobs = write(
+        d / "jobs.toml",
+        f'[[job]]\noutput = "env.png"\n{PBR_JOB}'
+        '[[job]]\noutput = "mat.png"\nmaterial = "decoymat"\n'
+        '[[job]]\noutput = "col.png"\ncolor = "c.png"\n'
+        '[[job]]\noutput = "ok.png"\nsize = "8x8"\n',
+    )
+    begun: list = []
+    res = run(jobs, tmp_path / "out", workers=1, on_event=lambda k, **kw: begun.append(kw))
+    errors = {r.job: r.error for r in res.records}
+    assert _begun(begun) == {"ok"}  # the others failed when planned: no worker saw them
+    assert f"no such file {d / 'env' / 'e.hdr'}" in errors["env"]
+    assert "unknown material 'decoymat'" in errors["mat"] and str(d) in errors["mat"]
+    assert f"no such file {d / 'c.png'}" in errors["col"]
+    assert not errors["ok"]
+
+
+def test_a_keyframe_files_environment_is_read_from_its_folder(tmp_path, elsewhere):
+    from vkparallax.animate import load_keyframes
+    from vkparallax.errors import UsageError
+
+    d = tmp_path / "kf"
+    _hdr(d / "keys" / "sky.hdr")
+    keys = write(
+        d / "k.toml",
+        '[[keyframes]]\ntime = 0\nenvironment = "keys/sky.hdr"\n'
+        '[[keyframes]]\ntime = 1\nenvironment = "studio"\n',
+    )
+    kf = load_keyframes(keys)
+    assert kf.keys[0].values["environment"] == str(d / "keys" / "sky.hdr")
+    assert kf.keys[1].values["environment"] == "studio"
+    (d / "keys" / "sky.hdr").unlink()  # the decoy in the working directory is not taken
+    with pytest.raises(UsageError, match=r"keyframe 1 .*no such file .*kf/keys/sky\.hdr"):
+        load_keyframes(keys)
+
+
+def test_a_clip_resumes_again_when_its_keyframes_environment_changed(tmp_path, elsewhere):
+    d = tmp_path / "jobs"
+    sky = _hdr(d / "keys" / "sky.hdr")
+    write(
+        d / "k.toml",
+        '[[keyframes]]\ntime = 0\nenvironment = "keys/sky.hdr"\nmode = 3\n'
+        "[[keyframes]]\ntime = 1\nmode = 0\n",
+    )
+    jobs = write(
+        d / "jobs.toml",
+        '[[animate]]\noutput = "clip/"\nkeyframes = "k.toml"\nframes = 2\nsize = "16x12"\n'
+        'shading = "pbr"\n',
+    )
+    out = tmp_path / "out"
+    res = run(jobs, out, workers=1)
+    assert res.exit_code == 0, [r.error for r in res.records]
+    frames = sorted((out / "clip").glob("*.png"))
+    assert len(frames) == 2
+    first = frames[0].read_bytes()
+    _hdr(sky, 131)
+    begun: list = []
+    res = run(jobs, out, workers=1, resume=True, on_event=lambda k, **kw: begun.append(kw))
+    assert res.exit_code == 0 and _begun(begun), "the clip was skipped"
+    assert frames[0].read_bytes() != first

@@ -11,6 +11,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 from .errors import SceneError
@@ -284,6 +285,28 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "background_environment": _bool,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
+
+
+FILE_FIELDS = ("environment",)
+"""Scene fields whose value may name a file (else a built-in name)."""
+
+
+def names_file(name: str, value: object) -> bool:
+    """True when `value` of field `name` is a file name, not a built-in (`studio`)."""
+    return name == "environment" and isinstance(value, str) and value not in ENVIRONMENTS
+
+
+def files_from(values: Mapping[str, object], base: Path) -> dict[str, object]:
+    """`values` with every relative file name (FILE_FIELDS) read from the folder `base`, made
+    absolute: a jobs or keyframe file names its files from its own folder, never from the
+    working directory."""
+    out = dict(values)
+    for name in FILE_FIELDS:
+        v = out.get(name)
+        if names_file(name, v):
+            p = Path(str(v))
+            out[name] = str((p if p.is_absolute() else base / p).resolve())
+    return out
 
 
 def check_field(name: str, value: object) -> object:

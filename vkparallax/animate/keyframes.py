@@ -25,7 +25,9 @@ a full orbit takes four keyframes or more); integer, text and on/off fields (mod
 method, specular) step: a value holds until the next keyframe sets another. Fields no keyframe
 sets are the flags' (the clip's base scene). A clip's size is --size: width and height cannot
 be keyed. Every value is checked by the Scene's own rule; an error is one line naming the file,
-the keyframe (1 = the first) and the key."""
+the keyframe (1 = the first) and the key. A file a keyframe names (`environment = "sky.hdr"`)
+is read from the keyframe file's folder, never from the working directory, and checked to
+exist when the file is read, before any frame is rendered."""
 
 from __future__ import annotations
 
@@ -36,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError, SceneError, UsageError
-from ..scene import DEFAULTS, FIELD_NAMES, Scene, check_field
+from ..scene import DEFAULTS, FIELD_NAMES, Scene, check_field, files_from, names_file
 from .timeline import Timeline, check_template, frame_count
 
 try:
@@ -174,7 +176,7 @@ def load(path: Path) -> Keyframes:
     except (ValueError, UnicodeDecodeError) as e:
         kind = "JSON" if suffix == ".json" else "TOML"
         raise InputError(f"cannot read keyframes {path}: not valid {kind} ({e})") from None
-    return parse(data, str(path))
+    return parse(data, str(path), base=path.resolve().parent)
 
 
 def _suggest(key: str, options: tuple[str, ...]) -> str:
@@ -191,8 +193,10 @@ def _interpolation(value: object, where: str) -> str:
     return value
 
 
-def parse(data: object, source: str = "keyframes") -> Keyframes:
-    """Validate a keyframe document (the dict a TOML/JSON file holds)."""
+def parse(data: object, source: str = "keyframes", base: Path | None = None) -> Keyframes:
+    """Validate a keyframe document (the dict a TOML/JSON file holds). `base`: the folder
+    of the file it came from, from which its file names (an `environment`) are read, each
+    checked to exist (None: a document from no file, its names used as given)."""
     if not isinstance(data, dict):
         raise UsageError(f"{source}: expected a table with a 'keyframes' list")
     for key in data:
@@ -215,11 +219,13 @@ def parse(data: object, source: str = "keyframes") -> Keyframes:
         raise UsageError(f"{source}: no keyframes (expected [[keyframes]] tables, each a time)")
     keys: list[Keyframe] = []
     for i, kf in enumerate(raw, start=1):
-        keys.append(_keyframe(kf, i, source, default, keys[-1] if keys else None))
+        keys.append(_keyframe(kf, i, source, default, keys[-1] if keys else None, base))
     return Keyframes(tuple(keys), frozenset(sphere), source)
 
 
-def _keyframe(kf: object, i: int, source: str, default: str, prev: Keyframe | None) -> Keyframe:
+def _keyframe(
+    kf: object, i: int, source: str, default: str, prev: Keyframe | None, base: Path | None
+) -> Keyframe:
     where = f"{source}: keyframe {i}"
     if not isinstance(kf, dict):
         raise UsageError(f"{where}: expected a table of keys, got {kf!r}")
@@ -247,6 +253,13 @@ def _keyframe(kf: object, i: int, source: str, default: str, prev: Keyframe | No
             values[key] = check_field(key, v)
         except SceneError as e:
             raise UsageError(f"{where}: {e}") from None
+        if base is not None and names_file(key, values[key]):
+            values[key] = files_from(values, base)[key]
+            if not Path(str(values[key])).is_file():
+                raise UsageError(
+                    f"{where}: bad value {key} {v!r}: no such file {values[key]} (a path in a "
+                    f"keyframe file is read from the file's folder {base})"
+                )
     caption = kf.get("caption")
     if caption is not None:
         if not isinstance(caption, str):

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ..errors import VkParallaxError, one_line
+from ..scene import names_file
 from .items import ChunkItem, MaterialSpec
 from .jobflags import JobError, parse
 from .prepare import absolute, digest, fingerprints, output_path, plain, scene_and_material
@@ -273,6 +274,11 @@ def prepare_clip(job: Job, outdir: Path, load: Callable[[MaterialSpec], Material
         raise
     except VkParallaxError as e:
         raise JobError(one_line(e)) from None
+    files = [str(args.keyframes)] if args.keyframes is not None else []
+    files += sorted(
+        {s.environment for s in timeline.scenes if names_file("environment", s.environment)}
+    )
+    inputs = list(dict.fromkeys([*inputs, *files]))  # (a keyframe's environment too)
     record = {
         "command": "animate",
         "given": {k: plain(v) for k, v in sorted(given.items())},

@@ -21,7 +21,7 @@ from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..output import is_hdr, needs_radiance
-from ..scene import check_field
+from ..scene import FILE_FIELDS, check_field, files_from, names_file
 from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
 from .spec import Job, depth_output
@@ -48,12 +48,23 @@ def _material_path(name: str, base: Path) -> str:
     user = user_materials()
     if name in user:
         return str(Path(user[name]).resolve())
-    return name  # unknown: the worker's load_material says so, naming the choices
+    # unknown: said here, never looked up by the worker (from its working directory)
+    import difflib
+
+    names = [*builtin_names(), *user]
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise JobError(
+        f"unknown material {name!r}{hint}: expected one of {', '.join(names)}, or a material "
+        f"folder or manifest (a path in a jobs file is read from the file's folder {base})"
+    )
 
 
 def _manifest_files(manifest: Path) -> list[Path]:
-    """The texture files a manifest names (best effort: a bad manifest is the worker's to
-    report; shipping it alone is enough for that)."""
+    """Every file a manifest names: each string value anywhere in it (the maps, a
+    [defaults] environment, keys a later version adds) that is a file beside it or an
+    absolute one (best effort: a bad manifest is the worker's to report; shipping it alone
+    is enough for that)."""
     try:
         text = manifest.read_bytes().decode("utf-8")
         if manifest.suffix.lower() == ".json":
@@ -62,10 +73,30 @@ def _manifest_files(manifest: Path) -> list[Path]:
             data = tomllib.loads(text)
     except Exception:
         return []
-    if not isinstance(data, dict):
-        return []
-    names = [data.get(k) for k in ("color", "colour", "normal", "height")]
-    return [manifest.parent / n for n in names if isinstance(n, str) and n]
+    names: list[str] = []
+
+    def strings(v: object) -> None:
+        if isinstance(v, str):
+            names.append(v)
+        elif isinstance(v, dict):
+            for x in v.values():
+                strings(x)
+        elif isinstance(v, list):
+            for x in v:
+                strings(x)
+
+    strings(data)
+    out = []
+    for n in names:
+        if not n or "\0" in n or len(n) > 4096:
+            continue
+        p = manifest.parent / n
+        try:
+            if p.is_file():
+                out.append(p)
+        except (OSError, ValueError):
+            pass
+    return out
 
 
 def input_files(material: MaterialSpec) -> list[str]:
@@ -91,12 +122,27 @@ def input_files(material: MaterialSpec) -> list[str]:
     return list(seen)
 
 
+_HASHES: dict[tuple, str] = {}
+"""Content digests of input files this process read, by (path, size, mtime, ctime, inode):
+a product's hundred jobs on one material read its files once."""
+
+
 def _fingerprint(path: str) -> list:
+    """[path, sha256 of its content] (None: unreadable). The content, not the size and
+    time: a file replaced by another of the same size and time is a change (the ctime in
+    the memo's key moves with every write, and cannot be set back)."""
     try:
         st = os.stat(path)
+        key = (path, st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino)
+        if key not in _HASHES:
+            h = hashlib.sha256()
+            with open(path, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    h.update(block)
+            _HASHES[key] = h.hexdigest()
+        return [path, _HASHES[key]]
     except OSError:
-        return [path, None, None]
-    return [path, st.st_size, st.st_mtime_ns]
+        return [path, None]
 
 
 def plain(v: object) -> object:
@@ -125,6 +171,18 @@ def scene_and_material(
             check_field(name, value)  # the Scene's own rule: a bad value fails here, early
         except UsageError as e:
             raise JobError(one_line(e)) from None  # this job fails alone (fov = 0)
+    shown = dict(given)
+    given = files_from(given, base)  # (never from the working directory)
+    for k in FILE_FIELDS:
+        if k in given:
+            setattr(args, k, given[k])  # what animate's timeline reads
+    scene_inputs = [str(given[k]) for k in FILE_FIELDS if names_file(k, given.get(k))]
+    for k in FILE_FIELDS:
+        if names_file(k, given.get(k)):
+            _must_exist(Path(str(given[k])), f"--{k.replace('_', '-')} {shown[k]}", base)
+    for k in ("color", "normal", "height"):
+        if getattr(args, k) is not None:
+            _must_exist(Path(getattr(args, k)), f"--{k} {getattr(args, k)}", base)
     material = MaterialSpec(
         material=plain(args.material),
         color=plain(args.color),
@@ -134,7 +192,21 @@ def scene_and_material(
         invert_height=bool(args.invert_height),
         height_scale=args.height_scale,  # shapes normals derived from --height
     )
-    return given, material, input_files(material)
+    return given, material, input_files(material) + scene_inputs
+
+
+def _must_exist(path: Path, flag: str, base: Path) -> None:
+    """JobError unless `path` (already absolute, read from `base`) is a file: a job's every
+    input is checked when the batch is planned, before any work starts."""
+    try:
+        ok = path.is_file()
+    except (OSError, ValueError):
+        ok = False
+    if not ok:
+        raise JobError(
+            f"bad value {flag}: no such file {path} (a path in a jobs file is read from the "
+            f"file's folder {base})"
+        )
 
 
 def output_path(outdir: Path, name: str) -> str:

@@ -160,6 +160,8 @@ class Worker:
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
+        if item.ship and self._store is not None:  # a shipped environment: its local copy
+            item = dataclasses.replace(item, given=self._moved(item.given))
         scenes = job_scenes(item, material)
         scene = scenes[0]
         paths = [Path(p) for p in item.outputs]
@@ -221,6 +223,11 @@ class Worker:
 
         material = self._material(item.material, item.ship)
         part = item.part
+        if item.ship and self._store is not None:
+            scenes = tuple(
+                s.replace(**self._moved({"environment": s.environment})) for s in part.scenes
+            )
+            part = dataclasses.replace(part, scenes=scenes)
         folder = Path(item.folder)
         if item.ship:
             if self._tmp is None:
@@ -271,6 +278,17 @@ class Worker:
     def _local(self, path: str) -> Path:
         assert self._store is not None
         return self._store / Path(path).relative_to(Path(path).anchor)
+
+    def _moved(self, values: dict[str, object]) -> dict[str, object]:
+        """Scene values with each file (an environment) replaced by its shipped copy."""
+        from ..scene import FILE_FIELDS, names_file
+
+        out = dict(values)
+        for k in FILE_FIELDS:
+            v = out.get(k)
+            if names_file(k, v) and Path(str(v)).is_absolute() and self._local(str(v)).exists():
+                out[k] = str(self._local(str(v)))
+        return out
 
     def _receive(self, files: dict[str, Shipped]) -> None:
         """Write shipped input files under the store, mirroring their absolute paths, so a
