@@ -362,3 +362,87 @@ def test_a_clip_resumes_again_when_its_keyframes_environment_changed(tmp_path, e
     res = run(jobs, out, workers=1, resume=True, on_event=lambda k, **kw: begun.append(kw))
     assert res.exit_code == 0 and _begun(begun), "the clip was skipped"
     assert frames[0].read_bytes() != first
+
+
+# -- 4. minors of issue 29 -----------------------------------------------------------------------
+def test_bench_methods_all_is_every_method():
+    from vkparallax.cli import bench, build_parser
+    from vkparallax.scene import METHODS, SHADINGS
+
+    cfg = bench.build_config(build_parser().parse_args(["bench", "--methods", "all"]))[0]
+    assert cfg.methods == list(METHODS)
+    cfg = bench.build_config(build_parser().parse_args(["bench", "--shadings", "all"]))[0]
+    assert cfg.shadings == list(SHADINGS)
+
+
+@pytest.mark.parametrize(
+    "flag, value, limit",
+    [
+        ("--light-intensity", "1e300", "between 0 and 1000000"),
+        ("--environment-intensity", "2e6", "between 0 and 1000000"),
+        ("--ambient", "1e5", "between 0 and 10000"),
+        ("--shininess", "1e9", "between 0 and 10000"),
+        ("--lod-threshold", "1e9", "between -10000 and 10000"),
+        ("--environment-rotation", "1e9", "between -1000000 and 1000000"),
+        ("--tiling", "1e9", "<= 10000"),
+        ("--eye", "0,0,1e9", "within +-1000000"),
+    ],
+)
+def test_a_value_over_the_limit_is_told_the_limit(flag, value, limit, capsys, tmp_path):
+    from vkparallax.cli import main
+
+    assert main(["render", flag, value, "--size", "8x8", "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and limit in err, err
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_numpy_scalars_are_numbers_in_the_api(renderer, materials):
+    import warnings
+
+    import numpy as np
+
+    from vkparallax.errors import SceneError
+    from vkparallax.scene import Scene
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning from a float16 against 1e6
+        s = Scene(
+            width=np.int64(16),
+            height=np.int32(12),
+            fov=np.float32(40.0),
+            mode=np.int64(3),
+            max_samples=np.uint16(24),
+            light_intensity=np.float16(2.0),
+            eye=(np.float32(0.0), np.float64(1.2), 2),
+        )
+    assert (s.width, s.height, s.mode, s.fov) == (16, 12, 3, 40.0)
+    assert all(type(v) is int for v in (s.width, s.height, s.mode, s.max_samples))
+    assert type(s.fov) is float and all(type(c) is float for c in s.eye)
+    assert renderer.render(s, materials["bricks"]).shape == (12, 16, 4)
+    for bad in ({"mode": True}, {"width": np.float32(1.5)}, {"fov": np.float32("nan")}):
+        with pytest.raises(SceneError):
+            Scene(**bad)
+
+
+def test_a_keyframe_time_may_be_a_numpy_scalar():
+    import numpy as np
+
+    from vkparallax.animate import parse_keyframes
+
+    kf = parse_keyframes({"keyframes": [{"time": np.float32(0)}, {"time": np.int64(2)}]})
+    assert [k.time for k in kf.keys] == [0.0, 2.0]
+
+
+def test_render_into_a_read_only_array_is_one_clear_error(renderer, materials):
+    import numpy as np
+
+    from vkparallax.errors import VkParallaxError
+    from vkparallax.scene import Scene
+
+    out = np.zeros((12, 16, 4), np.uint8)
+    out.flags.writeable = False
+    with pytest.raises(VkParallaxError, match=r"render\(out=\.\.\.\): the array is read-only"):
+        renderer.render(Scene(width=16, height=12), materials["bricks"], out=out)
+    with pytest.raises(VkParallaxError, match=r"render\(out=\.\.\.\): expected .* got list"):
+        renderer.render(Scene(width=16, height=12), materials["bricks"], out=[])

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,6 +152,20 @@ def _bad(name: str, value: object, expected: str) -> SceneError:
     return SceneError(f"bad value {name} {value!r} ({_flag(name)}): expected {expected}")
 
 
+def _real(v: object) -> bool:
+    """A number: int, float, or a numpy scalar (np.float32(1.0), np.int64(3): numpy
+    registers them as numbers.Real); never a bool (np.bool_ is no number to numpy either)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _plain(v: object) -> object:
+    """A number as a Python int or float (a numpy scalar compared with a limit would be
+    compared in its own precision: float16 overflows on 1e6); anything else as it is."""
+    if not _real(v) or type(v) in (int, float):
+        return v
+    return int(v) if isinstance(v, numbers.Integral) else float(v)
+
+
 def _finite(v: int | float) -> bool:
     """math.isfinite that says False (not OverflowError) for an int too big for a float."""
     try:
@@ -161,8 +176,9 @@ def _finite(v: int | float) -> bool:
 
 def _int(lo: int, hi: int) -> Callable[[str, object], int]:
     def check(name: str, v: object) -> int:
-        if isinstance(v, bool) or not isinstance(v, int | float) or v != v or v % 1 != 0:
-            raise _bad(name, v, f"an integer {lo}..{hi}")
+        given, v = v, _plain(v)
+        if not _real(v) or v != v or v % 1 != 0 or not _finite(v):
+            raise _bad(name, given, f"an integer {lo}..{hi}")
         if not lo <= v <= hi:
             raise _bad(name, v, f"an integer {lo}..{hi}")
         return int(v)
@@ -174,8 +190,9 @@ def _float(
     lo: float, hi: float, expected: str, *, open_lo: bool = False, open_hi: bool = False
 ) -> Callable:
     def check(name: str, v: object) -> float:
-        if isinstance(v, bool) or not isinstance(v, int | float) or not _finite(v):
-            raise _bad(name, v, expected)
+        given, v = v, _plain(v)
+        if not _real(v) or not _finite(v):
+            raise _bad(name, given, expected)
         if v < lo or v > hi or (open_lo and v == lo) or (open_hi and v == hi):
             raise _bad(name, v, expected)
         return float(v)
@@ -184,17 +201,14 @@ def _float(
 
 
 def _vec3(name: str, v: object) -> Vec3:
-    expected = f"three finite numbers X,Y,Z within +-{VEC_MAX:g}"
+    expected = f"three finite numbers X,Y,Z within +-{_n(VEC_MAX)}"
     if not isinstance(v, Iterable):
         raise _bad(name, v, expected)
     try:
-        items = tuple(v)
+        items = tuple(_plain(c) for c in v)
     except TypeError:
         raise _bad(name, v, expected) from None
-    ok = len(items) == 3 and all(
-        not isinstance(c, bool) and isinstance(c, int | float) and _finite(c) and abs(c) <= VEC_MAX
-        for c in items
-    )
+    ok = len(items) == 3 and all(_real(c) and _finite(c) and abs(c) <= VEC_MAX for c in items)
     if not ok:
         raise _bad(name, v, expected)
     x, y, z = items
@@ -227,9 +241,9 @@ def _bool(name: str, v: object) -> bool:
 
 
 def _mode(name: str, v: object) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or v not in MODES:
+    if not _real(v) or not isinstance(v, numbers.Integral) or v not in MODES:
         raise _bad(name, v, "0, 1, 2 or 3")
-    return v
+    return int(v)
 
 
 def _optional(check: Callable) -> Callable:
@@ -239,7 +253,14 @@ def _optional(check: Callable) -> Callable:
     return inner
 
 
-_GE0 = "a finite number >= 0"
+def _n(v: float) -> str:
+    """A limit as a user types it: 10000, 1000000, 0.5 (not 1e+06)."""
+    return str(int(v)) if float(v).is_integer() else format(v, "g")
+
+
+def _upto(hi: float) -> str:
+    """The expectation of a rule 0..hi, naming both limits."""
+    return f"a number between 0 and {_n(hi)}"
 
 
 RULES: dict[str, Callable[[str, object], object]] = {
@@ -258,28 +279,28 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "height_scale": _optional(
         _float(0.0, HEIGHT_SCALE_MAX, f"a number between 0 and {HEIGHT_SCALE_MAX:g}")
     ),
-    "tiling": _float(0.0, TILING_MAX, f"a number > 0 and <= {TILING_MAX:g}", open_lo=True),
+    "tiling": _float(0.0, TILING_MAX, f"a number > 0 and <= {_n(TILING_MAX)}", open_lo=True),
     "specular": _bool,
     "specular_model": _choice(SPECULAR_MODELS),
-    "specular_strength": _float(0.0, 1e4, _GE0),
-    "shininess": _float(0.0, 1e4, _GE0),
-    "ambient": _float(0.0, 1e4, _GE0),
-    "diffuse": _float(0.0, 1e4, _GE0),
+    "specular_strength": _float(0.0, 1e4, _upto(1e4)),
+    "shininess": _float(0.0, 1e4, _upto(1e4)),
+    "ambient": _float(0.0, 1e4, _upto(1e4)),
+    "diffuse": _float(0.0, 1e4, _upto(1e4)),
     "shading_normal": _choice(SHADING_NORMALS),
     "shadows": _choice(SHADOWS),
-    "shadow_softening": _float(0.0, 1e4, _GE0),
+    "shadow_softening": _float(0.0, 1e4, _upto(1e4)),
     "refine_steps": _int(0, 64),
-    "lod_threshold": _float(-1e4, 1e4, "a finite number"),
+    "lod_threshold": _float(-1e4, 1e4, "a number between -10000 and 10000"),
     "samples_from": _choice(SAMPLES_FROM),
     "silhouette": _bool,
     "shape": _choice(SHAPES),
     "shading": _choice(SHADINGS),
-    "light_intensity": _float(0.0, 1e6, _GE0),
+    "light_intensity": _float(0.0, 1e6, _upto(1e6)),
     "roughness": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
     "metallic": _optional(_float(0.0, 1.0, "a number between 0 and 1")),
     "environment": _choice(ENVIRONMENTS, (".hdr", ".exr")),  # a file: read when rendering
-    "environment_rotation": _float(-1e6, 1e6, "a finite angle in degrees"),
-    "environment_intensity": _float(0.0, 1e6, _GE0),
+    "environment_rotation": _float(-1e6, 1e6, "an angle in degrees between -1000000 and 1000000"),
+    "environment_intensity": _float(0.0, 1e6, _upto(1e6)),
     "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
     "tonemap": _choice(TONEMAPS),
     "background_environment": _bool,

@@ -34,6 +34,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -232,7 +233,8 @@ def _keyframe(
     if "time" not in kf:
         raise UsageError(f"{where}: missing key 'time' (seconds from the start)")
     t = kf["time"]
-    if isinstance(t, bool) or not isinstance(t, int | float) or not math.isfinite(t) or t < 0:
+    real = isinstance(t, numbers.Real) and not isinstance(t, bool)  # (numpy scalars too)
+    if not real or not math.isfinite(t) or t < 0:
         raise UsageError(f"{where}: bad value time {t!r}: expected seconds >= 0")
     where = f"{where} (time {t:g})"
     if prev is not None and t <= prev.time:

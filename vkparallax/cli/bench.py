@@ -53,7 +53,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--modes", metavar="M,...", help="modes 0-3 (default 0,1,2,3; --quick 2,3)")
     g.add_argument(
-        "--methods", metavar="NAME,...", help="marching methods (default: all; --quick pom)"
+        "--methods", metavar="NAME,...|all", help="marching methods (default: all; --quick pom)"
     )
     g.add_argument(
         "--shapes",
@@ -63,7 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--shadings",
-        metavar="lab,pbr",
+        metavar="lab,pbr|all",
         help="shading models to measure side by side (default: --shading, else lab): what "
         "pbr costs against lab",
     )
@@ -245,7 +245,11 @@ def build_config(args: argparse.Namespace) -> tuple:
     else:
         modes = list(pre["modes"])
     if args.methods:
-        methods = parse_list(args.methods, "--methods", str)
+        methods = (
+            list(METHODS)
+            if args.methods.strip() == "all"  # as --shapes/--materials/--views all
+            else parse_list(args.methods, "--methods", str)
+        )
     elif args.method is not None:
         methods = [args.method]
     else:
@@ -269,7 +273,11 @@ def build_config(args: argparse.Namespace) -> tuple:
     from ..scene import SHADINGS
 
     if args.shadings:
-        shadings = parse_list(args.shadings, "--shadings", str)
+        shadings = (
+            list(SHADINGS)
+            if args.shadings.strip() == "all"
+            else parse_list(args.shadings, "--shadings", str)
+        )
     else:
         shadings = [args.shading or "lab"]
     for sh in shadings:

@@ -808,10 +808,20 @@ class Renderer:
         src = frame.tgt.rgba()
         if out is None:
             return src.copy()
+        if not isinstance(out, np.ndarray):
+            raise UsageError(
+                f"render(out=...): expected a C-contiguous {src.shape} uint8 array, got "
+                f"{type(out).__name__}"
+            )
         if out.shape != src.shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
             raise UsageError(
                 f"render(out=...): expected a C-contiguous {src.shape} uint8 array, got "
                 f"{out.shape} {out.dtype}"
+            )
+        if not out.flags.writeable:
+            raise UsageError(
+                "render(out=...): the array is read-only (expected a writeable array; "
+                "out.flags.writeable is False)"
             )
         np.copyto(out, src)
         return out
