@@ -1,4 +1,4 @@
-"""Hardening, round 4 (issue 29): batch workers die with their batch and publish nothing after
+"""Hardening, round 4: batch workers die with their batch and publish nothing after
 it is gone; --resume keys a job on the content of every file it reads; paths in jobs and
 keyframe files resolve from that file's folder, never from the working directory.
 
@@ -63,7 +63,7 @@ def _kill_all(pids: list[int]) -> None:
             pass
 
 
-# -- 1. workers die with their batch (29.2) ----------------------------------------------------
+# -- 1. workers die with their batch --------------------------------------------------------
 LONG = (
     'size = "3072x3072"\nmethod = "relief"\nmin_samples = 4096\nmax_samples = 4096\n'
     'shadows = "soft"\neye = [0, 0.3, 2]\n'
@@ -211,7 +211,7 @@ def test_a_worker_whose_batch_is_gone_publishes_nothing(tmp_path):
     assert not told and list(out.iterdir()) == []  # no file, no temp file
 
 
-# -- 2. --resume keys a job on the content of every file it reads (29.9) ------------------------
+# -- 2. --resume keys a job on the content of every file it reads ----------------------------
 def _hdr(path: Path, value_exponent: int = 129, w: int = 16) -> Path:
     """A flat equirect .hdr (w x w/2): every texel 2^(exponent - 129), as RGBE."""
     h = w // 2
@@ -275,7 +275,7 @@ def test_the_inputs_of_a_job_are_every_file_it_reads(tmp_path):
     assert names == ["env/e.hdr", "mat/c.png", "mat/h.png", "mat/m.toml"]
 
 
-# -- 3. paths resolve from the file that names them (28.3, 29.10) --------------------------------
+# -- 3. paths resolve from the file that names them --------------------------------------------
 @pytest.fixture
 def elsewhere(tmp_path, monkeypatch):
     """A working directory away from the jobs file, holding same-named decoys that must never
@@ -364,7 +364,7 @@ def test_a_clip_resumes_again_when_its_keyframes_environment_changed(tmp_path, e
     assert frames[0].read_bytes() != first
 
 
-# -- 4. minors of issue 29 -----------------------------------------------------------------------
+# -- 4. minors of round 4 -----------------------------------------------------------------------
 def test_bench_methods_all_is_every_method():
     from vkparallax.cli import bench, build_parser
     from vkparallax.scene import METHODS, SHADINGS

@@ -74,12 +74,20 @@ def bind(parent: int) -> Callable[[], bool]:
     return alive
 
 
-_SPAWNER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vkparallax-spawn")
-"""The one thread every local worker is started from: it lives as long as the process (a
-pool thread waits for work until the interpreter exits), so a worker's death signal fires
-when the process ends, not when the thread that happened to run a batch does."""
+_SPAWNER: dict[int, ThreadPoolExecutor] = {}
+"""Per process (a forked child gets its own: the parent's thread is not in it), the one
+thread every local worker is started from: it lives as long as the process (a pool thread
+waits for work until the interpreter exits), so a worker's death signal fires when the
+process ends, not when the thread that happened to run a batch does."""
+_LOCK = threading.Lock()
 
 
 def spawn(start: Callable[[], T]) -> T:
     """`start()` (a subprocess.Popen) run on the spawning thread; its result or exception."""
-    return _SPAWNER.submit(start).result()
+    with _LOCK:
+        pool = _SPAWNER.get(os.getpid())
+        if pool is None:
+            _SPAWNER.clear()
+            pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vkparallax-spawn")
+            _SPAWNER[os.getpid()] = pool
+    return pool.submit(start).result()
