@@ -206,6 +206,7 @@ def test_a_jobs_own_bad_flags_fail_that_job_only(tmp_path, table, message):
     jobs = load_jobs(write(tmp_path, "\n".join(lines))).jobs
     prepare(jobs[0], tmp_path)
     if message is None:  # both given: the worker's material_from_args says so, as render does
+        (tmp_path / "c.png").write_bytes(b"")  # (a missing file would fail it when planned)
         prepare(jobs[1], tmp_path)
         return
     with pytest.raises(JobError, match=message) as e:
