@@ -8,6 +8,7 @@ frames folder keeps its frames and resumes)."""
 from __future__ import annotations
 
 import json
+import re
 import os
 import random
 import shutil
@@ -248,7 +249,8 @@ def test_a_chunk_that_fails_for_good_fails_its_clip_alone(tmp_path):
     }
     for r in res.records:
         if r.status == "failed":
-            assert r.error.startswith("frames 4-7: worker "), r.error
+            # chunk 1 (4-7), or a later one where the kill came after it (a busy machine)
+            assert re.match(r"frames (4-7|8-9|8-11): worker ", r.error), r.error
             assert "killed by SIGKILL (gave up after 1 attempts)" in r.error
             assert "\n" not in r.error
     # nothing of the failed clips is left: no video, no frames, no temp folder or file

@@ -446,3 +446,28 @@ def test_render_into_a_read_only_array_is_one_clear_error(renderer, materials):
         renderer.render(Scene(width=16, height=12), materials["bricks"], out=out)
     with pytest.raises(VkParallaxError, match=r"render\(out=\.\.\.\): expected .* got list"):
         renderer.render(Scene(width=16, height=12), materials["bricks"], out=[])
+
+
+# -- 5. found under load ------------------------------------------------------------------------
+def test_a_failed_clip_removes_the_frames_its_killed_chunk_wrote(tmp_path):
+    """A chunk's worker killed after it wrote some frames (the batch busy elsewhere when the
+    kill came): when the clip then fails, those frames go too, not only the finished chunks'
+    (tests/test_batch_animate.py's clip-fails-alone test found it under two busy loops). A
+    frame older than the plan is an earlier run's and stays."""
+    from vkparallax.animate.images import frame_name
+    from vkparallax.batch.plan import make_folders, plan
+    from vkparallax.batch.spec import load
+
+    jobs = load(write(tmp_path / "jobs.toml", '[[animate]]\noutput = "f/"\nframes = 4\n'))
+    out = tmp_path / "out"
+    p = plan(jobs, out)
+    make_folders(out, p, None)
+    (clip,) = p.clips
+    mine, older = (clip.path / frame_name(k, 4) for k in (2, 3))
+    for f in (mine, older):
+        f.write_bytes(b"a frame")
+    os.utime(older, ns=(clip.started_ns - 10**9, clip.started_ns - 10**9))
+    clip.lost.update({2, 3})  # as Scheduler._lost records a dead worker's chunk
+    clip.failed = "frames 2-3: worker 0 killed by SIGKILL"
+    clip.discard()
+    assert not mine.exists() and older.exists()

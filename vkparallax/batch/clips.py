@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import shutil
 import tempfile
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -140,6 +141,8 @@ class Clip:
     temp: Path | None = None  # video: the chunks' frames, until joined
     made_folder: bool = False  # the batch made the frames folder (a failure removes it)
     done: set[int] = field(default_factory=set)  # frames this run rendered
+    lost: set[int] = field(default_factory=set)  # frames of chunks whose worker died
+    started_ns: int = field(default_factory=time.time_ns)  # planned: before any frame of it
     chunks_total: int = 0
     chunks_done: int = 0
     per_chunk: int = 0
@@ -215,7 +218,8 @@ class Clip:
 
     def discard(self) -> None:
         """After a failure: the frames this run wrote and the temp folder go (a frames
-        folder keeps the frames of earlier runs, and the folder)."""
+        folder keeps the frames of earlier runs, and the folder) -- also the frames a chunk
+        whose worker was killed wrote before it died (newer than the plan)."""
         self.stop_joiner()
         if self.folder:
             from ..animate.images import frame_name
@@ -223,6 +227,14 @@ class Clip:
             for k in self.done:
                 (self.path / frame_name(k, self.total)).unlink(missing_ok=True)
             self.done.clear()
+            for k in self.lost - self.kept:  # what a worker wrote before it was killed
+                p = self.path / frame_name(k, self.total)
+                try:
+                    if p.stat().st_mtime_ns >= self.started_ns:  # not an earlier run's
+                        p.unlink()
+                except OSError:
+                    pass
+            self.lost.clear()
             if self.made_folder:
                 try:
                     self.path.rmdir()  # only if empty: never a file this run did not write

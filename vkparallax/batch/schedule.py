@@ -278,6 +278,7 @@ class Scheduler:
         if self._is_chunk(item):
             clip = self.clips[item.job]
             why = f"frames {item.span}: {why}"
+            clip.lost.update(item.frames)  # some may be written: gone if the clip fails
         rec.retried.append(why)
         rec.attempts = max(rec.attempts, item.attempt)
         if clip is not None and clip.failed:  # the clip failed meanwhile: no retry
