@@ -8,9 +8,9 @@ frames folder keeps its frames and resumes)."""
 from __future__ import annotations
 
 import json
-import re
 import os
 import random
+import re
 import shutil
 import signal
 from pathlib import Path
