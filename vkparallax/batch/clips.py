@@ -24,12 +24,14 @@ from __future__ import annotations
 import hashlib
 import shutil
 import tempfile
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from ..errors import VkParallaxError, one_line
+from ..scene import names_file
 from .items import ChunkItem, MaterialSpec
 from .jobflags import JobError, parse
 from .prepare import absolute, digest, fingerprints, output_path, plain, scene_and_material
@@ -139,6 +141,8 @@ class Clip:
     temp: Path | None = None  # video: the chunks' frames, until joined
     made_folder: bool = False  # the batch made the frames folder (a failure removes it)
     done: set[int] = field(default_factory=set)  # frames this run rendered
+    lost: set[int] = field(default_factory=set)  # frames of chunks whose worker died
+    started_ns: int = field(default_factory=time.time_ns)  # planned: before any frame of it
     chunks_total: int = 0
     chunks_done: int = 0
     per_chunk: int = 0
@@ -214,7 +218,8 @@ class Clip:
 
     def discard(self) -> None:
         """After a failure: the frames this run wrote and the temp folder go (a frames
-        folder keeps the frames of earlier runs, and the folder)."""
+        folder keeps the frames of earlier runs, and the folder) -- also the frames a chunk
+        whose worker was killed wrote before it died (newer than the plan)."""
         self.stop_joiner()
         if self.folder:
             from ..animate.images import frame_name
@@ -222,6 +227,14 @@ class Clip:
             for k in self.done:
                 (self.path / frame_name(k, self.total)).unlink(missing_ok=True)
             self.done.clear()
+            for k in self.lost - self.kept:  # what a worker wrote before it was killed
+                p = self.path / frame_name(k, self.total)
+                try:
+                    if p.stat().st_mtime_ns >= self.started_ns:  # not an earlier run's
+                        p.unlink()
+                except OSError:
+                    pass
+            self.lost.clear()
             if self.made_folder:
                 try:
                     self.path.rmdir()  # only if empty: never a file this run did not write
@@ -273,6 +286,11 @@ def prepare_clip(job: Job, outdir: Path, load: Callable[[MaterialSpec], Material
         raise
     except VkParallaxError as e:
         raise JobError(one_line(e)) from None
+    files = [str(args.keyframes)] if args.keyframes is not None else []
+    files += sorted(
+        {s.environment for s in timeline.scenes if names_file("environment", s.environment)}
+    )
+    inputs = list(dict.fromkeys([*inputs, *files]))  # (a keyframe's environment too)
     record = {
         "command": "animate",
         "given": {k: plain(v) for k, v in sorted(given.items())},

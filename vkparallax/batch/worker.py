@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Protocol, TypeAlias
 from .. import signals
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
 from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
+from .lifeline import Orphaned
 
 if TYPE_CHECKING:
     from ..animate.images import FolderSink
@@ -56,11 +57,13 @@ class Worker:
         *,
         validate: bool | None = None,
         fetch: Callable[[Shipped], bytes] | None = None,
+        alive: Callable[[], bool] | None = None,
     ) -> None:
         from ..render import Renderer
 
         self.renderer = Renderer(device, validate=validate)
         self._fetch = fetch or _held
+        self._alive = alive  # the batch is still there (a local worker's lifeline)
         self._materials: OrderedDict[MaterialSpec, Material] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
@@ -90,7 +93,8 @@ class Worker:
 
         The outputs are committed only when the job is ok (validation clean too), and the
         commit and `deliver(result)` happen with stop signals held: a worker stopped there
-        has both renamed its files and told its parent, or neither."""
+        has both renamed its files and told its parent, or neither. With `alive` given and
+        saying the batch is gone, nothing is committed and Orphaned is raised."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
         out: _Pending | None = None
@@ -115,6 +119,10 @@ class Worker:
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
             with signals.held():
+                if out is not None and self._alive is not None and not self._alive():
+                    out.abort()  # the batch is gone: publish nothing (lifeline)
+                    out = None
+                    raise Orphaned("the batch that started this worker is gone")
                 if out is not None:
                     if res.status == Outcome.OK:
                         try:
@@ -152,6 +160,8 @@ class Worker:
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
+        if item.ship and self._store is not None:  # a shipped environment: its local copy
+            item = dataclasses.replace(item, given=self._moved(item.given))
         scenes = job_scenes(item, material)
         scene = scenes[0]
         paths = [Path(p) for p in item.outputs]
@@ -213,6 +223,11 @@ class Worker:
 
         material = self._material(item.material, item.ship)
         part = item.part
+        if item.ship and self._store is not None:
+            scenes = tuple(
+                s.replace(**self._moved({"environment": s.environment})) for s in part.scenes
+            )
+            part = dataclasses.replace(part, scenes=scenes)
         folder = Path(item.folder)
         if item.ship:
             if self._tmp is None:
@@ -263,6 +278,17 @@ class Worker:
     def _local(self, path: str) -> Path:
         assert self._store is not None
         return self._store / Path(path).relative_to(Path(path).anchor)
+
+    def _moved(self, values: dict[str, object]) -> dict[str, object]:
+        """Scene values with each file (an environment) replaced by its shipped copy."""
+        from ..scene import FILE_FIELDS, names_file
+
+        out = dict(values)
+        for k in FILE_FIELDS:
+            v = out.get(k)
+            if names_file(k, v) and Path(str(v)).is_absolute() and self._local(str(v)).exists():
+                out[k] = str(self._local(str(v)))
+        return out
 
     def _receive(self, files: dict[str, Shipped]) -> None:
         """Write shipped input files under the store, mirroring their absolute paths, so a
