@@ -59,7 +59,7 @@ CONVENTIONS = {
         {
             "Rock030_1K-PNG_Color": "color",
             "Rock030_1K-PNG_NormalGL": "normal_gl",
-            "Rock030_1K-PNG_NormalDX": "normal_dx unused",
+            "Rock030_1K-PNG_NormalDX": "normal_dx",
             "Rock030_1K-PNG_Displacement": "height",
             "Rock030_1K-PNG_Roughness": "roughness",
             "Rock030_1K-PNG_Metalness": "metallic",
@@ -120,6 +120,8 @@ def test_every_naming_convention_is_recognised(tmp_path, convention):
     _save(tmp_path / convention, files)
     ins = inspect_folder(tmp_path / convention)
     assert {p.stem: r for p, r in ins.files.items()} == want
+    twin = [p for p in ins.skipped if p.stem.endswith("NormalDX")]  # its OpenGL twin is used
+    assert all("NormalGL" in ins.skipped[p] for p in twin)
     m = load_material(str(tmp_path / convention))
     orm = m.orm_texture().levels[0]
     assert np.array_equal(m.color[..., :3], COLOR)  # sRGB colour as stored
@@ -161,10 +163,14 @@ def test_a_folder_without_colour_is_one_line(tmp_path, capsys):
 
 
 def test_two_files_claiming_one_map_is_one_line(tmp_path, capsys):
+    # a separate roughness map before the packed one's G (one line on stderr says so)
     _save(tmp_path / "m", {"a_diff_1k": COLOR, "a_rough_1k": GREY, "a_arm_1k": COLOR})
+    m = load_material(str(tmp_path / "m"))
+    err = capsys.readouterr().err
+    assert "roughness from a_rough_1k.png, not a_arm_1k.png" in err, err
+    orm = m.orm_texture().levels[0]
+    assert np.array_equal(orm[..., 1], GREY) and np.array_equal(orm[..., 0], COLOR[..., 0])
     out = tmp_path / "x.png"
-    argv = ["render", "--material", str(tmp_path / "m"), "-o", str(out)]
-    _one_line_exit_2(capsys, argv, "a_arm_1k.png", "a_rough_1k.png", "roughness")
     _save(tmp_path / "n", {"a_diff_1k": COLOR, "a_diff_2k": COLOR, "a_ao_1k": GREY})
     argv = ["render", "--material", str(tmp_path / "n"), "-o", str(out)]
     _one_line_exit_2(capsys, argv, "a_diff_1k.png", "a_diff_2k.png", "color")

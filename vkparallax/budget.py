@@ -209,6 +209,28 @@ def _pillow(i: ImageInfo) -> int:
     return i.width * i.height * i.pillow_bpp
 
 
+def decoded_bytes(i: ImageInfo) -> int:
+    """Bytes one file holds while read_image decodes it: Pillow's (or OpenEXR's, tifffile's)
+    image and the copy it returns."""
+    return _pillow(i) + _data(i)
+
+
+def data_maps_estimate(est: Estimate, files: list[Path]) -> Estimate:
+    """Add a material's roughness / metal / AO files (textures/library.pack_orm): each
+    decoded once, packed into one (H, W, 3) map of 8 or 16 bits, uploaded as RGBA with mips."""
+    from .textures.io import probe
+
+    infos = [i for i in (probe(f) for f in files) if i is not None]
+    if not infos:
+        return est
+    w, h = max(i.width for i in infos), max(i.height for i in infos)
+    per = 2 if any(i.bits > 8 for i in infos) else 1
+    packed = 3 * per * w * h
+    rgba = 4 * per * _levels_texels(w, h)
+    decode = max(decoded_bytes(i) for i in infos)
+    return est.add("roughness/metal/AO maps", packed + max(decode, rgba + _bands(w * h)))
+
+
 def material_estimate(
     est: Estimate,
     color: Path | None = None,

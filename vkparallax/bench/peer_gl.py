@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 
 _FORMATS = {"R8G8B8A8_UNORM": (4, "f1"), "R8_UNORM": (1, "f1"), "R16_UNORM": (1, "nu2")}
 """Vulkan format name -> (components, moderngl dtype): the same UNORM texel formats."""
+_FORMATS |= {"R16G16B16A16_SFLOAT": (4, "f2")}  # (the flat normal: textures/material.py)
 
 
 class GLPeer:

@@ -145,7 +145,7 @@ def check_size(args: argparse.Namespace) -> None:
     docs/textures.md, "Large textures and memory")."""
     from .. import budget
     from ..scene import DEFAULTS, MAX_SIZE
-    from ..textures.sets import material_files
+    from ..textures.sets import DATA_MAPS, material_files
 
     w, h = args.size or (DEFAULTS["width"], DEFAULTS["height"])
     files = {"color": args.color, "normal": args.normal, "height": args.height}
@@ -162,6 +162,8 @@ def check_size(args: argparse.Namespace) -> None:
         files.get("height"),
         device=args.backend == "vulkan",
     )
+    if args.shading != "lab":  # (read only when a render samples them: pbr, or its default)
+        budget.data_maps_estimate(est, [f for k, f in files.items() if k in DATA_MAPS])
     hits = args.depth_out is not None
     budget.render_estimate(est, w, h, grid=args.grid, backend=args.backend, hits=hits)
     if args.grid and 2 * max(w, h) > MAX_SIZE:

@@ -139,6 +139,8 @@ class _GpuMaterial:
         # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
         self.levels = max(len(t.levels) for t in levels.values())
         self.n_bands = (min(self.levels, MAX_BANDS) if self.shared_lod else 1) if bands else 0
+        if levels["normal"].format.endswith("SFLOAT"):  # the exact flat normal: its half
+            self.n_bands = 0  # floats through the sampler, not blend8's 8 bits (material.py)
         # the height map as bilinear cells + max-mip (cone, exact), shared by content; a
         # field over the device's storage-buffer range (lavapipe: 128 MB = 8 M texels)
         # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)

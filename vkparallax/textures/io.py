@@ -33,10 +33,18 @@ FORMATS = {
     ".tga": "TGA",
     ".bmp": "BMP",
     ".dds": "DDS",
+    ".webp": "WEBP",
+    ".tif": "TIFF",
+    ".tiff": "TIFF",
+    ".exr": "OpenEXR",
 }
-"""File extension -> the Pillow format that must decode it."""
+"""File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
+and OpenEXR by the OpenEXR bindings: textures/floatmaps.py)."""
 
-_EXPECTED = "a PNG, JPEG, TGA, BMP or DDS image"
+WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR")}
+"""The extensions write_image writes (through Pillow)."""
+
+_EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
 
 
 @dataclass
@@ -98,6 +106,12 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
         if size == 0:
             raise InputError(f"cannot read {where}: the file is empty (expected {_EXPECTED})")
         fmt = FORMATS[ext]
+        if fmt in ("TIFF", "OpenEXR"):
+            from .floatmaps import read_exr_map, read_tiff_map
+
+            fp.close()
+            read = read_tiff_map if fmt == "TIFF" else read_exr_map
+            return read(path, where, MAX_SIZE)
         im = _open(fp, fmt, where)
         w, h = im.size
         if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
@@ -109,6 +123,20 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
             return _decode(im, fp, fmt, path)
         except InputError:
             raise
+        except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as e:
+            raise InputError(f"cannot read {where}: broken or truncated {fmt} data ({e})") from None
+
+
+def read_with_pillow(path: Path, fmt: str, where: str) -> LoadedImage:
+    """Decode `path` as `fmt` through Pillow (read_image's path for Pillow's formats)."""
+    try:
+        fp = path.open("rb")
+    except OSError as e:
+        raise InputError(f"cannot read {where}: {e.strerror or e}") from None
+    with fp:
+        im = _open(fp, fmt, where)
+        try:
+            return _decode(im, fp, fmt, path)
         except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as e:
             raise InputError(f"cannot read {where}: broken or truncated {fmt} data ({e})") from None
 
@@ -172,6 +200,10 @@ def probe(path: str | Path) -> ImageInfo | None:
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None or not path.is_file():
         return None
+    if fmt in ("TIFF", "OpenEXR"):
+        from .floatmaps import probe_exr, probe_tiff
+
+        return (probe_tiff if fmt == "TIFF" else probe_exr)(path)
     try:
         with path.open("rb") as fp, warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
@@ -308,9 +340,10 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
     if a.ndim == 2:
         a = a[..., None]
     ext = path.suffix.lower()
-    if ext not in FORMATS:
+    if ext not in WRITE_FORMATS:
         raise InputError(
-            f"cannot write {path}: unsupported extension (expected one of {', '.join(FORMATS)})"
+            f"cannot write {path}: unsupported extension (expected one of "
+            f"{', '.join(WRITE_FORMATS)})"
         )
     if ext == ".png":
         write_png(path, a)
@@ -323,7 +356,7 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
         a = a8
     mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[a.shape[2]]
     im = Image.fromarray(a[..., 0] if a.shape[2] == 1 else a, mode)
-    fmt = FORMATS[ext]
+    fmt = WRITE_FORMATS[ext]
     if fmt == "JPEG" and mode in ("LA", "RGBA"):
         im = im.convert("L" if mode == "LA" else "RGB")
     kw: dict = {}

@@ -11,6 +11,7 @@ exists as a float image and the texels are the same bits either way.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -42,7 +43,25 @@ class TextureData:
     def as_float(self, level: int) -> np.ndarray:
         """Level `level` as the shader sees it: float32 in [0, 1] (UNORM decode)."""
         a = self.levels[level]
+        if a.dtype.kind == "f":  # a float texture (the flat normal's stand-in)
+            return a.astype(np.float32)
         return a.astype(np.float32) / float(np.iinfo(a.dtype).max)
+
+
+FLAT_NORMAL = TextureData("R16G16B16A16_SFLOAT", [np.array([[[0.5, 0.5, 1.0, 1.0]]], np.float16)])
+"""The normal texture of a material without a normal map (nor a height to derive one
+from): (0, 0, 1) exactly. An 8-bit texel cannot say 0 (128/255 decodes to +0.0039, a
+0.3 degree tilt: directional light about 1 % bright at 60 degrees); half floats say 0.5
+exactly, and the shader's n = 2t - 1 gives 0."""
+
+
+def _is_flat(n: object) -> bool:
+    """Whether a normal map is the one-texel flat stand-in (0, 0, 1) (sets.py makes it)."""
+    return (
+        isinstance(n, np.ndarray)
+        and n.shape == (1, 1, 3)
+        and bool(np.all(n[0, 0] == np.array([0.0, 0.0, 1.0], n.dtype)))
+    )
 
 
 ORM_MAPS = ("occlusion", "roughness", "metallic")
@@ -73,6 +92,10 @@ class Material:
     never shows a stale upload; assign a new map instead of writing into one.
     """
 
+    pbr_default = False
+    """True for a file material that brings PBR maps: with --environment given, its render
+    defaults to --shading pbr --tonemap neutral (scene.material_defaults; spec §7.1)."""
+
     def __init__(
         self,
         name: str,
@@ -83,7 +106,7 @@ class Material:
         height_bits: int = 8,
         description: str = "",
         defaults: dict | None = None,
-        orm: np.ndarray | None = None,
+        orm: np.ndarray | Callable[[], np.ndarray] | None = None,
         orm_maps: tuple[str, ...] = (),
         tiles: bool = True,
     ) -> None:
@@ -91,7 +114,10 @@ class Material:
         # --shading pbr (spec §7): packed (H, W, 3) occlusion, roughness, metallic (uint8 or
         # uint16 UNORM, or float in 0..1) and which of them the material really has (a
         # missing one is 1 in the map; the scene's constant applies: docs/pbr.md)
-        self._orm = frozen(orm)
+        # `orm` may be a callable giving the array: a file material's maps are then decoded
+        # only when a render first asks for them (--shading pbr; textures/library.py)
+        self._orm_load = orm if callable(orm) else None
+        self._orm = None if callable(orm) else frozen(orm)
         self.orm_maps = tuple(orm_maps)
         self._orm_levels: TextureData | None = None
         self._color = frozen(color)
@@ -112,23 +138,52 @@ class Material:
         """SceneError (one line) for what the API would otherwise hand the GPU: the checks
         the command line's loaders make, for Materials built by hand."""
         from ..errors import SceneError
-        from ..scene import MAX_SIZE, check_field
+        from ..scene import check_field
 
         def bad(what: str) -> SceneError:
             return SceneError(f"bad material {self.name!r}: {what}")
 
         if not isinstance(self.name, str):
             raise SceneError(f"bad material name {self.name!r}: expected a string")
-        c = self.color
-        if not (
-            isinstance(c, np.ndarray)
-            and c.dtype in (np.uint8, np.uint16)
-            and c.ndim == 3
-            and c.shape[2] == 4
-        ):
-            got = f"{getattr(c, 'shape', type(c).__name__)} {getattr(c, 'dtype', '')}".strip()
-            raise bad(f"color is {got}: expected an (H, W, 4) uint8 or uint16 array")
-        for key, m, channels in (("normal", self._normal, 3), ("height", self._height, 1)):
+        for key, m in (("color", self._color), ("normal", self._normal), ("height", self._height)):
+            self._check_map(key, m)
+        if self.height_bits not in (8, 16):
+            raise bad(f"height_bits {self.height_bits!r}: expected 8 or 16")
+        check_field("height_scale", self.height_scale)
+        self._check_orm(self._orm)
+        bad_maps = set(self.orm_maps) - set(ORM_MAPS)
+        if bad_maps or (self.orm_maps and self._orm is None and self._orm_load is None):
+            raise bad(f"orm_maps {self.orm_maps}: expected some of {ORM_MAPS} with an orm map")
+        for k, v in self.defaults.items():
+            if k in ("width", "height"):
+                raise bad(f"default {k}: the image size is not a material default")
+            check_field(k, v)
+
+    def _bad(self, what: str) -> Exception:
+        from ..errors import SceneError
+
+        return SceneError(f"bad material {self.name!r}: {what}")
+
+    def _check_map(self, key: str, m: object) -> None:
+        """SceneError for a colour / normal / height map the renderers cannot take (at
+        construction and when a map is replaced: `m.height = ...`)."""
+        from ..scene import MAX_SIZE
+
+        if key == "color":
+            c = m
+            if not (
+                isinstance(c, np.ndarray)
+                and c.dtype in (np.uint8, np.uint16)
+                and c.ndim == 3
+                and c.shape[2] == 4
+            ):
+                got = f"{getattr(c, 'shape', type(c).__name__)} {getattr(c, 'dtype', '')}"
+                raise self._bad(
+                    f"color is {got.strip()}: expected an (H, W, 4) uint8 or uint16 array"
+                )
+            w, h = c.shape[1], c.shape[0]
+        else:
+            channels = 3 if key == "normal" else 1
             if isinstance(m, RowMap):
                 ok = m.channels == channels
             else:
@@ -139,30 +194,30 @@ class Material:
                 )
             if not ok:
                 shape = "(H, W, 3)" if channels == 3 else "(H, W)"
-                raise bad(f"{key} map: expected a float {shape} array (or a RowMap)")
-        for key, (w, h) in self.map_sizes().items():
-            if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
-                raise bad(f"{key} map is {w}x{h}: expected 1..{MAX_SIZE} texels a side")
-        if isinstance(self._height, np.ndarray):
-            lo, hi = float(self._height.min()), float(self._height.max())
-            if not (0.0 <= lo and hi <= 1.0):  # also catches NaN
-                raise bad(f"height values {lo:g}..{hi:g}: expected 0..1")
-        if self.height_bits not in (8, 16):
-            raise bad(f"height_bits {self.height_bits!r}: expected 8 or 16")
-        check_field("height_scale", self.height_scale)
-        if self.orm is not None:
-            o = self.orm
-            if not (isinstance(o, np.ndarray) and o.ndim == 3 and o.shape[2] == 3):
-                raise bad("orm map: expected an (H, W, 3) array (occlusion, roughness, metallic)")
-            if o.dtype not in (np.uint8, np.uint16) and not np.issubdtype(o.dtype, np.floating):
-                raise bad(f"orm map is {o.dtype}: expected uint8, uint16 or float")
-        bad_maps = set(self.orm_maps) - set(ORM_MAPS)
-        if bad_maps or (self.orm_maps and self.orm is None):
-            raise bad(f"orm_maps {self.orm_maps}: expected some of {ORM_MAPS} with an orm map")
-        for k, v in self.defaults.items():
-            if k in ("width", "height"):
-                raise bad(f"default {k}: the image size is not a material default")
-            check_field(k, v)
+                raise self._bad(f"{key} map: expected a float {shape} array (or a RowMap)")
+            r = _rows_of(m)  # type: ignore[arg-type]
+            w, h = r.width, r.height
+        if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
+            raise self._bad(f"{key} map is {w}x{h}: expected 1..{MAX_SIZE} texels a side")
+        if isinstance(m, np.ndarray) and key in ("normal", "height") and m.size:
+            with np.errstate(invalid="ignore"):
+                lo, hi = float(np.min(m)), float(np.max(m))
+            if not (np.isfinite(lo) and np.isfinite(hi)):
+                raise self._bad(f"{key} map holds NaN or infinite values: expected finite")
+            if key == "height" and not (0.0 <= lo and hi <= 1.0):
+                raise self._bad(f"height values {lo:g}..{hi:g}: expected 0..1")
+
+    def _check_orm(self, o: object) -> None:
+        if o is None:
+            return
+        if not (isinstance(o, np.ndarray) and o.ndim == 3 and o.shape[2] == 3):
+            raise self._bad("orm map: expected an (H, W, 3) array (occlusion, roughness, metallic)")
+        if o.dtype not in (np.uint8, np.uint16) and not np.issubdtype(o.dtype, np.floating):
+            raise self._bad(f"orm map is {o.dtype}: expected uint8, uint16 or float")
+        if np.issubdtype(o.dtype, np.floating):
+            bad = int(np.count_nonzero(~np.isfinite(o)))
+            if bad:
+                raise self._bad(f"orm map: {bad} values NaN or infinite (expected 0..1)")
 
     def __repr__(self) -> str:
         sizes = ", ".join(f"{k} {w}x{h}" for k, (w, h) in self.map_sizes().items())
@@ -174,16 +229,37 @@ class Material:
 
     @color.setter
     def color(self, value: np.ndarray) -> None:
+        self._check_map("color", value)
         self._color, self._levels = frozen(value), None
 
     @property
     def orm(self) -> np.ndarray | None:
+        """The packed ORM map (decoded now if it was deferred: textures/library.py)."""
+        if self._orm_load is not None:
+            load, self._orm_load = self._orm_load, None
+            o = load()
+            self._check_orm(o)
+            self._orm = frozen(o)
         return self._orm
 
     @orm.setter
     def orm(self, value: np.ndarray | None) -> None:
+        self._check_orm(value)
         # (a new texture_levels() too: a renderer sees by it that the maps changed)
+        self._orm_load = None
         self._orm, self._orm_levels, self._levels = frozen(value), None, None
+
+    def for_shadings(self, shadings: set[str]) -> Material:
+        """This material, or, when no render of `shadings` samples the ORM map and it is
+        not decoded yet, a copy without it (so that --shading lab never decodes it)."""
+        if self._orm_load is None or "pbr" in shadings:
+            return self
+        m = Material(
+            self.name, self._color, self._normal, self._height, self.height_scale,
+            self.height_bits, self.description, self.defaults, tiles=self.tiles,
+        )  # fmt: skip
+        m.pbr_default = self.pbr_default
+        return m
 
     @property
     def normal(self) -> np.ndarray:
@@ -192,6 +268,7 @@ class Material:
 
     @normal.setter
     def normal(self, value: np.ndarray | RowMap) -> None:
+        self._check_map("normal", value)
         self._normal, self._levels = frozen(value), None
 
     @property
@@ -201,6 +278,7 @@ class Material:
 
     @height.setter
     def height(self, value: np.ndarray | RowMap) -> None:
+        self._check_map("height", value)
         self._height, self._levels = frozen(value), None
 
     def map_sizes(self) -> dict[str, tuple[int, int]]:
@@ -226,14 +304,18 @@ class Material:
                 np.uint16 if wide else np.uint8,
                 level0=self.color if _U8_EXACT and not wide else None,
             )
-            n = _rows_of(self._normal).map(_encode_normal, 4)
+            if _is_flat(self._normal):
+                normal = FLAT_NORMAL
+            else:
+                n = _rows_of(self._normal).map(_encode_normal, 4)
+                normal = TextureData(
+                    "R8G8B8A8_UNORM", texel_levels(n.bands(), n.width, n.height, 4, np.uint8)
+                )
             h = _rows_of(self._height).map(lambda a: a.astype(np.float32))
             hdtype = np.uint16 if self.height_bits > 8 else np.uint8
             self._levels = {
                 "color": TextureData("R16G16B16A16_UNORM" if wide else "R8G8B8A8_UNORM", color),
-                "normal": TextureData(
-                    "R8G8B8A8_UNORM", texel_levels(n.bands(), n.width, n.height, 4, np.uint8)
-                ),
+                "normal": normal,
                 "height": TextureData(
                     "R16_UNORM" if self.height_bits > 8 else "R8_UNORM",
                     texel_levels(h.bands(), h.width, h.height, 1, hdtype),
@@ -250,9 +332,13 @@ class Material:
             o = self.orm
             dtype = np.uint8 if o.dtype == np.uint8 else np.uint16
             scale = 1.0 if np.issubdtype(o.dtype, np.floating) else float(np.iinfo(o.dtype).max)
-            rgba = np.ones(o.shape[:2] + (4,), np.float32)
-            rgba[..., :3] = np.clip(o.astype(np.float32) / scale, 0.0, 1.0)
-            m = array_map(rgba)
+
+            def rows(r0: int, r1: int) -> np.ndarray:  # RGBA float32 a band at a time
+                rgba = np.ones((r1 - r0, o.shape[1], 4), np.float32)
+                rgba[..., :3] = np.clip(o[r0:r1].astype(np.float32) / scale, 0.0, 1.0)
+                return rgba
+
+            m = RowMap(o.shape[1], o.shape[0], 4, rows)
             fmt = "R8G8B8A8_UNORM" if dtype == np.uint8 else "R16G16B16A16_UNORM"
             levels = texel_levels(m.bands(), m.width, m.height, 4, dtype)
             self._orm_levels = TextureData(fmt, levels)

@@ -1,27 +1,8 @@
 """Materials from files: loose colour/normal/height files, material folders and manifests.
 
-A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named directly)::
-
-    name = "old-bricks"                 # default: the folder / file stem
-    description = "what it shows"
-    color = "bricks_color.png"          # paths relative to the manifest
-    normal = "bricks_normal.png"        # its alpha is the height unless `height` is given
-    height = "bricks_height.png"        # optional; alone, the normals are derived from it
-    normal_convention = "directx"       # or "opengl" (G flipped on load)
-    invert_height = false               # true: the height file is a depth map (1 = deepest)
-    tiles = true                        # the maps repeat seamlessly (default true); false:
-                                        # rendered with --silhouette unless a flag says
-
-    [defaults]                          # Scene fields (spec §1-3 flag names, '_' for '-')
-    height_scale = 0.08
-    tiling = 2
-    min_samples = 8
-    max_samples = 48
-    specular_strength = 0.3
-    shininess = 30
-
-A folder without a manifest is searched for files by name: *color*/*colour*/*albedo*/
-*diffuse*/*basecolor*, *normal*/*nrm*, *height*/*disp*/*bump* (the seed's
+A manifest (`material.toml` or `material.json`, or any `*.toml` / `*.json` named directly)
+names its maps and defaults: textures/manifest.py. A folder without one is read by the
+names of its files (textures/library.py, the table of textures/naming.py; the seed's
 `*_colormap.dds` + `*_normalmap.dds` pair works as is).
 
 Loose files and a folder without a manifest are not known to tile (a photo, a scan): their
@@ -31,38 +12,30 @@ manifest says `tiles = true` (its default) or `false`.
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 import numpy as np
 
+from .. import status
 from ..errors import InputError, UsageError
 from .bake import height_of_image, normals_map, normals_of_image
-from .io import FORMATS, LoadedImage, band_rows, read_image
+from .floatmaps import as_encoded_normals, srgb16
+from .io import LoadedImage, band_rows, read_image
+from .manifest import CONVENTIONS, MANIFEST_NAMES, manifest_defaults, read_manifest
 from .maps import RowMap, image_map
 from .material import Material
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
-    import tomli as tomllib
 
 USER_HEIGHT_SCALE = 0.05
 """Default height scale of user files (spec §4)."""
 
-CONVENTIONS = ("directx", "opengl")
-MANIFEST_NAMES = ("material.toml", "material.json")
+__all__ = ["CONVENTIONS", "MANIFEST_NAMES", "manifest_defaults"]  # (re-exported)
+DATA_MAPS = ("roughness", "gloss", "metallic", "occlusion", "arm", "metallic_roughness", "orm")
+"""The map names of material_files that go into the ORM map (decoded for pbr only)."""
 PATH_ENV = "VKPARALLAX_MATERIAL_PATH"
 """os.pathsep-separated folders whose material folders/manifests are named materials too."""
 
 _NEUTRAL_GREY = 180
-
-
-def _scene_fields() -> set[str]:
-    from ..scene import FIELD_NAMES
-
-    return set(FIELD_NAMES) - {"width", "height"}
 
 
 def material_from_files(
@@ -76,22 +49,31 @@ def material_from_files(
     height_scale: float = USER_HEIGHT_SCALE,
     description: str = "",
     tiles: bool = False,
+    spaces: dict[str, str] | None = None,
 ) -> Material:
     """A Material from user files (spec §1, §4). Any of the three may be missing:
 
     no colour -> neutral grey albedo; normal without height -> its alpha is the height (no
     alpha, or all opaque: flat at h = 1); height without normal -> normals derived from it at
-    `height_scale`; neither -> flat. Normals are renormalised; 'opengl' flips G on load."""
+    `height_scale`; neither -> flat. Normals are renormalised; 'opengl' flips G on load.
+    `spaces` (a manifest's [spaces]): a "linear" colour map is sRGB-encoded on load, an
+    "srgb" height map decoded. A float (OpenEXR, TIFF) colour map is linear; a float normal
+    map may hold signed vectors (textures/floatmaps.py)."""
     if normal_convention not in CONVENTIONS:
         raise UsageError(
             f"bad value --normal-convention {normal_convention!r}: expected directx or opengl"
         )
     if color is None and normal is None and height is None:
         raise UsageError("no texture files given: expected --color, --normal and/or --height")
+    sp = {"color": "srgb", "height": "linear", **(spaces or {})}
     col_img = read_image(color, "colour map") if color is not None else None
-    c = _rgba_color(col_img) if col_img is not None else None
+    if col_img is not None and sp["color"] == "linear" and col_img.data.dtype != np.float32:
+        col_img = LoadedImage(col_img.path, col_img.pixels, col_img.mode, 16)  # (as float)
+    c = _rgba_color(srgb16(col_img)) if col_img is not None else None
     del col_img  # the decoded colour file is not kept: `c` is its texels
     nrm_img = read_image(normal, "normal map") if normal is not None else None
+    if nrm_img is not None:
+        nrm_img = as_encoded_normals(nrm_img)
     hgt_img = read_image(height, "height map") if height is not None else None
 
     # The maps stay row-band recipes over the decoded files (maps.RowMap): no float image
@@ -101,6 +83,10 @@ def material_from_files(
     if hgt_img is not None:
         # Grey: the value itself; colour: its luminance (= R for a grey image stored as RGB).
         h = height_of_image(hgt_img).map(lambda a: a.astype(np.float32))
+        if sp["height"] == "srgb":
+            from .library import srgb_to_linear
+
+            h = h.map(lambda a: srgb_to_linear(np.clip(a, 0.0, 1.0)).astype(np.float32))
         h_bits = hgt_img.bits
     elif nrm_img is not None and nrm_img.has_alpha:
         h = image_map(nrm_img, slice(-1, None))
@@ -168,144 +154,75 @@ def _rgba_color(img: LoadedImage) -> np.ndarray:
 
 # --- folders and manifests -------------------------------------------------------------
 
-_ROLE_WORDS = {
-    "color": ("basecolor", "albedo", "diffuse", "colour", "color", "_col", "_diff"),
-    "normal": ("normal", "nrm", "_nor"),
-    "height": ("height", "disp", "bump", "_hgt"),
-}
-
-
-def _guess_files(folder: Path) -> dict[str, Path]:
-    files = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in FORMATS)
-    found: dict[str, Path] = {}
-    for role, words in _ROLE_WORDS.items():
-        for p in files:
-            stem = p.stem.lower()
-            if any(w in stem for w in words) and p not in found.values():
-                found.setdefault(role, p)
-    return found
-
-
-def _read_manifest(path: Path) -> dict:
-    try:
-        text = path.read_bytes()
-    except OSError as e:
-        raise InputError(f"cannot read material manifest {path}: {e.strerror or e}") from None
-    try:
-        if path.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            data = tomllib.loads(text.decode("utf-8"))
-    except (ValueError, UnicodeDecodeError) as e:
-        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
-        raise InputError(f"cannot read material manifest {path}: not valid {kind} ({e})") from None
-    if not isinstance(data, dict):
-        raise InputError(f"cannot read material manifest {path}: expected a table of keys")
-    return data
-
-
-_MANIFEST_KEYS = {
-    "name",
-    "description",
-    "color",
-    "colour",
-    "normal",
-    "height",
-    "normal_convention",
-    "invert_height",
-    "tiles",
-    "defaults",
-}
-
-
-def manifest_defaults(defaults: object, where: str) -> dict:
-    """A manifest's [defaults] table, each value checked by the Scene's own rule (lists
-    become vectors); InputError naming the manifest and the key otherwise."""
-    from ..errors import SceneError
-    from ..scene import check_field
-
-    if not isinstance(defaults, dict):
-        raise InputError(f"bad {where}: [defaults] must be a table")
-    allowed = _scene_fields()
-    out = {}
-    for k, v in defaults.items():
-        if k not in allowed:
-            raise InputError(
-                f"bad {where}: unknown default {k!r} (expected Scene fields such "
-                "as height_scale, tiling, min_samples, max_samples, "
-                "specular_strength, shininess)"
-            )
-        try:
-            out[k] = check_field(k, tuple(v) if isinstance(v, list) else v)
-        except SceneError as e:
-            raise InputError(f"bad {where}: [defaults] {k} = {v!r}: {_expected(e)}") from None
-    if out.get("height_scale") is None:
-        out.pop("height_scale", None)
-    return out
-
-
-def _expected(e: Exception) -> str:
-    text = str(e)
-    return text[text.index("expected") :] if "expected" in text else text
-
-
-def _string(data: dict, key: str, where: str) -> str | None:
-    v = data.get(key)
-    if v is not None and not isinstance(v, str):
-        raise InputError(f"bad {where}: {key} = {v!r}: expected a string")
-    return v
-
 
 def material_from_manifest(path: str | Path) -> Material:
-    """Load the material a manifest describes (module docstring); paths are relative to it.
-    Strict: an unknown key, a value of the wrong type or out of range is an InputError."""
+    """Load the material a manifest describes (textures/manifest.py); paths are relative to
+    its folder, each checked before anything is decoded."""
+    from . import manifest as mf
+    from .library import Channel, pack_orm
+
     path = Path(path)
-    data = _read_manifest(path)
+    data = read_manifest(path)
     where = f"material manifest {path}"
-    unknown = set(data) - _MANIFEST_KEYS
-    if unknown:
-        raise InputError(
-            f"bad {where}: unknown key {sorted(unknown)[0]!r} (expected "
-            f"{', '.join(sorted(_MANIFEST_KEYS))})"
-        )
-    if "color" in data and "colour" in data:
-        raise InputError(f"bad {where}: both color and colour given (one colour map, please)")
-    files: dict[str, Path | None] = {}
-    for role in ("color", "normal", "height"):
-        key = "colour" if role == "color" and "colour" in data else role
-        v = _string(data, key, where)
-        files[role] = (path.parent / v) if v else None
-    if not any(files.values()):
-        raise InputError(f"bad {where}: expected at least one of color, normal, height")
-    defaults = manifest_defaults(data.get("defaults", {}), where)
-    hs = defaults.get("height_scale", USER_HEIGHT_SCALE)
-    conv = _string(data, "normal_convention", where) or "directx"
+    files = mf.map_files(path, data, where)
+    defaults = manifest_defaults(data.get("defaults", {}), where, path.parent)
+    spaces = mf.spaces(data, where)
+    packed = mf.orm_channels(data, where)
+    conv = mf.string(data, "normal_convention", where) or "directx"
     if conv not in CONVENTIONS:
         raise InputError(f"bad {where}: normal_convention {conv!r} (expected directx or opengl)")
-    invert = data.get("invert_height", False)
-    if not isinstance(invert, bool):
-        raise InputError(f"bad {where}: invert_height = {invert!r}: expected true or false")
-    tiles = data.get("tiles", True)
-    if not isinstance(tiles, bool):
-        raise InputError(f"bad {where}: tiles = {tiles!r}: expected true or false")
-    name = _string(data, "name", where)
+    invert = mf.flag(data, "invert_height", where, False)
+    tiles = mf.flag(data, "tiles", where, True)
+    name = mf.string(data, "name", where)
+    description = mf.string(data, "description", where) or ""
+    unused = [m for m in mf.UNUSED_MAPS if m in files]
+    if unused:
+        description += (" " if description else "") + (
+            f"({' and '.join(unused)} map{'s' if len(unused) > 1 else ''} not used: the "
+            "renderer has no such term)"
+        )
     m = material_from_files(
-        color=files["color"],
-        normal=files["normal"],
-        height=files["height"],
+        color=files.get("color"),
+        normal=files.get("normal"),
+        height=files.get("height"),
         normal_convention=conv,
         invert_height=invert,
         name=name or (path.parent.name if path.name in MANIFEST_NAMES else path.stem),
-        height_scale=float(hs),
-        description=_string(data, "description", where) or "",
+        height_scale=float(defaults.get("height_scale", USER_HEIGHT_SCALE)),
+        description=description,
         tiles=tiles,
+        spaces=spaces,
     )
+    channels: dict[str, Channel] = {}
+    if "orm" in files:
+        for i, mp in enumerate(packed):
+            if mp is not None:
+                channels[mp] = Channel(files["orm"], i, srgb=spaces["orm"] == "srgb")
+    for mp, role in (
+        ("occlusion", "occlusion"),
+        ("roughness", "roughness"),
+        ("metallic", "metallic"),
+    ):
+        if role in files:  # a separate map before the packed one's channel
+            channels[mp] = Channel(files[role], 0, srgb=spaces[role] == "srgb")
+    if "gloss" in files:
+        channels["roughness"] = Channel(files["gloss"], 0, True, spaces["gloss"] == "srgb")
+    if channels:
+        from .material import ORM_MAPS
+
+        m = Material(
+            m.name, m.color, m._normal, m._height, height_scale=m.height_scale,
+            height_bits=m.height_bits, description=m.description, tiles=m.tiles,
+            orm=lambda: pack_orm(channels, where),
+            orm_maps=tuple(k for k in ORM_MAPS if k in channels),
+        )  # fmt: skip
+        m.pbr_default = True
     m.defaults = defaults
     return m
 
 
 def material_from_folder(folder: str | Path) -> Material:
-    """A folder with a manifest, or with files recognisable by name."""
+    """A folder with a manifest, or with files named as the naming table says."""
     folder = Path(folder)
     for name in MANIFEST_NAMES:
         if (folder / name).is_file():
@@ -313,52 +230,61 @@ def material_from_folder(folder: str | Path) -> Material:
     from . import library
 
     ins = library.inspect_folder(folder)
-    if ins.is_library:  # maps named as material libraries name them (textures/library.py)
-        library.check(ins)
-        m = library.base_maps(ins)
-        base = material_from_files(
-            color=m["color"],
-            normal=m["normal"],
-            height=m["height"],
-            normal_convention=str(m["convention"]),
-            name=folder.name,
-        )
-        return library.with_orm(base, ins)
-    found = _guess_files(folder)
-    if not found:
-        raise InputError(
-            f"cannot use material folder {folder}: no material.toml/material.json and no "
-            "image named like *color*, *normal* or *height* (PNG, JPEG, TGA, BMP, DDS)"
-        )
-    return material_from_files(
-        color=found.get("color"),
-        normal=found.get("normal"),
-        height=found.get("height"),
+    library.check(ins)
+    for note in ins.notes:
+        status.status(note)
+    m = library.base_maps(ins)
+    base = material_from_files(
+        color=m["color"],
+        normal=m["normal"],
+        height=m["height"],
+        normal_convention=str(m["convention"]),
         name=folder.name,
     )
+    out = library.with_orm(base, ins)
+    out.pbr_default = bool(out.orm_maps)
+    return out
 
 
 def _search_path() -> list[Path]:
     return [Path(p) for p in os.environ.get(PATH_ENV, "").split(os.pathsep) if p]
 
 
-def user_materials(extra: list[Path] | None = None) -> dict[str, Path]:
+def is_material_folder(p: Path) -> bool:
+    """Whether folder `p` has a manifest or files named as the naming table's maps."""
+    from .library import inspect_folder
+
+    if any((p / n).is_file() for n in MANIFEST_NAMES):
+        return True
+    try:
+        return inspect_folder(p).is_material
+    except InputError:
+        return False
+
+
+def user_materials(
+    extra: list[Path] | None = None, skipped: list[Path] | None = None
+) -> dict[str, Path]:
     """Named materials in the folders `extra` and $VKPARALLAX_MATERIAL_PATH (each material
-    folder or manifest inside one is a material named after it): name -> folder/manifest."""
+    folder or manifest inside one is a material named after it): name -> folder/manifest.
+    The folders that are not materials are appended to `skipped`, when given."""
     out: dict[str, Path] = {}
     for root in [*(extra or []), *_search_path()]:
         if not root.is_dir():
             continue
         for p in sorted(root.iterdir()):
-            if p.is_dir() and (any((p / n).is_file() for n in MANIFEST_NAMES) or _guess_files(p)):
-                out.setdefault(p.name, p)
+            if p.is_dir():
+                if is_material_folder(p):
+                    out.setdefault(p.name, p)
+                elif skipped is not None:
+                    skipped.append(p)
             elif p.is_file() and p.suffix.lower() in (".toml", ".json"):
                 out.setdefault(p.stem, p)
     return out
 
 
 def material_files(name_or_path: str | Path) -> dict[str, Path]:
-    """The image files (role -> path) the material `load_material` would load, found without
+    """The image files (map -> path) the material `load_material` would load, found without
     decoding anything; {} for a built-in, and for anything that does not resolve (loading
     it then says why). For estimating memory before a job starts."""
     from ..errors import VkParallaxError
@@ -373,12 +299,16 @@ def material_files(name_or_path: str | Path) -> dict[str, Path]:
             for name in MANIFEST_NAMES:
                 if (p / name).is_file():
                     return material_files(p / name)
-            return _guess_files(p)
+            from .library import base_maps, inspect_folder
+
+            ins = inspect_folder(p)
+            found = {k: v for k, v in base_maps(ins).items() if isinstance(v, Path)}
+            return found | {r: f for r, f in ins.roles.items() if r not in found and r != "normal"}
         if p.is_file() and p.suffix.lower() in (".toml", ".json"):
-            data = _read_manifest(p)
-            roles = {"color": data.get("color", data.get("colour"))}
-            roles.update(normal=data.get("normal"), height=data.get("height"))
-            return {k: p.parent / v for k, v in roles.items() if isinstance(v, str) and v}
+            from .manifest import map_files
+
+            data = read_manifest(p)
+            return map_files(p, data, f"material manifest {p}")
         user = user_materials()
         return material_files(user[key]) if key in user else {}
     except (VkParallaxError, OSError):
