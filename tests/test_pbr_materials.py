@@ -171,7 +171,8 @@ def test_two_files_claiming_one_map_is_one_line(tmp_path, capsys):
     orm = m.orm_texture().levels[0]
     assert np.array_equal(orm[..., 1], GREY) and np.array_equal(orm[..., 0], COLOR[..., 0])
     out = tmp_path / "x.png"
-    _save(tmp_path / "n", {"a_diff_1k": COLOR, "a_diff_2k": COLOR, "a_ao_1k": GREY})
+    # a 1K and a 2K colour map: a tie the precedence cannot break (identical files would be one)
+    _save(tmp_path / "n", {"a_diff_1k": COLOR, "a_diff_2k": COLOR[::-1].copy(), "a_ao_1k": GREY})
     argv = ["render", "--material", str(tmp_path / "n"), "-o", str(out)]
     _one_line_exit_2(capsys, argv, "a_diff_1k.png", "a_diff_2k.png", "color")
     assert not out.exists()

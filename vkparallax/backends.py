@@ -90,6 +90,8 @@ def render_scenes(
                     + ", ".join(drawn)
                     + "); use --backend vulkan"
                 )
+    if hasattr(material, "for_shadings"):  # (an ORM map no scene samples is not decoded)
+        material = material.for_shadings({s.shading for s in scenes})
     if renderer is not None and backend == "vulkan":
         return _render_all(renderer, scenes, material, hits, radiance)
     with open_backend(backend, device=device, validate=validate) as r:

@@ -170,6 +170,7 @@ HINTS = {
     "depth": "use a smaller --size",
     "reference renderer": "use a smaller --size (or --backend vulkan)",
     "bake": "use a smaller image",
+    "roughness/metal/AO maps": "use smaller roughness/metal/AO maps, or --shading lab (which never reads them)",
 }
 
 
@@ -225,10 +226,13 @@ def data_maps_estimate(est: Estimate, files: list[Path]) -> Estimate:
         return est
     w, h = max(i.width for i in infos), max(i.height for i in infos)
     per = 2 if any(i.bits > 8 for i in infos) else 1
-    packed = 3 * per * w * h
-    rgba = 4 * per * _levels_texels(w, h)
+    packed = 3 * per * w * h  # kept by the Material
+    rgba = 4 * per * _levels_texels(w, h)  # the uploaded texels, with mips
     decode = max(decoded_bytes(i) for i in infos)
-    return est.add("roughness/metal/AO maps", packed + max(decode, rgba + _bands(w * h)))
+    # decoding a file; the texel levels made; their upload (the device image, its
+    # single-level copies on a CPU device, and the staging buffer: material_estimate's rule)
+    steps = [decode, rgba + _bands(w * h), rgba + rgba * 5 // 4 + rgba]
+    return est.add("roughness/metal/AO maps", packed + max(steps))
 
 
 def material_estimate(

@@ -337,6 +337,10 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     silhouette, meaningless there, is dropped (a given one is an error)."""
     values: dict[str, Any] = material_defaults(material)  # checked by Scene itself
     given = {k: v for k, v in given.items() if v is not None}
+    env = given.get("environment", values.get("environment", "none"))  # (given, or the manifest's)
+    if getattr(material, "pbr_default", False) and env != "none":
+        values.setdefault("shading", "pbr")  # a PBR material under a given environment
+        values.setdefault("tonemap", "neutral")  # (spec §7.1; a given flag still wins)
     shape = given.get("shape", values.get("shape", "quad"))
     if shape in CLOSED:  # (what only the quad takes: dropped unless given)
         values.pop("silhouette", None)

@@ -31,8 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="DIR",
         help="say what each file of a material folder is taken as (base colour, normal GL/DX, "
-        "displacement, roughness, metal, AO, packed ARM/ORM, glTF metallicRoughness) and "
-        "what is missing",
+        "displacement, roughness, metal, AO, packed ARM/ORM, glTF metallicRoughness), what "
+        "is missing and every file ignored and why; a library root: every folder below it, "
+        "one line each (with --json: one JSON list)",
     )
 
 
@@ -43,8 +44,9 @@ def _size(m: Material) -> str:
 
 def run(args: argparse.Namespace) -> int:
     if args.inspect is not None:
-        return _inspect(args.inspect)
+        return _inspect(args.inspect, args.json)
     entries = list_materials(args.path)
+    _say_skipped(args.path)
     if args.json:
         rows = []
         for i, (name, m) in enumerate(entries):
@@ -76,15 +78,44 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _inspect(folder: Path) -> int:
-    """Print what each file of `folder` is taken as; exit 2 when it is not a material."""
+def _say_skipped(roots: list[Path]) -> None:
+    """One stderr line per --path DIR with folders that are not materials."""
+    from .. import status
+    from ..textures.sets import user_materials
+
+    for root in roots:
+        skipped: list[Path] = []
+        user_materials([root], skipped)
+        if skipped:
+            n = len(skipped)
+            status.status(
+                f"--path {root}: skipped {n} folder{'s' if n > 1 else ''} that "
+                f"{'are' if n > 1 else 'is'} not a material (vkparallax materials --inspect "
+                f"{root} says why)"
+            )
+
+
+def _inspect(folder: Path, as_json: bool) -> int:
+    """Print what each file of `folder` is taken as, or one line per folder below a library
+    root (textures/catalog.py); exit 2 when a single folder is not a material."""
     from ..errors import UsageError
-    from ..textures.library import check, describe, inspect_folder
+    from ..textures import catalog
+    from ..textures.io import FORMATS
 
     if not folder.is_dir():
         raise UsageError(f"bad value --inspect {folder}: not a folder")
-    ins = inspect_folder(folder)
-    print("\n".join(describe(ins)))
-    if ins.is_library:
-        check(ins)
+    kinds = (*FORMATS, ".toml", ".json")
+    single = any(p.is_file() and p.suffix.lower() in kinds for p in folder.iterdir())
+    entries = [catalog.entry(folder)] if single else catalog.below(folder)
+    if as_json:
+        print(json.dumps([e.as_json() for e in entries], indent=2))
+    else:
+        print("\n".join(catalog.lines(entries, detail=single)))
+    if single and not entries[0].material:
+        e = entries[0]
+        if e.inspection is not None:
+            from ..textures.library import check
+
+            check(e.inspection)  # the loader's own error (one line, exit 2)
+        raise UsageError(f"bad material folder {folder}: {e.why}")
     return 0

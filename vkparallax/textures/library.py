@@ -251,7 +251,7 @@ def pack_orm(channels: dict[str, Channel], where: str) -> np.ndarray:
     est = budget.Estimate(f"loading the roughness/metal/AO maps of {where}")
     est.add("base", budget.BASE)
     decoded = [budget.decoded_bytes(i) for i in infos.values()]
-    est.add("textures", w * h * 3 * np.dtype(dtype).itemsize * 2 + max(decoded) + sum(decoded))
+    est.add("roughness/metal/AO maps", w * h * 3 * np.dtype(dtype).itemsize + max(decoded))
     budget.check(est)
     top = float(np.iinfo(dtype).max)
     out = np.full((h, w, 3), np.iinfo(dtype).max, dtype)
