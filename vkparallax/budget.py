@@ -170,7 +170,7 @@ HINTS = {
     "depth": "use a smaller --size",
     "reference renderer": "use a smaller --size (or --backend vulkan)",
     "bake": "use a smaller image",
-    "roughness/metal/AO maps": "use smaller roughness/metal/AO maps, or --shading lab (which never reads them)",
+    "roughness/metal/AO maps": "use smaller roughness/metal/AO maps, or --shading lab",
 }
 
 
