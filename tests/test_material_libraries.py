@@ -360,11 +360,14 @@ def test_materials_path_says_how_many_folders_it_skipped(tmp_path, capsys):
 # --- 5. memory -------------------------------------------------------------------------
 
 _PEAK = """
-import resource, sys
+import sys
 from vkparallax.cli import main
 rc = main(sys.argv[1:])
-print("PEAK", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024, "RC", rc)
+hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")][0].split()[1]
+print("PEAK", int(hwm) // 1024, "RC", rc)
 """
+"""The child's peak RSS in MB: VmHWM, this process image's own high-water mark
+(getrusage's ru_maxrss keeps the forking parent's peak across exec on Linux)."""
 
 
 def _peak(tmp_path, argv, limit_mb: int) -> tuple[int, int, str]:

@@ -151,6 +151,11 @@ def test_file_materials_upload_the_texels_main_uploaded(tmp_path, tiny_bands, bi
         assert np.array_equal(m.height, h), case
         want = old.texture_levels(c, n, h, h_bits)
         for key, tex in m.texture_levels().items():
+            if key == "normal" and not {"normal", "height"} & set(kw):
+                from vkparallax.textures.material import FLAT_NORMAL
+
+                assert tex is FLAT_NORMAL  # no map: the exact (0, 0, 1), not 8-bit 128/255
+                continue
             assert all(np.array_equal(a, b) for a, b in zip(tex.levels, want[key], strict=True))
 
 

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .io import ImageInfo, LoadedImage, band_rows
+from ..png import band_rows
+from .images import ImageInfo, LoadedImage
 
 MODES = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}
 
@@ -147,8 +148,9 @@ def probe_tiff(path: Path) -> ImageInfo | None:
     return ImageInfo(path, int(w), int(h), MODES[c], bits, dtype.itemsize * spp * 2)
 
 
-def read_tiff_map(path: Path, where: str, max_size: int) -> LoadedImage:
-    """A TIFF map at its stored precision (module docstring)."""
+def read_tiff_map(path: Path, where: str, max_size: int) -> LoadedImage | None:
+    """A TIFF map at its stored precision (module docstring); None: Pillow reads it exactly
+    where tifffile lacks its decoder (io.read_image then does)."""
     tifffile = _tifffile(where)
     info = probe_tiff(path)
     if info is None:
@@ -166,7 +168,8 @@ def read_tiff_map(path: Path, where: str, max_size: int) -> LoadedImage:
     except ValueError as e:
         if "imagecodecs" not in str(e):
             raise InputError(f"cannot read {where}: broken or truncated TIFF data ({e})") from None
-        return _tiff_by_pillow(path, where, info, str(e))
+        _pillow_is_exact(where, info, str(e))
+        return None
     except Exception as e:  # tifffile raises many kinds on a corrupt file
         raise InputError(f"cannot read {where}: broken or truncated TIFF data ({e})") from None
     if planar:
@@ -196,8 +199,8 @@ def _stored(path: Path, a: np.ndarray, where: str) -> LoadedImage:
     raise InputError(f"cannot read {where}: TIFF samples of type {a.dtype} are not read")
 
 
-def _tiff_by_pillow(path: Path, where: str, info: ImageInfo, why: str) -> LoadedImage:
-    """A TIFF whose compression tifffile cannot decode here: Pillow where it is exact."""
+def _pillow_is_exact(where: str, info: ImageInfo, why: str) -> None:
+    """InputError for a TIFF tifffile cannot decode here and Pillow would read at 8 bits."""
     if info.bits > 8 and info.channels > 1:
         raise InputError(
             f"cannot read {where}: a {info.mode} TIFF of more than 8 bits with a compression "
@@ -205,9 +208,6 @@ def _tiff_by_pillow(path: Path, where: str, info: ImageInfo, why: str) -> Loaded
             "would read it at 8 bits: pip install imagecodecs, or save it uncompressed or "
             "with deflate"
         )
-    from .io import read_with_pillow
-
-    return read_with_pillow(path, "TIFF", where)
 
 
 # --- what float values mean ------------------------------------------------------------

@@ -13,7 +13,6 @@ from __future__ import annotations
 import struct
 import warnings
 import zlib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
@@ -22,6 +21,7 @@ from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
 from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
+from .images import ImageInfo, LoadedImage
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
@@ -45,42 +45,6 @@ WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR"
 """The extensions write_image writes (through Pillow)."""
 
 _EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
-
-
-@dataclass
-class LoadedImage:
-    """A decoded image: `data` (H, W, C), C = len(mode) ('L', 'LA', 'RGB', 'RGBA'), uint8, or
-    uint16 when the file stored more than 8 bits per channel (bits = 16), or float32 in [0, 1]
-    for a float file (bits = 16 too). UNORM: the value is data / top."""
-
-    path: Path | None  # None: pixels made in memory, no file
-    data: np.ndarray
-    mode: str
-    bits: int
-
-    @property
-    def size(self) -> tuple[int, int]:
-        """(width, height)."""
-        return self.data.shape[1], self.data.shape[0]
-
-    @property
-    def has_alpha(self) -> bool:
-        return self.mode.endswith("A")
-
-    @property
-    def top(self) -> float:
-        """The stored value that means 1.0 (255, 65535, or 1 for float data)."""
-        return float(np.iinfo(self.data.dtype).max) if self.data.dtype.kind == "u" else 1.0
-
-    def float_rows(self, r0: int, r1: int) -> np.ndarray:
-        """Rows r0..r1 as float32 in [0, 1] (the same values for any band split)."""
-        return self.data[r0:r1].astype(np.float32) / self.top
-
-    @property
-    def pixels(self) -> np.ndarray:
-        """The whole image as float32 in [0, 1]: a new array of 4 bytes per value each time
-        (for small images and tests; large-image code works on `float_rows` bands)."""
-        return self.float_rows(0, self.data.shape[0])
 
 
 def read_image(path: str | Path, what: str = "image") -> LoadedImage:
@@ -111,7 +75,8 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
 
             fp.close()
             read = read_tiff_map if fmt == "TIFF" else read_exr_map
-            return read(path, where, MAX_SIZE)
+            img = read(path, where, MAX_SIZE)
+            return read_with_pillow(path, fmt, where) if img is None else img
         im = _open(fp, fmt, where)
         w, h = im.size
         if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
@@ -174,23 +139,6 @@ def _sniff(fp: BinaryIO) -> str | None:
             return im.format
     except Exception:
         return None
-
-
-@dataclass
-class ImageInfo:
-    """What a file's header says: size, the mode read_image will give, bits, and the bytes
-    per pixel of Pillow's own decoded image (for memory estimates)."""
-
-    path: Path
-    width: int
-    height: int
-    mode: str
-    bits: int
-    pillow_bpp: int
-
-    @property
-    def channels(self) -> int:
-        return len(self.mode)
 
 
 def probe(path: str | Path) -> ImageInfo | None:

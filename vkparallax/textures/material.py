@@ -202,10 +202,10 @@ class Material:
         if isinstance(m, np.ndarray) and key in ("normal", "height") and m.size:
             with np.errstate(invalid="ignore"):
                 lo, hi = float(np.min(m)), float(np.max(m))
+            if key == "height" and not (0.0 <= lo and hi <= 1.0):  # (NaN too)
+                raise self._bad(f"height values {lo:g}..{hi:g}: expected 0..1")
             if not (np.isfinite(lo) and np.isfinite(hi)):
                 raise self._bad(f"{key} map holds NaN or infinite values: expected finite")
-            if key == "height" and not (0.0 <= lo and hi <= 1.0):
-                raise self._bad(f"height values {lo:g}..{hi:g}: expected 0..1")
 
     def _check_orm(self, o: object) -> None:
         if o is None:

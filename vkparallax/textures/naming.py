@@ -137,7 +137,7 @@ def match(stem: str) -> Match | None:
         if n is not None and n.suffix and i != last:
             n = None
         if n is None and len(w) > 4:
-            n = next((x for x in _LOOSE if x.word in w and len(x.word) >= 4), None)
+            n = next((x for x in _LOOSE if x.word in w), None)
         if n is None:
             continue
         role = n.role
