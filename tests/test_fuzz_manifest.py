@@ -100,6 +100,7 @@ _plausible = st.one_of(
     st.floats(0, 100),
     st.integers(0, 100),
     st.sampled_from(["pom", "steep", "soft", "hard", "blinn", "phong", "surface", "angle"]),
+    st.sampled_from(["sky", "none", "sky.hdr", "../sky.exr", "/no/such.exr"]),  # environment
     st.lists(st.floats(-5, 5), min_size=3, max_size=3),
 )
 _defaults = st.dictionaries(
@@ -119,6 +120,22 @@ documents = st.fixed_dictionaries(
         "normal_convention": st.one_of(st.sampled_from(["directx", "opengl"]), _value),
         "invert_height": st.one_of(st.booleans(), _value),
         "defaults": st.one_of(_defaults, _value),
+        # the --shading pbr maps (issue 28.2): files, a channel order, colour spaces
+        "roughness": _file,
+        "gloss": _file,
+        "metallic": _file,
+        "ao": _file,
+        "orm": _file,
+        "orm_channels": st.one_of(st.sampled_from(["orm", "xrm", "rxm", "oo", "abc"]), _value),
+        "opacity": _file,
+        "spaces": st.one_of(
+            st.dictionaries(
+                st.sampled_from(["color", "normal", "height", "roughness", "orm", "bogus"]),
+                st.one_of(st.sampled_from(["srgb", "linear"]), _value),
+                max_size=3,
+            ),
+            _value,
+        ),
     },
 )
 
@@ -132,6 +149,10 @@ def _load(path: Path) -> None:
         return
     resolve({}, m)  # its defaults make a valid scene
     assert all(max(wh) >= 1 for wh in m.map_sizes().values())
+    try:
+        m.orm_texture()  # its roughness/metal/AO maps decode (deferred until asked for)
+    except VkParallaxError as e:
+        assert "\n" not in str(e) and "internal error" not in str(e), str(e)
 
 
 @given(documents)
