@@ -81,7 +81,7 @@ def files(draw) -> tuple[str, bytes]:
         if draw(st.booleans()):
             a.flat[0] = draw(st.sampled_from([np.nan, np.inf, -np.inf, 1e30]))
         if ext not in (".exr", ".tif", ".tiff"):
-            a = np.clip(np.nan_to_num(a) * 255, 0, 255).astype(np.uint8)
+            a = (np.clip(np.nan_to_num(a), 0, 1) * 255).astype(np.uint8)
     else:
         a = rng.integers(0, np.iinfo(dtype).max, (h, w, c), dtype=dtype, endpoint=True)
     try:

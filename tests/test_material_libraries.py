@@ -424,6 +424,11 @@ def test_a_material_without_a_normal_map_is_lit_with_the_exact_normal(tmp_path, 
         rad = h.radiance[..., :3][h.mask]
         # Lambert: albedo 1 * cos 60 = 0.5 (the 8-bit stand-in gave 0.50339: ~0.7 % high)
         assert np.abs(rad - 0.5).max() < 1e-6, (mode, rad.min(), rad.max())
+    from vkparallax.reference import ReferenceRenderer
+
+    with ReferenceRenderer() as ref:  # the numpy reference samples the same stand-in
+        h = ref.render_hits(s.replace(width=16, height=12), m, radiance=True)
+        assert np.abs(h.radiance[..., :3][h.mask] - 0.5).max() < 1e-6
 
 
 # --- 8. defaults that fit a PBR material -----------------------------------------------
