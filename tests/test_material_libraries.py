@@ -304,9 +304,11 @@ def test_manifest_default_environment_resolves_from_its_folder(tmp_path, monkeyp
     (lib / "material.toml").write_text('color = "c.png"\n[defaults]\nenvironment = "sky.exr"\n')
     cwd = tmp_path / "elsewhere"
     cwd.mkdir()
-    _exr(cwd / "sky.exr", np.full((8, 16, 3), 7.0, np.float32))  # the decoy: never picked
+    _exr(cwd / "sky.exr", np.full((8, 16, 3), 7.0, np.float32))  # the decoys: never picked
+    _save(cwd, {"c": COLOR[::-1].copy()})
     monkeypatch.chdir(cwd)
     m = load_material(str(lib))
+    assert np.array_equal(m.color[..., :3], COLOR)
     assert m.defaults["environment"] == str(lib / "sky.exr")
     assert resolve({}, m).environment == str(lib / "sky.exr")
     (lib / "material.toml").write_text('color = "c.png"\n[defaults]\nenvironment = "gone.hdr"\n')
