@@ -106,7 +106,7 @@ def below(root: Path) -> list[Entry]:
     out = []
     for dirpath, dirnames, filenames in os.walk(root):
         dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-        if filenames or Path(dirpath) == root:
+        if filenames:
             out.append(entry(Path(dirpath)))
     return out
 

@@ -156,13 +156,24 @@ def inspect_folder(folder: str | Path) -> Inspection:
                 p = out.roles.pop(r)
                 used = out.roles.get("normal_gl") or out.roles["normal_dx"]
                 out.skipped[p] = f"normal: {used.name} is used (its convention is named)"
-    for m, role in out.orm_sources().items():
+    used = out.orm_sources()
+    for m, role in used.items():
         for r in SOURCES[m]:
             if r != role and r in out.roles and m in GIVES.get(r, (r,)):
+                why = "a roughness map before a gloss map" if r == "gloss" else (
+                    "a separate map before a packed one" if r in PACKED else
+                    "an ARM/ORM map before glTF's metallicRoughness"
+                )  # fmt: skip
                 out.notes.append(
                     f"material folder {folder}: {m} from {out.roles[role].name}, not "
-                    f"{out.roles[r].name} (a separate map before a packed one; docs/textures.md)"
+                    f"{out.roles[r].name} ({why}; docs/textures.md)"
                 )
+    for r in [r for r in SOURCES["roughness"] if r in out.roles]:  # gloss and packed maps
+        if r not in used.values():
+            p = out.roles.pop(r)
+            out.skipped[p] = "not used: " + ", ".join(
+                f"{m} from {out.roles[used[m]].name}" for m in GIVES[r] if m in used
+            )
     return out
 
 
