@@ -39,6 +39,7 @@ from .abi import (
     CAT_MAG,
     CLASSIFY_LOCAL,
     F_BAND,
+    F_BUMP,
     F_COLOR16,
     F_HEIGHT16,
     F_HOST_BACKGROUND,
@@ -139,8 +140,6 @@ class _GpuMaterial:
         # maps have one size (one LOD for all three), else band 0 only (every map's LOD < 1)
         self.levels = max(len(t.levels) for t in levels.values())
         self.n_bands = (min(self.levels, MAX_BANDS) if self.shared_lod else 1) if bands else 0
-        if levels["normal"].format.endswith("SFLOAT"):  # the exact flat normal: its half
-            self.n_bands = 0  # floats through the sampler, not blend8's 8 bits (material.py)
         # the height map as bilinear cells + max-mip (cone, exact), shared by content; a
         # field over the device's storage-buffer range (lavapipe: 128 MB = 8 M texels)
         # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)
@@ -1140,6 +1139,8 @@ class Renderer:
         self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
     ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
+        if getattr(material, "flat_normal", False):  # no normal map: (0, 0, 1) exactly (the
+            spec = (spec[0] & ~F_BUMP, spec[1])  # shader's own), not an 8-bit texel's
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         from ..environment.background import shows_environment

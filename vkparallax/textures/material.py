@@ -52,7 +52,8 @@ FLAT_NORMAL = TextureData("R16G16B16A16_SFLOAT", [np.array([[[0.5, 0.5, 1.0, 1.0
 """The normal texture of a material without a normal map (nor a height to derive one
 from): (0, 0, 1) exactly. An 8-bit texel cannot say 0 (128/255 decodes to +0.0039, a
 0.3 degree tilt: directional light about 1 % bright at 60 degrees); half floats say 0.5
-exactly, and the shader's n = 2t - 1 gives 0."""
+exactly, and n = 2t - 1 gives 0 (the numpy reference, the OpenGL peer). The Vulkan
+renderer does not sample it at all (`Material.flat_normal`: its F_BUMP variant off)."""
 
 
 def _is_flat(n: object) -> bool:
@@ -280,6 +281,12 @@ class Material:
     def height(self, value: np.ndarray | RowMap) -> None:
         self._check_map("height", value)
         self._height, self._levels = frozen(value), None
+
+    @property
+    def flat_normal(self) -> bool:
+        """Whether the normal map is the exact flat stand-in (no normal map nor a height to
+        derive one from): a renderer may then shade with (0, 0, 1) without sampling it."""
+        return _is_flat(self._normal)
 
     def map_sizes(self) -> dict[str, tuple[int, int]]:
         """(width, height) of each map, without computing any of them."""
