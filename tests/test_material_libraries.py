@@ -445,6 +445,8 @@ def test_pbr_material_under_a_given_environment_defaults_to_pbr_neutral(tmp_path
     assert (s.shading, s.tonemap) == ("pbr", "neutral")
     s = resolve({"environment": "sky", "shading": "lab", "tonemap": "aces"}, m)
     assert (s.shading, s.tonemap) == ("lab", "aces")  # given flags win
+    assert resolve({"environment": "sky", "shading": "lab"}, m).tonemap == "none"
+    assert resolve({"environment": "sky", "tonemap": "aces"}, m).shading == "pbr"
     assert resolve({"environment": "none"}, m).shading == "lab"
     plain = tmp_path / "p"
     _save(plain, {"a_diff": COLOR, "a_normal": NRM})  # no PBR maps

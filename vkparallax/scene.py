@@ -340,7 +340,8 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     env = given.get("environment", values.get("environment", "none"))  # (given, or the manifest's)
     if getattr(material, "pbr_default", False) and env != "none":
         values.setdefault("shading", "pbr")  # a PBR material under a given environment
-        values.setdefault("tonemap", "neutral")  # (spec §7.1; a given flag still wins)
+        if given.get("shading", values["shading"]) == "pbr":  # (spec §7.1; given flags win)
+            values.setdefault("tonemap", "neutral")
     shape = given.get("shape", values.get("shape", "quad"))
     if shape in CLOSED:  # (what only the quad takes: dropped unless given)
         values.pop("silhouette", None)
