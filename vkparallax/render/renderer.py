@@ -39,6 +39,7 @@ from .abi import (
     CAT_MAG,
     CLASSIFY_LOCAL,
     F_BAND,
+    F_BUMP,
     F_COLOR16,
     F_HEIGHT16,
     F_HOST_BACKGROUND,
@@ -1148,6 +1149,8 @@ class Renderer:
         self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
     ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
+        if getattr(material, "flat_normal", False):  # no normal map: (0, 0, 1) exactly (the
+            spec = (spec[0] & ~F_BUMP, spec[1])  # shader's own), not an 8-bit texel's
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         from ..environment.background import shows_environment

@@ -13,7 +13,6 @@ from __future__ import annotations
 import struct
 import warnings
 import zlib
-from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
@@ -22,6 +21,7 @@ from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
 from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
+from .images import ImageInfo, LoadedImage
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
@@ -33,46 +33,18 @@ FORMATS = {
     ".tga": "TGA",
     ".bmp": "BMP",
     ".dds": "DDS",
+    ".webp": "WEBP",
+    ".tif": "TIFF",
+    ".tiff": "TIFF",
+    ".exr": "OpenEXR",
 }
-"""File extension -> the Pillow format that must decode it."""
+"""File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
+and OpenEXR by the OpenEXR bindings: textures/floatmaps.py)."""
 
-_EXPECTED = "a PNG, JPEG, TGA, BMP or DDS image"
+WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR")}
+"""The extensions write_image writes (through Pillow)."""
 
-
-@dataclass
-class LoadedImage:
-    """A decoded image: `data` (H, W, C), C = len(mode) ('L', 'LA', 'RGB', 'RGBA'), uint8, or
-    uint16 when the file stored more than 8 bits per channel (bits = 16), or float32 in [0, 1]
-    for a float file (bits = 16 too). UNORM: the value is data / top."""
-
-    path: Path | None  # None: pixels made in memory, no file
-    data: np.ndarray
-    mode: str
-    bits: int
-
-    @property
-    def size(self) -> tuple[int, int]:
-        """(width, height)."""
-        return self.data.shape[1], self.data.shape[0]
-
-    @property
-    def has_alpha(self) -> bool:
-        return self.mode.endswith("A")
-
-    @property
-    def top(self) -> float:
-        """The stored value that means 1.0 (255, 65535, or 1 for float data)."""
-        return float(np.iinfo(self.data.dtype).max) if self.data.dtype.kind == "u" else 1.0
-
-    def float_rows(self, r0: int, r1: int) -> np.ndarray:
-        """Rows r0..r1 as float32 in [0, 1] (the same values for any band split)."""
-        return self.data[r0:r1].astype(np.float32) / self.top
-
-    @property
-    def pixels(self) -> np.ndarray:
-        """The whole image as float32 in [0, 1]: a new array of 4 bytes per value each time
-        (for small images and tests; large-image code works on `float_rows` bands)."""
-        return self.float_rows(0, self.data.shape[0])
+_EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
 
 
 def read_image(path: str | Path, what: str = "image") -> LoadedImage:
@@ -98,6 +70,13 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
         if size == 0:
             raise InputError(f"cannot read {where}: the file is empty (expected {_EXPECTED})")
         fmt = FORMATS[ext]
+        if fmt in ("TIFF", "OpenEXR"):
+            from .floatmaps import read_exr_map, read_tiff_map
+
+            fp.close()
+            read = read_tiff_map if fmt == "TIFF" else read_exr_map
+            img = read(path, where, MAX_SIZE)
+            return read_with_pillow(path, fmt, where) if img is None else img
         im = _open(fp, fmt, where)
         w, h = im.size
         if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
@@ -109,6 +88,20 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
             return _decode(im, fp, fmt, path)
         except InputError:
             raise
+        except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as e:
+            raise InputError(f"cannot read {where}: broken or truncated {fmt} data ({e})") from None
+
+
+def read_with_pillow(path: Path, fmt: str, where: str) -> LoadedImage:
+    """Decode `path` as `fmt` through Pillow (read_image's path for Pillow's formats)."""
+    try:
+        fp = path.open("rb")
+    except OSError as e:
+        raise InputError(f"cannot read {where}: {e.strerror or e}") from None
+    with fp:
+        im = _open(fp, fmt, where)
+        try:
+            return _decode(im, fp, fmt, path)
         except (OSError, SyntaxError, ValueError, EOFError, struct.error, zlib.error) as e:
             raise InputError(f"cannot read {where}: broken or truncated {fmt} data ({e})") from None
 
@@ -148,23 +141,6 @@ def _sniff(fp: BinaryIO) -> str | None:
         return None
 
 
-@dataclass
-class ImageInfo:
-    """What a file's header says: size, the mode read_image will give, bits, and the bytes
-    per pixel of Pillow's own decoded image (for memory estimates)."""
-
-    path: Path
-    width: int
-    height: int
-    mode: str
-    bits: int
-    pillow_bpp: int
-
-    @property
-    def channels(self) -> int:
-        return len(self.mode)
-
-
 def probe(path: str | Path) -> ImageInfo | None:
     """The header of an image file without decoding it (milliseconds, any size); None when
     it cannot be read (read_image then says why)."""
@@ -172,6 +148,10 @@ def probe(path: str | Path) -> ImageInfo | None:
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None or not path.is_file():
         return None
+    if fmt in ("TIFF", "OpenEXR"):
+        from .floatmaps import probe_exr, probe_tiff
+
+        return (probe_tiff if fmt == "TIFF" else probe_exr)(path)
     try:
         with path.open("rb") as fp, warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
@@ -308,9 +288,10 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
     if a.ndim == 2:
         a = a[..., None]
     ext = path.suffix.lower()
-    if ext not in FORMATS:
+    if ext not in WRITE_FORMATS:
         raise InputError(
-            f"cannot write {path}: unsupported extension (expected one of {', '.join(FORMATS)})"
+            f"cannot write {path}: unsupported extension (expected one of "
+            f"{', '.join(WRITE_FORMATS)})"
         )
     if ext == ".png":
         write_png(path, a)
@@ -323,7 +304,7 @@ def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw"
         a = a8
     mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[a.shape[2]]
     im = Image.fromarray(a[..., 0] if a.shape[2] == 1 else a, mode)
-    fmt = FORMATS[ext]
+    fmt = WRITE_FORMATS[ext]
     if fmt == "JPEG" and mode in ("LA", "RGBA"):
         im = im.convert("L" if mode == "LA" else "RGB")
     kw: dict = {}
