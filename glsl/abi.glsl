@@ -15,6 +15,7 @@
 #define F_PBR 16384
 #define F_TONE_ACES 262144
 #define F_TONE_NEUTRAL 524288
+#define F_ENV_OCCLUSION 2097152
 #define F_MAG 1024
 #define F_SHARED_LOD 2048
 #define F_BAND 4096

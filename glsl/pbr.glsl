@@ -14,6 +14,7 @@ layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roug
 layout(set = 0, binding = 20) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
 layout(set = 0, binding = 21) uniform sampler2D orm_hi;
 layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[]; };
+#include "occlusion.glsl"  // F_ENV_OCCLUSION: the relief's occlusion of the environment
 
 const float PI = 3.14159265358979;
 const float ALPHA_MIN = 0.002;
@@ -136,9 +137,11 @@ vec3 orm_at(vec2 uv, float lod) {
 
 // Outgoing radiance in tangent space: base colour as stored (sRGB), the ORM texel, shading
 // normal ns, unit directions to the light l and to the eye e, the light's visibility `vis`
-// (self-shadowing, direct light only) and the tangent frame in world space (for the
-// environment lookups). AO scales the environment term only.
-vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat3 tbn) {
+// (self-shadowing, direct light only), the tangent frame in world space (for the
+// environment lookups) and, with F_ENV_OCCLUSION, the relief's visibility of the
+// environment `sky` (occlusion.glsl). AO scales the environment term only.
+vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat3 tbn,
+               float sky) {
     vec3 base = srgb_decode(base_srgb);
     float rough = clamp(orm.g * P.roughness, 0.0, 1.0);
     float metal = clamp(orm.b * P.metallic, 0.0, 1.0);
@@ -168,6 +171,10 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     vec3 r = mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a));
     vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
     vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
+    if (has(F_ENV_OCCLUSION)) {  // occlusion.glsl: the relief hides part of the sky
+        spec *= specular_occlusion(sky, nv, a);
+        diff *= diffuse_occlusion(sky, cdiff);
+    }
     return c + orm.r * P.env_intensity * (spec + diff);
 }
 

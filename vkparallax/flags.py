@@ -21,6 +21,7 @@ from pathlib import Path
 from .errors import UsageError
 from .scene import (
     DEFAULTS,
+    ENV_OCCLUSIONS,
     METHODS,
     SAMPLES_FROM,
     SHADING_NORMALS,
@@ -417,6 +418,13 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         "pbr: tone curve before sRGB encoding: none (clamp), aces (Narkowicz's fit), "
         "neutral (Khronos PBR Neutral)",
         choices=TONEMAPS,
+    ),
+    SceneFlag(
+        "environment_occlusion",
+        _PBR,
+        "pbr: the relief's occlusion of the environment (from the height map, in diffuse "
+        "and specular): on, or off for the image without it",
+        choices=ENV_OCCLUSIONS,
     ),
 )
 """Every scene flag, in --help order (one per Scene field; --size sets width and height)."""

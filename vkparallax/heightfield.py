@@ -36,3 +36,23 @@ def max_pyramid(top: np.ndarray) -> list[np.ndarray]:
             )
         )
     return levels
+
+
+HORIZON_AZIMUTHS = 8
+"""Azimuths of the environment-occlusion horizons (k * 45 degrees; glsl/horizon.comp)."""
+
+HORIZON_STEPS = 32
+"""Distances searched per azimuth, from one texel to HORIZON_REACH, geometrically spaced."""
+
+HORIZON_REACH = 0.5
+"""The farthest distance searched (uv units: half a repeat of the map)."""
+
+
+def horizon_distances(size: tuple[int, int]) -> tuple[float, float]:
+    """(first, growth) of the horizon search on a (width, height) map: distance m is
+    first * growth^m (uv units), first one texel of the longer side, the last HORIZON_REACH."""
+    first = 1.0 / max(size)
+    growth = (
+        (HORIZON_REACH / first) ** (1.0 / (HORIZON_STEPS - 1)) if first < HORIZON_REACH else 1.0
+    )
+    return first, growth

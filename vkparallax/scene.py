@@ -30,6 +30,8 @@ SHADOWS = ("off", "hard", "soft")
 SAMPLES_FROM = ("angle", "footprint")
 SHADINGS = ("lab", "pbr")
 TONEMAPS = ("none", "aces", "neutral")
+ENV_OCCLUSIONS = ("on", "off")
+"""pbr: whether the height field occludes the environment (docs/pbr.md)."""
 ENVIRONMENTS = ("studio", "sky", "uniform", "none")
 """Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
 
@@ -90,6 +92,7 @@ class Scene:
     exposure: float = 0.0
     tonemap: str = "none"
     background_environment: bool = False
+    environment_occlusion: str = "on"
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -282,6 +285,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
     "tonemap": _choice(TONEMAPS),
     "background_environment": _bool,
+    "environment_occlusion": _choice(ENV_OCCLUSIONS),
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 

@@ -27,6 +27,7 @@ F_SAMPLES_FOOTPRINT = 512
 F_PBR = 16384  # --shading pbr: glsl/pbr.glsl's BRDF, the display transform in the shader
 F_TONE_ACES = 262144  # pbr --tonemap aces (a constant: lavapipe runs every branch)
 F_TONE_NEUTRAL = 524288  # pbr --tonemap neutral
+F_ENV_OCCLUSION = 2097152  # pbr with an environment: the relief occludes it (occlusion.glsl)
 # set by the renderer, not the scene:
 F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
 F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three
@@ -83,7 +84,7 @@ the largest minStorageBufferOffsetAlignment Vulkan allows, so each dispatch can 
 record at an offset."""
 
 CONE_LOCAL = 8
-"""glsl/cone.comp's work-group side (local_size_x = local_size_y)."""
+"""glsl/cone.comp's work-group side (local_size_x = local_size_y); glsl/horizon.comp's too."""
 
 FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""

@@ -5,8 +5,11 @@ the max-mip pyramid of the tops. glsl/march_cells.glsl documents the layout.
 Corners, tops and the pyramid are exact copies of the uploaded texels, built here with numpy
 in milliseconds; the cone ratios (the expensive part: a search around every cell) are
 computed on the device by glsl/cone.comp, once per height map and only when a cone render
-first needs them (`HeightFields.ensure_cones`). `HeightFields` shares both by the height map's
-content, so materials with the same height map, and every frame after the first, reuse them."""
+first needs them (`HeightFields.ensure_cones`). The horizons of environment occlusion
+(glsl/horizon.comp, read by glsl/occlusion.glsl) are made the same way, on the device, once
+per height map, when a pbr frame first needs them (`HeightFields.ensure_horizons`).
+`HeightFields` shares all of it by the height map's content, so materials with the same
+height map, and every frame after the first, reuse them."""
 
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..heightfield import CONE_MAX, RING, SAFETY, max_pyramid
+from ..heightfield import CONE_MAX, HORIZON_STEPS, RING, SAFETY, horizon_distances, max_pyramid
 from ..textures.material import TextureData
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
@@ -35,6 +38,19 @@ CONE_DTYPE = np.dtype(
     ]
 )
 """glsl/cone.comp's `ConeParams` block (std140; a test checks the offsets against the SPIR-V)."""
+
+HORIZON_DTYPE = np.dtype(
+    [
+        ("size", "<i4", (2,)),
+        ("steps", "<i4"),
+        ("first", "<f4"),
+        ("growth", "<f4"),
+        ("pad0", "<f4"),
+        ("pad1", "<f4"),
+        ("pad2", "<f4"),
+    ]
+)
+"""glsl/horizon.comp's `HorizonParams` block (std140)."""
 
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
@@ -59,7 +75,8 @@ def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
 @dataclass
 class HeightField:
     """One height map on the device: `cells` and `nodes` (march_cells.glsl), `levels` of
-    max-mip including level 0, and whether the cone ratios in `cells` are computed yet."""
+    max-mip including level 0, whether the cone ratios in `cells` are computed yet, and the
+    environment-occlusion horizons (16 bytes a texel, made on demand)."""
 
     key: str
     size: tuple[int, int]  # (width, height)
@@ -68,10 +85,13 @@ class HeightField:
     cells: DeviceBuffer
     nodes: DeviceBuffer
     cones_ready: bool = False
+    horizons: DeviceBuffer | None = None
 
     def destroy(self) -> None:
         self.cells.destroy()
         self.nodes.destroy()
+        if self.horizons is not None:
+            self.horizons.destroy()
 
 
 def height_key(texture: TextureData) -> str:
@@ -91,6 +111,7 @@ class HeightFields:
         self._kernel: ComputeKernel | None = None
         self._params: Buffer | None = None
         self._dset = None
+        self._horizon: tuple[ComputeKernel, Buffer, object] | None = None
 
     def acquire(self, texture: TextureData) -> HeightField:
         """The height field of `texture` (cells, tops, max-mip; cones computed on demand by
@@ -159,6 +180,56 @@ class HeightFields:
 
         submit_once(ctx, record, what="cone map (glsl/cone.comp)")
         f.cones_ready = True
+
+    def ensure_horizons(self, f: HeightField) -> DeviceBuffer:
+        """`f`'s horizons (glsl/horizon.comp), computed on the device on first use."""
+        if f.horizons is not None:
+            return f.horizons
+        ctx, vk = self.ctx, self.ctx.vk
+        if self._horizon is None:
+            kernel = ComputeKernel(ctx, "horizon", max_sets=2, specialization={})
+            params = Buffer(ctx, HORIZON_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
+            self._horizon = (kernel, params, kernel.allocate_set())
+        k, params, dset = self._horizon
+        w, h = f.size
+        out = DeviceBuffer(self.ctx, np.zeros(16 * w * h, np.uint8))
+        p = np.ndarray((), HORIZON_DTYPE, buffer=params.array)
+        p["size"], p["steps"] = (w, h), HORIZON_STEPS
+        p["first"], p["growth"] = horizon_distances((w, h))
+        p["pad0"] = p["pad1"] = p["pad2"] = 0
+        k.write_set(dset, {"HorizonParams": params, "HeightCells": f.cells, "Horizons": out})
+        after = vk.VkMemoryBarrier(
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT
+        )
+
+        def record(cb: CommandBuffer) -> None:
+            vk.vkCmdBindPipeline(cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.pipeline)
+            vk.vkCmdBindDescriptorSets(
+                cb, vk.VK_PIPELINE_BIND_POINT_COMPUTE, k.layout, 0, 1, [dset], 0, None
+            )
+            vk.vkCmdDispatch(cb, -(-w // CONE_LOCAL), -(-h // CONE_LOCAL), 1)
+            pipeline_barrier(
+                vk,
+                cb,
+                vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                memory=[after],
+            )
+
+        try:
+            submit_once(ctx, record, what="horizons (glsl/horizon.comp)")
+        except BaseException:
+            out.destroy()
+            raise
+        f.horizons = out
+        return out
+
+    def horizon_slopes(self, f: HeightField) -> np.ndarray:
+        """(H, W, 8) float32: `f`'s horizon slopes read back from the device, for tests."""
+        w, h = f.size
+        raw = self.ensure_horizons(f).read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
+        halves = np.stack([raw & 0xFFFF, raw >> 16], -1).reshape(h, w, 8).astype(np.uint16)
+        return halves.view(np.float16).astype(np.float32)
 
     def cone_map(self, f: HeightField) -> np.ndarray:
         """(H, W, 2) float32 (top, cone ratio) read back from the device, for tests."""

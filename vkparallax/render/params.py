@@ -15,6 +15,7 @@ from ..textures.material import Material
 from .abi import (
     F_AUX,
     F_BUMP,
+    F_ENV_OCCLUSION,
     F_FIXED_STEP,
     F_PARALLAX,
     F_PBR,
@@ -83,6 +84,8 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
     if scene.shading == "pbr":
         f |= F_PBR
         f |= {"aces": F_TONE_ACES, "neutral": F_TONE_NEUTRAL}.get(scene.tonemap, 0)
+        if scene.environment != "none" and scene.environment_occlusion == "on":
+            f |= F_ENV_OCCLUSION
     return f
 
 

@@ -33,13 +33,21 @@ from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer, Pipeline, QueryPool, Struct
 from ..vk.kernel import ComputeKernel
-from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
+from ..vk.resources import (
+    Buffer,
+    DeviceBuffer,
+    Image,
+    create_sampler,
+    pipeline_barrier,
+    upload_texture,
+)
 from .abi import (
     CAT_GENERAL,
     CAT_MAG,
     CLASSIFY_LOCAL,
     F_BAND,
     F_COLOR16,
+    F_ENV_OCCLUSION,
     F_HEIGHT16,
     F_HOST_BACKGROUND,
     F_MAG,
@@ -421,6 +429,7 @@ class PreparedFrame(_FrameViews):
             "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
             "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
             "Radiance": tgt.radiance_pixels,
+            "Horizons": r.horizons_for(mat, spec[0]),
         }
         self.dispatches = []
         for pipe, cat in cats:
@@ -525,6 +534,7 @@ class ShapeFrame(_FrameViews):
                 "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
                 "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
                 "Radiance": tgt.radiance_pixels,
+                "Horizons": r.horizons_for(mat, spec[0]),
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
@@ -667,6 +677,7 @@ class Renderer:
             ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
         )
         self._dfg: Image | None = None
+        self._no_horizons = DeviceBuffer(ctx, np.zeros(16, np.uint8))  # (no occlusion)
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
         self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
 
@@ -678,6 +689,13 @@ class Renderer:
             texels = np.rint(dfg_table() * 255).astype(np.uint8)  # (8-bit values: exact)
             self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
         return self._dfg
+
+    def horizons_for(self, mat: _GpuMaterial, flags: int) -> DeviceBuffer:
+        """What a frame binds as `Horizons`: the height field's horizons (computed on the
+        device on first use, glsl/horizon.comp) with F_ENV_OCCLUSION, else a stand-in."""
+        return (
+            self.fields.ensure_horizons(mat.field) if flags & F_ENV_OCCLUSION else self._no_horizons
+        )
 
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
         """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
@@ -1138,6 +1156,8 @@ class Renderer:
         self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
     ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
+        if spec[0] & F_ENV_OCCLUSION and not _field_fits(self.ctx, *material.map_sizes()["height"]):
+            spec = (spec[0] & ~F_ENV_OCCLUSION, spec[1])  # (its horizons cannot be bound)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         from ..environment.background import shows_environment
