@@ -123,23 +123,25 @@ vec3 dfg(float nv, float rough) {
     return textureLod(dfg_lut, c, 0.0).rgb;
 }
 
-// The ORM texel at uv (R occlusion, G roughness, B metallic; a material without the map has
-// a 1x1 white one) at its LOD, through the single-level views as sampling.glsl's maps.
-vec3 orm_at(vec2 uv, float lod) {
-    if (has(F_MAG)) return textureLod(orm_lo, uv, 0.0).rgb;
+// The ORM texel at uv (R occlusion, G roughness, B metallic, and with F_ENV_OCCLUSION A the
+// relief's visibility of the environment; a material without the map has a 1x1 white one)
+// at its LOD, through the single-level views as sampling.glsl's maps.
+vec4 orm_at(vec2 uv, float lod) {
+    if (has(F_MAG)) return textureLod(orm_lo, uv, 0.0);
     if (has(F_BAND)) {
         vec4 a = textureLod(orm_lo, uv, 0.0), b = textureLod(orm_hi, uv, 0.0);
         float f = band_weight(lod);
-        return has(F_ORM16) ? mix(a.rgb, b.rgb, f) : blend8(a, b, f).rgb;
+        return has(F_ORM16) ? mix(a, b, f) : blend8(a, b, f);
     }
-    return textureLod(orm_map, uv, lod).rgb;
+    return textureLod(orm_map, uv, lod);
 }
 
 // Outgoing radiance in tangent space: base colour as stored (sRGB), the ORM texel, shading
 // normal ns, unit directions to the light l and to the eye e, the light's visibility `vis`
 // (self-shadowing, direct light only), the tangent frame in world space (for the
 // environment lookups) and, with F_ENV_OCCLUSION, the relief's visibility of the
-// environment `sky` (occlusion.glsl). AO scales the environment term only.
+// environment `sky` (the ORM texel's alpha; occlusion.glsl). AO scales the environment
+// term only.
 vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat3 tbn,
                float sky) {
     vec3 base = srgb_decode(base_srgb);

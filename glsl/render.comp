@@ -128,8 +128,9 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
         float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
         // the quad's tangent frame in world space: T = +x, B = +z, N = +y
         mat3 tbn = mat3(vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0), vec3(0.0, 1.0, 0.0));
-        float sky = has(F_ENV_OCCLUSION) ? env_visibility(uv) : 1.0;
-        c = shade_pbr(albedo, orm_at(uv, lod_o), ns, P.light, e, vis, tbn, sky);
+        vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
+        float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
+        c = shade_pbr(albedo, orm.rgb, ns, P.light, e, vis, tbn, sky);
     } else {
         c = shade(albedo, ns, P.light, e, vis);
     }

@@ -24,7 +24,7 @@ layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
-#include "pbr.glsl"  // (bindings 16-21, 24; the shape's own buffers are 22 and 23)
+#include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
 // The classification covers the row segments of 8 pixels whose rays can meet the shape's
 // bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
@@ -264,8 +264,9 @@ void main() {
     vec3 c;
     if (has(F_PBR)) {  // the environment is looked up in world space: the region's frame
         float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
-        float sky = has(F_ENV_OCCLUSION) ? env_visibility(uv) : 1.0;
-        c = shade_pbr(albedo, orm_at(uv, lod_o), ns, l, e, vis, mat3(T, B, N), sky);
+        vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
+        float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
+        c = shade_pbr(albedo, orm.rgb, ns, l, e, vis, mat3(T, B, N), sky);
     } else {
         c = shade(albedo, ns, l, e, vis);
     }

@@ -53,6 +53,7 @@ OTHER = {
     "environment_intensity": 0.5,
     "exposure": 1.0,
     "tonemap": "aces",
+    "environment_occlusion": "off",
 }
 """A valid value of each flag, different from SPEC's default and from the manifest's."""
 

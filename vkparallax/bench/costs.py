@@ -94,11 +94,14 @@ def pbr_target(bench: Bench, material: Material, size: tuple[int, int]) -> Targe
     w, h = size
     lab = _target_scene(bench.base(material), w, h).replace(shading="lab")
     pbr = lab.replace(shading="pbr", environment="studio")
-    t = _interleaved(bench, material, {"lab": lab, "pbr": pbr})
+    # (pbr with --environment-occlusion off beside it: what the occlusion costs)
+    off = pbr.replace(environment_occlusion="off")
+    t = _interleaved(bench, material, {"lab": lab, "pbr": pbr, "off": off})
     ratio, cpu = t["pbr"][0] / t["lab"][0], t["pbr"][1] / t["lab"][1]
     measured = (
         f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU (pbr {t['pbr'][0]:.1f} vs lab "
-        f"{t['lab'][0]:.1f} ms)"
+        f"{t['lab'][0]:.1f} ms; without environment occlusion {t['off'][0] / t['lab'][0]:.2f}x, "
+        f"{t['off'][0]:.1f} ms)"
     )
     return Target(
         f"pbr (studio environment) vs lab shading, pom 8..32 ({w}x{h})",
@@ -106,5 +109,5 @@ def pbr_target(bench: Bench, material: Material, size: tuple[int, int]) -> Targe
         measured,
         ratio,
         ratio <= PBR_OVER_LAB,
-        {"cpu_ratio": cpu},
+        {"cpu_ratio": cpu, "no_occlusion_ratio": t["off"][0] / t["lab"][0]},
     )

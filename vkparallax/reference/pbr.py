@@ -1,7 +1,8 @@
 """`--shading pbr` in numpy (spec §7), the same maths as glsl/pbr.glsl: the glTF 2.0
 metallic-roughness BRDF for the directional light, the split-sum environment light (the
 prefiltered stack and DFG table of vkparallax.environment, sampled as the shader samples
-them), AO on the environment term only, and the display transform of vkparallax.tonemap."""
+them), AO on the environment term only, the relief's occlusion of it (occlusion.py), and the
+display transform of vkparallax.tonemap."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from ..environment.prefilter import direction_octa
 from ..scene import Scene
 from ..textures.material import Material
 from ..tonemap import display, shader_srgb_decode
+from . import occlusion
 
 
 def _bilinear_repeat(tex: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -107,10 +109,12 @@ def shade_pbr(
     e_ts: np.ndarray,
     vis: np.ndarray | float = 1.0,
     tbn: np.ndarray | None = None,
+    sky: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N, 3) outgoing radiance (linear) of N surface points. `tbn`: (N, 3, 3) rows T, B, N
     of each point's tangent frame in world space (a closed shape's region frame), for the
-    environment lookups; None: the quad's (tangent_to_world)."""
+    environment lookups; None: the quad's (tangent_to_world). `sky`: (N,) the relief's
+    visibility of the environment (occlusion.py), None: no environment occlusion."""
     base = shader_srgb_decode(base_srgb)
     rf, mf = shading.factors(scene, material)
     rough = np.clip(orm[:, 1] * rf, 0, 1)
@@ -136,6 +140,9 @@ def shade_pbr(
         r = r / np.linalg.norm(r, axis=-1, keepdims=True)
         spec = env.specular(r, rough) * (f0 * abc[:, :1] + abc[:, 1:2])
         diff = env.diffuse(nw) * cdiff * (1 - f0) * abc[:, 2:3]
+        if sky is not None:  # glsl/occlusion.glsl
+            spec = spec * occlusion.specular_occlusion(sky, nv, alpha_of(rough))[:, None]
+            diff = diff * occlusion.diffuse_occlusion(sky, cdiff)
         c += orm[:, :1] * env.intensity * (spec + diff)
     return c
 

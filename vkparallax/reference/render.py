@@ -17,7 +17,7 @@ from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..textures.material import Material
-from . import pbr
+from . import occlusion, pbr
 from .geometry import PixelFrame, pixel_frame
 from .march import MarchInput, get_method
 from .sampling import Sampler, samplers
@@ -126,7 +126,9 @@ def _shade_pbr(
     else:
         s = Sampler(orm_tex, filtering)
         orm = s.trilinear(uv, s.lod(frame.duv_dx, frame.duv_dy, frame.far))[:, :3]
-    return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts)
+    derivatives = (frame.duv_dx, frame.duv_dy, frame.far)
+    sky = occlusion.sky(scene, material, uv, derivatives, filtering)
+    return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts, sky=sky)
 
 
 def _render_shape(scene: Scene, material: Material, method: str, filtering: str) -> Hits:

@@ -22,7 +22,7 @@ from ..hits import Hits
 from ..scene import Scene, height_scale_of
 from ..shapes import repeat_length, shape_problem
 from ..textures.material import Material
-from . import pbr
+from . import occlusion, pbr
 from .geometry import grid_dirs
 from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
@@ -78,7 +78,8 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
         else:
             s = Sampler(orm_tex, filtering)
             orm = s.trilinear(uv, s.lod(duv_dx, duv_dy, far))[:, :3]
-        colour = pbr.shade_pbr(scene, material, albedo, orm, ns, l_ts, e_ts, tbn=tbn)
+        sky = occlusion.sky(scene, material, uv, (duv_dx, duv_dy, far), filtering)
+        colour = pbr.shade_pbr(scene, material, albedo, orm, ns, l_ts, e_ts, tbn=tbn, sky=sky)
         shown = pbr.to_display8(scene, colour)
     else:
         colour = shade(scene, albedo, ns, l_ts, e_ts)

@@ -7,7 +7,8 @@ in milliseconds; the cone ratios (the expensive part: a search around every cell
 computed on the device by glsl/cone.comp, once per height map and only when a cone render
 first needs them (`HeightFields.ensure_cones`). The horizons of environment occlusion
 (glsl/horizon.comp, read by glsl/occlusion.glsl) are made the same way, on the device, once
-per height map, when a pbr frame first needs them (`HeightFields.ensure_horizons`).
+per height map, when a pbr frame first needs them (`HeightFields.horizon_slopes`, read back
+to the host: textures/occlusion.py turns them into the ORM texture's alpha).
 `HeightFields` shares all of it by the height map's content, so materials with the same
 height map, and every frame after the first, reuse them."""
 
@@ -76,7 +77,7 @@ def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
 class HeightField:
     """One height map on the device: `cells` and `nodes` (march_cells.glsl), `levels` of
     max-mip including level 0, whether the cone ratios in `cells` are computed yet, and the
-    environment-occlusion horizons (16 bytes a texel, made on demand)."""
+    environment-occlusion horizons (made on demand)."""
 
     key: str
     size: tuple[int, int]  # (width, height)
@@ -85,13 +86,11 @@ class HeightField:
     cells: DeviceBuffer
     nodes: DeviceBuffer
     cones_ready: bool = False
-    horizons: DeviceBuffer | None = None
+    slopes: np.ndarray | None = None  # (H, W, 8) the horizons, on the host
 
     def destroy(self) -> None:
         self.cells.destroy()
         self.nodes.destroy()
-        if self.horizons is not None:
-            self.horizons.destroy()
 
 
 def height_key(texture: TextureData) -> str:
@@ -181,10 +180,9 @@ class HeightFields:
         submit_once(ctx, record, what="cone map (glsl/cone.comp)")
         f.cones_ready = True
 
-    def ensure_horizons(self, f: HeightField) -> DeviceBuffer:
-        """`f`'s horizons (glsl/horizon.comp), computed on the device on first use."""
-        if f.horizons is not None:
-            return f.horizons
+    def _horizons(self, f: HeightField) -> DeviceBuffer:
+        """A new buffer of `f`'s horizons (glsl/horizon.comp), 16 bytes a texel (the caller
+        destroys it)."""
         ctx, vk = self.ctx, self.ctx.vk
         if self._horizon is None:
             kernel = ComputeKernel(ctx, "horizon", max_sets=2, specialization={})
@@ -199,7 +197,8 @@ class HeightFields:
         p["pad0"] = p["pad1"] = p["pad2"] = 0
         k.write_set(dset, {"HorizonParams": params, "HeightCells": f.cells, "Horizons": out})
         after = vk.VkMemoryBarrier(
-            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT, dstAccessMask=vk.VK_ACCESS_SHADER_READ_BIT
+            srcAccessMask=vk.VK_ACCESS_SHADER_WRITE_BIT,
+            dstAccessMask=vk.VK_ACCESS_TRANSFER_READ_BIT,  # (read back by a copy)
         )
 
         def record(cb: CommandBuffer) -> None:
@@ -212,7 +211,7 @@ class HeightFields:
                 vk,
                 cb,
                 vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
-                vk.VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT,
+                vk.VK_PIPELINE_STAGE_TRANSFER_BIT,
                 memory=[after],
             )
 
@@ -221,15 +220,22 @@ class HeightFields:
         except BaseException:
             out.destroy()
             raise
-        f.horizons = out
         return out
 
     def horizon_slopes(self, f: HeightField) -> np.ndarray:
-        """(H, W, 8) float32: `f`'s horizon slopes read back from the device, for tests."""
-        w, h = f.size
-        raw = self.ensure_horizons(f).read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
-        halves = np.stack([raw & 0xFFFF, raw >> 16], -1).reshape(h, w, 8).astype(np.uint16)
-        return halves.view(np.float16).astype(np.float32)
+        """(H, W, 8) float32: `f`'s horizon slopes (glsl/horizon.comp), computed on the device
+        on first use and kept on the host (textures/occlusion.py makes each height scale's
+        visibility from them)."""
+        if f.slopes is None:
+            w, h = f.size
+            buf = self._horizons(f)
+            try:
+                raw = buf.read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
+            finally:
+                buf.destroy()
+            halves = np.stack([raw & 0xFFFF, raw >> 16], -1).reshape(h, w, 8).astype(np.uint16)
+            f.slopes = halves.view(np.float16).astype(np.float32)
+        return f.slopes
 
     def cone_map(self, f: HeightField) -> np.ndarray:
         """(H, W, 2) float32 (top, cone ratio) read back from the device, for tests."""

@@ -33,14 +33,7 @@ from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer, Pipeline, QueryPool, Struct
 from ..vk.kernel import ComputeKernel
-from ..vk.resources import (
-    Buffer,
-    DeviceBuffer,
-    Image,
-    create_sampler,
-    pipeline_barrier,
-    upload_texture,
-)
+from ..vk.resources import Buffer, Image, create_sampler, pipeline_barrier, upload_texture
 from .abi import (
     CAT_GENERAL,
     CAT_MAG,
@@ -83,6 +76,8 @@ _QUERIES = 4  # per slot: start, dispatch begin, dispatch end, end
 _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Context.wait)
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
+_MAX_OCCLUSION = 4
+"""Height scales whose occlusion ORM texture a material keeps (Renderer.occlusion_orm)."""
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
 SHAPE_SEGMENT = 8
 """glsl/shape.comp's row segment (8 pixels): the unit it classifies and shades."""
@@ -151,15 +146,27 @@ class _GpuMaterial:
         # field over the device's storage-buffer range (lavapipe: 128 MB = 8 M texels)
         # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)
         self.fields = fields
+        # --shading pbr with environment occlusion: the ORM texture with the visibility in
+        # its alpha, per height scale (Renderer.occlusion_orm)
+        self.occlusion: dict[float, Image] = {}
         fits = _field_fits(ctx, *self.sizes["height"])
         self.field = fields.acquire(levels["height"] if fits else _ONE_CELL)
 
     def destroy(self) -> None:
-        for img in self.images.values():
+        for img in [*self.images.values(), *self.occlusion.values()]:
             img.destroy()
+        self.occlusion.clear()
         if self.field is not None:
             self.fields.release(self.field)
             self.field = None
+
+
+def _orm_views(mat: _GpuMaterial, orm: Image | None) -> tuple[Image | None, dict]:
+    """(the ORM texture a frame binds, the material's textures with it): the material's
+    own, or `orm` (with environment occlusion: the visibility in its alpha)."""
+    if orm is None:
+        return mat.orm, mat.images
+    return orm, mat.images | {"orm": orm}
 
 
 class _Target:
@@ -390,9 +397,13 @@ class PreparedFrame(_FrameViews):
         slot: _Slot,
         env: tuple[Image, int] | None = None,
         host_background: bool = False,
+        orm: Image | None = None,
     ) -> None:
         k = r.kernel
         self.mat, self.tgt, self.background, self.slot = mat, tgt, background, slot
+        # (environment occlusion: `orm`, the ORM texture with the visibility in its alpha)
+        self.orm, images = _orm_views(mat, orm)
+        self.orm_size = mat.orm_size if orm is None else (orm.width, orm.height)
         # --background environment: the host writes the pixels off the surface (prepare)
         self.host_background = host_background
         self.env_levels = 0 if env is None else env[1]
@@ -427,19 +438,18 @@ class PreparedFrame(_FrameViews):
             "MaxMip": mat.field.nodes,
             "env_map": (r.blank_float if env is None else env[0], r.sampler),
             "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
-            "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
+            "orm_map": (r.white if self.orm is None else self.orm, r.sampler),
             "Radiance": tgt.radiance_pixels,
-            "Horizons": r.horizons_for(mat, spec[0]),
         }
         self.dispatches = []
         for pipe, cat in cats:
             b = cat if cat < MAX_BANDS else 0
             views = {}
-            for name, img in mat.images.items():  # levels b and b + 1 (clamped per map)
+            for name, img in images.items():  # levels b and b + 1 (clamped per map)
                 top = len(img.single) - 1
                 views[f"{name}_lo"] = (img.single[min(b, top)], r.sampler)
                 views[f"{name}_hi"] = (img.single[min(b + 1, top)], r.sampler)
-            if mat.orm is None:
+            if self.orm is None:
                 views |= {"orm_lo": (r.white, r.sampler), "orm_hi": (r.white, r.sampler)}
             dset = k.allocate_set()
             k.write_set(dset, common | views | {"Band": (tgt.records, cat * REC_STRIDE, 32)})
@@ -486,9 +496,12 @@ class ShapeFrame(_FrameViews):
         slot: _Slot,
         env: tuple[Image, int] | None = None,
         host_background: bool = False,
+        orm: Image | None = None,
     ) -> None:
         ctx, vk, k = r.ctx, r.ctx.vk, r.shape_kernel
         self.mat, self.tgt, self.slot = mat, tgt, slot
+        self.orm, images = _orm_views(mat, orm)  # (as PreparedFrame's)
+        self.orm_size = mat.orm_size if orm is None else (orm.width, orm.height)
         self.serial = next(_SHAPE_FRAMES)  # (its fill's key: an id() can be reused)
         self.listed: tuple | None = None  # what its segment lists (`tiles`) were made for
         # --background environment: the host writes every pixel before each submit (prepare)
@@ -511,10 +524,10 @@ class ShapeFrame(_FrameViews):
         self.tiles = Buffer(ctx, 32 + 2 * 8 * max_segs, usage)
         self.tile_words = self.tiles.array.view(np.uint32)
         views = {}
-        for name, img in mat.images.items():  # (bound, unread: the kernel uses no band)
+        for name, img in images.items():  # (bound, unread: the kernel uses no band)
             views[f"{name}_lo"] = (img.single[0], r.sampler)
             views[f"{name}_hi"] = (img.single[min(1, len(img.single) - 1)], r.sampler)
-        if mat.orm is None:
+        if self.orm is None:
             views |= {"orm_lo": (r.white, r.sampler), "orm_hi": (r.white, r.sampler)}
         self.dset = k.allocate_set()
         k.write_set(
@@ -532,9 +545,8 @@ class ShapeFrame(_FrameViews):
                 "ShapeTiles": self.tiles,
                 "env_map": (r.blank_float if env is None else env[0], r.sampler),
                 "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
-                "orm_map": (r.white if mat.orm is None else mat.orm, r.sampler),
+                "orm_map": (r.white if self.orm is None else self.orm, r.sampler),
                 "Radiance": tgt.radiance_pixels,
-                "Horizons": r.horizons_for(mat, spec[0]),
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
@@ -677,7 +689,6 @@ class Renderer:
             ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
         )
         self._dfg: Image | None = None
-        self._no_horizons = DeviceBuffer(ctx, np.zeros(16, np.uint8))  # (no occlusion)
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
         self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
 
@@ -690,12 +701,26 @@ class Renderer:
             self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
         return self._dfg
 
-    def horizons_for(self, mat: _GpuMaterial, flags: int) -> DeviceBuffer:
-        """What a frame binds as `Horizons`: the height field's horizons (computed on the
-        device on first use, glsl/horizon.comp) with F_ENV_OCCLUSION, else a stand-in."""
-        return (
-            self.fields.ensure_horizons(mat.field) if flags & F_ENV_OCCLUSION else self._no_horizons
-        )
+    def occlusion_orm(self, mat: _GpuMaterial, height_scale: float) -> Image:
+        """The material's ORM texture with the relief's visibility of the environment at
+        this height scale in its alpha (textures/occlusion.py; the horizons made on the
+        device once per height map), made on first use; a few height scales are kept per
+        material, the least recently used dropped with the frames that bind it."""
+        hit = mat.occlusion.pop(height_scale, None)
+        if hit is None:
+            from ..textures.occlusion import orm_with_sky, visibility
+
+            sky = visibility(self.fields.horizon_slopes(mat.field), height_scale)
+            tex = orm_with_sky(mat.material.orm_texture(), sky)
+            img = upload_texture(self.ctx, tex.format, tex.levels)
+            hit = img.with_single_levels(copies=self.split_bands)
+            while len(mat.occlusion) >= _MAX_OCCLUSION:
+                old = mat.occlusion.pop(next(iter(mat.occlusion)))
+                for k in [k for k, f in self._frames.items() if f.orm is old]:
+                    self._frames.pop(k).destroy(self)
+                old.destroy()
+        mat.occlusion[height_scale] = hit  # (last: the most recently used)
+        return hit
 
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
         """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
@@ -880,7 +905,7 @@ class Renderer:
                 s.block,
                 scene,
                 height_scale=hs,
-                sizes=frame.mat.sizes | {"orm": frame.mat.orm_size},
+                sizes=frame.mat.sizes | {"orm": frame.orm_size},
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
@@ -1157,13 +1182,16 @@ class Renderer:
     ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
         if spec[0] & F_ENV_OCCLUSION and not _field_fits(self.ctx, *material.map_sizes()["height"]):
-            spec = (spec[0] & ~F_ENV_OCCLUSION, spec[1])  # (its horizons cannot be bound)
+            spec = (spec[0] & ~F_ENV_OCCLUSION, spec[1])  # (no cells on the device: no horizons)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
         from ..environment.background import shows_environment
 
         host_bg = shows_environment(scene)
         shape = SHAPE_IDS[scene.shape]
+        occluded = bool(spec[0] & F_ENV_OCCLUSION)  # (its ORM texture: per height scale)
+        hs = height_scale_of(scene, material) if occluded else None
+        key += (hs,)  # (the environment stays key[-2]: _environment's eviction)
         key += (shape, radiance, scene.environment if env is not None else None, host_bg)
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
@@ -1192,13 +1220,14 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
+        orm = self.occlusion_orm(mat, hs) if hs is not None else None
         if shape:
             frame = self._frames[key] = ShapeFrame(
-                self, mat, tgt, (*spec, shape), scene.background, slot, env, host_bg
+                self, mat, tgt, (*spec, shape), scene.background, slot, env, host_bg, orm
             )
         else:
             frame = self._frames[key] = PreparedFrame(
-                self, mat, tgt, spec, scene.background, slot, env, host_bg
+                self, mat, tgt, spec, scene.background, slot, env, host_bg, orm
             )
         while len(self._frames) > _MAX_FRAMES:
             self._frames.popitem(last=False)[1].destroy(self)
