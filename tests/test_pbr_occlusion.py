@@ -71,8 +71,8 @@ def test_device_horizons_match_the_numpy_twin(renderer):
 def test_visibility_against_the_brute_force(renderer, depth, median, worst):
     """The model (8 azimuths, 32 geometric distances to half a repeat) against 256 rays a
     point marched over the whole repeat, at 300 texel centres of the egg-crate, from the
-    device's horizons. Measured: D 0.05: median 0.29 %, max 1.2 %; D 0.1: 0.51 % / 2.2 %;
-    D 0.2: 0.77 % / 4.5 % (docs/pbr.md)."""
+    device's horizons. Measured: D 0.05: median 0.28 %, max 1.2 %; D 0.1: 0.56 % / 2.1 %;
+    D 0.2: 0.85 % / 4.9 % (docs/pbr.md)."""
     slopes = _device_slopes(renderer, DEEP)
     ij = np.random.default_rng(1).integers(0, N, (300, 2))
     model = visibility(slopes[ij[:, 1], ij[:, 0]], depth)
@@ -103,7 +103,7 @@ def _brute_sky(scene, material, uv, derivatives, filtering="exact"):
 def test_deep_relief_darkens_as_the_brute_force_says(renderer, monkeypatch):
     """Grey (sRGB 128), rough, dielectric under radiance 1: with occlusion on the renderer
     agrees with the reference shading each hit by the brute force's visibility (measured:
-    median 0.8 %, max 5.2 % of the radiance), darkens the cups' bottoms by up to 20 %, and
+    median 0.7 %, max 3.6 % of the radiance), darkens the cups' bottoms by up to 18 %, and
     without it reads as before (the reference without occlusion, >= 45 dB)."""
     on = renderer.render_hits(UNIFORM, DEEP, radiance=True)
     off = renderer.render_hits(UNIFORM.replace(environment_occlusion="off"), DEEP, radiance=True)
@@ -114,7 +114,7 @@ def test_deep_relief_darkens_as_the_brute_force_says(renderer, monkeypatch):
     want = reference.render(UNIFORM, DEEP, filtering="unorm8")
     both = on.mask & want.mask
     rel = np.abs(on.radiance[both][:, :3] / want.radiance[both][:, :3] - 1.0)
-    assert np.median(rel) <= 0.015 and rel.max() <= 0.08, (np.median(rel), rel.max())
+    assert np.median(rel) <= 0.015 and rel.max() <= 0.06, (np.median(rel), rel.max())
     before = reference.render(UNIFORM.replace(environment_occlusion="off"), DEEP)
     mse = ((off.radiance[both][:, :3] - before.radiance[both][:, :3]) ** 2).mean()
     assert 10 * np.log10(1 / mse) >= 45.0
