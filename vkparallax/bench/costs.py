@@ -100,8 +100,8 @@ def pbr_target(bench: Bench, material: Material, size: tuple[int, int]) -> Targe
     ratio, cpu = t["pbr"][0] / t["lab"][0], t["pbr"][1] / t["lab"][1]
     measured = (
         f"{ratio:.2f}x by wall, {cpu:.2f}x by CPU (pbr {t['pbr'][0]:.1f} vs lab "
-        f"{t['lab'][0]:.1f} ms; without environment occlusion {t['off'][0] / t['lab'][0]:.2f}x, "
-        f"{t['off'][0]:.1f} ms)"
+        f"{t['lab'][0]:.1f} ms; without environment occlusion {t['off'][0] / t['lab'][0]:.2f}x "
+        f"by wall, {t['off'][1] / t['lab'][1]:.2f}x by CPU, {t['off'][0]:.1f} ms)"
     )
     return Target(
         f"pbr (studio environment) vs lab shading, pom 8..32 ({w}x{h})",
@@ -109,5 +109,9 @@ def pbr_target(bench: Bench, material: Material, size: tuple[int, int]) -> Targe
         measured,
         ratio,
         ratio <= PBR_OVER_LAB,
-        {"cpu_ratio": cpu, "no_occlusion_ratio": t["off"][0] / t["lab"][0]},
+        {
+            "cpu_ratio": cpu,
+            "no_occlusion_ratio": t["off"][0] / t["lab"][0],
+            "no_occlusion_cpu_ratio": t["off"][1] / t["lab"][1],
+        },
     )
