@@ -131,6 +131,20 @@ Setup setup_pixel(ivec2 pix, bool exit, bool lod) {
     return s;
 }
 
+// The LOD the LOD fade (spec §3.10) goes by on a shape: the height map's, with the
+// footprint's anisotropy limited to 16 (the sphere's u step grows as 1 / the distance to
+// the axis, so at the poles the major axis alone faded isolated pixels to the undisplaced
+// shape, drawn outside the displaced outline: the pole specks), and 0 where a neighbour's ray
+// misses the tangent plane (the outline, whose footprint is unknown: it faded there too). A
+// pixel of a magnified segment (`lod` false) keeps its lod_h (the fade 0: classify()).
+float fade_lod(Setup s, bool lod) {
+    if (!lod) return s.lod_h;
+    if (!s.ok) return 0.0;
+    vec2 a = s.dx * P.height_size, b = s.dy * P.height_size;
+    float p = dot(a, a), q = dot(b, b);
+    return 0.5 * log2(max(max(p, q) * (1.0 / 256.0), min(p, q)));
+}
+
 int max_segs() {
     return ((P.width + 7) / 8) * P.height;
 }
@@ -192,7 +206,8 @@ void main() {
     D_WORLD = max(P.height_scale * R, 1e-7);
     INV_D = 1.0 / D_WORLD;
     // (a magnified segment needs no LOD unless its sample count comes from the footprint)
-    Setup su = setup_pixel(pix, true, !has(F_MAG) || has(F_SAMPLES_FOOTPRINT));
+    bool need_lod = !has(F_MAG) || has(F_SAMPLES_FOOTPRINT);
+    Setup su = setup_pixel(pix, true, need_lod);
     vec3 ro = su.ro, rd = su.rd;
     float t0 = su.t0, t1 = su.t1;
     bool hit = su.hit, ok = su.ok;
@@ -202,7 +217,7 @@ void main() {
     float lod_h = su.lod_h;
     float vis = 1.0;
     if (hit && has(F_PARALLAX)) {
-        float fade = clamp(lod_h - P.lod_threshold + 1.0, 0.0, 1.0);
+        float fade = clamp(fade_lod(su, need_lod) - P.lod_threshold + 1.0, 0.0, 1.0);
         if (fade < 1.0) {
             // the shell segments: one on a convex shape, up to two on the torus (the second
             // sought a floor step past the first one's exit, where the distance is 0). Only
