@@ -21,14 +21,21 @@ struct Params {
     int mip_levels;     int pad0;               int pad1;           int pad2;  // mip_levels: max-mip levels of the height cells (exact)
     // --shading pbr (glsl/pbr.glsl): light irradiance, roughness/metallic factors, exposure
     // as a factor 2^EV; the environment's intensity, rotation (cos, sin) and specular layers
-    // (without an environment its texture is a black stand-in, P.env_irr 0); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), rows
-    // per environment layer, border included (not textureSize: a query per pixel costs
+    // (without an environment its texture is a black stand-in, P.env_irr 0); the ORM map's size, tone curve (0 none, 1 aces, 2 neutral), the
+    // step between rough layers in x (not textureSize: a query per pixel costs
     // lavapipe ~15 %); env_irr: irradiance / pi as a polynomial in the world normal
     // (environment/irradiance.py's TERMS, rotation folded in; rgb)
     float light_intensity; float roughness;     float metallic;     float exposure_scale;
     float env_intensity; float env_cos;         float env_sin;      float env_levels;
-    vec2 orm_size;      int tonemap;            float env_rows;
+    vec2 orm_size;      int tonemap;            float env_step;
     vec4 env_irr[ENV_TERMS];
+    // where the specular layers are in env_map (environment/prefilter.py's Layout): a
+    // layer's coordinate of octahedral p is zw + p xy, env_mirror for layer 0, env_rough for
+    // layer 1 (layer k: env_rough's moved by (k - 1) env_step in x); light_color: the
+    // directional light's colour, a factor on light_intensity (--light-color, --sun auto)
+    vec4 env_mirror;
+    vec4 env_rough;
+    vec3 light_color;   float pad3;
 };
 layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { Params params; } params_block;
 Params P;  // = params_block.params, copied first thing in main()

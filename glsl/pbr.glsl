@@ -4,8 +4,8 @@
 // same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
 //
 // Environment: one RGB9E5 (shared-exponent) texture of ENV_LEVELS specular layers (the environment convolved
-// with the GGX lobe for roughness k / (levels - 1)), each an octahedral map with a one-texel
-// border, one above the other (vkparallax/environment/prefilter.py); the diffuse term
+// with the GGX lobe for roughness k / (levels - 1); layer 0 the source itself at about its
+// resolution), each an octahedral map with a one-texel border (vkparallax/environment/prefilter.py); the diffuse term
 // (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the
 // split-sum table (A, B, C) over (n.v, roughness) (environment/dfg.py).
 layout(set = 0, binding = 16) uniform sampler2D env_map;
@@ -74,17 +74,10 @@ vec2 octa(vec3 d) {
     return d.y < 0.0 ? f : p;  // in [-1, 1]^2
 }
 
-// Where a direction (any length) is in a layer (in layer units: the border's texel outside
-// [0, 1] of the octahedral square), the direction first turned about +Y by
-// --environment-rotation.
-vec2 env_uv(vec3 d) {
-    vec3 r = vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z);
-    // texels per side of a layer, border included: (1 + (0.5 p + 0.5) (b - 2)) / b
-    return 0.5 + octa(r) * (0.5 - 1.0 / P.env_rows);
-}
-
-vec3 env_layer(vec2 uv, float k) {
-    return textureLod(env_map, vec2(uv.x, (k + uv.y) * (1.0 / P.env_levels)), 0.0).rgb;
+// Octahedral p in [-1, 1]^2 of a direction (any length), the direction first turned about +Y
+// by --environment-rotation.
+vec2 env_octa(vec3 d) {
+    return octa(vec3(P.env_cos * d.x + P.env_sin * d.z, d.y, -P.env_sin * d.x + P.env_cos * d.z));
 }
 
 // Irradiance / pi at the unit world normal n: environment/irradiance.py's TERMS (y at most
@@ -108,11 +101,18 @@ vec3 env_irradiance(vec3 n) {
     return max(e, vec3(0.0));
 }
 
+// The layers around the roughness, blended: layer 0 (the mirror, sized from the source HDRI)
+// at the texture's top left, layers 1.. side by side below it (prefilter.py's Layout; the
+// coordinate of layer k is P.env_rough's moved by (k - 1) env_step, of layer 0 P.env_mirror's).
 vec3 env_specular(vec3 d, float rough) {
     float x = rough * (P.env_levels - 1.0);
     float k0 = min(floor(x), P.env_levels - 2.0);
-    vec2 uv = env_uv(d);  // one mapping for both layers
-    return mix(env_layer(uv, k0), env_layer(uv, k0 + 1.0), x - k0);
+    vec2 p = env_octa(d);  // one mapping for both layers
+    vec2 one = P.env_rough.zw + p * P.env_rough.xy;
+    vec2 a = k0 < 0.5 ? P.env_mirror.zw + p * P.env_mirror.xy
+                      : vec2(one.x + (k0 - 1.0) * P.env_step, one.y);
+    vec2 b = vec2(one.x + k0 * P.env_step, one.y);
+    return mix(textureLod(env_map, a, 0.0).rgb, textureLod(env_map, b, 0.0).rgb, x - k0);
 }
 
 vec3 dfg(float nv, float rough) {
@@ -159,7 +159,7 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     // D V in one division: a2 / (pi q^2) times 0.5 / (n.l sqrt(...) + n.v sqrt(...))
     float DV = (0.5 / PI) * a2 / (q * q * (nl * sqrt(nv * nv * (1.0 - a2) + a2)
         + nv * sqrt(nl * nl * (1.0 - a2) + a2)));
-    vec3 c = vis * P.light_intensity * nl * ((1.0 - F) * cdiff * (1.0 / PI) + F * DV);
+    vec3 c = vis * P.light_intensity * P.light_color * nl * ((1.0 - F) * cdiff * (1.0 / PI) + F * DV);
     vec3 nw = normalize(tbn * ns), ew = tbn * e;
     vec3 abc = dfg(nv, rough);
     // Frostbite's dominant direction: rough lobes lean from the mirror direction toward the

@@ -107,8 +107,10 @@ def test_exr_environment_and_the_2_to_1_rule(tmp_path, capsys):
 
 def test_uniform_environment_is_uniform_in_every_layer():
     stack = environment_stack("uniform")
-    t = stack.texels
-    assert t.shape == (ENV_LEVELS * ENV_B, ENV_B, 4) and np.allclose(t, 1.0, atol=1e-6)
+    for k in range(ENV_LEVELS):
+        t = stack.layer(k)
+        side = ENV_B if k else stack.layout.b0
+        assert t.shape == (side, side, 4) and np.allclose(t, 1.0, atol=1e-6), k
     # the irradiance polynomial of a constant is that constant, exactly (the furnace)
     n = np.random.default_rng(4).normal(size=(500, 3))
     n /= np.linalg.norm(n, axis=1, keepdims=True)

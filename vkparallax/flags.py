@@ -27,6 +27,7 @@ from .scene import (
     SHADINGS,
     SHADOWS,
     SPECULAR_MODELS,
+    SUNS,
     TONEMAPS,
     check_field,
 )
@@ -234,7 +235,7 @@ class SceneFlag:
         if d is None:
             return "none"
         if self.field == "light_intensity":
-            return "pi"
+            return "pi; 0 under a file --environment unless --light or this is given"
         if isinstance(d, bool):
             return "on" if d else "off"
         return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
@@ -374,6 +375,21 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         "reflects radiance 1)",
         finite_float,
         "E",
+    ),
+    SceneFlag(
+        "sun",
+        _PBR,
+        "pbr: auto makes the environment's brightest compact region (its sun) the "
+        "shadow-casting directional light and takes it out of the environment light "
+        "(docs/pbr.md); off keeps --light",
+        choices=SUNS,
+    ),
+    SceneFlag(
+        "light_color",
+        _PBR,
+        "pbr: the directional light's colour, a factor per channel on --light-intensity",
+        vec3,
+        "R,G,B",
     ),
     SceneFlag(
         "roughness",

@@ -32,6 +32,8 @@ SHADINGS = ("lab", "pbr")
 TONEMAPS = ("none", "aces", "neutral")
 ENVIRONMENTS = ("studio", "sky", "uniform", "none")
 """Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
+SUNS = ("off", "auto")
+"""`--sun`: auto makes the environment's dominant light the directional light (environment/sun.py)."""
 
 MAX_SIZE = 16384
 """Largest image side (the Vulkan limit of most devices; a device may allow less)."""
@@ -90,6 +92,8 @@ class Scene:
     exposure: float = 0.0
     tonemap: str = "none"
     background_environment: bool = False
+    sun: str = "off"
+    light_color: Vec3 = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -200,6 +204,13 @@ def _vec3(name: str, v: object) -> Vec3:
     return float(x), float(y), float(z)
 
 
+def _nonnegative3(name: str, v: object) -> Vec3:
+    c = _vec3(name, v)
+    if min(c) < 0:
+        raise _bad(name, v, "R,G,B factors >= 0")
+    return c
+
+
 def _colour(name: str, v: object) -> Vec3:
     c = _vec3(name, v)
     if min(c) < 0 or max(c) > 1:
@@ -282,6 +293,8 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "exposure": _float(-64.0, 64.0, "a finite number of stops between -64 and 64"),
     "tonemap": _choice(TONEMAPS),
     "background_environment": _bool,
+    "sun": _choice(SUNS),
+    "light_color": _nonnegative3,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 
@@ -342,12 +355,30 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
         values.pop("silhouette", None)
         values.update(preview_camera(shape))
     values.update(given)
+    _light_defaults(values, given)
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
         values["height_scale"] = material.height_scale
     return Scene(**values)
+
+
+def _light_defaults(values: dict[str, Any], given: Mapping[str, object]) -> None:
+    """Spec §7.4: under a file environment the directional light is off unless the user (or
+    the material's manifest) gives --light or --light-intensity; `--sun auto` sets the light
+    itself (environment/sun.py), so giving the light too is an error."""
+    if values.get("sun") == "auto":
+        named = [k for k in ("light", "light_intensity", "light_color") if k in given]
+        if named:
+            raise SceneError(
+                f"bad value sun 'auto' with {_flag(named[0])} (--sun): --sun auto takes the "
+                f"light from the environment; drop {_flag(named[0])} or use --sun off"
+            )
+    env = values.get("environment", DEFAULTS["environment"])
+    if isinstance(env, str) and env not in ENVIRONMENTS:
+        if "light" not in values and "light_intensity" not in values:
+            values["light_intensity"] = 0.0
 
 
 def with_shape(scene: Scene, shape: str) -> Scene:

@@ -22,10 +22,12 @@ import numpy as np
 
 from ..errors import UsageError
 from .irradiance import DEGREE, N_TERMS
-from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
+from . import rgb9e5
+from .prefilter import ENV_B, ENV_LEVELS, MIRROR_MAX, EnvStack, Layout, prefilter
 from .procedural import BUILTIN
+from .sun import Sun, extract
 
-VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-rgb9e5-irr{DEGREE}"
+VERSION = f"3-octa{ENV_B}x{ENV_LEVELS}-mirror{MIRROR_MAX}-rgb9e5-irr{DEGREE}"
 """Part of every cache key: a change of the prefilter makes new files."""
 _MEMORY: dict[str, EnvStack] = {}
 
@@ -124,48 +126,67 @@ def load_environment(name: str) -> np.ndarray:
     return read_environment_file(Path(name))
 
 
-def _key(name: str) -> str:
+def _key(name: str, sun: bool = False) -> str:
     if name in BUILTIN:
         raw = f"builtin:{name}".encode()
     else:
         raw = Path(name).read_bytes()
-    return hashlib.sha256(raw + VERSION.encode()).hexdigest()[:32]
+    raw += VERSION.encode() + (b"-sun" if sun else b"")
+    return hashlib.sha256(raw).hexdigest()[:32]
 
 
-def environment_stack(name: str) -> EnvStack | None:
+def _sun_of(values: np.ndarray) -> Sun | None:
+    """The Sun of its cached (7,) record (direction, irradiance, solid angle; empty: none)."""
+    if values.shape != (7,):
+        return None
+    v = [float(x) for x in values]
+    return Sun((v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6])
+
+
+def environment_stack(name: str, sun: bool = False) -> EnvStack | None:
     """The prefiltered stack of an environment (None for `none`), cached in memory and on
-    disk."""
+    disk. `sun`: the stack of the environment with its sun taken out (`--sun auto`,
+    environment/sun.py), the sun kept with it."""
     if name == "none":
         return None
     if name not in BUILTIN and not Path(name).is_file():
         raise _bad(Path(name), "no such file")
-    key = _key(name)
+    key = _key(name, sun)
     hit = _MEMORY.get(key)
     if hit is not None:
         return hit
     file = cache_dir() / "environments" / f"{key}.npz"
     texels = irr = None
-    try:
+    found: Sun | None = None
+    try:  # the texels kept packed (RGB9E5: exact, a quarter of the float32 bytes)
         with np.load(file) as z:
-            texels, irr = z["texels"], z["irradiance"]
-        if texels.shape != (ENV_LEVELS * ENV_B, ENV_B, 4) or texels.dtype != np.float32:
-            texels = None
-        if irr.shape != (N_TERMS, 3):
-            texels = None
+            packed, irr, sun_record = z["packed"], z["irradiance"], z["sun"]
+        if packed.dtype != np.uint32 or packed.ndim != 2 or irr.shape != (N_TERMS, 3):
+            raise ValueError
+        Layout.of(packed)
+        texels = np.ones((*packed.shape, 4), np.float32)
+        texels[..., :3] = rgb9e5.unpack(packed)
+        found = _sun_of(sun_record)
     except (OSError, ValueError, KeyError):
         texels = None
     if texels is None:
-        texels, irr = prefilter(load_environment(name))
+        image = load_environment(name)
+        if sun:
+            found, image = extract(image)
+        texels, irr = prefilter(image)
+        record = np.array([] if found is None else [*found.direction, *found.irradiance])
+        if found is not None:
+            record = np.append(record, found.solid_angle)
         try:
             file.parent.mkdir(parents=True, exist_ok=True)
             tmp = file.with_name(f".{key}-{os.getpid()}.npz")
             with open(tmp, "wb") as f:
-                np.savez(f, texels=texels, irradiance=irr)
+                np.savez(f, packed=rgb9e5.pack(texels[..., :3]), irradiance=irr, sun=record)
             os.replace(tmp, file)
         except OSError:
             pass  # a read-only cache only costs the prefilter next time
     texels.setflags(write=False)
     irr = np.asarray(irr, np.float64)
     irr.setflags(write=False)
-    stack = _MEMORY[key] = EnvStack(texels, irr, name, key)
+    stack = _MEMORY[key] = EnvStack(texels, irr, name, key, found)
     return stack

@@ -11,19 +11,24 @@ The stack: ENV_LEVELS specular layers for roughness k / (ENV_LEVELS - 1), each t
 environment convolved with the GGX lobe around the reflection direction (Karis' n = v = r
 assumption: weight D(n.h) * n.l over the source texels' solid angles), each an octahedral
 map (`direction_octa`: +Y at the centre of the square, -Y at its corners; no trigonometry to
-look up) of ENV_N x ENV_N texels with a one-texel border copied from across the square's
-edges (so bilinear filtering is seamless), ENV_B = ENV_N + 2 texels a side, one above the
-other in one texture (RGB9E5 shared-exponent texels: environment/rgb9e5.py; `texels` holds
-their float values, alpha 1). The sums are exact over the source texels (no sampling noise);
-the source is first reduced to SRC_W x SRC_H by box filtering, and the wide lobes
-(roughness >= 0.6) sum over a further reduced 64 x 32 copy. Layer 0 (a mirror) is the source
-sampled bilinearly. The diffuse term is not a layer: a low-degree polynomial in the normal
-(environment/irradiance.py: spherical harmonics), fitted to the same source."""
+look up) with a one-texel border copied from across the square's edges (so bilinear
+filtering is seamless), in one texture (RGB9E5 shared-exponent texels: environment/rgb9e5.py;
+`texels` holds their float values, alpha 1; `Layout` says where each layer is). Layer 0 (a
+mirror) is the source itself sampled bilinearly at `mirror_size` texels a side (about as
+many texels as the source, at most MIRROR_MAX), so a mirror shows the environment at its
+resolution; layers 1.. are ENV_N x ENV_N (ENV_B with the border) side by side below it. The
+sums are exact over the source texels (no sampling noise); the rough layers' source is the
+environment reduced to SRC_W x SRC_H by box filtering, the wide lobes (roughness >= 0.6) a
+further reduced 64 x 32 copy. The diffuse term is not a layer: a low-degree polynomial in
+the normal (environment/irradiance.py: spherical harmonics), fitted to the same source."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import math
 
 import numpy as np
 
@@ -35,29 +40,103 @@ from .equirect import texel_directions as texel_directions
 from .equirect import uv_direction as uv_direction
 from .irradiance import fit
 
+if TYPE_CHECKING:
+    from .sun import Sun
+
 ENV_N = 64
-"""Interior texels per side of a layer's octahedral map."""
+"""Interior texels per side of a rough layer's (1..) octahedral map."""
 ENV_B = ENV_N + 2
-"""Texels per side of a layer with its border (the shader's env_rows)."""
+"""Texels per side of a rough layer with its border."""
+MIRROR_MAX = 2048
+"""Most interior texels a side of layer 0: 2050^2 RGB9E5 texels are 16.8 MB on the device
+(a 4096x2048 HDRI has 8.4M texels; larger ones are shown at 4.2M)."""
 SRC_W, SRC_H = 128, 64
 ENV_LEVELS = 6
 _CHUNK = 256
 
 
+def mirror_size(w: int, h: int) -> int:
+    """Interior texels a side of layer 0 for a w x h equirect source: about as many texels
+    as it has (sqrt(w h) rounded up), between ENV_N and MIRROR_MAX."""
+    return int(min(max(math.ceil(math.sqrt(w * h)), ENV_N), MIRROR_MAX))
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the layers lie in the stack's texture: layer 0 (`mirror` interior texels a
+    side, `b0` with its border) at the top left, layers 1.. (ENV_B a side) side by side in
+    the ENV_B rows below it."""
+
+    mirror: int
+
+    @property
+    def b0(self) -> int:
+        return self.mirror + 2
+
+    @property
+    def width(self) -> int:
+        return max(self.b0, (ENV_LEVELS - 1) * ENV_B)
+
+    @property
+    def height(self) -> int:
+        return self.b0 + ENV_B
+
+    @staticmethod
+    def of(texels: np.ndarray) -> Layout:
+        """The layout of a stack's texels (H, W, C); ValueError if no layout has its shape."""
+        lay = Layout(texels.shape[0] - ENV_B - 2)
+        if lay.mirror < ENV_N or lay.mirror > MIRROR_MAX or texels.shape[:2] != lay.shape:
+            raise ValueError(f"not a stack's shape: {texels.shape}")
+        return lay
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.height, self.width
+
+    def origin(self, k: int) -> tuple[int, int]:
+        """(x, y) of layer k's first texel (its border)."""
+        return (0, 0) if k == 0 else ((k - 1) * ENV_B, self.b0)
+
+    def side(self, k: int) -> int:
+        """Texels a side of layer k with its border."""
+        return self.b0 if k == 0 else ENV_B
+
+    def shader_constants(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """(env_mirror, env_rough, env_step) of the parameter block: a layer's normalised
+        texture coordinate of octahedral p in [-1, 1]^2 is c + p s, (s.x, s.y, c.x, c.y)
+        for layer 0 and for layer 1; layer k > 1 is layer 1's moved by (k - 1) env_step in x."""
+        size = np.array([self.width, self.height], np.float64)
+        out = []
+        for k in (0, 1):
+            n = self.side(k)
+            o = np.array(self.origin(k), np.float64)
+            out.append(np.concatenate([0.5 * (n - 2) / size, (o + 0.5 * n) / size]))
+        return out[0], out[1], ENV_B / self.width
+
+
 @dataclass(frozen=True)
 class EnvStack:
-    """A prefiltered environment: ENV_LEVELS * ENV_B rows x ENV_B x 4 float32 (alpha 1), the
+    """A prefiltered environment: its texels (Layout.shape x 4 float32, alpha 1), the
     (N_TERMS, 3) coefficients of its irradiance / pi (environment/irradiance.py), the name
-    it came from and the hash it is cached under."""
+    it came from, the hash it is cached under, and under `--sun auto` the sun taken out of
+    it (environment/sun.py; None: none found, or not asked)."""
 
     texels: np.ndarray
     irradiance: np.ndarray
     name: str
     key: str
+    sun: Sun | None = None
+
+    @property
+    def layout(self) -> Layout:
+        return Layout.of(self.texels)
 
     def layer(self, k: int) -> np.ndarray:
-        """Layer k with its border (ENV_B x ENV_B x 4)."""
-        return self.texels[k * ENV_B : (k + 1) * ENV_B]
+        """Layer k with its border (side x side x 4)."""
+        lay = self.layout
+        x, y = lay.origin(k)
+        n = lay.side(k)
+        return self.texels[y : y + n, x : x + n]
 
 
 def _sign(x: np.ndarray) -> np.ndarray:
@@ -86,9 +165,9 @@ def octa_direction(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def octa_texel_directions() -> np.ndarray:
-    """(ENV_N * ENV_N, 3) directions of a layer's interior texel centres, row-major."""
-    c = (np.arange(ENV_N) + 0.5) / ENV_N
+def octa_texel_directions(n: int = ENV_N) -> np.ndarray:
+    """(n * n, 3) directions of an n x n layer's interior texel centres, row-major."""
+    c = (np.arange(n) + 0.5) / n
     uu, vv = np.meshgrid(c, c)
     return octa_direction(uu, vv).reshape(-1, 3)
 
@@ -140,12 +219,25 @@ def _convolve(src: np.ndarray, weight_of: Callable[[np.ndarray], np.ndarray]) ->
     return out.reshape(ENV_N, ENV_N, 3)
 
 
+def mirror_layer(image: np.ndarray, n: int) -> np.ndarray:
+    """(n, n, 3) layer 0: the full-resolution equirect image sampled bilinearly at the
+    texel centres of an n x n octahedral map (in bands of rows: bounded memory)."""
+    c = (np.arange(n) + 0.5) / n
+    out = np.empty((n, n, 3))
+    for i in range(0, n, 128):
+        uu, vv = np.meshgrid(c, c[i : i + 128])
+        d = octa_direction(uu, vv).reshape(-1, 3)
+        out[i : i + 128] = sample_equirect(image, d).reshape(-1, n, 3)
+    return out
+
+
 def prefilter(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The stack's texels (ENV_LEVELS * ENV_B, ENV_B, 4) float32 and the
-    (N_TERMS, 3) irradiance coefficients of an equirect image."""
+    """The stack's texels (Layout.shape x 4) float32 and the (N_TERMS, 3) irradiance
+    coefficients of an equirect image."""
     src = reduce(image)
     small = reduce(src, 64, 32)  # wide lobes: a coarser source is enough
-    layers = [sample_equirect(src, octa_texel_directions()).reshape(ENV_N, ENV_N, 3)]
+    lay = Layout(mirror_size(image.shape[1], image.shape[0]))
+    layers = [mirror_layer(np.asarray(image)[..., :3], lay.mirror)]
     for k in range(1, ENV_LEVELS):
         a2 = float(alpha_of(k / (ENV_LEVELS - 1))) ** 2
 
@@ -156,8 +248,12 @@ def prefilter(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return np.where(c > 0, d * c, 0.0)
 
         layers.append(_convolve(src if k <= 2 else small, ggx))
-    out = np.ones((ENV_LEVELS * ENV_B, ENV_B, 4), np.float32)
-    # rounded to the texture's shared-exponent format (environment/rgb9e5.py)
-    out[..., :3] = rgb9e5.round_trip(np.concatenate([with_border(layer) for layer in layers]))
+    out = np.zeros((*lay.shape, 4), np.float32)
+    out[..., 3] = 1.0
+    for k, layer in enumerate(layers):
+        x, y = lay.origin(k)
+        n = lay.side(k)
+        # rounded to the texture's shared-exponent format (environment/rgb9e5.py)
+        out[y : y + n, x : x + n, :3] = rgb9e5.round_trip(with_border(layer))
     sd, sw = texel_directions(SRC_W, SRC_H)
     return out, fit(src.reshape(-1, 3), sd, sw)

@@ -8,10 +8,11 @@ from __future__ import annotations
 import numpy as np
 
 from .. import shading
-from ..environment import ENV_B, ENV_LEVELS, environment_stack
+from ..environment import ENV_LEVELS, environment_stack
 from ..environment.dfg import alpha_of, lookup
 from ..environment.irradiance import evaluate, world_coefficients
 from ..environment.prefilter import direction_octa
+from ..environment.sun import uses_sun
 from ..scene import Scene
 from ..textures.material import Material
 from ..tonemap import display, shader_srgb_decode
@@ -33,11 +34,14 @@ def _bilinear_repeat(tex: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarra
 
 class Environment:
     """An environment's stack and irradiance polynomial as the shader samples them (rotation
-    applied to directions, folded into the polynomial)."""
+    applied to directions, folded into the polynomial; under `--sun auto` the environment
+    without its sun)."""
 
     def __init__(self, scene: Scene) -> None:
-        stack = environment_stack(scene.environment)
+        stack = environment_stack(scene.environment, sun=uses_sun(scene))
         self.texels = stack.texels[..., :3].astype(np.float64)
+        self.mirror, self.rough, self.step = stack.layout.shader_constants()
+        self.size = np.array(self.texels.shape[1::-1], np.float64)
         self.cos, self.sin = shading.rotation(scene)
         self.intensity = scene.environment_intensity
         # the shader's float32 coefficients
@@ -48,10 +52,13 @@ class Environment:
         c, s = self.cos, self.sin
         r = np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], -1)
         u, v = direction_octa(r)
-        # texel coordinates: the layer's border texel, then ENV_B - 2 across the square
-        x = 1.0 + u * (ENV_B - 2)
-        y = 1.0 + v * (ENV_B - 2) + k * ENV_B
-        return _bilinear_repeat(self.texels, x, y)
+        p = np.stack([2 * u - 1, 2 * v - 1], -1)
+        # the shader's coordinate (prefilter.Layout.shader_constants), in texels
+        k = np.broadcast_to(np.asarray(k, np.float64), u.shape)[:, None]
+        one = self.rough[2:] + p * self.rough[:2] + np.stack([(k[:, 0] - 1) * self.step, 0 * u], -1)
+        zero = self.mirror[2:] + p * self.mirror[:2]
+        t = np.where(k < 0.5, zero, one) * self.size
+        return _bilinear_repeat(self.texels, t[:, 0], t[:, 1])
 
     def specular(self, d: np.ndarray, rough: np.ndarray) -> np.ndarray:
         x = rough * (ENV_LEVELS - 1)
@@ -118,7 +125,8 @@ def shade_pbr(
     c = np.zeros_like(base)
     if scene.light_intensity > 0:
         vis = np.broadcast_to(np.asarray(vis, np.float64), rough.shape)[:, None]
-        c += vis * scene.light_intensity * brdf_direct(base, rough, metal, ns, l_ts, e_ts)
+        e = scene.light_intensity * np.asarray(scene.light_color)
+        c += vis * e * brdf_direct(base, rough, metal, ns, l_ts, e_ts)
     if scene.environment != "none":
         env = Environment(scene)
         f0 = 0.04 * (1 - metal[:, None]) + base * metal[:, None]

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..environment.background import background_rgba8, shows_environment, with_background
+from ..environment.sun import lit
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -48,6 +49,7 @@ def render(
     method = scene.method if method is None else method
     march = get_method(method)
     _check_supported(scene)
+    scene = lit(scene)  # (--sun auto: the light is the environment's sun)
     if scene.shape != "quad":
         return _render_shape(scene, material, method, filtering)
     tex = samplers(material.texture_levels(), filtering)

@@ -9,7 +9,7 @@ import numpy as np
 from .. import shading
 from ..camera import camera, homography, light_dir
 from ..environment.irradiance import N_TERMS, world_coefficients
-from ..environment.prefilter import ENV_B, ENV_LEVELS
+from ..environment.prefilter import ENV_LEVELS, EnvStack, Layout, mirror_size
 from ..scene import Scene
 from ..textures.material import Material
 from .abi import (
@@ -47,8 +47,10 @@ _MEMBERS = [
     ("light_intensity", "<f4"), ("roughness", "<f4"), ("metallic", "<f4"),
     ("exposure_scale", "<f4"),
     ("env_intensity", "<f4"), ("env_cos", "<f4"), ("env_sin", "<f4"), ("env_levels", "<f4"),
-    ("orm_size", _V2F), ("tonemap", "<i4"), ("env_rows", "<f4"),
+    ("orm_size", _V2F), ("tonemap", "<i4"), ("env_step", "<f4"),
     ("env_irr", ("<f4", (N_TERMS, 4))),
+    ("env_mirror", ("<f4", (4,))), ("env_rough", ("<f4", (4,))),
+    ("light_color", _V3F), ("pad3", "<f4"),
 ]  # fmt: skip
 PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
 """Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
@@ -120,14 +122,14 @@ def pack(
     aux: bool = False,
     mip_levels: int = 1,
     material: Material | None = None,
-    env_levels: int = 0,
-    env_irradiance: np.ndarray | None = None,
+    env: EnvStack | None = None,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).
     mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`.
-    sizes may hold 'orm' (the ORM map's size); env_levels: the environment's specular layers
-    (0: none); env_irradiance: its (N_TERMS, 3) irradiance coefficients in its own frame
-    (EnvStack.irradiance; the rotation is folded in here)."""
+    sizes may hold 'orm' (the ORM map's size); env: the environment's prefiltered stack
+    (None: none): where its layers are, and its irradiance coefficients in its own frame
+    (the rotation is folded in here). `scene` is the one shaded: under `--sun auto` the
+    caller passes environment.sun.lit(scene)."""
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye
@@ -145,18 +147,20 @@ def pack(
     out["mip_levels"] = mip_levels
     rough, metal = shading.factors(scene, material)
     out["light_intensity"] = scene.light_intensity
+    out["light_color"] = scene.light_color
     out["roughness"], out["metallic"] = rough, metal
     out["exposure_scale"] = 2.0**scene.exposure
     out["env_intensity"] = scene.environment_intensity
     out["env_cos"], out["env_sin"] = shading.rotation(scene)
     # (no environment: the shader's lookups still divide by it, into a black stand-in)
-    out["env_levels"] = env_levels or ENV_LEVELS
+    out["env_levels"] = ENV_LEVELS
     out["orm_size"] = sizes.get("orm", (1, 1))
     out["tonemap"] = shading.tonemap_id(scene)
-    out["env_rows"] = ENV_B
+    lay = Layout(mirror_size(1, 1)) if env is None else env.layout
+    out["env_mirror"], out["env_rough"], out["env_step"] = lay.shader_constants()
     irr = np.zeros((N_TERMS, 4), np.float32)
-    if env_irradiance is not None:
-        irr[:, :3] = world_coefficients(env_irradiance, *shading.rotation(scene))
+    if env is not None:
+        irr[:, :3] = world_coefficients(env.irradiance, *shading.rotation(scene))
     out["env_irr"] = irr
 
 

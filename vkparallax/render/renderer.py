@@ -25,6 +25,8 @@ from numpy.typing import NDArray
 
 from ..camera import camera, homography
 from ..environment.background import with_background
+from ..environment.prefilter import EnvStack
+from ..environment.sun import lit, uses_sun
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -99,6 +101,12 @@ class FrameTiming:
 
 
 _ONE_CELL = TextureData("R8_UNORM", [np.zeros((1, 1, 1), np.uint8)])
+
+
+def _env_key(scene: Scene) -> str:
+    """What the environment texture of a pbr scene is kept under: its name, and whether its
+    sun was taken out (`--sun auto`)."""
+    return scene.environment + ("\0sun" if uses_sun(scene) else "")
 
 
 def _field_fits(ctx: Context, w: int, h: int) -> bool:
@@ -668,7 +676,7 @@ class Renderer:
         )
         self._dfg: Image | None = None
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
-        self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
+        self._env_stacks: dict[str, EnvStack] = {}  # (by the same key as _envs)
 
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
@@ -680,25 +688,26 @@ class Renderer:
         return self._dfg
 
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
-        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
+        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none);
+        under `--sun auto` the environment without its sun (environment/sun.py)."""
         if scene.shading != "pbr" or scene.environment == "none":
             return None
         from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 
-        name = scene.environment
+        name = _env_key(scene)
         hit = self._envs.get(name)
         if hit is None:
-            stack = environment_stack(name)
+            stack = environment_stack(scene.environment, sun=uses_sun(scene))
             texels = rgb9e5.pack(stack.texels[..., :3])  # (exact: the stack is rounded to it)
             img = upload_texture(self.ctx, "E5B9G9R9_UFLOAT_PACK32", [texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
-            self._env_irradiance[name] = stack.irradiance
+            self._env_stacks[name] = stack
             while len(self._envs) > _MAX_MATERIALS:
                 key = next(iter(self._envs))
                 for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
                     self._frames.pop(k).destroy(self)
                 self._envs.pop(key)[0].destroy()
-                self._env_irradiance.pop(key, None)
+                self._env_stacks.pop(key, None)
         return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
@@ -858,22 +867,20 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant, slot
         if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
+            shaded = lit(scene)  # (--sun auto: the light is the environment's sun)
             pack(
                 s.block,
-                scene,
+                shaded,
                 height_scale=hs,
                 sizes=frame.mat.sizes | {"orm": frame.mat.orm_size},
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
                 material=material,
-                env_levels=frame.env_levels,
-                env_irradiance=self._env_irradiance.get(scene.environment)
-                if frame.env_levels
-                else None,
+                env=self._env_stacks.get(_env_key(scene)) if frame.env_levels else None,
             )
             if isinstance(frame, ShapeFrame):
-                pack_shape(s.block, scene)
+                pack_shape(s.block, shaded)
             if frame.host_background:  # (a miss written by the shader keeps the host's pixel)
                 s.block["flags"] |= F_HOST_BACKGROUND
             s.packed = key
@@ -1144,7 +1151,7 @@ class Renderer:
 
         host_bg = shows_environment(scene)
         shape = SHAPE_IDS[scene.shape]
-        key += (shape, radiance, scene.environment if env is not None else None, host_bg)
+        key += (shape, radiance, _env_key(scene) if env is not None else None, host_bg)
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
