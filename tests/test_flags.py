@@ -53,6 +53,8 @@ OTHER = {
     "environment_intensity": 0.5,
     "exposure": 1.0,
     "tonemap": "aces",
+    "sun": "auto",
+    "light_color": (1.0, 0.5, 0.25),
 }
 """A valid value of each flag, different from SPEC's default and from the manifest's."""
 

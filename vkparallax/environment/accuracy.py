@@ -88,3 +88,86 @@ def environment_term_errors(
             diff = env.diffuse(n[None]) * BASE * (1 - metal) * (1 - f0) * abc[:, 2:3]
             errs.append(float(np.abs((spec + diff)[0] - brute).max() / brute.max()))
     return out
+
+
+def sharp_errors(
+    name: str,
+    roughs: tuple[float, ...] = (0.0, 0.1, 0.3),
+    per: int = 30,
+    seed: int = 7,
+) -> dict[float, list[float]]:
+    """Per roughness, `per` errors of a white metal's specular environment term (split sum:
+    the stack's layers x the DFG table) at random normals and views (n.v > 0.5), each over
+    the brute force's brightest channel, the brute force at the source's full resolution:
+    for roughness 0 (a mirror) the source sampled bilinearly at the reflection direction
+    times the DFG table's F0 A + B, else the sum of L(l) f(v, l) n.l over every source texel.
+    What `--shading pbr` loses of a sharp environment (docs/pbr.md, "Sharp reflections")."""
+    from ..reference.pbr import Environment, brdf_direct
+    from .prefilter import sample_equirect
+
+    img = np.asarray(load_environment(name), np.float64)[..., :3]
+    sd, sw = texel_directions(img.shape[1], img.shape[0])
+    flat = img.reshape(-1, 3)
+    env = Environment(Scene(shading="pbr", environment=name))
+    rng = np.random.default_rng(seed)
+    white = np.ones((1, 3))
+    out: dict[float, list[float]] = {}
+    for rough in roughs:
+        errs = out.setdefault(rough, [])
+        for _ in range(per):
+            n = rng.normal(size=3)
+            n[1] = abs(n[1]) + 0.5
+            n /= np.linalg.norm(n)
+            v = n
+            while v @ n <= 0.5 or v is n:
+                v = rng.normal(size=3)
+                v /= np.linalg.norm(v)
+            abc = lookup(np.array([n @ v]), np.array([rough]))
+            r = 2 * (n @ v) * n - v
+            a = float(alpha_of(rough))
+            rd = n + (r - n) * (1 - a) * (np.sqrt(1 - a) + a)
+            rd /= np.linalg.norm(rd)
+            got = env.specular(rd[None], np.array([rough]))[0] * (abc[0, 0] + abc[0, 1])
+            if rough == 0.0:
+                brute = sample_equirect(img, r[None])[0] * (abc[0, 0] + abc[0, 1])
+            else:
+                up = sd @ n > 0
+                k = int(up.sum())
+                f = brdf_direct(
+                    np.repeat(white, k, 0),
+                    np.full(k, rough),
+                    np.ones(k),
+                    np.repeat(n[None], k, 0),
+                    sd[up],
+                    np.repeat(v[None], k, 0),
+                )
+                brute = (f * flat[up] * sw[up, None]).sum(0)
+            errs.append(float(np.abs(got - brute).max() / brute.max()))
+    return out
+
+
+def detailed_environment(w: int = 2048, h: int = 1024, seed: int = 11) -> np.ndarray:
+    """(h, w, 3) float32 radiance with detail at every scale, for measuring sharp
+    reflections: a sky gradient, a skyline of buildings (random widths and heights, lit
+    windows a fraction of a degree wide) and a checkered ground of 5-degree squares."""
+    from .equirect import uv_direction
+
+    rng = np.random.default_rng(seed)
+    u = (np.arange(w) + 0.5) / w
+    v = (np.arange(h) + 0.5) / h
+    uu, vv = np.meshgrid(u, v)
+    d = uv_direction(uu, vv)
+    elev = np.degrees(np.arcsin(np.clip(d[..., 1], -1, 1)))
+    azim = uu * 360.0
+    img = (0.4 + 0.6 * np.clip(d[..., 1], 0, 1))[..., None] * np.array([0.5, 0.7, 1.0])
+    edges = np.cumsum(rng.uniform(2.0, 9.0, 80))
+    edges = edges[edges < 360.0]
+    tops = rng.uniform(3.0, 25.0, len(edges) + 1)
+    b = np.searchsorted(edges, azim)
+    inside = (elev >= 0) & (elev < tops[b])
+    lit = (np.floor(elev / 0.7) % 2 == 1) & (np.floor(azim / 0.5) % 3 == 0)
+    building = np.where(lit, 3.0, 0.25 + 0.1 * (b % 3))[..., None] * np.array([1.0, 0.9, 0.7])
+    img = np.where(inside[..., None], building, img)
+    ground = (np.floor(azim / 5.0) + np.floor(elev / 5.0)) % 2
+    img = np.where((elev < 0)[..., None], (0.1 + 0.4 * ground)[..., None] * np.ones(3), img)
+    return img.astype(np.float32)
