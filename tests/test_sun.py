@@ -119,6 +119,7 @@ def test_sun_auto_is_the_explicit_light_under_the_environment_without_it(
     c = renderer.render_hits(mirrored, m, radiance=True).radiance[..., :3]
     np.testing.assert_allclose(a, b, atol=1e-5 * a.max())
     assert np.abs(a - c).mean() > 0.02 * a.mean(), (np.abs(a - c).mean(), a.mean())
+
     # the shadows fall where the sun says: the pixels the self-shadow darkens (against the
     # same scene without shadows) are the explicit light's, not the mirrored light's
     def shadowed(scene: Scene, lit_: np.ndarray) -> np.ndarray:
@@ -145,13 +146,17 @@ def test_a_file_environment_turns_the_default_light_off(tmp_path, hdri):
     assert resolve({}).light_intensity == np.pi
 
 
-def test_sun_auto_and_an_explicit_light_is_one_line(tmp_path, hdri, capsys):
+def test_sun_auto_decides_the_light(tmp_path, hdri, capsys):
+    s = Scene(width=16, height=12, shading="pbr", environment=str(hdri), sun="auto")
+    given = s.replace(light=(-1.0, 0.2, 0.0), light_intensity=9.0, light_color=(1, 0, 0))
+
+    def light(x: Scene) -> tuple:
+        return x.light, x.light_intensity, x.light_color
+
+    assert light(lit(given)) == light(lit(s)) != light(s)
+    assert lit(s.replace(shading="lab")) == s.replace(shading="lab")  # (pbr only)
     out = tmp_path / "x.png"
     argv = ["render", "--shading", "pbr", "--size", "16x12", "--environment", str(hdri)]
-    assert main([*argv, "--sun", "auto", "--light", "1,1,1", "-o", str(out)]) == 2
-    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
-    assert len(err) == 1 and "--sun" in err[0] and "--light" in err[0], err
-    assert not out.exists()
     assert main([*argv, "--sun", "auto", "-o", str(out)]) == 0 and out.exists()
 
 

@@ -1,10 +1,15 @@
 """The environment light's measured error against brute force (docs/pbr.md, "Image-based
 lighting"): the irradiance polynomial per built-in environment, and the whole environment
-term for a dielectric and a metal per roughness (vkparallax/environment/accuracy.py).
+term for a dielectric and a metal per roughness, and a white metal's specular term at low
+roughness on a detailed 2048x1024 environment against the brute force at that resolution
+(vkparallax/environment/accuracy.py; docs/pbr.md "Sharp reflections").
 
     python tools/pbr_ibl_error.py"""
 
 from __future__ import annotations
+
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +33,19 @@ def main() -> None:
             print(
                 f"  {name:6s} metal {metal:g}: median {np.median(every):.1%} "
                 f"max {max(every):.1%} | {cells}"
+            )
+
+    from vkparallax.output import exr_writer
+
+    img = accuracy.detailed_environment(2048, 1024)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / "detailed.exr")
+        exr_writer(np.dstack([img, np.ones(img.shape[:2], np.float32)]), "float")(path)
+        print("white metal, specular term, detailed 2048x1024 environment, over the brute force")
+        for r, e in accuracy.sharp_errors(path).items():
+            print(
+                f"  roughness {r:g}: median {np.median(e):.1%}  90th percentile "
+                f"{np.percentile(e, 90):.1%}  max {max(e):.1%}"
             )
 
 

@@ -33,7 +33,7 @@ TONEMAPS = ("none", "aces", "neutral")
 ENVIRONMENTS = ("studio", "sky", "uniform", "none")
 """Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
 SUNS = ("off", "auto")
-"""`--sun`: auto makes the environment's dominant light the directional light (environment/sun.py)."""
+"""`--sun`: auto makes the environment's dominant light the directional light (sun.py)."""
 
 MAX_SIZE = 16384
 """Largest image side (the Vulkan limit of most devices; a device may allow less)."""
@@ -355,7 +355,7 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
         values.pop("silhouette", None)
         values.update(preview_camera(shape))
     values.update(given)
-    _light_defaults(values, given)
+    _light_defaults(values)
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
@@ -364,17 +364,10 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     return Scene(**values)
 
 
-def _light_defaults(values: dict[str, Any], given: Mapping[str, object]) -> None:
+def _light_defaults(values: dict[str, Any]) -> None:
     """Spec §7.4: under a file environment the directional light is off unless the user (or
-    the material's manifest) gives --light or --light-intensity; `--sun auto` sets the light
-    itself (environment/sun.py), so giving the light too is an error."""
-    if values.get("sun") == "auto":
-        named = [k for k in ("light", "light_intensity", "light_color") if k in given]
-        if named:
-            raise SceneError(
-                f"bad value sun 'auto' with {_flag(named[0])} (--sun): --sun auto takes the "
-                f"light from the environment; drop {_flag(named[0])} or use --sun off"
-            )
+    the material's manifest) gives --light or --light-intensity. (`--sun auto` sets the
+    light itself when rendering: environment/sun.py.)"""
     env = values.get("environment", DEFAULTS["environment"])
     if isinstance(env, str) and env not in ENVIRONMENTS:
         if "light" not in values and "light_intensity" not in values:

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError
-from .irradiance import DEGREE, N_TERMS
 from . import rgb9e5
+from .irradiance import DEGREE, N_TERMS
 from .prefilter import ENV_B, ENV_LEVELS, MIRROR_MAX, EnvStack, Layout, prefilter
 from .procedural import BUILTIN
 from .sun import Sun, extract

@@ -24,11 +24,10 @@ the normal (environment/irradiance.py: spherical harmonics), fitted to the same 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
-
-import math
 
 import numpy as np
 
