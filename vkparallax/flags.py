@@ -151,8 +151,10 @@ def color3(text: str) -> tuple[float, float, float]:
 
 
 def background(text: str) -> tuple[float, float, float] | str:
-    """argparse type of --background: `environment` (spec §7), or a colour (color3)."""
-    return "environment" if text.strip() == "environment" else color3(text)
+    """argparse type of --background: `environment` (spec §7), `none` (alpha 0 where rays
+    miss), or a colour (color3)."""
+    t = text.strip()
+    return t if t in ("environment", "none") else color3(text)
 
 
 def size(text: str) -> tuple[int, int]:
@@ -549,6 +551,8 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
             out["width"], out["height"] = v
         elif f.field == "background" and v == "environment":
             out["background_environment"] = True
+        elif f.field == "background" and v == "none":
+            out["transparent"] = True
         else:
             out[f.field] = v
     return out

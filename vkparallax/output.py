@@ -304,7 +304,8 @@ def needs_radiance(path: Path, bit_depth: int = 8) -> bool:
 
 def display16(radiance: np.ndarray, scene: Scene) -> np.ndarray:
     """(H, W, 4) uint16 of a render's radiance: pbr through its display transform (spec
-    §7), lab's colour clamped (spec §2), alpha 65535."""
+    §7), lab's colour clamped (spec §2), alpha the radiance's (65535 on the surface; 0 off
+    it only with `--background none`)."""
     from .tonemap import display, quantise
 
     c = radiance[..., :3]
@@ -314,6 +315,7 @@ def display16(radiance: np.ndarray, scene: Scene) -> np.ndarray:
         shown = np.clip(c, 0.0, 1.0)
     out = np.full(radiance.shape[:2] + (4,), 65535, np.uint16)
     out[..., :3] = quantise(shown, 16)
+    out[..., 3] = np.where(radiance[..., 3] > 0, 65535, 0)
     return out
 
 

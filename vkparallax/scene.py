@@ -93,6 +93,7 @@ class Scene:
     tonemap: str = "none"
     background_environment: bool = False
     sun: str = "off"
+    transparent: bool = False
     light_color: Vec3 = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
@@ -147,6 +148,7 @@ DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 # -- validation: one rule per field -----------------------------------------------------------
 def _flag(name: str) -> str:
     special = {"width": "--size", "height": "--size", "background_environment": "--background"}
+    special["transparent"] = "--background"
     return special.get(name, "--" + name.replace("_", "-"))
 
 
@@ -294,6 +296,7 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "tonemap": _choice(TONEMAPS),
     "background_environment": _bool,
     "sun": _choice(SUNS),
+    "transparent": _bool,
     "light_color": _nonnegative3,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
@@ -401,6 +404,8 @@ def field_flags(name: str, value: object) -> list[str]:
     """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
     if name == "background_environment":  # `--background environment` (spec §7)
         return ["--background", "environment"] if value else []
+    if name == "transparent":  # `--background none`: alpha 0 where rays miss
+        return ["--background", "none"] if value else []
     flag = _flag(name)
     if isinstance(value, bool):
         return [flag if value else "--no-" + flag[2:]]

@@ -21,6 +21,12 @@ from .procedural import BUILTIN
 BG_W, BG_H = 1024, 512
 
 
+def host_background(scene: Scene) -> bool:
+    """Whether the host draws the pixels off the surface (the environment, or `--background
+    none`'s transparent black) before the shader draws the surface over them."""
+    return scene.transparent or shows_environment(scene)
+
+
 def shows_environment(scene: Scene) -> bool:
     """Whether the scene's background is its environment (pbr, an environment, the flag)."""
     return scene.background_environment and scene.shading == "pbr" and scene.environment != "none"
@@ -50,7 +56,10 @@ def background_radiance(scene: Scene) -> np.ndarray:
 
 
 def background_rgba8(scene: Scene, radiance: np.ndarray | None = None) -> np.ndarray:
-    """(H, W, 4) uint8: the background as shown (the display transform of spec §7)."""
+    """(H, W, 4) uint8: the background as shown (the display transform of spec §7);
+    `--background none`: (0, 0, 0, 0)."""
+    if scene.transparent:
+        return np.zeros((scene.height, scene.width, 4), np.uint8)
     rad = background_radiance(scene) if radiance is None else radiance
     out = np.full(rad.shape[:2] + (4,), 255, np.uint8)
     out[..., :3] = quantise(display(rad, scene.exposure, scene.tonemap))
@@ -67,8 +76,12 @@ def colour_radiance(scene: Scene) -> np.ndarray:
 def with_background(radiance: np.ndarray, scene: Scene) -> np.ndarray:
     """(H, W, 4) float32 radiance of a render: pixels with alpha 0 (off the surface) get the
     background's radiance (the environment's with `--background environment`); alpha 1
-    everywhere."""
+    everywhere -- but with `--background none` they stay (0, 0, 0, 0), for compositing."""
     off = radiance[..., 3] <= 0
+    if scene.transparent:
+        radiance[off] = 0.0
+        radiance[~off, 3] = 1.0
+        return radiance
     if shows_environment(scene):
         radiance[off, :3] = background_radiance(scene)[off]
     else:

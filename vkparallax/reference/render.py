@@ -12,7 +12,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from ..environment.background import background_rgba8, shows_environment, with_background
+from ..environment.background import background_rgba8, host_background, with_background
 from ..environment.sun import lit
 from ..errors import UsageError
 from ..hits import Hits
@@ -94,11 +94,12 @@ def render(
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    if shows_environment(scene):
+    if host_background(scene):
         image[...] = background_rgba8(scene)
     image[mask, :3] = (
         pbr.to_display8(scene, colour) if scene.shading == "pbr" else (to_unorm8(colour))
     )
+    image[mask, 3] = 255
     radiance = np.zeros((h, w, 4), np.float32)
     radiance[mask, :3] = colour
     radiance[mask, 3] = 1.0

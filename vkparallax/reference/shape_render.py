@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..camera import light_dir, pixel_rays
-from ..environment.background import background_rgba8, shows_environment, with_background
+from ..environment.background import background_rgba8, host_background, with_background
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -87,9 +87,10 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
     image[..., 3] = 255
-    if shows_environment(scene):
+    if host_background(scene):
         image[...] = background_rgba8(scene)
     image.reshape(-1, 4)[rows, :3] = shown
+    image.reshape(-1, 4)[rows, 3] = 255
     radiance = np.zeros((h * w, 4), np.float32)
     radiance[rows, :3] = colour
     radiance[rows, 3] = 1.0

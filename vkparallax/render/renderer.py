@@ -320,7 +320,7 @@ class _FrameViews:
 
         view = (scene.eye, scene.target, scene.fov, scene.width, scene.height)
         view += (scene.environment, scene.environment_rotation, scene.environment_intensity)
-        view += (scene.exposure, scene.tonemap)
+        view += (scene.exposure, scene.tonemap, scene.transparent)
         if self.drawn is None or self.drawn[0] != view:
             self.drawn = (view, background_rgba8(scene))
         self.tgt.rgba()[...] = self.drawn[1]
@@ -922,6 +922,7 @@ class Renderer:
         if frame.host_background:
             filled += (scene.width, scene.height, scene.environment, scene.environment_rotation)
             filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
+            filled += (scene.transparent,)
         frame.lists = tgt.listed != listed
         frame.fill = frame.lists or tgt.filled != filled
         tgt.filled, tgt.listed = filled, listed
@@ -1147,11 +1148,12 @@ class Renderer:
         spec = specialization(scene, aux=aux)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
-        from ..environment.background import shows_environment
+        from ..environment.background import host_background
 
-        host_bg = shows_environment(scene)
+        host_bg = host_background(scene)
         shape = SHAPE_IDS[scene.shape]
-        key += (shape, radiance, _env_key(scene) if env is not None else None, host_bg)
+        env_name = _env_key(scene) if env is not None else None
+        key += (shape, radiance, env_name, (host_bg, scene.transparent))  # (env: k[-2])
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)

@@ -1,0 +1,71 @@
+"""`--background none` (docs/pbr.md "Output"): pixels whose rays miss the surface get alpha 0
+(and colour 0) for compositing -- in the 8-bit image (PNG RGBA), the 16-bit PNG and the EXR's
+A channel -- on the quad (with --silhouette) and on a shape, lab and pbr, Vulkan and reference
+alike; without it every pixel keeps alpha 1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from vkparallax import reference
+from vkparallax.cli import main
+from vkparallax.output import display16, read_exr
+from vkparallax.scene import Scene, command_flags, resolve
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+
+
+@pytest.mark.parametrize(
+    "shape, shading", [("quad", "lab"), ("quad", "pbr"), ("sphere", "lab"), ("sphere", "pbr")]
+)
+def test_misses_are_transparent(renderer, materials, shape, shading):
+    m = materials["bricks"]
+    s = Scene(width=40, height=30, shape=shape, shading=shading, transparent=True)
+    if shape != "quad":  # (the reference marches a shape exactly)
+        s = s.replace(method="exact")
+    else:
+        s = s.replace(silhouette=True, eye=(0.0, 0.6, 2.2))
+    for h in (renderer.render_hits(s, m, radiance=True), reference.render(s, m)):
+        off = ~h.mask
+        assert 50 < off.sum() < off.size
+        assert np.array_equal(h.image[..., 3], np.where(h.mask, 255, 0))
+        assert not h.image[off].any() and not h.radiance[off].any()
+        assert np.all(h.radiance[h.mask, 3] == 1.0)
+    opaque = renderer.render_hits(s.replace(transparent=False), m, radiance=True)
+    assert np.all(opaque.image[..., 3] == 255) and np.all(opaque.radiance[..., 3] == 1.0)
+
+
+def test_the_flag_writes_alpha_in_every_format(tmp_path):
+    argv = ["render", "--size", "32x24", "--shape", "sphere", "--background", "none"]
+    png, png16, exr = tmp_path / "a.png", tmp_path / "b.png", tmp_path / "c.exr"
+    assert main([*argv, "-o", str(png)]) == 0
+    assert main([*argv, "--bit-depth", "16", "-o", str(png16)]) == 0
+    assert main([*argv, "--shading", "pbr", "-o", str(exr)]) == 0
+    a8 = np.asarray(Image.open(png))
+    assert a8.shape[-1] == 4 and set(np.unique(a8[..., 3])) == {0, 255}
+    off = a8[..., 3] == 0
+    assert png16.exists()  # (its alpha: display16, below)
+    rad = read_exr(exr)
+    assert rad.shape[-1] == 4 and np.array_equal(rad[..., 3] == 0, off)
+
+
+def test_16_bit_alpha_follows_the_radiance():
+    rad = np.ones((2, 3, 4), np.float32)
+    rad[0, 1] = 0.0
+    a = display16(rad, Scene())[..., 3]
+    assert a[0, 1] == 0 and (a == 65535).sum() == 5
+
+
+def test_the_flag_round_trips():
+    s = resolve({"transparent": True})
+    assert command_flags(s)[-2:] == ["--background", "none"]
+    from vkparallax.cli import build_parser
+    from vkparallax.cli.common import given_scene
+
+    args = build_parser().parse_args(["render", "-o", "x.png", "--background", "none"])
+    assert given_scene(args) == {"transparent": True}
