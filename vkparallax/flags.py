@@ -269,7 +269,8 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         "background",
         _CAM,
         "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
-        "with --shading pbr, the environment seen along each ray",
+        "with --shading pbr, the environment seen along each ray, or `none`: transparent "
+        "(alpha 0 in PNG and EXR outputs, for compositing)",
         background,
         "R,G,B",
     ),
