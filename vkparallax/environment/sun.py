@@ -7,8 +7,8 @@ The extraction (`extract`, host numpy, shared by both renderers):
 
 1. luminance Y = 0.2126 R + 0.7152 G + 0.0722 B per equirect pixel, each pixel's solid angle
    its row's;
-2. the threshold: the larger of the solid-angle-weighted 99.9th percentile of Y and
-   SUN_FRACTION of the brightest pixel's Y;
+2. the threshold: the larger of the solid-angle-weighted 99.9th percentile of Y (on a copy
+   at most QUANTILE_W wide) and SUN_FRACTION of the brightest pixel's Y;
 3. the region: the pixels above the threshold connected (8 neighbours, columns wrapping) to
    the brightest pixel, then grown by FRINGE pixels (the disc's anti-aliased edge);
    not compact -- more than MAX_SOLID_ANGLE steradians -- means no sun;
@@ -32,10 +32,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scene import Scene
-from .equirect import texel_directions
+from .equirect import uv_direction
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 QUANTILE = 0.999
+QUANTILE_W = 1024
 SUN_FRACTION = 0.02
 MAX_SOLID_ANGLE = 0.1
 """Steradians (a cone of about 10 degrees' radius): a larger bright region is not a sun."""
@@ -88,6 +89,30 @@ def _grow(mask: np.ndarray, seeds: np.ndarray, limit: int | None = None) -> np.n
     return np.concatenate(found)
 
 
+def _row_solid_angles(w: int, h: int) -> np.ndarray:
+    """(h,) the solid angle of one pixel of each row of a w x h equirect map (as
+    equirect.texel_directions, without the directions of every pixel)."""
+    t = np.pi * np.arange(h + 1) / h
+    return (2 * np.pi / w) * (np.cos(t[:-1]) - np.cos(t[1:]))
+
+
+def _quantile(lum: np.ndarray) -> float:
+    """The solid-angle-weighted QUANTILE of an (H, W) luminance map, taken on a copy at most
+    QUANTILE_W wide (block means: a threshold needs no more, and a sort of every pixel of an
+    8K HDRI takes seconds)."""
+    h, w = lum.shape
+    f = max(1, w // QUANTILE_W)
+    if f > 1 and h % f == 0 and w % f == 0:
+        lum = lum.reshape(h // f, f, w // f, f).mean(axis=(1, 3))
+    elif f > 1:
+        lum = lum[::f, ::f]
+    hh, ww = lum.shape
+    flat = lum.ravel()
+    order = np.argsort(flat)
+    cum = np.cumsum(np.repeat(_row_solid_angles(ww, hh), ww)[order])
+    return float(flat[order][min(int(np.searchsorted(cum, QUANTILE * cum[-1])), len(flat) - 1)])
+
+
 def _dilate(h: int, w: int, idx: np.ndarray, steps: int) -> np.ndarray:
     """`idx` grown by `steps` pixels (8 neighbours, columns wrapping)."""
     out = np.asarray(idx, np.int64)
@@ -110,16 +135,13 @@ def extract(image: np.ndarray) -> tuple[Sun | None, np.ndarray]:
     img = np.asarray(image, np.float32)[..., :3]
     h, w = img.shape[:2]
     lum = img.astype(np.float64) @ LUMA
-    _, sw = texel_directions(w, h)
+    row_sw = _row_solid_angles(w, h)
+    sw = np.repeat(row_sw, w)
     flat = lum.ravel()
     top = int(np.argmax(flat))
     if not flat[top] > 0:
         return None, img
-    order = np.argsort(flat)
-    cum = np.cumsum(sw[order])
-    q = flat[order][min(int(np.searchsorted(cum, QUANTILE * cum[-1])), len(flat) - 1)]
-    thr = max(float(q), SUN_FRACTION * float(flat[top]))
-    row_sw = sw[::w]
+    thr = max(_quantile(lum), SUN_FRACTION * float(flat[top]))
     limit_px = int(MAX_SOLID_ANGLE / row_sw.min()) + 1  # (an upper bound on the pixel count)
     core = _grow(lum >= thr, np.array([top]), limit_px)
     region = _dilate(h, w, core, FRINGE)
@@ -130,9 +152,10 @@ def extract(image: np.ndarray) -> tuple[Sun | None, np.ndarray]:
     level = np.median(pix[ring], axis=0) if len(ring) else np.zeros(3)
     excess = pix[region] - level
     e = (excess * sw[region, None]).sum(0)
-    dirs, _ = texel_directions(w, h)  # (only the region's rows are needed; cheap enough)
+    y, x = np.divmod(region, w)
+    dirs = uv_direction((x + 0.5) / w, (y + 0.5) / h)
     wl = np.maximum(excess @ LUMA, 0.0) * sw[region]
-    c = (dirs[region] * wl[:, None]).sum(0)
+    c = (dirs * wl[:, None]).sum(0)
     if not (float(e @ LUMA) > 0 and np.linalg.norm(c) > 0):
         return None, img
     d = c / np.linalg.norm(c)
