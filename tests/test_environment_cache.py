@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from vkparallax.cli import main
-from vkparallax.environment import cache, environment_stack, load
+from vkparallax.environment import cache, environment_stack, load, rgb9e5
 from vkparallax.environment.irradiance import N_TERMS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 def fake_prefilter(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A stack of the right shape made in microseconds (the cache is what is tested here)."""
     texels = np.ones(cache.TEXELS, np.float32)
-    texels[..., :3] = np.float32(img.mean()) * np.linspace(0.5, 1.5, cache.TEXELS[1])[:, None]
+    ramp = np.float32(img.mean()) * np.linspace(0.5, 1.5, cache.TEXELS[1])[:, None]
+    texels[..., :3] = rgb9e5.round_trip(np.broadcast_to(ramp, (*cache.TEXELS[:2], 3)))
     return texels, np.full((N_TERMS, 3), float(img.mean()))
 
 
@@ -56,13 +57,13 @@ def _render(tmp_path: Path) -> int:
 
 def _bad_entries(good: bytes) -> dict[str, bytes]:
     nan = cache.decode(good)
-    texels = nan.texels.copy()
-    texels[3, 4, 1] = np.nan
+    irr = nan.irradiance.copy()
+    irr[3, 1] = np.nan  # (the texels are RGB9E5: a NaN cannot be written as one)
     return {
         "empty": b"",
         "truncated": good[: len(good) // 2],
         "checksum": good[:-9] + bytes([good[-9] ^ 1]) + good[-8:],
-        "not finite": cache.encode(cache.Entry(texels, nan.irradiance)),
+        "not finite": cache.encode(cache.Entry(nan.texels, irr)),
         "too long": good + b"\0",
     }
 
@@ -89,12 +90,12 @@ def test_a_bad_entry_is_rebuilt_with_one_line(tmp_path, capsys, kind):
 def test_a_nan_entry_is_never_rendered(tmp_path):
     good = environment_stack("sky")
     file = _entry()
-    texels = good.texels.copy()
-    texels[:] = np.nan
-    file.write_bytes(cache.encode(cache.Entry(texels, good.irradiance)))
+    irr = good.irradiance.copy()
+    irr[:] = np.nan
+    file.write_bytes(cache.encode(cache.Entry(good.texels, irr)))
     _fresh()
     stack = environment_stack("sky")
-    assert np.isfinite(stack.texels).all() and np.array_equal(stack.texels, good.texels)
+    assert np.isfinite(stack.irradiance).all() and np.array_equal(stack.texels, good.texels)
 
 
 def test_a_link_planted_at_the_old_temp_name_or_the_entry_is_not_followed(tmp_path):
@@ -150,7 +151,7 @@ def test_no_temp_file_is_left_on_a_full_disk(tmp_path):
     code = (
         "import resource, signal, sys\n"
         "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
-        "resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))\n"
+        "resource.setrlimit(resource.RLIMIT_FSIZE, (100_000, 100_000))\n"
         "from vkparallax.environment import environment_stack, load\n"
         "from test_environment_cache import fake_prefilter\n"
         "load.prefilter = fake_prefilter\n"

@@ -54,6 +54,8 @@ OTHER = {
     "exposure": 1.0,
     "tonemap": "aces",
     "environment_occlusion": "off",
+    "sun": "auto",
+    "light_color": (1.0, 0.5, 0.25),
 }
 """A valid value of each flag, different from SPEC's default and from the manifest's."""
 

@@ -23,7 +23,7 @@ from fuzzprofile import fuzz_settings
 from hypothesis import given
 from hypothesis import strategies as st
 
-from vkparallax.environment import cache, environment_stack, load
+from vkparallax.environment import cache, environment_stack, load, rgb9e5
 from vkparallax.environment.irradiance import N_TERMS
 from vkparallax.errors import VkParallaxError
 
@@ -178,7 +178,7 @@ def test_any_bytes_as_an_environment_are_one_error(files, data, suffix):
 
 def _fake_prefilter(img: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     texels = np.ones(cache.TEXELS, np.float32)
-    texels[..., :3] = np.float32(img.mean())
+    texels[..., :3] = rgb9e5.round_trip(np.full(3, img.mean()))
     return texels, np.full((N_TERMS, 3), float(img.mean()))
 
 

@@ -29,6 +29,7 @@ from .scene import (
     SHADINGS,
     SHADOWS,
     SPECULAR_MODELS,
+    SUNS,
     TONEMAPS,
     check_field,
 )
@@ -152,8 +153,10 @@ def color3(text: str) -> tuple[float, float, float]:
 
 
 def background(text: str) -> tuple[float, float, float] | str:
-    """argparse type of --background: `environment` (spec §7), or a colour (color3)."""
-    return "environment" if text.strip() == "environment" else color3(text)
+    """argparse type of --background: `environment` (spec §7), `none` (alpha 0 where rays
+    miss), or a colour (color3)."""
+    t = text.strip()
+    return t if t in ("environment", "none") else color3(text)
 
 
 def size(text: str) -> tuple[int, int]:
@@ -236,7 +239,7 @@ class SceneFlag:
         if d is None:
             return "none"
         if self.field == "light_intensity":
-            return "pi"
+            return "pi; 0 under a file --environment unless --light or this is given"
         if isinstance(d, bool):
             return "on" if d else "off"
         return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
@@ -268,7 +271,8 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         "background",
         _CAM,
         "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
-        "with --shading pbr, the environment seen along each ray",
+        "with --shading pbr, the environment seen along each ray, or `none`: transparent "
+        "(alpha 0 in PNG and EXR outputs, for compositing)",
         background,
         "R,G,B",
     ),
@@ -376,6 +380,21 @@ SCENE_FLAGS: tuple[SceneFlag, ...] = (
         "reflects radiance 1)",
         finite_float,
         "E",
+    ),
+    SceneFlag(
+        "sun",
+        _PBR,
+        "pbr: auto makes the environment's brightest compact region (its sun) the "
+        "shadow-casting directional light and takes it out of the environment light "
+        "(docs/pbr.md); off keeps --light",
+        choices=SUNS,
+    ),
+    SceneFlag(
+        "light_color",
+        _PBR,
+        "pbr: the directional light's colour, a factor per channel on --light-intensity",
+        vec3,
+        "R,G,B",
     ),
     SceneFlag(
         "roughness",
@@ -542,6 +561,8 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
             out["width"], out["height"] = v
         elif f.field == "background" and v == "environment":
             out["background_environment"] = True
+        elif f.field == "background" and v == "none":
+            out["transparent"] = True
         else:
             out[f.field] = v
     return out

@@ -36,6 +36,8 @@ ENV_OCCLUSIONS = ("on", "off")
 """pbr: whether the height field occludes the environment (docs/pbr.md)."""
 ENVIRONMENTS = ("studio", "sky", "uniform", "none")
 """Built-in environments of `--environment` (or a .hdr/.exr file; `none`: no environment light)."""
+SUNS = ("off", "auto")
+"""`--sun`: auto makes the environment's dominant light the directional light (sun.py)."""
 
 MAX_SIZE = 16384
 """Largest image side (the Vulkan limit of most devices; a device may allow less)."""
@@ -95,6 +97,9 @@ class Scene:
     tonemap: str = "none"
     background_environment: bool = False
     environment_occlusion: str = "on"
+    sun: str = "off"
+    transparent: bool = False
+    light_color: Vec3 = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -148,6 +153,7 @@ DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 # -- validation: one rule per field -----------------------------------------------------------
 def _flag(name: str) -> str:
     special = {"width": "--size", "height": "--size", "background_environment": "--background"}
+    special["transparent"] = "--background"
     return special.get(name, "--" + name.replace("_", "-"))
 
 
@@ -216,6 +222,13 @@ def _vec3(name: str, v: object) -> Vec3:
         raise _bad(name, v, expected)
     x, y, z = items
     return float(x), float(y), float(z)
+
+
+def _nonnegative3(name: str, v: object) -> Vec3:
+    c = _vec3(name, v)
+    if min(c) < 0:
+        raise _bad(name, v, "R,G,B factors >= 0")
+    return c
 
 
 def _colour(name: str, v: object) -> Vec3:
@@ -308,6 +321,9 @@ RULES: dict[str, Callable[[str, object], object]] = {
     "tonemap": _choice(TONEMAPS),
     "background_environment": _bool,
     "environment_occlusion": _choice(ENV_OCCLUSIONS),
+    "sun": _choice(SUNS),
+    "transparent": _bool,
+    "light_color": _nonnegative3,
 }
 """Field -> check(name, value) returning the normalised value or raising SceneError."""
 
@@ -395,12 +411,23 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
         values.pop("silhouette", None)
         values.update(preview_camera(shape))
     values.update(given)
+    _light_defaults(values)
     unknown = set(values) - FIELD_NAMES
     if unknown:
         raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
     if values.get("height_scale") is None and material is not None:
         values["height_scale"] = material.height_scale
     return Scene(**values)
+
+
+def _light_defaults(values: dict[str, Any]) -> None:
+    """Spec §7.4: under a file environment the directional light is off unless the user (or
+    the material's manifest) gives --light or --light-intensity. (`--sun auto` sets the
+    light itself when rendering: environment/sun.py.)"""
+    env = values.get("environment", DEFAULTS["environment"])
+    if isinstance(env, str) and env not in ENVIRONMENTS:
+        if "light" not in values and "light_intensity" not in values:
+            values["light_intensity"] = 0.0
 
 
 def with_shape(scene: Scene, shape: str) -> Scene:
@@ -430,6 +457,8 @@ def field_flags(name: str, value: object) -> list[str]:
     """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
     if name == "background_environment":  # `--background environment` (spec §7)
         return ["--background", "environment"] if value else []
+    if name == "transparent":  # `--background none`: alpha 0 where rays miss
+        return ["--background", "none"] if value else []
     flag = _flag(name)
     if isinstance(value, bool):
         return [flag if value else "--no-" + flag[2:]]

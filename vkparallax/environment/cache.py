@@ -5,13 +5,16 @@ Where: $VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparal
 XDG_CACHE_HOME and with a $HOME that is not an existing absolute folder, there is no disk
 cache (each process prefilters again).
 
-An entry is one file `{key}.env` of a fixed size, written here rather than as an .npz so that
-reading it parses nothing (no zip directory, no decompression, no pickle) and its size says
-at once whether it is whole: MAGIC, the SHA-256 of the payload, then the payload -- the
-stack's texels (float32), its irradiance coefficients (float64) and what the reader clamped
-(the count of negative values and the most negative one, float64; so a cached environment
-warns as a decoded one does). On read the size, the checksum and that every value is finite
-are checked; an entry that fails is reported (`Bad`) and rebuilt by the caller.
+An entry is one file `{key}.env`, written here rather than as an .npz so that reading it
+parses nothing (no zip directory, no decompression, no pickle) and its size says at once
+whether it is whole: MAGIC, the SHA-256 of the payload, then the payload -- a fixed header
+(the mirror layer's size, whether a sun was taken out and the sun: direction, irradiance,
+solid angle; what the reader clamped: the count of negative values and the most negative one,
+so a cached environment warns as a decoded one does), the irradiance coefficients (float64)
+and the stack's texels packed as RGB9E5 (the format the prefilter rounds them to: exact, a
+quarter of the float32 bytes; prefilter.Layout gives their shape from the mirror size). On
+read the size the header implies, the checksum and that every value is finite are checked;
+an entry that fails is reported (`Bad`) and rebuilt by the caller.
 
 Writing: a random temp name in the same folder, created with O_CREAT | O_EXCL | O_NOFOLLOW
 (mkstemp; a link planted at any name is never followed or written through), then renamed
@@ -30,30 +33,43 @@ from pathlib import Path
 
 import numpy as np
 
+from . import rgb9e5
 from .irradiance import N_TERMS
-from .prefilter import ENV_B, ENV_LEVELS
+from .prefilter import ENV_N, MIRROR_MAX, Layout
 
-FORMAT = "entry3-sha256"
+FORMAT = "entry4-sha256"
 """Part of every cache key beside the prefilter's VERSION (load.py): the entry's layout."""
-MAGIC = b"VKPENV3\n"
-TEXELS = (ENV_LEVELS * ENV_B, ENV_B, 4)
-_T_BYTES = int(np.prod(TEXELS)) * 4
+MAGIC = b"VKPENV4\n"
+_HEAD = np.dtype([("mirror", "<u4"), ("has_sun", "<u4"), ("sun", "<f8", 7), ("clamped", "<f8", 2)])
+_START = len(MAGIC) + 32
 _I_BYTES = N_TERMS * 3 * 8
-_C_BYTES = 2 * 8
-SIZE = len(MAGIC) + 32 + _T_BYTES + _I_BYTES + _C_BYTES
-"""The size of every entry, in bytes."""
+TEXELS = (*Layout(ENV_N).shape, 4)
+"""The texels' shape of the smallest stack (a mirror layer of ENV_N texels a side)."""
+
+
+def size(mirror: int) -> int:
+    """The size in bytes of an entry whose mirror layer is `mirror` texels a side."""
+    h, w = Layout(mirror).shape
+    return _START + _HEAD.itemsize + _I_BYTES + 4 * h * w
+
+
+SIZE = size(ENV_N)
+"""The size of the smallest entry."""
+MAX_SIZE = size(MIRROR_MAX)
 
 
 @dataclass(frozen=True)
 class Entry:
     texels: np.ndarray
-    """(ENV_LEVELS * ENV_B, ENV_B, 4) float32."""
+    """(*Layout.shape, 4) float32, alpha 1, RGB exact in RGB9E5."""
     irradiance: np.ndarray
     """(N_TERMS, 3) float64."""
     negatives: int = 0
     """How many values the reader clamped to 0."""
     lowest: float = 0.0
     """The most negative of them (0 when none)."""
+    sun: tuple[float, ...] | None = None
+    """The sun taken out (direction 3, irradiance 3, solid angle; None: none)."""
 
 
 class Bad(Exception):
@@ -87,32 +103,52 @@ def entry_path(key: str) -> Path | None:
 
 def encode(entry: Entry) -> bytes:
     """The bytes of an entry file (no check of its values: `write` checks)."""
+    head = np.zeros((), _HEAD)
+    head["mirror"] = Layout.of(entry.texels).mirror
+    head["has_sun"] = entry.sun is not None
+    head["sun"] = entry.sun if entry.sun is not None else np.zeros(7)
+    head["clamped"] = (entry.negatives, entry.lowest)
     payload = (
-        np.ascontiguousarray(entry.texels, "<f4").tobytes()
+        head.tobytes()
         + np.ascontiguousarray(entry.irradiance, "<f8").tobytes()
-        + np.array([entry.negatives, entry.lowest], "<f8").tobytes()
+        + np.ascontiguousarray(rgb9e5.pack(entry.texels[..., :3]), "<u4").tobytes()
     )
     return MAGIC + hashlib.sha256(payload).digest() + payload
 
 
 def _finite(entry: Entry) -> bool:
-    return bool(np.isfinite(entry.texels).all() and np.isfinite(entry.irradiance).all())
+    sun = () if entry.sun is None else entry.sun
+    values = (entry.texels, entry.irradiance, np.asarray(sun, np.float64))
+    return all(bool(np.isfinite(v).all()) for v in values)
 
 
 def decode(data: bytes) -> Entry:
     """The entry of a file's bytes; Bad (why) when it is not a whole, intact, finite one."""
-    if len(data) != SIZE:
-        raise Bad("empty" if not data else f"truncated or wrong size ({len(data)} bytes)")
+    if not data:
+        raise Bad("empty")
+    if len(data) < _START + _HEAD.itemsize:
+        raise Bad(f"truncated or wrong size ({len(data)} bytes)")
     if not data.startswith(MAGIC):
         raise Bad("not an entry of this version")
-    payload = data[len(MAGIC) + 32 :]
-    if hashlib.sha256(payload).digest() != data[len(MAGIC) : len(MAGIC) + 32]:
+    head = np.frombuffer(data, _HEAD, 1, _START)[0]
+    mirror = int(head["mirror"])
+    if not ENV_N <= mirror <= MIRROR_MAX or len(data) != size(mirror):
+        raise Bad(f"truncated or wrong size ({len(data)} bytes)")
+    payload = data[_START:]
+    if hashlib.sha256(payload).digest() != data[len(MAGIC) : _START]:
         raise Bad("its checksum does not match its content")
-    texels = np.frombuffer(payload, "<f4", int(np.prod(TEXELS))).reshape(TEXELS)
-    irr = np.frombuffer(payload, "<f8", N_TERMS * 3, _T_BYTES).reshape(N_TERMS, 3)
-    neg, low = np.frombuffer(payload, "<f8", 2, _T_BYTES + _I_BYTES)
-    entry = Entry(texels.astype(np.float32), irr.astype(np.float64), int(neg), float(low))
-    if not _finite(entry) or not np.isfinite(low) or not 0 <= neg < 2**53:
+    at = _START + _HEAD.itemsize
+    irr = np.frombuffer(data, "<f8", N_TERMS * 3, at).reshape(N_TERMS, 3)
+    shape = Layout(mirror).shape
+    packed = np.frombuffer(data, "<u4", shape[0] * shape[1], at + _I_BYTES).reshape(shape)
+    texels = np.ones((*shape, 4), np.float32)
+    texels[..., :3] = rgb9e5.unpack(packed)
+    neg, low = (float(v) for v in head["clamped"])
+    sun = tuple(float(v) for v in head["sun"]) if head["has_sun"] else None
+    if not np.isfinite(low) or not 0 <= neg < 2**53 or int(head["has_sun"]) > 1:
+        raise Bad("it holds non-finite values")
+    entry = Entry(texels, irr.astype(np.float64), int(neg), low, sun)
+    if not _finite(entry):
         raise Bad("it holds non-finite values")
     return entry
 
@@ -132,13 +168,13 @@ def read(file: Path) -> Entry | None:
             raise Bad("not a regular file")
         if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
             raise Bad("it belongs to another user")
-        if st.st_size != SIZE:
+        if not SIZE <= st.st_size <= MAX_SIZE:
             raise Bad(
                 "empty" if not st.st_size else f"truncated or wrong size ({st.st_size} bytes)"
             )
         data = b""
-        while len(data) < SIZE:
-            chunk = os.read(fd, SIZE - len(data))
+        while len(data) < st.st_size:
+            chunk = os.read(fd, st.st_size - len(data))
             if not chunk:
                 break
             data += chunk

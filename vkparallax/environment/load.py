@@ -32,8 +32,9 @@ from .hdr import HdrHeader, max_body, read_hdr
 from .hdr import probe as probe_hdr
 from .irradiance import DEGREE
 from .limits import bad
-from .prefilter import ENV_B, ENV_LEVELS, EnvStack, prefilter
+from .prefilter import ENV_B, ENV_LEVELS, MIRROR_MAX, EnvStack, prefilter
 from .procedural import BUILTIN
+from .sun import Sun, extract
 
 __all__ = [
     "cache_dir",
@@ -44,7 +45,7 @@ __all__ = [
     "read_hdr",
 ]
 
-VERSION = f"2-octa{ENV_B}x{ENV_LEVELS}-rgb9e5-irr{DEGREE}"
+VERSION = f"3-octa{ENV_B}x{ENV_LEVELS}-mirror{MIRROR_MAX}-rgb9e5-irr{DEGREE}"
 """Part of every cache key: a change of the prefilter makes new files."""
 NOISE = 1e-3
 """Negative values whose lowest is above -NOISE x the mean luminance are rounding noise:
@@ -134,8 +135,9 @@ def _extent(path: Path) -> int | None:
     return None
 
 
-def _key(name: str, extent: int | None = None) -> str:
-    """The cache key of a built-in or a file (its first `extent` bytes, None: all)."""
+def _key(name: str, extent: int | None = None, sun: bool = False) -> str:
+    """The cache key of a built-in or a file (its first `extent` bytes, None: all); `sun`:
+    of its stack with the sun taken out."""
     h = hashlib.sha256()
     if name in BUILTIN:
         h.update(f"builtin:{name}".encode())
@@ -151,27 +153,41 @@ def _key(name: str, extent: int | None = None) -> str:
                     left = left - len(chunk) if left > 0 else left
         except OSError as e:
             raise bad(name, f"cannot read it ({e.strerror or e})") from None
-    h.update(VERSION.encode() + cache.FORMAT.encode())
+    h.update(VERSION.encode() + cache.FORMAT.encode() + (b"-sun" if sun else b""))
     return h.hexdigest()[:32]
 
 
-def _build(name: str) -> cache.Entry:
-    """Read and prefilter an environment; UsageError when the stack is not finite."""
+def _build(name: str, sun: bool = False) -> cache.Entry:
+    """Read and prefilter an environment (`sun`: with its sun taken out, environment/sun.py);
+    UsageError when the stack is not finite."""
     if name in BUILTIN:
         img, negatives, lowest = BUILTIN[name](), 0, 0.0
     else:
         img, negatives, lowest = _read(Path(name))
+    found = None
+    if sun:
+        found, img = extract(img)
     with np.errstate(all="ignore"):
         texels, irr = prefilter(img)
-    entry = cache.Entry(texels, np.asarray(irr, np.float64), negatives, lowest)
+    record = None if found is None else (*found.direction, *found.irradiance, found.solid_angle)
+    entry = cache.Entry(texels, np.asarray(irr, np.float64), negatives, lowest, record)
     if not (np.isfinite(entry.texels).all() and np.isfinite(entry.irradiance).all()):
         raise bad(name, "its radiance cannot be prefiltered (the result is not finite)")
     return entry
 
 
-def environment_stack(name: str) -> EnvStack | None:
+def _sun_of(record: tuple[float, ...] | None) -> Sun | None:
+    """The Sun of a cache entry's record (direction, irradiance, solid angle; None: none)."""
+    if record is None:
+        return None
+    v = [float(x) for x in record]
+    return Sun((v[0], v[1], v[2]), (v[3], v[4], v[5]), v[6])
+
+
+def environment_stack(name: str, sun: bool = False) -> EnvStack | None:
     """The prefiltered stack of an environment (None for `none`), cached in memory and on
-    disk."""
+    disk. `sun`: the stack of the environment with its sun taken out (`--sun auto`,
+    environment/sun.py), the sun kept with it."""
     if name == "none":
         return None
     extent = None
@@ -179,7 +195,7 @@ def environment_stack(name: str) -> EnvStack | None:
         path = Path(name)
         _exists(path)
         extent = _extent(path)
-    key = _key(name, extent)
+    key = _key(name, extent, sun)
     hit = _MEMORY.get(key)
     if hit is not None:
         return hit
@@ -193,12 +209,12 @@ def environment_stack(name: str) -> EnvStack | None:
                 f"vkparallax: warning: environment cache entry {file}: {e}; prefiltering again"
             )
     if entry is None:
-        entry = _build(name)
+        entry = _build(name, sun)
         if file is not None:
             cache.write(file, entry)
     _report(name, entry.negatives, entry.lowest)
     texels, irr = entry.texels, entry.irradiance
     texels.setflags(write=False)
     irr.setflags(write=False)
-    stack = _MEMORY[key] = EnvStack(texels, irr, name, key)
+    stack = _MEMORY[key] = EnvStack(texels, irr, name, key, _sun_of(entry.sun))
     return stack

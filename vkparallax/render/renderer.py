@@ -25,6 +25,8 @@ from numpy.typing import NDArray
 
 from ..camera import camera, homography
 from ..environment.background import with_background
+from ..environment.prefilter import EnvStack
+from ..environment.sun import lit, uses_sun
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -103,6 +105,12 @@ class FrameTiming:
 
 
 _ONE_CELL = TextureData("R8_UNORM", [np.zeros((1, 1, 1), np.uint8)])
+
+
+def _env_key(scene: Scene) -> str:
+    """What the environment texture of a pbr scene is kept under: its name, and whether its
+    sun was taken out (`--sun auto`)."""
+    return scene.environment + ("\0sun" if uses_sun(scene) else "")
 
 
 def _field_fits(ctx: Context, w: int, h: int) -> bool:
@@ -328,7 +336,7 @@ class _FrameViews:
 
         view = (scene.eye, scene.target, scene.fov, scene.width, scene.height)
         view += (scene.environment, scene.environment_rotation, scene.environment_intensity)
-        view += (scene.exposure, scene.tonemap)
+        view += (scene.exposure, scene.tonemap, scene.transparent)
         if self.drawn is None or self.drawn[0] != view:
             self.drawn = (view, background_rgba8(scene))
         self.tgt.rgba()[...] = self.drawn[1]
@@ -691,7 +699,7 @@ class Renderer:
         )
         self._dfg: Image | None = None
         self._envs: OrderedDict[str, tuple[Image, int]] = OrderedDict()
-        self._env_irradiance: dict[str, np.ndarray] = {}  # (EnvStack.irradiance by name)
+        self._env_stacks: dict[str, EnvStack] = {}  # (by the same key as _envs)
 
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
@@ -724,25 +732,26 @@ class Renderer:
         return hit
 
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
-        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none)."""
+        """(texture, specular layers) of a pbr scene's environment, or None (lab, or none);
+        under `--sun auto` the environment without its sun (environment/sun.py)."""
         if scene.shading != "pbr" or scene.environment == "none":
             return None
         from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 
-        name = scene.environment
+        name = _env_key(scene)
         hit = self._envs.get(name)
         if hit is None:
-            stack = environment_stack(name)
+            stack = environment_stack(scene.environment, sun=uses_sun(scene))
             texels = rgb9e5.pack(stack.texels[..., :3])  # (exact: the stack is rounded to it)
             img = upload_texture(self.ctx, "E5B9G9R9_UFLOAT_PACK32", [texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
-            self._env_irradiance[name] = stack.irradiance
+            self._env_stacks[name] = stack
             while len(self._envs) > _MAX_MATERIALS:
                 key = next(iter(self._envs))
                 for k in [k for k in self._frames if k[-2] == key]:  # (its environment)
                     self._frames.pop(k).destroy(self)
                 self._envs.pop(key)[0].destroy()
-                self._env_irradiance.pop(key, None)
+                self._env_stacks.pop(key, None)
         return hit
 
     def pixels_per_invocation(self, flags: int) -> int:
@@ -912,22 +921,20 @@ class Renderer:
         # A frame repeated with the same scene rewrites nothing (host overhead per frame).
         key = (scene, frame)  # the frame stands for material, size, variant, slot
         if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
+            shaded = lit(scene)  # (--sun auto: the light is the environment's sun)
             pack(
                 s.block,
-                scene,
+                shaded,
                 height_scale=hs,
                 sizes=frame.mat.sizes | {"orm": frame.orm_size},
                 max_lod=16.0,
                 aux=aux,
                 mip_levels=field.levels,
                 material=material,
-                env_levels=frame.env_levels,
-                env_irradiance=self._env_irradiance.get(scene.environment)
-                if frame.env_levels
-                else None,
+                env=self._env_stacks.get(_env_key(scene)) if frame.env_levels else None,
             )
             if isinstance(frame, ShapeFrame):
-                pack_shape(s.block, scene)
+                pack_shape(s.block, shaded)
             if frame.host_background:  # (a miss written by the shader keeps the host's pixel)
                 s.block["flags"] |= F_HOST_BACKGROUND
             s.packed = key
@@ -969,6 +976,7 @@ class Renderer:
         if frame.host_background:
             filled += (scene.width, scene.height, scene.environment, scene.environment_rotation)
             filled += (scene.environment_intensity, scene.exposure, scene.tonemap)
+            filled += (scene.transparent,)
         frame.lists = tgt.listed != listed
         frame.fill = frame.lists or tgt.filled != filled
         tgt.filled, tgt.listed = filled, listed
@@ -1198,14 +1206,15 @@ class Renderer:
             spec = (spec[0] & ~F_ENV_OCCLUSION, spec[1])  # (no cells on the device: no horizons)
         env = self._environment(scene)
         key = (id(material), scene.width, scene.height, aux, spec, scene.background, slot.index)
-        from ..environment.background import shows_environment
+        from ..environment.background import host_background
 
-        host_bg = shows_environment(scene)
+        host_bg = host_background(scene)
         shape = SHAPE_IDS[scene.shape]
         occluded = bool(spec[0] & F_ENV_OCCLUSION)  # (its ORM texture: per height scale)
         hs = height_scale_of(scene, material) if occluded else None
-        key += (hs,)  # (the environment stays key[-2]: _environment's eviction)
-        key += (shape, radiance, scene.environment if env is not None else None, host_bg)
+        key += (hs,)
+        env_name = _env_key(scene) if env is not None else None
+        key += (shape, radiance, env_name, (host_bg, scene.transparent))  # (env: k[-2])
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
