@@ -2,8 +2,10 @@
 dispatch for bump mapping against 0.09 ms for pom 8..32 at 1080p on an H200; on lavapipe
 mode 2 is the cheaper one). Times each case's dispatch and whole command buffer (GPU
 timestamps, medians of 15 after 3 warm-up frames) under renderer switches that differ
-between mode 2 and mode 3: two pixels per invocation without a march (`pair_pixels`), the
-magnified split and the LOD bands (`split_magnified`, `split_bands`, off on GPUs).
+between mode 2 and mode 3: two pixels per invocation without a march (`pair_pixels`, by
+render.renderer.pairs_pixels: on CPU devices only; the probe also forces it on), the
+magnified split and the LOD bands (`split_magnified`, `split_bands`, off on GPUs). The last
+line is the check of the device rule: mode 2's dispatch under the defaults against pom 8..32's.
 
     VK_DRIVER_FILES=/usr/share/vulkan/icd.d/nvidia_icd.json python tools/mode2_probe.py
 """
@@ -31,6 +33,7 @@ CASES = {
 }
 CONFIGS = [
     {},
+    {"pair_pixels": True},
     {"pair_pixels": False},
     {"split_magnified": True},
     {"split_magnified": True, "split_bands": True},
@@ -39,11 +42,13 @@ CONFIGS = [
 
 def main() -> None:
     m = load_material("bricks")
+    verdict = ""
     for config in CONFIGS:
         with Renderer() as r:
             for name, value in config.items():
                 setattr(r, name, value)
             print(f"{r.device_name}: {config or 'defaults'}", flush=True)
+            found: dict[str, float] = {}
             for name, case in CASES.items():
                 scene = resolve({**BASE, **case}, m)
                 for _ in range(3):
@@ -56,6 +61,16 @@ def main() -> None:
                     gpu.append(t.gpu_ms or 0.0)
                 d, g = statistics.median(dispatch), statistics.median(gpu)
                 print(f"  {name:32s} dispatch {d:7.3f} ms  command buffer {g:7.3f} ms", flush=True)
+                if not config:
+                    found[name] = d
+            if not config:
+                ok = found["mode 2"] <= found["mode 3 pom"]
+                verdict = (
+                    f"defaults (pair_pixels={r.pair_pixels}): mode 2 dispatch "
+                    f"{found['mode 2']:.3f} ms vs pom 8..32 {found['mode 3 pom']:.3f} ms: "
+                    + ("PASS" if ok else "MISS")
+                )
+    print(verdict)
 
 
 if __name__ == "__main__":

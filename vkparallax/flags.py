@@ -17,6 +17,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import UsageError
 from .scene import (
@@ -33,6 +34,9 @@ from .scene import (
 from .shapes import SHAPES
 from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
+
+if TYPE_CHECKING:
+    from .encode import Encoding
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
 """A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
@@ -485,6 +489,33 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
     )
 
 
+def add_encoding_options(p: argparse.ArgumentParser) -> None:
+    """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
+    from .encode import png_level, quality
+
+    p.add_argument(
+        "--png-level",
+        type=png_level,
+        default="fast",
+        metavar="fast|0-9",
+        help="PNG compression: fast (fpng, the default) or a zlib level 0-9 (smaller, slower)",
+    )
+    p.add_argument(
+        "--quality",
+        type=quality,
+        default=None,
+        metavar="1-100",
+        help=".jpg/.webp/.avif quality (default: the format's own, JPEG 75, WebP 80, AVIF 75)",
+    )
+
+
+def encoding_of(args: argparse.Namespace) -> Encoding:
+    """The Encoding of --png-level / --quality (defaults where the parser has neither)."""
+    from .encode import Encoding
+
+    return Encoding(getattr(args, "png_level", "fast"), getattr(args, "quality", None))
+
+
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """`render`'s own flags besides the scene, the output and the device: --grid, --backend,
     --bit-depth, --exr-type, --depth-out (a batch job takes them too)."""
@@ -512,6 +543,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         default="half",
         help="an .exr output's channels: half (16-bit) or float (32-bit) linear radiance",
     )
+    add_encoding_options(p)
     p.add_argument(
         "--depth-out",
         type=Path,

@@ -8,6 +8,7 @@ Also the image savers: PNG/JPEG/... by extension, linear-radiance OpenEXR (.exr,
 spec §7) and 16-bit PNG, the hit depth (.npy / 16-bit .png) and the labelled 2x2 grid of the
 seed's figure 4.
 
+The pixels' encoders (PNG's level, fpng, the lossy formats' quality) are encode.py's.
 16-bit PNG: Pillow writes 16-bit greyscale PNGs but not 16-bit RGB(A) ones (it has no 16-bit
 RGB image mode to save), and no other PNG library is installed; the texture module's own PNG
 encoder (png.encode_png: rows Up-filtered and zlib-compressed by hand) writes them.
@@ -28,6 +29,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from . import signals
+from .encode import DEFAULT as DEFAULT_ENCODING
+from .encode import Encoding, check_format, encode, write_bytes
 from .errors import UsageError, VkParallaxError
 from .hits import Hits
 
@@ -192,6 +195,7 @@ IMAGE_FORMATS: dict[str, str] = {
     ".bmp": "BMP",
     ".tga": "TGA",
     ".webp": "WEBP",
+    ".avif": "AVIF",
     ".exr": "EXR",
 }
 """The image files a render can write: extension -> Pillow format (the one table every
@@ -276,12 +280,14 @@ def read_exr(path: Path) -> np.ndarray:
     raise UsageError(f"cannot read {path}: it has no R, G, B channels")
 
 
-def png16_writer(rgba16: np.ndarray) -> Callable[[Path], None]:
-    """A write(tmp) saving (H, W, 3|4) uint16 as a 16-bit PNG (see the module docstring)."""
+def png16_writer(rgba16: np.ndarray, encoding: Encoding | None = None) -> Callable[[Path], None]:
+    """A write(tmp) saving (H, W, 3|4) uint16 as a 16-bit PNG (see the module docstring) at
+    the zlib level of `encoding` (encode.py)."""
     from .png import write_png
 
     data = np.ascontiguousarray(rgba16, np.uint16)
-    return lambda tmp: write_png(tmp, data)
+    level = (encoding or DEFAULT_ENCODING).zlib_level
+    return lambda tmp: write_png(tmp, data, level)
 
 
 def check_output(path: Path, bit_depth: int = 8, flag: str = "--output") -> None:
@@ -295,6 +301,7 @@ def check_output(path: Path, bit_depth: int = 8, flag: str = "--output") -> None
         raise UsageError(f"bad value --bit-depth {bit_depth}: expected 8 or 16")
     if bit_depth == 16 and fmt != "PNG":
         raise UsageError(f"bad value {flag} {path}: --bit-depth 16 writes PNG, expected a .png")
+    check_format(fmt, path)
 
 
 def needs_radiance(path: Path, bit_depth: int = 8) -> bool:
@@ -324,6 +331,7 @@ def frame_writer(
     *,
     bit_depth: int = 8,
     exr_type: str = "half",
+    encoding: Encoding | None = None,
 ) -> Callable[[Path], None]:
     """The write(tmp) of one rendered frame to `path` by its extension: .exr the linear
     radiance, 16-bit PNG the display transform at 16 bits, else the 8-bit image. `result`
@@ -334,9 +342,9 @@ def frame_writer(
             raise ValueError(f"frame_writer: {path} needs the render's radiance")
         if is_hdr(path):
             return exr_writer(radiance, exr_type)
-        return png16_writer(display16(radiance, scene))
+        return png16_writer(display16(radiance, scene), encoding)
     image = result.image if isinstance(result, Hits) else result
-    return image_writer(image, path)
+    return image_writer(image, path, encoding)
 
 
 def image_format(path: Path, flag: str = "--output") -> str:
@@ -353,18 +361,21 @@ def image_format(path: Path, flag: str = "--output") -> str:
     return fmt
 
 
-def image_writer(rgba: np.ndarray, path: Path) -> Callable[[Path | BinaryIO], None]:
-    """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names."""
+def image_writer(
+    rgba: np.ndarray, path: Path, encoding: Encoding | None = None
+) -> Callable[[Path | BinaryIO], None]:
+    """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names,
+    encoded as `encoding` says (encode.py: --png-level, --quality; None: the defaults)."""
     fmt = image_format(path)
     if fmt == "EXR":
         raise UsageError(
             f"bad value {path}: .exr holds a render's linear radiance (render and batch "
             "frames); expected an 8-bit image name here such as .png"
         )
-    img = Image.fromarray(np.ascontiguousarray(rgba), "RGBA")
-    if fmt in ("JPEG", "BMP"):
-        img = img.convert("RGB")
-    return lambda tmp: img.save(tmp, format=fmt)
+    check_format(fmt, path)
+    pixels = np.ascontiguousarray(rgba, np.uint8)
+    enc = encoding or DEFAULT_ENCODING
+    return lambda tmp: write_bytes(tmp, encode(pixels, fmt, enc))
 
 
 def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:

@@ -28,7 +28,7 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
-def _png_parts(pixels: np.ndarray) -> Iterator[bytes]:
+def _png_parts(pixels: np.ndarray, level: int = 6) -> Iterator[bytes]:
     """The PNG of (H, W[, C]) uint8/uint16 pixels as a sequence of byte strings, the rows
     filtered and compressed in bands (no whole-image copy beyond the compressed data)."""
     a = np.asarray(pixels)
@@ -41,7 +41,7 @@ def _png_parts(pixels: np.ndarray) -> Iterator[bytes]:
     ctype = {1: 0, 2: 4, 3: 2, 4: 6}[c]
     yield b"\x89PNG\r\n\x1a\n"
     yield _png_chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, depth, ctype, 0, 0, 0))
-    z = zlib.compressobj(6)
+    z = zlib.compressobj(level)
     step = band_rows(w, c, a.itemsize)
     prev = None
     for r0 in range(0, h, step):
@@ -59,15 +59,16 @@ def _png_parts(pixels: np.ndarray) -> Iterator[bytes]:
     yield _png_chunk(b"IEND", b"")
 
 
-def encode_png(pixels: np.ndarray) -> bytes:
-    """PNG bytes of (H, W[, C]) uint8 or uint16 pixels, C in 1..4 (L, LA, RGB, RGBA).
+def encode_png(pixels: np.ndarray, level: int = 6) -> bytes:
+    """PNG bytes of (H, W[, C]) uint8 or uint16 pixels, C in 1..4 (L, LA, RGB, RGBA), at zlib
+    `level` (0-9).
 
     Pillow cannot write 16-bit RGB(A) or grey+alpha PNGs; this writer can (Up filter)."""
-    return b"".join(_png_parts(pixels))
+    return b"".join(_png_parts(pixels, level))
 
 
-def write_png(path: str | Path, pixels: np.ndarray) -> None:
+def write_png(path: str | Path, pixels: np.ndarray, level: int = 6) -> None:
     """encode_png straight into a file, band by band (a large image never exists twice)."""
     with open(path, "wb") as f:
-        for part in _png_parts(pixels):
+        for part in _png_parts(pixels, level):
             f.write(part)

@@ -203,6 +203,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
     }
     if args.bit_depth != 8 or args.exr_type != "half":  # (older jobs keep their digests)
         record |= {"bit_depth": args.bit_depth, "exr_type": args.exr_type}
+    if args.png_level != "fast" or args.quality is not None:  # (likewise)
+        record |= {"png_level": args.png_level, "quality": args.quality}
     if job.command == "preview":
         record["command"] = "preview"
     return WorkItem(
@@ -216,6 +218,8 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         depth=args.depth_out is not None,
         bit_depth=args.bit_depth,
         exr_type=args.exr_type,
+        png_level=args.png_level,
+        quality=args.quality,
         inputs=tuple(inputs),
         params=digest(record),
         preview=job.command == "preview",

@@ -140,6 +140,7 @@ class Worker:
     def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
+        from ..encode import Encoding
         from ..output import (
             Outputs,
             depth_writer,
@@ -174,17 +175,23 @@ class Worker:
                 gpu = None
             wall += t.wall_ms if t is not None else 0.0
         writers: list[Callable[[Path], None]]
+        enc = Encoding(item.png_level, item.quality)
         if item.preview:  # `vkparallax preview`'s labelled row
             from ..preview import labels
 
             name = getattr(material, "name", None) or Path(str(item.material.material)).stem
             thumb = row([image_of(r) for r in results], labels(name))
-            writers = [image_writer(thumb, paths[0])]
+            writers = [image_writer(thumb, paths[0], enc)]
         elif item.grid:
-            writers = [image_writer(grid(dict(enumerate(image_of(r) for r in results))), paths[0])]
+            cells = grid(dict(enumerate(image_of(r) for r in results)))
+            writers = [image_writer(cells, paths[0], enc)]
         else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits
             bits, exr = item.bit_depth, item.exr_type
-            writers = [frame_writer(results[0], scene, paths[0], bit_depth=bits, exr_type=exr)]
+            writers = [
+                frame_writer(
+                    results[0], scene, paths[0], bit_depth=bits, exr_type=exr, encoding=enc
+                )
+            ]
         if item.depth:
             hs = height_scale_of(scene, material)
             writers.append(depth_writer(results[0].depth, hs, paths[1]))

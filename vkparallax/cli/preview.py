@@ -8,6 +8,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
+from ..flags import add_encoding_options, encoding_of
 from ..preview import FIXED, expand_materials  # noqa: F401 (what batch shares with the command)
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
@@ -36,6 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_device_arguments(p)
     add_scene_arguments(p)
+    add_encoding_options(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
             path = args.output if single else args.output / f"{label}.png"
             out.add(path, "--output")
             images = [r.render(s, m) for s in tiles]
-            out.write(path, image_writer(row(images, labels(label)), path))
+            thumb = row(images, labels(label))
+            out.write(path, image_writer(thumb, path, encoding_of(args)))
             print(f"wrote {path}")
     return 0

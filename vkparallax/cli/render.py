@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError
+from ..flags import encoding_of
 from .common import (
     add_device_arguments,
     add_render_options,
@@ -112,10 +113,18 @@ def run(args: argparse.Namespace) -> int:
             f"{time.perf_counter() - t1:.3f} s"
         )
         if args.grid:
-            write = image_writer(grid(dict(enumerate(image_of(h) for h in results))), args.output)
+            cells = grid(dict(enumerate(image_of(h) for h in results)))
+            write = image_writer(cells, args.output, encoding_of(args))
         else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits (spec §7)
             bits, exr = args.bit_depth, args.exr_type
-            write = frame_writer(results[0], scene, args.output, bit_depth=bits, exr_type=exr)
+            write = frame_writer(
+                results[0],
+                scene,
+                args.output,
+                bit_depth=bits,
+                exr_type=exr,
+                encoding=encoding_of(args),
+            )
         if not to_stdout:
             out.write(args.output, write)
         if args.depth_out is not None:

@@ -98,6 +98,17 @@ class FrameTiming:
     dispatch_ms: float | None = None
 
 
+def pairs_pixels(device_type: str) -> bool:
+    """Whether render.comp shades two pixels per invocation where there is no march (the
+    `Renderer.pair_pixels` default), by the device's VkPhysicalDeviceType (DeviceInfo.type).
+
+    Only on a CPU device (lavapipe): there an invocation is a SIMD lane of an LLVM loop and a
+    pair halves the per-invocation overhead; on a GPU it halves the threads a wave has to hide
+    latency with, and on an H100 it made mode 0 and mode 2 dispatch 1.357 ms against 0.083 ms
+    unpaired and pom 8..32's 0.084 ms (tools/mode2_probe.py; docs/performance.md)."""
+    return device_type == "cpu"
+
+
 _ONE_CELL = TextureData("R8_UNORM", [np.zeros((1, 1, 1), np.uint8)])
 
 
@@ -659,7 +670,7 @@ class Renderer:
         # a GPU's texture units gain nothing from either.
         self.split_magnified = ctx.info.type == "cpu"
         self.split_bands = ctx.info.type == "cpu"
-        self.pair_pixels = True  # pixels_per_invocation: 2 without a march
+        self.pair_pixels = pairs_pixels(ctx.info.type)  # pixels_per_invocation
         # --shading pbr: 1x1 stand-ins for lab frames and materials without an ORM map, the
         # split-sum table (made on first use) and the environments' stacks by cache key
         self.white = upload_texture(ctx, "R8G8B8A8_UNORM", [np.full((1, 1, 4), 255, np.uint8)])

@@ -1,0 +1,126 @@
+"""PNG (and web preview) encoders side by side on one rendered frame (docs/performance.md,
+"Encoding"): each candidate's median wall time over interleaved repeats and its size.
+
+    python tools/png_encoders.py [--size 1920x1080] [--repeat 7] [--json out.json]
+
+The frame is the default scene (bricks, pom 8..32) rendered by the default device; the 16-bit
+rows encode the same frame scaled to 16 bits. Candidates whose package is missing are skipped
+with a note (imagecodecs, fpng are optional: pip install imagecodecs fpng).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from PIL import Image
+
+from vkparallax import png
+from vkparallax.render import Renderer
+from vkparallax.scene import resolve
+from vkparallax.textures import load_material
+
+
+def _pillow(level: int) -> Callable[[np.ndarray], bytes]:
+    def enc(a: np.ndarray) -> bytes:
+        b = io.BytesIO()
+        Image.fromarray(a, "RGBA").save(b, format="PNG", compress_level=level)
+        return b.getvalue()
+
+    return enc
+
+
+def _pillow_fmt(fmt: str, **kw: object) -> Callable[[np.ndarray], bytes]:
+    def enc(a: np.ndarray) -> bytes:
+        b = io.BytesIO()
+        im = Image.fromarray(a, "RGBA")
+        if fmt == "JPEG":
+            im = im.convert("RGB")
+        im.save(b, format=fmt, **kw)
+        return b.getvalue()
+
+    return enc
+
+
+def candidates() -> dict[str, Callable[[np.ndarray], bytes]]:
+    out: dict[str, Callable[[np.ndarray], bytes]] = {}
+    for level in (0, 1, 2, 3, 6, 9):
+        out[f"pillow level {level}"] = _pillow(level)
+    out["vkparallax.png (Up, zlib 6)"] = png.encode_png
+    try:
+        import imagecodecs
+
+        for level in (1, 3, 6):
+            out[f"imagecodecs png level {level}"] = lambda a, v=level: imagecodecs.png_encode(
+                a, level=v
+            )
+        out["imagecodecs png 1 rle sub"] = lambda a: imagecodecs.png_encode(
+            a, level=1, strategy=3, filter=16
+        )
+        out["imagecodecs spng level 1"] = lambda a: imagecodecs.spng_encode(a, level=1)
+    except ImportError:
+        print("(imagecodecs not installed: skipped)")
+    try:
+        import fpng
+
+        out["fpng"] = fpng.from_ndarray
+    except ImportError:
+        print("(fpng not installed: skipped)")
+    out["webp q80"] = _pillow_fmt("WEBP", quality=80)
+    out["webp q80 method 0"] = _pillow_fmt("WEBP", quality=80, method=0)
+    out["jpeg q90"] = _pillow_fmt("JPEG", quality=90)
+    out["avif q60 speed 8"] = _pillow_fmt("AVIF", quality=60, speed=8)
+    out["bmp"] = _pillow_fmt("BMP")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="1920x1080")
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--device", default="auto")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--only", default=None, help="comma-separated name prefixes")
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    m = load_material("bricks")
+    with Renderer(args.device) as r:
+        frame = r.render(resolve({"width": w, "height": h}, m), m)
+        device = r.device_name
+    frame16 = frame.astype(np.uint16) * 257
+    cands = candidates()
+    if args.only:
+        keep = tuple(args.only.split(","))
+        cands = {k: v for k, v in cands.items() if k.startswith(keep)}
+    times: dict[str, list[float]] = {k: [] for k in cands}
+    sizes: dict[str, int] = {}
+    for i in range(args.repeat + 1):  # the first round is the warm-up
+        for name, enc in cands.items():
+            t0 = time.perf_counter()
+            data = enc(frame)
+            dt = (time.perf_counter() - t0) * 1e3
+            if i:
+                times[name].append(dt)
+            sizes[name] = len(data)
+    t0 = time.perf_counter()
+    size16 = len(png.encode_png(frame16))
+    t16 = (time.perf_counter() - t0) * 1e3
+    rows = []
+    print(f"{w}x{h} frame from {device}; medians of {args.repeat} after a warm-up round")
+    for name in cands:
+        med = statistics.median(times[name])
+        rows.append({"encoder": name, "ms": med, "bytes": sizes[name]})
+        print(f"  {name:32s} {med:8.1f} ms  {sizes[name] / 1e6:7.2f} MB")
+    print(f"  {'16-bit vkparallax.png':32s} {t16:8.1f} ms  {size16 / 1e6:7.2f} MB (one run)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"size": args.size, "device": device, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
