@@ -4,6 +4,7 @@
 #   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
 #   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
 #   tools/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
+#   tools/device_bench.sh issue30 [OUT]   # issue 30's figures (issue30 below), OUT/issue30.txt
 # PY and VKP name the interpreter and the command (default: the checkout's .venv; on a machine
 # whose Python differs, e.g. PY=python3 VKP="python3 -m vkparallax" with carried wheels on
 # PYTHONPATH); LVP_DEBS the folder of carried debs (default .gl/lvp).
@@ -117,8 +118,81 @@ for j in sorted(out.glob("*/bench.json")):
 EOF
 }
 
+wall() {  # wall N CMD...: the median wall time (s) of N runs of CMD
+    local n=$1
+    shift
+    "$PY" - "$n" "$@" <<'EOF'
+import statistics, subprocess, sys, time
+n, cmd = int(sys.argv[1]), sys.argv[2:]
+ts = []
+for _ in range(n):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    ts.append(time.perf_counter() - t0)
+print(f"{statistics.median(ts):.3f} s median of {n} (min {min(ts):.3f}): {' '.join(cmd)}")
+EOF
+}
+
+issue30() {
+    # Issue 30: on the GPU mode 2 vs pom (the pair_pixels rule), the encoders one by one and on
+    # thread pools, `render` 1080p and the pbr sphere as whole processes, batch 1080p / 4K PNG
+    # and BMP images/s by workers (0 = the default split); then, where lavapipe is here,
+    # LP_NUM_THREADS scaling of one 1080p frame and the lavapipe batch. Into OUT/issue30.txt.
+    local log="$OUT/issue30.txt" tmp
+    tmp=$(mktemp -d)
+    : > "$log"
+    say() { echo "== $*" | tee -a "$log"; }
+    if [ "${GPU:-1}" = 1 ] && nvidia_env > "$OUT/nvidia.env"; then
+        (
+            export $(cat "$OUT/nvidia.env")
+            say "mode 2 vs pom (tools/mode2_probe.py)"
+            timeout 100 "$PY" tools/mode2_probe.py 2>&1 | tee -a "$log" || true
+            say "encoders on one 1080p frame, then on thread pools (tools/png_encoders.py)"
+            timeout 120 "$PY" tools/png_encoders.py --device gpu --repeat 5 --pool 1,4,8,16 \
+                --json "$OUT/encoders.json" 2>&1 | tee -a "$log" || true
+            say "render 1920x1080, whole process"
+            wall 7 $VKP render --size 1920x1080 -q -o "$tmp/r.png" 2>&1 | tee -a "$log" || true
+            wall 5 $VKP render --size 1920x1080 -q -o "$tmp/r.bmp" 2>&1 | tee -a "$log" || true
+            wall 5 "$PY" -c "import vkparallax.cli" 2>&1 | tee -a "$log" || true
+            $VKP render --size 1920x1080 -v -o "$tmp/r.png" 2>&1 | tee -a "$log" || true
+            say "render the pbr sphere 480x360, whole process"
+            wall 5 $VKP render --shape sphere --shading pbr --environment studio \
+                --size 480x360 -q -o "$tmp/s.png" 2>&1 | tee -a "$log" || true
+            say "batch 1080p by workers (0 = default) on the GPU (tools/batch_scaling.py)"
+            timeout 200 "$PY" tools/batch_scaling.py --device gpu \
+                --configs "${GPU_CONFIGS:-0x1,1x1,4x1,16x1}" --jobs "${JOBS:-160}" \
+                --rounds 2 --formats png,bmp --json "$OUT/batch_gpu.json" 2>&1 | tee -a "$log" || true
+            say "batch 4K by workers on the GPU"
+            timeout 80 "$PY" tools/batch_scaling.py --device gpu \
+                --configs "${GPU4K_CONFIGS:-0x1,16x1}" --jobs 96 --rounds 1 --size 3840x2160 \
+                --formats png --json "$OUT/batch_gpu4k.json" 2>&1 | tee -a "$log" || true
+        )
+    else
+        say "no NVIDIA Vulkan ICD found (or GPU=0): the GPU steps skipped"
+    fi
+    if [ "${LAVAPIPE:-1}" = 1 ] && lavapipe_env > "$OUT/lavapipe.env"; then
+        (
+            export $(cat "$OUT/lavapipe.env")
+            say "lavapipe: one 1080p frame by LP_NUM_THREADS (tools/thread_scaling.py)"
+            timeout 120 "$PY" tools/thread_scaling.py --threads 1,2,4,8,16 2>&1 \
+                | tee -a "$log" || true
+            say "lavapipe: batch 1080p PNG / BMP, default (0) vs 1x16"
+            timeout 200 "$PY" tools/batch_scaling.py --device cpu --configs 0x1,1x16 --jobs 64 \
+                --rounds 1 --formats png,bmp 2>&1 | tee -a "$log" || true
+        )
+    else
+        say "lavapipe not here (LAVAPIPE=0 or no debs): its steps skipped"
+    fi
+    rm -rf "$tmp"
+}
+
 case "${1:-}" in
 fetch) fetch ;;
+issue30)
+    OUT=${2:-device-bench}
+    mkdir -p "$OUT"
+    issue30
+    ;;
 summary) OUT=${2:-device-bench}; summary ;;
 run | run-gpu | run-cpu)
     OUT=${2:-device-bench}

@@ -2,10 +2,13 @@
 "Encoding"): each candidate's median wall time over interleaved repeats and its size.
 
     python tools/png_encoders.py [--size 1920x1080] [--repeat 7] [--json out.json]
+    python tools/png_encoders.py --pool 1,4,16 --only "fpng,pillow level 1"   # images/s
 
 The frame is the default scene (bricks, pom 8..32) rendered by the default device; the 16-bit
 rows encode the same frame scaled to 16 bits. Candidates whose package is missing are skipped
-with a note (imagecodecs, fpng are optional: pip install imagecodecs fpng).
+with a note (imagecodecs, fpng are optional: pip install imagecodecs fpng). `--pool N,...`
+also encodes 4*N frames on a pool of N threads per candidate (the encoders release the GIL, or
+their images/s stays flat: the pool's point).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import json
 import statistics
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from PIL import Image
@@ -86,6 +90,8 @@ def main() -> None:
     ap.add_argument("--device", default="auto")
     ap.add_argument("--json", default=None)
     ap.add_argument("--only", default=None, help="comma-separated name prefixes")
+    ap.add_argument("--pool", default="", help="thread counts N,...: images/s on N threads")
+    ap.add_argument("--pool-only", default="fpng,pillow level 1,pillow level 6,jpeg,webp q80 m")
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.lower().split("x"))
     m = load_material("bricks")
@@ -117,9 +123,21 @@ def main() -> None:
         rows.append({"encoder": name, "ms": med, "bytes": sizes[name]})
         print(f"  {name:32s} {med:8.1f} ms  {sizes[name] / 1e6:7.2f} MB")
     print(f"  {'16-bit vkparallax.png':32s} {t16:8.1f} ms  {size16 / 1e6:7.2f} MB (one run)")
+    pools = []
+    pooled = {k: v for k, v in cands.items() if k.startswith(tuple(args.pool_only.split(",")))}
+    for n in (int(v) for v in args.pool.split(",") if v):
+        with ThreadPoolExecutor(n) as ex:
+            list(ex.map(lambda _: None, range(n)))  # threads started
+            for name, enc in pooled.items():
+                t0 = time.perf_counter()
+                list(ex.map(lambda _, e=enc: e(frame), range(4 * n)))
+                rate = 4 * n / (time.perf_counter() - t0)
+                pools.append({"encoder": name, "threads": n, "images_per_s": rate})
+                print(f"  pool of {n:2d} threads: {name:32s} {rate:8.1f} images/s", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"size": args.size, "device": device, "rows": rows}, f, indent=1)
+            doc = {"size": args.size, "device": device, "rows": rows, "pools": pools}
+            json.dump(doc, f, indent=1)
 
 
 if __name__ == "__main__":

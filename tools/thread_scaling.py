@@ -1,0 +1,65 @@
+"""One frame on many lavapipe threads (issue 30.4): a 1080p pom frame's wall time, its whole
+command buffer (background fill, list making, dispatch) and the march dispatch alone, by
+LP_NUM_THREADS, and each one's speed-up over one thread. What does not shrink with threads
+is where the frame stops scaling: the host's share is wall - command buffer.
+
+    VK_DRIVER_FILES=.../lvp_icd.x86_64.json python tools/thread_scaling.py --threads 1,2,4,8,16
+
+llvmpipe reads LP_NUM_THREADS when a device is made: one Renderer per count, frames of all
+counts interleaved in rounds (a load change hits every count alike); medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+
+from vkparallax.render import Renderer
+from vkparallax.scene import resolve
+from vkparallax.textures import load_material
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", default="1,2,4,8,16")
+    ap.add_argument("--size", default="1920x1080")
+    ap.add_argument("--rounds", type=int, default=9)
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    counts = [int(t) for t in args.threads.split(",")]
+    m = load_material("bricks")
+    scene = resolve({"width": w, "height": h, "mode": 3, "method": "pom"}, m)
+    rs: dict[int, Renderer] = {}
+    for t in counts:
+        os.environ["LP_NUM_THREADS"] = str(t)
+        rs[t] = Renderer("cpu")
+        for _ in range(2):
+            rs[t].render_view(scene, m)
+    got: dict[int, dict[str, list[float]]] = {
+        t: {"wall": [], "gpu": [], "dispatch": []} for t in rs
+    }
+    for _ in range(args.rounds):
+        for t, r in rs.items():
+            r.render_view(scene, m)
+            tm = r.last_timing
+            got[t]["wall"].append(tm.wall_ms)
+            got[t]["gpu"].append(tm.gpu_ms or float("nan"))
+            got[t]["dispatch"].append(tm.dispatch_ms or float("nan"))
+    med = {t: {k: statistics.median(v) for k, v in d.items()} for t, d in got.items()}
+    base = med[counts[0]]
+    print(f"{w}x{h} pom 8..32 on {rs[counts[0]].device_name}, {os.cpu_count()} CPUs")
+    print(f"{'threads':>7} {'wall ms':>8} {'cmd buf':>8} {'dispatch':>8} {'host':>6}  speed-up")
+    for t in counts:
+        x = med[t]
+        print(
+            f"{t:7d} {x['wall']:8.2f} {x['gpu']:8.2f} {x['dispatch']:8.2f} "
+            f"{x['wall'] - x['gpu']:6.2f}  wall {base['wall'] / x['wall']:5.2f}x, "
+            f"dispatch {base['dispatch'] / x['dispatch']:5.2f}x"
+        )
+    for r in rs.values():
+        r.close()
+
+
+if __name__ == "__main__":
+    main()
