@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from .. import encode
 from ..errors import UsageError, VkParallaxError
 from ..output import BIT_DEPTHS, EXR_TYPES, atomic_write, exr_writer, openexr, read_exr
 from .sink import NoFrames, Sink, as_rgba
@@ -78,9 +77,8 @@ def png_header(path: Path) -> tuple[int, int, int] | None:
 
 
 PNG_LEVEL = 1
-"""zlib level of APNG frames: level 1 is about twice as fast as Pillow's default 6 for ~25%
-larger files (measured on a 800x600 render: 37 vs 72 ms). Folder frames are written as
-`render` writes a PNG (encode.py's default: fpng, or 16-bit at zlib level 1)."""
+"""zlib level of folder frames and APNG: level 1 is about twice as fast as Pillow's default
+6 for ~25% larger files (measured on a 800x600 render: 37 vs 72 ms)."""
 
 
 class ApngSink(Sink[Image.Image]):
@@ -233,13 +231,18 @@ class FolderSink(Sink[Prepared]):
             a = self.check_radiance_frame(rgba, index)
             if self.frames.kind == "exr":
                 return exr_writer(a, self.frames.exr_type)
-            return encode.png16(np.ascontiguousarray(a))
+            from ..png import encode_png
+
+            return encode_png(np.ascontiguousarray(a))
         a = as_rgba(self.check_frame(rgba, index))
+        buf = io.BytesIO()
         if self.suffix == ".npy":
-            buf = io.BytesIO()
             np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
-            return buf.getvalue()
-        return encode.png8(a)
+        else:
+            Image.fromarray(np.ascontiguousarray(a), "RGBA").save(
+                buf, format="PNG", compress_level=PNG_LEVEL
+            )
+        return buf.getvalue()
 
     def run(self, items: Iterator[tuple[int, Prepared]]) -> None:
         try:

@@ -26,6 +26,23 @@ def cpu_workers(cpus: int, memory: float | None = None) -> int:
     return max(1, min(cpus, room))
 
 
+GPU_JOBS_PER_WORKER = 32
+"""A GPU worker's start (its process, device and pipelines: ~3 s on an H200 node) costs about
+100 frames of one worker's steady rate: no more workers than one per this many jobs."""
+
+
+def gpu_workers(cpus: int, gpus: int, todo: int, memory: float | None = None) -> int:
+    """Default on GPUs: the workers are the encoder pool. A GPU renders a 1080p frame in ~0.2
+    ms and one core encodes it in ~25 ms (PNG fast; BMP's copy and write cost alike), so one
+    worker per core keeps the GPU fed: measured on an H200 with 16 cores, 1080p PNG steady
+    32 / 131 / 471 images/s with 1 / 4 / 16 workers (BENCHMARKS.md, "Issue 30"). At least one
+    per GPU, at most one per GPU_JOBS_PER_WORKER jobs (start-up) and what memory has room for
+    (as on lavapipe)."""
+    room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
+    by_jobs = max(1, todo // GPU_JOBS_PER_WORKER)
+    return max(gpus, min(cpus, room, by_jobs))
+
+
 @dataclass
 class ExecutorInfo:
     """The executor a batch ran on (summary.json's `executor`, `BatchResult.executor`)."""
@@ -79,7 +96,7 @@ def local(
         same = [d for d in infos if d.type == chosen.type]
         pick = device.strip().lower() in ("auto", "gpu")
         devices = [str(d.index) for d in same] if pick else [str(chosen.index)]
-        n = workers or len(devices)
+        n = workers or gpu_workers(cores(), len(devices), todo)
     n = max(1, min(n, todo))
     env, threads = _thread_env(n, cores())
     ex = LocalExecutor(devices=devices, validate=validate, env=env, ship=ship)

@@ -1,0 +1,134 @@
+"""Where a CLI render's first frame goes (issue 30.5): each step of
+`render --shape sphere --shading pbr --environment studio --size 480x360` timed in one
+process -- the imports, the Vulkan instance and device, the kernels (pipelines), the material,
+the scene, the first frame (the environment's stack, the variant's pipelines and their JIT), a
+second frame, the PNG and closing -- then the same command as whole processes.
+
+    python tools/startup.py [--device auto] [--runs 5] [-- RENDER FLAGS...]
+
+Run it twice for warm caches: the pipeline cache (vk/pipeline_cache.py), Mesa's shader cache
+and the environment stacks (environment/load.py) all live under the cache folder
+(VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax); `--cold` points VKPARALLAX_CACHE and
+MESA_SHADER_CACHE_DIR at a fresh folder for every measured process.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+FLAGS = ["--shape", "sphere", "--shading", "pbr", "--environment", "studio", "--size", "480x360"]
+
+
+def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
+    out: list[tuple[str, float]] = []
+    t = time.perf_counter()
+
+    def mark(name: str) -> None:
+        nonlocal t
+        now = time.perf_counter()
+        out.append((name, (now - t) * 1e3))
+        t = now
+
+    import numpy  # noqa: F401
+    from PIL import Image  # noqa: F401
+
+    mark("import numpy, Pillow")
+    from vkparallax.cli import main  # noqa: F401
+    from vkparallax.render import Renderer
+    from vkparallax.render import renderer as rmod
+
+    mark("import vkparallax.cli")
+    from vkparallax.cli.common import material_from_args
+    from vkparallax.cli.render import add_arguments
+    from vkparallax.encode import png8
+    from vkparallax.flags import ArgumentParser, given_scene
+    from vkparallax.scene import resolve
+
+    p = ArgumentParser()
+    add_arguments(p)
+    args = p.parse_args([*flags, "-o", "x.png"])
+    mark("parse flags")
+    ctx_class = rmod.Context
+    ctx_ms = [0.0]
+
+    def timed_context(*a: object, **kw: object) -> object:
+        t0 = time.perf_counter()
+        c = ctx_class(*a, **kw)
+        ctx_ms[0] = (time.perf_counter() - t0) * 1e3
+        return c
+
+    rmod.Context = timed_context  # type: ignore[assignment,misc]
+    try:
+        r = Renderer(device)
+    finally:
+        rmod.Context = ctx_class  # type: ignore[misc]
+    now = time.perf_counter()
+    total = (now - t) * 1e3
+    out.append(("Vulkan instance + device", ctx_ms[0]))
+    out.append(("kernels (pipelines)", total - ctx_ms[0]))
+    t = now
+    material = material_from_args(args)
+    mark("material")
+    scene = resolve(given_scene(args), material)
+    mark("scene")
+    if scene.shading == "pbr" and scene.environment != "none":
+        from vkparallax.environment import dfg_table, environment_stack
+
+        environment_stack(scene.environment)
+        mark("environment stack (environment/load.py)")
+        dfg_table()
+        mark("split-sum table")
+    img = r.render(scene, material)
+    mark("first frame (uploads, variant pipelines, JIT)")
+    img = r.render(scene, material)
+    mark("second frame")
+    png8(img)
+    mark("PNG (encode.png8, fast)")
+    r.close()
+    mark("close")
+    return out
+
+
+def whole(cmd: list[str], runs: int, cold: bool) -> list[float]:
+    ts = []
+    for _ in range(runs):
+        env = dict(os.environ)
+        with tempfile.TemporaryDirectory() as d:
+            if cold:
+                env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, env=env, cwd=d)
+            ts.append(time.perf_counter() - t0)
+    return ts
+
+
+def main() -> None:
+    argv = sys.argv[1:]
+    extra = argv[argv.index("--") + 1 :] if "--" in argv else []
+    argv = argv[: argv.index("--")] if "--" in argv else argv
+    device = argv[argv.index("--device") + 1] if "--device" in argv else "auto"
+    runs = int(argv[argv.index("--runs") + 1]) if "--runs" in argv else 5
+    cold = "--cold" in argv
+    flags = extra or FLAGS
+    if "--in-process" in argv:
+        for name, ms in steps(device, flags):
+            print(f"  {name:52s} {ms:8.1f} ms")
+        return
+    # the in-process steps in a fresh process (nothing imported yet)
+    subprocess.run([sys.executable, __file__, "--in-process", "--device", device, "--", *flags])
+    cmd = [sys.executable, "-m", "vkparallax", "render", *flags, "--device", device, "-q"]
+    cmd += ["-o", "x.png"]
+    ts = whole(cmd, runs, cold)
+    print(
+        f"whole process ({'cold' if cold else 'warm'} caches): median {statistics.median(ts):.3f}"
+        f" s, min {min(ts):.3f} s of {runs}: {' '.join(cmd[1:])}"
+    )
+
+
+if __name__ == "__main__":
+    main()
