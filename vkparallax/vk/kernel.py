@@ -1,5 +1,6 @@
 """A compute kernel: shader module, descriptor-set layout derived from the SPIR-V, pipeline
-layout, pipeline, and a descriptor pool to allocate its sets from."""
+layout, pipeline, and a descriptor pool to allocate its sets from. Pipelines are made through
+the device's on-disk VkPipelineCache (pipeline_cache.py)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..errors import VulkanError
 from .binding import calling
 from .context import Context
 from .handles import DescriptorSet, Pipeline
+from .pipeline_cache import pipeline_cache
 from .spirv import Reflection, load_spirv, reflect
 
 if TYPE_CHECKING:
@@ -134,7 +136,7 @@ class ComputeKernel:
         )
         info = vk.VkComputePipelineCreateInfo(stage=stage, layout=self.layout)
         with calling(f"vkCreateComputePipelines({self.name}, {dict(key)})"):
-            pipe = vk.vkCreateComputePipelines(dev, None, 1, [info], None)[0]
+            pipe = vk.vkCreateComputePipelines(dev, pipeline_cache(self.ctx), 1, [info], None)[0]
         self.ctx.own(lambda: vk.vkDestroyPipeline(dev, pipe, None))
         self._pipelines[key] = pipe
         return pipe

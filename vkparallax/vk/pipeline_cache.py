@@ -1,0 +1,121 @@
+"""A VkPipelineCache kept on disk between processes (issue 30.5), one per device: the
+driver's compiled pipelines, so that a second `vkparallax render` skips what the driver can
+skip (NVIDIA: the SPIR-V -> machine code compile; lavapipe 22.x keeps no data in it and relies
+on Mesa's own shader cache, ~/.cache/mesa_shader_cache, which it does use: docs/performance.md).
+
+The file is `<cache folder>/pipelines/<vendor>-<device>-<pipelineCacheUUID>.bin` (the cache
+folder as environment/load.py's: VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax). Its
+header (VkPipelineCacheHeaderVersionOne) must name this device -- vendor, device id, cache
+UUID -- or it is ignored (a driver update changes the UUID); a short, foreign or unreadable
+file is ignored too, never an error. The data is written when the context closes, to a temp
+file beside the target and renamed (a crash leaves the old file or none), only when it grew.
+VKPARALLAX_PIPELINE_CACHE=0 turns it off."""
+
+from __future__ import annotations
+
+import os
+import struct
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import VulkanError
+
+if TYPE_CHECKING:
+    from .context import Context
+
+ENV = "VKPARALLAX_PIPELINE_CACHE"
+_HEADER = struct.Struct("<IIII16s")  # headerSize, headerVersion, vendorID, deviceID, UUID
+_VERSION_ONE = 1
+
+
+def _uuid(ctx: Context) -> bytes:
+    return bytes(list(ctx.properties.pipelineCacheUUID)[:16])
+
+
+def _data(ctx: Context, cache: object) -> bytes:
+    """vkGetPipelineCacheData (the binding has no wrapper for it: its C function, twice)."""
+    vk = ctx.vk
+    size = vk.ffi.new("size_t*")
+    if vk.lib.vkGetPipelineCacheData(ctx.device, cache, size, vk.ffi.NULL) != 0 or not size[0]:
+        return b""
+    buf = vk.ffi.new("char[]", size[0])
+    if vk.lib.vkGetPipelineCacheData(ctx.device, cache, size, buf) != 0:
+        return b""
+    return bytes(vk.ffi.buffer(buf, size[0]))
+
+
+def cache_file(ctx: Context) -> Path:
+    """The cache file of this context's device."""
+    from ..environment.load import cache_dir
+
+    info = ctx.info
+    name = f"{info.vendor_id:04x}-{info.device_id:04x}-{_uuid(ctx).hex()}.bin"
+    return cache_dir() / "pipelines" / name
+
+
+def valid_header(data: bytes, vendor: int, device: int, uuid: bytes) -> bool:
+    """Whether `data` starts with a version-one header naming this device."""
+    if len(data) < _HEADER.size:
+        return False
+    size, version, v, d, u = _HEADER.unpack_from(data)
+    return size >= _HEADER.size and version == _VERSION_ONE and (v, d, u) == (vendor, device, uuid)
+
+
+def _read(path: Path, ctx: Context) -> bytes:
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return b""
+    return data if valid_header(data, ctx.info.vendor_id, ctx.info.device_id, _uuid(ctx)) else b""
+
+
+def _write(path: Path, data: bytes) -> None:
+    """`data` into `path` atomically (temp file + rename); any OS failure is ignored (a cache
+    that cannot be written costs the next process its compile, nothing else)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+
+
+def pipeline_cache(ctx: Context) -> object | None:
+    """This context's VkPipelineCache (made on first call, seeded from the file; saved and
+    destroyed when the context closes), or None when turned off."""
+    got = getattr(ctx, "_pipeline_cache", False)
+    if got is not False:
+        return got
+    if os.environ.get(ENV, "1") in ("0", "off", "no", "false"):
+        ctx._pipeline_cache = None  # type: ignore[attr-defined]
+        return None
+    vk, dev = ctx.vk, ctx.device
+    path = cache_file(ctx)
+    seed = _read(path, ctx)
+    keep = vk.ffi.from_buffer(seed) if seed else None
+    info = vk.VkPipelineCacheCreateInfo(initialDataSize=len(seed), pInitialData=keep)
+    try:
+        cache = vk.vkCreatePipelineCache(dev, info, None)
+    except VulkanError:  # a driver rejecting the seed: start empty
+        cache = vk.vkCreatePipelineCache(dev, vk.VkPipelineCacheCreateInfo(), None)
+        seed = b""
+
+    def save_and_destroy() -> None:
+        try:
+            data = _data(ctx, cache)
+        except Exception:  # a lost device: nothing worth keeping
+            data = b""
+        if len(data) > max(len(seed), _HEADER.size) and valid_header(
+            data, ctx.info.vendor_id, ctx.info.device_id, _uuid(ctx)
+        ):
+            _write(path, data)
+        vk.vkDestroyPipelineCache(dev, cache, None)
+
+    ctx.own(save_and_destroy)
+    ctx._pipeline_cache = cache  # type: ignore[attr-defined]
+    return cache
