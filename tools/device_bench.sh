@@ -142,14 +142,20 @@ issue30() {
     tmp=$(mktemp -d)
     : > "$log"
     say() { echo "== $*" | tee -a "$log"; }
+    on() { case " ${STEPS:-mode2 encoders render batch batch4k startup lvp} " in *" $1 "*) return 0 ;; esac; return 1; }
     if [ "${GPU:-1}" = 1 ] && nvidia_env > "$OUT/nvidia.env"; then
         (
             export $(cat "$OUT/nvidia.env")
+            if on mode2; then
             say "mode 2 vs pom (tools/mode2_probe.py)"
             timeout 100 "$PY" tools/mode2_probe.py 2>&1 | tee -a "$log" || true
+            fi
+            if on encoders; then
             say "encoders on one 1080p frame, then on thread pools (tools/png_encoders.py)"
             timeout 120 "$PY" tools/png_encoders.py --device gpu --repeat 5 --pool 1,4,8,16 \
                 --json "$OUT/encoders.json" 2>&1 | tee -a "$log" || true
+            fi
+            if on render; then
             say "render 1920x1080, whole process"
             wall 7 $VKP render --size 1920x1080 -q -o "$tmp/r.png" 2>&1 | tee -a "$log" || true
             wall 5 $VKP render --size 1920x1080 -q -o "$tmp/r.bmp" 2>&1 | tee -a "$log" || true
@@ -158,21 +164,42 @@ issue30() {
             say "render the pbr sphere 480x360, whole process"
             wall 5 $VKP render --shape sphere --shading pbr --environment studio \
                 --size 480x360 -q -o "$tmp/s.png" 2>&1 | tee -a "$log" || true
+            say "a Vulkan context alone, whole process (the exit's share)"
+            wall 3 "$PY" -c "from vkparallax.vk.context import Context; Context('gpu').close()" \
+                2>&1 | tee -a "$log" || true
+            wall 3 "$PY" -c "import os; from vkparallax.vk.context import Context; Context('gpu').close(); os._exit(0)" \
+                2>&1 | tee -a "$log" || true
+            fi
+            if on startup; then
+            say "start-up steps, GPU (tools/startup.py; the second run has warm caches)"
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 --cold 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            ls -la "${VKPARALLAX_CACHE:-$HOME/.cache/vkparallax}/pipelines" 2>&1 | tee -a "$log" || true
+            fi
+            if on batch; then
             say "batch 1080p by workers (0 = default) on the GPU (tools/batch_scaling.py)"
             timeout 200 "$PY" tools/batch_scaling.py --device gpu \
                 --configs "${GPU_CONFIGS:-0x1,1x1,4x1,16x1}" --jobs "${JOBS:-160}" \
-                --rounds 2 --formats png,bmp --json "$OUT/batch_gpu.json" 2>&1 | tee -a "$log" || true
+                --rounds "${ROUNDS:-2}" --formats png,bmp --json "$OUT/batch_gpu.json" 2>&1 \
+                | tee -a "$log" || true
+            fi
+            if on batch4k; then
             say "batch 4K by workers on the GPU"
             timeout 80 "$PY" tools/batch_scaling.py --device gpu \
                 --configs "${GPU4K_CONFIGS:-0x1,16x1}" --jobs 96 --rounds 1 --size 3840x2160 \
                 --formats png --json "$OUT/batch_gpu4k.json" 2>&1 | tee -a "$log" || true
+            fi
         )
     else
         say "no NVIDIA Vulkan ICD found (or GPU=0): the GPU steps skipped"
     fi
-    if [ "${LAVAPIPE:-1}" = 1 ] && lavapipe_env > "$OUT/lavapipe.env"; then
+    if on lvp && lavapipe_env > "$OUT/lavapipe.env"; then
         (
             export $(cat "$OUT/lavapipe.env")
+            say "lavapipe: start-up steps (tools/startup.py, warm)"
+            timeout 60 "$PY" tools/startup.py --device cpu --runs 1 >/dev/null 2>&1 || true
+            timeout 90 "$PY" tools/startup.py --device cpu --runs 3 2>&1 | tee -a "$log" || true
             say "lavapipe: one 1080p frame by LP_NUM_THREADS (tools/thread_scaling.py)"
             timeout 120 "$PY" tools/thread_scaling.py --threads 1,2,4,8,16 2>&1 \
                 | tee -a "$log" || true
@@ -181,7 +208,7 @@ issue30() {
                 --rounds 1 --formats png,bmp 2>&1 | tee -a "$log" || true
         )
     else
-        say "lavapipe not here (LAVAPIPE=0 or no debs): its steps skipped"
+        say "lavapipe not here (not in STEPS, or no debs): its steps skipped"
     fi
     rm -rf "$tmp"
 }
