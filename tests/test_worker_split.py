@@ -28,3 +28,20 @@ def test_lavapipe_default_is_unchanged():
     from vkparallax.batch.choose import cpu_workers
 
     assert cpu_workers(16, ROOM) == 16
+
+
+def test_the_work_is_counted_in_1080p_frames(tmp_path):
+    """96 4K jobs are 384 1080p frames of work: 12 workers, not the 3 that 96 jobs give."""
+    from vkparallax.batch import load_jobs
+    from vkparallax.batch.choose import work_of
+    from vkparallax.batch.prepare import prepare
+
+    p = tmp_path / "jobs.toml"
+    p.write_text(
+        '[[job]]\noutput = "a.png"\nsize = "3840x2160"\n'
+        '[[job]]\noutput = "b.png"\nsize = "1920x1080"\ngrid = true\n'
+        '[[job]]\noutput = "c.png"\n'
+    )
+    items = [prepare(j, tmp_path / "out") for j in load_jobs(p).jobs]
+    assert work_of(items) == 4 + 4 + 800 * 600 / (1920 * 1080)
+    assert gpu_workers(16, 1, 96 * 4.0, ROOM) == 12

@@ -27,19 +27,32 @@ def cpu_workers(cpus: int, memory: float | None = None) -> int:
 
 
 GPU_JOBS_PER_WORKER = 32
-"""A GPU worker's start (its process, device and pipelines: ~3 s on an H200 node) costs about
-100 frames of one worker's steady rate: no more workers than one per this many jobs."""
+"""A GPU worker's start (its process, device and pipelines: ~1-3 s on an H200 node) costs
+about 100 1080p frames of one worker's steady rate: no more workers than one per this many
+1080p frames' worth of jobs (a 4K job counts 4)."""
+FRAME_1080P = 1920 * 1080
 
 
-def gpu_workers(cpus: int, gpus: int, todo: int, memory: float | None = None) -> int:
+def work_of(items: list, default: tuple[int, int] = (800, 600)) -> float:
+    """The jobs' pixels in 1080p frames (a job without a size renders Scene's default; a
+    --grid job four cells)."""
+    total = 0
+    for it in items:
+        g = getattr(it, "given", {}) or {}
+        cells = 4 if getattr(it, "grid", False) else 1
+        total += cells * int(g.get("width", default[0])) * int(g.get("height", default[1]))
+    return total / FRAME_1080P
+
+
+def gpu_workers(cpus: int, gpus: int, todo: float, memory: float | None = None) -> int:
     """Default on GPUs: the workers are the encoder pool. A GPU renders a 1080p frame in ~0.2
     ms and one core encodes it in ~25 ms (PNG fast; BMP's copy and write cost alike), so one
     worker per core keeps the GPU fed: measured on an H200 with 16 cores, 1080p PNG steady
     32 / 131 / 471 images/s with 1 / 4 / 16 workers (BENCHMARKS.md, "Issue 30"). At least one
     per GPU, at most one per GPU_JOBS_PER_WORKER jobs (start-up) and what memory has room for
-    (as on lavapipe)."""
+    (as on lavapipe). `todo`: the work in 1080p frames (work_of), or the job count."""
     room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
-    by_jobs = max(1, todo // GPU_JOBS_PER_WORKER)
+    by_jobs = max(1, int(todo // GPU_JOBS_PER_WORKER))
     return max(gpus, min(cpus, room, by_jobs))
 
 
@@ -80,10 +93,17 @@ def _thread_env(n: int, total: int) -> tuple[dict[str, str], str]:
 
 
 def local(
-    device: str, workers: int | None, *, validate: bool, ship: bool, todo: int
+    device: str,
+    workers: int | None,
+    *,
+    validate: bool,
+    ship: bool,
+    todo: int,
+    work: float | None = None,
 ) -> tuple[Executor, int, ExecutorInfo]:
     """The local pool for `todo` items on `device` (--device), `workers` (--workers) or the
-    default count; its slots and their description."""
+    default count; its slots and their description. `work`: the items' pixels in 1080p
+    frames (work_of), which bounds a GPU's default count (default: `todo`)."""
     from ..vk.context import choose_device, list_devices
     from .local import LocalExecutor
 
@@ -96,7 +116,7 @@ def local(
         same = [d for d in infos if d.type == chosen.type]
         pick = device.strip().lower() in ("auto", "gpu")
         devices = [str(d.index) for d in same] if pick else [str(chosen.index)]
-        n = workers or gpu_workers(cores(), len(devices), todo)
+        n = workers or gpu_workers(cores(), len(devices), todo if work is None else work)
     n = max(1, min(n, todo))
     env, threads = _thread_env(n, cores())
     ex = LocalExecutor(devices=devices, validate=validate, env=env, ship=ship)

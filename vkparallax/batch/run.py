@@ -109,7 +109,10 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
                     opts.device, opts.workers, started=started, todo=units, **how
                 )
             else:
-                executor, n, info = choose.local(opts.device, opts.workers, todo=units, **how)
+                frames = choose.work_of(todo.items) + units - len(todo.items)  # clips: 1 a frame
+                executor, n, info = choose.local(
+                    opts.device, opts.workers, todo=units, work=frames, **how
+                )
             work = _work_items(todo, n, opts.frames_per_chunk)
             progress = Progress(len(todo.items) + len(todo.clips), n, enabled=opts.progress)
             sched = Scheduler(
