@@ -41,17 +41,21 @@ from vkparallax.batch import Options, load_jobs, run_batch  # noqa: E402
 from vkparallax.batch.executor import cores  # noqa: E402
 
 
-def jobs_file(folder: Path, n: int, size: str, materials: list[str], ext: str) -> Path:
+def jobs_file(folder: Path, n: int, size: str, materials: list[str], fmt: str) -> Path:
     """N jobs: the materials in turn, each job with its own light direction (so no two
-    consecutive frames are the same scene); the default view, as the issue's figures."""
+    consecutive frames are the same scene); the default view, as the issue's figures. `fmt`:
+    an extension, with `@LEVEL` a PNG level (`png@6`: Pillow's zlib 6, the old default)."""
+    ext, _, level = fmt.partition("@")
     lines = [f'[defaults]\nsize = "{size}"\nmode = 3\nmethod = "pom"\n']
+    if level:
+        lines[0] += f'png_level = "{level}"\n'
     for i in range(n):
         a = 2 * math.pi * i / n
         light = [round(0.6 * math.cos(a), 4), 1.0, round(0.6 * math.sin(a), 4)]
         m = materials[i % len(materials)]
         lines.append(f'[[job]]\noutput = "{i:04d}.{ext}"\nmaterial = "{m}"')
         lines.append(f"light = {json.dumps(light)}")
-    path = folder / f"jobs-{ext}.toml"
+    path = folder / f"jobs-{ext}-{level or 'default'}.toml"
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -198,6 +202,13 @@ def main() -> int:
         shutil.rmtree(folder, ignore_errors=True)
     for fmt in formats:
         report(fmt, [r for r in runs if r[0] == fmt], results, args, c)
+    if len(formats) > 1:  # each format against the last, config by config, round by round
+        last = formats[-1]
+        print(f"\nthroughput against .{last} (median of the per-round ratios, same config):")
+        for fmt in formats[:-1]:
+            for w, t in local:
+                ratio = _paired(results, (fmt, w, t, False), (last, w, t, False))
+                print(f"  .{fmt} {w}x{t}: {ratio:.2f}x .{last}")
     if args.json:
         raw = [
             {
