@@ -177,6 +177,21 @@ issue30() {
             timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
             ls -la "${VKPARALLAX_CACHE:-$HOME/.cache/vkparallax}/pipelines" 2>&1 | tee -a "$log" || true
             fi
+            if on pcache; then
+            say "the pipeline cache's share: NVIDIA's own disk cache off (__GL_SHADER_DISK_CACHE=0), ours off / on"
+            for ours in 0 1; do
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                    --device gpu --runs 1 >/dev/null 2>&1 || true  # fills what is on
+                echo "VKPARALLAX_PIPELINE_CACHE=$ours:" | tee -a "$log"
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                    --device gpu --runs 3 2>&1 | grep -E "kernels|first frame|whole" | tee -a "$log" || true
+            done
+            fi
+            if on batchfmt; then
+            say "batch 1080p at the default split: PNG fast vs the old Pillow level 6 vs BMP"
+            timeout 200 "$PY" tools/batch_scaling.py --device gpu --configs 0x1 --jobs 160 \
+                --rounds 1 --formats png,png@6,bmp 2>&1 | tee -a "$log" || true
+            fi
             if on batch; then
             say "batch 1080p by workers (0 = default) on the GPU (tools/batch_scaling.py)"
             timeout 200 "$PY" tools/batch_scaling.py --device gpu \
