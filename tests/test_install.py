@@ -18,7 +18,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 ROOT = Path(__file__).resolve().parent.parent
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-CORE = {"vulkan", "numpy", "pillow", "glfw", "tqdm", "tomli"}
+CORE = {"vulkan", "numpy", "pillow", "fpng", "glfw", "tqdm", "tomli"}  # fpng: encode.py
 
 _HIDE = """
 import sys

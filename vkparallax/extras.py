@@ -1,6 +1,6 @@
 """Optional dependencies, imported only where a command needs them.
 
-The core install (vulkan, numpy, pillow, glfw, tqdm) renders, benches and views; video
+The core install (vulkan, numpy, pillow, fpng, glfw, tqdm) renders, benches and views; video
 output, the browser lab, Ray clusters, the GL peer and plots, and OpenEXR files each come with
 an extra of the package (pyproject.toml's optional-dependencies). Every import of such a
 module goes through `require`, so that a missing one is one line naming the extra to install
