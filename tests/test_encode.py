@@ -1,4 +1,4 @@
-"""Issue 30: the encoders (encode.py) and the device rules (pair_pixels by device type): the
+"""The encoders (encode.py) and the device rules (pair_pixels by device type): the
 bytes of one format and level are the same every time, every encoder decodes to the frame's
 pixels (lossless ones exactly), the flags reach render, preview and batch."""
 

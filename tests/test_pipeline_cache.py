@@ -1,4 +1,4 @@
-"""Issue 30.5: the on-disk VkPipelineCache (vk/pipeline_cache.py): the file is per device,
+"""The on-disk VkPipelineCache (vk/pipeline_cache.py): the file is per device,
 its header must name this device or it is ignored, a bad file is no error, the data is
 written atomically when the context closes, and the switch turns it off."""
 

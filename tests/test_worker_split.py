@@ -1,4 +1,4 @@
-"""Issue 30.2: the batch's default split on a GPU (batch/choose.py's gpu_workers): the workers
+"""The batch's default split on a GPU (batch/choose.py's gpu_workers): the workers
 are the encoder pool, one per core, bounded by the jobs (start-up) and memory; --workers wins
 (choose.local takes it as given)."""
 

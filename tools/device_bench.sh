@@ -4,7 +4,7 @@
 #   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
 #   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
 #   tools/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
-#   tools/device_bench.sh issue30 [OUT]   # issue 30's figures (issue30 below), OUT/issue30.txt
+#   tools/device_bench.sh throughput [OUT]   # images to disk per second & start-up (below)
 # PY and VKP name the interpreter and the command (default: the checkout's .venv; on a machine
 # whose Python differs, e.g. PY=python3 VKP="python3 -m vkparallax" with carried wheels on
 # PYTHONPATH); LVP_DEBS the folder of carried debs (default .gl/lvp).
@@ -133,12 +133,12 @@ print(f"{statistics.median(ts):.3f} s median of {n} (min {min(ts):.3f}): {' '.jo
 EOF
 }
 
-issue30() {
-    # Issue 30: on the GPU mode 2 vs pom (the pair_pixels rule), the encoders one by one and on
+throughput() {
+    # Throughput and start-up: on the GPU mode 2 vs pom (the pair_pixels rule), the encoders one by one and on
     # thread pools, `render` 1080p and the pbr sphere as whole processes, batch 1080p / 4K PNG
     # and BMP images/s by workers (0 = the default split); then, where lavapipe is here,
-    # LP_NUM_THREADS scaling of one 1080p frame and the lavapipe batch. Into OUT/issue30.txt.
-    local log="$OUT/issue30.txt" tmp
+    # LP_NUM_THREADS scaling of one 1080p frame and the lavapipe batch. Into OUT/throughput.txt.
+    local log="$OUT/throughput.txt" tmp
     tmp=$(mktemp -d)
     : > "$log"
     say() { echo "== $*" | tee -a "$log"; }
@@ -230,10 +230,10 @@ issue30() {
 
 case "${1:-}" in
 fetch) fetch ;;
-issue30)
+throughput)
     OUT=${2:-device-bench}
     mkdir -p "$OUT"
-    issue30
+    throughput
     ;;
 summary) OUT=${2:-device-bench}; summary ;;
 run | run-gpu | run-cpu)

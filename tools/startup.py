@@ -1,4 +1,4 @@
-"""Where a CLI render's first frame goes (issue 30.5): each step of
+"""Where a CLI render's first frame goes: each step of
 `render --shape sphere --shading pbr --environment studio --size 480x360` timed in one
 process -- the imports, the Vulkan instance and device, the kernels (pipelines), the material,
 the scene, the first frame (the environment's stack, the variant's pipelines and their JIT), a

@@ -1,4 +1,4 @@
-"""One frame on many lavapipe threads (issue 30.4): a 1080p pom frame's wall time, its whole
+"""One frame on many lavapipe threads: a 1080p pom frame's wall time, its whole
 command buffer (background fill, list making, dispatch) and the march dispatch alone, by
 LP_NUM_THREADS, and each one's speed-up over one thread. What does not shrink with threads
 is where the frame stops scaling: the host's share is wall - command buffer.

@@ -5,7 +5,7 @@ measurement (docs/performance.md, "Encoding"; tools/png_encoders.py).
 PNG, 8-bit, `--png-level`:
 - `fast` (the default): fpng (the `fpng` package, Rich Geldreich's fpng), 5 ms for a 1080p
   RGBA frame against 82 ms for Pillow at level 1 and 290 ms at Pillow's default 6, files
-  ~1.2x Pillow level 6's -- the encoder no longer dominates a batch (issue 30);
+  ~1.2x Pillow level 6's -- the encoder no longer dominates a batch;
 - `0`-`9`: Pillow's zlib levels (Pillow is built with zlib-ng), for smaller files.
 PNG, 16-bit: vkparallax.png (Pillow cannot write 16-bit RGB(A); fpng writes 8 bits only) at the
 zlib level given, `fast` as level 1.

@@ -48,9 +48,10 @@ def gpu_workers(cpus: int, gpus: int, todo: float, memory: float | None = None) 
     """Default on GPUs: the workers are the encoder pool. A GPU renders a 1080p frame in ~0.2
     ms and one core encodes it in ~25 ms (PNG fast; BMP's copy and write cost alike), so one
     worker per core keeps the GPU fed: measured on an H200 with 16 cores, 1080p PNG steady
-    32 / 131 / 471 images/s with 1 / 4 / 16 workers (BENCHMARKS.md, "Issue 30"). At least one
-    per GPU, at most one per GPU_JOBS_PER_WORKER jobs (start-up) and what memory has room for
-    (as on lavapipe). `todo`: the work in 1080p frames (work_of), or the job count."""
+    32 / 131 / 471 images/s with 1 / 4 / 16 workers (BENCHMARKS.md, "Images to disk per
+    second"). At least one per GPU, at most one per GPU_JOBS_PER_WORKER 1080p frames of work
+    (start-up) and what memory has room for (as on lavapipe). `todo`: the work in 1080p
+    frames (work_of), or the job count."""
     room = max(1, int((available()[0] if memory is None else memory) // WORKER_MEMORY))
     by_jobs = max(1, int(todo // GPU_JOBS_PER_WORKER))
     return max(gpus, min(cpus, room, by_jobs))

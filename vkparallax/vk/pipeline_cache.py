@@ -1,4 +1,4 @@
-"""A VkPipelineCache kept on disk between processes (issue 30.5), one per device: the
+"""A VkPipelineCache kept on disk between processes, one per device: the
 driver's compiled pipelines, so that a second `vkparallax render` skips what the driver can
 skip (NVIDIA: the SPIR-V -> machine code compile; lavapipe 22.x keeps no data in it and relies
 on Mesa's own shader cache, ~/.cache/mesa_shader_cache, which it does use: docs/performance.md).
