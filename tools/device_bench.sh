@@ -4,6 +4,7 @@
 #   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
 #   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
 #   tools/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
+#   tools/device_bench.sh throughput [OUT]   # images to disk per second & start-up (below)
 # PY and VKP name the interpreter and the command (default: the checkout's .venv; on a machine
 # whose Python differs, e.g. PY=python3 VKP="python3 -m vkparallax" with carried wheels on
 # PYTHONPATH); LVP_DEBS the folder of carried debs (default .gl/lvp).
@@ -117,8 +118,123 @@ for j in sorted(out.glob("*/bench.json")):
 EOF
 }
 
+wall() {  # wall N CMD...: the median wall time (s) of N runs of CMD
+    local n=$1
+    shift
+    "$PY" - "$n" "$@" <<'EOF'
+import statistics, subprocess, sys, time
+n, cmd = int(sys.argv[1]), sys.argv[2:]
+ts = []
+for _ in range(n):
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    ts.append(time.perf_counter() - t0)
+print(f"{statistics.median(ts):.3f} s median of {n} (min {min(ts):.3f}): {' '.join(cmd)}")
+EOF
+}
+
+throughput() {
+    # Throughput and start-up: on the GPU mode 2 vs pom (the pair_pixels rule), the encoders one by one and on
+    # thread pools, `render` 1080p and the pbr sphere as whole processes, batch 1080p / 4K PNG
+    # and BMP images/s by workers (0 = the default split); then, where lavapipe is here,
+    # LP_NUM_THREADS scaling of one 1080p frame and the lavapipe batch. Into OUT/throughput.txt.
+    local log="$OUT/throughput.txt" tmp
+    tmp=$(mktemp -d)
+    : > "$log"
+    say() { echo "== $*" | tee -a "$log"; }
+    on() { case " ${STEPS:-mode2 encoders render batch batch4k startup lvp} " in *" $1 "*) return 0 ;; esac; return 1; }
+    if [ "${GPU:-1}" = 1 ] && nvidia_env > "$OUT/nvidia.env"; then
+        (
+            export $(cat "$OUT/nvidia.env")
+            if on mode2; then
+            say "mode 2 vs pom (tools/mode2_probe.py)"
+            timeout 100 "$PY" tools/mode2_probe.py 2>&1 | tee -a "$log" || true
+            fi
+            if on encoders; then
+            say "encoders on one 1080p frame, then on thread pools (tools/png_encoders.py)"
+            timeout 120 "$PY" tools/png_encoders.py --device gpu --repeat 5 --pool 1,4,8,16 \
+                --json "$OUT/encoders.json" 2>&1 | tee -a "$log" || true
+            fi
+            if on render; then
+            say "render 1920x1080, whole process"
+            wall 7 $VKP render --size 1920x1080 -q -o "$tmp/r.png" 2>&1 | tee -a "$log" || true
+            wall 5 $VKP render --size 1920x1080 -q -o "$tmp/r.bmp" 2>&1 | tee -a "$log" || true
+            wall 5 "$PY" -c "import vkparallax.cli" 2>&1 | tee -a "$log" || true
+            $VKP render --size 1920x1080 -v -o "$tmp/r.png" 2>&1 | tee -a "$log" || true
+            say "render the pbr sphere 480x360, whole process"
+            wall 5 $VKP render --shape sphere --shading pbr --environment studio \
+                --size 480x360 -q -o "$tmp/s.png" 2>&1 | tee -a "$log" || true
+            say "a Vulkan context alone, whole process (the exit's share)"
+            wall 3 "$PY" -c "from vkparallax.vk.context import Context; Context('gpu').close()" \
+                2>&1 | tee -a "$log" || true
+            wall 3 "$PY" -c "import os; from vkparallax.vk.context import Context; Context('gpu').close(); os._exit(0)" \
+                2>&1 | tee -a "$log" || true
+            fi
+            if on startup; then
+            say "start-up steps, GPU (tools/startup.py; the second run has warm caches)"
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 --cold 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            ls -la "${VKPARALLAX_CACHE:-$HOME/.cache/vkparallax}/pipelines" 2>&1 | tee -a "$log" || true
+            fi
+            if on pcache; then
+            say "the pipeline cache's share: NVIDIA's own disk cache off (__GL_SHADER_DISK_CACHE=0), ours off / on"
+            for ours in 0 1; do
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                    --device gpu --runs 1 >/dev/null 2>&1 || true  # fills what is on
+                echo "VKPARALLAX_PIPELINE_CACHE=$ours:" | tee -a "$log"
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                    --device gpu --runs 3 2>&1 | grep -E "kernels|first frame|whole" | tee -a "$log" || true
+            done
+            fi
+            if on batchfmt; then
+            say "batch 1080p at the default split: PNG fast vs the old Pillow level 6 vs BMP"
+            timeout 200 "$PY" tools/batch_scaling.py --device gpu --configs 0x1 --jobs 160 \
+                --rounds 1 --formats png,png@6,bmp 2>&1 | tee -a "$log" || true
+            fi
+            if on batch; then
+            say "batch 1080p by workers (0 = default) on the GPU (tools/batch_scaling.py)"
+            timeout 200 "$PY" tools/batch_scaling.py --device gpu \
+                --configs "${GPU_CONFIGS:-0x1,1x1,4x1,16x1}" --jobs "${JOBS:-160}" \
+                --rounds "${ROUNDS:-2}" --formats png,bmp --json "$OUT/batch_gpu.json" 2>&1 \
+                | tee -a "$log" || true
+            fi
+            if on batch4k; then
+            say "batch 4K by workers on the GPU"
+            timeout 80 "$PY" tools/batch_scaling.py --device gpu \
+                --configs "${GPU4K_CONFIGS:-0x1,16x1}" --jobs 96 --rounds 1 --size 3840x2160 \
+                --formats png --json "$OUT/batch_gpu4k.json" 2>&1 | tee -a "$log" || true
+            fi
+        )
+    else
+        say "no NVIDIA Vulkan ICD found (or GPU=0): the GPU steps skipped"
+    fi
+    if on lvp && lavapipe_env > "$OUT/lavapipe.env"; then
+        (
+            export $(cat "$OUT/lavapipe.env")
+            say "lavapipe: start-up steps (tools/startup.py, warm)"
+            timeout 60 "$PY" tools/startup.py --device cpu --runs 1 >/dev/null 2>&1 || true
+            timeout 90 "$PY" tools/startup.py --device cpu --runs 3 2>&1 | tee -a "$log" || true
+            say "lavapipe: one 1080p frame by LP_NUM_THREADS (tools/thread_scaling.py)"
+            timeout 120 "$PY" tools/thread_scaling.py --threads 1,2,4,8,16 2>&1 \
+                | tee -a "$log" || true
+            say "lavapipe: batch 1080p PNG / BMP, default (0) vs 1x16"
+            timeout 200 "$PY" tools/batch_scaling.py --device cpu --configs 0x1,1x16 --jobs 64 \
+                --rounds 1 --formats png,bmp 2>&1 | tee -a "$log" || true
+        )
+    else
+        say "lavapipe not here (not in STEPS, or no debs): its steps skipped"
+    fi
+    rm -rf "$tmp"
+}
+
 case "${1:-}" in
 fetch) fetch ;;
+throughput)
+    OUT=${2:-device-bench}
+    mkdir -p "$OUT"
+    throughput
+    ;;
 summary) OUT=${2:-device-bench}; summary ;;
 run | run-gpu | run-cpu)
     OUT=${2:-device-bench}

@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
+from ..flags import add_encoding_options, encoding_of
 from ..preview import FIXED, expand_materials  # noqa: F401 (what batch shares with the command)
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
@@ -39,6 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_device_arguments(p)
     add_scene_arguments(p)
+    add_encoding_options(p)
 
 
 def _single(text: str, count: int) -> bool:
@@ -119,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
                 out.add(path, "--output")  # every output checked before any render
         for label, tiles, m, path in zip(shown, scenes, mats, paths, strict=True):
             images = [r.render(s, m) for s in tiles]
-            write = image_writer(row(images, labels(label)), STDOUT if to_stdout else path)
+            thumb = row(images, labels(label))
+            write = image_writer(thumb, STDOUT if to_stdout else path, encoding_of(args))
             if to_stdout:
                 write_stdout(write)
             else:
