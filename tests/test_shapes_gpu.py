@@ -154,7 +154,11 @@ def test_the_lod_fade_holds_in_magnified_segments(renderer, materials, threshold
         assert np.abs(faded - bump).max() <= 1
     else:
         moved = np.abs(faded - full).max(axis=-1) > 2
-        assert moved.mean() > 0.05  # the fade reaches the magnified middle of the sphere
+        # the fade reaches the magnified middle of the sphere (3.2 % of the frame on an AMD
+        # EPYC with Mesa 22.3.6, from 0.3.2 on; more than 5 % on the machine the test was
+        # written on: the share of pixels whose LOD lies in (-0.5, 0] moves with llvmpipe's
+        # code for the CPU)
+        assert moved.mean() > 0.02
         assert np.abs(faded - bump).max(axis=-1).mean() < np.abs(full - bump).max(axis=-1).mean()
 
 

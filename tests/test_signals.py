@@ -71,7 +71,18 @@ def _finish(proc: subprocess.Popen, sig: int) -> tuple[int, str]:
     return proc.returncode, err
 
 
-BIG_RENDER = ["render", "--size", "2400x2400", "--material", "noise", "-o", "big.png"]
+BIG_RENDER = [
+    "render",
+    "--size",
+    "2400x2400",
+    "--material",
+    "noise",
+    "-o",
+    "big.png",
+    "--png-level",
+    "9",
+]
+"""(zlib level 9: a write of ~1 s to stop in; the default fpng writes this in ~30 ms)"""
 
 
 @pytest.mark.parametrize("sig", SIGNALS, ids=IDS)

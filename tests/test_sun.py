@@ -14,7 +14,8 @@ from vkparallax import reference
 from vkparallax.cli import main
 from vkparallax.environment import load
 from vkparallax.environment.equirect import texel_directions
-from vkparallax.environment.sun import extract, lit, world_direction
+from vkparallax.environment.light import lit, world_direction
+from vkparallax.environment.sun import extract
 from vkparallax.output import exr_writer
 from vkparallax.scene import Scene, resolve
 

@@ -43,9 +43,11 @@ def test_your_colour_and_16_bit_height(tmp_path):
 
 
 def test_the_seeds_dds_pair(tmp_path, capsys):
-    (tmp_path / "h.png").write_bytes(encode_png(_height16()[..., None]))
+    src = tmp_path / "src"  # (not in the material folder: `h` names a height map there)
+    src.mkdir()
+    (src / "h.png").write_bytes(encode_png(_height16()[..., None]))
     normal = tmp_path / "rocks_normalmap.dds"
-    assert main(["bake", str(tmp_path / "h.png"), "-o", str(normal)]) == 0
+    assert main(["bake", str(src / "h.png"), "-o", str(normal)]) == 0
     Image.fromarray(_photo()).save(tmp_path / "rocks_colormap.dds")
     args = ["--color", str(tmp_path / "rocks_colormap.dds"), "--normal", str(normal)]
     flat = _render(tmp_path, "flat", *args, "--mode", "0")

@@ -35,7 +35,7 @@ import numpy as np
 
 from . import rgb9e5
 from .irradiance import N_TERMS
-from .prefilter import ENV_N, MIRROR_MAX, Layout
+from .layout import ENV_N, MIRROR_MAX, Layout
 
 FORMAT = "entry4-sha256"
 """Part of every cache key beside the prefilter's VERSION (load.py): the entry's layout."""

@@ -12,8 +12,8 @@ from .. import shading
 from ..environment import ENV_LEVELS, environment_stack
 from ..environment.dfg import alpha_of, lookup
 from ..environment.irradiance import evaluate, world_coefficients
+from ..environment.light import uses_sun
 from ..environment.prefilter import direction_octa
-from ..environment.sun import uses_sun
 from ..scene import Scene
 from ..textures.material import Material
 from ..tonemap import display, shader_srgb_decode

@@ -22,7 +22,7 @@ import numpy as np
 from ..heightfield import CONE_MAX, HORIZON_STEPS, RING, SAFETY, horizon_distances, max_pyramid
 from ..textures.material import TextureData
 from ..vk.context import Context
-from ..vk.handles import CommandBuffer
+from ..vk.handles import CData, CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
 from .abi import CONE_LOCAL
@@ -110,7 +110,7 @@ class HeightFields:
         self._kernel: ComputeKernel | None = None
         self._params: Buffer | None = None
         self._dset = None
-        self._horizon: tuple[ComputeKernel, Buffer, object] | None = None
+        self._horizon: tuple[ComputeKernel, Buffer, CData] | None = None
 
     def acquire(self, texture: TextureData) -> HeightField:
         """The height field of `texture` (cells, tops, max-mip; cones computed on demand by

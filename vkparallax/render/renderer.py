@@ -25,8 +25,8 @@ from numpy.typing import NDArray
 
 from ..camera import camera, homography
 from ..environment.background import with_background
+from ..environment.light import lit, uses_sun
 from ..environment.prefilter import EnvStack
-from ..environment.sun import lit, uses_sun
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
@@ -80,7 +80,7 @@ _POLLS = 200  # fence polls (with a yield between) before a blocking wait (Conte
 _MAX_FRAMES = 24
 _MAX_MATERIALS = 8
 _MAX_OCCLUSION = 4
-"""Height scales whose occlusion ORM texture a material keeps (Renderer.occlusion_orm)."""
+"""Height scales whose occlusion ORM texture a material keeps (Renderer._occlusion_orm)."""
 _MAX_TARGETS = 4  # image sizes kept: a window being resized makes one per size it passes
 SHAPE_SEGMENT = 8
 """glsl/shape.comp's row segment (8 pixels): the unit it classifies and shades."""
@@ -167,7 +167,7 @@ class _GpuMaterial:
         # cannot be bound: a one-cell stand-in is, and cone/exact are refused (_frame)
         self.fields = fields
         # --shading pbr with environment occlusion: the ORM texture with the visibility in
-        # its alpha, per height scale (Renderer.occlusion_orm)
+        # its alpha, per height scale (Renderer._occlusion_orm)
         self.occlusion: dict[float, Image] = {}
         fits = _field_fits(ctx, *self.sizes["height"])
         self.field = fields.acquire(levels["height"] if fits else _ONE_CELL)
@@ -721,7 +721,7 @@ class Renderer:
             self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
         return self._dfg
 
-    def occlusion_orm(self, mat: _GpuMaterial, height_scale: float) -> Image:
+    def _occlusion_orm(self, mat: _GpuMaterial, height_scale: float) -> Image:
         """The material's ORM texture with the relief's visibility of the environment at
         this height scale in its alpha (textures/occlusion.py; the horizons made on the
         device once per height map), made on first use; a few height scales are kept per
@@ -1253,7 +1253,7 @@ class Renderer:
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))
-        orm = self.occlusion_orm(mat, hs) if hs is not None else None
+        orm = self._occlusion_orm(mat, hs) if hs is not None else None
         if shape:
             frame = self._frames[key] = ShapeFrame(
                 self, mat, tgt, (*spec, shape), scene.background, slot, env, host_bg, orm

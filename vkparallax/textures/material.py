@@ -196,7 +196,8 @@ class Material:
             if not ok:
                 shape = "(H, W, 3)" if channels == 3 else "(H, W)"
                 raise self._bad(f"{key} map: expected a float {shape} array (or a RowMap)")
-            r = _rows_of(m)  # type: ignore[arg-type]
+            assert isinstance(m, np.ndarray | RowMap)  # (ok says so)
+            r = _rows_of(m)
             w, h = r.width, r.height
         if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
             raise self._bad(f"{key} map is {w}x{h}: expected 1..{MAX_SIZE} texels a side")

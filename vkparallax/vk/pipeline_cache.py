@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import os
 import struct
+import weakref
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import VulkanError
+from .handles import CData
 
 if TYPE_CHECKING:
     from .context import Context
@@ -26,13 +28,15 @@ if TYPE_CHECKING:
 ENV = "VKPARALLAX_PIPELINE_CACHE"
 _HEADER = struct.Struct("<IIII16s")  # headerSize, headerVersion, vendorID, deviceID, UUID
 _VERSION_ONE = 1
+_MADE: weakref.WeakKeyDictionary[Context, CData | None] = weakref.WeakKeyDictionary()
+"""Each context's cache once made (None: turned off), gone with the context."""
 
 
 def _uuid(ctx: Context) -> bytes:
     return bytes(list(ctx.properties.pipelineCacheUUID)[:16])
 
 
-def _data(ctx: Context, cache: object) -> bytes:
+def _data(ctx: Context, cache: CData) -> bytes:
     """vkGetPipelineCacheData (the binding has no wrapper for it: its C function, twice)."""
     vk = ctx.vk
     size = vk.ffi.new("size_t*")
@@ -85,14 +89,13 @@ def _write(path: Path, data: bytes) -> None:
             pass
 
 
-def pipeline_cache(ctx: Context) -> object | None:
+def pipeline_cache(ctx: Context) -> CData | None:
     """This context's VkPipelineCache (made on first call, seeded from the file; saved and
     destroyed when the context closes), or None when turned off."""
-    got = getattr(ctx, "_pipeline_cache", False)
-    if got is not False:
-        return got
+    if ctx in _MADE:
+        return _MADE[ctx]
     if os.environ.get(ENV, "1") in ("0", "off", "no", "false"):
-        ctx._pipeline_cache = None  # type: ignore[attr-defined]
+        _MADE[ctx] = None
         return None
     vk, dev = ctx.vk, ctx.device
     path = cache_file(ctx)
@@ -117,5 +120,5 @@ def pipeline_cache(ctx: Context) -> object | None:
         vk.vkDestroyPipelineCache(dev, cache, None)
 
     ctx.own(save_and_destroy)
-    ctx._pipeline_cache = cache  # type: ignore[attr-defined]
+    _MADE[ctx] = cache
     return cache
