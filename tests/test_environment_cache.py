@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vkparallax import diskcache
 from vkparallax.cli import main
 from vkparallax.environment import cache, environment_stack, load, rgb9e5
 from vkparallax.environment.irradiance import N_TERMS
@@ -120,8 +121,10 @@ def test_a_link_planted_at_the_old_temp_name_or_the_entry_is_not_followed(tmp_pa
 
 def test_temp_names_are_random_and_exclusive(tmp_path, monkeypatch):
     made = []
-    real = cache.tempfile.mkstemp
-    monkeypatch.setattr(cache.tempfile, "mkstemp", lambda **k: made.append(real(**k)) or made[-1])
+    real = diskcache.tempfile.mkstemp
+    monkeypatch.setattr(
+        diskcache.tempfile, "mkstemp", lambda **k: made.append(real(**k)) or made[-1]
+    )
     environment_stack("sky")
     ((fd, name),) = made
     assert Path(name).name.startswith(f".{load._key('sky')}-") and str(os.getpid()) not in name

@@ -1,9 +1,7 @@
 """The on-disk cache of prefiltered environment stacks (spec §7.4, docs/hardening.md round 4).
 
-Where: $VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparallax, in an
-`environments` folder. A missing $HOME is never created: without VKPARALLAX_CACHE or
-XDG_CACHE_HOME and with a $HOME that is not an existing absolute folder, there is no disk
-cache (each process prefilters again).
+Where: the `environments` folder of the cache folder (diskcache.py: VKPARALLAX_CACHE, else
+$XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparallax; a missing $HOME is never created).
 
 An entry is one file `{key}.env`, written here rather than as an .npz so that reading it
 parses nothing (no zip directory, no decompression, no pickle) and its size says at once
@@ -16,23 +14,21 @@ quarter of the float32 bytes; prefilter.Layout gives their shape from the mirror
 read the size the header implies, the checksum and that every value is finite are checked;
 an entry that fails is reported (`Bad`) and rebuilt by the caller.
 
-Writing: a random temp name in the same folder, created with O_CREAT | O_EXCL | O_NOFOLLOW
-(mkstemp; a link planted at any name is never followed or written through), then renamed
-over the entry (a rename replaces a link, never its target). A write that fails (a full
-disk, a read-only folder, a folder where the entry should be) removes its temp file and
-leaves the cache as it was: the render goes on with the stack it computed."""
+Reading and writing keep diskcache.py's rules: O_NOFOLLOW, a regular file of this user's,
+random O_EXCL temp names renamed over the entry, nothing half-written, never an error for a
+cache that cannot be written."""
 
 from __future__ import annotations
 
-import hashlib
-import os
-import stat
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .. import diskcache
+from ..diskcache import Bad, cache_dir
+
+__all__ = ["Bad", "Entry", "cache_dir", "decode", "encode", "entry_path", "read", "write"]
 from . import rgb9e5
 from .irradiance import N_TERMS
 from .prefilter import ENV_N, MIRROR_MAX, Layout
@@ -72,33 +68,9 @@ class Entry:
     """The sun taken out (direction 3, irradiance 3, solid angle; None: none)."""
 
 
-class Bad(Exception):
-    """An entry that is there but cannot be used (why: the message)."""
-
-
-def cache_dir() -> Path | None:
-    """Where prefiltered stacks are kept between processes (None: no disk cache)."""
-    env = os.environ.get("VKPARALLAX_CACHE")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    if xdg and os.path.isabs(xdg):
-        return Path(xdg) / "vkparallax"
-    home = os.environ.get("HOME")
-    if home is None:
-        try:
-            home = str(Path.home())
-        except RuntimeError:
-            return None
-    if not os.path.isabs(home) or not os.path.isdir(home):
-        return None  # never create $HOME (nor a cache relative to the working directory)
-    return Path(home) / ".cache" / "vkparallax"
-
-
 def entry_path(key: str) -> Path | None:
     """The file of `key`'s entry (None: no disk cache)."""
-    root = cache_dir()
-    return None if root is None else root / "environments" / f"{key}.env"
+    return diskcache.entry_path("environments", f"{key}.env")
 
 
 def encode(entry: Entry) -> bytes:
@@ -113,7 +85,7 @@ def encode(entry: Entry) -> bytes:
         + np.ascontiguousarray(entry.irradiance, "<f8").tobytes()
         + np.ascontiguousarray(rgb9e5.pack(entry.texels[..., :3]), "<u4").tobytes()
     )
-    return MAGIC + hashlib.sha256(payload).digest() + payload
+    return diskcache.seal(MAGIC, payload)
 
 
 def _finite(entry: Entry) -> bool:
@@ -134,9 +106,7 @@ def decode(data: bytes) -> Entry:
     mirror = int(head["mirror"])
     if not ENV_N <= mirror <= MIRROR_MAX or len(data) != size(mirror):
         raise Bad(f"truncated or wrong size ({len(data)} bytes)")
-    payload = data[_START:]
-    if hashlib.sha256(payload).digest() != data[len(MAGIC) : _START]:
-        raise Bad("its checksum does not match its content")
+    diskcache.unseal(MAGIC, data)  # (the checksum; the arrays are read at their offsets)
     at = _START + _HEAD.itemsize
     irr = np.frombuffer(data, "<f8", N_TERMS * 3, at).reshape(N_TERMS, 3)
     shape = Layout(mirror).shape
@@ -156,56 +126,11 @@ def decode(data: bytes) -> Entry:
 def read(file: Path) -> Entry | None:
     """The entry in `file`, None when there is none; Bad when there is one that cannot be
     used (not a regular file of this user's, truncated, corrupt, not finite)."""
-    try:
-        fd = os.open(file, os.O_RDONLY | os.O_NOFOLLOW | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        return None
-    except OSError as e:
-        raise Bad(f"cannot open it ({e.strerror or e})") from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise Bad("not a regular file")
-        if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
-            raise Bad("it belongs to another user")
-        if not SIZE <= st.st_size <= MAX_SIZE:
-            raise Bad(
-                "empty" if not st.st_size else f"truncated or wrong size ({st.st_size} bytes)"
-            )
-        data = b""
-        while len(data) < st.st_size:
-            chunk = os.read(fd, st.st_size - len(data))
-            if not chunk:
-                break
-            data += chunk
-    except OSError as e:
-        raise Bad(f"cannot read it ({e.strerror or e})") from None
-    finally:
-        os.close(fd)
-    return decode(data)
+    data = diskcache.read(file, SIZE, MAX_SIZE)
+    return None if data is None else decode(data)
 
 
 def write(file: Path, entry: Entry) -> bool:
-    """Put `entry` at `file` (atomically; see the module docstring); whether it was written.
-    Never raises for a cache that cannot be written; an entry that is not finite is not
-    written."""
-    if not _finite(entry):
-        return False
-    data = encode(entry)
-    tmp = None
-    try:
-        file.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{file.stem}-", suffix=".tmp", dir=file.parent)
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, file)
-        tmp = None
-        return True
-    except OSError:
-        return False  # a read-only or full cache only costs the prefilter next time
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+    """Put `entry` at `file` (atomically: diskcache.write); whether it was written. Never
+    raises for a cache that cannot be written; an entry that is not finite is not written."""
+    return _finite(entry) and diskcache.write(file, encode(entry))

@@ -46,7 +46,7 @@ def _data(ctx: Context, cache: object) -> bytes:
 
 def cache_file(ctx: Context) -> Path:
     """The cache file of this context's device."""
-    from ..environment.load import cache_dir
+    from ..diskcache import cache_dir
 
     info = ctx.info
     name = f"{info.vendor_id:04x}-{info.device_id:04x}-{_uuid(ctx).hex()}.bin"
