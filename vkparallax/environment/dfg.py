@@ -9,10 +9,19 @@ per process by quasi-Monte-Carlo integration (Hammersley points, 1024 per cell):
   F0*A + B + (1 - F0)*(1 - metallic)*base*C.
 
 The shader samples the same table (RGBA32F, bilinear, texel i at value i / (DFG_SIZE - 1))
-as the reference does. alpha = max(roughness^2, ALPHA_MIN) everywhere."""
+as the reference does. alpha = max(roughness^2, ALPHA_MIN) everywhere.
+
+The integration costs 0.25-0.4 s, and every pbr process needs the table, so the package
+ships its result: dfg_data.py holds the 3 KB of 8-bit texels (`computed_table` rounded, the
+same bits as the shader's RGBA8 texture), written by `python tools/dfg_table.py` and checked
+against a fresh integration by tests/test_dfg_table.py. Shipped rather than cached on disk:
+it is small, the same on every machine (no first process pays for it, and no CPU's libm
+can round one texel the other way), and a change of the integration that does not update it
+fails that test."""
 
 from __future__ import annotations
 
+import base64
 import functools
 
 import numpy as np
@@ -79,16 +88,25 @@ def integrate(nv: np.ndarray, roughness: np.ndarray, n: int = SAMPLES) -> np.nda
     return np.stack([big_a, big_b, big_c], axis=-1)
 
 
+def computed_table() -> np.ndarray:
+    """(DFG_SIZE, DFG_SIZE, 3) uint8: A, B, C integrated now (rows roughness, columns n.v,
+    texel i holding the value at i / (DFG_SIZE - 1)), rounded to 8 bits."""
+    c = np.arange(DFG_SIZE) / (DFG_SIZE - 1)
+    nv, rough = np.meshgrid(c, c)
+    return np.rint(np.clip(integrate(nv, rough), 0, 1) * 255).astype(np.uint8)
+
+
 @functools.cache
 def dfg_table() -> np.ndarray:
     """(DFG_SIZE, DFG_SIZE, 4) float32: rows roughness, columns n.v, texel i holding the
     value at i / (DFG_SIZE - 1) (so 0 and 1 are texel centres, nothing is extrapolated);
     channels A, B, C, 1, each rounded to 8 bits (the shader's RGBA8 texture: a float table
-    cost lavapipe 5 % more per pbr frame, measured)."""
-    c = np.arange(DFG_SIZE) / (DFG_SIZE - 1)
-    nv, rough = np.meshgrid(c, c)
+    cost lavapipe 5 % more per pbr frame, measured): `computed_table`, as shipped."""
+    from .dfg_data import TEXELS
+
+    u8 = np.frombuffer(base64.b64decode(TEXELS), np.uint8).reshape(DFG_SIZE, DFG_SIZE, 3)
     out = np.ones((DFG_SIZE, DFG_SIZE, 4), np.float32)
-    out[..., :3] = np.rint(np.clip(integrate(nv, rough), 0, 1) * 255) / 255  # RGBA8 texels
+    out[..., :3] = u8 / 255.0
     out.setflags(write=False)
     return out
 

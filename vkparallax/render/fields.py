@@ -10,20 +10,29 @@ first needs them (`HeightFields.ensure_cones`). The horizons of environment occl
 per height map, when a pbr frame first needs them (`HeightFields.horizon_slopes`, read back
 to the host: textures/occlusion.py turns them into the ORM texture's alpha).
 `HeightFields` shares all of it by the height map's content, so materials with the same
-height map, and every frame after the first, reuse them."""
+height map, and every frame after the first, reuse them. The horizons are kept on disk too
+(`horizons/{key}.hzn` in the cache folder, diskcache.py's rules): lavapipe takes 1-4 s for a
+512x512 map, a GPU milliseconds. The key hashes the height map, the shader's SPIR-V, its
+parameters and the device (vk/pipeline_cache.device_identity: driver, and the CPU for a CPU
+device), so a read entry holds the very bits this device would compute; a bad one gives one
+warning line and is computed and written again. VKPARALLAX_HORIZON_CACHE=0 turns it off."""
 
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from .. import diskcache, status
 from ..heightfield import CONE_MAX, HORIZON_STEPS, RING, SAFETY, horizon_distances, max_pyramid
 from ..textures.material import TextureData
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.kernel import ComputeKernel
+from ..vk.pipeline_cache import device_identity
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
 from .abi import CONE_LOCAL
 
@@ -52,6 +61,9 @@ HORIZON_DTYPE = np.dtype(
     ]
 )
 """glsl/horizon.comp's `HorizonParams` block (std140)."""
+
+HORIZON_MAGIC = b"VKPHZN1\n"
+HORIZON_CACHE_ENV = "VKPARALLAX_HORIZON_CACHE"
 
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
@@ -222,17 +234,51 @@ class HeightFields:
             raise
         return out
 
+    def horizon_file(self, f: HeightField) -> Path | None:
+        """The disk cache file of `f`'s horizons on this device (None: no disk cache)."""
+        if os.environ.get(HORIZON_CACHE_ENV, "1") in ("0", "off"):
+            return None
+        from ..vk.spirv import load_spirv
+
+        h = hashlib.sha256(HORIZON_MAGIC + f.key.encode() + device_identity(self.ctx))
+        h.update(load_spirv("horizon") + repr((f.size, HORIZON_STEPS)).encode())
+        h.update(repr(horizon_distances(f.size)).encode())
+        return diskcache.entry_path("horizons", f"{h.hexdigest()[:40]}.hzn")
+
+    def _cached_horizons(self, f: HeightField, file: Path) -> np.ndarray | None:
+        """The (H, W, 4) uint32 horizons in `file`, None when there are none (or a bad entry,
+        reported in one line)."""
+        w, h = f.size
+        try:
+            data = diskcache.read(file, len(HORIZON_MAGIC), len(HORIZON_MAGIC) + 128 + 16 * w * h)
+            if data is None:
+                return None
+            raw = diskcache.unpack_arrays(diskcache.unseal(HORIZON_MAGIC, data)).get("raw")
+            if raw is None or raw.shape != (h, w, 4) or raw.dtype != np.uint32:
+                raise diskcache.Bad("it holds no horizons of this height map")
+            return raw
+        except diskcache.Bad as e:
+            status.status(f"vkparallax: warning: horizon cache entry {file}: {e}; computing again")
+            return None
+
     def horizon_slopes(self, f: HeightField) -> np.ndarray:
         """(H, W, 8) float32: `f`'s horizon slopes (glsl/horizon.comp), computed on the device
-        on first use and kept on the host (textures/occlusion.py makes each height scale's
-        visibility from them)."""
+        on first use (or read from the disk cache) and kept on the host
+        (textures/occlusion.py makes each height scale's visibility from them)."""
         if f.slopes is None:
             w, h = f.size
-            buf = self._horizons(f)
-            try:
-                raw = buf.read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
-            finally:
-                buf.destroy()
+            file = self.horizon_file(f)
+            raw = None if file is None else self._cached_horizons(f, file)
+            if raw is None:
+                buf = self._horizons(f)
+                try:
+                    raw = buf.read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
+                finally:
+                    buf.destroy()
+                if file is not None:
+                    diskcache.write(
+                        file, diskcache.seal(HORIZON_MAGIC, diskcache.pack_arrays({"raw": raw}))
+                    )
             halves = np.stack([raw & 0xFFFF, raw >> 16], -1).reshape(h, w, 8).astype(np.uint16)
             f.slopes = halves.view(np.float16).astype(np.float32)
         return f.slopes

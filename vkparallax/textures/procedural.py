@@ -3,6 +3,8 @@
 Each set's normal map is derived from its height with `bake.normals_from_height` at the set's
 own default height_scale, so the shading normals match the geometry the march sees (the same
 function `vkparallax bake` uses). Heights are in [0, 1], 1 = the polygon plane (spec §1).
+A built set is kept on disk between processes (textures/cache.py), so a process reads it back
+instead of building it again.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .bake import gaussian_blur, normals_from_height
+from .cache import on_disk
 from .material import Material
 
 SIZE = 512
@@ -84,6 +87,7 @@ def _orm(height: np.ndarray, roughness: np.ndarray | float, metallic: np.ndarray
 
 
 @functools.cache
+@on_disk
 def bricks() -> Material:
     """Running-bond bricks, 8 courses x 4 bricks, bevelled, with deep grey mortar joints."""
     n = SIZE
@@ -124,6 +128,7 @@ def bricks() -> Material:
 
 
 @functools.cache
+@on_disk
 def cobbles() -> Material:
     """Rounded stones on a jittered (tiling) Voronoi grid, with sandy gaps."""
     n = SIZE
@@ -179,6 +184,7 @@ def cobbles() -> Material:
 
 
 @functools.cache
+@on_disk
 def shapes() -> Material:
     """The classic four: a dome, a pyramid, a hole and a ring on one flat plane."""
     n = SIZE
@@ -224,6 +230,7 @@ def shapes() -> Material:
 
 
 @functools.cache
+@on_disk
 def noise() -> Material:
     """Fine tiling fractal noise down to single texels: stresses mipmaps and aliasing."""
     n = SIZE

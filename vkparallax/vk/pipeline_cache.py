@@ -44,6 +44,28 @@ def _data(ctx: Context, cache: object) -> bytes:
     return bytes(vk.ffi.buffer(buf, size[0]))
 
 
+def _cpu() -> bytes:
+    """The host CPU's model and feature flags (/proc/cpuinfo's first processor; empty where
+    there is none): a CPU driver's JIT compiles for them."""
+    try:
+        with open("/proc/cpuinfo", "rb") as f:
+            text = f.read(1 << 16)
+    except OSError:
+        return b""
+    lines = text.split(b"\n\n", 1)[0].splitlines()
+    return b"\n".join(ln for ln in lines if ln.startswith((b"model name", b"flags")))
+
+
+def device_identity(ctx: Context) -> bytes:
+    """What a result computed on this device depends on besides its inputs: vendor, device,
+    driver version, pipeline cache UUID, name and, for a CPU device, the host CPU -- the part
+    of a key for results read back from the device and kept on disk (render/fields.py)."""
+    info = ctx.info
+    parts = [info.vendor_id, info.device_id, info.driver_version, info.name, _uuid(ctx).hex()]
+    cpu = _cpu() if info.type == "cpu" else b""
+    return repr(parts).encode() + b"\0" + cpu
+
+
 def cache_file(ctx: Context) -> Path:
     """The cache file of this context's device."""
     from ..diskcache import cache_dir

@@ -1,0 +1,121 @@
+"""The built-in materials kept on disk between processes: building one (textures/procedural.py:
+noise by FFT, the normals baked from the height) costs 0.16-0.36 s of numpy, reading its
+5 MB back a few milliseconds (docs/performance.md §7).
+
+An entry is `materials/{key}.mat` in the cache folder (diskcache.py: VKPARALLAX_CACHE, else
+$XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparallax; a missing $HOME is never created),
+sealed (MAGIC, SHA-256, payload) and written by diskcache's rules. The payload is the arrays
+the builder handed to Material -- colour, normal, height, ORM, their exact bytes -- and its
+metadata (name, height scale, description, ...) as JSON in a `meta` array: so a cached material
+is the built one, bit for bit. The key hashes the material's name, this format, the versions
+of vkparallax and numpy and the source of every module of this package (a change of how a
+set is built makes a new entry; an old one is never read again). An entry that cannot be used
+(truncated, corrupt, not finite, not a regular file of this user's) gives one warning line and
+is built and written again."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from .. import diskcache, status
+from .material import Material
+
+MAGIC = b"VKPMAT1\n"
+SMALLEST, LARGEST = len(MAGIC) + 36, 1 << 28
+ENV = "VKPARALLAX_MATERIAL_CACHE"
+"""0 / off: build every built-in afresh (no disk cache for materials)."""
+
+
+@functools.cache
+def _sources() -> bytes:
+    """The SHA-256 of this package's source files (what a built-in is made by)."""
+    h = hashlib.sha256()
+    for p in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(p.name.encode() + b"\0" + p.read_bytes())
+    return h.digest()
+
+
+def key(name: str) -> str:
+    """The cache key of built-in `name`."""
+    from .. import __version__
+
+    h = hashlib.sha256(MAGIC + name.encode() + b"\0" + __version__.encode())
+    h.update(np.__version__.encode() + _sources())
+    return h.hexdigest()[:40]
+
+
+def entry_path(name: str) -> Path | None:
+    """The file of built-in `name`'s entry (None: no disk cache)."""
+    return diskcache.entry_path("materials", f"{name}-{key(name)}.mat")
+
+
+def encode(m: Material) -> bytes:
+    """The bytes of an entry for a built material (arrays, not RowMaps)."""
+    meta = {
+        "name": m.name,
+        "height_scale": m.height_scale,
+        "height_bits": m.height_bits,
+        "description": m.description,
+        "defaults": m.defaults,
+        "orm_maps": list(m.orm_maps),
+        "tiles": m.tiles,
+    }
+    arrays = {"color": m.color, "normal": m.normal, "height": m.height}
+    if m.orm is not None:
+        arrays["orm"] = m.orm
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), np.uint8)
+    return diskcache.seal(MAGIC, diskcache.pack_arrays(arrays))
+
+
+def decode(data: bytes) -> Material:
+    """The material of an entry's bytes; diskcache.Bad (why) when it is not a whole one."""
+    a = diskcache.unpack_arrays(diskcache.unseal(MAGIC, data))
+    try:
+        meta = json.loads(a.pop("meta").tobytes())
+        return Material(
+            name=meta["name"],
+            color=a["color"],
+            normal=a["normal"],
+            height=a["height"],
+            height_scale=meta["height_scale"],
+            height_bits=meta["height_bits"],
+            description=meta["description"],
+            defaults=meta["defaults"],
+            orm=a.get("orm"),
+            orm_maps=tuple(meta["orm_maps"]),
+            tiles=meta["tiles"],
+        )
+    except Exception as e:  # a sealed entry that still does not make a material
+        raise diskcache.Bad(f"it does not make a material ({type(e).__name__})") from None
+
+
+def on_disk(build: Callable[[], Material]) -> Callable[[], Material]:
+    """`build` (a built-in's maker, named as the material) read from the disk cache when
+    there is an entry, else built and written there."""
+    name = build.__name__
+
+    @functools.wraps(build)
+    def cached() -> Material:
+        file = None if os.environ.get(ENV, "1") in ("0", "off") else entry_path(name)
+        if file is not None:
+            try:
+                data = diskcache.read(file, SMALLEST, LARGEST)
+                if data is not None:
+                    return decode(data)
+            except diskcache.Bad as e:
+                status.status(
+                    f"vkparallax: warning: material cache entry {file}: {e}; building again"
+                )
+        m = build()
+        if file is not None:
+            diskcache.write(file, encode(m))
+        return m
+
+    return cached
