@@ -250,12 +250,12 @@ _IMPORT_SWALLOWS_INTERRUPT = """
 import os, signal, sys
 import vkparallax.cli as cli
 real = cli.build_parser
-def build_parser():
+def build_parser(*a):
     try:
         os.kill(os.getpid(), signal.SIGINT)  # the handler's exception lands in here
     except KeyboardInterrupt:
         raise ImportError("could not import module 'datetime'") from None
-    return real()
+    return real(*a)
 cli.build_parser = build_parser
 sys.exit(cli.main(["materials"]))
 """

@@ -38,7 +38,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image  # (ImageDraw, ImageFont: where a grid is labelled)
 
 from . import signals
 from .encode import DEFAULT as DEFAULT_ENCODING
@@ -47,6 +47,8 @@ from .errors import UsageError, VkParallaxError
 from .hits import Hits
 
 if TYPE_CHECKING:
+    from PIL import ImageFont
+
     from .scene import Scene
 
 MODE_LABELS = {
@@ -644,6 +646,8 @@ def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable
 
 
 def _font(h: int) -> ImageFont.ImageFont:
+    from PIL import ImageFont
+
     try:
         return ImageFont.load_default(size=max(12, h // 24))
     except TypeError:  # Pillow < 10.1
@@ -653,6 +657,8 @@ def _font(h: int) -> ImageFont.ImageFont:
 def _labelled(im: np.ndarray, text: str, font: ImageFont.ImageFont) -> Image.Image:
     """One tile with `text` in white on a black box at its top left."""
     h = im.shape[0]
+    from PIL import ImageDraw
+
     tile = Image.fromarray(im, "RGBA")
     d = ImageDraw.Draw(tile)
     pad = max(4, h // 60)

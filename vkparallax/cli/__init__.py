@@ -52,8 +52,11 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full parser, one sub-parser per available subcommand module."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The full parser, one sub-parser per available subcommand module; with `only` (a
+    name of SUBCOMMANDS) that one alone: a command line naming its command imports no other
+    command's module (`render` does not pay for animate's, serve's or bench's imports:
+    docs/performance.md §7)."""
     from .. import __version__
     from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
     from ..flags import add_verbosity_arguments
@@ -67,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"vkparallax {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in SUBCOMMANDS:
+    for name in [only] if only in SUBCOMMANDS else SUBCOMMANDS:
         try:
             mod = importlib.import_module(f".{name}", __name__)
         except ModuleNotFoundError as e:
@@ -120,7 +123,8 @@ def _main(argv: list[str], debug: bool) -> int:
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
         with signals.held():
-            parser = build_parser()
+            command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+            parser = build_parser(command) if command else build_parser()
         args, extras = parser.parse_known_args(argv)
         if extras:  # named by the subcommand's parser, which knows its flags' names
             _subparser(parser, getattr(args, "command", None)).unrecognized(extras)

@@ -7,12 +7,16 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any, TypeAlias
 
-import cffi
-
 if TYPE_CHECKING:
+    import cffi
+
     CData: TypeAlias = cffi.FFI.CData
 else:
-    CData = cffi.FFI().CData  # (at run time an attribute of an FFI instance)
+    # (at run time cffi.FFI().CData, the same class, without what cffi.FFI() costs: it
+    # imports pycparser and builds a C parser, 50-120 ms of every process)
+    from _cffi_backend import FFI as _FFI
+
+    CData = _FFI.CData
 """What every handle, struct and `ffi.new` array of the binding is."""
 
 Handle: TypeAlias = CData
