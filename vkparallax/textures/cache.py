@@ -7,9 +7,9 @@ $XDG_CACHE_HOME/vkparallax, else ~/.cache/vkparallax; a missing $HOME is never c
 sealed (MAGIC, SHA-256, payload) and written by diskcache's rules. The payload is the arrays
 the builder handed to Material -- colour, normal, height, ORM, their exact bytes -- and its
 metadata (name, height scale, description, ...) as JSON in a `meta` array: so a cached material
-is the built one, bit for bit. The key hashes the material's name, this format, the versions
-of vkparallax and numpy and the source of every module of this package (a change of how a
-set is built makes a new entry; an old one is never read again). An entry that cannot be used
+is the built one, bit for bit. The key hashes the material's name, this format, numpy's
+version and the source of every module of this package (a change of how a set is built
+makes a new entry; an old one is never read again). An entry that cannot be used
 (truncated, corrupt, not finite, not a regular file of this user's) gives one warning line and
 is built and written again."""
 
@@ -44,10 +44,8 @@ def _sources() -> bytes:
 
 def key(name: str) -> str:
     """The cache key of built-in `name`."""
-    from .. import __version__
-
-    h = hashlib.sha256(MAGIC + name.encode() + b"\0" + __version__.encode())
-    h.update(np.__version__.encode() + _sources())
+    h = hashlib.sha256(MAGIC + name.encode() + b"\0" + np.__version__.encode() + b"\0")
+    h.update(_sources())
     return h.hexdigest()[:40]
 
 
