@@ -50,6 +50,12 @@ def _same(a, b) -> None:
     for k in ("color", "normal", "height", "orm"):
         x, y = getattr(a, k), getattr(b, k)
         assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), k
+    ta = a.texture_levels() | {"orm": a.orm_texture()}
+    tb = b.texture_levels() | {"orm": b.orm_texture()}
+    for k, t in ta.items():  # the textures with their mips, as uploaded
+        assert t.format == tb[k].format and len(t.levels) == len(tb[k].levels), k
+        for x, y in zip(t.levels, tb[k].levels, strict=True):
+            assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), k
 
 
 # -- the DFG table -------------------------------------------------------------------------
@@ -109,6 +115,9 @@ def _bad_material_entries(good: bytes) -> dict[str, bytes]:
     arrays = {k: np.array(v) for k, v in diskcache.unpack_arrays(payload).items()}
     arrays["height"][3, 4] = np.nan
     nan = diskcache.seal(mcache.MAGIC, diskcache.pack_arrays(arrays))
+    arrays["height"][3, 4] = 0.5
+    del arrays["normal.1"]  # (a texture short of a mip level)
+    short = diskcache.seal(mcache.MAGIC, diskcache.pack_arrays(arrays))
     del arrays["color"]
     nocolor = diskcache.seal(mcache.MAGIC, diskcache.pack_arrays(arrays))
     return {
@@ -117,13 +126,16 @@ def _bad_material_entries(good: bytes) -> dict[str, bytes]:
         "checksum": good[:-9] + bytes([good[-9] ^ 1]) + good[-8:],
         "not finite": nan,
         "not a material": nocolor,
+        "a level short": short,
         "foreign": b"VKPENV4\n" + good[8:],
         "too long": good + b"\0" * 8,
     }
 
 
 @pytest.mark.parametrize(
-    "kind", ["empty", "truncated", "checksum", "not finite", "not a material", "foreign"]
+    "kind",
+    ["empty", "truncated", "too long", "checksum", "not finite", "not a material", "a level short"]
+    + ["foreign"],
 )
 def test_a_bad_material_entry_is_rebuilt_with_one_line(kind, capsys):
     good_m = _disk_bricks()
@@ -153,6 +165,16 @@ def test_a_fifo_or_a_link_at_the_entry_is_never_followed(tmp_path, capsys):
     file.symlink_to(target)
     _disk_bricks()
     assert len(_err(capsys)) == 1 and target.read_bytes() == b"keep" and not file.is_symlink()
+
+
+def test_an_entry_of_other_sources_is_removed_when_the_new_one_is_written(monkeypatch):
+    _disk_bricks()
+    old = mcache.entry_path("bricks")
+    monkeypatch.setattr(mcache, "_sources", lambda: b"another source")
+    _disk_bricks()
+    new = mcache.entry_path("bricks")
+    assert new != old and new.is_file() and not old.exists()
+    assert [p.name for p in new.parent.iterdir()] == [new.name]
 
 
 def test_the_material_key_follows_the_sources(monkeypatch):

@@ -4,7 +4,11 @@ process -- the imports, the Vulkan instance and device, the kernels (pipelines),
 the scene, the first frame (the environment's stack, the variant's pipelines and their JIT), a
 second frame, the PNG and closing -- then the same command as whole processes.
 
-    python tools/startup.py [--device auto] [--runs 5] [-- RENDER FLAGS...]
+    python tools/startup.py [--device auto] [--runs 5] [--against TREE] [-- RENDER FLAGS...]
+
+`--against TREE` (another checkout, e.g. `git worktree add /tmp/before main`): the whole
+processes of both, interleaved (this tree, then TREE through PYTHONPATH, `--runs` times each
+after one warm-up of each), their medians side by side; the in-process steps of both first.
 
 Run it twice for warm caches: the pipeline cache (vk/pipeline_cache.py), Mesa's shader cache
 and the environment stacks (environment/load.py) all live under the cache folder
@@ -20,6 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 FLAGS = ["--shape", "sphere", "--shading", "pbr", "--environment", "studio", "--size", "480x360"]
 
@@ -94,10 +99,12 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
     return out
 
 
-def whole(cmd: list[str], runs: int, cold: bool) -> list[float]:
+def whole(cmd: list[str], runs: int, cold: bool, pythonpath: str | None = None) -> list[float]:
     ts = []
     for _ in range(runs):
         env = dict(os.environ)
+        if pythonpath:
+            env["PYTHONPATH"] = pythonpath
         with tempfile.TemporaryDirectory() as d:
             if cold:
                 env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
@@ -114,16 +121,36 @@ def main() -> None:
     device = argv[argv.index("--device") + 1] if "--device" in argv else "auto"
     runs = int(argv[argv.index("--runs") + 1]) if "--runs" in argv else 5
     cold = "--cold" in argv
+    against = argv[argv.index("--against") + 1] if "--against" in argv else None
     flags = extra or FLAGS
     if "--in-process" in argv:
         for name, ms in steps(device, flags):
             print(f"  {name:52s} {ms:8.1f} ms")
         return
-    # the in-process steps in a fresh process (nothing imported yet)
-    subprocess.run([sys.executable, __file__, "--in-process", "--device", device, "--", *flags])
+    here = str(Path(__file__).resolve().parents[1])
+    trees = [here] + ([str(Path(against).resolve())] if against else [])
+    for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
+        print(f"{tree}:", flush=True)
+        inner = [sys.executable, __file__, "--in-process", "--device", device, "--", *flags]
+        subprocess.run(inner, env=dict(os.environ, PYTHONPATH=tree))
     cmd = [sys.executable, "-m", "vkparallax", "render", *flags, "--device", device, "-q"]
     cmd += ["-o", "x.png"]
-    ts = whole(cmd, runs, cold)
+    if against:
+        got: dict[str, list[float]] = {t: [] for t in trees}
+        for t in trees:
+            whole(cmd, 1, cold, t)  # warm-up
+        for _ in range(runs):
+            for t in trees:
+                got[t] += whole(cmd, 1, cold, t)
+        for t in trees:
+            ts = got[t]
+            print(
+                f"{t}: whole process ({'cold' if cold else 'warm'} caches): median "
+                f"{statistics.median(ts):.3f} s, min {min(ts):.3f} s, max {max(ts):.3f} s of {runs}"
+            )
+        print(f"command: {' '.join(cmd[1:])}")
+        return
+    ts = whole(cmd, runs, cold, here)
     print(
         f"whole process ({'cold' if cold else 'warm'} caches): median {statistics.median(ts):.3f}"
         f" s, min {min(ts):.3f} s of {runs}: {' '.join(cmd[1:])}"

@@ -81,12 +81,14 @@ def read(file: Path, smallest: int, largest: int) -> bytes | None:
             raise Bad(
                 "empty" if not st.st_size else f"truncated or wrong size ({st.st_size} bytes)"
             )
-        data = b""
-        while len(data) < st.st_size:
-            chunk = os.read(fd, st.st_size - len(data))
+        chunks, got = [], 0
+        while got < st.st_size:
+            chunk = os.read(fd, st.st_size - got)
             if not chunk:
                 break
-            data += chunk
+            chunks.append(chunk)
+            got += len(chunk)
+        data = chunks[0] if len(chunks) == 1 else b"".join(chunks)
     except OSError as e:
         raise Bad(f"cannot read it ({e.strerror or e})") from None
     finally:
@@ -121,16 +123,16 @@ def seal(magic: bytes, payload: bytes) -> bytes:
     return magic + hashlib.sha256(payload).digest() + payload
 
 
-def unseal(magic: bytes, data: bytes) -> bytes:
-    """The payload of a sealed entry; Bad (why) when it is not one of this `magic` or its
-    checksum does not match."""
+def unseal(magic: bytes, data: bytes) -> memoryview:
+    """The payload of a sealed entry (a view of `data`: no copy of its megabytes); Bad (why)
+    when it is not one of this `magic` or its checksum does not match."""
     if not data:
         raise Bad("empty")
     if len(data) < len(magic) + 32:
         raise Bad(f"truncated or wrong size ({len(data)} bytes)")
     if not data.startswith(magic):
         raise Bad("not an entry of this version")
-    payload = data[len(magic) + 32 :]
+    payload = memoryview(data)[len(magic) + 32 :]
     if hashlib.sha256(payload).digest() != data[len(magic) : len(magic) + 32]:
         raise Bad("its checksum does not match its content")
     return payload
@@ -155,7 +157,7 @@ def pack_arrays(arrays: dict[str, np.ndarray]) -> bytes:
     return b"".join(out)
 
 
-def unpack_arrays(payload: bytes) -> dict[str, np.ndarray]:
+def unpack_arrays(payload: bytes | memoryview) -> dict[str, np.ndarray]:
     """The arrays of `pack_arrays`' payload (read-only views of it); Bad when it does not
     parse to the last byte or holds non-finite floats."""
     out: dict[str, np.ndarray] = {}
