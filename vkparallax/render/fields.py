@@ -11,8 +11,10 @@ per height map, when a pbr frame first needs them (`HeightFields.horizon_slopes`
 to the host: textures/occlusion.py turns them into the ORM texture's alpha).
 `HeightFields` shares all of it by the height map's content, so materials with the same
 height map, and every frame after the first, reuse them. The horizons are kept on disk too
-(`horizons/{key}.hzn` in the cache folder, diskcache.py's rules): lavapipe takes 1-4 s for a
-512x512 map, a GPU milliseconds. The key hashes the height map, the shader's SPIR-V, its
+(`horizons/{key}.hzn` in the cache folder, diskcache.py's rules) on a CPU device, where they
+pay: lavapipe takes 1-4 s for a 512x512 map, reading its 4 MB back milliseconds; on a GPU
+they are a part of a first frame of ~70 ms (docs/performance.md §7), not worth a file. Maps
+up to HORIZON_CACHE_MAX texels. The key hashes the height map, the shader's SPIR-V, its
 parameters and the device (vk/pipeline_cache.device_identity: driver, and the CPU for a CPU
 device), so a read entry holds the very bits this device would compute; a bad one gives one
 warning line and is computed and written again. VKPARALLAX_HORIZON_CACHE=0 turns it off."""
@@ -64,6 +66,8 @@ HORIZON_DTYPE = np.dtype(
 
 HORIZON_MAGIC = b"VKPHZN1\n"
 HORIZON_CACHE_ENV = "VKPARALLAX_HORIZON_CACHE"
+HORIZON_CACHE_MAX = 2048 * 2048
+"""The largest map whose horizons are kept on disk (16 bytes a texel: 64 MB)."""
 
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
@@ -236,8 +240,11 @@ class HeightFields:
 
     def horizon_file(self, f: HeightField) -> Path | None:
         """The disk cache file of `f`'s horizons on this device (None: no disk cache)."""
+        w, h = f.size
         if os.environ.get(HORIZON_CACHE_ENV, "1") in ("0", "off"):
             return None
+        if self.ctx.info.type != "cpu" or w * h > HORIZON_CACHE_MAX:
+            return None  # (a GPU computes them faster than it reads them back)
         from ..vk.spirv import load_spirv
 
         h = hashlib.sha256(HORIZON_MAGIC + f.key.encode() + device_identity(self.ctx))
