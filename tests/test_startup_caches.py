@@ -288,3 +288,17 @@ def test_the_top_level_help_and_a_mistyped_command_still_know_every_command(caps
     assert main(["rendr"]) == 2
     err = capsys.readouterr().err
     assert "did you mean 'render'?" in err and all(f"'{n}'" in err for n in SUBCOMMANDS)
+
+
+def test_the_horizon_cache_keeps_the_last_maps_only(renderer):
+    from vkparallax.render.fields import HORIZON_CACHE_KEEP
+
+    folder = Path(os.environ["VKPARALLAX_CACHE"]) / "horizons"
+    folder.mkdir(parents=True)
+    for i in range(HORIZON_CACHE_KEEP + 4):  # older entries (of other maps)
+        (folder / f"{i:040d}.hzn").write_bytes(b"old")
+        os.utime(folder / f"{i:040d}.hzn", (1e9 + i, 1e9 + i))
+    _, file = _horizons(renderer, _relief())
+    left = sorted(p.name for p in folder.iterdir())
+    assert len(left) == HORIZON_CACHE_KEEP and file.name in left
+    assert f"{0:040d}.hzn" not in left and f"{HORIZON_CACHE_KEEP + 3:040d}.hzn" in left

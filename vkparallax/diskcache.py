@@ -118,6 +118,21 @@ def write(file: Path, data: bytes) -> bool:
                 pass
 
 
+def prune(folder: Path, pattern: str, keep: int) -> None:
+    """Remove all but the `keep` most recently written files of `folder` matching `pattern`
+    (a cache whose keys are open-ended, e.g. one entry per height map, stays bounded); a link
+    is removed, never followed; a file that cannot be removed is left."""
+    try:
+        found = [(p.lstat().st_mtime, p) for p in folder.glob(pattern)]
+    except OSError:
+        return
+    for _, old in sorted(found, reverse=True)[keep:]:
+        try:
+            old.unlink()
+        except OSError:
+            pass
+
+
 def seal(magic: bytes, payload: bytes) -> bytes:
     """An entry's bytes: `magic`, the payload's SHA-256, the payload."""
     return magic + hashlib.sha256(payload).digest() + payload

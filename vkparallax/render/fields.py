@@ -12,12 +12,13 @@ to the host: textures/occlusion.py turns them into the ORM texture's alpha).
 `HeightFields` shares all of it by the height map's content, so materials with the same
 height map, and every frame after the first, reuse them. The horizons are kept on disk too
 (`horizons/{key}.hzn` in the cache folder, diskcache.py's rules) on a CPU device, where they
-pay: lavapipe takes 1-4 s for a 512x512 map, reading its 4 MB back milliseconds; on a GPU
+pay: lavapipe takes 1-6 s for a 512x512 map, reading its 4 MB back milliseconds; on a GPU
 they are a part of a first frame of ~70 ms (docs/performance.md §7), not worth a file. Maps
-up to HORIZON_CACHE_MAX texels. The key hashes the height map, the shader's SPIR-V, its
-parameters and the device (vk/pipeline_cache.device_identity: driver, and the CPU for a CPU
-device), so a read entry holds the very bits this device would compute; a bad one gives one
-warning line and is computed and written again. VKPARALLAX_HORIZON_CACHE=0 turns it off."""
+up to HORIZON_CACHE_MAX texels, the last HORIZON_CACHE_KEEP of them. The key hashes the height
+map, the shader's SPIR-V, its parameters and the device (vk/pipeline_cache.device_identity:
+driver, and the CPU for a CPU device), so a read entry holds the very bits this device would
+compute; a bad one gives one warning line and is computed and written again.
+VKPARALLAX_HORIZON_CACHE=0 turns it off."""
 
 from __future__ import annotations
 
@@ -68,6 +69,8 @@ HORIZON_MAGIC = b"VKPHZN1\n"
 HORIZON_CACHE_ENV = "VKPARALLAX_HORIZON_CACHE"
 HORIZON_CACHE_MAX = 2048 * 2048
 """The largest map whose horizons are kept on disk (16 bytes a texel: 64 MB)."""
+HORIZON_CACHE_KEEP = 16
+"""Height maps whose horizons the disk cache keeps (the most recently computed)."""
 
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
@@ -283,6 +286,7 @@ class HeightFields:
                 finally:
                     buf.destroy()
                 if file is not None:
+                    diskcache.prune(file.parent, "*.hzn", HORIZON_CACHE_KEEP - 1)
                     diskcache.write(
                         file, diskcache.seal(HORIZON_MAGIC, diskcache.pack_arrays({"raw": raw}))
                     )
