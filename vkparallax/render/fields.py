@@ -247,13 +247,13 @@ class HeightFields:
         if os.environ.get(HORIZON_CACHE_ENV, "1") in ("0", "off"):
             return None
         if self.ctx.info.type != "cpu" or w * h > HORIZON_CACHE_MAX:
-            return None  # (a GPU computes them faster than it reads them back)
+            return None  # (on a GPU they are part of a ~70 ms first frame: not worth a file)
         from ..vk.spirv import load_spirv
 
-        h = hashlib.sha256(HORIZON_MAGIC + f.key.encode() + device_identity(self.ctx))
-        h.update(load_spirv("horizon") + repr((f.size, HORIZON_STEPS)).encode())
-        h.update(repr(horizon_distances(f.size)).encode())
-        return diskcache.entry_path("horizons", f"{h.hexdigest()[:40]}.hzn")
+        key = hashlib.sha256(HORIZON_MAGIC + f.key.encode() + device_identity(self.ctx))
+        key.update(load_spirv("horizon") + repr((f.size, HORIZON_STEPS)).encode())
+        key.update(repr(horizon_distances(f.size)).encode())
+        return diskcache.entry_path("horizons", f"{key.hexdigest()[:40]}.hzn")
 
     def _cached_horizons(self, f: HeightField, file: Path) -> np.ndarray | None:
         """The (H, W, 4) uint32 horizons in `file`, None when there are none (or a bad entry,
