@@ -21,6 +21,7 @@ import functools
 import hashlib
 import json
 import os
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -114,8 +115,9 @@ def decode(data: bytes) -> Material:
 def _drop_stale(file: Path, name: str) -> None:
     """Remove `name`'s entries of other keys (made by other sources: never read again), so
     the folder holds one entry a built-in; a link is removed, never followed."""
+    mine = re.compile(rf"{re.escape(name)}-[0-9a-f]{{40}}\.mat")
     for old in file.parent.glob(f"{name}-*.mat"):
-        if old.name != file.name:
+        if old.name != file.name and mine.fullmatch(old.name):
             try:
                 old.unlink()
             except OSError:
