@@ -270,3 +270,41 @@ def write_diff_image(
     path = Path(path)
     atomic_write(path, lambda tmp: Image.fromarray(img, "RGBA").save(tmp, format="PNG"))
     return path
+
+
+SPECK_THRESHOLD = 48
+"""Max channel difference (of 255) that makes a pixel stand out in speck_mask."""
+
+
+def _closest_neighbour(img: np.ndarray) -> np.ndarray:
+    """(H, W) the smallest max-channel difference between each pixel and its 8 neighbours
+    (the image's edge repeated)."""
+    c = img[..., :3].astype(np.int32)
+    h, w = c.shape[:2]
+    pad = np.pad(c, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    out = np.full((h, w), np.iinfo(np.int32).max, np.int32)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                q = pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+                out = np.minimum(out, np.abs(q - c).max(-1))
+    return out
+
+
+def speck_mask(
+    got: np.ndarray, want: np.ndarray, *, threshold: int = SPECK_THRESHOLD
+) -> np.ndarray:
+    """(H, W) the specks of image `got` against the reference image `want` (RGB(A) uint8 of
+    one size): pixels that differ by more than `threshold` (max channel) from the reference's
+    pixel and from every one of their 8 neighbours, where the reference's pixel does not stand
+    out of its own neighbours so (a lone pixel there is detail, not a speck). A march error
+    of a few pixels is no speck; a single pixel of the wrong surface (the undisplaced shape
+    past the outline, a hole through it) is. tools/specks.py counts them."""
+    if got.shape != want.shape:
+        raise UsageError(f"images differ in size: {got.shape} vs {want.shape}")
+    far = np.abs(got[..., :3].astype(np.int32) - want[..., :3].astype(np.int32)).max(-1)
+    return (
+        (far > threshold)
+        & (_closest_neighbour(got) > threshold)
+        & (_closest_neighbour(want) <= threshold)
+    )
