@@ -218,6 +218,11 @@ void main() {
     float vis = 1.0;
     if (hit && has(F_PARALLAX)) {
         float fade = clamp(fade_lod(su, need_lod) - P.lod_threshold + 1.0, 0.0, 1.0);
+        // No fade where the ray leaves the base shape before the inset (a rim ray, which the
+        // displaced shape may miss): faded to the base shape, such a pixel stood alone
+        // outside the displaced outline (specks above the cylinder's cap; tools/specks.py)
+        float t_in;
+        if (fade > 0.0 && !shape_enter(ro, rd, D_WORLD, t0, t1, t_in)) fade = 0.0;
         if (fade < 1.0) {
             // the shell segments: one on a convex shape, up to two on the torus (the second
             // sought a floor step past the first one's exit, where the distance is 0). Only

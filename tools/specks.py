@@ -1,7 +1,9 @@
 """Count the specks of every method on every closed shape (docs/shapes.md, "Specks"):
 isolated pixels of the Vulkan render that differ strongly from both the numpy reference's
-exact hit and their 8 neighbours (reference.metrics.speck_mask), under the preview camera
-and one looking down at the +y pole, and where they lie (over or off the reference's outline).
+exact hit and their 8 neighbours (reference.metrics.speck_mask), and the lone hits
+(a hit pixel no neighbour of which is hit: reference.metrics.lone_hits), under the preview
+camera and one looking down at the +y pole (tests/test_shapes_specks.py holds the lone
+hits at 300x300).
 
     python tools/specks.py [--size 600] [--material cobbles] [--cache /tmp/specks]
         [--methods pom,exact] [--shapes sphere,torus] [--cameras preview,pole] [--dump DIR]
@@ -13,28 +15,14 @@ with each speck ringed in red."""
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
 
 
-def pole_camera(shape: str) -> dict:
-    """A camera looking down at the shape's +y pole from the preview distance, tilted 15
-    degrees toward +z (straight down would meet the camera's up vector)."""
-    from vkparallax.shapes import BOUNDING_RADIUS, PREVIEW_FOV
-
-    d, a = 3.0 * BOUNDING_RADIUS[shape], math.radians(15.0)
-    return {
-        "eye": (0.0, d * math.cos(a), d * math.sin(a)),
-        "target": (0.0, 0.0, 0.0),
-        "fov": PREVIEW_FOV,
-    }
-
-
 def main() -> None:
     from vkparallax.scene import METHODS
-    from vkparallax.shapes import CLOSED
+    from vkparallax.shapes import CLOSED, pole_camera
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=600)
@@ -49,7 +37,7 @@ def main() -> None:
     from PIL import Image
 
     from vkparallax import reference
-    from vkparallax.reference.metrics import speck_mask
+    from vkparallax.reference.metrics import lone_hits, speck_mask
     from vkparallax.render import Renderer
     from vkparallax.scene import resolve
     from vkparallax.textures import load_material
@@ -62,7 +50,7 @@ def main() -> None:
     with Renderer() as r:
         print(
             f"device {r.device_name}, {a.material}, {a.size}x{a.size}, mode 3: "
-            "specks (of them off the outline)"
+            "specks (lone hits where the reference misses)"
         )
         print("shape camera | " + " | ".join(methods))
         for shape in a.shapes.split(","):
@@ -80,8 +68,8 @@ def main() -> None:
                 for method in methods:
                     got = r.render_hits(scene.replace(method=method), m)
                     s = speck_mask(got.image, want["image"])
-                    off = int((s & (got.mask != want["mask"])).sum())
-                    cells.append(f"{int(s.sum())} ({off})")
+                    alone = int((lone_hits(got.mask) & ~want["mask"]).sum())
+                    cells.append(f"{int(s.sum())} ({alone})")
                     total += int(s.sum())
                     if a.dump and s.any():
                         img = got.image[..., :3].copy()

@@ -51,6 +51,20 @@ def preview_camera(shape: str) -> dict[str, tuple[float, float, float] | float]:
     return {"eye": preview_eye(shape), "target": PREVIEW_TARGET, "fov": PREVIEW_FOV}
 
 
+def pole_camera(shape: str) -> dict[str, tuple[float, float, float] | float]:
+    """eye, target and fov of a camera looking down at a closed shape's +y pole (the sphere's
+    pole, the cylinder's cap, the cube's top face, the torus' hole) from the preview
+    distance, tilted 15 degrees toward +z (straight down the view would meet the camera's up
+    vector): where the sphere's u step and the rims' footprints are largest
+    (tools/specks.py)."""
+    d, a = 3.0 * BOUNDING_RADIUS[shape], math.radians(15.0)
+    return {
+        "eye": (0.0, d * math.cos(a), d * math.sin(a)),
+        "target": PREVIEW_TARGET,
+        "fov": PREVIEW_FOV,
+    }
+
+
 def shape_problem(
     shape: str, *, tiling: float, silhouette: bool, height_scale: float | None
 ) -> str | None:

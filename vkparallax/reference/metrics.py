@@ -308,3 +308,19 @@ def speck_mask(
         & (_closest_neighbour(got) > threshold)
         & (_closest_neighbour(want) <= threshold)
     )
+
+
+def lone_hits(mask: np.ndarray) -> np.ndarray:
+    """(H, W) the hit pixels of a closed shape's render none of whose 8 neighbours is hit:
+    a pixel of surface alone in the background, which a displaced shape at a few texels a
+    pixel does not make (the LOD fade drew the undisplaced shape past the outline there;
+    docs/shapes.md, "Specks"). No reference needed."""
+    m = np.asarray(mask, bool)
+    h, w = m.shape
+    pad = np.pad(m, 1)
+    near = np.zeros((h, w), bool)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                near |= pad[1 + dy : 1 + dy + h, 1 + dx : 1 + dx + w]
+    return m & ~near
