@@ -217,12 +217,15 @@ void main() {
     float lod_h = su.lod_h;
     float vis = 1.0;
     if (hit && has(F_PARALLAX)) {
-        float fade = clamp(fade_lod(su, need_lod) - P.lod_threshold + 1.0, 0.0, 1.0);
-        // No fade where the ray leaves the base shape before the inset (a rim ray, which the
-        // displaced shape may miss): faded to the base shape, such a pixel stood alone
-        // outside the displaced outline (specks above the cylinder's cap; tools/specks.py)
-        float t_in;
-        if (fade > 0.0 && !shape_enter(ro, rd, D_WORLD, t0, t1, t_in)) fade = 0.0;
+        // A rim ray (one that leaves the base shape before the inset) fades by LOD 0, as
+        // fade_lod's outline: its footprint on the tangent plane is no measure there, and
+        // faded whole it stood alone outside the displaced outline (specks above the
+        // cylinder's cap; tools/specks.py). Tested only in the fade band.
+        float lod_f = fade_lod(su, need_lod), t_in;
+        if (lod_f > max(P.lod_threshold - 1.0, 0.0) && !shape_enter(ro, rd, D_WORLD, t0, t1, t_in)) {
+            lod_f = min(lod_f, 0.0);
+        }
+        float fade = clamp(lod_f - P.lod_threshold + 1.0, 0.0, 1.0);
         if (fade < 1.0) {
             // the shell segments: one on a convex shape, up to two on the torus (the second
             // sought a floor step past the first one's exit, where the distance is 0). Only

@@ -154,7 +154,10 @@ def test_the_lod_fade_holds_in_magnified_segments(renderer, materials, threshold
         assert np.abs(faded - bump).max() <= 1
     else:
         moved = np.abs(faded - full).max(axis=-1) > 2
-        assert moved.mean() > 0.05  # the fade reaches the magnified middle of the sphere
+        # the fade reaches past the magnified pixels: measured 2.5 % of the image (6.6 % when
+        # the fade went by the footprint's longer axis alone and faded rim rays whole: most
+        # of those were the undisplaced shape past the displaced outline, docs/shapes.md)
+        assert moved.mean() > 0.015
         assert np.abs(faded - bump).max(axis=-1).mean() < np.abs(full - bump).max(axis=-1).mean()
 
 

@@ -1,9 +1,9 @@
 """Specks on the closed shapes (docs/shapes.md, "Specks"): a hit pixel none of whose 8
 neighbours is hit, where the LOD fade drew the undisplaced shape past the displaced outline
 (a rim ray faded whole: above the sphere's pole before the fade went by the footprint with
-its anisotropy limited, above the cylinder's cap until rim rays were no longer faded). Every
+its anisotropy limited, above the cylinder's cap until rim rays faded by LOD 0). Every
 method on every shape under the camera looking down at the pole, and the sphere under the
-preview camera, at 300x300 (where the cylinder showed 1-3 in every method but offset).
+preview camera, at 300x300 (where the cylinder showed 2-3 in every method but offset).
 tools/specks.py counts them at 600x600 against the reference, with the other specks."""
 
 from __future__ import annotations

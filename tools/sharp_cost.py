@@ -81,7 +81,8 @@ def main() -> None:
         parts = [f"lab {med['lab']:.1f}"] + [
             f"{k} {med[k]:.1f} ({med[k] / med['lab']:.2f}x lab)" for k in scenes if k != "lab"
         ]
-        ratios = [f"{k} {per_frame(t, k, 'studio'):.3f}" for k in envs if k != "studio"]
+        ratios = [f"studio / lab {per_frame(t, 'studio', 'lab'):.3f}"]
+        ratios += [f"{k} {per_frame(t, k, 'studio'):.3f}" for k in envs if k != "studio"]
         if a.roughness is not None:
             ratios += [
                 f"{k}-r {per_frame(t, k + '-r', 'studio-r'):.3f}" for k in envs if k != "studio"
