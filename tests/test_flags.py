@@ -278,7 +278,7 @@ def test_material_defaults_fill_what_was_not_given(cmd, manifest, mp):
 
 
 def test_bench_singular_flags_sweep_one_value():
-    """The three wrong results of the issue: `--method pom` sweeps pom only, `--quick --mode 3`
+    """The three wrong sweeps once found (0.2): `--method pom` sweeps pom only, `--quick --mode 3`
     sweeps mode 3 only, `--mode 2` mode 2 only -- defaults or not."""
     from vkparallax.cli import bench
 

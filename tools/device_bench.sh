@@ -34,7 +34,7 @@ SIZE=${SIZE:-1920x1080}
 REPEAT=${REPEAT:-15}
 
 fetch() {
-    # Debian 12's lavapipe and what it links that a bare GPU machine may lack (VULKAN_NOTES.md).
+    # Debian 12's lavapipe and what it links that a bare GPU machine may lack.
     mkdir -p "$LVP_DEBS"
     (cd "$LVP_DEBS" && apt-get download mesa-vulkan-drivers libllvm15 libdrm2 libdrm-amdgpu1 \
         libxcb-dri3-0 libxcb-present0 libxcb-sync1 libxcb-xfixes0 libxcb-randr0 libxcb-shm0 \

@@ -128,7 +128,7 @@ def pack(
     env: EnvStack | None = None,
 ) -> None:
     """Write `scene` into `out`, a PARAMS_DTYPE record (e.g. a view of mapped memory).
-    mip_levels: max-mip levels of the height map's cells (vkparallax/cone.py), for `exact`.
+    mip_levels: max-mip levels of the height map's cells (heightfield.max_pyramid), for `exact`.
     sizes may hold 'orm' (the ORM map's size); env: the environment's prefiltered stack
     (None: none): where its layers are, and its irradiance coefficients in its own frame
     (the rotation is folded in here). `scene` is the one shaded: under `--sun auto` the
