@@ -44,7 +44,8 @@ from vkparallax.batch.executor import cores  # noqa: E402
 def jobs_file(folder: Path, n: int, size: str, materials: list[str], fmt: str) -> Path:
     """N jobs: the materials in turn, each job with its own light direction (so no two
     consecutive frames are the same scene); the default view, as BENCHMARKS.md's throughput
-    figures. `fmt`: an extension, with `@LEVEL` a PNG level (`png@6`: Pillow's zlib 6, the old default)."""
+    figures. `fmt`: an extension, with `@LEVEL` a PNG level (`png@6`: Pillow's zlib 6, the
+    old default)."""
     ext, _, level = fmt.partition("@")
     lines = [f'[defaults]\nsize = "{size}"\nmode = 3\nmethod = "pom"\n']
     if level:
