@@ -23,6 +23,7 @@
 #define F_RADIANCE 32768
 #define F_ORM16 65536
 #define F_COLOR16 131072
+#define F_PASSES 4194304
 #define F_HOST_BACKGROUND 1048576
 #define M_POM 0
 #define M_OFFSET 1

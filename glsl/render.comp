@@ -28,6 +28,7 @@ layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 #include "pbr.glsl"
+#include "passes.glsl"  // F_PASSES: binding 24
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1 + taps
 // The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
 // own record (its category's band, start and count) is bound at its offset in the records.
@@ -131,8 +132,10 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
         vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
         float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
         c = shade_pbr(albedo, orm.rgb, ns, P.light, e, vis, tbn, sky);
+        if (has(F_PASSES)) store_passes(idx, albedo, ns, tbn, orm.r, sky);
     } else {
         c = shade(albedo, ns, P.light, e, vis);
+        if (has(F_PASSES)) store_passes(idx, albedo, ns.xzy, mat3(1.0), 1.0, 1.0);
     }
     store_pixel(idx, c);
     if (has(F_AUX)) aux[idx] = vec4(uv, f * P.height_scale, 1.0 + float(TAPS));  // w > 0: a hit

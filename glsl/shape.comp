@@ -25,6 +25,7 @@ layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
 layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
 #include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
+#include "passes.glsl"  // F_PASSES: binding 24
 // The classification covers the row segments of 8 pixels whose rays can meet the shape's
 // bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
@@ -282,8 +283,10 @@ void main() {
         vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
         float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
         c = shade_pbr(albedo, orm.rgb, ns, l, e, vis, mat3(T, B, N), sky);
+        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), orm.r, sky);
     } else {
         c = shade(albedo, ns, l, e, vis);
+        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), 1.0, 1.0);
     }
     store_pixel(idx, c);
     if (has(F_AUX)) aux[idx] = vec4(uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);

@@ -30,7 +30,8 @@ class Backend(Protocol):
 
     `render` gives the (H, W, 4) uint8 RGBA frame (fresh, or written into `out` and
     returned), `render_hits` the frame with the hit's uv and depth per pixel (and with
-    `radiance` the linear radiance, spec §7); `device_name`
+    `radiance` the linear radiance, spec §7, with `passes` the render passes, §7.6);
+    `device_name`
     says what renders; `close` (or leaving the `with` block) frees what the renderer holds."""
 
     @property
@@ -40,7 +41,9 @@ class Backend(Protocol):
         self, scene: Scene, material: Material, *, out: NDArray[np.uint8] | None = None
     ) -> NDArray[np.uint8]: ...
 
-    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits: ...
+    def render_hits(
+        self, scene: Scene, material: Material, *, radiance: bool = False, passes: bool = False
+    ) -> Hits: ...
 
     def close(self) -> None: ...
 
@@ -74,9 +77,11 @@ def render_scenes(
     hits: bool = False,
     renderer: Backend | None = None,
     radiance: bool = False,
+    passes: bool = False,
 ) -> list[NDArray[np.uint8] | Hits]:
     """Render each scene: (H, W, 4) uint8 images, or Hits (image, uv, depth, mask) when
-    `hits`, with the linear radiance too when `radiance` (.exr and 16-bit outputs).
+    `hits`, with the linear radiance too when `radiance` (.exr and 16-bit outputs), the
+    render passes when `passes` (Hits.passes, vkparallax.passes).
     Vulkan scenes share one Renderer (one device context): `renderer`, an open one to reuse
     (a batch worker keeps one for all its jobs), else a new one for this call."""
     if backend == "reference":
@@ -93,16 +98,21 @@ def render_scenes(
     if hasattr(material, "for_shadings"):  # (an ORM map no scene samples is not decoded)
         material = material.for_shadings({s.shading for s in scenes})
     if renderer is not None and backend == "vulkan":
-        return _render_all(renderer, scenes, material, hits, radiance)
+        return _render_all(renderer, scenes, material, hits, radiance, passes)
     with open_backend(backend, device=device, validate=validate) as r:
-        return _render_all(r, scenes, material, hits, radiance)
+        return _render_all(r, scenes, material, hits, radiance, passes)
 
 
 def _render_all(
-    r: Backend, scenes: Sequence[Scene], material: Material, hits: bool, radiance: bool = False
+    r: Backend,
+    scenes: Sequence[Scene],
+    material: Material,
+    hits: bool,
+    radiance: bool = False,
+    passes: bool = False,
 ) -> list[NDArray[np.uint8] | Hits]:
-    if radiance:
-        return [r.render_hits(s, material, radiance=True) for s in scenes]
+    if radiance or passes:
+        return [r.render_hits(s, material, radiance=radiance, passes=passes) for s in scenes]
     if hits:
         return [r.render_hits(s, material) for s in scenes]
     return [r.render(s, material) for s in scenes]

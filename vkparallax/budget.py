@@ -43,6 +43,9 @@ measured 15.7)."""
 HITS_BPP = 96
 """Bytes per pixel added by --depth-out (float32 aux target, readback and the hit arrays;
 measured 75-78)."""
+PASSES_BYTES_PER_PIXEL = 128
+"""Bytes per pixel added by --passes: the device's pass buffer (32), the layers (36) and
+their copies while masked and encoded (an estimate from those sizes, not measured)."""
 REFERENCE_BPP = 256
 """Bytes per pixel of one numpy reference render (measured 196-215)."""
 FIELD_BPT = 52

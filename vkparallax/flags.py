@@ -546,7 +546,7 @@ def encoding_of(args: argparse.Namespace) -> Encoding:
 
 def add_render_options(p: argparse.ArgumentParser) -> None:
     """`render`'s own flags besides the scene, the output and the device: --grid, --backend,
-    --bit-depth, --exr-type, --depth-out (a batch job takes them too)."""
+    --bit-depth, --exr-type, --depth-out, --passes (a batch job takes them too)."""
     p.add_argument(
         "--grid",
         action="store_true",
@@ -580,6 +580,27 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         help="also write the hit's depth per pixel: FILE.npy (float32, UV units, NaN off the "
         "quad) or FILE.png (16-bit grey, depth / height_scale * 65534, 65535 off the quad)",
     )
+    p.add_argument(
+        "--passes",
+        type=passes_arg,
+        default=(),
+        metavar="LIST",
+        help="also write render passes, a comma list of albedo, normal, depth, ao, occlusion "
+        "or all: with an .exr output as its layers (albedo.R/G/B, normal.X/Y/Z, depth.Z, ao.Y, "
+        "occlusion.Y; NaN off the surface), else as PNGs beside it (OUT.albedo.png, ...; "
+        "alpha 0 off the surface, depth as --depth-out's PNG); docs/spec.md §7.6",
+    )
+
+
+def passes_arg(text: str) -> tuple[str, ...]:
+    """argparse type of --passes (vkparallax.passes.parse_passes; one-line error)."""
+    from .passes import parse_passes
+
+    try:
+        return parse_passes(text)
+    except UsageError as e:
+        msg = str(e).removeprefix(f"bad value --passes {text}: ")
+        raise argparse.ArgumentTypeError(f"{text!r}: {msg}") from None
 
 
 def given_scene(args: argparse.Namespace) -> dict[str, object]:

@@ -24,6 +24,9 @@ class Hits:
            before any display transform -- lab's unclamped colour, pbr's linear radiance --
            with the background (environment.background.with_background) where the ray
            missed, alpha 1 everywhere.
+    passes: dict or None (asked for by --passes): the render passes by name (albedo, normal,
+           depth, ao, occlusion), (H, W, 3) or (H, W) float32, NaN where the ray missed; see
+           vkparallax.passes for what each holds.
     """
 
     image: np.ndarray
@@ -32,3 +35,4 @@ class Hits:
     mask: np.ndarray
     taps: np.ndarray | None = None
     radiance: np.ndarray | None = None
+    passes: dict[str, np.ndarray] | None = None

@@ -456,17 +456,28 @@ def openexr() -> ModuleType:
     return OpenEXR
 
 
-def exr_writer(radiance: np.ndarray, exr_type: str = "half") -> Callable[[Path], None]:
+def exr_writer(
+    radiance: np.ndarray,
+    exr_type: str = "half",
+    passes: dict[str, np.ndarray] | None = None,
+    names: tuple[str, ...] = (),
+) -> Callable[[Path], None]:
     """A write(tmp) saving (H, W, 4) linear radiance (alpha: coverage) as an RGBA OpenEXR,
-    16-bit half or 32-bit float channels, ZIP compression."""
+    16-bit half or 32-bit float channels, ZIP compression; with `passes` (Hits.passes) also
+    the layers `names` (albedo.R/G/B, normal.X/Y/Z, depth.Z, ao.Y, occlusion.Y: passes.py)."""
     if exr_type not in EXR_TYPES:
         raise UsageError(f"bad value --exr-type {exr_type}: expected half or float")
     exr = openexr()
-    data = np.ascontiguousarray(radiance, np.float16 if exr_type == "half" else np.float32)
+    dtype = np.float16 if exr_type == "half" else np.float32
+    channels = {"RGBA": np.ascontiguousarray(radiance, dtype)}
+    if passes is not None and names:
+        from .passes import exr_channels
+
+        channels |= exr_channels(passes, names, dtype)
     header = {"compression": exr.ZIP_COMPRESSION, "type": exr.scanlineimage}
 
     def write(tmp: Path) -> None:
-        with exr.File(header, {"RGBA": data}) as f:
+        with exr.File(header, channels) as f:
             f.write(str(tmp))
 
     return write
@@ -547,16 +558,21 @@ def frame_writer(
     bit_depth: int = 8,
     exr_type: str = "half",
     encoding: Encoding | None = None,
+    passes: tuple[str, ...] = (),
 ) -> Callable[[Path], None]:
     """The write(tmp) of one rendered frame to `path` by its extension: .exr the linear
-    radiance, 16-bit PNG the display transform at 16 bits, else the 8-bit image. `result`
-    is an (H, W, 4) uint8 image or Hits (with radiance where `needs_radiance`)."""
+    radiance (with the layers of `passes`: Hits.passes), 16-bit PNG the display transform at
+    16 bits, else the 8-bit image. `result` is an (H, W, 4) uint8 image or Hits (with
+    radiance where `needs_radiance`)."""
     if needs_radiance(path, bit_depth):
         radiance = result.radiance if isinstance(result, Hits) else None
         if radiance is None:
             raise ValueError(f"frame_writer: {path} needs the render's radiance")
         if is_hdr(path):
-            return exr_writer(radiance, exr_type)
+            layers = result.passes if isinstance(result, Hits) else None
+            if passes and layers is None:
+                raise ValueError(f"frame_writer: {path} needs the render's passes")
+            return exr_writer(radiance, exr_type, layers, passes)
         return png16_writer(display16(radiance, scene), encoding)
     image = result.image if isinstance(result, Hits) else result
     return image_writer(image, path, encoding)

@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         needs_radiance,
         write_stdout,
     )
+    from ..passes import check_passes, pass_paths, png_writer
     from ..scene import height_scale_of, resolve
 
     to_stdout = is_stdout(args.output)
@@ -85,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
                     f"bad value --depth-out {args.depth_out}: expected a .png or .npy file name"
                 )
             out.add(args.depth_out, "--depth-out")
+        check_passes(args.passes, args.output, grid=args.grid)
+        beside = pass_paths(args.output, args.passes)  # (an .exr: its layers instead)
+        for name, path in beside.items():
+            out.add(path, f"--passes {name}")
         check_size(args)
         material = material_from_args(args)
         scene = resolve(given_scene(args), material)
@@ -107,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
                 hits=args.depth_out is not None,
                 renderer=renderer,
                 radiance=radiance,
+                passes=bool(args.passes),
             )
         status.detail(
             f"rendered {len(scenes)} image(s) of {scene.width}x{scene.height} on {where} in "
@@ -124,16 +130,26 @@ def run(args: argparse.Namespace) -> int:
                 bit_depth=bits,
                 exr_type=exr,
                 encoding=encoding_of(args),
+                passes=args.passes,
             )
         if not to_stdout:
             out.write(args.output, write)
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
+        for name, path in beside.items():
+            layers = results[0].passes
+            hs = height_scale_of(scene, material)
+            pbr = scene.shading == "pbr"
+            bits = args.bit_depth
+            write_pass = png_writer(name, layers, pbr=pbr, height_scale=hs, bit_depth=bits)
+            out.write(path, write_pass)
     if to_stdout:
         write_stdout(write)
     if args.depth_out is not None:
         status.status(f"wrote {args.depth_out}")
+    for path in beside.values():
+        status.status(f"wrote {path}")
     if not to_stdout:
         status.status(f"wrote {args.output}")
     return 0
@@ -173,8 +189,10 @@ def check_size(args: argparse.Namespace) -> None:
     )
     if args.shading != "lab":  # (read only when a render samples them: pbr, or its default)
         budget.data_maps_estimate(est, [f for k, f in files.items() if k in DATA_MAPS])
-    hits = args.depth_out is not None
+    hits = args.depth_out is not None or bool(args.passes)
     budget.render_estimate(est, w, h, grid=args.grid, backend=args.backend, hits=hits)
+    if args.passes:  # the pass buffer, its readback and the layers (passes.py)
+        est.add("--passes", w * h * budget.PASSES_BYTES_PER_PIXEL)
     if args.grid and 2 * max(w, h) > MAX_SIZE:
         have, where = budget.available()
         raise UsageError(

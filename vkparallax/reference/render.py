@@ -21,6 +21,7 @@ from ..textures.material import Material
 from . import occlusion, pbr
 from .geometry import PixelFrame, pixel_frame
 from .march import MarchInput, get_method
+from .passes import image_layers, pass_values
 from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
 
@@ -76,10 +77,12 @@ def render(
     lod_n = tex["normal"].lod(frame.duv_dx, frame.duv_dy, frame.far)
     albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
+    orm = sky = None
     if scene.shading == "pbr":
-        colour = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
+        colour, orm, sky = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
     else:
         colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
+    values = pass_values(scene, albedo, pbr.tangent_to_world(ns), orm, sky)
 
     mask = frame.mask
     if scene.silhouette and scene.parallax:
@@ -89,6 +92,7 @@ def render(
         mask = frame.mask.copy()
         mask[frame.mask] = inside
         uv, depth, colour = uv[inside], depth[inside], colour[inside]
+        values = tuple(v[inside] for v in values)
 
     h, w = scene.height, scene.width
     image = np.empty((h, w, 4), np.uint8)
@@ -108,7 +112,10 @@ def render(
     depth_img = np.full((h, w), np.nan, np.float32)
     depth_img[mask] = depth
     radiance = with_background(radiance, scene)
-    return Hits(image=image, uv=uv_img, depth=depth_img, mask=mask, radiance=radiance)
+    layers = image_layers(mask, values, depth_img)
+    return Hits(
+        image=image, uv=uv_img, depth=depth_img, mask=mask, radiance=radiance, passes=layers
+    )
 
 
 def _shade_pbr(
@@ -120,9 +127,10 @@ def _shade_pbr(
     ns: np.ndarray,
     uv: np.ndarray,
     filtering: str,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(N, 3) linear radiance of spec §7 (reference/pbr.py), the ORM map sampled at the
-    hit with its own LOD (a 1x1 white stand-in without one)."""
+    hit with its own LOD (a 1x1 white stand-in without one); with the (N, 3) ORM texels and
+    the (N,) visibility of the environment (None without environment occlusion)."""
     orm_tex = material.orm_texture()
     if orm_tex is None:
         orm = np.ones((len(uv), 3))
@@ -131,7 +139,8 @@ def _shade_pbr(
         orm = s.trilinear(uv, s.lod(frame.duv_dx, frame.duv_dy, frame.far))[:, :3]
     derivatives = (frame.duv_dx, frame.duv_dy, frame.far)
     sky = occlusion.sky(scene, material, uv, derivatives, filtering)
-    return pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts, sky=sky)
+    colour = pbr.shade_pbr(scene, material, albedo, orm, ns, frame.l_ts, frame.e_ts, sky=sky)
+    return colour, orm, sky
 
 
 def _render_shape(scene: Scene, material: Material, method: str, filtering: str) -> Hits:

@@ -46,9 +46,11 @@ class ReferenceRenderer:
         np.copyto(out, image)
         return out
 
-    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
-        """The frame plus the hit's texture coordinates and depth per pixel (`radiance`: the
-        reference's Hits always carry it; the flag is the Backend's)."""
+    def render_hits(
+        self, scene: Scene, material: Material, *, radiance: bool = False, passes: bool = False
+    ) -> Hits:
+        """The frame plus the hit's texture coordinates and depth per pixel (`radiance`,
+        `passes`: the reference's Hits always carry both; the flags are the Backend's)."""
         return render(
             scene, material, method=self.method, progress=self.progress, filtering=self.filtering
         )

@@ -24,6 +24,7 @@ from ..shapes import repeat_length, shape_problem
 from ..textures.material import Material
 from . import occlusion, pbr
 from .geometry import grid_dirs
+from .passes import image_layers, pass_values
 from .sampling import Sampler, samplers
 from .shade import shade, shading_normal, to_unorm8
 from .shape_exact import exact_hits
@@ -71,6 +72,7 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     tbn = frame(shape, p_hit, loc.region)
     l_ts = tbn @ light_dir(scene)
     e_ts = np.einsum("nij,nj->ni", tbn, -d)
+    orm = sky = None
     if getattr(scene, "shading", "lab") == "pbr":
         orm_tex = material.orm_texture()
         if orm_tex is None:
@@ -84,6 +86,7 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     else:
         colour = shade(scene, albedo, ns, l_ts, e_ts)
         shown = to_unorm8(colour)
+    values = pass_values(scene, albedo, np.einsum("nij,ni->nj", tbn, ns), orm, sky)
 
     image = np.empty((h, w, 4), np.uint8)
     image[..., :3] = to_unorm8(np.asarray(scene.background, np.float64))
@@ -99,7 +102,9 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     uv_img[rows] = uv
     depth_img = np.full(h * w, np.nan, np.float32)
     depth_img[rows] = depth
+    layers = image_layers(mask.reshape(h, w), values, depth_img.reshape(h, w))
     return Hits(
+        passes=layers,
         image=image,
         uv=uv_img.reshape(h, w, 2),
         depth=depth_img.reshape(h, w),

@@ -36,6 +36,7 @@ F_HEIGHT16 = 8192  # the height map is R16 (F_BAND blends it in float, not in 8 
 F_RADIANCE = 32768  # also write the linear radiance (float RGBA) of every pixel on the quad
 F_ORM16 = 65536  # the ORM map is RGBA16 (F_BAND blends it in float, not in 8 bits)
 F_COLOR16 = 131072  # the colour map is RGBA16 (a 16-bit file; F_BAND blends it in float)
+F_PASSES = 4194304  # --passes: also write albedo, normal, AO, occlusion (glsl/passes.glsl)
 F_HOST_BACKGROUND = 1048576  # in P.flags only, never a constant: the host drew the background
 
 SPEC_FLAGS = 0

@@ -29,6 +29,7 @@ from ..environment.prefilter import EnvStack
 from ..environment.sun import lit, uses_sun
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
+from ..passes import pass_layers
 from ..scene import Scene, height_scale_of
 from ..shapes import BOUNDING_RADIUS, SHAPE_IDS, screen_rect, shape_problem
 from ..textures import Material, TextureData
@@ -49,6 +50,7 @@ from .abi import (
     F_MAG,
     F_ORM16,
     F_PARALLAX,
+    F_PASSES,
     F_PBR,
     F_RADIANCE,
     F_SHARED_LOD,
@@ -193,9 +195,12 @@ class _Target:
     """The pixel buffers the shader writes (host-visible: the host reads them in place) and
     the segment list for one image size; an RGBA8 image for presenters, made on first use."""
 
-    def __init__(self, ctx: Context, w: int, h: int, aux: bool, radiance: bool = False) -> None:
+    def __init__(
+        self, ctx: Context, w: int, h: int, aux: bool, radiance: bool = False, passes: bool = False
+    ) -> None:
         vk = ctx.vk
         self.ctx, self.w, self.h, self.aux, self.radiance = ctx, w, h, aux, radiance
+        self.passes = passes
         usage = (
             vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
             | vk.VK_BUFFER_USAGE_TRANSFER_DST_BIT
@@ -205,6 +210,8 @@ class _Target:
         self.aux_pixels = Buffer(ctx, w * h * 16 if aux else 16, usage)
         # F_RADIANCE: linear RGBA float per pixel (alpha 0: off the surface, filled with 0)
         self.radiance_pixels = Buffer(ctx, w * h * 16 if radiance else 16, usage)
+        # F_PASSES: two vec4 per pixel (glsl/passes.glsl), read where aux marks a hit
+        self.pass_pixels = Buffer(ctx, w * h * 32 if passes else 32, usage)
         # the host's segment list (header: count, split, bands, levels; glsl/classify.comp),
         # the dispatch lists classify.comp makes of it (one after the other), its category
         # and rank per segment, and one record per category (REC_STRIDE bytes each: the
@@ -276,6 +283,7 @@ class _Target:
             self.pixels,
             self.aux_pixels,
             self.radiance_pixels,
+            self.pass_pixels,
             self.seg_in,
             self.lists,
             self.ranks,
@@ -429,6 +437,7 @@ class PreparedFrame(_FrameViews):
         self.env_levels = 0 if env is None else env[1]
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         flags |= F_RADIANCE if tgt.radiance else 0
+        flags |= F_PASSES if tgt.passes else 0
         # two pixels per invocation without a march (shared quad LOD and fixed cost), one with
         pixels = r.pixels_per_invocation(flags)
 
@@ -460,6 +469,7 @@ class PreparedFrame(_FrameViews):
             "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
             "orm_map": (r.white if self.orm is None else self.orm, r.sampler),
             "Radiance": tgt.radiance_pixels,
+            "Passes": tgt.pass_pixels,
         }
         self.dispatches = []
         for pipe, cat in cats:
@@ -534,6 +544,7 @@ class ShapeFrame(_FrameViews):
         self.rect_words[:] = 0
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         flags |= F_RADIANCE if tgt.radiance else 0
+        flags |= F_PASSES if tgt.passes else 0
         base = {SPEC_FLAGS: flags, SPEC_METHOD: spec[1], SPEC_SHAPE: spec[2]}
         self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
         self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
@@ -567,6 +578,7 @@ class ShapeFrame(_FrameViews):
                 "dfg_lut": (r.dfg_image() if spec[0] & F_PBR else r.blank_float, r.sampler),
                 "orm_map": (r.white if self.orm is None else self.orm, r.sampler),
                 "Radiance": tgt.radiance_pixels,
+                "Passes": tgt.pass_pixels,
             }
             | {n: v for n, v in views.items() if n in k.binding_of},
         )
@@ -815,11 +827,14 @@ class Renderer:
         return view
 
     @_guarded
-    def render_hits(self, scene: Scene, material: Material, *, radiance: bool = False) -> Hits:
+    def render_hits(
+        self, scene: Scene, material: Material, *, radiance: bool = False, passes: bool = False
+    ) -> Hits:
         """The frame plus the hit's texture coordinates and depth per pixel; with `radiance`
-        also the linear radiance (Hits.radiance: see vkparallax.hits)."""
+        also the linear radiance, with `passes` the render passes (Hits.radiance, Hits.passes:
+        see vkparallax.hits)."""
         t0 = time.perf_counter()
-        frame = self._run(scene, material, aux=True, radiance=radiance)
+        frame = self._run(scene, material, aux=True, radiance=radiance, passes=passes)
         t = frame.tgt
         image = self._pixels(frame)
         aux = t.aux_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
@@ -831,8 +846,14 @@ class Renderer:
         if radiance:
             rad = t.radiance_pixels.array.view(np.float32).reshape(t.h, t.w, 4).copy()
             rad = with_background(rad, scene)
+        layers = None
+        if passes:
+            raw = t.pass_pixels.array.view(np.float32).reshape(t.h, t.w, 8)
+            layers = pass_layers(raw, depth, mask)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
-        return Hits(image=image, uv=uv, depth=depth, mask=mask, taps=taps, radiance=rad)
+        return Hits(
+            image=image, uv=uv, depth=depth, mask=mask, taps=taps, radiance=rad, passes=layers
+        )
 
     def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
@@ -905,6 +926,7 @@ class Renderer:
         aux: bool = False,
         slot: int = 0,
         radiance: bool = False,
+        passes: bool = False,
     ) -> AnyFrame:
         """Get (or build) the frame for this material, size, variant and slot, write the scene
         into the slot's parameter block and the covered row segments into the segment list.
@@ -922,7 +944,7 @@ class Renderer:
         )
         if problem:  # (the material's height scale: the scene's own is checked by Scene)
             raise SceneError(problem)
-        frame = self._frame(scene, material, aux, self._slot(slot), radiance)
+        frame = self._frame(scene, material, aux, self._slot(slot), radiance, passes)
         s = frame.slot
         if s.pending is not None:
             raise RuntimeError(f"Renderer: slot {slot} still has a frame in flight")
@@ -1198,17 +1220,29 @@ class Renderer:
             self.ctx.check_validation()
 
     def _run(
-        self, scene: Scene, material: Material, *, aux: bool, radiance: bool = False
+        self,
+        scene: Scene,
+        material: Material,
+        *,
+        aux: bool,
+        radiance: bool = False,
+        passes: bool = False,
     ) -> AnyFrame:
         """Prepare, submit, wait on slot 0. `last_timing.wall_ms` is set by the caller to
         include the copy of the pixels out of the mapped readback buffer."""
-        frame = self.prepare(scene, material, aux=aux, radiance=radiance)
+        frame = self.prepare(scene, material, aux=aux, radiance=radiance, passes=passes)
         self._submit(frame)
         self._wait(frame)
         return frame
 
     def _frame(
-        self, scene: Scene, material: Material, aux: bool, slot: _Slot, radiance: bool = False
+        self,
+        scene: Scene,
+        material: Material,
+        aux: bool,
+        slot: _Slot,
+        radiance: bool = False,
+        passes: bool = False,
     ) -> AnyFrame:
         spec = specialization(scene, aux=aux)
         if getattr(material, "flat_normal", False):  # no normal map: (0, 0, 1) exactly (the
@@ -1225,7 +1259,7 @@ class Renderer:
         hs = height_scale_of(scene, material) if occluded else None
         key += (hs,)
         env_name = _env_key(scene) if env is not None else None
-        key += (shape, radiance, env_name, (host_bg, scene.transparent))  # (env: k[-2])
+        key += (shape, radiance, passes, env_name, (host_bg, scene.transparent))  # (env: k[-2])
         frame = self._frames.get(key)
         if frame is not None and frame.mat.source is material.texture_levels():
             self._frames.move_to_end(key)
@@ -1247,9 +1281,10 @@ class Renderer:
         mat = self._material(material)
         tkey: tuple = (scene.width, scene.height, aux, slot.index)
         tkey += ("radiance",) if radiance else ()
+        tkey += ("passes",) if passes else ()
         tgt = self._targets.pop(tkey, None)  # re-inserted last: least recently used first
         if tgt is None:
-            tgt = _Target(self.ctx, scene.width, scene.height, aux, radiance)
+            tgt = _Target(self.ctx, scene.width, scene.height, aux, radiance, passes)
         self._targets[tkey] = tgt
         while len(self._targets) > SLOTS * _MAX_TARGETS:
             self._drop_target(next(iter(self._targets)))

@@ -1,0 +1,158 @@
+"""Render passes (`--passes`, docs/spec.md §7.6): what the shading used at each pixel's hit,
+besides the colour, as layers of the .exr output or as PNGs beside the image.
+
+Both renderers produce the same layers (Hits.passes): the Vulkan shaders write them into
+their own buffer when asked (glsl/passes.glsl), the numpy reference computes them from its
+own lookups (vkparallax/reference/passes.py). Every layer is NaN where the ray misses (the
+EXR keeps it so; a PNG marks those pixels with alpha 0, the depth PNG with 65535):
+
+- albedo    (H, W, 3): the linear base colour the shading used at the (displaced) hit: pbr's
+            colour texel decoded from sRGB (the shader's curve), lab's texel as it is.
+- normal    (H, W, 3): the unit shading normal in world space (the quad's tangent frame T =
+            +x, B = +z, N = +y; a shape's region frame); the surface normal without bump.
+- depth     (H, W):    what --depth-out writes: the hit's depth below the surface in UV
+            units (0 without parallax; a shape's in units of its repeat length).
+- ao        (H, W):    the ORM map's occlusion (R) the pbr environment term is scaled by; 1
+            without an ORM map and under lab (it has no AO).
+- occlusion (H, W):    the relief's visibility of the environment the pbr shading applies
+            (--environment-occlusion, docs/pbr.md); 1 where it is off: lab, no environment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UsageError
+
+PASSES = ("albedo", "normal", "depth", "ao", "occlusion")
+"""Every pass, in the order they are written."""
+
+EXR_CHANNELS = {
+    "albedo": ("R", "G", "B"),
+    "normal": ("X", "Y", "Z"),
+    "depth": ("Z",),
+    "ao": ("Y",),
+    "occlusion": ("Y",),
+}
+"""Each pass's channels in an .exr: layer `albedo` has albedo.R, albedo.G, albedo.B, ..."""
+
+Layers = Mapping[str, np.ndarray]
+
+
+def parse_passes(text: str) -> tuple[str, ...]:
+    """The passes of a --passes value: a comma list of PASSES names or `all` (UsageError,
+    one line, for anything else; duplicates are dropped, the order is PASSES')."""
+    names = [t.strip().lower() for t in str(text).split(",")]
+    if names == ["all"]:
+        return PASSES
+    bad = [n for n in names if n not in PASSES]
+    if bad or not names:
+        raise UsageError(
+            f"bad value --passes {text}: expected a comma list of {', '.join(PASSES)} or all"
+        )
+    return tuple(n for n in PASSES if n in names)
+
+
+def pass_layers(raw: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
+    """The layers of the Vulkan renderer's pass buffer, (H, W, 8) float32 per pixel (albedo,
+    AO, normal, visibility: glsl/passes.glsl), with the aux buffer's depth and coverage."""
+    return layers_of(mask, raw[mask, 0:3], raw[mask, 4:7], raw[mask, 3], raw[mask, 7], depth)
+
+
+def layers_of(
+    mask: np.ndarray,
+    albedo: np.ndarray,
+    normal: np.ndarray,
+    ao: np.ndarray,
+    occlusion: np.ndarray,
+    depth: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Every pass as (H, W[, 3]) float32, NaN off the surface, from the values at the hits
+    (`mask`'s True pixels in row order) and the (H, W) depth image."""
+    out: dict[str, np.ndarray] = {}
+    for name, v in (("albedo", albedo), ("normal", normal), ("ao", ao), ("occlusion", occlusion)):
+        v = np.asarray(v, np.float32)
+        img = np.full(mask.shape + v.shape[1:], np.nan, np.float32)
+        img[mask] = v
+        out[name] = img
+    out["depth"] = np.where(mask, depth, np.nan).astype(np.float32)
+    return {n: out[n] for n in PASSES}
+
+
+def exr_channels(layers: Layers, names: tuple[str, ...], dtype: type) -> dict[str, np.ndarray]:
+    """The .exr channels of the passes `names` (EXR_CHANNELS), as (H, W) arrays of dtype."""
+    out = {}
+    for name in names:
+        img = layers[name]
+        planes = img[..., None] if img.ndim == 2 else img
+        for k, ch in enumerate(EXR_CHANNELS[name]):
+            out[f"{name}.{ch}"] = np.ascontiguousarray(planes[..., k], dtype)
+    return out
+
+
+def pass_paths(output: Path, names: tuple[str, ...]) -> dict[str, Path]:
+    """The PNG beside an image output for each pass: x.png -> x.albedo.png, ... (none for an
+    .exr, whose passes are its layers)."""
+    from .output import is_hdr
+
+    output = Path(output)
+    if is_hdr(output) or not names:
+        return {}
+    return {n: output.with_name(f"{output.stem}.{n}.png") for n in names}
+
+
+def check_passes(names: tuple[str, ...], output: Path, *, grid: bool = False) -> None:
+    """UsageError, before any work, for passes that cannot be written: with -o - (stdout
+    carries the image alone) or --grid (four renders, one set of passes would be a guess)."""
+    from .output import is_stdout
+
+    if not names:
+        return
+    if is_stdout(output):
+        raise UsageError(
+            "bad value --passes with -o -: stdout carries the image alone; give -o a file name"
+        )
+    if grid:
+        raise UsageError(
+            "bad value --passes with --grid: passes are one render's; expected no --grid"
+        )
+
+
+def png_writer(
+    name: str,
+    layers: Layers,
+    *,
+    pbr: bool,
+    height_scale: float,
+    bit_depth: int = 8,
+    encoding: object = None,
+) -> Callable[[Path], object]:
+    """The write(tmp) of one pass as a PNG: albedo as the colour map stores it (pbr: sRGB
+    encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16
+    bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,
+    65535 off the surface)."""
+    from .output import depth_writer, image_writer, png16_writer
+    from .tonemap import quantise, shader_srgb_encode
+
+    img = layers[name]
+    if name == "depth":
+        return depth_writer(img, height_scale, Path("depth.png"))
+    hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
+    v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
+    if name == "albedo" and pbr:
+        v = shader_srgb_encode(v)  # (the inverse of the shading's decode)
+    elif name == "normal":
+        v = 0.5 + 0.5 * v
+    v = np.clip(v, 0.0, 1.0)
+    if bit_depth == 16:
+        rgba = np.empty(img.shape[:2] + (4,), np.uint16)
+        rgba[..., :3] = quantise(v, 16)
+        rgba[..., 3] = np.where(hit, 65535, 0)
+        return png16_writer(rgba, encoding)
+    rgba8 = np.empty(img.shape[:2] + (4,), np.uint8)
+    rgba8[..., :3] = quantise(v, 8)
+    rgba8[..., 3] = np.where(hit, 255, 0)
+    return image_writer(rgba8, Path(f"{name}.png"), encoding)
