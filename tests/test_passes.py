@@ -5,6 +5,8 @@ and exit 2; a failed run leaves no pass file."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -240,3 +242,45 @@ def test_a_failure_leaves_no_pass_file(tmp_path, capsys, monkeypatch):
     assert main(["render", "--size", "24x16", "-o", str(out), "--passes", "all"]) == 2
     assert "occlusion" in capsys.readouterr().err
     assert not list(tmp_path.iterdir())
+
+
+def test_batch_key_writes_what_render_writes(tmp_path):
+    """A job's `passes` key (or the flag in its `flags`) names the same files beside its
+    output as render does, with the same bytes."""
+    spec = tmp_path / "jobs.toml"
+    spec.write_text(
+        '[defaults]\nsize = [40, 24]\n[[job]]\noutput = "a.png"\npasses = "normal,depth"\n'
+        '[[job]]\noutput = "sub/b.png"\nflags = "--passes ao"\n'
+    )
+    assert main(["batch", "-q", str(spec), "-o", str(tmp_path / "out")]) == 0
+    out = tmp_path / "out"
+    assert {p.name for p in out.rglob("*.png")} == {
+        "a.png",
+        "a.normal.png",
+        "a.depth.png",
+        "b.png",
+        "b.ao.png",
+    }
+    solo = tmp_path / "solo"
+    solo.mkdir()
+    argv = ["render", "-q", "--size", "40x24", "--passes", "normal,depth"]
+    assert main([*argv, "-o", str(solo / "a.png")]) == 0
+    for n in ("a.png", "a.normal.png", "a.depth.png"):
+        assert (out / n).read_bytes() == (solo / n).read_bytes(), n
+
+
+@pytest.mark.parametrize(
+    "table, needle",
+    [
+        ('[[animate]]\noutput = "c.gif"\npasses = "all"\n', "render flag"),
+        ('[[job]]\noutput = "g.png"\ngrid = true\npasses = "all"\n', "--grid"),
+        ('[[job]]\noutput = "x.png"\npasses = "albedos"\n', "--passes"),
+    ],
+)
+def test_batch_refuses_passes_it_cannot_write(tmp_path, table, needle):
+    spec = tmp_path / "jobs.toml"
+    spec.write_text(table)
+    assert main(["batch", "-q", str(spec), "-o", str(tmp_path / "out")]) == 1
+    job = json.loads((tmp_path / "out" / "summary.json").read_text())["jobs"][0]
+    assert job["status"] == "failed" and needle in job["error"], job
+    assert not list(tmp_path.rglob("*.png"))

@@ -99,7 +99,8 @@ ref of its bytes (`ray.put` once per file; the actor's `ray.get` reads it)."""
 @dataclass
 class WorkItem:
     """One render job as sent to a worker. `outputs` are absolute: the image, then the depth
-    file if any. `files` is filled per dispatch with the bytes (or Ray object refs) of
+    file if any, then the PNG of each pass of `passes` beside an image that is not an .exr.
+    `files` is filled per dispatch with the bytes (or Ray object refs) of
     shipped inputs the worker does not hold yet."""
 
     job: int
@@ -115,6 +116,7 @@ class WorkItem:
     png_level: str = "fast"  # --png-level (encode.py)
     quality: int | None = None  # --quality of .jpg/.webp/.avif outputs
     preview: bool = False  # `vkparallax preview`'s thumbnail: three tiles in a labelled row
+    passes: tuple[str, ...] = ()  # --passes (vkparallax.passes): .exr layers or PNGs beside
     inputs: tuple[str, ...] = ()
     params: str = ""
     ship: bool = False

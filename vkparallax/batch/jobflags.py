@@ -98,7 +98,7 @@ def value_argv(key: str, v: object, command: str = "render") -> list[str]:
         raise JobError(f"bad key {key!r}: {NOT_PER_JOB[name]}")
     action = _actions(command).get(name)
     if action is None:
-        if command == "animate" and name in ("grid", "depth-out"):
+        if command == "animate" and name in ("grid", "depth-out", "passes"):
             raise JobError(f"bad key {key!r}: --{name} is a render flag, not an animate one")
         raise JobError(
             f"unknown key {key!r}: expected {_EXAMPLES[command]} (see `vkparallax {command} "

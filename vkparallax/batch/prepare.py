@@ -21,6 +21,7 @@ from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..output import is_hdr, needs_radiance
+from ..passes import pass_paths
 from ..scene import FILE_FIELDS, check_field, files_from, names_file
 from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
@@ -265,14 +266,25 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         if Path(depth).suffix.lower() not in (".png", ".npy"):
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
         outputs.append(output_path(outdir, depth))
+    passes: tuple[str, ...] = getattr(args, "passes", ())
+    if passes and job.command == "preview":
+        raise JobError("--passes cannot apply to preview: it writes one 8-bit labelled row")
+    if passes and args.grid:
+        raise JobError(
+            "bad value --passes with --grid: passes are one render's; expected no --grid"
+        )
+    beside = [str(p) for p in pass_paths(Path(job.output), passes).values()]
+    outputs += [output_path(outdir, p) for p in beside]
     record = {
         "given": {k: plain(v) for k, v in sorted(given.items())},
         "material": material.record(),
         "grid": args.grid,
         "backend": args.backend,
-        "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else [])],
+        "outputs": [job.output, *([str(args.depth_out)] if args.depth_out else []), *beside],
         "inputs": fingerprints(inputs),
     }
+    if passes:  # (older jobs keep their digests)
+        record["passes"] = list(passes)
     if args.bit_depth != 8 or args.exr_type != "half":  # (older jobs keep their digests)
         record |= {"bit_depth": args.bit_depth, "exr_type": args.exr_type}
     if args.png_level != "fast" or args.quality is not None:  # (likewise)
@@ -295,6 +307,7 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
         inputs=tuple(inputs),
         params=digest(record),
         preview=job.command == "preview",
+        passes=passes,
     )
 
 

@@ -158,6 +158,7 @@ class Worker:
             needs_radiance,
             row,
         )
+        from ..passes import pass_paths, png_writer
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
@@ -177,6 +178,7 @@ class Worker:
                 hits=item.depth,
                 renderer=self.renderer,
                 radiance=radiance,
+                passes=bool(item.passes),
             )
             t = self.renderer.last_timing if item.backend == "vulkan" else None
             if gpu is not None and t is not None and t.gpu_ms is not None:
@@ -199,12 +201,25 @@ class Worker:
             bits, exr = item.bit_depth, item.exr_type
             writers = [
                 frame_writer(
-                    results[0], scene, paths[0], bit_depth=bits, exr_type=exr, encoding=enc
+                    results[0],
+                    scene,
+                    paths[0],
+                    bit_depth=bits,
+                    exr_type=exr,
+                    encoding=enc,
+                    passes=item.passes,
                 )
             ]
+        hs = height_scale_of(scene, material)
         if item.depth:
-            hs = height_scale_of(scene, material)
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
+        for name in pass_paths(paths[0], item.passes):  # (the PNGs beside, in outputs' order)
+            pbr = scene.shading == "pbr"
+            layers = results[0].passes
+            bits = item.bit_depth
+            writers.append(
+                png_writer(name, layers, pbr=pbr, height_scale=hs, bit_depth=bits, encoding=enc)
+            )
         timing = (gpu if item.backend == "vulkan" else None, wall or None)
         if item.ship:
             return (*timing, self._encode(paths, writers), None)

@@ -142,7 +142,10 @@ def run(args: argparse.Namespace) -> int:
             hs = height_scale_of(scene, material)
             pbr = scene.shading == "pbr"
             bits = args.bit_depth
-            write_pass = png_writer(name, layers, pbr=pbr, height_scale=hs, bit_depth=bits)
+            enc = encoding_of(args)
+            write_pass = png_writer(
+                name, layers, pbr=pbr, height_scale=hs, bit_depth=bits, encoding=enc
+            )
             out.write(path, write_pass)
     if to_stdout:
         write_stdout(write)
