@@ -1,4 +1,4 @@
-"""Render passes (`--passes`, spec §7.6): every pass of the Vulkan shaders held to the numpy
+"""Render passes (`--passes`, spec §7.7): every pass of the Vulkan shaders held to the numpy
 reference's, pass by pass (quad and sphere, lab and pbr, environment occlusion on and off);
 the .exr's layers named and shaped; the PNGs beside an image output; bad values one line
 and exit 2; a failed run leaves no pass file."""

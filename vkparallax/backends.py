@@ -30,7 +30,7 @@ class Backend(Protocol):
 
     `render` gives the (H, W, 4) uint8 RGBA frame (fresh, or written into `out` and
     returned), `render_hits` the frame with the hit's uv and depth per pixel (and with
-    `radiance` the linear radiance, spec §7, with `passes` the render passes, §7.6);
+    `radiance` the linear radiance, spec §7, with `passes` the render passes, §7.7);
     `device_name`
     says what renders; `close` (or leaving the `with` block) frees what the renderer holds."""
 

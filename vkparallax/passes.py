@@ -1,4 +1,4 @@
-"""Render passes (`--passes`, docs/spec.md §7.6): what the shading used at each pixel's hit,
+"""Render passes (`--passes`, docs/spec.md §7.7): what the shading used at each pixel's hit,
 besides the colour, as layers of the .exr output or as PNGs beside the image.
 
 Both renderers produce the same layers (Hits.passes): the Vulkan shaders write them into
