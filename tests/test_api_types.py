@@ -74,7 +74,7 @@ def test_the_conformance_check_sees_a_drift():
             return super().render(scene, material)
 
         def render_hits(  # type: ignore[override]
-            self, scene: Scene, material: Material, *, radiance: bool = False
+            self, scene: Scene, material: Material, *, radiance: bool = False, passes: bool = False
         ) -> int:
             return 0
 
