@@ -1,0 +1,98 @@
+"""What --passes costs (a benchmark, not a test): medians of the GPU time (timestamps) of
+whole frames after a warm-up, interleaved in one run: `render()` (no passes: the variant
+every other command renders), `render_hits()` (the aux buffer, as --depth-out) and
+`render_hits(passes=True)`, for the quad (lab, pbr with an environment) and the sphere (pbr).
+
+    python tools/passes_cost.py [--size 1280x720] [--repeat 12]
+        [--baseline SRC --rounds 3]
+
+--baseline SRC also times `render()` and `render_hits()` of another source tree (e.g. a
+`git archive` of the commit before --passes, unpacked into SRC), in its own process, round
+by round with this tree's, so "frames without passes cost nothing extra" is a measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+
+KINDS = ("plain", "hits", "passes")
+
+
+def measure(size: str, repeat: int, passes: bool) -> dict[str, dict[str, float]]:
+    """{scene: {kind: median GPU ms}} of this process's vkparallax."""
+    from vkparallax.render import Renderer
+    from vkparallax.scene import Scene
+    from vkparallax.textures import load_material
+
+    w, h = (int(v) for v in size.split("x"))
+    m = load_material("bricks")
+    pbr = dict(shading="pbr", environment="studio")
+    scenes = {
+        "quad lab": Scene(width=w, height=h),
+        "quad pbr": Scene(width=w, height=h, **pbr),
+        "sphere pbr": Scene(width=w, height=h, shape="sphere", **pbr),
+    }
+    out: dict[str, dict[str, float]] = {}
+    with Renderer() as r:
+        for name, s in scenes.items():
+            calls = {
+                "plain": lambda s=s: r.render(s, m),
+                "hits": lambda s=s: r.render_hits(s, m),
+            }
+            if passes:
+                calls["passes"] = lambda s=s: r.render_hits(s, m, passes=True)
+            for f in calls.values():  # warm-up: the pipelines' JIT, the targets
+                f()
+                f()
+            times: dict[str, list[float]] = {k: [] for k in calls}
+            for _ in range(repeat):
+                for k, f in calls.items():
+                    f()
+                    times[k].append(r.last_timing.gpu_ms)
+            out[name] = {k: statistics.median(v) for k, v in times.items()}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", default="1280x720")
+    ap.add_argument("--repeat", type=int, default=12)
+    ap.add_argument("--baseline", default=None, help="another source tree to time alongside")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        for scene, row in measure(a.size, a.repeat, passes=False).items():
+            print(scene, *(f"{k}={v:.2f}" for k, v in row.items()), sep="\t", flush=True)
+        return
+    if a.baseline is None:
+        rounds = [("this tree", measure(a.size, a.repeat, passes=True))]
+    else:
+        rounds = []
+        for _ in range(a.rounds):
+            env = dict(os.environ, PYTHONPATH=a.baseline)
+            argv = [sys.executable, __file__, "--child", "--size", a.size]
+            argv += ["--repeat", str(a.repeat)]
+            text = subprocess.run(
+                argv, env=env, cwd=a.baseline, check=True, capture_output=True, text=True
+            ).stdout
+            base = {}
+            for line in text.splitlines():
+                scene, *cells = line.split("\t")
+                base[scene] = {c.split("=")[0]: float(c.split("=")[1]) for c in cells}
+            rounds.append(("baseline", base))
+            rounds.append(("this tree", measure(a.size, a.repeat, passes=True)))
+    print(f"{a.size}, bricks, medians of {a.repeat} frames' GPU ms (timestamps)")
+    print(f"{'tree':10s} {'scene':11s} " + " ".join(f"{k:>7s}" for k in KINDS))
+    for tree, res in rounds:
+        for scene, row in res.items():
+            cells = " ".join(f"{row[k]:7.1f}" if k in row else f"{'-':>7s}" for k in KINDS)
+            print(f"{tree:10s} {scene:11s} {cells}")
+
+
+if __name__ == "__main__":
+    main()
