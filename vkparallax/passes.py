@@ -22,10 +22,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import UsageError
+
+if TYPE_CHECKING:
+    from .encode import Encoding
 
 PASSES = ("albedo", "normal", "depth", "ao", "occlusion")
 """Every pass, in the order they are written."""
@@ -128,7 +132,7 @@ def png_writer(
     pbr: bool,
     height_scale: float,
     bit_depth: int = 8,
-    encoding: object = None,
+    encoding: Encoding | None = None,
 ) -> Callable[[Path], object]:
     """The write(tmp) of one pass as a PNG: albedo as the colour map stores it (pbr: sRGB
     encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16

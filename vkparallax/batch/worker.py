@@ -213,12 +213,17 @@ class Worker:
         hs = height_scale_of(scene, material)
         if item.depth:
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
+        pbr = scene.shading == "pbr"
         for name in pass_paths(paths[0], item.passes):  # (the PNGs beside, in outputs' order)
-            pbr = scene.shading == "pbr"
-            layers = results[0].passes
-            bits = item.bit_depth
             writers.append(
-                png_writer(name, layers, pbr=pbr, height_scale=hs, bit_depth=bits, encoding=enc)
+                png_writer(
+                    name,
+                    results[0].passes,
+                    pbr=pbr,
+                    height_scale=hs,
+                    bit_depth=item.bit_depth,
+                    encoding=enc,
+                )
             )
         timing = (gpu if item.backend == "vulkan" else None, wall or None)
         if item.ship:

@@ -137,16 +137,18 @@ def run(args: argparse.Namespace) -> int:
         if args.depth_out is not None:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
-        for name, path in beside.items():
-            layers = results[0].passes
-            hs = height_scale_of(scene, material)
-            pbr = scene.shading == "pbr"
-            bits = args.bit_depth
-            enc = encoding_of(args)
-            write_pass = png_writer(
-                name, layers, pbr=pbr, height_scale=hs, bit_depth=bits, encoding=enc
-            )
-            out.write(path, write_pass)
+        if beside:  # (after the image: a failure on the way leaves nothing, Outputs)
+            hs, pbr = height_scale_of(scene, material), scene.shading == "pbr"
+            for name, path in beside.items():
+                write_pass = png_writer(
+                    name,
+                    results[0].passes,
+                    pbr=pbr,
+                    height_scale=hs,
+                    bit_depth=args.bit_depth,
+                    encoding=encoding_of(args),
+                )
+                out.write(path, write_pass)
     if to_stdout:
         write_stdout(write)
     if args.depth_out is not None:
