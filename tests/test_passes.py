@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import skip_or_fail
 from PIL import Image
 
 from vkparallax import passes as passes_mod
@@ -284,3 +285,31 @@ def test_batch_refuses_passes_it_cannot_write(tmp_path, table, needle):
     job = json.loads((tmp_path / "out" / "summary.json").read_text())["jobs"][0]
     assert job["status"] == "failed" and needle in job["error"], job
     assert not list(tmp_path.rglob("*.png"))
+
+
+@pytest.mark.parametrize("shader", ["render", "shape"])
+def test_without_passes_the_shader_never_touches_their_buffer(tmp_path, shader):
+    """Specialized without F_PASSES (frozen, optimized: what a driver compiles), neither
+    kernel keeps the Passes buffer (binding 24) or a store into it; with the flag it does."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from vkparallax.render.abi import F_AUX, F_BUMP, F_PARALLAX, F_PASSES, F_PBR
+
+    if not (shutil.which("spirv-opt") and shutil.which("spirv-dis")):
+        skip_or_fail("spirv-opt/spirv-dis not found (apt install spirv-tools)")
+    spv = Path(__file__).parents[1] / "spirv" / f"{shader}.spv"
+
+    def bindings(flags: int) -> str:
+        out = tmp_path / f"{flags}.spv"
+        spec = f"0:{flags}"
+        opt = ["spirv-opt", "--set-spec-const-default-value", spec, "--freeze-spec-const"]
+        subprocess.run([*opt, str(spv), "-O", "-o", str(out)], check=True)
+        return subprocess.run(
+            ["spirv-dis", str(out)], check=True, capture_output=True, text=True
+        ).stdout
+
+    base = F_BUMP | F_PARALLAX | F_PBR | F_AUX
+    assert "Binding 24" not in bindings(base)
+    assert "Binding 24" in bindings(base | F_PASSES)
