@@ -457,23 +457,18 @@ def openexr() -> ModuleType:
 
 
 def exr_writer(
-    radiance: np.ndarray,
-    exr_type: str = "half",
-    passes: dict[str, np.ndarray] | None = None,
-    names: tuple[str, ...] = (),
+    radiance: np.ndarray, exr_type: str = "half", layers: dict[str, np.ndarray] | None = None
 ) -> Callable[[Path], None]:
     """A write(tmp) saving (H, W, 4) linear radiance (alpha: coverage) as an RGBA OpenEXR,
-    16-bit half or 32-bit float channels, ZIP compression; with `passes` (Hits.passes) also
-    the layers `names` (albedo.R/G/B, normal.X/Y/Z, depth.Z, ao.Y, occlusion.Y: passes.py)."""
+    16-bit half or 32-bit float channels, ZIP compression; `layers`: more channels by name,
+    (H, W) each, in the same type (the render passes: passes.exr_channels)."""
     if exr_type not in EXR_TYPES:
         raise UsageError(f"bad value --exr-type {exr_type}: expected half or float")
     exr = openexr()
     dtype = np.float16 if exr_type == "half" else np.float32
     channels = {"RGBA": np.ascontiguousarray(radiance, dtype)}
-    if passes is not None and names:
-        from .passes import exr_channels
-
-        channels |= exr_channels(passes, names, dtype)
+    for name, plane in (layers or {}).items():
+        channels[name] = np.ascontiguousarray(plane, dtype)
     header = {"compression": exr.ZIP_COMPRESSION, "type": exr.scanlineimage}
 
     def write(tmp: Path) -> None:
@@ -558,21 +553,18 @@ def frame_writer(
     bit_depth: int = 8,
     exr_type: str = "half",
     encoding: Encoding | None = None,
-    passes: tuple[str, ...] = (),
+    layers: dict[str, np.ndarray] | None = None,
 ) -> Callable[[Path], None]:
     """The write(tmp) of one rendered frame to `path` by its extension: .exr the linear
-    radiance (with the layers of `passes`: Hits.passes), 16-bit PNG the display transform at
-    16 bits, else the 8-bit image. `result` is an (H, W, 4) uint8 image or Hits (with
-    radiance where `needs_radiance`)."""
+    radiance (with the channels `layers`, the render passes: passes.exr_channels), 16-bit PNG
+    the display transform at 16 bits, else the 8-bit image. `result` is an (H, W, 4) uint8
+    image or Hits (with radiance where `needs_radiance`)."""
     if needs_radiance(path, bit_depth):
         radiance = result.radiance if isinstance(result, Hits) else None
         if radiance is None:
             raise ValueError(f"frame_writer: {path} needs the render's radiance")
         if is_hdr(path):
-            layers = result.passes if isinstance(result, Hits) else None
-            if passes and layers is None:
-                raise ValueError(f"frame_writer: {path} needs the render's passes")
-            return exr_writer(radiance, exr_type, layers, passes)
+            return exr_writer(radiance, exr_type, layers)
         return png16_writer(display16(radiance, scene), encoding)
     image = result.image if isinstance(result, Hits) else result
     return image_writer(image, path, encoding)

@@ -1,5 +1,7 @@
 """Render passes (`--passes`, docs/spec.md §7.7): what the shading used at each pixel's hit,
-besides the colour, as layers of the .exr output or as PNGs beside the image.
+besides the colour, as layers of the .exr output or as PNGs beside the image. (Above
+vkparallax.output, whose writers it uses and which never imports it; imported lazily, so the
+renderer's import does not pull in the image writers.)
 
 Both renderers produce the same layers (Hits.passes): the Vulkan shaders write them into
 their own buffer when asked (glsl/passes.glsl), the numpy reference computes them from its
@@ -86,14 +88,19 @@ def layers_of(
     return {n: out[n] for n in PASSES}
 
 
-def exr_channels(layers: Layers, names: tuple[str, ...], dtype: type) -> dict[str, np.ndarray]:
-    """The .exr channels of the passes `names` (EXR_CHANNELS), as (H, W) arrays of dtype."""
+def exr_channels(layers: Layers | None, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """The .exr channels of the passes `names` (EXR_CHANNELS) as (H, W) float32 planes, from
+    Hits.passes (`layers`; None: no passes were rendered, so `names` must be empty)."""
+    if not names:
+        return {}
+    if layers is None:
+        raise ValueError("exr_channels: the render has no passes (render_hits(passes=True))")
     out = {}
     for name in names:
         img = layers[name]
         planes = img[..., None] if img.ndim == 2 else img
         for k, ch in enumerate(EXR_CHANNELS[name]):
-            out[f"{name}.{ch}"] = np.ascontiguousarray(planes[..., k], dtype)
+            out[f"{name}.{ch}"] = planes[..., k]
     return out
 
 
@@ -133,7 +140,7 @@ def png_writer(
     height_scale: float,
     bit_depth: int = 8,
     encoding: Encoding | None = None,
-) -> Callable[[Path], object]:
+) -> Callable[[Path], None]:
     """The write(tmp) of one pass as a PNG: albedo as the colour map stores it (pbr: sRGB
     encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16
     bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,

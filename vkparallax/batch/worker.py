@@ -158,7 +158,7 @@ class Worker:
             needs_radiance,
             row,
         )
-        from ..passes import pass_paths, png_writer
+        from ..passes import exr_channels, pass_paths, png_writer
         from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
@@ -207,7 +207,7 @@ class Worker:
                     bit_depth=bits,
                     exr_type=exr,
                     encoding=enc,
-                    passes=item.passes,
+                    layers=exr_channels(results[0].passes, item.passes),
                 )
             ]
         hs = height_scale_of(scene, material)

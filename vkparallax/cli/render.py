@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         needs_radiance,
         write_stdout,
     )
-    from ..passes import check_passes, pass_paths, png_writer
+    from ..passes import check_passes, exr_channels, pass_paths, png_writer
     from ..scene import height_scale_of, resolve
 
     to_stdout = is_stdout(args.output)
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
                 bit_depth=bits,
                 exr_type=exr,
                 encoding=encoding_of(args),
-                passes=args.passes,
+                layers=exr_channels(results[0].passes, args.passes),
             )
         if not to_stdout:
             out.write(args.output, write)
