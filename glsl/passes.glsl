@@ -1,7 +1,8 @@
 // --passes (docs/spec.md §7.7): with F_PASSES the shading also writes what it used at the hit
 // into Passes, two vec4 per pixel: (linear base colour, AO) and (world-space shading normal,
 // the environment's visibility). The depth and the coverage are the aux buffer's (F_PASSES
-// comes with F_AUX): the host masks this buffer with it, so a miss writes nothing here.
+// comes with F_AUX: Renderer.render_hits asks for both): the host masks this buffer with it,
+// so a miss writes nothing here.
 // vkparallax/reference/passes.py is the same in numpy. Include after pbr.glsl.
 layout(std430, set = 0, binding = 24) writeonly buffer Passes { vec4 passes[]; };
 

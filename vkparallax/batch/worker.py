@@ -207,7 +207,7 @@ class Worker:
                     bit_depth=bits,
                     exr_type=exr,
                     encoding=enc,
-                    layers=exr_channels(results[0].passes, item.passes),
+                    layers=exr_channels(results[0].passes, item.passes) if item.passes else None,
                 )
             ]
         hs = height_scale_of(scene, material)

@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
                 bit_depth=bits,
                 exr_type=exr,
                 encoding=encoding_of(args),
-                layers=exr_channels(results[0].passes, args.passes),
+                layers=exr_channels(results[0].passes, args.passes) if args.passes else None,
             )
         if not to_stdout:
             out.write(args.output, write)
