@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from envfiles import decode_rgbe, rgbe, write_hdr
 
 from vkparallax.cli import main
 from vkparallax.environment import ENV_B, ENV_LEVELS, environment_stack, irradiance, load
@@ -29,58 +30,15 @@ def _cache(tmp_path, monkeypatch):
     monkeypatch.setattr(load, "_MEMORY", {})
 
 
-def _rgbe(rgb: np.ndarray) -> np.ndarray:
-    """(H, W, 4) uint8 RGBE of positive radiance (Ward's encoding)."""
-    m = rgb.max(-1)
-    e = np.ceil(np.log2(np.maximum(m, 1e-30)))
-    e = np.where(m * 2.0**-e >= 1.0, e + 1, e)  # mantissa < 1
-    mant = rgb * (256.0 / 2.0**e)[..., None]
-    out = np.zeros(rgb.shape[:2] + (4,), np.uint8)
-    ok = m > 1e-30
-    out[ok, :3] = np.floor(mant[ok]).astype(np.uint8)
-    out[ok, 3] = (e[ok] + 128).astype(np.uint8)
-    return out
-
-
-def _decode_rgbe(q: np.ndarray) -> np.ndarray:
-    e = q[..., 3].astype(np.int32)
-    return np.where(e[..., None] > 0, q[..., :3] * np.ldexp(1.0, e - 136)[..., None], 0.0)
-
-
-def _write_hdr(path, rgbe: np.ndarray, rle: bool) -> None:
-    h, w = rgbe.shape[:2]
-    out = bytearray(b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + f"-Y {h} +X {w}\n".encode())
-    for y in range(h):
-        if not rle:
-            out += rgbe[y].tobytes()
-            continue
-        out += bytes([2, 2, w >> 8, w & 255])
-        for c in range(4):
-            row = rgbe[y, :, c]
-            x = 0
-            while x < w:  # runs of equal bytes as runs, the rest as literals (<= 128)
-                run = 1
-                while x + run < w and run < 127 and row[x + run] == row[x]:
-                    run += 1
-                if run >= 3:
-                    out += bytes([128 + run, row[x]])
-                    x += run
-                else:
-                    n = min(128, w - x)
-                    out += bytes([n]) + row[x : x + n].tobytes()
-                    x += n
-    path.write_bytes(bytes(out))
-
-
 @pytest.mark.parametrize("rle", [False, True])
 def test_hdr_files_decode_exactly(tmp_path, rle):
     rng = np.random.default_rng(7)
     rgb = rng.uniform(0, 50, (16, 32, 3)) * (rng.uniform(0, 1, (16, 32, 1)) > 0.3)
     rgb[:, 5:20] = [3.0, 2.0, 1.0]  # long runs for the encoder
-    q = _rgbe(rgb)
-    _write_hdr(tmp_path / "e.hdr", q, rle)
+    q = rgbe(rgb)
+    write_hdr(tmp_path / "e.hdr", q, rle)
     got = read_hdr(tmp_path / "e.hdr")
-    np.testing.assert_array_equal(got, _decode_rgbe(q).astype(np.float32))
+    np.testing.assert_array_equal(got, decode_rgbe(q).astype(np.float32))
     assert (np.abs(got - rgb) <= rgb.max(-1, keepdims=True) / 128 + 1e-6).all()  # RGBE's step
 
 
