@@ -153,9 +153,10 @@ def decode(data: bytes) -> Entry:
     return entry
 
 
-def read(file: Path) -> Entry | None:
-    """The entry in `file`, None when there is none; Bad when there is one that cannot be
-    used (not a regular file of this user's, truncated, corrupt, not finite)."""
+def read_private(file: Path, low: int, high: int) -> bytes | None:
+    """The bytes of `file`, None when there is none; Bad (why) when it is not a regular file
+    of this user's (a link, a FIFO, a device, a folder: never followed, never waited on) or
+    its size is not within [low, high] bytes. Shared with the pipeline cache (vk/)."""
     try:
         fd = os.open(file, os.O_RDONLY | os.O_NOFOLLOW | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
@@ -168,7 +169,7 @@ def read(file: Path) -> Entry | None:
             raise Bad("not a regular file")
         if hasattr(os, "geteuid") and st.st_uid != os.geteuid():
             raise Bad("it belongs to another user")
-        if not SIZE <= st.st_size <= MAX_SIZE:
+        if not low <= st.st_size <= high:
             raise Bad(
                 "empty" if not st.st_size else f"truncated or wrong size ({st.st_size} bytes)"
             )
@@ -182,7 +183,14 @@ def read(file: Path) -> Entry | None:
         raise Bad(f"cannot read it ({e.strerror or e})") from None
     finally:
         os.close(fd)
-    return decode(data)
+    return data
+
+
+def read(file: Path) -> Entry | None:
+    """The entry in `file`, None when there is none; Bad when there is one that cannot be
+    used (not a regular file of this user's, truncated, corrupt, not finite)."""
+    data = read_private(file, SIZE, MAX_SIZE)
+    return None if data is None else decode(data)
 
 
 def write(file: Path, entry: Entry) -> bool:
@@ -191,7 +199,13 @@ def write(file: Path, entry: Entry) -> bool:
     written."""
     if not _finite(entry):
         return False
-    data = encode(entry)
+    return write_private(file, encode(entry))
+
+
+def write_private(file: Path, data: bytes) -> bool:
+    """`data` into `file` through a random temp name beside it (mkstemp: O_EXCL, no link
+    followed) renamed over it; whether it was written. Never raises: a read-only or full
+    cache only costs the work again next time. Shared with the pipeline cache (vk/)."""
     tmp = None
     try:
         file.parent.mkdir(parents=True, exist_ok=True)
@@ -202,7 +216,7 @@ def write(file: Path, entry: Entry) -> bool:
         tmp = None
         return True
     except OSError:
-        return False  # a read-only or full cache only costs the prefilter next time
+        return False
     finally:
         if tmp is not None:
             try:

@@ -7,8 +7,12 @@ The file is `<cache folder>/pipelines/<vendor>-<device>-<pipelineCacheUUID>.bin`
 folder as environment/load.py's: VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax). Its
 header (VkPipelineCacheHeaderVersionOne) must name this device -- vendor, device id, cache
 UUID -- or it is ignored (a driver update changes the UUID); a short, foreign or unreadable
-file is ignored too, never an error. The data is written when the context closes, to a temp
-file beside the target and renamed (a crash leaves the old file or none), only when it grew.
+file is ignored too, never an error. It is read only when it is a regular file of this user's
+of at most MAX_BYTES (a link, a FIFO or a device planted there is not followed or waited on),
+and written when the context closes, only when it grew, through a random temp name beside it
+renamed over it (a crash leaves the old file or none; a planted link is never written
+through): environment/cache.py's read_private and write_private. Without a cache folder
+($HOME missing and neither variable set) there is no file: pipelines compile every process.
 VKPARALLAX_PIPELINE_CACHE=0 turns it off."""
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import struct
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..environment.cache import Bad, read_private, write_private
 from ..errors import VulkanError
 
 if TYPE_CHECKING:
@@ -26,6 +31,8 @@ if TYPE_CHECKING:
 ENV = "VKPARALLAX_PIPELINE_CACHE"
 _HEADER = struct.Struct("<IIII16s")  # headerSize, headerVersion, vendorID, deviceID, UUID
 _VERSION_ONE = 1
+MAX_BYTES = 256 << 20
+"""A larger file is ignored (no driver's cache of this program's few pipelines is near it)."""
 
 
 def _uuid(ctx: Context) -> bytes:
@@ -44,13 +51,16 @@ def _data(ctx: Context, cache: object) -> bytes:
     return bytes(vk.ffi.buffer(buf, size[0]))
 
 
-def cache_file(ctx: Context) -> Path:
-    """The cache file of this context's device."""
-    from ..environment.load import cache_dir
+def cache_file(ctx: Context) -> Path | None:
+    """The cache file of this context's device (None: there is no cache folder)."""
+    from ..environment.cache import cache_dir
 
+    root = cache_dir()
+    if root is None:
+        return None
     info = ctx.info
     name = f"{info.vendor_id:04x}-{info.device_id:04x}-{_uuid(ctx).hex()}.bin"
-    return cache_dir() / "pipelines" / name
+    return root / "pipelines" / name
 
 
 def valid_header(data: bytes, vendor: int, device: int, uuid: bytes) -> bool:
@@ -61,28 +71,14 @@ def valid_header(data: bytes, vendor: int, device: int, uuid: bytes) -> bool:
     return size >= _HEADER.size and version == _VERSION_ONE and (v, d, u) == (vendor, device, uuid)
 
 
-def _read(path: Path, ctx: Context) -> bytes:
+def _read(path: Path | None, ctx: Context) -> bytes:
+    if path is None:
+        return b""
     try:
-        data = path.read_bytes()
-    except OSError:
+        data = read_private(path, _HEADER.size, MAX_BYTES) or b""
+    except Bad:
         return b""
     return data if valid_header(data, ctx.info.vendor_id, ctx.info.device_id, _uuid(ctx)) else b""
-
-
-def _write(path: Path, data: bytes) -> None:
-    """`data` into `path` atomically (temp file + rename); any OS failure is ignored (a cache
-    that cannot be written costs the next process its compile, nothing else)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
 
 
 def pipeline_cache(ctx: Context) -> object | None:
@@ -110,10 +106,12 @@ def pipeline_cache(ctx: Context) -> object | None:
             data = _data(ctx, cache)
         except Exception:  # a lost device: nothing worth keeping
             data = b""
-        if len(data) > max(len(seed), _HEADER.size) and valid_header(
-            data, ctx.info.vendor_id, ctx.info.device_id, _uuid(ctx)
+        if (
+            len(data) > max(len(seed), _HEADER.size)
+            and valid_header(data, ctx.info.vendor_id, ctx.info.device_id, _uuid(ctx))
+            and path is not None
         ):
-            _write(path, data)
+            write_private(path, data)
         vk.vkDestroyPipelineCache(dev, cache, None)
 
     ctx.own(save_and_destroy)
