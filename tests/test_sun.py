@@ -177,3 +177,19 @@ def test_a_jobs_file_takes_the_flag(tmp_path):
     (job,) = load_jobs(p).jobs
     args = parse(job.argv)
     assert args.sun == "auto" and args.light_color == (1.0, 0.5, 0.25)
+
+
+def test_no_sun_notice_is_a_status_line_dropped_by_quiet(tmp_path, capfd):
+    """The "no compact bright region" line is status: -q drops it (it was printed to
+    stderr whatever the level), as the negative-values warning is dropped."""
+    exr_writer(np.ones((32, 64, 4), np.float32), "float")(tmp_path / "flat-q.exr")
+    argv = ["render", "--size", "16x12", "--shading", "pbr", "--sun", "auto"]
+    argv += ["--environment", str(tmp_path / "flat-q.exr"), "-o", str(tmp_path / "x.png")]
+    assert main([*argv, "-q"]) == 0
+    assert capfd.readouterr().err == ""
+    load._MEMORY.clear()
+    from vkparallax.environment import sun as sun_module
+
+    sun_module._TOLD.clear()
+    assert main(argv) == 0
+    assert "no compact bright region" in capfd.readouterr().err

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import status
 from ..scene import Scene
 from .equirect import uv_direction
 
@@ -200,12 +201,9 @@ def lit(scene: Scene) -> Scene:
     if sun is None:
         if scene.environment not in _TOLD:
             _TOLD.add(scene.environment)
-            import sys
-
-            print(
+            status.status(
                 f"vkparallax: --sun auto: {scene.environment} has no compact bright region "
-                "(no sun): no directional light",
-                file=sys.stderr,
+                "(no sun): no directional light"
             )
         return scene.replace(light_intensity=0.0)
     e = sun.intensity
