@@ -453,3 +453,40 @@ def test_pbr_material_under_a_given_environment_defaults_to_pbr_neutral(tmp_path
     assert resolve({"environment": "sky"}, load_material(str(plain))).shading == "lab"
     for name in ("bricks", "shapes"):  # the built-in scene keeps lab shading exactly
         assert resolve({"environment": "sky"}, load_material(name)).shading == "lab"
+
+
+def test_a_fifo_or_device_in_a_material_folder_is_never_opened(tmp_path):
+    """A FIFO among a folder's maps hung `render --material`, `preview` and `materials
+    --inspect` for ever (opened for reading, waiting for a writer), and `--color` naming one
+    too; a link to /dev/zero was read as an empty file. Each is now listed as not a regular
+    file and never opened; named as a map it is one line."""
+    f = tmp_path / "rock"
+    _save(f, {"rock_basecolor": COLOR})
+    os.mkfifo(f / "rock_height.png")
+    (f / "rock_normal.png").symlink_to("/dev/zero")
+    base = [sys.executable, "-m", "vkparallax"]
+    png = str(tmp_path / "x.png")
+
+    def run(*argv: str) -> subprocess.CompletedProcess:
+        try:
+            return subprocess.run(
+                [*base, *argv], capture_output=True, text=True, timeout=90, cwd=tmp_path
+            )
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"vkparallax {' '.join(argv)} hung on a FIFO")
+
+    res = run("materials", "--inspect", str(f), "--json")
+    assert res.returncode == 0, res.stderr
+    ignored = json.loads(res.stdout)[0]["ignored"]
+    assert ignored == dict.fromkeys(
+        ["rock_height.png", "rock_normal.png"], "not a regular file (a FIFO, socket or device)"
+    )
+    res = run("render", "--material", str(f), "--size", "16x12", "-o", png)
+    assert res.returncode == 0 and res.stderr.strip() == f"wrote {png}", res.stderr
+    res = run("render", "--color", str(f / "rock_height.png"), "--size", "16x12", "-o", png)
+    assert res.returncode == 1 and len(res.stderr.splitlines()) == 1
+    assert "not a regular file" in res.stderr and "Traceback" not in res.stderr
+    (f / "material.toml").write_text('color = "rock_basecolor.png"\nheight = "rock_height.png"\n')
+    res = run("render", "--material", str(f), "--size", "16x12", "-o", png)
+    assert res.returncode != 0 and len(res.stderr.splitlines()) == 1, res.stderr
+    assert "height = 'rock_height.png': not a regular file" in res.stderr

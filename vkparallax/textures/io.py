@@ -55,6 +55,11 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
         raise InputError(f"cannot read {where}: no such file (expected {_EXPECTED})")
     if path.is_dir():
         raise InputError(f"cannot read {where}: it is a folder (expected {_EXPECTED})")
+    if not path.is_file():  # never opened: a FIFO would wait for a writer, a device never end
+        raise InputError(
+            f"cannot read {where}: not a regular file (a FIFO, socket or device; "
+            f"expected {_EXPECTED})"
+        )
     ext = path.suffix.lower()
     if ext not in FORMATS:
         raise InputError(

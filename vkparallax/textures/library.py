@@ -114,6 +114,9 @@ def inspect_folder(folder: str | Path) -> Inspection:
     for p in entries:
         if p.is_dir():
             continue
+        if not p.is_file():  # a FIFO, socket or device (or a link to one): never opened
+            out.skipped[p] = "not a regular file (a FIFO, socket or device)"
+            continue
         if p.suffix.lower() not in EXTENSIONS:
             out.skipped[p] = f"not an image this reads ({', '.join(EXTENSIONS)})"
             continue

@@ -125,7 +125,9 @@ def map_files(path: Path, data: dict, where: str) -> dict[str, Path]:
         given[role] = key
         p = path.parent / v  # (an absolute v stays absolute)
         if not p.is_file():
-            what = "a folder" if p.is_dir() else "no such file"
+            what = (
+                "a folder" if p.is_dir() else "not a regular file" if p.exists() else "no such file"
+            )
             raise InputError(f"bad {where}: {key} = {v!r}: {what} ({p})")
         files[role] = p
     if "gloss" in files and "roughness" in files:
