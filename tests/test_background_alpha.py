@@ -69,3 +69,38 @@ def test_the_flag_round_trips():
 
     args = build_parser().parse_args(["render", "-o", "x.png", "--background", "none"])
     assert given_scene(args) == {"transparent": True}
+
+
+def test_the_flag_words_in_a_manifest_and_a_keyframe_file(tmp_path):
+    """`background = "none"` / `"environment"` in a manifest's [defaults] or a keyframe was
+    refused ("expected three finite numbers X,Y,Z") though every command takes the flag's
+    words; now they set the field the word sets, and a given --background still wins over
+    the manifest's."""
+    from vkparallax.animate.keyframes import load
+    from vkparallax.errors import InputError
+    from vkparallax.textures.manifest import manifest_defaults
+
+    assert manifest_defaults({"background": "none"}, "m.toml") == {"transparent": True}
+    assert manifest_defaults({"background": "environment"}, "m.toml") == {
+        "background_environment": True
+    }
+    with pytest.raises(InputError, match="R,G,B .*, environment or none"):
+        manifest_defaults({"background": "nonee"}, "m.toml")
+    f = tmp_path / "m"
+    f.mkdir()
+    Image.fromarray(np.full((8, 8, 3), 200, np.uint8)).save(f / "c.png")
+    (f / "material.toml").write_text(
+        'color = "c.png"\n[defaults]\nbackground = "none"\nshape = "sphere"\n'
+    )
+    png, red = tmp_path / "a.png", tmp_path / "r.png"
+    assert main(["render", "--material", str(f), "--size", "32x24", "-o", str(png)]) == 0
+    assert np.asarray(Image.open(png))[0, 0].tolist() == [0, 0, 0, 0]
+    argv = ["render", "--material", str(f), "--size", "32x24", "--background", "1,0,0"]
+    assert main([*argv, "-o", str(red)]) == 0
+    assert np.asarray(Image.open(red))[0, 0].tolist() == [255, 0, 0, 255]
+    kf = tmp_path / "k.toml"
+    kf.write_text(
+        '[[keyframes]]\ntime = 0\nbackground = "none"\nshape = "sphere"\n[[keyframes]]\ntime = 1\n'
+    )
+    keys = load(kf).keys
+    assert keys[0].values == {"transparent": True, "shape": "sphere"}

@@ -360,6 +360,22 @@ def check_field(name: str, value: object) -> object:
     return rule(name, value)
 
 
+BACKGROUND_WORDS = {"environment": "background_environment", "none": "transparent"}
+"""`--background environment|none`: the Scene field each word sets (True)."""
+_BACKGROUNDS = ("background", *BACKGROUND_WORDS.values())
+
+
+def file_field(name: str, value: object) -> dict[str, object]:
+    """One field as a file gives it (a keyframe, a manifest's [defaults]), checked: its
+    normalised value, or for `background = "environment"|"none"` the field that word of
+    --background sets, as on the command line; SceneError naming it otherwise."""
+    if name == "background" and isinstance(value, str):
+        if value.strip() not in BACKGROUND_WORDS:
+            raise _bad(name, value, "three numbers R,G,B (a list), environment or none")
+        return {BACKGROUND_WORDS[value.strip()]: True}
+    return {name: check_field(name, value)}
+
+
 # -- the merge -----------------------------------------------------------------------------------
 class MaterialDefaults(Protocol):
     """What the merge reads of a material (a textures.Material; declared here because the
@@ -410,6 +426,9 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     if shape in CLOSED:  # (what only the quad takes: dropped unless given)
         values.pop("silhouette", None)
         values.update(preview_camera(shape))
+    if any(k in given for k in _BACKGROUNDS):  # a given --background replaces the material's
+        for k in _BACKGROUNDS:
+            values.pop(k, None)
     values.update(given)
     _light_defaults(values)
     unknown = set(values) - FIELD_NAMES

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError, SceneError, UsageError
-from ..scene import DEFAULTS, FIELD_NAMES, Scene, check_field, files_from, names_file
+from ..scene import DEFAULTS, FIELD_NAMES, Scene, file_field, files_from, names_file
 from .timeline import Timeline, check_template, frame_count
 
 try:
@@ -252,10 +252,11 @@ def _keyframe(
                 "interpolation"
             )
         try:
-            values[key] = check_field(key, v)
+            got = file_field(key, v)
         except SceneError as e:
             raise UsageError(f"{where}: {e}") from None
-        if base is not None and names_file(key, values[key]):
+        values.update(got)
+        if key in got and base is not None and names_file(key, values[key]):
             values[key] = files_from(values, base)[key]
             if not Path(str(values[key])).is_file():
                 raise UsageError(

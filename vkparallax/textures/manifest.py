@@ -179,7 +179,7 @@ def manifest_defaults(defaults: object, where: str, folder: Path | None = None) 
     become vectors); a file value (the environment) resolved from the manifest's `folder`
     and checked to exist; InputError naming the manifest and the key otherwise."""
     from ..errors import SceneError
-    from ..scene import FIELD_NAMES, check_field
+    from ..scene import FIELD_NAMES, file_field
 
     if not isinstance(defaults, dict):
         raise InputError(f"bad {where}: [defaults] must be a table")
@@ -198,7 +198,7 @@ def manifest_defaults(defaults: object, where: str, folder: Path | None = None) 
                 raise InputError(f"bad {where}: [defaults] environment = {v!r}: no such file ({p})")
             v = str(p)
         try:
-            out[k] = check_field(k, tuple(v) if isinstance(v, list) else v)
+            out.update(file_field(k, tuple(v) if isinstance(v, list) else v))
         except SceneError as e:
             raise InputError(f"bad {where}: [defaults] {k} = {v!r}: {_expected(e)}") from None
     if out.get("height_scale") is None:
