@@ -139,6 +139,24 @@ def test_a_socket_or_block_device_output_is_refused_before_any_work(tmp_path, ca
     assert stat.S_ISBLK(os.lstat(blk).st_mode)
 
 
+def test_bench_refuses_a_socket_before_measuring_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """`bench --csv s.csv` into a socket ran the whole sweep, printed its table, wrote the
+    --out folder's bench.json and bench.png and only then refused the socket."""
+    from vkparallax.bench import sweep
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sweep, "run", lambda *a, **k: pytest.fail("it measured"))
+    s = socket.socket(socket.AF_UNIX)
+    s.bind(str(tmp_path / "s.csv"))
+    try:
+        for kind in ("--csv", "--json"):
+            rc = main(["bench", "--sizes", "32x24", "--no-progress", kind, "s.csv", "--out", "o"])
+            assert _one_line(capsys, rc, 2, f"cannot write {kind} s.csv: it is a socket")
+            assert not (tmp_path / "o").exists()
+    finally:
+        s.close()
+
+
 def test_a_target_that_became_a_socket_before_the_commit_is_not_replaced(tmp_path):
     target = tmp_path / "x.png"
     out = Outputs()

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from .. import status
 from ..errors import UsageError
-from ..output import file_arg
+from ..output import check_writable, file_arg
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
 if TYPE_CHECKING:
@@ -380,6 +380,8 @@ def output_paths(args: argparse.Namespace) -> dict[str, Path]:
             raise UsageError(f"cannot write --{kind} {path}: folder {parent} does not exist")
         if path.is_dir():
             raise UsageError(f"bad value --{kind} {path}: it is a folder, expected a file name")
+        if parent.is_dir():  # a socket or block device there: refused now, not after the sweep
+            check_writable(path, f"--{kind}")
         key = path.resolve()
         if key in seen:
             raise UsageError(f"bad value --{kind} {path}: the same file as --{seen[key]}")
