@@ -471,3 +471,18 @@ def test_a_failed_clip_removes_the_frames_its_killed_chunk_wrote(tmp_path):
     clip.failed = "frames 2-3: worker 0 killed by SIGKILL"
     clip.discard()
     assert not mine.exists() and older.exists()
+
+
+def test_a_job_failed_when_planned_says_why_on_stderr_also_under_quiet(tmp_path, capsys):
+    """A job that fails before any worker sees it (a missing environment file) was only
+    counted ("1 failed") -- its reason was in summary.json alone, and under -q nothing at all
+    was printed. It is said as a worker's failure is: `failed: JOB: why`, one line."""
+    from vkparallax.cli import main
+
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[[job]]\noutput = "x.png"\nsize = "8x8"\nshading = "pbr"\nenvironment = "nope.hdr"\n',
+    )
+    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "-q"]) == 1
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("failed: x: bad value --environment nope.hdr")

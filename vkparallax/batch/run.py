@@ -97,8 +97,9 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
     interrupted: BaseException | None = None
     executor, started, sched = None, None, None
     try:
-        for r in failed_early:
+        for r in failed_early:  # (said as a worker's failure is: errors stay under -q)
             journal.add(r)
+            progress.note(f"failed: {r.job}: {r.error}")
         if units and not (opts.fail_fast and failed_early):
             how = {"validate": opts.validate, "ship": opts.ship_inputs}
             if opts.ray is not None:
