@@ -486,3 +486,18 @@ def test_a_job_failed_when_planned_says_why_on_stderr_also_under_quiet(tmp_path,
     assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "-q"]) == 1
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("failed: x: bad value --environment nope.hdr")
+
+
+def test_a_fifo_as_a_jobs_input_is_not_a_regular_file(tmp_path, capsys):
+    """A FIFO named as a job's environment was `no such file` (render says `not a regular
+    file`); it is refused when planned, never opened, with the words render uses."""
+    from vkparallax.cli import main
+
+    os.mkfifo(tmp_path / "sky.hdr")
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[[job]]\noutput = "x.png"\nsize = "8x8"\nshading = "pbr"\nenvironment = "sky.hdr"\n',
+    )
+    assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert "bad value --environment sky.hdr: not a regular file" in err, err

@@ -203,8 +203,9 @@ def _must_exist(path: Path, flag: str, base: Path) -> None:
     except (OSError, ValueError):
         ok = False
     if not ok:
+        what = "not a regular file" if os.path.exists(path) else "no such file"
         raise JobError(
-            f"bad value {flag}: no such file {path} (a path in a jobs file is read from the "
+            f"bad value {flag}: {what} {path} (a path in a jobs file is read from the "
             f"file's folder {base})"
         )
 
