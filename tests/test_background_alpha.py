@@ -104,3 +104,18 @@ def test_the_flag_words_in_a_manifest_and_a_keyframe_file(tmp_path):
     )
     keys = load(kf).keys
     assert keys[0].values == {"transparent": True, "shape": "sphere"}
+
+
+def test_webp_and_avif_keep_the_alpha_exactly(tmp_path):
+    """What docs/pbr.md says of the lossy alpha outputs: the alpha is the PNG's, exactly
+    (their colour under alpha 0 is the encoder's: not checked, not promised)."""
+    from PIL import features
+
+    argv = ["render", "--size", "32x24", "--shape", "sphere", "--background", "none", "-q"]
+    assert main([*argv, "-o", str(tmp_path / "a.png")]) == 0
+    want = np.asarray(Image.open(tmp_path / "a.png"))[..., 3]
+    outs = [".webp"] + ([".avif"] if features.check("avif") else [])
+    for ext in outs:
+        assert main([*argv, "-o", str(tmp_path / f"a{ext}")]) == 0
+        got = np.asarray(Image.open(tmp_path / f"a{ext}").convert("RGBA"))[..., 3]
+        assert np.array_equal(got, want), ext
