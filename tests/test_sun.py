@@ -14,7 +14,8 @@ from vkparallax import reference
 from vkparallax.cli import main
 from vkparallax.environment import load
 from vkparallax.environment.equirect import texel_directions
-from vkparallax.environment.sun import extract, lit, world_direction
+from vkparallax.environment.load import lit
+from vkparallax.environment.sun import extract, world_direction
 from vkparallax.output import exr_writer
 from vkparallax.scene import Scene, resolve
 
@@ -188,8 +189,6 @@ def test_no_sun_notice_is_a_status_line_dropped_by_quiet(tmp_path, capfd):
     assert main([*argv, "-q"]) == 0
     assert capfd.readouterr().err == ""
     load._MEMORY.clear()
-    from vkparallax.environment import sun as sun_module
-
-    sun_module._TOLD.clear()
+    load._TOLD.clear()
     assert main(argv) == 0
     assert "no compact bright region" in capfd.readouterr().err

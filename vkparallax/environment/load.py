@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,11 +35,15 @@ from .irradiance import DEGREE
 from .limits import bad
 from .prefilter import ENV_B, ENV_LEVELS, MIRROR_MAX, EnvStack, prefilter
 from .procedural import BUILTIN
-from .sun import Sun, extract
+from .sun import Sun, extract, uses_sun, world_direction
+
+if TYPE_CHECKING:
+    from ..scene import Scene
 
 __all__ = [
     "cache_dir",
     "environment_stack",
+    "lit",
     "load_environment",
     "read_environment_file",
     "read_exr",
@@ -218,3 +223,32 @@ def environment_stack(name: str, sun: bool = False) -> EnvStack | None:
     irr.setflags(write=False)
     stack = _MEMORY[key] = EnvStack(texels, irr, name, key, _sun_of(entry.sun))
     return stack
+
+
+_TOLD: set[str] = set()
+
+
+def lit(scene: Scene) -> Scene:
+    """The scene both renderers shade: under `--sun auto` its light is the environment's
+    sun (direction turned by --environment-rotation, irradiance times
+    --environment-intensity, colour its irradiance over its luminance); an environment
+    without one (said once on stderr) leaves no directional light. Any other scene is
+    returned as it is."""
+    if not uses_sun(scene):
+        return scene
+    sun = environment_stack(scene.environment, sun=True).sun
+    if sun is None:
+        if scene.environment not in _TOLD:
+            _TOLD.add(scene.environment)
+            status.status(
+                f"vkparallax: --sun auto: {scene.environment} has no compact bright region "
+                "(no sun): no directional light"
+            )
+        return scene.replace(light_intensity=0.0)
+    e = sun.intensity
+    colour = tuple(min(c / e, 1e6) for c in sun.irradiance)
+    return scene.replace(
+        light=world_direction(scene, sun.direction),
+        light_intensity=min(e * scene.environment_intensity, 1e6),
+        light_color=colour,
+    )

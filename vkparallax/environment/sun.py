@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import status
 from ..scene import Scene
 from .equirect import uv_direction
 
@@ -182,34 +181,3 @@ def uses_sun(scene: Scene) -> bool:
     """Whether the scene's environment is prefiltered without its sun (`--sun auto` under
     pbr with an environment)."""
     return scene.sun == "auto" and scene.shading == "pbr" and scene.environment != "none"
-
-
-_TOLD: set[str] = set()
-
-
-def lit(scene: Scene) -> Scene:
-    """The scene both renderers shade: under `--sun auto` its light is the environment's
-    sun (direction turned by --environment-rotation, irradiance times
-    --environment-intensity, colour its irradiance over its luminance); an environment
-    without one (said once on stderr) leaves no directional light. Any other scene is
-    returned as it is."""
-    if not uses_sun(scene):
-        return scene
-    from .load import environment_stack
-
-    sun = environment_stack(scene.environment, sun=True).sun
-    if sun is None:
-        if scene.environment not in _TOLD:
-            _TOLD.add(scene.environment)
-            status.status(
-                f"vkparallax: --sun auto: {scene.environment} has no compact bright region "
-                "(no sun): no directional light"
-            )
-        return scene.replace(light_intensity=0.0)
-    e = sun.intensity
-    colour = tuple(min(c / e, 1e6) for c in sun.irradiance)
-    return scene.replace(
-        light=world_direction(scene, sun.direction),
-        light_intensity=min(e * scene.environment_intensity, 1e6),
-        light_color=colour,
-    )

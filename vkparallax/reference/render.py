@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from ..environment.background import background_rgba8, host_background, with_background
-from ..environment.sun import lit
+from ..environment.load import lit
 from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of

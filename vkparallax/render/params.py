@@ -132,7 +132,7 @@ def pack(
     sizes may hold 'orm' (the ORM map's size); env: the environment's prefiltered stack
     (None: none): where its layers are, and its irradiance coefficients in its own frame
     (the rotation is folded in here). `scene` is the one shaded: under `--sun auto` the
-    caller passes environment.sun.lit(scene)."""
+    caller passes environment.load.lit(scene)."""
     lw = light_dir(scene)
     m = homography(scene)
     out["eye"] = scene.eye

@@ -25,8 +25,9 @@ from numpy.typing import NDArray
 
 from ..camera import camera, homography
 from ..environment.background import with_background
+from ..environment.load import lit
 from ..environment.prefilter import EnvStack
-from ..environment.sun import lit, uses_sun
+from ..environment.sun import uses_sun
 from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..scene import Scene, height_scale_of
