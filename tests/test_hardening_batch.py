@@ -501,3 +501,30 @@ def test_a_fifo_as_a_jobs_input_is_not_a_regular_file(tmp_path, capsys):
     assert main(["batch", str(jobs), "-o", str(tmp_path / "out"), "-q"]) == 1
     err = capsys.readouterr().err
     assert "bad value --environment sky.hdr: not a regular file" in err, err
+
+
+def test_an_environment_warning_reaches_the_batch_once(tmp_path, capsys, monkeypatch):
+    """An environment with a -0.25 lobe renders with one warning line (`render`, docs/pbr.md)
+    -- but in a batch the workers' stderr goes to their logs, so the batch clamped it without
+    a word. A job's warnings now travel with its result: said once per batch, not with -q."""
+    import numpy as np
+    from envfiles import sky, write_exr
+
+    from vkparallax.cli import main
+
+    monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "cache"))
+    img = sky(16)
+    img[3:5, 3:6] = -0.25
+    write_exr(tmp_path / "lobe.exr", img.astype(np.float32))
+    jobs = write(
+        tmp_path / "jobs.toml",
+        '[defaults]\nsize = "8x8"\nshading = "pbr"\nenvironment = "lobe.exr"\n'
+        '[[job]]\noutput = "a.png"\n[[job]]\noutput = "b.png"\nmode = 2\n',
+    )
+    argv = ["batch", str(jobs), "--workers", "1"]
+    assert main([*argv, "-o", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    said = [ln for ln in err.splitlines() if "negative values clamped to 0" in ln]
+    assert len(said) == 1 and "(the lowest -0.25)" in said[0], err
+    assert main([*argv, "-o", str(tmp_path / "out2"), "-q"]) == 0
+    assert capsys.readouterr().err == ""

@@ -36,6 +36,23 @@ def status(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
+_warnings: list[str] = []
+
+
+def warning(text: str) -> None:
+    """A warning line on stderr (a status line: not with -q), also kept for `take_warnings`:
+    a batch worker sends its job's warnings to the batch, which says each once."""
+    _warnings.append(text)
+    status(text)
+
+
+def take_warnings() -> list[str]:
+    """The warnings said since the last call (and forget them)."""
+    out = list(_warnings)
+    _warnings.clear()
+    return out
+
+
 def detail(text: str) -> None:
     """A detail line on stderr, only with -v."""
     if _level >= 2:

@@ -201,6 +201,9 @@ class Result:
     job_ms: float | None = None
     files: dict[str, bytes] | None = None
     validation_errors: int = 0
+    warnings: list[str] = field(default_factory=list)
+    """The warning lines the job said (an environment's clamped negatives): the batch says
+    each once, as `render` would."""
 
 
 @dataclass

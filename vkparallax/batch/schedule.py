@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeGuard
 
+from .. import status
 from ..errors import DeviceError, VkParallaxError, one_line
 from ..output import Outputs
 from .clips import Clip, runs
@@ -132,6 +133,7 @@ class Scheduler:
         self.inflight: dict[int, Item] = {}
         self.infos: dict[int, WorkerInfo] = {}
         self.validation_errors = 0
+        self._warned: set[str] = set()
         self.stopped: str | None = None  # why no more jobs are dispatched
         self._last_key: dict[int, MaterialSpec] = {}
         self._alive: set[int] = set()
@@ -240,6 +242,7 @@ class Scheduler:
             item = self.inflight[slot]
             res = ev.result
             self.validation_errors += res.validation_errors
+            self._say(res.warnings)
             if self._is_chunk(item):
                 self.clips[item.job].running -= 1
             if res.status == Outcome.LOST:
@@ -294,6 +297,13 @@ class Scheduler:
             self._clip_failed(clip, error)
         else:
             self._failed(rec, error)
+
+    def _say(self, warnings: list[str]) -> None:
+        """A job's warnings, each once per batch (none under -q, as for `render`)."""
+        for line in warnings:
+            if line not in self._warned and not status.quiet():
+                self.progress.note(line)
+            self._warned.add(line)
 
     def _failed(self, rec: Record, error: str, slot: int | None = None) -> None:
         rec.status, rec.error = Status.FAILED, error

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeAlias
 
-from .. import signals
+from .. import signals, status
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
 from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
 from .lifeline import Orphaned
@@ -97,6 +97,7 @@ class Worker:
         saying the batch is gone, nothing is committed and Orphaned is raised."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
+        status.take_warnings()  # (what an earlier job said was sent with it)
         out: _Pending | None = None
         try:
             try:
@@ -132,6 +133,7 @@ class Worker:
                     out.abort()  # nothing left to remove after a commit
                     out = None
                 res.job_ms = (time.perf_counter() - t0) * 1e3
+                res.warnings = status.take_warnings()
                 if deliver is not None:
                     deliver(res)
         finally:

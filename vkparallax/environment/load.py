@@ -103,7 +103,7 @@ def _report(path: Path | str, negatives: int, lowest: float) -> None:
     )
     if negatives and line not in _WARNED:
         _WARNED.add(line)
-        status.status(line)
+        status.warning(line)
 
 
 def _read(path: Path) -> tuple[np.ndarray, int, float]:
@@ -210,7 +210,7 @@ def environment_stack(name: str, sun: bool = False) -> EnvStack | None:
         try:
             entry = cache.read(file)
         except cache.Bad as e:
-            status.status(
+            status.warning(
                 f"vkparallax: warning: environment cache entry {file}: {e}; prefiltering again"
             )
     if entry is None:
@@ -240,7 +240,7 @@ def lit(scene: Scene) -> Scene:
     if sun is None:
         if scene.environment not in _TOLD:
             _TOLD.add(scene.environment)
-            status.status(
+            status.warning(
                 f"vkparallax: --sun auto: {scene.environment} has no compact bright region "
                 "(no sun): no directional light"
             )
