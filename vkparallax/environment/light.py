@@ -6,8 +6,8 @@ from sun.py so that the extraction needs nothing of the loading and caching."""
 from __future__ import annotations
 
 import math
-import sys
 
+from .. import status
 from ..scene import Scene
 from .load import environment_stack
 
@@ -41,10 +41,9 @@ def lit(scene: Scene) -> Scene:
     if sun is None:
         if scene.environment not in _TOLD:
             _TOLD.add(scene.environment)
-            print(
+            status.warning(
                 f"vkparallax: --sun auto: {scene.environment} has no compact bright region "
-                "(no sun): no directional light",
-                file=sys.stderr,
+                "(no sun): no directional light"
             )
         return scene.replace(light_intensity=0.0)
     e = sun.intensity

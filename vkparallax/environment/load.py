@@ -98,7 +98,7 @@ def _report(path: Path | str, negatives: int, lowest: float) -> None:
     )
     if negatives and line not in _WARNED:
         _WARNED.add(line)
-        status.status(line)
+        status.warning(line)
 
 
 def _read(path: Path) -> tuple[np.ndarray, int, float]:
@@ -205,7 +205,7 @@ def environment_stack(name: str, sun: bool = False) -> EnvStack | None:
         try:
             entry = cache.read(file)
         except cache.Bad as e:
-            status.status(
+            status.warning(
                 f"vkparallax: warning: environment cache entry {file}: {e}; prefiltering again"
             )
     if entry is None:
