@@ -12,7 +12,7 @@ import pytest
 
 from vkparallax import reference
 from vkparallax.cli import main
-from vkparallax.environment import load
+from vkparallax.environment import light, load
 from vkparallax.environment.equirect import texel_directions
 from vkparallax.environment.light import lit, world_direction
 from vkparallax.environment.sun import extract
@@ -189,6 +189,6 @@ def test_no_sun_notice_is_a_status_line_dropped_by_quiet(tmp_path, capfd):
     assert main([*argv, "-q"]) == 0
     assert capfd.readouterr().err == ""
     load._MEMORY.clear()
-    load._TOLD.clear()
+    light._TOLD.clear()
     assert main(argv) == 0
     assert "no compact bright region" in capfd.readouterr().err
