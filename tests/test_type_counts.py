@@ -14,7 +14,7 @@ import tokenize
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_OBJECT_ANNOTATIONS = 101  # (0.4: new scene rules, file fields, material checks: run-time values)
+MAX_OBJECT_ANNOTATIONS = 101  # (0.4: scene rules, file fields, material checks: run-time values)
 MAX_TYPE_IGNORES = 8
 
 
