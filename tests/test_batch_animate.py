@@ -290,6 +290,8 @@ def test_bad_clips_fail_alone_with_animates_line(tmp_path, capsys):
     assert res.exit_code == 1
     err = {r.job: r.error for r in res.records}
     assert [r.status for r in res.records] == ["failed"] * 5 + ["ok"]
+    said = capsys.readouterr().err  # the batch says why each failed
+    assert all(f"failed: {job}: {why}" in said for job, why in err.items() if why)
     x = str(tmp_path / "x.mp4")
     assert _cli_error(capsys, "-o", x, "--preset", "spin").endswith(err["spin"])
     assert err["spin"].startswith("argument --preset: invalid choice: 'spin'")
