@@ -18,6 +18,18 @@ from .prefilter import SRC_H, SRC_W, reduce, texel_directions
 BASE = np.array([[0.8, 0.6, 0.4]])
 
 
+def _normal_and_view(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A random upward-leaning unit normal and a unit view direction with n . v > 0.5."""
+    n = rng.normal(size=3)
+    n[1] = abs(n[1]) + 0.5
+    n /= np.linalg.norm(n)
+    v = n
+    while v @ n <= 0.5 or v is n:
+        v = rng.normal(size=3)
+        v /= np.linalg.norm(v)
+    return n, v
+
+
 def _unit(rng: np.random.Generator, n: int) -> np.ndarray:
     d = rng.normal(size=(n, 3))
     return d / np.linalg.norm(d, axis=1, keepdims=True)
@@ -61,13 +73,7 @@ def environment_term_errors(
     for rough in roughs:
         errs = out.setdefault(rough, [])
         for _ in range(per):
-            n = rng.normal(size=3)
-            n[1] = abs(n[1]) + 0.5
-            n /= np.linalg.norm(n)
-            v = n
-            while v @ n <= 0.5 or v is n:
-                v = rng.normal(size=3)
-                v /= np.linalg.norm(v)
+            n, v = _normal_and_view(rng)
             up = sd @ n > 0
             k = int(up.sum())
             f = brdf_direct(
@@ -115,13 +121,7 @@ def sharp_errors(
     for rough in roughs:
         errs = out.setdefault(rough, [])
         for _ in range(per):
-            n = rng.normal(size=3)
-            n[1] = abs(n[1]) + 0.5
-            n /= np.linalg.norm(n)
-            v = n
-            while v @ n <= 0.5 or v is n:
-                v = rng.normal(size=3)
-                v /= np.linalg.norm(v)
+            n, v = _normal_and_view(rng)
             abc = lookup(np.array([n @ v]), np.array([rough]))
             r = 2 * (n @ v) * n - v
             a = float(alpha_of(rough))
