@@ -6,7 +6,8 @@ POM as an OpenGL fragment shader through moderngl (the "peer").
 Modules: config (what is swept, presets, points), measure (one point: timing and quality),
 peer_gl + peer_glsl (the OpenGL peer), targets (the performance targets), sweep (the run,
 progress, Ctrl-C), report (the terminal table), files (CSV, JSON), plot (the figure),
-system (machine and driver facts). See docs/bench.md."""
+system (machine and driver facts), harness (the warm-up / interleave / median loop every
+benchmark uses). See docs/bench.md."""
 
 from __future__ import annotations
 

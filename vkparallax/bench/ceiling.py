@@ -16,8 +16,6 @@ path)."""
 
 from __future__ import annotations
 
-import statistics
-import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -28,6 +26,7 @@ from ..textures import Material
 from ..vk.handles import CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.resources import Buffer, create_sampler, submit_once, upload_texture
+from .harness import interleaved
 
 if TYPE_CHECKING:
     from ..render import Renderer
@@ -119,13 +118,9 @@ class TapCeiling:
             )
             vk.vkCmdDispatch(cb, groups, 1, 1)
 
-        submit_once(self.ctx, record, what="tap ceiling")  # warm-up: the JIT
-        times = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            submit_once(self.ctx, record, what="tap ceiling")
-            times.append(time.perf_counter() - t0)
-        return statistics.median(times)
+        # one warm-up submit (the JIT), then `repeat` timed ones
+        once = {"submit": lambda: submit_once(self.ctx, record, what="tap ceiling")}
+        return interleaved(once, 1, repeat).must("submit") / 1e3
 
     def measure(self, w: int, h: int, repeat: int = 5) -> Ceiling:
         """The ceiling of both paths at w x h (chain lengths interleaved per path)."""

@@ -13,11 +13,10 @@ by 1e-4 of its distance and back, frame by frame, as in an orbit."""
 
 from __future__ import annotations
 
-import statistics
-
 from ..scene import Scene
 from ..shapes import SHAPES, preview_camera
 from ..textures import Material
+from .harness import Case, Metrics, interleaved
 from .measure import Bench
 from .targets import Target, _target_scene
 
@@ -39,15 +38,19 @@ def _interleaved(
     """Median wall and CPU ms per scene, frames interleaved; `new_view`: every other frame
     of a scene with its eye moved (so each frame's view is new)."""
     other = {k: moved(s) for k, s in scenes.items()}
-    walls: dict[str, list[float]] = {k: [] for k in scenes}
-    cpus: dict[str, list[float]] = {k: [] for k in scenes}
-    for i in range(bench.cfg.warmup + bench.cfg.repeat):
-        for k, s in scenes.items():
-            ms = bench.vk_frame(other[k] if new_view and i % 2 else s, material)[1]
-            if i >= bench.cfg.warmup:
-                walls[k].append(ms)
-                cpus[k].append(bench.last_cpu_ms)
-    return {k: (statistics.median(walls[k]), statistics.median(cpus[k])) for k in scenes}
+    turn = {k: 0 for k in scenes}
+
+    def frame(k: str) -> Case:
+        def run() -> Metrics:
+            i, turn[k] = turn[k], turn[k] + 1
+            ms = bench.vk_frame(other[k] if new_view and i % 2 else scenes[k], material)[1]
+            return {"wall": ms, "cpu": bench.last_cpu_ms}
+
+        return run
+
+    cases = {k: frame(k) for k in scenes}
+    rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    return {k: (rounds.median(k, "wall"), rounds.median(k, "cpu")) for k in scenes}
 
 
 def _against_quad(shape: str, t: dict, pixels: dict[str, int], name: str, judged: bool) -> Target:

@@ -14,7 +14,6 @@ preallocated array) and GL timer queries where they time the work."""
 from __future__ import annotations
 
 import math
-import resource
 import statistics
 import time
 from collections.abc import Callable
@@ -28,6 +27,7 @@ from ..hits import Hits
 from ..scene import Scene, height_scale_of, resolve
 from ..textures import Material
 from .config import Point, SweepConfig
+from .harness import Case, Rounds, cpu_ms, interleaved
 
 if TYPE_CHECKING:
     from ..render import Renderer
@@ -99,12 +99,6 @@ def speedup(other: Stats | None, ours: Stats | None) -> float | None:
     return other.median / ours.median
 
 
-def cpu_ms() -> float:
-    """CPU time of this process so far (all threads), in milliseconds."""
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return (r.ru_utime + r.ru_stime) * 1e3
-
-
 def quality_scene(scene: Scene, max_pixels: int) -> Scene:
     """The scene itself, or a smaller one of the same aspect when it has over max_pixels
     (the exact reference is numpy: quality is a property of the method, not of the size)."""
@@ -134,19 +128,13 @@ def exact_scene(scene: Scene) -> Scene:
 
 @dataclass
 class _Run:
-    """One point's frames while its group is being measured."""
+    """One point's frames while its group is being measured (`rounds`: its timed rounds,
+    metrics wall, gpu, cpu, dispatch and, with the peer, peer_wall, peer_gpu, peer_cpu)."""
 
     point: Point
     scene: Scene
     mat: Material
     res: PointResult
-    walls: list = field(default_factory=list)
-    gpus: list = field(default_factory=list)
-    dispatches: list = field(default_factory=list)
-    cpus: list = field(default_factory=list)
-    pwalls: list = field(default_factory=list)
-    pgpus: list = field(default_factory=list)
-    pcpus: list = field(default_factory=list)
     image: np.ndarray | None = None
     peer_image: np.ndarray | None = None
 
@@ -154,28 +142,36 @@ class _Run:
     def use_peer(self) -> bool:
         return self.res.peer.get("status") == "ok"
 
-    def finish_timing(self) -> None:
-        res = self.res
-        res.vk_wall, res.vk_gpu = Stats.of(self.walls), Stats.of(self.gpus)
-        res.vk_dispatch, res.vk_cpu = Stats.of(self.dispatches), Stats.of(self.cpus)
+    def finish_timing(self, rounds: Rounds) -> None:
+        res, key = self.res, id(self)
+        walls, gpus = rounds.values(key, "wall"), rounds.values(key, "gpu")
+        res.vk_wall, res.vk_gpu = Stats.of(walls), Stats.of(gpus)
+        res.vk_dispatch = Stats.of(rounds.values(key, "dispatch"))
+        res.vk_cpu = Stats.of(rounds.values(key, "cpu"))
         res.vk_host = Stats.of(
-            [w - g for w, g in zip(self.walls, self.gpus, strict=True) if g is not None]
+            [w - g for w, g in zip(walls, gpus, strict=True) if g is not None and w is not None]
         )
         if self.use_peer and self.peer_image is not None and self.image is not None:
             from ..reference import image_metrics
 
-            pw = Stats.of(self.pwalls)
+            pw = Stats.of(rounds.values(key, "peer_wall"))
             psnr = image_metrics(self.peer_image, self.image).psnr
-            pc = Stats.of(self.pcpus)
+            pc = Stats.of(rounds.values(key, "peer_cpu"))
             res.peer.update(
                 wall=pw,
                 cpu=pc,
                 cpu_speedup=speedup(pc, res.vk_cpu),
-                gpu=Stats.of(self.pgpus),
+                gpu=Stats.of(rounds.values(key, "peer_gpu")),
                 psnr_vs_vulkan=psnr,
                 equal_quality=psnr >= PEER_EQUAL_PSNR,
                 speedup=speedup(pw, res.vk_wall),
             )
+
+
+def adjacent(rounds: Rounds[str]) -> list[float | None]:
+    """The Vulkan frames around each of `between_vulkan`'s calls, in order."""
+    before, after = rounds.values("before"), rounds.values("after")
+    return [t for pair in zip(before, after, strict=True) for t in pair]
 
 
 def reference_shapes(scene: Scene) -> None:
@@ -317,35 +313,19 @@ class Bench:
             res = PointResult(p)
             res.peer = {"status": self.peer_status(scene)}
             runs.append(_Run(p, scene, self.materials[p.material], res))
-        try:
-            for _ in range(cfg.warmup):  # the first dispatch JIT-compiles on lavapipe
-                for r in runs:
-                    self.vk_frame(r.scene, r.mat)
-                    if r.use_peer:
-                        self.peer_frame(r.scene, r.mat)
-                    tick(1)
-            for _ in range(cfg.repeat):
-                for r in runs:
-                    r.image, w, g = self.vk_frame(r.scene, r.mat)
-                    r.walls.append(w)
-                    r.gpus.append(g)
-                    r.cpus.append(self.last_cpu_ms)
-                    r.dispatches.append(self.last_dispatch_ms)
-                    if r.use_peer:
-                        r.peer_image, pw, pg = self.peer_frame(r.scene, r.mat)
-                        r.pwalls.append(pw)
-                        r.pgpus.append(pg)
-                        r.pcpus.append(self.last_cpu_ms)
-                    tick(1)
+        rounds: Rounds[int] = Rounds()
+        cases = {id(r): self._point_frame(r) for r in runs}
+        try:  # the first dispatch JIT-compiles on lavapipe: the warm-up rounds
+            interleaved(cases, cfg.warmup, cfg.repeat, tick=tick, into=rounds)
         except KeyboardInterrupt:
             for r in runs:
-                if r.walls:
-                    r.finish_timing()
+                if rounds.values(id(r)):
+                    r.finish_timing(rounds)
                     r.res.reference = {"status": "interrupted"}
                     out.append(r.res)
             raise
         for r in runs:
-            r.finish_timing()
+            r.finish_timing(rounds)
         for r in runs:
             r.res.reference = {"status": "interrupted"}
             out.append(r.res)
@@ -364,6 +344,21 @@ class Bench:
                     r.res.quality = {"status": "n/a", "reason": str(e)}
             tick(1)
 
+    def _point_frame(self, r: _Run) -> Callable[[], dict]:
+        """One round of a point: a Vulkan frame, then (where it draws the scene) a peer
+        frame; the last images kept for the PSNR and the quality."""
+
+        def frame() -> dict:
+            r.image, wall, gpu = self.vk_frame(r.scene, r.mat)
+            got = {"wall": wall, "gpu": gpu, "cpu": self.last_cpu_ms}
+            got["dispatch"] = self.last_dispatch_ms
+            if r.use_peer:
+                r.peer_image, pw, pg = self.peer_frame(r.scene, r.mat)
+                got |= {"peer_wall": pw, "peer_gpu": pg, "peer_cpu": self.last_cpu_ms}
+            return got
+
+        return frame
+
     def measure_reference(self, scene: Scene, mat: Material, vk_image: np.ndarray | None) -> dict:
         """Wall time of the numpy reference rendering the same scene and method; each of its
         frames sits between two Vulkan frames, whose median the speed-up is taken against."""
@@ -372,14 +367,14 @@ class Bench:
         if scene.method not in self.reference_methods():
             return {"status": f"n/a (no reference {scene.method})"}
         reference_shapes(scene)
-        times, adjacent, hits = [], [], None
-        for _ in range(max(1, self.cfg.reference_repeat)):
-            adjacent.append(self.vk_frame(scene, mat)[1])
-            t0 = time.perf_counter()
-            hits = reference.render(scene, mat, method=scene.method, progress=False)
-            times.append((time.perf_counter() - t0) * 1e3)
-            adjacent.append(self.vk_frame(scene, mat)[1])
-        wall, vk = Stats.of(times), Stats.of(adjacent)
+        got: dict = {}
+
+        def numpy_frame() -> None:
+            got["hits"] = reference.render(scene, mat, method=scene.method, progress=False)
+
+        rounds = self.between_vulkan(scene, mat, numpy_frame)
+        hits = got.get("hits")
+        wall, vk = Stats.of(rounds.values("other")), Stats.of(adjacent(rounds))
         out: dict = {
             "status": "ok",
             "method": scene.method,
@@ -390,6 +385,16 @@ class Bench:
         if vk_image is not None and hits is not None:
             out["psnr_vs_vulkan"] = reference.image_metrics(hits.image, vk_image).psnr
         return out
+
+    def between_vulkan(self, scene: Scene, mat: Material, other: Case) -> Rounds[str]:
+        """`other` timed (wall ms), each call between two Vulkan frames of `scene` (a load
+        change hits both alike), reference_repeat rounds (at least one); see `adjacent`."""
+        cases: dict[str, Case] = {
+            "before": lambda: {"wall": self.vk_frame(scene, mat)[1]},
+            "other": other,
+            "after": lambda: {"wall": self.vk_frame(scene, mat)[1]},
+        }
+        return interleaved(cases, 0, max(1, self.cfg.reference_repeat))
 
     def measure_quality(self, scene: Scene, mat: Material) -> tuple[dict, float]:
         """Hit metrics of the Vulkan render against the exact hit, and the quad coverage."""

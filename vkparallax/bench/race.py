@@ -20,7 +20,7 @@ microbenchmark that does nothing but dependent bilinear taps of the same texture
 
 from __future__ import annotations
 
-import statistics
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +29,7 @@ from ..hits import Hits
 from ..scene import Scene
 from ..textures import Material
 from .ceiling import TapCeiling, march_rate
+from .harness import Case, Metrics, interleaved
 from .measure import Bench
 from .targets import GRAZING_EYE, Target, _target_scene
 
@@ -80,25 +81,16 @@ class _Entry:
     side: str  # "vulkan" or "peer"
     scene: Scene
     share: float
-    walls: list[float]
-    cpus: list[float]
-
-    @property
-    def wall(self) -> float:
-        return statistics.median(self.walls)
-
-    @property
-    def cpu(self) -> float:
-        return statistics.median(self.cpus)
+    wall: float = 0.0  # median ms over the timed rounds
+    cpu: float = 0.0
 
 
-def _frame(bench: Bench, e: _Entry, material: Material) -> None:
-    if e.side == "vulkan":
-        _, wall, _ = bench.vk_frame(e.scene, material)
-    else:
-        _, wall, _ = bench.peer_frame(e.scene, material)
-    e.walls.append(wall)
-    e.cpus.append(bench.last_cpu_ms)
+def _frame(bench: Bench, e: _Entry, material: Material) -> Case:
+    def run() -> Metrics:
+        frame = bench.vk_frame if e.side == "vulkan" else bench.peer_frame
+        return {"wall": frame(e.scene, material)[1], "cpu": bench.last_cpu_ms}
+
+    return run
 
 
 def _race_view(bench: Bench, material: Material, scene: Scene) -> list[_Entry]:
@@ -116,16 +108,12 @@ def _race_view(bench: Bench, material: Material, scene: Scene) -> list[_Entry]:
             else:
                 hits = bench.peer.render_hits(q, material)
             share = within(hits, exact, material)
-            entries.append(_Entry(label, side, scene.replace(**changes), share, [], []))
-    for _ in range(bench.cfg.warmup):
-        for e in entries:
-            _frame(bench, e, material)
-    for e in entries:
-        e.walls.clear()
-        e.cpus.clear()
-    for _ in range(bench.cfg.repeat):
-        for e in entries:
-            _frame(bench, e, material)
+            entries.append(_Entry(label, side, scene.replace(**changes), share))
+    cases = {i: _frame(bench, e, material) for i, e in enumerate(entries)}
+    rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    for i, e in enumerate(entries):
+        e.wall = rounds.median(i, "wall") or math.nan
+        e.cpu = rounds.median(i, "cpu") or math.nan
     return entries
 
 
@@ -189,20 +177,23 @@ def ceiling_targets(bench: Bench, material: Material, size: tuple[int, int]) -> 
     taps = {m: bench.renderer.render_hits(s, material).taps for m, s in scenes.items()}
     bump = base.replace(mode=2)
     lo, hi = 16, 80
-    t = {k: [] for k in ("lo", "hi", "bump", *CEILING_METHODS)}
-    for rnd in range(bench.cfg.warmup + bench.cfg.repeat):
-        keep = rnd >= bench.cfg.warmup
-        sample = {
-            "lo": ceiling.seconds(w, h, lo, True, 1) * 1e3,
-            "hi": ceiling.seconds(w, h, hi, True, 1) * 1e3,
-        }
-        for m, s in [*scenes.items(), ("bump", bump)]:
+
+    def chain(taps: int) -> Case:
+        return lambda: {"wall": ceiling.seconds(w, h, taps, True, 1) * 1e3}
+
+    def dispatch(s: Scene) -> Case:
+        def run() -> Metrics:
             bench.vk_frame(s, material)
-            sample[m] = bench.last_dispatch_ms
-        if keep:
-            for k, v in sample.items():
-                t[k].append(v)
-    med = {k: statistics.median(v) for k, v in t.items() if v and None not in v}
+            return {"wall": bench.last_dispatch_ms}  # the dispatch's GPU time
+
+        return run
+
+    cases = {"lo": chain(lo), "hi": chain(hi)}
+    cases |= {m: dispatch(s) for m, s in [*scenes.items(), ("bump", bump)]}
+    rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    med = {
+        k: m for k in cases if None not in rounds.values(k) and (m := rounds.median(k)) is not None
+    }
     if "pom" not in med or "bump" not in med:
         return [Target("tap ceiling", "", "n/a: no timestamps", None, None)]
     top = w * h * (hi - lo) / ((med["hi"] - med["lo"]) * 1e-3)

@@ -4,6 +4,7 @@ variables that change the figures. Stored in the JSON so a number can be traced 
 from __future__ import annotations
 
 import datetime
+import functools
 import os
 import platform
 import sys
@@ -54,6 +55,27 @@ def cpu_threads() -> dict:
         "lp_num_threads": int(lp) if lp and lp.isdigit() else None,
         "threads": int(lp) if lp and lp.isdigit() else usable,
     }
+
+
+@functools.cache
+def _cpu_model_cached() -> str:
+    return cpu_model()
+
+
+def machine(device: str | None = None) -> dict:
+    """The facts every benchmark prints beside its figures: the CPU model, the logical CPUs
+    and those this process may use, lavapipe's thread count, and the device (when given)."""
+    return {"cpu": _cpu_model_cached(), **cpu_threads(), "device": device}
+
+
+def machine_line(device: str | None = None) -> str:
+    """`machine()` as one line, with the reminder that the machine may be shared."""
+    m = machine(device)
+    dev = f"; device {m['device']}" if m["device"] else ""
+    return (
+        f"CPU {m['cpu']}, {m['usable_cpus']} of {m['logical_cpus']} CPUs usable, "
+        f"{m['threads']} lavapipe threads{dev} (a shared machine: read the ratios)"
+    )
 
 
 def _version(dist: str) -> str | None:

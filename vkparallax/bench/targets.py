@@ -7,7 +7,6 @@ log-log fit over the sweep's points at its largest size."""
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -15,7 +14,16 @@ import numpy as np
 from ..errors import UsageError
 from ..scene import Scene
 from ..textures import Material
-from .measure import PEER_EQUAL_PSNR, Bench, PointResult, Stats, median, speedup
+from .harness import Case, Metrics, interleaved
+from .measure import (
+    PEER_EQUAL_PSNR,
+    Bench,
+    PointResult,
+    Stats,
+    adjacent,
+    median,
+    speedup,
+)
 
 HOST_OVERHEAD_MS = 0.3
 POM_OVER_BUMP = 1.5
@@ -67,19 +75,19 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
     """Wall - GPU per frame at 64x64, with where the host time goes."""
     r = bench.renderer
     scene = bench.base(material).replace(width=64, height=64)
-    for _ in range(3):
-        bench.vk_frame(scene, material)
-    walls, gpus, inner = [], [], []
-    for _ in range(frames):
+
+    def frame() -> Metrics:
         _, w, g = bench.vk_frame(scene, material)
-        walls.append(w)
-        gpus.append(g)
-        inner.append(r.last_timing.wall_ms)
-    packs = []
-    for _ in range(frames):
-        t0 = time.perf_counter()
+        return {"wall": w, "gpu": g, "inner": r.last_timing.wall_ms}
+
+    rounds = interleaved({"frame": frame}, 3, frames)
+    walls, gpus = rounds.values("frame", "wall"), rounds.values("frame", "gpu")
+    inner = rounds.values("frame", "inner")
+
+    def pack() -> None:
         r.prepare(scene, material)
-        packs.append((time.perf_counter() - t0) * 1e3)
+
+    packs = interleaved({"pack": pack}, 0, frames).values("pack")
     if any(g is None for g in gpus):
         return Target(
             "host overhead (64x64)",
@@ -88,10 +96,10 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
             None,
             None,
         )
-    host = Stats.of([w - g for w, g in zip(walls, gpus, strict=True)])
+    host = Stats.of(_minus(walls, gpus))
     pack = Stats.of(packs)
-    copy = Stats.of([w - i for w, i in zip(walls, inner, strict=True)])
-    submit = Stats.of([i - g for i, g in zip(inner, gpus, strict=True)])
+    copy = Stats.of(_minus(walls, inner))
+    submit = Stats.of(_minus(inner, gpus))
     return Target(
         "host overhead (64x64)",
         f"wall - GPU <= {HOST_OVERHEAD_MS} ms",
@@ -110,6 +118,20 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
     )
 
 
+def _minus(a: list[float | None], b: list[float | None]) -> list[float | None]:
+    """a - b, round by round (None where either is missing)."""
+    return [x - y if x is not None and y is not None else None for x, y in zip(a, b, strict=True)]
+
+
+def _vk_wall(bench: Bench, scene: Scene, material: Material) -> Case:
+    """A case of one Vulkan frame timed by Bench.vk_frame (wall and CPU ms)."""
+
+    def frame() -> Metrics:
+        return {"wall": bench.vk_frame(scene, material)[1], "cpu": bench.last_cpu_ms}
+
+    return frame
+
+
 def full_hd_targets(bench: Bench, material: Material, size: tuple[int, int]) -> list[Target]:
     """POM (32 max samples) vs bump only, vs the GL peer (peer_targets), vs the numpy
     reference."""
@@ -118,14 +140,9 @@ def full_hd_targets(bench: Bench, material: Material, size: tuple[int, int]) -> 
     label = f"{w}x{h}"
     pom = _target_scene(bench.base(material), w, h)
     bump = pom.replace(mode=2)
-    for _ in range(cfg.warmup):
-        bench.vk_frame(pom, material)
-        bench.vk_frame(bump, material)
-    t_pom, t_bump = [], []
-    for _ in range(cfg.repeat):
-        t_pom.append(bench.vk_frame(pom, material)[1])
-        t_bump.append(bench.vk_frame(bump, material)[1])
-    s_pom, s_bump = Stats.of(t_pom), Stats.of(t_bump)
+    cases = {"pom": _vk_wall(bench, pom, material), "bump": _vk_wall(bench, bump, material)}
+    rounds = interleaved(cases, cfg.warmup, cfg.repeat)
+    s_pom, s_bump = Stats.of(rounds.values("pom")), Stats.of(rounds.values("bump"))
     ratio = s_pom.median / s_bump.median
     out = [
         Target(
@@ -184,23 +201,13 @@ def peer_targets(bench: Bench, material: Material, size: tuple[int, int]) -> lis
         if status != "ok":
             out.append(Target(name, goal, status, None, None))
             continue
-        for _ in range(cfg.warmup):
-            bench.vk_frame(sc, material)
-            bench.peer_frame(sc, material)
-        vw, vc, pw, pc, vg, vd, pg = [], [], [], [], [], [], []
-        img = pimg = None
-        for _ in range(cfg.repeat):
-            img, t, g = bench.vk_frame(sc, material)
-            vw.append(t)
-            vc.append(bench.last_cpu_ms)
-            vg.append(g)
-            vd.append(bench.last_dispatch_ms)
-            pimg, t, g = bench.peer_frame(sc, material)
-            pw.append(t)
-            pc.append(bench.last_cpu_ms)
-            pg.append(g)
-        s_vw, s_pw, s_vc, s_pc = (Stats.of(v) for v in (vw, pw, vc, pc))
-        s_vg, s_vd, s_pg = Stats.of(vg), Stats.of(vd), Stats.of(pg)
+        images: dict[str, np.ndarray] = {}
+        rounds = interleaved(_vk_and_peer(bench, sc, material, images), cfg.warmup, cfg.repeat)
+        img, pimg = images["vk"], images["peer"]
+        s_vw, s_pw = Stats.of(rounds.values("vk")), Stats.of(rounds.values("peer"))
+        s_vc, s_pc = Stats.of(rounds.values("vk", "cpu")), Stats.of(rounds.values("peer", "cpu"))
+        s_vg, s_pg = Stats.of(rounds.values("vk", "gpu")), Stats.of(rounds.values("peer", "gpu"))
+        s_vd = Stats.of(rounds.values("vk", "dispatch"))
         sp, sp_cpu = speedup(s_pw, s_vw), speedup(s_pc, s_vc)
         # On a GPU (GL timer queries time the draw): the dispatch alone vs the GL draw
         gpu = ""
@@ -238,6 +245,24 @@ def peer_targets(bench: Bench, material: Material, size: tuple[int, int]) -> lis
     return out
 
 
+def _vk_and_peer(
+    bench: Bench, scene: Scene, material: Material, images: dict[str, np.ndarray]
+) -> dict[str, Case]:
+    """The two cases of a peer comparison, a Vulkan frame then a peer frame (wall, CPU, GPU
+    ms; the Vulkan dispatch too); each keeps its last image in `images`."""
+
+    def vk() -> Metrics:
+        images["vk"], wall, gpu = bench.vk_frame(scene, material)
+        dispatch = bench.last_dispatch_ms
+        return {"wall": wall, "cpu": bench.last_cpu_ms, "gpu": gpu, "dispatch": dispatch}
+
+    def peer() -> Metrics:
+        images["peer"], wall, gpu = bench.peer_frame(scene, material)
+        return {"wall": wall, "cpu": bench.last_cpu_ms, "gpu": gpu}
+
+    return {"vk": vk, "peer": peer}
+
+
 def thread_scaling(
     bench: Bench, material: Material, size: tuple[int, int], threads: list[int]
 ) -> Target:
@@ -270,23 +295,22 @@ def thread_scaling(
         else:
             os.environ["LP_NUM_THREADS"] = old
     buf = np.empty((h, w, 4), np.uint8)
-    times: dict[int, list[float]] = {n: [] for n in threads}
-    disp: dict[int, list[float | None]] = {n: [] for n in threads}
+
+    def frame(r: Renderer) -> Case:
+        def run() -> Metrics:
+            r.render(sc, material, out=buf)  # timed by the harness: render to the pixels
+            return {"dispatch": r.last_timing.dispatch_ms}
+
+        return run
+
     try:
-        for _ in range(max(1, bench.cfg.warmup)):
-            for r in rs.values():
-                r.render(sc, material, out=buf)
-        for _ in range(bench.cfg.repeat):
-            for n, r in rs.items():
-                t0 = time.perf_counter()
-                r.render(sc, material, out=buf)
-                times[n].append((time.perf_counter() - t0) * 1e3)
-                disp[n].append(r.last_timing.dispatch_ms)
+        cases = {n: frame(r) for n, r in rs.items()}
+        rounds = interleaved(cases, max(1, bench.cfg.warmup), bench.cfg.repeat)
     finally:
         for r in rs.values():
             r.close()
-    med = {n: Stats.of(times[n]).median for n in threads}
-    dmed = {n: (Stats.of(disp[n]).median if Stats.of(disp[n]) else None) for n in threads}
+    med = {n: median(Stats.of(rounds.values(n))) for n in threads}
+    dmed = {n: rounds.median(n, "dispatch") for n in threads}
     one = med[threads[0]]
     text = ", ".join(f"{n}: {med[n]:.1f} ms (x{one / med[n]:.2f})" for n in threads)
     return Target(
@@ -311,14 +335,10 @@ def _reference_target(
     from .. import reference
 
     # Each numpy frame between two Vulkan frames: a load change hits both alike.
-    times, adjacent = [], []
-    for _ in range(max(1, bench.cfg.reference_repeat)):
-        adjacent.append(bench.vk_frame(pom, material)[1])
-        t0 = time.perf_counter()
-        reference.render(pom, material, method="pom", progress=False)
-        times.append((time.perf_counter() - t0) * 1e3)
-        adjacent.append(bench.vk_frame(pom, material)[1])
-    s_ref, s_adj = Stats.of(times), Stats.of(adjacent)
+    rounds = bench.between_vulkan(
+        pom, material, lambda: reference.render(pom, material, method="pom", progress=False)
+    )
+    s_ref, s_adj = Stats.of(rounds.values("other")), Stats.of(adjacent(rounds))
     sp = speedup(s_ref, s_adj)
     return Target(
         f"vs numpy reference ({label})",
@@ -362,14 +382,9 @@ def pixel_scaling(bench: Bench, material: Material, sizes: list[tuple[int, int]]
     if len({w * h for w, h in sizes}) < 2:
         return Target("linear in pixel count", goal, "n/a: needs >= 2 sizes", None, None)
     scenes = [_target_scene(bench.base(material), w, h) for w, h in sizes]
-    for _ in range(bench.cfg.warmup):
-        for sc in scenes:
-            bench.vk_frame(sc, material)
-    times: list[list[float]] = [[] for _ in scenes]
-    for _ in range(bench.cfg.repeat):
-        for sc, t in zip(scenes, times, strict=True):
-            t.append(bench.vk_frame(sc, material)[1])
-    med = [median(Stats.of(t)) for t in times]
+    cases = {i: _vk_wall(bench, sc, material) for i, sc in enumerate(scenes)}
+    rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    med = [median(Stats.of(rounds.values(i))) for i in range(len(scenes))]
     px = [w * h for w, h in sizes]
     k = loglog_exponent(px, med)
     per_mpx = ", ".join(
