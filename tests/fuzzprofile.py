@@ -1,6 +1,6 @@
 """Hypothesis settings for the fuzz tests (tests/test_fuzz_*.py): the `ci` profile that `make
 test` runs (few examples, derandomized so a run is repeatable, about 40 s for all of them
-together) and the `long` one that `tools/fuzz.py --long` runs (VKPARALLAX_FUZZ=long; its
+together) and the `long` one that `tools/checks/fuzz.py --long` runs (VKPARALLAX_FUZZ=long; its
 example count from VKPARALLAX_FUZZ_EXAMPLES, its seed from pytest's --hypothesis-seed)."""
 
 from __future__ import annotations

@@ -122,3 +122,35 @@ def test_bench_costs_targets(tmp_path):
     pbr = [t for t in doc["targets"] if t["name"].startswith("pbr (studio environment)")]
     assert len(pbr) == 1 and pbr[0]["value"] > 0
     assert main([*argv, "--no-targets"]) == 2
+
+
+def test_bench_costs_options(tmp_path, capsys):
+    """--costs-steady, --costs-methods and --costs-steps (what tools/shapes_speed.py and
+    tools/pbr_cost.py measured): each asks for --costs, and each adds its reported targets;
+    a bad method or step is one usage error."""
+    out = tmp_path / "b.json"
+    argv = ["bench", "--sizes", "32x24", "--steps", "8", "--modes", "3", "--methods", "pom"]
+    argv += ["--views", "default", "--repeat", "2", "--warmup", "0", "--no-quality", "--no-peer"]
+    argv += ["--reference", "off", "--threads", "off", "--no-progress"]
+    argv += ["--json", str(out), "--out", str(tmp_path), "--target-size", "48x32"]
+    extra = ["--costs-steady", "--costs-methods", "pom,exact", "--costs-steps", "8,16"]
+    assert main([*argv, *extra]) == 0
+    doc = json.loads(out.read_text())
+    names = [t["name"] for t in doc["targets"]]
+    assert any(n.startswith("sphere vs quad per surface pixel, pom") for n in names)  # --costs
+    steady = [t for t in doc["targets"] if "second frame in a row" in t["name"]]
+    assert {t["name"].split(" vs ")[0] for t in steady} == {"sphere", "cube", "cylinder", "torus"}
+    assert all(t["verdict"] == "info" and t["value"] > 0 for t in steady)
+    methods = [t for t in doc["targets"] if t["name"].startswith("methods vs exact on ")]
+    assert len(methods) == 4
+    for t in methods:
+        assert set(t["detail"]) == {"pom", "exact"}
+        assert t["detail"]["exact"]["depth_error"] == 0.0 and t["detail"]["exact"]["miss"] == 0
+        assert t["detail"]["pom"]["wall_ms"] > 0
+    steps = [t for t in doc["targets"] if ", pom step 1/" in t["name"]]
+    assert [t["name"].split("1/")[1].split()[0] for t in steps] == ["8", "16"]
+    assert all(t["value"] > 0 and len(t["detail"]["pairs"]) == 2 for t in steps)
+    assert "--costs-methods pom,exact --costs-steps 8,16" in doc["command"]
+    capsys.readouterr()
+    assert main([*argv, "--costs-methods", "nope"]) == 2
+    assert "bad value --costs-methods 'nope'" in capsys.readouterr().err

@@ -4,7 +4,7 @@ neighbours is hit, where the LOD fade drew the undisplaced shape past the displa
 its anisotropy limited, above the cylinder's cap until rim rays faded by LOD 0). Every
 method on every shape under the camera looking down at the pole, and the sphere under the
 preview camera, at 300x300 (where the cylinder showed 2-3 in every method but offset).
-tools/specks.py counts them at 600x600 against the reference, with the other specks."""
+tools/figures/specks.py counts them at 600x600 against the reference, with the other specks."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 modes 0 and 2 (no parallax: the base shape) agree image for image; in mode 3 every marching
 method is held to the error it really has (PSNR of the image against the exact hit's, share
 of the pixels either render hits whose uv lies within half a height-map texel of the exact
-hit's), so that a regression in any method on any shape fails. tools/shapes_table.py prints
+hit's), so that a regression in any method on any shape fails. tools/figures/shapes_table.py prints
 the same figures as the table of docs/shapes.md.
 
 A failing comparison writes [vulkan | reference | diff x8] into tests/_failures/."""
@@ -27,7 +27,7 @@ SIZE = (320, 240)
 shape, so the figures are the methods' own errors, not mip smoothing's."""
 
 # Measured on lavapipe (Mesa 22.3), bricks at mip level 2, 320x240, preview camera, mode 3
-# (the table of docs/shapes.md, tools/shapes_table.py): PSNR dB and % of the pixels within 0.5
+# (docs/shapes.md's table, tools/figures/shapes_table.py): PSNR dB and % of the pixels within 0.5
 # texel, per method and shape. The limits are those figures less 1.5 dB and 5 points, and at
 # least EXACT_MIN_PSNR for exact and cone.
 MEASURED = {

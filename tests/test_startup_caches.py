@@ -7,6 +7,7 @@ command line naming its command imports no other command's module."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import subprocess
 import sys
@@ -68,11 +69,9 @@ def test_the_shipped_dfg_table_is_the_integration():
 
 
 def test_dfg_data_is_what_the_tool_writes():
-    sys.path.insert(0, str(ROOT / "tools"))
-    try:
-        import dfg_table
-    finally:
-        sys.path.pop(0)
+    spec = importlib.util.spec_from_file_location("dfg_table", ROOT / "tools/checks/dfg_table.py")
+    dfg_table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(dfg_table)
     assert dfg_table.source() == (ROOT / "vkparallax/environment/dfg_data.py").read_text()
 
 

@@ -1,6 +1,6 @@
 """Image encoders: the one place that turns pixels into PNG, JPEG, WebP, AVIF, BMP or TGA bytes
 (output.image_writer, output.png16_writer and animate's frame folders call it), chosen by
-measurement (docs/performance.md, "Encoding"; tools/png_encoders.py).
+measurement (docs/performance.md, "Encoding"; tools/figures/png_encoders.py).
 
 PNG, 8-bit, `--png-level`:
 - `fast` (the default): fpng (the `fpng` package, Rich Geldreich's fpng), 5 ms for a 1080p

@@ -56,7 +56,7 @@ def pole_camera(shape: str) -> dict[str, tuple[float, float, float] | float]:
     pole, the cylinder's cap, the cube's top face, the torus' hole) from the preview
     distance, tilted 15 degrees toward +z (straight down the view would meet the camera's up
     vector): where the sphere's u step and the rims' footprints are largest
-    (tools/specks.py)."""
+    (tools/figures/specks.py)."""
     d, a = 3.0 * BOUNDING_RADIUS[shape], math.radians(15.0)
     return {
         "eye": (0.0, d * math.cos(a), d * math.sin(a)),

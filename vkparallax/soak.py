@@ -1,7 +1,7 @@
 """A soak: many frames through the API alternating every pipeline variant, size, material and
 method, with the process's resident memory sampled -- the evidence that native memory stays
 flat (docs/performance.md, "The leak"). Used by tests/test_soak.py (short) and
-tools/soak.py (long, figures for the docs)."""
+tools/figures/soak.py (long, figures for the docs)."""
 
 from __future__ import annotations
 

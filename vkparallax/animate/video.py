@@ -45,7 +45,7 @@ DEFAULT_CRF = {"mp4": 18, "webm": 24}
 CRF_MAX = {"mp4": 51, "webm": 63}
 DEFAULT_ENCODER_PRESET = "ultrafast"
 """On lavapipe the encoder competes with the renderer for the same cores: its CPU per frame
-(tools/animate_bench.py, encode-only) is 16% of the renderer's at 800x600 and 24% at 1080p
+(tools/figures/animate_bench.py, encode-only) is 16% of the renderer's at 800x600 and 24% at 1080p
 with ultrafast, 47% and 70% with veryfast. ultrafast files are ~2.5x larger than veryfast's
 at the same crf (and no worse: a little higher PSNR); --encoder-preset medium for small
 files."""

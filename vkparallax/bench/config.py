@@ -61,6 +61,9 @@ class SweepConfig:
     race: bool = False  # the quality-matched race against the GL peer (bench/race.py)
     ceiling: bool = False  # the march's taps/s against the tap ceiling (bench/ceiling.py)
     costs: bool = False  # shapes vs the quad per surface pixel, pbr vs lab (bench/costs.py)
+    costs_steady: bool = False  # ... and each shape's second frame in a row (reported)
+    costs_methods: list[str] = field(default_factory=list)  # methods' time and error per shape
+    costs_steps: list[int] = field(default_factory=list)  # pbr vs lab at fixed steps 1/N
     shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
 
     def as_dict(self) -> dict:

@@ -9,9 +9,16 @@ Interleaved, each frame follows another scene's on the same target: with its vie
 it fills the target with the background again and keeps its dispatch lists. What a new view
 costs (the lists made again: the shapes' classification traces every pixel's ray and its
 footprint, the quad's is a homography) is reported beside it for the sphere: the eye moves
-by 1e-4 of its distance and back, frame by frame, as in an orbit."""
+by 1e-4 of its distance and back, frame by frame, as in an orbit.
+
+Reported beside them on request: --costs-steady (each closed shape's second frame in a row
+against the quad's), --costs-methods (per closed shape, each method's time and depth error
+against the exact march) and --costs-steps (pbr against lab at fixed pom steps, by the
+per-round ratios of the GPU time)."""
 
 from __future__ import annotations
+
+import numpy as np
 
 from ..scene import Scene
 from ..shapes import SHAPES, preview_camera
@@ -32,19 +39,29 @@ def moved(scene: Scene) -> Scene:
     return scene.replace(eye=tuple(e * (1.0 + 1e-4) for e in scene.eye))
 
 
+FRAMES = ("after", "new-view", "steady")
+"""How a cost frame follows the one before: after another scene's frame on the same target
+(the view unchanged: the background filled again, the dispatch lists kept), with a new view
+(the eye moved every other frame: the lists made again, as in an orbit), or steady (a
+scene's second frame in a row, timed: no fill, no lists)."""
+
+
 def _interleaved(
-    bench: Bench, material: Material, scenes: dict[str, Scene], new_view: bool = False
+    bench: Bench, material: Material, scenes: dict[str, Scene], frames: str = "after"
 ) -> dict:
-    """Median wall and CPU ms per scene, frames interleaved; `new_view`: every other frame
-    of a scene with its eye moved (so each frame's view is new)."""
+    """Median wall and CPU ms per scene (and GPU ms, None without timestamps), frames
+    interleaved, each frame following the one before as `frames` says (FRAMES)."""
     other = {k: moved(s) for k, s in scenes.items()}
     turn = {k: 0 for k in scenes}
 
     def frame(k: str) -> Case:
         def run() -> Metrics:
             i, turn[k] = turn[k], turn[k] + 1
-            ms = bench.vk_frame(other[k] if new_view and i % 2 else scenes[k], material)[1]
-            return {"wall": ms, "cpu": bench.last_cpu_ms}
+            scene = other[k] if frames == "new-view" and i % 2 else scenes[k]
+            if frames == "steady":
+                bench.vk_frame(scene, material)  # untimed: the timed frame is the second
+            _, ms, gpu = bench.vk_frame(scene, material)
+            return {"wall": ms, "cpu": bench.last_cpu_ms, "gpu": gpu}
 
         return run
 
@@ -86,9 +103,91 @@ def shape_targets(bench: Bench, material: Material, size: tuple[int, int]) -> li
         for s in scenes
         if s != "quad"
     ]
-    t = _interleaved(bench, material, {"quad": quad, "sphere": scenes["sphere"]}, new_view=True)
+    t = _interleaved(bench, material, {"quad": quad, "sphere": scenes["sphere"]}, "new-view")
     name = f"sphere vs quad per surface pixel, a new view every frame ({w}x{h})"
     out.append(_against_quad("sphere", t, pixels, name, False))
+    if bench.cfg.costs_steady:
+        t = _interleaved(bench, material, scenes, "steady")
+        for s in scenes:
+            if s != "quad":
+                name = f"{s} vs quad per surface pixel, a scene's second frame in a row ({w}x{h})"
+                out.append(_against_quad(s, t, pixels, name, False))
+    if bench.cfg.costs_methods:
+        out += [
+            method_costs(bench, material, sc, bench.cfg.costs_methods, f"{s} ({w}x{h})")
+            for s, sc in scenes.items()
+            if s != "quad"
+        ]
+    return out
+
+
+def method_costs(
+    bench: Bench, material: Material, scene: Scene, methods: list[str], label: str
+) -> Target:
+    """Each method's frame time on `scene` (interleaved) and its error against the exact
+    march: mean |depth - exact's| (units of the shape's size) over the pixels both hit, and
+    how many pixels only one of the two hits. Reported: the frontier of time against error."""
+    exact = bench.renderer.render_hits(scene.replace(method="exact"), material)
+    runs = {m: scene.replace(method=m) for m in methods}
+    cases = {m: _frame_metrics(bench, sc, material) for m, sc in runs.items()}
+    rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    rows: dict[str, dict] = {}
+    for m, sc in runs.items():
+        hits = bench.renderer.render_hits(sc, material)
+        both = hits.mask & exact.mask
+        err = float(np.mean(np.abs(hits.depth[both] - exact.depth[both]))) if both.any() else None
+        rows[m] = {
+            "wall_ms": rounds.median(m, "wall"),
+            "cpu_ms": rounds.median(m, "cpu"),
+            "gpu_ms": rounds.median(m, "gpu"),
+            "depth_error": err,
+            "miss": int((hits.mask != exact.mask).sum()),
+        }
+    measured = "; ".join(
+        f"{m} {r['wall_ms']:.1f} ms, error {_num(r['depth_error'])}, miss {r['miss']}"
+        for m, r in rows.items()
+    )
+    return Target(f"methods vs exact on {label}", "reported", measured, None, None, rows, info=True)
+
+
+def _num(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.2e}"
+
+
+def _frame_metrics(bench: Bench, scene: Scene, material: Material) -> Case:
+    def run() -> Metrics:
+        _, ms, gpu = bench.vk_frame(scene, material)
+        return {"wall": ms, "cpu": bench.last_cpu_ms, "gpu": gpu}
+
+    return run
+
+
+def pbr_step_targets(
+    bench: Bench, material: Material, size: tuple[int, int], steps: list[int]
+) -> list[Target]:
+    """pbr (studio environment) against lab at each fixed pom step 1/N: the two frames of a
+    round side by side, the figure the median of the per-round ratios (by GPU time where
+    the device has timestamps, else by wall), with the wall and CPU ratios beside it."""
+    w, h = size
+    out = []
+    for n in steps:
+        lab = _target_scene(bench.base(material), w, h).replace(shading="lab", step_size=1 / n)
+        pbr = lab.replace(shading="pbr", environment="studio")
+        cases = {"lab": _frame_metrics(bench, lab, material)}
+        cases["pbr"] = _frame_metrics(bench, pbr, material)
+        rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+        by = "gpu" if rounds.median("lab", "gpu") is not None else "wall"
+        pairs = rounds.ratios("pbr", "lab", by)
+        ratio = rounds.ratio("pbr", "lab", by)
+        wall, cpu = rounds.ratio("pbr", "lab", "wall"), rounds.ratio("pbr", "lab", "cpu")
+        measured = (
+            f"{ratio:.2f}x by {by.upper() if by == 'gpu' else by} (per-frame pairs "
+            f"{min(pairs):.2f}..{max(pairs):.2f}; lab {rounds.must('lab', by):.1f}, pbr "
+            f"{rounds.must('pbr', by):.1f} ms); {wall:.2f}x by wall, {cpu:.2f}x by CPU"
+        )
+        detail = {"by": by, "pairs": pairs, "wall_ratio": wall, "cpu_ratio": cpu}
+        name = f"pbr (studio environment) vs lab shading, pom step 1/{n} ({w}x{h})"
+        out.append(Target(name, "reported", measured, ratio, None, detail, info=True))
     return out
 
 

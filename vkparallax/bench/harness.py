@@ -122,6 +122,11 @@ def interleaved(
             got = case()
             wall = (time.perf_counter() - t0) * 1e3
             cpu = cpu_ms() - c0
+            if got is not None and not isinstance(got, Mapping):
+                raise TypeError(
+                    f"benchmark case {key!r} returned a {type(got).__name__}: expected "
+                    "{metric: ms} or None"
+                )
             if i >= warmup:
                 rounds.record(key, {"wall": wall, "cpu": cpu, **(got or {})})
             if tick is not None:

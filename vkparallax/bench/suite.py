@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..textures import Material
-from .costs import pbr_target, shape_targets
+from .costs import pbr_step_targets, pbr_target, shape_targets
 from .measure import Bench, PointResult
 from .race import ceiling_targets, race_targets
 from .targets import (
@@ -48,4 +48,5 @@ def measure_targets(
         tick("target: what shapes and pbr cost")
         out += shape_targets(bench, material, size)
         out.append(pbr_target(bench, material, size))
+        out += pbr_step_targets(bench, material, size, list(bench.cfg.costs_steps))
     return out

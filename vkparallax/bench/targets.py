@@ -335,9 +335,11 @@ def _reference_target(
     from .. import reference
 
     # Each numpy frame between two Vulkan frames: a load change hits both alike.
-    rounds = bench.between_vulkan(
-        pom, material, lambda: reference.render(pom, material, method="pom", progress=False)
-    )
+
+    def numpy_frame() -> None:
+        reference.render(pom, material, method="pom", progress=False)
+
+    rounds = bench.between_vulkan(pom, material, numpy_frame)
     s_ref, s_adj = Stats.of(rounds.values("other")), Stats.of(adjacent(rounds))
     sp = speedup(s_ref, s_adj)
     return Target(

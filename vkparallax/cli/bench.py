@@ -149,6 +149,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "against lab shading",
     )
     g.add_argument(
+        "--costs-steady",
+        action="store_true",
+        help="--costs, and each closed shape against the quad with a scene's second frame in "
+        "a row timed (no background fill, no new dispatch lists; reported)",
+    )
+    g.add_argument(
+        "--costs-methods",
+        metavar="NAME,...|all",
+        help="--costs, and per closed shape each method's frame time and depth error against "
+        "the exact march (reported)",
+    )
+    g.add_argument(
+        "--costs-steps",
+        metavar="N,...",
+        help="--costs, and pbr against lab at each fixed pom step 1/N, by the per-frame "
+        "pairs' GPU-time ratio (reported)",
+    )
+    g.add_argument(
         "--target-size",
         default=None,
         metavar="WxH",
@@ -176,13 +194,17 @@ TARGET_SIZE = "1920x1080"
 
 def targets_wanted(args: argparse.Namespace) -> bool:
     """Whether the targets run: --targets/--no-targets as given; else --check, --target-size,
-    --race, --ceiling or --costs ask for them; else they run unless --sizes/--size narrowed
-    the sweep."""
-    extra = [
-        f
-        for f, on in (("--race", args.race), ("--ceiling", args.ceiling), ("--costs", args.costs))
-        if on
-    ]
+    --race, --ceiling or --costs (or a --costs-* option) ask for them; else they run unless
+    --sizes/--size narrowed the sweep."""
+    asked = (
+        ("--race", args.race),
+        ("--ceiling", args.ceiling),
+        ("--costs", args.costs),
+        ("--costs-steady", args.costs_steady),
+        ("--costs-methods", args.costs_methods),
+        ("--costs-steps", args.costs_steps),
+    )
+    extra = [f for f, on in asked if on]
     if args.targets is not None:
         if args.check and not args.targets:
             raise UsageError("--check judges the targets: expected no --no-targets")
@@ -325,6 +347,22 @@ def build_config(args: argparse.Namespace) -> tuple:
         threads = parse_list(args.threads, "--threads", int)
         if any(n < 1 or n > 1024 for n in threads):
             raise UsageError(f"bad value --threads {args.threads}: expected counts 1..1024")
+    costs_methods: list[str] = []
+    if args.costs_methods:
+        costs_methods = (
+            list(METHODS)
+            if args.costs_methods.strip() == "all"
+            else parse_list(args.costs_methods, "--costs-methods", str)
+        )
+        for m in costs_methods:
+            if m not in METHODS:
+                raise UsageError(
+                    f"bad value --costs-methods {m!r}: expected some of " + ", ".join(METHODS)
+                )
+    costs_steps = (
+        parse_list(args.costs_steps, "--costs-steps", parse_steps) if args.costs_steps else []
+    )
+    costs = bool(args.costs or args.costs_steady or costs_methods or costs_steps)
     cfg = SweepConfig(
         sizes=sizes,
         steps=steps,
@@ -351,7 +389,10 @@ def build_config(args: argparse.Namespace) -> tuple:
         shadings=shadings,
         race=args.race,
         ceiling=args.ceiling,
-        costs=args.costs,
+        costs=costs,
+        costs_steady=args.costs_steady,
+        costs_methods=costs_methods,
+        costs_steps=costs_steps,
     )
     return cfg, mats
 
@@ -420,6 +461,12 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         "--costs": not c.costs,
     }
     parts += [flag for flag, on in switches.items() if not on]
+    if c.costs_steady:
+        parts.append("--costs-steady")
+    if c.costs_methods:
+        parts.append("--costs-methods " + ",".join(c.costs_methods))
+    if c.costs_steps:
+        parts.append("--costs-steps " + ",".join(str(n) for n in c.costs_steps))
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
     swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shading", "shape"}

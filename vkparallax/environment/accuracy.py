@@ -1,5 +1,5 @@
 """The measured error of the environment light against brute force (docs/pbr.md, "Image-based
-lighting"; tests/test_pbr_shading.py holds the bounds, tools/pbr_ibl_error.py prints the
+lighting"; tests/test_pbr_shading.py holds the bounds, tools/figures/pbr_ibl_error.py prints the
 table): the irradiance polynomial against the exact cosine-weighted sum over the source
 texels, and the whole environment term (split sum: prefiltered layers x DFG table, dominant
 direction, irradiance polynomial) against the sum of L(l) f(v, l) n.l over every source

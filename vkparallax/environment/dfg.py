@@ -13,8 +13,8 @@ as the reference does. alpha = max(roughness^2, ALPHA_MIN) everywhere.
 
 The integration costs 0.25-0.4 s, and every pbr process needs the table, so the package
 ships its result: dfg_data.py holds the 3 KB of 8-bit texels (`computed_table` rounded, the
-same bits as the shader's RGBA8 texture), written by `python tools/dfg_table.py` and checked
-against a fresh integration by tests/test_dfg_table.py. Shipped rather than cached on disk:
+same bits as the shader's RGBA8 texture), written by `python -m tools.checks.dfg_table` and checked
+against a fresh integration by tests/test_startup_caches.py. Shipped rather than cached on disk:
 it is small, the same on every machine (no first process pays for it, and no CPU's libm
 can round one texel the other way), and a change of the integration that does not update it
 fails that test."""

@@ -1,6 +1,7 @@
 """The split-sum DFG table as shipped: 32x32 texels of A, B, C in 8 bits
 (rows roughness, columns n.v; 1024 Hammersley samples a texel), base64. Written
-by `python tools/dfg_table.py`; do not edit (tests/test_dfg_table.py checks it)."""
+by `python -m tools.checks.dfg_table`; do not edit (tests/test_startup_caches.py
+checks it)."""
 
 TEXELS = (
     "DvL4J9f4Sbb5Zpn6f4D6lWr7qFf7uEf7xjn80S782yT84xz96Rb97hH98g399gn++Af++gX+/AP+/QL+/gH+/gH+"

@@ -299,7 +299,7 @@ def speck_mask(
     pixel and from every one of their 8 neighbours, where the reference's pixel does not stand
     out of its own neighbours so (a lone pixel there is detail, not a speck). A march error
     of a few pixels is no speck; a single pixel of the wrong surface (the undisplaced shape
-    past the outline, a hole through it) is. tools/specks.py counts them."""
+    past the outline, a hole through it) is. tools/figures/specks.py counts them."""
     if got.shape != want.shape:
         raise UsageError(f"images differ in size: {got.shape} vs {want.shape}")
     far = np.abs(got[..., :3].astype(np.int32) - want[..., :3].astype(np.int32)).max(-1)

@@ -113,7 +113,7 @@ def pairs_pixels(device_type: str) -> bool:
     Only on a CPU device (lavapipe): there an invocation is a SIMD lane of an LLVM loop and a
     pair halves the per-invocation overhead; on a GPU it halves the threads a wave has to hide
     latency with, and on an H100 it made mode 0 and mode 2 dispatch 1.357 ms against 0.083 ms
-    unpaired and pom 8..32's 0.084 ms (tools/mode2_probe.py; docs/performance.md)."""
+    unpaired and pom 8..32's 0.084 ms (tools/figures/mode2_probe.py; docs/performance.md)."""
     return device_type == "cpu"
 
 

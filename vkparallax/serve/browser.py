@@ -1,4 +1,4 @@
-"""Headless Chromium driving the page (the browser tests and tools/serve_latency.py): the
+"""Headless Chromium driving the page (the browser tests and tools/figures/serve_latency.py): the
 system's chromium and chromedriver (Debian `chromium chromium-driver`, `make setup` installs
 them) through Selenium (`pip install vkparallax[dev]`), started so that it sends nothing off
 this machine: no Selenium Manager download (explicit Service path, SE_OFFLINE), no

@@ -60,8 +60,8 @@ FACTORS: dict[str, dict[str, float]] = {
     "shadows": {"off": 1.0, "hard": 1.1, "soft": 1.1},
 }
 """Cost of a unit of work relative to pom on the quad, lab shading, no shadows: warm frames on
-lavapipe, 320x240, one dimension changed at a time (`tools/serve_costs.py`), rounded up; only
-used for a variant not yet measured (the exact torus with pbr and soft shadows: 10.5 from
+lavapipe, 320x240, one dimension changed at a time (`tools/figures/serve_costs.py`), rounded
+up; only used for a variant not yet measured (the exact torus with pbr and soft shadows: 10.5 from
 these, 9.0 measured). Method and shadows matter only with parallax (modes 1 and 3). Not
 pessimistic on purpose: a variant refused on its prediction is never measured."""
 

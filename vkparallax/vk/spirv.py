@@ -21,7 +21,7 @@ _SC_UNIFORM_CONSTANT, _SC_UNIFORM, _SC_STORAGE_BUFFER = 0, 2, 12
 
 def load_spirv(name: str) -> bytes:
     """Bytes of spirv/<name>.spv as shipped in the package (vkparallax.spirv), or from the
-    folder in VKPARALLAX_SPIRV_DIR (shader development, tools/mutants.py)."""
+    folder in VKPARALLAX_SPIRV_DIR (shader development, tools/checks/mutants.py)."""
     override = os.environ.get("VKPARALLAX_SPIRV_DIR")
     if override:
         try:

@@ -1,8 +1,8 @@
 """PNG (and web preview) encoders side by side on one rendered frame (docs/performance.md,
 "Encoding"): each candidate's median wall time over interleaved repeats and its size.
 
-    python tools/png_encoders.py [--size 1920x1080] [--repeat 7] [--json out.json]
-    python tools/png_encoders.py --pool 1,4,16 --only "fpng,pillow level 1"   # images/s
+    python -m tools.figures.png_encoders [--size 1920x1080] [--repeat 7] [--json out.json]
+    python -m tools.figures.png_encoders --pool 1,4,16 --only "fpng,pillow level 1"   # images/s
 
 The frame is the default scene (bricks, pom 8..32) rendered by the default device; the 16-bit
 rows encode the same frame scaled to 16 bits. Candidates whose package is missing are skipped

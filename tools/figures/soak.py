@@ -1,9 +1,9 @@
 """The long soak behind docs/performance.md ("The leak"): RSS at the start, after the warm-up
 pass and at the end, and MB per 1,000 frames, for
 
-  python tools/soak.py --frames 10000            # the API, every variant/size/material/method
-  python tools/soak.py --view --frames 3000      # `vkparallax view --grid` under a private
-                                                 # Xvfb with scripted keys (modes, M, G, steps)
+  python -m tools.figures.soak --frames 10000        # the API: every variant/size/material/method
+  python -m tools.figures.soak --view --frames 3000  # `vkparallax view --grid` under a private
+                                                     # Xvfb with scripted keys (modes, M, G, steps)
 
 Exit status 1 when growth after warm-up exceeds --max-growth MB (default 5)."""
 
@@ -16,12 +16,8 @@ import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from vkparallax.soak import rss_mb, soak  # noqa: E402
+from vkparallax.soak import rss_mb, soak
 
 KEYS = ["1", "3", "0", "2", "m", "g", "Right", "Left", "Up", "Down", "s", "n", "Tab"]
 

@@ -11,8 +11,8 @@ holds still on a shared machine; GL/VK > 1 means vkparallax is faster. Each fram
 into a fresh array (as `render()` returns it) unless --prealloc (both sides read into a
 preallocated array, as `vkparallax bench` does).
 
-    PYTHONPATH=. python tools/peer_bands.py                  # 1920x1080, bricks, 15 rounds
-    PYTHONPATH=. python tools/peer_bands.py --cases "m2 grazing,pom32 grazing" --repeat 31
+    python -m tools.figures.peer_bands                  # 1920x1080, bricks, 15 rounds
+    python -m tools.figures.peer_bands --cases "m2 grazing,pom32 grazing" --repeat 31
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ The three ways are measured interleaved (render(out=), render_view, render(out=)
 warm-up, so a load change hits them alike; medians over the repeats. On a GPU the readback is
 most of a 4K frame's wall time; render_view is the way to avoid it.
 
-    PYTHONPATH=. python tools/gpu_frames.py --device gpu --sizes 1920x1080,3840x2160 --json f.json
+    python -m tools.figures.gpu_frames --device gpu --sizes 1920x1080,3840x2160 --json f.json
 """
 
 from __future__ import annotations
@@ -21,12 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from vkparallax import Scene  # noqa: E402
-from vkparallax.render import Renderer  # noqa: E402
-from vkparallax.textures import load_material  # noqa: E402
+from vkparallax import Scene
+from vkparallax.render import Renderer
+from vkparallax.textures import load_material
 
 KEYS = ("out", "view", "gpu", "dispatch")
 

@@ -4,8 +4,8 @@ For each mutant: copy glsl/, apply one textual change, compile it to SPIR-V in a
 folder, then run the Vulkan-vs-reference tests and the property tests against it
 (VKPARALLAX_SPIRV_DIR) and print how many failed, with the first failure's numbers.
 
-    .venv/bin/python tools/mutants.py            # all mutants
-    .venv/bin/python tools/mutants.py flip-parallax
+    .venv/bin/python -m tools.checks.mutants            # all mutants
+    .venv/bin/python -m tools.checks.mutants flip-parallax
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # name -> (file in glsl/, regex, replacement, what it breaks)
 MUTANTS = {

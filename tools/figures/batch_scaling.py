@@ -11,9 +11,9 @@ out -- jobs/s = jobs finished after every worker finished its first / the time t
 the whole batch's wall time, start-up included, is printed next to it.
 
     # this machine (2 cores): 1 worker x 2 threads vs 2 x 1, and Ray 2 x 1 vs local 2 x 1
-    PYTHONPATH=. python tools/batch_scaling.py --configs 1x2,2x1 --ray-configs 2x1 --jobs 16
+    python -m tools.figures.batch_scaling --configs 1x2,2x1 --ray-configs 2x1 --jobs 16
     # 16 cores (lavapipe carried along, as the Vulkan notes say):
-    PYTHONPATH=. python tools/batch_scaling.py --configs 1x16,4x4,16x1 --ray-configs 4x4 \\
+    python -m tools.figures.batch_scaling --configs 1x16,4x4,16x1 --ray-configs 4x4 \\
         --jobs 64 --json batch_scaling.json
 
 Ray configurations run on a local Ray cluster started once (loopback only, as `vkparallax
@@ -34,11 +34,8 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from vkparallax.batch import Options, load_jobs, run_batch  # noqa: E402
-from vkparallax.batch.executor import cores  # noqa: E402
+from vkparallax.batch import Options, load_jobs, run_batch
+from vkparallax.batch.executor import cores
 
 
 def jobs_file(folder: Path, n: int, size: str, materials: list[str], fmt: str) -> Path:

@@ -4,13 +4,13 @@ change on the shared machine hits all three alike), medians after a warm-up of t
 (timestamp) and the process's CPU milliseconds per frame, and the medians of the per-frame
 ratios with occlusion over without.
 
-    LP_NUM_THREADS=1 python tools/occlusion_cost.py [--size 1920x1080] [--repeat 9]
+    LP_NUM_THREADS=1 python -m tools.figures.occlusion_cost [--size 1920x1080] [--repeat 9]
         [--material bricks] [--environment studio]
 
 bricks, mode 3, pom 8..32 (the spec's sample counts), the default camera, as the bench's
 `--costs` pbr target. On lavapipe the CPU time is the figure to trust on a shared machine:
 the GPU timestamps count the time the worker thread waited for a core. `interleave` is the
-loop tools/sharp_cost.py shares."""
+loop tools/figures/sharp_cost.py shares."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ render.renderer.pairs_pixels: on CPU devices only; the probe also forces it on),
 magnified split and the LOD bands (`split_magnified`, `split_bands`, off on GPUs). The last
 line is the check of the device rule: mode 2's dispatch under the defaults against pom 8..32's.
 
-    VK_DRIVER_FILES=/usr/share/vulkan/icd.d/nvidia_icd.json python tools/mode2_probe.py
+    VK_DRIVER_FILES=/usr/share/vulkan/icd.d/nvidia_icd.json python -m tools.figures.mode2_probe
 """
 
 from __future__ import annotations

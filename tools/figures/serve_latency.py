@@ -16,7 +16,7 @@ Medians and 90th percentiles, with the server's own render / encode / GPU times 
 frames. Example (the figures in docs/serve.md):
 
     VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json \\
-        .venv/bin/python tools/serve_latency.py --size 800x600
+        .venv/bin/python -m tools.figures.serve_latency --size 800x600
 
 On the 16-core/H100 machine, the same command measures lavapipe there (with the
 VK_DRIVER_FILES above) or the GPU (`--device gpu`, no VK_DRIVER_FILES)."""
@@ -30,12 +30,10 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from vkparallax.cli import build_parser  # noqa: E402
-from vkparallax.cli.serve import catalog_from_args, options_from_args  # noqa: E402
-from vkparallax.serve import BackgroundServer  # noqa: E402
-from vkparallax.serve.browser import Browser, available  # noqa: E402
+from vkparallax.cli import build_parser
+from vkparallax.cli.serve import catalog_from_args, options_from_args
+from vkparallax.serve import BackgroundServer
+from vkparallax.serve.browser import Browser, available
 
 DRAG_JS = """
 const [seconds, done] = [arguments[0], arguments[arguments.length - 1]];

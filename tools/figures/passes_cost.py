@@ -3,7 +3,7 @@ whole frames after a warm-up, interleaved in one run: `render()` (no passes: the
 every other command renders), `render_hits()` (the aux buffer, as --depth-out) and
 `render_hits(passes=True)`, for the quad (lab, pbr with an environment) and the sphere (pbr).
 
-    python tools/passes_cost.py [--size 1280x720] [--repeat 12]
+    python -m tools.figures.passes_cost [--size 1280x720] [--repeat 12]
         [--baseline SRC --rounds 3]
 
 --baseline SRC also times `render()` and `render_hits()` of another source tree (e.g. a

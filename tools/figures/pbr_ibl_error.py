@@ -4,7 +4,7 @@ term for a dielectric and a metal per roughness, and a white metal's specular te
 roughness on a detailed 2048x1024 environment against the brute force at that resolution
 (vkparallax/environment/accuracy.py; docs/pbr.md "Sharp reflections").
 
-    python tools/pbr_ibl_error.py"""
+    python -m tools.figures.pbr_ibl_error"""
 
 from __future__ import annotations
 

@@ -3,7 +3,8 @@ command buffer (background fill, list making, dispatch) and the march dispatch a
 LP_NUM_THREADS, and each one's speed-up over one thread. What does not shrink with threads
 is where the frame stops scaling: the host's share is wall - command buffer.
 
-    VK_DRIVER_FILES=.../lvp_icd.x86_64.json python tools/thread_scaling.py --threads 1,2,4,8,16
+    VK_DRIVER_FILES=.../lvp_icd.x86_64.json python -m tools.figures.thread_scaling \
+        --threads 1,2,4,8,16
 
 llvmpipe reads LP_NUM_THREADS when a device is made: one Renderer per count, frames of all
 counts interleaved in rounds (a load change hits every count alike); medians.

@@ -2,8 +2,8 @@
 or with `--long` for a given time, round after round, each round a fresh random seed and
 VKPARALLAX_FUZZ_EXAMPLES examples per target (the `long` profile, tests/fuzzprofile.py).
 
-    python tools/fuzz.py                      # the ci profile, once
-    python tools/fuzz.py --long --minutes 10  # the long profile for 10 minutes
+    python -m tools.checks.fuzz                      # the ci profile, once
+    python -m tools.checks.fuzz --long --minutes 10  # the long profile for 10 minutes
 
 Each round's seed, outcome and time is printed; the first failing round stops the run (its
 seed reproduces it: `--seed N --rounds 1`). Run with LP_NUM_THREADS=1 on a shared machine."""
@@ -18,7 +18,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 TARGETS = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "tests").glob("test_fuzz_*.py"))
 
 

@@ -4,7 +4,7 @@ process -- the imports, the Vulkan instance and device, the kernels (pipelines),
 the scene, the first frame (the environment's stack, the variant's pipelines and their JIT), a
 second frame, the PNG and closing -- then the same command as whole processes.
 
-    python tools/startup.py [--device auto] [--runs 5] [--against TREE] [-- RENDER FLAGS...]
+    python -m tools.figures.startup [--device auto] [--runs 5] [--against TREE] [-- RENDER FLAGS...]
 
 `--against TREE` (another checkout, e.g. `git worktree add /tmp/before main`): the whole
 processes of both, interleaved (this tree, then TREE through PYTHONPATH, `--runs` times each
@@ -127,7 +127,7 @@ def main() -> None:
         for name, ms in steps(device, flags):
             print(f"  {name:52s} {ms:8.1f} ms")
         return
-    here = str(Path(__file__).resolve().parents[1])
+    here = str(Path(__file__).resolve().parents[2])
     trees = [here] + ([str(Path(against).resolve())] if against else [])
     for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
         print(f"{tree}:", flush=True)

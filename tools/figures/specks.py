@@ -5,7 +5,7 @@ exact hit and their 8 neighbours (reference.metrics.speck_mask), and the lone hi
 camera and one looking down at the +y pole (tests/test_shapes_specks.py holds the lone
 hits at 300x300).
 
-    python tools/specks.py [--size 600] [--material cobbles] [--cache /tmp/specks]
+    python -m tools.figures.specks [--size 600] [--material cobbles] [--cache /tmp/specks]
         [--methods pom,exact] [--shapes sphere,torus] [--cameras preview,pole] [--dump DIR]
 
 The reference (about 40 s a shape and camera at 600x600 on one core) is kept in --cache as

@@ -6,7 +6,7 @@ of pixels whose uv lies within half a height-map texel of the exact hit's (over 
 either render hits: a pixel only one of them hits counts as a miss), and the pixels on which
 the two outlines disagree. Preview camera, mode 3, the material's height scale.
 
-    PYTHONPATH=. python tools/shapes_table.py [--material bricks] [--level 2] [--size 320x240]
+    python -m tools.figures.shapes_table [--material bricks] [--level 2] [--size 320x240]
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ keeps one (`RenderLoop.trace`: A's cold jobs and their ms). Example (docs/serve.
 
     MESA_SHADER_CACHE_DISABLE=true LP_NUM_THREADS=1 \\
     VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json \\
-        .venv/bin/python tools/serve_fairness.py --presses 20 --size 320x240
+        .venv/bin/python -m tools.figures.serve_fairness --presses 20 --size 320x240
 
 (MESA_SHADER_CACHE_DISABLE: every compile is a cold one, run after run.)"""
 
@@ -30,14 +30,12 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import aiohttp
 
-import aiohttp  # noqa: E402
-
-from vkparallax.cli import build_parser  # noqa: E402
-from vkparallax.cli.serve import catalog_from_args, options_from_args  # noqa: E402
-from vkparallax.serve import BackgroundServer  # noqa: E402
-from vkparallax.serve.protocol import unpack_frame  # noqa: E402
+from vkparallax.cli import build_parser
+from vkparallax.cli.serve import catalog_from_args, options_from_args
+from vkparallax.serve import BackgroundServer
+from vkparallax.serve.protocol import unpack_frame
 
 VARIANTS = [
     {"shape": shape, "method": method, "shading": shading, "shadows": "soft"}

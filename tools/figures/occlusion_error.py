@@ -3,7 +3,7 @@
 V_model from the horizons (the numpy twin of glsl/horizon.comp, rounded to half floats as
 the device stores them) and V_brute from reference/occlusion.py's 256-direction march.
 
-    python tools/occlusion_error.py [--points 300] [--materials bricks,cobbles]
+    python -m tools.figures.occlusion_error [--points 300] [--materials bricks,cobbles]
 
 Prints one line per (height map, height scale): the brute force's minimum and mean V, the
 median and largest error, and the mean signed error."""

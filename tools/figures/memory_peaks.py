@@ -1,7 +1,7 @@
 """Peak memory of texture loading, baking and big renders, next to vkparallax.budget's
 estimate for the same job (the figures of docs/textures.md, "Large textures and memory").
 
-    python tools/memory_peaks.py --size 4096x2048 [--size 16384x8192] [--keep DIR]
+    python -m tools.figures.memory_peaks --size 4096x2048 [--size 16384x8192] [--keep DIR]
 
 For each size it writes random-noise PNGs (RGB colour, grey height, an RGBA normal+height
 map baked from the height; noise, so they do not compress to nothing), then runs each
@@ -21,9 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
+ROOT = Path(__file__).resolve().parents[2]
 
 _CHILD = """import sys
 from vkparallax.cli import main

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The device run (BENCHMARKS.md, "NVIDIA GPU" and "lavapipe on 16 cores"):
 #
-#   tools/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
-#   tools/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
-#   tools/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
-#   tools/device_bench.sh throughput [OUT]   # images to disk per second & start-up (below)
+#   tools/figures/device_bench.sh fetch        # HERE (Debian 12, network): Mesa's lavapipe debs into .gl/lvp
+#   tools/figures/device_bench.sh run [OUT]    # THERE (the GPU machine): everything below, into OUT
+#   tools/figures/device_bench.sh run-gpu|run-cpu [OUT]   # step 1 only / step 2 only
+#   tools/figures/device_bench.sh throughput [OUT]   # images to disk per second & start-up (below)
 # PY and VKP name the interpreter and the command (default: the checkout's .venv; on a machine
 # whose Python differs, e.g. PY=python3 VKP="python3 -m vkparallax" with carried wheels on
 # PYTHONPATH); LVP_DEBS the folder of carried debs (default .gl/lvp).
@@ -15,17 +15,17 @@
 #      GPU split per frame: `gpu` = the whole command buffer (background fill, list making,
 #      dispatch), `dispatch` = the march dispatch alone (its own timestamps; the figure to
 #      report), GL draw from timer queries;
-#      Before it, tools/gpu_frames.py: the dispatch alone and the wall per frame with
+#      Before it, tools/figures/gpu_frames.py: the dispatch alone and the wall per frame with
 #      render(out=) and render_view at 1920x1080 and 3840x2160. Both steps also run the race,
 #      the tap ceiling and what the shapes and pbr cost (bench --race --ceiling --costs).
 #   2. lavapipe (the carried Mesa 22.3.6, or the system's) on all CPUs: the same peer cases
 #      against llvmpipe GL, and thread scaling LP_NUM_THREADS = 1, 2, 4, 8, 16;
-#   The 16-core batch splits: tools/batch_scaling.py --configs 1x16,4x4,16x1 (its docstring).
-#   3. a summary table from the JSON files (tools/device_bench.sh summary OUT reprints it).
+#   The 16-core batch splits: tools/figures/batch_scaling.py --configs 1x16,4x4,16x1 (its docstring).
+#   3. a summary table from the JSON files (tools/figures/device_bench.sh summary OUT reprints it).
 # It needs the checkout's venv (`make venv`, or carry .venv) and, for step 2 without a system
 # Mesa, .gl/lvp from `fetch` (ignored by git: carry it).
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
 VKP=${VKP:-.venv/bin/vkparallax}
 LVP_DEBS=${LVP_DEBS:-.gl/lvp}
@@ -147,12 +147,12 @@ throughput() {
         (
             export $(cat "$OUT/nvidia.env")
             if on mode2; then
-            say "mode 2 vs pom (tools/mode2_probe.py)"
-            timeout 100 "$PY" tools/mode2_probe.py 2>&1 | tee -a "$log" || true
+            say "mode 2 vs pom (tools/figures/mode2_probe.py)"
+            timeout 100 "$PY" -m tools.figures.mode2_probe 2>&1 | tee -a "$log" || true
             fi
             if on encoders; then
-            say "encoders on one 1080p frame, then on thread pools (tools/png_encoders.py)"
-            timeout 120 "$PY" tools/png_encoders.py --device gpu --repeat 5 --pool 1,4,8,16 \
+            say "encoders on one 1080p frame, then on thread pools (tools/figures/png_encoders.py)"
+            timeout 120 "$PY" -m tools.figures.png_encoders --device gpu --repeat 5 --pool 1,4,8,16 \
                 --json "$OUT/encoders.json" 2>&1 | tee -a "$log" || true
             fi
             if on render; then
@@ -171,37 +171,37 @@ throughput() {
                 2>&1 | tee -a "$log" || true
             fi
             if on startup; then
-            say "start-up steps, GPU (tools/startup.py; the second run has warm caches)"
-            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 --cold 2>&1 | tee -a "$log" || true
-            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
-            timeout 60 "$PY" tools/startup.py --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            say "start-up steps, GPU (tools/figures/startup.py; the second run has warm caches)"
+            timeout 60 "$PY" -m tools.figures.startup --device gpu --runs 3 --cold 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" -m tools.figures.startup --device gpu --runs 3 2>&1 | tee -a "$log" || true
+            timeout 60 "$PY" -m tools.figures.startup --device gpu --runs 3 2>&1 | tee -a "$log" || true
             ls -la "${VKPARALLAX_CACHE:-$HOME/.cache/vkparallax}/pipelines" 2>&1 | tee -a "$log" || true
             fi
             if on pcache; then
             say "the pipeline cache's share: NVIDIA's own disk cache off (__GL_SHADER_DISK_CACHE=0), ours off / on"
             for ours in 0 1; do
-                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" -m tools.figures.startup \
                     --device gpu --runs 1 >/dev/null 2>&1 || true  # fills what is on
                 echo "VKPARALLAX_PIPELINE_CACHE=$ours:" | tee -a "$log"
-                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" tools/startup.py \
+                __GL_SHADER_DISK_CACHE=0 VKPARALLAX_PIPELINE_CACHE=$ours timeout 60 "$PY" -m tools.figures.startup \
                     --device gpu --runs 3 2>&1 | grep -E "kernels|first frame|whole" | tee -a "$log" || true
             done
             fi
             if on batchfmt; then
             say "batch 1080p at the default split: PNG fast vs the old Pillow level 6 vs BMP"
-            timeout 200 "$PY" tools/batch_scaling.py --device gpu --configs 0x1 --jobs 160 \
+            timeout 200 "$PY" -m tools.figures.batch_scaling --device gpu --configs 0x1 --jobs 160 \
                 --rounds 1 --formats png,png@6,bmp 2>&1 | tee -a "$log" || true
             fi
             if on batch; then
-            say "batch 1080p by workers (0 = default) on the GPU (tools/batch_scaling.py)"
-            timeout 200 "$PY" tools/batch_scaling.py --device gpu \
+            say "batch 1080p by workers (0 = default) on the GPU (tools/figures/batch_scaling.py)"
+            timeout 200 "$PY" -m tools.figures.batch_scaling --device gpu \
                 --configs "${GPU_CONFIGS:-0x1,1x1,4x1,16x1}" --jobs "${JOBS:-160}" \
                 --rounds "${ROUNDS:-2}" --formats png,bmp --json "$OUT/batch_gpu.json" 2>&1 \
                 | tee -a "$log" || true
             fi
             if on batch4k; then
             say "batch 4K by workers on the GPU"
-            timeout 80 "$PY" tools/batch_scaling.py --device gpu \
+            timeout 80 "$PY" -m tools.figures.batch_scaling --device gpu \
                 --configs "${GPU4K_CONFIGS:-0x1,16x1}" --jobs 96 --rounds 1 --size 3840x2160 \
                 --formats png --json "$OUT/batch_gpu4k.json" 2>&1 | tee -a "$log" || true
             fi
@@ -212,14 +212,14 @@ throughput() {
     if on lvp && lavapipe_env > "$OUT/lavapipe.env"; then
         (
             export $(cat "$OUT/lavapipe.env")
-            say "lavapipe: start-up steps (tools/startup.py, warm)"
-            timeout 60 "$PY" tools/startup.py --device cpu --runs 1 >/dev/null 2>&1 || true
-            timeout 90 "$PY" tools/startup.py --device cpu --runs 3 2>&1 | tee -a "$log" || true
-            say "lavapipe: one 1080p frame by LP_NUM_THREADS (tools/thread_scaling.py)"
-            timeout 120 "$PY" tools/thread_scaling.py --threads 1,2,4,8,16 2>&1 \
+            say "lavapipe: start-up steps (tools/figures/startup.py, warm)"
+            timeout 60 "$PY" -m tools.figures.startup --device cpu --runs 1 >/dev/null 2>&1 || true
+            timeout 90 "$PY" -m tools.figures.startup --device cpu --runs 3 2>&1 | tee -a "$log" || true
+            say "lavapipe: one 1080p frame by LP_NUM_THREADS (tools/figures/thread_scaling.py)"
+            timeout 120 "$PY" -m tools.figures.thread_scaling --threads 1,2,4,8,16 2>&1 \
                 | tee -a "$log" || true
             say "lavapipe: batch 1080p PNG / BMP, default (0) vs 1x16"
-            timeout 200 "$PY" tools/batch_scaling.py --device cpu --configs 0x1,1x16 --jobs 64 \
+            timeout 200 "$PY" -m tools.figures.batch_scaling --device cpu --configs 0x1,1x16 --jobs 64 \
                 --rounds 1 --formats png,bmp 2>&1 | tee -a "$log" || true
         )
     else
@@ -245,7 +245,7 @@ run | run-gpu | run-cpu)
         :
     elif nvidia_env > "$OUT/nvidia.env"; then
         # the dispatch alone and render(out=) / render_view wall at 1080p and 4K
-        env $(cat "$OUT/nvidia.env") "$PY" tools/gpu_frames.py --device gpu \
+        env $(cat "$OUT/nvidia.env") "$PY" -m tools.figures.gpu_frames --device gpu \
             --sizes 1920x1080,3840x2160 --json "$OUT/gpu_frames.json" | tee "$OUT/gpu_frames.txt"
         bench nvidia "$OUT/nvidia.env" gpu off
     else
@@ -258,7 +258,7 @@ run | run-gpu | run-cpu)
         threads=$("$PY" -c "n=$n; print(','.join(str(1 << k) for k in range(n.bit_length()) if 1 << k <= n) + ('' if n & (n - 1) == 0 else f',{n}'))")
         bench lavapipe "$OUT/lavapipe.env" cpu "$threads"
     else
-        echo "no lavapipe (run 'tools/device_bench.sh fetch' on a Debian 12 machine and carry .gl/lvp)" \
+        echo "no lavapipe (run 'tools/figures/device_bench.sh fetch' on a Debian 12 machine and carry .gl/lvp)" \
             | tee "$OUT/lavapipe.txt"
     fi
     summary | tee "$OUT/summary.txt"

@@ -4,7 +4,7 @@ shading, a first (cold: pipeline compiles) frame and the median of --repeats war
 and the seconds per unit of work (`costs.work`) relative to the pom quad's.
 
     LP_NUM_THREADS=1 VK_DRIVER_FILES=/usr/share/vulkan/icd.d/lvp_icd.x86_64.json \\
-        .venv/bin/python tools/serve_costs.py --size 320x240
+        .venv/bin/python -m tools.figures.serve_costs --size 320x240
 
 The last lines compare two whole variants (the exact torus with pbr and soft shadows, the
 probe's frame) with the product of their factors."""
@@ -15,15 +15,12 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from vkparallax import textures  # noqa: E402
-from vkparallax.render import Renderer  # noqa: E402
-from vkparallax.scene import METHODS, SHADOWS, Scene, with_shape  # noqa: E402
-from vkparallax.serve.costs import factor, work  # noqa: E402
-from vkparallax.shapes import SHAPES  # noqa: E402
+from vkparallax import textures
+from vkparallax.render import Renderer
+from vkparallax.scene import METHODS, SHADOWS, Scene, with_shape
+from vkparallax.serve.costs import factor, work
+from vkparallax.shapes import SHAPES
 
 
 def variants(base: Scene) -> dict[str, Scene]:

@@ -11,8 +11,8 @@ because it stays comparable while other work shares the machine. Quality: one re
 per point against the numpy exact hit (reference.hit_metrics): uv error in height-map texels
 (mean, p95), share of hits that skipped a wall (wrong layer).
 
-    PYTHONPATH=. python tools/frontier.py                   # 800x600, all materials, 2 views
-    PYTHONPATH=. python tools/frontier.py --quick           # 320x240, 2 materials
+    python -m tools.figures.frontier                   # 800x600, all materials, 2 views
+    python -m tools.figures.frontier --quick           # 320x240, 2 materials
     ... --json frontier.json --plot docs/frontier.png --markdown frontier.md
 """
 
@@ -22,17 +22,13 @@ import argparse
 import json
 import resource
 import statistics
-import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from vkparallax.reference import hit_metrics, render  # noqa: E402
-from vkparallax.scene import Scene  # noqa: E402
-from vkparallax.textures import builtin_names, load_material  # noqa: E402
+from vkparallax.reference import hit_metrics, render
+from vkparallax.scene import Scene
+from vkparallax.textures import builtin_names, load_material
 
 VIEWS = {
     # as vkparallax/bench/config.py's presets of the same names

@@ -1,9 +1,9 @@
 """Writes vkparallax/environment/dfg_data.py: the split-sum DFG table's 8-bit texels as the
 package ships them (environment/dfg.py says why), integrated afresh by `computed_table`.
 
-    python tools/dfg_table.py
+    python -m tools.checks.dfg_table
 
-Run it after any change of environment/dfg.py's integration (tests/test_dfg_table.py fails
+Run it after any change of environment/dfg.py's integration (tests/test_startup_caches.py fails
 until then)."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 
 from vkparallax.environment.dfg import DFG_SIZE, SAMPLES, computed_table
 
-OUT = Path(__file__).resolve().parents[1] / "vkparallax" / "environment" / "dfg_data.py"
+OUT = Path(__file__).resolve().parents[2] / "vkparallax" / "environment" / "dfg_data.py"
 
 
 def source() -> str:
@@ -24,7 +24,8 @@ def source() -> str:
     doc = (
         f"The split-sum DFG table as shipped: {DFG_SIZE}x{DFG_SIZE} texels of A, B, C in 8 bits\n"
         f"(rows roughness, columns n.v; {SAMPLES} Hammersley samples a texel), base64. Written\n"
-        "by `python tools/dfg_table.py`; do not edit (tests/test_dfg_table.py checks it)."
+        "by `python -m tools.checks.dfg_table`; do not edit (tests/test_startup_caches.py\n"
+        "checks it)."
     )
     return f'"""{doc}"""\n\nTEXELS = (\n{lines}\n)\n'
 

@@ -1,12 +1,12 @@
 """What sharp reflections cost (BENCHMARKS.md, "Sharp reflections: what they cost"): lab,
 pbr under the built-in studio (a 64-texel mirror layer: its 128x64 source) and pbr under a
 large file HDRI (a 2048^2 mirror layer from 4096x2048), frames interleaved on one Renderer
-(tools/occlusion_cost.py's loop), medians after a warm-up of the CPU and GPU milliseconds
+(tools/figures/occlusion_cost.py's loop), medians after a warm-up of the CPU and GPU milliseconds
 per frame and the medians of the per-frame ratios. `--roughness 0` adds the worst case:
 the same two pbr scenes with every pixel a mirror (all of layer 0's taps).
 
-    python tools/sharp_cost.py --make /tmp/detailed-4096.exr      # the file, once
-    LP_NUM_THREADS=1 python tools/sharp_cost.py --hdri /tmp/detailed-4096.exr [--repeat 9]
+    python -m tools.figures.sharp_cost --make /tmp/detailed-4096.exr      # the file, once
+    LP_NUM_THREADS=1 python -m tools.figures.sharp_cost --hdri /tmp/detailed-4096.exr [--repeat 9]
         [--size 1920x1080] [--material bricks] [--roughness 0] [--hdri another.exr ...]
         [--environment-occlusion off]
 

@@ -11,9 +11,9 @@ page cache) left out. Every batch file is checked against the command's (the MP4
 byte, the frames folder file by file).
 
     # this machine (2 cores)
-    PYTHONPATH=. python tools/batch_animate_bench.py --frames 120 --size 800x600 --workers 1,2
+    python -m tools.figures.batch_animate_bench --frames 120 --size 800x600 --workers 1,2
     # 16 cores (lavapipe), or a GPU machine (--device gpu)
-    PYTHONPATH=. python tools/batch_animate_bench.py --frames 480 --size 1920x1080 \\
+    python -m tools.figures.batch_animate_bench --frames 480 --size 1920x1080 \\
         --workers 1,2,4,8 --json batch_animate.json
 """
 
@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _children_cpu() -> float:

@@ -24,8 +24,8 @@ encoder's cost shows, and "x render-only by CPU" (render-only's CPU per frame ov
 mode's) is the frames/s ratio a machine would see whose cores the renderer alone already
 fills -- unlike wall-clock ratios it holds still while other jobs load a shared machine.
 
-    PYTHONPATH=. python tools/animate_bench.py           # lavapipe: 800x600 and 1920x1080
-    PYTHONPATH=. python tools/animate_bench.py --device gpu --sizes 1920x1080,3840x2160 --frames 240
+    python -m tools.figures.animate_bench           # lavapipe: 800x600 and 1920x1080
+    python -m tools.figures.animate_bench --device gpu --sizes 1920x1080,3840x2160 --frames 240
     ... --formats mp4,mp4@veryfast,frames,null --rounds 5 --json animate_bench.json
 """
 
@@ -41,15 +41,12 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from vkparallax.animate import Encoding, animate, preset  # noqa: E402
-from vkparallax.animate.pipeline import run  # noqa: E402
-from vkparallax.animate.writers import Sink, make_sink  # noqa: E402
-from vkparallax.render import Renderer  # noqa: E402
-from vkparallax.scene import resolve  # noqa: E402
-from vkparallax.textures import load_material  # noqa: E402
+from vkparallax.animate import Encoding, animate, preset
+from vkparallax.animate.pipeline import run
+from vkparallax.animate.writers import Sink, make_sink
+from vkparallax.render import Renderer
+from vkparallax.scene import resolve
+from vkparallax.textures import load_material
 
 NAMES = {"mp4": "clip.mp4", "webm": "clip.webm", "webp": "clip.webp", "frames": "frames"}
 
