@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "docs" / "spec.md"
-SHIPPED = ["vkparallax", "glsl", "docs", "tools", "README.md"]
+SHIPPED = ["vkparallax", "glsl", "docs", "tools", "README.md", "BENCHMARKS.md"]
 
 _HEADING = re.compile(r"^(?:## (\d+)\.|### (\d+\.\d+)) \S", re.M)
 # "spec §3", "spec §3.2", "spec §1-3", "spec §1–4", "spec §1, §4", "spec §2 and §7"
@@ -18,6 +18,10 @@ _FORBIDDEN = {
     "an outside contract (SPEC)": re.compile(r"\bSPEC\b"),
     "a path outside the repository": re.compile(r"\.\./shared|/work/"),
     "an issue number": re.compile(r"(?<![\w#&])#\d{1,2}\b|\bissues?\s+#?\d+\b", re.I),
+    "an issue the reader cannot see": re.compile(r"\bthe issue\b", re.I),
+    "notes outside the repository (docs/vulkan.md has the facts)": re.compile(
+        r"VULKAN_NOTES|\bVulkan notes\b", re.I
+    ),
 }
 
 

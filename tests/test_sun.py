@@ -69,7 +69,7 @@ def test_the_synthetic_sun_is_found_where_it_is():
     sun, rest = extract(img)
     assert sun is not None
     angle = np.degrees(np.arccos(np.clip(np.dot(sun.direction, SUN), -1, 1)))
-    assert angle <= 0.2, angle  # (the issue asks for a few degrees; measured 0.02)
+    assert angle <= 0.2, angle  # (a few degrees are asked for; measured 0.02)
     # its irradiance is the disc's less the sky it covered, to 1 %
     np.testing.assert_allclose(sun.irradiance, disc, rtol=0.01)
     assert rest.max() < 0.81 and sun.solid_angle < 0.01  # the disc is gone, the sky is not

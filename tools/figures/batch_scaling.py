@@ -12,7 +12,7 @@ the whole batch's wall time, start-up included, is printed next to it.
 
     # this machine (2 cores): 1 worker x 2 threads vs 2 x 1, and Ray 2 x 1 vs local 2 x 1
     python -m tools.figures.batch_scaling --configs 1x2,2x1 --ray-configs 2x1 --jobs 16
-    # 16 cores (lavapipe carried along, as the Vulkan notes say):
+    # 16 cores (lavapipe carried along: tools/figures/device_bench.sh fetch):
     python -m tools.figures.batch_scaling --configs 1x16,4x4,16x1 --ray-configs 4x4 \\
         --jobs 64 --json batch_scaling.json
 
