@@ -39,7 +39,10 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
+
+import numpy as np
 
 from vkparallax.animate import Encoding, animate, preset
 from vkparallax.animate.pipeline import run
@@ -51,16 +54,16 @@ from vkparallax.textures import load_material
 NAMES = {"mp4": "clip.mp4", "webm": "clip.webm", "webp": "clip.webp", "frames": "frames"}
 
 
-class NullSink(Sink):
+class NullSink(Sink[None]):
     """Takes every frame and stores nothing: the pipeline's threads and queues alone."""
 
     kind = "null"
 
-    def prepare(self, rgba: object, index: int, t: float | None = None) -> object:
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> None:
         return None
 
-    def run(self, items: object) -> None:
-        for _ in items:  # type: ignore[attr-defined]
+    def run(self, items: Iterator[tuple[int, None]]) -> None:
+        for _ in items:
             self.count += 1
 
 
@@ -69,10 +72,10 @@ def cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def timed(fn: object, frames: int) -> dict:
+def timed(fn: Callable[[], object], frames: int) -> dict:
     """Wall frames/s and CPU ms/frame of fn()."""
     c0, t0 = cpu_s(), time.perf_counter()
-    fn()  # type: ignore[operator]
+    fn()
     wall, cpu = time.perf_counter() - t0, cpu_s() - c0
     return {"fps": frames / wall, "cpu_ms": cpu / frames * 1e3}
 

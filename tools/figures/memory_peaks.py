@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -64,16 +65,12 @@ def estimate_of(cmd: list[str]) -> int:
 
     args = build_parser().parse_args(cmd)
     seen: list[budget.Estimate] = []
-    real = budget.check
-    budget.check = seen.append  # type: ignore[assignment]
-    try:
+    with mock.patch.object(budget, "check", seen.append):
         if cmd[0] == "render":
             cli_render.check_size(args)
         else:
             out = args.output or args.input.with_name(f"{args.input.stem}_normal_height.png")
             cli_bake.check_size(args, out, None if args.source == "auto" else args.source)
-    finally:
-        budget.check = real  # type: ignore[assignment]
     return seen[-1].total
 
 

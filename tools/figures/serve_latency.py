@@ -139,8 +139,9 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         print(f"serve_latency: needs {missing}", file=sys.stderr)
         return 1
-    keys = tuple(a.keys.split(","))
-    r = measure(flags, a.drag_s, a.presses, keys)  # type: ignore[arg-type]
+    first, _, second = a.keys.partition(",")
+    keys = (first, second or first)
+    r = measure(flags, a.drag_s, a.presses, keys)
     d, k = r["drag"], r["keys"]
     w, h = r["size"]
     print(f"vkparallax serve, {w}x{h}, {r['device']}, flags {' '.join(flags) or '(none)'}")

@@ -15,21 +15,22 @@ import argparse
 import sys
 
 from vkparallax import reference
+from vkparallax.backends import Backend
 from vkparallax.reference.metrics import shape_errors
 from vkparallax.reference.synthetic import mip_level
 from vkparallax.scene import METHODS, resolve
 from vkparallax.shapes import CLOSED
-from vkparallax.textures import load_material
+from vkparallax.textures import Material, load_material
 
 
-def measure(renderer: object, material: object, shape: str, methods: list, size: tuple) -> dict:
+def measure(renderer: Backend, material: Material, shape: str, methods: list, size: tuple) -> dict:
     """Per method, the ShapeErrors of the Vulkan render against the reference's exact hit."""
     w, h = size
     scene = resolve({"shape": shape, "width": w, "height": h}, material)
     exact = reference.render(scene, material, method="exact", progress=False)
     out = {}
     for m in methods:
-        got = renderer.render_hits(scene.replace(method=m), material)  # type: ignore[attr-defined]
+        got = renderer.render_hits(scene.replace(method=m), material)
         out[m] = shape_errors(got, exact, material, shape)
     return out
 

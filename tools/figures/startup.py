@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from unittest import mock
 
 FLAGS = ["--shape", "sphere", "--shading", "pbr", "--environment", "studio", "--size", "480x360"]
 
@@ -67,11 +68,8 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
         ctx_ms[0] = (time.perf_counter() - t0) * 1e3
         return c
 
-    rmod.Context = timed_context  # type: ignore[assignment,misc]
-    try:
+    with mock.patch.object(rmod, "Context", timed_context):
         r = Renderer(device)
-    finally:
-        rmod.Context = ctx_class  # type: ignore[misc]
     now = time.perf_counter()
     total = (now - t) * 1e3
     out.append(("Vulkan instance + device", ctx_ms[0]))
