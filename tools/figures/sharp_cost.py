@@ -1,9 +1,10 @@
 """What sharp reflections cost (BENCHMARKS.md, "Sharp reflections: what they cost"): lab,
 pbr under the built-in studio (a 64-texel mirror layer: its 128x64 source) and pbr under a
 large file HDRI (a 2048^2 mirror layer from 4096x2048), frames interleaved on one Renderer
-(tools/figures/occlusion_cost.py's loop), medians after a warm-up of the CPU and GPU milliseconds
-per frame and the medians of the per-frame ratios. `--roughness 0` adds the worst case:
-the same two pbr scenes with every pixel a mirror (all of layer 0's taps).
+(vkparallax.bench.harness, as tools/figures/occlusion_cost.py), medians after a warm-up
+of the CPU and GPU milliseconds per frame and the medians of the per-frame ratios.
+`--roughness 0` adds the worst case: the same two pbr scenes with every pixel a mirror (all
+of layer 0's taps).
 
     python -m tools.figures.sharp_cost --make /tmp/detailed-4096.exr      # the file, once
     LP_NUM_THREADS=1 python -m tools.figures.sharp_cost --hdri /tmp/detailed-4096.exr [--repeat 9]
@@ -12,16 +13,15 @@ the same two pbr scenes with every pixel a mirror (all of layer 0's taps).
 
 The file is accuracy.detailed_environment at 4096x2048 (a skyline with windows a fraction
 of a degree wide, a checkered ground). Its directional light is set as the studio's (a file
-environment turns the default light off), so the environment alone differs. Run with
-PYTHONPATH=<an older checkout> to measure that tree with the same loop."""
+environment turns the default light off), so the environment alone differs."""
 
 from __future__ import annotations
 
 import argparse
 import math
-import statistics
 
-from occlusion_cost import interleave, per_frame
+from vkparallax.bench.harness import frame_case, interleaved
+from vkparallax.bench.system import machine_line
 
 
 def make(path: str, size: str) -> None:
@@ -75,17 +75,23 @@ def main() -> None:
             f"vkparallax {vkparallax.__file__}\ndevice {r.device_name}, {a.material}, mode 3, "
             f"pom 8..32, {w}x{h}; " + ", ".join(f"{k} {e}" for k, e in envs.items())
         )
-        cpu, gpu = interleave(r, scenes, m, a.warmup, a.repeat)
-    for name, t in (("CPU", cpu), ("GPU", gpu)):
-        med = {k: statistics.median(v) for k, v in t.items()}
+        print(machine_line(r.device_name))
+        cases = {k: frame_case(r, s, m) for k, s in scenes.items()}
+        rounds = interleaved(cases, a.warmup, a.repeat)
+    for name, metric in (("CPU", "cpu"), ("GPU", "gpu")):
+        med = {k: rounds.median(k, metric) or math.nan for k in scenes}
+
+        def per_frame(a_: str, b_: str, metric: str = metric) -> float:
+            return rounds.ratio(a_, b_, metric) or math.nan
+
         parts = [f"lab {med['lab']:.1f}"] + [
             f"{k} {med[k]:.1f} ({med[k] / med['lab']:.2f}x lab)" for k in scenes if k != "lab"
         ]
-        ratios = [f"studio / lab {per_frame(t, 'studio', 'lab'):.3f}"]
-        ratios += [f"{k} {per_frame(t, k, 'studio'):.3f}" for k in envs if k != "studio"]
+        ratios = [f"studio / lab {per_frame('studio', 'lab'):.3f}"]
+        ratios += [f"{k} {per_frame(k, 'studio'):.3f}" for k in envs if k != "studio"]
         if a.roughness is not None:
             ratios += [
-                f"{k}-r {per_frame(t, k + '-r', 'studio-r'):.3f}" for k in envs if k != "studio"
+                f"{k}-r {per_frame(k + '-r', 'studio-r'):.3f}" for k in envs if k != "studio"
             ]
         print(f"{name} ms: " + ", ".join(parts))
         print(

@@ -24,9 +24,16 @@ import statistics
 import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Generic, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 from . import system
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..render import Renderer
+    from ..scene import Scene
+    from ..textures import Material
 
 K = TypeVar("K", bound=Hashable)
 
@@ -132,3 +139,19 @@ def interleaved(
             if tick is not None:
                 tick(1)
     return rounds
+
+
+def frame_case(
+    renderer: Renderer, scene: Scene, material: Material, out: np.ndarray | None = None
+) -> Case:
+    """One `Renderer.render` as a case: wall and CPU ms by the harness, and the renderer's
+    own figures of the frame: "gpu" (timestamps around its command buffer), "dispatch" (the
+    march dispatch alone), "host" (the renderer's wall time, parameter write to readback);
+    None where the device has no timestamps. `out`: render into this array."""
+
+    def frame() -> Metrics:
+        renderer.render(scene, material, out=out)
+        t = renderer.last_timing
+        return {"gpu": t.gpu_ms, "dispatch": t.dispatch_ms, "host": t.wall_ms}
+
+    return frame
