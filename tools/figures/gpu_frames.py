@@ -14,16 +14,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from vkparallax import Scene
+from vkparallax.bench.harness import Metrics, frame_case, interleaved
+from vkparallax.bench.system import machine_line
 from vkparallax.render import Renderer
-from vkparallax.textures import load_material
+from vkparallax.textures import Material, load_material
 
 KEYS = ("out", "view", "gpu", "dispatch")
 
@@ -33,25 +33,23 @@ def _size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
-def measure(r: Renderer, scene: Scene, material: object, repeat: int, warmup: int) -> dict:
+def measure(r: Renderer, scene: Scene, material: Material, repeat: int, warmup: int) -> dict:
+    """Median ms: `render(out=)` and `render_view` wall, interleaved, and the GPU and dispatch
+    times of the render_view frame."""
     out = np.empty((scene.height, scene.width, 4), np.uint8)
-    for _ in range(warmup):
-        r.render(scene, material, out=out)
+
+    def view() -> Metrics:
         r.render_view(scene, material)
-    rows: dict[str, list[float]] = {k: [] for k in ("out", "view", "gpu", "dispatch", "fill")}
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        r.render(scene, material, out=out)
-        rows["out"].append((time.perf_counter() - t0) * 1e3)
-        t0 = time.perf_counter()
-        r.render_view(scene, material)
-        rows["view"].append((time.perf_counter() - t0) * 1e3)
-        t = r.last_timing
-        if t.gpu_ms is not None:
-            rows["gpu"].append(t.gpu_ms)
-        if t.dispatch_ms is not None:
-            rows["dispatch"].append(t.dispatch_ms)
-    return {k: statistics.median(v) for k, v in rows.items() if v}
+        return {"gpu": r.last_timing.gpu_ms, "dispatch": r.last_timing.dispatch_ms}
+
+    rounds = interleaved({"out": frame_case(r, scene, material, out), "view": view}, warmup, repeat)
+    got = {
+        "out": rounds.median("out"),
+        "view": rounds.median("view"),
+        "gpu": rounds.median("view", "gpu"),
+        "dispatch": rounds.median("view", "dispatch"),
+    }
+    return {k: v for k, v in got.items() if v is not None}
 
 
 def main() -> int:
@@ -73,6 +71,7 @@ def main() -> int:
     with Renderer(device=a.device) as r:
         doc["device"] = r.device_name
         print(f"device: {r.device_name}")
+        print(machine_line(r.device_name))
         heads = ("out= ms", "view ms", "gpu ms", "disp ms")
         print(f"{'case':16} {'size':>10} " + " ".join(f"{k:>8}" for k in heads))
         for size in a.sizes.split(","):

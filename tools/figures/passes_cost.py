@@ -14,12 +14,28 @@ by round with this tree's, so "frames without passes cost nothing extra" is a me
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
-import statistics
 import subprocess
 import sys
+from collections.abc import Callable
+from pathlib import Path
+from types import ModuleType
 
 KINDS = ("plain", "hits", "passes")
+
+
+HARNESS = Path(__file__).resolve().parents[2] / "vkparallax" / "bench" / "harness.py"
+
+
+def harness() -> ModuleType:
+    """This checkout's vkparallax.bench.harness, loaded from its file, so that a child timing
+    another tree's vkparallax (--baseline, which may predate the harness) runs the same loop."""
+    spec = importlib.util.spec_from_file_location("vkparallax.bench.harness", HARNESS)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def measure(size: str, repeat: int, passes: bool) -> dict[str, dict[str, float]]:
@@ -28,6 +44,7 @@ def measure(size: str, repeat: int, passes: bool) -> dict[str, dict[str, float]]
     from vkparallax.scene import Scene
     from vkparallax.textures import load_material
 
+    interleaved = harness().interleaved
     w, h = (int(v) for v in size.split("x"))
     m = load_material("bricks")
     pbr = dict(shading="pbr", environment="studio")
@@ -45,15 +62,17 @@ def measure(size: str, repeat: int, passes: bool) -> dict[str, dict[str, float]]
             }
             if passes:
                 calls["passes"] = lambda s=s: r.render_hits(s, m, passes=True)
-            for f in calls.values():  # warm-up: the pipelines' JIT, the targets
-                f()
-                f()
-            times: dict[str, list[float]] = {k: [] for k in calls}
-            for _ in range(repeat):
-                for k, f in calls.items():
+
+            def timed(f: Callable[[], object]) -> Callable[[], dict]:
+                def run() -> dict:
                     f()
-                    times[k].append(r.last_timing.gpu_ms)
-            out[name] = {k: statistics.median(v) for k, v in times.items()}
+                    return {"gpu": r.last_timing.gpu_ms}
+
+                return run
+
+            # two warm-up rounds (the pipelines' JIT, the targets), then `repeat` interleaved
+            rounds = interleaved({k: timed(f) for k, f in calls.items()}, 2, repeat)
+            out[name] = {k: rounds.must(k, "gpu") for k in calls}
     return out
 
 
