@@ -18,11 +18,17 @@ preallocated array, as `vkparallax bench` does).
 from __future__ import annotations
 
 import argparse
-import resource
-import statistics
 import sys
+from collections.abc import Callable
 
 import numpy as np
+
+from vkparallax import Renderer, Scene
+from vkparallax.bench.harness import Case, interleaved
+from vkparallax.bench.peer_gl import open_peer
+from vkparallax.bench.system import machine_line
+from vkparallax.reference import image_metrics
+from vkparallax.textures import Material, load_material
 
 GRAZING = (0.0, 0.35, 2.2)
 CASES = {
@@ -35,10 +41,20 @@ CASES = {
 }
 
 
-def cpu_ms() -> float:
-    """CPU time of the process (all threads), ms."""
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return (r.ru_utime + r.ru_stime) * 1e3
+def _side(
+    f: Callable[..., np.ndarray],
+    scene: Scene,
+    material: Material,
+    imgs: list[np.ndarray | None],
+    i: int,
+    out: np.ndarray | None,
+) -> Case:
+    """One side's frame as a case (its CPU ms taken by the harness), its image kept."""
+
+    def run() -> None:
+        imgs[i] = f(scene, material) if out is None else f(scene, material, out=out)
+
+    return run
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,11 +66,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warmup", type=int, default=3)
     ap.add_argument("--prealloc", action="store_true", help="read into preallocated arrays")
     args = ap.parse_args(argv)
-
-    from vkparallax import Renderer, Scene
-    from vkparallax.bench.peer_gl import open_peer
-    from vkparallax.reference import image_metrics
-    from vkparallax.textures import load_material
 
     names = [c.strip() for c in args.cases.split(",") if c.strip()]
     unknown = [n for n in names if n not in CASES]
@@ -68,29 +79,23 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no GL peer: {why}", file=sys.stderr)
         return 1
     print(f"{w}x{h} {args.material}, CPU ms/frame, median of {args.repeat} (GL/VK > 1: faster)")
+    print(machine_line())
     print(f"{'case':15} {'bands':>7} {'no bands':>9} {'GL':>7}  {'GL/VK':>6} {'before':>7}  same")
     with Renderer() as bands, Renderer() as plain:
         plain.split_bands = False
         bufs = [np.empty((h, w, 4), np.uint8) for _ in range(3)]
 
-        def frame(i: int, f: object, scene: object) -> tuple[float, np.ndarray]:
-            c = cpu_ms()
-            img = f(scene, material, out=bufs[i]) if args.prealloc else f(scene, material)
-            return cpu_ms() - c, img
-
         sides = (bands.render, plain.render, peer.render)
         for name in names:
             scene = Scene(width=w, height=h, **CASES[name])
-            for _ in range(args.warmup):
-                for i, f in enumerate(sides):
-                    frame(i, f, scene)
-            times: list[list[float]] = [[], [], []]
-            imgs = [None, None, None]
-            for _ in range(args.repeat):
-                for i, f in enumerate(sides):
-                    t, imgs[i] = frame(i, f, scene)
-                    times[i].append(t)
-            vb, vp, gl = (statistics.median(t) for t in times)
+            imgs: list[np.ndarray | None] = [None, None, None]
+
+            cases = {
+                i: _side(f, scene, material, imgs, i, bufs[i] if args.prealloc else None)
+                for i, f in enumerate(sides)
+            }
+            rounds = interleaved(cases, args.warmup, args.repeat)
+            vb, vp, gl = (rounds.must(i, "cpu") for i in range(3))
             same = "yes" if np.array_equal(imgs[0], imgs[1]) else "NO"
             psnr = image_metrics(imgs[2], imgs[0]).psnr
             print(
