@@ -12,8 +12,8 @@ line is the check of the device rule: mode 2's dispatch under the defaults again
 
 from __future__ import annotations
 
-import statistics
-
+from vkparallax.bench.harness import frame_case, interleaved
+from vkparallax.bench.system import machine_line
 from vkparallax.render import Renderer
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
@@ -43,6 +43,7 @@ CONFIGS = [
 def main() -> None:
     m = load_material("bricks")
     verdict = ""
+    print(machine_line())
     for config in CONFIGS:
         with Renderer() as r:
             for name, value in config.items():
@@ -51,15 +52,9 @@ def main() -> None:
             found: dict[str, float] = {}
             for name, case in CASES.items():
                 scene = resolve({**BASE, **case}, m)
-                for _ in range(3):
-                    r.render(scene, m)
-                dispatch, gpu = [], []
-                for _ in range(15):
-                    r.render(scene, m)
-                    t = r.last_timing
-                    dispatch.append(t.dispatch_ms or 0.0)
-                    gpu.append(t.gpu_ms or 0.0)
-                d, g = statistics.median(dispatch), statistics.median(gpu)
+                rounds = interleaved({name: frame_case(r, scene, m)}, 3, 15)
+                d = rounds.median(name, "dispatch") or 0.0
+                g = rounds.median(name, "gpu") or 0.0
                 print(f"  {name:32s} dispatch {d:7.3f} ms  command buffer {g:7.3f} ms", flush=True)
                 if not config:
                     found[name] = d

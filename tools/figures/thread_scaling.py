@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 
+from vkparallax.bench.harness import Case, Metrics, interleaved
+from vkparallax.bench.system import machine_line
 from vkparallax.render import Renderer
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
@@ -35,21 +36,23 @@ def main() -> None:
     for t in counts:
         os.environ["LP_NUM_THREADS"] = str(t)
         rs[t] = Renderer("cpu")
-        for _ in range(2):
+        for _ in range(2):  # warm-up: each Renderer's JIT
             rs[t].render_view(scene, m)
-    got: dict[int, dict[str, list[float]]] = {
-        t: {"wall": [], "gpu": [], "dispatch": []} for t in rs
-    }
-    for _ in range(args.rounds):
-        for t, r in rs.items():
+
+    def frame(r: Renderer) -> Case:
+        def run() -> Metrics:
             r.render_view(scene, m)
             tm = r.last_timing
-            got[t]["wall"].append(tm.wall_ms)
-            got[t]["gpu"].append(tm.gpu_ms or float("nan"))
-            got[t]["dispatch"].append(tm.dispatch_ms or float("nan"))
-    med = {t: {k: statistics.median(v) for k, v in d.items()} for t, d in got.items()}
+            return {"wall": tm.wall_ms, "gpu": tm.gpu_ms, "dispatch": tm.dispatch_ms}
+
+        return run
+
+    rounds = interleaved({t: frame(r) for t, r in rs.items()}, 0, args.rounds)
+    nan = float("nan")
+    med = {t: {k: rounds.median(t, k) or nan for k in ("wall", "gpu", "dispatch")} for t in rs}
     base = med[counts[0]]
     print(f"{w}x{h} pom 8..32 on {rs[counts[0]].device_name}, {os.cpu_count()} CPUs")
+    print(machine_line(rs[counts[0]].device_name))
     print(f"{'threads':>7} {'wall ms':>8} {'cmd buf':>8} {'dispatch':>8} {'host':>6}  speed-up")
     for t in counts:
         x = med[t]
