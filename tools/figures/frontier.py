@@ -20,15 +20,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
-import statistics
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from vkparallax.bench.harness import frame_case, interleaved
+from vkparallax.bench.system import machine, machine_line
 from vkparallax.reference import hit_metrics, render
 from vkparallax.scene import Scene
 from vkparallax.textures import builtin_names, load_material
+
+if TYPE_CHECKING:
+    from vkparallax.render import Renderer
 
 VIEWS = {
     # as vkparallax/bench/config.py's presets of the same names
@@ -76,13 +79,8 @@ class Result:
     psnr: float
 
 
-def _cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return (r.ru_utime + r.ru_stime) * 1e3
-
-
 def measure(
-    renderer: object,
+    renderer: Renderer,
     material_name: str,
     view: str,
     size: tuple[int, int],
@@ -93,25 +91,14 @@ def measure(
     base = Scene(width=size[0], height=size[1], **VIEWS[view])
     pts = [(meth, ch, base.replace(method=meth if meth != "bump" else "pom", **ch))
            for meth, ch in points(quick)]  # fmt: skip
-    for _ in range(2):  # warm-up: JIT every variant, cone map
-        for _, _, s in pts:
-            renderer.render(s, m)
-    times: dict[int, dict[str, list]] = {
-        i: {"cpu": [], "gpu": [], "wall": []} for i in range(len(pts))
-    }
-    for _ in range(repeat):
-        for i, (_, _, s) in enumerate(pts):
-            c0, w0 = _cpu(), time.perf_counter()
-            renderer.render(s, m)
-            times[i]["wall"].append((time.perf_counter() - w0) * 1e3)
-            times[i]["cpu"].append(_cpu() - c0)
-            times[i]["gpu"].append(renderer.last_timing.gpu_ms)
+    # two warm-up rounds (JIT every variant, cone map), then `repeat` interleaved rounds
+    cases = {i: frame_case(renderer, s, m) for i, (_, _, s) in enumerate(pts)}
+    rounds = interleaved(cases, 2, repeat)
     exact = render(base.replace(mode=3), m, method="exact", progress=False)
     out = []
     for i, (meth, ch, s) in enumerate(pts):
         hits = renderer.render_hits(s, m)
         q = hit_metrics(hits, exact, m)
-        gpu = [g for g in times[i]["gpu"] if g is not None]
         out.append(
             Result(
                 material=material_name,
@@ -121,9 +108,9 @@ def measure(
                 if meth in ("pom", "steep", "relief", "secant")
                 else None,
                 refine_steps=ch.get("refine_steps"),
-                cpu_ms=statistics.median(times[i]["cpu"]),
-                gpu_ms=statistics.median(gpu) if gpu else None,
-                wall_ms=statistics.median(times[i]["wall"]),
+                cpu_ms=rounds.must(i, "cpu"),
+                gpu_ms=rounds.median(i, "gpu"),
+                wall_ms=rounds.must(i, "wall"),
                 uv_err_mean=q.uv_err_mean,
                 uv_err_p95=q.uv_err_p95,
                 wrong_layer=q.wrong_layer_share,
@@ -325,12 +312,13 @@ def main(argv: list[str] | None = None) -> int:
     results: list[Result] = []
     with Renderer(args.device) as r:
         device = r.device_name
+        print(machine_line(device), flush=True)
         for mat in mats:
             for view in args.views.split(","):
                 results += measure(r, mat, view, size, repeat, args.quick)
     rows = [asdict(x) for x in results]
-    doc = {"device": device, "size": list(size), "repeat": repeat, "results": rows,
-           "goal": goal(rows)}  # fmt: skip
+    doc = {"device": device, "machine": machine(device), "size": list(size), "repeat": repeat,
+           "results": rows, "goal": goal(rows)}  # fmt: skip
     for g in doc["goal"]:
         first = g["reaching"][0] if g["reaching"] else None
         reach = f"{first['point']} at {first['cpu_ratio']:.2f}x" if first else "none"
