@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import statistics
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -25,6 +24,8 @@ import numpy as np
 from PIL import Image
 
 from vkparallax import png
+from vkparallax.bench.harness import Case, interleaved
+from vkparallax.bench.system import machine, machine_line
 from vkparallax.render import Renderer
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
@@ -103,23 +104,24 @@ def main() -> None:
     if args.only:
         keep = tuple(args.only.split(","))
         cands = {k: v for k, v in cands.items() if k.startswith(keep)}
-    times: dict[str, list[float]] = {k: [] for k in cands}
     sizes: dict[str, int] = {}
-    for i in range(args.repeat + 1):  # the first round is the warm-up
-        for name, enc in cands.items():
-            t0 = time.perf_counter()
-            data = enc(frame)
-            dt = (time.perf_counter() - t0) * 1e3
-            if i:
-                times[name].append(dt)
-            sizes[name] = len(data)
+
+    def encode(name: str, enc: Callable[[np.ndarray], bytes]) -> Case:
+        def run() -> None:
+            sizes[name] = len(enc(frame))
+
+        return run
+
+    # one warm-up round, then `repeat` rounds of every encoder in turn
+    rounds = interleaved({k: encode(k, e) for k, e in cands.items()}, 1, args.repeat)
     t0 = time.perf_counter()
     size16 = len(png.encode_png(frame16))
     t16 = (time.perf_counter() - t0) * 1e3
     rows = []
     print(f"{w}x{h} frame from {device}; medians of {args.repeat} after a warm-up round")
+    print(machine_line(device))
     for name in cands:
-        med = statistics.median(times[name])
+        med = rounds.must(name)
         rows.append({"encoder": name, "ms": med, "bytes": sizes[name]})
         print(f"  {name:32s} {med:8.1f} ms  {sizes[name] / 1e6:7.2f} MB")
     print(f"  {'16-bit vkparallax.png':32s} {t16:8.1f} ms  {size16 / 1e6:7.2f} MB (one run)")
@@ -136,7 +138,8 @@ def main() -> None:
                 print(f"  pool of {n:2d} threads: {name:32s} {rate:8.1f} images/s", flush=True)
     if args.json:
         with open(args.json, "w") as f:
-            doc = {"size": args.size, "device": device, "rows": rows, "pools": pools}
+            doc = {"size": args.size, "device": device, "machine": machine(device)}
+            doc |= {"rows": rows, "pools": pools}
             json.dump(doc, f, indent=1)
 
 
