@@ -35,7 +35,6 @@ import argparse
 import json
 import os
 import resource
-import statistics
 import sys
 import tempfile
 import time
@@ -47,6 +46,8 @@ import numpy as np
 from vkparallax.animate import Encoding, animate, preset
 from vkparallax.animate.pipeline import run
 from vkparallax.animate.writers import Sink, make_sink
+from vkparallax.bench.harness import Case, Metrics, finite, interleaved
+from vkparallax.bench.system import machine, machine_line
 from vkparallax.render import Renderer
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
@@ -72,7 +73,7 @@ def cpu_s() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def timed(fn: Callable[[], object], frames: int) -> dict:
+def timed(fn: Callable[[], object], frames: int) -> Metrics:
     """Wall frames/s and CPU ms/frame of fn()."""
     c0, t0 = cpu_s(), time.perf_counter()
     fn()
@@ -112,12 +113,9 @@ def bench_size(
             if name != "null":
                 animate(short, material, Path(d) / NAMES[name], renderer=r, encoding=enc)
         stills = [f for f in r.frames(list(clip)[:: max(1, n // 8)][:8], material)]
-    rounds: list[dict] = []
-    for _ in range(args.rounds):
-        one: dict = {}
-        one["render-only"] = timed(lambda: [None for _ in r.frames(clip, material)], n)
-        one["render() loop"] = timed(lambda: [r.render(s, material) for s in clip], n)
-        for fmt in args.formats:
+
+    def animate_case(fmt: str) -> Case:
+        def one() -> Metrics:
             with tempfile.TemporaryDirectory(dir=args.tmp) as d:
                 if fmt == "null":
                     sink = NullSink(Path(d) / "null", size)
@@ -125,29 +123,39 @@ def bench_size(
                         (k, f, clip.caption(k), None)
                         for k, f in enumerate(r.frames(clip, material))
                     )
-                    one["animate null"] = timed(lambda s=sink, fr=frames: run(fr, s, total=n), n)
-                else:
-                    name, enc = split(fmt)
-                    out = Path(d) / NAMES[name]
-                    one[f"animate {fmt}"] = timed(
-                        lambda o=out, e=enc: animate(clip, material, o, renderer=r, encoding=e), n
-                    )
+                    return timed(lambda: run(frames, sink, total=n), n)
+                name, enc = split(fmt)
+                out = Path(d) / NAMES[name]
+                return timed(lambda: animate(clip, material, out, renderer=r, encoding=enc), n)
+
+        return one
+
+    def encode_case(fmt: str) -> Case:
+        def one() -> Metrics:
             with tempfile.TemporaryDirectory(dir=args.tmp) as d:
                 sink = sink_for(fmt, Path(d), size, clip.fps, n)
                 cycled = ((k, stills[k % len(stills)], clip.caption(k), None) for k in range(n))
-                one[f"encode-only {fmt}"] = timed(lambda s=sink, c=cycled: run(c, s, total=n), n)
-        rounds.append(one)
-    modes = list(rounds[0])
+                return timed(lambda: run(cycled, sink, total=n), n)
+
+        return one
+
+    cases: dict[str, Case] = {
+        "render-only": lambda: timed(lambda: [None for _ in r.frames(clip, material)], n),
+        "render() loop": lambda: timed(lambda: [r.render(s, material) for s in clip], n),
+    }
+    for fmt in args.formats:
+        cases[f"animate {fmt}"] = animate_case(fmt)
+        cases[f"encode-only {fmt}"] = encode_case(fmt)
+    # rounds of every mode in turn (the warm-up above); each case times its own span
+    rounds = interleaved(cases, 0, args.rounds)
     out: dict = {"size": f"{w}x{h}", "frames": n, "rounds": args.rounds, "modes": {}}
-    for m in modes:
+    for m in cases:
         out["modes"][m] = {
-            "fps": statistics.median(x[m]["fps"] for x in rounds),
-            "cpu_ms": statistics.median(x[m]["cpu_ms"] for x in rounds),
-            "ratio": statistics.median(x[m]["fps"] / x["render-only"]["fps"] for x in rounds),
-            "cpu_ratio": statistics.median(
-                x["render-only"]["cpu_ms"] / x[m]["cpu_ms"] for x in rounds
-            ),
-            "fps_all": [round(x[m]["fps"], 2) for x in rounds],
+            "fps": rounds.must(m, "fps"),
+            "cpu_ms": rounds.must(m, "cpu_ms"),
+            "ratio": rounds.ratio(m, "render-only", "fps"),
+            "cpu_ratio": rounds.ratio("render-only", m, "cpu_ms"),
+            "fps_all": [round(x, 2) for x in finite(rounds.values(m, "fps"))],
         }
     t = r.last_timing
     out["gpu_ms_last"] = None if t is None else t.gpu_ms
@@ -176,6 +184,7 @@ def main() -> int:
     with Renderer(args.device) as r:
         print(f"device: {r.device_name}; {os.cpu_count()} CPUs; {args.frames} frames per pass; "
               f"median of {args.rounds} interleaved rounds")  # fmt: skip
+        print(machine_line(r.device_name))
         for size in sizes:
             res = bench_size(r, material, size, args)
             results.append(res)
@@ -192,7 +201,8 @@ def main() -> int:
             sys.stdout.flush()
         device = r.device_name
     if args.json is not None:
-        args.json.write_text(json.dumps({"device": device, "results": results}, indent=2))
+        doc = {"device": device, "machine": machine(device), "results": results}
+        args.json.write_text(json.dumps(doc, indent=2))
         print(f"\nwrote {args.json}")
     return 0
 
