@@ -24,12 +24,14 @@ import json
 import os
 import resource
 import shutil
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from vkparallax.bench.harness import Case, Metrics, interleaved
+from vkparallax.bench.system import machine, machine_line
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -77,29 +79,51 @@ def main() -> int:
     py = [sys.executable, "-m", "vkparallax"]
     clip = ["--preset", a.preset, "--frames", str(a.frames), "--size", a.size]
     tmp = Path(tempfile.mkdtemp(prefix="vkparallax-bench-"))
-    times: dict[str, list[tuple[float, float]]] = {}
+
+    def animate_case(fmt: str) -> Case:
+        def one() -> Metrics:
+            name = "clip.mp4" if fmt == "mp4" else "frames/"
+            ref = tmp / f"cli-{fmt}"
+            shutil.rmtree(ref, ignore_errors=True)
+            ref.mkdir()
+            argv = [*py, "animate", "-o", f"{ref}/{name}", *clip, "--quiet"]
+            wall, cpu = timed([*argv, "--device", a.device])
+            return {"wall_s": wall, "cpu_s": cpu}
+
+        return one
+
+    def batch_case(fmt: str, w: int) -> Case:
+        def one() -> Metrics:
+            name = "clip.mp4" if fmt == "mp4" else "frames/"
+            jobs = tmp / f"jobs-{fmt}.toml"
+            jobs.write_text(f'[[animate]]\noutput = "{name}"\nflags = "{" ".join(clip)}"\n')
+            out = tmp / f"batch-{fmt}-{w}"
+            shutil.rmtree(out, ignore_errors=True)
+            argv = [*py, "batch", str(jobs), "-o", str(out), "--workers", str(w)]
+            argv += ["--no-progress", "--device", a.device]
+            if a.frames_per_chunk:
+                argv += ["--frames-per-chunk", str(a.frames_per_chunk)]
+            wall, cpu = timed(argv)
+            if not same(tmp / f"cli-{fmt}" / name.rstrip("/"), out / name.rstrip("/")):
+                sys.exit(f"batch {fmt} with {w} worker(s) differs from animate's file")
+            return {"wall_s": wall, "cpu_s": cpu}
+
+        return one
+
+    cases: dict[str, Case] = {}
+    for fmt in formats:
+        cases[f"{fmt} animate"] = animate_case(fmt)
+        cases |= {f"{fmt} batch {w} worker(s)": batch_case(fmt, w) for w in workers}
+    done = [0]
+
+    def tick(n: int) -> None:
+        done[0] += n
+        if done[0] % len(cases) == 0:
+            print(f"round {done[0] // len(cases)}/{a.rounds} done", file=sys.stderr)
+
+    warmup = 1 if a.rounds > 1 else 0  # the first round (Mesa's shader cache, the OS's)
     try:
-        for r in range(a.rounds):
-            for fmt in formats:
-                name = "clip.mp4" if fmt == "mp4" else "frames/"
-                ref = tmp / f"cli-{fmt}"
-                shutil.rmtree(ref, ignore_errors=True)
-                ref.mkdir()
-                argv = [*py, "animate", "-o", f"{ref}/{name}", *clip, "--quiet"]
-                times.setdefault(f"{fmt} animate", []).append(timed([*argv, "--device", a.device]))
-                jobs = tmp / f"jobs-{fmt}.toml"
-                jobs.write_text(f'[[animate]]\noutput = "{name}"\nflags = "{" ".join(clip)}"\n')
-                for w in workers:
-                    out = tmp / f"batch-{fmt}-{w}"
-                    shutil.rmtree(out, ignore_errors=True)
-                    argv = [*py, "batch", str(jobs), "-o", str(out), "--workers", str(w)]
-                    argv += ["--no-progress", "--device", a.device]
-                    if a.frames_per_chunk:
-                        argv += ["--frames-per-chunk", str(a.frames_per_chunk)]
-                    times.setdefault(f"{fmt} batch {w} worker(s)", []).append(timed(argv))
-                    if not same(ref / name.rstrip("/"), out / name.rstrip("/")):
-                        sys.exit(f"batch {fmt} with {w} worker(s) differs from animate's file")
-            print(f"round {r + 1}/{a.rounds} done", file=sys.stderr)
+        rounds = interleaved(cases, warmup, a.rounds - warmup, tick=tick)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     rows = []
@@ -108,16 +132,16 @@ def main() -> int:
         f"{a.frames} frames {a.size} preset {a.preset}, {a.rounds - 1} rounds after warm-up, "
         f"load {load[0]:.1f}; every batch file identical to animate's"
     )
+    print(machine_line())
     print(f"{'configuration':28} {'wall s':>8} {'CPU s':>8} {'frames/s':>9} {'vs animate':>11}")
-    for key, vals in times.items():
-        kept = vals[1:] if len(vals) > 1 else vals
-        wall = statistics.median(v[0] for v in kept)
-        cpu = statistics.median(v[1] for v in kept)
-        base = statistics.median(v[0] for v in times[f"{key.split()[0]} animate"][1:] or vals)
+    for key in cases:
+        wall, cpu = rounds.must(key, "wall_s"), rounds.must(key, "cpu_s")
+        base = rounds.must(f"{key.split()[0]} animate", "wall_s")
         rows.append({"config": key, "wall_s": wall, "cpu_s": cpu, "speedup": base / wall})
         print(f"{key:28} {wall:8.2f} {cpu:8.2f} {a.frames / wall:9.1f} {base / wall:10.2f}x")
     if a.json:
-        a.json.write_text(json.dumps({"args": vars(a) | {"json": str(a.json)}, "rows": rows}))
+        doc = {"args": vars(a) | {"json": str(a.json)}, "machine": machine(), "rows": rows}
+        a.json.write_text(json.dumps(doc))
     return 0
 
 
