@@ -28,7 +28,6 @@ import json
 import math
 import os
 import shutil
-import statistics
 import sys
 import tempfile
 import time
@@ -36,6 +35,8 @@ from pathlib import Path
 
 from vkparallax.batch import Options, load_jobs, run_batch
 from vkparallax.batch.executor import cores
+from vkparallax.bench.harness import Case, Metrics, Rounds, finite, interleaved
+from vkparallax.bench.system import machine, machine_line
 
 
 def jobs_file(folder: Path, n: int, size: str, materials: list[str], fmt: str) -> Path:
@@ -97,24 +98,28 @@ def measure(jobs: Path, workers: int, threads: int, ray: bool, device: str) -> d
     return {"jobs_per_s": steady, "wall_s": wall, "jobs": len(done), "steady_jobs": len(after)}
 
 
-def _paired(results: dict, a: tuple, b: tuple) -> float:
+KEYS = ("jobs_per_s", "wall_s", "jobs", "steady_jobs")
+"""What `measure` returns for one run (and the JSON keeps per round)."""
+
+
+def _paired(results: Rounds, a: tuple, b: tuple) -> float:
     """Median over rounds of a's jobs/s / b's jobs/s, each ratio from one round (the two ran
     back to back, so a load change between rounds cancels)."""
-    return statistics.median(
-        x["jobs_per_s"] / y["jobs_per_s"] for x, y in zip(results[a], results[b], strict=True)
-    )
+    return results.ratio(a, b, "jobs_per_s") or float("nan")
 
 
-def report(fmt: str, runs: list, results: dict, args: argparse.Namespace, c: int) -> None:
-    med = {r: statistics.median(x["jobs_per_s"] for x in results[r]) for r in runs}
+def report(fmt: str, runs: list, results: Rounds, args: argparse.Namespace, c: int) -> None:
+    med = {r: results.must(r, "jobs_per_s") for r in runs}
     print(
         f"\n{args.jobs} jobs of {args.size} pom to .{fmt} on {c} cores, {args.rounds} rounds "
         "(jobs/s: median and range over rounds; ratio: median of the per-round ratios)"
     )
+    print(machine_line())
     print(f"{'executor':8} {'workers x threads':>18} {'jobs/s':>8} {'range':>15} {'vs first':>9}")
     for r in runs:
         _, w, t, ray = r
-        lo, hi = min(x["jobs_per_s"] for x in results[r]), max(x["jobs_per_s"] for x in results[r])
+        per = finite(results.values(r, "jobs_per_s"))
+        lo, hi = min(per), max(per)
         print(
             f"{'ray' if ray else 'local':8} {f'{w} x {t}':>18} {med[r]:8.2f} "
             f"{f'{lo:.2f}-{hi:.2f}':>15} {_paired(results, r, runs[0]):8.2f}x"
@@ -175,19 +180,24 @@ def main() -> int:
 
         connection = connect("local", num_cpus=c)
     saved = os.environ.get("LP_NUM_THREADS")
-    results: dict[tuple, list[dict]] = {r: [] for r in runs}
-    try:
-        for k in range(args.rounds):
-            for r in runs:
-                fmt, w, t, ray = r
-                x = measure(jobs[fmt], w, t, ray, args.device)
-                results[r].append(x)
-                print(
-                    f"round {k + 1}: .{fmt} {'ray' if ray else 'local'} {w}x{t}: "
-                    f"{x['jobs_per_s']:.2f} jobs/s, batch {x['wall_s']:.1f} s",
-                    file=sys.stderr,
-                    flush=True,
-                )
+    results: Rounds[tuple] = Rounds()
+
+    def run(r: tuple) -> Case:
+        def one() -> Metrics:
+            fmt, w, t, ray = r
+            x = measure(jobs[fmt], w, t, ray, args.device)
+            print(
+                f"round {len(results.values(r)) + 1}: .{fmt} {'ray' if ray else 'local'} "
+                f"{w}x{t}: {x['jobs_per_s']:.2f} jobs/s, batch {x['wall_s']:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
+            return x
+
+        return one
+
+    try:  # rounds of every configuration in turn (each run's first jobs are its warm-up)
+        interleaved({r: run(r) for r in runs}, 0, args.rounds, into=results)
     finally:
         if saved is None:
             os.environ.pop("LP_NUM_THREADS", None)
@@ -214,11 +224,15 @@ def main() -> int:
                 "executor": "ray" if ray else "local",
                 "workers": w,
                 "threads": t,
-                "rounds": v,
+                "rounds": [
+                    {k: results.values((f, w, t, ray), k)[i] for k in KEYS}
+                    for i in range(len(results.values((f, w, t, ray))))
+                ],
             }
-            for (f, w, t, ray), v in results.items()
+            for (f, w, t, ray) in runs
         ]
         meta = {"cores": c, "jobs": args.jobs, "size": args.size, "device": args.device}
+        meta["machine"] = machine()
         meta["materials"] = args.materials
         args.json.write_text(json.dumps({**meta, "results": raw}, indent=1) + "\n")
     return 0
