@@ -12,11 +12,11 @@ probe's frame) with the product of their factors."""
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 
 from vkparallax import textures
+from vkparallax.bench.harness import frame_case, interleaved
+from vkparallax.bench.system import machine_line
 from vkparallax.render import Renderer
 from vkparallax.scene import METHODS, SHADOWS, Scene, with_shape
 from vkparallax.serve.costs import factor, work
@@ -45,20 +45,16 @@ def main(argv: list[str] | None = None) -> int:
     m = textures.load_material(a.material)
     with Renderer() as r:
         print(f"{r.device_name}, {w}x{h}, {a.material}")
+        print(machine_line(r.device_name))
         ref = None
         for name, s in variants(base).items():
-            t = time.perf_counter()
-            r.render(s, m)
-            first = time.perf_counter() - t
-            warm = []
-            for _ in range(a.repeats):
-                t = time.perf_counter()
-                r.render(s, m)
-                warm.append(time.perf_counter() - t)
-            per_unit = statistics.median(warm) / work(s)
+            case = {name: frame_case(r, s, m)}
+            first = interleaved(case, 0, 1).must(name) / 1e3  # cold: the variant's pipelines
+            warm = interleaved(case, 0, a.repeats).must(name) / 1e3
+            per_unit = warm / work(s)
             ref = per_unit if ref is None else ref  # (method=pom comes first: the reference)
             print(
-                f"{name:22s} first {first * 1e3:7.0f} ms  warm {statistics.median(warm) * 1e3:7.1f}"
+                f"{name:22s} first {first * 1e3:7.0f} ms  warm {warm * 1e3:7.1f}"
                 f" ms  relative {per_unit / ref:5.2f}  (model's factor {factor(s):5.2f})"
             )
     return 0
