@@ -97,19 +97,17 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
     return out
 
 
-def whole(cmd: list[str], runs: int, cold: bool, pythonpath: str | None = None) -> list[float]:
-    ts = []
-    for _ in range(runs):
-        env = dict(os.environ)
-        if pythonpath:
-            env["PYTHONPATH"] = pythonpath
-        with tempfile.TemporaryDirectory() as d:
-            if cold:
-                env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
-            t0 = time.perf_counter()
-            subprocess.run(cmd, check=True, env=env, cwd=d)
-            ts.append(time.perf_counter() - t0)
-    return ts
+def whole(cmd: list[str], cold: bool, pythonpath: str | None = None) -> float:
+    """Wall seconds of one run of `cmd` in a scratch folder (with empty caches when cold)."""
+    env = dict(os.environ)
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath
+    with tempfile.TemporaryDirectory() as d:
+        if cold:
+            env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, env=env, cwd=d)
+        return time.perf_counter() - t0
 
 
 def main() -> None:
@@ -125,6 +123,11 @@ def main() -> None:
         for name, ms in steps(device, flags):
             print(f"  {name:52s} {ms:8.1f} ms")
         return
+    # here, not at the top: the in-process steps time vkparallax's imports from nothing
+    from vkparallax.bench.harness import Case, finite, interleaved
+    from vkparallax.bench.system import machine_line
+
+    print(machine_line(), flush=True)
     here = str(Path(__file__).resolve().parents[2])
     trees = [here] + ([str(Path(against).resolve())] if against else [])
     for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
@@ -133,22 +136,22 @@ def main() -> None:
         subprocess.run(inner, env=dict(os.environ, PYTHONPATH=tree))
     cmd = [sys.executable, "-m", "vkparallax", "render", *flags, "--device", device, "-q"]
     cmd += ["-o", "x.png"]
+
+    def process(tree: str) -> Case:
+        return lambda: {"wall_s": whole(cmd, cold, tree)}
+
     if against:
-        got: dict[str, list[float]] = {t: [] for t in trees}
+        # one warm-up round, then `runs` rounds of each tree's process in turn
+        rounds = interleaved({t: process(t) for t in trees}, 1, runs)
         for t in trees:
-            whole(cmd, 1, cold, t)  # warm-up
-        for _ in range(runs):
-            for t in trees:
-                got[t] += whole(cmd, 1, cold, t)
-        for t in trees:
-            ts = got[t]
+            ts = finite(rounds.values(t, "wall_s"))
             print(
                 f"{t}: whole process ({'cold' if cold else 'warm'} caches): median "
                 f"{statistics.median(ts):.3f} s, min {min(ts):.3f} s, max {max(ts):.3f} s of {runs}"
             )
         print(f"command: {' '.join(cmd[1:])}")
         return
-    ts = whole(cmd, runs, cold, here)
+    ts = finite(interleaved({here: process(here)}, 0, runs).values(here, "wall_s"))
     print(
         f"whole process ({'cold' if cold else 'warm'} caches): median {statistics.median(ts):.3f}"
         f" s, min {min(ts):.3f} s of {runs}: {' '.join(cmd[1:])}"
