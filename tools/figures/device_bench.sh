@@ -122,13 +122,12 @@ wall() {  # wall N CMD...: the median wall time (s) of N runs of CMD
     local n=$1
     shift
     "$PY" - "$n" "$@" <<'EOF'
-import statistics, subprocess, sys, time
+import statistics, subprocess, sys
+from vkparallax.bench.harness import interleaved
 n, cmd = int(sys.argv[1]), sys.argv[2:]
-ts = []
-for _ in range(n):
-    t0 = time.perf_counter()
+def once():
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    ts.append(time.perf_counter() - t0)
+ts = [t / 1e3 for t in interleaved({"cmd": once}, 0, n).values("cmd")]
 print(f"{statistics.median(ts):.3f} s median of {n} (min {min(ts):.3f}): {' '.join(cmd)}")
 EOF
 }
