@@ -2,6 +2,9 @@
 once per round in the order given, per-round values aligned across cases, a case's own
 figures kept over the harness's, the rounds timed so far kept on Ctrl-C."""
 
+import ast
+from pathlib import Path
+
 import pytest
 
 from vkparallax.bench import system
@@ -73,3 +76,53 @@ def test_machine_facts_name_the_cpu_and_the_device():
     assert m["device"].startswith("llvmpipe")
     line = system.machine_line(m["device"])
     assert m["cpu"] in line and "shared machine" in line and "llvmpipe" in line
+
+
+# -- every benchmark uses it --------------------------------------------------------------------
+ROOT = Path(__file__).resolve().parents[1]
+OWN_LOOPS = {
+    "tools/figures/serve_fairness.py": "a distribution of key-press latencies, not cases",
+    "tools/figures/png_encoders.py": "a thread pool's throughput: one timed batch per encoder",
+}
+"""Files that time spans inside a loop of their own, and why that is not the harness's loop."""
+
+
+def timing_loops(path: Path) -> list[int]:
+    """Lines of the loops of a file that time by hand: a `for`/`while` whose body reads
+    `perf_counter`, or a `for` over a warm-up or repeat count (`range(cfg.warmup)`,
+    `range(args.repeat)`, `range(rounds)`)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = []
+    for node in ast.walk(tree):
+        if not isinstance(node, (ast.For, ast.While)):
+            continue
+        timed = any(
+            isinstance(n, ast.Attribute) and n.attr == "perf_counter"
+            for stmt in node.body
+            for n in ast.walk(stmt)
+        )
+        counts = (
+            isinstance(node, ast.For)
+            and isinstance(node.iter, ast.Call)
+            and ast.unparse(node.iter.func) == "range"
+            and any(w in ast.unparse(node.iter) for w in ("warmup", "repeat", "rounds"))
+        )
+        if timed or counts:
+            out.append(node.lineno)
+    return out
+
+
+def test_no_benchmark_writes_its_own_timing_loop():
+    files = [*(ROOT / "vkparallax" / "bench").glob("*.py"), *(ROOT / "tools").rglob("*.py")]
+    found = {str(p.relative_to(ROOT)): timing_loops(p) for p in files if p.name != "harness.py"}
+    mine = {k: v for k, v in found.items() if v and k not in OWN_LOOPS}
+    assert not mine, f"timing loops outside vkparallax.bench.harness: {mine}"
+    assert all(found[k] for k in OWN_LOOPS), "an allowed loop is gone: drop it from OWN_LOOPS"
+
+
+def test_the_loop_finder_finds_a_loop(tmp_path):
+    path = tmp_path / "probe.py"
+    path.write_text("import time\nfor _ in range(3):\n    t0 = time.perf_counter()\n")
+    assert timing_loops(path) == [2]
+    path.write_text("for _ in range(cfg.warmup):\n    frame()\nfor x in xs:\n    pass\n")
+    assert timing_loops(path) == [1]

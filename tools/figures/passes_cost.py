@@ -92,7 +92,8 @@ def main() -> None:
         rounds = [("this tree", measure(a.size, a.repeat, passes=True))]
     else:
         rounds = []
-        for _ in range(a.rounds):
+
+        def baseline() -> None:
             env = dict(os.environ, PYTHONPATH=a.baseline)
             argv = [sys.executable, __file__, "--child", "--size", a.size]
             argv += ["--repeat", str(a.repeat)]
@@ -104,7 +105,12 @@ def main() -> None:
                 scene, *cells = line.split("\t")
                 base[scene] = {c.split("=")[0]: float(c.split("=")[1]) for c in cells}
             rounds.append(("baseline", base))
+
+        def this_tree() -> None:
             rounds.append(("this tree", measure(a.size, a.repeat, passes=True)))
+
+        # rounds of the two trees in turn, each round's figures printed
+        harness().interleaved({"baseline": baseline, "this tree": this_tree}, 0, a.rounds)
     print(f"{a.size}, bricks, medians of {a.repeat} frames' GPU ms (timestamps)")
     print(f"{'tree':10s} {'scene':11s} " + " ".join(f"{k:>7s}" for k in KINDS))
     for tree, res in rounds:
