@@ -100,11 +100,11 @@ class Rounds(Generic[K]):
     def record(self, case: K, metrics: Mapping[str, float | None]) -> None:
         per = self.series.setdefault(case, {})
         n = len(next(iter(per.values()))) if per else 0
-        for k, v in metrics.items():
-            per.setdefault(k, [None] * n).append(v)
-        for v in per.values():  # a metric this round did not give: None, rounds aligned
-            if len(v) == n:
-                v.append(None)
+        for k, value in metrics.items():
+            per.setdefault(k, [None] * n).append(value)
+        for series in per.values():  # a metric this round did not give: None, rounds aligned
+            if len(series) == n:
+                series.append(None)
 
 
 def interleaved(
@@ -119,7 +119,7 @@ def interleaved(
     """Run `warmup` untimed rounds, then `repeat` timed rounds; each round calls every case
     once, in the order given. `tick(1)` after each call (progress). `into`: fill this Rounds
     (the rounds timed so far stay there if a case raises, Ctrl-C included). Returns it."""
-    rounds = into if into is not None else Rounds()
+    rounds: Rounds[K] = into if into is not None else Rounds()
     if device is not None:
         rounds.device = device
     for i in range(warmup + repeat):
@@ -149,9 +149,11 @@ def frame_case(
     march dispatch alone), "host" (the renderer's wall time, parameter write to readback);
     None where the device has no timestamps. `out`: render into this array."""
 
-    def frame() -> Metrics:
+    def frame() -> Metrics | None:
         renderer.render(scene, material, out=out)
         t = renderer.last_timing
+        if t is None:
+            return None
         return {"gpu": t.gpu_ms, "dispatch": t.dispatch_ms, "host": t.wall_ms}
 
     return frame

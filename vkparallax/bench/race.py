@@ -192,7 +192,9 @@ def ceiling_targets(bench: Bench, material: Material, size: tuple[int, int]) -> 
     cases |= {m: dispatch(s) for m, s in [*scenes.items(), ("bump", bump)]}
     rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
     med = {
-        k: m for k in cases if None not in rounds.values(k) and (m := rounds.median(k)) is not None
+        k: ms
+        for k in cases
+        if None not in rounds.values(k) and (ms := rounds.median(k)) is not None
     }
     if "pom" not in med or "bump" not in med:
         return [Target("tap ceiling", "", "n/a: no timestamps", None, None)]

@@ -84,10 +84,10 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
     walls, gpus = rounds.values("frame", "wall"), rounds.values("frame", "gpu")
     inner = rounds.values("frame", "inner")
 
-    def pack() -> None:
+    def param_write() -> None:
         r.prepare(scene, material)
 
-    packs = interleaved({"pack": pack}, 0, frames).values("pack")
+    packs = interleaved({"pack": param_write}, 0, frames).values("pack")
     if any(g is None for g in gpus):
         return Target(
             "host overhead (64x64)",
