@@ -4,7 +4,9 @@ job files, whose jobs are `render` flags parsed with this same table -- so names
 and checks cannot drift between them. A low module (no import of vkparallax.cli): the CLI's
 cli/common re-exports it.
 
-Every scene flag defaults to None ("not given"); `given_scene(args)` collects the values the
+The flags themselves (name, parser, help, default) are declared with their Scene fields in
+scene_fields.py; SCENE_FLAGS is derived from them. Every scene flag defaults to None ("not
+given"); `given_scene(args)` collects the values the
 user gave and `vkparallax.scene.resolve` merges them over the material's defaults and the spec's,
 so a given value wins even when it equals a default. Range checks are the Scene's own."""
 
@@ -12,29 +14,27 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .argtypes import (  # noqa: F401 (re-exported: the CLI and batch import them from here)
+    background,
+    color3,
+    finite_float,
+    integer,
+    number_in,
+    positive_int,
+    size,
+    vec3,
+)
 from .errors import UsageError
 from .output import file_arg
-from .scene import (
-    DEFAULTS,
-    ENV_OCCLUSIONS,
-    METHODS,
-    SAMPLES_FROM,
-    SHADING_NORMALS,
-    SHADINGS,
-    SHADOWS,
-    SPECULAR_MODELS,
-    SUNS,
-    TONEMAPS,
-    check_field,
-)
-from .shapes import SHAPES
+from .scene import DEFAULTS, check_field
+from .scene_fields import SCHEMA
+from .scene_schema import Flag
 from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
@@ -119,97 +119,6 @@ def add_verbosity_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def finite_float(text: str) -> float:
-    """argparse type: a finite number."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
-
-
-def vec3(text: str) -> tuple[float, float, float]:
-    """argparse type: X,Y,Z (three finite numbers)."""
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y,Z (three comma-separated numbers)")
-    x, y, z = (finite_float(p) for p in parts)
-    return x, y, z
-
-
-def color3(text: str) -> tuple[float, float, float]:
-    """argparse type: R,G,B in 0..1, or 0..255 when any component is above 1, or #RRGGBB."""
-    t = text.strip()
-    if t.startswith("#") and len(t) == 7:
-        try:
-            r, g, b = (int(t[i : i + 2], 16) / 255 for i in (1, 3, 5))
-            return r, g, b
-        except ValueError:
-            pass
-        raise argparse.ArgumentTypeError(f"{text!r} is not #RRGGBB")
-    v = vec3(t)
-    scale = 255.0 if max(v) > 1 else 1.0
-    if min(v) < 0 or max(v) > 255:
-        raise argparse.ArgumentTypeError(f"{text!r}: components must be in 0..1 or 0..255")
-    return v[0] / scale, v[1] / scale, v[2] / scale
-
-
-def background(text: str) -> tuple[float, float, float] | str:
-    """argparse type of --background: `environment` (spec §7), `none` (alpha 0 where rays
-    miss), or a colour (color3)."""
-    t = text.strip()
-    return t if t in ("environment", "none") else color3(text)
-
-
-def size(text: str) -> tuple[int, int]:
-    """argparse type: WxH, both positive integers."""
-    try:
-        w, h = (int(p) for p in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not WxH (e.g. 800x600)") from None
-    if w <= 0 or h <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: width and height must be positive")
-    return w, h
-
-
-def integer(text: str) -> int:
-    """argparse type: an integer (its range is the Scene's to check)."""
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-
-
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    v = integer(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return v
-
-
-def number_in(
-    lo: float, hi: float, *, integer: bool = False, what: str = ""
-) -> Callable[[str], float | int]:
-    """An argparse type: a number (an integer with `integer`) in lo..hi; `what` names the
-    unit or meaning in the message ("milliseconds", "0: any free port")."""
-    kind = "an integer" if integer else "a number"
-
-    def parse(text: str) -> float | int:
-        try:
-            v = int(text) if integer else float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not {kind}") from None
-        if not (lo <= v <= hi):  # also refuses NaN
-            extra = f" ({what})" if what else ""
-            raise argparse.ArgumentTypeError(f"{text!r}: expected {lo:g}..{hi:g}{extra}")
-        return v
-
-    return parse
-
-
 def _csv(v: tuple) -> str:
     return ",".join(f"{c:g}" for c in v)
 
@@ -217,7 +126,8 @@ def _csv(v: tuple) -> str:
 @dataclass(frozen=True)
 class SceneFlag:
     """One scene flag: the Scene field it sets (size sets width and height), its parser and
-    its help; `choices` for names, `boolean` for --x/--no-x switches."""
+    its help; `choices` for names, `boolean` for --x/--no-x switches. Made from the field's
+    declaration (scene_fields.py), never written here."""
 
     field: str
     group: str
@@ -226,232 +136,42 @@ class SceneFlag:
     metavar: str | None = None
     choices: tuple | None = None
     boolean: bool = False
+    scene_field: str = ""
+    shown_default: str | None = None
+    sets: Callable[[object], dict[str, object]] | None = None
 
     @property
     def flag(self) -> str:
         return "--" + self.field.replace("_", "-")
 
     def default_text(self) -> str:
-        if self.field == "size":
-            return f"{DEFAULTS['width']}x{DEFAULTS['height']}"
-        d = DEFAULTS[self.field]
-        if self.field == "height_scale":
-            return f"the material's, {USER_HEIGHT_SCALE} for user files"
-        if self.field == "silhouette":
-            return "the material's: on for one that does not tile (user files, a manifest's "
-            "tiles = false), else off"
+        """The default --help shows: the declared text (with the defaults and the user-file
+        height scale filled in), else the field's default as a user types it."""
+        if self.shown_default is not None:
+            return self.shown_default.format(**DEFAULTS, user_height_scale=USER_HEIGHT_SCALE)
+        d = DEFAULTS[self.scene_field or self.field]
         if d is None:
             return "none"
-        if self.field == "light_intensity":
-            return "pi; 0 under a file --environment unless --light or this is given"
         if isinstance(d, bool):
             return "on" if d else "off"
         return _csv(d) if isinstance(d, tuple) else f"{d:g}" if isinstance(d, float) else str(d)
 
+    def fields(self, value: object) -> dict[str, object]:
+        """The Scene fields a given value of this flag sets (`--size 4x3`: width, height)."""
+        return self.sets(value) if self.sets else {self.field: value}
 
-_CAM, _MAT, _SHADE, _MARCH, _SHADOW, _PBR = (
-    "scene (spec §1)",
-    "material and textures",
-    "modes and shading (spec §2)",
-    "marching (spec §3)",
-    "self-shadowing",
-    "physically based shading (spec §7, docs/pbr.md)",
-)
 
-SCENE_FLAGS: tuple[SceneFlag, ...] = (
-    SceneFlag("size", _CAM, "image size in pixels", size, "WxH"),
-    SceneFlag(
-        "shape",
-        _CAM,
-        "the surface (spec §6): the quad, or a closed shape marched with true displaced "
-        "silhouettes and seen by a preview camera unless --eye/--target/--fov is given",
-        choices=SHAPES,
-    ),
-    SceneFlag("eye", _CAM, "camera position", vec3, "X,Y,Z"),
-    SceneFlag("target", _CAM, "point the camera looks at", vec3, "X,Y,Z"),
-    SceneFlag("fov", _CAM, "vertical field of view in degrees", finite_float, "DEG"),
-    SceneFlag("light", _CAM, "world direction from the surface toward the light", vec3, "X,Y,Z"),
-    SceneFlag(
-        "background",
-        _CAM,
-        "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
-        "with --shading pbr, the environment seen along each ray, or `none`: transparent "
-        "(alpha 0 in PNG and EXR outputs, for compositing)",
-        background,
-        "R,G,B",
-    ),
-    SceneFlag(
-        "height_scale",
-        _MAT,
-        "depth of height 0 below the polygon, in UV units",
-        finite_float,
-        "F",
-    ),
-    SceneFlag("tiling", _MAT, "texture repeats across the quad", finite_float, "F"),
-    SceneFlag(
-        "mode",
-        _SHADE,
-        "0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
-        integer,
-        choices=(0, 1, 2, 3),
-    ),
-    SceneFlag(
-        "shading_normal",
-        _SHADE,
-        "shade with the bumped normal or the surface normal (0,0,1)",
-        choices=SHADING_NORMALS,
-    ),
-    SceneFlag("specular", _SHADE, "the specular term", boolean=True),
-    SceneFlag(
-        "specular_model", _SHADE, "Blinn-Phong (N.H) or Phong (R.E)", choices=SPECULAR_MODELS
-    ),
-    SceneFlag("specular_strength", _SHADE, "specular weight ks", finite_float, "KS"),
-    SceneFlag("shininess", _SHADE, "specular exponent", finite_float, "P"),
-    SceneFlag("ambient", _SHADE, "ambient weight", finite_float, "W"),
-    SceneFlag("diffuse", _SHADE, "diffuse weight", finite_float, "W"),
-    SceneFlag(
-        "method",
-        _MARCH,
-        "marching method (docs/methods.md): pom (the spec's default), offset (one tap, offset "
-        "limiting), steep (layers, no refinement), relief (layers + binary refinement), "
-        "secant (layers + secant refinement), cone (cone stepping, never skips a hit), "
-        "exact (max-mip traversal: the exact hit of spec §1)",
-        choices=METHODS,
-    ),
-    SceneFlag("min_samples", _MARCH, "samples when looking straight down", integer, "N"),
-    SceneFlag("max_samples", _MARCH, "samples at grazing angles", integer, "N"),
-    SceneFlag(
-        "step_size",
-        _MARCH,
-        "fixed step (n = ceil(1/S)) instead of the view-angle sample count",
-        finite_float,
-        "S",
-    ),
-    SceneFlag(
-        "refine_steps",
-        _MARCH,
-        "relief: binary refinement steps; secant: at most N secant steps (early exit)",
-        integer,
-        "N",
-    ),
-    SceneFlag(
-        "samples_from",
-        _MARCH,
-        "sample count from the view angle (spec §3) or from the screen-space footprint (one "
-        "sample per pixel the ray's path covers, within --min/--max-samples)",
-        choices=SAMPLES_FROM,
-    ),
-    SceneFlag(
-        "lod_threshold",
-        _MARCH,
-        "height-map mip level past which parallax fades to bump mapping (over the last level "
-        "before it, as in Tatarchuk's POM)",
-        finite_float,
-        "L",
-    ),
-    SceneFlag(
-        "silhouette",
-        _MARCH,
-        "rays that leave the quad's texture before their hit show the background instead of "
-        "the opposite edge wrapped round (the quad's edge shows the relief's profile)",
-        boolean=True,
-    ),
-    SceneFlag(
-        "shadows",
-        _SHADOW,
-        "march from the hit toward the light: hard (binary) or soft (Tatarchuk's penumbra); "
-        "shadows darken diffuse and specular only",
-        choices=SHADOWS,
-    ),
-    SceneFlag(
-        "shadow_softening",
-        _SHADOW,
-        "soft shadows: how fast an occluder darkens (larger is harder)",
-        finite_float,
-        "F",
-    ),
-    SceneFlag(
-        "shading",
-        _PBR,
-        "lab: the ambient/diffuse/specular model of spec §2; pbr: the glTF 2.0 "
-        "metallic-roughness BRDF under --light and --environment",
-        choices=SHADINGS,
-    ),
-    SceneFlag(
-        "light_intensity",
-        _PBR,
-        "pbr: the directional light's irradiance (pi: a white diffuse surface facing it "
-        "reflects radiance 1)",
-        finite_float,
-        "E",
-    ),
-    SceneFlag(
-        "sun",
-        _PBR,
-        "pbr: auto makes the environment's brightest compact region (its sun) the "
-        "shadow-casting directional light and takes it out of the environment light "
-        "(docs/pbr.md); off keeps --light",
-        choices=SUNS,
-    ),
-    SceneFlag(
-        "light_color",
-        _PBR,
-        "pbr: the directional light's colour, a factor per channel on --light-intensity",
-        vec3,
-        "R,G,B",
-    ),
-    SceneFlag(
-        "roughness",
-        _PBR,
-        "pbr: perceptual roughness 0..1 (a factor on the material's roughness map; 0.5 "
-        "without one)",
-        finite_float,
-        "F",
-    ),
-    SceneFlag(
-        "metallic",
-        _PBR,
-        "pbr: metalness 0..1 (a factor on the material's metal map; 0 without one)",
-        finite_float,
-        "F",
-    ),
-    SceneFlag(
-        "environment",
-        _PBR,
-        "pbr: image-based light: studio, sky, uniform (radiance 1), none, or an "
-        "equirectangular .hdr / .exr file (2:1)",
-        str,
-        "FILE|NAME",
-    ),
-    SceneFlag(
-        "environment_rotation",
-        _PBR,
-        "pbr: turn the environment about +Y by DEG degrees",
-        finite_float,
-        "DEG",
-    ),
-    SceneFlag(
-        "environment_intensity", _PBR, "pbr: scale the environment's radiance", finite_float, "F"
-    ),
-    SceneFlag(
-        "exposure", _PBR, "pbr: scale radiance by 2^EV before tone mapping", finite_float, "EV"
-    ),
-    SceneFlag(
-        "tonemap",
-        _PBR,
-        "pbr: tone curve before sRGB encoding: none (clamp), aces (Narkowicz's fit), "
-        "neutral (Khronos PBR Neutral)",
-        choices=TONEMAPS,
-    ),
-    SceneFlag(
-        "environment_occlusion",
-        _PBR,
-        "pbr: the relief's occlusion of the environment (from the height map, in diffuse "
-        "and specular): on, or off for the image without it",
-        choices=ENV_OCCLUSIONS,
-    ),
-)
-"""Every scene flag, in --help order (one per Scene field; --size sets width and height)."""
+def _scene_flag(name: str, f: Flag) -> SceneFlag:
+    return SceneFlag(
+        f.name or name, f.section, f.help, f.type, f.metavar, f.choices, f.boolean,
+        scene_field=name, shown_default=f.default_text, sets=f.sets,
+    )  # fmt: skip
+
+
+SCENE_FLAGS: tuple[SceneFlag, ...] = tuple(_scene_flag(n, f) for n, f in SCHEMA.flags())
+"""Every scene flag, in --help order (one per Scene field; --size sets width and height,
+--background also background_environment and transparent): scene_fields.py declares them."""
+_MAT = next(f.group for f in SCENE_FLAGS if f.field == "tiling")
 
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
@@ -608,16 +328,8 @@ def given_scene(args: argparse.Namespace) -> dict[str, object]:
     out: dict[str, object] = {}
     for f in SCENE_FLAGS:
         v = getattr(args, f.field, None)
-        if v is None:
-            continue
-        if f.field == "size":
-            out["width"], out["height"] = v
-        elif f.field == "background" and v == "environment":
-            out["background_environment"] = True
-        elif f.field == "background" and v == "none":
-            out["transparent"] = True
-        else:
-            out[f.field] = v
+        if v is not None:
+            out.update(f.fields(v))
     return out
 
 
