@@ -534,13 +534,10 @@ def display16(radiance: np.ndarray, scene: Scene) -> np.ndarray:
     """(H, W, 4) uint16 of a render's radiance: pbr through its display transform (spec
     §7), lab's colour clamped (spec §2), alpha the radiance's (65535 on the surface; 0 off
     it only with `--background none`)."""
-    from .tonemap import display, quantise
+    from .tonemap import quantise
 
     c = radiance[..., :3]
-    if scene.shading == "pbr":
-        shown = display(c, scene.exposure, scene.tonemap)
-    else:
-        shown = np.clip(c, 0.0, 1.0)
+    shown = scene.shading_model.display(c, scene)
     out = np.full(radiance.shape[:2] + (4,), 65535, np.uint16)
     out[..., :3] = quantise(shown, 16)
     out[..., 3] = np.where(radiance[..., 3] > 0, 65535, 0)

@@ -141,7 +141,7 @@ def resolve(given: Mapping[str, object], material: MaterialDefaults | None = Non
     given = {k: v for k, v in given.items() if v is not None}
     env = given.get("environment", values.get("environment", "none"))  # (given, or the manifest's)
     if getattr(material, "pbr_default", False) and env != "none":
-        values.setdefault("shading", "pbr")  # a PBR material under a given environment
+        values.setdefault("shading", PBR.name)  # a PBR material under a given environment
         if named(given.get("shading", values["shading"])) is PBR:  # (spec §7.1; given win)
             values.setdefault("tonemap", "neutral")
     shape = given.get("shape", values.get("shape", "quad"))

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from ..errors import UsageError
 from ..output import MODE_LABELS
 from ..scene import METHODS, MaterialDefaults, Scene, Vec3, height_scale_of, with_shape
+from ..shading_model import PBR
 from ..shapes import SHAPES
 from .timeline import Timeline, frame_count
 
@@ -125,7 +126,7 @@ def _environment(base: Scene, n: int, turns: float, height_scale: float) -> Fram
     start = base.environment_rotation
     for k in range(n):
         deg = start + 360.0 * turns * k / n
-        scenes.append(base.replace(shading="pbr", environment_rotation=deg))
+        scenes.append(base.replace(shading=PBR.name, environment_rotation=deg))
         caps.append(f"environment {deg % 360:.0f}\N{DEGREE SIGN}")
     return scenes, caps
 

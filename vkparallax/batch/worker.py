@@ -215,7 +215,7 @@ class Worker:
         hs = height_scale_of(scene, material)
         if item.depth:
             writers.append(depth_writer(results[0].depth, hs, paths[1]))
-        pbr = scene.shading == "pbr"
+        pbr = scene.shading_model.physical
         for name in pass_paths(paths[0], item.passes):  # (the PNGs beside, in outputs' order)
             writers.append(
                 png_writer(

@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             hs = height_scale_of(scene, material)
             out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
         if beside:  # (after the image: a failure on the way leaves nothing, Outputs)
-            hs, pbr = height_scale_of(scene, material), scene.shading == "pbr"
+            hs, pbr = height_scale_of(scene, material), scene.shading_model.physical
             for name, path in beside.items():
                 write_pass = png_writer(
                     name,

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..camera import pixel_rays
 from ..scene import Scene
-from ..tonemap import display, quantise, srgb_decode
+from ..tonemap import display, quantise
 from .equirect import bilinear
 from .load import read_environment_file
 from .prefilter import direction_uv, reduce
@@ -29,7 +29,7 @@ def host_background(scene: Scene) -> bool:
 
 def shows_environment(scene: Scene) -> bool:
     """Whether the scene's background is its environment (pbr, an environment, the flag)."""
-    return scene.background_environment and scene.shading == "pbr" and scene.environment != "none"
+    return scene.background_environment and scene.shading_model.lights_with_environment(scene)
 
 
 @functools.lru_cache(maxsize=4)
@@ -70,7 +70,7 @@ def colour_radiance(scene: Scene) -> np.ndarray:
     """(3,) the radiance of the background colour: `--background` is a display colour, so
     pbr's is its sRGB decoding (it shows as given), lab's the colour itself."""
     bg = np.asarray(scene.background, np.float64)
-    return srgb_decode(bg) if scene.shading == "pbr" else bg
+    return scene.shading_model.decode(bg)
 
 
 def with_background(radiance: np.ndarray, scene: Scene) -> np.ndarray:

@@ -23,7 +23,7 @@ def world_direction(scene: Scene, d: tuple[float, float, float]) -> tuple[float,
 def uses_sun(scene: Scene) -> bool:
     """Whether the scene's environment is prefiltered without its sun (`--sun auto` under
     pbr with an environment)."""
-    return scene.sun == "auto" and scene.shading == "pbr" and scene.environment != "none"
+    return scene.sun == "auto" and scene.shading_model.lights_with_environment(scene)
 
 
 _TOLD: set[str] = set()

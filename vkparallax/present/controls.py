@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from ..scene import ENVIRONMENTS, MODES, Scene, check_field, with_shape
+from ..shading_model import LAB, PBR
 from ..shapes import SHAPES
 
 MATERIAL_KEYS = ("Q", "W", "E", "T", "Y", "U", "I", "O")
@@ -269,7 +270,7 @@ class Controls:
     def _pbr_key(self, name: str) -> str:
         s = self.scene
         if name == "L":
-            return self._set(shading="lab" if s.shading == "pbr" else "pbr")
+            return self._set(shading=(LAB if s.shading_model.physical else PBR).name)
         if name == "K":
             envs = self.environments()
             i = envs.index(s.environment) if s.environment in envs else -1
@@ -374,7 +375,7 @@ class Controls:
             parts.append("no specular")
         if s.shading_normal != "bumped":
             parts.append(f"{s.shading_normal} normal")
-        if s.shading == "pbr":
+        if s.shading_model.physical:
             pbr = f"pbr {s.environment} {s.exposure:+g} EV"
             if s.roughness is not None:
                 pbr += f" rough {s.roughness:g}"

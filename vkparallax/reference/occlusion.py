@@ -102,11 +102,7 @@ def all_slopes(material: Material) -> np.ndarray:
 
 def occluded(scene: Scene) -> bool:
     """Whether the scene has environment occlusion (pbr, an environment, the flag on)."""
-    return (
-        scene.shading == "pbr"
-        and scene.environment != "none"
-        and scene.environment_occlusion == "on"
-    )
+    return scene.shading_model.occludes_environment(scene)
 
 
 def sky(

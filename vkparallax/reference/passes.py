@@ -7,7 +7,6 @@ import numpy as np
 
 from ..passes import layers_of
 from ..scene import Scene
-from ..tonemap import shader_srgb_decode
 
 
 def pass_values(
@@ -22,9 +21,9 @@ def pass_values(
     the ORM map's R (1 under lab or without the map: `orm` None) and the visibility of the
     environment (1 without environment occlusion: `sky` None)."""
     n = len(albedo)
-    base = shader_srgb_decode(albedo) if scene.shading == "pbr" else np.asarray(albedo)
+    base = scene.shading_model.decode(albedo, shader=True)
     nw = ns_world / np.linalg.norm(ns_world, axis=-1, keepdims=True)
-    ao = np.ones(n) if orm is None or scene.shading != "pbr" else orm[:, 0]
+    ao = np.ones(n) if orm is None or not scene.shading_model.samples_orm() else orm[:, 0]
     occ = np.ones(n) if sky is None else sky
     return base, nw, ao, occ
 

@@ -78,7 +78,7 @@ def render(
     albedo = tex["color"].trilinear(uv, lod_c)[:, :3]
     ns = shading_normal(scene, tex["normal"], uv, lod_n)
     orm = sky = None
-    if scene.shading == "pbr":
+    if scene.shading_model.physical:
         colour, orm, sky = _shade_pbr(scene, material, tex, frame, albedo, ns, uv, filtering)
     else:
         colour = shade(scene, albedo, ns, frame.l_ts, frame.e_ts)
@@ -100,9 +100,7 @@ def render(
     image[..., 3] = 255
     if host_background(scene):
         image[...] = background_rgba8(scene)
-    image[mask, :3] = (
-        pbr.to_display8(scene, colour) if scene.shading == "pbr" else (to_unorm8(colour))
-    )
+    image[mask, :3] = scene.shading_model.display8(scene, colour)
     image[mask, 3] = 255
     radiance = np.zeros((h, w, 4), np.float32)
     radiance[mask, :3] = colour

@@ -73,7 +73,7 @@ def render_shape(scene: Scene, material: Material, shape: str, *, filtering: str
     l_ts = tbn @ light_dir(scene)
     e_ts = np.einsum("nij,nj->ni", tbn, -d)
     orm = sky = None
-    if getattr(scene, "shading", "lab") == "pbr":
+    if scene.shading_model.physical:
         orm_tex = material.orm_texture()
         if orm_tex is None:
             orm = np.ones((len(rows), 3))

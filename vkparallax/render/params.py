@@ -15,18 +15,14 @@ from ..textures.material import Material
 from .abi import (
     F_AUX,
     F_BUMP,
-    F_ENV_OCCLUSION,
     F_FIXED_STEP,
     F_PARALLAX,
-    F_PBR,
     F_PHONG,
     F_SAMPLES_FOOTPRINT,
     F_SHADOW_HARD,
     F_SHADOW_SOFT,
     F_SILHOUETTE,
     F_SPECULAR,
-    F_TONE_ACES,
-    F_TONE_NEUTRAL,
     METHOD_IDS,
 )
 
@@ -83,11 +79,7 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
         f |= F_SILHOUETTE
     if scene.samples_from == "footprint":
         f |= F_SAMPLES_FOOTPRINT
-    if scene.shading == "pbr":
-        f |= F_PBR
-        f |= {"aces": F_TONE_ACES, "neutral": F_TONE_NEUTRAL}.get(scene.tonemap, 0)
-        if scene.environment != "none" and scene.environment_occlusion == "on":
-            f |= F_ENV_OCCLUSION
+    f |= scene.shading_model.shader_flags(scene)
     return f
 
 

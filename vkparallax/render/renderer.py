@@ -757,7 +757,7 @@ class Renderer:
     def _environment(self, scene: Scene) -> tuple[Image, int] | None:
         """(texture, specular layers) of a pbr scene's environment, or None (lab, or none);
         under `--sun auto` the environment without its sun (environment/sun.py)."""
-        if scene.shading != "pbr" or scene.environment == "none":
+        if not scene.shading_model.lights_with_environment(scene):
             return None
         from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 

@@ -17,6 +17,7 @@ from typing import TypeVar
 
 import numpy as np
 
+from ..shading_model import MODELS
 from .bake import encode_normals
 from .maps import RowMap, array_map
 from .mips import level_sizes, quantise_rows, texel_levels
@@ -254,7 +255,7 @@ class Material:
     def for_shadings(self, shadings: set[str]) -> Material:
         """This material, or, when no render of `shadings` samples the ORM map and it is
         not decoded yet, a copy without it (so that --shading lab never decodes it)."""
-        if self._orm_load is None or "pbr" in shadings:
+        if self._orm_load is None or any(MODELS[s].samples_orm() for s in shadings):
             return self
         m = Material(
             self.name, self._color, self._normal, self._height, self.height_scale,
