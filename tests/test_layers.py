@@ -12,6 +12,7 @@ import pytest
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 
 LOW = ("errors", "scene", "camera", "output", "heightfield", "hits", "signals")
+LOW += ("scene_fields", "scene_schema", "scene_rules", "shading_model", "argtypes", "tonemap")
 """Modules every room may use; they import nothing from the rooms."""
 
 FORBIDDEN = {

@@ -16,7 +16,7 @@ from vkparallax.environment import environment_stack
 from vkparallax.environment.background import host_background
 from vkparallax.environment.light import lit, uses_sun
 from vkparallax.flags import SCENE_FLAGS
-from vkparallax.render.abi import F_ENV_OCCLUSION, F_HOST_BACKGROUND, F_PBR, F_TONE_ACES
+from vkparallax.render.abi import F_ENV_OCCLUSION, F_HOST_BACKGROUND, F_PBR, F_TONE_ACES, FLAGS
 from vkparallax.render.params import PARAMS_DTYPE, flags, pack, pack_shape
 from vkparallax.scene import DEFAULTS, RULES, Scene, fields_affecting, height_scale_of, stage_key
 from vkparallax.scene_fields import SCHEMA
@@ -142,9 +142,9 @@ def test_the_params_stage_reads_exactly_its_declared_fields(name):
 def test_the_shading_model_owns_its_bits():
     lab, pbr = Scene(), Scene(shading="pbr", tonemap="aces")
     assert lab.shading_model is LAB and pbr.shading_model is PBR and tuple(MODELS) == ("lab", "pbr")
-    assert LAB.shader_flags(lab) == 0 and flags(lab) & F_PBR == 0
-    assert PBR.shader_flags(pbr) == F_PBR | F_TONE_ACES | F_ENV_OCCLUSION
-    assert flags(pbr) & PBR.shader_flags(pbr) == PBR.shader_flags(pbr)
+    assert LAB.shader_flags(lab, FLAGS) == 0 and flags(lab) & F_PBR == 0
+    bits = PBR.shader_flags(pbr, FLAGS)
+    assert bits == F_PBR | F_TONE_ACES | F_ENV_OCCLUSION and flags(pbr) & bits == bits
     none = pbr.replace(environment="none")
     assert not PBR.lights_with_environment(none) and not PBR.occludes_environment(none)
     c = np.array([[0.2, 0.5, 1.5]])

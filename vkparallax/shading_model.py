@@ -8,14 +8,15 @@ does, so no module compares the name `"pbr"` (it is read here only).
   (exposure, tone curve, sRGB encoding); its colour map is sRGB-encoded (decoded before
   shading); it samples the ORM map and is lit by the environment.
 
-What a model owns: its flag bit in the shader (`shader_flags`, the packing hook
-render/params.py calls; the bit itself is render/abi.py's, where every shader constant is
-defined), the reference's choice of shading (`physical`), and the display transform
+What a model owns: its flag bits in the shader (`shader_flags`, the packing hook
+render/params.py calls; the bits' values are render/abi.py's, where every shader constant
+is defined), the reference's choice of shading (`physical`), and the display transform
 (`display`, `display8`), the colour decoding (`decode`). A new model is one more
 `ShadingModel` in MODELS and its branch in each of those."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -52,20 +53,20 @@ class ShadingModel:
         """Whether a render samples the material's ORM (occlusion, roughness, metal) map."""
         return self.physical
 
-    def shader_flags(self, scene: Scene) -> int:
-        """The shader's flag bits this model sets for `scene` (render/params.py's `flags`
-        ORs them in): pbr's bit, its tone curve and its environment occlusion; none for lab.
-        (render/abi.py is read here, not at the top: importing vkparallax.render loads the
-        Vulkan renderer, 0.75 s that a command needing only this module's other questions
-        -- output, the reference, the environment -- must not pay; only render/params.py,
-        which has loaded it already, asks.)"""
+    def shader_flags(self, scene: Scene, bits: Mapping[str, int]) -> int:
+        """The shader's flag bits this model sets for `scene`, by name in `bits` (render/
+        abi.py's FLAGS, where every shader constant has its value; render/params.py's
+        `flags` ORs them in): pbr's bit F_PBR, its tone curve and its environment
+        occlusion; none for lab. (The values are passed in, not imported: this module sits
+        below the renderer, and importing vkparallax.render loads all of it.)"""
         if not self.physical:
             return 0
-        from .render.abi import F_ENV_OCCLUSION, F_PBR, F_TONE_ACES, F_TONE_NEUTRAL
-
-        f = F_PBR | {"aces": F_TONE_ACES, "neutral": F_TONE_NEUTRAL}.get(scene.tonemap, 0)
+        f = bits["F_PBR"]
+        tone = {"aces": "F_TONE_ACES", "neutral": "F_TONE_NEUTRAL"}.get(scene.tonemap)
+        if tone:
+            f |= bits[tone]
         if self.occludes_environment(scene):
-            f |= F_ENV_OCCLUSION
+            f |= bits["F_ENV_OCCLUSION"]
         return f
 
     def display(self, rgb: np.ndarray, scene: Scene, *, shader: bool = False) -> np.ndarray:

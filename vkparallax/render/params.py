@@ -23,6 +23,7 @@ from .abi import (
     F_SHADOW_SOFT,
     F_SILHOUETTE,
     F_SPECULAR,
+    FLAGS,
     METHOD_IDS,
 )
 
@@ -79,7 +80,7 @@ def flags(scene: Scene, *, aux: bool = False) -> int:
         f |= F_SILHOUETTE
     if scene.samples_from == "footprint":
         f |= F_SAMPLES_FOOTPRINT
-    f |= scene.shading_model.shader_flags(scene)
+    f |= scene.shading_model.shader_flags(scene, FLAGS)
     return f
 
 
