@@ -17,7 +17,7 @@ from vkparallax.environment.background import host_background
 from vkparallax.environment.light import lit, uses_sun
 from vkparallax.flags import SCENE_FLAGS
 from vkparallax.render.abi import F_ENV_OCCLUSION, F_HOST_BACKGROUND, F_PBR, F_TONE_ACES, FLAGS
-from vkparallax.render.params import PARAMS_DTYPE, flags, pack, pack_shape
+from vkparallax.render.params import PARAMS_DTYPE, flags, pack, pack_shape, specialization
 from vkparallax.scene import DEFAULTS, RULES, Scene, fields_affecting, height_scale_of, stage_key
 from vkparallax.scene_fields import SCHEMA
 from vkparallax.scene_schema import GROUPS, STAGES
@@ -137,6 +137,20 @@ def test_the_params_stage_reads_exactly_its_declared_fields(name):
         base = Scene(environment="studio")
     before, after = _block(base), _block(_changed(base, name))
     assert (before != after) == (name in fields_affecting("params")), name
+
+
+@pytest.mark.parametrize("name", list(DEFAULTS))
+def test_the_pipeline_stage_reads_exactly_its_declared_fields(name):
+    """The kernel variant (its specialization constants, and the shape's kernel) changes
+    with exactly the fields declared to affect `pipeline`."""
+    base = Scene(shading="pbr", environment="studio", tiling=1.0)
+    if name == "shading":
+        base = Scene(environment="studio")
+    changed = _changed(base, name)
+    if name == "environment":
+        changed = base.replace(environment="none")  # (one environment or another: one variant)
+    variant = (specialization(base), base.shape) != (specialization(changed), changed.shape)
+    assert variant == (name in fields_affecting("pipeline")), name
 
 
 def test_the_shading_model_owns_its_bits():

@@ -294,7 +294,7 @@ class Scene:
         "quad",
         r.choice(SHAPES),
         "surface",
-        ("lists", "params"),
+        ("lists", "pipeline", "params"),
         Flag(
             "the surface (spec §6): the quad, or a closed shape marched with true displaced "
             "silhouettes and seen by a preview camera unless --eye/--target/--fov is given",

@@ -27,8 +27,8 @@ STAGES: dict[str, str] = {
     "(--background environment|none)",
     "params": "the per-frame parameter block (render/params.py: pack)",
 }
-"""Render stage -> what it makes; a field's `affects` names the stages whose result changes
-when the field does (a cache of that stage is keyed by those fields)."""
+"""Render stage -> what it makes; a field's `affects` names the stages whose result can
+change when the field does (a cache of that stage is keyed by those fields: `stage_key`)."""
 
 GROUPS: dict[str, str] = {
     "camera": "the sensor: where the camera is and what it sees",
