@@ -16,7 +16,15 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from .errors import SceneError
-from .scene_fields import DEFAULTS, FIELD_NAMES, SCHEMA, Scene, fields_affecting, stage_key
+from .scene_fields import (
+    BACKGROUND_WORDS,
+    DEFAULTS,
+    FIELD_NAMES,
+    SCHEMA,
+    Scene,
+    fields_affecting,
+    stage_key,
+)
 from .scene_rules import (
     ENV_OCCLUSIONS,
     ENVIRONMENTS,
@@ -41,7 +49,8 @@ from .shading_model import PBR, named
 from .shapes import CLOSED, preview_camera
 
 __all__ = [
-    "DEFAULTS", "ENVIRONMENTS", "ENV_OCCLUSIONS", "FIELD_NAMES", "HEIGHT_SCALE_MAX", "MAX_SIZE",
+    "BACKGROUND_WORDS", "DEFAULTS", "ENVIRONMENTS", "ENV_OCCLUSIONS", "FIELD_NAMES",
+    "HEIGHT_SCALE_MAX", "MAX_SIZE",
     "METHODS", "MIN_LENGTH", "MODES", "RULES", "SAMPLES_FROM", "SAMPLES_MAX", "SHADINGS",
     "SHADING_NORMALS", "SHADOWS", "SPECULAR_MODELS", "SUNS", "TILING_MAX", "TONEMAPS", "VEC_MAX",
     "MaterialDefaults", "Scene", "Vec3", "check_field", "command_flags", "field_flags",
@@ -82,8 +91,6 @@ def check_field(name: str, value: object) -> object:
     return SCHEMA.check(name, value)
 
 
-BACKGROUND_WORDS = {"environment": "background_environment", "none": "transparent"}
-"""`--background environment|none`: the Scene field each word sets (True)."""
 _BACKGROUNDS = ("background", *BACKGROUND_WORDS.values())
 
 
@@ -196,10 +203,9 @@ def _text(v: object) -> str:
 
 def field_flags(name: str, value: object) -> list[str]:
     """One Scene field as the flag(s) a user would type (`--eye 0,1.2,2.2`, `--no-specular`)."""
-    if name == "background_environment":  # `--background environment` (spec §7)
-        return ["--background", "environment"] if value else []
-    if name == "transparent":  # `--background none`: alpha 0 where rays miss
-        return ["--background", "none"] if value else []
+    words = {field: word for word, field in BACKGROUND_WORDS.items()}
+    if name in words:  # `--background environment` (spec §7), `--background none`
+        return [SCHEMA.flag_of(name), words[name]] if value else []
     flag = SCHEMA.flag_of(name)
     if isinstance(value, bool):
         return [flag if value else "--no-" + flag[2:]]

@@ -46,11 +46,13 @@ def _size(v: Any) -> dict[str, object]:
     return {"width": w, "height": h}
 
 
+BACKGROUND_WORDS = {"environment": "background_environment", "none": "transparent"}
+"""`--background environment|none`: the Scene field each word sets (True)."""
+
+
 def _background(v: object) -> dict[str, object]:
-    if v == "environment":
-        return {"background_environment": True}
-    if v == "none":
-        return {"transparent": True}
+    if isinstance(v, str) and v in BACKGROUND_WORDS:
+        return {BACKGROUND_WORDS[v]: True}
     return {"background": v}
 
 
