@@ -20,7 +20,8 @@ from vkparallax.render.abi import F_ENV_OCCLUSION, F_HOST_BACKGROUND, F_PBR, F_T
 from vkparallax.render.params import PARAMS_DTYPE, flags, pack, pack_shape, specialization
 from vkparallax.scene import DEFAULTS, RULES, Scene, fields_affecting, height_scale_of, stage_key
 from vkparallax.scene_fields import SCHEMA
-from vkparallax.scene_schema import GROUPS, STAGES
+from vkparallax.scene_rules import boolean
+from vkparallax.scene_schema import GROUPS, STAGES, declare
 from vkparallax.shading_model import LAB, MODELS, PBR
 from vkparallax.textures import builtin_names, load_material
 
@@ -72,9 +73,6 @@ def test_every_field_has_one_group_and_a_read_only_view():
 
 
 def test_a_declaration_names_known_stages_and_groups():
-    from vkparallax.scene_rules import boolean
-    from vkparallax.scene_schema import declare
-
     with pytest.raises(ValueError, match="unknown render stage 'lits'"):
         declare(False, boolean, "film", ("lits",))
     with pytest.raises(ValueError, match="unknown field group 'sensor'"):
