@@ -70,10 +70,13 @@ test: setup
 
 LINT_PATHS := vkparallax tests tools
 
-# ruff is pinned in the dev extra, so the check cannot drift with versions.
+# ruff and mypy are pinned in the dev extra, so the checks cannot drift with versions. mypy
+# checks the package ([tool.mypy] in pyproject.toml); its cache (.mypy_cache) makes a second
+# run about a second.
 lint: venv
 	$(VENV)/bin/ruff check $(LINT_PATHS)
 	$(VENV)/bin/ruff format --check $(LINT_PATHS)
+	$(PY) -m mypy
 
 format: venv
 	$(VENV)/bin/ruff format $(LINT_PATHS)

@@ -10,12 +10,21 @@ from __future__ import annotations
 
 import ast
 import io
+import sys
 import tokenize
 from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 MAX_OBJECT_ANNOTATIONS = 101  # (0.4: scene rules, file fields, material checks: run-time values)
 MAX_TYPE_IGNORES = 8
+# mypy (make lint) passes on the package with these (module, error code) pairs switched off in
+# pyproject.toml's "mypy debt" block: errors found when the checker came in and not yet fixed.
+MAX_MYPY_DEBT = 132
 
 
 def _annotations(tree: ast.AST) -> list[ast.expr]:
@@ -83,3 +92,38 @@ def g(v: int) -> int:  # type: ignore
 """
     assert object_annotations(src) == [f"<source>:{n}" for n in (2, 2, 2, 2, 2, 3)]
     assert type_ignores(src) == ["<source>:3", "<source>:6"]
+
+
+def mypy_debt(pyproject: str) -> list[str]:
+    """'module: code' for every error code switched off per module in [tool.mypy]."""
+    overrides = tomllib.loads(pyproject).get("tool", {}).get("mypy", {}).get("overrides", [])
+    out = []
+    for o in overrides:
+        mods = o["module"] if isinstance(o["module"], list) else [o["module"]]
+        out += [f"{m}: {c}" for m in mods for c in o.get("disable_error_code", [])]
+    return out
+
+
+def test_mypy_debt_does_not_grow():
+    text = (PKG.parent / "pyproject.toml").read_text()
+    found = mypy_debt(text)
+    assert len(found) <= MAX_MYPY_DEBT, "\n".join(found)
+    mypy = tomllib.loads(text)["tool"]["mypy"]
+    assert mypy["files"] == ["vkparallax"] and mypy["warn_unused_ignores"] is True
+    # No module is exempt wholesale: a debt names its codes, so the rest is still checked.
+    assert not any(o.get("ignore_errors") for o in mypy.get("overrides", []))
+
+
+def test_the_debt_counter_reads_both_forms():
+    text = """
+[[tool.mypy.overrides]]
+module = ["a", "b"]
+disable_error_code = ["arg-type"]
+[[tool.mypy.overrides]]
+module = "c"
+disable_error_code = ["misc", "index"]
+[[tool.mypy.overrides]]
+module = "d"
+ignore_missing_imports = true
+"""
+    assert mypy_debt(text) == ["a: arg-type", "b: arg-type", "c: misc", "c: index"]

@@ -17,7 +17,7 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from .errors import UsageError
 from .output import file_arg
@@ -88,16 +88,16 @@ def with_suggestion(p: argparse.ArgumentParser, message: str) -> str:
         flags = option_strings(p)
         words = message[len("unrecognized arguments: ") :].split()
         close = [_closest(w.split("=", 1)[0], flags) for w in words if w.startswith("-")]
-        close = [c for c in close if c]
-        return f"{message} (did you mean {', '.join(close)}?)" if close else message
+        hits = [c for c in close if c]
+        return f"{message} (did you mean {', '.join(hits)}?)" if hits else message
     m = _CHOICE.match(message)
     if m:
         name, value = m.groups()
         for a in p._actions:
             if argparse._get_action_name(a) == name and a.choices is not None:
-                close = _closest(value, [str(c) for c in a.choices])
-                if close:
-                    return f"{message}; did you mean '{close}'?"
+                guess = _closest(value, [str(c) for c in a.choices])
+                if guess:
+                    return f"{message}; did you mean '{guess}'?"
     return message
 
 
@@ -474,7 +474,7 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
             g.add_argument(
                 f.flag,
                 dest=f.field,
-                type=f.type,
+                type=f.type or str,  # str: what argparse does with no type
                 choices=f.choices,
                 metavar=f.metavar,
                 default=None,
@@ -658,9 +658,9 @@ def material_of(
             color=None if color is None else Path(color),
             normal=None if normal is None else Path(normal),
             height=None if height is None else Path(height),
-            normal_convention=normal_convention,
+            normal_convention=cast(str, normal_convention),  # None: refused there, by name
             invert_height=invert_height,
-            height_scale=check_field("height_scale", hs),
+            height_scale=cast(float, check_field("height_scale", hs)),
         )
     name = material or textures.builtin_names()[0]
     return textures.load_material(name)

@@ -35,6 +35,7 @@ import difflib
 import json
 import math
 import numbers
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,9 +43,9 @@ from ..errors import InputError, SceneError, UsageError
 from ..scene import DEFAULTS, FIELD_NAMES, Scene, file_field, files_from, names_file
 from .timeline import Timeline, check_template, frame_count
 
-try:
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+else:  # Python 3.10: the same parser, as the tomli package
     import tomli as tomllib
 
 INTERPOLATIONS = ("linear", "smoothstep")

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import csv
 import json
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
@@ -46,9 +47,9 @@ from ..errors import InputError, UsageError
 from .jobflags import COMMANDS, JobError, parse, shared_flags, table_argv
 from .product import AXES, expand, material_label
 
-try:
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli package
+else:  # Python 3.10: the same parser, as the tomli package
     import tomli as tomllib
 
 TEMPLATE = "{material}_{view}_m{mode}_{method}.png"

@@ -250,6 +250,7 @@ class Bench:
         wall = (time.perf_counter() - t0) * 1e3
         self.last_cpu_ms = cpu_ms() - c0
         timing = r.last_timing
+        assert timing is not None  # set by render()
         self.last_dispatch_ms = timing.dispatch_ms
         return buf.copy(), wall, timing.gpu_ms
 

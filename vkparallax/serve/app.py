@@ -190,6 +190,7 @@ class Server:
         reason = self.access.refuse(request, websocket=True)
         if reason:
             return self._refused(reason)
+        assert self._ready is not None  # set by start(), before any route
         await self._ready.wait()  # the device is open
         ws = web.WebSocketResponse(
             max_msg_size=protocol.HARD_MESSAGE_BYTES, heartbeat=HEARTBEAT_S, compress=False
