@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
+from . import textures
+from .encode import Encoding, png_level, quality
 from .errors import UsageError
 from .output import file_arg
 from .scene import (
@@ -519,7 +521,6 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 def add_encoding_options(p: argparse.ArgumentParser) -> None:
     """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
-    from .encode import png_level, quality
 
     p.add_argument(
         "--png-level",
@@ -539,7 +540,6 @@ def add_encoding_options(p: argparse.ArgumentParser) -> None:
 
 def encoding_of(args: argparse.Namespace) -> Encoding:
     """The Encoding of --png-level / --quality (defaults where the parser has neither)."""
-    from .encode import Encoding
 
     return Encoding(getattr(args, "png_level", "fast"), getattr(args, "quality", None))
 
@@ -646,7 +646,6 @@ def material_of(
 ) -> Material:
     """The Material of --material or of --color/--normal/--height, from values (what
     material_from_args reads from parsed flags; batch workers call it with a job's)."""
-    from . import textures
 
     files = [color, normal, height]
     if any(f is not None for f in files):

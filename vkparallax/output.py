@@ -28,7 +28,9 @@ from __future__ import annotations
 import errno
 import hashlib
 import os
+import shutil
 import stat
+import sys
 import tempfile
 import unicodedata
 from collections.abc import Callable, Iterator
@@ -240,7 +242,6 @@ def _stream_into(tmp: Path, real: Path, shown: Path) -> None:
     """Copy a finished temp file into a FIFO or character device (opened without O_CREAT or
     O_TRUNC: a stream is written, never made or replaced), then remove the temp file. A FIFO
     waits here for its reader (a stop signal still ends the wait)."""
-    import shutil
 
     try:
         try:
@@ -421,7 +422,6 @@ def is_stdout(path: Path | str | None) -> bool:
 
 def check_stdout(flag: str = "--output") -> None:
     """UsageError for `FLAG -` when stdout is a terminal (binary there helps nobody)."""
-    import sys
 
     if sys.stdout.isatty():
         raise UsageError(
@@ -606,8 +606,6 @@ def image_writer(
 def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
     """Run write(tmp) into a temporary file named *suffix and copy its bytes to stdout (for
     `-o -`): the same bytes the file output would hold, nothing on stdout if the write fails."""
-    import shutil
-    import sys
 
     with tempfile.TemporaryDirectory(prefix="vkparallax-") as d:
         tmp = Path(d) / f"out{suffix}"

@@ -13,8 +13,12 @@ from typing import TYPE_CHECKING
 
 from ..errors import UsageError
 from ..flags import add_scene_arguments, finite_float, given_scene, integer, positive_int
+from ..scene import resolve
+from . import keyframe_timeline, load_keyframes, preset
+from .presets import PRESETS
 from .sink import Encoding
-from .timeline import Timeline
+from .timeline import Timeline, check_template
+from .video import ENCODER_PRESETS
 
 if TYPE_CHECKING:
     from ..textures.material import Material
@@ -25,7 +29,6 @@ DEFAULT_PRESET = "orbit"
 def add_clip_arguments(p: argparse.ArgumentParser) -> None:
     """What moves and for how long: --preset, --keyframes, --fps, --duration, --frames,
     --turns, --caption."""
-    from .presets import PRESETS
 
     g = p.add_argument_group("clip")
     g.add_argument(
@@ -71,7 +74,6 @@ def add_clip_arguments(p: argparse.ArgumentParser) -> None:
 
 def add_encoding_arguments(p: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     """--crf, --quality, --encoder-preset (the group, for the CLI's own additions)."""
-    from .video import ENCODER_PRESETS
 
     e = p.add_argument_group("encoding")
     e.add_argument(
@@ -126,9 +128,6 @@ def encoding_of(args: argparse.Namespace) -> Encoding:
 
 def build_timeline(args: argparse.Namespace, material: Material) -> Timeline:
     """The clip the flags ask for, captions applied, every frame validated."""
-    from ..scene import resolve
-    from . import keyframe_timeline, load_keyframes, preset
-    from .timeline import check_template
 
     base = resolve(given_scene(args), material)
     timing = {"fps": args.fps, "frames": args.frames, "duration": args.duration}

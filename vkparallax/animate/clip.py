@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import UsageError
+from ..output import display16
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, FrameFormat, Sink, make_sink
@@ -101,7 +102,6 @@ def _radiance_frames(
     radiance, the background filled in) -- one frame at a time, no caption -- and handed on
     as the float32 radiance or the uint16 display image (output.display16)."""
     from .. import reference
-    from ..output import display16
 
     for k in todo:
         s = timeline[k]

@@ -29,6 +29,8 @@ import numpy as np
 
 from . import captions
 from .sink import NoFrames, Sink
+from .timeline import check_fps
+from .writers import Encoding, make_sink
 
 if TYPE_CHECKING:
     from tqdm import tqdm
@@ -265,8 +267,6 @@ def write(
     folder of PNGs) at `fps`; returns the frames written. Interrupted (Ctrl-C), the file is
     finished with the frames done and the KeyboardInterrupt re-raised, with `frames_written`
     and `path` set on it; a failure leaves nothing."""
-    from .timeline import check_fps
-    from .writers import Encoding, make_sink
 
     check_fps(fps)
     it = iter(frames)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from ..errors import SceneError, UsageError
 from ..scene import DEFAULTS, Scene
+from .captions import fill_template
 
 FPS_MAX = 1000.0
 FRAMES_MAX = 1_000_000
@@ -46,7 +47,6 @@ def caption_fields(scene: Scene, k: int, count: int, fps: float, ms: float | Non
 def check_template(text: str, flag: str = "--caption") -> str:
     """The caption template, or UsageError naming an unknown {field} or a bad format
     (captions.fill_template: the documented fields, plain bounded format specs only)."""
-    from .captions import fill_template
 
     try:
         fill_template(text, caption_fields(Scene(), 0, 1, 30.0, 1.0))
@@ -187,7 +187,6 @@ def _caption(
 ) -> str | None:
     if template is None:
         return None
-    from .captions import fill_template
 
     return fill_template(template, caption_fields(scene, k, count, fps, ms))
 

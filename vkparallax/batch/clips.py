@@ -30,6 +30,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+import numpy as np
+from PIL import Image
+
 from ..errors import VkParallaxError, one_line
 from ..scene import names_file
 from .items import ChunkItem, MaterialSpec
@@ -329,8 +332,6 @@ def frames_in_folder(clip: Clip) -> set[int]:
 def first_frame(clip: Clip) -> NDArray[np.uint8] | None:
     """Frame 0 of a finished clip as (H, W, 4) uint8, for the contact sheet (None if it
     cannot be read)."""
-    import numpy as np
-    from PIL import Image
 
     try:
         if clip.folder:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import site
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
@@ -77,7 +78,6 @@ def _local_cluster_env() -> Iterator[None]:
     """LOCAL_ENV and the private HOME while ray.init starts a local cluster; XDG_CACHE_HOME
     and PYTHONUSERBASE keep pointing at the real home's (Mesa's shader cache, user
     site-packages). The single-machine switch is also set in an already imported Ray."""
-    import site
 
     keys = ("HOME", "XDG_CACHE_HOME", "PYTHONUSERBASE", *LOCAL_ENV)
     saved = {k: os.environ.get(k) for k in keys}

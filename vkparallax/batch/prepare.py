@@ -18,12 +18,16 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10: the same parser, as the tomli package
     import tomli as tomllib
 
+import difflib
+
 from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
 from ..output import is_hdr, needs_radiance
 from ..passes import pass_paths
 from ..scene import FILE_FIELDS, check_field, files_from, names_file
+from ..textures import builtin_names
+from ..textures.sets import MANIFEST_NAMES, user_materials
 from .items import MaterialSpec, WorkItem
 from .jobflags import JobError, parse
 from .spec import Job, depth_output
@@ -38,8 +42,6 @@ def absolute(p: Path | str, base: Path) -> str:
 def _material_path(name: str, base: Path) -> str:
     """A --material value as workers should see it: built-in names and named user materials
     ($VKPARALLAX_MATERIAL_PATH) resolved to what they are, paths made absolute."""
-    from ..textures import builtin_names
-    from ..textures.sets import user_materials
 
     if name in builtin_names():
         return name
@@ -51,7 +53,6 @@ def _material_path(name: str, base: Path) -> str:
     if name in user:
         return str(Path(user[name]).resolve())
     # unknown: said here, never looked up by the worker (from its working directory)
-    import difflib
 
     names = [*builtin_names(), *user]
     close = difflib.get_close_matches(name, names, n=1, cutoff=0.6)
@@ -104,7 +105,6 @@ def _manifest_files(manifest: Path) -> list[Path]:
 def input_files(material: MaterialSpec) -> list[str]:
     """Every file loading this material reads: the --color/--normal/--height files, a
     manifest and the files it names, or a material folder's files."""
-    from ..textures.sets import MANIFEST_NAMES
 
     texture_files = (material.color, material.normal, material.height)
     files: list[Path] = [Path(f) for f in texture_files if f]

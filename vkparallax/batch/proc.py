@@ -16,17 +16,18 @@ import sys
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
+from .. import signals
+from ..errors import VkParallaxError, one_line
+from .items import EventKind, Outcome
+from .lifeline import Orphaned, bind
+from .worker import Worker
+
 
 def serve(
     conn: Connection, device: str, validate: bool, alive: Callable[[], bool] | None = None
 ) -> int:
     """The worker loop; returns the process exit code. `alive()` says the batch is still
     there (checked before a job's outputs are published)."""
-    from .. import signals
-    from ..errors import VkParallaxError, one_line
-    from .items import EventKind, Outcome
-    from .lifeline import Orphaned
-    from .worker import Worker
 
     # SIGTERM is how the parent stops a worker: make sure it is not inherited as ignored
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -62,8 +63,6 @@ def serve(
 def main(argv: list[str]) -> int:
     alive = None
     if len(argv) > 3:  # first: before anything can take time, tie this process to the batch
-        from .lifeline import bind
-
         alive = bind(int(argv[3]))
     fd, device, validate = int(argv[0]), argv[1], argv[2] == "1"
     return serve(Connection(fd), device, validate, alive)

@@ -15,6 +15,7 @@ from ..errors import UsageError
 from ..flags import size as parse_size
 from ..scene import DEFAULTS, METHODS, MODES
 from ..shapes import SHAPES
+from ..textures import builtin_names
 from .jobflags import JobError, parse, table_argv, value_argv
 
 AXES = ("materials", "views", "shapes", "modes", "methods", "sizes")
@@ -42,8 +43,6 @@ def material_label(key: str) -> str:
 
 
 def _materials(items: list, base: Path, where: str) -> list[tuple[str, str]]:
-    from ..textures import builtin_names
-
     out: list[tuple[str, str]] = []
     for m in items:
         if not isinstance(m, str) or not m.strip():

@@ -14,6 +14,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from ..errors import VkParallaxError
+from ..output import read_exr
 
 THUMB = 192
 """Default thumbnail width in pixels (the height keeps the first output's aspect)."""
@@ -39,7 +40,6 @@ def _fit(text: str, font: ImageFont.ImageFont, width: int, draw: ImageDraw.Image
 def _exr_image(path: Path) -> Image.Image:
     """An .exr job's linear radiance as its thumbnail shows it: sRGB-encoded (spec §7.5,
     exposure 0, no tone mapping; a sheet has no scene to take them from), alpha kept."""
-    from ..output import read_exr
     from ..tonemap import display, quantise
 
     data = np.nan_to_num(np.asarray(read_exr(path), np.float64), nan=0.0)

@@ -44,8 +44,9 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
 from ..errors import InputError, UsageError
+from ..output import check_name, image_format, is_hdr, safe_name
 from .jobflags import COMMANDS, JobError, parse, shared_flags, table_argv
-from .product import AXES, expand, material_label
+from .product import AXES, _materials, expand, material_label
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -154,7 +155,6 @@ def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
 def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
-    from ..output import check_name, image_format, is_hdr
 
     if not isinstance(text, str) or not text.strip():
         raise UsageError(f"bad output in {where}: expected a file name such as x.png")
@@ -195,7 +195,6 @@ def clip_output(text: object, where: str) -> str:
 def fill(template: str, labels: dict[str, str], where: str) -> str:
     """A template with the job's labels ({material}, {view}, ...) filled in, each one safe
     (`output.safe_name`: a label from data never adds a folder, `..` or a control character)."""
-    from ..output import safe_name
 
     try:
         return template.format_map({k: safe_name(v) for k, v in labels.items()})
@@ -295,7 +294,6 @@ def _previews(
     (built-ins, material folders, manifests, globs, and the materials inside a folder that is
     not one itself), named by its `output` template, else NAME.png, else PREVIEW_TEMPLATE."""
     from ..preview import TILE, expand_materials
-    from .product import _materials
 
     items = t.get("materials") or t.get("material")
     if items in (None, "", []):

@@ -12,6 +12,7 @@ encoded into a local temp file and its bytes returned for the parent to write.""
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
 import tempfile
 import time
@@ -21,7 +22,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeAlias
 
 from .. import signals, status
+from ..encode import Encoding
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
+from ..flags import material_of
+from ..output import (
+    Outputs,
+    depth_writer,
+    frame_writer,
+    grid,
+    image_writer,
+    needs_radiance,
+    row,
+)
+from ..passes import exr_channels, pass_paths, png_writer
+from ..scene import FILE_FIELDS, height_scale_of, names_file, resolve
 from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
 from .lifeline import Orphaned
 
@@ -69,7 +83,6 @@ class Worker:
         self._tmp: Path | None = None
 
     def info(self) -> WorkerInfo:
-        import os
         import socket
 
         return WorkerInfo(
@@ -150,18 +163,6 @@ class Worker:
     def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
-        from ..encode import Encoding
-        from ..output import (
-            Outputs,
-            depth_writer,
-            frame_writer,
-            grid,
-            image_writer,
-            needs_radiance,
-            row,
-        )
-        from ..passes import exr_channels, pass_paths, png_writer
-        from ..scene import height_scale_of
 
         material = self._material(item.material, item.ship)
         if item.ship and self._store is not None:  # a shipped environment: its local copy
@@ -310,7 +311,6 @@ class Worker:
 
     def _moved(self, values: dict[str, object]) -> dict[str, object]:
         """Scene values with each file (an environment) replaced by its shipped copy."""
-        from ..scene import FILE_FIELDS, names_file
 
         out = dict(values)
         for k in FILE_FIELDS:
@@ -381,7 +381,6 @@ def _held(handle: Shipped) -> bytes:
 def _threads() -> int | None:
     """Threads preparing a chunk's frames (PNG compression): this worker's share of the
     cores (LP_NUM_THREADS, set per worker), else animate's default."""
-    import os
 
     t = os.environ.get("LP_NUM_THREADS", "")
     return max(1, int(t)) if t.isdigit() else None
@@ -391,7 +390,6 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
     """The Material of a job's material arguments, loaded as `render` loads it
     (flags.material_of, what flags.material_from_args calls); `local` maps a shipped
     input's path to its local copy."""
-    from ..flags import material_of
 
     if local is not None:
         moved = {}
@@ -407,7 +405,6 @@ def job_scenes(item: WorkItem, material: Material) -> list[Scene]:
     """The scenes a job renders, merged as `render` merges them: scene.resolve(given,
     material), then the four modes for --grid, or `vkparallax preview`'s three tiles."""
     from ..preview import preview_scenes
-    from ..scene import resolve
 
     scene = resolve(item.given, material)
     if item.preview:

@@ -20,6 +20,8 @@ point, and a test fails when they drift apart. How it was made fast: docs/bench.
 from __future__ import annotations
 
 import math
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
@@ -270,8 +272,6 @@ def shared_lod(sizes: dict) -> bool:
 
 def shared_glsl(name: str) -> str:
     """A GLSL include of the compute shader (glsl/NAME), as shipped in the package."""
-    from importlib import resources
-    from pathlib import Path
 
     try:
         return resources.files("vkparallax.glsl").joinpath(name).read_text()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from .. import signals
 from ..extras import hint
+from ..render import Renderer
 from ..scene import Scene, resolve
 from ..textures import Material
 from . import system
@@ -83,7 +84,6 @@ def run(
     an interrupted run comes back with `interrupted` set and the points measured so far."""
     from tqdm import tqdm
 
-    from ..render import Renderer
     from .peer_gl import open_peer
 
     base = resolve(given, next(iter(materials.values())))

@@ -10,6 +10,8 @@ import sys
 from importlib import metadata
 from typing import TYPE_CHECKING
 
+from .. import __version__
+
 if TYPE_CHECKING:
     from ..render import Renderer
 
@@ -136,7 +138,6 @@ def source_state() -> dict:
 
 def environment() -> dict:
     """Everything about the host that is not the Vulkan device."""
-    from .. import __version__
 
     return {
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

@@ -7,6 +7,7 @@ log-log fit over the sweep's points at its largest size."""
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -244,7 +245,6 @@ def thread_scaling(
     """lavapipe's frame time (pom 8..32, the default camera) per LP_NUM_THREADS: one Renderer per
     thread count (llvmpipe reads it when a device is made), frames interleaved across them.
     Reported, not judged."""
-    import os
 
     from ..render import Renderer
 

@@ -15,7 +15,7 @@ import re
 import sys
 import time
 
-from .. import signals, status
+from .. import __version__, signals, status
 from ..errors import VkParallaxError
 
 SUBCOMMANDS = [
@@ -57,7 +57,6 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     name of SUBCOMMANDS) that one alone: a command line naming its command imports no other
     command's module (`render` does not pay for animate's, serve's or bench's imports:
     docs/performance.md §7)."""
-    from .. import __version__
     from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
     from ..flags import add_verbosity_arguments
 

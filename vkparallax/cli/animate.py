@@ -9,6 +9,7 @@ import argparse
 import sys
 
 from .. import signals, status
+from ..animate import animate, plan
 from ..animate.args import (
     DEFAULT_PRESET,
     add_backend_argument,
@@ -18,6 +19,8 @@ from ..animate.args import (
     encoding_of,
 )
 from ..animate.images import FRAME_FORMATS, FrameFormat
+from ..animate.timeline import check_fps
+from ..animate.writers import kind_of
 from ..errors import UsageError
 from ..output import BIT_DEPTHS, EXR_TYPES
 from .common import add_device_arguments, add_scene_arguments, material_from_args
@@ -89,10 +92,6 @@ def frame_format_of(args: argparse.Namespace) -> FrameFormat:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..animate import animate, plan
-    from ..animate.timeline import check_fps
-    from ..animate.writers import kind_of
-
     kind_of(args.output)  # an unknown extension fails before anything loads
     check_fps(args.fps)
     encoding = encoding_of(args)

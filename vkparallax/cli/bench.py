@@ -10,10 +10,12 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .. import status
+from .. import status, textures
 from ..errors import UsageError
 from ..output import check_writable, file_arg
-from .common import add_device_arguments, add_scene_arguments, given_scene
+from ..scene import METHODS, SHADINGS, check_field, field_flags
+from ..shapes import SHAPES
+from .common import add_device_arguments, add_scene_arguments, given_scene, material_from_args
 
 if TYPE_CHECKING:
     from ..bench.config import SweepConfig
@@ -207,7 +209,6 @@ def build_config(args: argparse.Namespace) -> tuple:
     singular scene flag the user gave (--size, --mode, --method, --material, --step-size,
     --max-samples; --eye/--target/--fov: the 'default' view only) as a one-value list, then
     the preset (--quick or full). A given flag counts even when it equals its default."""
-    from .. import textures
     from ..bench.config import (
         FULL,
         QUICK,
@@ -218,7 +219,6 @@ def build_config(args: argparse.Namespace) -> tuple:
         parse_size,
         parse_steps,
     )
-    from ..scene import METHODS, check_field
 
     given = given_scene(args)
     pre = QUICK if args.quick else FULL
@@ -258,7 +258,6 @@ def build_config(args: argparse.Namespace) -> tuple:
     for m in methods:
         if m not in METHODS:
             raise UsageError(f"bad value --methods {m!r}: expected one of " + ", ".join(METHODS))
-    from ..shapes import SHAPES
 
     if args.shapes:
         shapes = (
@@ -271,7 +270,6 @@ def build_config(args: argparse.Namespace) -> tuple:
     for sh in shapes:
         if sh not in SHAPES:
             raise UsageError(f"bad value --shapes {sh!r}: expected some of " + ", ".join(SHAPES))
-    from ..scene import SHADINGS
 
     if args.shadings:
         shadings = (
@@ -299,7 +297,6 @@ def build_config(args: argparse.Namespace) -> tuple:
     if any(f is not None for f in files):
         if args.materials or args.material:
             raise UsageError("give either --materials/--material or --color/--normal/--height")
-        from .common import material_from_args
 
         m = material_from_args(args)
         mats = {m.name or "files": m}
@@ -392,7 +389,6 @@ def output_paths(args: argparse.Namespace) -> dict[str, Path]:
 def canonical_command(cfg: SweepConfig, given: dict) -> str:
     """A command line that repeats this sweep exactly (every list spelled out, and every
     scene flag the user gave)."""
-    from ..scene import field_flags
 
     c = cfg
     parts = [
@@ -442,7 +438,6 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"bad value --target-size {args.target_size!r}: {e}") from None
     paths = output_paths(args)
     given = given_scene(args)
-    from .. import textures
 
     tmat = mats.get(textures.builtin_names()[0]) or textures.load_material(
         textures.builtin_names()[0]

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING
 
+from .. import textures
 from ..flags import (
     NEGATIVE,
     SCENE_FLAGS,
@@ -71,7 +72,6 @@ def material_choices(args: argparse.Namespace) -> tuple[list[str], int, Material
     """The materials a key can choose (view's Q/W/E..., serve's picker): the built-ins, then
     the material given by flags when it is not one of them; the index to start at and that
     material, loaded. (names, start, first)"""
-    from .. import textures
 
     names = list(textures.builtin_names())
     first = material_from_args(args)

@@ -12,10 +12,11 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 
 from .. import status
 from ..errors import InputError, UsageError
-from ..output import file_arg
+from ..output import check_stdout, check_writable, file_arg, is_stdout, read_exr, write_stdout
 from .common import finite_float, number_in
 
 NAME = "compare"
@@ -84,7 +85,6 @@ def read_rgba(path: Path) -> np.ndarray:
     """(H, W, 4) uint8 of an image file; InputError naming the file otherwise. An .exr (the
     linear radiance vkparallax writes) is read as its values clipped to [0, 1] at 8 bits, not
     through a display transform: the figures are then in units of 1/255 of radiance 1."""
-    from PIL import Image, UnidentifiedImageError
 
     if not path.is_file():
         raise InputError(f"cannot read {path}: no such file")
@@ -98,7 +98,6 @@ def read_rgba(path: Path) -> np.ndarray:
 
 
 def _read_exr_rgba(path: Path) -> np.ndarray:
-    from ..output import read_exr
     from ..tonemap import quantise
 
     try:
@@ -111,7 +110,6 @@ def _read_exr_rgba(path: Path) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import check_stdout, check_writable, is_stdout, write_stdout
     from ..reference.metrics import image_metrics, write_diff_image
 
     to_stdout = is_stdout(args.diff)

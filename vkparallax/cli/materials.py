@@ -6,8 +6,11 @@ import argparse
 import json
 from pathlib import Path
 
+from .. import status
+from ..errors import UsageError
 from ..textures import Material, list_materials
-from ..textures.sets import PATH_ENV
+from ..textures.io import FORMATS
+from ..textures.sets import PATH_ENV, user_materials
 
 NAME = "materials"
 HELP = "list the built-in and user materials (--material NAME), with their default height scale"
@@ -80,8 +83,6 @@ def run(args: argparse.Namespace) -> int:
 
 def _say_skipped(roots: list[Path]) -> None:
     """One stderr line per --path DIR with folders that are not materials."""
-    from .. import status
-    from ..textures.sets import user_materials
 
     for root in roots:
         skipped: list[Path] = []
@@ -98,9 +99,7 @@ def _say_skipped(roots: list[Path]) -> None:
 def _inspect(folder: Path, as_json: bool) -> int:
     """Print what each file of `folder` is taken as, or one line per folder below a library
     root (textures/catalog.py); exit 2 when a single folder is not a material."""
-    from ..errors import UsageError
     from ..textures import catalog
-    from ..textures.io import FORMATS
 
     if not folder.is_dir():
         raise UsageError(f"bad value --inspect {folder}: not a folder")

@@ -6,11 +6,27 @@ material's name (a manifest's `name` never leaves the folder)."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 
+from .. import status, textures
 from ..errors import UsageError
 from ..flags import add_encoding_options, encoding_of
-from ..preview import FIXED, expand_materials  # noqa: F401 (what batch shares with the command)
+from ..output import (
+    IMAGE_FORMATS,
+    STDOUT,
+    Outputs,
+    check_stdout,
+    image_format,
+    image_writer,
+    is_stdout,
+    made_folder,
+    row,
+    safe_name,
+    write_stdout,
+)
+from ..preview import FIXED, TILE, expand_materials, labels, preview_scenes  # noqa: F401 (what batch shares with the command)
+from ..scene import resolve
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
 NAME = "preview"
@@ -46,7 +62,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _single(text: str, count: int) -> bool:
     """Whether --output names one file (else a folder); UsageError for a name that cannot
     hold `count` thumbnails."""
-    from ..output import IMAGE_FORMATS, image_format, is_stdout
 
     out = Path(text)
     folder = text.endswith("/") or out.is_dir()
@@ -71,23 +86,7 @@ def _single(text: str, count: int) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
-    import contextlib
-
-    from .. import status, textures
-    from ..output import (
-        STDOUT,
-        Outputs,
-        check_stdout,
-        image_writer,
-        is_stdout,
-        made_folder,
-        row,
-        safe_name,
-        write_stdout,
-    )
-    from ..preview import TILE, labels, preview_scenes
     from ..render import Renderer
-    from ..scene import resolve
 
     given = given_scene(args)
     for k in FIXED:

@@ -3,11 +3,28 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import time
 from typing import TYPE_CHECKING
 
+from .. import status
 from ..errors import UsageError
 from ..flags import encoding_of
-from ..output import file_arg
+from ..output import (
+    Outputs,
+    check_output,
+    check_stdout,
+    depth_writer,
+    file_arg,
+    frame_writer,
+    grid,
+    image_writer,
+    is_stdout,
+    needs_radiance,
+    write_stdout,
+)
+from ..scene import DEFAULTS, MAX_SIZE, height_scale_of, resolve
+from ..textures.sets import DATA_MAPS, material_files
 from .common import (
     add_device_arguments,
     add_render_options,
@@ -45,25 +62,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import contextlib
-    import time
-
-    from .. import status
     from ..backends import image_of, render_scenes
-    from ..output import (
-        Outputs,
-        check_output,
-        check_stdout,
-        depth_writer,
-        frame_writer,
-        grid,
-        image_writer,
-        is_stdout,
-        needs_radiance,
-        write_stdout,
-    )
     from ..passes import check_passes, exr_channels, pass_paths, png_writer
-    from ..scene import height_scale_of, resolve
 
     to_stdout = is_stdout(args.output)
     with Outputs() as out:
@@ -174,8 +174,6 @@ def check_size(args: argparse.Namespace) -> None:
     image over MAX_SIZE pixels a side, or more memory than is available (vkparallax.budget;
     docs/textures.md, "Large textures and memory")."""
     from .. import budget
-    from ..scene import DEFAULTS, MAX_SIZE
-    from ..textures.sets import DATA_MAPS, material_files
 
     w, h = args.size or (DEFAULTS["width"], DEFAULTS["height"])
     files = {"color": args.color, "normal": args.normal, "height": args.height}

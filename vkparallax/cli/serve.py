@@ -12,6 +12,7 @@ import signal
 import sys
 from typing import TYPE_CHECKING
 
+from .. import status, textures
 from ..errors import UsageError
 from .common import (
     add_device_arguments,
@@ -124,7 +125,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def catalog_from_args(args: argparse.Namespace) -> Catalog:
     """The Catalog of materials a client may pick, from the material flags."""
-    from .. import textures
     from ..serve import Catalog
 
     names, start, first = material_choices(args)
@@ -229,8 +229,6 @@ def _check_environment(scene: Scene) -> None:
 
 
 def _say(text: str, err: bool = False) -> None:
-    from .. import status
-
     if err and status.quiet():
         return
     print(f"vkparallax serve: {text}", file=sys.stderr if err else sys.stdout, flush=True)

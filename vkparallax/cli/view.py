@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from ..output import file_arg
+from ..output import check_writable, file_arg, image_format
 from .common import (
     add_device_arguments,
     add_scene_arguments,
@@ -70,7 +70,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import check_writable, image_format
     from ..present.app import Materials, ViewOptions, run_view
 
     if args.screenshot is not None:

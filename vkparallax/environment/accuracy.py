@@ -12,8 +12,9 @@ import numpy as np
 from ..scene import Scene
 from . import irradiance
 from .dfg import alpha_of, lookup
+from .equirect import uv_direction
 from .load import environment_stack, load_environment
-from .prefilter import SRC_H, SRC_W, reduce, texel_directions
+from .prefilter import SRC_H, SRC_W, reduce, sample_equirect, texel_directions
 
 BASE = np.array([[0.8, 0.6, 0.4]])
 
@@ -109,7 +110,6 @@ def sharp_errors(
     times the DFG table's F0 A + B, else the sum of L(l) f(v, l) n.l over every source texel.
     What `--shading pbr` loses of a sharp environment (docs/pbr.md, "Sharp reflections")."""
     from ..reference.pbr import Environment, brdf_direct
-    from .prefilter import sample_equirect
 
     img = np.asarray(load_environment(name), np.float64)[..., :3]
     sd, sw = texel_directions(img.shape[1], img.shape[0])
@@ -150,7 +150,6 @@ def detailed_environment(w: int = 2048, h: int = 1024, seed: int = 11) -> np.nda
     """(h, w, 3) float32 radiance with detail at every scale, for measuring sharp
     reflections: a sky gradient, a skyline of buildings (random widths and heights, lit
     windows a fraction of a degree wide) and a checkered ground of 5-degree squares."""
-    from .equirect import uv_direction
 
     rng = np.random.default_rng(seed)
     u = (np.arange(w) + 0.5) / w

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import signals
-from ..errors import DeviceError, UsageError, VkParallaxError
-from ..scene import Scene, resolve
+from ..errors import DeviceError, UsageError, VkParallaxError, VulkanError
+from ..scene import METHODS, Scene, resolve
 
 if TYPE_CHECKING:
     from ..render import Renderer
@@ -109,7 +109,6 @@ def run_view(opts: ViewOptions, mats: Materials) -> int:
 
 class _View:
     def __init__(self, opts: ViewOptions, mats: Materials) -> None:
-        from ..scene import METHODS
         from .controls import Controls
 
         self.opts, self.mats = opts, mats
@@ -160,7 +159,6 @@ class _View:
     def _open(self, window: Window) -> Renderer:
         """Renderer, surface, swapchain and presenter on --device. With `auto`, a device that
         cannot present to this display (a GPU under Xvfb, say) gives way to the CPU one."""
-        from ..errors import VulkanError
         from ..render import Renderer
         from .presenter import Presenter
         from .swapchain import SWAPCHAIN_EXTENSION, Swapchain

@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..heightfield import CONE_MAX, RING, SAFETY, cell_tops, max_pyramid
+from .exact import _first_root
 from .march import MarchInput, MarchResult, register
 from .sampling import Sampler
 
@@ -139,7 +140,6 @@ def cell_hit(
     """(N,) the first f in [f_in, f_out] where the ray p0 + f*dvec (texel-centre coords) at
     height 1 - f is at or below the bilinear patch of `cell` (N, 2) ints; NaN if none.
     (glsl/march_exact.glsl `cell_hit`, in float64 here.)"""
-    from .exact import _first_root
 
     th, tw = heights.shape
     i0 = np.mod(cell[:, 0], tw).astype(np.int64)

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from ..errors import UsageError
 from ..hits import Hits
@@ -255,7 +256,6 @@ def write_diff_image(
 ) -> Path:
     """Write the magnified difference of a and b as a PNG (atomically); with panels=True the
     image is [a | b | diff] side by side, for reading a failed test at a glance."""
-    from PIL import Image
 
     from ..output import atomic_write
 

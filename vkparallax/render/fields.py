@@ -37,6 +37,7 @@ from ..vk.handles import CData, CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.pipeline_cache import device_identity
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
+from ..vk.spirv import load_spirv
 from .abi import CONE_LOCAL
 
 CONE_DTYPE = np.dtype(
@@ -248,7 +249,6 @@ class HeightFields:
             return None
         if self.ctx.info.type != "cpu" or w * h > HORIZON_CACHE_MAX:
             return None  # (on a GPU they are part of a ~70 ms first frame: not worth a file)
-        from ..vk.spirv import load_spirv
 
         key = hashlib.sha256(HORIZON_MAGIC + f.key.encode() + device_identity(self.ctx))
         key.update(load_spirv("horizon") + repr((f.size, HORIZON_STEPS)).encode())

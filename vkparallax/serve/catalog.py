@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from ..present.app import Materials
 from ..scene import Scene, command_flags, field_flags, height_scale_of, resolve
+from ..textures import builtin_names
 
 if TYPE_CHECKING:
     from ..textures.material import Material
@@ -107,6 +108,4 @@ class Catalog:
 
 
 def _builtins() -> list[str]:
-    from ..textures import builtin_names
-
     return builtin_names()

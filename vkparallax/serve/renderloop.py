@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..render import Renderer
 from ..scene import Scene
 from .costs import CostModel
 
@@ -220,8 +221,6 @@ class RenderLoop:
 
     # -- the thread ----------------------------------------------------------------------------
     def _main(self) -> None:
-        from ..render import Renderer
-
         try:
             renderer = Renderer(self.device, validate=self.validate)
         except BaseException as e:

@@ -6,6 +6,7 @@ Public entry points: `load_material(name_or_path)`, `material_from_files(...)`,
 
 from __future__ import annotations
 
+from ..errors import VkParallaxError
 from .material import Material, TextureData
 from .sets import load_material as _load
 from .sets import (
@@ -46,7 +47,6 @@ def load_material(name: str) -> Material:
 def list_materials(extra: list | None = None) -> list[tuple[str, Material | Exception]]:
     """Every named material, built-ins first, then those in the folders `extra` and
     $VKPARALLAX_MATERIAL_PATH: (name, Material) or (name, the error loading it)."""
-    from ..errors import VkParallaxError
     from .procedural import BUILTIN
 
     out: list[tuple[str, Material | Exception]] = [(n, f()) for n, f in BUILTIN.items()]

@@ -21,6 +21,7 @@ from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
 from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
+from .floatmaps import probe_exr, probe_tiff, read_exr_map, read_tiff_map
 from .images import ImageInfo, LoadedImage
 
 MAX_SIZE = 16384
@@ -76,8 +77,6 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
             raise InputError(f"cannot read {where}: the file is empty (expected {_EXPECTED})")
         fmt = FORMATS[ext]
         if fmt in ("TIFF", "OpenEXR"):
-            from .floatmaps import read_exr_map, read_tiff_map
-
             fp.close()
             read = read_tiff_map if fmt == "TIFF" else read_exr_map
             img = read(path, where, MAX_SIZE)
@@ -154,8 +153,6 @@ def probe(path: str | Path) -> ImageInfo | None:
     if fmt is None or not path.is_file():
         return None
     if fmt in ("TIFF", "OpenEXR"):
-        from .floatmaps import probe_exr, probe_tiff
-
         return (probe_tiff if fmt == "TIFF" else probe_exr)(path)
     try:
         with path.open("rb") as fp, warnings.catch_warnings():

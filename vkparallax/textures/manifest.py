@@ -38,7 +38,8 @@ import json
 import sys
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, SceneError
+from ..scene import FIELD_NAMES, file_field
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -179,8 +180,6 @@ def manifest_defaults(defaults: object, where: str, folder: Path | None = None) 
     """A manifest's [defaults] table, each value checked by the Scene's own rule (lists
     become vectors); a file value (the environment) resolved from the manifest's `folder`
     and checked to exist; InputError naming the manifest and the key otherwise."""
-    from ..errors import SceneError
-    from ..scene import FIELD_NAMES, file_field
 
     if not isinstance(defaults, dict):
         raise InputError(f"bad {where}: [defaults] must be a table")

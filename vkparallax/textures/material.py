@@ -17,6 +17,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from ..errors import SceneError
+from ..scene import MAX_SIZE, check_field
 from .bake import encode_normals
 from .maps import RowMap, array_map
 from .mips import level_sizes, quantise_rows, texel_levels
@@ -138,8 +140,6 @@ class Material:
     def _validate(self) -> None:
         """SceneError (one line) for what the API would otherwise hand the GPU: the checks
         the command line's loaders make, for Materials built by hand."""
-        from ..errors import SceneError
-        from ..scene import check_field
 
         def bad(what: str) -> SceneError:
             return SceneError(f"bad material {self.name!r}: {what}")
@@ -161,14 +161,11 @@ class Material:
             check_field(k, v)
 
     def _bad(self, what: str) -> Exception:
-        from ..errors import SceneError
-
         return SceneError(f"bad material {self.name!r}: {what}")
 
     def _check_map(self, key: str, m: object) -> None:
         """SceneError for a colour / normal / height map the renderers cannot take (at
         construction and when a map is replaced: `m.height = ...`)."""
-        from ..scene import MAX_SIZE
 
         if key == "color":
             c = m

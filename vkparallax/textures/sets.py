@@ -18,13 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from .. import status
-from ..errors import InputError, UsageError
+from ..errors import InputError, UsageError, VkParallaxError
+from . import manifest as mf
 from .bake import height_of_image, normals_map, normals_of_image
 from .floatmaps import as_encoded_normals, srgb16
 from .io import LoadedImage, band_rows, read_image
-from .manifest import CONVENTIONS, MANIFEST_NAMES, manifest_defaults, read_manifest
+from .manifest import CONVENTIONS, MANIFEST_NAMES, manifest_defaults, map_files, read_manifest
 from .maps import RowMap, image_map
-from .material import Material
+from .material import ORM_MAPS, Material
 
 USER_HEIGHT_SCALE = 0.05
 """Default height scale of user files (spec §4)."""
@@ -158,7 +159,6 @@ def _rgba_color(img: LoadedImage) -> np.ndarray:
 def material_from_manifest(path: str | Path) -> Material:
     """Load the material a manifest describes (textures/manifest.py); paths are relative to
     its folder, each checked before anything is decoded."""
-    from . import manifest as mf
     from .library import Channel, pack_orm
 
     path = Path(path)
@@ -208,8 +208,6 @@ def material_from_manifest(path: str | Path) -> Material:
     if "gloss" in files:
         channels["roughness"] = Channel(files["gloss"], 0, True, spaces["gloss"] == "srgb")
     if channels:
-        from .material import ORM_MAPS
-
         m = Material(
             m.name, m.color, m._normal, m._height, height_scale=m.height_scale,
             height_bits=m.height_bits, description=m.description, tiles=m.tiles,
@@ -287,7 +285,6 @@ def material_files(name_or_path: str | Path) -> dict[str, Path]:
     """The image files (map -> path) the material `load_material` would load, found without
     decoding anything; {} for a built-in, and for anything that does not resolve (loading
     it then says why). For estimating memory before a job starts."""
-    from ..errors import VkParallaxError
     from .procedural import BUILTIN
 
     key = str(name_or_path)
@@ -305,8 +302,6 @@ def material_files(name_or_path: str | Path) -> dict[str, Path]:
             found = {k: v for k, v in base_maps(ins).items() if isinstance(v, Path)}
             return found | {r: f for r, f in ins.roles.items() if r not in found and r != "normal"}
         if p.is_file() and p.suffix.lower() in (".toml", ".json"):
-            from .manifest import map_files
-
             data = read_manifest(p)
             return map_files(p, data, f"material manifest {p}")
         user = user_materials()

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import diskcache
+from ..diskcache import cache_dir
 from ..errors import VulkanError
 from .handles import CData
 
@@ -80,7 +81,6 @@ def device_identity(ctx: Context) -> bytes:
 
 def cache_file(ctx: Context) -> Path | None:
     """The cache file of this context's device (None: there is no cache folder)."""
-    from ..diskcache import cache_dir
 
     root = cache_dir()
     if root is None:
