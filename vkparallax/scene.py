@@ -146,7 +146,7 @@ class Scene:
 
 
 FIELD_NAMES = frozenset(f.name for f in dataclasses.fields(Scene))
-DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
+DEFAULTS: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(Scene)}
 """The spec's default of every field."""
 
 

@@ -78,7 +78,9 @@ class ExecutorInfo:
         (validation, each worker's info) once workers ran; none started: only its kind."""
         if not self.workers:
             return {"executor": self.executor, "workers": 0}
-        other = ("resources", "cluster", "connection") if self.executor == "local" else ()
+        other: tuple[str, ...] = (
+            ("resources", "cluster", "connection") if self.executor == "local" else ()
+        )
         other += ("devices", "device") if self.executor == "ray" else ()
         if self.validate is None:
             other += ("validate", "validation_errors", "worker_info")

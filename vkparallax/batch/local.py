@@ -35,6 +35,7 @@ import sys
 import tempfile
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
+from typing import cast
 
 from .. import signals
 from . import lifeline
@@ -167,7 +168,7 @@ class LocalExecutor:
         if not conns:
             return []
         events = []
-        for conn in wait(list(conns), timeout):
+        for conn in cast("list[Connection]", wait(list(conns), timeout)):  # of conns' keys
             p = conns[conn]
             try:
                 kind, value = conn.recv()

@@ -213,6 +213,7 @@ class Scheduler:
     def _handle(self, ev: Event) -> None:
         slot = ev.slot
         if ev.kind == EventKind.READY:
+            assert ev.info is not None  # a READY event carries the worker's info
             self._starting.discard(slot)
             self._early_deaths[slot] = 0
             self.infos[slot] = ev.info
@@ -241,6 +242,7 @@ class Scheduler:
             # recorded before it leaves `inflight`: an interrupt in between loses nothing
             item = self.inflight[slot]
             res = ev.result
+            assert res is not None  # a DONE event carries its result
             self.validation_errors += res.validation_errors
             self._say(res.warnings)
             if self._is_chunk(item):
