@@ -84,7 +84,7 @@ def parse_template(text: str, known: Iterable[str]) -> list[tuple[str, str | Non
         raw = list(string.Formatter().parse(text))
     except ValueError as e:
         raise ValueError(f"{e} (write {{{{ and }}}} for braces)") from None
-    parts = []
+    parts: list[tuple[str, str | None, str]] = []
     for literal, name, spec, conversion in raw:
         if name is None:
             parts.append((literal, None, ""))

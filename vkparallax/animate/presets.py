@@ -69,7 +69,8 @@ Frames = tuple[list[Scene], list[str | None]]
 
 
 def _modes(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         mode = segment(k, n, 4)
         scenes.append(base.replace(mode=mode, eye=orbit_eye(base, 2 * math.pi * turns * k / n)))
@@ -78,7 +79,8 @@ def _modes(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
 
 
 def _orbit(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         angle = 2 * math.pi * turns * k / n
         scenes.append(base.replace(eye=orbit_eye(base, angle)))
@@ -87,7 +89,8 @@ def _orbit(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
 
 
 def _light(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         angle = 2 * math.pi * turns * k / n
         light = base.light if k == 0 else rotate_y(base.light, angle)
@@ -103,7 +106,8 @@ def height_at(k: int, n: int, turns: float, top: float) -> float:
 
 
 def _height(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         hs = height_at(k, n, turns, height_scale)
         scenes.append(base.replace(height_scale=hs))
@@ -112,7 +116,8 @@ def _height(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
 
 
 def _steps(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         count = STEP_COUNTS[segment(k, n, len(STEP_COUNTS))]
         scenes.append(base.replace(step_size=1.0 / count))
@@ -121,7 +126,8 @@ def _steps(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
 
 
 def _environment(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     start = base.environment_rotation
     for k in range(n):
         deg = start + 360.0 * turns * k / n
@@ -138,7 +144,8 @@ def method_order(first: str) -> tuple[str, ...]:
 
 def _methods(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
     order = method_order(base.method)
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         m = order[segment(k, n, len(order))]
         scenes.append(base.replace(method=m))
@@ -154,7 +161,8 @@ def shape_order(first: str) -> tuple[str, ...]:
 
 def _shapes(base: Scene, n: int, turns: float, height_scale: float) -> Frames:
     order = shape_order(base.shape)
-    scenes, caps = [], []
+    scenes: list[Scene] = []
+    caps: list[str | None] = []
     for k in range(n):
         shape = order[segment(k, n, len(order))]
         view = base if shape == base.shape else with_shape(base, shape)

@@ -49,7 +49,7 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
             return text
         if action.nargs == 0 or action.default is None or "(default" in text:
             return text
-        return super()._get_help_string(action)
+        return super()._get_help_string(action) or ""  # (called only where help is set)
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 from .. import status
 from ..errors import UsageError
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     entries = list_materials(args.path)
     _say_skipped(args.path)
     if args.json:
-        rows = []
+        rows: list[dict[str, Any]] = []  # JSON values
         for i, (name, m) in enumerate(entries):
             if isinstance(m, Exception):
                 rows.append({"name": name, "error": str(m)})

@@ -31,7 +31,7 @@ SAMPLES = 1024
 ALPHA_MIN = 0.002
 
 
-def alpha_of(roughness: np.ndarray) -> np.ndarray:
+def alpha_of(roughness: np.ndarray | float) -> np.ndarray:
     """GGX alpha from perceptual roughness (glTF: alpha = roughness^2, floored)."""
     return np.maximum(np.asarray(roughness, np.float64) ** 2, ALPHA_MIN)
 
@@ -39,7 +39,7 @@ def alpha_of(roughness: np.ndarray) -> np.ndarray:
 def hammersley(n: int) -> np.ndarray:
     """(n, 2) Hammersley points in [0, 1)^2."""
     i = np.arange(n, dtype=np.uint32)
-    b = i.copy()
+    b: np.ndarray = i.copy()
     b = ((b << 16) | (b >> 16)) & 0xFFFFFFFF
     b = ((b & 0x55555555) << 1) | ((b & 0xAAAAAAAA) >> 1)
     b = ((b & 0x33333333) << 2) | ((b & 0xCCCCCCCC) >> 2)

@@ -41,7 +41,8 @@ class HdrHeader:
 def _lines(path: Path, head: bytes) -> tuple[list[bytes], int]:
     """The header's text lines (before the blank line) and the offset after the resolution
     line; UsageError when there is no complete header in `head`."""
-    lines, pos = [], 0
+    lines: list[bytes] = []
+    pos = 0
     while True:
         end = head.find(b"\n", pos)
         if end < 0:

@@ -60,7 +60,9 @@ def grid_dirs(scene: Scene, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
-def plane_uv(scene: Scene, eye: np.ndarray, dirs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def plane_uv(
+    scene: Scene, eye: np.ndarray, dirs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(uv (..., 2), point (..., 3), ok (...)): where rays from `eye` meet y = 0; ok is False
     where the ray does not go down to it (uv/point are then NaN)."""
     ok = (eye[1] > 0) & (dirs[..., 1] < -DOWN_EPS)

@@ -157,8 +157,8 @@ def inspect_folder(folder: str | Path) -> Inspection:
         for r in ("normal", "normal_dx") if "normal_gl" in out.roles else ("normal",):
             if r in out.roles:
                 p = out.roles.pop(r)
-                used = out.roles.get("normal_gl") or out.roles["normal_dx"]
-                out.skipped[p] = f"normal: {used.name} is used (its convention is named)"
+                normal = out.roles.get("normal_gl") or out.roles["normal_dx"]
+                out.skipped[p] = f"normal: {normal.name} is used (its convention is named)"
     used = out.orm_sources()
     for m, role in used.items():
         for r in SOURCES[m]:
