@@ -116,8 +116,8 @@ class Timeline:
                     f"frame {k} is {s.width}x{s.height}, frame 0 {size[0]}x{size[1]}: a clip "
                     "has one size (--size)"
                 )
-        for c in {c for c in caps if c is not None}:
-            check_template(c)
+        for text in {c for c in caps if c is not None}:
+            check_template(text)
         for k, c in enumerate(caps):  # every frame's text, before any frame is rendered
             if c is not None:
                 try:

@@ -49,11 +49,11 @@ def _shift(a: np.ndarray, d: int, axis: int, wrap: bool) -> np.ndarray:
     # Linear extrapolation of the one missing sample: 2*a[edge] - a[edge -+ 1].
     edge = 0 if d < 0 else n - 1
     inner = 1 if d < 0 else n - 2
-    sl = [slice(None)] * a.ndim
+    sl: list[slice | int] = [slice(None)] * a.ndim
     sl[axis] = edge
-    src_e = [slice(None)] * a.ndim
+    src_e: list[slice | int] = [slice(None)] * a.ndim
     src_e[axis] = edge
-    src_i = [slice(None)] * a.ndim
+    src_i: list[slice | int] = [slice(None)] * a.ndim
     src_i[axis] = inner
     out[tuple(sl)] = 2 * a[tuple(src_e)] - a[tuple(src_i)]
     return out

@@ -44,7 +44,7 @@ class RowMap:
 
     def full(self, dtype: type = np.float32) -> np.ndarray:
         """The whole map as one array of `dtype` (filled band by band)."""
-        out = np.empty(self.shape, dtype)
+        out: np.ndarray = np.empty(self.shape, dtype)
         step = self.band()
         for r0 in range(0, self.height, step):
             r1 = min(self.height, r0 + step)

@@ -128,7 +128,7 @@ def texel_levels(
     rows of each level ever in float. `level0`: the level-0 texels when the caller already
     has them (its bands then only feed the reduction)."""
     sizes = level_sizes(width, height)
-    out = [np.empty((h, w, channels), dtype) for w, h in sizes]
+    out: list[np.ndarray] = [np.empty((h, w, channels), dtype) for w, h in sizes]
     if level0 is not None:
         out[0] = level0
     filled = [0] * len(sizes)
