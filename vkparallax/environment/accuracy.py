@@ -44,7 +44,9 @@ def irradiance_error(name: str, n: int = 2000, seed: int = 5) -> dict[str, float
     sd, sw = texel_directions(SRC_W, SRC_H)
     normals = _unit(np.random.default_rng(seed), n)
     exact = irradiance.exact(src, sd, sw, normals)
-    got = irradiance.evaluate(environment_stack(name).irradiance, normals)
+    stack = environment_stack(name)
+    assert stack is not None  # (the stack of a named environment)
+    got = irradiance.evaluate(stack.irradiance, normals)
     err = np.abs(got - exact).max(-1)
     rel = err / exact.max(-1)
     return {

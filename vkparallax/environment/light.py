@@ -37,7 +37,9 @@ def lit(scene: Scene) -> Scene:
     returned as it is."""
     if not uses_sun(scene):
         return scene
-    sun = environment_stack(scene.environment, sun=True).sun
+    stack = environment_stack(scene.environment, sun=True)
+    assert stack is not None  # uses_sun: an environment is named
+    sun = stack.sun
     if sun is None:
         if scene.environment not in _TOLD:
             _TOLD.add(scene.environment)

@@ -41,6 +41,7 @@ class Environment:
 
     def __init__(self, scene: Scene) -> None:
         stack = environment_stack(scene.environment, sun=uses_sun(scene))
+        assert stack is not None  # (a pbr scene with an environment: the caller's test)
         self.texels = stack.texels[..., :3].astype(np.float64)
         self.mirror, self.rough, self.step = stack.layout.shader_constants()
         self.size = np.array(self.texels.shape[1::-1], np.float64)

@@ -302,13 +302,15 @@ class RenderLoop:
 
         t0 = time.perf_counter()
         material = job.material() if callable(job.material) else job.material
-        images, gpu = [], 0.0
+        images: list[np.ndarray] = []
+        gpu: float | None = 0.0
         for scene in job.scenes:
             first = self.costs.cold(scene)
             cold[0] |= first
             ts = time.perf_counter()
             images.append(renderer.render(scene, material))
             self.costs.record(scene, time.perf_counter() - ts, cold=first)
+            assert renderer.last_timing is not None  # set by the frame just rendered
             g = renderer.last_timing.gpu_ms
             gpu = None if g is None or gpu is None else gpu + g
         rgba = grid(dict(enumerate(images))) if job.grid else images[0]
