@@ -24,7 +24,7 @@ MAX_OBJECT_ANNOTATIONS = 101  # (0.4: scene rules, file fields, material checks:
 MAX_TYPE_IGNORES = 8
 # mypy (make lint) passes on the package with these (module, error code) pairs switched off in
 # pyproject.toml's "mypy debt" block: errors found when the checker came in and not yet fixed.
-MAX_MYPY_DEBT = 97
+MAX_MYPY_DEBT = 93
 
 
 def _annotations(tree: ast.AST) -> list[ast.expr]:

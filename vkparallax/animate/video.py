@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from fractions import Fraction
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from PIL import Image
@@ -128,7 +128,10 @@ class VideoSink(Sink["av.VideoFrame"]):
             opts = {"lossless": "1"} if q is None else {"lossless": "0", "quality": f"{q:g}"}
         else:
             opts = {}
-        s = container.add_stream(CODECS[kind], rate=self.rate, options=opts)
+        s = cast(
+            "av.video.stream.VideoStream",
+            container.add_stream(CODECS[kind], rate=self.rate, options=opts),
+        )
         s.width, s.height = w, h
         s.pix_fmt = {"gif": "pal8", "webp": "bgra"}.get(kind, "yuv420p")
         s.codec_context.time_base = self.time_base

@@ -17,6 +17,9 @@ from ..errors import DeviceError, UsageError, VkParallaxError, VulkanError
 from ..scene import METHODS, Scene, resolve
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from ..animate.record import Recorder
     from ..render import Renderer
     from ..textures.material import Material
     from .window import Window
@@ -122,9 +125,9 @@ class _View:
         )
         self.stats = _Stats()
         self.frames = 0
-        self.last_image = None
+        self.last_image: np.ndarray | None = None
         self.shot_paths: list[Path] = []  # P presses waiting for their frame
-        self.recorder = None  # V: vkparallax.animate.record.Recorder while recording
+        self.recorder: Recorder | None = None  # V: while recording
         self.presented_at = 0.0
 
     def run(self) -> int:
