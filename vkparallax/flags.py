@@ -18,8 +18,9 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
+from . import textures
 from .argtypes import (  # noqa: F401 (re-exported: the CLI and batch import them from here)
     background,
     color3,
@@ -30,6 +31,7 @@ from .argtypes import (  # noqa: F401 (re-exported: the CLI and batch import the
     size,
     vec3,
 )
+from .encode import Encoding, png_level, quality
 from .errors import UsageError
 from .output import file_arg
 from .scene import DEFAULTS, check_field
@@ -88,16 +90,16 @@ def with_suggestion(p: argparse.ArgumentParser, message: str) -> str:
         flags = option_strings(p)
         words = message[len("unrecognized arguments: ") :].split()
         close = [_closest(w.split("=", 1)[0], flags) for w in words if w.startswith("-")]
-        close = [c for c in close if c]
-        return f"{message} (did you mean {', '.join(close)}?)" if close else message
+        hits = [c for c in close if c]
+        return f"{message} (did you mean {', '.join(hits)}?)" if hits else message
     m = _CHOICE.match(message)
     if m:
         name, value = m.groups()
         for a in p._actions:
             if argparse._get_action_name(a) == name and a.choices is not None:
-                close = _closest(value, [str(c) for c in a.choices])
-                if close:
-                    return f"{message}; did you mean '{close}'?"
+                guess = _closest(value, [str(c) for c in a.choices])
+                if guess:
+                    return f"{message}; did you mean '{guess}'?"
     return message
 
 
@@ -194,7 +196,7 @@ def add_scene_arguments(p: argparse.ArgumentParser) -> None:
             g.add_argument(
                 f.flag,
                 dest=f.field,
-                type=f.type,
+                type=f.type or str,  # str: what argparse does with no type
                 choices=f.choices,
                 metavar=f.metavar,
                 default=None,
@@ -239,7 +241,6 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 def add_encoding_options(p: argparse.ArgumentParser) -> None:
     """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
-    from .encode import png_level, quality
 
     p.add_argument(
         "--png-level",
@@ -259,7 +260,6 @@ def add_encoding_options(p: argparse.ArgumentParser) -> None:
 
 def encoding_of(args: argparse.Namespace) -> Encoding:
     """The Encoding of --png-level / --quality (defaults where the parser has neither)."""
-    from .encode import Encoding
 
     return Encoding(getattr(args, "png_level", "fast"), getattr(args, "quality", None))
 
@@ -358,7 +358,6 @@ def material_of(
 ) -> Material:
     """The Material of --material or of --color/--normal/--height, from values (what
     material_from_args reads from parsed flags; batch workers call it with a job's)."""
-    from . import textures
 
     files = [color, normal, height]
     if any(f is not None for f in files):
@@ -370,9 +369,9 @@ def material_of(
             color=None if color is None else Path(color),
             normal=None if normal is None else Path(normal),
             height=None if height is None else Path(height),
-            normal_convention=normal_convention,
+            normal_convention=cast(str, normal_convention),  # None: refused there, by name
             invert_height=invert_height,
-            height_scale=check_field("height_scale", hs),
+            height_scale=cast(float, check_field("height_scale", hs)),
         )
     name = material or textures.builtin_names()[0]
     return textures.load_material(name)

@@ -11,6 +11,8 @@ import sys
 from importlib import metadata
 from typing import TYPE_CHECKING
 
+from .. import __version__
+
 if TYPE_CHECKING:
     from ..render import Renderer
 
@@ -158,7 +160,6 @@ def source_state() -> dict:
 
 def environment() -> dict:
     """Everything about the host that is not the Vulkan device."""
-    from .. import __version__
 
     return {
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

@@ -15,7 +15,7 @@ import re
 import sys
 import time
 
-from .. import signals, status
+from .. import __version__, signals, status
 from ..errors import VkParallaxError
 
 SUBCOMMANDS = [
@@ -49,7 +49,7 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
             return text
         if action.nargs == 0 or action.default is None or "(default" in text:
             return text
-        return super()._get_help_string(action)
+        return super()._get_help_string(action) or ""  # (called only where help is set)
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
@@ -57,7 +57,6 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     name of SUBCOMMANDS) that one alone: a command line naming its command imports no other
     command's module (`render` does not pay for animate's, serve's or bench's imports:
     docs/performance.md §7)."""
-    from .. import __version__
     from ..flags import ArgumentParser as _Parser  # imported after main() installed signals
     from ..flags import add_verbosity_arguments
 

@@ -13,10 +13,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import signals
-from ..errors import DeviceError, UsageError, VkParallaxError
-from ..scene import Scene, resolve
+from ..errors import DeviceError, UsageError, VkParallaxError, VulkanError
+from ..scene import METHODS, Scene, resolve
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from ..animate.record import Recorder
     from ..render import Renderer
     from ..textures.material import Material
     from .window import Window
@@ -109,7 +112,6 @@ def run_view(opts: ViewOptions, mats: Materials) -> int:
 
 class _View:
     def __init__(self, opts: ViewOptions, mats: Materials) -> None:
-        from ..scene import METHODS
         from .controls import Controls
 
         self.opts, self.mats = opts, mats
@@ -123,9 +125,9 @@ class _View:
         )
         self.stats = _Stats()
         self.frames = 0
-        self.last_image = None
+        self.last_image: np.ndarray | None = None
         self.shot_paths: list[Path] = []  # P presses waiting for their frame
-        self.recorder = None  # V: vkparallax.animate.record.Recorder while recording
+        self.recorder: Recorder | None = None  # V: while recording
         self.presented_at = 0.0
 
     def run(self) -> int:
@@ -160,7 +162,6 @@ class _View:
     def _open(self, window: Window) -> Renderer:
         """Renderer, surface, swapchain and presenter on --device. With `auto`, a device that
         cannot present to this display (a GPU under Xvfb, say) gives way to the CPU one."""
-        from ..errors import VulkanError
         from ..render import Renderer
         from .presenter import Presenter
         from .swapchain import SWAPCHAIN_EXTENSION, Swapchain
