@@ -20,7 +20,9 @@ else:
     import tomli as tomllib
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_OBJECT_ANNOTATIONS = 119  # (0.4: scene rules, file fields, material checks; 0.5: the scene schema's rules and declarations: run-time values)
+# 0.4: scene rules, file fields, material checks; 0.5: the scene schema's rules and
+# declarations (run-time values, checked before use).
+MAX_OBJECT_ANNOTATIONS = 119
 MAX_TYPE_IGNORES = 8
 # mypy (make lint) passes on the package with these (module, error code) pairs switched off in
 # pyproject.toml's "mypy debt" block: errors found when the checker came in and not yet fixed.
