@@ -1,3 +1,6 @@
+#ifndef VKPARALLAX_CAMERA
+#define VKPARALLAX_CAMERA
+#include "params.glsl"
 // Where pixel rays meet the quad's plane y = 0 (spec §1), as a homography: for the pixel-space
 // point (x, y) (pixel centre = (i + 0.5, j + 0.5)), q = (hom_u, hom_v, hom_w) . (x, y, 1) and
 // uv = q.xy / q.z, where q.z is proportional to -dir.y (> 0: the ray goes down to the plane).
@@ -36,3 +39,4 @@ bool quad_differentials(ivec2 pix, out vec2 dx, out vec2 dy) {
     dy = uvy - uvq;
     return ok;
 }
+#endif

@@ -1,3 +1,5 @@
+#ifndef VKPARALLAX_MARCH_CELLS
+#define VKPARALLAX_MARCH_CELLS
 // The height field as bilinear cells, for the methods that never skip a hit (cone, exact).
 // In texel-centre coordinates p = uv * size - 0.5 cell (i, j) spans [i, i+1] x [j, j+1]; the
 // height there is the bilinear patch of its four corner texels (level 0: the field the exact
@@ -57,3 +59,4 @@ float cell_hit(vec4 h, vec2 cell, vec2 p0, vec2 dir, float f_in, float f_out) {
     if (best < 1e29) return f_in + clamp(best, 0.0, len);
     return (qa * len + qb) * len + qc >= 0.0 ? f_out : -1.0;  // a root lost to rounding
 }
+#endif

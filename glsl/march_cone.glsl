@@ -1,3 +1,8 @@
+#ifndef VKPARALLAX_MARCH_CONE
+#define VKPARALLAX_MARCH_CONE
+#include "params.glsl"
+#include "sampling.glsl"
+#include "march_cells.glsl"
 // Conservative cone step mapping on the bilinear field (docs/methods.md; reference/cone.py).
 // The cone map bounds the field around each cell: h(y) <= top + dist(cell, y) / ratio. Per
 // iteration, in the ray's cell: if the ray dips to the cell's top before leaving it, the patch
@@ -6,7 +11,7 @@
 // crossing is ever skipped; each iteration leaves a cell, so it ends within |dir| + 4.
 // (A separate loop of cone jumps alone before this one was measured slower on lavapipe: every
 // iteration there costs about what one here does.) Returns f (depth = f * height_scale); with
-// `live` false none (LOD fade: f = 0). Needs march_cells.glsl.
+// `live` false none (LOD fade: f = 0). The quad's walk (march.glsl says why a shape's differs).
 float march_cone(vec2 uv0, vec2 offset_max, bool live) {
     ivec2 isize = ivec2(P.height_size);
     vec2 size = P.height_size;
@@ -37,3 +42,4 @@ float march_cone(vec2 uv0, vec2 offset_max, bool live) {
     }
     return f;
 }
+#endif

@@ -1,10 +1,15 @@
+#ifndef VKPARALLAX_MARCH_EXACT
+#define VKPARALLAX_MARCH_EXACT
+#include "params.glsl"
+#include "sampling.glsl"
+#include "march_cells.glsl"
 // The exact hit of spec §1 on the GPU: a maximum-mipmap (quadtree) traversal of the height
 // field (Tevs, Ihrke & Seidel 2008), ending in the exact bilinear cell test. A node whose max
 // the ray passes above (its height at the node's exit, the lowest point it has there, is above
 // the node's max) is skipped whole and the walk goes up a level; otherwise it skips to where
 // the ray reaches the node's max and goes down; at level 0 the cell's patch is intersected
 // exactly (cell_hit). Returns f (depth = f * height_scale); with `live` false none (LOD
-// fade: f = 0). Needs march_cells.glsl.
+// fade: f = 0). The quad's walk (march.glsl says why a shape's differs).
 float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
     ivec2 isize = ivec2(P.height_size);
     vec2 size = P.height_size;
@@ -51,3 +56,4 @@ float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
     }
     return f;
 }
+#endif

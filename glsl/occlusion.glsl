@@ -1,3 +1,5 @@
+#ifndef VKPARALLAX_OCCLUSION
+#define VKPARALLAX_OCCLUSION
 // Environment occlusion from the height field (spec §7.4, docs/pbr.md "Environment
 // occlusion"): what the relief's visibility of the sky does to the environment's diffuse
 // and specular terms. Included by pbr.glsl (so by render.comp and shape.comp);
@@ -25,3 +27,4 @@ vec3 diffuse_occlusion(float v, vec3 albedo) {
 float specular_occlusion(float v, float nv, float alpha) {
     return clamp(pow(nv + v, exp2(-16.0 * alpha - 1.0)) - 1.0 + v, 0.0, 1.0);
 }
+#endif

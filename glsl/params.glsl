@@ -1,3 +1,5 @@
+#ifndef VKPARALLAX_PARAMS
+#define VKPARALLAX_PARAMS
 // The parameter block shared with Python (vkparallax/render/params.py mirrors it: PARAMS_DTYPE).
 // std140; a test checks every member offset against the SPIR-V reflection.
 #include "abi.glsl"
@@ -48,3 +50,4 @@ layout(constant_id = SPEC_FLAGS) const int FLAGS = 0;
 layout(constant_id = SPEC_METHOD) const int METHOD = 0;
 
 bool has(int f) { return (FLAGS & f) != 0; }
+#endif

@@ -1,7 +1,14 @@
+#ifndef VKPARALLAX_PBR
+#define VKPARALLAX_PBR
+#include "params.glsl"
+#include "constants.glsl"
+#include "sampling.glsl"  // band_weight, blend8: the ORM map's single-level views
+#include "outputs.glsl"  // store_pixel's pixels and radiance
+#include "occlusion.glsl"  // F_ENV_OCCLUSION: the relief's occlusion of the environment
 // --shading pbr (spec §7): the glTF 2.0 metallic-roughness BRDF (Appendix B) for the
 // directional light and the environment, and the output of a pixel (display transform,
 // packed RGBA8, and with F_RADIANCE the linear radiance). vkparallax/reference/pbr.py is the
-// same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
+// same maths in numpy; docs/pbr.md explains the choices.
 //
 // Environment: one RGB9E5 (shared-exponent) texture of ENV_LEVELS specular layers (the environment convolved
 // with the GGX lobe for roughness k / (levels - 1); layer 0 the source itself at about its
@@ -13,13 +20,6 @@ layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
 layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
 layout(set = 0, binding = 20) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
 layout(set = 0, binding = 21) uniform sampler2D orm_hi;
-layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[]; };
-#include "occlusion.glsl"  // F_ENV_OCCLUSION: the relief's occlusion of the environment
-
-const float PI = 3.14159265358979;
-const float ALPHA_MIN = 0.002;
-const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shading.py checks)
-
 // The sRGB curves as polynomial fits, no pow (a log2 and an exp2 per channel on lavapipe):
 // vkparallax/tonemap.py's DECODE_POLY (relative error <= 3.7e-4) and ENCODE_POLY (in c^(1/4),
 // absolute error <= 3.5e-5), the same coefficients.
@@ -187,3 +187,4 @@ void store_pixel(uint idx, vec3 c) {
     pixels[idx] = packUnorm4x8(vec4(shown, 1.0));
     if (has(F_RADIANCE)) radiance[idx] = vec4(c, 1.0);
 }
+#endif

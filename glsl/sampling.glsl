@@ -1,3 +1,7 @@
+#ifndef VKPARALLAX_SAMPLING
+#define VKPARALLAX_SAMPLING
+#include "params.glsl"
+#include "lod.glsl"
 // Texture access with an explicit LOD from analytic ray differentials (compute shaders have
 // no implicit derivatives). One LOD per texture per pixel: isotropic rho = max(|dx|, |dy|);
 // with F_SHARED_LOD (the three maps have one size) one LOD serves all three.
@@ -21,8 +25,6 @@ layout(set = 0, binding = 15) uniform sampler2D height_hi;
 
 float BAND = 0.0;  // F_BAND: this dispatch's band b (render.comp main() sets it)
 int TAPS = 0;  // height taps of this pixel's march (F_AUX reports them: the bench's tap ceiling)
-
-#include "lod.glsl"
 
 // The weight of level b + 1: the LOD's fraction within the band, clamped to it, not
 // fract(lod): where classify.comp and this shader round an integer LOD differently, the
@@ -78,3 +80,4 @@ vec3 normal_at(vec2 uv, float lod) {
     }
     return normalize(t.xyz * 2.0 - 1.0);
 }
+#endif

@@ -1,3 +1,6 @@
+#ifndef VKPARALLAX_SHADE
+#define VKPARALLAX_SHADE
+#include "params.glsl"
 // Ambient + diffuse + specular of spec §2, in tangent space. `vis` is the light's visibility
 // from the self-shadowing march (1 without --shadows): it darkens diffuse and specular only.
 vec3 shade(vec3 albedo, vec3 ns, vec3 l, vec3 e, float vis) {
@@ -14,3 +17,4 @@ vec3 shade(vec3 albedo, vec3 ns, vec3 l, vec3 e, float vis) {
     }
     return c;
 }
+#endif

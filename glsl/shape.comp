@@ -13,19 +13,12 @@
 
 #include "params.glsl"
 #include "sampling.glsl"
-#include "march_layers.glsl"
-#include "march_secant.glsl"
-#include "march_cells.glsl"
-#include "march_shadow.glsl"
-#include "shade.glsl"
+#include "shape_geom.glsl"  // SHAPE, the shape's intersection, mapping and frames
+#include "shape_march.glsl"
+#include "surface.glsl"
 
 layout(local_size_x = 64) in;
-layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
-layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
-layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
-#include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
-#include "passes.glsl"  // F_PASSES: binding 24
 // The classification covers the row segments of 8 pixels whose rays can meet the shape's
 // bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
@@ -50,11 +43,6 @@ layout(std430, set = 0, binding = 23) buffer ShapeTiles {
 };
 layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;
 
-const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
-
-#include "shape_geom.glsl"
-#include "shape_march.glsl"
-
 vec3 pixel_dir(vec2 xy) {
     return normalize(P.hom_u * xy.x + P.hom_v * xy.y + P.hom_w);
 }
@@ -75,18 +63,6 @@ bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
     dx = vec2(dot(px, T), dot(px, B)) / w;
     dy = vec2(dot(py, T), dot(py, B)) / w;
     return true;
-}
-
-int sample_count(float cos_angle, float path, float lod) {
-    if (has(F_FIXED_STEP)) return max(int(ceil(1.0 / P.step_size - 1e-4)), 1);
-    float n;
-    if (has(F_SAMPLES_FOOTPRINT)) {
-        n = ceil(path * max(P.height_size.x, P.height_size.y) / repeat_length() * exp2(-lod));
-        n = clamp(n, float(P.min_samples), float(P.max_samples));
-    } else {
-        n = floor(mix(float(P.max_samples), float(P.min_samples), clamp(cos_angle, 0.0, 1.0)) + 0.5);
-    }
-    return max(int(n), 1);
 }
 
 // What both passes compute for a pixel: its ray, where it meets the base shape (t0, t1),
@@ -187,7 +163,8 @@ float shell_segment(vec3 ro, vec3 rd, float ta, float tb_base, float lod_h) {
     vec3 pa = ro + ta * rd;
     vec3 Ta, Ba, Na;
     shape_frame(pa, shape_region(pa), Ta, Ba, Na);
-    int n = sample_count(dot(-rd, Na), tb - ta, lod_h);
+    float texels = (tb - ta) * max(P.height_size.x, P.height_size.y) / repeat_length();
+    int n = sample_count(dot(-rd, Na), texels, lod_h);
     return shell_march(ro, rd, ta, tb, floor_hit, n, lod_h);
 }
 
@@ -263,39 +240,21 @@ void main() {
     // the lists (the same view, renderer.py: prepare) may have hit it before, with another
     // height scale, light or sample count.
     if (!hit) {
-        if (su.hit) {
-            if ((P.flags & F_HOST_BACKGROUND) == 0) {
-                pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
-            }
-            if (has(F_AUX)) aux[idx] = vec4(0.0);
-            if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);
-        }
+        if (su.hit) store_miss(idx);
         return;
     }
     vec3 p = ro + t * rd;
     int region = shape_region(p);
-    vec2 uv = shape_uv(p, region);
     shape_frame(p, region, T, B, N);
-    vec3 e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
-    vec3 l = vec3(dot(P.light, T), dot(P.light, B), dot(P.light, N));
-    float lod_c = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
-    vec3 albedo = color_at(uv, lod_c);
-    vec3 ns = vec3(0.0, 0.0, 1.0);
-    if (has(F_BUMP)) {
-        float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
-        ns = normal_at(uv, lod_n);
-    }
-    vec3 c;
-    if (has(F_PBR)) {  // the environment is looked up in world space: the region's frame
-        float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
-        vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
-        float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
-        c = shade_pbr(albedo, orm.rgb, ns, l, e, vis, mat3(T, B, N), sky);
-        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), orm.r, sky);
-    } else {
-        c = shade(albedo, ns, l, e, vis);
-        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), 1.0, 1.0);
-    }
-    store_pixel(idx, c);
-    if (has(F_AUX)) aux[idx] = vec4(uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
+    SurfaceHit h;
+    h.uv = shape_uv(p, region);
+    h.tbn = mat3(T, B, N);
+    h.e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
+    h.l = vec3(dot(P.light, T), dot(P.light, B), dot(P.light, N));
+    h.vis = vis;
+    h.lod_h = lod_h;
+    h.ok = ok;
+    h.dx = dx; h.dy = dy;
+    h.aux = vec4(h.uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
+    shade_surface(idx, h);
 }

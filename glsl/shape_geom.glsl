@@ -1,12 +1,16 @@
+#ifndef VKPARALLAX_SHAPE_GEOM
+#define VKPARALLAX_SHAPE_GEOM
+#include "params.glsl"
+#include "constants.glsl"
 // The closed shapes of spec §6, analytic: ray-shape intersection (the base shape and its
 // inset share one parametrised function: the inset by depth a of each shape is the same
 // kind of shape, a smaller sphere, cube or cylinder, a thinner torus), the inverse mapping
 // (point -> region, uv, depth below the base surface) and each region's tangent frame
 // (T = +u, B = +v = T x N, N outward) with the world length of one uv unit along T and B
 // (the local footprint: mip selection and the never-skipping steps). SHAPE is the shape
-// kernel's specialization constant (glsl/shape.comp).
+// kernel's specialization constant.
+layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
-// (PI: pbr.glsl, included before this file)
 const float TORUS_TUBE = 0.4;
 
 // R: the world length of one texture repeat along u on the reference line (spec §6).
@@ -258,3 +262,4 @@ vec2 shape_metric(vec3 p, int region) {
     }
     return vec2(R);
 }
+#endif

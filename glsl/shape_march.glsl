@@ -1,3 +1,9 @@
+#ifndef VKPARALLAX_SHAPE_MARCH
+#define VKPARALLAX_SHAPE_MARCH
+#include "params.glsl"
+#include "sampling.glsl"
+#include "march_cells.glsl"
+#include "shape_geom.glsl"
 // Every method of spec §3 on a closed shape, marching the eye ray in the shell between the
 // base shape and its inset by D = height_scale * R (world units; docs/shapes.md). Along the
 // ray the quad's "ray height" becomes r(t) = 1 - depth(p(t)) / D, and a sample is inside the
@@ -6,7 +12,7 @@
 // to where it meets the inset (`floor`: g >= 0 there, so a march that gets there always
 // hits, as the quad's reaches f = 1) or leaves the base shape again (a ray that passes the
 // rim: no hit in this segment, the background shows past it). Each method is the quad's
-// on that segment:
+// on that segment (march.glsl's, on the ray this file describes; exact and cone its own walk):
 //   pom     n equal steps in t from ta to tb, n by the view-angle rule with the entry
 //           normal; the linear intersection of the last two samples.
 //   steep   the same layers, the first sample inside.
@@ -31,6 +37,7 @@
 float D_WORLD = 0.0;  // height_scale * R (main() sets it)
 float INV_D = 0.0;  // 1 / D_WORLD: a division in a loop is a real one on llvmpipe (§6)
 const float CONE_CAP = 0.1;  // longest cone step (world units; bounds the normal's turn)
+const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
 
 // The march's height: level 0 (the solid of spec §6 is defined there), through the level-0
 // view, which lavapipe samples with inlined code (a mipmapped fetch selects the level lane
@@ -74,32 +81,6 @@ float g_exact(vec3 p, out float top, out float ratio, out int region) {
     region = shape_region(p);
     vec2 uv = shape_uv(p, region);
     return height_exact(uv, top, ratio) - ray_height(p);
-}
-
-// Layers (pom, steep, relief, secant): the bracket [lo, hi] of the first sample inside
-// (false: no sample inside; `first` true when the entry itself is inside). Sample k is at
-// ta + k dt (k = n: tb). The loop maps sample k + 1 while it fetches sample k's height:
-// the mapping (square roots, divisions, the angles) is a long chain of dependent
-// instructions that would otherwise stall each step; beside the fetch it costs little
-// (1080p sphere on llvmpipe: 60 -> 53 ms; docs/performance.md §6). The extra mapping past
-// the last sample is unused.
-bool shell_layers(vec3 ro, vec3 rd, float ta, float tb, int n, float lod,
-                  out float lo, out float hi, out float g_lo, out float g_hi, out bool first) {
-    float dt = (tb - ta) / float(n);
-    Mapped next = map_at(ro + ta * rd);
-    float prev = -1.0;
-    lo = ta; hi = ta; g_lo = prev; g_hi = prev; first = false;
-    for (int k = 0; k <= n; ++k) {
-        float t = k >= n ? tb : ta + float(k) * dt;
-        float g = height_march(next.uv) - next.r;
-        next = map_at(ro + (k + 1 >= n ? tb : ta + float(k + 1) * dt) * rd);
-        if (g >= 0.0) {
-            lo = t - dt; hi = t; g_lo = prev; g_hi = g; first = k == 0;
-            return true;
-        }
-        prev = g;
-    }
-    return false;
 }
 
 // exact's step: FINE_STEP of the smallest world length of one level-0 texel around p
@@ -177,63 +158,104 @@ float shell_fine(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, bool cone
     return hi;
 }
 
+// The eye ray for march.glsl on the shell segment [ta, tb]: n equal steps in t, sample k at
+// ta + k dt (k = n: tb). Each tap maps sample k + 1 while it fetches sample k's height: the
+// mapping (square roots, divisions, the angles) is a long chain of dependent instructions
+// that would otherwise stall each step; beside the fetch it costs little (1080p sphere on
+// llvmpipe: 60 -> 53 ms; docs/performance.md §6). The extra mapping past the last sample
+// is unused. No sample inside: the floor (the quad's f = 1) where the segment ends on the
+// inset (g >= 0 there but for rounding), else a miss (-1).
+struct MarchRay {
+    int n;
+    float s_in, s_floor, s_out, s_depth;
+    vec3 ro, rd;
+    float ta, tb, dt, lod;
+    Mapped next;  // sample k + 1's mapping, made during sample k's tap
+};
+#define MARCH_RAY
+
+float sample_t(MarchRay r, int k) {
+    return k >= r.n ? r.tb : r.ta + float(k) * r.dt;
+}
+
+float ray_tap(inout MarchRay r, int k) {
+    float g = height_march(r.next.uv) - r.next.r;
+    r.next = map_at(r.ro + sample_t(r, k + 1) * r.rd);
+    return g;
+}
+
+float ray_tap0(inout MarchRay r) {
+    return ray_tap(r, 0);
+}
+
+void ray_layer(MarchRay r, int k, out float lo, out float hi) {
+    hi = sample_t(r, k);
+    lo = hi - r.dt;
+}
+
+float ray_split(MarchRay r, int k, float lo, float hi, float w) {
+    return lo + w * (hi - lo);
+}
+
+float ray_g(MarchRay r, float t) {
+    vec2 uv;
+    return g_at(r.ro + t * r.rd, r.lod, uv);
+}
+
+float ray_h0(MarchRay r) {
+    vec3 p = r.ro + r.ta * r.rd;
+    return height_at(shape_uv(p, shape_region(p)), r.lod);
+}
+
+MarchRay shell_ray(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, float lod) {
+    MarchRay r;
+    r.n = n;
+    r.s_in = ta; r.s_floor = floor_hit ? tb : -1.0; r.s_out = tb;
+    r.s_depth = D_WORLD;  // offset limiting: the point (1 - h0) D further along the ray
+    r.ro = ro; r.rd = rd;
+    r.ta = ta; r.tb = tb;
+    r.dt = (tb - ta) / float(n);
+    r.lod = lod;
+    r.next = map_at(ro + ta * rd);
+    return r;
+}
+#include "march.glsl"
+
 // The method's hit in the segment, or -1.
 float shell_march(vec3 ro, vec3 rd, float ta, float tb, bool floor_hit, int n, float lod) {
     if (METHOD == M_EXACT || METHOD == M_CONE) {
         return shell_fine(ro, rd, ta, tb, floor_hit, METHOD == M_CONE);
     }
-    vec2 uv;
-    if (METHOD == M_OFFSET) {
-        float h0 = height_at(shape_uv(ro + ta * rd, shape_region(ro + ta * rd)), lod);
-        float t = ta + (1.0 - h0) * D_WORLD;
-        if (t <= tb) return t;
-        return floor_hit ? tb : -1.0;
-    }
-    float lo, hi, g_lo, g_hi;
-    bool first;
-    // no layer inside: the floor (the quad's f = 1), where g >= 0 but for rounding
-    if (!shell_layers(ro, rd, ta, tb, n, lod, lo, hi, g_lo, g_hi, first)) {
-        return floor_hit ? tb : -1.0;
-    }
-    if (first) return ta;
-    if (METHOD == M_STEEP) return hi;
-    if (METHOD == M_RELIEF) {
-        for (int i = 0; i < P.refine_steps; ++i) {
-            float mid = 0.5 * (lo + hi);
-            if (g_at(ro + mid * rd, lod, uv) >= 0.0) hi = mid; else lo = mid;
-        }
-        return hi;
-    }
-    if (METHOD == M_SECANT) {
-        for (int i = 0; i < P.refine_steps; ++i) {
-            float tm = lo + g_lo / (g_lo - g_hi) * (hi - lo);
-            float gm = g_at(ro + tm * rd, lod, uv);
-            if (abs(gm) <= SECANT_EPS) return tm;
-            if (gm >= 0.0) { hi = tm; g_hi = gm; } else { lo = tm; g_lo = gm; }
-        }
-    }
-    return lo + g_lo / (g_lo - g_hi) * (hi - lo);  // pom (and secant's last step)
+    MarchRay r = shell_ray(ro, rd, ta, tb, floor_hit, n, lod);
+    return march_ray(r);
 }
 
-// Self-shadowing toward the light (world l) from the hit p at ray height 1 - depth / D, as
-// the quad's: m = ceil(n * depth / D) samples up to where the light ray leaves the base
-// shape; hard: 0 if a sample is inside by more than SHADOW_BIAS, soft: Tatarchuk's weights.
+// The light ray from the hit p toward the world light l, as the quad's: m = ceil(n * depth /
+// D) samples up to where it leaves the base shape (t1), sample i at i dt, weighted 1 - i / m.
+struct LightRay {
+    vec3 p, l;
+    float dt, lod;
+    int m;
+};
+#define LIGHT_RAY
+
+float light_tap(LightRay r, int i, out float w) {
+    vec2 uv;
+    w = 1.0 - float(i) / float(r.m);
+    return g_at(r.p + float(i) * r.dt * r.l, r.lod, uv);
+}
+#include "march_shadow.glsl"
+
+// Self-shadowing toward the light (world l) from the hit p (normal N there).
 float shape_shadow(vec3 p, vec3 l, vec3 N, int n, float lod, bool soft) {
     if (dot(l, N) <= 0.0) return 0.0;
     float t0, t1;
     if (!shape_interval(p, l, 0.0, 0.0, t0, t1)) return 1.0;
     float span = clamp(shape_depth(p) / D_WORLD, 0.0, 1.0);
-    int m = max(int(ceil(float(n) * span)), 1);
-    float dt = t1 / float(m);
-    float occl = 0.0;
-    vec2 uv;
-    for (int i = 1; i <= m; ++i) {
-        float excess = g_at(p + float(i) * dt * l, lod, uv);
-        if (soft) {
-            occl = max(occl, excess * (1.0 - float(i) / float(m)));
-        } else if (excess > SHADOW_BIAS) {
-            return 0.0;
-        }
-    }
-    return soft ? 1.0 - clamp(P.shadow_softening * occl, 0.0, 1.0) : 1.0;
+    LightRay r;
+    r.p = p; r.l = l; r.lod = lod;
+    r.m = max(int(ceil(float(n) * span)), 1);
+    r.dt = t1 / float(r.m);
+    return light_visibility(r, r.m, soft);
 }
+#endif
