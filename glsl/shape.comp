@@ -37,6 +37,12 @@ layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
 // and appends it with an atomic: no shared memory and no barrier (a barrier makes llvmpipe
 // run the work group's subgroups as coroutines: 8x8 tiles classified with shared flags and
 // two barriers cost 18 ms of a 100 ms 1080p sphere frame, this pass 2-3 ms).
+// Two classification schemes, on purpose: the quad's (glsl/classify.comp: LOD bands, the
+// magnified and the general list, three passes over the host's segment list, with the
+// plane's homography) and this one (magnified or general). A shape pixel's LOD needs its ray
+// traced into the shape and the frame there (setup_pixel, this kernel's code), and the shell
+// march taps the height at level 0 whatever the LOD (shape_march.glsl: height_march), so
+// bands could only move the colour, normal and ORM taps; they were not tried on shapes.
 layout(std430, set = 0, binding = 23) buffer ShapeTiles {
     uvec4 seg_dispatch[2];
     ivec2 segs[];

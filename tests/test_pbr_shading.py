@@ -164,5 +164,5 @@ def test_the_shader_knows_the_table_size():
 
     from vkparallax.environment.dfg import DFG_SIZE
 
-    src = (Path(__file__).parents[1] / "glsl" / "pbr.glsl").read_text()
+    src = (Path(__file__).parents[1] / "glsl" / "constants.glsl").read_text()
     assert f"const float DFG_N = {DFG_SIZE:.1f};" in src

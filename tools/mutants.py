@@ -42,9 +42,9 @@ MUTANTS = {
         "every texture one mip level too blurry",
     ),
     "no-refinement": (
-        "march_pom.glsl",
-        r"float t = d2 / \(d2 \+ \(h - r\)\);",
-        "float t = 1.0;",
+        "march_plane.glsl",
+        r"return \(float\(k - 1\) \+ w\) \* r\.step;",
+        "return float(k) * r.step;",
         "POM without the final linear intersection",
     ),
 }

@@ -9,7 +9,8 @@ it uv = uv(eye) - E.xy * tiling / 2 and the parallax offset at full depth -E.xy 
 height_scale. Per fragment only what is not affine: normalize(E), the sample count
 mix(max, min, E.z) (Tatarchuk/Zink), and the texture footprint, from the hardware's uv
 derivatives (dFdx/dFdy of the interpolated uv, per 2x2 quad). The march and the shading are the
-compute shader's own files (glsl/march_pom.glsl, glsl/shade.glsl), included verbatim.
+compute shader's own files (glsl/march.glsl on glsl/march_plane.glsl's ray, glsl/shade.glsl),
+included verbatim (their own #include lines dropped: the peer declares what they use).
 
 Feature switches are compile-time (#define FLAGS, one program per flag set), like the compute
 shader's specialization constants. The peer has its own parameter block (`PEER_DTYPE`, `pack`)
@@ -24,7 +25,15 @@ import math
 import numpy as np
 
 from ..camera import camera, light_dir
-from ..render.abi import F_BUMP, F_FIXED_STEP, F_PARALLAX, F_PHONG, F_SPECULAR
+from ..render.abi import (
+    F_BUMP,
+    F_FIXED_STEP,
+    F_PARALLAX,
+    F_PHONG,
+    F_SAMPLES_FOOTPRINT,
+    F_SPECULAR,
+    METHOD_IDS,
+)
 from ..render.params import flags as shader_flags
 from ..render.params import pack_shared
 from ..scene import Scene
@@ -186,11 +195,8 @@ void main() {
         } else {
             n = int(floor(mix(float(P.max_samples), float(P.min_samples), e.z) + 0.5));
         }
-#ifdef RELIEF
-        float f = march_relief(uv0, offset_max, max(n, 1), P.refine_steps, lod_h);
-#else
-        float f = march_pom(uv0, offset_max, max(n, 1), lod_h);
-#endif
+        MarchRay ray = plane_ray(uv0, offset_max, e.z, max(n, 1), lod_h);
+        float f = march_ray(ray);  // pom or relief: METHOD
         vec2 uv = uv0 + f * offset_max;
 #ifdef OUT_HITS
         frag = vec4(uv, f * P.height_scale, 1.0);
@@ -234,13 +240,14 @@ def _header(
             ("F_SPECULAR", F_SPECULAR),
             ("F_PHONG", F_PHONG),
             ("F_FIXED_STEP", F_FIXED_STEP),
+            ("F_SAMPLES_FOOTPRINT", F_SAMPLES_FOOTPRINT),
+            *((f"M_{m.upper()}", i) for m, i in METHOD_IDS.items()),
+            ("METHOD", METHOD_IDS[method]),
         )
     )
     head = f"#version 450 core\n#define FLAGS {int(flag_bits)}\n"
     if shared_lod:
         head += "#define SHARED_LOD\n"
-    if method == "relief":
-        head += "#define RELIEF\n"
     if hits:  # the hit's uv and depth instead of the colour (a float target), for quality
         head += "#define OUT_HITS\n"
     return f"{head}{uniform_block()}\n{consts}\n"
@@ -257,7 +264,7 @@ def fragment_source(
     """The fragment shader for one set of feature bits; shared_lod: the three maps have one
     size, so one LOD serves them all; method: pom or relief; hits: write the hit (uv, depth)
     instead of the colour."""
-    files = ["march_pom.glsl", "march_layers.glsl", "march_relief.glsl", "shade.glsl"]
+    files = ["constants.glsl", "march_plane.glsl", "march.glsl", "shade.glsl"]
     shared = "\n".join(shared_glsl(name) for name in files)
     head = _header(flag_bits, shared_lod, method, hits)
     return head + _FRAGMENT.replace("#include_shared\n", shared)
@@ -274,6 +281,7 @@ def shared_glsl(name: str) -> str:
     from pathlib import Path
 
     try:
-        return resources.files("vkparallax.glsl").joinpath(name).read_text()
+        text = resources.files("vkparallax.glsl").joinpath(name).read_text()
     except (FileNotFoundError, ModuleNotFoundError):
-        return (Path(__file__).resolve().parents[2] / "glsl" / name).read_text()
+        text = (Path(__file__).resolve().parents[2] / "glsl" / name).read_text()
+    return "\n".join(ln for ln in text.splitlines() if not ln.startswith("#include "))

@@ -1,4 +1,4 @@
-"""`offset`: parallax mapping with offset limiting (Welsh 2004), as glsl/march_offset.glsl.
+"""`offset`: parallax mapping with offset limiting (Welsh 2004), as glsl/march.glsl's march_offset.
 
 One height tap h0 at the plane point. Plain parallax mapping would take the depth there,
 (1 - h0) * height_scale, as the hit depth, shifting uv by offset_max * (1 - h0), which

@@ -1,4 +1,4 @@
-"""`pom`: parallax occlusion mapping (spec §3), emulated step for step as glsl/march_pom.glsl
+"""`pom`: parallax occlusion mapping (spec §3), emulated step for step as glsl/march.glsl
 does it, so the Vulkan image can be checked against it pixel by pixel.
 
 n samples (march.angle_sample_count), step = 1/n, ray height r_k = 1 - k*step at

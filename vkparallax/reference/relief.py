@@ -1,5 +1,5 @@
 """`relief`: relief mapping's search (Policarpo, Oliveira & Comba 2005), as
-glsl/march_relief.glsl: pom's linear layer search brackets the first hit between the last
+glsl/march.glsl's refine_relief: pom's linear layer search brackets the first hit between the last
 layer outside (lo) and the first inside (hi); then `refine_steps` bisections keep the
 bracket around the crossing: mid = (lo + hi)/2 replaces hi if h(mid) >= 1 - mid, else lo.
 The hit is the final hi, the deepest-known point still inside (as Policarpo's best_depth):

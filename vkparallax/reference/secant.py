@@ -1,5 +1,5 @@
 """`secant`: pom's linear layer search, then secant (false-position) refinement with early
-exit, as glsl/march_secant.glsl (the iteration of Risser et al.'s "interval mapping" and of
+exit, as glsl/march.glsl's refine_secant (the iteration of Risser et al.'s "interval mapping" and of
 Tatarchuk's POM refinement, kept bracketed so it cannot leave the interval).
 
 With the bracket [lo, hi] and g = h - r at its ends (g_lo < 0 <= g_hi), each of at most
@@ -16,7 +16,7 @@ from .layers import height_at, linear_search
 from .march import MarchInput, MarchResult, register
 
 SECANT_EPS = 1.0 / 1024.0
-"""|h - r| (height units) at which a secant point is accepted as the hit (march_secant.glsl)."""
+"""|h - r| (height units) at which a secant point is accepted as the hit (glsl/constants.glsl)."""
 
 
 def _secant_point(lo: np.ndarray, hi: np.ndarray, g_lo: np.ndarray, g_hi: np.ndarray):

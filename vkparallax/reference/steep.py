@@ -1,4 +1,4 @@
-"""`steep`: steep parallax mapping (McGuire & McGuire 2005), as glsl/march_steep.glsl: pom's
+"""`steep`: steep parallax mapping (McGuire & McGuire 2005), as glsl/march.glsl: pom's
 layers without the final intersection. The hit is the first layer k with h_k >= r_k, at
 f = k/n (f = 0 when the plane point is already inside, f = 1 if no layer hits)."""
 
