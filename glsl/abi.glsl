@@ -60,4 +60,99 @@
 #define CONE_LOCAL 8
 #define ENV_DEGREE 2
 #define ENV_TERMS 9
+// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)
+struct Params {
+    vec3 eye;
+    float height_scale;  // in uv units
+    vec3 hom_u;  // the homography rows (camera.glsl)
+    float tiling;
+    vec3 hom_v;
+    float ambient;
+    vec3 hom_w;
+    float diffuse;
+    vec3 light;  // to the light: tangent space, unit
+    float specular_strength;
+    vec3 background;
+    float shininess;
+    vec2 color_size;
+    vec2 normal_size;
+    vec2 height_size;
+    float step_size;
+    float lod_threshold;
+    float shadow_softening;
+    float max_lod;
+    int width;
+    int height;
+    int min_samples;
+    int max_samples;
+    int refine_steps;
+    int flags;  // the FLAGS bits, for reference, and F_HOST_BACKGROUND
+    int mip_levels;  // max-mip levels of the height cells (exact)
+    int pad0;
+    int pad1;
+    int pad2;
+    float light_intensity;  // the light's irradiance
+    float roughness;  // factor
+    float metallic;  // factor
+    float exposure_scale;  // 2^EV
+    float env_intensity;
+    float env_cos;  // the environment's rotation
+    float env_sin;
+    float env_levels;  // specular layers
+    vec2 orm_size;
+    int pad4;
+    float env_step;  // the step between rough layers in x (not textureSize: a query per pixel costs lavapipe ~15 %)
+    vec4 env_irr[9];  // irradiance / pi as a polynomial in the world normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)
+    vec4 env_mirror;  // layer 0's coordinate of octahedral p: zw + p xy (environment/prefilter.py's Layout)
+    vec4 env_rough;  // layer 1's (layer k: moved by (k - 1) env_step in x)
+    vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
+    float pad3;
+};
+struct ShapeParams {
+    vec3 eye;
+    float height_scale;  // in uv units
+    vec3 ray_dx;  // the camera's ray rows: dir = ray_dx x + ray_dy y + ray_d0
+    float tiling;
+    vec3 ray_dy;
+    float ambient;
+    vec3 ray_d0;
+    float diffuse;
+    vec3 light_world;  // to the light: world space, unit (turned into each hit's frame)
+    float specular_strength;
+    vec3 background;
+    float shininess;
+    vec2 color_size;
+    vec2 normal_size;
+    vec2 height_size;
+    float step_size;
+    float lod_threshold;
+    float shadow_softening;
+    float max_lod;
+    int width;
+    int height;
+    int min_samples;
+    int max_samples;
+    int refine_steps;
+    int flags;  // the FLAGS bits, for reference, and F_HOST_BACKGROUND
+    int mip_levels;  // max-mip levels of the height cells (exact)
+    int pad0;
+    int pad1;
+    int pad2;
+    float light_intensity;  // the light's irradiance
+    float roughness;  // factor
+    float metallic;  // factor
+    float exposure_scale;  // 2^EV
+    float env_intensity;
+    float env_cos;  // the environment's rotation
+    float env_sin;
+    float env_levels;  // specular layers
+    vec2 orm_size;
+    int pad4;
+    float env_step;  // the step between rough layers in x (not textureSize: a query per pixel costs lavapipe ~15 %)
+    vec4 env_irr[9];  // irradiance / pi as a polynomial in the world normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)
+    vec4 env_mirror;  // layer 0's coordinate of octahedral p: zw + p xy (environment/prefilter.py's Layout)
+    vec4 env_rough;  // layer 1's (layer k: moved by (k - 1) env_step in x)
+    vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
+    float pad3;
+};
 #endif

@@ -60,7 +60,7 @@ vec3 tone_neutral(vec3 c) {
 
 vec3 display(vec3 c) {
     c = max(c, vec3(0.0)) * P.exposure_scale;
-    // the curve is a specialization constant (F_TONE_*; P.tonemap the same, for reference):
+    // the curve is a specialization constant (F_TONE_*):
     // lavapipe would run both curves for every pixel under a uniform branch
     if (has(F_TONE_ACES)) c = tone_aces(c);
     else if (has(F_TONE_NEUTRAL)) c = tone_neutral(c);

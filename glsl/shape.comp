@@ -6,11 +6,12 @@
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
 // parameter block, the texture sampling and both shadings (shade.glsl, pbr.glsl: its
-// environment is looked up through the hit region's world frame) with glsl/render.comp; the host
-// packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
-// world light into light (vkparallax/render/params.py: pack_shape). The pixels the shape
-// does not cover keep the background the host filled the buffers with.
+// environment is looked up through the hit region's world frame) with glsl/render.comp; its
+// block is ShapeParams (the camera's ray rows, the world light: vkparallax/render/params.py:
+// pack_shape). The pixels the shape does not cover keep the background the host filled the
+// buffers with.
 
+#define PARAMS_STRUCT ShapeParams
 #include "params.glsl"
 #include "sampling.glsl"
 #include "shape_geom.glsl"  // SHAPE, the shape's intersection, mapping and frames
@@ -50,7 +51,7 @@ layout(std430, set = 0, binding = 23) buffer ShapeTiles {
 layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;
 
 vec3 pixel_dir(vec2 xy) {
-    return normalize(P.hom_u * xy.x + P.hom_v * xy.y + P.hom_w);
+    return normalize(P.ray_dx * xy.x + P.ray_dy * xy.y + P.ray_d0);
 }
 
 // The uv steps to the next pixel right and down at the base-shape point p (normal N, frame
@@ -60,8 +61,8 @@ bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
                          out vec2 dx, out vec2 dy) {
     // (the neighbours' directions unnormalised: where a ray meets a plane does not
     // depend on its direction's length)
-    vec3 rx = P.hom_u * (xy.x + 1.0) + P.hom_v * xy.y + P.hom_w;
-    vec3 ry = P.hom_u * xy.x + P.hom_v * (xy.y + 1.0) + P.hom_w;
+    vec3 rx = P.ray_dx * (xy.x + 1.0) + P.ray_dy * xy.y + P.ray_d0;
+    vec3 ry = P.ray_dx * xy.x + P.ray_dy * (xy.y + 1.0) + P.ray_d0;
     float pn = dot(p - P.eye, N), ax = dot(rx, N), ay = dot(ry, N);
     dx = vec2(0.0); dy = vec2(0.0);
     if (ax >= 0.0 || ay >= 0.0) return false;
@@ -235,8 +236,8 @@ void main() {
             vec3 ph = ro + t * rd;
             vec3 Th, Bh, Nh;
             shape_frame(ph, shape_region(ph), Th, Bh, Nh);
-            int nl = fade < 1.0 ? sample_count(dot(P.light, Nh), 0.0, lod_h) : 0;
-            float v = nl > 0 ? shape_shadow(ph, P.light, Nh, nl, lod_h, has(F_SHADOW_SOFT)) : 1.0;
+            int nl = fade < 1.0 ? sample_count(dot(P.light_world, Nh), 0.0, lod_h) : 0;
+            float v = nl > 0 ? shape_shadow(ph, P.light_world, Nh, nl, lod_h, has(F_SHADOW_SOFT)) : 1.0;
             vis = mix(v, 1.0, fade);
         }
     }
@@ -256,7 +257,7 @@ void main() {
     h.uv = shape_uv(p, region);
     h.tbn = mat3(T, B, N);
     h.e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
-    h.l = vec3(dot(P.light, T), dot(P.light, B), dot(P.light, N));
+    h.l = vec3(dot(P.light_world, T), dot(P.light_world, B), dot(P.light_world, N));
     h.vis = vis;
     h.lod_h = lod_h;
     h.ok = ok;

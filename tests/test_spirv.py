@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from vkparallax.render import abi
+from vkparallax.render.abi import SHAPE_PARAMS_DTYPE
 from vkparallax.render.fields import CONE_DTYPE
 from vkparallax.render.params import PARAMS_DTYPE
 from vkparallax.scene import METHODS
@@ -59,8 +60,13 @@ def test_spirv_val(src):
 
 @pytest.mark.parametrize(
     "kernel, block, dtype",
-    [("render", "Params", PARAMS_DTYPE), ("cone", "ConeParams", CONE_DTYPE)],
-    ids=["render.Params", "cone.ConeParams"],
+    [
+        ("render", "Params", PARAMS_DTYPE),
+        ("classify", "Params", PARAMS_DTYPE),
+        ("shape", "ShapeParams", SHAPE_PARAMS_DTYPE),
+        ("cone", "ConeParams", CONE_DTYPE),
+    ],
+    ids=["render.Params", "classify.Params", "shape.ShapeParams", "cone.ConeParams"],
 )
 def test_block_dtype_matches_shader_block(kernel, block, dtype):
     """Each uniform block has one definition in Python (a numpy dtype) checked here member by
@@ -115,6 +121,28 @@ def test_abi_header_is_generated_from_python():
         assert f"#define {name} {abi.FLAGS[name]}\n" in committed
     for name, i in abi.METHOD_IDS.items():
         assert f"#define M_{name.upper()} {i}\n" in committed
+
+
+def test_parameter_blocks_are_generated_from_the_dtypes():
+    """The render and shape kernels' parameter structs are declared once, in the generated
+    header, from render/abi.py's dtypes: no GLSL source writes one by hand, and the shape
+    kernel's block names its own members (its ray rows and world light)."""
+    header = abi.glsl_header()
+    for struct, dtype in (("Params", PARAMS_DTYPE), ("ShapeParams", SHAPE_PARAMS_DTYPE)):
+        assert f"struct {struct} {{" in header
+        for name in dtype.names:
+            assert f" {name};" in header or f" {name}[" in header, (struct, name)
+    for src in (ROOT / "glsl").glob("*"):
+        if src.name != "abi.glsl" and src.suffix in (".glsl", ".comp"):
+            assert "struct Params" not in src.read_text(), src.name
+    assert {"ray_dx", "ray_dy", "ray_d0", "light_world"} <= set(SHAPE_PARAMS_DTYPE.names)
+    assert not {"hom_u", "light", "tonemap"} & set(SHAPE_PARAMS_DTYPE.names)
+    assert "tonemap" not in PARAMS_DTYPE.names  # (the curve is a specialization constant)
+    for name in SHAPE_PARAMS_DTYPE.names:  # the same layout: pack_shape views the block
+        assert SHAPE_PARAMS_DTYPE.fields[name][1:] == PARAMS_DTYPE.fields[
+            PARAMS_DTYPE.names[SHAPE_PARAMS_DTYPE.names.index(name)]
+        ][1:]
+    assert SHAPE_PARAMS_DTYPE.itemsize == PARAMS_DTYPE.itemsize
 
 
 def test_shaders_use_the_generated_constants():

@@ -2,12 +2,16 @@
 
 `make shaders` writes them into glsl/abi.glsl (`python -m vkparallax.render.abi`) before
 compiling, and a test fails when the committed header differs from `glsl_header()`. The
-uniform blocks are numpy dtypes (params.py, fields.py) whose offsets a test checks against
-the SPIR-V; descriptors are bound by their reflected names (vk/kernel.py)."""
+parameter blocks of the render and shape kernels are numpy dtypes here too (PARAMS_DTYPE,
+SHAPE_PARAMS_DTYPE): the header declares their GLSL structs from them, and a test checks
+every member's offset against the SPIR-V; descriptors are bound by their reflected names
+(vk/kernel.py)."""
 
 from __future__ import annotations
 
 import sys
+
+import numpy as np
 
 from ..environment.irradiance import DEGREE as ENV_DEGREE
 from ..environment.irradiance import N_TERMS as ENV_TERMS
@@ -87,6 +91,85 @@ record at an offset."""
 CONE_LOCAL = 8
 """glsl/cone.comp's work-group side (local_size_x = local_size_y); glsl/horizon.comp's too."""
 
+_V3F = ("<f4", (3,))
+_V2F = ("<f4", (2,))
+_PARAMS = [
+    ("eye", _V3F, ""), ("height_scale", "<f4", "in uv units"),
+    ("hom_u", _V3F, "the homography rows (camera.glsl)"), ("tiling", "<f4", ""),
+    ("hom_v", _V3F, ""), ("ambient", "<f4", ""),
+    ("hom_w", _V3F, ""), ("diffuse", "<f4", ""),
+    ("light", _V3F, "to the light: tangent space, unit"), ("specular_strength", "<f4", ""),
+    ("background", _V3F, ""), ("shininess", "<f4", ""),
+    ("color_size", _V2F, ""), ("normal_size", _V2F, ""),
+    ("height_size", _V2F, ""), ("step_size", "<f4", ""), ("lod_threshold", "<f4", ""),
+    ("shadow_softening", "<f4", ""), ("max_lod", "<f4", ""), ("width", "<i4", ""),
+    ("height", "<i4", ""),
+    ("min_samples", "<i4", ""), ("max_samples", "<i4", ""), ("refine_steps", "<i4", ""),
+    ("flags", "<i4", "the FLAGS bits, for reference, and F_HOST_BACKGROUND"),
+    ("mip_levels", "<i4", "max-mip levels of the height cells (exact)"),
+    ("pad0", "<i4", ""), ("pad1", "<i4", ""), ("pad2", "<i4", ""),
+    # --shading pbr (glsl/pbr.glsl)
+    ("light_intensity", "<f4", "the light's irradiance"), ("roughness", "<f4", "factor"),
+    ("metallic", "<f4", "factor"), ("exposure_scale", "<f4", "2^EV"),
+    ("env_intensity", "<f4", ""), ("env_cos", "<f4", "the environment's rotation"),
+    ("env_sin", "<f4", ""), ("env_levels", "<f4", "specular layers"),
+    ("orm_size", _V2F, ""), ("pad4", "<i4", ""),
+    ("env_step", "<f4", "the step between rough layers in x (not textureSize: a query per "
+     "pixel costs lavapipe ~15 %)"),
+    ("env_irr", ("<f4", (ENV_TERMS, 4)), "irradiance / pi as a polynomial in the world "
+     "normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)"),
+    ("env_mirror", ("<f4", (4,)), "layer 0's coordinate of octahedral p: zw + p xy "
+     "(environment/prefilter.py's Layout)"),
+    ("env_rough", ("<f4", (4,)), "layer 1's (layer k: moved by (k - 1) env_step in x)"),
+    ("light_color", _V3F, "a factor on light_intensity (--light-color, --sun auto)"),
+    ("pad3", "<f4", ""),
+]  # fmt: skip
+_SHAPE_NAMES = {
+    "hom_u": ("ray_dx", "the camera's ray rows: dir = ray_dx x + ray_dy y + ray_d0"),
+    "hom_v": ("ray_dy", ""),
+    "hom_w": ("ray_d0", ""),
+    "light": ("light_world", "to the light: world space, unit (turned into each hit's frame)"),
+}
+_SHAPE_PARAMS = [(*_SHAPE_NAMES.get(n, (n, d)), k) for n, k, d in _PARAMS]
+_SHAPE_PARAMS = [(n, k, d) for n, d, k in _SHAPE_PARAMS]
+
+PARAMS_DTYPE = np.dtype([(n, k) for n, k, _ in _PARAMS], align=False)
+"""The render kernel's (and glsl/classify.comp's) parameter block `Params`, member by
+member (std140, tightly packed here; render/params.py: pack)."""
+
+SHAPE_PARAMS_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_PARAMS], align=False)
+"""glsl/shape.comp's `ShapeParams`: the render kernel's layout, with the camera's ray rows
+where the quad has its homography and the world light where it has the tangent-space one
+(render/params.py: pack_shape)."""
+
+PARAMS_BINDING = "ParamsBlock"
+"""The reflected name of the storage buffer holding the parameter block (glsl/params.glsl)."""
+
+_GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<f4", (2,)): "vec2",
+               ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4"}  # fmt: skip
+_STD140_ALIGN = {"float": 4, "int": 4, "vec2": 8, "vec3": 16, "vec4": 16}
+
+
+def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dtype) -> list[str]:
+    """The std140 GLSL struct of `dtype` (members: (name, type, comment)), one member a
+    line; ValueError where a tightly packed offset is not the std140 one."""
+    lines = [f"struct {name} {{"]
+    for m, _, doc in members:
+        sub, offset = dtype.fields[m][0], dtype.fields[m][1]
+        base, shape = sub.base.str, sub.shape
+        count = ""
+        if len(shape) == 2:  # an array of vectors: vec4 name[N]
+            count, shape = f"[{shape[0]}]", shape[1:]
+        glsl = _GLSL_TYPES[(base, shape)]
+        align = 16 if count else _STD140_ALIGN[glsl]
+        if offset % align:
+            raise ValueError(f"{name}.{m}: offset {offset} is not std140 ({align})")
+        comment = f"  // {doc}" if doc else ""
+        lines.append(f"    {glsl} {m}{count};{comment}")
+    lines.append("};")
+    return lines
+
+
 FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""
 
@@ -125,6 +208,9 @@ def glsl_header() -> str:
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append(f"#define ENV_DEGREE {ENV_DEGREE}")  # environment/irradiance.py
     lines.append(f"#define ENV_TERMS {ENV_TERMS}")
+    lines.append("// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)")
+    lines += glsl_struct("Params", _PARAMS, PARAMS_DTYPE)
+    lines += glsl_struct("ShapeParams", _SHAPE_PARAMS, SHAPE_PARAMS_DTYPE)
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 

@@ -1,6 +1,6 @@
-"""The render kernel's parameter block (glsl/params.glsl), described once in Python as a numpy
-structured dtype with std140 offsets (a test checks them against the SPIR-V), and the packing
-of a Scene into it."""
+"""The packing of a Scene into the render and shape kernels' parameter blocks (their layouts:
+render/abi.py's PARAMS_DTYPE and SHAPE_PARAMS_DTYPE, from which glsl/abi.glsl declares the
+GLSL structs)."""
 
 from __future__ import annotations
 
@@ -28,36 +28,10 @@ from .abi import (
     F_TONE_ACES,
     F_TONE_NEUTRAL,
     METHOD_IDS,
+    SHAPE_PARAMS_DTYPE,
 )
-
-_V3F = ("<f4", (3,))
-_V2F = ("<f4", (2,))
-# (name, type) in the block's member order; offsets follow std140 (checked by a test).
-_MEMBERS = [
-    ("eye", _V3F), ("height_scale", "<f4"),
-    ("hom_u", _V3F), ("tiling", "<f4"),
-    ("hom_v", _V3F), ("ambient", "<f4"),
-    ("hom_w", _V3F), ("diffuse", "<f4"),
-    ("light", _V3F), ("specular_strength", "<f4"),
-    ("background", _V3F), ("shininess", "<f4"),
-    ("color_size", _V2F), ("normal_size", _V2F),
-    ("height_size", _V2F), ("step_size", "<f4"), ("lod_threshold", "<f4"),
-    ("shadow_softening", "<f4"), ("max_lod", "<f4"), ("width", "<i4"), ("height", "<i4"),
-    ("min_samples", "<i4"), ("max_samples", "<i4"), ("refine_steps", "<i4"), ("flags", "<i4"),
-    ("mip_levels", "<i4"), ("pad0", "<i4"), ("pad1", "<i4"), ("pad2", "<i4"),
-    ("light_intensity", "<f4"), ("roughness", "<f4"), ("metallic", "<f4"),
-    ("exposure_scale", "<f4"),
-    ("env_intensity", "<f4"), ("env_cos", "<f4"), ("env_sin", "<f4"), ("env_levels", "<f4"),
-    ("orm_size", _V2F), ("tonemap", "<i4"), ("env_step", "<f4"),
-    ("env_irr", ("<f4", (N_TERMS, 4))),
-    ("env_mirror", ("<f4", (4,))), ("env_rough", ("<f4", (4,))),
-    ("light_color", _V3F), ("pad3", "<f4"),
-]  # fmt: skip
-PARAMS_DTYPE = np.dtype(_MEMBERS, align=False)
-"""Member order and offsets of the GLSL `Params` struct (std140, tightly packed here)."""
-
-PARAMS_BINDING = "ParamsBlock"
-"""The reflected name of the storage buffer holding `Params` (glsl/params.glsl)."""
+from .abi import PARAMS_BINDING as PARAMS_BINDING  # (re-exported: the block's layout is abi's)
+from .abi import PARAMS_DTYPE as PARAMS_DTYPE
 
 
 def flags(scene: Scene, *, aux: bool = False) -> int:
@@ -158,7 +132,6 @@ def pack(
     # (no environment: the shader's lookups still divide by it, into a black stand-in)
     out["env_levels"] = ENV_LEVELS
     out["orm_size"] = sizes.get("orm", (1, 1))
-    out["tonemap"] = shading.tonemap_id(scene)
     lay = Layout(mirror_size(1, 1)) if env is None else env.layout
     out["env_mirror"], out["env_rough"], out["env_step"] = lay.shader_constants()
     irr = np.zeros((N_TERMS, 4), np.float32)
@@ -179,9 +152,11 @@ def ray_rows(scene: Scene) -> np.ndarray:
 
 
 def pack_shape(out: np.ndarray, scene: Scene) -> None:
-    """After `pack`, for a closed shape (glsl/shape.comp): the same block, but hom_u, hom_v,
-    hom_w hold the camera's ray rows (`ray_rows`) and light the world direction to the light
-    (the shader turns it into each hit's tangent frame)."""
+    """After `pack`, for a closed shape (glsl/shape.comp): `out` (a PARAMS_DTYPE record) as
+    the shape kernel's SHAPE_PARAMS_DTYPE, the same layout with the camera's ray rows
+    (`ray_rows`) where the quad has its homography and the world direction to the light (the
+    shader turns it into each hit's tangent frame) where it has the tangent-space one."""
+    s = out.view(SHAPE_PARAMS_DTYPE)
     rows = ray_rows(scene)
-    out["hom_u"], out["hom_v"], out["hom_w"] = rows[0], rows[1], rows[2]
-    out["light"] = light_dir(scene)
+    s["ray_dx"], s["ray_dy"], s["ray_d0"] = rows[0], rows[1], rows[2]
+    s["light_world"] = light_dir(scene)
