@@ -139,9 +139,10 @@ def test_parameter_blocks_are_generated_from_the_dtypes():
     assert not {"hom_u", "light", "tonemap"} & set(SHAPE_PARAMS_DTYPE.names)
     assert "tonemap" not in PARAMS_DTYPE.names  # (the curve is a specialization constant)
     for name in SHAPE_PARAMS_DTYPE.names:  # the same layout: pack_shape views the block
-        assert SHAPE_PARAMS_DTYPE.fields[name][1:] == PARAMS_DTYPE.fields[
-            PARAMS_DTYPE.names[SHAPE_PARAMS_DTYPE.names.index(name)]
-        ][1:]
+        assert (
+            SHAPE_PARAMS_DTYPE.fields[name][1:]
+            == PARAMS_DTYPE.fields[PARAMS_DTYPE.names[SHAPE_PARAMS_DTYPE.names.index(name)]][1:]
+        )
     assert SHAPE_PARAMS_DTYPE.itemsize == PARAMS_DTYPE.itemsize
 
 
