@@ -155,4 +155,31 @@ struct ShapeParams {
     vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
     float pad3;
 };
+// The uniform blocks of the map kernels and the tap ceiling
+// CONE_PARAMS_MEMBERS:
+//   ivec2 size;  height map (= cell grid) size
+//   int levels;  max-mip levels, level 0 = the cells
+//   int ring;  nodes on each side examined per level
+//   float cone_max;  widest stored cone
+//   float safety;  relative narrowing against float rounding
+//   float global_top;
+//   float pad;
+#define CONE_PARAMS_MEMBERS ivec2 size; int levels; int ring; float cone_max; float safety; float global_top; float pad;
+// HORIZON_PARAMS_MEMBERS:
+//   ivec2 size;  height map size
+//   int steps;  distances per azimuth
+//   float first;  the first distance (uv)
+//   float growth;  each next one is this times farther
+//   float pad0;
+//   float pad1;
+//   float pad2;
+#define HORIZON_PARAMS_MEMBERS ivec2 size; int steps; float first; float growth; float pad0; float pad1; float pad2;
+// CEILING_PARAMS_MEMBERS:
+//   ivec2 size;  the grid (the march's image size)
+//   vec2 texels;  height map size
+//   int taps;  dependent taps per invocation
+//   int pad0;
+//   float lod;
+//   float pad;
+#define CEILING_PARAMS_MEMBERS ivec2 size; vec2 texels; int taps; int pad0; float lod; float pad;
 #endif

@@ -12,14 +12,7 @@
 #include "abi.glsl"
 layout(local_size_x = RENDER_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform CeilingParams {
-    ivec2 size;     // the grid (the march's image size)
-    vec2 texels;    // height map size
-    int taps;       // dependent taps per invocation
-    int pad0;
-    float lod;
-    float pad;
-} C;
+layout(std140, set = 0, binding = 0) uniform CeilingParams { CEILING_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 layout(constant_id = SPEC_LEVEL0) const int LEVEL0 = 1;  // 1: the level-0 view, 0: the mip chain at lod
 layout(set = 0, binding = 1) uniform sampler2D height_map;
 layout(set = 0, binding = 2) uniform sampler2D height_level0;

@@ -8,15 +8,7 @@
 #include "abi.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform ConeParams {
-    ivec2 size;      // height map (= cell grid) size
-    int levels;      // max-mip levels, level 0 = the cells
-    int ring;        // nodes on each side examined per level
-    float cone_max;  // widest stored cone
-    float safety;    // relative narrowing against float rounding
-    float global_top;
-    float pad;
-} C;
+layout(std140, set = 0, binding = 0) uniform ConeParams { CONE_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 
 layout(std430, set = 0, binding = 1) buffer HeightCells { uvec4 cells[]; };
 layout(std430, set = 0, binding = 2) readonly buffer MaxMip { float nodes[]; };

@@ -13,15 +13,7 @@
 #include "abi.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform HorizonParams {
-    ivec2 size;   // height map size
-    int steps;    // distances per azimuth
-    float first;  // the first distance (uv)
-    float growth; // each next one is this times farther
-    float pad0;
-    float pad1;
-    float pad2;
-} C;
+layout(std140, set = 0, binding = 0) uniform HorizonParams { HORIZON_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 
 layout(std430, set = 0, binding = 1) readonly buffer HeightCells { uvec4 cells[]; };
 layout(std430, set = 0, binding = 2) writeonly buffer Horizons { uvec4 horizons[]; };

@@ -11,7 +11,6 @@ import pytest
 
 from vkparallax.render import abi
 from vkparallax.render.abi import SHAPE_PARAMS_DTYPE
-from vkparallax.render.fields import CONE_DTYPE
 from vkparallax.render.params import PARAMS_DTYPE
 from vkparallax.scene import METHODS
 from vkparallax.vk.spirv import load_spirv, reflect
@@ -64,9 +63,18 @@ def test_spirv_val(src):
         ("render", "Params", PARAMS_DTYPE),
         ("classify", "Params", PARAMS_DTYPE),
         ("shape", "ShapeParams", SHAPE_PARAMS_DTYPE),
-        ("cone", "ConeParams", CONE_DTYPE),
+        ("cone", "ConeParams", abi.CONE_DTYPE),
+        ("horizon", "HorizonParams", abi.HORIZON_DTYPE),
+        ("ceiling", "CeilingParams", abi.CEILING_DTYPE),
     ],
-    ids=["render.Params", "classify.Params", "shape.ShapeParams", "cone.ConeParams"],
+    ids=[
+        "render.Params",
+        "classify.Params",
+        "shape.ShapeParams",
+        "cone.ConeParams",
+        "horizon.HorizonParams",
+        "ceiling.CeilingParams",
+    ],
 )
 def test_block_dtype_matches_shader_block(kernel, block, dtype):
     """Each uniform block has one definition in Python (a numpy dtype) checked here member by
@@ -144,6 +152,14 @@ def test_parameter_blocks_are_generated_from_the_dtypes():
             == PARAMS_DTYPE.fields[PARAMS_DTYPE.names[SHAPE_PARAMS_DTYPE.names.index(name)]][1:]
         )
     assert SHAPE_PARAMS_DTYPE.itemsize == PARAMS_DTYPE.itemsize
+    for kernel, block, macro in (
+        ("cone", "ConeParams", "CONE_PARAMS_MEMBERS"),
+        ("horizon", "HorizonParams", "HORIZON_PARAMS_MEMBERS"),
+        ("ceiling", "CeilingParams", "CEILING_PARAMS_MEMBERS"),
+    ):  # the uniform blocks: their members are the generated macro's
+        text = (ROOT / "glsl" / f"{kernel}.comp").read_text()
+        assert f"uniform {block} {{ {macro} }}" in text, kernel
+        assert f"#define {macro} " in header
 
 
 def test_shaders_use_the_generated_constants():

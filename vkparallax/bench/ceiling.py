@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..render.abi import RENDER_LOCAL, SPEC_LEVEL0
+from ..render.abi import CEILING_DTYPE, RENDER_LOCAL, SPEC_LEVEL0
 from ..textures import Material
 from ..vk.handles import CommandBuffer
 from ..vk.kernel import ComputeKernel
@@ -31,18 +31,6 @@ from ..vk.resources import Buffer, create_sampler, submit_once, upload_texture
 
 if TYPE_CHECKING:
     from ..render import Renderer
-
-CEILING_DTYPE = np.dtype(
-    [
-        ("size", "<i4", (2,)),
-        ("texels", "<f4", (2,)),
-        ("taps", "<i4"),
-        ("pad0", "<i4"),
-        ("lod", "<f4"),
-        ("pad", "<f4"),
-    ]
-)
-"""glsl/ceiling.comp's `CeilingParams` block (std140)."""
 
 CHAIN = (16, 80)
 """The two chain lengths whose time difference gives the ceiling (taps per invocation)."""

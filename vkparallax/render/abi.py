@@ -145,15 +145,52 @@ where the quad has its homography and the world light where it has the tangent-s
 PARAMS_BINDING = "ParamsBlock"
 """The reflected name of the storage buffer holding the parameter block (glsl/params.glsl)."""
 
+_CONE_PARAMS = [
+    ("size", ("<i4", (2,)), "height map (= cell grid) size"),
+    ("levels", "<i4", "max-mip levels, level 0 = the cells"),
+    ("ring", "<i4", "nodes on each side examined per level"),
+    ("cone_max", "<f4", "widest stored cone"),
+    ("safety", "<f4", "relative narrowing against float rounding"),
+    ("global_top", "<f4", ""),
+    ("pad", "<f4", ""),
+]
+CONE_DTYPE = np.dtype([(n, k) for n, k, _ in _CONE_PARAMS])
+"""glsl/cone.comp's `ConeParams` uniform block (std140; render/fields.py writes it)."""
+
+_HORIZON_PARAMS = [
+    ("size", ("<i4", (2,)), "height map size"),
+    ("steps", "<i4", "distances per azimuth"),
+    ("first", "<f4", "the first distance (uv)"),
+    ("growth", "<f4", "each next one is this times farther"),
+    ("pad0", "<f4", ""),
+    ("pad1", "<f4", ""),
+    ("pad2", "<f4", ""),
+]
+HORIZON_DTYPE = np.dtype([(n, k) for n, k, _ in _HORIZON_PARAMS])
+"""glsl/horizon.comp's `HorizonParams` uniform block (std140; render/fields.py writes it)."""
+
+_CEILING_PARAMS = [
+    ("size", ("<i4", (2,)), "the grid (the march's image size)"),
+    ("texels", _V2F, "height map size"),
+    ("taps", "<i4", "dependent taps per invocation"),
+    ("pad0", "<i4", ""),
+    ("lod", "<f4", ""),
+    ("pad", "<f4", ""),
+]
+CEILING_DTYPE = np.dtype([(n, k) for n, k, _ in _CEILING_PARAMS])
+"""glsl/ceiling.comp's `CeilingParams` uniform block (std140; bench/ceiling.py writes it)."""
+
 _GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<f4", (2,)): "vec2",
-               ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4"}  # fmt: skip
-_STD140_ALIGN = {"float": 4, "int": 4, "vec2": 8, "vec3": 16, "vec4": 16}
+               ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4", ("<i4", (2,)): "ivec2"}  # fmt: skip
+_STD140_ALIGN = {"float": 4, "int": 4, "vec2": 8, "ivec2": 8, "vec3": 16, "vec4": 16}
 
 
-def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dtype) -> list[str]:
-    """The std140 GLSL struct of `dtype` (members: (name, type, comment)), one member a
-    line; ValueError where a tightly packed offset is not the std140 one."""
-    lines = [f"struct {name} {{"]
+def glsl_members(
+    name: str, members: list[tuple[str, object, str]], dtype: np.dtype
+) -> list[tuple[str, str]]:
+    """(declaration, comment) of each member of `dtype` (members: (name, type, comment)) in
+    std140; ValueError where a tightly packed offset is not the std140 one."""
+    out = []
     for m, _, doc in members:
         sub, offset = dtype.fields[m][0], dtype.fields[m][1]
         base, shape = sub.base.str, sub.shape
@@ -164,9 +201,27 @@ def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dty
         align = 16 if count else _STD140_ALIGN[glsl]
         if offset % align:
             raise ValueError(f"{name}.{m}: offset {offset} is not std140 ({align})")
-        comment = f"  // {doc}" if doc else ""
-        lines.append(f"    {glsl} {m}{count};{comment}")
+        out.append((f"{glsl} {m}{count};", doc))
+    return out
+
+
+def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dtype) -> list[str]:
+    """The std140 GLSL struct of `dtype`, one member a line."""
+    lines = [f"struct {name} {{"]
+    for decl, doc in glsl_members(name, members, dtype):
+        lines.append(f"    {decl}  // {doc}" if doc else f"    {decl}")
     lines.append("};")
+    return lines
+
+
+def glsl_block_members(
+    macro: str, members: list[tuple[str, object, str]], dtype: np.dtype
+) -> list[str]:
+    """A uniform block's members as the macro `macro` (the kernel writes `uniform Name {
+    MACRO } C;`, so the block keeps its reflected name), its members listed in a comment."""
+    decls = glsl_members(macro, members, dtype)
+    lines = [f"// {macro}:"] + [f"//   {d}  {doc}".rstrip() for d, doc in decls]
+    lines.append(f"#define {macro} " + " ".join(d for d, _ in decls))
     return lines
 
 
@@ -211,6 +266,10 @@ def glsl_header() -> str:
     lines.append("// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)")
     lines += glsl_struct("Params", _PARAMS, PARAMS_DTYPE)
     lines += glsl_struct("ShapeParams", _SHAPE_PARAMS, SHAPE_PARAMS_DTYPE)
+    lines.append("// The uniform blocks of the map kernels and the tap ceiling")
+    lines += glsl_block_members("CONE_PARAMS_MEMBERS", _CONE_PARAMS, CONE_DTYPE)
+    lines += glsl_block_members("HORIZON_PARAMS_MEMBERS", _HORIZON_PARAMS, HORIZON_DTYPE)
+    lines += glsl_block_members("CEILING_PARAMS_MEMBERS", _CEILING_PARAMS, CEILING_DTYPE)
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 

@@ -37,33 +37,8 @@ from ..vk.handles import CData, CommandBuffer
 from ..vk.kernel import ComputeKernel
 from ..vk.pipeline_cache import device_identity
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
-from .abi import CONE_LOCAL
-
-CONE_DTYPE = np.dtype(
-    [
-        ("size", "<i4", (2,)),
-        ("levels", "<i4"),
-        ("ring", "<i4"),
-        ("cone_max", "<f4"),
-        ("safety", "<f4"),
-        ("global_top", "<f4"),
-        ("pad", "<f4"),
-    ]
-)
-"""glsl/cone.comp's `ConeParams` block (std140; a test checks the offsets against the SPIR-V)."""
-
-HORIZON_DTYPE = np.dtype(
-    [
-        ("size", "<i4", (2,)),
-        ("steps", "<i4"),
-        ("first", "<f4"),
-        ("growth", "<f4"),
-        ("pad0", "<f4"),
-        ("pad1", "<f4"),
-        ("pad2", "<f4"),
-    ]
-)
-"""glsl/horizon.comp's `HorizonParams` block (std140)."""
+from .abi import CONE_DTYPE as CONE_DTYPE  # (re-exported: the layouts are abi's)
+from .abi import CONE_LOCAL, HORIZON_DTYPE
 
 HORIZON_MAGIC = b"VKPHZN1\n"
 HORIZON_CACHE_ENV = "VKPARALLAX_HORIZON_CACHE"
