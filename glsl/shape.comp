@@ -5,9 +5,9 @@
 // intersected analytically with the shape and, with parallax, marched in the shell between
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
-// parameter block, the texture sampling and both shadings (shade.glsl, pbr.glsl: its
-// environment is looked up through the hit region's world frame) with glsl/render.comp; its
-// block is ShapeParams (the camera's ray rows, the world light: vkparallax/render/params.py:
+// marching methods (march.glsl), the texture sampling and the surface stage (surface.glsl:
+// LODs, maps, lab or pbr shading, the stores; the environment is looked up through the hit
+// region's world frame) with glsl/render.comp; its parameter block is ShapeParams (the camera's ray rows, the world light: vkparallax/render/params.py:
 // pack_shape). The pixels the shape does not cover keep the background the host filled the
 // buffers with.
 
