@@ -155,6 +155,46 @@ struct ShapeParams {
     vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
     float pad3;
 };
+// Descriptor bindings (set 0) by the names the host binds them by
+#define B_PARAMS_BLOCK 0
+#define B_COLOR_MAP 1
+#define B_NORMAL_MAP 2
+#define B_HEIGHT_MAP 3
+#define B_PIXELS 4
+#define B_AUX 5
+#define B_LISTS 6
+#define B_HEIGHT_CELLS 7
+#define B_MAX_MIP 8
+#define B_COLOR_LO 9
+#define B_NORMAL_LO 10
+#define B_HEIGHT_LO 11
+#define B_BAND 12
+#define B_COLOR_HI 13
+#define B_NORMAL_HI 14
+#define B_HEIGHT_HI 15
+#define B_ENV_MAP 16
+#define B_DFG_LUT 17
+#define B_ORM_MAP 18
+#define B_RADIANCE 19
+#define B_ORM_LO 20
+#define B_ORM_HI 21
+#define B_SHAPE_RECT 22
+#define B_SHAPE_TILES 23
+#define B_PASSES 24
+#define B_CLASSIFY_ALL_SEGMENTS 4
+#define B_CLASSIFY_LISTS 5
+#define B_CLASSIFY_RECORDS 6
+#define B_CLASSIFY_RANKS 7
+#define B_CONE_PARAMS 0
+#define B_CONE_HEIGHT_CELLS 1
+#define B_CONE_MAX_MIP 2
+#define B_HORIZON_PARAMS 0
+#define B_HORIZON_HEIGHT_CELLS 1
+#define B_HORIZON_HORIZONS 2
+#define B_CEILING_PARAMS 0
+#define B_CEILING_HEIGHT_MAP 1
+#define B_CEILING_HEIGHT_LEVEL0 2
+#define B_CEILING_SINK 3
 // The uniform blocks of the map kernels and the tap ceiling
 // CONE_PARAMS_MEMBERS:
 //   ivec2 size;  height map (= cell grid) size

@@ -12,11 +12,11 @@
 #include "abi.glsl"
 layout(local_size_x = RENDER_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform CeilingParams { CEILING_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
+layout(std140, set = 0, binding = B_CEILING_PARAMS) uniform CeilingParams { CEILING_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 layout(constant_id = SPEC_LEVEL0) const int LEVEL0 = 1;  // 1: the level-0 view, 0: the mip chain at lod
-layout(set = 0, binding = 1) uniform sampler2D height_map;
-layout(set = 0, binding = 2) uniform sampler2D height_level0;
-layout(std430, set = 0, binding = 3) writeonly buffer Sink { float sink[]; };
+layout(set = 0, binding = B_CEILING_HEIGHT_MAP) uniform sampler2D height_map;
+layout(set = 0, binding = B_CEILING_HEIGHT_LEVEL0) uniform sampler2D height_level0;
+layout(std430, set = 0, binding = B_CEILING_SINK) writeonly buffer Sink { float sink[]; };
 
 void main() {
     uint i = gl_GlobalInvocationID.x;

@@ -21,14 +21,14 @@
 layout(local_size_x = CLASSIFY_LOCAL) in;
 layout(constant_id = SPEC_PASS) const int PASS = PASS_COUNT;
 
-layout(std430, set = 0, binding = 4) readonly buffer AllSegments {
+layout(std430, set = 0, binding = B_CLASSIFY_ALL_SEGMENTS) readonly buffer AllSegments {
     uint n_all;
     uint split;    // bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)
     uint n_bands;  // bands in use (levels of the maps where they have one size, else 1)
     uint levels;   // mip levels of the largest map
     ivec2 all_seg[];
 };
-layout(std430, set = 0, binding = 5) writeonly buffer Lists { ivec2 seg[]; };
+layout(std430, set = 0, binding = B_CLASSIFY_LISTS) writeonly buffer Lists { ivec2 seg[]; };
 // One record per category, REC_STRIDE bytes apart (render.comp binds its own one at an
 // offset; the indirect dispatch reads `dispatch`). `count` is zeroed by the host's fill.
 struct Record {
@@ -39,8 +39,8 @@ struct Record {
     uint rec_pad;
     uint unused[REC_STRIDE / 4u - 8u];
 };
-layout(std430, set = 0, binding = 6) buffer Records { Record rec[N_CATS]; };
-layout(std430, set = 0, binding = 7) buffer Ranks { uint rank[]; };  // category << 27 | rank
+layout(std430, set = 0, binding = B_CLASSIFY_RECORDS) buffer Records { Record rec[N_CATS]; };
+layout(std430, set = 0, binding = B_CLASSIFY_RANKS) buffer Ranks { uint rank[]; };  // category << 27 | rank
 
 const uint NONE = 0xffffffffu;
 const uint RANK_BITS = 27u;

@@ -8,10 +8,10 @@
 #include "abi.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform ConeParams { CONE_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
+layout(std140, set = 0, binding = B_CONE_PARAMS) uniform ConeParams { CONE_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 
-layout(std430, set = 0, binding = 1) buffer HeightCells { uvec4 cells[]; };
-layout(std430, set = 0, binding = 2) readonly buffer MaxMip { float nodes[]; };
+layout(std430, set = 0, binding = B_CONE_HEIGHT_CELLS) buffer HeightCells { uvec4 cells[]; };
+layout(std430, set = 0, binding = B_CONE_MAX_MIP) readonly buffer MaxMip { float nodes[]; };
 
 vec4 corners(uvec4 c) {
     return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;

@@ -13,10 +13,10 @@
 #include "abi.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
-layout(std140, set = 0, binding = 0) uniform HorizonParams { HORIZON_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
+layout(std140, set = 0, binding = B_HORIZON_PARAMS) uniform HorizonParams { HORIZON_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
 
-layout(std430, set = 0, binding = 1) readonly buffer HeightCells { uvec4 cells[]; };
-layout(std430, set = 0, binding = 2) writeonly buffer Horizons { uvec4 horizons[]; };
+layout(std430, set = 0, binding = B_HORIZON_HEIGHT_CELLS) readonly buffer HeightCells { uvec4 cells[]; };
+layout(std430, set = 0, binding = B_HORIZON_HORIZONS) writeonly buffer Horizons { uvec4 horizons[]; };
 
 // The bilinear height at texel-centre coordinates q (texel i's centre at i), wrapped.
 float height_at(vec2 q) {

@@ -9,8 +9,8 @@
 //   z: the cone ratio (float bits; glsl/cone.comp), w: top (float bits).
 // nodes[]: the max-mip levels 1.. of `top` (level k+1 = 2x2 max of level k, while both sides
 // stay even), level k at node_offset(k), row-major (W >> k) x (H >> k).
-layout(std430, set = 0, binding = 7) readonly buffer HeightCells { uvec4 cells[]; };
-layout(std430, set = 0, binding = 8) readonly buffer MaxMip { float nodes[]; };
+layout(std430, set = 0, binding = B_HEIGHT_CELLS) readonly buffer HeightCells { uvec4 cells[]; };
+layout(std430, set = 0, binding = B_MAX_MIP) readonly buffer MaxMip { float nodes[]; };
 
 vec4 cell_corners(uvec4 c) {  // (h00, h10, h01, h11)
     return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;

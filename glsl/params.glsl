@@ -14,7 +14,7 @@
 // docs/performance.md, "The leak"). It never inlines storage-buffer loads. main() copies the
 // block into `P` before any branch: llvmpipe loads a storage buffer with one scalar load only
 // outside control flow (inside, one lane at a time).
-layout(std140, set = 0, binding = 0) readonly buffer ParamsBlock { PARAMS_STRUCT params; } params_block;
+layout(std140, set = 0, binding = B_PARAMS_BLOCK) readonly buffer ParamsBlock { PARAMS_STRUCT params; } params_block;
 PARAMS_STRUCT P;  // = params_block.params, copied first thing in main()
 
 // Feature switches are specialization constants, not uniforms: lavapipe executes both sides

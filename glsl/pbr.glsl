@@ -15,11 +15,11 @@
 // resolution), each an octahedral map with a one-texel border (vkparallax/environment/prefilter.py); the diffuse term
 // (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the
 // split-sum table (A, B, C) over (n.v, roughness) (environment/dfg.py).
-layout(set = 0, binding = 16) uniform sampler2D env_map;
-layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
-layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
-layout(set = 0, binding = 20) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
-layout(set = 0, binding = 21) uniform sampler2D orm_hi;
+layout(set = 0, binding = B_ENV_MAP) uniform sampler2D env_map;
+layout(set = 0, binding = B_DFG_LUT) uniform sampler2D dfg_lut;
+layout(set = 0, binding = B_ORM_MAP) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
+layout(set = 0, binding = B_ORM_LO) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
+layout(set = 0, binding = B_ORM_HI) uniform sampler2D orm_hi;
 // The sRGB curves as polynomial fits, no pow (a log2 and an exp2 per channel on lavapipe):
 // vkparallax/tonemap.py's DECODE_POLY (relative error <= 3.7e-4) and ENCODE_POLY (in c^(1/4),
 // absolute error <= 3.5e-5), the same coefficients.

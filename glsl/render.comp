@@ -22,8 +22,8 @@ layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 
 // The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
 // own record (its category's band, start and count) is bound at its offset in the records.
-layout(std430, set = 0, binding = 6) readonly buffer Lists { ivec2 seg[]; };
-layout(std430, set = 0, binding = 12) readonly buffer Band {
+layout(std430, set = 0, binding = B_LISTS) readonly buffer Lists { ivec2 seg[]; };
+layout(std430, set = 0, binding = B_BAND) readonly buffer Band {
     uvec4 band_dispatch;
     uint band_index;
     uint band_start;

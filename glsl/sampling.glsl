@@ -5,9 +5,9 @@
 // Texture access with an explicit LOD from analytic ray differentials (compute shaders have
 // no implicit derivatives). One LOD per texture per pixel: isotropic rho = max(|dx|, |dy|);
 // with F_SHARED_LOD (the three maps have one size) one LOD serves all three.
-layout(set = 0, binding = 1) uniform sampler2D color_map;
-layout(set = 0, binding = 2) uniform sampler2D normal_map;
-layout(set = 0, binding = 3) uniform sampler2D height_map;
+layout(set = 0, binding = B_COLOR_MAP) uniform sampler2D color_map;
+layout(set = 0, binding = B_NORMAL_MAP) uniform sampler2D normal_map;
+layout(set = 0, binding = B_HEIGHT_MAP) uniform sampler2D height_map;
 // Single-level textures of the same maps: `lo` is level b, `hi` level min(b + 1, levels - 1)
 // of this dispatch's band b (level 0 and 1 for F_MAG and the general dispatch). On lavapipe
 // a texture whose view ends at level 0 is sampled by inlined code, one with mips by a call
@@ -16,12 +16,12 @@ layout(set = 0, binding = 3) uniform sampler2D height_map;
 // level b). classify.comp sorts the row segments by LOD: F_MAG's (every LOD <= 0) sample
 // level 0, where trilinear filtering is bilinear filtering of level 0: the same image;
 // F_BAND's (every LOD in [b, b + 1)) blend levels b and b + 1 as lavapipe's trilinear does.
-layout(set = 0, binding = 9) uniform sampler2D color_lo;
-layout(set = 0, binding = 10) uniform sampler2D normal_lo;
-layout(set = 0, binding = 11) uniform sampler2D height_lo;
-layout(set = 0, binding = 13) uniform sampler2D color_hi;
-layout(set = 0, binding = 14) uniform sampler2D normal_hi;
-layout(set = 0, binding = 15) uniform sampler2D height_hi;
+layout(set = 0, binding = B_COLOR_LO) uniform sampler2D color_lo;
+layout(set = 0, binding = B_NORMAL_LO) uniform sampler2D normal_lo;
+layout(set = 0, binding = B_HEIGHT_LO) uniform sampler2D height_lo;
+layout(set = 0, binding = B_COLOR_HI) uniform sampler2D color_hi;
+layout(set = 0, binding = B_NORMAL_HI) uniform sampler2D normal_hi;
+layout(set = 0, binding = B_HEIGHT_HI) uniform sampler2D height_hi;
 
 float BAND = 0.0;  // F_BAND: this dispatch's band b (render.comp main() sets it)
 int TAPS = 0;  // height taps of this pixel's march (F_AUX reports them: the bench's tap ceiling)

@@ -24,7 +24,7 @@ layout(local_size_x = 64) in;
 // bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
 // dispatch); the host filled the rest of the image with the background.
-layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
+layout(std430, set = 0, binding = B_SHAPE_RECT) readonly buffer ShapeRect {
     uvec4 rect_groups;  // the classification's indirect dispatch
     ivec4 rect_origin;  // its first pixel (x, y), per_row, rows
 };
@@ -44,7 +44,7 @@ layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
 // traced into the shape and the frame there (setup_pixel, this kernel's code), and the shell
 // march taps the height at level 0 whatever the LOD (shape_march.glsl: height_march), so
 // bands could only move the colour, normal and ORM taps; they were not tried on shapes.
-layout(std430, set = 0, binding = 23) buffer ShapeTiles {
+layout(std430, set = 0, binding = B_SHAPE_TILES) buffer ShapeTiles {
     uvec4 seg_dispatch[2];
     ivec2 segs[];
 };

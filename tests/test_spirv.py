@@ -162,6 +162,30 @@ def test_parameter_blocks_are_generated_from_the_dtypes():
         assert f"#define {macro} " in header
 
 
+def test_binding_numbers_are_the_generated_ones():
+    """Every kernel's reflected descriptor bindings are render/abi.py's tables (numbered
+    there once, declared in GLSL through abi.glsl's B_* macros, never by number)."""
+    by_kernel = {"render": abi.SURFACE_BINDINGS, "shape": abi.SURFACE_BINDINGS}
+    for prefix, table in abi.KERNEL_BINDINGS.items():
+        by_kernel[prefix.rstrip("_").lower()] = table
+    by_kernel["classify"] = {"ParamsBlock": 0, **by_kernel["classify"]}
+    for kernel, table in by_kernel.items():
+        got = {b.name: b.binding for b in reflect(load_spirv(kernel)).bindings}
+        assert got == {n: table[n] for n in got}, kernel
+        assert set(got) == set(table) or kernel in ("render", "shape"), kernel
+    used = set()
+    for kernel in ("render", "shape"):
+        used |= {b.name for b in reflect(load_spirv(kernel)).bindings}
+    assert used == set(abi.SURFACE_BINDINGS)
+    header = abi.glsl_header()
+    for src in (ROOT / "glsl").glob("*"):
+        if src.name != "abi.glsl" and src.suffix in (".glsl", ".comp"):
+            for line in src.read_text().splitlines():
+                if "binding = " in line:
+                    macro = line.split("binding = ")[1].split(")")[0]
+                    assert macro.startswith("B_") and f"#define {macro} " in header, line
+
+
 def test_shaders_use_the_generated_constants():
     """No GLSL source spells a constant of the header by value: the ids and bits appear only
     through their names."""

@@ -9,6 +9,7 @@ every member's offset against the SPIR-V; descriptors are bound by their reflect
 
 from __future__ import annotations
 
+import re
 import sys
 
 import numpy as np
@@ -225,6 +226,36 @@ def glsl_block_members(
     return lines
 
 
+SURFACE_BINDINGS = {
+    name: i
+    for i, name in enumerate(
+        ["ParamsBlock", "color_map", "normal_map", "height_map", "Pixels", "Aux", "Lists",
+         "HeightCells", "MaxMip", "color_lo", "normal_lo", "height_lo", "Band", "color_hi",
+         "normal_hi", "height_hi", "env_map", "dfg_lut", "orm_map", "Radiance", "orm_lo",
+         "orm_hi", "ShapeRect", "ShapeTiles", "Passes"]
+    )
+}  # fmt: skip
+"""Descriptor bindings (set 0) of glsl/render.comp and glsl/shape.comp, by the reflected
+name the host binds them by (vk/kernel.py: write_set): one numbering, so the includes both
+kernels share declare each resource once (glsl/classify.comp's ParamsBlock is this one too)."""
+
+KERNEL_BINDINGS = {
+    "CLASSIFY_": {"AllSegments": 4, "Lists": 5, "Records": 6, "Ranks": 7},
+    "CONE_": {"ConeParams": 0, "HeightCells": 1, "MaxMip": 2},
+    "HORIZON_": {"HorizonParams": 0, "HeightCells": 1, "Horizons": 2},
+    "CEILING_": {"CeilingParams": 0, "height_map": 1, "height_level0": 2, "Sink": 3},
+}
+"""The other kernels' own bindings, under their macro prefix (glsl/classify.comp, cone.comp,
+horizon.comp, ceiling.comp)."""
+
+
+def binding_macro(prefix: str, name: str) -> str:
+    """The GLSL macro of a binding: B_ + prefix + the name in upper snake case (without the
+    prefix repeated: ConeParams under CONE_ is B_CONE_PARAMS)."""
+    snake = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
+    return "B_" + prefix + (snake[len(prefix) :] if snake.startswith(prefix) else snake)
+
+
 FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""
 
@@ -266,6 +297,10 @@ def glsl_header() -> str:
     lines.append("// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)")
     lines += glsl_struct("Params", _PARAMS, PARAMS_DTYPE)
     lines += glsl_struct("ShapeParams", _SHAPE_PARAMS, SHAPE_PARAMS_DTYPE)
+    lines.append("// Descriptor bindings (set 0) by the names the host binds them by")
+    lines += [f"#define {binding_macro('', n)} {b}" for n, b in SURFACE_BINDINGS.items()]
+    for prefix, table in KERNEL_BINDINGS.items():
+        lines += [f"#define {binding_macro(prefix, n)} {b}" for n, b in table.items()]
     lines.append("// The uniform blocks of the map kernels and the tap ceiling")
     lines += glsl_block_members("CONE_PARAMS_MEMBERS", _CONE_PARAMS, CONE_DTYPE)
     lines += glsl_block_members("HORIZON_PARAMS_MEMBERS", _HORIZON_PARAMS, HORIZON_DTYPE)
