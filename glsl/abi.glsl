@@ -195,6 +195,27 @@ struct ShapeParams {
 #define B_CEILING_HEIGHT_MAP 1
 #define B_CEILING_HEIGHT_LEVEL0 2
 #define B_CEILING_SINK 3
+// The buffers the host and the kernels share (their heads: runtime arrays follow)
+// RECORD_MEMBERS:
+//   uvec4 dispatch;  VkDispatchIndirectCommand (x, 1, 1) + pad
+//   uint band;  the category's band (its LOD floor), for render.comp's blend weight
+//   uint start;  its first entry in the dispatch lists
+//   uint count;  its entries (zeroed by the host's fill)
+//   uint rec_pad;
+#define RECORD_MEMBERS uvec4 dispatch; uint band; uint start; uint count; uint rec_pad;
+// SEGMENTS_HEAD_MEMBERS:
+//   uint n_all;  row segments listed
+//   uint split;  bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)
+//   uint n_bands;  bands in use (levels of the maps where they have one size, else 1)
+//   uint levels;  mip levels of the largest map
+#define SEGMENTS_HEAD_MEMBERS uint n_all; uint split; uint n_bands; uint levels;
+// SHAPE_RECT_MEMBERS:
+//   uvec4 rect_groups;  the classification's indirect dispatch
+//   ivec4 rect_origin;  its first pixel (x, y), segments per row, rows
+#define SHAPE_RECT_MEMBERS uvec4 rect_groups; ivec4 rect_origin;
+// SHAPE_TILES_HEAD_MEMBERS:
+//   uvec4 seg_dispatch[2];  each list's indirect command, its segment count in w
+#define SHAPE_TILES_HEAD_MEMBERS uvec4 seg_dispatch[2];
 // The uniform blocks of the map kernels and the tap ceiling
 // CONE_PARAMS_MEMBERS:
 //   ivec2 size;  height map (= cell grid) size

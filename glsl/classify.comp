@@ -22,21 +22,14 @@ layout(local_size_x = CLASSIFY_LOCAL) in;
 layout(constant_id = SPEC_PASS) const int PASS = PASS_COUNT;
 
 layout(std430, set = 0, binding = B_CLASSIFY_ALL_SEGMENTS) readonly buffer AllSegments {
-    uint n_all;
-    uint split;    // bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)
-    uint n_bands;  // bands in use (levels of the maps where they have one size, else 1)
-    uint levels;   // mip levels of the largest map
+    SEGMENTS_HEAD_MEMBERS  // n_all, split, n_bands, levels (abi.glsl)
     ivec2 all_seg[];
 };
 layout(std430, set = 0, binding = B_CLASSIFY_LISTS) writeonly buffer Lists { ivec2 seg[]; };
 // One record per category, REC_STRIDE bytes apart (render.comp binds its own one at an
 // offset; the indirect dispatch reads `dispatch`). `count` is zeroed by the host's fill.
 struct Record {
-    uvec4 dispatch;  // VkDispatchIndirectCommand (x, 1, 1) + pad
-    uint band;       // the category's band (its LOD floor), for render.comp's blend weight
-    uint start;      // first entry in seg[]
-    uint count;      // entries
-    uint rec_pad;
+    RECORD_MEMBERS  // dispatch, band, start, count, rec_pad (abi.glsl)
     uint unused[REC_STRIDE / 4u - 8u];
 };
 layout(std430, set = 0, binding = B_CLASSIFY_RECORDS) buffer Records { Record rec[N_CATS]; };

@@ -23,13 +23,7 @@ layout(constant_id = SPEC_PIXELS) const int PIXELS = 1;
 // The dispatch lists of glsl/classify.comp, one after the other in seg[]; this dispatch's
 // own record (its category's band, start and count) is bound at its offset in the records.
 layout(std430, set = 0, binding = B_LISTS) readonly buffer Lists { ivec2 seg[]; };
-layout(std430, set = 0, binding = B_BAND) readonly buffer Band {
-    uvec4 band_dispatch;
-    uint band_index;
-    uint band_start;
-    uint band_count;
-    uint band_pad;
-};
+layout(std430, set = 0, binding = B_BAND) readonly buffer Band { RECORD_MEMBERS } band;  // (abi.glsl)
 
 // The method's hit as a depth fraction f (depth = f * height_scale); n = 0 or live = false:
 // no march (the pixel is past the LOD threshold).
@@ -103,8 +97,8 @@ void shade_pixel(ivec2 pix, vec2 dx, vec2 dy, bool ok) {
 // PIXELS = 2 for modes without parallax (the renderer's choice, docs/performance.md).
 void main() {
     P = params_block.params;  // before any branch: see params.glsl
-    uint start = band_start, count = band_count;
-    BAND = float(band_index);
+    uint start = band.start, count = band.count;
+    BAND = float(band.band);
     uint i = gl_LocalInvocationIndex * uint(PIXELS);  // the group's pixel, 0..RENDER_LOCAL-1
     uint k = gl_WorkGroupID.x * (RENDER_LOCAL / SEG_WIDTH) + i / SEG_WIDTH;  // segment
     ivec2 s = ivec2(0, P.height);  // (past the list's end: no pixel)

@@ -25,8 +25,7 @@ layout(local_size_x = 64) in;
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
 // dispatch); the host filled the rest of the image with the background.
 layout(std430, set = 0, binding = B_SHAPE_RECT) readonly buffer ShapeRect {
-    uvec4 rect_groups;  // the classification's indirect dispatch
-    ivec4 rect_origin;  // its first pixel (x, y), per_row, rows
+    SHAPE_RECT_MEMBERS  // rect_groups, rect_origin (abi.glsl)
 };
 // SHAPE_CLASSIFY sorts the segments that show the shape into two lists, as
 // glsl/classify.comp does the quad's: those whose every pixel is magnified (LOD <= 0
@@ -45,7 +44,7 @@ layout(std430, set = 0, binding = B_SHAPE_RECT) readonly buffer ShapeRect {
 // march taps the height at level 0 whatever the LOD (shape_march.glsl: height_march), so
 // bands could only move the colour, normal and ORM taps; they were not tried on shapes.
 layout(std430, set = 0, binding = B_SHAPE_TILES) buffer ShapeTiles {
-    uvec4 seg_dispatch[2];
+    SHAPE_TILES_HEAD_MEMBERS  // seg_dispatch[2] (abi.glsl)
     ivec2 segs[];
 };
 layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;

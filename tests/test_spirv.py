@@ -162,6 +162,30 @@ def test_parameter_blocks_are_generated_from_the_dtypes():
         assert f"#define {macro} " in header
 
 
+@pytest.mark.parametrize(
+    "kernel, block, dtype",
+    [
+        ("render", "Band", abi.RECORD_DTYPE),
+        ("classify", "Record", abi.RECORD_DTYPE),
+        ("classify", "AllSegments", abi.SEGMENTS_HEAD_DTYPE),
+        ("shape", "ShapeRect", abi.SHAPE_RECT_DTYPE),
+        ("shape", "ShapeTiles", abi.SHAPE_TILES_HEAD_DTYPE),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_buffer_heads_match_their_dtypes(kernel, block, dtype):
+    """The buffers shared by the host and the kernels (records, segment list, the shape's
+    rectangle and tiles) are declared from render/abi.py's dtypes: their heads' members and
+    offsets in the SPIR-V are the dtype's, a runtime array (if any) right after."""
+    members = reflect(load_spirv(kernel)).blocks[block]
+    head = members[: len(dtype.names)]
+    assert [n for n, _ in head] == list(dtype.names)
+    for name, offset in head:
+        assert dtype.fields[name][1] == offset, name
+    if len(members) > len(head):
+        assert members[len(head)][1] == dtype.itemsize
+
+
 def test_binding_numbers_are_the_generated_ones():
     """Every kernel's reflected descriptor bindings are render/abi.py's tables (numbered
     there once, declared in GLSL through abi.glsl's B_* macros, never by number)."""

@@ -181,9 +181,47 @@ _CEILING_PARAMS = [
 CEILING_DTYPE = np.dtype([(n, k) for n, k, _ in _CEILING_PARAMS])
 """glsl/ceiling.comp's `CeilingParams` uniform block (std140; bench/ceiling.py writes it)."""
 
-_GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<f4", (2,)): "vec2",
-               ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4", ("<i4", (2,)): "ivec2"}  # fmt: skip
-_STD140_ALIGN = {"float": 4, "int": 4, "vec2": 8, "ivec2": 8, "vec3": 16, "vec4": 16}
+_RECORD = [
+    ("dispatch", ("<u4", (4,)), "VkDispatchIndirectCommand (x, 1, 1) + pad"),
+    ("band", "<u4", "the category's band (its LOD floor), for render.comp's blend weight"),
+    ("start", "<u4", "its first entry in the dispatch lists"),
+    ("count", "<u4", "its entries (zeroed by the host's fill)"),
+    ("rec_pad", "<u4", ""),
+]
+RECORD_DTYPE = np.dtype([(n, k) for n, k, _ in _RECORD])
+"""A category's record of glsl/classify.comp (written on the device; REC_STRIDE bytes apart in
+the records buffer, whose every record render.comp binds as its `Band`; the host zeroes the
+counts and dispatches through `dispatch`)."""
+
+_SEGMENTS_HEAD = [
+    ("n_all", "<u4", "row segments listed"),
+    ("split", "<u4", "bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)"),
+    ("n_bands", "<u4", "bands in use (levels of the maps where they have one size, else 1)"),
+    ("levels", "<u4", "mip levels of the largest map"),
+]
+SEGMENTS_HEAD_DTYPE = np.dtype([(n, k) for n, k, _ in _SEGMENTS_HEAD])
+"""The head of glsl/classify.comp's AllSegments buffer, before the (x, y) of each row segment
+(render/tiles.py lists them)."""
+
+_SHAPE_RECT = [
+    ("rect_groups", ("<u4", (4,)), "the classification's indirect dispatch"),
+    ("rect_origin", ("<i4", (4,)), "its first pixel (x, y), segments per row, rows"),
+]
+SHAPE_RECT_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_RECT])
+"""glsl/shape.comp's ShapeRect buffer (the host writes it from shapes.screen_rect)."""
+
+_SHAPE_TILES_HEAD = [
+    ("seg_dispatch", ("<u4", (2, 4)), "each list's indirect command, its segment count in w"),
+]
+SHAPE_TILES_HEAD_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_TILES_HEAD])
+"""The head of glsl/shape.comp's ShapeTiles buffer (the host writes (0, 1, 1, 0) to each
+command), before the segments of the two lists."""
+
+_GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<u4", ()): "uint",
+               ("<f4", (2,)): "vec2", ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4",
+               ("<i4", (2,)): "ivec2", ("<i4", (4,)): "ivec4", ("<u4", (4,)): "uvec4"}  # fmt: skip
+_STD140_ALIGN = {"float": 4, "int": 4, "uint": 4, "vec2": 8, "ivec2": 8, "vec3": 16, "vec4": 16,
+                 "ivec4": 16, "uvec4": 16}  # fmt: skip
 
 
 def glsl_members(
@@ -301,6 +339,15 @@ def glsl_header() -> str:
     lines += [f"#define {binding_macro('', n)} {b}" for n, b in SURFACE_BINDINGS.items()]
     for prefix, table in KERNEL_BINDINGS.items():
         lines += [f"#define {binding_macro(prefix, n)} {b}" for n, b in table.items()]
+    lines.append(
+        "// The buffers the host and the kernels share (their heads: runtime arrays follow)"
+    )
+    lines += glsl_block_members("RECORD_MEMBERS", _RECORD, RECORD_DTYPE)
+    lines += glsl_block_members("SEGMENTS_HEAD_MEMBERS", _SEGMENTS_HEAD, SEGMENTS_HEAD_DTYPE)
+    lines += glsl_block_members("SHAPE_RECT_MEMBERS", _SHAPE_RECT, SHAPE_RECT_DTYPE)
+    lines += glsl_block_members(
+        "SHAPE_TILES_HEAD_MEMBERS", _SHAPE_TILES_HEAD, SHAPE_TILES_HEAD_DTYPE
+    )
     lines.append("// The uniform blocks of the map kernels and the tap ceiling")
     lines += glsl_block_members("CONE_PARAMS_MEMBERS", _CONE_PARAMS, CONE_DTYPE)
     lines += glsl_block_members("HORIZON_PARAMS_MEMBERS", _HORIZON_PARAMS, HORIZON_DTYPE)
