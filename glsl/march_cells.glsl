@@ -1,5 +1,6 @@
 #ifndef VKPARALLAX_MARCH_CELLS
 #define VKPARALLAX_MARCH_CELLS
+#include "abi.glsl"
 // The height field as bilinear cells, for the methods that never skip a hit (cone, exact).
 // In texel-centre coordinates p = uv * size - 0.5 cell (i, j) spans [i, i+1] x [j, j+1]; the
 // height there is the bilinear patch of its four corner texels (level 0: the field the exact

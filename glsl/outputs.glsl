@@ -1,5 +1,6 @@
 #ifndef VKPARALLAX_OUTPUTS
 #define VKPARALLAX_OUTPUTS
+#include "abi.glsl"
 // What the render and shape kernels write per pixel, indexed y * width + x: the host reads
 // these buffers back as they are (no image, no copy). surface.glsl writes a hit, store_miss
 // a ray that misses the displaced surface.

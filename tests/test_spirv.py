@@ -48,6 +48,37 @@ def test_spirv_is_not_stale(src, tmp_path):
     assert out.read_bytes() == committed.read_bytes(), f"{committed.name} is stale: `make shaders`"
 
 
+INCLUDES = sorted((ROOT / "glsl").glob("*.glsl"))
+TEMPLATES = {"march.glsl": "march_plane.glsl", "march_shadow.glsl": "shadow_plane.glsl"}
+"""The includes written over a ray the includer describes, and one includer of each."""
+
+
+@pytest.mark.parametrize("inc", INCLUDES, ids=lambda p: p.name)
+def test_every_include_stands_on_its_own(inc, tmp_path):
+    """Each include compiles as a kernel's only include: it has its guard and includes what it
+    uses (no order the includer must know). The two templates refuse to compile without their
+    ray, and compile through an includer that gives one."""
+    name = TEMPLATES.get(inc.name, inc.name)
+    text = (
+        "#version 450\n#extension GL_GOOGLE_include_directive : require\n"
+        f'#include "{name}"\n#include "{name}"\nlayout(local_size_x = 1) in;\nvoid main() {{}}\n'
+    )
+    src = tmp_path / "alone.comp"
+    src.write_text(text)
+    cmd = ["glslangValidator", "-V", "--target-env", "vulkan1.1", f"-I{ROOT / 'glsl'}"]
+    r = subprocess.run(
+        [*cmd, "-o", str(tmp_path / "a.spv"), str(src)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "#ifndef VKPARALLAX_" in inc.read_text()
+    if inc.name in TEMPLATES:
+        src.write_text(text.replace(name, inc.name))
+        r = subprocess.run(
+            [*cmd, "-o", str(tmp_path / "b.spv"), str(src)], capture_output=True, text=True
+        )
+        assert r.returncode != 0 and "#error" in r.stdout + r.stderr
+
+
 @pytest.mark.parametrize("src", SOURCES, ids=lambda p: p.name)
 def test_spirv_val(src):
     spv = ROOT / "spirv" / (src.stem + ".spv")
