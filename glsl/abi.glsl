@@ -60,4 +60,187 @@
 #define CONE_LOCAL 8
 #define ENV_DEGREE 2
 #define ENV_TERMS 9
+// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)
+struct Params {
+    vec3 eye;
+    float height_scale;  // in uv units
+    vec3 hom_u;  // the homography rows (camera.glsl)
+    float tiling;
+    vec3 hom_v;
+    float ambient;
+    vec3 hom_w;
+    float diffuse;
+    vec3 light;  // to the light: tangent space, unit
+    float specular_strength;
+    vec3 background;
+    float shininess;
+    vec2 color_size;
+    vec2 normal_size;
+    vec2 height_size;
+    float step_size;
+    float lod_threshold;
+    float shadow_softening;
+    float max_lod;
+    int width;
+    int height;
+    int min_samples;
+    int max_samples;
+    int refine_steps;
+    int flags;  // the FLAGS bits, for reference, and F_HOST_BACKGROUND
+    int mip_levels;  // max-mip levels of the height cells (exact)
+    int pad0;
+    int pad1;
+    int pad2;
+    float light_intensity;  // the light's irradiance
+    float roughness;  // factor
+    float metallic;  // factor
+    float exposure_scale;  // 2^EV
+    float env_intensity;
+    float env_cos;  // the environment's rotation
+    float env_sin;
+    float env_levels;  // specular layers
+    vec2 orm_size;
+    int pad4;
+    float env_step;  // the step between rough layers in x (not textureSize: a query per pixel costs lavapipe ~15 %)
+    vec4 env_irr[9];  // irradiance / pi as a polynomial in the world normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)
+    vec4 env_mirror;  // layer 0's coordinate of octahedral p: zw + p xy (environment/prefilter.py's Layout)
+    vec4 env_rough;  // layer 1's (layer k: moved by (k - 1) env_step in x)
+    vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
+    float pad3;
+};
+struct ShapeParams {
+    vec3 eye;
+    float height_scale;  // in uv units
+    vec3 ray_dx;  // the camera's ray rows: dir = ray_dx x + ray_dy y + ray_d0
+    float tiling;
+    vec3 ray_dy;
+    float ambient;
+    vec3 ray_d0;
+    float diffuse;
+    vec3 light_world;  // to the light: world space, unit (turned into each hit's frame)
+    float specular_strength;
+    vec3 background;
+    float shininess;
+    vec2 color_size;
+    vec2 normal_size;
+    vec2 height_size;
+    float step_size;
+    float lod_threshold;
+    float shadow_softening;
+    float max_lod;
+    int width;
+    int height;
+    int min_samples;
+    int max_samples;
+    int refine_steps;
+    int flags;  // the FLAGS bits, for reference, and F_HOST_BACKGROUND
+    int mip_levels;  // max-mip levels of the height cells (exact)
+    int pad0;
+    int pad1;
+    int pad2;
+    float light_intensity;  // the light's irradiance
+    float roughness;  // factor
+    float metallic;  // factor
+    float exposure_scale;  // 2^EV
+    float env_intensity;
+    float env_cos;  // the environment's rotation
+    float env_sin;
+    float env_levels;  // specular layers
+    vec2 orm_size;
+    int pad4;
+    float env_step;  // the step between rough layers in x (not textureSize: a query per pixel costs lavapipe ~15 %)
+    vec4 env_irr[9];  // irradiance / pi as a polynomial in the world normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)
+    vec4 env_mirror;  // layer 0's coordinate of octahedral p: zw + p xy (environment/prefilter.py's Layout)
+    vec4 env_rough;  // layer 1's (layer k: moved by (k - 1) env_step in x)
+    vec3 light_color;  // a factor on light_intensity (--light-color, --sun auto)
+    float pad3;
+};
+// Descriptor bindings (set 0) by the names the host binds them by
+#define B_PARAMS_BLOCK 0
+#define B_COLOR_MAP 1
+#define B_NORMAL_MAP 2
+#define B_HEIGHT_MAP 3
+#define B_PIXELS 4
+#define B_AUX 5
+#define B_LISTS 6
+#define B_HEIGHT_CELLS 7
+#define B_MAX_MIP 8
+#define B_COLOR_LO 9
+#define B_NORMAL_LO 10
+#define B_HEIGHT_LO 11
+#define B_BAND 12
+#define B_COLOR_HI 13
+#define B_NORMAL_HI 14
+#define B_HEIGHT_HI 15
+#define B_ENV_MAP 16
+#define B_DFG_LUT 17
+#define B_ORM_MAP 18
+#define B_RADIANCE 19
+#define B_ORM_LO 20
+#define B_ORM_HI 21
+#define B_SHAPE_RECT 22
+#define B_SHAPE_TILES 23
+#define B_PASSES 24
+#define B_CLASSIFY_ALL_SEGMENTS 4
+#define B_CLASSIFY_LISTS 5
+#define B_CLASSIFY_RECORDS 6
+#define B_CLASSIFY_RANKS 7
+#define B_CONE_PARAMS 0
+#define B_CONE_HEIGHT_CELLS 1
+#define B_CONE_MAX_MIP 2
+#define B_HORIZON_PARAMS 0
+#define B_HORIZON_HEIGHT_CELLS 1
+#define B_HORIZON_HORIZONS 2
+#define B_CEILING_PARAMS 0
+#define B_CEILING_HEIGHT_MAP 1
+#define B_CEILING_HEIGHT_LEVEL0 2
+#define B_CEILING_SINK 3
+// The buffers the host and the kernels share (their heads: runtime arrays follow)
+// RECORD_MEMBERS:
+//   uvec4 dispatch;  VkDispatchIndirectCommand (x, 1, 1) + pad
+//   uint band;  the category's band (its LOD floor), for render.comp's blend weight
+//   uint start;  its first entry in the dispatch lists
+//   uint count;  its entries (zeroed by the host's fill)
+//   uint rec_pad;
+#define RECORD_MEMBERS uvec4 dispatch; uint band; uint start; uint count; uint rec_pad;
+// SEGMENTS_HEAD_MEMBERS:
+//   uint n_all;  row segments listed
+//   uint split;  bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)
+//   uint n_bands;  bands in use (levels of the maps where they have one size, else 1)
+//   uint levels;  mip levels of the largest map
+#define SEGMENTS_HEAD_MEMBERS uint n_all; uint split; uint n_bands; uint levels;
+// SHAPE_RECT_MEMBERS:
+//   uvec4 rect_groups;  the classification's indirect dispatch
+//   ivec4 rect_origin;  its first pixel (x, y), segments per row, rows
+#define SHAPE_RECT_MEMBERS uvec4 rect_groups; ivec4 rect_origin;
+// SHAPE_TILES_HEAD_MEMBERS:
+//   uvec4 seg_dispatch[2];  each list's indirect command, its segment count in w
+#define SHAPE_TILES_HEAD_MEMBERS uvec4 seg_dispatch[2];
+// The uniform blocks of the map kernels and the tap ceiling
+// CONE_PARAMS_MEMBERS:
+//   ivec2 size;  height map (= cell grid) size
+//   int levels;  max-mip levels, level 0 = the cells
+//   int ring;  nodes on each side examined per level
+//   float cone_max;  widest stored cone
+//   float safety;  relative narrowing against float rounding
+//   float global_top;
+//   float pad;
+#define CONE_PARAMS_MEMBERS ivec2 size; int levels; int ring; float cone_max; float safety; float global_top; float pad;
+// HORIZON_PARAMS_MEMBERS:
+//   ivec2 size;  height map size
+//   int steps;  distances per azimuth
+//   float first;  the first distance (uv)
+//   float growth;  each next one is this times farther
+//   float pad0;
+//   float pad1;
+//   float pad2;
+#define HORIZON_PARAMS_MEMBERS ivec2 size; int steps; float first; float growth; float pad0; float pad1; float pad2;
+// CEILING_PARAMS_MEMBERS:
+//   ivec2 size;  the grid (the march's image size)
+//   vec2 texels;  height map size
+//   int taps;  dependent taps per invocation
+//   int pad0;
+//   float lod;
+//   float pad;
+#define CEILING_PARAMS_MEMBERS ivec2 size; vec2 texels; int taps; int pad0; float lod; float pad;
 #endif

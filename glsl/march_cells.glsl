@@ -1,3 +1,6 @@
+#ifndef VKPARALLAX_MARCH_CELLS
+#define VKPARALLAX_MARCH_CELLS
+#include "abi.glsl"
 // The height field as bilinear cells, for the methods that never skip a hit (cone, exact).
 // In texel-centre coordinates p = uv * size - 0.5 cell (i, j) spans [i, i+1] x [j, j+1]; the
 // height there is the bilinear patch of its four corner texels (level 0: the field the exact
@@ -7,8 +10,8 @@
 //   z: the cone ratio (float bits; glsl/cone.comp), w: top (float bits).
 // nodes[]: the max-mip levels 1.. of `top` (level k+1 = 2x2 max of level k, while both sides
 // stay even), level k at node_offset(k), row-major (W >> k) x (H >> k).
-layout(std430, set = 0, binding = 7) readonly buffer HeightCells { uvec4 cells[]; };
-layout(std430, set = 0, binding = 8) readonly buffer MaxMip { float nodes[]; };
+layout(std430, set = 0, binding = B_HEIGHT_CELLS) readonly buffer HeightCells { uvec4 cells[]; };
+layout(std430, set = 0, binding = B_MAX_MIP) readonly buffer MaxMip { float nodes[]; };
 
 vec4 cell_corners(uvec4 c) {  // (h00, h10, h01, h11)
     return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;
@@ -57,3 +60,4 @@ float cell_hit(vec4 h, vec2 cell, vec2 p0, vec2 dir, float f_in, float f_out) {
     if (best < 1e29) return f_in + clamp(best, 0.0, len);
     return (qa * len + qb) * len + qc >= 0.0 ? f_out : -1.0;  // a root lost to rounding
 }
+#endif

@@ -1,25 +1,25 @@
+#ifndef VKPARALLAX_PBR
+#define VKPARALLAX_PBR
+#include "params.glsl"
+#include "constants.glsl"
+#include "sampling.glsl"  // band_weight, blend8: the ORM map's single-level views
+#include "outputs.glsl"  // store_pixel's pixels and radiance
+#include "occlusion.glsl"  // F_ENV_OCCLUSION: the relief's occlusion of the environment
 // --shading pbr (spec §7): the glTF 2.0 metallic-roughness BRDF (Appendix B) for the
 // directional light and the environment, and the output of a pixel (display transform,
 // packed RGBA8, and with F_RADIANCE the linear radiance). vkparallax/reference/pbr.py is the
-// same maths in numpy; docs/pbr.md explains the choices. Include after params.glsl.
+// same maths in numpy; docs/pbr.md explains the choices.
 //
 // Environment: one RGB9E5 (shared-exponent) texture of ENV_LEVELS specular layers (the environment convolved
 // with the GGX lobe for roughness k / (levels - 1); layer 0 the source itself at about its
 // resolution), each an octahedral map with a one-texel border (vkparallax/environment/prefilter.py); the diffuse term
 // (irradiance / pi) a polynomial in the normal, P.env_irr (environment/irradiance.py); the
 // split-sum table (A, B, C) over (n.v, roughness) (environment/dfg.py).
-layout(set = 0, binding = 16) uniform sampler2D env_map;
-layout(set = 0, binding = 17) uniform sampler2D dfg_lut;
-layout(set = 0, binding = 18) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
-layout(set = 0, binding = 20) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
-layout(set = 0, binding = 21) uniform sampler2D orm_hi;
-layout(std430, set = 0, binding = 19) writeonly buffer Radiance { vec4 radiance[]; };
-#include "occlusion.glsl"  // F_ENV_OCCLUSION: the relief's occlusion of the environment
-
-const float PI = 3.14159265358979;
-const float ALPHA_MIN = 0.002;
-const float DFG_N = 32.0;  // environment/dfg.py's DFG_SIZE (tests/test_pbr_shading.py checks)
-
+layout(set = 0, binding = B_ENV_MAP) uniform sampler2D env_map;
+layout(set = 0, binding = B_DFG_LUT) uniform sampler2D dfg_lut;
+layout(set = 0, binding = B_ORM_MAP) uniform sampler2D orm_map;  // R occlusion, G roughness, B metal
+layout(set = 0, binding = B_ORM_LO) uniform sampler2D orm_lo;  // single levels, as sampling.glsl's
+layout(set = 0, binding = B_ORM_HI) uniform sampler2D orm_hi;
 // The sRGB curves as polynomial fits, no pow (a log2 and an exp2 per channel on lavapipe):
 // vkparallax/tonemap.py's DECODE_POLY (relative error <= 3.7e-4) and ENCODE_POLY (in c^(1/4),
 // absolute error <= 3.5e-5), the same coefficients.
@@ -60,7 +60,7 @@ vec3 tone_neutral(vec3 c) {
 
 vec3 display(vec3 c) {
     c = max(c, vec3(0.0)) * P.exposure_scale;
-    // the curve is a specialization constant (F_TONE_*; P.tonemap the same, for reference):
+    // the curve is a specialization constant (F_TONE_*):
     // lavapipe would run both curves for every pixel under a uniform branch
     if (has(F_TONE_ACES)) c = tone_aces(c);
     else if (has(F_TONE_NEUTRAL)) c = tone_neutral(c);
@@ -187,3 +187,4 @@ void store_pixel(uint idx, vec3 c) {
     pixels[idx] = packUnorm4x8(vec4(shown, 1.0));
     if (has(F_RADIANCE)) radiance[idx] = vec4(c, 1.0);
 }
+#endif

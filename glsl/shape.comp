@@ -5,34 +5,27 @@
 // intersected analytically with the shape and, with parallax, marched in the shell between
 // the shape and its inset (shape_march.glsl), so the outline is the displaced one: a ray that
 // crosses the shell without entering the displaced solid shows the background. Shares the
-// parameter block, the texture sampling and both shadings (shade.glsl, pbr.glsl: its
-// environment is looked up through the hit region's world frame) with glsl/render.comp; the host
-// packs the camera's ray rows into hom_u/hom_v/hom_w (dir = hom_u x + hom_v y + hom_w) and the
-// world light into light (vkparallax/render/params.py: pack_shape). The pixels the shape
-// does not cover keep the background the host filled the buffers with.
+// marching methods (march.glsl), the texture sampling and the surface stage (surface.glsl:
+// LODs, maps, lab or pbr shading, the stores; the environment is looked up through the hit
+// region's world frame) with glsl/render.comp; its parameter block is ShapeParams (the camera's ray rows, the world light: vkparallax/render/params.py:
+// pack_shape). The pixels the shape does not cover keep the background the host filled the
+// buffers with.
 
+#define PARAMS_STRUCT ShapeParams
 #include "params.glsl"
 #include "sampling.glsl"
-#include "march_layers.glsl"
-#include "march_secant.glsl"
-#include "march_cells.glsl"
-#include "march_shadow.glsl"
-#include "shade.glsl"
+#include "shape_geom.glsl"  // SHAPE, the shape's intersection, mapping and frames
+#include "shape_march.glsl"
+#include "surface.glsl"
 
 layout(local_size_x = 64) in;
-layout(constant_id = SPEC_SHAPE) const int SHAPE = SHAPE_SPHERE;
 
-layout(std430, set = 0, binding = 4) writeonly buffer Pixels { uint pixels[]; };  // RGBA8
-layout(std430, set = 0, binding = 5) writeonly buffer Aux { vec4 aux[]; };  // F_AUX: uv, depth, 1
-#include "pbr.glsl"  // (bindings 16-21; the shape's own buffers are 22 and 23)
-#include "passes.glsl"  // F_PASSES: binding 24
 // The classification covers the row segments of 8 pixels whose rays can meet the shape's
 // bounding sphere (the host's vkparallax.shapes.screen_rect): `per_row` segments from
 // rect_origin.xy on each of `rows` rows, one invocation each (rect_groups: its indirect
 // dispatch); the host filled the rest of the image with the background.
-layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
-    uvec4 rect_groups;  // the classification's indirect dispatch
-    ivec4 rect_origin;  // its first pixel (x, y), per_row, rows
+layout(std430, set = 0, binding = B_SHAPE_RECT) readonly buffer ShapeRect {
+    SHAPE_RECT_MEMBERS  // rect_groups, rect_origin (abi.glsl)
 };
 // SHAPE_CLASSIFY sorts the segments that show the shape into two lists, as
 // glsl/classify.comp does the quad's: those whose every pixel is magnified (LOD <= 0
@@ -44,19 +37,20 @@ layout(std430, set = 0, binding = 22) readonly buffer ShapeRect {
 // and appends it with an atomic: no shared memory and no barrier (a barrier makes llvmpipe
 // run the work group's subgroups as coroutines: 8x8 tiles classified with shared flags and
 // two barriers cost 18 ms of a 100 ms 1080p sphere frame, this pass 2-3 ms).
-layout(std430, set = 0, binding = 23) buffer ShapeTiles {
-    uvec4 seg_dispatch[2];
+// Two classification schemes, on purpose: the quad's (glsl/classify.comp: LOD bands, the
+// magnified and the general list, three passes over the host's segment list, with the
+// plane's homography) and this one (magnified or general). A shape pixel's LOD needs its ray
+// traced into the shape and the frame there (setup_pixel, this kernel's code), and the shell
+// march taps the height at level 0 whatever the LOD (shape_march.glsl: height_march), so
+// bands could only move the colour, normal and ORM taps; they were not tried on shapes.
+layout(std430, set = 0, binding = B_SHAPE_TILES) buffer ShapeTiles {
+    SHAPE_TILES_HEAD_MEMBERS  // seg_dispatch[2] (abi.glsl)
     ivec2 segs[];
 };
 layout(constant_id = SPEC_PASS) const int PASS = SHAPE_SHADE;
 
-const int FINE_ITERS = 4096;  // exact / cone steps at most per shell segment
-
-#include "shape_geom.glsl"
-#include "shape_march.glsl"
-
 vec3 pixel_dir(vec2 xy) {
-    return normalize(P.hom_u * xy.x + P.hom_v * xy.y + P.hom_w);
+    return normalize(P.ray_dx * xy.x + P.ray_dy * xy.y + P.ray_d0);
 }
 
 // The uv steps to the next pixel right and down at the base-shape point p (normal N, frame
@@ -66,8 +60,8 @@ bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
                          out vec2 dx, out vec2 dy) {
     // (the neighbours' directions unnormalised: where a ray meets a plane does not
     // depend on its direction's length)
-    vec3 rx = P.hom_u * (xy.x + 1.0) + P.hom_v * xy.y + P.hom_w;
-    vec3 ry = P.hom_u * xy.x + P.hom_v * (xy.y + 1.0) + P.hom_w;
+    vec3 rx = P.ray_dx * (xy.x + 1.0) + P.ray_dy * xy.y + P.ray_d0;
+    vec3 ry = P.ray_dx * xy.x + P.ray_dy * (xy.y + 1.0) + P.ray_d0;
     float pn = dot(p - P.eye, N), ax = dot(rx, N), ay = dot(ry, N);
     dx = vec2(0.0); dy = vec2(0.0);
     if (ax >= 0.0 || ay >= 0.0) return false;
@@ -75,18 +69,6 @@ bool shape_differentials(vec2 xy, vec3 p, vec3 T, vec3 B, vec3 N, vec2 w,
     dx = vec2(dot(px, T), dot(px, B)) / w;
     dy = vec2(dot(py, T), dot(py, B)) / w;
     return true;
-}
-
-int sample_count(float cos_angle, float path, float lod) {
-    if (has(F_FIXED_STEP)) return max(int(ceil(1.0 / P.step_size - 1e-4)), 1);
-    float n;
-    if (has(F_SAMPLES_FOOTPRINT)) {
-        n = ceil(path * max(P.height_size.x, P.height_size.y) / repeat_length() * exp2(-lod));
-        n = clamp(n, float(P.min_samples), float(P.max_samples));
-    } else {
-        n = floor(mix(float(P.max_samples), float(P.min_samples), clamp(cos_angle, 0.0, 1.0)) + 0.5);
-    }
-    return max(int(n), 1);
 }
 
 // What both passes compute for a pixel: its ray, where it meets the base shape (t0, t1),
@@ -187,7 +169,8 @@ float shell_segment(vec3 ro, vec3 rd, float ta, float tb_base, float lod_h) {
     vec3 pa = ro + ta * rd;
     vec3 Ta, Ba, Na;
     shape_frame(pa, shape_region(pa), Ta, Ba, Na);
-    int n = sample_count(dot(-rd, Na), tb - ta, lod_h);
+    float texels = (tb - ta) * max(P.height_size.x, P.height_size.y) / repeat_length();
+    int n = sample_count(dot(-rd, Na), texels, lod_h);
     return shell_march(ro, rd, ta, tb, floor_hit, n, lod_h);
 }
 
@@ -252,8 +235,8 @@ void main() {
             vec3 ph = ro + t * rd;
             vec3 Th, Bh, Nh;
             shape_frame(ph, shape_region(ph), Th, Bh, Nh);
-            int nl = fade < 1.0 ? sample_count(dot(P.light, Nh), 0.0, lod_h) : 0;
-            float v = nl > 0 ? shape_shadow(ph, P.light, Nh, nl, lod_h, has(F_SHADOW_SOFT)) : 1.0;
+            int nl = fade < 1.0 ? sample_count(dot(P.light_world, Nh), 0.0, lod_h) : 0;
+            float v = nl > 0 ? shape_shadow(ph, P.light_world, Nh, nl, lod_h, has(F_SHADOW_SOFT)) : 1.0;
             vis = mix(v, 1.0, fade);
         }
     }
@@ -263,39 +246,21 @@ void main() {
     // the lists (the same view, renderer.py: prepare) may have hit it before, with another
     // height scale, light or sample count.
     if (!hit) {
-        if (su.hit) {
-            if ((P.flags & F_HOST_BACKGROUND) == 0) {
-                pixels[idx] = packUnorm4x8(vec4(P.background, 1.0));
-            }
-            if (has(F_AUX)) aux[idx] = vec4(0.0);
-            if (has(F_RADIANCE)) radiance[idx] = vec4(0.0);
-        }
+        if (su.hit) store_miss(idx);
         return;
     }
     vec3 p = ro + t * rd;
     int region = shape_region(p);
-    vec2 uv = shape_uv(p, region);
     shape_frame(p, region, T, B, N);
-    vec3 e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
-    vec3 l = vec3(dot(P.light, T), dot(P.light, B), dot(P.light, N));
-    float lod_c = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.color_size) : P.max_lod;
-    vec3 albedo = color_at(uv, lod_c);
-    vec3 ns = vec3(0.0, 0.0, 1.0);
-    if (has(F_BUMP)) {
-        float lod_n = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.normal_size) : P.max_lod;
-        ns = normal_at(uv, lod_n);
-    }
-    vec3 c;
-    if (has(F_PBR)) {  // the environment is looked up in world space: the region's frame
-        float lod_o = has(F_SHARED_LOD) ? lod_h : ok ? lod_for(dx, dy, P.orm_size) : P.max_lod;
-        vec4 orm = orm_at(uv, lod_o);  // (A: the relief's visibility of the environment)
-        float sky = has(F_ENV_OCCLUSION) ? orm.a : 1.0;
-        c = shade_pbr(albedo, orm.rgb, ns, l, e, vis, mat3(T, B, N), sky);
-        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), orm.r, sky);
-    } else {
-        c = shade(albedo, ns, l, e, vis);
-        if (has(F_PASSES)) store_passes(idx, albedo, ns, mat3(T, B, N), 1.0, 1.0);
-    }
-    store_pixel(idx, c);
-    if (has(F_AUX)) aux[idx] = vec4(uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
+    SurfaceHit h;
+    h.uv = shape_uv(p, region);
+    h.tbn = mat3(T, B, N);
+    h.e = vec3(dot(-rd, T), dot(-rd, B), dot(-rd, N));
+    h.l = vec3(dot(P.light_world, T), dot(P.light_world, B), dot(P.light_world, N));
+    h.vis = vis;
+    h.lod_h = lod_h;
+    h.ok = ok;
+    h.dx = dx; h.dy = dy;
+    h.aux = vec4(h.uv, has(F_PARALLAX) ? shape_depth(p) / R : 0.0, 1.0);
+    shade_surface(idx, h);
 }

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from vkparallax.render import abi
-from vkparallax.render.fields import CONE_DTYPE
+from vkparallax.render.abi import SHAPE_PARAMS_DTYPE
 from vkparallax.render.params import PARAMS_DTYPE
 from vkparallax.scene import METHODS
 from vkparallax.vk.spirv import load_spirv, reflect
@@ -48,6 +48,37 @@ def test_spirv_is_not_stale(src, tmp_path):
     assert out.read_bytes() == committed.read_bytes(), f"{committed.name} is stale: `make shaders`"
 
 
+INCLUDES = sorted((ROOT / "glsl").glob("*.glsl"))
+TEMPLATES = {"march.glsl": "march_plane.glsl", "march_shadow.glsl": "shadow_plane.glsl"}
+"""The includes written over a ray the includer describes, and one includer of each."""
+
+
+@pytest.mark.parametrize("inc", INCLUDES, ids=lambda p: p.name)
+def test_every_include_stands_on_its_own(inc, tmp_path):
+    """Each include compiles as a kernel's only include: it has its guard and includes what it
+    uses (no order the includer must know). The two templates refuse to compile without their
+    ray, and compile through an includer that gives one."""
+    name = TEMPLATES.get(inc.name, inc.name)
+    text = (
+        "#version 450\n#extension GL_GOOGLE_include_directive : require\n"
+        f'#include "{name}"\n#include "{name}"\nlayout(local_size_x = 1) in;\nvoid main() {{}}\n'
+    )
+    src = tmp_path / "alone.comp"
+    src.write_text(text)
+    cmd = ["glslangValidator", "-V", "--target-env", "vulkan1.1", f"-I{ROOT / 'glsl'}"]
+    r = subprocess.run(
+        [*cmd, "-o", str(tmp_path / "a.spv"), str(src)], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "#ifndef VKPARALLAX_" in inc.read_text()
+    if inc.name in TEMPLATES:
+        src.write_text(text.replace(name, inc.name))
+        r = subprocess.run(
+            [*cmd, "-o", str(tmp_path / "b.spv"), str(src)], capture_output=True, text=True
+        )
+        assert r.returncode != 0 and "#error" in r.stdout + r.stderr
+
+
 @pytest.mark.parametrize("src", SOURCES, ids=lambda p: p.name)
 def test_spirv_val(src):
     spv = ROOT / "spirv" / (src.stem + ".spv")
@@ -59,8 +90,22 @@ def test_spirv_val(src):
 
 @pytest.mark.parametrize(
     "kernel, block, dtype",
-    [("render", "Params", PARAMS_DTYPE), ("cone", "ConeParams", CONE_DTYPE)],
-    ids=["render.Params", "cone.ConeParams"],
+    [
+        ("render", "Params", PARAMS_DTYPE),
+        ("classify", "Params", PARAMS_DTYPE),
+        ("shape", "ShapeParams", SHAPE_PARAMS_DTYPE),
+        ("cone", "ConeParams", abi.CONE_DTYPE),
+        ("horizon", "HorizonParams", abi.HORIZON_DTYPE),
+        ("ceiling", "CeilingParams", abi.CEILING_DTYPE),
+    ],
+    ids=[
+        "render.Params",
+        "classify.Params",
+        "shape.ShapeParams",
+        "cone.ConeParams",
+        "horizon.HorizonParams",
+        "ceiling.CeilingParams",
+    ],
 )
 def test_block_dtype_matches_shader_block(kernel, block, dtype):
     """Each uniform block has one definition in Python (a numpy dtype) checked here member by
@@ -115,6 +160,85 @@ def test_abi_header_is_generated_from_python():
         assert f"#define {name} {abi.FLAGS[name]}\n" in committed
     for name, i in abi.METHOD_IDS.items():
         assert f"#define M_{name.upper()} {i}\n" in committed
+
+
+def test_parameter_blocks_are_generated_from_the_dtypes():
+    """The render and shape kernels' parameter structs are declared once, in the generated
+    header, from render/abi.py's dtypes: no GLSL source writes one by hand, and the shape
+    kernel's block names its own members (its ray rows and world light)."""
+    header = abi.glsl_header()
+    for struct, dtype in (("Params", PARAMS_DTYPE), ("ShapeParams", SHAPE_PARAMS_DTYPE)):
+        assert f"struct {struct} {{" in header
+        for name in dtype.names:
+            assert f" {name};" in header or f" {name}[" in header, (struct, name)
+    for src in (ROOT / "glsl").glob("*"):
+        if src.name != "abi.glsl" and src.suffix in (".glsl", ".comp"):
+            assert "struct Params" not in src.read_text(), src.name
+    assert {"ray_dx", "ray_dy", "ray_d0", "light_world"} <= set(SHAPE_PARAMS_DTYPE.names)
+    assert not {"hom_u", "light", "tonemap"} & set(SHAPE_PARAMS_DTYPE.names)
+    assert "tonemap" not in PARAMS_DTYPE.names  # (the curve is a specialization constant)
+    for name in SHAPE_PARAMS_DTYPE.names:  # the same layout: pack_shape views the block
+        assert (
+            SHAPE_PARAMS_DTYPE.fields[name][1:]
+            == PARAMS_DTYPE.fields[PARAMS_DTYPE.names[SHAPE_PARAMS_DTYPE.names.index(name)]][1:]
+        )
+    assert SHAPE_PARAMS_DTYPE.itemsize == PARAMS_DTYPE.itemsize
+    for kernel, block, macro in (
+        ("cone", "ConeParams", "CONE_PARAMS_MEMBERS"),
+        ("horizon", "HorizonParams", "HORIZON_PARAMS_MEMBERS"),
+        ("ceiling", "CeilingParams", "CEILING_PARAMS_MEMBERS"),
+    ):  # the uniform blocks: their members are the generated macro's
+        text = (ROOT / "glsl" / f"{kernel}.comp").read_text()
+        assert f"uniform {block} {{ {macro} }}" in text, kernel
+        assert f"#define {macro} " in header
+
+
+@pytest.mark.parametrize(
+    "kernel, block, dtype",
+    [
+        ("render", "Band", abi.RECORD_DTYPE),
+        ("classify", "Record", abi.RECORD_DTYPE),
+        ("classify", "AllSegments", abi.SEGMENTS_HEAD_DTYPE),
+        ("shape", "ShapeRect", abi.SHAPE_RECT_DTYPE),
+        ("shape", "ShapeTiles", abi.SHAPE_TILES_HEAD_DTYPE),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+def test_buffer_heads_match_their_dtypes(kernel, block, dtype):
+    """The buffers shared by the host and the kernels (records, segment list, the shape's
+    rectangle and tiles) are declared from render/abi.py's dtypes: their heads' members and
+    offsets in the SPIR-V are the dtype's, a runtime array (if any) right after."""
+    members = reflect(load_spirv(kernel)).blocks[block]
+    head = members[: len(dtype.names)]
+    assert [n for n, _ in head] == list(dtype.names)
+    for name, offset in head:
+        assert dtype.fields[name][1] == offset, name
+    if len(members) > len(head):
+        assert members[len(head)][1] == dtype.itemsize
+
+
+def test_binding_numbers_are_the_generated_ones():
+    """Every kernel's reflected descriptor bindings are render/abi.py's tables (numbered
+    there once, declared in GLSL through abi.glsl's B_* macros, never by number)."""
+    by_kernel = {"render": abi.SURFACE_BINDINGS, "shape": abi.SURFACE_BINDINGS}
+    for prefix, table in abi.KERNEL_BINDINGS.items():
+        by_kernel[prefix.rstrip("_").lower()] = table
+    by_kernel["classify"] = {"ParamsBlock": 0, **by_kernel["classify"]}
+    for kernel, table in by_kernel.items():
+        got = {b.name: b.binding for b in reflect(load_spirv(kernel)).bindings}
+        assert got == {n: table[n] for n in got}, kernel
+        assert set(got) == set(table) or kernel in ("render", "shape"), kernel
+    used = set()
+    for kernel in ("render", "shape"):
+        used |= {b.name for b in reflect(load_spirv(kernel)).bindings}
+    assert used == set(abi.SURFACE_BINDINGS)
+    header = abi.glsl_header()
+    for src in (ROOT / "glsl").glob("*"):
+        if src.name != "abi.glsl" and src.suffix in (".glsl", ".comp"):
+            for line in src.read_text().splitlines():
+                if "binding = " in line:
+                    macro = line.split("binding = ")[1].split(")")[0]
+                    assert macro.startswith("B_") and f"#define {macro} " in header, line
 
 
 def test_shaders_use_the_generated_constants():

@@ -2,12 +2,17 @@
 
 `make shaders` writes them into glsl/abi.glsl (`python -m vkparallax.render.abi`) before
 compiling, and a test fails when the committed header differs from `glsl_header()`. The
-uniform blocks are numpy dtypes (params.py, fields.py) whose offsets a test checks against
-the SPIR-V; descriptors are bound by their reflected names (vk/kernel.py)."""
+parameter blocks of the render and shape kernels are numpy dtypes here too (PARAMS_DTYPE,
+SHAPE_PARAMS_DTYPE): the header declares their GLSL structs from them, and a test checks
+every member's offset against the SPIR-V; descriptors are bound by their reflected names
+(vk/kernel.py)."""
 
 from __future__ import annotations
 
+import re
 import sys
+
+import numpy as np
 
 from ..environment.irradiance import DEGREE as ENV_DEGREE
 from ..environment.irradiance import N_TERMS as ENV_TERMS
@@ -87,6 +92,208 @@ record at an offset."""
 CONE_LOCAL = 8
 """glsl/cone.comp's work-group side (local_size_x = local_size_y); glsl/horizon.comp's too."""
 
+_V3F = ("<f4", (3,))
+_V2F = ("<f4", (2,))
+_PARAMS = [
+    ("eye", _V3F, ""), ("height_scale", "<f4", "in uv units"),
+    ("hom_u", _V3F, "the homography rows (camera.glsl)"), ("tiling", "<f4", ""),
+    ("hom_v", _V3F, ""), ("ambient", "<f4", ""),
+    ("hom_w", _V3F, ""), ("diffuse", "<f4", ""),
+    ("light", _V3F, "to the light: tangent space, unit"), ("specular_strength", "<f4", ""),
+    ("background", _V3F, ""), ("shininess", "<f4", ""),
+    ("color_size", _V2F, ""), ("normal_size", _V2F, ""),
+    ("height_size", _V2F, ""), ("step_size", "<f4", ""), ("lod_threshold", "<f4", ""),
+    ("shadow_softening", "<f4", ""), ("max_lod", "<f4", ""), ("width", "<i4", ""),
+    ("height", "<i4", ""),
+    ("min_samples", "<i4", ""), ("max_samples", "<i4", ""), ("refine_steps", "<i4", ""),
+    ("flags", "<i4", "the FLAGS bits, for reference, and F_HOST_BACKGROUND"),
+    ("mip_levels", "<i4", "max-mip levels of the height cells (exact)"),
+    ("pad0", "<i4", ""), ("pad1", "<i4", ""), ("pad2", "<i4", ""),
+    # --shading pbr (glsl/pbr.glsl)
+    ("light_intensity", "<f4", "the light's irradiance"), ("roughness", "<f4", "factor"),
+    ("metallic", "<f4", "factor"), ("exposure_scale", "<f4", "2^EV"),
+    ("env_intensity", "<f4", ""), ("env_cos", "<f4", "the environment's rotation"),
+    ("env_sin", "<f4", ""), ("env_levels", "<f4", "specular layers"),
+    ("orm_size", _V2F, ""), ("pad4", "<i4", ""),
+    ("env_step", "<f4", "the step between rough layers in x (not textureSize: a query per "
+     "pixel costs lavapipe ~15 %)"),
+    ("env_irr", ("<f4", (ENV_TERMS, 4)), "irradiance / pi as a polynomial in the world "
+     "normal (environment/irradiance.py's TERMS, the rotation folded in; rgb)"),
+    ("env_mirror", ("<f4", (4,)), "layer 0's coordinate of octahedral p: zw + p xy "
+     "(environment/prefilter.py's Layout)"),
+    ("env_rough", ("<f4", (4,)), "layer 1's (layer k: moved by (k - 1) env_step in x)"),
+    ("light_color", _V3F, "a factor on light_intensity (--light-color, --sun auto)"),
+    ("pad3", "<f4", ""),
+]  # fmt: skip
+_SHAPE_NAMES = {
+    "hom_u": ("ray_dx", "the camera's ray rows: dir = ray_dx x + ray_dy y + ray_d0"),
+    "hom_v": ("ray_dy", ""),
+    "hom_w": ("ray_d0", ""),
+    "light": ("light_world", "to the light: world space, unit (turned into each hit's frame)"),
+}
+_SHAPE_PARAMS = [(*_SHAPE_NAMES.get(n, (n, d)), k) for n, k, d in _PARAMS]
+_SHAPE_PARAMS = [(n, k, d) for n, d, k in _SHAPE_PARAMS]
+
+PARAMS_DTYPE = np.dtype([(n, k) for n, k, _ in _PARAMS], align=False)
+"""The render kernel's (and glsl/classify.comp's) parameter block `Params`, member by
+member (std140, tightly packed here; render/params.py: pack)."""
+
+SHAPE_PARAMS_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_PARAMS], align=False)
+"""glsl/shape.comp's `ShapeParams`: the render kernel's layout, with the camera's ray rows
+where the quad has its homography and the world light where it has the tangent-space one
+(render/params.py: pack_shape)."""
+
+PARAMS_BINDING = "ParamsBlock"
+"""The reflected name of the storage buffer holding the parameter block (glsl/params.glsl)."""
+
+_CONE_PARAMS = [
+    ("size", ("<i4", (2,)), "height map (= cell grid) size"),
+    ("levels", "<i4", "max-mip levels, level 0 = the cells"),
+    ("ring", "<i4", "nodes on each side examined per level"),
+    ("cone_max", "<f4", "widest stored cone"),
+    ("safety", "<f4", "relative narrowing against float rounding"),
+    ("global_top", "<f4", ""),
+    ("pad", "<f4", ""),
+]
+CONE_DTYPE = np.dtype([(n, k) for n, k, _ in _CONE_PARAMS])
+"""glsl/cone.comp's `ConeParams` uniform block (std140; render/fields.py writes it)."""
+
+_HORIZON_PARAMS = [
+    ("size", ("<i4", (2,)), "height map size"),
+    ("steps", "<i4", "distances per azimuth"),
+    ("first", "<f4", "the first distance (uv)"),
+    ("growth", "<f4", "each next one is this times farther"),
+    ("pad0", "<f4", ""),
+    ("pad1", "<f4", ""),
+    ("pad2", "<f4", ""),
+]
+HORIZON_DTYPE = np.dtype([(n, k) for n, k, _ in _HORIZON_PARAMS])
+"""glsl/horizon.comp's `HorizonParams` uniform block (std140; render/fields.py writes it)."""
+
+_CEILING_PARAMS = [
+    ("size", ("<i4", (2,)), "the grid (the march's image size)"),
+    ("texels", _V2F, "height map size"),
+    ("taps", "<i4", "dependent taps per invocation"),
+    ("pad0", "<i4", ""),
+    ("lod", "<f4", ""),
+    ("pad", "<f4", ""),
+]
+CEILING_DTYPE = np.dtype([(n, k) for n, k, _ in _CEILING_PARAMS])
+"""glsl/ceiling.comp's `CeilingParams` uniform block (std140; bench/ceiling.py writes it)."""
+
+_RECORD = [
+    ("dispatch", ("<u4", (4,)), "VkDispatchIndirectCommand (x, 1, 1) + pad"),
+    ("band", "<u4", "the category's band (its LOD floor), for render.comp's blend weight"),
+    ("start", "<u4", "its first entry in the dispatch lists"),
+    ("count", "<u4", "its entries (zeroed by the host's fill)"),
+    ("rec_pad", "<u4", ""),
+]
+RECORD_DTYPE = np.dtype([(n, k) for n, k, _ in _RECORD])
+"""A category's record of glsl/classify.comp (written on the device; REC_STRIDE bytes apart in
+the records buffer, whose every record render.comp binds as its `Band`; the host zeroes the
+counts and dispatches through `dispatch`)."""
+
+_SEGMENTS_HEAD = [
+    ("n_all", "<u4", "row segments listed"),
+    ("split", "<u4", "bit 0: CAT_MAG allowed, bit 1: bands allowed (else all CAT_GENERAL)"),
+    ("n_bands", "<u4", "bands in use (levels of the maps where they have one size, else 1)"),
+    ("levels", "<u4", "mip levels of the largest map"),
+]
+SEGMENTS_HEAD_DTYPE = np.dtype([(n, k) for n, k, _ in _SEGMENTS_HEAD])
+"""The head of glsl/classify.comp's AllSegments buffer, before the (x, y) of each row segment
+(render/tiles.py lists them)."""
+
+_SHAPE_RECT = [
+    ("rect_groups", ("<u4", (4,)), "the classification's indirect dispatch"),
+    ("rect_origin", ("<i4", (4,)), "its first pixel (x, y), segments per row, rows"),
+]
+SHAPE_RECT_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_RECT])
+"""glsl/shape.comp's ShapeRect buffer (the host writes it from shapes.screen_rect)."""
+
+_SHAPE_TILES_HEAD = [
+    ("seg_dispatch", ("<u4", (2, 4)), "each list's indirect command, its segment count in w"),
+]
+SHAPE_TILES_HEAD_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_TILES_HEAD])
+"""The head of glsl/shape.comp's ShapeTiles buffer (the host writes (0, 1, 1, 0) to each
+command), before the segments of the two lists."""
+
+_GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<u4", ()): "uint",
+               ("<f4", (2,)): "vec2", ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4",
+               ("<i4", (2,)): "ivec2", ("<i4", (4,)): "ivec4", ("<u4", (4,)): "uvec4"}  # fmt: skip
+_STD140_ALIGN = {"float": 4, "int": 4, "uint": 4, "vec2": 8, "ivec2": 8, "vec3": 16, "vec4": 16,
+                 "ivec4": 16, "uvec4": 16}  # fmt: skip
+
+
+def glsl_members(
+    name: str, members: list[tuple[str, object, str]], dtype: np.dtype
+) -> list[tuple[str, str]]:
+    """(declaration, comment) of each member of `dtype` (members: (name, type, comment)) in
+    std140; ValueError where a tightly packed offset is not the std140 one."""
+    out = []
+    for m, _, doc in members:
+        sub, offset = dtype.fields[m][0], dtype.fields[m][1]
+        base, shape = sub.base.str, sub.shape
+        count = ""
+        if len(shape) == 2:  # an array of vectors: vec4 name[N]
+            count, shape = f"[{shape[0]}]", shape[1:]
+        glsl = _GLSL_TYPES[(base, shape)]
+        align = 16 if count else _STD140_ALIGN[glsl]
+        if offset % align:
+            raise ValueError(f"{name}.{m}: offset {offset} is not std140 ({align})")
+        out.append((f"{glsl} {m}{count};", doc))
+    return out
+
+
+def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dtype) -> list[str]:
+    """The std140 GLSL struct of `dtype`, one member a line."""
+    lines = [f"struct {name} {{"]
+    for decl, doc in glsl_members(name, members, dtype):
+        lines.append(f"    {decl}  // {doc}" if doc else f"    {decl}")
+    lines.append("};")
+    return lines
+
+
+def glsl_block_members(
+    macro: str, members: list[tuple[str, object, str]], dtype: np.dtype
+) -> list[str]:
+    """A uniform block's members as the macro `macro` (the kernel writes `uniform Name {
+    MACRO } C;`, so the block keeps its reflected name), its members listed in a comment."""
+    decls = glsl_members(macro, members, dtype)
+    lines = [f"// {macro}:"] + [f"//   {d}  {doc}".rstrip() for d, doc in decls]
+    lines.append(f"#define {macro} " + " ".join(d for d, _ in decls))
+    return lines
+
+
+SURFACE_BINDINGS = {
+    name: i
+    for i, name in enumerate(
+        ["ParamsBlock", "color_map", "normal_map", "height_map", "Pixels", "Aux", "Lists",
+         "HeightCells", "MaxMip", "color_lo", "normal_lo", "height_lo", "Band", "color_hi",
+         "normal_hi", "height_hi", "env_map", "dfg_lut", "orm_map", "Radiance", "orm_lo",
+         "orm_hi", "ShapeRect", "ShapeTiles", "Passes"]
+    )
+}  # fmt: skip
+"""Descriptor bindings (set 0) of glsl/render.comp and glsl/shape.comp, by the reflected
+name the host binds them by (vk/kernel.py: write_set): one numbering, so the includes both
+kernels share declare each resource once (glsl/classify.comp's ParamsBlock is this one too)."""
+
+KERNEL_BINDINGS = {
+    "CLASSIFY_": {"AllSegments": 4, "Lists": 5, "Records": 6, "Ranks": 7},
+    "CONE_": {"ConeParams": 0, "HeightCells": 1, "MaxMip": 2},
+    "HORIZON_": {"HorizonParams": 0, "HeightCells": 1, "Horizons": 2},
+    "CEILING_": {"CeilingParams": 0, "height_map": 1, "height_level0": 2, "Sink": 3},
+}
+"""The other kernels' own bindings, under their macro prefix (glsl/classify.comp, cone.comp,
+horizon.comp, ceiling.comp)."""
+
+
+def binding_macro(prefix: str, name: str) -> str:
+    """The GLSL macro of a binding: B_ + prefix + the name in upper snake case (without the
+    prefix repeated: ConeParams under CONE_ is B_CONE_PARAMS)."""
+    snake = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", name).upper()
+    return "B_" + prefix + (snake[len(prefix) :] if snake.startswith(prefix) else snake)
+
+
 FLAGS = {k: v for k, v in globals().items() if k.startswith("F_")}
 """Feature bits of the render kernel's FLAGS specialization constant."""
 
@@ -125,6 +332,26 @@ def glsl_header() -> str:
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append(f"#define ENV_DEGREE {ENV_DEGREE}")  # environment/irradiance.py
     lines.append(f"#define ENV_TERMS {ENV_TERMS}")
+    lines.append("// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)")
+    lines += glsl_struct("Params", _PARAMS, PARAMS_DTYPE)
+    lines += glsl_struct("ShapeParams", _SHAPE_PARAMS, SHAPE_PARAMS_DTYPE)
+    lines.append("// Descriptor bindings (set 0) by the names the host binds them by")
+    lines += [f"#define {binding_macro('', n)} {b}" for n, b in SURFACE_BINDINGS.items()]
+    for prefix, table in KERNEL_BINDINGS.items():
+        lines += [f"#define {binding_macro(prefix, n)} {b}" for n, b in table.items()]
+    lines.append(
+        "// The buffers the host and the kernels share (their heads: runtime arrays follow)"
+    )
+    lines += glsl_block_members("RECORD_MEMBERS", _RECORD, RECORD_DTYPE)
+    lines += glsl_block_members("SEGMENTS_HEAD_MEMBERS", _SEGMENTS_HEAD, SEGMENTS_HEAD_DTYPE)
+    lines += glsl_block_members("SHAPE_RECT_MEMBERS", _SHAPE_RECT, SHAPE_RECT_DTYPE)
+    lines += glsl_block_members(
+        "SHAPE_TILES_HEAD_MEMBERS", _SHAPE_TILES_HEAD, SHAPE_TILES_HEAD_DTYPE
+    )
+    lines.append("// The uniform blocks of the map kernels and the tap ceiling")
+    lines += glsl_block_members("CONE_PARAMS_MEMBERS", _CONE_PARAMS, CONE_DTYPE)
+    lines += glsl_block_members("HORIZON_PARAMS_MEMBERS", _HORIZON_PARAMS, HORIZON_DTYPE)
+    lines += glsl_block_members("CEILING_PARAMS_MEMBERS", _CEILING_PARAMS, CEILING_DTYPE)
     lines.append("#endif")
     return "\n".join(lines) + "\n"
 
