@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import re
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -131,8 +133,9 @@ _SHAPE_NAMES = {
     "hom_w": ("ray_d0", ""),
     "light": ("light_world", "to the light: world space, unit (turned into each hit's frame)"),
 }
-_SHAPE_PARAMS = [(*_SHAPE_NAMES.get(n, (n, d)), k) for n, k, d in _PARAMS]
-_SHAPE_PARAMS = [(n, k, d) for n, d, k in _SHAPE_PARAMS]
+_SHAPE_PARAMS = [
+    (_SHAPE_NAMES.get(n, (n, d))[0], k, _SHAPE_NAMES.get(n, (n, d))[1]) for n, k, d in _PARAMS
+]
 
 PARAMS_DTYPE = np.dtype([(n, k) for n, k, _ in _PARAMS], align=False)
 """The render kernel's (and glsl/classify.comp's) parameter block `Params`, member by
@@ -225,13 +228,15 @@ _STD140_ALIGN = {"float": 4, "int": 4, "uint": 4, "vec2": 8, "ivec2": 8, "vec3":
 
 
 def glsl_members(
-    name: str, members: list[tuple[str, object, str]], dtype: np.dtype
+    name: str, members: Sequence[tuple[str, Any, str]], dtype: np.dtype
 ) -> list[tuple[str, str]]:
     """(declaration, comment) of each member of `dtype` (members: (name, type, comment)) in
     std140; ValueError where a tightly packed offset is not the std140 one."""
     out = []
     for m, _, doc in members:
-        sub, offset = dtype.fields[m][0], dtype.fields[m][1]
+        fields = dtype.fields
+        assert fields is not None  # a structured dtype
+        sub, offset = fields[m][0], fields[m][1]
         base, shape = sub.base.str, sub.shape
         count = ""
         if len(shape) == 2:  # an array of vectors: vec4 name[N]
@@ -244,7 +249,7 @@ def glsl_members(
     return out
 
 
-def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dtype) -> list[str]:
+def glsl_struct(name: str, members: Sequence[tuple[str, Any, str]], dtype: np.dtype) -> list[str]:
     """The std140 GLSL struct of `dtype`, one member a line."""
     lines = [f"struct {name} {{"]
     for decl, doc in glsl_members(name, members, dtype):
@@ -254,7 +259,7 @@ def glsl_struct(name: str, members: list[tuple[str, object, str]], dtype: np.dty
 
 
 def glsl_block_members(
-    macro: str, members: list[tuple[str, object, str]], dtype: np.dtype
+    macro: str, members: Sequence[tuple[str, Any, str]], dtype: np.dtype
 ) -> list[str]:
     """A uniform block's members as the macro `macro` (the kernel writes `uniform Name {
     MACRO } C;`, so the block keeps its reflected name), its members listed in a comment."""
