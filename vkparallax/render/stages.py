@@ -1,0 +1,150 @@
+"""What each cached stage of a frame depends on: one table of Scene fields, and the named
+keys the Renderer's caches are built from.
+
+The parameter block is rewritten whenever the scene differs at all (Renderer.prepare), so a
+field that only the shader reads needs nothing here. What the host keeps between frames --
+the recorded frame, the quad's row segments, the dispatch lists, the background fill, the
+host-drawn background -- is kept under a key made from the stage's declared inputs: a field
+named below for a stage is in that stage's key, and a field not named cannot be read by it.
+`FIELD_STAGES` lists every Scene field (a test holds it), so a new field is placed here or
+the test fails; it is the one place to derive from a Scene schema's "affects" metadata.
+
+Stages:
+  frame     the recorded frame (its target size, shape, background colour and film); the
+            pipeline variant, material, environment and height scale enter its key as
+            values computed from the scene each prepare (FrameKey), so none can be missed
+  segments  the quad's row-segment list (tiles.segments: the camera over the tiled quad)
+  lists     the dispatch lists the classification makes (quad: classify.comp; shape: the
+            shape kernel's classify pass): the camera, the tiling and the LOD threshold
+  fill      the fill of the target with the background colour before the dispatch
+  backdrop  the background the host draws (--background environment, or transparent)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import namedtuple
+from operator import attrgetter
+from typing import Any, NamedTuple
+
+from ..scene import Scene
+
+STAGES = ("frame", "segments", "lists", "fill", "backdrop")
+
+_CAMERA = ("segments", "lists", "backdrop")
+FIELD_STAGES: dict[str, tuple[str, ...]] = {
+    "width": ("frame", "backdrop"),
+    "height": ("frame", "backdrop"),
+    "eye": _CAMERA,
+    "target": _CAMERA,
+    "fov": _CAMERA,
+    "light": (),
+    "background": ("frame", "fill"),
+    "mode": (),
+    "method": (),
+    "min_samples": (),
+    "max_samples": (),
+    "step_size": (),
+    "height_scale": (),
+    "tiling": ("segments", "lists"),
+    "specular": (),
+    "specular_model": (),
+    "specular_strength": (),
+    "shininess": (),
+    "ambient": (),
+    "diffuse": (),
+    "shading_normal": (),
+    "shadows": (),
+    "shadow_softening": (),
+    "refine_steps": (),
+    "lod_threshold": ("lists",),
+    "samples_from": (),
+    "silhouette": (),
+    "shape": ("frame",),
+    "shading": (),
+    "light_intensity": (),
+    "roughness": (),
+    "metallic": (),
+    "environment": ("backdrop",),
+    "environment_rotation": ("backdrop",),
+    "environment_intensity": ("backdrop",),
+    "exposure": ("backdrop",),
+    "tonemap": ("backdrop",),
+    "background_environment": (),
+    "environment_occlusion": (),
+    "sun": (),
+    "transparent": ("frame", "backdrop"),
+    "light_color": (),
+}
+"""Scene field -> the host stages that read it (empty: the parameter block and the
+pipeline variant only, both rebuilt from the whole scene)."""
+
+
+def inputs_of(stage: str) -> tuple[str, ...]:
+    """The Scene fields a stage reads, in Scene order."""
+    if stage not in STAGES:
+        raise ValueError(f"unknown stage {stage!r}: expected one of {', '.join(STAGES)}")
+    return tuple(f.name for f in dataclasses.fields(Scene) if stage in FIELD_STAGES[f.name])
+
+
+def _inputs_type(stage: str) -> tuple[type, attrgetter]:
+    fields = inputs_of(stage)
+    return namedtuple(f"{stage.capitalize()}Inputs", fields), attrgetter(*fields)
+
+
+_INPUTS = {stage: _inputs_type(stage) for stage in STAGES}
+
+
+def scene_inputs(stage: str, scene: Scene) -> Any:
+    """The stage's inputs of `scene` as a named tuple (e.g. `.eye`, `.tiling`)."""
+    cls, get = _INPUTS[stage]
+    values = get(scene)
+    return tuple.__new__(cls, values if isinstance(values, tuple) else (values,))
+
+
+class FrameKey(NamedTuple):
+    """What a recorded frame is kept under (Renderer._frames)."""
+
+    scene: Any  # scene_inputs("frame", scene): size, background, shape, film
+    material: int  # id() of the Material (kept alive by the GpuMaterial)
+    aux: bool
+    spec: tuple[int, int]  # (flags, method) of params.specialization
+    slot: int
+    height_scale: float | None  # environment occlusion's ORM texture is per height scale
+    radiance: bool
+    passes: bool
+    environment: str | None  # Renderer's environment cache key (None: none bound)
+    host_background: bool
+
+
+class TargetKey(NamedTuple):
+    """What a target (the buffers of one image size) is kept under (Renderer._targets)."""
+
+    width: int
+    height: int
+    aux: bool
+    slot: int
+    radiance: bool = False
+    passes: bool = False
+
+
+class QuadLists(NamedTuple):
+    """What the quad's dispatch lists were made for: the scene's `lists` inputs and what
+    classify.comp reads of the material and the options."""
+
+    scene: Any  # scene_inputs("lists", scene)
+    sizes: tuple[tuple[int, int], ...]
+    split: int
+    n_bands: int
+    levels: int
+
+
+class Fill(NamedTuple):
+    """What a target's buffers were last filled for (Target.filled): the frame kind that
+    filled it (None: the quad; a shape frame's serial), its lists, the background colour and
+    the host-drawn backdrop's inputs (None: the shader's fill only)."""
+
+    owner: int | None
+    lists: Any
+    scene: Any = None  # scene_inputs("fill", scene)
+    backdrop: Any = None  # scene_inputs("backdrop", scene)
