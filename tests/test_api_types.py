@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from vkparallax import Scene, reference, textures
-from vkparallax.backends import Backend, BackendT, image_of, open_backend, render_scenes
+from vkparallax.backends import (
+    Backend,
+    BackendT,
+    image_of,
+    open_backend,
+    render_scenes,
+)
 from vkparallax.hits import Hits
 from vkparallax.reference import ReferenceRenderer
 from vkparallax.render import FrameTiming, PreparedFrame, Renderer

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from vkparallax.camera import homography
-from vkparallax.render import Renderer
+from vkparallax.render import Renderer, RenderOptions
 from vkparallax.render.abi import CAT_GENERAL, CAT_MAG, MAX_BANDS, SEG_WIDTH
+from vkparallax.render.stages import TargetKey
 from vkparallax.render.tiles import segments
 from vkparallax.scene import Scene
 from vkparallax.textures.material import Material
@@ -24,8 +25,7 @@ EPS = 1e-3  # log2 units: float32 (device) against float64 (here) near an intege
 @pytest.fixture(scope="module")
 def general():
     """A renderer that puts every segment on the general (mipmapped) path."""
-    with Renderer() as r:
-        r.split_magnified = r.split_bands = False
+    with Renderer(options=RenderOptions(split_magnified=False, split_bands=False)) as r:
         yield r
 
 
@@ -52,7 +52,7 @@ def _quad_lods(scene: Scene, size: np.ndarray, segs: np.ndarray) -> np.ndarray:
 
 
 def _lists(r: Renderer, scene: Scene) -> tuple[dict[int, np.ndarray], object]:
-    tgt = r._targets[(scene.width, scene.height, False, 0)]
+    tgt = r._targets[TargetKey(scene.width, scene.height, False, 0)]
     return tgt.lists_of(), tgt
 
 
@@ -151,21 +151,19 @@ def test_bands_give_the_general_image(renderer, general, materials, name, kw):
     assert np.array_equal(got, general.render(scene, m))
 
 
-def test_no_bands_on_request_and_the_split_can_change(materials):
-    """split_bands off: no band lists (the magnified one stays); turning it on again
-    reclassifies the same view."""
+def test_no_bands_on_request(materials):
+    """RenderOptions(split_bands=False): no band lists (the magnified one stays), the image
+    the renderer with bands draws."""
     scene = Scene(width=200, height=150, eye=GRAZING)
     m = materials["bricks"]
     with Renderer() as r:
         first = r.render(scene, m)
-        r.split_bands = False
+        assert any(c < CAT_MAG for c in _lists(r, scene)[0])
+    with Renderer(options=RenderOptions(split_bands=False)) as r:
         plain = r.render(scene, m)
         lists, _ = _lists(r, scene)
         assert set(lists) <= {CAT_MAG, CAT_GENERAL} and CAT_GENERAL in lists
-        r.split_bands = True
-        again = r.render(scene, m)
-        assert any(c < CAT_MAG for c in _lists(r, scene)[0])
-    assert np.array_equal(first, plain) and np.array_equal(first, again)
+    assert np.array_equal(first, plain)
 
 
 def test_a_new_lod_threshold_makes_the_lists_again(materials):

@@ -16,7 +16,7 @@ from vkparallax.batch import load_jobs
 from vkparallax.batch.prepare import prepare
 from vkparallax.cli import main
 from vkparallax.errors import UsageError
-from vkparallax.render.renderer import pairs_pixels
+from vkparallax.render.options import pairs_pixels
 
 
 def _frame(h: int = 96, w: int = 130) -> np.ndarray:
@@ -39,7 +39,7 @@ def test_gpus_shade_one_pixel_per_invocation(kind):
 def test_lavapipe_still_pairs_pixels(renderer):
     assert pairs_pixels("cpu") is True
     assert renderer.ctx.info.type == "cpu"
-    assert renderer.pair_pixels and renderer.pixels_per_invocation(0) == 2
+    assert renderer.options.pair_pixels and renderer.pixels_per_invocation(0) == 2
 
 
 # -- encoders -------------------------------------------------------------------------------

@@ -110,9 +110,9 @@ def test_frames_without_passes_use_the_variant_without_them(renderer, materials)
 
     s = Scene(width=40, height=24)
     renderer.render(s, materials["bricks"])
-    plain = [k for k in renderer._frames if k[1:3] == (40, 24)]
-    assert plain and not any(k[4][0] & F_PASSES for k in plain)
-    tgt = next(t for k, t in renderer._targets.items() if k[:2] == (40, 24))
+    plain = [k for k in renderer._frames if (k.scene.width, k.scene.height) == (40, 24)]
+    assert plain and not any(k.spec[0] & F_PASSES for k in plain)
+    tgt = next(t for k, t in renderer._targets.items() if (k.width, k.height) == (40, 24))
     assert not tgt.passes and tgt.pass_pixels.size == 32
 
 

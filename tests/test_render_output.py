@@ -13,8 +13,9 @@ import pytest
 from vkparallax import reference
 from vkparallax.errors import UsageError
 from vkparallax.reference.synthetic import make_material
-from vkparallax.render import Renderer
+from vkparallax.render import Renderer, RenderOptions
 from vkparallax.render.abi import CAT_MAG, N_CATS
+from vkparallax.render.stages import TargetKey
 from vkparallax.scene import Scene
 
 # Level k of the colour map is one solid colour: the rendered colour names the LOD.
@@ -100,11 +101,10 @@ def test_magnified_segments_change_nothing(renderer, materials, mode):
     the image is the one the mipmapped path gives, bit for bit."""
     s = Scene(width=320, height=240, eye=(0.0, 0.3, 0.5), target=(0.0, 0.0, 0.2), mode=mode)
     m = materials["bricks"]
-    with Renderer() as plain:
-        plain.split_magnified = plain.split_bands = False
+    with Renderer(options=RenderOptions(split_magnified=False, split_bands=False)) as plain:
         want = plain.render(s, m)
     got = renderer.render(s, m)
-    tgt = renderer._targets[(320, 240, False, 0)]
+    tgt = renderer._targets[TargetKey(320, 240, False, 0)]
     counts = [tgt.record(c)[2] for c in range(N_CATS)]
     assert counts[CAT_MAG] > 0.3 * sum(counts) and sum(counts) == int(tgt.seg_header[0])
     assert np.array_equal(got, want)
@@ -114,8 +114,7 @@ def test_pixel_pairs_change_nothing(materials):
     """Without a march two pixels of a quad share an invocation: the same image."""
     s = Scene(width=150, height=101, mode=2, eye=(0.3, 0.7, 1.6))
     m = materials["noise"]
-    with Renderer() as one, Renderer() as two:
-        one.pair_pixels = False
+    with Renderer(options=RenderOptions(pair_pixels=False)) as one, Renderer() as two:
         assert two.pixels_per_invocation(0) == 2 and one.pixels_per_invocation(0) == 1
         assert np.array_equal(one.render(s, m), two.render(s, m))
 

@@ -3,7 +3,7 @@ dispatch for bump mapping against 0.09 ms for pom 8..32 at 1080p on an H200; on 
 mode 2 is the cheaper one). Times each case's dispatch and whole command buffer (GPU
 timestamps, medians of 15 after 3 warm-up frames) under renderer switches that differ
 between mode 2 and mode 3: two pixels per invocation without a march (`pair_pixels`, by
-render.renderer.pairs_pixels: on CPU devices only; the probe also forces it on), the
+render.options.pairs_pixels: on CPU devices only; the probe also forces it on), the
 magnified split and the LOD bands (`split_magnified`, `split_bands`, off on GPUs). The last
 line is the check of the device rule: mode 2's dispatch under the defaults against pom 8..32's.
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import statistics
 
-from vkparallax.render import Renderer
+from vkparallax.render import Renderer, RenderOptions
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
 
@@ -44,9 +44,7 @@ def main() -> None:
     m = load_material("bricks")
     verdict = ""
     for config in CONFIGS:
-        with Renderer() as r:
-            for name, value in config.items():
-                setattr(r, name, value)
+        with Renderer(options=RenderOptions(**config)) as r:
             print(f"{r.device_name}: {config or 'defaults'}", flush=True)
             found: dict[str, float] = {}
             for name, case in CASES.items():
@@ -66,7 +64,7 @@ def main() -> None:
             if not config:
                 ok = found["mode 2"] <= found["mode 3 pom"]
                 verdict = (
-                    f"defaults (pair_pixels={r.pair_pixels}): mode 2 dispatch "
+                    f"defaults (pair_pixels={r.options.pair_pixels}): mode 2 dispatch "
                     f"{found['mode 2']:.3f} ms vs pom 8..32 {found['mode 3 pom']:.3f} ms: "
                     + ("PASS" if ok else "MISS")
                 )

@@ -3,7 +3,7 @@ side in one run (docs/performance.md §4, BENCHMARKS.md "vs the OpenGL peer").
 
 Per case (the six of `vkparallax bench`'s peer targets: mode 2, pom 8..32 and pom 8..128, at
 the default camera and at the grazing eye 0,0.35,2.2): a warm-up, then `--repeat` rounds of one
-frame each of Vulkan with bands, Vulkan without (`split_bands = False`: the magnified
+frame each of Vulkan with bands, Vulkan without (`RenderOptions(split_bands=False)`: the magnified
 dispatch and the general one, the renderer before the bands) and the GL peer, interleaved so
 that a load change on a shared machine hits all three alike. Figures are medians of the CPU
 time of the process per frame (getrusage: every lavapipe / llvmpipe thread), the measure that
@@ -54,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     from vkparallax import Renderer, Scene
     from vkparallax.bench.peer_gl import open_peer
     from vkparallax.reference import image_metrics
+    from vkparallax.render import RenderOptions
     from vkparallax.textures import load_material
 
     names = [c.strip() for c in args.cases.split(",") if c.strip()]
@@ -69,8 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     print(f"{w}x{h} {args.material}, CPU ms/frame, median of {args.repeat} (GL/VK > 1: faster)")
     print(f"{'case':15} {'bands':>7} {'no bands':>9} {'GL':>7}  {'GL/VK':>6} {'before':>7}  same")
-    with Renderer() as bands, Renderer() as plain:
-        plain.split_bands = False
+    with Renderer() as bands, Renderer(options=RenderOptions(split_bands=False)) as plain:
         bufs = [np.empty((h, w, 4), np.uint8) for _ in range(3)]
 
         def frame(i: int, f: object, scene: object) -> tuple[float, np.ndarray]:

@@ -4,8 +4,8 @@ one with --backend; the GPU path itself never imports the reference."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol, TypeVar, runtime_checkable
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,8 +14,22 @@ from .errors import UsageError
 from .hits import Hits
 from .scene import Scene
 from .textures.material import Material
+from .timing import FrameTiming
 
-__all__ = ["BACKENDS", "Backend", "BackendT", "image_of", "open_backend", "render_scenes"]
+if TYPE_CHECKING:
+    from .render.frames import PreparedFrame
+    from .vk.context import Context
+    from .vk.handles import CommandBuffer
+
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "BackendT",
+    "FrameRenderer",
+    "image_of",
+    "open_backend",
+    "render_scenes",
+]
 
 BACKENDS = ("vulkan", "reference")
 
@@ -31,11 +45,14 @@ class Backend(Protocol):
     `render` gives the (H, W, 4) uint8 RGBA frame (fresh, or written into `out` and
     returned), `render_hits` the frame with the hit's uv and depth per pixel (and with
     `radiance` the linear radiance, spec §7, with `passes` the render passes, §7.7);
-    `device_name`
-    says what renders; `close` (or leaving the `with` block) frees what the renderer holds."""
+    `frames` a sequence in order (animate); `last_timing` what the last frame took (GPU
+    time None where not measured: the reference); `device_name` says what renders; `close`
+    (or leaving the `with` block) frees what the renderer holds."""
 
     @property
     def device_name(self) -> str: ...
+
+    last_timing: FrameTiming | None
 
     def render(
         self, scene: Scene, material: Material, *, out: NDArray[np.uint8] | None = None
@@ -45,11 +62,54 @@ class Backend(Protocol):
         self, scene: Scene, material: Material, *, radiance: bool = False, passes: bool = False
     ) -> Hits: ...
 
+    def frames(
+        self, scenes: Iterable[Scene], material: Material
+    ) -> Iterator[NDArray[np.uint8]]: ...
+
     def close(self) -> None: ...
 
     def __enter__(self: BackendT) -> BackendT: ...
 
     def __exit__(self, *exc: object) -> None: ...
+
+
+@runtime_checkable
+class FrameRenderer(Backend, Protocol):
+    """The frame-level use of the Vulkan `Renderer` by presenters (view), benchmarks and
+    tools, declared: `prepare` makes a frame ready for a slot (`PreparedFrame`),
+    `record_compute` records it into the caller's command buffer (with `to_image` the copy
+    into the frame's RGBA8 image), `render_view` gives the pixels without a copy,
+    `gpu_time_ms` / `gpu_times_ms` the slot's timestamps, `ctx` the device context the
+    caller records on (docs/architecture.md)."""
+
+    ctx: Context
+
+    def render_view(self, scene: Scene, material: Material) -> NDArray[np.uint8]: ...
+
+    def prepare(
+        self,
+        scene: Scene,
+        material: Material,
+        *,
+        aux: bool = False,
+        slot: int = 0,
+        radiance: bool = False,
+        passes: bool = False,
+    ) -> PreparedFrame: ...
+
+    def record_compute(
+        self,
+        cb: CommandBuffer,
+        frame: PreparedFrame,
+        *,
+        fill: bool | None = None,
+        lists: bool | None = None,
+        to_image: bool = False,
+    ) -> tuple[int, int, int] | None: ...
+
+    def gpu_time_ms(self, slot: int = 0) -> float | None: ...
+
+    def gpu_times_ms(self, slot: int = 0) -> tuple[float, float] | None: ...
 
 
 def open_backend(

@@ -6,19 +6,19 @@ from __future__ import annotations
 
 import contextlib
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..backends import BACKENDS, Backend, open_backend
 from ..errors import UsageError
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, FrameFormat, Sink, make_sink
 
 if TYPE_CHECKING:
-    from ..render import Renderer
     from ..textures.material import Material
 
 
@@ -62,9 +62,12 @@ class _Times:
         return result
 
 
-def _vulkan_frames(
-    timeline: Timeline, todo: list[int], material: Material, renderer: Renderer, times: _Times
+def _frames(
+    timeline: Timeline, todo: list[int], material: Material, renderer: Backend, times: _Times
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
+    """The frames of either backend, in order (the Vulkan Renderer has the next one already
+    rendering while this one is handed on), each with its caption: GPU time where the
+    backend measured one, else the wall time."""
     scenes = [timeline[k] for k in todo]
     with contextlib.closing(renderer.frames(scenes, material)) as frames:
         for k, rgba in zip(todo, frames, strict=True):
@@ -75,44 +78,25 @@ def _vulkan_frames(
             yield k, rgba, timeline.caption(k, ms), None
 
 
-def _reference_frames(
-    timeline: Timeline, todo: list[int], material: Material, times: _Times
-) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
-    from .. import reference
-
-    for k in todo:
-        s = timeline[k]
-        t0 = time.perf_counter()
-        rgba = reference.render(s, material, method=s.method, progress=None).image
-        ms = (time.perf_counter() - t0) * 1e3
-        times.add(None, ms)
-        yield k, rgba, timeline.caption(k, ms), None
-
-
 def _radiance_frames(
     timeline: Timeline,
     todo: list[int],
     material: Material,
-    renderer: Renderer | None,
+    renderer: Backend,
     fmt: FrameFormat,
     times: _Times,
 ) -> Iterator[tuple[int, np.ndarray, None, None]]:
     """EXR / 16-bit PNG frames: each scene rendered as `render -o x.exr` renders it (its
     radiance, the background filled in) -- one frame at a time, no caption -- and handed on
     as the float32 radiance or the uint16 display image (output.display16)."""
-    from .. import reference
     from ..output import display16
 
     for k in todo:
         s = timeline[k]
         t0 = time.perf_counter()
-        if renderer is None:
-            hits = reference.render(s, material, method=s.method, progress=None)
-            gpu = None
-        else:
-            hits = renderer.render_hits(s, material, radiance=True)
-            timing = renderer.last_timing
-            gpu = None if timing is None else timing.gpu_ms
+        hits = renderer.render_hits(s, material, radiance=True)
+        timing = renderer.last_timing
+        gpu = None if timing is None else timing.gpu_ms
         ms = (time.perf_counter() - t0) * 1e3
         times.add(gpu, ms)
         radiance = hits.radiance
@@ -124,13 +108,28 @@ def _radiance_frames(
             yield k, display16(radiance, s), None, None
 
 
+@contextlib.contextmanager
+def _backend(
+    renderer: Backend | None, backend: str, device: str, validate: bool | None
+) -> Iterator[Backend]:
+    """The renderer to draw with: `renderer` for backend 'vulkan' when given (the caller's,
+    left open), else a new one of `backend` (closed after)."""
+    if backend not in BACKENDS:
+        raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
+    if renderer is not None and backend == "vulkan":
+        yield renderer
+        return
+    with open_backend(backend, device=device, validate=validate) as r:
+        yield r
+
+
 def animate(
     timeline: Timeline | TimelinePart,
     material: Material,
     output: str | Path,
     *,
     encoding: Encoding | None = None,
-    renderer: Renderer | None = None,
+    renderer: Backend | None = None,
     device: str = "auto",
     validate: bool | None = None,
     backend: str = "vulkan",
@@ -140,8 +139,9 @@ def animate(
     planned: tuple[Sink, list[int]] | None = None,
     frames: FrameFormat | None = None,
 ) -> Result:
-    """Render `timeline` with `material` into `output`. Uses `renderer` if given, else opens
-    one on `device` (backend 'reference': the numpy renderer, no Vulkan). A stop signal
+    """Render `timeline` with `material` into `output`. Uses `renderer` (an open Vulkan
+    Renderer) for backend 'vulkan' if given, else opens a backend (backends.open_backend:
+    'vulkan' on `device`, 'reference' the numpy renderer, no Vulkan). A stop signal
     finishes the file with the frames done (Result.stopped says which). A TimelinePart with
     `planned` renders frames of a clip that lie in the part (a batch chunk). `frames`: a
     folder's EXR or 16-bit PNG frames (FrameFormat; made from each frame's radiance, one
@@ -156,76 +156,13 @@ def animate(
         if not todo:
             return Result(0, len(timeline), None, 0.0, 0)
         fmt = sink.frames if isinstance(sink, FolderSink) else FrameFormat()
-        if fmt.radiance:
-            return times.fill(
-                _run_radiance(
-                    timeline,
-                    todo,
-                    material,
-                    sink,
-                    fmt,
-                    times,
-                    update,
-                    workers,
-                    renderer=renderer,
-                    backend=backend,
-                    device=device,
-                    validate=validate,
-                )
-            )
-        if backend == "reference":
-            return times.fill(
-                run(
-                    _reference_frames(timeline, todo, material, times),
-                    sink,
-                    total=len(timeline),
-                    progress=update,
-                    workers=workers,
-                )
-            )
-        if backend != "vulkan":
-            raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
-        if renderer is not None:
-            frames = _vulkan_frames(timeline, todo, material, renderer, times)
-            res = run(frames, sink, total=len(timeline), progress=update, workers=workers)
-            return times.fill(res)
-        from ..render import Renderer
-
-        with Renderer(device, validate=validate) as r:
-            frames = _vulkan_frames(timeline, todo, material, r, times)
-            res = run(frames, sink, total=len(timeline), progress=update, workers=workers)
+        with _backend(renderer, backend, device, validate) as r:
+            if fmt.radiance:
+                source = _radiance_frames(timeline, todo, material, r, fmt, times)
+            else:
+                source = _frames(timeline, todo, material, r, times)
+            res = run(source, sink, total=len(timeline), progress=update, workers=workers)
             return times.fill(res)
     finally:
         if bar is not None:
             bar.close()
-
-
-def _run_radiance(
-    timeline: Timeline,
-    todo: list[int],
-    material: Material,
-    sink: Sink,
-    fmt: FrameFormat,
-    times: _Times,
-    update: Callable[[int], None] | None,
-    workers: int | None,
-    *,
-    renderer: Renderer | None,
-    backend: str,
-    device: str,
-    validate: bool | None,
-) -> Result:
-    total = len(timeline)
-    if backend == "reference":
-        frames = _radiance_frames(timeline, todo, material, None, fmt, times)
-        return run(frames, sink, total=total, progress=update, workers=workers)
-    if backend != "vulkan":
-        raise UsageError(f"bad value --backend {backend!r}: expected vulkan or reference")
-    if renderer is not None:
-        frames = _radiance_frames(timeline, todo, material, renderer, fmt, times)
-        return run(frames, sink, total=total, progress=update, workers=workers)
-    from ..render import Renderer
-
-    with Renderer(device, validate=validate) as r:
-        frames = _radiance_frames(timeline, todo, material, r, fmt, times)
-        return run(frames, sink, total=total, progress=update, workers=workers)

@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
+from ..backends import FrameRenderer
 from ..output import grid as grid_image
-from ..render import Renderer
 from ..scene import Scene
 from ..textures.material import Material
 from ..vk.handles import CommandBuffer, Handle, Struct
@@ -62,7 +62,9 @@ class Presenter:
 
     read_from: "swapchain" (default where allowed) or "storage" for screenshots."""
 
-    def __init__(self, renderer: Renderer, swapchain: Swapchain, *, read_from: str = "") -> None:
+    def __init__(
+        self, renderer: FrameRenderer, swapchain: Swapchain, *, read_from: str = ""
+    ) -> None:
         self.r, self.sc = renderer, swapchain
         self.ctx = ctx = renderer.ctx
         self.vk = vk = ctx.vk

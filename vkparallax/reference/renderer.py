@@ -4,6 +4,9 @@ and calls `render`/`render_hits` without asking which it is."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Iterable, Iterator
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -11,6 +14,7 @@ from ..errors import UsageError
 from ..hits import Hits
 from ..scene import Scene
 from ..textures.material import Material
+from ..timing import FrameTiming
 from .render import render
 
 
@@ -25,6 +29,7 @@ class ReferenceRenderer:
         self, *, method: str | None = None, progress: bool | None = None, filtering: str = "exact"
     ) -> None:
         self.method, self.progress, self.filtering = method, progress, filtering
+        self.last_timing: FrameTiming | None = None  # (the wall time; no GPU time)
 
     @property
     def device_name(self) -> str:
@@ -51,9 +56,17 @@ class ReferenceRenderer:
     ) -> Hits:
         """The frame plus the hit's texture coordinates and depth per pixel (`radiance`,
         `passes`: the reference's Hits always carry both; the flags are the Backend's)."""
-        return render(
+        t0 = time.perf_counter()
+        hits = render(
             scene, material, method=self.method, progress=self.progress, filtering=self.filtering
         )
+        self.last_timing = FrameTiming(None, (time.perf_counter() - t0) * 1e3)
+        return hits
+
+    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
+        """Render a sequence one frame after the other (`last_timing`: the yielded frame's)."""
+        for scene in scenes:
+            yield self.render(scene, material)
 
     def close(self) -> None:
         """Nothing to free (there for the `Backend` protocol)."""

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections import namedtuple
+from collections.abc import Callable
 from operator import attrgetter
 from typing import Any, NamedTuple
 
@@ -87,9 +88,12 @@ def inputs_of(stage: str) -> tuple[str, ...]:
     return tuple(f.name for f in dataclasses.fields(Scene) if stage in FIELD_STAGES[f.name])
 
 
-def _inputs_type(stage: str) -> tuple[type, attrgetter]:
+def _inputs_type(stage: str) -> tuple[type, Callable[[Scene], tuple]]:
     fields = inputs_of(stage)
-    return namedtuple(f"{stage.capitalize()}Inputs", fields), attrgetter(*fields)
+    get = attrgetter(*fields)
+    if len(fields) == 1:  # (attrgetter of one name gives the value, not a 1-tuple)
+        return namedtuple(f"{stage.capitalize()}Inputs", fields), lambda s: (get(s),)
+    return namedtuple(f"{stage.capitalize()}Inputs", fields), get
 
 
 _INPUTS = {stage: _inputs_type(stage) for stage in STAGES}
@@ -98,8 +102,7 @@ _INPUTS = {stage: _inputs_type(stage) for stage in STAGES}
 def scene_inputs(stage: str, scene: Scene) -> Any:
     """The stage's inputs of `scene` as a named tuple (e.g. `.eye`, `.tiling`)."""
     cls, get = _INPUTS[stage]
-    values = get(scene)
-    return tuple.__new__(cls, values if isinstance(values, tuple) else (values,))
+    return tuple.__new__(cls, get(scene))
 
 
 class FrameKey(NamedTuple):
