@@ -19,7 +19,7 @@ from vkparallax.backends import (
 )
 from vkparallax.hits import Hits
 from vkparallax.reference import ReferenceRenderer
-from vkparallax.render import FrameTiming, PreparedFrame, Renderer
+from vkparallax.render import FrameTiming, PreparedFrame, Renderer, RenderOptions
 from vkparallax.textures import Material, TextureData
 from vkparallax.vk.resources import Image
 
@@ -121,6 +121,7 @@ PUBLIC_CLASSES = [
     Renderer,
     PreparedFrame,
     FrameTiming,
+    RenderOptions,
     ReferenceRenderer,
     Scene,
     Material,

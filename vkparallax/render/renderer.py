@@ -35,7 +35,6 @@ from ..textures import Material
 from ..timing import FrameTiming
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
-from ..vk.kernel import ComputeKernel
 from ..vk.resources import Image, upload_texture
 from .abi import F_BUMP, F_ENV_OCCLUSION, F_HOST_BACKGROUND, RENDER_LOCAL, SEG_WIDTH
 from .frames import PreparedFrame, frame_kind
@@ -195,11 +194,6 @@ class Renderer:
     def pixels_per_invocation(self, flags: int) -> int:
         """Pixels per render.comp invocation for a variant (measured: docs/performance.md)."""
         return self.kit.pixels_per_invocation(flags)
-
-    @property
-    def kernel(self) -> ComputeKernel:
-        """The quad's compute kernel (glsl/render.comp), for tools that inspect it."""
-        return self.kit.kernel
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
