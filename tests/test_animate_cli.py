@@ -251,7 +251,7 @@ def test_validation_is_clean_with_frames_in_flight(tmp_path, monkeypatch):
     real = Renderer.prepare
 
     def prepare(self, scene, material, *, aux=False, slot=0):
-        in_flight.append(sum(s is not None and s.pending is not None for s in self._slots))
+        in_flight.append(sum(s is not None and s.pending for s in self._slots))
         return real(self, scene, material, aux=aux, slot=slot)
 
     monkeypatch.setattr(Renderer, "prepare", prepare)

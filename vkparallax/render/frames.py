@@ -17,7 +17,7 @@ import numpy as np
 from ..camera import camera, homography
 from ..scene import Scene
 from ..shapes import BOUNDING_RADIUS, screen_rect
-from ..vk.handles import CommandBuffer, Pipeline, Struct
+from ..vk.handles import CommandBuffer, DescriptorSet, Pipeline, Struct
 from ..vk.resources import Buffer, Image, pipeline_barrier
 from .abi import (
     CAT_GENERAL,
@@ -62,8 +62,9 @@ SHAPE_SEGMENT = 8
 """glsl/shape.comp's row segment (8 pixels): the unit it classifies and shades."""
 _SHAPE_GROUP = 64
 """glsl/shape.comp's work-group size (classification: 64 segments; shading: 8 segments)."""
-_SHAPE_FRAMES = itertools.count()
-"""Serial numbers of ShapeFrames (their fill's owner: an id() can be reused)."""
+_SERIALS = itertools.count()
+"""Serial numbers of frames (what a slot's block was packed for, a shape's fill's owner: an
+id() can be reused)."""
 
 
 class PreparedFrame:
@@ -97,6 +98,7 @@ class PreparedFrame:
     ) -> None:
         self.kit, self.mat, self.tgt, self.slot = kit, mat, tgt, slot
         self.shape = shape  # (shapes.SHAPE_IDS: 0 the quad)
+        self.serial = next(_SERIALS)
         self.background = background
         # (environment occlusion: `orm`, the ORM texture with the visibility in its alpha)
         self.orm, self.images = orm_views(mat, orm)
@@ -283,7 +285,7 @@ class QuadFrame(PreparedFrame):
             band = pipeline(flags | F_BAND | wide)
             cats += [(band, b) for b in range(mat.n_bands)]
         common = self.common | {"Lists": tgt.lists}
-        self.dispatches: list[tuple[Pipeline, int, object]] = []
+        self.dispatches: list[tuple[Pipeline, int, DescriptorSet]] = []
         for pipe, cat in cats:
             views = self._level_views(cat if cat < MAX_BANDS else 0)
             dset = k.allocate_set()
@@ -400,7 +402,6 @@ class ShapeFrame(PreparedFrame):
     def __init__(self, kit: DeviceKit, mat: GpuMaterial, tgt: Target, slot: Slot, **kw) -> None:
         super().__init__(kit, mat, tgt, slot, **kw)
         ctx, vk, k = kit.ctx, kit.ctx.vk, kit.shape_kernel
-        self.serial = next(_SHAPE_FRAMES)
         self.listed: tuple | None = None  # the `lists` inputs its segment lists were made for
         # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT

@@ -362,14 +362,14 @@ class Renderer:
             raise SceneError(problem)
         frame = self._frame(scene, material, aux, self._slot(slot), radiance, passes)
         s = frame.slot
-        if s.pending is not None:
+        if s.pending:
             raise RuntimeError(f"Renderer: slot {slot} still has a frame in flight")
         field = frame.mat.field
         if scene.method == "cone" and scene.parallax:
             self.fields.ensure_cones(field)  # once per height map, on first use
-        # A frame repeated with the same scene rewrites nothing (host overhead per frame).
-        key = (scene, frame)  # the frame stands for material, size, variant, slot
-        if s.packed is None or s.packed[0] != scene or s.packed[1] is not frame:
+        # A frame repeated with the same scene rewrites nothing (host overhead per frame);
+        # the frame stands for material, size, variant, slot
+        if s.packed_frame != frame.serial or s.packed_scene != scene:
             shaded = lit(scene)  # (--sun auto: the light is the environment's sun)
             pack(
                 s.block,
@@ -385,7 +385,7 @@ class Renderer:
             frame.pack_kind(s.block, shaded)
             if frame.host_background:  # (a miss written by the shader keeps the host's pixel)
                 s.block["flags"] |= F_HOST_BACKGROUND
-            s.packed = key
+            s.packed_scene, s.packed_frame = scene, frame.serial
         frame.prepare(scene)
         return frame
 
@@ -440,20 +440,20 @@ class Renderer:
         return ((st[3] - st[0]) & mask) * scale, ((st[2] - st[1]) & mask) * scale
 
     def _submit(self, frame: PreparedFrame) -> None:
-        frame.slot.pending = frame
+        frame.slot.pending = True
         self.ctx.submit(frame.submit, frame.slot.fence, "frame")
 
     def _wait(self, frame: PreparedFrame) -> None:
         """Wait for the slot's frame; sets last_timing (GPU time, wall from prepare)."""
         s = frame.slot
-        if s.pending is None:
+        if not s.pending:
             return
         # Polls first: lavapipe signals from its queue thread, a small frame is done before
         # a sleeping thread would be woken.
         try:
             self.ctx.wait(s.fences, "frame", polls=_POLLS)
         finally:
-            s.pending = None
+            s.pending = False
         times = self.gpu_times_ms(s.index)
         self.last_timing = FrameTiming(
             None if times is None else times[0], 0.0, None if times is None else times[1]

@@ -18,7 +18,7 @@ from .params import PARAMS_DTYPE
 from .stages import Fill, QuadLists
 
 if TYPE_CHECKING:
-    from .frames import PreparedFrame
+    from ..scene import Scene
 
 __all__ = ["QUERIES", "Slot", "Target"]
 
@@ -200,6 +200,8 @@ class Slot:
         self.fence = ctx.create_fence()
         self.fences = vk.ffi.new("VkFence[1]", [self.fence])
         self.query_pool, self.first_query = query_pool, QUERIES * index
-        self.packed: tuple | None = None  # (scene, frame) whose parameters are in the block
-        self.pending: PreparedFrame | None = None  # submitted, not yet waited for
+        # the scene and frame whose parameters are in the block
+        self.packed_scene: Scene | None = None
+        self.packed_frame: int | None = None  # (PreparedFrame.serial: never reused)
+        self.pending = False  # a frame submitted, not yet waited for
         self.submitted_at = 0.0
