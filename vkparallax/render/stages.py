@@ -5,7 +5,9 @@ The parameter block is rewritten whenever the scene differs at all (Renderer.pre
 field that only the shader reads needs nothing here. What the host keeps between frames --
 the recorded frame, the quad's row segments, the dispatch lists, the background fill, the
 host-drawn background -- is kept under a key made from the stage's declared inputs: a field
-named below for a stage is in that stage's key, and a field not named cannot be read by it.
+named below for a stage is in that stage's key, so a stage is made again whenever one of its
+inputs changes. (Besides its key the quad's backdrop is redrawn every frame under
+--silhouette: QuadFrame.prepare.)
 `FIELD_STAGES` lists every Scene field (a test holds it), so a new field is placed here or
 the test fails; it is the one place to derive from a Scene schema's "affects" metadata.
 
