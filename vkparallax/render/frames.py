@@ -107,6 +107,7 @@ class PreparedFrame:
         self.host_background = host_background
         self.env_levels = 0 if env is None else env[1]
         self.drawn: tuple[tuple, np.ndarray] | None = None  # (view, its background pixels)
+        self._keys: tuple | None = None  # (the last scene prepared, its stage keys)
         flags = spec[0] | (F_SHARED_LOD if mat.shared_lod else 0)
         flags |= F_RADIANCE if tgt.radiance else 0
         self.flags = flags | (F_PASSES if tgt.passes else 0)
@@ -307,8 +308,10 @@ class QuadFrame(PreparedFrame):
     def prepare(self, scene: Scene) -> None:
         """The covered row segments into the segment list (when the camera changed), the
         classification's header, and whether to fill and to make the lists."""
-        tgt, mat, opt = self.tgt, self.mat, self.kit.options
-        camera_in = scene_inputs("segments", scene)
+        tgt, mat = self.tgt, self.mat
+        if self._keys is None or self._keys[0] is not scene:  # (the same scene: its keys)
+            self._keys = (scene, *self._stage_keys(scene))
+        _, camera_in, split, listed, filled = self._keys
         if camera_in != tgt.segments_for:
             n = 0
             if scene.eye[1] > 0:  # (seen from below the quad shows nothing: background only)
@@ -324,14 +327,7 @@ class QuadFrame(PreparedFrame):
             tgt.seg_header[0] = n
             tgt.classify_groups[0] = -(-n // CLASSIFY_LOCAL)
             tgt.segments_for = camera_in
-        split = int(bool(opt.split_magnified)) | (2 if opt.split_bands and mat.n_bands else 0)
         tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
-        # the lists: what classify.comp reads (the camera, the map sizes, the split and the
-        # LOD threshold, which decides whether magnified segments are apart)
-        sizes = tuple(mat.sizes.values())
-        listed = QuadLists(scene_inputs("lists", scene), sizes, split, mat.n_bands, mat.levels)
-        backdrop = scene_inputs("backdrop", scene) if self.host_background else None
-        filled = Fill(None, listed, scene_inputs("fill", scene), backdrop)
         self.lists = tgt.listed != listed
         self.fill = self.lists or tgt.filled != filled
         tgt.filled, tgt.listed = filled, listed
@@ -340,6 +336,18 @@ class QuadFrame(PreparedFrame):
         # more than the view)
         if self.host_background and (self.fill or scene.silhouette):
             self.draw_background(scene)
+
+    def _stage_keys(self, scene: Scene) -> tuple[tuple, int, QuadLists, Fill]:
+        """(segment-list inputs, split, lists key, fill key) of a scene for this frame."""
+        mat, opt = self.mat, self.kit.options
+        split = int(bool(opt.split_magnified)) | (2 if opt.split_bands and mat.n_bands else 0)
+        # the lists: what classify.comp reads (the camera, the map sizes, the split and the
+        # LOD threshold, which decides whether magnified segments are apart)
+        sizes = tuple(mat.sizes.values())
+        listed = QuadLists(scene_inputs("lists", scene), sizes, split, mat.n_bands, mat.levels)
+        backdrop = scene_inputs("backdrop", scene) if self.host_background else None
+        filled = Fill(None, listed, scene_inputs("fill", scene), backdrop)
+        return scene_inputs("segments", scene), split, listed, filled
 
     def _record_work(self, cb: CommandBuffer, fill: bool, lists: bool) -> None:
         kit, tgt = self.kit, self.tgt
@@ -435,8 +443,10 @@ class ShapeFrame(PreparedFrame):
         """The segment lists (in the frame's own buffer) are this frame's while the `lists`
         inputs stay the same; the fill while, besides, nothing else drew on the target. With
         both only the shading pass runs."""
-        listed = scene_inputs("lists", scene)
-        filled = Fill(self.serial, listed)
+        if self._keys is None or self._keys[0] is not scene:  # (the same scene: its keys)
+            listed = scene_inputs("lists", scene)
+            self._keys = (scene, listed, Fill(self.serial, listed))
+        _, listed, filled = self._keys
         self.lists = self.listed != listed
         self.fill = self.lists or self.tgt.filled != filled
         self.tgt.filled = filled  # (a quad frame on this target refills)
