@@ -93,6 +93,9 @@ class Renderer:
     it until the iteration ends or is closed: another thread's render waits for the whole
     sequence). A Material's arrays are frozen (read-only) once it is made, so what was
     uploaded is what the Material holds; assigning a new map makes the next render upload it.
+
+    `options` (RenderOptions) sets how the work is split into dispatches, never the image;
+    what it leaves None takes the device's default (`options` afterwards: the resolved ones).
     """
 
     def __init__(
