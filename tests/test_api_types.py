@@ -10,10 +10,16 @@ import numpy as np
 import pytest
 
 from vkparallax import Scene, reference, textures
-from vkparallax.backends import Backend, BackendT, image_of, open_backend, render_scenes
+from vkparallax.backends import (
+    Backend,
+    BackendT,
+    image_of,
+    open_backend,
+    render_scenes,
+)
 from vkparallax.hits import Hits
 from vkparallax.reference import ReferenceRenderer
-from vkparallax.render import FrameTiming, PreparedFrame, Renderer
+from vkparallax.render import FrameTiming, PreparedFrame, Renderer, RenderOptions
 from vkparallax.textures import Material, TextureData
 from vkparallax.vk.resources import Image
 
@@ -115,6 +121,7 @@ PUBLIC_CLASSES = [
     Renderer,
     PreparedFrame,
     FrameTiming,
+    RenderOptions,
     ReferenceRenderer,
     Scene,
     Material,
