@@ -10,7 +10,7 @@ kind for a scene's shape."""
 from __future__ import annotations
 
 import itertools
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -113,7 +113,7 @@ class PreparedFrame:
         self.flags = flags | (F_PASSES if tgt.passes else 0)
         # the bindings every kernel reads: parameters, maps, outputs, field, pbr tables
         k = kit
-        self.common = {
+        self.common: dict[str, Any] = {
             PARAMS_BINDING: slot.params,
             "color_map": (mat.images["color"], k.sampler),
             "normal_map": (mat.images["normal"], k.sampler),
@@ -315,15 +315,17 @@ class QuadFrame(PreparedFrame):
         if camera_in != tgt.segments_for:
             n = 0
             if scene.eye[1] > 0:  # (seen from below the quad shows nothing: background only)
-                n = segments(
-                    homography(scene),
-                    scene.width,
-                    scene.height,
-                    scene.tiling,
-                    SEG_WIDTH,
-                    1,
-                    out=tgt.seg_origins,
-                )
+                n = int(
+                    segments(
+                        homography(scene),
+                        scene.width,
+                        scene.height,
+                        scene.tiling,
+                        SEG_WIDTH,
+                        1,
+                        out=tgt.seg_origins,
+                    )
+                )  # (with `out`, the count)
             tgt.seg_header[0] = n
             tgt.classify_groups[0] = -(-n // CLASSIFY_LOCAL)
             tgt.segments_for = camera_in

@@ -10,7 +10,7 @@ from ..textures import Material, TextureData
 from ..vk.context import Context
 from ..vk.resources import Image, upload_texture
 from .abi import MAX_BANDS
-from .fields import HeightFields
+from .fields import HeightField, HeightFields
 
 __all__ = ["ONE_CELL", "GpuMaterial", "field_fits", "orm_views"]
 
@@ -67,15 +67,16 @@ class GpuMaterial:
         # its alpha, per height scale (Renderer._occlusion_orm)
         self.occlusion: dict[float, Image] = {}
         fits = field_fits(ctx, *self.sizes["height"])
-        self.field = fields.acquire(levels["height"] if fits else ONE_CELL)
+        self.field_held = True
+        self.field: HeightField = fields.acquire(levels["height"] if fits else ONE_CELL)
 
     def destroy(self) -> None:
         for img in [*self.images.values(), *self.occlusion.values()]:
             img.destroy()
         self.occlusion.clear()
-        if self.field is not None:
+        if self.field_held:  # (destroy runs once; the field is the pool's after)
             self.fields.release(self.field)
-            self.field = None
+            self.field_held = False
 
 
 def orm_views(mat: GpuMaterial, orm: Image | None) -> tuple[Image | None, dict]:
