@@ -85,11 +85,23 @@ def test_a_declaration_names_known_stages_and_groups():
 
 def test_stage_keys_are_the_declared_fields_values():
     a, b = Scene(), Scene(exposure=2.0)
-    assert "exposure" in fields_affecting("background")
+    assert "exposure" in fields_affecting("backdrop")
     assert "exposure" not in fields_affecting("lists")
     assert stage_key(a, "lists") == stage_key(b, "lists")
-    assert stage_key(a, "background") != stage_key(b, "background")
-    assert fields_affecting("environment") == ("shading", "environment", "sun")
+    assert stage_key(a, "backdrop") != stage_key(b, "backdrop")
+    assert fields_affecting("lists") == ("eye", "target", "fov", "tiling", "lod_threshold")
+
+
+def test_the_renderers_stage_table_is_the_declarations():
+    """render/stages.py keeps no table of its own: each stage's inputs are the fields that
+    name it in their declaration (scene_fields.py)."""
+    from vkparallax.render.stages import FIELD_STAGES, inputs_of
+    from vkparallax.render.stages import STAGES as RENDER_STAGES
+
+    assert set(RENDER_STAGES) <= set(STAGES)
+    for stage in RENDER_STAGES:
+        assert inputs_of(stage) == fields_affecting(stage)
+    assert FIELD_STAGES["tonemap"] == ("backdrop",) and FIELD_STAGES["mode"] == ()
 
 
 _MATERIAL = load_material(builtin_names()[0])

@@ -34,12 +34,6 @@ _CAM, _MAT, _SHADE, _MARCH, _SHADOW, _PBR = (
 )
 """The --help sections of the scene flags."""
 
-# the render stages (scene_schema.STAGES) most fields reach
-_VIEW = ("lists", "background", "params")
-_SHADED = ("pipeline", "params")
-_ENV = ("environment", "material", "background", "pipeline", "params")
-_SHOWN = ("background", "params")
-
 
 def _size(v: Any) -> dict[str, object]:
     w, h = v
@@ -66,30 +60,34 @@ class Scene:
         800,
         r.integer(1, r.MAX_SIZE),
         "film",
-        ("target", *_VIEW),
+        ("params", "frame", "backdrop"),
         Flag(
             "image size in pixels", _CAM, 10, a.size, "WxH",
             name="size", default_text="{width}x{height}", sets=_size,
         ),
     )  # fmt: skip
     height: int = declare(
-        600, r.integer(1, r.MAX_SIZE), "film", ("target", *_VIEW), flag_name="--size"
+        600, r.integer(1, r.MAX_SIZE), "film", ("params", "frame", "backdrop"), flag_name="--size"
     )
     eye: Vec3 = declare(
-        (0.0, 1.2, 2.2), r.vec3, "camera", _VIEW, Flag("camera position", _CAM, 30, a.vec3, "X,Y,Z")
+        (0.0, 1.2, 2.2),
+        r.vec3,
+        "camera",
+        ("params", "segments", "lists", "backdrop"),
+        Flag("camera position", _CAM, 30, a.vec3, "X,Y,Z"),
     )
     target: Vec3 = declare(
         (0.0, 0.0, 0.0),
         r.vec3,
         "camera",
-        _VIEW,
+        ("params", "segments", "lists", "backdrop"),
         Flag("point the camera looks at", _CAM, 40, a.vec3, "X,Y,Z"),
     )
     fov: float = declare(
         45.0,
         r.number(0.0, 180.0, "an angle strictly between 0 and 180", open_lo=True, open_hi=True),
         "camera",
-        _VIEW,
+        ("params", "segments", "lists", "backdrop"),
         Flag("vertical field of view in degrees", _CAM, 50, a.finite_float, "DEG"),
     )
     light: Vec3 = declare(
@@ -103,7 +101,7 @@ class Scene:
         (0.0, 0.0, 0.0),
         r.colour,
         "film",
-        _SHOWN,
+        ("params", "frame", "fill"),
         Flag(
             "colour of pixels that miss the quad (0..1, 0..255 or #RRGGBB), or `environment`: "
             "with --shading pbr, the environment seen along each ray, or `none`: transparent "
@@ -115,7 +113,7 @@ class Scene:
         3,
         r.mode,
         "surface",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "0 flat, 1 parallax only, 2 bump only, 3 bump + parallax",
             _SHADE, 100, a.integer, choices=(0, 1, 2, 3),
@@ -152,7 +150,7 @@ class Scene:
         None,
         r.optional(r.number(1 / r.SAMPLES_MAX, 1.0, "a step between 1/4096 and 1")),
         "march",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "fixed step (n = ceil(1/S)) instead of the view-angle sample count",
             _MARCH, 210, a.finite_float, "S",
@@ -164,7 +162,7 @@ class Scene:
             r.number(0.0, r.HEIGHT_SCALE_MAX, f"a number between 0 and {r.HEIGHT_SCALE_MAX:g}")
         ),
         "surface",
-        ("material", "params"),
+        ("params",),
         Flag(
             "depth of height 0 below the polygon, in UV units",
             _MAT, 80, a.finite_float, "F",
@@ -175,17 +173,21 @@ class Scene:
         1.0,
         r.number(0.0, r.TILING_MAX, f"a number > 0 and <= {r.n(r.TILING_MAX)}", open_lo=True),
         "surface",
-        ("lists", "params"),
+        ("params", "segments", "lists"),
         Flag("texture repeats across the quad", _MAT, 90, a.finite_float, "F"),
     )
     specular: bool = declare(
-        True, r.boolean, "lab", _SHADED, Flag("the specular term", _SHADE, 120, boolean=True)
+        True,
+        r.boolean,
+        "lab",
+        ("pipeline", "params"),
+        Flag("the specular term", _SHADE, 120, boolean=True),
     )
     specular_model: str = declare(
         "blinn",
         r.choice(r.SPECULAR_MODELS),
         "lab",
-        _SHADED,
+        ("pipeline", "params"),
         Flag("Blinn-Phong (N.H) or Phong (R.E)", _SHADE, 130, choices=r.SPECULAR_MODELS),
     )
     specular_strength: float = declare(
@@ -220,7 +222,7 @@ class Scene:
         "bumped",
         r.choice(r.SHADING_NORMALS),
         "surface",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "shade with the bumped normal or the surface normal (0,0,1)",
             _SHADE, 110, choices=r.SHADING_NORMALS,
@@ -230,7 +232,7 @@ class Scene:
         "off",
         r.choice(r.SHADOWS),
         "march",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "march from the hit toward the light: hard (binary) or soft (Tatarchuk's "
             "penumbra); shadows darken diffuse and specular only",
@@ -261,7 +263,7 @@ class Scene:
         8.0,
         r.number(-1e4, 1e4, "a number between -10000 and 10000"),
         "march",
-        ("lists", "params"),
+        ("params", "lists"),
         Flag(
             "height-map mip level past which parallax fades to bump mapping (over the last "
             "level before it, as in Tatarchuk's POM)",
@@ -272,7 +274,7 @@ class Scene:
         "angle",
         r.choice(r.SAMPLES_FROM),
         "march",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "sample count from the view angle (spec §3) or from the screen-space footprint "
             "(one sample per pixel the ray's path covers, within --min/--max-samples)",
@@ -283,7 +285,7 @@ class Scene:
         False,
         r.boolean,
         "march",
-        _SHADED,
+        ("pipeline", "params"),
         Flag(
             "rays that leave the quad's texture before their hit show the background instead "
             "of the opposite edge wrapped round (the quad's edge shows the relief's profile)",
@@ -296,7 +298,7 @@ class Scene:
         "quad",
         r.choice(SHAPES),
         "surface",
-        ("lists", "pipeline", "params"),
+        ("pipeline", "params", "frame"),
         Flag(
             "the surface (spec §6): the quad, or a closed shape marched with true displaced "
             "silhouettes and seen by a preview camera unless --eye/--target/--fov is given",
@@ -307,7 +309,7 @@ class Scene:
         "lab",
         r.choice(r.SHADINGS),
         "pbr",
-        _ENV,
+        ("pipeline", "params"),
         Flag(
             "lab: the ambient/diffuse/specular model of spec §2; pbr: the glTF 2.0 "
             "metallic-roughness BRDF under --light and --environment",
@@ -351,7 +353,7 @@ class Scene:
         "studio",
         r.choice(r.ENVIRONMENTS, (".hdr", ".exr")),  # a file: read when rendering
         "lighting",
-        _ENV,
+        ("pipeline", "params", "backdrop"),
         Flag(
             "pbr: image-based light: studio, sky, uniform (radiance 1), none, or an "
             "equirectangular .hdr / .exr file (2:1)",
@@ -362,28 +364,28 @@ class Scene:
         0.0,
         r.number(-1e6, 1e6, "an angle in degrees between -1000000 and 1000000"),
         "lighting",
-        _SHOWN,
+        ("params", "backdrop"),
         Flag("pbr: turn the environment about +Y by DEG degrees", _PBR, 350, a.finite_float, "DEG"),
     )
     environment_intensity: float = declare(
         1.0,
         r.upto(1e6),
         "lighting",
-        _SHOWN,
+        ("params", "backdrop"),
         Flag("pbr: scale the environment's radiance", _PBR, 360, a.finite_float, "F"),
     )
     exposure: float = declare(
         0.0,
         r.number(-64.0, 64.0, "a finite number of stops between -64 and 64"),
         "film",
-        _SHOWN,
+        ("params", "backdrop"),
         Flag("pbr: scale radiance by 2^EV before tone mapping", _PBR, 370, a.finite_float, "EV"),
     )
     tonemap: str = declare(
         "none",
         r.choice(r.TONEMAPS),
         "film",
-        ("pipeline", *_SHOWN),
+        ("pipeline", "params", "backdrop"),
         Flag(
             "pbr: tone curve before sRGB encoding: none (clamp), aces (Narkowicz's fit), "
             "neutral (Khronos PBR Neutral)",
@@ -391,13 +393,13 @@ class Scene:
         ),
     )  # fmt: skip
     background_environment: bool = declare(
-        False, r.boolean, "film", _SHOWN, flag_name="--background"
+        False, r.boolean, "film", ("params",), flag_name="--background"
     )
     environment_occlusion: str = declare(
         "on",
         r.choice(r.ENV_OCCLUSIONS),
         "pbr",
-        ("material", *_SHADED),
+        ("pipeline", "params"),
         Flag(
             "pbr: the relief's occlusion of the environment (from the height map, in diffuse "
             "and specular): on, or off for the image without it",
@@ -408,7 +410,7 @@ class Scene:
         "off",
         r.choice(r.SUNS),
         "lighting",
-        ("environment", "params"),
+        ("params",),
         Flag(
             "pbr: auto makes the environment's brightest compact region (its sun) the "
             "shadow-casting directional light and takes it out of the environment light "
@@ -416,7 +418,9 @@ class Scene:
             _PBR, 300, choices=r.SUNS,
         ),
     )  # fmt: skip
-    transparent: bool = declare(False, r.boolean, "film", _SHOWN, flag_name="--background")
+    transparent: bool = declare(
+        False, r.boolean, "film", ("params", "frame", "backdrop"), flag_name="--background"
+    )
     light_color: Vec3 = declare(
         (1.0, 1.0, 1.0),
         r.nonnegative3,

@@ -17,14 +17,14 @@ from .errors import SceneError
 from .scene_rules import Invalid, Rule
 
 STAGES: dict[str, str] = {
-    "target": "the frame's images (their size): a new target",
+    "frame": "the recorded frame: its target size, shape, background colour and film (the "
+    "pipeline variant, material, environment and height scale enter its key as values "
+    "computed from the scene each prepare: render/stages.py FrameKey)",
+    "segments": "the quad's row-segment list (render/tiles.py: the camera over the tiled quad)",
+    "lists": "the quad's dispatch lists (classify.comp): the camera, the tiling, the LOD threshold",
+    "fill": "the fill of the target with the background colour before the dispatch",
+    "backdrop": "the background the host draws (--background environment, or transparent)",
     "pipeline": "the kernel variant: the specialization constants (flag bits, method)",
-    "material": "the material's device textures (the ORM map; the environment-occlusion "
-    "cells, per height scale)",
-    "environment": "the environment's prefiltered texture (and whether its sun is out)",
-    "lists": "the dispatch lists: the pixels the surface covers and their classification",
-    "background": "the pixels off the surface: the colour, or what the host draws "
-    "(--background environment|none)",
     "params": "the per-frame parameter block (render/params.py: pack)",
 }
 """Render stage -> what it makes; a field's `affects` names the stages whose result can

@@ -18,15 +18,28 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from .tonemap import display as tone_display
 from .tonemap import shader_srgb_decode, srgb_decode
 
-if TYPE_CHECKING:
-    from .scene import Scene
+
+class Scene(Protocol):
+    """What a shading model reads of a scene (vkparallax.scene.Scene has it). A protocol, not
+    the class: the Scene's declarations import this module, so it may not import them."""
+
+    @property
+    def shading(self) -> str: ...
+    @property
+    def environment(self) -> str: ...
+    @property
+    def environment_occlusion(self) -> str: ...
+    @property
+    def tonemap(self) -> str: ...
+    @property
+    def exposure(self) -> float: ...
 
 
 @dataclass(frozen=True)

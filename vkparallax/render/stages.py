@@ -8,8 +8,8 @@ host-drawn background -- is kept under a key made from the stage's declared inpu
 named below for a stage is in that stage's key, so a stage is made again whenever one of its
 inputs changes. (Besides its key the quad's backdrop is redrawn every frame under
 --silhouette: QuadFrame.prepare.)
-`FIELD_STAGES` lists every Scene field (a test holds it), so a new field is placed here or
-the test fails; it is the one place to derive from a Scene schema's "affects" metadata.
+`FIELD_STAGES` is derived from each field's declaration (scene_fields.py: its `affects`, the
+stages below among them), so a new field names its stages where it is declared, once.
 
 Stages:
   frame     the recorded frame (its target size, shape, background colour and film); the
@@ -30,54 +30,13 @@ from collections.abc import Callable
 from operator import attrgetter
 from typing import Any, NamedTuple
 
-from ..scene import Scene
+from ..scene import FIELD_NAMES, Scene, fields_affecting
 
 STAGES = ("frame", "segments", "lists", "fill", "backdrop")
 
-_CAMERA = ("segments", "lists", "backdrop")
 FIELD_STAGES: dict[str, tuple[str, ...]] = {
-    "width": ("frame", "backdrop"),
-    "height": ("frame", "backdrop"),
-    "eye": _CAMERA,
-    "target": _CAMERA,
-    "fov": _CAMERA,
-    "light": (),
-    "background": ("frame", "fill"),
-    "mode": (),
-    "method": (),
-    "min_samples": (),
-    "max_samples": (),
-    "step_size": (),
-    "height_scale": (),
-    "tiling": ("segments", "lists"),
-    "specular": (),
-    "specular_model": (),
-    "specular_strength": (),
-    "shininess": (),
-    "ambient": (),
-    "diffuse": (),
-    "shading_normal": (),
-    "shadows": (),
-    "shadow_softening": (),
-    "refine_steps": (),
-    "lod_threshold": ("lists",),
-    "samples_from": (),
-    "silhouette": (),
-    "shape": ("frame",),
-    "shading": (),
-    "light_intensity": (),
-    "roughness": (),
-    "metallic": (),
-    "environment": ("backdrop",),
-    "environment_rotation": ("backdrop",),
-    "environment_intensity": ("backdrop",),
-    "exposure": ("backdrop",),
-    "tonemap": ("backdrop",),
-    "background_environment": (),
-    "environment_occlusion": (),
-    "sun": (),
-    "transparent": ("frame", "backdrop"),
-    "light_color": (),
+    name: tuple(stage for stage in STAGES if name in fields_affecting(stage))
+    for name in FIELD_NAMES
 }
 """Scene field -> the host stages that read it (empty: the parameter block and the
 pipeline variant only, both rebuilt from the whole scene)."""
