@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from vkparallax.cli import build_parser, main
-from vkparallax.output import read_exr
+from vkparallax.imageio.exr import read_exr
+from vkparallax.imageio.read import read_image
 from vkparallax.scene import command_flags
-from vkparallax.textures.io import read_image
 
 SIZE = ["--size", "32x24"]
 

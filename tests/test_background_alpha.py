@@ -11,7 +11,8 @@ from PIL import Image
 
 from vkparallax import reference
 from vkparallax.cli import main
-from vkparallax.output import display16, read_exr
+from vkparallax.imageio.exr import read_exr
+from vkparallax.output import display16
 from vkparallax.scene import Scene, command_flags, resolve
 
 

@@ -23,7 +23,7 @@ SIZE = "32x32"
 @pytest.fixture
 def library(tmp_path):
     """A folder of materials (not a material itself): one generated material inside."""
-    from vkparallax.textures.io import write_image
+    from vkparallax.imageio.write import write_image
 
     lib = tmp_path / "lib"
     (lib / "speckle").mkdir(parents=True)

@@ -22,7 +22,7 @@ from PIL import Image
 
 from vkparallax.batch import load_jobs
 from vkparallax.cli import main
-from vkparallax.textures.io import write_image
+from vkparallax.imageio.write import write_image
 
 
 @pytest.fixture(scope="module")

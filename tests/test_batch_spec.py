@@ -221,7 +221,7 @@ def test_scene_ranges_are_checked_before_a_job_runs(tmp_path):
 
 
 def test_relative_paths_are_read_from_the_jobs_files_folder(tmp_path, materials):
-    from vkparallax.textures.io import write_image
+    from vkparallax.imageio.write import write_image
 
     lib = tmp_path / "lib"
     (lib / "stone").mkdir(parents=True)
@@ -242,7 +242,7 @@ def test_relative_paths_are_read_from_the_jobs_files_folder(tmp_path, materials)
 
 
 def test_params_digest_follows_flags_and_input_files(tmp_path, materials):
-    from vkparallax.textures.io import write_image
+    from vkparallax.imageio.write import write_image
 
     write_image(tmp_path / "c.png", materials["bricks"].color)
     p = write(tmp_path, '[[job]]\noutput = "a.png"\ncolor = "c.png"\n[[job]]\nname = "b"\n')

@@ -18,6 +18,7 @@ from PIL import Image
 from vkparallax import output
 from vkparallax.cli import SUBCOMMANDS, build_parser, main
 from vkparallax.errors import UsageError
+from vkparallax.imageio import write
 
 SMALL = ["--size", "40x30"]
 
@@ -343,17 +344,17 @@ def test_bench_sizes_alone_does_not_time_the_target_size(tmp_path, monkeypatch, 
 # -- 8. the accepted extensions --------------------------------------------------------------------
 def test_an_unknown_extension_lists_the_accepted_ones(tmp_path, capsys):
     line = _one_error(capsys, ["render", "-o", str(tmp_path / "x.tiff"), *SMALL])
-    assert "expected an image name ending in one of " + output.accepted_extensions() in line
-    for ext in output.IMAGE_FORMATS:
+    assert "expected an image name ending in one of " + write.accepted_extensions() in line
+    for ext in write.IMAGE_FORMATS:
         assert ext in line
     assert list(tmp_path.iterdir()) == []
 
 
 def test_every_accepted_extension_writes(tmp_path, capsys):
     img = np.zeros((4, 4, 4), np.uint8)
-    for ext, fmt in output.IMAGE_FORMATS.items():
+    for ext, fmt in write.IMAGE_FORMATS.items():
         p = tmp_path / f"x{ext}"
-        if ext in output.HDR_SUFFIXES:  # a render's linear radiance, not an 8-bit image
+        if ext in write.HDR_SUFFIXES:  # a render's linear radiance, not an 8-bit image
             with pytest.raises(UsageError, match="linear radiance"):
                 output.save_image(img, p)
             assert not p.exists()
@@ -385,5 +386,5 @@ def test_bake_no_wrap_help_says_wrapping_is_the_default():
 
 
 def test_outputs_table_is_the_one_image_outputs_use():
-    assert output.image_format(Path("a.PNG")) == "PNG"
-    assert output.image_format(Path("-")) == "PNG"
+    assert write.image_format(Path("a.PNG")) == "PNG"
+    assert write.image_format(Path("-")) == "PNG"

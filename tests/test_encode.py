@@ -1,4 +1,4 @@
-"""The encoders (encode.py) and the device rules (pair_pixels by device type): the
+"""The encoders (imageio/encode.py) and the device rules (pair_pixels by device type): the
 bytes of one format and level are the same every time, every encoder decodes to the frame's
 pixels (lossless ones exactly), the flags reach render, preview and batch."""
 
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from PIL import Image, features
 
-from vkparallax import encode
 from vkparallax.batch import load_jobs
 from vkparallax.batch.prepare import prepare
 from vkparallax.cli import main
 from vkparallax.errors import UsageError
+from vkparallax.imageio import encode
 from vkparallax.render.renderer import pairs_pixels
 
 
@@ -64,7 +64,7 @@ def test_fast_png_is_fpng_and_levels_differ():
 
 @pytest.mark.parametrize("level", ["fast", "6"])
 def test_png16_round_trips(level, tmp_path):
-    from vkparallax.textures.io import read_image
+    from vkparallax.imageio.read import read_image
 
     a = _frame().astype(np.uint16) * 257 + 3
     p = tmp_path / "x.png"

@@ -21,7 +21,7 @@ from envfiles import COMPRESSIONS, LOSSLESS, hdr_bytes, hdr_header, rgbe, sky, w
 
 from vkparallax.cli import main
 from vkparallax.environment import environment_stack, load
-from vkparallax.environment.load import read_environment_file, read_hdr
+from vkparallax.environment.load import read_environment_file, read_exr, read_hdr
 from vkparallax.errors import UsageError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -91,8 +91,6 @@ def test_a_lossy_exr_with_a_few_tiny_negatives_renders_without_a_word(tmp_path, 
     img[24:32, 0:8] = 0
     img[27, 4] = 40.0
     f = write_exr(tmp_path / "studio.exr", img, compression="DWAB")
-    from vkparallax.environment.exr import read_exr
-
     raw = read_exr(f)
     assert -1e-5 < raw.min() < 0  # the file does hold negatives, tiny ones
     _render(f)
@@ -102,8 +100,6 @@ def test_a_lossy_exr_with_a_few_tiny_negatives_renders_without_a_word(tmp_path, 
 
 def test_a_negative_lobe_is_clamped_with_one_warning_naming_count_and_lowest(tmp_path, capsys):
     f = _dwab_with(tmp_path, "lobe.exr", (slice(20, 24), slice(10, 20)), -0.25)
-    from vkparallax.environment.exr import read_exr
-
     raw = read_exr(f)
     count, lowest = int((raw < 0).sum()), float(raw.min())
     assert count >= 40 and lowest < -0.2

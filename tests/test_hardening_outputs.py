@@ -23,14 +23,8 @@ from PIL import Image
 
 from vkparallax.cli import main
 from vkparallax.errors import UsageError, VkParallaxError
-from vkparallax.output import (
-    NAME_BYTES,
-    Outputs,
-    check_name,
-    exr_writer,
-    made_folder,
-    safe_name,
-)
+from vkparallax.imageio.exr import exr_writer
+from vkparallax.output import NAME_BYTES, Outputs, check_name, made_folder, safe_name
 
 SMALL = ["--size", "32x24"]
 TILE = ["--size", "24x24"]
@@ -212,7 +206,7 @@ def test_check_name_refuses_control_characters_and_long_names(part):
 def test_a_manifest_name_never_writes_outside_the_output_folder(tmp_path, name, file, capsys):
     lib = tmp_path / "lib"
     (lib / "m").mkdir(parents=True)
-    from vkparallax.textures.io import write_image
+    from vkparallax.imageio.write import write_image
 
     write_image(lib / "m" / "h.png", np.full((16, 16), 128, np.uint8))
     (lib / "m" / "material.toml").write_text(f'height = "h.png"\nname = "{name}"\n')
@@ -235,7 +229,7 @@ def test_a_manifest_name_never_writes_outside_the_output_folder(tmp_path, name, 
 
 
 def test_two_materials_with_one_safe_name_are_one_line(tmp_path, capsys):
-    from vkparallax.textures.io import write_image
+    from vkparallax.imageio.write import write_image
 
     lib = tmp_path / "lib"
     for d, name in (("m1", "a/b"), ("m2", "a_b")):

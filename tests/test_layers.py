@@ -11,7 +11,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 
-LOW = ("errors", "scene", "camera", "output", "heightfield", "hits", "signals")
+LOW = ("errors", "scene", "camera", "output", "imageio", "heightfield", "hits", "signals")
 """Modules every room may use; they import nothing from the rooms."""
 
 FORBIDDEN = {

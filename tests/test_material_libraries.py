@@ -20,9 +20,9 @@ from PIL import Image
 
 from vkparallax.cli import main
 from vkparallax.errors import SceneError, VkParallaxError
+from vkparallax.imageio.png import write_png
 from vkparallax.scene import Scene, resolve
 from vkparallax.textures import load_material, material_from_files
-from vkparallax.textures.io import write_png
 from vkparallax.textures.library import inspect_folder
 from vkparallax.textures.naming import NAMES, match
 

@@ -11,7 +11,7 @@ from PIL import Image
 
 from vkparallax.cli import main
 from vkparallax.cli.common import add_scene_arguments, given_scene
-from vkparallax.output import DEPTH_PNG_MAX
+from vkparallax.imageio.write import DEPTH_PNG_MAX
 from vkparallax.scene import METHODS, Scene, resolve
 
 

@@ -16,7 +16,7 @@ from vkparallax import passes as passes_mod
 from vkparallax import reference
 from vkparallax.cli import main
 from vkparallax.errors import UsageError
-from vkparallax.output import read_exr
+from vkparallax.imageio.exr import read_exr
 from vkparallax.passes import EXR_CHANNELS, PASSES, parse_passes
 from vkparallax.scene import Scene
 

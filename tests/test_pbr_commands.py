@@ -11,7 +11,7 @@ import pytest
 
 from vkparallax.animate.presets import preset
 from vkparallax.cli import main
-from vkparallax.output import read_exr
+from vkparallax.imageio.exr import read_exr
 from vkparallax.scene import Scene
 
 

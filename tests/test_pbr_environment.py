@@ -20,7 +20,7 @@ from vkparallax.environment.prefilter import (
     uv_direction,
     with_border,
 )
-from vkparallax.output import exr_writer
+from vkparallax.imageio.exr import exr_writer
 from vkparallax.scene import Scene
 
 

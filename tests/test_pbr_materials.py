@@ -10,10 +10,10 @@ from PIL import Image
 
 from vkparallax import shading
 from vkparallax.cli import main
-from vkparallax.output import exr_writer
+from vkparallax.imageio.exr import exr_writer
+from vkparallax.imageio.png import write_png
 from vkparallax.scene import Scene
 from vkparallax.textures import load_material
-from vkparallax.textures.io import write_png
 from vkparallax.textures.library import inspect_folder
 
 RNG = np.random.default_rng(5)

@@ -11,9 +11,10 @@ import pytest
 
 from vkparallax import tonemap
 from vkparallax.cli import main
-from vkparallax.output import display16, exr_writer, read_exr
+from vkparallax.imageio.exr import exr_writer, read_exr
+from vkparallax.imageio.read import read_image
+from vkparallax.output import display16
 from vkparallax.scene import Scene
-from vkparallax.textures.io import read_image
 
 
 @pytest.fixture(autouse=True)

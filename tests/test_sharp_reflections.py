@@ -11,7 +11,7 @@ import pytest
 from vkparallax import reference
 from vkparallax.environment import accuracy, load, prefilter
 from vkparallax.environment.prefilter import ENV_B, MIRROR_MAX, Layout, mirror_size
-from vkparallax.output import exr_writer
+from vkparallax.imageio.exr import exr_writer
 from vkparallax.reference.synthetic import make_material
 from vkparallax.scene import Scene
 

@@ -19,7 +19,9 @@ import whole_image as old
 from PIL import Image
 
 from vkparallax.cli import main
-from vkparallax.textures import io as tio
+from vkparallax.imageio import bands
+from vkparallax.imageio import png as ipng
+from vkparallax.imageio import read as iread
 
 ROOT = Path(__file__).resolve().parents[1]
 ODD_EVEN = [(1, 1), (1, 6), (7, 1), (2, 3), (5, 7), (16, 12), (33, 20), (9, 64)]
@@ -28,7 +30,7 @@ ODD_EVEN = [(1, 1), (1, 6), (7, 1), (2, 3), (5, 7), (16, 12), (33, 20), (9, 64)]
 @pytest.fixture
 def tiny_bands(monkeypatch):
     """Row bands of one or two rows, so that every band boundary case is exercised."""
-    monkeypatch.setattr(tio, "BAND_BYTES", 64)
+    monkeypatch.setattr(bands, "BAND_BYTES", 64)
 
 
 def _smooth(h: int, w: int, c: int, seed: int = 0) -> np.ndarray:
@@ -39,7 +41,7 @@ def _smooth(h: int, w: int, c: int, seed: int = 0) -> np.ndarray:
 
 
 def _png(path: Path, a: np.ndarray) -> Path:
-    path.write_bytes(tio.encode_png(a))
+    path.write_bytes(ipng.encode_png(a))
     return path
 
 
@@ -108,8 +110,8 @@ def test_exact_median_of_detection_at_the_threshold():
 
 @pytest.mark.parametrize("bits", [8, 16])
 def test_file_materials_upload_the_texels_main_uploaded(tmp_path, tiny_bands, bits):
+    from vkparallax.imageio.read import read_image
     from vkparallax.textures import material_from_files
-    from vkparallax.textures.io import read_image
 
     top = 255 if bits == 8 else 65535
     dtype = np.uint8 if bits == 8 else np.uint16
@@ -160,8 +162,8 @@ def test_file_materials_upload_the_texels_main_uploaded(tmp_path, tiny_bands, bi
 
 
 def test_bake_outputs_what_main_baked(tmp_path, tiny_bands):
+    from vkparallax.imageio.read import read_image
     from vkparallax.textures import bake
-    from vkparallax.textures.io import read_image
 
     h = read_image(_png(tmp_path / "h.png", np.rint(_smooth(19, 14, 1) * 65535).astype("u2")))
     c = read_image(_png(tmp_path / "c.png", np.rint(_smooth(9, 16, 3) * 255).astype("u1")))
@@ -206,22 +208,22 @@ def test_streamed_png_decodes_to_the_same_texels(tmp_path, tiny_bands, shape):
     rng = np.random.default_rng(4)
     for dtype in (np.uint8, np.uint16):
         a = rng.integers(0, np.iinfo(dtype).max, size=shape, dtype=dtype)
-        tio.write_png(tmp_path / "a.png", a)
-        assert (tmp_path / "a.png").read_bytes() == tio.encode_png(a)
+        ipng.write_png(tmp_path / "a.png", a)
+        assert (tmp_path / "a.png").read_bytes() == ipng.encode_png(a)
         (tmp_path / "b.png").write_bytes(old.encode_png(a))
-        got, want = tio.read_image(tmp_path / "a.png"), tio.read_image(tmp_path / "b.png")
+        got, want = iread.read_image(tmp_path / "a.png"), iread.read_image(tmp_path / "b.png")
         assert np.array_equal(got.data, want.data) and np.array_equal(got.data, a)
 
 
 def test_decoded_images_keep_their_storage_type(tmp_path):
     a8 = np.arange(60, dtype=np.uint8).reshape(4, 5, 3)
-    img = tio.read_image(_png(tmp_path / "a.png", a8))
+    img = iread.read_image(_png(tmp_path / "a.png", a8))
     assert img.data.dtype == np.uint8 and np.array_equal(img.data, a8)
     assert img.pixels.dtype == np.float32 and np.array_equal(img.pixels, a8 / np.float32(255))
     a16 = (np.arange(20, dtype=np.uint16) * 3000).reshape(4, 5, 1)
-    img = tio.read_image(_png(tmp_path / "b.png", a16))
+    img = iread.read_image(_png(tmp_path / "b.png", a16))
     assert img.data.dtype == np.uint16 and img.bits == 16 and np.array_equal(img.data, a16)
-    info = tio.probe(tmp_path / "b.png")
+    info = iread.probe(tmp_path / "b.png")
     assert (info.width, info.height, info.mode, info.bits) == (5, 4, "L", 16)
 
 

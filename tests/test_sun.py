@@ -16,7 +16,7 @@ from vkparallax.environment import light, load
 from vkparallax.environment.equirect import texel_directions
 from vkparallax.environment.light import lit, world_direction
 from vkparallax.environment.sun import extract
-from vkparallax.output import exr_writer
+from vkparallax.imageio.exr import exr_writer
 from vkparallax.scene import Scene, resolve
 
 W, H = 512, 256

@@ -7,9 +7,10 @@ import pytest
 from PIL import Image
 
 from vkparallax.cli import main
+from vkparallax.imageio.png import encode_png
+from vkparallax.imageio.read import read_image
 from vkparallax.textures import material_from_files
 from vkparallax.textures.bake import normals_from_height
-from vkparallax.textures.io import encode_png, read_image
 from vkparallax.textures.procedural import fractal_noise
 
 

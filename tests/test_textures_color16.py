@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from vkparallax.cli import main
+from vkparallax.imageio.png import encode_png
+from vkparallax.imageio.read import read_image
 from vkparallax.textures import material_from_files
-from vkparallax.textures.io import encode_png, read_image
 
 FLAGS = ["--mode", "0", "--ambient", "1", "--diffuse", "0", "--no-specular"]
 FLAGS += ["--size", "160x120", "--eye", "0,2.2,0.01"]

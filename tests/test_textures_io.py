@@ -11,7 +11,9 @@ import pytest
 from PIL import Image
 
 from vkparallax.errors import InputError
-from vkparallax.textures.io import encode_png, read_image, write_image
+from vkparallax.imageio.png import encode_png
+from vkparallax.imageio.read import read_image
+from vkparallax.imageio.write import write_image
 
 
 def _smooth(h: int, w: int, c: int, seed: int = 0) -> np.ndarray:

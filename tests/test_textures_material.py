@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from vkparallax.errors import InputError, UsageError
+from vkparallax.imageio.png import encode_png
 from vkparallax.textures import (
     builtin_names,
     list_materials,
@@ -17,7 +18,6 @@ from vkparallax.textures import (
     material_from_files,
 )
 from vkparallax.textures.bake import normals_from_height
-from vkparallax.textures.io import encode_png
 from vkparallax.textures.procedural import BUILTIN
 
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from vkparallax.imageio.png import encode_png
 from vkparallax.scene import Scene
 from vkparallax.textures import Material, material_from_files
-from vkparallax.textures.io import encode_png
 
 pytest.importorskip("vkparallax.render")
 

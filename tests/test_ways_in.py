@@ -8,7 +8,7 @@ import numpy as np
 from PIL import Image
 
 from vkparallax.cli import main
-from vkparallax.textures.io import encode_png
+from vkparallax.imageio.png import encode_png
 
 
 def _height16(n: int = 64) -> np.ndarray:

@@ -10,7 +10,7 @@ import zlib
 
 import numpy as np
 
-from vkparallax.textures.io import LoadedImage
+from vkparallax.imageio.images import LoadedImage
 
 
 def _taps(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -35,7 +35,7 @@ def main() -> None:
                 f"max {max(every):.1%} | {cells}"
             )
 
-    from vkparallax.output import exr_writer
+    from vkparallax.imageio.exr import exr_writer
 
     img = accuracy.detailed_environment(2048, 1024)
     with tempfile.TemporaryDirectory() as tmp:

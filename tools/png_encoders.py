@@ -24,7 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from PIL import Image
 
-from vkparallax import png
+from vkparallax.imageio import png
 from vkparallax.render import Renderer
 from vkparallax.scene import resolve
 from vkparallax.textures import load_material
@@ -55,7 +55,7 @@ def candidates() -> dict[str, Callable[[np.ndarray], bytes]]:
     out: dict[str, Callable[[np.ndarray], bytes]] = {}
     for level in (0, 1, 2, 3, 6, 9):
         out[f"pillow level {level}"] = _pillow(level)
-    out["vkparallax.png (Up, zlib 6)"] = png.encode_png
+    out["imageio/png.py (Up, zlib 6)"] = png.encode_png
     try:
         import imagecodecs
 
@@ -122,7 +122,7 @@ def main() -> None:
         med = statistics.median(times[name])
         rows.append({"encoder": name, "ms": med, "bytes": sizes[name]})
         print(f"  {name:32s} {med:8.1f} ms  {sizes[name] / 1e6:7.2f} MB")
-    print(f"  {'16-bit vkparallax.png':32s} {t16:8.1f} ms  {size16 / 1e6:7.2f} MB (one run)")
+    print(f"  {'16-bit imageio/png.py':32s} {t16:8.1f} ms  {size16 / 1e6:7.2f} MB (one run)")
     pools = []
     pooled = {k: v for k, v in cands.items() if k.startswith(tuple(args.pool_only.split(",")))}
     for n in (int(v) for v in args.pool.split(",") if v):

@@ -28,7 +28,7 @@ def make(path: str, size: str) -> None:
     import numpy as np
 
     from vkparallax.environment.accuracy import detailed_environment
-    from vkparallax.output import exr_writer
+    from vkparallax.imageio.exr import exr_writer
 
     w, h = (int(v) for v in size.split("x"))
     img = detailed_environment(w, h)

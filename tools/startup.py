@@ -50,8 +50,8 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
     mark("import vkparallax.cli")
     from vkparallax.cli.common import material_from_args
     from vkparallax.cli.render import add_arguments
-    from vkparallax.encode import png8
     from vkparallax.flags import ArgumentParser, given_scene
+    from vkparallax.imageio.encode import png8
     from vkparallax.scene import resolve
 
     p = ArgumentParser()

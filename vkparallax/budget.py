@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import UsageError
-from .textures.io import ImageInfo
+from .imageio.images import ImageInfo
 
 LIMIT_ENV = "VKPARALLAX_MEMORY_LIMIT_MB"
 
@@ -223,7 +223,7 @@ def decoded_bytes(i: ImageInfo) -> int:
 def data_maps_estimate(est: Estimate, files: list[Path]) -> Estimate:
     """Add a material's roughness / metal / AO files (textures/library.pack_orm): each
     decoded once, packed into one (H, W, 3) map of 8 or 16 bits, uploaded as RGBA with mips."""
-    from .textures.io import probe
+    from .imageio.read import probe
 
     infos = [i for i in (probe(f) for f in files) if i is not None]
     if not infos:
@@ -250,7 +250,7 @@ def material_estimate(
     """Add what loading these files as a material (material_from_files) and, when `device`,
     uploading it holds at its peak. A file that cannot be read adds nothing: loading it
     reports the error."""
-    from .textures.io import probe
+    from .imageio.read import probe
 
     c, n, h = (probe(f) if f is not None else None for f in (color, normal, height))
     rgba = 4 * c.width * c.height if c else 4
@@ -302,7 +302,7 @@ def bake_estimate(
     """Add a bake of `path`: decoding it, the maps for `source` (None: not known yet, the
     cheaper row-band bake) and the output texels (`bits` "8", "16" or "auto" as `bake`
     decides it; plus Pillow's copies for a non-PNG output)."""
-    from .textures.io import probe
+    from .imageio.read import probe
 
     i = probe(path)
     if i is None:

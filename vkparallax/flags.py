@@ -39,7 +39,7 @@ from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 if TYPE_CHECKING:
-    from .encode import Encoding
+    from .imageio.encode import Encoding
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
 """A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
@@ -519,7 +519,7 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 def add_encoding_options(p: argparse.ArgumentParser) -> None:
     """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
-    from .encode import png_level, quality
+    from .imageio.encode import png_level, quality
 
     p.add_argument(
         "--png-level",
@@ -539,7 +539,7 @@ def add_encoding_options(p: argparse.ArgumentParser) -> None:
 
 def encoding_of(args: argparse.Namespace) -> Encoding:
     """The Encoding of --png-level / --quality (defaults where the parser has neither)."""
-    from .encode import Encoding
+    from .imageio.encode import Encoding
 
     return Encoding(getattr(args, "png_level", "fast"), getattr(args, "quality", None))
 

@@ -12,16 +12,10 @@ file that is not a regular one (a socket, a block device) is refused before any 
 become one safe file-name component through `safe_name`; names a user writes as paths are
 checked by `check_name` (the same rule, as an error).
 
-Also the image savers: PNG/JPEG/... by extension, linear-radiance OpenEXR (.exr, half or float,
-spec §7) and 16-bit PNG, the hit depth (.npy / 16-bit .png) and the labelled 2x2 grid of the
-seed's figure 4.
-
-The pixels' encoders (PNG's level, fpng, the lossy formats' quality) are encode.py's.
-16-bit PNG: Pillow writes 16-bit greyscale PNGs but not 16-bit RGB(A) ones (it has no 16-bit
-RGB image mode to save), and no other PNG library is installed; the texture module's own PNG
-encoder (png.encode_png: rows Up-filtered and zlib-compressed by hand) writes them.
-OpenEXR is optional (the `exr` extra): its bindings are imported only when an .exr is asked
-for, and their absence is one line naming the extra (exit 2) before any work."""
+Also the writer of a rendered frame by its output name (`frame_writer`: the 8-bit image,
+16-bit PNG through the display transform, or the linear radiance as OpenEXR), stdout as an
+output (`-`), and the labelled 2x2 grid of the seed's figure 4. The image formats, their
+encoders and the write(tmp) functions are imageio/'s (write.py, encode.py, exr.py, png.py)."""
 
 from __future__ import annotations
 
@@ -34,17 +28,17 @@ import unicodedata
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from types import ModuleType
-from typing import TYPE_CHECKING, BinaryIO
+from typing import TYPE_CHECKING
 
 import numpy as np
 from PIL import Image  # (ImageDraw, ImageFont: where a grid is labelled)
 
 from . import signals
-from .encode import DEFAULT as DEFAULT_ENCODING
-from .encode import Encoding, check_format, encode, write_bytes
 from .errors import UsageError, VkParallaxError
 from .hits import Hits
+from .imageio.encode import Encoding
+from .imageio.exr import exr_writer
+from .imageio.write import image_writer, is_hdr, needs_radiance, png16_writer
 
 if TYPE_CHECKING:
     from PIL import ImageFont
@@ -57,9 +51,6 @@ MODE_LABELS = {
     2: "2: bump only",
     3: "3: bump + parallax",
 }
-
-DEPTH_PNG_MAX = 65534
-"""16-bit depth PNG: depth / height_scale * DEPTH_PNG_MAX; 65535 marks pixels off the quad."""
 
 
 def _os_reason(e: OSError) -> str:
@@ -395,21 +386,6 @@ class Outputs:
             self.abort()
 
 
-IMAGE_FORMATS: dict[str, str] = {
-    ".png": "PNG",
-    ".jpg": "JPEG",
-    ".jpeg": "JPEG",
-    ".bmp": "BMP",
-    ".tga": "TGA",
-    ".webp": "WEBP",
-    ".avif": "AVIF",
-    ".exr": "EXR",
-}
-"""The image files a render can write: extension -> Pillow format (the one table every
-command's image outputs and their error message come from; JPEG and BMP drop alpha). EXR is
-not Pillow's: a frame's linear radiance (spec §7), written by `exr_writer` (`frame_writer`
-picks it); an 8-bit image cannot be saved as one."""
-
 STDOUT = Path("-")
 """The output name `-`: the image goes to stdout (as PNG), nothing else does."""
 
@@ -428,106 +404,6 @@ def check_stdout(flag: str = "--output") -> None:
             f"bad value {flag} -: stdout is a terminal; redirect it (> out.png, | display) or "
             "give a file name"
         )
-
-
-def accepted_extensions() -> str:
-    """The accepted image extensions as an error message lists them."""
-    return ", ".join(IMAGE_FORMATS)
-
-
-EXR_TYPES = ("half", "float")
-BIT_DEPTHS = (8, 16)
-HDR_SUFFIXES = tuple(k for k, v in IMAGE_FORMATS.items() if v == "EXR")
-"""Output extensions written as linear radiance (not through Pillow)."""
-
-
-def is_hdr(path: Path) -> bool:
-    """Whether an output name asks for linear radiance (.exr)."""
-    return Path(path).suffix.lower() in HDR_SUFFIXES
-
-
-def openexr() -> ModuleType:
-    """The OpenEXR module, or UsageError naming the extra that installs it."""
-    try:
-        import OpenEXR
-    except ImportError:
-        raise UsageError(
-            "cannot write or read .exr: the OpenEXR Python bindings are not installed "
-            "(pip install 'vkparallax[exr]')"
-        ) from None
-    return OpenEXR
-
-
-def exr_writer(
-    radiance: np.ndarray, exr_type: str = "half", layers: dict[str, np.ndarray] | None = None
-) -> Callable[[Path], None]:
-    """A write(tmp) saving (H, W, 4) linear radiance (alpha: coverage) as an RGBA OpenEXR,
-    16-bit half or 32-bit float channels, ZIP compression; `layers`: more channels by name,
-    (H, W) each, in the same type (the render passes: passes.exr_channels)."""
-    if exr_type not in EXR_TYPES:
-        raise UsageError(f"bad value --exr-type {exr_type}: expected half or float")
-    exr = openexr()
-    dtype = np.float16 if exr_type == "half" else np.float32
-    channels = {"RGBA": np.ascontiguousarray(radiance, dtype)}
-    for name, plane in (layers or {}).items():
-        channels[name] = np.ascontiguousarray(plane, dtype)
-    header = {"compression": exr.ZIP_COMPRESSION, "type": exr.scanlineimage}
-
-    def write(tmp: Path) -> None:
-        with exr.File(header, channels) as f:
-            f.write(str(tmp))
-
-    return write
-
-
-def read_exr(path: Path) -> np.ndarray:
-    """(H, W, C) float array of an OpenEXR's RGB(A) channels, in their stored type."""
-    exr = openexr()
-    with exr.File(str(path)) as f:
-        channels = f.channels()
-        for name in ("RGBA", "RGB"):
-            if name in channels:
-                return np.asarray(channels[name].pixels)
-        if {"R", "G", "B"} <= set(channels):
-            return np.stack([np.asarray(channels[c].pixels) for c in "RGB"], axis=-1)
-    raise UsageError(f"cannot read {path}: it has no R, G, B channels")
-
-
-def png16_writer(rgba16: np.ndarray, encoding: Encoding | None = None) -> Callable[[Path], None]:
-    """A write(tmp) saving (H, W, 3|4) uint16 as a 16-bit PNG (see the module docstring) at
-    the zlib level of `encoding` (encode.py)."""
-    from .png import write_png
-
-    data = np.ascontiguousarray(rgba16, np.uint16)
-    level = (encoding or DEFAULT_ENCODING).zlib_level
-    return lambda tmp: write_png(tmp, data, level)
-
-
-def check_output(path: Path, bit_depth: int = 8, flag: str = "--output") -> None:
-    """UsageError, before any work, for an output name the writers cannot write: an unknown
-    extension, .exr without the OpenEXR bindings, 16 bits to anything but .png (an .exr
-    included: its depth is --exr-type)."""
-    if bit_depth not in BIT_DEPTHS:
-        raise UsageError(f"bad value --bit-depth {bit_depth}: expected 8 or 16")
-    if is_hdr(path):
-        if bit_depth != 8:
-            raise UsageError(
-                f"bad value --bit-depth {bit_depth}: {path} is an .exr, whose channels are "
-                "floats (--exr-type half or float); --bit-depth 16 writes a .png"
-            )
-        openexr()
-        return
-    fmt = image_format(path, flag)
-    if bit_depth not in BIT_DEPTHS:
-        raise UsageError(f"bad value --bit-depth {bit_depth}: expected 8 or 16")
-    if bit_depth == 16 and fmt != "PNG":
-        raise UsageError(f"bad value {flag} {path}: --bit-depth 16 writes PNG, expected a .png")
-    check_format(fmt, path)
-
-
-def needs_radiance(path: Path, bit_depth: int = 8) -> bool:
-    """Whether writing `path` needs the render's linear radiance (.exr, 16-bit PNG)."""
-    return is_hdr(path) or bit_depth == 16
 
 
 def display16(radiance: np.ndarray, scene: Scene) -> np.ndarray:
@@ -572,37 +448,6 @@ def frame_writer(
     return image_writer(image, path, encoding)
 
 
-def image_format(path: Path, flag: str = "--output") -> str:
-    """The Pillow format for an output name (UsageError listing IMAGE_FORMATS for any
-    other extension); `-` (stdout) is PNG."""
-    if is_stdout(path):
-        return "PNG"
-    fmt = IMAGE_FORMATS.get(Path(path).suffix.lower())
-    if fmt is None:
-        raise UsageError(
-            f"bad value {flag} {path}: expected an image name ending in one of "
-            f"{accepted_extensions()} (or - for PNG on stdout)"
-        )
-    return fmt
-
-
-def image_writer(
-    rgba: np.ndarray, path: Path, encoding: Encoding | None = None
-) -> Callable[[Path | BinaryIO], None]:
-    """A write(tmp) function saving (H, W, 4) uint8 in the format `path`'s extension names,
-    encoded as `encoding` says (encode.py: --png-level, --quality; None: the defaults)."""
-    fmt = image_format(path)
-    if fmt == "EXR":
-        raise UsageError(
-            f"bad value {path}: .exr holds a render's linear radiance (render and batch "
-            "frames); expected an 8-bit image name here such as .png"
-        )
-    check_format(fmt, path)
-    pixels = np.ascontiguousarray(rgba, np.uint8)
-    enc = encoding or DEFAULT_ENCODING
-    return lambda tmp: write_bytes(tmp, encode(pixels, fmt, enc))
-
-
 def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
     """Run write(tmp) into a temporary file named *suffix and copy its bytes to stdout (for
     `-o -`): the same bytes the file output would hold, nothing on stdout if the write fails."""
@@ -630,27 +475,6 @@ def write_stdout(write: Callable[[Path], object], suffix: str = ".png") -> None:
 def save_image(rgba: np.ndarray, path: Path) -> None:
     """Save (H, W, 4) uint8 to `path` (format from the extension), atomically."""
     atomic_write(Path(path), image_writer(rgba, path))
-
-
-def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable[[Path], None]:
-    """A write(tmp) for per-pixel depth (H, W) float, UV units, NaN off the quad: .npy as is
-    (float32), .png as 16-bit grey normalised by height_scale (DEPTH_PNG_MAX)."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".npy":
-        d = depth.astype(np.float32)
-
-        def write_npy(tmp: Path) -> None:
-            with open(tmp, "wb") as f:
-                np.save(f, d)
-
-        return write_npy
-    if suffix != ".png":
-        raise UsageError(f"bad value --depth-out {path}: expected a .png or .npy file name")
-    scale = DEPTH_PNG_MAX / height_scale if height_scale > 0 else 0.0
-    with np.errstate(invalid="ignore"):
-        q = np.clip(np.rint(np.nan_to_num(depth, nan=0.0) * scale), 0, DEPTH_PNG_MAX)
-    q = np.where(np.isfinite(depth), q, 65535).astype(np.uint16)
-    return lambda tmp: Image.fromarray(q).save(tmp, format="PNG")
 
 
 def _font(h: int) -> ImageFont.ImageFont:

@@ -31,7 +31,7 @@ import numpy as np
 from .errors import UsageError
 
 if TYPE_CHECKING:
-    from .encode import Encoding
+    from .imageio.encode import Encoding
 
 PASSES = ("albedo", "normal", "depth", "ao", "occlusion")
 """Every pass, in the order they are written."""
@@ -107,7 +107,7 @@ def exr_channels(layers: Layers | None, names: tuple[str, ...]) -> dict[str, np.
 def pass_paths(output: Path, names: tuple[str, ...]) -> dict[str, Path]:
     """The PNG beside an image output for each pass: x.png -> x.albedo.png, ... (none for an
     .exr, whose passes are its layers)."""
-    from .output import is_hdr
+    from .imageio.write import is_hdr
 
     output = Path(output)
     if is_hdr(output) or not names:
@@ -145,7 +145,7 @@ def png_writer(
     encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16
     bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,
     65535 off the surface)."""
-    from .output import depth_writer, image_writer, png16_writer
+    from .imageio.write import depth_writer, image_writer, png16_writer
     from .tonemap import quantise, shader_srgb_encode
 
     img = layers[name]

@@ -16,7 +16,9 @@ import numpy as np
 from PIL import Image
 
 from ..errors import UsageError, VkParallaxError
-from ..output import BIT_DEPTHS, EXR_TYPES, atomic_write, exr_writer, openexr, read_exr
+from ..imageio.exr import EXR_TYPES, exr_writer, openexr, read_exr
+from ..imageio.write import BIT_DEPTHS
+from ..output import atomic_write
 from .sink import NoFrames, Sink, as_rgba
 
 FRAME_FORMATS = ("png", "exr")
@@ -231,7 +233,7 @@ class FolderSink(Sink[Prepared]):
             a = self.check_radiance_frame(rgba, index)
             if self.frames.kind == "exr":
                 return exr_writer(a, self.frames.exr_type)
-            from ..png import encode_png
+            from ..imageio.png import encode_png
 
             return encode_png(np.ascontiguousarray(a))
         a = as_rgba(self.check_frame(rgba, index))

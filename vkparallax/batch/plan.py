@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import UsageError, one_line
-from ..output import check_writable, image_format
+from ..imageio.write import image_format
+from ..output import check_writable
 from . import summary
 from .clips import Clip, frames_in_folder, frames_of, prepare_clip
 from .items import DONE, MaterialSpec, Status, WorkItem

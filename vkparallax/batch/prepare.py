@@ -20,7 +20,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser, as the tomli packag
 from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
-from ..output import is_hdr, needs_radiance
+from ..imageio.write import is_hdr, needs_radiance
 from ..passes import pass_paths
 from ..scene import FILE_FIELDS, check_field, files_from, names_file
 from .items import MaterialSpec, WorkItem

@@ -39,7 +39,7 @@ def _fit(text: str, font: ImageFont.ImageFont, width: int, draw: ImageDraw.Image
 def _exr_image(path: Path) -> Image.Image:
     """An .exr job's linear radiance as its thumbnail shows it: sRGB-encoded (spec §7.5,
     exposure 0, no tone mapping; a sheet has no scene to take them from), alpha kept."""
-    from ..output import read_exr
+    from ..imageio.exr import read_exr
     from ..tonemap import display, quantise
 
     data = np.nan_to_num(np.asarray(read_exr(path), np.float64), nan=0.0)

@@ -153,7 +153,8 @@ def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
 def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
-    from ..output import check_name, image_format, is_hdr
+    from ..imageio.write import image_format, is_hdr
+    from ..output import check_name
 
     if not isinstance(text, str) or not text.strip():
         raise UsageError(f"bad output in {where}: expected a file name such as x.png")

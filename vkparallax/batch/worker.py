@@ -150,16 +150,9 @@ class Worker:
     def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
-        from ..encode import Encoding
-        from ..output import (
-            Outputs,
-            depth_writer,
-            frame_writer,
-            grid,
-            image_writer,
-            needs_radiance,
-            row,
-        )
+        from ..imageio.encode import Encoding
+        from ..imageio.write import depth_writer, image_writer, needs_radiance
+        from ..output import Outputs, frame_writer, grid, row
         from ..passes import exr_channels, pass_paths, png_writer
         from ..scene import height_scale_of
 

@@ -19,7 +19,8 @@ from ..animate.args import (
 )
 from ..animate.images import FRAME_FORMATS, FrameFormat
 from ..errors import UsageError
-from ..output import BIT_DEPTHS, EXR_TYPES
+from ..imageio.exr import EXR_TYPES
+from ..imageio.write import BIT_DEPTHS
 from .common import add_device_arguments, add_scene_arguments, material_from_args
 
 NAME = "animate"

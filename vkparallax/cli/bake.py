@@ -15,10 +15,11 @@ from pathlib import Path
 
 from .. import status
 from ..errors import UsageError
+from ..imageio.read import read_image
+from ..imageio.write import write_image
 from ..output import STDOUT, Outputs, check_stdout, file_arg, is_stdout, write_stdout
 from ..scene import check_field
 from ..textures import bake
-from ..textures.io import read_image, write_image
 from ..textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 from .common import finite_float
 

@@ -98,7 +98,7 @@ def read_rgba(path: Path) -> np.ndarray:
 
 
 def _read_exr_rgba(path: Path) -> np.ndarray:
-    from ..output import read_exr
+    from ..imageio.exr import read_exr
     from ..tonemap import quantise
 
     try:

@@ -99,8 +99,8 @@ def _inspect(folder: Path, as_json: bool) -> int:
     """Print what each file of `folder` is taken as, or one line per folder below a library
     root (textures/catalog.py); exit 2 when a single folder is not a material."""
     from ..errors import UsageError
+    from ..imageio.read import FORMATS
     from ..textures import catalog
-    from ..textures.io import FORMATS
 
     if not folder.is_dir():
         raise UsageError(f"bad value --inspect {folder}: not a folder")

@@ -46,7 +46,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _single(text: str, count: int) -> bool:
     """Whether --output names one file (else a folder); UsageError for a name that cannot
     hold `count` thumbnails."""
-    from ..output import IMAGE_FORMATS, image_format, is_stdout
+    from ..imageio.write import IMAGE_FORMATS, image_format
+    from ..output import is_stdout
 
     out = Path(text)
     folder = text.endswith("/") or out.is_dir()
@@ -74,11 +75,11 @@ def run(args: argparse.Namespace) -> int:
     import contextlib
 
     from .. import status, textures
+    from ..imageio.write import image_writer
     from ..output import (
         STDOUT,
         Outputs,
         check_stdout,
-        image_writer,
         is_stdout,
         made_folder,
         row,

@@ -50,18 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     from .. import status
     from ..backends import image_of, render_scenes
-    from ..output import (
-        Outputs,
-        check_output,
-        check_stdout,
-        depth_writer,
-        frame_writer,
-        grid,
-        image_writer,
-        is_stdout,
-        needs_radiance,
-        write_stdout,
-    )
+    from ..imageio.write import check_output, depth_writer, image_writer, needs_radiance
+    from ..output import Outputs, check_stdout, frame_writer, grid, is_stdout, write_stdout
     from ..passes import check_passes, exr_channels, pass_paths, png_writer
     from ..scene import height_scale_of, resolve
 

@@ -70,7 +70,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import check_writable, image_format
+    from ..imageio.write import image_format
+    from ..output import check_writable
     from ..present.app import Materials, ViewOptions, run_view
 
     if args.screenshot is not None:

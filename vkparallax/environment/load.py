@@ -1,7 +1,8 @@
 """Reading environments and caching their prefiltered stacks.
 
-Files: `.hdr` (Radiance RGBE: hdr.py) and `.exr` (OpenEXR: exr.py); each reader checks the
-size its header declares against the memory budget before it decodes (limits.py). What a
+Files: `.hdr` (Radiance RGBE: imageio/hdr.py) and `.exr` (OpenEXR: imageio/exr.py); each
+reader checks the size its header declares against the memory budget before it decodes (the
+rule of limits.py, which `read_hdr` and `read_exr` here give it). What a
 file holds is then checked here, as HDRIs ship (docs/pbr.md, "Environment files"):
 
 - NaN or infinite values, or values above MAX_RADIANCE (no light is that bright; the
@@ -25,11 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import status
-from . import cache
-from .exr import probe as probe_exr
-from .exr import read_exr
-from .hdr import HdrHeader, max_body, read_hdr
-from .hdr import probe as probe_hdr
+from ..imageio import exr, hdr
+from ..imageio.hdr import HdrHeader, max_body
+from . import cache, limits
 from .irradiance import DEGREE
 from .limits import bad
 from .prefilter import ENV_B, ENV_LEVELS, MIRROR_MAX, EnvStack, prefilter
@@ -58,12 +57,32 @@ _WARNED: set[str] = set()
 cache_dir = cache.cache_dir
 
 
+def read_hdr(path: Path) -> np.ndarray:
+    """(H, W, 3) float32 radiance of a Radiance .hdr file, as stored, within limits.py's rule
+    (UsageError naming --environment otherwise)."""
+    return hdr.read_hdr(path, limits)
+
+
+def read_exr(path: Path) -> np.ndarray:
+    """(H, W, 3) float32 radiance of an OpenEXR environment, as stored (negative and
+    non-finite values included), within limits.py's rule."""
+    return exr.read_radiance(path, limits)
+
+
+def _probe_hdr(path: Path) -> hdr.HdrHeader:
+    return hdr.probe(path, limits)
+
+
+def _probe_exr(path: Path) -> exr.ExrHeader:
+    return exr.probe_radiance(path, limits)
+
+
 def _reader(path: Path):  # noqa: ANN202 (the reader and the header probe of a suffix)
     suffix = path.suffix.lower()
     if suffix == ".exr":
-        return read_exr, probe_exr
+        return read_exr, _probe_exr
     if suffix == ".hdr":
-        return read_hdr, probe_hdr
+        return read_hdr, _probe_hdr
     raise bad(path, "expected an .hdr or .exr file")
 
 

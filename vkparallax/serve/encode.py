@@ -43,7 +43,7 @@ def encode(rgba: np.ndarray, fmt: str) -> bytes:
 
 def render_png(rgba: np.ndarray) -> bytes:
     """The PNG file `vkparallax render -o x.png` writes for these pixels (its writer)."""
-    from ..output import image_writer
+    from ..imageio.write import image_writer
 
     buf = io.BytesIO()
     image_writer(rgba, Path("x.png"))(buf)

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError, UsageError
-from .io import LoadedImage
+from ..imageio.images import LoadedImage
 from .maps import RowMap, array_map, image_map
 
 KERNELS = ("sobel", "scharr", "central")

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import VkParallaxError
-from .io import probe
+from ..imageio.read import probe
 from .library import Inspection, check, describe, inspect_folder
 from .manifest import MANIFEST_NAMES, manifest_defaults, map_files, read_manifest
 
@@ -47,7 +47,7 @@ class Entry:
 
 def _unreadable(files: dict[str, Path]) -> dict[str, str]:
     """Map file -> why its header cannot be read (read_image's own message)."""
-    from .io import read_image
+    from ..imageio.read import read_image
 
     out = {}
     for role, p in files.items():

@@ -24,7 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, UsageError
-from .io import FORMATS, ImageInfo, band_rows, probe, read_image
+from ..imageio.bands import band_rows
+from ..imageio.images import ImageInfo
+from ..imageio.read import FORMATS, probe, read_image
 from .material import ORM_MAPS, Material
 from .naming import GIVES, PACKED, UNUSED, match
 

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .io import LoadedImage, band_rows
+from ..imageio.bands import band_rows
+from ..imageio.images import LoadedImage
 
 
 @dataclass(frozen=True)

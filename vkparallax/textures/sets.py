@@ -19,9 +19,11 @@ import numpy as np
 
 from .. import status
 from ..errors import InputError, UsageError
+from ..imageio.bands import band_rows
+from ..imageio.images import LoadedImage
+from ..imageio.read import read_image
 from .bake import height_of_image, normals_map, normals_of_image
 from .floatmaps import as_encoded_normals, srgb16
-from .io import LoadedImage, band_rows, read_image
 from .manifest import CONVENTIONS, MANIFEST_NAMES, manifest_defaults, read_manifest
 from .maps import RowMap, image_map
 from .material import Material

@@ -1,5 +1,5 @@
 """Image encoders: the one place that turns pixels into PNG, JPEG, WebP, AVIF, BMP or TGA bytes
-(output.image_writer, output.png16_writer and animate's frame folders call it), chosen by
+(write.image_writer, write.png16_writer and animate's frame folders call it), chosen by
 measurement (docs/performance.md, "Encoding"; tools/png_encoders.py).
 
 PNG, 8-bit, `--png-level`:
@@ -7,7 +7,7 @@ PNG, 8-bit, `--png-level`:
   RGBA frame against 82 ms for Pillow at level 1 and 290 ms at Pillow's default 6, files
   ~1.2x Pillow level 6's -- the encoder no longer dominates a batch;
 - `0`-`9`: Pillow's zlib levels (Pillow is built with zlib-ng), for smaller files.
-PNG, 16-bit: vkparallax.png (Pillow cannot write 16-bit RGB(A); fpng writes 8 bits only) at the
+PNG, 16-bit: imageio/png.py (Pillow cannot write 16-bit RGB(A); fpng writes 8 bits only) at the
 zlib level given, `fast` as level 1.
 JPEG, WebP, AVIF: Pillow (AVIF built in since Pillow 11.2), `--quality` 1-100 (default:
 Pillow's own per format: JPEG 75, WebP 80, AVIF 75).
@@ -25,7 +25,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from .errors import UsageError
+from ..errors import UsageError
 
 PNG_LEVELS = ("fast", *(str(n) for n in range(10)))
 """The values of --png-level."""

@@ -2,8 +2,7 @@
 
 Why not Pillow: it cannot write 16-bit RGB(A) or grey+alpha PNGs (`--bit-depth 16`, 16-bit
 maps in tests); this writer can. Rows are Up-filtered and zlib-compressed band by band, so a
-large image never exists twice. (Moved out of textures/io.py so that output.py, below
-textures, can use it.)"""
+large image never exists twice."""
 
 from __future__ import annotations
 
@@ -14,14 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-BAND_BYTES = 8 << 20
-"""Size of the row bands that whole-image work is done in (float32 bytes per band)."""
-
-
-def band_rows(width: int, channels: int, itemsize: int = 4) -> int:
-    """Rows per band so that one band of `channels` values of `itemsize` bytes is about
-    BAND_BYTES."""
-    return max(1, BAND_BYTES // max(1, width * channels * itemsize))
+from .bands import band_rows
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:

@@ -1,15 +1,24 @@
-"""What the image readers give: a decoded image (`LoadedImage`) and a header (`ImageInfo`).
+"""What the image readers give: a decoded image (`LoadedImage`) and a header (`ImageInfo`);
+the finite-values check of float maps; what an environment reader is given to check a
+declared size with (`Limits`).
 
-Their own module so that every reader (textures/io.py for Pillow's formats,
-textures/floatmaps.py for OpenEXR and TIFF) shares them without importing another reader.
+Their own module so that every reader (read.py for Pillow's formats, exr.py and tiff.py for
+OpenEXR and TIFF, hdr.py for Radiance) shares them without importing another reader.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
+
+from ..errors import InputError
+from .bands import band_rows
+
+MODES = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}
+"""Channels -> the mode of a LoadedImage."""
 
 
 @dataclass
@@ -64,3 +73,29 @@ class ImageInfo:
     @property
     def channels(self) -> int:
         return len(self.mode)
+
+
+class Limits(Protocol):
+    """The size rule and the error of the caller of a radiance reader (hdr.read_hdr,
+    exr.read_radiance): environment/limits.py is one. The reader calls `check_size` with the
+    size its header declares before it decodes a pixel, and raises `bad(path, why)`'s error
+    for a file it cannot read."""
+
+    def bad(self, path: Path | str, why: str) -> Exception: ...
+
+    def check_size(
+        self, path: Path | str, width: int, height: int, decode_bpp: int = 0
+    ) -> None: ...
+
+
+def check_finite(a: np.ndarray, where: str) -> None:
+    """InputError with the count when float texels are NaN or infinite (a band at a time)."""
+    bad = 0
+    step = band_rows(a.shape[1], a.shape[2] if a.ndim == 3 else 1)
+    for r0 in range(0, a.shape[0], step):
+        bad += int(np.count_nonzero(~np.isfinite(a[r0 : r0 + step])))
+    if bad:
+        raise InputError(
+            f"cannot use {where}: {bad} texel value{'s' if bad > 1 else ''} NaN or infinite "
+            "(expected finite values; re-export the map)"
+        )

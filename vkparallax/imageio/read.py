@@ -1,4 +1,6 @@
-"""Reading and writing texture image files (Pillow), with errors a person can act on.
+"""Reading image files (Pillow's formats here; TIFF: tiff.py, OpenEXR: exr.py), with errors a
+person can act on: the file's kind (a folder, a FIFO) and its header's size are checked before
+a pixel is decoded.
 
 Every reader returns the pixels in their storage type (uint8, or uint16 when the file stored
 more than 8 bits, so a 16-bit height map keeps its precision all the way to the GPU:
@@ -20,8 +22,10 @@ import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
-from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
+from .bands import band_rows
+from .exr import probe_exr, read_exr_map
 from .images import ImageInfo, LoadedImage
+from .tiff import probe_tiff, read_tiff_map
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
@@ -39,10 +43,7 @@ FORMATS = {
     ".exr": "OpenEXR",
 }
 """File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
-and OpenEXR by the OpenEXR bindings: textures/floatmaps.py)."""
-
-WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR")}
-"""The extensions write_image writes (through Pillow)."""
+and OpenEXR by the OpenEXR bindings: tiff.py, exr.py)."""
 
 _EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
 
@@ -76,8 +77,6 @@ def read_image(path: str | Path, what: str = "image") -> LoadedImage:
             raise InputError(f"cannot read {where}: the file is empty (expected {_EXPECTED})")
         fmt = FORMATS[ext]
         if fmt in ("TIFF", "OpenEXR"):
-            from .floatmaps import read_exr_map, read_tiff_map
-
             fp.close()
             read = read_tiff_map if fmt == "TIFF" else read_exr_map
             img = read(path, where, MAX_SIZE)
@@ -154,8 +153,6 @@ def probe(path: str | Path) -> ImageInfo | None:
     if fmt is None or not path.is_file():
         return None
     if fmt in ("TIFF", "OpenEXR"):
-        from .floatmaps import probe_exr, probe_tiff
-
         return (probe_tiff if fmt == "TIFF" else probe_exr)(path)
     try:
         with path.open("rb") as fp, warnings.catch_warnings():
@@ -273,52 +270,3 @@ def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
                 out[r0:r1] |= x
         del b  # (not close(): that closes the caller's file)
     return out, mode
-
-
-DDS_FORMATS = ("raw", "bc1", "bc3")
-"""DDS encodings we write. Not BC2: Pillow 13's DXT3 encoder scrambles the alpha nibbles
-(a constant alpha 100 comes back as 68/102 alternating); BC2 files load fine."""
-
-
-_DDS_PILLOW = {"bc1": "DXT1", "bc3": "DXT5"}
-
-
-def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw") -> None:
-    """Write (H, W[, C]) uint8/uint16 pixels; the format follows the extension.
-
-    PNG keeps 16 bits; other formats are written at 8 bits. DDS: uncompressed, or BC1/BC3
-    (Pillow's encoder). Not atomic: wrap in vkparallax.output.atomic_write."""
-    path = Path(path)
-    a = np.asarray(pixels)
-    if a.ndim == 2:
-        a = a[..., None]
-    ext = path.suffix.lower()
-    if ext not in WRITE_FORMATS:
-        raise InputError(
-            f"cannot write {path}: unsupported extension (expected one of "
-            f"{', '.join(WRITE_FORMATS)})"
-        )
-    if ext == ".png":
-        write_png(path, a)
-        return
-    if a.dtype == np.uint16:
-        a8 = np.empty(a.shape, np.uint8)
-        step = band_rows(a.shape[1], a.shape[2], 8)
-        for r0 in range(0, a.shape[0], step):
-            a8[r0 : r0 + step] = np.rint(a[r0 : r0 + step] / 257.0)
-        a = a8
-    mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[a.shape[2]]
-    im = Image.fromarray(a[..., 0] if a.shape[2] == 1 else a, mode)
-    fmt = WRITE_FORMATS[ext]
-    if fmt == "JPEG" and mode in ("LA", "RGBA"):
-        im = im.convert("L" if mode == "LA" else "RGB")
-    kw: dict = {}
-    if dds_format not in DDS_FORMATS:
-        raise ValueError(f"write_image: dds_format {dds_format!r} not in {DDS_FORMATS}")
-    if fmt == "DDS" and dds_format != "raw":
-        kw["pixel_format"] = _DDS_PILLOW[dds_format]
-        if im.mode != "RGBA":
-            im = im.convert("RGBA")
-    if fmt == "JPEG":
-        kw["quality"] = 95
-    im.save(path, format=fmt, **kw)

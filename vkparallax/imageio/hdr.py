@@ -1,16 +1,16 @@
 """Reading Radiance .hdr (RGBE) files.
 
-Decoded here: Pillow cannot read them, and the maintained readers that can (imageio's
-FreeImage plugin, OpenCV) are large native dependencies this project does not otherwise
+Decoded here: Pillow cannot read them, and the maintained readers that can (the imageio
+library's FreeImage plugin, OpenCV) are large native dependencies this project does not otherwise
 need; the format is small (a text header, a resolution line, then scanlines of RGBE pixels,
 flat or in the "new" run-length encoding, both handled below).
 
 The reader is bounded by the header (docs/hardening.md, round 4): it reads at most HEADER_MAX
-bytes looking for the header, checks the declared size against the memory budget
-(limits.check_size) before it allocates a pixel, and then reads only the bytes that many
-scanlines can take (a run-length scanline of width W is at most 4 + 4 (W + ceil(W / 128))
-bytes), never the rest of the file. A run-length scanline must declare the header's width;
-header lines may end in CRLF, as files written on Windows do."""
+bytes looking for the header, checks the declared size against the memory budget (the
+caller's `Limits`: environment/limits.py) before it allocates a pixel, and then reads only
+the bytes that many scanlines can take (a run-length scanline of width W is at most
+4 + 4 (W + ceil(W / 128)) bytes), never the rest of the file. A run-length scanline must
+declare the header's width; header lines may end in CRLF, as files written on Windows do."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .limits import bad, check_size
+from .images import Limits
 
 HEADER_MAX = 64 << 10
 """The most bytes of header (text lines and the resolution line) a file may have."""
@@ -38,14 +38,14 @@ class HdrHeader:
     """Where the first scanline starts."""
 
 
-def _lines(path: Path, head: bytes) -> tuple[list[bytes], int]:
+def _lines(path: Path, head: bytes, limits: Limits) -> tuple[list[bytes], int]:
     """The header's text lines (before the blank line) and the offset after the resolution
-    line; UsageError when there is no complete header in `head`."""
+    line; `limits.bad`'s error when there is no complete header in `head`."""
     lines, pos = [], 0
     while True:
         end = head.find(b"\n", pos)
         if end < 0:
-            raise bad(path, f"truncated header (no end in its first {HEADER_MAX} bytes)")
+            raise limits.bad(path, f"truncated header (no end in its first {HEADER_MAX} bytes)")
         line = head[pos:end].rstrip(b"\r")
         pos = end + 1
         if line or not lines:
@@ -53,28 +53,28 @@ def _lines(path: Path, head: bytes) -> tuple[list[bytes], int]:
             continue
         end = head.find(b"\n", pos)  # the blank line: the resolution line follows
         if end < 0:
-            raise bad(path, "truncated header (no resolution line)")
+            raise limits.bad(path, "truncated header (no resolution line)")
         lines.append(head[pos:end].rstrip(b"\r"))
         return lines, end + 1
 
 
-def probe(path: Path) -> HdrHeader:
+def probe(path: Path, limits: Limits) -> HdrHeader:
     """The declared size of a .hdr file, from its header alone."""
     try:
         with open(path, "rb") as f:
             head = f.read(HEADER_MAX)
     except OSError as e:
-        raise bad(path, f"cannot read it ({e.strerror or e})") from None
+        raise limits.bad(path, f"cannot read it ({e.strerror or e})") from None
     if not head.startswith(_MAGIC):
-        raise bad(path, "not a Radiance .hdr file (no #?RADIANCE header)")
-    lines, offset = _lines(path, head)
+        raise limits.bad(path, "not a Radiance .hdr file (no #?RADIANCE header)")
+    lines, offset = _lines(path, head, limits)
     header = b"\n".join(lines[:-1]).decode("latin-1")
     fmt = re.search(r"^FORMAT=(.*)$", header, re.M)
     if fmt and fmt.group(1).strip() != "32-bit_rle_rgbe":
-        raise bad(path, "only the RGBE format is supported, not XYZE")
+        raise limits.bad(path, "only the RGBE format is supported, not XYZE")
     m = _SIZE.fullmatch(lines[-1].strip())
     if not m:
-        raise bad(path, "expected the standard '-Y H +X W' orientation line")
+        raise limits.bad(path, "expected the standard '-Y H +X W' orientation line")
     return HdrHeader(width=int(m.group(2)), height=int(m.group(1)), offset=offset)
 
 
@@ -109,7 +109,7 @@ def _rle_row(buf: bytes, pos: int, w: int, planes: bytearray) -> int:
     return pos
 
 
-def _rgbe(path: Path, buf: bytes, w: int, h: int) -> np.ndarray:
+def _rgbe(path: Path, buf: bytes, w: int, h: int, limits: Limits) -> np.ndarray:
     """(h, w, 4) uint8 RGBE scanlines of the body `buf`."""
     rgbe = np.empty((h, w, 4), np.uint8)
     planes = bytearray(4 * w)
@@ -119,17 +119,17 @@ def _rgbe(path: Path, buf: bytes, w: int, h: int) -> np.ndarray:
         if 8 <= w < 32768 and len(head) == 4 and head[0] == 2 and head[1] == 2 and head[2] < 128:
             declared = head[2] << 8 | head[3]
             if declared != w:
-                raise bad(
+                raise limits.bad(
                     path, f"scanline {y} is run-length encoded {declared} pixels wide, not {w}"
                 )
             try:
                 pos = _rle_row(buf, pos + 4, w, planes)
             except ValueError:
-                raise bad(path, f"corrupt or truncated pixel data (scanline {y})") from None
+                raise limits.bad(path, f"corrupt or truncated pixel data (scanline {y})") from None
             rgbe[y] = np.frombuffer(planes, np.uint8).reshape(4, w).T
         else:
             if pos + 4 * w > size:
-                raise bad(path, f"corrupt or truncated pixel data (scanline {y})")
+                raise limits.bad(path, f"corrupt or truncated pixel data (scanline {y})")
             rgbe[y] = np.frombuffer(buf, np.uint8, 4 * w, pos).reshape(w, 4)
             pos += 4 * w
     return rgbe
@@ -148,17 +148,18 @@ def to_float(rgbe: np.ndarray) -> np.ndarray:
     return out
 
 
-def read_hdr(path: Path) -> np.ndarray:
-    """(H, W, 3) float32 radiance of a Radiance .hdr (RGBE) file; UsageError (one line) for a
-    file that is not one, is corrupt, or declares more pixels than the memory allows."""
+def read_hdr(path: Path, limits: Limits) -> np.ndarray:
+    """(H, W, 3) float32 radiance of a Radiance .hdr (RGBE) file; `limits.bad`'s error (one
+    line: a UsageError for --environment) for a file that is not one, is corrupt, or declares
+    more pixels than the memory allows."""
     path = Path(path)
-    hdr = probe(path)
+    hdr = probe(path, limits)
     w, h = hdr.width, hdr.height
-    check_size(path, w, h, decode_bpp=4 + 5)  # the RGBE texels, the body read
+    limits.check_size(path, w, h, decode_bpp=4 + 5)  # the RGBE texels, the body read
     try:
         with open(path, "rb") as f:
             f.seek(hdr.offset)
             buf = f.read(max_body(w, h))
     except OSError as e:
-        raise bad(path, f"cannot read it ({e.strerror or e})") from None
-    return to_float(_rgbe(path, buf, w, h))
+        raise limits.bad(path, f"cannot read it ({e.strerror or e})") from None
+    return to_float(_rgbe(path, buf, w, h, limits))
