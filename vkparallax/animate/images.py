@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import io
 import os
-import struct
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +15,9 @@ import numpy as np
 from PIL import Image
 
 from ..errors import UsageError, VkParallaxError
+from ..imageio.encode import Encoding, png8
 from ..imageio.exr import EXR_TYPES, exr_writer, openexr, read_exr
+from ..imageio.png import encode_png, png_header
 from ..imageio.write import BIT_DEPTHS
 from ..output import atomic_write
 from .sink import NoFrames, Sink, as_rgba
@@ -65,22 +66,11 @@ class FrameFormat:
         return "16-bit PNG frames" if self.bit_depth == 16 else "PNG frames"
 
 
-def png_header(path: Path) -> tuple[int, int, int] | None:
-    """(width, height, bit depth) from a PNG's IHDR, or None for anything else."""
-    try:
-        with open(path, "rb") as f:
-            head = f.read(29)
-    except OSError:
-        return None
-    if len(head) < 29 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
-        return None
-    w, h, depth = struct.unpack(">IIB", head[16:25])
-    return w, h, depth
-
-
 PNG_LEVEL = 1
 """zlib level of folder frames and APNG: level 1 is about twice as fast as Pillow's default
 6 for ~25% larger files (measured on a 800x600 render: 37 vs 72 ms)."""
+FRAME_ENCODING = Encoding(str(PNG_LEVEL))
+"""Folder frames: Pillow's zlib at PNG_LEVEL (imageio/encode.py)."""
 
 
 class ApngSink(Sink[Image.Image]):
@@ -233,17 +223,12 @@ class FolderSink(Sink[Prepared]):
             a = self.check_radiance_frame(rgba, index)
             if self.frames.kind == "exr":
                 return exr_writer(a, self.frames.exr_type)
-            from ..imageio.png import encode_png
-
             return encode_png(np.ascontiguousarray(a))
         a = as_rgba(self.check_frame(rgba, index))
+        if self.suffix != ".npy":
+            return png8(a, FRAME_ENCODING)
         buf = io.BytesIO()
-        if self.suffix == ".npy":
-            np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
-        else:
-            Image.fromarray(np.ascontiguousarray(a), "RGBA").save(
-                buf, format="PNG", compress_level=PNG_LEVEL
-            )
+        np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
         return buf.getvalue()
 
     def run(self, items: Iterator[tuple[int, Prepared]]) -> None:

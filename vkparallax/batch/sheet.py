@@ -14,6 +14,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from ..errors import VkParallaxError
+from ..imageio.read import read_rgba
 
 THUMB = 192
 """Default thumbnail width in pixels (the height keeps the first output's aspect)."""
@@ -72,8 +73,7 @@ def contact_sheet(
             if Path(path).suffix.lower() == ".exr":
                 images.append(_exr_image(Path(path)))
                 continue
-            with Image.open(path) as im:
-                images.append(im.convert("RGBA"))
+            images.append(Image.fromarray(read_rgba(Path(path)), "RGBA"))
         except (OSError, RuntimeError, VkParallaxError):  # (RuntimeError: OpenEXR's)
             images.append(None)
     first = next((im for im in images if im is not None), None)

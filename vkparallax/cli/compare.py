@@ -11,10 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from .. import status
-from ..errors import InputError, UsageError
+from ..errors import UsageError
 from ..output import file_arg
 from .common import finite_float, number_in
 
@@ -80,37 +78,8 @@ def positive_float(text: str) -> float:
     return v
 
 
-def read_rgba(path: Path) -> np.ndarray:
-    """(H, W, 4) uint8 of an image file; InputError naming the file otherwise. An .exr (the
-    linear radiance vkparallax writes) is read as its values clipped to [0, 1] at 8 bits, not
-    through a display transform: the figures are then in units of 1/255 of radiance 1."""
-    from PIL import Image, UnidentifiedImageError
-
-    if not path.is_file():
-        raise InputError(f"cannot read {path}: no such file")
-    if path.suffix.lower() == ".exr":
-        return _read_exr_rgba(path)
-    try:
-        with Image.open(path) as im:
-            return np.asarray(im.convert("RGBA"))
-    except (UnidentifiedImageError, OSError, ValueError) as e:
-        raise InputError(f"cannot read {path}: not an image Pillow can decode ({e})") from None
-
-
-def _read_exr_rgba(path: Path) -> np.ndarray:
-    from ..imageio.exr import read_exr
-    from ..tonemap import quantise
-
-    try:
-        data = np.asarray(read_exr(path), np.float64)
-    except (RuntimeError, OSError, ValueError) as e:
-        raise InputError(f"cannot read {path}: not an OpenEXR image ({e})") from None
-    out = np.full(data.shape[:2] + (4,), 255, np.uint8)
-    out[..., : data.shape[2]] = quantise(np.nan_to_num(data[..., :4], nan=0.0))
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
+    from ..imageio.read import read_rgba
     from ..output import check_stdout, check_writable, is_stdout, write_stdout
     from ..reference.metrics import image_metrics, write_diff_image
 

@@ -64,3 +64,16 @@ def write_png(path: str | Path, pixels: np.ndarray, level: int = 6) -> None:
     with open(path, "wb") as f:
         for part in _png_parts(pixels, level):
             f.write(part)
+
+
+def png_header(path: Path) -> tuple[int, int, int] | None:
+    """(width, height, bit depth) from a PNG's IHDR, or None for anything else."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(29)
+    except OSError:
+        return None
+    if len(head) < 29 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    w, h, depth = struct.unpack(">IIB", head[16:25])
+    return w, h, depth

@@ -22,8 +22,9 @@ import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
+from ..tonemap import quantise
 from .bands import band_rows
-from .exr import probe_exr, read_exr_map
+from .exr import probe_exr, read_exr, read_exr_map
 from .images import ImageInfo, LoadedImage
 from .tiff import probe_tiff, read_tiff_map
 
@@ -270,3 +271,30 @@ def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
                 out[r0:r1] |= x
         del b  # (not close(): that closes the caller's file)
     return out, mode
+
+
+def read_rgba(path: Path) -> np.ndarray:
+    """(H, W, 4) uint8 of an image file, for comparing and showing renders (compare, the
+    contact sheet; a map keeps its precision through read_image); InputError naming the file
+    otherwise. An .exr (the linear radiance vkparallax writes) is read as its values clipped
+    to [0, 1] at 8 bits, not through a display transform: the figures are then in units of
+    1/255 of radiance 1."""
+    if not path.is_file():
+        raise InputError(f"cannot read {path}: no such file")
+    if path.suffix.lower() == ".exr":
+        return _read_exr_rgba(path)
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGBA"))
+    except (UnidentifiedImageError, OSError, ValueError) as e:
+        raise InputError(f"cannot read {path}: not an image Pillow can decode ({e})") from None
+
+
+def _read_exr_rgba(path: Path) -> np.ndarray:
+    try:
+        data = np.asarray(read_exr(path), np.float64)
+    except (RuntimeError, OSError, ValueError) as e:
+        raise InputError(f"cannot read {path}: not an OpenEXR image ({e})") from None
+    out = np.full(data.shape[:2] + (4,), 255, np.uint8)
+    out[..., : data.shape[2]] = quantise(np.nan_to_num(data[..., :4], nan=0.0))
+    return out

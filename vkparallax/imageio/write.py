@@ -130,6 +130,13 @@ def image_writer(
     return lambda tmp: write_bytes(tmp, encode(pixels, fmt, enc))
 
 
+def rgba_png_writer(rgba: np.ndarray) -> Callable[[Path], None]:
+    """A write(tmp) saving (H, W, 4) uint8 as an RGBA PNG at Pillow's default zlib level (the
+    magnified diff images of compare and the tests: small files, no speed to win)."""
+    img = np.ascontiguousarray(rgba, np.uint8)
+    return lambda tmp: Image.fromarray(img, "RGBA").save(tmp, format="PNG")
+
+
 def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable[[Path], None]:
     """A write(tmp) for per-pixel depth (H, W) float, UV units, NaN off the quad: .npy as is
     (float32), .png as 16-bit grey normalised by height_scale (DEPTH_PNG_MAX)."""

@@ -255,8 +255,7 @@ def write_diff_image(
 ) -> Path:
     """Write the magnified difference of a and b as a PNG (atomically); with panels=True the
     image is [a | b | diff] side by side, for reading a failed test at a glance."""
-    from PIL import Image
-
+    from ..imageio.write import rgba_png_writer
     from ..output import atomic_write
 
     img = diff_image(a, b, magnify)
@@ -268,7 +267,7 @@ def write_diff_image(
 
         img = np.concatenate([rgba(a), rgba(b), img], axis=1)
     path = Path(path)
-    atomic_write(path, lambda tmp: Image.fromarray(img, "RGBA").save(tmp, format="PNG"))
+    atomic_write(path, rgba_png_writer(img))
     return path
 
 
