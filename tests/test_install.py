@@ -19,7 +19,7 @@ except ModuleNotFoundError:  # Python 3.10
 ROOT = Path(__file__).resolve().parent.parent
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
 CORE = {"vulkan", "numpy", "pillow", "fpng", "tifffile", "glfw", "tqdm", "tomli"}
-# (fpng: encode.py; tifffile: textures/floatmaps.py, TIFF maps at 16 bits and float)
+# (fpng: imageio/encode.py; tifffile: imageio/tiff.py, TIFF maps at 16 bits and float)
 
 _HIDE = """
 import sys

@@ -518,7 +518,7 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 
 def add_encoding_options(p: argparse.ArgumentParser) -> None:
-    """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
+    """--png-level and --quality (imageio/encode.py), read by `encoding_of(args)`."""
     from .imageio.encode import png_level, quality
 
     p.add_argument(

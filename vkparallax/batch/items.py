@@ -113,7 +113,7 @@ class WorkItem:
     depth: bool = False
     bit_depth: int = 8  # --bit-depth 16: a 16-bit PNG (spec §7)
     exr_type: str = "half"  # an .exr output's channels
-    png_level: str = "fast"  # --png-level (encode.py)
+    png_level: str = "fast"  # --png-level (imageio/encode.py)
     quality: int | None = None  # --quality of .jpg/.webp/.avif outputs
     preview: bool = False  # `vkparallax preview`'s thumbnail: three tiles in a labelled row
     passes: tuple[str, ...] = ()  # --passes (vkparallax.passes): .exr layers or PNGs beside

@@ -1,7 +1,7 @@
 """The one worker every executor runs (a local process or a Ray actor): one Vulkan context
 for its life, materials loaded and uploaded once and reused across its jobs, and each job
 rendered exactly as `vkparallax render` renders it -- `scene.resolve(given, material)`,
-`backends.render_scenes`, `output.grid`, `output.image_writer` -- then encoded here.
+`backends.render_scenes`, `output.grid`, `imageio.write.image_writer` -- then encoded here.
 
 Encoding in the worker (not shipping pixels back) keeps the parent out of the hot path (a
 1080p PNG costs about as much CPU as its render) and makes every executor's files the same

@@ -41,8 +41,8 @@ IMAGE_FORMATS: dict[str, str] = {
 }
 """The image files a render can write: extension -> Pillow format (the one table every
 command's image outputs and their error message come from; JPEG and BMP drop alpha). EXR is
-not Pillow's: a frame's linear radiance (spec §7), written by `exr_writer` (`frame_writer`
-picks it); an 8-bit image cannot be saved as one."""
+not Pillow's: a frame's linear radiance (spec §7), written by exr.exr_writer
+(output.frame_writer picks it); an 8-bit image cannot be saved as one."""
 
 
 def accepted_extensions() -> str:
