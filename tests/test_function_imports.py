@@ -14,7 +14,7 @@ import importlib.util
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_FUNCTION_IMPORTS = 157
+MAX_FUNCTION_IMPORTS = 166
 
 # "pending": free (already loaded with the importer), kept in render/renderer.py while it is
 # being split into modules; the imports move to the top with the split.
@@ -72,7 +72,11 @@ LAZY: dict[str, str] = {
     "vkparallax.flags": "start-up: 924 ms",
     "vkparallax.output": "start-up: 34 ms",
     "vkparallax.passes": "start-up: 2 ms",
-    "vkparallax.png": "start-up: 1.1 ms",
+    "vkparallax.imageio.encode": "start-up: 2 ms",
+    "vkparallax.imageio.exr": "start-up: 17 ms (after vkparallax.cli)",
+    "vkparallax.imageio.png": "start-up: 1.9 ms",
+    "vkparallax.imageio.read": "start-up: 40 ms (after vkparallax.cli)",
+    "vkparallax.imageio.write": "start-up: 31 ms (after vkparallax.cli)",
     "vkparallax.present.app": "start-up: 138 ms",
     "vkparallax.present.controls": "start-up: 29 ms",
     "vkparallax.present.presenter": "start-up: 1121 ms",

@@ -11,8 +11,9 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 
-LOW = ("errors", "scene", "camera", "output", "heightfield", "hits", "signals", "timing")
-LOW += ("scene_fields", "scene_schema", "scene_rules", "shading_model", "argtypes", "tonemap")
+LOW = ("errors", "scene", "camera", "output", "imageio", "heightfield", "hits", "signals")
+LOW += ("timing", "scene_fields", "scene_schema", "scene_rules", "shading_model", "argtypes")
+LOW += ("tonemap",)
 """Modules every room may use; they import nothing from the rooms."""
 
 FORBIDDEN = {

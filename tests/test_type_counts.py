@@ -26,7 +26,7 @@ MAX_OBJECT_ANNOTATIONS = 119
 MAX_TYPE_IGNORES = 8
 # mypy (make lint) passes on the package with these (module, error code) pairs switched off in
 # pyproject.toml's "mypy debt" block: errors found when the checker came in and not yet fixed.
-MAX_MYPY_DEBT = 99  # (93 when mypy came in; +6 from the scene schema split landing beside it)
+MAX_MYPY_DEBT = 95  # (93 when mypy came in; the scene split and the image I/O move beside it)
 
 
 def _annotations(tree: ast.AST) -> list[ast.expr]:

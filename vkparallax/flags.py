@@ -31,8 +31,8 @@ from .argtypes import (  # noqa: F401 (re-exported: the CLI and batch import the
     size,
     vec3,
 )
-from .encode import Encoding, png_level, quality
 from .errors import UsageError
+from .imageio.encode import Encoding
 from .output import file_arg
 from .scene import DEFAULTS, check_field
 from .scene_fields import SCHEMA
@@ -41,7 +41,7 @@ from .textures.material import Material
 from .textures.sets import CONVENTIONS, USER_HEIGHT_SCALE
 
 if TYPE_CHECKING:
-    from .encode import Encoding
+    from .imageio.encode import Encoding
 
 NEGATIVE = re.compile(r"^-(\d|\.\d)[\d.,eE+-]*$")
 """A value that starts with a minus sign: -1, -.5, -1e-3, -1,1,0 (argparse's own pattern
@@ -240,7 +240,8 @@ def _add_material_arguments(g: argparse._ArgumentGroup) -> None:
 
 
 def add_encoding_options(p: argparse.ArgumentParser) -> None:
-    """--png-level and --quality (encode.py), read by `encoding_of(args)`."""
+    """--png-level and --quality (imageio/encode.py), read by `encoding_of(args)`."""
+    from .imageio.encode import png_level, quality
 
     p.add_argument(
         "--png-level",
@@ -260,6 +261,7 @@ def add_encoding_options(p: argparse.ArgumentParser) -> None:
 
 def encoding_of(args: argparse.Namespace) -> Encoding:
     """The Encoding of --png-level / --quality (defaults where the parser has neither)."""
+    from .imageio.encode import Encoding
 
     return Encoding(getattr(args, "png_level", "fast"), getattr(args, "quality", None))
 

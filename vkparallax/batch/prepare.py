@@ -23,7 +23,7 @@ import difflib
 from .. import __version__
 from ..errors import UsageError, one_line
 from ..flags import given_scene
-from ..output import is_hdr, needs_radiance
+from ..imageio.write import is_hdr, needs_radiance
 from ..passes import pass_paths
 from ..scene import FILE_FIELDS, check_field, files_from, names_file
 from ..textures import builtin_names

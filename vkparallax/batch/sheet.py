@@ -14,7 +14,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from ..errors import VkParallaxError
-from ..output import read_exr
+from ..imageio.read import read_rgba
 
 THUMB = 192
 """Default thumbnail width in pixels (the height keeps the first output's aspect)."""
@@ -40,6 +40,7 @@ def _fit(text: str, font: ImageFont.ImageFont, width: int, draw: ImageDraw.Image
 def _exr_image(path: Path) -> Image.Image:
     """An .exr job's linear radiance as its thumbnail shows it: sRGB-encoded (spec §7.5,
     exposure 0, no tone mapping; a sheet has no scene to take them from), alpha kept."""
+    from ..imageio.exr import read_exr
     from ..tonemap import display, quantise
 
     data = np.nan_to_num(np.asarray(read_exr(path), np.float64), nan=0.0)
@@ -72,8 +73,7 @@ def contact_sheet(
             if Path(path).suffix.lower() == ".exr":
                 images.append(_exr_image(Path(path)))
                 continue
-            with Image.open(path) as im:
-                images.append(im.convert("RGBA"))
+            images.append(Image.fromarray(read_rgba(Path(path)), "RGBA"))
         except (OSError, RuntimeError, VkParallaxError):  # (RuntimeError: OpenEXR's)
             images.append(None)
     first = next((im for im in images if im is not None), None)

@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
 from ..errors import InputError, UsageError
-from ..output import check_name, image_format, is_hdr, safe_name
+from ..output import check_name, safe_name
 from .jobflags import COMMANDS, JobError, parse, shared_flags, table_argv
 from .product import AXES, _materials, expand, material_label
 
@@ -155,6 +155,7 @@ def _tables(data: dict, keys: tuple[str, ...], path: Path) -> list[dict]:
 def output_name(text: object, where: str, *, image: bool = True) -> str:
     """A job's output as a clean relative path inside the output folder (UsageError if it is
     absolute, leaves the folder, has no image extension or is one of batch's own files)."""
+    from ..imageio.write import image_format, is_hdr
 
     if not isinstance(text, str) or not text.strip():
         raise UsageError(f"bad output in {where}: expected a file name such as x.png")

@@ -1,7 +1,7 @@
 """The one worker every executor runs (a local process or a Ray actor): one Vulkan context
 for its life, materials loaded and uploaded once and reused across its jobs, and each job
 rendered exactly as `vkparallax render` renders it -- `scene.resolve(given, material)`,
-`backends.render_scenes`, `output.grid`, `output.image_writer` -- then encoded here.
+`backends.render_scenes`, `output.grid`, `imageio.write.image_writer` -- then encoded here.
 
 Encoding in the worker (not shipping pixels back) keeps the parent out of the hot path (a
 1080p PNG costs about as much CPU as its render) and makes every executor's files the same
@@ -22,16 +22,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeAlias
 
 from .. import signals, status
-from ..encode import Encoding
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
 from ..flags import material_of
 from ..output import (
     Outputs,
-    depth_writer,
     frame_writer,
     grid,
-    image_writer,
-    needs_radiance,
     row,
 )
 from ..passes import exr_channels, pass_paths, png_writer
@@ -163,6 +159,8 @@ class Worker:
     def _render(self, item: WorkItem) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
         from ..backends import image_of, render_scenes
+        from ..imageio.encode import Encoding
+        from ..imageio.write import depth_writer, image_writer, needs_radiance
 
         material = self._material(item.material, item.ship)
         if item.ship and self._store is not None:  # a shipped environment: its local copy

@@ -22,7 +22,8 @@ from ..animate.images import FRAME_FORMATS, FrameFormat
 from ..animate.timeline import check_fps
 from ..animate.writers import kind_of
 from ..errors import UsageError
-from ..output import BIT_DEPTHS, EXR_TYPES
+from ..imageio.exr import EXR_TYPES
+from ..imageio.write import BIT_DEPTHS
 from .common import add_device_arguments, add_scene_arguments, material_from_args
 
 NAME = "animate"

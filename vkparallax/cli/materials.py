@@ -10,7 +10,6 @@ from typing import Any
 from .. import status
 from ..errors import UsageError
 from ..textures import Material, list_materials
-from ..textures.io import FORMATS
 from ..textures.sets import PATH_ENV, user_materials
 
 NAME = "materials"
@@ -100,6 +99,7 @@ def _say_skipped(roots: list[Path]) -> None:
 def _inspect(folder: Path, as_json: bool) -> int:
     """Print what each file of `folder` is taken as, or one line per folder below a library
     root (textures/catalog.py); exit 2 when a single folder is not a material."""
+    from ..imageio.read import FORMATS
     from ..textures import catalog
 
     if not folder.is_dir():

@@ -13,12 +13,9 @@ from .. import status, textures
 from ..errors import UsageError
 from ..flags import add_encoding_options, encoding_of
 from ..output import (
-    IMAGE_FORMATS,
     STDOUT,
     Outputs,
     check_stdout,
-    image_format,
-    image_writer,
     is_stdout,
     made_folder,
     row,
@@ -62,6 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _single(text: str, count: int) -> bool:
     """Whether --output names one file (else a folder); UsageError for a name that cannot
     hold `count` thumbnails."""
+    from ..imageio.write import IMAGE_FORMATS, image_format
 
     out = Path(text)
     folder = text.endswith("/") or out.is_dir()
@@ -86,6 +84,11 @@ def _single(text: str, count: int) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+
+    from ..imageio.write import image_writer
+    from ..output import (
+        is_stdout,
+    )
     from ..render import Renderer
 
     given = given_scene(args)

@@ -12,15 +12,11 @@ from ..errors import UsageError
 from ..flags import encoding_of
 from ..output import (
     Outputs,
-    check_output,
     check_stdout,
-    depth_writer,
     file_arg,
     frame_writer,
     grid,
-    image_writer,
     is_stdout,
-    needs_radiance,
     write_stdout,
 )
 from ..scene import DEFAULTS, MAX_SIZE, height_scale_of, resolve
@@ -63,6 +59,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..backends import image_of, render_scenes
+    from ..imageio.write import check_output, depth_writer, image_writer, needs_radiance
     from ..passes import check_passes, exr_channels, pass_paths, png_writer
 
     to_stdout = is_stdout(args.output)

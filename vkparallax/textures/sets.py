@@ -19,10 +19,12 @@ import numpy as np
 
 from .. import status
 from ..errors import InputError, UsageError, VkParallaxError
+from ..imageio.bands import band_rows
+from ..imageio.images import LoadedImage
+from ..imageio.read import read_image
 from . import manifest as mf
 from .bake import height_of_image, normals_map, normals_of_image
 from .floatmaps import as_encoded_normals, srgb16
-from .io import LoadedImage, band_rows, read_image
 from .manifest import CONVENTIONS, MANIFEST_NAMES, manifest_defaults, map_files, read_manifest
 from .maps import RowMap, image_map
 from .material import ORM_MAPS, Material

@@ -1,4 +1,6 @@
-"""Reading and writing texture image files (Pillow), with errors a person can act on.
+"""Reading image files (Pillow's formats here; TIFF: tiff.py, OpenEXR: exr.py), with errors a
+person can act on: the file's kind (a folder, a FIFO) and its header's size are checked before
+a pixel is decoded.
 
 Every reader returns the pixels in their storage type (uint8, or uint16 when the file stored
 more than 8 bits, so a 16-bit height map keeps its precision all the way to the GPU:
@@ -20,9 +22,11 @@ import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
-from ..png import BAND_BYTES, band_rows, encode_png, write_png  # noqa: F401 (moved to ..png)
-from .floatmaps import probe_exr, probe_tiff, read_exr_map, read_tiff_map
+from ..tonemap import quantise
+from .bands import band_rows
+from .exr import probe_exr, read_exr, read_exr_map
 from .images import ImageInfo, LoadedImage
+from .tiff import probe_tiff, read_tiff_map
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
@@ -40,10 +44,7 @@ FORMATS = {
     ".exr": "OpenEXR",
 }
 """File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
-and OpenEXR by the OpenEXR bindings: textures/floatmaps.py)."""
-
-WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR")}
-"""The extensions write_image writes (through Pillow)."""
+and OpenEXR by the OpenEXR bindings: tiff.py, exr.py)."""
 
 _EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
 
@@ -272,50 +273,28 @@ def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
     return out, mode
 
 
-DDS_FORMATS = ("raw", "bc1", "bc3")
-"""DDS encodings we write. Not BC2: Pillow 13's DXT3 encoder scrambles the alpha nibbles
-(a constant alpha 100 comes back as 68/102 alternating); BC2 files load fine."""
+def read_rgba(path: Path) -> np.ndarray:
+    """(H, W, 4) uint8 of an image file, for comparing and showing renders (compare, the
+    contact sheet; a map keeps its precision through read_image); InputError naming the file
+    otherwise. An .exr (the linear radiance vkparallax writes) is read as its values clipped
+    to [0, 1] at 8 bits, not through a display transform: the figures are then in units of
+    1/255 of radiance 1."""
+    if not path.is_file():
+        raise InputError(f"cannot read {path}: no such file")
+    if path.suffix.lower() == ".exr":
+        return _read_exr_rgba(path)
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGBA"))
+    except (UnidentifiedImageError, OSError, ValueError) as e:
+        raise InputError(f"cannot read {path}: not an image Pillow can decode ({e})") from None
 
 
-_DDS_PILLOW = {"bc1": "DXT1", "bc3": "DXT5"}
-
-
-def write_image(path: str | Path, pixels: np.ndarray, *, dds_format: str = "raw") -> None:
-    """Write (H, W[, C]) uint8/uint16 pixels; the format follows the extension.
-
-    PNG keeps 16 bits; other formats are written at 8 bits. DDS: uncompressed, or BC1/BC3
-    (Pillow's encoder). Not atomic: wrap in vkparallax.output.atomic_write."""
-    path = Path(path)
-    a = np.asarray(pixels)
-    if a.ndim == 2:
-        a = a[..., None]
-    ext = path.suffix.lower()
-    if ext not in WRITE_FORMATS:
-        raise InputError(
-            f"cannot write {path}: unsupported extension (expected one of "
-            f"{', '.join(WRITE_FORMATS)})"
-        )
-    if ext == ".png":
-        write_png(path, a)
-        return
-    if a.dtype == np.uint16:
-        a8 = np.empty(a.shape, np.uint8)
-        step = band_rows(a.shape[1], a.shape[2], 8)
-        for r0 in range(0, a.shape[0], step):
-            a8[r0 : r0 + step] = np.rint(a[r0 : r0 + step] / 257.0)
-        a = a8
-    mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[a.shape[2]]
-    im = Image.fromarray(a[..., 0] if a.shape[2] == 1 else a, mode)
-    fmt = WRITE_FORMATS[ext]
-    if fmt == "JPEG" and mode in ("LA", "RGBA"):
-        im = im.convert("L" if mode == "LA" else "RGB")
-    kw: dict = {}
-    if dds_format not in DDS_FORMATS:
-        raise ValueError(f"write_image: dds_format {dds_format!r} not in {DDS_FORMATS}")
-    if fmt == "DDS" and dds_format != "raw":
-        kw["pixel_format"] = _DDS_PILLOW[dds_format]
-        if im.mode != "RGBA":
-            im = im.convert("RGBA")
-    if fmt == "JPEG":
-        kw["quality"] = 95
-    im.save(path, format=fmt, **kw)
+def _read_exr_rgba(path: Path) -> np.ndarray:
+    try:
+        data = np.asarray(read_exr(path), np.float64)
+    except (RuntimeError, OSError, ValueError) as e:
+        raise InputError(f"cannot read {path}: not an OpenEXR image ({e})") from None
+    out = np.full(data.shape[:2] + (4,), 255, np.uint8)
+    out[..., : data.shape[2]] = quantise(np.nan_to_num(data[..., :4], nan=0.0))
+    return out

@@ -2,8 +2,7 @@
 
 Why not Pillow: it cannot write 16-bit RGB(A) or grey+alpha PNGs (`--bit-depth 16`, 16-bit
 maps in tests); this writer can. Rows are Up-filtered and zlib-compressed band by band, so a
-large image never exists twice. (Moved out of textures/io.py so that output.py, below
-textures, can use it.)"""
+large image never exists twice."""
 
 from __future__ import annotations
 
@@ -14,14 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-BAND_BYTES = 8 << 20
-"""Size of the row bands that whole-image work is done in (float32 bytes per band)."""
-
-
-def band_rows(width: int, channels: int, itemsize: int = 4) -> int:
-    """Rows per band so that one band of `channels` values of `itemsize` bytes is about
-    BAND_BYTES."""
-    return max(1, BAND_BYTES // max(1, width * channels * itemsize))
+from .bands import band_rows
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:
@@ -72,3 +64,16 @@ def write_png(path: str | Path, pixels: np.ndarray, level: int = 6) -> None:
     with open(path, "wb") as f:
         for part in _png_parts(pixels, level):
             f.write(part)
+
+
+def png_header(path: Path) -> tuple[int, int, int] | None:
+    """(width, height, bit depth) from a PNG's IHDR, or None for anything else."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(29)
+    except OSError:
+        return None
+    if len(head) < 29 or head[:8] != b"\x89PNG\r\n\x1a\n" or head[12:16] != b"IHDR":
+        return None
+    w, h, depth = struct.unpack(">IIB", head[16:25])
+    return w, h, depth
