@@ -64,9 +64,14 @@ demo: system-core venv-core
 	$(VENV)/bin/vkparallax render --grid -o $(OUT)/grid.png
 	@echo "wrote $(OUT)/default.png and $(OUT)/grid.png"
 
-# The whole suite on lavapipe with the Khronos validation layer on.
+# The whole suite on lavapipe with the Khronos validation layer on, one pytest worker per core
+# (pytest-xdist; at most 4): most tests are single-threaded Python, process start-up and shader
+# compilation, so two workers on 2 cores took the suite from 55 to 19 minutes beside other work.
+# A file's tests stay on one worker (--dist loadfile: module fixtures, Xvfb, Ray start once).
+# TEST_WORKERS=0 runs it in one process.
+TEST_WORKERS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 4 ] && n=4; echo $$n)
 test: setup
-	$(TEST_ENV) $(PY) -m pytest -q tests
+	$(TEST_ENV) $(PY) -m pytest -q $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile) tests
 
 LINT_PATHS := vkparallax tests tools
 
