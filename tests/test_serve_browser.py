@@ -30,7 +30,9 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 @pytest.fixture(scope="module")
 def server():
-    options, catalog = parts("--size", SIZE)
+    # The time budget is tested in test_serve_budget.py; here a loaded machine's slow frames
+    # (a 640x480 grid predicted at 0.8 s beside other work) must not be refused.
+    options, catalog = parts("--size", SIZE, "--frame-budget-ms", "60000")
     with BackgroundServer(options, catalog) as bg:
         yield bg
 
