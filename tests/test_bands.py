@@ -74,7 +74,7 @@ def test_every_segment_is_in_one_list_that_its_lod_allows(renderer, materials, s
     m = materials["bricks"]
     renderer.render(scene, m)
     lists, tgt = _lists(renderer, scene)
-    n = int(tgt.seg_header[0])
+    n = int(tgt.seg_head["n_all"][0])
     want = segments(homography(scene), scene.width, scene.height, scene.tiling, SEG_WIDTH, 1)[:n]
     got = np.concatenate(list(lists.values()))
     assert _rows(got) == _rows(want)  # each segment once, none lost, none made up

@@ -106,7 +106,7 @@ def test_magnified_segments_change_nothing(renderer, materials, mode):
     got = renderer.render(s, m)
     tgt = renderer._targets[TargetKey(320, 240, False, 0)]
     counts = [tgt.record(c)[2] for c in range(N_CATS)]
-    assert counts[CAT_MAG] > 0.3 * sum(counts) and sum(counts) == int(tgt.seg_header[0])
+    assert counts[CAT_MAG] > 0.3 * sum(counts) and sum(counts) == int(tgt.seg_head["n_all"][0])
     assert np.array_equal(got, want)
 
 

@@ -41,7 +41,9 @@ from .abi import (
     RENDER_LOCAL,
     SEG_WIDTH,
     SHAPE_CLASSIFY,
+    SHAPE_RECT_DTYPE,
     SHAPE_SHADE,
+    SHAPE_TILES_HEAD_DTYPE,
     SPEC_FLAGS,
     SPEC_LOCAL,
     SPEC_METHOD,
@@ -326,10 +328,11 @@ class QuadFrame(PreparedFrame):
                         out=tgt.seg_origins,
                     )
                 )  # (with `out`, the count)
-            tgt.seg_header[0] = n
+            tgt.seg_head["n_all"] = n
             tgt.classify_groups[0] = -(-n // CLASSIFY_LOCAL)
             tgt.segments_for = camera_in
-        tgt.seg_header[1:] = (split, max(mat.n_bands, 1), mat.levels)
+        head = tgt.seg_head
+        head["split"], head["n_bands"], head["levels"] = split, max(mat.n_bands, 1), mat.levels
         self.lists = tgt.listed != listed
         self.fill = self.lists or tgt.filled != filled
         tgt.filled, tgt.listed = filled, listed
@@ -413,11 +416,11 @@ class ShapeFrame(PreparedFrame):
         super().__init__(kit, mat, tgt, slot, **kw)
         ctx, vk, k = kit.ctx, kit.ctx.vk, kit.shape_kernel
         self.listed: tuple | None = None  # the `lists` inputs its segment lists were made for
-        # (gx, gy, 1, 0): the indirect dispatch; (x0, y0, 0, 0): its first pixel
+        # ShapeRect (abi.SHAPE_RECT_DTYPE): the indirect dispatch and its first pixel
         usage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | vk.VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT
-        self.rect = Buffer(ctx, 32, usage)
-        self.rect_words = self.rect.array.view(np.uint32)
-        self.rect_words[:] = 0
+        self.rect = Buffer(ctx, SHAPE_RECT_DTYPE.itemsize, usage)
+        self.rect_head = self.rect.array[: SHAPE_RECT_DTYPE.itemsize].view(SHAPE_RECT_DTYPE)
+        self.rect_head[0] = 0
         flags = self.flags
         base = {SPEC_FLAGS: flags, SPEC_METHOD: kw["spec"][1], SPEC_SHAPE: self.shape}
         self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
@@ -426,8 +429,9 @@ class ShapeFrame(PreparedFrame):
             k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),
         ]
         max_segs = -(-tgt.w // SHAPE_SEGMENT) * tgt.h
-        self.tiles = Buffer(ctx, 32 + 2 * 8 * max_segs, usage)
-        self.tile_words = self.tiles.array.view(np.uint32)
+        head = SHAPE_TILES_HEAD_DTYPE.itemsize
+        self.tiles = Buffer(ctx, head + 2 * 8 * max_segs, usage)
+        self.tiles_head = self.tiles.array[:head].view(SHAPE_TILES_HEAD_DTYPE)
         views = self._level_views(0)  # (bound, unread: the kernel uses no band)
         self.dset = k.allocate_set()
         k.write_set(
@@ -471,8 +475,9 @@ class ShapeFrame(PreparedFrame):
         )
         per_row, rows = -(-(x1 - x0) // SHAPE_SEGMENT), y1 - y0
         groups = -(-(per_row * rows) // _SHAPE_GROUP)
-        self.rect_words[:] = (groups, 1, 1, 0, x0, y0, per_row, rows)
-        self.tile_words[:8] = (0, 1, 1, 0, 0, 1, 1, 0)  # the lists' dispatches and counts
+        self.rect_head["rect_groups"] = (groups, 1, 1, 0)
+        self.rect_head["rect_origin"] = (x0, y0, per_row, rows)
+        self.tiles_head["seg_dispatch"] = (0, 1, 1, 0)  # each list's dispatch and count
 
     def _record_work(self, cb: CommandBuffer, fill: bool, lists: bool) -> None:
         kit = self.kit

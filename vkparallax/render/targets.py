@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer, QueryPool
 from ..vk.resources import Buffer, Image, pipeline_barrier
-from .abi import N_CATS, REC_STRIDE, SEG_WIDTH
+from .abi import N_CATS, REC_STRIDE, RECORD_DTYPE, SEG_WIDTH, SEGMENTS_HEAD_DTYPE
 from .params import PARAMS_DTYPE
 from .stages import Fill, QuadLists
 
@@ -54,10 +54,11 @@ class Target:
         # classify.comp's own indirect command (written here)
         max_segs = h * -(-w // SEG_WIDTH)
         storage = vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
-        self.seg_in = Buffer(ctx, 16 + max_segs * 8, storage)
-        words = self.seg_in.array.view(np.int32)
-        self.seg_header = words[:4]
-        self.seg_origins = words[4 : 4 + 2 * max_segs].reshape(max_segs, 2)
+        head = SEGMENTS_HEAD_DTYPE.itemsize
+        self.seg_in = Buffer(ctx, head + max_segs * 8, storage)
+        self.seg_head = self.seg_in.array[:head].view(SEGMENTS_HEAD_DTYPE)  # (1,): named
+        words = self.seg_in.array[head:].view(np.int32)
+        self.seg_origins = words[: 2 * max_segs].reshape(max_segs, 2)
         self.lists = Buffer(ctx, max(16, max_segs * 8), storage)
         self.ranks = Buffer(ctx, max(16, max_segs * 4), storage)
         self.records = Buffer(
@@ -99,8 +100,9 @@ class Target:
     def record(self, cat: int) -> tuple[int, int, int]:
         """(band, start, count) of a category's dispatch list (glsl/classify.comp), as the
         last classification left it (for tests and measurements)."""
-        words = self.records.array.view(np.uint32)[cat * REC_STRIDE // 4 :]
-        return int(words[4]), int(words[5]), int(words[6])
+        at = cat * REC_STRIDE
+        rec = self.records.array[at : at + RECORD_DTYPE.itemsize].view(RECORD_DTYPE)[0]
+        return int(rec["band"]), int(rec["start"]), int(rec["count"])
 
     def lists_of(self) -> dict[int, NDArray[np.int32]]:
         """Each non-empty category's list of segment origins ((N, 2) int32 copies)."""
