@@ -216,6 +216,11 @@ struct ShapeParams {
 // SHAPE_TILES_HEAD_MEMBERS:
 //   uvec4 seg_dispatch[2];  each list's indirect command, its segment count in w
 #define SHAPE_TILES_HEAD_MEMBERS uvec4 seg_dispatch[2];
+// CELL words (a uvec4; vkparallax/render/abi.py)
+#define CELL_CORNERS_TOP x  // h00 | h10 << 16: 16-bit UNORM corners (h10 = texel (i+1, j))
+#define CELL_CORNERS_BOTTOM y  // h01 | h11 << 16
+#define CELL_CONE z  // the cone ratio (glsl/cone.comp writes it; 0 until then)
+#define CELL_TOP w  // the cell's maximum height: the largest corner
 // The uniform blocks of the map kernels and the tap ceiling
 // CONE_PARAMS_MEMBERS:
 //   ivec2 size;  height map (= cell grid) size

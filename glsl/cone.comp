@@ -2,10 +2,11 @@
 #extension GL_GOOGLE_include_directive : require
 // The cone map of a height field, once per height map (vkparallax/render/fields.py caches it): per
 // bilinear cell C a ratio c (texels per unit height) with h(y) <= top_C + dist(C, y) / c for
-// every point y, written into cells[].z. The numpy twin is vkparallax/reference/cone.py
+// every point y, written into the cells' CELL_CONE word. The numpy twin is vkparallax/reference/cone.py
 // (cone_map), whose docstring proves each bound; this is the same sum, ring by ring, with an
 // early exit once nothing farther away can narrow the cone.
 #include "abi.glsl"
+#include "cell_words.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
 layout(std140, set = 0, binding = B_CONE_PARAMS) uniform ConeParams { CONE_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
@@ -13,17 +14,13 @@ layout(std140, set = 0, binding = B_CONE_PARAMS) uniform ConeParams { CONE_PARAM
 layout(std430, set = 0, binding = B_CONE_HEIGHT_CELLS) buffer HeightCells { uvec4 cells[]; };
 layout(std430, set = 0, binding = B_CONE_MAX_MIP) readonly buffer MaxMip { float nodes[]; };
 
-vec4 corners(uvec4 c) {
-    return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;
-}
-
 uvec4 cell_at(ivec2 c) {
     ivec2 w = ivec2(mod(vec2(c), vec2(C.size)));
     return cells[w.y * C.size.x + w.x];
 }
 
 float node_top(int k, ivec2 n) {
-    if (k == 0) return uintBitsToFloat(cell_at(n).w);
+    if (k == 0) return cell_top(cell_at(n));
     ivec2 dims = C.size >> k;
     ivec2 w = ivec2(mod(vec2(n), vec2(dims)));
     int all = C.size.x * C.size.y;
@@ -34,7 +31,7 @@ float node_top(int k, ivec2 n) {
 void main() {
     ivec2 id = ivec2(gl_GlobalInvocationID.xy);
     if (id.x >= C.size.x || id.y >= C.size.y) return;
-    float top = uintBitsToFloat(cells[id.y * C.size.x + id.x].w);
+    float top = cell_top(cells[id.y * C.size.x + id.x]);
     float k = 1.0 / C.cone_max;  // rise per unit distance: the inverse ratio
 
     // The 8 neighbours: the patch rises from the shared edge/corner (<= top) by at most its
@@ -43,8 +40,8 @@ void main() {
         for (int di = -1; di <= 1; ++di) {
             if (di == 0 && dj == 0) continue;
             uvec4 c = cell_at(id + ivec2(di, dj));
-            if (uintBitsToFloat(c.w) <= top) continue;
-            vec4 h = corners(c);  // h00, h10, h01, h11
+            if (cell_top(c) <= top) continue;
+            vec4 h = cell_corners(c);  // h00, h10, h01, h11
             float sx = 0.0, sy = 0.0;
             if (di > 0) sx = max(h.y - h.x, h.w - h.z);
             if (di < 0) sx = max(h.x - h.y, h.z - h.w);
@@ -85,5 +82,5 @@ void main() {
         float out_gap = float(min(min(a.x, a.y), min(b.x, b.y)));
         k = max(k, max(C.global_top - top, 0.0) / max(out_gap, 1e-9));
     }
-    cells[id.y * C.size.x + id.x].z = floatBitsToUint((1.0 - C.safety) / k);
+    cells[id.y * C.size.x + id.x].CELL_CONE = floatBitsToUint((1.0 - C.safety) / k);
 }

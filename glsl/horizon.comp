@@ -11,6 +11,7 @@
 // Written as 8 halves in a uvec4 per texel (packHalf2x16, azimuth 2i in the low half of
 // component i / 2 ...). vkparallax/reference/occlusion.py (horizon_slopes) is the numpy twin.
 #include "abi.glsl"
+#include "cell_words.glsl"
 layout(local_size_x = CONE_LOCAL, local_size_y = CONE_LOCAL) in;
 
 layout(std140, set = 0, binding = B_HORIZON_PARAMS) uniform HorizonParams { HORIZON_PARAMS_MEMBERS } C;  // (abi.glsl, from render/abi.py)
@@ -22,8 +23,7 @@ layout(std430, set = 0, binding = B_HORIZON_HORIZONS) writeonly buffer Horizons 
 float height_at(vec2 q) {
     vec2 c = floor(q), f = q - c;
     ivec2 w = ivec2(mod(c, vec2(C.size)));
-    uvec4 cell = cells[w.y * C.size.x + w.x];
-    vec4 h = vec4(uvec4(cell.x & 0xffffu, cell.x >> 16, cell.y & 0xffffu, cell.y >> 16)) / 65535.0;
+    vec4 h = cell_corners(cells[w.y * C.size.x + w.x]);
     return mix(mix(h.x, h.y, f.x), mix(h.z, h.w, f.x), f.y);
 }
 

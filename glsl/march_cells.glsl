@@ -1,21 +1,17 @@
 #ifndef VKPARALLAX_MARCH_CELLS
 #define VKPARALLAX_MARCH_CELLS
 #include "abi.glsl"
+#include "cell_words.glsl"
 // The height field as bilinear cells, for the methods that never skip a hit (cone, exact).
 // In texel-centre coordinates p = uv * size - 0.5 cell (i, j) spans [i, i+1] x [j, j+1]; the
 // height there is the bilinear patch of its four corner texels (level 0: the field the exact
 // hit of spec §1 is defined on), and never exceeds their maximum, the cell's `top`.
-// Built once per height map (vkparallax/render/fields.py): cells[j * W + i] =
-//   x: h00 | h10 << 16, y: h01 | h11 << 16 (16-bit UNORM corners, h10 = texel (i+1, j)),
-//   z: the cone ratio (float bits; glsl/cone.comp), w: top (float bits).
+// Built once per height map (vkparallax/render/fields.py): cells[j * W + i], its words
+// CELL_* (abi.glsl, from render/abi.py CELL_DTYPE), decoded in cell_words.glsl.
 // nodes[]: the max-mip levels 1.. of `top` (level k+1 = 2x2 max of level k, while both sides
 // stay even), level k at node_offset(k), row-major (W >> k) x (H >> k).
 layout(std430, set = 0, binding = B_HEIGHT_CELLS) readonly buffer HeightCells { uvec4 cells[]; };
 layout(std430, set = 0, binding = B_MAX_MIP) readonly buffer MaxMip { float nodes[]; };
-
-vec4 cell_corners(uvec4 c) {  // (h00, h10, h01, h11)
-    return vec4(uvec4(c.x & 0xffffu, c.x >> 16, c.y & 0xffffu, c.y >> 16)) / 65535.0;
-}
 
 int node_offset(int k, ivec2 size) {  // k >= 1; sum of the sizes of levels 1 .. k-1
     int all = size.x * size.y;

@@ -29,7 +29,7 @@ float march_cone(vec2 uv0, vec2 offset_max, bool live) {
         ivec2 ci = ivec2(mod(cell, size));
         uvec4 c = cells[ci.y * isize.x + ci.x];
         TAPS += 1;  // one cell: the four texels of a bilinear tap
-        float top = uintBitsToFloat(c.w), ratio = uintBitsToFloat(c.z);
+        float top = cell_top(c), ratio = cell_cone(c);
         float f_exit = box_exit(cell, 1.0, p0, side, inv_dir);
         float f_end = min(f_exit, 1.0);
         if (1.0 - f_end <= top) {

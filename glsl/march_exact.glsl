@@ -35,7 +35,7 @@ float march_exact(vec2 uv0, vec2 offset_max, int levels, bool live) {
         float top;
         if (k == 0) {
             c = cells[ni.y * isize.x + ni.x];
-            top = uintBitsToFloat(c.w);
+            top = cell_top(c);
         } else {
             top = nodes[node_offset(k, isize) + ni.y * dims.x + ni.x];
         }

@@ -72,8 +72,8 @@ float height_exact(vec2 uv, out float top, out float ratio) {
     ivec2 ci = ivec2(mod(c, P.height_size));
     uvec4 cc = cells[ci.y * int(P.height_size.x) + ci.x];
     vec4 h = cell_corners(cc);
-    top = uintBitsToFloat(cc.w);
-    ratio = uintBitsToFloat(cc.z);
+    top = cell_top(cc);
+    ratio = cell_cone(cc);
     return mix(mix(h.x, h.y, fr.x), mix(h.z, h.w, fr.x), fr.y);
 }
 

@@ -253,6 +253,35 @@ def test_shaders_use_the_generated_constants():
             assert f"const int {name} =" not in text, (src.name, name)
 
 
+def test_cell_words_are_read_through_their_names():
+    """The height field's cells: the host writes abi.CELL_DTYPE (render/fields.py) and every
+    kernel reads them through cell_words.glsl's CELL_* names, none by component."""
+    import numpy as np
+
+    from vkparallax.render.fields import cell_arrays
+    from vkparallax.textures import load_material
+
+    texture = load_material("bricks").texture_levels()["height"]
+    cells = cell_arrays(texture)[0].view(abi.CELL_DTYPE).ravel()
+    corners = np.stack(
+        [cells["corners_top"] & 0xFFFF, cells["corners_top"] >> 16]
+        + [cells["corners_bottom"] & 0xFFFF, cells["corners_bottom"] >> 16]
+    )
+    assert np.array_equal(cells["top"], (corners.max(0) / 65535.0).astype(np.float32))
+    assert not cells["cone"].any()  # (glsl/cone.comp fills it)
+    header = abi.glsl_header()
+    for m, comp in zip(abi.CELL_DTYPE.names, "xyzw", strict=True):
+        assert f"#define CELL_{m.upper()} {comp} " in header
+    for src in (*(ROOT / "glsl").glob("*.comp"), *(ROOT / "glsl").glob("*.glsl")):
+        if src.name in ("abi.glsl", "cell_words.glsl"):
+            continue
+        text = src.read_text()
+        for word in (".x", ".y", ".z", ".w"):
+            for var in ("c", "cc", "cell"):
+                uses = f"uintBitsToFloat({var}{word})"
+                assert uses not in text, (src.name, uses)
+
+
 def test_spirv_ships_inside_the_package():
     """Installed (`pip install .` or the editable install of `make test`), every module is
     found through the package, so users need no shader compiler."""

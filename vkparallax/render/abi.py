@@ -220,6 +220,18 @@ SHAPE_TILES_HEAD_DTYPE = np.dtype([(n, k) for n, k, _ in _SHAPE_TILES_HEAD])
 """The head of glsl/shape.comp's ShapeTiles buffer (the host writes (0, 1, 1, 0) to each
 command), before the segments of the two lists."""
 
+_CELL = [
+    ("corners_top", "<u4", "h00 | h10 << 16: 16-bit UNORM corners (h10 = texel (i+1, j))"),
+    ("corners_bottom", "<u4", "h01 | h11 << 16"),
+    ("cone", "<f4", "the cone ratio (glsl/cone.comp writes it; 0 until then)"),
+    ("top", "<f4", "the cell's maximum height: the largest corner"),
+]
+CELL_DTYPE = np.dtype([(n, k) for n, k, _ in _CELL])
+"""One cell of the height field (render/fields.py: cell_arrays writes them; glsl/cell_words.glsl
+reads them): a `uvec4` in the kernels, each member one component, named by abi.glsl's CELL_*
+macros (`c.CELL_TOP` is `c.w`)."""
+
+
 _GLSL_TYPES = {("<f4", ()): "float", ("<i4", ()): "int", ("<u4", ()): "uint",
                ("<f4", (2,)): "vec2", ("<f4", (3,)): "vec3", ("<f4", (4,)): "vec4",
                ("<i4", (2,)): "ivec2", ("<i4", (4,)): "ivec4", ("<u4", (4,)): "uvec4"}  # fmt: skip
@@ -309,6 +321,23 @@ METHOD_IDS = {name: i for i, name in enumerate(METHODS)}
 """--method name -> the render kernel's METHOD specialization constant."""
 
 
+def glsl_vector_words(
+    prefix: str, members: Sequence[tuple[str, Any, str]], dtype: np.dtype
+) -> list[str]:
+    """`#define PREFIX_MEMBER x` for a 16-byte record of four 4-byte words that the kernels
+    read as one uvec4 (one vector load), each with its comment; ValueError otherwise."""
+    if dtype.itemsize != 16 or len(members) != 4:
+        raise ValueError(f"{prefix}: expected four 4-byte words, got {dtype}")
+    out = [f"// {prefix} words (a uvec4; vkparallax/render/abi.py)"]
+    for (m, _, doc), comp in zip(members, "xyzw", strict=True):
+        fields = dtype.fields
+        assert fields is not None  # a structured dtype
+        if fields[m][0].itemsize != 4:
+            raise ValueError(f"{prefix}.{m}: expected a 4-byte word")
+        out.append(f"#define {prefix}_{m.upper()} {comp}  // {doc}")
+    return out
+
+
 def glsl_header() -> str:
     """The text of glsl/abi.glsl."""
     lines = [
@@ -353,6 +382,7 @@ def glsl_header() -> str:
     lines += glsl_block_members(
         "SHAPE_TILES_HEAD_MEMBERS", _SHAPE_TILES_HEAD, SHAPE_TILES_HEAD_DTYPE
     )
+    lines += glsl_vector_words("CELL", _CELL, CELL_DTYPE)
     lines.append("// The uniform blocks of the map kernels and the tap ceiling")
     lines += glsl_block_members("CONE_PARAMS_MEMBERS", _CONE_PARAMS, CONE_DTYPE)
     lines += glsl_block_members("HORIZON_PARAMS_MEMBERS", _HORIZON_PARAMS, HORIZON_DTYPE)

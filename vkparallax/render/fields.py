@@ -38,8 +38,8 @@ from ..vk.kernel import ComputeKernel
 from ..vk.pipeline_cache import device_identity
 from ..vk.resources import Buffer, DeviceBuffer, pipeline_barrier, submit_once
 from ..vk.spirv import load_spirv
+from .abi import CELL_DTYPE, CONE_LOCAL, HORIZON_DTYPE
 from .abi import CONE_DTYPE as CONE_DTYPE  # (re-exported: the layouts are abi's)
-from .abi import CONE_LOCAL, HORIZON_DTYPE
 
 HORIZON_MAGIC = b"VKPHZN1\n"
 HORIZON_CACHE_ENV = "VKPARALLAX_HORIZON_CACHE"
@@ -51,7 +51,7 @@ HORIZON_CACHE_KEEP = 16
 
 def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
     """(cells (H*W, 4) uint32, nodes (n,) float32, levels) of a height texture's level 0:
-    the host half of the layout in glsl/march_cells.glsl (cone ratios left 0)."""
+    the cells in abi.CELL_DTYPE's layout (the kernels' CELL_* words; cone ratios left 0)."""
     t = texture.levels[0][..., 0]
     h16 = t.astype(np.uint32) * (257 if t.dtype == np.uint8 else 1)  # k/255 == 257k/65535
     right = np.roll(h16, -1, axis=1)
@@ -59,13 +59,13 @@ def cell_arrays(texture: TextureData) -> tuple[np.ndarray, np.ndarray, int]:
     diag = np.roll(right, -1, axis=0)
     top16 = np.maximum(np.maximum(h16, right), np.maximum(down, diag))
     top = (top16.astype(np.float64) / 65535.0).astype(np.float32)
-    cells = np.zeros(t.shape + (4,), np.uint32)
-    cells[..., 0] = h16 | (right << 16)
-    cells[..., 1] = down | (diag << 16)
-    cells[..., 3] = top.view(np.uint32)
+    cells = np.zeros(t.shape, CELL_DTYPE)
+    cells["corners_top"] = h16 | (right << 16)
+    cells["corners_bottom"] = down | (diag << 16)
+    cells["top"] = top
     levels = max_pyramid(top)
     nodes = np.concatenate([lv.ravel() for lv in levels[1:]] + [np.zeros(4, np.float32)])
-    return cells.reshape(-1, 4), nodes.astype(np.float32), len(levels)
+    return cells.view(np.uint32).reshape(-1, 4), nodes.astype(np.float32), len(levels)
 
 
 @dataclass
@@ -114,7 +114,7 @@ class HeightFields:
         f = self._fields.get(key)
         if f is None:
             cells, nodes, levels = cell_arrays(texture)
-            top = cells[:, 3].view(np.float32)
+            top = cells.view(CELL_DTYPE)["top"].ravel()
             f = self._fields[key] = HeightField(
                 key=key,
                 size=texture.size,
@@ -272,5 +272,5 @@ class HeightFields:
     def cone_map(self, f: HeightField) -> np.ndarray:
         """(H, W, 2) float32 (top, cone ratio) read back from the device, for tests."""
         w, h = f.size
-        raw = f.cells.read()[: w * h * 16].view(np.uint32).reshape(h, w, 4)
-        return np.dstack([raw[..., 3].view(np.float32), raw[..., 2].view(np.float32)])
+        cells = f.cells.read()[: w * h * CELL_DTYPE.itemsize].view(CELL_DTYPE).reshape(h, w)
+        return np.dstack([cells["top"], cells["cone"]])
