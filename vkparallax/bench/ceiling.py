@@ -29,7 +29,7 @@ from ..vk.resources import Buffer, create_sampler, submit_once, upload_texture
 from .harness import interleaved
 
 if TYPE_CHECKING:
-    from ..render import Renderer
+    from ..backends import FrameRenderer
 
 CHAIN = (16, 80)
 """The two chain lengths whose time difference gives the ceiling (taps per invocation)."""
@@ -55,7 +55,7 @@ class Ceiling:
 class TapCeiling:
     """The microbenchmark on a renderer's device, for one material's height map."""
 
-    def __init__(self, renderer: Renderer, material: Material) -> None:
+    def __init__(self, renderer: FrameRenderer, material: Material) -> None:
         ctx = renderer.ctx  # the renderer owns the context: everything here is owned by it
         vk = ctx.vk
         self.ctx = ctx

@@ -8,7 +8,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import TypeVar
+from typing import TypedDict, TypeVar
 
 from ..errors import SceneError, UsageError
 from ..scene import MAX_SIZE, MODES, SAMPLES_MAX, Scene, check_field, with_shape
@@ -83,7 +83,23 @@ def default_threads() -> list[int]:
     return sorted(set(out + [n]))
 
 
-QUICK = {
+class _Preset(TypedDict):
+    sizes: list[tuple[int, int]]
+    steps: list[int]
+    modes: list[int]
+    views: list[str]
+    repeat: int
+    warmup: int
+    reference_repeat: int
+
+
+class Preset(_Preset, total=False):
+    """A sweep preset (--quick, full): the values of the flags not given."""
+
+    methods: list[str]  # absent: every method
+
+
+QUICK: Preset = {
     "sizes": [(160, 120), (320, 240), (640, 480)],
     "steps": [4, 8, 16, 32, 64],
     "modes": [2, 3],
@@ -95,7 +111,7 @@ QUICK = {
 }
 """--quick: small sizes, few steps, few repeats (under two minutes on 2 cores)."""
 
-FULL = {
+FULL: Preset = {
     "sizes": [(640, 480), (1280, 720), (1920, 1080)],
     "steps": [4, 8, 16, 32, 64, 128, 256],
     "modes": [0, 1, 2, 3],
@@ -133,6 +149,13 @@ class Point:
     @property
     def parallax(self) -> bool:
         return MODES[self.mode][1]
+
+    @property
+    def march_samples(self) -> int:
+        """samples of a point with a march (ValueError for one without: modes 0 and 2)."""
+        if self.samples is None:
+            raise ValueError(f"the point {self.size} mode {self.mode} has no march")
+        return self.samples
 
     def scene(self, base: Scene) -> Scene:
         """The base scene (the shared scene flags) with this point's settings. A closed

@@ -31,7 +31,7 @@ from . import system
 if TYPE_CHECKING:
     import numpy as np
 
-    from ..render import Renderer
+    from ..backends import Backend
     from ..scene import Scene
     from ..textures import Material
 
@@ -142,7 +142,7 @@ def interleaved(
 
 
 def frame_case(
-    renderer: Renderer, scene: Scene, material: Material, out: np.ndarray | None = None
+    renderer: Backend, scene: Scene, material: Material, out: np.ndarray | None = None
 ) -> Case:
     """One `Renderer.render` as a case: wall and CPU ms by the harness, and the renderer's
     own figures of the frame: "gpu" (timestamps around its command buffer), "dispatch" (the

@@ -30,7 +30,7 @@ from .config import Point, SweepConfig
 from .harness import Case, Rounds, cpu_ms, interleaved
 
 if TYPE_CHECKING:
-    from ..render import Renderer
+    from ..backends import FrameRenderer
     from .peer_gl import GLPeer
 
 PEER_EQUAL_PSNR = 45.0
@@ -70,7 +70,7 @@ class PointResult:
     reference: dict = field(default_factory=lambda: {"status": "off"})
 
     def as_dict(self) -> dict:
-        d = {"point": self.point.as_dict()}
+        d: dict = {"point": self.point.as_dict()}
         for k in ("vk_wall", "vk_gpu", "vk_host", "vk_dispatch", "vk_cpu"):
             s = getattr(self, k)
             d[k] = asdict(s) if s is not None else None
@@ -206,7 +206,7 @@ class Bench:
         cfg: SweepConfig,
         given: dict,
         materials: dict[str, Material],
-        renderer: Renderer,
+        renderer: FrameRenderer,
         peer: GLPeer | None,
         peer_reason: str,
     ) -> None:

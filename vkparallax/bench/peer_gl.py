@@ -71,7 +71,10 @@ class GLPeer:
                 vertex_shader=peer_glsl.vertex_source(flag_bits),
                 fragment_shader=peer_glsl.fragment_source(flag_bits, shared_lod, method, hits),
             )
-            size = prog["Params"].size
+            block = prog["Params"]
+            if not isinstance(block, self.mgl.UniformBlock):
+                raise RuntimeError(f"peer Params is a {type(block).__name__}, not a uniform block")
+            size = block.size
             if size != peer_glsl.PEER_DTYPE.itemsize:
                 raise RuntimeError(
                     f"peer uniform block is {size} bytes, PEER_DTYPE "

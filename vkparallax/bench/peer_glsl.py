@@ -223,6 +223,8 @@ void main() {
 def uniform_block(dtype: np.dtype = PEER_DTYPE) -> str:
     """The std140 `Params` block written from the dtype (one definition of the layout)."""
     lines = ["layout(std140, binding = 0) uniform Params {"]
+    if dtype.names is None or dtype.fields is None:
+        raise TypeError(f"the uniform block needs a structured dtype, not {dtype}")
     for name in dtype.names:
         sub = dtype.fields[name][0]
         glsl = _GLSL_TYPES[(sub.base.str, sub.shape)]

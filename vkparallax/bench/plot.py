@@ -58,9 +58,9 @@ def write_plot(path: Path, results: list[PointResult], title: str = "") -> str:
     has_peer = False
     for i, (key, pts) in enumerate(sorted(series.items(), key=lambda kv: str(kv[0]))):
         c = colours[i % len(colours)]
-        pts.sort(key=lambda r: r.point.samples)
-        x = [1.0 / r.point.samples for r in pts]
-        all_steps.update(r.point.samples for r in pts)
+        pts.sort(key=lambda r: r.point.march_samples)
+        x = [1.0 / r.point.march_samples for r in pts]
+        all_steps.update(r.point.march_samples for r in pts)
         t = [median(r.vk_wall) for r in pts]
         lab = _label(key, multi)
         ax_t.plot(x, t, "o-", color=c, label=lab)

@@ -61,7 +61,7 @@ PEER_CANDIDATES: list[tuple[str, dict]] = [
     for n in (8, 16, 32, 64, 128)
     for k in (2, 5)
 ]
-VIEWS = (("spec camera", {}), ("grazing", {"eye": GRAZING_EYE}))
+VIEWS: tuple[tuple[str, dict], ...] = (("spec camera", {}), ("grazing", {"eye": GRAZING_EYE}))
 
 
 def within(hits: Hits, exact: Hits, material: Material) -> float:
@@ -106,6 +106,7 @@ def _race_view(bench: Bench, material: Material, scene: Scene) -> list[_Entry]:
             if side == "vulkan":
                 hits = bench.renderer.render_hits(q, material)
             else:
+                assert bench.peer is not None  # peer candidates only with a peer (sides)
                 hits = bench.peer.render_hits(q, material)
             share = within(hits, exact, material)
             entries.append(_Entry(label, side, scene.replace(**changes), share))
@@ -174,7 +175,11 @@ def ceiling_targets(bench: Bench, material: Material, size: tuple[int, int]) -> 
     base = _target_scene(bench.base(material), w, h)
     ceiling = TapCeiling(bench.renderer, material)
     scenes = {m: base.replace(method=m) for m in CEILING_METHODS}
-    taps = {m: bench.renderer.render_hits(s, material).taps for m, s in scenes.items()}
+    taps: dict[str, np.ndarray] = {}
+    for m, s in scenes.items():
+        t = bench.renderer.render_hits(s, material).taps
+        assert t is not None  # the Vulkan renderer's hits count every pixel's taps
+        taps[m] = t
     bump = base.replace(mode=2)
     lo, hi = 16, 80
 

@@ -51,7 +51,7 @@ def previous_in_series(results: list[PointResult], r: PointResult) -> PointResul
         if o is r or o.point.samples is None or series_key(o.point) != series_key(r.point):
             continue
         if o.point.samples < r.point.samples and (
-            best is None or o.point.samples > best.point.samples
+            best is None or o.point.samples > best.point.march_samples
         ):
             best = o
     return best
@@ -155,7 +155,7 @@ def halving_summary(results: list[PointResult]) -> list[str]:
         if r.point.samples is not None and r.vk_wall is not None:
             series.setdefault(series_key(r.point), []).append(r)
     for key, pts in series.items():
-        pts.sort(key=lambda r: r.point.samples)
+        pts.sort(key=lambda r: r.point.march_samples)
         if len(pts) < 2:
             continue
         costs, errs = [], []
@@ -197,7 +197,7 @@ def baseline_summary(results: list[PointResult]) -> list[str]:
             f" (>= {PEER_EQUAL_PSNR:g} dB) at {eq}/{len(peer)} points, min PSNR {min(psnr):.1f} dB"
         )
     else:
-        st = {r.peer.get("status") for r in results} or {"off"}
+        st = {r.peer["status"] for r in results} or {"off"}
         lines.append(f"  GL peer: {', '.join(sorted(st))}")
     ref = [r for r in results if r.reference.get("status") == "ok" and r.reference.get("wall")]
     if ref:

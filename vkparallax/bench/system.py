@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from .. import __version__
 
 if TYPE_CHECKING:
-    from ..render import Renderer
+    from ..backends import FrameRenderer
 
 PERF_ENV = (
     "LP_NUM_THREADS",
@@ -96,7 +96,7 @@ def decode_driver_version(version: int, vendor_id: int) -> str:
     return f"{v >> 22}.{(v >> 12) & 0x3FF}.{v & 0xFFF}"
 
 
-def vulkan_device(renderer: Renderer) -> dict:
+def vulkan_device(renderer: FrameRenderer) -> dict:
     """Name, type, API and driver of the renderer's device (driverName/driverInfo from
     VkPhysicalDeviceDriverProperties where the device reports them)."""
     ctx = renderer.ctx
@@ -145,11 +145,14 @@ def source_state() -> dict:
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     if os.path.isdir(os.path.join(root, ".git")):
         try:
-            run = {"cwd": root, "capture_output": True, "text": True, "timeout": 10}
-            head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], **run)
-            dirty = subprocess.run(
-                ["git", "status", "--porcelain", "--", "glsl", "spirv", "vkparallax"], **run
-            )
+
+            def git(*args: str) -> subprocess.CompletedProcess[str]:
+                return subprocess.run(
+                    ["git", *args], cwd=root, capture_output=True, text=True, timeout=10
+                )
+
+            head = git("rev-parse", "--short", "HEAD")
+            dirty = git("status", "--porcelain", "--", "glsl", "spirv", "vkparallax")
             if head.returncode == 0:
                 out["git_commit"] = head.stdout.strip()
                 out["git_dirty"] = bool(dirty.stdout.strip())

@@ -8,10 +8,12 @@ log-log fit over the sweep's points at its largest size."""
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..backends import Backend
 from ..errors import UsageError
 from ..scene import Scene
 from ..textures import Material
@@ -61,7 +63,7 @@ class Target:
         return d
 
 
-def loglog_exponent(x: list[float], y: list[float]) -> float | None:
+def loglog_exponent(x: Sequence[float], y: Sequence[float | None]) -> float | None:
     """Slope of log y over log x (least squares); None with fewer than 2 distinct x."""
     pts = [(a, b) for a, b in zip(x, y, strict=True) if a > 0 and b is not None and b > 0]
     if len({a for a, _ in pts}) < 2:
@@ -79,6 +81,7 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
 
     def frame() -> Metrics:
         _, w, g = bench.vk_frame(scene, material)
+        assert r.last_timing is not None  # set by the frame vk_frame rendered
         return {"wall": w, "gpu": g, "inner": r.last_timing.wall_ms}
 
     rounds = interleaved({"frame": frame}, 3, frames)
@@ -101,13 +104,14 @@ def host_overhead(bench: Bench, material: Material, frames: int) -> Target:
     pack = Stats.of(packs)
     copy = Stats.of(_minus(walls, inner))
     submit = Stats.of(_minus(inner, gpus))
+    host_ms = median(host)
     return Target(
         "host overhead (64x64)",
         f"wall - GPU <= {HOST_OVERHEAD_MS} ms",
-        f"{host.median:.3f} ms (params {pack.median:.3f}, submit+fence+query "
-        f"{submit.median - pack.median:.3f}, readback copy {copy.median:.3f})",
-        host.median,
-        host.median <= HOST_OVERHEAD_MS,
+        f"{host_ms:.3f} ms (params {median(pack):.3f}, submit+fence+query "
+        f"{median(submit) - median(pack):.3f}, readback copy {median(copy):.3f})",
+        host_ms,
+        host_ms <= HOST_OVERHEAD_MS,
         {
             "host": host,
             "param_write": pack,
@@ -144,12 +148,12 @@ def full_hd_targets(bench: Bench, material: Material, size: tuple[int, int]) -> 
     cases = {"pom": _vk_wall(bench, pom, material), "bump": _vk_wall(bench, bump, material)}
     rounds = interleaved(cases, cfg.warmup, cfg.repeat)
     s_pom, s_bump = Stats.of(rounds.values("pom")), Stats.of(rounds.values("bump"))
-    ratio = s_pom.median / s_bump.median
+    ratio = median(s_pom) / median(s_bump)
     out = [
         Target(
             f"pom@32 vs bump only ({label})",
             f"frame(mode 3) <= {POM_OVER_BUMP}x frame(mode 2)",
-            f"{ratio:.2f}x ({s_pom.median:.1f} vs {s_bump.median:.1f} ms)",
+            f"{ratio:.2f}x ({median(s_pom):.1f} vs {median(s_bump):.1f} ms)",
             ratio,
             ratio <= POM_OVER_BUMP,
             {"pom": s_pom, "bump": s_bump},
@@ -220,12 +224,12 @@ def peer_targets(bench: Bench, material: Material, size: tuple[int, int]) -> lis
             Target(
                 name,
                 goal,
-                f"{sp:.2f}x wall, {sp_cpu:.2f}x CPU (GL {s_pw.median:.1f} vs {s_vw.median:.1f}"
-                f" ms; CPU {s_pc.median:.1f} vs {s_vc.median:.1f} ms{gpu}; PSNR {psnr:.1f} dB"
+                f"{sp:.2f}x wall, {sp_cpu:.2f}x CPU (GL {median(s_pw):.1f} vs {median(s_vw):.1f}"
+                f" ms; CPU {median(s_pc):.1f} vs {median(s_vc):.1f} ms{gpu}; PSNR {psnr:.1f} dB"
                 + ("" if equal else f" < {PEER_EQUAL_PSNR:g}: images differ")
                 + ")",
                 sp,
-                bool(sp >= PEER_SPEEDUP and equal),
+                bool(sp is not None and sp >= PEER_SPEEDUP and equal),
                 {
                     "peer": s_pw,
                     "vulkan": s_vw,
@@ -296,9 +300,10 @@ def thread_scaling(
             os.environ["LP_NUM_THREADS"] = old
     buf = np.empty((h, w, 4), np.uint8)
 
-    def frame(r: Renderer) -> Case:
+    def frame(r: Backend) -> Case:
         def run() -> Metrics:
             r.render(sc, material, out=buf)  # timed by the harness: render to the pixels
+            assert r.last_timing is not None  # set by render()
             return {"dispatch": r.last_timing.dispatch_ms}
 
         return run
@@ -345,9 +350,9 @@ def _reference_target(
     return Target(
         f"vs numpy reference ({label})",
         goal,
-        f"{sp:.1f}x ({s_ref.median:.0f} vs {s_adj.median:.1f} ms)",
+        f"{sp:.1f}x ({median(s_ref):.0f} vs {median(s_adj):.1f} ms)",
         sp,
-        sp >= REFERENCE_SPEEDUP,
+        sp is not None and sp >= REFERENCE_SPEEDUP,
         {"reference": s_ref, "vulkan": s_adj},
     )
 
@@ -423,9 +428,10 @@ def steps_scaling(results: list[PointResult]) -> Target:
         return Target("sub-linear in sample count", goal, "n/a: no parallax points", None, None)
     big = max(r.point.width * r.point.height for r in series)
     pts = sorted(
-        (r for r in series if r.point.width * r.point.height == big), key=lambda r: r.point.samples
+        (r for r in series if r.point.width * r.point.height == big),
+        key=lambda r: r.point.march_samples,
     )
-    n = [r.point.samples for r in pts]
+    n = [r.point.march_samples for r in pts]
     t = [median(r.vk_wall) for r in pts]
     k = loglog_exponent(n, t)
     if k is None:

@@ -8,7 +8,7 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from .. import status, textures
 from ..errors import UsageError
@@ -254,10 +254,11 @@ def build_config(args: argparse.Namespace) -> tuple:
     if args.steps:
         steps = parse_list(args.steps, "--steps", parse_steps)
     elif args.step_size is not None:
-        s = check_field("step_size", args.step_size)
+        s = cast(float, check_field("step_size", args.step_size))  # checked: a float
         steps, step_mode = [math.ceil(1 / s - 1e-4)], step_mode or "fixed"
     elif args.max_samples is not None:
-        steps, step_mode = [check_field("max_samples", args.max_samples)], step_mode or "max"
+        n = cast(int, check_field("max_samples", args.max_samples))  # checked: an int
+        steps, step_mode = [n], step_mode or "max"
     else:
         steps = list(pre["steps"])
     step_mode = step_mode or "fixed"
@@ -320,8 +321,8 @@ def build_config(args: argparse.Namespace) -> tuple:
         if args.materials or args.material:
             raise UsageError("give either --materials/--material or --color/--normal/--height")
 
-        m = material_from_args(args)
-        mats = {m.name or "files": m}
+        mat = material_from_args(args)
+        mats = {mat.name or "files": mat}
     else:
         if args.materials:
             names = (
