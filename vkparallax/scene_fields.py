@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from . import argtypes as a
 from . import scene_rules as r
@@ -477,7 +477,8 @@ class Scene:
         unknown = set(changes) - FIELD_NAMES
         if unknown:
             raise SceneError(f"unknown scene field {sorted(unknown)[0]!r}")
-        return dataclasses.replace(self, **changes)
+        # every value is checked by the field's rule in __post_init__
+        return dataclasses.replace(self, **cast("dict[str, Any]", changes))
 
     # -- the grouped read-only views (scene_schema.GROUPS) --------------------------------
     def view(self, group: str) -> GroupView:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Callable, Iterable
+from typing import TypeGuard
 
 from .shading_model import SHADINGS as SHADINGS
 
@@ -54,17 +55,17 @@ class Invalid(ValueError):
         self.value, self.expected = value, expected
 
 
-def _real(v: object) -> bool:
+def _real(v: object) -> TypeGuard[numbers.Real]:
     """A number: int, float, or a numpy scalar (np.float32(1.0), np.int64(3): numpy
     registers them as numbers.Real); never a bool (np.bool_ is no number to numpy either)."""
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
-def _plain(v: object) -> object:
+def _plain(v: object) -> int | float | None:
     """A number as a Python int or float (a numpy scalar compared with a limit would be
-    compared in its own precision: float16 overflows on 1e6); anything else as it is."""
-    if not _real(v) or type(v) in (int, float):
-        return v
+    compared in its own precision: float16 overflows on 1e6); None for anything else."""
+    if not _real(v):
+        return None
     return int(v) if isinstance(v, numbers.Integral) else float(v)
 
 
@@ -80,12 +81,12 @@ def integer(lo: int, hi: int) -> Rule:
     """An integer lo..hi (an integral float such as 3.0 too)."""
 
     def check(v: object) -> int:
-        given, v = v, _plain(v)
-        if not _real(v) or v != v or v % 1 != 0 or not _finite(v):
-            raise Invalid(given, f"an integer {lo}..{hi}")
-        if not lo <= v <= hi:
+        x = _plain(v)
+        if x is None or x != x or x % 1 != 0 or not _finite(x):
             raise Invalid(v, f"an integer {lo}..{hi}")
-        return int(v)
+        if not lo <= x <= hi:
+            raise Invalid(x, f"an integer {lo}..{hi}")
+        return int(x)
 
     return check
 
@@ -96,12 +97,12 @@ def number(
     """A finite number lo..hi (`open_lo`/`open_hi`: the limit itself excluded)."""
 
     def check(v: object) -> float:
-        given, v = v, _plain(v)
-        if not _real(v) or not _finite(v):
-            raise Invalid(given, expected)
-        if v < lo or v > hi or (open_lo and v == lo) or (open_hi and v == hi):
+        x = _plain(v)
+        if x is None or not _finite(x):
             raise Invalid(v, expected)
-        return float(v)
+        if x < lo or x > hi or (open_lo and x == lo) or (open_hi and x == hi):
+            raise Invalid(x, expected)
+        return float(x)
 
     return check
 
@@ -115,10 +116,10 @@ def vec3(v: object) -> Vec3:
         items = tuple(_plain(c) for c in v)
     except TypeError:
         raise Invalid(v, expected) from None
-    ok = len(items) == 3 and all(_real(c) and _finite(c) and abs(c) <= VEC_MAX for c in items)
-    if not ok:
+    nums = tuple(c for c in items if c is not None and _finite(c) and abs(c) <= VEC_MAX)
+    if len(items) != 3 or len(nums) != 3:
         raise Invalid(v, expected)
-    x, y, z = items
+    x, y, z = nums
     return float(x), float(y), float(z)
 
 

@@ -152,6 +152,9 @@ class GroupView(Mapping[str, object]):
     the same values, nothing copied; changing a field is `scene.replace(...)`."""
 
     __slots__ = ("_group", "_names", "_scene")
+    _group: str
+    _names: tuple[str, ...]
+    _scene: object
 
     def __init__(self, scene: object, group: str, names: tuple[str, ...]) -> None:
         object.__setattr__(self, "_scene", scene)

@@ -143,6 +143,7 @@ def ray(
     res = ray_module().cluster_resources()
     gpus, cpus = int(res.get("GPU", 0)), max(1, int(res.get("CPU", 1)))
     want_gpu = gpus > 0 and device.strip().lower() in ("auto", "gpu")
+    env: dict[str, str]
     if want_gpu:
         n = max(1, min(workers or gpus, todo))
         resources = {"num_gpus": min(1.0, gpus / n), "num_cpus": 0}

@@ -18,10 +18,10 @@ import contextlib
 import logging
 import os
 import site
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, TypeAlias
+from typing import TYPE_CHECKING, TypeAlias, cast
 
 from ..errors import VkParallaxError, one_line
 from ..extras import require
@@ -115,7 +115,9 @@ def _starts_local(address: str | None) -> bool:
     except ImportError:
         return address is None
     try:
-        return canonicalize_bootstrap_address(address) is None
+        # (ray annotates `addr: str`, but takes None too: its docstring, its first test)
+        canonical = cast("Callable[[str | None], str | None]", canonicalize_bootstrap_address)
+        return canonical(address) is None
     except Exception:
         return address is None
 
@@ -182,7 +184,9 @@ class BatchActor:
             if device == "ray-gpu":
                 ids = ray.get_gpu_ids()
                 device = gpu_device(int(ids[0])) if ids else "auto"
-            self.worker = Worker(device, validate=validate, fetch=ray.get)
+            # (ray.get checks the handle: an ObjectRef, else ValueError)
+            fetch = cast("Callable[[Shipped], bytes]", ray.get)
+            self.worker = Worker(device, validate=validate, fetch=fetch)
         except VkParallaxError as e:
             self.fatal = one_line(e)
 
@@ -192,6 +196,7 @@ class BatchActor:
         return (EventKind.READY, self.worker.info())
 
     def run(self, item: Item) -> Result:
+        assert self.worker is not None  # run only after info() answered READY
         return self.worker.run(item)
 
     def close(self) -> None:

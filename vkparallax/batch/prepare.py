@@ -147,6 +147,11 @@ def _fingerprint(path: str) -> list:
         return [path, None]
 
 
+def _text(v: str | Path | None) -> str | None:
+    """A material flag's value (a name or a path) as text, as `plain` writes it."""
+    return None if v is None else str(v)
+
+
 def plain(v: object) -> object:
     """A flag value as JSON (paths as text, tuples as lists)."""
     if isinstance(v, Path):
@@ -186,10 +191,10 @@ def scene_and_material(
         if getattr(args, k) is not None:
             _must_exist(Path(getattr(args, k)), f"--{k} {getattr(args, k)}", base)
     material = MaterialSpec(
-        material=plain(args.material),
-        color=plain(args.color),
-        normal=plain(args.normal),
-        height=plain(args.height),
+        material=_text(args.material),
+        color=_text(args.color),
+        normal=_text(args.normal),
+        height=_text(args.height),
         normal_convention=args.normal_convention,
         invert_height=bool(args.invert_height),
         height_scale=args.height_scale,  # shapes normals derived from --height

@@ -124,9 +124,9 @@ def _base_labels(argv: list[str], where: str) -> dict[str, str]:
     return {
         "material": Path(files[0]).stem if files else material_label(a.material or "default"),
         "view": "default",
-        "shape": a.shape or DEFAULTS["shape"],
+        "shape": str(a.shape or DEFAULTS["shape"]),
         "mode": str(a.mode if a.mode is not None else DEFAULTS["mode"]),
-        "method": a.method or DEFAULTS["method"],
+        "method": str(a.method or DEFAULTS["method"]),
         "size": f"{size[0]}x{size[1]}",
     }
 
@@ -145,7 +145,7 @@ def expand(product: dict, defaults: list[str], base: Path, where: str) -> tuple[
         for a in ("shapes", "modes", "methods", "sizes")
         if _list(product, a, where)
     }
-    combos = [{}]
+    combos: list[dict[str, str | int | float]] = [{}]  # axis -> its checked value
     for axis in ("shapes", "modes", "methods", "sizes"):
         if axis in axes:
             combos = [{**c, axis: v} for c in combos for v in axes[axis]]

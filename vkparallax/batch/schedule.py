@@ -452,4 +452,8 @@ def _write_files(files: dict[str, bytes]) -> None:
         for p in files:
             out.add(Path(p), "output")
         for p, data in files.items():
-            out.write(Path(p), lambda tmp, data=data: Path(tmp).write_bytes(data))
+
+            def write(tmp: Path, data: bytes = data) -> None:
+                Path(tmp).write_bytes(data)
+
+            out.write(Path(p), write)

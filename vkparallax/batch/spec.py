@@ -318,7 +318,7 @@ def _previews(
     for m, label in _materials(items if isinstance(items, list) else [items], base, where):
         inside = expand_materials([m]) if Path(m).is_absolute() else [m]
         mats += [(m, label)] if inside == [m] else [(i, material_label(i)) for i in inside]
-    jobs = []
+    jobs: list[Job] = []
     for m, label in mats:
         index = first + len(jobs) + 1
         labels = {"material": label, "size": f"{w}x{h}", "width": str(w), "height": str(h)}
@@ -362,9 +362,10 @@ def _explicit(t: dict, n: int, defaults: list[str], base: Path, path: Path, csv_
         job_name = name.strip() if name else stem(out)
     error = None
     argv: list[str] = shared_flags(defaults, command)
-    skip = frozenset({"output", "name", *(["command"] if csv_file else []), _COMMAND})
-    try:
-        argv += table_argv(t, skip=skip, command=command)
+    skip = frozenset({"output", "name", *(["command"] if csv_file else [])})
+    try:  # (the _COMMAND mark is no flag either)
+        own = {k: v for k, v in t.items() if k is not _COMMAND}
+        argv += table_argv(own, skip=skip, command=command)
         if command == "render":
             depth_output(argv, where)
     except JobError as e:

@@ -102,7 +102,11 @@ class Journal:
         """A finished job (or, with status "partial", a clip's chunk: its frames so far)."""
         if self._f.closed:  # after a batch-level error: the journal is closed and kept
             return
-        line = {"output": rec.output, "status": status or rec.status, "params": rec.params}
+        line: dict[str, str | list[list[int]]] = {
+            "output": rec.output,
+            "status": status or rec.status,
+            "params": rec.params,
+        }
         if rec.frames_done is not None:
             line["frames_done"] = rec.frames_done
         self._f.write(json.dumps(line))

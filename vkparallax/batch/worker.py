@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Protocol, TypeAlias
 from .. import signals, status
 from ..errors import ValidationError, VkParallaxError, VulkanError, one_line
 from ..flags import material_of
+from ..hits import Hits
 from ..output import (
     Outputs,
     frame_writer,
@@ -188,6 +189,7 @@ class Worker:
                 gpu = None
             wall += t.wall_ms if t is not None else 0.0
         writers: list[Callable[[Path], None]]
+        first = results[0]
         enc = Encoding(item.png_level, item.quality)
         if item.preview:  # `vkparallax preview`'s labelled row
             from ..preview import labels
@@ -200,26 +202,32 @@ class Worker:
             writers = [image_writer(cells, paths[0], enc)]
         else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits
             bits, exr = item.bit_depth, item.exr_type
+            layers = None
+            if item.passes:
+                assert isinstance(first, Hits)  # render_scenes(passes=True) gives Hits
+                layers = exr_channels(first.passes, item.passes)
             writers = [
                 frame_writer(
-                    results[0],
+                    first,
                     scene,
                     paths[0],
                     bit_depth=bits,
                     exr_type=exr,
                     encoding=enc,
-                    layers=exr_channels(results[0].passes, item.passes) if item.passes else None,
+                    layers=layers,
                 )
             ]
         hs = height_scale_of(scene, material)
         if item.depth:
-            writers.append(depth_writer(results[0].depth, hs, paths[1]))
+            assert isinstance(first, Hits)  # render_scenes(hits=True) gives Hits
+            writers.append(depth_writer(first.depth, hs, paths[1]))
         pbr = scene.shading_model.physical
         for name in pass_paths(paths[0], item.passes):  # (the PNGs beside, in outputs' order)
+            assert isinstance(first, Hits) and first.passes is not None  # (passes=True)
             writers.append(
                 png_writer(
                     name,
-                    results[0].passes,
+                    first.passes,
                     pbr=pbr,
                     height_scale=hs,
                     bit_depth=item.bit_depth,
@@ -390,12 +398,16 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
     input's path to its local copy."""
 
     if local is not None:
-        moved = {}
-        for k in ("material", "color", "normal", "height"):
-            v = getattr(spec, k)
-            if isinstance(v, str) and Path(v).is_absolute():
-                moved[k] = local(v) or v
-        spec = dataclasses.replace(spec, **moved)
+        def moved(v: str | None) -> str | None:
+            return (local(v) or v) if isinstance(v, str) and Path(v).is_absolute() else v
+
+        spec = dataclasses.replace(
+            spec,
+            material=moved(spec.material),
+            color=moved(spec.color),
+            normal=moved(spec.normal),
+            height=moved(spec.height),
+        )
     return material_of(**dataclasses.asdict(spec))
 
 

@@ -14,9 +14,13 @@ import os
 import re
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from .. import __version__, signals, status
 from ..errors import VkParallaxError
+
+if TYPE_CHECKING:
+    from ..flags import ArgumentParser
 
 SUBCOMMANDS = [
     "render",
@@ -52,7 +56,7 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action) or ""  # (called only where help is set)
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> ArgumentParser:
     """The full parser, one sub-parser per available subcommand module; with `only` (a
     name of SUBCOMMANDS) that one alone: a command line naming its command imports no other
     command's module (`render` does not pay for animate's, serve's or bench's imports:
@@ -97,7 +101,7 @@ CONVENTIONS = (
 )
 
 
-def _subparser(parser: argparse.ArgumentParser, command: str | None) -> argparse.ArgumentParser:
+def _subparser(parser: ArgumentParser, command: str | None) -> ArgumentParser:
     """The parser of `command` (the top-level parser when there is none)."""
     for a in parser._actions:
         if isinstance(a, argparse._SubParsersAction) and command in a.choices:

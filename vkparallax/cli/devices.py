@@ -28,5 +28,6 @@ def run(args: argparse.Namespace) -> int:
             f"{mark} {d.index}: {d.name}  [{d.type}, Vulkan {d.api_version}, "
             f"vendor {d.vendor_id:#06x}, {ts}, max image {d.max_image_dim}]"
         )
+    assert best is not None  # list_devices picks one whenever it found any
     print(f"auto -> {best.index}: {best.name} ({why})")
     return 0

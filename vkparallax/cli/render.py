@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 from .. import status
 from ..errors import UsageError
 from ..flags import encoding_of
+from ..hits import Hits
 from ..output import (
     Outputs,
     check_stdout,
@@ -30,6 +31,9 @@ from .common import (
 )
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+    from pathlib import Path
+
     from ..scene import Scene
     from ..textures.material import Material
 
@@ -115,31 +119,39 @@ def run(args: argparse.Namespace) -> int:
             f"rendered {len(scenes)} image(s) of {scene.width}x{scene.height} on {where} in "
             f"{time.perf_counter() - t1:.3f} s"
         )
+        first = results[0]
+        write: Callable[[Path], None]
         if args.grid:
             cells = grid(dict(enumerate(image_of(h) for h in results)))
             write = image_writer(cells, args.output, encoding_of(args))
         else:  # by extension: .exr the linear radiance, 16-bit PNG, else 8 bits (spec §7)
             bits, exr = args.bit_depth, args.exr_type
+            layers = None
+            if args.passes:
+                assert isinstance(first, Hits)  # render_scenes(passes=True) gives Hits
+                layers = exr_channels(first.passes, args.passes)
             write = frame_writer(
-                results[0],
+                first,
                 scene,
                 args.output,
                 bit_depth=bits,
                 exr_type=exr,
                 encoding=encoding_of(args),
-                layers=exr_channels(results[0].passes, args.passes) if args.passes else None,
+                layers=layers,
             )
         if not to_stdout:
             out.write(args.output, write)
         if args.depth_out is not None:
+            assert isinstance(first, Hits)  # render_scenes(hits=True) gives Hits
             hs = height_scale_of(scene, material)
-            out.write(args.depth_out, depth_writer(results[0].depth, hs, args.depth_out))
+            out.write(args.depth_out, depth_writer(first.depth, hs, args.depth_out))
         if beside:  # (after the image: a failure on the way leaves nothing, Outputs)
+            assert isinstance(first, Hits) and first.passes is not None  # (passes=True)
             hs, pbr = height_scale_of(scene, material), scene.shading_model.physical
             for name, path in beside.items():
                 write_pass = png_writer(
                     name,
-                    results[0].passes,
+                    first.passes,
                     pbr=pbr,
                     height_scale=hs,
                     bit_depth=args.bit_depth,
@@ -173,6 +185,7 @@ def check_size(args: argparse.Namespace) -> None:
     from .. import budget
 
     w, h = args.size or (DEFAULTS["width"], DEFAULTS["height"])
+    assert isinstance(w, int) and isinstance(h, int)  # (argtypes.size, the Scene's rule)
     files = {"color": args.color, "normal": args.normal, "height": args.height}
     named = " ".join(f"--{k} {v}" for k, v in files.items() if v is not None)
     if not named and args.material is not None:

@@ -246,8 +246,13 @@ async def _serve(options: ServeOptions, catalog: Catalog) -> int:
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     # an ignored SIGHUP (nohup) or SIGINT (a background job) stays ignored, as elsewhere
     signals = [s for s, h in previous.items() if h is not signal.SIG_IGN or s == signal.SIGTERM]
+
+    def stopped(s: int) -> None:
+        got.append(s)
+        stop.set()
+
     for s in signals:
-        loop.add_signal_handler(s, lambda s=s: (got.append(s), stop.set()))
+        loop.add_signal_handler(s, stopped, s)
     try:
         if server.warning:
             _say(server.warning, err=True)

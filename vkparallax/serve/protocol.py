@@ -29,7 +29,7 @@ import math
 import struct
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import NoReturn
+from typing import NoReturn, cast
 
 from ..errors import SceneError
 from ..present.controls import MATERIAL_KEYS
@@ -91,6 +91,16 @@ class Message:
 
     def __getitem__(self, name: str) -> object:
         return self.fields[name]
+
+    # The typed fields: `parse` checked each by its rule (MESSAGES), so the casts hold.
+    def text(self, name: str) -> str:
+        return cast(str, self.fields[name])
+
+    def number(self, name: str) -> float:
+        return cast(float, self.fields[name])
+
+    def flag(self, name: str) -> bool:
+        return cast(bool, self.fields[name])
 
 
 def _bool(v: object) -> bool:

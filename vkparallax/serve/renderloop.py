@@ -42,7 +42,7 @@ from ..scene import Scene
 from .costs import CostModel
 
 if TYPE_CHECKING:
-    from ..render import Renderer
+    from ..backends import Backend
     from ..textures.material import Material
 
 
@@ -278,7 +278,7 @@ class RenderLoop:
                     self._compiled[session] = (c + seconds, now)
                 self._active[session] = now
 
-    def _loop(self, renderer: Renderer) -> None:
+    def _loop(self, renderer: Backend) -> None:
         while True:
             item = self._next()
             if item is None:
@@ -296,7 +296,7 @@ class RenderLoop:
             self.trace.append(Traced(key, submitted, t0, t1, cold[0]))
             self.rendered += 1
 
-    def _draw(self, renderer: Renderer, job: Job, cold: list[bool]) -> Rendered:
+    def _draw(self, renderer: Backend, job: Job, cold: list[bool]) -> Rendered:
         """Render `job`, timing each scene for the cost model; cold[0]: a scene was cold."""
         from ..output import grid
 

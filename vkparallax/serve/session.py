@@ -91,7 +91,7 @@ class Session:
         self.id, self.catalog, self.renderloop = sid, catalog, renderloop
         self.budget_ms, self.sample_budget = budget_ms, sample_budget
         self._send, self._encoder = send, encoder
-        self.size, self.settle_s, self.live_format = tuple(size), settle_s, live_format
+        self.size, self.settle_s, self.live_format = (size[0], size[1]), settle_s, live_format
         self.controls = Controls(
             catalog.base_scene,
             catalog.names,
@@ -196,36 +196,36 @@ class Session:
         c, t = self.controls, msg.type
         if t == "key":
             return c.key(
-                msg["key"],
+                msg.text("key"),
                 shift=msg.fields.get("shift", False),
                 repeat=msg.fields.get("repeat", False),
             )
         if t == "button":
             return c.mouse_button(
-                msg["button"],
-                msg["pressed"],
-                msg["x"],
-                msg["y"],
+                msg.text("button"),
+                msg.flag("pressed"),
+                msg.number("x"),
+                msg.number("y"),
                 shift=msg.fields.get("shift", False),
             )
         if t == "cursor":
-            return c.cursor(msg["x"], msg["y"])
+            return c.cursor(msg.number("x"), msg.number("y"))
         if t == "scroll":
-            return c.scroll(msg["dy"])
+            return c.scroll(msg.number("dy"))
         if t == "set":
-            return self._set(dict(msg["fields"]))
+            return self._set(dict(msg.fields["fields"]))
         if t == "material":
-            i = self.catalog.index(msg["name"])
+            i = self.catalog.index(msg.text("name"))
             if i is None:
                 raise ProtocolError(
-                    f"unknown material {msg['name'][:40]!r}: expected one of "
+                    f"unknown material {msg.text('name')[:40]!r}: expected one of "
                     + ", ".join(self.catalog.names)
                 )
             return c.choose(i)
         if t == "grid":
-            if c.grid == msg["on"]:
+            if c.grid == msg.flag("on"):
                 return None
-            c.grid = msg["on"]
+            c.grid = msg.flag("on")
             return "changed"
         if t == "reset":
             c.reset()
