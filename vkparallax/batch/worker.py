@@ -398,6 +398,7 @@ def job_material(spec: MaterialSpec, local: Callable[[str], str | None] | None =
     input's path to its local copy."""
 
     if local is not None:
+
         def moved(v: str | None) -> str | None:
             return (local(v) or v) if isinstance(v, str) and Path(v).is_absolute() else v
 
