@@ -115,7 +115,7 @@ def _starts_local(address: str | None) -> bool:
     except ImportError:
         return address is None
     try:
-        # (ray annotates `addr: str`, but takes None too: its docstring, its first test)
+        # (ray annotates `addr: str` but takes None too: its docstring says so, it tests for it)
         canonical = cast("Callable[[str | None], str | None]", canonicalize_bootstrap_address)
         return canonical(address) is None
     except Exception:
