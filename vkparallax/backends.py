@@ -4,7 +4,7 @@ one with --backend; the GPU path itself never imports the reference."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Generator, Iterable, Sequence
 from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
@@ -64,7 +64,7 @@ class Backend(Protocol):
 
     def frames(
         self, scenes: Iterable[Scene], material: Material
-    ) -> Iterator[NDArray[np.uint8]]: ...
+    ) -> Generator[NDArray[np.uint8], None, None]: ...
 
     def close(self) -> None: ...
 

@@ -472,7 +472,7 @@ def save_image(rgba: np.ndarray, path: Path) -> None:
     atomic_write(Path(path), image_writer(rgba, path))
 
 
-def _font(h: int) -> ImageFont.ImageFont:
+def _font(h: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
     from PIL import ImageFont
 
     try:
@@ -481,7 +481,9 @@ def _font(h: int) -> ImageFont.ImageFont:
         return ImageFont.load_default()
 
 
-def _labelled(im: np.ndarray, text: str, font: ImageFont.ImageFont) -> Image.Image:
+def _labelled(
+    im: np.ndarray, text: str, font: ImageFont.FreeTypeFont | ImageFont.ImageFont
+) -> Image.Image:
     """One tile with `text` in white on a black box at its top left."""
     h = im.shape[0]
     from PIL import ImageDraw

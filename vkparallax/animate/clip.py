@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 
 
 def plan(
-    timeline: Timeline,
+    timeline: Timeline | TimelinePart,
     output: str | Path,
     encoding: Encoding | None = None,
     *,
@@ -64,7 +64,11 @@ class _Times:
 
 
 def _frames(
-    timeline: Timeline, todo: list[int], material: Material, renderer: Backend, times: _Times
+    timeline: Timeline | TimelinePart,
+    todo: list[int],
+    material: Material,
+    renderer: Backend,
+    times: _Times,
 ) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     """The frames of either backend, in order (the Vulkan Renderer has the next one already
     rendering while this one is handed on), each with its caption: GPU time where the
@@ -80,7 +84,7 @@ def _frames(
 
 
 def _radiance_frames(
-    timeline: Timeline,
+    timeline: Timeline | TimelinePart,
     todo: list[int],
     material: Material,
     renderer: Backend,
@@ -157,6 +161,7 @@ def animate(
             return Result(0, len(timeline), None, 0.0, 0)
         fmt = sink.frames if isinstance(sink, FolderSink) else FrameFormat()
         with _backend(renderer, backend, device, validate) as r:
+            source: Iterator[tuple[int, np.ndarray, str | None, None]]
             if fmt.radiance:
                 source = _radiance_frames(timeline, todo, material, r, fmt, times)
             else:

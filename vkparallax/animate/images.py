@@ -244,7 +244,11 @@ class FolderSink(Sink[Prepared]):
                 if callable(data):
                     atomic_write(p, data)
                 else:
-                    atomic_write(p, lambda tmp, d=data: Path(tmp).write_bytes(d))
+
+                    def write(tmp: Path, d: bytes = data) -> None:
+                        Path(tmp).write_bytes(d)
+
+                    atomic_write(p, write)
                 self.written.append(p)
                 self.count += 1
         except BaseException:

@@ -159,9 +159,11 @@ class VideoSink(Sink["av.VideoFrame"]):
         try:
             stream = self._stream(container)
             for _, frame in items:
-                if frame.pts <= self._last_pts:
-                    frame.pts = self._last_pts + 1
-                self._last_pts = frame.pts
+                pts = frame.pts
+                assert pts is not None  # (_frame sets it)
+                if pts <= self._last_pts:
+                    frame.pts = pts = self._last_pts + 1
+                self._last_pts = pts
                 container.mux(stream.encode(frame))
                 self.count += 1
             if self.count:

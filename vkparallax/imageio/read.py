@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
-from PIL import Image, ImageOps, UnidentifiedImageError
+from PIL import Image, ImageFile, ImageOps, UnidentifiedImageError
 
 from ..errors import InputError
 from ..tonemap import quantise
@@ -168,7 +168,7 @@ def probe(path: str | Path) -> ImageInfo | None:
     deep = raw in _PNG16
     bits = 16 if deep or mode.startswith("I") or mode == "F" else 8
     out = {"1": "L", "P": "RGBA", "PA": "RGBA", "La": "LA", "RGBa": "RGBA"}.get(mode, mode)
-    out = _PNG16[raw][0] if deep else out
+    out = _PNG16[raw][0] if deep and isinstance(raw, str) else out
     if out.startswith("I") or out == "F":
         out = "L"
     elif out not in ("L", "LA", "RGB", "RGBA"):
@@ -235,9 +235,11 @@ _PNG16 = {"RGBA;16B": ("RGBA", 4), "RGB;16B": ("RGB", 3), "LA;16B": ("LA", 2)}
 
 def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
     """16-bit RGB/RGBA/LA PNG at full precision (uint16), or None for any other PNG."""
-    if len(im.tile) != 1 or im.tile[0].args not in _PNG16:
+    if not isinstance(im, ImageFile.ImageFile) or len(im.tile) != 1:
         return None
     tile = im.tile[0]
+    if not isinstance(tile.args, str) or tile.args not in _PNG16:
+        return None
     mode, channels = _PNG16[tile.args]
     w, h = im.size
     out = np.empty((h, w, channels), np.uint16)
@@ -264,11 +266,11 @@ def _png16(im: Image.Image, fp: BinaryIO) -> tuple[np.ndarray, str] | None:
         b = decode(rawmode)
         for r0 in range(0, h, step):
             r1 = min(h, r0 + step)
-            x = np.asarray(b.crop((0, r0, w, r1)))[..., :channels].astype(np.uint16) << shift
+            part = np.asarray(b.crop((0, r0, w, r1)))[..., :channels].astype(np.uint16) << shift
             if shift:
-                out[r0:r1] = x
+                out[r0:r1] = part
             else:
-                out[r0:r1] |= x
+                out[r0:r1] |= part
         del b  # (not close(): that closes the caller's file)
     return out, mode
 

@@ -33,6 +33,8 @@ def probe_tiff(path: Path) -> ImageInfo | None:
 
         with tifffile.TiffFile(str(path)) as t:
             p = t.pages[0]
+            if not isinstance(p, tifffile.TiffPage):
+                return None
             shape, dtype = p.shape, np.dtype(p.dtype)
             spp = int(p.samplesperpixel)
     except Exception:

@@ -172,6 +172,7 @@ class Presenter:
         if p is None or not p["readback"]:
             return gpu, None
         w, h = p["size"]
+        assert self._readback is not None  # (draw made it for the readback)
         raw = self._readback.array[: w * h * 4].reshape(h, w, 4)
         if p["source"] == "swapchain":
             img = raw[..., [2, 1, 0, 3]] if self.sc.bgra else raw.copy()
@@ -227,7 +228,9 @@ class Presenter:
                 vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT),
             )
             # the dispatch, then its pixel buffer copied into the frame's RGBA8 image
-            layout, access, stage = self.r.record_compute(cb, frame, to_image=True)
+            copied = self.r.record_compute(cb, frame, to_image=True)
+            assert copied is not None  # (to_image: the copy's layout, access, stage)
+            layout, access, stage = copied
             to_src = src.barrier(
                 layout,
                 vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
@@ -260,6 +263,7 @@ class Presenter:
                     imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
                     imageExtent=vk.VkExtent3D(width=scene.width, height=scene.height, depth=1),
                 )
+                assert buf is not None  # (readback)
                 vk.vkCmdCopyImageToBuffer(
                     cb, src.image, vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buf.buffer, 1, [region]
                 )
@@ -268,6 +272,7 @@ class Presenter:
                     self._pipeline_barrier(
                         cb, TRANSFER, TRANSFER, [self._barrier(image, DST, DST, W, W)]
                     )
+                    assert labels is not None  # (label_regions come with it)
                     vk.vkCmdCopyBufferToImage(
                         cb, labels.buffer, image, DST, len(label_regions), label_regions
                     )
@@ -286,6 +291,7 @@ class Presenter:
                         imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
                         imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
                     )
+                    assert buf is not None  # (readback)
                     vk.vkCmdCopyImageToBuffer(cb, image, src_l, buf.buffer, 1, [region])
                     to_present = self._barrier(image, src_l, present, read, 0)
                 else:

@@ -86,7 +86,7 @@ def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MA
     lo_prev = hi_prev = None  # the previous level's window, in cells, per axis: [lo, hi)
     done = np.zeros((th, tw), bool)
     for lev, a in enumerate(levels):
-        if lo_prev is not None:
+        if lo_prev is not None and hi_prev is not None:
             # early exit: nothing outside the covered window can narrow the cone any more
             done |= np.maximum(hglob - tc, 0.0) <= k * _out_gap(ii, jj, lo_prev, hi_prev)
         size = 1 << lev
@@ -100,7 +100,7 @@ def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MA
                     continue  # the cell itself and its neighbours: done above
                 ci0, cj0 = (ni + di) * size, (nj + dj) * size  # node's first cell
                 ci1, cj1 = ci0 + size, cj0 + size
-                if lo_prev is not None:
+                if lo_prev is not None and hi_prev is not None:
                     inside = (
                         (ci0 >= lo_prev[0])
                         & (ci1 <= hi_prev[0])
@@ -120,6 +120,7 @@ def cone_map(heights: np.ndarray, *, ring: int = RING, cone_max: float = CONE_MA
         lo_prev = (win_lo_i, win_lo_j)
         hi_prev = (win_hi_i, win_hi_j)
     # beyond the last window
+    assert lo_prev is not None and hi_prev is not None  # (levels has level 0)
     out_gap = _out_gap(ii, jj, lo_prev, hi_prev)
     beyond = np.maximum(hglob - tc, 0.0) / np.maximum(out_gap, 1e-9)
     k = np.where(done, k, np.maximum(k, beyond))
@@ -191,12 +192,10 @@ def march_cone(inp: MarchInput) -> MarchResult:
     d_all = inp.offset_max * size
     dlen_all = np.linalg.norm(d_all, axis=1)
     f_all = np.ones(inp.count)
-    iters = np.zeros(inp.count, np.int64)
     active = np.arange(inp.count)
     f = np.zeros(inp.count)
     cell = cell_of(p0_all, d_all)
     while len(active):
-        iters[active] += 1
         p0, dvec, dlen = p0_all[active], d_all[active], dlen_all[active]
         f_exit, cross = cell_exit(cell, p0, dvec)
         f_end = np.minimum(f_exit, 1.0)
@@ -220,7 +219,6 @@ def march_cone(inp: MarchInput) -> MarchResult:
         inp.advance(int(done.sum()))
         keep = ~done
         active, f, cell = active[keep], f_new[keep], cell[keep]
-    march_cone.last_iterations = iters
     return MarchResult(uv=inp.uv0 + f_all[:, None] * inp.offset_max, depth=f_all * inp.height_scale)
 
 

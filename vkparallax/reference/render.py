@@ -92,7 +92,8 @@ def render(
         mask = frame.mask.copy()
         mask[frame.mask] = inside
         uv, depth, colour = uv[inside], depth[inside], colour[inside]
-        values = tuple(v[inside] for v in values)
+        albedo_v, normal_v, ao_v, occ_v = (v[inside] for v in values)
+        values = albedo_v, normal_v, ao_v, occ_v
 
     h, w = scene.height, scene.width
     image = np.empty((h, w, 4), np.uint8)

@@ -5,7 +5,7 @@ and calls `render`/`render_hits` without asking which it is."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,7 +63,9 @@ class ReferenceRenderer:
         self.last_timing = FrameTiming(None, (time.perf_counter() - t0) * 1e3)
         return hits
 
-    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
+    def frames(
+        self, scenes: Iterable[Scene], material: Material
+    ) -> Generator[NDArray[np.uint8], None, None]:
         """Render a sequence one frame after the other (`last_timing`: the yielded frame's)."""
         for scene in scenes:
             yield self.render(scene, material)

@@ -146,6 +146,7 @@ class HeightFields:
             self._kernel = ComputeKernel(ctx, "cone", max_sets=2, specialization={})
             self._params = Buffer(ctx, CONE_DTYPE.itemsize, vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT)
             self._dset = self._kernel.allocate_set()
+        assert self._params is not None  # (made with the kernel)
         w, h = f.size
         p = np.ndarray((), CONE_DTYPE, buffer=self._params.array)
         p["size"], p["levels"], p["ring"] = (w, h), f.levels, RING

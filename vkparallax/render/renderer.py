@@ -17,7 +17,7 @@ import threading
 import time
 import weakref
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Concatenate, ParamSpec, TypeVar
 
 import numpy as np
@@ -182,6 +182,7 @@ class Renderer:
         hit = self._envs.get(name)
         if hit is None:
             stack = environment_stack(scene.environment, sun=uses_sun(scene))
+            assert stack is not None  # (lights_with_environment: not `none`)
             texels = rgb9e5.pack(stack.texels[..., :3])  # (exact: the stack is rounded to it)
             img = upload_texture(self.ctx, "E5B9G9R9_UFLOAT_PACK32", [texels])
             hit = self._envs[name] = (img, ENV_LEVELS)
@@ -229,6 +230,7 @@ class Renderer:
         t0 = time.perf_counter()
         frame = self._run(scene, material, aux=False)
         image = self._pixels(frame, out)
+        assert self.last_timing is not None  # (set by _wait)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 
@@ -240,6 +242,7 @@ class Renderer:
         frame = self._run(scene, material, aux=False)
         view = frame.tgt.rgba().view()
         view.flags.writeable = False
+        assert self.last_timing is not None  # (set by _wait)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return view
 
@@ -267,12 +270,15 @@ class Renderer:
         if passes:
             raw = t.pass_pixels.array.view(np.float32).reshape(t.h, t.w, 8)
             layers = pass_layers(raw, depth, mask)
+        assert self.last_timing is not None  # (set by _wait)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return Hits(
             image=image, uv=uv, depth=depth, mask=mask, taps=taps, radiance=rad, passes=layers
         )
 
-    def frames(self, scenes: Iterable[Scene], material: Material) -> Iterator[NDArray[np.uint8]]:
+    def frames(
+        self, scenes: Iterable[Scene], material: Material
+    ) -> Generator[NDArray[np.uint8], None, None]:
         """Render a sequence (e.g. an animate Timeline): yields each frame as a fresh (H, W, 4)
         uint8 array, in order, with the next frame already rendering on the device while the
         caller handles this one (SLOTS in flight). `last_timing` is the yielded frame's."""
@@ -303,6 +309,7 @@ class Renderer:
     def _collect(self, frame: PreparedFrame, t0: float) -> NDArray[np.uint8]:
         self._wait(frame)
         image = self._pixels(frame)
+        assert self.last_timing is not None  # (set by _wait)
         self.last_timing.wall_ms = (time.perf_counter() - t0) * 1e3
         return image
 

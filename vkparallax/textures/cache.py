@@ -72,8 +72,9 @@ def encode(m: Material) -> bytes:
     if m.orm is not None:
         arrays["orm"] = m.orm
     textures = dict(m.texture_levels())
-    if m.orm_texture() is not None:
-        textures["orm"] = m.orm_texture()
+    orm = m.orm_texture()
+    if orm is not None:
+        textures["orm"] = orm
     meta["textures"] = {k: [t.format, len(t.levels)] for k, t in textures.items()}
     for k, t in textures.items():
         arrays |= {f"{k}.{i}": level for i, level in enumerate(t.levels)}

@@ -162,15 +162,15 @@ def inspect_folder(folder: str | Path) -> Inspection:
                 normal = out.roles.get("normal_gl") or out.roles["normal_dx"]
                 out.skipped[p] = f"normal: {normal.name} is used (its convention is named)"
     used = out.orm_sources()
-    for m, role in used.items():
-        for r in SOURCES[m]:
-            if r != role and r in out.roles and m in GIVES.get(r, (r,)):
+    for mp, role in used.items():
+        for r in SOURCES[mp]:
+            if r != role and r in out.roles and mp in GIVES.get(r, (r,)):
                 why = "a roughness map before a gloss map" if r == "gloss" else (
                     "a separate map before a packed one" if r in PACKED else
                     "an ARM/ORM map before glTF's metallicRoughness"
                 )  # fmt: skip
                 out.notes.append(
-                    f"material folder {folder}: {m} from {out.roles[role].name}, not "
+                    f"material folder {folder}: {mp} from {out.roles[role].name}, not "
                     f"{out.roles[r].name} ({why}; docs/textures.md)"
                 )
     for r in [r for r in SOURCES["roughness"] if r in out.roles]:  # gloss and packed maps

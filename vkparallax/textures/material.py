@@ -370,10 +370,10 @@ def frozen(a: _T) -> _T:
     base writeable); one that does is frozen in place."""
     if not isinstance(a, np.ndarray):
         return a
-    if not a.flags.owndata and (a.flags.writeable or _writeable_base(a)):
-        a = a.copy()
-    a.flags.writeable = False
-    return a
+    own = a.flags.owndata or not (a.flags.writeable or _writeable_base(a))
+    out = a if own else a.copy()
+    out.flags.writeable = False
+    return out
 
 
 _T = TypeVar("_T")

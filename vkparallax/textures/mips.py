@@ -44,10 +44,11 @@ def _reduce(a: np.ndarray, axis: int) -> np.ndarray:
         return 0.5 * (a[tuple(sl0)] + a[tuple(sl1)])
     shape = [1] * a.ndim
     shape[axis] = -1
-    out = None
+    out: np.ndarray | None = None
     for i, wt in zip(idx, w, strict=True):
         term = np.take(a, i, axis=axis) * wt.astype(np.float32).reshape(shape)
         out = term if out is None else out + term
+    assert out is not None  # (idx has k >= 2 rows of taps)
     return out
 
 
@@ -101,6 +102,7 @@ class _Rows:
                         -1, 1, 1
                     )
                     out = term if out is None else out + term
+            assert out is not None  # (both branches give rows: j1 > j0)
             out = _reduce(out, 1)
             self.done = j1
         keep = int(self.idx[:, j1].min()) if j1 < self.m else end
@@ -134,7 +136,8 @@ def texel_levels(
     filled = [0] * len(sizes)
     reducers = [_Rows(h) for _, h in sizes[:-1]]
     for band in bands:
-        level, rows = 0, band
+        level = 0
+        rows: np.ndarray | None = band
         while rows is not None and rows.shape[0]:
             r = filled[level]
             if level or level0 is None:

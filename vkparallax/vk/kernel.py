@@ -13,13 +13,16 @@ from .binding import calling
 from .context import Context
 from .handles import DescriptorSet, Pipeline
 from .pipeline_cache import pipeline_cache
+from .resources import Buffer, DeviceBuffer, Image, View
 from .spirv import Reflection, load_spirv, reflect
 
 if TYPE_CHECKING:
     from .handles import Sampler
-    from .resources import Buffer, Image, View
 
-    Bound: TypeAlias = "Buffer | tuple[Buffer, int, int] | Image | tuple[Image | View, Sampler]"
+    Bound: TypeAlias = (
+        "Buffer | DeviceBuffer | tuple[Buffer | DeviceBuffer, int, int] | Image | View"
+        " | tuple[Image | View, Sampler]"
+    )
     """What `write_set` points a binding at."""
 
 
@@ -175,10 +178,16 @@ class ComputeKernel:
             t = self.types[binding]
             w = {"dstSet": dset, "dstBinding": binding, "descriptorCount": 1, "descriptorType": t}
             if t in (vk.VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER):
-                buf, offset, size = res if isinstance(res, tuple) else (res, 0, res.size)
+                if isinstance(res, tuple):
+                    assert len(res) == 3, f"{name}: a buffer binding takes (buffer, offset, size)"
+                    buf, offset, size = res
+                else:
+                    assert isinstance(res, (Buffer, DeviceBuffer)), f"{name}: not a buffer"
+                    buf, offset, size = res, 0, res.size
                 info = [vk.VkDescriptorBufferInfo(buffer=buf.buffer, offset=offset, range=size)]
                 w["pBufferInfo"] = info
             elif t == vk.VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER:
+                assert isinstance(res, tuple) and len(res) == 2, f"{name}: (image, sampler)"
                 img, sampler = res
                 info = [
                     vk.VkDescriptorImageInfo(
@@ -189,6 +198,7 @@ class ComputeKernel:
                 ]
                 w["pImageInfo"] = info
             else:
+                assert isinstance(res, (Image, View)), f"{name}: not an image"
                 info = [
                     vk.VkDescriptorImageInfo(
                         imageView=res.view, imageLayout=vk.VK_IMAGE_LAYOUT_GENERAL

@@ -61,7 +61,7 @@ class Buffer:
 
     def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
-        self.array = None
+        del self.array
         vk.vkUnmapMemory(dev, self.memory)
         vk.vkDestroyBuffer(dev, self.buffer, None)
         vk.vkFreeMemory(dev, self.memory, None)
@@ -208,6 +208,7 @@ class Image:
     def _free(self) -> None:
         vk, dev = self.ctx.vk, self.ctx.device
         for img in self.single[1:]:
+            assert isinstance(img, Image)  # (the copies: single[0] is level0)
             img.destroy()
         if self.level0 is not self:
             vk.vkDestroyImageView(dev, self.level0.view, None)
