@@ -24,9 +24,10 @@ PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 # declarations (run-time values, checked before use).
 MAX_OBJECT_ANNOTATIONS = 119
 MAX_TYPE_IGNORES = 8
-# mypy (make lint) passes on the package with these (module, error code) pairs switched off in
-# pyproject.toml's "mypy debt" block: errors found when the checker came in and not yet fixed.
-MAX_MYPY_DEBT = 95  # (93 when mypy came in; the scene split and the image I/O move beside it)
+# mypy (make lint) passes on the package with nothing switched off: pyproject.toml's "mypy debt"
+# block (module, error code pairs) is empty. 93 pairs when the checker came in, all fixed in
+# 0.5.0: a new error is fixed, not declared.
+MAX_MYPY_DEBT = 0
 
 
 def _annotations(tree: ast.AST) -> list[ast.expr]:
