@@ -358,6 +358,27 @@ def test_a_sigterm_during_preview_leaves_no_folder_it_made(tmp_path):
     assert list(tmp_path.iterdir()) == [], "the folder preview made was left"
 
 
+def test_a_stop_held_during_the_mkdir_still_removes_the_folders(tmp_path, monkeypatch):
+    """The signal that arrives while made_folder's mkdir holds signals is raised as the hold
+    ends; that once happened outside the cleanup, leaving `new/` (a flaky CI run of the preview
+    test above found it). Here the signal arrives during the mkdir every time."""
+    from pathlib import Path as P
+
+    from vkparallax import signals
+
+    signals.install()
+    real = P.mkdir
+
+    def mkdir_then_stop(self, *a, **k):
+        real(self, *a, **k)
+        os.kill(os.getpid(), signal.SIGTERM)  # (held: raised when the hold ends)
+
+    monkeypatch.setattr(P, "mkdir", mkdir_then_stop)
+    with pytest.raises(signals.Stopped), made_folder(tmp_path / "new" / "thumbs"):
+        raise AssertionError("not reached: the stop comes before the body")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_made_folder_keeps_a_folder_that_got_files(tmp_path):
     out = tmp_path / "a" / "b"
     with pytest.raises(KeyboardInterrupt), made_folder(out):

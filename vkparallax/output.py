@@ -304,13 +304,14 @@ def made_folder(path: Path, flag: str = "--output") -> Iterator[Path]:
     while not os.path.lexists(p) and p != p.parent:
         made.append(p)  # deepest first
         p = p.parent
-    try:
-        with signals.held():
-            path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        reason = "a file is in the way" if isinstance(e, FileExistsError) else _os_reason(e)
-        raise UsageError(f"cannot make folder {flag} {path}: {reason}") from None
-    try:
+    try:  # (a signal held during the mkdir is raised as `held` ends: inside this try, so the
+        # folders just made are removed for it too -- it once escaped between the two)
+        try:
+            with signals.held():
+                path.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            reason = "a file is in the way" if isinstance(e, FileExistsError) else _os_reason(e)
+            raise UsageError(f"cannot make folder {flag} {path}: {reason}") from None
         yield path
     except BaseException:
         for d in made:
