@@ -1,6 +1,6 @@
 """The `--shading pbr` constants of one scene and material, computed once here for both
 renderers (the shader's parameter block and the numpy reference), so they cannot differ:
-the roughness and metallic factors, the environment's rotation, the tone curve's id.
+the roughness and metallic factors and the environment's rotation.
 
 Factors (glTF's roughnessFactor / metallicFactor): a material's roughness or metal map is
 multiplied by `--roughness` / `--metallic` (default 1); a material without that map has 1
@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from .scene import TONEMAPS, Scene
+from .scene import Scene
 
 if TYPE_CHECKING:
     from .textures.material import Material
@@ -36,8 +36,3 @@ def rotation(scene: Scene) -> tuple[float, float]:
     """(cos, sin) of the environment's rotation about +Y."""
     a = math.radians(scene.environment_rotation)
     return math.cos(a), math.sin(a)
-
-
-def tonemap_id(scene: Scene) -> int:
-    """The shader's tone curve number (index in TONEMAPS)."""
-    return TONEMAPS.index(scene.tonemap)

@@ -10,6 +10,7 @@ kind for a scene's shape."""
 from __future__ import annotations
 
 import itertools
+from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
@@ -69,7 +70,7 @@ _SERIALS = itertools.count()
 id() can be reused)."""
 
 
-class PreparedFrame:
+class PreparedFrame(ABC):
     """A frame `Renderer.prepare` made ready to submit or to record (`Renderer.record_compute`,
     for presenters that record their own command buffers). Made by the Renderer only, reused
     for the same (material, size, variant, background, slot) and valid until the Renderer
@@ -153,19 +154,22 @@ class PreparedFrame:
 
     # -- per kind ------------------------------------------------------------------------
     def pack_kind(self, block: np.ndarray, scene: Scene) -> None:
-        """Write this kind's own parameters into the block after params.pack (none)."""
+        """Write this kind's own parameters into the block after params.pack (the quad has
+        none: this default)."""
+        return None
 
+    @abstractmethod
     def prepare(self, scene: Scene) -> None:
         """Before a submit: decide `fill` and `lists`, write what the host writes."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _record_work(self, cb: CommandBuffer, fill: bool, lists: bool) -> None:
         """Record the fill (if `fill`), the lists (if `lists`), the dispatches; the
         timestamp "dispatch begin" (`_stamp(cb, 1)`) before the shading."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _free_sets(self) -> None:
-        raise NotImplementedError
+        """Free the kind's descriptor sets."""
 
     # -- shared ----------------------------------------------------------------------------
     def _level_views(self, band: int) -> dict:

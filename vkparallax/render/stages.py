@@ -24,7 +24,6 @@ Stages:
 
 from __future__ import annotations
 
-import dataclasses
 from collections import namedtuple
 from collections.abc import Callable
 from operator import attrgetter
@@ -43,10 +42,10 @@ pipeline variant only, both rebuilt from the whole scene)."""
 
 
 def inputs_of(stage: str) -> tuple[str, ...]:
-    """The Scene fields a stage reads, in Scene order."""
+    """The Scene fields a stage reads, in Scene order (the declarations': fields_affecting)."""
     if stage not in STAGES:
         raise ValueError(f"unknown stage {stage!r}: expected one of {', '.join(STAGES)}")
-    return tuple(f.name for f in dataclasses.fields(Scene) if stage in FIELD_STAGES[f.name])
+    return fields_affecting(stage)
 
 
 def _inputs_type(stage: str) -> tuple[type, Callable[[Scene], tuple]]:
