@@ -24,6 +24,7 @@ from imagecheck import assert_close
 from PIL import Image
 
 from vkparallax.cli import build_parser, main
+from vkparallax.passes import PASSES
 from vkparallax.vk.context import VALIDATION_LOG
 
 SHOT = re.compile(r"vkparallax-view-(\d+)\.png$")
@@ -415,3 +416,65 @@ def test_a_stop_lost_in_a_callback_ends_the_loop_at_the_next_frame(display, monk
         signals.install()  # re-arm what the stop silenced
     assert code == 128 + signal.SIGTERM
     assert len(polls) == 3
+
+
+# -- render passes (--pass, A) ---------------------------------------------------------------
+PASS_FLAGS = ["--size", "96x72", "--material", "cobbles", "--eye", "0.3,1,1.8"]
+
+
+def _render_passes(tmp_path: Path, *flags: str) -> dict[str, np.ndarray]:
+    """`render --passes all -o r.png`: the image and every pass PNG beside it, as stored."""
+    out = tmp_path / "r.png"
+    assert main(["render", "--passes", "all", "-o", str(out), *flags]) == 0
+    files = {"image": out} | {n: tmp_path / f"r.{n}.png" for n in PASSES}
+    return {n: np.asarray(Image.open(p)) for n, p in files.items()}
+
+
+def test_a_cycles_the_passes_and_p_saves_renders_pass_pngs(display, tmp_path):
+    """Starting at --pass albedo, A walks normal, depth, ao, occlusion, image, and Shift+A
+    back to occlusion; each P saves the very file `render --passes` writes (the same pixels,
+    the depth PNG's 16 bits included), and the title names the pass."""
+    steps = [("keys", "p")] + [("keys", "a", "p") for _ in range(5)]
+    steps += [("keys", "shift+a", "p")]
+    rc, shots, titles = run_view(
+        display, tmp_path / "shots", steps, "--pass", "albedo", *PASS_FLAGS
+    )
+    assert rc == 0 and len(shots) == 7
+    want = _render_passes(tmp_path, *PASS_FLAGS)
+    order = ["albedo", "normal", "depth", "ao", "occlusion", "image", "occlusion"]
+    for i, name in enumerate(order):
+        got = np.asarray(Image.open(shots[i]))
+        if name == "image":
+            assert "pass " not in titles[i], titles[i]
+            same(load(shots[i]), np.asarray(Image.open(tmp_path / "r.png").convert("RGBA")), name)
+            continue
+        assert f"pass {name}" in titles[i], (i, titles[i])
+        assert got.dtype == want[name].dtype and np.array_equal(got, want[name]), name
+    assert np.asarray(Image.open(shots[2])).dtype == np.uint16  # depth: 16-bit grey
+
+
+@pytest.mark.parametrize("source", ["swapchain", "storage"])
+def test_the_window_shows_the_pass_as_render_writes_it(display, tmp_path, source):
+    """What the window holds (read back from the swapchain image, lossless .tga) is the pass
+    PNG's pixels; depth's 16-bit grey reduced to 8 bits."""
+    want = _render_passes(tmp_path, *PASS_FLAGS)
+    for name in ("normal", "depth"):
+        shot = tmp_path / f"{name}-{source}.tga"
+        flags = ["--screenshot", str(shot), "--screenshot-source", source, "--pass", name]
+        assert main(["view", "--validate", *flags, *PASS_FLAGS]) == 0
+        got = np.asarray(Image.open(shot).convert("RGBA"))
+        if name == "depth":
+            grey = ((want["depth"].astype(np.uint32) + 128) // 257).astype(np.uint8)
+            assert np.array_equal(got[..., 0], grey) and (got[..., 3] == 255).all()
+        else:
+            assert np.array_equal(got, want[name]), name
+
+
+def test_bad_pass_is_one_line(capsys):
+    assert main(["view", "--pass", "albedos", "--max-frames", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "--pass" in err and "albedos" in err and "occlusion" in err
+    assert main(["view", "--pass", "normal", "--grid", "--max-frames", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--grid" in err, err

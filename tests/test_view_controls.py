@@ -180,3 +180,25 @@ def test_v_asks_to_record_and_the_title_shows_rec():
     assert c.title(recording=True).startswith("vkparallax view | REC | mode 3")
     assert "REC" not in c.title()
     assert "V" in help_text() and "MP4" in help_text()
+
+
+def test_a_cycles_what_is_shown_and_a_pass_leaves_the_grid():
+    from vkparallax.passes import SHOWN
+
+    c = make(shown="depth")
+    assert c.shown == "depth" and "pass depth" in c.title()
+    seen = [c.shown]
+    for _ in SHOWN:
+        assert c.key("A") == "changed"
+        seen.append(c.shown)
+    assert seen == ["depth", "ao", "occlusion", "image", "albedo", "normal", "depth"]
+    assert c.key("A", shift=True) == "changed" and c.shown == "normal"
+    assert c.key("G") == "changed" and c.grid and c.shown == "image"  # the grid: the image
+    assert "pass" not in c.title()
+    assert c.show("albedo") == "changed" and not c.grid  # a pass: one render's
+    assert c.show("albedo") is None
+    c.key("R")
+    assert c.shown == "depth"  # reset: back to --pass
+    with pytest.raises(ValueError):
+        c.show("albedos")
+    assert make(grid=True, shown="ao").grid is False  # (the CLI refuses the pair)

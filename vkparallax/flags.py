@@ -325,6 +325,32 @@ def passes_arg(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(f"{text!r}: {msg}") from None
 
 
+def add_pass_option(p: argparse.ArgumentParser, shown_by: str) -> None:
+    """--pass NAME of the interactive commands (view, serve): what they show at the start,
+    the shaded image or one render pass (one at a time, so one name, not --passes' list)."""
+    p.add_argument(
+        "--pass",
+        dest="shown",
+        type=shown_arg,
+        default="image",
+        metavar="NAME",
+        help="show a render pass instead of the shaded image: image, albedo, normal, depth, ao "
+        "or occlusion (the PNG `render --passes NAME` writes beside its image; docs/spec.md "
+        f"§7.7); {shown_by} (default: image)",
+    )
+
+
+def shown_arg(text: str) -> str:
+    """argparse type of --pass (vkparallax.passes.parse_shown; one-line error)."""
+    from .passes import parse_shown
+
+    try:
+        return parse_shown(text)
+    except UsageError as e:
+        msg = str(e).removeprefix(f"bad value --pass {str(text)[:40]}: ")
+        raise argparse.ArgumentTypeError(f"{text!r}: {msg}") from None
+
+
 def given_scene(args: argparse.Namespace) -> dict[str, object]:
     """The Scene fields the user gave on the command line (flags left out are absent)."""
     out: dict[str, object] = {}

@@ -146,11 +146,22 @@ def png_writer(
     bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,
     65535 off the surface)."""
     from .imageio.write import depth_writer, image_writer, png16_writer
-    from .tonemap import quantise, shader_srgb_encode
 
     img = layers[name]
     if name == "depth":
         return depth_writer(img, height_scale, Path("depth.png"))
+    rgba = pass_pixels(name, layers, pbr=pbr, bit_depth=bit_depth)
+    if bit_depth == 16:
+        return png16_writer(rgba, encoding)
+    return image_writer(rgba, Path(f"{name}.png"), encoding)
+
+
+def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> np.ndarray:
+    """The (H, W, 4) RGBA pixels of the PNG of pass `name` (not depth: its PNG is grey, see
+    shown_pixels), uint8 or uint16 by `bit_depth`: what png_writer writes."""
+    from .tonemap import quantise, shader_srgb_encode
+
+    img = layers[name]
     hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
     v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
     if name == "albedo" and pbr:
@@ -158,12 +169,37 @@ def png_writer(
     elif name == "normal":
         v = 0.5 + 0.5 * v
     v = np.clip(v, 0.0, 1.0)
-    if bit_depth == 16:
-        rgba = np.empty(img.shape[:2] + (4,), np.uint16)
-        rgba[..., :3] = quantise(v, 16)
-        rgba[..., 3] = np.where(hit, 65535, 0)
-        return png16_writer(rgba, encoding)
-    rgba8 = np.empty(img.shape[:2] + (4,), np.uint8)
-    rgba8[..., :3] = quantise(v, 8)
-    rgba8[..., 3] = np.where(hit, 255, 0)
-    return image_writer(rgba8, Path(f"{name}.png"), encoding)
+    dtype, top = (np.uint16, 65535) if bit_depth == 16 else (np.uint8, 255)
+    rgba = np.empty(img.shape[:2] + (4,), dtype)
+    rgba[..., :3] = quantise(v, bit_depth)
+    rgba[..., 3] = np.where(hit, top, 0)
+    return rgba
+
+
+SHOWN = ("image", *PASSES)
+"""What `view` and `serve` can show: the shaded image, or one pass (--pass, the A key)."""
+
+
+def parse_shown(text: str, what: str = "--pass") -> str:
+    """A --pass value: `image` or one of PASSES (UsageError, one line, for anything else)."""
+    name = str(text).strip().lower()
+    if name not in SHOWN:
+        shown = str(text)[:40]
+        raise UsageError(f"bad value {what} {shown}: expected one of {', '.join(SHOWN)}")
+    return name
+
+
+def shown_pixels(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> np.ndarray:
+    """The (H, W, 4) uint8 image `view` and `serve` show for pass `name`: the 8-bit PNG's
+    pixels that `render --passes NAME` writes (pass_pixels); depth, whose PNG is 16-bit
+    grey, as that grey reduced to 8 bits (round(v / 257), opaque; 255 off the surface)."""
+    if name != "depth":
+        return pass_pixels(name, layers, pbr=pbr)
+    from .imageio.write import depth_png_values
+
+    q = depth_png_values(layers["depth"], height_scale)
+    grey = ((q.astype(np.uint32) + 128) // 257).astype(np.uint8)
+    rgba = np.empty(q.shape + (4,), np.uint8)
+    rgba[..., :3] = grey[..., None]
+    rgba[..., 3] = 255
+    return rgba

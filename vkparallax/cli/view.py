@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
+from ..flags import add_pass_option
 from ..output import check_writable, file_arg
 from .common import (
     add_device_arguments,
@@ -64,6 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="start in the 2x2 mode grid (each cell half the window; G toggles)",
     )
+    add_pass_option(p, "A cycles image, albedo, normal, depth, ao, occlusion in the window")
     add_device_arguments(p)
     add_scene_arguments(p)
     p.epilog = "--size is the initial window size."
@@ -80,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(
             f"bad value --screenshot-dir {args.screenshot_dir}: expected an existing folder"
         )
+    if args.grid and args.shown != "image":
+        raise UsageError(
+            f"bad value --pass {args.shown} with --grid: a pass is one render's; expected no "
+            "--grid (G shows the grid of the image)"
+        )
     names, start, first = material_choices(args)
     opts = ViewOptions(
         size=tuple(args.size) if args.size is not None else (800, 600),
@@ -91,5 +98,6 @@ def run(args: argparse.Namespace) -> int:
         screenshot_dir=args.screenshot_dir,
         screenshot_source=args.screenshot_source,
         grid=args.grid,
+        shown=args.shown,
     )
     return run_view(opts, Materials(names, start, first, given_scene(args)))

@@ -151,11 +151,17 @@ def depth_writer(depth: np.ndarray, height_scale: float, path: Path) -> Callable
         return write_npy
     if suffix != ".png":
         raise UsageError(f"bad value --depth-out {path}: expected a .png or .npy file name")
+    q = depth_png_values(depth, height_scale)
+    return lambda tmp: Image.fromarray(q).save(tmp, format="PNG")
+
+
+def depth_png_values(depth: np.ndarray, height_scale: float) -> np.ndarray:
+    """The (H, W) uint16 grey of a depth PNG: depth / height_scale * DEPTH_PNG_MAX, 65535
+    off the quad (also what `view` and `serve` show, reduced to 8 bits: vkparallax.passes)."""
     scale = DEPTH_PNG_MAX / height_scale if height_scale > 0 else 0.0
     with np.errstate(invalid="ignore"):
         q = np.clip(np.rint(np.nan_to_num(depth, nan=0.0) * scale), 0, DEPTH_PNG_MAX)
-    q = np.where(np.isfinite(depth), q, 65535).astype(np.uint16)
-    return lambda tmp: Image.fromarray(q).save(tmp, format="PNG")
+    return np.where(np.isfinite(depth), q, 65535).astype(np.uint16)
 
 
 WRITE_FORMATS = {k: v for k, v in FORMATS.items() if v not in ("TIFF", "OpenEXR")}

@@ -41,6 +41,29 @@ class ViewOptions:
     screenshot_dir: Path = Path(".")
     screenshot_source: str = "auto"
     grid: bool = False
+    shown: str = "image"  # --pass: the shaded image or a render pass (vkparallax.passes)
+
+
+@dataclass(frozen=True)
+class ShownPass:
+    """The render pass a frame showed (A, --pass): its layers, for the screenshot file."""
+
+    name: str
+    layers: dict
+    pbr: bool
+    height_scale: float
+
+    def save(self, image: np.ndarray, path: Path) -> None:
+        """Save what was shown to `path`: a .png is the file `render --passes NAME` writes
+        beside its image (for depth its 16-bit grey PNG), another format the image shown."""
+        from ..output import atomic_write, save_image
+        from ..passes import png_writer
+
+        if Path(path).suffix.lower() != ".png":
+            save_image(image, path)
+            return
+        write = png_writer(self.name, self.layers, pbr=self.pbr, height_scale=self.height_scale)
+        atomic_write(Path(path), write)
 
 
 class Materials:
@@ -122,10 +145,13 @@ class _View:
             material=mats.start,
             grid=opts.grid,
             base_for_shape=mats.base_scene,
+            shown=opts.shown,
         )
         self.stats = _Stats()
         self.frames = 0
         self.last_image: np.ndarray | None = None
+        self.last_pass: ShownPass | None = None  # the pass last_image shows, if any
+        self._drawn_pass: ShownPass | None = None  # the pass of the frame in flight
         self.shot_paths: list[Path] = []  # P presses waiting for their frame
         self.recorder: Recorder | None = None  # V: while recording
         self.presented_at = 0.0
@@ -154,7 +180,10 @@ class _View:
 
             if self.last_image is None:
                 raise VkParallaxError("no frame was presented: nothing to save to --screenshot")
-            save_image(self.last_image, opts.screenshot)
+            if self.last_pass is not None:
+                self.last_pass.save(self.last_image, opts.screenshot)
+            else:
+                save_image(self.last_image, opts.screenshot)
             _say(f"wrote {opts.screenshot}")
         self._summary()
         return 0
@@ -170,7 +199,7 @@ class _View:
         source = "" if opts.screenshot_source == "auto" else opts.screenshot_source
         device = opts.device
         while True:
-            renderer = Renderer(
+            self.renderer = renderer = Renderer(
                 device,
                 validate=opts.validate,
                 instance_extensions=window.required_instance_extensions(),
@@ -240,12 +269,11 @@ class _View:
                     self.shot_paths.append(next_shot(opts.screenshot_dir))
                 material = self.mats[self.controls.material]
                 recording = self.recorder is not None
-                pr.draw(
-                    index,
-                    self.controls.scenes(*sc.extent),
-                    material,
-                    readback=shot or recording or opts.screenshot is not None,
-                )
+                readback = shot or recording or opts.screenshot is not None
+                if self.controls.shown == "image":
+                    pr.draw(index, self.controls.scenes(*sc.extent), material, readback=readback)
+                else:
+                    self._draw_pass(index, self.controls.scenes(*sc.extent)[0], material, readback)
                 t2 = time.perf_counter()
                 if not sc.present(index) or suboptimal:
                     recreate = True
@@ -266,15 +294,33 @@ class _View:
         finally:
             self._finish()
 
+    def _draw_pass(self, index: int, scene: Scene, material: Material, readback: bool) -> None:
+        """Show the render pass `controls.shown` of `scene`: its passes rendered as `render
+        --passes` renders them, made into its image by vkparallax.passes (the PNG's pixels)
+        and copied into the swapchain image."""
+        from ..passes import shown_pixels
+        from ..scene import height_scale_of
+
+        name = self.controls.shown
+        hits = self.renderer.render_hits(scene, material, passes=True)
+        assert hits.passes is not None  # (passes=True)
+        shown = ShownPass(
+            name, hits.passes, scene.shading_model.physical, height_scale_of(scene, material)
+        )
+        rgba = shown_pixels(name, shown.layers, pbr=shown.pbr, height_scale=shown.height_scale)
+        self._drawn_pass = shown if readback else None
+        self.presenter.draw_image(index, rgba, readback=readback)
+
     def _finish(self) -> None:
         """Collect the frame in flight: its GPU time and any screenshot it was asked for."""
         gpu, image = self.presenter.finish()
+        drawn, self._drawn_pass = self._drawn_pass, None
         self.stats.add("gpu", gpu)
         if self.ctx.validate:
             self.ctx.check_validation()
         if image is None:
             return
-        self.last_image = image
+        self.last_image, self.last_pass = image, drawn
         if self.recorder is not None:
             if image.shape[1::-1] != self.recorder.window_size:
                 self._stop_recording(why="the window was resized")
@@ -284,7 +330,10 @@ class _View:
             from ..output import save_image
 
             path = self.shot_paths.pop(0)
-            save_image(image, path)
+            if drawn is not None:
+                drawn.save(image, path)
+            else:
+                save_image(image, path)
             _say(f"saved {path}")
 
     def _events(self) -> str | None:

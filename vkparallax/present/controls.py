@@ -15,6 +15,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from ..passes import SHOWN
 from ..scene import ENVIRONMENTS, MODES, Scene, check_field, with_shape
 from ..shading_model import LAB, PBR
 from ..shapes import SHAPES
@@ -50,6 +51,7 @@ KEY_HELP: tuple[tuple[str, str], ...] = (
     ("M", "next marching method"),
     ("J", "next shape: " + ", ".join(SHAPES) + " (each with its preview camera)"),
     ("G", "2x2 grid of the four modes"),
+    ("A", "show: " + " / ".join(SHOWN) + " (render passes; Shift: back)"),
     ("L", "shading: lab (spec §2) / pbr (metallic-roughness BRDF, spec §7)"),
     ("K", "pbr: next environment (" + ", ".join(ENVIRONMENTS) + ", and the flags' file)"),
     ("Z / X", f"pbr: exposure -/+ {EXPOSURE_STEP:g} EV"),
@@ -117,6 +119,10 @@ class Controls:
     key()/mouse_button()/cursor()/scroll() return an action: None (nothing to do), "changed"
     (the scene changed), "material" (the material changed), "screenshot", "record" (start or
     stop recording), "help", "quit".
+
+    `shown` is what a frame shows: "image" (the shaded image) or a render pass of
+    vkparallax.passes (A cycles; a pass is one render's, so showing one leaves the grid and
+    the grid shows the image).
     """
 
     def __init__(
@@ -128,18 +134,21 @@ class Controls:
         material: int = 0,
         grid: bool = False,
         base_for_shape: Callable[[int, str], Scene] | None = None,
+        shown: str = "image",
     ) -> None:
         self._base_for = base_for
         self._base_for_shape = base_for_shape
         self.materials = list(materials)
         self.methods = list(methods)
-        self._start = (material, grid)
+        if shown not in SHOWN:
+            raise ValueError(f"Controls: shown {shown!r} is not one of {SHOWN}")
+        self._start = (material, grid and shown == "image", shown)
         self.reset()
 
     # -- state ---------------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the start: the flags' scene, the first material, no drag."""
-        self.material, self.grid = self._start
+        self.material, self.grid, self.shown = self._start
         self.overrides: dict[str, object] = {}
         self.drag: Drag | None = None
         self.shape: str | None = None  # None: the flags' shape
@@ -195,6 +204,27 @@ class Controls:
         self.scene = scene
         return "changed"
 
+    def show(self, name: str) -> str | None:
+        """Show `name` of passes.SHOWN (what A steps through; a pass leaves the grid):
+        "changed", or None if it is shown already. ValueError for another name."""
+        if name not in SHOWN:
+            raise ValueError(f"Controls.show: {name!r} is not one of {', '.join(SHOWN)}")
+        if name == self.shown:
+            return None
+        self.shown = name
+        if name != "image":
+            self.grid = False
+        return "changed"
+
+    def set_grid(self, on: bool) -> str | None:
+        """The 2x2 grid on or off (G; it shows the image): "changed", or None if so already."""
+        if on == self.grid:
+            return None
+        self.grid = on
+        if on:
+            self.shown = "image"
+        return "changed"
+
     def choose(self, index: int) -> str | None:
         """Switch to material `index` (what Q/W/E... do): "material", or None if it is the
         current one or there is none. SceneError, with nothing changed, if what the user
@@ -243,8 +273,10 @@ class Controls:
         if name == "J":
             return self.set_shape(SHAPES[(SHAPES.index(s.shape) + 1) % len(SHAPES)])
         if name == "G":
-            self.grid = not self.grid
-            return "changed"
+            return self.set_grid(not self.grid)
+        if name == "A":
+            i = SHOWN.index(self.shown) + (-1 if shift else 1)
+            return self.show(SHOWN[i % len(SHOWN)])
         if name in ("L", "K", "Z", "X", "C", "D", "B", "F"):
             return self._pbr_key(name)
         if name == "R":
@@ -358,11 +390,13 @@ class Controls:
     def title(
         self, gpu_ms: float | None = None, frame_ms: float | None = None, *, recording: bool = False
     ) -> str:
-        """The window title: REC while recording, mode, method, step size, height scale,
-        material, frame time."""
+        """The window title: REC while recording, the pass shown, mode, method, step size,
+        height scale, material, frame time."""
         s = self.scene
         mode = "grid 0-3" if self.grid else f"mode {s.mode} {MODE_NAMES[s.mode]}"
         parts = ["REC"] if recording else []
+        if self.shown != "image":
+            parts.append(f"pass {self.shown}")
         parts += [
             mode,
             *([s.shape] if s.shape != "quad" else []),

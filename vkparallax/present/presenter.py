@@ -8,6 +8,11 @@ swapchain image; the first waits on the `acquired` semaphore, the last signals t
 `rendered` semaphore for the present. The Renderer has a single parameter block, so the host
 waits on the fence before preparing the next scene: one frame in flight.
 
+A render pass (`view --pass`, the A key) is drawn from the host instead (`draw_image`): the
+app renders the frame's passes, vkparallax.passes turns them into the image `render
+--passes` writes, and that RGBA is copied from a staging buffer into the swapchain image.
+Frames of the image never take that path.
+
 Screenshots read back what is shown: the swapchain image after the blits (and labels), or
 where the surface does not allow TRANSFER_SRC, the storage image(s) that were blitted into it
 (the same bytes) composed on the host the same way.
@@ -81,6 +86,7 @@ class Presenter:
         self._gpu_ms: float | None = 0.0
         self._readback: Buffer | None = None
         self._readback_size = (0, 0)
+        self._upload: Buffer | None = None  # draw_image's staging buffer
         self._labels: tuple[tuple[int, int], Buffer | None, list] | None = None
         self._pending: dict | None = None  # what the in-flight frame will hand back
         self.record_ms = 0.0  # host time spent recording the last frame
@@ -120,6 +126,13 @@ class Presenter:
             )
             self._readback_size = size
         return self._readback
+
+    def _staging(self, nbytes: int) -> Buffer:
+        if self._upload is None or self._upload.size < nbytes:
+            if self._upload is not None:
+                self._upload.destroy()
+            self._upload = Buffer(self.ctx, nbytes, self.vk.VK_BUFFER_USAGE_TRANSFER_SRC_BIT)
+        return self._upload
 
     def _label_upload(self, width: int, height: int) -> tuple[Buffer | None, list]:
         """Staging buffer + copy regions of the grid labels, in the swapchain's byte order."""
@@ -171,6 +184,8 @@ class Presenter:
         gpu, self._gpu_ms = self._gpu_ms, 0.0
         if p is None or not p["readback"]:
             return gpu, None
+        if p["source"] == "host":  # (draw_image: what it copied into the image)
+            return gpu, p["rgba"]
         w, h = p["size"]
         assert self._readback is not None  # (draw made it for the readback)
         raw = self._readback.array[: w * h * 4].reshape(h, w, 4)
@@ -313,6 +328,59 @@ class Presenter:
             "background": scenes[0].background,
         }
         self.record_ms = record_s * 1e3
+
+    def draw_image(self, index: int, rgba: np.ndarray, *, readback: bool = False) -> None:
+        """Show (H, W, 4) uint8 `rgba`, at the swapchain's size, in swapchain image `index`
+        (a render pass: the module doc); `finish()` as after `draw`. Its screenshot is read
+        back from the swapchain image, or where that is not allowed, is `rgba` itself."""
+        vk = self.vk
+        if self._pending is not None:
+            raise RuntimeError("Presenter.draw_image: finish() the previous frame first")
+        w, h = self.sc.extent
+        if rgba.shape != (h, w, 4) or rgba.dtype != np.uint8:
+            raise ValueError(f"draw_image: expected ({h}, {w}, 4) uint8, got {rgba.shape}")
+        self.wait()
+        tk = time.perf_counter()
+        image = self.sc.images[index]
+        source = "swapchain" if self.read_from == "swapchain" else "host"
+        staging = self._staging(w * h * 4)
+        q = rgba[..., [2, 1, 0, 3]] if self.sc.bgra else rgba
+        staging.array[: w * h * 4] = np.ascontiguousarray(q).reshape(-1)
+        buf = self._buffer((w, h)) if readback and source == "swapchain" else None
+        TRANSFER = vk.VK_PIPELINE_STAGE_TRANSFER_BIT
+        W, R = vk.VK_ACCESS_TRANSFER_WRITE_BIT, vk.VK_ACCESS_TRANSFER_READ_BIT
+        DST = vk.VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL
+        SRC = vk.VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL
+        present = vk.VK_IMAGE_LAYOUT_PRESENT_SRC_KHR
+        cb = self.cbs[0]
+        vk.vkBeginCommandBuffer(
+            cb, vk.VkCommandBufferBeginInfo(flags=vk.VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT)
+        )
+        old = vk.VK_IMAGE_LAYOUT_UNDEFINED
+        self._pipeline_barrier(cb, TRANSFER, TRANSFER, [self._barrier(image, old, DST, 0, W)])
+        region = vk.VkBufferImageCopy(
+            bufferOffset=0,
+            bufferRowLength=0,
+            bufferImageHeight=0,
+            imageSubresource=self._layers(),
+            imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
+            imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
+        )
+        vk.vkCmdCopyBufferToImage(cb, staging.buffer, image, DST, 1, [region])
+        if buf is not None:
+            self._pipeline_barrier(cb, TRANSFER, TRANSFER, [self._barrier(image, DST, SRC, W, R)])
+            vk.vkCmdCopyImageToBuffer(cb, image, SRC, buf.buffer, 1, [region])
+            to_present = self._barrier(image, SRC, present, R, 0)
+        else:
+            to_present = self._barrier(image, DST, present, W, 0)
+        self._pipeline_barrier(cb, TRANSFER, vk.VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, [to_present])
+        if buf is not None:
+            host = vk.VkMemoryBarrier(srcAccessMask=W, dstAccessMask=vk.VK_ACCESS_HOST_READ_BIT)
+            pipeline_barrier(vk, cb, TRANSFER, vk.VK_PIPELINE_STAGE_HOST_BIT, memory=[host])
+        vk.vkEndCommandBuffer(cb)
+        self.record_ms = (time.perf_counter() - tk) * 1e3
+        self._queue(cb, wait=True, signal=self.sc.rendered[index])
+        self._pending = {"readback": readback, "source": source, "size": (w, h), "rgba": rgba}
 
     def _blit(
         self, cb: CommandBuffer, src: Handle, dst: Handle, w: int, h: int, x: int, y: int
