@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import io
 import json
 import os
 import random
@@ -21,6 +22,7 @@ import urllib.request
 import aiohttp
 import numpy as np
 import pytest
+from PIL import Image
 from serveclient import Client, parts, pixels, run, ws_url
 
 from vkparallax.cli import main
@@ -524,6 +526,8 @@ def test_cli_prints_the_url_serves_and_stops_on_sigterm():
         (["--port", "70000"], 2, "--port"),
         (["--material", "/nonexistent/material"], 2, "material"),
         (["--fov", "0"], 2, "fov"),
+        (["--pass", "albedos"], 2, "--pass"),
+        (["--pass", "normal", "--grid"], 2, "--grid"),
     ],
 )
 def test_cli_bad_flags_are_one_line(flags, code, expected):
@@ -545,3 +549,111 @@ def test_cli_port_in_use_is_one_line():
     assert p.returncode == 1, err
     assert f"cannot listen on 127.0.0.1:{port}" in err and "--port" in err
     assert len(err.strip().splitlines()) == 1 and out == ""
+
+
+# -- render passes: the pass control, ?pass=, downloads ------------------------------------------
+def _render_pass_files(cmd: str, tmp_path, names) -> dict[str, bytes]:
+    """Run a printed `vkparallax render ... --passes ... -o out.png` into tmp_path: the bytes
+    of each pass PNG it writes beside its output."""
+    words = shlex.split(cmd)
+    assert words[:2] == ["vkparallax", "render"] and words[-2] == "-o"
+    out = tmp_path / "passes.png"
+    assert main([*words[1:-1], str(out)]) == 0
+    return {n: (tmp_path / f"passes.{n}.png").read_bytes() for n in names}
+
+
+def test_a_pass_shown_is_the_png_render_passes_writes(server, tmp_path):
+    """The `pass` message shows a render pass through the same loop and encodings: the settled
+    frame has the pixels of the pass PNG that the printed command (with --passes NAME)
+    writes, its download is that file byte for byte, depth shows its 16-bit grey in 8 bits,
+    `download passes` gives every pass file of the frame, and `image` shows the image again."""
+    from vkparallax.passes import PASSES
+
+    async def scenario():
+        async with Client(server.url) as c:
+            first = await c.settled()
+            await c.send(type="key", key="LEFT")
+            got = {}
+            for name in ("albedo", "normal", "depth"):
+                seq = await c.send(type="pass", name=name)
+                got[name] = await c.settled(seq)
+            await c.send(type="pass", name="albedo")
+            await c.settled(c.seq)
+            await c.send(type="download")
+            one = await c.until(lambda it: it[0] == "download")
+            await c.send(type="download", passes="all")
+            every = [await c.until(lambda it: it[0] == "download") for _ in PASSES]
+            seq = await c.send(type="key", key="A", shift=True)  # albedo -> image
+            back = await c.settled(seq)
+            seq = await c.send(type="pass", name="albedos")
+            bad = await c.until(lambda it: it[0] == "text")
+            return first, got, one, every, back, bad
+
+    first, got, one, every, back, bad = run(scenario())
+    for name, (_, header, png) in got.items():
+        assert header["state"]["pass"] == name and f"pass {name}" in header["state"]["title"]
+        cmd = header["state"]["command"]
+        assert f"--passes {name}" in cmd, cmd
+        want = pixels(_render_pass_files(cmd, tmp_path, [name])[name]) if name != "depth" else None
+        if name == "depth":
+            d16 = np.asarray(
+                Image.open(io.BytesIO(_render_pass_files(cmd, tmp_path, [name])[name]))
+            )
+            grey = ((d16.astype(np.uint32) + 128) // 257).astype(np.uint8)
+            assert np.array_equal(pixels(png)[..., 0], grey)
+        else:
+            assert np.array_equal(pixels(png), want), name
+    cmd = got["albedo"][1]["state"]["command"]
+    files = _render_pass_files(cmd.replace("--passes albedo", "--passes all"), tmp_path, PASSES)
+    assert one[1]["filename"].endswith(".albedo.png") and one[2] == files["albedo"]
+    assert [d[1]["pass"] for d in every] == list(PASSES)
+    for d in every:
+        assert d[2] == files[d[1]["pass"]], d[1]["pass"]
+        assert d[1]["filename"].endswith(f".{d[1]['pass']}.png")
+    assert back[1]["state"]["pass"] == "image" and "--passes" not in back[1]["state"]["command"]
+    assert not np.array_equal(pixels(back[2]), pixels(got["albedo"][2]))
+    assert bad[1]["type"] == "error" and "unknown pass 'albedos'" in bad[1]["message"]
+    assert "occlusion" in bad[1]["message"]
+    assert first[1]["state"]["pass"] == "image"
+
+
+def test_the_url_pass_starts_a_page_on_it_and_a_bad_one_is_http_400(server, tmp_path):
+    url = server.url
+
+    async def scenario():
+        async with Client(url + "?pass=normal") as c:
+            return await c.settled()
+
+    _, header, png = run(scenario())
+    assert header["state"]["pass"] == "normal"
+    files = _render_pass_files(header["state"]["command"], tmp_path, ["normal"])
+    assert np.array_equal(pixels(png), pixels(files["normal"]))
+    assert _get(url + "?pass=ao") == 200
+    for target in (url, url + "ws"):
+        try:
+            urllib.request.urlopen(target + "?pass=albedos", timeout=30)
+            raise AssertionError("no error")
+        except urllib.error.HTTPError as e:
+            body = e.read().decode()
+            assert e.code == 400, (target, e.code)
+            assert body.count("\n") == 1 and "pass=albedos" in body and "occlusion" in body
+
+
+def test_a_pass_leaves_the_grid_and_passes_are_not_downloaded_from_it(server):
+    async def scenario():
+        async with Client(server.url) as c:
+            await c.settled()
+            seq = await c.send(type="grid", on=True)
+            await c.settled(seq)
+            await c.send(type="download", passes="normal,depth")
+            err = await c.until(lambda it: it[0] == "text")
+            seq = await c.send(type="pass", name="ao")
+            shown = await c.settled(seq)
+            seq = await c.send(type="key", key="G")
+            grid = await c.settled(seq)
+            return err, shown, grid
+
+    err, shown, grid = run(scenario())
+    assert err[1]["type"] == "error" and "one render's" in err[1]["message"]
+    assert shown[1]["state"]["grid"] is False and shown[1]["state"]["pass"] == "ao"
+    assert grid[1]["state"]["grid"] is True and grid[1]["state"]["pass"] == "image"

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 from .. import status, textures
 from ..errors import UsageError
+from ..flags import add_pass_option
 from .common import (
     add_device_arguments,
     add_scene_arguments,
@@ -118,6 +119,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--grid", action="store_true", help="start in the 2x2 mode grid (each cell half --size)"
     )
+    add_pass_option(p, "a page's pass control (A) changes it, its URL's ?pass=NAME starts it")
     add_device_arguments(p)
     add_scene_arguments(p)
     p.epilog = "--size is the frame size the page starts with."
@@ -172,6 +174,10 @@ def options_from_args(args: argparse.Namespace) -> ServeOptions:
     from ..serve.protocol import ProtocolError, check_pixels
 
     size = tuple(args.size) if args.size is not None else (800, 600)
+    if args.grid and args.shown != "image":
+        raise UsageError(
+            f"bad value --pass {args.shown} with --grid: a pass is one render's; expected no --grid"
+        )
     try:
         check_pixels(*size)
     except ProtocolError as e:
@@ -190,6 +196,7 @@ def options_from_args(args: argparse.Namespace) -> ServeOptions:
         frame_budget=args.frame_budget,
         frame_budget_ms=FRAME_BUDGET_MS if args.frame_budget_ms is None else args.frame_budget_ms,
         idle_timeout_s=args.idle_timeout,
+        shown=args.shown,
     )
 
 

@@ -68,6 +68,7 @@ class ServeOptions:
     frame_budget_ms: float = FRAME_BUDGET_MS
     frame_budget: int | None = None  # sample-pixels (the old budget): a cap only if given
     idle_timeout_s: float = 10.0
+    shown: str = "image"  # --pass: what a page shows at first (its URL's ?pass= wins)
 
 
 def _listen_error(e: OSError, host: str, port: int) -> VkParallaxError:
@@ -166,10 +167,26 @@ class Server:
     def _refused(self, reason: str) -> web.Response:
         return web.Response(status=403, text=reason + "\n", headers=HEADERS)
 
+    def _shown(self, request: web.Request) -> str | web.Response:
+        """The URL's `pass` (what the page shows at first), else --pass; a name that is
+        no pass is HTTP 400 with one line saying so."""
+        given = request.query.get("pass")
+        if given is None:
+            return self.options.shown
+        try:
+            return protocol.shown_name(given)
+        except protocol.ProtocolError as e:
+            return web.Response(
+                status=400, text=f"bad value pass={given[:40]}: {e}\n", headers=HEADERS
+            )
+
     async def _page(self, request: web.Request) -> web.StreamResponse:
         reason = self.access.refuse(request)
         if reason:
             return self._refused(reason)
+        shown = self._shown(request)
+        if isinstance(shown, web.Response):
+            return shown
         headers = {**HEADERS, "Content-Security-Policy": PAGE_CSP}
         return web.Response(
             body=self._files["index.html"],
@@ -190,6 +207,9 @@ class Server:
         reason = self.access.refuse(request, websocket=True)
         if reason:
             return self._refused(reason)
+        shown = self._shown(request)
+        if isinstance(shown, web.Response):
+            return shown
         assert self._ready is not None  # set by start(), before any route
         await self._ready.wait()  # the device is open
         ws = web.WebSocketResponse(
@@ -236,6 +256,7 @@ class Server:
             live_format=o.live_format,
             budget_ms=o.frame_budget_ms,
             sample_budget=o.frame_budget,
+            shown=shown,
         )
         self.sessions[sid] = session
         self._sockets.add(ws)

@@ -90,9 +90,18 @@ class Catalog:
         self._derived.move_to_end(hs)
         return d
 
-    def command(self, i: int, scenes: list[Scene], grid: bool, output: str = "out.png") -> str:
+    def command(
+        self,
+        i: int,
+        scenes: list[Scene],
+        grid: bool,
+        output: str = "out.png",
+        *,
+        shown: str = "image",
+    ) -> str:
         """`vkparallax render ...` writing exactly the frame of `scenes` (one, or the grid's
-        four cells) of material i."""
+        four cells) of material i; with `shown` a render pass, `--passes NAME`: that pass is
+        the file beside the output (out.NAME.png)."""
         m = self.materials[i]
         scene = scenes[0]
         base = resolve({}, m)
@@ -104,6 +113,8 @@ class Catalog:
         words = ["vkparallax", "render", *self.flags[i], *flags]
         if grid:
             words.append("--grid")
+        if shown != "image":
+            words += ["--passes", shown]
         return shlex.join([*words, "-o", output])
 
 

@@ -16,8 +16,10 @@ error message and changes nothing. Scene values are checked by the Scene's own r
     {"type": "set", "fields": {"mode": 1, "height_scale": 0.04, "width": 640, "height": 480}}
     {"type": "material", "name": "cobbles"}
     {"type": "grid", "on": true}
+    {"type": "pass", "name": "normal"}
     {"type": "reset"}
     {"type": "download"}
+    {"type": "download", "passes": "all"}
 
 Frames go out as one binary message: a 4-byte big-endian length, that many bytes of JSON
 header (kind, format, timings, the scene state it shows), then the encoded image."""
@@ -31,7 +33,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import NoReturn, cast
 
-from ..errors import SceneError
+from ..errors import SceneError, UsageError
+from ..passes import PASSES, SHOWN, parse_passes, parse_shown
 from ..present.controls import MATERIAL_KEYS
 from ..scene import FIELD_NAMES, Scene, check_field
 
@@ -71,6 +74,7 @@ KEYS = frozenset(
         "H",
         "F1",
         *"LKZXCDBF",  # --shading pbr: shading, environment, exposure, roughness, metallic
+        "A",  # what is shown: the image or a render pass
     ]
 )
 """The key names a client may send: those of `view` (present/controls.py), minus Esc (a page
@@ -141,6 +145,34 @@ def _name(v: object) -> str:
     return v
 
 
+def _shown(v: object) -> str:
+    """A pass to show: `image` or one of vkparallax.passes.PASSES."""
+    if not isinstance(v, str):
+        raise ProtocolError(f"expected one of {', '.join(SHOWN)}")
+    return shown_name(v)
+
+
+def shown_name(text: str) -> str:
+    """parse_shown's check for the server: ProtocolError (one sentence) for another name
+    (also the `pass` parameter of the page's and the WebSocket's URL: HTTP 400)."""
+    try:
+        return parse_shown(text)
+    except UsageError:
+        raise ProtocolError(
+            f"unknown pass {text[:40]!r}: expected one of {', '.join(SHOWN)}"
+        ) from None
+
+
+def _passes(v: object) -> tuple[str, ...]:
+    """Passes to download: a comma list of PASSES or `all`, as `render --passes`."""
+    if not isinstance(v, str) or len(v) > 200:
+        raise ProtocolError(f"expected a comma list of {', '.join(PASSES)} or all")
+    try:
+        return parse_passes(v)
+    except UsageError as e:
+        raise ProtocolError(str(e).replace("--passes", "passes", 1)) from None
+
+
 def _scene_fields(v: object) -> dict:
     """Scene field -> normalised value, each by the Scene's own rule; the session then
     checks the whole scene (min <= max samples, eye != target) and the pixel cap."""
@@ -175,8 +207,9 @@ SCHEMA: dict[str, dict[str, tuple[Callable[[object], object], bool]]] = {
     "set": {"fields": (_scene_fields, _REQUIRED)},
     "material": {"name": (_name, _REQUIRED)},
     "grid": {"on": (_bool, _REQUIRED)},
+    "pass": {"name": (_shown, _REQUIRED)},
     "reset": {},
-    "download": {},
+    "download": {"passes": (_passes, _OPTIONAL)},
 }
 """type -> field -> (check, required)."""
 

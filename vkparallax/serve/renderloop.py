@@ -21,7 +21,10 @@ recent compile time starts no new one while another session is active.
 
 The render thread renders a job's scenes (four for the grid, composed by `output.grid` like
 `render --grid`), times each one for the cost model and resolves the job's future with the
-pixels and their timings; `forget(session)` drops what a vanished client left waiting."""
+pixels and their timings; `forget(session)` drops what a vanished client left waiting. A job
+showing a render pass (`Job.shown`, the page's pass control) renders the scene's passes as
+`render --passes` does and its pixels are vkparallax.passes' image of that pass; the layers
+come back with it (the pass downloads). A job of the image renders exactly as before."""
 
 from __future__ import annotations
 
@@ -55,6 +58,8 @@ class Job:
     scenes: tuple[Scene, ...]
     material: Material | Callable[[], Material]
     grid: bool = False
+    shown: str = "image"  # or a render pass (vkparallax.passes): one scene, no grid
+    passes: bool = False  # also the render passes (Rendered.passes; a download of them)
 
 
 @dataclass
@@ -65,6 +70,26 @@ class Rendered:
     rgba: np.ndarray
     gpu_ms: float | None
     render_ms: float
+    passes: PassFiles | None = None  # with Job.shown a pass: what its PNGs are made of
+
+
+@dataclass(frozen=True)
+class PassFiles:
+    """The render passes of a one-scene frame and what their PNGs need (passes.png_writer)."""
+
+    layers: dict
+    pbr: bool
+    height_scale: float
+
+    def png(self, name: str) -> bytes:
+        """The file `render --passes NAME -o x.png` writes as x.NAME.png."""
+        import io
+
+        from ..passes import png_writer
+
+        buf = io.BytesIO()
+        png_writer(name, self.layers, pbr=self.pbr, height_scale=self.height_scale)(buf)
+        return buf.getvalue()
 
 
 HALF_LIFE_S = 4.0
@@ -302,6 +327,8 @@ class RenderLoop:
 
         t0 = time.perf_counter()
         material = job.material() if callable(job.material) else job.material
+        if job.passes or job.shown != "image":
+            return self._draw_pass(renderer, job, material, cold, t0)
         images: list[np.ndarray] = []
         gpu: float | None = 0.0
         for scene in job.scenes:
@@ -315,3 +342,29 @@ class RenderLoop:
             gpu = None if g is None or gpu is None else gpu + g
         rgba = grid(dict(enumerate(images))) if job.grid else images[0]
         return Rendered(rgba, gpu, (time.perf_counter() - t0) * 1e3)
+
+    def _draw_pass(
+        self, renderer: Backend, job: Job, material: Material, cold: list[bool], t0: float
+    ) -> Rendered:
+        """A job with the render passes: the scene's passes (render_hits, as `render
+        --passes`) and the image shown, the shaded one or a pass's (passes.shown_pixels)."""
+        from ..passes import shown_pixels
+        from ..scene import height_scale_of
+
+        (scene,) = job.scenes  # (a pass is one render's: the session never grids one)
+        first = self.costs.cold(scene)
+        cold[0] |= first
+        ts = time.perf_counter()
+        hits = renderer.render_hits(scene, material, passes=True)
+        self.costs.record(scene, time.perf_counter() - ts, cold=first)
+        assert hits.passes is not None and renderer.last_timing is not None  # (just rendered)
+        files = PassFiles(
+            hits.passes, scene.shading_model.physical, height_scale_of(scene, material)
+        )
+        rgba = hits.image
+        if job.shown != "image":
+            rgba = shown_pixels(
+                job.shown, files.layers, pbr=files.pbr, height_scale=files.height_scale
+            )
+        ms = (time.perf_counter() - t0) * 1e3
+        return Rendered(rgba, renderer.last_timing.gpu_ms, ms, files)

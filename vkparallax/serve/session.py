@@ -10,7 +10,12 @@ job and one frame.
 Format, chosen here: a change that comes within `settle_s` of the previous one is
 interaction -- that frame goes out as JPEG (or WebP); once no change has come for `settle_s`
 the last frame goes out again as lossless PNG (re-encoded, not re-rendered). An isolated
-change (a key press after a pause) goes out as PNG directly."""
+change (a key press after a pause) goes out as PNG directly.
+
+What a frame shows, the shaded image or one render pass (`Controls.shown`: the `pass`
+message, the A key, the URL's `?pass=`), goes through the same loop and encodings; Download
+gives what is shown as the file `render` writes (a pass: `render --passes NAME`'s PNG), and
+`{"type": "download", "passes": LIST}` every pass of LIST of the current frame, one file each."""
 
 from __future__ import annotations
 
@@ -26,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SceneError, VkParallaxError
+from ..passes import SHOWN
 from ..present.controls import HEIGHT_MAX, KEY_HELP, MODE_NAMES, STEP_COUNTS, Controls
 from ..scene import METHODS, Scene
 from ..shapes import SHAPES
@@ -87,6 +93,7 @@ class Session:
         live_format: str = "jpeg",
         budget_ms: float = FRAME_BUDGET_MS,
         sample_budget: int | None = None,
+        shown: str = "image",
     ) -> None:
         self.id, self.catalog, self.renderloop = sid, catalog, renderloop
         self.budget_ms, self.sample_budget = budget_ms, sample_budget
@@ -99,6 +106,7 @@ class Session:
             material=catalog.start,
             grid=grid,
             base_for_shape=catalog.base_scene,
+            shown=shown,
         )
         self.closed = False
         self.input: int | None = None  # seq of the last client message applied
@@ -126,6 +134,7 @@ class Session:
                 "shapes": list(SHAPES),
                 "environments": self.controls.environments(),
                 "modes": {str(k): v for k, v in MODE_NAMES.items()},
+                "passes": list(SHOWN),
                 "keys": [list(kv) for kv in PAGE_KEYS],
                 "key_names": sorted(protocol.KEYS),
                 "limits": {
@@ -155,7 +164,7 @@ class Session:
     # -- input ---------------------------------------------------------------------------------
     def receive(self, text: str | bytes) -> None:
         """Apply one client message, or answer it with an error and change nothing."""
-        seq = None
+        seq, msg = None, None
         before = self._state_of()
         try:
             msg = protocol.parse(text)
@@ -180,7 +189,8 @@ class Session:
         elif action == "help":
             self._spawn(self._send({"type": "help", "keys": [list(kv) for kv in PAGE_KEYS]}))
         elif action == "screenshot":
-            self._start_download(seq)
+            assert msg is not None  # (parsed: the action is its)
+            self._start_download(seq, msg.fields.get("passes"))
 
     def _state_of(self) -> tuple[dict, tuple[int, int]]:
         """What a message may change (the controls' fields, the size), to put back."""
@@ -223,10 +233,9 @@ class Session:
                 )
             return c.choose(i)
         if t == "grid":
-            if c.grid == msg.flag("on"):
-                return None
-            c.grid = msg.flag("on")
-            return "changed"
+            return c.set_grid(msg.flag("on"))
+        if t == "pass":
+            return c.show(msg.text("name"))
         if t == "reset":
             c.reset()
             return "material"
@@ -262,9 +271,10 @@ class Session:
             "scene": scene_json(c.scene.replace(width=self.size[0], height=self.size[1])),
             "material": c.material_name,
             "grid": c.grid,
+            "pass": c.shown,
             "title": c.title().split(" | ", 1)[1],
             "step": c.step_label(),
-            "command": self.catalog.command(c.material, scenes, c.grid),
+            "command": self.catalog.command(c.material, scenes, c.grid, shown=c.shown),
         }
 
     def _snapshot(self) -> Snapshot:
@@ -279,7 +289,7 @@ class Session:
             )
         )
         return Snapshot(
-            Job(scenes, material, c.grid),
+            Job(scenes, material, c.grid, c.shown),
             self.state(),
             self.input,
             self._interacting,
@@ -288,9 +298,9 @@ class Session:
 
     # -- frames --------------------------------------------------------------------------------
     def _view(self) -> tuple:
-        """What decides the frame: its scene(s), material and grid."""
+        """What decides the frame: its scene(s), material, grid and what it shows."""
         c = self.controls
-        return tuple(c.scenes(*self.size)), c.material, c.grid
+        return tuple(c.scenes(*self.size)), c.material, c.grid, c.shown
 
     def _changed(self) -> None:
         view = self._view()
@@ -384,36 +394,59 @@ class Session:
         await self._send(protocol.pack_frame(header, data))
 
     # -- download ------------------------------------------------------------------------------
-    def _start_download(self, seq: int | None) -> None:
+    def _start_download(self, seq: int | None, passes: tuple[str, ...] | None = None) -> None:
         if self._download is not None and not self._download.done():
             self._spawn(self._send(protocol.error("a download is already being prepared", seq=seq)))
             return
-        self._download = self._spawn(self._download_png(self._snapshot(), seq))
+        snap = self._snapshot()
+        if passes and snap.job.grid:
+            self._spawn(
+                self._send(
+                    protocol.error(
+                        "bad passes in a download message: passes are one render's; leave the "
+                        "grid first",
+                        seq=seq,
+                    )
+                )
+            )
+            return
+        self._download = self._spawn(self._download_png(snap, seq, passes or ()))
 
-    async def _download_png(self, snap: Snapshot, seq: int | None) -> None:
+    async def _download_png(self, snap: Snapshot, seq: int | None, passes: tuple[str, ...]) -> None:
+        job = dataclasses.replace(snap.job, passes=True) if passes else snap.job
         try:
-            r = await self.renderloop.render((self.id, "download"), snap.job)
+            r = await self.renderloop.render((self.id, "download"), job)
         except Exception as e:
             await self._send(protocol.error(_reason(e), seq=seq))
             return
-        data = await asyncio.get_running_loop().run_in_executor(
-            self._encoder, enc.render_png, r.rgba
-        )
-        if self.closed:
-            return
+        loop = asyncio.get_running_loop()
         c = snap.job
         what = "grid" if c.grid else f"mode{c.scenes[0].mode}"
-        name = f"vkparallax-{snap.state['material']}-{what}.png"
-        header = {
-            "kind": "download",
-            "format": "png",
-            "mime": "image/png",
-            "filename": "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name),
-            "input": seq,
-            "bytes": len(data),
-            "state": snap.state,
-        }
-        await self._send(protocol.pack_frame(header, data))
+        stem = f"vkparallax-{snap.state['material']}-{what}"
+        files: list[tuple[str, str, bytes]] = []  # (what, file name, bytes)
+        for name in passes or (c.shown,):
+            if name == "image":
+                data = await loop.run_in_executor(self._encoder, enc.render_png, r.rgba)
+                files.append((name, f"{stem}.png", data))
+            else:  # (render --passes NAME -o STEM.png writes STEM.NAME.png)
+                assert r.passes is not None  # (a pass shown or asked for: Job.passes)
+                data = await loop.run_in_executor(self._encoder, r.passes.png, name)
+                files.append((name, f"{stem}.{name}.png", data))
+        self._download = None  # (prepared: a next download may start while these go out)
+        for name, filename, data in files:
+            if self.closed:
+                return
+            header = {
+                "kind": "download",
+                "format": "png",
+                "mime": "image/png",
+                "filename": "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in filename),
+                "pass": name,
+                "input": seq,
+                "bytes": len(data),
+                "state": snap.state,
+            }
+            await self._send(protocol.pack_frame(header, data))
 
     # -- tasks ---------------------------------------------------------------------------------
     def _spawn(self, coro: Awaitable[None]) -> asyncio.Task:

@@ -9,7 +9,9 @@
   const $ = (id) => document.getElementById(id);
   const canvas = $("frame");
   const ctx2d = canvas.getContext("2d");
-  const token = new URLSearchParams(location.search).get("token");
+  const params = new URLSearchParams(location.search);
+  const token = params.get("token");
+  const startPass = params.get("pass"); // ?pass=NAME: the render pass shown at first
 
   const vkp = {
     // Public for tests and tools/serve_latency.py: the last hello/state/frame header, counts.
@@ -36,7 +38,10 @@
   // -- connection -----------------------------------------------------------------------------
   function connect() {
     const scheme = location.protocol === "https:" ? "wss:" : "ws:";
-    const q = token ? "?token=" + encodeURIComponent(token) : "";
+    const query = new URLSearchParams();
+    if (token) query.set("token", token);
+    if (startPass) query.set("pass", startPass);
+    const q = query.toString() ? "?" + query.toString() : "";
     ws = new WebSocket(`${scheme}//${location.host}/ws${q}`);
     ws.binaryType = "arraybuffer";
     ws.onmessage = (ev) => {
@@ -201,6 +206,7 @@
       b.classList.toggle("on", !state.grid && Number(b.dataset.mode) === s.mode);
     });
     $("grid").checked = state.grid;
+    setValue($("pass"), state.pass);
     setValue($("step"), stepIndex(s));
     $("step-label").textContent = state.step;
     const h = $("height");
@@ -241,6 +247,7 @@
     fill($("material"), hello.materials);
     fill($("method"), hello.methods);
     fill($("shape"), hello.shapes);
+    fill($("pass"), hello.passes || ["image"]);
     fill($("environment"), hello.environments || []);
     const sizes = ["320x240", "640x480", "800x600", "1024x768", "1280x720", "1920x1080"];
     fill($("size"), sizes);
@@ -369,6 +376,14 @@
     touch(e.target);
     send({ type: "material", name: e.target.value });
   });
+  $("pass").addEventListener("change", (e) => {
+    touch(e.target);
+    send({ type: "pass", name: e.target.value });
+  });
+  $("download-passes").addEventListener("click", (e) => {
+    send({ type: "download", passes: "all" });
+    e.target.blur();
+  });
   $("specular").addEventListener("change", (e) => set({ specular: e.target.checked }));
   $("surface").addEventListener("change", (e) =>
     set({ shading_normal: e.target.checked ? "surface" : "bumped" }),
@@ -403,8 +418,8 @@
   });
   $("help").addEventListener("click", () => ($("help").hidden = true));
   // After a pick, keys go back to the lab (a focused menu or checkbox would take them).
-  for (const id of ["method", "shape", "material", "size", "grid", "specular", "surface", "pbr",
-    "environment"]) {
+  for (const id of ["method", "shape", "material", "size", "grid", "pass", "specular",
+    "surface", "pbr", "environment"]) {
     $(id).addEventListener("change", (e) => e.target.blur());
   }
   document.addEventListener("keydown", (e) => {
