@@ -70,7 +70,7 @@ def _bad_messages(rng: random.Random, n: int) -> list[str | bytes]:
         {"type": "quit"},
         {"type": "key"},
         {"type": "key", "key": "ESCAPE"},
-        {"type": "key", "key": "A"},
+        {"type": "key", "key": "9"},  # (not A: it shows the render passes)
         {"type": "key", "key": 1},
         {"type": "key", "key": "1", "shift": "yes"},
         {"type": "key", "key": "1", "ctrl": True},
@@ -115,6 +115,11 @@ def _bad_messages(rng: random.Random, n: int) -> list[str | bytes]:
         {"type": "grid"},
         {"type": "reset", "all": True},
         {"type": "download", "path": "/tmp/x.png"},
+        {"type": "download", "passes": "albedos"},
+        {"type": "download", "passes": ["all"]},
+        {"type": "pass", "name": "albedos"},
+        {"type": "pass", "name": 1},
+        {"type": "pass"},
     ]
     texts = [
         "",
