@@ -226,3 +226,35 @@ def test_page_screenshot(server, browser, tmp_path):
             (DOCS / "serve.png").write_bytes(shot.read_bytes())
     finally:
         browser.driver.set_window_size(1280, 900)
+
+
+def test_the_show_menu_and_url_show_render_passes(server, browser, tmp_path):
+    """`?pass=normal` opens the page on the normal pass, the Show menu picks albedo and `A`
+    steps on to normal: each canvas is the pass PNG `render --passes` writes (where the
+    surface is: a canvas reads alpha-0 pixels back as 0, 0, 0, 0)."""
+    from selenium.webdriver.support.ui import Select
+
+    out = tmp_path / "r.png"
+    assert main(["render", "--size", SIZE, "--passes", "albedo,normal", "-o", str(out)]) == 0
+    want = {n: pixels((tmp_path / f"r.{n}.png").read_bytes()) for n in ("albedo", "normal")}
+
+    def check(name: str) -> None:
+        got, w = browser.canvas(), want[name]
+        hit = w[..., 3] == 255
+        assert hit.any() and np.array_equal(got[..., 3], w[..., 3]), name
+        assert np.array_equal(got[hit], w[hit]), name
+
+    try:
+        header = browser.open(server.url + "?pass=normal")
+        assert header["state"]["pass"] == "normal"
+        check("normal")
+        assert browser.js("return document.getElementById('pass').value") == "normal"
+        Select(browser.driver.find_element(By.ID, "pass")).select_by_value("albedo")
+        header = browser.wait_frame(lambda h: h["settled"] and h["state"]["pass"] == "albedo")
+        assert header["state"]["command"].endswith("--passes albedo -o out.png")
+        check("albedo")
+        press(browser, "a")
+        browser.wait_frame(lambda h: h["settled"] and h["state"]["pass"] == "normal")
+        check("normal")
+    finally:
+        browser.driver.get("about:blank")
