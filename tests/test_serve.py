@@ -662,3 +662,32 @@ def test_a_pass_leaves_the_grid_and_passes_are_not_downloaded_from_it(server):
     assert err[1]["type"] == "error" and "one render's" in err[1]["message"]
     assert shown[1]["state"]["grid"] is False and shown[1]["state"]["pass"] == "ao"
     assert grid[1]["state"]["grid"] is True and grid[1]["state"]["pass"] == "image"
+
+
+def test_image_frames_make_no_pass_buffer(monkeypatch):
+    """A page showing the image renders as before (no frame target with a pass buffer);
+    showing a pass makes one (the control)."""
+    from vkparallax.render import targets
+
+    made = []
+    init = targets.Target.__init__
+
+    def record(self, ctx, w, h, aux, radiance=False, passes=False):
+        made.append(passes)
+        init(self, ctx, w, h, aux, radiance, passes)
+
+    monkeypatch.setattr(targets.Target, "__init__", record)
+    options, catalog = parts("--size", "64x48")
+    with BackgroundServer(options, catalog) as bg:
+
+        async def scenario():
+            async with Client(bg.url) as c:
+                await c.settled()
+                seq = await c.send(type="key", key="1")
+                await c.settled(seq)
+                assert made and not any(made)
+                seq = await c.send(type="pass", name="occlusion")
+                await c.settled(seq)
+                assert any(made)
+
+        run(scenario())

@@ -478,3 +478,23 @@ def test_bad_pass_is_one_line(capsys):
     assert main(["view", "--pass", "normal", "--grid", "--max-frames", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--grid" in err, err
+
+
+def test_image_frames_make_no_pass_buffer(display, tmp_path, monkeypatch):
+    """Frames of the image run as before: no frame target with a pass buffer is made; one
+    showing a pass makes one (the control)."""
+    from vkparallax.render import targets
+
+    made = []
+    init = targets.Target.__init__
+
+    def record(self, ctx, w, h, aux, radiance=False, passes=False):
+        made.append(passes)
+        init(self, ctx, w, h, aux, radiance, passes)
+
+    monkeypatch.setattr(targets.Target, "__init__", record)
+    assert main(["view", "--size", "64x48", "--max-frames", "3"]) == 0
+    assert made and not any(made)
+    made.clear()
+    assert main(["view", "--size", "64x48", "--max-frames", "3", "--pass", "ao"]) == 0
+    assert any(made)
