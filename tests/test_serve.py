@@ -691,3 +691,15 @@ def test_image_frames_make_no_pass_buffer(monkeypatch):
                 assert any(made)
 
         run(scenario())
+
+
+def test_serve_pass_sets_what_pages_start_with():
+    options, catalog = parts("--size", "64x48", "--pass", "depth")
+    with BackgroundServer(options, catalog) as bg:
+
+        async def scenario(query: str):
+            async with Client(bg.url + query) as c:
+                return await c.settled()
+
+        assert run(scenario(""))[1]["state"]["pass"] == "depth"
+        assert run(scenario("?pass=image"))[1]["state"]["pass"] == "image"  # the URL wins
