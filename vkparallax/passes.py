@@ -18,6 +18,9 @@ EXR keeps it so; a PNG marks those pixels with alpha 0, the depth PNG with 65535
             without an ORM map and under lab (it has no AO).
 - occlusion (H, W):    the relief's visibility of the environment the pbr shading applies
             (--environment-occlusion, docs/pbr.md); 1 where it is off: lab, no environment.
+
+`view` and `serve` show one pass at a time (--pass NAME, SHOWN): shown_pixels gives the pixels
+they show, the PNG writer's own (pass_pixels), so what they show is what `render` writes.
 """
 
 from __future__ import annotations
