@@ -180,7 +180,8 @@
 
   // Controls the user is moving are left alone until they let go.
   const touched = new Map();
-  const busy = (el) => performance.now() - (touched.get(el) || 0) < 600;
+  // (never touched: not busy; performance.now() starts near 0 when the page loads)
+  const busy = (el) => touched.has(el) && performance.now() - touched.get(el) < 600;
 
   function setValue(el, value) {
     if (!busy(el)) el.value = value;
