@@ -132,6 +132,45 @@ def check_passes(names: tuple[str, ...], output: Path, *, grid: bool = False) ->
         )
 
 
+def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> np.ndarray:
+    """(H, W, 4) RGBA (uint8, or uint16 for `bit_depth` 16) of a pass other than depth, as
+    its PNG holds it: albedo as the colour map stores it (pbr: sRGB encoded), normal as
+    0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface."""
+    from .tonemap import quantise, shader_srgb_encode
+
+    img = layers[name]
+    hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
+    v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
+    if name == "albedo" and pbr:
+        v = shader_srgb_encode(v)  # (the inverse of the shading's decode)
+    elif name == "normal":
+        v = 0.5 + 0.5 * v
+    v = np.clip(v, 0.0, 1.0)
+    top = (1 << bit_depth) - 1
+    rgba = np.empty(img.shape[:2] + (4,), np.uint16 if bit_depth == 16 else np.uint8)
+    rgba[..., :3] = quantise(v, bit_depth)
+    rgba[..., 3] = np.where(hit, top, 0)
+    return rgba
+
+
+def pass_rgba8(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> np.ndarray:
+    """(H, W, 4) uint8 of any pass, for an 8-bit picture of it (a video's frames, a
+    preview's row): pass_pixels at 8 bits; depth as 8-bit grey, depth / height_scale * 255
+    (0 at the surface, white at the deepest), alpha 0 off the surface."""
+    if name != "depth":
+        return pass_pixels(name, layers, pbr=pbr)
+    from .tonemap import quantise
+
+    d = layers["depth"]
+    hit = np.isfinite(d)
+    scale = 1.0 / height_scale if height_scale > 0 else 0.0
+    g = quantise(np.nan_to_num(d, nan=0.0) * scale, 8)
+    rgba = np.empty(d.shape + (4,), np.uint8)
+    rgba[..., :3] = g[..., None]
+    rgba[..., 3] = np.where(hit, 255, 0)
+    return rgba
+
+
 def png_writer(
     name: str,
     layers: Layers,
@@ -141,29 +180,14 @@ def png_writer(
     bit_depth: int = 8,
     encoding: Encoding | None = None,
 ) -> Callable[[Path], None]:
-    """The write(tmp) of one pass as a PNG: albedo as the colour map stores it (pbr: sRGB
-    encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16
-    bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,
-    65535 off the surface)."""
+    """The write(tmp) of one pass as a PNG: pass_pixels at 8 or 16 bits (`bit_depth`);
+    depth as --depth-out's 16-bit PNG (depth / height_scale * 65534, 65535 off the
+    surface)."""
     from .imageio.write import depth_writer, image_writer, png16_writer
-    from .tonemap import quantise, shader_srgb_encode
 
-    img = layers[name]
     if name == "depth":
-        return depth_writer(img, height_scale, Path("depth.png"))
-    hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
-    v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
-    if name == "albedo" and pbr:
-        v = shader_srgb_encode(v)  # (the inverse of the shading's decode)
-    elif name == "normal":
-        v = 0.5 + 0.5 * v
-    v = np.clip(v, 0.0, 1.0)
+        return depth_writer(layers[name], height_scale, Path("depth.png"))
+    rgba = pass_pixels(name, layers, pbr=pbr, bit_depth=bit_depth)
     if bit_depth == 16:
-        rgba = np.empty(img.shape[:2] + (4,), np.uint16)
-        rgba[..., :3] = quantise(v, 16)
-        rgba[..., 3] = np.where(hit, 65535, 0)
         return png16_writer(rgba, encoding)
-    rgba8 = np.empty(img.shape[:2] + (4,), np.uint8)
-    rgba8[..., :3] = quantise(v, 8)
-    rgba8[..., 3] = np.where(hit, 255, 0)
-    return image_writer(rgba8, Path(f"{name}.png"), encoding)
+    return image_writer(rgba, Path(f"{name}.png"), encoding)

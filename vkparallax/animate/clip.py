@@ -15,6 +15,8 @@ import numpy as np
 from ..backends import BACKENDS, Backend, open_backend
 from ..errors import UsageError
 from ..output import display16
+from ..scene import height_scale_of
+from .passes import PassFrame, WithPasses, clip_sink, with_passes
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, FrameFormat, Sink, make_sink
@@ -30,18 +32,22 @@ def plan(
     *,
     resume: bool = False,
     frames: FrameFormat | None = None,
+    passes: tuple[str, ...] = (),
 ) -> tuple[Sink, list[int]]:
     """The sink for `output` and the frames still to render (all, or with `resume` those a
     frames folder lacks), every setting checked before any work. `frames`: a folder's EXR or
-    16-bit PNG frames (FrameFormat)."""
+    16-bit PNG frames (FrameFormat); `passes`: render passes written with the frames
+    (animate/passes.py)."""
     sink = make_sink(
         output, timeline.size, timeline.fps, encoding, total=len(timeline), frames=frames
     )
+    sink = with_passes(sink, passes, timeline.fps, encoding or Encoding())
     todo = list(range(len(timeline)))
     if resume:
-        if not isinstance(sink, FolderSink):
+        folder = clip_sink(sink)
+        if not isinstance(folder, FolderSink):
             raise UsageError(f"--resume continues a folder of frames, not a {sink.kind} file")
-        have = sink.existing(len(timeline))
+        have = folder.existing(len(timeline))
         todo = [k for k in todo if k not in have]
     return sink, todo
 
@@ -112,6 +118,39 @@ def _radiance_frames(
             yield k, display16(radiance, s), None, None
 
 
+def _pass_frames(
+    timeline: Timeline | TimelinePart,
+    todo: list[int],
+    material: Material,
+    renderer: Backend,
+    fmt: FrameFormat,
+    times: _Times,
+) -> Iterator[tuple[int, PassFrame, str | None, None]]:
+    """Frames with their render passes: each scene rendered as `render --passes` renders it
+    (render_hits, one frame at a time), the frame as _frames (captioned) or _radiance_frames
+    hand it on, with its passes."""
+    for k in todo:
+        s = timeline[k]
+        t0 = time.perf_counter()
+        hits = renderer.render_hits(s, material, radiance=fmt.radiance, passes=True)
+        timing = renderer.last_timing
+        gpu = None if timing is None else timing.gpu_ms
+        ms = (time.perf_counter() - t0) * 1e3
+        times.add(gpu, ms)
+        if hits.passes is None or (fmt.radiance and hits.radiance is None):
+            raise RuntimeError("animate: the render returned no passes")
+        caption = None
+        if fmt.kind == "exr":
+            image = np.ascontiguousarray(hits.radiance, np.float32)
+        elif fmt.radiance:
+            image = display16(hits.radiance, s)
+        else:
+            image = np.array(hits.image, np.uint8)  # (a copy the caption may draw into)
+            caption = timeline.caption(k, gpu if gpu else ms)
+        pbr, hs = s.shading_model.physical, height_scale_of(s, material)
+        yield k, PassFrame(image, hits.passes, pbr, hs), caption, None
+
+
 @contextlib.contextmanager
 def _backend(
     renderer: Backend | None, backend: str, device: str, validate: bool | None
@@ -142,6 +181,7 @@ def animate(
     workers: int | None = None,
     planned: tuple[Sink, list[int]] | None = None,
     frames: FrameFormat | None = None,
+    passes: tuple[str, ...] = (),
 ) -> Result:
     """Render `timeline` with `material` into `output`. Uses `renderer` (an open Vulkan
     Renderer) for backend 'vulkan' if given, else opens a backend (backends.open_backend:
@@ -149,8 +189,11 @@ def animate(
     finishes the file with the frames done (Result.stopped says which). A TimelinePart with
     `planned` renders frames of a clip that lie in the part (a batch chunk). `frames`: a
     folder's EXR or 16-bit PNG frames (FrameFormat; made from each frame's radiance, one
-    frame at a time, without captions)."""
-    sink, todo = planned or plan(timeline, output, encoding, resume=resume, frames=frames)
+    frame at a time, without captions). `passes`: render passes written with the frames
+    (animate/passes.py; one frame at a time)."""
+    sink, todo = planned or plan(
+        timeline, output, encoding, resume=resume, frames=frames, passes=passes
+    )
     bar = progress_bar(len(timeline), quiet=quiet)
     if bar is not None and len(todo) < len(timeline):
         bar.update(len(timeline) - len(todo))
@@ -159,10 +202,13 @@ def animate(
     try:
         if not todo:
             return Result(0, len(timeline), None, 0.0, 0)
-        fmt = sink.frames if isinstance(sink, FolderSink) else FrameFormat()
+        inner = clip_sink(sink)
+        fmt = inner.frames if isinstance(inner, FolderSink) else FrameFormat()
         with _backend(renderer, backend, device, validate) as r:
-            source: Iterator[tuple[int, np.ndarray, str | None, None]]
-            if fmt.radiance:
+            source: Iterator[tuple[int, np.ndarray | PassFrame, str | None, None]]
+            if isinstance(sink, WithPasses):
+                source = _pass_frames(timeline, todo, material, r, fmt, times)
+            elif fmt.radiance:
                 source = _radiance_frames(timeline, todo, material, r, fmt, times)
             else:
                 source = _frames(timeline, todo, material, r, times)

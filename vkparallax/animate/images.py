@@ -130,9 +130,12 @@ def frame_name(index: int, total: int, suffix: str = ".png") -> str:
 
 Prepared = bytes | Callable[[Path], object]
 """A folder frame ready to store: its bytes, or a write(tmp) (EXR: OpenEXR writes files)."""
+Beside = tuple[Prepared, dict[Path, Callable[[Path], object]]]
+"""A folder frame with files beside it (its render passes, animate/passes.py): the frame's
+own Prepared and a write(tmp) per further file, by path."""
 
 
-class FolderSink(Sink[Prepared]):
+class FolderSink(Sink[Prepared | Beside]):
     """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist), or
     .exr / 16-bit .png frames (`frames`: a FrameFormat; `prepare` then takes the frame's
     (H, W, 4) float32 radiance or uint16 display image). With suffix ".npy", each frame is
@@ -178,6 +181,16 @@ class FolderSink(Sink[Prepared]):
     def frame_path(self, index: int) -> Path:
         return self.path / frame_name(index, self.total, self.suffix)
 
+    passes: tuple[str, ...] = ()
+    """Render passes written beside each PNG frame (animate/passes.py sets them)."""
+
+    def beside(self, index: int) -> list[Path]:
+        """The files beside frame `index`: its pass PNGs (frame_00042.normal.png, ...; none
+        for EXR frames, whose passes are layers), as `render` names them."""
+        from ..passes import pass_paths
+
+        return list(pass_paths(self.frame_path(index), self.passes).values())
+
     def existing(self, total: int) -> set[int]:
         """Frames already in the folder (for --resume): PNGs of the clip's size and the
         format's bit depth, or EXRs of its size. Each was written atomically, so a file that
@@ -185,7 +198,7 @@ class FolderSink(Sink[Prepared]):
         found = set()
         for k in range(total):
             p = self.frame_path(k)
-            if p.is_file() and self._fits(p):
+            if p.is_file() and self._fits(p) and all(q.is_file() for q in self.beside(k)):
                 found.add(k)
         return found
 
@@ -231,9 +244,9 @@ class FolderSink(Sink[Prepared]):
         np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
         return buf.getvalue()
 
-    def run(self, items: Iterator[tuple[int, Prepared]]) -> None:
+    def run(self, items: Iterator[tuple[int, Prepared | Beside]]) -> None:
         try:
-            for index, data in items:
+            for index, prepared in items:
                 if not self.path.is_dir():
                     try:
                         self.path.mkdir()
@@ -241,6 +254,7 @@ class FolderSink(Sink[Prepared]):
                         raise VkParallaxError(f"cannot make folder {self.path}: {e}") from None
                     self.created = True
                 p = self.frame_path(index)
+                data, more = prepared if isinstance(prepared, tuple) else (prepared, {})
                 if callable(data):
                     atomic_write(p, data)
                 else:
@@ -250,6 +264,9 @@ class FolderSink(Sink[Prepared]):
 
                     atomic_write(p, write)
                 self.written.append(p)
+                for q, write_beside in more.items():  # (its passes: after the frame)
+                    atomic_write(q, write_beside)
+                    self.written.append(q)
                 self.count += 1
         except BaseException:
             for p in self.written:  # a failed run leaves nothing of its own

@@ -22,6 +22,7 @@ from ..animate.images import FRAME_FORMATS, FrameFormat
 from ..animate.timeline import check_fps
 from ..animate.writers import kind_of
 from ..errors import UsageError
+from ..flags import passes_arg
 from ..imageio.exr import EXR_TYPES
 from ..imageio.write import BIT_DEPTHS
 from .common import add_device_arguments, add_scene_arguments, material_from_args
@@ -72,6 +73,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="EXR frames' channels: half (16-bit, default) or float (32-bit)",
     )
+    e.add_argument(
+        "--passes",
+        type=passes_arg,
+        default=(),
+        metavar="LIST",
+        help="also write render passes (albedo, normal, depth, ao, occlusion or all; "
+        "docs/spec.md §7.7) of every frame, rendered one frame at a time: a PNG folder's "
+        "frame_00000.normal.png, ... beside each frame (as render names them), an EXR "
+        "folder's frames' layers, or for a clip file one more of its kind per pass "
+        "(clip.normal.mp4, ...: the pass as an 8-bit picture, depth grey 0..height scale)",
+    )
     add_backend_argument(p)
     add_device_arguments(p)
     add_scene_arguments(p)
@@ -99,7 +111,9 @@ def run(args: argparse.Namespace) -> int:
     frames = frame_format_of(args)
     material = material_from_args(args)
     tl = build_timeline(args, material)
-    sink, todo = plan(tl, args.output, encoding, resume=args.resume, frames=frames)
+    sink, todo = plan(
+        tl, args.output, encoding, resume=args.resume, frames=frames, passes=args.passes
+    )
     result = animate(
         tl,
         material,

@@ -1,0 +1,200 @@
+"""Render passes of a clip (`animate --passes`, docs/spec.md §7.7): what `render --passes`
+writes, for every frame.
+
+- a folder of PNG frames: each frame's pass PNGs beside it, named as `render` names them
+  (frame_00042.normal.png, ...; at the frames' --bit-depth, depth as --depth-out's PNG), each
+  written atomically after its frame, removed with them by a failed run;
+- a folder of EXR frames: the passes are layers of each frame's .exr (albedo.R, ...);
+- a video or animated image (clip.mp4): one more of the same kind per pass beside it
+  (clip.normal.mp4, ...), its frames the pass as an 8-bit picture (passes.pass_rgba8; no
+  caption), each planned and checked with the clip before any work, encoded on its own
+  writer thread and renamed into place when it is complete. A failure of any one removes them
+  all; a stop finishes every one with the frames done.
+
+`WithPasses` is the sink that does this around the clip's own (writers.make_sink): the
+pipeline (pipeline.py) hands it `PassFrame`s."""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..imageio.exr import exr_writer
+from ..passes import exr_channels, pass_rgba8, png_writer
+from .images import FRAME_ENCODING, FolderSink
+from .sink import NoFrames, Sink
+
+
+@dataclass
+class PassFrame:
+    """One frame with its passes: `image` what the clip's sink takes (RGBA8, radiance or
+    16-bit display), `layers` Hits.passes, and the frame's shading and height scale (the
+    albedo's and depth's encodings; keyframes may change them)."""
+
+    image: np.ndarray
+    layers: dict[str, np.ndarray]
+    pbr: bool
+    height_scale: float
+
+
+def beside_paths(output: Path, names: tuple[str, ...]) -> dict[str, Path]:
+    """A clip file's pass files: clip.mp4 -> clip.normal.mp4, ... (its own extension)."""
+    output = Path(output)
+    return {n: output.with_name(f"{output.stem}.{n}{output.suffix}") for n in names}
+
+
+class _Dropped(Exception):
+    """The bundle gave up: a sink's run removes its output."""
+
+
+_END = object()
+
+
+class WithPasses(Sink[object]):
+    """The clip's sink (`main`) and its passes `names`: for a folder, written by the folder
+    sink itself (FolderSink.passes; the passes as files beside each frame or as EXR
+    layers); for a file, `beside` sinks of the same kind, one per pass (beside_paths)."""
+
+    def __init__(self, main: Sink, names: tuple[str, ...], beside: dict[str, Sink]) -> None:
+        super().__init__(main.path, main.size)
+        self.main, self.names, self.beside = main, names, beside
+        self.kind = main.kind
+        if isinstance(main, FolderSink):
+            main.passes = () if main.suffix == ".exr" else names
+
+    @property
+    def count(self) -> int:  # type: ignore[override]
+        return self.main.count
+
+    @count.setter
+    def count(self, value: int) -> None:
+        pass  # (the clip's sink counts)
+
+    @property
+    def description(self) -> str:
+        return f"{self.main.description} with passes {','.join(self.names)}"
+
+    def paths(self) -> list[Path]:
+        """The files the passes add beside a clip file (none for a folder)."""
+        return [s.path for s in self.beside.values()]
+
+    def captioned(self, frame: PassFrame, text: str) -> PassFrame:  # type: ignore[override]
+        frame.image = self.main.captioned(frame.image, text)  # (the passes stay bare)
+        return frame
+
+    def prepare(self, frame: PassFrame, index: int, t: float | None = None) -> object:  # type: ignore[override]
+        main = self.main
+        if isinstance(main, FolderSink):
+            if main.suffix == ".exr":
+                a = main.check_radiance_frame(frame.image, index)
+                layers = exr_channels(frame.layers, self.names)
+                return exr_writer(a, main.frames.exr_type, layers)
+            files = {
+                path: png_writer(
+                    name,
+                    frame.layers,
+                    pbr=frame.pbr,
+                    height_scale=frame.height_scale,
+                    bit_depth=main.frames.bit_depth,
+                    encoding=FRAME_ENCODING,
+                )
+                for name, path in zip(self.names, main.beside(index), strict=True)
+            }
+            return main.prepare(frame.image, index, t), files
+        parts = [main.prepare(frame.image, index, t)]
+        for name, sink in self.beside.items():
+            rgba = pass_rgba8(name, frame.layers, pbr=frame.pbr, height_scale=frame.height_scale)
+            parts.append(sink.prepare(rgba, index, t))
+        return parts
+
+    def run(self, items: Iterator[tuple[int, object]]) -> None:
+        if isinstance(self.main, FolderSink):
+            self.main.run(items)  # type: ignore[arg-type]  # (FolderSink takes Beside)
+            return
+        _tee([self.main, *self.beside.values()], items)  # type: ignore[arg-type]
+
+
+def _tee(sinks: list[Sink], items: Iterator[tuple[int, list]]) -> None:
+    """Each sink's part of every item to that sink's run, each on its own thread (encoders
+    in parallel, each fed in order). Any failure -- of the items (the stream aborted) or of
+    one sink -- drops every sink's output, those already renamed into place included; no
+    frame at all is NoFrames."""
+    queues: list[queue.Queue] = [queue.Queue(maxsize=4) for _ in sinks]
+    errors: list[BaseException | None] = [None] * len(sinks)
+
+    def fed(k: int) -> Iterator[tuple[int, object]]:
+        while True:
+            item = queues[k].get()
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+
+    def work(k: int) -> None:
+        try:
+            sinks[k].run(fed(k))
+        except BaseException as e:  # (reported below, on the bundle's thread)
+            errors[k] = e
+
+    threads = [
+        threading.Thread(target=work, args=(k,), name=f"vkparallax-writer-{k}", daemon=True)
+        for k in range(len(sinks))
+    ]
+    for th in threads:
+        th.start()
+
+    def put(k: int, item: object) -> None:
+        while threads[k].is_alive():
+            try:
+                queues[k].put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    failure: BaseException | None = None
+    try:
+        for index, parts in items:
+            if any(e is not None for e in errors):
+                break
+            for k, part in enumerate(parts):
+                put(k, (index, part))
+    except BaseException as e:  # the stream's abort (or its own failure)
+        failure = e
+    ending = _END if failure is None and not any(errors) else _Dropped()
+    for k in range(len(sinks)):
+        put(k, ending)
+    for th in threads:
+        th.join()
+    bad = [e for e in errors if e is not None and not isinstance(e, (NoFrames, _Dropped))]
+    if failure is not None or bad:
+        for k, sink in enumerate(sinks):  # one failed: none of them is kept
+            if errors[k] is None:
+                Path(sink.path).unlink(missing_ok=True)
+        raise failure if failure is not None else bad[0]
+    if any(isinstance(e, NoFrames) for e in errors):
+        raise NoFrames
+
+
+def with_passes(sink: Sink, names: tuple[str, ...], fps: float, encoding: object) -> Sink:
+    """`sink` with the passes `names` (itself without any): for a clip file, a sink of the
+    same kind per pass beside it, each checked now (writers.make_sink), before any work."""
+    if not names:
+        return sink
+    from .writers import make_sink
+
+    beside: dict[str, Sink] = {}
+    if not isinstance(sink, FolderSink):
+        for name, path in beside_paths(sink.path, names).items():
+            beside[name] = make_sink(path, sink.size, fps, encoding)  # type: ignore[arg-type]
+    return WithPasses(sink, names, beside)
+
+
+def clip_sink(sink: Sink) -> Sink:
+    """The clip's own sink (`sink`, or the one inside a WithPasses)."""
+    return sink.main if isinstance(sink, WithPasses) else sink
