@@ -7,9 +7,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .scene import Scene
 from .shapes import BOUNDING_RADIUS
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from .scene import MaterialDefaults
 
 TILE = 256
 """Default tile side in pixels (a thumbnail is three tiles wide)."""
@@ -66,4 +72,30 @@ def expand_materials(items: list[str]) -> list[str]:
                 out += inside
                 continue
         out.append(item)
+    return out
+
+
+def pass_rows(
+    tiles: list[Scene],
+    passes: list[dict[str, np.ndarray]],
+    names: tuple[str, ...],
+    label: str,
+    material: MaterialDefaults,
+) -> dict[str, np.ndarray]:
+    """`preview --passes`: per pass, the row of the tiles' pass pictures (passes.pass_rgba8:
+    each tile's own shading and height scale; alpha 0 where a ray misses), labelled as the
+    thumbnail is."""
+    from .output import row
+    from .passes import pass_rgba8
+    from .scene import height_scale_of
+
+    out = {}
+    for name in names:
+        cells = [
+            pass_rgba8(
+                name, p, pbr=s.shading_model.physical, height_scale=height_scale_of(s, material)
+            )
+            for s, p in zip(tiles, passes, strict=True)
+        ]
+        out[name] = row(cells, labels(label))
     return out

@@ -274,8 +274,6 @@ def prepare(job: Job, outdir: Path) -> WorkItem:
             raise JobError(f"bad value --depth-out {depth}: expected a .png or .npy file name")
         outputs.append(output_path(outdir, depth))
     passes: tuple[str, ...] = getattr(args, "passes", ())
-    if passes and job.command == "preview":
-        raise JobError("--passes cannot apply to preview: it writes one 8-bit labelled row")
     if passes and args.grid:
         raise JobError(
             "bad value --passes with --grid: passes are one render's; expected no --grid"

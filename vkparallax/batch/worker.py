@@ -197,6 +197,13 @@ class Worker:
             name = getattr(material, "name", None) or Path(str(item.material.material)).stem
             thumb = row([image_of(r) for r in results], labels(name))
             writers = [image_writer(thumb, paths[0], enc)]
+            if item.passes:  # (a row per pass beside it, as `vkparallax preview --passes`)
+                from ..preview import pass_rows
+
+                layers = [r.passes for r in results if isinstance(r, Hits) and r.passes]
+                rows = pass_rows(scenes, layers, item.passes, name, material)
+                beside = zip(item.passes, paths[1:], strict=True)  # (no --depth-out: refused)
+                writers += [image_writer(rows[n], p, enc) for n, p in beside]
         elif item.grid:
             cells = grid(dict(enumerate(image_of(r) for r in results)))
             writers = [image_writer(cells, paths[0], enc)]
@@ -222,7 +229,8 @@ class Worker:
             assert isinstance(first, Hits)  # render_scenes(hits=True) gives Hits
             writers.append(depth_writer(first.depth, hs, paths[1]))
         pbr = scene.shading_model.physical
-        for name in pass_paths(paths[0], item.passes):  # (the PNGs beside, in outputs' order)
+        own = () if item.preview else item.passes  # (a preview's rows are written above)
+        for name in pass_paths(paths[0], own):  # (the PNGs beside, in outputs' order)
             assert isinstance(first, Hits) and first.passes is not None  # (passes=True)
             writers.append(
                 png_writer(

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .. import status, textures
 from ..errors import UsageError
-from ..flags import add_encoding_options, encoding_of
+from ..flags import add_encoding_options, encoding_of, passes_arg
 from ..output import (
     STDOUT,
     Outputs,
@@ -22,7 +22,8 @@ from ..output import (
     safe_name,
     write_stdout,
 )
-from ..preview import FIXED, TILE, expand_materials, labels, preview_scenes  # noqa: F401 (what batch shares with the command)
+from ..passes import check_passes, pass_paths
+from ..preview import FIXED, TILE, expand_materials, labels, pass_rows, preview_scenes  # noqa: F401 (what batch shares with the command)
 from ..scene import resolve
 from .common import add_device_arguments, add_scene_arguments, given_scene
 
@@ -50,6 +51,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="OUT.png|DIR|-",
         help="the thumbnail (one material; - writes its PNG to stdout), else a folder: "
         "DIR/NAME.png per material (NAME made safe: no /, no control characters)",
+    )
+    p.add_argument(
+        "--passes",
+        type=passes_arg,
+        default=(),
+        metavar="LIST",
+        help="also write render passes (albedo, normal, depth, ao, occlusion or all; "
+        "docs/spec.md §7.7): per pass a row of the three tiles' pass pictures beside each "
+        "thumbnail, NAME.normal.png, ..., labelled the same (8-bit RGBA, alpha 0 off the "
+        "surface, depth grey 0..height scale)",
     )
     add_device_arguments(p)
     add_scene_arguments(p)
@@ -101,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
     names = expand_materials(args.materials)
     single = _single(args.output, len(names))
     to_stdout = is_stdout(args.output)
+    check_passes(args.passes, Path(args.output))
     if to_stdout:
         check_stdout()
     mats = [textures.load_material(n) for n in names]  # every one loads before any render
@@ -121,8 +133,14 @@ def run(args: argparse.Namespace) -> int:
                     )
                 seen[path] = name
                 out.add(path, "--output")  # every output checked before any render
+                for pass_name, beside in pass_paths(path, args.passes).items():
+                    out.add(beside, f"--passes {pass_name}")
         for label, tiles, m, path in zip(shown, scenes, mats, paths, strict=True):
-            images = [r.render(s, m) for s in tiles]
+            if args.passes:  # (render_hits: the same image, with the passes)
+                hits = [r.render_hits(s, m, passes=True) for s in tiles]
+                images = [h.image for h in hits]
+            else:
+                images = [r.render(s, m) for s in tiles]
             thumb = row(images, labels(label))
             write = image_writer(thumb, STDOUT if to_stdout else path, encoding_of(args))
             if to_stdout:
@@ -130,6 +148,12 @@ def run(args: argparse.Namespace) -> int:
             else:
                 out.write(path, write)
                 written.append(path)
+            if args.passes:
+                layers = [h.passes for h in hits if h.passes is not None]
+                rows = pass_rows(tiles, layers, args.passes, label, m)
+                for pass_name, beside in pass_paths(path, args.passes).items():
+                    out.write(beside, image_writer(rows[pass_name], beside, encoding_of(args)))
+                    written.append(beside)
     for path in written:  # committed: only now are they there
         status.status(f"wrote {path}")
     return 0
