@@ -64,6 +64,7 @@ class SweepConfig:
     costs_steady: bool = False  # ... and each shape's second frame in a row (reported)
     costs_methods: list[str] = field(default_factory=list)  # methods' time and error per shape
     costs_steps: list[int] = field(default_factory=list)  # pbr vs lab at fixed steps 1/N
+    passes: list[str] = field(default_factory=list)  # --passes: with the pass buffer vs without
     shapes: list[str] = field(default_factory=lambda: ["quad"])  # spec §6 (--shapes)
 
     def as_dict(self) -> dict:

@@ -14,9 +14,13 @@ by 1e-4 of its distance and back, frame by frame, as in an orbit.
 Reported beside them on request: --costs-steady (each closed shape's second frame in a row
 against the quad's), --costs-methods (per closed shape, each method's time and depth error
 against the exact march) and --costs-steps (pbr against lab at fixed pom steps, by the
-per-round ratios of the GPU time)."""
+per-round ratios of the GPU time). --passes: what render passes cost (passes_target)."""
 
 from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -217,3 +221,70 @@ def pbr_target(bench: Bench, material: Material, size: tuple[int, int]) -> Targe
             "no_occlusion_cpu_ratio": t["off"][1] / t["lab"][1],
         },
     )
+
+
+def passes_target(
+    bench: Bench, material: Material, size: tuple[int, int], names: tuple[str, ...]
+) -> Target:
+    """What --passes `names` costs at the target size (the spec's default POM view), three
+    frames interleaved: without the pass buffer (render_hits, as --depth-out renders), with
+    it (render_hits(passes=True), the layers read back), and with it and the passes written
+    as `render` writes them beside a PNG (passes.png_writer, into a temporary folder). The
+    figure: the median of the per-round ratios with/without, by GPU time where the device has
+    timestamps, else by wall; the wall ratios of both beside it. Reported, not judged."""
+    from ..passes import PASSES, png_writer
+    from ..scene import height_scale_of
+
+    w, h = size
+    scene = _target_scene(bench.base(material), w, h)
+    r = bench.renderer
+    pbr, hs = scene.shading_model.physical, height_scale_of(scene, material)
+    folder = Path(tempfile.mkdtemp(prefix="vkparallax-bench-passes-"))
+
+    def frame(passes: bool, write: bool) -> Case:
+        def run() -> Metrics:
+            hits = r.render_hits(scene, material, passes=passes)
+            gpu = r.last_timing.gpu_ms if r.last_timing is not None else None
+            if write and hits.passes is not None:
+                for n in names:
+                    png_writer(n, hits.passes, pbr=pbr, height_scale=hs)(folder / f"{n}.png")
+            return {"gpu": gpu}
+
+        return run
+
+    cases = {"without": frame(False, False), "with": frame(True, False)}
+    cases["written"] = frame(True, True)
+    try:
+        rounds = interleaved(cases, bench.cfg.warmup, bench.cfg.repeat)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    by = "gpu" if rounds.median("without", "gpu") is not None else "wall"
+    ratio = rounds.ratio("with", "without", by)
+    wall = rounds.ratio("with", "without", "wall")
+    written = rounds.ratio("written", "without", "wall")
+    measured = (
+        f"{_x(ratio)} by {by.upper() if by == 'gpu' else by} with the pass buffer (without "
+        f"{_ms(rounds.median('without', by))}, with {_ms(rounds.median('with', by))}); "
+        f"{_x(wall)} by wall; with {','.join(names)} written as PNGs {_x(written)} by wall "
+        f"({_ms(rounds.median('written', 'wall'))})"
+    )
+    detail = {
+        "by": by,
+        "passes": list(names),
+        "pairs": rounds.ratios("with", "without", by),
+        "wall_ratio": wall,
+        "written_wall_ratio": written,
+        "medians_ms": {k: rounds.median(k, by) for k in cases},
+        "written_wall_ms": rounds.median("written", "wall"),
+    }
+    given = "all" if tuple(names) == PASSES else ",".join(names)
+    name = f"--passes {given}: frame with the pass buffer vs without ({w}x{h})"
+    return Target(name, "reported", measured, ratio, None, detail, info=True)
+
+
+def _x(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.2f}x"
+
+
+def _ms(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.1f} ms"

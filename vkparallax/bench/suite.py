@@ -1,5 +1,6 @@
 """Every target of a bench run, in order: the ones of targets.py, then the tap ceiling and
-the quality-matched race of race.py and what the shapes and PBR cost (costs.py), which build
+the quality-matched race of race.py and what the shapes, PBR and render passes cost
+(costs.py), which build
 on targets.py (kept apart from it so that neither imports the other both ways)."""
 
 from __future__ import annotations
@@ -7,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..textures import Material
-from .costs import pbr_step_targets, pbr_target, shape_targets
+from .costs import passes_target, pbr_step_targets, pbr_target, shape_targets
 from .measure import Bench, PointResult
 from .race import ceiling_targets, race_targets
 from .targets import (
@@ -49,4 +50,7 @@ def measure_targets(
         out += shape_targets(bench, material, size)
         out.append(pbr_target(bench, material, size))
         out += pbr_step_targets(bench, material, size, list(bench.cfg.costs_steps))
+    if bench.cfg.passes:
+        tick("target: what render passes cost")
+        out.append(passes_target(bench, material, size, tuple(bench.cfg.passes)))
     return out

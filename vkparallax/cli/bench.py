@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, cast
 
 from .. import status, textures
 from ..errors import UsageError
+from ..flags import passes_arg
 from ..output import check_writable, file_arg
 from ..scene import METHODS, SHADINGS, check_field, field_flags
 from ..shapes import SHAPES
@@ -169,6 +170,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "pairs' GPU-time ratio (reported)",
     )
     g.add_argument(
+        "--passes",
+        type=passes_arg,
+        default=(),
+        metavar="LIST",
+        help="also measure what render passes cost (albedo, normal, depth, ao, occlusion or "
+        "all): at the target size, the frame with the pass buffer against without (as "
+        "--depth-out renders), and with LIST written as PNGs, interleaved (reported)",
+    )
+    g.add_argument(
         "--target-size",
         default=None,
         metavar="WxH",
@@ -196,8 +206,8 @@ TARGET_SIZE = "1920x1080"
 
 def targets_wanted(args: argparse.Namespace) -> bool:
     """Whether the targets run: --targets/--no-targets as given; else --check, --target-size,
-    --race, --ceiling or --costs (or a --costs-* option) ask for them; else they run unless
-    --sizes/--size narrowed the sweep."""
+    --race, --ceiling, --costs (or a --costs-* option) or --passes ask for them; else they run
+    unless --sizes/--size narrowed the sweep."""
     asked = (
         ("--race", args.race),
         ("--ceiling", args.ceiling),
@@ -205,6 +215,7 @@ def targets_wanted(args: argparse.Namespace) -> bool:
         ("--costs-steady", args.costs_steady),
         ("--costs-methods", args.costs_methods),
         ("--costs-steps", args.costs_steps),
+        ("--passes", args.passes),
     )
     extra = [f for f, on in asked if on]
     if args.targets is not None:
@@ -391,6 +402,7 @@ def build_config(args: argparse.Namespace) -> tuple:
         costs_steady=args.costs_steady,
         costs_methods=costs_methods,
         costs_steps=costs_steps,
+        passes=list(args.passes),
     )
     return cfg, mats
 
@@ -464,6 +476,8 @@ def canonical_command(cfg: SweepConfig, given: dict) -> str:
         parts.append("--costs-methods " + ",".join(c.costs_methods))
     if c.costs_steps:
         parts.append("--costs-steps " + ",".join(str(n) for n in c.costs_steps))
+    if c.passes:
+        parts.append("--passes " + ",".join(c.passes))
     if c.quality_max_pixels != 640 * 480:
         parts.append(f"--quality-max-pixels {c.quality_max_pixels}")
     swept = {"width", "height", "mode", "method", "step_size", "max_samples", "shading", "shape"}
