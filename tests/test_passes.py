@@ -273,7 +273,7 @@ def test_batch_key_writes_what_render_writes(tmp_path):
 @pytest.mark.parametrize(
     "table, needle",
     [
-        ('[[animate]]\noutput = "c.gif"\npasses = "all"\n', "render flag"),
+        ('[[animate]]\noutput = "c.gif"\npasses = "all"\n', "vkparallax animate --passes"),
         ('[[job]]\noutput = "g.png"\ngrid = true\npasses = "all"\n', "--grid"),
         ('[[job]]\noutput = "x.png"\npasses = "albedos"\n', "--passes"),
     ],

@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import UsageError
 from ..imageio.exr import exr_writer
+from ..output import check_writable, target_of
 from ..passes import exr_channels, pass_rgba8, png_writer
 from .images import FRAME_ENCODING, FolderSink
 from .sink import NoFrames, Sink
@@ -190,7 +192,13 @@ def with_passes(sink: Sink, names: tuple[str, ...], fps: float, encoding: object
 
     beside: dict[str, Sink] = {}
     if not isinstance(sink, FolderSink):
+        seen = {target_of(sink.path): "--output"}
         for name, path in beside_paths(sink.path, names).items():
+            flag = f"--passes {name}"
+            real = check_writable(path, flag)  # (a folder there: refused, not a frames folder)
+            if real in seen:
+                raise UsageError(f"bad value {flag} {path}: the same file as {seen[real]}")
+            seen[real] = flag
             beside[name] = make_sink(path, sink.size, fps, encoding)  # type: ignore[arg-type]
     return WithPasses(sink, names, beside)
 

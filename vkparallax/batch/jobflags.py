@@ -98,7 +98,12 @@ def value_argv(key: str, v: object, command: str = "render") -> list[str]:
         raise JobError(f"bad key {key!r}: {NOT_PER_JOB[name]}")
     action = _actions(command).get(name)
     if action is None:
-        if command == "animate" and name in ("grid", "depth-out", "passes"):
+        if command == "animate" and name == "passes":
+            raise JobError(
+                f"bad key {key!r}: a clip's passes are written by `vkparallax animate --passes`"
+                " (a batch clip's frames are joined without them)"
+            )
+        if command == "animate" and name in ("grid", "depth-out"):
             raise JobError(f"bad key {key!r}: --{name} is a render flag, not an animate one")
         raise JobError(
             f"unknown key {key!r}: expected {_EXAMPLES[command]} (see `vkparallax {command} "
