@@ -8,6 +8,7 @@ import csv
 import json
 import re
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -204,6 +205,8 @@ def test_peer_draws_the_vulkan_image():
         (["--csv", "/nonexistent-dir/x.csv"], "--csv"),
         (["--target-size", "big"], "--target-size"),
         (["--step-mode", "sometimes"], "--step-mode"),
+        (["--passes", "normals"], "--passes"),
+        (["--passes", "all", "--no-targets"], "--passes is a target"),
     ],
 )
 def test_bad_flags_are_one_line_usage_errors(flags, needle, capsys, tmp_path, monkeypatch):
@@ -314,3 +317,24 @@ def test_scene_features_the_baselines_lack_are_na_not_errors(tmp_path):
     assert p["reference"]["status"] == "n/a" and p["quality"]["status"] == "n/a"
     numpy_target = next(t for t in doc["targets"] if "numpy" in t["name"])
     assert numpy_target["verdict"] == "n/a"
+
+
+def test_passes_measure_the_frame_with_the_pass_buffer_against_without(tmp_path, capsys):
+    """--passes: one reported target, the frames with and without the pass buffer (and with
+    the passes written) interleaved, their ratios and medians in the JSON; the command line
+    repeats it; it asks for the targets as --costs does."""
+    flags, paths = _outputs(tmp_path)
+    args = [*TINY, "--modes", "3", "--views", "down", "--no-peer"]
+    args += ["--no-quality", "--reference", "off", "--threads", "off", "--no-progress"]
+    assert main(["bench", *args, "--target-size", "48x32", "--passes", "normal,depth", *flags]) == 0
+    assert "--passes normal,depth: frame with the pass buffer vs without" in capsys.readouterr().out
+    doc = _strict_json(paths["json"])
+    (t,) = [t for t in doc["targets"] if t["name"].startswith("--passes")]
+    assert t["verdict"] == "info" and t["value"] > 0 and "(48x32)" in t["name"]
+    d = t["detail"]
+    assert d["passes"] == ["normal", "depth"] and d["by"] in ("gpu", "wall")
+    assert len(d["pairs"]) == 2 and d["wall_ratio"] > 0 and d["written_wall_ratio"] > 0
+    assert set(d["medians_ms"]) == {"without", "with", "written"}
+    assert all(v > 0 for v in d["medians_ms"].values())
+    assert "--passes normal,depth" in doc["command"]
+    assert not list(Path(tempfile.gettempdir()).glob("vkparallax-bench-passes-*"))
