@@ -74,6 +74,24 @@ def test_lossless_formats_are_exact_and_keep_every_frame(tmp_path, name):
     assert leftovers(tmp_path) == []
 
 
+def test_apng_keeps_alpha_exactly_and_every_frame(tmp_path):
+    """Frames with alpha (--background none) stay RGBA, the colour under alpha 0 included
+    (a pass's picture has one), and identical frames stay apart; opaque frames beside them
+    in the clip are RGBA too."""
+    src = frames()
+    for k, f in enumerate(src):
+        if k != 0:  # (frame 0 opaque: the clip is RGBA once any frame has alpha)
+            f[: 10 + k, :20, 3] = 0
+            f[30:, 40:, 3] = 128
+    src[4], src[5] = src[3].copy(), src[3].copy()  # identical, alpha and all
+    assert write(tmp_path / "a.png", src, 20) == len(src)
+    im = Image.open(tmp_path / "a.png")
+    assert im.n_frames == len(src)
+    for k in range(im.n_frames):
+        im.seek(k)
+        assert np.array_equal(np.asarray(im.convert("RGBA")), src[k]), k
+
+
 def test_gif_keeps_every_frame_and_the_clip_length(tmp_path):
     src = frames(n=30)
     assert write(tmp_path / "a.gif", src, 30) == 30

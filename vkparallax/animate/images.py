@@ -75,7 +75,9 @@ FRAME_ENCODING = Encoding(str(PNG_LEVEL))
 
 class ApngSink(Sink[Image.Image]):
     """Animated PNG through Pillow (exact). Pillow writes an APNG only once it has every frame,
-    so they are held (as RGB) until the end: for short clips."""
+    so they are held (as RGB, or RGBA where a frame has alpha: --background none) until the
+    end: for short clips. A clip with alpha is RGBA throughout, each frame drawn on a cleared
+    canvas (dispose to background), so a frame shows its own pixels, not the one before."""
 
     kind = "apng"
 
@@ -88,7 +90,10 @@ class ApngSink(Sink[Image.Image]):
         return "APNG"
 
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> Image.Image:
-        return Image.fromarray(np.ascontiguousarray(self.check_frame(rgba, index)[..., :3]), "RGB")
+        a = self.check_frame(rgba, index)
+        if a.shape[2] == 4 and a[..., 3].min() < 255:  # (alpha: --background none)
+            return Image.fromarray(np.ascontiguousarray(a), "RGBA")
+        return Image.fromarray(np.ascontiguousarray(a[..., :3]), "RGB")
 
     def run(self, items: Iterator[tuple[int, Image.Image]]) -> None:
         frames = []
@@ -97,11 +102,21 @@ class ApngSink(Sink[Image.Image]):
             self.count += 1
         if not frames:
             raise NoFrames
-        from PIL.PngImagePlugin import Blend
+        from PIL.PngImagePlugin import Blend, Disposal
 
-        # Alternate blend ops: same pixels (opaque frames), but Pillow then never merges
-        # two identical consecutive frames into one.
-        blend = [Blend.OP_SOURCE if k % 2 == 0 else Blend.OP_OVER for k in range(len(frames))]
+        # Alternate blend ops: same pixels (opaque frames), but Pillow then never merges two
+        # identical consecutive frames into one. With alpha, OP_OVER would lose the colour
+        # under alpha 0 (and show the frame before through): every frame replaces the
+        # canvas (OP_SOURCE), and the dispose ops alternate instead.
+        n = len(frames)
+        blend = [Blend.OP_SOURCE if k % 2 == 0 else Blend.OP_OVER for k in range(n)]
+        disposal = [Disposal.OP_NONE] * n
+        if any(im.mode == "RGBA" for im in frames):
+            frames = [im.convert("RGBA") for im in frames]
+            blend = [Blend.OP_SOURCE] * n
+            disposal = [
+                Disposal.OP_NONE if k % 2 == 0 else Disposal.OP_BACKGROUND for k in range(n)
+            ]
 
         def save(tmp: Path) -> None:
             frames[0].save(
@@ -112,6 +127,7 @@ class ApngSink(Sink[Image.Image]):
                 duration=1000.0 / self.fps,
                 loop=0,
                 blend=blend,
+                disposal=disposal,
                 compress_level=PNG_LEVEL,
             )
 
