@@ -122,7 +122,7 @@ def _pass8(ref: Path, name: str) -> np.ndarray:
     if name != "depth":
         return im[..., :3]
     d = im.astype(np.float64)
-    g = np.where(d == 65535, 0, quantise(d / 65534.0, 8))
+    g = np.where(d == 65535, 255, quantise(d / 65534.0, 8))
     return np.repeat(g[..., None], 3, -1).astype(np.uint8)
 
 
@@ -141,6 +141,28 @@ def test_a_clip_file_gets_one_clip_per_pass(tmp_path):
             assert len(frames) == 3
             diff = np.abs(frames[k].astype(int) - _pass8(ref, n).astype(int))
             assert diff.max() <= (1 if n == "depth" else 0), (k, n, diff.max())
+
+
+def test_background_none_keeps_the_clips_alpha_and_the_pass_clips_are_opaque(tmp_path):
+    """A sphere on --background none into an APNG: the clip's frames are render's RGBA
+    exactly (alpha 0 where rays miss); the pass clips are opaque pictures, off the surface
+    the colour the pass PNG has under alpha 0 (normal grey, depth white)."""
+    argv = [*FLAGS, "--shape", "sphere", "--background", "none"]
+    out = tmp_path / "c.png"
+    assert main(["animate", "-q", "-o", str(out), "--passes", "normal,depth", *argv]) == 0
+    ref = render_passes(tmp_path, timeline_of(argv)[1], "1")
+    with Image.open(out) as im:
+        im.seek(1)
+        assert im.mode == "RGBA" and np.array_equal(np.asarray(im), load(ref))
+    miss = load(ref)[..., 3] == 0
+    assert miss.any()
+    for n, off in (("normal", 128), ("depth", 255)):
+        with Image.open(tmp_path / f"c.{n}.png") as im:
+            im.seek(1)
+            assert im.mode == "RGB"
+            got = np.asarray(im)
+        assert np.all(got[miss] == off), n
+        assert np.abs(got.astype(int) - _pass8(ref, n)).max() <= (1 if n == "depth" else 0)
 
 
 def test_mp4_passes_are_mp4s_of_the_same_frames(tmp_path):

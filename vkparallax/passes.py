@@ -154,9 +154,10 @@ def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> 
 
 
 def pass_rgba8(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> np.ndarray:
-    """(H, W, 4) uint8 of any pass, for an 8-bit picture of it (a video's frames, a
+    """(H, W, 4) uint8 of any pass, for an 8-bit picture of it (a clip's frames, a
     preview's row): pass_pixels at 8 bits; depth as 8-bit grey, depth / height_scale * 255
-    (0 at the surface, white at the deepest), alpha 0 off the surface."""
+    (0 at the surface, 255 at the deepest and off the surface, as the 16-bit PNG's 65535),
+    alpha 0 off the surface."""
     if name != "depth":
         return pass_pixels(name, layers, pbr=pbr)
     from .tonemap import quantise
@@ -166,7 +167,7 @@ def pass_rgba8(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> 
     scale = 1.0 / height_scale if height_scale > 0 else 0.0
     g = quantise(np.nan_to_num(d, nan=0.0) * scale, 8)
     rgba = np.empty(d.shape + (4,), np.uint8)
-    rgba[..., :3] = g[..., None]
+    rgba[..., :3] = np.where(hit, g, 255)[..., None]
     rgba[..., 3] = np.where(hit, 255, 0)
     return rgba
 

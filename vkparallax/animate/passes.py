@@ -6,10 +6,11 @@ writes, for every frame.
   written atomically after its frame, removed with them by a failed run;
 - a folder of EXR frames: the passes are layers of each frame's .exr (albedo.R, ...);
 - a video or animated image (clip.mp4): one more of the same kind per pass beside it
-  (clip.normal.mp4, ...), its frames the pass as an 8-bit picture (passes.pass_rgba8; no
-  caption), each planned and checked with the clip before any work, encoded on its own
-  writer thread and renamed into place when it is complete. A failure of any one removes them
-  all; a stop finishes every one with the frames done.
+  (clip.normal.mp4, ...), its frames the pass as an opaque 8-bit picture (passes.pass_rgba8:
+  off the surface the colour a pass PNG has under alpha 0; no caption), each planned and
+  checked with the clip before any work, encoded on its own writer thread and renamed into
+  place when it is complete. A failure of any one removes them all; a stop finishes every
+  one with the frames done.
 
 `WithPasses` is the sink that does this around the clip's own (writers.make_sink): the
 pipeline (pipeline.py) hands it `PassFrame`s."""
@@ -111,6 +112,7 @@ class WithPasses(Sink[object]):
         parts = [main.prepare(frame.image, index, t)]
         for name, sink in self.beside.items():
             rgba = pass_rgba8(name, frame.layers, pbr=frame.pbr, height_scale=frame.height_scale)
+            rgba[..., 3] = 255  # (opaque: a clip's pass is a picture; the mask is the PNGs')
             parts.append(sink.prepare(rgba, index, t))
         return parts
 
