@@ -310,7 +310,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         help="also write render passes, a comma list of albedo, normal, depth, ao, occlusion "
         "or all: with an .exr output as its layers (albedo.R/G/B, normal.X/Y/Z, depth.Z, ao.Y, "
         "occlusion.Y; NaN off the surface), else as PNGs beside it (OUT.albedo.png, ...; "
-        "alpha 0 off the surface, depth as --depth-out's PNG); docs/spec.md §7.7",
+        "alpha 0 off the surface, depth as --depth-out's PNG); docs/spec.md §7.7 (default: none)",
     )
 
 

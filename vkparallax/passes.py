@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import UsageError
+from .tonemap import quantise, shader_srgb_encode
 
 if TYPE_CHECKING:
     from .imageio.encode import Encoding
@@ -136,8 +137,6 @@ def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> 
     """(H, W, 4) RGBA (uint8, or uint16 for `bit_depth` 16) of a pass other than depth, as
     its PNG holds it: albedo as the colour map stores it (pbr: sRGB encoded), normal as
     0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface."""
-    from .tonemap import quantise, shader_srgb_encode
-
     img = layers[name]
     hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
     v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
@@ -160,8 +159,6 @@ def pass_rgba8(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> 
     alpha 0 off the surface."""
     if name != "depth":
         return pass_pixels(name, layers, pbr=pbr)
-    from .tonemap import quantise
-
     d = layers["depth"]
     hit = np.isfinite(d)
     scale = 1.0 / height_scale if height_scale > 0 else 0.0

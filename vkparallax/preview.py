@@ -9,7 +9,8 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .scene import Scene
+from .passes import pass_rgba8
+from .scene import Scene, height_scale_of
 from .shapes import BOUNDING_RADIUS
 
 if TYPE_CHECKING:
@@ -86,8 +87,6 @@ def pass_rows(
     each tile's own shading and height scale; alpha 0 where a ray misses), labelled as the
     thumbnail is."""
     from .output import row
-    from .passes import pass_rgba8
-    from .scene import height_scale_of
 
     out = {}
     for name in names:

@@ -20,6 +20,7 @@ from ..imageio.exr import EXR_TYPES, exr_writer, openexr, read_exr
 from ..imageio.png import encode_png, png_header
 from ..imageio.write import BIT_DEPTHS
 from ..output import atomic_write
+from ..passes import pass_paths
 from .sink import NoFrames, Sink, as_rgba
 
 FRAME_FORMATS = ("png", "exr")
@@ -203,8 +204,6 @@ class FolderSink(Sink[Prepared | Beside]):
     def beside(self, index: int) -> list[Path]:
         """The files beside frame `index`: its pass PNGs (frame_00042.normal.png, ...; none
         for EXR frames, whose passes are layers), as `render` names them."""
-        from ..passes import pass_paths
-
         return list(pass_paths(self.frame_path(index), self.passes).values())
 
     def existing(self, total: int) -> set[int]:

@@ -31,6 +31,7 @@ from ..output import check_writable, target_of
 from ..passes import exr_channels, pass_rgba8, png_writer
 from .images import FRAME_ENCODING, FolderSink
 from .sink import NoFrames, Sink
+from .writers import make_sink
 
 
 @dataclass
@@ -190,8 +191,6 @@ def with_passes(sink: Sink, names: tuple[str, ...], fps: float, encoding: object
     same kind per pass beside it, each checked now (writers.make_sink), before any work."""
     if not names:
         return sink
-    from .writers import make_sink
-
     beside: dict[str, Sink] = {}
     if not isinstance(sink, FolderSink):
         seen = {target_of(sink.path): "--output"}

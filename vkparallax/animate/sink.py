@@ -13,6 +13,7 @@ from typing import Generic, TypeVar
 import numpy as np
 
 from ..errors import UsageError
+from .captions import draw
 
 T = TypeVar("T")
 """What a sink's `prepare` makes of a frame (encoded bytes, a PIL image, a video frame)."""
@@ -48,8 +49,6 @@ class Sink(Generic[T]):
     def captioned(self, frame: np.ndarray, text: str) -> np.ndarray:
         """The frame `prepare` takes with `text` drawn into it (in place: the pipeline owns
         the array); a sink whose frames carry more than the picture draws into the picture."""
-        from .captions import draw
-
         return draw(frame, text, inplace=True)
 
     def check_frame(self, rgba: np.ndarray, index: int) -> np.ndarray:

@@ -192,14 +192,12 @@ class Worker:
         first = results[0]
         enc = Encoding(item.png_level, item.quality)
         if item.preview:  # `vkparallax preview`'s labelled row
-            from ..preview import labels
+            from ..preview import labels, pass_rows
 
             name = getattr(material, "name", None) or Path(str(item.material.material)).stem
             thumb = row([image_of(r) for r in results], labels(name))
             writers = [image_writer(thumb, paths[0], enc)]
             if item.passes:  # (a row per pass beside it, as `vkparallax preview --passes`)
-                from ..preview import pass_rows
-
                 layers = [r.passes for r in results if isinstance(r, Hits) and r.passes]
                 rows = pass_rows(scenes, layers, item.passes, name, material)
                 beside = zip(item.passes, paths[1:], strict=True)  # (no --depth-out: refused)

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..scene import Scene
+from ..passes import PASSES, png_writer
+from ..scene import Scene, height_scale_of
 from ..shapes import SHAPES, preview_camera
 from ..textures import Material
 from .harness import Case, Metrics, interleaved
@@ -232,9 +233,6 @@ def passes_target(
     as `render` writes them beside a PNG (passes.png_writer, into a temporary folder). The
     figure: the median of the per-round ratios with/without, by GPU time where the device has
     timestamps, else by wall; the wall ratios of both beside it. Reported, not judged."""
-    from ..passes import PASSES, png_writer
-    from ..scene import height_scale_of
-
     w, h = size
     scene = _target_scene(bench.base(material), w, h)
     r = bench.renderer

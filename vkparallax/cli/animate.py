@@ -30,8 +30,9 @@ from .common import add_device_arguments, add_scene_arguments, material_from_arg
 NAME = "animate"
 HELP = "render a clip (presets: modes, orbit, light, height, steps, methods; or keyframes) to video"
 OUTPUT = (
-    "Output: the clip or frames folder named by -o, nothing on stdout; the progress bar and "
-    "the summary line ('wrote OUT: ...') go to stderr (-q: neither)."
+    "Output: the clip or frames folder named by -o (with --passes also the pass files beside "
+    "it), nothing on stdout; the progress bar and the summary line ('wrote OUT: ...') go to "
+    "stderr (-q: neither)."
 )
 __all__ = ["DEFAULT_PRESET", "HELP", "NAME", "OUTPUT", "add_arguments", "build_timeline", "run"]
 
@@ -82,7 +83,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "docs/spec.md §7.7) of every frame, rendered one frame at a time: a PNG folder's "
         "frame_00000.normal.png, ... beside each frame (as render names them), an EXR "
         "folder's frames' layers, or for a clip file one more of its kind per pass "
-        "(clip.normal.mp4, ...: the pass as an 8-bit picture, depth grey 0..height scale)",
+        "(clip.normal.mp4, ...: the pass as an opaque 8-bit picture, depth grey 0..height "
+        "scale, white off the surface) (default: none)",
     )
     add_backend_argument(p)
     add_device_arguments(p)

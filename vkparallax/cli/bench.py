@@ -176,7 +176,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="LIST",
         help="also measure what render passes cost (albedo, normal, depth, ao, occlusion or "
         "all): at the target size, the frame with the pass buffer against without (as "
-        "--depth-out renders), and with LIST written as PNGs, interleaved (reported)",
+        "--depth-out renders), and with LIST written as PNGs, interleaved; reported "
+        "(default: none)",
     )
     g.add_argument(
         "--target-size",

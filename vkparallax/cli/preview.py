@@ -30,7 +30,8 @@ from .common import add_device_arguments, add_scene_arguments, given_scene
 NAME = "preview"
 HELP = "material thumbnails: each material on a sphere, a cube and a flat swatch, labelled"
 OUTPUT = (
-    "Output: the thumbnails go to --output (a file for one material, a folder for several); "
+    "Output: the thumbnails go to --output (a file for one material, a folder for several; "
+    "with --passes a row per pass beside each, NAME.PASS.png); "
     "'wrote FILE' lines go to stderr once the files are in place (-q: none); with -o - the "
     "one thumbnail goes to stdout as PNG, else nothing goes there."
 )
@@ -60,7 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="also write render passes (albedo, normal, depth, ao, occlusion or all; "
         "docs/spec.md §7.7): per pass a row of the three tiles' pass pictures beside each "
         "thumbnail, NAME.normal.png, ..., labelled the same (8-bit RGBA, alpha 0 off the "
-        "surface, depth grey 0..height scale)",
+        "surface, depth grey 0..height scale) (default: none)",
     )
     add_device_arguments(p)
     add_scene_arguments(p)
