@@ -16,7 +16,7 @@ from ..backends import BACKENDS, Backend, open_backend
 from ..errors import UsageError
 from ..output import display16
 from ..scene import height_scale_of
-from .passes import PassFrame, WithPasses, clip_sink, with_passes
+from .passes import FramePasses, PassImage, WithPasses, clip_sink, with_passes
 from .pipeline import Result, progress_bar, run
 from .timeline import Timeline, TimelinePart
 from .writers import Encoding, FolderSink, FrameFormat, Sink, make_sink
@@ -125,10 +125,10 @@ def _pass_frames(
     renderer: Backend,
     fmt: FrameFormat,
     times: _Times,
-) -> Iterator[tuple[int, PassFrame, str | None, None]]:
+) -> Iterator[tuple[int, np.ndarray, str | None, None]]:
     """Frames with their render passes: each scene rendered as `render --passes` renders it
     (render_hits, one frame at a time), the frame as _frames (captioned) or _radiance_frames
-    hand it on, with its passes."""
+    hand it on, carrying its passes (a PassImage)."""
     for k in todo:
         s = timeline[k]
         t0 = time.perf_counter()
@@ -137,18 +137,19 @@ def _pass_frames(
         gpu = None if timing is None else timing.gpu_ms
         ms = (time.perf_counter() - t0) * 1e3
         times.add(gpu, ms)
-        if hits.passes is None or (fmt.radiance and hits.radiance is None):
+        radiance = hits.radiance
+        if hits.passes is None or (fmt.radiance and radiance is None):
             raise RuntimeError("animate: the render returned no passes")
         caption = None
         if fmt.kind == "exr":
-            image = np.ascontiguousarray(hits.radiance, np.float32)
-        elif fmt.radiance:
-            image = display16(hits.radiance, s)
+            image = np.ascontiguousarray(radiance, np.float32)
+        elif fmt.radiance and radiance is not None:
+            image = display16(radiance, s)
         else:
             image = np.array(hits.image, np.uint8)  # (a copy the caption may draw into)
             caption = timeline.caption(k, gpu if gpu else ms)
         pbr, hs = s.shading_model.physical, height_scale_of(s, material)
-        yield k, PassFrame(image, hits.passes, pbr, hs), caption, None
+        yield k, PassImage.of(image, FramePasses(hits.passes, pbr, hs)), caption, None
 
 
 @contextlib.contextmanager
@@ -205,7 +206,7 @@ def animate(
         inner = clip_sink(sink)
         fmt = inner.frames if isinstance(inner, FolderSink) else FrameFormat()
         with _backend(renderer, backend, device, validate) as r:
-            source: Iterator[tuple[int, np.ndarray | PassFrame, str | None, None]]
+            source: Iterator[tuple[int, np.ndarray, str | None, None]]
             if isinstance(sink, WithPasses):
                 source = _pass_frames(timeline, todo, material, r, fmt, times)
             elif fmt.radiance:

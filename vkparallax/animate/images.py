@@ -77,8 +77,8 @@ FRAME_ENCODING = Encoding(str(PNG_LEVEL))
 class ApngSink(Sink[Image.Image]):
     """Animated PNG through Pillow (exact). Pillow writes an APNG only once it has every frame,
     so they are held (as RGB, or RGBA where a frame has alpha: --background none) until the
-    end: for short clips. A clip with alpha is RGBA throughout, each frame drawn on a cleared
-    canvas (dispose to background), so a frame shows its own pixels, not the one before."""
+    end: for short clips. A clip with alpha is RGBA throughout, every frame replacing the
+    canvas (blend op source), so a pixel shows its own frame's colour and alpha exactly."""
 
     kind = "apng"
 

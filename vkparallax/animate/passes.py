@@ -12,8 +12,9 @@ writes, for every frame.
   place when it is complete. A failure of any one removes them all; a stop finishes every
   one with the frames done.
 
-`WithPasses` is the sink that does this around the clip's own (writers.make_sink): the
-pipeline (pipeline.py) hands it `PassFrame`s."""
+`WithPasses` is the sink that does this around the clip's own (writers.make_sink); the
+frames reach it through the pipeline (pipeline.py) as `PassImage`s, arrays that carry their
+passes."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,20 +32,35 @@ from ..imageio.exr import exr_writer
 from ..output import check_writable, target_of
 from ..passes import exr_channels, pass_rgba8, png_writer
 from .images import FRAME_ENCODING, FolderSink
-from .sink import NoFrames, Sink
+from .sink import Encoding, NoFrames, Sink
 from .writers import make_sink
 
 
-@dataclass
-class PassFrame:
-    """One frame with its passes: `image` what the clip's sink takes (RGBA8, radiance or
-    16-bit display), `layers` Hits.passes, and the frame's shading and height scale (the
-    albedo's and depth's encodings; keyframes may change them)."""
+@dataclass(frozen=True)
+class FramePasses:
+    """One frame's render passes: `layers` Hits.passes, and the frame's shading and height
+    scale (the albedo's and depth's encodings; keyframes may change them)."""
 
-    image: np.ndarray
     layers: dict[str, np.ndarray]
     pbr: bool
     height_scale: float
+
+
+class PassImage(np.ndarray):
+    """A frame (what the clip's sink takes: RGBA8, radiance or 16-bit display) that carries
+    its passes through the pipeline, which hands frames on as arrays (a caption is drawn into
+    it in place; np.asarray of it is the plain array)."""
+
+    passes: FramePasses | None = None
+
+    @classmethod
+    def of(cls, image: np.ndarray, passes: FramePasses) -> PassImage:
+        out = np.asarray(image).view(cls)
+        out.passes = passes
+        return out
+
+    def __array_finalize__(self, obj: np.ndarray | None) -> None:
+        self.passes = getattr(obj, "passes", None)
 
 
 def beside_paths(output: Path, names: tuple[str, ...]) -> dict[str, Path]:
@@ -56,15 +73,17 @@ class _Dropped(Exception):
     """The bundle gave up: a sink's run removes its output."""
 
 
-_END = object()
+_END = "end"
+"""The end of a tee's items (a sink's run returns: its file is finished)."""
 
 
-class WithPasses(Sink[object]):
-    """The clip's sink (`main`) and its passes `names`: for a folder, written by the folder
-    sink itself (FolderSink.passes; the passes as files beside each frame or as EXR
-    layers); for a file, `beside` sinks of the same kind, one per pass (beside_paths)."""
+class WithPasses(Sink[Any]):
+    """The clip's sink (`main`) and its passes `names`, fed PassImage frames: for a folder,
+    written by the folder sink itself (FolderSink.passes: the pass PNGs beside each frame, or
+    EXR layers); for a file, `beside` sinks of the same kind, one per pass (beside_paths), fed
+    on their own threads. `prepare`'s result is the bundle of what each writes."""
 
-    def __init__(self, main: Sink, names: tuple[str, ...], beside: dict[str, Sink]) -> None:
+    def __init__(self, main: Sink[Any], names: tuple[str, ...], beside: dict[str, Sink[Any]]):
         super().__init__(main.path, main.size)
         self.main, self.names, self.beside = main, names, beside
         self.kind = main.kind
@@ -72,67 +91,56 @@ class WithPasses(Sink[object]):
             main.passes = () if main.suffix == ".exr" else names
 
     @property
-    def count(self) -> int:  # type: ignore[override]
-        return self.main.count
-
-    @count.setter
-    def count(self, value: int) -> None:
-        pass  # (the clip's sink counts)
-
-    @property
     def description(self) -> str:
         return f"{self.main.description} with passes {','.join(self.names)}"
 
-    def paths(self) -> list[Path]:
-        """The files the passes add beside a clip file (none for a folder)."""
-        return [s.path for s in self.beside.values()]
-
-    def captioned(self, frame: PassFrame, text: str) -> PassFrame:  # type: ignore[override]
-        frame.image = self.main.captioned(frame.image, text)  # (the passes stay bare)
-        return frame
-
-    def prepare(self, frame: PassFrame, index: int, t: float | None = None) -> object:  # type: ignore[override]
-        main = self.main
+    def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> Any:
+        passes = getattr(rgba, "passes", None)
+        if not isinstance(passes, FramePasses):
+            raise ValueError(f"frame {index}: a clip with passes takes PassImage frames")
+        frame, main = np.asarray(rgba), self.main
         if isinstance(main, FolderSink):
             if main.suffix == ".exr":
-                a = main.check_radiance_frame(frame.image, index)
-                layers = exr_channels(frame.layers, self.names)
-                return exr_writer(a, main.frames.exr_type, layers)
+                a = main.check_radiance_frame(frame, index)
+                return exr_writer(a, main.frames.exr_type, exr_channels(passes.layers, self.names))
             files = {
                 path: png_writer(
                     name,
-                    frame.layers,
-                    pbr=frame.pbr,
-                    height_scale=frame.height_scale,
+                    passes.layers,
+                    pbr=passes.pbr,
+                    height_scale=passes.height_scale,
                     bit_depth=main.frames.bit_depth,
                     encoding=FRAME_ENCODING,
                 )
                 for name, path in zip(self.names, main.beside(index), strict=True)
             }
-            return main.prepare(frame.image, index, t), files
-        parts = [main.prepare(frame.image, index, t)]
+            return main.prepare(frame, index, t), files
+        parts = [main.prepare(frame, index, t)]
         for name, sink in self.beside.items():
-            rgba = pass_rgba8(name, frame.layers, pbr=frame.pbr, height_scale=frame.height_scale)
-            rgba[..., 3] = 255  # (opaque: a clip's pass is a picture; the mask is the PNGs')
-            parts.append(sink.prepare(rgba, index, t))
+            pic = pass_rgba8(name, passes.layers, pbr=passes.pbr, height_scale=passes.height_scale)
+            pic[..., 3] = 255  # (opaque: a clip's pass is a picture; the mask is the PNGs')
+            parts.append(sink.prepare(pic, index, t))
         return parts
 
-    def run(self, items: Iterator[tuple[int, object]]) -> None:
-        if isinstance(self.main, FolderSink):
-            self.main.run(items)  # type: ignore[arg-type]  # (FolderSink takes Beside)
-            return
-        _tee([self.main, *self.beside.values()], items)  # type: ignore[arg-type]
+    def run(self, items: Iterator[tuple[int, Any]]) -> None:
+        try:
+            if isinstance(self.main, FolderSink):
+                self.main.run(items)
+            else:
+                _tee([self.main, *self.beside.values()], items)
+        finally:
+            self.count = self.main.count
 
 
-def _tee(sinks: list[Sink], items: Iterator[tuple[int, list]]) -> None:
+def _tee(sinks: list[Sink[Any]], items: Iterator[tuple[int, list[Any]]]) -> None:
     """Each sink's part of every item to that sink's run, each on its own thread (encoders
     in parallel, each fed in order). Any failure -- of the items (the stream aborted) or of
     one sink -- drops every sink's output, those already renamed into place included; no
     frame at all is NoFrames."""
-    queues: list[queue.Queue] = [queue.Queue(maxsize=4) for _ in sinks]
+    queues: list[queue.Queue[Any]] = [queue.Queue(maxsize=4) for _ in sinks]
     errors: list[BaseException | None] = [None] * len(sinks)
 
-    def fed(k: int) -> Iterator[tuple[int, object]]:
+    def fed(k: int) -> Iterator[tuple[int, Any]]:
         while True:
             item = queues[k].get()
             if item is _END:
@@ -154,7 +162,7 @@ def _tee(sinks: list[Sink], items: Iterator[tuple[int, list]]) -> None:
     for th in threads:
         th.start()
 
-    def put(k: int, item: object) -> None:
+    def put(k: int, item: Any) -> None:
         while threads[k].is_alive():
             try:
                 queues[k].put(item, timeout=0.1)
@@ -186,12 +194,14 @@ def _tee(sinks: list[Sink], items: Iterator[tuple[int, list]]) -> None:
         raise NoFrames
 
 
-def with_passes(sink: Sink, names: tuple[str, ...], fps: float, encoding: object) -> Sink:
+def with_passes(
+    sink: Sink[Any], names: tuple[str, ...], fps: float, encoding: Encoding
+) -> Sink[Any]:
     """`sink` with the passes `names` (itself without any): for a clip file, a sink of the
     same kind per pass beside it, each checked now (writers.make_sink), before any work."""
     if not names:
         return sink
-    beside: dict[str, Sink] = {}
+    beside: dict[str, Sink[Any]] = {}
     if not isinstance(sink, FolderSink):
         seen = {target_of(sink.path): "--output"}
         for name, path in beside_paths(sink.path, names).items():
@@ -200,10 +210,10 @@ def with_passes(sink: Sink, names: tuple[str, ...], fps: float, encoding: object
             if real in seen:
                 raise UsageError(f"bad value {flag} {path}: the same file as {seen[real]}")
             seen[real] = flag
-            beside[name] = make_sink(path, sink.size, fps, encoding)  # type: ignore[arg-type]
+            beside[name] = make_sink(path, sink.size, fps, encoding)
     return WithPasses(sink, names, beside)
 
 
-def clip_sink(sink: Sink) -> Sink:
+def clip_sink(sink: Sink[Any]) -> Sink[Any]:
     """The clip's own sink (`sink`, or the one inside a WithPasses)."""
     return sink.main if isinstance(sink, WithPasses) else sink

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import captions
 from .sink import NoFrames, Sink
 from .timeline import check_fps
 from .writers import Encoding, make_sink
@@ -123,7 +124,7 @@ class FrameStream:
         self, rgba: np.ndarray, index: int, caption: str | None, t: float | None
     ) -> object:
         if caption:  # into the frame itself: put() hands the frame over to the stream
-            rgba = self.sink.captioned(rgba, caption)
+            rgba = captions.draw(rgba, caption, inplace=True)
         return self.sink.prepare(rgba, index, t)
 
     def close(self) -> int:

@@ -13,7 +13,6 @@ from typing import Generic, TypeVar
 import numpy as np
 
 from ..errors import UsageError
-from .captions import draw
 
 T = TypeVar("T")
 """What a sink's `prepare` makes of a frame (encoded bytes, a PIL image, a video frame)."""
@@ -45,11 +44,6 @@ class Sink(Generic[T]):
 
     def run(self, items: Iterator[tuple[int, T]]) -> None:
         raise NotImplementedError
-
-    def captioned(self, frame: np.ndarray, text: str) -> np.ndarray:
-        """The frame `prepare` takes with `text` drawn into it (in place: the pipeline owns
-        the array); a sink whose frames carry more than the picture draws into the picture."""
-        return draw(frame, text, inplace=True)
 
     def check_frame(self, rgba: np.ndarray, index: int) -> np.ndarray:
         """(H, W, 3|4) uint8 of the sink's size, or UsageError naming the frame."""

@@ -198,8 +198,8 @@ class Worker:
             thumb = row([image_of(r) for r in results], labels(name))
             writers = [image_writer(thumb, paths[0], enc)]
             if item.passes:  # (a row per pass beside it, as `vkparallax preview --passes`)
-                layers = [r.passes for r in results if isinstance(r, Hits) and r.passes]
-                rows = pass_rows(scenes, layers, item.passes, name, material)
+                tiles = [r.passes for r in results if isinstance(r, Hits) and r.passes]
+                rows = pass_rows(scenes, tiles, item.passes, name, material)
                 beside = zip(item.passes, paths[1:], strict=True)  # (no --depth-out: refused)
                 writers += [image_writer(rows[n], p, enc) for n, p in beside]
         elif item.grid:
