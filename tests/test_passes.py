@@ -116,6 +116,23 @@ def test_frames_without_passes_use_the_variant_without_them(renderer, materials)
     assert not tgt.passes and tgt.pass_pixels.size == 32
 
 
+def test_the_pass_buffer_makes_the_layers_layers_of_makes():
+    """pass_layers (whole-image selects) against layers_of (the values at the hits)."""
+    rng = np.random.default_rng(3)
+    raw = rng.random((7, 9, 8), dtype=np.float32)
+    mask = rng.random((7, 9)) > 0.4
+    depth = np.where(mask, rng.random((7, 9)), np.nan).astype(np.float32)
+    got = passes_mod.pass_layers(raw, depth, mask)
+    want = passes_mod.layers_of(
+        mask, raw[mask, 0:3], raw[mask, 4:7], raw[mask, 3], raw[mask, 7], depth
+    )
+    assert list(got) == list(want) == list(PASSES)
+    for n in PASSES:
+        assert got[n].dtype == want[n].dtype == np.float32, n
+        assert np.array_equal(got[n], want[n], equal_nan=True), n
+        assert np.array_equal(np.isnan(got[n] if got[n].ndim == 2 else got[n][..., 0]), ~mask)
+
+
 def test_parse_passes():
     assert parse_passes("all") == PASSES
     assert parse_passes("depth,albedo,depth") == ("albedo", "depth")

@@ -65,8 +65,18 @@ def parse_passes(text: str) -> tuple[str, ...]:
 
 def pass_layers(raw: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     """The layers of the Vulkan renderer's pass buffer, (H, W, 8) float32 per pixel (albedo,
-    AO, normal, visibility: glsl/passes.glsl), with the aux buffer's depth and coverage."""
-    return layers_of(mask, raw[mask, 0:3], raw[mask, 4:7], raw[mask, 3], raw[mask, 7], depth)
+    AO, normal, visibility: glsl/passes.glsl), with the aux buffer's depth and coverage: what
+    layers_of makes of the values at the hits, by whole-image selects (no gather and
+    scatter of the hit pixels; BENCHMARKS.md, "Render passes in animate, preview, bench")."""
+    hit, nan = mask[..., None], np.float32(np.nan)
+    out = {
+        "albedo": np.where(hit, raw[..., 0:3], nan).astype(np.float32, copy=False),
+        "normal": np.where(hit, raw[..., 4:7], nan).astype(np.float32, copy=False),
+        "depth": np.where(mask, depth, nan).astype(np.float32, copy=False),
+        "ao": np.where(mask, raw[..., 3], nan).astype(np.float32, copy=False),
+        "occlusion": np.where(mask, raw[..., 7], nan).astype(np.float32, copy=False),
+    }
+    return {n: out[n] for n in PASSES}
 
 
 def layers_of(
