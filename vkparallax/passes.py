@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import UsageError
+from .tonemap import quantise, shader_srgb_encode
 
 if TYPE_CHECKING:
     from .imageio.encode import Encoding
@@ -67,8 +68,18 @@ def parse_passes(text: str) -> tuple[str, ...]:
 
 def pass_layers(raw: np.ndarray, depth: np.ndarray, mask: np.ndarray) -> dict[str, np.ndarray]:
     """The layers of the Vulkan renderer's pass buffer, (H, W, 8) float32 per pixel (albedo,
-    AO, normal, visibility: glsl/passes.glsl), with the aux buffer's depth and coverage."""
-    return layers_of(mask, raw[mask, 0:3], raw[mask, 4:7], raw[mask, 3], raw[mask, 7], depth)
+    AO, normal, visibility: glsl/passes.glsl), with the aux buffer's depth and coverage: what
+    layers_of makes of the values at the hits, by whole-image selects (no gather and
+    scatter of the hit pixels; BENCHMARKS.md, "Render passes in animate, preview, bench")."""
+    hit, nan = mask[..., None], np.float32(np.nan)
+    out = {
+        "albedo": np.where(hit, raw[..., 0:3], nan).astype(np.float32, copy=False),
+        "normal": np.where(hit, raw[..., 4:7], nan).astype(np.float32, copy=False),
+        "depth": np.where(mask, depth, nan).astype(np.float32, copy=False),
+        "ao": np.where(mask, raw[..., 3], nan).astype(np.float32, copy=False),
+        "occlusion": np.where(mask, raw[..., 7], nan).astype(np.float32, copy=False),
+    }
+    return {n: out[n] for n in PASSES}
 
 
 def layers_of(
@@ -135,6 +146,42 @@ def check_passes(names: tuple[str, ...], output: Path, *, grid: bool = False) ->
         )
 
 
+def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> np.ndarray:
+    """(H, W, 4) RGBA (uint8, or uint16 for `bit_depth` 16) of a pass other than depth, as
+    its PNG holds it: albedo as the colour map stores it (pbr: sRGB encoded), normal as
+    0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface."""
+    img = layers[name]
+    hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
+    v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
+    if name == "albedo" and pbr:
+        v = shader_srgb_encode(v)  # (the inverse of the shading's decode)
+    elif name == "normal":
+        v = 0.5 + 0.5 * v
+    v = np.clip(v, 0.0, 1.0)
+    top = (1 << bit_depth) - 1
+    rgba = np.empty(img.shape[:2] + (4,), np.uint16 if bit_depth == 16 else np.uint8)
+    rgba[..., :3] = quantise(v, bit_depth)
+    rgba[..., 3] = np.where(hit, top, 0)
+    return rgba
+
+
+def pass_rgba8(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> np.ndarray:
+    """(H, W, 4) uint8 of any pass, for an 8-bit picture of it (a clip's frames, a
+    preview's row, what `view` and `serve` show): pass_pixels at 8 bits; depth as the 16-bit
+    depth PNG's grey in 8 bits, round(v / 257) (0 at the surface, 255 at the deepest and off
+    the surface), alpha 0 off the surface."""
+    if name != "depth":
+        return pass_pixels(name, layers, pbr=pbr)
+    from .imageio.write import depth_png_values
+
+    d = layers["depth"]
+    q = depth_png_values(d, height_scale)  # (65535 off the surface: white)
+    rgba = np.empty(d.shape + (4,), np.uint8)
+    rgba[..., :3] = ((q.astype(np.uint32) + 128) // 257).astype(np.uint8)[..., None]
+    rgba[..., 3] = np.where(np.isfinite(d), 255, 0)
+    return rgba
+
+
 def png_writer(
     name: str,
     layers: Layers,
@@ -144,39 +191,17 @@ def png_writer(
     bit_depth: int = 8,
     encoding: Encoding | None = None,
 ) -> Callable[[Path], None]:
-    """The write(tmp) of one pass as a PNG: albedo as the colour map stores it (pbr: sRGB
-    encoded), normal as 0.5 + 0.5 n, ao and occlusion grey, alpha 0 off the surface, 8 or 16
-    bits (`bit_depth`); depth as --depth-out's 16-bit PNG (depth / height_scale * 65534,
-    65535 off the surface)."""
+    """The write(tmp) of one pass as a PNG: pass_pixels at 8 or 16 bits (`bit_depth`);
+    depth as --depth-out's 16-bit PNG (depth / height_scale * 65534, 65535 off the
+    surface)."""
     from .imageio.write import depth_writer, image_writer, png16_writer
 
-    img = layers[name]
     if name == "depth":
-        return depth_writer(img, height_scale, Path("depth.png"))
+        return depth_writer(layers[name], height_scale, Path("depth.png"))
     rgba = pass_pixels(name, layers, pbr=pbr, bit_depth=bit_depth)
     if bit_depth == 16:
         return png16_writer(rgba, encoding)
     return image_writer(rgba, Path(f"{name}.png"), encoding)
-
-
-def pass_pixels(name: str, layers: Layers, *, pbr: bool, bit_depth: int = 8) -> np.ndarray:
-    """The (H, W, 4) RGBA pixels of the PNG of pass `name` (not depth: its PNG is grey, see
-    shown_pixels), uint8 or uint16 by `bit_depth`: what png_writer writes."""
-    from .tonemap import quantise, shader_srgb_encode
-
-    img = layers[name]
-    hit = np.isfinite(img if img.ndim == 2 else img[..., 0])
-    v = np.nan_to_num(img if img.ndim == 3 else np.repeat(img[..., None], 3, -1), nan=0.0)
-    if name == "albedo" and pbr:
-        v = shader_srgb_encode(v)  # (the inverse of the shading's decode)
-    elif name == "normal":
-        v = 0.5 + 0.5 * v
-    v = np.clip(v, 0.0, 1.0)
-    dtype, top = (np.uint16, 65535) if bit_depth == 16 else (np.uint8, 255)
-    rgba = np.empty(img.shape[:2] + (4,), dtype)
-    rgba[..., :3] = quantise(v, bit_depth)
-    rgba[..., 3] = np.where(hit, top, 0)
-    return rgba
 
 
 SHOWN = ("image", *PASSES)
@@ -193,16 +218,9 @@ def parse_shown(text: str, what: str = "--pass") -> str:
 
 
 def shown_pixels(name: str, layers: Layers, *, pbr: bool, height_scale: float) -> np.ndarray:
-    """The (H, W, 4) uint8 image `view` and `serve` show for pass `name`: the 8-bit PNG's
-    pixels that `render --passes NAME` writes (pass_pixels); depth, whose PNG is 16-bit
-    grey, as that grey reduced to 8 bits (round(v / 257), opaque; 255 off the surface)."""
-    if name != "depth":
-        return pass_pixels(name, layers, pbr=pbr)
-    from .imageio.write import depth_png_values
-
-    q = depth_png_values(layers["depth"], height_scale)
-    grey = ((q.astype(np.uint32) + 128) // 257).astype(np.uint8)
-    rgba = np.empty(q.shape + (4,), np.uint8)
-    rgba[..., :3] = grey[..., None]
-    rgba[..., 3] = 255
+    """The (H, W, 4) uint8 image `view` and `serve` show for pass `name`: pass_rgba8, the 8-bit
+    PNG's pixels that `render --passes NAME` writes; depth opaque (white off the surface)."""
+    rgba = pass_rgba8(name, layers, pbr=pbr, height_scale=height_scale)
+    if name == "depth":
+        rgba[..., 3] = 255
     return rgba
