@@ -21,8 +21,9 @@ else:
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 # 0.4: scene rules, file fields, material checks; 0.5: the scene schema's rules and
-# declarations (run-time values, checked before use).
-MAX_OBJECT_ANNOTATIONS = 119
+# declarations (run-time values, checked before use); 0.6: serve's `pass` and `download
+# passes` message values (untrusted JSON, checked by serve/protocol.py like its other fields).
+MAX_OBJECT_ANNOTATIONS = 121
 MAX_TYPE_IGNORES = 8
 # mypy (make lint) passes on the package with nothing switched off: pyproject.toml's "mypy debt"
 # block (module, error code pairs) is empty. 93 pairs when the checker came in, all fixed in

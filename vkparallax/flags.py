@@ -34,6 +34,7 @@ from .argtypes import (  # noqa: F401 (re-exported: the CLI and batch import the
 from .errors import UsageError
 from .imageio.encode import Encoding
 from .output import file_arg
+from .passes import parse_passes, parse_shown
 from .scene import DEFAULTS, check_field
 from .scene_fields import SCHEMA
 from .scene_schema import Flag
@@ -316,7 +317,6 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
 
 def passes_arg(text: str) -> tuple[str, ...]:
     """argparse type of --passes (vkparallax.passes.parse_passes; one-line error)."""
-    from .passes import parse_passes
 
     try:
         return parse_passes(text)
@@ -342,7 +342,6 @@ def add_pass_option(p: argparse.ArgumentParser, shown_by: str) -> None:
 
 def shown_arg(text: str) -> str:
     """argparse type of --pass (vkparallax.passes.parse_shown; one-line error)."""
-    from .passes import parse_shown
 
     try:
         return parse_shown(text)

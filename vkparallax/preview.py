@@ -9,6 +9,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .output import row
 from .passes import pass_rgba8
 from .scene import Scene, height_scale_of
 from .shapes import BOUNDING_RADIUS
@@ -86,7 +87,6 @@ def pass_rows(
     """`preview --passes`: per pass, the row of the tiles' pass pictures (passes.pass_rgba8:
     each tile's own shading and height scale; alpha 0 where a ray misses), labelled as the
     thumbnail is."""
-    from .output import row
 
     out = {}
     for name in names:

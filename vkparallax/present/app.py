@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 
 from .. import signals
 from ..errors import DeviceError, UsageError, VkParallaxError, VulkanError
-from ..scene import METHODS, Scene, resolve
+from ..passes import png_writer, shown_pixels
+from ..scene import METHODS, Scene, height_scale_of, resolve
 
 if TYPE_CHECKING:
     import numpy as np
@@ -57,7 +58,6 @@ class ShownPass:
         """Save what was shown to `path`: a .png is the file `render --passes NAME` writes
         beside its image (for depth its 16-bit grey PNG), another format the image shown."""
         from ..output import atomic_write, save_image
-        from ..passes import png_writer
 
         if Path(path).suffix.lower() != ".png":
             save_image(image, path)
@@ -298,8 +298,6 @@ class _View:
         """Show the render pass `controls.shown` of `scene`: its passes rendered as `render
         --passes` renders them, made into its image by vkparallax.passes (the PNG's pixels)
         and copied into the swapchain image."""
-        from ..passes import shown_pixels
-        from ..scene import height_scale_of
 
         name = self.controls.shown
         hits = self.renderer.render_hits(scene, material, passes=True)

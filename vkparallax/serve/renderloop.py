@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import io
 import math
 import threading
 import time
@@ -40,8 +41,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..passes import png_writer, shown_pixels
 from ..render import Renderer
-from ..scene import Scene
+from ..scene import Scene, height_scale_of
 from .costs import CostModel
 
 if TYPE_CHECKING:
@@ -83,9 +85,6 @@ class PassFiles:
 
     def png(self, name: str) -> bytes:
         """The file `render --passes NAME -o x.png` writes as x.NAME.png."""
-        import io
-
-        from ..passes import png_writer
 
         buf = io.BytesIO()
         png_writer(name, self.layers, pbr=self.pbr, height_scale=self.height_scale)(buf)
@@ -348,8 +347,6 @@ class RenderLoop:
     ) -> Rendered:
         """A job with the render passes: the scene's passes (render_hits, as `render
         --passes`) and the image shown, the shaded one or a pass's (passes.shown_pixels)."""
-        from ..passes import shown_pixels
-        from ..scene import height_scale_of
 
         (scene,) = job.scenes  # (a pass is one render's: the session never grids one)
         first = self.costs.cold(scene)
