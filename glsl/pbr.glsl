@@ -110,8 +110,9 @@ vec3 env_specular(vec3 d, float rough) {
     float k0 = min(floor(x), P.env_levels - 2.0);
     vec2 p = env_octa(d);  // one mapping for both layers
     vec2 one = P.env_rough.zw + p * P.env_rough.xy;
-    vec2 a = k0 < 0.5 ? P.env_mirror.zw + p * P.env_mirror.xy
-                      : vec2(one.x + (k0 - 1.0) * P.env_step, one.y);
+    vec2 a = vec2(one.x + (k0 - 1.0) * P.env_step, one.y);
+    // (F_NO_MIRROR: the material keeps every lobe at or above layer 1, so k0 >= 1)
+    a = has(F_NO_MIRROR) ? a : k0 < 0.5 ? P.env_mirror.zw + p * P.env_mirror.xy : a;
     vec2 b = vec2(one.x + k0 * P.env_step, one.y);
     return mix(textureLod(env_map, a, 0.0).rgb, textureLod(env_map, b, 0.0).rgb, x - k0);
 }
@@ -146,7 +147,8 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
                float sky) {
     vec3 base = srgb_decode(base_srgb);
     float rough = clamp(orm.g * P.roughness, 0.0, 1.0);
-    float metal = clamp(orm.b * P.metallic, 0.0, 1.0);
+    // (F_DIELECTRIC: metallic is 0 at every texel, f0 and the diffuse colour constants of base)
+    float metal = has(F_DIELECTRIC) ? 0.0 : clamp(orm.b * P.metallic, 0.0, 1.0);
     float a = max(rough * rough, ALPHA_MIN);
     float a2 = a * a;
     vec3 f0 = mix(vec3(0.04), base, metal);

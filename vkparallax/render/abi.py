@@ -35,6 +35,9 @@ F_PBR = 16384  # --shading pbr: glsl/pbr.glsl's BRDF, the display transform in t
 F_TONE_ACES = 262144  # pbr --tonemap aces (a constant: lavapipe runs every branch)
 F_TONE_NEUTRAL = 524288  # pbr --tonemap neutral
 F_ENV_OCCLUSION = 2097152  # pbr with an environment: the relief occludes it (occlusion.glsl)
+# set by the renderer from the material's ORM map (shading.constant_terms):
+F_DIELECTRIC = 8388608  # pbr: metallic is 0 at every texel: the metal terms are constants
+F_NO_MIRROR = 16777216  # pbr: every lobe is at or above layer 1: the mirror layer is never tapped
 # set by the renderer, not the scene:
 F_MAG = 1024  # every pixel of the dispatch is magnified: sample the level-0 views
 F_SHARED_LOD = 2048  # colour, normal and height maps have one size: one LOD for all three

@@ -30,13 +30,22 @@ from ..errors import ClosedError, DeviceError, SceneError, UsageError
 from ..hits import Hits
 from ..passes import pass_layers
 from ..scene import Scene, height_scale_of
+from ..shading import constant_terms
 from ..shapes import SHAPE_IDS, shape_problem
 from ..textures import Material
 from ..timing import FrameTiming
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.resources import Image, upload_texture
-from .abi import F_BUMP, F_ENV_OCCLUSION, F_HOST_BACKGROUND, RENDER_LOCAL, SEG_WIDTH
+from .abi import (
+    F_BUMP,
+    F_ENV_OCCLUSION,
+    F_HOST_BACKGROUND,
+    F_PBR,
+    FLAGS,
+    RENDER_LOCAL,
+    SEG_WIDTH,
+)
 from .frames import PreparedFrame, frame_kind
 from .gpu_material import GpuMaterial, field_fits
 from .kit import MAX_FRAMES, SLOTS, DeviceKit
@@ -499,6 +508,8 @@ class Renderer:
         spec = specialization(scene, aux=aux)
         if getattr(material, "flat_normal", False):  # no normal map: (0, 0, 1) exactly (the
             spec = (spec[0] & ~F_BUMP, spec[1])  # shader's own), not an 8-bit texel's
+        if spec[0] & F_PBR:  # the terms the material cannot reach: constants (shading.py)
+            spec = (spec[0] | constant_terms(scene, material, FLAGS), spec[1])
         if spec[0] & F_ENV_OCCLUSION and not field_fits(self.ctx, *material.map_sizes()["height"]):
             spec = (spec[0] & ~F_ENV_OCCLUSION, spec[1])  # (no cells on the device: no horizons)
         env = self._environment(scene)
