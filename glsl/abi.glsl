@@ -62,6 +62,7 @@
 #define CONE_LOCAL 8
 #define ENV_DEGREE 2
 #define ENV_TERMS 9
+#define ENV_LEVELS 6
 // The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)
 struct Params {
     vec3 eye;

@@ -13,12 +13,12 @@
 
 // The diffuse term's factor: v with Jimenez et al. 2016's multi-bounce fit (the light the
 // crevice's walls pass on, a cubic in v per channel of the diffuse albedo), never above 1
-// (so v = 1 gives exactly 1).
+// (so v = 1 gives exactly 1). The cubic ((a v + b) v + c) v, its coefficients linear in the
+// albedo, is albedo * s(v) + t(v): two cubics in the scalar v, one multiply-add a channel.
 vec3 diffuse_occlusion(float v, vec3 albedo) {
-    vec3 a = 2.0404 * albedo - 0.3324;
-    vec3 b = -4.7951 * albedo + 0.6417;
-    vec3 c = 2.7552 * albedo + 0.6903;
-    return max(vec3(v), min(((v * a + b) * v + c) * v, vec3(1.0)));
+    float s = ((2.0404 * v - 4.7951) * v + 2.7552) * v;
+    float t = ((-0.3324 * v + 0.6417) * v + 0.6903) * v;
+    return max(vec3(v), min(albedo * s + t, vec3(1.0)));
 }
 
 // The specular term's factor: Lagarde and de Rousiers 2014 (Moving Frostbite to PBR,

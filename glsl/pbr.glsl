@@ -59,11 +59,13 @@ vec3 tone_neutral(vec3 c) {
 }
 
 vec3 display(vec3 c) {
-    c = max(c, vec3(0.0)) * P.exposure_scale;
     // the curve is a specialization constant (F_TONE_*):
     // lavapipe would run both curves for every pixel under a uniform branch
+    // (without one no max: srgb_encode clamps, and the exposure scale is positive)
+    if (!has(F_TONE_ACES) && !has(F_TONE_NEUTRAL)) return srgb_encode(c * P.exposure_scale);
+    c = max(c, vec3(0.0)) * P.exposure_scale;
     if (has(F_TONE_ACES)) c = tone_aces(c);
-    else if (has(F_TONE_NEUTRAL)) c = tone_neutral(c);
+    else c = tone_neutral(c);
     return srgb_encode(c);
 }
 
@@ -106,8 +108,8 @@ vec3 env_irradiance(vec3 n) {
 // at the texture's top left, layers 1.. side by side below it (prefilter.py's Layout; the
 // coordinate of layer k is P.env_rough's moved by (k - 1) env_step, of layer 0 P.env_mirror's).
 vec3 env_specular(vec3 d, float rough) {
-    float x = rough * (P.env_levels - 1.0);
-    float k0 = min(floor(x), P.env_levels - 2.0);
+    float x = rough * (ENV_LEVELS - 1.0);  // (the host's P.env_levels: a constant)
+    float k0 = min(floor(x), ENV_LEVELS - 2.0);
     vec2 p = env_octa(d);  // one mapping for both layers
     vec2 one = P.env_rough.zw + p * P.env_rough.xy;
     vec2 a = vec2(one.x + (k0 - 1.0) * P.env_step, one.y);
@@ -166,7 +168,9 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     // D V in one division: a2 / (pi q^2) times 0.5 / (n.l sqrt(...) + n.v sqrt(...))
     float DV = (0.5 / PI) * a2 / (q * q * (nl * sqrt(nv * nv * (1.0 - a2) + a2)
         + nv * sqrt(nl * nl * (1.0 - a2) + a2)));
-    vec3 c = vis * P.light_intensity * P.light_color * nl * ((1.0 - F) * cdiff * (1.0 / PI) + F * DV);
+    // (scalars first: every vec3 product is three on lavapipe)
+    vec3 c = (vis * P.light_intensity * nl) * P.light_color
+        * (cdiff * ((1.0 - F) * (1.0 / PI)) + F * DV);
     vec3 nw = normalize(tbn * ns), ew = tbn * e;
     vec3 abc = dfg(nv, rough);
     // Frostbite's dominant direction: rough lobes lean from the mirror direction toward the
@@ -174,7 +178,7 @@ vec3 shade_pbr(vec3 base_srgb, vec3 orm, vec3 ns, vec3 l, vec3 e, float vis, mat
     // the octahedral lookup is the same for every positive multiple of a direction
     vec3 r = mix(nw, reflect(-ew, nw), (1.0 - a) * (sqrt(1.0 - a) + a));
     vec3 spec = env_specular(r, rough) * (f0 * abc.x + abc.y);
-    vec3 diff = env_irradiance(nw) * cdiff * (1.0 - f0) * abc.z;
+    vec3 diff = env_irradiance(nw) * cdiff * ((1.0 - f0) * abc.z);
     if (has(F_ENV_OCCLUSION)) {  // occlusion.glsl: the relief hides part of the sky
         spec *= specular_occlusion(sky, nv, a);
         diff *= diffuse_occlusion(sky, cdiff);

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..environment.irradiance import DEGREE as ENV_DEGREE
 from ..environment.irradiance import N_TERMS as ENV_TERMS
+from ..environment.layout import ENV_LEVELS
 from ..scene import METHODS
 from ..shapes import SHAPE_IDS
 
@@ -369,6 +370,7 @@ def glsl_header() -> str:
     lines.append(f"#define CONE_LOCAL {CONE_LOCAL}")
     lines.append(f"#define ENV_DEGREE {ENV_DEGREE}")  # environment/irradiance.py
     lines.append(f"#define ENV_TERMS {ENV_TERMS}")
+    lines.append(f"#define ENV_LEVELS {ENV_LEVELS}")  # environment: specular layers (P.env_levels)
     lines.append("// The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)")
     lines += glsl_struct("Params", _PARAMS, PARAMS_DTYPE)
     lines += glsl_struct("ShapeParams", _SHAPE_PARAMS, SHAPE_PARAMS_DTYPE)
