@@ -29,8 +29,10 @@ vec3 srgb_decode(vec3 c) {
     return mix(c * (1.0 / 12.92), p, greaterThan(c, vec3(0.04045)));
 }
 
+// No clamp to [0, 1] first: store_pixel's packUnorm4x8 clamps, the fit rises monotonically
+// past 1 (its derivative is positive for every t >= 0) and below 0.0031308 (a negative c
+// included, whose root is NaN in the lane the select drops) the linear segment is taken.
 vec3 srgb_encode(vec3 c) {
-    c = clamp(c, 0.0, 1.0);
     vec3 t = sqrt(sqrt(c));
     vec3 p = (((0.0813289732 * t - 0.335497111) * t + 1.1226759) * t + 0.196138665) * t
         - 0.0646119863;
@@ -61,7 +63,8 @@ vec3 tone_neutral(vec3 c) {
 vec3 display(vec3 c) {
     // the curve is a specialization constant (F_TONE_*):
     // lavapipe would run both curves for every pixel under a uniform branch
-    // (without one no max: srgb_encode clamps, and the exposure scale is positive)
+    // (without one no max: a negative c stays negative through the positive exposure
+    // scale, and srgb_encode's linear segment and the packing make it 0)
     if (!has(F_TONE_ACES) && !has(F_TONE_NEUTRAL)) return srgb_encode(c * P.exposure_scale);
     c = max(c, vec3(0.0)) * P.exposure_scale;
     if (has(F_TONE_ACES)) c = tone_aces(c);
