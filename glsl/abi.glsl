@@ -16,6 +16,8 @@
 #define F_TONE_ACES 262144
 #define F_TONE_NEUTRAL 524288
 #define F_ENV_OCCLUSION 2097152
+#define F_DIELECTRIC 8388608
+#define F_NO_MIRROR 16777216
 #define F_MAG 1024
 #define F_SHARED_LOD 2048
 #define F_BAND 4096
@@ -60,6 +62,7 @@
 #define CONE_LOCAL 8
 #define ENV_DEGREE 2
 #define ENV_TERMS 9
+#define ENV_LEVELS 6
 // The parameter blocks (PARAMS_DTYPE, SHAPE_PARAMS_DTYPE; glsl/params.glsl)
 struct Params {
     vec3 eye;
