@@ -37,7 +37,7 @@ import time
 from collections import OrderedDict, deque
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -87,7 +87,9 @@ class PassFiles:
         """The file `render --passes NAME -o x.png` writes as x.NAME.png."""
 
         buf = io.BytesIO()
-        png_writer(name, self.layers, pbr=self.pbr, height_scale=self.height_scale)(buf)
+        write = png_writer(name, self.layers, pbr=self.pbr, height_scale=self.height_scale)
+        # (the PNG writers save through Pillow or fpng's bytes: a file object serves as the path)
+        cast("Callable[[io.BytesIO], None]", write)(buf)
         return buf.getvalue()
 
 
