@@ -4,7 +4,7 @@ one with --backend; the GPU path itself never imports the reference."""
 
 from __future__ import annotations
 
-from collections.abc import Generator, Iterable, Sequence
+from collections.abc import Generator, Iterable, Iterator, Sequence
 from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
@@ -171,11 +171,37 @@ def _render_all(
     radiance: bool = False,
     passes: bool = False,
 ) -> list[NDArray[np.uint8] | Hits]:
+    return list(each_rendered(r, scenes, material, hits=hits, radiance=radiance, passes=passes))
+
+
+def each_rendered(
+    r: Backend,
+    scenes: Sequence[Scene],
+    material: Material,
+    *,
+    hits: bool = False,
+    radiance: bool = False,
+    passes: bool = False,
+) -> Iterator[NDArray[np.uint8] | Hits]:
+    """render_scenes' results one by one on an open backend (`r.last_timing`, where it has
+    one, is the yielded result's). Several plain images (a --grid's cells, a preview's
+    tiles) go through `frames`: cell k+1 renders on the device while cell k is read back
+    (the same pixels as one `render` each)."""
     if radiance or passes:
-        return [r.render_hits(s, material, radiance=radiance, passes=passes) for s in scenes]
-    if hits:
-        return [r.render_hits(s, material) for s in scenes]
-    return [r.render(s, material) for s in scenes]
+        for s in scenes:
+            yield r.render_hits(s, material, radiance=radiance, passes=passes)
+    elif hits:
+        for s in scenes:
+            yield r.render_hits(s, material)
+    elif len(scenes) > 1:
+        frames = r.frames(scenes, material)
+        try:
+            yield from frames
+        finally:
+            frames.close()  # (a consumer that stopped early: the device finishes first)
+    else:
+        for s in scenes:
+            yield r.render(s, material)
 
 
 def image_of(result: NDArray[np.uint8] | Hits) -> NDArray[np.uint8]:

@@ -8,25 +8,27 @@ Stopping: Ctrl-C, SIGTERM or SIGHUP (a KeyboardInterrupt in the main thread, sig
 rendering; every frame already rendered is still written, the container is finished (encoder
 flushed) and the file renamed into place -- a valid, playable clip of the frames done -- and
 the run reports how many. Any other failure removes the output. While the file is being
-finished a second Ctrl-C is ignored (one stop is enough, as for SIGTERM in signals.py)."""
+finished a second Ctrl-C is ignored (one stop is enough, as for SIGTERM in signals.py).
+
+The pool's size and the stop helpers are vkparallax.outstream's, which batch's workers share."""
 
 from __future__ import annotations
 
 import contextlib
-import os
 import queue
-import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sized
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .. import outstream
+from ..outstream import sigint_ignored
 from . import captions
 from .sink import NoFrames, Sink
 from .timeline import check_fps
@@ -43,13 +45,10 @@ class _Aborted(Exception):
 
 
 def default_workers(sink: Sink | None = None) -> int:
-    """Preparing threads. Video: half the cores, 1-8 (the encoder runs its own threads and
-    the renderer wants the rest); PNG folders, where compression is all the work: all cores
-    but one, 1-16."""
-    cores = os.cpu_count() or 2
-    if sink is not None and sink.kind == "folder":
-        return max(1, min(16, cores - 1))
-    return max(1, min(8, cores // 2))
+    """Preparing threads (outstream.default_workers): a video's, or a PNG folder's."""
+    return outstream.default_workers(
+        "folder" if sink is not None and sink.kind == "folder" else "video"
+    )
 
 
 class FrameStream:
@@ -61,7 +60,7 @@ class FrameStream:
     def __init__(self, sink: Sink, *, workers: int | None = None) -> None:
         self.sink = sink
         n = workers or default_workers(sink)
-        self._pool = ThreadPoolExecutor(n, thread_name_prefix="vkparallax-prepare")
+        self._pool = outstream.pool(n, "vkparallax-prepare")
         self._queue: queue.Queue = queue.Queue(maxsize=n + 2)
         self.error: BaseException | None = None
         self.no_frames = False
@@ -166,19 +165,6 @@ class FrameStream:
                 if isinstance(item, tuple):
                     out.append(item[1])
         return out
-
-
-@contextlib.contextmanager
-def sigint_ignored() -> Iterator[None]:
-    """A second Ctrl-C while the file is finished would leave a broken clip: ignore it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, old)
 
 
 def finish(stream: FrameStream) -> tuple[int, BaseException | None]:

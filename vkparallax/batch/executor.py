@@ -9,11 +9,11 @@ fresh one. The scheduler submits one item at a time to an idle slot and polls fo
 
 from __future__ import annotations
 
-import os
 import signal
 from pathlib import Path
 from typing import Protocol
 
+from ..outstream import cores  # noqa: F401 (re-exported: the batch reads the CPU count here)
 from .items import Event, Item
 
 
@@ -69,11 +69,3 @@ def input_bytes(path: str) -> bytes:
         return Path(path).read_bytes()
     except OSError:
         return b""
-
-
-def cores() -> int:
-    """CPUs this process may run on (a cgroup/affinity mask counts, not the host's total)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1

@@ -217,6 +217,9 @@ class WorkerInfo:
     device: str
     threads: str | None
     validate: bool
+    encoders: int = 1
+    """Threads writing its jobs' files: a local worker holds as many jobs besides the one it
+    renders (proc.serve)."""
 
 
 @dataclass

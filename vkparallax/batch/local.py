@@ -33,6 +33,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+from collections import deque
 from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import cast
@@ -52,7 +53,8 @@ class _Proc:
         self.conn = conn
         self.log = log
         self.ready = False
-        self.job: int | None = None
+        self.jobs: deque[int] = deque()  # sent, not reported: the worker answers in order
+        self.depth = 1  # how many it may hold: 1 + its encoders (it says so when ready)
         self.sent: set[str] = set()  # shipped input paths this worker already holds
 
     def last_line(self) -> str:
@@ -138,7 +140,7 @@ class LocalExecutor:
         return p.popen.pid if p is not None else None
 
     def idle(self) -> list[int]:
-        return [s for s, p in self._procs.items() if p.ready and p.job is None]
+        return [s for s, p in self._procs.items() if p.ready and len(p.jobs) < p.depth]
 
     # -- jobs ------------------------------------------------------------------------------
     def submit(self, slot: int, item: Item) -> None:
@@ -151,7 +153,7 @@ class LocalExecutor:
                     p.sent.add(path)
             item.files = files
             item.ship = True
-        p.job = item.job
+        p.jobs.append(item.job)
         try:
             p.conn.send(item)
         except OSError:
@@ -177,6 +179,7 @@ class LocalExecutor:
                 continue
             if kind == EventKind.READY:
                 p.ready = True
+                p.depth = 1 + max(0, int(getattr(value, "encoders", 0)))
                 events.append(Event(EventKind.READY, p.slot, info=value))
             elif kind == EventKind.FATAL:
                 events.append(Event(EventKind.FATAL, p.slot, error=value))
@@ -185,7 +188,8 @@ class LocalExecutor:
             elif kind == EventKind.BEGUN:
                 events.append(Event(EventKind.BEGUN, p.slot, job=value))
             elif kind == EventKind.DONE:
-                p.job = None
+                if p.jobs:
+                    p.jobs.popleft()
                 events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
         return events
 
@@ -197,7 +201,8 @@ class LocalExecutor:
             code = p.popen.wait()
         how = died_how(code)
         last = p.last_line()
-        job, p.job = p.job, None
+        job = p.jobs[0] if p.jobs else None
+        p.jobs.clear()
         p.ready = False
         self._dead.add(p.slot)
         p.conn.close()
@@ -231,7 +236,8 @@ class LocalExecutor:
                 while p.conn.poll(0):
                     kind, value = p.conn.recv()
                     if kind == EventKind.DONE:
-                        p.job = None
+                        if p.jobs:
+                            p.jobs.popleft()
                         events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
             except Exception:  # a message cut short by the SIGKILL after the grace period
                 pass

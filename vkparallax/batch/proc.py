@@ -4,7 +4,9 @@ Started by the local executor with its environment already set (LP_NUM_THREADS i
 lavapipe when the device is created, so it must be in the environment before the Worker opens
 its Vulkan context: it is, from the first instruction). It talks to the parent over the
 socket FD: it sends ("ready", WorkerInfo) or ("fatal", error); then for each WorkItem it
-receives it sends ("begun", job) and ("done", Result); None or a closed socket ends it.
+receives it sends ("begun", job) and, once its files are committed, ("done", Result), in
+the order the items came; None or a closed socket ends it. It renders the next item while
+earlier ones' files are written on its pool of WorkerInfo.encoders threads.
 SIGTERM stops it cleanly (a job's temp files are removed); the parent sees any other death
 as the socket closing. PARENT is the batch's pid: the worker dies with it and publishes
 nothing once it is gone (vkparallax.batch.lifeline)."""
@@ -13,21 +15,27 @@ from __future__ import annotations
 
 import signal
 import sys
+from collections import deque
 from collections.abc import Callable
-from multiprocessing.connection import Connection
+from multiprocessing.connection import Connection, wait
 
 from .. import signals
 from ..errors import VkParallaxError, one_line
-from .items import EventKind, Outcome
+from .items import ChunkItem, EventKind, Outcome, Result
 from .lifeline import Orphaned, bind
-from .worker import Worker
+from .worker import Job, Worker
 
 
 def serve(
     conn: Connection, device: str, validate: bool, alive: Callable[[], bool] | None = None
 ) -> int:
     """The worker loop; returns the process exit code. `alive()` says the batch is still
-    there (checked before a job's outputs are published)."""
+    there (checked before a job's outputs are published).
+
+    Jobs overlap: job N+1 renders while job N's files are written on the worker's pool (its
+    OutputStream; the parent sends up to WorkerInfo.encoders + 1 jobs). Each job is
+    committed and reported in the order it came, once its files are written. A stop
+    signal removes the temp files of every job not reported yet (those reported stay)."""
 
     # SIGTERM is how the parent stops a worker: make sure it is not inherited as ignored
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -37,19 +45,44 @@ def serve(
     except VkParallaxError as e:
         conn.send((EventKind.FATAL, one_line(e)))
         return 1
+    jobs: deque[Job] = deque()  # begun, not reported: in the order they came
+
+    def deliver(result: Result) -> None:
+        conn.send((EventKind.DONE, result))
+
+    def finish_oldest() -> None:
+        worker.finish(jobs[0], deliver)
+        jobs.popleft()
+
     try:
         conn.send((EventKind.READY, worker.info()))
         while True:
+            worker.stream.clear()
+            while jobs and jobs[0].done():
+                finish_oldest()
+            if jobs and conn not in wait([conn, worker.stream]):
+                continue  # a job's files are written: report it (in order)
             try:
                 item = conn.recv()
             except (EOFError, OSError):
-                return 0  # the parent is gone
+                return 0  # the parent is gone (what is not reported is removed)
             if item is None:
+                while jobs:
+                    finish_oldest()
                 return 0
             conn.send((EventKind.BEGUN, item.job))
-            result = worker.run(item, deliver=lambda r: conn.send((EventKind.DONE, r)))
-            if result.status == Outcome.LOST:
+            if isinstance(item, ChunkItem):  # a clip's frames: animate overlaps them itself
+                while jobs:
+                    finish_oldest()
+                jobs.append(worker.begin(item))
+            else:
+                jobs.append(worker.begin(item, overlap=True))
+            if jobs[-1].result.status == Outcome.LOST:
+                while jobs:
+                    finish_oldest()
                 return 1  # the device is gone: a fresh worker takes over
+            while len(jobs) > worker.stream.workers:
+                finish_oldest()  # as many writing as it has threads for
     except KeyboardInterrupt as e:
         return signals.exit_code(e)
     except (BrokenPipeError, ConnectionResetError):
@@ -57,7 +90,10 @@ def serve(
     except Orphaned:
         return 1
     finally:
-        worker.close()
+        try:
+            worker.abandon(jobs)
+        finally:
+            worker.close()
 
 
 def main(argv: list[str]) -> int:

@@ -145,8 +145,9 @@ def run_batch(jobs: JobsFile, opts: Options) -> BatchResult:
         if executor is not None:
             executor.close(kill=interrupted is not None)
         if sched is not None:
-            for item in sched.inflight.values():
-                item.remove_temps()
+            for held in sched.inflight.values():
+                for item in held:
+                    item.remove_temps()
         if started is not None:
             from .cluster import disconnect
 

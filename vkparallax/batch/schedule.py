@@ -1,5 +1,7 @@
-"""The scheduler every executor shares: one job at a time per worker, jobs of the material a
-worker already holds first (materials are loaded and uploaded once per worker), a job lost
+"""The scheduler every executor shares: jobs sent to a worker as it can take them (one at a
+time, or as many as a local worker's encoders plus the one it renders: it reports them in
+order), jobs of the material a worker already holds first (materials are loaded and
+uploaded once per worker), a job lost
 with its worker (killed, device lost) retried on another one, a job that fails on its own
 recorded with its error while the rest go on, and --fail-fast stopping new dispatches.
 
@@ -130,7 +132,10 @@ class Scheduler:
         self.progress = progress
         self.journal = journal
         self.on_event = on_event or (lambda kind, **kw: None)
-        self.inflight: dict[int, Item] = {}
+        self.inflight: dict[int, list[Item]] = {}
+        """Per slot, the items sent to its worker and not reported, in the order sent (a
+        slot with none has no entry)."""
+        self._begun: set[int] = set()  # id() of the items in flight whose worker began them
         self.infos: dict[int, WorkerInfo] = {}
         self.validation_errors = 0
         self._warned: set[str] = set()
@@ -193,22 +198,36 @@ class Scheduler:
             self.journal.add(rec)
 
     def _dispatch(self) -> None:
+        """Fill the slots that can take an item, the emptiest first, one item per slot per
+        round: a worker holding jobs gets another only when none is left without. A clip's
+        chunk goes only to a worker holding nothing, and alone (animate overlaps its frames
+        itself)."""
         busy = Counter(self._last_key[s] for s in self.inflight if s in self._last_key)
-        for slot in self.executor.idle():
-            if slot in self.inflight:
-                continue
-            item = self.queue.take(self._last_key.get(slot), busy, self._may_run)
-            if item is None:
-                return
-            key = material_key(item)
-            self._last_key[slot] = key
-            busy[key] += 1
-            self.inflight[slot] = item
-            if isinstance(item, ChunkItem):
-                self.clips[item.job].running += 1
-            self.executor.submit(slot, item)
-            attempt = f" (attempt {item.attempt})" if item.attempt > 1 else ""
-            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: {item.label}{attempt}")
+        sent = True
+        while sent and len(self.queue):
+            sent = False
+            for slot in sorted(self.executor.idle(), key=lambda s: len(self.inflight.get(s, ()))):
+                held = self.inflight.get(slot, [])
+                if any(isinstance(it, ChunkItem) for it in held):
+                    continue
+                allowed = self._may_run if not held else self._may_follow
+                item = self.queue.take(self._last_key.get(slot), busy, allowed)
+                if item is None:
+                    continue
+                key = material_key(item)
+                self._last_key[slot] = key
+                busy[key] += 1
+                self.inflight.setdefault(slot, []).append(item)
+                if isinstance(item, ChunkItem):
+                    self.clips[item.job].running += 1
+                self.executor.submit(slot, item)
+                sent = True
+                attempt = f" (attempt {item.attempt})" if item.attempt > 1 else ""
+                self.progress.worker(slot, f"pid {self.executor.pid(slot)}: {item.label}{attempt}")
+
+    def _may_follow(self, item: Item) -> bool:
+        """What a worker already holding jobs may be sent: no clip's chunk."""
+        return not isinstance(item, ChunkItem)
 
     def _handle(self, ev: Event) -> None:
         slot = ev.slot
@@ -226,8 +245,9 @@ class Scheduler:
             self.progress.note(f"worker {slot} could not start: {ev.error}")
             self.progress.worker(slot, "could not start")
         elif ev.kind == EventKind.BEGUN:
-            item = self.inflight.get(slot)
+            item = next((it for it in self.inflight.get(slot, []) if it.job == ev.job), None)
             if item is not None:
+                self._begun.add(id(item))
                 chunk = {"chunk": item.chunk, "frames": item.span} if self._is_chunk(item) else {}
                 self.on_event(
                     "begun",
@@ -240,7 +260,8 @@ class Scheduler:
                 )
         elif ev.kind == EventKind.DONE:
             # recorded before it leaves `inflight`: an interrupt in between loses nothing
-            item = self.inflight[slot]
+            held = self.inflight[slot]
+            item = next((it for it in held if it.job == ev.job), held[0])  # (the oldest)
             res = ev.result
             assert res is not None  # a DONE event carries its result
             self.validation_errors += res.validation_errors
@@ -253,21 +274,30 @@ class Scheduler:
                 self._chunk_done(item, res, slot)
             else:
                 self._finish(item, res, slot)
-            del self.inflight[slot]
-            self.progress.worker(slot, f"pid {self.executor.pid(slot)}: idle")
+            held.remove(item)
+            self._begun.discard(id(item))
+            if not held:
+                del self.inflight[slot]
+                self.progress.worker(slot, f"pid {self.executor.pid(slot)}: idle")
         elif ev.kind == EventKind.DIED:
             self._alive.discard(slot)
             self._last_error = ev.error or "a worker died"
             if slot in self._starting:
                 self._early_deaths[slot] += 1
-            item = self.inflight.pop(slot, None)
+            items = self.inflight.pop(slot, [])
             self.progress.worker(slot, "died")
-            self.on_event("died", slot=slot, job=item.name if item else None, error=ev.error)
-            if item is not None:
+            name = items[0].name if items else None
+            self.on_event("died", slot=slot, job=name, error=ev.error)
+            begun = [it for it in items if id(it) in self._begun] or items[:1]
+            for item in reversed(items):  # (retried in the order they were sent)
                 if self._is_chunk(item):
                     self.clips[item.job].running -= 1
                 item.remove_temps()
-                self._lost(item, ev.error or "its worker died")
+                if any(item is b for b in begun):
+                    self._lost(item, ev.error or "its worker died")
+                else:  # sent behind the ones it was working on, never started: no attempt
+                    self.queue.push_front(item)
+                self._begun.discard(id(item))
             again = self._early_deaths[slot] < EARLY_DEATHS and self._restart_budget > 0
             if len(self.queue) and not self.stopped and again:
                 self._restart_budget -= 1

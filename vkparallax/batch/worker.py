@@ -17,7 +17,8 @@ import shutil
 import tempfile
 import time
 from collections import OrderedDict
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, TypeAlias
 
@@ -31,6 +32,7 @@ from ..output import (
     grid,
     row,
 )
+from ..outstream import OutputStream, Writing, default_workers
 from ..passes import exr_channels, pass_paths, png_writer
 from ..scene import FILE_FIELDS, height_scale_of, names_file, resolve
 from .items import ChunkItem, Item, MaterialSpec, Outcome, Result, Shipped, WorkerInfo, WorkItem
@@ -58,6 +60,21 @@ _Rendered: TypeAlias = "tuple[float | None, float | None, dict[str, bytes] | Non
 """(gpu ms, wall ms, the shipped outputs' bytes or None, what is written but not committed)."""
 
 
+@dataclass
+class Job:
+    """An item begun (`Worker.begin`): rendered, its files written or being written (`out`,
+    a Writing while on the pool), not committed nor reported yet (`Worker.finish`)."""
+
+    item: Item
+    result: Result
+    out: _Pending | None
+    t0: float
+
+    def done(self) -> bool:
+        """Its files are written (or it has none): finishing it will not wait."""
+        return not isinstance(self.out, Writing) or self.out.done()
+
+
 class Worker:
     """Renders WorkItems on one device. `fetch` turns a shipped file's handle into bytes
     (identity for bytes; `ray.get` for object refs)."""
@@ -78,6 +95,9 @@ class Worker:
         self._materials: OrderedDict[MaterialSpec, Material] = OrderedDict()
         self._store: Path | None = None  # shipped inputs, mirrored under their absolute paths
         self._tmp: Path | None = None
+        self.stream = OutputStream(default_workers("files", _threads()))
+        """Where an overlapped job's files are written (proc.serve): this worker's share of
+        the cores, as many threads."""
 
     def info(self) -> WorkerInfo:
         import socket
@@ -88,9 +108,11 @@ class Worker:
             device=self.renderer.device_name,
             threads=os.environ.get("LP_NUM_THREADS"),
             validate=bool(self.renderer.ctx.validate),
+            encoders=self.stream.workers,
         )
 
     def close(self) -> None:
+        self.stream.close()
         self.renderer.close()
         for d in (self._store, self._tmp):
             if d is not None:
@@ -98,37 +120,65 @@ class Worker:
 
     # -- one job ---------------------------------------------------------------------------
     def run(self, item: Item, deliver: Callable[[Result], None] | None = None) -> Result:
-        """Render one WorkItem; never raises for a job's own failure (KeyboardInterrupt and
-        SIGTERM's Stopped do propagate: the temp files are removed on the way out).
+        """Render one WorkItem and write its files, one after the other (`begin` then
+        `finish`: what a Ray actor runs; a local worker process overlaps jobs, proc.serve);
+        never raises for a job's own failure (KeyboardInterrupt and SIGTERM's Stopped do
+        propagate: the temp files are removed on the way out)."""
+        return self.finish(self.begin(item), deliver)
 
-        The outputs are committed only when the job is ok (validation clean too), and the
-        commit and `deliver(result)` happen with stop signals held: a worker stopped there
-        has both renamed its files and told its parent, or neither. With `alive` given and
-        saying the batch is gone, nothing is committed and Orphaned is raised."""
+    def begin(self, item: Item, *, overlap: bool = False) -> Job:
+        """Render one item; its files are written (to temp files) here, or with `overlap` on
+        the worker's OutputStream while the caller goes on to the next item. Failures are
+        the Job's result; a stop signal propagates with this job's temp files removed."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
         status.take_warnings()  # (what an earlier job said was sent with it)
         out: _Pending | None = None
         try:
-            try:
-                self._receive(item.files)
-                if isinstance(item, ChunkItem):
-                    res.gpu_ms, res.wall_ms, res.files, out = self._render_chunk(item)
-                else:
-                    res.gpu_ms, res.wall_ms, res.files, out = self._render(item)
-            except VulkanError as e:
-                res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
-                res.error = one_line(e)
-                res.validation_errors += isinstance(e, ValidationError)
-            except VkParallaxError as e:
-                res.status, res.error = Outcome.FAILED, one_line(e)
-            except (Exception, MemoryError) as e:
-                res.status, res.error = Outcome.FAILED, one_line(e)
-            res.validation_errors += self._validation_errors()
+            self._receive(item.files)
+            if isinstance(item, ChunkItem):
+                res.gpu_ms, res.wall_ms, res.files, out = self._render_chunk(item)
+            else:
+                stream = self.stream if overlap and not item.ship else None
+                res.gpu_ms, res.wall_ms, res.files, out = self._render(item, stream)
+        except VulkanError as e:
+            res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
+            res.error = one_line(e)
+            res.validation_errors += isinstance(e, ValidationError)
+        except VkParallaxError as e:
+            res.status, res.error = Outcome.FAILED, one_line(e)
+        except (Exception, MemoryError) as e:
+            res.status, res.error = Outcome.FAILED, one_line(e)
+        try:
+            res.validation_errors += self._validation_errors()  # (the render's: the device's)
             if res.validation_errors and res.status == Outcome.OK:
                 res.status = Outcome.FAILED
                 res.error = f"validation layer: {res.validation_errors} error(s) in this job"
                 res.files = None
+            res.warnings = status.take_warnings()
+        except BaseException:
+            if out is not None:
+                out.abort()
+            raise
+        return Job(item, res, out, t0)
+
+    def finish(self, job: Job, deliver: Callable[[Result], None] | None = None) -> Result:
+        """Wait for a begun job's files, then commit them (only when the job is ok) and
+        `deliver(result)` with stop signals held: a worker stopped there has both renamed
+        its files and told its parent, or neither. With `alive` given and saying the batch
+        is gone, nothing is committed and Orphaned is raised. A stop signal while waiting
+        removes this job's temp files and propagates."""
+        res, out = job.result, job.out
+        try:
+            if isinstance(out, Writing):
+                try:
+                    out.wait()
+                except VkParallaxError as e:
+                    if res.status == Outcome.OK:
+                        res.status, res.error = Outcome.FAILED, one_line(e)
+                except (Exception, MemoryError) as e:
+                    if res.status == Outcome.OK:
+                        res.status, res.error = Outcome.FAILED, one_line(e)
             with signals.held():
                 if out is not None and self._alive is not None and not self._alive():
                     out.abort()  # the batch is gone: publish nothing (lifeline)
@@ -142,14 +192,22 @@ class Worker:
                             res.status, res.error = Outcome.FAILED, one_line(e)
                     out.abort()  # nothing left to remove after a commit
                     out = None
-                res.job_ms = (time.perf_counter() - t0) * 1e3
-                res.warnings = status.take_warnings()
+                res.job_ms = (time.perf_counter() - job.t0) * 1e3
                 if deliver is not None:
                     deliver(res)
         finally:
             if out is not None:
                 out.abort()
+            job.out = None
         return res
+
+    def abandon(self, jobs: Iterable[Job]) -> None:
+        """Jobs begun and not finished (a stop, an orphaned worker): their writing settled
+        and their temp files removed; nothing of them is committed or reported."""
+        for job in jobs:
+            if job.out is not None:
+                job.out.abort()
+                job.out = None
 
     def _validation_errors(self) -> int:
         msgs = self.renderer.ctx.messages
@@ -157,9 +215,10 @@ class Worker:
         msgs.clear()
         return n
 
-    def _render(self, item: WorkItem) -> _Rendered:
-        """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed)."""
-        from ..backends import image_of, render_scenes
+    def _render(self, item: WorkItem, stream: OutputStream | None = None) -> _Rendered:
+        """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed); with
+        `stream`, the Outputs are written on its pool (a Writing) after this returns."""
+        from ..backends import each_rendered, image_of, render_scenes
         from ..imageio.encode import Encoding
         from ..imageio.write import depth_writer, image_writer, needs_radiance
 
@@ -172,22 +231,21 @@ class Worker:
         radiance = needs_radiance(paths[0], item.bit_depth)
         results, wall = [], 0.0
         gpu: float | None = 0.0
-        for s in scenes:
-            results += render_scenes(
-                [s],
-                material,
-                backend=item.backend,
-                hits=item.depth,
-                renderer=self.renderer,
-                radiance=radiance,
-                passes=bool(item.passes),
-            )
-            t = self.renderer.last_timing if item.backend == "vulkan" else None
-            if gpu is not None and t is not None and t.gpu_ms is not None:
-                gpu += t.gpu_ms
-            else:
-                gpu = None
-            wall += t.wall_ms if t is not None else 0.0
+        kw = {"hits": item.depth, "radiance": radiance, "passes": bool(item.passes)}
+        if item.backend != "vulkan":
+            results, gpu = render_scenes(scenes, material, backend=item.backend, **kw), None
+        else:  # (each result's timing read as it comes; a grid's cells in flight together)
+            shaded = material  # (an ORM map no scene samples is not decoded: render_scenes)
+            if hasattr(material, "for_shadings"):
+                shaded = material.for_shadings({s.shading for s in scenes})
+            for r in each_rendered(self.renderer, scenes, shaded, **kw):
+                results.append(r)
+                t = self.renderer.last_timing
+                if gpu is not None and t is not None and t.gpu_ms is not None:
+                    gpu += t.gpu_ms
+                else:
+                    gpu = None
+                wall += t.wall_ms if t is not None else 0.0
         writers: list[Callable[[Path], None]]
         first = results[0]
         enc = Encoding(item.png_level, item.quality)
@@ -241,6 +299,8 @@ class Worker:
         try:
             for p in paths:
                 out.add(p, "output")
+            if stream is not None:  # written on the pool while the next job renders
+                return (*timing, None, stream.submit(out, list(zip(paths, writers, strict=True))))
             for p, w in zip(paths, writers, strict=True):
                 out.write(p, w)
         except BaseException:
