@@ -28,6 +28,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -95,11 +96,23 @@ def measure(jobs: Path, workers: int, threads: int, ray: bool, device: str) -> d
     start = max(first.values())  # every worker has finished its warm-up job
     after = [t for t, _ in done if t > start]
     steady = len(after) / (after[-1] - start) if after else float("nan")
-    return {"jobs_per_s": steady, "wall_s": wall, "jobs": len(done), "steady_jobs": len(after)}
+    render = [r.wall_ms for r in res.records if r.wall_ms is not None]
+    whole = [r.job_ms for r in res.records if r.job_ms is not None]
+    return {
+        "jobs_per_s": steady,
+        "wall_s": wall,
+        "jobs": len(done),
+        "steady_jobs": len(after),
+        "render_ms": statistics.median(render) if render else float("nan"),
+        "job_ms": statistics.median(whole) if whole else float("nan"),
+    }
 
 
-KEYS = ("jobs_per_s", "wall_s", "jobs", "steady_jobs")
-"""What `measure` returns for one run (and the JSON keeps per round)."""
+KEYS = ("jobs_per_s", "wall_s", "jobs", "steady_jobs", "render_ms", "job_ms")
+"""What `measure` returns for one run (and the JSON keeps per round). render_ms: a job's
+render and readback in its worker, median over the batch's jobs; job_ms: the same job from
+its start in the worker to its files committed -- with the output pipeline that includes
+the time its files waited while the next job rendered."""
 
 
 def _paired(results: Rounds, a: tuple, b: tuple) -> float:
@@ -188,7 +201,8 @@ def main() -> int:
             x = measure(jobs[fmt], w, t, ray, args.device)
             print(
                 f"round {len(results.values(r)) + 1}: .{fmt} {'ray' if ray else 'local'} "
-                f"{w}x{t}: {x['jobs_per_s']:.2f} jobs/s, batch {x['wall_s']:.1f} s",
+                f"{w}x{t}: {x['jobs_per_s']:.2f} jobs/s, batch {x['wall_s']:.1f} s, per job "
+                f"render {x['render_ms']:.1f} ms of {x['job_ms']:.1f} ms",
                 file=sys.stderr,
                 flush=True,
             )
