@@ -146,7 +146,15 @@ def test_a_stop_while_files_are_written_leaves_no_temp_file_and_keeps_the_commit
             writing_b.set()
             release.wait(STALL_S)
 
+    stopping = threading.Event()
+    stop = outstream.OutputStream.stop
+
+    def seen_stop(self):
+        stopping.set()
+        return stop(self)
+
     monkeypatch.setattr(Outputs, "write", stalled_write)
+    monkeypatch.setattr(outstream.OutputStream, "stop", seen_stop)
     done: list = []
     temps: list[str] = []
 
@@ -159,6 +167,7 @@ def test_a_stop_while_files_are_written_leaves_no_temp_file_and_keeps_the_commit
             assert writing_b.wait(WAIT_S)
             temps.extend(p.name for p in out.iterdir() if p.name.startswith(".b-"))
             os.kill(os.getpid(), signal.SIGTERM)  # -> Stopped in the worker's (main) thread
+            assert stopping.wait(WAIT_S)  # (b's writing ends once the worker is stopping)
         finally:
             release.set()
 

@@ -92,21 +92,39 @@ def settle(futures: Sequence[Future]) -> None:
 
 
 class Writing:
-    """One job's files being written into their temp files (an `Outputs`) on the pool.
-    `wait()` until they are (raising what the writing raised), then `commit()` (the renames)
-    or `abort()`. `abort()` while the writing runs waits for it first, then removes every
-    temp file. Satisfies the batch worker's pending-outputs protocol (commit, abort)."""
+    """One job's files being written into their temp files (an `Outputs`) on the pool, and
+    then (`OutputStream.start`'s `then`) committed there too. `wait()` until they are
+    written (raising what the writing raised); `abort()` cancels a writing not started,
+    waits for one running, then removes every temp file. Satisfies the batch worker's
+    pending-outputs protocol (commit, abort)."""
 
-    def __init__(self, out: Outputs, future: Future | None = None) -> None:
+    def __init__(
+        self, out: Outputs, writes: Sequence[tuple[Path, Callable[[Path], object]]]
+    ) -> None:
         self.out = out
-        self.future = future
+        self._writes = list(writes)
+        self.error: BaseException | None = None
+        self._written = threading.Event()
+        self.future: Future | None = None
+
+    def _write(self) -> None:  # (on the pool)
+        try:
+            for path, write in self._writes:
+                self.out.write(path, write)
+        except BaseException as e:  # (raised where the job is finished: wait())
+            self.error = e
+        finally:
+            self._written.set()
 
     def done(self) -> bool:
-        return self.future is None or self.future.done()
+        return self._written.is_set()
 
     def wait(self) -> None:
-        if self.future is not None:
-            self.future.result()
+        if self.future is not None and self.future.cancelled():
+            raise RuntimeError("the writing was cancelled")
+        self._written.wait()
+        if self.error is not None:
+            raise self.error
 
     def commit(self) -> None:
         self.wait()
@@ -114,7 +132,7 @@ class Writing:
 
     def abort(self) -> None:
         try:
-            if self.future is not None:
+            if self.future is not None and not self.done():  # (not started, or writing)
                 settle([self.future])
         finally:
             self.out.abort()
@@ -122,9 +140,10 @@ class Writing:
 
 class OutputStream:
     """Jobs' files written on a pool of `workers` threads (default_workers("files")), while
-    the caller renders the next job. `submit` returns the job's `Writing`; the caller commits
-    them in its order. `fileno()` is readable once a submitted job's files are written, so a
-    loop can wait on it beside a socket (multiprocessing.connection.wait)."""
+    the caller renders the next job, each then finished on the pool too (`then`: the batch
+    worker's commit and report) unless the stream was stopped. `fileno()` is readable once a
+    job is done, so a loop can wait on it beside a socket (multiprocessing.connection.wait);
+    `check()` raises what a `then` raised (the batch is gone, its socket closed)."""
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or default_workers("files")
@@ -132,27 +151,37 @@ class OutputStream:
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
-        self.on_submit: Callable[[Outputs], None] | None = None
-        """Test hook: called with a job's Outputs as its writing is handed to the pool."""
+        self._lock = threading.Lock()  # held by a `then` and by stop()
+        self._stopped = False
+        self._futures: set[Future] = set()
+        self.error: BaseException | None = None
 
-    def submit(
-        self, out: Outputs, writes: Sequence[tuple[Path, Callable[[Path], object]]]
-    ) -> Writing:
-        """Write each (path, write) of `out` (paths already `add`ed) on the pool."""
+    def start(self, writing: Writing, then: Callable[[Writing], None] | None = None) -> None:
+        """Write `writing`'s files on the pool, then call `then(writing)` there (one `then`
+        at a time, none once stopped)."""
         if self._pool is None:
             self._pool = pool(self.workers)
 
         def task() -> None:
-            for path, write in writes:
-                out.write(path, write)
+            writing._write()
+            if then is None:
+                return
+            with self._lock:
+                if self._stopped:
+                    return
+                try:
+                    then(writing)
+                except BaseException as e:  # no more `then`s: the caller stops (check())
+                    self.error = self.error or e
+                    self._stopped = True
 
         future = self._pool.submit(task)
-        future.add_done_callback(self._wake)
-        if self.on_submit is not None:
-            self.on_submit(out)
-        return Writing(out, future)
+        writing.future = future
+        self._futures.add(future)
+        future.add_done_callback(self._done)
 
-    def _wake(self, _: Future) -> None:
+    def _done(self, future: Future) -> None:
+        self._futures.discard(future)
         with contextlib.suppress(OSError):  # (a full pipe is awake already)
             os.write(self._wake_w, b"x")
 
@@ -160,13 +189,32 @@ class OutputStream:
         return self._wake_r
 
     def clear(self) -> None:
-        """Empty the wake-up pipe (before looking at which writings are done)."""
+        """Empty the wake-up pipe."""
         with contextlib.suppress(OSError):
             while os.read(self._wake_r, 4096):
                 pass
 
+    def check(self) -> None:
+        """Raise the first error a `then` raised."""
+        if self.error is not None:
+            raise self.error
+
+    def join(self) -> None:
+        """Wait until every job started is done (then `check()`)."""
+        while self._futures:
+            wait_futures(list(self._futures))
+        self.check()
+
+    def stop(self) -> None:
+        """No more `then`: wait for one running, cancel the writings not started and wait
+        for those running (their temp files are then the caller's to remove)."""
+        with self._lock:
+            self._stopped = True
+        settle(list(self._futures))
+
     def close(self) -> None:
-        """Wait for the pool's threads to end (every Writing settled first) and free it."""
+        """Stop, wait for the pool's threads to end and free it."""
+        self.stop()
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None

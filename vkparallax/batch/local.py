@@ -53,7 +53,7 @@ class _Proc:
         self.conn = conn
         self.log = log
         self.ready = False
-        self.jobs: deque[int] = deque()  # sent, not reported: the worker answers in order
+        self.jobs: deque[int] = deque()  # sent, not reported (in the order sent)
         self.depth = 1  # how many it may hold: 1 + its encoders (it says so when ready)
         self.sent: set[str] = set()  # shipped input paths this worker already holds
 
@@ -64,6 +64,14 @@ class _Proc:
             return ""
         lines = [ln for ln in lines if ln]
         return lines[-1][:200] if lines else ""
+
+
+def _reported(p: _Proc, job: int) -> None:
+    """A job its worker reported done leaves what it holds (the oldest of that job)."""
+    if job in p.jobs:
+        p.jobs.remove(job)
+    elif p.jobs:
+        p.jobs.popleft()
 
 
 class LocalExecutor:
@@ -188,8 +196,7 @@ class LocalExecutor:
             elif kind == EventKind.BEGUN:
                 events.append(Event(EventKind.BEGUN, p.slot, job=value))
             elif kind == EventKind.DONE:
-                if p.jobs:
-                    p.jobs.popleft()
+                _reported(p, value.job)
                 events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
         return events
 
@@ -236,8 +243,7 @@ class LocalExecutor:
                 while p.conn.poll(0):
                     kind, value = p.conn.recv()
                     if kind == EventKind.DONE:
-                        if p.jobs:
-                            p.jobs.popleft()
+                        _reported(p, value.job)
                         events.append(Event(EventKind.DONE, p.slot, job=value.job, result=value))
             except Exception:  # a message cut short by the SIGKILL after the grace period
                 pass

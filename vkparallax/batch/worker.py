@@ -126,10 +126,12 @@ class Worker:
         propagate: the temp files are removed on the way out)."""
         return self.finish(self.begin(item), deliver)
 
-    def begin(self, item: Item, *, overlap: bool = False) -> Job:
-        """Render one item; its files are written (to temp files) here, or with `overlap` on
-        the worker's OutputStream while the caller goes on to the next item. Failures are
-        the Job's result; a stop signal propagates with this job's temp files removed."""
+    def begin(self, item: Item, *, overlap: Callable[[Result], None] | None = None) -> Job:
+        """Render one item; its files are written (to temp files) here, or with `overlap`
+        (a `deliver`) on the worker's OutputStream while the caller goes on to the next
+        item, where the job is then finished too (`finish(job, overlap)`: committed and
+        reported, unless the stream was stopped first). Failures are the Job's result; a
+        stop signal propagates with this job's temp files removed."""
         t0 = time.perf_counter()
         res = Result(job=item.job, status=Outcome.OK)
         status.take_warnings()  # (what an earlier job said was sent with it)
@@ -139,8 +141,8 @@ class Worker:
             if isinstance(item, ChunkItem):
                 res.gpu_ms, res.wall_ms, res.files, out = self._render_chunk(item)
             else:
-                stream = self.stream if overlap and not item.ship else None
-                res.gpu_ms, res.wall_ms, res.files, out = self._render(item, stream)
+                pooled = overlap is not None and not item.ship
+                res.gpu_ms, res.wall_ms, res.files, out = self._render(item, pooled)
         except VulkanError as e:
             res.status = Outcome.LOST if e.result in DEVICE_LOST else Outcome.FAILED
             res.error = one_line(e)
@@ -160,14 +162,19 @@ class Worker:
             if out is not None:
                 out.abort()
             raise
-        return Job(item, res, out, t0)
+        job = Job(item, res, out, t0)
+        if isinstance(out, Writing) and overlap is not None:
+            deliver = overlap
+            self.stream.start(out, lambda _: self.finish(job, deliver))
+        return job
 
     def finish(self, job: Job, deliver: Callable[[Result], None] | None = None) -> Result:
         """Wait for a begun job's files, then commit them (only when the job is ok) and
         `deliver(result)` with stop signals held: a worker stopped there has both renamed
         its files and told its parent, or neither. With `alive` given and saying the batch
         is gone, nothing is committed and Orphaned is raised. A stop signal while waiting
-        removes this job's temp files and propagates."""
+        removes this job's temp files and propagates. An overlapped job (begin's `overlap`)
+        is finished on the OutputStream's pool, where no signal lands."""
         res, out = job.result, job.out
         try:
             if isinstance(out, Writing):
@@ -215,9 +222,10 @@ class Worker:
         msgs.clear()
         return n
 
-    def _render(self, item: WorkItem, stream: OutputStream | None = None) -> _Rendered:
+    def _render(self, item: WorkItem, pooled: bool = False) -> _Rendered:
         """(gpu ms, wall ms, shipped bytes or None, Outputs written but not committed); with
-        `stream`, the Outputs are written on its pool (a Writing) after this returns."""
+        `pooled`, the Outputs are to be written on the stream's pool (a Writing, not
+        started)."""
         from ..backends import each_rendered, image_of, render_scenes
         from ..imageio.encode import Encoding
         from ..imageio.write import depth_writer, image_writer, needs_radiance
@@ -299,8 +307,8 @@ class Worker:
         try:
             for p in paths:
                 out.add(p, "output")
-            if stream is not None:  # written on the pool while the next job renders
-                return (*timing, None, stream.submit(out, list(zip(paths, writers, strict=True))))
+            if pooled:  # written on the pool while the next job renders
+                return (*timing, None, Writing(out, list(zip(paths, writers, strict=True))))
             for p, w in zip(paths, writers, strict=True):
                 out.write(p, w)
         except BaseException:
