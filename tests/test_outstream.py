@@ -206,3 +206,104 @@ def test_grid_cells_go_through_frames_with_the_bytes_of_one_render_each(
     assert calls == [4]
     for a, b in zip(one_each, cells, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+class TwoJobWorker:
+    """A scripted executor of one slot whose worker holds two jobs (one encoder), as the
+    local executor's is: it dies once, with the first job begun and the second only sent."""
+
+    name = "scripted"
+    slots = 0
+
+    def __init__(self) -> None:
+        self.sent: list[tuple[int, int]] = []  # (job, attempt) in the order sent
+        self.held: list[int] = []
+        self.ready = False
+        self.died = False
+        self.pending: list = []
+        self.waits = 0
+
+    def start(self, n: int) -> None:
+        self.slots = n
+        self.pending.append(self._ready())
+
+    def _ready(self):
+        from vkparallax.batch.items import Event, WorkerInfo
+
+        return Event(EventKind.READY, 0, info=WorkerInfo(1, "host", "dev", "1", False, 1))
+
+    def idle(self) -> list[int]:
+        return [0] if self.ready and len(self.held) < 2 else []
+
+    def submit(self, slot: int, item) -> None:
+        self.held.append(item.job)
+        self.sent.append((item.job, item.attempt))
+
+    def poll(self, timeout: float) -> list:
+        from vkparallax.batch.items import Event, Outcome, Result
+
+        if self.pending:
+            out, self.pending = self.pending, []
+            self.ready = True
+            return out
+        if len(self.held) < 2:
+            self.waits += 1
+            if self.held and self.waits > 5:  # (a scheduler sending one job at a time)
+                j = self.held.pop(0)
+                return [
+                    Event(EventKind.BEGUN, 0, job=j),
+                    Event(EventKind.DONE, 0, job=j, result=Result(job=j, status=Outcome.OK)),
+                ]
+            return []
+        first, self.held = self.held[0], list(self.held)
+        if not self.died:  # the first job kills its worker; the second was never begun
+            self.died, self.ready, self.held = True, False, []
+            return [Event(EventKind.BEGUN, 0, job=first), Event(EventKind.DIED, 0, job=first)]
+        done, self.held = self.held, []
+        return [Event(EventKind.BEGUN, 0, job=j) for j in done] + [
+            Event(EventKind.DONE, 0, job=j, result=Result(job=j, status=Outcome.OK)) for j in done
+        ]
+
+    def restart(self, slot: int) -> None:
+        self.pending.append(self._ready())
+
+    def pid(self, slot: int) -> int | None:
+        return 4242
+
+    def drain(self) -> list:
+        return []
+
+    def close(self, *, kill: bool = False) -> None:
+        pass
+
+
+def test_a_worker_is_sent_its_next_job_before_the_last_is_done_and_only_begun_ones_are_charged(
+    tmp_path,
+):
+    from vkparallax.batch.progress import Progress
+    from vkparallax.batch.schedule import Scheduler
+    from vkparallax.batch.summary import Journal, Record
+
+    work = items(tmp_path)[:2]
+    jobs = load_jobs(tmp_path / "jobs.toml")
+    records = {j.index: Record(j.index, j.name, j.output) for j in jobs.jobs}
+    journal = Journal(tmp_path / "out", keep=False)
+    ex = TwoJobWorker()
+    try:
+        Scheduler(
+            ex,
+            work,
+            records,
+            retries=1,
+            fail_fast=False,
+            progress=Progress(2, 1, enabled=False),
+            journal=journal,
+        ).run(1)
+    finally:
+        journal.close(remove=True)
+    a, b = work[0].job, work[1].job
+    # both sent before either was done; after the death a again (attempt 2), b as it was
+    assert ex.sent == [(a, 1), (b, 1), (a, 2), (b, 1)]
+    assert records[a].status == "ok" and records[a].attempts == 2
+    assert len(records[a].retried) == 1
+    assert records[b].status == "ok" and records[b].attempts == 1 and not records[b].retried
