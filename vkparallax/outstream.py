@@ -98,9 +98,7 @@ class Writing:
     waits for one running, then removes every temp file. Satisfies the batch worker's
     pending-outputs protocol (commit, abort)."""
 
-    def __init__(
-        self, out: Outputs, writes: Sequence[tuple[Path, Callable[[Path], object]]]
-    ) -> None:
+    def __init__(self, out: Outputs, writes: Sequence[tuple[Path, Callable[[Path], None]]]) -> None:
         self.out = out
         self._writes = list(writes)
         self.error: BaseException | None = None

@@ -23,7 +23,7 @@ from multiprocessing.connection import Connection, wait
 from .. import signals
 from ..errors import VkParallaxError, one_line
 from ..outstream import Writing
-from .items import ChunkItem, EventKind, Outcome, Result
+from .items import ChunkItem, EventKind, Outcome, Result, WorkerInfo
 from .lifeline import Orphaned, bind
 from .worker import Job, Worker
 
@@ -51,7 +51,7 @@ def serve(
     jobs: list[Job] = []  # overlapped, not finished yet: abandoned on a stop
     lock = threading.Lock()  # one message at a time: the pool's reports and this thread's
 
-    def send(message: object) -> None:
+    def send(message: tuple[EventKind, WorkerInfo | Result | int]) -> None:
         with lock:
             conn.send(message)
 
