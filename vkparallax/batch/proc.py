@@ -61,7 +61,7 @@ def serve(
     try:
         send((EventKind.READY, worker.info()))
         while True:
-            ready = wait([conn, worker.stream])
+            ready = wait([conn, worker.stream.fileno()])
             worker.stream.clear()
             worker.stream.check()  # a report that failed there: the batch is gone
             jobs = [j for j in jobs if j.out is not None]

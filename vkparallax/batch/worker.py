@@ -165,7 +165,11 @@ class Worker:
         job = Job(item, res, out, t0)
         if isinstance(out, Writing) and overlap is not None:
             deliver = overlap
-            self.stream.start(out, lambda _: self.finish(job, deliver))
+
+            def then(_: Writing) -> None:  # (on the pool, once the files are written)
+                self.finish(job, deliver)
+
+            self.stream.start(out, then)
         return job
 
     def finish(self, job: Job, deliver: Callable[[Result], None] | None = None) -> Result:
@@ -239,14 +243,20 @@ class Worker:
         radiance = needs_radiance(paths[0], item.bit_depth)
         results, wall = [], 0.0
         gpu: float | None = 0.0
-        kw = {"hits": item.depth, "radiance": radiance, "passes": bool(item.passes)}
+        hits, passes = item.depth, bool(item.passes)
         if item.backend != "vulkan":
-            results, gpu = render_scenes(scenes, material, backend=item.backend, **kw), None
+            results = render_scenes(
+                scenes, material, backend=item.backend, hits=hits, radiance=radiance, passes=passes
+            )
+            gpu = None
         else:  # (each result's timing read as it comes; a grid's cells in flight together)
             shaded = material  # (an ORM map no scene samples is not decoded: render_scenes)
             if hasattr(material, "for_shadings"):
                 shaded = material.for_shadings({s.shading for s in scenes})
-            for r in each_rendered(self.renderer, scenes, shaded, **kw):
+            each = each_rendered(
+                self.renderer, scenes, shaded, hits=hits, radiance=radiance, passes=passes
+            )
+            for r in each:
                 results.append(r)
                 t = self.renderer.last_timing
                 if gpu is not None and t is not None and t.gpu_ms is not None:
