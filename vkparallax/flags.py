@@ -310,7 +310,7 @@ def add_render_options(p: argparse.ArgumentParser) -> None:
         help="also write render passes, a comma list of albedo, normal, depth, ao, occlusion "
         "or all: with an .exr output as its layers (albedo.R/G/B, normal.X/Y/Z, depth.Z, ao.Y, "
         "occlusion.Y; NaN off the surface), else as PNGs beside it (OUT.albedo.png, ...; "
-        "alpha 0 off the surface, depth as --depth-out's PNG); docs/spec.md §7.7",
+        "alpha 0 off the surface, depth as --depth-out's PNG); docs/spec.md §7.7 (default: none)",
     )
 
 
@@ -322,6 +322,32 @@ def passes_arg(text: str) -> tuple[str, ...]:
         return parse_passes(text)
     except UsageError as e:
         msg = str(e).removeprefix(f"bad value --passes {text}: ")
+        raise argparse.ArgumentTypeError(f"{text!r}: {msg}") from None
+
+
+def add_pass_option(p: argparse.ArgumentParser, shown_by: str) -> None:
+    """--pass NAME of the interactive commands (view, serve): what they show at the start,
+    the shaded image or one render pass (one at a time, so one name, not --passes' list)."""
+    p.add_argument(
+        "--pass",
+        dest="shown",
+        type=shown_arg,
+        default="image",
+        metavar="NAME",
+        help="show a render pass instead of the shaded image: image, albedo, normal, depth, ao "
+        "or occlusion (the PNG `render --passes NAME` writes beside its image; docs/spec.md "
+        f"§7.7); {shown_by} (default: image)",
+    )
+
+
+def shown_arg(text: str) -> str:
+    """argparse type of --pass (vkparallax.passes.parse_shown; one-line error)."""
+    from .passes import parse_shown
+
+    try:
+        return parse_shown(text)
+    except UsageError as e:
+        msg = str(e).removeprefix(f"bad value --pass {str(text)[:40]}: ")
         raise argparse.ArgumentTypeError(f"{text!r}: {msg}") from None
 
 

@@ -22,6 +22,7 @@ from ..animate.images import FRAME_FORMATS, FrameFormat
 from ..animate.timeline import check_fps
 from ..animate.writers import kind_of
 from ..errors import UsageError
+from ..flags import passes_arg
 from ..imageio.exr import EXR_TYPES
 from ..imageio.write import BIT_DEPTHS
 from .common import add_device_arguments, add_scene_arguments, material_from_args
@@ -29,8 +30,9 @@ from .common import add_device_arguments, add_scene_arguments, material_from_arg
 NAME = "animate"
 HELP = "render a clip (presets: modes, orbit, light, height, steps, methods; or keyframes) to video"
 OUTPUT = (
-    "Output: the clip or frames folder named by -o, nothing on stdout; the progress bar and "
-    "the summary line ('wrote OUT: ...') go to stderr (-q: neither)."
+    "Output: the clip or frames folder named by -o (with --passes also the pass files beside "
+    "it), nothing on stdout; the progress bar and the summary line ('wrote OUT: ...') go to "
+    "stderr (-q: neither)."
 )
 __all__ = ["DEFAULT_PRESET", "HELP", "NAME", "OUTPUT", "add_arguments", "build_timeline", "run"]
 
@@ -72,6 +74,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="EXR frames' channels: half (16-bit, default) or float (32-bit)",
     )
+    e.add_argument(
+        "--passes",
+        type=passes_arg,
+        default=(),
+        metavar="LIST",
+        help="also write render passes (albedo, normal, depth, ao, occlusion or all; "
+        "docs/spec.md §7.7) of every frame, rendered one frame at a time: a PNG folder's "
+        "frame_00000.normal.png, ... beside each frame (as render names them), an EXR "
+        "folder's frames' layers, or for a clip file one more of its kind per pass "
+        "(clip.normal.mp4, ...: the pass as an opaque 8-bit picture, depth grey 0..height "
+        "scale, white off the surface) (default: none)",
+    )
     add_backend_argument(p)
     add_device_arguments(p)
     add_scene_arguments(p)
@@ -99,7 +113,9 @@ def run(args: argparse.Namespace) -> int:
     frames = frame_format_of(args)
     material = material_from_args(args)
     tl = build_timeline(args, material)
-    sink, todo = plan(tl, args.output, encoding, resume=args.resume, frames=frames)
+    sink, todo = plan(
+        tl, args.output, encoding, resume=args.resume, frames=frames, passes=args.passes
+    )
     result = animate(
         tl,
         material,
