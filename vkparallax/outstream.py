@@ -1,19 +1,25 @@
 """The output pipeline: rendering, readback and encoding overlap. The caller's thread renders
-(`Renderer.frames` keeps two frames on the device: frame k+1 renders while frame k is read
-back) and a pool of threads, sized to the cores, encodes and writes what was rendered before.
-The encoders (fpng, Pillow, zlib, OpenEXR) release the GIL, so threads run them in parallel.
+(several scenes through `Renderer.frames`, which keeps two frames on the device: frame k+1
+renders while frame k is read back) and a pool of threads, sized to the cores, encodes and
+writes what was rendered before. Pillow's zlib, WebP, JPEG and OpenEXR release the GIL and use
+every thread; fpng (the default PNG) holds it, so for it the pool's gain is the overlap with
+the render (whose device waits release the GIL), and batch's worker processes are what
+scales it (docs/performance.md, "The output pipeline").
 
 Two users, one pool policy (`default_workers`, `pool`):
 - `animate` (animate/pipeline.py, FrameStream): frames prepared on the pool and fed to one
   container in order by a writer thread;
 - a batch worker (batch/worker.py, batch/proc.py; `batch`, `preview` and `render --grid`
   jobs alike): each job's files written into their temp files on the pool (`OutputStream`,
-  a `Writing` per job) while the worker renders the next job; the worker then commits them
-  and reports the job, in order, with stop signals held (nothing else in the commit moves).
+  a `Writing` per job) while the worker renders the next job, then, on the pool too and one
+  at a time, committed and reported (the `then` of `OutputStream.start`): no signal lands on
+  a pool thread, and `stop()` waits for a report under way, so a job's files are in place
+  and its parent told, or neither.
 
-A stop (Ctrl-C, SIGTERM) while files are written on the pool: a write not started is cancelled,
-one running is waited for (a thread still writing would leave its temp file behind after the
-clean-up), then the temp files are removed; files already committed stay."""
+A stop (Ctrl-C, SIGTERM) while files are written on the pool: no more reports, a write not
+started is cancelled, one running is waited for (a thread still writing would leave its temp
+file behind after the clean-up), then the temp files are removed; files already committed
+stay."""
 
 from __future__ import annotations
 

@@ -70,10 +70,6 @@ class Job:
     out: _Pending | None
     t0: float
 
-    def done(self) -> bool:
-        """Its files are written (or it has none): finishing it will not wait."""
-        return not isinstance(self.out, Writing) or self.out.done()
-
 
 class Worker:
     """Renders WorkItems on one device. `fetch` turns a shipped file's handle into bytes
