@@ -10,7 +10,7 @@ export VK_DRIVER_FILES=/usr/local/nvidia/share/vulkan/icd.d/nvidia_icd.json
 [ -f $VK_DRIVER_FILES ] || export VK_DRIVER_FILES=/usr/share/vulkan/icd.d/nvidia_icd.json
 nvidia-smi --query-gpu=name --format=csv,noheader; lscpu | grep 'Model name'; nproc
 here=$(pwd)
-for i in 1 2 3; do
+for i in $(seq 1 "${ROUNDS:-3}"); do
   for side in main stream; do
     if [ $side = main ]; then root=$here/out/main; else root=$here; fi
     for cfg in "$@"; do
