@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .environment.layout import ENV_LEVELS
 from .scene import Scene
 
 if TYPE_CHECKING:
@@ -73,8 +74,6 @@ def constant_terms(scene: Scene, material: Material, bits: Mapping[str, int]) ->
     specular lobe at or above layer 1 (the mirror layer's coordinate is never needed). Every
     filtered texel lies between the map's extremes, so a bound on the texels holds for
     every pixel."""
-    from .environment import ENV_LEVELS  # (not at import: environment loads numpy tables)
-
     rough_f, metal_f = factors(scene, material)
     orm = material.orm
     rough, metal = (1.0, 1.0) if orm is None else _orm_range(orm)
