@@ -427,7 +427,8 @@ class ShapeFrame(PreparedFrame):
         self.rect_head[0] = 0
         flags = self.flags
         base = {SPEC_FLAGS: flags, SPEC_METHOD: kw["spec"][1], SPEC_SHAPE: self.shape}
-        self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY})
+        # (the pass's own small module: docs/performance.md §7, start-up)
+        self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY}, spirv="shape_classify")
         self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
             k.pipeline_for(base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}),
             k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),

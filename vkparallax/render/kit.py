@@ -1,9 +1,12 @@
 """The device kit: what frames record with, made once per Renderer -- the three compute
-kernels (render, shape, classify) and the classification's pipelines, the sampler, the 1x1
-stand-in textures, the split-sum DFG table, the timestamp query pool and the options. Frames
-take the kit, not the Renderer, so render/frames.py never imports renderer.py."""
+kernels (render, shape, classify) and the classification's pipelines (on first use), the
+sampler, the 1x1 stand-in textures, the split-sum DFG table, the timestamp query pool and the
+options. Frames take the kit, not the Renderer, so render/frames.py never imports
+renderer.py."""
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -36,10 +39,6 @@ class DeviceKit:
         self.kernel = ComputeKernel(ctx, "render", max_sets=sets)
         self.shape_kernel = ComputeKernel(ctx, "shape", max_sets=SLOTS * MAX_FRAMES + 8)
         self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * MAX_FRAMES + 8)
-        self.classify: dict[int, Pipeline] = {
-            p: self.classifier.pipeline_for({SPEC_PASS: p})
-            for p in (PASS_COUNT, PASS_FINALIZE, PASS_SCATTER)
-        }
         self.sampler: Sampler = create_sampler(ctx)
         self.fields = HeightFields(ctx)
         self.query_pool: QueryPool | None = None
@@ -60,6 +59,16 @@ class DeviceKit:
             ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
         )
         self._dfg: Image | None = None
+
+    @functools.cached_property
+    def classify(self) -> dict[int, Pipeline]:
+        """The quad's classification pipelines by pass (glsl/classify.comp), made when a quad
+        frame first records: a closed shape's frame needs none of them, and on lavapipe each
+        pipeline is milliseconds of a CLI render's start."""
+        return {
+            p: self.classifier.pipeline_for({SPEC_PASS: p})
+            for p in (PASS_COUNT, PASS_FINALIZE, PASS_SCATTER)
+        }
 
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""

@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import VulkanError
 from .binding import calling
 from .context import Context
-from .handles import DescriptorSet, Pipeline
+from .handles import CData, DescriptorSet, Pipeline
 from .pipeline_cache import pipeline_cache
 from .resources import Buffer, DeviceBuffer, Image, View
 from .spirv import Reflection, load_spirv, reflect
@@ -30,7 +30,9 @@ class ComputeKernel:
     """One compute pipeline built from spirv/<name>.spv (entry point `main`).
 
     specialization: {constant_id: int32 value}: build that pipeline now (`self.pipeline`);
-    other variants come from `pipeline_for`.
+    other variants come from `pipeline_for`, which also builds pipelines of another SPIR-V
+    whose bindings are a subset of this one's (one pass of the kernel compiled on its own,
+    with this kernel's layout and descriptor sets).
     """
 
     def __init__(
@@ -86,7 +88,7 @@ class ComputeKernel:
         layout = self.layout
         ctx.own(lambda: vk.vkDestroyPipelineLayout(dev, layout, None))
 
-        self._module = module
+        self._modules: dict[str, CData] = {name: module}
         self._pipelines: dict[tuple, Pipeline] = {}
         if specialization is not None:
             self.pipeline = self.pipeline_for(specialization)
@@ -108,18 +110,44 @@ class ComputeKernel:
         pool = self.pool
         ctx.own(lambda: vk.vkDestroyDescriptorPool(dev, pool, None))
 
-    def pipeline_for(self, specialization: dict[int, int]) -> Pipeline:
+    def _module(self, spirv: str) -> CData:
+        """The shader module of spirv/<spirv>.spv, made on first use; its bindings must be
+        ones of this kernel's layout, of the same kind (or the pipeline would not fit)."""
+        module = self._modules.get(spirv)
+        if module is not None:
+            return module
+        code = load_spirv(spirv)
+        for b in reflect(code).bindings:
+            if self.binding_of.get(b.name) != b.binding or b.binding not in self.types:
+                raise VulkanError(
+                    f"{spirv}.spv binds {b.name!r} at {b.binding}: not a binding of "
+                    f"{self.name}.spv's layout"
+                )
+        vk, dev = self.ctx.vk, self.ctx.device
+        module = vk.vkCreateShaderModule(
+            dev, vk.VkShaderModuleCreateInfo(codeSize=len(code), pCode=code), None
+        )
+        self.ctx.own(lambda: vk.vkDestroyShaderModule(dev, module, None))
+        self._modules[spirv] = module
+        return module
+
+    def pipeline_for(self, specialization: dict[int, int], *, spirv: str | None = None) -> Pipeline:
         """The pipeline for these int32 specialization constants {constant_id: value},
-        created on first use and cached (lavapipe JIT-compiles it at its first dispatch)."""
-        key = tuple(sorted(specialization.items()))
+        created on first use and cached (lavapipe JIT-compiles it at its first dispatch).
+        `spirv`: of that SPIR-V (spirv/<spirv>.spv) instead of this kernel's, with this
+        kernel's layout; constants it does not declare are ignored (Vulkan's rule)."""
+        name = spirv or self.name
+        key = (name, *sorted(specialization.items()))
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
+        module = self._module(name)
+        key_items = key[1:]
         vk, dev = self.ctx.vk, self.ctx.device
-        data = np.array([v for _, v in key], dtype=np.int32)
+        data = np.array([v for _, v in key_items], dtype=np.int32)
         entries = [
             vk.VkSpecializationMapEntry(constantID=cid, offset=4 * i, size=4)
-            for i, (cid, _) in enumerate(key)
+            for i, (cid, _) in enumerate(key_items)
         ]
         spec_info = (
             vk.VkSpecializationInfo(
@@ -128,17 +156,17 @@ class ComputeKernel:
                 dataSize=data.nbytes,
                 pData=vk.ffi.from_buffer(data),
             )
-            if key
+            if key_items
             else None
         )
         stage = vk.VkPipelineShaderStageCreateInfo(
             stage=vk.VK_SHADER_STAGE_COMPUTE_BIT,
-            module=self._module,
+            module=module,
             pName="main",
             pSpecializationInfo=spec_info,
         )
         info = vk.VkComputePipelineCreateInfo(stage=stage, layout=self.layout)
-        with calling(f"vkCreateComputePipelines({self.name}, {dict(key)})"):
+        with calling(f"vkCreateComputePipelines({name}, {dict(key_items)})"):
             pipe = vk.vkCreateComputePipelines(dev, pipeline_cache(self.ctx), 1, [info], None)[0]
         self.ctx.own(lambda: vk.vkDestroyPipeline(dev, pipe, None))
         self._pipelines[key] = pipe
