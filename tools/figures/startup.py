@@ -97,11 +97,19 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
     return out
 
 
+def with_tree(env: dict[str, str], tree: str | None) -> dict[str, str]:
+    """`env` with `tree` first on PYTHONPATH, the entries already there kept after it (a
+    device machine's packages may come through PYTHONPATH, e.g. /tmp/site)."""
+    if not tree:
+        return dict(env)
+    rest = env.get("PYTHONPATH", "")
+    return dict(env, PYTHONPATH=tree + (os.pathsep + rest if rest else ""))
+
+
 def whole(cmd: list[str], cold: bool, pythonpath: str | None = None) -> float:
-    """Wall seconds of one run of `cmd` in a scratch folder (with empty caches when cold)."""
-    env = dict(os.environ)
-    if pythonpath:
-        env["PYTHONPATH"] = pythonpath
+    """Wall seconds of one run of `cmd` in a scratch folder (with empty caches when cold),
+    with `pythonpath` (a tree) put before the PYTHONPATH entries there are."""
+    env = with_tree(dict(os.environ), pythonpath)
     with tempfile.TemporaryDirectory() as d:
         if cold:
             env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
@@ -133,7 +141,7 @@ def main() -> None:
     for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
         print(f"{tree}:", flush=True)
         inner = [sys.executable, __file__, "--in-process", "--device", device, "--", *flags]
-        subprocess.run(inner, env=dict(os.environ, PYTHONPATH=tree))
+        subprocess.run(inner, env=with_tree(dict(os.environ), tree))
     cmd = [sys.executable, "-m", "vkparallax", "render", *flags, "--device", device, "-q"]
     cmd += ["-o", "x.png"]
 

@@ -1,0 +1,28 @@
+"""tools/figures/startup.py runs the other tree through PYTHONPATH without dropping the
+entries already there (a device machine's packages may come that way)."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from tools.figures.startup import whole, with_tree
+
+
+def test_the_tree_goes_first_and_the_rest_is_kept():
+    env = with_tree({"PYTHONPATH": "/tmp/site", "X": "1"}, "/tmp/before")
+    assert env["PYTHONPATH"] == f"/tmp/before{os.pathsep}/tmp/site" and env["X"] == "1"
+    assert with_tree({}, "/tmp/before")["PYTHONPATH"] == "/tmp/before"
+    assert with_tree({"PYTHONPATH": "/a"}, None) == {"PYTHONPATH": "/a"}
+
+
+def test_a_whole_process_sees_both(tmp_path, monkeypatch):
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "probe_site.py").write_text("")
+    tree = tmp_path / "tree"
+    tree.mkdir()
+    (tree / "probe_tree.py").write_text("")
+    monkeypatch.setenv("PYTHONPATH", str(site))
+    cmd = [sys.executable, "-c", "import probe_site, probe_tree"]
+    assert whole(cmd, cold=False, pythonpath=str(tree)) > 0  # (check=True: raises if not)
