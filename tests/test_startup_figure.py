@@ -1,5 +1,5 @@
 """tools/figures/startup.py runs the other tree through PYTHONPATH without dropping the
-entries already there (a device machine's packages may come that way)."""
+entries already there (a device machine's packages may come that way), with its shaders."""
 
 from __future__ import annotations
 
@@ -14,6 +14,11 @@ def test_the_tree_goes_first_and_the_rest_is_kept():
     assert env["PYTHONPATH"] == f"/tmp/before{os.pathsep}/tmp/site" and env["X"] == "1"
     assert with_tree({}, "/tmp/before")["PYTHONPATH"] == "/tmp/before"
     assert with_tree({"PYTHONPATH": "/a"}, None) == {"PYTHONPATH": "/a"}
+
+
+def test_a_tree_runs_its_own_shaders(tmp_path):
+    (tmp_path / "spirv").mkdir()
+    assert with_tree({}, str(tmp_path))["VKPARALLAX_SPIRV_DIR"] == str(tmp_path / "spirv")
 
 
 def test_a_whole_process_sees_both(tmp_path, monkeypatch):

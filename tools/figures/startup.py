@@ -99,11 +99,16 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
 
 def with_tree(env: dict[str, str], tree: str | None) -> dict[str, str]:
     """`env` with `tree` first on PYTHONPATH, the entries already there kept after it (a
-    device machine's packages may come through PYTHONPATH, e.g. /tmp/site)."""
+    device machine's packages may come through PYTHONPATH, e.g. /tmp/site), and the tree's
+    own spirv/ as VKPARALLAX_SPIRV_DIR (else the package's shaders would come from the
+    installed checkout's)."""
     if not tree:
         return dict(env)
     rest = env.get("PYTHONPATH", "")
-    return dict(env, PYTHONPATH=tree + (os.pathsep + rest if rest else ""))
+    out = dict(env, PYTHONPATH=tree + (os.pathsep + rest if rest else ""))
+    if (Path(tree) / "spirv").is_dir():
+        out["VKPARALLAX_SPIRV_DIR"] = str(Path(tree) / "spirv")
+    return out
 
 
 def whole(cmd: list[str], cold: bool, pythonpath: str | None = None) -> float:
