@@ -36,6 +36,7 @@ from ..timing import FrameTiming
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.resources import Image, upload_texture
+from . import occlusion_cache
 from .abi import F_BUMP, F_ENV_OCCLUSION, F_HOST_BACKGROUND, RENDER_LOCAL, SEG_WIDTH
 from .frames import PreparedFrame, frame_kind
 from .gpu_material import GpuMaterial, field_fits
@@ -159,8 +160,14 @@ class Renderer:
         if hit is None:
             from ..textures.occlusion import orm_with_sky, visibility
 
-            sky = visibility(self.fields.horizon_slopes(mat.field), height_scale)
-            tex = orm_with_sky(mat.material.orm_texture(), sky)
+            orm = mat.material.orm_texture()
+            file = occlusion_cache.entry(self.fields.horizon_file(mat.field), height_scale, orm)
+            tex = None if file is None else occlusion_cache.read(file, orm, mat.field.size)
+            if tex is None:
+                sky = visibility(self.fields.horizon_slopes(mat.field), height_scale)
+                tex = orm_with_sky(orm, sky)
+                if file is not None:
+                    occlusion_cache.write(file, tex)
             img = upload_texture(self.ctx, tex.format, tex.levels)
             hit = img.with_single_levels(copies=bool(self.options.split_bands))
             while len(mat.occlusion) >= _MAX_OCCLUSION:
