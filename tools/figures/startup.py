@@ -10,10 +10,11 @@ second frame, the PNG and closing -- then the same command as whole processes.
 processes of both, interleaved (this tree, then TREE through PYTHONPATH, `--runs` times each
 after one warm-up of each), their medians side by side; the in-process steps of both first.
 
-Run it twice for warm caches: the pipeline cache (vk/pipeline_cache.py), Mesa's shader cache
-and the environment stacks (environment/load.py) all live under the cache folder
-(VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax); `--cold` points VKPARALLAX_CACHE and
-MESA_SHADER_CACHE_DIR at a fresh folder for every measured process.
+Run it twice for warm caches: the pipeline cache (vk/pipeline_cache.py), Mesa's shader cache,
+the materials, horizons, occlusion textures and environment stacks all live under the cache
+folder (VKPARALLAX_CACHE, else $XDG_CACHE_HOME/vkparallax); `--cold` points VKPARALLAX_CACHE
+and MESA_SHADER_CACHE_DIR at a fresh folder for every measured process. Each tree's bytecode
+is written first (as an installation has it), whatever PYTHONDONTWRITEBYTECODE says.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
     from vkparallax.cli import main  # noqa: F401
     from vkparallax.render import Renderer
     from vkparallax.render import renderer as rmod
+    from vkparallax.vk import kernel
 
     mark("import vkparallax.cli")
     from vkparallax.cli.common import material_from_args
@@ -86,8 +88,31 @@ def steps(device: str, flags: list[str]) -> list[tuple[str, float]]:
         mark("environment stack (environment/load.py)")
         dfg_table()
         mark("split-sum table")
-    img = r.render(scene, material)
-    mark("first frame (uploads, variant pipelines, JIT)")
+    made: list[tuple[str, float]] = []  # the first frame's pipelines, each timed
+    pipeline_for = kernel.ComputeKernel.pipeline_for
+
+    def timed_pipeline(k: kernel.ComputeKernel, spec: dict, **kw: object) -> object:
+        name = str(kw.get("spirv") or k.name)
+        new = (name, *sorted(spec.items())) not in k._pipelines
+        t0 = time.perf_counter()
+        pipe = pipeline_for(k, spec, **kw)
+        if new:
+            made.append((f"{name} {spec}", (time.perf_counter() - t0) * 1e3))
+        return pipe
+
+    with mock.patch.object(kernel.ComputeKernel, "pipeline_for", timed_pipeline):
+        img = r.render(scene, material)
+    now = time.perf_counter()
+    total = (now - t) * 1e3
+    for name, ms in made:
+        out.append((f"  first frame: pipeline {name}", ms))
+    out.append(
+        (
+            "first frame: the rest (uploads, ORM, dispatch, JIT from cache)",
+            total - sum(ms for _, ms in made),
+        )
+    )
+    t = now
     img = r.render(scene, material)
     mark("second frame")
     png8(img)
@@ -109,6 +134,14 @@ def with_tree(env: dict[str, str], tree: str | None) -> dict[str, str]:
     if (Path(tree) / "spirv").is_dir():
         out["VKPARALLAX_SPIRV_DIR"] = str(Path(tree) / "spirv")
     return out
+
+
+def compiled(tree: str) -> None:
+    """Write the bytecode of `tree`'s package (whatever PYTHONDONTWRITEBYTECODE says), as an
+    installation has it: warm caches include Python's own."""
+    import compileall
+
+    compileall.compile_dir(str(Path(tree) / "vkparallax"), quiet=1)
 
 
 def whole(cmd: list[str], cold: bool, pythonpath: str | None = None) -> float:
@@ -134,7 +167,7 @@ def main() -> None:
     flags = extra or FLAGS
     if "--in-process" in argv:
         for name, ms in steps(device, flags):
-            print(f"  {name:52s} {ms:8.1f} ms")
+            print(f"  {name:64s} {ms:8.1f} ms")
         return
     # here, not at the top: the in-process steps time vkparallax's imports from nothing
     from vkparallax.bench.harness import Case, finite, interleaved
@@ -143,6 +176,8 @@ def main() -> None:
     print(machine_line(), flush=True)
     here = str(Path(__file__).resolve().parents[2])
     trees = [here] + ([str(Path(against).resolve())] if against else [])
+    for tree in trees:  # an installed package has its bytecode (pip writes it); a checkout
+        compiled(tree)  # run with PYTHONDONTWRITEBYTECODE=1 would compile ~80 modules a run
     for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
         print(f"{tree}:", flush=True)
         inner = [sys.executable, __file__, "--in-process", "--device", device, "--", *flags]

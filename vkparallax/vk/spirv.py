@@ -15,6 +15,7 @@ _OP_NAME, _OP_MEMBER_NAME = 5, 6
 _OP_TYPE_IMAGE, _OP_TYPE_SAMPLER, _OP_TYPE_SAMPLED_IMAGE = 25, 26, 27
 _OP_TYPE_STRUCT, _OP_TYPE_POINTER, _OP_VARIABLE = 30, 32, 59
 _OP_DECORATE, _OP_MEMBER_DECORATE = 71, 72
+_OP_FUNCTION = 54
 _DEC_BLOCK, _DEC_BUFFER_BLOCK, _DEC_BINDING, _DEC_SET, _DEC_OFFSET = 2, 3, 33, 34, 35
 _SC_UNIFORM_CONSTANT, _SC_UNIFORM, _SC_STORAGE_BUFFER = 0, 2, 12
 
@@ -70,6 +71,8 @@ def reflect(code: bytes) -> Reflection:
     i = 5
     while i < len(words):
         count, op = words[i] >> 16, words[i] & 0xFFFF
+        if op == _OP_FUNCTION:  # names, decorations, types and globals all come before
+            break  # the first function (SPIR-V's logical layout): the rest is code
         ops = words[i + 1 : i + count]
         if op == _OP_NAME:
             names[ops[0]] = _string(ops[1:])
