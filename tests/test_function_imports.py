@@ -14,10 +14,8 @@ import importlib.util
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_FUNCTION_IMPORTS = 166
+MAX_FUNCTION_IMPORTS = 164
 
-# "pending": free (already loaded with the importer), kept in render/renderer.py while it is
-# being split into modules; the imports move to the top with the split.
 LAZY: dict[str, str] = {
     "OpenEXR": "optional extra 'exr'",
     "PIL.Image": "start-up: 48 ms",
@@ -64,11 +62,9 @@ LAZY: dict[str, str] = {
     "vkparallax.bench.report": "start-up: 1232 ms",
     "vkparallax.bench.sweep": "start-up: 1232 ms",
     "vkparallax.budget": "start-up: 16 ms",
-    "vkparallax.environment": "start-up: 279 ms (cli/serve.py; renderer.py: 0, pending)",
-    "vkparallax.environment.background": "start-up: 0 ms, pending the renderer's split",
+    "vkparallax.environment": "start-up: 279 ms (cli/serve.py)",
     "vkparallax.environment.dfg_data": "start-up: 0.5 ms (the DFG texels: pbr only)",
     "vkparallax.environment.procedural": "start-up: 187 ms",
-    "vkparallax.environment.rgb9e5": "start-up: 0 ms, pending the renderer's split",
     "vkparallax.flags": "start-up: 924 ms",
     "vkparallax.output": "start-up: 34 ms",
     "vkparallax.passes": "start-up: 2 ms",

@@ -222,6 +222,8 @@ def decoded_bytes(i: ImageInfo) -> int:
 def data_maps_estimate(est: Estimate, files: list[Path]) -> Estimate:
     """Add a material's roughness / metal / AO files (textures/library.pack_orm): each
     decoded once, packed into one (H, W, 3) map of 8 or 16 bits, uploaded as RGBA with mips."""
+    if not files:  # (a built-in: no files, no readers)
+        return est
     from .imageio.read import probe
 
     infos = [i for i in (probe(f) for f in files) if i is not None]
@@ -249,9 +251,11 @@ def material_estimate(
     """Add what loading these files as a material (material_from_files) and, when `device`,
     uploading it holds at its peak. A file that cannot be read adds nothing: loading it
     reports the error."""
-    from .imageio.read import probe
+    c = n = h = None
+    if (color, normal, height) != (None, None, None):  # (a built-in: no files, no readers)
+        from .imageio.read import probe
 
-    c, n, h = (probe(f) if f is not None else None for f in (color, normal, height))
+        c, n, h = (probe(f) if f is not None else None for f in (color, normal, height))
     rgba = 4 * c.width * c.height if c else 4
     # While loading: the colour as RGBA8 (which is its own level 0) and the decoded normal
     # and height files are kept; each file's decode holds Pillow's image and the copy.

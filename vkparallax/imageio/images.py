@@ -3,7 +3,9 @@ the finite-values check of float maps; what an environment reader is given to ch
 declared size with (`Limits`).
 
 Their own module so that every reader (read.py for Pillow's formats, exr.py and tiff.py for
-OpenEXR and TIFF, hdr.py for Radiance) shares them without importing another reader.
+OpenEXR and TIFF, hdr.py for Radiance) shares them without importing another reader; and the
+extensions the readers take (`FORMATS`), which write.py checks names by without importing
+the readers (a render's start: docs/performance.md §7).
 """
 
 from __future__ import annotations
@@ -16,6 +18,21 @@ import numpy as np
 
 from ..errors import InputError
 from .bands import band_rows
+
+FORMATS = {
+    ".png": "PNG",
+    ".jpg": "JPEG",
+    ".jpeg": "JPEG",
+    ".tga": "TGA",
+    ".bmp": "BMP",
+    ".dds": "DDS",
+    ".webp": "WEBP",
+    ".tif": "TIFF",
+    ".tiff": "TIFF",
+    ".exr": "OpenEXR",
+}
+"""File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
+and OpenEXR by the OpenEXR bindings: tiff.py, exr.py)."""
 
 MODES = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}
 """Channels -> the mode of a LoadedImage."""

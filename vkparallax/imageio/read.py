@@ -25,26 +25,12 @@ from ..errors import InputError
 from ..tonemap import quantise
 from .bands import band_rows
 from .exr import probe_exr, read_exr, read_exr_map
+from .images import FORMATS as FORMATS  # (re-exported: the readers' table)
 from .images import ImageInfo, LoadedImage
 from .tiff import probe_tiff, read_tiff_map
 
 MAX_SIZE = 16384
 """Largest accepted width or height (the Vulkan limit of most devices)."""
-
-FORMATS = {
-    ".png": "PNG",
-    ".jpg": "JPEG",
-    ".jpeg": "JPEG",
-    ".tga": "TGA",
-    ".bmp": "BMP",
-    ".dds": "DDS",
-    ".webp": "WEBP",
-    ".tif": "TIFF",
-    ".tiff": "TIFF",
-    ".exr": "OpenEXR",
-}
-"""File extension -> the format that must decode it (Pillow's name; TIFF is read by tifffile
-and OpenEXR by the OpenEXR bindings: tiff.py, exr.py)."""
 
 _EXPECTED = "a PNG, JPEG, TGA, BMP, DDS, WebP, TIFF or OpenEXR image"
 

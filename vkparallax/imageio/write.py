@@ -26,8 +26,8 @@ from .bands import band_rows
 from .encode import DEFAULT as DEFAULT_ENCODING
 from .encode import Encoding, check_format, encode, write_bytes
 from .exr import openexr
+from .images import FORMATS
 from .png import write_png
-from .read import FORMATS
 
 IMAGE_FORMATS: dict[str, str] = {
     ".png": "PNG",

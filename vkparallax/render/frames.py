@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..camera import camera, homography
+from ..environment.background import background_rgba8
 from ..scene import Scene
 from ..shapes import BOUNDING_RADIUS, screen_rect
 from ..vk.handles import CommandBuffer, DescriptorSet, Pipeline, Struct
@@ -188,8 +189,6 @@ class PreparedFrame(ABC):
         """--background environment: write the environment background into the target's
         pixels before the submit (the shader draws the surface over it); the image is kept
         for the backdrop inputs it was drawn for."""
-        from ..environment.background import background_rgba8
-
         view = scene_inputs("backdrop", scene)
         if self.drawn is None or self.drawn[0] != view:
             self.drawn = (view, background_rgba8(scene))

@@ -10,6 +10,7 @@ import functools
 
 import numpy as np
 
+from ..environment import dfg_table
 from ..vk.context import Context
 from ..vk.handles import Pipeline, QueryPool, Sampler
 from ..vk.kernel import ComputeKernel
@@ -73,8 +74,6 @@ class DeviceKit:
     def dfg_image(self) -> Image:
         """The split-sum DFG table as a texture (environment/dfg.py), uploaded once."""
         if self._dfg is None:
-            from ..environment import dfg_table
-
             texels = np.rint(dfg_table() * 255).astype(np.uint8)  # (8-bit values: exact)
             self._dfg = upload_texture(self.ctx, "R8G8B8A8_UNORM", [texels])
         return self._dfg

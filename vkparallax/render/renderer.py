@@ -23,6 +23,7 @@ from typing import Concatenate, ParamSpec, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 from ..environment.background import host_background, with_background
 from ..environment.light import lit, uses_sun
 from ..environment.prefilter import EnvStack
@@ -183,8 +184,6 @@ class Renderer:
         under `--sun auto` the environment without its sun (environment/sun.py)."""
         if not scene.shading_model.lights_with_environment(scene):
             return None
-        from ..environment import ENV_LEVELS, environment_stack, rgb9e5
-
         name = _env_key(scene)
         hit = self._envs.get(name)
         if hit is None:

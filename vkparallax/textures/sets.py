@@ -21,7 +21,6 @@ from .. import status
 from ..errors import InputError, UsageError, VkParallaxError
 from ..imageio.bands import band_rows
 from ..imageio.images import LoadedImage
-from ..imageio.read import read_image
 from . import manifest as mf
 from .bake import height_of_image, normals_map, normals_of_image
 from .floatmaps import as_encoded_normals, srgb16
@@ -69,6 +68,8 @@ def material_from_files(
     if color is None and normal is None and height is None:
         raise UsageError("no texture files given: expected --color, --normal and/or --height")
     sp = {"color": "srgb", "height": "linear", **(spaces or {})}
+    from ..imageio.read import read_image  # (Pillow and the readers: a file material's)
+
     col_img = read_image(color, "colour map") if color is not None else None
     if col_img is not None and sp["color"] == "linear" and col_img.data.dtype != np.float32:
         col_img = LoadedImage(col_img.path, col_img.pixels, col_img.mode, 16)  # (as float)
