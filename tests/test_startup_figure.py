@@ -4,7 +4,10 @@ entries already there (a device machine's packages may come that way), with its 
 from __future__ import annotations
 
 import os
+import subprocess
 import sys
+
+import pytest
 
 from tools.figures.startup import whole, with_tree
 
@@ -31,3 +34,11 @@ def test_a_whole_process_sees_both(tmp_path, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", str(site))
     cmd = [sys.executable, "-c", "import probe_site, probe_tree"]
     assert whole(cmd, cold=False, pythonpath=str(tree)) > 0  # (check=True: raises if not)
+
+
+def test_a_tree_s_process_gets_its_cache_folder_when_warm(tmp_path):
+    probe = "import os, sys; sys.exit(os.environ.get('VKPARALLAX_CACHE') != sys.argv[1])"
+    cache = str(tmp_path / "c")
+    assert whole([sys.executable, "-c", probe, cache], cold=False, cache=cache) > 0
+    with pytest.raises(subprocess.CalledProcessError):  # cold: a fresh folder of its own
+        whole([sys.executable, "-c", probe, cache], cold=True, cache=cache)

@@ -20,6 +20,7 @@ is written first (as an installation has it), whatever PYTHONDONTWRITEBYTECODE s
 from __future__ import annotations
 
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -144,10 +145,15 @@ def compiled(tree: str) -> None:
     compileall.compile_dir(str(Path(tree) / "vkparallax"), quiet=1)
 
 
-def whole(cmd: list[str], cold: bool, pythonpath: str | None = None) -> float:
+def whole(
+    cmd: list[str], cold: bool, pythonpath: str | None = None, cache: str | None = None
+) -> float:
     """Wall seconds of one run of `cmd` in a scratch folder (with empty caches when cold),
-    with `pythonpath` (a tree) put before the PYTHONPATH entries there are."""
+    with `pythonpath` (a tree) put before the PYTHONPATH entries there are and `cache` as
+    its VKPARALLAX_CACHE (when warm)."""
     env = with_tree(dict(os.environ), pythonpath)
+    if cache and not cold:
+        env["VKPARALLAX_CACHE"] = cache
     with tempfile.TemporaryDirectory() as d:
         if cold:
             env |= {"VKPARALLAX_CACHE": d, "MESA_SHADER_CACHE_DIR": d}
@@ -170,7 +176,6 @@ def main() -> None:
             print(f"  {name:64s} {ms:8.1f} ms")
         return
     # here, not at the top: the in-process steps time vkparallax's imports from nothing
-    from vkparallax.bench.harness import Case, finite, interleaved
     from vkparallax.bench.system import machine_line
 
     print(machine_line(), flush=True)
@@ -178,15 +183,44 @@ def main() -> None:
     trees = [here] + ([str(Path(against).resolve())] if against else [])
     for tree in trees:  # an installed package has its bytecode (pip writes it); a checkout
         compiled(tree)  # run with PYTHONDONTWRITEBYTECODE=1 would compile ~80 modules a run
-    for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
-        print(f"{tree}:", flush=True)
-        inner = [sys.executable, __file__, "--in-process", "--device", device, "--", *flags]
-        subprocess.run(inner, env=with_tree(dict(os.environ), tree))
+    # Two trees get a cache folder each: a built-in material's key hashes the sources that
+    # build it, and a tree's entry replaces another key's, so in one folder two trees of
+    # different sources would rebuild the material every run (Mesa's shader cache, keyed by
+    # the shader itself, stays shared).
+    caches = {t: tempfile.mkdtemp(prefix="vkp-startup-") for t in trees} if against else {}
     cmd = [sys.executable, "-m", "vkparallax", "render", *flags, "--device", device, "-q"]
     cmd += ["-o", "x.png"]
+    try:
+        _compare(trees, caches, cmd, device, flags, cold, runs, against)
+    finally:
+        for d in caches.values():
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def _compare(
+    trees: list[str],
+    caches: dict[str, str],
+    cmd: list[str],
+    device: str,
+    flags: list[str],
+    cold: bool,
+    runs: int,
+    against: str | None,
+) -> None:
+    from vkparallax.bench.harness import Case, finite, interleaved
+
+    here = trees[0]
+    for tree in trees:  # the in-process steps in a fresh process (nothing imported yet)
+        print(f"{tree}:", flush=True)
+        env = with_tree(dict(os.environ), tree)
+        if tree in caches:
+            whole(cmd, cold, tree, caches[tree])  # (its cache folder warm first)
+            env["VKPARALLAX_CACHE"] = caches[tree]
+        inner = [sys.executable, __file__, "--in-process", "--device", device, "--", *flags]
+        subprocess.run(inner, env=env)
 
     def process(tree: str) -> Case:
-        return lambda: {"wall_s": whole(cmd, cold, tree)}
+        return lambda: {"wall_s": whole(cmd, cold, tree, caches.get(tree))}
 
     if against:
         # one warm-up round, then `runs` rounds of each tree's process in turn
