@@ -14,7 +14,7 @@ import importlib.util
 from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
-MAX_FUNCTION_IMPORTS = 164
+MAX_FUNCTION_IMPORTS = 166
 
 LAZY: dict[str, str] = {
     "OpenEXR": "optional extra 'exr'",
@@ -83,6 +83,7 @@ LAZY: dict[str, str] = {
     "vkparallax.reference.metrics": "start-up: 348 ms",
     "vkparallax.reference.pbr": "start-up: 262 ms",
     "vkparallax.reference.shape_render": "start-up: 48 ms",
+    "vkparallax.scene": "start-up: 240 ms (numpy: `import vkparallax` without it)",
     "vkparallax.render": "start-up: 645 ms",
     "vkparallax.serve": "start-up: 3197 ms",
     "vkparallax.serve.costs": "start-up: 2997 ms",
@@ -96,6 +97,7 @@ LAZY: dict[str, str] = {
     "vkparallax.textures.sets": "start-up: 612 ms",
     "vkparallax.tonemap": "start-up: 2 ms",
     "vkparallax.vk.context": "start-up: 181 ms",
+    "vkparallax.vk.early": "start-up: 70 ms (the binding: where a command opens a device)",
     "vkparallax.vk.spirv": "start-up: 28 ms",
 }
 

@@ -101,6 +101,34 @@ CONVENTIONS = (
 )
 
 
+EARLY_DEVICE = ("render",)
+"""Commands whose device is opened on a thread while the rest imports (vk/early.py)."""
+
+
+def _flag(argv: list[str], name: str, default: str) -> str:
+    """The value the command line gives `name` (--name V or --name=V, the last one wins, as
+    argparse takes it), read before the parser exists; a misreading only costs the early
+    device (vk/early.take checks the parsed arguments)."""
+    value = default
+    for i, a in enumerate(argv):
+        if a == name and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif a.startswith(name + "="):
+            value = a[len(name) + 1 :]
+    return value
+
+
+def _open_early(command: str | None, argv: list[str]) -> None:
+    """A command that will open a device starts opening it now, under the imports."""
+    if command not in EARLY_DEVICE or any(a in ("-h", "--help") for a in argv):
+        return
+    if _flag(argv, "--backend", "vulkan") != "vulkan":
+        return
+    from ..vk import early  # (the binding: ~20 ms, before numpy; the rest runs beside it)
+
+    early.start(_flag(argv, "--device", "auto"), True if "--validate" in argv else None)
+
+
 def _subparser(parser: ArgumentParser, command: str | None) -> ArgumentParser:
     """The parser of `command` (the top-level parser when there is none)."""
     for a in parser._actions:
@@ -127,6 +155,7 @@ def _main(argv: list[str], debug: bool) -> int:
         # import module 'datetime'"), an internal error instead of "interrupted".
         with signals.held():
             command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+            _open_early(command, argv)
             parser = build_parser(command) if command else build_parser()
         args, extras = parser.parse_known_args(argv)
         if extras:  # named by the subcommand's parser, which knows its flags' names

@@ -34,6 +34,7 @@ from ..scene import Scene, height_scale_of
 from ..shapes import SHAPE_IDS, shape_problem
 from ..textures import Material
 from ..timing import FrameTiming
+from ..vk import early
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.resources import Image, upload_texture
@@ -111,7 +112,10 @@ class Renderer:
     ) -> None:
         # Extra extensions: the window (`vkparallax view`) needs surface + swapchain ones.
         self._lock = threading.RLock()
-        self.ctx = Context(
+        # (a command line may have opened it while importing: vk/early.py)
+        self.ctx = early.take(
+            device, validate, tuple(instance_extensions), tuple(device_extensions)
+        ) or Context(
             device,
             validate=validate,
             instance_extensions=tuple(instance_extensions),
