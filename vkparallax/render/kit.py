@@ -1,5 +1,5 @@
 """The device kit: what frames record with, made once per Renderer -- the three compute
-kernels (render, shape, classify) and the classification's pipelines (on first use), the
+kernels (render, shape, classify) and the classification's pipelines (each on first use), the
 sampler, the 1x1 stand-in textures, the split-sum DFG table, the timestamp query pool and the
 options. Frames take the kit, not the Renderer, so render/frames.py never imports
 renderer.py."""
@@ -35,11 +35,6 @@ class DeviceKit:
     def __init__(self, ctx: Context, options: RenderOptions) -> None:
         vk = ctx.vk
         self.ctx, self.options = ctx, options
-        # a descriptor set per dispatch of a frame: general, F_MAG, up to MAX_BANDS bands
-        sets = SLOTS * MAX_FRAMES * (MAX_BANDS + 2) + 8
-        self.kernel = ComputeKernel(ctx, "render", max_sets=sets)
-        self.shape_kernel = ComputeKernel(ctx, "shape", max_sets=SLOTS * MAX_FRAMES + 8)
-        self.classifier = ComputeKernel(ctx, "classify", max_sets=SLOTS * MAX_FRAMES + 8)
         self.sampler: Sampler = create_sampler(ctx)
         self.fields = HeightFields(ctx)
         self.query_pool: QueryPool | None = None
@@ -60,6 +55,26 @@ class DeviceKit:
             ctx, "R32G32B32A32_SFLOAT", [np.zeros((1, 1, 4), np.float32)]
         )
         self._dfg: Image | None = None
+
+    # The kernels, each made when a frame of its kind first needs it: a closed shape's
+    # render makes neither of the quad's (on lavapipe render.spv's, with its pool of
+    # descriptor sets, is ~18 ms of a CLI render's start), a quad's not the shape's.
+    @functools.cached_property
+    def kernel(self) -> ComputeKernel:
+        """glsl/render.comp's kernel (the quad's frames): a descriptor set per dispatch of a
+        frame -- general, F_MAG, up to MAX_BANDS bands."""
+        sets = SLOTS * MAX_FRAMES * (MAX_BANDS + 2) + 8
+        return ComputeKernel(self.ctx, "render", max_sets=sets)
+
+    @functools.cached_property
+    def shape_kernel(self) -> ComputeKernel:
+        """glsl/shape.comp's kernel (a closed shape's frames)."""
+        return ComputeKernel(self.ctx, "shape", max_sets=SLOTS * MAX_FRAMES + 8)
+
+    @functools.cached_property
+    def classifier(self) -> ComputeKernel:
+        """glsl/classify.comp's kernel (the quad's dispatch lists)."""
+        return ComputeKernel(self.ctx, "classify", max_sets=SLOTS * MAX_FRAMES + 8)
 
     @functools.cached_property
     def classify(self) -> dict[int, Pipeline]:

@@ -38,6 +38,7 @@ from ..vk import early
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.resources import Image, upload_texture
+from ..vk.spirv import load_spirv, reflect
 from . import occlusion_cache
 from .abi import F_BUMP, F_ENV_OCCLUSION, F_HOST_BACKGROUND, RENDER_LOCAL, SEG_WIDTH
 from .frames import PreparedFrame, frame_kind
@@ -139,12 +140,12 @@ class Renderer:
             self._stamps = vk.ffi.new(f"uint64_t[{QUERIES}]")
         self._slots: list[Slot | None] = [None] * SLOTS
         # The parameter block is a storage buffer (glsl/params.glsl says why: lavapipe's
-        # uniform inlining leaks); the buffer's usage follows the reflected binding.
-        kernel = self.kit.kernel
-        kind = kernel.types[kernel.binding_of[PARAMS_BINDING]]
+        # uniform inlining leaks); the buffer's usage follows the reflected binding (of the
+        # SPIR-V: the kernels are made when a frame needs them).
+        kind = {b.name: b.kind for b in reflect(load_spirv("render")).bindings}[PARAMS_BINDING]
         self._params_usage = (
             vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
-            if kind == vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER
+            if kind == "storage_buffer"
             else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
         )
         # the caches, least recently used first: materials, targets, recorded frames, the
