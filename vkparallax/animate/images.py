@@ -20,6 +20,7 @@ from ..imageio.exr import EXR_TYPES, exr_writer, openexr, read_exr
 from ..imageio.png import encode_png, png_header
 from ..imageio.write import BIT_DEPTHS
 from ..output import atomic_write
+from ..passes import pass_paths
 from .sink import NoFrames, Sink, as_rgba
 
 FRAME_FORMATS = ("png", "exr")
@@ -75,7 +76,9 @@ FRAME_ENCODING = Encoding(str(PNG_LEVEL))
 
 class ApngSink(Sink[Image.Image]):
     """Animated PNG through Pillow (exact). Pillow writes an APNG only once it has every frame,
-    so they are held (as RGB) until the end: for short clips."""
+    so they are held (as RGB, or RGBA where a frame has alpha: --background none) until the
+    end: for short clips. A clip with alpha is RGBA throughout, every frame replacing the
+    canvas (blend op source), so a pixel shows its own frame's colour and alpha exactly."""
 
     kind = "apng"
 
@@ -88,7 +91,10 @@ class ApngSink(Sink[Image.Image]):
         return "APNG"
 
     def prepare(self, rgba: np.ndarray, index: int, t: float | None = None) -> Image.Image:
-        return Image.fromarray(np.ascontiguousarray(self.check_frame(rgba, index)[..., :3]), "RGB")
+        a = self.check_frame(rgba, index)
+        if a.shape[2] == 4 and a[..., 3].min() < 255:  # (alpha: --background none)
+            return Image.fromarray(np.ascontiguousarray(a), "RGBA")
+        return Image.fromarray(np.ascontiguousarray(a[..., :3]), "RGB")
 
     def run(self, items: Iterator[tuple[int, Image.Image]]) -> None:
         frames = []
@@ -97,11 +103,21 @@ class ApngSink(Sink[Image.Image]):
             self.count += 1
         if not frames:
             raise NoFrames
-        from PIL.PngImagePlugin import Blend
+        from PIL.PngImagePlugin import Blend, Disposal
 
-        # Alternate blend ops: same pixels (opaque frames), but Pillow then never merges
-        # two identical consecutive frames into one.
-        blend = [Blend.OP_SOURCE if k % 2 == 0 else Blend.OP_OVER for k in range(len(frames))]
+        # Alternate blend ops: same pixels (opaque frames), but Pillow then never merges two
+        # identical consecutive frames into one. With alpha, OP_OVER would lose the colour
+        # under alpha 0 (and show the frame before through): every frame replaces the
+        # canvas (OP_SOURCE), and the dispose ops alternate instead.
+        n = len(frames)
+        blend = [Blend.OP_SOURCE if k % 2 == 0 else Blend.OP_OVER for k in range(n)]
+        disposal = [Disposal.OP_NONE] * n
+        if any(im.mode == "RGBA" for im in frames):
+            frames = [im.convert("RGBA") for im in frames]
+            blend = [Blend.OP_SOURCE] * n
+            disposal = [
+                Disposal.OP_NONE if k % 2 == 0 else Disposal.OP_BACKGROUND for k in range(n)
+            ]
 
         def save(tmp: Path) -> None:
             frames[0].save(
@@ -112,6 +128,7 @@ class ApngSink(Sink[Image.Image]):
                 duration=1000.0 / self.fps,
                 loop=0,
                 blend=blend,
+                disposal=disposal,
                 compress_level=PNG_LEVEL,
             )
 
@@ -130,9 +147,12 @@ def frame_name(index: int, total: int, suffix: str = ".png") -> str:
 
 Prepared = bytes | Callable[[Path], object]
 """A folder frame ready to store: its bytes, or a write(tmp) (EXR: OpenEXR writes files)."""
+Beside = tuple[Prepared, dict[Path, Callable[[Path], object]]]
+"""A folder frame with files beside it (its render passes, animate/passes.py): the frame's
+own Prepared and a write(tmp) per further file, by path."""
 
 
-class FolderSink(Sink[Prepared]):
+class FolderSink(Sink[Prepared | Beside]):
     """frame_NNNNN.png per frame in a folder (made if missing; its parent must exist), or
     .exr / 16-bit .png frames (`frames`: a FrameFormat; `prepare` then takes the frame's
     (H, W, 4) float32 radiance or uint16 display image). With suffix ".npy", each frame is
@@ -178,6 +198,14 @@ class FolderSink(Sink[Prepared]):
     def frame_path(self, index: int) -> Path:
         return self.path / frame_name(index, self.total, self.suffix)
 
+    passes: tuple[str, ...] = ()
+    """Render passes written beside each PNG frame (animate/passes.py sets them)."""
+
+    def beside(self, index: int) -> list[Path]:
+        """The files beside frame `index`: its pass PNGs (frame_00042.normal.png, ...; none
+        for EXR frames, whose passes are layers), as `render` names them."""
+        return list(pass_paths(self.frame_path(index), self.passes).values())
+
     def existing(self, total: int) -> set[int]:
         """Frames already in the folder (for --resume): PNGs of the clip's size and the
         format's bit depth, or EXRs of its size. Each was written atomically, so a file that
@@ -185,7 +213,7 @@ class FolderSink(Sink[Prepared]):
         found = set()
         for k in range(total):
             p = self.frame_path(k)
-            if p.is_file() and self._fits(p):
+            if p.is_file() and self._fits(p) and all(q.is_file() for q in self.beside(k)):
                 found.add(k)
         return found
 
@@ -231,9 +259,9 @@ class FolderSink(Sink[Prepared]):
         np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
         return buf.getvalue()
 
-    def run(self, items: Iterator[tuple[int, Prepared]]) -> None:
+    def run(self, items: Iterator[tuple[int, Prepared | Beside]]) -> None:
         try:
-            for index, data in items:
+            for index, prepared in items:
                 if not self.path.is_dir():
                     try:
                         self.path.mkdir()
@@ -241,6 +269,7 @@ class FolderSink(Sink[Prepared]):
                         raise VkParallaxError(f"cannot make folder {self.path}: {e}") from None
                     self.created = True
                 p = self.frame_path(index)
+                data, more = prepared if isinstance(prepared, tuple) else (prepared, {})
                 if callable(data):
                     atomic_write(p, data)
                 else:
@@ -250,6 +279,9 @@ class FolderSink(Sink[Prepared]):
 
                     atomic_write(p, write)
                 self.written.append(p)
+                for q, write_beside in more.items():  # (its passes: after the frame)
+                    atomic_write(q, write_beside)
+                    self.written.append(q)
                 self.count += 1
         except BaseException:
             for p in self.written:  # a failed run leaves nothing of its own
