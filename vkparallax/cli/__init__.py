@@ -153,6 +153,9 @@ def _main(argv: list[str], debug: bool) -> int:
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
+        if argv == ["--version"]:  # (argparse's answer, without building every command)
+            print(f"vkparallax {__version__}")
+            return 0
         with signals.held():
             command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
             _open_early(command, argv)
