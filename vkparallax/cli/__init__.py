@@ -13,8 +13,9 @@ import importlib
 import os
 import re
 import sys
+import threading
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from .. import __version__, signals, status
 from ..errors import VkParallaxError
@@ -137,8 +138,31 @@ def _subparser(parser: ArgumentParser, command: str | None) -> ArgumentParser:
     return parser
 
 
+def entry() -> NoReturn:
+    """`vkparallax` and `python -m vkparallax`: main(), then the exit. After a command of
+    EARLY_DEVICE (render: its files written and renamed, its device and the driver's shader
+    cache closed by then) the process ends with os._exit once stdout and stderr are flushed
+    and no other thread runs: the interpreter's teardown of the heap and the driver's static
+    destructors were 0.05-0.09 s of a 0.9 s render on 2 cores (docs/performance.md §7)."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    if command in EARLY_DEVICE and threading.active_count() == 1:
+        early = sys.modules.get("vkparallax.vk.early")  # (loaded where it was started)
+        if early is not None:
+            early.close_untaken()
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # (a closed pipe: the ordinary exit reports it)
+            sys.exit(code)
+        os._exit(code)
+    sys.exit(code)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
+    """The command line `argv` (default sys.argv[1:]); returns the exit code (in-process:
+    tests and tools call it; `entry` is the programs')."""
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
     try:

@@ -7,7 +7,8 @@ one hides behind the other (NVIDIA: vkCreateInstance + vkCreateDevice ~0.16 s; l
 `start(device, validate)` begins it (once per process); `take(device, validate, ...)` hands
 it over -- waiting for it -- when the arguments are the ones it was started with, else
 closes it and gives None (the caller opens its own); an error of the early open is raised
-by `take`, as the caller's own open would have raised it. One never taken is closed at exit.
+by `take`, as the caller's own open would have raised it. One never taken is closed at exit
+(`close_untaken`).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ def start(device: str, validate: bool | None) -> None:
             return
         _early = _Early((device, validation_requested() if validate is None else bool(validate)))
         _early.thread.start()
-    atexit.register(_close_untaken)
+    atexit.register(close_untaken)
 
 
 def take(
@@ -73,7 +74,8 @@ def take(
     return early.ctx
 
 
-def _close_untaken() -> None:
+def close_untaken() -> None:
+    """Close an early context nobody took (at exit; cli.entry calls it before os._exit)."""
     global _early
     with _lock:
         early, _early = _early, None
