@@ -60,6 +60,7 @@ class ComputeKernel:
             "sampled_image": vk.VK_DESCRIPTOR_TYPE_SAMPLED_IMAGE,
             "sampler": vk.VK_DESCRIPTOR_TYPE_SAMPLER,
         }
+        self._kinds = kinds
         self.types = {b.binding: kinds[b.kind] for b in self.reflection.bindings}
         self.binding_of = {b.name: b.binding for b in self.reflection.bindings}
         """Reflected name -> binding number (write_set binds by name)."""
@@ -118,7 +119,8 @@ class ComputeKernel:
             return module
         code = load_spirv(spirv)
         for b in reflect(code).bindings:
-            if self.binding_of.get(b.name) != b.binding or b.binding not in self.types:
+            same = self.types.get(b.binding) == self._kinds[b.kind]
+            if self.binding_of.get(b.name) != b.binding or not same:
                 raise VulkanError(
                     f"{spirv}.spv binds {b.name!r} at {b.binding}: not a binding of "
                     f"{self.name}.spv's layout"
