@@ -16,8 +16,6 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "vkparallax"
 MAX_FUNCTION_IMPORTS = 166
 
-# "pending": free (already loaded with the importer), kept in render/renderer.py while it is
-# being split into modules; the imports move to the top with the split.
 LAZY: dict[str, str] = {
     "OpenEXR": "optional extra 'exr'",
     "PIL.Image": "start-up: 48 ms",
@@ -64,11 +62,9 @@ LAZY: dict[str, str] = {
     "vkparallax.bench.report": "start-up: 1232 ms",
     "vkparallax.bench.sweep": "start-up: 1232 ms",
     "vkparallax.budget": "start-up: 16 ms",
-    "vkparallax.environment": "start-up: 279 ms (cli/serve.py; renderer.py: 0, pending)",
-    "vkparallax.environment.background": "start-up: 0 ms, pending the renderer's split",
+    "vkparallax.environment": "start-up: 279 ms (cli/serve.py)",
     "vkparallax.environment.dfg_data": "start-up: 0.5 ms (the DFG texels: pbr only)",
     "vkparallax.environment.procedural": "start-up: 187 ms",
-    "vkparallax.environment.rgb9e5": "start-up: 0 ms, pending the renderer's split",
     "vkparallax.flags": "start-up: 924 ms",
     "vkparallax.output": "start-up: 34 ms",
     "vkparallax.passes": "start-up: 2 ms",
@@ -87,6 +83,7 @@ LAZY: dict[str, str] = {
     "vkparallax.reference.metrics": "start-up: 348 ms",
     "vkparallax.reference.pbr": "start-up: 262 ms",
     "vkparallax.reference.shape_render": "start-up: 48 ms",
+    "vkparallax.scene": "start-up: 240 ms (numpy: `import vkparallax` without it)",
     "vkparallax.render": "start-up: 645 ms",
     "vkparallax.serve": "start-up: 3197 ms",
     "vkparallax.serve.costs": "start-up: 2997 ms",
@@ -100,6 +97,7 @@ LAZY: dict[str, str] = {
     "vkparallax.textures.sets": "start-up: 612 ms",
     "vkparallax.tonemap": "start-up: 2 ms",
     "vkparallax.vk.context": "start-up: 181 ms",
+    "vkparallax.vk.early": "start-up: 70 ms (the binding: where a command opens a device)",
     "vkparallax.vk.spirv": "start-up: 28 ms",
 }
 

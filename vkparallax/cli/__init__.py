@@ -13,8 +13,9 @@ import importlib
 import os
 import re
 import sys
+import threading
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from .. import __version__, signals, status
 from ..errors import VkParallaxError
@@ -101,6 +102,34 @@ CONVENTIONS = (
 )
 
 
+EARLY_DEVICE = ("render",)
+"""Commands whose device is opened on a thread while the rest imports (vk/early.py)."""
+
+
+def _flag(argv: list[str], name: str, default: str) -> str:
+    """The value the command line gives `name` (--name V or --name=V, the last one wins, as
+    argparse takes it), read before the parser exists; a misreading only costs the early
+    device (vk/early.take checks the parsed arguments)."""
+    value = default
+    for i, a in enumerate(argv):
+        if a == name and i + 1 < len(argv):
+            value = argv[i + 1]
+        elif a.startswith(name + "="):
+            value = a[len(name) + 1 :]
+    return value
+
+
+def _open_early(command: str | None, argv: list[str]) -> None:
+    """A command that will open a device starts opening it now, under the imports."""
+    if command not in EARLY_DEVICE or any(a in ("-h", "--help") for a in argv):
+        return
+    if _flag(argv, "--backend", "vulkan") != "vulkan":
+        return
+    from ..vk import early  # (the binding: ~20 ms, before numpy; the rest runs beside it)
+
+    early.start(_flag(argv, "--device", "auto"), True if "--validate" in argv else None)
+
+
 def _subparser(parser: ArgumentParser, command: str | None) -> ArgumentParser:
     """The parser of `command` (the top-level parser when there is none)."""
     for a in parser._actions:
@@ -109,8 +138,31 @@ def _subparser(parser: ArgumentParser, command: str | None) -> ArgumentParser:
     return parser
 
 
+def entry() -> NoReturn:
+    """`vkparallax` and `python -m vkparallax`: main(), then the exit. After a command of
+    EARLY_DEVICE (render: its files written and renamed, its device and the driver's shader
+    cache closed by then) the process ends with os._exit once stdout and stderr are flushed
+    and no other thread runs: the interpreter's teardown of the heap and the driver's static
+    destructors were 0.05-0.09 s of a 0.9 s render on 2 cores (docs/performance.md §7)."""
+    argv = sys.argv[1:]
+    code = main(argv)
+    command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+    if command in EARLY_DEVICE and threading.active_count() == 1:
+        early = sys.modules.get("vkparallax.vk.early")  # (loaded where it was started)
+        if early is not None:
+            early.close_untaken()
+        try:
+            sys.stdout.flush()
+            sys.stderr.flush()
+        except (OSError, ValueError):  # (a closed pipe: the ordinary exit reports it)
+            sys.exit(code)
+        os._exit(code)
+    sys.exit(code)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of `vkparallax` and `python -m vkparallax`; returns the exit code."""
+    """The command line `argv` (default sys.argv[1:]); returns the exit code (in-process:
+    tests and tools call it; `entry` is the programs')."""
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
     try:
@@ -125,8 +177,12 @@ def _main(argv: list[str], debug: bool) -> int:
         # The imports under a stop signal held: a KeyboardInterrupt raised inside a C
         # extension's import comes out as its ImportError (numpy: "PyCapsule_Import could not
         # import module 'datetime'"), an internal error instead of "interrupted".
+        if argv == ["--version"]:  # (argparse's answer, without building every command)
+            print(f"vkparallax {__version__}")
+            return 0
         with signals.held():
             command = argv[0] if argv and argv[0] in SUBCOMMANDS else None
+            _open_early(command, argv)
             parser = build_parser(command) if command else build_parser()
         args, extras = parser.parse_known_args(argv)
         if extras:  # named by the subcommand's parser, which knows its flags' names

@@ -23,6 +23,7 @@ from typing import Concatenate, ParamSpec, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ..environment import ENV_LEVELS, environment_stack, rgb9e5
 from ..environment.background import host_background, with_background
 from ..environment.light import lit, uses_sun
 from ..environment.prefilter import EnvStack
@@ -34,9 +35,12 @@ from ..shading import constant_terms
 from ..shapes import SHAPE_IDS, shape_problem
 from ..textures import Material
 from ..timing import FrameTiming
+from ..vk import early
 from ..vk.context import Context
 from ..vk.handles import CommandBuffer
 from ..vk.resources import Image, upload_texture
+from ..vk.spirv import load_spirv, reflect
+from . import occlusion_cache
 from .abi import (
     F_BUMP,
     F_ENV_OCCLUSION,
@@ -118,7 +122,10 @@ class Renderer:
     ) -> None:
         # Extra extensions: the window (`vkparallax view`) needs surface + swapchain ones.
         self._lock = threading.RLock()
-        self.ctx = Context(
+        # (a command line may have opened it while importing: vk/early.py)
+        self.ctx = early.take(
+            device, validate, tuple(instance_extensions), tuple(device_extensions)
+        ) or Context(
             device,
             validate=validate,
             instance_extensions=tuple(instance_extensions),
@@ -142,12 +149,12 @@ class Renderer:
             self._stamps = vk.ffi.new(f"uint64_t[{QUERIES}]")
         self._slots: list[Slot | None] = [None] * SLOTS
         # The parameter block is a storage buffer (glsl/params.glsl says why: lavapipe's
-        # uniform inlining leaks); the buffer's usage follows the reflected binding.
-        kernel = self.kit.kernel
-        kind = kernel.types[kernel.binding_of[PARAMS_BINDING]]
+        # uniform inlining leaks); the buffer's usage follows the reflected binding (of the
+        # SPIR-V: the kernels are made when a frame needs them).
+        kind = {b.name: b.kind for b in reflect(load_spirv("render")).bindings}[PARAMS_BINDING]
         self._params_usage = (
             vk.VK_BUFFER_USAGE_STORAGE_BUFFER_BIT
-            if kind == vk.VK_DESCRIPTOR_TYPE_STORAGE_BUFFER
+            if kind == "storage_buffer"
             else vk.VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT
         )
         # the caches, least recently used first: materials, targets, recorded frames, the
@@ -168,8 +175,14 @@ class Renderer:
         if hit is None:
             from ..textures.occlusion import orm_with_sky, visibility
 
-            sky = visibility(self.fields.horizon_slopes(mat.field), height_scale)
-            tex = orm_with_sky(mat.material.orm_texture(), sky)
+            orm = mat.material.orm_texture()
+            file = occlusion_cache.entry(self.fields.horizon_file(mat.field), height_scale, orm)
+            tex = None if file is None else occlusion_cache.read(file, orm, mat.field.size)
+            if tex is None:
+                sky = visibility(self.fields.horizon_slopes(mat.field), height_scale)
+                tex = orm_with_sky(orm, sky)
+                if file is not None:
+                    occlusion_cache.write(file, tex)
             img = upload_texture(self.ctx, tex.format, tex.levels)
             hit = img.with_single_levels(copies=bool(self.options.split_bands))
             while len(mat.occlusion) >= _MAX_OCCLUSION:
@@ -185,8 +198,6 @@ class Renderer:
         under `--sun auto` the environment without its sun (environment/sun.py)."""
         if not scene.shading_model.lights_with_environment(scene):
             return None
-        from ..environment import ENV_LEVELS, environment_stack, rgb9e5
-
         name = _env_key(scene)
         hit = self._envs.get(name)
         if hit is None:
