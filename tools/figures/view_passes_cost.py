@@ -1,8 +1,8 @@
 """What showing a render pass costs in `vkparallax view` (a benchmark, not a test), and that
 frames of the image cost what they did: `view --no-vsync --max-frames N` processes under a
 display (Xvfb here), each reporting its medians on its exit line (frame, GPU, record), round
-by round, interleaved: this tree showing the image, --baseline SRC's tree showing the image
-(the order alternating per round), this tree showing `--pass normal`.
+by round, interleaved (bench/harness.py): this tree showing the image, --baseline SRC's tree
+showing the image, this tree showing `--pass normal`.
 
     DISPLAY=:N python -m tools.figures.view_passes_cost --baseline SRC [--rounds 5]
         [--size 320x240] [--frames 200]
@@ -19,6 +19,8 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+
+from vkparallax.bench.harness import Case, Metrics, interleaved
 
 LINE = re.compile(r"view: \d+ frames; median ms: frame ([\d.]+), GPU ([\d.]+).* record ([\d.]+)")
 HERE = Path(__file__).resolve().parents[2]
@@ -49,21 +51,30 @@ def main() -> None:
     p.add_argument("--size", default="320x240")
     p.add_argument("--frames", type=int, default=200)
     a = p.parse_args()
-    trees = {"this": HERE, "baseline": a.baseline.resolve()}
+    base = a.baseline.resolve()
+
+    def case(tree: Path, *flags: str) -> Case:
+        def run() -> Metrics:
+            f, g, rec = one(tree, a.size, a.frames, *flags)
+            return {"frame": f, "gpu": g, "record": rec}
+
+        return run
+
+    cases = {
+        "this": case(HERE),
+        "baseline": case(base),
+        "this --pass normal": case(HERE, "--pass", "normal"),
+    }
+    rounds = interleaved(cases, 0, a.rounds)
     print("| round | run | frame ms | GPU ms | record ms |\n|---|---|---:|---:|---:|")
-    ratios = []
-    for r in range(1, a.rounds + 1):
-        order = ["baseline", "this"] if r % 2 else ["this", "baseline"]
-        got = {name: one(trees[name], a.size, a.frames) for name in order}
-        got["this --pass normal"] = one(HERE, a.size, a.frames, "--pass", "normal")
-        for name, (f, g, rec) in got.items():
-            print(f"| {r} | {name} | {f:.2f} | {g:.2f} | {rec:.2f} |")
-        ratios.append(tuple(t / b for t, b in zip(got["this"], got["baseline"], strict=True)))
-    for k, what in enumerate(("frame", "GPU", "record")):
-        rs = sorted(x[k] for x in ratios)
+    for r in range(a.rounds):
+        for name in cases:
+            f, g, rec = (rounds.values(name, m)[r] for m in ("frame", "gpu", "record"))
+            print(f"| {r + 1} | {name} | {f:.2f} | {g:.2f} | {rec:.2f} |")
+    for what in ("frame", "gpu", "record"):
         print(
-            f"this / baseline, image frames, {what}: median {rs[len(rs) // 2]:.2f} "
-            f"(rounds {', '.join(f'{x:.2f}' for x in (x[k] for x in ratios))})"
+            f"this / baseline, image frames, {what}: median of the per-round ratios "
+            f"{rounds.ratio('this', 'baseline', what):.2f}"
         )
 
 

@@ -107,6 +107,9 @@
       canvas.width = bmp.width;
       canvas.height = bmp.height;
     }
+    // A frame replaces the last one: cleared first, or a PNG's transparent pixels (a pass, or
+    // --background none) would keep what an opaque JPEG frame drew there.
+    ctx2d.clearRect(0, 0, canvas.width, canvas.height);
     ctx2d.drawImage(bmp, 0, 0);
     bmp.close();
     const now = performance.now();
