@@ -67,10 +67,10 @@ def main() -> None:
     }
     rounds = interleaved(cases, 0, a.rounds)
     print("| round | run | frame ms | GPU ms | record ms |\n|---|---|---:|---:|---:|")
-    for r in range(a.rounds):
-        for name in cases:
-            f, g, rec = (rounds.values(name, m)[r] for m in ("frame", "gpu", "record"))
-            print(f"| {r + 1} | {name} | {f:.2f} | {g:.2f} | {rec:.2f} |")
+    for name in cases:
+        per_round = zip(*(rounds.values(name, m) for m in ("frame", "gpu", "record")), strict=True)
+        for r, (f, g, rec) in enumerate(per_round, 1):
+            print(f"| {r} | {name} | {f:.2f} | {g:.2f} | {rec:.2f} |")
     for what in ("frame", "gpu", "record"):
         print(
             f"this / baseline, image frames, {what}: median of the per-round ratios "
