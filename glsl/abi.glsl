@@ -27,6 +27,7 @@
 #define F_COLOR16 131072
 #define F_PASSES 4194304
 #define F_HOST_BACKGROUND 1048576
+#define F_ONE_LIST 33554432
 #define M_POM 0
 #define M_OFFSET 1
 #define M_STEEP 2

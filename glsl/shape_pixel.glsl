@@ -131,7 +131,8 @@ void classify() {
         }
     }
     if (!shown) return;
-    uint c = general ? 1u : 0u;
+    // (F_ONE_LIST: RenderOptions.split_magnified off, one list shaded by the general path)
+    uint c = general || (P.flags & F_ONE_LIST) != 0 ? 1u : 0u;
     uint n = atomicAdd(seg_dispatch[c].w, 1u);
     if (n % 8u == 0u) atomicAdd(seg_dispatch[c].x, 1u);  // a new work group of 8 segments
     segs[int(c) * max_segs() + int(n)] = seg;

@@ -110,6 +110,25 @@ def test_magnified_segments_change_nothing(renderer, materials, mode):
     assert np.array_equal(got, want)
 
 
+@pytest.mark.parametrize("shape", ["sphere", "cube", "torus"])
+def test_a_shape_without_the_magnified_split_changes_nothing(renderer, materials, shape):
+    """With split_magnified off (what `render` asks for) a shape lists every segment once,
+    with the others (F_ONE_LIST), shades them all with the general path and never makes the
+    F_MAG pipeline: the image the split gives, bit for bit, where many segments are
+    magnified (close up) and where none are."""
+    m = materials["bricks"]
+    close = Scene(width=160, height=120, shape=shape, eye=(0.0, 0.4, 1.3), mode=3)
+    far = Scene(width=160, height=120, shape=shape, mode=3)
+    with Renderer(options=RenderOptions(split_magnified=False)) as plain:
+        for s in (far, close):  # (close last: the tile counts below are its)
+            assert np.array_equal(plain.render(s, m), renderer.render(s, m)), s.eye
+        frames = [f for f in plain._frames.values() if getattr(f, "kind", "") != "quad"]
+        assert frames and all(f.shade[0] is None for f in frames)
+    split = [f for f in renderer._frames.values() if getattr(f, "kind", "") != "quad"]
+    heads = [int(np.asarray(f.tiles_head["seg_dispatch"]).reshape(-1, 4)[0, 3]) for f in split]
+    assert any(n > 0 for n in heads), heads  # (the split did list magnified segments)
+
+
 def test_pixel_pairs_change_nothing(materials):
     """Without a march two pixels of a quad share an invocation: the same image."""
     s = Scene(width=150, height=101, mode=2, eye=(0.3, 0.7, 1.6))

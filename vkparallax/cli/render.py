@@ -100,9 +100,14 @@ def run(args: argparse.Namespace) -> int:
         with contextlib.ExitStack() as stack:
             renderer, where = None, "the numpy reference"
             if args.backend == "vulkan":
-                from ..render import Renderer
+                from ..render import Renderer, RenderOptions
 
-                renderer = stack.enter_context(Renderer(args.device, validate=args.validate))
+                # A command's handful of frames: the split dispatches' own pipelines (each
+                # ~0.2 s to create on lavapipe) cost more than the few ms a frame they save.
+                one_off = RenderOptions(split_magnified=False, split_bands=False)
+                renderer = stack.enter_context(
+                    Renderer(args.device, validate=args.validate, options=one_off)
+                )
                 where = f"device {renderer.device_name} (--device {args.device})"
                 status.detail(f"{where}, opened in {time.perf_counter() - t0:.3f} s")
             t1 = time.perf_counter()

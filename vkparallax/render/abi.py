@@ -49,6 +49,7 @@ F_ORM16 = 65536  # the ORM map is RGBA16 (F_BAND blends it in float, not in 8 bi
 F_COLOR16 = 131072  # the colour map is RGBA16 (a 16-bit file; F_BAND blends it in float)
 F_PASSES = 4194304  # --passes: also write albedo, normal, AO, occlusion (glsl/passes.glsl)
 F_HOST_BACKGROUND = 1048576  # in P.flags only, never a constant: the host drew the background
+F_ONE_LIST = 33554432  # in P.flags only: a shape lists its magnified segments with the others
 
 SPEC_FLAGS = 0
 SPEC_METHOD = 1

@@ -29,6 +29,7 @@ from .abi import (
     F_COLOR16,
     F_HEIGHT16,
     F_MAG,
+    F_ONE_LIST,
     F_ORM16,
     F_PASSES,
     F_PBR,
@@ -428,8 +429,12 @@ class ShapeFrame(PreparedFrame):
         base = {SPEC_FLAGS: flags, SPEC_METHOD: kw["spec"][1], SPEC_SHAPE: self.shape}
         # (the pass's own small module: docs/performance.md §7, start-up)
         self.classify = k.pipeline_for(base | {SPEC_PASS: SHAPE_CLASSIFY}, spirv="shape_classify")
-        self.shade = [  # list 0: magnified tiles (F_MAG), list 1: the others
-            k.pipeline_for(base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}),
+        # list 0: magnified tiles (F_MAG), list 1: the others; with split_magnified off every
+        # tile is in list 1 (F_ONE_LIST) and the F_MAG variant is never made
+        self.split = bool(kit.options.split_magnified)
+        mag = base | {SPEC_FLAGS: flags | F_MAG, SPEC_PASS: SHAPE_SHADE}
+        self.shade = [
+            k.pipeline_for(mag) if self.split else None,
             k.pipeline_for(base | {SPEC_PASS: SHAPE_SHADE}),
         ]
         max_segs = -(-tgt.w // SHAPE_SEGMENT) * tgt.h
@@ -448,6 +453,8 @@ class ShapeFrame(PreparedFrame):
 
     def pack_kind(self, block: np.ndarray, scene: Scene) -> None:
         pack_shape(block, scene)
+        if not self.split:
+            block["flags"] |= F_ONE_LIST
 
     def prepare(self, scene: Scene) -> None:
         """The segment lists (in the frame's own buffer) are this frame's while the `lists`
@@ -505,6 +512,8 @@ class ShapeFrame(PreparedFrame):
             indirect = vk.VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT
             pipeline_barrier(vk, cb, compute, indirect | compute, memory=[after_lists])
         for i, pipe in enumerate(self.shade):
+            if pipe is None:  # (split_magnified off: list 0 stays empty)
+                continue
             vk.vkCmdBindPipeline(cb, bind, pipe)
             vk.vkCmdDispatchIndirect(cb, self.tiles.buffer, 16 * i)
 
