@@ -139,12 +139,12 @@ class ComputeKernel:
         `spirv`: of that SPIR-V (spirv/<spirv>.spv) instead of this kernel's, with this
         kernel's layout; constants it does not declare are ignored (Vulkan's rule)."""
         name = spirv or self.name
-        key = (name, *sorted(specialization.items()))
+        key_items = sorted(specialization.items())
+        key = (name, *key_items)
         pipe = self._pipelines.get(key)
         if pipe is not None:
             return pipe
         module = self._module(name)
-        key_items = key[1:]
         vk, dev = self.ctx.vk, self.ctx.device
         data = np.array([v for _, v in key_items], dtype=np.int32)
         entries = [
