@@ -56,6 +56,9 @@ def test_entry_ends_a_render_with_os_exit_and_the_rest_with_sys_exit(tmp_path, m
 
     ended = []
     monkeypatch.setattr(cli.os, "_exit", lambda code: ended.append(code) or sys.exit(code))
+    # (a process of its own has no other thread by then; this test's worker may keep the pool
+    # threads of tests that ran before it)
+    monkeypatch.setattr(cli.threading, "active_count", lambda: 1)
     monkeypatch.setenv("VKPARALLAX_CACHE", str(tmp_path / "vkp"))
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(

@@ -104,9 +104,13 @@ def run(args: argparse.Namespace) -> int:
 
                 # A command's handful of frames: the split dispatches' own pipelines (each
                 # ~0.2 s to create on lavapipe) cost more than the few ms a frame they save.
+                # Not for the linear radiance (.exr, 16-bit PNG): the level-0 views and the
+                # mip chain at LOD 0 round alike in 8 bits, not always in float, and a float
+                # image must be the bytes batch and animate write (they keep the splits).
                 one_off = RenderOptions(split_magnified=False, split_bands=False)
+                split = RenderOptions() if radiance else one_off
                 renderer = stack.enter_context(
-                    Renderer(args.device, validate=args.validate, options=one_off)
+                    Renderer(args.device, validate=args.validate, options=split)
                 )
                 where = f"device {renderer.device_name} (--device {args.device})"
                 status.detail(f"{where}, opened in {time.perf_counter() - t0:.3f} s")
