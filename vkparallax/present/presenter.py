@@ -108,6 +108,21 @@ class Presenter:
             aspectMask=vk.VK_IMAGE_ASPECT_COLOR_BIT, mipLevel=0, baseArrayLayer=0, layerCount=1
         )
 
+    def _region(
+        self, w: int, h: int, *, offset: int = 0, row_length: int = 0, at: tuple[int, int] = (0, 0)
+    ) -> Struct:
+        """A copy of w x h texels between a buffer (from byte `offset`, rows `row_length`
+        texels apart, 0: tightly packed) and the colour image at `at`."""
+        vk = self.vk
+        return vk.VkBufferImageCopy(
+            bufferOffset=offset,
+            bufferRowLength=row_length,
+            bufferImageHeight=0,
+            imageSubresource=self._layers(),
+            imageOffset=vk.VkOffset3D(x=at[0], y=at[1], z=0),
+            imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
+        )
+
     def _barrier(self, image: Handle, old: int, new: int, src: int, dst: int) -> Struct:
         return image_barrier(self.vk, image, self._color_range(), old, new, src, dst)
 
@@ -150,16 +165,7 @@ class Presenter:
             for x, y, p in patches:
                 q = p[..., [2, 1, 0, 3]] if self.sc.bgra else p
                 buf.array[off : off + p.nbytes] = np.ascontiguousarray(q).ravel()
-                regions.append(
-                    vk.VkBufferImageCopy(
-                        bufferOffset=off,
-                        bufferRowLength=0,
-                        bufferImageHeight=0,
-                        imageSubresource=self._layers(),
-                        imageOffset=vk.VkOffset3D(x=x, y=y, z=0),
-                        imageExtent=vk.VkExtent3D(width=p.shape[1], height=p.shape[0], depth=1),
-                    )
-                )
+                regions.append(self._region(p.shape[1], p.shape[0], offset=off, at=(x, y)))
                 host.append((x, y, p))
                 off += p.nbytes
         self._labels = ((width, height), buf, regions)
@@ -270,13 +276,8 @@ class Presenter:
             x0, y0 = origins[k]
             self._blit(cb, src.image, image, scene.width, scene.height, x0, y0)
             if readback and source == "storage":
-                region = vk.VkBufferImageCopy(
-                    bufferOffset=(y0 * w + x0) * 4,
-                    bufferRowLength=w,
-                    bufferImageHeight=0,
-                    imageSubresource=self._layers(),
-                    imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-                    imageExtent=vk.VkExtent3D(width=scene.width, height=scene.height, depth=1),
+                region = self._region(
+                    scene.width, scene.height, offset=(y0 * w + x0) * 4, row_length=w
                 )
                 assert buf is not None  # (readback)
                 vk.vkCmdCopyImageToBuffer(
@@ -298,14 +299,7 @@ class Presenter:
                     self._pipeline_barrier(
                         cb, TRANSFER, TRANSFER, [self._barrier(image, DST, src_l, W, read)]
                     )
-                    region = vk.VkBufferImageCopy(
-                        bufferOffset=0,
-                        bufferRowLength=0,
-                        bufferImageHeight=0,
-                        imageSubresource=self._layers(),
-                        imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-                        imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
-                    )
+                    region = self._region(w, h)
                     assert buf is not None  # (readback)
                     vk.vkCmdCopyImageToBuffer(cb, image, src_l, buf.buffer, 1, [region])
                     to_present = self._barrier(image, src_l, present, read, 0)
@@ -358,14 +352,7 @@ class Presenter:
         )
         old = vk.VK_IMAGE_LAYOUT_UNDEFINED
         self._pipeline_barrier(cb, TRANSFER, TRANSFER, [self._barrier(image, old, DST, 0, W)])
-        region = vk.VkBufferImageCopy(
-            bufferOffset=0,
-            bufferRowLength=0,
-            bufferImageHeight=0,
-            imageSubresource=self._layers(),
-            imageOffset=vk.VkOffset3D(x=0, y=0, z=0),
-            imageExtent=vk.VkExtent3D(width=w, height=h, depth=1),
-        )
+        region = self._region(w, h)
         vk.vkCmdCopyBufferToImage(cb, staging.buffer, image, DST, 1, [region])
         if buf is not None:
             self._pipeline_barrier(cb, TRANSFER, TRANSFER, [self._barrier(image, DST, SRC, W, R)])
